@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.20)
+project(paintbake VERSION 0.1.0 LANGUAGES C)
+
+# The library and CLI are C11.  C++ is used only by test and bench helpers that
+# run OpenSubdiv / OpenImageIO as references, so it is enabled only for them.
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+
+option(BUILD_SHARED_LIBS "Build libpaintbake as a shared library" ON)
+option(PB_WERROR "Treat warnings as errors" OFF)
+option(PB_BUILD_TESTS "Build the test suite" ON)
+option(PB_BUILD_BENCH "Build the benchmarks" ON)
+set(PB_SANITIZE "" CACHE STRING "Sanitizers to build with: address,undefined or thread")
+
+include(GNUInstallDirs)
+
+set(PB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla)
+if(PB_WERROR)
+  list(APPEND PB_WARNINGS -Werror)
+endif()
+if(PB_SANITIZE)
+  add_compile_options(-fsanitize=${PB_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${PB_SANITIZE})
+endif()
+
+find_package(Threads REQUIRED)
+
+add_subdirectory(src)
+add_subdirectory(tools/paintbake)
+
+if(PB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PB_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# Installation: library, headers, pkg-config file and CMake package config.
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/paintbake DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS paintbake EXPORT paintbakeTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS paintbake_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(EXPORT paintbakeTargets NAMESPACE paintbake:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/paintbake)
+configure_package_config_file(cmake/paintbakeConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/paintbakeConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/paintbake)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/paintbakeConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/paintbakeConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/paintbakeConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/paintbake)
+configure_file(cmake/paintbake.pc.in ${CMAKE_CURRENT_BINARY_DIR}/paintbake.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/paintbake.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -1,0 +1,98 @@
+/* paintbake core: result codes, the caller-owned error record, diagnostics.
+ *
+ * Every fallible function returns a pb_result and, when it fails, fills a
+ * pb_error the caller passed in (which may be NULL).  The library never
+ * prints, exits or reads the environment: a caller prints the record with
+ * pb_error_format().  A pb_error belongs to one thread at a time; errors go
+ * to the record of the failing call, never to a global "last error".
+ */
+#ifndef PAINTBAKE_CORE_H
+#define PAINTBAKE_CORE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(_WIN32) && defined(PB_BUILDING_LIBRARY)
+#define PB_API __declspec(dllexport)
+#elif defined(__GNUC__)
+#define PB_API __attribute__((visibility("default")))
+#else
+#define PB_API
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum pb_result {
+    PB_OK = 0,
+    PB_ERR_INVALID_ARGUMENT, /* the caller broke the contract (bad option, NULL) */
+    PB_ERR_IO,               /* a file could not be opened, read or written */
+    PB_ERR_PARSE,            /* malformed input: syntax, numbers, structure */
+    PB_ERR_INVALID_INPUT,    /* well-formed but meaningless input (bad index, topology) */
+    PB_ERR_LIMIT,            /* a size or count over a limit or that would overflow */
+    PB_ERR_NO_MEMORY,
+    PB_ERR_UNSUPPORTED,      /* a valid feature this build does not handle */
+    PB_ERR_NOT_FOUND,        /* an unknown name or id */
+    PB_ERR_CORRUPT,          /* a file we wrote does not read back as we wrote it */
+    PB_ERR_VERSION,          /* a file version this build does not know */
+    PB_ERR_INTERNAL
+} pb_result;
+
+/* A static, human-readable name for a code ("parse error"). */
+PB_API const char *pb_result_string(pb_result code);
+
+enum { PB_ERROR_FILE_SIZE = 512, PB_ERROR_WHERE_SIZE = 256, PB_ERROR_MESSAGE_SIZE = 1024 };
+
+/* Where a failure happened and why.  `file` and `where` may be empty;
+ * `line` is 0 when there is no line (binary files, built-in meshes).
+ * `where` names a position inside the file other than a line: a JSON path
+ * ("subdivs[0].poses[1]"), a tile or level, a face or crease index. */
+typedef struct pb_error {
+    pb_result code;
+    long line;
+    char file[PB_ERROR_FILE_SIZE];
+    char where[PB_ERROR_WHERE_SIZE];
+    char message[PB_ERROR_MESSAGE_SIZE];
+} pb_error;
+
+/* Resets a record to "no error".  Accepts NULL. */
+PB_API void pb_error_clear(pb_error *err);
+
+/* Fills `err` (if not NULL) and returns `code`, so a failing path can say
+ * `return pb_error_set(err, PB_ERR_PARSE, path, line, "bad number '%s'", s);`.
+ * `file` may be NULL.  The message is printf-formatted and truncated to fit. */
+PB_API pb_result pb_error_set(pb_error *err, pb_result code, const char *file, long line,
+                              const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 5, 6)))
+#endif
+    ;
+
+/* Sets the `where` field of an already-filled record (printf-formatted). */
+PB_API void pb_error_set_where(pb_error *err, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/* Writes "file:line: where: message" (parts that are empty are left out)
+ * into `buffer` and returns it. */
+PB_API const char *pb_error_format(const pb_error *err, char *buffer, size_t buffer_size);
+
+/* A warning sink for non-fatal diagnostics (an unknown OBJ tag, say).  The
+ * library calls it on the calling thread; NULL means warnings are dropped. */
+typedef void (*pb_warning_fn)(void *user, const char *file, long line, const char *message);
+
+typedef struct pb_diagnostics {
+    pb_warning_fn warning;
+    void *user;
+} pb_diagnostics;
+
+/* The library's version, "MAJOR.MINOR.PATCH". */
+PB_API const char *pb_version_string(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

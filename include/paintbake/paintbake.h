@@ -1,0 +1,10 @@
+/* paintbake: projection paint on Catmull-Clark surfaces, baked into per-quad
+ * mipmapped texture files.  The umbrella header: one header per pipeline stage. */
+#ifndef PAINTBAKE_H
+#define PAINTBAKE_H
+
+#include "paintbake/core.h"
+#include "paintbake/mesh.h"
+#include "paintbake/subdiv.h"
+
+#endif

@@ -1,0 +1,22 @@
+# libpaintbake.  One folder per pipeline stage (core, mesh, subdiv, paint,
+# bake, texture, sampler, render); every .c file in a stage folder is part of
+# the library, so adding a file to a stage needs no edit here.
+file(GLOB PB_LIBRARY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.c)
+add_library(paintbake ${PB_LIBRARY_SOURCES})
+add_library(paintbake::paintbake ALIAS paintbake)
+target_include_directories(paintbake
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(paintbake PRIVATE ${PB_WARNINGS})
+target_compile_definitions(paintbake PRIVATE PB_BUILDING_LIBRARY PB_VERSION_STRING="${PROJECT_VERSION}")
+set_target_properties(paintbake PROPERTIES C_VISIBILITY_PRESET hidden VERSION ${PROJECT_VERSION}
+                      SOVERSION ${PROJECT_VERSION_MAJOR})
+
+# Real parts (brief): libpng, libtiff, OpenEXRCore (C API only), cJSON, pthreads.
+find_package(PNG REQUIRED)
+find_package(TIFF REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(cJSON CONFIG REQUIRED)
+target_link_libraries(paintbake PRIVATE Threads::Threads m PNG::PNG TIFF::TIFF OpenEXR::OpenEXRCore
+                      ${CJSON_LIBRARIES})
+target_include_directories(paintbake PRIVATE ${CJSON_INCLUDE_DIRS})

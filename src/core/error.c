@@ -1,0 +1,96 @@
+/* Result codes and the caller-owned error record (see include/paintbake/core.h).
+ * Messages are formatted once, at the failing call, into the caller's record,
+ * so concurrent callers never share state. */
+#include "paintbake/core.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+const char *pb_result_string(pb_result code)
+{
+    switch (code) {
+    case PB_OK: return "success";
+    case PB_ERR_INVALID_ARGUMENT: return "invalid argument";
+    case PB_ERR_IO: return "i/o error";
+    case PB_ERR_PARSE: return "parse error";
+    case PB_ERR_INVALID_INPUT: return "invalid input";
+    case PB_ERR_LIMIT: return "limit exceeded";
+    case PB_ERR_NO_MEMORY: return "out of memory";
+    case PB_ERR_UNSUPPORTED: return "unsupported";
+    case PB_ERR_NOT_FOUND: return "not found";
+    case PB_ERR_CORRUPT: return "corrupt data";
+    case PB_ERR_VERSION: return "unknown version";
+    case PB_ERR_INTERNAL: return "internal error";
+    }
+    return "unknown result code";
+}
+
+void pb_error_clear(pb_error *err)
+{
+    if (err == NULL)
+        return;
+    err->code = PB_OK;
+    err->line = 0;
+    err->file[0] = '\0';
+    err->where[0] = '\0';
+    err->message[0] = '\0';
+}
+
+pb_result pb_error_set(pb_error *err, pb_result code, const char *file, long line,
+                       const char *format, ...)
+{
+    if (err == NULL)
+        return code;
+    err->code = code;
+    err->line = line;
+    err->where[0] = '\0';
+    snprintf(err->file, sizeof err->file, "%s", file ? file : "");
+    va_list args;
+    va_start(args, format);
+    vsnprintf(err->message, sizeof err->message, format, args);
+    va_end(args);
+    return code;
+}
+
+void pb_error_set_where(pb_error *err, const char *format, ...)
+{
+    if (err == NULL)
+        return;
+    va_list args;
+    va_start(args, format);
+    vsnprintf(err->where, sizeof err->where, format, args);
+    va_end(args);
+}
+
+const char *pb_error_format(const pb_error *err, char *buffer, size_t buffer_size)
+{
+    if (buffer == NULL || buffer_size == 0)
+        return "";
+    if (err == NULL) {
+        snprintf(buffer, buffer_size, "no error record");
+        return buffer;
+    }
+    size_t used = 0;
+    buffer[0] = '\0';
+#define PB_APPEND(...)                                                                             \
+    do {                                                                                           \
+        if (used < buffer_size) {                                                                  \
+            int n = snprintf(buffer + used, buffer_size - used, __VA_ARGS__);                      \
+            used += n > 0 ? (size_t)n : 0;                                                         \
+        }                                                                                          \
+    } while (0)
+    if (err->file[0] != '\0') {
+        PB_APPEND("%s", err->file);
+        if (err->line > 0)
+            PB_APPEND(":%ld", err->line);
+        PB_APPEND(": ");
+    }
+    if (err->where[0] != '\0')
+        PB_APPEND("%s: ", err->where);
+    PB_APPEND("%s", err->message[0] ? err->message : pb_result_string(err->code));
+#undef PB_APPEND
+    return buffer;
+}
+
+const char *pb_version_string(void) { return PB_VERSION_STRING; }

@@ -1,0 +1,47 @@
+/* paintbake: the command-line front end.  main() only dispatches; each
+ * subcommand lives in its own cmd_<name>.c and does its own parsing. */
+#include "commands.h"
+
+#include <paintbake/paintbake.h>
+#include <stdio.h>
+#include <string.h>
+
+typedef struct command {
+    const char *name;
+    int (*run)(int argc, char **argv);
+    const char *summary;
+} command;
+
+static const command commands[] = {
+    {"dice", pb_cmd_dice, "dice every quad of a mesh's limit surface into a grid"},
+};
+
+static void print_help(FILE *out)
+{
+    fprintf(out, "usage: paintbake <command> [options]\n\ncommands:\n");
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(out, "  %-8s %s\n", commands[i].name, commands[i].summary);
+    fprintf(out, "\n'paintbake <command> --help' describes a command's options.\n");
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        print_help(stderr);
+        return PB_EXIT_USAGE;
+    }
+    if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0) {
+        print_help(stdout);
+        return PB_EXIT_OK;
+    }
+    if (strcmp(argv[1], "--version") == 0) {
+        printf("paintbake %s\n", pb_version_string());
+        return PB_EXIT_OK;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (strcmp(argv[1], commands[i].name) == 0)
+            return commands[i].run(argc - 1, argv + 1);
+    fprintf(stderr, "paintbake: unknown command '%s'\n", argv[1]);
+    print_help(stderr);
+    return PB_EXIT_USAGE;
+}
