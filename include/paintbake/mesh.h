@@ -44,6 +44,10 @@ typedef enum pb_setting_source {
 /* Sharpness at or above this is infinite (OpenSubdiv's Sdc::Crease::SHARPNESS_INFINITE). */
 #define PB_SHARPNESS_INFINITE 10.0f
 
+/* A setting whose source is PB_SETTING_DEFAULT takes the default value
+ * (EDGE_AND_CORNER, UNIFORM, CATMARK) whatever its value field holds, so a
+ * zero-initialised pb_mesh_settings means the defaults; to choose a value,
+ * also set its source to PB_SETTING_TAG or PB_SETTING_COMMAND_LINE. */
 typedef struct pb_mesh_settings {
     pb_boundary_interp boundary;
     pb_crease_method crease_method;
@@ -63,10 +67,10 @@ typedef struct pb_mesh_desc {
     const uint32_t *face_vertices;      /* sum(face_sizes), 0-based */
     size_t crease_count;
     const uint32_t *crease_vertices;    /* crease_count * 2: the edge's two vertices */
-    const float *crease_sharpness;      /* crease_count, >= 0 */
+    const float *crease_sharpness;      /* crease_count; negative is taken as 0 */
     size_t corner_count;
     const uint32_t *corner_vertices;    /* corner_count */
-    const float *corner_sharpness;      /* corner_count, >= 0 */
+    const float *corner_sharpness;      /* corner_count; negative is taken as 0 */
     size_t hole_count;
     const uint32_t *hole_faces;         /* hole_count */
     pb_mesh_settings settings;          /* zero-initialised = defaults */
@@ -79,11 +83,11 @@ typedef struct pb_mesh {
     uint32_t *face_offsets;    /* face_count + 1: face f is face_vertices[offsets[f] .. offsets[f+1]) */
     uint32_t *face_vertices;
     size_t crease_count;
-    uint32_t *crease_vertices; /* 2 per crease */
-    float *crease_sharpness;
+    uint32_t *crease_vertices; /* 2 per crease; each edge once, an edge of some face */
+    float *crease_sharpness;   /* >= 0, not NaN; >= PB_SHARPNESS_INFINITE is infinite */
     size_t corner_count;
-    uint32_t *corner_vertices;
-    float *corner_sharpness;
+    uint32_t *corner_vertices; /* each vertex once */
+    float *corner_sharpness;   /* >= 0, not NaN */
     size_t hole_count;
     uint32_t *hole_faces;      /* sorted, unique */
     pb_mesh_settings settings;
@@ -104,18 +108,64 @@ typedef struct pb_mesh_read_options {
 } pb_mesh_read_options;
 
 /* Validates `desc` and copies it into a new mesh.  Errors name the face,
- * crease, corner or hole by index in err->where ("face 12", "crease 3"):
- * vertex index out of range, a face with fewer than 3 vertices or a repeated
- * vertex, a crease on an edge no face has, negative or NaN sharpness,
- * non-finite coordinates, an empty mesh, counts that overflow. */
+ * crease, corner or hole by index in err->where ("face 12", "crease 3
+ * (vertices 4-9)", "vertex 7", "hole 2 (face 40)"); err->line is 0.
+ *   PB_ERR_INVALID_INPUT: vertex index out of range, a face with fewer than
+ *     3 vertices or a repeated vertex, a crease on a vertex pair that is not
+ *     an edge of any face, NaN sharpness, a non-finite coordinate, a hole
+ *     index out of range, an empty mesh ("no faces" / "no vertices"), a
+ *     setting outside its enum.
+ *   PB_ERR_LIMIT: counts that overflow size_t or the uint32 indices (more
+ *     than 2^32-1 vertices, faces or face-vertices in all).
+ *   PB_ERR_INVALID_ARGUMENT: NULL desc/out_mesh, or a NULL array whose
+ *     count is not 0.
+ * Accepted as OpenSubdiv accepts them: non-manifold topology (an edge of 3
+ * or more faces, fans meeting at a vertex, an edge used twice in the same
+ * direction) and vertices no face uses.  Negative sharpness is clamped to
+ * 0 (as OpenSubdiv's regression harness does).  A crease given twice for the
+ * same unordered edge, or a corner twice for a vertex, is kept once, in the
+ * place and vertex order of its first mention, with the sharpness of its
+ * last (as repeated Far sharpness assignments behave).  Holes are sorted
+ * and made unique.  Checks are linear or hashed in the mesh size. */
 PB_API pb_result pb_mesh_create(const pb_mesh_desc *desc, pb_mesh **out_mesh, pb_error *err);
 
 /* Reads a Wavefront OBJ control mesh with OpenSubdiv's `t` tag lines.
- * `options` may be NULL.  Errors carry the file name and line number. */
+ * `options` may be NULL.  Errors carry the file name (the path) in
+ * err->file and the 1-based line in err->line (0 for "no faces", limits on
+ * the whole file and I/O errors), and show the offending token.
+ *
+ * Statements: `v x y z [w ...]`; `f` with `v`, `v/vt`, `v//vn` or `v/vt/vn`
+ * corners, 1-based indices (a positive index may name a vertex defined
+ * later in the file, as OpenSubdiv's reader allows) or negative ones
+ * (relative to the vertices read so far); `vt vn vp g o s usemtl mtllib l p`
+ * and `#` comments are skipped; other statements are skipped with a
+ * warning.  CRLF, tabs, blank lines and `\` line continuation are fine.
+ *
+ * Tags, read as OpenSubdiv's regression harness reads them
+ * (regression/common/shape_utils.cpp, far_utils.h), with 0-based indices:
+ * `t crease nI/nF/0 v0 v1 v2 v3 ... s...` (the pair starting at int j has
+ * sharpness floats[j] if nF > 1, else floats[0]), `t corner` (one vertex per
+ * int, same rule), `t hole` (face indices), `t interpolateboundary 1/0/0 k`
+ * (0 none, 1 edge-and-corner, 2 edge-only), `t creasemethod 0/0/1
+ * normal|chaikin`, `t smoothtriangles 0/0/1 catmark|smooth`.  A setting
+ * from a tag has source PB_SETTING_TAG; others are PB_SETTING_DEFAULT.
+ * Other tag names (vertexedit, edgeedit, faceedit...) are skipped with a
+ * warning to options->diagnostics.  Stricter than OpenSubdiv's harness: a
+ * known tag that is malformed (counts that do not parse, fewer or more
+ * values than announced, an odd crease int count, too few sharpness values
+ * for the rule above, a negative index, an unknown string, an int out of
+ * range) is an error at its line, where OpenSubdiv drops or misreads it.
+ *
+ * Codes: PB_ERR_IO (cannot open or read), PB_ERR_PARSE (syntax: a number or
+ * face corner that does not parse, a malformed tag, an embedded NUL byte),
+ * PB_ERR_INVALID_INPUT (NaN/infinite coordinates, index 0 or out of range,
+ * the topology and tag errors of pb_mesh_create, reported at the line of
+ * the face or tag), PB_ERR_LIMIT (over options->limits or overflowing). */
 PB_API pb_result pb_mesh_read_obj(const char *path, const pb_mesh_read_options *options,
                                   pb_mesh **out_mesh, pb_error *err);
 
-/* The same from text in memory; `name` is used in messages. */
+/* The same from `text_size` bytes in memory (no NUL terminator needed; an
+ * embedded NUL is an error); `name` (may be NULL) is used as err->file. */
 PB_API pb_result pb_mesh_parse_obj(const char *text, size_t text_size, const char *name,
                                    const pb_mesh_read_options *options, pb_mesh **out_mesh,
                                    pb_error *err);
