@@ -1,0 +1,306 @@
+/* Topology of one subdivision level (see level.h).  Edges are found with an
+ * open-addressing hash of vertex pairs; incidence lists are built by counting
+ * sort, so building is linear in the size of the mesh. */
+#include "subdiv/level.h"
+
+#include <string.h>
+
+static uint64_t edge_key(uint32_t a, uint32_t b)
+{
+    uint32_t lo = a < b ? a : b, hi = a < b ? b : a;
+    return ((uint64_t)lo << 32) | hi;
+}
+
+static uint32_t hash_key(uint64_t key, uint32_t mask)
+{
+    key ^= key >> 33;
+    key *= 0xff51afd7ed558ccdULL;
+    key ^= key >> 33;
+    return (uint32_t)key & mask;
+}
+
+#define ALLOC(arena, type, count) ((type *)pb_arena_alloc((arena), sizeof(type) * (size_t)(count)))
+
+/* Whether a vertex's faces form one fan joined by manifold edges. */
+static bool vertex_is_one_fan(const pb_level *l, uint32_t v)
+{
+    uint32_t begin = l->vert_face_offsets[v], end = l->vert_face_offsets[v + 1];
+    uint32_t count = end - begin;
+    if (count <= 1)
+        return true;
+    /* Walk from the first face across trailing edges, then across leading
+     * edges, counting the faces reached. */
+    uint32_t reached = 1;
+    for (int dir = 0; dir < 2; dir++) {
+        uint32_t f = l->vert_faces[begin], corner = l->vert_face_corners[begin];
+        for (uint32_t step = 0; step < count; step++) {
+            uint32_t n = pb_level_face_size(l, f);
+            uint32_t e = dir == 0 ? l->face_edges[l->face_offsets[f] + (corner + n - 1) % n]
+                                  : l->face_edges[l->face_offsets[f] + corner];
+            uint32_t g = pb_level_face_across(l, f, e);
+            if (g == PB_INVALID_INDEX)
+                break;
+            if (g == l->vert_faces[begin])
+                return reached == count;
+            f = g;
+            corner = pb_level_face_corner(l, f, v);
+            reached++;
+        }
+    }
+    return reached == count;
+}
+
+bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t face_count,
+                    const uint32_t *face_offsets, const uint32_t *face_verts)
+{
+    memset(l, 0, sizeof *l);
+    uint32_t fv_count = face_offsets[face_count];
+    l->vert_count = vert_count;
+    l->face_count = face_count;
+    l->face_offsets = ALLOC(arena, uint32_t, face_count + 1);
+    l->face_verts = ALLOC(arena, uint32_t, fv_count);
+    l->face_edges = ALLOC(arena, uint32_t, fv_count);
+    if (!l->face_offsets || !l->face_verts || !l->face_edges)
+        return false;
+    memcpy(l->face_offsets, face_offsets, sizeof(uint32_t) * (face_count + 1));
+    memcpy(l->face_verts, face_verts, sizeof(uint32_t) * fv_count);
+
+    /* Edges: hash of unordered vertex pairs. */
+    uint32_t cap = 16;
+    while (cap < 2 * fv_count)
+        cap *= 2;
+    uint64_t *keys = ALLOC(arena, uint64_t, cap);
+    uint32_t *ids = ALLOC(arena, uint32_t, cap);
+    l->edge_verts = ALLOC(arena, uint32_t, 2 * (size_t)fv_count);
+    if (!keys || !ids || !l->edge_verts)
+        return false;
+    memset(ids, 0xff, sizeof(uint32_t) * cap);
+    uint32_t edge_count = 0;
+    for (uint32_t f = 0; f < face_count; f++) {
+        uint32_t o = face_offsets[f], n = face_offsets[f + 1] - o;
+        for (uint32_t k = 0; k < n; k++) {
+            uint32_t a = face_verts[o + k], b = face_verts[o + (k + 1) % n];
+            uint64_t key = edge_key(a, b);
+            uint32_t slot = hash_key(key, cap - 1);
+            while (ids[slot] != PB_INVALID_INDEX && keys[slot] != key)
+                slot = (slot + 1) & (cap - 1);
+            if (ids[slot] == PB_INVALID_INDEX) {
+                keys[slot] = key;
+                ids[slot] = edge_count;
+                l->edge_verts[2 * edge_count] = a;
+                l->edge_verts[2 * edge_count + 1] = b;
+                edge_count++;
+            }
+            l->face_edges[o + k] = ids[slot];
+        }
+    }
+    l->edge_count = edge_count;
+
+    /* Edge -> faces. */
+    l->edge_face_offsets = ALLOC(arena, uint32_t, edge_count + 1);
+    l->edge_faces = ALLOC(arena, uint32_t, fv_count);
+    l->edge_flags = ALLOC(arena, uint8_t, edge_count);
+    l->edge_sharpness = ALLOC(arena, float, edge_count);
+    if (!l->edge_face_offsets || !l->edge_faces || !l->edge_flags || !l->edge_sharpness)
+        return false;
+    for (uint32_t i = 0; i < fv_count; i++)
+        l->edge_face_offsets[l->face_edges[i] + 1]++;
+    for (uint32_t e = 0; e < edge_count; e++)
+        l->edge_face_offsets[e + 1] += l->edge_face_offsets[e];
+    uint32_t *fill = ALLOC(arena, uint32_t, (edge_count > vert_count ? edge_count : vert_count) + 1);
+    if (!fill)
+        return false;
+    memcpy(fill, l->edge_face_offsets, sizeof(uint32_t) * edge_count);
+    for (uint32_t f = 0; f < face_count; f++)
+        for (uint32_t i = face_offsets[f]; i < face_offsets[f + 1]; i++)
+            l->edge_faces[fill[l->face_edges[i]]++] = f;
+
+    /* Edge tags: boundary, and non-manifold (OpenSubdiv's Vtr makes an edge
+     * non-manifold when it has more than two faces or its two faces run
+     * along it in the same direction). */
+    for (uint32_t f = 0; f < face_count; f++) {
+        uint32_t o = face_offsets[f], n = face_offsets[f + 1] - o;
+        for (uint32_t k = 0; k < n; k++) {
+            uint32_t e = l->face_edges[o + k];
+            uint32_t nf = pb_level_edge_face_count(l, e);
+            if (nf == 1)
+                l->edge_flags[e] |= PB_EDGE_BOUNDARY;
+            else if (nf > 2)
+                l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
+            else {
+                uint32_t g = l->edge_faces[l->edge_face_offsets[e]] == f
+                                 ? l->edge_faces[l->edge_face_offsets[e] + 1]
+                                 : l->edge_faces[l->edge_face_offsets[e]];
+                if (g == f) {
+                    l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
+                    continue;
+                }
+                /* The same direction in both faces? */
+                uint32_t a = face_verts[o + k];
+                uint32_t go = face_offsets[g], gn = face_offsets[g + 1] - go;
+                for (uint32_t j = 0; j < gn; j++)
+                    if (l->face_edges[go + j] == e && face_verts[go + j] == a)
+                        l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
+            }
+        }
+    }
+
+    /* Vertex -> faces (with corner) and vertex -> edges. */
+    l->vert_face_offsets = ALLOC(arena, uint32_t, vert_count + 1);
+    l->vert_faces = ALLOC(arena, uint32_t, fv_count);
+    l->vert_face_corners = ALLOC(arena, uint32_t, fv_count);
+    l->vert_edge_offsets = ALLOC(arena, uint32_t, vert_count + 1);
+    l->vert_edges = ALLOC(arena, uint32_t, 2 * (size_t)edge_count);
+    l->vert_flags = ALLOC(arena, uint8_t, vert_count);
+    l->vert_sharpness = ALLOC(arena, float, vert_count);
+    l->positions = ALLOC(arena, double, 3 * (size_t)vert_count);
+    if (!l->vert_face_offsets || !l->vert_faces || !l->vert_face_corners || !l->vert_edge_offsets ||
+        !l->vert_edges || !l->vert_flags || !l->vert_sharpness || !l->positions)
+        return false;
+    for (uint32_t i = 0; i < fv_count; i++)
+        l->vert_face_offsets[face_verts[i] + 1]++;
+    for (uint32_t v = 0; v < vert_count; v++)
+        l->vert_face_offsets[v + 1] += l->vert_face_offsets[v];
+    memcpy(fill, l->vert_face_offsets, sizeof(uint32_t) * vert_count);
+    for (uint32_t f = 0; f < face_count; f++)
+        for (uint32_t i = face_offsets[f]; i < face_offsets[f + 1]; i++) {
+            uint32_t v = face_verts[i], slot = fill[v]++;
+            l->vert_faces[slot] = f;
+            l->vert_face_corners[slot] = i - face_offsets[f];
+        }
+    for (uint32_t e = 0; e < edge_count; e++) {
+        l->vert_edge_offsets[l->edge_verts[2 * e] + 1]++;
+        l->vert_edge_offsets[l->edge_verts[2 * e + 1] + 1]++;
+    }
+    for (uint32_t v = 0; v < vert_count; v++)
+        l->vert_edge_offsets[v + 1] += l->vert_edge_offsets[v];
+    memcpy(fill, l->vert_edge_offsets, sizeof(uint32_t) * vert_count);
+    for (uint32_t e = 0; e < edge_count; e++) {
+        l->vert_edges[fill[l->edge_verts[2 * e]]++] = e;
+        l->vert_edges[fill[l->edge_verts[2 * e + 1]]++] = e;
+    }
+
+    for (uint32_t v = 0; v < vert_count; v++) {
+        uint8_t flags = 0;
+        for (uint32_t i = l->vert_edge_offsets[v]; i < l->vert_edge_offsets[v + 1]; i++) {
+            uint8_t ef = l->edge_flags[l->vert_edges[i]];
+            if (ef & PB_EDGE_BOUNDARY)
+                flags |= PB_VERT_BOUNDARY;
+            if (ef & PB_EDGE_NONMANIFOLD)
+                flags |= PB_VERT_NONMANIFOLD;
+        }
+        if (!(flags & PB_VERT_NONMANIFOLD) && !vertex_is_one_fan(l, v))
+            flags |= PB_VERT_NONMANIFOLD;
+        l->vert_flags[v] = flags;
+    }
+    return true;
+}
+
+uint32_t pb_level_find_edge(const pb_level *l, uint32_t a, uint32_t b)
+{
+    for (uint32_t i = l->vert_edge_offsets[a]; i < l->vert_edge_offsets[a + 1]; i++) {
+        uint32_t e = l->vert_edges[i];
+        if (pb_level_edge_other(l, e, a) == b)
+            return e;
+    }
+    return PB_INVALID_INDEX;
+}
+
+uint32_t pb_level_face_corner(const pb_level *l, uint32_t f, uint32_t v)
+{
+    uint32_t o = l->face_offsets[f], n = l->face_offsets[f + 1] - o;
+    for (uint32_t k = 0; k < n; k++)
+        if (l->face_verts[o + k] == v)
+            return k;
+    return PB_INVALID_INDEX;
+}
+
+uint32_t pb_level_face_across(const pb_level *l, uint32_t f, uint32_t e)
+{
+    if (pb_level_edge_face_count(l, e) != 2 || (l->edge_flags[e] & PB_EDGE_NONMANIFOLD))
+        return PB_INVALID_INDEX;
+    uint32_t a = l->edge_faces[l->edge_face_offsets[e]], b = l->edge_faces[l->edge_face_offsets[e] + 1];
+    return a == f ? b : (b == f ? a : PB_INVALID_INDEX);
+}
+
+/* Adds the faces around vertex v not yet in the ring. */
+static void add_vertex_faces(const pb_level *src, uint32_t v, uint32_t *face_map, uint32_t *faces,
+                             uint32_t *ring_faces, uint32_t *fv_total)
+{
+    for (uint32_t i = src->vert_face_offsets[v]; i < src->vert_face_offsets[v + 1]; i++) {
+        uint32_t f = src->vert_faces[i];
+        if (face_map[f] == PB_INVALID_INDEX) {
+            face_map[f] = *ring_faces;
+            faces[(*ring_faces)++] = f;
+            *fv_total += pb_level_face_size(src, f);
+        }
+    }
+}
+
+bool pb_level_extract_ring(const pb_level *src, uint32_t face, int rings, pb_arena *arena,
+                           uint32_t *vert_map, uint32_t *face_map, pb_level *out, uint32_t *out_face)
+{
+    /* Gather the ring's faces in a deterministic order. */
+    uint32_t n = pb_level_face_size(src, face);
+    uint32_t face_cap = 0;
+    if (rings > 1) {
+        face_cap = src->face_count;
+    } else {
+        for (uint32_t k = 0; k < n; k++) {
+            uint32_t v = src->face_verts[src->face_offsets[face] + k];
+            face_cap += src->vert_face_offsets[v + 1] - src->vert_face_offsets[v];
+        }
+    }
+    uint32_t *faces = ALLOC(arena, uint32_t, face_cap);
+    if (!faces)
+        return false;
+    uint32_t ring_faces = 0, fv_total = 0;
+    for (uint32_t k = 0; k < n; k++)
+        add_vertex_faces(src, src->face_verts[src->face_offsets[face] + k], face_map, faces,
+                         &ring_faces, &fv_total);
+    if (rings > 1) {
+        uint32_t inner = ring_faces;
+        for (uint32_t i = 0; i < inner; i++)
+            for (uint32_t j = src->face_offsets[faces[i]]; j < src->face_offsets[faces[i] + 1]; j++)
+                add_vertex_faces(src, src->face_verts[j], face_map, faces, &ring_faces, &fv_total);
+    }
+    uint32_t *offsets = ALLOC(arena, uint32_t, ring_faces + 1);
+    uint32_t *verts = ALLOC(arena, uint32_t, fv_total);
+    uint32_t *old_verts = ALLOC(arena, uint32_t, fv_total);
+    if (!offsets || !verts || !old_verts)
+        return false;
+    uint32_t vcount = 0, w = 0;
+    for (uint32_t i = 0; i < ring_faces; i++) {
+        uint32_t f = faces[i];
+        offsets[i] = w;
+        for (uint32_t j = src->face_offsets[f]; j < src->face_offsets[f + 1]; j++) {
+            uint32_t v = src->face_verts[j];
+            if (vert_map[v] == PB_INVALID_INDEX) {
+                vert_map[v] = vcount;
+                old_verts[vcount++] = v;
+            }
+            verts[w++] = vert_map[v];
+        }
+    }
+    offsets[ring_faces] = w;
+    bool ok = pb_level_build(out, arena, vcount, ring_faces, offsets, verts);
+    if (ok) {
+        for (uint32_t v = 0; v < vcount; v++) {
+            uint32_t o = old_verts[v];
+            out->vert_sharpness[v] = src->vert_sharpness[o];
+            memcpy(out->positions + 3 * (size_t)v, src->positions + 3 * (size_t)o, 3 * sizeof(double));
+        }
+        for (uint32_t i = 0; i < ring_faces; i++) {
+            uint32_t f = faces[i];
+            uint32_t so = src->face_offsets[f], oo = out->face_offsets[i];
+            for (uint32_t k = 0; k < pb_level_face_size(src, f); k++)
+                out->edge_sharpness[out->face_edges[oo + k]] = src->edge_sharpness[src->face_edges[so + k]];
+        }
+        *out_face = face_map[face];
+    }
+    for (uint32_t v = 0; v < vcount; v++)
+        vert_map[old_verts[v]] = PB_INVALID_INDEX;
+    for (uint32_t i = 0; i < ring_faces; i++)
+        face_map[faces[i]] = PB_INVALID_INDEX;
+    return ok;
+}
