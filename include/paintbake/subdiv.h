@@ -53,8 +53,14 @@ PB_API pb_result pb_subdiv_create_posed(const pb_subdiv *base, const double *pos
 /* Frees a surface.  Accepts NULL. */
 PB_API void pb_subdiv_destroy(pb_subdiv *subdiv);
 
-/* The mesh the surface was built from (borrowed, valid while subdiv lives). */
+/* The mesh the surface was built from (borrowed, valid while subdiv lives).
+ * A posed surface shares its base's mesh, so the mesh's positions are the
+ * base's: use pb_subdiv_positions() for the pose's own. */
 PB_API const pb_mesh *pb_subdiv_mesh(const pb_subdiv *subdiv);
+
+/* The control vertex positions of this surface (vertex count * 3 doubles,
+ * borrowed): the pose's own for a posed surface. */
+PB_API const double *pb_subdiv_positions(const pb_subdiv *subdiv);
 
 /* Number of control faces, and of quads (ptex faces) over all faces. */
 PB_API size_t pb_subdiv_face_count(const pb_subdiv *subdiv);

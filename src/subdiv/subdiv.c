@@ -223,6 +223,7 @@ void pb_subdiv_destroy(pb_subdiv *s)
 }
 
 const pb_mesh *pb_subdiv_mesh(const pb_subdiv *s) { return s->topo->mesh; }
+const double *pb_subdiv_positions(const pb_subdiv *s) { return s->positions; }
 size_t pb_subdiv_face_count(const pb_subdiv *s) { return s->topo->mesh->face_count; }
 size_t pb_subdiv_quad_count(const pb_subdiv *s) { return s->topo->first_ptex[s->topo->mesh->face_count]; }
 
