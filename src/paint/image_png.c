@@ -1,0 +1,257 @@
+/* PNG through libpng.
+ *
+ * libpng reports errors by calling an error function that must not return;
+ * ours formats the message into the per-call state (reached through libpng's
+ * error_ptr, so concurrent reads never share anything) and longjmps back to
+ * the setjmp in the caller, which frees what was allocated and fills the
+ * pb_error.  Warnings are dropped (the library never prints).  Resources that
+ * live across the setjmp are held through volatile pointers.
+ *
+ * Reading expands everything to 8 or 16 bits per sample (palette -> RGB(A),
+ * low-bit gray -> 8-bit, tRNS -> alpha) and normalises by 2^bits - 1.  The
+ * header's size is checked against the pixel limit before the row buffer
+ * is allocated. */
+#include "paint/image_internal.h"
+
+#include "core/checked.h"
+
+#include <errno.h>
+#include <math.h>
+#include <png.h>
+#include <setjmp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct png_state {
+    char message[512];
+} png_state;
+
+static void png_error_fn(png_structp png, png_const_charp msg)
+{
+    png_state *st = png_get_error_ptr(png);
+    if (st)
+        snprintf(st->message, sizeof st->message, "%s", msg ? msg : "unknown libpng error");
+    png_longjmp(png, 1);
+}
+
+static void png_warning_fn(png_structp png, png_const_charp msg)
+{
+    (void)png;
+    (void)msg;
+}
+
+static uint32_t be32(const unsigned char *p)
+{
+    return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
+}
+
+pb_result pb_image_read_png(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
+{
+    *out = NULL;
+    png_state st = {{0}};
+    FILE *volatile f = fopen(path, "rb");
+    if (f == NULL)
+        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
+    /* The size check comes before libpng parses anything: IHDR is the first
+     * chunk (signature, length, "IHDR", width, height), and a hostile size
+     * is PB_ERR_LIMIT whatever the rest of the file holds. */
+    unsigned char head[24];
+    if (fread(head, 1, sizeof head, f) == sizeof head && memcmp(head + 12, "IHDR", 4) == 0) {
+        uint32_t hw = be32(head + 16), hh = be32(head + 20);
+        size_t hp;
+        if (!pb_mul_size(hw, hh, &hp) || hp > max_pixels) {
+            fclose(f);
+            return pb_error_set(err, PB_ERR_LIMIT, path, 0,
+                                "PNG of %ux%u pixels is over the limit of %zu pixels", hw, hh,
+                                max_pixels);
+        }
+    }
+    rewind(f);
+    png_structp volatile png =
+        png_create_read_struct(PNG_LIBPNG_VER_STRING, &st, png_error_fn, png_warning_fn);
+    png_infop volatile info = png ? png_create_info_struct(png) : NULL;
+    png_bytep volatile data = NULL;
+    png_bytepp volatile rows = NULL;
+    pb_image *volatile img = NULL;
+    volatile pb_result status = PB_ERR_PARSE;
+    if (info == NULL) {
+        png_structp p = png;
+        png_destroy_read_struct(&p, NULL, NULL);
+        fclose(f);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory creating a PNG reader");
+    }
+    if (setjmp(png_jmpbuf(png))) {
+        if (status == PB_ERR_PARSE)
+            pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated PNG: %s", st.message);
+        goto done;
+    }
+    png_init_io(png, f);
+    /* PNG's own maximum, so that our pixel limit (checked below) decides and
+     * reports PB_ERR_LIMIT rather than libpng's generic error. */
+    png_set_user_limits(png, 0x7fffffffu, 0x7fffffffu);
+    png_read_info(png, info);
+    png_uint_32 w = 0, h = 0;
+    int depth = 0, color = 0, interlace = 0;
+    png_get_IHDR(png, info, &w, &h, &depth, &color, &interlace, NULL, NULL);
+    size_t pixels;
+    if (!pb_mul_size(w, h, &pixels) || pixels > max_pixels) {
+        status = pb_error_set(err, PB_ERR_LIMIT, path, 0,
+                              "PNG of %ux%u pixels is over the limit of %zu pixels", (unsigned)w,
+                              (unsigned)h, max_pixels);
+        goto done;
+    }
+    png_set_expand(png);
+    if (interlace != PNG_INTERLACE_NONE)
+        png_set_interlace_handling(png);
+    png_read_update_info(png, info);
+    uint32_t channels = png_get_channels(png, info);
+    int bits = png_get_bit_depth(png, info);
+    size_t rowbytes = png_get_rowbytes(png, info), total;
+    if ((bits != 8 && bits != 16) || channels < 1 || channels > 4 ||
+        rowbytes != (size_t)w * channels * (size_t)(bits / 8)) {
+        status = pb_error_set(err, PB_ERR_UNSUPPORTED, path, 0,
+                              "PNG layout not handled (%u channels of %d bits after expansion)",
+                              channels, bits);
+        goto done;
+    }
+    pb_image *allocated = NULL;
+    pb_result r = pb_image_alloc(path, w, h, channels, max_pixels, &allocated, err);
+    img = allocated;
+    if (r != PB_OK) {
+        status = r;
+        goto done;
+    }
+    if (!pb_mul_size(rowbytes, h, &total) || (data = malloc(total)) == NULL ||
+        (rows = pb_calloc_array(h, sizeof *rows)) == NULL) {
+        status = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory reading PNG");
+        goto done;
+    }
+    for (size_t y = 0; y < h; y++)
+        rows[y] = data + y * rowbytes;
+    png_read_image(png, rows);
+    png_read_end(png, NULL);
+    {
+        size_t samples = pixels * channels;
+        float *px = img->pixels;
+        if (bits == 8) {
+            for (size_t i = 0; i < samples; i++)
+                px[i] = (float)data[i] / 255.0f;
+        } else {
+            for (size_t i = 0; i < samples; i++)
+                px[i] = (float)((data[2 * i] << 8) | data[2 * i + 1]) / 65535.0f;
+        }
+    }
+    status = PB_OK;
+done : {
+    png_structp p = png;
+    png_infop i = info;
+    png_destroy_read_struct(&p, &i, NULL);
+}
+    free(rows);
+    free(data);
+    fclose(f);
+    if (status != PB_OK) {
+        pb_image_destroy(img);
+        return status;
+    }
+    *out = img;
+    return PB_OK;
+}
+
+static unsigned quantise(float v, unsigned max)
+{
+    if (!(v > 0.0f))
+        return 0;
+    if (v >= 1.0f)
+        return max;
+    return (unsigned)floor((double)v * max + 0.5);
+}
+
+static pb_result write_png_file(const char *temp, const char *path, const pb_image *image,
+                                int bit_depth, int encode_srgb, pb_error *err)
+{
+    png_state st = {{0}};
+    FILE *volatile f = fopen(temp, "wb");
+    if (f == NULL)
+        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create '%s': %s", temp,
+                            strerror(errno));
+    png_structp volatile png =
+        png_create_write_struct(PNG_LIBPNG_VER_STRING, &st, png_error_fn, png_warning_fn);
+    png_infop volatile info = png ? png_create_info_struct(png) : NULL;
+    png_bytep volatile row = NULL;
+    volatile pb_result status = PB_ERR_IO;
+    if (info == NULL) {
+        png_structp p = png;
+        png_destroy_write_struct(&p, NULL);
+        fclose(f);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory creating a PNG writer");
+    }
+    if (setjmp(png_jmpbuf(png))) {
+        pb_error_set(err, PB_ERR_IO, path, 0, "writing PNG failed: %s", st.message);
+        goto done;
+    }
+    uint32_t nc = image->channels, w = image->width, h = image->height;
+    static const int types[5] = {0, PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA,
+                                 PNG_COLOR_TYPE_RGB, PNG_COLOR_TYPE_RGB_ALPHA};
+    uint32_t color_channels = (nc == 2 || nc == 4) ? nc - 1 : nc;
+    size_t bytes = (size_t)(bit_depth / 8);
+    row = pb_calloc_array((size_t)w * nc, bytes);
+    if (row == NULL) {
+        status = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory writing PNG");
+        goto done;
+    }
+    png_init_io(png, f);
+    png_set_IHDR(png, info, w, h, bit_depth, types[nc], PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    if (encode_srgb)
+        png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    png_write_info(png, info);
+    unsigned max = bit_depth == 16 ? 65535u : 255u;
+    for (uint32_t y = 0; y < h; y++) {
+        const float *src = image->pixels + (size_t)y * w * nc;
+        for (size_t i = 0; i < (size_t)w * nc; i++) {
+            float v = src[i];
+            if (encode_srgb && (uint32_t)(i % nc) < color_channels)
+                v = pb_linear_to_srgb(v);
+            unsigned q = quantise(v, max);
+            if (bit_depth == 16) {
+                row[2 * i] = (png_byte)(q >> 8);
+                row[2 * i + 1] = (png_byte)(q & 0xff);
+            } else {
+                row[i] = (png_byte)q;
+            }
+        }
+        png_write_row(png, row);
+    }
+    png_write_end(png, info);
+    status = PB_OK;
+done : {
+    png_structp p = png;
+    png_infop i = info;
+    png_destroy_write_struct(&p, &i);
+}
+    free(row);
+    if (fclose(f) != 0 && status == PB_OK)
+        status =
+            pb_error_set(err, PB_ERR_IO, path, 0, "cannot write '%s': %s", temp, strerror(errno));
+    return status;
+}
+
+pb_result pb_image_write_png(const char *path, const pb_image *image, int bit_depth,
+                             int encode_srgb, pb_error *err)
+{
+    if (path == NULL || image == NULL || image->pixels == NULL || image->channels < 1 ||
+        image->channels > 4 || image->width == 0 || image->height == 0)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0, "bad image or path");
+    if (bit_depth != 8 && bit_depth != 16)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0,
+                            "PNG bit depth %d (8 or 16 expected)", bit_depth);
+    char *temp = pb_image_temp_path(path);
+    if (temp == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+    pb_result r = write_png_file(temp, path, image, bit_depth, encode_srgb, err);
+    r = pb_image_commit(temp, path, r, err);
+    free(temp);
+    return r;
+}

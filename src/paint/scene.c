@@ -1,0 +1,466 @@
+/* Scene files (include/paintbake/scene.h): read the JSON, validate it
+ * (scene_json.c), then load what it names.
+ *
+ * Two passes, like cgltf's parse-then-validate: the JSON pass checks every
+ * key and fills the structure without opening a file, so a typo is reported
+ * at once and never after minutes of mesh reading; the load pass then reads
+ * the meshes (checking each pose's topology against its subdiv's), builds the
+ * surfaces, reads the paint images (size and channel checks, sRGB
+ * linearisation) and builds their mip pyramids.  Every error of either pass
+ * names the scene file and a JSON path; errors of the mesh, subdiv and image
+ * code are wrapped with the path of the key that named the file, keeping
+ * their own file:line in the message.
+ *
+ * The finished scene is immutable, so the evaluator may share it across
+ * threads.  Partial scenes (a failure midway) are freed by pb_scene_destroy,
+ * which therefore tolerates every field being NULL or zero.
+ */
+#include "scene_internal.h"
+
+#include "core/checked.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PB_SCENE_DEFAULT_MAX_FILE_BYTES ((size_t)64 << 20)
+
+typedef struct load_ctx {
+    const char *file;
+    const pb_scene_read_options *options;
+    pb_mesh_read_options mesh_options; /* options->mesh, warnings defaulting to options->diagnostics */
+    pb_error *err;
+} load_ctx;
+
+#if defined(__GNUC__)
+__attribute__((format(printf, 4, 5)))
+#endif
+static pb_result lfail(const load_ctx *c, pb_result code, const char *where, const char *format,
+                       ...)
+{
+    va_list args;
+    va_start(args, format);
+    pb_scene_vfail(c->err, code, c->file, where, format, args);
+    va_end(args);
+    return code;
+}
+
+/* Re-files an error of another reader under the scene file and JSON path. */
+static pb_result lwrap(const load_ctx *c, const pb_error *inner, const char *where)
+{
+    char text[PB_ERROR_FILE_SIZE + PB_ERROR_WHERE_SIZE + PB_ERROR_MESSAGE_SIZE + 32];
+    pb_error_format(inner, text, sizeof text);
+    return lfail(c, inner->code, where, "%s", text);
+}
+
+/* "'paint/a.png' (resolved to '/scenes/paint/a.png')", or just the first
+ * when they are the same. */
+static void describe_path(char *buf, size_t size, const char *written, const char *resolved)
+{
+    if (strcmp(written, resolved) == 0)
+        snprintf(buf, size, "'%s'", written);
+    else
+        snprintf(buf, size, "'%s' (resolved to '%s')", written, resolved);
+}
+
+/* Checks a referenced file can be opened, so a missing file gets one clear
+ * message whichever reader would have met it. */
+static pb_result check_file(const load_ctx *c, const char *written, const char *resolved,
+                            const char *where)
+{
+    FILE *f = fopen(resolved, "rb");
+    if (f != NULL) {
+        fclose(f);
+        return PB_OK;
+    }
+    int e = errno;
+    char desc[2 * PB_ERROR_FILE_SIZE];
+    describe_path(desc, sizeof desc, written, resolved);
+    return lfail(c, PB_ERR_IO, where, "cannot open %s: %s", desc, strerror(e));
+}
+
+static pb_result read_text_file(const char *path, size_t max_bytes, char **out_text,
+                                size_t *out_size, pb_error *err)
+{
+    *out_text = NULL;
+    *out_size = 0;
+    FILE *f = fopen(path, "rb");
+    if (f == NULL)
+        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open the scene file: %s",
+                            strerror(errno));
+    size_t cap = 0, size = 0;
+    char *text = NULL;
+    pb_result r = PB_OK;
+    for (;;) {
+        if (size == cap) {
+            if (cap > max_bytes) {
+                r = pb_error_set(err, PB_ERR_LIMIT, path, 0,
+                                 "the scene file is larger than the limit of %zu bytes", max_bytes);
+                break;
+            }
+            size_t ncap = cap ? cap * 2 : 65536;
+            if (ncap > max_bytes + 1)
+                ncap = max_bytes + 1;
+            char *t = realloc(text, ncap + 1);
+            if (t == NULL) {
+                r = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+                break;
+            }
+            text = t;
+            cap = ncap;
+        }
+        size_t got = fread(text + size, 1, cap - size, f);
+        size += got;
+        if (got == 0) {
+            if (ferror(f))
+                r = pb_error_set(err, PB_ERR_IO, path, 0, "cannot read the scene file");
+            break;
+        }
+    }
+    fclose(f);
+    if (r == PB_OK && size > max_bytes)
+        r = pb_error_set(err, PB_ERR_LIMIT, path, 0,
+                         "the scene file is larger than the limit of %zu bytes", max_bytes);
+    if (r != PB_OK) {
+        free(text);
+        return r;
+    }
+    text[size] = '\0';
+    *out_text = text;
+    *out_size = size;
+    return PB_OK;
+}
+
+/* The first difference between two meshes' topology, or 0 if none. */
+static int topology_differs(const pb_mesh *a, const pb_mesh *b, char *why, size_t why_size)
+{
+    if (a->vertex_count != b->vertex_count) {
+        snprintf(why, why_size, "%zu vertices, the subdiv's mesh has %zu", b->vertex_count,
+                 a->vertex_count);
+        return 1;
+    }
+    if (a->face_count != b->face_count) {
+        snprintf(why, why_size, "%zu faces, the subdiv's mesh has %zu", b->face_count,
+                 a->face_count);
+        return 1;
+    }
+    for (size_t f = 0; f < a->face_count; f++) {
+        uint32_t na = pb_mesh_face_size(a, f), nb = pb_mesh_face_size(b, f);
+        if (na != nb) {
+            snprintf(why, why_size, "face %zu has %u vertices, in the subdiv's mesh %u", f, nb,
+                     na);
+            return 1;
+        }
+        const uint32_t *va = a->face_vertices + a->face_offsets[f];
+        const uint32_t *vb = b->face_vertices + b->face_offsets[f];
+        for (uint32_t k = 0; k < na; k++)
+            if (va[k] != vb[k]) {
+                snprintf(why, why_size,
+                         "face %zu (0-based) differs: its vertex %u is %u, in the subdiv's mesh %u",
+                         f, k, vb[k], va[k]);
+                return 1;
+            }
+    }
+    return 0;
+}
+
+/* Whether two meshes carry the same subdivision tags and settings. */
+static int same_tags(const pb_mesh *a, const pb_mesh *b)
+{
+    if (a->crease_count != b->crease_count || a->corner_count != b->corner_count ||
+        a->hole_count != b->hole_count || a->settings.boundary != b->settings.boundary ||
+        a->settings.crease_method != b->settings.crease_method ||
+        a->settings.triangles != b->settings.triangles)
+        return 0;
+    for (size_t i = 0; i < a->crease_count; i++)
+        if (a->crease_vertices[2 * i] != b->crease_vertices[2 * i] ||
+            a->crease_vertices[2 * i + 1] != b->crease_vertices[2 * i + 1] ||
+            a->crease_sharpness[i] != b->crease_sharpness[i])
+            return 0;
+    for (size_t i = 0; i < a->corner_count; i++)
+        if (a->corner_vertices[i] != b->corner_vertices[i] ||
+            a->corner_sharpness[i] != b->corner_sharpness[i])
+            return 0;
+    for (size_t i = 0; i < a->hole_count; i++)
+        if (a->hole_faces[i] != b->hole_faces[i])
+            return 0;
+    return 1;
+}
+
+static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_scene_pose *pose,
+                           const char *where)
+{
+    pb_error inner;
+    pb_error_clear(&inner);
+    const pb_mesh *base = pb_subdiv_mesh(sub->subdiv);
+    const double *positions = base->positions;
+    pb_mesh *mesh = NULL;
+    if (strcmp(pose->mesh_path, sub->mesh_path) != 0) {
+        pb_result r = check_file(c, pose->mesh_file, pose->mesh_path, where);
+        if (r != PB_OK)
+            return r;
+        if (pb_mesh_read_obj(pose->mesh_path, &c->mesh_options, &mesh, &inner) != PB_OK)
+            return lwrap(c, &inner, where);
+        char why[256];
+        if (topology_differs(base, mesh, why, sizeof why)) {
+            char da[2 * PB_ERROR_FILE_SIZE], db[2 * PB_ERROR_FILE_SIZE];
+            describe_path(da, sizeof da, pose->mesh_file, pose->mesh_path);
+            describe_path(db, sizeof db, sub->mesh_file, sub->mesh_path);
+            pb_mesh_destroy(mesh);
+            return lfail(c, PB_ERR_INVALID_INPUT, where,
+                         "pose mesh %s does not have the topology of the subdiv's mesh %s: %s", da,
+                         db, why);
+        }
+        if (!same_tags(base, mesh) && c->options->diagnostics.warning) {
+            char msg[PB_ERROR_MESSAGE_SIZE];
+            snprintf(msg, sizeof msg,
+                     "%s: the subdivision tags (creases, corners, holes, settings) of pose mesh "
+                     "'%s' differ from the subdiv's mesh '%s'; a pose uses the subdiv's tags",
+                     where, pose->mesh_file, sub->mesh_file);
+            c->options->diagnostics.warning(c->options->diagnostics.user, c->file, 0, msg);
+        }
+        positions = mesh->positions;
+    }
+    pb_result r = pb_subdiv_create_posed(sub->subdiv, positions, base->vertex_count, &pose->subdiv,
+                                         &inner);
+    pb_mesh_destroy(mesh);
+    return r == PB_OK ? PB_OK : lwrap(c, &inner, where);
+}
+
+static pb_result load_view(const load_ctx *c, const pb_scene *scene, pb_scene_view *view,
+                           const char *view_where)
+{
+    char where[PB_ERROR_WHERE_SIZE + 160]; /* path + a name; truncated into err->where */
+    size_t first = SIZE_MAX;
+    int no_images = (c->options->flags & PB_SCENE_READ_NO_IMAGES) != 0;
+    for (size_t vi = 0; vi < scene->variable_count; vi++) {
+        if (view->paint_paths[vi] == NULL || no_images)
+            continue;
+        const pb_scene_variable *var = &scene->variables[vi];
+        snprintf(where, sizeof where, "%s.paint.%s", view_where, var->name);
+        pb_result r = check_file(c, view->paint_files[vi], view->paint_paths[vi], where);
+        if (r != PB_OK)
+            return r;
+        pb_error inner;
+        pb_error_clear(&inner);
+        if (pb_image_read(view->paint_paths[vi], NULL, &view->paint[vi], &inner) != PB_OK)
+            return lwrap(c, &inner, where);
+        pb_image *img = view->paint[vi];
+        char desc[2 * PB_ERROR_FILE_SIZE];
+        describe_path(desc, sizeof desc, view->paint_files[vi], view->paint_paths[vi]);
+        if (img->channels != var->channels && img->channels != var->channels + 1)
+            return lfail(c, PB_ERR_INVALID_INPUT, where,
+                         "image %s has %u channel%s; variable '%s' needs %u (or %u with an alpha "
+                         "mask)",
+                         desc, img->channels, img->channels == 1 ? "" : "s", var->name,
+                         var->channels, var->channels + 1);
+        view->paint_has_alpha[vi] = img->channels == var->channels + 1;
+        if (first == SIZE_MAX) {
+            first = vi;
+            if ((view->width != 0 && img->width != view->width) ||
+                (view->height != 0 && img->height != view->height))
+                return lfail(c, PB_ERR_INVALID_INPUT, where,
+                             "image %s is %ux%u but the view's width x height is %ux%u", desc,
+                             img->width, img->height, view->width ? view->width : img->width,
+                             view->height ? view->height : img->height);
+            view->width = img->width;
+            view->height = img->height;
+        } else if (img->width != view->width || img->height != view->height) {
+            return lfail(c, PB_ERR_INVALID_INPUT, where,
+                         "image %s is %ux%u but paint.%s ('%s') is %ux%u: all images of a view "
+                         "must have the same size",
+                         desc, img->width, img->height, scene->variables[first].name,
+                         view->paint_files[first], view->width, view->height);
+        }
+        if (var->colorspace == PB_COLORSPACE_SRGB)
+            pb_image_srgb_to_linear(img, var->channels);
+        pb_mip_options mo;
+        memset(&mo, 0, sizeof mo);
+        mo.alpha = view->paint_has_alpha[vi] ? PB_MIP_ALPHA_LAST : PB_MIP_ALPHA_NONE;
+        if (pb_mip_create(img, &mo, &view->paint_mips[vi], &inner) != PB_OK)
+            return lwrap(c, &inner, where);
+    }
+    if (view->width == 0 || view->height == 0)
+        return lfail(c, PB_ERR_INVALID_INPUT, view_where,
+                     "width and height are required when paint images are not read");
+    return PB_OK;
+}
+
+static pb_result load_scene(const load_ctx *c, pb_scene *scene)
+{
+    char where[PB_ERROR_WHERE_SIZE];
+    for (size_t s = 0; s < scene->subdiv_count; s++) {
+        pb_scene_subdiv *sub = &scene->subdivs[s];
+        snprintf(where, sizeof where, "subdivs[%zu].mesh", s);
+        pb_result r = check_file(c, sub->mesh_file, sub->mesh_path, where);
+        if (r != PB_OK)
+            return r;
+        pb_error inner;
+        pb_error_clear(&inner);
+        pb_mesh *mesh = NULL;
+        if (pb_mesh_read_obj(sub->mesh_path, &c->mesh_options, &mesh, &inner) != PB_OK)
+            return lwrap(c, &inner, where);
+        r = pb_subdiv_create(mesh, &sub->subdiv, &inner);
+        pb_mesh_destroy(mesh);
+        if (r != PB_OK)
+            return lwrap(c, &inner, where);
+        for (size_t p = 0; p < sub->pose_count; p++) {
+            pb_scene_pose *pose = &sub->poses[p];
+            snprintf(where, sizeof where, "subdivs[%zu].poses[%zu].mesh", s, p);
+            r = load_pose(c, sub, pose, where);
+            if (r != PB_OK)
+                return r;
+            for (size_t v = 0; v < pose->view_count; v++) {
+                snprintf(where, sizeof where, "subdivs[%zu].poses[%zu].views[%zu]", s, p, v);
+                r = load_view(c, scene, &pose->views[v], where);
+                if (r != PB_OK)
+                    return r;
+            }
+        }
+    }
+    return PB_OK;
+}
+
+pb_result pb_scene_read(const char *path, const pb_scene_read_options *options,
+                        pb_scene **out_scene, pb_error *err)
+{
+    if (out_scene)
+        *out_scene = NULL;
+    if (path == NULL || out_scene == NULL)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL argument");
+    pb_scene_read_options defaults;
+    memset(&defaults, 0, sizeof defaults);
+    if (options == NULL)
+        options = &defaults;
+    size_t max_bytes = options->max_file_bytes ? options->max_file_bytes
+                                               : PB_SCENE_DEFAULT_MAX_FILE_BYTES;
+    char *text = NULL;
+    size_t size = 0;
+    pb_result r = read_text_file(path, max_bytes, &text, &size, err);
+    if (r != PB_OK)
+        return r;
+
+    pb_scene *scene = calloc(1, sizeof *scene);
+    const char *slash = strrchr(path, '/');
+    size_t dir_len = slash ? (size_t)(slash - path) + 1 : 0;
+    char *dir = malloc(dir_len + 1);
+    size_t path_len = strlen(path);
+    if (scene)
+        scene->path = malloc(path_len + 1);
+    if (scene == NULL || dir == NULL || scene->path == NULL) {
+        free(text);
+        free(dir);
+        pb_scene_destroy(scene);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+    }
+    memcpy(scene->path, path, path_len + 1);
+    memcpy(dir, path, dir_len);
+    dir[dir_len] = '\0';
+
+    r = pb_scene_parse_json(path, text, size, dir, scene, err);
+    free(text);
+    free(dir);
+    if (r == PB_OK) {
+        load_ctx c = {path, options, options->mesh, err};
+        if (c.mesh_options.diagnostics.warning == NULL)
+            c.mesh_options.diagnostics = options->diagnostics;
+        r = load_scene(&c, scene);
+    }
+    if (r != PB_OK) {
+        pb_scene_destroy(scene);
+        return r;
+    }
+    *out_scene = scene;
+    return PB_OK;
+}
+
+static void destroy_view(pb_scene_view *view, size_t variable_count)
+{
+    for (size_t i = 0; i < variable_count; i++) {
+        if (view->paint)
+            pb_image_destroy(view->paint[i]);
+        if (view->paint_mips)
+            pb_mip_destroy(view->paint_mips[i]);
+        if (view->paint_files)
+            free(view->paint_files[i]);
+        if (view->paint_paths)
+            free(view->paint_paths[i]);
+    }
+    free(view->paint);
+    free(view->paint_mips);
+    free(view->paint_has_alpha);
+    free(view->paint_files);
+    free(view->paint_paths);
+    free(view->name);
+}
+
+void pb_scene_destroy(pb_scene *scene)
+{
+    if (scene == NULL)
+        return;
+    for (size_t s = 0; s < scene->subdiv_count; s++) {
+        pb_scene_subdiv *sub = &scene->subdivs[s];
+        for (size_t p = 0; p < sub->pose_count; p++) {
+            pb_scene_pose *pose = &sub->poses[p];
+            for (size_t v = 0; v < pose->view_count; v++)
+                destroy_view(&pose->views[v], scene->variable_count);
+            free(pose->views);
+            pb_subdiv_destroy(pose->subdiv);
+            free(pose->name);
+            free(pose->mesh_file);
+            free(pose->mesh_path);
+        }
+        free(sub->poses);
+        pb_subdiv_destroy(sub->subdiv);
+        free(sub->name);
+        free(sub->mesh_file);
+        free(sub->mesh_path);
+    }
+    free(scene->subdivs);
+    for (size_t i = 0; i < scene->variable_count; i++)
+        free(scene->variables[i].name);
+    free(scene->variables);
+    free(scene->path);
+    free(scene);
+}
+
+static pb_result find_name(const char *what, const char *name, size_t count, size_t stride,
+                           const void *base, size_t *out_index, pb_error *err)
+{
+    for (size_t i = 0; i < count; i++) {
+        const char *n = *(char *const *)((const char *)base + i * stride);
+        if (n && name && strcmp(n, name) == 0) {
+            *out_index = i;
+            return PB_OK;
+        }
+    }
+    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no %s named '%s'", what,
+                        name ? name : "(null)");
+}
+
+pb_result pb_scene_variable_index(const pb_scene *scene, const char *name, size_t *out_index,
+                                  pb_error *err)
+{
+    return find_name("variable", name, scene->variable_count, sizeof(pb_scene_variable),
+                     scene->variables, out_index, err);
+}
+
+pb_result pb_scene_subdiv_index(const pb_scene *scene, const char *name, size_t *out_index,
+                                pb_error *err)
+{
+    return find_name("subdiv", name, scene->subdiv_count, sizeof(pb_scene_subdiv),
+                     scene->subdivs, out_index, err);
+}
+
+size_t pb_scene_view_pair_count(const pb_scene *scene, size_t subdiv_index)
+{
+    if (subdiv_index >= scene->subdiv_count)
+        return 0;
+    size_t n = 0;
+    const pb_scene_subdiv *s = &scene->subdivs[subdiv_index];
+    for (size_t p = 0; p < s->pose_count; p++)
+        n += s->poses[p].view_count;
+    return n;
+}
