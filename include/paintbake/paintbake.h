@@ -6,5 +6,8 @@
 #include "paintbake/core.h"
 #include "paintbake/mesh.h"
 #include "paintbake/subdiv.h"
+#include "paintbake/image.h"
+#include "paintbake/camera.h"
+#include "paintbake/scene.h"
 
 #endif

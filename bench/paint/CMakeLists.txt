@@ -1,0 +1,6 @@
+# bench_paint: live projection paint speed, ns per micropolygon per pose-view
+# pair, one thread and T threads side by side (built, never run as a test;
+# see BENCHMARKS.md).
+add_executable(bench_paint bench_paint.c)
+target_compile_options(bench_paint PRIVATE ${PB_WARNINGS})
+target_link_libraries(bench_paint PRIVATE paintbake::paintbake Threads::Threads m)

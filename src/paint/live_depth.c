@@ -1,0 +1,194 @@
+/* Occlusion for live paint: a depth map per pose-view pair, rendered by the
+ * micropolygon rasteriser from the pose's limit surface, and a
+ * percentage-closer visibility test against it.
+ *
+ * Why a receiver plane: with a plain PCF test, the taps around a point on a
+ * tilted surface see the surface itself nearer or farther than the point's
+ * own depth, and a tilted surface would shadow itself by half the kernel at
+ * any bias small enough to keep real occluders.  So each tap compares the
+ * depth map with the depth of the point's tangent plane at that tap (its
+ * screen-space depth gradient comes from the projected dP/du, dP/dv), and
+ * the bias only has to cover the tessellation of the depth map, i.e. how far
+ * a micropolygon's flat triangles stray from the curved limit surface.
+ *
+ * Maps are rendered one pair per task on a few threads; each map is written
+ * by one thread, so the maps are the same for any thread count.
+ */
+#include "paint/live_internal.h"
+
+#include "core/checked.h"
+#include "render/raster.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+
+/* Depth-map side limit: 16384 x 16384 floats = 1 GiB. */
+#define PB_LIVE_MAX_DEPTH_SIDE 16384u
+/* Texels a PCF box of the largest filter (31) touches along one axis. */
+#define PB_LIVE_MAX_TAPS 33
+
+pb_result pb_live_render_depth(pb_live_pair *pair, uint32_t supersample, pb_error *err)
+{
+    const pb_scene_view *view = pair->view;
+    uint64_t w = (uint64_t)view->width * supersample, h = (uint64_t)view->height * supersample;
+    if (w > PB_LIVE_MAX_DEPTH_SIDE || h > PB_LIVE_MAX_DEPTH_SIDE)
+        return pb_error_set(err, PB_ERR_LIMIT, NULL, 0,
+                            "view '%s': a %llux%llu depth map is over the %u-pixel limit",
+                            view->name, (unsigned long long)w, (unsigned long long)h,
+                            PB_LIVE_MAX_DEPTH_SIDE);
+    pair->depth = pb_calloc_array((size_t)w * (size_t)h, sizeof(float));
+    if (!pair->depth)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory for a depth map");
+    pair->depth_width = (uint32_t)w;
+    pair->depth_height = (uint32_t)h;
+    pb_raster_target target = {0};
+    target.width = pair->depth_width;
+    target.height = pair->depth_height;
+    target.depth = pair->depth;
+    target.perspective = view->camera.projection == PB_PROJECTION_PERSPECTIVE;
+    /* Closes T-junction slivers (about h^2 / (8 R) wide, h = 2 px, R the
+     * curvature radius in pixels) for R down to ~5 px; silhouettes grow by a
+     * tenth of a depth-map pixel, far below what the PCF box spreads. */
+    target.dilate = 0.1;
+    pb_raster_clear(&target, NULL);
+    pb_raster_options options = {0};
+    /* Two depth-map pixels per micropolygon edge: a flat triangle that size
+     * strays from the curved surface by about h^2 / (8 radius), far below
+     * any useful bias, and it is four times fewer triangles than one pixel. */
+    options.mp_size = 2.0;
+    options.max_rate = 512;
+    return pb_raster_subdiv(pair->surface, &view->camera, &target, &options, err);
+}
+
+typedef struct depth_job {
+    pb_live *live;
+    pb_live_pair **pairs;
+    size_t count;
+    size_t next;
+    pthread_mutex_t lock;
+    pb_result result;
+    size_t failed_index; /* lowest failing pair, so the reported error is deterministic */
+    pb_error error;
+} depth_job;
+
+static void *depth_worker(void *arg)
+{
+    depth_job *job = arg;
+    for (;;) {
+        pthread_mutex_lock(&job->lock);
+        size_t i = job->next++;
+        pthread_mutex_unlock(&job->lock);
+        if (i >= job->count)
+            break;
+        pb_error e;
+        pb_error_clear(&e);
+        pb_result r = pb_live_render_depth(job->pairs[i], job->live->supersample, &e);
+        if (r != PB_OK) {
+            pthread_mutex_lock(&job->lock);
+            if (job->result == PB_OK || i < job->failed_index) {
+                job->result = r;
+                job->failed_index = i;
+                job->error = e;
+            }
+            pthread_mutex_unlock(&job->lock);
+        }
+    }
+    return NULL;
+}
+
+pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err)
+{
+    size_t total = 0;
+    for (size_t s = 0; s < live->subdiv_count; s++)
+        total += live->subdivs[s].pair_count;
+    pb_live_pair **pairs = pb_calloc_array(total ? total : 1, sizeof *pairs);
+    if (!pairs)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
+    size_t count = 0;
+    for (size_t s = 0; s < live->subdiv_count; s++)
+        for (size_t p = 0; p < live->subdivs[s].pair_count; p++)
+            if (live->subdivs[s].pairs[p].paints)
+                pairs[count++] = &live->subdivs[s].pairs[p];
+
+    depth_job job;
+    job.live = live;
+    job.pairs = pairs;
+    job.count = count;
+    job.next = 0;
+    job.result = PB_OK;
+    job.failed_index = 0;
+    pb_error_clear(&job.error);
+    pthread_mutex_init(&job.lock, NULL);
+    if (thread_count < 1)
+        thread_count = 1;
+    if (thread_count > count)
+        thread_count = count ? (unsigned)count : 1;
+    pthread_t threads[64];
+    if (thread_count > 64)
+        thread_count = 64;
+    unsigned started = 0;
+    for (unsigned t = 1; t < thread_count; t++) {
+        if (pthread_create(&threads[started], NULL, depth_worker, &job) != 0)
+            break; /* fewer threads: the remaining ones take the work */
+        started++;
+    }
+    depth_worker(&job);
+    for (unsigned t = 0; t < started; t++)
+        pthread_join(threads[t], NULL);
+    pthread_mutex_destroy(&job.lock);
+    free(pairs);
+    if (job.result != PB_OK && err)
+        *err = job.error;
+    return job.result;
+}
+
+/* The overlap of texel [i, i+1) with the box [lo, hi), for the few texels
+ * i0..i1 the box touches, and the texel indices clamped to the map. */
+static int box_weights(double lo, double hi, long size, long *index, double *weight, double *offset,
+                       double centre)
+{
+    long i0 = (long)floor(lo), i1 = (long)floor(hi);
+    int n = 0;
+    for (long i = i0; i <= i1 && n < PB_LIVE_MAX_TAPS; i++) {
+        double a = (double)i > lo ? (double)i : lo, b = (double)i + 1.0 < hi ? (double)i + 1.0 : hi;
+        if (b <= a)
+            continue;
+        weight[n] = b - a;
+        offset[n] = (double)i + 0.5 - centre;
+        index[n] = i < 0 ? 0 : (i >= size ? size - 1 : i);
+        n++;
+    }
+    return n;
+}
+
+double pb_live_visibility(const pb_live_pair *pair, uint32_t supersample, double x, double y,
+                          double depth, double gx, double gy, double bias, uint32_t filter)
+{
+    double s = (double)supersample;
+    double xs = x * s, ys = y * s;
+    double half = 0.5 * (double)filter;
+    long ix[PB_LIVE_MAX_TAPS], iy[PB_LIVE_MAX_TAPS];
+    double wx[PB_LIVE_MAX_TAPS], wy[PB_LIVE_MAX_TAPS], ox[PB_LIVE_MAX_TAPS], oy[PB_LIVE_MAX_TAPS];
+    int nx = box_weights(xs - half, xs + half, (long)pair->depth_width, ix, wx, ox, xs);
+    int ny = box_weights(ys - half, ys + half, (long)pair->depth_height, iy, wy, oy, ys);
+    /* depth change per depth-map pixel */
+    gx /= s;
+    gy /= s;
+    const float *map = pair->depth;
+    const size_t w = pair->depth_width;
+    double visible = 0.0;
+    for (int b = 0; b < ny; b++) {
+        const float *row = map + (size_t)iy[b] * w;
+        double base = depth + gy * oy[b];
+        double sum = 0.0;
+        for (int a = 0; a < nx; a++) {
+            double receiver = base + gx * ox[a];
+            if (receiver <= (double)row[ix[a]] + bias)
+                sum += wx[a];
+        }
+        visible += sum * wy[b];
+    }
+    double v = visible / ((double)filter * (double)filter);
+    return v > 1.0 ? 1.0 : v;
+}

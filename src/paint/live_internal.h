@@ -1,0 +1,71 @@
+/* The live projection-paint backend's private state (live.c, live_depth.c).
+ *
+ * A pb_live is built once from a scene: for each subdiv, the list of its
+ * pose-view pairs in file order (poses in order, views in order), the depth
+ * map of each pair that paints anything, and per variable the pairs that
+ * paint it.  Immutable after pb_shader_create_live returns.
+ */
+#ifndef PB_PAINT_LIVE_INTERNAL_H
+#define PB_PAINT_LIVE_INTERNAL_H
+
+#include "paintbake/paint.h"
+
+#include <stddef.h>
+#include <stdint.h>
+
+typedef struct pb_live_pair {
+    size_t pose;               /* index in the subdiv's poses */
+    size_t view_index;         /* index in the pose's views */
+    const pb_scene_view *view; /* borrowed from the scene */
+    const pb_subdiv *surface;  /* the pose's surface, borrowed */
+    int paints;                /* paints at least one variable: has a depth map */
+    float *depth;              /* depth_width * depth_height, row 0 at the top */
+    uint32_t depth_width, depth_height;
+} pb_live_pair;
+
+typedef struct pb_live_subdiv {
+    const pb_scene_subdiv *scene;
+    size_t pair_count;
+    pb_live_pair *pairs;
+    /* pairs painting variable v: var_pairs[var_pair_offsets[v] .. var_pair_offsets[v+1]) */
+    size_t *var_pair_offsets;
+    size_t *var_pairs;
+} pb_live_subdiv;
+
+typedef struct pb_live {
+    const pb_scene *scene;
+    uint32_t supersample;
+    double feather_start_deg, feather_end_deg;
+    double cos_start, cos_end;
+    double bias;
+    uint32_t filter;
+    pb_composite composite;
+    size_t subdiv_count;
+    pb_live_subdiv *subdivs;
+    size_t max_poses; /* over subdivs */
+    size_t max_pairs;
+} pb_live;
+
+/* Renders pair->depth (allocating it) from pair->surface through the view's
+ * camera at (width*s) x (height*s). */
+pb_result pb_live_render_depth(pb_live_pair *pair, uint32_t supersample, pb_error *err);
+
+/* Renders the depth maps of every pair that paints, on `thread_count`
+ * threads (the maps do not depend on the count). */
+pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err);
+
+/* Percentage-closer visibility (0..1) of a point projecting to view pixel
+ * position (x, y) at view depth `depth`, whose tangent plane's depth changes
+ * by (gx, gy) per view pixel: the box of filter x filter depth-map pixels
+ * centred on the point, each depth-map texel weighted by its overlap with
+ * the box, counting as visible where the tangent plane's depth at the
+ * texel centre is <= the texel's depth + bias. */
+double pb_live_visibility(const pb_live_pair *pair, uint32_t supersample, double x, double y,
+                          double depth, double gx, double gy, double bias, uint32_t filter);
+
+/* Feather weight for cos(angle between the normal and the direction to the
+ * camera): 1 at angle <= start, 0 at angle >= end (and for back-facing
+ * points, cos <= 0), 1 - smoothstep in between (see docs/live-paint.md). */
+double pb_live_feather(const pb_live *live, double cos_angle);
+
+#endif

@@ -1,0 +1,312 @@
+/* The micropolygon z-buffer rasteriser (raster.h has the scheme).
+ *
+ * Triangles are scan-converted with edge functions evaluated at pixel
+ * centres in double precision; micropolygons are a pixel or so across, so
+ * the bounding box of a triangle is a handful of pixels and per-pixel
+ * evaluation is cheaper than setting up incremental stepping.  Depth (and
+ * attributes) are interpolated perspective-correctly from barycentric
+ * coordinates, so the value at a pixel centre is that of the triangle's
+ * plane, not a screen-space blend.
+ */
+#include "render/raster.h"
+
+#include "core/checked.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+void pb_raster_clear(pb_raster_target *target, const float *background)
+{
+    size_t count = (size_t)target->width * target->height;
+    for (size_t i = 0; i < count; i++)
+        target->depth[i] = INFINITY;
+    if (target->attrs && target->attr_count) {
+        for (size_t i = 0; i < count; i++)
+            for (uint32_t c = 0; c < target->attr_count; c++)
+                target->attrs[i * target->attr_count + c] = background ? background[c] : 0.0f;
+    }
+}
+
+/* Plain comparisons: the coordinates are finite here, and libm's fmin/fmax
+ * are calls (NaN rules) in this innermost setup. */
+static inline double min3(double a, double b, double c)
+{
+    double m = a < b ? a : b;
+    return m < c ? m : c;
+}
+
+static inline double max3(double a, double b, double c)
+{
+    double m = a > b ? a : b;
+    return m > c ? m : c;
+}
+
+static int vertex_ok(const double *v)
+{
+    return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]) && v[2] > 0.0;
+}
+
+/* The edge function of a->b at (px, py) (positive on the inside of a
+ * triangle with positive area).  It is evaluated from the lexicographically
+ * smaller endpoint, so the two triangles sharing an edge get exactly
+ * opposite values, and rounding can never leave a pixel centre on the edge
+ * outside both (a crack) or inside both. */
+static inline double edge_function(const double *a, const double *b, double px, double py)
+{
+    int swap = a[0] > b[0] || (a[0] == b[0] && a[1] > b[1]);
+    const double *p = swap ? b : a, *q = swap ? a : b;
+    double e = (q[0] - p[0]) * (py - p[1]) - (q[1] - p[1]) * (px - p[0]);
+    return swap ? -e : e;
+}
+
+/* sqrt, not hypot: coordinates are pixel positions, far from overflow. */
+static inline double edge_length(const double *a, const double *b)
+{
+    double dx = b[0] - a[0], dy = b[1] - a[1];
+    return sqrt(dx * dx + dy * dy);
+}
+
+/* Whether a pixel centre exactly on edge a->b (of a triangle with positive
+ * area) belongs to this triangle: the neighbour across the edge walks it
+ * b->a and gets the opposite answer, so exactly one of the two takes it. */
+static int edge_owns_ties(const double *a, const double *b)
+{
+    double dx = b[0] - a[0], dy = b[1] - a[1];
+    return dy > 0.0 || (dy == 0.0 && dx < 0.0);
+}
+
+void pb_raster_triangle(pb_raster_target *target, const double *v0, const double *v1,
+                        const double *v2, const float *a0, const float *a1, const float *a2)
+{
+    if (!vertex_ok(v0) || !vertex_ok(v1) || !vertex_ok(v2))
+        return;
+    double area = (v1[0] - v0[0]) * (v2[1] - v0[1]) - (v2[0] - v0[0]) * (v1[1] - v0[1]);
+    if (!(area != 0.0))
+        return;
+    if (area < 0.0) { /* one orientation from here on */
+        const double *tv = v1;
+        v1 = v2;
+        v2 = tv;
+        const float *ta = a1;
+        a1 = a2;
+        a2 = ta;
+        area = -area;
+    }
+    const double grow = target->dilate > 0.0 ? target->dilate : 0.0;
+    double min_x = min3(v0[0], v1[0], v2[0]) - grow, max_x = max3(v0[0], v1[0], v2[0]) + grow;
+    double min_y = min3(v0[1], v1[1], v2[1]) - grow, max_y = max3(v0[1], v1[1], v2[1]) + grow;
+    /* pixel i is a candidate when its centre i+0.5 lies in [min, max] */
+    double fi0 = ceil(min_x - 0.5), fi1 = floor(max_x - 0.5);
+    double fj0 = ceil(min_y - 0.5), fj1 = floor(max_y - 0.5);
+    if (fi1 < 0.0 || fj1 < 0.0 || fi0 > (double)target->width - 1.0 ||
+        fj0 > (double)target->height - 1.0 || fi0 > fi1 || fj0 > fj1)
+        return;
+    long i0 = fi0 < 0.0 ? 0 : (long)fi0, j0 = fj0 < 0.0 ? 0 : (long)fj0;
+    long i1 = fi1 > target->width - 1.0 ? (long)target->width - 1 : (long)fi1;
+    long j1 = fj1 > target->height - 1.0 ? (long)target->height - 1 : (long)fj1;
+
+    int own0 = edge_owns_ties(v1, v2), own1 = edge_owns_ties(v2, v0), own2 = edge_owns_ties(v0, v1);
+    /* grown edges: accept a signed distance down to -grow (w / edge length) */
+    double m0 = 0.0, m1 = 0.0, m2 = 0.0;
+    if (grow > 0.0) {
+        m0 = -grow * edge_length(v1, v2);
+        m1 = -grow * edge_length(v2, v0);
+        m2 = -grow * edge_length(v0, v1);
+    }
+    double inv_area = 1.0 / area;
+    int persp = target->perspective;
+    double r0 = persp ? 1.0 / v0[2] : 1.0, r1 = persp ? 1.0 / v1[2] : 1.0,
+           r2 = persp ? 1.0 / v2[2] : 1.0;
+    uint32_t nattr = target->attrs && a0 && a1 && a2 ? target->attr_count : 0;
+
+    for (long j = j0; j <= j1; j++) {
+        double py = (double)j + 0.5;
+        for (long i = i0; i <= i1; i++) {
+            double px = (double)i + 0.5;
+            double w0 = edge_function(v1, v2, px, py);
+            double w1 = edge_function(v2, v0, px, py);
+            double w2 = edge_function(v0, v1, px, py);
+            if (grow > 0.0) {
+                if (w0 < m0 || w1 < m1 || w2 < m2)
+                    continue;
+            } else {
+                if (w0 < 0.0 || w1 < 0.0 || w2 < 0.0)
+                    continue;
+                if ((w0 == 0.0 && !own0) || (w1 == 0.0 && !own1) || (w2 == 0.0 && !own2))
+                    continue;
+            }
+            double l0 = w0 * inv_area, l1 = w1 * inv_area, l2 = w2 * inv_area;
+            double depth, q0 = l0, q1 = l1, q2 = l2;
+            if (persp) {
+                double inv = l0 * r0 + l1 * r1 + l2 * r2;
+                depth = 1.0 / inv;
+                q0 = l0 * r0 * depth;
+                q1 = l1 * r1 * depth;
+                q2 = l2 * r2 * depth;
+            } else {
+                depth = l0 * v0[2] + l1 * v1[2] + l2 * v2[2];
+            }
+            size_t pixel = (size_t)j * target->width + (size_t)i;
+            if (!((float)depth < target->depth[pixel]))
+                continue;
+            target->depth[pixel] = (float)depth;
+            if (nattr) {
+                float *out = target->attrs + pixel * nattr;
+                for (uint32_t c = 0; c < nattr; c++)
+                    out[c] = (float)(q0 * a0[c] + q1 * a1[c] + q2 * a2[c]);
+            }
+        }
+    }
+}
+
+void pb_raster_grid(pb_raster_target *target, uint32_t rate, const double *xyd, const float *attrs)
+{
+    size_t row = (size_t)rate + 1;
+    uint32_t na = target->attr_count;
+    for (size_t j = 0; j < rate; j++) {
+        for (size_t i = 0; i < rate; i++) {
+            size_t k00 = j * row + i, k10 = k00 + 1, k01 = k00 + row, k11 = k01 + 1;
+            const float *a00 = attrs ? attrs + k00 * na : NULL;
+            const float *a10 = attrs ? attrs + k10 * na : NULL;
+            const float *a01 = attrs ? attrs + k01 * na : NULL;
+            const float *a11 = attrs ? attrs + k11 * na : NULL;
+            pb_raster_triangle(target, xyd + 3 * k00, xyd + 3 * k10, xyd + 3 * k11, a00, a10, a11);
+            pb_raster_triangle(target, xyd + 3 * k00, xyd + 3 * k11, xyd + 3 * k01, a00, a11, a01);
+        }
+    }
+}
+
+enum { COARSE_RATE = 7 }; /* 8 x 8 vertices to measure a face's projected size */
+
+pb_result pb_raster_face_rate(const pb_subdiv *subdiv, uint32_t ptex, const pb_camera *camera,
+                              uint32_t width, uint32_t height, double mp_size, uint32_t max_rate,
+                              pb_dice_workspace *workspace, uint32_t *out_rate, pb_error *err)
+{
+    enum { N = COARSE_RATE + 1 };
+    double P[N * N * 3], xy[N * N * 2];
+    int ok[N * N];
+    if (mp_size <= 0.0)
+        mp_size = 1.0;
+    if (max_rate == 0)
+        max_rate = 256;
+    *out_rate = 0;
+    pb_grid grid = {P, NULL, NULL, NULL};
+    pb_result r =
+        pb_subdiv_dice(subdiv, ptex, COARSE_RATE, PB_SAMPLE_VERTICES, workspace, &grid, err);
+    if (r != PB_OK)
+        return r;
+    int any_ok = 0, any_behind = 0;
+    double min_x = INFINITY, min_y = INFINITY, max_x = -INFINITY, max_y = -INFINITY;
+    for (int k = 0; k < N * N; k++) {
+        ok[k] =
+            pb_camera_project(camera, width, height, P + 3 * k, &xy[2 * k], &xy[2 * k + 1], NULL);
+        if (ok[k]) {
+            any_ok = 1;
+            min_x = fmin(min_x, xy[2 * k]);
+            max_x = fmax(max_x, xy[2 * k]);
+            min_y = fmin(min_y, xy[2 * k + 1]);
+            max_y = fmax(max_y, xy[2 * k + 1]);
+        } else {
+            any_behind = 1;
+        }
+    }
+    if (!any_ok)
+        return PB_OK;
+    /* Between the coarse samples the surface may bulge out: pad the box. */
+    double margin = 0.25 * fmax(max_x - min_x, max_y - min_y) + 2.0;
+    if (!any_behind && (max_x + margin < 0.0 || max_y + margin < 0.0 ||
+                        min_x - margin > (double)width || min_y - margin > (double)height))
+        return PB_OK;
+    double len_u = 0.0, len_v = 0.0;
+    for (int a = 0; a < N; a++) {
+        double su = 0.0, sv = 0.0;
+        for (int b = 0; b + 1 < N; b++) {
+            int ku0 = a * N + b, ku1 = ku0 + 1; /* along u in row a */
+            int kv0 = b * N + a, kv1 = kv0 + N; /* along v in column a */
+            if (ok[ku0] && ok[ku1])
+                su += hypot(xy[2 * ku1] - xy[2 * ku0], xy[2 * ku1 + 1] - xy[2 * ku0 + 1]);
+            if (ok[kv0] && ok[kv1])
+                sv += hypot(xy[2 * kv1] - xy[2 * kv0], xy[2 * kv1 + 1] - xy[2 * kv0 + 1]);
+        }
+        len_u = fmax(len_u, su);
+        len_v = fmax(len_v, sv);
+    }
+    double want = ceil(fmax(len_u, len_v) / mp_size);
+    if (any_behind && want < 16.0)
+        want = 16.0;
+    if (!(want >= 1.0))
+        want = 1.0;
+    *out_rate = want > (double)max_rate ? max_rate : (uint32_t)want;
+    return PB_OK;
+}
+
+pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
+                           pb_raster_target *target, const pb_raster_options *options,
+                           pb_error *err)
+{
+    pb_raster_options opt = options ? *options : (pb_raster_options){0};
+    if (opt.mp_size <= 0.0)
+        opt.mp_size = 1.0;
+    if (opt.max_rate == 0)
+        opt.max_rate = 256;
+    if (opt.max_rate > PB_MAX_DICE_RATE)
+        opt.max_rate = PB_MAX_DICE_RATE;
+    if (!opt.shade && target->attrs && target->attr_count)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "raster: a target with attributes needs a shade function");
+    uint32_t na = opt.shade ? target->attr_count : 0;
+
+    pb_dice_workspace *ws = NULL;
+    pb_result r = pb_dice_workspace_create(&ws, err);
+    if (r != PB_OK)
+        return r;
+    double *geom = NULL, *xyd = NULL;
+    float *attrs = NULL;
+    size_t capacity = 0;
+    size_t quads = pb_subdiv_quad_count(subdiv);
+    for (size_t q = 0; q < quads && r == PB_OK; q++) {
+        uint32_t ptex = (uint32_t)q;
+        if (!pb_subdiv_ptex_has_surface(subdiv, ptex))
+            continue;
+        uint32_t rate;
+        r = pb_raster_face_rate(subdiv, ptex, camera, target->width, target->height, opt.mp_size,
+                                opt.max_rate, ws, &rate, err);
+        if (r != PB_OK || rate == 0)
+            continue;
+        size_t count = pb_grid_point_count(rate, PB_SAMPLE_VERTICES);
+        if (count > capacity) {
+            free(geom);
+            free(xyd);
+            free(attrs);
+            geom = pb_calloc_array(count, 12 * sizeof(double));
+            xyd = pb_calloc_array(count, 3 * sizeof(double));
+            attrs = na ? pb_calloc_array(count, na * sizeof(float)) : NULL;
+            capacity = count;
+            if (!geom || !xyd || (na && !attrs)) {
+                r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "raster: out of memory");
+                break;
+            }
+        }
+        pb_grid grid = {geom, geom + 3 * count, geom + 6 * count, geom + 9 * count};
+        if (!opt.shade)
+            grid.dPdu = grid.dPdv = grid.N = NULL;
+        r = pb_subdiv_dice(subdiv, ptex, rate, PB_SAMPLE_VERTICES, ws, &grid, err);
+        if (r != PB_OK)
+            break;
+        for (size_t k = 0; k < count; k++) {
+            double *v = xyd + 3 * k;
+            if (!pb_camera_project(camera, target->width, target->height, grid.P + 3 * k, &v[0],
+                                   &v[1], &v[2]))
+                v[2] = -1.0;
+        }
+        if (na)
+            opt.shade(opt.shade_user, count, &grid, attrs);
+        pb_raster_grid(target, rate, xyd, na ? attrs : NULL);
+    }
+    free(geom);
+    free(xyd);
+    free(attrs);
+    pb_dice_workspace_destroy(ws);
+    return r;
+}
