@@ -6,5 +6,9 @@
 enum { PB_EXIT_OK = 0, PB_EXIT_FAILURE = 1, PB_EXIT_USAGE = 2 };
 
 int pb_cmd_dice(int argc, char **argv);
+int pb_cmd_demo(int argc, char **argv);
+int pb_cmd_eval(int argc, char **argv);
+int pb_cmd_views(int argc, char **argv);
+int pb_cmd_bake(int argc, char **argv);
 
 #endif

@@ -14,14 +14,30 @@ typedef struct command {
 
 static const command commands[] = {
     {"dice", pb_cmd_dice, "dice every quad of a mesh's limit surface into a grid"},
+    {"demo", pb_cmd_demo, "dice a built-in mesh into ./paintbake-demo (what 'make demo' runs)"},
+    {"eval", pb_cmd_eval, "evaluate live projection paint on every micropolygon of a subdiv"},
+    {"views", pb_cmd_views, "render every view of a scene grey-shaded, to paint over"},
+    {"bake", pb_cmd_bake, "bake a scene's projection paint into per-quad mipmapped texture files"},
 };
 
 static void print_help(FILE *out)
 {
-    fprintf(out, "usage: paintbake <command> [options]\n\ncommands:\n");
+    fprintf(out, "usage: paintbake <command> [options]\n"
+                 "       paintbake --help | --version\n"
+                 "\n"
+                 "Bakes 3D projection paint on Catmull-Clark subdivision surfaces into per-quad\n"
+                 "mipmapped texture files.\n"
+                 "\n"
+                 "commands:\n");
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         fprintf(out, "  %-8s %s\n", commands[i].name, commands[i].summary);
-    fprintf(out, "\n'paintbake <command> --help' describes a command's options.\n");
+    fprintf(out, "\n"
+                 "options:\n"
+                 "  -h, --help  print this help and exit\n"
+                 "  --version   print the library version and exit\n"
+                 "\n"
+                 "'paintbake <command> --help' describes a command's options.  Exit status: 0 on\n"
+                 "success, 1 on bad input or failure, 2 on a usage error.\n");
 }
 
 int main(int argc, char **argv)

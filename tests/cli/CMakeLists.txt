@@ -1,0 +1,15 @@
+# CLI tests: bash scripts (see lib.sh) run against the built `paintbake`.
+# One ctest per script, named cli.<script>.
+set(PB_CLI_TEST_SCRIPTS
+  help usage_errors input_errors map dice_counts settings_header holes
+  reference_values threads output_file demo)
+foreach(case ${PB_CLI_TEST_SCRIPTS})
+  add_test(NAME cli.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${case}.sh $<TARGET_FILE:paintbake_cli>
+                   ${PB_SHARED_MESHES})
+endforeach()
+
+# The helpers the subcommands share (tools/paintbake/cli_util.c), tested directly.
+pb_add_test_program(cli_util test_cli_util.c ${PROJECT_SOURCE_DIR}/tools/paintbake/cli_util.c)
+target_include_directories(cli_util PRIVATE ${PROJECT_SOURCE_DIR}/tools/paintbake)
+pb_add_cases(cli_util ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_util.c)
