@@ -115,7 +115,8 @@ bool pb_patch_gather(const pb_level *l, uint32_t face, int rotation, double out[
             /* Around v: across the trailing edge, then on, four quads in all. */
             if (!walk(l, v, face, trail_edge(l, face, k), &f1, &k1, &e1) ||
                 !walk(l, v, f1, e1, &f2, &k2, &e2) || !walk(l, v, f2, e2, &f3, &k3, &e3) ||
-                e3 != lead_edge(l, face, k) || pb_level_face_size(l, f1) != 4 ||
+                e3 != lead_edge(l, face, k) || f1 == face || f2 == face || f2 == f1 ||
+                f3 == face || f3 == f1 || f3 == f2 || pb_level_face_size(l, f1) != 4 ||
                 pb_level_face_size(l, f2) != 4 || pb_level_face_size(l, f3) != 4)
                 return false;
             set_point(g, lr, lc, pos(l, pb_level_edge_other(l, e1, v)));
@@ -126,7 +127,7 @@ bool pb_patch_gather(const pb_level *l, uint32_t face, int rotation, double out[
                 return false;
             /* Two quads on this side of the crease. */
             uint32_t start = lead_sharp ? trail_edge(l, face, k) : lead_edge(l, face, k);
-            if (!walk(l, v, face, start, &f1, &k1, &e1) || pb_level_face_size(l, f1) != 4 ||
+            if (!walk(l, v, face, start, &f1, &k1, &e1) || f1 == face || pb_level_face_size(l, f1) != 4 ||
                 !edge_is_sharp(l, e1))
                 return false;
             if (lead_sharp)
@@ -328,6 +329,84 @@ static void smooth_tangent(const pb_level *l, uint32_t v, const fan *fn, uint32_
     t[2] /= 12.0;
 }
 
+/* The limit normal of a crease vertex with k >= 3 faces on the face's side.
+ * Sdc's tangent masks for that case are those of Biermann et al.'s modified
+ * boundary rules, not of plain Catmull-Clark, so the cross tangent is found
+ * as the dominant non-crease eigenvector of the span's own subdivision
+ * matrix, by power iteration on the span's points (v, e_0..e_k, d_0..d_k-1)
+ * relative to their limit, renormalised each step.  The crease direction is
+ * exact (the crease is a cubic B-spline); crossing with it removes that
+ * component, and the rest converges as (mu2/mu1)^n, mu1 = (2 + cos(pi/k))/4.
+ * A corner's sector (`corner`: the vertex stays fixed) is handled alike,
+ * with the tangent of its first sharp edge, which is exact there. */
+enum { PB_SPAN_ITERATIONS = 400, PB_CORNER_ITERATIONS = 60 };
+
+static void crease_span_normal(const pb_level *l, const fan *fn, uint32_t v, bool corner,
+                               const double along[3], double N[3])
+{
+    /* For a corner (the vertex stays fixed) every edge of the sector moves
+     * by exactly 1/2 per level, so the points are scaled by 2 instead of
+     * renormalised: the edges' limit tangents appear, and the face's normal
+     * is that of its own two edges (a corner with smooth edges inside its
+     * sector is a cone point: each face has its own normal there). */
+    uint32_t k = fn->face_count;
+    double ring[2 * PB_MAX_FAN + 2][3], next[2 * PB_MAX_FAN + 2][3];
+    /* Layout: [0] = v, [1 .. k+1] = e_0..e_k, [k+2 .. 2k+1] = d_0..d_k-1. */
+    memcpy(ring[0], pos(l, v), sizeof ring[0]);
+    for (uint32_t i = 0; i <= k; i++)
+        memcpy(ring[1 + i], pos(l, pb_level_edge_other(l, fn->edges[i], v)), sizeof ring[0]);
+    for (uint32_t i = 0; i < k; i++)
+        memcpy(ring[k + 2 + i], pos(l, face_vert(l, fn->faces[i], fn->corners[i] + 2)), sizeof ring[0]);
+    uint32_t count = 2 * k + 2;
+    int iterations = corner ? PB_CORNER_ITERATIONS : PB_SPAN_ITERATIONS;
+    for (int it = 0; it < iterations; it++) {
+        for (int c = 0; c < 3; c++) {
+            double lim = corner ? ring[0][c]
+                                : (2.0 / 3.0) * ring[0][c] + (ring[1][c] + ring[k + 1][c]) / 6.0;
+            for (uint32_t i = 0; i < count; i++)
+                ring[i][c] -= lim;
+        }
+        for (int c = 0; c < 3; c++) {
+            double fc[PB_MAX_FAN];
+            for (uint32_t j = 0; j < k; j++)
+                fc[j] = 0.25 * (ring[0][c] + ring[1 + j][c] + ring[2 + j][c] + ring[k + 2 + j][c]);
+            next[0][c] = corner ? ring[0][c] : 0.75 * ring[0][c] + 0.125 * (ring[1][c] + ring[k + 1][c]);
+            next[1][c] = 0.5 * (ring[0][c] + ring[1][c]);
+            next[k + 1][c] = 0.5 * (ring[0][c] + ring[k + 1][c]);
+            for (uint32_t i = 1; i < k; i++)
+                next[1 + i][c] = 0.25 * (ring[0][c] + ring[1 + i][c]) + 0.25 * (fc[i - 1] + fc[i]);
+            for (uint32_t j = 0; j < k; j++)
+                next[k + 2 + j][c] = fc[j];
+        }
+        double scale = 0.0;
+        for (uint32_t i = 0; i < count; i++)
+            for (int c = 0; c < 3; c++)
+                scale = fmax(scale, fabs(next[i][c]));
+        if (!(scale > 0.0))
+            break;
+        if (corner)
+            scale = 0.5;
+        for (uint32_t i = 0; i < count; i++)
+            for (int c = 0; c < 3; c++)
+                ring[i][c] = next[i][c] / scale;
+    }
+    if (corner) {
+        cross(ring[1 + fn->face_index], ring[2 + fn->face_index], N);
+        return;
+    }
+    double best = -1.0;
+    for (uint32_t i = 1; i < count; i++) {
+        double n[3];
+        cross(along, ring[i], n);
+        double len = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+        /* Interior points lie inward of the crease: keep their orientation. */
+        if (len > best) {
+            best = len;
+            memcpy(N, n, sizeof n);
+        }
+    }
+}
+
 void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3], double d_lead[3],
                    double d_trail[3], double N[3])
 {
@@ -396,6 +475,22 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
             }
         }
         cross(along, across, N);
+        if (k > 2) {
+            /* Orient like the chord normal of the span's end edges. */
+            double chord[3], ea[3], eb[3];
+            for (int c = 0; c < 3; c++) {
+                ea[c] = a[c] - pv[c];
+                eb[c] = b[c] - pv[c];
+            }
+            cross(ea, eb, chord);
+            double fallback[3] = {N[0], N[1], N[2]};
+            crease_span_normal(l, &fn, v, false, along, N);
+            double dot = N[0] * fallback[0] + N[1] * fallback[1] + N[2] * fallback[2];
+            if (dot < 0.0)
+                for (int c = 0; c < 3; c++)
+                    N[c] = -N[c];
+            (void)chord;
+        }
         if (k == 2 && fn.face_index == 0) {
             memcpy(d_lead, along, sizeof along);
             memcpy(d_trail, across, sizeof across);
@@ -405,8 +500,32 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
             memcpy(d_lead, across, sizeof across);
         }
     } else {
+        /* A corner: the limit curves of the sharp edges bounding the face's
+         * sector leave the vertex along those edges. */
         memcpy(P, pv, 3 * sizeof(double));
-        cross(d_lead, d_trail, N);
+        if (have_fan && !fn.closed) {
+            double ea[3], eb[3];
+            const double *a = pos(l, pb_level_edge_other(l, fn.edges[0], v));
+            const double *b = pos(l, pb_level_edge_other(l, fn.edges[fn.face_count], v));
+            for (int c = 0; c < 3; c++) {
+                ea[c] = a[c] - pv[c];
+                eb[c] = b[c] - pv[c];
+            }
+            cross(ea, eb, N);
+            if (fn.face_count > 1) {
+                double fallback[3] = {N[0], N[1], N[2]};
+                crease_span_normal(l, &fn, v, true, ea, N);
+                /* Same side as the face's own corner. */
+                double own[3];
+                cross(d_lead, d_trail, own);
+                if (N[0] * own[0] + N[1] * own[1] + N[2] * own[2] < 0.0)
+                    for (int c = 0; c < 3; c++)
+                        N[c] = -N[c];
+                (void)fallback;
+            }
+        } else {
+            cross(d_lead, d_trail, N);
+        }
     }
     normalize(N);
 }
