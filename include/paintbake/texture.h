@@ -1,0 +1,250 @@
+/* paintbake texture files: tiled, mipmapped TIFF (.tx) and OpenEXR.
+ *
+ * The baker writes its per-quad mipmaps and atlases through a streaming
+ * writer (one level at a time, finest first); the sampler reads them back
+ * tile by tile through a reader.  Both speak only the files this layer
+ * writes (docs/texture-files.md): they carry a format name and version in
+ * their metadata and the reader refuses anything else.
+ *
+ * Two layouts:
+ *  - PB_TEXTURE_LAYOUT_MIPMAP: one image and its mip levels.  Level j is
+ *    max(1, width >> j) x max(1, height >> j) ("round down", as maketx and
+ *    OpenImageIO use).  The caller supplies levels 0..level_count-1.  A TIFF
+ *    holds exactly those (OpenImageIO accepts a chain that stops early); an
+ *    OpenEXR mipmap must go down to 1x1, so the writer box-filters the
+ *    missing coarser levels itself.  Those generated levels mix whatever the
+ *    caller put side by side (quads of an atlas): the reader reports
+ *    supplied_level_count so that a sampler never uses them.
+ *  - PB_TEXTURE_LAYOUT_SUBIMAGES: N independent images of arbitrary sizes
+ *    (vertices-mode atlases, whose (2^j+1)-texel blocks do not halve): TIFF
+ *    directories without the texture-format tag, or OpenEXR parts.
+ *    OpenImageIO reports them as N subimages of one mip level each.
+ *
+ * Pixels cross this API as 32-bit floats, channels interleaved, rows top
+ * first, tightly packed: a level of w x h holds w * h * channel_count floats.
+ * The writer converts to the stored data type: half rounds to nearest even
+ * (values must be finite and within +-65504), uint8/uint16 clamp to [0, 1]
+ * and round to the nearest step (v * 255, v * 65535).  Non-finite values
+ * are refused for every data type.
+ *
+ * Threads: a pb_texture_writer is used by one thread at a time.  An open
+ * pb_texture is shareable: any number of threads may call
+ * pb_texture_read_tile / pb_texture_read_level on one handle at once (an
+ * OpenEXR file decodes concurrently; a TIFF file's libtiff handle is not
+ * thread-safe, so its tile reads are serialised by a mutex inside the
+ * handle).  The info and metadata it returns are immutable until close.
+ */
+#ifndef PAINTBAKE_TEXTURE_H
+#define PAINTBAKE_TEXTURE_H
+
+#include "paintbake/core.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum pb_texture_format {
+    PB_TEXTURE_TIFF = 0, /* tiled mipmapped TIFF, the .tx convention of maketx */
+    PB_TEXTURE_EXR = 1   /* tiled multi-resolution (or multi-part) OpenEXR */
+} pb_texture_format;
+
+typedef enum pb_texture_data {
+    PB_TEXTURE_HALF = 0, /* 16-bit IEEE float (the default) */
+    PB_TEXTURE_FLOAT,    /* 32-bit IEEE float: the portable choice for TIFF */
+    PB_TEXTURE_UINT8,    /* TIFF only: OpenEXR has no 8/16-bit integer channels */
+    PB_TEXTURE_UINT16    /* TIFF only */
+} pb_texture_data;
+
+typedef enum pb_texture_layout {
+    PB_TEXTURE_LAYOUT_MIPMAP = 0,
+    PB_TEXTURE_LAYOUT_SUBIMAGES
+} pb_texture_layout;
+
+/* Lossless compression.  DEFAULT is ZIP.  For TIFF, ZIP is Adobe deflate
+ * with the floating-point predictor (3) for half/float and the horizontal
+ * predictor (2) for integers, and only NONE and ZIP exist.  OpenEXR takes
+ * every value below. */
+typedef enum pb_texture_compression {
+    PB_TEXTURE_COMPRESSION_DEFAULT = 0,
+    PB_TEXTURE_COMPRESSION_NONE,
+    PB_TEXTURE_COMPRESSION_ZIP,
+    PB_TEXTURE_COMPRESSION_ZIPS, /* OpenEXR: zip, one scanline per block */
+    PB_TEXTURE_COMPRESSION_RLE,  /* OpenEXR */
+    PB_TEXTURE_COMPRESSION_PIZ   /* OpenEXR */
+} pb_texture_compression;
+
+enum {
+    PB_TEXTURE_MAX_CHANNELS = 16,
+    PB_TEXTURE_MAX_CHANNEL_NAME = 31, /* bytes, without the terminating NUL */
+    PB_TEXTURE_MAX_META_KEY = 20,     /* bytes; OpenEXR attribute names are short */
+    PB_TEXTURE_MAX_IMAGES = 64,       /* subimages of one file */
+    PB_TEXTURE_DEFAULT_TILE = 64,
+    PB_TEXTURE_FORMAT_VERSION = 1 /* the version this build writes and reads */
+};
+
+/* Metadata: string or 32-bit integer values under short keys
+ * ([A-Za-z0-9_.], starting with a letter, at most PB_TEXTURE_MAX_META_KEY
+ * bytes; "format", "version", "layout", "data", "channels" and
+ * "supplied_levels" are reserved).  TIFF stores them in the ImageDescription tag of the first
+ * directory as JSON; OpenEXR as attributes named "paintbake:<key>" of the
+ * first part.  Both show up in `iinfo -v`. */
+typedef enum pb_texture_meta_type {
+    PB_TEXTURE_META_STRING = 0,
+    PB_TEXTURE_META_INT
+} pb_texture_meta_type;
+
+typedef struct pb_texture_meta {
+    const char *key;
+    pb_texture_meta_type type;
+    const char *string_value; /* PB_TEXTURE_META_STRING: UTF-8, NUL-terminated */
+    int32_t int_value;        /* PB_TEXTURE_META_INT */
+} pb_texture_meta;
+
+typedef struct pb_texture_size {
+    uint32_t width, height;
+} pb_texture_size;
+
+/* What to write.  Zero-initialised fields mean the defaults noted.  Every
+ * pointer is borrowed for the duration of pb_texture_writer_open only. */
+typedef struct pb_texture_desc {
+    pb_texture_format format;
+    pb_texture_layout layout;
+    pb_texture_data data;               /* default half */
+    pb_texture_compression compression; /* default ZIP */
+    uint32_t channel_count;             /* 1..PB_TEXTURE_MAX_CHANNELS */
+    /* channel_count distinct names ([A-Za-z0-9_.-], at most
+     * PB_TEXTURE_MAX_CHANNEL_NAME bytes), e.g. "R","G","B","A" or "Cs.r".
+     * NULL: Y / Y,A / R,G,B / R,G,B,A, and C0, C1 ... beyond four. */
+    const char *const *channel_names;
+    uint32_t tile_width, tile_height; /* 0 = 64; multiples of 16 up to 4096 */
+    uint32_t width, height;           /* MIPMAP: level 0; ignored for SUBIMAGES */
+    /* MIPMAP: the levels the caller will write, 1..pb_texture_full_level_count.
+     * SUBIMAGES: the number of images, 1..PB_TEXTURE_MAX_IMAGES. */
+    size_t level_count;
+    const pb_texture_size *image_sizes; /* SUBIMAGES: level_count sizes */
+    const pb_texture_meta *meta;
+    size_t meta_count;
+} pb_texture_desc;
+
+/* The number of levels of a full round-down mip chain of w x h, down to 1x1
+ * (floor(log2(max(w, h))) + 1); 0 if w or h is 0. */
+PB_API size_t pb_texture_full_level_count(uint32_t width, uint32_t height);
+
+/* The size of level `level` of a w x h mipmap: max(1, w >> level) etc. */
+PB_API pb_texture_size pb_texture_level_size(uint32_t width, uint32_t height, size_t level);
+
+/* Parses a compression name ("none", "zip" or "deflate", "zips", "rle",
+ * "piz", "default") for `format`.  Names of lossy or unavailable methods
+ * (pxr24, b44, b44a, dwaa, dwab, jpeg, lzw ...) fail with PB_ERR_UNSUPPORTED
+ * and a message saying why. */
+PB_API pb_result pb_texture_compression_parse(const char *name, pb_texture_format format,
+                                              pb_texture_compression *out, pb_error *err);
+
+/* ---- Writing ---------------------------------------------------------- */
+
+typedef struct pb_texture_writer pb_texture_writer;
+
+/* Validates `desc` and starts writing `path` atomically: the data goes to a
+ * unique temporary file beside the target (same directory, named
+ * ".<name>.pbtmp-<pid>-<n>"), which pb_texture_writer_finish fsyncs and
+ * renames over the target.  Until then an existing target is untouched; on
+ * any failure, or a close without finish, the temporary file is removed.
+ * (A killed process can leave one behind; the name says what it is.)
+ * Errors: PB_ERR_INVALID_ARGUMENT for a bad description, PB_ERR_UNSUPPORTED
+ * for a valid choice the format cannot store (uint8 in OpenEXR, PIZ in
+ * TIFF), PB_ERR_IO when the temporary file cannot be created. */
+PB_API pb_result pb_texture_writer_open(const char *path, const pb_texture_desc *desc,
+                                        pb_texture_writer **out, pb_error *err);
+
+/* Writes the next level (MIPMAP) or image (SUBIMAGES): `value_count` must be
+ * exactly its width * height * channel_count.  A failure (a bad value, an
+ * I/O error) leaves the writer failed: every later call returns an error
+ * and the target is never replaced. */
+PB_API pb_result pb_texture_writer_write_level(pb_texture_writer *writer, const float *pixels,
+                                               size_t value_count, pb_error *err);
+
+/* After the last level: generates the coarser OpenEXR mip levels, completes
+ * the file, fsyncs it, renames it over the target and fsyncs the directory. */
+PB_API pb_result pb_texture_writer_finish(pb_texture_writer *writer, pb_error *err);
+
+/* Frees the writer; if it was not finished successfully, removes the
+ * temporary file (the target keeps its previous contents).  Accepts NULL. */
+PB_API void pb_texture_writer_close(pb_texture_writer *writer);
+
+/* One call: open, write desc->level_count levels (levels[j] holds level j),
+ * finish, close. */
+PB_API pb_result pb_texture_write(const char *path, const pb_texture_desc *desc,
+                                  const float *const *levels, pb_error *err);
+
+/* ---- Reading ---------------------------------------------------------- */
+
+/* Safety limits, checked before anything is allocated.  Zero means the
+ * default noted. */
+typedef struct pb_texture_open_options {
+    uint32_t max_width, max_height; /* per level; default 1 << 17 */
+    size_t max_metadata_bytes;      /* the TIFF description / EXR attributes; default 256 MiB */
+} pb_texture_open_options;
+
+typedef struct pb_texture_level_info {
+    uint32_t width, height;
+    uint32_t tiles_x, tiles_y; /* ceil(width / tile_width) ... */
+} pb_texture_level_info;
+
+typedef struct pb_texture_info {
+    pb_texture_format format;
+    pb_texture_layout layout;
+    pb_texture_data data;
+    pb_texture_compression compression; /* of the first level / image */
+    uint32_t version;                   /* PB_TEXTURE_FORMAT_VERSION */
+    uint32_t channel_count;
+    const char *const *channel_names; /* in the order the writer was given */
+    uint32_t tile_width, tile_height;
+    size_t level_count; /* levels (MIPMAP) or images (SUBIMAGES) in the file */
+    const pb_texture_level_info *levels;
+    /* MIPMAP: the levels the writer's caller supplied; levels beyond it were
+     * box-filtered by the writer (OpenEXR) and mix neighbouring blocks.
+     * SUBIMAGES: level_count. */
+    size_t supplied_level_count;
+    size_t meta_count;
+    const pb_texture_meta *meta; /* the user metadata, keys without prefix */
+} pb_texture_info;
+
+typedef struct pb_texture pb_texture;
+
+/* Opens a file written by this layer and validates its structure: the
+ * container (libtiff / OpenEXRCore), our format name and version
+ * (PB_ERR_VERSION for one this build does not know, PB_ERR_INVALID_INPUT
+ * for a texture we did not write), level sizes against the mip rule and
+ * the limits, tiles, channels (OpenEXR channels are mapped by name) and
+ * the data type.  No pixel data is read until a tile is asked for. */
+PB_API pb_result pb_texture_open(const char *path, const pb_texture_open_options *options,
+                                 pb_texture **out, pb_error *err);
+
+/* Accepts NULL.  No read may be running on the handle. */
+PB_API void pb_texture_close(pb_texture *texture);
+
+/* Borrowed; valid until pb_texture_close. */
+PB_API const pb_texture_info *pb_texture_get_info(const pb_texture *texture);
+
+/* The metadata entry with this key, or NULL. */
+PB_API const pb_texture_meta *pb_texture_find_meta(const pb_texture *texture, const char *key);
+
+/* Reads tile (tile_x, tile_y) of `level` (or image, for SUBIMAGES) into
+ * `out` as floats: tile_width * tile_height * channel_count values
+ * (`out_count` must be at least that), rows tile_width texels apart.  An
+ * edge tile fills its valid texels and sets the rest to 0.  Thread-safe on
+ * a shared handle.  A damaged or truncated tile fails with PB_ERR_CORRUPT
+ * (or PB_ERR_IO), the file in err->file and the level and tile in
+ * err->where. */
+PB_API pb_result pb_texture_read_tile(pb_texture *texture, size_t level, uint32_t tile_x,
+                                      uint32_t tile_y, float *out, size_t out_count, pb_error *err);
+
+/* Reads a whole level into `out` (width * height * channel_count floats,
+ * `out_count` at least that), tile by tile.  Thread-safe like read_tile. */
+PB_API pb_result pb_texture_read_level(pb_texture *texture, size_t level, float *out,
+                                       size_t out_count, pb_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

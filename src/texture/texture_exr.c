@@ -1,0 +1,696 @@
+/* Texture files, the OpenEXR back end (OpenEXRCore, the C API of 3.1+).
+ *
+ * MIPMAP: one tiled part, MIPMAP_LEVELS, ROUND_DOWN, every level down to
+ * 1x1 (texture.c filters the levels the caller does not supply).
+ * SUBIMAGES: one tiled ONE_LEVEL part per image, named "image<j>".
+ * Our fields go into attributes of the first part: paintbake:version (int),
+ * paintbake:layout, paintbake:channels (the names in the caller's order, as
+ * Core sorts channels by name), paintbake:supplied_levels (int), and the
+ * user metadata as paintbake:<key>.
+ *
+ * Two OpenEXRCore 3.1.5 writer bugs corrupt tiled mipmaps silently
+ * (docs/texture-files.md), both worked around here and regression-tested:
+ *  1. exr_write_tile_chunk_info() clips edge tiles against the level-0 size,
+ *     not the level's: the chunk's width, height and unpacked size are
+ *     recomputed for the level before exr_encoding_initialize.
+ *  2. A ZIP chunk whose compressed size equals the raw size is stored
+ *     compressed but read as raw: the compressor is wrapped and stores the
+ *     raw bytes whenever compression does not make the chunk smaller.
+ *
+ * I/O goes through our own callbacks on the descriptor texture.c opened
+ * (pread/pwrite), so Core never creates a "tmp.*" file of its own, and the
+ * error callback fills per-file state while the header is written or
+ * parsed.  After open, tile reads may run on many threads at once: the
+ * callback then records nothing (a shared handle has no safe "last
+ * error"), and each read reports its own result code, file, level and
+ * tile.  Core's read context is safe for concurrent chunk reads; each read
+ * uses its own decode pipeline. */
+#define _POSIX_C_SOURCE 200809L
+#include "texture/texture_internal.h"
+
+#include "core/checked.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <openexr.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+typedef struct exr_stream {
+    int fd;
+    atomic_int quiet; /* set once the file is open: concurrent reads record nothing */
+    int has_error;
+    char message[512];
+} exr_stream;
+
+static void exr_error_fn(exr_const_context_t ctxt, exr_result_t code, const char *msg)
+{
+    void *user = NULL;
+    if (exr_get_user_data(ctxt, &user) != EXR_ERR_SUCCESS || user == NULL)
+        return;
+    exr_stream *s = user;
+    if (atomic_load(&s->quiet) || s->has_error)
+        return;
+    snprintf(s->message, sizeof s->message, "%s (%s)", msg ? msg : "",
+             exr_get_error_code_as_string(code));
+    s->has_error = 1;
+}
+
+static int64_t exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint64_t size,
+                           uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    exr_stream *s = user;
+    uint64_t done = 0;
+    while (done < size) {
+        ssize_t n =
+            pread(s->fd, (char *)buffer + done, (size_t)(size - done), (off_t)(offset + done));
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            if (error_cb)
+                error_cb(ctxt, EXR_ERR_READ_IO, "read failed: %s", strerror(errno));
+            return -1;
+        }
+        if (n == 0)
+            break;
+        done += (uint64_t)n;
+    }
+    return (int64_t)done;
+}
+
+static int64_t exr_size_fn(exr_const_context_t ctxt, void *user)
+{
+    (void)ctxt;
+    exr_stream *s = user;
+    struct stat st;
+    if (fstat(s->fd, &st) != 0)
+        return -1;
+    return (int64_t)st.st_size;
+}
+
+static int64_t exr_write_fn(exr_const_context_t ctxt, void *user, const void *buffer, uint64_t size,
+                            uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    exr_stream *s = user;
+    uint64_t done = 0;
+    while (done < size) {
+        ssize_t n = pwrite(s->fd, (const char *)buffer + done, (size_t)(size - done),
+                           (off_t)(offset + done));
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            if (error_cb)
+                error_cb(ctxt, EXR_ERR_WRITE_IO, "write failed: %s", strerror(errno));
+            return -1;
+        }
+        done += (uint64_t)n;
+    }
+    return (int64_t)done;
+}
+
+static const char *exr_message(const exr_stream *s, exr_result_t rv)
+{
+    return s->has_error && !atomic_load(&s->quiet) ? s->message : exr_get_default_error_message(rv);
+}
+
+/* ---- writing ---- */
+
+typedef struct exr_writer {
+    exr_stream s;
+    exr_context_t ctxt;
+} exr_writer;
+
+typedef exr_result_t (*compress_fn_t)(exr_encode_pipeline_t *);
+
+typedef struct compress_wrap {
+    compress_fn_t original;
+} compress_wrap;
+
+/* Work-around 2: store a chunk raw when compression does not shrink it. */
+static exr_result_t compress_or_store(exr_encode_pipeline_t *enc)
+{
+    const compress_wrap *wrap = enc->encoding_user_data;
+    exr_result_t rv = wrap->original(enc);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    if (enc->compressed_bytes >= enc->packed_bytes) {
+        if (enc->compressed_alloc_size < enc->packed_bytes)
+            return EXR_ERR_OUT_OF_MEMORY;
+        memcpy(enc->compressed_buffer, enc->packed_buffer, (size_t)enc->packed_bytes);
+        enc->compressed_bytes = (size_t)enc->packed_bytes;
+    }
+    return EXR_ERR_SUCCESS;
+}
+
+static exr_compression_t exr_compression(pb_texture_compression c)
+{
+    switch (c) {
+    case PB_TEXTURE_COMPRESSION_NONE:
+        return EXR_COMPRESSION_NONE;
+    case PB_TEXTURE_COMPRESSION_RLE:
+        return EXR_COMPRESSION_RLE;
+    case PB_TEXTURE_COMPRESSION_ZIPS:
+        return EXR_COMPRESSION_ZIPS;
+    case PB_TEXTURE_COMPRESSION_PIZ:
+        return EXR_COMPRESSION_PIZ;
+    case PB_TEXTURE_COMPRESSION_DEFAULT:
+    case PB_TEXTURE_COMPRESSION_ZIP:
+        break;
+    }
+    return EXR_COMPRESSION_ZIP;
+}
+
+pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta, size_t meta_count,
+                               pb_error *err)
+{
+    exr_writer *ew = calloc(1, sizeof *ew);
+    if (ew == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    w->backend = ew;
+    ew->s.fd = w->fd;
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = exr_error_fn;
+    init.user_data = &ew->s;
+    init.write_fn = exr_write_fn;
+    exr_result_t rv = exr_start_write(&ew->ctxt, w->temp, EXR_WRITE_FILE_DIRECTLY, &init);
+    bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
+    size_t parts = mip ? 1 : w->total_count;
+    char channels[PB_TEXTURE_MAX_CHANNELS * (PB_TEXTURE_MAX_CHANNEL_NAME + 1) + 1] = "";
+    for (uint32_t c = 0; c < w->channel_count; c++) {
+        size_t len = strlen(channels);
+        snprintf(channels + len, sizeof channels - len, "%s%s", c ? "," : "", w->channel_names[c]);
+    }
+    uint32_t display_w = 0, display_h = 0;
+    for (size_t p = 0; p < parts; p++) {
+        display_w = w->sizes[p].width > display_w ? w->sizes[p].width : display_w;
+        display_h = w->sizes[p].height > display_h ? w->sizes[p].height : display_h;
+    }
+    for (size_t p = 0; p < parts && rv == EXR_ERR_SUCCESS; p++) {
+        char name[32];
+        snprintf(name, sizeof name, "image%zu", p);
+        int part = 0;
+        rv = exr_add_part(ew->ctxt, mip ? "" : name, EXR_STORAGE_TILED, &part);
+        pb_texture_size s = w->sizes[p];
+        /* Multi-part files must share the display window (OpenEXR's
+         * "shared attributes"): every part gets the union of the images,
+         * and its own data window. */
+        exr_attr_box2i_t data_window, display;
+        memset(&data_window, 0, sizeof data_window);
+        memset(&display, 0, sizeof display);
+        data_window.max.x = (int32_t)s.width - 1;
+        data_window.max.y = (int32_t)s.height - 1;
+        display.max.x = (int32_t)display_w - 1;
+        display.max.y = (int32_t)display_h - 1;
+        exr_attr_v2f_t center;
+        memset(&center, 0, sizeof center);
+        if (rv == EXR_ERR_SUCCESS)
+            rv = exr_initialize_required_attr(ew->ctxt, part, &display, &data_window, 1.0f, &center,
+                                              1.0f, EXR_LINEORDER_INCREASING_Y,
+                                              exr_compression(w->compression));
+        if (rv == EXR_ERR_SUCCESS)
+            rv = exr_set_tile_descriptor(ew->ctxt, part, w->tile_width, w->tile_height,
+                                         mip ? EXR_TILE_MIPMAP_LEVELS : EXR_TILE_ONE_LEVEL,
+                                         EXR_TILE_ROUND_DOWN);
+        for (uint32_t c = 0; c < w->channel_count && rv == EXR_ERR_SUCCESS; c++)
+            rv = exr_add_channel(ew->ctxt, part, w->channel_names[c],
+                                 w->data == PB_TEXTURE_FLOAT ? EXR_PIXEL_FLOAT : EXR_PIXEL_HALF,
+                                 EXR_PERCEPTUALLY_LINEAR, 1, 1);
+        if (p != 0)
+            continue;
+        char software[64];
+        snprintf(software, sizeof software, "paintbake %s", pb_version_string());
+        if (rv == EXR_ERR_SUCCESS)
+            rv = exr_attr_set_string(ew->ctxt, part, "software", software);
+        if (rv == EXR_ERR_SUCCESS)
+            rv = exr_attr_set_int(ew->ctxt, part, PB_TEXTURE_EXR_PREFIX "version",
+                                  PB_TEXTURE_FORMAT_VERSION);
+        if (rv == EXR_ERR_SUCCESS)
+            rv = exr_attr_set_string(ew->ctxt, part, PB_TEXTURE_EXR_PREFIX "layout",
+                                     pb_texture_layout_name(w->layout));
+        if (rv == EXR_ERR_SUCCESS)
+            rv = exr_attr_set_string(ew->ctxt, part, PB_TEXTURE_EXR_PREFIX "channels", channels);
+        if (rv == EXR_ERR_SUCCESS)
+            rv = exr_attr_set_int(ew->ctxt, part, PB_TEXTURE_EXR_PREFIX "supplied_levels",
+                                  (int32_t)w->supplied_count);
+        for (size_t i = 0; i < meta_count && rv == EXR_ERR_SUCCESS; i++) {
+            char key[64];
+            snprintf(key, sizeof key, PB_TEXTURE_EXR_PREFIX "%s", meta[i].key);
+            rv = meta[i].type == PB_TEXTURE_META_STRING
+                     ? exr_attr_set_string(ew->ctxt, part, key, meta[i].string_value)
+                     : exr_attr_set_int(ew->ctxt, part, key, meta[i].int_value);
+        }
+    }
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_write_header(ew->ctxt);
+    if (rv != EXR_ERR_SUCCESS)
+        return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the OpenEXR header: %s",
+                            exr_message(&ew->s, rv));
+    return PB_OK;
+}
+
+pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *pixels,
+                               pb_error *err)
+{
+    exr_writer *ew = w->backend;
+    bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
+    int part = mip ? 0 : (int)level, lv = mip ? (int)level : 0;
+    pb_texture_size s = w->sizes[level];
+    uint32_t nc = w->channel_count, tw = w->tile_width, th = w->tile_height;
+    exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
+    bool enc_init = false;
+    exr_result_t rv = EXR_ERR_SUCCESS;
+    uint32_t tx = 0, ty = 0, at_x = 0, at_y = 0; /* at_*: the tile being written */
+    compress_wrap wrap = {NULL};
+    size_t texel_bytes = (size_t)nc * (w->data == PB_TEXTURE_FLOAT ? 4 : 2);
+    for (ty = 0; ty * th < s.height && rv == EXR_ERR_SUCCESS; ty++)
+        for (tx = 0; tx * tw < s.width && rv == EXR_ERR_SUCCESS; tx++) {
+            exr_chunk_info_t cinfo;
+            at_x = tx;
+            at_y = ty;
+            rv = exr_write_tile_chunk_info(ew->ctxt, part, (int)tx, (int)ty, lv, lv, &cinfo);
+            if (rv != EXR_ERR_SUCCESS)
+                break;
+            /* Work-around 1: clip against this level, not level 0. */
+            uint32_t x0 = tx * tw, y0 = ty * th;
+            uint32_t cw = s.width - x0 < tw ? s.width - x0 : tw;
+            uint32_t ch = s.height - y0 < th ? s.height - y0 : th;
+            cinfo.width = (int32_t)cw;
+            cinfo.height = (int32_t)ch;
+            cinfo.unpacked_size = (uint64_t)cw * ch * texel_bytes;
+            rv = enc_init ? exr_encoding_update(ew->ctxt, part, &cinfo, &enc)
+                          : exr_encoding_initialize(ew->ctxt, part, &cinfo, &enc);
+            if (rv != EXR_ERR_SUCCESS)
+                break;
+            enc_init = true;
+            for (int c = 0; c < enc.channel_count && rv == EXR_ERR_SUCCESS; c++) {
+                exr_coding_channel_info_t *chan = enc.channels + c;
+                uint32_t k = 0;
+                while (k < nc && strcmp(chan->channel_name, w->channel_names[k]) != 0)
+                    k++;
+                if (k == nc) {
+                    rv = EXR_ERR_INVALID_ARGUMENT;
+                    break;
+                }
+                chan->encode_from_ptr =
+                    (const uint8_t *)(pixels + ((size_t)y0 * s.width + x0) * nc + k);
+                chan->user_pixel_stride = (int32_t)(nc * sizeof(float));
+                chan->user_line_stride = (int32_t)((size_t)s.width * nc * sizeof(float));
+                chan->user_bytes_per_element = 4;
+                chan->user_data_type = EXR_PIXEL_FLOAT;
+            }
+            if (rv == EXR_ERR_SUCCESS)
+                rv = exr_encoding_choose_default_routines(ew->ctxt, part, &enc);
+            if (rv == EXR_ERR_SUCCESS && enc.compress_fn) {
+                if (enc.compress_fn != compress_or_store)
+                    wrap.original = enc.compress_fn;
+                enc.encoding_user_data = &wrap;
+                enc.compress_fn = compress_or_store;
+            }
+            if (rv == EXR_ERR_SUCCESS)
+                rv = exr_encoding_run(ew->ctxt, part, &enc);
+        }
+    if (enc_init)
+        exr_encoding_destroy(ew->ctxt, &enc);
+    if (rv != EXR_ERR_SUCCESS) {
+        pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write an OpenEXR tile: %s",
+                     exr_message(&ew->s, rv));
+        pb_error_set_where(err, "tile (%u, %u), %s %zu", at_x, at_y, mip ? "level" : "image",
+                           level);
+        return PB_ERR_IO;
+    }
+    return PB_OK;
+}
+
+pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err)
+{
+    exr_writer *ew = w->backend;
+    pb_result r = PB_OK;
+    if (ew == NULL)
+        return PB_OK;
+    if (ew->ctxt) {
+        /* Also on failure: exr_finish frees the context (what it writes goes
+         * to the temporary file, which close removes). */
+        exr_result_t rv = exr_finish(&ew->ctxt);
+        if (commit && rv != EXR_ERR_SUCCESS)
+            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot complete the OpenEXR file: %s",
+                             exr_message(&ew->s, rv));
+    }
+    if (commit && r == PB_OK) {
+        if (fsync(w->fd) != 0)
+            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot sync the OpenEXR file: %s",
+                             strerror(errno));
+        int rc = close(w->fd);
+        w->fd = -1;
+        if (rc != 0 && r == PB_OK)
+            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the OpenEXR file: %s",
+                             strerror(errno));
+    }
+    free(ew);
+    w->backend = NULL;
+    return r;
+}
+
+/* ---- reading ---- */
+
+typedef struct exr_reader {
+    exr_stream s;
+    exr_context_t ctxt;
+    /* For each part, file channel index -> our channel index. */
+    int map[PB_TEXTURE_MAX_IMAGES][PB_TEXTURE_MAX_CHANNELS];
+} exr_reader;
+
+static const exr_attribute_t *find_attr(exr_context_t ctxt, const char *name)
+{
+    const exr_attribute_t *a = NULL;
+    if (exr_get_attribute_by_name(ctxt, 0, name, &a) != EXR_ERR_SUCCESS)
+        return NULL;
+    return a;
+}
+
+static pb_result check_part(pb_texture *t, exr_reader *er, int part,
+                            const pb_texture_limits *limits, pb_error *err)
+{
+    exr_context_t ctxt = er->ctxt;
+    bool mip = t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP;
+    exr_storage_t storage;
+    exr_attr_box2i_t dw;
+    const exr_attr_chlist_t *list = NULL;
+    uint32_t tw = 0, th = 0;
+    exr_tile_level_mode_t lm;
+    exr_tile_round_mode_t rm;
+    pb_result r = PB_OK;
+#define BAD(code, ...)                                                                             \
+    do {                                                                                           \
+        r = pb_error_set(err, code, t->path, 0, __VA_ARGS__);                                      \
+        if (!mip)                                                                                  \
+            pb_error_set_where(err, "image %d (OpenEXR part %d)", part, part);                     \
+        return r;                                                                                  \
+    } while (0)
+    if (exr_get_storage(ctxt, part, &storage) != EXR_ERR_SUCCESS || storage != EXR_STORAGE_TILED)
+        BAD(PB_ERR_INVALID_INPUT, "the image is not tiled");
+    if (exr_get_data_window(ctxt, part, &dw) != EXR_ERR_SUCCESS ||
+        exr_get_channels(ctxt, part, &list) != EXR_ERR_SUCCESS || list == NULL ||
+        exr_get_tile_descriptor(ctxt, part, &tw, &th, &lm, &rm) != EXR_ERR_SUCCESS)
+        BAD(PB_ERR_CORRUPT, "incomplete OpenEXR header");
+    int64_t w64 = (int64_t)dw.max.x - dw.min.x + 1, h64 = (int64_t)dw.max.y - dw.min.y + 1;
+    if (w64 < 1 || h64 < 1 || w64 > limits->max_width || h64 > limits->max_height)
+        BAD(PB_ERR_LIMIT, "image of %lldx%lld is empty or over the limit of %ux%u", (long long)w64,
+            (long long)h64, limits->max_width, limits->max_height);
+    if (dw.min.x != 0 || dw.min.y != 0)
+        BAD(PB_ERR_CORRUPT, "data window does not start at (0, 0)");
+    if (tw < 16 || th < 16 || tw % 16 || th % 16 || tw > 4096 || th > 4096)
+        BAD(PB_ERR_CORRUPT, "tile size %ux%u", tw, th);
+    if (part == 0) {
+        t->info.tile_width = tw;
+        t->info.tile_height = th;
+    } else if (tw != t->info.tile_width || th != t->info.tile_height) {
+        BAD(PB_ERR_CORRUPT, "tile size %ux%u differs from image 0's", tw, th);
+    }
+    exr_compression_t comp = EXR_COMPRESSION_NONE;
+    if (exr_get_compression(ctxt, part, &comp) != EXR_ERR_SUCCESS)
+        BAD(PB_ERR_CORRUPT, "no compression attribute");
+    if (part == 0) {
+        switch (comp) {
+        case EXR_COMPRESSION_NONE:
+            t->info.compression = PB_TEXTURE_COMPRESSION_NONE;
+            break;
+        case EXR_COMPRESSION_RLE:
+            t->info.compression = PB_TEXTURE_COMPRESSION_RLE;
+            break;
+        case EXR_COMPRESSION_ZIPS:
+            t->info.compression = PB_TEXTURE_COMPRESSION_ZIPS;
+            break;
+        case EXR_COMPRESSION_ZIP:
+            t->info.compression = PB_TEXTURE_COMPRESSION_ZIP;
+            break;
+        case EXR_COMPRESSION_PIZ:
+            t->info.compression = PB_TEXTURE_COMPRESSION_PIZ;
+            break;
+        default:
+            BAD(PB_ERR_CORRUPT, "compression %d: paintbake writes none, rle, zips, zip or piz",
+                (int)comp);
+        }
+    }
+    if (mip ? (lm != EXR_TILE_MIPMAP_LEVELS || rm != EXR_TILE_ROUND_DOWN)
+            : lm != EXR_TILE_ONE_LEVEL)
+        BAD(PB_ERR_CORRUPT, "level mode %d / rounding %d does not match the %s layout", (int)lm,
+            (int)rm, pb_texture_layout_name(t->info.layout));
+    if ((uint32_t)list->num_channels != t->info.channel_count)
+        BAD(PB_ERR_CORRUPT, "%d channels, but paintbake:channels names %u", list->num_channels,
+            t->info.channel_count);
+    for (int i = 0; i < list->num_channels; i++) {
+        const exr_attr_chlist_entry_t *e = list->entries + i;
+        int k = -1;
+        for (uint32_t c = 0; c < t->info.channel_count; c++)
+            if (strcmp(e->name.str, t->channel_names[c]) == 0)
+                k = (int)c;
+        if (k < 0)
+            BAD(PB_ERR_CORRUPT, "channel %s is not in paintbake:channels", e->name.str);
+        er->map[part][i] = k;
+        pb_texture_data d;
+        if (e->pixel_type == EXR_PIXEL_HALF)
+            d = PB_TEXTURE_HALF;
+        else if (e->pixel_type == EXR_PIXEL_FLOAT)
+            d = PB_TEXTURE_FLOAT;
+        else
+            BAD(PB_ERR_CORRUPT, "channel %s is neither half nor float", e->name.str);
+        if (part == 0 && i == 0)
+            t->info.data = d;
+        else if (d != t->info.data)
+            BAD(PB_ERR_CORRUPT, "channels of different data types");
+        if (e->x_sampling != 1 || e->y_sampling != 1)
+            BAD(PB_ERR_CORRUPT, "channel %s is subsampled", e->name.str);
+    }
+    uint32_t w = (uint32_t)w64, h = (uint32_t)h64;
+    if (mip) {
+        int32_t lx = 0, ly = 0;
+        if (exr_get_tile_levels(ctxt, 0, &lx, &ly) != EXR_ERR_SUCCESS || lx != ly ||
+            (size_t)lx != pb_texture_full_level_count(w, h))
+            BAD(PB_ERR_CORRUPT, "%d x %d mip levels for %ux%u", lx, ly, w, h);
+        if (t->info.supplied_level_count > (size_t)lx)
+            BAD(PB_ERR_CORRUPT, "paintbake:supplied_levels %zu is over the %d levels",
+                t->info.supplied_level_count, lx);
+        t->levels = pb_calloc_array((size_t)lx, sizeof *t->levels);
+        if (t->levels == NULL)
+            BAD(PB_ERR_NO_MEMORY, "out of memory");
+        t->info.level_count = (size_t)lx;
+        for (int j = 0; j < lx; j++) {
+            int32_t lw = 0, lh = 0;
+            pb_texture_size want = pb_texture_level_size(w, h, (size_t)j);
+            if (exr_get_level_sizes(ctxt, 0, j, j, &lw, &lh) != EXR_ERR_SUCCESS ||
+                (uint32_t)lw != want.width || (uint32_t)lh != want.height)
+                BAD(PB_ERR_CORRUPT, "level %d is %dx%d, the mip chain needs %ux%u", j, lw, lh,
+                    want.width, want.height);
+            t->levels[j] = (pb_texture_level_info){
+                want.width, want.height, (want.width + tw - 1) / tw, (want.height + th - 1) / th};
+        }
+    } else {
+        t->levels[part] = (pb_texture_level_info){w, h, (w + tw - 1) / tw, (h + th - 1) / th};
+    }
+#undef BAD
+    return PB_OK;
+}
+
+pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err)
+{
+    exr_reader *er = calloc(1, sizeof *er);
+    if (er == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    t->backend = er;
+    er->s.fd = open(t->path, O_RDONLY | O_CLOEXEC);
+    if (er->s.fd < 0)
+        return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open: %s", strerror(errno));
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = exr_error_fn;
+    init.user_data = &er->s;
+    init.read_fn = exr_read_fn;
+    init.size_fn = exr_size_fn;
+    init.max_image_width = (int)(limits->max_width > INT32_MAX ? INT32_MAX : limits->max_width);
+    init.max_image_height = (int)(limits->max_height > INT32_MAX ? INT32_MAX : limits->max_height);
+    init.max_tile_width = 4096;
+    init.max_tile_height = 4096;
+    init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
+    exr_result_t rv = exr_start_read(&er->ctxt, t->path, &init);
+    if (rv != EXR_ERR_SUCCESS)
+        return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
+                            "corrupt or truncated OpenEXR header: %s", exr_message(&er->s, rv));
+    exr_context_t ctxt = er->ctxt;
+    const exr_attribute_t *version = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX "version");
+    if (version == NULL)
+        return pb_error_set(err, PB_ERR_INVALID_INPUT, t->path, 0,
+                            "not a paintbake texture: no paintbake:version attribute");
+    if (version->type != EXR_ATTR_INT)
+        return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "paintbake:version is not an int");
+    if (version->i != PB_TEXTURE_FORMAT_VERSION)
+        return pb_error_set(err, PB_ERR_VERSION, t->path, 0,
+                            "texture format version %d: this build reads version %d", version->i,
+                            PB_TEXTURE_FORMAT_VERSION);
+    t->info.version = PB_TEXTURE_FORMAT_VERSION;
+    const exr_attribute_t *layout = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX "layout");
+    const exr_attribute_t *channels = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX "channels");
+    const exr_attribute_t *supplied = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX "supplied_levels");
+    if (layout == NULL || layout->type != EXR_ATTR_STRING || layout->string == NULL ||
+        channels == NULL || channels->type != EXR_ATTR_STRING || channels->string == NULL ||
+        supplied == NULL || supplied->type != EXR_ATTR_INT)
+        return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
+                            "paintbake:layout, paintbake:channels or paintbake:supplied_levels "
+                            "is missing or of the wrong type");
+    if (strcmp(layout->string->str, "mipmap") == 0)
+        t->info.layout = PB_TEXTURE_LAYOUT_MIPMAP;
+    else if (strcmp(layout->string->str, "subimages") == 0)
+        t->info.layout = PB_TEXTURE_LAYOUT_SUBIMAGES;
+    else
+        return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "unknown paintbake:layout \"%s\"",
+                            layout->string->str);
+    if (!pb_texture_set_channels(t, channels->string->str))
+        return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "malformed paintbake:channels \"%s\"",
+                            channels->string->str);
+    if (supplied->i < 1 || supplied->i > PB_TEXTURE_MAX_IMAGES)
+        return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "paintbake:supplied_levels %d",
+                            supplied->i);
+    t->info.supplied_level_count = (size_t)supplied->i;
+    int parts = 0;
+    if (exr_get_count(ctxt, &parts) != EXR_ERR_SUCCESS || parts < 1)
+        return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "no OpenEXR parts");
+    pb_result r = PB_OK;
+    if (t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP) {
+        if (parts != 1)
+            return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "a mipmap of %d parts", parts);
+        r = check_part(t, er, 0, limits, err);
+    } else {
+        if ((size_t)parts != t->info.supplied_level_count)
+            return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                                "%d parts, but paintbake:supplied_levels says %zu", parts,
+                                t->info.supplied_level_count);
+        t->levels = pb_calloc_array((size_t)parts, sizeof *t->levels);
+        if (t->levels == NULL)
+            return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+        t->info.level_count = (size_t)parts;
+        for (int p = 0; p < parts && r == PB_OK; p++)
+            r = check_part(t, er, p, limits, err);
+    }
+    if (r != PB_OK)
+        return r;
+    /* User metadata: paintbake:<key>, other than our own fields. */
+    int32_t count = 0;
+    size_t bytes = 0;
+    if (exr_get_attribute_count(ctxt, 0, &count) != EXR_ERR_SUCCESS)
+        return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "unreadable attribute list");
+    size_t prefix = strlen(PB_TEXTURE_EXR_PREFIX);
+    for (int32_t i = 0; i < count && r == PB_OK; i++) {
+        const exr_attribute_t *a = NULL;
+        if (exr_get_attribute_by_index(ctxt, 0, EXR_ATTR_LIST_FILE_ORDER, i, &a) !=
+                EXR_ERR_SUCCESS ||
+            a == NULL)
+            return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "unreadable attribute %d", i);
+        if (strncmp(a->name, PB_TEXTURE_EXR_PREFIX, prefix) != 0)
+            continue;
+        const char *key = a->name + prefix;
+        if (pb_texture_meta_key_reserved(key))
+            continue;
+        if (a->type == EXR_ATTR_INT) {
+            r = pb_texture_add_meta(t, key, PB_TEXTURE_META_INT, NULL, a->i, err);
+        } else if (a->type == EXR_ATTR_STRING && a->string) {
+            bytes += (size_t)(a->string->length > 0 ? a->string->length : 0);
+            if (bytes > limits->max_metadata_bytes)
+                return pb_error_set(err, PB_ERR_LIMIT, t->path, 0,
+                                    "metadata over the limit of %zu bytes",
+                                    limits->max_metadata_bytes);
+            r = pb_texture_add_meta(t, key, PB_TEXTURE_META_STRING, a->string->str, 0, err);
+        }
+    }
+    if (r != PB_OK)
+        return r;
+    atomic_store(&er->s.quiet, 1);
+    return PB_OK;
+}
+
+pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                   float *out, pb_error *err)
+{
+    exr_reader *er = t->backend;
+    bool mip = t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP;
+    int part = mip ? 0 : (int)level, lv = mip ? (int)level : 0;
+    const pb_texture_level_info *li = t->levels + level;
+    uint32_t nc = t->info.channel_count, tw = t->info.tile_width, th = t->info.tile_height;
+    uint32_t x0 = tile_x * tw, y0 = tile_y * th;
+    uint32_t cw = li->width - x0 < tw ? li->width - x0 : tw;
+    uint32_t ch = li->height - y0 < th ? li->height - y0 : th;
+    exr_chunk_info_t cinfo;
+    exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
+    bool dec_init = false;
+    float *planes = NULL;
+    pb_result r = PB_OK;
+    exr_result_t rv =
+        exr_read_tile_chunk_info(er->ctxt, part, (int)tile_x, (int)tile_y, lv, lv, &cinfo);
+    if (rv == EXR_ERR_SUCCESS && (cinfo.width != (int32_t)cw || cinfo.height != (int32_t)ch))
+        rv = EXR_ERR_CORRUPT_CHUNK;
+    if (rv == EXR_ERR_SUCCESS) {
+        rv = exr_decoding_initialize(er->ctxt, part, &cinfo, &dec);
+        dec_init = rv == EXR_ERR_SUCCESS;
+    }
+    if (rv == EXR_ERR_SUCCESS && (uint32_t)dec.channel_count != nc)
+        rv = EXR_ERR_CORRUPT_CHUNK;
+    size_t plane = (size_t)cw * ch;
+    if (rv == EXR_ERR_SUCCESS) {
+        /* Planar floats, one plane per file channel, then interleaved by
+         * name: Core 3.1.5's half unpacker into interleaved 4-channel
+         * destinations was seen to swap channels (src/paint/image_exr.c). */
+        planes = pb_calloc_array(plane * nc, sizeof(float));
+        if (planes == NULL)
+            rv = EXR_ERR_OUT_OF_MEMORY;
+    }
+    for (int c = 0; rv == EXR_ERR_SUCCESS && c < dec.channel_count; c++) {
+        exr_coding_channel_info_t *chan = dec.channels + c;
+        if (chan->width != (int32_t)cw || chan->height != (int32_t)ch) {
+            rv = EXR_ERR_CORRUPT_CHUNK;
+            break;
+        }
+        chan->decode_to_ptr = (uint8_t *)(planes + (size_t)c * plane);
+        chan->user_pixel_stride = (int32_t)sizeof(float);
+        chan->user_line_stride = (int32_t)(cw * sizeof(float));
+        chan->user_bytes_per_element = 4;
+        chan->user_data_type = EXR_PIXEL_FLOAT;
+    }
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_decoding_choose_default_routines(er->ctxt, part, &dec);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_decoding_run(er->ctxt, part, &dec);
+    if (rv == EXR_ERR_SUCCESS) {
+        memset(out, 0, (size_t)tw * th * nc * sizeof(float));
+        for (int c = 0; c < dec.channel_count; c++) {
+            /* dec.channels follow the file's (sorted) channel list. */
+            int k = er->map[part][c];
+            const float *src = planes + (size_t)c * plane;
+            for (uint32_t y = 0; y < ch; y++)
+                for (uint32_t x = 0; x < cw; x++)
+                    out[((size_t)y * tw + x) * nc + (size_t)k] = src[(size_t)y * cw + x];
+        }
+    } else {
+        r = pb_error_set(err, rv == EXR_ERR_OUT_OF_MEMORY ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT,
+                         t->path, 0, "corrupt or truncated OpenEXR tile: %s",
+                         exr_get_default_error_message(rv));
+        pb_error_set_where(err, "tile (%u, %u), %s %zu", tile_x, tile_y, mip ? "level" : "image",
+                           level);
+    }
+    if (dec_init)
+        exr_decoding_destroy(er->ctxt, &dec);
+    free(planes);
+    return r;
+}
+
+void pb_texture_exr_close(pb_texture *t)
+{
+    exr_reader *er = t->backend;
+    if (er == NULL)
+        return;
+    if (er->ctxt)
+        exr_finish(&er->ctxt);
+    if (er->s.fd >= 0)
+        close(er->s.fd);
+    free(er);
+    t->backend = NULL;
+}

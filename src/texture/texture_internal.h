@@ -1,0 +1,178 @@
+/* Private to src/texture: the writer and reader objects shared by the
+ * format-neutral part (texture.c) and the two back ends (texture_tiff.c,
+ * texture_exr.c). */
+#ifndef PB_TEXTURE_INTERNAL_H
+#define PB_TEXTURE_INTERNAL_H
+
+#include "paintbake/texture.h"
+
+#include <pthread.h>
+#include <stdbool.h>
+#include <string.h>
+
+/* Written into every file; the reader accepts only this format name. */
+#define PB_TEXTURE_FORMAT_NAME "paintbake-texture"
+/* OpenEXR attribute prefix for our fields and the user metadata. */
+#define PB_TEXTURE_EXR_PREFIX "paintbake:"
+
+struct pb_texture_writer {
+    char *path; /* the target */
+    char *temp; /* the temporary file beside it */
+    int fd;     /* of temp, or -1 */
+    pb_texture_format format;
+    pb_texture_layout layout;
+    pb_texture_data data;
+    pb_texture_compression compression; /* never DEFAULT here */
+    uint32_t channel_count;
+    char channel_names[PB_TEXTURE_MAX_CHANNELS][PB_TEXTURE_MAX_CHANNEL_NAME + 1];
+    uint32_t tile_width, tile_height;
+    size_t supplied_count;  /* levels / images the caller writes */
+    size_t total_count;     /* levels / images in the file */
+    pb_texture_size *sizes; /* total_count */
+    size_t next;            /* the next level the caller writes */
+    bool failed, finished;
+    float *last_level; /* EXR mipmap: copy of the last supplied level, for the coarser ones */
+    void *backend;
+};
+
+struct pb_texture {
+    char *path;
+    pb_texture_info info;
+    char channel_names[PB_TEXTURE_MAX_CHANNELS][PB_TEXTURE_MAX_CHANNEL_NAME + 1];
+    const char *channel_ptrs[PB_TEXTURE_MAX_CHANNELS];
+    pb_texture_level_info *levels;
+    pb_texture_meta *meta; /* keys and strings each malloc'd */
+    size_t meta_count;
+    void *backend;
+};
+
+/* ---- texture.c: shared by the back ends ---- */
+
+/* The JSON text stored in a TIFF's ImageDescription (malloc'd), from the
+ * writer's settings and the user metadata. */
+char *pb_texture_describe_json(const pb_texture_writer *w, const pb_texture_meta *meta,
+                               size_t meta_count);
+
+/* Parses that JSON into t (version, layout, data name, channels,
+ * supplied levels, metadata).  Errors name t->path. */
+pb_result pb_texture_parse_json(pb_texture *t, const char *text, pb_error *err);
+
+/* Appends a copy of one metadata entry to t->meta. */
+pb_result pb_texture_add_meta(pb_texture *t, const char *key, pb_texture_meta_type type,
+                              const char *string_value, int32_t int_value, pb_error *err);
+
+/* Sets t->info.channel_names from a ','-separated list; false if malformed. */
+bool pb_texture_set_channels(pb_texture *t, const char *list);
+
+/* True for a key the layer reserves for its own fields. */
+bool pb_texture_meta_key_reserved(const char *key);
+
+const char *pb_texture_data_name(pb_texture_data data);
+const char *pb_texture_layout_name(pb_texture_layout layout);
+
+/* Bytes per stored sample. */
+static inline size_t pb_texture_data_bytes(pb_texture_data data)
+{
+    return data == PB_TEXTURE_FLOAT ? 4 : data == PB_TEXTURE_UINT8 ? 1 : 2;
+}
+
+/* IEEE binary16 conversions, round to nearest even. */
+static inline uint16_t pb_float_to_half(float f)
+{
+    uint32_t x;
+    memcpy(&x, &f, 4);
+    uint32_t sign = (x >> 16) & 0x8000u;
+    uint32_t mag = x & 0x7fffffffu;
+    if (mag >= 0x7f800000u) /* inf or nan */
+        return (uint16_t)(sign | 0x7c00u | (mag > 0x7f800000u ? 0x200u : 0u));
+    if (mag >= 0x477ff000u) /* rounds to >= 65520: overflow */
+        return (uint16_t)(sign | 0x7c00u);
+    if (mag < 0x38800000u) { /* below the smallest normal half: subnormal or zero */
+        if (mag < 0x33000000u)
+            return (uint16_t)sign;
+        uint32_t e = mag >> 23;
+        uint32_t m = (mag & 0x7fffffu) | 0x800000u;
+        uint32_t shift = 126u - e; /* 14..24 */
+        uint32_t half_m = m >> shift;
+        uint32_t rem = m & ((1u << shift) - 1u), mid = 1u << (shift - 1u);
+        if (rem > mid || (rem == mid && (half_m & 1u)))
+            half_m++;
+        return (uint16_t)(sign | half_m);
+    }
+    uint32_t h = ((mag - 0x38000000u) >> 13);
+    uint32_t rem = mag & 0x1fffu;
+    if (rem > 0x1000u || (rem == 0x1000u && (h & 1u)))
+        h++;
+    return (uint16_t)(sign | h);
+}
+
+static inline float pb_half_to_float(uint16_t h)
+{
+    uint32_t sign = (uint32_t)(h & 0x8000u) << 16;
+    uint32_t e = (h >> 10) & 0x1fu, m = h & 0x3ffu, x;
+    if (e == 0) {
+        if (m == 0) {
+            x = sign;
+        } else { /* subnormal: normalise */
+            e = 113;
+            while ((m & 0x400u) == 0) {
+                m <<= 1;
+                e--;
+            }
+            m &= 0x3ffu;
+            x = sign | (e << 23) | (m << 13);
+        }
+    } else if (e == 31) {
+        x = sign | 0x7f800000u | (m << 13);
+    } else {
+        x = sign | ((e + 112u) << 23) | (m << 13);
+    }
+    float f;
+    memcpy(&f, &x, 4);
+    return f;
+}
+
+/* The value a float becomes once stored as `data` and read back. */
+static inline uint32_t pb_texture_quantize_uint(float v, uint32_t max)
+{
+    if (!(v > 0.0f))
+        return 0;
+    if (v >= 1.0f)
+        return max;
+    return (uint32_t)((double)v * max + 0.5);
+}
+
+/* Resolved reader limits. */
+typedef struct pb_texture_limits {
+    uint32_t max_width, max_height;
+    size_t max_metadata_bytes;
+} pb_texture_limits;
+
+/* ---- back ends ----
+ * begin: the temporary file w->temp is open as w->fd; write the header (and
+ * take ownership of w->fd).  write: level `level` (< w->total_count), tightly
+ * packed floats already validated.  end: when commit, complete the file and
+ * fsync it; always release the back end and close the descriptor. */
+pb_result pb_texture_tiff_begin(pb_texture_writer *w, const pb_texture_meta *meta,
+                                size_t meta_count, pb_error *err);
+pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float *pixels,
+                                pb_error *err);
+pb_result pb_texture_tiff_end(pb_texture_writer *w, bool commit, pb_error *err);
+pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta, size_t meta_count,
+                               pb_error *err);
+pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *pixels,
+                               pb_error *err);
+pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err);
+
+/* open: fill t->info (except the pointers texture.c sets), t->levels,
+ * t->meta.  read_tile: `out` holds tile_width * tile_height * channels. */
+pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err);
+pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                    float *out, pb_error *err);
+void pb_texture_tiff_close(pb_texture *t);
+pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err);
+pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                   float *out, pb_error *err);
+void pb_texture_exr_close(pb_texture *t);
+
+#endif

@@ -1,0 +1,64 @@
+# Texture files (src/texture, docs/texture-files.md).  test_texture: C cases
+# (round trips, metadata, the OpenEXRCore work-arounds, atomicity, corrupt
+# files, threads) plus iinfo / oiiotool agreement, skipped (exit 77) when
+# openimageio-tools is absent.  oiio_texture: a C++ program that reads our
+# files through OpenImageIO's ImageInput and TextureSystem, built only when
+# libopenimageio-dev is found.
+find_package(TIFF REQUIRED)
+
+set(PB_TEXTURE_TEST_DIR ${CMAKE_CURRENT_BINARY_DIR}/test_textures)
+file(MAKE_DIRECTORY ${PB_TEXTURE_TEST_DIR})
+
+pb_add_test_program(test_texture test_texture.c)
+target_link_libraries(test_texture PRIVATE TIFF::TIFF Threads::Threads)
+target_compile_definitions(test_texture PRIVATE PB_TEXTURE_TEST_DIR="${PB_TEXTURE_TEST_DIR}")
+pb_add_cases(test_texture ${CMAKE_CURRENT_SOURCE_DIR}/test_texture.c)
+set_tests_properties(test_texture.oiio_iinfo_mip_levels test_texture.oiio_iinfo_subimages
+                     PROPERTIES SKIP_RETURN_CODE 77)
+
+# The OpenImageIO reader test (C++).  Debian's libopenimageio-dev ships a
+# CMake config, but it pulls in its dependencies' configs; the headers and
+# the two libraries are all this program needs.
+find_path(PB_OIIO_INCLUDE_DIR OpenImageIO/texture.h)
+find_library(PB_OIIO_LIBRARY NAMES OpenImageIO)
+find_library(PB_OIIO_UTIL_LIBRARY NAMES OpenImageIO_Util)
+if(NOT PB_OIIO_INCLUDE_DIR OR NOT PB_OIIO_LIBRARY OR NOT PB_OIIO_UTIL_LIBRARY)
+  message(STATUS "OpenImageIO (libopenimageio-dev) not found: oiio_texture is not built")
+  return()
+endif()
+enable_language(CXX)
+# As in tests/osd/CMakeLists.txt: enabling C++ in a subfolder leaves its
+# language variables in this folder's scope only, so publish them to the
+# cache for the folders that read them there.
+get_cmake_property(pb_tex_vars VARIABLES)
+foreach(var ${pb_tex_vars})
+  if(var MATCHES "^CMAKE_CXX|_CXX$|_CXX_" AND NOT var MATCHES "^CMAKE_CXX_COMPILER_ID_|_CONTENT$")
+    string(FIND "${${var}}" "\n" pb_tex_newline)
+    if(pb_tex_newline EQUAL -1)
+      set(${var} "${${var}}" CACHE INTERNAL "published by tests/texture (see tests/osd/CMakeLists.txt)")
+    endif()
+  endif()
+endforeach()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(PB_TEX_CXX_WARNINGS -Wall -Wextra -Wpedantic -Wshadow)
+if(PB_WERROR)
+  list(APPEND PB_TEX_CXX_WARNINGS -Werror)
+endif()
+add_executable(oiio_texture oiio_texture.cpp)
+target_compile_options(oiio_texture PRIVATE ${PB_TEX_CXX_WARNINGS})
+target_include_directories(oiio_texture SYSTEM PRIVATE ${PB_OIIO_INCLUDE_DIR})
+target_link_libraries(oiio_texture PRIVATE paintbake::paintbake ${PB_OIIO_LIBRARY}
+                      ${PB_OIIO_UTIL_LIBRARY})
+set(PB_OIIO_TEST_DIR ${PB_TEXTURE_TEST_DIR}/oiio)
+file(MAKE_DIRECTORY ${PB_OIIO_TEST_DIR})
+add_test(NAME oiio_texture.mipmaps COMMAND oiio_texture mipmaps ${PB_OIIO_TEST_DIR})
+add_test(NAME oiio_texture.tiny COMMAND oiio_texture tiny ${PB_OIIO_TEST_DIR})
+add_test(NAME oiio_texture.subimages COMMAND oiio_texture subimages ${PB_OIIO_TEST_DIR})
+if(PB_SANITIZE MATCHES "address")
+  # OpenImageIO 2.4's TextureSystem::destroy deletes through a base type of
+  # another size (its own bug, reported by ASan as new-delete-type-mismatch).
+  set_tests_properties(oiio_texture.mipmaps oiio_texture.tiny oiio_texture.subimages PROPERTIES
+                       ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=string_append::new_delete_type_mismatch=0")
+endif()
