@@ -9,5 +9,7 @@
 #include "paintbake/image.h"
 #include "paintbake/camera.h"
 #include "paintbake/scene.h"
+#include "paintbake/paint.h"
+#include "paintbake/texture.h"
 
 #endif
