@@ -28,6 +28,8 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include "core/exr_io.h"
+
 #include <openexr.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -35,81 +37,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-typedef struct exr_stream {
-    int fd;
-    int has_error;
-    char message[512];
-} exr_stream;
-
-static void exr_error_fn(exr_const_context_t ctxt, exr_result_t code, const char *msg)
-{
-    void *user = NULL;
-    if (exr_get_user_data(ctxt, &user) != EXR_ERR_SUCCESS || user == NULL)
-        return;
-    exr_stream *s = user;
-    if (!s->has_error) {
-        snprintf(s->message, sizeof s->message, "%s (%s)", msg ? msg : "",
-                 exr_get_error_code_as_string(code));
-        s->has_error = 1;
-    }
-}
-
-static int64_t exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint64_t size,
-                           uint64_t offset, exr_stream_error_func_ptr_t error_cb)
-{
-    exr_stream *s = user;
-    uint64_t done = 0;
-    while (done < size) {
-        ssize_t n =
-            pread(s->fd, (char *)buffer + done, (size_t)(size - done), (off_t)(offset + done));
-        if (n < 0) {
-            if (errno == EINTR)
-                continue;
-            if (error_cb)
-                error_cb(ctxt, EXR_ERR_READ_IO, "read failed: %s", strerror(errno));
-            return -1;
-        }
-        if (n == 0)
-            break;
-        done += (uint64_t)n;
-    }
-    return (int64_t)done;
-}
-
-static int64_t exr_size_fn(exr_const_context_t ctxt, void *user)
-{
-    (void)ctxt;
-    exr_stream *s = user;
-    struct stat st;
-    if (fstat(s->fd, &st) != 0)
-        return -1;
-    return (int64_t)st.st_size;
-}
-
-static int64_t exr_write_fn(exr_const_context_t ctxt, void *user, const void *buffer, uint64_t size,
-                            uint64_t offset, exr_stream_error_func_ptr_t error_cb)
-{
-    exr_stream *s = user;
-    uint64_t done = 0;
-    while (done < size) {
-        ssize_t n = pwrite(s->fd, (const char *)buffer + done, (size_t)(size - done),
-                           (off_t)(offset + done));
-        if (n < 0) {
-            if (errno == EINTR)
-                continue;
-            if (error_cb)
-                error_cb(ctxt, EXR_ERR_WRITE_IO, "write failed: %s", strerror(errno));
-            return -1;
-        }
-        done += (uint64_t)n;
-    }
-    return (int64_t)done;
-}
-
-static const char *exr_message(const exr_stream *s, exr_result_t rv)
-{
-    return s->has_error ? s->message : exr_get_default_error_message(rv);
-}
 
 /* Maps file channels to our channel order; returns our channel count or 0. */
 static uint32_t map_channels(const exr_attr_chlist_t *list, int map[4])
@@ -212,15 +139,15 @@ static exr_result_t decode_chunk(exr_context_t ctxt, const exr_chunk_info_t *cin
 pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
 {
     *out = NULL;
-    exr_stream s = {-1, 0, {0}};
-    s.fd = open(path, O_RDONLY);
+    pb_exr_stream s;
+    pb_exr_stream_init(&s, open(path, O_RDONLY));
     if (s.fd < 0)
         return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = exr_error_fn;
+    init.error_handler_fn = pb_exr_error_fn;
     init.user_data = &s;
-    init.read_fn = exr_read_fn;
-    init.size_fn = exr_size_fn;
+    init.read_fn = pb_exr_read_fn;
+    init.size_fn = pb_exr_size_fn;
     init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
     exr_context_t ctxt = NULL;
     pb_result status = PB_OK;
@@ -232,7 +159,7 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
     exr_result_t rv = exr_start_read(&ctxt, path, &init);
     if (rv != EXR_ERR_SUCCESS) {
         status = pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR header: %s",
-                              exr_message(&s, rv));
+                              pb_exr_message(&s, rv));
         goto done;
     }
     exr_storage_t storage;
@@ -242,7 +169,7 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
         (rv = exr_get_data_window(ctxt, 0, &dw)) != EXR_ERR_SUCCESS ||
         (rv = exr_get_channels(ctxt, 0, &list)) != EXR_ERR_SUCCESS || list == NULL) {
         status = pb_error_set(err, PB_ERR_PARSE, path, 0, "OpenEXR header incomplete: %s",
-                              exr_message(&s, rv));
+                              pb_exr_message(&s, rv));
         goto done;
     }
     if (storage != EXR_STORAGE_SCANLINE && storage != EXR_STORAGE_TILED) {
@@ -306,7 +233,7 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
         int32_t lines = 0;
         if ((rv = exr_get_scanlines_per_chunk(ctxt, 0, &lines)) != EXR_ERR_SUCCESS || lines <= 0) {
             status = pb_error_set(err, PB_ERR_PARSE, path, 0, "OpenEXR scanlines per chunk: %s",
-                                  exr_message(&s, rv));
+                                  pb_exr_message(&s, rv));
             goto done;
         }
         for (int64_t y = dw.min.y; y <= dw.max.y; y += lines) {
@@ -317,7 +244,7 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
                                   (uint32_t)(cinfo.start_y - dw.min.y), &scratch, &scratch_size);
             if (rv != EXR_ERR_SUCCESS) {
                 status = pb_error_set(err, PB_ERR_PARSE, path, 0,
-                                      "corrupt or truncated OpenEXR: %s", exr_message(&s, rv));
+                                      "corrupt or truncated OpenEXR: %s", pb_exr_message(&s, rv));
                 pb_error_set_where(err, "scanline chunk at y = %lld", (long long)y);
                 goto done;
             }
@@ -329,7 +256,7 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
         rv = exr_get_tile_descriptor(ctxt, 0, &tw, &th, &level_mode, &round_mode);
         if (rv != EXR_ERR_SUCCESS || tw == 0 || th == 0) {
             status = pb_error_set(err, PB_ERR_PARSE, path, 0, "OpenEXR tile description: %s",
-                                  exr_message(&s, rv));
+                                  pb_exr_message(&s, rv));
             goto done;
         }
         uint32_t tiles_x = (uint32_t)(((uint64_t)w + tw - 1) / tw);
@@ -343,7 +270,7 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
                                       &scratch, &scratch_size);
                 if (rv != EXR_ERR_SUCCESS) {
                     status = pb_error_set(err, PB_ERR_PARSE, path, 0,
-                                          "corrupt or truncated OpenEXR: %s", exr_message(&s, rv));
+                                          "corrupt or truncated OpenEXR: %s", pb_exr_message(&s, rv));
                     pb_error_set_where(err, "tile (%u, %u), level 0", tx, ty);
                     goto done;
                 }
@@ -377,40 +304,19 @@ done:
     return PB_OK;
 }
 
-/* The original compressor of the pipeline, kept in encoding_user_data. */
-typedef exr_result_t (*compress_fn_t)(exr_encode_pipeline_t *);
-
-typedef struct compress_wrap {
-    compress_fn_t original;
-} compress_wrap;
-
-static exr_result_t compress_or_store(exr_encode_pipeline_t *enc)
-{
-    const compress_wrap *wrap = enc->encoding_user_data;
-    exr_result_t rv = wrap->original(enc);
-    if (rv != EXR_ERR_SUCCESS)
-        return rv;
-    if (enc->compressed_bytes >= enc->packed_bytes) {
-        if (enc->compressed_alloc_size < enc->packed_bytes)
-            return EXR_ERR_OUT_OF_MEMORY;
-        memcpy(enc->compressed_buffer, enc->packed_buffer, (size_t)enc->packed_bytes);
-        enc->compressed_bytes = (size_t)enc->packed_bytes;
-    }
-    return EXR_ERR_SUCCESS;
-}
 
 static pb_result write_exr_file(const char *temp, const char *path, const pb_image *image, int half,
                                 pb_error *err)
 {
-    exr_stream s = {-1, 0, {0}};
-    s.fd = open(temp, O_WRONLY | O_CREAT | O_TRUNC, 0666);
+    pb_exr_stream s;
+    pb_exr_stream_init(&s, open(temp, O_WRONLY | O_CREAT | O_TRUNC, 0666));
     if (s.fd < 0)
         return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create '%s': %s", temp,
                             strerror(errno));
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = exr_error_fn;
+    init.error_handler_fn = pb_exr_error_fn;
     init.user_data = &s;
-    init.write_fn = exr_write_fn;
+    init.write_fn = pb_exr_write_fn;
     exr_context_t ctxt = NULL;
     exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
     int enc_init = 0;
@@ -456,7 +362,7 @@ static pb_result write_exr_file(const char *temp, const char *path, const pb_ima
         rv = exr_get_scanlines_per_chunk(ctxt, part, &lines);
     if (rv == EXR_ERR_SUCCESS && lines <= 0)
         rv = EXR_ERR_INVALID_ATTR;
-    compress_wrap wrap = {NULL};
+    pb_exr_compress_wrap wrap = {NULL};
     for (uint32_t y = 0; y < h && rv == EXR_ERR_SUCCESS; y += (uint32_t)lines) {
         exr_chunk_info_t cinfo;
         rv = exr_write_scanline_chunk_info(ctxt, part, (int)y, &cinfo);
@@ -484,24 +390,21 @@ static pb_result write_exr_file(const char *temp, const char *path, const pb_ima
         }
         if (rv == EXR_ERR_SUCCESS)
             rv = exr_encoding_choose_default_routines(ctxt, part, &enc);
-        if (rv == EXR_ERR_SUCCESS && enc.compress_fn) {
-            wrap.original = enc.compress_fn;
-            enc.encoding_user_data = &wrap;
-            enc.compress_fn = compress_or_store;
-        }
+        if (rv == EXR_ERR_SUCCESS)
+            pb_exr_wrap_compressor(&enc, &wrap);
         if (rv == EXR_ERR_SUCCESS)
             rv = exr_encoding_run(ctxt, part, &enc);
     }
     if (rv != EXR_ERR_SUCCESS)
         status = pb_error_set(err, PB_ERR_IO, path, 0, "writing OpenEXR failed: %s",
-                              exr_message(&s, rv));
+                              pb_exr_message(&s, rv));
     if (enc_init)
         exr_encoding_destroy(ctxt, &enc);
     if (ctxt) {
         rv = exr_finish(&ctxt);
         if (rv != EXR_ERR_SUCCESS && status == PB_OK)
             status = pb_error_set(err, PB_ERR_IO, path, 0, "finishing OpenEXR failed: %s",
-                                  exr_message(&s, rv));
+                                  pb_exr_message(&s, rv));
     }
     free(premultiplied);
     if (close(s.fd) != 0 && status == PB_OK)

@@ -32,6 +32,8 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include "core/exr_io.h"
+
 #include <openexr.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -39,111 +41,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-typedef struct exr_stream {
-    int fd;
-    atomic_int quiet; /* set once the file is open: concurrent reads record nothing */
-    int has_error;
-    char message[512];
-} exr_stream;
-
-static void exr_error_fn(exr_const_context_t ctxt, exr_result_t code, const char *msg)
-{
-    void *user = NULL;
-    if (exr_get_user_data(ctxt, &user) != EXR_ERR_SUCCESS || user == NULL)
-        return;
-    exr_stream *s = user;
-    if (atomic_load(&s->quiet) || s->has_error)
-        return;
-    snprintf(s->message, sizeof s->message, "%s (%s)", msg ? msg : "",
-             exr_get_error_code_as_string(code));
-    s->has_error = 1;
-}
-
-static int64_t exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint64_t size,
-                           uint64_t offset, exr_stream_error_func_ptr_t error_cb)
-{
-    exr_stream *s = user;
-    uint64_t done = 0;
-    while (done < size) {
-        ssize_t n =
-            pread(s->fd, (char *)buffer + done, (size_t)(size - done), (off_t)(offset + done));
-        if (n < 0) {
-            if (errno == EINTR)
-                continue;
-            if (error_cb)
-                error_cb(ctxt, EXR_ERR_READ_IO, "read failed: %s", strerror(errno));
-            return -1;
-        }
-        if (n == 0)
-            break;
-        done += (uint64_t)n;
-    }
-    return (int64_t)done;
-}
-
-static int64_t exr_size_fn(exr_const_context_t ctxt, void *user)
-{
-    (void)ctxt;
-    exr_stream *s = user;
-    struct stat st;
-    if (fstat(s->fd, &st) != 0)
-        return -1;
-    return (int64_t)st.st_size;
-}
-
-static int64_t exr_write_fn(exr_const_context_t ctxt, void *user, const void *buffer, uint64_t size,
-                            uint64_t offset, exr_stream_error_func_ptr_t error_cb)
-{
-    exr_stream *s = user;
-    uint64_t done = 0;
-    while (done < size) {
-        ssize_t n = pwrite(s->fd, (const char *)buffer + done, (size_t)(size - done),
-                           (off_t)(offset + done));
-        if (n < 0) {
-            if (errno == EINTR)
-                continue;
-            if (error_cb)
-                error_cb(ctxt, EXR_ERR_WRITE_IO, "write failed: %s", strerror(errno));
-            return -1;
-        }
-        done += (uint64_t)n;
-    }
-    return (int64_t)done;
-}
-
-static const char *exr_message(const exr_stream *s, exr_result_t rv)
-{
-    return s->has_error && !atomic_load(&s->quiet) ? s->message : exr_get_default_error_message(rv);
-}
 
 /* ---- writing ---- */
 
 typedef struct exr_writer {
-    exr_stream s;
+    pb_exr_stream s;
     exr_context_t ctxt;
 } exr_writer;
 
-typedef exr_result_t (*compress_fn_t)(exr_encode_pipeline_t *);
-
-typedef struct compress_wrap {
-    compress_fn_t original;
-} compress_wrap;
-
-/* Work-around 2: store a chunk raw when compression does not shrink it. */
-static exr_result_t compress_or_store(exr_encode_pipeline_t *enc)
-{
-    const compress_wrap *wrap = enc->encoding_user_data;
-    exr_result_t rv = wrap->original(enc);
-    if (rv != EXR_ERR_SUCCESS)
-        return rv;
-    if (enc->compressed_bytes >= enc->packed_bytes) {
-        if (enc->compressed_alloc_size < enc->packed_bytes)
-            return EXR_ERR_OUT_OF_MEMORY;
-        memcpy(enc->compressed_buffer, enc->packed_buffer, (size_t)enc->packed_bytes);
-        enc->compressed_bytes = (size_t)enc->packed_bytes;
-    }
-    return EXR_ERR_SUCCESS;
-}
 
 static exr_compression_t exr_compression(pb_texture_compression c)
 {
@@ -172,9 +77,9 @@ pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta
     w->backend = ew;
     ew->s.fd = w->fd;
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = exr_error_fn;
+    init.error_handler_fn = pb_exr_error_fn;
     init.user_data = &ew->s;
-    init.write_fn = exr_write_fn;
+    init.write_fn = pb_exr_write_fn;
     exr_result_t rv = exr_start_write(&ew->ctxt, w->temp, EXR_WRITE_FILE_DIRECTLY, &init);
     bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
     size_t parts = mip ? 1 : w->total_count;
@@ -247,7 +152,7 @@ pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta
         rv = exr_write_header(ew->ctxt);
     if (rv != EXR_ERR_SUCCESS)
         return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the OpenEXR header: %s",
-                            exr_message(&ew->s, rv));
+                            pb_exr_message(&ew->s, rv));
     return PB_OK;
 }
 
@@ -263,7 +168,7 @@ pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *
     bool enc_init = false;
     exr_result_t rv = EXR_ERR_SUCCESS;
     uint32_t tx = 0, ty = 0, at_x = 0, at_y = 0; /* at_*: the tile being written */
-    compress_wrap wrap = {NULL};
+    pb_exr_compress_wrap wrap = {NULL};
     size_t texel_bytes = (size_t)nc * (w->data == PB_TEXTURE_FLOAT ? 4 : 2);
     for (ty = 0; ty * th < s.height && rv == EXR_ERR_SUCCESS; ty++)
         for (tx = 0; tx * tw < s.width && rv == EXR_ERR_SUCCESS; tx++) {
@@ -303,12 +208,8 @@ pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *
             }
             if (rv == EXR_ERR_SUCCESS)
                 rv = exr_encoding_choose_default_routines(ew->ctxt, part, &enc);
-            if (rv == EXR_ERR_SUCCESS && enc.compress_fn) {
-                if (enc.compress_fn != compress_or_store)
-                    wrap.original = enc.compress_fn;
-                enc.encoding_user_data = &wrap;
-                enc.compress_fn = compress_or_store;
-            }
+            if (rv == EXR_ERR_SUCCESS)
+                pb_exr_wrap_compressor(&enc, &wrap);
             if (rv == EXR_ERR_SUCCESS)
                 rv = exr_encoding_run(ew->ctxt, part, &enc);
         }
@@ -316,7 +217,7 @@ pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *
         exr_encoding_destroy(ew->ctxt, &enc);
     if (rv != EXR_ERR_SUCCESS) {
         pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write an OpenEXR tile: %s",
-                     exr_message(&ew->s, rv));
+                     pb_exr_message(&ew->s, rv));
         pb_error_set_where(err, "tile (%u, %u), %s %zu", at_x, at_y, mip ? "level" : "image",
                            level);
         return PB_ERR_IO;
@@ -336,7 +237,7 @@ pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err)
         exr_result_t rv = exr_finish(&ew->ctxt);
         if (commit && rv != EXR_ERR_SUCCESS)
             r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot complete the OpenEXR file: %s",
-                             exr_message(&ew->s, rv));
+                             pb_exr_message(&ew->s, rv));
     }
     if (commit && r == PB_OK) {
         if (fsync(w->fd) != 0)
@@ -356,7 +257,7 @@ pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err)
 /* ---- reading ---- */
 
 typedef struct exr_reader {
-    exr_stream s;
+    pb_exr_stream s;
     exr_context_t ctxt;
     /* For each part, file channel index -> our channel index. */
     int map[PB_TEXTURE_MAX_IMAGES][PB_TEXTURE_MAX_CHANNELS];
@@ -504,10 +405,10 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
     if (er->s.fd < 0)
         return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open: %s", strerror(errno));
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = exr_error_fn;
+    init.error_handler_fn = pb_exr_error_fn;
     init.user_data = &er->s;
-    init.read_fn = exr_read_fn;
-    init.size_fn = exr_size_fn;
+    init.read_fn = pb_exr_read_fn;
+    init.size_fn = pb_exr_size_fn;
     init.max_image_width = (int)(limits->max_width > INT32_MAX ? INT32_MAX : limits->max_width);
     init.max_image_height = (int)(limits->max_height > INT32_MAX ? INT32_MAX : limits->max_height);
     init.max_tile_width = 4096;
@@ -516,7 +417,7 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
     exr_result_t rv = exr_start_read(&er->ctxt, t->path, &init);
     if (rv != EXR_ERR_SUCCESS)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
-                            "corrupt or truncated OpenEXR header: %s", exr_message(&er->s, rv));
+                            "corrupt or truncated OpenEXR header: %s", pb_exr_message(&er->s, rv));
     exr_context_t ctxt = er->ctxt;
     const exr_attribute_t *version = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX "version");
     if (version == NULL)

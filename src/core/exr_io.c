@@ -1,0 +1,112 @@
+/* OpenEXRCore glue; see exr_io.h. */
+#define _POSIX_C_SOURCE 200809L
+#include "core/exr_io.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+void pb_exr_stream_init(pb_exr_stream *s, int fd)
+{
+    s->fd = fd;
+    atomic_init(&s->quiet, 0);
+    s->has_error = 0;
+    s->message[0] = '\0';
+}
+
+void pb_exr_error_fn(exr_const_context_t ctxt, exr_result_t code, const char *msg)
+{
+    void *user = NULL;
+    if (exr_get_user_data(ctxt, &user) != EXR_ERR_SUCCESS || user == NULL)
+        return;
+    pb_exr_stream *s = user;
+    if (atomic_load(&s->quiet) || s->has_error)
+        return;
+    snprintf(s->message, sizeof s->message, "%s (%s)", msg ? msg : "",
+             exr_get_error_code_as_string(code));
+    s->has_error = 1;
+}
+
+int64_t pb_exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint64_t size,
+                       uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    pb_exr_stream *s = user;
+    uint64_t done = 0;
+    while (done < size) {
+        ssize_t n = pread(s->fd, (char *)buffer + done, (size_t)(size - done), (off_t)(offset + done));
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            if (error_cb)
+                error_cb(ctxt, EXR_ERR_READ_IO, "read failed: %s", strerror(errno));
+            return -1;
+        }
+        if (n == 0)
+            break;
+        done += (uint64_t)n;
+    }
+    return (int64_t)done;
+}
+
+int64_t pb_exr_size_fn(exr_const_context_t ctxt, void *user)
+{
+    (void)ctxt;
+    pb_exr_stream *s = user;
+    struct stat st;
+    if (fstat(s->fd, &st) != 0)
+        return -1;
+    return (int64_t)st.st_size;
+}
+
+int64_t pb_exr_write_fn(exr_const_context_t ctxt, void *user, const void *buffer, uint64_t size,
+                        uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    pb_exr_stream *s = user;
+    uint64_t done = 0;
+    while (done < size) {
+        ssize_t n = pwrite(s->fd, (const char *)buffer + done, (size_t)(size - done),
+                           (off_t)(offset + done));
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            if (error_cb)
+                error_cb(ctxt, EXR_ERR_WRITE_IO, "write failed: %s", strerror(errno));
+            return -1;
+        }
+        done += (uint64_t)n;
+    }
+    return (int64_t)done;
+}
+
+const char *pb_exr_message(const pb_exr_stream *s, exr_result_t rv)
+{
+    return s->has_error && !atomic_load(&s->quiet) ? s->message : exr_get_default_error_message(rv);
+}
+
+static exr_result_t compress_or_store(exr_encode_pipeline_t *enc)
+{
+    const pb_exr_compress_wrap *wrap = enc->encoding_user_data;
+    exr_result_t rv = wrap->original(enc);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    if (enc->compressed_bytes >= enc->packed_bytes) {
+        if (enc->compressed_alloc_size < enc->packed_bytes)
+            return EXR_ERR_OUT_OF_MEMORY;
+        memcpy(enc->compressed_buffer, enc->packed_buffer, (size_t)enc->packed_bytes);
+        enc->compressed_bytes = (size_t)enc->packed_bytes;
+    }
+    return EXR_ERR_SUCCESS;
+}
+
+void pb_exr_wrap_compressor(exr_encode_pipeline_t *enc, pb_exr_compress_wrap *wrap)
+{
+    if (!enc->compress_fn)
+        return;
+    /* A pipeline reused for the next chunk keeps the wrapper installed. */
+    if (enc->compress_fn != compress_or_store)
+        wrap->original = enc->compress_fn;
+    enc->encoding_user_data = wrap;
+    enc->compress_fn = compress_or_store;
+}
