@@ -23,55 +23,20 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "core/tiff_io.h"
+
 #include <tiffio.h>
 
-typedef struct tiff_state {
-    int has_error;
-    char message[512];
-} tiff_state;
-
-static int tiff_error_fn(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
+static TIFF *tiff_open(const char *path, const char *mode, pb_tiff_state *st, size_t max_alloc)
 {
-    (void)tif;
-    tiff_state *st = user;
-    if (st && !st->has_error) {
-        char text[448];
-        vsnprintf(text, sizeof text, fmt, ap);
-        snprintf(st->message, sizeof st->message, "%s%s%s", module ? module : "",
-                 module ? ": " : "", text);
-        st->has_error = 1;
-    }
-    return 1; /* handled: do not call the global handler */
-}
-
-static int tiff_warning_fn(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
-{
-    (void)tif;
-    (void)user;
-    (void)module;
-    (void)fmt;
-    (void)ap;
-    return 1;
-}
-
-static TIFF *tiff_open(const char *path, const char *mode, tiff_state *st, size_t max_alloc)
-{
-    TIFFOpenOptions *opts = TIFFOpenOptionsAlloc();
+    TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
     if (opts == NULL)
         return NULL;
-    TIFFOpenOptionsSetErrorHandlerExtR(opts, tiff_error_fn, st);
-    TIFFOpenOptionsSetWarningHandlerExtR(opts, tiff_warning_fn, st);
-    if (max_alloc)
-        TIFFOpenOptionsSetMaxSingleMemAlloc(opts, (tmsize_t)max_alloc);
     TIFF *tif = TIFFOpenExt(path, mode, opts);
     TIFFOpenOptionsFree(opts);
     return tif;
 }
 
-static const char *tiff_message(const tiff_state *st)
-{
-    return st->has_error ? st->message : "no detail from libtiff";
-}
 
 /* Converts `count` samples, `src_step` bytes apart in the decoded buffer
  * (native byte order), to floats `step` floats apart at dst. */
@@ -114,7 +79,7 @@ static void copy_block(pb_image *img, const unsigned char *buf, uint32_t x0, uin
     }
 }
 
-static pb_result read_tiff_pixels(TIFF *tif, const char *path, tiff_state *st, pb_image *img,
+static pb_result read_tiff_pixels(TIFF *tif, const char *path, pb_tiff_state *st, pb_image *img,
                                   int bits, int separate, int invert, uint32_t invert_channels,
                                   pb_error *err)
 {
@@ -132,7 +97,7 @@ static pb_result read_tiff_pixels(TIFF *tif, const char *path, tiff_state *st, p
         size_t need;
         if (tsize <= 0 || !pb_mul_size((size_t)tw * th, spp * bps, &need) || (size_t)tsize < need)
             return pb_error_set(err, PB_ERR_PARSE, path, 0, "TIFF tile size %ux%u is invalid: %s",
-                                tw, th, tiff_message(st));
+                                tw, th, pb_tiff_message(st));
         buf = malloc((size_t)tsize);
         if (buf == NULL)
             return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory for a TIFF tile");
@@ -141,7 +106,7 @@ static pb_result read_tiff_pixels(TIFF *tif, const char *path, tiff_state *st, p
                 for (uint32_t tx = 0; tx < w && status == PB_OK; tx += tw) {
                     if (TIFFReadTile(tif, buf, tx, ty, 0, (uint16_t)p) < 0) {
                         status = pb_error_set(err, PB_ERR_PARSE, path, 0,
-                                              "corrupt or truncated TIFF: %s", tiff_message(st));
+                                              "corrupt or truncated TIFF: %s", pb_tiff_message(st));
                         pb_error_set_where(err, "tile at pixel (%u, %u), plane %u", tx, ty, p);
                         break;
                     }
@@ -160,7 +125,7 @@ static pb_result read_tiff_pixels(TIFF *tif, const char *path, tiff_state *st, p
         size_t need;
         if (ssize <= 0 || !pb_mul_size((size_t)w * rps, spp * bps, &need) || (size_t)ssize < need)
             return pb_error_set(err, PB_ERR_PARSE, path, 0, "TIFF strip size is invalid: %s",
-                                tiff_message(st));
+                                pb_tiff_message(st));
         buf = malloc((size_t)ssize);
         if (buf == NULL)
             return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory for a TIFF strip");
@@ -172,7 +137,7 @@ static pb_result read_tiff_pixels(TIFF *tif, const char *path, tiff_state *st, p
                 if (got < 0 || (size_t)got < (size_t)w * rows * spp * bps) {
                     status =
                         pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated TIFF: %s",
-                                     got < 0 ? tiff_message(st) : "strip is short");
+                                     got < 0 ? pb_tiff_message(st) : "strip is short");
                     pb_error_set_where(err, "strip %u (rows %u..%u), plane %u", strip, y0,
                                        y0 + rows - 1, p);
                     break;
@@ -244,10 +209,10 @@ pb_result pb_image_read_tiff(const char *path, size_t max_pixels, pb_image **out
         return pb_error_set(err, PB_ERR_LIMIT, path, 0,
                             "TIFF of %llux%llu pixels is over the limit of %zu pixels",
                             (unsigned long long)pw, (unsigned long long)ph, max_pixels);
-    tiff_state st = {0, {0}};
+    pb_tiff_state st = {0, {0}};
     TIFF *tif = tiff_open(path, "r", &st, (size_t)1 << 30);
     if (tif == NULL) /* pb_image_read() has opened the file already: this is its content */
-        return pb_error_set(err, PB_ERR_PARSE, path, 0, "cannot read TIFF: %s", tiff_message(&st));
+        return pb_error_set(err, PB_ERR_PARSE, path, 0, "cannot read TIFF: %s", pb_tiff_message(&st));
     uint32_t w = 0, h = 0;
     uint16_t spp = 1, bits = 1, format = SAMPLEFORMAT_UINT, planar = PLANARCONFIG_CONTIG,
              photometric = PHOTOMETRIC_MINISBLACK;
@@ -255,7 +220,7 @@ pb_result pb_image_read_tiff(const char *path, size_t max_pixels, pb_image **out
     pb_image *img = NULL;
     if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &w) || !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &h)) {
         status = pb_error_set(err, PB_ERR_PARSE, path, 0, "TIFF has no image size: %s",
-                              tiff_message(&st));
+                              pb_tiff_message(&st));
         goto done;
     }
     TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &spp);
@@ -334,11 +299,11 @@ done:
 static pb_result write_tiff_file(const char *temp, const char *path, const pb_image *image,
                                  int bits, int tiled, pb_error *err)
 {
-    tiff_state st = {0, {0}};
+    pb_tiff_state st = {0, {0}};
     TIFF *tif = tiff_open(temp, "w", &st, 0);
     if (tif == NULL)
         return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create TIFF '%s': %s", temp,
-                            tiff_message(&st));
+                            pb_tiff_message(&st));
     uint32_t w = image->width, h = image->height, nc = image->channels;
     size_t bps = (size_t)bits / 8;
     pb_result status = PB_OK;
@@ -371,7 +336,7 @@ static pb_result write_tiff_file(const char *temp, const char *path, const pb_im
     }
     if (!ok) {
         status =
-            pb_error_set(err, PB_ERR_IO, path, 0, "cannot set TIFF tags: %s", tiff_message(&st));
+            pb_error_set(err, PB_ERR_IO, path, 0, "cannot set TIFF tags: %s", pb_tiff_message(&st));
         goto done;
     }
     buf = pb_calloc_array((size_t)bw * bh * nc, bps);
@@ -404,13 +369,13 @@ static pb_result write_tiff_file(const char *temp, const char *path, const pb_im
                               : TIFFWriteScanline(tif, buf, y0, 0) >= 0;
             if (!wrote) {
                 status = pb_error_set(err, PB_ERR_IO, path, 0, "writing TIFF failed: %s",
-                                      tiff_message(&st));
+                                      pb_tiff_message(&st));
                 break;
             }
         }
     if (status == PB_OK && !TIFFWriteDirectory(tif))
         status = pb_error_set(err, PB_ERR_IO, path, 0, "writing TIFF directory failed: %s",
-                              tiff_message(&st));
+                              pb_tiff_message(&st));
 done:
     free(buf);
     TIFFClose(tif);

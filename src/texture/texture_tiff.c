@@ -30,56 +30,18 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include "core/tiff_io.h"
+
 #include <tiffio.h>
 #include <unistd.h>
 
-typedef struct tiff_state {
-    int has_error;
-    char message[512];
-} tiff_state;
 
-static int tiff_error_fn(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
-{
-    (void)tif;
-    tiff_state *st = user;
-    if (st && !st->has_error) {
-        char text[448];
-        vsnprintf(text, sizeof text, fmt, ap);
-        snprintf(st->message, sizeof st->message, "%s%s%s", module ? module : "",
-                 module ? ": " : "", text);
-        st->has_error = 1;
-    }
-    return 1; /* handled: libtiff's global handler is never reached */
-}
-
-static int tiff_warning_fn(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
-{
-    (void)tif, (void)user, (void)module, (void)fmt, (void)ap;
-    return 1;
-}
-
-static TIFFOpenOptions *tiff_options(tiff_state *st, size_t max_alloc)
-{
-    TIFFOpenOptions *opts = TIFFOpenOptionsAlloc();
-    if (opts == NULL)
-        return NULL;
-    TIFFOpenOptionsSetErrorHandlerExtR(opts, tiff_error_fn, st);
-    TIFFOpenOptionsSetWarningHandlerExtR(opts, tiff_warning_fn, st);
-    if (max_alloc)
-        TIFFOpenOptionsSetMaxSingleMemAlloc(opts, (tmsize_t)max_alloc);
-    return opts;
-}
-
-static const char *tiff_message(const tiff_state *st)
-{
-    return st->has_error ? st->message : "no detail from libtiff";
-}
 
 /* ---- writing ---- */
 
 typedef struct tiff_writer {
     TIFF *tif;
-    tiff_state st;
+    pb_tiff_state st;
     char *description;
     unsigned char *tile;
     size_t tile_bytes;
@@ -104,14 +66,14 @@ pb_result pb_texture_tiff_begin(pb_texture_writer *w, const pb_texture_meta *met
         raw += (uint64_t)w->sizes[j].width * w->sizes[j].height * w->channel_count * bytes;
     raw += strlen(tw->description);
     const char *mode = raw > ((uint64_t)2 << 30) ? "w8" : "w";
-    TIFFOpenOptions *opts = tiff_options(&tw->st, 0);
+    TIFFOpenOptions *opts = pb_tiff_options(&tw->st, 0);
     if (opts == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
     tw->tif = TIFFFdOpenExt(w->fd, w->temp, mode, opts);
     TIFFOpenOptionsFree(opts);
     if (tw->tif == NULL)
         return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot start the TIFF file: %s",
-                            tiff_message(&tw->st));
+                            pb_tiff_message(&tw->st));
     w->fd = -1; /* TIFFClose closes it */
     return PB_OK;
 }
@@ -199,7 +161,7 @@ pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float 
                           (float)w->sizes[0].width / (float)w->sizes[0].height);
     if (!ok) {
         pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "libtiff refused a tag: %s",
-                     tiff_message(&tw->st));
+                     pb_tiff_message(&tw->st));
         pb_error_set_where(err, "level %zu", level);
         return PB_ERR_INTERNAL;
     }
@@ -212,14 +174,14 @@ pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float 
             if (TIFFWriteEncodedTile(tif, TIFFComputeTile(tif, x, y, 0, 0), tw->tile,
                                      (tmsize_t)tw->tile_bytes) < 0) {
                 pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write a TIFF tile: %s",
-                             tiff_message(&tw->st));
+                             pb_tiff_message(&tw->st));
                 pb_error_set_where(err, "tile (%u, %u), level %zu", tx, ty, level);
                 return PB_ERR_IO;
             }
         }
     if (!TIFFWriteDirectory(tif)) {
         pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write a TIFF directory: %s",
-                     tiff_message(&tw->st));
+                     pb_tiff_message(&tw->st));
         pb_error_set_where(err, "level %zu", level);
         return PB_ERR_IO;
     }
@@ -237,7 +199,7 @@ pb_result pb_texture_tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
             tw->st.has_error = 0;
             if (!TIFFFlush(tw->tif) || tw->st.has_error)
                 r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot complete the TIFF file: %s",
-                                 tiff_message(&tw->st));
+                                 pb_tiff_message(&tw->st));
             else if (fsync(TIFFFileno(tw->tif)) != 0)
                 r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot sync the TIFF file: %s",
                                  strerror(errno));
@@ -245,7 +207,7 @@ pb_result pb_texture_tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
         TIFFClose(tw->tif);
         if (commit && r == PB_OK && tw->st.has_error)
             r = pb_error_set(err, PB_ERR_IO, w->path, 0, "closing the TIFF file failed: %s",
-                             tiff_message(&tw->st));
+                             pb_tiff_message(&tw->st));
     }
     free(tw->tile);
     free(tw->description);
@@ -259,7 +221,7 @@ pb_result pb_texture_tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
 typedef struct tiff_reader {
     pthread_mutex_t lock;
     TIFF *tif;
-    tiff_state st; /* guarded by lock after open */
+    pb_tiff_state st; /* guarded by lock after open */
     size_t current_dir;
     unsigned char *tile; /* guarded by lock */
     size_t tile_bytes;
@@ -361,14 +323,14 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     size_t max_alloc;
     if (!pb_add_size(limits->max_metadata_bytes, (size_t)1 << 28, &max_alloc))
         max_alloc = SIZE_MAX / 2;
-    TIFFOpenOptions *opts = tiff_options(&tr->st, max_alloc);
+    TIFFOpenOptions *opts = pb_tiff_options(&tr->st, max_alloc);
     if (opts == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     tr->tif = TIFFOpenExt(t->path, "r", opts);
     TIFFOpenOptionsFree(opts);
     if (tr->tif == NULL)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "corrupt or truncated TIFF: %s",
-                            tiff_message(&tr->st));
+                            pb_tiff_message(&tr->st));
     TIFF *tif = tr->tif;
     const char *software = NULL, *description = NULL;
     if (!TIFFGetField(tif, TIFFTAG_SOFTWARE, &software) || software == NULL ||
@@ -390,7 +352,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     tdir_t dirs = TIFFNumberOfDirectories(tif);
     if (tr->st.has_error)
         return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "corrupt TIFF directory chain: %s",
-                            tiff_message(&tr->st));
+                            pb_tiff_message(&tr->st));
     if (dirs < 1 || dirs > PB_TEXTURE_MAX_IMAGES)
         return pb_error_set(err, PB_ERR_LIMIT, t->path, 0, "%u TIFF directories: 1 to %d allowed",
                             (unsigned)dirs, PB_TEXTURE_MAX_IMAGES);
@@ -407,7 +369,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
         tr->st.has_error = 0;
         if (d > 0 && !TIFFSetDirectory(tif, (tdir_t)d)) {
             pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "cannot read the TIFF directory: %s",
-                         tiff_message(&tr->st));
+                         pb_tiff_message(&tr->st));
             pb_error_set_where(err, "level %zu", d);
             return PB_ERR_CORRUPT;
         }
@@ -445,7 +407,7 @@ pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x
         if (!TIFFSetDirectory(tr->tif, (tdir_t)level)) {
             tr->current_dir = (size_t)-1;
             r = pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "cannot read the TIFF directory: %s",
-                             tiff_message(&tr->st));
+                             pb_tiff_message(&tr->st));
             pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
             goto done;
         }
@@ -455,7 +417,7 @@ pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x
                                      (tmsize_t)tr->tile_bytes);
     if (n != (tmsize_t)tr->tile_bytes || tr->st.has_error) {
         r = pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "corrupt or truncated TIFF tile: %s",
-                         tiff_message(&tr->st));
+                         pb_tiff_message(&tr->st));
         pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
         goto done;
     }

@@ -1,0 +1,42 @@
+/* libtiff glue; see tiff_io.h. */
+#include "core/tiff_io.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+
+static int tiff_error_fn(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
+{
+    (void)tif;
+    pb_tiff_state *st = user;
+    if (st && !st->has_error) {
+        char text[448];
+        vsnprintf(text, sizeof text, fmt, ap);
+        snprintf(st->message, sizeof st->message, "%s%s%s", module ? module : "",
+                 module ? ": " : "", text);
+        st->has_error = 1;
+    }
+    return 1; /* handled: libtiff's global handler is never reached */
+}
+
+static int tiff_warning_fn(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
+{
+    (void)tif, (void)user, (void)module, (void)fmt, (void)ap;
+    return 1;
+}
+
+TIFFOpenOptions *pb_tiff_options(pb_tiff_state *st, size_t max_alloc)
+{
+    TIFFOpenOptions *opts = TIFFOpenOptionsAlloc();
+    if (opts == NULL)
+        return NULL;
+    TIFFOpenOptionsSetErrorHandlerExtR(opts, tiff_error_fn, st);
+    TIFFOpenOptionsSetWarningHandlerExtR(opts, tiff_warning_fn, st);
+    if (max_alloc)
+        TIFFOpenOptionsSetMaxSingleMemAlloc(opts, (tmsize_t)max_alloc);
+    return opts;
+}
+
+const char *pb_tiff_message(const pb_tiff_state *st)
+{
+    return st->has_error ? st->message : "no detail from libtiff";
+}

@@ -1,0 +1,24 @@
+/* libtiff glue shared by the paint-image reader/writer and the texture files:
+ * per-file error and warning handlers (libtiff 4.5 TIFFOpenOptions) that keep
+ * the first message in the caller's state and never reach libtiff's global,
+ * printing handlers, so two threads opening files never share state. */
+#ifndef PB_CORE_TIFF_IO_H
+#define PB_CORE_TIFF_IO_H
+
+#include <stddef.h>
+#include <tiffio.h>
+
+typedef struct pb_tiff_state {
+    int has_error;
+    char message[512];
+} pb_tiff_state;
+
+/* Open options routing messages into `state`; `max_alloc` (0 = libtiff's
+ * default) caps any single allocation libtiff makes.  NULL when out of
+ * memory.  Free with TIFFOpenOptionsFree. */
+TIFFOpenOptions *pb_tiff_options(pb_tiff_state *state, size_t max_alloc);
+
+/* The recorded message, or a placeholder. */
+const char *pb_tiff_message(const pb_tiff_state *state);
+
+#endif
