@@ -61,6 +61,19 @@ static double cpu_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* Resident set size in MB, from /proc/self/statm (0 where it is missing). */
+static double rss_mb(void)
+{
+    long total = 0, resident = 0;
+    FILE *f = fopen("/proc/self/statm", "r");
+    if (!f)
+        return 0.0;
+    if (fscanf(f, "%ld %ld", &total, &resident) != 2)
+        resident = 0;
+    fclose(f);
+    return (double)resident * (double)sysconf(_SC_PAGESIZE) / (1024.0 * 1024.0);
+}
+
 static void die(const char *what, const pb_error *err)
 {
     char buffer[2048];
@@ -433,7 +446,9 @@ typedef struct bench_set {
     pb_subdiv *subdiv;
     uint32_t *ptex; /* ptex faces that have a surface */
     size_t ptex_count;
-    double create_s; /* pb_subdiv_create */
+    double create_s;  /* pb_subdiv_create */
+    double create_mb; /* resident memory it added */
+    double posed_s;   /* pb_subdiv_create_posed */
     double diagonal;
 #ifdef PB_BENCH_HAVE_OSD
     osd_bfr *bfr;       /* Bfr with its default options: the timed reference */
@@ -447,10 +462,28 @@ static void set_init(bench_set *s, const char *name, pb_mesh *mesh, int with_osd
     memset(s, 0, sizeof *s);
     s->name = name;
     s->mesh = mesh;
-    double t0 = now_s();
+    double m0 = rss_mb(), t0 = now_s();
     if (pb_subdiv_create(mesh, &s->subdiv, &err) != PB_OK)
         die("pb_subdiv_create", &err);
     s->create_s = now_s() - t0;
+    s->create_mb = rss_mb() - m0;
+    /* Best of three more, and the per-pose rebuild a deforming mesh pays
+     * (pb_subdiv_create_posed, here with the same positions). */
+    s->posed_s = INFINITY;
+    for (int r = 0; r < 3; r++) {
+        pb_subdiv *again = NULL;
+        t0 = now_s();
+        if (pb_subdiv_create(mesh, &again, &err) != PB_OK)
+            die("pb_subdiv_create", &err);
+        s->create_s = fmin(s->create_s, now_s() - t0);
+        pb_subdiv_destroy(again);
+        t0 = now_s();
+        if (pb_subdiv_create_posed(s->subdiv, mesh->positions, mesh->vertex_count, &again, &err) !=
+            PB_OK)
+            die("pb_subdiv_create_posed", &err);
+        s->posed_s = fmin(s->posed_s, now_s() - t0);
+        pb_subdiv_destroy(again);
+    }
     size_t quads = pb_subdiv_quad_count(s->subdiv);
     s->ptex = xcalloc(quads, sizeof(uint32_t));
     for (uint32_t q = 0; q < quads; q++)
@@ -505,11 +538,12 @@ static void print_mesh(const bench_set *s)
     }
     printf("# mesh %s: control_faces=%zu (quads=%zu triangles=%zu other=%zu) vertices=%zu "
            "ptex_faces=%zu with_surface=%zu creases=%zu corners=%zu holes=%zu "
-           "faces_per_vertex: 1-2=%zu 3=%zu 4=%zu 5=%zu 6=%zu 7+=%zu  pb_subdiv_create_s=%.4f\n",
+           "faces_per_vertex: 1-2=%zu 3=%zu 4=%zu 5=%zu 6=%zu 7+=%zu  pb_subdiv_create_s=%.3g "
+           "pb_subdiv_create_mb=%.1f pb_subdiv_create_posed_s=%.3g\n",
            s->name, m->face_count, faces_by_size[1], faces_by_size[0], faces_by_size[2],
            m->vertex_count, pb_subdiv_quad_count(s->subdiv), s->ptex_count, m->crease_count,
            m->corner_count, m->hole_count, hist[1] + hist[2], hist[3], hist[4], hist[5], hist[6],
-           hist[7], s->create_s);
+           hist[7], s->create_s, s->create_mb, s->posed_s);
     free(valence);
 }
 

@@ -17,6 +17,7 @@
 #include <opensubdiv/far/topologyRefinerFactory.h>
 #include <opensubdiv/version.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -176,9 +177,7 @@ extern "C" int osd_run_uniform(const pb_mesh *mesh, int level, osd_uniform_resul
     const Far::TopologyLevel &last = refiner->GetLevel(level);
     size_t last_vertices = (size_t)last.GetNumVertices();
     std::vector<Vertex> a((size_t)max_level_vertices), b((size_t)max_level_vertices);
-    std::vector<Vertex> lp(last_vertices), lu(last_vertices), lv(last_vertices);
-    for (Vertex *buf : {a.data(), b.data(), lp.data(), lu.data(), lv.data()})
-        buf->Clear();
+    std::vector<Vertex> lp(last_vertices), lu(last_vertices), lv(last_vertices); // zeroed: touched
 
     Far::PrimvarRefinerReal<double> primvar(*refiner);
     double c2 = cpu_now();
