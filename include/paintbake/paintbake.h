@@ -11,5 +11,6 @@
 #include "paintbake/scene.h"
 #include "paintbake/paint.h"
 #include "paintbake/texture.h"
+#include "paintbake/bake.h"
 
 #endif

@@ -102,8 +102,7 @@ static int parse_options(int argc, char **argv, bake_cli *o)
         } else if (pb_args_value(&args, "--max-res", &value)) {
             if (pb_args_u32(&args, "--max-res", value, 1, PB_MAX_DICE_RATE, &number)) {
                 if (number & (number - 1))
-                    pb_usage_error(&args, "--max-res: %u is not a power of two",
-                                   (unsigned)number);
+                    pb_usage_error(&args, "--max-res: %u is not a power of two", (unsigned)number);
                 o->options.max_resolution = number;
             }
         } else if (pb_args_value(&args, "--pattern", &value)) {
@@ -134,8 +133,9 @@ static int parse_options(int argc, char **argv, bake_cli *o)
         return pb_usage_error(&args, "-o OUT is required");
     if (o->options.format == PB_TEXTURE_EXR &&
         (o->options.data == PB_TEXTURE_UINT8 || o->options.data == PB_TEXTURE_UINT16))
-        return pb_usage_error(&args, "--data %s: OpenEXR has no 8- or 16-bit integer channels "
-                                     "(use half or float, or --format tiff)",
+        return pb_usage_error(&args,
+                              "--data %s: OpenEXR has no 8- or 16-bit integer channels "
+                              "(use half or float, or --format tiff)",
                               o->options.data == PB_TEXTURE_UINT8 ? "uint8" : "uint16");
     if (o->options.pattern && o->options.layout != PB_BAKE_LAYOUT_PERQUAD)
         return pb_usage_error(&args, "--pattern needs --layout perquad");
@@ -151,12 +151,20 @@ typedef struct progress_state {
 static const char *stage_name(pb_bake_stage s)
 {
     switch (s) {
-    case PB_BAKE_STAGE_SETUP: return "setup";
-    case PB_BAKE_STAGE_RATES: return "resolution";
-    case PB_BAKE_STAGE_REUSE: return "reuse";
-    case PB_BAKE_STAGE_SHADE: return "shading";
-    case PB_BAKE_STAGE_WRITE: return "writing";
-    default: return "done";
+    case PB_BAKE_STAGE_SETUP:
+        return "setup";
+    case PB_BAKE_STAGE_RATES:
+        return "resolution";
+    case PB_BAKE_STAGE_REUSE:
+        return "reuse";
+    case PB_BAKE_STAGE_SHADER:
+        return "depth maps";
+    case PB_BAKE_STAGE_SHADE:
+        return "shading";
+    case PB_BAKE_STAGE_WRITE:
+        return "writing";
+    default:
+        return "done";
     }
 }
 
@@ -165,25 +173,30 @@ static void on_progress(void *user, const pb_bake_stats *s)
     progress_state *p = user;
     if (p->quiet || s->stage == PB_BAKE_STAGE_DONE)
         return;
-    double interval = p->tty ? 0.2 : 5.0;
-    if (s->seconds - p->last_print < interval && s->stage != PB_BAKE_STAGE_SHADE)
-        return;
-    if (s->seconds - p->last_print < interval)
+    if (s->seconds - p->last_print < (p->tty ? 0.2 : 5.0))
         return;
     p->last_print = s->seconds;
-    double shade_time = s->seconds - s->setup_seconds - s->rate_seconds - s->reuse_seconds;
-    double mps = shade_time > 0 && s->stage == PB_BAKE_STAGE_SHADE
-                     ? (double)s->micropolygons / shade_time
-                     : 0.0;
-    char eta[32] = "";
-    if (s->stage == PB_BAKE_STAGE_SHADE && mps > 0 && s->micropolygons_total >= s->micropolygons)
-        snprintf(eta, sizeof eta, ", %.0f s left",
-                 (double)(s->micropolygons_total - s->micropolygons) / mps);
+    const size_t total = s->quad_count - s->hole_count;
     char line[256];
-    snprintf(line, sizeof line, "paintbake bake: %s: %zu/%zu quads, %.3g Mmp/s%s", stage_name(s->stage),
-             s->quads_done, s->quad_count - s->hole_count, mps * 1e-6, eta);
+    if (s->stage == PB_BAKE_STAGE_SHADE) {
+        double shade_time =
+            s->seconds - s->setup_seconds - s->rate_seconds - s->plan_seconds - s->reuse_seconds;
+        double mps = shade_time > 0 ? (double)s->micropolygons / shade_time : 0.0;
+        char eta[48] = "";
+        if (mps > 0 && s->micropolygons_total >= s->micropolygons)
+            snprintf(eta, sizeof eta, ", about %.0f s left",
+                     (double)(s->micropolygons_total - s->micropolygons) / mps);
+        snprintf(line, sizeof line, "paintbake bake: shading: %zu/%zu quads, %.3g Mmp/s%s",
+                 s->quads_done, total, mps * 1e-6, eta);
+    } else if (s->stage == PB_BAKE_STAGE_SETUP) {
+        snprintf(line, sizeof line, "paintbake bake: hashing the inputs");
+    } else if (s->stage == PB_BAKE_STAGE_SHADER) {
+        snprintf(line, sizeof line, "paintbake bake: building the live shader's depth maps");
+    } else {
+        snprintf(line, sizeof line, "paintbake bake: %s: %zu quads", stage_name(s->stage), total);
+    }
     if (p->tty) {
-        fprintf(stderr, "\r%-79s", line);
+        fprintf(stderr, "\r%-79.79s", line);
         p->line_open = 1;
     } else {
         fprintf(stderr, "%s\n", line);
@@ -212,7 +225,7 @@ int pb_cmd_bake(int argc, char **argv)
     memset(&ps, 0, sizeof ps);
     ps.tty = isatty(STDERR_FILENO);
     ps.quiet = o.quiet;
-    ps.last_print = -1e9;
+    ps.last_print = ps.tty ? -1e9 : 0.0; /* plain lines: the first after 5 s */
     pb_bake_stats stats;
     pb_result r = pb_bake_run(scene, &o.options, o.out_dir, on_progress, &ps, &stats, &err);
     if (ps.line_open)

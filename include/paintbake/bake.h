@@ -1,0 +1,183 @@
+/* paintbake bake: turn the live projection paint of a scene into per-quad
+ * mipmaps stored in standard texture files, once, so that rendering never
+ * projects paint again (docs/bake-format.md specifies the output).
+ *
+ * A bake, for every subdiv of the scene:
+ *  1. chooses each quad's highest baking resolution 2^K: the rate at which
+ *     one micropolygon spans about one paint pixel in the pose-view pair
+ *     that sees the quad largest (pb_bake_quad_extent), rounded up to a
+ *     power of two and clamped to max_resolution (K = 0 where no view sees
+ *     the quad);
+ *  2. shades every quad at every rate 2^j, j = 0..K, for every variable,
+ *     with the live shader (pb_shader_shade_grid, whose footprint follows
+ *     the rate, so coarse levels are filtered paint, not box-filtered fine
+ *     levels), channels plus coverage;
+ *  3. stores the levels as texture files (pb_texture_writer): an atlas per
+ *     (subdiv, variable, K) or one file per quad, and writes a manifest
+ *     (OUT/manifest.json) that lists every file and every quad's K, file and
+ *     slot, with hashes of the inputs that produced it.
+ *
+ * Output is atomic: everything is written into a directory beside the
+ * target (OUT.tmp-<pid>), the manifest last, and swapped into place at the
+ * end; a failed or killed bake leaves a previous OUT untouched.
+ *
+ * Threads: pb_bake_run uses options->thread_count worker threads that take
+ * quads from a shared counter and write disjoint slots of preallocated
+ * buffers, so the files are bit-identical for any thread count.  The
+ * progress callback is called on the thread that called pb_bake_run, never
+ * on a worker.  The scene is only read.  The library never prints.
+ */
+#ifndef PAINTBAKE_BAKE_H
+#define PAINTBAKE_BAKE_H
+
+#include "paintbake/core.h"
+#include "paintbake/scene.h"
+#include "paintbake/subdiv.h"
+#include "paintbake/texture.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* The manifest format version this build writes and reads
+ * ("paintbake_bake": 1). */
+#define PB_BAKE_MANIFEST_VERSION 1
+
+/* Probe rate of the resolution estimate when options->probe_rate is 0. */
+#define PB_BAKE_DEFAULT_PROBE_RATE 8u
+
+/* The default file-name pattern of the per-quad layout. */
+#define PB_BAKE_DEFAULT_PATTERN "{subdiv}/{var}/{face}_{quad}.{ext}"
+
+typedef enum pb_bake_layout {
+    PB_BAKE_LAYOUT_ATLAS = 0, /* one file per (subdiv, variable, K): the memo's multi-mipmap */
+    PB_BAKE_LAYOUT_PERQUAD    /* one mipmapped file per (quad, variable) */
+} pb_bake_layout;
+
+enum {
+    /* Reuse quads of the previous bake in the output directory whose input
+     * hash is unchanged: their levels are read back from the old files
+     * instead of being shaded again.  Without a readable previous manifest
+     * every quad is shaded (not an error). */
+    PB_BAKE_INCREMENTAL = 1u << 0
+};
+
+/* Zero-initialised (or NULL) = defaults. */
+typedef struct pb_bake_options {
+    pb_bake_layout layout;              /* default atlas */
+    pb_texture_format format;           /* default TIFF */
+    pb_texture_data data;               /* default half; uint8/uint16 need TIFF */
+    pb_texture_compression compression; /* default: the texture layer's (zip) */
+    pb_sample_mode sample;              /* default centers */
+    /* Highest per-quad resolution: a power of two 1..PB_MAX_DICE_RATE;
+     * 0 = the scene's options.max_resolution. */
+    uint32_t max_resolution;
+    /* Rate of the probe grid of the resolution estimate; 0 = 8; 1..64. */
+    uint32_t probe_rate;
+    /* Worker threads; 0 = 1.  (The CLI passes the number of cores.) */
+    unsigned thread_count;
+    uint32_t flags; /* PB_BAKE_* */
+    /* Per-quad layout: the file name of a (quad, variable) relative to the
+     * output directory, with placeholders {subdiv} {var} {face} {quad}
+     * {ptex} {ext} ("tx" or "exr").  NULL = PB_BAKE_DEFAULT_PATTERN.  It
+     * must be relative, without "..", and name a distinct file per quad
+     * and variable ({face} and {quad}, or {ptex}, plus {var} and {subdiv}
+     * when the scene has several). */
+    const char *pattern;
+    /* Seconds between progress callbacks; 0 = 0.1. */
+    double progress_interval;
+} pb_bake_options;
+
+typedef enum pb_bake_stage {
+    PB_BAKE_STAGE_SETUP = 0, /* hashing the inputs */
+    PB_BAKE_STAGE_RATES,     /* choosing every quad's K */
+    PB_BAKE_STAGE_REUSE,     /* incremental: reading unchanged quads back */
+    PB_BAKE_STAGE_SHADER,    /* building the live shader (its depth maps); skipped when
+                              * every quad was reused */
+    PB_BAKE_STAGE_SHADE,     /* shading quads (atlas files are written as their K groups
+                              * complete) */
+    PB_BAKE_STAGE_WRITE,     /* the manifest and the swap into place */
+    PB_BAKE_STAGE_DONE
+} pb_bake_stage;
+
+/* What a bake did (also the argument of the progress callback, partially
+ * filled while it runs). */
+typedef struct pb_bake_stats {
+    pb_bake_stage stage;
+    size_t quad_count;            /* all quads (ptex faces) of all subdivs */
+    size_t hole_count;            /* quads without surface (not baked) */
+    size_t quads_done;            /* quads shaded or reused so far */
+    size_t quads_shaded;          /* quads evaluated with the live shader */
+    size_t quads_reused;          /* quads copied from the previous bake */
+    size_t file_count;            /* texture files written (the manifest not counted) */
+    uint64_t bytes;               /* bytes of the texture files and the manifest */
+    uint64_t texels;              /* texels stored over all files and levels (per channel set) */
+    uint64_t micropolygons;       /* grid points shaded (each variable counted) */
+    uint64_t micropolygons_total; /* ... that the shading stage will shade in all */
+    double seconds;               /* wall time since pb_bake_run started */
+    /* Wall seconds of each stage: setup = hashing the inputs plus building
+     * the live shader (stage SHADER); plan = grouping, file names,
+     * directories and the atlas buffers, between the rates and the reuse;
+     * write = the manifest and the swap (atlas files are written inside
+     * the shade stage, see file_write_seconds). */
+    double setup_seconds, rate_seconds, plan_seconds, reuse_seconds, shade_seconds, write_seconds;
+    /* Thread-seconds spent inside pb_shader_shade_grid, summed over workers
+     * (the paint evaluation), and writing texture files (compression, I/O;
+     * atlas files are written by the worker that stores a group's last
+     * quad, while the others still shade, so this overlaps shade_seconds). */
+    double shade_grid_seconds, file_write_seconds;
+    /* CPU time, which a loaded machine distorts less than wall time: of the
+     * whole process during pb_bake_run (all threads; includes any other
+     * thread of the caller's process), of the process while the live shader
+     * was built (its depth maps), and of the workers' threads inside
+     * pb_shader_shade_grid. */
+    double cpu_seconds, setup_cpu_seconds, shade_grid_cpu_seconds;
+    unsigned thread_count;
+} pb_bake_stats;
+
+/* Called on pb_bake_run's thread about every progress_interval seconds and
+ * once at each stage change.  `stats` is valid during the call only. */
+typedef void (*pb_bake_progress_fn)(void *user, const pb_bake_stats *stats);
+
+/* Bakes every subdiv and variable of `scene` into directory `out_dir`
+ * (created, or replaced if it holds a previous bake: a directory with a
+ * paintbake manifest, or an empty one; anything else is refused with
+ * PB_ERR_INVALID_ARGUMENT so a typo cannot delete a user's directory).
+ * The scene must have been read with its paint images.  `options`,
+ * `progress` and `stats` may be NULL.  Errors: PB_ERR_INVALID_ARGUMENT
+ * (bad option, pattern, out_dir), PB_ERR_UNSUPPORTED (uint8/uint16 in
+ * OpenEXR), PB_ERR_IO, PB_ERR_NO_MEMORY, PB_ERR_LIMIT, and errors of the
+ * shader and the texture layer passed on; on any error the previous
+ * out_dir is untouched and the temporary directory is removed. */
+PB_API pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options,
+                             const char *out_dir, pb_bake_progress_fn progress, void *user,
+                             pb_bake_stats *stats, pb_error *err);
+
+/* The resolution estimate of one quad (ptex face `ptex` of subdiv
+ * `subdiv_index`): the largest projected length, in paint pixels, of
+ * dP/du and dP/dv over the (probe_rate+1)^2 grid vertices of the quad in
+ * every pose, projected into every view of that pose that paints at least
+ * one variable, counting only points in front of the camera, facing it
+ * (dot(N, direction to the eye) > 0) and projecting inside the image.  This
+ * is the rate n at which one micropolygon edge (dP/du / n) spans one paint
+ * pixel.  0 when no view sees the quad.  `workspace` is the caller's
+ * (one thread at a time); probe_rate 0 = 8.  Errors: PB_ERR_NOT_FOUND
+ * (index out of range, a hole), PB_ERR_INVALID_ARGUMENT, PB_ERR_NO_MEMORY. */
+PB_API pb_result pb_bake_quad_extent(const pb_scene *scene, size_t subdiv_index, uint32_t ptex,
+                                     uint32_t probe_rate, pb_dice_workspace *workspace,
+                                     double *out_extent, pb_error *err);
+
+/* The K of an extent: the smallest K with 2^K >= extent, clamped to
+ * [0, log2(max_resolution)]; 0 for extents <= 1 (and for NaN). */
+PB_API uint32_t pb_bake_level_for_extent(double extent, uint32_t max_resolution);
+
+/* The 64-bit FNV-1a hash of `size` bytes continuing from `hash` (start with
+ * PB_BAKE_HASH_INIT).  A change detector for incremental bakes, not a
+ * cryptographic hash. */
+#define PB_BAKE_HASH_INIT 0xcbf29ce484222325ull
+PB_API uint64_t pb_bake_hash_bytes(uint64_t hash, const void *bytes, size_t size);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

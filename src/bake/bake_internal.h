@@ -1,0 +1,56 @@
+/* Private to src/bake: the input hashes, the per-quad resolution probe and
+ * the manifest reader/writer shared by bake.c. */
+#ifndef PB_BAKE_INTERNAL_H
+#define PB_BAKE_INTERNAL_H
+
+#include "paintbake/bake.h"
+#include "paintbake/paint.h"
+
+#include <stdint.h>
+
+/* Largest K: 2^12 = PB_MAX_DICE_RATE. */
+#define PB_BAKE_MAX_K 12u
+
+/* ---- hashes (hash.c) ------------------------------------------------------ */
+
+uint64_t pb_bake_hash_u64(uint64_t hash, uint64_t value);
+uint64_t pb_bake_hash_double(uint64_t hash, double value);
+uint64_t pb_bake_hash_string(uint64_t hash, const char *text);
+/* The scene-wide inputs of every quad's values: the evaluation options, the
+ * variables, the live shader's options, the sample mode and data type. */
+uint64_t pb_bake_hash_settings(const pb_scene *scene, pb_sample_mode sample, pb_texture_data data);
+/* A subdiv's control mesh: topology, tags and positions of the base mesh. */
+uint64_t pb_bake_hash_mesh(const pb_subdiv *subdiv);
+/* The pixels of one paint image (0 for NULL). */
+uint64_t pb_bake_hash_image(const pb_image *image);
+/* A pose-view pair: the pose's positions, the camera and image size and the
+ * hash of every variable's paint image (`image_hashes`, one per variable). */
+uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
+                           size_t variable_count, const uint64_t *image_hashes);
+/* 16 lower-case hex digits + NUL, and back (0 on a malformed string). */
+void pb_bake_hash_hex(uint64_t hash, char out[17]);
+int pb_bake_hash_parse(const char *text, uint64_t *out);
+
+/* ---- resolution probe (rate.c) ------------------------------------------- */
+
+typedef struct pb_bake_probe {
+    uint32_t rate;
+    size_t count;
+    double *P, *dPdu, *dPdv, *N;
+} pb_bake_probe;
+
+pb_result pb_bake_probe_init(pb_bake_probe *probe, uint32_t rate, pb_error *err);
+void pb_bake_probe_free(pb_bake_probe *probe);
+
+/* The extent of pb_bake_quad_extent(), and which pose-view pairs "see" the
+ * quad (conservatively: the bounding box of the projections of the probe
+ * points in front of the camera and not facing away by more than ~100
+ * degrees overlaps the image).  `pair_hashes` (NULL to skip) holds one hash per
+ * pair in pose-major order; *out_seen_hash combines the hashes of the pairs
+ * that see the quad, *out_seen_count counts them. */
+pb_result pb_bake_probe_quad(const pb_scene *scene, size_t subdiv_index, uint32_t ptex,
+                             pb_bake_probe *probe, pb_dice_workspace *workspace,
+                             const uint64_t *pair_hashes, double *out_extent,
+                             uint64_t *out_seen_hash, uint32_t *out_seen_count, pb_error *err);
+
+#endif

@@ -1,0 +1,166 @@
+/* Input hashes of a bake: 64-bit FNV-1a over the exact bytes of whatever
+ * determines a quad's baked values.  FNV-1a is a change detector, not a
+ * cryptographic hash: it tells an incremental bake that an input changed,
+ * it does not defend against someone forging inputs.  Numbers are hashed
+ * through fixed-width little-endian encodings so the hash does not depend
+ * on struct padding. */
+#include "bake/bake_internal.h"
+
+#include <stdio.h>
+#include <string.h>
+
+#define FNV_PRIME 0x100000001b3ull
+
+uint64_t pb_bake_hash_bytes(uint64_t hash, const void *bytes, size_t size)
+{
+    const unsigned char *p = bytes;
+    for (size_t i = 0; i < size; i++) {
+        hash ^= p[i];
+        hash *= FNV_PRIME;
+    }
+    return hash;
+}
+
+uint64_t pb_bake_hash_u64(uint64_t hash, uint64_t value)
+{
+    unsigned char b[8];
+    for (int i = 0; i < 8; i++)
+        b[i] = (unsigned char)(value >> (8 * i));
+    return pb_bake_hash_bytes(hash, b, 8);
+}
+
+uint64_t pb_bake_hash_double(uint64_t hash, double value)
+{
+    uint64_t bits;
+    if (value == 0.0)
+        value = 0.0; /* -0 and +0 give the same values downstream */
+    memcpy(&bits, &value, sizeof bits);
+    return pb_bake_hash_u64(hash, bits);
+}
+
+uint64_t pb_bake_hash_string(uint64_t hash, const char *text)
+{
+    size_t n = text ? strlen(text) : 0;
+    hash = pb_bake_hash_u64(hash, n);
+    return pb_bake_hash_bytes(hash, text ? text : "", n);
+}
+
+uint64_t pb_bake_hash_settings(const pb_scene *scene, pb_sample_mode sample, pb_texture_data data)
+{
+    uint64_t h = PB_BAKE_HASH_INIT;
+    h = pb_bake_hash_string(h, "paintbake_bake settings 1");
+    const pb_scene_options *o = &scene->options;
+    h = pb_bake_hash_double(h, o->feather_start_deg);
+    h = pb_bake_hash_double(h, o->feather_end_deg);
+    h = pb_bake_hash_double(h, o->occlusion_bias);
+    h = pb_bake_hash_u64(h, o->occlusion_filter);
+    h = pb_bake_hash_u64(h, (uint64_t)o->composite);
+    h = pb_bake_hash_u64(h, 2u); /* the live shader's depth supersampling (its default) */
+    h = pb_bake_hash_u64(h, (uint64_t)sample);
+    h = pb_bake_hash_u64(h, (uint64_t)data);
+    h = pb_bake_hash_u64(h, scene->variable_count);
+    for (size_t v = 0; v < scene->variable_count; v++) {
+        const pb_scene_variable *var = &scene->variables[v];
+        h = pb_bake_hash_string(h, var->name);
+        h = pb_bake_hash_u64(h, var->channels);
+        for (uint32_t c = 0; c < var->channels; c++)
+            h = pb_bake_hash_double(h, var->default_value[c]);
+        h = pb_bake_hash_u64(h, (uint64_t)var->colorspace);
+    }
+    return h;
+}
+
+static uint64_t hash_u32_array(uint64_t h, const uint32_t *a, size_t n)
+{
+    h = pb_bake_hash_u64(h, n);
+    for (size_t i = 0; i < n; i++)
+        h = pb_bake_hash_u64(h, a[i]);
+    return h;
+}
+
+static uint64_t hash_float_array(uint64_t h, const float *a, size_t n)
+{
+    h = pb_bake_hash_u64(h, n);
+    for (size_t i = 0; i < n; i++)
+        h = pb_bake_hash_double(h, (double)a[i]);
+    return h;
+}
+
+uint64_t pb_bake_hash_mesh(const pb_subdiv *subdiv)
+{
+    const pb_mesh *m = pb_subdiv_mesh(subdiv);
+    uint64_t h = PB_BAKE_HASH_INIT;
+    h = pb_bake_hash_string(h, "mesh");
+    h = pb_bake_hash_u64(h, m->vertex_count);
+    for (size_t i = 0; i < m->vertex_count * 3; i++)
+        h = pb_bake_hash_double(h, m->positions[i]);
+    h = hash_u32_array(h, m->face_offsets, m->face_count + 1);
+    h = hash_u32_array(h, m->face_vertices, m->face_offsets[m->face_count]);
+    h = hash_u32_array(h, m->crease_vertices, m->crease_count * 2);
+    h = hash_float_array(h, m->crease_sharpness, m->crease_count);
+    h = hash_u32_array(h, m->corner_vertices, m->corner_count);
+    h = hash_float_array(h, m->corner_sharpness, m->corner_count);
+    h = hash_u32_array(h, m->hole_faces, m->hole_count);
+    h = pb_bake_hash_u64(h, (uint64_t)m->settings.boundary);
+    h = pb_bake_hash_u64(h, (uint64_t)m->settings.crease_method);
+    h = pb_bake_hash_u64(h, (uint64_t)m->settings.triangles);
+    return h;
+}
+
+uint64_t pb_bake_hash_image(const pb_image *image)
+{
+    if (!image)
+        return 0;
+    uint64_t h = PB_BAKE_HASH_INIT;
+    h = pb_bake_hash_u64(h, image->width);
+    h = pb_bake_hash_u64(h, image->height);
+    h = pb_bake_hash_u64(h, image->channels);
+    /* the loaded floats (after sRGB linearisation): what the shader reads */
+    return pb_bake_hash_bytes(
+        h, image->pixels, (size_t)image->width * image->height * image->channels * sizeof(float));
+}
+
+uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
+                           size_t variable_count, const uint64_t *image_hashes)
+{
+    uint64_t h = PB_BAKE_HASH_INIT;
+    h = pb_bake_hash_string(h, "pair");
+    const pb_mesh *m = pb_subdiv_mesh(pose->subdiv);
+    const double *pos = pb_subdiv_positions(pose->subdiv);
+    for (size_t i = 0; i < m->vertex_count * 3; i++)
+        h = pb_bake_hash_double(h, pos[i]);
+    const pb_camera *c = &view->camera;
+    h = pb_bake_hash_u64(h, (uint64_t)c->projection);
+    for (int i = 0; i < 16; i++)
+        h = pb_bake_hash_double(h, c->world_to_camera[i]);
+    h = pb_bake_hash_double(h, c->projection == PB_PROJECTION_PERSPECTIVE ? c->fov_y_deg
+                                                                          : c->ortho_height);
+    h = pb_bake_hash_u64(h, view->width);
+    h = pb_bake_hash_u64(h, view->height);
+    for (size_t v = 0; v < variable_count; v++) {
+        h = pb_bake_hash_u64(h, image_hashes[v]);
+        h = pb_bake_hash_u64(h, view->paint_has_alpha ? view->paint_has_alpha[v] : 0);
+    }
+    return h;
+}
+
+void pb_bake_hash_hex(uint64_t hash, char out[17])
+{
+    snprintf(out, 17, "%016llx", (unsigned long long)hash);
+}
+
+int pb_bake_hash_parse(const char *text, uint64_t *out)
+{
+    if (!text || strlen(text) != 16)
+        return 0;
+    uint64_t v = 0;
+    for (int i = 0; i < 16; i++) {
+        char c = text[i];
+        int d = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+        if (d < 0)
+            return 0;
+        v = v << 4 | (uint64_t)d;
+    }
+    *out = v;
+    return 1;
+}

@@ -1,0 +1,83 @@
+/* Private to src/bake: the bake manifest (OUT/manifest.json,
+ * docs/bake-format.md), written as a stream (the quad table can be large)
+ * and read back with cJSON for incremental bakes. */
+#ifndef PB_BAKE_MANIFEST_H
+#define PB_BAKE_MANIFEST_H
+
+#include "bake/bake_internal.h"
+
+/* One texture file of a bake. */
+typedef struct pb_bake_file {
+    char *path; /* relative to the output directory */
+    size_t subdiv, variable;
+    uint32_t k, group;
+    uint32_t ptex; /* per-quad layout: its quad; UINT32_MAX for an atlas */
+    uint32_t quad_count, cols, rows;
+    size_t level_count;                             /* the per-quad levels stored: k + 1 */
+    pb_texture_size level_sizes[PB_BAKE_MAX_K + 1]; /* level l holds rate 2^(k-l) */
+    uint64_t bytes;
+} pb_bake_file;
+
+typedef struct pb_bake_manifest_input {
+    const pb_scene *scene;
+    const pb_bake_options *options; /* resolved */
+    uint64_t settings_hash;
+    const pb_bake_file *files;
+    size_t file_count;
+    const char *const *const *channel_names; /* [variable][channel], C + 1 each */
+} pb_bake_manifest_input;
+
+typedef struct pb_bake_manifest_quad {
+    uint32_t ptex, face, quad;
+    int32_t k; /* -1: a hole */
+    uint32_t col, row;
+    uint64_t hash;
+    size_t *files; /* per variable */
+    size_t file_count;
+} pb_bake_manifest_quad;
+
+typedef struct pb_bake_manifest_writer pb_bake_manifest_writer;
+
+pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input *in,
+                                 pb_bake_manifest_writer **out, pb_error *err);
+pb_result pb_bake_manifest_subdiv_begin(pb_bake_manifest_writer *w, const pb_scene_subdiv *sd,
+                                        size_t quad_count, uint64_t mesh_hash,
+                                        const uint64_t *pair_hashes, const uint64_t *image_hashes,
+                                        pb_error *err);
+pb_result pb_bake_manifest_quad_write(pb_bake_manifest_writer *w, const pb_bake_manifest_quad *q,
+                                      pb_error *err);
+pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w, pb_error *err);
+/* Completes, fsyncs and renames the file into place; *out_bytes its size. */
+pb_result pb_bake_manifest_finish(pb_bake_manifest_writer *w, uint64_t *out_bytes, pb_error *err);
+/* Frees the writer, removing the unfinished file.  Accepts NULL. */
+void pb_bake_manifest_abort(pb_bake_manifest_writer *w);
+
+/* ---- reading ---- */
+
+typedef struct pb_bake_manifest_file {
+    char *path;
+} pb_bake_manifest_file;
+
+typedef struct pb_bake_manifest_subdiv {
+    char *name;
+    size_t quad_count;
+    pb_bake_manifest_quad *quads; /* indexed by ptex */
+} pb_bake_manifest_subdiv;
+
+typedef struct pb_bake_manifest {
+    size_t file_count;
+    pb_bake_manifest_file *files;
+    size_t subdiv_count;
+    pb_bake_manifest_subdiv *subdivs;
+    size_t *file_indices; /* storage behind the quads' files */
+} pb_bake_manifest;
+
+pb_result pb_bake_manifest_read(const char *path, pb_bake_manifest **out, pb_error *err);
+void pb_bake_manifest_destroy(pb_bake_manifest *m);
+/* The quad of subdiv `name` with ptex id `ptex`, or NULL. */
+const pb_bake_manifest_quad *pb_bake_manifest_find(const pb_bake_manifest *m, const char *name,
+                                                   uint32_t ptex);
+/* 1 if `path` is a readable manifest of any version ("paintbake_bake" key). */
+int pb_bake_manifest_is_bake(const char *path);
+
+#endif

@@ -1,0 +1,42 @@
+# The baker (issue 4): resolution choice, values of every level against the
+# live shader in both sample modes and layouts, formats, the manifest,
+# determinism across thread counts, incremental rebakes, atomic output
+# (a killed bake) and OpenImageIO's view of the files.
+find_package(cJSON CONFIG REQUIRED)
+
+pb_add_test_program(bake_core test_bake.c)
+target_include_directories(bake_core PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_core PRIVATE ${CJSON_LIBRARIES})
+target_compile_definitions(bake_core PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(bake_core paintbake_cli)
+pb_add_cases(bake_core ${CMAKE_CURRENT_SOURCE_DIR}/test_bake.c)
+
+# OpenImageIO's view of the files: `iinfo -v` (openimageio-tools) for the
+# level sizes, and a tiny C++ reader (oiio_dump.cpp, libopenimageio-dev) for
+# the values.  The reader is compiled by a custom command so that C++ need
+# not be enabled as a CMake language here (see tests/osd/CMakeLists.txt for
+# what that costs); without a C++ compiler or OpenImageIO headers the value
+# comparison is skipped with a message, the size check still runs.
+find_program(PB_IINFO iinfo)
+find_program(PB_BAKE_CXX NAMES c++ g++ clang++)
+find_path(PB_OIIO_INCLUDE_DIR OpenImageIO/imageio.h)
+find_library(PB_OIIO_LIBRARY OpenImageIO)
+find_library(PB_OIIO_UTIL_LIBRARY OpenImageIO_Util)
+set(PB_OIIO_DUMP "")
+if(PB_BAKE_CXX AND PB_OIIO_INCLUDE_DIR AND PB_OIIO_LIBRARY AND PB_OIIO_UTIL_LIBRARY)
+  set(PB_OIIO_DUMP ${CMAKE_CURRENT_BINARY_DIR}/oiio_dump)
+  add_custom_command(OUTPUT ${PB_OIIO_DUMP}
+    COMMAND ${PB_BAKE_CXX} -std=c++17 -O1 -I${PB_OIIO_INCLUDE_DIR} -o ${PB_OIIO_DUMP}
+            ${CMAKE_CURRENT_SOURCE_DIR}/oiio_dump.cpp ${PB_OIIO_LIBRARY} ${PB_OIIO_UTIL_LIBRARY}
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/oiio_dump.cpp
+    COMMENT "Building the OpenImageIO reader of the baker tests")
+  add_custom_target(bake_oiio_dump DEPENDS ${PB_OIIO_DUMP})
+  add_dependencies(bake_core bake_oiio_dump)
+else()
+  message(STATUS "libopenimageio-dev or a C++ compiler not found: bake_core.oiio_agrees checks "
+                 "level sizes only")
+endif()
+if(NOT PB_IINFO)
+  set(PB_IINFO "")
+endif()
+target_compile_definitions(bake_core PRIVATE PB_IINFO="${PB_IINFO}" PB_OIIO_DUMP="${PB_OIIO_DUMP}")
