@@ -12,5 +12,6 @@
 #include "paintbake/paint.h"
 #include "paintbake/texture.h"
 #include "paintbake/bake.h"
+#include "paintbake/sampler.h"
 
 #endif

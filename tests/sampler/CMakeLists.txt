@@ -1,0 +1,12 @@
+# The runtime sampler (issue 5): bit-exact power-of-two lookups against the
+# stored texels, interpolation inside a quad, the baked shader against the
+# live one, threads, the cache cap, damaged input, and the CLI.
+find_package(cJSON CONFIG REQUIRED)
+find_package(TIFF REQUIRED)
+
+pb_add_test_program(sampler_core test_sampler.c)
+target_include_directories(sampler_core PRIVATE ${CJSON_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(sampler_core PRIVATE ${CJSON_LIBRARIES} TIFF::TIFF)
+target_compile_definitions(sampler_core PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(sampler_core paintbake_cli)
+pb_add_cases(sampler_core ${CMAKE_CURRENT_SOURCE_DIR}/test_sampler.c)

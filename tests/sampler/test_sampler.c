@@ -1,0 +1,1164 @@
+/* The runtime sampler (issue 5): a small scene is baked with pb_bake_run,
+ * then read back through pb_sampler and checked against the texels stored
+ * in the files (read independently with pb_texture_read_level and the
+ * manifest through cJSON), against an independent bilinear reference on
+ * those texels, against the live shader, across threads and cache caps,
+ * and on damaged input. */
+#include "bake/bake_fixture.h"
+
+#include <paintbake/sampler.h>
+#include <pthread.h>
+#include <sys/wait.h>
+#include <tiffio.h>
+
+/* ---- helpers -------------------------------------------------------------- */
+
+static pb_sampler *open_sampler(const char *out, size_t cap)
+{
+    pb_sampler_options o;
+    memset(&o, 0, sizeof o);
+    o.cache_bytes = cap;
+    pb_sampler *s = NULL;
+    pb_error err;
+    if (pb_sampler_open(out, &o, &s, &err) != PB_OK) {
+        char buf[2048];
+        fprintf(stderr, "sampler: %s\n", pb_error_format(&err, buf, sizeof buf));
+        return NULL;
+    }
+    return s;
+}
+
+/* Bakes the two-view grid scene (4 x 4 quads; max_res 64 gives K = 4 and 6)
+ * into dir/out; returns the scene (caller destroys). */
+static pb_scene *bake_grid(const char *dir, pb_bake_layout layout, pb_sample_mode mode,
+                           pb_texture_format format, pb_texture_data data, char *out,
+                           size_t out_size)
+{
+    pb_scene *scene = bf_read(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
+    PB_CHECK(scene != NULL);
+    if (!scene)
+        return NULL;
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.layout = layout;
+    o.sample = mode;
+    o.format = format;
+    o.data = data;
+    o.thread_count = 2;
+    snprintf(out, out_size, "%s/out", dir);
+    pb_bake_stats st;
+    int ok = bf_bake(scene, &o, out, &st);
+    PB_CHECK(ok);
+    if (!ok) {
+        pb_scene_destroy(scene);
+        return NULL;
+    }
+    return scene;
+}
+
+/* One quad's stored level-j block, read from the file named by the
+ * manifest (independently of the sampler). */
+typedef struct stored_block {
+    float *texels; /* b * b * stride */
+    uint32_t b, stride;
+} stored_block;
+
+static int read_block(const char *out, const cJSON *root, uint32_t ptex, size_t var, int j,
+                      stored_block *blk)
+{
+    const cJSON *files = cJSON_GetObjectItem(root, "files");
+    const cJSON *sub = cJSON_GetArrayItem(cJSON_GetObjectItem(root, "subdivs"), 0);
+    const cJSON *q = cJSON_GetArrayItem(cJSON_GetObjectItem(sub, "quads"), (int)ptex);
+    int k = bf_int(q, 3), col = bf_int(q, 4), row = bf_int(q, 5);
+    int vertices = strcmp(cJSON_GetObjectItem(root, "sample")->valuestring, "vertices") == 0;
+    if (k < 0 || j > k)
+        return 0;
+    const cJSON *file = cJSON_GetArrayItem(files, bf_int(cJSON_GetArrayItem(q, 7), (int)var));
+    char path[1024];
+    snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(file, "path")->valuestring);
+    uint32_t w, h, ch;
+    float *level = bf_read_level(path, (size_t)(k - j), &w, &h, &ch);
+    if (!level)
+        return 0;
+    uint32_t b = (1u << j) + (uint32_t)vertices;
+    blk->b = b;
+    blk->stride = ch;
+    blk->texels = malloc((size_t)b * b * ch * sizeof(float));
+    for (uint32_t y = 0; y < b; y++)
+        memcpy(blk->texels + (size_t)y * b * ch,
+               level + (((size_t)row * b + y) * w + (size_t)col * b) * ch,
+               (size_t)b * ch * sizeof(float));
+    free(level);
+    return 1;
+}
+
+/* The reference bilinear lookup of a stored block at (u, v), clamped to the
+ * block (written from the format spec, not from the sampler). */
+static void ref_bilinear(const stored_block *blk, int vertices, double u, double v, double *out)
+{
+    double n = vertices ? blk->b - 1 : blk->b;
+    double x = u * n - (vertices ? 0 : 0.5), y = v * n - (vertices ? 0 : 0.5);
+    double hi = blk->b - 1;
+    x = fmin(fmax(x, 0), hi);
+    y = fmin(fmax(y, 0), hi);
+    int x0 = (int)floor(x), y0 = (int)floor(y);
+    int x1 = x0 + 1 > (int)hi ? (int)hi : x0 + 1, y1 = y0 + 1 > (int)hi ? (int)hi : y0 + 1;
+    double fx = x - x0, fy = y - y0;
+    for (uint32_t c = 0; c < blk->stride; c++) {
+#define T(xx, yy) ((double)blk->texels[((size_t)(yy)*blk->b + (size_t)(xx)) * blk->stride + c])
+        out[c] = (1 - fy) * ((1 - fx) * T(x0, y0) + fx * T(x1, y0)) +
+                 fy * ((1 - fx) * T(x0, y1) + fx * T(x1, y1));
+#undef T
+    }
+}
+
+/* ---- power-of-two lookups are the stored texels --------------------------- */
+
+static void check_exact(pb_bake_layout layout, pb_sample_mode mode, pb_texture_format format,
+                        pb_texture_data data)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, layout, mode, format, data, out, sizeof out);
+    if (!scene)
+        return;
+    pb_sampler *s = open_sampler(out, 0);
+    PB_CHECK(s != NULL);
+    cJSON *root = bf_manifest(out);
+    if (!s || !root)
+        return;
+    PB_CHECK(pb_sampler_sample_mode(s) == mode);
+    PB_CHECK(pb_sampler_quad_count(s, 0) == 16 && pb_sampler_variable_count(s) == 2);
+    size_t blocks = 0, bad = 0, points = 0, k6 = 0;
+    for (uint32_t ptex = 0; ptex < 16; ptex++) {
+        pb_sampler_quad rec;
+        PB_CHECK(pb_sampler_get_quad(s, 0, ptex, &rec, NULL) == PB_OK);
+        k6 += rec.k == 6;
+        for (size_t var = 0; var < 2; var++)
+            for (int j = 0; j <= rec.k; j++) {
+                stored_block blk;
+                PB_CHECK(read_block(out, root, ptex, var, j, &blk));
+                uint32_t rate = 1u << j;
+                size_t n = pb_sampler_grid_output_count(s, var, rate, mode);
+                PB_CHECK(n == (size_t)blk.b * blk.b * blk.stride);
+                float *grid = malloc(n * sizeof(float));
+                pb_error err;
+                PB_CHECK(pb_sampler_grid(s, 0, ptex, rate, mode, var, grid, &err) == PB_OK);
+                if (memcmp(grid, blk.texels, n * sizeof(float)) != 0)
+                    bad++;
+                /* points at the lattice sites (centres / vertices) at du = 2^-j */
+                for (uint32_t t = 0; t < blk.b * blk.b; t += 7) {
+                    double u, v;
+                    pb_grid_point_uv(rate, mode, t, &u, &v);
+                    float one[5];
+                    PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, var, u, v, 1.0 / rate,
+                                              1.0 / rate, one, &err) == PB_OK);
+                    if (memcmp(one, blk.texels + (size_t)t * blk.stride,
+                               blk.stride * sizeof(float)) != 0)
+                        bad++;
+                    points++;
+                }
+                blocks++;
+                free(grid);
+                free(blk.texels);
+            }
+    }
+    PB_CHECK(bad == 0);
+    PB_CHECK(k6 > 0 && k6 < 16); /* both K = 4 and K = 6 quads were exercised */
+    fprintf(stderr, "%zu blocks, %zu points bit-exact\n", blocks, points);
+    cJSON_Delete(root);
+    pb_sampler_close(s);
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(exact_atlas_centers_tiff_half)
+{
+    check_exact(PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF, PB_TEXTURE_HALF);
+}
+
+PB_TEST(exact_atlas_vertices_tiff_float)
+{
+    check_exact(PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_VERTICES, PB_TEXTURE_TIFF, PB_TEXTURE_FLOAT);
+}
+
+PB_TEST(exact_atlas_centers_exr_half)
+{
+    check_exact(PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_EXR, PB_TEXTURE_HALF);
+}
+
+PB_TEST(exact_perquad_vertices_exr_float)
+{
+    check_exact(PB_BAKE_LAYOUT_PERQUAD, PB_SAMPLE_VERTICES, PB_TEXTURE_EXR, PB_TEXTURE_FLOAT);
+}
+
+PB_TEST(exact_perquad_centers_tiff_uint16)
+{
+    check_exact(PB_BAKE_LAYOUT_PERQUAD, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF, PB_TEXTURE_UINT16);
+}
+
+/* ---- the baked shader against the live one -------------------------------- */
+
+PB_TEST(baked_shader_matches_live)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    pb_shader *live = pt_live(scene);
+    pb_sampler *s = open_sampler(out, 0);
+    pb_shader *baked = NULL;
+    PB_CHECK(live && s && pb_sampler_create_shader(s, &baked, NULL) == PB_OK);
+    if (!live || !baked)
+        return;
+    PB_CHECK(strcmp(pb_shader_backend_name(baked), "baked") == 0);
+    PB_CHECK(pb_shader_quad_count(baked, 0) == 16);
+    PB_CHECK(strcmp(pb_shader_variable_name(baked, 0), "Cs") == 0);
+    PB_CHECK(pb_shader_variable_channels(baked, 0) == 3);
+    pb_shader_workspace *wl = NULL, *wb = NULL;
+    PB_CHECK(pb_shader_workspace_create(live, &wl, NULL) == PB_OK);
+    PB_CHECK(pb_shader_workspace_create(baked, &wb, NULL) == PB_OK);
+    size_t bad = 0, values = 0;
+    for (uint32_t ptex = 0; ptex < 16; ptex++)
+        for (size_t var = 0; var < 2; var++) {
+            /* power-of-two rates 1..16 (every quad has K >= 4): half precision */
+            for (uint32_t rate = 1; rate <= 16; rate *= 2) {
+                float *a = pt_shade(live, wl, ptex, rate, PB_SAMPLE_CENTERS, var);
+                float *b = pt_shade(baked, wb, ptex, rate, PB_SAMPLE_CENTERS, var);
+                PB_CHECK(a && b);
+                size_t n = pb_shader_grid_output_count(live, var, rate, PB_SAMPLE_CENTERS);
+                for (size_t i = 0; a && b && i < n; i++, values++)
+                    if (!bf_close(b[i], a[i], PB_TEXTURE_HALF)) {
+                        if (bad++ < 5)
+                            fprintf(stderr, "ptex %u rate %u [%zu]: baked %.9g live %.9g\n", ptex,
+                                    rate, i, b[i], a[i]);
+                    }
+                free(a);
+                free(b);
+            }
+        }
+    PB_CHECK(bad == 0);
+    PB_CHECK(values > 0);
+    fprintf(stderr, "%zu values within half precision\n", values);
+    pb_shader_workspace_destroy(wl);
+    pb_shader_workspace_destroy(wb);
+    pb_shader_destroy(baked);
+    pb_shader_destroy(live);
+    pb_sampler_close(s);
+    pb_scene_destroy(scene);
+}
+
+/* ---- non-power-of-two lookups stay inside the quad ------------------------ */
+
+static double step_paint(double x, double y, int c, const void *user)
+{
+    (void)y;
+    (void)c;
+    (void)user;
+    /* 0 on the left half of the image, 1 on the right: the boundary between
+     * the quads at x = 0 of the mesh is at image column 64 of 128 */
+    return x < 64 ? 0.0 : 1.0;
+}
+
+PB_TEST(non_power_of_two_stays_in_quad)
+{
+    const char *dir = pt_temp_dir();
+    const double zero[3] = {0, 0, 0};
+    pt_write_grid_obj(dir, "grid.obj", 2, 1.0, 0.0, zero);
+    pt_write_image(dir, "step.exr", 128, 128, 1, step_paint, NULL, 0);
+    /* a view framing exactly the grid [-1,1]^2 at depth 5 */
+    char json[2048];
+    snprintf(json, sizeof json,
+             "{\"paintbake\": 1, \"variables\": [{\"name\": \"m\", \"channels\": 1}],"
+             " \"subdivs\": [{\"name\": \"g\", \"mesh\": \"grid.obj\", \"poses\": [{\"name\": "
+             "\"ref\", \"views\": [{\"name\": \"f\", \"camera\": {\"eye\": [0,0,5], "
+             "\"look_at\": [0,0,0], \"fov_y_deg\": %.17g}, \"paint\": {\"m\": \"step.exr\"}}]}]}],"
+             " \"options\": {\"max_resolution\": 16}}",
+             2.0 * atan(1.0 / 5.0) * 180.0 / PT_PI);
+    pb_scene *scene = pt_read_scene(dir, json);
+    PB_CHECK(scene != NULL);
+    if (!scene)
+        return;
+    char out[600];
+    snprintf(out, sizeof out, "%s/out", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.data = PB_TEXTURE_FLOAT;
+    PB_CHECK(bf_bake(scene, &o, out, NULL));
+    pb_sampler *s = open_sampler(out, 0);
+    cJSON *root = bf_manifest(out);
+    PB_CHECK(s && root);
+    if (!s || !root)
+        return;
+    size_t checked = 0, outside = 0, off_ref = 0, not_point = 0;
+    double left_max = -1, right_min = 2;
+    const uint32_t rates[] = {3, 5, 6, 7, 11, 13};
+    for (uint32_t ptex = 0; ptex < 4; ptex++) {
+        pb_sampler_quad rec;
+        PB_CHECK(pb_sampler_get_quad(s, 0, ptex, &rec, NULL) == PB_OK);
+        /* the quad's own range over all its levels */
+        double lo = INFINITY, hi = -INFINITY;
+        stored_block blocks[13];
+        for (int j = 0; j <= rec.k; j++) {
+            PB_CHECK(read_block(out, root, ptex, 0, j, &blocks[j]));
+            for (size_t t = 0; t < (size_t)blocks[j].b * blocks[j].b; t++) {
+                lo = fmin(lo, blocks[j].texels[t * 2]);
+                hi = fmax(hi, blocks[j].texels[t * 2]);
+            }
+        }
+        /* quads 0 and 2 are left of x = 0 (black), 1 and 3 right (white) */
+        if (ptex % 2 == 0)
+            left_max = fmax(left_max, hi);
+        else
+            right_min = fmin(right_min, lo);
+        for (size_t ri = 0; ri < sizeof rates / sizeof rates[0]; ri++) {
+            uint32_t rate = rates[ri];
+            float grid[14 * 14 * 2];
+            PB_CHECK(pb_sampler_grid(s, 0, ptex, rate, PB_SAMPLE_CENTERS, 0, grid, NULL) == PB_OK);
+            double level = log2((double)rate);
+            int j0 = (int)floor(level);
+            double t = level - j0;
+            if (j0 >= rec.k) {
+                j0 = rec.k;
+                t = 0;
+            }
+            for (size_t p = 0; p < (size_t)rate * rate; p++) {
+                double u, v, a[2], b[2];
+                pb_grid_point_uv(rate, PB_SAMPLE_CENTERS, p, &u, &v);
+                ref_bilinear(&blocks[j0], 0, u, v, a);
+                if (t > 0) {
+                    ref_bilinear(&blocks[j0 + 1], 0, u, v, b);
+                    for (int c = 0; c < 2; c++)
+                        a[c] += (b[c] - a[c]) * t;
+                }
+                for (int c = 0; c < 2; c++)
+                    if (fabs(a[c] - grid[p * 2 + c]) > 1e-6)
+                        off_ref++;
+                if (grid[p * 2] < lo || grid[p * 2] > hi)
+                    outside++;
+                /* the grid is its points looked up one by one */
+                float one[2];
+                PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, u, v, 1.0 / rate, 1.0 / rate,
+                                          one, NULL) == PB_OK);
+                if (memcmp(one, grid + p * 2, sizeof one) != 0)
+                    not_point++;
+                checked++;
+            }
+        }
+        for (int j = 0; j <= rec.k; j++)
+            free(blocks[j].texels);
+    }
+    fprintf(stderr, "left quads max %.9g, right quads min %.9g, %zu points\n", left_max, right_min,
+            checked);
+    /* the paint really is very different on the two sides */
+    PB_CHECK(left_max < 0.5 && right_min > 0.5);
+    PB_CHECK(outside == 0);
+    PB_CHECK(off_ref == 0);
+    PB_CHECK(not_point == 0);
+    cJSON_Delete(root);
+    pb_sampler_close(s);
+    pb_scene_destroy(scene);
+}
+
+/* Smooth paint seen by one view a little wider than the 2 x 2 grid (so
+ * that no grid vertex lies on the image border, where paint gives out):
+ * 0.1 + 0.5 x / 128 + 0.2 sin(y / 20) over a 128-pixel image spanning 2.5
+ * units, each quad QUAD_PX = 51.2 pixels wide, so
+ * |df/dx| <= 0.5/128 and |df/dy| <= 0.01 per pixel, |f''| <= 0.2/400.  At
+ * rates that are not powers of two, and in the other sample mode than the
+ * bake's, the baked lookup interpolates levels j and j + 1 (weights 1 - t,
+ * t).  Its error against the live shader is bounded, per level, by
+ *  - the bilinear curvature term h^2/8 |f''| for a lattice spacing of
+ *    h = QUAD_PX / 2^j pixels;
+ *  - for a centers bake, outside the texel-centre lattice (the outer half
+ *    texel of a block, where the lookup is clamped flat so as never to read
+ *    the neighbouring quad): the slope times the distance to the lattice
+ *    (a vertices lattice reaches the quad's edges: no clamp);
+ * blended with the weights, plus the difference of the live shader's box
+ * footprints on the sine (period 126 px, boxes up to 17 px: < 0.01).
+ * "Interior" below = no clamp at either level. */
+#define FOOTPRINT_TOLERANCE 0.01
+#define QUAD_PX 51.2
+
+static double clamp_distance(double u, uint32_t n)
+{
+    double lo = 0.5 / n, hi = 1.0 - 0.5 / n;
+    return u < lo ? lo - u : u > hi ? u - hi : 0.0;
+}
+
+/* The bound above at (u, v); *clamped says whether any level clamps. */
+static double interp_bound(double u, double v, uint32_t rate, pb_sample_mode bake_mode,
+                           int *clamped)
+{
+    double level = log2((double)rate);
+    int j0 = (int)floor(level);
+    double t = level - j0, bound = 0;
+    *clamped = 0;
+    for (int e = 0; e < 2; e++) {
+        double w = e == 0 ? 1 - t : t;
+        uint32_t n = 1u << (j0 + e);
+        double h = QUAD_PX / n, term = h * h / 8.0 * (0.2 / 400.0);
+        if (bake_mode == PB_SAMPLE_CENTERS) {
+            double c = QUAD_PX * (clamp_distance(u, n) * 0.5 / 128.0 + clamp_distance(v, n) * 0.01);
+            if (w > 0 && c > 0)
+                *clamped = 1;
+            term += c;
+        }
+        bound += w * term;
+    }
+    return FOOTPRINT_TOLERANCE + bound * 1.05;
+}
+
+static double smooth_paint(double x, double y, int c, const void *user)
+{
+    (void)c;
+    (void)user;
+    return 0.1 + 0.5 * x / 128.0 + 0.2 * sin(y / 20.0);
+}
+
+static void check_smooth(pb_sample_mode bake_mode)
+{
+    const char *dir = pt_temp_dir();
+    const double zero[3] = {0, 0, 0};
+    pt_write_grid_obj(dir, "grid.obj", 2, 1.0, 0.0, zero);
+    pt_write_image(dir, "smooth.exr", 128, 128, 1, smooth_paint, NULL, 0);
+    char json[2048];
+    snprintf(
+        json, sizeof json,
+        "{\"paintbake\": 1, \"variables\": [{\"name\": \"m\", \"channels\": 1}],"
+        " \"subdivs\": [{\"name\": \"g\", \"mesh\": \"grid.obj\", \"poses\": [{\"name\": "
+        "\"ref\", \"views\": [{\"name\": \"f\", \"camera\": {\"eye\": [0,0,5], "
+        "\"look_at\": [0,0,0], \"fov_y_deg\": %.17g}, \"paint\": {\"m\": \"smooth.exr\"}}]}]}],"
+        " \"options\": {\"max_resolution\": 64}}",
+        2.0 * atan(1.25 / 5.0) * 180.0 / PT_PI);
+    pb_scene *scene = pt_read_scene(dir, json);
+    pb_shader *live = pt_live(scene);
+    PB_CHECK(live != NULL);
+    if (!live)
+        return;
+    char out[600];
+    snprintf(out, sizeof out, "%s/out", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.data = PB_TEXTURE_FLOAT;
+    o.sample = bake_mode;
+    PB_CHECK(bf_bake(scene, &o, out, NULL));
+    pb_sampler *s = open_sampler(out, 0);
+    pb_shader *baked = NULL;
+    PB_CHECK(s && pb_sampler_create_shader(s, &baked, NULL) == PB_OK);
+    if (!baked)
+        return;
+    pb_shader_workspace *wl = NULL, *wb = NULL;
+    PB_CHECK(pb_shader_workspace_create(live, &wl, NULL) == PB_OK);
+    PB_CHECK(pb_shader_workspace_create(baked, &wb, NULL) == PB_OK);
+    const uint32_t rates[] = {3, 5, 6, 12, 24, 48};
+    double worst = 0, sum = 0;
+    size_t count = 0, over = 0, edge = 0, interior = 0, not_point = 0;
+    for (uint32_t ptex = 0; ptex < 4; ptex++)
+        for (size_t ri = 0; ri < sizeof rates / sizeof rates[0]; ri++)
+            for (int mode = 0; mode < 2; mode++) {
+                /* the other mode than the bake's: interpolated too */
+                if (mode == 1 && rates[ri] > 12)
+                    continue;
+                pb_sample_mode m = (pb_sample_mode)mode;
+                float *a = pt_shade(live, wl, ptex, rates[ri], m, 0);
+                float *b = pt_shade(baked, wb, ptex, rates[ri], m, 0);
+                PB_CHECK(a && b);
+                size_t n = pb_grid_point_count(rates[ri], m);
+                for (size_t i = 0; a && b && i < n; i++) {
+                    double u, v;
+                    pb_grid_point_uv(rates[ri], m, i, &u, &v);
+                    /* the mesh's outer edge projects onto the image border,
+                     * where the live paint may give out (coverage < 1) */
+                    if (a[i * 2 + 1] != 1.0f) {
+                        edge++;
+                        continue;
+                    }
+                    float one[2];
+                    PB_CHECK(pb_sampler_point(s, 0, ptex, 0, 0, u, v, 1.0 / rates[ri],
+                                              1.0 / rates[ri], one, NULL) == PB_OK);
+                    if (memcmp(one, b + i * 2, sizeof one) != 0)
+                        not_point++;
+                    int clamped;
+                    double bound = interp_bound(u, v, rates[ri], bake_mode, &clamped);
+                    double d = fabs((double)a[i * 2] - (double)b[i * 2]);
+                    if (d > bound) {
+                        if (over++ < 5)
+                            fprintf(stderr,
+                                    "ptex %u rate %u mode %d (%g, %g): live %.6g baked "
+                                    "%.6g, bound %.3g\n",
+                                    ptex, rates[ri], mode, u, v, a[i * 2], b[i * 2], bound);
+                    }
+                    if (!clamped) {
+                        worst = fmax(worst, d); /* interior: no clamp at either level */
+                        interior++;
+                    }
+                    sum += d;
+                    count++;
+                }
+                free(a);
+                free(b);
+            }
+    fprintf(stderr,
+            "%zu points (%zu on the image border skipped): mean |baked - live| %.3g, worst in "
+            "the interior (%zu points) %.3g\n",
+            count, edge, sum / count, interior, worst);
+    PB_CHECK(edge < count / 20);
+    PB_CHECK(interior > count / 2);
+    PB_CHECK(not_point == 0); /* grids equal their points looked up one by one */
+    PB_CHECK(over == 0);
+    PB_CHECK(sum / count < 0.005);
+    pb_shader_workspace_destroy(wl);
+    pb_shader_workspace_destroy(wb);
+    pb_shader_destroy(baked);
+    pb_shader_destroy(live);
+    pb_sampler_close(s);
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(interpolated_matches_live_on_smooth_paint)
+{
+    check_smooth(PB_SAMPLE_CENTERS);
+}
+
+PB_TEST(interpolated_matches_live_on_smooth_paint_vertices)
+{
+    check_smooth(PB_SAMPLE_VERTICES);
+}
+
+/* ---- threads and the cache cap -------------------------------------------- */
+
+enum { LOOKUPS = 4000, GRID_EVERY = 40, GRID_FLOATS = 21 * 21 * 4 };
+
+typedef struct lookup {
+    uint32_t face, quad;
+    size_t var;
+    double u, v, du, dv;
+} lookup;
+
+typedef struct thread_job {
+    pb_sampler *s;
+    const lookup *lookups;
+    float *results; /* LOOKUPS * 4 */
+    float *grids;   /* LOOKUPS / GRID_EVERY * GRID_FLOATS */
+    size_t first, step;
+    int failures;
+} thread_job;
+
+static void *run_lookups(void *arg)
+{
+    thread_job *job = arg;
+    for (size_t i = job->first; i < LOOKUPS; i += job->step) {
+        const lookup *l = &job->lookups[i];
+        pb_error err;
+        if (pb_sampler_point(job->s, 0, l->face, l->quad, l->var, l->u, l->v, l->du, l->dv,
+                             job->results + i * 4, &err) != PB_OK)
+            job->failures++;
+        /* every GRID_EVERY-th lookup also shades a whole grid at rate 2..20 */
+        if (i % GRID_EVERY == 0) {
+            uint32_t rate = 2 + (uint32_t)(i / GRID_EVERY) % 19;
+            pb_sample_mode mode =
+                (i / GRID_EVERY) % 3 == 0 ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+            if (pb_sampler_grid(job->s, 0, l->face, rate, mode, l->var,
+                                job->grids + (i / GRID_EVERY) * GRID_FLOATS, &err) != PB_OK)
+                job->failures++;
+        }
+    }
+    return NULL;
+}
+
+static void make_lookups(lookup *ls)
+{
+    uint64_t x = 12345;
+    for (size_t i = 0; i < LOOKUPS; i++) {
+        double r[6];
+        for (int k = 0; k < 6; k++) {
+            x = x * 6364136223846793005ull + 1442695040888963407ull;
+            r[k] = (double)(x >> 11) / 9007199254740992.0;
+        }
+        ls[i].face = (uint32_t)(r[0] * 16);
+        ls[i].quad = 0;
+        ls[i].var = r[1] < 0.5 ? 0 : 1;
+        ls[i].u = r[2];
+        ls[i].v = r[3];
+        ls[i].du = pow(2.0, -7.0 * r[4]);
+        ls[i].dv = ls[i].du * (0.5 + r[5]);
+    }
+}
+
+static int run_threads(const char *out, size_t cap, const lookup *ls, float *results, float *grids,
+                       unsigned threads, pb_sampler_stats *stats)
+{
+    pb_sampler *s = open_sampler(out, cap);
+    if (!s)
+        return 0;
+    pthread_t tid[8];
+    thread_job jobs[8];
+    for (unsigned t = 0; t < threads; t++) {
+        jobs[t] = (thread_job){s, ls, results, grids, t, threads, 0};
+        pthread_create(&tid[t], NULL, run_lookups, &jobs[t]);
+    }
+    int failures = 0;
+    for (unsigned t = 0; t < threads; t++) {
+        pthread_join(tid[t], NULL);
+        failures += jobs[t].failures;
+    }
+    pb_sampler_get_stats(s, stats);
+    pb_sampler_close(s);
+    return failures == 0;
+}
+
+PB_TEST(threads_match_one_thread)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    lookup *ls = malloc(LOOKUPS * sizeof *ls);
+    float *one = calloc(LOOKUPS * 4, sizeof(float)), *eight = calloc(LOOKUPS * 4, sizeof(float));
+    float *eight_small = calloc(LOOKUPS * 4, sizeof(float));
+    make_lookups(ls);
+    const size_t grid_floats = LOOKUPS / GRID_EVERY * GRID_FLOATS;
+    float *g1 = calloc(grid_floats, sizeof(float)), *g8 = calloc(grid_floats, sizeof(float));
+    float *g8_small = calloc(grid_floats, sizeof(float));
+    pb_sampler_stats st1, st8, st_small;
+    PB_CHECK(run_threads(out, 0, ls, one, g1, 1, &st1));
+    PB_CHECK(run_threads(out, 0, ls, eight, g8, 8, &st8));
+    /* and with a cap of a few tiles, so threads evict each other's tiles */
+    PB_CHECK(run_threads(out, 200000, ls, eight_small, g8_small, 8, &st_small));
+    PB_CHECK(memcmp(one, eight, LOOKUPS * 4 * sizeof(float)) == 0);
+    PB_CHECK(memcmp(one, eight_small, LOOKUPS * 4 * sizeof(float)) == 0);
+    PB_CHECK(memcmp(g1, g8, grid_floats * sizeof(float)) == 0);
+    PB_CHECK(memcmp(g1, g8_small, grid_floats * sizeof(float)) == 0);
+    free(g1);
+    free(g8);
+    free(g8_small);
+    PB_CHECK(st_small.cache_peak <= 200000 && st_small.evictions > 0);
+    fprintf(stderr, "1 thread: %llu hits %llu misses; 8 threads small cap: %llu evictions\n",
+            (unsigned long long)st1.hits, (unsigned long long)st1.misses,
+            (unsigned long long)st_small.evictions);
+    free(ls);
+    free(one);
+    free(eight);
+    free(eight_small);
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(cache_cap_smaller_than_bake)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    cJSON *root = bf_manifest(out);
+    /* unbounded first: how many bytes the whole bake takes as tiles */
+    const size_t caps[] = {(size_t)1 << 30, 150000, 70000, 1000};
+    size_t full = 0;
+    for (size_t ci = 0; ci < sizeof caps / sizeof caps[0]; ci++) {
+        pb_sampler *s = open_sampler(out, caps[ci]);
+        PB_CHECK(s != NULL);
+        if (!s)
+            break;
+        size_t bad = 0;
+        pb_sampler_stats st;
+        /* two passes over every block of every quad, coarse to fine */
+        for (int pass = 0; pass < 2; pass++)
+            for (uint32_t ptex = 0; ptex < 16; ptex++)
+                for (size_t var = 0; var < 2; var++) {
+                    pb_sampler_quad rec;
+                    pb_sampler_get_quad(s, 0, ptex, &rec, NULL);
+                    for (int j = 0; j <= rec.k; j++) {
+                        stored_block blk;
+                        PB_CHECK(read_block(out, root, ptex, var, j, &blk));
+                        size_t n = (size_t)blk.b * blk.b * blk.stride;
+                        float *grid = malloc(n * sizeof(float));
+                        PB_CHECK(pb_sampler_grid(s, 0, ptex, 1u << j, PB_SAMPLE_CENTERS, var, grid,
+                                                 NULL) == PB_OK);
+                        bad += memcmp(grid, blk.texels, n * sizeof(float)) != 0;
+                        free(grid);
+                        free(blk.texels);
+                        pb_sampler_get_stats(s, &st);
+                        if (st.cache_bytes > caps[ci])
+                            bad++;
+                    }
+                }
+        pb_sampler_get_stats(s, &st);
+        fprintf(stderr,
+                "cap %zu: %zu bytes held, peak %zu, %zu tiles, %llu hits, %llu misses, %llu "
+                "evictions\n",
+                caps[ci], st.cache_bytes, st.cache_peak, st.tiles_cached,
+                (unsigned long long)st.hits, (unsigned long long)st.misses,
+                (unsigned long long)st.evictions);
+        PB_CHECK(bad == 0);
+        PB_CHECK(st.cache_peak <= caps[ci] && st.cache_cap == caps[ci]);
+        if (ci == 0) {
+            full = st.cache_bytes;
+            PB_CHECK(st.evictions == 0 && st.hits > 0);
+        } else {
+            PB_CHECK(caps[ci] < full);
+            PB_CHECK(st.evictions > 0);
+        }
+        pb_sampler_close(s);
+    }
+    cJSON_Delete(root);
+    pb_scene_destroy(scene);
+}
+
+/* ---- errors --------------------------------------------------------------- */
+
+static void copy_file(const char *from, const char *to)
+{
+    size_t n;
+    char *data = bf_read_file(from, &n);
+    FILE *f = fopen(to, "wb");
+    if (!data || !f || fwrite(data, 1, n, f) != n)
+        exit(2);
+    fclose(f);
+    free(data);
+}
+
+static void write_manifest(const char *out, const char *text)
+{
+    char path[1024];
+    snprintf(path, sizeof path, "%s/manifest.json", out);
+    FILE *f = fopen(path, "wb");
+    if (!f || fputs(text, f) < 0)
+        exit(2);
+    fclose(f);
+}
+
+/* Replaces the first occurrence of `from` in the manifest by `to`. */
+static void edit_manifest(const char *out, const char *original, const char *from, const char *to)
+{
+    const char *at = strstr(original, from);
+    PB_CHECK(at != NULL);
+    if (!at)
+        return;
+    size_t n = strlen(original) + strlen(to) + 1;
+    char *text = malloc(n);
+    snprintf(text, n, "%.*s%s%s", (int)(at - original), original, to, at + strlen(from));
+    write_manifest(out, text);
+    free(text);
+}
+
+static pb_result open_expect(const char *out, pb_error *err)
+{
+    pb_sampler *s = NULL;
+    pb_error_clear(err);
+    pb_result r = pb_sampler_open(out, NULL, &s, err);
+    pb_sampler_close(s);
+    return r;
+}
+
+PB_TEST(errors_manifest)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    char manifest[1024];
+    snprintf(manifest, sizeof manifest, "%s/manifest.json", out);
+    size_t size;
+    char *original = bf_read_file(manifest, &size);
+    pb_error err;
+
+    /* opens by directory and by manifest path */
+    PB_CHECK(open_expect(out, &err) == PB_OK);
+    PB_CHECK(open_expect(manifest, &err) == PB_OK);
+
+    char missing[700];
+    snprintf(missing, sizeof missing, "%s/nothing", dir);
+    PB_CHECK(open_expect(missing, &err) == PB_ERR_IO);
+    PB_CHECK_STR_CONTAINS(err.file, "nothing");
+    PB_CHECK(open_expect(dir, &err) == PB_ERR_IO); /* a directory without a manifest */
+    PB_CHECK_STR_CONTAINS(err.message, "not a bake directory");
+
+    /* truncated manifest: not JSON */
+    char *cut = malloc(size / 2 + 1);
+    memcpy(cut, original, size / 2);
+    cut[size / 2] = '\0';
+    write_manifest(out, cut);
+    free(cut);
+    PB_CHECK(open_expect(out, &err) == PB_ERR_PARSE);
+    PB_CHECK_STR_CONTAINS(err.file, "manifest.json");
+
+    edit_manifest(out, original, "\"paintbake_bake\": 1", "\"paintbake_bake\": 2");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_VERSION);
+    PB_CHECK_STR_CONTAINS(err.message, "version 2");
+    PB_CHECK_STR_CONTAINS(err.where, "paintbake_bake");
+
+    edit_manifest(out, original, "\"paintbake_bake\": 1", "\"paintbake_cake\": 1");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+
+    /* a key the format does not have, at the top and inside a file entry */
+    edit_manifest(out, original, "\"probe_rate\"", "\"colour\": 1, \"probe_rate\"");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.message, "unknown key 'colour'");
+    edit_manifest(out, original, "\"K\": ", "\"k\": 1, \"K\": ");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.where, "files[0].k");
+
+    edit_manifest(out, original, "\"sample\": \"centers\"", "\"sample\": \"edges\"");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.message, "edges");
+
+    edit_manifest(out, original, "\"K\": ", "\"K\": 9, \"K_was\": ");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.where, "files[0]");
+
+    edit_manifest(out, original, "\"channels\": 3", "\"channels\": \"three\"");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.where, "variables[0].channels");
+
+    /* a quad pointing at a file index that does not exist */
+    edit_manifest(out, original, "[0, 1]]", "[0, 99]]");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.where, "subdivs[0].quads[");
+    PB_CHECK_STR_CONTAINS(err.where, "[7]");
+
+    write_manifest(out, original);
+    PB_CHECK(open_expect(out, &err) == PB_OK);
+    free(original);
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(errors_texture_files_and_ids)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    cJSON *root = bf_manifest(out);
+    /* the Cs file of quad 0 (K = 4, the wide view) */
+    const cJSON *q0 = cJSON_GetArrayItem(
+        cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(root, "subdivs"), 0), "quads"),
+        0);
+    const cJSON *file = cJSON_GetArrayItem(cJSON_GetObjectItem(root, "files"),
+                                           bf_int(cJSON_GetArrayItem(q0, 7), 0));
+    char path[1024], saved[1100];
+    snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(file, "path")->valuestring);
+    snprintf(saved, sizeof saved, "%s.saved", path);
+    copy_file(path, saved);
+    float grid[16 * 16 * 4];
+    pb_error err;
+
+    pb_sampler *s = open_sampler(out, 0);
+    PB_CHECK(s != NULL);
+    if (!s)
+        return;
+    /* unknown ids */
+    PB_CHECK(pb_sampler_grid(s, 1, 0, 4, PB_SAMPLE_CENTERS, 0, grid, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK(pb_sampler_grid(s, 0, 16, 4, PB_SAMPLE_CENTERS, 0, grid, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK_STR_CONTAINS(err.message, "ptex face 16");
+    PB_CHECK(pb_sampler_grid(s, 0, 0, 4, PB_SAMPLE_CENTERS, 2, grid, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK(pb_sampler_point(s, 0, 16, 0, 0, 0.5, 0.5, 0.1, 0.1, grid, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK_STR_CONTAINS(err.message, "face 16");
+    PB_CHECK(pb_sampler_point(s, 0, 3, 1, 0, 0.5, 0.5, 0.1, 0.1, grid, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK(pb_sampler_point(s, 0, 3, 0, 0, 1.5, 0.5, 0.1, 0.1, grid, &err) ==
+             PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(pb_sampler_point(s, 0, 3, 0, 0, 0.5, 0.5, 0.0, 0.1, grid, &err) ==
+             PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(pb_sampler_grid(s, 0, 0, 0, PB_SAMPLE_CENTERS, 0, grid, &err) ==
+             PB_ERR_INVALID_ARGUMENT);
+    size_t id;
+    PB_CHECK(pb_sampler_find_subdiv(s, "nope", &id, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK_STR_CONTAINS(err.message, "nope");
+    PB_CHECK(pb_sampler_find_variable(s, "m", &id, &err) == PB_OK && id == 1);
+    pb_sampler_close(s);
+
+    /* a missing texture file: the manifest opens, the lookup fails and keeps failing */
+    remove(path);
+    s = open_sampler(out, 0);
+    PB_CHECK(s != NULL);
+    for (int i = 0; s && i < 2; i++) {
+        pb_error_clear(&err);
+        PB_CHECK(pb_sampler_grid(s, 0, 0, 4, PB_SAMPLE_CENTERS, 0, grid, &err) == PB_ERR_IO);
+        PB_CHECK_STR_CONTAINS(err.file, cJSON_GetObjectItem(file, "path")->valuestring);
+    }
+    /* the other variable's file still works */
+    PB_CHECK(s && pb_sampler_grid(s, 0, 0, 4, PB_SAMPLE_CENTERS, 1, grid, &err) == PB_OK);
+    pb_sampler_close(s);
+
+    /* truncated: half the file */
+    size_t n;
+    char *bytes = bf_read_file(saved, &n);
+    FILE *f = fopen(path, "wb");
+    fwrite(bytes, 1, n / 2, f);
+    fclose(f);
+    s = open_sampler(out, 0);
+    pb_result r = PB_OK;
+    for (uint32_t j = 0; s && j <= 4 && r == PB_OK; j++) {
+        pb_error_clear(&err);
+        r = pb_sampler_grid(s, 0, 0, 1u << (4 - j), PB_SAMPLE_CENTERS, 0, grid, &err);
+    }
+    PB_CHECK(r != PB_OK);
+    PB_CHECK(err.message[0] != '\0');
+    fprintf(stderr, "truncated: %s: %s\n", pb_result_string(r), err.message);
+    pb_sampler_close(s);
+
+    /* corrupt: bytes flipped in the second half (tile data) */
+    for (size_t i = n / 2; i < n; i += 7)
+        bytes[i] ^= 0x5a;
+    f = fopen(path, "wb");
+    fwrite(bytes, 1, n, f);
+    fclose(f);
+    s = open_sampler(out, 0);
+    r = PB_OK;
+    for (uint32_t ptex = 0; s && ptex < 16 && r == PB_OK; ptex++)
+        for (uint32_t j = 0; j <= 4 && r == PB_OK; j++) {
+            pb_error_clear(&err);
+            r = pb_sampler_grid(s, 0, ptex, 1u << j, PB_SAMPLE_CENTERS, 0, grid, &err);
+            if (r == PB_ERR_NOT_FOUND) /* quads of another file */
+                r = PB_OK;
+        }
+    PB_CHECK(r != PB_OK);
+    PB_CHECK(err.message[0] != '\0');
+    fprintf(stderr, "corrupt: %s: %s\n", pb_result_string(r), err.message);
+    pb_sampler_close(s);
+    free(bytes);
+
+    /* not a texture at all */
+    f = fopen(path, "wb");
+    PB_CHECK(f && fputs("hello\n", f) >= 0);
+    fclose(f);
+    s = open_sampler(out, 0);
+    PB_CHECK(s && pb_sampler_grid(s, 0, 0, 4, PB_SAMPLE_CENTERS, 0, grid, &err) != PB_OK);
+    pb_sampler_close(s);
+
+    copy_file(saved, path);
+    s = open_sampler(out, 0);
+    PB_CHECK(s && pb_sampler_grid(s, 0, 0, 4, PB_SAMPLE_CENTERS, 0, grid, &err) == PB_OK);
+    pb_sampler_close(s);
+    cJSON_Delete(root);
+    pb_scene_destroy(scene);
+}
+
+/* A damaged tile, not a damaged directory: the first tile of the finest
+ * level of a K = 6 file is overwritten after its zlib header with 0xff (an
+ * invalid deflate block type), found through libtiff's tile offsets.  The
+ * file opens; the lookup that needs the tile fails with PB_ERR_CORRUPT
+ * naming the file, level and tile; lookups of other tiles still work. */
+PB_TEST(errors_corrupt_tile)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    char path[1024];
+    snprintf(path, sizeof path, "%s/grid/Cs.k6.tx", out);
+    TIFF *tif = TIFFOpen(path, "r");
+    PB_CHECK(tif != NULL);
+    if (!tif)
+        return;
+    uint64_t *offsets = NULL, *counts = NULL;
+    PB_CHECK(TIFFGetField(tif, TIFFTAG_TILEOFFSETS, &offsets) == 1);
+    PB_CHECK(TIFFGetField(tif, TIFFTAG_TILEBYTECOUNTS, &counts) == 1);
+    uint64_t offset = offsets ? offsets[0] : 0, count = counts ? counts[0] : 0;
+    TIFFClose(tif);
+    PB_CHECK(count > 8);
+    size_t n;
+    char *bytes = bf_read_file(path, &n);
+    PB_CHECK(bytes && offset + count <= n);
+    if (!bytes || offset + count > n)
+        return;
+    memset(bytes + offset + 2, 0xff, (size_t)count - 2);
+    FILE *f = fopen(path, "wb");
+    PB_CHECK(f && fwrite(bytes, 1, n, f) == n);
+    fclose(f);
+    free(bytes);
+
+    pb_sampler *s = open_sampler(out, 0);
+    PB_CHECK(s != NULL);
+    if (!s)
+        return;
+    /* the K = 6 quads, and which of them sits in slot (0, 0) (tile 0) */
+    size_t failed = 0, fine = 0;
+    float *grid = malloc(64 * 64 * 4 * sizeof(float));
+    for (uint32_t ptex = 0; ptex < 16; ptex++) {
+        pb_sampler_quad rec;
+        pb_sampler_get_quad(s, 0, ptex, &rec, NULL);
+        if (rec.k != 6)
+            continue;
+        pb_error err;
+        pb_error_clear(&err);
+        pb_result r = pb_sampler_grid(s, 0, ptex, 64, PB_SAMPLE_CENTERS, 0, grid, &err);
+        if (r != PB_OK) {
+            failed++;
+            PB_CHECK(r == PB_ERR_CORRUPT);
+            PB_CHECK_STR_CONTAINS(err.file, "Cs.k6.tx");
+            PB_CHECK_STR_CONTAINS(err.where, "tile (0, 0)");
+            fprintf(stderr, "corrupt tile: %s: %s: %s\n", pb_result_string(r), err.where,
+                    err.message);
+        } else {
+            fine++;
+        }
+        /* coarser levels live in other tiles */
+        PB_CHECK(pb_sampler_grid(s, 0, ptex, 16, PB_SAMPLE_CENTERS, 0, grid, &err) == PB_OK);
+    }
+    PB_CHECK(failed == 1 && fine == 3);
+    free(grid);
+    pb_sampler_close(s);
+    pb_scene_destroy(scene);
+}
+
+/* ---- the CLI -------------------------------------------------------------- */
+
+/* Runs `paintbake ARGS` and returns its standard output (caller frees) and
+ * exit status. */
+static char *run_cli(const char *args, int *status)
+{
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd, "'%s' %s 2>/dev/null", PB_CLI_PATH, args);
+    FILE *p = popen(cmd, "r");
+    if (!p)
+        return NULL;
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap);
+    size_t got;
+    while ((got = fread(buf + n, 1, cap - n - 1, p)) > 0) {
+        n += got;
+        if (cap - n < 4096)
+            buf = realloc(buf, cap *= 2);
+    }
+    buf[n] = '\0';
+    int st = pclose(p);
+    *status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return buf;
+}
+
+/* Triangles (3 quads each) and a hole, baked in float: `paintbake sample`
+ * prints byte for byte what `paintbake eval` prints at every power-of-two
+ * level up to K (header, hole lines, values), in both modes; the library
+ * reports the hole as NOT_FOUND and maps (face, quad) to ptex ids. */
+PB_TEST(cli_sample_equals_eval_with_holes)
+{
+    const char *dir = pt_temp_dir();
+    char obj[4096];
+    size_t n = 0;
+    for (int j = 0; j <= 3; j++)
+        for (int i = 0; i <= 3; i++)
+            n += (size_t)snprintf(obj + n, sizeof obj - n, "v %g %g 0\n", -1 + 2.0 * i / 3,
+                                  -1 + 2.0 * j / 3);
+    n += (size_t)snprintf(obj + n, sizeof obj - n, "f 1 2 6\nf 1 6 5\n");
+    for (int j = 0; j < 3; j++)
+        for (int i = 0; i < 3; i++) {
+            if (i == 0 && j == 0)
+                continue;
+            int v = j * 4 + i + 1;
+            n += (size_t)snprintf(obj + n, sizeof obj - n, "f %d %d %d %d\n", v, v + 1, v + 5,
+                                  v + 4);
+        }
+    snprintf(obj + n, sizeof obj - n, "t hole 1/0/0 6\n");
+    pt_write_text(dir, "mesh.obj", obj);
+    pt_write_image(dir, "a.png", 96, 96, 3, bf_paint_r, NULL, 1);
+    pb_scene *scene = pt_read_scene(
+        dir, "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", \"channels\": 3}],"
+             " \"subdivs\": [{\"name\": \"m\", \"mesh\": \"mesh.obj\", \"poses\": [{\"name\": "
+             "\"ref\", \"views\": [{\"name\": \"f\", \"camera\": {\"eye\": [0,0,5], "
+             "\"look_at\": [0,0,0], \"fov_y_deg\": 30}, \"paint\": {\"Cs\": \"a.png\"}}]}]}],"
+             " \"options\": {\"max_resolution\": 8}}");
+    PB_CHECK(scene != NULL);
+    if (!scene)
+        return;
+    for (int mode = 0; mode < 2; mode++) {
+        pb_bake_options o;
+        memset(&o, 0, sizeof o);
+        o.sample = (pb_sample_mode)mode;
+        o.data = PB_TEXTURE_FLOAT;
+        char out[600];
+        snprintf(out, sizeof out, "%s/out%d", dir, mode);
+        PB_CHECK(bf_bake(scene, &o, out, NULL));
+        pb_sampler *s = open_sampler(out, 0);
+        PB_CHECK(s != NULL);
+        if (!s)
+            continue;
+        /* faces 0, 1 are triangles (ptex 0-2, 3-5); face 6 (ptex 10) is the hole */
+        uint32_t ptex = 0;
+        PB_CHECK(pb_sampler_quad_count(s, 0) == 14);
+        PB_CHECK(pb_sampler_ptex(s, 0, 1, 2, &ptex, NULL) == PB_OK && ptex == 5);
+        PB_CHECK(pb_sampler_ptex(s, 0, 2, 0, &ptex, NULL) == PB_OK && ptex == 6);
+        PB_CHECK(pb_sampler_ptex(s, 0, 2, 1, &ptex, NULL) == PB_ERR_NOT_FOUND);
+        float grid[4 * 4 * 4];
+        pb_error err;
+        PB_CHECK(pb_sampler_grid(s, 0, 10, 2, o.sample, 0, grid, &err) == PB_ERR_NOT_FOUND);
+        PB_CHECK_STR_CONTAINS(err.message, "hole");
+        PB_CHECK(pb_sampler_point(s, 0, 6, 0, 0, 0.5, 0.5, 0.5, 0.5, grid, &err) ==
+                 PB_ERR_NOT_FOUND);
+        PB_CHECK(pb_sampler_point(s, 0, 0, 2, 0, 0.5, 0.5, 0.5, 0.5, grid, &err) == PB_OK);
+        int kmin = 12;
+        for (uint32_t q = 0; q < 14; q++) {
+            pb_sampler_quad rec;
+            pb_sampler_get_quad(s, 0, q, &rec, NULL);
+            if (rec.k >= 0 && rec.k < kmin)
+                kmin = rec.k;
+        }
+        pb_sampler_close(s);
+        PB_CHECK(kmin >= 1 && kmin <= 3);
+        char scene_path[600];
+        snprintf(scene_path, sizeof scene_path, "%s/scene.json", dir);
+        for (int level = 0; level <= kmin; level++) {
+            char args[2048];
+            int st_eval = -1, st_sample = -1;
+            snprintf(args, sizeof args, "eval '%s' --subdiv m --var Cs --level %d %s --threads 2",
+                     scene_path, level, mode ? "--vertices" : "");
+            char *a = run_cli(args, &st_eval);
+            snprintf(args, sizeof args, "sample '%s' --subdiv m --var Cs --level %d %s --threads 2",
+                     out, level, mode ? "--vertices" : "");
+            char *b = run_cli(args, &st_sample);
+            PB_CHECK(st_eval == 0 && st_sample == 0);
+            PB_CHECK(a && b && strcmp(a, b) == 0);
+            PB_CHECK_STR_CONTAINS(b, "# hole ptexface 10 controlface 6 subquad 0\n");
+            if (a && b && strcmp(a, b) != 0)
+                fprintf(stderr, "mode %d level %d: eval and sample differ\n", mode, level);
+            free(a);
+            free(b);
+        }
+        /* info on the bake and on one file */
+        int st = -1;
+        char args[1024];
+        snprintf(args, sizeof args, "info '%s'", out);
+        char *info = run_cli(args, &st);
+        PB_CHECK(st == 0);
+        PB_CHECK_STR_CONTAINS(info, mode ? "sample: vertices" : "sample: centers");
+        PB_CHECK_STR_CONTAINS(info, "m: 14 quads, 1 holes");
+        free(info);
+    }
+    /* a failure half way (a texture file gone) leaves an existing -o file as it was */
+    char gone[700], canary[700], args[2048];
+    snprintf(gone, sizeof gone, "%s/out0/m/Cs.k3.tx", dir);
+    PB_CHECK(remove(gone) == 0);
+    pt_write_text(dir, "canary.txt", "keep me\n");
+    snprintf(canary, sizeof canary, "%s/canary.txt", dir);
+    snprintf(args, sizeof args, "sample '%s/out0' --subdiv m --var Cs --level 1 -o '%s'", dir,
+             canary);
+    int st = -1;
+    free(run_cli(args, &st));
+    PB_CHECK(st == 1);
+    char *kept = bf_read_file(canary, NULL);
+    PB_CHECK(kept && strcmp(kept, "keep me\n") == 0);
+    free(kept);
+    char *bad = run_cli("sample /nonexistent/bake --subdiv m --var Cs --level 1", &st);
+    PB_CHECK(st == 1);
+    free(bad);
+    bad = run_cli("sample /tmp --subdiv m --var Cs", &st);
+    PB_CHECK(st == 2);
+    free(bad);
+    pb_scene_destroy(scene);
+}
+
+int main(int argc, char **argv)
+{
+    (void)bf_check_values; /* the fixture's baker check, not needed here */
+    return pb_test_main(argc, argv);
+}
