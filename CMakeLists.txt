@@ -3,6 +3,10 @@ project(paintbake VERSION 0.1.0 LANGUAGES C)
 
 # The library and CLI are C11.  C++ is used only by test and bench helpers that
 # run OpenSubdiv / OpenImageIO as references, so it is enabled only for them.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
@@ -12,6 +16,7 @@ option(PB_WERROR "Treat warnings as errors" OFF)
 option(PB_BUILD_TESTS "Build the test suite" ON)
 option(PB_BUILD_BENCH "Build the benchmarks" ON)
 set(PB_SANITIZE "" CACHE STRING "Sanitizers to build with: address,undefined or thread")
+option(PB_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; instruments everything)" OFF)
 
 include(GNUInstallDirs)
 
@@ -19,9 +24,19 @@ set(PB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Wmissing-
 if(PB_WERROR)
   list(APPEND PB_WARNINGS -Werror)
 endif()
+if(PB_FUZZ AND PB_SANITIZE)
+  message(FATAL_ERROR "PB_FUZZ=ON brings its own sanitizers (address,undefined): leave PB_SANITIZE empty")
+endif()
 if(PB_SANITIZE)
   add_compile_options(-fsanitize=${PB_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${PB_SANITIZE})
+endif()
+if(PB_FUZZ)
+  # Coverage instrumentation for libFuzzer everywhere; the fuzz targets add
+  # -fsanitize=fuzzer (libFuzzer's main) at link time (fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(Threads REQUIRED)
@@ -32,6 +47,10 @@ add_subdirectory(tools/paintbake)
 if(PB_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+# The fuzz targets: libFuzzer programs with PB_FUZZ, else corpus-replay tests.
+if(PB_FUZZ OR PB_BUILD_TESTS)
+  add_subdirectory(fuzz)
 endif()
 if(PB_BUILD_BENCH)
   add_subdirectory(bench)

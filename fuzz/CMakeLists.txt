@@ -1,0 +1,35 @@
+# Fuzz targets (issue 7): one per reader of untrusted input.  Each target
+# file defines LLVMFuzzerTestOneInput() and is built
+#   - with -DPB_FUZZ=ON (clang only) as a libFuzzer program fuzz/<target>,
+#     the whole project instrumented with fuzzer-no-link + ASan + UBSan (see
+#     the top-level CMakeLists.txt); scripts/check-fuzz.sh runs them;
+#   - otherwise, with the ordinary compiler, linked to replay.c as
+#     <target>_replay, and every file of fuzz/corpus/<target>/ is replayed as
+#     the ctest fuzz.<target>.corpus (in the sanitizer builds too).
+# A new reader adds its target name here, a <name>.c and corpus/<name>/
+# (and optionally <name>.dict, passed to libFuzzer by check-fuzz.sh).
+set(PB_FUZZ_TARGETS fuzz_obj fuzz_scene fuzz_image fuzz_texture fuzz_manifest)
+
+function(pb_fuzz_common target)
+  target_compile_options(${target} PRIVATE ${PB_WARNINGS})
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${target} PRIVATE paintbake::paintbake Threads::Threads m)
+endfunction()
+
+if(PB_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PB_FUZZ=ON needs clang (libFuzzer): configure with CC=clang")
+  endif()
+  foreach(target ${PB_FUZZ_TARGETS})
+    add_executable(${target} ${target}.c fuzz_util.c)
+    pb_fuzz_common(${target})
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+else()
+  foreach(target ${PB_FUZZ_TARGETS})
+    add_executable(${target}_replay ${target}.c fuzz_util.c replay.c)
+    pb_fuzz_common(${target}_replay)
+    add_test(NAME fuzz.${target}.corpus
+             COMMAND ${target}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${target})
+  endforeach()
+endif()

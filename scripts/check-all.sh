@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# `make test`: every quality gate in sequence (docs/testing.md), each one
+# run to the end even when an earlier one failed, then a summary with the
+# time of each.  Exit 0 only when all passed.
+#   scripts/check-all.sh [GATE...]    gates: unit asan tsan fuzz lint format
+set -uo pipefail
+cd "$(dirname "$0")/.."
+gates=("$@")
+[ ${#gates[@]} -gt 0 ] || gates=(unit asan tsan fuzz lint format)
+declare -A target=([unit]=test-unit [asan]=test-asan [tsan]=test-tsan [fuzz]=fuzz [lint]=lint
+                   [format]=format-check)
+declare -A about=([unit]="build -Werror + ctest" [asan]="ASan+UBSan+LSan build + ctest"
+                  [tsan]="TSan build + threaded tests" [fuzz]="libFuzzer targets, ${FUZZ_SECONDS:-60}s each"
+                  [lint]="cppcheck + clang-tidy" [format]="clang-format check")
+mkdir -p build
+results=()
+failed=0
+start_all=$SECONDS
+for g in "${gates[@]}"; do
+    [ -n "${target[$g]:-}" ] || { echo "check-all: unknown gate '$g'" >&2; exit 2; }
+    printf '\n######## %s: %s (make %s)\n' "$g" "${about[$g]}" "${target[$g]}"
+    t0=$SECONDS
+    if make --no-print-directory "${target[$g]}"; then
+        status=PASS
+    else
+        status=FAIL
+        failed=1
+    fi
+    results+=("$(printf '%-7s %-5s %4ds  %s' "$g" "$status" $((SECONDS - t0)) "${about[$g]}")")
+done
+printf '\n######## summary (make test)\n'
+printf '%s\n' "${results[@]}" | tee build/check-summary.txt
+total=$((SECONDS - start_all))
+printf 'total %dm%02ds: %s\n' $((total / 60)) $((total % 60)) \
+    "$([ $failed = 0 ] && echo 'all gates passed' || echo 'SOME GATES FAILED')" | tee -a build/check-summary.txt
+exit $failed

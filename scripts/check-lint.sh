@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Gate: static analysis of src/ and tools/ (and fuzz/, tests/errors/), clean
+# or failing.
+#   cppcheck: --enable=warning,performance,portability, C11, inline
+#             suppressions only (none today).
+#   clang-tidy: the check set in .clang-tidy (every check an error), on the
+#             compile commands of a clang configuration in $BUILD_LINT
+#             (default build-lint; configured, never built).
+# docs/testing.md explains the choice of checks.
+#   scripts/check-lint.sh            (JOBS=n, BUILD_LINT=dir, LINT_PATHS="src tools ...")
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source scripts/check-env.sh
+BUILD="${BUILD_LINT:-build-lint}"
+read -r -a PATHS <<<"${LINT_PATHS:-src tools fuzz tests/errors}"
+status=0
+
+pb_step "cppcheck ${PATHS[*]}"
+cppcheck --version
+if cppcheck --std=c11 --quiet --enable=warning,performance,portability --inline-suppr \
+        --error-exitcode=1 --suppress=missingIncludeSystem -j "$JOBS" \
+        -I include -I src -I tools/paintbake --file-filter='*.c' "${PATHS[@]}"; then
+    echo "ok: cppcheck clean"
+else
+    echo "FAIL: cppcheck findings above" >&2
+    status=1
+fi
+
+pb_step "clang-tidy ${PATHS[*]} (checks: .clang-tidy)"
+clang-tidy --version | head -2
+CC=clang cmake -S . -B "$BUILD" -DCMAKE_EXPORT_COMPILE_COMMANDS=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DPB_BUILD_BENCH=OFF >/dev/null
+regex="$(printf '%s|' "${PATHS[@]}")"
+regex="^$PWD/(${regex%|})/"
+log="$BUILD/clang-tidy.log"
+run-clang-tidy -p "$BUILD" -j "$JOBS" -quiet "$regex" 2>&1 | sed 's/\x1b\[[0-9;]*m//g' >"$log" || true
+if grep -E '^/.*:[0-9]+:[0-9]+: (warning|error): ' "$log" | sort -u >"$BUILD/clang-tidy.findings" &&
+        [ -s "$BUILD/clang-tidy.findings" ]; then
+    cat "$BUILD/clang-tidy.findings" >&2
+    echo "FAIL: clang-tidy: $(wc -l <"$BUILD/clang-tidy.findings") findings (full log: $log)" >&2
+    status=1
+else
+    echo "ok: clang-tidy clean ($(grep -c '"file"' "$BUILD/compile_commands.json") compile commands, files under: ${PATHS[*]})"
+fi
+exit $status

@@ -1,0 +1,73 @@
+# Issue 7: the bad-input catalogue and the resource-limit tests.
+#
+# errors.<id>: one ctest per entry of catalogue.txt, run by run_case.sh with
+# the real `paintbake` of this build (the sanitized one in build-asan):
+# exact stderr, exit code, empty stdout, and no file in the scratch
+# directory created, changed or removed.  errors.doc_in_sync checks that
+# docs/errors.md is what gen_doc.sh makes of the catalogue.
+#
+# limits.<case>: test_limits.c, each case under `ulimit -v` (2 GiB) unless
+# the build is sanitized (ASan reserves terabytes of address space; its
+# allocator aborts on absurd requests instead).
+set(PB_ERRORS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+if(PB_SANITIZE)
+  set(PB_ERRORS_VMEM_KB 0)
+else()
+  set(PB_ERRORS_VMEM_KB 2097152)
+endif()
+
+add_executable(errors_make_inputs make_inputs.c hostile.c)
+target_compile_options(errors_make_inputs PRIVATE ${PB_WARNINGS})
+
+file(STRINGS ${PB_ERRORS_DIR}/catalogue.txt pb_error_ids REGEX "^\\[[a-z0-9_.-]+\\]$")
+foreach(line ${pb_error_ids})
+  string(REGEX REPLACE "^\\[(.*)\\]$" "\\1" id ${line})
+  add_test(NAME errors.${id}
+           COMMAND bash ${PB_ERRORS_DIR}/run_case.sh ${id} $<TARGET_FILE:paintbake_cli>
+                   $<TARGET_FILE:errors_make_inputs> ${PB_ERRORS_VMEM_KB})
+  set_tests_properties(errors.${id} PROPERTIES SKIP_RETURN_CODE 77)
+endforeach()
+add_test(NAME errors.doc_in_sync
+         COMMAND bash ${PB_ERRORS_DIR}/gen_doc.sh --check ${PROJECT_SOURCE_DIR}/docs/errors.md)
+
+pb_add_test_program(test_limits test_limits.c hostile.c)
+file(STRINGS ${PB_ERRORS_DIR}/test_limits.c pb_limit_cases REGEX "^PB_TEST\\(")
+foreach(line ${pb_limit_cases})
+  string(REGEX REPLACE "^PB_TEST\\(([A-Za-z0-9_]+)\\).*" "\\1" case ${line})
+  if(PB_ERRORS_VMEM_KB)
+    add_test(NAME limits.${case}
+             COMMAND bash -c "ulimit -v ${PB_ERRORS_VMEM_KB} && exec \"$0\" \"$1\""
+                     $<TARGET_FILE:test_limits> ${case})
+  else()
+    add_test(NAME limits.${case} COMMAND test_limits ${case})
+  endif()
+endforeach()
+
+# Sanitized builds: prove the sanitizer and its runtime options are live
+# (sanitizer_canary.c; the expected exit codes are scripts/check-env.sh's).
+if(PB_SANITIZE)
+  add_executable(sanitizer_canary sanitizer_canary.c)
+  target_link_libraries(sanitizer_canary PRIVATE Threads::Threads)
+  set(pb_canaries "")
+  if(PB_SANITIZE MATCHES "address")
+    list(APPEND pb_canaries heap-overflow:86 leak:86)
+  endif()
+  if(PB_SANITIZE MATCHES "undefined")
+    list(APPEND pb_canaries signed-overflow:87)
+  endif()
+  if(PB_SANITIZE MATCHES "thread")
+    list(APPEND pb_canaries race:88)
+  endif()
+  foreach(canary ${pb_canaries})
+    string(REPLACE ":" ";" parts ${canary})
+    list(GET parts 0 mode)
+    list(GET parts 1 code)
+    add_test(NAME sanitizer.${mode}
+             COMMAND bash -c "\"$0\" ${mode}; s=$?; [ $s = ${code} ] || { echo \"exit $s, expected ${code}: is the sanitizer (or ASAN/UBSAN/TSAN_OPTIONS from scripts/check-env.sh) missing?\"; exit 1; }"
+                     $<TARGET_FILE:sanitizer_canary>)
+  endforeach()
+endif()
+
+# A new catalogue entry or limits case re-runs CMake, so its ctest exists.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PB_ERRORS_DIR}/catalogue.txt
+             ${PB_ERRORS_DIR}/test_limits.c)
