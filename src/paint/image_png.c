@@ -90,6 +90,12 @@ pb_result pb_image_read_png(const char *path, size_t max_pixels, pb_image **out,
     /* PNG's own maximum, so that our pixel limit (checked below) decides and
      * reports PB_ERR_LIMIT rather than libpng's generic error. */
     png_set_user_limits(png, 0x7fffffffu, 0x7fffffffu);
+    /* Ancillary chunks (text, ICC...) may claim any size: cap what libpng
+     * allocates for one chunk before it reads it. */
+    png_set_chunk_malloc_max(png, (png_alloc_size_t)16 << 20);
+    /* Paint needs no text or ICC chunks: skip them unread. */
+    static const png_byte skipped[] = "tEXt\0zTXt\0iTXt\0iCCP\0sPLT\0";
+    png_set_keep_unknown_chunks(png, PNG_HANDLE_CHUNK_NEVER, skipped, 5);
     png_read_info(png, info);
     png_uint_32 w = 0, h = 0;
     int depth = 0, color = 0, interlace = 0;

@@ -213,7 +213,7 @@ const float *pb_mip_level(const pb_mip_pyramid *mip, uint32_t level, uint32_t *o
 
 static uint32_t clamp_index(double i, uint32_t n)
 {
-    if (i <= 0.0)
+    if (!(i > 0.0)) /* also NaN */
         return 0;
     if (i >= (double)(n - 1))
         return n - 1;
@@ -255,6 +255,13 @@ int pb_mip_sample(const pb_mip_pyramid *mip, double x, double y, const double ax
         for (uint32_t c = 0; c < nc; c++)
             out[c] = 0.0f;
         return (int)nc;
+    }
+    /* A footprint wider than any image reads the coarsest level; bounding it
+     * keeps the moments below finite overflow. */
+    double widest = fmax(fmax(fabs(au[0]), fabs(au[1])), fmax(fabs(av[0]), fabs(av[1])));
+    if (widest > 1e9) {
+        double shrink = 1e9 / widest;
+        au[0] *= shrink, au[1] *= shrink, av[0] *= shrink, av[1] *= shrink;
     }
     /* Second moments of the parallelogram: M = a a^T + b b^T. */
     double A = au[0] * au[0] + av[0] * av[0];
