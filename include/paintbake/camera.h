@@ -50,9 +50,9 @@ typedef struct pb_camera {
  * a message only; callers set file/where): eye == look_at, up (nearly)
  * parallel to the view direction or zero, non-finite numbers, fov outside
  * (0,180), ortho_height <= 0. */
-PB_API pb_result pb_camera_look_at(const double eye[3], const double look_at[3],
-                                   const double up[3], pb_projection projection, double param,
-                                   pb_camera *out_camera, pb_error *err);
+PB_API pb_result pb_camera_look_at(const double eye[3], const double look_at[3], const double up[3],
+                                   pb_projection projection, double param, pb_camera *out_camera,
+                                   pb_error *err);
 
 /* Builds a camera from a row-major world_to_camera matrix, which must be
  * rigid: its upper 3x3 orthonormal with determinant +1 (each entry of

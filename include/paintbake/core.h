@@ -32,10 +32,10 @@ typedef enum pb_result {
     PB_ERR_INVALID_INPUT,    /* well-formed but meaningless input (bad index, topology) */
     PB_ERR_LIMIT,            /* a size or count over a limit or that would overflow */
     PB_ERR_NO_MEMORY,
-    PB_ERR_UNSUPPORTED,      /* a valid feature this build does not handle */
-    PB_ERR_NOT_FOUND,        /* an unknown name or id */
-    PB_ERR_CORRUPT,          /* a file we wrote does not read back as we wrote it */
-    PB_ERR_VERSION,          /* a file version this build does not know */
+    PB_ERR_UNSUPPORTED, /* a valid feature this build does not handle */
+    PB_ERR_NOT_FOUND,   /* an unknown name or id */
+    PB_ERR_CORRUPT,     /* a file we wrote does not read back as we wrote it */
+    PB_ERR_VERSION,     /* a file version this build does not know */
     PB_ERR_INTERNAL
 } pb_result;
 

@@ -61,26 +61,27 @@ typedef struct pb_mesh_settings {
  * Far::TopologyDescriptor, in doubles).  All arrays are borrowed. */
 typedef struct pb_mesh_desc {
     size_t vertex_count;
-    const double *positions;            /* vertex_count * 3 */
+    const double *positions; /* vertex_count * 3 */
     size_t face_count;
-    const uint32_t *face_sizes;         /* face_count, each >= 3 */
-    const uint32_t *face_vertices;      /* sum(face_sizes), 0-based */
+    const uint32_t *face_sizes;    /* face_count, each >= 3 */
+    const uint32_t *face_vertices; /* sum(face_sizes), 0-based */
     size_t crease_count;
-    const uint32_t *crease_vertices;    /* crease_count * 2: the edge's two vertices */
-    const float *crease_sharpness;      /* crease_count; negative is taken as 0 */
+    const uint32_t *crease_vertices; /* crease_count * 2: the edge's two vertices */
+    const float *crease_sharpness;   /* crease_count; negative is taken as 0 */
     size_t corner_count;
-    const uint32_t *corner_vertices;    /* corner_count */
-    const float *corner_sharpness;      /* corner_count; negative is taken as 0 */
+    const uint32_t *corner_vertices; /* corner_count */
+    const float *corner_sharpness;   /* corner_count; negative is taken as 0 */
     size_t hole_count;
-    const uint32_t *hole_faces;         /* hole_count */
-    pb_mesh_settings settings;          /* zero-initialised = defaults */
+    const uint32_t *hole_faces; /* hole_count */
+    pb_mesh_settings settings;  /* zero-initialised = defaults */
 } pb_mesh_desc;
 
 typedef struct pb_mesh {
     size_t vertex_count;
-    double *positions;         /* vertex_count * 3 */
+    double *positions; /* vertex_count * 3 */
     size_t face_count;
-    uint32_t *face_offsets;    /* face_count + 1: face f is face_vertices[offsets[f] .. offsets[f+1]) */
+    uint32_t
+        *face_offsets; /* face_count + 1: face f is face_vertices[offsets[f] .. offsets[f+1]) */
     uint32_t *face_vertices;
     size_t crease_count;
     uint32_t *crease_vertices; /* 2 per crease; each edge once, an edge of some face */
@@ -89,7 +90,7 @@ typedef struct pb_mesh {
     uint32_t *corner_vertices; /* each vertex once */
     float *corner_sharpness;   /* >= 0, not NaN */
     size_t hole_count;
-    uint32_t *hole_faces;      /* sorted, unique */
+    uint32_t *hole_faces; /* sorted, unique */
     pb_mesh_settings settings;
 } pb_mesh;
 

@@ -52,16 +52,16 @@ typedef enum pb_composite {
 
 typedef struct pb_scene_variable {
     char *name;
-    uint32_t channels;                            /* 1..4 */
-    double default_value[PB_SCENE_MAX_CHANNELS];  /* `channels` used, rest 0 */
+    uint32_t channels;                           /* 1..4 */
+    double default_value[PB_SCENE_MAX_CHANNELS]; /* `channels` used, rest 0 */
     pb_colorspace colorspace;
 } pb_scene_variable;
 
 /* One painted view of a pose. */
 typedef struct pb_scene_view {
     char *name;
-    uint32_t width, height;  /* the image size the camera projects into: 1..65536 each,
-                              * width*height <= PB_IMAGE_DEFAULT_MAX_PIXELS */
+    uint32_t width, height; /* the image size the camera projects into: 1..65536 each,
+                             * width*height <= PB_IMAGE_DEFAULT_MAX_PIXELS */
     pb_camera camera;
     /* Per variable (scene->variable_count entries, indexed like
      * scene->variables): the paint image, or NULL where the view paints
@@ -87,8 +87,8 @@ typedef struct pb_scene_view {
 
 typedef struct pb_scene_pose {
     char *name;
-    char *mesh_file;        /* the pose mesh as written (the subdiv's when omitted) */
-    char *mesh_path;        /* ... and resolved against the scene file's directory */
+    char *mesh_file; /* the pose mesh as written (the subdiv's when omitted) */
+    char *mesh_path; /* ... and resolved against the scene file's directory */
     /* The surface in this pose: the subdiv's topology and tags with the pose
      * mesh's positions (pb_subdiv_create_posed).  Note pb_subdiv_mesh() of it
      * returns the shared base control mesh, i.e. the subdiv's positions. */
@@ -99,30 +99,31 @@ typedef struct pb_scene_pose {
 
 typedef struct pb_scene_subdiv {
     char *name;
-    char *mesh_file;        /* the control mesh (OBJ) as written in the scene */
-    char *mesh_path;        /* ... and resolved against the scene file's directory */
-    pb_subdiv *subdiv;      /* the base surface; pb_subdiv_mesh() gives its control mesh */
-    size_t pose_count;      /* >= 1 */
+    char *mesh_file;   /* the control mesh (OBJ) as written in the scene */
+    char *mesh_path;   /* ... and resolved against the scene file's directory */
+    pb_subdiv *subdiv; /* the base surface; pb_subdiv_mesh() gives its control mesh */
+    size_t pose_count; /* >= 1 */
     pb_scene_pose *poses;
 } pb_scene_subdiv;
 
 typedef struct pb_scene_options {
-    double feather_start_deg;  /* default 60; 0 <= start < end <= 90 */
-    double feather_end_deg;    /* default 85 */
+    double feather_start_deg; /* default 60; 0 <= start < end <= 90 */
+    double feather_end_deg;   /* default 85 */
     /* Depth bias of the occlusion test, in world units of view depth (the
      * distance along the camera's -Z axis; see camera.h): a point is visible
      * when its depth <= the depth map's + bias.  Default 0.002, >= 0. */
     double occlusion_bias;
     uint32_t occlusion_filter; /* PCF kernel width in depth-map pixels: odd, 1..31, default 3 */
     pb_composite composite;    /* default blend */
-    uint32_t max_resolution;   /* highest bake resolution per quad: power of two 1..4096, default 256 */
+    uint32_t
+        max_resolution; /* highest bake resolution per quad: power of two 1..4096, default 256 */
 } pb_scene_options;
 
 typedef struct pb_scene {
-    char *path;             /* the scene file as given to pb_scene_read() */
-    size_t variable_count;  /* >= 1 */
+    char *path;            /* the scene file as given to pb_scene_read() */
+    size_t variable_count; /* >= 1 */
     pb_scene_variable *variables;
-    size_t subdiv_count;    /* >= 1 */
+    size_t subdiv_count; /* >= 1 */
     pb_scene_subdiv *subdivs;
     pb_scene_options options;
 } pb_scene;
@@ -138,12 +139,12 @@ enum {
 
 /* Zero-initialised = defaults. */
 typedef struct pb_scene_read_options {
-    uint32_t flags;              /* PB_SCENE_READ_* */
-    size_t max_file_bytes;       /* the scene JSON file; 0 = 64 MiB */
-    pb_mesh_read_options mesh;   /* used for every mesh the scene reads; when its
-                                  * diagnostics are unset, `diagnostics` gets them */
-    pb_diagnostics diagnostics;  /* non-fatal warnings (e.g. a pose mesh's own
-                                  * subdivision tags, which are ignored) */
+    uint32_t flags;             /* PB_SCENE_READ_* */
+    size_t max_file_bytes;      /* the scene JSON file; 0 = 64 MiB */
+    pb_mesh_read_options mesh;  /* used for every mesh the scene reads; when its
+                                 * diagnostics are unset, `diagnostics` gets them */
+    pb_diagnostics diagnostics; /* non-fatal warnings (e.g. a pose mesh's own
+                                 * subdivision tags, which are ignored) */
 } pb_scene_read_options;
 
 /* Reads, validates and loads the scene at `path`.  `options` may be NULL.
@@ -164,10 +165,10 @@ PB_API void pb_scene_destroy(pb_scene *scene);
 
 /* Index of the variable / subdiv named `name`, or PB_ERR_NOT_FOUND (with a
  * message naming it; err may be NULL). */
-PB_API pb_result pb_scene_variable_index(const pb_scene *scene, const char *name,
-                                         size_t *out_index, pb_error *err);
-PB_API pb_result pb_scene_subdiv_index(const pb_scene *scene, const char *name,
-                                       size_t *out_index, pb_error *err);
+PB_API pb_result pb_scene_variable_index(const pb_scene *scene, const char *name, size_t *out_index,
+                                         pb_error *err);
+PB_API pb_result pb_scene_subdiv_index(const pb_scene *scene, const char *name, size_t *out_index,
+                                       pb_error *err);
 
 /* Total number of pose-view pairs of subdiv `subdiv_index`. */
 PB_API size_t pb_scene_view_pair_count(const pb_scene *scene, size_t subdiv_index);

@@ -33,8 +33,8 @@ typedef struct pb_subdiv pb_subdiv;
 typedef struct pb_dice_workspace pb_dice_workspace;
 
 typedef enum pb_sample_mode {
-    PB_SAMPLE_CENTERS = 0,  /* rate^2 micropolygon centres */
-    PB_SAMPLE_VERTICES = 1  /* (rate+1)^2 grid vertices */
+    PB_SAMPLE_CENTERS = 0, /* rate^2 micropolygon centres */
+    PB_SAMPLE_VERTICES = 1 /* (rate+1)^2 grid vertices */
 } pb_sample_mode;
 
 /* Largest dicing rate accepted (a 4096 x 4096 grid). */
@@ -47,8 +47,7 @@ PB_API pb_result pb_subdiv_create(const pb_mesh *mesh, pb_subdiv **out_subdiv, p
 /* A surface with the topology and tags of `base` and other vertex positions
  * (a pose).  `positions` holds base's vertex count * 3 doubles and is copied. */
 PB_API pb_result pb_subdiv_create_posed(const pb_subdiv *base, const double *positions,
-                                        size_t vertex_count, pb_subdiv **out_subdiv,
-                                        pb_error *err);
+                                        size_t vertex_count, pb_subdiv **out_subdiv, pb_error *err);
 
 /* Frees a surface.  Accepts NULL. */
 PB_API void pb_subdiv_destroy(pb_subdiv *subdiv);
@@ -110,8 +109,8 @@ PB_API pb_result pb_subdiv_dice(const pb_subdiv *subdiv, uint32_t ptex, uint32_t
 /* Evaluates `count` arbitrary points (uv: 2 per point, each in [0,1]) of one
  * ptex face into `out` (arrays of `count` entries). */
 PB_API pb_result pb_subdiv_eval(const pb_subdiv *subdiv, uint32_t ptex, size_t count,
-                                const double *uv, pb_dice_workspace *workspace,
-                                const pb_grid *out, pb_error *err);
+                                const double *uv, pb_dice_workspace *workspace, const pb_grid *out,
+                                pb_error *err);
 
 #ifdef __cplusplus
 }

@@ -10,18 +10,30 @@
 const char *pb_result_string(pb_result code)
 {
     switch (code) {
-    case PB_OK: return "success";
-    case PB_ERR_INVALID_ARGUMENT: return "invalid argument";
-    case PB_ERR_IO: return "i/o error";
-    case PB_ERR_PARSE: return "parse error";
-    case PB_ERR_INVALID_INPUT: return "invalid input";
-    case PB_ERR_LIMIT: return "limit exceeded";
-    case PB_ERR_NO_MEMORY: return "out of memory";
-    case PB_ERR_UNSUPPORTED: return "unsupported";
-    case PB_ERR_NOT_FOUND: return "not found";
-    case PB_ERR_CORRUPT: return "corrupt data";
-    case PB_ERR_VERSION: return "unknown version";
-    case PB_ERR_INTERNAL: return "internal error";
+    case PB_OK:
+        return "success";
+    case PB_ERR_INVALID_ARGUMENT:
+        return "invalid argument";
+    case PB_ERR_IO:
+        return "i/o error";
+    case PB_ERR_PARSE:
+        return "parse error";
+    case PB_ERR_INVALID_INPUT:
+        return "invalid input";
+    case PB_ERR_LIMIT:
+        return "limit exceeded";
+    case PB_ERR_NO_MEMORY:
+        return "out of memory";
+    case PB_ERR_UNSUPPORTED:
+        return "unsupported";
+    case PB_ERR_NOT_FOUND:
+        return "not found";
+    case PB_ERR_CORRUPT:
+        return "corrupt data";
+    case PB_ERR_VERSION:
+        return "unknown version";
+    case PB_ERR_INTERNAL:
+        return "internal error";
     }
     return "unknown result code";
 }
@@ -93,4 +105,7 @@ const char *pb_error_format(const pb_error *err, char *buffer, size_t buffer_siz
     return buffer;
 }
 
-const char *pb_version_string(void) { return PB_VERSION_STRING; }
+const char *pb_version_string(void)
+{
+    return PB_VERSION_STRING;
+}

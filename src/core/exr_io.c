@@ -35,7 +35,8 @@ int64_t pb_exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint6
     pb_exr_stream *s = user;
     uint64_t done = 0;
     while (done < size) {
-        ssize_t n = pread(s->fd, (char *)buffer + done, (size_t)(size - done), (off_t)(offset + done));
+        ssize_t n =
+            pread(s->fd, (char *)buffer + done, (size_t)(size - done), (off_t)(offset + done));
         if (n < 0) {
             if (errno == EINTR)
                 continue;

@@ -98,7 +98,8 @@ pb_result pb_camera_look_at(const double eye[3], const double look_at[3], const 
     double f[3] = {look_at[0] - eye[0], look_at[1] - eye[1], look_at[2] - eye[2]};
     double fl = length3(f);
     if (!(fl > 0.0))
-        return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0, "eye and look_at are the same point");
+        return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                            "eye and look_at are the same point");
     double ul = length3(up);
     if (!(ul > 0.0))
         return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0, "up is the zero vector");

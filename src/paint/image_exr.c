@@ -37,7 +37,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-
 /* Maps file channels to our channel order; returns our channel count or 0. */
 static uint32_t map_channels(const exr_attr_chlist_t *list, int map[4])
 {
@@ -269,8 +268,9 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
                     rv = decode_chunk(ctxt, &cinfo, &dec, &dec_init, img, mapped, tx * tw, ty * th,
                                       &scratch, &scratch_size);
                 if (rv != EXR_ERR_SUCCESS) {
-                    status = pb_error_set(err, PB_ERR_PARSE, path, 0,
-                                          "corrupt or truncated OpenEXR: %s", pb_exr_message(&s, rv));
+                    status =
+                        pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR: %s",
+                                     pb_exr_message(&s, rv));
                     pb_error_set_where(err, "tile (%u, %u), level 0", tx, ty);
                     goto done;
                 }
@@ -303,7 +303,6 @@ done:
     *out = img;
     return PB_OK;
 }
-
 
 static pb_result write_exr_file(const char *temp, const char *path, const pb_image *image, int half,
                                 pb_error *err)

@@ -37,7 +37,6 @@ static TIFF *tiff_open(const char *path, const char *mode, pb_tiff_state *st, si
     return tif;
 }
 
-
 /* Converts `count` samples, `src_step` bytes apart in the decoded buffer
  * (native byte order), to floats `step` floats apart at dst. */
 static void convert_samples(const unsigned char *src, int bits, int invert, size_t count,
@@ -212,7 +211,8 @@ pb_result pb_image_read_tiff(const char *path, size_t max_pixels, pb_image **out
     pb_tiff_state st = {0, {0}};
     TIFF *tif = tiff_open(path, "r", &st, (size_t)1 << 30);
     if (tif == NULL) /* pb_image_read() has opened the file already: this is its content */
-        return pb_error_set(err, PB_ERR_PARSE, path, 0, "cannot read TIFF: %s", pb_tiff_message(&st));
+        return pb_error_set(err, PB_ERR_PARSE, path, 0, "cannot read TIFF: %s",
+                            pb_tiff_message(&st));
     uint32_t w = 0, h = 0;
     uint16_t spp = 1, bits = 1, format = SAMPLEFORMAT_UINT, planar = PLANARCONFIG_CONTIG,
              photometric = PHOTOMETRIC_MINISBLACK;

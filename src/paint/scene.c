@@ -30,15 +30,16 @@
 typedef struct load_ctx {
     const char *file;
     const pb_scene_read_options *options;
-    pb_mesh_read_options mesh_options; /* options->mesh, warnings defaulting to options->diagnostics */
+    pb_mesh_read_options
+        mesh_options; /* options->mesh, warnings defaulting to options->diagnostics */
     pb_error *err;
 } load_ctx;
 
 #if defined(__GNUC__)
 __attribute__((format(printf, 4, 5)))
 #endif
-static pb_result lfail(const load_ctx *c, pb_result code, const char *where, const char *format,
-                       ...)
+static pb_result
+lfail(const load_ctx *c, pb_result code, const char *where, const char *format, ...)
 {
     va_list args;
     va_start(args, format);
@@ -149,8 +150,7 @@ static int topology_differs(const pb_mesh *a, const pb_mesh *b, char *why, size_
     for (size_t f = 0; f < a->face_count; f++) {
         uint32_t na = pb_mesh_face_size(a, f), nb = pb_mesh_face_size(b, f);
         if (na != nb) {
-            snprintf(why, why_size, "face %zu has %u vertices, in the subdiv's mesh %u", f, nb,
-                     na);
+            snprintf(why, why_size, "face %zu has %u vertices, in the subdiv's mesh %u", f, nb, na);
             return 1;
         }
         const uint32_t *va = a->face_vertices + a->face_offsets[f];
@@ -223,8 +223,8 @@ static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_sce
         }
         positions = mesh->positions;
     }
-    pb_result r = pb_subdiv_create_posed(sub->subdiv, positions, base->vertex_count, &pose->subdiv,
-                                         &inner);
+    pb_result r =
+        pb_subdiv_create_posed(sub->subdiv, positions, base->vertex_count, &pose->subdiv, &inner);
     pb_mesh_destroy(mesh);
     return r == PB_OK ? PB_OK : lwrap(c, &inner, where);
 }
@@ -334,8 +334,8 @@ pb_result pb_scene_read(const char *path, const pb_scene_read_options *options,
     memset(&defaults, 0, sizeof defaults);
     if (options == NULL)
         options = &defaults;
-    size_t max_bytes = options->max_file_bytes ? options->max_file_bytes
-                                               : PB_SCENE_DEFAULT_MAX_FILE_BYTES;
+    size_t max_bytes =
+        options->max_file_bytes ? options->max_file_bytes : PB_SCENE_DEFAULT_MAX_FILE_BYTES;
     char *text = NULL;
     size_t size = 0;
     pb_result r = read_text_file(path, max_bytes, &text, &size, err);
@@ -450,8 +450,8 @@ pb_result pb_scene_variable_index(const pb_scene *scene, const char *name, size_
 pb_result pb_scene_subdiv_index(const pb_scene *scene, const char *name, size_t *out_index,
                                 pb_error *err)
 {
-    return find_name("subdiv", name, scene->subdiv_count, sizeof(pb_scene_subdiv),
-                     scene->subdivs, out_index, err);
+    return find_name("subdiv", name, scene->subdiv_count, sizeof(pb_scene_subdiv), scene->subdivs,
+                     out_index, err);
 }
 
 size_t pb_scene_view_pair_count(const pb_scene *scene, size_t subdiv_index)

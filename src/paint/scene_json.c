@@ -72,7 +72,8 @@ pb_result pb_scene_vfail(pb_error *err, pb_result code, const char *file, const 
 #if defined(__GNUC__)
 __attribute__((format(printf, 3, 4)))
 #endif
-static pb_result jfail(jctx *c, pb_result code, const char *format, ...)
+static pb_result
+jfail(jctx *c, pb_result code, const char *format, ...)
 {
     va_list args;
     va_start(args, format);
@@ -85,7 +86,8 @@ static pb_result jfail(jctx *c, pb_result code, const char *format, ...)
 #if defined(__GNUC__)
 __attribute__((format(printf, 4, 5)))
 #endif
-static pb_result jfail_at(jctx *c, const char *key, pb_result code, const char *format, ...)
+static pb_result
+jfail_at(jctx *c, const char *key, pb_result code, const char *format, ...)
 {
     size_t old = jpush_key(c, key);
     va_list args;
@@ -142,8 +144,8 @@ static pb_result check_object(jctx *c, const cJSON *obj, const char *const *allo
             size_t used = 0;
             list[0] = '\0';
             for (const char *const *a = allowed; *a != NULL; a++) {
-                int n = snprintf(list + used, sizeof list - used, "%s%s", a == allowed ? "" : ", ",
-                                 *a);
+                int n =
+                    snprintf(list + used, sizeof list - used, "%s%s", a == allowed ? "" : ", ", *a);
                 if (n < 0 || (size_t)n >= sizeof list - used)
                     break;
                 used += (size_t)n;
@@ -219,8 +221,8 @@ static pb_result get_uint(jctx *c, const cJSON *obj, const char *key, int requir
 }
 
 /* An array member of exactly `count` numbers. */
-static pb_result get_numbers(jctx *c, const cJSON *obj, const char *key, int required,
-                             size_t count, double *out, int *present)
+static pb_result get_numbers(jctx *c, const cJSON *obj, const char *key, int required, size_t count,
+                             double *out, int *present)
 {
     const cJSON *v = member(obj, key);
     if (present)
@@ -238,10 +240,10 @@ static pb_result get_numbers(jctx *c, const cJSON *obj, const char *key, int req
     for (const cJSON *e = v->child; e != NULL; e = e->next, i++) {
         if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble)) {
             size_t o2 = jpush_index(c, i);
-            pb_result r = cJSON_IsNumber(e)
-                              ? jfail(c, PB_ERR_INVALID_INPUT, "must be a finite number")
-                              : jfail(c, PB_ERR_INVALID_INPUT, "must be a number, got %s",
-                                      type_name(e));
+            pb_result r =
+                cJSON_IsNumber(e)
+                    ? jfail(c, PB_ERR_INVALID_INPUT, "must be a finite number")
+                    : jfail(c, PB_ERR_INVALID_INPUT, "must be a number, got %s", type_name(e));
             jpop(c, o2);
             jpop(c, old);
             return r;
@@ -351,8 +353,8 @@ static pb_result parse_named_array(jctx *c, const cJSON *obj, const char *key, s
         const char *name = r == PB_OK ? *(char *const *)(elements + i * elem_size) : NULL;
         for (size_t j = 0; j < i && r == PB_OK; j++)
             if (strcmp(*(char *const *)(elements + j * elem_size), name) == 0)
-                r = jfail_at(c, "name", PB_ERR_INVALID_INPUT, "duplicate %s name '%s'%s (also %s[%zu])",
-                             what, name, scope, key, j);
+                r = jfail_at(c, "name", PB_ERR_INVALID_INPUT,
+                             "duplicate %s name '%s'%s (also %s[%zu])", what, name, scope, key, j);
         jpop(c, o2);
     }
     jpop(c, old);
@@ -392,7 +394,7 @@ static pb_result parse_variable(jctx *c, const cJSON *v, void *element, const vo
 
 static pb_result parse_camera(jctx *c, const cJSON *v, pb_camera *camera)
 {
-    static const char *const keys[] = {"projection", "eye",     "look_at",      "up",
+    static const char *const keys[] = {"projection", "eye",          "look_at",         "up",
                                        "fov_y_deg",  "ortho_height", "world_to_camera", NULL};
     pb_result r = check_object(c, v, keys);
     if (r != PB_OK)
@@ -483,8 +485,8 @@ static pb_result parse_view(jctx *c, const cJSON *v, void *element, const void *
         return r;
     /* The evaluator renders a depth map at the view's size: cap it like an image. */
     if (has_w && has_h && (uint64_t)view->width * view->height > PB_IMAGE_DEFAULT_MAX_PIXELS)
-        return jfail(c, PB_ERR_LIMIT, "width x height (%ux%u) is more than %zu pixels",
-                     view->width, view->height, (size_t)PB_IMAGE_DEFAULT_MAX_PIXELS);
+        return jfail(c, PB_ERR_LIMIT, "width x height (%ux%u) is more than %zu pixels", view->width,
+                     view->height, (size_t)PB_IMAGE_DEFAULT_MAX_PIXELS);
     const cJSON *cam = member(v, "camera");
     if (cam == NULL)
         return missing(c, "camera");
@@ -606,8 +608,7 @@ static pb_result parse_subdiv(jctx *c, const cJSON *v, void *element, const void
 
 static pb_result parse_options(jctx *c, const cJSON *v, pb_scene_options *o)
 {
-    static const char *const keys[] = {"feather", "occlusion", "composite", "max_resolution",
-                                       NULL};
+    static const char *const keys[] = {"feather", "occlusion", "composite", "max_resolution", NULL};
     pb_result r = check_object(c, v, keys);
     if (r != PB_OK)
         return r;
@@ -628,8 +629,8 @@ static pb_result parse_options(jctx *c, const cJSON *v, pb_scene_options *o)
                          o->feather_end_deg);
         if (r == PB_OK && !(o->feather_start_deg < o->feather_end_deg))
             r = jfail_at(c, "end_deg", PB_ERR_INVALID_INPUT,
-                         "must be greater than start_deg (%.17g), got %.17g",
-                         o->feather_start_deg, o->feather_end_deg);
+                         "must be greater than start_deg (%.17g), got %.17g", o->feather_start_deg,
+                         o->feather_end_deg);
         jpop(c, old);
         if (r != PB_OK)
             return r;
@@ -668,8 +669,8 @@ static pb_result parse_options(jctx *c, const cJSON *v, pb_scene_options *o)
     }
     r = get_uint(c, v, "max_resolution", 0, 1, 4096, &o->max_resolution, NULL);
     if (r == PB_OK && (o->max_resolution & (o->max_resolution - 1)) != 0)
-        r = jfail_at(c, "max_resolution", PB_ERR_INVALID_INPUT,
-                     "must be a power of two, got %u", o->max_resolution);
+        r = jfail_at(c, "max_resolution", PB_ERR_INVALID_INPUT, "must be a power of two, got %u",
+                     o->max_resolution);
     return r;
 }
 

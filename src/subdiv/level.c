@@ -107,7 +107,8 @@ bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t 
         l->edge_face_offsets[l->face_edges[i] + 1]++;
     for (uint32_t e = 0; e < edge_count; e++)
         l->edge_face_offsets[e + 1] += l->edge_face_offsets[e];
-    uint32_t *fill = ALLOC(arena, uint32_t, (edge_count > vert_count ? edge_count : vert_count) + 1);
+    uint32_t *fill =
+        ALLOC(arena, uint32_t, (edge_count > vert_count ? edge_count : vert_count) + 1);
     if (!fill)
         return false;
     memcpy(fill, l->edge_face_offsets, sizeof(uint32_t) * edge_count);
@@ -219,7 +220,8 @@ uint32_t pb_level_face_across(const pb_level *l, uint32_t f, uint32_t e)
 {
     if (pb_level_edge_face_count(l, e) != 2 || (l->edge_flags[e] & PB_EDGE_NONMANIFOLD))
         return PB_INVALID_INDEX;
-    uint32_t a = l->edge_faces[l->edge_face_offsets[e]], b = l->edge_faces[l->edge_face_offsets[e] + 1];
+    uint32_t a = l->edge_faces[l->edge_face_offsets[e]],
+             b = l->edge_faces[l->edge_face_offsets[e] + 1];
     return a == f ? b : (b == f ? a : PB_INVALID_INDEX);
 }
 
@@ -238,7 +240,8 @@ static void add_vertex_faces(const pb_level *src, uint32_t v, uint32_t *face_map
 }
 
 bool pb_level_extract_ring(const pb_level *src, uint32_t face, int rings, pb_arena *arena,
-                           uint32_t *vert_map, uint32_t *face_map, pb_level *out, uint32_t *out_face)
+                           uint32_t *vert_map, uint32_t *face_map, pb_level *out,
+                           uint32_t *out_face)
 {
     /* Gather the ring's faces in a deterministic order. */
     uint32_t n = pb_level_face_size(src, face);
@@ -288,13 +291,15 @@ bool pb_level_extract_ring(const pb_level *src, uint32_t face, int rings, pb_are
         for (uint32_t v = 0; v < vcount; v++) {
             uint32_t o = old_verts[v];
             out->vert_sharpness[v] = src->vert_sharpness[o];
-            memcpy(out->positions + 3 * (size_t)v, src->positions + 3 * (size_t)o, 3 * sizeof(double));
+            memcpy(out->positions + 3 * (size_t)v, src->positions + 3 * (size_t)o,
+                   3 * sizeof(double));
         }
         for (uint32_t i = 0; i < ring_faces; i++) {
             uint32_t f = faces[i];
             uint32_t so = src->face_offsets[f], oo = out->face_offsets[i];
             for (uint32_t k = 0; k < pb_level_face_size(src, f); k++)
-                out->edge_sharpness[out->face_edges[oo + k]] = src->edge_sharpness[src->face_edges[so + k]];
+                out->edge_sharpness[out->face_edges[oo + k]] =
+                    src->edge_sharpness[src->face_edges[so + k]];
         }
         *out_face = face_map[face];
     }

@@ -78,8 +78,14 @@ uint32_t pb_level_face_corner(const pb_level *level, uint32_t f, uint32_t v);
 uint32_t pb_level_face_across(const pb_level *level, uint32_t f, uint32_t e);
 
 #define PB_SHARPNESS_INF 10.0f
-static inline bool pb_sharp_is_infinite(float s) { return s >= PB_SHARPNESS_INF; }
-static inline bool pb_sharp_is_semi(float s) { return s > 0.0f && s < PB_SHARPNESS_INF; }
+static inline bool pb_sharp_is_infinite(float s)
+{
+    return s >= PB_SHARPNESS_INF;
+}
+static inline bool pb_sharp_is_semi(float s)
+{
+    return s > 0.0f && s < PB_SHARPNESS_INF;
+}
 
 /* Copies the faces incident to the vertices of face `face` (its one-ring
  * neighbourhood, the support of its limit surface and of all of its
@@ -89,6 +95,7 @@ static inline bool pb_sharp_is_semi(float s) { return s > 0.0f && s < PB_SHARPNE
  * face's index in `out`.  `vert_map`/`face_map` are scratch arrays of the
  * source's vertex/face count filled with PB_INVALID_INDEX, restored on return. */
 bool pb_level_extract_ring(const pb_level *src, uint32_t face, int rings, pb_arena *arena,
-                           uint32_t *vert_map, uint32_t *face_map, pb_level *out, uint32_t *out_face);
+                           uint32_t *vert_map, uint32_t *face_map, pb_level *out,
+                           uint32_t *out_face);
 
 #endif

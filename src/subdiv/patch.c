@@ -15,7 +15,10 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-static const double *pos(const pb_level *l, uint32_t v) { return l->positions + 3 * (size_t)v; }
+static const double *pos(const pb_level *l, uint32_t v)
+{
+    return l->positions + 3 * (size_t)v;
+}
 
 static uint32_t face_vert(const pb_level *l, uint32_t f, uint32_t k)
 {
@@ -34,7 +37,10 @@ static uint32_t trail_edge(const pb_level *l, uint32_t f, uint32_t k)
     return l->face_edges[l->face_offsets[f] + (k + n - 1) % n];
 }
 
-static bool edge_is_sharp(const pb_level *l, uint32_t e) { return pb_sharp_is_infinite(l->edge_sharpness[e]); }
+static bool edge_is_sharp(const pb_level *l, uint32_t e)
+{
+    return pb_sharp_is_infinite(l->edge_sharpness[e]);
+}
 
 /* Sharp-edge count at v and whether any feature at v is semi-sharp. */
 static int vertex_sharp_edges(const pb_level *l, uint32_t v, bool *semi)
@@ -115,20 +121,21 @@ bool pb_patch_gather(const pb_level *l, uint32_t face, int rotation, double out[
             /* Around v: across the trailing edge, then on, four quads in all. */
             if (!walk(l, v, face, trail_edge(l, face, k), &f1, &k1, &e1) ||
                 !walk(l, v, f1, e1, &f2, &k2, &e2) || !walk(l, v, f2, e2, &f3, &k3, &e3) ||
-                e3 != lead_edge(l, face, k) || f1 == face || f2 == face || f2 == f1 ||
-                f3 == face || f3 == f1 || f3 == f2 || pb_level_face_size(l, f1) != 4 ||
+                e3 != lead_edge(l, face, k) || f1 == face || f2 == face || f2 == f1 || f3 == face ||
+                f3 == f1 || f3 == f2 || pb_level_face_size(l, f1) != 4 ||
                 pb_level_face_size(l, f2) != 4 || pb_level_face_size(l, f3) != 4)
                 return false;
             set_point(g, lr, lc, pos(l, pb_level_edge_other(l, e1, v)));
             set_point(g, tr, tc, pos(l, pb_level_edge_other(l, e2, v)));
-            set_point(g, lr - trail_dir[k][0], lc - trail_dir[k][1], pos(l, face_vert(l, f2, k2 + 2)));
+            set_point(g, lr - trail_dir[k][0], lc - trail_dir[k][1],
+                      pos(l, face_vert(l, f2, k2 + 2)));
         } else if (lead_sharp != trail_sharp) {
             if (rule != PB_RULE_CREASE || vs != 0.0f)
                 return false;
             /* Two quads on this side of the crease. */
             uint32_t start = lead_sharp ? trail_edge(l, face, k) : lead_edge(l, face, k);
-            if (!walk(l, v, face, start, &f1, &k1, &e1) || f1 == face || pb_level_face_size(l, f1) != 4 ||
-                !edge_is_sharp(l, e1))
+            if (!walk(l, v, face, start, &f1, &k1, &e1) || f1 == face ||
+                pb_level_face_size(l, f1) != 4 || !edge_is_sharp(l, e1))
                 return false;
             if (lead_sharp)
                 set_point(g, lr, lc, pos(l, pb_level_edge_other(l, e1, v)));
@@ -163,10 +170,22 @@ bool pb_patch_gather(const pb_level *l, uint32_t face, int rotation, double out[
         for (int i = 0; i < 4; i++) {
             int col, row;
             switch (rotation & 3) {
-            case 0: col = i; row = j; break;
-            case 1: col = 3 - j; row = i; break;
-            case 2: col = 3 - i; row = 3 - j; break;
-            default: col = j; row = 3 - i; break;
+            case 0:
+                col = i;
+                row = j;
+                break;
+            case 1:
+                col = 3 - j;
+                row = i;
+                break;
+            case 2:
+                col = 3 - i;
+                row = 3 - j;
+                break;
+            default:
+                col = j;
+                row = 3 - i;
+                break;
             }
             memcpy(out[j][i], g[row][col], 3 * sizeof(double));
         }
@@ -310,12 +329,14 @@ static void axpy(double *y, double a, const double *x)
 
 /* Smooth-rule tangent along edge `along` of a closed fan of n quads
  * (Sdc assignSmoothLimitTangentMasks, rotated), in unit parameter scale. */
-static void smooth_tangent(const pb_level *l, uint32_t v, const fan *fn, uint32_t along, double t[3])
+static void smooth_tangent(const pb_level *l, uint32_t v, const fan *fn, uint32_t along,
+                           double t[3])
 {
     uint32_t n = fn->face_count;
     t[0] = t[1] = t[2] = 0.0;
     double theta = 2.0 * M_PI / n;
-    double lambda = 5.0 / 16.0 + (cos(theta) + cos(0.5 * theta) * sqrt(2.0 * (9.0 + cos(theta)))) / 16.0;
+    double lambda =
+        5.0 / 16.0 + (cos(theta) + cos(0.5 * theta) * sqrt(2.0 * (9.0 + cos(theta)))) / 16.0;
     double face_scale = 1.0 / (4.0 * lambda - 1.0); /* 1 for n = 4 */
     for (uint32_t i = 0; i < n; i++) {
         uint32_t r = (i + n - along) % n;
@@ -356,7 +377,8 @@ static void crease_span_normal(const pb_level *l, const fan *fn, uint32_t v, boo
     for (uint32_t i = 0; i <= k; i++)
         memcpy(ring[1 + i], pos(l, pb_level_edge_other(l, fn->edges[i], v)), sizeof ring[0]);
     for (uint32_t i = 0; i < k; i++)
-        memcpy(ring[k + 2 + i], pos(l, face_vert(l, fn->faces[i], fn->corners[i] + 2)), sizeof ring[0]);
+        memcpy(ring[k + 2 + i], pos(l, face_vert(l, fn->faces[i], fn->corners[i] + 2)),
+               sizeof ring[0]);
     uint32_t count = 2 * k + 2;
     int iterations = corner ? PB_CORNER_ITERATIONS : PB_SPAN_ITERATIONS;
     for (int it = 0; it < iterations; it++) {
@@ -370,7 +392,8 @@ static void crease_span_normal(const pb_level *l, const fan *fn, uint32_t v, boo
             double fc[PB_MAX_FAN];
             for (uint32_t j = 0; j < k; j++)
                 fc[j] = 0.25 * (ring[0][c] + ring[1 + j][c] + ring[2 + j][c] + ring[k + 2 + j][c]);
-            next[0][c] = corner ? ring[0][c] : 0.75 * ring[0][c] + 0.125 * (ring[1][c] + ring[k + 1][c]);
+            next[0][c] =
+                corner ? ring[0][c] : 0.75 * ring[0][c] + 0.125 * (ring[1][c] + ring[k + 1][c]);
             next[1][c] = 0.5 * (ring[0][c] + ring[1][c]);
             next[k + 1][c] = 0.5 * (ring[0][c] + ring[k + 1][c]);
             for (uint32_t i = 1; i < k; i++)
@@ -471,7 +494,8 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
                 double si = sin(i * theta), si1 = sin((i + 1) * theta);
                 if (i > 0)
                     axpy(across, 4.0 * si * denom, pos(l, pb_level_edge_other(l, fn.edges[i], v)));
-                axpy(across, (si + si1) * denom, pos(l, face_vert(l, fn.faces[i], fn.corners[i] + 2)));
+                axpy(across, (si + si1) * denom,
+                     pos(l, face_vert(l, fn.faces[i], fn.corners[i] + 2)));
             }
         }
         cross(along, across, N);

@@ -98,7 +98,8 @@ static void vertex_point_for_rule(const pb_level *l, uint32_t v, int rule,
         double vw = (double)(n - 2) / n, w = 1.0 / ((double)n * n);
         add_scaled(out, p, vw);
         for (uint32_t i = eb; i < ee; i++)
-            add_scaled(out, l->positions + 3 * (size_t)pb_level_edge_other(l, l->vert_edges[i], v), w);
+            add_scaled(out, l->positions + 3 * (size_t)pb_level_edge_other(l, l->vert_edges[i], v),
+                       w);
         for (uint32_t i = fb; i < fe; i++)
             add_scaled(out, face_points + 3 * (size_t)l->vert_faces[i], w);
     } else if (rule == PB_RULE_CREASE) {
@@ -115,8 +116,10 @@ static void vertex_point_for_rule(const pb_level *l, uint32_t v, int rule,
             return;
         }
         add_scaled(out, p, 0.75);
-        add_scaled(out, l->positions + 3 * (size_t)pb_level_edge_other(l, l->vert_edges[first], v), 0.125);
-        add_scaled(out, l->positions + 3 * (size_t)pb_level_edge_other(l, l->vert_edges[last], v), 0.125);
+        add_scaled(out, l->positions + 3 * (size_t)pb_level_edge_other(l, l->vert_edges[first], v),
+                   0.125);
+        add_scaled(out, l->positions + 3 * (size_t)pb_level_edge_other(l, l->vert_edges[last], v),
+                   0.125);
     } else {
         memcpy(out, p, 3 * sizeof(double));
     }
@@ -263,8 +266,8 @@ bool pb_level_refine(const pb_level *pl, const pb_refine_options *o, pb_arena *a
             tsum = pvs;
         }
         for (uint32_t i = 0; i < n; i++) {
-            bool transition = o->chaikin ? (ps[i] > 0.0f && cs[i] <= 0.0f)
-                                         : (ps[i] > 0.0f && ps[i] <= 1.0f);
+            bool transition =
+                o->chaikin ? (ps[i] > 0.0f && cs[i] <= 0.0f) : (ps[i] > 0.0f && ps[i] <= 1.0f);
             if (transition) {
                 tsum += ps[i];
                 tcount++;

@@ -8,7 +8,7 @@
 #include "subdiv/level.h"
 
 typedef struct pb_refine_options {
-    int chaikin;         /* crease method: 0 uniform, 1 Chaikin */
+    int chaikin; /* crease method: 0 uniform, 1 Chaikin */
     int smooth_triangles;
 } pb_refine_options;
 

@@ -27,10 +27,10 @@ typedef struct pb_topology {
     atomic_int refs;
     pb_mesh *mesh;
     pb_arena arena;
-    pb_level level;          /* control mesh, sharpened; positions of the base mesh */
-    uint32_t *first_ptex;    /* face_count + 1 */
-    uint8_t *face_surface;   /* 1 if the face has a limit surface */
-    uint8_t *face_regular;   /* 1 if a quad face is one regular B-spline patch */
+    pb_level level;        /* control mesh, sharpened; positions of the base mesh */
+    uint32_t *first_ptex;  /* face_count + 1 */
+    uint8_t *face_surface; /* 1 if the face has a limit surface */
+    uint8_t *face_regular; /* 1 if a quad face is one regular B-spline patch */
     pb_refine_options refine;
 } pb_topology;
 
@@ -72,13 +72,20 @@ static pb_result copy_mesh(const pb_mesh *m, pb_mesh **out, pb_error *err)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     for (size_t f = 0; f < fc; f++)
         sizes[f] = pb_mesh_face_size(m, f);
-    pb_mesh_desc d = {
-        .vertex_count = m->vertex_count, .positions = m->positions, .face_count = fc,
-        .face_sizes = sizes, .face_vertices = m->face_vertices, .crease_count = m->crease_count,
-        .crease_vertices = m->crease_vertices, .crease_sharpness = m->crease_sharpness,
-        .corner_count = m->corner_count, .corner_vertices = m->corner_vertices,
-        .corner_sharpness = m->corner_sharpness, .hole_count = m->hole_count,
-        .hole_faces = m->hole_faces, .settings = m->settings};
+    pb_mesh_desc d = {.vertex_count = m->vertex_count,
+                      .positions = m->positions,
+                      .face_count = fc,
+                      .face_sizes = sizes,
+                      .face_vertices = m->face_vertices,
+                      .crease_count = m->crease_count,
+                      .crease_vertices = m->crease_vertices,
+                      .crease_sharpness = m->crease_sharpness,
+                      .corner_count = m->corner_count,
+                      .corner_vertices = m->corner_vertices,
+                      .corner_sharpness = m->corner_sharpness,
+                      .hole_count = m->hole_count,
+                      .hole_faces = m->hole_faces,
+                      .settings = m->settings};
     pb_result r = pb_mesh_create(&d, out, err);
     free(sizes);
     return r;
@@ -112,7 +119,8 @@ static void sharpen_control_mesh(pb_level *l, const pb_mesh *m)
 pb_result pb_subdiv_create(const pb_mesh *mesh, pb_subdiv **out_subdiv, pb_error *err)
 {
     if (!mesh || !out_subdiv)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "pb_subdiv_create: NULL argument");
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_subdiv_create: NULL argument");
     *out_subdiv = NULL;
     if (mesh->face_count > UINT32_MAX / 8 || mesh->vertex_count > UINT32_MAX / 8)
         return pb_error_set(err, PB_ERR_LIMIT, NULL, 0, "mesh too large to subdivide");
@@ -148,7 +156,8 @@ pb_result pb_subdiv_create(const pb_mesh *mesh, pb_subdiv **out_subdiv, pb_error
     memcpy(l->positions, m->positions, sizeof(double) * 3 * m->vertex_count);
     memcpy(s->positions, m->positions, sizeof(double) * 3 * m->vertex_count);
     for (size_t i = 0; i < m->crease_count; i++) {
-        uint32_t e = pb_level_find_edge(l, m->crease_vertices[2 * i], m->crease_vertices[2 * i + 1]);
+        uint32_t e =
+            pb_level_find_edge(l, m->crease_vertices[2 * i], m->crease_vertices[2 * i + 1]);
         float sh = m->crease_sharpness[i];
         if (e != PB_INVALID_INDEX)
             l->edge_sharpness[e] = sh > 0.0f ? sh : 0.0f;
@@ -183,11 +192,12 @@ pb_result pb_subdiv_create(const pb_mesh *mesh, pb_subdiv **out_subdiv, pb_error
     return PB_OK;
 }
 
-pb_result pb_subdiv_create_posed(const pb_subdiv *base, const double *positions, size_t vertex_count,
-                                 pb_subdiv **out_subdiv, pb_error *err)
+pb_result pb_subdiv_create_posed(const pb_subdiv *base, const double *positions,
+                                 size_t vertex_count, pb_subdiv **out_subdiv, pb_error *err)
 {
     if (!base || !positions || !out_subdiv)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "pb_subdiv_create_posed: NULL argument");
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_subdiv_create_posed: NULL argument");
     *out_subdiv = NULL;
     if (vertex_count != base->topo->mesh->vertex_count)
         return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
@@ -222,10 +232,22 @@ void pb_subdiv_destroy(pb_subdiv *s)
     free(s);
 }
 
-const pb_mesh *pb_subdiv_mesh(const pb_subdiv *s) { return s->topo->mesh; }
-const double *pb_subdiv_positions(const pb_subdiv *s) { return s->positions; }
-size_t pb_subdiv_face_count(const pb_subdiv *s) { return s->topo->mesh->face_count; }
-size_t pb_subdiv_quad_count(const pb_subdiv *s) { return s->topo->first_ptex[s->topo->mesh->face_count]; }
+const pb_mesh *pb_subdiv_mesh(const pb_subdiv *s)
+{
+    return s->topo->mesh;
+}
+const double *pb_subdiv_positions(const pb_subdiv *s)
+{
+    return s->positions;
+}
+size_t pb_subdiv_face_count(const pb_subdiv *s)
+{
+    return s->topo->mesh->face_count;
+}
+size_t pb_subdiv_quad_count(const pb_subdiv *s)
+{
+    return s->topo->first_ptex[s->topo->mesh->face_count];
+}
 
 uint32_t pb_subdiv_face_quad_count(const pb_subdiv *s, uint32_t face)
 {
@@ -243,8 +265,8 @@ pb_result pb_subdiv_ptex_face(const pb_subdiv *s, uint32_t face, uint32_t quad, 
     return PB_OK;
 }
 
-pb_result pb_subdiv_ptex_quad(const pb_subdiv *s, uint32_t ptex, uint32_t *out_face, uint32_t *out_quad,
-                              pb_error *err)
+pb_result pb_subdiv_ptex_quad(const pb_subdiv *s, uint32_t ptex, uint32_t *out_face,
+                              uint32_t *out_quad, pb_error *err)
 {
     const uint32_t *first = s->topo->first_ptex;
     size_t fc = s->topo->mesh->face_count;
@@ -331,7 +353,8 @@ static double grid_coord(uint32_t i, uint32_t rate, pb_sample_mode mode)
     return mode == PB_SAMPLE_VERTICES ? (double)i / rate : (i + 0.5) / rate;
 }
 
-void pb_grid_point_uv(uint32_t rate, pb_sample_mode mode, size_t index, double *out_u, double *out_v)
+void pb_grid_point_uv(uint32_t rate, pb_sample_mode mode, size_t index, double *out_u,
+                      double *out_v)
 {
     size_t row = mode == PB_SAMPLE_VERTICES ? (size_t)rate + 1 : rate;
     *out_u = grid_coord((uint32_t)(index % row), rate, mode);
@@ -440,10 +463,22 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         pb_limit_eval(l, face, corner, P, dl, dt, N);
         for (int c = 0; c < 3; c++) {
             switch (q) {
-            case 0: du[c] = dl[c]; dv[c] = dt[c]; break;
-            case 1: dv[c] = dl[c]; du[c] = -dt[c]; break;
-            case 2: du[c] = -dl[c]; dv[c] = -dt[c]; break;
-            default: dv[c] = -dl[c]; du[c] = dt[c]; break;
+            case 0:
+                du[c] = dl[c];
+                dv[c] = dt[c];
+                break;
+            case 1:
+                dv[c] = dl[c];
+                du[c] = -dt[c];
+                break;
+            case 2:
+                du[c] = -dl[c];
+                dv[c] = -dt[c];
+                break;
+            default:
+                dv[c] = -dl[c];
+                du[c] = dt[c];
+                break;
             }
             du[c] /= h;
             dv[c] /= h;
@@ -477,7 +512,11 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
     size_t bottom = partition(idx, rest, cx->uv, 1, v0 + half);
     size_t bl = partition(idx, bottom, cx->uv, 0, u0 + half);
     size_t tl = partition(idx + bottom, rest - bottom, cx->uv, 0, u0 + half);
-    struct { uint32_t *idx; size_t count; double u, v; } quads[4] = {
+    struct {
+        uint32_t *idx;
+        size_t count;
+        double u, v;
+    } quads[4] = {
         {idx, bl, u0, v0},
         {idx + bl, bottom - bl, u0 + half, v0},
         {idx + bottom + tl, rest - bottom - tl, u0 + half, v0 + half},
@@ -491,7 +530,8 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         pb_arena_mark inner = pb_arena_get_mark(arena);
         pb_level ring;
         uint32_t ring_face;
-        if (!pb_level_extract_ring(&child, child_face, cx->rings, arena, vmap, fmap, &ring, &ring_face)) {
+        if (!pb_level_extract_ring(&child, child_face, cx->rings, arena, vmap, fmap, &ring,
+                                   &ring_face)) {
             cx->result = PB_ERR_NO_MEMORY;
             break;
         }
@@ -503,9 +543,9 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
 }
 
 /* Adaptive evaluation of points idx[0..count) of one ptex face. */
-static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad, pb_dice_workspace *w,
-                               const double *uv, uint32_t *idx, size_t count, const pb_grid *out,
-                               pb_error *err)
+static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
+                               pb_dice_workspace *w, const double *uv, uint32_t *idx, size_t count,
+                               const pb_grid *out, pb_error *err)
 {
     const pb_level *l = &s->level;
     if (!ensure_map(&w->vert_map, &w->vert_cap, l->vert_count) ||
@@ -515,7 +555,8 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
     eval_context cx = {&s->topo->refine, w, s->topo->refine.chaikin ? 2 : 1, uv, out, PB_OK};
     pb_level ring;
     uint32_t ring_face;
-    if (!pb_level_extract_ring(l, face, cx.rings, &w->arena, w->vert_map, w->face_map, &ring, &ring_face))
+    if (!pb_level_extract_ring(l, face, cx.rings, &w->arena, w->vert_map, w->face_map, &ring,
+                               &ring_face))
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     if (pb_level_face_size(l, face) == 4) {
         eval_node(&cx, &ring, ring_face, 0, 0.0, 0.0, 1.0, idx, count, 0);
@@ -530,8 +571,8 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
         memset(vmap, 0xff, sizeof(uint32_t) * child.vert_count);
         memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
-        if (!pb_level_extract_ring(&child, ring.face_offsets[ring_face] + quad, cx.rings, &w->arena, vmap, fmap,
-                                   &sub, &sub_face))
+        if (!pb_level_extract_ring(&child, ring.face_offsets[ring_face] + quad, cx.rings, &w->arena,
+                                   vmap, fmap, &sub, &sub_face))
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
         eval_node(&cx, &sub, sub_face, 0, 0.0, 0.0, 1.0, idx, count, 0);
     }
@@ -575,8 +616,8 @@ pb_result pb_subdiv_eval(const pb_subdiv *s, uint32_t ptex, size_t count, const 
 
 /* A regular face over a whole grid: the B-spline's rows are combined once
  * per grid row, leaving 36 multiply-adds per point. */
-static void dice_regular(double g[4][4][3], uint32_t rate, pb_sample_mode mode,
-                         double *basis, const pb_grid *out)
+static void dice_regular(double g[4][4][3], uint32_t rate, pb_sample_mode mode, double *basis,
+                         const pb_grid *out)
 {
     uint32_t n = mode == PB_SAMPLE_VERTICES ? rate + 1 : rate;
     for (uint32_t i = 0; i < n; i++)
@@ -586,8 +627,10 @@ static void dice_regular(double g[4][4][3], uint32_t rate, pb_sample_mode mode,
         double q[4][3], dq[4][3];
         for (int i = 0; i < 4; i++)
             for (int c = 0; c < 3; c++) {
-                q[i][c] = bv[0] * g[0][i][c] + bv[1] * g[1][i][c] + bv[2] * g[2][i][c] + bv[3] * g[3][i][c];
-                dq[i][c] = dv[0] * g[0][i][c] + dv[1] * g[1][i][c] + dv[2] * g[2][i][c] + dv[3] * g[3][i][c];
+                q[i][c] = bv[0] * g[0][i][c] + bv[1] * g[1][i][c] + bv[2] * g[2][i][c] +
+                          bv[3] * g[3][i][c];
+                dq[i][c] = dv[0] * g[0][i][c] + dv[1] * g[1][i][c] + dv[2] * g[2][i][c] +
+                           dv[3] * g[3][i][c];
             }
         for (uint32_t i = 0; i < n; i++) {
             const double *bu = basis + 8 * i, *du = bu + 4;
@@ -611,7 +654,8 @@ pb_result pb_subdiv_dice(const pb_subdiv *s, uint32_t ptex, uint32_t rate, pb_sa
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "dicing rate %u not in 1..%u",
                             rate, PB_MAX_DICE_RATE);
     if (mode != PB_SAMPLE_CENTERS && mode != PB_SAMPLE_VERTICES)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "unknown sample mode %d", (int)mode);
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "unknown sample mode %d",
+                            (int)mode);
     uint32_t face, quad;
     pb_result r = check_ptex(s, ptex, &face, &quad, err);
     if (r != PB_OK)
@@ -639,4 +683,3 @@ pb_result pb_subdiv_dice(const pb_subdiv *s, uint32_t ptex, uint32_t rate, pb_sa
     }
     return eval_adaptive(s, face, quad, w, w->uv, w->indices, count, out, err);
 }
-

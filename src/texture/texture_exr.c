@@ -41,14 +41,12 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-
 /* ---- writing ---- */
 
 typedef struct exr_writer {
     pb_exr_stream s;
     exr_context_t ctxt;
 } exr_writer;
-
 
 static exr_compression_t exr_compression(pb_texture_compression c)
 {

@@ -35,8 +35,6 @@
 #include <tiffio.h>
 #include <unistd.h>
 
-
-
 /* ---- writing ---- */
 
 typedef struct tiff_writer {

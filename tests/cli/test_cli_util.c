@@ -31,11 +31,13 @@ static int g9_matches(double x)
 
 PB_TEST(format_g9_matches_printf)
 {
-    static const double special[] = {0.0, 1.0, 0.5, 0.1, 0.3, 1.0 / 3.0, 2.0 / 3.0, 100.0,
-                                     1e8, 1e9, 123456789.0, 1234567890.0, 999999999.5,
-                                     999999999.4, 99999999.95, 9.999999995, 9.9999999949,
-                                     1e-4, 1e-5, 0.000123456789, 1e15, 1e-15, 1e300, 1e-300,
-                                     DBL_MAX, DBL_MIN, DBL_TRUE_MIN, 0.0625, 3.46944695e-18};
+    static const double special[] = {
+        0.0,         1.0,          0.5,         0.1,           0.3,
+        1.0 / 3.0,   2.0 / 3.0,    100.0,       1e8,           1e9,
+        123456789.0, 1234567890.0, 999999999.5, 999999999.4,   99999999.95,
+        9.999999995, 9.9999999949, 1e-4,        1e-5,          0.000123456789,
+        1e15,        1e-15,        1e300,       1e-300,        DBL_MAX,
+        DBL_MIN,     DBL_TRUE_MIN, 0.0625,      3.46944695e-18};
     int bad = 0;
     for (size_t i = 0; i < sizeof special / sizeof special[0]; i++)
         bad += !g9_matches(special[i]) + !g9_matches(-special[i]);
@@ -76,8 +78,8 @@ PB_TEST(parse_u64_strict)
     PB_CHECK(pb_parse_u64("18446744073709551616", 0, UINT64_MAX, &v) == PB_NUMBER_RANGE);
     PB_CHECK(pb_parse_u64("4097", 1, 4096, &v) == PB_NUMBER_RANGE);
     PB_CHECK(pb_parse_u64("0", 1, 4096, &v) == PB_NUMBER_RANGE);
-    static const char *const bad[] = {"", " 1", "1 ", "-1", "1e3", "0x10", "1.0", "++1", "+",
-                                      "1,000", "abc"};
+    static const char *const bad[] = {"",    " 1",  "1 ", "-1",    "1e3", "0x10",
+                                      "1.0", "++1", "+",  "1,000", "abc"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
         PB_CHECK(pb_parse_u64(bad[i], 0, UINT64_MAX, &v) == PB_NUMBER_SYNTAX);
     PB_CHECK(pb_parse_u64(NULL, 0, 1, &v) == PB_NUMBER_SYNTAX);

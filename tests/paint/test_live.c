@@ -165,8 +165,8 @@ PB_TEST(each_pose_projects_its_own_positions)
         PB_CHECK(pb_subdiv_dice(moved, ptex, 32, PB_SAMPLE_CENTERS, dws, &grid, NULL) == PB_OK);
         for (size_t i = 0; out && i < 32 * 32; i++) {
             double x, y;
-            PB_CHECK(pb_camera_project(&view->camera, view->width, view->height, P + 3 * i, &x,
-                                       &y, NULL));
+            PB_CHECK(pb_camera_project(&view->camera, view->width, view->height, P + 3 * i, &x, &y,
+                                       NULL));
             double want = 0.5 * (smooth_fn(x, y, 0, NULL) + (double)k);
             double e = fabs(out[2 * i] - want);
             worst = e > worst ? e : worst;

@@ -37,9 +37,9 @@ PB_TEST(perspective_known_pixels)
     pb_camera c = look_at(0, 0, 5, 0, 0, 0, 0, 1, 0, PB_PROJECTION_PERSPECTIVE, 90);
     check_project(&c, 100, 100, 0, 0, 0, 50, 50, 5);
     check_project(&c, 100, 100, 1, 0, 0, 60, 50, 5);
-    check_project(&c, 100, 100, 0, 1, 0, 50, 40, 5);     /* +Y is up: smaller y */
+    check_project(&c, 100, 100, 0, 1, 0, 50, 40, 5); /* +Y is up: smaller y */
     check_project(&c, 100, 100, 1, 1, -5, 55, 45, 10);
-    check_project(&c, 100, 100, -5, 5, 0, 0, 0, 5);      /* the top-left corner of the image */
+    check_project(&c, 100, 100, -5, 5, 0, 0, 0, 5); /* the top-left corner of the image */
     /* Non-square: fov is vertical, pixels square, centre at (100, 50). */
     check_project(&c, 200, 100, 1, 0, 0, 110, 50, 5);
     check_project(&c, 200, 100, 0, -1, 0, 100, 60, 5);
@@ -77,7 +77,7 @@ PB_TEST(orthographic_known_pixels)
     check_project(&c, 100, 100, 1, 0, 0, 75, 50, 5);
     check_project(&c, 100, 100, 0, 1, 3, 50, 25, 2);
     check_project(&c, 100, 100, 1, 0, -20, 75, 50, 25);
-    check_project(&c, 200, 100, -2, -2, 0, 50, 100, 5);  /* bottom-left corner region */
+    check_project(&c, 200, 100, -2, -2, 0, 50, 100, 5); /* bottom-left corner region */
     const double P[3] = {3, 1, 0};
     double dir[3];
     PB_CHECK(pb_camera_direction_to_eye(&c, P, dir) == 1);

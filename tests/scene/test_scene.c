@@ -115,10 +115,17 @@ static void make_fixture(void)
 
 static void remove_fixture(void)
 {
-    static const char *const files[] = {"plane.obj", "bent.obj", "flipped.obj", "tri.obj",
-                                        "scene.json", "paint/front_Cs.png", "paint/front_Ks.png",
-                                        "paint/bent_Cs.png", "paint/gray.png",
-                                        "paint/wide_Ks.png", NULL};
+    static const char *const files[] = {"plane.obj",
+                                        "bent.obj",
+                                        "flipped.obj",
+                                        "tri.obj",
+                                        "scene.json",
+                                        "paint/front_Cs.png",
+                                        "paint/front_Ks.png",
+                                        "paint/bent_Cs.png",
+                                        "paint/gray.png",
+                                        "paint/wide_Ks.png",
+                                        NULL};
     char path[512];
     for (const char *const *f = files; *f; f++) {
         snprintf(path, sizeof path, "%s/%s", g_dir, *f);
@@ -152,8 +159,8 @@ static char *edited_scene(const char *from1, const char *to1, const char *from2,
     return s;
 }
 
-static pb_result read_scene_text(const char *text, const pb_scene_read_options *opt,
-                                 pb_scene **out, pb_error *err)
+static pb_result read_scene_text(const char *text, const pb_scene_read_options *opt, pb_scene **out,
+                                 pb_error *err)
 {
     write_text("scene.json", text);
     char path[512];
@@ -338,12 +345,12 @@ PB_TEST(valid_scene_values)
 PB_TEST(options_given)
 {
     make_fixture();
-    char *text = edited_scene(
-        "\n}\n",
-        ",\n  \"options\": { \"feather\": {\"start_deg\": 10, \"end_deg\": 90},"
-        " \"occlusion\": {\"bias\": 0.5, \"filter\": 5}, \"composite\": \"over\","
-        " \"max_resolution\": 1024 }\n}\n",
-        NULL, NULL);
+    char *text =
+        edited_scene("\n}\n",
+                     ",\n  \"options\": { \"feather\": {\"start_deg\": 10, \"end_deg\": 90},"
+                     " \"occlusion\": {\"bias\": 0.5, \"filter\": 5}, \"composite\": \"over\","
+                     " \"max_resolution\": 1024 }\n}\n",
+                     NULL, NULL);
     pb_scene *scene = NULL;
     pb_error err;
     PB_CHECK(read_scene_text(text, NULL, &scene, &err) == PB_OK);
@@ -557,9 +564,9 @@ PB_TEST(error_missing_version)
 
 PB_TEST(error_missing_mesh_file)
 {
-    expect_error("\"mesh\": \"plane.obj\"", "\"mesh\": \"meshes/nope.obj\"", NULL, NULL,
-                 PB_ERR_IO, "scene.json: subdivs[0].mesh: cannot open 'meshes/nope.obj' "
-                            "(resolved to '/tmp/pb_scene_test_");
+    expect_error("\"mesh\": \"plane.obj\"", "\"mesh\": \"meshes/nope.obj\"", NULL, NULL, PB_ERR_IO,
+                 "scene.json: subdivs[0].mesh: cannot open 'meshes/nope.obj' "
+                 "(resolved to '/tmp/pb_scene_test_");
 }
 
 PB_TEST(error_missing_pose_mesh_file)
@@ -602,8 +609,9 @@ PB_TEST(error_duplicate_variable)
 
 PB_TEST(error_duplicate_subdiv)
 {
-    expect_error("\"subdivs\": [ {", "\"subdivs\": [ {\"name\": \"plane\", \"mesh\": \"plane.obj\","
-                                     " \"poses\": [{\"name\": \"ref\", \"views\": []}]}, {",
+    expect_error("\"subdivs\": [ {",
+                 "\"subdivs\": [ {\"name\": \"plane\", \"mesh\": \"plane.obj\","
+                 " \"poses\": [{\"name\": \"ref\", \"views\": []}]}, {",
                  NULL, NULL, PB_ERR_INVALID_INPUT,
                  "scene.json: subdivs[1].name: duplicate subdiv name 'plane' (also subdivs[0])");
 }
@@ -624,8 +632,8 @@ PB_TEST(error_duplicate_view)
 
 PB_TEST(error_bad_name)
 {
-    expect_error("\"name\": \"plane\"", "\"name\": \"my plane\"", NULL, NULL,
-                 PB_ERR_INVALID_INPUT, "scene.json: subdivs[0].name: 'my plane': names use only");
+    expect_error("\"name\": \"plane\"", "\"name\": \"my plane\"", NULL, NULL, PB_ERR_INVALID_INPUT,
+                 "scene.json: subdivs[0].name: 'my plane': names use only");
 }
 
 PB_TEST(error_unknown_variable)
@@ -652,21 +660,22 @@ PB_TEST(error_image_size_differs_from_view)
                  NULL, NULL, PB_ERR_INVALID_INPUT,
                  "scene.json: subdivs[0].poses[0].views[0].paint.Cs: image 'paint/front_Cs.png'");
     expect_error("{ \"name\": \"front\",", "{ \"name\": \"front\", \"width\": 4, \"height\": 3,",
-                 NULL, NULL, PB_ERR_INVALID_INPUT,
-                 "is 4x2 but the view's width x height is 4x3");
+                 NULL, NULL, PB_ERR_INVALID_INPUT, "is 4x2 but the view's width x height is 4x3");
 }
 
 PB_TEST(error_channel_mismatch)
 {
     expect_error("\"Ks\": \"paint/front_Ks.png\"", "\"Ks\": \"paint/front_Cs.png\"", NULL, NULL,
-                 PB_ERR_INVALID_INPUT, "scene.json: subdivs[0].poses[0].views[0].paint.Ks: image "
-                                       "'paint/front_Cs.png'");
+                 PB_ERR_INVALID_INPUT,
+                 "scene.json: subdivs[0].poses[0].views[0].paint.Ks: image "
+                 "'paint/front_Cs.png'");
     expect_error("\"Ks\": \"paint/front_Ks.png\"", "\"Ks\": \"paint/front_Cs.png\"", NULL, NULL,
                  PB_ERR_INVALID_INPUT,
                  "has 3 channels; variable 'Ks' needs 1 (or 2 with an alpha mask)");
     expect_error("\"Cs\": \"paint/bent_Cs.png\"", "\"Cs\": \"paint/gray.png\"", NULL, NULL,
-                 PB_ERR_INVALID_INPUT, "scene.json: subdivs[0].poses[1].views[0].paint.Cs: image "
-                                       "'paint/gray.png'");
+                 PB_ERR_INVALID_INPUT,
+                 "scene.json: subdivs[0].poses[1].views[0].paint.Cs: image "
+                 "'paint/gray.png'");
 }
 
 PB_TEST(error_topology_mismatch)
@@ -733,12 +742,13 @@ PB_TEST(error_camera_forms)
     expect_error(", \"up\": [0,0,-1]", "", NULL, NULL, PB_ERR_INVALID_INPUT,
                  "scene.json: subdivs[0].poses[0].views[1].camera.up: up is parallel to the view "
                  "direction (look_at - eye) (up defaults to [0,1,0]: give an up for this camera)");
-    expect_error("\"world_to_camera\": [1,0,0,-1,", "\"world_to_camera\": [2,0,0,-1,", NULL,
-                 NULL, PB_ERR_INVALID_INPUT,
+    expect_error("\"world_to_camera\": [1,0,0,-1,", "\"world_to_camera\": [2,0,0,-1,", NULL, NULL,
+                 PB_ERR_INVALID_INPUT,
                  "scene.json: subdivs[0].poses[1].views[0].camera.world_to_camera: "
                  "world_to_camera is not a rigid transform");
-    expect_error("\"world_to_camera\": [1,0,0,-1,", "\"eye\": [0,0,1], \"world_to_camera\": "
-                                                     "[1,0,0,-1,",
+    expect_error("\"world_to_camera\": [1,0,0,-1,",
+                 "\"eye\": [0,0,1], \"world_to_camera\": "
+                 "[1,0,0,-1,",
                  NULL, NULL, PB_ERR_INVALID_INPUT,
                  "scene.json: subdivs[0].poses[1].views[0].camera.eye: cannot be combined with "
                  "world_to_camera");
@@ -762,8 +772,8 @@ PB_TEST(error_view_without_size)
 
 PB_TEST(error_view_too_large)
 {
-    expect_error("\"width\": 64, \"height\": 32,", "\"width\": 65536, \"height\": 65536,",
-                 NULL, NULL, PB_ERR_LIMIT,
+    expect_error("\"width\": 64, \"height\": 32,", "\"width\": 65536, \"height\": 65536,", NULL,
+                 NULL, PB_ERR_LIMIT,
                  "scene.json: subdivs[0].poses[0].views[1]: width x height (65536x65536) is more "
                  "than 268435456 pixels");
 }
@@ -776,15 +786,17 @@ PB_TEST(error_variable_values)
                  "scene.json: variables[0].channels: must be an integer, got 2.5");
     expect_error("[0.5, 0.25, 0.125]", "[0.5, 0.25]", NULL, NULL, PB_ERR_INVALID_INPUT,
                  "scene.json: variables[0].default: must have 3 numbers, got 2");
-    expect_error("\"srgb\"", "\"sRGB\"", NULL, NULL, PB_ERR_INVALID_INPUT,
-                 "scene.json: variables[0].colorspace: must be \"linear\" or \"srgb\", got \"sRGB\"");
+    expect_error(
+        "\"srgb\"", "\"sRGB\"", NULL, NULL, PB_ERR_INVALID_INPUT,
+        "scene.json: variables[0].colorspace: must be \"linear\" or \"srgb\", got \"sRGB\"");
 }
 
 PB_TEST(error_options)
 {
-    expect_error("\n}\n", ", \"options\": {\"feather\": {\"start_deg\": 85, \"end_deg\": 60}}\n}\n",
-                 NULL, NULL, PB_ERR_INVALID_INPUT,
-                 "scene.json: options.feather.end_deg: must be greater than start_deg (85), got 60");
+    expect_error(
+        "\n}\n", ", \"options\": {\"feather\": {\"start_deg\": 85, \"end_deg\": 60}}\n}\n", NULL,
+        NULL, PB_ERR_INVALID_INPUT,
+        "scene.json: options.feather.end_deg: must be greater than start_deg (85), got 60");
     expect_error("\n}\n", ", \"options\": {\"feather\": {\"end_deg\": 95}}\n}\n", NULL, NULL,
                  PB_ERR_INVALID_INPUT, "scene.json: options.feather.end_deg: must be in (0,90]");
     expect_error("\n}\n", ", \"options\": {\"occlusion\": {\"filter\": 4}}\n}\n", NULL, NULL,

@@ -184,8 +184,8 @@ pb_number_status pb_parse_i64(const char *text, int64_t min, int64_t max, int64_
 
 pb_number_status pb_parse_double(const char *text, double min, double max, double *out)
 {
-    if (text == NULL || text[0] == '\0' || text[0] == ' ' || text[0] == '\t' ||
-        text[0] == '\n' || text[0] == '\r' || text[0] == '\v' || text[0] == '\f')
+    if (text == NULL || text[0] == '\0' || text[0] == ' ' || text[0] == '\t' || text[0] == '\n' ||
+        text[0] == '\r' || text[0] == '\v' || text[0] == '\f')
         return PB_NUMBER_SYNTAX;
     char *end = NULL;
     errno = 0;
@@ -237,8 +237,7 @@ int pb_args_double(pb_args *args, const char *name, const char *text, double min
     return 0;
 }
 
-int pb_args_choice(pb_args *args, const char *name, const char *text,
-                   const char *const *choices)
+int pb_args_choice(pb_args *args, const char *name, const char *text, const char *const *choices)
 {
     if (text == NULL)
         return -1;
@@ -388,10 +387,10 @@ void pb_text_u32(pb_text *text, uint32_t value)
 }
 
 /* Powers of ten exact in x87 long double (5^27 < 2^64). */
-static const long double exact_pow10[28] = {
-    1e0L,  1e1L,  1e2L,  1e3L,  1e4L,  1e5L,  1e6L,  1e7L,  1e8L,  1e9L,
-    1e10L, 1e11L, 1e12L, 1e13L, 1e14L, 1e15L, 1e16L, 1e17L, 1e18L, 1e19L,
-    1e20L, 1e21L, 1e22L, 1e23L, 1e24L, 1e25L, 1e26L, 1e27L};
+static const long double exact_pow10[28] = {1e0L,  1e1L,  1e2L,  1e3L,  1e4L,  1e5L,  1e6L,
+                                            1e7L,  1e8L,  1e9L,  1e10L, 1e11L, 1e12L, 1e13L,
+                                            1e14L, 1e15L, 1e16L, 1e17L, 1e18L, 1e19L, 1e20L,
+                                            1e21L, 1e22L, 1e23L, 1e24L, 1e25L, 1e26L, 1e27L};
 
 /* |x| * 10^k with one rounding when 10^|k| is exact; 0 if it is not. */
 static int scale_pow10(double a, int k, long double *out)
@@ -415,7 +414,7 @@ int pb_format_g9(char *p, double x)
     if (LDBL_MANT_DIG < 64 || !(a >= 1e-15 && a < 1e15))
         return snprintf(p, 32, "%.9g", x);
     int binary_exponent;
-    (void)frexp(a, &binary_exponent); /* a in [2^(be-1), 2^be) */
+    (void)frexp(a, &binary_exponent);                                /* a in [2^(be-1), 2^be) */
     int e = (int)floor((binary_exponent - 1) * 0.30102999566398120); /* log10(2): e or e-1 */
     long double y = 0.0L;
     for (int attempt = 0; attempt < 3; attempt++) {

@@ -69,8 +69,8 @@ int pb_args_unknown(pb_args *args);
 
 typedef enum pb_number_status {
     PB_NUMBER_OK = 0,
-    PB_NUMBER_SYNTAX,      /* not a number at all, or trailing characters */
-    PB_NUMBER_RANGE        /* a number, but outside [min, max] (or not finite) */
+    PB_NUMBER_SYNTAX, /* not a number at all, or trailing characters */
+    PB_NUMBER_RANGE   /* a number, but outside [min, max] (or not finite) */
 } pb_number_status;
 
 /* Strict decimal integer: optional '+', digits, nothing else (no spaces, no
@@ -94,8 +94,7 @@ int pb_args_double(pb_args *args, const char *name, const char *text, double min
 
 /* Matches `text` against a NULL-terminated list of names; returns the index
  * or, after printing "--name: 'x' is not one of a|b|c", -1 with args->failed. */
-int pb_args_choice(pb_args *args, const char *name, const char *text,
-                   const char *const *choices);
+int pb_args_choice(pb_args *args, const char *name, const char *text, const char *const *choices);
 
 /* ---- messages ---------------------------------------------------------- */
 
@@ -143,8 +142,8 @@ void pb_text_g9(pb_text *text, double value);
  * PB_OK or fills `err` (its own record, one per thread).  Stops at the first
  * failing unit (in unit order: everything before it is written) and copies
  * its error into `err`.  A write failure is PB_ERR_IO. */
-typedef pb_result (*pb_unit_format_fn)(void *user, void *thread_state, size_t unit,
-                                       pb_text *text, pb_error *err);
+typedef pb_result (*pb_unit_format_fn)(void *user, void *thread_state, size_t unit, pb_text *text,
+                                       pb_error *err);
 
 pb_result pb_write_units_ordered(FILE *out, size_t unit_count, unsigned thread_count,
                                  pb_unit_format_fn format, void *user, void **thread_state,

@@ -34,21 +34,20 @@
  *            0 ---- 1 ------ 2 ---- 3
  */
 static const double demo_positions[] = {
-    0.0, 0.0, 0.0,  1.0, 0.0, 0.0,  2.0, 0.0, 0.0,  3.0, 0.0, 0.0,
-    0.0, 1.0, 0.0,  1.0, 1.0, 0.5,  2.0, 1.0, 0.5,  3.0, 1.0, 0.0,
-    0.0, 2.0, 0.0,  1.0, 2.0, 0.3,  2.0, 2.0, 0.3,  3.0, 2.0, 0.0,
-    1.5, 3.0, 0.6,
+    0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0,
+    1.0, 0.0, 1.0, 1.0, 0.5, 2.0, 1.0, 0.5, 3.0, 1.0, 0.0, 0.0, 2.0,
+    0.0, 1.0, 2.0, 0.3, 2.0, 2.0, 0.3, 3.0, 2.0, 0.0, 1.5, 3.0, 0.6,
 };
 static const uint32_t demo_face_sizes[] = {4, 4, 4, 4, 5, 4, 3, 3};
 static const uint32_t demo_face_vertices[] = {
-    0, 1, 5, 4,       /* face 0: quad      ptex 0 */
-    1, 2, 6, 5,       /* face 1: quad      ptex 1 */
-    2, 3, 7, 6,       /* face 2: quad      ptex 2 */
-    4, 5, 9, 8,       /* face 3: quad      ptex 3 */
-    5, 6, 10, 12, 9,  /* face 4: pentagon  ptex 4..8 */
-    6, 7, 11, 10,     /* face 5: quad      ptex 9 */
-    8, 9, 12,         /* face 6: triangle  ptex 10..12 */
-    10, 11, 12,       /* face 7: triangle  ptex 13..15 */
+    0,  1,  5,  4,     /* face 0: quad      ptex 0 */
+    1,  2,  6,  5,     /* face 1: quad      ptex 1 */
+    2,  3,  7,  6,     /* face 2: quad      ptex 2 */
+    4,  5,  9,  8,     /* face 3: quad      ptex 3 */
+    5,  6,  10, 12, 9, /* face 4: pentagon  ptex 4..8 */
+    6,  7,  11, 10,    /* face 5: quad      ptex 9 */
+    8,  9,  12,        /* face 6: triangle  ptex 10..12 */
+    10, 11, 12,        /* face 7: triangle  ptex 13..15 */
 };
 static const uint32_t demo_crease_vertices[] = {5, 6, 6, 10};
 static const float demo_crease_sharpness[] = {2.5f, PB_SHARPNESS_INFINITE};

@@ -22,9 +22,12 @@ enum { GROUP_POINTS = 16384, WHOLE_QUAD_POINTS = 65536, MAP_UNIT_QUADS = 65536 }
 const char *pb_boundary_name(pb_boundary_interp boundary)
 {
     switch (boundary) {
-    case PB_BOUNDARY_NONE: return "none";
-    case PB_BOUNDARY_EDGE_AND_CORNER: return "edge-and-corner";
-    case PB_BOUNDARY_EDGE_ONLY: return "edge-only";
+    case PB_BOUNDARY_NONE:
+        return "none";
+    case PB_BOUNDARY_EDGE_AND_CORNER:
+        return "edge-and-corner";
+    case PB_BOUNDARY_EDGE_ONLY:
+        return "edge-only";
     }
     return "unknown";
 }
@@ -32,8 +35,10 @@ const char *pb_boundary_name(pb_boundary_interp boundary)
 const char *pb_crease_method_name(pb_crease_method method)
 {
     switch (method) {
-    case PB_CREASE_UNIFORM: return "normal";
-    case PB_CREASE_CHAIKIN: return "chaikin";
+    case PB_CREASE_UNIFORM:
+        return "normal";
+    case PB_CREASE_CHAIKIN:
+        return "chaikin";
     }
     return "unknown";
 }
@@ -41,8 +46,10 @@ const char *pb_crease_method_name(pb_crease_method method)
 const char *pb_triangle_rule_name(pb_triangle_rule rule)
 {
     switch (rule) {
-    case PB_TRIANGLES_CATMARK: return "catmark";
-    case PB_TRIANGLES_SMOOTH: return "smooth";
+    case PB_TRIANGLES_CATMARK:
+        return "catmark";
+    case PB_TRIANGLES_SMOOTH:
+        return "smooth";
     }
     return "unknown";
 }
@@ -50,9 +57,12 @@ const char *pb_triangle_rule_name(pb_triangle_rule rule)
 const char *pb_setting_source_name(pb_setting_source source)
 {
     switch (source) {
-    case PB_SETTING_DEFAULT: return "default";
-    case PB_SETTING_TAG: return "tag";
-    case PB_SETTING_COMMAND_LINE: return "command-line";
+    case PB_SETTING_DEFAULT:
+        return "default";
+    case PB_SETTING_TAG:
+        return "tag";
+    case PB_SETTING_COMMAND_LINE:
+        return "command-line";
     }
     return "unknown";
 }
@@ -61,11 +71,11 @@ pb_result pb_dice_write_header(FILE *out, const pb_subdiv *subdiv, uint32_t rate
                                const char *mode_name, pb_error *err)
 {
     const pb_mesh_settings *s = &pb_subdiv_mesh(subdiv)->settings;
-    int n = fprintf(out, "# paintbake dice: boundary=%s(%s) creasemethod=%s(%s) triangles=%s(%s)",
-                    pb_boundary_name(s->boundary), pb_setting_source_name(s->boundary_source),
-                    pb_crease_method_name(s->crease_method),
-                    pb_setting_source_name(s->crease_method_source),
-                    pb_triangle_rule_name(s->triangles), pb_setting_source_name(s->triangles_source));
+    int n = fprintf(
+        out, "# paintbake dice: boundary=%s(%s) creasemethod=%s(%s) triangles=%s(%s)",
+        pb_boundary_name(s->boundary), pb_setting_source_name(s->boundary_source),
+        pb_crease_method_name(s->crease_method), pb_setting_source_name(s->crease_method_source),
+        pb_triangle_rule_name(s->triangles), pb_setting_source_name(s->triangles_source));
     if (n >= 0 && rate > 0)
         n = fprintf(out, " rate=%u", (unsigned)rate);
     if (n >= 0)
@@ -87,7 +97,7 @@ typedef struct dice_job {
     size_t quads_per_unit; /* > 0: units are groups of whole quads */
     size_t rows_per_unit;  /* else: units are bands of one quad's rows */
     size_t bands_per_quad;
-    size_t max_points;     /* largest number of points one call evaluates */
+    size_t max_points; /* largest number of points one call evaluates */
 } dice_job;
 
 typedef struct dice_thread {
@@ -155,8 +165,8 @@ static pb_result format_unit(void *user, void *state, size_t unit, pb_text *text
                 t->holes++;
                 continue;
             }
-            pb_result r = pb_subdiv_dice(job->subdiv, ptex, job->rate, job->mode, t->workspace,
-                                         &grid, err);
+            pb_result r =
+                pb_subdiv_dice(job->subdiv, ptex, job->rate, job->mode, t->workspace, &grid, err);
             if (r != PB_OK) {
                 pb_error_set_where(err, "ptex face %u", (unsigned)ptex);
                 return r;
@@ -280,8 +290,7 @@ pb_result pb_dice_write(FILE *out, const pb_subdiv *subdiv, uint32_t rate, pb_sa
     return r;
 }
 
-static pb_result format_map_unit(void *user, void *state, size_t unit, pb_text *text,
-                                 pb_error *err)
+static pb_result format_map_unit(void *user, void *state, size_t unit, pb_text *text, pb_error *err)
 {
     (void)state;
     const pb_subdiv *subdiv = user;

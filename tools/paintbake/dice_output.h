@@ -1,12 +1,11 @@
 /* The text output of `paintbake dice`, shared with `paintbake demo`.
  *
  * Format (docs/subdiv-conventions.md, "The dice output"):
- *   # paintbake dice: boundary=..(source) creasemethod=..(source) triangles=..(source) rate=N mode=M
- *   ptexface u v Px Py Pz dPdu_x dPdu_y dPdu_z dPdv_x dPdv_y dPdv_z      (%.9g)
- *   # hole ptexface P controlface F subquad k                           (no surface)
- * quads in ptex order, points row by row (v outer, u inner).  The map form
- * prints the same header with mode=map, then "ptexface face quad" for every
- * ptex face, holes included. */
+ *   # paintbake dice: boundary=..(source) creasemethod=..(source) triangles=..(source) rate=N
+ * mode=M ptexface u v Px Py Pz dPdu_x dPdu_y dPdu_z dPdv_x dPdv_y dPdv_z      (%.9g) # hole
+ * ptexface P controlface F subquad k                           (no surface) quads in ptex order,
+ * points row by row (v outer, u inner).  The map form prints the same header with mode=map, then
+ * "ptexface face quad" for every ptex face, holes included. */
 #ifndef PB_TOOLS_DICE_OUTPUT_H
 #define PB_TOOLS_DICE_OUTPUT_H
 
