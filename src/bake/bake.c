@@ -839,6 +839,7 @@ typedef struct quad_scratch {
 static pb_result scratch_init(const bake *b, quad_scratch *qs, uint32_t maxk, pb_error *err)
 {
     qs->maxk = maxk;
+    qs->data = NULL;
     qs->offset = pb_calloc_array(b->var_count * (maxk + 1), sizeof(size_t));
     if (!qs->offset)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
@@ -850,8 +851,11 @@ static pb_result scratch_init(const bake *b, quad_scratch *qs, uint32_t maxk, pb
             total += bsz * bsz * (b->scene->variables[v].channels + 1);
         }
     qs->data = pb_calloc_array(total ? total : 1, sizeof(float));
-    if (!qs->data)
+    if (!qs->data) {
+        free(qs->offset);
+        qs->offset = NULL;
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory (quad scratch)");
+    }
     return PB_OK;
 }
 
