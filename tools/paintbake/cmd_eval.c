@@ -3,25 +3,22 @@
  *
  * The scene is read and the live shader built (depth maps, on --threads
  * threads) before anything is printed, so a bad scene or name writes
- * nothing.  Quads are shaded and formatted on several threads, one shader
- * workspace each, and written in ptex order by the ordered writer, so the
- * output is the same for every thread count.  The header line is the one
- * `paintbake sample` prints for a bake, so the two outputs can be diffed.
+ * nothing.  The listing itself is paint_output.c's, shared with
+ * `paintbake sample`, so the two outputs can be diffed.
  */
 #define _POSIX_C_SOURCE 200809L
 #include "cli_util.h"
 #include "commands.h"
+#include "paint_output.h"
 
 #include <paintbake/paint.h>
 #include <paintbake/paintbake.h>
 #include <paintbake/scene.h>
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define EVAL_MAX_LEVEL 12u
-enum { UNIT_POINTS = 16384 };
 
 static void print_help(FILE *out)
 {
@@ -123,63 +120,15 @@ static int parse_options(int argc, char **argv, eval_options *o)
     return PB_EXIT_OK;
 }
 
-typedef struct eval_job {
-    const pb_shader *shader;
-    const pb_subdiv *surface; /* the subdiv's base surface: holes and the ptex map */
-    size_t subdiv, variable;
-    uint32_t channels, rate;
-    pb_sample_mode mode;
-    size_t quad_count, quads_per_unit, points;
-} eval_job;
-
-typedef struct eval_thread {
-    pb_shader_workspace *workspace;
-    float *values;
-} eval_thread;
-
-static pb_result format_unit(void *user, void *state, size_t unit, pb_text *text, pb_error *err)
+/* Holes come from the subdiv's base surface. */
+static pb_result surface_hole(void *user, uint32_t ptex, int *out_hole, uint32_t *out_face,
+                              uint32_t *out_quad, pb_error *err)
 {
-    const eval_job *job = user;
-    eval_thread *t = state;
-    size_t first = unit * job->quads_per_unit, end = first + job->quads_per_unit;
-    if (end > job->quad_count)
-        end = job->quad_count;
-    const uint32_t stride = job->channels + 1;
-    for (size_t q = first; q < end; q++) {
-        uint32_t ptex = (uint32_t)q;
-        if (!pb_subdiv_ptex_has_surface(job->surface, ptex)) {
-            uint32_t face = 0, quad = 0;
-            pb_result r = pb_subdiv_ptex_quad(job->surface, ptex, &face, &quad, err);
-            if (r != PB_OK)
-                return r;
-            pb_text_printf(text, "# hole ptexface %u controlface %u subquad %u\n", (unsigned)ptex,
-                           (unsigned)face, (unsigned)quad);
-            continue;
-        }
-        pb_result r = pb_shader_shade_grid(job->shader, job->subdiv, ptex, job->rate, job->mode,
-                                           job->variable, t->workspace, t->values, err);
-        if (r != PB_OK) {
-            pb_error_set_where(err, "ptex face %u", (unsigned)ptex);
-            return r;
-        }
-        for (size_t k = 0; k < job->points; k++) {
-            double u, v;
-            pb_grid_point_uv(job->rate, job->mode, k, &u, &v);
-            if (pb_text_reserve(text, (size_t)(stride + 3) * 32) == NULL)
-                return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-            pb_text_u32(text, ptex);
-            text->data[text->size++] = ' ';
-            pb_text_g9(text, u);
-            text->data[text->size++] = ' ';
-            pb_text_g9(text, v);
-            for (uint32_t c = 0; c < stride; c++) {
-                text->data[text->size++] = ' ';
-                pb_text_g9(text, (double)t->values[k * stride + c]);
-            }
-            text->data[text->size++] = '\n';
-        }
-    }
-    return PB_OK;
+    const pb_subdiv *surface = user;
+    *out_hole = !pb_subdiv_ptex_has_surface(surface, ptex);
+    if (!*out_hole)
+        return PB_OK;
+    return pb_subdiv_ptex_quad(surface, ptex, out_face, out_quad, err);
 }
 
 int pb_cmd_eval(int argc, char **argv)
@@ -199,17 +148,13 @@ int pb_cmd_eval(int argc, char **argv)
     if (pb_scene_read(o.scene_path, &read_options, &scene, &err) != PB_OK)
         return pb_report_error(&err);
 
-    eval_job job;
-    memset(&job, 0, sizeof job);
     int exit_code = PB_EXIT_OK;
     pb_shader *shader = NULL;
-    eval_thread *threads = NULL;
-    void **states = NULL;
-    FILE *out = stdout;
-    unsigned thread_count = 0;
-    pb_result r = pb_scene_subdiv_index(scene, o.subdiv_name, &job.subdiv, &err);
+    pb_paint_listing listing;
+    memset(&listing, 0, sizeof listing);
+    pb_result r = pb_scene_subdiv_index(scene, o.subdiv_name, &listing.subdiv, &err);
     if (r == PB_OK)
-        r = pb_scene_variable_index(scene, o.var_name, &job.variable, &err);
+        r = pb_scene_variable_index(scene, o.var_name, &listing.variable, &err);
     if (r != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.scene_path);
@@ -223,81 +168,20 @@ int pb_cmd_eval(int argc, char **argv)
         exit_code = pb_report_error(&err);
         goto done;
     }
-    job.shader = shader;
-    job.surface = scene->subdivs[job.subdiv].subdiv;
-    job.channels = scene->variables[job.variable].channels;
-    job.rate = o.rate;
-    job.mode = o.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
-    job.quad_count = pb_subdiv_quad_count(job.surface);
-    job.points = pb_grid_point_count(job.rate, job.mode);
-    job.quads_per_unit = job.points >= UNIT_POINTS ? 1 : UNIT_POINTS / job.points;
-    size_t unit_count = (job.quad_count + job.quads_per_unit - 1) / job.quads_per_unit;
-
-    thread_count = o.threads;
-    if (thread_count > unit_count)
-        thread_count = unit_count ? (unsigned)unit_count : 1;
-    threads = calloc(thread_count, sizeof *threads);
-    states = calloc(thread_count, sizeof *states);
-    if (!threads || !states) {
-        pb_error_set(&err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-        exit_code = pb_report_error(&err);
-        goto done;
-    }
-    for (unsigned t = 0; t < thread_count; t++) {
-        threads[t].values = calloc(job.points * (job.channels + 1), sizeof(float));
-        if (!threads[t].values ||
-            pb_shader_workspace_create(shader, &threads[t].workspace, &err) != PB_OK) {
-            if (threads[t].values)
-                pb_error_set(&err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-            exit_code = pb_report_error(&err);
-            goto done;
-        }
-        states[t] = &threads[t];
-    }
-
-    if (o.output_path) {
-        out = fopen(o.output_path, "wb");
-        if (!out) {
-            out = stdout;
-            pb_error_set(&err, PB_ERR_IO, o.output_path, 0, "cannot create: %s", strerror(errno));
-            exit_code = pb_report_error(&err);
-            goto done;
-        }
-    }
-    static char out_buffer[1 << 20];
-    setvbuf(out, out_buffer, _IOFBF, sizeof out_buffer);
-    if (fprintf(out, "# paintbake paint: subdiv=%s var=%s channels=%u rate=%u mode=%s\n",
-                scene->subdivs[job.subdiv].name, scene->variables[job.variable].name,
-                (unsigned)job.channels, (unsigned)job.rate,
-                o.vertices ? "vertices" : "centers") < 0)
-        r = pb_error_set(&err, PB_ERR_IO, NULL, 0, "cannot write output");
-    else
-        r = pb_write_units_ordered(out, unit_count, thread_count, format_unit, &job, states, &err);
-    if (fflush(out) != 0 && r == PB_OK)
-        r = pb_error_set(&err, PB_ERR_IO, o.output_path ? o.output_path : "<stdout>", 0,
-                         "cannot write: %s", strerror(errno));
-    if (out != stdout && fclose(out) != 0 && r == PB_OK)
-        r = pb_error_set(&err, PB_ERR_IO, o.output_path, 0, "cannot write: %s", strerror(errno));
-    out = stdout;
-    if (r != PB_OK) {
-        if (o.output_path)
-            remove(o.output_path);
+    listing.shader = shader;
+    listing.rate = o.rate;
+    listing.mode = o.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+    listing.thread_count = o.threads;
+    listing.hole = surface_hole;
+    listing.hole_user = scene->subdivs[listing.subdiv].subdiv;
+    listing.output_path = o.output_path;
+    if (pb_paint_listing_write(&listing, &err) != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.scene_path);
         exit_code = pb_report_error(&err);
     }
 
 done:
-    if (out != stdout)
-        fclose(out);
-    if (threads) {
-        for (unsigned t = 0; t < thread_count; t++) {
-            pb_shader_workspace_destroy(threads[t].workspace);
-            free(threads[t].values);
-        }
-    }
-    free(threads);
-    free(states);
     pb_shader_destroy(shader);
     pb_scene_destroy(scene);
     return exit_code;

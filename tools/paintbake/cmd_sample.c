@@ -4,25 +4,22 @@
  * can be diffed: the same header line, the same `# hole` lines, %.9g.
  *
  * The bake is shaded through the pb_shader interface (the sampler's
- * "baked" backend), the same calls `paintbake eval` makes on the live
- * shader; quads are formatted on several threads and written in ptex order
- * by the ordered writer, so the output is the same for every thread count.
+ * "baked" backend), by the same writer as `paintbake eval`'s live listing
+ * (paint_output.c), so the format cannot drift between the two.
  */
 #define _POSIX_C_SOURCE 200809L
 #include "cli_util.h"
 #include "commands.h"
+#include "paint_output.h"
 
 #include <paintbake/paint.h>
 #include <paintbake/paintbake.h>
 #include <paintbake/sampler.h>
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #define SAMPLE_MAX_LEVEL 12u
-enum { UNIT_POINTS = 16384 };
 
 static void print_help(FILE *out)
 {
@@ -129,63 +126,23 @@ static int parse_options(int argc, char **argv, sample_options *o)
     return PB_EXIT_OK;
 }
 
-typedef struct sample_job {
+typedef struct sample_context {
     const pb_sampler *sampler;
-    const pb_shader *shader;
-    size_t subdiv, variable;
-    uint32_t channels, rate;
-    pb_sample_mode mode;
-    size_t quad_count, quads_per_unit, points;
-} sample_job;
+    size_t subdiv;
+} sample_context;
 
-typedef struct sample_thread {
-    pb_shader_workspace *workspace;
-    float *values;
-} sample_thread;
-
-static pb_result format_unit(void *user, void *state, size_t unit, pb_text *text, pb_error *err)
+/* Holes are the manifest's quads without a level. */
+static pb_result manifest_hole(void *user, uint32_t ptex, int *out_hole, uint32_t *out_face,
+                               uint32_t *out_quad, pb_error *err)
 {
-    const sample_job *job = user;
-    sample_thread *t = state;
-    size_t first = unit * job->quads_per_unit, end = first + job->quads_per_unit;
-    if (end > job->quad_count)
-        end = job->quad_count;
-    const uint32_t stride = job->channels + 1;
-    for (size_t q = first; q < end; q++) {
-        uint32_t ptex = (uint32_t)q;
-        pb_sampler_quad rec;
-        pb_result r = pb_sampler_get_quad(job->sampler, job->subdiv, ptex, &rec, err);
-        if (r != PB_OK)
-            return r;
-        if (rec.k < 0) {
-            pb_text_printf(text, "# hole ptexface %u controlface %u subquad %u\n", (unsigned)ptex,
-                           (unsigned)rec.face, (unsigned)rec.quad);
-            continue;
-        }
-        r = pb_shader_shade_grid(job->shader, job->subdiv, ptex, job->rate, job->mode,
-                                 job->variable, t->workspace, t->values, err);
-        if (r != PB_OK) {
-            if (err && err->where[0] == '\0')
-                pb_error_set_where(err, "ptex face %u", (unsigned)ptex);
-            return r;
-        }
-        for (size_t k = 0; k < job->points; k++) {
-            double u, v;
-            pb_grid_point_uv(job->rate, job->mode, k, &u, &v);
-            if (pb_text_reserve(text, (size_t)(stride + 3) * 32) == NULL)
-                return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-            pb_text_u32(text, ptex);
-            text->data[text->size++] = ' ';
-            pb_text_g9(text, u);
-            text->data[text->size++] = ' ';
-            pb_text_g9(text, v);
-            for (uint32_t c = 0; c < stride; c++) {
-                text->data[text->size++] = ' ';
-                pb_text_g9(text, (double)t->values[k * stride + c]);
-            }
-            text->data[text->size++] = '\n';
-        }
-    }
+    const sample_context *c = user;
+    pb_sampler_quad rec;
+    pb_result r = pb_sampler_get_quad(c->sampler, c->subdiv, ptex, &rec, err);
+    if (r != PB_OK)
+        return r;
+    *out_hole = rec.k < 0;
+    *out_face = rec.face;
+    *out_quad = rec.quad;
     return PB_OK;
 }
 
@@ -205,114 +162,29 @@ int pb_cmd_sample(int argc, char **argv)
     if (pb_sampler_open(o.bake_path, &sampler_options, &sampler, &err) != PB_OK)
         return pb_report_error(&err);
 
-    sample_job job;
-    memset(&job, 0, sizeof job);
     int exit_code = PB_EXIT_OK;
     pb_shader *shader = NULL;
-    sample_thread *threads = NULL;
-    void **states = NULL;
-    FILE *out = stdout;
-    char *tmp_path = NULL;
-    unsigned thread_count = 0;
-    pb_result r = pb_sampler_find_subdiv(sampler, o.subdiv_name, &job.subdiv, &err);
+    sample_context context = {sampler, 0};
+    pb_paint_listing listing;
+    memset(&listing, 0, sizeof listing);
+    pb_result r = pb_sampler_find_subdiv(sampler, o.subdiv_name, &context.subdiv, &err);
     if (r == PB_OK)
-        r = pb_sampler_find_variable(sampler, o.var_name, &job.variable, &err);
+        r = pb_sampler_find_variable(sampler, o.var_name, &listing.variable, &err);
     if (r == PB_OK)
         r = pb_sampler_create_shader(sampler, &shader, &err);
-    if (r != PB_OK) {
+    if (r == PB_OK) {
+        listing.shader = shader;
+        listing.subdiv = context.subdiv;
+        listing.rate = o.rate;
+        listing.mode = o.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+        listing.thread_count = o.threads;
+        listing.hole = manifest_hole;
+        listing.hole_user = &context;
+        listing.output_path = o.output_path;
+        r = pb_paint_listing_write(&listing, &err);
+    }
+    if (r != PB_OK)
         exit_code = pb_report_error(&err);
-        goto done;
-    }
-    job.sampler = sampler;
-    job.shader = shader;
-    job.channels = pb_sampler_variable_channels(sampler, job.variable);
-    job.rate = o.rate;
-    job.mode = o.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
-    job.quad_count = pb_sampler_quad_count(sampler, job.subdiv);
-    job.points = pb_grid_point_count(job.rate, job.mode);
-    job.quads_per_unit = job.points >= UNIT_POINTS ? 1 : UNIT_POINTS / job.points;
-    size_t unit_count = (job.quad_count + job.quads_per_unit - 1) / job.quads_per_unit;
-
-    thread_count = o.threads;
-    if (thread_count > unit_count)
-        thread_count = unit_count ? (unsigned)unit_count : 1;
-    threads = calloc(thread_count, sizeof *threads);
-    states = calloc(thread_count, sizeof *states);
-    if (!threads || !states) {
-        pb_error_set(&err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-        exit_code = pb_report_error(&err);
-        goto done;
-    }
-    for (unsigned t = 0; t < thread_count; t++) {
-        threads[t].values = calloc(job.points * (job.channels + 1), sizeof(float));
-        if (!threads[t].values ||
-            pb_shader_workspace_create(shader, &threads[t].workspace, &err) != PB_OK) {
-            if (!threads[t].values)
-                pb_error_set(&err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-            exit_code = pb_report_error(&err);
-            goto done;
-        }
-        states[t] = &threads[t];
-    }
-
-    /* Texture files are opened and read lazily, so a damaged bake can fail
-     * half way through: -o FILE is written to a temporary file beside it and
-     * renamed over it only when everything was written, so a failure leaves
-     * an existing FILE untouched. */
-    if (o.output_path) {
-        size_t n = strlen(o.output_path) + 32;
-        tmp_path = malloc(n);
-        if (!tmp_path) {
-            pb_error_set(&err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-            exit_code = pb_report_error(&err);
-            goto done;
-        }
-        snprintf(tmp_path, n, "%s.pbtmp-%ld", o.output_path, (long)getpid());
-        out = fopen(tmp_path, "wb");
-        if (!out) {
-            out = stdout;
-            pb_error_set(&err, PB_ERR_IO, o.output_path, 0, "cannot create: %s", strerror(errno));
-            exit_code = pb_report_error(&err);
-            goto done;
-        }
-    }
-    static char out_buffer[1 << 20];
-    setvbuf(out, out_buffer, _IOFBF, sizeof out_buffer);
-    if (fprintf(out, "# paintbake paint: subdiv=%s var=%s channels=%u rate=%u mode=%s\n",
-                pb_sampler_subdiv_name(sampler, job.subdiv),
-                pb_sampler_variable_name(sampler, job.variable), (unsigned)job.channels,
-                (unsigned)job.rate, o.vertices ? "vertices" : "centers") < 0)
-        r = pb_error_set(&err, PB_ERR_IO, NULL, 0, "cannot write output");
-    else
-        r = pb_write_units_ordered(out, unit_count, thread_count, format_unit, &job, states, &err);
-    if (fflush(out) != 0 && r == PB_OK)
-        r = pb_error_set(&err, PB_ERR_IO, o.output_path ? o.output_path : "<stdout>", 0,
-                         "cannot write: %s", strerror(errno));
-    if (out != stdout && fclose(out) != 0 && r == PB_OK)
-        r = pb_error_set(&err, PB_ERR_IO, o.output_path, 0, "cannot write: %s", strerror(errno));
-    out = stdout;
-    if (r == PB_OK && tmp_path && rename(tmp_path, o.output_path) != 0)
-        r = pb_error_set(&err, PB_ERR_IO, o.output_path, 0, "cannot write: %s", strerror(errno));
-    if (r != PB_OK) {
-        if (tmp_path)
-            remove(tmp_path);
-        exit_code = pb_report_error(&err);
-    }
-
-done:
-    if (out != stdout) {
-        fclose(out);
-        remove(tmp_path);
-    }
-    free(tmp_path);
-    if (threads) {
-        for (unsigned t = 0; t < thread_count; t++) {
-            pb_shader_workspace_destroy(threads[t].workspace);
-            free(threads[t].values);
-        }
-    }
-    free(threads);
-    free(states);
     pb_shader_destroy(shader);
     pb_sampler_close(sampler);
     return exit_code;
