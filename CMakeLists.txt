@@ -1,8 +1,19 @@
 cmake_minimum_required(VERSION 3.20)
 project(paintbake VERSION 0.1.0 LANGUAGES C)
 
-# The library and CLI are C11.  C++ is used only by test and bench helpers that
-# run OpenSubdiv / OpenImageIO as references, so it is enabled only for them.
+# The library and CLI are C11.  C++ is used only by the test and bench helpers
+# that run OpenSubdiv / OpenImageIO as references.  It is enabled here, once,
+# when a compiler exists: a language enabled in a subfolder keeps its rules in
+# that folder's scope and breaks the others at generation time.  Folders that
+# need C++ test CMAKE_CXX_COMPILER and skip their reference parts without it.
+include(CheckLanguage)
+check_language(CXX)
+if(CMAKE_CXX_COMPILER)
+  enable_language(CXX)
+  set(CMAKE_CXX_STANDARD 17)
+  set(CMAKE_CXX_STANDARD_REQUIRED ON)
+  set(CMAKE_CXX_EXTENSIONS OFF)
+endif()
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
@@ -21,8 +32,10 @@ option(PB_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; instruments ev
 include(GNUInstallDirs)
 
 set(PB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla)
+set(PB_CXX_WARNINGS -Wall -Wextra -Wpedantic -Wshadow)
 if(PB_WERROR)
   list(APPEND PB_WARNINGS -Werror)
+  list(APPEND PB_CXX_WARNINGS -Werror)
 endif()
 if(PB_FUZZ AND PB_SANITIZE)
   message(FATAL_ERROR "PB_FUZZ=ON brings its own sanitizers (address,undefined): leave PB_SANITIZE empty")

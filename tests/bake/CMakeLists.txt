@@ -13,10 +13,11 @@ pb_add_cases(bake_core ${CMAKE_CURRENT_SOURCE_DIR}/test_bake.c)
 
 # OpenImageIO's view of the files: `iinfo -v` (openimageio-tools) for the
 # level sizes, and a tiny C++ reader (oiio_dump.cpp, libopenimageio-dev) for
-# the values.  The reader is compiled by a custom command so that C++ need
-# not be enabled as a CMake language here (see tests/osd/CMakeLists.txt for
-# what that costs); without a C++ compiler or OpenImageIO headers the value
-# comparison is skipped with a message, the size check still runs.
+# the values.  The reader is compiled by a custom command, outside the
+# suite's compile options, so a sanitizer build never instruments it: it is a
+# reference tool, and under TSan OpenImageIO's uninstrumented threads would
+# be reported falsely.  Without a C++ compiler or OpenImageIO headers the
+# value comparison is skipped with a message, the size check still runs.
 find_program(PB_IINFO iinfo)
 find_program(PB_BAKE_CXX NAMES c++ g++ clang++)
 find_path(PB_OIIO_INCLUDE_DIR OpenImageIO/imageio.h)

@@ -1,60 +1,27 @@
 # OpenSubdiv reference tests (issue 2: "correctness is judged against
 # OpenSubdiv").  C++17 helpers linked with OpenSubdiv 3.5 (Debian libosd-dev,
 # which ships no CMake package config): osd_compare judges paintbake's split
-# and dice, osd_selfcheck validates the reference itself.  C++ is enabled here
-# only, and only when OpenSubdiv is found; the library stays C.
+# and dice, osd_selfcheck validates the reference itself.  C++ is enabled at the
+# top level when a compiler exists; the library stays C.
 find_path(PB_OSD_INCLUDE_DIR opensubdiv/bfr/surface.h)
 find_library(PB_OSD_CPU_LIBRARY NAMES osdCPU)
-include(CheckLanguage)
-check_language(CXX)
 if(NOT PB_OSD_INCLUDE_DIR OR NOT PB_OSD_CPU_LIBRARY OR NOT CMAKE_CXX_COMPILER)
   message(STATUS "OpenSubdiv (libosd-dev) or a C++ compiler not found: the osd.* reference tests "
                  "are not built")
   return()
 endif()
-enable_language(CXX)
-# Enabling C++ in this folder makes it a globally enabled language, but its
-# variables (compile rules, standard flags, feature tables) exist only in this
-# folder's scope.  Other folders then break at generation time: src/ resolves
-# OpenEXR's cxx_std_11 usage requirement for libpaintbake ("No known features
-# for CXX compiler"), and bench/dice, seeing C++ enabled, compiles C++ without
-# the rules.  A folder that does not define a variable reads the cache, so the
-# C++ language variables are published there (the C library itself has no C++
-# sources, so nothing is compiled differently).  Enabling C++ at the top level
-# would make this unnecessary.
-get_cmake_property(pb_osd_vars VARIABLES)
-foreach(var ${pb_osd_vars})
-  if(var MATCHES "^CMAKE_CXX|_CXX$|_CXX_" AND NOT var MATCHES "^CMAKE_CXX_COMPILER_ID_|_CONTENT$"
-     AND NOT DEFINED CACHE{${var}})
-    string(FIND "${${var}}" "\n" pb_osd_newline)
-    if(pb_osd_newline EQUAL -1)
-      set(${var} "${${var}}" CACHE INTERNAL "published by tests/osd (see tests/osd/CMakeLists.txt)")
-    endif()
-  endif()
-endforeach()
-
-set(PB_OSD_CXX_WARNINGS -Wall -Wextra -Wpedantic -Wshadow)
-if(PB_WERROR)
-  list(APPEND PB_OSD_CXX_WARNINGS -Werror)
-endif()
-
-# CXX_STANDARD rather than compile features: C++ is enabled in this folder
-# only, and the library's folder knows no C++ features.
-set(CMAKE_CXX_STANDARD 17)
-set(CMAKE_CXX_STANDARD_REQUIRED ON)
-set(CMAKE_CXX_EXTENSIONS OFF)
 
 add_library(pb_osd_reference STATIC osd_reference.cpp)
-target_compile_options(pb_osd_reference PRIVATE ${PB_OSD_CXX_WARNINGS})
+target_compile_options(pb_osd_reference PRIVATE ${PB_CXX_WARNINGS})
 target_include_directories(pb_osd_reference SYSTEM PUBLIC ${PB_OSD_INCLUDE_DIR})
 target_link_libraries(pb_osd_reference PUBLIC ${PB_OSD_CPU_LIBRARY})
 
 add_executable(osd_selfcheck osd_selfcheck.cpp)
-target_compile_options(osd_selfcheck PRIVATE ${PB_OSD_CXX_WARNINGS})
+target_compile_options(osd_selfcheck PRIVATE ${PB_CXX_WARNINGS})
 target_link_libraries(osd_selfcheck PRIVATE pb_osd_reference)
 
 add_executable(osd_compare osd_compare.cpp)
-target_compile_options(osd_compare PRIVATE ${PB_OSD_CXX_WARNINGS})
+target_compile_options(osd_compare PRIVATE ${PB_CXX_WARNINGS})
 target_include_directories(osd_compare PRIVATE ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(osd_compare PRIVATE pb_osd_reference paintbake::paintbake)
 
