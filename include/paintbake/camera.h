@@ -41,6 +41,10 @@ typedef struct pb_camera {
     double right[3];            /* unit world direction of camera +X */
     double fov_y_deg;           /* perspective only: full vertical field of view, (0,180) */
     double ortho_height;        /* orthographic only: world height of the image, > 0 */
+    /* perspective only: tan(fov_y_deg / 2), filled by the constructors so
+     * projecting a point costs no tan(); 0 (a hand-filled struct) means
+     * "compute it from fov_y_deg". */
+    double tan_half_fov_y;
 } pb_camera;
 
 /* Builds a camera at `eye` looking at `look_at`, with `up` giving the

@@ -46,6 +46,7 @@ static pb_result check_param(pb_projection projection, double param, pb_camera *
             return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
                                 "fov_y_deg must be in (0,180), got %.17g", param);
         camera->fov_y_deg = param;
+        camera->tan_half_fov_y = tan(0.5 * param * (PB_PI / 180.0));
         camera->ortho_height = 0.0;
     } else if (projection == PB_PROJECTION_ORTHOGRAPHIC) {
         if (!(param > 0.0) || !isfinite(param))
@@ -53,6 +54,7 @@ static pb_result check_param(pb_projection projection, double param, pb_camera *
                                 "ortho_height must be a finite number > 0, got %.17g", param);
         camera->ortho_height = param;
         camera->fov_y_deg = 0.0;
+        camera->tan_half_fov_y = 0.0;
     } else {
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "unknown projection %d",
                             (int)projection);
@@ -188,7 +190,10 @@ static double pixel_scale(const pb_camera *camera, uint32_t height)
 {
     if (camera->projection == PB_PROJECTION_ORTHOGRAPHIC)
         return (double)height / camera->ortho_height;
-    return 0.5 * (double)height / tan(0.5 * camera->fov_y_deg * (PB_PI / 180.0));
+    double t = camera->tan_half_fov_y;
+    if (t == 0.0)
+        t = tan(0.5 * camera->fov_y_deg * (PB_PI / 180.0));
+    return 0.5 * (double)height / t;
 }
 
 int pb_camera_project(const pb_camera *camera, uint32_t width, uint32_t height, const double P[3],
