@@ -16,6 +16,8 @@
 
 #include "commands.h"
 
+#include <paintbake/scene.h>
+#include <paintbake/subdiv.h>
 #include <errno.h>
 #include <float.h>
 #include <math.h>
@@ -255,6 +257,50 @@ int pb_args_choice(pb_args *args, const char *name, const char *text, const char
     return -1;
 }
 
+/* ---- the grid options ------------------------------------------------- */
+
+void pb_grid_args_init(pb_grid_args *grid)
+{
+    memset(grid, 0, sizeof(*grid));
+    grid->threads = pb_cpu_count();
+}
+
+int pb_args_grid(pb_args *args, pb_grid_args *grid, uint32_t max_level)
+{
+    const char *value = NULL;
+    uint32_t number = 0;
+    if (pb_args_value(args, "--level", &value)) {
+        if (pb_args_u32(args, "--level", value, 0, max_level, &grid->level))
+            grid->have_level = 1;
+    } else if (pb_args_value(args, "--rate", &value)) {
+        if (pb_args_u32(args, "--rate", value, 1, PB_MAX_DICE_RATE, &grid->rate))
+            grid->have_rate = 1;
+    } else if (pb_args_flag(args, "--vertices")) {
+        grid->vertices = 1;
+    } else if (pb_args_value(args, "--threads", &value)) {
+        if (pb_args_u32(args, "--threads", value, 1, 1024, &number))
+            grid->threads = number;
+    } else if (pb_args_value(args, "--output", &value) || pb_args_value(args, "-o", &value)) {
+        if (value && value[0] == '\0')
+            pb_usage_error(args, "--output: empty file name");
+        grid->output_path = value;
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+int pb_grid_args_finish(pb_args *args, pb_grid_args *grid)
+{
+    if (grid->have_level && grid->have_rate)
+        return pb_usage_error(args, "give --level or --rate, not both");
+    if (!grid->have_level && !grid->have_rate)
+        return pb_usage_error(args, "give --level K or --rate N");
+    if (grid->have_level)
+        grid->rate = 1u << grid->level;
+    return PB_EXIT_OK;
+}
+
 /* ---- messages ---------------------------------------------------------- */
 
 int pb_usage_error(pb_args *args, const char *format, ...)
@@ -295,6 +341,16 @@ void pb_print_warning(void *user, const char *file, long line, const char *messa
         fprintf(stderr, "paintbake: warning: %s: %s\n", file, message);
     else
         fprintf(stderr, "paintbake: warning: %s\n", message);
+}
+
+pb_result pb_cli_read_scene(const char *path, uint32_t flags, pb_scene **out_scene, pb_error *err)
+{
+    pb_scene_read_options options;
+    memset(&options, 0, sizeof options);
+    options.flags = flags;
+    options.diagnostics.warning = pb_print_warning;
+    options.mesh.diagnostics.warning = pb_print_warning;
+    return pb_scene_read(path, &options, out_scene, err);
 }
 
 unsigned pb_cpu_count(void)

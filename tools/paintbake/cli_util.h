@@ -96,6 +96,28 @@ int pb_args_double(pb_args *args, const char *name, const char *text, double min
  * or, after printing "--name: 'x' is not one of a|b|c", -1 with args->failed. */
 int pb_args_choice(pb_args *args, const char *name, const char *text, const char *const *choices);
 
+/* ---- the grid options ------------------------------------------------- */
+
+/* The options of every command that writes grids (dice, eval, sample, ...):
+ * --level K | --rate N, --vertices, --threads N, -o/--output FILE, parsed
+ * and checked in one place so their spelling, ranges and messages agree. */
+typedef struct pb_grid_args {
+    int have_level, have_rate, vertices;
+    uint32_t level, rate;    /* rate = 2^level after pb_grid_args_finish */
+    unsigned threads;        /* default: pb_cpu_count() */
+    const char *output_path; /* NULL: standard output */
+} pb_grid_args;
+
+void pb_grid_args_init(pb_grid_args *grid);
+
+/* Matches one of the grid options at the current argument: 1 if it was one
+ * (then check args->failed), 0 otherwise.  --level takes 0..max_level. */
+int pb_args_grid(pb_args *args, pb_grid_args *grid, uint32_t max_level);
+
+/* After the scan: exactly one of --level / --rate must have been given;
+ * sets grid->rate.  Returns PB_EXIT_OK (0) or the usage exit status. */
+int pb_grid_args_finish(pb_args *args, pb_grid_args *grid);
+
 /* ---- messages ---------------------------------------------------------- */
 
 /* "paintbake CMD: message" plus "Try 'paintbake CMD --help'." on stderr;
@@ -107,6 +129,13 @@ int pb_report_error(const pb_error *err);
 
 /* A pb_diagnostics sink that prints "paintbake: warning: file:line: message". */
 void pb_print_warning(void *user, const char *file, long line, const char *message);
+
+/* pb_scene_read with the scene's and the mesh's warnings printed by
+ * pb_print_warning, as every command that reads a scene wants;
+ * `flags` are PB_SCENE_READ_*. */
+struct pb_scene;
+pb_result pb_cli_read_scene(const char *path, uint32_t flags, struct pb_scene **out_scene,
+                            pb_error *err);
 
 /* Number of online processors (at least 1). */
 unsigned pb_cpu_count(void);

@@ -69,10 +69,8 @@ static void print_help(FILE *out)
 
 typedef struct dice_options {
     const char *mesh_path;
-    const char *output_path;
-    int have_level, have_rate, vertices, map;
-    uint32_t level, rate;
-    unsigned threads;
+    pb_grid_args grid;
+    int map;
     int boundary, crease_method, triangles; /* -1: as the mesh says */
 } dice_options;
 
@@ -80,26 +78,19 @@ static int parse_options(int argc, char **argv, dice_options *o)
 {
     memset(o, 0, sizeof *o);
     o->boundary = o->crease_method = o->triangles = -1;
-    o->threads = pb_cpu_count();
+    pb_grid_args_init(&o->grid);
 
     pb_args args;
     pb_args_init(&args, "dice", argc, argv);
     while (pb_args_next(&args)) {
         const char *value = NULL;
-        uint32_t number = 0;
         if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
             if (args.failed)
                 return PB_EXIT_USAGE;
             print_help(stdout);
             return -1;
-        } else if (pb_args_value(&args, "--level", &value)) {
-            if (pb_args_u32(&args, "--level", value, 0, PB_MAX_DICE_LEVEL, &o->level))
-                o->have_level = 1;
-        } else if (pb_args_value(&args, "--rate", &value)) {
-            if (pb_args_u32(&args, "--rate", value, 1, PB_MAX_DICE_RATE, &o->rate))
-                o->have_rate = 1;
-        } else if (pb_args_flag(&args, "--vertices")) {
-            o->vertices = 1;
+        } else if (pb_args_grid(&args, &o->grid, PB_MAX_DICE_LEVEL)) {
+            /* --level --rate --vertices --threads -o: cli_util.c */
         } else if (pb_args_flag(&args, "--map")) {
             o->map = 1;
         } else if (pb_args_value(&args, "--boundary", &value)) {
@@ -108,13 +99,6 @@ static int parse_options(int argc, char **argv, dice_options *o)
             o->crease_method = pb_args_choice(&args, "--crease-method", value, crease_names);
         } else if (pb_args_value(&args, "--triangles", &value)) {
             o->triangles = pb_args_choice(&args, "--triangles", value, triangle_names);
-        } else if (pb_args_value(&args, "--threads", &value)) {
-            if (pb_args_u32(&args, "--threads", value, 1, 1024, &number))
-                o->threads = number;
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
-            if (value && value[0] == '\0')
-                pb_usage_error(&args, "--output: empty file name");
-            o->output_path = value;
         } else if (pb_args_is_positional(&args)) {
             if (o->mesh_path)
                 return pb_usage_error(&args, "one mesh only (got '%s' and '%s')", o->mesh_path,
@@ -130,17 +114,11 @@ static int parse_options(int argc, char **argv, dice_options *o)
     if (o->mesh_path == NULL)
         return pb_usage_error(&args, "no mesh given (usage: paintbake dice MESH.obj --level K)");
     if (o->map) {
-        if (o->have_level || o->have_rate || o->vertices)
+        if (o->grid.have_level || o->grid.have_rate || o->grid.vertices)
             return pb_usage_error(&args, "--map takes no --level, --rate or --vertices");
-    } else {
-        if (o->have_level && o->have_rate)
-            return pb_usage_error(&args, "give --level or --rate, not both");
-        if (!o->have_level && !o->have_rate)
-            return pb_usage_error(&args, "give --level K or --rate N");
-        if (o->have_level)
-            o->rate = 1u << o->level;
+        return PB_EXIT_OK;
     }
-    return PB_EXIT_OK;
+    return pb_grid_args_finish(&args, &o->grid);
 }
 
 int pb_cmd_dice(int argc, char **argv)
@@ -183,10 +161,11 @@ int pb_cmd_dice(int argc, char **argv)
     }
 
     FILE *out = stdout;
-    if (o.output_path) {
-        out = fopen(o.output_path, "wb");
+    if (o.grid.output_path) {
+        out = fopen(o.grid.output_path, "wb");
         if (out == NULL) {
-            pb_error_set(&err, PB_ERR_IO, o.output_path, 0, "cannot create: %s", strerror(errno));
+            pb_error_set(&err, PB_ERR_IO, o.grid.output_path, 0, "cannot create: %s",
+                         strerror(errno));
             pb_subdiv_destroy(subdiv);
             return pb_report_error(&err);
         }
@@ -197,15 +176,17 @@ int pb_cmd_dice(int argc, char **argv)
     if (o.map)
         r = pb_dice_write_map(out, subdiv, &err);
     else
-        r = pb_dice_write(out, subdiv, o.rate, o.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS,
-                          o.threads, NULL, &err);
+        r = pb_dice_write(out, subdiv, o.grid.rate,
+                          o.grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS, o.grid.threads,
+                          NULL, &err);
     if (fflush(out) != 0 && r == PB_OK)
-        r = pb_error_set(&err, PB_ERR_IO, o.output_path ? o.output_path : "<stdout>", 0,
+        r = pb_error_set(&err, PB_ERR_IO, o.grid.output_path ? o.grid.output_path : "<stdout>", 0,
                          "cannot write: %s", strerror(errno));
     if (out != stdout && fclose(out) != 0 && r == PB_OK)
-        r = pb_error_set(&err, PB_ERR_IO, o.output_path, 0, "cannot write: %s", strerror(errno));
-    if (r != PB_OK && o.output_path)
-        remove(o.output_path); /* a half-written file is worse than none */
+        r = pb_error_set(&err, PB_ERR_IO, o.grid.output_path, 0, "cannot write: %s",
+                         strerror(errno));
+    if (r != PB_OK && o.grid.output_path)
+        remove(o.grid.output_path); /* a half-written file is worse than none */
     pb_subdiv_destroy(subdiv);
     if (r != PB_OK) {
         if (err.file[0] == '\0')

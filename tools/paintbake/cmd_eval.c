@@ -54,21 +54,18 @@ static void print_help(FILE *out)
 }
 
 typedef struct eval_options {
-    const char *scene_path, *subdiv_name, *var_name, *output_path;
-    int have_level, have_rate, vertices;
-    uint32_t level, rate;
-    unsigned threads;
+    const char *scene_path, *subdiv_name, *var_name;
+    pb_grid_args grid;
 } eval_options;
 
 static int parse_options(int argc, char **argv, eval_options *o)
 {
     memset(o, 0, sizeof *o);
-    o->threads = pb_cpu_count();
+    pb_grid_args_init(&o->grid);
     pb_args args;
     pb_args_init(&args, "eval", argc, argv);
     while (pb_args_next(&args)) {
         const char *value = NULL;
-        uint32_t number = 0;
         if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
             if (args.failed)
                 return PB_EXIT_USAGE;
@@ -78,21 +75,8 @@ static int parse_options(int argc, char **argv, eval_options *o)
             o->subdiv_name = value;
         } else if (pb_args_value(&args, "--var", &value)) {
             o->var_name = value;
-        } else if (pb_args_value(&args, "--level", &value)) {
-            if (pb_args_u32(&args, "--level", value, 0, EVAL_MAX_LEVEL, &o->level))
-                o->have_level = 1;
-        } else if (pb_args_value(&args, "--rate", &value)) {
-            if (pb_args_u32(&args, "--rate", value, 1, PB_MAX_DICE_RATE, &o->rate))
-                o->have_rate = 1;
-        } else if (pb_args_flag(&args, "--vertices")) {
-            o->vertices = 1;
-        } else if (pb_args_value(&args, "--threads", &value)) {
-            if (pb_args_u32(&args, "--threads", value, 1, 1024, &number))
-                o->threads = number;
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
-            if (value && value[0] == '\0')
-                pb_usage_error(&args, "--output: empty file name");
-            o->output_path = value;
+        } else if (pb_args_grid(&args, &o->grid, EVAL_MAX_LEVEL)) {
+            /* --level --rate --vertices --threads -o: cli_util.c */
         } else if (pb_args_is_positional(&args)) {
             if (o->scene_path)
                 return pb_usage_error(&args, "one scene only (got '%s' and '%s')", o->scene_path,
@@ -111,13 +95,7 @@ static int parse_options(int argc, char **argv, eval_options *o)
         return pb_usage_error(&args, "--subdiv NAME is required");
     if (!o->var_name)
         return pb_usage_error(&args, "--var VAR is required");
-    if (o->have_level && o->have_rate)
-        return pb_usage_error(&args, "give --level or --rate, not both");
-    if (!o->have_level && !o->have_rate)
-        return pb_usage_error(&args, "give --level K or --rate N");
-    if (o->have_level)
-        o->rate = 1u << o->level;
-    return PB_EXIT_OK;
+    return pb_grid_args_finish(&args, &o->grid);
 }
 
 /* Holes come from the subdiv's base surface. */
@@ -140,12 +118,8 @@ int pb_cmd_eval(int argc, char **argv)
 
     pb_error err;
     pb_error_clear(&err);
-    pb_scene_read_options read_options;
-    memset(&read_options, 0, sizeof read_options);
-    read_options.diagnostics.warning = pb_print_warning;
-    read_options.mesh.diagnostics.warning = pb_print_warning;
     pb_scene *scene = NULL;
-    if (pb_scene_read(o.scene_path, &read_options, &scene, &err) != PB_OK)
+    if (pb_cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
         return pb_report_error(&err);
 
     int exit_code = PB_EXIT_OK;
@@ -163,18 +137,18 @@ int pb_cmd_eval(int argc, char **argv)
     }
     pb_live_options live_options;
     memset(&live_options, 0, sizeof live_options);
-    live_options.thread_count = o.threads;
+    live_options.thread_count = o.grid.threads;
     if (pb_shader_create_live(scene, &live_options, &shader, &err) != PB_OK) {
         exit_code = pb_report_error(&err);
         goto done;
     }
     listing.shader = shader;
-    listing.rate = o.rate;
-    listing.mode = o.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
-    listing.thread_count = o.threads;
+    listing.rate = o.grid.rate;
+    listing.mode = o.grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+    listing.thread_count = o.grid.threads;
     listing.hole = surface_hole;
     listing.hole_user = scene->subdivs[listing.subdiv].subdiv;
-    listing.output_path = o.output_path;
+    listing.output_path = o.grid.output_path;
     if (pb_paint_listing_write(&listing, &err) != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.scene_path);

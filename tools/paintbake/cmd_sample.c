@@ -58,21 +58,19 @@ static void print_help(FILE *out)
 }
 
 typedef struct sample_options {
-    const char *bake_path, *subdiv_name, *var_name, *output_path;
-    int have_level, have_rate, vertices;
-    uint32_t level, rate, cache_mb;
-    unsigned threads;
+    const char *bake_path, *subdiv_name, *var_name;
+    pb_grid_args grid;
+    uint32_t cache_mb;
 } sample_options;
 
 static int parse_options(int argc, char **argv, sample_options *o)
 {
     memset(o, 0, sizeof *o);
-    o->threads = pb_cpu_count();
+    pb_grid_args_init(&o->grid);
     pb_args args;
     pb_args_init(&args, "sample", argc, argv);
     while (pb_args_next(&args)) {
         const char *value = NULL;
-        uint32_t number = 0;
         if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
             if (args.failed)
                 return PB_EXIT_USAGE;
@@ -82,23 +80,10 @@ static int parse_options(int argc, char **argv, sample_options *o)
             o->subdiv_name = value;
         } else if (pb_args_value(&args, "--var", &value)) {
             o->var_name = value;
-        } else if (pb_args_value(&args, "--level", &value)) {
-            if (pb_args_u32(&args, "--level", value, 0, SAMPLE_MAX_LEVEL, &o->level))
-                o->have_level = 1;
-        } else if (pb_args_value(&args, "--rate", &value)) {
-            if (pb_args_u32(&args, "--rate", value, 1, PB_MAX_DICE_RATE, &o->rate))
-                o->have_rate = 1;
-        } else if (pb_args_flag(&args, "--vertices")) {
-            o->vertices = 1;
-        } else if (pb_args_value(&args, "--threads", &value)) {
-            if (pb_args_u32(&args, "--threads", value, 1, 1024, &number))
-                o->threads = number;
+        } else if (pb_args_grid(&args, &o->grid, SAMPLE_MAX_LEVEL)) {
+            /* --level --rate --vertices --threads -o: cli_util.c */
         } else if (pb_args_value(&args, "--cache-mb", &value)) {
             pb_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
-            if (value && value[0] == '\0')
-                pb_usage_error(&args, "--output: empty file name");
-            o->output_path = value;
         } else if (pb_args_is_positional(&args)) {
             if (o->bake_path)
                 return pb_usage_error(&args, "one bake only (got '%s' and '%s')", o->bake_path,
@@ -117,13 +102,7 @@ static int parse_options(int argc, char **argv, sample_options *o)
         return pb_usage_error(&args, "--subdiv NAME is required");
     if (!o->var_name)
         return pb_usage_error(&args, "--var VAR is required");
-    if (o->have_level && o->have_rate)
-        return pb_usage_error(&args, "give --level or --rate, not both");
-    if (!o->have_level && !o->have_rate)
-        return pb_usage_error(&args, "give --level K or --rate N");
-    if (o->have_level)
-        o->rate = 1u << o->level;
-    return PB_EXIT_OK;
+    return pb_grid_args_finish(&args, &o->grid);
 }
 
 typedef struct sample_context {
@@ -175,12 +154,12 @@ int pb_cmd_sample(int argc, char **argv)
     if (r == PB_OK) {
         listing.shader = shader;
         listing.subdiv = context.subdiv;
-        listing.rate = o.rate;
-        listing.mode = o.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
-        listing.thread_count = o.threads;
+        listing.rate = o.grid.rate;
+        listing.mode = o.grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+        listing.thread_count = o.grid.threads;
         listing.hole = manifest_hole;
         listing.hole_user = &context;
-        listing.output_path = o.output_path;
+        listing.output_path = o.grid.output_path;
         r = pb_paint_listing_write(&listing, &err);
     }
     if (r != PB_OK)
