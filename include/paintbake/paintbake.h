@@ -13,5 +13,6 @@
 #include "paintbake/texture.h"
 #include "paintbake/bake.h"
 #include "paintbake/sampler.h"
+#include "paintbake/render.h"
 
 #endif

@@ -76,8 +76,11 @@ static int edge_owns_ties(const double *a, const double *b)
     return dy > 0.0 || (dy == 0.0 && dx < 0.0);
 }
 
-void pb_raster_triangle(pb_raster_target *target, const double *v0, const double *v1,
-                        const double *v2, const float *a0, const float *a1, const float *a2)
+/* pb_raster_triangle, also writing `id` into ids[pixel] (when ids is not
+ * NULL) wherever it writes a depth. */
+static void raster_triangle(pb_raster_target *target, const double *v0, const double *v1,
+                            const double *v2, const float *a0, const float *a1, const float *a2,
+                            uint32_t *ids, uint32_t id)
 {
     if (!vertex_ok(v0) || !vertex_ok(v1) || !vertex_ok(v2))
         return;
@@ -151,6 +154,8 @@ void pb_raster_triangle(pb_raster_target *target, const double *v0, const double
             if (!((float)depth < target->depth[pixel]))
                 continue;
             target->depth[pixel] = (float)depth;
+            if (ids)
+                ids[pixel] = id;
             if (nattr) {
                 float *out = target->attrs + pixel * nattr;
                 for (uint32_t c = 0; c < nattr; c++)
@@ -160,7 +165,19 @@ void pb_raster_triangle(pb_raster_target *target, const double *v0, const double
     }
 }
 
+void pb_raster_triangle(pb_raster_target *target, const double *v0, const double *v1,
+                        const double *v2, const float *a0, const float *a1, const float *a2)
+{
+    raster_triangle(target, v0, v1, v2, a0, a1, a2, NULL, 0);
+}
+
 void pb_raster_grid(pb_raster_target *target, uint32_t rate, const double *xyd, const float *attrs)
+{
+    pb_raster_grid_ids(target, rate, xyd, attrs, NULL, 0);
+}
+
+void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *xyd,
+                        const float *attrs, uint32_t *ids, uint32_t id)
 {
     size_t row = (size_t)rate + 1;
     uint32_t na = target->attr_count;
@@ -171,8 +188,10 @@ void pb_raster_grid(pb_raster_target *target, uint32_t rate, const double *xyd, 
             const float *a10 = attrs ? attrs + k10 * na : NULL;
             const float *a01 = attrs ? attrs + k01 * na : NULL;
             const float *a11 = attrs ? attrs + k11 * na : NULL;
-            pb_raster_triangle(target, xyd + 3 * k00, xyd + 3 * k10, xyd + 3 * k11, a00, a10, a11);
-            pb_raster_triangle(target, xyd + 3 * k00, xyd + 3 * k11, xyd + 3 * k01, a00, a11, a01);
+            raster_triangle(target, xyd + 3 * k00, xyd + 3 * k10, xyd + 3 * k11, a00, a10, a11, ids,
+                            id);
+            raster_triangle(target, xyd + 3 * k00, xyd + 3 * k11, xyd + 3 * k01, a00, a11, a01, ids,
+                            id);
         }
     }
 }
@@ -275,7 +294,7 @@ pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
         if (r != PB_OK || rate == 0)
             continue;
         size_t count = pb_grid_point_count(rate, PB_SAMPLE_VERTICES);
-        if (count > capacity) {
+        if (count > capacity || xyd == NULL) { /* (the NULL test is for the analyzer) */
             free(geom);
             free(xyd);
             free(attrs);

@@ -15,7 +15,7 @@
  * triangle's plane through it, for either projection.
  *
  * Used for the occlusion depth maps of live paint (src/paint/live_depth.c),
- * for `paintbake views` and by the preview renderer.
+ * for `paintbake views` and by the preview renderer (src/render/render.c).
  *
  * The functions are exported (PB_API) for the CLI's renderer and the tests,
  * but this header is not installed: it is no public API.
@@ -66,6 +66,14 @@ PB_API void pb_raster_triangle(pb_raster_target *target, const double *v0, const
  * (i,j),(i+1,j),(i+1,j+1) and (i,j),(i+1,j+1),(i,j+1). */
 PB_API void pb_raster_grid(pb_raster_target *target, uint32_t rate, const double *xyd,
                            const float *attrs);
+
+/* pb_raster_grid that also writes `id` into ids[pixel] (width*height
+ * entries, caller-owned; NULL = none) wherever it writes a depth, so the
+ * owner of every pixel is known: the preview renderer merges the buffers of
+ * its threads by (depth, id), which makes the image independent of which
+ * thread drew which grid. */
+PB_API void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *xyd,
+                               const float *attrs, uint32_t *ids, uint32_t id);
 
 /* Computes per-vertex attributes of a diced grid: `count` points of `grid`
  * (P, dPdu, dPdv, N all filled) -> out (count * attr_count floats). */

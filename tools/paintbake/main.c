@@ -20,6 +20,7 @@ static const command commands[] = {
     {"bake", pb_cmd_bake, "bake a scene's projection paint into per-quad mipmapped texture files"},
     {"sample", pb_cmd_sample, "print baked paint of a subdiv in 'paintbake eval' format"},
     {"info", pb_cmd_info, "describe a bake or one of its texture files"},
+    {"render", pb_cmd_render, "render a preview of live or baked paint (PNG or EXR)"},
 };
 
 static void print_help(FILE *out)
