@@ -8,6 +8,9 @@ foreach(case ${PB_CLI_TEST_SCRIPTS})
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${case}.sh $<TARGET_FILE:paintbake_cli>
                    ${PB_SHARED_MESHES})
 endforeach()
+# The demo test bounds a timing ratio, which sanitizers distort: it skips that
+# bound when PB_SANITIZE is set.
+set_tests_properties(cli.demo PROPERTIES ENVIRONMENT "PB_SANITIZE=${PB_SANITIZE}")
 
 # The helpers the subcommands share (tools/paintbake/cli_util.c), tested directly.
 pb_add_test_program(cli_util test_cli_util.c ${PROJECT_SOURCE_DIR}/tools/paintbake/cli_util.c)

@@ -25,4 +25,4 @@ run 0 "$PB" dice /nonexistent.obj --rate 2 --help
 contains "$TMP/out" "usage: paintbake dice"
 
 run 0 "$PB" demo --help
-for opt in --level --threads --help DIR; do contains "$TMP/out" "$opt"; done
+for opt in --fast --views --size --max-res --threads --help DIR; do contains "$TMP/out" "$opt"; done

@@ -14,7 +14,7 @@ typedef struct command {
 
 static const command commands[] = {
     {"dice", pb_cmd_dice, "dice every quad of a mesh's limit surface into a grid"},
-    {"demo", pb_cmd_demo, "dice a built-in mesh into ./paintbake-demo (what 'make demo' runs)"},
+    {"demo", pb_cmd_demo, "paint, bake and render a built-in character (what 'make demo' runs)"},
     {"eval", pb_cmd_eval, "evaluate live projection paint on every micropolygon of a subdiv"},
     {"views", pb_cmd_views, "render every view of a scene grey-shaded, to paint over"},
     {"bake", pb_cmd_bake, "bake a scene's projection paint into per-quad mipmapped texture files"},
