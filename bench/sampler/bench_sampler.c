@@ -1,0 +1,664 @@
+/* bench_sampler: the cost of one baked point lookup, against the floor a
+ * sampler can reach and against OpenImageIO's TextureSystem.
+ *
+ * The scene is bench_bake's: a lumpy UV sphere in 2 poses x 6 views, Cs (3
+ * channels) and Ks (1), baked here (atlas, TIFF, half, centers) into
+ * DIR/bake; with --scene-dir DIR the scene and the bake are kept, so that
+ * `paintbake bench shade DIR/scene.json --subdiv sphere --var Cs --level K`
+ * can be pointed at the same case.
+ *
+ * N random lookups of Cs (a random quad, (u, v) uniform, du = dv = 1/rate)
+ * in two sets: power-of-two rates (2^j, j uniform in 0..K: one level,
+ * bilinear) and non-power-of-two rates (2^x, x uniform in [0, K]: two
+ * levels, bilinear each, blended).  Each lookup is done three ways, the
+ * three loops interleaved repeat by repeat:
+ *   ours   pb_sampler_point (through the tile cache, warmed by one untimed
+ *          run: every lookup is a cache hit);
+ *   floor  the same texels decoded once into plain float arrays (every
+ *          level of every atlas, as pb_texture_read_level gives them), the
+ *          (face, quad) -> ptex map and the quad's slot from flat tables,
+ *          and the sampler's arithmetic
+ *          (lattice, clamp, bilinear in double, log2 level blend) inline:
+ *          what a lookup costs with no cache, no locking, no validation;
+ *   oiio   TextureSystem::texture on the same atlas file, s, t from the
+ *          quad's slot, trilinear MIP, bilinear, clamp (when built with
+ *          libopenimageio-dev; a different filter at quad borders and its
+ *          own level choice, so its values only approximately agree).
+ * Ours and the floor must agree bit for bit (checked, and a mismatch is an
+ * error); the OIIO difference is printed. */
+#define _POSIX_C_SOURCE 200809L
+#include "oiio_lookup.h"
+
+#include <cjson/cJSON.h>
+#include <paintbake/bake.h>
+#include <paintbake/paintbake.h>
+#include <paintbake/sampler.h>
+
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#define PI 3.14159265358979323846
+
+static void die(const char *what, const pb_error *err)
+{
+    char buf[2048];
+    fprintf(stderr, "bench_sampler: %s%s%s\n", what, err ? ": " : "",
+            err ? pb_error_format(err, buf, sizeof buf) : "");
+    exit(1);
+}
+
+/* The thread's CPU time: the loops run on one thread, and on a machine
+ * shared with other jobs wall time would count the time they take the
+ * core away. */
+static double now_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* ---- the scene (bench/bake/bench_bake.c's) ------------------------------ */
+
+static void write_sphere(const char *path, int rows, int cols, double twist)
+{
+    FILE *f = fopen(path, "w");
+    if (!f)
+        die("cannot write the mesh", NULL);
+    fprintf(f, "v 0 1 0\n");
+    for (int i = 1; i < rows; i++)
+        for (int j = 0; j < cols; j++) {
+            double t = PI * i / rows, p = 2 * PI * j / cols;
+            double r = 1.0 + 0.05 * sin(3 * t) * cos(5 * p);
+            double x = r * sin(t) * cos(p), y = r * cos(t), z = r * sin(t) * sin(p);
+            double a = twist * y, ca = cos(a), sa = sin(a);
+            fprintf(f, "v %.17g %.17g %.17g\n", ca * x - sa * z, y, sa * x + ca * z);
+        }
+    fprintf(f, "v 0 -1 0\n");
+    const int south = 2 + (rows - 1) * cols;
+#define V(i, j) (2 + ((i)-1) * cols + ((j) % cols))
+    for (int j = 0; j < cols; j++)
+        fprintf(f, "f 1 %d %d\n", V(1, j + 1), V(1, j));
+    for (int i = 1; i < rows - 1; i++)
+        for (int j = 0; j < cols; j++)
+            fprintf(f, "f %d %d %d %d\n", V(i, j), V(i, j + 1), V(i + 1, j + 1), V(i + 1, j));
+    for (int j = 0; j < cols; j++)
+        fprintf(f, "f %d %d %d\n", V(rows - 1, j), V(rows - 1, j + 1), south);
+#undef V
+    fclose(f);
+}
+
+static void write_paint(const char *path, uint32_t size, uint32_t channels, int seed)
+{
+    pb_image *img = NULL;
+    pb_error err;
+    if (pb_image_create(size, size, channels, &img, &err) != PB_OK)
+        die("image", &err);
+    for (uint32_t y = 0; y < size; y++)
+        for (uint32_t x = 0; x < size; x++)
+            for (uint32_t c = 0; c < channels; c++)
+                img->pixels[((size_t)y * size + x) * channels + c] =
+                    (float)(0.5 + 0.45 * sin((x + 13.0 * seed) / (9.0 + c)) *
+                                      cos((y + 7.0 * c) / (11.0 + seed)));
+    if (pb_image_write_png(path, img, 8, 0, &err) != PB_OK)
+        die("png", &err);
+    pb_image_destroy(img);
+}
+
+static void write_scene(const char *dir, int rows, int cols, uint32_t size, uint32_t max_res)
+{
+    char path[1024], json[8192];
+    snprintf(path, sizeof path, "%s/sphere.obj", dir);
+    write_sphere(path, rows, cols, 0.0);
+    snprintf(path, sizeof path, "%s/twisted.obj", dir);
+    write_sphere(path, rows, cols, 0.6);
+    static const char *names[6] = {"px", "nx", "py", "ny", "pz", "nz"};
+    static const double eyes[6][3] = {{4, 0, 0},  {-4, 0, 0}, {0, 4, 0},
+                                      {0, -4, 0}, {0, 0, 4},  {0, 0, -4}};
+    size_t n = (size_t)snprintf(json, sizeof json,
+                                "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", "
+                                "\"channels\": 3}, {\"name\": \"Ks\", \"channels\": 1}],\n"
+                                " \"subdivs\": [{\"name\": \"sphere\", \"mesh\": \"sphere.obj\", "
+                                "\"poses\": [\n");
+    for (int pose = 0; pose < 2; pose++) {
+        n += (size_t)snprintf(json + n, sizeof json - n, "%s{\"name\": \"%s\", %s\"views\": [\n",
+                              pose ? "]}, " : "", pose ? "twisted" : "ref",
+                              pose ? "\"mesh\": \"twisted.obj\", " : "");
+        for (int v = 0; v < 6; v++) {
+            char cs[1200], ks[1200];
+            snprintf(cs, sizeof cs, "%s/%s%d_Cs.png", dir, names[v], pose);
+            snprintf(ks, sizeof ks, "%s/%s%d_Ks.png", dir, names[v], pose);
+            write_paint(cs, size, 3, v + 20 * pose);
+            write_paint(ks, size, 1, v + 10 + 20 * pose);
+            int updown = v == 2 || v == 3;
+            n +=
+                (size_t)snprintf(json + n, sizeof json - n,
+                                 "  %s{\"name\": \"%s\", \"camera\": {\"eye\": [%g,%g,%g], "
+                                 "\"look_at\": [0,0,0], \"up\": [0,%d,%d], \"fov_y_deg\": 35}, "
+                                 "\"paint\": {\"Cs\": \"%s%d_Cs.png\", \"Ks\": \"%s%d_Ks.png\"}}\n",
+                                 v ? "," : "", names[v], eyes[v][0], eyes[v][1], eyes[v][2],
+                                 updown ? 0 : 1, updown ? 1 : 0, names[v], pose, names[v], pose);
+        }
+    }
+    snprintf(json + n, sizeof json - n, "]}]}], \"options\": {\"max_resolution\": %u}}\n",
+             (unsigned)max_res);
+    snprintf(path, sizeof path, "%s/scene.json", dir);
+    FILE *f = fopen(path, "w");
+    if (!f || fputs(json, f) < 0 || fclose(f) != 0)
+        die("cannot write scene.json", NULL);
+}
+
+/* ---- the floor: plain arrays and the sampler's arithmetic ----------------- */
+
+typedef struct floor_file {
+    int k, cols, rows;
+    float *levels[13]; /* file level l = K - j: (cols 2^j) x (rows 2^j) x stride */
+    char path[2400];
+} floor_file;
+
+typedef struct floor_quad {
+    int k, col, row, file; /* k < 0: a hole */
+    uint32_t face, quad;
+} floor_quad;
+
+typedef struct floor_bake {
+    floor_file *files;
+    size_t file_count;
+    floor_quad *quads;
+    size_t quad_count;
+    uint32_t *face_first; /* ptex of quad 0 of each face */
+    uint32_t stride;
+} floor_bake;
+
+static char *read_text(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        die("cannot open the manifest", NULL);
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = malloc((size_t)n + 1);
+    if (!text || fread(text, 1, (size_t)n, f) != (size_t)n)
+        die("cannot read the manifest", NULL);
+    fclose(f);
+    text[n] = '\0';
+    return text;
+}
+
+static int json_int(const cJSON *o, const char *key)
+{
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
+    if (!cJSON_IsNumber(v))
+        die("manifest: a number is missing", NULL);
+    return v->valueint;
+}
+
+/* Reads the manifest (variable 0 = Cs, subdiv 0) and every level of Cs's
+ * files into floats. */
+static void floor_load(const char *out, floor_bake *fb)
+{
+    char path[1200];
+    snprintf(path, sizeof path, "%s/manifest.json", out);
+    char *text = read_text(path);
+    cJSON *root = cJSON_Parse(text);
+    free(text);
+    if (!root)
+        die("manifest: not JSON", NULL);
+    const cJSON *files = cJSON_GetObjectItemCaseSensitive(root, "files");
+    const cJSON *quads = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(root, "subdivs"), 0), "quads");
+    fb->file_count = (size_t)cJSON_GetArraySize(files);
+    fb->files = calloc(fb->file_count, sizeof *fb->files);
+    fb->quad_count = (size_t)cJSON_GetArraySize(quads);
+    fb->quads = calloc(fb->quad_count, sizeof *fb->quads);
+    fb->stride = 4;
+    if (!fb->files || !fb->quads)
+        die("out of memory", NULL);
+    for (size_t i = 0; i < fb->file_count; i++) {
+        const cJSON *f = cJSON_GetArrayItem(files, (int)i);
+        floor_file *ff = &fb->files[i];
+        ff->k = json_int(f, "K");
+        ff->cols = json_int(f, "cols");
+        ff->rows = json_int(f, "rows");
+        snprintf(ff->path, sizeof ff->path, "%s/%s", out,
+                 cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(f, "path")));
+        if (json_int(f, "variable") != 0)
+            continue;
+        pb_texture *tex = NULL;
+        pb_error err;
+        if (pb_texture_open(ff->path, NULL, &tex, &err) != PB_OK)
+            die("floor: open", &err);
+        const pb_texture_info *info = pb_texture_get_info(tex);
+        if (info->channel_count != fb->stride)
+            die("floor: Cs files should hold 4 channels", NULL);
+        for (int l = 0; l <= ff->k; l++) {
+            size_t n = (size_t)info->levels[l].width * info->levels[l].height * fb->stride;
+            ff->levels[l] = malloc(n * sizeof(float));
+            if (!ff->levels[l] || pb_texture_read_level(tex, (size_t)l, ff->levels[l], n, &err))
+                die("floor: read", &err);
+        }
+        pb_texture_close(tex);
+    }
+    for (size_t q = 0; q < fb->quad_count; q++) {
+        const cJSON *row = cJSON_GetArrayItem(quads, (int)q);
+        floor_quad *fq = &fb->quads[q];
+        fq->face = (uint32_t)cJSON_GetArrayItem(row, 1)->valueint;
+        fq->quad = (uint32_t)cJSON_GetArrayItem(row, 2)->valueint;
+        fq->k = cJSON_GetArrayItem(row, 3)->valueint;
+        fq->col = cJSON_GetArrayItem(row, 4)->valueint;
+        fq->row = cJSON_GetArrayItem(row, 5)->valueint;
+        fq->file = fq->k < 0 ? -1 : cJSON_GetArrayItem(cJSON_GetArrayItem(row, 7), 0)->valueint;
+    }
+    fb->face_first =
+        calloc(fb->quad_count ? fb->quads[fb->quad_count - 1].face + 1 : 1, sizeof *fb->face_first);
+    if (!fb->face_first)
+        die("out of memory", NULL);
+    for (size_t q = fb->quad_count; q-- > 0;)
+        fb->face_first[fb->quads[q].face] = (uint32_t)q;
+    cJSON_Delete(root);
+}
+
+/* src/sampler/sampler.c's lattice_coord for centers. */
+static inline uint32_t floor_lattice(int j, double u, uint32_t *i0, double *f)
+{
+    const uint32_t n = 1u << j, last = n - 1;
+    double x = u * n - 0.5;
+    x = x < 0 ? 0 : x > last ? last : x;
+    uint32_t i = (uint32_t)x;
+    if (i > last)
+        i = last;
+    *i0 = i;
+    *f = x - i;
+    return *f > 0 && i < last ? 2 : 1;
+}
+
+static inline void floor_level(const floor_bake *fb, const floor_quad *q, int j, double u, double v,
+                               double *out)
+{
+    const floor_file *ff = &fb->files[q->file];
+    const uint32_t b = 1u << j, width = (uint32_t)ff->cols * b, c4 = fb->stride;
+    uint32_t i0, k0;
+    double fx, fy;
+    const uint32_t w = floor_lattice(j, u, &i0, &fx), h = floor_lattice(j, v, &k0, &fy);
+    const float *t00 =
+        ff->levels[ff->k - j] + ((size_t)(q->row * b + k0) * width + (q->col * b + i0)) * c4;
+    const float *t10 = t00 + c4, *t01 = t00 + (size_t)width * c4, *t11 = t01 + c4;
+    for (uint32_t c = 0; c < c4; c++) {
+        double a = t00[c];
+        double top = w == 2 ? a + ((double)t10[c] - a) * fx : a;
+        if (h == 2) {
+            double cc = t01[c];
+            double bottom = w == 2 ? cc + ((double)t11[c] - cc) * fx : cc;
+            out[c] = top + (bottom - top) * fy;
+        } else {
+            out[c] = top;
+        }
+    }
+}
+
+/* A lookup by (face, quad), as pb_sampler_point takes it: the floor maps
+ * it to the ptex id too, through a plain array. */
+static inline void floor_point(const floor_bake *fb, uint32_t face, uint32_t quad, double u,
+                               double v, double du, double dv, float *out)
+{
+    const floor_quad *q = &fb->quads[fb->face_first[face] + quad];
+    const double rate = fmax(1.0 / du, 1.0 / dv);
+    const double level = rate > 1.0 ? log2(rate) : 0.0;
+    int j0 = q->k;
+    double t = 0.0;
+    if (level < q->k) {
+        j0 = (int)floor(level);
+        t = level - j0;
+    }
+    double a[4], b[4];
+    floor_level(fb, q, j0, u, v, a);
+    if (t > 0.0) {
+        floor_level(fb, q, j0 + 1, u, v, b);
+        for (uint32_t c = 0; c < fb->stride; c++)
+            a[c] += (b[c] - a[c]) * t;
+    }
+    for (uint32_t c = 0; c < fb->stride; c++)
+        out[c] = (float)a[c];
+}
+
+/* ---- the benchmark ------------------------------------------------------- */
+
+typedef struct lookup {
+    uint32_t ptex, face, quad;
+    double u, v, d;
+} lookup;
+
+static uint64_t rng_state = 0x2545f4914f6cdd1dull;
+static double rnd(void) /* uniform in [0, 1) */
+{
+    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    z ^= z >> 31;
+    return (double)(z >> 11) * 0x1.0p-53;
+}
+
+typedef struct side_times {
+    double ours, floor, oiio;
+} side_times;
+
+static volatile double sink;
+
+static double time_ours(pb_sampler *s, const lookup *ls, size_t n)
+{
+    float out[4];
+    double sum = 0;
+    pb_error err;
+    const double t0 = now_seconds();
+    for (size_t i = 0; i < n; i++) {
+        if (pb_sampler_point(s, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d, ls[i].d,
+                             out, &err) != PB_OK)
+            die("pb_sampler_point", &err);
+        sum += out[0];
+    }
+    const double t = now_seconds() - t0;
+    sink = sum;
+    return t;
+}
+
+static double time_floor(const floor_bake *fb, const lookup *ls, size_t n)
+{
+    float out[4];
+    double sum = 0;
+    const double t0 = now_seconds();
+    for (size_t i = 0; i < n; i++) {
+        floor_point(fb, ls[i].face, ls[i].quad, ls[i].u, ls[i].v, ls[i].d, ls[i].d, out);
+        sum += out[0];
+    }
+    const double t = now_seconds() - t0;
+    sink = sum;
+    return t;
+}
+
+/* The lookup's (s, t) in the atlas and the footprint in s, t. */
+static void atlas_st(const floor_bake *fb, const lookup *l, float st[4])
+{
+    const floor_quad *q = &fb->quads[l->ptex];
+    const floor_file *ff = &fb->files[q->file];
+    st[0] = (float)((q->col + l->u) / ff->cols);
+    st[1] = (float)((q->row + l->v) / ff->rows);
+    st[2] = (float)(l->d / ff->cols);
+    st[3] = (float)(l->d / ff->rows);
+}
+
+static double time_oiio(pb_bench_oiio *o, const floor_bake *fb, const lookup *ls, size_t n)
+{
+    float out[4], st[4];
+    double sum = 0;
+    const double t0 = now_seconds();
+    for (size_t i = 0; i < n; i++) {
+        atlas_st(fb, &ls[i], st);
+        pb_bench_oiio_lookup(o, fb->quads[ls[i].ptex].file, st[0], st[1], st[2], st[3], out);
+        sum += out[0];
+    }
+    const double t = now_seconds() - t0;
+    sink = sum;
+    return t;
+}
+
+/* ---- T threads: ours and the floor, each thread its own slice ----------- */
+
+typedef struct par_arg {
+    pb_sampler *s;
+    const floor_bake *fb;
+    const lookup *ls;
+    size_t n;
+    int floor;
+} par_arg;
+
+static void *par_main(void *p)
+{
+    par_arg *a = p;
+    if (a->floor)
+        time_floor(a->fb, a->ls, a->n);
+    else
+        time_ours(a->s, a->ls, a->n);
+    return NULL;
+}
+
+static double wall_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Wall seconds of all n lookups split over `threads` threads (at most 64). */
+static double time_parallel(pb_sampler *s, const floor_bake *fb, const lookup *ls, size_t n,
+                            int threads, int floor)
+{
+    pthread_t ids[64];
+    par_arg args[64];
+    const double t0 = wall_seconds();
+    for (int t = 0; t < threads; t++) {
+        size_t a = n * (size_t)t / (size_t)threads, b = n * (size_t)(t + 1) / (size_t)threads;
+        args[t] = (par_arg){s, fb, ls + a, b - a, floor};
+        if (pthread_create(&ids[t], NULL, par_main, &args[t]) != 0)
+            die("pthread_create", NULL);
+    }
+    for (int t = 0; t < threads; t++)
+        pthread_join(ids[t], NULL);
+    return wall_seconds() - t0;
+}
+
+static void make_lookups(const floor_bake *fb, int kmax, int pow2, lookup *ls, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        uint32_t p;
+        do
+            p = (uint32_t)(rnd() * (double)fb->quad_count);
+        while (fb->quads[p].k < 0);
+        ls[i].ptex = p;
+        ls[i].face = fb->quads[p].face;
+        ls[i].quad = fb->quads[p].quad;
+        ls[i].u = rnd();
+        ls[i].v = rnd();
+        double level = pow2 ? floor(rnd() * (kmax + 1)) : rnd() * kmax;
+        if (!pow2 && level == floor(level))
+            level += 0.5; /* a power of two by chance: not this set's case */
+        ls[i].d = 1.0 / exp2(level);
+    }
+}
+
+static void run_set(const char *name, pb_sampler *s, const floor_bake *fb, pb_bench_oiio *oiio,
+                    const lookup *ls, size_t n, int repeat, int threads)
+{
+    /* Agreement, and the warm-up of our cache. */
+    double max_oiio = 0, sum_oiio = 0;
+    for (size_t i = 0; i < n; i++) {
+        float a[4], b[4], c[4], st[4];
+        pb_error err;
+        if (pb_sampler_point(s, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d, ls[i].d, a,
+                             &err) != PB_OK)
+            die("pb_sampler_point", &err);
+        floor_point(fb, ls[i].face, ls[i].quad, ls[i].u, ls[i].v, ls[i].d, ls[i].d, b);
+        if (memcmp(a, b, sizeof a) != 0) {
+            fprintf(stderr,
+                    "bench_sampler: lookup %zu (ptex %u, u %.17g, v %.17g, d %.17g): ours %.9g "
+                    "%.9g %.9g %.9g, floor %.9g %.9g %.9g %.9g\n",
+                    i, (unsigned)ls[i].ptex, ls[i].u, ls[i].v, ls[i].d, a[0], a[1], a[2], a[3],
+                    b[0], b[1], b[2], b[3]);
+            die("ours and the floor disagree", NULL);
+        }
+        if (oiio) {
+            atlas_st(fb, &ls[i], st);
+            pb_bench_oiio_lookup(oiio, fb->quads[ls[i].ptex].file, st[0], st[1], st[2], st[3], c);
+            for (int ch = 0; ch < 3; ch++) {
+                double d = fabs((double)c[ch] - a[ch]);
+                max_oiio = fmax(max_oiio, d);
+                sum_oiio += d;
+            }
+        }
+    }
+    side_times best = {1e30, 1e30, 1e30};
+    for (int r = 0; r < repeat; r++) {
+        best.ours = fmin(best.ours, time_ours(s, ls, n));
+        best.floor = fmin(best.floor, time_floor(fb, ls, n));
+        if (oiio)
+            best.oiio = fmin(best.oiio, time_oiio(oiio, fb, ls, n));
+    }
+    const double ours = best.ours * 1e9 / n, fl = best.floor * 1e9 / n;
+    printf("%s: ours_ns=%.1f floor_ns=%.1f ours_over_floor=%.2f", name, ours, fl, ours / fl);
+    if (oiio) {
+        const double o = best.oiio * 1e9 / n;
+        printf(" oiio_ns=%.1f oiio_over_ours=%.2f", o, o / ours);
+    }
+    printf("\n  agreement: ours == floor bit for bit on all %zu lookups", n);
+    if (oiio)
+        printf("; |oiio - ours| over Cs: max %.3g, mean %.3g", max_oiio, sum_oiio / (3.0 * n));
+    printf("\n");
+    if (threads < 2)
+        return;
+    /* One cache, one lock, T threads: what contention costs (wall time). */
+    double ours_t = 1e30, floor_t = 1e30;
+    for (int r = 0; r < repeat; r++) {
+        ours_t = fmin(ours_t, time_parallel(s, fb, ls, n, threads, 0));
+        floor_t = fmin(floor_t, time_parallel(s, fb, ls, n, threads, 1));
+    }
+    printf("  %d threads (wall, per lookup per thread): ours_ns=%.1f floor_ns=%.1f "
+           "ours_over_floor=%.2f\n",
+           threads, ours_t * threads * 1e9 / n, floor_t * threads * 1e9 / n, ours_t / floor_t);
+}
+
+int main(int argc, char **argv)
+{
+    int rows = 24, cols = 48, repeat = 5, use_oiio = 1, threads = 1;
+    uint32_t size = 512, max_res = 32;
+    size_t n = 1000000;
+    const char *scene_dir = NULL, *baked = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--rows") && i + 1 < argc)
+            rows = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--cols") && i + 1 < argc)
+            cols = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--size") && i + 1 < argc)
+            size = (uint32_t)atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--max-res") && i + 1 < argc)
+            max_res = (uint32_t)atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--lookups") && i + 1 < argc)
+            n = (size_t)atol(argv[++i]);
+        else if (!strcmp(argv[i], "--repeat") && i + 1 < argc)
+            repeat = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--scene-dir") && i + 1 < argc)
+            scene_dir = argv[++i];
+        else if (!strcmp(argv[i], "--threads") && i + 1 < argc)
+            threads = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--baked") && i + 1 < argc)
+            baked = argv[++i];
+        else if (!strcmp(argv[i], "--no-oiio"))
+            use_oiio = 0;
+        else {
+            printf(
+                "usage: bench_sampler [--rows R] [--cols C] [--size W] [--max-res N]\n"
+                "                     [--lookups N] [--repeat R] [--scene-dir DIR | --baked OUT]\n"
+                "                     [--threads T] [--no-oiio]\n");
+            return strcmp(argv[i], "--help") ? 2 : 0;
+        }
+    }
+    if (rows < 3 || cols < 3 || size < 16 || repeat < 1 || n < 1 || max_res < 1 || threads < 1 ||
+        threads > 64 || (max_res & (max_res - 1)) || max_res > 4096)
+        return 2;
+
+    char temp[] = "/tmp/pb_bench_sampler_XXXXXX", out[1100], path[1100];
+    const char *dir = scene_dir;
+    if (baked) {
+        /* a bake of this scene made before (--scene-dir): no scene, no bake */
+        snprintf(out, sizeof out, "%s", baked);
+    } else if (!dir) {
+        if (!mkdtemp(temp))
+            die("mkdtemp", NULL);
+        dir = temp;
+    } else if (mkdir(dir, 0777) != 0 && access(dir, W_OK) != 0) {
+        die("cannot create the scene directory", NULL);
+    }
+    pb_error err;
+    if (!baked) {
+        write_scene(dir, rows, cols, size, max_res);
+        snprintf(path, sizeof path, "%s/scene.json", dir);
+        snprintf(out, sizeof out, "%s/bake", dir);
+        pb_scene *scene = NULL;
+        if (pb_scene_read(path, NULL, &scene, &err) != PB_OK)
+            die("scene", &err);
+        pb_bake_options bo;
+        memset(&bo, 0, sizeof bo);
+        bo.thread_count = 2;
+        pb_bake_stats st;
+        if (pb_bake_run(scene, &bo, out, NULL, NULL, &st, &err) != PB_OK)
+            die("bake", &err);
+        pb_scene_destroy(scene);
+    }
+
+    floor_bake fb;
+    memset(&fb, 0, sizeof fb);
+    floor_load(out, &fb);
+    int kmax = 0;
+    for (size_t q = 0; q < fb.quad_count; q++)
+        kmax = fb.quads[q].k > kmax ? fb.quads[q].k : kmax;
+    pb_sampler *s = NULL;
+    if (pb_sampler_open(out, NULL, &s, &err) != PB_OK)
+        die("sampler", &err);
+    pb_bench_oiio *oiio = NULL;
+    if (use_oiio && pb_bench_oiio_available()) {
+        const char **paths = calloc(fb.file_count, sizeof *paths);
+        for (size_t i = 0; i < fb.file_count; i++)
+            paths[i] = fb.files[i].path;
+        oiio = pb_bench_oiio_create(paths, fb.file_count);
+        free(paths);
+        if (!oiio)
+            die("OpenImageIO TextureSystem setup failed", NULL);
+    }
+    if (baked)
+        printf("# bake %s (given with --baked): %zu quads, K up to %d, %zu files; Cs\n", out,
+               fb.quad_count, kmax, fb.file_count);
+    else
+        printf("# scene: UV sphere %dx%d, %zu quads, 2 poses x 6 views %ux%u, baked (atlas, tiff, "
+               "half, centers, max_res %u, K up to %d) into %zu files; Cs (3 channels + "
+               "coverage)\n",
+               rows, cols, fb.quad_count, size, size, max_res, kmax, fb.file_count);
+    printf("# %zu random lookups per set, best of %d interleaved runs; ours warmed by one "
+           "untimed run (cache hits only); 1 thread, thread CPU time%s\n",
+           n, repeat,
+           oiio ? "; oiio = TextureSystem::texture, trilinear MIP, bilinear, clamp"
+                : (use_oiio ? "; OpenImageIO not built in (libopenimageio-dev missing)" : ""));
+    lookup *ls = malloc(n * sizeof *ls);
+    if (!ls)
+        die("out of memory", NULL);
+    make_lookups(&fb, kmax, 1, ls, n);
+    run_set("pow2", s, &fb, oiio, ls, n, repeat, threads);
+    make_lookups(&fb, kmax, 0, ls, n);
+    run_set("npot", s, &fb, oiio, ls, n, repeat, threads);
+    pb_sampler_stats stats;
+    pb_sampler_get_stats(s, &stats);
+    printf("# tile cache: %zu tiles, %zu bytes, %llu hits, %llu misses\n", stats.tiles_cached,
+           stats.cache_bytes, (unsigned long long)stats.hits, (unsigned long long)stats.misses);
+
+    free(ls);
+    pb_bench_oiio_destroy(oiio);
+    pb_sampler_close(s);
+    for (size_t i = 0; i < fb.file_count; i++)
+        for (int l = 0; l < 13; l++)
+            free(fb.files[i].levels[l]);
+    free(fb.files);
+    free(fb.quads);
+    free(fb.face_first);
+    if (!scene_dir && !baked) {
+        char cmd[1200];
+        snprintf(cmd, sizeof cmd, "rm -rf '%s'", temp);
+        if (system(cmd) != 0)
+            fprintf(stderr, "bench_sampler: could not remove %s\n", temp);
+    } else if (scene_dir) {
+        printf("# kept: %s/scene.json and the bake %s\n", dir, out);
+    }
+    return 0;
+}
