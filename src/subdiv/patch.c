@@ -6,6 +6,7 @@
  * non-manifold meshes, where OpenSubdiv has made every non-manifold feature
  * infinitely sharp. */
 #include "subdiv/patch.h"
+#include "subdiv/dart.h"
 #include "subdiv/refine.h"
 
 #include <math.h>
@@ -234,6 +235,7 @@ void pb_patch_eval(double g[4][4][3], double u, double v, double P[3], double dP
  * face i between edges i and i+1 (edges[face_count] == edges[0] when closed).
  * `face` is at index *face_index.  Returns false if the fan is too large. */
 enum { PB_MAX_FAN = 256 };
+_Static_assert((int)PB_MAX_FAN <= (int)PB_DART_MAX_VALENCE, "dart rings fit fans");
 typedef struct fan {
     uint32_t faces[PB_MAX_FAN], corners[PB_MAX_FAN], edges[PB_MAX_FAN + 1];
     uint32_t face_count, face_index;
@@ -285,17 +287,12 @@ static bool build_fan(const pb_level *l, uint32_t face, uint32_t corner, bool cr
     return true;
 }
 
-bool pb_limit_ready(const pb_level *l, uint32_t face, uint32_t corner, int depth)
+bool pb_limit_ready(const pb_level *l, uint32_t face, uint32_t corner)
 {
     uint32_t v = face_vert(l, face, corner);
     bool semi;
-    int sharp = vertex_sharp_edges(l, v, &semi);
+    (void)vertex_sharp_edges(l, v, &semi);
     if (semi)
-        return false;
-    /* A dart's one sharp edge breaks the eigenstructure the smooth limit
-     * masks assume; its neighbourhood shrinks by half per level, so masks
-     * applied PB_DART_DEPTH levels down are exact to rounding. */
-    if (depth < PB_DART_DEPTH && pb_vertex_rule(l->vert_sharpness[v], sharp) == PB_RULE_DART)
         return false;
     for (uint32_t i = l->vert_face_offsets[v]; i < l->vert_face_offsets[v + 1]; i++)
         if (pb_level_face_size(l, l->vert_faces[i]) != 4)
@@ -358,18 +355,17 @@ static void smooth_tangent(const pb_level *l, uint32_t v, const fan *fn, uint32_
  * relative to their limit, renormalised each step.  The crease direction is
  * exact (the crease is a cubic B-spline); crossing with it removes that
  * component, and the rest converges as (mu2/mu1)^n, mu1 = (2 + cos(pi/k))/4.
- * A corner's sector (`corner`: the vertex stays fixed) is handled alike,
- * with the tangent of its first sharp edge, which is exact there. */
-enum { PB_SPAN_ITERATIONS = 400, PB_CORNER_ITERATIONS = 60 };
+ * A corner's sector (`corner`: the vertex stays fixed) is iterated
+ * `corner_levels` times instead (see pb_limit_eval). */
+enum { PB_SPAN_ITERATIONS = 400 };
 
 static void crease_span_normal(const pb_level *l, const fan *fn, uint32_t v, bool corner,
-                               const double along[3], double N[3])
+                               int corner_levels, const double along[3], double N[3])
 {
     /* For a corner (the vertex stays fixed) every edge of the sector moves
      * by exactly 1/2 per level, so the points are scaled by 2 instead of
-     * renormalised: the edges' limit tangents appear, and the face's normal
-     * is that of its own two edges (a corner with smooth edges inside its
-     * sector is a cone point: each face has its own normal there). */
+     * renormalised, and the face's normal is that of its own two edges
+     * after `corner_levels` levels. */
     uint32_t k = fn->face_count;
     double ring[2 * PB_MAX_FAN + 2][3], next[2 * PB_MAX_FAN + 2][3];
     /* Layout: [0] = v, [1 .. k+1] = e_0..e_k, [k+2 .. 2k+1] = d_0..d_k-1. */
@@ -380,7 +376,11 @@ static void crease_span_normal(const pb_level *l, const fan *fn, uint32_t v, boo
         memcpy(ring[k + 2 + i], pos(l, face_vert(l, fn->faces[i], fn->corners[i] + 2)),
                sizeof ring[0]);
     uint32_t count = 2 * k + 2;
-    int iterations = corner ? PB_CORNER_ITERATIONS : PB_SPAN_ITERATIONS;
+    int iterations = corner ? corner_levels : PB_SPAN_ITERATIONS;
+    if (corner)
+        for (uint32_t i = count; i-- > 0;)
+            for (int c = 0; c < 3; c++)
+                ring[i][c] -= ring[0][c];
     for (int it = 0; it < iterations; it++) {
         for (int c = 0; c < 3; c++) {
             double lim = corner ? ring[0][c]
@@ -430,8 +430,46 @@ static void crease_span_normal(const pb_level *l, const fan *fn, uint32_t v, boo
     }
 }
 
-void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3], double d_lead[3],
-                   double d_trail[3], double N[3])
+/* Limit position and (unoriented, unless N is NULL) normal of a dart; `fn`
+ * is its closed fan (see subdiv/dart.h). */
+static void dart_limit(const pb_level *l, uint32_t v, const fan *fn, double P[3], double N[3])
+{
+    uint32_t n = fn->face_count, s = 0;
+    for (uint32_t i = 0; i < n; i++)
+        if (l->edge_sharpness[fn->edges[i]] > 0.0f)
+            s = i;
+    const double *pts[2 * PB_MAX_FAN + 1];
+    pts[0] = pos(l, v);
+    for (uint32_t j = 0; j < n; j++) {
+        uint32_t i = (s + j) % n;
+        pts[1 + j] = pos(l, pb_level_edge_other(l, fn->edges[i], v));
+        pts[1 + n + j] = pos(l, face_vert(l, fn->faces[i], fn->corners[i] + 2));
+    }
+    pb_dart_limit(n, pts, P, N);
+}
+
+/* A valence-2 interior vertex: its 1-ring matrix has eigenvalues 1/4 (e_0 -
+ * e_1), 1/4 (d_0 - d_1) and -1/4 (e_0 + e_1 - 2v), so the limit surface has
+ * no tangent plane there in general (the last mode flips sign every level).
+ * The normal given is that of the two 1/4 modes, the plane the surface has
+ * when the third coefficient lies in it (a vertex on a straight edge). */
+static void valence2_normal(const pb_level *l, uint32_t v, const fan *fn, double N[3])
+{
+    uint32_t i = fn->face_index, o = 1 - i;
+    const double *lead = pos(l, pb_level_edge_other(l, fn->edges[i], v));
+    const double *trail = pos(l, pb_level_edge_other(l, fn->edges[i + 1], v));
+    const double *own = pos(l, face_vert(l, fn->faces[i], fn->corners[i] + 2));
+    const double *other = pos(l, face_vert(l, fn->faces[o], fn->corners[o] + 2));
+    double a[3], b[3];
+    for (int c = 0; c < 3; c++) {
+        a[c] = lead[c] - trail[c];
+        b[c] = own[c] - other[c];
+    }
+    cross(a, b, N);
+}
+
+void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, int level_index, double P[3],
+                   double d_lead[3], double d_trail[3], double N[3])
 {
     uint32_t v = face_vert(l, face, corner);
     const double *pv = pos(l, v);
@@ -449,7 +487,7 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
         d_trail[c] = prev[c] - pv[c];
     }
     if ((rule == PB_RULE_SMOOTH || rule == PB_RULE_DART) && have_fan && fn.closed &&
-        fn.face_count > 2) {
+        fn.face_count >= 2) {
         uint32_t n = fn.face_count;
         double fw = n == 4 ? 1.0 / 36.0 : 1.0 / ((double)n * (n + 5.0));
         double ew = n == 4 ? 1.0 / 9.0 : 4.0 * fw;
@@ -459,9 +497,33 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
             axpy(P, ew, pos(l, pb_level_edge_other(l, fn.edges[i], v)));
             axpy(P, fw, pos(l, face_vert(l, fn.faces[i], fn.corners[i] + 2)));
         }
-        smooth_tangent(l, v, &fn, fn.face_index, d_lead);
-        smooth_tangent(l, v, &fn, (fn.face_index + 1) % n, d_trail);
-        cross(d_lead, d_trail, N);
+        if (n == 2) {
+            /* The smooth position mask is exact at valence 2 too (it is a
+             * left eigenvector of that ring's matrix); the tangent masks'
+             * scale 1/(4 lambda - 1) is not defined there. */
+            valence2_normal(l, v, &fn, N);
+            if (rule == PB_RULE_DART)
+                dart_limit(l, v, &fn, P, NULL);
+        } else {
+            smooth_tangent(l, v, &fn, fn.face_index, d_lead);
+            smooth_tangent(l, v, &fn, (fn.face_index + 1) % n, d_trail);
+            cross(d_lead, d_trail, N);
+            if (rule == PB_RULE_DART) {
+                double smooth_n[3] = {N[0], N[1], N[2]};
+                dart_limit(l, v, &fn, P, N);
+                if (N[0] * smooth_n[0] + N[1] * smooth_n[1] + N[2] * smooth_n[2] < 0.0)
+                    for (int c = 0; c < 3; c++)
+                        N[c] = -N[c];
+                /* Tangents: the smooth ones, into the dart's tangent plane. */
+                double nn = N[0] * N[0] + N[1] * N[1] + N[2] * N[2];
+                if (nn > 0.0) {
+                    double a = (d_lead[0] * N[0] + d_lead[1] * N[1] + d_lead[2] * N[2]) / nn;
+                    double b = (d_trail[0] * N[0] + d_trail[1] * N[1] + d_trail[2] * N[2]) / nn;
+                    axpy(d_lead, -a, N);
+                    axpy(d_trail, -b, N);
+                }
+            }
+        }
     } else if (rule == PB_RULE_CREASE && have_fan && !fn.closed) {
         /* The crease's two sharp edges: the ends of this fan, and the limit
          * curve between them; tangents of the span holding the face. */
@@ -474,6 +536,14 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
             along[c] = 0.5 * (a[c] - b[c]);
         }
         if (k == 1) {
+            /* One face between the two sharp edges (a valence-1 boundary
+             * corner under edge-only, or one side of a crease): the sector's
+             * matrix has a Jordan block at 1/4, the curvature mode of the
+             * crease feeding the face's far point, so the face's normals turn
+             * toward the crease curve's osculating plane as 1/level (Bfr's at
+             * 2^-k inside: angle x k about constant).  That plane, spanned by
+             * the crease tangent and a + b - 2v (Sdc's mask), is the limit;
+             * its sign follows the curvature, so it is oriented by the face. */
             for (int c = 0; c < 3; c++)
                 across[c] = 3.0 * (a[c] + b[c]) - 6.0 * pv[c];
         } else if (k == 2) {
@@ -499,6 +569,16 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
             }
         }
         cross(along, across, N);
+        if (k == 1) {
+            const double *d = pos(l, face_vert(l, fn.faces[0], fn.corners[0] + 2));
+            double inward[3], side[3];
+            for (int c = 0; c < 3; c++)
+                inward[c] = d[c] - pv[c];
+            cross(along, inward, side);
+            if (N[0] * side[0] + N[1] * side[1] + N[2] * side[2] < 0.0)
+                for (int c = 0; c < 3; c++)
+                    N[c] = -N[c];
+        }
         if (k > 2) {
             /* Orient like the chord normal of the span's end edges. */
             double chord[3], ea[3], eb[3];
@@ -508,7 +588,7 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
             }
             cross(ea, eb, chord);
             double fallback[3] = {N[0], N[1], N[2]};
-            crease_span_normal(l, &fn, v, false, along, N);
+            crease_span_normal(l, &fn, v, false, 0, along, N);
             double dot = N[0] * fallback[0] + N[1] * fallback[1] + N[2] * fallback[2];
             if (dot < 0.0)
                 for (int c = 0; c < 3; c++)
@@ -525,7 +605,19 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
         }
     } else {
         /* A corner: the limit curves of the sharp edges bounding the face's
-         * sector leave the vertex along those edges. */
+         * sector leave the vertex along those edges.  With several faces in
+         * the sector each face's normal is that of its own two edges after
+         * PB_SHARP_CORNER_LEVEL levels, as OpenSubdiv evaluates it (Far's
+         * Gregory end cap at a sharp corner points its edge derivatives at
+         * the neighbouring patch corners, "approximating these for now",
+         * catmarkPatchBuilder.cpp, and Bfr refines to that level).  The
+         * exact limit differs: the sector's matrix has a Jordan block at 1/2
+         * (boundary edges and interior modes share the eigenvalue), so every
+         * face's edge directions turn toward the sum of the two boundary
+         * tangents as 1/level and all faces end in the plane of the boundary
+         * tangents, a plane reached only absurdly deep (2^-1000 of the face
+         * leaves 0.15 rad) and ill-conditioned where the boundary is straight.
+         * OpenSubdiv's value is the one its surface shows around the vertex. */
         memcpy(P, pv, 3 * sizeof(double));
         if (have_fan && !fn.closed) {
             double ea[3], eb[3];
@@ -537,15 +629,14 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, double P[3
             }
             cross(ea, eb, N);
             if (fn.face_count > 1) {
-                double fallback[3] = {N[0], N[1], N[2]};
-                crease_span_normal(l, &fn, v, true, ea, N);
+                int levels = PB_SHARP_CORNER_LEVEL - level_index;
+                crease_span_normal(l, &fn, v, true, levels > 0 ? levels : 0, ea, N);
                 /* Same side as the face's own corner. */
                 double own[3];
                 cross(d_lead, d_trail, own);
                 if (N[0] * own[0] + N[1] * own[1] + N[2] * own[2] < 0.0)
                     for (int c = 0; c < 3; c++)
                         N[c] = -N[c];
-                (void)fallback;
             }
         } else {
             cross(d_lead, d_trail, N);

@@ -7,7 +7,9 @@
  * corner: then its limit surface is exactly the bicubic B-spline of its 16
  * control points, points across sharp edges being reflected ("phantom")
  * points.  Elsewhere the evaluator refines; at an irregular vertex itself it
- * uses the limit masks (Sdc::Scheme<CATMARK> limit and tangent masks). */
+ * uses the limit masks (Sdc::Scheme<CATMARK> limit and tangent masks), or,
+ * where those are not the limit (darts, valence 2, sharp corners with several
+ * faces), what docs/subdiv-conventions.md "Irregular corners" describes. */
 #ifndef PB_SUBDIV_PATCH_H
 #define PB_SUBDIV_PATCH_H
 
@@ -26,15 +28,21 @@ void pb_patch_eval(double grid[4][4][3], double u, double v, double P[3], double
                    double dPdv[3]);
 
 /* Whether corner vertex `corner` of face `face` can be evaluated with limit
- * masks (no semi-sharp feature left at it, quads all around; darts only
- * `depth` levels down). */
-bool pb_limit_ready(const pb_level *level, uint32_t face, uint32_t corner, int depth);
-enum { PB_DART_DEPTH = 36 };
+ * masks: no semi-sharp feature left at it, quads all around. */
+bool pb_limit_ready(const pb_level *level, uint32_t face, uint32_t corner);
+
+/* At an infinitely sharp corner whose sector holds several faces, OpenSubdiv
+ * (Far's Gregory end caps, hence Bfr) takes the face's own edge directions at
+ * its deepest level as the tangents; paintbake does the same at Bfr's highest
+ * approximation level (docs/subdiv-conventions.md, "Irregular corners"). */
+enum { PB_SHARP_CORNER_LEVEL = 10 };
 
 /* Limit position, the derivatives along the face's leading edge (toward
  * corner+1) and trailing edge (toward corner-1) in the level's own parameter
- * scale, and the limit normal, at corner `corner` of `face`. */
-void pb_limit_eval(const pb_level *level, uint32_t face, uint32_t corner, double P[3],
-                   double d_lead[3], double d_trail[3], double N[3]);
+ * scale, and the limit normal, at corner `corner` of `face`.  `level_index` is
+ * the subdivision level of `level` counted from the control mesh (n-gon sub-quads
+ * are level 1). */
+void pb_limit_eval(const pb_level *level, uint32_t face, uint32_t corner, int level_index,
+                   double P[3], double d_lead[3], double d_trail[3], double N[3]);
 
 #endif

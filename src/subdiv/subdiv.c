@@ -393,7 +393,8 @@ static void store(const pb_grid *out, size_t i, const double P[3], const double 
 typedef struct eval_context {
     const pb_refine_options *refine;
     pb_dice_workspace *ws;
-    int rings; /* neighbourhood depth kept around each local face */
+    int rings;      /* neighbourhood depth kept around each local face */
+    int base_level; /* subdivision level of depth 0: 1 under an n-gon, else 0 */
     const double *uv;
     const pb_grid *out;
     pb_result result;
@@ -455,12 +456,12 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         else if (u == u0 && v == v0 + h)
             q = 3;
         uint32_t corner = q < 0 ? 0 : (uint32_t)((q + rot) & 3);
-        if (q < 0 || !pb_limit_ready(l, face, corner, depth)) {
+        if (q < 0 || !pb_limit_ready(l, face, corner)) {
             i++;
             continue;
         }
         double P[3], dl[3], dt[3], N[3], du[3], dv[3];
-        pb_limit_eval(l, face, corner, P, dl, dt, N);
+        pb_limit_eval(l, face, corner, cx->base_level + depth, P, dl, dt, N);
         for (int c = 0; c < 3; c++) {
             switch (q) {
             case 0:
@@ -552,7 +553,13 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
         !ensure_map(&w->face_map, &w->face_cap, l->face_count))
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     pb_arena_release(&w->arena, (pb_arena_mark){NULL, 0});
-    eval_context cx = {&s->topo->refine, w, s->topo->refine.chaikin ? 2 : 1, uv, out, PB_OK};
+    eval_context cx = {.refine = &s->topo->refine,
+                       .ws = w,
+                       .rings = s->topo->refine.chaikin ? 2 : 1,
+                       .base_level = pb_level_face_size(l, face) == 4 ? 0 : 1,
+                       .uv = uv,
+                       .out = out,
+                       .result = PB_OK};
     pb_level ring;
     uint32_t ring_face;
     if (!pb_level_extract_ring(l, face, cx.rings, &w->arena, w->vert_map, w->face_map, &ring,

@@ -49,21 +49,3 @@ foreach(mesh ${PB_OSD_MESHES})
     add_test(NAME osd.${name}.16.centers COMMAND osd_compare ${mesh} --rate 16)
   endif()
 endforeach()
-
-# Known deviations from OpenSubdiv, tracked rather than hidden: these
-# vertices-mode runs fail at one kind of irregular grid vertex each, where
-# paintbake's limit normal (or position) and Bfr's disagree; every other
-# point of these meshes passes.  WILL_FAIL keeps them running: when one is
-# fixed it turns into a test failure here and must move out of this list.
-#  corner_boundary          normal at a tagged corner on a two-face boundary vertex (a cone point)
-#  ngon_boundary_vertex_ib0 position and normal at a valence-2 interior vertex
-#  openmix_ib2              normal at valence-1 boundary corners under edge-only (a Jordan block:
-#                           paintbake uses the exact eigenvector, Bfr is taken 1e-7 inside)
-#  sharp_box_corners        normal at a valence-3 dart
-foreach(name corner_boundary ngon_boundary_vertex_ib0 openmix_ib2 sharp_box_corners)
-  foreach(rate 1 2 3 5 8)
-    if(TEST osd.${name}.${rate}.vertices)
-      set_tests_properties(osd.${name}.${rate}.vertices PROPERTIES WILL_FAIL TRUE LABELS known-deviation)
-    endif()
-  endforeach()
-endforeach()

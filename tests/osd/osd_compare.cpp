@@ -46,18 +46,28 @@
 //     or boundary that is the one-sided normal of the face's own sheet).  At
 //     "singular" corners, a non-manifold vertex or an infinitely sharp interior
 //     vertex (a cone point), no normal exists and only positions are compared.
-//     Where OpenSubdiv's own derivatives at the corner are degenerate
-//     (|dP/du x dP/dv| < kIllConditioned * largest^2, or NaN: valence-1 corners
-//     under edge-only, valence-2 vertices), its normal there is noise, and the
-//     reference normal is the face's normal 1e-7 inside the corner (the limit
-//     of the face's normals, which Bfr reaches continuously).
+//     At a face alone between the two sharp edges of a crease-rule vertex (a
+//     valence-1 corner under edge-only, the one-face side of a crease) the
+//     face's normals reach their limit only as 1/log(1/distance), and the
+//     reference is the crease curve's osculating plane built from Bfr
+//     positions along the face's two edges (see crease_curve_normal).
+//     Elsewhere, where OpenSubdiv's own derivatives at the corner are
+//     degenerate (|dP/du x dP/dv| < kIllConditioned * largest^2, or NaN:
+//     valence-2 vertices), its normal there is noise, and the reference
+//     normal is the face's normal 1e-7 inside the corner, where Bfr evaluates
+//     its level-10 patch.
 //     At darts (one infinitely sharp edge ending at the vertex) Sdc's limit
 //     masks are the smooth ones, not exact, so Bfr's corner value still moves
 //     with the approximation level (dart_v5: position by 6e-5 from level 8 to
-//     10, normal by 4e-3); it converges geometrically (ratio ~0.3-0.4 per two
-//     levels), and the reference there is the Aitken extrapolation of Bfr at
-//     levels 6, 8 and 10, with the tolerance widened to the size of the
-//     extrapolation step where that is larger.
+//     10, normal by 4e-3), converging as (lambda3/lambda2)^level of the
+//     dart's ring matrix, too slowly at high valence for any extrapolation
+//     from levels <= 10 (0.965 per level at valence 16).  The reference
+//     there is osdref::DartReference: the eigen-analysis of that matrix,
+//     measured from OpenSubdiv's refinement, with the usual tolerances;
+//     osd_selfcheck checks it against the Aitken extrapolation of Bfr at
+//     levels 6, 8 and 10 up to valence 8.  (Darts it cannot analyse, of
+//     valence 2, keep that extrapolation, with the tolerance widened to the
+//     size of its step where that is larger.)
 //  Micropolygon centres never fall on a corner, so in centres mode nothing is
 //  skipped.
 //
@@ -412,16 +422,22 @@ int main(int argc, char **argv)
     struct Point {
         int ptex, face, quad;
         double u, v;
-        bool irregular, singular, extrapolated;
+        bool irregular, singular, extrapolated, crease_curve;
         osdref::Sample s;
         double nref[3];          // extrapolated reference normal (darts)
         double widen_p, widen_n; // size of the extrapolation step (darts)
     };
     // Darts: Bfr's corner value still moves with the approximation level
-    // (Sdc's dart limit mask is the smooth one), converging geometrically;
-    // the reference there is the Aitken extrapolation of levels 6, 8, 10.
+    // (Sdc's dart limit mask is the smooth one), converging only as
+    // (lambda3/lambda2)^level: (0.611/0.633)^level at valence 16.  The
+    // reference there is osdref::DartReference, the eigen-analysis of the
+    // dart's 1-ring matrix as OpenSubdiv refines it (osd_selfcheck checks it
+    // against the Aitken extrapolation of Bfr at levels 6, 8, 10 where that
+    // converges); the extrapolation itself remains for darts it cannot
+    // handle (a valence-2 dart).
     std::unique_ptr<osdref::BfrEvaluator> osd6, osd8;
-    long darts_extrapolated = 0;
+    std::unique_ptr<osdref::DartReference> darts;
+    long darts_extrapolated = 0, darts_exact = 0;
     auto extrapolate = [](const double *x6, const double *x8, const double *x10,
                           double *out) -> double {
         double d1[3], d2[3], dd = 0, dn = 0;
@@ -442,6 +458,30 @@ int main(int argc, char **argv)
         for (int c = 0; c < 3; c++)
             n[c] /= l;
     };
+    // One face between the two sharp edges of a crease-rule vertex (valence-1
+    // boundary corners under edge-only, the one-face side of a crease): the
+    // sector's 1-ring matrix has eigenvalue 1/4 twice in a Jordan block (the
+    // crease's curvature mode feeds the face's far point), so the face's
+    // normals turn toward their limit only as 1/level: Bfr's normal at
+    // distance 2^-k inside is off by about C/k (measured: angle x k nearly
+    // constant for k = 4..10), and below 2^-10 Bfr evaluates its level-10
+    // Gregory end cap, whose corner derivatives both run along the crease,
+    // so neither its corner value nor one 1e-7 inside is the limit.  The
+    // limit is the crease curve's osculating plane: the Jordan block's
+    // eigenvector direction is the curve's second difference a + b - 2v
+    // (Sdc's tangent mask for one face), and the curve's tangent lies along
+    // the crease.  The curve is a cubic B-spline (the crease rule), a cubic on
+    // each side of the vertex with C2 contact there, which Bfr evaluates
+    // exactly on the face's two edges away from the corner, so two Richardson
+    // steps on its differences there give P' and P'' exactly
+    // (osdref::crease_curve_normal).  The plane's sign follows the curvature,
+    // so it is oriented like the face's normal 1e-7 inside.
+    long crease_curves = 0;
+    auto crease_curve_normal = [&](int f, int k, int ptex, double u, double v, double *out) {
+        osdref::crease_curve_normal(
+            [&](double uu, double vv, osdref::Sample &s) { evaluate(f, k, ptex, uu, vv, s); }, u, v,
+            out);
+    };
     std::vector<Point> points;
     std::map<std::string, long> skipped;
     for (int f = 0; f < osd.face_count(); f++) {
@@ -458,7 +498,7 @@ int main(int argc, char **argv)
                     p.quad = k;
                     p.u = ((double)i + offset) / (double)rate;
                     p.v = ((double)j + offset) / (double)rate;
-                    p.irregular = p.singular = p.extrapolated = false;
+                    p.irregular = p.singular = p.extrapolated = p.crease_curve = false;
                     p.widen_p = p.widen_n = 0.0;
                     if (vertices && (i == 0 || i == rate) && (j == 0 || j == rate)) {
                         int c = i == 0 ? (j == 0 ? 0 : 3) : (j == 0 ? 1 : 2);
@@ -466,11 +506,27 @@ int main(int argc, char **argv)
                             p.irregular = true;
                             p.singular = corners.singular[ptex][c];
                             p.extrapolated = corners.dart[ptex][c];
+                            p.crease_curve = corners.crease_curve[ptex][c];
                             skipped[corners.why[ptex][c]]++;
                         }
                     }
                     evaluate(f, k, ptex, p.u, p.v, p.s);
-                    if (p.extrapolated) {
+                    double dart_P[3], dart_n[3];
+                    if (p.extrapolated && !darts)
+                        darts.reset(new osdref::DartReference(ref));
+                    int corner = (p.u == 0 ? (p.v == 0 ? 0 : 3) : (p.v == 0 ? 1 : 2));
+                    if (p.extrapolated &&
+                        darts->eval(corners.vertex1[ptex][corner], dart_P, dart_n)) {
+                        double face[3];
+                        unit_normal(p.s, face);
+                        double dot =
+                            face[0] * dart_n[0] + face[1] * dart_n[1] + face[2] * dart_n[2];
+                        for (int c = 0; c < 3; c++) {
+                            p.s.P[c] = dart_P[c];
+                            p.nref[c] = dot < 0 ? -dart_n[c] : dart_n[c];
+                        }
+                        darts_exact++;
+                    } else if (p.extrapolated) {
                         if (!osd6) {
                             osd6.reset(new osdref::BfrEvaluator(ref, 6));
                             osd8.reset(new osdref::BfrEvaluator(ref, 8));
@@ -491,6 +547,10 @@ int main(int argc, char **argv)
                         for (double &c : p.nref)
                             c /= l;
                         darts_extrapolated++;
+                    }
+                    if (p.crease_curve) {
+                        crease_curve_normal(p.face, p.quad, p.ptex, p.u, p.v, p.nref);
+                        crease_curves++;
                     }
                     points.push_back(p);
                 }
@@ -553,15 +613,15 @@ int main(int argc, char **argv)
             } else if (p.singular) {
                 singular_points++;
             } else {
-                if (p.extrapolated) {
+                if (p.extrapolated || p.crease_curve) {
                     for (int c = 0; c < 3; c++)
                         n[c] = p.nref[c];
                 } else if (!(len >= kIllConditioned * max_derivative * max_derivative)) {
                     // Near-parallel or vanishing derivatives at the corner
-                    // (valence-1 corners under edge-only; valence 2, where
-                    // Bfr's normal is NaN): the direction of
-                    // the cross product there is noise, so the reference is
-                    // the face's own normal a step of 1e-7 inside the corner.
+                    // (valence 2, where Bfr's normal is NaN): the direction
+                    // of the cross product there is noise, so the reference
+                    // is the face's own normal a step of 1e-7 inside the
+                    // corner.
                     osdref::Sample q;
                     double du = p.u == 0 ? 1e-7 : -1e-7, dv = p.v == 0 ? 1e-7 : -1e-7;
                     evaluate(p.face, p.quad, p.ptex, p.u + du, p.v + dv, q);
@@ -603,10 +663,18 @@ int main(int argc, char **argv)
     wn.print();
     if (wi.count)
         wi.print();
+    if (darts_exact)
+        std::printf("  %ld dart corners: reference position and normal from the eigen-analysis of "
+                    "OpenSubdiv's dart ring\n",
+                    darts_exact);
     if (darts_extrapolated)
         std::printf("  %ld dart corners: reference position and normal extrapolated from Bfr "
                     "levels 6, 8, 10\n",
                     darts_extrapolated);
+    if (crease_curves)
+        std::printf("  %ld one-face crease corners: reference normal is the crease curve's "
+                    "osculating plane from Bfr positions\n",
+                    crease_curves);
     if (ill_conditioned)
         std::printf("  %ld irregular corners with ill-conditioned derivatives: reference normal "
                     "taken 1e-7 inside\n",

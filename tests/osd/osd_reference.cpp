@@ -411,6 +411,31 @@ const char *irregular_reason(const Far::TopologyLevel &level, Far::Index v, bool
     return "extraordinary boundary vertex";
 }
 
+// Whether face `face` of `level` lies alone between two infinitely sharp
+// edges at vertex v, which has exactly two (boundary edges are infinitely
+// sharp under edge-only) and is not itself sharp: the crease rule applies.
+bool one_face_crease_sector(const Far::TopologyLevel &level, Far::Index v, Far::Index face)
+{
+    if (v == Far::INDEX_INVALID || level.IsVertexInfSharp(v) || level.IsVertexNonManifold(v))
+        return false;
+    Far::ConstIndexArray edges = level.GetVertexEdges(v);
+    int sharp = 0;
+    for (int i = 0; i < edges.size(); i++)
+        sharp += level.IsEdgeInfSharp(edges[i]);
+    if (sharp != 2)
+        return false;
+    Far::ConstIndexArray fe = level.GetFaceEdges(face);
+    int at_v = 0, sharp_at_v = 0;
+    for (int i = 0; i < fe.size(); i++) {
+        Far::ConstIndexArray ev = level.GetEdgeVertices(fe[i]);
+        if (ev[0] == v || ev[1] == v) {
+            at_v++;
+            sharp_at_v += level.IsEdgeInfSharp(fe[i]);
+        }
+    }
+    return at_v == 2 && sharp_at_v == 2;
+}
+
 } // namespace
 
 CornerRegularity classify_corners(const RefMesh &mesh)
@@ -427,10 +452,13 @@ CornerRegularity classify_corners(const RefMesh &mesh)
     out.why.resize(first.back());
     out.singular.resize(first.back());
     out.dart.resize(first.back());
+    out.crease_curve.resize(first.back());
+    out.vertex1.resize(first.back());
     for (int f = 0; f < l0.GetNumFaces(); f++) {
         Far::ConstIndexArray fv = l0.GetFaceVertices(f);
         Far::ConstIndexArray fe = l0.GetFaceEdges(f);
         int n = fv.size();
+        Far::ConstIndexArray children = l0.GetFaceChildFaces(f);
         for (int k = 0; k < (n == 4 ? 1 : n); k++) {
             Far::Index corner[4];
             if (n == 4) {
@@ -453,10 +481,269 @@ CornerRegularity classify_corners(const RefMesh &mesh)
                 out.singular[first[f] + k][c] = singular;
                 out.dart[first[f] + k][c] = why && !std::strcmp(why, "dart");
                 out.why[first[f] + k][c] = why ? why : "";
+                out.vertex1[first[f] + k][c] = corner[c];
+                // The level-1 face at this corner: child c of a quad, the
+                // sub-quad itself for an n-gon.
+                Far::Index child = children[n == 4 ? c : k];
+                out.crease_curve[first[f] + k][c] =
+                    why && !singular && one_face_crease_sector(l1, corner[c], child);
             }
         }
     }
     return out;
+}
+
+// ---------------------------------------------------------------- darts
+
+namespace
+{
+
+struct Scalar {
+    double x;
+    void Clear()
+    {
+        x = 0.0;
+    }
+    void AddWithWeight(const Scalar &src, double w)
+    {
+        x += w * src.x;
+    }
+};
+
+void cross(const double *a, const double *b, double *o)
+{
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+// out = w M for the dense m x m matrix M (row i: new point i).
+void left_apply(const std::vector<double> &M, int m, const std::vector<double> &w,
+                std::vector<double> &out)
+{
+    out.assign(m, 0.0);
+    for (int i = 0; i < m; i++)
+        for (int k = 0; k < m; k++)
+            out[k] += w[i] * M[(size_t)i * m + k];
+}
+
+} // namespace
+
+DartReference::DartReference(const RefMesh &mesh)
+{
+    refiner_ = make_refiner(mesh);
+    refiner_->RefineUniform(Far::TopologyRefiner::UniformOptions(2));
+    const Far::TopologyLevel &l1 = refiner_->GetLevel(1);
+    std::vector<Point3> p0(mesh.vertex_count()), p1(l1.GetNumVertices());
+    for (int v = 0; v < mesh.vertex_count(); v++)
+        for (int c = 0; c < 3; c++)
+            p0[v].p[c] = mesh.positions[3 * v + c];
+    Far::PrimvarRefinerReal<double> primvar(*refiner_);
+    Point3 *src = p0.data(), *dst = p1.data();
+    primvar.Interpolate(1, src, dst);
+    level1_.resize(p1.size() * 3);
+    for (size_t i = 0; i < p1.size(); i++)
+        std::memcpy(&level1_[3 * i], p1[i].p, sizeof p1[i].p);
+}
+
+DartReference::~DartReference() = default;
+
+bool DartReference::eval(int v, double P[3], double n[3]) const
+{
+    auto it = cache_.find(v);
+    if (it == cache_.end()) {
+        Result r{};
+        r.ok = compute(v, r.P, r.n);
+        it = cache_.emplace(v, r).first;
+    }
+    std::memcpy(P, it->second.P, sizeof it->second.P);
+    std::memcpy(n, it->second.n, sizeof it->second.n);
+    return it->second.ok;
+}
+
+bool DartReference::compute(int v, double P[3], double n_out[3]) const
+{
+    const Far::TopologyLevel &l1 = refiner_->GetLevel(1);
+    if (v == Far::INDEX_INVALID || l1.IsVertexBoundary(v) || l1.IsVertexNonManifold(v) ||
+        l1.IsVertexInfSharp(v))
+        return false;
+    Far::ConstIndexArray edges = l1.GetVertexEdges(v), faces = l1.GetVertexFaces(v);
+    int n = faces.size(), sharp_edge = -1, sharp_count = 0;
+    bool semi = l1.IsVertexSemiSharp(v);
+    for (int i = 0; i < edges.size(); i++) {
+        semi = semi || l1.IsEdgeSemiSharp(edges[i]);
+        if (l1.IsEdgeInfSharp(edges[i])) {
+            sharp_edge = edges[i];
+            sharp_count++;
+        }
+    }
+    // A semi-sharp feature would make the ring's matrix change with the level.
+    if (sharp_count != 1 || semi || edges.size() != n || n < 3)
+        return false;
+    auto other = [&](Far::Index e) {
+        Far::ConstIndexArray ev = l1.GetEdgeVertices(e);
+        return ev[0] == v ? ev[1] : ev[0];
+    };
+    // The ring from the sharp edge on, face j = (v, e_j, d_j, e_j+1).
+    std::vector<Far::Index> ring_e, ring_d, ring_edge, ring_face;
+    Far::Index e = sharp_edge;
+    for (int j = 0; j < n; j++) {
+        Far::Index a = other(e), next = Far::INDEX_INVALID;
+        for (int i = 0; i < n && next == Far::INDEX_INVALID; i++) {
+            Far::ConstIndexArray fv = l1.GetFaceVertices(faces[i]);
+            if (fv.size() != 4)
+                return false;
+            int c = 0;
+            while (c < 4 && fv[c] != v)
+                c++;
+            if (c < 4 && fv[(c + 1) % 4] == a) {
+                ring_face.push_back(faces[i]);
+                ring_d.push_back(fv[(c + 2) % 4]);
+                Far::Index b = fv[(c + 3) % 4];
+                for (int k = 0; k < n; k++)
+                    if (other(edges[k]) == b)
+                        next = edges[k];
+            }
+        }
+        if (next == Far::INDEX_INVALID)
+            return false;
+        ring_e.push_back(a);
+        ring_edge.push_back(e);
+        e = next;
+    }
+    if (e != sharp_edge)
+        return false;
+    const int m = 1 + 2 * n;
+    std::vector<Far::Index> ring1(m), ring2(m);
+    ring1[0] = v;
+    ring2[0] = l1.GetVertexChildVertex(v);
+    for (int j = 0; j < n; j++) {
+        ring1[1 + j] = ring_e[j];
+        ring2[1 + j] = l1.GetEdgeChildVertex(ring_edge[j]);
+        ring1[1 + n + j] = ring_d[j];
+        ring2[1 + n + j] = l1.GetFaceChildVertex(ring_face[j]);
+    }
+    // M, column k: the child ring's values for an impulse at ring point k.
+    std::vector<double> M((size_t)m * m);
+    std::vector<Scalar> in(l1.GetNumVertices()), out(refiner_->GetLevel(2).GetNumVertices());
+    Far::PrimvarRefinerReal<double> primvar(*refiner_);
+    for (int k = 0; k < m; k++) {
+        for (Scalar &x : in)
+            x.x = 0.0;
+        in[ring1[k]].x = 1.0;
+        Scalar *src = in.data(), *dst = out.data();
+        primvar.Interpolate(2, src, dst);
+        for (int i = 0; i < m; i++)
+            M[(size_t)i * m + k] = out[ring2[i]].x;
+    }
+    auto X = [&](int k, int c) { return level1_[3 * (size_t)ring1[k] + c]; };
+    // Position: the left eigenvector for 1 (the others decay as 0.66^k at most).
+    std::vector<double> w(m, 1.0 / m), t;
+    for (int it = 0; it < 3000; it++) {
+        left_apply(M, m, w, t);
+        w.swap(t);
+    }
+    for (int c = 0; c < 3; c++) {
+        P[c] = 0.0;
+        for (int k = 0; k < m; k++)
+            P[c] += w[k] * X(k, c);
+    }
+    // Tangent plane: two weight vectors summing to 0, iterated together and
+    // kept orthonormal, span the dominant invariant subspace.
+    std::vector<double> a(m, 0.0), b(m, 0.0), ta, tb;
+    a[0] = -1.0;
+    a[1] = 1.0;
+    b[0] = -1.0;
+    b[2] = 1.0;
+    double last[3] = {0, 0, 0};
+    for (int it = 0; it < 200000; it++) {
+        left_apply(M, m, a, ta);
+        left_apply(M, m, b, tb);
+        double sa = 0, sb = 0;
+        for (int k = 0; k < m; k++) {
+            sa += ta[k];
+            sb += tb[k];
+        }
+        ta[0] -= sa; // removes the eigenvalue-1 component that rounding leaves
+        tb[0] -= sb;
+        double na = 0;
+        for (double x : ta)
+            na += x * x;
+        na = std::sqrt(na);
+        for (double &x : ta)
+            x /= na;
+        double d = 0;
+        for (int k = 0; k < m; k++)
+            d += ta[k] * tb[k];
+        double nb = 0;
+        for (int k = 0; k < m; k++) {
+            tb[k] -= d * ta[k];
+            nb += tb[k] * tb[k];
+        }
+        nb = std::sqrt(nb);
+        for (double &x : tb)
+            x /= nb;
+        a.swap(ta);
+        b.swap(tb);
+        if (it % 50 == 49) {
+            double T1[3], T2[3], nn[3];
+            for (int c = 0; c < 3; c++) {
+                T1[c] = T2[c] = 0.0;
+                for (int k = 0; k < m; k++) {
+                    T1[c] += a[k] * X(k, c);
+                    T2[c] += b[k] * X(k, c);
+                }
+            }
+            cross(T1, T2, nn);
+            double l = std::sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
+            for (double &x : nn)
+                x /= l;
+            if (nn[0] * last[0] + nn[1] * last[1] + nn[2] * last[2] < 0)
+                for (double &x : nn)
+                    x = -x;
+            double change = std::sqrt((nn[0] - last[0]) * (nn[0] - last[0]) +
+                                      (nn[1] - last[1]) * (nn[1] - last[1]) +
+                                      (nn[2] - last[2]) * (nn[2] - last[2]));
+            std::memcpy(last, nn, sizeof last);
+            if (change < 1e-14)
+                break;
+        }
+    }
+    std::memcpy(n_out, last, sizeof last);
+    return true;
+}
+
+void crease_curve_normal(const std::function<void(double, double, Sample &)> &eval, double u,
+                         double v, double out[3])
+{
+    // The crease's limit curve is a cubic on each side of the vertex with C2
+    // contact there, and the face's two edges run along it with the same
+    // parameter scale.  With T(h) = P(h) - P(-h), D(h) = P(h) + P(-h) - 2 P(0):
+    // 8 T(h) - T(2h) = 12 h P'(0) and 8 D(h) - D(2h) = 4 h^2 P''(0) exactly.
+    double su = u == 0 ? 1.0 : -1.0, sv = v == 0 ? 1.0 : -1.0;
+    const double h = 0.25;
+    Sample s0, a1, b1, a2, b2, inside;
+    eval(u, v, s0);
+    eval(u + su * h, v, a1);
+    eval(u, v + sv * h, b1);
+    eval(u + su * 2 * h, v, a2);
+    eval(u, v + sv * 2 * h, b2);
+    eval(u + su * 1e-7, v + sv * 1e-7, inside);
+    double t[3], d[3], face[3];
+    for (int c = 0; c < 3; c++) {
+        t[c] = 8 * (a1.P[c] - b1.P[c]) - (a2.P[c] - b2.P[c]);
+        d[c] = 8 * (a1.P[c] + b1.P[c] - 2 * s0.P[c]) - (a2.P[c] + b2.P[c] - 2 * s0.P[c]);
+    }
+    out[0] = t[1] * d[2] - t[2] * d[1];
+    out[1] = t[2] * d[0] - t[0] * d[2];
+    out[2] = t[0] * d[1] - t[1] * d[0];
+    face[0] = inside.Du[1] * inside.Dv[2] - inside.Du[2] * inside.Dv[1];
+    face[1] = inside.Du[2] * inside.Dv[0] - inside.Du[0] * inside.Dv[2];
+    face[2] = inside.Du[0] * inside.Dv[1] - inside.Du[1] * inside.Dv[0];
+    double l = std::sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2]);
+    double dot = out[0] * face[0] + out[1] * face[1] + out[2] * face[2];
+    for (int c = 0; c < 3; c++)
+        out[c] /= dot < 0 ? -l : l;
 }
 
 } // namespace osdref

@@ -22,6 +22,7 @@
 #include <opensubdiv/far/topologyRefiner.h>
 
 #include <array>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -167,11 +168,61 @@ struct CornerRegularity {
     std::vector<std::array<bool, 4>> singular; // irregular and no normal
     // Darts: Sdc's dart limit masks are the smooth ones, not exact, so Bfr's
     // value at the corner still moves with the approximation level (normal by
-    // 5.6e-4 rad from level 8 to 10 on dart_grid); osd_compare extrapolates.
+    // 5.6e-4 rad from level 8 to 10 on dart_grid); osd_compare uses
+    // DartReference there.
     std::vector<std::array<bool, 4>> dart;
+    // One face between two infinitely sharp (or, under edge-only, boundary)
+    // edges of a crease-rule vertex: a valence-1 boundary corner under
+    // edge-only, or the one-face side of a crease.  There the normal is the
+    // crease curve's osculating plane, which the face's normals approach only
+    // as 1/log(1/distance); osd_compare builds that plane from Bfr positions.
+    std::vector<std::array<bool, 4>> crease_curve;
     std::vector<std::array<std::string, 4>> why; // why not regular (for messages)
+    std::vector<std::array<int, 4>> vertex1;     // the level-1 vertex at the corner
 };
 CornerRegularity classify_corners(const RefMesh &mesh);
+
+// Exact limit position and normal at darts (a smooth vertex with one
+// infinitely sharp edge), from OpenSubdiv's own refinement: the subdivision
+// matrix M of the vertex's 1-ring (v, e_j, d_j) at level 1 is measured with
+// Far::PrimvarRefiner (impulses at level 1, their values on the child ring at
+// level 2), and its left eigenvector for 1 gives the position, its dominant
+// two-dimensional left-invariant subspace (block power iteration on weights
+// summing to 0) the tangent plane.  Nothing about the dart rule is assumed.
+// Bfr cannot give these directly: at darts it applies Sdc's smooth masks at
+// level 10, which converge only as (lambda3/lambda2)^level (osd_selfcheck
+// compares the two).
+class DartReference
+{
+  public:
+    explicit DartReference(const RefMesh &mesh);
+    ~DartReference();
+    // v: a level-1 vertex (CornerRegularity::vertex1); false unless it is a
+    // manifold interior dart surrounded by quads.  n is unit, unoriented.
+    bool eval(int v, double P[3], double n[3]) const;
+    int valence(int v) const
+    {
+        return refiner_->GetLevel(1).GetVertexFaces(v).size();
+    }
+
+  private:
+    bool compute(int v, double P[3], double n[3]) const;
+    std::unique_ptr<Far::TopologyRefiner> refiner_;
+    std::vector<double> level1_; // positions, 3 per level-1 vertex
+    struct Result {
+        bool ok;
+        double P[3], n[3];
+    };
+    mutable std::map<int, Result> cache_; // one dart serves all its faces
+};
+
+// The osculating-plane normal of the crease curve at a crease_curve corner
+// (u,v) of a ptex face, from positions `eval(u, v, sample)` along the face's
+// two edges at ptex distances 1/4 and 1/2 (osd_compare.cpp explains why this
+// is the limit normal and why the construction is exact), oriented like the
+// face's normal 1e-7 inside.  `out` is a unit vector.
+void crease_curve_normal(const std::function<void(double, double, Sample &)> &eval, double u,
+                         double v, double out[3]);
 
 } // namespace osdref
 

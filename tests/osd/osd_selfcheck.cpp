@@ -17,7 +17,13 @@
 //         at rate-8 centres;
 //       * at irregular corners in smooth regions, Bfr's normal against
 //         OpenSubdiv's exact limit normal (Far::PrimvarRefiner::Limit tangents
-//         after one uniform level), which bounds the angle osd_compare allows.
+//         after one uniform level), which bounds the angle osd_compare allows;
+//       * at valence-1 corners under edge-only, osd_compare's crease-curve
+//         reference normal against Sdc's crease tangent masks, and Bfr's
+//         normals inside the corner approaching it;
+//       * at darts up to valence 8, osd_compare's dart reference (the
+//         eigen-analysis of OpenSubdiv's dart ring) against the Aitken
+//         extrapolation of Bfr at levels 6, 8, 10.
 // Exit 0 when every check is within its tolerance.
 #include "osd_reference.h"
 
@@ -369,7 +375,8 @@ int check_mesh(const char *path)
             v = ref->GetLevel(l).GetVertexChildVertex(v);
         return v;
     };
-    double ev_angle = 0, ev_pos = 0, reg_angle = 0, far_oracle = 0;
+    double ev_angle = 0, ev_pos = 0, reg_angle = 0, far_oracle = 0, crease_angle = 0;
+    int crease_count = 0, crease_approach = 0;
     int ev_count = 0, ev_pos_count = 0, reg_count = 0, ev_reported = 0;
     for (int f = 0; f < bfr.face_count(); f++) {
         if (!bfr.has_surface(f))
@@ -426,6 +433,35 @@ int check_mesh(const char *path)
             ev_pos_count++;
             if (far.eval(bfr.first_ptex(f) + pr.quad, pr.s, pr.t, fs))
                 far_oracle = std::fmax(far_oracle, dist3(fs.P, lp[v].p));
+            // One face between two boundary edges of a crease-rule vertex
+            // (valence-1 corners under edge-only): osd_compare's reference
+            // normal, the crease curve's osculating plane built from Bfr
+            // positions, against Sdc's crease tangent masks for one face
+            // (exact: left eigenvectors), and Bfr's face normals at 2^-k
+            // inside (k = 2, 4 .. 10, where Bfr's patches are exact) must
+            // approach it.
+            int ptex = bfr.first_ptex(f) + pr.quad;
+            if (pr.corner >= 0 && corners.crease_curve[ptex][pr.corner] && ll.IsVertexBoundary(v)) {
+                double nr[3], nl[3];
+                osdref::crease_curve_normal(
+                    [&](double uu, double vv, Sample &q) { bfr.eval(f, pr.quad, uu, vv, q); }, pr.s,
+                    pr.t, nr);
+                cross3(t1[v].p, t2[v].p, nl);
+                double a = angle3(nr, nl);
+                crease_angle = std::fmax(crease_angle, std::fmin(a, M_PI - a));
+                crease_count++;
+                double last = HUGE_VAL;
+                for (int k = 2; k <= 10; k += 2) {
+                    double d = std::ldexp(1.0, -k);
+                    Sample q;
+                    bfr.eval(f, pr.quad, pr.s == 0 ? d : 1 - d, pr.t == 0 ? d : 1 - d, q);
+                    double nq[3];
+                    cross3(q.Du, q.Dv, nq);
+                    double aq = angle3(nq, nr);
+                    crease_approach += !(aq < last);
+                    last = aq;
+                }
+            }
             // Normals in smooth interior neighbourhoods only (elsewhere the
             // per-face normal is one-sided, the limit one is not).
             if (sharp_edges || ll.IsVertexBoundary(v) || ll.IsVertexInfSharp(v) ||
@@ -449,6 +485,76 @@ int check_mesh(const char *path)
         }
     }
 
+    // Darts: osd_compare's reference (osdref::DartReference, the eigen-
+    // analysis of the dart's 1-ring matrix measured from OpenSubdiv) against
+    // what Bfr converges to, the Aitken extrapolation of its corner values at
+    // levels 6, 8 and 10, within the size of the extrapolation step.  Only up
+    // to valence 8: beyond, Bfr's error there shrinks too slowly for levels up
+    // to 10 to show its limit ((0.611/0.633)^level at valence 16).
+    double dart_pos = 0, dart_angle = 0;
+    int dart_count = 0, dart_fail = 0;
+    {
+        std::unique_ptr<osdref::BfrEvaluator> b6, b8;
+        std::unique_ptr<osdref::DartReference> dref;
+        auto aitken = [](const double *x6, const double *x8, const double *x10, double *out) {
+            double dd = 0, dn = 0;
+            for (int c = 0; c < 3; c++) {
+                dd += (x8[c] - x6[c]) * (x8[c] - x6[c]);
+                dn += (x8[c] - x6[c]) * (x10[c] - x8[c]);
+            }
+            double r = dd > 0 ? dn / dd : 0.0;
+            for (int c = 0; c < 3; c++)
+                out[c] = x10[c] + (r > 0 && r < 0.9 ? (x10[c] - x8[c]) * r / (1 - r) : 0.0);
+            return dist3(out, x10);
+        };
+        auto unit = [](const Sample &q, double *n) {
+            cross3(q.Du, q.Dv, n);
+            double l = norm3(n);
+            for (int c = 0; c < 3; c++)
+                n[c] /= l;
+        };
+        for (int f = 0; f < bfr.face_count(); f++) {
+            if (!bfr.has_surface(f))
+                continue;
+            int quads = m.face_sizes[f] == 4 ? 1 : m.face_sizes[f];
+            for (int k = 0; k < quads; k++) {
+                int ptex = bfr.first_ptex(f) + k;
+                for (int c = 0; c < 4; c++) {
+                    if (!corners.dart[ptex][c])
+                        continue;
+                    if (!dref) {
+                        dref.reset(new osdref::DartReference(m));
+                        b6.reset(new osdref::BfrEvaluator(m, 6));
+                        b8.reset(new osdref::BfrEvaluator(m, 8));
+                    }
+                    double P[3], n[3];
+                    int v = corners.vertex1[ptex][c];
+                    if (!dref->eval(v, P, n) || dref->valence(v) > 8)
+                        continue;
+                    double u = (c == 1 || c == 2) ? 1 : 0, t = c >= 2 ? 1 : 0;
+                    Sample s6, s8, s10;
+                    b6->eval(f, k, u, t, s6);
+                    b8->eval(f, k, u, t, s8);
+                    bfr.eval(f, k, u, t, s10);
+                    double Pe[3], n6[3], n8[3], n10[3], ne[3];
+                    double widen_p = aitken(s6.P, s8.P, s10.P, Pe);
+                    unit(s6, n6);
+                    unit(s8, n8);
+                    unit(s10, n10);
+                    double widen_n = aitken(n6, n8, n10, ne);
+                    double dp = dist3(P, Pe), a = angle3(n, ne);
+                    a = std::fmin(a, M_PI - a);
+                    dart_pos = std::fmax(dart_pos, dp / diag);
+                    dart_angle = std::fmax(dart_angle, a);
+                    dart_count++;
+                    if (!(dp <= std::fmax(1e-6 * diag, widen_p)) ||
+                        !(a <= std::fmax(1e-4, widen_n)))
+                        dart_fail++;
+                }
+            }
+        }
+    }
+
     std::printf("%s: Bfr vs Far surfaces %ld mismatches; centres: position %.2g (rel %.2g), "
                 "derivatives %.2g "
                 "(rel %.2g); vertices: position rel %.2g, derivatives rel %.2g; central "
@@ -466,6 +572,21 @@ int check_mesh(const char *path)
         semi = semi || (x > 0 && x < 10);
     const bool chaikin = m.crease_method == 1 && semi;
     std::printf("  Far vs limit masks: positions rel %.2g\n", far_oracle / diag);
+    if (dart_count) {
+        std::printf("  darts (%d): eigen-analysis vs extrapolated Bfr: position rel %.2g, normal "
+                    "%.2g rad, %d beyond the extrapolation step\n",
+                    dart_count, dart_pos, dart_angle, dart_fail);
+        check(dart_fail == 0, "dart reference vs extrapolated Bfr", dart_fail, 0);
+    }
+    if (crease_count) {
+        std::printf("  one-face crease corners (%d): osculating plane vs Sdc masks %.2g rad, "
+                    "Bfr normals inside not approaching it: %d\n",
+                    crease_count, crease_angle, crease_approach);
+        check(crease_angle <= 1e-9, "crease-curve reference normal vs Sdc crease masks",
+              crease_angle, 1e-9);
+        check(crease_approach == 0, "Bfr normals inside approach the crease-curve normal",
+              crease_approach, 0);
+    }
     check(far_oracle <= 1e-7 * diag, "Far positions vs limit masks", far_oracle / diag, 1e-7);
     if (chaikin) {
         // Bfr 3.5 deviates under Chaikin with semi-sharp creases while Far

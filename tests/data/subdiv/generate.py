@@ -370,6 +370,12 @@ def main():
     c, r, q, loop, outer = fan_disc(m, 5)
     m.crease([c, loop[0]], 10)
     m.write("dart_v5", "a single infinitely sharp edge from a valence-5 vertex (a dart at an extraordinary vertex)")
+    for n in (3, 8, 16):
+        m = Mesh(seed=702 + n)
+        c, r, q, loop, outer = fan_disc(m, n)
+        m.crease([c, loop[0]], 10)
+        m.write("dart_v%d" % n, "a single infinitely sharp edge from a valence-%d vertex (a dart at an "
+                "extraordinary vertex)" % n)
 
     # Corner tags.
     for s, tag in ((0.5, "0p5"), (2, "2"), (10, "inf")):
@@ -385,6 +391,16 @@ def main():
     m.corner(idx[5, 2], 10)
     m.corner(idx[3, 3], 10)
     m.write("corner_boundary", "open grid with corner sharpness 0.5, 2, 10 on boundary vertices and 10 inside")
+    # Sharp corners whose sector holds n-gons: OpenSubdiv counts its levels
+    # from the control face, the n-gon's sub-quads being level 1.
+    m = Mesh(seed=802)
+    idx, fid = grid(m, 5, 4)
+    merge_faces(m, fid[3, 0], fid[3, 1])         # a hexagon: 2 faces at (4,0), one an n-gon
+    split_quad(m, fid[1, 0])                     # two triangles: 3 faces at (1,0)
+    m.corner(idx[4, 0], 10)
+    m.corner(idx[1, 0], 10)
+    m.write("corner_boundary_ngon", "open grid with infinitely sharp boundary corners whose 2- and 3-face "
+            "sectors hold a hexagon and two triangles")
 
     # Holes.
     m = Mesh(seed=900)
@@ -405,6 +421,20 @@ def main():
         merge_faces(m, fid[2, 4], fid[3, 4])     # a hexagon on the boundary: a 1-face boundary vertex
         m.boundary(k)
         m.write("openmix_ib%d" % k, "open grid with triangles and hexagons, interpolateboundary %d" % k)
+
+    # A valence-2 interior vertex: a vertex raised off the middle of an edge
+    # shared by two quads, which become pentagons.
+    m = Mesh(seed=1040)
+    idx, fid = grid(m, 4, 4)
+    a, b = idx[2, 2], idx[2, 1]
+    x = [(m.v[a][i] + m.v[b][i]) / 2 for i in range(3)]
+    e = m.add(x[0] + 0.05, x[1], x[2] + 0.2, 0.0)
+    left, right = m.f[fid[1, 1]], m.f[fid[2, 1]]
+    assert left[1] == b and left[2] == a and right[0] == b and right[3] == a, (left, right)
+    m.f[fid[1, 1]] = [left[0], b, e, a, left[3]]
+    m.f[fid[2, 1]] = [b, right[1], right[2], a, e]
+    m.write("valence2_interior", "grid with a valence-2 interior vertex raised off the middle of an edge "
+            "between two pentagons")
 
     # Under interpolateboundary 0, an n-gon touching the boundary at a single
     # vertex: Bfr gives the whole face no surface; its sub-quads away from
