@@ -12,10 +12,10 @@ declare -A target=([unit]=test-unit [asan]=test-asan [tsan]=test-tsan [fuzz]=fuz
 declare -A about=([unit]="build -Werror + ctest" [asan]="ASan+UBSan+LSan build + ctest"
                   [tsan]="TSan build + threaded tests" [fuzz]="libFuzzer targets, ${FUZZ_SECONDS:-60}s each"
                   [lint]="cppcheck + clang-tidy" [format]="clang-format check")
-# Advisory gates run and report but do not fail `make test` (yet): clang-tidy
-# still has open findings in the analyzer's path-sensitive checks, listed in
-# docs/testing.md; the gate becomes blocking again once they are fixed.
-advisory=" lint "
+# Advisory gates run and report (WARN) but do not fail `make test`: none
+# today.  A gate goes here only while its open findings are listed in
+# docs/testing.md.
+advisory=" "
 mkdir -p build
 results=()
 failed=0

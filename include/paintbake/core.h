@@ -69,6 +69,21 @@ PB_API pb_result pb_error_set(pb_error *err, pb_result code, const char *file, l
 #endif
     ;
 
+#if defined(__clang_analyzer__) && !defined(PB_ERROR_SET_NO_MODEL)
+/* For the static analyzer only (clang-tidy, scan-build): it cannot see into
+ * error.c, so after every `r = pb_error_set(...)` it also explored the path
+ * where the call "returned PB_OK" and reported the null dereferences that
+ * follow an allocation failure.  This model tells it the result is `code`;
+ * compiled code calls the function unchanged. */
+static inline pb_result pb_error_set_model_(pb_result code, pb_result ignored)
+{
+    (void)ignored;
+    return code;
+}
+#define pb_error_set(err, code, ...)                                                               \
+    pb_error_set_model_((code), pb_error_set((err), (code), __VA_ARGS__))
+#endif
+
 /* Sets the `where` field of an already-filled record (printf-formatted). */
 PB_API void pb_error_set_where(pb_error *err, const char *format, ...)
 #if defined(__GNUC__)

@@ -1,6 +1,7 @@
 /* Result codes and the caller-owned error record (see include/paintbake/core.h).
  * Messages are formatted once, at the failing call, into the caller's record,
  * so concurrent callers never share state. */
+#define PB_ERROR_SET_NO_MODEL /* the definition below is the real one */
 #include "paintbake/core.h"
 
 #include <stdarg.h>

@@ -4,6 +4,7 @@
 
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -110,4 +111,55 @@ void pb_exr_wrap_compressor(exr_encode_pipeline_t *enc, pb_exr_compress_wrap *wr
         wrap->original = enc->compress_fn;
     enc->encoding_user_data = wrap;
     enc->compress_fn = compress_or_store;
+}
+
+static int32_t le32(const unsigned char *p)
+{
+    return (int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 |
+                     (uint32_t)p[3] << 24);
+}
+
+int pb_exr_header_window(int fd, int64_t *width, int64_t *height)
+{
+    /* attributes: name NUL, type NUL, int32 size, value; an empty name ends
+     * the header.  64 KiB holds the header of any file we could have read. */
+    enum { SCAN = 1 << 16 };
+    static const unsigned char magic[4] = {0x76, 0x2f, 0x31, 0x01};
+    unsigned char *buf = malloc(SCAN);
+    if (buf == NULL)
+        return 0;
+    ssize_t got = pread(fd, buf, SCAN, 0);
+    size_t n = got > 0 ? (size_t)got : 0, at = 8;
+    int found = 0;
+    if (n < 8 || memcmp(buf, magic, 4) != 0)
+        n = 0;
+    while (!found && at < n && buf[at] != 0) {
+        const unsigned char *name = buf + at;
+        const unsigned char *name_end = memchr(name, 0, n - at);
+        if (name_end == NULL)
+            break;
+        const unsigned char *type = name_end + 1;
+        const unsigned char *type_end =
+            type < buf + n ? memchr(type, 0, (size_t)(buf + n - type)) : NULL;
+        if (type_end == NULL || (size_t)(buf + n - (type_end + 1)) < 4)
+            break;
+        int32_t size = le32(type_end + 1);
+        const unsigned char *value = type_end + 5;
+        if (size < 0 || (size_t)size > (size_t)(buf + n - value))
+            break;
+        if (strcmp((const char *)name, "dataWindow") == 0) {
+            if (strcmp((const char *)type, "box2i") != 0 || size != 16)
+                break;
+            int64_t x0 = le32(value), y0 = le32(value + 4);
+            int64_t x1 = le32(value + 8), y1 = le32(value + 12);
+            if (x1 < x0 || y1 < y0)
+                break;
+            *width = x1 - x0 + 1;
+            *height = y1 - y0 + 1;
+            found = 1;
+        }
+        at = (size_t)(value - buf) + (size_t)size;
+    }
+    free(buf);
+    return found;
 }

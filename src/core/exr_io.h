@@ -27,6 +27,13 @@ int64_t pb_exr_size_fn(exr_const_context_t ctxt, void *user);
 int64_t pb_exr_write_fn(exr_const_context_t ctxt, void *user, const void *buffer, uint64_t size,
                         uint64_t offset, exr_stream_error_func_ptr_t error_cb);
 
+/* After exr_start_read failed: the data window of the file's first header,
+ * read directly (Core refuses a window reaching 2^30 pixels a side as
+ * "invalid" without telling its size, so a merely huge image would be
+ * reported as corrupt).  Returns 1 and the width and height (each up to
+ * 2^32) when the header has a well-formed, non-empty dataWindow box2i. */
+int pb_exr_header_window(int fd, int64_t *width, int64_t *height);
+
 /* The recorded message, or Core's default one for rv. */
 const char *pb_exr_message(const pb_exr_stream *stream, exr_result_t rv);
 

@@ -19,6 +19,7 @@
 #include "mesh/mesh_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -117,7 +118,8 @@ static pb_result check_faces(const pb_mesh_desc *d, uint32_t *total_out, pb_erro
         uint32_t n = d->face_sizes[f];
         if (n < 3) {
             pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
-                         "face %zu has %u vertices; a face needs at least 3", f, n);
+                         "face %zu has %u %s; a face needs at least 3", f, n,
+                         pb_plural(n, "vertex", "vertices"));
             pb_error_set_where(err, "face %zu", f);
             return fail(fault, PB_MESH_FAULT_FACE, f, PB_ERR_INVALID_INPUT);
         }
@@ -143,8 +145,9 @@ static pb_result check_faces(const pb_mesh_desc *d, uint32_t *total_out, pb_erro
         for (uint32_t k = 0; k < n; k++) {
             if (fv[k] >= d->vertex_count) {
                 pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
-                             "face %zu: vertex index %u out of range (the mesh has %zu vertices)",
-                             f, fv[k], d->vertex_count);
+                             "face %zu: vertex index %u out of range (the mesh has %zu %s)", f,
+                             fv[k], d->vertex_count,
+                             pb_plural(d->vertex_count, "vertex", "vertices"));
                 pb_error_set_where(err, "face %zu", f);
                 result = fail(fault, PB_MESH_FAULT_FACE, f, PB_ERR_INVALID_INPUT);
                 break;
@@ -206,8 +209,8 @@ static pb_result check_creases(const pb_mesh_desc *d, uint32_t *out_index, size_
         float s;
         if (bad != UINT32_MAX) {
             pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
-                         "crease vertex %u out of range (the mesh has %zu vertices)", bad,
-                         d->vertex_count);
+                         "crease vertex %u out of range (the mesh has %zu %s)", bad,
+                         d->vertex_count, pb_plural(d->vertex_count, "vertex", "vertices"));
         } else if (a == b) {
             pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
                          "crease joins vertex %u to itself; %u-%u is not an edge of any face", a, a,
@@ -284,8 +287,8 @@ static pb_result check_corners(const pb_mesh_desc *d, uint32_t *out_index, size_
         float s;
         if (v >= d->vertex_count) {
             pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
-                         "corner vertex %u out of range (the mesh has %zu vertices)", v,
-                         d->vertex_count);
+                         "corner vertex %u out of range (the mesh has %zu %s)", v, d->vertex_count,
+                         pb_plural(d->vertex_count, "vertex", "vertices"));
         } else if (!clean_sharpness(d->corner_sharpness[i], &s)) {
             pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0, "corner sharpness is NaN");
         } else {
@@ -421,8 +424,8 @@ pb_result pb_mesh_create_checked(const pb_mesh_desc *d, pb_mesh **out_mesh, pb_e
     for (size_t i = 0; i < d->hole_count; i++) {
         if (d->hole_faces[i] >= d->face_count) {
             pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
-                         "hole face index %u out of range (the mesh has %zu faces)",
-                         d->hole_faces[i], d->face_count);
+                         "hole face index %u out of range (the mesh has %zu %s)", d->hole_faces[i],
+                         d->face_count, pb_plural(d->face_count, "face", "faces"));
             pb_error_set_where(err, "hole %zu (face %u)", i, d->hole_faces[i]);
             return fail(fault, PB_MESH_FAULT_HOLE, i, PB_ERR_INVALID_INPUT);
         }

@@ -47,6 +47,7 @@
 #include "mesh/mesh_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <errno.h>
 #include <math.h>
@@ -78,7 +79,8 @@ static bool array_reserve(obj_array *a, size_t extra, size_t size)
     size_t need;
     if (!pb_add_size(a->count, extra, &need))
         return false;
-    if (need <= a->capacity)
+    /* (data is never NULL once capacity > 0; the test says so to the analyzer) */
+    if (need <= a->capacity && a->data != NULL)
         return true;
     size_t capacity = a->capacity ? a->capacity : 64;
     while (capacity < need) {
@@ -406,8 +408,9 @@ static bool scan_integer(const char *s, long long *out, const char **end)
 static pb_result parse_vertex(obj_parser *ps)
 {
     if (ps->vertex_count >= ps->limits.max_vertices)
-        return parse_error(ps, PB_ERR_LIMIT, "more than %zu vertices (the reader's limit)",
-                           ps->limits.max_vertices);
+        return parse_error(ps, PB_ERR_LIMIT, "more than %zu %s (the reader's limit)",
+                           ps->limits.max_vertices,
+                           pb_plural(ps->limits.max_vertices, "vertex", "vertices"));
     if (!array_reserve(&ps->positions, 3, sizeof(double)))
         return no_memory(ps);
     double *xyz = (double *)ps->positions.data + ps->positions.count;
@@ -433,7 +436,8 @@ static pb_result parse_vertex(obj_parser *ps)
         n++;
     }
     if (n < 3)
-        return parse_error(ps, PB_ERR_PARSE, "vertex has %zu coordinates; 'v' needs x y z", n);
+        return parse_error(ps, PB_ERR_PARSE, "vertex has %zu %s; 'v' needs x y z", n,
+                           pb_plural(n, "coordinate", "coordinates"));
     ps->positions.count += 3;
     ps->vertex_count++;
     return PB_OK;
@@ -465,8 +469,8 @@ static bool scan_face_corner(const char *s, long long *index, const char **end)
 static pb_result parse_face(obj_parser *ps)
 {
     if (ps->face_sizes.count >= ps->limits.max_faces)
-        return parse_error(ps, PB_ERR_LIMIT, "more than %zu faces (the reader's limit)",
-                           ps->limits.max_faces);
+        return parse_error(ps, PB_ERR_LIMIT, "more than %zu %s (the reader's limit)",
+                           ps->limits.max_faces, pb_plural(ps->limits.max_faces, "face", "faces"));
     const char *start = ps->p;
     long line = ps->line;
     size_t first = ps->face_verts.count;
@@ -490,9 +494,9 @@ static pb_result parse_face(obj_parser *ps)
         } else if (v > 0) {
             if (v > (long long)UINT32_MAX - 1)
                 return parse_error(ps, PB_ERR_INVALID_INPUT,
-                                   "vertex index '%s' out of range (the file has %zu vertices "
-                                   "so far)",
-                                   show_token(ps->p, shown), ps->vertex_count);
+                                   "vertex index '%s' out of range (the file has %zu %s so far)",
+                                   show_token(ps->p, shown), ps->vertex_count,
+                                   pb_plural(ps->vertex_count, "vertex", "vertices"));
             index = (uint32_t)(v - 1);
             if (!ps->any_index || index > ps->max_index)
                 ps->max_index = index;
@@ -501,8 +505,9 @@ static pb_result parse_face(obj_parser *ps)
             if ((unsigned long long)(-v) > ps->vertex_count)
                 return parse_error(ps, PB_ERR_INVALID_INPUT,
                                    "relative vertex index '%s' out of range: it reaches before "
-                                   "the first vertex (%zu vertices so far)",
-                                   show_token(ps->p, shown), ps->vertex_count);
+                                   "the first vertex (%zu %s so far)",
+                                   show_token(ps->p, shown), ps->vertex_count,
+                                   pb_plural(ps->vertex_count, "vertex", "vertices"));
             index = (uint32_t)((long long)ps->vertex_count + v);
         }
         if (ps->face_verts.count >= ps->limits.max_face_vertices)
@@ -516,8 +521,8 @@ static pb_result parse_face(obj_parser *ps)
         ps->p = end;
     }
     if (n < 3)
-        return parse_error(ps, PB_ERR_INVALID_INPUT,
-                           "face has %zu vertices; a face needs at least 3", n);
+        return parse_error(ps, PB_ERR_INVALID_INPUT, "face has %zu %s; a face needs at least 3", n,
+                           pb_plural(n, "vertex", "vertices"));
     /* Small faces are checked here, to show the tokens; larger ones by
      * pb_mesh_create_checked(), which reports them at this line too. */
     const uint32_t *fv = (const uint32_t *)ps->face_verts.data + first;
@@ -884,7 +889,8 @@ static pb_result build_mesh(obj_parser *ps, pb_mesh **out_mesh)
 {
     if (ps->face_sizes.count == 0)
         return pb_error_set(ps->err, PB_ERR_INVALID_INPUT, ps->name, 0,
-                            "empty mesh: no faces (%zu vertices)", ps->vertex_count);
+                            "empty mesh: no faces (%zu %s)", ps->vertex_count,
+                            pb_plural(ps->vertex_count, "vertex", "vertices"));
     pb_result r = check_forward_references(ps);
     if (r != PB_OK)
         return r;

@@ -95,11 +95,15 @@ static exr_result_t decode_chunk(exr_context_t ctxt, const exr_chunk_info_t *cin
     size_t planes = dec->channel_count > 0 ? (size_t)dec->channel_count : 0, need;
     if (planes == 0 || !pb_mul_size(plane, planes, &need))
         return EXR_ERR_CORRUPT_CHUNK;
-    if (need > *scratch_size) {
-        float *bigger = pb_realloc_array(*scratch, need, sizeof(float));
-        if (bigger == NULL)
+    if (need > *scratch_size || *scratch == NULL) {
+        /* A fresh zeroed block rather than realloc: the old contents are not
+         * needed, and the decoder's writes through decode_to_ptr are out of
+         * the static analyzer's sight (it took realloc'd bytes as unread). */
+        free(*scratch);
+        *scratch_size = 0;
+        *scratch = pb_calloc_array(need, sizeof(float));
+        if (*scratch == NULL)
             return EXR_ERR_OUT_OF_MEMORY;
-        *scratch = bigger;
         *scratch_size = need;
     }
     int source[4] = {-1, -1, -1, -1};
@@ -157,8 +161,15 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
     size_t scratch_size = 0;
     exr_result_t rv = exr_start_read(&ctxt, path, &init);
     if (rv != EXR_ERR_SUCCESS) {
-        status = pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR header: %s",
-                              pb_exr_message(&s, rv));
+        int64_t hw = 0, hh = 0;
+        if (pb_exr_header_window(s.fd, &hw, &hh) && (double)hw * (double)hh > (double)max_pixels)
+            status = pb_error_set(err, PB_ERR_LIMIT, path, 0,
+                                  "OpenEXR of %lldx%lld pixels is over the limit of %zu pixels",
+                                  (long long)hw, (long long)hh, max_pixels);
+        else
+            status =
+                pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR header: %s",
+                             pb_exr_message(&s, rv));
         goto done;
     }
     exr_storage_t storage;

@@ -14,6 +14,7 @@
 #include "paint/image_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <errno.h>
 #include <math.h>
@@ -117,8 +118,8 @@ pb_result pb_image_read_png(const char *path, size_t max_pixels, pb_image **out,
     if ((bits != 8 && bits != 16) || channels < 1 || channels > 4 ||
         rowbytes != (size_t)w * channels * (size_t)(bits / 8)) {
         status = pb_error_set(err, PB_ERR_UNSUPPORTED, path, 0,
-                              "PNG layout not handled (%u channels of %d bits after expansion)",
-                              channels, bits);
+                              "PNG layout not handled (%u %s of %d bits after expansion)", channels,
+                              pb_plural(channels, "channel", "channels"), bits);
         goto done;
     }
     pb_image *allocated = NULL;

@@ -102,7 +102,7 @@ pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_err
     size_t total = 0;
     for (size_t s = 0; s < live->subdiv_count; s++)
         total += live->subdivs[s].pair_count;
-    pb_live_pair **pairs = pb_calloc_array(total ? total : 1, sizeof *pairs);
+    pb_live_pair **pairs = pb_calloc_array(total ? total : 1, sizeof(pb_live_pair *));
     if (!pairs)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     size_t count = 0;

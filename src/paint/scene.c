@@ -18,6 +18,7 @@
 #include "scene_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <errno.h>
 #include <stdarg.h>
@@ -138,19 +139,20 @@ static pb_result read_text_file(const char *path, size_t max_bytes, char **out_t
 static int topology_differs(const pb_mesh *a, const pb_mesh *b, char *why, size_t why_size)
 {
     if (a->vertex_count != b->vertex_count) {
-        snprintf(why, why_size, "%zu vertices, the subdiv's mesh has %zu", b->vertex_count,
-                 a->vertex_count);
+        snprintf(why, why_size, "%zu %s, the subdiv's mesh has %zu", b->vertex_count,
+                 pb_plural(b->vertex_count, "vertex", "vertices"), a->vertex_count);
         return 1;
     }
     if (a->face_count != b->face_count) {
-        snprintf(why, why_size, "%zu faces, the subdiv's mesh has %zu", b->face_count,
-                 a->face_count);
+        snprintf(why, why_size, "%zu %s, the subdiv's mesh has %zu", b->face_count,
+                 pb_plural(b->face_count, "face", "faces"), a->face_count);
         return 1;
     }
     for (size_t f = 0; f < a->face_count; f++) {
         uint32_t na = pb_mesh_face_size(a, f), nb = pb_mesh_face_size(b, f);
         if (na != nb) {
-            snprintf(why, why_size, "face %zu has %u vertices, in the subdiv's mesh %u", f, nb, na);
+            snprintf(why, why_size, "face %zu has %u %s, in the subdiv's mesh %u", f, nb,
+                     pb_plural(nb, "vertex", "vertices"), na);
             return 1;
         }
         const uint32_t *va = a->face_vertices + a->face_offsets[f];
@@ -426,6 +428,7 @@ void pb_scene_destroy(pb_scene *scene)
     free(scene);
 }
 
+/* (the name is the first member of pb_scene_variable and pb_scene_subdiv) */
 static pb_result find_name(const char *what, const char *name, size_t count, size_t stride,
                            const void *base, size_t *out_index, pb_error *err)
 {
@@ -436,8 +439,10 @@ static pb_result find_name(const char *what, const char *name, size_t count, siz
             return PB_OK;
         }
     }
-    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no %s named '%s'", what,
-                        name ? name : "(null)");
+    char names[256];
+    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no %s named '%s' (the scene has: %s)",
+                        what, name ? name : "(null)",
+                        pb_name_list(names, sizeof names, base, count, stride, 0));
 }
 
 pb_result pb_scene_variable_index(const pb_scene *scene, const char *name, size_t *out_index,

@@ -98,6 +98,14 @@ jfail_at(jctx *c, const char *key, pb_result code, const char *format, ...)
     return code;
 }
 
+#if defined(__clang_analyzer__)
+/* The analyzer does not inline variadic functions, so it took every jfail
+ * as possibly "returning PB_OK"; the same model as pb_error_set's (core.h). */
+#define jfail(c, code, ...) pb_error_set_model_((code), jfail((c), (code), __VA_ARGS__))
+#define jfail_at(c, key, code, ...)                                                                \
+    pb_error_set_model_((code), jfail_at((c), (key), (code), __VA_ARGS__))
+#endif
+
 static const char *type_name(const cJSON *v)
 {
     if (cJSON_IsNumber(v))
@@ -497,8 +505,8 @@ static pb_result parse_view(jctx *c, const cJSON *v, void *element, const void *
         return r;
 
     size_t nv = scene->variable_count;
-    view->paint = pb_calloc_array(nv, sizeof *view->paint);
-    view->paint_mips = pb_calloc_array(nv, sizeof *view->paint_mips);
+    view->paint = pb_calloc_array(nv, sizeof(pb_image *));
+    view->paint_mips = pb_calloc_array(nv, sizeof(pb_mip_pyramid *));
     view->paint_has_alpha = pb_calloc_array(nv, sizeof *view->paint_has_alpha);
     view->paint_files = pb_calloc_array(nv, sizeof *view->paint_files);
     view->paint_paths = pb_calloc_array(nv, sizeof *view->paint_paths);

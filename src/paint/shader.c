@@ -10,6 +10,7 @@
 #include "paint/shader_backend.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -147,8 +148,10 @@ static pb_result find_name(char *const *names, size_t count, const char *kind, c
             return PB_OK;
         }
     }
-    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no %s named '%s'", kind,
-                        name ? name : "(null)");
+    char list[256];
+    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no %s named '%s' (the shader has: %s)",
+                        kind, name ? name : "(null)",
+                        pb_name_list(list, sizeof list, names, count, sizeof *names, 0));
 }
 
 pb_result pb_shader_find_subdiv(const pb_shader *shader, const char *name, size_t *out_index,
@@ -231,8 +234,9 @@ pb_result pb_shader_shade_grid(const pb_shader *shader, size_t subdiv, uint32_t 
                             variable, shader->variable_count);
     if (ptex >= shader->quad_counts[subdiv])
         return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
-                            "shade_grid: subdiv '%s' has no ptex face %u (%zu faces)",
-                            shader->subdiv_names[subdiv], ptex, shader->quad_counts[subdiv]);
+                            "shade_grid: subdiv '%s' has no ptex face %u (%zu %s)",
+                            shader->subdiv_names[subdiv], ptex, shader->quad_counts[subdiv],
+                            pb_plural(shader->quad_counts[subdiv], "face", "faces"));
     return shader->backend->shade_grid(shader->impl, subdiv, ptex, rate, mode, variable,
                                        workspace->impl, out, err);
 }

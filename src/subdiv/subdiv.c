@@ -14,6 +14,7 @@
 #include "paintbake/subdiv.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 #include "subdiv/level.h"
 #include "subdiv/patch.h"
 #include "subdiv/refine.h"
@@ -201,7 +202,8 @@ pb_result pb_subdiv_create_posed(const pb_subdiv *base, const double *positions,
     *out_subdiv = NULL;
     if (vertex_count != base->topo->mesh->vertex_count)
         return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
-                            "pose has %zu vertices, the surface has %zu", vertex_count,
+                            "pose has %zu %s, the surface has %zu", vertex_count,
+                            pb_plural(vertex_count, "vertex", "vertices"),
                             base->topo->mesh->vertex_count);
     for (size_t i = 0; i < 3 * vertex_count; i++)
         if (!isfinite(positions[i]))

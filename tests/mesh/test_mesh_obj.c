@@ -804,7 +804,8 @@ PB_TEST(err_limits)
     l = (pb_mesh_limits){0};
     l.max_faces = 1;
     text = QUAD_VERTS "f 1 2 3\nf 1 3 4\n";
-    expect_error_sized(text, strlen(text), &l, PB_ERR_LIMIT, 6, "more than 1 faces", NULL);
+    expect_error_sized(text, strlen(text), &l, PB_ERR_LIMIT, 6,
+                       "more than 1 face (the reader's limit)", NULL);
     l = (pb_mesh_limits){0};
     l.max_face_vertices = 6;
     text = QUAD_VERTS "f 1 2 3 4\nf 1 3 4\n";

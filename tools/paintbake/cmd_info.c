@@ -111,8 +111,9 @@ static int info_bake(const char *path)
            pb_sampler_layout_name(s), pb_sampler_file_count(s));
     printf("variables: %zu\n", pb_sampler_variable_count(s));
     for (size_t v = 0; v < pb_sampler_variable_count(s); v++)
-        printf("  %s: %u channels + coverage\n", pb_sampler_variable_name(s, v),
-               (unsigned)pb_sampler_variable_channels(s, v));
+        printf("  %s: %u channel%s + coverage\n", pb_sampler_variable_name(s, v),
+               (unsigned)pb_sampler_variable_channels(s, v),
+               pb_sampler_variable_channels(s, v) == 1 ? "" : "s");
     printf("subdivs: %zu\n", pb_sampler_subdiv_count(s));
     for (size_t i = 0; i < pb_sampler_subdiv_count(s); i++) {
         size_t holes = 0, per_k[13] = {0};
@@ -125,8 +126,9 @@ static int info_bake(const char *path)
             else if (rec.k <= 12)
                 per_k[rec.k]++;
         }
-        printf("  %s: %zu quads, %zu holes; quads per K:", pb_sampler_subdiv_name(s, i),
-               pb_sampler_quad_count(s, i), holes);
+        printf("  %s: %zu quad%s, %zu hole%s; quads per K:", pb_sampler_subdiv_name(s, i),
+               pb_sampler_quad_count(s, i), pb_sampler_quad_count(s, i) == 1 ? "" : "s", holes,
+               holes == 1 ? "" : "s");
         for (int k = 0; k <= 12; k++)
             if (per_k[k])
                 printf(" K%d=%zu", k, per_k[k]);
@@ -157,16 +159,10 @@ int pb_cmd_info(int argc, char **argv)
     pb_args args;
     pb_args_init(&args, "info", argc, argv);
     while (pb_args_next(&args)) {
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return PB_EXIT_OK;
-        } else if (pb_args_is_positional(&args)) {
-            if (path)
-                return pb_usage_error(&args, "one file or bake only (got '%s' and '%s')", path,
-                                      args.arg);
-            path = args.arg;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : PB_EXIT_OK;
+        } else if (pb_args_positional(&args, "file or bake", &path)) {
+            /* taken, or a second one refused */
         } else {
             return pb_args_unknown(&args);
         }
