@@ -17,6 +17,7 @@ find_package(PNG REQUIRED)
 find_package(TIFF REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(cJSON CONFIG REQUIRED)
+find_package(ZLIB REQUIRED) # crc32 of the texture tiles (libpng and libtiff need it anyway)
 target_link_libraries(paintbake PRIVATE Threads::Threads m PNG::PNG TIFF::TIFF OpenEXR::OpenEXRCore
-                      ${CJSON_LIBRARIES})
+                      ZLIB::ZLIB ${CJSON_LIBRARIES})
 target_include_directories(paintbake PRIVATE ${CJSON_INCLUDE_DIRS})

@@ -18,8 +18,14 @@
  *     slot, with hashes of the inputs that produced it.
  *
  * Output is atomic: everything is written into a directory beside the
- * target (OUT.tmp-<pid>), the manifest last, and swapped into place at the
- * end; a failed or killed bake leaves a previous OUT untouched.
+ * target (OUT.tmp-<pid>, whose first file is the marker
+ * PB_BAKE_TMP_MARKER), the manifest last, and swapped into place at the
+ * end; a failed or killed bake leaves a previous OUT untouched.  The files
+ * are not fsynced one by one: one syncfs() of the file system at the end,
+ * before the swap, makes them durable together.  A killed bake leaves its
+ * OUT.tmp-<pid> behind; the next bake into OUT removes every such
+ * directory whose process is gone (kill(pid, 0) fails with ESRCH) and that
+ * holds the marker, and nothing else.
  *
  * Threads: pb_bake_run uses options->thread_count worker threads that take
  * quads from a shared counter and write disjoint slots of preallocated
@@ -35,6 +41,8 @@
 #include "paintbake/subdiv.h"
 #include "paintbake/texture.h"
 
+#include <signal.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -45,6 +53,10 @@ extern "C" {
 
 /* Probe rate of the resolution estimate when options->probe_rate is 0. */
 #define PB_BAKE_DEFAULT_PROBE_RATE 8u
+
+/* The marker file a bake writes first into its temporary directory: only
+ * directories holding it are ever removed as stale. */
+#define PB_BAKE_TMP_MARKER ".paintbake-bake-tmp"
 
 /* The default file-name pattern of the per-quad layout. */
 #define PB_BAKE_DEFAULT_PATTERN "{subdiv}/{var}/{face}_{quad}.{ext}"
@@ -86,6 +98,16 @@ typedef struct pb_bake_options {
     const char *pattern;
     /* Seconds between progress callbacks; 0 = 0.1. */
     double progress_interval;
+    /* zlib level of zip compression, 1 (fastest) .. 9 (smallest); 0 = the
+     * texture layer's default, PB_TEXTURE_DEFAULT_ZIP_LEVEL (see
+     * pb_texture_desc.zip_level; other compressions ignore it). */
+    int zip_level;
+    /* Cancellation: when non-NULL, pb_bake_run's thread polls *abort_flag
+     * (about every 20 ms while workers run, and between stages); once it is
+     * non-zero the bake stops, removes its temporary directory and fails
+     * with PB_ERR_IO ("bake cancelled").  A signal handler may set it: it
+     * is only read on the thread that called pb_bake_run. */
+    const volatile sig_atomic_t *abort_flag;
 } pb_bake_options;
 
 typedef enum pb_bake_stage {

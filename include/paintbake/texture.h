@@ -124,7 +124,27 @@ typedef struct pb_texture_desc {
     const pb_texture_size *image_sizes; /* SUBIMAGES: level_count sizes */
     const pb_texture_meta *meta;
     size_t meta_count;
+    /* zlib level of ZIP / ZIPS, 1 (fastest) .. 9 (smallest); 0 =
+     * PB_TEXTURE_DEFAULT_ZIP_LEVEL.  Ignored by the other compressions.
+     * Readers need not know it. */
+    int zip_level;
+    uint32_t flags; /* PB_TEXTURE_WRITE_* */
 } pb_texture_desc;
+
+/* The zlib level used when pb_texture_desc.zip_level is 0, chosen by
+ * measurement (BENCHMARKS.md, "Bake"): on the bench bake, level 1 files are
+ * 5.6% larger than at zlib's default 6, and the bake's CPU time outside the
+ * paint evaluation is 30-40% lower. */
+#define PB_TEXTURE_DEFAULT_ZIP_LEVEL 1
+
+enum {
+    /* pb_texture_writer_finish renames the file into place without
+     * fsyncing it or its directory: for a caller that writes many files
+     * into a directory it publishes as a whole later, and makes them
+     * durable together first (the baker calls syncfs() before its
+     * directory swap). */
+    PB_TEXTURE_WRITE_NO_SYNC = 1u << 0
+};
 
 /* The number of levels of a full round-down mip chain of w x h, down to 1x1
  * (floor(log2(max(w, h))) + 1); 0 if w or h is 0. */
@@ -164,7 +184,8 @@ PB_API pb_result pb_texture_writer_write_level(pb_texture_writer *writer, const 
                                                size_t value_count, pb_error *err);
 
 /* After the last level: generates the coarser OpenEXR mip levels, completes
- * the file, fsyncs it, renames it over the target and fsyncs the directory. */
+ * the file, fsyncs it, renames it over the target and fsyncs the directory
+ * (no fsync at all with PB_TEXTURE_WRITE_NO_SYNC). */
 PB_API pb_result pb_texture_writer_finish(pb_texture_writer *writer, pb_error *err);
 
 /* Frees the writer; if it was not finished successfully, removes the
@@ -235,7 +256,10 @@ PB_API const pb_texture_meta *pb_texture_find_meta(const pb_texture *texture, co
  * edge tile fills its valid texels and sets the rest to 0.  Thread-safe on
  * a shared handle.  A damaged or truncated tile fails with PB_ERR_CORRUPT
  * (or PB_ERR_IO), the file in err->file and the level and tile in
- * err->where. */
+ * err->where.  Every file this layer writes stores a CRC-32 of each tile
+ * (docs/texture-files.md), checked here, so damage that still decodes is
+ * PB_ERR_CORRUPT too; files written before checksums existed read
+ * unchecked. */
 PB_API pb_result pb_texture_read_tile(pb_texture *texture, size_t level, uint32_t tile_x,
                                       uint32_t tile_y, float *out, size_t out_count, pb_error *err);
 

@@ -32,6 +32,7 @@
 #include <ftw.h>
 #include <math.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -191,6 +192,10 @@ typedef struct bake {
     atomic_uint_fast64_t micropolygons;
     atomic_int failed;
     atomic_uint finished;
+    /* a worker that finishes signals `done`, so the calling thread sleeps
+     * until then or until the next progress report / abort check */
+    pthread_mutex_t done_lock;
+    pthread_cond_t done;
     pthread_mutex_t error_lock;
     pb_error first_error;
     pb_result first_result;
@@ -229,6 +234,31 @@ static void report(bake *b, pb_bake_stage stage)
         b->progress(b->user, &b->stats);
 }
 
+static void worker_done(bake *b)
+{
+    pthread_mutex_lock(&b->done_lock);
+    atomic_fetch_add(&b->finished, 1);
+    pthread_cond_signal(&b->done);
+    pthread_mutex_unlock(&b->done_lock);
+}
+
+/* Polled on pb_bake_run's thread only (the flag may be a signal handler's
+ * sig_atomic_t, which other threads must not read): a request fails the
+ * bake like any error, so the usual path removes the temporary directory. */
+static pb_result check_abort(bake *b, pb_error *err)
+{
+    if (!b->o.abort_flag || !*b->o.abort_flag)
+        return PB_OK;
+    pb_error e;
+    pb_error_clear(&e);
+    pb_error_set(&e, PB_ERR_IO, b->out_dir, 0,
+                 "bake cancelled (abort requested); the previous output is untouched");
+    bake_fail(b, PB_ERR_IO, &e);
+    if (err)
+        *err = b->first_error;
+    return b->first_result;
+}
+
 /* Runs fn(b, thread) on thread_count threads while the calling thread
  * reports progress. */
 typedef void *(*bake_thread_fn)(void *);
@@ -263,9 +293,20 @@ static pb_result run_parallel(bake *b, bake_thread_fn fn, pb_bake_stage stage, p
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: cannot start a thread");
     }
     double last = now_seconds();
+    /* Wake-ups every 20 ms at most (they cost CPU outside the paint
+     * evaluation: a 2 ms poll was 0.5% of a bake), or when a worker ends. */
+    const double wait = b->o.progress_interval < 0.02 ? b->o.progress_interval : 0.02;
     while (atomic_load(&b->finished) < started) {
-        struct timespec ts_sleep = {0, 2 * 1000 * 1000};
-        nanosleep(&ts_sleep, NULL);
+        struct timespec until;
+        clock_gettime(CLOCK_REALTIME, &until);
+        long ns = until.tv_nsec + (long)(wait * 1e9);
+        until.tv_sec += ns / 1000000000L;
+        until.tv_nsec = ns % 1000000000L;
+        pthread_mutex_lock(&b->done_lock);
+        if (atomic_load(&b->finished) < started)
+            (void)pthread_cond_timedwait(&b->done, &b->done_lock, &until);
+        pthread_mutex_unlock(&b->done_lock);
+        (void)check_abort(b, NULL); /* the workers see b->failed and stop */
         double t = now_seconds();
         if (t - last >= b->o.progress_interval) {
             last = t;
@@ -333,6 +374,9 @@ static pb_result resolve_options(const pb_scene *scene, const pb_bake_options *i
                             "float, or the TIFF format");
     if (!o->pattern)
         o->pattern = PB_BAKE_DEFAULT_PATTERN;
+    if (o->zip_level < 0 || o->zip_level > 9)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "bake: zip level %d is out of range 1..9 (0 = default)", o->zip_level);
     return PB_OK;
 }
 
@@ -602,6 +646,8 @@ static pb_result write_file(bake *b, const pb_bake_file *f, const float *const *
     desc.format = b->o.format;
     desc.data = b->o.data;
     desc.compression = b->o.compression;
+    desc.zip_level = b->o.zip_level;
+    desc.flags = PB_TEXTURE_WRITE_NO_SYNC; /* one syncfs() before the swap: see sync_tree() */
     desc.channel_count = var->channels + 1;
     desc.channel_names = (const char *const *)b->channel_names[f->variable];
     desc.meta = meta_fixed;
@@ -698,7 +744,7 @@ static void *rates_thread(void *arg)
     }
     pb_bake_probe_free(&probe);
     pb_dice_workspace_destroy(ws);
-    atomic_fetch_add(&b->finished, 1);
+    worker_done(b);
     return NULL;
 }
 
@@ -1024,7 +1070,7 @@ static void *shade_thread(void *arg)
     }
     scratch_free(&qs);
     pb_shader_workspace_destroy(ws);
-    atomic_fetch_add(&b->finished, 1);
+    worker_done(b);
     return NULL;
 }
 
@@ -1124,7 +1170,10 @@ static pb_result reuse_quads(bake *b, const pb_bake_manifest *old, pb_error *err
     for (size_t v = 0; v < b->var_count; v++)
         cache[v].index = SIZE_MAX;
     size_t kept = 0;
-    for (size_t i = 0; i < b->work_count; i++) {
+    for (size_t i = 0; i < b->work_count && r == PB_OK; i++) {
+        r = check_abort(b, err);
+        if (r != PB_OK)
+            break;
         const bake_work w = b->work[i];
         bake_subdiv *bs = &b->subs[w.subdiv];
         bake_quad *bq = &bs->quads[w.ptex];
@@ -1158,33 +1207,147 @@ static pb_result reuse_quads(bake *b, const pb_bake_manifest *old, pb_error *err
 
 /* ---- the output directory ------------------------------------------------- */
 
-static int is_replaceable(const char *dir, int *exists)
+/* PB_OK when `dir` may become the bake: it does not exist, or it is a
+ * previous bake or an empty directory.  Otherwise the error says which. */
+static pb_result check_output_dir(const char *dir, int *exists, pb_error *err)
 {
     struct stat st;
     *exists = 0;
     if (stat(dir, &st) != 0)
-        return errno == ENOENT;
+        return errno == ENOENT
+                   ? PB_OK
+                   : pb_error_set(err, PB_ERR_IO, dir, 0, "cannot use as the output directory: %s",
+                                  strerror(errno));
     *exists = 1;
     if (!S_ISDIR(st.st_mode))
-        return 0;
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, dir, 0,
+                            "the output path exists and is not a directory: refusing to "
+                            "replace it");
     char *manifest = format_string("%s/manifest.json", dir);
     if (!manifest)
-        return 0;
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     int ok = pb_bake_manifest_is_bake(manifest);
     free(manifest);
     if (ok)
-        return 1;
+        return PB_OK;
     /* an empty directory */
     DIR *d = opendir(dir);
     if (!d)
-        return 0;
+        return pb_error_set(err, PB_ERR_IO, dir, 0, "cannot read the output directory: %s",
+                            strerror(errno));
     int empty = 1;
     struct dirent *e;
     while (empty && (e = readdir(d)) != NULL)
         if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0)
             empty = 0;
     closedir(d);
-    return empty;
+    if (!empty)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, dir, 0,
+                            "the output directory is not empty and is not a previous bake (it "
+                            "has no paintbake manifest.json): refusing to replace it");
+    return PB_OK;
+}
+
+/* Creates the marker, the first file of a temporary directory: what
+ * remove_stale_dirs() requires before it deletes anything. */
+static int write_marker(const char *dir)
+{
+    char *path = format_string("%s/%s", dir, PB_BAKE_TMP_MARKER);
+    if (!path)
+        return -1;
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    free(path);
+    if (fd < 0)
+        return -1;
+    static const char text[] = "paintbake bake: temporary directory of a bake in progress; a "
+                               "later bake into the same output removes it once its process "
+                               "has exited\n";
+    ssize_t n = write(fd, text, sizeof text - 1);
+    return close(fd) == 0 && n == (ssize_t)(sizeof text - 1) ? 0 : -1;
+}
+
+static int has_marker(const char *dir)
+{
+    struct stat st;
+    char *path = format_string("%s/%s", dir, PB_BAKE_TMP_MARKER);
+    int ok = path && lstat(path, &st) == 0 && S_ISREG(st.st_mode);
+    free(path);
+    return ok;
+}
+
+/* Removes OUT.tmp-<pid> directories left by killed bakes: only those whose
+ * process no longer exists (a live one may be another bake still writing)
+ * and that hold our marker (so a user's directory that happens to match
+ * the name is never touched).  A pid reused since by an unrelated process
+ * keeps its directory until that process exits: a leak, never a loss.
+ * Failures are ignored: cleaning up is a courtesy, not the bake's job. */
+static void remove_stale_dirs(const bake *b)
+{
+    const char *slash = strrchr(b->out_dir, '/');
+    char *parent =
+        slash ? format_string("%.*s", (int)(slash - b->out_dir + 1), b->out_dir) : dup_string(".");
+    const char *base = slash ? slash + 1 : b->out_dir;
+    DIR *d = parent ? opendir(parent) : NULL;
+    const size_t base_len = strlen(base);
+    struct dirent *e;
+    while (d && (e = readdir(d)) != NULL) {
+        const char *name = e->d_name;
+        if (strncmp(name, base, base_len) != 0 || strncmp(name + base_len, ".tmp-", 5) != 0)
+            continue;
+        const char *digits = name + base_len + 5;
+        char *end = NULL;
+        errno = 0;
+        long pid = strtol(digits, &end, 10);
+        if (digits[0] < '1' || digits[0] > '9' || *end != '\0' || errno != 0 || pid <= 0 ||
+            pid != (long)(pid_t)pid || (pid_t)pid == getpid())
+            continue;
+        if (kill((pid_t)pid, 0) == 0 || errno != ESRCH)
+            continue; /* alive, or not ours to signal (EPERM): maybe still baking */
+        char *path = format_string("%s%s%s", parent, slash ? "" : "/", name);
+        struct stat st;
+        if (path && lstat(path, &st) == 0 && S_ISDIR(st.st_mode) && has_marker(path))
+            (void)remove_tree(path);
+        free(path);
+    }
+    if (d)
+        closedir(d);
+    free(parent);
+}
+
+/* Makes the whole temporary tree durable with one syncfs() instead of an
+ * fsync per file (per-quad bakes write thousands of files, and fsync was
+ * their bottleneck).  Crash safety is unchanged: the rename of the
+ * directory is the commit, and it is issued only after syncfs() has
+ * returned, so a crash before or during the rename leaves the old OUT (the
+ * rename did not reach the disk) and a crash after it finds every file of
+ * the new OUT on disk; no file of a visible bake is ever missing data.  The
+ * per-file atomic renames inside the temporary directory need no sync of
+ * their own: nobody reads that directory before the commit. */
+static pb_result sync_tree(const char *dir, pb_error *err)
+{
+    int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd < 0)
+        return pb_error_set(err, PB_ERR_IO, dir, 0, "cannot open to sync: %s", strerror(errno));
+    int rc = syncfs(fd);
+    int e = errno;
+    if (rc == 0) {
+        rc = fsync(fd);
+        e = errno;
+    }
+    close(fd);
+    if (rc != 0)
+        return pb_error_set(err, PB_ERR_IO, dir, 0, "cannot sync the new bake to disk: %s",
+                            strerror(e));
+    return PB_OK;
+}
+
+static void fsync_parent(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    char *parent = slash ? format_string("%.*s", (int)(slash - path + 1), path) : dup_string(".");
+    if (parent)
+        fsync_dir(parent);
+    free(parent);
 }
 
 static pb_result swap_into_place(bake *b, int exists, pb_error *err)
@@ -1192,7 +1355,11 @@ static pb_result swap_into_place(bake *b, int exists, pb_error *err)
     if (exists) {
 #ifdef RENAME_EXCHANGE
         if (renameat2(AT_FDCWD, b->tmp_dir, AT_FDCWD, b->out_dir, RENAME_EXCHANGE) == 0) {
-            remove_tree(b->tmp_dir); /* now the old bake */
+            fsync_parent(b->out_dir);
+            /* now the old bake: marked, so that a kill during the removal
+             * leaves a directory the next bake cleans up */
+            (void)write_marker(b->tmp_dir);
+            remove_tree(b->tmp_dir);
             return PB_OK;
         }
 #endif
@@ -1213,6 +1380,7 @@ static pb_result swap_into_place(bake *b, int exists, pb_error *err)
             return pb_error_set(err, PB_ERR_IO, b->out_dir, 0,
                                 "cannot move the new bake into place: %s", strerror(e));
         }
+        fsync_parent(b->out_dir);
         remove_tree(old);
         free(old);
         return PB_OK;
@@ -1220,6 +1388,7 @@ static pb_result swap_into_place(bake *b, int exists, pb_error *err)
     if (rename(b->tmp_dir, b->out_dir) != 0)
         return pb_error_set(err, PB_ERR_IO, b->out_dir, 0,
                             "cannot move the new bake into place: %s", strerror(errno));
+    fsync_parent(b->out_dir);
     return PB_OK;
 }
 
@@ -1261,6 +1430,8 @@ static void bake_free(bake *b)
     free(b->tmp_dir);
     pb_shader_destroy(b->shader);
     pthread_mutex_destroy(&b->error_lock);
+    pthread_mutex_destroy(&b->done_lock);
+    pthread_cond_destroy(&b->done);
 }
 
 /* ---- the bake ------------------------------------------------------------- */
@@ -1282,6 +1453,8 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
     report(b, PB_BAKE_STAGE_RATES);
     r = run_parallel(b, rates_thread, PB_BAKE_STAGE_RATES, err);
     b->stats.rate_seconds = now_seconds() - t_rates;
+    if (r == PB_OK)
+        r = check_abort(b, err);
     const double t_plan = now_seconds();
     if (r == PB_OK)
         r = plan_groups(b, err);
@@ -1330,6 +1503,9 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
         b->stats.reuse_seconds = now_seconds() - t_reuse;
     }
 
+    r = check_abort(b, err);
+    if (r != PB_OK)
+        return r;
     /* the live shader (its depth maps) only when something is left to shade */
     if (b->work_count > 0) {
         const double t_shader = now_seconds();
@@ -1352,6 +1528,9 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
             total += pb_grid_point_count(1u << j, b->o.sample) * b->var_count;
     }
     b->stats.micropolygons_total = total;
+    r = check_abort(b, err);
+    if (r != PB_OK)
+        return r;
     const double t_shade = now_seconds();
     report(b, PB_BAKE_STAGE_SHADE);
     if (b->work_count > 0) {
@@ -1448,7 +1627,17 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
     if (r != PB_OK)
         return r;
     b->stats.bytes = bytes + manifest_bytes;
-    fsync_dir(b->tmp_dir);
+    r = check_abort(b, err);
+    if (r == PB_OK)
+        r = sync_tree(b->tmp_dir, err);
+    if (r != PB_OK)
+        return r;
+    /* the marker must not end up in OUT; a kill between here and the swap
+     * leaves an unmarked directory (leaked, as before markers existed) */
+    char *marker = format_string("%s/%s", b->tmp_dir, PB_BAKE_TMP_MARKER);
+    if (marker)
+        (void)unlink(marker);
+    free(marker);
     b->stats.write_seconds = now_seconds() - t_write;
 
     r = swap_into_place(b, exists, err);
@@ -1474,6 +1663,8 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
     b->user = user;
     b->var_count = scene->variable_count;
     pthread_mutex_init(&b->error_lock, NULL);
+    pthread_mutex_init(&b->done_lock, NULL);
+    pthread_cond_init(&b->done, NULL);
     pb_result r = resolve_options(scene, options, &b->o, err);
     b->ext = b->o.format == PB_TEXTURE_EXR ? "exr" : "tx";
     b->stats.thread_count = b->o.thread_count;
@@ -1487,17 +1678,22 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
         if (!b->tmp_dir)
             r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
-    if (r == PB_OK && !is_replaceable(b->out_dir, &exists))
-        r = pb_error_set(err, PB_ERR_INVALID_ARGUMENT, b->out_dir, 0,
-                         "exists and is not a previous bake (no paintbake manifest.json) nor an "
-                         "empty directory: refusing to replace it");
+    if (r == PB_OK)
+        r = check_output_dir(b->out_dir, &exists, err);
     if (r == PB_OK) {
-        remove_tree(b->tmp_dir); /* a leftover of an earlier process with our pid */
+        remove_stale_dirs(b);
+        /* a leftover of an earlier process with our pid: ours if marked */
+        if (has_marker(b->tmp_dir))
+            remove_tree(b->tmp_dir);
+        /* named by the user's path: the .tmp-<pid> beside it is an internal detail */
         if (mkdir(b->tmp_dir, 0777) != 0)
-            r = pb_error_set(err, PB_ERR_IO, b->tmp_dir, 0, "cannot create directory: %s",
-                             strerror(errno));
+            r = pb_error_set(err, PB_ERR_IO, b->out_dir, 0,
+                             "cannot create the output directory: %s", strerror(errno));
         else
             tmp_made = 1;
+        if (tmp_made && write_marker(b->tmp_dir) != 0)
+            r = pb_error_set(err, PB_ERR_IO, b->tmp_dir, 0, "cannot write %s: %s",
+                             PB_BAKE_TMP_MARKER, strerror(errno));
     }
     if (r == PB_OK) {
         b->sub_count = scene->subdiv_count;

@@ -343,12 +343,14 @@ pb_result pb_bake_manifest_read(const char *path, pb_bake_manifest **out, pb_err
         r = pb_error_set(err, PB_ERR_INVALID_INPUT, path, 0, "manifest without files/subdivs");
         goto done;
     }
-    m->file_count = (size_t)cJSON_GetArraySize(files);
-    m->files = pb_calloc_array(m->file_count ? m->file_count : 1, sizeof *m->files);
+    /* the counts are set once their arrays exist: destroy walks them */
+    const size_t file_count = (size_t)cJSON_GetArraySize(files);
+    m->files = pb_calloc_array(file_count ? file_count : 1, sizeof *m->files);
     if (!m->files) {
         r = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
         goto done;
     }
+    m->file_count = file_count;
     size_t i = 0;
     const cJSON *it;
     cJSON_ArrayForEach(it, files)
@@ -368,12 +370,13 @@ pb_result pb_bake_manifest_read(const char *path, pb_bake_manifest **out, pb_err
         memcpy(m->files[i].path, p->valuestring, n);
         i++;
     }
-    m->subdiv_count = (size_t)cJSON_GetArraySize(subdivs);
-    m->subdivs = pb_calloc_array(m->subdiv_count ? m->subdiv_count : 1, sizeof *m->subdivs);
+    const size_t subdiv_count = (size_t)cJSON_GetArraySize(subdivs);
+    m->subdivs = pb_calloc_array(subdiv_count ? subdiv_count : 1, sizeof *m->subdivs);
     if (!m->subdivs) {
         r = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
         goto done;
     }
+    m->subdiv_count = subdiv_count;
     /* first pass: count file references */
     size_t refs = 0;
     cJSON_ArrayForEach(it, subdivs)

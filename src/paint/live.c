@@ -131,63 +131,112 @@ static double dot3(const double *a, const double *b)
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-/* Projection, footprint and geometric weight of `count` points of one pose
- * (geom: P, dPdu, dPdv, N blocks of count*3) in one pair's view. */
-static void compute_pair(const pb_live *live, const pb_live_pair *pair, const double *geom,
-                         size_t count, size_t stride, double step, double *xy, float *f)
+/* A ring of edge tangents (dP/d(edge parameter) at a shared corner) that
+ * replaces a point's own footprint by an isotropic one. */
+typedef struct corner_ring {
+    const double *tangents; /* count * 3 */
+    size_t count;
+} corner_ring;
+
+/* Projection, footprint and geometric weight of one point (P, N, and the
+ * micropolygon edges du = dP/du * step, dv) in one pair's view.  With a
+ * ring, the footprint is the disc whose radius is the longest projected
+ * ring edge at this step: the same for every quad around a shared corner. */
+static void compute_point(const pb_live *live, const pb_live_pair *pair, const double *p,
+                          const double *n, const double *Du, const double *Dv, double step,
+                          const corner_ring *ring, double *pxy, float *pf)
 {
     const pb_scene_view *view = pair->view;
     const pb_camera *cam = &view->camera;
+    double W = (double)view->width, H = (double)view->height;
+    pxy[0] = pxy[1] = 0.0;
+    pf[0] = pf[1] = pf[2] = pf[3] = pf[4] = 0.0f;
+    double x, y, depth;
+    /* TODO(camera owner): pixel_scale() in camera.c calls tan() on every
+     * projection and Jacobian (about 9% of live shading time in
+     * bench_paint); caching the focal scale in pb_camera would remove it. */
+    if (!pb_camera_project(cam, view->width, view->height, p, &x, &y, &depth))
+        return;
+    if (!(x >= 0.0 && x <= W && y >= 0.0 && y <= H))
+        return; /* outside the image: no paint */
+    double dir[3];
+    pb_camera_direction_to_eye(cam, p, dir);
+    double feather = pb_live_feather(live, dot3(n, dir));
+    if (feather <= 0.0)
+        return;
+    double J[9];
+    pb_camera_project_jacobian(cam, view->width, view->height, p, J);
+    double du[3] = {Du[0] * step, Du[1] * step, Du[2] * step};
+    double dv[3] = {Dv[0] * step, Dv[1] * step, Dv[2] * step};
+    double au[2] = {dot3(J, du), dot3(J + 3, du)}, av[2] = {dot3(J, dv), dot3(J + 3, dv)};
+    double ddu = dot3(J + 6, du), ddv = dot3(J + 6, dv);
+    /* the tangent plane's depth gradient per pixel: g . au = ddu, g . av = ddv */
+    double det = au[0] * av[1] - au[1] * av[0];
+    double gx = 0.0, gy = 0.0;
+    double scale = au[0] * au[0] + au[1] * au[1] + av[0] * av[0] + av[1] * av[1];
+    if (fabs(det) > 1e-9 * scale && scale > 0.0) {
+        gx = (ddu * av[1] - ddv * au[1]) / det;
+        gy = (au[0] * ddv - av[0] * ddu) / det;
+        if (!isfinite(gx) || !isfinite(gy))
+            gx = gy = 0.0;
+    }
+    double vis =
+        pb_live_visibility(pair, live->supersample, x, y, depth, gx, gy, live->bias, live->filter);
+    double w = feather * vis;
+    if (w <= 0.0)
+        return;
+    if (ring) {
+        double r = 0.0;
+        for (size_t i = 0; i < ring->count; i++) {
+            const double *t = ring->tangents + 3 * i;
+            double tx = dot3(J, t) * step, ty = dot3(J + 3, t) * step;
+            r = fmax(r, sqrt(tx * tx + ty * ty));
+        }
+        au[0] = r;
+        au[1] = 0.0;
+        av[0] = 0.0;
+        av[1] = r;
+    }
+    pxy[0] = x;
+    pxy[1] = y;
+    pf[0] = (float)au[0];
+    pf[1] = (float)au[1];
+    pf[2] = (float)av[0];
+    pf[3] = (float)av[1];
+    pf[4] = (float)w;
+}
+
+/* Projection, footprint and geometric weight of `count` points of one pose
+ * (geom: P, dPdu, dPdv, N blocks of `stride` * 3), grid points start ..
+ * start + count - 1 of ptex face `ptex`, in one pair's view.  In vertices
+ * mode the grid's corner points are shaded from their key's data instead
+ * (pb_live_corners), so that every quad around a corner agrees. */
+static void compute_pair(const pb_live *live, const pb_live_subdiv *ls, const pb_live_pair *pair,
+                         const double *geom, size_t count, size_t stride, uint32_t ptex,
+                         uint32_t rate, pb_sample_mode mode, size_t start, double *xy, float *f)
+{
     const double *P = geom, *Du = geom + 3 * stride, *Dv = geom + 6 * stride,
                  *N = geom + 9 * stride;
-    double W = (double)view->width, H = (double)view->height;
-    for (size_t k = 0; k < count; k++) {
-        double *pxy = xy + 2 * k;
-        float *pf = f + 5 * k;
-        pxy[0] = pxy[1] = 0.0;
-        pf[0] = pf[1] = pf[2] = pf[3] = pf[4] = 0.0f;
-        const double *p = P + 3 * k;
-        double x, y, depth;
-        /* TODO(camera owner): pixel_scale() in camera.c calls tan() on every
-         * projection and Jacobian (about 9% of live shading time in
-         * bench_paint); caching the focal scale in pb_camera would remove it. */
-        if (!pb_camera_project(cam, view->width, view->height, p, &x, &y, &depth))
+    const double step = 1.0 / (double)rate;
+    for (size_t k = 0; k < count; k++)
+        compute_point(live, pair, P + 3 * k, N + 3 * k, Du + 3 * k, Dv + 3 * k, step, NULL,
+                      xy + 2 * k, f + 5 * k);
+    const pb_live_corners *c = &ls->corners;
+    if (mode != PB_SAMPLE_VERTICES || !c->corner_key)
+        return;
+    /* grid indices of the corners (0,0) (1,0) (1,1) (0,1) */
+    const size_t side = (size_t)rate + 1;
+    const size_t index[4] = {0, rate, side * side - 1, side * rate};
+    for (int k = 0; k < 4; k++) {
+        const uint32_t key = c->corner_key[(size_t)ptex * 4 + (size_t)k];
+        if (key == UINT32_MAX || index[k] < start || index[k] >= start + count)
             continue;
-        if (!(x >= 0.0 && x <= W && y >= 0.0 && y <= H))
-            continue; /* outside the image: no paint */
-        double dir[3];
-        pb_camera_direction_to_eye(cam, p, dir);
-        double feather = pb_live_feather(live, dot3(N + 3 * k, dir));
-        if (feather <= 0.0)
-            continue;
-        double J[9];
-        pb_camera_project_jacobian(cam, view->width, view->height, p, J);
-        double du[3] = {Du[3 * k] * step, Du[3 * k + 1] * step, Du[3 * k + 2] * step};
-        double dv[3] = {Dv[3 * k] * step, Dv[3 * k + 1] * step, Dv[3 * k + 2] * step};
-        double au[2] = {dot3(J, du), dot3(J + 3, du)}, av[2] = {dot3(J, dv), dot3(J + 3, dv)};
-        double ddu = dot3(J + 6, du), ddv = dot3(J + 6, dv);
-        /* the tangent plane's depth gradient per pixel: g . au = ddu, g . av = ddv */
-        double det = au[0] * av[1] - au[1] * av[0];
-        double gx = 0.0, gy = 0.0;
-        double scale = au[0] * au[0] + au[1] * au[1] + av[0] * av[0] + av[1] * av[1];
-        if (fabs(det) > 1e-9 * scale && scale > 0.0) {
-            gx = (ddu * av[1] - ddv * au[1]) / det;
-            gy = (au[0] * ddv - av[0] * ddu) / det;
-            if (!isfinite(gx) || !isfinite(gy))
-                gx = gy = 0.0;
-        }
-        double vis = pb_live_visibility(pair, live->supersample, x, y, depth, gx, gy, live->bias,
-                                        live->filter);
-        double w = feather * vis;
-        if (w <= 0.0)
-            continue;
-        pxy[0] = x;
-        pxy[1] = y;
-        pf[0] = (float)au[0];
-        pf[1] = (float)au[1];
-        pf[2] = (float)av[0];
-        pf[3] = (float)av[1];
-        pf[4] = (float)w;
+        const double *g = c->key_geom + (pair->pose * c->key_count + key) * 12;
+        const corner_ring ring = {c->tangents +
+                                      (pair->pose * c->tan_total + c->tan_offsets[key]) * 3,
+                                  c->tan_offsets[key + 1] - c->tan_offsets[key]};
+        const size_t at = index[k] - start;
+        compute_point(live, pair, g, g + 3, g + 6, g + 9, step, &ring, xy + 2 * at, f + 5 * at);
     }
 }
 
@@ -214,7 +263,6 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
         return r;
     const size_t *vp = ls->var_pairs + ls->var_pair_offsets[variable];
     const size_t vp_count = ls->var_pair_offsets[variable + 1] - ls->var_pair_offsets[variable];
-    const double step = 1.0 / (double)rate;
     const size_t cap = ws->capacity;
 
     int reuse = single && ws->cached && ws->key_subdiv == subdiv && ws->key_ptex == ptex &&
@@ -257,7 +305,7 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
             double *xy = ws->pair_xy + pi * cap * 2;
             float *f = ws->pair_f + pi * cap * 5;
             if (!ws->pair_done[pi]) {
-                compute_pair(live, pair, geom, count, cap, step, xy, f);
+                compute_pair(live, ls, pair, geom, count, cap, ptex, rate, mode, start, xy, f);
                 ws->pair_done[pi] = 1;
             }
             const pb_mip_pyramid *mip = pair->view->paint_mips[variable];
@@ -322,6 +370,7 @@ static void live_destroy(void *impl)
         pb_live_subdiv *ls = &live->subdivs[s];
         for (size_t p = 0; ls->pairs && p < ls->pair_count; p++)
             free(ls->pairs[p].depth);
+        pb_live_corners_free(&ls->corners);
         free(ls->pairs);
         free(ls->var_pair_offsets);
         free(ls->var_pairs);
@@ -376,7 +425,7 @@ static pb_result build_subdiv(pb_live *live, const pb_scene_subdiv *sd, pb_live_
         live->max_poses = sd->pose_count;
     if (pairs > live->max_pairs)
         live->max_pairs = pairs;
-    return PB_OK;
+    return pb_live_corners_build(ls, err);
 }
 
 pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_options *options,

@@ -23,8 +23,28 @@ typedef struct pb_live_pair {
     uint32_t depth_width, depth_height;
 } pb_live_pair;
 
+/* Vertices mode: the grid vertices at ptex corners.  Each corner is a
+ * point of the subdivided mesh ("key": a control vertex, the middle of an
+ * n-gon edge, or an n-gon's centre) that all quads around it dice; so that
+ * they shade it identically, it is shaded from data of the key alone
+ * (docs/live-paint.md, "Shared grid vertices"): per pose the position and
+ * normal evaluated by the key's first quad, and the limit tangents of every
+ * edge of the ring (dP/du and dP/dv at each quad's corner there). */
+typedef struct pb_live_corners {
+    uint32_t *corner_key; /* [ptex * 4 + corner] (corners (0,0) (1,0) (1,1) (0,1)); UINT32_MAX:
+                           * none (a hole, or a key whose quads disagree on the position) */
+    size_t key_count;
+    size_t pose_count;
+    double *key_geom;    /* [(pose * key_count + key) * 12]: P, N, dP/du, dP/dv, as evaluated by
+                          * the key's first quad (ptex order) */
+    size_t *tan_offsets; /* key_count + 1: tangents of key k are [tan_offsets[k], ..[k+1]) */
+    size_t tan_total;
+    double *tangents; /* [(pose * tan_total + i) * 3] */
+} pb_live_corners;
+
 typedef struct pb_live_subdiv {
     const pb_scene_subdiv *scene;
+    pb_live_corners corners;
     size_t pair_count;
     pb_live_pair *pairs;
     /* pairs painting variable v: var_pairs[var_pair_offsets[v] .. var_pair_offsets[v+1]) */
@@ -45,6 +65,11 @@ typedef struct pb_live {
     size_t max_poses; /* over subdivs */
     size_t max_pairs;
 } pb_live;
+
+/* Builds ls->corners from the subdiv's topology and every pose's limit
+ * surface; frees it. */
+pb_result pb_live_corners_build(pb_live_subdiv *ls, pb_error *err);
+void pb_live_corners_free(pb_live_corners *c);
 
 /* Renders pair->depth (allocating it) from pair->surface through the view's
  * camera at (width*s) x (height*s). */

@@ -118,9 +118,10 @@ pb_result pb_texture_compression_parse(const char *name, pb_texture_format forma
 
 bool pb_texture_meta_key_reserved(const char *key)
 {
-    return strcmp(key, "version") == 0 || strcmp(key, "layout") == 0 ||
-           strcmp(key, "channels") == 0 || strcmp(key, "supplied_levels") == 0 ||
-           strcmp(key, "format") == 0 || strcmp(key, "data") == 0;
+    return strcmp(key, "version") == 0 || strcmp(key, PB_TEXTURE_CRC_KEY) == 0 ||
+           strcmp(key, "layout") == 0 || strcmp(key, "channels") == 0 ||
+           strcmp(key, "supplied_levels") == 0 || strcmp(key, "format") == 0 ||
+           strcmp(key, "data") == 0;
 }
 
 static bool valid_key(const char *key)
@@ -261,7 +262,14 @@ static pb_result check_desc(const char *path, const pb_texture_desc *d, pb_textu
             if (strcmp(d->meta[k].key, m->key) == 0)
                 return BAD("metadata key '%s' is given twice", m->key);
     }
+    if (d->zip_level < 0 || d->zip_level > 9)
+        return BAD("zip level %d: 1 to 9, or 0 for the default (%d)", d->zip_level,
+                   PB_TEXTURE_DEFAULT_ZIP_LEVEL);
+    if (d->flags & ~(uint32_t)PB_TEXTURE_WRITE_NO_SYNC)
+        return BAD("unknown writer flags 0x%x", (unsigned)d->flags);
 #undef BAD
+    w->zip_level = d->zip_level ? d->zip_level : PB_TEXTURE_DEFAULT_ZIP_LEVEL;
+    w->sync = !(d->flags & PB_TEXTURE_WRITE_NO_SYNC);
     w->format = d->format;
     w->layout = d->layout;
     w->data = d->data;
@@ -502,7 +510,7 @@ pb_result pb_texture_writer_finish(pb_texture_writer *w, pb_error *err)
     free(w->temp);
     w->temp = NULL;
     w->finished = true;
-    if (fsync_directory(w->path) != PB_OK)
+    if (w->sync && fsync_directory(w->path) != PB_OK)
         return pb_error_set(err, PB_ERR_IO, w->path, 0,
                             "written, but the directory could not be synced: %s", strerror(errno));
     return PB_OK;
@@ -547,6 +555,82 @@ pb_result pb_texture_write(const char *path, const pb_texture_desc *desc,
         r = pb_texture_writer_finish(w, err);
     pb_texture_writer_close(w);
     return r;
+}
+
+/* ---- per-tile checksums ---- */
+
+bool pb_texture_crc_append(char **text, size_t *length, size_t *capacity, uint32_t crc)
+{
+    if (*length + 9 > *capacity) {
+        size_t cap = *capacity ? *capacity * 2 : 256;
+        char *grown = realloc(*text, cap);
+        if (grown == NULL)
+            return false;
+        *text = grown;
+        *capacity = cap;
+    }
+    snprintf(*text + *length, 9, "%08x", (unsigned)crc);
+    *length += 8;
+    return true;
+}
+
+static int hex_digit(char c)
+{
+    if (c >= '0' && c <= '9')
+        return c - '0';
+    if (c >= 'a' && c <= 'f')
+        return c - 'a' + 10;
+    return -1;
+}
+
+pb_result pb_texture_crc_decode(pb_texture *t, size_t level, const char *text, size_t count,
+                                pb_error *err)
+{
+    size_t n = strlen(text);
+    if (n != count * 8) {
+        pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                     "tile checksums: %zu hex digits for %zu tiles (8 per tile expected)", n,
+                     count);
+        pb_error_set_where(err, "level %zu", level);
+        return PB_ERR_CORRUPT;
+    }
+    uint32_t *crc = pb_calloc_array(count ? count : 1, sizeof *crc);
+    if (crc == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    for (size_t i = 0; i < count; i++) {
+        uint32_t v = 0;
+        for (size_t k = 0; k < 8; k++) {
+            int d = hex_digit(text[i * 8 + k]);
+            if (d < 0) {
+                free(crc);
+                pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                             "tile checksums: '%c' is not a lower-case hex digit", text[i * 8 + k]);
+                pb_error_set_where(err, "level %zu", level);
+                return PB_ERR_CORRUPT;
+            }
+            v = (v << 4) | (uint32_t)d;
+        }
+        crc[i] = v;
+    }
+    free(t->tile_crc[level]);
+    t->tile_crc[level] = crc;
+    return PB_OK;
+}
+
+pb_result pb_texture_crc_check(const pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                               uint32_t crc, pb_error *err)
+{
+    if (t->tile_crc == NULL || t->tile_crc[level] == NULL)
+        return PB_OK;
+    uint32_t want = t->tile_crc[level][(size_t)tile_y * t->levels[level].tiles_x + tile_x];
+    if (crc == want)
+        return PB_OK;
+    pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                 "damaged tile: its CRC-32 is %08x, the file's checksum says %08x", (unsigned)crc,
+                 (unsigned)want);
+    pb_error_set_where(err, "tile (%u, %u), %s %zu", tile_x, tile_y,
+                       t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image", level);
+    return PB_ERR_CORRUPT;
 }
 
 /* ---- the JSON description of TIFF files ---- */
@@ -687,6 +771,14 @@ pb_result pb_texture_parse_json(pb_texture *t, const char *text, pb_error *err)
                 FAIL(PB_ERR_PARSE, "texture description: channel %s appears twice", s->valuestring);
     }
     t->info.channel_count = (uint32_t)nc;
+    const cJSON *crc = cJSON_GetObjectItemCaseSensitive(root, PB_TEXTURE_CRC_KEY);
+    if (crc != NULL) {
+        if (!cJSON_IsString(crc))
+            FAIL(PB_ERR_PARSE, "texture description: %s is not a string", PB_TEXTURE_CRC_KEY);
+        t->tile_crc_text0 = strdup(crc->valuestring);
+        if (t->tile_crc_text0 == NULL)
+            FAIL(PB_ERR_NO_MEMORY, "out of memory");
+    }
     const cJSON *meta = cJSON_GetObjectItemCaseSensitive(root, "metadata");
     if (!cJSON_IsObject(meta))
         FAIL(PB_ERR_PARSE, "texture description: metadata is not an object");
@@ -788,6 +880,11 @@ void pb_texture_close(pb_texture *t)
         free((char *)t->meta[i].string_value);
     }
     free(t->meta);
+    if (t->tile_crc)
+        for (size_t l = 0; l < t->info.level_count; l++)
+            free(t->tile_crc[l]);
+    free(t->tile_crc);
+    free(t->tile_crc_text0);
     free(t->levels);
     free(t->path);
     free(t);

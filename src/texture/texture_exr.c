@@ -24,7 +24,16 @@
  * callback then records nothing (a shared handle has no safe "last
  * error"), and each read reports its own result code, file, level and
  * tile.  Core's read context is safe for concurrent chunk reads; each read
- * uses its own decode pipeline. */
+ * uses its own decode pipeline.
+ *
+ * Integrity: OpenEXR chunks carry no checksum, and zip or uncompressed
+ * tiles with flipped bytes decode without an error, so part 0 carries
+ * paintbake:tile_crc32, the CRC-32 of every chunk's bytes as stored in the
+ * file (8 hex digits per tile; levels or images in order, tiles row-major).
+ * The header is written before any tile, so the attribute is written as a
+ * placeholder of the final length and overwritten in place once the tiles
+ * are (the header's layout does not change).  The reader checks a tile's
+ * stored bytes, read with pread, before decoding them. */
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_internal.h"
 
@@ -40,13 +49,55 @@
 #include <stdlib.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <zlib.h>
 
 /* ---- writing ---- */
 
 typedef struct exr_writer {
     pb_exr_stream s;
     exr_context_t ctxt;
+    char *crc_text; /* the checksums so far */
+    size_t crc_length, crc_capacity, crc_total;
+    uint64_t crc_offset; /* of the placeholder's characters in the file; 0 = none */
 } exr_writer;
+
+static size_t tile_total(const pb_texture_writer *w)
+{
+    size_t n = 0;
+    for (size_t j = 0; j < w->total_count; j++)
+        n += (size_t)((w->sizes[j].width + w->tile_width - 1) / w->tile_width) *
+             ((w->sizes[j].height + w->tile_height - 1) / w->tile_height);
+    return n;
+}
+
+/* Finds the placeholder's characters in the header just written:
+ * "<name>\0string\0" <int32 length> <characters>. */
+static uint64_t find_placeholder(int fd, size_t length)
+{
+    struct stat st;
+    if (fstat(fd, &st) != 0 || st.st_size <= 0)
+        return 0;
+    size_t size = (size_t)st.st_size;
+    unsigned char *head = malloc(size);
+    if (head == NULL)
+        return 0;
+    uint64_t at = 0;
+    static const char key[] = PB_TEXTURE_EXR_PREFIX PB_TEXTURE_CRC_KEY "\0string";
+    const size_t klen = sizeof key; /* with the last NUL */
+    if (pread(fd, head, size, 0) == (ssize_t)size) {
+        for (size_t i = 0; at == 0 && i + klen + 4 + length <= size; i++) {
+            if (memcmp(head + i, key, klen) != 0)
+                continue;
+            const unsigned char *n = head + i + klen;
+            uint32_t stored =
+                (uint32_t)n[0] | (uint32_t)n[1] << 8 | (uint32_t)n[2] << 16 | (uint32_t)n[3] << 24;
+            if (stored == length)
+                at = (uint64_t)(i + klen + 4);
+        }
+    }
+    free(head);
+    return at;
+}
 
 static exr_compression_t exr_compression(pb_texture_compression c)
 {
@@ -113,6 +164,9 @@ pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta
             rv = exr_initialize_required_attr(ew->ctxt, part, &display, &data_window, 1.0f, &center,
                                               1.0f, EXR_LINEORDER_INCREASING_Y,
                                               exr_compression(w->compression));
+        if (rv == EXR_ERR_SUCCESS && (w->compression == PB_TEXTURE_COMPRESSION_ZIP ||
+                                      w->compression == PB_TEXTURE_COMPRESSION_ZIPS))
+            rv = exr_set_zip_compression_level(ew->ctxt, part, w->zip_level);
         if (rv == EXR_ERR_SUCCESS)
             rv = exr_set_tile_descriptor(ew->ctxt, part, w->tile_width, w->tile_height,
                                          mip ? EXR_TILE_MIPMAP_LEVELS : EXR_TILE_ONE_LEVEL,
@@ -138,6 +192,17 @@ pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta
         if (rv == EXR_ERR_SUCCESS)
             rv = exr_attr_set_int(ew->ctxt, part, PB_TEXTURE_EXR_PREFIX "supplied_levels",
                                   (int32_t)w->supplied_count);
+        ew->crc_total = tile_total(w);
+        char *placeholder = malloc(ew->crc_total * 8 + 1);
+        if (placeholder == NULL)
+            rv = EXR_ERR_OUT_OF_MEMORY;
+        if (rv == EXR_ERR_SUCCESS) {
+            memset(placeholder, '0', ew->crc_total * 8);
+            placeholder[ew->crc_total * 8] = '\0';
+            rv = exr_attr_set_string(ew->ctxt, part, PB_TEXTURE_EXR_PREFIX PB_TEXTURE_CRC_KEY,
+                                     placeholder);
+        }
+        free(placeholder);
         for (size_t i = 0; i < meta_count && rv == EXR_ERR_SUCCESS; i++) {
             char key[64];
             snprintf(key, sizeof key, PB_TEXTURE_EXR_PREFIX "%s", meta[i].key);
@@ -151,6 +216,10 @@ pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta
     if (rv != EXR_ERR_SUCCESS)
         return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the OpenEXR header: %s",
                             pb_exr_message(&ew->s, rv));
+    ew->crc_offset = find_placeholder(w->fd, ew->crc_total * 8);
+    if (ew->crc_offset == 0)
+        return pb_error_set(err, PB_ERR_INTERNAL, w->path, 0,
+                            "the tile checksum attribute is not where OpenEXR was asked to put it");
     return PB_OK;
 }
 
@@ -210,6 +279,16 @@ pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *
                 pb_exr_wrap_compressor(&enc, &wrap);
             if (rv == EXR_ERR_SUCCESS)
                 rv = exr_encoding_run(ew->ctxt, part, &enc);
+            if (rv == EXR_ERR_SUCCESS) {
+                /* the bytes Core wrote: the compressed buffer (the packed
+                 * one itself when uncompressed) */
+                const void *bytes =
+                    enc.compressed_buffer ? enc.compressed_buffer : enc.packed_buffer;
+                size_t n = enc.compressed_buffer ? enc.compressed_bytes : (size_t)enc.packed_bytes;
+                uint32_t crc = (uint32_t)crc32(0L, bytes, (uInt)n);
+                if (!pb_texture_crc_append(&ew->crc_text, &ew->crc_length, &ew->crc_capacity, crc))
+                    rv = EXR_ERR_OUT_OF_MEMORY;
+            }
         }
     if (enc_init)
         exr_encoding_destroy(ew->ctxt, &enc);
@@ -238,7 +317,16 @@ pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err)
                              pb_exr_message(&ew->s, rv));
     }
     if (commit && r == PB_OK) {
-        if (fsync(w->fd) != 0)
+        if (ew->crc_length != ew->crc_total * 8)
+            r = pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "%zu tile checksums for %zu tiles",
+                             ew->crc_length / 8, ew->crc_total);
+        else if (pwrite(w->fd, ew->crc_text, ew->crc_length, (off_t)ew->crc_offset) !=
+                 (ssize_t)ew->crc_length)
+            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the tile checksums: %s",
+                             strerror(errno));
+    }
+    if (commit && r == PB_OK) {
+        if (w->sync && fsync(w->fd) != 0)
             r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot sync the OpenEXR file: %s",
                              strerror(errno));
         int rc = close(w->fd);
@@ -247,6 +335,7 @@ pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err)
             r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the OpenEXR file: %s",
                              strerror(errno));
     }
+    free(ew->crc_text);
     free(ew);
     w->backend = NULL;
     return r;
@@ -413,6 +502,12 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
     init.max_tile_height = 4096;
     init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
     exr_result_t rv = exr_start_read(&er->ctxt, t->path, &init);
+    int64_t hw = 0, hh = 0;
+    if (rv != EXR_ERR_SUCCESS && pb_exr_header_window(er->s.fd, &hw, &hh) &&
+        (hw > limits->max_width || hh > limits->max_height))
+        return pb_error_set(err, PB_ERR_LIMIT, t->path, 0,
+                            "image of %lldx%lld is over the limit of %ux%u", (long long)hw,
+                            (long long)hh, limits->max_width, limits->max_height);
     if (rv != EXR_ERR_SUCCESS)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
                             "corrupt or truncated OpenEXR header: %s", pb_exr_message(&er->s, rv));
@@ -473,6 +568,38 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
     }
     if (r != PB_OK)
         return r;
+    const exr_attribute_t *crc = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX PB_TEXTURE_CRC_KEY);
+    if (crc != NULL) { /* absent in files from before checksums */
+        if (crc->type != EXR_ATTR_STRING || crc->string == NULL || crc->string->str == NULL)
+            return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
+                                "paintbake:" PB_TEXTURE_CRC_KEY " is not a string");
+        t->tile_crc = pb_calloc_array(t->info.level_count, sizeof *t->tile_crc);
+        if (t->tile_crc == NULL)
+            return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+        size_t total = 0;
+        for (size_t l = 0; l < t->info.level_count; l++)
+            total += (size_t)t->levels[l].tiles_x * t->levels[l].tiles_y;
+        const char *text = crc->string->str;
+        if (strlen(text) != total * 8)
+            return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                                "paintbake:" PB_TEXTURE_CRC_KEY
+                                ": %zu hex digits for %zu tiles (8 per tile expected)",
+                                strlen(text), total);
+        char *part_text = malloc(total * 8 + 1);
+        if (part_text == NULL)
+            return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+        size_t at = 0;
+        for (size_t l = 0; l < t->info.level_count && r == PB_OK; l++) {
+            size_t n = (size_t)t->levels[l].tiles_x * t->levels[l].tiles_y;
+            memcpy(part_text, text + at * 8, n * 8);
+            part_text[n * 8] = '\0';
+            r = pb_texture_crc_decode(t, l, part_text, n, err);
+            at += n;
+        }
+        free(part_text);
+        if (r != PB_OK)
+            return r;
+    }
     /* User metadata: paintbake:<key>, other than our own fields. */
     int32_t count = 0;
     size_t bytes = 0;
@@ -527,6 +654,24 @@ pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
         exr_read_tile_chunk_info(er->ctxt, part, (int)tile_x, (int)tile_y, lv, lv, &cinfo);
     if (rv == EXR_ERR_SUCCESS && (cinfo.width != (int32_t)cw || cinfo.height != (int32_t)ch))
         rv = EXR_ERR_CORRUPT_CHUNK;
+    if (rv == EXR_ERR_SUCCESS && t->tile_crc && t->tile_crc[level]) {
+        /* the stored bytes, before Core decodes them */
+        unsigned char *raw = cinfo.packed_size <= ((uint64_t)1 << 31)
+                                 ? malloc(cinfo.packed_size ? (size_t)cinfo.packed_size : 1)
+                                 : NULL;
+        if (raw == NULL) {
+            rv = EXR_ERR_CORRUPT_CHUNK;
+        } else if (pread(er->s.fd, raw, (size_t)cinfo.packed_size, (off_t)cinfo.data_offset) !=
+                   (ssize_t)cinfo.packed_size) {
+            rv = EXR_ERR_CORRUPT_CHUNK;
+        } else {
+            r = pb_texture_crc_check(t, level, tile_x, tile_y,
+                                     (uint32_t)crc32(0L, raw, (uInt)cinfo.packed_size), err);
+        }
+        free(raw);
+        if (r != PB_OK)
+            return r;
+    }
     if (rv == EXR_ERR_SUCCESS) {
         rv = exr_decoding_initialize(er->ctxt, part, &cinfo, &dec);
         dec_init = rv == EXR_ERR_SUCCESS;

@@ -23,6 +23,8 @@ struct pb_texture_writer {
     pb_texture_layout layout;
     pb_texture_data data;
     pb_texture_compression compression; /* never DEFAULT here */
+    int zip_level;                      /* 1..9 */
+    bool sync;                          /* fsync the file and its directory */
     uint32_t channel_count;
     char channel_names[PB_TEXTURE_MAX_CHANNELS][PB_TEXTURE_MAX_CHANNEL_NAME + 1];
     uint32_t tile_width, tile_height;
@@ -43,8 +45,32 @@ struct pb_texture {
     pb_texture_level_info *levels;
     pb_texture_meta *meta; /* keys and strings each malloc'd */
     size_t meta_count;
+    /* Per level / image: the CRC-32 of every tile, row-major, or NULL when
+     * the file carries none (written before checksums existed). */
+    uint32_t **tile_crc;
+    char *tile_crc_text0; /* TIFF: the hex list of directory 0, from its description */
     void *backend;
 };
+
+/* The key of the per-tile checksums (a hex string of 8 digits per tile):
+ * top-level in each TIFF directory's JSON description, attribute
+ * paintbake:tile_crc32 of OpenEXR part 0 (docs/texture-files.md). */
+#define PB_TEXTURE_CRC_KEY "tile_crc32"
+
+/* Appends the 8 hex digits of crc to *text (grown with the writer's
+ * bookkeeping); false when out of memory. */
+bool pb_texture_crc_append(char **text, size_t *length, size_t *capacity, uint32_t crc);
+
+/* Decodes `count` checksums from hex `text` into a malloc'd array for
+ * t->tile_crc[level]; PB_ERR_CORRUPT naming the file and level if the list
+ * is malformed or not one per tile. */
+pb_result pb_texture_crc_decode(pb_texture *t, size_t level, const char *text, size_t count,
+                                pb_error *err);
+
+/* PB_ERR_CORRUPT naming the file, level and tile, if crc differs from the
+ * stored checksum (none stored: PB_OK). */
+pb_result pb_texture_crc_check(const pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                               uint32_t crc, pb_error *err);
 
 /* ---- texture.c: shared by the back ends ---- */
 
@@ -152,7 +178,8 @@ typedef struct pb_texture_limits {
  * begin: the temporary file w->temp is open as w->fd; write the header (and
  * take ownership of w->fd).  write: level `level` (< w->total_count), tightly
  * packed floats already validated.  end: when commit, complete the file and
- * fsync it; always release the back end and close the descriptor. */
+ * fsync it (if w->sync); always release the back end and close the
+ * descriptor. */
 pb_result pb_texture_tiff_begin(pb_texture_writer *w, const pb_texture_meta *meta,
                                 size_t meta_count, pb_error *err);
 pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float *pixels,

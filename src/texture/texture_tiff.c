@@ -20,7 +20,16 @@
  * thread-safe (a directory switch and a tile decode share the handle's
  * buffers), so tile reads of one file are serialised by a mutex; the
  * handle stays on the last directory read, so reads within a level do not
- * reparse directories. */
+ * reparse directories.
+ *
+ * Integrity: deflate has no checksum libtiff verifies (a tile with flipped
+ * bytes was seen to decode without an error), so every directory's
+ * ImageDescription carries "tile_crc32": the CRC-32 of each tile's
+ * uncompressed bytes as handed to libtiff (row-major tiles, 8 hex digits
+ * each).  Directory 0's is a key of the main JSON description; the others
+ * hold {"tile_crc32": "..."} alone.  The tag is set after the tiles of a
+ * directory are written (ImageDescription may change while writing) and
+ * before the directory is. */
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_internal.h"
 
@@ -32,8 +41,10 @@
 #include <stdlib.h>
 #include "core/tiff_io.h"
 
+#include <cjson/cJSON.h>
 #include <tiffio.h>
 #include <unistd.h>
+#include <zlib.h>
 
 /* ---- writing ---- */
 
@@ -43,6 +54,8 @@ typedef struct tiff_writer {
     char *description;
     unsigned char *tile;
     size_t tile_bytes;
+    char *crc_text; /* this directory's checksums, hex */
+    size_t crc_length, crc_capacity;
 } tiff_writer;
 
 pb_result pb_texture_tiff_begin(pb_texture_writer *w, const pb_texture_meta *meta,
@@ -147,11 +160,10 @@ pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float 
     if (ok && w->compression == PB_TEXTURE_COMPRESSION_ZIP)
         ok = TIFFSetField(tif, TIFFTAG_COMPRESSION, COMPRESSION_ADOBE_DEFLATE) &&
              TIFFSetField(tif, TIFFTAG_PREDICTOR,
-                          fp ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL);
+                          fp ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL) &&
+             TIFFSetField(tif, TIFFTAG_ZIPQUALITY, w->zip_level);
     else if (ok)
         ok = TIFFSetField(tif, TIFFTAG_COMPRESSION, COMPRESSION_NONE);
-    if (ok && level == 0)
-        ok = TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, tw->description);
     if (ok && mip)
         ok = TIFFSetField(tif, TIFFTAG_PIXAR_TEXTUREFORMAT, "Plain Texture") &&
              TIFFSetField(tif, TIFFTAG_PIXAR_WRAPMODES, "black,black") &&
@@ -165,10 +177,15 @@ pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float 
     }
     uint32_t tiles_x = (s.width + w->tile_width - 1) / w->tile_width;
     uint32_t tiles_y = (s.height + w->tile_height - 1) / w->tile_height;
+    tw->crc_length = 0;
     for (uint32_t ty = 0; ty < tiles_y; ty++)
         for (uint32_t tx = 0; tx < tiles_x; tx++) {
             uint32_t x = tx * w->tile_width, y = ty * w->tile_height;
             pack_tile(w, pixels, s, x, y, tw->tile);
+            /* before the write: libtiff may encode in place */
+            uint32_t crc = (uint32_t)crc32(0L, tw->tile, (uInt)tw->tile_bytes);
+            if (!pb_texture_crc_append(&tw->crc_text, &tw->crc_length, &tw->crc_capacity, crc))
+                return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
             if (TIFFWriteEncodedTile(tif, TIFFComputeTile(tif, x, y, 0, 0), tw->tile,
                                      (tmsize_t)tw->tile_bytes) < 0) {
                 pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write a TIFF tile: %s",
@@ -177,6 +194,32 @@ pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float 
                 return PB_ERR_IO;
             }
         }
+    /* the description, now that the checksums are known */
+    char *description = NULL;
+    if (level == 0) {
+        /* the main JSON ends with '}': the checksums become its last key */
+        size_t n = strlen(tw->description);
+        description = malloc(n + tw->crc_length + 32);
+        if (description)
+            snprintf(description, n + tw->crc_length + 32, "%.*s,\"%s\":\"%.*s\"}", (int)(n - 1),
+                     tw->description, PB_TEXTURE_CRC_KEY, (int)tw->crc_length,
+                     tw->crc_text ? tw->crc_text : "");
+    } else {
+        description = malloc(tw->crc_length + 32);
+        if (description)
+            snprintf(description, tw->crc_length + 32, "{\"%s\":\"%.*s\"}", PB_TEXTURE_CRC_KEY,
+                     (int)tw->crc_length, tw->crc_text ? tw->crc_text : "");
+    }
+    if (description == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    ok = TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, description);
+    free(description);
+    if (!ok) {
+        pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "libtiff refused the description: %s",
+                     pb_tiff_message(&tw->st));
+        pb_error_set_where(err, "level %zu", level);
+        return PB_ERR_INTERNAL;
+    }
     if (!TIFFWriteDirectory(tif)) {
         pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write a TIFF directory: %s",
                      pb_tiff_message(&tw->st));
@@ -198,7 +241,7 @@ pb_result pb_texture_tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
             if (!TIFFFlush(tw->tif) || tw->st.has_error)
                 r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot complete the TIFF file: %s",
                                  pb_tiff_message(&tw->st));
-            else if (fsync(TIFFFileno(tw->tif)) != 0)
+            else if (w->sync && fsync(TIFFFileno(tw->tif)) != 0)
                 r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot sync the TIFF file: %s",
                                  strerror(errno));
         }
@@ -209,6 +252,7 @@ pb_result pb_texture_tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
     }
     free(tw->tile);
     free(tw->description);
+    free(tw->crc_text);
     free(tw);
     w->backend = NULL;
     return r;
@@ -304,8 +348,28 @@ static pb_result check_directory(pb_texture *t, tiff_reader *tr, size_t dir,
     if ((uint64_t)TIFFNumberOfTiles(tif) != (uint64_t)li->tiles_x * li->tiles_y)
         BAD(PB_ERR_CORRUPT, "%u tiles for %ux%u tiles", (unsigned)TIFFNumberOfTiles(tif),
             li->tiles_x, li->tiles_y);
+    /* checksums: directory 0's came with the main description */
+    const size_t tiles = (size_t)li->tiles_x * li->tiles_y;
+    if (dir == 0) {
+        if (t->tile_crc_text0)
+            return pb_texture_crc_decode(t, 0, t->tile_crc_text0, tiles, err);
+        return PB_OK;
+    }
+    const char *description = NULL;
+    if (!TIFFGetField(tif, TIFFTAG_IMAGEDESCRIPTION, &description) || description == NULL)
+        return PB_OK; /* a file from before checksums */
+    if (strlen(description) > limits->max_metadata_bytes)
+        BAD(PB_ERR_LIMIT, "description of %zu bytes is over the limit", strlen(description));
+    cJSON *root = cJSON_Parse(description);
+    const cJSON *crc = root ? cJSON_GetObjectItemCaseSensitive(root, PB_TEXTURE_CRC_KEY) : NULL;
+    if (crc != NULL && !cJSON_IsString(crc)) {
+        cJSON_Delete(root);
+        BAD(PB_ERR_CORRUPT, "%s is not a string", PB_TEXTURE_CRC_KEY);
+    }
+    r = crc ? pb_texture_crc_decode(t, dir, crc->valuestring, tiles, err) : PB_OK;
+    cJSON_Delete(root);
 #undef BAD
-    return PB_OK;
+    return r;
 }
 
 pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err)
@@ -363,6 +427,9 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     if (t->levels == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     t->info.level_count = dirs;
+    t->tile_crc = pb_calloc_array(dirs, sizeof *t->tile_crc);
+    if (t->tile_crc == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     for (size_t d = 0; d < dirs; d++) {
         tr->st.has_error = 0;
         if (d > 0 && !TIFFSetDirectory(tif, (tdir_t)d)) {
@@ -419,6 +486,10 @@ pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x
         pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
         goto done;
     }
+    r = pb_texture_crc_check(t, level, tile_x, tile_y,
+                             (uint32_t)crc32(0L, tr->tile, (uInt)tr->tile_bytes), err);
+    if (r != PB_OK)
+        goto done;
     memset(out, 0, (size_t)tw * th * nc * sizeof(float));
     for (uint32_t y = 0; y < ch; y++) {
         size_t row = (size_t)y * tw * nc, n_values = (size_t)cw * nc;

@@ -4,6 +4,7 @@
  * hand-computed values. */
 #include "bake_fixture.h"
 
+#include <errno.h>
 #include <fcntl.h>
 #include <pthread.h>
 #include <signal.h>
@@ -19,7 +20,7 @@ static const double kTan15 = 0.26794919243112270;
 PB_TEST(extent_hand_computed)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = bf_read(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
     PB_CHECK(scene != NULL);
     if (!scene)
         return;
@@ -117,7 +118,7 @@ static void check_layout(pb_bake_layout layout, pb_sample_mode mode, pb_texture_
                          pb_texture_data data)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = bf_read(bf_write_scene(dir, 4, 64, 128, 0.0, 16));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 16));
     pb_shader *shader = pt_live(scene);
     PB_CHECK(shader != NULL);
     if (!shader)
@@ -181,7 +182,7 @@ PB_TEST(perquad_centers_exr_float)
 static int files_equal(const char *a, const char *b)
 {
     size_t na = 0, nb = 0;
-    char *x = bf_read_file(a, &na), *y = bf_read_file(b, &nb);
+    char *x = pt_read_file(a, &na), *y = pt_read_file(b, &nb);
     int same = x && y && na == nb && memcmp(x, y, na) == 0;
     if (!same)
         fprintf(stderr, "%s and %s differ\n", a, b);
@@ -217,7 +218,7 @@ static int bakes_equal(const char *a, const char *b)
 PB_TEST(one_file_per_distinct_k)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = bf_read(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
     char out[600];
     snprintf(out, sizeof out, "%s/out", dir);
     pb_bake_stats st;
@@ -279,7 +280,7 @@ PB_TEST(one_file_per_distinct_k)
 PB_TEST(coarsest_level_is_1x1_bake)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = bf_read(bf_write_scene(dir, 4, 64, 128, 0.0, 8));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 8));
     pb_shader *shader = pt_live(scene);
     char out[600];
     snprintf(out, sizeof out, "%s/out", dir);
@@ -312,7 +313,7 @@ PB_TEST(coarsest_level_is_1x1_bake)
 PB_TEST(vertices_shared_edges_identical)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = bf_read(bf_write_scene(dir, 4, 64, 128, 0.0, 16));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 16));
     char out[600];
     snprintf(out, sizeof out, "%s/out", dir);
     pb_bake_options o;
@@ -368,7 +369,7 @@ PB_TEST(vertices_shared_edges_identical)
 PB_TEST(threads_bit_identical)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = bf_read(bf_write_scene(dir, 6, 64, 128, 0.0, 32));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 6, 64, 128, 0.0, 32));
     char a[600], b[600];
     snprintf(a, sizeof a, "%s/one", dir);
     snprintf(b, sizeof b, "%s/two", dir);
@@ -393,7 +394,7 @@ PB_TEST(incremental_rebake)
 {
     const char *dir = pt_temp_dir();
     const char *path = bf_write_scene(dir, 4, 64, 128, 0.0, 16);
-    pb_scene *scene = bf_read(path);
+    pb_scene *scene = pt_read_scene_file(path);
     char out[600], full[600];
     snprintf(out, sizeof out, "%s/out", dir);
     snprintf(full, sizeof full, "%s/full", dir);
@@ -409,7 +410,7 @@ PB_TEST(incremental_rebake)
     pb_scene_destroy(scene);
 
     bf_write_scene(dir, 4, 64, 128, 1.5, 16); /* new close.png */
-    scene = bf_read(path);
+    scene = pt_read_scene_file(path);
     PB_CHECK(scene && bf_bake(scene, &o, out, &st));
     PB_CHECK(st.quads_shaded == 4 && st.quads_reused == 12);
     cJSON *root = bf_manifest(out);
@@ -457,11 +458,13 @@ static int run_cli(const char *const *args)
 }
 
 /* A bake killed with SIGKILL half-way leaves the previous output as it was,
- * byte for byte (and readable); the next bake succeeds. */
+ * byte for byte (and readable); the next bake succeeds.  (32 x 32 quads:
+ * the bake must still be shading 300 ms after it started; without a
+ * per-file fsync, 16 x 16 was sometimes done by then.) */
 PB_TEST(killed_bake_leaves_old_output)
 {
     const char *dir = pt_temp_dir();
-    const char *scene_path = bf_write_scene(dir, 16, 256, 512, 0.0, 64);
+    const char *scene_path = bf_write_scene(dir, 32, 256, 512, 0.0, 64);
     char out[600], copy[600], cmd[2048];
     snprintf(out, sizeof out, "%s/out", dir);
     snprintf(copy, sizeof copy, "%s/copy", dir);
@@ -502,6 +505,147 @@ PB_TEST(killed_bake_leaves_old_output)
     /* the killed bake's directory is left behind, named for what it is */
     PB_CHECK(stat(tmp, &st) == 0 && S_ISDIR(st.st_mode));
     PB_CHECK(run_cli(first) == 0);
+}
+
+/* A pid that no process has (a child that already exited and was reaped). */
+static pid_t dead_pid(void)
+{
+    pid_t pid = fork();
+    if (pid == 0)
+        _exit(0);
+    waitpid(pid, NULL, 0);
+    return pid;
+}
+
+static void make_tmp_dir(const char *path, int marked)
+{
+    char file[800];
+    PB_CHECK(mkdir(path, 0777) == 0);
+    snprintf(file, sizeof file, "%s/%s", path, marked ? PB_BAKE_TMP_MARKER : "keep.txt");
+    FILE *f = fopen(file, "w");
+    PB_CHECK(f != NULL);
+    if (f)
+        fclose(f);
+}
+
+/* Temporary directories of killed bakes: the next bake into the same output
+ * removes those of dead processes that carry the marker, and leaves alone
+ * an unmarked one, a marked one of a live process (maybe still baking) and
+ * one whose name is not OUT.tmp-<pid>. */
+PB_TEST(stale_tmp_dirs_removed)
+{
+    const char *dir = pt_temp_dir();
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 2, 64, 128, 0.0, 4));
+    char out[600], stale[700], unmarked[700], alive[700], other[700];
+    snprintf(out, sizeof out, "%s/out", dir);
+    PB_CHECK(scene && bf_bake(scene, NULL, out, NULL));
+    pid_t sleeper = fork();
+    if (sleeper == 0) {
+        sleep(30);
+        _exit(0);
+    }
+    snprintf(stale, sizeof stale, "%s.tmp-%ld", out, (long)dead_pid());
+    snprintf(unmarked, sizeof unmarked, "%s.tmp-%ld", out, (long)dead_pid());
+    snprintf(alive, sizeof alive, "%s.tmp-%ld", out, (long)sleeper);
+    snprintf(other, sizeof other, "%s.tmp-%ldx", out, (long)dead_pid());
+    make_tmp_dir(stale, 1);
+    make_tmp_dir(unmarked, 0);
+    make_tmp_dir(alive, 1);
+    make_tmp_dir(other, 1);
+    PB_CHECK(bf_bake(scene, NULL, out, NULL));
+    struct stat st;
+    PB_CHECK(stat(stale, &st) != 0 && errno == ENOENT);
+    PB_CHECK(stat(unmarked, &st) == 0 && S_ISDIR(st.st_mode));
+    PB_CHECK(stat(alive, &st) == 0 && S_ISDIR(st.st_mode));
+    PB_CHECK(stat(other, &st) == 0 && S_ISDIR(st.st_mode));
+    /* the marker never ends up in the output */
+    char marker[700];
+    snprintf(marker, sizeof marker, "%s/%s", out, PB_BAKE_TMP_MARKER);
+    PB_CHECK(stat(marker, &st) != 0);
+    kill(sleeper, SIGKILL);
+    waitpid(sleeper, NULL, 0);
+    pb_scene_destroy(scene);
+}
+
+/* options.abort_flag: a bake asked to stop fails with a message saying so,
+ * removes its temporary directory and leaves the previous output as it was. */
+PB_TEST(abort_flag_cancels)
+{
+    const char *dir = pt_temp_dir();
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 2, 64, 128, 0.0, 4));
+    char out[600], copy[600], cmd[1400], tmp[700];
+    snprintf(out, sizeof out, "%s/out", dir);
+    snprintf(copy, sizeof copy, "%s/copy", dir);
+    PB_CHECK(scene && bf_bake(scene, NULL, out, NULL));
+    snprintf(cmd, sizeof cmd, "cp -a '%s' '%s'", out, copy);
+    PB_CHECK(system(cmd) == 0);
+    volatile sig_atomic_t stop = 1;
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.abort_flag = &stop;
+    pb_error err;
+    pb_error_clear(&err);
+    PB_CHECK(pb_bake_run(scene, &o, out, NULL, NULL, NULL, &err) == PB_ERR_IO);
+    PB_CHECK_STR_CONTAINS(err.message, "cancelled");
+    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)getpid());
+    struct stat st;
+    PB_CHECK(stat(tmp, &st) != 0 && errno == ENOENT);
+    snprintf(cmd, sizeof cmd, "diff -r '%s' '%s'", out, copy);
+    PB_CHECK(system(cmd) == 0);
+    pb_scene_destroy(scene);
+}
+
+/* SIGTERM half-way through a CLI bake: the CLI stops the bake, which removes
+ * its temporary directory; the previous output is untouched, byte for byte;
+ * the process then ends by the signal, after saying why on stderr. */
+PB_TEST(sigterm_removes_tmp_dir)
+{
+    const char *dir = pt_temp_dir();
+    const char *scene_path = bf_write_scene(dir, 32, 256, 512, 0.0, 64);
+    char out[600], copy[600], cmd[2048], log[700];
+    snprintf(out, sizeof out, "%s/out", dir);
+    snprintf(copy, sizeof copy, "%s/copy", dir);
+    snprintf(log, sizeof log, "%s/stderr.txt", dir);
+    const char *first[] = {PB_CLI_PATH, "bake", scene_path, "-o", out,
+                           "--max-res", "4",    "--quiet",  NULL};
+    PB_CHECK(run_cli(first) == 0);
+    snprintf(cmd, sizeof cmd, "cp -a '%s' '%s'", out, copy);
+    PB_CHECK(system(cmd) == 0);
+    pid_t pid = fork();
+    if (pid == 0) {
+        int fd = open("/dev/null", O_WRONLY);
+        int efd = open(log, O_WRONLY | O_CREAT | O_TRUNC, 0666);
+        dup2(fd, 1);
+        dup2(efd, 2);
+        execl(PB_CLI_PATH, PB_CLI_PATH, "bake", scene_path, "-o", out, "--threads", "1", "--quiet",
+              (char *)NULL);
+        _exit(127);
+    }
+    char tmp[700];
+    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)pid);
+    struct stat st;
+    int appeared = 0;
+    for (int i = 0; i < 2000 && !appeared; i++) {
+        appeared = stat(tmp, &st) == 0;
+        sleep_ms(5);
+    }
+    sleep_ms(300); /* well inside the shading stage */
+    int status = 0;
+    PB_CHECK(appeared);
+    PB_CHECK(waitpid(pid, &status, WNOHANG) == 0); /* still baking */
+    kill(pid, SIGTERM);
+    waitpid(pid, &status, 0);
+    PB_CHECK(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM);
+    PB_CHECK(stat(tmp, &st) != 0 && errno == ENOENT);
+    snprintf(cmd, sizeof cmd, "diff -r '%s' '%s'", out, copy);
+    PB_CHECK(system(cmd) == 0);
+    PB_CHECK(bakes_equal(out, copy));
+    size_t n = 0;
+    char *text = pt_read_file(log, &n);
+    PB_CHECK(text != NULL);
+    if (text)
+        PB_CHECK_STR_CONTAINS(text, "cancelled");
+    free(text);
 }
 
 /* OpenImageIO agrees: `iinfo -v` reports every centers atlas as MIP-mapped
@@ -613,7 +757,7 @@ static void check_oiio_file(const char *path, const pb_texture_info *info, pb_te
 PB_TEST(oiio_agrees)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = bf_read(bf_write_scene(dir, 5, 64, 128, 0.0, 32));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 5, 64, 128, 0.0, 32));
     PB_CHECK(scene != NULL);
     struct {
         pb_texture_format format;
@@ -716,37 +860,63 @@ PB_TEST(cli_usage_summary_and_refusal)
     PB_CHECK(stat(keep, &st) == 0);
 }
 
+/* --compression: the zlib level reaches the files (level 9 files are
+ * smaller than level 1 files, uncompressed ones larger than both) and the
+ * values do not depend on it; bad levels and names are usage errors. */
+static unsigned long long summary_bytes(const char *out)
+{
+    const char *p = strstr(out, "files, ");
+    return p ? strtoull(p + 7, NULL, 10) : 0;
+}
+
+PB_TEST(cli_compression_levels)
+{
+    const char *dir = pt_temp_dir();
+    const char *scene = bf_write_scene(dir, 3, 64, 128, 0.0, 16);
+    static const char *const choices[3] = {"zip:1", "zip:9", "none"};
+    unsigned long long bytes[3] = {0, 0, 0};
+    char args[2048], out[8192];
+    for (int i = 0; i < 3; i++) {
+        snprintf(args, sizeof args, "bake '%s' -o '%s/c%d' --compression %s --data float", scene,
+                 dir, i, choices[i]);
+        PB_CHECK(cli_output(args, out, sizeof out) == 0);
+        bytes[i] = summary_bytes(out);
+    }
+    fprintf(stderr, "bytes: zip:1 %llu, zip:9 %llu, none %llu\n", bytes[0], bytes[1], bytes[2]);
+    PB_CHECK(bytes[1] > 0 && bytes[1] < bytes[0] && bytes[0] < bytes[2]);
+    char path[3][800];
+    for (int i = 0; i < 3; i++)
+        snprintf(path[i], sizeof path[i], "%s/c%d/grid/Cs.k4.tx", dir, i);
+    for (size_t l = 0; l < 5; l++) {
+        uint32_t w[3] = {0}, h[3] = {0}, ch[3] = {0};
+        float *L[3];
+        for (int i = 0; i < 3; i++)
+            L[i] = bf_read_level(path[i], l, &w[i], &h[i], &ch[i]);
+        PB_CHECK(L[0] && L[1] && L[2]);
+        for (int i = 1; i < 3 && L[0] && L[i]; i++)
+            PB_CHECK(w[i] == w[0] && h[i] == h[0] && ch[i] == ch[0] &&
+                     memcmp(L[i], L[0], (size_t)w[0] * h[0] * ch[0] * sizeof(float)) == 0);
+        for (int i = 0; i < 3; i++)
+            free(L[i]);
+    }
+    snprintf(args, sizeof args, "bake '%s' -o '%s/x' --compression zip:0", scene, dir);
+    PB_CHECK(cli_output(args, out, sizeof out) == 2);
+    PB_CHECK_STR_CONTAINS(out, "out of range 1..9");
+    snprintf(args, sizeof args, "bake '%s' -o '%s/x' --compression piz", scene, dir);
+    PB_CHECK(cli_output(args, out, sizeof out) == 2);
+    PB_CHECK_STR_CONTAINS(out, "exists only for OpenEXR");
+    snprintf(args, sizeof args, "bake '%s' -o '%s/x' --compression rle:2 --format exr", scene, dir);
+    PB_CHECK(cli_output(args, out, sizeof out) == 2);
+    PB_CHECK_STR_CONTAINS(out, "only zip and zips take a level");
+}
+
 /* Triangles split into 3 quads each and a hole: every quad with surface is
  * baked and matches the live shader; the hole is listed with K = -1 and is
  * in no file. */
 PB_TEST(triangles_and_holes)
 {
     const char *dir = pt_temp_dir();
-    char obj[4096];
-    size_t n = 0;
-    for (int j = 0; j <= 3; j++)
-        for (int i = 0; i <= 3; i++)
-            n += (size_t)snprintf(obj + n, sizeof obj - n, "v %g %g 0\n", -1 + 2.0 * i / 3,
-                                  -1 + 2.0 * j / 3);
-    /* face 0, 1: the triangles of the first cell; then 8 quads */
-    n += (size_t)snprintf(obj + n, sizeof obj - n, "f 1 2 6\nf 1 6 5\n");
-    for (int j = 0; j < 3; j++)
-        for (int i = 0; i < 3; i++) {
-            if (i == 0 && j == 0)
-                continue;
-            int v = j * 4 + i + 1;
-            n += (size_t)snprintf(obj + n, sizeof obj - n, "f %d %d %d %d\n", v, v + 1, v + 5,
-                                  v + 4);
-        }
-    snprintf(obj + n, sizeof obj - n, "t hole 1/0/0 6\n");
-    pt_write_text(dir, "mesh.obj", obj);
-    pt_write_image(dir, "a.png", 96, 96, 3, bf_paint_r, NULL, 1);
-    pb_scene *scene = pt_read_scene(
-        dir, "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", \"channels\": 3}],"
-             " \"subdivs\": [{\"name\": \"m\", \"mesh\": \"mesh.obj\", \"poses\": [{\"name\": "
-             "\"ref\", \"views\": [{\"name\": \"f\", \"camera\": {\"eye\": [0,0,5], "
-             "\"look_at\": [0,0,0], \"fov_y_deg\": 30}, \"paint\": {\"Cs\": \"a.png\"}}]}]}],"
-             " \"options\": {\"max_resolution\": 8}}");
+    pb_scene *scene = bf_read_holes_scene(dir);
     pb_shader *shader = pt_live(scene);
     PB_CHECK(shader != NULL);
     if (!shader)
@@ -800,26 +970,35 @@ static int compare_points(const void *a, const void *b)
     return 0;
 }
 
-/* Vertices mode on a closed surface with extraordinary vertices (the
- * OpenSubdiv cube, 6 views).  Wherever two quads' grid vertices are the same
- * limit point (within 1e-9) along a regular edge (a point shared by exactly
- * two quads), their baked values are identical whatever the two quads'
- * orientations.  At the valence-3 cube corners (shared by three quads) the
- * live shader's filter footprint follows each quad's own dP/du, dP/dv, which
- * differ there, so the values may differ; the test reports by how much
- * (docs/bake-format.md, section 2). */
-PB_TEST(vertices_shared_points_cube)
+/* Vertices mode on closed surfaces with extraordinary vertices: the
+ * OpenSubdiv cube (valence-3 corners), the pyramid (triangles, whose
+ * sub-quads meet at valence-3 centres, and creases) and smoothtris0 (80
+ * triangles, valence 5 and 6), 6 views each.  Wherever grid vertices of
+ * different quads are the same limit point (within 1e-9), at every rate,
+ * their baked values are identical whatever the quads' orientations: along
+ * edges (two quads) and at corners, extraordinary ones included (three or
+ * more quads), where the live shader shades the point from the vertex's
+ * data alone (docs/live-paint.md, "Shared grid vertices").  Exact equality
+ * of the stored floats is the right bar: every quad computes the value from
+ * bit-identical inputs, so there is no rounding to allow for.
+ *
+ * Not compared: points on the edge between a quad face and an n-gon (the
+ * pyramid's base), where the quad's edge is two sub-quad edges, so at one
+ * rate the quad's micropolygons are twice the sub-quads' and the values
+ * are filtered at different widths on purpose (docs/live-paint.md); they
+ * are counted and their largest difference printed. */
+static void check_shared_points(const char *mesh_name, int distance)
 {
     const char *dir = pt_temp_dir();
     char json[4096], mesh[600];
-    snprintf(mesh, sizeof mesh, "%s/catmark_cube.obj", PB_SHARED_MESHES);
+    snprintf(mesh, sizeof mesh, "%s/%s", PB_SHARED_MESHES, mesh_name);
     size_t n = (size_t)snprintf(json, sizeof json,
                                 "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", "
                                 "\"channels\": 3}], \"subdivs\": [{\"name\": \"cube\", \"mesh\": "
                                 "\"%s\", \"poses\": [{\"name\": \"ref\", \"views\": [",
                                 mesh);
-    static const int eyes[6][3] = {{3, 0, 0},  {-3, 0, 0}, {0, 3, 0},
-                                   {0, -3, 0}, {0, 0, 3},  {0, 0, -3}};
+    static const int eyes[6][3] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                   {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
     for (int v = 0; v < 6; v++) {
         char name[32];
         snprintf(name, sizeof name, "v%d.png", v);
@@ -829,8 +1008,9 @@ PB_TEST(vertices_shared_points_cube)
                               "%s{\"name\": \"v%d\", \"camera\": {\"eye\": [%d,%d,%d], "
                               "\"look_at\": [0,0,0], \"up\": [%d,%d,0], \"fov_y_deg\": 40}, "
                               "\"paint\": {\"Cs\": \"%s\"}}",
-                              v ? "," : "", v, eyes[v][0], eyes[v][1], eyes[v][2],
-                              v == 2 || v == 3 ? 1 : 0, v == 2 || v == 3 ? 0 : 1, name);
+                              v ? "," : "", v, eyes[v][0] * distance, eyes[v][1] * distance,
+                              eyes[v][2] * distance, v == 2 || v == 3 ? 1 : 0,
+                              v == 2 || v == 3 ? 0 : 1, name);
     }
     snprintf(json + n, sizeof json - n, "]}]}], \"options\": {\"max_resolution\": 8}}");
     pb_scene *scene = pt_read_scene(dir, json);
@@ -853,14 +1033,15 @@ PB_TEST(vertices_shared_points_cube)
         cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(root, "subdivs"), 0), "quads");
     pb_dice_workspace *ws = NULL;
     PB_CHECK(pb_dice_workspace_create(&ws, NULL) == PB_OK);
-    size_t groups = 0, differ = 0, corners = 0;
-    double corner_diff = 0.0;
+    size_t edges = 0, corners = 0, differ = 0, covered = 0, t_points = 0;
+    double t_worst = 0.0;
     for (uint32_t j = 0; j <= 3; j++) {
         const uint32_t rate = 1u << j, b = rate + 1;
         const size_t per = (size_t)b * b;
         shared_point *pts = calloc(per * quads, sizeof *pts);
         float **values = calloc(quads, sizeof *values);
         double *P = calloc(per * 3, sizeof(double));
+        size_t count = 0;
         for (uint32_t q = 0; q < quads; q++) {
             if (bf_int(cJSON_GetArrayItem(qs, (int)q), 3) < (int)j)
                 continue;
@@ -869,9 +1050,10 @@ PB_TEST(vertices_shared_points_cube)
                      PB_OK);
             for (size_t k = 0; k < per; k++) {
                 for (int c = 0; c < 3; c++) /* snap: equal limit points compare equal */
-                    pts[q * per + k].P[c] = round(P[3 * k + c] * 1e9) / 1e9;
-                pts[q * per + k].quad = q;
-                pts[q * per + k].index = (uint32_t)k;
+                    pts[count].P[c] = round(P[3 * k + c] * 1e9) / 1e9;
+                pts[count].quad = q;
+                pts[count].index = (uint32_t)k;
+                count++;
             }
             char path[700];
             snprintf(path, sizeof path, "%s/%u.tx", out, (unsigned)q);
@@ -880,35 +1062,44 @@ PB_TEST(vertices_shared_points_cube)
             values[q] = bf_read_level(path, (size_t)(k - (int)j), &w, &h, &ch);
             PB_CHECK(values[q] && w == b && h == b && ch == 4);
         }
-        size_t count = per * quads;
         qsort(pts, count, sizeof *pts, compare_points);
         for (size_t i = 0; i < count;) {
             size_t e = i + 1;
             while (e < count && compare_points(&pts[i], &pts[e]) == 0)
                 e++;
-            if (e - i > 2 && values[pts[i].quad]) { /* an extraordinary corner */
-                corners++;
+            int quad_edge = 0, subquad = 0; /* a quad face's non-corner point, an n-gon's */
+            for (size_t m = i; m < e; m++) {
+                uint32_t face = 0, sub = 0, idx = pts[m].index;
+                pb_subdiv_ptex_quad(surface, pts[m].quad, &face, &sub, NULL);
+                int corner = idx == 0 || idx == rate || idx == per - 1 || idx == per - b;
+                if (pb_subdiv_face_quad_count(surface, face) == 1)
+                    quad_edge |= !corner;
+                else
+                    subquad = 1;
+            }
+            if (e - i >= 2 && quad_edge && subquad) {
+                t_points++;
                 for (size_t m = i + 1; m < e; m++)
-                    for (int c = 0; c < 4; c++)
-                        if (values[pts[m].quad])
-                            corner_diff =
-                                fmax(corner_diff,
-                                     fabs((double)values[pts[m].quad][pts[m].index * 4 + c] -
-                                          values[pts[i].quad][pts[i].index * 4 + c]));
-            } else if (e - i == 2 && values[pts[i].quad]) {
-                groups++;
-                for (size_t m = i + 1; m < e; m++)
-                    for (int c = 0; c < 4; c++)
-                        if (values[pts[m].quad] && values[pts[m].quad][pts[m].index * 4 + c] !=
-                                                       values[pts[i].quad][pts[i].index * 4 + c]) {
-                            if (differ++ < 5)
-                                fprintf(stderr,
-                                        "rate %u: quad %u point %u vs quad %u point %u "
-                                        "channel %d: %.9g vs %.9g\n",
-                                        rate, pts[m].quad, pts[m].index, pts[i].quad, pts[i].index,
-                                        c, values[pts[m].quad][pts[m].index * 4 + c],
-                                        values[pts[i].quad][pts[i].index * 4 + c]);
-                        }
+                    for (int c = 0; values[pts[i].quad] && values[pts[m].quad] && c < 4; c++)
+                        t_worst =
+                            fmax(t_worst, fabs((double)values[pts[i].quad][pts[i].index * 4 + c] -
+                                               values[pts[m].quad][pts[m].index * 4 + c]));
+            } else if (e - i >= 2) {
+                *(e - i > 2 ? &corners : &edges) += 1;
+                const float *first = values[pts[i].quad];
+                for (size_t m = i + 1; first && m < e; m++) {
+                    const float *other = values[pts[m].quad];
+                    for (int c = 0; other && c < 4; c++) {
+                        float x = first[pts[i].index * 4 + c], y = other[pts[m].index * 4 + c];
+                        covered += c == 3 && x > 0.0f;
+                        if (x != y && differ++ < 5)
+                            fprintf(stderr,
+                                    "%s rate %u: quad %u point %u vs quad %u point %u (%zu quads "
+                                    "share it) channel %d: %.9g vs %.9g\n",
+                                    mesh_name, rate, pts[m].quad, pts[m].index, pts[i].quad,
+                                    pts[i].index, e - i, c, y, x);
+                    }
+                }
             }
             i = e;
         }
@@ -919,14 +1110,30 @@ PB_TEST(vertices_shared_points_cube)
         free(P);
     }
     fprintf(stderr,
-            "%zu points shared by two quads, %zu differing values; %zu corner points, largest "
-            "difference there %.3g\n",
-            groups, differ, corners, corner_diff);
-    PB_CHECK(groups > 50 && corners >= 8);
+            "%s: %zu points shared by two quads, %zu by three or more, %zu painted pairs, %zu "
+            "differing values; %zu quad/n-gon edge points not compared (largest difference "
+            "%.3g)\n",
+            mesh_name, edges, corners, covered, differ, t_points, t_worst);
+    PB_CHECK(edges > 50 && corners >= 8 && covered > 50);
     PB_CHECK(differ == 0);
     pb_dice_workspace_destroy(ws);
     cJSON_Delete(root);
     pb_scene_destroy(scene);
+}
+
+PB_TEST(vertices_shared_points_cube)
+{
+    check_shared_points("catmark_cube.obj", 3);
+}
+
+PB_TEST(vertices_shared_points_pyramid)
+{
+    check_shared_points("catmark_pyramid_creases0.obj", 6);
+}
+
+PB_TEST(vertices_shared_points_smoothtris)
+{
+    check_shared_points("catmark_smoothtris0.obj", 3);
 }
 
 PB_TEST(atlas_centers_tiff_uint8)
@@ -957,7 +1164,7 @@ static void log_progress(void *user, const pb_bake_stats *s)
 PB_TEST(progress_on_calling_thread)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = bf_read(bf_write_scene(dir, 4, 64, 128, 0.0, 16));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 16));
     PB_CHECK(scene != NULL);
     if (!scene)
         return;

@@ -1420,3 +1420,220 @@ int main(int argc, char **argv)
     mkdir(case_dir, 0755);
     return pb_test_main(argc, argv);
 }
+
+/* ---- per-tile checksums ---- */
+
+/* Uncompressed tiles decode whatever their bytes are, so only the tile
+ * checksums can catch silent damage.  Tile (1, 0) of level 0 holds a
+ * constant (0.375 = half 0x3600) found by its bytes; 64 bytes of it are
+ * flipped.  Reading that tile must fail with PB_ERR_CORRUPT naming the
+ * file, level and tile; the other tiles still read.  With the checksum key
+ * renamed (a file from before checksums, same byte length) the file opens
+ * and the damaged tile reads, with wrong values: the damage would have
+ * gone unnoticed without the checksums. */
+static void checksum_catches(pb_texture_format format)
+{
+    char path[512], name[64];
+    snprintf(name, sizeof name, "crc.%s", fmt_ext(format));
+    test_path(path, sizeof path, name);
+    const uint32_t w = 64, h = 32, nc = 3;
+    size_t full = pb_texture_full_level_count(w, h);
+    float *levels[8];
+    for (size_t j = 0; j < full; j++) {
+        pb_texture_size s = pb_texture_level_size(w, h, j);
+        levels[j] = malloc((size_t)s.width * s.height * nc * sizeof(float));
+        for (uint32_t y = 0; y < s.height; y++)
+            for (uint32_t x = 0; x < s.width; x++)
+                for (uint32_t c = 0; c < nc; c++)
+                    levels[j][((size_t)y * s.width + x) * nc + c] =
+                        j == 0 && x >= 16 && x < 32 && y < 16
+                            ? 0.375f
+                            : 1.0f + (float)((x + 2 * y + c) % 5) * 0.125f;
+    }
+    pb_texture_desc d = {0};
+    d.format = format;
+    d.channel_count = nc;
+    d.width = w;
+    d.height = h;
+    d.level_count = format == PB_TEXTURE_TIFF ? full : 1;
+    d.tile_width = d.tile_height = 16;
+    d.compression = PB_TEXTURE_COMPRESSION_NONE;
+    pb_error err;
+    PB_CHECK(pb_texture_write(path, &d, (const float *const *)levels, &err) == PB_OK);
+    for (size_t j = 0; j < full; j++)
+        free(levels[j]);
+    size_t n = 0;
+    unsigned char *bytes = slurp(path, &n);
+    PB_CHECK(bytes != NULL);
+    if (!bytes)
+        return;
+    size_t at = 0, run = 0;
+    for (size_t i = 0; i + 1 < n && run < 64; i += run ? 2 : 1) {
+        if (bytes[i] == 0x00 && bytes[i + 1] == 0x36) {
+            if (run == 0)
+                at = i;
+            run += 2;
+        } else {
+            run = 0;
+        }
+    }
+    PB_CHECK(run >= 64);
+    for (size_t i = 0; i < 64; i++)
+        bytes[at + i] ^= 0x01;
+    spit(path, bytes, n);
+    pb_texture *t = NULL;
+    float tile[16 * 16 * 3];
+    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    if (t) {
+        pb_error_clear(&err);
+        PB_CHECK(pb_texture_read_tile(t, 0, 1, 0, tile, 16 * 16 * 3, &err) == PB_ERR_CORRUPT);
+        PB_CHECK_STR_CONTAINS(err.file, name);
+        PB_CHECK_STR_CONTAINS(err.where, "tile (1, 0), level 0");
+        PB_CHECK_STR_CONTAINS(err.message, "CRC-32");
+        fprintf(stderr, "  %s: %s: %s\n", err.file, err.where, err.message);
+        PB_CHECK(pb_texture_read_tile(t, 0, 0, 0, tile, 16 * 16 * 3, &err) == PB_OK);
+        PB_CHECK(pb_texture_read_tile(t, 0, 2, 1, tile, 16 * 16 * 3, &err) == PB_OK);
+        pb_texture_close(t);
+        t = NULL;
+    }
+    /* the same damaged file without checksums: reads, wrongly */
+    size_t renamed = 0;
+    for (size_t i = 0; i + 10 <= n; i++)
+        if (memcmp(bytes + i, "tile_crc32", 10) == 0) {
+            memcpy(bytes + i, "tile_xxx32", 10);
+            renamed++;
+        }
+    PB_CHECK(renamed == (format == PB_TEXTURE_TIFF ? full : 1));
+    spit(path, bytes, n);
+    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    if (t) {
+        PB_CHECK(pb_texture_read_tile(t, 0, 1, 0, tile, 16 * 16 * 3, &err) == PB_OK);
+        size_t wrong = 0;
+        for (size_t i = 0; i < 16 * 16 * 3; i++)
+            wrong += tile[i] != 0.375f;
+        PB_CHECK(wrong >= 16);
+        pb_texture_close(t);
+    }
+    free(bytes);
+}
+
+PB_TEST(tile_checksum_tiff)
+{
+    checksum_catches(PB_TEXTURE_TIFF);
+}
+PB_TEST(tile_checksum_exr)
+{
+    checksum_catches(PB_TEXTURE_EXR);
+}
+
+/* Zip-compressed TIFF tile (found through libtiff's tile offsets): 64
+ * bytes flipped in the middle of the deflate stream fail the read with
+ * PB_ERR_CORRUPT, whether inflate notices or only the checksum does. */
+PB_TEST(tile_checksum_tiff_zip)
+{
+    char path[512];
+    test_path(path, sizeof path, "crczip.tx");
+    write_simple(path, PB_TEXTURE_TIFF, 9);
+    TIFF *tif = TIFFOpen(path, "r");
+    PB_CHECK(tif != NULL);
+    if (!tif)
+        return;
+    uint64_t *offsets = NULL, *counts = NULL;
+    PB_CHECK(TIFFGetField(tif, TIFFTAG_TILEOFFSETS, &offsets) == 1);
+    PB_CHECK(TIFFGetField(tif, TIFFTAG_TILEBYTECOUNTS, &counts) == 1);
+    uint64_t offset = offsets ? offsets[1] : 0, count = counts ? counts[1] : 0;
+    TIFFClose(tif);
+    size_t n = 0;
+    unsigned char *bytes = slurp(path, &n);
+    PB_CHECK(bytes && count > 80 && offset + count <= n);
+    if (!bytes || count <= 80 || offset + count > n) {
+        free(bytes);
+        return;
+    }
+    for (size_t i = 0; i < 64; i++)
+        bytes[offset + (count - 64) / 2 + i] ^= 0x10;
+    spit(path, bytes, n);
+    free(bytes);
+    pb_texture *t = NULL;
+    pb_error err;
+    float tile[16 * 16 * 3];
+    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    if (!t)
+        return;
+    PB_CHECK(pb_texture_read_tile(t, 0, 1, 0, tile, 16 * 16 * 3, &err) == PB_ERR_CORRUPT);
+    PB_CHECK_STR_CONTAINS(err.where, "tile (1, 0), level 0");
+    PB_CHECK(pb_texture_read_tile(t, 0, 0, 0, tile, 16 * 16 * 3, &err) == PB_OK);
+    pb_texture_close(t);
+}
+
+/* zip_level reaches both writers (level 9 files are smaller than level 1
+ * files of the same smooth image, and both read back the same values), a
+ * level out of 0..9 and unknown flags are refused, and NO_SYNC writes a
+ * complete file. */
+static size_t file_size(const char *path)
+{
+    struct stat st;
+    return stat(path, &st) == 0 ? (size_t)st.st_size : 0;
+}
+
+static void zip_levels(pb_texture_format format)
+{
+    const uint32_t w = 128, h = 128, nc = 3;
+    float *level = malloc((size_t)w * h * nc * sizeof(float));
+    for (uint32_t y = 0; y < h; y++)
+        for (uint32_t x = 0; x < w; x++)
+            for (uint32_t c = 0; c < nc; c++)
+                level[((size_t)y * w + x) * nc + c] =
+                    (float)(sin(x * 0.05 + c) * cos(y * 0.07) * 0.5 + 0.5);
+    const float *levels[1] = {level};
+    pb_texture_desc d = {0};
+    d.format = format;
+    d.channel_count = nc;
+    d.width = w;
+    d.height = h;
+    d.level_count = 1;
+    pb_error err;
+    char path[3][512], name[64];
+    static const int zip[3] = {1, 9, 1};
+    for (int i = 0; i < 3; i++) {
+        snprintf(name, sizeof name, "zip%d_%d.%s", zip[i], i, fmt_ext(format));
+        test_path(path[i], sizeof path[i], name);
+        d.zip_level = zip[i];
+        d.flags = i == 2 ? PB_TEXTURE_WRITE_NO_SYNC : 0;
+        PB_CHECK(pb_texture_write(path[i], &d, levels, &err) == PB_OK);
+    }
+    size_t s1 = file_size(path[0]), s9 = file_size(path[1]);
+    fprintf(stderr, "  %s: zip level 1 %zu bytes, level 9 %zu bytes\n", fmt_ext(format), s1, s9);
+    PB_CHECK(s9 > 0 && s9 < s1);
+    PB_CHECK(file_size(path[2]) == s1); /* NO_SYNC: the same bytes */
+    float *back[3];
+    for (int i = 0; i < 3; i++) {
+        back[i] = malloc((size_t)w * h * nc * sizeof(float));
+        pb_texture *t = NULL;
+        PB_CHECK(pb_texture_open(path[i], NULL, &t, &err) == PB_OK);
+        PB_CHECK(t && pb_texture_read_level(t, 0, back[i], (size_t)w * h * nc, &err) == PB_OK);
+        pb_texture_close(t);
+    }
+    PB_CHECK(memcmp(back[0], back[1], (size_t)w * h * nc * sizeof(float)) == 0);
+    PB_CHECK(memcmp(back[0], back[2], (size_t)w * h * nc * sizeof(float)) == 0);
+    for (int i = 0; i < 3; i++)
+        free(back[i]);
+    d.zip_level = 10;
+    d.flags = 0;
+    PB_CHECK(pb_texture_write(path[0], &d, levels, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK_STR_CONTAINS(err.message, "zip level 10");
+    d.zip_level = 0;
+    d.flags = 0x80;
+    PB_CHECK(pb_texture_write(path[0], &d, levels, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK_STR_CONTAINS(err.message, "unknown writer flags");
+    free(level);
+}
+
+PB_TEST(zip_levels_tiff)
+{
+    zip_levels(PB_TEXTURE_TIFF);
+}
+PB_TEST(zip_levels_exr)
+{
+    zip_levels(PB_TEXTURE_EXR);
+}
