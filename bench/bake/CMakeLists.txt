@@ -3,4 +3,4 @@
 # paint evaluation (built, never run as a test; see BENCHMARKS.md, "Bake").
 add_executable(bench_bake bench_bake.c)
 target_compile_options(bench_bake PRIVATE ${PB_WARNINGS})
-target_link_libraries(bench_bake PRIVATE paintbake::paintbake Threads::Threads m)
+target_link_libraries(bench_bake PRIVATE pb_bench_common paintbake::paintbake Threads::Threads m)

@@ -8,7 +8,7 @@
 # up directly.
 add_executable(bench_dice bench_dice.c)
 target_compile_options(bench_dice PRIVATE "$<$<COMPILE_LANGUAGE:C>:${PB_WARNINGS}>")
-target_link_libraries(bench_dice PRIVATE paintbake::paintbake Threads::Threads m)
+target_link_libraries(bench_dice PRIVATE pb_bench_common paintbake::paintbake Threads::Threads m)
 
 option(PB_BENCH_WITH_OSD "Compare bench_dice with OpenSubdiv when it is installed" ON)
 if(NOT PB_BENCH_WITH_OSD)

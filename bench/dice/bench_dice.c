@@ -24,6 +24,7 @@
  * --repeat runs (or the median); each point is a position, dP/du, dP/dv and
  * unit normal (OpenSubdiv's uniform path gives position and both tangents). */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_util.h"
 
 #include "paintbake/mesh.h"
 #include "paintbake/paintbake.h"
@@ -44,23 +45,6 @@
 
 enum { MAX_THREADS = 64, MAX_REPEAT = 31, MAX_LEVELS = 12 };
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-/* CPU time of the whole process (user + system, all threads): for one-thread
- * runs, the time the work took with the other processes on the machine
- * taken out. */
-static double cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* Resident set size in MB, from /proc/self/statm (0 where it is missing). */
 static double rss_mb(void)
 {
@@ -74,21 +58,11 @@ static double rss_mb(void)
     return (double)resident * (double)sysconf(_SC_PAGESIZE) / (1024.0 * 1024.0);
 }
 
-static void die(const char *what, const pb_error *err)
-{
-    char buffer[2048];
-    fprintf(stderr, "bench_dice: %s: %s\n", what,
-            err ? pb_error_format(err, buffer, sizeof buffer) : "");
-    exit(1);
-}
-
 static void *xcalloc(size_t count, size_t size)
 {
     void *p = calloc(count ? count : 1, size ? size : 1);
-    if (!p) {
-        fprintf(stderr, "bench_dice: out of memory\n");
-        exit(1);
-    }
+    if (!p)
+        pb_bench_die("out of memory", NULL);
     return p;
 }
 
@@ -269,7 +243,7 @@ static pb_mesh *build_cube_sphere(int n, uint32_t *out_seed_vertex)
     pb_mesh *mesh = NULL;
     pb_error err;
     if (pb_mesh_create(&desc, &mesh, &err) != PB_OK)
-        die("building the cube-sphere", &err);
+        pb_bench_die("building the cube-sphere", &err);
     free(l.index);
     free(g.positions);
     free(g.sizes);
@@ -419,7 +393,7 @@ static pb_mesh *extract_patch(const pb_mesh *m, uint32_t seed, size_t target)
     pb_mesh *patch = NULL;
     pb_error err;
     if (pb_mesh_create(&desc, &patch, &err) != PB_OK)
-        die("extracting the patch", &err);
+        pb_bench_die("extracting the patch", &err);
     free(vf.offsets);
     free(vf.faces);
     free(queued);
@@ -462,26 +436,26 @@ static void set_init(bench_set *s, const char *name, pb_mesh *mesh, int with_osd
     memset(s, 0, sizeof *s);
     s->name = name;
     s->mesh = mesh;
-    double m0 = rss_mb(), t0 = now_s();
+    double m0 = rss_mb(), t0 = pb_bench_wall_seconds();
     if (pb_subdiv_create(mesh, &s->subdiv, &err) != PB_OK)
-        die("pb_subdiv_create", &err);
-    s->create_s = now_s() - t0;
+        pb_bench_die("pb_subdiv_create", &err);
+    s->create_s = pb_bench_wall_seconds() - t0;
     s->create_mb = rss_mb() - m0;
     /* Best of three more, and the per-pose rebuild a deforming mesh pays
      * (pb_subdiv_create_posed, here with the same positions). */
     s->posed_s = INFINITY;
     for (int r = 0; r < 3; r++) {
         pb_subdiv *again = NULL;
-        t0 = now_s();
+        t0 = pb_bench_wall_seconds();
         if (pb_subdiv_create(mesh, &again, &err) != PB_OK)
-            die("pb_subdiv_create", &err);
-        s->create_s = fmin(s->create_s, now_s() - t0);
+            pb_bench_die("pb_subdiv_create", &err);
+        s->create_s = fmin(s->create_s, pb_bench_wall_seconds() - t0);
         pb_subdiv_destroy(again);
-        t0 = now_s();
+        t0 = pb_bench_wall_seconds();
         if (pb_subdiv_create_posed(s->subdiv, mesh->positions, mesh->vertex_count, &again, &err) !=
             PB_OK)
-            die("pb_subdiv_create_posed", &err);
-        s->posed_s = fmin(s->posed_s, now_s() - t0);
+            pb_bench_die("pb_subdiv_create_posed", &err);
+        s->posed_s = fmin(s->posed_s, pb_bench_wall_seconds() - t0);
         pb_subdiv_destroy(again);
     }
     size_t quads = pb_subdiv_quad_count(s->subdiv);
@@ -606,7 +580,7 @@ static void workers_init(int threads, uint32_t max_rate)
     for (int t = 0; t < threads; t++) {
         pb_error err;
         if (pb_dice_workspace_create(&workers[t].workspace, &err) != PB_OK)
-            die("pb_dice_workspace_create", &err);
+            pb_bench_die("pb_dice_workspace_create", &err);
         workers[t].storage = xcalloc(4 * n, sizeof(double));
         workers[t].grid.P = workers[t].storage;
         workers[t].grid.dPdu = workers[t].storage + n;
@@ -633,7 +607,7 @@ static double run_ours(const bench_set *set, uint32_t rate, pb_sample_mode mode,
         workers[t].points = 0;
         workers[t].result = PB_OK;
     }
-    double c0 = cpu_now(), t0 = now_s();
+    double c0 = pb_bench_process_cpu_seconds(), t0 = pb_bench_wall_seconds();
     for (int t = 1; t < threads; t++)
         if (pthread_create(&workers[t].thread, NULL, worker_main, &workers[t]) != 0) {
             fprintf(stderr, "bench_dice: pthread_create failed\n");
@@ -642,12 +616,12 @@ static double run_ours(const bench_set *set, uint32_t rate, pb_sample_mode mode,
     worker_main(&workers[0]);
     for (int t = 1; t < threads; t++)
         pthread_join(workers[t].thread, NULL);
-    double elapsed = now_s() - t0;
-    last_cpu_s = cpu_now() - c0;
+    double elapsed = pb_bench_wall_seconds() - t0;
+    last_cpu_s = pb_bench_process_cpu_seconds() - c0;
     *points = 0;
     for (int t = 0; t < threads; t++) {
         if (workers[t].result != PB_OK)
-            die("pb_subdiv_dice", &workers[t].err);
+            pb_bench_die("pb_subdiv_dice", &workers[t].err);
         *points += workers[t].points;
         sink += workers[t].checksum;
     }
@@ -734,12 +708,12 @@ static check_result cross_check(const bench_set *set, uint32_t rate)
         uint32_t face, quad, ptex = set->ptex[i];
         pb_error err;
         if (pb_subdiv_ptex_quad(set->subdiv, ptex, &face, &quad, &err) != PB_OK)
-            die("pb_subdiv_ptex_quad", &err);
+            pb_bench_die("pb_subdiv_ptex_quad", &err);
         if (i % step != 0 && pb_mesh_face_size(set->mesh, face) == 4)
             continue;
         if (pb_subdiv_dice(set->subdiv, ptex, rate, PB_SAMPLE_VERTICES, workers[0].workspace,
                            &workers[0].grid, &err) != PB_OK)
-            die("pb_subdiv_dice", &err);
+            pb_bench_die("pb_subdiv_dice", &err);
         if (osd_bfr_grid(set->bfr_exact, face, quad, rate, 1, ref) != n)
             continue;
         for (size_t k = 0; k < 3 * n; k++) {
@@ -892,6 +866,7 @@ static void usage(FILE *f)
 
 int main(int argc, char **argv)
 {
+    pb_bench_set_program("bench_dice");
     options o = {NULL, 41, {3, 5, 7}, 3, 3, 2, 4e7, 16, 0};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -968,7 +943,7 @@ int main(int argc, char **argv)
     if (o.mesh_path) {
         pb_error err;
         if (pb_mesh_read_obj(o.mesh_path, NULL, &mesh, &err) != PB_OK)
-            die("reading the mesh", &err);
+            pb_bench_die("reading the mesh", &err);
         /* The patch grows from the first vertex of valence other than 4. */
         size_t *valence = xcalloc(mesh->vertex_count, sizeof(size_t));
         for (size_t i = 0; i < mesh->face_offsets[mesh->face_count]; i++)

@@ -10,6 +10,8 @@
 // Positions are doubles on both sides, as paintbake's are.
 #include "osd_reference.h"
 
+#include "bench_util.h"
+
 #include <opensubdiv/bfr/refinerSurfaceFactory.h>
 #include <opensubdiv/bfr/surface.h>
 #include <opensubdiv/far/primvarRefiner.h>
@@ -32,15 +34,6 @@ namespace
 {
 
 using Clock = std::chrono::steady_clock;
-
-// CPU time of the process (user + system): what OpenSubdiv's one thread used,
-// unaffected by other processes competing for the cores.
-double cpu_now()
-{
-    timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 double seconds_between(Clock::time_point a, Clock::time_point b)
 {
@@ -155,7 +148,7 @@ extern "C" int osd_run_uniform(const pb_mesh *mesh, int level, osd_uniform_resul
     Descriptor d(mesh);
     double rss0 = osd_rss_mb();
 
-    double c0 = cpu_now();
+    double c0 = pb_bench_process_cpu_seconds();
     Clock::time_point t0 = Clock::now();
     std::unique_ptr<Far::TopologyRefiner> refiner(d.create_refiner());
     if (!refiner) {
@@ -167,7 +160,7 @@ extern "C" int osd_run_uniform(const pb_mesh *mesh, int level, osd_uniform_resul
     uniform.fullTopologyInLastLevel = true; // PrimvarRefiner::Limit needs it
     refiner->RefineUniform(uniform);
     Clock::time_point t1 = Clock::now();
-    double c1 = cpu_now();
+    double c1 = pb_bench_process_cpu_seconds();
 
     // Buffers are allocated (and touched) outside the timed regions, as a
     // renderer would keep them from frame to frame.
@@ -180,7 +173,7 @@ extern "C" int osd_run_uniform(const pb_mesh *mesh, int level, osd_uniform_resul
     std::vector<Vertex> lp(last_vertices), lu(last_vertices), lv(last_vertices); // zeroed: touched
 
     Far::PrimvarRefinerReal<double> primvar(*refiner);
-    double c2 = cpu_now();
+    double c2 = pb_bench_process_cpu_seconds();
     Clock::time_point t2 = Clock::now();
     for (size_t i = 0; i < mesh->vertex_count; i++)
         for (int c = 0; c < 3; c++)
@@ -194,7 +187,7 @@ extern "C" int osd_run_uniform(const pb_mesh *mesh, int level, osd_uniform_resul
     Vertex *P = lp.data(), *Du = lu.data(), *Dv = lv.data();
     primvar.Limit(src, P, Du, Dv);
     Clock::time_point t4 = Clock::now();
-    double c4 = cpu_now();
+    double c4 = pb_bench_process_cpu_seconds();
 
     out->rss_mb = osd_rss_mb() - rss0;
     out->create_s = seconds_between(t0, t0b);
@@ -301,7 +294,7 @@ extern "C" int osd_bfr_run(osd_bfr *b, unsigned rate, int vertices, osd_bfr_resu
     *out = osd_bfr_result();
     size_buffers(b, rate);
     int face_count = b->refiner->GetLevel(0).GetNumFaces();
-    double c0 = cpu_now();
+    double c0 = pb_bench_process_cpu_seconds();
     Clock::time_point t0 = Clock::now();
     size_t points = 0;
     double checksum = 0.0;
@@ -320,7 +313,7 @@ extern "C" int osd_bfr_run(osd_bfr *b, unsigned rate, int vertices, osd_bfr_resu
         }
     }
     out->seconds = seconds_between(t0, Clock::now());
-    out->cpu_s = cpu_now() - c0;
+    out->cpu_s = pb_bench_process_cpu_seconds() - c0;
     out->points = points;
     out->checksum = checksum;
     return 0;

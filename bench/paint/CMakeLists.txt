@@ -3,4 +3,4 @@
 # see BENCHMARKS.md).
 add_executable(bench_paint bench_paint.c)
 target_compile_options(bench_paint PRIVATE ${PB_WARNINGS})
-target_link_libraries(bench_paint PRIVATE paintbake::paintbake Threads::Threads m)
+target_link_libraries(bench_paint PRIVATE pb_bench_common paintbake::paintbake Threads::Threads m)

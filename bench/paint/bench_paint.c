@@ -16,6 +16,7 @@
  * usage: bench_paint [--level K] [--threads T] [--size SIZE] [--faces U V] [--repeat R]
  */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_util.h"
 
 #include <paintbake/image.h>
 #include <paintbake/paint.h>
@@ -33,35 +34,13 @@
 
 #define PI 3.14159265358979323846
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double cpu_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static void die(const char *what, const pb_error *err)
-{
-    char buf[2048];
-    fprintf(stderr, "bench_paint: %s: %s\n", what,
-            err ? pb_error_format(err, buf, sizeof buf) : "");
-    exit(1);
-}
-
 /* Torus (R=1, r=0.4) of U x V quads; pose 1 bends it about the x axis and
  * twists it about y. */
 static void write_torus(const char *path, int U, int V, int pose)
 {
     FILE *f = fopen(path, "w");
     if (!f)
-        die(path, NULL);
+        pb_bench_die(path, NULL);
     for (int j = 0; j < V; j++)
         for (int i = 0; i < U; i++) {
             double a = 2 * PI * i / U, b = 2 * PI * j / V;
@@ -90,7 +69,7 @@ static void write_paint(const char *path, uint32_t size, int view, int channels)
     pb_image *img = NULL;
     pb_error err;
     if (pb_image_create(size, size, (uint32_t)channels, &img, &err) != PB_OK)
-        die("image", &err);
+        pb_bench_die("image", &err);
     for (uint32_t j = 0; j < size; j++)
         for (uint32_t i = 0; i < size; i++) {
             double x = (i + 0.5) / size, y = (j + 0.5) / size;
@@ -111,7 +90,7 @@ static void write_paint(const char *path, uint32_t size, int view, int channels)
     pb_result r = channels == 4 ? pb_image_write_png(path, img, 8, 0, &err)
                                 : pb_image_write_exr(path, img, 1, &err);
     if (r != PB_OK)
-        die(path, &err);
+        pb_bench_die(path, &err);
     pb_image_destroy(img);
 }
 
@@ -128,7 +107,7 @@ static void *shade_worker(void *p)
     pb_shader_workspace *ws = NULL;
     pb_error err;
     if (pb_shader_workspace_create(job->shader, &ws, &err) != PB_OK)
-        die("workspace", &err);
+        pb_bench_die("workspace", &err);
     float *out =
         malloc(pb_shader_grid_output_count(job->shader, job->var, job->rate, PB_SAMPLE_CENTERS) *
                sizeof(float));
@@ -138,7 +117,7 @@ static void *shade_worker(void *p)
             break;
         if (pb_shader_shade_grid(job->shader, 0, (uint32_t)q, job->rate, PB_SAMPLE_CENTERS,
                                  job->var, ws, out, &err) != PB_OK)
-            die("shade", &err);
+            pb_bench_die("shade", &err);
     }
     free(out);
     pb_shader_workspace_destroy(ws);
@@ -156,18 +135,19 @@ static double run(const pb_shader *shader, size_t quads, size_t var, uint32_t ra
     job.rate = rate;
     atomic_init(&job.next, 0);
     pthread_t tid[64];
-    double t0 = now_s(), c0 = cpu_s();
+    double t0 = pb_bench_wall_seconds(), c0 = pb_bench_process_cpu_seconds();
     for (unsigned t = 1; t < threads; t++)
         pthread_create(&tid[t], NULL, shade_worker, &job);
     shade_worker(&job);
     for (unsigned t = 1; t < threads; t++)
         pthread_join(tid[t], NULL);
-    *cpu = cpu_s() - c0;
-    return now_s() - t0;
+    *cpu = pb_bench_process_cpu_seconds() - c0;
+    return pb_bench_wall_seconds() - t0;
 }
 
 int main(int argc, char **argv)
 {
+    pb_bench_set_program("bench_paint");
     unsigned level = 4, threads = 2, repeat = 3;
     uint32_t size = 512;
     int U = 32, V = 16;
@@ -197,7 +177,7 @@ int main(int argc, char **argv)
 
     char dir[] = "/tmp/pb_bench_paint_XXXXXX";
     if (!mkdtemp(dir))
-        die("mkdtemp", NULL);
+        pb_bench_die("mkdtemp", NULL);
     char path[512];
     snprintf(path, sizeof path, "%s/torus.obj", dir);
     write_torus(path, U, V, 0);
@@ -240,12 +220,12 @@ int main(int argc, char **argv)
     snprintf(path, sizeof path, "%s/scene.json", dir);
     FILE *f = fopen(path, "w");
     if (!f || fputs(json, f) < 0 || fclose(f) != 0)
-        die(path, NULL);
+        pb_bench_die(path, NULL);
 
     pb_error err;
     pb_scene *scene = NULL;
     if (pb_scene_read(path, NULL, &scene, &err) != PB_OK)
-        die("scene", &err);
+        pb_bench_die("scene", &err);
     size_t pairs = pb_scene_view_pair_count(scene, 0);
     pb_live_options opt;
     memset(&opt, 0, sizeof opt);
@@ -255,10 +235,10 @@ int main(int argc, char **argv)
         opt.thread_count = pass ? threads : 1;
         pb_shader_destroy(shader);
         shader = NULL;
-        double t0 = now_s();
+        double t0 = pb_bench_wall_seconds();
         if (pb_shader_create_live(scene, &opt, &shader, &err) != PB_OK)
-            die("shader", &err);
-        *(pass ? &setupT : &setup1) = now_s() - t0;
+            pb_bench_die("shader", &err);
+        *(pass ? &setupT : &setup1) = pb_bench_wall_seconds() - t0;
     }
     size_t quads = pb_shader_quad_count(shader, 0);
     uint32_t rate = 1u << level;
@@ -297,9 +277,6 @@ int main(int argc, char **argv)
 
     pb_shader_destroy(shader);
     pb_scene_destroy(scene);
-    char cmd[600];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    if (system(cmd) != 0)
-        fprintf(stderr, "bench_paint: could not remove %s\n", dir);
+    pb_bench_remove_dir(dir);
     return 0;
 }

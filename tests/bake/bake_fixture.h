@@ -34,7 +34,7 @@ static double bf_paint_m(double x, double y, int c, const void *user)
 }
 
 /* Writes grid.obj (n x n quads over [-1,1]^2 at z = 0), the paint images
- * and scene.json into `dir`; returns the scene path (static buffer).
+ * and scene.json into `dir`; returns the scene path (pt_write_scene_json).
  * `close_phase` changes the close-up view's paint. */
 static const char *bf_write_scene(const char *dir, int n, uint32_t size_front, uint32_t size_close,
                                   double close_phase, int max_res)
@@ -60,22 +60,39 @@ static const char *bf_write_scene(const char *dir, int n, uint32_t size_front, u
              "%d}}\n",
              /* half height 0.45 at depth 5: the close view sees x in [0.05, 0.95] */
              2.0 * atan(0.45 / 5.0) * 180.0 / PT_PI, max_res);
-    pt_write_text(dir, "scene.json", json);
-    static char path[512];
-    pt_path(path, sizeof path, dir, "scene.json");
-    return path;
+    return pt_write_scene_json(dir, json);
 }
 
-static pb_scene *bf_read(const char *path)
+/* A 3 x 3 grid of cells over [-1,1]^2 whose first cell is two triangles
+ * (faces 0 and 1, 3 quads each), then 8 quads, and a hole tag on face 6;
+ * one view paints Cs (3 channels) with bf_paint_r, max_resolution 8.
+ * Written into `dir` and read (NULL on failure). */
+static inline pb_scene *bf_read_holes_scene(const char *dir)
 {
-    pb_scene *scene = NULL;
-    pb_error err;
-    if (pb_scene_read(path, NULL, &scene, &err) != PB_OK) {
-        char buf[2048];
-        fprintf(stderr, "scene: %s\n", pb_error_format(&err, buf, sizeof buf));
-        return NULL;
-    }
-    return scene;
+    char obj[4096];
+    size_t n = 0;
+    for (int j = 0; j <= 3; j++)
+        for (int i = 0; i <= 3; i++)
+            n += (size_t)snprintf(obj + n, sizeof obj - n, "v %g %g 0\n", -1 + 2.0 * i / 3,
+                                  -1 + 2.0 * j / 3);
+    n += (size_t)snprintf(obj + n, sizeof obj - n, "f 1 2 6\nf 1 6 5\n");
+    for (int j = 0; j < 3; j++)
+        for (int i = 0; i < 3; i++) {
+            if (i == 0 && j == 0)
+                continue;
+            int v = j * 4 + i + 1;
+            n += (size_t)snprintf(obj + n, sizeof obj - n, "f %d %d %d %d\n", v, v + 1, v + 5,
+                                  v + 4);
+        }
+    snprintf(obj + n, sizeof obj - n, "t hole 1/0/0 6\n");
+    pt_write_text(dir, "mesh.obj", obj);
+    pt_write_image(dir, "a.png", 96, 96, 3, bf_paint_r, NULL, 1);
+    return pt_read_scene(
+        dir, "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", \"channels\": 3}],"
+             " \"subdivs\": [{\"name\": \"m\", \"mesh\": \"mesh.obj\", \"poses\": [{\"name\": "
+             "\"ref\", \"views\": [{\"name\": \"f\", \"camera\": {\"eye\": [0,0,5], "
+             "\"look_at\": [0,0,0], \"fov_y_deg\": 30}, \"paint\": {\"Cs\": \"a.png\"}}]}]}],"
+             " \"options\": {\"max_resolution\": 8}}");
 }
 
 static int bf_bake(const pb_scene *scene, const pb_bake_options *o, const char *out,
@@ -90,32 +107,11 @@ static int bf_bake(const pb_scene *scene, const pb_bake_options *o, const char *
     return r == PB_OK;
 }
 
-static char *bf_read_file(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *buf = malloc((size_t)n + 1);
-    if (buf && fread(buf, 1, (size_t)n, f) != (size_t)n) {
-        free(buf);
-        buf = NULL;
-    }
-    fclose(f);
-    if (buf)
-        buf[n] = '\0';
-    if (size)
-        *size = (size_t)n;
-    return buf;
-}
-
 static cJSON *bf_manifest(const char *out)
 {
     char path[1024];
     snprintf(path, sizeof path, "%s/manifest.json", out);
-    char *text = bf_read_file(path, NULL);
+    char *text = pt_read_file(path, NULL);
     cJSON *root = text ? cJSON_Parse(text) : NULL;
     free(text);
     if (!root)

@@ -7,21 +7,6 @@
 
 #include <sys/wait.h>
 
-static char *read_all(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *s = malloc((size_t)n + 1);
-    size_t got = fread(s, 1, (size_t)n, f);
-    s[got] = '\0';
-    fclose(f);
-    return s;
-}
-
 /* Runs the CLI with `args`; stdout to DIR/out.txt, stderr to DIR/err.txt. */
 static int run_cli(const char *dir, const char *args)
 {
@@ -58,7 +43,7 @@ PB_TEST(eval_output_format)
     PB_CHECK(run_cli(dir, args) == 0);
     char path[512];
     snprintf(path, sizeof path, "%s/out.txt", dir);
-    char *text = read_all(path);
+    char *text = pt_read_file(path, NULL);
     PB_CHECK(text != NULL);
     if (!text)
         return;
@@ -93,7 +78,7 @@ PB_TEST(eval_output_format)
     snprintf(args, sizeof args, "eval '%s/scene.json' --subdiv grid --var k --level 1 --vertices",
              dir);
     PB_CHECK(run_cli(dir, args) == 0);
-    text = read_all(path);
+    text = pt_read_file(path, NULL);
     PB_CHECK(text != NULL);
     if (!text)
         return;
@@ -132,9 +117,9 @@ PB_TEST(eval_order_matches_dice)
              "eval '%s/scene.json' --subdiv mixed --var m --rate 3 -o '%s/eval.txt'", dir, dir);
     PB_CHECK(run_cli(dir, args) == 0);
     snprintf(path, sizeof path, "%s/dice.txt", dir);
-    char *dice = read_all(path);
+    char *dice = pt_read_file(path, NULL);
     snprintf(path, sizeof path, "%s/eval.txt", dir);
-    char *eval = read_all(path);
+    char *eval = pt_read_file(path, NULL);
     PB_CHECK(dice && eval);
     if (!dice || !eval)
         return;
@@ -183,7 +168,7 @@ PB_TEST(eval_threads_identical)
     PB_CHECK(run_cli(dir, args) == 0);
     snprintf(path, sizeof path, "%s/one.txt", dir);
     snprintf(saved, sizeof saved, "%s/two.txt", dir);
-    char *a = read_all(path), *b = read_all(saved);
+    char *a = pt_read_file(path, NULL), *b = pt_read_file(saved, NULL);
     PB_CHECK(a && b && strlen(a) > 1000 && strcmp(a, b) == 0);
     free(a);
     free(b);
@@ -196,12 +181,12 @@ PB_TEST(eval_errors_and_usage)
     snprintf(path, sizeof path, "%s/err.txt", dir);
     snprintf(args, sizeof args, "eval '%s/scene.json' --subdiv nosuch --var m --level 2", dir);
     PB_CHECK(run_cli(dir, args) == 1);
-    char *err = read_all(path);
+    char *err = pt_read_file(path, NULL);
     PB_CHECK_STR_CONTAINS(err, "nosuch");
     free(err);
     snprintf(args, sizeof args, "eval '%s/scene.json' --subdiv grid --var Cs --level 2", dir);
     PB_CHECK(run_cli(dir, args) == 1);
-    err = read_all(path);
+    err = pt_read_file(path, NULL);
     PB_CHECK_STR_CONTAINS(err, "Cs");
     free(err);
     snprintf(args, sizeof args, "eval '%s/missing.json' --subdiv grid --var m --level 2", dir);
@@ -221,7 +206,7 @@ PB_TEST(eval_errors_and_usage)
             fprintf(stderr, "'%s' exited %d\n", usage[i], code);
         PB_CHECK(code == 2);
         snprintf(path, sizeof path, "%s/out.txt", dir);
-        char *out = read_all(path);
+        char *out = pt_read_file(path, NULL);
         PB_CHECK(out && out[0] == '\0'); /* nothing written on a usage error */
         free(out);
     }

@@ -32,38 +32,23 @@ static double rf_paint(double x, double y, int c, const void *user)
 
 /* Writes the flat scene into `dir` (grid.obj, paint.png, scene.json with
  * variables Cs (3 channels, default 0.1 0.2 0.3) and m (1 channel, painted
- * with the paint's red)); returns the scene path (static buffer). */
+ * with the paint's red)); returns the scene path (pt_write_scene_json). */
 static const char *rf_write_flat_scene(const char *dir)
 {
     const double zero[3] = {0, 0, 0};
     pt_write_grid_obj(dir, "grid.obj", 4, 1.0, 0.0, zero);
     pt_write_image(dir, "paint.png", RF_SIZE, RF_SIZE, 3, rf_paint, NULL, 1);
     pt_write_image(dir, "m.png", RF_SIZE, RF_SIZE, 1, rf_paint, NULL, 1);
-    pt_write_text(dir, "scene.json",
-                  "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", \"channels\": 3, "
-                  "\"default\": [0.1, 0.2, 0.3]}, {\"name\": \"m\", \"channels\": 1}],\n"
-                  " \"subdivs\": [{\"name\": \"grid\", \"mesh\": \"grid.obj\", \"poses\": "
-                  "[{\"name\": \"ref\", \"views\": [\n"
-                  "  {\"name\": \"front\", \"camera\": {\"eye\": [0,0,5], \"look_at\": [0,0,0], "
-                  "\"up\": [0,1,0], \"fov_y_deg\": 30}, \"paint\": {\"Cs\": \"paint.png\", "
-                  "\"m\": \"m.png\"}}]}]}],\n"
-                  " \"options\": {\"feather\": {\"start_deg\": 60, \"end_deg\": 85}, "
-                  "\"occlusion\": {\"bias\": 0.002, \"filter\": 3}, \"max_resolution\": 256}}\n");
-    static char path[512];
-    pt_path(path, sizeof path, dir, "scene.json");
-    return path;
-}
-
-static pb_scene *rf_read(const char *path)
-{
-    pb_scene *scene = NULL;
-    pb_error err;
-    if (pb_scene_read(path, NULL, &scene, &err) != PB_OK) {
-        char buf[2048];
-        fprintf(stderr, "scene: %s\n", pb_error_format(&err, buf, sizeof buf));
-        return NULL;
-    }
-    return scene;
+    return pt_write_scene_json(
+        dir, "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", \"channels\": 3, "
+             "\"default\": [0.1, 0.2, 0.3]}, {\"name\": \"m\", \"channels\": 1}],\n"
+             " \"subdivs\": [{\"name\": \"grid\", \"mesh\": \"grid.obj\", \"poses\": "
+             "[{\"name\": \"ref\", \"views\": [\n"
+             "  {\"name\": \"front\", \"camera\": {\"eye\": [0,0,5], \"look_at\": [0,0,0], "
+             "\"up\": [0,1,0], \"fov_y_deg\": 30}, \"paint\": {\"Cs\": \"paint.png\", "
+             "\"m\": \"m.png\"}}]}]}],\n"
+             " \"options\": {\"feather\": {\"start_deg\": 60, \"end_deg\": 85}, "
+             "\"occlusion\": {\"bias\": 0.002, \"filter\": 3}, \"max_resolution\": 256}}\n");
 }
 
 static pb_image *rf_render(const pb_subdiv *geometry, const pb_shader *shader, size_t variable,

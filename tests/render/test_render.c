@@ -85,7 +85,7 @@ static void compare_coverage(const pb_image *img, const pb_camera *cam, double b
 PB_TEST(flat_live_matches_paint)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)
@@ -127,7 +127,7 @@ PB_TEST(flat_live_matches_paint)
 PB_TEST(one_channel_is_grey)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)
@@ -179,7 +179,7 @@ static pb_shader *bake_and_open(const pb_scene *scene, const char *out, pb_sampl
 PB_TEST(baked_matches_live)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     char out[600];
     snprintf(out, sizeof out, "%s/bake", dir);
@@ -341,7 +341,7 @@ PB_TEST(ties_go_to_lower_ptex)
 PB_TEST(rates_not_powers_of_two)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)
@@ -374,7 +374,7 @@ PB_TEST(rates_not_powers_of_two)
 PB_TEST(paint_follows_reference_pose)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)
@@ -430,7 +430,7 @@ PB_TEST(paint_follows_reference_pose)
 PB_TEST(head_light)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)
@@ -490,7 +490,7 @@ PB_TEST(head_light)
 PB_TEST(near_plane_straddle)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)
@@ -524,7 +524,7 @@ PB_TEST(near_plane_straddle)
 PB_TEST(back_faces)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)
@@ -597,7 +597,7 @@ PB_TEST(holes_are_skipped)
     fputs("t hole 1/0/0 5\n", f); /* row 1, column 1: x, y in [-0.5, 0] */
     fclose(f);
     pt_path(path, sizeof path, dir, "scene.json");
-    pb_scene *scene = rf_read(path);
+    pb_scene *scene = pt_read_scene_file(path);
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)
@@ -629,7 +629,7 @@ PB_TEST(holes_are_skipped)
 PB_TEST(errors)
 {
     const char *dir = pt_temp_dir();
-    pb_scene *scene = rf_read(rf_write_flat_scene(dir));
+    pb_scene *scene = pt_read_scene_file(rf_write_flat_scene(dir));
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
     if (!live)

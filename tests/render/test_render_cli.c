@@ -8,22 +8,6 @@
 
 #include <sys/wait.h>
 
-static char *read_text(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *s = malloc((size_t)n + 1);
-    size_t got = s ? fread(s, 1, (size_t)n, f) : 0;
-    if (s)
-        s[got] = '\0';
-    fclose(f);
-    return s;
-}
-
 /* Runs `paintbake ARGS` in `dir`; stdout to out.txt, stderr to err.txt. */
 static int run_cli(const char *dir, const char *args)
 {
@@ -72,7 +56,7 @@ static const char *cli_scene(void)
     const double d[3] = {0.5, 0.25, -0.5};
     pt_write_grid_obj(dir, "moved.obj", 4, 1.0, 0.0, d);
     pt_write_text(dir, "bad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
-    char *json = read_text(dir_file(dir, "scene.json"));
+    char *json = pt_read_file(dir_file(dir, "scene.json"), NULL);
     PB_CHECK(json != NULL);
     if (!json)
         return dir;
@@ -99,7 +83,7 @@ PB_TEST(png_is_the_render)
     const char *dir = cli_scene();
     PB_CHECK(run_cli(dir, "render scene.json --subdiv grid --var Cs --live --view front "
                           "--width 100 --height 90 --unlit -o out.png") == 0);
-    char *summary = read_text(dir_file(dir, "out.txt"));
+    char *summary = pt_read_file(dir_file(dir, "out.txt"), NULL);
     PB_CHECK_STR_CONTAINS(summary, "rendered 100x90: 16 quads drawn");
     PB_CHECK_STR_CONTAINS(summary, "points shaded, rates ");
     PB_CHECK_STR_CONTAINS(summary, " s (thread-seconds)");
@@ -107,7 +91,7 @@ PB_TEST(png_is_the_render)
     pb_image *png = read_image(dir_file(dir, "out.png"));
     PB_CHECK(png && png->width == 100 && png->height == 90 && png->channels == 4);
 
-    pb_scene *scene = rf_read(dir_file(dir, "scene.json"));
+    pb_scene *scene = pt_read_scene_file(dir_file(dir, "scene.json"));
     pb_shader *live = pt_live(scene);
     pb_image *lib = NULL;
     if (live) {
@@ -136,7 +120,7 @@ PB_TEST(png_is_the_render)
         snprintf(cmd, sizeof cmd, "'%s' -v '%s' > '%s' 2>&1", PB_IINFO, dir_file(dir, "out.png"),
                  dir_file(dir, "iinfo.txt"));
         PB_CHECK(system(cmd) == 0);
-        char *info = read_text(dir_file(dir, "iinfo.txt"));
+        char *info = pt_read_file(dir_file(dir, "iinfo.txt"), NULL);
         PB_CHECK_STR_CONTAINS(info, "100 x   90, 4 channel, uint8 png");
         PB_CHECK_STR_CONTAINS(info, "R, G, B, A");
         PB_CHECK_STR_CONTAINS(info, "sRGB");
@@ -295,7 +279,7 @@ PB_TEST(errors_write_nothing)
         char args[1024];
         snprintf(args, sizeof args, "render scene.json %s -o img.png", cases[i].args);
         int code = run_cli(dir, args);
-        char *err = read_text(dir_file(dir, "err.txt"));
+        char *err = pt_read_file(dir_file(dir, "err.txt"), NULL);
         if (code != cases[i].exit_code || !err || !strstr(err, cases[i].message))
             fprintf(stderr, "case %zu (%s): exit %d, stderr: %s", i, cases[i].args, code,
                     err ? err : "");
@@ -313,12 +297,12 @@ PB_TEST(errors_write_nothing)
     pt_write_text(dir, "img.png", "keep");
     PB_CHECK(run_cli(dir, "render scene.json --subdiv grid --var Cs --live --view back "
                           "-o img.png") == 1);
-    char *kept = read_text(dir_file(dir, "img.png"));
+    char *kept = pt_read_file(dir_file(dir, "img.png"), NULL);
     PB_CHECK(kept && strcmp(kept, "keep") == 0);
     free(kept);
     /* --help */
     PB_CHECK(run_cli(dir, "render --help") == 0);
-    char *help = read_text(dir_file(dir, "out.txt"));
+    char *help = pt_read_file(dir_file(dir, "out.txt"), NULL);
     PB_CHECK_STR_CONTAINS(help, "usage: paintbake render SCENE.json");
     free(help);
 }

@@ -16,6 +16,8 @@
 
 #include "commands.h"
 
+#include <paintbake/paint.h>
+#include <paintbake/sampler.h>
 #include <paintbake/scene.h>
 #include <paintbake/subdiv.h>
 #include <errno.h>
@@ -61,6 +63,26 @@ int pb_args_is_positional(const pb_args *args)
     if (args->arg == NULL)
         return 0;
     return args->positional_only || args->arg[0] != '-' || args->arg[1] == '\0';
+}
+
+int pb_args_help(pb_args *args, void (*print_help)(FILE *out))
+{
+    if (!pb_args_flag(args, "--help") && !pb_args_flag(args, "-h"))
+        return 0;
+    if (!args->failed)
+        print_help(stdout);
+    return 1;
+}
+
+int pb_args_positional(pb_args *args, const char *what, const char **slot)
+{
+    if (!pb_args_is_positional(args))
+        return 0;
+    if (*slot)
+        pb_usage_error(args, "one %s only (got '%s' and '%s')", what, *slot, args->arg);
+    else
+        *slot = args->arg;
+    return 1;
 }
 
 /* Whether the current argument is option `name`, alone (returns 1) or as
@@ -265,10 +287,20 @@ void pb_grid_args_init(pb_grid_args *grid)
     grid->threads = pb_cpu_count();
 }
 
-int pb_args_grid(pb_args *args, pb_grid_args *grid, uint32_t max_level)
+int pb_args_threads(pb_args *args, unsigned *threads)
 {
     const char *value = NULL;
     uint32_t number = 0;
+    if (!pb_args_value(args, "--threads", &value))
+        return 0;
+    if (pb_args_u32(args, "--threads", value, 1, 1024, &number))
+        *threads = number;
+    return 1;
+}
+
+int pb_args_grid(pb_args *args, pb_grid_args *grid, uint32_t max_level)
+{
+    const char *value = NULL;
     if (pb_args_value(args, "--level", &value)) {
         if (pb_args_u32(args, "--level", value, 0, max_level, &grid->level))
             grid->have_level = 1;
@@ -277,10 +309,10 @@ int pb_args_grid(pb_args *args, pb_grid_args *grid, uint32_t max_level)
             grid->have_rate = 1;
     } else if (pb_args_flag(args, "--vertices")) {
         grid->vertices = 1;
-    } else if (pb_args_value(args, "--threads", &value)) {
-        if (pb_args_u32(args, "--threads", value, 1, 1024, &number))
-            grid->threads = number;
-    } else if (pb_args_value(args, "--output", &value) || pb_args_value(args, "-o", &value)) {
+    } else if (pb_args_threads(args, &grid->threads)) {
+        /* set, or a usage error */
+    } else if (!grid->no_output &&
+               (pb_args_value(args, "--output", &value) || pb_args_value(args, "-o", &value))) {
         if (value && value[0] == '\0')
             pb_usage_error(args, "--output: empty file name");
         grid->output_path = value;
@@ -351,6 +383,29 @@ pb_result pb_cli_read_scene(const char *path, uint32_t flags, pb_scene **out_sce
     options.diagnostics.warning = pb_print_warning;
     options.mesh.diagnostics.warning = pb_print_warning;
     return pb_scene_read(path, &options, out_scene, err);
+}
+
+pb_result pb_cli_create_live_shader(const pb_scene *scene, unsigned thread_count,
+                                    pb_shader **out_shader, pb_error *err)
+{
+    pb_live_options options;
+    memset(&options, 0, sizeof options);
+    options.thread_count = thread_count;
+    return pb_shader_create_live(scene, &options, out_shader, err);
+}
+
+pb_result pb_cli_open_baked_shader(const char *path, uint32_t cache_mb, pb_sampler **out_sampler,
+                                   pb_shader **out_shader, pb_error *err)
+{
+    pb_sampler_options options;
+    memset(&options, 0, sizeof options);
+    options.cache_bytes = (size_t)cache_mb << 20;
+    *out_sampler = NULL;
+    *out_shader = NULL;
+    pb_result r = pb_sampler_open(path, &options, out_sampler, err);
+    if (r == PB_OK)
+        r = pb_sampler_create_shader(*out_sampler, out_shader, err);
+    return r;
 }
 
 unsigned pb_cpu_count(void)

@@ -53,6 +53,17 @@ int pb_args_next(pb_args *args);
 /* The current argument is not an option (or comes after "--"). */
 int pb_args_is_positional(const pb_args *args);
 
+/* Matches --help or -h and prints the command's help (print_help(stdout));
+ * "--help=x" is a usage error instead (printed, args->failed set).  Returns
+ * 1 if it matched, then the command returns (failed: PB_EXIT_USAGE). */
+int pb_args_help(pb_args *args, void (*print_help)(FILE *out));
+
+/* Takes the current argument, if it is positional, as the command's one
+ * WHAT ("scene"): into *slot, or, when *slot is already set, a usage error
+ * "one scene only (got 'a' and 'b')" (printed, args->failed set).  Returns
+ * 1 if the argument was positional (then check failed), 0 otherwise. */
+int pb_args_positional(pb_args *args, const char *what, const char **slot);
+
 /* Matches a flag without a value ("--vertices").  "--vertices=x" is a usage
  * error (printed, args->failed set, returns 1 so the caller checks failed). */
 int pb_args_flag(pb_args *args, const char *name);
@@ -92,6 +103,10 @@ int pb_args_u32(pb_args *args, const char *name, const char *text, uint32_t min,
 int pb_args_double(pb_args *args, const char *name, const char *text, double min, double max,
                    double *out);
 
+/* Matches "--threads N" (1..1024, the same for every command) and sets
+ * *threads; 1 if it matched (then check args->failed), 0 otherwise. */
+int pb_args_threads(pb_args *args, unsigned *threads);
+
 /* Matches `text` against a NULL-terminated list of names; returns the index
  * or, after printing "--name: 'x' is not one of a|b|c", -1 with args->failed. */
 int pb_args_choice(pb_args *args, const char *name, const char *text, const char *const *choices);
@@ -103,6 +118,7 @@ int pb_args_choice(pb_args *args, const char *name, const char *text, const char
  * and checked in one place so their spelling, ranges and messages agree. */
 typedef struct pb_grid_args {
     int have_level, have_rate, vertices;
+    int no_output;           /* set after init: -o/--output is not one of the command's options */
     uint32_t level, rate;    /* rate = 2^level after pb_grid_args_finish */
     unsigned threads;        /* default: pb_cpu_count() */
     const char *output_path; /* NULL: standard output */
@@ -136,6 +152,21 @@ void pb_print_warning(void *user, const char *file, long line, const char *messa
 struct pb_scene;
 pb_result pb_cli_read_scene(const char *path, uint32_t flags, struct pb_scene **out_scene,
                             pb_error *err);
+
+/* The live backend (pb_shader_create_live) with its depth maps built on
+ * `thread_count` threads (0 = 1), the other pb_live_options defaults. */
+struct pb_shader;
+pb_result pb_cli_create_live_shader(const struct pb_scene *scene, unsigned thread_count,
+                                    struct pb_shader **out_shader, pb_error *err);
+
+/* The baked backend: pb_sampler_open on the bake in `path` with a tile cache
+ * of `cache_mb` MiB (0 = the sampler's default), then pb_sampler_create_shader.  On
+ * failure what was made is left in *out_sampler / *out_shader (NULL
+ * otherwise) for the caller to destroy, as on success. */
+struct pb_sampler;
+pb_result pb_cli_open_baked_shader(const char *path, uint32_t cache_mb,
+                                   struct pb_sampler **out_sampler, struct pb_shader **out_shader,
+                                   pb_error *err);
 
 /* Number of online processors (at least 1). */
 unsigned pb_cpu_count(void);

@@ -1,21 +1,27 @@
 /* `paintbake bake`: bake a scene's live projection paint into texture files
  * (pb_bake_run, docs/bake-format.md).
  *
- * The library reports progress through a callback on this thread; this file
- * only renders it: on a terminal one line rewritten in place, otherwise a
- * plain line every few seconds, nothing with --quiet.  The one-line summary
- * goes to standard output. */
+ * The library reports progress through a callback on this thread;
+ * bake_progress.c renders it (shared with `paintbake demo`): on a terminal
+ * one line rewritten in place, otherwise a plain line every few seconds,
+ * nothing with --quiet.  The one-line summary goes to standard output.
+ *
+ * SIGINT and SIGTERM only set a flag the library polls (options.abort_flag):
+ * the bake then fails through its normal error path, which removes its
+ * temporary directory, and the signal is raised again with its default
+ * action so the caller sees how the process ended. */
 #define _POSIX_C_SOURCE 200809L
+#include "bake_progress.h"
 #include "cli_util.h"
 #include "commands.h"
 
 #include <paintbake/bake.h>
 #include <paintbake/paintbake.h>
 #include <paintbake/scene.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 static void print_help(FILE *out)
 {
@@ -23,7 +29,8 @@ static void print_help(FILE *out)
             "usage: paintbake bake SCENE.json -o OUT [--layout atlas|perquad]\n"
             "                      [--format tiff|exr] [--sample centers|vertices]\n"
             "                      [--data half|float|uint8|uint16] [--max-res N]\n"
-            "                      [--pattern P] [--threads N] [--incremental] [--quiet]\n"
+            "                      [--compression C] [--pattern P] [--threads N]\n"
+            "                      [--incremental] [--quiet]\n"
             "\n"
             "Bakes the live projection paint of every subdiv and variable of the scene into\n"
             "per-quad mipmaps (docs/bake-format.md): each quad gets the resolution 2^K at which\n"
@@ -42,6 +49,9 @@ static void print_help(FILE *out)
             "                     (one per grid vertex, shared along quad edges)\n"
             "  --data T           half (default), float, uint8 or uint16 (the last two TIFF\n"
             "                     only)\n"
+            "  --compression C    zip (default), zip:N with a zlib level N of 1..9 (default\n"
+            "                     %d: see BENCHMARKS.md), none; OpenEXR also zips[:N], rle,\n"
+            "                     piz\n"
             "  --max-res N        highest per-quad resolution, a power of two 1..%u\n"
             "                     (default: the scene's options.max_resolution)\n"
             "  --pattern P        perquad file names (default %s);\n"
@@ -55,11 +65,12 @@ static void print_help(FILE *out)
             "\n"
             "Prints one summary line on standard output.  Exit status: 0 on success, 1 when\n"
             "the scene cannot be read or the bake fails, 2 on a usage error.\n",
-            (unsigned)PB_MAX_DICE_RATE, PB_BAKE_DEFAULT_PATTERN, pb_cpu_count());
+            PB_TEXTURE_DEFAULT_ZIP_LEVEL, (unsigned)PB_MAX_DICE_RATE, PB_BAKE_DEFAULT_PATTERN,
+            pb_cpu_count());
 }
 
 typedef struct bake_cli {
-    const char *scene_path, *out_dir;
+    const char *scene_path, *out_dir, *compression;
     pb_bake_options options;
     int quiet;
 } bake_cli;
@@ -78,11 +89,8 @@ static int parse_options(int argc, char **argv, bake_cli *o)
         const char *value = NULL;
         uint32_t number = 0;
         int choice = 0;
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return -1;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : -1;
         } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
             if (value && value[0] == '\0')
                 pb_usage_error(&args, "--output: empty directory name");
@@ -105,22 +113,20 @@ static int parse_options(int argc, char **argv, bake_cli *o)
                     pb_usage_error(&args, "--max-res: %u is not a power of two", (unsigned)number);
                 o->options.max_resolution = number;
             }
+        } else if (pb_args_value(&args, "--compression", &value)) {
+            o->compression = value;
         } else if (pb_args_value(&args, "--pattern", &value)) {
             if (value && value[0] == '\0')
                 pb_usage_error(&args, "--pattern: empty pattern");
             o->options.pattern = value;
-        } else if (pb_args_value(&args, "--threads", &value)) {
-            if (pb_args_u32(&args, "--threads", value, 1, 1024, &number))
-                o->options.thread_count = number;
+        } else if (pb_args_threads(&args, &o->options.thread_count)) {
+            /* set, or a usage error */
         } else if (pb_args_flag(&args, "--incremental")) {
             o->options.flags |= PB_BAKE_INCREMENTAL;
         } else if (pb_args_flag(&args, "--quiet") || pb_args_flag(&args, "-q")) {
             o->quiet = 1;
-        } else if (pb_args_is_positional(&args)) {
-            if (o->scene_path)
-                return pb_usage_error(&args, "one scene only (got '%s' and '%s')", o->scene_path,
-                                      args.arg);
-            o->scene_path = args.arg;
+        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+            /* taken, or a second one refused */
         } else {
             return pb_args_unknown(&args);
         }
@@ -137,71 +143,42 @@ static int parse_options(int argc, char **argv, bake_cli *o)
                               "--data %s: OpenEXR has no 8- or 16-bit integer channels "
                               "(use half or float, or --format tiff)",
                               o->options.data == PB_TEXTURE_UINT8 ? "uint8" : "uint16");
+    if (o->compression) {
+        /* NAME or NAME:LEVEL; parsed once --format is known */
+        char name[32];
+        const char *colon = strchr(o->compression, ':');
+        size_t len = colon ? (size_t)(colon - o->compression) : strlen(o->compression);
+        if (len >= sizeof name)
+            return pb_usage_error(&args, "--compression: unknown compression '%s'", o->compression);
+        memcpy(name, o->compression, len);
+        name[len] = '\0';
+        pb_error cerr;
+        pb_error_clear(&cerr);
+        if (pb_texture_compression_parse(name, o->options.format, &o->options.compression, &cerr) !=
+            PB_OK)
+            return pb_usage_error(&args, "--compression: %s", cerr.message);
+        if (colon) {
+            uint32_t level = 0;
+            if (o->options.compression != PB_TEXTURE_COMPRESSION_ZIP &&
+                o->options.compression != PB_TEXTURE_COMPRESSION_ZIPS &&
+                o->options.compression != PB_TEXTURE_COMPRESSION_DEFAULT)
+                return pb_usage_error(&args, "--compression %s: only zip and zips take a level",
+                                      o->compression);
+            if (!pb_args_u32(&args, "--compression level", colon + 1, 1, 9, &level))
+                return PB_EXIT_USAGE;
+            o->options.zip_level = (int)level;
+        }
+    }
     if (o->options.pattern && o->options.layout != PB_BAKE_LAYOUT_PERQUAD)
         return pb_usage_error(&args, "--pattern needs --layout perquad");
     return PB_EXIT_OK;
 }
 
-typedef struct progress_state {
-    int tty, quiet;
-    double last_print;
-    int line_open;
-} progress_state;
+static volatile sig_atomic_t interrupted = 0;
 
-static const char *stage_name(pb_bake_stage s)
+static void on_signal(int sig)
 {
-    switch (s) {
-    case PB_BAKE_STAGE_SETUP:
-        return "setup";
-    case PB_BAKE_STAGE_RATES:
-        return "resolution";
-    case PB_BAKE_STAGE_REUSE:
-        return "reuse";
-    case PB_BAKE_STAGE_SHADER:
-        return "depth maps";
-    case PB_BAKE_STAGE_SHADE:
-        return "shading";
-    case PB_BAKE_STAGE_WRITE:
-        return "writing";
-    default:
-        return "done";
-    }
-}
-
-static void on_progress(void *user, const pb_bake_stats *s)
-{
-    progress_state *p = user;
-    if (p->quiet || s->stage == PB_BAKE_STAGE_DONE)
-        return;
-    if (s->seconds - p->last_print < (p->tty ? 0.2 : 5.0))
-        return;
-    p->last_print = s->seconds;
-    const size_t total = s->quad_count - s->hole_count;
-    char line[256];
-    if (s->stage == PB_BAKE_STAGE_SHADE) {
-        double shade_time =
-            s->seconds - s->setup_seconds - s->rate_seconds - s->plan_seconds - s->reuse_seconds;
-        double mps = shade_time > 0 ? (double)s->micropolygons / shade_time : 0.0;
-        char eta[48] = "";
-        if (mps > 0 && s->micropolygons_total >= s->micropolygons)
-            snprintf(eta, sizeof eta, ", about %.0f s left",
-                     (double)(s->micropolygons_total - s->micropolygons) / mps);
-        snprintf(line, sizeof line, "paintbake bake: shading: %zu/%zu quads, %.3g Mmp/s%s",
-                 s->quads_done, total, mps * 1e-6, eta);
-    } else if (s->stage == PB_BAKE_STAGE_SETUP) {
-        snprintf(line, sizeof line, "paintbake bake: hashing the inputs");
-    } else if (s->stage == PB_BAKE_STAGE_SHADER) {
-        snprintf(line, sizeof line, "paintbake bake: building the live shader's depth maps");
-    } else {
-        snprintf(line, sizeof line, "paintbake bake: %s: %zu quads", stage_name(s->stage), total);
-    }
-    if (p->tty) {
-        fprintf(stderr, "\r%-79.79s", line);
-        p->line_open = 1;
-    } else {
-        fprintf(stderr, "%s\n", line);
-    }
-    fflush(stderr);
+    interrupted = sig;
 }
 
 int pb_cmd_bake(int argc, char **argv)
@@ -213,35 +190,49 @@ int pb_cmd_bake(int argc, char **argv)
 
     pb_error err;
     pb_error_clear(&err);
-    pb_scene_read_options read_options;
-    memset(&read_options, 0, sizeof read_options);
-    read_options.diagnostics.warning = pb_print_warning;
-    read_options.mesh.diagnostics.warning = pb_print_warning;
     pb_scene *scene = NULL;
-    if (pb_scene_read(o.scene_path, &read_options, &scene, &err) != PB_OK)
+    if (pb_cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
         return pb_report_error(&err);
 
-    progress_state ps;
-    memset(&ps, 0, sizeof ps);
-    ps.tty = isatty(STDERR_FILENO);
-    ps.quiet = o.quiet;
-    ps.last_print = ps.tty ? -1e9 : 0.0; /* plain lines: the first after 5 s */
+    pb_bake_progress ps;
+    pb_bake_progress_init(&ps, "paintbake bake", o.quiet);
     pb_bake_stats stats;
-    pb_result r = pb_bake_run(scene, &o.options, o.out_dir, on_progress, &ps, &stats, &err);
-    if (ps.line_open)
-        fprintf(stderr, "\r%-79s\r", "");
+    struct sigaction sa, old_int, old_term;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+    o.options.abort_flag = &interrupted;
+    pb_result r =
+        pb_bake_run(scene, &o.options, o.out_dir, pb_bake_progress_report, &ps, &stats, &err);
+    sigaction(SIGINT, &old_int, NULL);
+    sigaction(SIGTERM, &old_term, NULL);
+    pb_bake_progress_finish(&ps);
     pb_scene_destroy(scene);
-    if (r != PB_OK)
-        return pb_report_error(&err);
-    printf("baked %zu quads (%zu shaded, %zu reused, %zu holes) into %zu files, %llu bytes, "
+    if (r != PB_OK) {
+        status = pb_report_error(&err);
+        if (interrupted) { /* cleaned up: now end as the signal asked */
+            signal(interrupted, SIG_DFL);
+            raise(interrupted);
+        }
+        return status;
+    }
+    const size_t baked = stats.quad_count - stats.hole_count;
+    printf("baked %zu quad%s (%zu shaded, %zu reused, %zu hole%s) into %zu file%s, %llu bytes, "
            "%.2f s, %.3g Mmp/s\n",
-           stats.quad_count - stats.hole_count, stats.quads_shaded, stats.quads_reused,
-           stats.hole_count, stats.file_count, (unsigned long long)stats.bytes, stats.seconds,
+           baked, baked == 1 ? "" : "s", stats.quads_shaded, stats.quads_reused, stats.hole_count,
+           stats.hole_count == 1 ? "" : "s", stats.file_count, stats.file_count == 1 ? "" : "s",
+           (unsigned long long)stats.bytes, stats.seconds,
            stats.shade_seconds > 0 ? (double)stats.micropolygons / stats.shade_seconds * 1e-6
                                    : 0.0);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake bake: cannot write the summary\n");
         return PB_EXIT_FAILURE;
+    }
+    if (interrupted) { /* too late to cancel: the bake is complete; still end as asked */
+        signal(interrupted, SIG_DFL);
+        raise(interrupted);
     }
     return PB_EXIT_OK;
 }

@@ -83,15 +83,16 @@ static void print_help(FILE *out)
 
 typedef struct bench_options {
     const char *scene_path, *subdiv_name, *var_name, *baked_dir, *keep_dir;
-    int have_level, have_rate, vertices, median;
-    uint32_t level, rate, repeat, cache_mb;
-    unsigned threads;
+    pb_grid_args grid; /* no -o: the figures go to standard output */
+    int median;
+    uint32_t repeat, cache_mb;
 } bench_options;
 
 static int parse_options(int argc, char **argv, bench_options *o)
 {
     memset(o, 0, sizeof *o);
-    o->threads = pb_cpu_count();
+    pb_grid_args_init(&o->grid);
+    o->grid.no_output = 1;
     o->repeat = 3;
     pb_args top;
     pb_args_init(&top, "bench", argc, argv);
@@ -108,22 +109,14 @@ static int parse_options(int argc, char **argv, bench_options *o)
     pb_args_init(&args, "bench shade", argc - 1, argv + 1);
     while (pb_args_next(&args)) {
         const char *value = NULL;
-        uint32_t number = 0;
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return -1;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : -1;
         } else if (pb_args_value(&args, "--subdiv", &value)) {
             o->subdiv_name = value;
         } else if (pb_args_value(&args, "--var", &value)) {
             o->var_name = value;
-        } else if (pb_args_value(&args, "--level", &value)) {
-            if (pb_args_u32(&args, "--level", value, 0, BENCH_MAX_LEVEL, &o->level))
-                o->have_level = 1;
-        } else if (pb_args_value(&args, "--rate", &value)) {
-            if (pb_args_u32(&args, "--rate", value, 1, PB_MAX_DICE_RATE, &o->rate))
-                o->have_rate = 1;
+        } else if (pb_args_grid(&args, &o->grid, BENCH_MAX_LEVEL)) {
+            /* --level --rate --vertices --threads: cli_util.c */
         } else if (pb_args_value(&args, "--baked", &value)) {
             if (value && value[0] == '\0')
                 pb_usage_error(&args, "--baked: empty directory name");
@@ -132,22 +125,14 @@ static int parse_options(int argc, char **argv, bench_options *o)
             if (value && value[0] == '\0')
                 pb_usage_error(&args, "--keep: empty directory name");
             o->keep_dir = value;
-        } else if (pb_args_flag(&args, "--vertices")) {
-            o->vertices = 1;
-        } else if (pb_args_value(&args, "--threads", &value)) {
-            if (pb_args_u32(&args, "--threads", value, 1, 1024, &number))
-                o->threads = number;
         } else if (pb_args_value(&args, "--repeat", &value)) {
             pb_args_u32(&args, "--repeat", value, 1, 1000, &o->repeat);
         } else if (pb_args_flag(&args, "--median")) {
             o->median = 1;
         } else if (pb_args_value(&args, "--cache-mb", &value)) {
             pb_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
-        } else if (pb_args_is_positional(&args)) {
-            if (o->scene_path)
-                return pb_usage_error(&args, "one scene only (got '%s' and '%s')", o->scene_path,
-                                      args.arg);
-            o->scene_path = args.arg;
+        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+            /* taken, or a second one refused */
         } else {
             return pb_args_unknown(&args);
         }
@@ -161,12 +146,9 @@ static int parse_options(int argc, char **argv, bench_options *o)
         return pb_usage_error(&args, "--subdiv NAME is required");
     if (!o->var_name)
         return pb_usage_error(&args, "--var VAR is required");
-    if (o->have_level && o->have_rate)
-        return pb_usage_error(&args, "give --level or --rate, not both");
-    if (!o->have_level && !o->have_rate)
-        return pb_usage_error(&args, "give --level K or --rate N");
-    if (o->have_level)
-        o->rate = 1u << o->level;
+    const int status = pb_grid_args_finish(&args, &o->grid);
+    if (status != PB_EXIT_OK)
+        return status;
     if (o->baked_dir && o->keep_dir)
         return pb_usage_error(&args, "give --baked OUT or --keep DIR, not both");
     return PB_EXIT_OK;
@@ -329,14 +311,15 @@ static pb_result bake_into(const pb_scene *scene, const bench_options *o, const 
 {
     pb_bake_options bo;
     memset(&bo, 0, sizeof bo);
-    bo.sample = o->vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
-    bo.thread_count = o->threads;
+    bo.sample = o->grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+    bo.thread_count = o->grid.threads;
     pb_bake_stats st;
     pb_result r = pb_bake_run(scene, &bo, dir, NULL, NULL, &st, err);
     if (r == PB_OK)
         printf("# baked %zu quads into %zu files (%llu bytes) in %.3f s, %u threads: %s%s\n",
                st.quad_count - st.hole_count, st.file_count, (unsigned long long)st.bytes,
-               st.seconds, o->threads, dir, o->keep_dir ? "" : " (temporary, removed at the end)");
+               st.seconds, o->grid.threads, dir,
+               o->keep_dir ? "" : " (temporary, removed at the end)");
     return r;
 }
 
@@ -403,14 +386,10 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     if (!o->baked_dir && (r = bake_into(s->scene, o, bake_dir, err)) != PB_OK)
         return r;
 
-    pb_sampler_options so;
-    memset(&so, 0, sizeof so);
-    so.cache_bytes = (size_t)o->cache_mb << 20;
-    if ((r = pb_sampler_open(bake_dir, &so, &s->sampler, err)) != PB_OK ||
-        (r = pb_sampler_find_subdiv(s->sampler, o->subdiv_name, &job.baked_subdiv, err)) != PB_OK ||
-        (r = pb_sampler_find_variable(s->sampler, o->var_name, &job.baked_variable, err)) !=
+    if ((r = pb_cli_open_baked_shader(bake_dir, o->cache_mb, &s->sampler, &s->baked, err)) !=
             PB_OK ||
-        (r = pb_sampler_create_shader(s->sampler, &s->baked, err)) != PB_OK)
+        (r = pb_sampler_find_subdiv(s->sampler, o->subdiv_name, &job.baked_subdiv, err)) != PB_OK ||
+        (r = pb_sampler_find_variable(s->sampler, o->var_name, &job.baked_variable, err)) != PB_OK)
         return r;
 
     const pb_subdiv *surface = s->scene->subdivs[job.live_subdiv].subdiv;
@@ -439,7 +418,7 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
             return r;
         if (rec.k < 0)
             continue;
-        coarser += (1u << rec.k) < o->rate;
+        coarser += (1u << rec.k) < o->grid.rate;
         s->quads[job.quad_count++] = (uint32_t)q;
     }
 
@@ -447,21 +426,18 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
         return pb_error_set(err, PB_ERR_INVALID_INPUT, o->scene_path, 0,
                             "subdiv '%s' has no quad to shade (all are holes)", o->subdiv_name);
     const double live_t0 = now_seconds();
-    pb_live_options lo;
-    memset(&lo, 0, sizeof lo);
-    lo.thread_count = o->threads;
-    if ((r = pb_shader_create_live(s->scene, &lo, &s->live, err)) != PB_OK)
+    if ((r = pb_cli_create_live_shader(s->scene, o->grid.threads, &s->live, err)) != PB_OK)
         return r;
     const double live_setup = now_seconds() - live_t0;
 
     job.quads = s->quads;
     job.live = s->live;
     job.baked = s->baked;
-    job.rate = o->rate;
-    job.mode = o->vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+    job.rate = o->grid.rate;
+    job.mode = o->grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
     job.stride = channels + 1;
     job.points = pb_grid_point_count(job.rate, job.mode);
-    s->thread_count = o->threads;
+    s->thread_count = o->grid.threads;
     if (s->thread_count > job.quad_count)
         s->thread_count = job.quad_count ? (unsigned)job.quad_count : 1;
     s->threads = calloc(s->thread_count, sizeof *s->threads);
@@ -488,7 +464,7 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
            "channels), rate %u (%s, %s), %.0f micropolygons per pass\n",
            o->scene_path, o->subdiv_name, quad_total, quad_total - job.quad_count, o->var_name,
            (unsigned)channels, (unsigned)job.rate, pow2 ? "a power of two" : "between two levels",
-           o->vertices ? "vertices" : "centers", mp);
+           o->grid.vertices ? "vertices" : "centers", mp);
     printf("# live shader: %zu poses, depth maps built in %.3f s (not counted in the passes)\n",
            s->scene->subdivs[job.live_subdiv].pose_count, live_setup);
     if (o->baked_dir)

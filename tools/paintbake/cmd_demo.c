@@ -172,11 +172,8 @@ static int parse_options(int argc, char **argv, demo_options *o)
     while (pb_args_next(&args)) {
         const char *value = NULL;
         uint32_t number = 0;
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return -1;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : -1;
         } else if (pb_args_flag(&args, "--fast")) {
             o->fast = 1;
         } else if (pb_args_value(&args, "--views", &value)) {
@@ -189,9 +186,8 @@ static int parse_options(int argc, char **argv, demo_options *o)
                     pb_usage_error(&args, "--max-res: %u is not a power of two", (unsigned)number);
                 o->max_res = number;
             }
-        } else if (pb_args_value(&args, "--threads", &value)) {
-            if (pb_args_u32(&args, "--threads", value, 1, 1024, &number))
-                o->threads = number;
+        } else if (pb_args_threads(&args, &o->threads)) {
+            /* set, or a usage error */
         } else if (pb_args_flag(&args, "--quiet") || pb_args_flag(&args, "-q")) {
             o->quiet = 1;
         } else if (pb_args_is_positional(&args)) {

@@ -84,11 +84,8 @@ static int parse_options(int argc, char **argv, dice_options *o)
     pb_args_init(&args, "dice", argc, argv);
     while (pb_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return -1;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : -1;
         } else if (pb_args_grid(&args, &o->grid, PB_MAX_DICE_LEVEL)) {
             /* --level --rate --vertices --threads -o: cli_util.c */
         } else if (pb_args_flag(&args, "--map")) {
@@ -99,11 +96,8 @@ static int parse_options(int argc, char **argv, dice_options *o)
             o->crease_method = pb_args_choice(&args, "--crease-method", value, crease_names);
         } else if (pb_args_value(&args, "--triangles", &value)) {
             o->triangles = pb_args_choice(&args, "--triangles", value, triangle_names);
-        } else if (pb_args_is_positional(&args)) {
-            if (o->mesh_path)
-                return pb_usage_error(&args, "one mesh only (got '%s' and '%s')", o->mesh_path,
-                                      args.arg);
-            o->mesh_path = args.arg;
+        } else if (pb_args_positional(&args, "mesh", &o->mesh_path)) {
+            /* taken, or a second one refused */
         } else {
             return pb_args_unknown(&args);
         }

@@ -66,22 +66,16 @@ static int parse_options(int argc, char **argv, eval_options *o)
     pb_args_init(&args, "eval", argc, argv);
     while (pb_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return -1;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : -1;
         } else if (pb_args_value(&args, "--subdiv", &value)) {
             o->subdiv_name = value;
         } else if (pb_args_value(&args, "--var", &value)) {
             o->var_name = value;
         } else if (pb_args_grid(&args, &o->grid, EVAL_MAX_LEVEL)) {
             /* --level --rate --vertices --threads -o: cli_util.c */
-        } else if (pb_args_is_positional(&args)) {
-            if (o->scene_path)
-                return pb_usage_error(&args, "one scene only (got '%s' and '%s')", o->scene_path,
-                                      args.arg);
-            o->scene_path = args.arg;
+        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+            /* taken, or a second one refused */
         } else {
             return pb_args_unknown(&args);
         }
@@ -135,10 +129,7 @@ int pb_cmd_eval(int argc, char **argv)
         exit_code = pb_report_error(&err);
         goto done;
     }
-    pb_live_options live_options;
-    memset(&live_options, 0, sizeof live_options);
-    live_options.thread_count = o.grid.threads;
-    if (pb_shader_create_live(scene, &live_options, &shader, &err) != PB_OK) {
+    if (pb_cli_create_live_shader(scene, o.grid.threads, &shader, &err) != PB_OK) {
         exit_code = pb_report_error(&err);
         goto done;
     }

@@ -130,11 +130,8 @@ static int parse_options(int argc, char **argv, render_cli *o)
         const char *value = NULL;
         uint32_t number = 0;
         double real = 0.0;
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return -1;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : -1;
         } else if (pb_args_value(&args, "--subdiv", &value)) {
             o->subdiv_name = value;
         } else if (pb_args_value(&args, "--var", &value)) {
@@ -171,16 +168,12 @@ static int parse_options(int argc, char **argv, render_cli *o)
                 o->options.ambient = real > 0.0 ? real : 1e-300;
         } else if (pb_args_flag(&args, "--cull-backfaces")) {
             o->options.cull_backfaces = 1;
-        } else if (pb_args_value(&args, "--threads", &value)) {
-            if (pb_args_u32(&args, "--threads", value, 1, 1024, &number))
-                o->options.thread_count = number;
+        } else if (pb_args_threads(&args, &o->options.thread_count)) {
+            /* set, or a usage error */
         } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
             o->output_path = value;
-        } else if (pb_args_is_positional(&args)) {
-            if (o->scene_path)
-                return pb_usage_error(&args, "one scene only (got '%s' and '%s')", o->scene_path,
-                                      args.arg);
-            o->scene_path = args.arg;
+        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+            /* taken, or a second one refused */
         } else {
             return pb_args_unknown(&args);
         }
@@ -335,40 +328,27 @@ static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
 
 static pb_scene *read_scene(const render_cli *o, pb_error *err)
 {
-    pb_scene_read_options ro;
-    memset(&ro, 0, sizeof ro);
-    ro.diagnostics.warning = pb_print_warning;
-    ro.mesh.diagnostics.warning = pb_print_warning;
     pb_scene *scene = NULL;
     if (o->live) {
-        pb_scene_read(o->scene_path, &ro, &scene, err);
+        pb_cli_read_scene(o->scene_path, 0, &scene, err);
         return scene;
     }
     /* A bake needs no paint images, but a view that takes its size from its
      * images cannot be read without them: then read them after all, and
      * report that read's error (it is the scene's, not the flag's). */
-    ro.flags = PB_SCENE_READ_NO_IMAGES;
     pb_error first;
-    if (pb_scene_read(o->scene_path, &ro, &scene, &first) == PB_OK)
+    if (pb_cli_read_scene(o->scene_path, PB_SCENE_READ_NO_IMAGES, &scene, &first) == PB_OK)
         return scene;
-    ro.flags = 0;
-    pb_scene_read(o->scene_path, &ro, &scene, err);
+    pb_cli_read_scene(o->scene_path, 0, &scene, err);
     return scene;
 }
 
 static pb_result make_shader(const render_cli *o, const pb_scene *scene, pb_sampler **sampler,
                              pb_shader **shader, pb_error *err)
 {
-    if (o->live) {
-        pb_live_options lo;
-        memset(&lo, 0, sizeof lo);
-        lo.thread_count = o->options.thread_count;
-        return pb_shader_create_live(scene, &lo, shader, err);
-    }
-    pb_result r = pb_sampler_open(o->baked_path, NULL, sampler, err);
-    if (r == PB_OK)
-        r = pb_sampler_create_shader(*sampler, shader, err);
-    return r;
+    if (o->live)
+        return pb_cli_create_live_shader(scene, o->options.thread_count, shader, err);
+    return pb_cli_open_baked_shader(o->baked_path, 0, sampler, shader, err);
 }
 
 static void print_summary(const render_cli *o, const pb_render_stats *s)

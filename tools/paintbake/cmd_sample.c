@@ -71,11 +71,8 @@ static int parse_options(int argc, char **argv, sample_options *o)
     pb_args_init(&args, "sample", argc, argv);
     while (pb_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return -1;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : -1;
         } else if (pb_args_value(&args, "--subdiv", &value)) {
             o->subdiv_name = value;
         } else if (pb_args_value(&args, "--var", &value)) {
@@ -84,11 +81,8 @@ static int parse_options(int argc, char **argv, sample_options *o)
             /* --level --rate --vertices --threads -o: cli_util.c */
         } else if (pb_args_value(&args, "--cache-mb", &value)) {
             pb_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
-        } else if (pb_args_is_positional(&args)) {
-            if (o->bake_path)
-                return pb_usage_error(&args, "one bake only (got '%s' and '%s')", o->bake_path,
-                                      args.arg);
-            o->bake_path = args.arg;
+        } else if (pb_args_positional(&args, "bake", &o->bake_path)) {
+            /* taken, or a second one refused */
         } else {
             return pb_args_unknown(&args);
         }
@@ -134,23 +128,16 @@ int pb_cmd_sample(int argc, char **argv)
 
     pb_error err;
     pb_error_clear(&err);
-    pb_sampler_options sampler_options;
-    memset(&sampler_options, 0, sizeof sampler_options);
-    sampler_options.cache_bytes = (size_t)o.cache_mb << 20;
     pb_sampler *sampler = NULL;
-    if (pb_sampler_open(o.bake_path, &sampler_options, &sampler, &err) != PB_OK)
-        return pb_report_error(&err);
-
-    int exit_code = PB_EXIT_OK;
     pb_shader *shader = NULL;
+    pb_result r = pb_cli_open_baked_shader(o.bake_path, o.cache_mb, &sampler, &shader, &err);
     sample_context context = {sampler, 0};
     pb_paint_listing listing;
     memset(&listing, 0, sizeof listing);
-    pb_result r = pb_sampler_find_subdiv(sampler, o.subdiv_name, &context.subdiv, &err);
+    if (r == PB_OK)
+        r = pb_sampler_find_subdiv(sampler, o.subdiv_name, &context.subdiv, &err);
     if (r == PB_OK)
         r = pb_sampler_find_variable(sampler, o.var_name, &listing.variable, &err);
-    if (r == PB_OK)
-        r = pb_sampler_create_shader(sampler, &shader, &err);
     if (r == PB_OK) {
         listing.shader = shader;
         listing.subdiv = context.subdiv;
@@ -162,8 +149,7 @@ int pb_cmd_sample(int argc, char **argv)
         listing.output_path = o.grid.output_path;
         r = pb_paint_listing_write(&listing, &err);
     }
-    if (r != PB_OK)
-        exit_code = pb_report_error(&err);
+    const int exit_code = r == PB_OK ? PB_EXIT_OK : pb_report_error(&err);
     pb_shader_destroy(shader);
     pb_sampler_close(sampler);
     return exit_code;

@@ -135,20 +135,14 @@ int pb_cmd_views(int argc, char **argv)
     pb_args_init(&args, "views", argc, argv);
     while (pb_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_flag(&args, "--help") || pb_args_flag(&args, "-h")) {
-            if (args.failed)
-                return PB_EXIT_USAGE;
-            print_help(stdout);
-            return PB_EXIT_OK;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : PB_EXIT_OK;
         } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
             if (value && value[0] == '\0')
                 pb_usage_error(&args, "--output: empty directory name");
             dir = value;
-        } else if (pb_args_is_positional(&args)) {
-            if (scene_path)
-                return pb_usage_error(&args, "one scene only (got '%s' and '%s')", scene_path,
-                                      args.arg);
-            scene_path = args.arg;
+        } else if (pb_args_positional(&args, "scene", &scene_path)) {
+            /* taken, or a second one refused */
         } else {
             return pb_args_unknown(&args);
         }
@@ -162,17 +156,10 @@ int pb_cmd_views(int argc, char **argv)
 
     pb_error err, full_err;
     pb_error_clear(&err);
-    pb_scene_read_options read_options;
-    memset(&read_options, 0, sizeof read_options);
-    read_options.diagnostics.warning = pb_print_warning;
-    read_options.mesh.diagnostics.warning = pb_print_warning;
-    read_options.flags = PB_SCENE_READ_NO_IMAGES;
     pb_scene *scene = NULL;
-    if (pb_scene_read(scene_path, &read_options, &scene, &err) != PB_OK) {
-        read_options.flags = 0;
-        if (pb_scene_read(scene_path, &read_options, &scene, &full_err) != PB_OK)
-            return pb_report_error(&err);
-    }
+    if (pb_cli_read_scene(scene_path, PB_SCENE_READ_NO_IMAGES, &scene, &err) != PB_OK &&
+        pb_cli_read_scene(scene_path, 0, &scene, &full_err) != PB_OK)
+        return pb_report_error(&err);
 
     int exit_code = PB_EXIT_OK;
     char path[4096];

@@ -1,0 +1,106 @@
+/* The bake benchmarks' sphere scene (bench_scene.h), written as files so
+ * the benchmarks read it through pb_scene_read like `paintbake bake`. */
+#define _POSIX_C_SOURCE 200809L
+#include "bench_scene.h"
+
+#include "bench_util.h"
+
+#include <paintbake/image.h>
+
+#include <math.h>
+#include <stdio.h>
+
+#define PI 3.14159265358979323846
+
+void pb_bench_write_sphere(const char *path, int rows, int cols, double twist)
+{
+    FILE *f = fopen(path, "w");
+    if (!f)
+        pb_bench_die("cannot write the mesh", NULL);
+    fprintf(f, "v 0 1 0\n");
+    for (int i = 1; i < rows; i++)
+        for (int j = 0; j < cols; j++) {
+            double t = PI * i / rows, p = 2 * PI * j / cols;
+            /* a little lumpy, so quads differ in size and K */
+            double r = 1.0 + 0.05 * sin(3 * t) * cos(5 * p);
+            double x = r * sin(t) * cos(p), y = r * cos(t), z = r * sin(t) * sin(p);
+            double a = twist * y, ca = cos(a), sa = sin(a);
+            fprintf(f, "v %.17g %.17g %.17g\n", ca * x - sa * z, y, sa * x + ca * z);
+        }
+    fprintf(f, "v 0 -1 0\n");
+    const int south = 2 + (rows - 1) * cols;
+#define V(i, j) (2 + ((i)-1) * cols + ((j) % cols))
+    for (int j = 0; j < cols; j++)
+        fprintf(f, "f 1 %d %d\n", V(1, j + 1), V(1, j));
+    for (int i = 1; i < rows - 1; i++)
+        for (int j = 0; j < cols; j++)
+            fprintf(f, "f %d %d %d %d\n", V(i, j), V(i, j + 1), V(i + 1, j + 1), V(i + 1, j));
+    for (int j = 0; j < cols; j++)
+        fprintf(f, "f %d %d %d\n", V(rows - 1, j), V(rows - 1, j + 1), south);
+#undef V
+    fclose(f);
+}
+
+void pb_bench_write_sphere_paint(const char *path, uint32_t size, uint32_t channels, int seed)
+{
+    pb_image *img = NULL;
+    pb_error err;
+    if (pb_image_create(size, size, channels, &img, &err) != PB_OK)
+        pb_bench_die("image", &err);
+    for (uint32_t y = 0; y < size; y++)
+        for (uint32_t x = 0; x < size; x++)
+            for (uint32_t c = 0; c < channels; c++)
+                img->pixels[((size_t)y * size + x) * channels + c] =
+                    (float)(0.5 + 0.45 * sin((x + 13.0 * seed) / (9.0 + c)) *
+                                      cos((y + 7.0 * c) / (11.0 + seed)));
+    if (pb_image_write_png(path, img, 8, 0, &err) != PB_OK)
+        pb_bench_die("png", &err);
+    pb_image_destroy(img);
+}
+
+void pb_bench_write_sphere_scene(const char *dir, int rows, int cols, uint32_t size, int poses,
+                                 uint32_t max_res)
+{
+    char path[1100], json[8192];
+    snprintf(path, sizeof path, "%s/sphere.obj", dir);
+    pb_bench_write_sphere(path, rows, cols, 0.0);
+    snprintf(path, sizeof path, "%s/twisted.obj", dir);
+    pb_bench_write_sphere(path, rows, cols, 0.6);
+    static const char *names[6] = {"px", "nx", "py", "ny", "pz", "nz"};
+    static const double eyes[6][3] = {{4, 0, 0},  {-4, 0, 0}, {0, 4, 0},
+                                      {0, -4, 0}, {0, 0, 4},  {0, 0, -4}};
+    size_t n = (size_t)snprintf(json, sizeof json,
+                                "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", "
+                                "\"channels\": 3}, {\"name\": \"Ks\", \"channels\": 1}],\n"
+                                " \"subdivs\": [{\"name\": \"sphere\", \"mesh\": \"sphere.obj\", "
+                                "\"poses\": [\n");
+    for (int pose = 0; pose < poses; pose++) {
+        n += (size_t)snprintf(json + n, sizeof json - n, "%s{\"name\": \"%s\", %s\"views\": [\n",
+                              pose ? "]}, " : "", pose ? "twisted" : "ref",
+                              pose ? "\"mesh\": \"twisted.obj\", " : "");
+        for (int v = 0; v < 6; v++) {
+            char cs[1200], ks[1200];
+            snprintf(cs, sizeof cs, "%s/%s%d_Cs.png", dir, names[v], pose);
+            snprintf(ks, sizeof ks, "%s/%s%d_Ks.png", dir, names[v], pose);
+            pb_bench_write_sphere_paint(cs, size, 3, v + 20 * pose);
+            pb_bench_write_sphere_paint(ks, size, 1, v + 10 + 20 * pose);
+            int updown = v == 2 || v == 3;
+            n +=
+                (size_t)snprintf(json + n, sizeof json - n,
+                                 "  %s{\"name\": \"%s\", \"camera\": {\"eye\": [%g,%g,%g], "
+                                 "\"look_at\": [0,0,0], \"up\": [0,%d,%d], \"fov_y_deg\": 35}, "
+                                 "\"paint\": {\"Cs\": \"%s%d_Cs.png\", \"Ks\": \"%s%d_Ks.png\"}}\n",
+                                 v ? "," : "", names[v], eyes[v][0], eyes[v][1], eyes[v][2],
+                                 updown ? 0 : 1, updown ? 1 : 0, names[v], pose, names[v], pose);
+        }
+    }
+    if (max_res)
+        snprintf(json + n, sizeof json - n, "]}]}], \"options\": {\"max_resolution\": %u}}\n",
+                 (unsigned)max_res);
+    else
+        snprintf(json + n, sizeof json - n, "]}]}]}\n");
+    snprintf(path, sizeof path, "%s/scene.json", dir);
+    FILE *f = fopen(path, "w");
+    if (!f || fputs(json, f) < 0 || fclose(f) != 0)
+        pb_bench_die("cannot write scene.json", NULL);
+}
