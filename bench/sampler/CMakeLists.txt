@@ -12,7 +12,8 @@ find_package(cJSON CONFIG REQUIRED)
 add_executable(bench_sampler bench_sampler.c)
 target_compile_options(bench_sampler PRIVATE ${PB_WARNINGS})
 target_include_directories(bench_sampler PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CJSON_INCLUDE_DIRS})
-target_link_libraries(bench_sampler PRIVATE paintbake::paintbake ${CJSON_LIBRARIES} Threads::Threads m)
+target_link_libraries(bench_sampler PRIVATE pb_bench_common paintbake::paintbake ${CJSON_LIBRARIES}
+                      Threads::Threads m)
 
 option(PB_BENCH_WITH_OIIO "Compare bench_sampler with OpenImageIO when it is installed" ON)
 find_program(PB_BENCH_CXX NAMES c++ g++ clang++)

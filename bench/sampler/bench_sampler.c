@@ -10,7 +10,8 @@
  * N random lookups of Cs (a random quad, (u, v) uniform, du = dv = 1/rate)
  * in two sets: power-of-two rates (2^j, j uniform in 0..K: one level,
  * bilinear) and non-power-of-two rates (2^x, x uniform in [0, K]: two
- * levels, bilinear each, blended).  Each lookup is done three ways, the
+ * levels, bilinear each, blended); and a third set, "coherent", of what a
+ * renderer shading grids point by point asks (make_coherent).  Each lookup is done three ways, the
  * three loops interleaved repeat by repeat:
  *   ours   pb_sampler_point (through the tile cache, warmed by one untimed
  *          run: every lookup is a cache hit);
@@ -18,7 +19,7 @@
  *          level of every atlas, as pb_texture_read_level gives them), the
  *          (face, quad) -> ptex map and the quad's slot from flat tables,
  *          and the sampler's arithmetic
- *          (lattice, clamp, bilinear in double, log2 level blend) inline:
+ *          (lattice, clamp, bilinear in float, log2 level blend) inline:
  *          what a lookup costs with no cache, no locking, no validation;
  *   oiio   TextureSystem::texture on the same atlas file, s, t from the
  *          quad's slot, trilinear MIP, bilinear, clamp (when built with
@@ -27,6 +28,8 @@
  * Ours and the floor must agree bit for bit (checked, and a mismatch is an
  * error); the OIIO difference is printed. */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_scene.h"
+#include "bench_util.h"
 #include "oiio_lookup.h"
 
 #include <cjson/cJSON.h>
@@ -42,116 +45,6 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
-
-#define PI 3.14159265358979323846
-
-static void die(const char *what, const pb_error *err)
-{
-    char buf[2048];
-    fprintf(stderr, "bench_sampler: %s%s%s\n", what, err ? ": " : "",
-            err ? pb_error_format(err, buf, sizeof buf) : "");
-    exit(1);
-}
-
-/* The thread's CPU time: the loops run on one thread, and on a machine
- * shared with other jobs wall time would count the time they take the
- * core away. */
-static double now_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-/* ---- the scene (bench/bake/bench_bake.c's) ------------------------------ */
-
-static void write_sphere(const char *path, int rows, int cols, double twist)
-{
-    FILE *f = fopen(path, "w");
-    if (!f)
-        die("cannot write the mesh", NULL);
-    fprintf(f, "v 0 1 0\n");
-    for (int i = 1; i < rows; i++)
-        for (int j = 0; j < cols; j++) {
-            double t = PI * i / rows, p = 2 * PI * j / cols;
-            double r = 1.0 + 0.05 * sin(3 * t) * cos(5 * p);
-            double x = r * sin(t) * cos(p), y = r * cos(t), z = r * sin(t) * sin(p);
-            double a = twist * y, ca = cos(a), sa = sin(a);
-            fprintf(f, "v %.17g %.17g %.17g\n", ca * x - sa * z, y, sa * x + ca * z);
-        }
-    fprintf(f, "v 0 -1 0\n");
-    const int south = 2 + (rows - 1) * cols;
-#define V(i, j) (2 + ((i)-1) * cols + ((j) % cols))
-    for (int j = 0; j < cols; j++)
-        fprintf(f, "f 1 %d %d\n", V(1, j + 1), V(1, j));
-    for (int i = 1; i < rows - 1; i++)
-        for (int j = 0; j < cols; j++)
-            fprintf(f, "f %d %d %d %d\n", V(i, j), V(i, j + 1), V(i + 1, j + 1), V(i + 1, j));
-    for (int j = 0; j < cols; j++)
-        fprintf(f, "f %d %d %d\n", V(rows - 1, j), V(rows - 1, j + 1), south);
-#undef V
-    fclose(f);
-}
-
-static void write_paint(const char *path, uint32_t size, uint32_t channels, int seed)
-{
-    pb_image *img = NULL;
-    pb_error err;
-    if (pb_image_create(size, size, channels, &img, &err) != PB_OK)
-        die("image", &err);
-    for (uint32_t y = 0; y < size; y++)
-        for (uint32_t x = 0; x < size; x++)
-            for (uint32_t c = 0; c < channels; c++)
-                img->pixels[((size_t)y * size + x) * channels + c] =
-                    (float)(0.5 + 0.45 * sin((x + 13.0 * seed) / (9.0 + c)) *
-                                      cos((y + 7.0 * c) / (11.0 + seed)));
-    if (pb_image_write_png(path, img, 8, 0, &err) != PB_OK)
-        die("png", &err);
-    pb_image_destroy(img);
-}
-
-static void write_scene(const char *dir, int rows, int cols, uint32_t size, uint32_t max_res)
-{
-    char path[1024], json[8192];
-    snprintf(path, sizeof path, "%s/sphere.obj", dir);
-    write_sphere(path, rows, cols, 0.0);
-    snprintf(path, sizeof path, "%s/twisted.obj", dir);
-    write_sphere(path, rows, cols, 0.6);
-    static const char *names[6] = {"px", "nx", "py", "ny", "pz", "nz"};
-    static const double eyes[6][3] = {{4, 0, 0},  {-4, 0, 0}, {0, 4, 0},
-                                      {0, -4, 0}, {0, 0, 4},  {0, 0, -4}};
-    size_t n = (size_t)snprintf(json, sizeof json,
-                                "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", "
-                                "\"channels\": 3}, {\"name\": \"Ks\", \"channels\": 1}],\n"
-                                " \"subdivs\": [{\"name\": \"sphere\", \"mesh\": \"sphere.obj\", "
-                                "\"poses\": [\n");
-    for (int pose = 0; pose < 2; pose++) {
-        n += (size_t)snprintf(json + n, sizeof json - n, "%s{\"name\": \"%s\", %s\"views\": [\n",
-                              pose ? "]}, " : "", pose ? "twisted" : "ref",
-                              pose ? "\"mesh\": \"twisted.obj\", " : "");
-        for (int v = 0; v < 6; v++) {
-            char cs[1200], ks[1200];
-            snprintf(cs, sizeof cs, "%s/%s%d_Cs.png", dir, names[v], pose);
-            snprintf(ks, sizeof ks, "%s/%s%d_Ks.png", dir, names[v], pose);
-            write_paint(cs, size, 3, v + 20 * pose);
-            write_paint(ks, size, 1, v + 10 + 20 * pose);
-            int updown = v == 2 || v == 3;
-            n +=
-                (size_t)snprintf(json + n, sizeof json - n,
-                                 "  %s{\"name\": \"%s\", \"camera\": {\"eye\": [%g,%g,%g], "
-                                 "\"look_at\": [0,0,0], \"up\": [0,%d,%d], \"fov_y_deg\": 35}, "
-                                 "\"paint\": {\"Cs\": \"%s%d_Cs.png\", \"Ks\": \"%s%d_Ks.png\"}}\n",
-                                 v ? "," : "", names[v], eyes[v][0], eyes[v][1], eyes[v][2],
-                                 updown ? 0 : 1, updown ? 1 : 0, names[v], pose, names[v], pose);
-        }
-    }
-    snprintf(json + n, sizeof json - n, "]}]}], \"options\": {\"max_resolution\": %u}}\n",
-             (unsigned)max_res);
-    snprintf(path, sizeof path, "%s/scene.json", dir);
-    FILE *f = fopen(path, "w");
-    if (!f || fputs(json, f) < 0 || fclose(f) != 0)
-        die("cannot write scene.json", NULL);
-}
 
 /* ---- the floor: plain arrays and the sampler's arithmetic ----------------- */
 
@@ -179,13 +72,13 @@ static char *read_text(const char *path)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
-        die("cannot open the manifest", NULL);
+        pb_bench_die("cannot open the manifest", NULL);
     fseek(f, 0, SEEK_END);
     long n = ftell(f);
     fseek(f, 0, SEEK_SET);
     char *text = malloc((size_t)n + 1);
     if (!text || fread(text, 1, (size_t)n, f) != (size_t)n)
-        die("cannot read the manifest", NULL);
+        pb_bench_die("cannot read the manifest", NULL);
     fclose(f);
     text[n] = '\0';
     return text;
@@ -195,7 +88,7 @@ static int json_int(const cJSON *o, const char *key)
 {
     const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
     if (!cJSON_IsNumber(v))
-        die("manifest: a number is missing", NULL);
+        pb_bench_die("manifest: a number is missing", NULL);
     return v->valueint;
 }
 
@@ -209,7 +102,7 @@ static void floor_load(const char *out, floor_bake *fb)
     cJSON *root = cJSON_Parse(text);
     free(text);
     if (!root)
-        die("manifest: not JSON", NULL);
+        pb_bench_die("manifest: not JSON", NULL);
     const cJSON *files = cJSON_GetObjectItemCaseSensitive(root, "files");
     const cJSON *quads = cJSON_GetObjectItemCaseSensitive(
         cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(root, "subdivs"), 0), "quads");
@@ -219,7 +112,7 @@ static void floor_load(const char *out, floor_bake *fb)
     fb->quads = calloc(fb->quad_count, sizeof *fb->quads);
     fb->stride = 4;
     if (!fb->files || !fb->quads)
-        die("out of memory", NULL);
+        pb_bench_die("out of memory", NULL);
     for (size_t i = 0; i < fb->file_count; i++) {
         const cJSON *f = cJSON_GetArrayItem(files, (int)i);
         floor_file *ff = &fb->files[i];
@@ -233,15 +126,15 @@ static void floor_load(const char *out, floor_bake *fb)
         pb_texture *tex = NULL;
         pb_error err;
         if (pb_texture_open(ff->path, NULL, &tex, &err) != PB_OK)
-            die("floor: open", &err);
+            pb_bench_die("floor: open", &err);
         const pb_texture_info *info = pb_texture_get_info(tex);
         if (info->channel_count != fb->stride)
-            die("floor: Cs files should hold 4 channels", NULL);
+            pb_bench_die("floor: Cs files should hold 4 channels", NULL);
         for (int l = 0; l <= ff->k; l++) {
             size_t n = (size_t)info->levels[l].width * info->levels[l].height * fb->stride;
             ff->levels[l] = malloc(n * sizeof(float));
             if (!ff->levels[l] || pb_texture_read_level(tex, (size_t)l, ff->levels[l], n, &err))
-                die("floor: read", &err);
+                pb_bench_die("floor: read", &err);
         }
         pb_texture_close(tex);
     }
@@ -258,14 +151,15 @@ static void floor_load(const char *out, floor_bake *fb)
     fb->face_first =
         calloc(fb->quad_count ? fb->quads[fb->quad_count - 1].face + 1 : 1, sizeof *fb->face_first);
     if (!fb->face_first)
-        die("out of memory", NULL);
+        pb_bench_die("out of memory", NULL);
     for (size_t q = fb->quad_count; q-- > 0;)
         fb->face_first[fb->quads[q].face] = (uint32_t)q;
     cJSON_Delete(root);
 }
 
-/* src/sampler/sampler.c's lattice_coord for centers. */
-static inline uint32_t floor_lattice(int j, double u, uint32_t *i0, double *f)
+/* src/sampler/sampler.c's lattice_at for centers: sites i0, i1 (== i0 on
+ * a site or clamped) and the float weight of i1. */
+static inline void floor_lattice(int j, double u, uint32_t *i0, uint32_t *i1, float *f)
 {
     const uint32_t n = 1u << j, last = n - 1;
     double x = u * n - 0.5;
@@ -273,33 +167,38 @@ static inline uint32_t floor_lattice(int j, double u, uint32_t *i0, double *f)
     uint32_t i = (uint32_t)x;
     if (i > last)
         i = last;
-    *i0 = i;
-    *f = x - i;
-    return *f > 0 && i < last ? 2 : 1;
+    const double fr = x - i;
+    *i0 = *i1 = i;
+    *f = 0.0f;
+    if (fr > 0 && i < last) {
+        *i1 = i + 1;
+        *f = (float)fr;
+    }
 }
 
+static inline float floor_lerp(float a, float b, float w)
+{
+    return a + (b - a) * w;
+}
+
+/* The sampler's float lerps in its order: across rows, then columns. */
 static inline void floor_level(const floor_bake *fb, const floor_quad *q, int j, double u, double v,
-                               double *out)
+                               float *out)
 {
     const floor_file *ff = &fb->files[q->file];
     const uint32_t b = 1u << j, width = (uint32_t)ff->cols * b, c4 = fb->stride;
-    uint32_t i0, k0;
-    double fx, fy;
-    const uint32_t w = floor_lattice(j, u, &i0, &fx), h = floor_lattice(j, v, &k0, &fy);
-    const float *t00 =
-        ff->levels[ff->k - j] + ((size_t)(q->row * b + k0) * width + (q->col * b + i0)) * c4;
-    const float *t10 = t00 + c4, *t01 = t00 + (size_t)width * c4, *t11 = t01 + c4;
-    for (uint32_t c = 0; c < c4; c++) {
-        double a = t00[c];
-        double top = w == 2 ? a + ((double)t10[c] - a) * fx : a;
-        if (h == 2) {
-            double cc = t01[c];
-            double bottom = w == 2 ? cc + ((double)t11[c] - cc) * fx : cc;
-            out[c] = top + (bottom - top) * fy;
-        } else {
-            out[c] = top;
-        }
-    }
+    uint32_t i0, i1, k0, k1;
+    float fx, fy;
+    floor_lattice(j, u, &i0, &i1, &fx);
+    floor_lattice(j, v, &k0, &k1, &fy);
+    const float *base = ff->levels[ff->k - j];
+    const size_t x0 = q->col * b, y0 = q->row * b;
+    const float *t00 = base + ((y0 + k0) * width + x0 + i0) * c4;
+    const float *t10 = base + ((y0 + k0) * width + x0 + i1) * c4;
+    const float *t01 = base + ((y0 + k1) * width + x0 + i0) * c4;
+    const float *t11 = base + ((y0 + k1) * width + x0 + i1) * c4;
+    for (uint32_t c = 0; c < c4; c++)
+        out[c] = floor_lerp(floor_lerp(t00[c], t01[c], fy), floor_lerp(t10[c], t11[c], fy), fx);
 }
 
 /* A lookup by (face, quad), as pb_sampler_point takes it: the floor maps
@@ -316,15 +215,14 @@ static inline void floor_point(const floor_bake *fb, uint32_t face, uint32_t qua
         j0 = (int)floor(level);
         t = level - j0;
     }
-    double a[4], b[4];
+    float a[4], b[4];
     floor_level(fb, q, j0, u, v, a);
     if (t > 0.0) {
         floor_level(fb, q, j0 + 1, u, v, b);
         for (uint32_t c = 0; c < fb->stride; c++)
-            a[c] += (b[c] - a[c]) * t;
+            a[c] = floor_lerp(a[c], b[c], (float)t);
     }
-    for (uint32_t c = 0; c < fb->stride; c++)
-        out[c] = (float)a[c];
+    memcpy(out, a, fb->stride * sizeof(float));
 }
 
 /* ---- the benchmark ------------------------------------------------------- */
@@ -355,14 +253,14 @@ static double time_ours(pb_sampler *s, const lookup *ls, size_t n)
     float out[4];
     double sum = 0;
     pb_error err;
-    const double t0 = now_seconds();
+    const double t0 = pb_bench_thread_cpu_seconds();
     for (size_t i = 0; i < n; i++) {
         if (pb_sampler_point(s, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d, ls[i].d,
                              out, &err) != PB_OK)
-            die("pb_sampler_point", &err);
+            pb_bench_die("pb_sampler_point", &err);
         sum += out[0];
     }
-    const double t = now_seconds() - t0;
+    const double t = pb_bench_thread_cpu_seconds() - t0;
     sink = sum;
     return t;
 }
@@ -371,12 +269,12 @@ static double time_floor(const floor_bake *fb, const lookup *ls, size_t n)
 {
     float out[4];
     double sum = 0;
-    const double t0 = now_seconds();
+    const double t0 = pb_bench_thread_cpu_seconds();
     for (size_t i = 0; i < n; i++) {
         floor_point(fb, ls[i].face, ls[i].quad, ls[i].u, ls[i].v, ls[i].d, ls[i].d, out);
         sum += out[0];
     }
-    const double t = now_seconds() - t0;
+    const double t = pb_bench_thread_cpu_seconds() - t0;
     sink = sum;
     return t;
 }
@@ -396,13 +294,13 @@ static double time_oiio(pb_bench_oiio *o, const floor_bake *fb, const lookup *ls
 {
     float out[4], st[4];
     double sum = 0;
-    const double t0 = now_seconds();
+    const double t0 = pb_bench_thread_cpu_seconds();
     for (size_t i = 0; i < n; i++) {
         atlas_st(fb, &ls[i], st);
         pb_bench_oiio_lookup(o, fb->quads[ls[i].ptex].file, st[0], st[1], st[2], st[3], out);
         sum += out[0];
     }
-    const double t = now_seconds() - t0;
+    const double t = pb_bench_thread_cpu_seconds() - t0;
     sink = sum;
     return t;
 }
@@ -427,29 +325,22 @@ static void *par_main(void *p)
     return NULL;
 }
 
-static double wall_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* Wall seconds of all n lookups split over `threads` threads (at most 64). */
 static double time_parallel(pb_sampler *s, const floor_bake *fb, const lookup *ls, size_t n,
                             int threads, int floor)
 {
     pthread_t ids[64];
     par_arg args[64];
-    const double t0 = wall_seconds();
+    const double t0 = pb_bench_wall_seconds();
     for (int t = 0; t < threads; t++) {
         size_t a = n * (size_t)t / (size_t)threads, b = n * (size_t)(t + 1) / (size_t)threads;
         args[t] = (par_arg){s, fb, ls + a, b - a, floor};
         if (pthread_create(&ids[t], NULL, par_main, &args[t]) != 0)
-            die("pthread_create", NULL);
+            pb_bench_die("pthread_create", NULL);
     }
     for (int t = 0; t < threads; t++)
         pthread_join(ids[t], NULL);
-    return wall_seconds() - t0;
+    return pb_bench_wall_seconds() - t0;
 }
 
 static void make_lookups(const floor_bake *fb, int kmax, int pow2, lookup *ls, size_t n)
@@ -471,6 +362,31 @@ static void make_lookups(const floor_bake *fb, int kmax, int pow2, lookup *ls, s
     }
 }
 
+/* What a renderer asks when it shades a grid point by point: a random
+ * quad, a rate n = 2^x rounded (x uniform in [1, K]: mostly not a power of
+ * two), the quad's n x n grid of centres in order with du = dv = 1/n, then
+ * the next quad. */
+static void make_coherent(const floor_bake *fb, int kmax, lookup *ls, size_t n)
+{
+    size_t i = 0;
+    while (i < n) {
+        uint32_t p;
+        do
+            p = (uint32_t)(rnd() * (double)fb->quad_count);
+        while (fb->quads[p].k < 0);
+        const uint32_t rate = (uint32_t)lround(exp2(1.0 + rnd() * (kmax - 1)));
+        for (uint32_t y = 0; y < rate && i < n; y++)
+            for (uint32_t x = 0; x < rate && i < n; x++, i++) {
+                ls[i].ptex = p;
+                ls[i].face = fb->quads[p].face;
+                ls[i].quad = fb->quads[p].quad;
+                ls[i].u = (x + 0.5) / rate;
+                ls[i].v = (y + 0.5) / rate;
+                ls[i].d = 1.0 / rate;
+            }
+    }
+}
+
 static void run_set(const char *name, pb_sampler *s, const floor_bake *fb, pb_bench_oiio *oiio,
                     const lookup *ls, size_t n, int repeat, int threads)
 {
@@ -481,7 +397,7 @@ static void run_set(const char *name, pb_sampler *s, const floor_bake *fb, pb_be
         pb_error err;
         if (pb_sampler_point(s, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d, ls[i].d, a,
                              &err) != PB_OK)
-            die("pb_sampler_point", &err);
+            pb_bench_die("pb_sampler_point", &err);
         floor_point(fb, ls[i].face, ls[i].quad, ls[i].u, ls[i].v, ls[i].d, ls[i].d, b);
         if (memcmp(a, b, sizeof a) != 0) {
             fprintf(stderr,
@@ -489,7 +405,7 @@ static void run_set(const char *name, pb_sampler *s, const floor_bake *fb, pb_be
                     "%.9g %.9g %.9g, floor %.9g %.9g %.9g %.9g\n",
                     i, (unsigned)ls[i].ptex, ls[i].u, ls[i].v, ls[i].d, a[0], a[1], a[2], a[3],
                     b[0], b[1], b[2], b[3]);
-            die("ours and the floor disagree", NULL);
+            pb_bench_die("ours and the floor disagree", NULL);
         }
         if (oiio) {
             atlas_st(fb, &ls[i], st);
@@ -533,6 +449,7 @@ static void run_set(const char *name, pb_sampler *s, const floor_bake *fb, pb_be
 
 int main(int argc, char **argv)
 {
+    pb_bench_set_program("bench_sampler");
     int rows = 24, cols = 48, repeat = 5, use_oiio = 1, threads = 1;
     uint32_t size = 512, max_res = 32;
     size_t n = 1000000;
@@ -577,25 +494,25 @@ int main(int argc, char **argv)
         snprintf(out, sizeof out, "%s", baked);
     } else if (!dir) {
         if (!mkdtemp(temp))
-            die("mkdtemp", NULL);
+            pb_bench_die("mkdtemp", NULL);
         dir = temp;
     } else if (mkdir(dir, 0777) != 0 && access(dir, W_OK) != 0) {
-        die("cannot create the scene directory", NULL);
+        pb_bench_die("cannot create the scene directory", NULL);
     }
     pb_error err;
     if (!baked) {
-        write_scene(dir, rows, cols, size, max_res);
+        pb_bench_write_sphere_scene(dir, rows, cols, size, 2, max_res);
         snprintf(path, sizeof path, "%s/scene.json", dir);
         snprintf(out, sizeof out, "%s/bake", dir);
         pb_scene *scene = NULL;
         if (pb_scene_read(path, NULL, &scene, &err) != PB_OK)
-            die("scene", &err);
+            pb_bench_die("scene", &err);
         pb_bake_options bo;
         memset(&bo, 0, sizeof bo);
         bo.thread_count = 2;
         pb_bake_stats st;
         if (pb_bake_run(scene, &bo, out, NULL, NULL, &st, &err) != PB_OK)
-            die("bake", &err);
+            pb_bench_die("bake", &err);
         pb_scene_destroy(scene);
     }
 
@@ -607,7 +524,7 @@ int main(int argc, char **argv)
         kmax = fb.quads[q].k > kmax ? fb.quads[q].k : kmax;
     pb_sampler *s = NULL;
     if (pb_sampler_open(out, NULL, &s, &err) != PB_OK)
-        die("sampler", &err);
+        pb_bench_die("sampler", &err);
     pb_bench_oiio *oiio = NULL;
     if (use_oiio && pb_bench_oiio_available()) {
         const char **paths = calloc(fb.file_count, sizeof *paths);
@@ -616,7 +533,7 @@ int main(int argc, char **argv)
         oiio = pb_bench_oiio_create(paths, fb.file_count);
         free(paths);
         if (!oiio)
-            die("OpenImageIO TextureSystem setup failed", NULL);
+            pb_bench_die("OpenImageIO TextureSystem setup failed", NULL);
     }
     if (baked)
         printf("# bake %s (given with --baked): %zu quads, K up to %d, %zu files; Cs\n", out,
@@ -626,18 +543,21 @@ int main(int argc, char **argv)
                "half, centers, max_res %u, K up to %d) into %zu files; Cs (3 channels + "
                "coverage)\n",
                rows, cols, fb.quad_count, size, size, max_res, kmax, fb.file_count);
-    printf("# %zu random lookups per set, best of %d interleaved runs; ours warmed by one "
+    printf("# %zu lookups per set (pow2, npot: random; coherent: quad by quad, each quad's grid "
+           "in order), best of %d interleaved runs; ours warmed by one "
            "untimed run (cache hits only); 1 thread, thread CPU time%s\n",
            n, repeat,
            oiio ? "; oiio = TextureSystem::texture, trilinear MIP, bilinear, clamp"
                 : (use_oiio ? "; OpenImageIO not built in (libopenimageio-dev missing)" : ""));
     lookup *ls = malloc(n * sizeof *ls);
     if (!ls)
-        die("out of memory", NULL);
+        pb_bench_die("out of memory", NULL);
     make_lookups(&fb, kmax, 1, ls, n);
     run_set("pow2", s, &fb, oiio, ls, n, repeat, threads);
     make_lookups(&fb, kmax, 0, ls, n);
     run_set("npot", s, &fb, oiio, ls, n, repeat, threads);
+    make_coherent(&fb, kmax, ls, n);
+    run_set("coherent", s, &fb, oiio, ls, n, repeat, threads);
     pb_sampler_stats stats;
     pb_sampler_get_stats(s, &stats);
     printf("# tile cache: %zu tiles, %zu bytes, %llu hits, %llu misses\n", stats.tiles_cached,
@@ -653,10 +573,7 @@ int main(int argc, char **argv)
     free(fb.quads);
     free(fb.face_first);
     if (!scene_dir && !baked) {
-        char cmd[1200];
-        snprintf(cmd, sizeof cmd, "rm -rf '%s'", temp);
-        if (system(cmd) != 0)
-            fprintf(stderr, "bench_sampler: could not remove %s\n", temp);
+        pb_bench_remove_dir(temp);
     } else if (scene_dir) {
         printf("# kept: %s/scene.json and the bake %s\n", dir, out);
     }

@@ -24,15 +24,17 @@
  * dropped).  Tiles are held as 32-bit floats (tile_width x tile_height x
  * channels x 4 bytes, plus a small record each).  Outside the cap, each
  * thread that is reading a missing tile holds that one tile's buffer for
- * the duration of the read.  Cache hits never allocate; a miss allocates
- * the tile it reads.
+ * the duration of the read, a tile evicted while another thread copies
+ * from it is freed when that copy ends, and each thread that makes point
+ * lookups keeps a copy of the last quad's blocks (at most 27.5 KB, thread-
+ * local).  Cache hits never allocate; a miss allocates the tile it reads.
  *
  * Threads: a pb_sampler is internally synchronised: any number of threads
  * may look up on one handle at once.  The manifest tables are immutable
  * after pb_sampler_open; the tile cache is guarded by one mutex (held while
- * a tile is found and copied from, never during file I/O), and lazy file
- * opening by another.  A shader made by pb_sampler_create_shader borrows the
- * sampler, which must outlive it.
+ * tiles are found and pinned, not while texels are copied, never during
+ * file I/O), and lazy file opening by another.  A shader made by
+ * pb_sampler_create_shader borrows the sampler, which must outlive it.
  *
  * Errors: a missing, truncated or corrupt manifest or texture file, a
  * version this build does not know (PB_ERR_VERSION), or a lookup outside

@@ -13,14 +13,15 @@
  * on.  Everything else is bilinear on the block's lattice (texel centres at
  * (i + 0.5) / 2^j for centers, vertices at i / 2^j for vertices), clamped
  * to the block, and, between two levels, a linear blend in log2(rate).
- * Interpolation is done in double and rounded to float once.  An
- * interpolated grid reads its lattice rows once per output row
- * (grid_by_rows) with the same arithmetic as a point lookup, so a grid is
- * bit for bit its points looked up one by one.
+ * Interpolation is in float (lerpf: why there).  An interpolated grid
+ * (grid_interpolated) fetches its blocks once and does the lerps separably,
+ * in the same order as a point lookup, so a grid is bit for bit its points
+ * looked up one by one.
  */
 #include "sampler/sampler_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <errno.h>
 #include <math.h>
@@ -30,6 +31,9 @@
 #include <sys/stat.h>
 
 enum { SAMPLER_DEFAULT_CACHE = 256u << 20, SAMPLER_MAX_MANIFEST = 1u << 30 };
+
+/* pb_sampler.serial: never 0 (0 marks an empty memo). */
+static _Atomic uint64_t sampler_serials = 1;
 
 static char *join_path(const char *a, const char *b)
 {
@@ -94,6 +98,7 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
         return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "sampler: cannot create a mutex");
     }
     atomic_init(&s->files_open, 0);
+    s->serial = atomic_fetch_add(&sampler_serials, 1);
     if (options)
         s->texture_options = options->texture;
 
@@ -228,7 +233,11 @@ pb_result pb_sampler_find_subdiv(const pb_sampler *s, const char *name, size_t *
             *out_index = i;
             return PB_OK;
         }
-    return pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0, "no subdiv named '%s'", name);
+    char names[256];
+    return pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0,
+                        "no subdiv named '%s' (the bake has: %s)", name,
+                        pb_name_list(names, sizeof names, s->subdivs, s->subdiv_count,
+                                     sizeof s->subdivs[0], offsetof(pb_sampler_subdiv, name)));
 }
 
 pb_result pb_sampler_find_variable(const pb_sampler *s, const char *name, size_t *out_index,
@@ -241,7 +250,11 @@ pb_result pb_sampler_find_variable(const pb_sampler *s, const char *name, size_t
             *out_index = i;
             return PB_OK;
         }
-    return pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0, "no variable named '%s'", name);
+    char names[256];
+    return pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0,
+                        "no variable named '%s' (the bake has: %s)", name,
+                        pb_name_list(names, sizeof names, s->variables, s->variable_count,
+                                     sizeof s->variables[0], offsetof(pb_sampler_variable, name)));
 }
 
 pb_result pb_sampler_get_quad(const pb_sampler *s, size_t subdiv, uint32_t ptex,
@@ -274,8 +287,9 @@ pb_result pb_sampler_ptex(const pb_sampler *s, size_t subdiv, uint32_t face, uin
     const pb_sampler_subdiv *sd = &s->subdivs[subdiv];
     if (face >= sd->face_count || quad >= sd->face_quads[face])
         return pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0,
-                            "subdiv '%s' has no face %u quad %u (%zu faces%s)", sd->name,
+                            "subdiv '%s' has no face %u quad %u (%zu %s%s)", sd->name,
                             (unsigned)face, (unsigned)quad, sd->face_count,
+                            pb_plural(sd->face_count, "face", "faces"),
                             face < sd->face_count ? ", fewer quads on that face" : "");
     *out_ptex = sd->face_first[face] + quad;
     return PB_OK;
@@ -352,13 +366,15 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
                          info->layout == PB_TEXTURE_LAYOUT_MIPMAP ? "mipmap" : "subimages",
                          s->mode == PB_SAMPLE_VERTICES ? "vertices" : "centers");
     else if (info->channel_count != nc)
-        r = pb_error_set(err, PB_ERR_INVALID_INPUT, f->path, 0,
-                         "%u channels; variable '%s' needs %u (channels + coverage)",
-                         (unsigned)info->channel_count, var->name, (unsigned)nc);
+        r = pb_error_set(
+            err, PB_ERR_INVALID_INPUT, f->path, 0,
+            "%u %s; variable '%s' needs %u (channels + coverage)", (unsigned)info->channel_count,
+            pb_plural(info->channel_count, "channel", "channels"), var->name, (unsigned)nc);
     else if (info->supplied_level_count < (size_t)f->k + 1 || info->level_count < (size_t)f->k + 1)
         r = pb_error_set(err, PB_ERR_INVALID_INPUT, f->path, 0,
-                         "%zu levels; the manifest says K = %d (K + 1 levels)",
-                         info->supplied_level_count, (int)f->k);
+                         "%zu %s; the manifest says K = %d (K + 1 levels)",
+                         info->supplied_level_count,
+                         pb_plural(info->supplied_level_count, "level", "levels"), (int)f->k);
     for (int32_t l = 0; r == PB_OK && l <= f->k; l++)
         if (info->levels[l].width != f->levels[l].width ||
             info->levels[l].height != f->levels[l].height) {
@@ -384,6 +400,7 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
         return r;
     }
     f->tex = tex;
+    pb_tile_source_init(&f->source, (uint32_t)(f - s->files), tex);
     return PB_OK;
 }
 
@@ -465,25 +482,47 @@ static uint32_t block_side(const pb_sampler *s, int32_t j)
     return (1u << j) + (s->mode == PB_SAMPLE_VERTICES);
 }
 
-/* Copies texels [x0, x0+w) x [y0, y0+h) of the quad's level-j block. */
-static pb_result copy_block_rect(pb_sampler *s, const quad_ref *q, int32_t j, uint32_t x0,
-                                 uint32_t y0, uint32_t w, uint32_t h, float *out, pb_error *err)
+/* The tile-cache rectangle of texels [x0, x0+w) x [y0, y0+h) of the
+ * quad's level-j block. */
+static pb_tile_rect block_rect(const pb_sampler *s, const quad_ref *q, int32_t j, uint32_t x0,
+                               uint32_t y0, uint32_t w, uint32_t h, float *out)
 {
     const uint32_t b = block_side(s, j);
-    const size_t level = (size_t)(q->rec->k - j);
-    pb_result r = pb_tile_cache_copy(s->cache, (uint32_t)(q->file - s->files), q->file->tex, level,
-                                     q->rec->col * b + x0, q->rec->row * b + y0, w, h, q->file->map,
-                                     q->stride, out, err);
+    const pb_tile_rect rect = {
+        (size_t)(q->rec->k - j), q->rec->col * b + x0, q->rec->row * b + y0, w, h, out};
+    return rect;
+}
+
+/* Copies `n` rectangles of the quad's file (one cache lock for the hits). */
+static pb_result copy_rects(pb_sampler *s, const quad_ref *q, const pb_tile_rect *rects, size_t n,
+                            pb_error *err)
+{
+    pb_result r = pb_tile_cache_copy_rects(s->cache, &q->file->source, rects, n, q->file->map,
+                                           q->stride, err);
     if (r != PB_OK && err && err->file[0] == '\0')
         snprintf(err->file, sizeof err->file, "%s", q->file->path);
     return r;
 }
 
+/* Copies texels [x0, x0+w) x [y0, y0+h) of the quad's level-j block. */
+static pb_result copy_block_rect(pb_sampler *s, const quad_ref *q, int32_t j, uint32_t x0,
+                                 uint32_t y0, uint32_t w, uint32_t h, float *out, pb_error *err)
+{
+    const pb_tile_rect rect = block_rect(s, q, j, x0, y0, w, h, out);
+    return copy_rects(s, q, &rect, 1, err);
+}
+
 /* Where coordinate u falls on level j's lattice (texel centres or
- * vertices), clamped to the block: lattice index *i0, fraction *f, and how
- * many lattice sites (1 or 2) the interpolation reads.  Exactly on a site
- * (f == 0) it reads one, so exact lookups are copies. */
-static uint32_t lattice_coord(const pb_sampler *s, int32_t j, double u, uint32_t *i0, double *f)
+ * vertices), clamped to the block: the sites i0 and i1 it reads and the
+ * weight f of i1.  Exactly on a site, or clamped, i1 == i0 and f == 0, so
+ * the lerp a + (a - a) * 0 returns the stored texel: exact lookups stay
+ * copies without a branch. */
+typedef struct lattice_pos {
+    uint32_t i0, i1;
+    float f;
+} lattice_pos;
+
+static lattice_pos lattice_at(const pb_sampler *s, int32_t j, double u)
 {
     const uint32_t n = 1u << j, last = block_side(s, j) - 1;
     double x = u * n;
@@ -493,43 +532,133 @@ static uint32_t lattice_coord(const pb_sampler *s, int32_t j, double u, uint32_t
     uint32_t i = (uint32_t)x;
     if (i > last)
         i = last;
-    *i0 = i;
-    *f = x - i;
-    return *f > 0 && i < last ? 2 : 1;
-}
-
-/* Bilinear interpolation of stride values: t00 (i0, k0), t10 (i0 + 1, k0),
- * t01 (i0, k0 + 1), t11; only the ones that w, h say exist are read. */
-static void interpolate(const float *t00, const float *t10, const float *t01, const float *t11,
-                        uint32_t w, uint32_t h, double fx, double fy, uint32_t stride, double *out)
-{
-    for (uint32_t c = 0; c < stride; c++) {
-        double a = t00[c];
-        double top = w == 2 ? a + ((double)t10[c] - a) * fx : a;
-        if (h == 2) {
-            double cc = t01[c];
-            double bottom = w == 2 ? cc + ((double)t11[c] - cc) * fx : cc;
-            out[c] = top + (bottom - top) * fy;
-        } else {
-            out[c] = top;
-        }
+    const double f = x - i;
+    lattice_pos p = {i, i, 0.0f};
+    if (f > 0 && i < last) {
+        p.i1 = i + 1;
+        p.f = (float)f;
     }
+    return p;
 }
 
-/* Bilinear lookup of level j at (u, v) into out[stride] (double). */
-static pb_result sample_level(pb_sampler *s, const quad_ref *q, int32_t j, double u, double v,
-                              double *out, pb_error *err)
+/* Interpolation is in float: the texels are half, uint16 or float, so
+ * float keeps a result within a few float ulps, below the precision of
+ * every stored type but float itself (where it is a few ulps), and it is
+ * what lets a grid run at a few ns per point.  Every interpolated value,
+ * grid or point, is this same sequence of lerps: across the two lattice
+ * rows first (at the point's v), then between the two columns (at its u),
+ * then between the two levels, so a grid is bit for bit its points. */
+static inline float lerpf(float a, float b, float w)
 {
-    uint32_t i0, k0;
-    double fx, fy;
-    const uint32_t w = lattice_coord(s, j, u, &i0, &fx), h = lattice_coord(s, j, v, &k0, &fy);
+    return a + (b - a) * w;
+}
+
+/* The texels a bilinear lookup of level j at (u, v) reads: where they sit
+ * on the lattice, and room for them. */
+typedef struct level_fetch {
+    lattice_pos x, y;
     float t[4 * PB_TEXTURE_MAX_CHANNELS];
-    pb_result r = copy_block_rect(s, q, j, i0, k0, w, h, t, err);
-    if (r != PB_OK)
-        return r;
-    const uint32_t c = q->stride;
-    interpolate(t, t + c, t + (size_t)w * c, t + (size_t)(w + 1) * c, w, h, fx, fy, c, out);
-    return PB_OK;
+} level_fetch;
+
+static pb_tile_rect level_rect(const pb_sampler *s, const quad_ref *q, int32_t j, double u,
+                               double v, level_fetch *f)
+{
+    f->x = lattice_at(s, j, u);
+    f->y = lattice_at(s, j, v);
+    return block_rect(s, q, j, f->x.i0, f->y.i0, f->x.i1 - f->x.i0 + 1, f->y.i1 - f->y.i0 + 1,
+                      f->t);
+}
+
+/* Bilinear: t00 at (i0, k0), t10 (i1, k0), t01 (i0, k1), t11 (i1, k1). */
+static void bilerp(const float *t00, const float *t10, const float *t01, const float *t11,
+                   lattice_pos x, lattice_pos y, uint32_t stride, float *out)
+{
+    for (uint32_t c = 0; c < stride; c++)
+        out[c] = lerpf(lerpf(t00[c], t01[c], y.f), lerpf(t10[c], t11[c], y.f), x.f);
+}
+
+/* The bilinear value of a fetched level into out[stride]. */
+static void level_value(const level_fetch *f, uint32_t stride, float *out)
+{
+    const uint32_t w = f->x.i1 - f->x.i0 + 1, h = f->y.i1 - f->y.i0 + 1;
+    const float *t00 = f->t, *t10 = t00 + (size_t)(w - 1) * stride;
+    const float *t01 = t00 + (size_t)(h - 1) * w * stride, *t11 = t01 + (size_t)(w - 1) * stride;
+    bilerp(t00, t10, t01, t11, f->x, f->y, stride, out);
+}
+
+/* MAX_STRIDE: 4 channels + coverage, the most a variable has.
+ * BLOCKS_FLOATS: the blocks of levels 5 and 4 (vertices) at that stride. */
+enum {
+    MAX_STRIDE = 5,
+    GRID_SIDE = 257,
+    BLOCKS_FLOATS = (33 * 33 + 17 * 17) * MAX_STRIDE,
+    BLOCKS_MAX_SIDE = 33
+};
+_Static_assert(BLOCKS_FLOATS / 2 >= 2 * GRID_SIDE * MAX_STRIDE, "two rows per level fit");
+
+/* A per-thread memo of the last quad's blocks, for a renderer that shades
+ * a grid point by point (bench_sampler's "coherent" set): on the second
+ * lookup in a row in the same quad and level(s) the whole blocks are
+ * copied once from the cache into the memo, and further lookups there
+ * read the memo: no lock, no hash probe.  It is a copy, not a pointer to
+ * cached tiles, so eviction cannot invalidate it and the cache's cap holds
+ * as before (the memo is BLOCKS_FLOATS per thread outside it, and its
+ * lookups are not counted as cache hits); the key carries the sampler's
+ * unique serial (a sampler closed and another opened at the same address
+ * is not mistaken for it).  A random lookup pays only the key compare. */
+typedef struct memo_key {
+    uint64_t serial;
+    const pb_sampler_quad_rec *rec;
+    const pb_sampler_file *file;
+    int32_t j0, levels;
+} memo_key;
+
+typedef struct point_memo {
+    memo_key last;   /* the previous lookup's */
+    memo_key filled; /* the blocks in texels (serial 0: none) */
+    uint32_t b[2];
+    size_t offset[2];
+    float texels[BLOCKS_FLOATS];
+} point_memo;
+
+static _Thread_local point_memo memo;
+
+static int same_key(const memo_key *a, const memo_key *b)
+{
+    return a->serial == b->serial && a->rec == b->rec && a->file == b->file && a->j0 == b->j0 &&
+           a->levels == b->levels;
+}
+
+/* Fills the memo with key's blocks (PB_ERR_LIMIT: they do not fit). */
+static pb_result memo_fill(pb_sampler *s, const quad_ref *q, const memo_key *key, pb_error *err)
+{
+    memo.filled.serial = 0;
+    pb_tile_rect rects[2];
+    size_t at = 0;
+    for (int32_t e = 0; e < key->levels; e++) {
+        const uint32_t b = block_side(s, key->j0 + e);
+        if (b > BLOCKS_MAX_SIDE || at + (size_t)b * b * q->stride > BLOCKS_FLOATS)
+            return PB_ERR_LIMIT;
+        memo.b[e] = b;
+        memo.offset[e] = at;
+        rects[e] = block_rect(s, q, key->j0 + e, 0, 0, b, b, memo.texels + at);
+        at += (size_t)b * b * q->stride;
+    }
+    pb_result r = copy_rects(s, q, rects, (size_t)key->levels, err);
+    if (r == PB_OK)
+        memo.filled = *key;
+    return r;
+}
+
+static void memo_value(const pb_sampler *s, const memo_key *key, int32_t e, double u, double v,
+                       uint32_t stride, float *out)
+{
+    const lattice_pos x = lattice_at(s, key->j0 + e, u), y = lattice_at(s, key->j0 + e, v);
+    const float *blk = memo.texels + memo.offset[e];
+    const size_t row = (size_t)memo.b[e] * stride;
+    const float *r0 = blk + y.i0 * row, *r1 = blk + y.i1 * row;
+    bilerp(r0 + x.i0 * stride, r0 + x.i1 * stride, r1 + x.i0 * stride, r1 + x.i1 * stride, x, y,
+           stride, out);
 }
 
 /* The level (or two) a rate reads: j0 and the weight t of j0 + 1. */
@@ -550,19 +679,37 @@ static pb_result sample_point(pb_sampler *s, const quad_ref *q, double u, double
 {
     double t;
     const int32_t j0 = rate_levels(q->rec->k, rate, &t);
-    double a[PB_TEXTURE_MAX_CHANNELS], b[PB_TEXTURE_MAX_CHANNELS];
-    pb_result r = sample_level(s, q, j0, u, v, a, err);
+    const memo_key key = {s->serial, q->rec, q->file, j0, t > 0.0 ? 2 : 1};
+    const int again = same_key(&key, &memo.last);
+    memo.last = key;
+    if (again && (same_key(&key, &memo.filled) || memo_fill(s, q, &key, NULL) == PB_OK)) {
+        float a[MAX_STRIDE], b[MAX_STRIDE];
+        memo_value(s, &key, 0, u, v, q->stride, a);
+        if (key.levels == 2) {
+            memo_value(s, &key, 1, u, v, q->stride, b);
+            for (uint32_t c = 0; c < q->stride; c++)
+                a[c] = lerpf(a[c], b[c], (float)t);
+        }
+        memcpy(out, a, q->stride * sizeof(float));
+        return PB_OK;
+    }
+    /* Both levels' texels in one cache call (one lock for hits). */
+    level_fetch f[2];
+    pb_tile_rect rects[2];
+    const size_t n = t > 0.0 ? 2 : 1;
+    for (size_t e = 0; e < n; e++)
+        rects[e] = level_rect(s, q, j0 + (int32_t)e, u, v, &f[e]);
+    pb_result r = copy_rects(s, q, rects, n, err);
     if (r != PB_OK)
         return r;
-    if (t > 0.0) {
-        r = sample_level(s, q, j0 + 1, u, v, b, err);
-        if (r != PB_OK)
-            return r;
+    float a[MAX_STRIDE], b[MAX_STRIDE];
+    level_value(&f[0], q->stride, a);
+    if (n == 2) {
+        level_value(&f[1], q->stride, b);
         for (uint32_t c = 0; c < q->stride; c++)
-            a[c] += (b[c] - a[c]) * t;
+            a[c] = lerpf(a[c], b[c], (float)t);
     }
-    for (uint32_t c = 0; c < q->stride; c++)
-        out[c] = (float)a[c];
+    memcpy(out, a, q->stride * sizeof(float));
     return PB_OK;
 }
 
@@ -577,74 +724,168 @@ static int power_of_two_level(uint32_t rate, int32_t *out_j)
     return 1;
 }
 
-/* An interpolated grid, row by row: for each row of the output the (one
- * or two) lattice rows of each level it reads are copied once from the
- * cache into a buffer on the stack, so the cache lock is taken per lattice
- * row and tile instead of per point.  The arithmetic is sample_point's
- * (same helpers, same order), so a grid equals its points looked up one
- * by one.  Blocks up to ROW_TEXELS wide (K <= 8: the default
- * max_resolution of 256); wider ones go point by point. */
-enum { ROW_TEXELS = 257 };
+/* An interpolated grid.  u depends on the column only and v on the row
+ * only, so the lattice positions are computed once per column and once
+ * per row; per output row each level's two lattice rows are lerped once
+ * into vrow (the row at v), and a point is then one lerp per level between
+ * two vrow entries and one between the levels, with no branch.  The texels
+ * come from the cache in one call per grid when both levels' blocks fit in
+ * BLOCKS_FLOATS (K <= 5, and K = 6 for one level of up to 3 channels), so
+ * the lock is taken once per grid and each tile found once;
+ * larger blocks are fetched in bands of rows, as many as fit.  Grids
+ * up to GRID_SIDE points wide from blocks up to GRID_SIDE texels wide (K <=
+ * 8); larger ones go point by point.  About 45 KB of stack. */
 
-typedef struct row_pair {
+typedef struct grid_col {
+    uint32_t o0, o1; /* offsets of the two lattice columns in vrow */
+    float f;
+} grid_col;
+
+typedef struct grid_level {
     int32_t j;
-    uint32_t k0, h; /* lattice rows k0 (and k0 + 1 when h == 2) held */
-    float rows[2][ROW_TEXELS * 5];
-} row_pair;
+    uint32_t b;
+    grid_col cols[GRID_SIDE];
+    float vrow[GRID_SIDE * MAX_STRIDE];
+} grid_level;
 
-static pb_result grid_by_rows(pb_sampler *s, const quad_ref *q, uint32_t rate, pb_sample_mode mode,
-                              float *out, pb_error *err)
+/* One output row; `stride` and `two` are constants where it is inlined
+ * (grid_row_any), so the channel loop unrolls and the branch folds. */
+static inline __attribute__((always_inline)) void
+grid_row(const grid_level *lv, uint32_t n, uint32_t stride, int two, float t, float *out)
+{
+    const float *v0 = lv[0].vrow, *v1 = lv[1].vrow;
+    for (uint32_t col = 0; col < n; col++, out += stride) {
+        /* pointers first: with o0 + c in uint32_t the compiler must allow
+         * for a wrap and loads the channels one by one */
+        const grid_col c0 = lv[0].cols[col], c1 = lv[two ? 1 : 0].cols[col];
+        const float *a0 = v0 + c0.o0, *a1 = v0 + c0.o1, *b0 = v1 + c1.o0, *b1 = v1 + c1.o1;
+        for (uint32_t c = 0; c < stride; c++) {
+            float a = lerpf(a0[c], a1[c], c0.f);
+            if (two)
+                a = lerpf(a, lerpf(b0[c], b1[c], c1.f), t);
+            out[c] = a;
+        }
+    }
+}
+
+static void grid_row_any(const grid_level *lv, uint32_t n, uint32_t stride, int two, float t,
+                         float *out)
+{
+    switch (stride * 2 + (two ? 1 : 0)) {
+    case 4:
+        grid_row(lv, n, 2, 0, t, out);
+        break;
+    case 5:
+        grid_row(lv, n, 2, 1, t, out);
+        break;
+    case 6:
+        grid_row(lv, n, 3, 0, t, out);
+        break;
+    case 7:
+        grid_row(lv, n, 3, 1, t, out);
+        break;
+    case 8:
+        grid_row(lv, n, 4, 0, t, out);
+        break;
+    case 9:
+        grid_row(lv, n, 4, 1, t, out);
+        break;
+    case 10:
+        grid_row(lv, n, 5, 0, t, out);
+        break;
+    case 11:
+        grid_row(lv, n, 5, 1, t, out);
+        break;
+    default:
+        grid_row(lv, n, stride, two, t, out);
+        break;
+    }
+}
+
+static pb_result grid_interpolated(pb_sampler *s, const quad_ref *q, uint32_t rate,
+                                   pb_sample_mode mode, float *out, pb_error *err)
 {
     double t;
     const int32_t j0 = rate_levels(q->rec->k, (double)rate, &t);
     const int level_count = t > 0.0 ? 2 : 1;
-    row_pair pairs[2];
     const uint32_t per_row = mode == PB_SAMPLE_VERTICES ? rate + 1 : rate;
-    const uint32_t c_count = q->stride;
+    const uint32_t stride = q->stride;
+    grid_level lv[2];
+    float scratch[BLOCKS_FLOATS];
+    size_t need = 0;
     for (int e = 0; e < level_count; e++) {
-        pairs[e].j = j0 + e;
-        pairs[e].h = 0; /* nothing held yet */
+        lv[e].j = j0 + e;
+        lv[e].b = block_side(s, lv[e].j);
+        need += (size_t)lv[e].b * lv[e].b * stride;
+        for (uint32_t col = 0; col < per_row; col++) {
+            double u, v;
+            pb_grid_point_uv(rate, mode, col, &u, &v);
+            const lattice_pos p = lattice_at(s, lv[e].j, u);
+            lv[e].cols[col] = (grid_col){p.i0 * stride, p.i1 * stride, p.f};
+        }
+    }
+    /* whole blocks: level e's at blocks[e]; else two rows per level */
+    const int whole = need <= BLOCKS_FLOATS;
+    const float *blocks[2] = {scratch, scratch};
+    /* else level e holds lattice rows [band_lo, band_lo + band_n) */
+    uint32_t band_lo[2] = {0, 0}, band_n[2] = {0, 0};
+    if (whole) {
+        pb_tile_rect rects[2];
+        float *at = scratch;
+        for (int e = 0; e < level_count; e++) {
+            rects[e] = block_rect(s, q, lv[e].j, 0, 0, lv[e].b, lv[e].b, at);
+            blocks[e] = at;
+            at += (size_t)lv[e].b * lv[e].b * stride;
+        }
+        pb_result r = copy_rects(s, q, rects, (size_t)level_count, err);
+        if (r != PB_OK)
+            return r;
     }
     for (uint32_t row = 0; row < per_row; row++) {
         double u, v;
         pb_grid_point_uv(rate, mode, (size_t)row * per_row, &u, &v);
+        lattice_pos y[2];
+        const float *r0[2], *r1[2];
+        pb_tile_rect rects[4];
+        size_t rect_count = 0;
         for (int e = 0; e < level_count; e++) {
-            row_pair *rp = &pairs[e];
-            uint32_t k0;
-            double fy;
-            const uint32_t h = lattice_coord(s, rp->j, v, &k0, &fy);
-            if (rp->h == 0 || rp->k0 != k0 || rp->h < h) {
-                const uint32_t b = block_side(s, rp->j);
-                for (uint32_t r = 0; r < h; r++) {
-                    pb_result res = copy_block_rect(s, q, rp->j, 0, k0 + r, b, 1, rp->rows[r], err);
-                    if (res != PB_OK)
-                        return res;
-                }
-                rp->k0 = k0;
-                rp->h = h;
+            y[e] = lattice_at(s, lv[e].j, v);
+            const size_t row_floats = (size_t)lv[e].b * stride;
+            if (whole) {
+                r0[e] = blocks[e] + y[e].i0 * row_floats;
+                r1[e] = blocks[e] + y[e].i1 * row_floats;
+                continue;
             }
-        }
-        for (uint32_t col = 0; col < per_row; col++) {
-            size_t p = (size_t)row * per_row + col;
-            pb_grid_point_uv(rate, mode, p, &u, &v);
-            double vals[2][PB_TEXTURE_MAX_CHANNELS];
-            for (int e = 0; e < level_count; e++) {
-                const row_pair *rp = &pairs[e];
-                uint32_t i0, k0;
-                double fx, fy_here;
-                const uint32_t w = lattice_coord(s, rp->j, u, &i0, &fx);
-                const uint32_t h = lattice_coord(s, rp->j, v, &k0, &fy_here);
-                const float *r0 = rp->rows[0] + (size_t)i0 * c_count;
-                const float *r1 = rp->rows[h == 2 ? 1 : 0] + (size_t)i0 * c_count;
-                interpolate(r0, r0 + c_count, r1, r1 + c_count, w, h, fx, fy_here, c_count,
-                            vals[e]);
+            float *slot = scratch + (size_t)e * (BLOCKS_FLOATS / 2);
+            if (y[e].i0 < band_lo[e] || y[e].i1 >= band_lo[e] + band_n[e]) {
+                /* as many rows from i0 down as fit: rows are read in
+                 * order, so one cache call serves several output rows */
+                const uint32_t fit = (uint32_t)((BLOCKS_FLOATS / 2) / row_floats);
+                band_lo[e] = y[e].i0;
+                band_n[e] = fit < lv[e].b - y[e].i0 ? fit : lv[e].b - y[e].i0;
+                rects[rect_count++] =
+                    block_rect(s, q, lv[e].j, 0, band_lo[e], lv[e].b, band_n[e], slot);
             }
-            if (level_count == 2)
-                for (uint32_t c = 0; c < c_count; c++)
-                    vals[0][c] += (vals[1][c] - vals[0][c]) * t;
-            for (uint32_t c = 0; c < c_count; c++)
-                out[p * c_count + c] = (float)vals[0][c];
+            r0[e] = slot + (y[e].i0 - band_lo[e]) * row_floats;
+            r1[e] = slot + (y[e].i1 - band_lo[e]) * row_floats;
         }
+        if (rect_count) {
+            pb_result r = copy_rects(s, q, rects, rect_count, err);
+            if (r != PB_OK)
+                return r;
+        }
+        for (int e = 0; e < level_count; e++) {
+            const size_t row_floats = (size_t)lv[e].b * stride;
+            const float *a = r0[e], *b = r1[e];
+            const float f = y[e].f;
+            float *vr = lv[e].vrow;
+            /* The analyzer cannot see copy_rects (tile_cache.c) fill the
+             * scratch these rows point into. */
+            for (size_t x = 0; x < row_floats; x++)
+                vr[x] = lerpf(a[x], b[x], f); /* NOLINT(clang-analyzer-core.CallAndMessage) */
+        }
+        grid_row_any(lv, per_row, stride, level_count == 2, (float)t,
+                     out + (size_t)row * per_row * stride);
     }
     return PB_OK;
 }
@@ -669,8 +910,9 @@ pb_result pb_sampler_grid(pb_sampler *s, size_t subdiv, uint32_t ptex, uint32_t 
         const uint32_t b = block_side(s, j);
         return copy_block_rect(s, &q, j, 0, 0, b, b, out, err);
     }
-    if (block_side(s, q.rec->k) <= ROW_TEXELS)
-        return grid_by_rows(s, &q, rate, mode, out, err);
+    const uint32_t per_row = mode == PB_SAMPLE_VERTICES ? rate + 1 : rate;
+    if (block_side(s, q.rec->k) <= GRID_SIDE && per_row <= GRID_SIDE)
+        return grid_interpolated(s, &q, rate, mode, out, err);
     const size_t points = pb_grid_point_count(rate, mode);
     for (size_t p = 0; p < points; p++) {
         double u, v;

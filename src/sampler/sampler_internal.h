@@ -27,6 +27,7 @@ typedef struct pb_sampler_file {
      * published with release, read with acquire. */
     _Atomic int state;
     pb_texture *tex;
+    pb_tile_source source;                 /* tex as the tile cache reads it */
     uint32_t map[PB_TEXTURE_MAX_CHANNELS]; /* manifest channel c -> file channel */
     pb_error open_error;
 } pb_sampler_file;
@@ -66,6 +67,7 @@ struct pb_sampler {
     pthread_mutex_t open_lock;
     _Atomic size_t files_open;
     pb_tile_cache *cache;
+    uint64_t serial; /* unique per pb_sampler_open in the process (sampler.c's memo) */
 };
 
 /* Parses and validates dir/manifest.json into `s` (private to sampler.c

@@ -6,12 +6,15 @@
  * quads, files and variables, each file's level sizes against its K and slot
  * grid) before anything is used, so that a lookup can index the tables
  * without further checks.  Every failure names the manifest in err->file
- * and the JSON path in err->where ("subdivs[0].quads[5][7][1]").  Keys the
- * sampler does not need (hashes, pairs, generator) are not checked.
+ * and the JSON path in err->where ("subdivs[0].quads[5][7][1]").  As in the
+ * scene reader, every object is checked for unknown and duplicate keys, also
+ * those whose values the sampler does not use (pairs); those values (hashes,
+ * generator) are not checked further.
  */
 #include "sampler/sampler_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -120,6 +123,7 @@ static const char *const file_keys[] = {"path", "subdiv", "variable", "K",      
                                         "cols", "rows",   "bytes",    "levels", NULL};
 static const char *const subdiv_keys[] = {"name",  "face_count",   "quad_count", "mesh_hash",
                                           "pairs", "quad_columns", "quads",      NULL};
+static const char *const pair_keys[] = {"pose", "view", "hash", "image_hashes", NULL};
 
 static pb_result check_keys(parse_ctx *p, const cJSON *obj, const char *const *known,
                             const char *prefix)
@@ -130,14 +134,51 @@ static pb_result check_keys(parse_ctx *p, const cJSON *obj, const char *const *k
         int found = 0;
         for (const char *const *k = known; *k && !found; k++)
             found = item->string && strcmp(item->string, *k) == 0;
-        if (!found) {
-            char where[PB_ERROR_WHERE_SIZE];
-            snprintf(where, sizeof where, "%s%s%.100s", prefix, prefix[0] ? "." : "",
-                     item->string ? item->string : "?");
-            return bad(p, PB_ERR_INVALID_INPUT, where,
-                       "unknown key '%.100s' (not in bake format version %d)",
-                       item->string ? item->string : "?", PB_SAMPLER_MANIFEST_VERSION);
+        int twice = 0;
+        for (const cJSON *o = obj->child; found && o != item && !twice; o = o->next)
+            twice = o->string && strcmp(o->string, item->string) == 0;
+        if (found && !twice)
+            continue;
+        char where[PB_ERROR_WHERE_SIZE];
+        snprintf(where, sizeof where, "%s%s%.100s", prefix, prefix[0] ? "." : "",
+                 item->string ? item->string : "?");
+        if (twice)
+            return bad(p, PB_ERR_INVALID_INPUT, where, "duplicate key");
+        char list[256];
+        size_t used = 0;
+        list[0] = '\0';
+        for (const char *const *k = known; *k; k++) {
+            int n = snprintf(list + used, sizeof list - used, "%s%s", k == known ? "" : ", ", *k);
+            if (n < 0 || (size_t)n >= sizeof list - used)
+                break;
+            used += (size_t)n;
         }
+        return bad(p, PB_ERR_INVALID_INPUT, where, "unknown key (allowed here: %s)", list);
+    }
+    return PB_OK;
+}
+
+/* The pose-view pairs of a subdiv: only their keys (the sampler does not use
+ * them, an incremental bake does). */
+static pb_result check_pairs(parse_ctx *p, const cJSON *subdiv, const char *prefix)
+{
+    const cJSON *pairs = cJSON_GetObjectItemCaseSensitive(subdiv, "pairs");
+    if (pairs == NULL)
+        return PB_OK;
+    char where[PB_ERROR_WHERE_SIZE];
+    snprintf(where, sizeof where, "%s.pairs", prefix);
+    if (!cJSON_IsArray(pairs))
+        return bad(p, PB_ERR_INVALID_INPUT, where, "expected an array");
+    size_t j = 0;
+    const cJSON *it = NULL;
+    cJSON_ArrayForEach(it, pairs)
+    {
+        snprintf(where, sizeof where, "%s.pairs[%zu]", prefix, j++);
+        if (!cJSON_IsObject(it))
+            return bad(p, PB_ERR_INVALID_INPUT, where, "expected an object");
+        pb_result r = check_keys(p, it, pair_keys, where);
+        if (r != PB_OK)
+            return r;
     }
     return PB_OK;
 }
@@ -201,8 +242,8 @@ static pb_result parse_variables(parse_ctx *p, const cJSON *root)
         if ((r = member_array(p, it, "default", where, &def, &def_count)) != PB_OK)
             return r;
         if (def_count != var->channels)
-            return bad(p, PB_ERR_INVALID_INPUT, where, "default has %zu values, expected %u",
-                       def_count, (unsigned)var->channels);
+            return bad(p, PB_ERR_INVALID_INPUT, where, "default has %zu %s, expected %u", def_count,
+                       pb_plural(def_count, "value", "values"), (unsigned)var->channels);
         for (uint32_t c = 0; c < var->channels; c++) {
             const cJSON *d = cJSON_GetArrayItem(def, (int)c);
             if (!cJSON_IsNumber(d)) {
@@ -294,8 +335,8 @@ static pb_result parse_files(parse_ctx *p, const cJSON *root)
         if ((r = member_array(p, it, "levels", where, &levels, &level_count)) != PB_OK)
             return r;
         if (level_count != (size_t)k + 1)
-            return bad(p, PB_ERR_INVALID_INPUT, where, "%zu levels for K = %lld (expected K + 1)",
-                       level_count, (long long)k);
+            return bad(p, PB_ERR_INVALID_INPUT, where, "%zu %s for K = %lld (expected K + 1)",
+                       level_count, pb_plural(level_count, "level", "levels"), (long long)k);
         for (int32_t l = 0; l <= f->k; l++) {
             char w[160];
             snprintf(w, sizeof w, "%s.levels[%d]", where, (int)l);
@@ -350,7 +391,8 @@ static pb_result parse_subdivs(parse_ctx *p, const cJSON *root)
         const cJSON *it = cJSON_GetArrayItem(subdivs, (int)si);
         if (!cJSON_IsObject(it))
             return bad(p, PB_ERR_INVALID_INPUT, where, "expected an object");
-        if ((r = check_keys(p, it, subdiv_keys, where)) != PB_OK)
+        if ((r = check_keys(p, it, subdiv_keys, where)) != PB_OK ||
+            (r = check_pairs(p, it, where)) != PB_OK)
             return r;
         pb_sampler_subdiv *sd = &s->subdivs[si];
         const char *name = NULL;
@@ -369,8 +411,8 @@ static pb_result parse_subdivs(parse_ctx *p, const cJSON *root)
             if (strcmp(s->subdivs[u].name, name) == 0)
                 return bad(p, PB_ERR_INVALID_INPUT, where, "subdiv '%s' listed twice", name);
         if (listed != (size_t)quad_count)
-            return bad(p, PB_ERR_INVALID_INPUT, where, "quads lists %zu quads, quad_count is %lld",
-                       listed, (long long)quad_count);
+            return bad(p, PB_ERR_INVALID_INPUT, where, "quads lists %zu %s, quad_count is %lld",
+                       listed, pb_plural(listed, "quad", "quads"), (long long)quad_count);
         sd->face_count = (size_t)face_count;
         sd->quad_count = (size_t)quad_count;
         size_t qf_count = 0;

@@ -31,7 +31,7 @@ static char *run_cli(const char *dir, const char *args, int *status, char **err_
     int st = pclose(p);
     *status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
     if (err_text)
-        *err_text = bf_read_file(err_path, NULL);
+        *err_text = pt_read_file(err_path, NULL);
     return buf;
 }
 
@@ -248,7 +248,7 @@ PB_TEST(shade_errors)
 
     /* a bake of another scene (a 3 x 3 grid): refused, naming the bake */
     const char *other = pt_temp_dir();
-    pb_scene *small = bf_read(bf_write_scene(other, 3, 64, 128, 0.0, 16));
+    pb_scene *small = pt_read_scene_file(bf_write_scene(other, 3, 64, 128, 0.0, 16));
     PB_CHECK(small != NULL);
     char bake[600];
     snprintf(bake, sizeof bake, "%s/out", other);

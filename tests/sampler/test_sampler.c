@@ -34,7 +34,7 @@ static pb_scene *bake_grid(const char *dir, pb_bake_layout layout, pb_sample_mod
                            pb_texture_format format, pb_texture_data data, char *out,
                            size_t out_size)
 {
-    pb_scene *scene = bf_read(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
     PB_CHECK(scene != NULL);
     if (!scene)
         return NULL;
@@ -714,7 +714,7 @@ PB_TEST(cache_cap_smaller_than_bake)
 static void copy_file(const char *from, const char *to)
 {
     size_t n;
-    char *data = bf_read_file(from, &n);
+    char *data = pt_read_file(from, &n);
     FILE *f = fopen(to, "wb");
     if (!data || !f || fwrite(data, 1, n, f) != n)
         exit(2);
@@ -766,7 +766,7 @@ PB_TEST(errors_manifest)
     char manifest[1024];
     snprintf(manifest, sizeof manifest, "%s/manifest.json", out);
     size_t size;
-    char *original = bf_read_file(manifest, &size);
+    char *original = pt_read_file(manifest, &size);
     pb_error err;
 
     /* opens by directory and by manifest path */
@@ -800,10 +800,20 @@ PB_TEST(errors_manifest)
     /* a key the format does not have, at the top and inside a file entry */
     edit_manifest(out, original, "\"probe_rate\"", "\"colour\": 1, \"probe_rate\"");
     PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
-    PB_CHECK_STR_CONTAINS(err.message, "unknown key 'colour'");
+    PB_CHECK_STR_CONTAINS(err.where, "colour");
+    PB_CHECK_STR_CONTAINS(err.message, "unknown key (allowed here: paintbake_bake, generator,");
     edit_manifest(out, original, "\"K\": ", "\"k\": 1, \"K\": ");
     PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
     PB_CHECK_STR_CONTAINS(err.where, "files[0].k");
+    /* also inside the pairs, which the sampler does not read, and twice */
+    edit_manifest(out, original, "\"view\": ", "\"weight\": 1, \"view\": ");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.where, "subdivs[0].pairs[0].weight");
+    PB_CHECK_STR_CONTAINS(err.message, "allowed here: pose, view, hash, image_hashes");
+    edit_manifest(out, original, "\"K\": ", "\"K\": 1, \"K\": ");
+    PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.where, "files[0].K");
+    PB_CHECK_STR_CONTAINS(err.message, "duplicate key");
 
     edit_manifest(out, original, "\"sample\": \"centers\"", "\"sample\": \"edges\"");
     PB_CHECK(open_expect(out, &err) == PB_ERR_INVALID_INPUT);
@@ -890,7 +900,7 @@ PB_TEST(errors_texture_files_and_ids)
 
     /* truncated: half the file */
     size_t n;
-    char *bytes = bf_read_file(saved, &n);
+    char *bytes = pt_read_file(saved, &n);
     FILE *f = fopen(path, "wb");
     fwrite(bytes, 1, n / 2, f);
     fclose(f);
@@ -968,7 +978,7 @@ PB_TEST(errors_corrupt_tile)
     TIFFClose(tif);
     PB_CHECK(count > 8);
     size_t n;
-    char *bytes = bf_read_file(path, &n);
+    char *bytes = pt_read_file(path, &n);
     PB_CHECK(bytes && offset + count <= n);
     if (!bytes || offset + count > n)
         return;
@@ -1012,6 +1022,84 @@ PB_TEST(errors_corrupt_tile)
     pb_scene_destroy(scene);
 }
 
+/* Silent damage: the same atlas baked uncompressed, so flipped bytes in the
+ * first tile of the finest level still decode (only the texture layer's
+ * tile checksum notices).  64 bytes in the middle of that tile are flipped;
+ * the lookup that needs it fails with PB_ERR_CORRUPT naming the file and
+ * tile, the other quads' lookups work. */
+PB_TEST(errors_silently_damaged_tile)
+{
+    const char *dir = pt_temp_dir();
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
+    PB_CHECK(scene != NULL);
+    if (!scene)
+        return;
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.compression = PB_TEXTURE_COMPRESSION_NONE;
+    char out[600];
+    snprintf(out, sizeof out, "%s/out", dir);
+    PB_CHECK(bf_bake(scene, &o, out, NULL));
+    char path[1024];
+    snprintf(path, sizeof path, "%s/grid/Cs.k6.tx", out);
+    TIFF *tif = TIFFOpen(path, "r");
+    PB_CHECK(tif != NULL);
+    if (!tif) {
+        pb_scene_destroy(scene);
+        return;
+    }
+    uint64_t *offsets = NULL, *counts = NULL;
+    PB_CHECK(TIFFGetField(tif, TIFFTAG_TILEOFFSETS, &offsets) == 1);
+    PB_CHECK(TIFFGetField(tif, TIFFTAG_TILEBYTECOUNTS, &counts) == 1);
+    uint64_t offset = offsets ? offsets[0] : 0, count = counts ? counts[0] : 0;
+    TIFFClose(tif);
+    size_t n;
+    char *bytes = pt_read_file(path, &n);
+    PB_CHECK(bytes && count > 128 && offset + count <= n);
+    if (!bytes || count <= 128 || offset + count > n) {
+        free(bytes);
+        pb_scene_destroy(scene);
+        return;
+    }
+    for (size_t i = 0; i < 64; i++)
+        bytes[offset + count / 2 + i] ^= 0x01;
+    FILE *f = fopen(path, "wb");
+    PB_CHECK(f && fwrite(bytes, 1, n, f) == n);
+    if (f)
+        fclose(f);
+    free(bytes);
+    pb_sampler *s = open_sampler(out, 0);
+    PB_CHECK(s != NULL);
+    if (!s) {
+        pb_scene_destroy(scene);
+        return;
+    }
+    size_t failed = 0, fine = 0;
+    float *grid = malloc(64 * 64 * 4 * sizeof(float));
+    for (uint32_t ptex = 0; ptex < 16; ptex++) {
+        pb_sampler_quad rec;
+        pb_sampler_get_quad(s, 0, ptex, &rec, NULL);
+        if (rec.k != 6)
+            continue;
+        pb_error err;
+        pb_error_clear(&err);
+        pb_result r = pb_sampler_grid(s, 0, ptex, 64, PB_SAMPLE_CENTERS, 0, grid, &err);
+        if (r != PB_OK) {
+            failed++;
+            PB_CHECK(r == PB_ERR_CORRUPT);
+            PB_CHECK_STR_CONTAINS(err.file, "Cs.k6.tx");
+            PB_CHECK_STR_CONTAINS(err.where, "tile (0, 0)");
+            PB_CHECK_STR_CONTAINS(err.message, "CRC-32");
+        } else {
+            fine++;
+        }
+    }
+    PB_CHECK(failed == 1 && fine >= 1);
+    free(grid);
+    pb_sampler_close(s);
+    pb_scene_destroy(scene);
+}
+
 /* ---- the CLI -------------------------------------------------------------- */
 
 /* Runs `paintbake ARGS` and returns its standard output (caller frees) and
@@ -1044,30 +1132,7 @@ static char *run_cli(const char *args, int *status)
 PB_TEST(cli_sample_equals_eval_with_holes)
 {
     const char *dir = pt_temp_dir();
-    char obj[4096];
-    size_t n = 0;
-    for (int j = 0; j <= 3; j++)
-        for (int i = 0; i <= 3; i++)
-            n += (size_t)snprintf(obj + n, sizeof obj - n, "v %g %g 0\n", -1 + 2.0 * i / 3,
-                                  -1 + 2.0 * j / 3);
-    n += (size_t)snprintf(obj + n, sizeof obj - n, "f 1 2 6\nf 1 6 5\n");
-    for (int j = 0; j < 3; j++)
-        for (int i = 0; i < 3; i++) {
-            if (i == 0 && j == 0)
-                continue;
-            int v = j * 4 + i + 1;
-            n += (size_t)snprintf(obj + n, sizeof obj - n, "f %d %d %d %d\n", v, v + 1, v + 5,
-                                  v + 4);
-        }
-    snprintf(obj + n, sizeof obj - n, "t hole 1/0/0 6\n");
-    pt_write_text(dir, "mesh.obj", obj);
-    pt_write_image(dir, "a.png", 96, 96, 3, bf_paint_r, NULL, 1);
-    pb_scene *scene = pt_read_scene(
-        dir, "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", \"channels\": 3}],"
-             " \"subdivs\": [{\"name\": \"m\", \"mesh\": \"mesh.obj\", \"poses\": [{\"name\": "
-             "\"ref\", \"views\": [{\"name\": \"f\", \"camera\": {\"eye\": [0,0,5], "
-             "\"look_at\": [0,0,0], \"fov_y_deg\": 30}, \"paint\": {\"Cs\": \"a.png\"}}]}]}],"
-             " \"options\": {\"max_resolution\": 8}}");
+    pb_scene *scene = bf_read_holes_scene(dir);
     PB_CHECK(scene != NULL);
     if (!scene)
         return;
@@ -1131,7 +1196,7 @@ PB_TEST(cli_sample_equals_eval_with_holes)
         char *info = run_cli(args, &st);
         PB_CHECK(st == 0);
         PB_CHECK_STR_CONTAINS(info, mode ? "sample: vertices" : "sample: centers");
-        PB_CHECK_STR_CONTAINS(info, "m: 14 quads, 1 holes");
+        PB_CHECK_STR_CONTAINS(info, "m: 14 quads, 1 hole;");
         free(info);
     }
     /* a failure half way (a texture file gone) leaves an existing -o file as it was */
@@ -1145,7 +1210,7 @@ PB_TEST(cli_sample_equals_eval_with_holes)
     int st = -1;
     free(run_cli(args, &st));
     PB_CHECK(st == 1);
-    char *kept = bf_read_file(canary, NULL);
+    char *kept = pt_read_file(canary, NULL);
     PB_CHECK(kept && strcmp(kept, "keep me\n") == 0);
     free(kept);
     char *bad = run_cli("sample /nonexistent/bake --subdiv m --var Cs --level 1", &st);
@@ -1155,6 +1220,86 @@ PB_TEST(cli_sample_equals_eval_with_holes)
     PB_CHECK(st == 2);
     free(bad);
     pb_scene_destroy(scene);
+}
+
+/* ---- the per-thread memo of point lookups ------------------------------ */
+
+/* Point lookups that stay in one quad are served from a per-thread copy of
+ * its blocks; a sampler closed and another opened (often at the same
+ * address, with tables at the same addresses) must not be served the first
+ * one's texels.  The two bakes are of one scene, in half and in float, so
+ * the stored values differ in their low bits only. */
+PB_TEST(point_memo_not_reused_across_samplers)
+{
+    char out_half[600], out_float[600];
+    pb_scene *a = bake_grid(pt_temp_dir(), PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                            PB_TEXTURE_HALF, out_half, sizeof out_half);
+    pb_scene *b = bake_grid(pt_temp_dir(), PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                            PB_TEXTURE_FLOAT, out_float, sizeof out_float);
+    cJSON *root_half = a ? bf_manifest(out_half) : NULL;
+    cJSON *root_float = b ? bf_manifest(out_float) : NULL;
+    PB_CHECK(root_half && root_float);
+    if (!root_half || !root_float)
+        return;
+    /* a level-2 texel (4 x 4 block: the memo holds it) whose half and float
+     * values differ */
+    const int j = 2;
+    const uint32_t rate = 1u << j;
+    uint32_t ptex = 0, site = 0;
+    int found = 0;
+    stored_block h, f;
+    memset(&h, 0, sizeof h);
+    memset(&f, 0, sizeof f);
+    for (ptex = 0; ptex < 16 && !found; ptex++) {
+        PB_CHECK(read_block(out_half, root_half, ptex, 0, j, &h));
+        PB_CHECK(read_block(out_float, root_float, ptex, 0, j, &f));
+        for (site = 0; site < rate * rate && !found; site++)
+            found = memcmp(h.texels + site * h.stride, f.texels + site * f.stride,
+                           h.stride * sizeof(float)) != 0;
+        if (!found) {
+            free(h.texels);
+            free(f.texels);
+        }
+    }
+    PB_CHECK(found);
+    if (!found)
+        return;
+    ptex--;
+    site--;
+    double u, v;
+    pb_grid_point_uv(rate, PB_SAMPLE_CENTERS, site, &u, &v);
+    pb_sampler *s = open_sampler(out_half, 0);
+    PB_CHECK(s != NULL);
+    pb_sampler_quad rec;
+    PB_CHECK(s && pb_sampler_get_quad(s, 0, ptex, &rec, NULL) == PB_OK);
+    if (!s)
+        return;
+    float one[5];
+    for (int i = 0; i < 4; i++) { /* the second fills the memo, the rest read it */
+        PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, u, v, 1.0 / rate, 1.0 / rate, one,
+                                  NULL) == PB_OK);
+        PB_CHECK(memcmp(one, h.texels + site * h.stride, h.stride * sizeof(float)) == 0);
+    }
+    const void *first = s;
+    pb_sampler_close(s);
+    s = open_sampler(out_float, 0);
+    PB_CHECK(s != NULL);
+    if (s) {
+        fprintf(stderr, "second sampler %s the first's address\n",
+                (const void *)s == first ? "reuses" : "does not reuse");
+        for (int i = 0; i < 4; i++) {
+            PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, u, v, 1.0 / rate, 1.0 / rate,
+                                      one, NULL) == PB_OK);
+            PB_CHECK(memcmp(one, f.texels + site * f.stride, f.stride * sizeof(float)) == 0);
+        }
+        pb_sampler_close(s);
+    }
+    free(h.texels);
+    free(f.texels);
+    cJSON_Delete(root_half);
+    cJSON_Delete(root_float);
+    pb_scene_destroy(a);
+    pb_scene_destroy(b);
 }
 
 int main(int argc, char **argv)
