@@ -11,8 +11,8 @@
  * in two sets: power-of-two rates (2^j, j uniform in 0..K: one level,
  * bilinear) and non-power-of-two rates (2^x, x uniform in [0, K]: two
  * levels, bilinear each, blended); and a third set, "coherent", of what a
- * renderer shading grids point by point asks (make_coherent).  Each lookup is done three ways, the
- * three loops interleaved repeat by repeat:
+ * renderer shading grids point by point asks (make_coherent).  Each
+ * lookup is done three ways, the three loops interleaved repeat by repeat:
  *   ours   pb_sampler_point (through the tile cache, warmed by one untimed
  *          run: every lookup is a cache hit);
  *   floor  the same texels decoded once into plain float arrays (every

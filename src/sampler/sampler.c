@@ -597,9 +597,10 @@ enum {
 _Static_assert(BLOCKS_FLOATS / 2 >= 2 * GRID_SIDE * MAX_STRIDE, "two rows per level fit");
 
 /* A per-thread memo of the last quad's blocks, for a renderer that shades
- * a grid point by point (bench_sampler's "coherent" set): on the second
+ * a grid point by point (bench_sampler's "coherent" set): on the third
  * lookup in a row in the same quad and level(s) the whole blocks are
- * copied once from the cache into the memo, and further lookups there
+ * copied once from the cache into the memo (up to 27.5 KB: a caller that
+ * makes only a few lookups per quad would pay that copy for nothing), and further lookups there
  * read the memo: no lock, no hash probe.  It is a copy, not a pointer to
  * cached tiles, so eviction cannot invalidate it and the cache's cap holds
  * as before (the memo is BLOCKS_FLOATS per thread outside it, and its
@@ -615,6 +616,7 @@ typedef struct memo_key {
 
 typedef struct point_memo {
     memo_key last;   /* the previous lookup's */
+    uint32_t run;    /* lookups in a row with that key */
     memo_key filled; /* the blocks in texels (serial 0: none) */
     uint32_t b[2];
     size_t offset[2];
@@ -680,9 +682,9 @@ static pb_result sample_point(pb_sampler *s, const quad_ref *q, double u, double
     double t;
     const int32_t j0 = rate_levels(q->rec->k, rate, &t);
     const memo_key key = {s->serial, q->rec, q->file, j0, t > 0.0 ? 2 : 1};
-    const int again = same_key(&key, &memo.last);
+    memo.run = same_key(&key, &memo.last) ? memo.run + 1 : 1;
     memo.last = key;
-    if (again && (same_key(&key, &memo.filled) || memo_fill(s, q, &key, NULL) == PB_OK)) {
+    if (memo.run >= 3 && (same_key(&key, &memo.filled) || memo_fill(s, q, &key, NULL) == PB_OK)) {
         float a[MAX_STRIDE], b[MAX_STRIDE];
         memo_value(s, &key, 0, u, v, q->stride, a);
         if (key.levels == 2) {

@@ -1275,7 +1275,7 @@ PB_TEST(point_memo_not_reused_across_samplers)
     if (!s)
         return;
     float one[5];
-    for (int i = 0; i < 4; i++) { /* the second fills the memo, the rest read it */
+    for (int i = 0; i < 4; i++) { /* the third fills the memo, the fourth reads it */
         PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, u, v, 1.0 / rate, 1.0 / rate, one,
                                   NULL) == PB_OK);
         PB_CHECK(memcmp(one, h.texels + site * h.stride, h.stride * sizeof(float)) == 0);
