@@ -27,7 +27,7 @@ field() {
 (cd "$TMP" && run 0 "$PB" demo --fast --threads 2 --quiet) || exit 1
 D="$TMP/paintbake-demo"
 cp "$TMP/out" "$TMP/summary"
-tail -1 "$TMP/out" | grep -Eq '^demo: live_shade_s=[0-9.]+ baked_shade_s=[0-9.]+ ratio=[0-9.]+ psnr_db=[0-9.]+ bake_files=[0-9]+ bake_bytes=[0-9]+$' ||
+tail -1 "$TMP/out" | grep -Eq '^demo: live_shade_s=[0-9.]+ baked_shade_s=[0-9.]+ ratio=[0-9.]+ psnr_db=[0-9.]+ bake_files=[0-9]+ bake_bytes=[0-9]+ baked_warm_shade_s=[0-9.]+ ratio_warm=[0-9.]+$' ||
     fail "last line is not the demo: summary: $(tail -1 "$TMP/out")"
 
 # PSNR of baked against live paint in the render: the images do not depend on
@@ -45,6 +45,12 @@ awk -v p="$psnr" 'BEGIN { exit !(p >= 33) }' || fail "psnr_db=$psnr, expected >=
 ratio=$(field ratio)
 if [ -z "${PB_SANITIZE:-}" ]; then
     awk -v r="$ratio" 'BEGIN { exit !(r >= 1.5) }' || fail "ratio=$ratio, expected >= 1.5"
+    # The next frame, with the tile cache warm: about 200x when written (its
+    # shading takes under a millisecond, so load moves it most); the loose
+    # bound only says the second frame is not slower than live paint by far.
+    ratio_warm=$(field ratio_warm)
+    awk -v r="$ratio_warm" 'BEGIN { exit !(r >= 3) }' ||
+        fail "ratio_warm=$ratio_warm, expected >= 3"
 fi
 files=$(field bake_files)
 bytes=$(field bake_bytes)

@@ -395,6 +395,10 @@ typedef struct demo_state {
     pb_subdiv *frame_subdiv;
     pb_image *render[2], *heat, *sheet;
     pb_render_stats stats[2];
+    /* The baked render again, as the next frame of an animation: the tile
+     * cache is warm then, which is a renderer's steady state; stats[1] is
+     * the first frame, which reads and decodes the tiles it needs. */
+    pb_render_stats baked_warm;
     demo_compare cmp;
     double start, paint_seconds, live_setup_seconds;
 } demo_state;
@@ -612,6 +616,15 @@ static pb_result render_both(demo_state *s, pb_error *err)
         if (r == PB_OK)
             r = pb_image_write_png(in_dir(s, files[i]), s->render[i], 8, 1, err);
     }
+    pb_image *again = NULL;
+    if (r == PB_OK)
+        r = pb_render_run(s->frame_subdiv, s->baked, 0, cs, &ro, &again, &s->baked_warm, err);
+    if (r == PB_OK &&
+        memcmp(again->pixels, s->render[1]->pixels,
+               (size_t)again->width * again->height * again->channels * sizeof(float)) != 0)
+        r = pb_error_set(err, PB_ERR_INTERNAL, NULL, 0,
+                         "the second baked render differs from the first");
+    pb_image_destroy(again);
     return r;
 }
 
@@ -637,7 +650,10 @@ static void print_report(demo_state *s)
 {
     const demo_character *c = &s->character;
     const pb_render_stats *live = &s->stats[0], *baked = &s->stats[1];
+    const pb_render_stats *warm = &s->baked_warm;
     const double ratio = baked->shade_seconds > 0 ? live->shade_seconds / baked->shade_seconds : 0;
+    const double ratio_warm =
+        warm->shade_seconds > 0 ? live->shade_seconds / warm->shade_seconds : 0;
     printf("paintbake demo: into %s/\n", s->o.dir);
     printf("  mesh:    character.obj: %zu vertices, %zu faces (%zu quads, %zu triangles, %zu "
            "pentagon), %zu ptex quads,\n"
@@ -662,9 +678,14 @@ static void print_report(demo_state *s)
     printf("    live:  shading %.3f s (plus %.2f s of depth maps before), wall %.3f s -> "
            "render_live.png\n",
            live->shade_seconds, s->live_setup_seconds, live->wall_seconds);
-    printf("    baked: shading %.4f s, wall %.3f s -> render_baked.png\n", baked->shade_seconds,
-           baked->wall_seconds);
-    printf("    baked shading is %.1fx faster than live\n", ratio);
+    printf("    baked: shading %.4f s, wall %.3f s -> render_baked.png (first frame: reads and "
+           "decodes the tiles)\n",
+           baked->shade_seconds, baked->wall_seconds);
+    printf("    baked: shading %.4f s, wall %.3f s on the next frame (tile cache warm, the same "
+           "image)\n",
+           warm->shade_seconds, warm->wall_seconds);
+    printf("    baked shading is %.1fx faster than live on the first frame, %.1fx on the next\n",
+           ratio, ratio_warm);
     printf("  compare: PSNR of baked against live %.2f dB over %zu covered pixels (sRGB), "
            "max |diff| %.3f, mean %.5f\n",
            s->cmp.psnr_db, s->cmp.pixels, s->cmp.max_diff, s->cmp.mean_diff);
@@ -673,9 +694,9 @@ static void print_report(demo_state *s)
            HEAT_SCALE);
     printf("  total:   %.2f s\n", now_seconds() - s->start);
     printf("demo: live_shade_s=%.4f baked_shade_s=%.4f ratio=%.2f psnr_db=%.2f bake_files=%zu "
-           "bake_bytes=%llu\n",
+           "bake_bytes=%llu baked_warm_shade_s=%.4f ratio_warm=%.2f\n",
            live->shade_seconds, baked->shade_seconds, ratio, s->cmp.psnr_db, s->bake.file_count,
-           (unsigned long long)s->bake.bytes);
+           (unsigned long long)s->bake.bytes, warm->shade_seconds, ratio_warm);
 }
 
 static void free_state(demo_state *s)
