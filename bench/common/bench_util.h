@@ -15,7 +15,11 @@ extern "C" {
 void pb_bench_set_program(const char *name);
 
 /* Prints "PROGRAM: WHAT" and, with an error, ": " and the formatted error
- * on standard error; exits 1. */
+ * on standard error; exits 1.  Marked noreturn so that compilers and the
+ * static analysers know a failed check does not fall through. */
+#if defined(__GNUC__)
+__attribute__((noreturn))
+#endif
 void pb_bench_die(const char *what, const pb_error *err);
 
 /* Seconds on CLOCK_MONOTONIC: wall time between two calls. */
