@@ -11,7 +11,9 @@
  * in two sets: power-of-two rates (2^j, j uniform in 0..K: one level,
  * bilinear) and non-power-of-two rates (2^x, x uniform in [0, K]: two
  * levels, bilinear each, blended); and a third set, "coherent", of what a
- * renderer shading grids point by point asks (make_coherent).  Each
+ * renderer shading grids point by point asks (make_coherent); and a
+ * fourth, "grid", of what the project's renderer asks: rates 16-64, every
+ * grid vertex in order (make_grid).  Each
  * lookup is done three ways, the three loops interleaved repeat by repeat:
  *   ours   pb_sampler_point (through the tile cache, warmed by one untimed
  *          run: every lookup is a cache hit);
@@ -387,6 +389,32 @@ static void make_coherent(const floor_bake *fb, int kmax, lookup *ls, size_t n)
     }
 }
 
+/* What the project's renderer (src/render/render.c) asks when it shades
+ * through point lookups: it dices a quad at a rate from its screen size,
+ * mostly 16-64, and shades every grid vertex.  So: a random quad, a rate n
+ * uniform in [16, 64] (du = dv = 1/n, mostly not a power of two), its
+ * (n + 1)^2 vertices (x / n, y / n) in row order, then the next quad. */
+static void make_grid(const floor_bake *fb, lookup *ls, size_t n)
+{
+    size_t i = 0;
+    while (i < n) {
+        uint32_t p;
+        do
+            p = (uint32_t)(rnd() * (double)fb->quad_count);
+        while (fb->quads[p].k < 0);
+        const uint32_t rate = 16 + (uint32_t)(rnd() * 49.0);
+        for (uint32_t y = 0; y <= rate && i < n; y++)
+            for (uint32_t x = 0; x <= rate && i < n; x++, i++) {
+                ls[i].ptex = p;
+                ls[i].face = fb->quads[p].face;
+                ls[i].quad = fb->quads[p].quad;
+                ls[i].u = (double)x / rate;
+                ls[i].v = (double)y / rate;
+                ls[i].d = 1.0 / rate;
+            }
+    }
+}
+
 static void run_set(const char *name, pb_sampler *s, const floor_bake *fb, pb_bench_oiio *oiio,
                     const lookup *ls, size_t n, int repeat, int threads)
 {
@@ -453,7 +481,7 @@ int main(int argc, char **argv)
     int rows = 24, cols = 48, repeat = 5, use_oiio = 1, threads = 1;
     uint32_t size = 512, max_res = 32;
     size_t n = 1000000;
-    const char *scene_dir = NULL, *baked = NULL;
+    const char *scene_dir = NULL, *baked = NULL, *only = NULL; /* --set: one set (profiling) */
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--rows") && i + 1 < argc)
             rows = atoi(argv[++i]);
@@ -475,17 +503,24 @@ int main(int argc, char **argv)
             baked = argv[++i];
         else if (!strcmp(argv[i], "--no-oiio"))
             use_oiio = 0;
+        else if (!strcmp(argv[i], "--set") && i + 1 < argc)
+            only = argv[++i];
         else {
             printf(
                 "usage: bench_sampler [--rows R] [--cols C] [--size W] [--max-res N]\n"
                 "                     [--lookups N] [--repeat R] [--scene-dir DIR | --baked OUT]\n"
-                "                     [--threads T] [--no-oiio]\n");
+                "                     [--threads T] [--no-oiio] [--set pow2|npot|coherent|grid]\n");
             return strcmp(argv[i], "--help") ? 2 : 0;
         }
     }
     if (rows < 3 || cols < 3 || size < 16 || repeat < 1 || n < 1 || max_res < 1 || threads < 1 ||
         threads > 64 || (max_res & (max_res - 1)) || max_res > 4096)
         return 2;
+    if (only && strcmp(only, "pow2") && strcmp(only, "npot") && strcmp(only, "coherent") &&
+        strcmp(only, "grid")) {
+        fprintf(stderr, "bench_sampler: --set %s: expected pow2, npot, coherent or grid\n", only);
+        return 2;
+    }
 
     char temp[] = "/tmp/pb_bench_sampler_XXXXXX", out[1100], path[1100];
     const char *dir = scene_dir;
@@ -544,7 +579,8 @@ int main(int argc, char **argv)
                "coverage)\n",
                rows, cols, fb.quad_count, size, size, max_res, kmax, fb.file_count);
     printf("# %zu lookups per set (pow2, npot: random; coherent: quad by quad, each quad's grid "
-           "in order), best of %d interleaved runs; ours warmed by one "
+           "in order; grid: a renderer's grids, rate 16-64, (n+1)^2 vertices in order), best of %d "
+           "interleaved runs; ours warmed by one "
            "untimed run (cache hits only); 1 thread, thread CPU time%s\n",
            n, repeat,
            oiio ? "; oiio = TextureSystem::texture, trilinear MIP, bilinear, clamp"
@@ -552,12 +588,22 @@ int main(int argc, char **argv)
     lookup *ls = malloc(n * sizeof *ls);
     if (!ls)
         pb_bench_die("out of memory", NULL);
-    make_lookups(&fb, kmax, 1, ls, n);
-    run_set("pow2", s, &fb, oiio, ls, n, repeat, threads);
-    make_lookups(&fb, kmax, 0, ls, n);
-    run_set("npot", s, &fb, oiio, ls, n, repeat, threads);
-    make_coherent(&fb, kmax, ls, n);
-    run_set("coherent", s, &fb, oiio, ls, n, repeat, threads);
+    if (!only || !strcmp(only, "pow2")) {
+        make_lookups(&fb, kmax, 1, ls, n);
+        run_set("pow2", s, &fb, oiio, ls, n, repeat, threads);
+    }
+    if (!only || !strcmp(only, "npot")) {
+        make_lookups(&fb, kmax, 0, ls, n);
+        run_set("npot", s, &fb, oiio, ls, n, repeat, threads);
+    }
+    if (!only || !strcmp(only, "coherent")) {
+        make_coherent(&fb, kmax, ls, n);
+        run_set("coherent", s, &fb, oiio, ls, n, repeat, threads);
+    }
+    if (!only || !strcmp(only, "grid")) {
+        make_grid(&fb, ls, n);
+        run_set("grid", s, &fb, oiio, ls, n, repeat, threads);
+    }
     pb_sampler_stats stats;
     pb_sampler_get_stats(s, &stats);
     printf("# tile cache: %zu tiles, %zu bytes, %llu hits, %llu misses\n", stats.tiles_cached,

@@ -606,7 +606,7 @@ _Static_assert(BLOCKS_FLOATS / 2 >= 2 * GRID_SIDE * MAX_STRIDE, "two rows per le
  * as before (the memo is BLOCKS_FLOATS per thread outside it, and its
  * lookups are not counted as cache hits); the key carries the sampler's
  * unique serial (a sampler closed and another opened at the same address
- * is not mistaken for it).  A random lookup pays only the key compare. */
+ * is not mistaken for it).  A random lookup pays only the compares. */
 typedef struct memo_key {
     uint64_t serial;
     const pb_sampler_quad_rec *rec;
@@ -614,21 +614,41 @@ typedef struct memo_key {
     int32_t j0, levels;
 } memo_key;
 
+/* A grid asks the same quad and rate point after point, so the memo also
+ * keeps what the previous call derived from them: pb_sampler_point's
+ * (face, quad, variable) -> quad_ref (the tables are immutable once open,
+ * and a file once ready stays ready, so a quad_ref stays valid for the
+ * sampler's life; ref_serial 0: none), and the level(s) and blend weight
+ * of the previous rate (rate_serial 0: none). */
 typedef struct point_memo {
     memo_key last;   /* the previous lookup's */
     uint32_t run;    /* lookups in a row with that key */
     memo_key filled; /* the blocks in texels (serial 0: none) */
     uint32_t b[2];
     size_t offset[2];
+    uint64_t ref_serial;
+    size_t ref_subdiv, ref_variable;
+    uint32_t ref_face, ref_quad;
+    quad_ref ref;
+    uint64_t rate_serial;
+    const pb_sampler_quad_rec *rate_rec;
+    double rate, rate_t;
+    int32_t rate_j0;
     float texels[BLOCKS_FLOATS];
 } point_memo;
 
 static _Thread_local point_memo memo;
 
-static int same_key(const memo_key *a, const memo_key *b)
+/* Field by field against values in registers: with a key built on the
+ * stack and compared to the memo, gcc merged j0 and levels into one 64-bit
+ * load of two fresh 32-bit stores, a store-forwarding stall that took
+ * about half of sample_point's time on memo hits (perf, bench_sampler's
+ * grid set). */
+static int key_is(const memo_key *k, uint64_t serial, const pb_sampler_quad_rec *rec,
+                  const pb_sampler_file *file, int32_t j0, int32_t levels)
 {
-    return a->serial == b->serial && a->rec == b->rec && a->file == b->file && a->j0 == b->j0 &&
-           a->levels == b->levels;
+    return k->serial == serial && k->rec == rec && k->file == file && k->j0 == j0 &&
+           k->levels == levels;
 }
 
 /* Fills the memo with key's blocks (PB_ERR_LIMIT: they do not fit). */
@@ -652,12 +672,12 @@ static pb_result memo_fill(pb_sampler *s, const quad_ref *q, const memo_key *key
     return r;
 }
 
-static void memo_value(const pb_sampler *s, const memo_key *key, int32_t e, double u, double v,
-                       uint32_t stride, float *out)
+static void memo_value(const pb_sampler *s, const point_memo *m, int32_t j, int32_t e, double u,
+                       double v, uint32_t stride, float *out)
 {
-    const lattice_pos x = lattice_at(s, key->j0 + e, u), y = lattice_at(s, key->j0 + e, v);
-    const float *blk = memo.texels + memo.offset[e];
-    const size_t row = (size_t)memo.b[e] * stride;
+    const lattice_pos x = lattice_at(s, j + e, u), y = lattice_at(s, j + e, v);
+    const float *blk = m->texels + m->offset[e];
+    const size_t row = (size_t)m->b[e] * stride;
     const float *r0 = blk + y.i0 * row, *r1 = blk + y.i1 * row;
     bilerp(r0 + x.i0 * stride, r0 + x.i1 * stride, r1 + x.i0 * stride, r1 + x.i1 * stride, x, y,
            stride, out);
@@ -679,20 +699,38 @@ static int32_t rate_levels(int32_t k, double rate, double *t)
 static pb_result sample_point(pb_sampler *s, const quad_ref *q, double u, double v, double rate,
                               float *out, pb_error *err)
 {
+    point_memo *m = &memo; /* one TLS address computation per call */
     double t;
-    const int32_t j0 = rate_levels(q->rec->k, rate, &t);
-    const memo_key key = {s->serial, q->rec, q->file, j0, t > 0.0 ? 2 : 1};
-    memo.run = same_key(&key, &memo.last) ? memo.run + 1 : 1;
-    memo.last = key;
-    if (memo.run >= 3 && (same_key(&key, &memo.filled) || memo_fill(s, q, &key, NULL) == PB_OK)) {
-        float a[MAX_STRIDE], b[MAX_STRIDE];
-        memo_value(s, &key, 0, u, v, q->stride, a);
-        if (key.levels == 2) {
-            memo_value(s, &key, 1, u, v, q->stride, b);
-            for (uint32_t c = 0; c < q->stride; c++)
-                a[c] = lerpf(a[c], b[c], (float)t);
+    int32_t j0;
+    if (m->rate_serial == s->serial && m->rate_rec == q->rec && m->rate == rate) {
+        j0 = m->rate_j0; /* log2 of the same rate for the same quad: the same result */
+        t = m->rate_t;
+    } else {
+        j0 = rate_levels(q->rec->k, rate, &t);
+        m->rate_serial = s->serial;
+        m->rate_rec = q->rec;
+        m->rate = rate;
+        m->rate_j0 = j0;
+        m->rate_t = t;
+    }
+    const int32_t levels = t > 0.0 ? 2 : 1;
+    if (key_is(&m->last, s->serial, q->rec, q->file, j0, levels)) {
+        m->run++;
+    } else {
+        m->run = 1;
+        m->last = (memo_key){s->serial, q->rec, q->file, j0, levels};
+    }
+    if (m->run >= 3 && (key_is(&m->filled, s->serial, q->rec, q->file, j0, levels) ||
+                        memo_fill(s, q, &m->last, NULL) == PB_OK)) {
+        if (levels == 1) {
+            memo_value(s, m, j0, 0, u, v, q->stride, out);
+            return PB_OK;
         }
-        memcpy(out, a, q->stride * sizeof(float));
+        float a[MAX_STRIDE], b[MAX_STRIDE];
+        memo_value(s, m, j0, 0, u, v, q->stride, a);
+        memo_value(s, m, j0, 1, u, v, q->stride, b);
+        for (uint32_t c = 0; c < q->stride; c++)
+            out[c] = lerpf(a[c], b[c], (float)t);
         return PB_OK;
     }
     /* Both levels' texels in one cache call (one lock for hits). */
@@ -938,14 +976,26 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
     if (!(du > 0.0 && dv > 0.0 && isfinite(du) && isfinite(dv)))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "sampler_point: du, dv = %g, %g must be positive and finite", du, dv);
-    uint32_t ptex;
-    pb_result r = pb_sampler_ptex(s, subdiv, face, quad, &ptex, err);
-    if (r != PB_OK)
-        return r;
+    point_memo *m = &memo;
     quad_ref q;
-    r = resolve(s, subdiv, ptex, variable, &q, err);
-    if (r != PB_OK)
-        return r;
+    if (m->ref_serial == s->serial && m->ref_face == face && m->ref_quad == quad &&
+        m->ref_subdiv == subdiv && m->ref_variable == variable) {
+        q = m->ref; /* the previous call's quad: already checked and resolved */
+    } else {
+        uint32_t ptex;
+        pb_result r = pb_sampler_ptex(s, subdiv, face, quad, &ptex, err);
+        if (r != PB_OK)
+            return r;
+        r = resolve(s, subdiv, ptex, variable, &q, err);
+        if (r != PB_OK)
+            return r;
+        m->ref_serial = s->serial;
+        m->ref_subdiv = subdiv;
+        m->ref_variable = variable;
+        m->ref_face = face;
+        m->ref_quad = quad;
+        m->ref = q;
+    }
     double rate = fmax(1.0 / du, 1.0 / dv);
     return sample_point(s, &q, u, v, rate, out, err);
 }
