@@ -3,7 +3,7 @@
 # Usage: scripts/install-deps.sh [build|test]   (test also installs the reference tools)
 # As root it runs apt-get; otherwise it prints the exact line to run and fails.
 set -eu
-build_pkgs="cmake make gcc g++ pkg-config libpng-dev libtiff-dev libopenexr-dev libcjson-dev"
+build_pkgs="cmake make gcc g++ pkg-config zlib1g-dev libpng-dev libtiff-dev libopenexr-dev libcjson-dev"
 test_pkgs="libosd-dev openimageio-tools libopenimageio-dev libtiff-tools openexr clang libclang-rt-14-dev cppcheck clang-tidy clang-format"
 want="$build_pkgs"
 [ "${1:-build}" = test ] && want="$want $test_pkgs"
