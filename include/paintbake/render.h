@@ -45,6 +45,9 @@ extern "C" {
 /* Surfaces are two-sided: a micropolygon seen from behind is drawn (and lit
  * as if its normal were flipped toward the eye) unless cull_backfaces is
  * set. */
+/* pb_render_options.ambient for no ambient light (0 is the default, 0.2). */
+#define PB_RENDER_AMBIENT_NONE (-1.0)
+
 typedef enum pb_render_lighting {
     PB_RENDER_LIT = 0, /* colour * (ambient + (1 - ambient) * |N . L|), L = to the eye */
     PB_RENDER_UNLIT    /* the shaded colour as is (for comparing paint, not shapes) */
@@ -62,7 +65,7 @@ typedef struct pb_render_options {
     double mp_size;         /* target micropolygon edge in pixels; 0 = 1.0 */
     uint32_t max_rate;      /* largest dicing rate; 0 = 256 (<= PB_MAX_DICE_RATE) */
     pb_render_lighting lighting;
-    double ambient;      /* LIT only; 0 = 0.2, in [0, 1] */
+    double ambient;      /* LIT only: in [0, 1]; 0 = 0.2, PB_RENDER_AMBIENT_NONE = none */
     float background[3]; /* linear RGB of uncovered pixels (alpha 0 there) */
     /* 0 = 1.  Each thread holds its own depth, owner and colour buffers
      * (20 bytes a pixel); no more threads than quads run. */

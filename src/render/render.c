@@ -259,10 +259,12 @@ static pb_result check_options(const pb_subdiv *geometry, const pb_shader *shade
         o->max_rate = 256;
     if (o->lighting != PB_RENDER_LIT && o->lighting != PB_RENDER_UNLIT)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "render: unknown lighting");
-    if (!(o->ambient >= 0.0 && o->ambient <= 1.0))
+    if (o->ambient == PB_RENDER_AMBIENT_NONE)
+        o->ambient = 0.0;
+    else if (!(o->ambient >= 0.0 && o->ambient <= 1.0))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "render: ambient must be in [0, 1]");
-    if (o->ambient == 0.0)
+    else if (o->ambient == 0.0)
         o->ambient = 0.2;
     const pb_camera *c = &o->camera;
     int cam_ok = c->world_to_camera[15] == 1.0 && c->camera_to_world[15] == 1.0;

@@ -437,43 +437,49 @@ PB_TEST(head_light)
         return;
     const pb_subdiv *g = scene->subdivs[0].poses[0].subdiv;
     const double eye[3] = {0.8, -0.6, 1.6}, at[3] = {0, 0, 0};
-    pb_render_options o = look_at(eye, at, 70.0, 160, 160);
-    o.ambient = 0.25;
-    pb_image *lit = rf_render(g, live, 0, &o, NULL);
-    o.lighting = PB_RENDER_UNLIT;
-    pb_image *unlit = rf_render(g, live, 0, &o, NULL);
-    PB_CHECK(lit && unlit);
-    if (lit && unlit) {
-        double worst = 0.0;
-        size_t n = 0;
-        for (uint32_t j = 0; j < 160; j++)
-            for (uint32_t i = 0; i < 160; i++) {
-                double P[3];
-                if (!rf_inside(lit, i, j, 1) || !hit_plane(&o.camera, 160, 160, i, j, P))
-                    continue;
-                double L[3];
-                pb_camera_direction_to_eye(&o.camera, P, L);
-                double want = 0.25 + 0.75 * fabs(L[2]);
-                const float *a = lit->pixels + ((size_t)j * 160 + i) * 4;
-                const float *b = unlit->pixels + ((size_t)j * 160 + i) * 4;
-                for (int c = 0; c < 3; c++)
-                    worst = fmax(worst, fabs(a[c] - want * b[c]));
-                n++;
-            }
-        fprintf(stderr, "head light: max error %.2e over %zu pixels\n", worst, n);
-        PB_CHECK(n > 5000);
-        PB_CHECK(worst < 2e-4);
+    /* 0.25, and none at all (PB_RENDER_AMBIENT_NONE: lit = |N . L| unlit) */
+    static const double ambients[2] = {0.25, PB_RENDER_AMBIENT_NONE};
+    for (int t = 0; t < 2; t++) {
+        const double a = ambients[t] < 0.0 ? 0.0 : ambients[t];
+        pb_render_options o = look_at(eye, at, 70.0, 160, 160);
+        o.ambient = ambients[t];
+        pb_image *lit = rf_render(g, live, 0, &o, NULL);
+        o.lighting = PB_RENDER_UNLIT;
+        pb_image *unlit = rf_render(g, live, 0, &o, NULL);
+        PB_CHECK(lit && unlit);
+        if (lit && unlit) {
+            double worst = 0.0;
+            size_t n = 0;
+            for (uint32_t j = 0; j < 160; j++)
+                for (uint32_t i = 0; i < 160; i++) {
+                    double P[3];
+                    if (!rf_inside(lit, i, j, 1) || !hit_plane(&o.camera, 160, 160, i, j, P))
+                        continue;
+                    double L[3];
+                    pb_camera_direction_to_eye(&o.camera, P, L);
+                    double want = a + (1.0 - a) * fabs(L[2]);
+                    const float *pa = lit->pixels + ((size_t)j * 160 + i) * 4;
+                    const float *pb = unlit->pixels + ((size_t)j * 160 + i) * 4;
+                    for (int c = 0; c < 3; c++)
+                        worst = fmax(worst, fabs(pa[c] - want * pb[c]));
+                    n++;
+                }
+            fprintf(stderr, "head light, ambient %g: max error %.2e over %zu pixels\n", a, worst,
+                    n);
+            PB_CHECK(n > 5000);
+            PB_CHECK(worst < 2e-4);
+        }
+        pb_image_destroy(lit);
+        pb_image_destroy(unlit);
     }
-    pb_image_destroy(lit);
-    pb_image_destroy(unlit);
 
     pb_render_options ortho = look_at(eye, at, 70.0, 96, 96);
     const double up[3] = {0, 1, 0}, e2[3] = {0.3, 0.2, 4}, a2[3] = {0.3, 0.2, 0};
     PB_CHECK(pb_camera_look_at(e2, a2, up, PB_PROJECTION_ORTHOGRAPHIC, 2.5, &ortho.camera, NULL) ==
              PB_OK);
-    lit = rf_render(g, live, 0, &ortho, NULL);
+    pb_image *lit = rf_render(g, live, 0, &ortho, NULL);
     ortho.lighting = PB_RENDER_UNLIT;
-    unlit = rf_render(g, live, 0, &ortho, NULL);
+    pb_image *unlit = rf_render(g, live, 0, &ortho, NULL);
     PB_CHECK(lit && unlit && rf_covered(lit) > 2000);
     if (lit && unlit)
         PB_CHECK(memcmp(lit->pixels, unlit->pixels, (size_t)96 * 96 * 4 * sizeof(float)) == 0);

@@ -162,10 +162,10 @@ static int parse_options(int argc, char **argv, render_cli *o)
         } else if (pb_args_flag(&args, "--unlit")) {
             o->options.lighting = PB_RENDER_UNLIT;
         } else if (pb_args_value(&args, "--ambient", &value)) {
-            /* 0 in the options means the default: the smallest positive
-             * double is no ambient light in any visible way */
+            /* 0 in the options means the default (zero-initialised
+             * options), so --ambient 0 asks for none explicitly */
             if (pb_args_double(&args, "--ambient", value, 0.0, 1.0, &real))
-                o->options.ambient = real > 0.0 ? real : 1e-300;
+                o->options.ambient = real > 0.0 ? real : PB_RENDER_AMBIENT_NONE;
         } else if (pb_args_flag(&args, "--cull-backfaces")) {
             o->options.cull_backfaces = 1;
         } else if (pb_args_threads(&args, &o->options.thread_count)) {
