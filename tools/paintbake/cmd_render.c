@@ -12,6 +12,8 @@
 #include "cli_util.h"
 #include "commands.h"
 
+#include "../../src/core/names.h" /* header-only: the list the library's messages use */
+
 #include <paintbake/paintbake.h>
 #include <paintbake/render.h>
 #include <paintbake/sampler.h>
@@ -267,24 +269,6 @@ static pb_result load_geometry(const render_cli *o, const pb_scene_subdiv *sd,
     return r;
 }
 
-/* "a, b, c" of the names at `base` (each the first member of a record of
- * `stride` bytes), "none" when there are none, cut with "..." to fit. */
-static const char *name_list(char *buf, size_t size, const void *base, size_t count, size_t stride)
-{
-    size_t used = 0;
-    buf[0] = '\0';
-    for (size_t i = 0; i < count; i++) {
-        const char *n = *(char *const *)((const char *)base + i * stride);
-        int w = snprintf(buf + used, size - used, "%s%s", i ? ", " : "", n);
-        if (w < 0 || (size_t)w >= size - used) {
-            snprintf(buf + (used < size - 4 ? used : size - 4), 4, "...");
-            return buf;
-        }
-        used += (size_t)w;
-    }
-    return count ? buf : "none";
-}
-
 /* Finds the pose to draw and the view to look through (NULL with --camera). */
 static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
                                 const pb_scene_pose **out_pose, const pb_scene_view **out_view,
@@ -301,7 +285,7 @@ static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
             return pb_error_set(
                 err, PB_ERR_NOT_FOUND, NULL, 0, "subdiv '%s' has no pose named '%s' (it has: %s)",
                 sd->name, o->pose_name,
-                name_list(names, sizeof names, sd->poses, sd->pose_count, sizeof *sd->poses));
+                pb_name_list(names, sizeof names, sd->poses, sd->pose_count, sizeof *sd->poses, 0));
         *out_pose = &sd->poses[p];
     }
     if (!o->view_name)
@@ -322,8 +306,8 @@ static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
     return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
                         "pose '%s' of subdiv '%s' has no view named '%s' (it has: %s)",
                         (*out_pose)->name, sd->name, o->view_name,
-                        name_list(names, sizeof names, (*out_pose)->views, (*out_pose)->view_count,
-                                  sizeof *(*out_pose)->views));
+                        pb_name_list(names, sizeof names, (*out_pose)->views,
+                                     (*out_pose)->view_count, sizeof *(*out_pose)->views, 0));
 }
 
 static pb_scene *read_scene(const render_cli *o, pb_error *err)
