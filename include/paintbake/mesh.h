@@ -174,6 +174,26 @@ PB_API pb_result pb_mesh_parse_obj(const char *text, size_t text_size, const cha
 /* Frees a mesh.  Accepts NULL. */
 PB_API void pb_mesh_destroy(pb_mesh *mesh);
 
+/* Whether mesh `b` has another topology than mesh `a`, so that b's
+ * positions cannot pose a surface built on a (pb_subdiv_create_posed).
+ * Topology here is the vertex count, the face count, each face's size and
+ * its vertex indices in order (a face whose corners are rotated or
+ * reversed differs).  The subdivision tags (creases, corners, holes) and
+ * the settings do not count: a pose takes its surface's tags, and a caller
+ * that cares compares them itself (the scene reader warns when a pose
+ * mesh's tags differ).  Returns 0 if the topologies are the same (`why`
+ * is then ""); else nonzero, with the first difference written to `why` (truncated to
+ * why_size bytes, NUL-terminated; `why` may be NULL when why_size is 0),
+ * describing b against a and calling a `a_name` (NULL: "the other mesh"):
+ *   "5 vertices, the subdiv's mesh has 4"
+ *   "3 faces, the subdiv's mesh has 2"
+ *   "face 1 has 3 vertices, in the subdiv's mesh 4"
+ *   "face 1 (0-based) differs: its vertex 2 is 7, in the subdiv's mesh 5"
+ * Face and vertex numbers are 0-based.  Linear in the mesh size; reads
+ * only, so safe on shared meshes from any thread. */
+PB_API int pb_mesh_topology_differs(const pb_mesh *a, const pb_mesh *b, const char *a_name,
+                                    char *why, size_t why_size);
+
 /* Number of vertices of face f (no range check: f < face_count). */
 static inline uint32_t pb_mesh_face_size(const pb_mesh *mesh, size_t f)
 {

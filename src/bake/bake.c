@@ -25,6 +25,7 @@
 #include "bake/bake_internal.h"
 #include "bake/manifest.h"
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -1547,8 +1548,9 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
             break;
     }
     if (b->o.layout == PB_BAKE_LAYOUT_ATLAS && atomic_load(&b->files_written) != b->file_count)
-        return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "bake: %zu of %zu files unwritten",
-                            b->file_count - atomic_load(&b->files_written), b->file_count);
+        return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "bake: %zu of %zu %s unwritten",
+                            b->file_count - atomic_load(&b->files_written), b->file_count,
+                            pb_plural(b->file_count, "file", "files"));
     b->stats.quads_shaded = b->work_count;
     b->stats.shade_seconds = now_seconds() - t_shade;
     b->stats.shade_grid_seconds = b->shade_grid_seconds;

@@ -642,6 +642,7 @@ static pb_result parse_tag(obj_parser *ps)
     ps->tag_ints.count = 0;
     ps->tag_floats.count = 0;
     static const char *const kinds[3] = {"ints", "floats", "strings"};
+    static const char *const kinds_one[3] = {"int", "float", "string"};
     const char *string = NULL;
     size_t string_length = 0;
     for (int k = 0; k < 3; k++) {
@@ -649,7 +650,8 @@ static pb_result parse_tag(obj_parser *ps)
             skip_blanks(ps);
             if (at_statement_end(ps))
                 return parse_error(ps, PB_ERR_PARSE, "tag '%s' announces %lld %s but has only %lld",
-                                   tag_name, counts[k], kinds[k], i);
+                                   tag_name, counts[k], counts[k] == 1 ? kinds_one[k] : kinds[k],
+                                   i);
             if (k == 0) {
                 long long v;
                 if (!scan_integer(ps->p, &v, &end) || !is_delimiter(end))
@@ -709,7 +711,8 @@ static pb_result interpret_tag(obj_parser *ps, tag_kind kind, const char *tag_na
         size_t per_item = crease ? 2 : 1;
         if (crease && n_ints % 2 != 0)
             return parse_error(ps, PB_ERR_PARSE,
-                               "crease tag has %zu ints; it needs pairs of vertex indices", n_ints);
+                               "crease tag has %zu %s; it needs pairs of vertex indices", n_ints,
+                               pb_plural(n_ints, "int", "ints"));
         if (n_ints > 0 && n_floats == 0)
             return parse_error(ps, PB_ERR_PARSE, "%s tag has no sharpness value", tag_name);
         /* OpenSubdiv's rule: the item starting at int j takes floats[j] if
@@ -874,8 +877,9 @@ static pb_result check_forward_references(obj_parser *ps)
                 ps->line = lines[f];
                 pb_result r = parse_error(ps, PB_ERR_INVALID_INPUT,
                                           "vertex index '%s' out of range: the file has %zu "
-                                          "vertices",
-                                          nth_token(p, k, shown), ps->vertex_count);
+                                          "%s",
+                                          nth_token(p, k, shown), ps->vertex_count,
+                                          pb_plural(ps->vertex_count, "vertex", "vertices"));
                 pb_error_set_where(ps->err, "face %zu", f);
                 return r;
             }

@@ -11,6 +11,7 @@
 #include "paint/image_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <errno.h>
 #include <math.h>
@@ -119,7 +120,8 @@ pb_result pb_image_read(const char *path, const pb_image_read_options *options,
     }
     if (n < 8)
         return pb_error_set(err, PB_ERR_PARSE, path, 0,
-                            "file too short (%zu bytes) to be a PNG, TIFF or OpenEXR image", n);
+                            "file too short (%zu %s) to be a PNG, TIFF or OpenEXR image", n,
+                            pb_plural(n, "byte", "bytes"));
     return pb_error_set(err, PB_ERR_UNSUPPORTED, path, 0,
                         "not a PNG, TIFF or OpenEXR image (unknown magic bytes)");
 }

@@ -17,6 +17,7 @@
 #include "paint/image_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <limits.h>
 #include <stdarg.h>
@@ -118,8 +119,8 @@ static pb_result read_tiff_pixels(TIFF *tif, const char *path, pb_tiff_state *st
         uint32_t strips_per_plane = (h + rps - 1) / rps;
         uint32_t nstrips = TIFFNumberOfStrips(tif);
         if ((uint64_t)strips_per_plane * planes > nstrips)
-            return pb_error_set(err, PB_ERR_PARSE, path, 0, "TIFF has %u strips, %u expected",
-                                nstrips, strips_per_plane * planes);
+            return pb_error_set(err, PB_ERR_PARSE, path, 0, "TIFF has %u %s, %u expected", nstrips,
+                                pb_plural(nstrips, "strip", "strips"), strips_per_plane * planes);
         tmsize_t ssize = TIFFStripSize(tif);
         size_t need;
         if (ssize <= 0 || !pb_mul_size((size_t)w * rps, spp * bps, &need) || (size_t)ssize < need)
@@ -260,8 +261,8 @@ pb_result pb_image_read_tiff(const char *path, size_t max_pixels, pb_image **out
         goto done;
     }
     if (photometric == PHOTOMETRIC_RGB && spp < 3) {
-        status =
-            pb_error_set(err, PB_ERR_PARSE, path, 0, "RGB TIFF with %u samples per pixel", spp);
+        status = pb_error_set(err, PB_ERR_PARSE, path, 0, "RGB TIFF with %u %s per pixel", spp,
+                              pb_plural(spp, "sample", "samples"));
         goto done;
     }
     uint16_t extra_count = 0;

@@ -135,39 +135,6 @@ static pb_result read_text_file(const char *path, size_t max_bytes, char **out_t
     return PB_OK;
 }
 
-/* The first difference between two meshes' topology, or 0 if none. */
-static int topology_differs(const pb_mesh *a, const pb_mesh *b, char *why, size_t why_size)
-{
-    if (a->vertex_count != b->vertex_count) {
-        snprintf(why, why_size, "%zu %s, the subdiv's mesh has %zu", b->vertex_count,
-                 pb_plural(b->vertex_count, "vertex", "vertices"), a->vertex_count);
-        return 1;
-    }
-    if (a->face_count != b->face_count) {
-        snprintf(why, why_size, "%zu %s, the subdiv's mesh has %zu", b->face_count,
-                 pb_plural(b->face_count, "face", "faces"), a->face_count);
-        return 1;
-    }
-    for (size_t f = 0; f < a->face_count; f++) {
-        uint32_t na = pb_mesh_face_size(a, f), nb = pb_mesh_face_size(b, f);
-        if (na != nb) {
-            snprintf(why, why_size, "face %zu has %u %s, in the subdiv's mesh %u", f, nb,
-                     pb_plural(nb, "vertex", "vertices"), na);
-            return 1;
-        }
-        const uint32_t *va = a->face_vertices + a->face_offsets[f];
-        const uint32_t *vb = b->face_vertices + b->face_offsets[f];
-        for (uint32_t k = 0; k < na; k++)
-            if (va[k] != vb[k]) {
-                snprintf(why, why_size,
-                         "face %zu (0-based) differs: its vertex %u is %u, in the subdiv's mesh %u",
-                         f, k, vb[k], va[k]);
-                return 1;
-            }
-    }
-    return 0;
-}
-
 /* Whether two meshes carry the same subdivision tags and settings. */
 static int same_tags(const pb_mesh *a, const pb_mesh *b)
 {
@@ -206,7 +173,7 @@ static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_sce
         if (pb_mesh_read_obj(pose->mesh_path, &c->mesh_options, &mesh, &inner) != PB_OK)
             return lwrap(c, &inner, where);
         char why[256];
-        if (topology_differs(base, mesh, why, sizeof why)) {
+        if (pb_mesh_topology_differs(base, mesh, "the subdiv's mesh", why, sizeof why)) {
             char da[2 * PB_ERROR_FILE_SIZE], db[2 * PB_ERROR_FILE_SIZE];
             describe_path(da, sizeof da, pose->mesh_file, pose->mesh_path);
             describe_path(db, sizeof db, sub->mesh_file, sub->mesh_path);

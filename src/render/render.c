@@ -25,6 +25,7 @@
 #include "paintbake/render.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 #include "render/raster.h"
 
 #include <math.h>
@@ -234,8 +235,9 @@ static pb_result check_options(const pb_subdiv *geometry, const pb_shader *shade
     size_t quads = pb_subdiv_quad_count(geometry), want = pb_shader_quad_count(shader, subdiv);
     if (quads != want)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "render: the geometry has %zu quads, subdiv '%s' of the shader %zu",
-                            quads, pb_shader_subdiv_name(shader, subdiv), want);
+                            "render: the geometry has %zu %s, subdiv '%s' of the shader %zu", quads,
+                            pb_plural(quads, "quad", "quads"),
+                            pb_shader_subdiv_name(shader, subdiv), want);
     if (o->width == 0 || o->height == 0)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "render: image size %ux%u (width and height must be >= 1)",

@@ -13,6 +13,7 @@
 #include "texture/texture_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -393,8 +394,9 @@ pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixel
                             w->failed ? "failed earlier" : "is finished");
     if (w->next >= w->supplied_count) {
         w->failed = true;
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w->path, 0,
-                            "all %zu levels were already written", w->supplied_count);
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w->path, 0, "all %zu %s already written",
+                            w->supplied_count,
+                            pb_plural(w->supplied_count, "level was", "levels were"));
     }
     size_t level = w->next;
     pb_texture_size s = w->sizes[level];
@@ -402,8 +404,10 @@ pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixel
     if (pixels == NULL || value_count != need) {
         w->failed = true;
         pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w->path, 0,
-                     "%zu values given for a %ux%u level of %u channels (%zu values)", value_count,
-                     s.width, s.height, w->channel_count, need);
+                     "%zu %s given for a %ux%u level of %u %s (%zu %s)", value_count,
+                     pb_plural(value_count, "value", "values"), s.width, s.height, w->channel_count,
+                     pb_plural(w->channel_count, "channel", "channels"), need,
+                     pb_plural(need, "value", "values"));
         pb_error_set_where(err, "level %zu", level);
         return PB_ERR_INVALID_ARGUMENT;
     }
@@ -477,7 +481,8 @@ pb_result pb_texture_writer_finish(pb_texture_writer *w, pb_error *err)
     if (w->next != w->supplied_count) {
         w->failed = true;
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w->path, 0,
-                            "finished after %zu of %zu levels", w->next, w->supplied_count);
+                            "finished after %zu of %zu %s", w->next, w->supplied_count,
+                            pb_plural(w->supplied_count, "level", "levels"));
     }
     pb_result r = PB_OK;
     /* OpenEXR mipmaps go down to 1x1: filter the missing levels. */
@@ -589,8 +594,8 @@ pb_result pb_texture_crc_decode(pb_texture *t, size_t level, const char *text, s
     size_t n = strlen(text);
     if (n != count * 8) {
         pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
-                     "tile checksums: %zu hex digits for %zu tiles (8 per tile expected)", n,
-                     count);
+                     "tile checksums: %zu hex %s for %zu %s (8 per tile expected)", n,
+                     pb_plural(n, "digit", "digits"), count, pb_plural(count, "tile", "tiles"));
         pb_error_set_where(err, "level %zu", level);
         return PB_ERR_CORRUPT;
     }
@@ -922,7 +927,8 @@ pb_result pb_texture_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uin
     size_t need = (size_t)t->info.tile_width * t->info.tile_height * t->info.channel_count;
     if (out_count < need)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t->path, 0,
-                            "tile buffer of %zu floats: %zu needed", out_count, need);
+                            "tile buffer of %zu %s: %zu needed", out_count,
+                            pb_plural(out_count, "float", "floats"), need);
     return t->info.format == PB_TEXTURE_TIFF
                ? pb_texture_tiff_read_tile(t, level, tile_x, tile_y, out, err)
                : pb_texture_exr_read_tile(t, level, tile_x, tile_y, out, err);
@@ -939,7 +945,8 @@ pb_result pb_texture_read_level(pb_texture *t, size_t level, float *out, size_t 
     size_t need = (size_t)li->width * li->height * nc;
     if (out_count < need)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t->path, 0,
-                            "level buffer of %zu floats: %zu needed", out_count, need);
+                            "level buffer of %zu %s: %zu needed", out_count,
+                            pb_plural(out_count, "float", "floats"), need);
     float *tile = pb_calloc_array(tw * th, nc * sizeof(float));
     if (tile == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");

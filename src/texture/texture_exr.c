@@ -38,6 +38,7 @@
 #include "texture/texture_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -318,8 +319,10 @@ pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err)
     }
     if (commit && r == PB_OK) {
         if (ew->crc_length != ew->crc_total * 8)
-            r = pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "%zu tile checksums for %zu tiles",
-                             ew->crc_length / 8, ew->crc_total);
+            r = pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "%zu tile %s for %zu %s",
+                             ew->crc_length / 8,
+                             pb_plural(ew->crc_length / 8, "checksum", "checksums"), ew->crc_total,
+                             pb_plural(ew->crc_total, "tile", "tiles"));
         else if (pwrite(w->fd, ew->crc_text, ew->crc_length, (off_t)ew->crc_offset) !=
                  (ssize_t)ew->crc_length)
             r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the tile checksums: %s",
@@ -427,8 +430,8 @@ static pb_result check_part(pb_texture *t, exr_reader *er, int part,
         BAD(PB_ERR_CORRUPT, "level mode %d / rounding %d does not match the %s layout", (int)lm,
             (int)rm, pb_texture_layout_name(t->info.layout));
     if ((uint32_t)list->num_channels != t->info.channel_count)
-        BAD(PB_ERR_CORRUPT, "%d channels, but paintbake:channels names %u", list->num_channels,
-            t->info.channel_count);
+        BAD(PB_ERR_CORRUPT, "%d %s, but paintbake:channels names %u", list->num_channels,
+            pb_plural((size_t)list->num_channels, "channel", "channels"), t->info.channel_count);
     for (int i = 0; i < list->num_channels; i++) {
         const exr_attr_chlist_entry_t *e = list->entries + i;
         int k = -1;
@@ -459,8 +462,8 @@ static pb_result check_part(pb_texture *t, exr_reader *er, int part,
             (size_t)lx != pb_texture_full_level_count(w, h))
             BAD(PB_ERR_CORRUPT, "%d x %d mip levels for %ux%u", lx, ly, w, h);
         if (t->info.supplied_level_count > (size_t)lx)
-            BAD(PB_ERR_CORRUPT, "paintbake:supplied_levels %zu is over the %d levels",
-                t->info.supplied_level_count, lx);
+            BAD(PB_ERR_CORRUPT, "paintbake:supplied_levels %zu is over the %d %s",
+                t->info.supplied_level_count, lx, pb_plural((size_t)lx, "level", "levels"));
         t->levels = pb_calloc_array((size_t)lx, sizeof *t->levels);
         if (t->levels == NULL)
             BAD(PB_ERR_NO_MEMORY, "out of memory");
@@ -556,9 +559,9 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
         r = check_part(t, er, 0, limits, err);
     } else {
         if ((size_t)parts != t->info.supplied_level_count)
-            return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
-                                "%d parts, but paintbake:supplied_levels says %zu", parts,
-                                t->info.supplied_level_count);
+            return pb_error_set(
+                err, PB_ERR_CORRUPT, t->path, 0, "%d %s, but paintbake:supplied_levels says %zu",
+                parts, pb_plural((size_t)parts, "part", "parts"), t->info.supplied_level_count);
         t->levels = pb_calloc_array((size_t)parts, sizeof *t->levels);
         if (t->levels == NULL)
             return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
@@ -583,8 +586,9 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
         if (strlen(text) != total * 8)
             return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
                                 "paintbake:" PB_TEXTURE_CRC_KEY
-                                ": %zu hex digits for %zu tiles (8 per tile expected)",
-                                strlen(text), total);
+                                ": %zu hex %s for %zu %s (8 per tile expected)",
+                                strlen(text), pb_plural(strlen(text), "digit", "digits"), total,
+                                pb_plural(total, "tile", "tiles"));
         char *part_text = malloc(total * 8 + 1);
         if (part_text == NULL)
             return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");

@@ -34,6 +34,7 @@
 #include "texture/texture_internal.h"
 
 #include "core/checked.h"
+#include "core/names.h"
 
 #include <errno.h>
 #include <stdarg.h>
@@ -307,8 +308,9 @@ static pb_result check_directory(pb_texture *t, tiff_reader *tr, size_t dir,
             t->info.tile_width, t->info.tile_height);
     }
     if (spp != t->info.channel_count)
-        BAD(PB_ERR_CORRUPT, "%u samples per pixel for %u named channels", spp,
-            t->info.channel_count);
+        BAD(PB_ERR_CORRUPT, "%u %s per pixel for %u named %s", spp,
+            pb_plural(spp, "sample", "samples"), t->info.channel_count,
+            pb_plural(t->info.channel_count, "channel", "channels"));
     bool fp = t->info.data == PB_TEXTURE_HALF || t->info.data == PB_TEXTURE_FLOAT;
     if (bps != 8 * pb_texture_data_bytes(t->info.data) ||
         fmt != (fp ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT))
@@ -346,8 +348,8 @@ static pb_result check_directory(pb_texture *t, tiff_reader *tr, size_t dir,
     li->tiles_x = (w + tw - 1) / tw;
     li->tiles_y = (h + th - 1) / th;
     if ((uint64_t)TIFFNumberOfTiles(tif) != (uint64_t)li->tiles_x * li->tiles_y)
-        BAD(PB_ERR_CORRUPT, "%u tiles for %ux%u tiles", (unsigned)TIFFNumberOfTiles(tif),
-            li->tiles_x, li->tiles_y);
+        BAD(PB_ERR_CORRUPT, "%u %s for %ux%u tiles", (unsigned)TIFFNumberOfTiles(tif),
+            pb_plural(TIFFNumberOfTiles(tif), "tile", "tiles"), li->tiles_x, li->tiles_y);
     /* checksums: directory 0's came with the main description */
     const size_t tiles = (size_t)li->tiles_x * li->tiles_y;
     if (dir == 0) {

@@ -744,12 +744,12 @@ PB_TEST(err_tag_too_few_values)
 {
     expect_error(STRIP "t crease 2/1/0 0\n", PB_ERR_PARSE, 9, "announces 2 ints but has only 1",
                  NULL);
-    expect_error(STRIP "t crease 2/1/0 0 1\n", PB_ERR_PARSE, 9, "announces 1 floats but has only 0",
+    expect_error(STRIP "t crease 2/1/0 0 1\n", PB_ERR_PARSE, 9, "announces 1 float but has only 0",
                  NULL);
     /* A huge announced count is not allocated up front. */
     expect_error(STRIP "t hole 2147483647/0/0 0 1\n", PB_ERR_PARSE, 9, "announces 2147483647",
                  NULL);
-    expect_error(STRIP "t creasemethod 0/0/1\n", PB_ERR_PARSE, 9, "announces 1 strings", NULL);
+    expect_error(STRIP "t creasemethod 0/0/1\n", PB_ERR_PARSE, 9, "announces 1 string but", NULL);
 }
 
 PB_TEST(err_tag_too_many_values)

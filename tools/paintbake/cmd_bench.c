@@ -21,6 +21,8 @@
 #include "cli_util.h"
 #include "commands.h"
 
+#include "../../src/core/names.h" /* header-only: the library's counted nouns ("1 quad") */
+
 #include <paintbake/bake.h>
 #include <paintbake/paint.h>
 #include <paintbake/paintbake.h>
@@ -316,9 +318,11 @@ static pb_result bake_into(const pb_scene *scene, const bench_options *o, const 
     pb_bake_stats st;
     pb_result r = pb_bake_run(scene, &bo, dir, NULL, NULL, &st, err);
     if (r == PB_OK)
-        printf("# baked %zu quads into %zu files (%llu bytes) in %.3f s, %u threads: %s%s\n",
-               st.quad_count - st.hole_count, st.file_count, (unsigned long long)st.bytes,
-               st.seconds, o->grid.threads, dir,
+        printf("# baked %zu %s into %zu %s (%llu bytes) in %.3f s, %u %s: %s%s\n",
+               st.quad_count - st.hole_count,
+               pb_plural(st.quad_count - st.hole_count, "quad", "quads"), st.file_count,
+               pb_plural(st.file_count, "file", "files"), (unsigned long long)st.bytes, st.seconds,
+               o->grid.threads, pb_plural(o->grid.threads, "thread", "threads"), dir,
                o->keep_dir ? "" : " (temporary, removed at the end)");
     return r;
 }
@@ -397,13 +401,16 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     const uint32_t channels = s->scene->variables[job.live_variable].channels;
     if (pb_sampler_quad_count(s->sampler, job.baked_subdiv) != quad_total ||
         pb_sampler_variable_channels(s->sampler, job.baked_variable) != channels)
-        return pb_error_set(err, PB_ERR_INVALID_INPUT, bake_dir, 0,
-                            "the bake is not of this scene: subdiv '%s' has %zu quads and '%s' %u "
-                            "channels there, %zu and %u in the scene",
-                            o->subdiv_name, pb_sampler_quad_count(s->sampler, job.baked_subdiv),
-                            o->var_name,
-                            (unsigned)pb_sampler_variable_channels(s->sampler, job.baked_variable),
-                            quad_total, (unsigned)channels);
+        return pb_error_set(
+            err, PB_ERR_INVALID_INPUT, bake_dir, 0,
+            "the bake is not of this scene: subdiv '%s' has %zu %s and '%s' %u "
+            "%s there, %zu and %u in the scene",
+            o->subdiv_name, pb_sampler_quad_count(s->sampler, job.baked_subdiv),
+            pb_plural(pb_sampler_quad_count(s->sampler, job.baked_subdiv), "quad", "quads"),
+            o->var_name, (unsigned)pb_sampler_variable_channels(s->sampler, job.baked_variable),
+            pb_plural(pb_sampler_variable_channels(s->sampler, job.baked_variable), "channel",
+                      "channels"),
+            quad_total, (unsigned)channels);
 
     /* The quads to shade, and how many are baked coarser than the level
      * (their baked values are interpolated, not stored texels). */
@@ -460,13 +467,17 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
 
     const double mp = (double)job.quad_count * (double)job.points;
     const int pow2 = (job.rate & (job.rate - 1)) == 0;
-    printf("# scene %s: subdiv '%s' %zu quads (%zu holes left out), variable '%s' (%u "
-           "channels), rate %u (%s, %s), %.0f micropolygons per pass\n",
-           o->scene_path, o->subdiv_name, quad_total, quad_total - job.quad_count, o->var_name,
-           (unsigned)channels, (unsigned)job.rate, pow2 ? "a power of two" : "between two levels",
+    const size_t holes = quad_total - job.quad_count;
+    printf("# scene %s: subdiv '%s' %zu %s (%zu %s left out), variable '%s' (%u "
+           "%s), rate %u (%s, %s), %.0f micropolygons per pass\n",
+           o->scene_path, o->subdiv_name, quad_total, pb_plural(quad_total, "quad", "quads"), holes,
+           pb_plural(holes, "hole", "holes"), o->var_name, (unsigned)channels,
+           pb_plural(channels, "channel", "channels"), (unsigned)job.rate,
+           pow2 ? "a power of two" : "between two levels",
            o->grid.vertices ? "vertices" : "centers", mp);
-    printf("# live shader: %zu poses, depth maps built in %.3f s (not counted in the passes)\n",
-           s->scene->subdivs[job.live_subdiv].pose_count, live_setup);
+    const size_t poses = s->scene->subdivs[job.live_subdiv].pose_count;
+    printf("# live shader: %zu %s, depth maps built in %.3f s (not counted in the passes)\n", poses,
+           pb_plural(poses, "pose", "poses"), live_setup);
     if (o->baked_dir)
         printf("# baked: %s (given with --baked)\n", o->baked_dir);
 
@@ -490,13 +501,15 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     const size_t live_laps = laps_for(live_est), baked_laps = laps_for(baked_warm);
     pb_sampler_stats before;
     pb_sampler_get_stats(s->sampler, &before);
-    printf("# warm-up: one untimed pass of both backends (opens %zu files, fills the tile cache: "
-           "%zu tiles, %zu bytes)\n",
-           before.files_open, before.tiles_cached, before.cache_bytes);
-    printf("# max_abs_diff baked vs live: %.3g (channels), %.3g (coverage); %zu of %zu quads "
+    printf("# warm-up: one untimed pass of both backends (opens %zu %s, fills the tile cache: "
+           "%zu %s, %zu bytes)\n",
+           before.files_open, pb_plural(before.files_open, "file", "files"), before.tiles_cached,
+           pb_plural(before.tiles_cached, "tile", "tiles"), before.cache_bytes);
+    printf("# max_abs_diff baked vs live: %.3g (channels), %.3g (coverage); %zu of %zu %s "
            "are baked coarser than rate %u (interpolated there, so larger differences are "
            "expected)%s\n",
-           max_diff, max_cov, coarser, job.quad_count, (unsigned)job.rate,
+           max_diff, max_cov, coarser, job.quad_count, pb_plural(job.quad_count, "quad", "quads"),
+           (unsigned)job.rate,
            pow2 && !o->baked_dir ? "; elsewhere the difference is the file's precision"
            : pow2 ? "; elsewhere it is the file's precision if the bake is of this scene"
                   : "; a rate between two levels is interpolated everywhere");
@@ -518,13 +531,16 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     const double baked_s = pick(s->baked_times, o->repeat, o->median);
     const double live_cpu = pick(s->live_times + o->repeat, o->repeat, o->median);
     const double baked_cpu = pick(s->baked_times + o->repeat, o->repeat, o->median);
-    printf("# %u timed passes of each, interleaved, %u threads (a pass shades every quad %zu "
-           "times live, %zu times baked, to last %.1f s at least); %s pass, per lap: live %.4f s, "
-           "baked %.4f s; tile cache during them: %llu hits, %llu misses\n",
-           (unsigned)o->repeat, s->thread_count, live_laps, baked_laps, PASS_SECONDS,
-           o->median ? "median" : "fastest", live_s, baked_s,
-           (unsigned long long)(after.hits - before.hits),
-           (unsigned long long)(after.misses - before.misses));
+    const unsigned long long hits = after.hits - before.hits, misses = after.misses - before.misses;
+    printf("# %u timed %s of each, interleaved, %u %s (a pass shades every quad %zu "
+           "%s live, %zu %s baked, to last %.1f s at least); %s pass, per lap: live %.4f s, "
+           "baked %.4f s; tile cache during them: %llu %s, %llu %s\n",
+           (unsigned)o->repeat, pb_plural(o->repeat, "pass", "passes"), s->thread_count,
+           pb_plural(s->thread_count, "thread", "threads"), live_laps,
+           pb_plural(live_laps, "time", "times"), baked_laps,
+           pb_plural(baked_laps, "time", "times"), PASS_SECONDS, o->median ? "median" : "fastest",
+           live_s, baked_s, hits, pb_plural(hits, "hit", "hits"), misses,
+           pb_plural(misses, "miss", "misses"));
     /* CPU time is the per-work cost, which other jobs on the machine
      * distort less than the wall time of the summary line. */
     printf("# cpu: live %.4g ns per micropolygon, baked %.4g ns (all threads' CPU time of a "

@@ -12,7 +12,7 @@
 #include "cli_util.h"
 #include "commands.h"
 
-#include "../../src/core/names.h" /* header-only: the list the library's messages use */
+#include "../../src/core/names.h" /* header-only: the library's name lists and counted nouns */
 
 #include <paintbake/paintbake.h>
 #include <paintbake/render.h>
@@ -110,7 +110,8 @@ static int parse_numbers(pb_args *args, const char *name, const char *text, doub
         p = comma + 1;
     }
     if (got != count) {
-        pb_usage_error(args, "%s: %zu numbers in '%s', expected %zu", name, got, text, count);
+        pb_usage_error(args, "%s: %zu %s in '%s', expected %zu", name, got,
+                       pb_plural(got, "number", "numbers"), text, count);
         return 0;
     }
     return 1;
@@ -212,32 +213,6 @@ static int parse_options(int argc, char **argv, render_cli *o)
     return PB_EXIT_OK;
 }
 
-/* The first way `mesh` differs in topology from `base`, or 0. */
-static int topology_differs(const pb_mesh *base, const pb_mesh *mesh, char *why, size_t size)
-{
-    if (base->vertex_count != mesh->vertex_count) {
-        snprintf(why, size, "it has %zu vertices, the subdiv's mesh %zu", mesh->vertex_count,
-                 base->vertex_count);
-        return 1;
-    }
-    if (base->face_count != mesh->face_count) {
-        snprintf(why, size, "it has %zu faces, the subdiv's mesh %zu", mesh->face_count,
-                 base->face_count);
-        return 1;
-    }
-    for (size_t f = 0; f < base->face_count; f++) {
-        uint32_t n = pb_mesh_face_size(base, f), m = pb_mesh_face_size(mesh, f);
-        const uint32_t *a = base->face_vertices + base->face_offsets[f];
-        const uint32_t *b = mesh->face_vertices + mesh->face_offsets[f];
-        if (n != m || memcmp(a, b, n * sizeof *a) != 0) {
-            snprintf(why, size, "face %zu (0-based) has other vertices than in the subdiv's mesh",
-                     f);
-            return 1;
-        }
-    }
-    return 0;
-}
-
 /* The surface to draw: a pose of the subdiv, or --mesh made into one. */
 static pb_result load_geometry(const render_cli *o, const pb_scene_subdiv *sd,
                                const pb_scene_pose *pose, pb_subdiv **owned, const pb_subdiv **out,
@@ -256,7 +231,8 @@ static pb_result load_geometry(const render_cli *o, const pb_scene_subdiv *sd,
     if (r != PB_OK)
         return r;
     char why[256];
-    if (topology_differs(pb_subdiv_mesh(sd->subdiv), mesh, why, sizeof why))
+    if (pb_mesh_topology_differs(pb_subdiv_mesh(sd->subdiv), mesh, "the subdiv's mesh", why,
+                                 sizeof why))
         r = pb_error_set(err, PB_ERR_INVALID_INPUT, o->mesh_path, 0,
                          "--mesh does not have the topology of subdiv '%s' (%s): %s", sd->name,
                          sd->mesh_file, why);
@@ -338,16 +314,19 @@ static pb_result make_shader(const render_cli *o, const pb_scene *scene, pb_samp
 static void print_summary(const render_cli *o, const pb_render_stats *s)
 {
     uint64_t npot = s->quads_drawn - s->power_of_two_grids;
-    printf("rendered %ux%u: %llu quads drawn (%llu culled, %llu back-facing, %llu holes), %llu "
-           "points shaded, "
+    printf("rendered %ux%u: %llu %s drawn (%llu culled, %llu back-facing, %llu %s), %llu "
+           "%s shaded, "
            "rates %u..%u (%.0f%% of grids not a power of two), dice %.3f s, shade %.3f s, raster "
-           "%.3f s (thread-seconds), %.3f s on %u threads\n",
+           "%.3f s (thread-seconds), %.3f s on %u %s\n",
            (unsigned)o->options.width, (unsigned)o->options.height,
-           (unsigned long long)s->quads_drawn, (unsigned long long)s->quads_culled,
-           (unsigned long long)s->quads_backfacing, (unsigned long long)s->quads_holes,
-           (unsigned long long)s->points_shaded, (unsigned)s->min_rate, (unsigned)s->max_rate_used,
+           (unsigned long long)s->quads_drawn, pb_plural(s->quads_drawn, "quad", "quads"),
+           (unsigned long long)s->quads_culled, (unsigned long long)s->quads_backfacing,
+           (unsigned long long)s->quads_holes, pb_plural(s->quads_holes, "hole", "holes"),
+           (unsigned long long)s->points_shaded, pb_plural(s->points_shaded, "point", "points"),
+           (unsigned)s->min_rate, (unsigned)s->max_rate_used,
            s->quads_drawn ? 100.0 * (double)npot / (double)s->quads_drawn : 0.0, s->dice_seconds,
-           s->shade_seconds, s->raster_seconds, s->wall_seconds, s->threads_used);
+           s->shade_seconds, s->raster_seconds, s->wall_seconds, s->threads_used,
+           pb_plural(s->threads_used, "thread", "threads"));
 }
 
 int pb_cmd_render(int argc, char **argv)
@@ -423,9 +402,10 @@ int pb_cmd_render(int argc, char **argv)
             r = pb_shader_find_variable(shader, o.var_name, &var, &err);
         if (r == PB_OK && pb_shader_quad_count(shader, subdiv) != pb_subdiv_quad_count(geometry))
             r = pb_error_set(&err, PB_ERR_INVALID_INPUT, NULL, 0,
-                             "subdiv '%s' of the bake has %zu quads, of the scene %zu: the bake "
+                             "subdiv '%s' of the bake has %zu %s, of the scene %zu: the bake "
                              "is not of this scene",
                              o.subdiv_name, pb_shader_quad_count(shader, subdiv),
+                             pb_plural(pb_shader_quad_count(shader, subdiv), "quad", "quads"),
                              pb_subdiv_quad_count(geometry));
         if (r != PB_OK && err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.baked_path);
