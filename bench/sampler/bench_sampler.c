@@ -209,7 +209,7 @@ static inline void floor_point(const floor_bake *fb, uint32_t face, uint32_t qua
                                double v, double du, double dv, float *out)
 {
     const floor_quad *q = &fb->quads[fb->face_first[face] + quad];
-    const double rate = fmax(1.0 / du, 1.0 / dv);
+    const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv; /* as the sampler */
     const double level = rate > 1.0 ? log2(rate) : 0.0;
     int j0 = q->k;
     double t = 0.0;

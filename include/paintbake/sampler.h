@@ -19,10 +19,12 @@
  *
  * Texture files are opened on first use; their tiles are read through
  * pb_texture_read_tile into a cache bounded by options.cache_bytes (least
- * recently used tiles are evicted first; the bound holds after every call,
- * even for a cap smaller than one tile: such a tile is read, used and
- * dropped).  Tiles are held as 32-bit floats (tile_width x tile_height x
- * channels x 4 bytes, plus a small record each).  Outside the cap, each
+ * recently used tiles are evicted first, to the resolution of one cache
+ * miss: tiles used between two misses are evicted in any order among
+ * themselves; the bound holds after every call, even for a cap smaller than
+ * one tile: such a tile is read, used and dropped).  Tiles are held as
+ * 32-bit floats (tile_width x tile_height x channels x 4 bytes); each open
+ * file also has a table of 24 bytes per tile, outside the cap.  Outside the cap, each
  * thread that is reading a missing tile holds that one tile's buffer for
  * the duration of the read, a tile evicted while another thread copies
  * from it is freed when that copy ends, and each thread that makes point
@@ -31,9 +33,9 @@
  *
  * Threads: a pb_sampler is internally synchronised: any number of threads
  * may look up on one handle at once.  The manifest tables are immutable
- * after pb_sampler_open; the tile cache is guarded by one mutex (held while
- * tiles are found and pinned, not while texels are copied, never during
- * file I/O), and lazy file opening by another.  A shader made by
+ * after pb_sampler_open; a cache hit takes no lock (an atomic count on the
+ * tile keeps it alive while it is read); misses insert and evict under one
+ * mutex, never held during file I/O; lazy file opening takes another.  A shader made by
  * pb_sampler_create_shader borrows the sampler, which must outlive it.
  *
  * Errors: a missing, truncated or corrupt manifest or texture file, a

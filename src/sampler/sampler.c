@@ -2,10 +2,11 @@
  *
  * pb_sampler_open reads and validates the manifest into immutable tables
  * (sampler_manifest.c); texture files are opened on first use, once, under
- * open_lock, and published through an atomic state flag, so a hot lookup on
- * an open file takes no lock but the tile cache's.  Every lookup reads
- * texels through the tile cache (tile_cache.c) as small rectangles inside
- * the quad's own block, so it never touches a neighbouring quad's slot.
+ * open_lock, and published through an atomic state flag, so a lookup on an
+ * open file whose tiles are cached takes no lock at all.  Every lookup reads
+ * texels through the tile cache (tile_cache.c) inside the quad's own block
+ * (rectangles for grids, a 2 x 2 footprint read in place for points), so it
+ * never touches a neighbouring quad's slot.
  *
  * The exact cases are copies, not arithmetic: a power-of-two grid in the
  * bake's mode copies the level-j block into the output; a point on the
@@ -13,11 +14,12 @@
  * on.  Everything else is bilinear on the block's lattice (texel centres at
  * (i + 0.5) / 2^j for centers, vertices at i / 2^j for vertices), clamped
  * to the block, and, between two levels, a linear blend in log2(rate).
- * Interpolation is in float (lerpf: why there).  An interpolated grid
+ * Interpolation is in float (interp.h: why there).  An interpolated grid
  * (grid_interpolated) fetches its blocks once and does the lerps separably,
  * in the same order as a point lookup, so a grid is bit for bit its points
  * looked up one by one.
  */
+#include "sampler/interp.h"
 #include "sampler/sampler_internal.h"
 
 #include "core/checked.h"
@@ -399,8 +401,12 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
         pb_texture_close(tex);
         return r;
     }
+    r = pb_tile_cache_add_source(s->cache, tex, &f->source, err);
+    if (r != PB_OK) {
+        pb_texture_close(tex);
+        return r;
+    }
     f->tex = tex;
-    pb_tile_source_init(&f->source, (uint32_t)(f - s->files), tex);
     return PB_OK;
 }
 
@@ -541,50 +547,11 @@ static lattice_pos lattice_at(const pb_sampler *s, int32_t j, double u)
     return p;
 }
 
-/* Interpolation is in float: the texels are half, uint16 or float, so
- * float keeps a result within a few float ulps, below the precision of
- * every stored type but float itself (where it is a few ulps), and it is
- * what lets a grid run at a few ns per point.  Every interpolated value,
- * grid or point, is this same sequence of lerps: across the two lattice
- * rows first (at the point's v), then between the two columns (at its u),
- * then between the two levels, so a grid is bit for bit its points. */
-static inline float lerpf(float a, float b, float w)
-{
-    return a + (b - a) * w;
-}
-
-/* The texels a bilinear lookup of level j at (u, v) reads: where they sit
- * on the lattice, and room for them. */
-typedef struct level_fetch {
-    lattice_pos x, y;
-    float t[4 * PB_TEXTURE_MAX_CHANNELS];
-} level_fetch;
-
-static pb_tile_rect level_rect(const pb_sampler *s, const quad_ref *q, int32_t j, double u,
-                               double v, level_fetch *f)
-{
-    f->x = lattice_at(s, j, u);
-    f->y = lattice_at(s, j, v);
-    return block_rect(s, q, j, f->x.i0, f->y.i0, f->x.i1 - f->x.i0 + 1, f->y.i1 - f->y.i0 + 1,
-                      f->t);
-}
-
-/* Bilinear: t00 at (i0, k0), t10 (i1, k0), t01 (i0, k1), t11 (i1, k1). */
-static void bilerp(const float *t00, const float *t10, const float *t01, const float *t11,
-                   lattice_pos x, lattice_pos y, uint32_t stride, float *out)
-{
-    for (uint32_t c = 0; c < stride; c++)
-        out[c] = lerpf(lerpf(t00[c], t01[c], y.f), lerpf(t10[c], t11[c], y.f), x.f);
-}
-
-/* The bilinear value of a fetched level into out[stride]. */
-static void level_value(const level_fetch *f, uint32_t stride, float *out)
-{
-    const uint32_t w = f->x.i1 - f->x.i0 + 1, h = f->y.i1 - f->y.i0 + 1;
-    const float *t00 = f->t, *t10 = t00 + (size_t)(w - 1) * stride;
-    const float *t01 = t00 + (size_t)(h - 1) * w * stride, *t11 = t01 + (size_t)(w - 1) * stride;
-    bilerp(t00, t10, t01, t11, f->x, f->y, stride, out);
-}
+/* Every interpolated value, grid or point, is the same sequence of lerps
+ * (interp.h): across the two lattice rows first (at the point's v), then
+ * between the two columns (at its u), then between the two levels, so a
+ * grid is bit for bit its points; float is what lets a grid run at a few ns
+ * per point. */
 
 /* MAX_STRIDE: 4 channels + coverage, the most a variable has.
  * BLOCKS_FLOATS: the blocks of levels 5 and 4 (vertices) at that stride. */
@@ -679,8 +646,8 @@ static void memo_value(const pb_sampler *s, const point_memo *m, int32_t j, int3
     const float *blk = m->texels + m->offset[e];
     const size_t row = (size_t)m->b[e] * stride;
     const float *r0 = blk + y.i0 * row, *r1 = blk + y.i1 * row;
-    bilerp(r0 + x.i0 * stride, r0 + x.i1 * stride, r1 + x.i0 * stride, r1 + x.i1 * stride, x, y,
-           stride, out);
+    pb_bilerp(r0 + x.i0 * stride, r0 + x.i1 * stride, r1 + x.i0 * stride, r1 + x.i1 * stride, x.f,
+              y.f, NULL, stride, out);
 }
 
 /* The level (or two) a rate reads: j0 and the weight t of j0 + 1. */
@@ -730,26 +697,32 @@ static pb_result sample_point(pb_sampler *s, const quad_ref *q, double u, double
         memo_value(s, m, j0, 0, u, v, q->stride, a);
         memo_value(s, m, j0, 1, u, v, q->stride, b);
         for (uint32_t c = 0; c < q->stride; c++)
-            out[c] = lerpf(a[c], b[c], (float)t);
+            out[c] = pb_lerpf(a[c], b[c], (float)t);
         return PB_OK;
     }
-    /* Both levels' texels in one cache call (one lock for hits). */
-    level_fetch f[2];
-    pb_tile_rect rects[2];
+    /* Both levels in one cache call: their texels come from memory together. */
+    pb_tile_bilinear fp[2];
     const size_t n = t > 0.0 ? 2 : 1;
-    for (size_t e = 0; e < n; e++)
-        rects[e] = level_rect(s, q, j0 + (int32_t)e, u, v, &f[e]);
-    pb_result r = copy_rects(s, q, rects, n, err);
-    if (r != PB_OK)
-        return r;
-    float a[MAX_STRIDE], b[MAX_STRIDE];
-    level_value(&f[0], q->stride, a);
-    if (n == 2) {
-        level_value(&f[1], q->stride, b);
-        for (uint32_t c = 0; c < q->stride; c++)
-            a[c] = lerpf(a[c], b[c], (float)t);
+    for (size_t e = 0; e < n; e++) {
+        const int32_t j = j0 + (int32_t)e;
+        const lattice_pos x = lattice_at(s, j, u), y = lattice_at(s, j, v);
+        const uint32_t b = block_side(s, j);
+        const uint32_t bx = q->rec->col * b, by = q->rec->row * b;
+        fp[e] = (pb_tile_bilinear){
+            (size_t)(q->rec->k - j), bx + x.i0, bx + x.i1, by + y.i0, by + y.i1, x.f, y.f};
     }
-    memcpy(out, a, q->stride * sizeof(float));
+    float a[2 * MAX_STRIDE];
+    pb_result r =
+        pb_tile_cache_bilinear(s->cache, &q->file->source, fp, n, q->file->map, q->stride, a, err);
+    if (r != PB_OK) {
+        if (err && err->file[0] == '\0')
+            snprintf(err->file, sizeof err->file, "%s", q->file->path);
+        return r;
+    }
+    for (uint32_t c = 0; n == 2 && c < q->stride; c++)
+        a[c] = pb_lerpf(a[c], a[q->stride + c], (float)t);
+    for (uint32_t c = 0; c < q->stride; c++) /* not a memcpy call: 4-5 floats */
+        out[c] = a[c];
     return PB_OK;
 }
 
@@ -800,9 +773,9 @@ grid_row(const grid_level *lv, uint32_t n, uint32_t stride, int two, float t, fl
         const grid_col c0 = lv[0].cols[col], c1 = lv[two ? 1 : 0].cols[col];
         const float *a0 = v0 + c0.o0, *a1 = v0 + c0.o1, *b0 = v1 + c1.o0, *b1 = v1 + c1.o1;
         for (uint32_t c = 0; c < stride; c++) {
-            float a = lerpf(a0[c], a1[c], c0.f);
+            float a = pb_lerpf(a0[c], a1[c], c0.f);
             if (two)
-                a = lerpf(a, lerpf(b0[c], b1[c], c1.f), t);
+                a = pb_lerpf(a, pb_lerpf(b0[c], b1[c], c1.f), t);
             out[c] = a;
         }
     }
@@ -922,7 +895,7 @@ static pb_result grid_interpolated(pb_sampler *s, const quad_ref *q, uint32_t ra
             /* The analyzer cannot see copy_rects (tile_cache.c) fill the
              * scratch these rows point into. */
             for (size_t x = 0; x < row_floats; x++)
-                vr[x] = lerpf(a[x], b[x], f); /* NOLINT(clang-analyzer-core.CallAndMessage) */
+                vr[x] = pb_lerpf(a[x], b[x], f); /* NOLINT(clang-analyzer-core.CallAndMessage) */
         }
         grid_row_any(lv, per_row, stride, level_count == 2, (float)t,
                      out + (size_t)row * per_row * stride);
@@ -996,6 +969,7 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
         m->ref_quad = quad;
         m->ref = q;
     }
-    double rate = fmax(1.0 / du, 1.0 / dv);
+    /* fmax without the libm call: both are finite and positive here */
+    const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv;
     return sample_point(s, &q, u, v, rate, out, err);
 }

@@ -1,84 +1,121 @@
 /* The sampler's tile cache.
  *
- * Design: a chained hash table of decoded tiles plus one doubly linked LRU
- * list, both guarded by a single mutex.  The lock is held only to find
- * tiles (and pin them) and to unpin them, never while texels are copied
- * and never during file I/O: a hit is pinned under the lock, copied from
- * with the lock released (a decoded tile never changes), and unpinned
- * under the lock again; on a miss the tile is read into a fresh buffer
- * with the lock released, the caller's texels are copied from that buffer,
- * and the tile is then inserted (unless another thread inserted it
- * meanwhile) and the least recently used tiles are evicted until the total
- * is back under the cap.  Eviction may drop any tile: a pinned one leaves
- * the table and the byte count at once and is freed by its last unpin,
- * so the cap on the cache's bytes holds exactly after every call, even for
- * a cap smaller than one tile (such a tile is inserted and evicted at
- * once: every request is a miss, but correct); an evicted tile outlives
- * its eviction only while a copy in flight still reads it.
+ * Design.  Every registered texture file has one slot per tile of every
+ * level, in a flat table made when the file is opened (a few KB: the tile
+ * grid of a bake is small), so finding a tile is an index, not a hash probe:
+ * on random lookups the hash bucket and the entry record were two dependent
+ * cache misses before the texels' own (bench/sampler, BENCHMARKS.md
+ * "Sampler").  A slot holds an atomic pointer to the decoded texels and an
+ * atomic count of the lookups copying from them.
  *
- * Speed (bench/sampler, BENCHMARKS.md "Sampler"): an uncontended lock and
- * unlock costs about 5 ns here, a few percent of a point lookup; what a
- * hit costs beyond plain arrays is the work around the lock (hash, LRU,
- * copy) and the latency of dependent loads: the bucket, the record, the
- * texels (record and texels are one allocation: one dependent load fewer).
- * So the hot path is shaped for that rather than for lock freedom: a lookup hands
- * all its rectangles over at once (pb_tile_cache_copy_rects: the two levels
- * of a blended point, the rows of a grid), the lock is taken once for them,
- * every tile is found and its texels prefetched before any is copied, so
- * the misses overlap instead of following each other, and tile coordinates
- * use shifts, not divisions.  Coherent callers avoid the cache instead:
- * a grid fetches each level's whole block in one call, and point lookups
- * that stay in one quad are served from a per-thread copy of its blocks
- * (sampler.c, point_memo: a copy, so no tile is referenced outside the
- * lock and the cap still holds exactly).  The alternatives were weighed
- * and left out: a per-thread last-tile pointer does not help random
- * lookups (which rarely repeat a tile) and needs a way to know a
- * remembered tile is still alive; Ptex-style lock-free hits need reference counts or epochs, i.e.
- * atomic read-modify-writes per hit (no cheaper than this uncontended mutex) and deferred frees
- * (the cap would then hold only eventually); sharding by tile hash helps only a contended lock, and
- * contention could not be measured reliably on the 2-core machine these figures come from.  Those
- * remain the next step if a many-core profile shows the lock contended.
+ * A hit takes no lock: it counts itself into the slot (one atomic add),
+ * then loads the pointer; it copies, then counts itself out.  Eviction,
+ * under the cache's mutex, first swaps the pointer to NULL, then reads the
+ * count: both sides are sequentially consistent, so either the hit's add
+ * came first (the evictor sees it and retires the texels until the count
+ * is zero, and their bytes leave the cache's total at once) or the swap did
+ * (the hit sees NULL and takes the miss path).  So a tile is never freed
+ * while a copy reads it, and the cap on the cache's bytes holds exactly
+ * after every call, even for a cap smaller than one tile (such a tile is
+ * inserted and evicted at once: every request a miss, but correct).  The
+ * lock is taken only by misses (to insert and evict, never during file
+ * I/O: the tile is read into a fresh buffer first, the caller's texels are
+ * copied from it, then it is inserted unless another thread did meanwhile).
+ *
+ * Order of eviction: least recently used first, at the resolution of the
+ * cache's tick, which advances on every insertion: a hit stores the tick in
+ * its slot (only when it changed, so repeated hits write nothing), and the
+ * evictor takes the resident tile with the oldest tick.  Tiles hit between
+ * two insertions share a tick (all newer than both insertions' tiles) and
+ * are evicted in any order among themselves; that is the only departure
+ * from an LRU list, whose relinking on every hit would need the lock.  The oldest sixteenth of the
+ * resident tiles is selected at once and consumed over the next evictions (skipping any hit since),
+ * so an eviction costs O(1) amortised, not a scan.
+ *
+ * Alternatives weighed: a chained hash table and an LRU list under one
+ * mutex (the previous design: two lock round trips and three dependent
+ * loads per hit); CLOCK / second chance (what OpenImageIO's ImageCache
+ * does: cheaper still, but "least recently used first out" only roughly);
+ * epochs instead of per-slot counts (no atomic add per hit, but the cap
+ * would then hold only once every thread has passed a quiescent point,
+ * which a renderer calling us does not announce).
  */
 #include "sampler/tile_cache.h"
 
 #include "core/checked.h"
+#include "sampler/interp.h"
 
 #include <pthread.h>
+#include <sched.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* One allocation per tile: the record, then its texels (so a hit's texel
- * address follows from the record's, one dependent load fewer). */
-typedef struct tile_entry {
-    uint32_t file, level, tx, ty;
-    size_t bytes;
-    uint32_t pins; /* calls copying from it outside the lock */
-    int evicted;   /* out of the table while pinned: the last unpin frees it */
-    struct tile_entry *hash_next;
-    struct tile_entry *lru_prev, *lru_next; /* prev = more recently used */
-    float data[];
-} tile_entry;
+/* pins_hits: the low PIN_BITS count the lookups between pin and unpin (at
+ * most one per thread per tile of a batch), the rest the hits so far. */
+enum { PIN_BITS = 24 };
+#define PIN ((uint64_t)1)
+#define HIT ((uint64_t)1 << PIN_BITS)
+#define PIN_MASK (HIT - 1)
 
-struct pb_tile_cache {
-    pthread_mutex_t lock;
-    size_t cap, bytes, peak, count;
-    uint64_t hits, misses, evictions;
-    tile_entry **buckets;
-    size_t bucket_mask;
-    tile_entry *lru_head, *lru_tail; /* head = most recently used */
+struct pb_tile_slot {
+    _Atomic(float *) data; /* the decoded tile; NULL: not cached */
+    _Atomic uint64_t pins_hits;
+    _Atomic uint32_t last_use; /* the cache's tick at the last hit or insertion */
+    uint32_t resident;         /* index in cache->resident while cached (lock) */
 };
 
-static size_t tile_hash(uint32_t file, uint32_t level, uint32_t tx, uint32_t ty)
+typedef struct resident_tile {
+    pb_tile_slot *slot;
+    size_t bytes;
+} resident_tile;
+
+typedef struct victim {
+    pb_tile_slot *slot;
+    uint32_t last_use, age;
+} victim;
+
+/* Evicted while a copy still read it: freed once its slot's pins are 0. */
+typedef struct retired_tile {
+    pb_tile_slot *slot;
+    float *data;
+} retired_tile;
+
+typedef struct source_tables {
+    pb_tile_slot *slots;
+    size_t slot_count;
+    size_t *level_first;
+} source_tables;
+
+struct pb_tile_cache {
+    pthread_mutex_t lock; /* everything below but tick and misses */
+    _Atomic uint32_t tick;
+    _Atomic uint64_t misses;
+    size_t cap, bytes, peak;
+    uint64_t evictions;
+    resident_tile *resident;
+    victim *victims; /* [victim_next, victim_count): oldest first */
+    size_t resident_count, resident_cap, victim_next, victim_count, victim_cap;
+    retired_tile *retired;
+    size_t retired_count, retired_cap;
+    source_tables *sources;
+    size_t source_count, source_cap;
+};
+
+/* Grows *array to hold `need` elements (doubling); 0 when out of memory. */
+static int reserve(void **array, size_t *cap, size_t need, size_t elem_size)
 {
-    uint64_t h = 0x9e3779b97f4a7c15ull;
-    h ^= file;
-    h *= 0xff51afd7ed558ccdull;
-    h ^= (uint64_t)level << 32 | tx;
-    h *= 0xc4ceb9fe1a85ec53ull;
-    h ^= ty;
-    h *= 0xff51afd7ed558ccdull;
-    h ^= h >> 33;
-    return (size_t)h;
+    if (need <= *cap)
+        return 1;
+    size_t n = *cap ? *cap : 16;
+    while (n < need)
+        n *= 2;
+    void *p = realloc(*array, n * elem_size);
+    if (!p)
+        return 0;
+    *array = p;
+    *cap = n;
+    return 1;
 }
 
 pb_result pb_tile_cache_create(size_t cap_bytes, pb_tile_cache **out, pb_error *err)
@@ -88,19 +125,9 @@ pb_result pb_tile_cache_create(size_t cap_bytes, pb_tile_cache **out, pb_error *
     if (!c)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
     c->cap = cap_bytes;
-    /* About one bucket per 16 KiB of cap (a 64x64 one-channel half tile),
-     * 256 .. 2^20 buckets. */
-    size_t want = cap_bytes / 16384, n = 256;
-    while (n < want && n < ((size_t)1 << 20))
-        n <<= 1;
-    c->buckets = calloc(n, sizeof(tile_entry *));
-    if (!c->buckets) {
-        free(c);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
-    }
-    c->bucket_mask = n - 1;
+    atomic_init(&c->tick, 0);
+    atomic_init(&c->misses, 0);
     if (pthread_mutex_init(&c->lock, NULL) != 0) {
-        free(c->buckets);
         free(c);
         return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "sampler: cannot create a mutex");
     }
@@ -112,69 +139,208 @@ void pb_tile_cache_destroy(pb_tile_cache *cache)
 {
     if (!cache)
         return;
-    for (tile_entry *e = cache->lru_head, *next; e; e = next) {
-        next = e->lru_next;
-        free(e);
+    for (size_t i = 0; i < cache->source_count; i++) {
+        source_tables *t = &cache->sources[i];
+        for (size_t k = 0; k < t->slot_count; k++)
+            free(atomic_load_explicit(&t->slots[k].data, memory_order_relaxed));
+        free(t->slots);
+        free(t->level_first);
     }
+    for (size_t i = 0; i < cache->retired_count; i++)
+        free(cache->retired[i].data);
     pthread_mutex_destroy(&cache->lock);
-    free(cache->buckets);
+    free(cache->sources);
+    free(cache->resident);
+    free(cache->victims);
+    free(cache->retired);
     free(cache);
 }
 
-static tile_entry *find_locked(pb_tile_cache *c, uint32_t file, uint32_t level, uint32_t tx,
-                               uint32_t ty)
+pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, pb_tile_source *src,
+                                   pb_error *err)
 {
-    tile_entry *e = c->buckets[tile_hash(file, level, tx, ty) & c->bucket_mask];
-    while (e && !(e->file == file && e->level == level && e->tx == tx && e->ty == ty))
-        e = e->hash_next;
-    return e;
+    const pb_texture_info *info = pb_texture_get_info(texture);
+    size_t *first = malloc((info->level_count + 1) * sizeof *first);
+    size_t n = 0;
+    for (size_t l = 0; first && l < info->level_count; l++) {
+        first[l] = n;
+        n += (size_t)info->levels[l].tiles_x * info->levels[l].tiles_y;
+    }
+    size_t slot_bytes = 0;
+    pb_tile_slot *slots =
+        first && pb_mul_size(n ? n : 1, sizeof *slots, &slot_bytes) ? malloc(slot_bytes) : NULL;
+    pthread_mutex_lock(&cache->lock);
+    const int ok = slots && reserve((void **)&cache->sources, &cache->source_cap,
+                                    cache->source_count + 1, sizeof *cache->sources);
+    if (ok)
+        cache->sources[cache->source_count++] = (source_tables){slots, n, first};
+    pthread_mutex_unlock(&cache->lock);
+    if (!ok) {
+        free(slots);
+        free(first);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
+    }
+    first[info->level_count] = n;
+    for (size_t k = 0; k < n; k++) {
+        atomic_init(&slots[k].data, NULL);
+        atomic_init(&slots[k].pins_hits, 0);
+        atomic_init(&slots[k].last_use, 0);
+        slots[k].resident = 0;
+    }
+    src->texture = texture;
+    src->tile_width = info->tile_width;
+    src->tile_height = info->tile_height;
+    src->channel_count = info->channel_count;
+    src->pow2 = (info->tile_width & (info->tile_width - 1)) == 0 &&
+                (info->tile_height & (info->tile_height - 1)) == 0;
+    src->shift_x = src->pow2 ? (uint32_t)__builtin_ctz(info->tile_width) : 0;
+    src->shift_y = src->pow2 ? (uint32_t)__builtin_ctz(info->tile_height) : 0;
+    src->level_count = info->level_count;
+    src->levels = info->levels;
+    src->level_first = first;
+    src->slots = slots;
+    return PB_OK;
 }
 
-static void lru_unlink(pb_tile_cache *c, tile_entry *e)
+/* ---- the lock-free hit ------------------------------------------------ */
+
+/* The slot's texels, counted in (NULL: not cached, nothing held). */
+static const float *pin(pb_tile_cache *c, pb_tile_slot *slot)
 {
-    if (e->lru_prev)
-        e->lru_prev->lru_next = e->lru_next;
-    else
-        c->lru_head = e->lru_next;
-    if (e->lru_next)
-        e->lru_next->lru_prev = e->lru_prev;
-    else
-        c->lru_tail = e->lru_prev;
-    e->lru_prev = e->lru_next = NULL;
+    atomic_fetch_add(&slot->pins_hits, PIN | HIT);
+    float *data = atomic_load(&slot->data);
+    if (!data) {
+        atomic_fetch_sub_explicit(&slot->pins_hits, PIN | HIT, memory_order_release);
+        return NULL;
+    }
+    const uint32_t now = atomic_load_explicit(&c->tick, memory_order_relaxed);
+    if (atomic_load_explicit(&slot->last_use, memory_order_relaxed) != now)
+        atomic_store_explicit(&slot->last_use, now, memory_order_relaxed);
+    return data;
 }
 
-static void lru_push_front(pb_tile_cache *c, tile_entry *e)
+/* Release: the copy's reads happen before an evictor that sees 0 frees. */
+static void unpin(pb_tile_slot *slot)
 {
-    e->lru_prev = NULL;
-    e->lru_next = c->lru_head;
-    if (c->lru_head)
-        c->lru_head->lru_prev = e;
-    c->lru_head = e;
-    if (!c->lru_tail)
-        c->lru_tail = e;
+    atomic_fetch_sub_explicit(&slot->pins_hits, PIN, memory_order_release);
 }
 
-static void evict_locked(pb_tile_cache *c)
+static int pinned(pb_tile_slot *slot)
 {
-    while (c->bytes > c->cap && c->lru_tail) {
-        tile_entry *e = c->lru_tail;
-        /* A false positive of the analyzer: every entry is unlinked from
-         * the LRU list and its bucket before it is freed, so the tail is
-         * never a freed entry. */
-        lru_unlink(c, e); /* NOLINT(clang-analyzer-unix.Malloc): see above */
-        tile_entry **p = &c->buckets[tile_hash(e->file, e->level, e->tx, e->ty) & c->bucket_mask];
-        while (*p != e)
-            p = &(*p)->hash_next;
-        *p = e->hash_next;
-        c->bytes -= e->bytes;
-        c->count--;
-        c->evictions++;
-        if (e->pins)
-            e->evicted = 1;
-        else
-            free(e);
+    return (atomic_load(&slot->pins_hits) & PIN_MASK) != 0;
+}
+
+/* ---- insertion and eviction (the lock held) ---------------------------- */
+
+static void free_retired_locked(pb_tile_cache *c)
+{
+    for (size_t i = 0; i < c->retired_count;)
+        if (!pinned(c->retired[i].slot)) {
+            free(c->retired[i].data);
+            c->retired[i] = c->retired[--c->retired_count];
+        } else {
+            i++;
+        }
+}
+
+static void evict_slot_locked(pb_tile_cache *c, pb_tile_slot *slot)
+{
+    const size_t at = slot->resident;
+    c->bytes -= c->resident[at].bytes;
+    c->resident[at] = c->resident[--c->resident_count];
+    c->resident[at].slot->resident = (uint32_t)at;
+    c->evictions++;
+    float *data = atomic_exchange(&slot->data, NULL);
+    if (!pinned(slot))
+        free(data);
+    else if (reserve((void **)&c->retired, &c->retired_cap, c->retired_count + 1,
+                     sizeof *c->retired))
+        c->retired[c->retired_count++] = (retired_tile){slot, data};
+    else {
+        /* Out of memory for the list: wait for the copies instead.  They
+         * end without taking the lock, and new hits on this slot now see
+         * NULL, so this ends. */
+        while (pinned(slot))
+            sched_yield();
+        free(data);
     }
 }
+
+static int older_first(const void *a, const void *b)
+{
+    const uint32_t x = ((const victim *)a)->age, y = ((const victim *)b)->age;
+    return x < y ? 1 : x > y ? -1 : 0;
+}
+
+/* The oldest sixteenth (at least 16) of the resident tiles, oldest first. */
+static void refill_victims_locked(pb_tile_cache *c)
+{
+    const uint32_t now = atomic_load_explicit(&c->tick, memory_order_relaxed);
+    const size_t n = c->resident_count;
+    for (size_t i = 0; i < n; i++) {
+        pb_tile_slot *s = c->resident[i].slot;
+        const uint32_t last = atomic_load_explicit(&s->last_use, memory_order_relaxed);
+        c->victims[i] = (victim){s, last, now - last};
+    }
+    /* A sort, not a selection: O(n log n) once per n / 16 evictions. */
+    qsort(c->victims, n, sizeof *c->victims, older_first);
+    const size_t k = n / 16 > 16 ? n / 16 : 16;
+    c->victim_next = 0;
+    c->victim_count = k < n ? k : n;
+}
+
+static void evict_to_cap_locked(pb_tile_cache *c)
+{
+    size_t skipped = 0;
+    while (c->bytes > c->cap && c->resident_count > 0) {
+        if (c->victim_next == c->victim_count)
+            refill_victims_locked(c);
+        const victim v = c->victims[c->victim_next++];
+        if (!atomic_load_explicit(&v.slot->data, memory_order_relaxed))
+            continue; /* evicted since it was selected */
+        /* Hit since it was selected: younger than it was, keep it -- unless
+         * hits keep racing the selection, then evict anyway (progress). */
+        if (atomic_load_explicit(&v.slot->last_use, memory_order_relaxed) != v.last_use &&
+            skipped++ < c->resident_count + 16)
+            continue;
+        evict_slot_locked(c, v.slot);
+    }
+}
+
+/* Inserts a freshly read tile unless another thread did meanwhile, then
+ * evicts down to the cap. */
+static void insert(pb_tile_cache *c, pb_tile_slot *slot, float *fresh, size_t bytes)
+{
+    pthread_mutex_lock(&c->lock);
+    free_retired_locked(c);
+    const size_t need = c->resident_count + 1;
+    if (atomic_load_explicit(&slot->data, memory_order_relaxed) ||
+        !reserve((void **)&c->resident, &c->resident_cap, need, sizeof *c->resident)) {
+        pthread_mutex_unlock(&c->lock);
+        free(fresh); /* theirs is kept (or no room to track it: not cached) */
+        return;
+    }
+    if (!reserve((void **)&c->victims, &c->victim_cap, c->resident_cap, sizeof *c->victims)) {
+        pthread_mutex_unlock(&c->lock);
+        free(fresh);
+        return;
+    }
+    /* The tile gets an odd tick, the hits after it the next even one: a
+     * tile hit since the last insertion is newer than that insertion. */
+    const uint32_t now = atomic_load_explicit(&c->tick, memory_order_relaxed) + 2;
+    atomic_store_explicit(&c->tick, now, memory_order_relaxed);
+    atomic_store_explicit(&slot->last_use, now - 1, memory_order_relaxed);
+    slot->resident = (uint32_t)c->resident_count;
+    c->resident[c->resident_count++] = (resident_tile){slot, bytes};
+    c->bytes += bytes;
+    atomic_store_explicit(&slot->data, fresh, memory_order_release);
+    evict_to_cap_locked(c);
+    if (c->bytes > c->peak)
+        c->peak = c->bytes;
+    pthread_mutex_unlock(&c->lock);
+}
+
+/* ---- copies ------------------------------------------------------------ */
 
 /* Copies the part of tile (tx, ty) inside the caller's rectangle. */
 static void copy_from_tile(const float *tile, uint32_t tile_w, uint32_t tile_h,
@@ -207,132 +373,59 @@ static void copy_from_tile(const float *tile, uint32_t tile_w, uint32_t tile_h,
     }
 }
 
-/* A tile that was not in the cache: read it with the lock released, copy
- * the caller's texels out of the fresh buffer, then insert it (unless
- * another thread did meanwhile) and evict down to the cap. */
-static pb_result copy_missing(pb_tile_cache *cache, const pb_tile_source *src,
+/* A tile that was not in the cache: read it into a fresh buffer, copy the
+ * caller's texels out of it, then offer it to the cache. */
+static pb_result copy_missing(pb_tile_cache *cache, const pb_tile_source *src, pb_tile_slot *slot,
                               const pb_tile_rect *rect, uint32_t tx, uint32_t ty,
                               const uint32_t *map, uint32_t map_count, pb_error *err)
 {
     const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
-    const uint32_t level = (uint32_t)rect->level;
     const size_t tile_values = (size_t)tw * th * nc, tile_bytes = tile_values * sizeof(float);
-    tile_entry *fresh = malloc(sizeof *fresh + tile_bytes);
+    atomic_fetch_add_explicit(&cache->misses, 1, memory_order_relaxed);
+    float *fresh = malloc(tile_bytes);
     if (!fresh)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
                             "sampler: out of memory reading a tile");
-    pb_result r =
-        pb_texture_read_tile(src->texture, rect->level, tx, ty, fresh->data, tile_values, err);
+    pb_result r = pb_texture_read_tile(src->texture, rect->level, tx, ty, fresh, tile_values, err);
     if (r != PB_OK) {
         free(fresh);
         return r;
     }
-    copy_from_tile(fresh->data, tw, th, nc, tx, ty, rect->x0, rect->y0, rect->w, rect->h, map,
-                   map_count, rect->out);
-
-    pthread_mutex_lock(&cache->lock);
-    if (find_locked(cache, src->file_id, level, tx, ty)) {
-        /* another thread read it meanwhile: keep theirs */
-        free(fresh);
-    } else {
-        fresh->file = src->file_id;
-        fresh->level = level;
-        fresh->tx = tx;
-        fresh->ty = ty;
-        fresh->bytes = tile_bytes + sizeof *fresh;
-        fresh->pins = 0;
-        fresh->evicted = 0;
-        size_t b = tile_hash(src->file_id, level, tx, ty) & cache->bucket_mask;
-        fresh->hash_next = cache->buckets[b];
-        cache->buckets[b] = fresh;
-        lru_push_front(cache, fresh);
-        cache->bytes += fresh->bytes;
-        cache->count++;
-        evict_locked(cache);
-        if (cache->bytes > cache->peak)
-            cache->peak = cache->bytes;
-    }
-    pthread_mutex_unlock(&cache->lock);
+    copy_from_tile(fresh, tw, th, nc, tx, ty, rect->x0, rect->y0, rect->w, rect->h, map, map_count,
+                   rect->out);
+    insert(cache, slot, fresh, tile_bytes);
     return PB_OK;
 }
 
-/* The (rectangle, tile) pairs one call handles under one lock; more go in
- * further rounds. */
+/* The (rectangle, tile) pairs pinned together; more go in further rounds. */
 enum { BATCH = 16 };
 
 typedef struct tile_visit {
     const pb_tile_rect *rect;
     uint32_t tx, ty;
-    tile_entry *entry; /* NULL: a miss */
+    pb_tile_slot *slot;
+    const float *data; /* pinned texels; NULL: a miss */
 } tile_visit;
 
-/* Finds every visit's tile, prefetches its texels, updates the LRU and
- * pins the hits (caller holds the lock); the copies are then made with
- * the lock released (copy_pinned), so a thread waiting for texels to come
- * from memory does not hold the other threads up: with the copy under the
- * lock two threads of random lookups ran 3-6x slower each than one. */
-static void find_hits_locked(pb_tile_cache *c, const pb_tile_source *src, tile_visit *visits,
-                             size_t n)
+/* Pins every visit's tile and prefetches the texels it will copy first, so
+ * the memory latencies of a batch overlap instead of following each other. */
+static void pin_batch(pb_tile_cache *c, const pb_tile_source *src, tile_visit *visits, size_t n)
 {
     const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
     for (size_t i = 0; i < n; i++) {
         tile_visit *v = &visits[i];
-        v->entry = find_locked(c, src->file_id, (uint32_t)v->rect->level, v->tx, v->ty);
-        if (!v->entry)
+        const size_t level = v->rect->level;
+        v->slot = &src->slots[src->level_first[level] + (size_t)v->ty * src->levels[level].tiles_x +
+                              v->tx];
+        v->data = pin(c, v->slot);
+        if (!v->data)
             continue;
         const uint32_t y = v->rect->y0 > v->ty * th ? v->rect->y0 - v->ty * th : 0;
         const uint32_t x = v->rect->x0 > v->tx * tw ? v->rect->x0 - v->tx * tw : 0;
-        __builtin_prefetch(v->entry->data + ((size_t)y * tw + x) * nc);
+        __builtin_prefetch(v->data + ((size_t)y * tw + x) * nc);
         if (v->rect->h > 1 && y + 1 < th)
-            __builtin_prefetch(v->entry->data + ((size_t)(y + 1) * tw + x) * nc);
-        c->hits++;
-        v->entry->pins++;
-        if (c->lru_head != v->entry) {
-            lru_unlink(c, v->entry);
-            lru_push_front(c, v->entry);
-        }
+            __builtin_prefetch(v->data + ((size_t)(y + 1) * tw + x) * nc);
     }
-}
-
-/* A pinned tile's texels never change and it is not freed while pinned,
- * so it is read without the lock. */
-static void copy_pinned(const pb_tile_source *src, const tile_visit *visits, size_t n,
-                        const uint32_t *map, uint32_t map_count)
-{
-    for (size_t i = 0; i < n; i++) {
-        const tile_visit *v = &visits[i];
-        if (v->entry)
-            copy_from_tile(v->entry->data, src->tile_width, src->tile_height, src->channel_count,
-                           v->tx, v->ty, v->rect->x0, v->rect->y0, v->rect->w, v->rect->h, map,
-                           map_count, v->rect->out);
-    }
-}
-
-/* Drops the pins (caller holds the lock); a tile evicted meanwhile is
- * freed by its last unpin.  Its bytes left the cache's count when it was
- * evicted, so the cap holds on the cache's bytes after every call; such a
- * tile outlives its eviction only for the duration of the copy. */
-static void unpin_locked(tile_visit *visits, size_t n)
-{
-    for (size_t i = 0; i < n; i++) {
-        tile_entry *e = visits[i].entry;
-        if (e && --e->pins == 0 && e->evicted)
-            free(e);
-    }
-}
-
-void pb_tile_source_init(pb_tile_source *src, uint32_t file_id, pb_texture *texture)
-{
-    const pb_texture_info *info = pb_texture_get_info(texture);
-    src->texture = texture;
-    src->file_id = file_id;
-    src->tile_width = info->tile_width;
-    src->tile_height = info->tile_height;
-    src->channel_count = info->channel_count;
-    src->pow2 = (info->tile_width & (info->tile_width - 1)) == 0 &&
-                (info->tile_height & (info->tile_height - 1)) == 0;
-    src->shift_x = src->pow2 ? (uint32_t)__builtin_ctz(info->tile_width) : 0;
-    src->shift_y = src->pow2 ? (uint32_t)__builtin_ctz(info->tile_height) : 0;
 }
 
 pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *src,
@@ -375,21 +468,22 @@ pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *s
         }
         if (n < BATCH && r < rect_count)
             continue;
-        pthread_mutex_lock(&cache->lock);
-        find_hits_locked(cache, src, visits, n);
+        pin_batch(cache, src, visits, n);
         size_t misses = 0;
-        for (size_t i = 0; i < n; i++)
-            misses += visits[i].entry == NULL;
-        cache->misses += misses;
-        pthread_mutex_unlock(&cache->lock);
-        copy_pinned(src, visits, n, map, map_count);
-        pthread_mutex_lock(&cache->lock);
-        unpin_locked(visits, n);
-        pthread_mutex_unlock(&cache->lock);
+        for (size_t i = 0; i < n; i++) {
+            const tile_visit *v = &visits[i];
+            if (!v->data) {
+                misses++;
+                continue;
+            }
+            copy_from_tile(v->data, tw, th, src->channel_count, v->tx, v->ty, v->rect->x0,
+                           v->rect->y0, v->rect->w, v->rect->h, map, map_count, v->rect->out);
+            unpin(v->slot);
+        }
         for (size_t i = 0; misses && i < n; i++)
-            if (!visits[i].entry) {
-                pb_result res = copy_missing(cache, src, visits[i].rect, visits[i].tx, visits[i].ty,
-                                             map, map_count, err);
+            if (!visits[i].data) {
+                pb_result res = copy_missing(cache, src, visits[i].slot, visits[i].rect,
+                                             visits[i].tx, visits[i].ty, map, map_count, err);
                 if (res != PB_OK)
                     return res;
             }
@@ -400,15 +494,86 @@ pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *s
     return PB_OK;
 }
 
+/* One footprint through the general path: its (up to) 2 x 2 texels copied,
+ * then interpolated like the direct read. */
+static pb_result bilinear_copied(pb_tile_cache *cache, const pb_tile_source *src,
+                                 const pb_tile_bilinear *f, const uint32_t *map, uint32_t map_count,
+                                 float *out, pb_error *err)
+{
+    float t[4 * PB_TEXTURE_MAX_CHANNELS];
+    const uint32_t w = f->x1 - f->x0 + 1, h = f->y1 - f->y0 + 1;
+    const pb_tile_rect rect = {f->level, f->x0, f->y0, w, h, t};
+    pb_result r = pb_tile_cache_copy_rects(cache, src, &rect, 1, map, map_count, err);
+    if (r != PB_OK)
+        return r;
+    const float *t00 = t, *t10 = t + (size_t)(w - 1) * map_count;
+    const float *t01 = t + (size_t)(h - 1) * w * map_count,
+                *t11 = t01 + (size_t)(w - 1) * map_count;
+    pb_bilerp(t00, t10, t01, t11, f->fx, f->fy, NULL, map_count, out);
+    return PB_OK;
+}
+
+pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, const pb_tile_source *src,
+                                 const pb_tile_bilinear *fp, size_t n, const uint32_t *map,
+                                 uint32_t map_count, float *out, pb_error *err)
+{
+    const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
+    pb_tile_slot *slots[2];
+    const float *rows[2][2] = {{NULL, NULL}, {NULL, NULL}};
+    /* Pin both levels' tiles first, so their texels come from memory
+     * together. */
+    for (size_t e = 0; e < n; e++) {
+        const pb_tile_bilinear *f = &fp[e];
+        const uint32_t tx = src->pow2 ? f->x0 >> src->shift_x : f->x0 / tw;
+        const uint32_t ty = src->pow2 ? f->y0 >> src->shift_y : f->y0 / th;
+        const uint32_t tx1 = src->pow2 ? f->x1 >> src->shift_x : f->x1 / tw;
+        const uint32_t ty1 = src->pow2 ? f->y1 >> src->shift_y : f->y1 / th;
+        if (tx1 != tx || ty1 != ty)
+            continue; /* across a tile border: the general path */
+        slots[e] = &src->slots[src->level_first[f->level] +
+                               (size_t)ty * src->levels[f->level].tiles_x + tx];
+        const float *data = pin(cache, slots[e]);
+        if (!data)
+            continue; /* a miss: the general path reads the tile */
+        const size_t row = (size_t)tw * nc, x = (size_t)(f->x0 - tx * tw) * nc;
+        rows[e][0] = data + (f->y0 - ty * th) * row + x;
+        rows[e][1] = data + (f->y1 - ty * th) * row + x;
+        __builtin_prefetch(rows[e][0]);
+        __builtin_prefetch(rows[e][1]);
+    }
+    for (size_t e = 0; e < n; e++) {
+        if (!rows[e][0])
+            continue;
+        const size_t dx = (size_t)(fp[e].x1 - fp[e].x0) * nc;
+        pb_bilerp(rows[e][0], rows[e][0] + dx, rows[e][1], rows[e][1] + dx, fp[e].fx, fp[e].fy, map,
+                  map_count, out + e * map_count);
+        unpin(slots[e]);
+    }
+    for (size_t e = 0; e < n; e++)
+        if (!rows[e][0]) {
+            pb_result r =
+                bilinear_copied(cache, src, &fp[e], map, map_count, out + e * map_count, err);
+            if (r != PB_OK)
+                return r;
+        }
+    return PB_OK;
+}
+
 void pb_tile_cache_stats(pb_tile_cache *cache, pb_sampler_stats *out)
 {
     pthread_mutex_lock(&cache->lock);
     out->cache_bytes = cache->bytes;
     out->cache_cap = cache->cap;
     out->cache_peak = cache->peak;
-    out->tiles_cached = cache->count;
-    out->hits = cache->hits;
-    out->misses = cache->misses;
+    out->tiles_cached = cache->resident_count;
+    out->misses = atomic_load_explicit(&cache->misses, memory_order_relaxed);
     out->evictions = cache->evictions;
+    uint64_t hits = 0;
+    for (size_t i = 0; i < cache->source_count; i++)
+        for (size_t k = 0; k < cache->sources[i].slot_count; k++)
+            hits +=
+                atomic_load_explicit(&cache->sources[i].slots[k].pins_hits, memory_order_relaxed) >>
+                PIN_BITS;
+    out->hits = hits;
     pthread_mutex_unlock(&cache->lock);
 }

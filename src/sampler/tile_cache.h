@@ -1,6 +1,6 @@
-/* The sampler's tile cache (private): decoded texture tiles keyed by
- * (file id, level, tile x, tile y), bounded in bytes, least recently used
- * out first.  Internally synchronised by one mutex. */
+/* The sampler's tile cache (private): decoded texture tiles of the files
+ * registered with it, bounded in bytes, the least recently used out first.
+ * Hits take no lock (tile_cache.c explains how). */
 #ifndef PB_SAMPLER_TILE_CACHE_H
 #define PB_SAMPLER_TILE_CACHE_H
 
@@ -8,22 +8,31 @@
 #include "paintbake/texture.h"
 
 typedef struct pb_tile_cache pb_tile_cache;
+typedef struct pb_tile_slot pb_tile_slot;
 
 pb_result pb_tile_cache_create(size_t cap_bytes, pb_tile_cache **out, pb_error *err);
+/* No copy may be running.  Frees every tile and every source's slots. */
 void pb_tile_cache_destroy(pb_tile_cache *cache);
 
-/* A texture file as the cache sees it: its id (the sampler's file index)
- * and the tile geometry, kept beside the file's record so that a hit reads
- * nothing from the texture.  Filled once by pb_tile_source_init. */
+/* A texture file as the cache sees it: the tile geometry and one slot per
+ * tile of every level (owned by the cache), kept beside the file's record
+ * so that a hit reads nothing from the texture.  Filled once by
+ * pb_tile_cache_add_source; immutable afterwards. */
 typedef struct pb_tile_source {
     pb_texture *texture;
-    uint32_t file_id;
     uint32_t tile_width, tile_height, channel_count;
     uint32_t shift_x, shift_y; /* log2 of the tile size when pow2 */
     int pow2;
+    size_t level_count;
+    const pb_texture_level_info *levels; /* the texture's */
+    const size_t *level_first;           /* slot of each level's tile (0, 0) */
+    pb_tile_slot *slots;
 } pb_tile_source;
 
-void pb_tile_source_init(pb_tile_source *src, uint32_t file_id, pb_texture *texture);
+/* Registers an open texture (which must outlive the cache's use of it):
+ * PB_ERR_NO_MEMORY is the only failure. */
+pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, pb_tile_source *src,
+                                   pb_error *err);
 
 /* One rectangle of pb_tile_cache_copy_rects: texels [x0, x0 + w) x
  * [y0, y0 + h) of `level` (inside the level) go to
@@ -34,13 +43,30 @@ typedef struct pb_tile_rect {
     float *out;
 } pb_tile_rect;
 
-/* Copies `rect_count` rectangles of `src`.  The hits of a batch of them
- * are found and copied under one lock (so a point lookup that reads two
- * levels takes it once); missing tiles are read with pb_texture_read_tile
- * outside the lock. */
+/* Copies `rect_count` rectangles of `src`: the tiles of a batch of them
+ * are pinned together, their texels prefetched, then copied (so a point
+ * lookup that reads two levels waits for memory once); missing tiles are
+ * read with pb_texture_read_tile outside the cache's lock. */
 pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *src,
                                    const pb_tile_rect *rects, size_t rect_count,
                                    const uint32_t *map, uint32_t map_count, pb_error *err);
+
+/* A bilinear footprint on one level: texels x0 | x1 by y0 | y1 (inside
+ * the level; x1 == x0 or y1 == y0 where the point is on a lattice line or
+ * clamped) and the weights of x1 and y1. */
+typedef struct pb_tile_bilinear {
+    size_t level;
+    uint32_t x0, x1, y0, y1;
+    float fx, fy;
+} pb_tile_bilinear;
+
+/* out[e * map_count + c] = the bilinear value (interp.h's pb_bilerp) of
+ * footprint e < n, file channel map[c].  A point lookup's case: when the
+ * four texels lie in one cached tile (nearly always) they are read in place,
+ * without copying; otherwise through pb_tile_cache_copy_rects.  n <= 2. */
+pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, const pb_tile_source *src,
+                                 const pb_tile_bilinear *fp, size_t n, const uint32_t *map,
+                                 uint32_t map_count, float *out, pb_error *err);
 
 /* Fills the cache fields of `out` (cache_bytes ... evictions). */
 void pb_tile_cache_stats(pb_tile_cache *cache, pb_sampler_stats *out);
