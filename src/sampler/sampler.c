@@ -528,23 +528,40 @@ typedef struct lattice_pos {
     float f;
 } lattice_pos;
 
-static lattice_pos lattice_at(const pb_sampler *s, int32_t j, double u)
+/* The lattice of one level as numbers: u maps to u * scale - offset,
+ * clamped to [0, last]. */
+typedef struct lattice_map {
+    double scale, offset;
+    uint32_t last;
+} lattice_map;
+
+static lattice_map lattice_of(const pb_sampler *s, int32_t j)
 {
-    const uint32_t n = 1u << j, last = block_side(s, j) - 1;
-    double x = u * n;
-    if (s->mode == PB_SAMPLE_CENTERS)
-        x -= 0.5;
-    x = x < 0 ? 0 : x > last ? last : x;
+    const lattice_map m = {(double)(1u << j), s->mode == PB_SAMPLE_CENTERS ? 0.5 : 0.0,
+                           block_side(s, j) - 1};
+    return m;
+}
+
+static inline __attribute__((always_inline)) lattice_pos lattice_on(const lattice_map *m, double u)
+{
+    double x = u * m->scale - m->offset;
+    x = x < 0 ? 0 : x > m->last ? m->last : x;
     uint32_t i = (uint32_t)x;
-    if (i > last)
-        i = last;
+    if (i > m->last)
+        i = m->last;
     const double f = x - i;
     lattice_pos p = {i, i, 0.0f};
-    if (f > 0 && i < last) {
+    if (f > 0 && i < m->last) {
         p.i1 = i + 1;
         p.f = (float)f;
     }
     return p;
+}
+
+static lattice_pos lattice_at(const pb_sampler *s, int32_t j, double u)
+{
+    const lattice_map m = lattice_of(s, j);
+    return lattice_on(&m, u);
 }
 
 /* Every interpolated value, grid or point, is the same sequence of lerps
@@ -601,6 +618,18 @@ typedef struct point_memo {
     const pb_sampler_quad_rec *rate_rec;
     double rate, rate_t;
     int32_t rate_j0;
+    /* pb_sampler_point's previous arguments but (u, v), when that call was
+     * served from the blocks: a call with the same ones is too, with what
+     * it needs at hand (hot_serial 0: none; memo_fill clears it). */
+    uint64_t hot_serial;
+    size_t hot_subdiv, hot_variable;
+    uint32_t hot_face, hot_quad, hot_stride;
+    double hot_du, hot_dv;
+    int32_t hot_levels;
+    float hot_t;
+    lattice_map hot_lattice[2];
+    const float *hot_block[2];
+    size_t hot_row[2]; /* floats per block row */
     float texels[BLOCKS_FLOATS];
 } point_memo;
 
@@ -622,6 +651,7 @@ static int key_is(const memo_key *k, uint64_t serial, const pb_sampler_quad_rec 
 static pb_result memo_fill(pb_sampler *s, const quad_ref *q, const memo_key *key, pb_error *err)
 {
     memo.filled.serial = 0;
+    memo.hot_serial = 0;
     pb_tile_rect rects[2];
     size_t at = 0;
     for (int32_t e = 0; e < key->levels; e++) {
@@ -650,6 +680,31 @@ static void memo_value(const pb_sampler *s, const point_memo *m, int32_t j, int3
               y.f, NULL, stride, out);
 }
 
+/* memo_value and the blend of sample_point, with what they derive from the
+ * quad and rate kept in the memo: the same arithmetic, so the same bits. */
+static inline void hot_level_value(const point_memo *m, int32_t e, double u, double v, float *out)
+{
+    const lattice_pos x = lattice_on(&m->hot_lattice[e], u), y = lattice_on(&m->hot_lattice[e], v);
+    const uint32_t stride = m->hot_stride;
+    const float *r0 = m->hot_block[e] + y.i0 * m->hot_row[e];
+    const float *r1 = m->hot_block[e] + y.i1 * m->hot_row[e];
+    pb_bilerp(r0 + x.i0 * stride, r0 + x.i1 * stride, r1 + x.i0 * stride, r1 + x.i1 * stride, x.f,
+              y.f, NULL, stride, out);
+}
+
+static void hot_value(const point_memo *m, double u, double v, float *out)
+{
+    if (m->hot_levels == 1) {
+        hot_level_value(m, 0, u, v, out);
+        return;
+    }
+    float a[MAX_STRIDE], b[MAX_STRIDE];
+    hot_level_value(m, 0, u, v, a);
+    hot_level_value(m, 1, u, v, b);
+    for (uint32_t c = 0; c < m->hot_stride; c++)
+        out[c] = pb_lerpf(a[c], b[c], m->hot_t);
+}
+
 /* The level (or two) a rate reads: j0 and the weight t of j0 + 1. */
 static int32_t rate_levels(int32_t k, double rate, double *t)
 {
@@ -663,10 +718,9 @@ static int32_t rate_levels(int32_t k, double rate, double *t)
 }
 
 /* The paint at (u, v) for a dicing rate `rate` (> 0). */
-static pb_result sample_point(pb_sampler *s, const quad_ref *q, double u, double v, double rate,
-                              float *out, pb_error *err)
+static pb_result sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v,
+                              double rate, float *out, int *from_blocks, pb_error *err)
 {
-    point_memo *m = &memo; /* one TLS address computation per call */
     double t;
     int32_t j0;
     if (m->rate_serial == s->serial && m->rate_rec == q->rec && m->rate == rate) {
@@ -689,6 +743,7 @@ static pb_result sample_point(pb_sampler *s, const quad_ref *q, double u, double
     }
     if (m->run >= 3 && (key_is(&m->filled, s->serial, q->rec, q->file, j0, levels) ||
                         memo_fill(s, q, &m->last, NULL) == PB_OK)) {
+        *from_blocks = 1;
         if (levels == 1) {
             memo_value(s, m, j0, 0, u, v, q->stride, out);
             return PB_OK;
@@ -700,6 +755,7 @@ static pb_result sample_point(pb_sampler *s, const quad_ref *q, double u, double
             out[c] = pb_lerpf(a[c], b[c], (float)t);
         return PB_OK;
     }
+    *from_blocks = 0;
     /* Both levels in one cache call: their texels come from memory together. */
     pb_tile_bilinear fp[2];
     const size_t n = t > 0.0 ? 2 : 1;
@@ -930,7 +986,8 @@ pb_result pb_sampler_grid(pb_sampler *s, size_t subdiv, uint32_t ptex, uint32_t 
     for (size_t p = 0; p < points; p++) {
         double u, v;
         pb_grid_point_uv(rate, mode, p, &u, &v);
-        r = sample_point(s, &q, u, v, (double)rate, out + p * q.stride, err);
+        int from_blocks;
+        r = sample_point(s, &memo, &q, u, v, (double)rate, out + p * q.stride, &from_blocks, err);
         if (r != PB_OK)
             return r;
     }
@@ -949,7 +1006,13 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
     if (!(du > 0.0 && dv > 0.0 && isfinite(du) && isfinite(dv)))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "sampler_point: du, dv = %g, %g must be positive and finite", du, dv);
-    point_memo *m = &memo;
+    point_memo *m = &memo; /* the one TLS address computation of the call */
+    if (m->hot_serial == s->serial && m->hot_face == face && m->hot_quad == quad &&
+        m->hot_du == du && m->hot_dv == dv && m->hot_subdiv == subdiv &&
+        m->hot_variable == variable) {
+        hot_value(m, u, v, out);
+        return PB_OK;
+    }
     quad_ref q;
     if (m->ref_serial == s->serial && m->ref_face == face && m->ref_quad == quad &&
         m->ref_subdiv == subdiv && m->ref_variable == variable) {
@@ -971,5 +1034,24 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
     }
     /* fmax without the libm call: both are finite and positive here */
     const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv;
-    return sample_point(s, &q, u, v, rate, out, err);
+    int from_blocks;
+    pb_result r = sample_point(s, m, &q, u, v, rate, out, &from_blocks, err);
+    if (r == PB_OK && from_blocks) {
+        m->hot_serial = s->serial;
+        m->hot_subdiv = subdiv;
+        m->hot_variable = variable;
+        m->hot_face = face;
+        m->hot_quad = quad;
+        m->hot_du = du;
+        m->hot_dv = dv;
+        m->hot_stride = q.stride;
+        m->hot_levels = m->filled.levels;
+        m->hot_t = (float)m->rate_t;
+        for (int32_t e = 0; e < m->hot_levels; e++) {
+            m->hot_lattice[e] = lattice_of(s, m->filled.j0 + e);
+            m->hot_block[e] = m->texels + m->offset[e];
+            m->hot_row[e] = (size_t)m->b[e] * q.stride;
+        }
+    }
+    return r;
 }
