@@ -1,25 +1,27 @@
 #!/usr/bin/env bash
-# Gate: static analysis of src/ and tools/ (and fuzz/, tests/errors/), clean
-# or failing.
+# Gate: static analysis of the C sources of src/, tools/, fuzz/,
+# tests/errors/ and bench/, clean or failing.  C only: the C++ reference
+# adapters (bench/*/*.cpp) are left out of both tools.
 #   cppcheck: --enable=warning,performance,portability, C11, inline
-#             suppressions only (none today).
+#             suppressions only.
 #   clang-tidy: the check set in .clang-tidy (every check an error), on the
 #             compile commands of a clang configuration in $BUILD_LINT
-#             (default build-lint; configured, never built).
+#             (default build-lint; configured with the bench programs,
+#             never built).
 # docs/testing.md explains the choice of checks.
 #   scripts/check-lint.sh            (JOBS=n, BUILD_LINT=dir, LINT_PATHS="src tools ...")
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/check-env.sh
 BUILD="${BUILD_LINT:-build-lint}"
-read -r -a PATHS <<<"${LINT_PATHS:-src tools fuzz tests/errors}"
+read -r -a PATHS <<<"${LINT_PATHS:-src tools fuzz tests/errors bench}"
 status=0
 
 pb_step "cppcheck ${PATHS[*]}"
 cppcheck --version
 if cppcheck --std=c11 --quiet --enable=warning,performance,portability --inline-suppr \
         --error-exitcode=1 --suppress=missingIncludeSystem -j "$JOBS" \
-        -I include -I src -I tools/paintbake --file-filter='*.c' "${PATHS[@]}"; then
+        -I include -I src -I tools/paintbake -I bench/common --file-filter='*.c' "${PATHS[@]}"; then
     echo "ok: cppcheck clean"
 else
     echo "FAIL: cppcheck findings above" >&2
@@ -29,9 +31,11 @@ fi
 pb_step "clang-tidy ${PATHS[*]} (checks: .clang-tidy)"
 clang-tidy --version | head -2
 CC=clang cmake -S . -B "$BUILD" -DCMAKE_EXPORT_COMPILE_COMMANDS=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-      -DPB_BUILD_BENCH=OFF >/dev/null
+      -DPB_BUILD_BENCH=ON >/dev/null
+# C files only: compile_commands.json also holds bench_dice's OpenSubdiv
+# side (osd_reference.cpp), which the C check set is not meant for.
 regex="$(printf '%s|' "${PATHS[@]}")"
-regex="^$PWD/(${regex%|})/"
+regex="^$PWD/(${regex%|})/.*\.c$"
 log="$BUILD/clang-tidy.log"
 run-clang-tidy -p "$BUILD" -j "$JOBS" -quiet "$regex" 2>&1 | sed 's/\x1b\[[0-9;]*m//g' >"$log" || true
 if grep -E '^/.*:[0-9]+:[0-9]+: (warning|error): ' "$log" | sort -u >"$BUILD/clang-tidy.findings" &&

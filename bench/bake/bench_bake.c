@@ -85,42 +85,48 @@ int main(int argc, char **argv)
     unsigned threads = 2;
     pb_bake_options base;
     memset(&base, 0, sizeof base);
+    /* Ranges: the sphere needs 3 bands of 3 quads, and 4096 x 4096 keeps
+     * its vertex numbers in an int; the library checks that max-res is a
+     * power of two (0 = the scene's). */
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--rows") && i + 1 < argc)
-            rows = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--cols") && i + 1 < argc)
-            cols = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--size") && i + 1 < argc)
-            size = (uint32_t)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--max-res") && i + 1 < argc)
-            max_res = (uint32_t)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--poses") && i + 1 < argc)
-            poses = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--threads") && i + 1 < argc)
-            threads = (unsigned)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--repeat") && i + 1 < argc)
-            repeat = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--vertices"))
+        const char *a = argv[i];
+        int has_value = i + 1 < argc;
+        if (has_value && !strcmp(a, "--rows"))
+            rows = (int)pb_bench_option_long(a, argv[++i], 3, 4096);
+        else if (has_value && !strcmp(a, "--cols"))
+            cols = (int)pb_bench_option_long(a, argv[++i], 3, 4096);
+        else if (has_value && !strcmp(a, "--size"))
+            size = (uint32_t)pb_bench_option_long(a, argv[++i], 16, 8192);
+        else if (has_value && !strcmp(a, "--max-res"))
+            max_res = (uint32_t)pb_bench_option_long(a, argv[++i], 0, PB_MAX_DICE_RATE);
+        else if (has_value && !strcmp(a, "--poses"))
+            poses = (int)pb_bench_option_long(a, argv[++i], 1, 2);
+        else if (has_value && !strcmp(a, "--threads"))
+            threads = (unsigned)pb_bench_option_long(a, argv[++i], 1, 1024);
+        else if (has_value && !strcmp(a, "--repeat"))
+            repeat = (int)pb_bench_option_long(a, argv[++i], 1, 1000);
+        else if (!strcmp(a, "--vertices"))
             base.sample = PB_SAMPLE_VERTICES;
-        else if (!strcmp(argv[i], "--float"))
+        else if (!strcmp(a, "--float"))
             base.data = PB_TEXTURE_FLOAT;
-        else if (!strcmp(argv[i], "--exr"))
+        else if (!strcmp(a, "--exr"))
             base.format = PB_TEXTURE_EXR;
-        else if (!strcmp(argv[i], "--no-compression"))
+        else if (!strcmp(a, "--no-compression"))
             base.compression = PB_TEXTURE_COMPRESSION_NONE;
-        else if (!strcmp(argv[i], "--perquad"))
+        else if (!strcmp(a, "--perquad"))
             base.layout = PB_BAKE_LAYOUT_PERQUAD;
-        else if (!strcmp(argv[i], "--zip-level") && i + 1 < argc)
-            base.zip_level = atoi(argv[++i]);
+        else if (has_value && !strcmp(a, "--zip-level"))
+            base.zip_level = (int)pb_bench_option_long(a, argv[++i], 1, 9);
         else {
-            printf("usage: bench_bake [--rows R] [--cols C] [--size W] [--max-res N] "
-                   "[--threads T] [--repeat N] [--vertices] [--float] [--exr] [--perquad]\n"
-                   "                  [--no-compression] [--zip-level 1..9]\n");
-            return strcmp(argv[i], "--help") ? 2 : 0;
+            int help = !strcmp(a, "--help");
+            fprintf(help ? stdout : stderr,
+                    "usage: bench_bake [--rows R] [--cols C] [--size W] [--max-res N] "
+                    "[--poses 1|2] [--threads T] [--repeat N]\n"
+                    "                  [--vertices] [--float] [--exr] [--perquad] "
+                    "[--no-compression] [--zip-level 1..9]\n");
+            return help ? 0 : 2;
         }
     }
-    if (rows < 3 || cols < 3 || size < 16 || threads < 1 || repeat < 1 || poses < 1 || poses > 2)
-        return 2;
     base.max_resolution = max_res;
 
     char dir[] = "/tmp/pb_bench_bake_XXXXXX";

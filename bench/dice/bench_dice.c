@@ -45,19 +45,6 @@
 
 enum { MAX_THREADS = 64, MAX_REPEAT = 31, MAX_LEVELS = 12 };
 
-/* Resident set size in MB, from /proc/self/statm (0 where it is missing). */
-static double rss_mb(void)
-{
-    long total = 0, resident = 0;
-    FILE *f = fopen("/proc/self/statm", "r");
-    if (!f)
-        return 0.0;
-    if (fscanf(f, "%ld %ld", &total, &resident) != 2)
-        resident = 0;
-    fclose(f);
-    return (double)resident * (double)sysconf(_SC_PAGESIZE) / (1024.0 * 1024.0);
-}
-
 static void *xcalloc(size_t count, size_t size)
 {
     void *p = calloc(count ? count : 1, size ? size : 1);
@@ -436,11 +423,11 @@ static void set_init(bench_set *s, const char *name, pb_mesh *mesh, int with_osd
     memset(s, 0, sizeof *s);
     s->name = name;
     s->mesh = mesh;
-    double m0 = rss_mb(), t0 = pb_bench_wall_seconds();
+    double m0 = pb_bench_rss_mb(), t0 = pb_bench_wall_seconds();
     if (pb_subdiv_create(mesh, &s->subdiv, &err) != PB_OK)
         pb_bench_die("pb_subdiv_create", &err);
     s->create_s = pb_bench_wall_seconds() - t0;
-    s->create_mb = rss_mb() - m0;
+    s->create_mb = pb_bench_rss_mb() - m0;
     /* Best of three more, and the per-pose rebuild a deforming mesh pays
      * (pb_subdiv_create_posed, here with the same positions). */
     s->posed_s = INFINITY;
@@ -880,31 +867,24 @@ int main(int argc, char **argv)
         } else if (v && !strcmp(a, "--mesh")) {
             o.mesh_path = v, i++;
         } else if (v && !strcmp(a, "--grid")) {
-            o.grid = atoi(v), i++;
+            o.grid = (int)pb_bench_option_long(a, v, 8, 1000), i++;
         } else if (v && !strcmp(a, "--levels")) {
-            if (!parse_levels(v, &o)) {
-                fprintf(stderr, "bench_dice: bad --levels '%s'\n", v);
-                return 2;
-            }
+            if (!parse_levels(v, &o))
+                pb_bench_usage_error("--levels: '%s' is not a list of levels 0..11 (3,5,7)", v);
             i++;
         } else if (v && !strcmp(a, "--repeat")) {
-            o.repeat = atoi(v), i++;
+            o.repeat = (int)pb_bench_option_long(a, v, 1, MAX_REPEAT), i++;
         } else if (v && !strcmp(a, "--threads")) {
-            o.threads = atoi(v), i++;
+            o.threads = (int)pb_bench_option_long(a, v, 1, MAX_THREADS), i++;
         } else if (v && !strcmp(a, "--osd-max-faces")) {
-            o.osd_max_faces = atof(v), i++;
+            o.osd_max_faces = pb_bench_option_double(a, v, 0.0, 1e15), i++;
         } else if (v && !strcmp(a, "--patch-divisor")) {
-            o.patch_divisor = atoi(v), i++;
+            o.patch_divisor = (int)pb_bench_option_long(a, v, 1, 1000000), i++;
         } else {
             fprintf(stderr, "bench_dice: unknown or incomplete option '%s'\n", a);
             usage(stderr);
             return 2;
         }
-    }
-    if (o.grid < 8 || o.grid > 1000 || o.repeat < 1 || o.repeat > MAX_REPEAT || o.threads < 1 ||
-        o.threads > MAX_THREADS || o.patch_divisor < 1) {
-        fprintf(stderr, "bench_dice: option out of range\n");
-        return 2;
     }
     int with_osd = 0;
 #ifdef PB_BENCH_HAVE_OSD

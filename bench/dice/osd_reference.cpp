@@ -25,7 +25,6 @@
 #include <cstdio>
 #include <ctime>
 #include <memory>
-#include <unistd.h>
 #include <vector>
 
 using namespace OpenSubdiv;
@@ -129,24 +128,12 @@ extern "C" int osd_version_number(void)
     return OPENSUBDIV_VERSION_NUMBER;
 }
 
-extern "C" double osd_rss_mb(void)
-{
-    long pages_total = 0, pages_resident = 0;
-    FILE *f = std::fopen("/proc/self/statm", "r");
-    if (!f)
-        return 0.0;
-    if (std::fscanf(f, "%ld %ld", &pages_total, &pages_resident) != 2)
-        pages_resident = 0;
-    std::fclose(f);
-    return (double)pages_resident * (double)sysconf(_SC_PAGESIZE) / (1024.0 * 1024.0);
-}
-
 extern "C" int osd_run_uniform(const pb_mesh *mesh, int level, osd_uniform_result *out,
                                char *message, size_t message_size)
 {
     *out = osd_uniform_result();
     Descriptor d(mesh);
-    double rss0 = osd_rss_mb();
+    double rss0 = pb_bench_rss_mb();
 
     double c0 = pb_bench_process_cpu_seconds();
     Clock::time_point t0 = Clock::now();
@@ -189,7 +176,7 @@ extern "C" int osd_run_uniform(const pb_mesh *mesh, int level, osd_uniform_resul
     Clock::time_point t4 = Clock::now();
     double c4 = pb_bench_process_cpu_seconds();
 
-    out->rss_mb = osd_rss_mb() - rss0;
+    out->rss_mb = pb_bench_rss_mb() - rss0;
     out->create_s = seconds_between(t0, t0b);
     out->refine_s = seconds_between(t0b, t1);
     out->interpolate_s = seconds_between(t2, t3);

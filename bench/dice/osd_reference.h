@@ -63,9 +63,6 @@ size_t osd_bfr_grid(osd_bfr *bfr, unsigned face, unsigned quad, unsigned rate, i
 /* OPENSUBDIV_VERSION_NUMBER of the headers compiled against (30500 = 3.5.0). */
 int osd_version_number(void);
 
-/* Resident set size of this process in MB (from /proc/self/statm). */
-double osd_rss_mb(void);
-
 #ifdef __cplusplus
 }
 #endif

@@ -152,27 +152,24 @@ int main(int argc, char **argv)
     uint32_t size = 512;
     int U = 32, V = 16;
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--level") && i + 1 < argc)
-            level = (unsigned)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--threads") && i + 1 < argc)
-            threads = (unsigned)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--size") && i + 1 < argc)
-            size = (uint32_t)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--repeat") && i + 1 < argc)
-            repeat = (unsigned)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--faces") && i + 2 < argc) {
-            U = atoi(argv[++i]);
-            V = atoi(argv[++i]);
+        const char *a = argv[i];
+        if (!strcmp(a, "--level") && i + 1 < argc)
+            level = (unsigned)pb_bench_option_long(a, argv[++i], 0, 8);
+        else if (!strcmp(a, "--threads") && i + 1 < argc)
+            threads = (unsigned)pb_bench_option_long(a, argv[++i], 1, 64); /* tid[64] */
+        else if (!strcmp(a, "--size") && i + 1 < argc)
+            size = (uint32_t)pb_bench_option_long(a, argv[++i], 16, 8192);
+        else if (!strcmp(a, "--repeat") && i + 1 < argc)
+            repeat = (unsigned)pb_bench_option_long(a, argv[++i], 1, 1000);
+        else if (!strcmp(a, "--faces") && i + 2 < argc) {
+            U = (int)pb_bench_option_long(a, argv[++i], 3, 4096);
+            V = (int)pb_bench_option_long(a, argv[++i], 3, 4096);
         } else {
-            fprintf(stderr, "usage: bench_paint [--level K] [--threads T] [--size SIZE] "
-                            "[--faces U V] [--repeat R]\n");
-            return 2;
+            int help = !strcmp(a, "--help");
+            fprintf(help ? stdout : stderr, "usage: bench_paint [--level K] [--threads T] "
+                                            "[--size SIZE] [--faces U V] [--repeat R]\n");
+            return help ? 0 : 2;
         }
-    }
-    if (level > 8 || threads < 1 || threads > 64 || size < 16 || size > 8192 || U < 3 || V < 3 ||
-        repeat < 1) {
-        fprintf(stderr, "bench_paint: option out of range\n");
-        return 2;
     }
 
     char dir[] = "/tmp/pb_bench_paint_XXXXXX";

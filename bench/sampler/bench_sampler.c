@@ -415,19 +415,32 @@ static void make_grid(const floor_bake *fb, lookup *ls, size_t n)
     }
 }
 
+/* Bit for bit (memcmp on floats would do, but says nothing of intent). */
+static int same_bits(const float *a, const float *b, uint32_t count)
+{
+    for (uint32_t c = 0; c < count; c++) {
+        uint32_t x, y;
+        memcpy(&x, &a[c], sizeof x);
+        memcpy(&y, &b[c], sizeof y);
+        if (x != y)
+            return 0;
+    }
+    return 1;
+}
+
 static void run_set(const char *name, pb_sampler *s, const floor_bake *fb, pb_bench_oiio *oiio,
                     const lookup *ls, size_t n, int repeat, int threads)
 {
     /* Agreement, and the warm-up of our cache. */
     double max_oiio = 0, sum_oiio = 0;
     for (size_t i = 0; i < n; i++) {
-        float a[4], b[4], c[4], st[4];
+        float a[4] = {0}, b[4] = {0}, c[4] = {0}, st[4];
         pb_error err;
         if (pb_sampler_point(s, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d, ls[i].d, a,
                              &err) != PB_OK)
             pb_bench_die("pb_sampler_point", &err);
         floor_point(fb, ls[i].face, ls[i].quad, ls[i].u, ls[i].v, ls[i].d, ls[i].d, b);
-        if (memcmp(a, b, sizeof a) != 0) {
+        if (!same_bits(a, b, fb->stride)) {
             fprintf(stderr,
                     "bench_sampler: lookup %zu (ptex %u, u %.17g, v %.17g, d %.17g): ours %.9g "
                     "%.9g %.9g %.9g, floor %.9g %.9g %.9g %.9g\n",
@@ -483,41 +496,44 @@ int main(int argc, char **argv)
     size_t n = 1000000;
     const char *scene_dir = NULL, *baked = NULL, *only = NULL; /* --set: one set (profiling) */
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--rows") && i + 1 < argc)
-            rows = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--cols") && i + 1 < argc)
-            cols = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--size") && i + 1 < argc)
-            size = (uint32_t)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--max-res") && i + 1 < argc)
-            max_res = (uint32_t)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--lookups") && i + 1 < argc)
-            n = (size_t)atol(argv[++i]);
-        else if (!strcmp(argv[i], "--repeat") && i + 1 < argc)
-            repeat = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--scene-dir") && i + 1 < argc)
+        const char *opt = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(opt, "--rows") == 0 && val)
+            rows = (int)pb_bench_option_long(opt, argv[++i], 3, 100000);
+        else if (strcmp(opt, "--cols") == 0 && val)
+            cols = (int)pb_bench_option_long(opt, argv[++i], 3, 100000);
+        else if (strcmp(opt, "--size") == 0 && val)
+            size = (uint32_t)pb_bench_option_long(opt, argv[++i], 16, 16384);
+        else if (strcmp(opt, "--max-res") == 0 && val)
+            max_res = (uint32_t)pb_bench_option_long(opt, argv[++i], 1, 4096);
+        else if (strcmp(opt, "--lookups") == 0 && val)
+            n = (size_t)pb_bench_option_long(opt, argv[++i], 1, 1000000000);
+        else if (strcmp(opt, "--repeat") == 0 && val)
+            repeat = (int)pb_bench_option_long(opt, argv[++i], 1, 1000);
+        else if (strcmp(opt, "--scene-dir") == 0 && val)
             scene_dir = argv[++i];
-        else if (!strcmp(argv[i], "--threads") && i + 1 < argc)
-            threads = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--baked") && i + 1 < argc)
+        else if (strcmp(opt, "--threads") == 0 && val)
+            threads = (int)pb_bench_option_long(opt, argv[++i], 1, 64);
+        else if (strcmp(opt, "--baked") == 0 && val)
             baked = argv[++i];
-        else if (!strcmp(argv[i], "--no-oiio"))
+        else if (strcmp(opt, "--no-oiio") == 0)
             use_oiio = 0;
-        else if (!strcmp(argv[i], "--set") && i + 1 < argc)
+        else if (strcmp(opt, "--set") == 0 && val)
             only = argv[++i];
         else {
-            printf(
-                "usage: bench_sampler [--rows R] [--cols C] [--size W] [--max-res N]\n"
-                "                     [--lookups N] [--repeat R] [--scene-dir DIR | --baked OUT]\n"
-                "                     [--threads T] [--no-oiio] [--set pow2|npot|coherent|grid]\n");
-            return strcmp(argv[i], "--help") ? 2 : 0;
+            const int help = strcmp(opt, "--help") == 0;
+            fprintf(help ? stdout : stderr,
+                    "usage: bench_sampler [--rows R] [--cols C] [--size W] [--max-res N]\n"
+                    "                     [--lookups N] [--repeat R] [--scene-dir DIR | --baked "
+                    "OUT]\n"
+                    "                     [--threads T] [--no-oiio] [--set "
+                    "pow2|npot|coherent|grid]\n");
+            return help ? 0 : 2;
         }
     }
-    if (rows < 3 || cols < 3 || size < 16 || repeat < 1 || n < 1 || max_res < 1 || threads < 1 ||
-        threads > 64 || (max_res & (max_res - 1)) || max_res > 4096)
-        return 2;
-    if (only && strcmp(only, "pow2") && strcmp(only, "npot") && strcmp(only, "coherent") &&
-        strcmp(only, "grid")) {
+    if (max_res & (max_res - 1))
+        pb_bench_usage_error("--max-res %u: a power of two", (unsigned)max_res);
+    if (only && strcmp(only, "pow2") != 0 && strcmp(only, "npot") != 0 &&
+        strcmp(only, "coherent") != 0 && strcmp(only, "grid") != 0) {
         fprintf(stderr, "bench_sampler: --set %s: expected pow2, npot, coherent or grid\n", only);
         return 2;
     }

@@ -234,13 +234,14 @@ static int pinned(pb_tile_slot *slot)
 
 static void free_retired_locked(pb_tile_cache *c)
 {
-    for (size_t i = 0; i < c->retired_count;)
-        if (!pinned(c->retired[i].slot)) {
+    size_t kept = 0;
+    for (size_t i = 0; i < c->retired_count; i++) {
+        if (pinned(c->retired[i].slot))
+            c->retired[kept++] = c->retired[i];
+        else
             free(c->retired[i].data);
-            c->retired[i] = c->retired[--c->retired_count];
-        } else {
-            i++;
-        }
+    }
+    c->retired_count = kept;
 }
 
 static void evict_slot_locked(pb_tile_cache *c, pb_tile_slot *slot)
@@ -517,8 +518,10 @@ pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, const pb_tile_source *src
                                  const pb_tile_bilinear *fp, size_t n, const uint32_t *map,
                                  uint32_t map_count, float *out, pb_error *err)
 {
+    if (n > 2)
+        return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "tile cache: %zu footprints", n);
     const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
-    pb_tile_slot *slots[2];
+    pb_tile_slot *slots[2] = {NULL, NULL};
     const float *rows[2][2] = {{NULL, NULL}, {NULL, NULL}};
     /* Pin both levels' tiles first, so their texels come from memory
      * together. */
