@@ -8,6 +8,14 @@ target_include_directories(paintbake
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(paintbake PRIVATE ${PB_WARNINGS})
+# Calls between the library's own exported functions (pb_sampler_point ->
+# pb_sampler_ptex, ...) may then be inlined instead of going through the
+# PLT; replacing a libpaintbake function by interposition is not supported.
+include(CheckCCompilerFlag)
+check_c_compiler_flag(-fno-semantic-interposition PB_HAVE_NO_SEMANTIC_INTERPOSITION)
+if(PB_HAVE_NO_SEMANTIC_INTERPOSITION)
+  target_compile_options(paintbake PRIVATE -fno-semantic-interposition)
+endif()
 target_compile_definitions(paintbake PRIVATE PB_BUILDING_LIBRARY PB_VERSION_STRING="${PROJECT_VERSION}")
 set_target_properties(paintbake PROPERTIES C_VISIBILITY_PRESET hidden VERSION ${PROJECT_VERSION}
                       SOVERSION ${PROJECT_VERSION_MAJOR})

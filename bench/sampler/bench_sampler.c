@@ -210,7 +210,10 @@ static inline void floor_point(const floor_bake *fb, uint32_t face, uint32_t qua
 {
     const floor_quad *q = &fb->quads[fb->face_first[face] + quad];
     const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv; /* as the sampler */
-    const double level = rate > 1.0 ? log2(rate) : 0.0;
+    uint64_t bits; /* as the sampler: a power of two's log2 from its exponent */
+    memcpy(&bits, &rate, sizeof bits);
+    const int pow2 = (bits & 0xfffffffffffffull) == 0;
+    const double level = rate <= 1.0 ? 0.0 : pow2 ? (double)((int)(bits >> 52) - 1023) : log2(rate);
     int j0 = q->k;
     double t = 0.0;
     if (level < q->k) {

@@ -401,6 +401,10 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
         pb_texture_close(tex);
         return r;
     }
+    f->point_map = NULL; /* the baker writes the manifest's order: usually the identity */
+    for (uint32_t c = 0; c < nc; c++)
+        if (f->map[c] != c)
+            f->point_map = f->map;
     r = pb_tile_cache_add_source(s->cache, tex, &f->source, err);
     if (r != PB_OK) {
         pb_texture_close(tex);
@@ -558,7 +562,8 @@ static inline __attribute__((always_inline)) lattice_pos lattice_on(const lattic
     return p;
 }
 
-static lattice_pos lattice_at(const pb_sampler *s, int32_t j, double u)
+static inline __attribute__((always_inline)) lattice_pos lattice_at(const pb_sampler *s, int32_t j,
+                                                                    double u)
 {
     const lattice_map m = lattice_of(s, j);
     return lattice_on(&m, u);
@@ -614,6 +619,8 @@ typedef struct point_memo {
     size_t ref_subdiv, ref_variable;
     uint32_t ref_face, ref_quad;
     quad_ref ref;
+    uint64_t reader_serial; /* the tile cache's record of this thread */
+    pb_tile_reader *reader;
     uint64_t rate_serial;
     const pb_sampler_quad_rec *rate_rec;
     double rate, rate_t;
@@ -648,24 +655,25 @@ static int key_is(const memo_key *k, uint64_t serial, const pb_sampler_quad_rec 
 }
 
 /* Fills the memo with key's blocks (PB_ERR_LIMIT: they do not fit). */
-static pb_result memo_fill(pb_sampler *s, const quad_ref *q, const memo_key *key, pb_error *err)
+static pb_result memo_fill(pb_sampler *s, point_memo *m, const quad_ref *q, const memo_key *key,
+                           pb_error *err)
 {
-    memo.filled.serial = 0;
-    memo.hot_serial = 0;
+    m->filled.serial = 0;
+    m->hot_serial = 0;
     pb_tile_rect rects[2];
     size_t at = 0;
     for (int32_t e = 0; e < key->levels; e++) {
         const uint32_t b = block_side(s, key->j0 + e);
         if (b > BLOCKS_MAX_SIDE || at + (size_t)b * b * q->stride > BLOCKS_FLOATS)
             return PB_ERR_LIMIT;
-        memo.b[e] = b;
-        memo.offset[e] = at;
-        rects[e] = block_rect(s, q, key->j0 + e, 0, 0, b, b, memo.texels + at);
+        m->b[e] = b;
+        m->offset[e] = at;
+        rects[e] = block_rect(s, q, key->j0 + e, 0, 0, b, b, m->texels + at);
         at += (size_t)b * b * q->stride;
     }
     pb_result r = copy_rects(s, q, rects, (size_t)key->levels, err);
     if (r == PB_OK)
-        memo.filled = *key;
+        m->filled = *key;
     return r;
 }
 
@@ -708,13 +716,77 @@ static void hot_value(const point_memo *m, double u, double v, float *out)
 /* The level (or two) a rate reads: j0 and the weight t of j0 + 1. */
 static int32_t rate_levels(int32_t k, double rate, double *t)
 {
-    double level = rate > 1.0 ? log2(rate) : 0.0;
+    /* A power of two (a renderer's common case) has its log2 in its
+     * exponent bits: the same value log2 returns, without the call. */
+    uint64_t bits;
+    memcpy(&bits, &rate, sizeof bits);
+    const int pow2 = (bits & 0xfffffffffffffull) == 0;
+    double level = rate <= 1.0 ? 0.0 : pow2 ? (double)((int)(bits >> 52) - 1023) : log2(rate);
     *t = 0.0;
     if (level >= k)
         return k;
     int32_t j0 = (int32_t)floor(level);
     *t = level - j0;
     return j0;
+}
+
+/* The bilinear values of levels j0 .. j0 + n - 1 at (u, v) into
+ * out[e * stride ...], read in place from cached tiles: pb_tile_cache_bilinear's
+ * direct case, inline (a random lookup's instructions decide whether the
+ * processor overlaps its texel fetch with the next lookup's).  0, with
+ * nothing written, when a footprint is not in one cached tile. */
+static int point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double u,
+                          double v, int32_t j0, size_t n, float *out)
+{
+    pb_tile_cache_hot *hot = pb_tile_cache_hot_part(s->cache);
+    const pb_tile_source *src = &q->file->source;
+    const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
+    const float *r0[2], *r1[2];
+    size_t dx[2];
+    float fx[2], fy[2];
+    size_t e = 0;
+    pb_epoch_enter(&hot->readers, reader);
+    for (; e < n; e++) {
+        const int32_t j = j0 + (int32_t)e;
+        const lattice_pos x = lattice_at(s, j, u), y = lattice_at(s, j, v);
+        const uint32_t b = block_side(s, j);
+        const uint32_t x0 = q->rec->col * b + x.i0, x1 = x0 + (x.i1 - x.i0);
+        const uint32_t y0 = q->rec->row * b + y.i0, y1 = y0 + (y.i1 - y.i0);
+        const uint32_t tx = src->pow2 ? x0 >> src->shift_x : x0 / tw;
+        const uint32_t ty = src->pow2 ? y0 >> src->shift_y : y0 / th;
+        if ((src->pow2 ? x1 >> src->shift_x : x1 / tw) != tx ||
+            (src->pow2 ? y1 >> src->shift_y : y1 / th) != ty)
+            goto not_in_place;
+        const float *data =
+            pb_tile_hit(s->cache, reader, pb_tile_slot_of(src, (size_t)(q->rec->k - j), tx, ty));
+        if (!data)
+            goto not_in_place;
+        const size_t row = (size_t)tw * nc;
+        r0[e] = data + (y0 - ty * th) * row + (size_t)(x0 - tx * tw) * nc;
+        r1[e] = r0[e] + (y1 - y0) * row;
+        dx[e] = (size_t)(x1 - x0) * nc;
+        fx[e] = x.f;
+        fy[e] = y.f;
+        __builtin_prefetch(r0[e]);
+        __builtin_prefetch(r1[e]);
+    }
+    const uint32_t *map = q->file->point_map;
+    for (e = 0; e < n; e++) /* the identity map as a constant: a loop without its loads */
+        if (map)
+            pb_bilerp(r0[e], r0[e] + dx[e], r1[e], r1[e] + dx[e], fx[e], fy[e], map, q->stride,
+                      out + e * q->stride);
+        else
+            pb_bilerp(r0[e], r0[e] + dx[e], r1[e], r1[e] + dx[e], fx[e], fy[e], NULL, q->stride,
+                      out + e * q->stride);
+    pb_epoch_leave(reader);
+    return 1;
+not_in_place:
+    pb_epoch_leave(reader);
+    /* the general path counts these levels' hits again */
+    atomic_store_explicit(&reader->hits,
+                          atomic_load_explicit(&reader->hits, memory_order_relaxed) - e,
+                          memory_order_relaxed);
+    return 0;
 }
 
 /* The paint at (u, v) for a dicing rate `rate` (> 0). */
@@ -742,7 +814,7 @@ static pb_result sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, d
         m->last = (memo_key){s->serial, q->rec, q->file, j0, levels};
     }
     if (m->run >= 3 && (key_is(&m->filled, s->serial, q->rec, q->file, j0, levels) ||
-                        memo_fill(s, q, &m->last, NULL) == PB_OK)) {
+                        memo_fill(s, m, q, &m->last, NULL) == PB_OK)) {
         *from_blocks = 1;
         if (levels == 1) {
             memo_value(s, m, j0, 0, u, v, q->stride, out);
@@ -756,24 +828,32 @@ static pb_result sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, d
         return PB_OK;
     }
     *from_blocks = 0;
-    /* Both levels in one cache call: their texels come from memory together. */
-    pb_tile_bilinear fp[2];
-    const size_t n = t > 0.0 ? 2 : 1;
-    for (size_t e = 0; e < n; e++) {
-        const int32_t j = j0 + (int32_t)e;
-        const lattice_pos x = lattice_at(s, j, u), y = lattice_at(s, j, v);
-        const uint32_t b = block_side(s, j);
-        const uint32_t bx = q->rec->col * b, by = q->rec->row * b;
-        fp[e] = (pb_tile_bilinear){
-            (size_t)(q->rec->k - j), bx + x.i0, bx + x.i1, by + y.i0, by + y.i1, x.f, y.f};
+    if (m->reader_serial != s->serial) {
+        m->reader = pb_tile_cache_reader(s->cache);
+        if (!m->reader)
+            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
+        m->reader_serial = s->serial;
     }
+    const size_t n = t > 0.0 ? 2 : 1;
     float a[2 * MAX_STRIDE];
-    pb_result r =
-        pb_tile_cache_bilinear(s->cache, &q->file->source, fp, n, q->file->map, q->stride, a, err);
-    if (r != PB_OK) {
-        if (err && err->file[0] == '\0')
-            snprintf(err->file, sizeof err->file, "%s", q->file->path);
-        return r;
+    if (!point_in_place(s, m->reader, q, u, v, j0, n, a)) {
+        /* a tile not cached, or a footprint across a tile border */
+        pb_tile_bilinear fp[2];
+        for (size_t e = 0; e < n; e++) {
+            const int32_t j = j0 + (int32_t)e;
+            const lattice_pos x = lattice_at(s, j, u), y = lattice_at(s, j, v);
+            const uint32_t b = block_side(s, j);
+            const uint32_t bx = q->rec->col * b, by = q->rec->row * b;
+            fp[e] = (pb_tile_bilinear){
+                (size_t)(q->rec->k - j), bx + x.i0, bx + x.i1, by + y.i0, by + y.i1, x.f, y.f};
+        }
+        pb_result r = pb_tile_cache_bilinear(s->cache, m->reader, &q->file->source, fp, n,
+                                             q->file->point_map, q->stride, a, err);
+        if (r != PB_OK) {
+            if (err && err->file[0] == '\0')
+                snprintf(err->file, sizeof err->file, "%s", q->file->path);
+            return r;
+        }
     }
     for (uint32_t c = 0; n == 2 && c < q->stride; c++)
         a[c] = pb_lerpf(a[c], a[q->stride + c], (float)t);
@@ -1006,7 +1086,11 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
     if (!(du > 0.0 && dv > 0.0 && isfinite(du) && isfinite(dv)))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "sampler_point: du, dv = %g, %g must be positive and finite", du, dv);
-    point_memo *m = &memo; /* the one TLS address computation of the call */
+    /* The one TLS address computation of the call.  Laundered through an
+     * empty asm: with &memo a known constant, gcc recomputed it (a
+     * __tls_get_addr call) at every use, 8 times per random lookup. */
+    point_memo *m = &memo;
+    __asm__("" : "+r"(m));
     if (m->hot_serial == s->serial && m->hot_face == face && m->hot_quad == quad &&
         m->hot_du == du && m->hot_dv == dv && m->hot_subdiv == subdiv &&
         m->hot_variable == variable) {

@@ -29,6 +29,7 @@ typedef struct pb_sampler_file {
     pb_texture *tex;
     pb_tile_source source;                 /* tex as the tile cache reads it */
     uint32_t map[PB_TEXTURE_MAX_CHANNELS]; /* manifest channel c -> file channel */
+    const uint32_t *point_map;             /* map, or NULL where it is the identity */
     pb_error open_error;
 } pb_sampler_file;
 

@@ -5,22 +5,20 @@
  * grid of a bake is small), so finding a tile is an index, not a hash probe:
  * on random lookups the hash bucket and the entry record were two dependent
  * cache misses before the texels' own (bench/sampler, BENCHMARKS.md
- * "Sampler").  A slot holds an atomic pointer to the decoded texels and an
- * atomic count of the lookups copying from them.
+ * "Sampler").  A slot holds an atomic pointer to the decoded texels.
  *
- * A hit takes no lock: it counts itself into the slot (one atomic add),
- * then loads the pointer; it copies, then counts itself out.  Eviction,
- * under the cache's mutex, first swaps the pointer to NULL, then reads the
- * count: both sides are sequentially consistent, so either the hit's add
- * came first (the evictor sees it and retires the texels until the count
- * is zero, and their bytes leave the cache's total at once) or the swap did
- * (the hit sees NULL and takes the miss path).  So a tile is never freed
- * while a copy reads it, and the cap on the cache's bytes holds exactly
- * after every call, even for a cap smaller than one tile (such a tile is
- * inserted and evicted at once: every request a miss, but correct).  The
- * lock is taken only by misses (to insert and evict, never during file
- * I/O: the tile is read into a fresh buffer first, the caller's texels are
- * copied from it, then it is inserted unless another thread did meanwhile).
+ * A hit takes no lock and writes nothing shared: inside an epoch read
+ * (epoch.h: an announcement in the thread's own record) it loads the
+ * pointer and copies.  Eviction, under the cache's mutex, swaps the pointer
+ * to NULL and retires the texels; they are freed once no read that began
+ * before the swap is still running, and their bytes leave the cache's total
+ * at once.  So a tile is never freed while a copy reads it, and the cap on
+ * the cache's bytes holds exactly after every call, even for a cap smaller
+ * than one tile (such a tile is inserted and evicted at once: every request
+ * a miss, but correct).  The lock is taken only by misses (to insert and
+ * evict, never during file I/O, and outside any epoch read: the tile is read
+ * into a fresh buffer first, the caller's texels are copied from it, then it
+ * is inserted unless another thread did meanwhile).
  *
  * Order of eviction: least recently used first, at the resolution of the
  * cache's tick, which advances on every insertion: a hit stores the tick in
@@ -33,37 +31,22 @@
  * so an eviction costs O(1) amortised, not a scan.
  *
  * Alternatives weighed: a chained hash table and an LRU list under one
- * mutex (the previous design: two lock round trips and three dependent
- * loads per hit); CLOCK / second chance (what OpenImageIO's ImageCache
- * does: cheaper still, but "least recently used first out" only roughly);
- * epochs instead of per-slot counts (no atomic add per hit, but the cap
- * would then hold only once every thread has passed a quiescent point,
- * which a renderer calling us does not announce).
+ * mutex (an earlier design: two lock round trips and three dependent loads
+ * per hit); a pin count in each slot (the one before this: an atomic add
+ * per hit on a line every thread writes, see epoch.h); CLOCK / second
+ * chance (what OpenImageIO's ImageCache does: cheaper still, but "least
+ * recently used first out" only roughly).
  */
 #include "sampler/tile_cache.h"
 
 #include "core/checked.h"
+#include "sampler/epoch.h"
 #include "sampler/interp.h"
 
 #include <pthread.h>
-#include <sched.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* pins_hits: the low PIN_BITS count the lookups between pin and unpin (at
- * most one per thread per tile of a batch), the rest the hits so far. */
-enum { PIN_BITS = 24 };
-#define PIN ((uint64_t)1)
-#define HIT ((uint64_t)1 << PIN_BITS)
-#define PIN_MASK (HIT - 1)
-
-struct pb_tile_slot {
-    _Atomic(float *) data; /* the decoded tile; NULL: not cached */
-    _Atomic uint64_t pins_hits;
-    _Atomic uint32_t last_use; /* the cache's tick at the last hit or insertion */
-    uint32_t resident;         /* index in cache->resident while cached (lock) */
-};
 
 typedef struct resident_tile {
     pb_tile_slot *slot;
@@ -75,12 +58,6 @@ typedef struct victim {
     uint32_t last_use, age;
 } victim;
 
-/* Evicted while a copy still read it: freed once its slot's pins are 0. */
-typedef struct retired_tile {
-    pb_tile_slot *slot;
-    float *data;
-} retired_tile;
-
 typedef struct source_tables {
     pb_tile_slot *slots;
     size_t slot_count;
@@ -88,16 +65,14 @@ typedef struct source_tables {
 } source_tables;
 
 struct pb_tile_cache {
-    pthread_mutex_t lock; /* everything below but tick and misses */
-    _Atomic uint32_t tick;
+    pb_tile_cache_hot hot; /* first (tile_cache.h): readers (own lock), tick */
+    pthread_mutex_t lock;  /* everything below but misses */
     _Atomic uint64_t misses;
     size_t cap, bytes, peak;
     uint64_t evictions;
     resident_tile *resident;
     victim *victims; /* [victim_next, victim_count): oldest first */
     size_t resident_count, resident_cap, victim_next, victim_count, victim_cap;
-    retired_tile *retired;
-    size_t retired_count, retired_cap;
     source_tables *sources;
     size_t source_count, source_cap;
 };
@@ -125,9 +100,14 @@ pb_result pb_tile_cache_create(size_t cap_bytes, pb_tile_cache **out, pb_error *
     if (!c)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
     c->cap = cap_bytes;
-    atomic_init(&c->tick, 0);
+    atomic_init(&c->hot.tick, 0);
     atomic_init(&c->misses, 0);
+    if (pb_epoch_init(&c->hot.readers, err) != PB_OK) {
+        free(c);
+        return PB_ERR_INTERNAL;
+    }
     if (pthread_mutex_init(&c->lock, NULL) != 0) {
+        pb_epoch_fini(&c->hot.readers);
         free(c);
         return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "sampler: cannot create a mutex");
     }
@@ -146,13 +126,11 @@ void pb_tile_cache_destroy(pb_tile_cache *cache)
         free(t->slots);
         free(t->level_first);
     }
-    for (size_t i = 0; i < cache->retired_count; i++)
-        free(cache->retired[i].data);
+    pb_epoch_fini(&cache->hot.readers);
     pthread_mutex_destroy(&cache->lock);
     free(cache->sources);
     free(cache->resident);
     free(cache->victims);
-    free(cache->retired);
     free(cache);
 }
 
@@ -183,7 +161,6 @@ pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, pb
     first[info->level_count] = n;
     for (size_t k = 0; k < n; k++) {
         atomic_init(&slots[k].data, NULL);
-        atomic_init(&slots[k].pins_hits, 0);
         atomic_init(&slots[k].last_use, 0);
         slots[k].resident = 0;
     }
@@ -204,45 +181,7 @@ pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, pb
 
 /* ---- the lock-free hit ------------------------------------------------ */
 
-/* The slot's texels, counted in (NULL: not cached, nothing held). */
-static const float *pin(pb_tile_cache *c, pb_tile_slot *slot)
-{
-    atomic_fetch_add(&slot->pins_hits, PIN | HIT);
-    float *data = atomic_load(&slot->data);
-    if (!data) {
-        atomic_fetch_sub_explicit(&slot->pins_hits, PIN | HIT, memory_order_release);
-        return NULL;
-    }
-    const uint32_t now = atomic_load_explicit(&c->tick, memory_order_relaxed);
-    if (atomic_load_explicit(&slot->last_use, memory_order_relaxed) != now)
-        atomic_store_explicit(&slot->last_use, now, memory_order_relaxed);
-    return data;
-}
-
-/* Release: the copy's reads happen before an evictor that sees 0 frees. */
-static void unpin(pb_tile_slot *slot)
-{
-    atomic_fetch_sub_explicit(&slot->pins_hits, PIN, memory_order_release);
-}
-
-static int pinned(pb_tile_slot *slot)
-{
-    return (atomic_load(&slot->pins_hits) & PIN_MASK) != 0;
-}
-
 /* ---- insertion and eviction (the lock held) ---------------------------- */
-
-static void free_retired_locked(pb_tile_cache *c)
-{
-    size_t kept = 0;
-    for (size_t i = 0; i < c->retired_count; i++) {
-        if (pinned(c->retired[i].slot))
-            c->retired[kept++] = c->retired[i];
-        else
-            free(c->retired[i].data);
-    }
-    c->retired_count = kept;
-}
 
 static void evict_slot_locked(pb_tile_cache *c, pb_tile_slot *slot)
 {
@@ -251,20 +190,7 @@ static void evict_slot_locked(pb_tile_cache *c, pb_tile_slot *slot)
     c->resident[at] = c->resident[--c->resident_count];
     c->resident[at].slot->resident = (uint32_t)at;
     c->evictions++;
-    float *data = atomic_exchange(&slot->data, NULL);
-    if (!pinned(slot))
-        free(data);
-    else if (reserve((void **)&c->retired, &c->retired_cap, c->retired_count + 1,
-                     sizeof *c->retired))
-        c->retired[c->retired_count++] = (retired_tile){slot, data};
-    else {
-        /* Out of memory for the list: wait for the copies instead.  They
-         * end without taking the lock, and new hits on this slot now see
-         * NULL, so this ends. */
-        while (pinned(slot))
-            sched_yield();
-        free(data);
-    }
+    pb_epoch_retire(&c->hot.readers, atomic_exchange(&slot->data, NULL));
 }
 
 static int older_first(const void *a, const void *b)
@@ -276,7 +202,7 @@ static int older_first(const void *a, const void *b)
 /* The oldest sixteenth (at least 16) of the resident tiles, oldest first. */
 static void refill_victims_locked(pb_tile_cache *c)
 {
-    const uint32_t now = atomic_load_explicit(&c->tick, memory_order_relaxed);
+    const uint32_t now = atomic_load_explicit(&c->hot.tick, memory_order_relaxed);
     const size_t n = c->resident_count;
     for (size_t i = 0; i < n; i++) {
         pb_tile_slot *s = c->resident[i].slot;
@@ -313,7 +239,6 @@ static void evict_to_cap_locked(pb_tile_cache *c)
 static void insert(pb_tile_cache *c, pb_tile_slot *slot, float *fresh, size_t bytes)
 {
     pthread_mutex_lock(&c->lock);
-    free_retired_locked(c);
     const size_t need = c->resident_count + 1;
     if (atomic_load_explicit(&slot->data, memory_order_relaxed) ||
         !reserve((void **)&c->resident, &c->resident_cap, need, sizeof *c->resident)) {
@@ -328,8 +253,8 @@ static void insert(pb_tile_cache *c, pb_tile_slot *slot, float *fresh, size_t by
     }
     /* The tile gets an odd tick, the hits after it the next even one: a
      * tile hit since the last insertion is newer than that insertion. */
-    const uint32_t now = atomic_load_explicit(&c->tick, memory_order_relaxed) + 2;
-    atomic_store_explicit(&c->tick, now, memory_order_relaxed);
+    const uint32_t now = atomic_load_explicit(&c->hot.tick, memory_order_relaxed) + 2;
+    atomic_store_explicit(&c->hot.tick, now, memory_order_relaxed);
     atomic_store_explicit(&slot->last_use, now - 1, memory_order_relaxed);
     slot->resident = (uint32_t)c->resident_count;
     c->resident[c->resident_count++] = (resident_tile){slot, bytes};
@@ -339,6 +264,7 @@ static void insert(pb_tile_cache *c, pb_tile_slot *slot, float *fresh, size_t by
     if (c->bytes > c->peak)
         c->peak = c->bytes;
     pthread_mutex_unlock(&c->lock);
+    pb_epoch_reclaim(&c->hot.readers);
 }
 
 /* ---- copies ------------------------------------------------------------ */
@@ -398,27 +324,29 @@ static pb_result copy_missing(pb_tile_cache *cache, const pb_tile_source *src, p
     return PB_OK;
 }
 
-/* The (rectangle, tile) pairs pinned together; more go in further rounds. */
+/* The (rectangle, tile) pairs found in one epoch read; more go in further
+ * rounds. */
 enum { BATCH = 16 };
 
 typedef struct tile_visit {
     const pb_tile_rect *rect;
     uint32_t tx, ty;
     pb_tile_slot *slot;
-    const float *data; /* pinned texels; NULL: a miss */
+    const float *data; /* the cached texels; NULL: a miss */
 } tile_visit;
 
-/* Pins every visit's tile and prefetches the texels it will copy first, so
- * the memory latencies of a batch overlap instead of following each other. */
-static void pin_batch(pb_tile_cache *c, const pb_tile_source *src, tile_visit *visits, size_t n)
+/* Finds every visit's tile and prefetches the texels it will copy first,
+ * so the memory latencies of a batch overlap instead of following each
+ * other (inside an epoch read of r). */
+static void find_batch(pb_tile_cache *c, pb_epoch_reader *r, const pb_tile_source *src,
+                       tile_visit *visits, size_t n)
 {
     const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
     for (size_t i = 0; i < n; i++) {
         tile_visit *v = &visits[i];
         const size_t level = v->rect->level;
-        v->slot = &src->slots[src->level_first[level] + (size_t)v->ty * src->levels[level].tiles_x +
-                              v->tx];
-        v->data = pin(c, v->slot);
+        v->slot = pb_tile_slot_of(src, level, v->tx, v->ty);
+        v->data = pb_tile_hit(c, r, v->slot);
         if (!v->data)
             continue;
         const uint32_t y = v->rect->y0 > v->ty * th ? v->rect->y0 - v->ty * th : 0;
@@ -433,6 +361,9 @@ pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *s
                                    const pb_tile_rect *rects, size_t rect_count,
                                    const uint32_t *map, uint32_t map_count, pb_error *err)
 {
+    pb_epoch_reader *reader = pb_epoch_reader_of(&cache->hot.readers);
+    if (!reader)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
     const uint32_t tw = src->tile_width, th = src->tile_height;
     /* Tiles are 64 x 64 by default: shifts instead of two divisions per
      * rectangle edge, which a point lookup would otherwise feel. */
@@ -469,7 +400,8 @@ pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *s
         }
         if (n < BATCH && r < rect_count)
             continue;
-        pin_batch(cache, src, visits, n);
+        pb_epoch_enter(&cache->hot.readers, reader);
+        find_batch(cache, reader, src, visits, n);
         size_t misses = 0;
         for (size_t i = 0; i < n; i++) {
             const tile_visit *v = &visits[i];
@@ -479,8 +411,8 @@ pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *s
             }
             copy_from_tile(v->data, tw, th, src->channel_count, v->tx, v->ty, v->rect->x0,
                            v->rect->y0, v->rect->w, v->rect->h, map, map_count, v->rect->out);
-            unpin(v->slot);
         }
+        pb_epoch_leave(reader); /* before any miss: file I/O is not inside a read */
         for (size_t i = 0; misses && i < n; i++)
             if (!visits[i].data) {
                 pb_result res = copy_missing(cache, src, visits[i].slot, visits[i].rect,
@@ -501,10 +433,13 @@ static pb_result bilinear_copied(pb_tile_cache *cache, const pb_tile_source *src
                                  const pb_tile_bilinear *f, const uint32_t *map, uint32_t map_count,
                                  float *out, pb_error *err)
 {
+    static const uint32_t identity[PB_TEXTURE_MAX_CHANNELS] = {0, 1, 2,  3,  4,  5,  6,  7,
+                                                               8, 9, 10, 11, 12, 13, 14, 15};
     float t[4 * PB_TEXTURE_MAX_CHANNELS];
     const uint32_t w = f->x1 - f->x0 + 1, h = f->y1 - f->y0 + 1;
     const pb_tile_rect rect = {f->level, f->x0, f->y0, w, h, t};
-    pb_result r = pb_tile_cache_copy_rects(cache, src, &rect, 1, map, map_count, err);
+    pb_result r =
+        pb_tile_cache_copy_rects(cache, src, &rect, 1, map ? map : identity, map_count, err);
     if (r != PB_OK)
         return r;
     const float *t00 = t, *t10 = t + (size_t)(w - 1) * map_count;
@@ -514,17 +449,21 @@ static pb_result bilinear_copied(pb_tile_cache *cache, const pb_tile_source *src
     return PB_OK;
 }
 
-pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, const pb_tile_source *src,
-                                 const pb_tile_bilinear *fp, size_t n, const uint32_t *map,
-                                 uint32_t map_count, float *out, pb_error *err)
+pb_tile_reader *pb_tile_cache_reader(pb_tile_cache *cache)
+{
+    return pb_epoch_reader_of(&cache->hot.readers);
+}
+
+pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, pb_tile_reader *reader,
+                                 const pb_tile_source *src, const pb_tile_bilinear *fp, size_t n,
+                                 const uint32_t *map, uint32_t map_count, float *out, pb_error *err)
 {
     if (n > 2)
         return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "tile cache: %zu footprints", n);
     const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
-    pb_tile_slot *slots[2] = {NULL, NULL};
     const float *rows[2][2] = {{NULL, NULL}, {NULL, NULL}};
-    /* Pin both levels' tiles first, so their texels come from memory
-     * together. */
+    /* Both levels' tiles first, so their texels come from memory together. */
+    pb_epoch_enter(&cache->hot.readers, reader);
     for (size_t e = 0; e < n; e++) {
         const pb_tile_bilinear *f = &fp[e];
         const uint32_t tx = src->pow2 ? f->x0 >> src->shift_x : f->x0 / tw;
@@ -533,9 +472,8 @@ pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, const pb_tile_source *src
         const uint32_t ty1 = src->pow2 ? f->y1 >> src->shift_y : f->y1 / th;
         if (tx1 != tx || ty1 != ty)
             continue; /* across a tile border: the general path */
-        slots[e] = &src->slots[src->level_first[f->level] +
-                               (size_t)ty * src->levels[f->level].tiles_x + tx];
-        const float *data = pin(cache, slots[e]);
+        pb_tile_slot *slot = pb_tile_slot_of(src, f->level, tx, ty);
+        const float *data = pb_tile_hit(cache, reader, slot);
         if (!data)
             continue; /* a miss: the general path reads the tile */
         const size_t row = (size_t)tw * nc, x = (size_t)(f->x0 - tx * tw) * nc;
@@ -550,8 +488,8 @@ pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, const pb_tile_source *src
         const size_t dx = (size_t)(fp[e].x1 - fp[e].x0) * nc;
         pb_bilerp(rows[e][0], rows[e][0] + dx, rows[e][1], rows[e][1] + dx, fp[e].fx, fp[e].fy, map,
                   map_count, out + e * map_count);
-        unpin(slots[e]);
     }
+    pb_epoch_leave(reader);
     for (size_t e = 0; e < n; e++)
         if (!rows[e][0]) {
             pb_result r =
@@ -571,12 +509,6 @@ void pb_tile_cache_stats(pb_tile_cache *cache, pb_sampler_stats *out)
     out->tiles_cached = cache->resident_count;
     out->misses = atomic_load_explicit(&cache->misses, memory_order_relaxed);
     out->evictions = cache->evictions;
-    uint64_t hits = 0;
-    for (size_t i = 0; i < cache->source_count; i++)
-        for (size_t k = 0; k < cache->sources[i].slot_count; k++)
-            hits +=
-                atomic_load_explicit(&cache->sources[i].slots[k].pins_hits, memory_order_relaxed) >>
-                PIN_BITS;
-    out->hits = hits;
     pthread_mutex_unlock(&cache->lock);
+    out->hits = pb_epoch_sum_hits(&cache->hot.readers);
 }

@@ -7,8 +7,29 @@
 #include "paintbake/sampler.h"
 #include "paintbake/texture.h"
 
+#include "sampler/epoch.h"
+
 typedef struct pb_tile_cache pb_tile_cache;
-typedef struct pb_tile_slot pb_tile_slot;
+
+/* One tile's place in the cache.  Exposed, with what a hit reads of the
+ * cache, so that a point lookup can make its hit inline (sampler.c). */
+typedef struct pb_tile_slot {
+    _Atomic(float *) data;     /* the decoded tile; NULL: not cached */
+    _Atomic uint32_t last_use; /* the cache's tick at the last hit or insertion */
+    uint32_t resident;         /* index in the resident list while cached (cache lock) */
+} pb_tile_slot;
+
+/* The part of the cache a hit reads: the first member of pb_tile_cache
+ * (tile_cache.c), so a cache pointer converts to it. */
+typedef struct pb_tile_cache_hot {
+    pb_epoch_domain readers; /* the hits' protection (epoch.h) */
+    _Atomic uint32_t tick;   /* advances by 2 per insertion */
+} pb_tile_cache_hot;
+
+static inline pb_tile_cache_hot *pb_tile_cache_hot_part(pb_tile_cache *cache)
+{
+    return (pb_tile_cache_hot *)(void *)cache;
+}
 
 pb_result pb_tile_cache_create(size_t cap_bytes, pb_tile_cache **out, pb_error *err);
 /* No copy may be running.  Frees every tile and every source's slots. */
@@ -28,6 +49,32 @@ typedef struct pb_tile_source {
     const size_t *level_first;           /* slot of each level's tile (0, 0) */
     pb_tile_slot *slots;
 } pb_tile_source;
+
+static inline pb_tile_slot *pb_tile_slot_of(const pb_tile_source *src, size_t level, uint32_t tx,
+                                            uint32_t ty)
+{
+    return &src->slots[src->level_first[level] + (size_t)ty * src->levels[level].tiles_x + tx];
+}
+
+/* The slot's texels (NULL: not cached), counted as a hit of `reader`'s
+ * thread; the caller is inside an epoch read of the cache's readers until
+ * it has read them.  The tick is stored only when it changed, so repeated
+ * hits write nothing shared. */
+static inline const float *pb_tile_hit(pb_tile_cache *cache, pb_epoch_reader *reader,
+                                       pb_tile_slot *slot)
+{
+    const float *data = atomic_load(&slot->data); /* seq_cst: epoch.h */
+    if (!data)
+        return NULL;
+    atomic_store_explicit(&reader->hits,
+                          atomic_load_explicit(&reader->hits, memory_order_relaxed) + 1,
+                          memory_order_relaxed);
+    const uint32_t now =
+        atomic_load_explicit(&pb_tile_cache_hot_part(cache)->tick, memory_order_relaxed);
+    if (atomic_load_explicit(&slot->last_use, memory_order_relaxed) != now)
+        atomic_store_explicit(&slot->last_use, now, memory_order_relaxed);
+    return data;
+}
 
 /* Registers an open texture (which must outlive the cache's use of it):
  * PB_ERR_NO_MEMORY is the only failure. */
@@ -60,13 +107,21 @@ typedef struct pb_tile_bilinear {
     float fx, fy;
 } pb_tile_bilinear;
 
+/* The calling thread's reader record (NULL: out of memory), which
+ * pb_tile_cache_bilinear takes from the caller: a point lookup keeps it
+ * beside its other per-thread state instead of finding it again. */
+typedef pb_epoch_reader pb_tile_reader;
+pb_tile_reader *pb_tile_cache_reader(pb_tile_cache *cache);
+
 /* out[e * map_count + c] = the bilinear value (interp.h's pb_bilerp) of
- * footprint e < n, file channel map[c].  A point lookup's case: when the
+ * footprint e < n, file channel map[c] (map NULL: channel c).  A point
+ * lookup's case: when the
  * four texels lie in one cached tile (nearly always) they are read in place,
  * without copying; otherwise through pb_tile_cache_copy_rects.  n <= 2. */
-pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, const pb_tile_source *src,
-                                 const pb_tile_bilinear *fp, size_t n, const uint32_t *map,
-                                 uint32_t map_count, float *out, pb_error *err);
+pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, pb_tile_reader *reader,
+                                 const pb_tile_source *src, const pb_tile_bilinear *fp, size_t n,
+                                 const uint32_t *map, uint32_t map_count, float *out,
+                                 pb_error *err);
 
 /* Fills the cache fields of `out` (cache_bytes ... evictions). */
 void pb_tile_cache_stats(pb_tile_cache *cache, pb_sampler_stats *out);

@@ -290,7 +290,7 @@ pb_result pb_subdiv_ptex_quad(const pb_subdiv *s, uint32_t ptex, uint32_t *out_f
 
 int pb_subdiv_ptex_has_surface(const pb_subdiv *s, uint32_t ptex)
 {
-    uint32_t face, quad;
+    uint32_t face = 0, quad = 0; /* set on PB_OK (gcc cannot see pb_error_set never returns it) */
     if (pb_subdiv_ptex_quad(s, ptex, &face, &quad, NULL) != PB_OK)
         return 0;
     return s->topo->face_surface[face];
@@ -608,7 +608,7 @@ pb_result pb_subdiv_eval(const pb_subdiv *s, uint32_t ptex, size_t count, const 
 {
     if (!s || !w || !out || (count && !uv))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "pb_subdiv_eval: NULL argument");
-    uint32_t face, quad;
+    uint32_t face = 0, quad = 0; /* as above */
     pb_result r = check_ptex(s, ptex, &face, &quad, err);
     if (r != PB_OK)
         return r;
@@ -665,7 +665,7 @@ pb_result pb_subdiv_dice(const pb_subdiv *s, uint32_t ptex, uint32_t rate, pb_sa
     if (mode != PB_SAMPLE_CENTERS && mode != PB_SAMPLE_VERTICES)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "unknown sample mode %d",
                             (int)mode);
-    uint32_t face, quad;
+    uint32_t face = 0, quad = 0; /* as above */
     pb_result r = check_ptex(s, ptex, &face, &quad, err);
     if (r != PB_OK)
         return r;

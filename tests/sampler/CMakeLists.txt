@@ -11,7 +11,8 @@ target_compile_definitions(sampler_core PRIVATE PB_CLI_PATH="$<TARGET_FILE:paint
 add_dependencies(sampler_core paintbake_cli)
 pb_add_cases(sampler_core ${CMAKE_CURRENT_SOURCE_DIR}/test_sampler.c)
 
-# The tile cache is private to the library: its source is compiled into the
+# The tile cache is private to the library: its sources are compiled into the
 # test program (hidden visibility keeps the library's copy out of the way).
-pb_add_test_program(sampler_tile_cache test_tile_cache.c ${PROJECT_SOURCE_DIR}/src/sampler/tile_cache.c)
+pb_add_test_program(sampler_tile_cache test_tile_cache.c ${PROJECT_SOURCE_DIR}/src/sampler/tile_cache.c
+                    ${PROJECT_SOURCE_DIR}/src/sampler/epoch.c)
 pb_add_cases(sampler_tile_cache ${CMAKE_CURRENT_SOURCE_DIR}/test_tile_cache.c)

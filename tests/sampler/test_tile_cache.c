@@ -175,8 +175,8 @@ PB_TEST(bilinear_direct_and_across_tiles)
             const pb_tile_bilinear fp[2] = {{0, x0, x0 + 1, y0, y0 + 1, 0.375f, 0.8125f},
                                             {0, x0, x0, y0, y0 + 1, 0.0f, 0.5f}};
             float out[2 * CHANNELS];
-            PB_CHECK(pb_tile_cache_bilinear(fx.cache, &fx.src, fp, 2, channel_map, CHANNELS, out,
-                                            NULL) == PB_OK);
+            PB_CHECK(pb_tile_cache_bilinear(fx.cache, pb_tile_cache_reader(fx.cache), &fx.src, fp,
+                                            2, channel_map, CHANNELS, out, NULL) == PB_OK);
             for (size_t e = 0; e < 2; e++)
                 for (uint32_t c = 0; c < CHANNELS; c++) {
                     const uint32_t k = channel_map[c];
@@ -227,8 +227,8 @@ static void *copy_worker(void *p)
                 for (uint32_t c = 0; c < CHANNELS; c++)
                     w->wrong += out[(yy * cw + xx) * CHANNELS + c] != texel(x + xx, y + yy, c);
         const pb_tile_bilinear fp = {0, x, x + 1, y, y + 1, 0.0f, 0.0f};
-        if (pb_tile_cache_bilinear(w->fx->cache, &w->fx->src, &fp, 1, identity, CHANNELS, out,
-                                   NULL) != PB_OK)
+        if (pb_tile_cache_bilinear(w->fx->cache, pb_tile_cache_reader(w->fx->cache), &w->fx->src,
+                                   &fp, 1, NULL /* identity */, CHANNELS, out, NULL) != PB_OK)
             w->wrong++;
         else
             for (uint32_t c = 0; c < CHANNELS; c++)
