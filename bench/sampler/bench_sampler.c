@@ -217,7 +217,7 @@ static inline void floor_point(const floor_bake *fb, uint32_t face, uint32_t qua
     int j0 = q->k;
     double t = 0.0;
     if (level < q->k) {
-        j0 = (int)floor(level);
+        j0 = (int)level; /* as the sampler: level >= 0 */
         t = level - j0;
     }
     float a[4], b[4];

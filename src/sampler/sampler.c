@@ -725,7 +725,7 @@ static int32_t rate_levels(int32_t k, double rate, double *t)
     *t = 0.0;
     if (level >= k)
         return k;
-    int32_t j0 = (int32_t)floor(level);
+    int32_t j0 = (int32_t)level; /* level >= 0: truncation is floor, without the libm call */
     *t = level - j0;
     return j0;
 }
