@@ -26,6 +26,7 @@
 #include "core/names.h"
 
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -278,11 +279,11 @@ pb_result pb_sampler_get_quad(const pb_sampler *s, size_t subdiv, uint32_t ptex,
     return PB_OK;
 }
 
-pb_result pb_sampler_ptex(const pb_sampler *s, size_t subdiv, uint32_t face, uint32_t quad,
-                          uint32_t *out_ptex, pb_error *err)
+/* pb_sampler_ptex without the NULL checks, inline for pb_sampler_point. */
+static inline __attribute__((always_inline)) pb_result ptex_of(const pb_sampler *s, size_t subdiv,
+                                                               uint32_t face, uint32_t quad,
+                                                               uint32_t *out_ptex, pb_error *err)
 {
-    if (!s || !out_ptex)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "sampler_ptex: NULL argument");
     if (subdiv >= s->subdiv_count)
         return pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0,
                             "subdiv %zu: the bake has %zu", subdiv, s->subdiv_count);
@@ -295,6 +296,14 @@ pb_result pb_sampler_ptex(const pb_sampler *s, size_t subdiv, uint32_t face, uin
                             face < sd->face_count ? ", fewer quads on that face" : "");
     *out_ptex = sd->face_first[face] + quad;
     return PB_OK;
+}
+
+pb_result pb_sampler_ptex(const pb_sampler *s, size_t subdiv, uint32_t face, uint32_t quad,
+                          uint32_t *out_ptex, pb_error *err)
+{
+    if (!s || !out_ptex)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "sampler_ptex: NULL argument");
+    return ptex_of(s, subdiv, face, quad, out_ptex, err);
 }
 
 size_t pb_sampler_grid_output_count(const pb_sampler *s, size_t variable, uint32_t rate,
@@ -459,8 +468,8 @@ static pb_result not_found(pb_result code)
     return PB_ERR_NOT_FOUND;
 }
 
-static pb_result resolve(pb_sampler *s, size_t subdiv, uint32_t ptex, size_t variable,
-                         quad_ref *out, pb_error *err)
+static inline __attribute__((always_inline)) pb_result
+resolve(pb_sampler *s, size_t subdiv, uint32_t ptex, size_t variable, quad_ref *out, pb_error *err)
 {
     if (subdiv >= s->subdiv_count)
         return not_found(pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0,
@@ -770,14 +779,21 @@ static int point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref 
         __builtin_prefetch(r0[e]);
         __builtin_prefetch(r1[e]);
     }
+    /* The identity map and the common strides as constants: loops without
+     * the map's loads, four channels in one vector. */
     const uint32_t *map = q->file->point_map;
-    for (e = 0; e < n; e++) /* the identity map as a constant: a loop without its loads */
+    for (e = 0; e < n; e++) {
+        const float *a = r0[e], *b = r1[e];
+        float *o = out + e * q->stride;
         if (map)
-            pb_bilerp(r0[e], r0[e] + dx[e], r1[e], r1[e] + dx[e], fx[e], fy[e], map, q->stride,
-                      out + e * q->stride);
+            pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], map, q->stride, o);
+        else if (q->stride == 4)
+            pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], NULL, 4, o);
+        else if (q->stride == 2)
+            pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], NULL, 2, o);
         else
-            pb_bilerp(r0[e], r0[e] + dx[e], r1[e], r1[e] + dx[e], fx[e], fy[e], NULL, q->stride,
-                      out + e * q->stride);
+            pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], NULL, q->stride, o);
+    }
     pb_epoch_leave(reader);
     return 1;
 not_in_place:
@@ -790,8 +806,9 @@ not_in_place:
 }
 
 /* The paint at (u, v) for a dicing rate `rate` (> 0). */
-static pb_result sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v,
-                              double rate, float *out, int *from_blocks, pb_error *err)
+static inline __attribute__((always_inline)) pb_result
+sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v, double rate,
+             float *out, int *from_blocks, pb_error *err)
 {
     double t;
     int32_t j0;
@@ -1083,7 +1100,7 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
     if (!(u >= 0.0 && u <= 1.0 && v >= 0.0 && v <= 1.0))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "sampler_point: (u, v) = (%g, %g) outside [0, 1]^2", u, v);
-    if (!(du > 0.0 && dv > 0.0 && isfinite(du) && isfinite(dv)))
+    if (!(du > 0.0 && du <= DBL_MAX && dv > 0.0 && dv <= DBL_MAX)) /* NaN fails too */
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "sampler_point: du, dv = %g, %g must be positive and finite", du, dv);
     /* The one TLS address computation of the call.  Laundered through an
@@ -1102,8 +1119,8 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
         m->ref_subdiv == subdiv && m->ref_variable == variable) {
         q = m->ref; /* the previous call's quad: already checked and resolved */
     } else {
-        uint32_t ptex;
-        pb_result r = pb_sampler_ptex(s, subdiv, face, quad, &ptex, err);
+        uint32_t ptex = 0; /* set on PB_OK (gcc cannot see pb_error_set never returns it) */
+        pb_result r = ptex_of(s, subdiv, face, quad, &ptex, err);
         if (r != PB_OK)
             return r;
         r = resolve(s, subdiv, ptex, variable, &q, err);
