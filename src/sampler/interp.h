@@ -28,4 +28,24 @@ static inline void pb_bilerp(const float *t00, const float *t10, const float *t0
     }
 }
 
+/* pb_bilerp of four channels without a map, the operations of the four in
+ * one vector (GCC / Clang vector extensions: SSE on x86-64, NEON on arm64);
+ * each lane is the scalar sequence, so the same bits. */
+typedef float pb_float4 __attribute__((vector_size(16)));
+
+static inline pb_float4 pb_load4(const float *p)
+{
+    pb_float4 v;
+    __builtin_memcpy(&v, p, sizeof v);
+    return v;
+}
+
+static inline void pb_bilerp4(const float *t00, const float *t10, const float *t01,
+                              const float *t11, float fx, float fy, float *out)
+{
+    const pb_float4 a = pb_load4(t00), b = pb_load4(t01), c = pb_load4(t10), d = pb_load4(t11);
+    const pb_float4 l = a + (b - a) * fy, r = c + (d - c) * fy, v = l + (r - l) * fx;
+    __builtin_memcpy(out, &v, sizeof v);
+}
+
 #endif

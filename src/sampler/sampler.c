@@ -423,10 +423,10 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
     return PB_OK;
 }
 
-static pb_result file_ready(pb_sampler *s, uint32_t index, pb_sampler_file **out, pb_error *err)
+/* file_ready's first use of a file, and its failures. */
+static pb_result file_open_slow(pb_sampler *s, pb_sampler_file *f, int state, pb_sampler_file **out,
+                                pb_error *err)
 {
-    pb_sampler_file *f = &s->files[index];
-    int state = atomic_load_explicit(&f->state, memory_order_acquire);
     if (state == 0) {
         pthread_mutex_lock(&s->open_lock);
         state = atomic_load_explicit(&f->state, memory_order_relaxed);
@@ -449,6 +449,18 @@ static pb_result file_ready(pb_sampler *s, uint32_t index, pb_sampler_file **out
     }
     *out = f;
     return PB_OK;
+}
+
+static inline __attribute__((always_inline)) pb_result
+file_ready(pb_sampler *s, uint32_t index, pb_sampler_file **out, pb_error *err)
+{
+    pb_sampler_file *f = &s->files[index];
+    const int state = atomic_load_explicit(&f->state, memory_order_acquire);
+    if (state == 1) { /* open: a file once ready stays ready */
+        *out = f;
+        return PB_OK;
+    }
+    return file_open_slow(s, f, state, out, err);
 }
 
 /* ---- lookups -------------------------------------------------------------- */
@@ -705,8 +717,11 @@ static inline void hot_level_value(const point_memo *m, int32_t e, double u, dou
     const uint32_t stride = m->hot_stride;
     const float *r0 = m->hot_block[e] + y.i0 * m->hot_row[e];
     const float *r1 = m->hot_block[e] + y.i1 * m->hot_row[e];
-    pb_bilerp(r0 + x.i0 * stride, r0 + x.i1 * stride, r1 + x.i0 * stride, r1 + x.i1 * stride, x.f,
-              y.f, NULL, stride, out);
+    if (stride == 4)
+        pb_bilerp4(r0 + x.i0 * 4, r0 + x.i1 * 4, r1 + x.i0 * 4, r1 + x.i1 * 4, x.f, y.f, out);
+    else
+        pb_bilerp(r0 + x.i0 * stride, r0 + x.i1 * stride, r1 + x.i0 * stride, r1 + x.i1 * stride,
+                  x.f, y.f, NULL, stride, out);
 }
 
 static void hot_value(const point_memo *m, double u, double v, float *out)
@@ -744,8 +759,9 @@ static int32_t rate_levels(int32_t k, double rate, double *t)
  * direct case, inline (a random lookup's instructions decide whether the
  * processor overlaps its texel fetch with the next lookup's).  0, with
  * nothing written, when a footprint is not in one cached tile. */
-static int point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double u,
-                          double v, int32_t j0, size_t n, float *out)
+static inline __attribute__((always_inline)) int
+point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double u, double v,
+               int32_t j0, size_t n, float *out)
 {
     pb_tile_cache_hot *hot = pb_tile_cache_hot_part(s->cache);
     const pb_tile_source *src = &q->file->source;
@@ -788,7 +804,7 @@ static int point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref 
         if (map)
             pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], map, q->stride, o);
         else if (q->stride == 4)
-            pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], NULL, 4, o);
+            pb_bilerp4(a, a + dx[e], b, b + dx[e], fx[e], fy[e], o);
         else if (q->stride == 2)
             pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], NULL, 2, o);
         else
