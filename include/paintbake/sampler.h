@@ -23,20 +23,23 @@
  * miss: tiles used between two misses are evicted in any order among
  * themselves; the bound holds after every call, even for a cap smaller than
  * one tile: such a tile is read, used and dropped).  Tiles are held as
- * 32-bit floats (tile_width x tile_height x channels x 4 bytes); each open
- * file also has a table of 24 bytes per tile, outside the cap.  Outside the cap, each
- * thread that is reading a missing tile holds that one tile's buffer for
- * the duration of the read, a tile evicted while another thread copies
- * from it is freed when that copy ends, and each thread that makes point
+ * 32-bit floats (tile_width x tile_height x channels x 4 bytes).  Outside
+ * the cap: each open file's table of 16 bytes per tile; 64 bytes per
+ * thread that has looked up; each thread that is reading a missing tile
+ * holds that one tile's buffer for the duration of the read; a tile evicted
+ * while other threads may still read it is freed once those reads have
+ * ended (at the next miss after them); and each thread that makes point
  * lookups keeps a copy of the last quad's blocks (at most 27.5 KB, thread-
  * local).  Cache hits never allocate; a miss allocates the tile it reads.
  *
  * Threads: a pb_sampler is internally synchronised: any number of threads
  * may look up on one handle at once.  The manifest tables are immutable
- * after pb_sampler_open; a cache hit takes no lock (an atomic count on the
- * tile keeps it alive while it is read); misses insert and evict under one
- * mutex, never held during file I/O; lazy file opening takes another.  A shader made by
- * pb_sampler_create_shader borrows the sampler, which must outlive it.
+ * after pb_sampler_open; a cache hit takes no lock and writes nothing that
+ * other threads write (an epoch announced in the thread's own record keeps
+ * the tile alive while it is read); misses insert and evict under one
+ * mutex, never held during file I/O; lazy file opening takes another.  A
+ * shader made by pb_sampler_create_shader borrows the sampler, which must
+ * outlive it.
  *
  * Errors: a missing, truncated or corrupt manifest or texture file, a
  * version this build does not know (PB_ERR_VERSION), or a lookup outside

@@ -44,4 +44,26 @@ static inline void *pb_realloc_array(void *ptr, size_t count, size_t size)
     return realloc(ptr, bytes ? bytes : 1);
 }
 
+/* Grows *array (of *cap elements of elem_size bytes) to hold at least
+ * `need`, doubling from `first`; false when out of memory or on overflow
+ * (the array is then left as it was). */
+static inline bool pb_grow_array(void **array, size_t *cap, size_t need, size_t elem_size,
+                                 size_t first)
+{
+    if (need <= *cap)
+        return true;
+    size_t n = *cap ? *cap : first;
+    while (n < need) {
+        if (n > SIZE_MAX / 2)
+            return false;
+        n *= 2;
+    }
+    void *p = pb_realloc_array(*array, n, elem_size);
+    if (!p)
+        return false;
+    *array = p;
+    *cap = n;
+    return true;
+}
+
 #endif

@@ -2,6 +2,8 @@
 #define _GNU_SOURCE /* syscall() */
 #include "sampler/epoch.h"
 
+#include "core/checked.h"
+
 #include <linux/membarrier.h>
 #include <sched.h>
 #include <stdlib.h>
@@ -121,15 +123,8 @@ void pb_epoch_retire(pb_epoch_domain *d, void *ptr)
 {
     pthread_mutex_lock(&d->lock);
     const uint64_t now = atomic_load(&d->epoch);
-    if (d->retired_count == d->retired_cap) {
-        const size_t cap = d->retired_cap ? 2 * d->retired_cap : 64;
-        pb_epoch_retired *p = realloc(d->retired, cap * sizeof *p);
-        if (p) {
-            d->retired = p;
-            d->retired_cap = cap;
-        }
-    }
-    if (d->retired_count < d->retired_cap) {
+    if (pb_grow_array((void **)&d->retired, &d->retired_cap, d->retired_count + 1,
+                      sizeof *d->retired, 64)) {
         d->retired[d->retired_count++] = (pb_epoch_retired){ptr, now};
         pthread_mutex_unlock(&d->lock);
         return;

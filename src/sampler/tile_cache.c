@@ -80,17 +80,7 @@ struct pb_tile_cache {
 /* Grows *array to hold `need` elements (doubling); 0 when out of memory. */
 static int reserve(void **array, size_t *cap, size_t need, size_t elem_size)
 {
-    if (need <= *cap)
-        return 1;
-    size_t n = *cap ? *cap : 16;
-    while (n < need)
-        n *= 2;
-    void *p = realloc(*array, n * elem_size);
-    if (!p)
-        return 0;
-    *array = p;
-    *cap = n;
-    return 1;
+    return pb_grow_array(array, cap, need, elem_size, 16);
 }
 
 pb_result pb_tile_cache_create(size_t cap_bytes, pb_tile_cache **out, pb_error *err)

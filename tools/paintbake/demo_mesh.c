@@ -9,6 +9,8 @@
  * every pose has the rest topology exactly. */
 #include "demo_mesh.h"
 
+#include "../../src/core/checked.h" /* header-only: overflow-checked growth */
+
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -42,17 +44,7 @@ typedef struct builder {
 
 static int grow(void **p, size_t *cap, size_t need, size_t elem)
 {
-    if (need <= *cap)
-        return 1;
-    size_t c = *cap ? *cap * 2 : 64;
-    while (c < need)
-        c *= 2;
-    void *q = realloc(*p, c * elem);
-    if (!q)
-        return 0;
-    *p = q;
-    *cap = c;
-    return 1;
+    return pb_grow_array(p, cap, need, elem, 64);
 }
 
 static uint32_t add_vertex(builder *b, double x, double y, double z)
