@@ -169,3 +169,11 @@ uint64_t pb_epoch_sum_hits(pb_epoch_domain *d)
     pthread_mutex_unlock(&d->lock);
     return sum;
 }
+
+size_t pb_epoch_retired_count(pb_epoch_domain *d)
+{
+    pthread_mutex_lock(&d->lock);
+    const size_t n = d->retired_count;
+    pthread_mutex_unlock(&d->lock);
+    return n;
+}

@@ -96,4 +96,7 @@ void pb_epoch_reclaim(pb_epoch_domain *d);
 /* The sum of the records' hits. */
 uint64_t pb_epoch_sum_hits(pb_epoch_domain *d);
 
+/* How many retired blocks wait for readers (tests). */
+size_t pb_epoch_retired_count(pb_epoch_domain *d);
+
 #endif

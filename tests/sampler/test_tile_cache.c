@@ -262,7 +262,42 @@ PB_TEST(threads_evict_under_each_other)
             (unsigned long long)st.evictions, st.cache_peak);
     PB_CHECK(st.cache_peak <= 2 * TILE_BYTES && st.cache_bytes <= 2 * TILE_BYTES);
     PB_CHECK(st.evictions > 0 && st.hits > 0);
+    /* no read is running now: the next miss frees everything retired */
+    request_tile(&fx, 63);
+    request_tile(&fx, 62);
+    request_tile(&fx, 61);
+    PB_CHECK(pb_epoch_retired_count(&pb_tile_cache_hot_part(fx.cache)->readers) == 0);
     close_fixture(&fx);
+}
+
+/* The reclamation itself: a block retired while a read is running waits
+ * for that read; one retired with no read running is freed at once (ASan
+ * would report a block freed under a reader, or one leaked). */
+PB_TEST(epoch_waits_for_readers)
+{
+    pb_epoch_domain d;
+    PB_CHECK(pb_epoch_init(&d, NULL) == PB_OK);
+    pb_epoch_reader *r = pb_epoch_reader_of(&d);
+    PB_CHECK(r != NULL && pb_epoch_reader_of(&d) == r); /* one record per thread */
+    if (!r)
+        return;
+    pb_epoch_enter(&d, r);
+    pb_epoch_enter(&d, r); /* nested: still one read */
+    int *seen = malloc(sizeof *seen);
+    *seen = 7;
+    pb_epoch_retire(&d, seen);
+    pb_epoch_reclaim(&d);
+    PB_CHECK(pb_epoch_retired_count(&d) == 1 && *seen == 7); /* still readable */
+    pb_epoch_leave(r);
+    pb_epoch_reclaim(&d);
+    PB_CHECK(pb_epoch_retired_count(&d) == 1); /* the outer read still runs */
+    pb_epoch_leave(r);
+    pb_epoch_reclaim(&d);
+    PB_CHECK(pb_epoch_retired_count(&d) == 0);
+    pb_epoch_retire(&d, malloc(16));
+    pb_epoch_reclaim(&d);
+    PB_CHECK(pb_epoch_retired_count(&d) == 0);
+    pb_epoch_fini(&d);
 }
 
 int main(int argc, char **argv)
