@@ -941,6 +941,15 @@ grid_row(const grid_level *lv, uint32_t n, uint32_t stride, int two, float t, fl
          * for a wrap and loads the channels one by one */
         const grid_col c0 = lv[0].cols[col], c1 = lv[two ? 1 : 0].cols[col];
         const float *a0 = v0 + c0.o0, *a1 = v0 + c0.o1, *b0 = v1 + c1.o0, *b1 = v1 + c1.o1;
+        if (stride == 4) { /* one vector (interp.h): the same operations per lane */
+            pb_float4 a = pb_load4(a0) + (pb_load4(a1) - pb_load4(a0)) * c0.f;
+            if (two) {
+                const pb_float4 b = pb_load4(b0) + (pb_load4(b1) - pb_load4(b0)) * c1.f;
+                a = a + (b - a) * t;
+            }
+            __builtin_memcpy(out, &a, sizeof a);
+            continue;
+        }
         for (uint32_t c = 0; c < stride; c++) {
             float a = pb_lerpf(a0[c], a1[c], c0.f);
             if (two)
