@@ -105,8 +105,8 @@ typedef struct pb_bake_options {
     /* Cancellation: when non-NULL, pb_bake_run's thread polls *abort_flag
      * (about every 20 ms while workers run, and between stages); once it is
      * non-zero the bake stops, removes its temporary directory and fails
-     * with PB_ERR_IO ("bake cancelled").  A signal handler may set it: it
-     * is only read on the thread that called pb_bake_run. */
+     * with PB_ERR_CANCELLED ("bake cancelled").  A signal handler may set
+     * it: it is only read on the thread that called pb_bake_run. */
     const volatile sig_atomic_t *abort_flag;
 } pb_bake_options;
 

@@ -36,7 +36,11 @@ typedef enum pb_result {
     PB_ERR_NOT_FOUND,   /* an unknown name or id */
     PB_ERR_CORRUPT,     /* a file we wrote does not read back as we wrote it */
     PB_ERR_VERSION,     /* a file version this build does not know */
-    PB_ERR_INTERNAL
+    PB_ERR_INTERNAL,
+    /* the caller asked the operation to stop (pb_bake_options.abort_flag):
+     * not a fault of the input, so a caller can tell it from a failure;
+     * last so that the codes above keep their numbers */
+    PB_ERR_CANCELLED
 } pb_result;
 
 /* A static, human-readable name for a code ("parse error"). */

@@ -180,10 +180,11 @@ PB_API void pb_mesh_destroy(pb_mesh *mesh);
  * its vertex indices in order (a face whose corners are rotated or
  * reversed differs).  The subdivision tags (creases, corners, holes) and
  * the settings do not count: a pose takes its surface's tags, and a caller
- * that cares compares them itself (the scene reader warns when a pose
- * mesh's tags differ).  Returns 0 if the topologies are the same (`why`
- * is then ""); else nonzero, with the first difference written to `why` (truncated to
- * why_size bytes, NUL-terminated; `why` may be NULL when why_size is 0),
+ * that cares compares them with pb_mesh_tags_differ (the scene reader and
+ * `paintbake render --mesh` warn when they differ).  Returns 0 if the
+ * topologies are the same (`why` is then ""); else nonzero, with the first
+ * difference written to `why` (truncated to why_size bytes, NUL-terminated;
+ * `why` may be NULL when why_size is 0),
  * describing b against a and calling a `a_name` (NULL: "the other mesh"):
  *   "5 vertices, the subdiv's mesh has 4"
  *   "3 faces, the subdiv's mesh has 2"
@@ -193,6 +194,17 @@ PB_API void pb_mesh_destroy(pb_mesh *mesh);
  * only, so safe on shared meshes from any thread. */
 PB_API int pb_mesh_topology_differs(const pb_mesh *a, const pb_mesh *b, const char *a_name,
                                     char *why, size_t why_size);
+
+/* Whether meshes a and b carry other subdivision tags: what
+ * pb_mesh_topology_differs leaves out.  Compared are the creases (each an
+ * edge, either way round, with its sharpness), the corners (a vertex and
+ * its sharpness) and the holes, as sets, so the order of the tags does not
+ * count, and the boundary, crease-method and triangle settings (a default
+ * equals the same value given by a tag).  Returns 0 if they are the same,
+ * else nonzero.  Reads only, so safe on shared meshes from any thread; it
+ * allocates only when the tags come in another order, and if that
+ * allocation fails it reports them as different. */
+PB_API int pb_mesh_tags_differ(const pb_mesh *a, const pb_mesh *b);
 
 /* Number of vertices of face f (no range check: f < face_count). */
 static inline uint32_t pb_mesh_face_size(const pb_mesh *mesh, size_t f)

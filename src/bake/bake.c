@@ -252,9 +252,9 @@ static pb_result check_abort(bake *b, pb_error *err)
         return PB_OK;
     pb_error e;
     pb_error_clear(&e);
-    pb_error_set(&e, PB_ERR_IO, b->out_dir, 0,
+    pb_error_set(&e, PB_ERR_CANCELLED, b->out_dir, 0,
                  "bake cancelled (abort requested); the previous output is untouched");
-    bake_fail(b, PB_ERR_IO, &e);
+    bake_fail(b, PB_ERR_CANCELLED, &e);
     if (err)
         *err = b->first_error;
     return b->first_result;

@@ -35,6 +35,8 @@ const char *pb_result_string(pb_result code)
         return "unknown version";
     case PB_ERR_INTERNAL:
         return "internal error";
+    case PB_ERR_CANCELLED:
+        return "cancelled";
     }
     return "unknown result code";
 }

@@ -135,29 +135,6 @@ static pb_result read_text_file(const char *path, size_t max_bytes, char **out_t
     return PB_OK;
 }
 
-/* Whether two meshes carry the same subdivision tags and settings. */
-static int same_tags(const pb_mesh *a, const pb_mesh *b)
-{
-    if (a->crease_count != b->crease_count || a->corner_count != b->corner_count ||
-        a->hole_count != b->hole_count || a->settings.boundary != b->settings.boundary ||
-        a->settings.crease_method != b->settings.crease_method ||
-        a->settings.triangles != b->settings.triangles)
-        return 0;
-    for (size_t i = 0; i < a->crease_count; i++)
-        if (a->crease_vertices[2 * i] != b->crease_vertices[2 * i] ||
-            a->crease_vertices[2 * i + 1] != b->crease_vertices[2 * i + 1] ||
-            a->crease_sharpness[i] != b->crease_sharpness[i])
-            return 0;
-    for (size_t i = 0; i < a->corner_count; i++)
-        if (a->corner_vertices[i] != b->corner_vertices[i] ||
-            a->corner_sharpness[i] != b->corner_sharpness[i])
-            return 0;
-    for (size_t i = 0; i < a->hole_count; i++)
-        if (a->hole_faces[i] != b->hole_faces[i])
-            return 0;
-    return 1;
-}
-
 static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_scene_pose *pose,
                            const char *where)
 {
@@ -182,7 +159,7 @@ static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_sce
                          "pose mesh %s does not have the topology of the subdiv's mesh %s: %s", da,
                          db, why);
         }
-        if (!same_tags(base, mesh) && c->options->diagnostics.warning) {
+        if (pb_mesh_tags_differ(base, mesh) && c->options->diagnostics.warning) {
             char msg[PB_ERROR_MESSAGE_SIZE];
             snprintf(msg, sizeof msg,
                      "%s: the subdivision tags (creases, corners, holes, settings) of pose mesh "

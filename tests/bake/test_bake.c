@@ -567,8 +567,9 @@ PB_TEST(stale_tmp_dirs_removed)
     pb_scene_destroy(scene);
 }
 
-/* options.abort_flag: a bake asked to stop fails with a message saying so,
- * removes its temporary directory and leaves the previous output as it was. */
+/* options.abort_flag: a bake asked to stop fails with its own code (not an
+ * i/o error) and a message saying so, removes its temporary directory and
+ * leaves the previous output as it was. */
 PB_TEST(abort_flag_cancels)
 {
     const char *dir = pt_temp_dir();
@@ -585,8 +586,10 @@ PB_TEST(abort_flag_cancels)
     o.abort_flag = &stop;
     pb_error err;
     pb_error_clear(&err);
-    PB_CHECK(pb_bake_run(scene, &o, out, NULL, NULL, NULL, &err) == PB_ERR_IO);
-    PB_CHECK_STR_CONTAINS(err.message, "cancelled");
+    PB_CHECK(pb_bake_run(scene, &o, out, NULL, NULL, NULL, &err) == PB_ERR_CANCELLED);
+    PB_CHECK(err.code == PB_ERR_CANCELLED);
+    PB_CHECK_STR_CONTAINS(err.message, "bake cancelled");
+    PB_CHECK(strcmp(pb_result_string(PB_ERR_CANCELLED), "cancelled") == 0);
     snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)getpid());
     struct stat st;
     PB_CHECK(stat(tmp, &st) != 0 && errno == ENOENT);

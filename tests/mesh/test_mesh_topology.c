@@ -1,6 +1,7 @@
 /* pb_mesh_topology_differs(): the check a pose mesh (scene reader) and
  * `paintbake render --mesh` pass before their positions pose a surface.
- * The expected messages are written out by hand from the meshes below. */
+ * The expected messages are written out by hand from the meshes below.
+ * pb_mesh_tags_differ(): the tags those callers warn about. */
 #include "paintbake/mesh.h"
 #include "test_util.h"
 
@@ -157,6 +158,171 @@ PB_TEST(default_name_and_truncation)
     }
     pb_mesh_destroy(a);
     pb_mesh_destroy(b);
+}
+
+/* The strip with tags: crease edges (pairs of vertices) with sharpness,
+ * corners with sharpness, holes, settings. */
+typedef struct tags {
+    size_t creases;
+    uint32_t crease_vertices[6];
+    float crease_sharpness[3];
+    size_t corners;
+    uint32_t corner_vertices[2];
+    float corner_sharpness[2];
+    size_t holes;
+    uint32_t hole_faces[2];
+    pb_mesh_settings settings;
+} tags;
+
+static pb_mesh *tagged(const tags *t)
+{
+    pb_mesh_desc d = {0};
+    d.vertex_count = 6;
+    d.positions = positions;
+    d.face_count = 2;
+    d.face_sizes = strip_sizes;
+    d.face_vertices = strip_verts;
+    d.crease_count = t->creases;
+    d.crease_vertices = t->crease_vertices;
+    d.crease_sharpness = t->crease_sharpness;
+    d.corner_count = t->corners;
+    d.corner_vertices = t->corner_vertices;
+    d.corner_sharpness = t->corner_sharpness;
+    d.hole_count = t->holes;
+    d.hole_faces = t->hole_faces;
+    d.settings = t->settings;
+    pb_mesh *m = NULL;
+    PB_CHECK(pb_mesh_create(&d, &m, NULL) == PB_OK);
+    return m;
+}
+
+/* The tags every case starts from: creases 0-1 (sharpness 2) and 4-5 (3),
+ * corners 0 (1) and 2 (4), hole 1, default settings. */
+static tags base_tags(void)
+{
+    /* past the counts: a third crease 1-4 (0.5) and a second hole 0, for
+     * the cases that raise a count */
+    tags t = {2, {0, 1, 4, 5, 1, 4}, {2.0f, 3.0f, 0.5f}, 2, {0, 2}, {1.0f, 4.0f}, 1, {1, 0}, {0}};
+    return t;
+}
+
+/* Expects pb_mesh_tags_differ(base, t) to be `expected`, either way round. */
+static void expect_tags(const tags *t, int expected, const char *what)
+{
+    tags b = base_tags();
+    pb_mesh *ma = tagged(&b), *mb = tagged(t);
+    if (ma && mb) {
+        int ab = pb_mesh_tags_differ(ma, mb) != 0, ba = pb_mesh_tags_differ(mb, ma) != 0;
+        if (ab != expected || ba != expected)
+            fprintf(stderr, "  %s: differ %d / %d, expected %d\n", what, ab, ba, expected);
+        PB_CHECK(ab == expected && ba == expected);
+        /* tags are not topology */
+        PB_CHECK(pb_mesh_topology_differs(ma, mb, NULL, NULL, 0) == 0);
+    }
+    pb_mesh_destroy(ma);
+    pb_mesh_destroy(mb);
+}
+
+PB_TEST(tags_same)
+{
+    tags t = base_tags();
+    expect_tags(&t, 0, "identical");
+    pb_mesh *a = tagged(&t), *plain = strip(), *plain2 = strip();
+    PB_CHECK(a && pb_mesh_tags_differ(a, a) == 0);
+    PB_CHECK(plain && plain2 && pb_mesh_tags_differ(plain, plain2) == 0);
+    PB_CHECK(a && plain && pb_mesh_tags_differ(a, plain) != 0);
+    pb_mesh_destroy(a);
+    pb_mesh_destroy(plain);
+    pb_mesh_destroy(plain2);
+    /* the default settings spelled out by tags are the defaults */
+    t.settings.boundary = PB_BOUNDARY_EDGE_AND_CORNER;
+    t.settings.boundary_source = PB_SETTING_TAG;
+    t.settings.crease_method = PB_CREASE_UNIFORM;
+    t.settings.crease_method_source = PB_SETTING_TAG;
+    t.settings.triangles = PB_TRIANGLES_CATMARK;
+    t.settings.triangles_source = PB_SETTING_COMMAND_LINE;
+    expect_tags(&t, 0, "defaults given as tags");
+}
+
+/* Creases and corners are sets: listed in another order, a crease's edge
+ * the other way round, the surface is the same. */
+PB_TEST(tags_order_does_not_count)
+{
+    tags t = base_tags();
+    const uint32_t creases[] = {5, 4, 1, 0};
+    const float crease_sharpness[] = {3.0f, 2.0f};
+    memcpy(t.crease_vertices, creases, sizeof creases);
+    memcpy(t.crease_sharpness, crease_sharpness, sizeof crease_sharpness);
+    t.corner_vertices[0] = 2;
+    t.corner_vertices[1] = 0;
+    t.corner_sharpness[0] = 4.0f;
+    t.corner_sharpness[1] = 1.0f;
+    expect_tags(&t, 0, "reordered");
+    /* the same prefix, then the rest reordered */
+    tags u = base_tags();
+    u.creases = 3;
+    tags v = u;
+    const uint32_t rest[] = {0, 1, 4, 1, 5, 4};
+    const float rest_sharpness[] = {2.0f, 0.5f, 3.0f};
+    memcpy(v.crease_vertices, rest, sizeof rest);
+    memcpy(v.crease_sharpness, rest_sharpness, sizeof rest_sharpness);
+    pb_mesh *a = tagged(&u), *b = tagged(&v);
+    PB_CHECK(a && b && pb_mesh_tags_differ(a, b) == 0);
+    /* ... but not the same edges with their sharpness swapped */
+    v.crease_sharpness[1] = 3.0f;
+    v.crease_sharpness[2] = 0.5f;
+    pb_mesh *c = tagged(&v);
+    PB_CHECK(a && c && pb_mesh_tags_differ(a, c) != 0);
+    pb_mesh_destroy(a);
+    pb_mesh_destroy(b);
+    pb_mesh_destroy(c);
+}
+
+PB_TEST(tags_differ)
+{
+    tags t = base_tags();
+    t.crease_sharpness[1] = 3.5f;
+    expect_tags(&t, 1, "crease sharpness");
+    t = base_tags();
+    t.crease_vertices[2] = 1; /* 4-5 -> 1-2 */
+    t.crease_vertices[3] = 2;
+    expect_tags(&t, 1, "crease edge");
+    t = base_tags();
+    t.creases = 3; /* adds 1-4 */
+    expect_tags(&t, 1, "a crease more");
+    t = base_tags();
+    t.creases = 1;
+    expect_tags(&t, 1, "a crease fewer");
+    t = base_tags();
+    t.corner_vertices[1] = 5;
+    expect_tags(&t, 1, "corner vertex");
+    t = base_tags();
+    t.corner_sharpness[0] = 1.5f;
+    expect_tags(&t, 1, "corner sharpness");
+    t = base_tags();
+    t.corners = 1;
+    expect_tags(&t, 1, "a corner fewer");
+    t = base_tags();
+    t.hole_faces[0] = 0;
+    expect_tags(&t, 1, "hole face");
+    t = base_tags();
+    t.holes = 2; /* faces 1 and 0 */
+    expect_tags(&t, 1, "a hole more");
+    t = base_tags();
+    t.holes = 0;
+    expect_tags(&t, 1, "no hole");
+    t = base_tags();
+    t.settings.boundary = PB_BOUNDARY_EDGE_ONLY;
+    t.settings.boundary_source = PB_SETTING_TAG;
+    expect_tags(&t, 1, "boundary");
+    t = base_tags();
+    t.settings.crease_method = PB_CREASE_CHAIKIN;
+    t.settings.crease_method_source = PB_SETTING_TAG;
+    expect_tags(&t, 1, "crease method");
+    t = base_tags();
+    t.settings.triangles = PB_TRIANGLES_SMOOTH;
+    t.settings.triangles_source = PB_SETTING_TAG;
+    expect_tags(&t, 1, "triangles");
 }
 
 int main(int argc, char **argv)

@@ -236,6 +236,88 @@ PB_TEST(pose_and_mesh_keep_the_paint)
     PB_CHECK(png_psnr(dir_file(dir, "ref.png"), dir_file(dir, "moved_front.png"), &n) < 25.0);
 }
 
+/* DIR/FROM followed by `tags`, into DIR/TO (which may be FROM). */
+static void write_with_tags(const char *dir, const char *from, const char *to, const char *tags)
+{
+    char *obj = pt_read_file(dir_file(dir, from), NULL);
+    PB_CHECK(obj != NULL);
+    char text[16384];
+    snprintf(text, sizeof text, "%s%s", obj ? obj : "", tags);
+    pt_write_text(dir, to, text);
+    free(obj);
+}
+
+/* Runs a render of the moved grid as --mesh MESH into IMAGE (exit 0 expected)
+ * and returns its stderr (free it); *summary gets stdout's first line. */
+static char *render_mesh(const char *dir, const char *mesh, const char *image, char *summary,
+                         size_t summary_size)
+{
+    char args[1024];
+    snprintf(args, sizeof args,
+             "render scene.json --subdiv grid --var Cs --live --unlit --mesh %s "
+             "--camera 0.5,0.25,4.5,0.5,0.25,-0.5,0,1,0,30 --width 64 --height 64 -o %s",
+             mesh, image);
+    PB_CHECK(run_cli(dir, args) == 0);
+    char *out = pt_read_file(dir_file(dir, "out.txt"), NULL);
+    snprintf(summary, summary_size, "%s", out ? out : "");
+    free(out);
+    return pt_read_file(dir_file(dir, "err.txt"), NULL);
+}
+
+/* --mesh with tags of its own (an interior crease and a hole): drawn with
+ * the subdiv's tags (none), so no hole and the very image of the untagged
+ * mesh, with one warning naming the file; the untagged mesh warns of
+ * nothing. */
+PB_TEST(mesh_tags_differ_warns)
+{
+    const char *dir = cli_scene();
+    write_with_tags(dir, "moved.obj", "tagged.obj", "t crease 2/1/0 6 7 10\nt hole 1/0/0 5\n");
+    char summary[1024];
+    char *err = render_mesh(dir, "moved.obj", "plain.png", summary, sizeof summary);
+    PB_CHECK(err && strcmp(err, "") == 0);
+    free(err);
+    err = render_mesh(dir, "tagged.obj", "tagged.png", summary, sizeof summary);
+    PB_CHECK(err && strcmp(err, "paintbake: warning: tagged.obj: the subdivision tags (creases, "
+                                "corners, holes, settings) differ from those of subdiv 'grid' "
+                                "(grid.obj); the subdiv's tags are used\n") == 0);
+    if (err && !strstr(err, "the subdiv's tags are used"))
+        fprintf(stderr, "  stderr: %s", err);
+    free(err);
+    PB_CHECK_STR_CONTAINS(summary, "16 quads drawn");
+    PB_CHECK_STR_CONTAINS(summary, " 0 holes)");
+    char cmd[1400];
+    snprintf(cmd, sizeof cmd, "cmp -s '%s' '%s'", dir_file(dir, "plain.png"),
+             dir_file(dir, "tagged.png"));
+    PB_CHECK(system(cmd) == 0);
+}
+
+/* A subdiv with tags and a --mesh with the same ones, in another order and
+ * a crease given the other way round: no warning, and the subdiv's hole is
+ * there; a --mesh without them warns. */
+PB_TEST(mesh_same_tags_no_warning)
+{
+    const char *dir = pt_temp_dir();
+    rf_write_flat_scene(dir);
+    const double d[3] = {0.5, 0.25, -0.5};
+    pt_write_grid_obj(dir, "moved.obj", 4, 1.0, 0.0, d);
+    write_with_tags(dir, "grid.obj", "grid.obj",
+                    "t crease 2/1/0 6 7 10\nt crease 2/1/0 12 13 2\nt hole 1/0/0 5\n");
+    write_with_tags(dir, "moved.obj", "same.obj",
+                    "t hole 1/0/0 5\nt crease 2/1/0 13 12 2\nt crease 2/1/0 7 6 10\n");
+    char summary[1024];
+    char *err = render_mesh(dir, "same.obj", "same.png", summary, sizeof summary);
+    PB_CHECK(err && strcmp(err, "") == 0);
+    if (err && err[0])
+        fprintf(stderr, "  stderr: %s", err);
+    free(err);
+    PB_CHECK_STR_CONTAINS(summary, "15 quads drawn");
+    PB_CHECK_STR_CONTAINS(summary, " 1 hole)");
+    err = render_mesh(dir, "moved.obj", "moved.png", summary, sizeof summary);
+    PB_CHECK_STR_CONTAINS(err, "paintbake: warning: moved.obj: the subdivision tags");
+    free(err);
+    PB_CHECK_STR_CONTAINS(summary, " 1 hole)");
+}
+
 typedef struct bad_case {
     const char *args;
     int exit_code;

@@ -66,7 +66,9 @@ static void print_help(FILE *out)
             "  -h, --help         print this help and exit\n"
             "\n"
             "Prints one summary line on standard output.  Exit status: 0 on success, 1 when\n"
-            "the scene cannot be read or the bake fails, 2 on a usage error.\n",
+            "the scene cannot be read or the bake fails, 2 on a usage error.  SIGINT or\n"
+            "SIGTERM cancels the bake: its temporary files are removed, then the process\n"
+            "ends by that signal.\n",
             PB_TEXTURE_DEFAULT_ZIP_LEVEL, (unsigned)PB_MAX_DICE_RATE, PB_BAKE_DEFAULT_PATTERN,
             pb_cpu_count());
 }
@@ -217,6 +219,10 @@ int pb_cmd_bake(int argc, char **argv)
         if (interrupted) { /* cleaned up: now end as the signal asked */
             signal(interrupted, SIG_DFL);
             raise(interrupted);
+            /* still here only if the signal is blocked: exit as a shell
+             * reports a death by it, so a cancel is not read as bad input */
+            if (r == PB_ERR_CANCELLED)
+                status = 128 + (int)interrupted;
         }
         return status;
     }

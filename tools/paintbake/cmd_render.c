@@ -46,7 +46,9 @@ static void print_help(FILE *out)
             "                       are then not read)\n"
             "  --pose NAME          draw this pose of the subdiv (default: its first pose)\n"
             "  --mesh POSED.obj     draw this OBJ instead, which must have the subdiv's\n"
-            "                       topology (same vertices, faces and face vertices)\n"
+            "                       topology (same vertices, faces and face vertices); its\n"
+            "                       creases, corners and holes are the subdiv's (a warning\n"
+            "                       says when the OBJ's own differ)\n"
             "  --view NAME          look through this view of the pose (with --mesh: of the\n"
             "                       first pose that has it); its image size is the default\n"
             "  --camera E,L,U,FOV   a perspective camera: eye, look-at point and up (3\n"
@@ -230,14 +232,23 @@ static pb_result load_geometry(const render_cli *o, const pb_scene_subdiv *sd,
     pb_result r = pb_mesh_read_obj(o->mesh_path, &mo, &mesh, err);
     if (r != PB_OK)
         return r;
+    const pb_mesh *base = pb_subdiv_mesh(sd->subdiv);
     char why[256];
-    if (pb_mesh_topology_differs(pb_subdiv_mesh(sd->subdiv), mesh, "the subdiv's mesh", why,
-                                 sizeof why))
+    if (pb_mesh_topology_differs(base, mesh, "the subdiv's mesh", why, sizeof why)) {
         r = pb_error_set(err, PB_ERR_INVALID_INPUT, o->mesh_path, 0,
                          "--mesh does not have the topology of subdiv '%s' (%s): %s", sd->name,
                          sd->mesh_file, why);
-    else
+    } else {
+        if (pb_mesh_tags_differ(base, mesh)) { /* as the scene reader warns of a pose mesh */
+            char msg[PB_ERROR_MESSAGE_SIZE];
+            snprintf(msg, sizeof msg,
+                     "the subdivision tags (creases, corners, holes, settings) differ from "
+                     "those of subdiv '%s' (%s); the subdiv's tags are used",
+                     sd->name, sd->mesh_file);
+            pb_print_warning(NULL, o->mesh_path, 0, msg);
+        }
         r = pb_subdiv_create_posed(sd->subdiv, mesh->positions, mesh->vertex_count, owned, err);
+    }
     if (r != PB_OK && err && err->file[0] == '\0')
         snprintf(err->file, sizeof err->file, "%s", o->mesh_path);
     pb_mesh_destroy(mesh);
