@@ -1,7 +1,8 @@
 /* The sampler's interpolation arithmetic (private), shared by its grid and
- * point paths (sampler.c) and the tile cache's direct bilinear read
- * (tile_cache.c), so every path computes an interpolated value with the
- * same float operations in the same order: a grid is bit for bit its points.
+ * point paths (sampler_grid.c, sampler_point.c) and the tile cache's direct
+ * bilinear read (tile_cache.c), so every path computes an interpolated
+ * value with the same float operations in the same order: a grid is bit
+ * for bit its points.
  *
  * Interpolation is in float: the texels are half, uint16 or float, so float
  * keeps a result within a few float ulps, below the precision of every

@@ -12,7 +12,7 @@
 typedef struct pb_tile_cache pb_tile_cache;
 
 /* One tile's place in the cache.  Exposed, with what a hit reads of the
- * cache, so that a point lookup can make its hit inline (sampler.c). */
+ * cache, so that a point lookup can make its hit inline (sampler_point.c). */
 typedef struct pb_tile_slot {
     _Atomic(float *) data;     /* the decoded tile; NULL: not cached */
     _Atomic uint32_t last_use; /* the cache's tick at the last hit or insertion */
