@@ -29,10 +29,12 @@
  *
  * Threads: a pb_texture_writer is used by one thread at a time.  An open
  * pb_texture is shareable: any number of threads may call
- * pb_texture_read_tile / pb_texture_read_level on one handle at once (an
- * OpenEXR file decodes concurrently; a TIFF file's libtiff handle is not
- * thread-safe, so its tile reads are serialised by a mutex inside the
- * handle).  The info and metadata it returns are immutable until close.
+ * pb_texture_read_tile / pb_texture_read_level on one handle at once, and
+ * they decode in parallel (an OpenEXR file through OpenEXRCore's concurrent
+ * chunk reads; a TIFF file through a pool of up to 8 libtiff handles, each
+ * with its own lock, opened as contention needs them: see
+ * docs/texture-files.md).  The info and metadata it returns are immutable
+ * until close.
  */
 #ifndef PAINTBAKE_TEXTURE_H
 #define PAINTBAKE_TEXTURE_H

@@ -197,6 +197,13 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
 pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
                                     float *out, pb_error *err);
 void pb_texture_tiff_close(pb_texture *t);
+/* The TIFF reader's pool of libtiff handles (texture_tiff_read.c): reads add
+ * handles as they need them; the tests add them and read through each. */
+#define PB_TIFF_MAX_HANDLES 8
+pb_result pb_texture_tiff_add_handle(pb_texture *t, pb_error *err);
+size_t pb_texture_tiff_handle_count(const pb_texture *t);
+pb_result pb_texture_tiff_read_tile_on(pb_texture *t, size_t handle, size_t level, uint32_t tile_x,
+                                       uint32_t tile_y, float *out, pb_error *err);
 pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err);
 pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
                                    float *out, pb_error *err);

@@ -16,6 +16,19 @@ pb_add_cases(test_texture ${CMAKE_CURRENT_SOURCE_DIR}/test_texture.c)
 set_tests_properties(test_texture.oiio_iinfo_mip_levels test_texture.oiio_iinfo_subimages
                      PROPERTIES SKIP_RETURN_CODE 77)
 
+# The TIFF reader's handle pool is private to the library: the texture stage
+# and its file helpers (core/*_io.c) are compiled into the test program (hidden visibility
+# keeps the library's copies out of the way).
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(cJSON CONFIG REQUIRED)
+find_package(ZLIB REQUIRED)
+file(GLOB PB_TEXTURE_STAGE_SOURCES ${PROJECT_SOURCE_DIR}/src/texture/*.c ${PROJECT_SOURCE_DIR}/src/core/*_io.c)
+pb_add_test_program(test_tiff_pool test_tiff_pool.c ${PB_TEXTURE_STAGE_SOURCES})
+target_include_directories(test_tiff_pool PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(test_tiff_pool PRIVATE TIFF::TIFF OpenEXR::OpenEXRCore ZLIB::ZLIB ${CJSON_LIBRARIES})
+target_compile_definitions(test_tiff_pool PRIVATE PB_TEXTURE_TEST_DIR="${PB_TEXTURE_TEST_DIR}")
+pb_add_cases(test_tiff_pool ${CMAKE_CURRENT_SOURCE_DIR}/test_tiff_pool.c)
+
 # The OpenImageIO reader test (C++).  Debian's libopenimageio-dev ships a
 # CMake config, but it pulls in its dependencies' configs; the headers and
 # the two libraries are all this program needs.

@@ -1,0 +1,477 @@
+/* Texture files, the TIFF back end: reading (the format and the checksums
+ * are described in texture_tiff.c).
+ *
+ * A libtiff handle is not thread-safe (a directory switch and a tile decode
+ * share its buffers), so each handle has a mutex, and a file has a small pool
+ * of handles: render threads that miss the cache on the same file inflate in
+ * parallel instead of queueing on one lock (inflate is most of a miss).  The
+ * first handle is opened and validated by pb_texture_tiff_open; another is
+ * opened only when a reader finds every handle busy, up to
+ * PB_TIFF_MAX_HANDLES, and only while the path still names the file that was
+ * validated (same device, inode, size and modification time), so a bake
+ * replaced by a rename after the open goes on being read, consistently, from
+ * the file that was opened.  A handle stays on the last directory it read, so
+ * reads within a level do not reparse directories.
+ *
+ * Why a pool of libtiff handles and not our own pread-and-inflate of the raw
+ * tiles (which would need no locks): the predictors and byte orders stay
+ * libtiff's work, and a file costs descriptors only while it is contended. */
+#define _POSIX_C_SOURCE 200809L
+#include "texture/texture_internal.h"
+
+#include "core/checked.h"
+#include "core/names.h"
+#include "core/tiff_io.h"
+
+#include <cjson/cJSON.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <tiffio.h>
+#include <zlib.h>
+
+typedef struct tiff_handle {
+    pthread_mutex_t lock; /* guards everything below */
+    TIFF *tif;
+    pb_tiff_state st;
+    size_t current_dir;
+    unsigned char *tile;
+} tiff_handle;
+
+typedef struct tiff_reader {
+    tiff_handle *handles[PB_TIFF_MAX_HANDLES];
+    _Atomic size_t handle_count; /* handles[0 .. count) are published */
+    _Atomic bool no_more;        /* the file changed or a handle failed to open */
+    _Atomic size_t next_wait;    /* spreads waiters over the busy handles */
+    pthread_mutex_t grow_lock;   /* one thread opens a handle at a time */
+    size_t max_alloc, tile_bytes;
+    struct stat identity;
+} tiff_reader;
+
+static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
+                                 const pb_texture_limits *limits, pb_error *err)
+{
+    uint32_t w = 0, h = 0, tw = 0, th = 0;
+    uint16_t spp = 0, bps = 0, fmt = SAMPLEFORMAT_UINT, planar = PLANARCONFIG_CONTIG;
+    const char *texformat = NULL;
+    pb_result r = PB_OK;
+#define BAD(code, ...)                                                                             \
+    do {                                                                                           \
+        r = pb_error_set(err, code, t->path, 0, __VA_ARGS__);                                      \
+        pb_error_set_where(err, "%s %zu (TIFF directory %zu)",                                     \
+                           t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image", dir,    \
+                           dir);                                                                   \
+        return r;                                                                                  \
+    } while (0)
+    if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &w) || !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &h))
+        BAD(PB_ERR_CORRUPT, "the directory has no image size");
+    if (!TIFFIsTiled(tif) || !TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw) ||
+        !TIFFGetField(tif, TIFFTAG_TILELENGTH, &th))
+        BAD(PB_ERR_INVALID_INPUT, "the image is not tiled");
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &spp);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &bps);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &fmt);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_PLANARCONFIG, &planar);
+    if (w < 1 || h < 1 || w > limits->max_width || h > limits->max_height)
+        BAD(PB_ERR_LIMIT, "image of %ux%u is over the limit of %ux%u", w, h, limits->max_width,
+            limits->max_height);
+    if (tw < 16 || th < 16 || tw % 16 || th % 16 || tw > 4096 || th > 4096)
+        BAD(PB_ERR_CORRUPT, "tile size %ux%u", tw, th);
+    if (dir == 0) {
+        t->info.tile_width = tw;
+        t->info.tile_height = th;
+    } else if (tw != t->info.tile_width || th != t->info.tile_height) {
+        BAD(PB_ERR_CORRUPT, "tile size %ux%u differs from level 0's %ux%u", tw, th,
+            t->info.tile_width, t->info.tile_height);
+    }
+    if (spp != t->info.channel_count)
+        BAD(PB_ERR_CORRUPT, "%u %s per pixel for %u named %s", spp,
+            pb_plural(spp, "sample", "samples"), t->info.channel_count,
+            pb_plural(t->info.channel_count, "channel", "channels"));
+    bool fp = t->info.data == PB_TEXTURE_HALF || t->info.data == PB_TEXTURE_FLOAT;
+    if (bps != 8 * pb_texture_data_bytes(t->info.data) ||
+        fmt != (fp ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT))
+        BAD(PB_ERR_CORRUPT, "%u-bit samples of format %u, but the description says %s", bps, fmt,
+            pb_texture_data_name(t->info.data));
+    if (planar != PLANARCONFIG_CONTIG)
+        BAD(PB_ERR_CORRUPT, "separate planes");
+    uint16_t compression = COMPRESSION_NONE;
+    TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+    if (compression != COMPRESSION_NONE && compression != COMPRESSION_ADOBE_DEFLATE)
+        BAD(PB_ERR_CORRUPT, "compression %u: paintbake writes none or deflate", compression);
+    if (dir == 0)
+        t->info.compression = compression == COMPRESSION_NONE ? PB_TEXTURE_COMPRESSION_NONE
+                                                              : PB_TEXTURE_COMPRESSION_ZIP;
+    int has_texformat = TIFFGetField(tif, TIFFTAG_PIXAR_TEXTUREFORMAT, &texformat);
+    if (t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP) {
+        if (!has_texformat || texformat == NULL || strcmp(texformat, "Plain Texture") != 0)
+            BAD(PB_ERR_CORRUPT, "a mipmap level without the \"Plain Texture\" tag");
+        pb_texture_size want =
+            pb_texture_level_size(t->levels[0].width ? t->levels[0].width : w,
+                                  t->levels[0].height ? t->levels[0].height : h, dir);
+        if (dir > 0 && (w != want.width || h != want.height))
+            BAD(PB_ERR_CORRUPT, "level of %ux%u: the mip chain needs %ux%u", w, h, want.width,
+                want.height);
+    } else if (has_texformat) {
+        BAD(PB_ERR_CORRUPT, "a subimage with the texture-format tag");
+    }
+    size_t expect = (size_t)tw * th * spp * (bps / 8);
+    if ((uint64_t)TIFFTileSize64(tif) != expect)
+        BAD(PB_ERR_CORRUPT, "tile of %llu bytes, %zu expected",
+            (unsigned long long)TIFFTileSize64(tif), expect);
+    pb_texture_level_info *li = t->levels + dir;
+    li->width = w;
+    li->height = h;
+    li->tiles_x = (w + tw - 1) / tw;
+    li->tiles_y = (h + th - 1) / th;
+    if ((uint64_t)TIFFNumberOfTiles(tif) != (uint64_t)li->tiles_x * li->tiles_y)
+        BAD(PB_ERR_CORRUPT, "%u %s for %ux%u tiles", (unsigned)TIFFNumberOfTiles(tif),
+            pb_plural(TIFFNumberOfTiles(tif), "tile", "tiles"), li->tiles_x, li->tiles_y);
+    /* checksums: directory 0's came with the main description */
+    const size_t tiles = (size_t)li->tiles_x * li->tiles_y;
+    if (dir == 0) {
+        if (t->tile_crc_text0)
+            return pb_texture_crc_decode(t, 0, t->tile_crc_text0, tiles, err);
+        return PB_OK;
+    }
+    const char *description = NULL;
+    if (!TIFFGetField(tif, TIFFTAG_IMAGEDESCRIPTION, &description) || description == NULL)
+        return PB_OK; /* a file from before checksums */
+    if (strlen(description) > limits->max_metadata_bytes)
+        BAD(PB_ERR_LIMIT, "description of %zu bytes is over the limit", strlen(description));
+    cJSON *root = cJSON_Parse(description);
+    const cJSON *crc = root ? cJSON_GetObjectItemCaseSensitive(root, PB_TEXTURE_CRC_KEY) : NULL;
+    if (crc != NULL && !cJSON_IsString(crc)) {
+        cJSON_Delete(root);
+        BAD(PB_ERR_CORRUPT, "%s is not a string", PB_TEXTURE_CRC_KEY);
+    }
+    r = crc ? pb_texture_crc_decode(t, dir, crc->valuestring, tiles, err) : PB_OK;
+    cJSON_Delete(root);
+#undef BAD
+    return r;
+}
+
+static TIFF *open_tiff(const char *path, pb_tiff_state *st, size_t max_alloc)
+{
+    TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
+    if (opts == NULL)
+        return NULL;
+    TIFF *tif = TIFFOpenExt(path, "r", opts);
+    TIFFOpenOptionsFree(opts);
+    return tif;
+}
+
+static bool same_file(const struct stat *a, const struct stat *b)
+{
+    return a->st_dev == b->st_dev && a->st_ino == b->st_ino && a->st_size == b->st_size &&
+           a->st_mtim.tv_sec == b->st_mtim.tv_sec && a->st_mtim.tv_nsec == b->st_mtim.tv_nsec;
+}
+
+static void free_handle(tiff_handle *h)
+{
+    if (h == NULL)
+        return;
+    if (h->tif)
+        TIFFClose(h->tif);
+    pthread_mutex_destroy(&h->lock);
+    free(h->tile);
+    free(h);
+}
+
+static tiff_handle *new_handle(void)
+{
+    tiff_handle *h = calloc(1, sizeof *h);
+    if (h == NULL)
+        return NULL;
+    if (pthread_mutex_init(&h->lock, NULL) != 0) {
+        free(h);
+        return NULL;
+    }
+    return h;
+}
+
+pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err)
+{
+    tiff_reader *tr = calloc(1, sizeof *tr);
+    if (tr == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    if (pthread_mutex_init(&tr->grow_lock, NULL) != 0) {
+        free(tr);
+        return pb_error_set(err, PB_ERR_INTERNAL, t->path, 0, "cannot create a mutex");
+    }
+    t->backend = tr;
+    tiff_handle *h = new_handle();
+    if (h == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    tr->handles[0] = h;
+    atomic_store_explicit(&tr->handle_count, 1, memory_order_release);
+    if (!pb_add_size(limits->max_metadata_bytes, (size_t)1 << 28, &tr->max_alloc))
+        tr->max_alloc = SIZE_MAX / 2;
+    h->tif = open_tiff(t->path, &h->st, tr->max_alloc);
+    if (h->tif == NULL)
+        return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "corrupt or truncated TIFF: %s",
+                            pb_tiff_message(&h->st));
+    TIFF *tif = h->tif;
+    if (fstat(TIFFFileno(tif), &tr->identity) != 0)
+        atomic_store(&tr->no_more, true); /* one handle, then */
+    const char *software = NULL, *description = NULL;
+    if (!TIFFGetField(tif, TIFFTAG_SOFTWARE, &software) || software == NULL ||
+        strncmp(software, "paintbake", 9) != 0)
+        return pb_error_set(err, PB_ERR_INVALID_INPUT, t->path, 0,
+                            "not a paintbake texture (Software is \"%s\")",
+                            software ? software : "");
+    if (!TIFFGetField(tif, TIFFTAG_IMAGEDESCRIPTION, &description) || description == NULL)
+        return pb_error_set(err, PB_ERR_INVALID_INPUT, t->path, 0,
+                            "not a paintbake texture: no ImageDescription");
+    if (strlen(description) > limits->max_metadata_bytes)
+        return pb_error_set(err, PB_ERR_LIMIT, t->path, 0,
+                            "description of %zu bytes is over the limit of %zu",
+                            strlen(description), limits->max_metadata_bytes);
+    pb_result r = pb_texture_parse_json(t, description, err);
+    if (r != PB_OK)
+        return r;
+    h->st.has_error = 0;
+    tdir_t dirs = TIFFNumberOfDirectories(tif);
+    if (h->st.has_error)
+        return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "corrupt TIFF directory chain: %s",
+                            pb_tiff_message(&h->st));
+    if (dirs < 1 || dirs > PB_TEXTURE_MAX_IMAGES)
+        return pb_error_set(err, PB_ERR_LIMIT, t->path, 0, "%u TIFF directories: 1 to %d allowed",
+                            (unsigned)dirs, PB_TEXTURE_MAX_IMAGES);
+    if ((size_t)dirs != t->info.supplied_level_count)
+        return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                            "%u TIFF directories, but the description says %zu %s (truncated?)",
+                            (unsigned)dirs, t->info.supplied_level_count,
+                            t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP ? "levels" : "images");
+    t->levels = pb_calloc_array(dirs, sizeof *t->levels);
+    if (t->levels == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    t->info.level_count = dirs;
+    t->tile_crc = pb_calloc_array(dirs, sizeof *t->tile_crc);
+    if (t->tile_crc == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    for (size_t d = 0; d < dirs; d++) {
+        h->st.has_error = 0;
+        if (d > 0 && !TIFFSetDirectory(tif, (tdir_t)d)) {
+            pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "cannot read the TIFF directory: %s",
+                         pb_tiff_message(&h->st));
+            pb_error_set_where(err, "level %zu", d);
+            return PB_ERR_CORRUPT;
+        }
+        if (t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP && d > 0 &&
+            pb_texture_full_level_count(t->levels[0].width, t->levels[0].height) <= d)
+            return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                                "more mip levels than a %ux%u image has", t->levels[0].width,
+                                t->levels[0].height);
+        r = check_directory(t, tif, d, limits, err);
+        if (r != PB_OK)
+            return r;
+    }
+    h->current_dir = dirs - 1;
+    tr->tile_bytes = (size_t)t->info.tile_width * t->info.tile_height * t->info.channel_count *
+                     pb_texture_data_bytes(t->info.data);
+    h->tile = malloc(tr->tile_bytes);
+    if (h->tile == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    return PB_OK;
+}
+
+/* A new handle on the validated file, on directory 0. */
+static pb_result open_another(pb_texture *t, tiff_reader *tr, tiff_handle **out, pb_error *err)
+{
+    tiff_handle *h = new_handle();
+    if (h == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    struct stat now;
+    pb_result r = PB_OK;
+    h->tif = open_tiff(t->path, &h->st, tr->max_alloc);
+    h->tile = malloc(tr->tile_bytes);
+    if (h->tif == NULL)
+        r = pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open another handle: %s",
+                         pb_tiff_message(&h->st));
+    else if (h->tile == NULL)
+        r = pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    else if (fstat(TIFFFileno(h->tif), &now) != 0 || !same_file(&now, &tr->identity))
+        r = pb_error_set(err, PB_ERR_IO, t->path, 0,
+                         "the file changed since it was opened: reads stay on the open handles");
+    if (r != PB_OK) {
+        free_handle(h);
+        return r;
+    }
+    h->current_dir = 0;
+    *out = h;
+    return PB_OK;
+}
+
+/* Adds a handle to the pool (the caller holds grow_lock), locked for the
+ * caller when `locked`.  A failure stops the pool growing: the handles
+ * already open go on serving reads. */
+static pb_result grow(pb_texture *t, tiff_reader *tr, bool locked, tiff_handle **out, pb_error *err)
+{
+    size_t n = atomic_load_explicit(&tr->handle_count, memory_order_relaxed);
+    if (n >= PB_TIFF_MAX_HANDLES)
+        return pb_error_set(err, PB_ERR_LIMIT, t->path, 0, "%zu handles open: the most there are",
+                            n);
+    if (atomic_load_explicit(&tr->no_more, memory_order_relaxed))
+        return pb_error_set(err, PB_ERR_IO, t->path, 0,
+                            "an earlier handle failed to open: no more are opened");
+    tiff_handle *h = NULL;
+    pb_result r = open_another(t, tr, &h, err);
+    if (r != PB_OK) {
+        atomic_store_explicit(&tr->no_more, true, memory_order_relaxed);
+        return r;
+    }
+    if (locked)
+        pthread_mutex_lock(&h->lock);
+    tr->handles[n] = h;
+    atomic_store_explicit(&tr->handle_count, n + 1, memory_order_release);
+    *out = h;
+    return PB_OK;
+}
+
+pb_result pb_texture_tiff_add_handle(pb_texture *t, pb_error *err)
+{
+    tiff_reader *tr = t->backend;
+    tiff_handle *h = NULL;
+    pthread_mutex_lock(&tr->grow_lock);
+    pb_result r = grow(t, tr, false, &h, err);
+    pthread_mutex_unlock(&tr->grow_lock);
+    return r;
+}
+
+size_t pb_texture_tiff_handle_count(const pb_texture *t)
+{
+    tiff_reader *tr = t->backend;
+    return atomic_load_explicit(&tr->handle_count, memory_order_acquire);
+}
+
+/* A handle of the pool, locked: a free one, else a new one, else wait for
+ * one (spread round robin, so waiters do not pile onto handle 0). */
+static tiff_handle *acquire(pb_texture *t, tiff_reader *tr)
+{
+    size_t n = atomic_load_explicit(&tr->handle_count, memory_order_acquire);
+    for (size_t i = 0; i < n; i++)
+        if (pthread_mutex_trylock(&tr->handles[i]->lock) == 0)
+            return tr->handles[i];
+    if (n < PB_TIFF_MAX_HANDLES && !atomic_load_explicit(&tr->no_more, memory_order_relaxed) &&
+        pthread_mutex_trylock(&tr->grow_lock) == 0) {
+        tiff_handle *h = NULL;
+        if (atomic_load_explicit(&tr->handle_count, memory_order_relaxed) == n)
+            (void)grow(t, tr, true, &h, NULL); /* else another thread just added one */
+        pthread_mutex_unlock(&tr->grow_lock);
+        if (h)
+            return h;
+        n = atomic_load_explicit(&tr->handle_count, memory_order_acquire);
+    }
+    tiff_handle *h =
+        tr->handles[atomic_fetch_add_explicit(&tr->next_wait, 1, memory_order_relaxed) % n];
+    pthread_mutex_lock(&h->lock);
+    return h;
+}
+
+static void convert_rows(const pb_texture *t, const unsigned char *tile, uint32_t cw, uint32_t ch,
+                         float *out)
+{
+    uint32_t nc = t->info.channel_count, tw = t->info.tile_width, th = t->info.tile_height;
+    memset(out, 0, (size_t)tw * th * nc * sizeof(float));
+    for (uint32_t y = 0; y < ch; y++) {
+        size_t row = (size_t)y * tw * nc, n_values = (size_t)cw * nc;
+        float *dst = out + row;
+        switch (t->info.data) {
+        case PB_TEXTURE_FLOAT:
+            memcpy(dst, tile + row * 4, n_values * 4);
+            break;
+        case PB_TEXTURE_HALF: {
+            const uint16_t *src = (const uint16_t *)(const void *)tile + row;
+            for (size_t i = 0; i < n_values; i++)
+                dst[i] = pb_half_to_float(src[i]);
+            break;
+        }
+        case PB_TEXTURE_UINT16: {
+            const uint16_t *src = (const uint16_t *)(const void *)tile + row;
+            for (size_t i = 0; i < n_values; i++)
+                dst[i] = (float)(src[i] / 65535.0);
+            break;
+        }
+        case PB_TEXTURE_UINT8: {
+            const unsigned char *src = tile + row;
+            for (size_t i = 0; i < n_values; i++)
+                dst[i] = (float)(src[i] / 255.0);
+            break;
+        }
+        }
+    }
+}
+
+/* Reads a tile through `h`, which the caller has locked. */
+static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32_t tile_x,
+                             uint32_t tile_y, float *out, pb_error *err)
+{
+    tiff_reader *tr = t->backend;
+    const pb_texture_level_info *li = t->levels + level;
+    uint32_t tw = t->info.tile_width, th = t->info.tile_height;
+    uint32_t x0 = tile_x * tw, y0 = tile_y * th;
+    uint32_t cw = li->width - x0 < tw ? li->width - x0 : tw;
+    uint32_t ch = li->height - y0 < th ? li->height - y0 : th;
+    h->st.has_error = 0;
+    if (h->current_dir != level) {
+        if (!TIFFSetDirectory(h->tif, (tdir_t)level)) {
+            h->current_dir = (size_t)-1;
+            pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "cannot read the TIFF directory: %s",
+                         pb_tiff_message(&h->st));
+            pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
+            return PB_ERR_CORRUPT;
+        }
+        h->current_dir = level;
+    }
+    tmsize_t n = TIFFReadEncodedTile(h->tif, TIFFComputeTile(h->tif, x0, y0, 0, 0), h->tile,
+                                     (tmsize_t)tr->tile_bytes);
+    if (n != (tmsize_t)tr->tile_bytes || h->st.has_error) {
+        pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "corrupt or truncated TIFF tile: %s",
+                     pb_tiff_message(&h->st));
+        pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
+        return PB_ERR_CORRUPT;
+    }
+    pb_result r = pb_texture_crc_check(t, level, tile_x, tile_y,
+                                       (uint32_t)crc32(0L, h->tile, (uInt)tr->tile_bytes), err);
+    if (r == PB_OK)
+        convert_rows(t, h->tile, cw, ch, out);
+    return r;
+}
+
+pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                    float *out, pb_error *err)
+{
+    tiff_handle *h = acquire(t, t->backend);
+    pb_result r = read_locked(t, h, level, tile_x, tile_y, out, err);
+    pthread_mutex_unlock(&h->lock);
+    return r;
+}
+
+pb_result pb_texture_tiff_read_tile_on(pb_texture *t, size_t handle, size_t level, uint32_t tile_x,
+                                       uint32_t tile_y, float *out, pb_error *err)
+{
+    tiff_reader *tr = t->backend;
+    if (handle >= atomic_load_explicit(&tr->handle_count, memory_order_acquire))
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t->path, 0, "no handle %zu", handle);
+    tiff_handle *h = tr->handles[handle];
+    pthread_mutex_lock(&h->lock);
+    pb_result r = read_locked(t, h, level, tile_x, tile_y, out, err);
+    pthread_mutex_unlock(&h->lock);
+    return r;
+}
+
+void pb_texture_tiff_close(pb_texture *t)
+{
+    tiff_reader *tr = t->backend;
+    if (tr == NULL)
+        return;
+    size_t n = atomic_load_explicit(&tr->handle_count, memory_order_acquire);
+    for (size_t i = 0; i < n; i++)
+        free_handle(tr->handles[i]);
+    pthread_mutex_destroy(&tr->grow_lock);
+    free(tr);
+    t->backend = NULL;
+}
