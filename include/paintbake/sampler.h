@@ -32,6 +32,16 @@
  * lookups keeps a copy of the last quad's blocks (at most 27.5 KB, thread-
  * local).  Cache hits never allocate; a miss allocates the tile it reads.
  *
+ * Descriptors: at most options.max_open_files texture files hold file
+ * descriptors at once (a per-quad bake has a file per quad and variable,
+ * more than a process may open); beyond it the files read least recently
+ * close theirs, keeping everything read at the open, and reopen on their
+ * next miss, after checking that the path still names the file first
+ * opened (device, inode, size, modification time).  A file replaced since
+ * fails that lookup with PB_ERR_IO rather than mixing two bakes.  A TIFF
+ * file read by several threads at once may open up to 8 descriptors, so
+ * its tiles decode in parallel (docs/texture-files.md).
+ *
  * Threads: a pb_sampler is internally synchronised: any number of threads
  * may look up on one handle at once.  The manifest tables are immutable
  * after pb_sampler_open; a cache hit takes no lock and writes nothing that
@@ -68,17 +78,26 @@ typedef struct pb_sampler_options {
     size_t cache_bytes;
     /* Limits for every texture file (see pb_texture_open). */
     pb_texture_open_options texture;
+    /* Texture files holding descriptors at once; 0 = an eighth of the
+     * process's RLIMIT_NOFILE, between 16 and 512.  A per-quad bake has a
+     * file per quad and variable: beyond the cap, the files read least
+     * recently close their descriptors (keeping what was read at the open)
+     * and reopen on their next tile miss, refusing a file replaced since
+     * (PB_ERR_IO). */
+    size_t max_open_files;
 } pb_sampler_options;
 
 /* Cache counters since pb_sampler_open (a consistent snapshot). */
 typedef struct pb_sampler_stats {
-    size_t cache_bytes;    /* bytes of tiles (and their records) held now, <= cache_cap */
-    size_t cache_cap;      /* the configured cap */
-    size_t cache_peak;     /* the most bytes held at the end of any lookup */
-    size_t tiles_cached;   /* tiles held now */
-    uint64_t hits, misses; /* tile requests found in / read into the cache */
-    uint64_t evictions;    /* tiles dropped to respect the cap */
-    size_t files_open;     /* texture files opened so far */
+    size_t cache_bytes;            /* bytes of tiles (and their records) held now, <= cache_cap */
+    size_t cache_cap;              /* the configured cap */
+    size_t cache_peak;             /* the most bytes held at the end of any lookup */
+    size_t tiles_cached;           /* tiles held now */
+    uint64_t hits, misses;         /* tile requests found in / read into the cache */
+    uint64_t evictions;            /* tiles dropped to respect the cap */
+    size_t files_open;             /* texture files opened so far */
+    size_t files_with_descriptors; /* of those, holding descriptors now */
+    size_t max_open_files;         /* the cap on those (options.max_open_files) */
 } pb_sampler_stats;
 
 /* Opens a bake: `path` is its directory or its manifest.json.  Parses and

@@ -149,6 +149,8 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
             options && options->cache_bytes ? options->cache_bytes : (size_t)SAMPLER_DEFAULT_CACHE;
         r = pb_tile_cache_create(cap, &s->cache, err);
     }
+    if (r == PB_OK)
+        r = pb_texture_budget_create(options ? options->max_open_files : 0, &s->budget, err);
     if (r != PB_OK) {
         pb_sampler_close(s);
         return r;
@@ -182,6 +184,7 @@ void pb_sampler_close(pb_sampler *s)
     }
     free(s->subdivs);
     pb_tile_cache_destroy(s->cache);
+    pb_texture_budget_destroy(s->budget); /* after the files' close */
     pthread_mutex_destroy(&s->open_lock);
     free(s->dir);
     free(s->manifest_path);
@@ -303,6 +306,8 @@ void pb_sampler_get_stats(const pb_sampler *s, pb_sampler_stats *out)
         return;
     pb_tile_cache_stats(s->cache, out);
     out->files_open = atomic_load(&s->files_open);
+    out->files_with_descriptors = pb_texture_budget_open_count(s->budget);
+    out->max_open_files = pb_texture_budget_cap(s->budget);
 }
 
 const char *pb_sampler_layout_name(const pb_sampler *s)
@@ -395,6 +400,8 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
         if (f->map[c] != c)
             f->point_map = f->map;
     r = pb_tile_cache_add_source(s->cache, tex, &f->source, err);
+    if (r == PB_OK)
+        r = pb_texture_join_budget(tex, s->budget, err);
     if (r != PB_OK) {
         pb_texture_close(tex);
         return r;

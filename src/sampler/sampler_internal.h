@@ -5,6 +5,7 @@
 
 #include "paintbake/sampler.h"
 #include "sampler/tile_cache.h"
+#include "texture/texture_budget.h"
 
 #include <pthread.h>
 #include <stdatomic.h>
@@ -68,7 +69,8 @@ struct pb_sampler {
     pthread_mutex_t open_lock;
     _Atomic size_t files_open;
     pb_tile_cache *cache;
-    uint64_t serial; /* unique per pb_sampler_open in the process (sampler.c's memo) */
+    pb_texture_budget *budget; /* the files holding descriptors */
+    uint64_t serial;           /* unique per pb_sampler_open in the process (sampler.c's memo) */
 };
 
 /* Parses and validates dir/manifest.json into `s` (private to sampler.c

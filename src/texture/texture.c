@@ -874,6 +874,8 @@ void pb_texture_close(pb_texture *t)
 {
     if (t == NULL)
         return;
+    if (t->budget)
+        pb_texture_leave_budget(t);
     if (t->backend) {
         if (t->info.format == PB_TEXTURE_TIFF)
             pb_texture_tiff_close(t);
@@ -929,9 +931,25 @@ pb_result pb_texture_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uin
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t->path, 0,
                             "tile buffer of %zu %s: %zu needed", out_count,
                             pb_plural(out_count, "float", "floats"), need);
+    return t->budget ? pb_texture_budget_read_tile(t, level, tile_x, tile_y, out, err)
+                     : pb_texture_backend_read_tile(t, level, tile_x, tile_y, out, err);
+}
+
+pb_result pb_texture_backend_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
+                                       uint32_t tile_y, float *out, pb_error *err)
+{
     return t->info.format == PB_TEXTURE_TIFF
                ? pb_texture_tiff_read_tile(t, level, tile_x, tile_y, out, err)
                : pb_texture_exr_read_tile(t, level, tile_x, tile_y, out, err);
+}
+
+bool pb_texture_same_file(const pb_texture *t, int fd)
+{
+    struct stat now;
+    const struct stat *was = &t->identity;
+    return t->has_identity && fstat(fd, &now) == 0 && now.st_dev == was->st_dev &&
+           now.st_ino == was->st_ino && now.st_size == was->st_size &&
+           now.st_mtim.tv_sec == was->st_mtim.tv_sec && now.st_mtim.tv_nsec == was->st_mtim.tv_nsec;
 }
 
 pb_result pb_texture_read_level(pb_texture *t, size_t level, float *out, size_t out_count,

@@ -494,6 +494,7 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
     er->s.fd = open(t->path, O_RDONLY | O_CLOEXEC);
     if (er->s.fd < 0)
         return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open: %s", strerror(errno));
+    t->has_identity = fstat(er->s.fd, &t->identity) == 0;
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = pb_exr_error_fn;
     init.user_data = &er->s;
@@ -728,6 +729,32 @@ pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
         exr_decoding_destroy(er->ctxt, &dec);
     free(planes);
     return r;
+}
+
+/* Core reads through our stream's descriptor only (pb_exr_read_fn), so the
+ * context, its headers and chunk tables stay while the descriptor is closed. */
+void pb_texture_exr_release(pb_texture *t)
+{
+    exr_reader *er = t->backend;
+    if (er->s.fd >= 0)
+        close(er->s.fd);
+    er->s.fd = -1;
+}
+
+pb_result pb_texture_exr_reopen(pb_texture *t, pb_error *err)
+{
+    exr_reader *er = t->backend;
+    int fd = open(t->path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
+                            strerror(errno));
+    if (!pb_texture_same_file(t, fd)) {
+        close(fd);
+        return pb_error_set(err, PB_ERR_IO, t->path, 0,
+                            "the file changed since it was opened (replaced or rewritten)");
+    }
+    er->s.fd = fd;
+    return PB_OK;
 }
 
 void pb_texture_exr_close(pb_texture *t)

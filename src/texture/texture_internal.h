@@ -6,9 +6,13 @@
 
 #include "paintbake/texture.h"
 
+#include "texture/texture_budget.h"
+
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <string.h>
+#include <sys/stat.h>
 
 /* Written into every file; the reader accepts only this format name. */
 #define PB_TEXTURE_FORMAT_NAME "paintbake-texture"
@@ -50,7 +54,33 @@ struct pb_texture {
     uint32_t **tile_crc;
     char *tile_crc_text0; /* TIFF: the hex list of directory 0, from its description */
     void *backend;
+    /* The file that was validated, as the back end's open saw it (has_identity
+     * false when fstat failed): a descriptor opened later must name it. */
+    struct stat identity;
+    bool has_identity;
+    /* With a budget (texture_budget.c): reads hold handles_lock shared;
+     * closing and reopening the descriptors hold it exclusive.  handles_open
+     * and the list links change under handles_lock exclusive and the
+     * budget's lock both. */
+    pb_texture_budget *budget;
+    pthread_rwlock_t handles_lock;
+    bool handles_open;
+    _Atomic uint64_t last_read; /* the budget's clock at the last read */
+    pb_texture *budget_prev, *budget_next;
 };
+
+/* The back end's tile read, and the same through t's budget (reopening
+ * the descriptors if the budget closed them); pb_texture_leave_budget is
+ * pb_texture_close's. */
+pb_result pb_texture_backend_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
+                                       uint32_t tile_y, float *out, pb_error *err);
+pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                      float *out, pb_error *err);
+void pb_texture_leave_budget(pb_texture *t);
+
+/* Whether `fd` is the file t->identity describes (device, inode, size and
+ * modification time); false when t has no identity or fstat fails. */
+bool pb_texture_same_file(const pb_texture *t, int fd);
 
 /* The key of the per-tile checksums (a hex string of 8 digits per tile):
  * top-level in each TIFF directory's JSON description, attribute
@@ -208,5 +238,13 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
 pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
                                    float *out, pb_error *err);
 void pb_texture_exr_close(pb_texture *t);
+/* Closing and reopening a back end's descriptors (a budget's eviction),
+ * keeping everything read at the open.  release: no read is running.
+ * reopen: PB_ERR_IO when the file cannot be opened or is no longer the one
+ * that was opened. */
+void pb_texture_tiff_release(pb_texture *t);
+pb_result pb_texture_tiff_reopen(pb_texture *t, pb_error *err);
+void pb_texture_exr_release(pb_texture *t);
+pb_result pb_texture_exr_reopen(pb_texture *t, pb_error *err);
 
 #endif

@@ -10,7 +10,9 @@
  * PB_TIFF_MAX_HANDLES, and only while the path still names the file that was
  * validated (same device, inode, size and modification time), so a bake
  * replaced by a rename after the open goes on being read, consistently, from
- * the file that was opened.  A handle stays on the last directory it read, so
+ * the file that was opened.  A descriptor budget (texture_budget.c) may
+ * close every handle (release) and open the first again (reopen), under
+ * the same check.  A handle stays on the last directory it read, so
  * reads within a level do not reparse directories.
  *
  * Why a pool of libtiff handles and not our own pread-and-inflate of the raw
@@ -47,7 +49,6 @@ typedef struct tiff_reader {
     _Atomic size_t next_wait;    /* spreads waiters over the busy handles */
     pthread_mutex_t grow_lock;   /* one thread opens a handle at a time */
     size_t max_alloc, tile_bytes;
-    struct stat identity;
 } tiff_reader;
 
 static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
@@ -163,12 +164,6 @@ static TIFF *open_tiff(const char *path, pb_tiff_state *st, size_t max_alloc)
     return tif;
 }
 
-static bool same_file(const struct stat *a, const struct stat *b)
-{
-    return a->st_dev == b->st_dev && a->st_ino == b->st_ino && a->st_size == b->st_size &&
-           a->st_mtim.tv_sec == b->st_mtim.tv_sec && a->st_mtim.tv_nsec == b->st_mtim.tv_nsec;
-}
-
 static void free_handle(tiff_handle *h)
 {
     if (h == NULL)
@@ -214,7 +209,8 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "corrupt or truncated TIFF: %s",
                             pb_tiff_message(&h->st));
     TIFF *tif = h->tif;
-    if (fstat(TIFFFileno(tif), &tr->identity) != 0)
+    t->has_identity = fstat(TIFFFileno(tif), &t->identity) == 0;
+    if (!t->has_identity)
         atomic_store(&tr->no_more, true); /* one handle, then */
     const char *software = NULL, *description = NULL;
     if (!TIFFGetField(tif, TIFFTAG_SOFTWARE, &software) || software == NULL ||
@@ -284,18 +280,17 @@ static pb_result open_another(pb_texture *t, tiff_reader *tr, tiff_handle **out,
     tiff_handle *h = new_handle();
     if (h == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
-    struct stat now;
     pb_result r = PB_OK;
     h->tif = open_tiff(t->path, &h->st, tr->max_alloc);
     h->tile = malloc(tr->tile_bytes);
     if (h->tif == NULL)
-        r = pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open another handle: %s",
+        r = pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
                          pb_tiff_message(&h->st));
     else if (h->tile == NULL)
         r = pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
-    else if (fstat(TIFFFileno(h->tif), &now) != 0 || !same_file(&now, &tr->identity))
+    else if (!pb_texture_same_file(t, TIFFFileno(h->tif)))
         r = pb_error_set(err, PB_ERR_IO, t->path, 0,
-                         "the file changed since it was opened: reads stay on the open handles");
+                         "the file changed since it was opened (replaced or rewritten)");
     if (r != PB_OK) {
         free_handle(h);
         return r;
@@ -461,6 +456,30 @@ pb_result pb_texture_tiff_read_tile_on(pb_texture *t, size_t handle, size_t leve
     pb_result r = read_locked(t, h, level, tile_x, tile_y, out, err);
     pthread_mutex_unlock(&h->lock);
     return r;
+}
+
+void pb_texture_tiff_release(pb_texture *t)
+{
+    tiff_reader *tr = t->backend;
+    size_t n = atomic_load_explicit(&tr->handle_count, memory_order_acquire);
+    atomic_store_explicit(&tr->handle_count, 0, memory_order_relaxed);
+    for (size_t i = 0; i < n; i++) {
+        free_handle(tr->handles[i]);
+        tr->handles[i] = NULL;
+    }
+}
+
+pb_result pb_texture_tiff_reopen(pb_texture *t, pb_error *err)
+{
+    tiff_reader *tr = t->backend;
+    tiff_handle *h = NULL;
+    pb_result r = open_another(t, tr, &h, err);
+    if (r != PB_OK)
+        return r;
+    tr->handles[0] = h;
+    atomic_store_explicit(&tr->no_more, false, memory_order_relaxed);
+    atomic_store_explicit(&tr->handle_count, 1, memory_order_release);
+    return PB_OK;
 }
 
 void pb_texture_tiff_close(pb_texture *t)

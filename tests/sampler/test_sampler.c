@@ -8,16 +8,21 @@
 
 #include <paintbake/sampler.h>
 #include <pthread.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
+#include <unistd.h>
 #include <tiffio.h>
 
 /* ---- helpers -------------------------------------------------------------- */
 
-static pb_sampler *open_sampler(const char *out, size_t cap)
+/* cap: the tile cache's bytes, max_open: files holding descriptors (0 for
+ * the defaults). */
+static pb_sampler *open_sampler_capped(const char *out, size_t cap, size_t max_open)
 {
     pb_sampler_options o;
     memset(&o, 0, sizeof o);
     o.cache_bytes = cap;
+    o.max_open_files = max_open;
     pb_sampler *s = NULL;
     pb_error err;
     if (pb_sampler_open(out, &o, &s, &err) != PB_OK) {
@@ -26,6 +31,11 @@ static pb_sampler *open_sampler(const char *out, size_t cap)
         return NULL;
     }
     return s;
+}
+
+static pb_sampler *open_sampler(const char *out, size_t cap)
+{
+    return open_sampler_capped(out, cap, 0);
 }
 
 /* Bakes the two-view grid scene (4 x 4 quads; max_res 64 gives K = 4 and 6)
@@ -587,10 +597,10 @@ static void make_lookups(lookup *ls)
     }
 }
 
-static int run_threads(const char *out, size_t cap, const lookup *ls, float *results, float *grids,
-                       unsigned threads, pb_sampler_stats *stats)
+static int run_threads(const char *out, size_t cap, size_t max_open, const lookup *ls,
+                       float *results, float *grids, unsigned threads, pb_sampler_stats *stats)
 {
-    pb_sampler *s = open_sampler(out, cap);
+    pb_sampler *s = open_sampler_capped(out, cap, max_open);
     if (!s)
         return 0;
     pthread_t tid[8];
@@ -625,10 +635,10 @@ PB_TEST(threads_match_one_thread)
     float *g1 = calloc(grid_floats, sizeof(float)), *g8 = calloc(grid_floats, sizeof(float));
     float *g8_small = calloc(grid_floats, sizeof(float));
     pb_sampler_stats st1, st8, st_small;
-    PB_CHECK(run_threads(out, 0, ls, one, g1, 1, &st1));
-    PB_CHECK(run_threads(out, 0, ls, eight, g8, 8, &st8));
+    PB_CHECK(run_threads(out, 0, 0, ls, one, g1, 1, &st1));
+    PB_CHECK(run_threads(out, 0, 0, ls, eight, g8, 8, &st8));
     /* and with a cap of a few tiles, so threads evict each other's tiles */
-    PB_CHECK(run_threads(out, 200000, ls, eight_small, g8_small, 8, &st_small));
+    PB_CHECK(run_threads(out, 200000, 0, ls, eight_small, g8_small, 8, &st_small));
     PB_CHECK(memcmp(one, eight, LOOKUPS * 4 * sizeof(float)) == 0);
     PB_CHECK(memcmp(one, eight_small, LOOKUPS * 4 * sizeof(float)) == 0);
     PB_CHECK(memcmp(g1, g8, grid_floats * sizeof(float)) == 0);
@@ -707,6 +717,95 @@ PB_TEST(cache_cap_smaller_than_bake)
     }
     cJSON_Delete(root);
     pb_scene_destroy(scene);
+}
+
+/* A per-quad bake has a file per quad and variable (32 here): with 3 files
+ * allowed descriptors and a cache of a few tiles, lookups close and reopen
+ * files all the time and still give what an unbounded sampler gives, on 1
+ * thread and on 8. */
+static void check_open_files_capped(pb_texture_format format)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_PERQUAD, PB_SAMPLE_CENTERS, format,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    lookup *ls = malloc(LOOKUPS * sizeof *ls);
+    make_lookups(ls);
+    const size_t grid_floats = LOOKUPS / GRID_EVERY * GRID_FLOATS;
+    float *want = calloc(LOOKUPS * 4, sizeof(float)), *got = calloc(LOOKUPS * 4, sizeof(float));
+    float *want_g = calloc(grid_floats, sizeof(float)), *got_g = calloc(grid_floats, sizeof(float));
+    pb_sampler_stats st;
+    PB_CHECK(run_threads(out, 0, 0, ls, want, want_g, 1, &st));
+    PB_CHECK(st.files_open == 32 && st.files_with_descriptors == 32 && st.max_open_files >= 16);
+    for (unsigned threads = 1; threads <= 8; threads += 7) {
+        memset(got, 0, LOOKUPS * 4 * sizeof(float));
+        memset(got_g, 0, grid_floats * sizeof(float));
+        PB_CHECK(run_threads(out, 20000, 3, ls, got, got_g, threads, &st));
+        PB_CHECK(memcmp(want, got, LOOKUPS * 4 * sizeof(float)) == 0);
+        PB_CHECK(memcmp(want_g, got_g, grid_floats * sizeof(float)) == 0);
+        PB_CHECK(st.files_open == 32 && st.max_open_files == 3 && st.misses > 32);
+        /* one thread never reads while the budget closes: the cap is exact */
+        PB_CHECK(threads > 1 || st.files_with_descriptors <= 3);
+        fprintf(stderr, "%u thread(s), 3 files open at most: %zu open at the end, %llu misses\n",
+                threads, st.files_with_descriptors, (unsigned long long)st.misses);
+    }
+    free(want);
+    free(got);
+    free(want_g);
+    free(got_g);
+    free(ls);
+    pb_scene_destroy(scene);
+}
+
+/* The default cap follows the process's descriptor limit: in a child
+ * allowed 24 descriptors, fewer than the bake's 32 files, the default
+ * sampler still reads every file, and gives the parent's values. */
+PB_TEST(open_files_default_follows_rlimit)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_PERQUAD, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    lookup *ls = malloc(LOOKUPS * sizeof *ls);
+    make_lookups(ls);
+    const size_t grid_floats = LOOKUPS / GRID_EVERY * GRID_FLOATS;
+    float *want = calloc(LOOKUPS * 4, sizeof(float)), *want_g = calloc(grid_floats, sizeof(float));
+    pb_sampler_stats st;
+    PB_CHECK(run_threads(out, 0, 0, ls, want, want_g, 1, &st));
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid == 0) {
+        struct rlimit rl = {24, 24};
+        float *got = calloc(LOOKUPS * 4, sizeof(float)),
+              *got_g = calloc(grid_floats, sizeof(float));
+        int ok = setrlimit(RLIMIT_NOFILE, &rl) == 0 &&
+                 run_threads(out, 0, 0, ls, got, got_g, 1, &st) && st.files_open == 32 &&
+                 st.max_open_files == 16 && st.files_with_descriptors <= 16 &&
+                 memcmp(want, got, LOOKUPS * 4 * sizeof(float)) == 0 &&
+                 memcmp(want_g, got_g, grid_floats * sizeof(float)) == 0;
+        _exit(ok ? 0 : 1);
+    }
+    int status = -1;
+    PB_CHECK(pid > 0 && waitpid(pid, &status, 0) == pid);
+    PB_CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    free(want);
+    free(want_g);
+    free(ls);
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(open_files_capped_perquad_tiff)
+{
+    check_open_files_capped(PB_TEXTURE_TIFF);
+}
+
+PB_TEST(open_files_capped_perquad_exr)
+{
+    check_open_files_capped(PB_TEXTURE_EXR);
 }
 
 /* ---- errors --------------------------------------------------------------- */
@@ -1300,6 +1399,72 @@ PB_TEST(point_memo_not_reused_across_samplers)
     cJSON_Delete(root_float);
     pb_scene_destroy(a);
     pb_scene_destroy(b);
+}
+
+/* With one file allowed descriptors, reading quad 1 closes quad 0's file;
+ * quad 0 then reopens it, unless the file was replaced meanwhile: then an
+ * error naming it, never the new file's texels under the old file's
+ * checks. */
+static void check_replaced_while_closed(pb_texture_format format)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_PERQUAD, PB_SAMPLE_CENTERS, format,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    cJSON *root = bf_manifest(out);
+    const cJSON *q0 = cJSON_GetArrayItem(
+        cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(root, "subdivs"), 0), "quads"),
+        0);
+    const cJSON *file = cJSON_GetArrayItem(cJSON_GetObjectItem(root, "files"),
+                                           bf_int(cJSON_GetArrayItem(q0, 7), 0));
+    char path[1024], copy[1100];
+    snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(file, "path")->valuestring);
+    snprintf(copy, sizeof copy, "%s.copy", path);
+    enum { RATE = 16, FLOATS = RATE * RATE * 4 };
+    float first[FLOATS], again[FLOATS], other[FLOATS];
+    pb_error err;
+    pb_sampler_stats st;
+    pb_sampler *s = open_sampler_capped(out, 1, 1); /* and no tile stays cached */
+    PB_CHECK(s != NULL);
+    if (!s)
+        return;
+    PB_CHECK(pb_sampler_grid(s, 0, 0, RATE, PB_SAMPLE_CENTERS, 0, first, &err) == PB_OK);
+    PB_CHECK(pb_sampler_grid(s, 0, 1, RATE, PB_SAMPLE_CENTERS, 0, other, &err) == PB_OK);
+    pb_sampler_get_stats(s, &st);
+    PB_CHECK(st.files_open == 2 && st.files_with_descriptors == 1);
+    uint64_t misses = st.misses;
+    PB_CHECK(pb_sampler_grid(s, 0, 0, RATE, PB_SAMPLE_CENTERS, 0, again, &err) == PB_OK);
+    PB_CHECK(memcmp(first, again, sizeof first) == 0); /* reopened */
+    pb_sampler_get_stats(s, &st);
+    PB_CHECK(st.misses > misses && st.files_with_descriptors == 1);
+    PB_CHECK(pb_sampler_grid(s, 0, 1, RATE, PB_SAMPLE_CENTERS, 0, other, &err) == PB_OK);
+    copy_file(path, copy); /* the same bytes, another file */
+    PB_CHECK(rename(copy, path) == 0);
+    PB_CHECK(pb_sampler_grid(s, 0, 0, RATE, PB_SAMPLE_CENTERS, 0, again, &err) == PB_ERR_IO);
+    PB_CHECK_STR_CONTAINS(err.message, "the file changed since it was opened");
+    PB_CHECK_STR_CONTAINS(err.file, cJSON_GetObjectItem(file, "path")->valuestring);
+    pb_sampler_close(s);
+    s = open_sampler(out, 0); /* a new sampler reads the file there now */
+    PB_CHECK(s != NULL);
+    if (s) {
+        PB_CHECK(pb_sampler_grid(s, 0, 0, RATE, PB_SAMPLE_CENTERS, 0, again, &err) == PB_OK);
+        PB_CHECK(memcmp(first, again, sizeof first) == 0);
+        pb_sampler_close(s);
+    }
+    cJSON_Delete(root);
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(errors_file_replaced_while_closed_tiff)
+{
+    check_replaced_while_closed(PB_TEXTURE_TIFF);
+}
+
+PB_TEST(errors_file_replaced_while_closed_exr)
+{
+    check_replaced_while_closed(PB_TEXTURE_EXR);
 }
 
 int main(int argc, char **argv)
