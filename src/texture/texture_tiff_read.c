@@ -343,7 +343,8 @@ size_t pb_texture_tiff_handle_count(const pb_texture *t)
 }
 
 /* A handle of the pool, locked: a free one, else a new one, else wait for
- * one (spread round robin, so waiters do not pile onto handle 0). */
+ * one (spread round robin, so waiters do not pile onto handle 0); NULL
+ * when the pool is released. */
 static tiff_handle *acquire(pb_texture *t, tiff_reader *tr)
 {
     size_t n = atomic_load_explicit(&tr->handle_count, memory_order_acquire);
@@ -360,6 +361,8 @@ static tiff_handle *acquire(pb_texture *t, tiff_reader *tr)
             return h;
         n = atomic_load_explicit(&tr->handle_count, memory_order_acquire);
     }
+    if (n == 0)
+        return NULL; /* released, and a read came without reopening: a bug */
     tiff_handle *h =
         tr->handles[atomic_fetch_add_explicit(&tr->next_wait, 1, memory_order_relaxed) % n];
     pthread_mutex_lock(&h->lock);
@@ -440,6 +443,8 @@ pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x
                                     float *out, pb_error *err)
 {
     tiff_handle *h = acquire(t, t->backend);
+    if (h == NULL)
+        return pb_error_set(err, PB_ERR_INTERNAL, t->path, 0, "the file's handles are closed");
     pb_result r = read_locked(t, h, level, tile_x, tile_y, out, err);
     pthread_mutex_unlock(&h->lock);
     return r;
