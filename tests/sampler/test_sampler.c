@@ -66,6 +66,18 @@ static pb_scene *bake_grid(const char *dir, pb_bake_layout layout, pb_sample_mod
     return scene;
 }
 
+/* The manifest's path (relative to the bake) of the file holding variable
+ * `var` of quad `ptex` of the first subdiv. */
+static const char *quad_file_path(const cJSON *root, uint32_t ptex, size_t var)
+{
+    const cJSON *q = cJSON_GetArrayItem(
+        cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(root, "subdivs"), 0), "quads"),
+        (int)ptex);
+    const cJSON *file = cJSON_GetArrayItem(cJSON_GetObjectItem(root, "files"),
+                                           bf_int(cJSON_GetArrayItem(q, 7), (int)var));
+    return cJSON_GetObjectItem(file, "path")->valuestring;
+}
+
 /* One quad's stored level-j block, read from the file named by the
  * manifest (independently of the sampler). */
 typedef struct stored_block {
@@ -76,16 +88,14 @@ typedef struct stored_block {
 static int read_block(const char *out, const cJSON *root, uint32_t ptex, size_t var, int j,
                       stored_block *blk)
 {
-    const cJSON *files = cJSON_GetObjectItem(root, "files");
     const cJSON *sub = cJSON_GetArrayItem(cJSON_GetObjectItem(root, "subdivs"), 0);
     const cJSON *q = cJSON_GetArrayItem(cJSON_GetObjectItem(sub, "quads"), (int)ptex);
     int k = bf_int(q, 3), col = bf_int(q, 4), row = bf_int(q, 5);
     int vertices = strcmp(cJSON_GetObjectItem(root, "sample")->valuestring, "vertices") == 0;
     if (k < 0 || j > k)
         return 0;
-    const cJSON *file = cJSON_GetArrayItem(files, bf_int(cJSON_GetArrayItem(q, 7), (int)var));
     char path[1024];
-    snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(file, "path")->valuestring);
+    snprintf(path, sizeof path, "%s/%s", out, quad_file_path(root, ptex, var));
     uint32_t w, h, ch;
     float *level = bf_read_level(path, (size_t)(k - j), &w, &h, &ch);
     if (!level)
@@ -948,13 +958,9 @@ PB_TEST(errors_texture_files_and_ids)
         return;
     cJSON *root = bf_manifest(out);
     /* the Cs file of quad 0 (K = 4, the wide view) */
-    const cJSON *q0 = cJSON_GetArrayItem(
-        cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(root, "subdivs"), 0), "quads"),
-        0);
-    const cJSON *file = cJSON_GetArrayItem(cJSON_GetObjectItem(root, "files"),
-                                           bf_int(cJSON_GetArrayItem(q0, 7), 0));
+    const char *file = quad_file_path(root, 0, 0);
     char path[1024], saved[1100];
-    snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(file, "path")->valuestring);
+    snprintf(path, sizeof path, "%s/%s", out, file);
     snprintf(saved, sizeof saved, "%s.saved", path);
     copy_file(path, saved);
     float grid[16 * 16 * 4];
@@ -991,7 +997,7 @@ PB_TEST(errors_texture_files_and_ids)
     for (int i = 0; s && i < 2; i++) {
         pb_error_clear(&err);
         PB_CHECK(pb_sampler_grid(s, 0, 0, 4, PB_SAMPLE_CENTERS, 0, grid, &err) == PB_ERR_IO);
-        PB_CHECK_STR_CONTAINS(err.file, cJSON_GetObjectItem(file, "path")->valuestring);
+        PB_CHECK_STR_CONTAINS(err.file, file);
     }
     /* the other variable's file still works */
     PB_CHECK(s && pb_sampler_grid(s, 0, 0, 4, PB_SAMPLE_CENTERS, 1, grid, &err) == PB_OK);
@@ -1414,13 +1420,9 @@ static void check_replaced_while_closed(pb_texture_format format)
     if (!scene)
         return;
     cJSON *root = bf_manifest(out);
-    const cJSON *q0 = cJSON_GetArrayItem(
-        cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(root, "subdivs"), 0), "quads"),
-        0);
-    const cJSON *file = cJSON_GetArrayItem(cJSON_GetObjectItem(root, "files"),
-                                           bf_int(cJSON_GetArrayItem(q0, 7), 0));
+    const char *file = quad_file_path(root, 0, 0);
     char path[1024], copy[1100];
-    snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(file, "path")->valuestring);
+    snprintf(path, sizeof path, "%s/%s", out, file);
     snprintf(copy, sizeof copy, "%s.copy", path);
     enum { RATE = 16, FLOATS = RATE * RATE * 4 };
     float first[FLOATS], again[FLOATS], other[FLOATS];
@@ -1444,7 +1446,7 @@ static void check_replaced_while_closed(pb_texture_format format)
     PB_CHECK(rename(copy, path) == 0);
     PB_CHECK(pb_sampler_grid(s, 0, 0, RATE, PB_SAMPLE_CENTERS, 0, again, &err) == PB_ERR_IO);
     PB_CHECK_STR_CONTAINS(err.message, "the file changed since it was opened");
-    PB_CHECK_STR_CONTAINS(err.file, cJSON_GetObjectItem(file, "path")->valuestring);
+    PB_CHECK_STR_CONTAINS(err.file, file);
     pb_sampler_close(s);
     s = open_sampler(out, 0); /* a new sampler reads the file there now */
     PB_CHECK(s != NULL);

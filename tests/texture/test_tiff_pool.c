@@ -91,14 +91,22 @@ static size_t wrong_texels(pb_texture *t, float seed, uint32_t first)
     return wrong_texels_on(t, -1, seed, first);
 }
 
-PB_TEST(added_handles_read_the_same_texels)
+/* Writes fixture `name` with `seed` and opens it (NULL after a failed check). */
+static pb_texture *open_fixture(const char *name, float seed, char *path, size_t path_size)
 {
-    char path[512];
-    fixture_path(path, sizeof path, "pool.tif");
-    PB_CHECK(write_fixture(path, 0.0f));
+    fixture_path(path, path_size, name);
+    PB_CHECK(write_fixture(path, seed));
     pb_texture *t = NULL;
     pb_error err;
     PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    return t;
+}
+
+PB_TEST(added_handles_read_the_same_texels)
+{
+    char path[512];
+    pb_error err;
+    pb_texture *t = open_fixture("pool.tif", 0.0f, path, sizeof path);
     if (t == NULL)
         return;
     PB_CHECK(pb_texture_tiff_handle_count(t) == 1);
@@ -118,11 +126,8 @@ PB_TEST(added_handles_read_the_same_texels)
 PB_TEST(replaced_file_is_not_reopened)
 {
     char path[512];
-    fixture_path(path, sizeof path, "pool_replaced.tif");
-    PB_CHECK(write_fixture(path, 0.0f));
-    pb_texture *t = NULL;
     pb_error err;
-    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    pb_texture *t = open_fixture("pool_replaced.tif", 0.0f, path, sizeof path);
     if (t == NULL)
         return;
     PB_CHECK(write_fixture(path, 0.5f)); /* written beside it, renamed over it */
@@ -157,11 +162,7 @@ static void *reader(void *arg)
 PB_TEST(threads_read_through_a_growing_pool)
 {
     char path[512];
-    fixture_path(path, sizeof path, "pool_threads.tif");
-    PB_CHECK(write_fixture(path, 0.0f));
-    pb_texture *t = NULL;
-    pb_error err;
-    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    pb_texture *t = open_fixture("pool_threads.tif", 0.0f, path, sizeof path);
     if (t == NULL)
         return;
     enum { THREADS = 4 };
