@@ -25,7 +25,8 @@
  * one tile: such a tile is read, used and dropped).  Tiles are held as
  * 32-bit floats (tile_width x tile_height x channels x 4 bytes).  Outside
  * the cap: each open file's table of 16 bytes per tile; each TIFF
- * descriptor's decode buffer of one tile in the file's type; 64 bytes per
+ * descriptor's buffers (a tile in the file's type, and libtiff's for a
+ * compressed tile); 64 bytes per
  * thread that has looked up; each thread that is reading a missing tile
  * holds that one tile's buffer for the duration of the read; a tile evicted
  * while other threads may still read it is freed once those reads have
