@@ -265,6 +265,17 @@ PB_API const pb_texture_meta *pb_texture_find_meta(const pb_texture *texture, co
 PB_API pb_result pb_texture_read_tile(pb_texture *texture, size_t level, uint32_t tile_x,
                                       uint32_t tile_y, float *out, size_t out_count, pb_error *err);
 
+/* pb_texture_read_tile in the file's own data type (info.data: binary16
+ * bits for HALF, the stored integers for UINT8 / UINT16, unnormalised), so
+ * that a cache can hold tiles at the file's size: tile_width * tile_height
+ * * channel_count values of pb_texture_data_bytes(info.data) bytes each
+ * (`out_bytes` at least that), channels in the order of
+ * info.channel_names, the texels outside an edge tile's image 0.  The
+ * checks and errors are read_tile's. */
+PB_API pb_result pb_texture_read_tile_native(pb_texture *texture, size_t level, uint32_t tile_x,
+                                             uint32_t tile_y, void *out, size_t out_bytes,
+                                             pb_error *err);
+
 /* Reads a whole level into `out` (width * height * channel_count floats,
  * `out_count` at least that), tile by tile.  Thread-safe like read_tile. */
 PB_API pb_result pb_texture_read_level(pb_texture *texture, size_t level, float *out,

@@ -912,8 +912,8 @@ const pb_texture_meta *pb_texture_find_meta(const pb_texture *t, const char *key
     return NULL;
 }
 
-pb_result pb_texture_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                               float *out, size_t out_count, pb_error *err)
+static pb_result check_tile_request(const pb_texture *t, size_t level, uint32_t tile_x,
+                                    uint32_t tile_y, const void *out, pb_error *err)
 {
     if (t == NULL || out == NULL)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t ? t->path : NULL, 0,
@@ -926,21 +926,51 @@ pb_result pb_texture_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uin
         pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
         return PB_ERR_INVALID_ARGUMENT;
     }
+    return PB_OK;
+}
+
+static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y, void *out,
+                           bool native, pb_error *err)
+{
+    return t->budget ? pb_texture_budget_read_tile(t, level, tile_x, tile_y, out, native, err)
+                     : pb_texture_backend_read_tile(t, level, tile_x, tile_y, out, native, err);
+}
+
+pb_result pb_texture_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                               float *out, size_t out_count, pb_error *err)
+{
+    pb_result r = check_tile_request(t, level, tile_x, tile_y, out, err);
+    if (r != PB_OK)
+        return r;
     size_t need = (size_t)t->info.tile_width * t->info.tile_height * t->info.channel_count;
     if (out_count < need)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t->path, 0,
                             "tile buffer of %zu %s: %zu needed", out_count,
                             pb_plural(out_count, "float", "floats"), need);
-    return t->budget ? pb_texture_budget_read_tile(t, level, tile_x, tile_y, out, err)
-                     : pb_texture_backend_read_tile(t, level, tile_x, tile_y, out, err);
+    return read_tile(t, level, tile_x, tile_y, out, false, err);
+}
+
+pb_result pb_texture_read_tile_native(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                      void *out, size_t out_bytes, pb_error *err)
+{
+    pb_result r = check_tile_request(t, level, tile_x, tile_y, out, err);
+    if (r != PB_OK)
+        return r;
+    size_t need = (size_t)t->info.tile_width * t->info.tile_height * t->info.channel_count *
+                  pb_texture_data_bytes(t->info.data);
+    if (out_bytes < need)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t->path, 0,
+                            "tile buffer of %zu %s: %zu needed", out_bytes,
+                            pb_plural(out_bytes, "byte", "bytes"), need);
+    return read_tile(t, level, tile_x, tile_y, out, true, err);
 }
 
 pb_result pb_texture_backend_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
-                                       uint32_t tile_y, float *out, pb_error *err)
+                                       uint32_t tile_y, void *out, bool native, pb_error *err)
 {
     return t->info.format == PB_TEXTURE_TIFF
-               ? pb_texture_tiff_read_tile(t, level, tile_x, tile_y, out, err)
-               : pb_texture_exr_read_tile(t, level, tile_x, tile_y, out, err);
+               ? pb_texture_tiff_read_tile(t, level, tile_x, tile_y, out, native, err)
+               : pb_texture_exr_read_tile(t, level, tile_x, tile_y, out, native, err);
 }
 
 bool pb_texture_same_file(const pb_texture *t, int fd)

@@ -172,7 +172,7 @@ void pb_texture_leave_budget(pb_texture *t)
 }
 
 pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                                      float *out, pb_error *err)
+                                      void *out, bool native, pb_error *err)
 {
     pb_texture_budget *b = t->budget;
     bool reopened = false;
@@ -200,7 +200,7 @@ pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile
         pthread_rwlock_rdlock(&t->handles_lock);
     }
     touch(b, t);
-    pb_result r = pb_texture_backend_read_tile(t, level, tile_x, tile_y, out, err);
+    pb_result r = pb_texture_backend_read_tile(t, level, tile_x, tile_y, out, native, err);
     pthread_rwlock_unlock(&t->handles_lock);
     if (reopened)
         enforce(b, t);

@@ -640,7 +640,7 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
 }
 
 pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                                   float *out, pb_error *err)
+                                   void *out, bool native, pb_error *err)
 {
     exr_reader *er = t->backend;
     bool mip = t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP;
@@ -653,7 +653,11 @@ pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
     exr_chunk_info_t cinfo;
     exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
     bool dec_init = false;
-    float *planes = NULL;
+    /* Floats, or the file's own type (half or float) when native. */
+    const size_t elem = native ? pb_texture_data_bytes(t->info.data) : sizeof(float);
+    const exr_pixel_type_t elem_type =
+        native && t->info.data == PB_TEXTURE_HALF ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT;
+    unsigned char *planes = NULL;
     pb_result r = PB_OK;
     exr_result_t rv =
         exr_read_tile_chunk_info(er->ctxt, part, (int)tile_x, (int)tile_y, lv, lv, &cinfo);
@@ -688,7 +692,7 @@ pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
         /* Planar floats, one plane per file channel, then interleaved by
          * name: Core 3.1.5's half unpacker into interleaved 4-channel
          * destinations was seen to swap channels (src/paint/image_exr.c). */
-        planes = pb_calloc_array(plane * nc, sizeof(float));
+        planes = pb_calloc_array(plane * nc, elem);
         if (planes == NULL)
             rv = EXR_ERR_OUT_OF_MEMORY;
     }
@@ -698,25 +702,32 @@ pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
             rv = EXR_ERR_CORRUPT_CHUNK;
             break;
         }
-        chan->decode_to_ptr = (uint8_t *)(planes + (size_t)c * plane);
-        chan->user_pixel_stride = (int32_t)sizeof(float);
-        chan->user_line_stride = (int32_t)(cw * sizeof(float));
-        chan->user_bytes_per_element = 4;
-        chan->user_data_type = EXR_PIXEL_FLOAT;
+        chan->decode_to_ptr = planes + (size_t)c * plane * elem;
+        chan->user_pixel_stride = (int32_t)elem;
+        chan->user_line_stride = (int32_t)(cw * elem);
+        chan->user_bytes_per_element = (int16_t)elem;
+        chan->user_data_type = (uint16_t)elem_type;
     }
     if (rv == EXR_ERR_SUCCESS)
         rv = exr_decoding_choose_default_routines(er->ctxt, part, &dec);
     if (rv == EXR_ERR_SUCCESS)
         rv = exr_decoding_run(er->ctxt, part, &dec);
     if (rv == EXR_ERR_SUCCESS) {
-        memset(out, 0, (size_t)tw * th * nc * sizeof(float));
+        unsigned char *dst = out;
+        memset(dst, 0, (size_t)tw * th * nc * elem);
         for (int c = 0; c < dec.channel_count; c++) {
             /* dec.channels follow the file's (sorted) channel list. */
             int k = er->map[part][c];
-            const float *src = planes + (size_t)c * plane;
+            const unsigned char *src = planes + (size_t)c * plane * elem;
             for (uint32_t y = 0; y < ch; y++)
-                for (uint32_t x = 0; x < cw; x++)
-                    out[((size_t)y * tw + x) * nc + (size_t)k] = src[(size_t)y * cw + x];
+                for (uint32_t x = 0; x < cw; x++) {
+                    unsigned char *d = dst + (((size_t)y * tw + x) * nc + (size_t)k) * elem;
+                    const unsigned char *e = src + ((size_t)y * cw + x) * elem;
+                    if (elem == 4) /* constant sizes: moves, not calls */
+                        memcpy(d, e, 4);
+                    else
+                        memcpy(d, e, 2);
+                }
         }
     } else {
         r = pb_error_set(err, rv == EXR_ERR_OUT_OF_MEMORY ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT,

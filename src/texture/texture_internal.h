@@ -73,9 +73,9 @@ struct pb_texture {
  * the descriptors if the budget closed them); pb_texture_leave_budget is
  * pb_texture_close's. */
 pb_result pb_texture_backend_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
-                                       uint32_t tile_y, float *out, pb_error *err);
+                                       uint32_t tile_y, void *out, bool native, pb_error *err);
 pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                                      float *out, pb_error *err);
+                                      void *out, bool native, pb_error *err);
 void pb_texture_leave_budget(pb_texture *t);
 
 /* Whether `fd` is the file t->identity describes (device, inode, size and
@@ -222,10 +222,12 @@ pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *
 pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err);
 
 /* open: fill t->info (except the pointers texture.c sets), t->levels,
- * t->meta.  read_tile: `out` holds tile_width * tile_height * channels. */
+ * t->meta.  read_tile: `out` holds tile_width * tile_height * channels
+ * floats, or values of the file's type when `native`, in the order of
+ * t->info.channel_names. */
 pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err);
 pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                                    float *out, pb_error *err);
+                                    void *out, bool native, pb_error *err);
 void pb_texture_tiff_close(pb_texture *t);
 /* The TIFF reader's pool of libtiff handles (texture_tiff_read.c): reads add
  * handles as they need them; the tests add them and read through each. */
@@ -236,7 +238,7 @@ pb_result pb_texture_tiff_read_tile_on(pb_texture *t, size_t handle, size_t leve
                                        uint32_t tile_y, float *out, pb_error *err);
 pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err);
 pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                                   float *out, pb_error *err);
+                                   void *out, bool native, pb_error *err);
 void pb_texture_exr_close(pb_texture *t);
 /* Closing and reopening a back end's descriptors (a budget's eviction),
  * keeping everything read at the open.  release: no read is running.

@@ -403,9 +403,20 @@ static void convert_rows(const pb_texture *t, const unsigned char *tile, uint32_
     }
 }
 
+/* The tile's valid texels as stored, the rest 0. */
+static void copy_native_rows(const pb_texture *t, const unsigned char *tile, uint32_t cw,
+                             uint32_t ch, unsigned char *out)
+{
+    const size_t texel = (size_t)t->info.channel_count * pb_texture_data_bytes(t->info.data);
+    const size_t row = (size_t)t->info.tile_width * texel;
+    memset(out, 0, row * t->info.tile_height);
+    for (uint32_t y = 0; y < ch; y++)
+        memcpy(out + y * row, tile + y * row, cw * texel);
+}
+
 /* Reads a tile through `h`, which the caller has locked. */
 static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32_t tile_x,
-                             uint32_t tile_y, float *out, pb_error *err)
+                             uint32_t tile_y, void *out, bool native, pb_error *err)
 {
     tiff_reader *tr = t->backend;
     const pb_texture_level_info *li = t->levels + level;
@@ -434,18 +445,20 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
     }
     pb_result r = pb_texture_crc_check(t, level, tile_x, tile_y,
                                        (uint32_t)crc32(0L, h->tile, (uInt)tr->tile_bytes), err);
-    if (r == PB_OK)
+    if (r == PB_OK && native)
+        copy_native_rows(t, h->tile, cw, ch, out);
+    else if (r == PB_OK)
         convert_rows(t, h->tile, cw, ch, out);
     return r;
 }
 
 pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                                    float *out, pb_error *err)
+                                    void *out, bool native, pb_error *err)
 {
     tiff_handle *h = acquire(t, t->backend);
     if (h == NULL)
         return pb_error_set(err, PB_ERR_INTERNAL, t->path, 0, "the file's handles are closed");
-    pb_result r = read_locked(t, h, level, tile_x, tile_y, out, err);
+    pb_result r = read_locked(t, h, level, tile_x, tile_y, out, native, err);
     pthread_mutex_unlock(&h->lock);
     return r;
 }
@@ -458,7 +471,7 @@ pb_result pb_texture_tiff_read_tile_on(pb_texture *t, size_t handle, size_t leve
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t->path, 0, "no handle %zu", handle);
     tiff_handle *h = tr->handles[handle];
     pthread_mutex_lock(&h->lock);
-    pb_result r = read_locked(t, h, level, tile_x, tile_y, out, err);
+    pb_result r = read_locked(t, h, level, tile_x, tile_y, out, false, err);
     pthread_mutex_unlock(&h->lock);
     return r;
 }

@@ -14,6 +14,7 @@
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -163,6 +164,69 @@ static void check_levels(const char *path, float *const *levels, size_t supplied
     pb_texture_close(t);
 }
 
+/* binary16 -> float, written from the IEEE layout (not the library's). */
+static float test_half_value(uint16_t h)
+{
+    const int e = (h >> 10) & 31, m = h & 1023;
+    float v = e == 0    ? ldexpf((float)m, -24)
+              : e == 31 ? (m ? NAN : INFINITY)
+                        : ldexpf((float)(m | 1024), e - 25);
+    return (h & 0x8000) ? -v : v;
+}
+
+/* Every tile read in the file's type (pb_texture_read_tile_native) is,
+ * once converted here, the float read bit for bit, edge padding included;
+ * a buffer one byte short is refused. */
+static void check_native_tiles(const char *path, pb_texture_data data)
+{
+    pb_texture *t = NULL;
+    pb_error err;
+    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    if (t == NULL)
+        return;
+    const pb_texture_info *in = pb_texture_get_info(t);
+    const size_t values = (size_t)in->tile_width * in->tile_height * in->channel_count;
+    const size_t elem = data == PB_TEXTURE_FLOAT ? 4 : data == PB_TEXTURE_UINT8 ? 1 : 2;
+    const size_t bytes = values * elem;
+    unsigned char *raw = malloc(bytes);
+    float *want = malloc(values * sizeof(float)), *got = malloc(values * sizeof(float));
+    size_t bad = 0;
+    for (size_t j = 0; j < in->level_count; j++)
+        for (uint32_t ty = 0; ty < in->levels[j].tiles_y; ty++)
+            for (uint32_t tx = 0; tx < in->levels[j].tiles_x; tx++) {
+                PB_CHECK(pb_texture_read_tile(t, j, tx, ty, want, values, &err) == PB_OK);
+                PB_CHECK(pb_texture_read_tile_native(t, j, tx, ty, raw, bytes, &err) == PB_OK);
+                for (size_t i = 0; i < values; i++) {
+                    uint16_t u16;
+                    switch (data) {
+                    case PB_TEXTURE_FLOAT:
+                        memcpy(&got[i], raw + 4 * i, 4);
+                        break;
+                    case PB_TEXTURE_HALF:
+                        memcpy(&u16, raw + 2 * i, 2);
+                        got[i] = test_half_value(u16);
+                        break;
+                    case PB_TEXTURE_UINT16:
+                        memcpy(&u16, raw + 2 * i, 2);
+                        got[i] = (float)(u16 / 65535.0);
+                        break;
+                    case PB_TEXTURE_UINT8:
+                        got[i] = (float)(raw[i] / 255.0);
+                        break;
+                    }
+                }
+                bad += memcmp(want, got, values * sizeof(float)) != 0;
+            }
+    PB_CHECK(bad == 0);
+    PB_CHECK(pb_texture_read_tile_native(t, 0, 0, 0, raw, bytes - 1, &err) ==
+             PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK_STR_CONTAINS(err.message, "needed");
+    free(raw);
+    free(want);
+    free(got);
+    pb_texture_close(t);
+}
+
 static void roundtrip(pb_texture_format format, pb_texture_data data)
 {
     static const char *const names4[4] = {"Cs.r", "Cs.g", "Cs.b", "cov"};
@@ -195,6 +259,8 @@ static void roundtrip(pb_texture_format format, pb_texture_data data)
             print_error(&err);
         else
             check_levels(path, levels, supplied, w, h, nc, data);
+        if (r == PB_OK)
+            check_native_tiles(path, data);
         if (nc == 4 && r == PB_OK) { /* names come back in the writer's order */
             pb_texture *t = NULL;
             if (pb_texture_open(path, NULL, &t, &err) == PB_OK) {
