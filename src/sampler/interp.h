@@ -41,12 +41,45 @@ static inline pb_float4 pb_load4(const float *p)
     return v;
 }
 
+/* The same on texels already in vectors (tiles held as half). */
+static inline void pb_bilerp4v(pb_float4 t00, pb_float4 t10, pb_float4 t01, pb_float4 t11, float fx,
+                               float fy, float *out)
+{
+    const pb_float4 l = t00 + (t01 - t00) * fy, r = t10 + (t11 - t10) * fy, v = l + (r - l) * fx;
+    __builtin_memcpy(out, &v, sizeof v);
+}
+
 static inline void pb_bilerp4(const float *t00, const float *t10, const float *t01,
                               const float *t11, float fx, float fy, float *out)
 {
-    const pb_float4 a = pb_load4(t00), b = pb_load4(t01), c = pb_load4(t10), d = pb_load4(t11);
-    const pb_float4 l = a + (b - a) * fy, r = c + (d - c) * fy, v = l + (r - l) * fx;
-    __builtin_memcpy(out, &v, sizeof v);
+    pb_bilerp4v(pb_load4(t00), pb_load4(t10), pb_load4(t01), pb_load4(t11), fx, fy, out);
+}
+
+/* Four binary16 values to floats at once: core/texel.h's pb_half_to_float
+ * lane by lane (the same masks and the same exact conversion), so the same
+ * bits as the scalar path. */
+typedef uint16_t pb_u16x4 __attribute__((vector_size(8)));
+typedef uint32_t pb_u32x4 __attribute__((vector_size(16)));
+typedef int32_t pb_i32x4 __attribute__((vector_size(16)));
+
+static inline pb_float4 pb_half4_to_float4(const void *p)
+{
+    pb_u16x4 h;
+    __builtin_memcpy(&h, p, sizeof h);
+    /* bits in unsigned lanes; signed only to compare and convert (< 2^15) */
+    const pb_u32x4 x = __builtin_convertvector(h, pb_u32x4);
+    const pb_u32x4 sign = (x & 0x8000u) << 16, em = x & 0x7fffu;
+    const pb_i32x4 em_signed = (pb_i32x4)em;
+    const pb_u32x4 inf_nan = (pb_u32x4)(em_signed >= 0x7c00); /* all ones or 0 per lane */
+    const pb_u32x4 subnormal = (pb_u32x4)(em_signed < 0x400);
+    const pb_u32x4 normal = (em << 13) + 0x38000000u + (0x38000000u & inf_nan);
+    const pb_float4 sub = __builtin_convertvector(em_signed, pb_float4) * 0x1p-24f;
+    pb_u32x4 sub_bits;
+    __builtin_memcpy(&sub_bits, &sub, sizeof sub_bits);
+    const pb_u32x4 bits = (sub_bits & subnormal) | (normal & ~subnormal) | sign;
+    pb_float4 f;
+    __builtin_memcpy(&f, &bits, sizeof f);
+    return f;
 }
 
 #endif

@@ -149,7 +149,8 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double 
     pb_tile_cache_hot *hot = pb_tile_cache_hot_part(s->cache);
     const pb_tile_source *src = &q->file->source;
     const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
-    const float *r0[2], *r1[2];
+    const unsigned char *r0[2], *r1[2];
+    const size_t vb = src->value_bytes;
     size_t dx[2];
     float fx[2], fy[2];
     size_t e = 0;
@@ -165,13 +166,13 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double 
         if ((src->pow2 ? x1 >> src->shift_x : x1 / tw) != tx ||
             (src->pow2 ? y1 >> src->shift_y : y1 / th) != ty)
             goto not_in_place;
-        const float *data =
+        const unsigned char *data =
             pb_tile_hit(s->cache, reader, pb_tile_slot_of(src, (size_t)(q->rec->k - j), tx, ty));
         if (!data)
             goto not_in_place;
         const size_t row = (size_t)tw * nc;
-        r0[e] = data + (y0 - ty * th) * row + (size_t)(x0 - tx * tw) * nc;
-        r1[e] = r0[e] + (y1 - y0) * row;
+        r0[e] = data + ((y0 - ty * th) * row + (size_t)(x0 - tx * tw) * nc) * vb;
+        r1[e] = r0[e] + (y1 - y0) * row * vb;
         dx[e] = (size_t)(x1 - x0) * nc;
         fx[e] = x.f;
         fy[e] = y.f;
@@ -182,8 +183,14 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double 
      * the map's loads, four channels in one vector. */
     const uint32_t *map = q->file->point_map;
     for (e = 0; e < n; e++) {
-        const float *a = r0[e], *b = r1[e];
         float *o = out + e * q->stride;
+        if (src->storage != PB_TEXTURE_FLOAT) {
+            pb_tile_bilerp_stored(r0[e], r1[e], dx[e], src->storage, fx[e], fy[e], map, q->stride,
+                                  o);
+            continue;
+        }
+        const float *a = (const float *)(const void *)r0[e],
+                    *b = (const float *)(const void *)r1[e];
         if (map)
             pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], map, q->stride, o);
         else if (q->stride == 4)

@@ -124,8 +124,8 @@ void pb_tile_cache_destroy(pb_tile_cache *cache)
     free(cache);
 }
 
-pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, pb_tile_source *src,
-                                   pb_error *err)
+pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, bool as_float,
+                                   pb_tile_source *src, pb_error *err)
 {
     const pb_texture_info *info = pb_texture_get_info(texture);
     size_t *first = malloc((info->level_count + 1) * sizeof *first);
@@ -158,6 +158,8 @@ pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, pb
     src->tile_width = info->tile_width;
     src->tile_height = info->tile_height;
     src->channel_count = info->channel_count;
+    src->storage = as_float ? PB_TEXTURE_FLOAT : info->data;
+    src->value_bytes = (uint32_t)pb_texture_data_bytes(src->storage);
     src->pow2 = (info->tile_width & (info->tile_width - 1)) == 0 &&
                 (info->tile_height & (info->tile_height - 1)) == 0;
     src->shift_x = src->pow2 ? (uint32_t)__builtin_ctz(info->tile_width) : 0;
@@ -226,7 +228,7 @@ static void evict_to_cap_locked(pb_tile_cache *c)
 
 /* Inserts a freshly read tile unless another thread did meanwhile, then
  * evicts down to the cap. */
-static void insert(pb_tile_cache *c, pb_tile_slot *slot, float *fresh, size_t bytes)
+static void insert(pb_tile_cache *c, pb_tile_slot *slot, void *fresh, size_t bytes)
 {
     pthread_mutex_lock(&c->lock);
     const size_t need = c->resident_count + 1;
@@ -259,8 +261,9 @@ static void insert(pb_tile_cache *c, pb_tile_slot *slot, float *fresh, size_t by
 
 /* ---- copies ------------------------------------------------------------ */
 
-/* Copies the part of tile (tx, ty) inside the caller's rectangle. */
-static void copy_from_tile(const float *tile, uint32_t tile_w, uint32_t tile_h,
+/* Copies the part of tile (tx, ty), held as `type`, inside the caller's
+ * rectangle, as floats. */
+static void copy_from_tile(const void *tile, pb_texture_data type, uint32_t tile_w, uint32_t tile_h,
                            uint32_t channel_count, uint32_t tx, uint32_t ty, uint32_t x0,
                            uint32_t y0, uint32_t w, uint32_t h, const uint32_t *map,
                            uint32_t map_count, float *out)
@@ -276,17 +279,16 @@ static void copy_from_tile(const float *tile, uint32_t tile_w, uint32_t tile_h,
     for (uint32_t c = 0; identity && c < map_count; c++)
         identity = map[c] == c;
     for (uint32_t y = ay; y < by; y++) {
-        const float *src = tile + ((size_t)(y - tile_y0) * tile_w + (ax - tile_x0)) * channel_count;
+        const size_t first = ((size_t)(y - tile_y0) * tile_w + (ax - tile_x0)) * channel_count;
         float *dst = out + ((size_t)(y - y0) * w + (ax - x0)) * map_count;
         if (identity) {
-            const size_t n = (size_t)(bx - ax) * channel_count;
-            for (size_t k = 0; k < n; k++)
-                dst[k] = src[k];
+            pb_texels_to_float(tile, type, first, (size_t)(bx - ax) * channel_count, dst);
             continue;
         }
-        for (uint32_t x = ax; x < bx; x++, src += channel_count, dst += map_count)
+        for (size_t at = first; at < first + (size_t)(bx - ax) * channel_count;
+             at += channel_count, dst += map_count)
             for (uint32_t c = 0; c < map_count; c++)
-                dst[c] = src[map[c]];
+                dst[c] = pb_texel_to_float(tile, type, at + map[c]);
     }
 }
 
@@ -297,19 +299,23 @@ static pb_result copy_missing(pb_tile_cache *cache, const pb_tile_source *src, p
                               const uint32_t *map, uint32_t map_count, pb_error *err)
 {
     const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
-    const size_t tile_values = (size_t)tw * th * nc, tile_bytes = tile_values * sizeof(float);
+    const size_t tile_values = (size_t)tw * th * nc, tile_bytes = tile_values * src->value_bytes;
     atomic_fetch_add_explicit(&cache->misses, 1, memory_order_relaxed);
-    float *fresh = malloc(tile_bytes);
+    void *fresh = malloc(tile_bytes);
     if (!fresh)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
                             "sampler: out of memory reading a tile");
-    pb_result r = pb_texture_read_tile(src->texture, rect->level, tx, ty, fresh, tile_values, err);
+    pb_result r =
+        src->storage == PB_TEXTURE_FLOAT
+            ? pb_texture_read_tile(src->texture, rect->level, tx, ty, fresh, tile_values, err)
+            : pb_texture_read_tile_native(src->texture, rect->level, tx, ty, fresh, tile_bytes,
+                                          err);
     if (r != PB_OK) {
         free(fresh);
         return r;
     }
-    copy_from_tile(fresh, tw, th, nc, tx, ty, rect->x0, rect->y0, rect->w, rect->h, map, map_count,
-                   rect->out);
+    copy_from_tile(fresh, src->storage, tw, th, nc, tx, ty, rect->x0, rect->y0, rect->w, rect->h,
+                   map, map_count, rect->out);
     insert(cache, slot, fresh, tile_bytes);
     return PB_OK;
 }
@@ -322,7 +328,7 @@ typedef struct tile_visit {
     const pb_tile_rect *rect;
     uint32_t tx, ty;
     pb_tile_slot *slot;
-    const float *data; /* the cached texels; NULL: a miss */
+    const void *data; /* the cached texels; NULL: a miss */
 } tile_visit;
 
 /* Finds every visit's tile and prefetches the texels it will copy first,
@@ -341,9 +347,10 @@ static void find_batch(pb_tile_cache *c, pb_epoch_reader *r, const pb_tile_sourc
             continue;
         const uint32_t y = v->rect->y0 > v->ty * th ? v->rect->y0 - v->ty * th : 0;
         const uint32_t x = v->rect->x0 > v->tx * tw ? v->rect->x0 - v->tx * tw : 0;
-        __builtin_prefetch(v->data + ((size_t)y * tw + x) * nc);
+        const unsigned char *texels = v->data;
+        __builtin_prefetch(texels + ((size_t)y * tw + x) * nc * src->value_bytes);
         if (v->rect->h > 1 && y + 1 < th)
-            __builtin_prefetch(v->data + ((size_t)(y + 1) * tw + x) * nc);
+            __builtin_prefetch(texels + ((size_t)(y + 1) * tw + x) * nc * src->value_bytes);
     }
 }
 
@@ -399,8 +406,9 @@ pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *s
                 misses++;
                 continue;
             }
-            copy_from_tile(v->data, tw, th, src->channel_count, v->tx, v->ty, v->rect->x0,
-                           v->rect->y0, v->rect->w, v->rect->h, map, map_count, v->rect->out);
+            copy_from_tile(v->data, src->storage, tw, th, src->channel_count, v->tx, v->ty,
+                           v->rect->x0, v->rect->y0, v->rect->w, v->rect->h, map, map_count,
+                           v->rect->out);
         }
         pb_epoch_leave(reader); /* before any miss: file I/O is not inside a read */
         for (size_t i = 0; misses && i < n; i++)
@@ -451,7 +459,8 @@ pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, pb_tile_reader *reader,
     if (n > 2)
         return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "tile cache: %zu footprints", n);
     const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
-    const float *rows[2][2] = {{NULL, NULL}, {NULL, NULL}};
+    const unsigned char *rows[2][2] = {{NULL, NULL}, {NULL, NULL}};
+    const size_t vb = src->value_bytes;
     /* Both levels' tiles first, so their texels come from memory together. */
     pb_epoch_enter(&cache->hot.readers, reader);
     for (size_t e = 0; e < n; e++) {
@@ -463,12 +472,12 @@ pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, pb_tile_reader *reader,
         if (tx1 != tx || ty1 != ty)
             continue; /* across a tile border: the general path */
         pb_tile_slot *slot = pb_tile_slot_of(src, f->level, tx, ty);
-        const float *data = pb_tile_hit(cache, reader, slot);
+        const unsigned char *data = pb_tile_hit(cache, reader, slot);
         if (!data)
             continue; /* a miss: the general path reads the tile */
         const size_t row = (size_t)tw * nc, x = (size_t)(f->x0 - tx * tw) * nc;
-        rows[e][0] = data + (f->y0 - ty * th) * row + x;
-        rows[e][1] = data + (f->y1 - ty * th) * row + x;
+        rows[e][0] = data + ((f->y0 - ty * th) * row + x) * vb;
+        rows[e][1] = data + ((f->y1 - ty * th) * row + x) * vb;
         __builtin_prefetch(rows[e][0]);
         __builtin_prefetch(rows[e][1]);
     }
@@ -476,8 +485,15 @@ pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, pb_tile_reader *reader,
         if (!rows[e][0])
             continue;
         const size_t dx = (size_t)(fp[e].x1 - fp[e].x0) * nc;
-        pb_bilerp(rows[e][0], rows[e][0] + dx, rows[e][1], rows[e][1] + dx, fp[e].fx, fp[e].fy, map,
-                  map_count, out + e * map_count);
+        if (src->storage == PB_TEXTURE_FLOAT) {
+            const float *r0 = (const float *)(const void *)rows[e][0];
+            const float *r1 = (const float *)(const void *)rows[e][1];
+            pb_bilerp(r0, r0 + dx, r1, r1 + dx, fp[e].fx, fp[e].fy, map, map_count,
+                      out + e * map_count);
+        } else {
+            pb_tile_bilerp_stored(rows[e][0], rows[e][1], dx, src->storage, fp[e].fx, fp[e].fy, map,
+                                  map_count, out + e * map_count);
+        }
     }
     pb_epoch_leave(reader);
     for (size_t e = 0; e < n; e++)

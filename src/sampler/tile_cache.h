@@ -7,14 +7,18 @@
 #include "paintbake/sampler.h"
 #include "paintbake/texture.h"
 
+#include "core/texel.h"
 #include "sampler/epoch.h"
+#include "sampler/interp.h"
+
+#include <stdbool.h>
 
 typedef struct pb_tile_cache pb_tile_cache;
 
 /* One tile's place in the cache.  Exposed, with what a hit reads of the
  * cache, so that a point lookup can make its hit inline (sampler_point.c). */
 typedef struct pb_tile_slot {
-    _Atomic(float *) data;     /* the decoded tile; NULL: not cached */
+    _Atomic(void *) data;      /* the tile in its source's storage type; NULL: not cached */
     _Atomic uint32_t last_use; /* the cache's tick at the last hit or insertion */
     uint32_t resident;         /* index in the resident list while cached (cache lock) */
 } pb_tile_slot;
@@ -35,13 +39,16 @@ pb_result pb_tile_cache_create(size_t cap_bytes, pb_tile_cache **out, pb_error *
 /* No copy may be running.  Frees every tile and every source's slots. */
 void pb_tile_cache_destroy(pb_tile_cache *cache);
 
-/* A texture file as the cache sees it: the tile geometry and one slot per
- * tile of every level (owned by the cache), kept beside the file's record
- * so that a hit reads nothing from the texture.  Filled once by
- * pb_tile_cache_add_source; immutable afterwards. */
+/* A texture file as the cache sees it: the tile geometry, the type its
+ * tiles are held in, and one slot per tile of every level (owned by the
+ * cache), kept beside the file's record so that a hit reads nothing from
+ * the texture.  Filled once by pb_tile_cache_add_source; immutable
+ * afterwards. */
 typedef struct pb_tile_source {
     pb_texture *texture;
     uint32_t tile_width, tile_height, channel_count;
+    pb_texture_data storage;   /* the file's type, or FLOAT (pb_tile_cache_add_source) */
+    uint32_t value_bytes;      /* of one stored value */
     uint32_t shift_x, shift_y; /* log2 of the tile size when pow2 */
     int pow2;
     size_t level_count;
@@ -60,10 +67,10 @@ static inline pb_tile_slot *pb_tile_slot_of(const pb_tile_source *src, size_t le
  * thread; the caller is inside an epoch read of the cache's readers until
  * it has read them.  The tick is stored only when it changed, so repeated
  * hits write nothing shared. */
-static inline const float *pb_tile_hit(pb_tile_cache *cache, pb_epoch_reader *reader,
-                                       pb_tile_slot *slot)
+static inline const void *pb_tile_hit(pb_tile_cache *cache, pb_epoch_reader *reader,
+                                      pb_tile_slot *slot)
 {
-    const float *data = atomic_load(&slot->data); /* seq_cst: epoch.h */
+    const void *data = atomic_load(&slot->data); /* seq_cst: epoch.h */
     if (!data)
         return NULL;
     atomic_store_explicit(&reader->hits,
@@ -76,10 +83,63 @@ static inline const float *pb_tile_hit(pb_tile_cache *cache, pb_epoch_reader *re
     return data;
 }
 
-/* Registers an open texture (which must outlive the cache's use of it):
- * PB_ERR_NO_MEMORY is the only failure. */
-pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, pb_tile_source *src,
-                                   pb_error *err);
+/* Registers an open texture (which must outlive the cache's use of it),
+ * its tiles held in the file's own type (half tiles take half the bytes of
+ * float ones, so a cap holds twice as many) or, when `as_float`, as 32-bit
+ * floats (no conversion per lookup): PB_ERR_NO_MEMORY is the only
+ * failure. */
+pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, bool as_float,
+                                   pb_tile_source *src, pb_error *err);
+
+/* pb_bilerp (interp.h) of a 2 x 2 footprint read from tiles held as
+ * `type`: row0 and row1 point at the (x0, y) texels of the two rows, dx
+ * values further are the x1 ones; out[c] = channel map[c] (map NULL:
+ * channel c), c < count <= 16.  The stored values are turned into floats
+ * (core/texel.h) first, so the arithmetic is pb_bilerp's on the same
+ * floats that a float tile would hold: the same bits. */
+static inline __attribute__((always_inline)) void
+pb_tile_gather_stored(const void *row0, const void *row1, size_t dx, pb_texture_data type,
+                      const uint32_t *map, uint32_t count, float t[4][16])
+{
+    for (uint32_t c = 0; c < count; c++) {
+        const size_t k = map ? map[c] : c;
+        t[0][c] = pb_texel_to_float(row0, type, k);
+        t[1][c] = pb_texel_to_float(row0, type, dx + k);
+        t[2][c] = pb_texel_to_float(row1, type, k);
+        t[3][c] = pb_texel_to_float(row1, type, dx + k);
+    }
+}
+
+static inline __attribute__((always_inline)) void
+pb_tile_bilerp_stored(const void *row0, const void *row1, size_t dx, pb_texture_data type, float fx,
+                      float fy, const uint32_t *map, uint32_t count, float *out)
+{
+    if (type == PB_TEXTURE_HALF && !map && count == 4) { /* the default bake's Cs + coverage */
+        const uint16_t *a = row0, *b = row1;
+        pb_bilerp4v(pb_half4_to_float4(a), pb_half4_to_float4(a + dx), pb_half4_to_float4(b),
+                    pb_half4_to_float4(b + dx), fx, fy, out);
+        return;
+    }
+    float t[4][16];
+    switch (type) { /* a constant type in each call: no switch per value */
+    case PB_TEXTURE_HALF:
+        pb_tile_gather_stored(row0, row1, dx, PB_TEXTURE_HALF, map, count, t);
+        break;
+    case PB_TEXTURE_UINT16:
+        pb_tile_gather_stored(row0, row1, dx, PB_TEXTURE_UINT16, map, count, t);
+        break;
+    case PB_TEXTURE_UINT8:
+        pb_tile_gather_stored(row0, row1, dx, PB_TEXTURE_UINT8, map, count, t);
+        break;
+    case PB_TEXTURE_FLOAT:
+        pb_tile_gather_stored(row0, row1, dx, PB_TEXTURE_FLOAT, map, count, t);
+        break;
+    }
+    if (count == 4)
+        pb_bilerp4(t[0], t[1], t[2], t[3], fx, fy, out);
+    else
+        pb_bilerp(t[0], t[1], t[2], t[3], fx, fy, NULL, count, out);
+}
 
 /* One rectangle of pb_tile_cache_copy_rects: texels [x0, x0 + w) x
  * [y0, y0 + h) of `level` (inside the level) go to

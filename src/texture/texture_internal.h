@@ -6,6 +6,7 @@
 
 #include "paintbake/texture.h"
 
+#include "core/texel.h"
 #include "texture/texture_budget.h"
 
 #include <pthread.h>
@@ -125,68 +126,6 @@ bool pb_texture_meta_key_reserved(const char *key);
 
 const char *pb_texture_data_name(pb_texture_data data);
 const char *pb_texture_layout_name(pb_texture_layout layout);
-
-/* Bytes per stored sample. */
-static inline size_t pb_texture_data_bytes(pb_texture_data data)
-{
-    return data == PB_TEXTURE_FLOAT ? 4 : data == PB_TEXTURE_UINT8 ? 1 : 2;
-}
-
-/* IEEE binary16 conversions, round to nearest even. */
-static inline uint16_t pb_float_to_half(float f)
-{
-    uint32_t x;
-    memcpy(&x, &f, 4);
-    uint32_t sign = (x >> 16) & 0x8000u;
-    uint32_t mag = x & 0x7fffffffu;
-    if (mag >= 0x7f800000u) /* inf or nan */
-        return (uint16_t)(sign | 0x7c00u | (mag > 0x7f800000u ? 0x200u : 0u));
-    if (mag >= 0x477ff000u) /* rounds to >= 65520: overflow */
-        return (uint16_t)(sign | 0x7c00u);
-    if (mag < 0x38800000u) { /* below the smallest normal half: subnormal or zero */
-        if (mag < 0x33000000u)
-            return (uint16_t)sign;
-        uint32_t e = mag >> 23;
-        uint32_t m = (mag & 0x7fffffu) | 0x800000u;
-        uint32_t shift = 126u - e; /* 14..24 */
-        uint32_t half_m = m >> shift;
-        uint32_t rem = m & ((1u << shift) - 1u), mid = 1u << (shift - 1u);
-        if (rem > mid || (rem == mid && (half_m & 1u)))
-            half_m++;
-        return (uint16_t)(sign | half_m);
-    }
-    uint32_t h = ((mag - 0x38000000u) >> 13);
-    uint32_t rem = mag & 0x1fffu;
-    if (rem > 0x1000u || (rem == 0x1000u && (h & 1u)))
-        h++;
-    return (uint16_t)(sign | h);
-}
-
-static inline float pb_half_to_float(uint16_t h)
-{
-    uint32_t sign = (uint32_t)(h & 0x8000u) << 16;
-    uint32_t e = (h >> 10) & 0x1fu, m = h & 0x3ffu, x;
-    if (e == 0) {
-        if (m == 0) {
-            x = sign;
-        } else { /* subnormal: normalise */
-            e = 113;
-            while ((m & 0x400u) == 0) {
-                m <<= 1;
-                e--;
-            }
-            m &= 0x3ffu;
-            x = sign | (e << 23) | (m << 13);
-        }
-    } else if (e == 31) {
-        x = sign | 0x7f800000u | (m << 13);
-    } else {
-        x = sign | ((e + 112u) << 23) | (m << 13);
-    }
-    float f;
-    memcpy(&f, &x, 4);
-    return f;
-}
 
 /* The value a float becomes once stored as `data` and read back. */
 static inline uint32_t pb_texture_quantize_uint(float v, uint32_t max)

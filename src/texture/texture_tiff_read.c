@@ -375,31 +375,8 @@ static void convert_rows(const pb_texture *t, const unsigned char *tile, uint32_
     uint32_t nc = t->info.channel_count, tw = t->info.tile_width, th = t->info.tile_height;
     memset(out, 0, (size_t)tw * th * nc * sizeof(float));
     for (uint32_t y = 0; y < ch; y++) {
-        size_t row = (size_t)y * tw * nc, n_values = (size_t)cw * nc;
-        float *dst = out + row;
-        switch (t->info.data) {
-        case PB_TEXTURE_FLOAT:
-            memcpy(dst, tile + row * 4, n_values * 4);
-            break;
-        case PB_TEXTURE_HALF: {
-            const uint16_t *src = (const uint16_t *)(const void *)tile + row;
-            for (size_t i = 0; i < n_values; i++)
-                dst[i] = pb_half_to_float(src[i]);
-            break;
-        }
-        case PB_TEXTURE_UINT16: {
-            const uint16_t *src = (const uint16_t *)(const void *)tile + row;
-            for (size_t i = 0; i < n_values; i++)
-                dst[i] = (float)(src[i] / 65535.0);
-            break;
-        }
-        case PB_TEXTURE_UINT8: {
-            const unsigned char *src = tile + row;
-            for (size_t i = 0; i < n_values; i++)
-                dst[i] = (float)(src[i] / 255.0);
-            break;
-        }
-        }
+        size_t row = (size_t)y * tw * nc;
+        pb_texels_to_float(tile, t->info.data, row, (size_t)cw * nc, out + row);
     }
 }
 

@@ -16,13 +16,14 @@
 /* ---- helpers -------------------------------------------------------------- */
 
 /* cap: the tile cache's bytes, max_open: files holding descriptors (0 for
- * the defaults). */
-static pb_sampler *open_sampler_capped(const char *out, size_t cap, size_t max_open)
+ * the defaults); as_float: tiles held as floats, not in the files' type. */
+static pb_sampler *open_sampler_with(const char *out, size_t cap, size_t max_open, int as_float)
 {
     pb_sampler_options o;
     memset(&o, 0, sizeof o);
     o.cache_bytes = cap;
     o.max_open_files = max_open;
+    o.tiles_as_float = as_float;
     pb_sampler *s = NULL;
     pb_error err;
     if (pb_sampler_open(out, &o, &s, &err) != PB_OK) {
@@ -35,7 +36,7 @@ static pb_sampler *open_sampler_capped(const char *out, size_t cap, size_t max_o
 
 static pb_sampler *open_sampler(const char *out, size_t cap)
 {
-    return open_sampler_capped(out, cap, 0);
+    return open_sampler_with(out, cap, 0, 0);
 }
 
 /* Bakes the two-view grid scene (4 x 4 quads; max_res 64 gives K = 4 and 6)
@@ -134,6 +135,8 @@ static void ref_bilinear(const stored_block *blk, int vertices, double u, double
 
 /* ---- power-of-two lookups are the stored texels --------------------------- */
 
+static void check_exact_bake(const char *out, pb_sample_mode mode, int as_float);
+
 static void check_exact(pb_bake_layout layout, pb_sample_mode mode, pb_texture_format format,
                         pb_texture_data data)
 {
@@ -142,7 +145,15 @@ static void check_exact(pb_bake_layout layout, pb_sample_mode mode, pb_texture_f
     pb_scene *scene = bake_grid(dir, layout, mode, format, data, out, sizeof out);
     if (!scene)
         return;
-    pb_sampler *s = open_sampler(out, 0);
+    for (int as_float = 0; as_float <= 1; as_float++)
+        check_exact_bake(out, mode, as_float);
+    pb_scene_destroy(scene);
+}
+
+/* check_exact on one bake, tiles cached in the files' type or as floats. */
+static void check_exact_bake(const char *out, pb_sample_mode mode, int as_float)
+{
+    pb_sampler *s = open_sampler_with(out, 0, 0, as_float);
     PB_CHECK(s != NULL);
     cJSON *root = bf_manifest(out);
     if (!s || !root)
@@ -185,10 +196,10 @@ static void check_exact(pb_bake_layout layout, pb_sample_mode mode, pb_texture_f
     }
     PB_CHECK(bad == 0);
     PB_CHECK(k6 > 0 && k6 < 16); /* both K = 4 and K = 6 quads were exercised */
-    fprintf(stderr, "%zu blocks, %zu points bit-exact\n", blocks, points);
+    fprintf(stderr, "%zu blocks, %zu points bit-exact (tiles cached as %s)\n", blocks, points,
+            as_float ? "floats" : "stored");
     cJSON_Delete(root);
     pb_sampler_close(s);
-    pb_scene_destroy(scene);
 }
 
 PB_TEST(exact_atlas_centers_tiff_half)
@@ -209,6 +220,11 @@ PB_TEST(exact_atlas_centers_exr_half)
 PB_TEST(exact_perquad_vertices_exr_float)
 {
     check_exact(PB_BAKE_LAYOUT_PERQUAD, PB_SAMPLE_VERTICES, PB_TEXTURE_EXR, PB_TEXTURE_FLOAT);
+}
+
+PB_TEST(exact_atlas_centers_tiff_uint8)
+{
+    check_exact(PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF, PB_TEXTURE_UINT8);
 }
 
 PB_TEST(exact_perquad_centers_tiff_uint16)
@@ -607,10 +623,10 @@ static void make_lookups(lookup *ls)
     }
 }
 
-static int run_threads(const char *out, size_t cap, size_t max_open, const lookup *ls,
+static int run_threads(const char *out, size_t cap, size_t max_open, int as_float, const lookup *ls,
                        float *results, float *grids, unsigned threads, pb_sampler_stats *stats)
 {
-    pb_sampler *s = open_sampler_capped(out, cap, max_open);
+    pb_sampler *s = open_sampler_with(out, cap, max_open, as_float);
     if (!s)
         return 0;
     pthread_t tid[8];
@@ -645,10 +661,21 @@ PB_TEST(threads_match_one_thread)
     float *g1 = calloc(grid_floats, sizeof(float)), *g8 = calloc(grid_floats, sizeof(float));
     float *g8_small = calloc(grid_floats, sizeof(float));
     pb_sampler_stats st1, st8, st_small;
-    PB_CHECK(run_threads(out, 0, 0, ls, one, g1, 1, &st1));
-    PB_CHECK(run_threads(out, 0, 0, ls, eight, g8, 8, &st8));
+    PB_CHECK(run_threads(out, 0, 0, 0, ls, one, g1, 1, &st1));
+    PB_CHECK(run_threads(out, 0, 0, 0, ls, eight, g8, 8, &st8));
     /* and with a cap of a few tiles, so threads evict each other's tiles */
-    PB_CHECK(run_threads(out, 200000, 0, ls, eight_small, g8_small, 8, &st_small));
+    PB_CHECK(run_threads(out, 200000, 0, 0, ls, eight_small, g8_small, 8, &st_small));
+    /* tiles held as floats: the same values (each stored value becomes the
+     * same float), at twice the bytes of these half tiles */
+    float *as_float = calloc(LOOKUPS * 4, sizeof(float)), *g_float = calloc(grid_floats, 4);
+    pb_sampler_stats st_float;
+    PB_CHECK(run_threads(out, 0, 0, 1, ls, as_float, g_float, 8, &st_float));
+    PB_CHECK(memcmp(one, as_float, LOOKUPS * 4 * sizeof(float)) == 0);
+    PB_CHECK(memcmp(g1, g_float, grid_floats * sizeof(float)) == 0);
+    PB_CHECK(st_float.tiles_cached == st1.tiles_cached &&
+             st_float.cache_bytes == 2 * st1.cache_bytes);
+    free(as_float);
+    free(g_float);
     PB_CHECK(memcmp(one, eight, LOOKUPS * 4 * sizeof(float)) == 0);
     PB_CHECK(memcmp(one, eight_small, LOOKUPS * 4 * sizeof(float)) == 0);
     PB_CHECK(memcmp(g1, g8, grid_floats * sizeof(float)) == 0);
@@ -747,12 +774,12 @@ static void check_open_files_capped(pb_texture_format format)
     float *want = calloc(LOOKUPS * 4, sizeof(float)), *got = calloc(LOOKUPS * 4, sizeof(float));
     float *want_g = calloc(grid_floats, sizeof(float)), *got_g = calloc(grid_floats, sizeof(float));
     pb_sampler_stats st;
-    PB_CHECK(run_threads(out, 0, 0, ls, want, want_g, 1, &st));
+    PB_CHECK(run_threads(out, 0, 0, 0, ls, want, want_g, 1, &st));
     PB_CHECK(st.files_open == 32 && st.files_with_descriptors == 32 && st.max_open_files >= 16);
     for (unsigned threads = 1; threads <= 8; threads += 7) {
         memset(got, 0, LOOKUPS * 4 * sizeof(float));
         memset(got_g, 0, grid_floats * sizeof(float));
-        PB_CHECK(run_threads(out, 20000, 3, ls, got, got_g, threads, &st));
+        PB_CHECK(run_threads(out, 20000, 3, 0, ls, got, got_g, threads, &st));
         PB_CHECK(memcmp(want, got, LOOKUPS * 4 * sizeof(float)) == 0);
         PB_CHECK(memcmp(want_g, got_g, grid_floats * sizeof(float)) == 0);
         PB_CHECK(st.files_open == 32 && st.max_open_files == 3 && st.misses > 32);
@@ -785,7 +812,7 @@ PB_TEST(open_files_default_follows_rlimit)
     const size_t grid_floats = LOOKUPS / GRID_EVERY * GRID_FLOATS;
     float *want = calloc(LOOKUPS * 4, sizeof(float)), *want_g = calloc(grid_floats, sizeof(float));
     pb_sampler_stats st;
-    PB_CHECK(run_threads(out, 0, 0, ls, want, want_g, 1, &st));
+    PB_CHECK(run_threads(out, 0, 0, 0, ls, want, want_g, 1, &st));
     fflush(NULL);
     pid_t pid = fork();
     if (pid == 0) {
@@ -793,7 +820,7 @@ PB_TEST(open_files_default_follows_rlimit)
         float *got = calloc(LOOKUPS * 4, sizeof(float)),
               *got_g = calloc(grid_floats, sizeof(float));
         int ok = setrlimit(RLIMIT_NOFILE, &rl) == 0 &&
-                 run_threads(out, 0, 0, ls, got, got_g, 1, &st) && st.files_open == 32 &&
+                 run_threads(out, 0, 0, 0, ls, got, got_g, 1, &st) && st.files_open == 32 &&
                  st.max_open_files == 16 && st.files_with_descriptors <= 16 &&
                  memcmp(want, got, LOOKUPS * 4 * sizeof(float)) == 0 &&
                  memcmp(want_g, got_g, grid_floats * sizeof(float)) == 0;
@@ -1428,7 +1455,7 @@ static void check_replaced_while_closed(pb_texture_format format)
     float first[FLOATS], again[FLOATS], other[FLOATS];
     pb_error err;
     pb_sampler_stats st;
-    pb_sampler *s = open_sampler_capped(out, 1, 1); /* and no tile stays cached */
+    pb_sampler *s = open_sampler_with(out, 1, 1, 0); /* and no tile stays cached */
     PB_CHECK(s != NULL);
     if (!s)
         return;

@@ -10,6 +10,7 @@
 #include "sampler/tile_cache.h"
 #include "test_util.h"
 
+#include <math.h>
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
@@ -60,7 +61,7 @@ static int open_fixture(size_t cap, fixture *fx)
     free(pixels);
     ok = ok && pb_texture_open(path, NULL, &fx->tex, &err) == PB_OK &&
          pb_tile_cache_create(cap, &fx->cache, &err) == PB_OK &&
-         pb_tile_cache_add_source(fx->cache, fx->tex, &fx->src, &err) == PB_OK;
+         pb_tile_cache_add_source(fx->cache, fx->tex, false, &fx->src, &err) == PB_OK;
     if (!ok) {
         char buf[2048];
         fprintf(stderr, "fixture: %s\n", pb_error_format(&err, buf, sizeof buf));
@@ -298,6 +299,45 @@ PB_TEST(epoch_waits_for_readers)
     pb_epoch_reclaim(&d);
     PB_CHECK(pb_epoch_retired_count(&d) == 0);
     pb_epoch_fini(&d);
+}
+
+/* binary16 -> float from the IEEE layout, independent of core/texel.h. */
+static float ieee_half(uint16_t h)
+{
+    const int e = (h >> 10) & 31, m = h & 1023;
+    const float v = e == 0    ? ldexpf((float)m, -24)
+                    : e == 31 ? (m ? NAN : INFINITY)
+                              : ldexpf((float)(m | 1024), e - 25);
+    return (h & 0x8000) ? -v : v;
+}
+
+/* Tiles held as half are turned into floats by the branch-free scalar
+ * conversion (copies) and by its four-lane vector form (a point lookup's
+ * in-place read): every one of the 65,536 bit patterns gives the IEEE
+ * value (NaNs: a NaN, its payload kept) and both forms the same bits. */
+PB_TEST(half_conversions_exhaustive)
+{
+    size_t wrong = 0, differ = 0;
+    for (uint32_t h = 0; h < 65536; h += 4) {
+        const uint16_t in[4] = {(uint16_t)h, (uint16_t)(h + 1), (uint16_t)(h + 2),
+                                (uint16_t)(h + 3)};
+        const pb_float4 v = pb_half4_to_float4(in);
+        float lanes[4];
+        memcpy(lanes, &v, sizeof lanes);
+        for (int k = 0; k < 4; k++) {
+            const float scalar = pb_half_to_float(in[k]), want = ieee_half(in[k]);
+            uint32_t a, b;
+            memcpy(&a, &scalar, 4);
+            memcpy(&b, &lanes[k], 4);
+            differ += a != b;
+            if (isnan(want))
+                wrong += !isnan(scalar) || (a & 0x7fffffu) != (uint32_t)(in[k] & 0x3ffu) << 13;
+            else
+                wrong += memcmp(&scalar, &want, 4) != 0;
+        }
+    }
+    PB_CHECK(wrong == 0);
+    PB_CHECK(differ == 0);
 }
 
 int main(int argc, char **argv)
