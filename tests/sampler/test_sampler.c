@@ -1318,8 +1318,16 @@ PB_TEST(cli_sample_equals_eval_with_holes)
             PB_CHECK_STR_CONTAINS(b, "# hole ptexface 10 controlface 6 subquad 0\n");
             if (a && b && strcmp(a, b) != 0)
                 fprintf(stderr, "mode %d level %d: eval and sample differ\n", mode, level);
+            /* tiles cached as floats: the same output */
+            snprintf(args, sizeof args,
+                     "sample '%s' --subdiv m --var Cs --level %d %s --float-tiles --cache-mb 1",
+                     out, level, mode ? "--vertices" : "");
+            int st_float = -1;
+            char *c = run_cli(args, &st_float);
+            PB_CHECK(st_float == 0 && b && c && strcmp(b, c) == 0);
             free(a);
             free(b);
+            free(c);
         }
         /* info on the bake and on one file */
         int st = -1;

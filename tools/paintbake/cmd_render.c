@@ -319,7 +319,7 @@ static pb_result make_shader(const render_cli *o, const pb_scene *scene, pb_samp
 {
     if (o->live)
         return pb_cli_create_live_shader(scene, o->options.thread_count, shader, err);
-    return pb_cli_open_baked_shader(o->baked_path, 0, sampler, shader, err);
+    return pb_cli_open_baked_shader(o->baked_path, 0, 0, sampler, shader, err);
 }
 
 static void print_summary(const render_cli *o, const pb_render_stats *s)
