@@ -248,7 +248,7 @@ static double rnd(void) /* uniform in [0, 1) */
 }
 
 typedef struct side_times {
-    double ours, ours_float, floor, oiio;
+    double ours, ours_compact, floor, oiio;
 } side_times;
 
 static volatile double sink;
@@ -431,22 +431,22 @@ static int same_bits(const float *a, const float *b, uint32_t count)
     return 1;
 }
 
-/* s holds tiles in the file's type (the default), s_float as floats. */
-static void run_set(const char *name, pb_sampler *s, pb_sampler *s_float, const floor_bake *fb,
+/* s holds tiles as floats (the default), s_compact in the files' type. */
+static void run_set(const char *name, pb_sampler *s, pb_sampler *s_compact, const floor_bake *fb,
                     pb_bench_oiio *oiio, const lookup *ls, size_t n, int repeat, int threads)
 {
     /* Agreement, and the warm-up of our cache. */
     double max_oiio = 0, sum_oiio = 0;
     for (size_t i = 0; i < n; i++) {
-        float a[4] = {0}, af[4] = {0}, b[4] = {0}, c[4] = {0}, st[4];
+        float a[4] = {0}, ac[4] = {0}, b[4] = {0}, c[4] = {0}, st[4];
         pb_error err;
         if (pb_sampler_point(s, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d, ls[i].d, a,
                              &err) != PB_OK ||
-            pb_sampler_point(s_float, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d,
-                             ls[i].d, af, &err) != PB_OK)
+            pb_sampler_point(s_compact, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d,
+                             ls[i].d, ac, &err) != PB_OK)
             pb_bench_die("pb_sampler_point", &err);
         floor_point(fb, ls[i].face, ls[i].quad, ls[i].u, ls[i].v, ls[i].d, ls[i].d, b);
-        if (!same_bits(a, b, fb->stride) || !same_bits(af, b, fb->stride)) {
+        if (!same_bits(a, b, fb->stride) || !same_bits(ac, b, fb->stride)) {
             fprintf(stderr,
                     "bench_sampler: lookup %zu (ptex %u, u %.17g, v %.17g, d %.17g): ours %.9g "
                     "%.9g %.9g %.9g, floor %.9g %.9g %.9g %.9g\n",
@@ -467,15 +467,15 @@ static void run_set(const char *name, pb_sampler *s, pb_sampler *s_float, const 
     side_times best = {1e30, 1e30, 1e30, 1e30};
     for (int r = 0; r < repeat; r++) {
         best.ours = fmin(best.ours, time_ours(s, ls, n));
-        best.ours_float = fmin(best.ours_float, time_ours(s_float, ls, n));
+        best.ours_compact = fmin(best.ours_compact, time_ours(s_compact, ls, n));
         best.floor = fmin(best.floor, time_floor(fb, ls, n));
         if (oiio)
             best.oiio = fmin(best.oiio, time_oiio(oiio, fb, ls, n));
     }
     const double ours = best.ours * 1e9 / n, fl = best.floor * 1e9 / n;
     printf("%s: ours_ns=%.1f floor_ns=%.1f ours_over_floor=%.2f", name, ours, fl, ours / fl);
-    printf(" float_tiles_ns=%.1f ours_over_float_tiles=%.2f", best.ours_float * 1e9 / n,
-           best.ours / best.ours_float);
+    printf(" compact_ns=%.1f compact_over_ours=%.2f", best.ours_compact * 1e9 / n,
+           best.ours_compact / best.ours);
     if (oiio) {
         const double o = best.oiio * 1e9 / n;
         printf(" oiio_ns=%.1f oiio_over_ours=%.2f", o, o / ours);
@@ -582,12 +582,12 @@ int main(int argc, char **argv)
     int kmax = 0;
     for (size_t q = 0; q < fb.quad_count; q++)
         kmax = fb.quads[q].k > kmax ? fb.quads[q].k : kmax;
-    pb_sampler *s = NULL, *s_float = NULL;
-    pb_sampler_options float_tiles;
-    memset(&float_tiles, 0, sizeof float_tiles);
-    float_tiles.tiles_as_float = 1;
+    pb_sampler *s = NULL, *s_compact = NULL;
+    pb_sampler_options compact;
+    memset(&compact, 0, sizeof compact);
+    compact.compact_tiles = 1;
     if (pb_sampler_open(out, NULL, &s, &err) != PB_OK ||
-        pb_sampler_open(out, &float_tiles, &s_float, &err) != PB_OK)
+        pb_sampler_open(out, &compact, &s_compact, &err) != PB_OK)
         pb_bench_die("sampler", &err);
     pb_bench_oiio *oiio = NULL;
     if (use_oiio && pb_bench_oiio_available()) {
@@ -619,32 +619,32 @@ int main(int argc, char **argv)
         pb_bench_die("out of memory", NULL);
     if (!only || !strcmp(only, "pow2")) {
         make_lookups(&fb, kmax, 1, ls, n);
-        run_set("pow2", s, s_float, &fb, oiio, ls, n, repeat, threads);
+        run_set("pow2", s, s_compact, &fb, oiio, ls, n, repeat, threads);
     }
     if (!only || !strcmp(only, "npot")) {
         make_lookups(&fb, kmax, 0, ls, n);
-        run_set("npot", s, s_float, &fb, oiio, ls, n, repeat, threads);
+        run_set("npot", s, s_compact, &fb, oiio, ls, n, repeat, threads);
     }
     if (!only || !strcmp(only, "coherent")) {
         make_coherent(&fb, kmax, ls, n);
-        run_set("coherent", s, s_float, &fb, oiio, ls, n, repeat, threads);
+        run_set("coherent", s, s_compact, &fb, oiio, ls, n, repeat, threads);
     }
     if (!only || !strcmp(only, "grid")) {
         make_grid(&fb, ls, n);
-        run_set("grid", s, s_float, &fb, oiio, ls, n, repeat, threads);
+        run_set("grid", s, s_compact, &fb, oiio, ls, n, repeat, threads);
     }
     pb_sampler_stats stats;
     pb_sampler_get_stats(s, &stats);
     printf("# tile cache: %zu tiles, %zu bytes, %llu hits, %llu misses\n", stats.tiles_cached,
            stats.cache_bytes, (unsigned long long)stats.hits, (unsigned long long)stats.misses);
-    pb_sampler_get_stats(s_float, &stats);
-    printf("# tile cache, tiles as floats: %zu tiles, %zu bytes\n", stats.tiles_cached,
+    pb_sampler_get_stats(s_compact, &stats);
+    printf("# tile cache, compact tiles: %zu tiles, %zu bytes\n", stats.tiles_cached,
            stats.cache_bytes);
 
     free(ls);
     pb_bench_oiio_destroy(oiio);
     pb_sampler_close(s);
-    pb_sampler_close(s_float);
+    pb_sampler_close(s_compact);
     for (size_t i = 0; i < fb.file_count; i++)
         for (int l = 0; l < 13; l++)
             free(fb.files[i].levels[l]);

@@ -22,9 +22,10 @@
  * recently used tiles are evicted first, to the resolution of one cache
  * miss: tiles used between two misses are evicted in any order among
  * themselves; the bound holds after every call, even for a cap smaller than
- * one tile: such a tile is read, used and dropped).  Tiles are held in the
- * file's data type (tile_width x tile_height x channels x 2 bytes for a
- * half file), or as 32-bit floats with options.tiles_as_float.  Outside
+ * one tile: such a tile is read, used and dropped).  Tiles are held as
+ * 32-bit floats (tile_width x tile_height x channels x 4 bytes), or in the
+ * file's type with options.compact_tiles (x 2 bytes for a half file).
+ * Outside
  * the cap: each open file's table of 16 bytes per tile; each TIFF
  * descriptor's buffers (a tile in the file's type, and libtiff's for a
  * compressed tile); 64 bytes per
@@ -88,12 +89,13 @@ typedef struct pb_sampler_options {
      * and reopen on their next tile miss, refusing a file replaced since
      * (PB_ERR_IO). */
     size_t max_open_files;
-    /* Nonzero: hold tiles as 32-bit floats whatever the files store (no
-     * conversion per lookup, at twice the memory of a half tile and four
-     * times that of a uint8 one).  0, the default: tiles stay in the file's
-     * type, so the cache's bytes hold that many more tiles; a value is
-     * turned into the same float either way. */
-    int tiles_as_float;
+    /* Nonzero: hold tiles in the file's type (half, uint8, uint16), so the
+     * cache's bytes hold two (four) times as many tiles, at the price of a
+     * conversion on every read: no slower on random point lookups, which
+     * wait for memory, but 1-3 ns more per micropolygon on grids
+     * (BENCHMARKS.md, "Sampler").  0, the default: 32-bit floats.  A value
+     * is turned into the same float either way. */
+    int compact_tiles;
 } pb_sampler_options;
 
 /* Cache counters since pb_sampler_open (a consistent snapshot). */

@@ -103,7 +103,7 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
     s->serial = atomic_fetch_add(&sampler_serials, 1);
     if (options) {
         s->texture_options = options->texture;
-        s->tiles_as_float = options->tiles_as_float != 0;
+        s->compact_tiles = options->compact_tiles != 0;
     }
 
     /* A directory, or the manifest inside one. */
@@ -401,7 +401,7 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
     for (uint32_t c = 0; c < nc; c++)
         if (f->map[c] != c)
             f->point_map = f->map;
-    r = pb_tile_cache_add_source(s->cache, tex, s->tiles_as_float, &f->source, err);
+    r = pb_tile_cache_add_source(s->cache, tex, !s->compact_tiles, &f->source, err);
     if (r == PB_OK)
         r = pb_texture_join_budget(tex, s->budget, err);
     if (r != PB_OK) {

@@ -71,7 +71,7 @@ struct pb_sampler {
     _Atomic size_t files_open;
     pb_tile_cache *cache;
     pb_texture_budget *budget; /* the files holding descriptors */
-    bool tiles_as_float;       /* options.tiles_as_float */
+    bool compact_tiles;        /* options.compact_tiles */
     uint64_t serial;           /* unique per pb_sampler_open in the process (sampler.c's memo) */
 };
 

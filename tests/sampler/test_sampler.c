@@ -16,14 +16,14 @@
 /* ---- helpers -------------------------------------------------------------- */
 
 /* cap: the tile cache's bytes, max_open: files holding descriptors (0 for
- * the defaults); as_float: tiles held as floats, not in the files' type. */
-static pb_sampler *open_sampler_with(const char *out, size_t cap, size_t max_open, int as_float)
+ * the defaults); compact: tiles held in the files' type, not as floats. */
+static pb_sampler *open_sampler_with(const char *out, size_t cap, size_t max_open, int compact)
 {
     pb_sampler_options o;
     memset(&o, 0, sizeof o);
     o.cache_bytes = cap;
     o.max_open_files = max_open;
-    o.tiles_as_float = as_float;
+    o.compact_tiles = compact;
     pb_sampler *s = NULL;
     pb_error err;
     if (pb_sampler_open(out, &o, &s, &err) != PB_OK) {
@@ -135,7 +135,7 @@ static void ref_bilinear(const stored_block *blk, int vertices, double u, double
 
 /* ---- power-of-two lookups are the stored texels --------------------------- */
 
-static void check_exact_bake(const char *out, pb_sample_mode mode, int as_float);
+static void check_exact_bake(const char *out, pb_sample_mode mode, int compact);
 
 static void check_exact(pb_bake_layout layout, pb_sample_mode mode, pb_texture_format format,
                         pb_texture_data data)
@@ -145,15 +145,15 @@ static void check_exact(pb_bake_layout layout, pb_sample_mode mode, pb_texture_f
     pb_scene *scene = bake_grid(dir, layout, mode, format, data, out, sizeof out);
     if (!scene)
         return;
-    for (int as_float = 0; as_float <= 1; as_float++)
-        check_exact_bake(out, mode, as_float);
+    for (int compact = 0; compact <= 1; compact++)
+        check_exact_bake(out, mode, compact);
     pb_scene_destroy(scene);
 }
 
 /* check_exact on one bake, tiles cached in the files' type or as floats. */
-static void check_exact_bake(const char *out, pb_sample_mode mode, int as_float)
+static void check_exact_bake(const char *out, pb_sample_mode mode, int compact)
 {
-    pb_sampler *s = open_sampler_with(out, 0, 0, as_float);
+    pb_sampler *s = open_sampler_with(out, 0, 0, compact);
     PB_CHECK(s != NULL);
     cJSON *root = bf_manifest(out);
     if (!s || !root)
@@ -197,7 +197,7 @@ static void check_exact_bake(const char *out, pb_sample_mode mode, int as_float)
     PB_CHECK(bad == 0);
     PB_CHECK(k6 > 0 && k6 < 16); /* both K = 4 and K = 6 quads were exercised */
     fprintf(stderr, "%zu blocks, %zu points bit-exact (tiles cached as %s)\n", blocks, points,
-            as_float ? "floats" : "stored");
+            compact ? "in the files' type" : "floats");
     cJSON_Delete(root);
     pb_sampler_close(s);
 }
@@ -623,10 +623,10 @@ static void make_lookups(lookup *ls)
     }
 }
 
-static int run_threads(const char *out, size_t cap, size_t max_open, int as_float, const lookup *ls,
+static int run_threads(const char *out, size_t cap, size_t max_open, int compact, const lookup *ls,
                        float *results, float *grids, unsigned threads, pb_sampler_stats *stats)
 {
-    pb_sampler *s = open_sampler_with(out, cap, max_open, as_float);
+    pb_sampler *s = open_sampler_with(out, cap, max_open, compact);
     if (!s)
         return 0;
     pthread_t tid[8];
@@ -665,17 +665,17 @@ PB_TEST(threads_match_one_thread)
     PB_CHECK(run_threads(out, 0, 0, 0, ls, eight, g8, 8, &st8));
     /* and with a cap of a few tiles, so threads evict each other's tiles */
     PB_CHECK(run_threads(out, 200000, 0, 0, ls, eight_small, g8_small, 8, &st_small));
-    /* tiles held as floats: the same values (each stored value becomes the
-     * same float), at twice the bytes of these half tiles */
-    float *as_float = calloc(LOOKUPS * 4, sizeof(float)), *g_float = calloc(grid_floats, 4);
-    pb_sampler_stats st_float;
-    PB_CHECK(run_threads(out, 0, 0, 1, ls, as_float, g_float, 8, &st_float));
-    PB_CHECK(memcmp(one, as_float, LOOKUPS * 4 * sizeof(float)) == 0);
-    PB_CHECK(memcmp(g1, g_float, grid_floats * sizeof(float)) == 0);
-    PB_CHECK(st_float.tiles_cached == st1.tiles_cached &&
-             st_float.cache_bytes == 2 * st1.cache_bytes);
-    free(as_float);
-    free(g_float);
+    /* tiles held in the files' type (half): the same values (each stored
+     * value becomes the same float), in half the bytes */
+    float *compact = calloc(LOOKUPS * 4, sizeof(float)), *g_compact = calloc(grid_floats, 4);
+    pb_sampler_stats st_compact;
+    PB_CHECK(run_threads(out, 0, 0, 1, ls, compact, g_compact, 8, &st_compact));
+    PB_CHECK(memcmp(one, compact, LOOKUPS * 4 * sizeof(float)) == 0);
+    PB_CHECK(memcmp(g1, g_compact, grid_floats * sizeof(float)) == 0);
+    PB_CHECK(st_compact.tiles_cached == st1.tiles_cached &&
+             2 * st_compact.cache_bytes == st1.cache_bytes);
+    free(compact);
+    free(g_compact);
     PB_CHECK(memcmp(one, eight, LOOKUPS * 4 * sizeof(float)) == 0);
     PB_CHECK(memcmp(one, eight_small, LOOKUPS * 4 * sizeof(float)) == 0);
     PB_CHECK(memcmp(g1, g8, grid_floats * sizeof(float)) == 0);
@@ -1318,13 +1318,13 @@ PB_TEST(cli_sample_equals_eval_with_holes)
             PB_CHECK_STR_CONTAINS(b, "# hole ptexface 10 controlface 6 subquad 0\n");
             if (a && b && strcmp(a, b) != 0)
                 fprintf(stderr, "mode %d level %d: eval and sample differ\n", mode, level);
-            /* tiles cached as floats: the same output */
+            /* tiles cached in the files' type: the same output */
             snprintf(args, sizeof args,
-                     "sample '%s' --subdiv m --var Cs --level %d %s --float-tiles --cache-mb 1",
+                     "sample '%s' --subdiv m --var Cs --level %d %s --compact-tiles --cache-mb 1",
                      out, level, mode ? "--vertices" : "");
-            int st_float = -1;
-            char *c = run_cli(args, &st_float);
-            PB_CHECK(st_float == 0 && b && c && strcmp(b, c) == 0);
+            int st_compact = -1;
+            char *c = run_cli(args, &st_compact);
+            PB_CHECK(st_compact == 0 && b && c && strcmp(b, c) == 0);
             free(a);
             free(b);
             free(c);

@@ -394,13 +394,13 @@ pb_result pb_cli_create_live_shader(const pb_scene *scene, unsigned thread_count
     return pb_shader_create_live(scene, &options, out_shader, err);
 }
 
-pb_result pb_cli_open_baked_shader(const char *path, uint32_t cache_mb, int float_tiles,
+pb_result pb_cli_open_baked_shader(const char *path, uint32_t cache_mb, int compact_tiles,
                                    pb_sampler **out_sampler, pb_shader **out_shader, pb_error *err)
 {
     pb_sampler_options options;
     memset(&options, 0, sizeof options);
     options.cache_bytes = (size_t)cache_mb << 20;
-    options.tiles_as_float = float_tiles;
+    options.compact_tiles = compact_tiles;
     *out_sampler = NULL;
     *out_shader = NULL;
     pb_result r = pb_sampler_open(path, &options, out_sampler, err);

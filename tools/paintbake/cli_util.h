@@ -160,13 +160,13 @@ pb_result pb_cli_create_live_shader(const struct pb_scene *scene, unsigned threa
                                     struct pb_shader **out_shader, pb_error *err);
 
 /* The baked backend: pb_sampler_open on the bake in `path` with a tile cache
- * of `cache_mb` MiB (0 = the sampler's default), its tiles as floats when
- * `float_tiles` (pb_sampler_options.tiles_as_float), then
+ * of `cache_mb` MiB (0 = the sampler's default), its tiles in the files' type when
+ * `compact_tiles` (pb_sampler_options.compact_tiles), then
  * pb_sampler_create_shader.  On
  * failure what was made is left in *out_sampler / *out_shader (NULL
  * otherwise) for the caller to destroy, as on success. */
 struct pb_sampler;
-pb_result pb_cli_open_baked_shader(const char *path, uint32_t cache_mb, int float_tiles,
+pb_result pb_cli_open_baked_shader(const char *path, uint32_t cache_mb, int compact_tiles,
                                    struct pb_sampler **out_sampler, struct pb_shader **out_shader,
                                    pb_error *err);
 

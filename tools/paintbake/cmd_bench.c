@@ -46,7 +46,7 @@ static void print_help(FILE *out)
             "                             (--level K | --rate N) [--baked OUT | --keep DIR]\n"
             "                             [--vertices]\n"
             "                             [--threads N] [--repeat R] [--median]\n"
-            "                             [--cache-mb M] [--float-tiles]\n"
+            "                             [--cache-mb M] [--compact-tiles]\n"
             "\n"
             "Answers \"how much does baking save on my scene?\": shades every quad of subdiv\n"
             "NAME (holes skipped) at rate 2^K (or N) for variable VAR both live (projection\n"
@@ -76,7 +76,7 @@ static void print_help(FILE *out)
             "  --repeat R      timed passes of each backend, 1..1000 (default 3)\n"
             "  --median        report the median pass (default: the fastest)\n"
             "  --cache-mb M    the sampler's tile cache cap in MiB (default 256)\n"
-            "  --float-tiles   cache tiles as 32-bit floats, not in the files' type\n"
+            "  --compact-tiles cache tiles in the files' type, not as 32-bit floats\n"
             "  -h, --help      print this help and exit\n"
             "\n"
             "Exit status: 0 on success, 1 when the scene or the bake cannot be read or the\n"
@@ -89,7 +89,7 @@ typedef struct bench_options {
     pb_grid_args grid; /* no -o: the figures go to standard output */
     int median;
     uint32_t repeat, cache_mb;
-    int float_tiles;
+    int compact_tiles;
 } bench_options;
 
 static int parse_options(int argc, char **argv, bench_options *o)
@@ -135,8 +135,8 @@ static int parse_options(int argc, char **argv, bench_options *o)
             o->median = 1;
         } else if (pb_args_value(&args, "--cache-mb", &value)) {
             pb_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
-        } else if (pb_args_flag(&args, "--float-tiles")) {
-            o->float_tiles = 1;
+        } else if (pb_args_flag(&args, "--compact-tiles")) {
+            o->compact_tiles = 1;
         } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
@@ -394,8 +394,8 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     if (!o->baked_dir && (r = bake_into(s->scene, o, bake_dir, err)) != PB_OK)
         return r;
 
-    if ((r = pb_cli_open_baked_shader(bake_dir, o->cache_mb, o->float_tiles, &s->sampler, &s->baked,
-                                      err)) != PB_OK ||
+    if ((r = pb_cli_open_baked_shader(bake_dir, o->cache_mb, o->compact_tiles, &s->sampler,
+                                      &s->baked, err)) != PB_OK ||
         (r = pb_sampler_find_subdiv(s->sampler, o->subdiv_name, &job.baked_subdiv, err)) != PB_OK ||
         (r = pb_sampler_find_variable(s->sampler, o->var_name, &job.baked_variable, err)) != PB_OK)
         return r;

@@ -25,7 +25,7 @@ static void print_help(FILE *out)
 {
     fprintf(out,
             "usage: paintbake sample OUT --subdiv NAME --var VAR (--level K | --rate N)\n"
-            "                        [--vertices] [--threads N] [--cache-mb M] [--float-tiles]\n"
+            "                        [--vertices] [--threads N] [--cache-mb M] [--compact-tiles]\n"
             "                        [-o FILE]\n"
             "\n"
             "Reads the bake in directory OUT (or OUT/manifest.json; docs/bake-format.md) and\n"
@@ -49,8 +49,8 @@ static void print_help(FILE *out)
             "  --threads N        threads (default: all %u cores); the output is identical\n"
             "                     for every N\n"
             "  --cache-mb M       tile cache cap in MiB (default 256)\n"
-            "  --float-tiles      cache tiles as 32-bit floats, not in the files' type\n"
-            "                     (more memory per tile, no conversion per lookup)\n"
+            "  --compact-tiles    cache tiles in the files' type, not as 32-bit floats\n"
+            "                     (half the memory for half files, a conversion per read)\n"
             "  -o, --output FILE  write to FILE instead of standard output (through a\n"
             "                     temporary file: on failure FILE is left as it was)\n"
             "  -h, --help         print this help and exit\n"
@@ -64,7 +64,7 @@ typedef struct sample_options {
     const char *bake_path, *subdiv_name, *var_name;
     pb_grid_args grid;
     uint32_t cache_mb;
-    int float_tiles;
+    int compact_tiles;
 } sample_options;
 
 static int parse_options(int argc, char **argv, sample_options *o)
@@ -85,8 +85,8 @@ static int parse_options(int argc, char **argv, sample_options *o)
             /* --level --rate --vertices --threads -o: cli_util.c */
         } else if (pb_args_value(&args, "--cache-mb", &value)) {
             pb_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
-        } else if (pb_args_flag(&args, "--float-tiles")) {
-            o->float_tiles = 1;
+        } else if (pb_args_flag(&args, "--compact-tiles")) {
+            o->compact_tiles = 1;
         } else if (pb_args_positional(&args, "bake", &o->bake_path)) {
             /* taken, or a second one refused */
         } else {
@@ -137,7 +137,7 @@ int pb_cmd_sample(int argc, char **argv)
     pb_sampler *sampler = NULL;
     pb_shader *shader = NULL;
     pb_result r =
-        pb_cli_open_baked_shader(o.bake_path, o.cache_mb, o.float_tiles, &sampler, &shader, &err);
+        pb_cli_open_baked_shader(o.bake_path, o.cache_mb, o.compact_tiles, &sampler, &shader, &err);
     sample_context context = {sampler, 0};
     pb_paint_listing listing;
     memset(&listing, 0, sizeof listing);
