@@ -47,7 +47,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const pb_texture_level_info *lv = &info->levels[level];
         for (uint32_t ty = 0; ty < lv->tiles_y && budget; ty++)
             for (uint32_t tx = 0; tx < lv->tiles_x && budget; tx++, budget--)
-                if (pb_texture_read_tile(tex, level, tx, ty, out, tile, &err) != PB_OK)
+                /* floats, then the file's own type (every other tile: the
+                 * compact cache's read, another decode path for OpenEXR) */
+                if (pb_texture_read_tile(tex, level, tx, ty, out, tile, &err) != PB_OK ||
+                    ((tx + ty) % 2 == 1 &&
+                     pb_texture_read_tile_native(tex, level, tx, ty, out, tile * sizeof(float),
+                                                 &err) != PB_OK))
                     budget = budget > 4 ? budget - 4 : 1; /* keep going, but less */
     }
     /* Out of range must be an error. */

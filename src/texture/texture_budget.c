@@ -33,11 +33,10 @@ enum { MAX_SKIPPED = 8 };
 size_t pb_texture_budget_default(void)
 {
     struct rlimit rl;
-    size_t limit = 1024;
-    if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY)
-        limit = rl.rlim_cur > SIZE_MAX ? SIZE_MAX : (size_t)rl.rlim_cur;
-    else if (getrlimit(RLIMIT_NOFILE, &rl) == 0)
-        limit = 4096;
+    size_t limit = 1024; /* the common soft limit, if the query fails */
+    if (getrlimit(RLIMIT_NOFILE, &rl) == 0)
+        limit =
+            rl.rlim_cur == RLIM_INFINITY || rl.rlim_cur > SIZE_MAX ? SIZE_MAX : (size_t)rl.rlim_cur;
     size_t share = limit / 8;
     return share < 16 ? 16 : share > 512 ? 512 : share;
 }
