@@ -154,12 +154,14 @@ static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
     return r;
 }
 
-static TIFF *open_tiff(const char *path, pb_tiff_state *st, size_t max_alloc)
+/* mode "r", or "rh" (the header only: the first read sets its directory)
+ * for a handle on a file already validated. */
+static TIFF *open_tiff(const char *path, const char *mode, pb_tiff_state *st, size_t max_alloc)
 {
     TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
     if (opts == NULL)
         return NULL;
-    TIFF *tif = TIFFOpenExt(path, "r", opts);
+    TIFF *tif = TIFFOpenExt(path, mode, opts);
     TIFFOpenOptionsFree(opts);
     return tif;
 }
@@ -204,7 +206,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     atomic_store_explicit(&tr->handle_count, 1, memory_order_release);
     if (!pb_add_size(limits->max_metadata_bytes, (size_t)1 << 28, &tr->max_alloc))
         tr->max_alloc = SIZE_MAX / 2;
-    h->tif = open_tiff(t->path, &h->st, tr->max_alloc);
+    h->tif = open_tiff(t->path, "r", &h->st, tr->max_alloc);
     if (h->tif == NULL)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "corrupt or truncated TIFF: %s",
                             pb_tiff_message(&h->st));
@@ -274,14 +276,14 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     return PB_OK;
 }
 
-/* A new handle on the validated file, on directory 0. */
+/* A new handle on the validated file, on no directory yet. */
 static pb_result open_another(pb_texture *t, tiff_reader *tr, tiff_handle **out, pb_error *err)
 {
     tiff_handle *h = new_handle();
     if (h == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     pb_result r = PB_OK;
-    h->tif = open_tiff(t->path, &h->st, tr->max_alloc);
+    h->tif = open_tiff(t->path, "rh", &h->st, tr->max_alloc);
     h->tile = malloc(tr->tile_bytes);
     if (h->tif == NULL)
         r = pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
@@ -295,7 +297,7 @@ static pb_result open_another(pb_texture *t, tiff_reader *tr, tiff_handle **out,
         free_handle(h);
         return r;
     }
-    h->current_dir = 0;
+    h->current_dir = (size_t)-1; /* no directory read yet */
     *out = h;
     return PB_OK;
 }

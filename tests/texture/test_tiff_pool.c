@@ -117,7 +117,7 @@ PB_TEST(added_handles_read_the_same_texels)
     }
     PB_CHECK(pb_texture_tiff_add_handle(t, &err) == PB_ERR_LIMIT);
     PB_CHECK(pb_texture_tiff_handle_count(t) == PB_TIFF_MAX_HANDLES);
-    for (int h = 0; h < PB_TIFF_MAX_HANDLES; h++) /* a new handle starts at directory 0 */
+    for (int h = 0; h < PB_TIFF_MAX_HANDLES; h++) /* a new handle reads no directory first */
         PB_CHECK(wrong_texels_on(t, h, 0.0f, (uint32_t)(h + 1) % LEVELS) == 0);
     PB_CHECK(wrong_texels(t, 0.0f, 1) == 0);
     pb_texture_close(t);
