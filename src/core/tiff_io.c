@@ -36,6 +36,16 @@ TIFFOpenOptions *pb_tiff_options(pb_tiff_state *st, size_t max_alloc)
     return opts;
 }
 
+TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *st, size_t max_alloc)
+{
+    TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
+    if (opts == NULL)
+        return NULL;
+    TIFF *tif = TIFFOpenExt(path, mode, opts);
+    TIFFOpenOptionsFree(opts);
+    return tif;
+}
+
 const char *pb_tiff_message(const pb_tiff_state *st)
 {
     return st->has_error ? st->message : "no detail from libtiff";

@@ -18,6 +18,10 @@ typedef struct pb_tiff_state {
  * memory.  Free with TIFFOpenOptionsFree. */
 TIFFOpenOptions *pb_tiff_options(pb_tiff_state *state, size_t max_alloc);
 
+/* TIFFOpenExt of `path` with those options (NULL when out of memory or when
+ * libtiff refuses the file: the reason is in `state`). */
+TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *state, size_t max_alloc);
+
 /* The recorded message, or a placeholder. */
 const char *pb_tiff_message(const pb_tiff_state *state);
 

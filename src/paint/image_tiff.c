@@ -28,16 +28,6 @@
 
 #include <tiffio.h>
 
-static TIFF *tiff_open(const char *path, const char *mode, pb_tiff_state *st, size_t max_alloc)
-{
-    TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
-    if (opts == NULL)
-        return NULL;
-    TIFF *tif = TIFFOpenExt(path, mode, opts);
-    TIFFOpenOptionsFree(opts);
-    return tif;
-}
-
 /* Converts `count` samples, `src_step` bytes apart in the decoded buffer
  * (native byte order), to floats `step` floats apart at dst. */
 static void convert_samples(const unsigned char *src, int bits, int invert, size_t count,
@@ -210,7 +200,7 @@ pb_result pb_image_read_tiff(const char *path, size_t max_pixels, pb_image **out
                             "TIFF of %llux%llu pixels is over the limit of %zu pixels",
                             (unsigned long long)pw, (unsigned long long)ph, max_pixels);
     pb_tiff_state st = {0, {0}};
-    TIFF *tif = tiff_open(path, "r", &st, (size_t)1 << 30);
+    TIFF *tif = pb_tiff_open(path, "r", &st, (size_t)1 << 30);
     if (tif == NULL) /* pb_image_read() has opened the file already: this is its content */
         return pb_error_set(err, PB_ERR_PARSE, path, 0, "cannot read TIFF: %s",
                             pb_tiff_message(&st));
@@ -301,7 +291,7 @@ static pb_result write_tiff_file(const char *temp, const char *path, const pb_im
                                  int bits, int tiled, pb_error *err)
 {
     pb_tiff_state st = {0, {0}};
-    TIFF *tif = tiff_open(temp, "w", &st, 0);
+    TIFF *tif = pb_tiff_open(temp, "w", &st, 0);
     if (tif == NULL)
         return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create TIFF '%s': %s", temp,
                             pb_tiff_message(&st));

@@ -154,18 +154,6 @@ static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
     return r;
 }
 
-/* mode "r", or "rh" (the header only: the first read sets its directory)
- * for a handle on a file already validated. */
-static TIFF *open_tiff(const char *path, const char *mode, pb_tiff_state *st, size_t max_alloc)
-{
-    TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
-    if (opts == NULL)
-        return NULL;
-    TIFF *tif = TIFFOpenExt(path, mode, opts);
-    TIFFOpenOptionsFree(opts);
-    return tif;
-}
-
 static void free_handle(tiff_handle *h)
 {
     if (h == NULL)
@@ -206,7 +194,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     atomic_store_explicit(&tr->handle_count, 1, memory_order_release);
     if (!pb_add_size(limits->max_metadata_bytes, (size_t)1 << 28, &tr->max_alloc))
         tr->max_alloc = SIZE_MAX / 2;
-    h->tif = open_tiff(t->path, "r", &h->st, tr->max_alloc);
+    h->tif = pb_tiff_open(t->path, "r", &h->st, tr->max_alloc);
     if (h->tif == NULL)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "corrupt or truncated TIFF: %s",
                             pb_tiff_message(&h->st));
@@ -283,7 +271,8 @@ static pb_result open_another(pb_texture *t, tiff_reader *tr, tiff_handle **out,
     if (h == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     pb_result r = PB_OK;
-    h->tif = open_tiff(t->path, "rh", &h->st, tr->max_alloc);
+    /* "h": the header only, no directory 0: the first read sets its own */
+    h->tif = pb_tiff_open(t->path, "rh", &h->st, tr->max_alloc);
     h->tile = malloc(tr->tile_bytes);
     if (h->tif == NULL)
         r = pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
