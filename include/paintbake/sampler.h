@@ -25,16 +25,15 @@
  * one tile: such a tile is read, used and dropped).  Tiles are held as
  * 32-bit floats (tile_width x tile_height x channels x 4 bytes), or in the
  * file's type with options.compact_tiles (x 2 bytes for a half file).
- * Outside
- * the cap: each open file's table of 16 bytes per tile; each TIFF
+ * Outside the cap: each open file's table of 16 bytes per tile; each TIFF
  * descriptor's buffers (a tile in the file's type, and libtiff's for a
- * compressed tile); 64 bytes per
- * thread that has looked up; each thread that is reading a missing tile
- * holds that one tile's buffer for the duration of the read; a tile evicted
- * while other threads may still read it is freed once those reads have
- * ended (at the next miss after them); and each thread that makes point
- * lookups keeps a copy of the last quad's blocks (at most 27.5 KB, thread-
- * local).  Cache hits never allocate; a miss allocates the tile it reads.
+ * compressed tile); 64 bytes per thread that has looked up; each thread
+ * that is reading a missing tile holds that one tile's buffer for the
+ * duration of the read; a tile evicted while other threads may still read
+ * it is freed once those reads have ended (at the next miss after them);
+ * and each thread that makes point lookups keeps a copy of the last quad's
+ * blocks (at most 27.5 KB, thread-local).  Cache hits never allocate; a
+ * miss allocates the tile it reads.
  *
  * Descriptors: at most options.max_open_files texture files hold file
  * descriptors at once (a per-quad bake has a file per quad and variable,

@@ -179,27 +179,9 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double 
         __builtin_prefetch(r0[e]);
         __builtin_prefetch(r1[e]);
     }
-    /* The identity map and the common strides as constants: loops without
-     * the map's loads, four channels in one vector. */
-    const uint32_t *map = q->file->point_map;
-    for (e = 0; e < n; e++) {
-        float *o = out + e * q->stride;
-        if (src->storage != PB_TEXTURE_FLOAT) {
-            pb_tile_bilerp_stored(r0[e], r1[e], dx[e], src->storage, fx[e], fy[e], map, q->stride,
-                                  o);
-            continue;
-        }
-        const float *a = (const float *)(const void *)r0[e],
-                    *b = (const float *)(const void *)r1[e];
-        if (map)
-            pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], map, q->stride, o);
-        else if (q->stride == 4)
-            pb_bilerp4(a, a + dx[e], b, b + dx[e], fx[e], fy[e], o);
-        else if (q->stride == 2)
-            pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], NULL, 2, o);
-        else
-            pb_bilerp(a, a + dx[e], b, b + dx[e], fx[e], fy[e], NULL, q->stride, o);
-    }
+    for (e = 0; e < n; e++)
+        pb_tile_bilerp_stored(r0[e], r1[e], dx[e], src->storage, fx[e], fy[e], q->file->point_map,
+                              q->stride, out + e * q->stride);
     pb_epoch_leave(reader);
     return 1;
 not_in_place:

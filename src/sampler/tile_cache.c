@@ -485,15 +485,8 @@ pb_result pb_tile_cache_bilinear(pb_tile_cache *cache, pb_tile_reader *reader,
         if (!rows[e][0])
             continue;
         const size_t dx = (size_t)(fp[e].x1 - fp[e].x0) * nc;
-        if (src->storage == PB_TEXTURE_FLOAT) {
-            const float *r0 = (const float *)(const void *)rows[e][0];
-            const float *r1 = (const float *)(const void *)rows[e][1];
-            pb_bilerp(r0, r0 + dx, r1, r1 + dx, fp[e].fx, fp[e].fy, map, map_count,
-                      out + e * map_count);
-        } else {
-            pb_tile_bilerp_stored(rows[e][0], rows[e][1], dx, src->storage, fp[e].fx, fp[e].fy, map,
-                                  map_count, out + e * map_count);
-        }
+        pb_tile_bilerp_stored(rows[e][0], rows[e][1], dx, src->storage, fp[e].fx, fp[e].fy, map,
+                              map_count, out + e * map_count);
     }
     pb_epoch_leave(reader);
     for (size_t e = 0; e < n; e++)

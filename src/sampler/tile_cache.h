@@ -91,12 +91,8 @@ static inline const void *pb_tile_hit(pb_tile_cache *cache, pb_epoch_reader *rea
 pb_result pb_tile_cache_add_source(pb_tile_cache *cache, pb_texture *texture, bool as_float,
                                    pb_tile_source *src, pb_error *err);
 
-/* pb_bilerp (interp.h) of a 2 x 2 footprint read from tiles held as
- * `type`: row0 and row1 point at the (x0, y) texels of the two rows, dx
- * values further are the x1 ones; out[c] = channel map[c] (map NULL:
- * channel c), c < count <= 16.  The stored values are turned into floats
- * (core/texel.h) first, so the arithmetic is pb_bilerp's on the same
- * floats that a float tile would hold: the same bits. */
+/* The four texels' values (channel map[c], or c when map is NULL) as floats,
+ * for a type given as a constant. */
 static inline __attribute__((always_inline)) void
 pb_tile_gather_stored(const void *row0, const void *row1, size_t dx, pb_texture_data type,
                       const uint32_t *map, uint32_t count, float t[4][16])
@@ -110,10 +106,29 @@ pb_tile_gather_stored(const void *row0, const void *row1, size_t dx, pb_texture_
     }
 }
 
+/* pb_bilerp (interp.h) of a 2 x 2 footprint read in place from a tile held
+ * as `type`: row0 and row1 point at the (x0, y) texels of the two rows, dx
+ * values further are the x1 ones; out[c] = channel map[c] (map NULL:
+ * channel c), c < count <= 16.  Float tiles are read directly (the common
+ * strides as constants, four channels in one vector); other types are
+ * turned into floats (core/texel.h) first, so the arithmetic is the same
+ * on the same floats: the same bits either way. */
 static inline __attribute__((always_inline)) void
 pb_tile_bilerp_stored(const void *row0, const void *row1, size_t dx, pb_texture_data type, float fx,
                       float fy, const uint32_t *map, uint32_t count, float *out)
 {
+    if (type == PB_TEXTURE_FLOAT) {
+        const float *a = row0, *b = row1;
+        if (map)
+            pb_bilerp(a, a + dx, b, b + dx, fx, fy, map, count, out);
+        else if (count == 4)
+            pb_bilerp4(a, a + dx, b, b + dx, fx, fy, out);
+        else if (count == 2)
+            pb_bilerp(a, a + dx, b, b + dx, fx, fy, NULL, 2, out);
+        else
+            pb_bilerp(a, a + dx, b, b + dx, fx, fy, NULL, count, out);
+        return;
+    }
     if (type == PB_TEXTURE_HALF && !map && count == 4) { /* the default bake's Cs + coverage */
         const uint16_t *a = row0, *b = row1;
         pb_bilerp4v(pb_half4_to_float4(a), pb_half4_to_float4(a + dx), pb_half4_to_float4(b),
@@ -121,20 +136,12 @@ pb_tile_bilerp_stored(const void *row0, const void *row1, size_t dx, pb_texture_
         return;
     }
     float t[4][16];
-    switch (type) { /* a constant type in each call: no switch per value */
-    case PB_TEXTURE_HALF:
+    if (type == PB_TEXTURE_HALF) /* a constant type in each call: no switch per value */
         pb_tile_gather_stored(row0, row1, dx, PB_TEXTURE_HALF, map, count, t);
-        break;
-    case PB_TEXTURE_UINT16:
+    else if (type == PB_TEXTURE_UINT16)
         pb_tile_gather_stored(row0, row1, dx, PB_TEXTURE_UINT16, map, count, t);
-        break;
-    case PB_TEXTURE_UINT8:
+    else
         pb_tile_gather_stored(row0, row1, dx, PB_TEXTURE_UINT8, map, count, t);
-        break;
-    case PB_TEXTURE_FLOAT:
-        pb_tile_gather_stored(row0, row1, dx, PB_TEXTURE_FLOAT, map, count, t);
-        break;
-    }
     if (count == 4)
         pb_bilerp4(t[0], t[1], t[2], t[3], fx, fy, out);
     else

@@ -973,13 +973,30 @@ pb_result pb_texture_backend_read_tile(pb_texture *t, size_t level, uint32_t til
                : pb_texture_exr_read_tile(t, level, tile_x, tile_y, out, native, err);
 }
 
-bool pb_texture_same_file(const pb_texture *t, int fd)
+void pb_texture_backend_release(pb_texture *t)
+{
+    if (t->info.format == PB_TEXTURE_TIFF)
+        pb_texture_tiff_release(t);
+    else
+        pb_texture_exr_release(t);
+}
+
+pb_result pb_texture_backend_reopen(pb_texture *t, pb_error *err)
+{
+    return t->info.format == PB_TEXTURE_TIFF ? pb_texture_tiff_reopen(t, err)
+                                             : pb_texture_exr_reopen(t, err);
+}
+
+pb_result pb_texture_check_same_file(const pb_texture *t, int fd, pb_error *err)
 {
     struct stat now;
     const struct stat *was = &t->identity;
-    return t->has_identity && fstat(fd, &now) == 0 && now.st_dev == was->st_dev &&
-           now.st_ino == was->st_ino && now.st_size == was->st_size &&
-           now.st_mtim.tv_sec == was->st_mtim.tv_sec && now.st_mtim.tv_nsec == was->st_mtim.tv_nsec;
+    if (t->has_identity && fstat(fd, &now) == 0 && now.st_dev == was->st_dev &&
+        now.st_ino == was->st_ino && now.st_size == was->st_size &&
+        now.st_mtim.tv_sec == was->st_mtim.tv_sec && now.st_mtim.tv_nsec == was->st_mtim.tv_nsec)
+        return PB_OK;
+    return pb_error_set(err, PB_ERR_IO, t->path, 0,
+                        "the file changed since it was opened (replaced or rewritten)");
 }
 
 pb_result pb_texture_read_level(pb_texture *t, size_t level, float *out, size_t out_count,

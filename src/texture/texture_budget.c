@@ -134,10 +134,7 @@ static void enforce(pb_texture_budget *b, const pb_texture *keep)
             skipped[skipped_count++] = victim; /* being read */
             continue;
         }
-        if (victim->info.format == PB_TEXTURE_TIFF)
-            pb_texture_tiff_release(victim);
-        else
-            pb_texture_exr_release(victim);
+        pb_texture_backend_release(victim);
         victim->handles_open = false;
         unlink_open(b, victim);
         pthread_rwlock_unlock(&victim->handles_lock);
@@ -180,8 +177,7 @@ pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile
         pthread_rwlock_unlock(&t->handles_lock);
         pthread_rwlock_wrlock(&t->handles_lock);
         if (!t->handles_open) {
-            pb_result r = t->info.format == PB_TEXTURE_TIFF ? pb_texture_tiff_reopen(t, err)
-                                                            : pb_texture_exr_reopen(t, err);
+            pb_result r = pb_texture_backend_reopen(t, err);
             if (r != PB_OK) {
                 pthread_rwlock_unlock(&t->handles_lock);
                 pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);

@@ -759,10 +759,10 @@ pb_result pb_texture_exr_reopen(pb_texture *t, pb_error *err)
     if (fd < 0)
         return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
                             strerror(errno));
-    if (!pb_texture_same_file(t, fd)) {
+    pb_result r = pb_texture_check_same_file(t, fd, err);
+    if (r != PB_OK) {
         close(fd);
-        return pb_error_set(err, PB_ERR_IO, t->path, 0,
-                            "the file changed since it was opened (replaced or rewritten)");
+        return r;
     }
     er->s.fd = fd;
     return PB_OK;

@@ -72,16 +72,19 @@ struct pb_texture {
 
 /* The back end's tile read, and the same through t's budget (reopening
  * the descriptors if the budget closed them); pb_texture_leave_budget is
- * pb_texture_close's. */
+ * pb_texture_close's.  release / reopen: the back end's, for the budget. */
 pb_result pb_texture_backend_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
                                        uint32_t tile_y, void *out, bool native, pb_error *err);
+void pb_texture_backend_release(pb_texture *t);
+pb_result pb_texture_backend_reopen(pb_texture *t, pb_error *err);
 pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
                                       void *out, bool native, pb_error *err);
 void pb_texture_leave_budget(pb_texture *t);
 
-/* Whether `fd` is the file t->identity describes (device, inode, size and
- * modification time); false when t has no identity or fstat fails. */
-bool pb_texture_same_file(const pb_texture *t, int fd);
+/* PB_OK when `fd` is the file t->identity describes (device, inode, size
+ * and modification time); else PB_ERR_IO saying the file changed (also
+ * when t has no identity or fstat fails). */
+pb_result pb_texture_check_same_file(const pb_texture *t, int fd, pb_error *err);
 
 /* The key of the per-tile checksums (a hex string of 8 digits per tile):
  * top-level in each TIFF directory's JSON description, attribute

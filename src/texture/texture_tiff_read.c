@@ -279,9 +279,8 @@ static pb_result open_another(pb_texture *t, tiff_reader *tr, tiff_handle **out,
                          pb_tiff_message(&h->st));
     else if (h->tile == NULL)
         r = pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
-    else if (!pb_texture_same_file(t, TIFFFileno(h->tif)))
-        r = pb_error_set(err, PB_ERR_IO, t->path, 0,
-                         "the file changed since it was opened (replaced or rewritten)");
+    else
+        r = pb_texture_check_same_file(t, TIFFFileno(h->tif), err);
     if (r != PB_OK) {
         free_handle(h);
         return r;
@@ -371,15 +370,15 @@ static void convert_rows(const pb_texture *t, const unsigned char *tile, uint32_
     }
 }
 
-/* The tile's valid texels as stored, the rest 0. */
-static void copy_native_rows(const pb_texture *t, const unsigned char *tile, uint32_t cw,
-                             uint32_t ch, unsigned char *out)
+/* Sets the texels of a tile held as stored to 0 outside the image (the
+ * valid part is cw x ch). */
+static void zero_outside(const pb_texture *t, uint32_t cw, uint32_t ch, unsigned char *tile)
 {
     const size_t texel = (size_t)t->info.channel_count * pb_texture_data_bytes(t->info.data);
     const size_t row = (size_t)t->info.tile_width * texel;
-    memset(out, 0, row * t->info.tile_height);
-    for (uint32_t y = 0; y < ch; y++)
-        memcpy(out + y * row, tile + y * row, cw * texel);
+    for (uint32_t y = 0; cw < t->info.tile_width && y < ch; y++)
+        memset(tile + y * row + cw * texel, 0, (t->info.tile_width - cw) * texel);
+    memset(tile + ch * row, 0, (t->info.tile_height - ch) * row);
 }
 
 /* Reads a tile through `h`, which the caller has locked. */
@@ -403,7 +402,9 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
         }
         h->current_dir = level;
     }
-    tmsize_t n = TIFFReadEncodedTile(h->tif, TIFFComputeTile(h->tif, x0, y0, 0, 0), h->tile,
+    /* a native read decodes straight into the caller's buffer */
+    unsigned char *tile = native ? out : h->tile;
+    tmsize_t n = TIFFReadEncodedTile(h->tif, TIFFComputeTile(h->tif, x0, y0, 0, 0), tile,
                                      (tmsize_t)tr->tile_bytes);
     if (n != (tmsize_t)tr->tile_bytes || h->st.has_error) {
         pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "corrupt or truncated TIFF tile: %s",
@@ -412,11 +413,11 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
         return PB_ERR_CORRUPT;
     }
     pb_result r = pb_texture_crc_check(t, level, tile_x, tile_y,
-                                       (uint32_t)crc32(0L, h->tile, (uInt)tr->tile_bytes), err);
+                                       (uint32_t)crc32(0L, tile, (uInt)tr->tile_bytes), err);
     if (r == PB_OK && native)
-        copy_native_rows(t, h->tile, cw, ch, out);
+        zero_outside(t, cw, ch, tile);
     else if (r == PB_OK)
-        convert_rows(t, h->tile, cw, ch, out);
+        convert_rows(t, tile, cw, ch, out);
     return r;
 }
 

@@ -604,8 +604,14 @@ static void *run_lookups(void *arg)
     return NULL;
 }
 
-static void make_lookups(lookup *ls)
+/* The same LOOKUPS lookups for every run (filled once, before any thread). */
+static const lookup *the_lookups(void)
 {
+    static lookup ls[LOOKUPS];
+    static int made;
+    if (made)
+        return ls;
+    made = 1;
     uint64_t x = 12345;
     for (size_t i = 0; i < LOOKUPS; i++) {
         double r[6];
@@ -621,18 +627,50 @@ static void make_lookups(lookup *ls)
         ls[i].du = pow(2.0, -7.0 * r[4]);
         ls[i].dv = ls[i].du * (0.5 + r[5]);
     }
+    return ls;
 }
 
-static int run_threads(const char *out, size_t cap, size_t max_open, int compact, const lookup *ls,
-                       float *results, float *grids, unsigned threads, pb_sampler_stats *stats)
+/* What one run of the lookups gives: every lookup's point, and the grid
+ * of every GRID_EVERY-th. */
+typedef struct run_output {
+    float *points, *grids;
+} run_output;
+
+enum { POINT_FLOATS = LOOKUPS * 4, ALL_GRID_FLOATS = LOOKUPS / GRID_EVERY * GRID_FLOATS };
+
+static run_output output_new(void)
 {
+    return (run_output){calloc(POINT_FLOATS, sizeof(float)),
+                        calloc(ALL_GRID_FLOATS, sizeof(float))};
+}
+
+static void output_free(run_output o)
+{
+    free(o.points);
+    free(o.grids);
+}
+
+static int same_points(run_output a, run_output b)
+{
+    return memcmp(a.points, b.points, POINT_FLOATS * sizeof(float)) == 0;
+}
+
+static int same_grids(run_output a, run_output b)
+{
+    return memcmp(a.grids, b.grids, ALL_GRID_FLOATS * sizeof(float)) == 0;
+}
+
+static int run_threads(const char *out, size_t cap, size_t max_open, int compact, run_output o,
+                       unsigned threads, pb_sampler_stats *stats)
+{
+    const lookup *ls = the_lookups();
     pb_sampler *s = open_sampler_with(out, cap, max_open, compact);
     if (!s)
         return 0;
     pthread_t tid[8];
     thread_job jobs[8];
     for (unsigned t = 0; t < threads; t++) {
-        jobs[t] = (thread_job){s, ls, results, grids, t, threads, 0};
+        jobs[t] = (thread_job){s, ls, o.points, o.grids, t, threads, 0};
         pthread_create(&tid[t], NULL, run_lookups, &jobs[t]);
     }
     int failures = 0;
@@ -653,44 +691,33 @@ PB_TEST(threads_match_one_thread)
                                 PB_TEXTURE_HALF, out, sizeof out);
     if (!scene)
         return;
-    lookup *ls = malloc(LOOKUPS * sizeof *ls);
-    float *one = calloc(LOOKUPS * 4, sizeof(float)), *eight = calloc(LOOKUPS * 4, sizeof(float));
-    float *eight_small = calloc(LOOKUPS * 4, sizeof(float));
-    make_lookups(ls);
-    const size_t grid_floats = LOOKUPS / GRID_EVERY * GRID_FLOATS;
-    float *g1 = calloc(grid_floats, sizeof(float)), *g8 = calloc(grid_floats, sizeof(float));
-    float *g8_small = calloc(grid_floats, sizeof(float));
+    run_output one = output_new(), eight = output_new(), eight_small = output_new();
     pb_sampler_stats st1, st8, st_small;
-    PB_CHECK(run_threads(out, 0, 0, 0, ls, one, g1, 1, &st1));
-    PB_CHECK(run_threads(out, 0, 0, 0, ls, eight, g8, 8, &st8));
+    PB_CHECK(run_threads(out, 0, 0, 0, one, 1, &st1));
+    PB_CHECK(run_threads(out, 0, 0, 0, eight, 8, &st8));
     /* and with a cap of a few tiles, so threads evict each other's tiles */
-    PB_CHECK(run_threads(out, 200000, 0, 0, ls, eight_small, g8_small, 8, &st_small));
+    PB_CHECK(run_threads(out, 200000, 0, 0, eight_small, 8, &st_small));
     /* tiles held in the files' type (half): the same values (each stored
      * value becomes the same float), in half the bytes */
-    float *compact = calloc(LOOKUPS * 4, sizeof(float)), *g_compact = calloc(grid_floats, 4);
+    run_output compact = output_new();
     pb_sampler_stats st_compact;
-    PB_CHECK(run_threads(out, 0, 0, 1, ls, compact, g_compact, 8, &st_compact));
-    PB_CHECK(memcmp(one, compact, LOOKUPS * 4 * sizeof(float)) == 0);
-    PB_CHECK(memcmp(g1, g_compact, grid_floats * sizeof(float)) == 0);
+    PB_CHECK(run_threads(out, 0, 0, 1, compact, 8, &st_compact));
+    PB_CHECK(same_points(one, compact));
+    PB_CHECK(same_grids(one, compact));
     PB_CHECK(st_compact.tiles_cached == st1.tiles_cached &&
              2 * st_compact.cache_bytes == st1.cache_bytes);
-    free(compact);
-    free(g_compact);
-    PB_CHECK(memcmp(one, eight, LOOKUPS * 4 * sizeof(float)) == 0);
-    PB_CHECK(memcmp(one, eight_small, LOOKUPS * 4 * sizeof(float)) == 0);
-    PB_CHECK(memcmp(g1, g8, grid_floats * sizeof(float)) == 0);
-    PB_CHECK(memcmp(g1, g8_small, grid_floats * sizeof(float)) == 0);
-    free(g1);
-    free(g8);
-    free(g8_small);
+    output_free(compact);
+    PB_CHECK(same_points(one, eight));
+    PB_CHECK(same_points(one, eight_small));
+    PB_CHECK(same_grids(one, eight));
+    PB_CHECK(same_grids(one, eight_small));
     PB_CHECK(st_small.cache_peak <= 200000 && st_small.evictions > 0);
     fprintf(stderr, "1 thread: %llu hits %llu misses; 8 threads small cap: %llu evictions\n",
             (unsigned long long)st1.hits, (unsigned long long)st1.misses,
             (unsigned long long)st_small.evictions);
-    free(ls);
-    free(one);
-    free(eight);
-    free(eight_small);
+    output_free(one);
+    output_free(eight);
+    output_free(eight_small);
     pb_scene_destroy(scene);
 }
 
@@ -768,31 +795,24 @@ static void check_open_files_capped(pb_texture_format format)
                                 PB_TEXTURE_HALF, out, sizeof out);
     if (!scene)
         return;
-    lookup *ls = malloc(LOOKUPS * sizeof *ls);
-    make_lookups(ls);
-    const size_t grid_floats = LOOKUPS / GRID_EVERY * GRID_FLOATS;
-    float *want = calloc(LOOKUPS * 4, sizeof(float)), *got = calloc(LOOKUPS * 4, sizeof(float));
-    float *want_g = calloc(grid_floats, sizeof(float)), *got_g = calloc(grid_floats, sizeof(float));
+    run_output want = output_new(), got = output_new();
     pb_sampler_stats st;
-    PB_CHECK(run_threads(out, 0, 0, 0, ls, want, want_g, 1, &st));
+    PB_CHECK(run_threads(out, 0, 0, 0, want, 1, &st));
     PB_CHECK(st.files_open == 32 && st.files_with_descriptors == 32 && st.max_open_files >= 16);
     for (unsigned threads = 1; threads <= 8; threads += 7) {
-        memset(got, 0, LOOKUPS * 4 * sizeof(float));
-        memset(got_g, 0, grid_floats * sizeof(float));
-        PB_CHECK(run_threads(out, 20000, 3, 0, ls, got, got_g, threads, &st));
-        PB_CHECK(memcmp(want, got, LOOKUPS * 4 * sizeof(float)) == 0);
-        PB_CHECK(memcmp(want_g, got_g, grid_floats * sizeof(float)) == 0);
+        memset(got.points, 0, POINT_FLOATS * sizeof(float));
+        memset(got.grids, 0, ALL_GRID_FLOATS * sizeof(float));
+        PB_CHECK(run_threads(out, 20000, 3, 0, got, threads, &st));
+        PB_CHECK(same_points(want, got));
+        PB_CHECK(same_grids(want, got));
         PB_CHECK(st.files_open == 32 && st.max_open_files == 3 && st.misses > 32);
         /* one thread never reads while the budget closes: the cap is exact */
         PB_CHECK(threads > 1 || st.files_with_descriptors <= 3);
         fprintf(stderr, "%u thread(s), 3 files open at most: %zu open at the end, %llu misses\n",
                 threads, st.files_with_descriptors, (unsigned long long)st.misses);
     }
-    free(want);
-    free(got);
-    free(want_g);
-    free(got_g);
-    free(ls);
+    output_free(want);
+    output_free(got);
     pb_scene_destroy(scene);
 }
 
@@ -807,31 +827,23 @@ PB_TEST(open_files_default_follows_rlimit)
                                 PB_TEXTURE_HALF, out, sizeof out);
     if (!scene)
         return;
-    lookup *ls = malloc(LOOKUPS * sizeof *ls);
-    make_lookups(ls);
-    const size_t grid_floats = LOOKUPS / GRID_EVERY * GRID_FLOATS;
-    float *want = calloc(LOOKUPS * 4, sizeof(float)), *want_g = calloc(grid_floats, sizeof(float));
+    run_output want = output_new();
     pb_sampler_stats st;
-    PB_CHECK(run_threads(out, 0, 0, 0, ls, want, want_g, 1, &st));
+    PB_CHECK(run_threads(out, 0, 0, 0, want, 1, &st));
     fflush(NULL);
     pid_t pid = fork();
     if (pid == 0) {
         struct rlimit rl = {24, 24};
-        float *got = calloc(LOOKUPS * 4, sizeof(float)),
-              *got_g = calloc(grid_floats, sizeof(float));
-        int ok = setrlimit(RLIMIT_NOFILE, &rl) == 0 &&
-                 run_threads(out, 0, 0, 0, ls, got, got_g, 1, &st) && st.files_open == 32 &&
-                 st.max_open_files == 16 && st.files_with_descriptors <= 16 &&
-                 memcmp(want, got, LOOKUPS * 4 * sizeof(float)) == 0 &&
-                 memcmp(want_g, got_g, grid_floats * sizeof(float)) == 0;
+        run_output got = output_new();
+        int ok = setrlimit(RLIMIT_NOFILE, &rl) == 0 && run_threads(out, 0, 0, 0, got, 1, &st) &&
+                 st.files_open == 32 && st.max_open_files == 16 &&
+                 st.files_with_descriptors <= 16 && same_points(want, got) && same_grids(want, got);
         _exit(ok ? 0 : 1);
     }
     int status = -1;
     PB_CHECK(pid > 0 && waitpid(pid, &status, 0) == pid);
     PB_CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-    free(want);
-    free(want_g);
-    free(ls);
+    output_free(want);
     pb_scene_destroy(scene);
 }
 
