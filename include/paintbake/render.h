@@ -6,7 +6,7 @@
  * micropolygon per `mp_size` pixels, so rates are mostly not powers of two),
  * its grid vertices are shaded through a pb_shader (live projection paint or
  * a bake: the renderer cannot tell), lit with a head light, and rasterised
- * into a z-buffer (src/render/raster.h: two triangles per micropolygon, the
+ * into a z-buffer (src/raster/raster.h: two triangles per micropolygon, the
  * shaded values interpolated across them).
  *
  * The geometry drawn and the paint are separate inputs, as in a renderer:

@@ -26,7 +26,7 @@
 
 #include "core/checked.h"
 #include "core/names.h"
-#include "render/raster.h"
+#include "raster/raster.h"
 
 #include <math.h>
 #include <pthread.h>

@@ -691,7 +691,7 @@ pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
     if (rv == EXR_ERR_SUCCESS) {
         /* Planar floats, one plane per file channel, then interleaved by
          * name: Core 3.1.5's half unpacker into interleaved 4-channel
-         * destinations was seen to swap channels (src/paint/image_exr.c). */
+         * destinations was seen to swap channels (src/image/image_exr.c). */
         planes = pb_calloc_array(plane * nc, elem);
         if (planes == NULL)
             rv = EXR_ERR_OUT_OF_MEMORY;

@@ -1,11 +1,8 @@
 # Live projection paint (issue 3): the shading interface, occlusion,
-# feathering, compositing, the rasteriser behind the depth maps, and the
+# feathering, compositing, and the
 # `paintbake eval` / `paintbake views` commands.
 pb_add_test_program(paint_live test_live.c)
 pb_add_cases(paint_live ${CMAKE_CURRENT_SOURCE_DIR}/test_live.c)
-
-pb_add_test_program(paint_raster test_raster.c)
-pb_add_cases(paint_raster ${CMAKE_CURRENT_SOURCE_DIR}/test_raster.c)
 
 pb_add_test_program(paint_cli test_eval_cli.c)
 target_compile_definitions(paint_cli PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")

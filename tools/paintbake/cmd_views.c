@@ -17,7 +17,7 @@
 #include "cli_util.h"
 #include "commands.h"
 
-#include "../../src/render/raster.h" /* private: the CLI links the exported raster calls */
+#include "../../src/raster/raster.h" /* private: the CLI links the exported raster calls */
 
 #include <paintbake/image.h>
 #include <paintbake/paintbake.h>

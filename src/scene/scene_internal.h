@@ -1,4 +1,4 @@
-/* Private to src/paint/scene*.c: the JSON pass of the scene reader. */
+/* Private to src/scene/scene*.c: the JSON pass of the scene reader. */
 #ifndef PB_PAINT_SCENE_INTERNAL_H
 #define PB_PAINT_SCENE_INTERNAL_H
 

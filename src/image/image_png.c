@@ -11,7 +11,7 @@
  * low-bit gray -> 8-bit, tRNS -> alpha) and normalises by 2^bits - 1.  The
  * header's size is checked against the pixel limit before the row buffer
  * is allocated. */
-#include "paint/image_internal.h"
+#include "image/image_internal.h"
 
 #include "core/checked.h"
 #include "core/names.h"

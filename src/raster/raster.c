@@ -8,7 +8,7 @@
  * coordinates, so the value at a pixel centre is that of the triangle's
  * plane, not a screen-space blend.
  */
-#include "render/raster.h"
+#include "raster/raster.h"
 
 #include "core/checked.h"
 

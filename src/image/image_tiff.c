@@ -14,7 +14,7 @@
  * (with its own overflow checks), after the image size has been checked
  * against the pixel limit, and copied into the float image clipped to the
  * image bounds. */
-#include "paint/image_internal.h"
+#include "image/image_internal.h"
 
 #include "core/checked.h"
 #include "core/names.h"

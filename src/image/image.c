@@ -8,7 +8,7 @@
  * the target (same directory, hence same file system) and rename it, so a
  * failed write never leaves a partial file under the final name. */
 #define _POSIX_C_SOURCE 200809L
-#include "paint/image_internal.h"
+#include "image/image_internal.h"
 
 #include "core/checked.h"
 #include "core/names.h"

@@ -22,7 +22,7 @@
  * whose packed size equals the raw size as raw (docs/texture-files.md); we
  * wrap the compressor and store raw bytes when compression does not help. */
 #define _POSIX_C_SOURCE 200809L
-#include "paint/image_internal.h"
+#include "image/image_internal.h"
 
 #include "core/checked.h"
 
