@@ -31,6 +31,52 @@ typedef enum pb_projection {
     PB_PROJECTION_ORTHOGRAPHIC = 1
 } pb_projection;
 
+/* How the image's aspect is reconciled with a film back's (Maya's filmFit;
+ * Blender's sensor_fit without AUTO).  Pixels are always square. */
+typedef enum pb_film_fit {
+    PB_FILM_FIT_FILL = 0, /* default: the aperture covers the whole image, the excess is cropped */
+    PB_FILM_FIT_HORIZONTAL, /* the horizontal aperture spans the image width */
+    PB_FILM_FIT_VERTICAL,   /* the vertical aperture spans the image height */
+    PB_FILM_FIT_OVERSCAN    /* the whole aperture is inside the image */
+} pb_film_fit;
+
+typedef enum pb_lens_model {
+    PB_LENS_FIELD_OF_VIEW = 0, /* the constructors' form: fov_y_deg or ortho_height */
+    PB_LENS_FILM_BACK = 1, /* perspective: focal length and apertures in mm (USD, Maya, Blender) */
+    PB_LENS_ORTHO_SIZE = 2 /* orthographic: world width and/or height the image spans */
+} pb_lens_model;
+
+/* The intrinsics of a camera beyond the field-of-view form, applied to a
+ * placed camera by pb_camera_set_lens (docs/scene-format.md gives every
+ * formula).  A zeroed lens is the field-of-view form with no clipping.
+ *
+ * PB_LENS_FILM_BACK (perspective cameras), USD's UsdGeomCamera convention:
+ * with s the pixels per millimetre of film,
+ *     x = W/2 + s * (f * cx / d - horizontal_aperture_offset_mm)
+ *     y = H/2 - s * (f * cy / d - vertical_aperture_offset_mm)
+ * where (cx, cy) is the camera-space point, d its depth and f the focal
+ * length; s = W / horizontal_aperture_mm or H / vertical_aperture_mm, the
+ * larger of the two for PB_FILM_FIT_FILL, the smaller for OVERSCAN.  When
+ * the image's aspect equals the aperture's, every fit gives the same s.
+ * An aperture of 0 takes USD's default (20.955 x 15.2908 mm).
+ *
+ * PB_LENS_ORTHO_SIZE (orthographic cameras): the image spans ortho_width x
+ * ortho_height world units; one of them may be 0 (not given), otherwise the
+ * film fit reconciles them with the image's aspect as for a film back.
+ *
+ * near_clip, far_clip (any model; 0 = none): a point whose depth is not in
+ * [near_clip, far_clip] does not project (pb_camera_project returns 0), so
+ * a view neither paints it nor holds it in its depth map. */
+typedef struct pb_camera_lens {
+    pb_lens_model model;
+    double focal_length_mm;
+    double horizontal_aperture_mm, vertical_aperture_mm;
+    double horizontal_aperture_offset_mm, vertical_aperture_offset_mm;
+    double ortho_width, ortho_height;
+    pb_film_fit film_fit;
+    double near_clip, far_clip;
+} pb_camera_lens;
+
 typedef struct pb_camera {
     pb_projection projection;
     double world_to_camera[16]; /* row-major rigid transform, last row 0 0 0 1 */
@@ -45,6 +91,9 @@ typedef struct pb_camera {
      * projecting a point costs no tan(); 0 (a hand-filled struct) means
      * "compute it from fov_y_deg". */
     double tan_half_fov_y;
+    /* The intrinsics set by pb_camera_set_lens; zero (the field-of-view
+     * form, no clipping) for a camera built by the constructors alone. */
+    pb_camera_lens lens;
 } pb_camera;
 
 /* Builds a camera at `eye` looking at `look_at`, with `up` giving the
@@ -64,6 +113,15 @@ PB_API pb_result pb_camera_look_at(const double eye[3], const double look_at[3],
  * for pb_camera_look_at. */
 PB_API pb_result pb_camera_from_matrix(const double world_to_camera[16], pb_projection projection,
                                        double param, pb_camera *out_camera, pb_error *err);
+
+/* Replaces the intrinsics of a placed camera (built by pb_camera_look_at or
+ * pb_camera_from_matrix) by `lens`; the placement is kept.  The model must
+ * suit the camera's projection (a film back is perspective, an ortho size
+ * orthographic).  Errors (PB_ERR_INVALID_INPUT, naming the field, e.g.
+ * "focal_length_mm must be a finite number > 0"): a length <= 0 or not
+ * finite, an offset not finite, near_clip < 0, far_clip <= near_clip when
+ * given, an unknown model or fit.  On error the camera is unchanged. */
+PB_API pb_result pb_camera_set_lens(pb_camera *camera, const pb_camera_lens *lens, pb_error *err);
 
 /* World point -> camera-space point (x, y, z), z < 0 in front of the camera. */
 PB_API void pb_camera_to_camera_space(const pb_camera *camera, const double P[3], double out_c[3]);

@@ -5,6 +5,11 @@
  * one 3x4 matrix product and a divide, and the feathering direction needs no
  * inverse.  Both constructors validate their input completely, because the
  * numbers come from a scene file: callers only add the file and JSON path.
+ *
+ * Intrinsics reduce, for a given image size, to one scale and a principal
+ * point offset (get_intrinsics), whatever form they were given in (field of
+ * view, film back with a film fit, orthographic size), so projection,
+ * Jacobian and pixel ray share one formula.
  */
 #include "paintbake/camera.h"
 
@@ -185,15 +190,153 @@ void pb_camera_to_camera_space(const pb_camera *camera, const double P[3], doubl
     out_c[2] = z;
 }
 
-/* Pixels per world unit: at depth 1 for perspective, everywhere for ortho. */
-static double pixel_scale(const pb_camera *camera, uint32_t height)
+/* Pixels per unit of a span that `fit` maps onto a width x height image,
+ * given the pixels per unit if the horizontal span filled the width (sw)
+ * and if the vertical span filled the height (sh); 0 means not given. */
+static double fit_scale(pb_film_fit fit, double sw, double sh)
 {
-    if (camera->projection == PB_PROJECTION_ORTHOGRAPHIC)
-        return (double)height / camera->ortho_height;
-    double t = camera->tan_half_fov_y;
-    if (t == 0.0)
-        t = tan(0.5 * camera->fov_y_deg * (PB_PI / 180.0));
-    return 0.5 * (double)height / t;
+    if (sw == 0.0)
+        return sh;
+    if (sh == 0.0)
+        return sw;
+    switch (fit) {
+    case PB_FILM_FIT_HORIZONTAL:
+        return sw;
+    case PB_FILM_FIT_VERTICAL:
+        return sh;
+    case PB_FILM_FIT_OVERSCAN:
+        return fmin(sw, sh);
+    case PB_FILM_FIT_FILL:
+    default:
+        return fmax(sw, sh);
+    }
+}
+
+/* USD's UsdGeomCamera defaults (35 mm academy), for apertures not given. */
+#define PB_DEFAULT_H_APERTURE_MM 20.955
+#define PB_DEFAULT_V_APERTURE_MM 15.2908
+
+static double h_aperture(const pb_camera_lens *l)
+{
+    return l->horizontal_aperture_mm > 0.0 ? l->horizontal_aperture_mm : PB_DEFAULT_H_APERTURE_MM;
+}
+
+static double v_aperture(const pb_camera_lens *l)
+{
+    return l->vertical_aperture_mm > 0.0 ? l->vertical_aperture_mm : PB_DEFAULT_V_APERTURE_MM;
+}
+
+/* The projection's intrinsics for one image size: x = W/2 + s * cx + ox and
+ * y = H/2 - s * cy + oy, where (cx, cy) is the camera-space point divided by
+ * its depth (perspective) or not (orthographic).  Pixels are square, so one
+ * scale serves both axes. */
+typedef struct intrinsics {
+    double s, ox, oy;
+} intrinsics;
+
+static intrinsics get_intrinsics(const pb_camera *camera, uint32_t width, uint32_t height)
+{
+    const pb_camera_lens *l = &camera->lens;
+    double W = (double)width, H = (double)height;
+    intrinsics k = {0.0, 0.0, 0.0};
+    if (l->model == PB_LENS_FILM_BACK) {
+        double mm = fit_scale(l->film_fit, W / h_aperture(l), H / v_aperture(l));
+        k.s = mm * l->focal_length_mm;
+        k.ox = -mm * l->horizontal_aperture_offset_mm;
+        k.oy = mm * l->vertical_aperture_offset_mm;
+    } else if (l->model == PB_LENS_ORTHO_SIZE) {
+        k.s = fit_scale(l->film_fit, l->ortho_width > 0.0 ? W / l->ortho_width : 0.0,
+                        l->ortho_height > 0.0 ? H / l->ortho_height : 0.0);
+    } else if (camera->projection == PB_PROJECTION_ORTHOGRAPHIC) {
+        k.s = H / camera->ortho_height;
+    } else {
+        double t = camera->tan_half_fov_y;
+        if (t == 0.0)
+            t = tan(0.5 * camera->fov_y_deg * (PB_PI / 180.0));
+        k.s = 0.5 * H / t;
+    }
+    return k;
+}
+
+/* Depth inside the lens's clipping range (and in front of the camera). */
+static int depth_visible(const pb_camera *camera, double d)
+{
+    const pb_camera_lens *l = &camera->lens;
+    return d > 0.0 && d >= l->near_clip && (l->far_clip == 0.0 || d <= l->far_clip);
+}
+
+static pb_result check_length(double v, const char *name, int optional, pb_error *err)
+{
+    if ((optional && v == 0.0) || (v > 0.0 && isfinite(v)))
+        return PB_OK;
+    return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                        "%s must be a finite number > 0, got %.17g", name, v);
+}
+
+static pb_result check_lens(const pb_camera *camera, const pb_camera_lens *l, pb_error *err)
+{
+    pb_result r = PB_OK;
+    if (l->model == PB_LENS_FILM_BACK) {
+        if (camera->projection != PB_PROJECTION_PERSPECTIVE)
+            return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                                "focal_length_mm: a film back is for a perspective camera");
+        r = check_length(l->focal_length_mm, "focal_length_mm", 0, err);
+        if (r == PB_OK)
+            r = check_length(l->horizontal_aperture_mm, "horizontal_aperture_mm", 1, err);
+        if (r == PB_OK)
+            r = check_length(l->vertical_aperture_mm, "vertical_aperture_mm", 1, err);
+        if (r == PB_OK && !isfinite(l->horizontal_aperture_offset_mm))
+            r = pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                             "horizontal_aperture_offset_mm must be finite");
+        if (r == PB_OK && !isfinite(l->vertical_aperture_offset_mm))
+            r = pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                             "vertical_aperture_offset_mm must be finite");
+    } else if (l->model == PB_LENS_ORTHO_SIZE) {
+        if (camera->projection != PB_PROJECTION_ORTHOGRAPHIC)
+            return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                                "ortho_width: an ortho size is for an orthographic camera");
+        r = check_length(l->ortho_width, "ortho_width", 1, err);
+        if (r == PB_OK)
+            r = check_length(l->ortho_height, "ortho_height", 1, err);
+        if (r == PB_OK && l->ortho_width == 0.0 && l->ortho_height == 0.0)
+            r = pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                             "an orthographic camera needs ortho_width or ortho_height");
+    } else if (l->model != PB_LENS_FIELD_OF_VIEW) {
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "unknown lens model %d",
+                            (int)l->model);
+    }
+    if (r != PB_OK)
+        return r;
+    if ((unsigned)l->film_fit > (unsigned)PB_FILM_FIT_OVERSCAN)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "unknown film fit %d",
+                            (int)l->film_fit);
+    if (!(l->near_clip >= 0.0) || !isfinite(l->near_clip))
+        return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                            "near_clip must be a finite number >= 0, got %.17g", l->near_clip);
+    if (l->far_clip != 0.0 && !(l->far_clip > l->near_clip))
+        return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                            "far_clip must be greater than near_clip (%.17g), got %.17g",
+                            l->near_clip, l->far_clip);
+    return PB_OK;
+}
+
+pb_result pb_camera_set_lens(pb_camera *camera, const pb_camera_lens *lens, pb_error *err)
+{
+    if (camera == NULL || lens == NULL)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL argument");
+    pb_result r = check_lens(camera, lens, err);
+    if (r != PB_OK)
+        return r;
+    camera->lens = *lens;
+    if (lens->model == PB_LENS_FILM_BACK) {
+        /* The aperture's vertical field of view: what a field-of-view reader
+         * of this camera sees, exact for a vertical fit or a matching aspect. */
+        camera->tan_half_fov_y = 0.5 * v_aperture(lens) / lens->focal_length_mm;
+        camera->fov_y_deg = 2.0 * atan(camera->tan_half_fov_y) * (180.0 / PB_PI);
+    } else if (lens->model == PB_LENS_ORTHO_SIZE && lens->ortho_height > 0.0) {
+        camera->ortho_height = lens->ortho_height;
+    }
+    return PB_OK;
 }
 
 int pb_camera_project(const pb_camera *camera, uint32_t width, uint32_t height, const double P[3],
@@ -204,27 +347,29 @@ int pb_camera_project(const pb_camera *camera, uint32_t width, uint32_t height, 
     double d = -c[2];
     if (depth)
         *depth = d;
-    if (!(d > 0.0)) {
+    if (!depth_visible(camera, d)) {
         if (x)
             *x = NAN;
         if (y)
             *y = NAN;
         return 0;
     }
-    double s = pixel_scale(camera, height);
+    intrinsics k = get_intrinsics(camera, width, height);
+    double s = k.s;
     if (camera->projection == PB_PROJECTION_PERSPECTIVE)
         s /= d;
+    /* The offsets are +0.0 for the field-of-view form, which leaves every
+     * sum exactly as it was without them. */
     if (x)
-        *x = 0.5 * (double)width + s * c[0];
+        *x = 0.5 * (double)width + s * c[0] + k.ox;
     if (y)
-        *y = 0.5 * (double)height - s * c[1];
+        *y = 0.5 * (double)height - s * c[1] + k.oy;
     return 1;
 }
 
 int pb_camera_project_jacobian(const pb_camera *camera, uint32_t width, uint32_t height,
                                const double P[3], double out_J[9])
 {
-    (void)width;
     double c[3];
     pb_camera_to_camera_space(camera, P, c);
     double d = -c[2];
@@ -233,7 +378,7 @@ int pb_camera_project_jacobian(const pb_camera *camera, uint32_t width, uint32_t
             out_J[i] = 0.0;
         return 0;
     }
-    double s = pixel_scale(camera, height);
+    double s = get_intrinsics(camera, width, height).s;
     /* d(x, y, depth) / d(camera-space point), row-major. */
     double A[9];
     if (camera->projection == PB_PROJECTION_PERSPECTIVE) {
@@ -287,9 +432,10 @@ int pb_camera_direction_to_eye(const pb_camera *camera, const double P[3], doubl
 void pb_camera_pixel_ray(const pb_camera *camera, uint32_t width, uint32_t height, double x,
                          double y, double out_origin[3], double out_dir[3])
 {
-    double s = pixel_scale(camera, height);
-    double cx = (x - 0.5 * (double)width) / s;
-    double cy = (0.5 * (double)height - y) / s;
+    intrinsics k = get_intrinsics(camera, width, height);
+    double s = k.s;
+    double cx = (x - 0.5 * (double)width - k.ox) / s;
+    double cy = (0.5 * (double)height + k.oy - y) / s;
     if (camera->projection == PB_PROJECTION_PERSPECTIVE) {
         double d[3];
         for (int i = 0; i < 3; i++)
