@@ -1,4 +1,4 @@
-# Fuzz targets (issue 7): one per reader of untrusted input.  Each target
+# Fuzz targets: one per reader of untrusted input.  Each target
 # file defines LLVMFuzzerTestOneInput() and is built
 #   - with -DPB_FUZZ=ON (clang only) as a libFuzzer program fuzz/<target>,
 #     the whole project instrumented with fuzzer-no-link + ASan + UBSan (see

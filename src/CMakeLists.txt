@@ -20,7 +20,7 @@ target_compile_definitions(paintbake PRIVATE PB_BUILDING_LIBRARY PB_VERSION_STRI
 set_target_properties(paintbake PROPERTIES C_VISIBILITY_PRESET hidden VERSION ${PROJECT_VERSION}
                       SOVERSION ${PROJECT_VERSION_MAJOR})
 
-# Real parts (brief): libpng, libtiff, OpenEXRCore (C API only), cJSON, pthreads.
+# The external libraries: libpng, libtiff, OpenEXRCore (C API only), cJSON, pthreads.
 find_package(PNG REQUIRED)
 find_package(TIFF REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)

@@ -1,7 +1,8 @@
 # Test suite.  Each subfolder of tests/ owns its CMakeLists.txt; this file
-# gives them helpers and the shared paths.
-set(PB_SHARED_MESHES ${PROJECT_SOURCE_DIR}/../shared/data/meshes)
+# gives them helpers and the data paths.  Every file a test reads is in
+# tests/data: the suite needs nothing outside the checkout.
 set(PB_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+set(PB_TEST_MESHES ${PB_TEST_DATA}/meshes)
 set(PB_CLI $<TARGET_FILE:paintbake_cli>)
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/PbTests.cmake)
@@ -12,7 +13,7 @@ function(pb_add_test_program name)
   target_compile_options(${name} PRIVATE ${PB_WARNINGS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR} ${PROJECT_SOURCE_DIR}/src)
   target_compile_definitions(${name} PRIVATE PB_TEST_DATA="${PB_TEST_DATA}"
-                             PB_SHARED_MESHES="${PB_SHARED_MESHES}")
+                             PB_TEST_MESHES="${PB_TEST_MESHES}")
   target_link_libraries(${name} PRIVATE paintbake::paintbake Threads::Threads m)
 endfunction()
 

@@ -1,4 +1,4 @@
-# The baker (issue 4): resolution choice, values of every level against the
+# The baker: resolution choice, values of every level against the
 # live shader in both sample modes and layouts, formats, the manifest,
 # determinism across thread counts, incremental rebakes, atomic output
 # (a killed bake) and OpenImageIO's view of the files.

@@ -994,7 +994,7 @@ static void check_shared_points(const char *mesh_name, int distance)
 {
     const char *dir = pt_temp_dir();
     char json[4096], mesh[600];
-    snprintf(mesh, sizeof mesh, "%s/%s", PB_SHARED_MESHES, mesh_name);
+    snprintf(mesh, sizeof mesh, "%s/%s", PB_TEST_MESHES, mesh_name);
     size_t n = (size_t)snprintf(json, sizeof json,
                                 "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", "
                                 "\"channels\": 3}], \"subdivs\": [{\"name\": \"cube\", \"mesh\": "

@@ -1,4 +1,4 @@
-# `paintbake bench shade` (issue 5, "Speed"): the command runs on a tiny
+# `paintbake bench shade` : the command runs on a tiny
 # scene, prints its '#' lines and the one summary line in the documented
 # format with positive numbers, agrees with the live shader to the file's
 # precision, cleans up its temporary bake, and rejects bad usage.  No

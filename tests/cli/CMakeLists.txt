@@ -6,7 +6,7 @@ set(PB_CLI_TEST_SCRIPTS
 foreach(case ${PB_CLI_TEST_SCRIPTS})
   add_test(NAME cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${case}.sh $<TARGET_FILE:paintbake_cli>
-                   ${PB_SHARED_MESHES})
+                   ${PB_TEST_MESHES})
 endforeach()
 # The demo test bounds a timing ratio, which sanitizers distort: it skips that
 # bound when PB_SANITIZE is set.

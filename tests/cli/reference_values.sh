@@ -1,7 +1,7 @@
 # dice values against references that do not come from paintbake: analytic
 # limit surfaces, and OpenSubdiv 3.5's own values for a pentagon and a triangle
-# (the table in /work/shared/docs/subdiv-conventions.md, section 7, produced
-# with Bfr::Surface).  These pin the (u,v) orientation and derivative scaling.
+# (computed with Bfr::Surface; docs/subdiv-conventions.md gives the rules
+# they follow).  These pin the (u,v) orientation and derivative scaling.
 source "$(dirname "$0")/lib.sh"
 
 # 1. A unit square quad, corners interpolated (edge-and-corner): Catmull-Clark

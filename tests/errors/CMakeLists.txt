@@ -1,4 +1,4 @@
-# Issue 7: the bad-input catalogue and the resource-limit tests.
+# The bad-input catalogue and the resource-limit tests.
 #
 # errors.<id>: one ctest per entry of catalogue.txt, run by run_case.sh with
 # the real `paintbake` of this build (the sanitized one in build-asan):

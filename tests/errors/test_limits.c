@@ -1,4 +1,4 @@
-/* Resource limits (issue 7): a file whose header or counts claim absurd
+/* Resource limits: a file whose header or counts claim absurd
  * sizes gets an error before anything that size is allocated.  ctest runs
  * every case under `ulimit -v` (2 GiB) in the plain build, so an allocation
  * taken from an unchecked header would fail or be killed there; in the ASan

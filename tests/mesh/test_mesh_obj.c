@@ -84,10 +84,10 @@ static void expect_error(const char *text, pb_result code, long line, const char
     expect_error_sized(text, strlen(text), NULL, code, line, phrase, phrase2);
 }
 
-static pb_mesh *read_shared(const char *name, warnings *w)
+static pb_mesh *read_test_mesh(const char *name, warnings *w)
 {
     char path[1024];
-    snprintf(path, sizeof path, "%s/%s", PB_SHARED_MESHES, name);
+    snprintf(path, sizeof path, "%s/%s", PB_TEST_MESHES, name);
     pb_mesh_read_options options = {0};
     memset(w, 0, sizeof *w);
     options.diagnostics.warning = record_warning;
@@ -145,7 +145,7 @@ static bool default_settings_except(const pb_mesh *m, int boundary_tag, int meth
 PB_TEST(shared_cube)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_cube.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_cube.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 8 && m->face_count == 6);
@@ -191,7 +191,7 @@ static int count_edges_with_faces(const pb_mesh *m, int min_faces)
 PB_TEST(shared_fan_nonmanifold)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_fan.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_fan.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 22 && m->face_count == 13);
@@ -200,7 +200,7 @@ PB_TEST(shared_fan_nonmanifold)
     PB_CHECK(vertex_is(m, 21, 1.0, -0.5, -1.0));
     PB_CHECK(face_is(m, 0, (const uint32_t[]){0, 1, 9, 2}, 4));
     PB_CHECK(face_is(m, 12, (const uint32_t[]){11, 10, 20, 21}, 4));
-    /* Issue 2: catmark_fan has four non-manifold edges (three faces each). */
+    /* catmark_fan has four non-manifold edges (three faces each). */
     PB_CHECK(count_edges_with_faces(m, 3) == 4);
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_EDGE_AND_CORNER);
     PB_CHECK(m->settings.boundary_source == PB_SETTING_TAG);
@@ -213,7 +213,7 @@ PB_TEST(shared_fan_nonmanifold)
 PB_TEST(shared_pyramid_creases0)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_pyramid_creases0.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_pyramid_creases0.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 5 && m->face_count == 5);
@@ -239,7 +239,7 @@ PB_TEST(shared_pyramid_creases0)
 PB_TEST(shared_smoothtris0)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_smoothtris0.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_smoothtris0.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 42 && m->face_count == 80);
@@ -258,7 +258,7 @@ PB_TEST(shared_smoothtris0)
 PB_TEST(shared_tent)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_tent.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_tent.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 16 && m->face_count == 9);
@@ -277,7 +277,7 @@ PB_TEST(shared_tent)
 PB_TEST(shared_torus)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_torus.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_torus.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 32 && m->face_count == 32);
@@ -835,10 +835,10 @@ PB_TEST(read_obj_errors)
     PB_CHECK(m == NULL);
     PB_CHECK(strcmp(err.file, "/nonexistent/dir/none.obj") == 0 && err.line == 0);
     PB_CHECK_STR_CONTAINS(err.message, "No such file");
-    PB_CHECK(pb_mesh_read_obj(PB_SHARED_MESHES, NULL, &m, &err) == PB_ERR_IO); /* a directory */
+    PB_CHECK(pb_mesh_read_obj(PB_TEST_MESHES, NULL, &m, &err) == PB_ERR_IO); /* a directory */
 
     char path[1024];
-    snprintf(path, sizeof path, "%s/catmark_cube.obj", PB_SHARED_MESHES);
+    snprintf(path, sizeof path, "%s/catmark_cube.obj", PB_TEST_MESHES);
     pb_mesh_read_options options = {0};
     options.limits.max_file_bytes = 1000; /* the file has 1527 bytes */
     PB_CHECK(pb_mesh_read_obj(path, &options, &m, &err) == PB_ERR_LIMIT);

@@ -1,4 +1,4 @@
-# Live projection paint (issue 3): the shading interface, occlusion,
+# Live projection paint: the shading interface, occlusion,
 # feathering, compositing, and the
 # `paintbake eval` / `paintbake views` commands.
 pb_add_test_program(paint_live test_live.c)

@@ -1,4 +1,4 @@
-/* Live projection paint (issue 3): each case builds a tiny scene (OBJ +
+/* Live projection paint: each case builds a tiny scene (OBJ +
  * analytic EXR/PNG paint + JSON) in a temporary directory and checks the
  * shaded values against analytic expectations: the paint function at the
  * projected point, feather weights from the smoothstep formula at known
@@ -371,7 +371,7 @@ PB_TEST(convex_surface_has_no_self_occlusion)
              "\"poses\": [{\"name\": \"ref\", \"views\": [\n"
              "  {\"name\": \"oblique\", \"camera\": {\"eye\": [2,1.5,6], \"look_at\": [0,0,0], "
              "\"fov_y_deg\": 30}, \"paint\": {\"m\": \"one.exr\"}}]}]}],\n %s}\n",
-             PB_SHARED_MESHES, pt_options("blend"));
+             PB_TEST_MESHES, pt_options("blend"));
     pb_scene *scene = pt_read_scene(dir, json);
     pb_shader *shader = pt_live(scene);
     PB_CHECK(shader != NULL);

@@ -135,7 +135,7 @@ PB_TEST(no_cracks_between_quads)
 {
     pb_mesh *mesh = NULL;
     pb_subdiv *s = NULL;
-    PB_CHECK(pb_mesh_read_obj(PB_SHARED_MESHES "/catmark_torus.obj", NULL, &mesh, NULL) == PB_OK);
+    PB_CHECK(pb_mesh_read_obj(PB_TEST_MESHES "/catmark_torus.obj", NULL, &mesh, NULL) == PB_OK);
     PB_CHECK(mesh && pb_subdiv_create(mesh, &s, NULL) == PB_OK);
     pb_mesh_destroy(mesh);
     if (!s)

@@ -1,4 +1,4 @@
-# The preview renderer (issue 6): `pb_render_run` against the paint image,
+# The preview renderer: `pb_render_run` against the paint image,
 # ray-cast coverage and the analytic head light; baked against live; thread
 # count independence; rates; poses (Pref); back faces and the near plane;
 # and `paintbake render` end to end (PNG/EXR files read back with the

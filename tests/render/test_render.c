@@ -231,7 +231,7 @@ PB_TEST(threads_identical)
              "\"poses\": [{\"name\": \"ref\", \"views\": [\n"
              "  {\"name\": \"front\", \"camera\": {\"eye\": [0,0,6], \"look_at\": [0,0,0], "
              "\"fov_y_deg\": 35}, \"paint\": {\"Cs\": \"paint.png\"}}]}]}]}\n",
-             PB_SHARED_MESHES);
+             PB_TEST_MESHES);
     pb_scene *scene = pt_read_scene(dir, json);
     pb_shader *live = pt_live(scene);
     PB_CHECK(live != NULL);
@@ -556,7 +556,7 @@ PB_TEST(back_faces)
              "\"poses\": [{\"name\": \"ref\", \"views\": [\n"
              "  {\"name\": \"front\", \"camera\": {\"eye\": [1,2,5], \"look_at\": [0,0,0], "
              "\"fov_y_deg\": 35}, \"paint\": {\"Cs\": \"paint.png\"}}]}]}]}\n",
-             PB_SHARED_MESHES);
+             PB_TEST_MESHES);
     scene = pt_read_scene(dir, json);
     live = pt_live(scene);
     PB_CHECK(live != NULL);
@@ -666,7 +666,7 @@ PB_TEST(errors)
     /* another topology: the cube's 6 quads against the grid's 16 */
     pb_mesh *cube = NULL;
     pb_subdiv *cs = NULL;
-    PB_CHECK(pb_mesh_read_obj(PB_SHARED_MESHES "/catmark_cube.obj", NULL, &cube, NULL) == PB_OK);
+    PB_CHECK(pb_mesh_read_obj(PB_TEST_MESHES "/catmark_cube.obj", NULL, &cube, NULL) == PB_OK);
     PB_CHECK(cube && pb_subdiv_create(cube, &cs, NULL) == PB_OK);
     PB_CHECK(pb_render_run(cs, live, 0, 0, &o, &img, NULL, &err) == PB_ERR_INVALID_ARGUMENT);
     PB_CHECK_STR_CONTAINS(err.message, "quads");

@@ -1,4 +1,4 @@
-# The runtime sampler (issue 5): bit-exact power-of-two lookups against the
+# The runtime sampler: bit-exact power-of-two lookups against the
 # stored texels, interpolation inside a quad, the baked shader against the
 # live one, threads, the cache cap, damaged input, and the CLI.
 find_package(cJSON CONFIG REQUIRED)

@@ -1,4 +1,4 @@
-/* The runtime sampler (issue 5): a small scene is baked with pb_bake_run,
+/* The runtime sampler: a small scene is baked with pb_bake_run,
  * then read back through pb_sampler and checked against the texels stored
  * in the files (read independently with pb_texture_read_level and the
  * manifest through cJSON), against an independent bilinear reference on

@@ -445,7 +445,7 @@ PB_TEST(shared_mesh_scaled_pose)
 {
     make_fixture();
     char path[512];
-    snprintf(path, sizeof path, "%s/catmark_cube.obj", PB_SHARED_MESHES);
+    snprintf(path, sizeof path, "%s/catmark_cube.obj", PB_TEST_MESHES);
     pb_mesh *cube = NULL;
     pb_error err;
     PB_CHECK(pb_mesh_read_obj(path, NULL, &cube, &err) == PB_OK);
@@ -471,7 +471,7 @@ PB_TEST(shared_mesh_scaled_pose)
              " \"subdivs\": [{\"name\": \"cube\", \"mesh\": \"%s/catmark_cube.obj\",\n"
              "   \"poses\": [{\"name\": \"ref\", \"views\": []},\n"
              "             {\"name\": \"big\", \"mesh\": \"cube2.obj\", \"views\": []}]}]}\n",
-             PB_SHARED_MESHES);
+             PB_TEST_MESHES);
     pb_scene *scene = NULL;
     pb_result r = read_scene_text(text, NULL, &scene, &err);
     if (r != PB_OK) {
@@ -693,7 +693,7 @@ PB_TEST(error_topology_mismatch)
                  PB_ERR_INVALID_INPUT, "face 1 has 3 vertices, in the subdiv's mesh 4");
 }
 
-/* The brief's example message, exactly: pose 1 gets four views. */
+/* The documented example message, exactly: pose 1 gets four views. */
 PB_TEST(error_fov_out_of_range)
 {
     const char *views =

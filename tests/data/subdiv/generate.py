@@ -541,7 +541,7 @@ README_HEAD = """# Subdivision test meshes
 
 Small OBJ control meshes with OpenSubdiv `t` tags, each exercising one feature
 of the Catmull-Clark limit surface. `tests/osd/CMakeLists.txt` registers, for
-every mesh here and in `../shared/data/meshes`, the tests
+every mesh here and in `../meshes` (OpenSubdiv's regression shapes), the tests
 `osd.<mesh>.<rate>.<centers|vertices>` (rates 1, 2, 3, 5, 8; rate 16 centres on
 a few) that compare paintbake's dice with OpenSubdiv, and
 `osd.selfcheck.<mesh>` that validates the OpenSubdiv reference itself.
