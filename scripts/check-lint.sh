@@ -8,6 +8,9 @@
 #             compile commands of a clang configuration in $BUILD_LINT
 #             (default build-lint; configured with the bench programs,
 #             never built).
+#   check-layers: the include graph of src/ against the room table of
+#             src/LAYERS (scripts/check-layers.sh); the includes listed in
+#             scripts/layers-pending.txt are reported, not failed.
 # docs/testing.md explains the choice of checks.
 #   scripts/check-lint.sh            (JOBS=n, BUILD_LINT=dir, LINT_PATHS="src tools ...")
 set -euo pipefail
@@ -46,4 +49,6 @@ if grep -E '^/.*:[0-9]+:[0-9]+: (warning|error): ' "$log" | sort -u >"$BUILD/cla
 else
     echo "ok: clang-tidy clean ($(grep -c '"file"' "$BUILD/compile_commands.json") compile commands, files under: ${PATHS[*]})"
 fi
+pb_step "check-layers (src/LAYERS)"
+scripts/check-layers.sh --pending scripts/layers-pending.txt || status=1
 exit $status

@@ -1,6 +1,6 @@
-# libpaintbake.  One folder per pipeline stage (core, mesh, subdiv, paint,
-# bake, texture, sampler, render); every .c file in a stage folder is part of
-# the library, so adding a file to a stage needs no edit here.
+# libpaintbake.  One folder per room of the pipeline (src/LAYERS: the rooms
+# and what each may include); every .c file in a room folder is part of
+# the library, so adding a file to a room needs no edit here.
 file(GLOB PB_LIBRARY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.c)
 add_library(paintbake ${PB_LIBRARY_SOURCES})
 add_library(paintbake::paintbake ALIAS paintbake)
