@@ -11,7 +11,7 @@ declare -A target=([unit]=test-unit [asan]=test-asan [tsan]=test-tsan [fuzz]=fuz
                    [format]=format-check)
 declare -A about=([unit]="build -Werror + ctest" [asan]="ASan+UBSan+LSan build + ctest"
                   [tsan]="TSan build + threaded tests" [fuzz]="libFuzzer targets, ${FUZZ_SECONDS:-60}s each"
-                  [lint]="cppcheck + clang-tidy" [format]="clang-format check")
+                  [lint]="cppcheck + clang-tidy + include layering" [format]="clang-format check")
 # Advisory gates run and report (WARN) but do not fail `make test`: none
 # today.  A gate goes here only while its open findings are listed in
 # docs/testing.md.
