@@ -87,16 +87,16 @@ static void read_scene(const char *path, uint32_t flags)
         abort();
     size_t index;
     for (size_t v = 0; v < scene->variable_count; v++)
-        if (pb_scene_variable_index(scene, scene->variables[v].name, &index, &err) != PB_OK ||
+        if (pb_scene_find_variable(scene, scene->variables[v].name, &index, &err) != PB_OK ||
             index != v)
             abort();
     for (size_t s = 0; s < scene->subdiv_count; s++) {
-        if (pb_scene_subdiv_index(scene, scene->subdivs[s].name, &index, &err) != PB_OK ||
+        if (pb_scene_find_subdiv(scene, scene->subdivs[s].name, &index, &err) != PB_OK ||
             index != s)
             abort();
         (void)pb_scene_view_pair_count(scene, s);
     }
-    if (pb_scene_variable_index(scene, "no such variable", &index, &err) == PB_OK)
+    if (pb_scene_find_variable(scene, "no such variable", &index, &err) == PB_OK)
         abort();
     pb_scene_destroy(scene);
 }

@@ -376,7 +376,7 @@ static pb_mesh *extract_patch(const pb_mesh *m, uint32_t seed, size_t target)
     desc.corner_sharpness = corner_sharpness;
     desc.hole_count = hcount;
     desc.hole_faces = hole_faces;
-    desc.settings = m->settings;
+    desc.settings = &m->settings;
     pb_mesh *patch = NULL;
     pb_error err;
     if (pb_mesh_create(&desc, &patch, &err) != PB_OK)

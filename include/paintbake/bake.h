@@ -32,6 +32,10 @@
  * buffers, so the files are bit-identical for any thread count.  The
  * progress callback is called on the thread that called pb_bake_run, never
  * on a worker.  The scene is only read.  The library never prints.
+ *
+ * Ownership: the scene, the options (and their pattern string) and the
+ * caller's stats are borrowed for the call; nothing outlives it but the
+ * files written.
  */
 #ifndef PAINTBAKE_BAKE_H
 #define PAINTBAKE_BAKE_H
@@ -62,7 +66,7 @@ extern "C" {
 #define PB_BAKE_DEFAULT_PATTERN "{subdiv}/{var}/{face}_{quad}.{ext}"
 
 typedef enum pb_bake_layout {
-    PB_BAKE_LAYOUT_ATLAS = 0, /* one file per (subdiv, variable, K): the memo's multi-mipmap */
+    PB_BAKE_LAYOUT_ATLAS = 0, /* one file per (subdiv, variable, K), its quads side by side */
     PB_BAKE_LAYOUT_PERQUAD    /* one mipmapped file per (quad, variable) */
 } pb_bake_layout;
 
@@ -76,9 +80,10 @@ enum {
 
 /* Zero-initialised (or NULL) = defaults. */
 typedef struct pb_bake_options {
-    pb_bake_layout layout;              /* default atlas */
-    pb_texture_format format;           /* default TIFF */
-    pb_texture_data data;               /* default half; uint8/uint16 need TIFF */
+    size_t struct_size;       /* sizeof(pb_bake_options), or 0 for this version's (core.h) */
+    pb_bake_layout layout;    /* default atlas */
+    pb_texture_format format; /* default TIFF */
+    pb_texture_data data;     /* default half; uint8/uint16 need TIFF */
     pb_texture_compression compression; /* default: the texture layer's (zip) */
     pb_sample_mode sample;              /* default centers */
     /* Highest per-quad resolution: a power of two 1..PB_MAX_DICE_RATE;

@@ -5,6 +5,17 @@
  * prints, exits or reads the environment: a caller prints the record with
  * pb_error_format().  A pb_error belongs to one thread at a time; errors go
  * to the record of the failing call, never to a global "last error".
+ *
+ * Threads: every function here is reentrant.
+ *
+ * Options structs (pb_*_options) start with `size_t struct_size`: set it to
+ * sizeof the struct, or leave it 0, which means the size this version of
+ * the library was built with.  A zero-initialised struct (or a NULL
+ * pointer) means every default.  A later version may add fields at the
+ * end; it reads only the fields within the caller's struct_size.  A size
+ * the library does not know (larger than its own, or smaller than the
+ * first version's) is PB_ERR_INVALID_ARGUMENT with a message naming the
+ * struct, before anything else is done.
  */
 #ifndef PAINTBAKE_CORE_H
 #define PAINTBAKE_CORE_H

@@ -14,6 +14,10 @@
  * share it across any number of threads; pb_mip_sample() never allocates,
  * never fails and writes into the caller's buffer.
  *
+ * Ownership: images and pyramids the library makes are the caller's
+ * (pb_image_destroy, pb_mip_destroy); a pyramid copies its image; level
+ * pointers it returns are borrowed from it.
+ *
  * Threads: every function here is reentrant.  Errors of libpng, libtiff and
  * OpenEXRCore are routed into the caller's pb_error through per-file
  * handlers (libpng error_ptr, libtiff 4.5 TIFFOpenOptions handlers,
@@ -41,6 +45,7 @@ typedef struct pb_image {
 
 /* Options of pb_image_read(); zero-initialised (or NULL) = defaults. */
 typedef struct pb_image_read_options {
+    size_t struct_size; /* sizeof(pb_image_read_options), or 0 for this version's (core.h) */
     size_t
         max_pixels; /* width * height above this is PB_ERR_LIMIT; 0 = PB_IMAGE_DEFAULT_MAX_PIXELS */
 } pb_image_read_options;
@@ -71,7 +76,9 @@ typedef struct pb_image_read_options {
 PB_API pb_result pb_image_read(const char *path, const pb_image_read_options *options,
                                pb_image **out_image, pb_error *err);
 
-/* A new zero-filled image.  channels 1..4, width and height >= 1. */
+/* A new zero-filled image into *out_image (the caller destroys it).
+ * channels 1..4, width and height >= 1, else PB_ERR_INVALID_ARGUMENT;
+ * PB_ERR_LIMIT when the size overflows, PB_ERR_NO_MEMORY. */
 PB_API pb_result pb_image_create(uint32_t width, uint32_t height, uint32_t channels,
                                  pb_image **out_image, pb_error *err);
 
@@ -92,6 +99,10 @@ PB_API void pb_image_srgb_to_linear(pb_image *image, uint32_t color_channels);
 /* Writers.  Each writes to a temporary file beside `path` and renames it
  * into place, so `path` is either the complete new file or untouched.
  * Values are clamped to [0,1] for integer formats and rounded to nearest.
+ * The image is only read.  Errors name the file: PB_ERR_INVALID_ARGUMENT
+ * (NULL, a bit depth or channel count the format does not take), PB_ERR_IO
+ * (the file cannot be written; the temporary file is removed),
+ * PB_ERR_NO_MEMORY.
  *
  * PNG: bit_depth 8 or 16; gray / gray+alpha / RGB / RGBA by channel count.
  * encode_srgb != 0 applies pb_linear_to_srgb to the colour channels (not
@@ -124,6 +135,7 @@ typedef enum pb_mip_alpha {
 
 /* Options of pb_mip_create(); zero-initialised (or NULL) = defaults. */
 typedef struct pb_mip_options {
+    size_t struct_size; /* sizeof(pb_mip_options), or 0 for this version's (core.h) */
     pb_mip_alpha alpha;
     float max_anisotropy; /* ratio of footprint major/minor axis honoured; 0 = 16; >= 1 */
 } pb_mip_options;

@@ -5,8 +5,15 @@
  * tags OpenSubdiv's regression shapes carry (creases, corners, holes,
  * boundary interpolation, crease method, triangle rule).  It is created
  * only through pb_mesh_create() or a reader, which validate it, so every
- * pb_mesh a caller holds is well formed.  Immutable after creation: share
- * it freely across threads.
+ * pb_mesh a caller holds is well formed.
+ *
+ * Ownership: a mesh from pb_mesh_create or a reader is the caller's, freed
+ * with pb_mesh_destroy; its arrays belong to it.  What a description or
+ * the options point to is only read during the call.
+ *
+ * Threads: immutable after creation: share a mesh freely across threads.
+ * The readers are reentrant; warnings go to the caller's diagnostics sink
+ * on the calling thread.
  */
 #ifndef PAINTBAKE_MESH_H
 #define PAINTBAKE_MESH_H
@@ -34,28 +41,31 @@ typedef enum pb_triangle_rule {
     PB_TRIANGLES_SMOOTH = 1   /* OpenSubdiv's TRI_SUB_SMOOTH edge weights */
 } pb_triangle_rule;
 
-/* Where a setting came from, for the header line of `paintbake dice`. */
-typedef enum pb_setting_source {
-    PB_SETTING_DEFAULT = 0,
-    PB_SETTING_TAG = 1,
-    PB_SETTING_COMMAND_LINE = 2
-} pb_setting_source;
-
 /* Sharpness at or above this is infinite (OpenSubdiv's Sdc::Crease::SHARPNESS_INFINITE). */
 #define PB_SHARPNESS_INFINITE 10.0f
 
-/* A setting whose source is PB_SETTING_DEFAULT takes the default value
- * (EDGE_AND_CORNER, UNIFORM, CATMARK) whatever its value field holds, so a
- * zero-initialised pb_mesh_settings means the defaults; to choose a value,
- * also set its source to PB_SETTING_TAG or PB_SETTING_COMMAND_LINE. */
+/* The subdivision rules of a mesh, as plain values (OpenSubdiv's
+ * Sdc::Options). */
 typedef struct pb_mesh_settings {
     pb_boundary_interp boundary;
     pb_crease_method crease_method;
     pb_triangle_rule triangles;
-    pb_setting_source boundary_source;
-    pb_setting_source crease_method_source;
-    pb_setting_source triangles_source;
 } pb_mesh_settings;
+
+/* The defaults: EDGE_AND_CORNER, UNIFORM, CATMARK (what OpenSubdiv's
+ * regression shapes assume when a file has no tag). */
+static inline pb_mesh_settings pb_mesh_settings_default(void)
+{
+    pb_mesh_settings s = {PB_BOUNDARY_EDGE_AND_CORNER, PB_CREASE_UNIFORM, PB_TRIANGLES_CATMARK};
+    return s;
+}
+
+/* Bits of pb_mesh.settings_stated: the settings a mesh file gave with a tag. */
+enum {
+    PB_MESH_STATED_BOUNDARY = 1u << 0,      /* `t interpolateboundary` */
+    PB_MESH_STATED_CREASE_METHOD = 1u << 1, /* `t creasemethod` */
+    PB_MESH_STATED_TRIANGLES = 1u << 2      /* `t smoothtriangles` */
+};
 
 /* The description pb_mesh_create() copies from (OpenSubdiv's
  * Far::TopologyDescriptor, in doubles).  All arrays are borrowed. */
@@ -72,8 +82,8 @@ typedef struct pb_mesh_desc {
     const uint32_t *corner_vertices; /* corner_count */
     const float *corner_sharpness;   /* corner_count; negative is taken as 0 */
     size_t hole_count;
-    const uint32_t *hole_faces; /* hole_count */
-    pb_mesh_settings settings;  /* zero-initialised = defaults */
+    const uint32_t *hole_faces;       /* hole_count */
+    const pb_mesh_settings *settings; /* copied; NULL = pb_mesh_settings_default() */
 } pb_mesh_desc;
 
 typedef struct pb_mesh {
@@ -92,6 +102,9 @@ typedef struct pb_mesh {
     size_t hole_count;
     uint32_t *hole_faces; /* sorted, unique */
     pb_mesh_settings settings;
+    /* PB_MESH_STATED_* bits: the settings the OBJ file gave by a tag (the
+     * others are the defaults); 0 for a mesh from pb_mesh_create. */
+    uint32_t settings_stated;
 } pb_mesh;
 
 /* Limits a reader enforces before it allocates; zero fields mean defaults
@@ -104,6 +117,7 @@ typedef struct pb_mesh_limits {
 } pb_mesh_limits;
 
 typedef struct pb_mesh_read_options {
+    size_t struct_size; /* sizeof(pb_mesh_read_options), or 0 for this version's (core.h) */
     pb_mesh_limits limits;
     pb_diagnostics diagnostics; /* unknown tags and ignored lines are reported here */
 } pb_mesh_read_options;
@@ -149,7 +163,8 @@ PB_API pb_result pb_mesh_create(const pb_mesh_desc *desc, pb_mesh **out_mesh, pb
  * int, same rule), `t hole` (face indices), `t interpolateboundary 1/0/0 k`
  * (0 none, 1 edge-and-corner, 2 edge-only), `t creasemethod 0/0/1
  * normal|chaikin`, `t smoothtriangles 0/0/1 catmark|smooth`.  A setting
- * from a tag has source PB_SETTING_TAG; others are PB_SETTING_DEFAULT.
+ * without its tag takes the default; mesh->settings_stated says which tags
+ * the file gave.
  * Other tag names (vertexedit, edgeedit, faceedit...) are skipped with a
  * warning to options->diagnostics.  Stricter than OpenSubdiv's harness: a
  * known tag that is malformed (counts that do not parse, fewer or more

@@ -10,9 +10,11 @@
 #include "paintbake/camera.h"
 #include "paintbake/scene.h"
 #include "paintbake/paint.h"
+#include "paintbake/shader.h"
 #include "paintbake/texture.h"
 #include "paintbake/bake.h"
 #include "paintbake/sampler.h"
+#include "paintbake/raster.h"
 #include "paintbake/render.h"
 
 #endif

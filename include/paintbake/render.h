@@ -6,7 +6,7 @@
  * micropolygon per `mp_size` pixels, so rates are mostly not powers of two),
  * its grid vertices are shaded through a pb_shader (live projection paint or
  * a bake: the renderer cannot tell), lit with a head light, and rasterised
- * into a z-buffer (src/raster/raster.h: two triangles per micropolygon, the
+ * into a z-buffer (paintbake/raster.h: two triangles per micropolygon, the
  * shaded values interpolated across them).
  *
  * The geometry drawn and the paint are separate inputs, as in a renderer:
@@ -23,6 +23,9 @@
  * linear float RGBA (alpha = 1 where the surface covers the pixel centre,
  * 0 on the background), to be written with pb_image_write_png(...,
  * encode_srgb=1) or pb_image_write_exr.
+ *
+ * Ownership: the image pb_render_run makes is the caller's
+ * (pb_image_destroy); the shader and geometry are borrowed for the call.
  *
  * Threads: pb_render_run uses options->thread_count threads, the calling
  * thread being one of them (each with its own shader and dice workspaces
@@ -60,6 +63,7 @@ typedef enum pb_render_lighting {
 
 /* Zero-initialised fields take the defaults given. */
 typedef struct pb_render_options {
+    size_t struct_size;     /* sizeof(pb_render_options), or 0 for this version's (core.h) */
     pb_camera camera;       /* required */
     uint32_t width, height; /* required, 1..16384 each */
     double mp_size;         /* target micropolygon edge in pixels; 0 = 1.0 */

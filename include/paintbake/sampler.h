@@ -4,7 +4,7 @@
  * and then asks for paint per quad grid (pb_sampler_grid) or per point
  * (pb_sampler_point), or wraps the sampler in a pb_shader
  * (pb_sampler_create_shader) so that code written against
- * pb_shader_shade_grid (paintbake/paint.h) shades baked paint unchanged.
+ * pb_shader_shade_grid (paintbake/shader.h) shades baked paint unchanged.
  *
  * Lookups follow the dicing rate n (1/du, 1/dv for a point):
  *  - at n = 2^j <= 2^K (K = the quad's finest baked level) in the bake's
@@ -17,42 +17,32 @@
  *    levels blends them linearly in log2(rate); a rate above 2^K uses level
  *    K, a rate below 1 level 0.
  *
- * Texture files are opened on first use; their tiles are read through
- * pb_texture_read_tile into a cache bounded by options.cache_bytes (least
- * recently used tiles are evicted first, to the resolution of one cache
- * miss: tiles used between two misses are evicted in any order among
- * themselves; the bound holds after every call, even for a cap smaller than
- * one tile: such a tile is read, used and dropped).  Tiles are held as
- * 32-bit floats (tile_width x tile_height x channels x 4 bytes), or in the
- * file's type with options.compact_tiles (x 2 bytes for a half file).
- * Outside the cap: each open file's table of 16 bytes per tile; each TIFF
- * descriptor's buffers (a tile in the file's type, and libtiff's for a
- * compressed tile); 64 bytes per thread that has looked up; each thread
- * that is reading a missing tile holds that one tile's buffer for the
- * duration of the read; a tile evicted while other threads may still read
- * it is freed once those reads have ended (at the next miss after them);
- * and each thread that makes point lookups keeps a copy of the last quad's
- * blocks (at most 27.5 KB, thread-local).  Cache hits never allocate; a
- * miss allocates the tile it reads.
+ * Memory: decoded tiles are kept in a cache bounded by options.cache_bytes,
+ * the least recently used evicted first; the bound holds after every call,
+ * even for a cap smaller than one tile (such a tile is read, used and
+ * dropped).  Tiles are held as 32-bit floats, or in the file's type with
+ * options.compact_tiles.  Outside the cap the sampler keeps a small,
+ * fixed amount per open texture file, per file descriptor and per thread
+ * that has looked up (src/sampler/sampler.c lists it).  A cache hit never
+ * allocates; a miss allocates the tile it reads.
  *
- * Descriptors: at most options.max_open_files texture files hold file
- * descriptors at once (a per-quad bake has a file per quad and variable,
- * more than a process may open); beyond it the files read least recently
- * close theirs, keeping everything read at the open, and reopen on their
- * next miss, after checking that the path still names the file first
- * opened (device, inode, size, modification time).  A file replaced since
- * fails that lookup with PB_ERR_IO rather than mixing two bakes.  A TIFF
- * file read by several threads at once may open up to 8 descriptors, so
- * its tiles decode in parallel (docs/texture-files.md).
+ * Files: texture files are opened on first use.  At most
+ * options.max_open_files of them hold file descriptors at once; beyond it
+ * the files read least recently close theirs and reopen on their next
+ * miss, after checking that the path still names the file first opened.
+ * A file replaced since fails that lookup with PB_ERR_IO rather than mixing
+ * two bakes.
+ *
+ * Ownership: the caller owns the pb_sampler and closes it with
+ * pb_sampler_close.  Names, tables and file records it returns are
+ * borrowed and valid until then.  A shader made by pb_sampler_create_shader
+ * borrows the sampler, which must outlive it.
  *
  * Threads: a pb_sampler is internally synchronised: any number of threads
- * may look up on one handle at once.  The manifest tables are immutable
- * after pb_sampler_open; a cache hit takes no lock and writes nothing that
- * other threads write (an epoch announced in the thread's own record keeps
- * the tile alive while it is read); misses insert and evict under one
- * mutex, never held during file I/O; lazy file opening takes another.  A
- * shader made by pb_sampler_create_shader borrows the sampler, which must
- * outlive it.
+ * may look up on one handle at once, and a lookup whose tiles are cached
+ * never waits for another thread's file I/O.  The manifest's tables are
+ * immutable after pb_sampler_open.  pb_sampler_close may not run
+ * concurrently with any other call on the handle.
  *
  * Errors: a missing, truncated or corrupt manifest or texture file, a
  * version this build does not know (PB_ERR_VERSION), or a lookup outside
@@ -65,7 +55,7 @@
 #define PAINTBAKE_SAMPLER_H
 
 #include "paintbake/core.h"
-#include "paintbake/paint.h"
+#include "paintbake/shader.h"
 #include "paintbake/subdiv.h"
 #include "paintbake/texture.h"
 
@@ -77,23 +67,21 @@ typedef struct pb_sampler pb_sampler;
 
 /* Zero-initialised (or NULL) = defaults. */
 typedef struct pb_sampler_options {
+    size_t struct_size; /* sizeof(pb_sampler_options), or 0 for this version's (core.h) */
     /* Bytes of decoded tiles kept in memory; 0 = 256 MiB. */
     size_t cache_bytes;
     /* Limits for every texture file (see pb_texture_open). */
     pb_texture_open_options texture;
-    /* Texture files holding descriptors at once; 0 = an eighth of the
-     * process's RLIMIT_NOFILE, between 16 and 512.  A per-quad bake has a
-     * file per quad and variable: beyond the cap, the files read least
-     * recently close their descriptors (keeping what was read at the open)
-     * and reopen on their next tile miss, refusing a file replaced since
-     * (PB_ERR_IO). */
+    /* Texture files holding descriptors at once (a per-quad bake has a file
+     * per quad and variable, more than a process may open); 0 = an eighth
+     * of the process's RLIMIT_NOFILE, between 16 and 512.  See "Files"
+     * above for what happens beyond it. */
     size_t max_open_files;
     /* Nonzero: hold tiles in the file's type (half, uint8, uint16), so the
      * cache's bytes hold two (four) times as many tiles, at the price of a
-     * conversion on every read: no slower on random point lookups, which
-     * wait for memory, but 1-3 ns more per micropolygon on grids
-     * (BENCHMARKS.md, "Sampler").  0, the default: 32-bit floats.  A value
-     * is turned into the same float either way. */
+     * conversion on every read (grids are slower, BENCHMARKS.md "Sampler").
+     * 0, the default: 32-bit floats.  A value is turned into the same float
+     * either way. */
     int compact_tiles;
 } pb_sampler_options;
 
@@ -133,6 +121,10 @@ PB_API size_t pb_sampler_quad_count(const pb_sampler *sampler, size_t subdiv);
 PB_API size_t pb_sampler_variable_count(const pb_sampler *sampler);
 PB_API const char *pb_sampler_variable_name(const pb_sampler *sampler, size_t variable);
 PB_API uint32_t pb_sampler_variable_channels(const pb_sampler *sampler, size_t variable);
+/* The index of the subdiv / variable called `name` into *out_index, as
+ * pb_shader_find_*: PB_ERR_INVALID_ARGUMENT (NULL sampler, name or
+ * out_index), PB_ERR_NOT_FOUND "no subdiv named 'x' (the bake has: a, b)"
+ * with the manifest in err->file. */
 PB_API pb_result pb_sampler_find_subdiv(const pb_sampler *sampler, const char *name,
                                         size_t *out_index, pb_error *err);
 PB_API pb_result pb_sampler_find_variable(const pb_sampler *sampler, const char *name,

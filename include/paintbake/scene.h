@@ -139,10 +139,11 @@ enum {
 
 /* Zero-initialised = defaults. */
 typedef struct pb_scene_read_options {
-    uint32_t flags;             /* PB_SCENE_READ_* */
-    size_t max_file_bytes;      /* the scene JSON file; 0 = 64 MiB */
-    pb_mesh_read_options mesh;  /* used for every mesh the scene reads; when its
-                                 * diagnostics are unset, `diagnostics` gets them */
+    size_t struct_size;        /* sizeof(pb_scene_read_options), or 0 for this version's (core.h) */
+    uint32_t flags;            /* PB_SCENE_READ_* */
+    size_t max_file_bytes;     /* the scene JSON file; 0 = 64 MiB */
+    pb_mesh_read_options mesh; /* used for every mesh the scene reads; when its
+                                * diagnostics are unset, `diagnostics` gets them */
     pb_diagnostics diagnostics; /* non-fatal warnings (e.g. a pose mesh's own
                                  * subdivision tags, which are ignored) */
 } pb_scene_read_options;
@@ -163,12 +164,14 @@ PB_API pb_result pb_scene_read(const char *path, const pb_scene_read_options *op
 /* Frees a scene and everything it loaded.  Accepts NULL. */
 PB_API void pb_scene_destroy(pb_scene *scene);
 
-/* Index of the variable / subdiv named `name`, or PB_ERR_NOT_FOUND (with a
- * message naming it; err may be NULL). */
-PB_API pb_result pb_scene_variable_index(const pb_scene *scene, const char *name, size_t *out_index,
-                                         pb_error *err);
-PB_API pb_result pb_scene_subdiv_index(const pb_scene *scene, const char *name, size_t *out_index,
-                                       pb_error *err);
+/* The index of the variable / subdiv named `name` into *out_index, as
+ * pb_shader_find_*: PB_ERR_INVALID_ARGUMENT (NULL scene, name or
+ * out_index), PB_ERR_NOT_FOUND "no variable named 'x' (the scene has: a,
+ * b)"; err may be NULL. */
+PB_API pb_result pb_scene_find_variable(const pb_scene *scene, const char *name, size_t *out_index,
+                                        pb_error *err);
+PB_API pb_result pb_scene_find_subdiv(const pb_scene *scene, const char *name, size_t *out_index,
+                                      pb_error *err);
 
 /* Total number of pose-view pairs of subdiv `subdiv_index`. */
 PB_API size_t pb_scene_view_pair_count(const pb_scene *scene, size_t subdiv_index);

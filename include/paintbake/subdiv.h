@@ -16,8 +16,14 @@
  * refinement toward extraordinary vertices and semi-sharp creases until every
  * sample lies on a regular patch, and limit masks at extraordinary vertices.
  *
+ * Ownership: the caller owns every pb_subdiv and pb_dice_workspace it
+ * creates and destroys them; what a surface returns (its mesh, its
+ * positions) is borrowed from it.  Dicing writes into arrays the caller
+ * owns (pb_grid).
+ *
  * Threads: a pb_subdiv is immutable once created and may be shared by any
- * number of threads; each thread dices with its own pb_dice_workspace.
+ * number of threads; each thread dices with its own pb_dice_workspace (a
+ * workspace is used by one thread at a time).
  */
 #ifndef PAINTBAKE_SUBDIV_H
 #define PAINTBAKE_SUBDIV_H
@@ -40,12 +46,17 @@ typedef enum pb_sample_mode {
 /* Largest dicing rate accepted (a 4096 x 4096 grid). */
 #define PB_MAX_DICE_RATE 4096u
 
-/* Builds the surface of `mesh`.  The mesh is copied: the caller may destroy
- * it afterwards. */
+/* Builds the surface of `mesh` into *out_subdiv (NULL on failure).  The
+ * mesh is copied: the caller may destroy it afterwards.  Errors:
+ * PB_ERR_INVALID_ARGUMENT (NULL), PB_ERR_LIMIT (a mesh too large to
+ * subdivide), PB_ERR_NO_MEMORY. */
 PB_API pb_result pb_subdiv_create(const pb_mesh *mesh, pb_subdiv **out_subdiv, pb_error *err);
 
 /* A surface with the topology and tags of `base` and other vertex positions
- * (a pose).  `positions` holds base's vertex count * 3 doubles and is copied. */
+ * (a pose).  `positions` holds base's vertex count * 3 doubles and is
+ * copied; `base` may be destroyed before the pose.  Errors:
+ * PB_ERR_INVALID_ARGUMENT (NULL), PB_ERR_INVALID_INPUT (another vertex
+ * count, a non-finite coordinate), PB_ERR_NO_MEMORY. */
 PB_API pb_result pb_subdiv_create_posed(const pb_subdiv *base, const double *positions,
                                         size_t vertex_count, pb_subdiv **out_subdiv, pb_error *err);
 
@@ -81,7 +92,9 @@ PB_API uint32_t pb_subdiv_face_quad_count(const pb_subdiv *subdiv, uint32_t face
 PB_API int pb_subdiv_ptex_has_surface(const pb_subdiv *subdiv, uint32_t ptex);
 
 /* Per-thread scratch for dicing; dicing never allocates once the workspace
- * has grown to the largest neighbourhood it met. */
+ * has grown to the largest neighbourhood it met.  A workspace is not tied to
+ * one surface.  Errors: PB_ERR_INVALID_ARGUMENT (NULL), PB_ERR_NO_MEMORY.
+ * pb_dice_workspace_destroy accepts NULL. */
 PB_API pb_result pb_dice_workspace_create(pb_dice_workspace **out_workspace, pb_error *err);
 PB_API void pb_dice_workspace_destroy(pb_dice_workspace *workspace);
 
@@ -101,13 +114,19 @@ PB_API size_t pb_grid_point_count(uint32_t rate, pb_sample_mode mode);
 PB_API void pb_grid_point_uv(uint32_t rate, pb_sample_mode mode, size_t index, double *out_u,
                              double *out_v);
 
-/* Dices ptex face `ptex` at `rate` (1..PB_MAX_DICE_RATE) into `out`. */
+/* Dices ptex face `ptex` at `rate` (1..PB_MAX_DICE_RATE) into `out`, whose
+ * non-NULL arrays hold pb_grid_point_count(rate, mode) points.  Errors:
+ * PB_ERR_INVALID_ARGUMENT (NULL, a rate or mode out of range, a ptex face
+ * without surface), PB_ERR_NOT_FOUND (a ptex id out of range),
+ * PB_ERR_NO_MEMORY (the workspace could not grow); `out` is then
+ * unspecified. */
 PB_API pb_result pb_subdiv_dice(const pb_subdiv *subdiv, uint32_t ptex, uint32_t rate,
                                 pb_sample_mode mode, pb_dice_workspace *workspace,
                                 const pb_grid *out, pb_error *err);
 
 /* Evaluates `count` arbitrary points (uv: 2 per point, each in [0,1]) of one
- * ptex face into `out` (arrays of `count` entries). */
+ * ptex face into `out` (arrays of `count` entries).  Errors as for
+ * pb_subdiv_dice, and PB_ERR_INVALID_ARGUMENT for a (u,v) outside [0,1]. */
 PB_API pb_result pb_subdiv_eval(const pb_subdiv *subdiv, uint32_t ptex, size_t count,
                                 const double *uv, pb_dice_workspace *workspace, const pb_grid *out,
                                 pb_error *err);

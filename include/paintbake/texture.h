@@ -35,6 +35,13 @@
  * with its own lock, opened as contention needs them: see
  * docs/texture-files.md).  The info and metadata it returns are immutable
  * until close.
+ *
+ * Ownership: a writer and an open texture are the caller's
+ * (pb_texture_writer_close, pb_texture_close); the info and metadata a
+ * texture returns are borrowed from it; pixel buffers are the caller's.
+ *
+ * Errors: every fallible call fills the caller's pb_error with the file in
+ * err->file and, for a read, the level and tile in err->where.
  */
 #ifndef PAINTBAKE_TEXTURE_H
 #define PAINTBAKE_TEXTURE_H
@@ -133,10 +140,9 @@ typedef struct pb_texture_desc {
     uint32_t flags; /* PB_TEXTURE_WRITE_* */
 } pb_texture_desc;
 
-/* The zlib level used when pb_texture_desc.zip_level is 0, chosen by
- * measurement (BENCHMARKS.md, "Bake"): on the bench bake, level 1 files are
- * 5.6% larger than at zlib's default 6, and the bake's CPU time outside the
- * paint evaluation is 30-40% lower. */
+/* The zlib level used when pb_texture_desc.zip_level is 0: the fastest,
+ * chosen by measurement (BENCHMARKS.md, "Bake": the files grow a little,
+ * the bake's time outside the paint evaluation drops much more). */
 #define PB_TEXTURE_DEFAULT_ZIP_LEVEL 1
 
 enum {
@@ -204,6 +210,7 @@ PB_API pb_result pb_texture_write(const char *path, const pb_texture_desc *desc,
 /* Safety limits, checked before anything is allocated.  Zero means the
  * default noted. */
 typedef struct pb_texture_open_options {
+    size_t struct_size; /* sizeof(pb_texture_open_options), or 0 for this version's (core.h) */
     uint32_t max_width, max_height; /* per level; default 1 << 17 */
     size_t max_metadata_bytes;      /* the TIFF description / EXR attributes; default 256 MiB */
 } pb_texture_open_options;

@@ -24,6 +24,7 @@
 #define _GNU_SOURCE
 #include "bake/bake_internal.h"
 #include "bake/manifest.h"
+#include "core/struct_size.h"
 #include "core/checked.h"
 #include "core/names.h"
 
@@ -1653,6 +1654,8 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
     if (!scene || !out_dir || !out_dir[0])
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "pb_bake_run: NULL scene or empty output directory");
+    if (PB_CHECK_OPTIONS(options, pb_bake_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     if (scene->variable_count > 64)
         return pb_error_set(err, PB_ERR_LIMIT, NULL, 0, "bake: more than 64 variables");
     bake *b = calloc(1, sizeof *b);

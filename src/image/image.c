@@ -10,6 +10,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "image/image_internal.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
 #include "core/names.h"
 
@@ -97,6 +98,8 @@ pb_result pb_image_read(const char *path, const pb_image_read_options *options,
     *out_image = NULL;
     if (path == NULL)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "path is NULL");
+    if (PB_CHECK_OPTIONS(options, pb_image_read_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     size_t max_pixels =
         options && options->max_pixels ? options->max_pixels : PB_IMAGE_DEFAULT_MAX_PIXELS;
     FILE *f = fopen(path, "rb");

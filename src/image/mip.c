@@ -22,6 +22,7 @@
  * uses the stack, so any number of threads may sample one pyramid. */
 #include "paintbake/image.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
 
 #include <math.h>
@@ -85,7 +86,9 @@ pb_result pb_mip_create(const pb_image *image, const pb_mip_options *options,
         image->channels < 1 || image->channels > 4)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "pb_mip_create: image is NULL, empty or has a bad channel count");
-    pb_mip_options opt = options ? *options : (pb_mip_options){PB_MIP_ALPHA_AUTO, 0.0f};
+    if (PB_CHECK_OPTIONS(options, pb_mip_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
+    pb_mip_options opt = options ? *options : (pb_mip_options){.alpha = PB_MIP_ALPHA_AUTO};
     uint32_t nc = image->channels;
     int alpha = -1;
     switch (opt.alpha) {

@@ -321,11 +321,7 @@ static pb_result check_corners(const pb_mesh_desc *d, uint32_t *out_index, size_
 static pb_result check_settings(const pb_mesh_settings *in, pb_mesh_settings *out, pb_error *err)
 {
     const char *bad = NULL;
-    if ((unsigned)in->boundary_source > PB_SETTING_COMMAND_LINE ||
-        (unsigned)in->crease_method_source > PB_SETTING_COMMAND_LINE ||
-        (unsigned)in->triangles_source > PB_SETTING_COMMAND_LINE)
-        bad = "a setting source is not a pb_setting_source value";
-    else if ((unsigned)in->boundary > PB_BOUNDARY_EDGE_ONLY)
+    if ((unsigned)in->boundary > PB_BOUNDARY_EDGE_ONLY)
         bad = "boundary interpolation is not a pb_boundary_interp value";
     else if ((unsigned)in->crease_method > PB_CREASE_CHAIKIN)
         bad = "crease method is not a pb_crease_method value";
@@ -337,14 +333,6 @@ static pb_result check_settings(const pb_mesh_settings *in, pb_mesh_settings *ou
         return PB_ERR_INVALID_INPUT;
     }
     *out = *in;
-    /* A setting whose source is "default" takes the default value, so a
-     * zero-initialised pb_mesh_settings means the defaults. */
-    if (out->boundary_source == PB_SETTING_DEFAULT)
-        out->boundary = PB_BOUNDARY_EDGE_AND_CORNER;
-    if (out->crease_method_source == PB_SETTING_DEFAULT)
-        out->crease_method = PB_CREASE_UNIFORM;
-    if (out->triangles_source == PB_SETTING_DEFAULT)
-        out->triangles = PB_TRIANGLES_CATMARK;
     return PB_OK;
 }
 
@@ -414,7 +402,8 @@ pb_result pb_mesh_create_checked(const pb_mesh_desc *d, pb_mesh **out_mesh, pb_e
         }
     }
     pb_mesh_settings settings;
-    r = check_settings(&d->settings, &settings, err);
+    const pb_mesh_settings defaults = pb_mesh_settings_default();
+    r = check_settings(d->settings ? d->settings : &defaults, &settings, err);
     if (r != PB_OK)
         return r;
     uint32_t total = 0;

@@ -12,8 +12,9 @@
  * bounded for any rate; only single-chunk grids are cached across calls.
  */
 #include "paint/live_internal.h"
-#include "paint/shader_backend.h"
+#include "shader/shader_backend.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
 
 #include <math.h>
@@ -436,6 +437,8 @@ pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_options *op
     *out_shader = NULL;
     if (!scene)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "live shader: NULL scene");
+    if (PB_CHECK_OPTIONS(options, pb_live_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     pb_live_options opt = options ? *options : (pb_live_options){0};
     if (opt.depth_supersample == 0)
         opt.depth_supersample = 2;

@@ -17,7 +17,7 @@
 #include "paint/live_internal.h"
 
 #include "core/checked.h"
-#include "raster/raster.h"
+#include "paintbake/raster.h"
 
 #include <math.h>
 #include <pthread.h>

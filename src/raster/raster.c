@@ -8,8 +8,9 @@
  * coordinates, so the value at a pixel centre is that of the triangle's
  * plane, not a screen-space blend.
  */
-#include "raster/raster.h"
+#include "paintbake/raster.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
 
 #include <math.h>
@@ -264,6 +265,8 @@ pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
                            pb_raster_target *target, const pb_raster_options *options,
                            pb_error *err)
 {
+    if (PB_CHECK_OPTIONS(options, pb_raster_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     pb_raster_options opt = options ? *options : (pb_raster_options){0};
     if (opt.mp_size <= 0.0)
         opt.mp_size = 1.0;

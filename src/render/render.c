@@ -24,9 +24,10 @@
 #define _POSIX_C_SOURCE 200809L
 #include "paintbake/render.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
 #include "core/names.h"
-#include "raster/raster.h"
+#include "paintbake/raster.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -363,6 +364,8 @@ pb_result pb_render_run(const pb_subdiv *geometry, const pb_shader *shader, size
     if (!out_image)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "render: NULL out_image");
     *out_image = NULL;
+    if (PB_CHECK_OPTIONS(options, pb_render_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     render_job job;
     memset(&job, 0, sizeof job);
     pb_result r = check_options(geometry, shader, subdiv, variable, options, &job.o, err);

@@ -20,10 +20,37 @@
  * (sampler_grid.c) fetches its blocks once and does the lerps separably,
  * in the same order as a point lookup, so a grid is bit for bit its points
  * looked up one by one.
+ *
+ * Memory outside the cache's cap (sampler.h promises it is small and
+ * fixed): each open file's table of 16 bytes per tile; each TIFF
+ * descriptor's buffers (a tile in the file's type, and libtiff's for a
+ * compressed tile); 64 bytes per thread that has looked up (its epoch
+ * record); each thread that is reading a missing tile holds that one
+ * tile's buffer for the duration of the read; a tile evicted while other
+ * threads may still read it is freed once those reads have ended (at the
+ * next miss after them); and each thread that makes point lookups keeps a
+ * thread-local copy of the last quad's blocks.  Tiles in the cache cost
+ * tile_width x tile_height x channels x 4 bytes, or the file's type's size
+ * per value with compact_tiles (x 2 for a half file).
+ *
+ * Descriptors: beyond max_open_files the files read least recently close
+ * their descriptors, keeping everything read at the open (info, tables),
+ * and reopen on their next miss, after comparing device, inode, size and
+ * modification time with the first open's.  A TIFF file read by several
+ * threads at once may open up to 8 descriptors of its own, so that its
+ * tiles decode in parallel (docs/texture-files.md).
+ *
+ * Locks: a cache hit takes no lock and writes nothing that other threads
+ * write (an epoch announced in the thread's own record keeps the tile
+ * alive while it is read, epoch.h); misses insert and evict under the
+ * cache's one mutex, never held during file I/O (tile_cache.c); the lazy
+ * open of a texture file takes open_lock.
  */
 #include "sampler/sampler_lookup.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
+#include "core/find_name.h"
 #include "core/names.h"
 
 #include <errno.h>
@@ -92,6 +119,8 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
     *out_sampler = NULL;
     if (!path || !path[0])
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "sampler_open: no path");
+    if (PB_CHECK_OPTIONS(options, pb_sampler_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     pb_sampler *s = calloc(1, sizeof *s);
     if (!s)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
@@ -233,35 +262,23 @@ uint32_t pb_sampler_variable_channels(const pb_sampler *s, size_t variable)
 pb_result pb_sampler_find_subdiv(const pb_sampler *s, const char *name, size_t *out_index,
                                  pb_error *err)
 {
-    if (!s || !name || !out_index)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "find_subdiv: NULL argument");
-    for (size_t i = 0; i < s->subdiv_count; i++)
-        if (strcmp(s->subdivs[i].name, name) == 0) {
-            *out_index = i;
-            return PB_OK;
-        }
-    char names[256];
-    return pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0,
-                        "no subdiv named '%s' (the bake has: %s)", name,
-                        pb_name_list(names, sizeof names, s->subdivs, s->subdiv_count,
-                                     sizeof s->subdivs[0], offsetof(pb_sampler_subdiv, name)));
+    if (!s)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_sampler_find_subdiv: NULL argument");
+    return pb_find_name("pb_sampler_find_subdiv", s->subdivs, s->subdiv_count, sizeof s->subdivs[0],
+                        offsetof(pb_sampler_subdiv, name), "subdiv", "bake", s->manifest_path, name,
+                        out_index, err);
 }
 
 pb_result pb_sampler_find_variable(const pb_sampler *s, const char *name, size_t *out_index,
                                    pb_error *err)
 {
-    if (!s || !name || !out_index)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "find_variable: NULL argument");
-    for (size_t i = 0; i < s->variable_count; i++)
-        if (strcmp(s->variables[i].name, name) == 0) {
-            *out_index = i;
-            return PB_OK;
-        }
-    char names[256];
-    return pb_error_set(err, PB_ERR_NOT_FOUND, s->manifest_path, 0,
-                        "no variable named '%s' (the bake has: %s)", name,
-                        pb_name_list(names, sizeof names, s->variables, s->variable_count,
-                                     sizeof s->variables[0], offsetof(pb_sampler_variable, name)));
+    if (!s)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_sampler_find_variable: NULL argument");
+    return pb_find_name("pb_sampler_find_variable", s->variables, s->variable_count,
+                        sizeof s->variables[0], offsetof(pb_sampler_variable, name), "variable",
+                        "bake", s->manifest_path, name, out_index, err);
 }
 
 pb_result pb_sampler_get_quad(const pb_sampler *s, size_t subdiv, uint32_t ptex,

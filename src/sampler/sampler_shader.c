@@ -6,7 +6,7 @@
  * sampler. */
 #include "sampler/sampler_internal.h"
 
-#include "paint/shader_backend.h"
+#include "shader/shader_backend.h"
 
 #include <stdlib.h>
 

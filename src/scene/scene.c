@@ -17,11 +17,14 @@
  */
 #include "scene_internal.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
+#include "core/find_name.h"
 #include "core/names.h"
 
 #include <errno.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -276,6 +279,8 @@ pb_result pb_scene_read(const char *path, const pb_scene_read_options *options,
         *out_scene = NULL;
     if (path == NULL || out_scene == NULL)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL argument");
+    if (PB_CHECK_OPTIONS(options, pb_scene_read_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     pb_scene_read_options defaults;
     memset(&defaults, 0, sizeof defaults);
     if (options == NULL)
@@ -372,35 +377,26 @@ void pb_scene_destroy(pb_scene *scene)
     free(scene);
 }
 
-/* (the name is the first member of pb_scene_variable and pb_scene_subdiv) */
-static pb_result find_name(const char *what, const char *name, size_t count, size_t stride,
-                           const void *base, size_t *out_index, pb_error *err)
+pb_result pb_scene_find_variable(const pb_scene *scene, const char *name, size_t *out_index,
+                                 pb_error *err)
 {
-    for (size_t i = 0; i < count; i++) {
-        const char *n = *(char *const *)((const char *)base + i * stride);
-        if (n && name && strcmp(n, name) == 0) {
-            *out_index = i;
-            return PB_OK;
-        }
-    }
-    char names[256];
-    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no %s named '%s' (the scene has: %s)",
-                        what, name ? name : "(null)",
-                        pb_name_list(names, sizeof names, base, count, stride, 0));
+    if (!scene)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_scene_find_variable: NULL argument");
+    return pb_find_name("pb_scene_find_variable", scene->variables, scene->variable_count,
+                        sizeof(pb_scene_variable), offsetof(pb_scene_variable, name), "variable",
+                        "scene", NULL, name, out_index, err);
 }
 
-pb_result pb_scene_variable_index(const pb_scene *scene, const char *name, size_t *out_index,
-                                  pb_error *err)
+pb_result pb_scene_find_subdiv(const pb_scene *scene, const char *name, size_t *out_index,
+                               pb_error *err)
 {
-    return find_name("variable", name, scene->variable_count, sizeof(pb_scene_variable),
-                     scene->variables, out_index, err);
-}
-
-pb_result pb_scene_subdiv_index(const pb_scene *scene, const char *name, size_t *out_index,
-                                pb_error *err)
-{
-    return find_name("subdiv", name, scene->subdiv_count, sizeof(pb_scene_subdiv), scene->subdivs,
-                     out_index, err);
+    if (!scene)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_scene_find_subdiv: NULL argument");
+    return pb_find_name("pb_scene_find_subdiv", scene->subdivs, scene->subdiv_count,
+                        sizeof(pb_scene_subdiv), offsetof(pb_scene_subdiv, name), "subdiv", "scene",
+                        NULL, name, out_index, err);
 }
 
 size_t pb_scene_view_pair_count(const pb_scene *scene, size_t subdiv_index)

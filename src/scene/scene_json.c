@@ -534,7 +534,7 @@ static pb_result parse_view(jctx *c, const cJSON *v, void *element, const void *
             if (r != PB_OK)
                 break;
             size_t vi;
-            if (pb_scene_variable_index(scene, m->string, &vi, NULL) != PB_OK) {
+            if (pb_scene_find_variable(scene, m->string, &vi, NULL) != PB_OK) {
                 char list[256];
                 size_t used = 0;
                 list[0] = '\0';

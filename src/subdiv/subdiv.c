@@ -86,7 +86,7 @@ static pb_result copy_mesh(const pb_mesh *m, pb_mesh **out, pb_error *err)
                       .corner_sharpness = m->corner_sharpness,
                       .hole_count = m->hole_count,
                       .hole_faces = m->hole_faces,
-                      .settings = m->settings};
+                      .settings = &m->settings};
     pb_result r = pb_mesh_create(&d, out, err);
     free(sizes);
     return r;

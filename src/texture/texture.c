@@ -12,6 +12,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_internal.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
 #include "core/names.h"
 
@@ -820,6 +821,8 @@ pb_result pb_texture_open(const char *path, const pb_texture_open_options *optio
     *out = NULL;
     if (path == NULL)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL path");
+    if (PB_CHECK_OPTIONS(options, pb_texture_open_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     pb_texture_limits limits = {1u << 17, 1u << 17, (size_t)256 << 20};
     if (options) {
         if (options->max_width)

@@ -12,7 +12,9 @@ endforeach()
 # bound when PB_SANITIZE is set.
 set_tests_properties(cli.demo PROPERTIES ENVIRONMENT "PB_SANITIZE=${PB_SANITIZE}")
 
-# The helpers the subcommands share (tools/paintbake/cli_util.c), tested directly.
-pb_add_test_program(cli_util test_cli_util.c ${PROJECT_SOURCE_DIR}/tools/paintbake/cli_util.c)
+# The helpers the subcommands share (tools/paintbake/cli_*.c), tested directly.
+set(PB_CLI_HELPERS ${PROJECT_SOURCE_DIR}/tools/paintbake)
+pb_add_test_program(cli_util test_cli_util.c ${PB_CLI_HELPERS}/cli_args.c ${PB_CLI_HELPERS}/cli_library.c
+                    ${PB_CLI_HELPERS}/cli_text.c ${PB_CLI_HELPERS}/cli_ordered_writer.c)
 target_include_directories(cli_util PRIVATE ${PROJECT_SOURCE_DIR}/tools/paintbake)
 pb_add_cases(cli_util ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_util.c)

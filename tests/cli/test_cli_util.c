@@ -1,5 +1,5 @@
-/* The shared CLI helpers (tools/paintbake/cli_util.c): strict number parsing,
- * the option scanner, pb_format_g9 against the C library's printf("%.9g"),
+/* The shared CLI helpers (tools/paintbake/cli_*.c): strict number parsing,
+ * the option scanner, cli_format_g9 against the C library's printf("%.9g"),
  * and the ordered writer's output being independent of the thread count. */
 #define _POSIX_C_SOURCE 200809L
 #include "cli_util.h"
@@ -21,9 +21,9 @@ static int g9_matches(double x)
 {
     char want[64], got[64];
     snprintf(want, sizeof want, "%.9g", x);
-    int n = pb_format_g9(got, x);
+    int n = cli_format_g9(got, x);
     if (strcmp(want, got) != 0 || n != (int)strlen(want)) {
-        fprintf(stderr, "%a: printf gives '%s', pb_format_g9 '%s'\n", x, want, got);
+        fprintf(stderr, "%a: printf gives '%s', cli_format_g9 '%s'\n", x, want, got);
         return 0;
     }
     return 1;
@@ -70,48 +70,48 @@ PB_TEST(format_g9_matches_printf)
 PB_TEST(parse_u64_strict)
 {
     uint64_t v = 0;
-    PB_CHECK(pb_parse_u64("0", 0, 10, &v) == PB_NUMBER_OK && v == 0);
-    PB_CHECK(pb_parse_u64("4096", 1, 4096, &v) == PB_NUMBER_OK && v == 4096);
-    PB_CHECK(pb_parse_u64("+7", 0, 10, &v) == PB_NUMBER_OK && v == 7);
-    PB_CHECK(pb_parse_u64("18446744073709551615", 0, UINT64_MAX, &v) == PB_NUMBER_OK &&
+    PB_CHECK(cli_parse_u64("0", 0, 10, &v) == CLI_NUMBER_OK && v == 0);
+    PB_CHECK(cli_parse_u64("4096", 1, 4096, &v) == CLI_NUMBER_OK && v == 4096);
+    PB_CHECK(cli_parse_u64("+7", 0, 10, &v) == CLI_NUMBER_OK && v == 7);
+    PB_CHECK(cli_parse_u64("18446744073709551615", 0, UINT64_MAX, &v) == CLI_NUMBER_OK &&
              v == UINT64_MAX);
-    PB_CHECK(pb_parse_u64("18446744073709551616", 0, UINT64_MAX, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_u64("4097", 1, 4096, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_u64("0", 1, 4096, &v) == PB_NUMBER_RANGE);
+    PB_CHECK(cli_parse_u64("18446744073709551616", 0, UINT64_MAX, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_u64("4097", 1, 4096, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_u64("0", 1, 4096, &v) == CLI_NUMBER_RANGE);
     static const char *const bad[] = {"",    " 1",  "1 ", "-1",    "1e3", "0x10",
                                       "1.0", "++1", "+",  "1,000", "abc"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
-        PB_CHECK(pb_parse_u64(bad[i], 0, UINT64_MAX, &v) == PB_NUMBER_SYNTAX);
-    PB_CHECK(pb_parse_u64(NULL, 0, 1, &v) == PB_NUMBER_SYNTAX);
+        PB_CHECK(cli_parse_u64(bad[i], 0, UINT64_MAX, &v) == CLI_NUMBER_SYNTAX);
+    PB_CHECK(cli_parse_u64(NULL, 0, 1, &v) == CLI_NUMBER_SYNTAX);
 }
 
 PB_TEST(parse_i64_strict)
 {
     int64_t v = 0;
-    PB_CHECK(pb_parse_i64("-5", -10, 10, &v) == PB_NUMBER_OK && v == -5);
-    PB_CHECK(pb_parse_i64("-9223372036854775808", INT64_MIN, INT64_MAX, &v) == PB_NUMBER_OK &&
+    PB_CHECK(cli_parse_i64("-5", -10, 10, &v) == CLI_NUMBER_OK && v == -5);
+    PB_CHECK(cli_parse_i64("-9223372036854775808", INT64_MIN, INT64_MAX, &v) == CLI_NUMBER_OK &&
              v == INT64_MIN);
-    PB_CHECK(pb_parse_i64("9223372036854775807", INT64_MIN, INT64_MAX, &v) == PB_NUMBER_OK &&
+    PB_CHECK(cli_parse_i64("9223372036854775807", INT64_MIN, INT64_MAX, &v) == CLI_NUMBER_OK &&
              v == INT64_MAX);
-    PB_CHECK(pb_parse_i64("9223372036854775808", INT64_MIN, INT64_MAX, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_i64("-9223372036854775809", INT64_MIN, INT64_MAX, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_i64("-11", -10, 10, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_i64("--1", -10, 10, &v) == PB_NUMBER_SYNTAX);
-    PB_CHECK(pb_parse_i64("-", -10, 10, &v) == PB_NUMBER_SYNTAX);
+    PB_CHECK(cli_parse_i64("9223372036854775808", INT64_MIN, INT64_MAX, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_i64("-9223372036854775809", INT64_MIN, INT64_MAX, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_i64("-11", -10, 10, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_i64("--1", -10, 10, &v) == CLI_NUMBER_SYNTAX);
+    PB_CHECK(cli_parse_i64("-", -10, 10, &v) == CLI_NUMBER_SYNTAX);
 }
 
 PB_TEST(parse_double_strict)
 {
     double v = 0;
-    PB_CHECK(pb_parse_double("1.5", 0, 2, &v) == PB_NUMBER_OK && v == 1.5);
-    PB_CHECK(pb_parse_double("-2e-3", -1, 1, &v) == PB_NUMBER_OK && v == -2e-3);
-    PB_CHECK(pb_parse_double("2.5", 0, 2, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_double("inf", -INFINITY, INFINITY, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_double("nan", -INFINITY, INFINITY, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_double("1e999", -INFINITY, INFINITY, &v) == PB_NUMBER_RANGE);
-    PB_CHECK(pb_parse_double("", 0, 1, &v) == PB_NUMBER_SYNTAX);
-    PB_CHECK(pb_parse_double(" 1", 0, 1, &v) == PB_NUMBER_SYNTAX);
-    PB_CHECK(pb_parse_double("1x", 0, 1, &v) == PB_NUMBER_SYNTAX);
+    PB_CHECK(cli_parse_double("1.5", 0, 2, &v) == CLI_NUMBER_OK && v == 1.5);
+    PB_CHECK(cli_parse_double("-2e-3", -1, 1, &v) == CLI_NUMBER_OK && v == -2e-3);
+    PB_CHECK(cli_parse_double("2.5", 0, 2, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_double("inf", -INFINITY, INFINITY, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_double("nan", -INFINITY, INFINITY, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_double("1e999", -INFINITY, INFINITY, &v) == CLI_NUMBER_RANGE);
+    PB_CHECK(cli_parse_double("", 0, 1, &v) == CLI_NUMBER_SYNTAX);
+    PB_CHECK(cli_parse_double(" 1", 0, 1, &v) == CLI_NUMBER_SYNTAX);
+    PB_CHECK(cli_parse_double("1x", 0, 1, &v) == CLI_NUMBER_SYNTAX);
 }
 
 PB_TEST(args_forms)
@@ -119,20 +119,20 @@ PB_TEST(args_forms)
     char a0[] = "cmd", a1[] = "--rate", a2[] = "8", a3[] = "--level=3", a4[] = "mesh.obj",
          a5[] = "--flag", a6[] = "--", a7[] = "--not-an-option", a8[] = "-";
     char *argv[] = {a0, a1, a2, a3, a4, a5, a6, a7, a8};
-    pb_args args;
-    pb_args_init(&args, "test", 9, argv);
+    cli_args args;
+    cli_args_init(&args, "test", 9, argv);
     const char *value = NULL;
     int seen = 0;
-    while (pb_args_next(&args)) {
-        if (pb_args_value(&args, "--rate", &value)) {
+    while (cli_args_next(&args)) {
+        if (cli_args_value(&args, "--rate", &value)) {
             PB_CHECK(strcmp(value, "8") == 0);
             seen |= 1;
-        } else if (pb_args_value(&args, "--level", &value)) {
+        } else if (cli_args_value(&args, "--level", &value)) {
             PB_CHECK(strcmp(value, "3") == 0);
             seen |= 2;
-        } else if (pb_args_flag(&args, "--flag")) {
+        } else if (cli_args_flag(&args, "--flag")) {
             seen |= 4;
-        } else if (pb_args_is_positional(&args)) {
+        } else if (cli_args_is_positional(&args)) {
             if (strcmp(args.arg, "mesh.obj") == 0)
                 seen |= 8;
             else if (strcmp(args.arg, "--not-an-option") == 0)
@@ -149,19 +149,19 @@ PB_TEST(args_forms)
     /* A value option at the end without its value is a usage error. */
     char b1[] = "--rate";
     char *argv2[] = {a0, b1};
-    pb_args_init(&args, "test", 2, argv2);
-    PB_CHECK(pb_args_next(&args));
-    PB_CHECK(pb_args_value(&args, "--rate", &value));
+    cli_args_init(&args, "test", 2, argv2);
+    PB_CHECK(cli_args_next(&args));
+    PB_CHECK(cli_args_value(&args, "--rate", &value));
     PB_CHECK(args.failed && value == NULL);
 
     /* "--rate" does not match "--rates"; a flag given a value fails. */
     char c1[] = "--rates", c2[] = "--flag=1";
     char *argv3[] = {a0, c1, c2};
-    pb_args_init(&args, "test", 3, argv3);
-    PB_CHECK(pb_args_next(&args));
-    PB_CHECK(!pb_args_value(&args, "--rate", &value));
-    PB_CHECK(pb_args_next(&args));
-    PB_CHECK(pb_args_flag(&args, "--flag") && args.failed);
+    cli_args_init(&args, "test", 3, argv3);
+    PB_CHECK(cli_args_next(&args));
+    PB_CHECK(!cli_args_value(&args, "--rate", &value));
+    PB_CHECK(cli_args_next(&args));
+    PB_CHECK(cli_args_flag(&args, "--flag") && args.failed);
 }
 
 /* Unit u's text: "u" repeated a pseudo-random number of times; unit 57 may fail. */
@@ -169,7 +169,7 @@ typedef struct writer_test {
     int fail_at;
 } writer_test;
 
-static pb_result format_test_unit(void *user, void *state, size_t unit, pb_text *text,
+static pb_result format_test_unit(void *user, void *state, size_t unit, cli_text *text,
                                   pb_error *err)
 {
     (void)state;
@@ -178,10 +178,10 @@ static pb_result format_test_unit(void *user, void *state, size_t unit, pb_text 
         return pb_error_set(err, PB_ERR_INVALID_INPUT, "unit", (long)unit, "unit fails");
     size_t repeat = (unit * 2654435761u) % 97 + 1;
     for (size_t i = 0; i < repeat; i++) {
-        pb_text_u32(text, (uint32_t)unit);
-        pb_text_append(text, " ", 1);
-        pb_text_g9(text, (double)unit / 7.0);
-        pb_text_append(text, "\n", 1);
+        cli_text_u32(text, (uint32_t)unit);
+        cli_text_append(text, " ", 1);
+        cli_text_g9(text, (double)unit / 7.0);
+        cli_text_append(text, "\n", 1);
     }
     return PB_OK;
 }
@@ -194,7 +194,7 @@ static char *write_to_memory(size_t units, unsigned threads, int fail_at, pb_res
     writer_test t = {fail_at};
     pb_error err;
     pb_error_clear(&err);
-    *result = pb_write_units_ordered(f, units, threads, format_test_unit, &t, NULL, &err);
+    *result = cli_write_units_ordered(f, units, threads, format_test_unit, &t, NULL, &err);
     fclose(f);
     if (*result != PB_OK)
         PB_CHECK(err.line == fail_at && strstr(err.message, "unit fails") != NULL);

@@ -954,7 +954,7 @@ PB_TEST(png_oversized_header)
     /* and a small real file over a small limit */
     pb_image *small = make_image(40, 30, 1, 255);
     PB_CHECK(pb_image_write_png(path, small, 8, 0, &err) == PB_OK);
-    pb_image_read_options opt = {1199};
+    pb_image_read_options opt = {.max_pixels = 1199};
     PB_CHECK(pb_image_read(path, &opt, &img, &err) == PB_ERR_LIMIT);
     opt.max_pixels = 1200;
     PB_CHECK(pb_image_read(path, &opt, &img, &err) == PB_OK);
@@ -1052,7 +1052,7 @@ PB_TEST(exr_oversized_header)
     free(data);
     /* and a real file over a small limit */
     PB_CHECK(pb_image_write_exr(path, small, 1, &err) == PB_OK);
-    pb_image_read_options opt = {63};
+    pb_image_read_options opt = {.max_pixels = 63};
     pb_image *img = NULL;
     PB_CHECK(pb_image_read(path, &opt, &img, &err) == PB_ERR_LIMIT);
     pb_image_destroy(small);

@@ -292,7 +292,7 @@ PB_TEST(premultiplied_alpha)
     pb_mip_sample(mip, 4.5, 4.5, one, onev, out);
     PB_CHECK(out[0] == 0.0f && out[3] == 0.0f);
     /* without alpha handling the red leaks in */
-    pb_mip_options opt = {PB_MIP_ALPHA_NONE, 0};
+    pb_mip_options opt = {.alpha = PB_MIP_ALPHA_NONE};
     pb_mip_pyramid *plain = new_mip(img, &opt);
     PB_CHECK(pb_mip_alpha_channel(plain) == -1);
     pb_mip_sample(plain, 16, 16, au, av, out);
@@ -325,9 +325,9 @@ PB_TEST(clamp_to_edge_and_bad_input)
     pb_mip_pyramid *bad = NULL;
     pb_error err;
     PB_CHECK(pb_mip_create(NULL, NULL, &bad, &err) == PB_ERR_INVALID_ARGUMENT);
-    pb_mip_options opt = {PB_MIP_ALPHA_AUTO, 0.5f};
+    pb_mip_options opt = {.alpha = PB_MIP_ALPHA_AUTO, .max_anisotropy = 0.5f};
     PB_CHECK(pb_mip_create(img, &opt, &bad, &err) == PB_ERR_INVALID_ARGUMENT);
-    opt = (pb_mip_options){PB_MIP_ALPHA_LAST, 0};
+    opt = (pb_mip_options){.alpha = PB_MIP_ALPHA_LAST};
     PB_CHECK(pb_mip_create(img, &opt, &bad, &err) == PB_ERR_INVALID_ARGUMENT);
     PB_CHECK(bad == NULL);
     pb_mip_destroy(NULL);

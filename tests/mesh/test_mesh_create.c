@@ -84,26 +84,19 @@ PB_TEST(zero_settings_mean_defaults)
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_EDGE_AND_CORNER);
     PB_CHECK(m->settings.crease_method == PB_CREASE_UNIFORM);
     PB_CHECK(m->settings.triangles == PB_TRIANGLES_CATMARK);
-    PB_CHECK(m->settings.boundary_source == PB_SETTING_DEFAULT);
-    PB_CHECK(m->settings.crease_method_source == PB_SETTING_DEFAULT);
-    PB_CHECK(m->settings.triangles_source == PB_SETTING_DEFAULT);
+    PB_CHECK(m->settings_stated == 0);
     pb_mesh_destroy(m);
 }
 
 PB_TEST(explicit_settings_kept)
 {
     pb_mesh_desc d = strip_desc();
-    d.settings.boundary = PB_BOUNDARY_NONE;
-    d.settings.boundary_source = PB_SETTING_COMMAND_LINE;
-    d.settings.crease_method = PB_CREASE_CHAIKIN;
-    d.settings.crease_method_source = PB_SETTING_TAG;
-    d.settings.triangles = PB_TRIANGLES_SMOOTH;
-    d.settings.triangles_source = PB_SETTING_TAG;
+    const pb_mesh_settings settings = {PB_BOUNDARY_NONE, PB_CREASE_CHAIKIN, PB_TRIANGLES_SMOOTH};
+    d.settings = &settings;
     pb_mesh *m = expect_ok(&d);
     if (!m)
         return;
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_NONE);
-    PB_CHECK(m->settings.boundary_source == PB_SETTING_COMMAND_LINE);
     PB_CHECK(m->settings.crease_method == PB_CREASE_CHAIKIN);
     PB_CHECK(m->settings.triangles == PB_TRIANGLES_SMOOTH);
     pb_mesh_destroy(m);
@@ -112,8 +105,9 @@ PB_TEST(explicit_settings_kept)
 PB_TEST(err_invalid_setting)
 {
     pb_mesh_desc d = strip_desc();
-    d.settings.boundary = (pb_boundary_interp)7;
-    d.settings.boundary_source = PB_SETTING_TAG;
+    pb_mesh_settings settings = pb_mesh_settings_default();
+    settings.boundary = (pb_boundary_interp)7;
+    d.settings = &settings;
     expect_error(&d, PB_ERR_INVALID_INPUT, "settings", "boundary");
 }
 

@@ -133,11 +133,11 @@ static bool default_settings_except(const pb_mesh *m, int boundary_tag, int meth
 {
     const pb_mesh_settings *s = &m->settings;
     return (boundary_tag || (s->boundary == PB_BOUNDARY_EDGE_AND_CORNER &&
-                             s->boundary_source == PB_SETTING_DEFAULT)) &&
+                             !(m->settings_stated & PB_MESH_STATED_BOUNDARY))) &&
            (method_tag || (s->crease_method == PB_CREASE_UNIFORM &&
-                           s->crease_method_source == PB_SETTING_DEFAULT)) &&
-           (triangles_tag ||
-            (s->triangles == PB_TRIANGLES_CATMARK && s->triangles_source == PB_SETTING_DEFAULT));
+                           !(m->settings_stated & PB_MESH_STATED_CREASE_METHOD))) &&
+           (triangles_tag || (s->triangles == PB_TRIANGLES_CATMARK &&
+                              !(m->settings_stated & PB_MESH_STATED_TRIANGLES)));
 }
 
 /* ---- the shared meshes ---- */
@@ -203,7 +203,7 @@ PB_TEST(shared_fan_nonmanifold)
     /* Issue 2: catmark_fan has four non-manifold edges (three faces each). */
     PB_CHECK(count_edges_with_faces(m, 3) == 4);
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_EDGE_AND_CORNER);
-    PB_CHECK(m->settings.boundary_source == PB_SETTING_TAG);
+    PB_CHECK((m->settings_stated & PB_MESH_STATED_BOUNDARY));
     PB_CHECK(default_settings_except(m, 1, 0, 0));
     PB_CHECK(m->crease_count == 0 && m->corner_count == 0 && m->hole_count == 0);
     PB_CHECK(w.count == 0);
@@ -231,7 +231,7 @@ PB_TEST(shared_pyramid_creases0)
     }
     PB_CHECK(m->corner_count == 0 && m->hole_count == 0);
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_EDGE_ONLY);
-    PB_CHECK(m->settings.boundary_source == PB_SETTING_TAG);
+    PB_CHECK((m->settings_stated & PB_MESH_STATED_BOUNDARY));
     PB_CHECK(default_settings_except(m, 1, 0, 0));
     pb_mesh_destroy(m);
 }
@@ -249,7 +249,7 @@ PB_TEST(shared_smoothtris0)
     PB_CHECK(face_is(m, 0, (const uint32_t[]){0, 1, 20}, 3));
     PB_CHECK(face_is(m, 79, (const uint32_t[]){39, 20, 41}, 3));
     PB_CHECK(m->settings.triangles == PB_TRIANGLES_CATMARK);
-    PB_CHECK(m->settings.triangles_source == PB_SETTING_TAG);
+    PB_CHECK((m->settings_stated & PB_MESH_STATED_TRIANGLES));
     PB_CHECK(default_settings_except(m, 0, 0, 1));
     PB_CHECK(m->crease_count == 0 && m->corner_count == 0 && m->hole_count == 0);
     pb_mesh_destroy(m);
@@ -268,7 +268,7 @@ PB_TEST(shared_tent)
     PB_CHECK(face_is(m, 0, (const uint32_t[]){0, 1, 5, 4}, 4));
     PB_CHECK(face_is(m, 8, (const uint32_t[]){10, 11, 15, 14}, 4));
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_EDGE_ONLY);
-    PB_CHECK(m->settings.boundary_source == PB_SETTING_TAG);
+    PB_CHECK((m->settings_stated & PB_MESH_STATED_BOUNDARY));
     PB_CHECK(default_settings_except(m, 1, 0, 0));
     PB_CHECK(m->crease_count == 0 && m->corner_count == 0 && m->hole_count == 0);
     pb_mesh_destroy(m);
@@ -524,9 +524,9 @@ PB_TEST(tag_settings)
         int b = strstr(cases[i].tag, "interpolateboundary") != NULL;
         int c = strstr(cases[i].tag, "creasemethod") != NULL;
         int t = strstr(cases[i].tag, "smoothtriangles") != NULL;
-        PB_CHECK(m->settings.boundary_source == (b ? PB_SETTING_TAG : PB_SETTING_DEFAULT));
-        PB_CHECK(m->settings.crease_method_source == (c ? PB_SETTING_TAG : PB_SETTING_DEFAULT));
-        PB_CHECK(m->settings.triangles_source == (t ? PB_SETTING_TAG : PB_SETTING_DEFAULT));
+        PB_CHECK(!!(m->settings_stated & PB_MESH_STATED_BOUNDARY) == b);
+        PB_CHECK(!!(m->settings_stated & PB_MESH_STATED_CREASE_METHOD) == c);
+        PB_CHECK(!!(m->settings_stated & PB_MESH_STATED_TRIANGLES) == t);
         pb_mesh_destroy(m);
     }
 }
@@ -825,6 +825,36 @@ PB_TEST(err_line_numbers_after_continuation)
 {
     expect_error("v 0 0 0\nv 1 \\\n 0 0\nv 0 1 0\nv 1 1 \\\n\\\n x\n", PB_ERR_PARSE, 7,
                  "unparsable number", "'x'");
+}
+
+/* Options carry their size: 0 and sizeof mean this version's struct; any
+ * other size is refused by both readers before anything is read, with the
+ * struct named, so a caller built against other headers fails clearly. */
+PB_TEST(read_options_struct_size)
+{
+    static const char text[] = "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n";
+    pb_mesh_read_options options = {0};
+    pb_mesh *m = NULL;
+    pb_error err;
+    PB_CHECK(pb_mesh_parse_obj(text, sizeof text - 1, "tri.obj", &options, &m, &err) == PB_OK);
+    PB_CHECK(m && m->face_count == 1);
+    pb_mesh_destroy(m);
+    options.struct_size = sizeof options;
+    PB_CHECK(pb_mesh_parse_obj(text, sizeof text - 1, "tri.obj", &options, &m, &err) == PB_OK);
+    pb_mesh_destroy(m);
+    const size_t bad[] = {1, sizeof options - 1, sizeof options + 8};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        options.struct_size = bad[i];
+        m = (pb_mesh *)1;
+        PB_CHECK(pb_mesh_parse_obj(text, sizeof text - 1, "tri.obj", &options, &m, &err) ==
+                 PB_ERR_INVALID_ARGUMENT);
+        PB_CHECK(m == NULL);
+        PB_CHECK_STR_CONTAINS(err.message, "pb_mesh_read_options.struct_size");
+        PB_CHECK(strcmp(err.where, "pb_mesh_read_options.struct_size") == 0);
+        /* the file reader checks before it opens the file */
+        PB_CHECK(pb_mesh_read_obj("/nonexistent/none.obj", &options, &m, &err) ==
+                 PB_ERR_INVALID_ARGUMENT);
+    }
 }
 
 PB_TEST(read_obj_errors)

@@ -92,8 +92,9 @@ PB_TEST(positions_and_tags_do_not_count)
     d.corner_sharpness = sharpness;
     d.hole_count = 1;
     d.hole_faces = hole;
-    d.settings.boundary = PB_BOUNDARY_EDGE_ONLY;
-    d.settings.boundary_source = PB_SETTING_TAG;
+    pb_mesh_settings settings = pb_mesh_settings_default();
+    settings.boundary = PB_BOUNDARY_EDGE_ONLY;
+    d.settings = &settings;
     pb_mesh *a = strip(), *b = NULL;
     PB_CHECK(pb_mesh_create(&d, &b, NULL) == PB_OK);
     char why[64];
@@ -190,7 +191,7 @@ static pb_mesh *tagged(const tags *t)
     d.corner_sharpness = t->corner_sharpness;
     d.hole_count = t->holes;
     d.hole_faces = t->hole_faces;
-    d.settings = t->settings;
+    d.settings = &t->settings;
     pb_mesh *m = NULL;
     PB_CHECK(pb_mesh_create(&d, &m, NULL) == PB_OK);
     return m;
@@ -202,7 +203,8 @@ static tags base_tags(void)
 {
     /* past the counts: a third crease 1-4 (0.5) and a second hole 0, for
      * the cases that raise a count */
-    tags t = {2, {0, 1, 4, 5, 1, 4}, {2.0f, 3.0f, 0.5f}, 2, {0, 2}, {1.0f, 4.0f}, 1, {1, 0}, {0}};
+    tags t = {2,      {0, 1, 4, 5, 1, 4},        {2.0f, 3.0f, 0.5f}, 2, {0, 2}, {1.0f, 4.0f}, 1,
+              {1, 0}, pb_mesh_settings_default()};
     return t;
 }
 
@@ -234,14 +236,11 @@ PB_TEST(tags_same)
     pb_mesh_destroy(a);
     pb_mesh_destroy(plain);
     pb_mesh_destroy(plain2);
-    /* the default settings spelled out by tags are the defaults */
+    /* the default settings spelled out are the defaults */
     t.settings.boundary = PB_BOUNDARY_EDGE_AND_CORNER;
-    t.settings.boundary_source = PB_SETTING_TAG;
     t.settings.crease_method = PB_CREASE_UNIFORM;
-    t.settings.crease_method_source = PB_SETTING_TAG;
     t.settings.triangles = PB_TRIANGLES_CATMARK;
-    t.settings.triangles_source = PB_SETTING_COMMAND_LINE;
-    expect_tags(&t, 0, "defaults given as tags");
+    expect_tags(&t, 0, "defaults given as values");
 }
 
 /* Creases and corners are sets: listed in another order, a crease's edge
@@ -313,15 +312,12 @@ PB_TEST(tags_differ)
     expect_tags(&t, 1, "no hole");
     t = base_tags();
     t.settings.boundary = PB_BOUNDARY_EDGE_ONLY;
-    t.settings.boundary_source = PB_SETTING_TAG;
     expect_tags(&t, 1, "boundary");
     t = base_tags();
     t.settings.crease_method = PB_CREASE_CHAIKIN;
-    t.settings.crease_method_source = PB_SETTING_TAG;
     expect_tags(&t, 1, "crease method");
     t = base_tags();
     t.settings.triangles = PB_TRIANGLES_SMOOTH;
-    t.settings.triangles_source = PB_SETTING_TAG;
     expect_tags(&t, 1, "triangles");
 }
 

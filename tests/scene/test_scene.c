@@ -331,12 +331,12 @@ PB_TEST(valid_scene_values)
 
     /* Lookups. */
     size_t idx = 99;
-    PB_CHECK(pb_scene_variable_index(scene, "Ks", &idx, &err) == PB_OK && idx == 1);
-    PB_CHECK(pb_scene_variable_index(scene, "Cs", &idx, &err) == PB_OK && idx == 0);
-    PB_CHECK(pb_scene_subdiv_index(scene, "plane", &idx, &err) == PB_OK && idx == 0);
-    PB_CHECK(pb_scene_variable_index(scene, "Kd", &idx, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK(pb_scene_find_variable(scene, "Ks", &idx, &err) == PB_OK && idx == 1);
+    PB_CHECK(pb_scene_find_variable(scene, "Cs", &idx, &err) == PB_OK && idx == 0);
+    PB_CHECK(pb_scene_find_subdiv(scene, "plane", &idx, &err) == PB_OK && idx == 0);
+    PB_CHECK(pb_scene_find_variable(scene, "Kd", &idx, &err) == PB_ERR_NOT_FOUND);
     PB_CHECK_STR_CONTAINS(err.message, "no variable named 'Kd'");
-    PB_CHECK(pb_scene_subdiv_index(scene, "spot", &idx, NULL) == PB_ERR_NOT_FOUND);
+    PB_CHECK(pb_scene_find_subdiv(scene, "spot", &idx, NULL) == PB_ERR_NOT_FOUND);
     pb_scene_destroy(scene);
     pb_scene_destroy(NULL);
     remove_fixture();

@@ -9,7 +9,7 @@
 #include <string.h>
 #include <unistd.h>
 
-void pb_bake_progress_init(pb_bake_progress *p, const char *prefix, int quiet)
+void cli_bake_progress_init(cli_bake_progress *p, const char *prefix, int quiet)
 {
     memset(p, 0, sizeof *p);
     p->prefix = prefix;
@@ -38,9 +38,9 @@ static const char *stage_name(pb_bake_stage s)
     }
 }
 
-void pb_bake_progress_report(void *user, const pb_bake_stats *s)
+void cli_bake_progress_report(void *user, const pb_bake_stats *s)
 {
-    pb_bake_progress *p = user;
+    cli_bake_progress *p = user;
     if (p->quiet || s->stage == PB_BAKE_STAGE_DONE)
         return;
     if (s->seconds - p->last_print < (p->tty ? 0.2 : 5.0))
@@ -75,7 +75,7 @@ void pb_bake_progress_report(void *user, const pb_bake_stats *s)
     fflush(stderr);
 }
 
-void pb_bake_progress_finish(pb_bake_progress *p)
+void cli_bake_progress_finish(cli_bake_progress *p)
 {
     if (p->line_open)
         fprintf(stderr, "\r%-79s\r", "");

@@ -70,7 +70,7 @@ static void print_help(FILE *out)
             "SIGTERM cancels the bake: its temporary files are removed, then the process\n"
             "ends by that signal.\n",
             PB_TEXTURE_DEFAULT_ZIP_LEVEL, (unsigned)PB_MAX_DICE_RATE, PB_BAKE_DEFAULT_PATTERN,
-            pb_cpu_count());
+            cli_cpu_count());
 }
 
 typedef struct bake_cli {
@@ -86,96 +86,98 @@ static int parse_options(int argc, char **argv, bake_cli *o)
     static const char *const samples[] = {"centers", "vertices", NULL};
     static const char *const datas[] = {"half", "float", "uint8", "uint16", NULL};
     memset(o, 0, sizeof *o);
-    o->options.thread_count = pb_cpu_count();
-    pb_args args;
-    pb_args_init(&args, "bake", argc, argv);
-    while (pb_args_next(&args)) {
+    o->options.thread_count = cli_cpu_count();
+    cli_args args;
+    cli_args_init(&args, "bake", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
         uint32_t number = 0;
         int choice = 0;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_value(&args, "--output", &value) ||
+                   cli_args_value(&args, "-o", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--output: empty directory name");
+                cli_usage_error(&args, "--output: empty directory name");
             o->out_dir = value;
-        } else if (pb_args_value(&args, "--layout", &value)) {
-            if ((choice = pb_args_choice(&args, "--layout", value, layouts)) >= 0)
+        } else if (cli_args_value(&args, "--layout", &value)) {
+            if ((choice = cli_args_choice(&args, "--layout", value, layouts)) >= 0)
                 o->options.layout = (pb_bake_layout)choice;
-        } else if (pb_args_value(&args, "--format", &value)) {
-            if ((choice = pb_args_choice(&args, "--format", value, formats)) >= 0)
+        } else if (cli_args_value(&args, "--format", &value)) {
+            if ((choice = cli_args_choice(&args, "--format", value, formats)) >= 0)
                 o->options.format = (pb_texture_format)choice;
-        } else if (pb_args_value(&args, "--sample", &value)) {
-            if ((choice = pb_args_choice(&args, "--sample", value, samples)) >= 0)
+        } else if (cli_args_value(&args, "--sample", &value)) {
+            if ((choice = cli_args_choice(&args, "--sample", value, samples)) >= 0)
                 o->options.sample = (pb_sample_mode)choice;
-        } else if (pb_args_value(&args, "--data", &value)) {
-            if ((choice = pb_args_choice(&args, "--data", value, datas)) >= 0)
+        } else if (cli_args_value(&args, "--data", &value)) {
+            if ((choice = cli_args_choice(&args, "--data", value, datas)) >= 0)
                 o->options.data = (pb_texture_data)choice;
-        } else if (pb_args_value(&args, "--max-res", &value)) {
-            if (pb_args_u32(&args, "--max-res", value, 1, PB_MAX_DICE_RATE, &number)) {
+        } else if (cli_args_value(&args, "--max-res", &value)) {
+            if (cli_args_u32(&args, "--max-res", value, 1, PB_MAX_DICE_RATE, &number)) {
                 if (number & (number - 1))
-                    pb_usage_error(&args, "--max-res: %u is not a power of two", (unsigned)number);
+                    cli_usage_error(&args, "--max-res: %u is not a power of two", (unsigned)number);
                 o->options.max_resolution = number;
             }
-        } else if (pb_args_value(&args, "--compression", &value)) {
+        } else if (cli_args_value(&args, "--compression", &value)) {
             o->compression = value;
-        } else if (pb_args_value(&args, "--pattern", &value)) {
+        } else if (cli_args_value(&args, "--pattern", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--pattern: empty pattern");
+                cli_usage_error(&args, "--pattern: empty pattern");
             o->options.pattern = value;
-        } else if (pb_args_threads(&args, &o->options.thread_count)) {
+        } else if (cli_args_threads(&args, &o->options.thread_count)) {
             /* set, or a usage error */
-        } else if (pb_args_flag(&args, "--incremental")) {
+        } else if (cli_args_flag(&args, "--incremental")) {
             o->options.flags |= PB_BAKE_INCREMENTAL;
-        } else if (pb_args_flag(&args, "--quiet") || pb_args_flag(&args, "-q")) {
+        } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
-        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+        } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->scene_path)
-        return pb_usage_error(&args, "no scene given (usage: paintbake bake SCENE.json -o OUT)");
+        return cli_usage_error(&args, "no scene given (usage: paintbake bake SCENE.json -o OUT)");
     if (!o->out_dir)
-        return pb_usage_error(&args, "-o OUT is required");
+        return cli_usage_error(&args, "-o OUT is required");
     if (o->options.format == PB_TEXTURE_EXR &&
         (o->options.data == PB_TEXTURE_UINT8 || o->options.data == PB_TEXTURE_UINT16))
-        return pb_usage_error(&args,
-                              "--data %s: OpenEXR has no 8- or 16-bit integer channels "
-                              "(use half or float, or --format tiff)",
-                              o->options.data == PB_TEXTURE_UINT8 ? "uint8" : "uint16");
+        return cli_usage_error(&args,
+                               "--data %s: OpenEXR has no 8- or 16-bit integer channels "
+                               "(use half or float, or --format tiff)",
+                               o->options.data == PB_TEXTURE_UINT8 ? "uint8" : "uint16");
     if (o->compression) {
         /* NAME or NAME:LEVEL; parsed once --format is known */
         char name[32];
         const char *colon = strchr(o->compression, ':');
         size_t len = colon ? (size_t)(colon - o->compression) : strlen(o->compression);
         if (len >= sizeof name)
-            return pb_usage_error(&args, "--compression: unknown compression '%s'", o->compression);
+            return cli_usage_error(&args, "--compression: unknown compression '%s'",
+                                   o->compression);
         memcpy(name, o->compression, len);
         name[len] = '\0';
         pb_error cerr;
         pb_error_clear(&cerr);
         if (pb_texture_compression_parse(name, o->options.format, &o->options.compression, &cerr) !=
             PB_OK)
-            return pb_usage_error(&args, "--compression: %s", cerr.message);
+            return cli_usage_error(&args, "--compression: %s", cerr.message);
         if (colon) {
             uint32_t level = 0;
             if (o->options.compression != PB_TEXTURE_COMPRESSION_ZIP &&
                 o->options.compression != PB_TEXTURE_COMPRESSION_ZIPS &&
                 o->options.compression != PB_TEXTURE_COMPRESSION_DEFAULT)
-                return pb_usage_error(&args, "--compression %s: only zip and zips take a level",
-                                      o->compression);
-            if (!pb_args_u32(&args, "--compression level", colon + 1, 1, 9, &level))
-                return PB_EXIT_USAGE;
+                return cli_usage_error(&args, "--compression %s: only zip and zips take a level",
+                                       o->compression);
+            if (!cli_args_u32(&args, "--compression level", colon + 1, 1, 9, &level))
+                return CLI_EXIT_USAGE;
             o->options.zip_level = (int)level;
         }
     }
     if (o->options.pattern && o->options.layout != PB_BAKE_LAYOUT_PERQUAD)
-        return pb_usage_error(&args, "--pattern needs --layout perquad");
-    return PB_EXIT_OK;
+        return cli_usage_error(&args, "--pattern needs --layout perquad");
+    return CLI_EXIT_OK;
 }
 
 static volatile sig_atomic_t interrupted = 0;
@@ -185,21 +187,21 @@ static void on_signal(int sig)
     interrupted = sig;
 }
 
-int pb_cmd_bake(int argc, char **argv)
+int cmd_bake(int argc, char **argv)
 {
     bake_cli o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
 
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
-    if (pb_cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
-        return pb_report_error(&err);
+    if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
+        return cli_report_error(&err);
 
-    pb_bake_progress ps;
-    pb_bake_progress_init(&ps, "paintbake bake", o.quiet);
+    cli_bake_progress ps;
+    cli_bake_progress_init(&ps, "paintbake bake", o.quiet);
     pb_bake_stats stats;
     struct sigaction sa, old_int, old_term;
     memset(&sa, 0, sizeof sa);
@@ -209,13 +211,13 @@ int pb_cmd_bake(int argc, char **argv)
     sigaction(SIGTERM, &sa, &old_term);
     o.options.abort_flag = &interrupted;
     pb_result r =
-        pb_bake_run(scene, &o.options, o.out_dir, pb_bake_progress_report, &ps, &stats, &err);
+        pb_bake_run(scene, &o.options, o.out_dir, cli_bake_progress_report, &ps, &stats, &err);
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
-    pb_bake_progress_finish(&ps);
+    cli_bake_progress_finish(&ps);
     pb_scene_destroy(scene);
     if (r != PB_OK) {
-        status = pb_report_error(&err);
+        status = cli_report_error(&err);
         if (interrupted) { /* cleaned up: now end as the signal asked */
             signal(interrupted, SIG_DFL);
             raise(interrupted);
@@ -237,11 +239,11 @@ int pb_cmd_bake(int argc, char **argv)
                                    : 0.0);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake bake: cannot write the summary\n");
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
     if (interrupted) { /* too late to cancel: the bake is complete; still end as asked */
         signal(interrupted, SIG_DFL);
         raise(interrupted);
     }
-    return PB_EXIT_OK;
+    return CLI_EXIT_OK;
 }

@@ -81,12 +81,12 @@ static void print_help(FILE *out)
             "\n"
             "Exit status: 0 on success, 1 when the scene or the bake cannot be read or the\n"
             "bake does not match the scene, 2 on a usage error.\n",
-            BENCH_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, pb_cpu_count());
+            BENCH_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
 typedef struct bench_options {
     const char *scene_path, *subdiv_name, *var_name, *baked_dir, *keep_dir;
-    pb_grid_args grid; /* no -o: the figures go to standard output */
+    cli_grid_args grid; /* no -o: the figures go to standard output */
     int median;
     uint32_t repeat, cache_mb;
     int compact_tiles;
@@ -95,69 +95,69 @@ typedef struct bench_options {
 static int parse_options(int argc, char **argv, bench_options *o)
 {
     memset(o, 0, sizeof *o);
-    pb_grid_args_init(&o->grid);
+    cli_grid_args_init(&o->grid);
     o->grid.no_output = 1;
     o->repeat = 3;
-    pb_args top;
-    pb_args_init(&top, "bench", argc, argv);
+    cli_args top;
+    cli_args_init(&top, "bench", argc, argv);
     if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0) {
         if (argc < 2)
-            return pb_usage_error(&top, "which benchmark? (usage: paintbake bench shade "
-                                        "SCENE.json --subdiv NAME --var VAR --level K)");
+            return cli_usage_error(&top, "which benchmark? (usage: paintbake bench shade "
+                                         "SCENE.json --subdiv NAME --var VAR --level K)");
         print_help(stdout);
         return -1;
     }
     if (strcmp(argv[1], "shade") != 0)
-        return pb_usage_error(&top, "unknown benchmark '%s' (there is one: shade)", argv[1]);
-    pb_args args;
-    pb_args_init(&args, "bench shade", argc - 1, argv + 1);
-    while (pb_args_next(&args)) {
+        return cli_usage_error(&top, "unknown benchmark '%s' (there is one: shade)", argv[1]);
+    cli_args args;
+    cli_args_init(&args, "bench shade", argc - 1, argv + 1);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_value(&args, "--subdiv", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_value(&args, "--subdiv", &value)) {
             o->subdiv_name = value;
-        } else if (pb_args_value(&args, "--var", &value)) {
+        } else if (cli_args_value(&args, "--var", &value)) {
             o->var_name = value;
-        } else if (pb_args_grid(&args, &o->grid, BENCH_MAX_LEVEL)) {
-            /* --level --rate --vertices --threads: cli_util.c */
-        } else if (pb_args_value(&args, "--baked", &value)) {
+        } else if (cli_args_grid(&args, &o->grid, BENCH_MAX_LEVEL)) {
+            /* --level --rate --vertices --threads: cli_args.c */
+        } else if (cli_args_value(&args, "--baked", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--baked: empty directory name");
+                cli_usage_error(&args, "--baked: empty directory name");
             o->baked_dir = value;
-        } else if (pb_args_value(&args, "--keep", &value)) {
+        } else if (cli_args_value(&args, "--keep", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--keep: empty directory name");
+                cli_usage_error(&args, "--keep: empty directory name");
             o->keep_dir = value;
-        } else if (pb_args_value(&args, "--repeat", &value)) {
-            pb_args_u32(&args, "--repeat", value, 1, 1000, &o->repeat);
-        } else if (pb_args_flag(&args, "--median")) {
+        } else if (cli_args_value(&args, "--repeat", &value)) {
+            cli_args_u32(&args, "--repeat", value, 1, 1000, &o->repeat);
+        } else if (cli_args_flag(&args, "--median")) {
             o->median = 1;
-        } else if (pb_args_value(&args, "--cache-mb", &value)) {
-            pb_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
-        } else if (pb_args_flag(&args, "--compact-tiles")) {
+        } else if (cli_args_value(&args, "--cache-mb", &value)) {
+            cli_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
+        } else if (cli_args_flag(&args, "--compact-tiles")) {
             o->compact_tiles = 1;
-        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+        } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->scene_path)
-        return pb_usage_error(&args, "no scene given (usage: paintbake bench shade SCENE.json "
-                                     "--subdiv NAME --var VAR --level K)");
+        return cli_usage_error(&args, "no scene given (usage: paintbake bench shade SCENE.json "
+                                      "--subdiv NAME --var VAR --level K)");
     if (!o->subdiv_name)
-        return pb_usage_error(&args, "--subdiv NAME is required");
+        return cli_usage_error(&args, "--subdiv NAME is required");
     if (!o->var_name)
-        return pb_usage_error(&args, "--var VAR is required");
-    const int status = pb_grid_args_finish(&args, &o->grid);
-    if (status != PB_EXIT_OK)
+        return cli_usage_error(&args, "--var VAR is required");
+    const int status = cli_grid_args_finish(&args, &o->grid);
+    if (status != CLI_EXIT_OK)
         return status;
     if (o->baked_dir && o->keep_dir)
-        return pb_usage_error(&args, "give --baked OUT or --keep DIR, not both");
-    return PB_EXIT_OK;
+        return cli_usage_error(&args, "give --baked OUT or --keep DIR, not both");
+    return CLI_EXIT_OK;
 }
 
 static double cpu_seconds(void) /* of the whole process, all threads */
@@ -369,13 +369,13 @@ static void cleanup(bench_state *s)
  * returns its code on failure. */
 static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
 {
-    pb_result r = pb_cli_read_scene(o->scene_path, 0, &s->scene, err);
+    pb_result r = cli_read_scene(o->scene_path, 0, &s->scene, err);
     if (r != PB_OK)
         return r;
     bench_job job;
     memset(&job, 0, sizeof job);
-    if ((r = pb_scene_subdiv_index(s->scene, o->subdiv_name, &job.live_subdiv, err)) != PB_OK ||
-        (r = pb_scene_variable_index(s->scene, o->var_name, &job.live_variable, err)) != PB_OK) {
+    if ((r = pb_scene_find_subdiv(s->scene, o->subdiv_name, &job.live_subdiv, err)) != PB_OK ||
+        (r = pb_scene_find_variable(s->scene, o->var_name, &job.live_variable, err)) != PB_OK) {
         if (err->file[0] == '\0')
             snprintf(err->file, sizeof err->file, "%s", o->scene_path);
         return r;
@@ -394,8 +394,8 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     if (!o->baked_dir && (r = bake_into(s->scene, o, bake_dir, err)) != PB_OK)
         return r;
 
-    if ((r = pb_cli_open_baked_shader(bake_dir, o->cache_mb, o->compact_tiles, &s->sampler,
-                                      &s->baked, err)) != PB_OK ||
+    if ((r = cli_open_baked_shader(bake_dir, o->cache_mb, o->compact_tiles, &s->sampler, &s->baked,
+                                   err)) != PB_OK ||
         (r = pb_sampler_find_subdiv(s->sampler, o->subdiv_name, &job.baked_subdiv, err)) != PB_OK ||
         (r = pb_sampler_find_variable(s->sampler, o->var_name, &job.baked_variable, err)) != PB_OK)
         return r;
@@ -437,7 +437,7 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
         return pb_error_set(err, PB_ERR_INVALID_INPUT, o->scene_path, 0,
                             "subdiv '%s' has no quad to shade (all are holes)", o->subdiv_name);
     const double live_t0 = now_seconds();
-    if ((r = pb_cli_create_live_shader(s->scene, o->grid.threads, &s->live, err)) != PB_OK)
+    if ((r = cli_create_live_shader(s->scene, o->grid.threads, &s->live, err)) != PB_OK)
         return r;
     const double live_setup = now_seconds() - live_t0;
 
@@ -557,23 +557,23 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     return PB_OK;
 }
 
-int pb_cmd_bench(int argc, char **argv)
+int cmd_bench(int argc, char **argv)
 {
     bench_options o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
     bench_state s;
     memset(&s, 0, sizeof s);
     pb_error err;
     pb_error_clear(&err);
     pb_result r = bench(&o, &s, &err);
-    int exit_code = PB_EXIT_OK;
+    int exit_code = CLI_EXIT_OK;
     if (r != PB_OK)
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
     else if (fflush(stdout) != 0) {
         pb_error_set(&err, PB_ERR_IO, "<stdout>", 0, "cannot write the results");
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
     }
     cleanup(&s);
     return exit_code;

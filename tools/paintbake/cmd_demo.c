@@ -138,23 +138,23 @@ static void print_help(FILE *out)
             "\n"
             "Exit status: 0 on success, 1 when DIR cannot be used or a step fails, 2 on a\n"
             "usage error.\n",
-            (unsigned)PB_MAX_DICE_RATE, pb_cpu_count());
+            (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
-static int parse_size(pb_args *args, const char *value, uint32_t *w, uint32_t *h)
+static int parse_size(cli_args *args, const char *value, uint32_t *w, uint32_t *h)
 {
     const char *x = strchr(value, 'x');
     char wbuf[32];
     uint64_t a = 0, b = 0;
     if (!x || (size_t)(x - value) >= sizeof wbuf) {
-        pb_usage_error(args, "--size: '%s' is not WxH", value);
+        cli_usage_error(args, "--size: '%s' is not WxH", value);
         return 0;
     }
     memcpy(wbuf, value, (size_t)(x - value));
     wbuf[x - value] = '\0';
-    if (pb_parse_u64(wbuf, 16, 4096, &a) != PB_NUMBER_OK ||
-        pb_parse_u64(x + 1, 16, 4096, &b) != PB_NUMBER_OK) {
-        pb_usage_error(args, "--size: '%s' is not WxH with each in 16..4096", value);
+    if (cli_parse_u64(wbuf, 16, 4096, &a) != CLI_NUMBER_OK ||
+        cli_parse_u64(x + 1, 16, 4096, &b) != CLI_NUMBER_OK) {
+        cli_usage_error(args, "--size: '%s' is not WxH with each in 16..4096", value);
         return 0;
     }
     *w = (uint32_t)a;
@@ -162,49 +162,49 @@ static int parse_size(pb_args *args, const char *value, uint32_t *w, uint32_t *h
     return 1;
 }
 
-/* Returns PB_EXIT_OK to run, -1 after --help, else the usage exit code. */
+/* Returns CLI_EXIT_OK to run, -1 after --help, else the usage exit code. */
 static int parse_options(int argc, char **argv, demo_options *o)
 {
     memset(o, 0, sizeof *o);
     o->dir = "paintbake-demo";
-    o->threads = pb_cpu_count();
-    pb_args args;
-    pb_args_init(&args, "demo", argc, argv);
+    o->threads = cli_cpu_count();
+    cli_args args;
+    cli_args_init(&args, "demo", argc, argv);
     int have_dir = 0;
-    while (pb_args_next(&args)) {
+    while (cli_args_next(&args)) {
         const char *value = NULL;
         uint32_t number = 0;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_flag(&args, "--fast")) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_flag(&args, "--fast")) {
             o->fast = 1;
-        } else if (pb_args_value(&args, "--views", &value)) {
-            pb_args_u32(&args, "--views", value, 16, 2048, &o->view_size);
-        } else if (pb_args_value(&args, "--size", &value)) {
+        } else if (cli_args_value(&args, "--views", &value)) {
+            cli_args_u32(&args, "--views", value, 16, 2048, &o->view_size);
+        } else if (cli_args_value(&args, "--size", &value)) {
             parse_size(&args, value, &o->width, &o->height);
-        } else if (pb_args_value(&args, "--max-res", &value)) {
-            if (pb_args_u32(&args, "--max-res", value, 1, PB_MAX_DICE_RATE, &number)) {
+        } else if (cli_args_value(&args, "--max-res", &value)) {
+            if (cli_args_u32(&args, "--max-res", value, 1, PB_MAX_DICE_RATE, &number)) {
                 if (number & (number - 1))
-                    pb_usage_error(&args, "--max-res: %u is not a power of two", (unsigned)number);
+                    cli_usage_error(&args, "--max-res: %u is not a power of two", (unsigned)number);
                 o->max_res = number;
             }
-        } else if (pb_args_threads(&args, &o->threads)) {
+        } else if (cli_args_threads(&args, &o->threads)) {
             /* set, or a usage error */
-        } else if (pb_args_flag(&args, "--quiet") || pb_args_flag(&args, "-q")) {
+        } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
-        } else if (pb_args_is_positional(&args)) {
+        } else if (cli_args_is_positional(&args)) {
             if (have_dir)
-                return pb_usage_error(&args, "one directory only (got '%s' and '%s')", o->dir,
-                                      args.arg);
+                return cli_usage_error(&args, "one directory only (got '%s' and '%s')", o->dir,
+                                       args.arg);
             if (args.arg[0] == '\0')
-                return pb_usage_error(&args, "empty directory name");
+                return cli_usage_error(&args, "empty directory name");
             o->dir = args.arg;
             have_dir = 1;
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->view_size)
         o->view_size = o->fast ? 128 : 384;
@@ -214,7 +214,7 @@ static int parse_options(int argc, char **argv, demo_options *o)
     }
     if (!o->max_res)
         o->max_res = o->fast ? 32 : 128;
-    return PB_EXIT_OK;
+    return CLI_EXIT_OK;
 }
 
 static double now_seconds(void)
@@ -548,8 +548,8 @@ static pb_result read_and_bake(demo_state *s, pb_error *err)
 {
     pb_scene_read_options ro;
     memset(&ro, 0, sizeof ro);
-    ro.diagnostics.warning = pb_print_warning;
-    ro.mesh.diagnostics.warning = pb_print_warning;
+    ro.diagnostics.warning = cli_print_warning;
+    ro.mesh.diagnostics.warning = cli_print_warning;
     pb_result r = pb_scene_read(in_dir(s, "scene.json"), &ro, &s->scene, err);
     if (r != PB_OK)
         return r;
@@ -565,11 +565,11 @@ static pb_result read_and_bake(demo_state *s, pb_error *err)
     pb_bake_options bo;
     memset(&bo, 0, sizeof bo);
     bo.thread_count = s->o.threads;
-    pb_bake_progress progress;
-    pb_bake_progress_init(&progress, "paintbake demo: bake", s->o.quiet);
-    r = pb_bake_run(s->scene, &bo, in_dir(s, "bake"), pb_bake_progress_report, &progress, &s->bake,
+    cli_bake_progress progress;
+    cli_bake_progress_init(&progress, "paintbake demo: bake", s->o.quiet);
+    r = pb_bake_run(s->scene, &bo, in_dir(s, "bake"), cli_bake_progress_report, &progress, &s->bake,
                     err);
-    pb_bake_progress_finish(&progress);
+    cli_bake_progress_finish(&progress);
     return r;
 }
 
@@ -590,7 +590,7 @@ static pb_result render_both(demo_state *s, pb_error *err)
                                    s->character.mesh->vertex_count, &s->frame_subdiv, err);
     size_t cs = 0;
     if (r == PB_OK)
-        r = pb_scene_variable_index(s->scene, "Cs", &cs, err);
+        r = pb_scene_find_variable(s->scene, "Cs", &cs, err);
     pb_render_options ro;
     memset(&ro, 0, sizeof ro);
     if (r == PB_OK) {
@@ -721,13 +721,13 @@ static void free_state(demo_state *s)
     demo_character_free(&s->character);
 }
 
-int pb_cmd_demo(int argc, char **argv)
+int cmd_demo(int argc, char **argv)
 {
     demo_state s;
     memset(&s, 0, sizeof s);
     int status = parse_options(argc, argv, &s.o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
     s.start = now_seconds();
     pb_error err;
     pb_error_clear(&err);
@@ -746,10 +746,10 @@ int pb_cmd_demo(int argc, char **argv)
         print_report(&s);
     free_state(&s);
     if (r != PB_OK)
-        return pb_report_error(&err);
+        return cli_report_error(&err);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake demo: cannot write the summary\n");
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
-    return PB_EXIT_OK;
+    return CLI_EXIT_OK;
 }

@@ -17,7 +17,7 @@
 #include <string.h>
 
 /* Largest --level: 2^12 = 4096 = PB_MAX_DICE_RATE. */
-#define PB_MAX_DICE_LEVEL 12u
+#define CLI_MAX_DICE_LEVEL 12u
 
 static const char *const boundary_names[] = {"none", "edge-and-corner", "edge-only", NULL};
 static const char *const crease_names[] = {"normal", "chaikin", NULL};
@@ -64,12 +64,12 @@ static void print_help(FILE *out)
             "Options take their value as '--opt value' or '--opt=value'.  Exit status: 0 on\n"
             "success, 1 when the mesh cannot be read or evaluated, 2 on a usage error.\n"
             "Conventions (ptex numbering, (u,v) orientation): docs/subdiv-conventions.md.\n",
-            PB_MAX_DICE_LEVEL, (unsigned)PB_MAX_DICE_RATE, pb_cpu_count());
+            CLI_MAX_DICE_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
 typedef struct dice_options {
     const char *mesh_path;
-    pb_grid_args grid;
+    cli_grid_args grid;
     int map;
     int boundary, crease_method, triangles; /* -1: as the mesh says */
 } dice_options;
@@ -78,72 +78,79 @@ static int parse_options(int argc, char **argv, dice_options *o)
 {
     memset(o, 0, sizeof *o);
     o->boundary = o->crease_method = o->triangles = -1;
-    pb_grid_args_init(&o->grid);
+    cli_grid_args_init(&o->grid);
 
-    pb_args args;
-    pb_args_init(&args, "dice", argc, argv);
-    while (pb_args_next(&args)) {
+    cli_args args;
+    cli_args_init(&args, "dice", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_grid(&args, &o->grid, PB_MAX_DICE_LEVEL)) {
-            /* --level --rate --vertices --threads -o: cli_util.c */
-        } else if (pb_args_flag(&args, "--map")) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_grid(&args, &o->grid, CLI_MAX_DICE_LEVEL)) {
+            /* --level --rate --vertices --threads -o: cli_args.c */
+        } else if (cli_args_flag(&args, "--map")) {
             o->map = 1;
-        } else if (pb_args_value(&args, "--boundary", &value)) {
-            o->boundary = pb_args_choice(&args, "--boundary", value, boundary_names);
-        } else if (pb_args_value(&args, "--crease-method", &value)) {
-            o->crease_method = pb_args_choice(&args, "--crease-method", value, crease_names);
-        } else if (pb_args_value(&args, "--triangles", &value)) {
-            o->triangles = pb_args_choice(&args, "--triangles", value, triangle_names);
-        } else if (pb_args_positional(&args, "mesh", &o->mesh_path)) {
+        } else if (cli_args_value(&args, "--boundary", &value)) {
+            o->boundary = cli_args_choice(&args, "--boundary", value, boundary_names);
+        } else if (cli_args_value(&args, "--crease-method", &value)) {
+            o->crease_method = cli_args_choice(&args, "--crease-method", value, crease_names);
+        } else if (cli_args_value(&args, "--triangles", &value)) {
+            o->triangles = cli_args_choice(&args, "--triangles", value, triangle_names);
+        } else if (cli_args_positional(&args, "mesh", &o->mesh_path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
 
     if (o->mesh_path == NULL)
-        return pb_usage_error(&args, "no mesh given (usage: paintbake dice MESH.obj --level K)");
+        return cli_usage_error(&args, "no mesh given (usage: paintbake dice MESH.obj --level K)");
     if (o->map) {
         if (o->grid.have_level || o->grid.have_rate || o->grid.vertices)
-            return pb_usage_error(&args, "--map takes no --level, --rate or --vertices");
-        return PB_EXIT_OK;
+            return cli_usage_error(&args, "--map takes no --level, --rate or --vertices");
+        return CLI_EXIT_OK;
     }
-    return pb_grid_args_finish(&args, &o->grid);
+    return cli_grid_args_finish(&args, &o->grid);
 }
 
-int pb_cmd_dice(int argc, char **argv)
+int cmd_dice(int argc, char **argv)
 {
     dice_options o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
 
     pb_error err;
     pb_error_clear(&err);
     pb_mesh_read_options read_options;
     memset(&read_options, 0, sizeof read_options);
-    read_options.diagnostics.warning = pb_print_warning;
+    read_options.diagnostics.warning = cli_print_warning;
 
     pb_mesh *mesh = NULL;
     if (pb_mesh_read_obj(o.mesh_path, &read_options, &mesh, &err) != PB_OK)
-        return pb_report_error(&err);
+        return cli_report_error(&err);
 
+    /* Each setting shown in the header with where it came from: an option
+     * of this command over a tag of the file over the default. */
+    cli_setting_sources sources = {
+        mesh->settings_stated & PB_MESH_STATED_BOUNDARY ? CLI_SETTING_TAG : CLI_SETTING_DEFAULT,
+        mesh->settings_stated & PB_MESH_STATED_CREASE_METHOD ? CLI_SETTING_TAG
+                                                             : CLI_SETTING_DEFAULT,
+        mesh->settings_stated & PB_MESH_STATED_TRIANGLES ? CLI_SETTING_TAG : CLI_SETTING_DEFAULT};
     pb_mesh overridden = *mesh; /* shallow: the arrays stay the mesh's */
     if (o.boundary >= 0) {
         overridden.settings.boundary = (pb_boundary_interp)o.boundary;
-        overridden.settings.boundary_source = PB_SETTING_COMMAND_LINE;
+        sources.boundary = CLI_SETTING_COMMAND_LINE;
     }
     if (o.crease_method >= 0) {
         overridden.settings.crease_method = (pb_crease_method)o.crease_method;
-        overridden.settings.crease_method_source = PB_SETTING_COMMAND_LINE;
+        sources.crease_method = CLI_SETTING_COMMAND_LINE;
     }
     if (o.triangles >= 0) {
         overridden.settings.triangles = (pb_triangle_rule)o.triangles;
-        overridden.settings.triangles_source = PB_SETTING_COMMAND_LINE;
+        sources.triangles = CLI_SETTING_COMMAND_LINE;
     }
     pb_subdiv *subdiv = NULL;
     pb_result r = pb_subdiv_create(&overridden, &subdiv, &err);
@@ -151,7 +158,7 @@ int pb_cmd_dice(int argc, char **argv)
     if (r != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.mesh_path);
-        return pb_report_error(&err);
+        return cli_report_error(&err);
     }
 
     FILE *out = stdout;
@@ -161,18 +168,18 @@ int pb_cmd_dice(int argc, char **argv)
             pb_error_set(&err, PB_ERR_IO, o.grid.output_path, 0, "cannot create: %s",
                          strerror(errno));
             pb_subdiv_destroy(subdiv);
-            return pb_report_error(&err);
+            return cli_report_error(&err);
         }
     }
     static char out_buffer[1 << 20];
     setvbuf(out, out_buffer, _IOFBF, sizeof out_buffer);
 
     if (o.map)
-        r = pb_dice_write_map(out, subdiv, &err);
+        r = cli_dice_write_map(out, subdiv, &sources, &err);
     else
-        r = pb_dice_write(out, subdiv, o.grid.rate,
-                          o.grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS, o.grid.threads,
-                          NULL, &err);
+        r = cli_dice_write(out, subdiv, &sources, o.grid.rate,
+                           o.grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS, o.grid.threads,
+                           NULL, &err);
     if (fflush(out) != 0 && r == PB_OK)
         r = pb_error_set(&err, PB_ERR_IO, o.grid.output_path ? o.grid.output_path : "<stdout>", 0,
                          "cannot write: %s", strerror(errno));
@@ -185,7 +192,7 @@ int pb_cmd_dice(int argc, char **argv)
     if (r != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.mesh_path);
-        return pb_report_error(&err);
+        return cli_report_error(&err);
     }
-    return PB_EXIT_OK;
+    return CLI_EXIT_OK;
 }

@@ -50,46 +50,46 @@ static void print_help(FILE *out)
             "\n"
             "Exit status: 0 on success, 1 when the scene cannot be read or names an unknown\n"
             "subdiv or variable, 2 on a usage error.\n",
-            EVAL_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, pb_cpu_count());
+            EVAL_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
 typedef struct eval_options {
     const char *scene_path, *subdiv_name, *var_name;
-    pb_grid_args grid;
+    cli_grid_args grid;
 } eval_options;
 
 static int parse_options(int argc, char **argv, eval_options *o)
 {
     memset(o, 0, sizeof *o);
-    pb_grid_args_init(&o->grid);
-    pb_args args;
-    pb_args_init(&args, "eval", argc, argv);
-    while (pb_args_next(&args)) {
+    cli_grid_args_init(&o->grid);
+    cli_args args;
+    cli_args_init(&args, "eval", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_value(&args, "--subdiv", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_value(&args, "--subdiv", &value)) {
             o->subdiv_name = value;
-        } else if (pb_args_value(&args, "--var", &value)) {
+        } else if (cli_args_value(&args, "--var", &value)) {
             o->var_name = value;
-        } else if (pb_args_grid(&args, &o->grid, EVAL_MAX_LEVEL)) {
-            /* --level --rate --vertices --threads -o: cli_util.c */
-        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+        } else if (cli_args_grid(&args, &o->grid, EVAL_MAX_LEVEL)) {
+            /* --level --rate --vertices --threads -o: cli_args.c */
+        } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->scene_path)
-        return pb_usage_error(&args, "no scene given (usage: paintbake eval SCENE.json --subdiv "
-                                     "NAME --var VAR --level K)");
+        return cli_usage_error(&args, "no scene given (usage: paintbake eval SCENE.json --subdiv "
+                                      "NAME --var VAR --level K)");
     if (!o->subdiv_name)
-        return pb_usage_error(&args, "--subdiv NAME is required");
+        return cli_usage_error(&args, "--subdiv NAME is required");
     if (!o->var_name)
-        return pb_usage_error(&args, "--var VAR is required");
-    return pb_grid_args_finish(&args, &o->grid);
+        return cli_usage_error(&args, "--var VAR is required");
+    return cli_grid_args_finish(&args, &o->grid);
 }
 
 /* Holes come from the subdiv's base surface. */
@@ -103,34 +103,34 @@ static pb_result surface_hole(void *user, uint32_t ptex, int *out_hole, uint32_t
     return pb_subdiv_ptex_quad(surface, ptex, out_face, out_quad, err);
 }
 
-int pb_cmd_eval(int argc, char **argv)
+int cmd_eval(int argc, char **argv)
 {
     eval_options o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
 
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
-    if (pb_cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
-        return pb_report_error(&err);
+    if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
+        return cli_report_error(&err);
 
-    int exit_code = PB_EXIT_OK;
+    int exit_code = CLI_EXIT_OK;
     pb_shader *shader = NULL;
-    pb_paint_listing listing;
+    cli_paint_listing listing;
     memset(&listing, 0, sizeof listing);
-    pb_result r = pb_scene_subdiv_index(scene, o.subdiv_name, &listing.subdiv, &err);
+    pb_result r = pb_scene_find_subdiv(scene, o.subdiv_name, &listing.subdiv, &err);
     if (r == PB_OK)
-        r = pb_scene_variable_index(scene, o.var_name, &listing.variable, &err);
+        r = pb_scene_find_variable(scene, o.var_name, &listing.variable, &err);
     if (r != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.scene_path);
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
         goto done;
     }
-    if (pb_cli_create_live_shader(scene, o.grid.threads, &shader, &err) != PB_OK) {
-        exit_code = pb_report_error(&err);
+    if (cli_create_live_shader(scene, o.grid.threads, &shader, &err) != PB_OK) {
+        exit_code = cli_report_error(&err);
         goto done;
     }
     listing.shader = shader;
@@ -140,10 +140,10 @@ int pb_cmd_eval(int argc, char **argv)
     listing.hole = surface_hole;
     listing.hole_user = scene->subdivs[listing.subdiv].subdiv;
     listing.output_path = o.grid.output_path;
-    if (pb_paint_listing_write(&listing, &err) != PB_OK) {
+    if (cli_paint_listing_write(&listing, &err) != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.scene_path);
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
     }
 
 done:

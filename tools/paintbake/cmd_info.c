@@ -65,7 +65,7 @@ static int info_texture(const char *path)
     pb_error err;
     pb_texture *tex = NULL;
     if (pb_texture_open(path, NULL, &tex, &err) != PB_OK)
-        return pb_report_error(&err);
+        return cli_report_error(&err);
     const pb_texture_info *info = pb_texture_get_info(tex);
     struct stat st;
     long long bytes = stat(path, &st) == 0 ? (long long)st.st_size : -1;
@@ -96,7 +96,7 @@ static int info_texture(const char *path)
             printf("meta %s: (%zu bytes)\n", meta->key, strlen(meta->string_value));
     }
     pb_texture_close(tex);
-    return PB_EXIT_OK;
+    return CLI_EXIT_OK;
 }
 
 static int info_bake(const char *path)
@@ -104,7 +104,7 @@ static int info_bake(const char *path)
     pb_error err;
     pb_sampler *s = NULL;
     if (pb_sampler_open(path, NULL, &s, &err) != PB_OK)
-        return pb_report_error(&err);
+        return cli_report_error(&err);
     printf("bake: %s\n", path);
     printf("sample: %s  layout: %s  files: %zu\n",
            pb_sampler_sample_mode(s) == PB_SAMPLE_VERTICES ? "vertices" : "centers",
@@ -150,27 +150,27 @@ static int info_bake(const char *path)
     }
     printf("total texture bytes: %llu\n", total);
     pb_sampler_close(s);
-    return PB_EXIT_OK;
+    return CLI_EXIT_OK;
 }
 
-int pb_cmd_info(int argc, char **argv)
+int cmd_info(int argc, char **argv)
 {
     const char *path = NULL;
-    pb_args args;
-    pb_args_init(&args, "info", argc, argv);
-    while (pb_args_next(&args)) {
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : PB_EXIT_OK;
-        } else if (pb_args_positional(&args, "file or bake", &path)) {
+    cli_args args;
+    cli_args_init(&args, "info", argc, argv);
+    while (cli_args_next(&args)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : CLI_EXIT_OK;
+        } else if (cli_args_positional(&args, "file or bake", &path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!path)
-        return pb_usage_error(&args, "no file given (usage: paintbake info FILE|OUT)");
+        return cli_usage_error(&args, "no file given (usage: paintbake info FILE|OUT)");
     struct stat st;
     size_t n = strlen(path);
     int is_bake = (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) ||

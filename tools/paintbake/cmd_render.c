@@ -70,7 +70,7 @@ static void print_help(FILE *out)
             "dicing rates and the time spent dicing, shading and rasterising.  Exit status:\n"
             "0 on success, 1 on bad input (scene, bake, names, mesh) or a failed write, 2 on\n"
             "a usage error.\n",
-            PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, pb_cpu_count());
+            PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
 typedef struct render_cli {
@@ -83,12 +83,12 @@ typedef struct render_cli {
 } render_cli;
 
 /* "a,b,c,..." -> exactly `count` strict numbers. */
-static int parse_numbers(pb_args *args, const char *name, const char *text, double *out,
+static int parse_numbers(cli_args *args, const char *name, const char *text, double *out,
                          size_t count)
 {
     char buf[1024];
     if (strlen(text) >= sizeof buf) {
-        pb_usage_error(args, "%s: the value is too long", name);
+        cli_usage_error(args, "%s: the value is too long", name);
         return 0;
     }
     memcpy(buf, text, strlen(text) + 1);
@@ -99,11 +99,11 @@ static int parse_numbers(pb_args *args, const char *name, const char *text, doub
         if (comma)
             *comma = '\0';
         if (got == count) {
-            pb_usage_error(args, "%s: more than %zu numbers in '%s'", name, count, text);
+            cli_usage_error(args, "%s: more than %zu numbers in '%s'", name, count, text);
             return 0;
         }
-        if (pb_parse_double(p, -1e300, 1e300, &out[got]) != PB_NUMBER_OK) {
-            pb_usage_error(args, "%s: '%s' is not a number (in '%s')", name, p, text);
+        if (cli_parse_double(p, -1e300, 1e300, &out[got]) != CLI_NUMBER_OK) {
+            cli_usage_error(args, "%s: '%s' is not a number (in '%s')", name, p, text);
             return 0;
         }
         got++;
@@ -112,8 +112,8 @@ static int parse_numbers(pb_args *args, const char *name, const char *text, doub
         p = comma + 1;
     }
     if (got != count) {
-        pb_usage_error(args, "%s: %zu %s in '%s', expected %zu", name, got,
-                       pb_plural(got, "number", "numbers"), text, count);
+        cli_usage_error(args, "%s: %zu %s in '%s', expected %zu", name, got,
+                        pb_plural(got, "number", "numbers"), text, count);
         return 0;
     }
     return 1;
@@ -128,91 +128,92 @@ static int has_suffix(const char *s, const char *suffix)
 static int parse_options(int argc, char **argv, render_cli *o)
 {
     memset(o, 0, sizeof *o);
-    o->options.thread_count = pb_cpu_count();
-    pb_args args;
-    pb_args_init(&args, "render", argc, argv);
-    while (pb_args_next(&args)) {
+    o->options.thread_count = cli_cpu_count();
+    cli_args args;
+    cli_args_init(&args, "render", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
         uint32_t number = 0;
         double real = 0.0;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_value(&args, "--subdiv", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_value(&args, "--subdiv", &value)) {
             o->subdiv_name = value;
-        } else if (pb_args_value(&args, "--var", &value)) {
+        } else if (cli_args_value(&args, "--var", &value)) {
             o->var_name = value;
-        } else if (pb_args_value(&args, "--pose", &value)) {
+        } else if (cli_args_value(&args, "--pose", &value)) {
             o->pose_name = value;
-        } else if (pb_args_value(&args, "--mesh", &value)) {
+        } else if (cli_args_value(&args, "--mesh", &value)) {
             o->mesh_path = value;
-        } else if (pb_args_value(&args, "--view", &value)) {
+        } else if (cli_args_value(&args, "--view", &value)) {
             o->view_name = value;
-        } else if (pb_args_value(&args, "--camera", &value)) {
+        } else if (cli_args_value(&args, "--camera", &value)) {
             if (parse_numbers(&args, "--camera", value, o->camera, 10))
                 o->have_camera = 1;
-        } else if (pb_args_value(&args, "--width", &value)) {
-            pb_args_u32(&args, "--width", value, 1, PB_RENDER_MAX_SIZE, &o->width);
-        } else if (pb_args_value(&args, "--height", &value)) {
-            pb_args_u32(&args, "--height", value, 1, PB_RENDER_MAX_SIZE, &o->height);
-        } else if (pb_args_flag(&args, "--live")) {
+        } else if (cli_args_value(&args, "--width", &value)) {
+            cli_args_u32(&args, "--width", value, 1, PB_RENDER_MAX_SIZE, &o->width);
+        } else if (cli_args_value(&args, "--height", &value)) {
+            cli_args_u32(&args, "--height", value, 1, PB_RENDER_MAX_SIZE, &o->height);
+        } else if (cli_args_flag(&args, "--live")) {
             o->live = 1;
-        } else if (pb_args_value(&args, "--baked", &value)) {
+        } else if (cli_args_value(&args, "--baked", &value)) {
             o->baked_path = value;
-        } else if (pb_args_value(&args, "--mp-size", &value)) {
-            if (pb_args_double(&args, "--mp-size", value, 0.05, 64.0, &real))
+        } else if (cli_args_value(&args, "--mp-size", &value)) {
+            if (cli_args_double(&args, "--mp-size", value, 0.05, 64.0, &real))
                 o->options.mp_size = real;
-        } else if (pb_args_value(&args, "--max-rate", &value)) {
-            if (pb_args_u32(&args, "--max-rate", value, 1, PB_MAX_DICE_RATE, &number))
+        } else if (cli_args_value(&args, "--max-rate", &value)) {
+            if (cli_args_u32(&args, "--max-rate", value, 1, PB_MAX_DICE_RATE, &number))
                 o->options.max_rate = number;
-        } else if (pb_args_flag(&args, "--unlit")) {
+        } else if (cli_args_flag(&args, "--unlit")) {
             o->options.lighting = PB_RENDER_UNLIT;
-        } else if (pb_args_value(&args, "--ambient", &value)) {
+        } else if (cli_args_value(&args, "--ambient", &value)) {
             /* 0 in the options means the default (zero-initialised
              * options), so --ambient 0 asks for none explicitly */
-            if (pb_args_double(&args, "--ambient", value, 0.0, 1.0, &real))
+            if (cli_args_double(&args, "--ambient", value, 0.0, 1.0, &real))
                 o->options.ambient = real > 0.0 ? real : PB_RENDER_AMBIENT_NONE;
-        } else if (pb_args_flag(&args, "--cull-backfaces")) {
+        } else if (cli_args_flag(&args, "--cull-backfaces")) {
             o->options.cull_backfaces = 1;
-        } else if (pb_args_threads(&args, &o->options.thread_count)) {
+        } else if (cli_args_threads(&args, &o->options.thread_count)) {
             /* set, or a usage error */
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
+        } else if (cli_args_value(&args, "--output", &value) ||
+                   cli_args_value(&args, "-o", &value)) {
             o->output_path = value;
-        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+        } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->scene_path)
-        return pb_usage_error(&args, "no scene given (usage: paintbake render SCENE.json --subdiv "
-                                     "NAME --var VAR --live --view NAME -o IMAGE.png)");
+        return cli_usage_error(&args, "no scene given (usage: paintbake render SCENE.json --subdiv "
+                                      "NAME --var VAR --live --view NAME -o IMAGE.png)");
     if (!o->subdiv_name)
-        return pb_usage_error(&args, "--subdiv NAME is required");
+        return cli_usage_error(&args, "--subdiv NAME is required");
     if (!o->var_name)
-        return pb_usage_error(&args, "--var VAR is required");
+        return cli_usage_error(&args, "--var VAR is required");
     if (o->live == (o->baked_path != NULL))
-        return pb_usage_error(&args, "give --live or --baked OUT (one of them)");
+        return cli_usage_error(&args, "give --live or --baked OUT (one of them)");
     if (o->baked_path && o->baked_path[0] == '\0')
-        return pb_usage_error(&args, "--baked: empty directory name");
+        return cli_usage_error(&args, "--baked: empty directory name");
     if (o->pose_name && o->mesh_path)
-        return pb_usage_error(&args, "give --pose or --mesh, not both");
+        return cli_usage_error(&args, "give --pose or --mesh, not both");
     if (o->mesh_path && o->mesh_path[0] == '\0')
-        return pb_usage_error(&args, "--mesh: empty file name");
+        return cli_usage_error(&args, "--mesh: empty file name");
     if (o->have_camera == (o->view_name != NULL))
-        return pb_usage_error(&args,
-                              "give --view NAME or --camera EYE,LOOKAT,UP,FOV (one of them)");
+        return cli_usage_error(&args,
+                               "give --view NAME or --camera EYE,LOOKAT,UP,FOV (one of them)");
     if (o->have_camera && (!o->width || !o->height))
-        return pb_usage_error(&args, "--camera needs --width W and --height H");
+        return cli_usage_error(&args, "--camera needs --width W and --height H");
     if (!o->output_path)
-        return pb_usage_error(&args, "-o IMAGE.png or -o IMAGE.exr is required");
+        return cli_usage_error(&args, "-o IMAGE.png or -o IMAGE.exr is required");
     if (has_suffix(o->output_path, ".exr"))
         o->exr = 1;
     else if (!has_suffix(o->output_path, ".png"))
-        return pb_usage_error(&args, "-o %s: the image name must end in .png or .exr",
-                              o->output_path);
-    return PB_EXIT_OK;
+        return cli_usage_error(&args, "-o %s: the image name must end in .png or .exr",
+                               o->output_path);
+    return CLI_EXIT_OK;
 }
 
 /* The surface to draw: a pose of the subdiv, or --mesh made into one. */
@@ -227,7 +228,7 @@ static pb_result load_geometry(const render_cli *o, const pb_scene_subdiv *sd,
     }
     pb_mesh_read_options mo;
     memset(&mo, 0, sizeof mo);
-    mo.diagnostics.warning = pb_print_warning;
+    mo.diagnostics.warning = cli_print_warning;
     pb_mesh *mesh = NULL;
     pb_result r = pb_mesh_read_obj(o->mesh_path, &mo, &mesh, err);
     if (r != PB_OK)
@@ -245,7 +246,7 @@ static pb_result load_geometry(const render_cli *o, const pb_scene_subdiv *sd,
                      "the subdivision tags (creases, corners, holes, settings) differ from "
                      "those of subdiv '%s' (%s); the subdiv's tags are used",
                      sd->name, sd->mesh_file);
-            pb_print_warning(NULL, o->mesh_path, 0, msg);
+            cli_print_warning(NULL, o->mesh_path, 0, msg);
         }
         r = pb_subdiv_create_posed(sd->subdiv, mesh->positions, mesh->vertex_count, owned, err);
     }
@@ -301,16 +302,16 @@ static pb_scene *read_scene(const render_cli *o, pb_error *err)
 {
     pb_scene *scene = NULL;
     if (o->live) {
-        pb_cli_read_scene(o->scene_path, 0, &scene, err);
+        cli_read_scene(o->scene_path, 0, &scene, err);
         return scene;
     }
     /* A bake needs no paint images, but a view that takes its size from its
      * images cannot be read without them: then read them after all, and
      * report that read's error (it is the scene's, not the flag's). */
     pb_error first;
-    if (pb_cli_read_scene(o->scene_path, PB_SCENE_READ_NO_IMAGES, &scene, &first) == PB_OK)
+    if (cli_read_scene(o->scene_path, PB_SCENE_READ_NO_IMAGES, &scene, &first) == PB_OK)
         return scene;
-    pb_cli_read_scene(o->scene_path, 0, &scene, err);
+    cli_read_scene(o->scene_path, 0, &scene, err);
     return scene;
 }
 
@@ -318,8 +319,8 @@ static pb_result make_shader(const render_cli *o, const pb_scene *scene, pb_samp
                              pb_shader **shader, pb_error *err)
 {
     if (o->live)
-        return pb_cli_create_live_shader(scene, o->options.thread_count, shader, err);
-    return pb_cli_open_baked_shader(o->baked_path, 0, 0, sampler, shader, err);
+        return cli_create_live_shader(scene, o->options.thread_count, shader, err);
+    return cli_open_baked_shader(o->baked_path, 0, 0, sampler, shader, err);
 }
 
 static void print_summary(const render_cli *o, const pb_render_stats *s)
@@ -340,20 +341,20 @@ static void print_summary(const render_cli *o, const pb_render_stats *s)
            pb_plural(s->threads_used, "thread", "threads"));
 }
 
-int pb_cmd_render(int argc, char **argv)
+int cmd_render(int argc, char **argv)
 {
     render_cli o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
 
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = read_scene(&o, &err);
     if (!scene)
-        return pb_report_error(&err);
+        return cli_report_error(&err);
 
-    int exit_code = PB_EXIT_OK;
+    int exit_code = CLI_EXIT_OK;
     pb_sampler *sampler = NULL;
     pb_shader *shader = NULL;
     pb_subdiv *owned = NULL;
@@ -362,15 +363,15 @@ int pb_cmd_render(int argc, char **argv)
     const pb_scene_pose *pose = NULL;
     const pb_scene_view *view = NULL;
     size_t scene_subdiv = 0, scene_var = 0, subdiv = 0, var = 0;
-    pb_result r = pb_scene_subdiv_index(scene, o.subdiv_name, &scene_subdiv, &err);
+    pb_result r = pb_scene_find_subdiv(scene, o.subdiv_name, &scene_subdiv, &err);
     if (r == PB_OK)
-        r = pb_scene_variable_index(scene, o.var_name, &scene_var, &err);
+        r = pb_scene_find_variable(scene, o.var_name, &scene_var, &err);
     if (r == PB_OK)
         r = find_pose_view(&o, &scene->subdivs[scene_subdiv], &pose, &view, &err);
     if (r != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.scene_path);
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
         goto done;
     }
     if (view) {
@@ -384,7 +385,7 @@ int pb_cmd_render(int argc, char **argv)
                               o.camera[9], &o.options.camera, &err) != PB_OK) {
             fprintf(stderr, "paintbake render: --camera: %s\nTry 'paintbake render --help'.\n",
                     err.message);
-            exit_code = PB_EXIT_USAGE;
+            exit_code = CLI_EXIT_USAGE;
             goto done;
         }
     }
@@ -395,11 +396,11 @@ int pb_cmd_render(int argc, char **argv)
                      "most %zu pixels); give --width and --height",
                      view ? view->name : "", (unsigned)o.options.width, (unsigned)o.options.height,
                      PB_RENDER_MAX_SIZE, PB_RENDER_MAX_PIXELS);
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
         goto done;
     }
     if (load_geometry(&o, &scene->subdivs[scene_subdiv], pose, &owned, &geometry, &err) != PB_OK) {
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
         goto done;
     }
 
@@ -429,13 +430,13 @@ int pb_cmd_render(int argc, char **argv)
         r = o.exr ? pb_image_write_exr(o.output_path, image, 1, &err)
                   : pb_image_write_png(o.output_path, image, 8, 1, &err);
     if (r != PB_OK) {
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
         goto done;
     }
     print_summary(&o, &stats);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake render: cannot write the summary\n");
-        exit_code = PB_EXIT_FAILURE;
+        exit_code = CLI_EXIT_FAILURE;
     }
 
 done:

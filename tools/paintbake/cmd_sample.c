@@ -57,12 +57,12 @@ static void print_help(FILE *out)
             "\n"
             "Exit status: 0 on success, 1 when the bake cannot be read or names no such\n"
             "subdiv or variable, 2 on a usage error.\n",
-            SAMPLE_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, pb_cpu_count());
+            SAMPLE_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
 typedef struct sample_options {
     const char *bake_path, *subdiv_name, *var_name;
-    pb_grid_args grid;
+    cli_grid_args grid;
     uint32_t cache_mb;
     int compact_tiles;
 } sample_options;
@@ -70,39 +70,39 @@ typedef struct sample_options {
 static int parse_options(int argc, char **argv, sample_options *o)
 {
     memset(o, 0, sizeof *o);
-    pb_grid_args_init(&o->grid);
-    pb_args args;
-    pb_args_init(&args, "sample", argc, argv);
-    while (pb_args_next(&args)) {
+    cli_grid_args_init(&o->grid);
+    cli_args args;
+    cli_args_init(&args, "sample", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_value(&args, "--subdiv", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_value(&args, "--subdiv", &value)) {
             o->subdiv_name = value;
-        } else if (pb_args_value(&args, "--var", &value)) {
+        } else if (cli_args_value(&args, "--var", &value)) {
             o->var_name = value;
-        } else if (pb_args_grid(&args, &o->grid, SAMPLE_MAX_LEVEL)) {
-            /* --level --rate --vertices --threads -o: cli_util.c */
-        } else if (pb_args_value(&args, "--cache-mb", &value)) {
-            pb_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
-        } else if (pb_args_flag(&args, "--compact-tiles")) {
+        } else if (cli_args_grid(&args, &o->grid, SAMPLE_MAX_LEVEL)) {
+            /* --level --rate --vertices --threads -o: cli_args.c */
+        } else if (cli_args_value(&args, "--cache-mb", &value)) {
+            cli_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
+        } else if (cli_args_flag(&args, "--compact-tiles")) {
             o->compact_tiles = 1;
-        } else if (pb_args_positional(&args, "bake", &o->bake_path)) {
+        } else if (cli_args_positional(&args, "bake", &o->bake_path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->bake_path)
-        return pb_usage_error(&args, "no bake given (usage: paintbake sample OUT --subdiv NAME "
-                                     "--var VAR --level K)");
+        return cli_usage_error(&args, "no bake given (usage: paintbake sample OUT --subdiv NAME "
+                                      "--var VAR --level K)");
     if (!o->subdiv_name)
-        return pb_usage_error(&args, "--subdiv NAME is required");
+        return cli_usage_error(&args, "--subdiv NAME is required");
     if (!o->var_name)
-        return pb_usage_error(&args, "--var VAR is required");
-    return pb_grid_args_finish(&args, &o->grid);
+        return cli_usage_error(&args, "--var VAR is required");
+    return cli_grid_args_finish(&args, &o->grid);
 }
 
 typedef struct sample_context {
@@ -125,21 +125,21 @@ static pb_result manifest_hole(void *user, uint32_t ptex, int *out_hole, uint32_
     return PB_OK;
 }
 
-int pb_cmd_sample(int argc, char **argv)
+int cmd_sample(int argc, char **argv)
 {
     sample_options o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
 
     pb_error err;
     pb_error_clear(&err);
     pb_sampler *sampler = NULL;
     pb_shader *shader = NULL;
     pb_result r =
-        pb_cli_open_baked_shader(o.bake_path, o.cache_mb, o.compact_tiles, &sampler, &shader, &err);
+        cli_open_baked_shader(o.bake_path, o.cache_mb, o.compact_tiles, &sampler, &shader, &err);
     sample_context context = {sampler, 0};
-    pb_paint_listing listing;
+    cli_paint_listing listing;
     memset(&listing, 0, sizeof listing);
     if (r == PB_OK)
         r = pb_sampler_find_subdiv(sampler, o.subdiv_name, &context.subdiv, &err);
@@ -154,9 +154,9 @@ int pb_cmd_sample(int argc, char **argv)
         listing.hole = manifest_hole;
         listing.hole_user = &context;
         listing.output_path = o.grid.output_path;
-        r = pb_paint_listing_write(&listing, &err);
+        r = cli_paint_listing_write(&listing, &err);
     }
-    const int exit_code = r == PB_OK ? PB_EXIT_OK : pb_report_error(&err);
+    const int exit_code = r == PB_OK ? CLI_EXIT_OK : cli_report_error(&err);
     pb_shader_destroy(shader);
     pb_sampler_close(sampler);
     return exit_code;

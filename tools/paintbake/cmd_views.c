@@ -1,7 +1,7 @@
 /* `paintbake views`: render every view of every pose, grey-shaded, as the
  * PNG images painters paint over.
  *
- * Each view is rendered with the micropolygon rasteriser (src/render) at
+ * Each view is rendered with the micropolygon rasteriser (paintbake/raster.h) at
  * twice the view's resolution in each direction and box-filtered down to
  * it, so silhouettes are antialiased.  Shading is a headlight: ambient plus
  * Lambert with the light at the camera, so what faces the camera is bright
@@ -17,7 +17,7 @@
 #include "cli_util.h"
 #include "commands.h"
 
-#include "../../src/raster/raster.h" /* private: the CLI links the exported raster calls */
+#include <paintbake/raster.h>
 
 #include <paintbake/image.h>
 #include <paintbake/paintbake.h>
@@ -128,57 +128,58 @@ static pb_result render_view(const pb_scene_pose *pose, const pb_scene_view *vie
     return r;
 }
 
-int pb_cmd_views(int argc, char **argv)
+int cmd_views(int argc, char **argv)
 {
     const char *scene_path = NULL, *dir = NULL;
-    pb_args args;
-    pb_args_init(&args, "views", argc, argv);
-    while (pb_args_next(&args)) {
+    cli_args args;
+    cli_args_init(&args, "views", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : PB_EXIT_OK;
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : CLI_EXIT_OK;
+        } else if (cli_args_value(&args, "--output", &value) ||
+                   cli_args_value(&args, "-o", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--output: empty directory name");
+                cli_usage_error(&args, "--output: empty directory name");
             dir = value;
-        } else if (pb_args_positional(&args, "scene", &scene_path)) {
+        } else if (cli_args_positional(&args, "scene", &scene_path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!scene_path)
-        return pb_usage_error(&args, "no scene given (usage: paintbake views SCENE.json -o DIR)");
+        return cli_usage_error(&args, "no scene given (usage: paintbake views SCENE.json -o DIR)");
     if (!dir)
-        return pb_usage_error(&args, "-o DIR is required");
+        return cli_usage_error(&args, "-o DIR is required");
 
     pb_error err, full_err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
-    if (pb_cli_read_scene(scene_path, PB_SCENE_READ_NO_IMAGES, &scene, &err) != PB_OK &&
-        pb_cli_read_scene(scene_path, 0, &scene, &full_err) != PB_OK)
-        return pb_report_error(&err);
+    if (cli_read_scene(scene_path, PB_SCENE_READ_NO_IMAGES, &scene, &err) != PB_OK &&
+        cli_read_scene(scene_path, 0, &scene, &full_err) != PB_OK)
+        return cli_report_error(&err);
 
-    int exit_code = PB_EXIT_OK;
+    int exit_code = CLI_EXIT_OK;
     char path[4096];
     if (!make_dir(dir, &err)) {
-        exit_code = pb_report_error(&err);
+        exit_code = cli_report_error(&err);
         goto done;
     }
     for (size_t s = 0; s < scene->subdiv_count; s++) {
         const pb_scene_subdiv *sd = &scene->subdivs[s];
         snprintf(path, sizeof path, "%s/%s", dir, sd->name);
         if (!make_dir(path, &err)) {
-            exit_code = pb_report_error(&err);
+            exit_code = cli_report_error(&err);
             goto done;
         }
         for (size_t p = 0; p < sd->pose_count; p++) {
             const pb_scene_pose *pose = &sd->poses[p];
             snprintf(path, sizeof path, "%s/%s/%s", dir, sd->name, pose->name);
             if (!make_dir(path, &err)) {
-                exit_code = pb_report_error(&err);
+                exit_code = cli_report_error(&err);
                 goto done;
             }
             for (size_t v = 0; v < pose->view_count; v++) {
@@ -187,13 +188,13 @@ int pb_cmd_views(int argc, char **argv)
                                  view->name);
                 if (n < 0 || (size_t)n >= sizeof path) {
                     pb_error_set(&err, PB_ERR_LIMIT, NULL, 0, "output path too long");
-                    exit_code = pb_report_error(&err);
+                    exit_code = cli_report_error(&err);
                     goto done;
                 }
                 if (render_view(pose, view, path, &err) != PB_OK) {
                     if (err.file[0] == '\0')
                         snprintf(err.file, sizeof err.file, "%.*s", (int)sizeof err.file - 1, path);
-                    exit_code = pb_report_error(&err);
+                    exit_code = cli_report_error(&err);
                     goto done;
                 }
                 printf("%s\n", path);

@@ -1,8 +1,8 @@
 /* 2D drawing for the demo's paint images and its comparison sheet: a tiny
  * 5x7 bitmap font and anti-aliased brush strokes, blended into a pb_image
  * (any channel count: a value has one float per channel). */
-#ifndef PB_TOOLS_DEMO_DRAW_H
-#define PB_TOOLS_DEMO_DRAW_H
+#ifndef CLI_DEMO_DRAW_H
+#define CLI_DEMO_DRAW_H
 
 #include <paintbake/image.h>
 #include <stddef.h>

@@ -8,8 +8,8 @@
  * above it into a pentagon; a semi-sharp crease around the waist and
  * infinitely sharp creases around the soles.  It is closed (no boundary).
  * Facing +Z, Y up, feet on y = 0, about 2 units tall, arms out along X. */
-#ifndef PB_TOOLS_DEMO_MESH_H
-#define PB_TOOLS_DEMO_MESH_H
+#ifndef CLI_DEMO_MESH_H
+#define CLI_DEMO_MESH_H
 
 #include <paintbake/mesh.h>
 #include <stddef.h>

@@ -10,7 +10,7 @@
 
 #include "demo_draw.h"
 
-#include "../../src/raster/raster.h" /* private: the CLI links the exported raster calls */
+#include <paintbake/raster.h>
 
 #include <math.h>
 #include <stdlib.h>

@@ -8,8 +8,8 @@
  * it go image-space marks that only this view has: brush strokes and a
  * label in block letters.  The painter's mask (alpha) covers the part of
  * the body this view looks at squarely. */
-#ifndef PB_TOOLS_DEMO_PAINT_H
-#define PB_TOOLS_DEMO_PAINT_H
+#ifndef CLI_DEMO_PAINT_H
+#define CLI_DEMO_PAINT_H
 
 #include <paintbake/camera.h>
 #include <paintbake/image.h>

@@ -6,8 +6,8 @@
  * displayed values, i.e. sRGB-encoded and clamped to [0, 1], as the PNGs
  * show them; the heat map and the sheet hold display values too (write them
  * with encode_srgb = 0). */
-#ifndef PB_TOOLS_DEMO_REPORT_H
-#define PB_TOOLS_DEMO_REPORT_H
+#ifndef CLI_DEMO_REPORT_H
+#define CLI_DEMO_REPORT_H
 
 #include <paintbake/image.h>
 #include <stddef.h>

@@ -1,7 +1,7 @@
 /* The text output of `paintbake dice` (see dice_output.h).
  *
  * Work is cut into units of a few thousand grid points so that the ordered
- * writer (cli_util.c) can dice and format units on several threads while
+ * writer (cli_ordered_writer.c) can dice and format units on several threads while
  * writing them in ptex order.  Quads of up to 65536 points (rate 256) are
  * diced whole with pb_subdiv_dice, small ones grouped into one unit; a bigger
  * quad is cut into bands of rows evaluated with pb_subdiv_eval at the (u,v)
@@ -19,7 +19,7 @@
  * about GROUP_POINTS points. */
 enum { GROUP_POINTS = 16384, WHOLE_QUAD_POINTS = 65536, MAP_UNIT_QUADS = 65536 };
 
-const char *pb_boundary_name(pb_boundary_interp boundary)
+const char *cli_boundary_name(pb_boundary_interp boundary)
 {
     switch (boundary) {
     case PB_BOUNDARY_NONE:
@@ -32,7 +32,7 @@ const char *pb_boundary_name(pb_boundary_interp boundary)
     return "unknown";
 }
 
-const char *pb_crease_method_name(pb_crease_method method)
+const char *cli_crease_method_name(pb_crease_method method)
 {
     switch (method) {
     case PB_CREASE_UNIFORM:
@@ -43,7 +43,7 @@ const char *pb_crease_method_name(pb_crease_method method)
     return "unknown";
 }
 
-const char *pb_triangle_rule_name(pb_triangle_rule rule)
+const char *cli_triangle_rule_name(pb_triangle_rule rule)
 {
     switch (rule) {
     case PB_TRIANGLES_CATMARK:
@@ -54,28 +54,29 @@ const char *pb_triangle_rule_name(pb_triangle_rule rule)
     return "unknown";
 }
 
-const char *pb_setting_source_name(pb_setting_source source)
+const char *cli_setting_source_name(cli_setting_source source)
 {
     switch (source) {
-    case PB_SETTING_DEFAULT:
+    case CLI_SETTING_DEFAULT:
         return "default";
-    case PB_SETTING_TAG:
+    case CLI_SETTING_TAG:
         return "tag";
-    case PB_SETTING_COMMAND_LINE:
+    case CLI_SETTING_COMMAND_LINE:
         return "command-line";
     }
     return "unknown";
 }
 
-pb_result pb_dice_write_header(FILE *out, const pb_subdiv *subdiv, uint32_t rate,
-                               const char *mode_name, pb_error *err)
+pb_result cli_dice_write_header(FILE *out, const pb_subdiv *subdiv,
+                                const cli_setting_sources *sources, uint32_t rate,
+                                const char *mode_name, pb_error *err)
 {
     const pb_mesh_settings *s = &pb_subdiv_mesh(subdiv)->settings;
     int n = fprintf(
         out, "# paintbake dice: boundary=%s(%s) creasemethod=%s(%s) triangles=%s(%s)",
-        pb_boundary_name(s->boundary), pb_setting_source_name(s->boundary_source),
-        pb_crease_method_name(s->crease_method), pb_setting_source_name(s->crease_method_source),
-        pb_triangle_rule_name(s->triangles), pb_setting_source_name(s->triangles_source));
+        cli_boundary_name(s->boundary), cli_setting_source_name(sources->boundary),
+        cli_crease_method_name(s->crease_method), cli_setting_source_name(sources->crease_method),
+        cli_triangle_rule_name(s->triangles), cli_setting_source_name(sources->triangles));
     if (n >= 0 && rate > 0)
         n = fprintf(out, " rate=%u", (unsigned)rate);
     if (n >= 0)
@@ -106,26 +107,26 @@ typedef struct dice_thread {
     size_t quads, holes, points;
 } dice_thread;
 
-static pb_result format_hole(const dice_job *job, uint32_t ptex, pb_text *text, pb_error *err)
+static pb_result format_hole(const dice_job *job, uint32_t ptex, cli_text *text, pb_error *err)
 {
     uint32_t face = 0, quad = 0;
     pb_result r = pb_subdiv_ptex_quad(job->subdiv, ptex, &face, &quad, err);
     if (r != PB_OK)
         return r;
-    pb_text_printf(text, "# hole ptexface %u controlface %u subquad %u\n", (unsigned)ptex,
-                   (unsigned)face, (unsigned)quad);
+    cli_text_printf(text, "# hole ptexface %u controlface %u subquad %u\n", (unsigned)ptex,
+                    (unsigned)face, (unsigned)quad);
     return PB_OK;
 }
 
 static void format_points(const dice_job *job, const dice_thread *t, uint32_t ptex,
-                          size_t first_index, size_t count, pb_text *text)
+                          size_t first_index, size_t count, cli_text *text)
 {
     for (size_t i = 0; i < count; i++) {
         double u, v;
         pb_grid_point_uv(job->rate, job->mode, first_index + i, &u, &v);
-        if (pb_text_reserve(text, 13 * 32) == NULL)
+        if (cli_text_reserve(text, 13 * 32) == NULL)
             return;
-        pb_text_u32(text, ptex);
+        cli_text_u32(text, ptex);
         const double values[11] = {u,
                                    v,
                                    t->P[3 * i],
@@ -139,13 +140,13 @@ static void format_points(const dice_job *job, const dice_thread *t, uint32_t pt
                                    t->dPdv[3 * i + 2]};
         for (int k = 0; k < 11; k++) {
             text->data[text->size++] = ' ';
-            pb_text_g9(text, values[k]);
+            cli_text_g9(text, values[k]);
         }
         text->data[text->size++] = '\n';
     }
 }
 
-static pb_result format_unit(void *user, void *state, size_t unit, pb_text *text, pb_error *err)
+static pb_result format_unit(void *user, void *state, size_t unit, cli_text *text, pb_error *err)
 {
     const dice_job *job = user;
     dice_thread *t = state;
@@ -215,8 +216,9 @@ static void thread_free(dice_thread *t)
     free(t->uv);
 }
 
-pb_result pb_dice_write(FILE *out, const pb_subdiv *subdiv, uint32_t rate, pb_sample_mode mode,
-                        unsigned thread_count, pb_dice_stats *stats, pb_error *err)
+pb_result cli_dice_write(FILE *out, const pb_subdiv *subdiv, const cli_setting_sources *sources,
+                         uint32_t rate, pb_sample_mode mode, unsigned thread_count,
+                         cli_dice_stats *stats, pb_error *err)
 {
     if (rate < 1 || rate > PB_MAX_DICE_RATE)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "rate %u is out of range 1..%u",
@@ -248,8 +250,8 @@ pb_result pb_dice_write(FILE *out, const pb_subdiv *subdiv, uint32_t rate, pb_sa
     if ((size_t)thread_count > unit_count && unit_count > 0)
         thread_count = (unsigned)unit_count;
 
-    pb_result r = pb_dice_write_header(out, subdiv, rate,
-                                       mode == PB_SAMPLE_VERTICES ? "vertices" : "centers", err);
+    pb_result r = cli_dice_write_header(out, subdiv, sources, rate,
+                                        mode == PB_SAMPLE_VERTICES ? "vertices" : "centers", err);
     if (r != PB_OK)
         return r;
 
@@ -272,9 +274,9 @@ pb_result pb_dice_write(FILE *out, const pb_subdiv *subdiv, uint32_t rate, pb_sa
             r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     }
     if (r == PB_OK)
-        r = pb_write_units_ordered(out, unit_count, thread_count, format_unit, &job, states, err);
+        r = cli_write_units_ordered(out, unit_count, thread_count, format_unit, &job, states, err);
 
-    pb_dice_stats total = {0, 0, 0};
+    cli_dice_stats total = {0, 0, 0};
     if (threads) {
         for (unsigned i = 0; i < thread_count; i++) {
             total.quads += threads[i].quads;
@@ -290,7 +292,8 @@ pb_result pb_dice_write(FILE *out, const pb_subdiv *subdiv, uint32_t rate, pb_sa
     return r;
 }
 
-static pb_result format_map_unit(void *user, void *state, size_t unit, pb_text *text, pb_error *err)
+static pb_result format_map_unit(void *user, void *state, size_t unit, cli_text *text,
+                                 pb_error *err)
 {
     (void)state;
     const pb_subdiv *subdiv = user;
@@ -302,22 +305,23 @@ static pb_result format_map_unit(void *user, void *state, size_t unit, pb_text *
         pb_result r = pb_subdiv_ptex_quad(subdiv, (uint32_t)p, &face, &quad, err);
         if (r != PB_OK)
             return r;
-        pb_text_u32(text, (uint32_t)p);
-        pb_text_append(text, " ", 1);
-        pb_text_u32(text, face);
-        pb_text_append(text, " ", 1);
-        pb_text_u32(text, quad);
-        pb_text_append(text, "\n", 1);
+        cli_text_u32(text, (uint32_t)p);
+        cli_text_append(text, " ", 1);
+        cli_text_u32(text, face);
+        cli_text_append(text, " ", 1);
+        cli_text_u32(text, quad);
+        cli_text_append(text, "\n", 1);
     }
     return PB_OK;
 }
 
-pb_result pb_dice_write_map(FILE *out, const pb_subdiv *subdiv, pb_error *err)
+pb_result cli_dice_write_map(FILE *out, const pb_subdiv *subdiv, const cli_setting_sources *sources,
+                             pb_error *err)
 {
-    pb_result r = pb_dice_write_header(out, subdiv, 0, "map", err);
+    pb_result r = cli_dice_write_header(out, subdiv, sources, 0, "map", err);
     if (r != PB_OK)
         return r;
     size_t quad_count = pb_subdiv_quad_count(subdiv);
     size_t unit_count = (quad_count + MAP_UNIT_QUADS - 1) / MAP_UNIT_QUADS;
-    return pb_write_units_ordered(out, unit_count, 1, format_map_unit, (void *)subdiv, NULL, err);
+    return cli_write_units_ordered(out, unit_count, 1, format_map_unit, (void *)subdiv, NULL, err);
 }

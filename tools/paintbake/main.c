@@ -13,15 +13,15 @@ typedef struct command {
 } command;
 
 static const command commands[] = {
-    {"dice", pb_cmd_dice, "dice every quad of a mesh's limit surface into a grid"},
-    {"demo", pb_cmd_demo, "paint, bake and render a built-in character (what 'make demo' runs)"},
-    {"eval", pb_cmd_eval, "evaluate live projection paint on every micropolygon of a subdiv"},
-    {"views", pb_cmd_views, "render every view of a scene grey-shaded, to paint over"},
-    {"bake", pb_cmd_bake, "bake a scene's projection paint into per-quad mipmapped texture files"},
-    {"sample", pb_cmd_sample, "print baked paint of a subdiv in 'paintbake eval' format"},
-    {"info", pb_cmd_info, "describe a bake or one of its texture files"},
-    {"render", pb_cmd_render, "render a preview of live or baked paint (PNG or EXR)"},
-    {"bench", pb_cmd_bench, "time live against baked shading of a scene, side by side"},
+    {"dice", cmd_dice, "dice every quad of a mesh's limit surface into a grid"},
+    {"demo", cmd_demo, "paint, bake and render a built-in character (what 'make demo' runs)"},
+    {"eval", cmd_eval, "evaluate live projection paint on every micropolygon of a subdiv"},
+    {"views", cmd_views, "render every view of a scene grey-shaded, to paint over"},
+    {"bake", cmd_bake, "bake a scene's projection paint into per-quad mipmapped texture files"},
+    {"sample", cmd_sample, "print baked paint of a subdiv in 'paintbake eval' format"},
+    {"info", cmd_info, "describe a bake or one of its texture files"},
+    {"render", cmd_render, "render a preview of live or baked paint (PNG or EXR)"},
+    {"bench", cmd_bench, "time live against baked shading of a scene, side by side"},
 };
 
 static void print_help(FILE *out)
@@ -48,20 +48,20 @@ int main(int argc, char **argv)
 {
     if (argc < 2) {
         print_help(stderr);
-        return PB_EXIT_USAGE;
+        return CLI_EXIT_USAGE;
     }
     if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0) {
         print_help(stdout);
-        return PB_EXIT_OK;
+        return CLI_EXIT_OK;
     }
     if (strcmp(argv[1], "--version") == 0) {
         printf("paintbake %s\n", pb_version_string());
-        return PB_EXIT_OK;
+        return CLI_EXIT_OK;
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (strcmp(argv[1], commands[i].name) == 0)
             return commands[i].run(argc - 1, argv + 1);
     fprintf(stderr, "paintbake: unknown command '%s'\n", argv[1]);
     print_help(stderr);
-    return PB_EXIT_USAGE;
+    return CLI_EXIT_USAGE;
 }

@@ -17,7 +17,7 @@
 enum { UNIT_POINTS = 16384 };
 
 typedef struct listing_job {
-    const pb_paint_listing *listing;
+    const cli_paint_listing *listing;
     uint32_t channels;
     size_t quad_count, quads_per_unit, points;
 } listing_job;
@@ -27,10 +27,10 @@ typedef struct listing_thread {
     float *values;
 } listing_thread;
 
-static pb_result format_unit(void *user, void *state, size_t unit, pb_text *text, pb_error *err)
+static pb_result format_unit(void *user, void *state, size_t unit, cli_text *text, pb_error *err)
 {
     const listing_job *job = user;
-    const pb_paint_listing *l = job->listing;
+    const cli_paint_listing *l = job->listing;
     listing_thread *t = state;
     size_t first = unit * job->quads_per_unit, end = first + job->quads_per_unit;
     if (end > job->quad_count)
@@ -44,8 +44,8 @@ static pb_result format_unit(void *user, void *state, size_t unit, pb_text *text
         if (r != PB_OK)
             return r;
         if (hole) {
-            pb_text_printf(text, "# hole ptexface %u controlface %u subquad %u\n", (unsigned)ptex,
-                           (unsigned)face, (unsigned)quad);
+            cli_text_printf(text, "# hole ptexface %u controlface %u subquad %u\n", (unsigned)ptex,
+                            (unsigned)face, (unsigned)quad);
             continue;
         }
         r = pb_shader_shade_grid(l->shader, l->subdiv, ptex, l->rate, l->mode, l->variable,
@@ -58,16 +58,16 @@ static pb_result format_unit(void *user, void *state, size_t unit, pb_text *text
         for (size_t k = 0; k < job->points; k++) {
             double u, v;
             pb_grid_point_uv(l->rate, l->mode, k, &u, &v);
-            if (pb_text_reserve(text, (size_t)(stride + 3) * 32) == NULL)
+            if (cli_text_reserve(text, (size_t)(stride + 3) * 32) == NULL)
                 return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-            pb_text_u32(text, ptex);
+            cli_text_u32(text, ptex);
             text->data[text->size++] = ' ';
-            pb_text_g9(text, u);
+            cli_text_g9(text, u);
             text->data[text->size++] = ' ';
-            pb_text_g9(text, v);
+            cli_text_g9(text, v);
             for (uint32_t c = 0; c < stride; c++) {
                 text->data[text->size++] = ' ';
-                pb_text_g9(text, (double)t->values[k * stride + c]);
+                cli_text_g9(text, (double)t->values[k * stride + c]);
             }
             text->data[text->size++] = '\n';
         }
@@ -78,7 +78,7 @@ static pb_result format_unit(void *user, void *state, size_t unit, pb_text *text
 static pb_result write_to(FILE *out, const listing_job *job, size_t unit_count,
                           unsigned thread_count, void **states, pb_error *err)
 {
-    const pb_paint_listing *l = job->listing;
+    const cli_paint_listing *l = job->listing;
     static char out_buffer[1 << 20];
     setvbuf(out, out_buffer, _IOFBF, sizeof out_buffer);
     if (fprintf(out, "# paintbake paint: subdiv=%s var=%s channels=%u rate=%u mode=%s\n",
@@ -86,11 +86,11 @@ static pb_result write_to(FILE *out, const listing_job *job, size_t unit_count,
                 pb_shader_variable_name(l->shader, l->variable), (unsigned)job->channels,
                 (unsigned)l->rate, l->mode == PB_SAMPLE_VERTICES ? "vertices" : "centers") < 0)
         return pb_error_set(err, PB_ERR_IO, NULL, 0, "cannot write output");
-    return pb_write_units_ordered(out, unit_count, thread_count, format_unit, (void *)job, states,
-                                  err);
+    return cli_write_units_ordered(out, unit_count, thread_count, format_unit, (void *)job, states,
+                                   err);
 }
 
-pb_result pb_paint_listing_write(const pb_paint_listing *l, pb_error *err)
+pb_result cli_paint_listing_write(const cli_paint_listing *l, pb_error *err)
 {
     listing_job job = {l, pb_shader_variable_channels(l->shader, l->variable),
                        pb_shader_quad_count(l->shader, l->subdiv), 0,

@@ -1,4 +1,4 @@
-/* pb_shader: the polymorphic shading interface (paintbake/paint.h).
+/* pb_shader: the polymorphic shading interface (paintbake/shader.h).
  *
  * A shader is a backend vtable plus the facts every backend shares (subdiv
  * and variable names, quad counts, channel counts).  Requests are checked
@@ -7,9 +7,10 @@
  * handing one shader's workspace to another is caught instead of corrupting
  * memory.
  */
-#include "paint/shader_backend.h"
+#include "shader/shader_backend.h"
 
 #include "core/checked.h"
+#include "core/find_name.h"
 #include "core/names.h"
 
 #include <stdlib.h>
@@ -139,36 +140,26 @@ uint32_t pb_shader_variable_channels(const pb_shader *shader, size_t variable)
     return shader && variable < shader->variable_count ? shader->variable_channels[variable] : 0;
 }
 
-static pb_result find_name(char *const *names, size_t count, const char *kind, const char *name,
-                           size_t *out_index, pb_error *err)
-{
-    for (size_t i = 0; name && i < count; i++) {
-        if (strcmp(names[i], name) == 0) {
-            *out_index = i;
-            return PB_OK;
-        }
-    }
-    char list[256];
-    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no %s named '%s' (the shader has: %s)",
-                        kind, name ? name : "(null)",
-                        pb_name_list(list, sizeof list, names, count, sizeof *names, 0));
-}
-
 pb_result pb_shader_find_subdiv(const pb_shader *shader, const char *name, size_t *out_index,
                                 pb_error *err)
 {
-    if (!shader || !out_index)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "shader: NULL argument");
-    return find_name(shader->subdiv_names, shader->subdiv_count, "subdiv", name, out_index, err);
+    if (!shader)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_shader_find_subdiv: NULL argument");
+    return pb_find_name("pb_shader_find_subdiv", shader->subdiv_names, shader->subdiv_count,
+                        sizeof *shader->subdiv_names, 0, "subdiv", "shader", NULL, name, out_index,
+                        err);
 }
 
 pb_result pb_shader_find_variable(const pb_shader *shader, const char *name, size_t *out_index,
                                   pb_error *err)
 {
-    if (!shader || !out_index)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "shader: NULL argument");
-    return find_name(shader->variable_names, shader->variable_count, "variable", name, out_index,
-                     err);
+    if (!shader)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_shader_find_variable: NULL argument");
+    return pb_find_name("pb_shader_find_variable", shader->variable_names, shader->variable_count,
+                        sizeof *shader->variable_names, 0, "variable", "shader", NULL, name,
+                        out_index, err);
 }
 
 pb_result pb_shader_workspace_create(const pb_shader *shader, pb_shader_workspace **out_workspace,

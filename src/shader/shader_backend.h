@@ -1,15 +1,15 @@
 /* The backend side of pb_shader (private): a small vtable, so the live
  * projection-paint evaluator (live.c) and the baked sampler are two
- * implementations behind the same public calls of paintbake/paint.h.
+ * implementations behind the same public calls of paintbake/shader.h.
  *
  * shader.c owns the common part: the names and channel counts it reports,
  * argument checking (indices, rate, workspace ownership), and the
  * workspace wrapper.  A backend only shades valid requests.
  */
-#ifndef PB_PAINT_SHADER_BACKEND_H
-#define PB_PAINT_SHADER_BACKEND_H
+#ifndef PB_SHADER_SHADER_BACKEND_H
+#define PB_SHADER_SHADER_BACKEND_H
 
-#include "paintbake/paint.h"
+#include "paintbake/shader.h"
 
 typedef struct pb_shader_backend {
     const char *name; /* "live", "baked" */

@@ -1,4 +1,4 @@
-/* A micropolygon z-buffer rasteriser (private to the library).
+/* paintbake raster: a micropolygon z-buffer rasteriser.
  *
  * The REYES scheme in its simplest form: every quad (ptex face) of a surface
  * is diced at a rate chosen from its projected size, so micropolygons are
@@ -14,23 +14,36 @@
  * divides back: the depth written at a pixel centre is the exact depth of the
  * triangle's plane through it, for either projection.
  *
- * Used for the occlusion depth maps of live paint (src/paint/live_depth.c),
- * for `paintbake views` and by the preview renderer (src/render/render.c).
+ * The library draws its occlusion depth maps of live paint and the preview
+ * renderer's images (paintbake/render.h) with it; a caller can draw its own
+ * depth maps and views of a surface (`paintbake views` does).
  *
- * The functions are exported (PB_API) for the CLI's renderer and the tests,
- * but this header is not installed: it is no public API.
+ * Ownership: every buffer (the target's depth, attributes and owner ids) is
+ * the caller's; the rasteriser never allocates except pb_raster_subdiv's
+ * per-call scratch, freed before it returns.
+ *
+ * Errors: only pb_raster_face_rate and pb_raster_subdiv can fail (bad
+ * options, dicing errors, out of memory); the drawing calls draw what they
+ * can and skip what they cannot (a vertex behind the camera, a non-finite
+ * one).
  *
  * Threads: a target is written by one thread at a time; different targets
- * may be rendered on different threads at once (the subdiv is shared).
+ * may be rendered on different threads at once (the subdiv is shared, each
+ * thread with its own dice workspace).
  */
-#ifndef PB_RENDER_RASTER_H
-#define PB_RENDER_RASTER_H
+#ifndef PAINTBAKE_RASTER_H
+#define PAINTBAKE_RASTER_H
 
 #include "paintbake/camera.h"
+#include "paintbake/core.h"
 #include "paintbake/subdiv.h"
 
 #include <stddef.h>
 #include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* A render target: a depth buffer and optional attribute (colour) buffer,
  * row by row from the top-left pixel.  Caller-owned memory. */
@@ -79,7 +92,9 @@ PB_API void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const do
  * (P, dPdu, dPdv, N all filled) -> out (count * attr_count floats). */
 typedef void (*pb_raster_shade_fn)(void *user, size_t count, const pb_grid *grid, float *out);
 
+/* Zero-initialised (or NULL) = defaults. */
 typedef struct pb_raster_options {
+    size_t struct_size;       /* sizeof(pb_raster_options), or 0 for this version's (core.h) */
     double mp_size;           /* target micropolygon edge in target pixels; 0 = 1.0 */
     uint32_t max_rate;        /* largest dicing rate; 0 = 256 */
     pb_raster_shade_fn shade; /* NULL: depth only (target->attr_count must be 0) */
@@ -101,9 +116,14 @@ PB_API pb_result pb_raster_face_rate(const pb_subdiv *subdiv, uint32_t ptex,
 /* Renders every ptex face with a surface of `subdiv` through `camera` into
  * `target` (which the caller cleared): dice at pb_raster_face_rate, project
  * the vertices, shade them (options->shade) and rasterise.  Allocates its
- * scratch per call. */
+ * scratch per call.  Errors: PB_ERR_INVALID_ARGUMENT (a bad struct_size,
+ * attributes without a shade callback), PB_ERR_NO_MEMORY and the dicing
+ * errors of pb_subdiv_dice. */
 PB_API pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
                                   pb_raster_target *target, const pb_raster_options *options,
                                   pb_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

@@ -1,0 +1,75 @@
+/* The library calls every subcommand makes alike (see cli_library.h): one
+ * place that sets the options of the scene reader and the shaders, and one
+ * wording for the errors and warnings the library reports. */
+#define _DEFAULT_SOURCE /* sysconf(_SC_NPROCESSORS_ONLN) */
+#include "cli_library.h"
+
+#include "commands.h"
+
+#include <paintbake/paint.h>
+#include <paintbake/sampler.h>
+#include <paintbake/scene.h>
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+int cli_report_error(const pb_error *err)
+{
+    char buffer[PB_ERROR_FILE_SIZE + PB_ERROR_WHERE_SIZE + PB_ERROR_MESSAGE_SIZE + 32];
+    fflush(stdout);
+    fprintf(stderr, "paintbake: %s\n", pb_error_format(err, buffer, sizeof buffer));
+    return CLI_EXIT_FAILURE;
+}
+
+void cli_print_warning(void *user, const char *file, long line, const char *message)
+{
+    (void)user;
+    if (file && file[0] && line > 0)
+        fprintf(stderr, "paintbake: warning: %s:%ld: %s\n", file, line, message);
+    else if (file && file[0])
+        fprintf(stderr, "paintbake: warning: %s: %s\n", file, message);
+    else
+        fprintf(stderr, "paintbake: warning: %s\n", message);
+}
+
+pb_result cli_read_scene(const char *path, uint32_t flags, pb_scene **out_scene, pb_error *err)
+{
+    pb_scene_read_options options;
+    memset(&options, 0, sizeof options);
+    options.flags = flags;
+    options.diagnostics.warning = cli_print_warning;
+    options.mesh.diagnostics.warning = cli_print_warning;
+    return pb_scene_read(path, &options, out_scene, err);
+}
+
+pb_result cli_create_live_shader(const pb_scene *scene, unsigned thread_count,
+                                 pb_shader **out_shader, pb_error *err)
+{
+    pb_live_options options;
+    memset(&options, 0, sizeof options);
+    options.thread_count = thread_count;
+    return pb_shader_create_live(scene, &options, out_shader, err);
+}
+
+pb_result cli_open_baked_shader(const char *path, uint32_t cache_mb, int compact_tiles,
+                                pb_sampler **out_sampler, pb_shader **out_shader, pb_error *err)
+{
+    pb_sampler_options options;
+    memset(&options, 0, sizeof options);
+    options.cache_bytes = (size_t)cache_mb << 20;
+    options.compact_tiles = compact_tiles;
+    *out_sampler = NULL;
+    *out_shader = NULL;
+    pb_result r = pb_sampler_open(path, &options, out_sampler, err);
+    if (r == PB_OK)
+        r = pb_sampler_create_shader(*out_sampler, out_shader, err);
+    return r;
+}
+
+unsigned cli_cpu_count(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    if (n < 1)
+        return 1;
+    return n > 1024 ? 1024u : (unsigned)n;
+}
