@@ -1025,7 +1025,16 @@ PB_TEST(errors_texture_files_and_ids)
              PB_ERR_INVALID_ARGUMENT);
     size_t id;
     PB_CHECK(pb_sampler_find_subdiv(s, "nope", &id, &err) == PB_ERR_NOT_FOUND);
-    PB_CHECK_STR_CONTAINS(err.message, "nope");
+    PB_CHECK_STR_CONTAINS(err.message, "no subdiv named 'nope' (the bake has: ");
+    PB_CHECK_STR_CONTAINS(err.file, "manifest.json");
+    PB_CHECK(pb_sampler_find_variable(s, NULL, &id, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(strcmp(err.message, "pb_sampler_find_variable: NULL argument") == 0);
+    /* options of an unknown size are refused before the bake is read */
+    pb_sampler *other = (pb_sampler *)1;
+    pb_sampler_options bad_size = {.struct_size = sizeof(pb_sampler_options) + 8};
+    PB_CHECK(pb_sampler_open(out, &bad_size, &other, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(other == NULL);
+    PB_CHECK_STR_CONTAINS(err.message, "pb_sampler_options.struct_size is ");
     PB_CHECK(pb_sampler_find_variable(s, "m", &id, &err) == PB_OK && id == 1);
     pb_sampler_close(s);
 

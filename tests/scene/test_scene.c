@@ -335,8 +335,13 @@ PB_TEST(valid_scene_values)
     PB_CHECK(pb_scene_find_variable(scene, "Cs", &idx, &err) == PB_OK && idx == 0);
     PB_CHECK(pb_scene_find_subdiv(scene, "plane", &idx, &err) == PB_OK && idx == 0);
     PB_CHECK(pb_scene_find_variable(scene, "Kd", &idx, &err) == PB_ERR_NOT_FOUND);
-    PB_CHECK_STR_CONTAINS(err.message, "no variable named 'Kd'");
+    PB_CHECK(strcmp(err.message, "no variable named 'Kd' (the scene has: Cs, Ks)") == 0);
     PB_CHECK(pb_scene_find_subdiv(scene, "spot", &idx, NULL) == PB_ERR_NOT_FOUND);
+    /* the shape every find-by-name call shares: NULL is the caller's fault */
+    PB_CHECK(pb_scene_find_subdiv(scene, NULL, &idx, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(strcmp(err.message, "pb_scene_find_subdiv: NULL argument") == 0);
+    PB_CHECK(pb_scene_find_variable(scene, "Cs", NULL, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(pb_scene_find_variable(NULL, "Cs", &idx, &err) == PB_ERR_INVALID_ARGUMENT);
     pb_scene_destroy(scene);
     pb_scene_destroy(NULL);
     remove_fixture();
