@@ -11,16 +11,17 @@
  * the bias only has to cover the tessellation of the depth map, i.e. how far
  * a micropolygon's flat triangles stray from the curved limit surface.
  *
- * Maps are rendered one pair per task on a few threads; each map is written
- * by one thread, so the maps are the same for any thread count.
+ * Maps are rendered one pair per job of the worker pool (core/parallel.h);
+ * each map is written by one job, so the maps are the same for any thread
+ * count, and a failure reports the first failing pair whatever the count.
  */
 #include "paint/live_internal.h"
 
 #include "core/checked.h"
+#include "core/parallel.h"
 #include "raster/raster.h"
 
 #include <math.h>
-#include <pthread.h>
 #include <stdlib.h>
 
 /* Depth-map side limit: 16384 x 16384 floats = 1 GiB. */
@@ -62,39 +63,15 @@ pb_result pb_live_render_depth(pb_live_pair *pair, uint32_t supersample, pb_erro
 }
 
 typedef struct depth_job {
-    pb_live *live;
     pb_live_pair **pairs;
-    size_t count;
-    size_t next;
-    pthread_mutex_t lock;
-    pb_result result;
-    size_t failed_index; /* lowest failing pair, so the reported error is deterministic */
-    pb_error error;
+    uint32_t supersample;
 } depth_job;
 
-static void *depth_worker(void *arg)
+static pb_result render_pair(void *ctx, unsigned worker, size_t i, pb_error *err)
 {
-    depth_job *job = arg;
-    for (;;) {
-        pthread_mutex_lock(&job->lock);
-        size_t i = job->next++;
-        pthread_mutex_unlock(&job->lock);
-        if (i >= job->count)
-            break;
-        pb_error e;
-        pb_error_clear(&e);
-        pb_result r = pb_live_render_depth(job->pairs[i], job->live->supersample, &e);
-        if (r != PB_OK) {
-            pthread_mutex_lock(&job->lock);
-            if (job->result == PB_OK || i < job->failed_index) {
-                job->result = r;
-                job->failed_index = i;
-                job->error = e;
-            }
-            pthread_mutex_unlock(&job->lock);
-        }
-    }
-    return NULL;
+    (void)worker;
+    const depth_job *job = ctx;
+    return pb_live_render_depth(job->pairs[i], job->supersample, err);
 }
 
 pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err)
@@ -111,36 +88,16 @@ pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_err
             if (live->subdivs[s].pairs[p].paints)
                 pairs[count++] = &live->subdivs[s].pairs[p];
 
-    depth_job job;
-    job.live = live;
-    job.pairs = pairs;
-    job.count = count;
-    job.next = 0;
-    job.result = PB_OK;
-    job.failed_index = 0;
-    pb_error_clear(&job.error);
-    pthread_mutex_init(&job.lock, NULL);
-    if (thread_count < 1)
-        thread_count = 1;
-    if (thread_count > count)
-        thread_count = count ? (unsigned)count : 1;
-    pthread_t threads[64];
-    if (thread_count > 64)
-        thread_count = 64;
-    unsigned started = 0;
-    for (unsigned t = 1; t < thread_count; t++) {
-        if (pthread_create(&threads[started], NULL, depth_worker, &job) != 0)
-            break; /* fewer threads: the remaining ones take the work */
-        started++;
-    }
-    depth_worker(&job);
-    for (unsigned t = 0; t < started; t++)
-        pthread_join(threads[t], NULL);
-    pthread_mutex_destroy(&job.lock);
+    depth_job job = {pairs, live->supersample};
+    pb_parallel pool = {0};
+    pool.count = count;
+    pool.thread_count = thread_count;
+    pool.job = render_pair;
+    pool.ctx = &job;
+    pool.name = "depth maps";
+    pb_result r = pb_parallel_run(&pool, NULL, err);
     free(pairs);
-    if (job.result != PB_OK && err)
-        *err = job.error;
-    return job.result;
+    return r;
 }
 
 /* The overlap of texel [i, i+1) with the box [lo, hi), for the few texels

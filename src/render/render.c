@@ -9,28 +9,26 @@
  * centres, gives every micropolygon corner a value to interpolate, so
  * neighbouring micropolygons of a grid join without seams.
  *
- * Threads pull quads from one atomic counter, so each thread meets its
- * quads in increasing ptex order.  Each has its own depth, owner (ptex id)
- * and colour buffers; a pixel is written only by a strictly nearer depth,
- * so within a thread the first quad to reach the nearest depth keeps the
- * pixel.  Merging the threads' buffers by (depth, ptex id) therefore gives
- * exactly what a single thread drawing every quad in ptex order gives,
- * whatever the split: the image is identical for any thread count.
+ * The worker pool (core/parallel.h) hands quads out in increasing ptex
+ * order, so each thread meets its quads in increasing ptex order.  Each has its own depth, owner
+ * (ptex id) and colour buffers; a pixel is written only by a strictly nearer depth, so within a
+ * thread the first quad to reach the nearest depth keeps the pixel.  Merging the threads' buffers
+ * by (depth, ptex id) therefore gives exactly what a single thread drawing every quad in ptex order
+ * gives, whatever the split: the image is identical for any thread count.
  *
  * A failing quad stops the render; quads before it in ptex order are still
- * completed by the other threads, so the error reported is that of the
- * first failing quad, again whatever the thread count.
+ * completed by the other threads (the pool's rule), so the error reported
+ * is that of the first failing quad, again whatever the thread count.
  */
 #define _POSIX_C_SOURCE 200809L
 #include "paintbake/render.h"
 
 #include "core/checked.h"
 #include "core/names.h"
+#include "core/parallel.h"
 #include "raster/raster.h"
 
 #include <math.h>
-#include <pthread.h>
-#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -49,8 +47,6 @@ typedef struct render_job {
     pb_render_options o; /* defaults resolved */
     uint32_t channels;
     size_t quad_count;
-    atomic_size_t next;       /* the next quad to take */
-    atomic_size_t first_fail; /* the lowest failing quad so far (SIZE_MAX: none) */
 } render_job;
 
 typedef struct render_thread {
@@ -64,9 +60,6 @@ typedef struct render_thread {
     float *shaded, *rgb;
     size_t capacity; /* points the scratch arrays hold */
     pb_render_stats stats;
-    size_t fail_quad;
-    pb_result result;
-    pb_error err;
 } render_thread;
 
 static pb_result grow_scratch(render_thread *t, size_t points, pb_error *err)
@@ -190,31 +183,20 @@ static pb_result draw_quad(render_thread *t, uint32_t ptex, pb_error *err)
     return PB_OK;
 }
 
-static void *render_worker(void *arg)
+/* A job of the pool: quad `q` on worker `worker`'s buffers. */
+static pb_result render_quad(void *ctx, unsigned worker, size_t q, pb_error *err)
 {
-    render_thread *t = arg;
-    render_job *job = t->job;
-    for (;;) {
-        size_t q = atomic_fetch_add(&job->next, 1);
-        if (q >= job->quad_count || q > atomic_load(&job->first_fail))
-            break;
-        pb_result r = draw_quad(t, (uint32_t)q, &t->err);
-        if (r == PB_OK)
-            continue;
-        char inner[sizeof t->err.where];
-        memcpy(inner, t->err.where, sizeof inner);
-        if (inner[0])
-            pb_error_set_where(&t->err, "ptex face %zu: %s", q, inner);
-        else
-            pb_error_set_where(&t->err, "ptex face %zu", q);
-        t->result = r;
-        t->fail_quad = q;
-        size_t seen = atomic_load(&job->first_fail);
-        while (q < seen && !atomic_compare_exchange_weak(&job->first_fail, &seen, q)) {
-        }
-        break;
-    }
-    return NULL;
+    render_thread *t = (render_thread *)ctx + worker;
+    pb_result r = draw_quad(t, (uint32_t)q, err);
+    if (r == PB_OK)
+        return PB_OK;
+    char inner[sizeof err->where];
+    memcpy(inner, err->where, sizeof inner);
+    if (inner[0])
+        pb_error_set_where(err, "ptex face %zu: %s", q, inner);
+    else
+        pb_error_set_where(err, "ptex face %zu", q);
+    return r;
 }
 
 static pb_result check_options(const pb_subdiv *geometry, const pb_shader *shader, size_t subdiv,
@@ -301,7 +283,6 @@ static pb_result init_thread(render_thread *t, render_job *job, pb_error *err)
 {
     size_t pixels = (size_t)job->o.width * job->o.height;
     t->job = job;
-    t->fail_quad = SIZE_MAX;
     t->target.width = job->o.width;
     t->target.height = job->o.height;
     t->target.depth = pb_calloc_array(pixels, sizeof(float));
@@ -374,16 +355,11 @@ pb_result pb_render_run(const pb_subdiv *geometry, const pb_shader *shader, size
     job.variable = variable;
     job.channels = pb_shader_variable_channels(shader, variable);
     job.quad_count = pb_subdiv_quad_count(geometry);
-    atomic_init(&job.next, 0);
-    atomic_init(&job.first_fail, SIZE_MAX);
 
-    unsigned n = job.o.thread_count;
-    if (n > job.quad_count)
-        n = job.quad_count ? (unsigned)job.quad_count : 1;
+    unsigned n = pb_parallel_worker_count(job.quad_count, job.o.thread_count);
     render_thread *threads = pb_calloc_array(n, sizeof *threads);
-    pthread_t *handles = pb_calloc_array(n, sizeof *handles);
     pb_image *image = NULL;
-    if (!threads || !handles)
+    if (!threads)
         r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "render: out of memory (threads)");
     for (unsigned i = 0; i < n && r == PB_OK; i++)
         r = init_thread(&threads[i], &job, err);
@@ -392,26 +368,16 @@ pb_result pb_render_run(const pb_subdiv *geometry, const pb_shader *shader, size
     if (r != PB_OK)
         goto done;
 
-    /* The calling thread is worker 0; a thread that cannot be started only
-     * leaves its quads to the others. */
-    unsigned started = 1;
-    for (; started < n; started++)
-        if (pthread_create(&handles[started], NULL, render_worker, &threads[started]) != 0)
-            break;
-    render_worker(&threads[0]);
-    for (unsigned i = 1; i < started; i++)
-        pthread_join(handles[i], NULL);
-
-    const render_thread *failed = NULL;
-    for (unsigned i = 0; i < started; i++)
-        if (threads[i].result != PB_OK && (!failed || threads[i].fail_quad < failed->fail_quad))
-            failed = &threads[i];
-    if (failed) {
-        r = failed->result;
-        if (err)
-            *err = failed->err;
+    pb_parallel pool = {0};
+    pool.count = job.quad_count;
+    pool.thread_count = n;
+    pool.job = render_quad;
+    pool.ctx = threads;
+    pool.name = "render";
+    unsigned started = 0;
+    r = pb_parallel_run(&pool, &started, err);
+    if (r != PB_OK)
         goto done;
-    }
 
     double merge_start = now_seconds();
     merge_buffers(threads, started);
@@ -440,7 +406,6 @@ done:
         for (unsigned i = 0; i < n; i++)
             free_thread(&threads[i]);
     free(threads);
-    free(handles);
     pb_image_destroy(image);
     return r;
 }
