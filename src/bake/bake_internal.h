@@ -1,15 +1,17 @@
-/* Private to src/bake: the input hashes, the per-quad resolution probe and
- * the manifest reader/writer shared by bake.c. */
+/* Private to src/bake: the input hashes (hash.c) and the per-quad
+ * resolution probe (rate.c) that the plan is built from. */
 #ifndef PB_BAKE_INTERNAL_H
 #define PB_BAKE_INTERNAL_H
 
 #include "paintbake/bake.h"
 #include "paintbake/paint.h"
 
+#include "core/levels.h"
+
 #include <stdint.h>
 
-/* Largest K: 2^12 = PB_MAX_DICE_RATE. */
-#define PB_BAKE_MAX_K 12u
+/* The manifest code's name for PB_MAX_K (core/levels.h). */
+#define PB_BAKE_MAX_K PB_MAX_K
 
 /* ---- hashes (hash.c) ------------------------------------------------------ */
 

@@ -154,7 +154,7 @@ pb_result pb_bake_quad_extent(const pb_scene *scene, size_t subdiv_index, uint32
 uint32_t pb_bake_level_for_extent(double extent, uint32_t max_resolution)
 {
     uint32_t max_k = 0;
-    while (max_k < PB_BAKE_MAX_K && (1u << (max_k + 1)) <= max_resolution)
+    while (max_k < PB_MAX_K && (1u << (max_k + 1)) <= max_resolution)
         max_k++;
     if (!(extent > 1.0))
         return 0;

@@ -1,0 +1,182 @@
+/* What a bake writes (run.h): each texture file, with its self-describing
+ * metadata (the bake's version, subdiv, variable, layout, K and the file's
+ * own quad table, so that a file can be read without the manifest), and the
+ * manifest that lists them, written last.
+ *
+ * Design.  Both are functions of the plan only (and of the files' sizes on
+ * disk, for the manifest), so that any thread may write any file and the
+ * bytes do not depend on who wrote it.  Files are written without their
+ * own fsync: the output directory is made durable at once before it is
+ * swapped into place (output_dir.c). */
+#define _GNU_SOURCE
+#include "bake/run.h"
+
+#include "core/checked.h"
+
+#include <string.h>
+#include <sys/stat.h>
+
+pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
+                                const float *const *levels, pb_error *err)
+{
+    const bake_subdiv *bs = &b->subs[f->subdiv];
+    const pb_scene_variable *var = &b->scene->variables[f->variable];
+    /* the file's own quad table: [[ptex, face, quad, col, row], ...] */
+    size_t cap = 64 + (size_t)f->quad_count * 64, n = 0;
+    char *table = malloc(cap);
+    if (!table)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    n += (size_t)snprintf(table + n, cap - n, "[");
+    int first = 1;
+    /* a per-quad file lists its own quad only (no scan of the subdiv) */
+    const size_t q_begin = f->ptex != UINT32_MAX ? f->ptex : 0;
+    const size_t q_end = f->ptex != UINT32_MAX ? (size_t)f->ptex + 1 : bs->quad_count;
+    for (size_t q = q_begin; q < q_end; q++) {
+        const bake_quad *bq = &bs->quads[q];
+        if (bq->k != (int32_t)f->k)
+            continue;
+        uint32_t col = f->ptex != UINT32_MAX ? 0 : bq->slot % f->cols;
+        uint32_t row = f->ptex != UINT32_MAX ? 0 : bq->slot / f->cols;
+        n += (size_t)snprintf(table + n, cap - n, "%s[%u,%u,%u,%u,%u]", first ? "" : ",",
+                              (unsigned)q, (unsigned)bq->face, (unsigned)bq->quad, (unsigned)col,
+                              (unsigned)row);
+        first = 0;
+    }
+    snprintf(table + n, cap - n, "]");
+    const char *sample = b->o.sample == PB_SAMPLE_VERTICES ? "vertices" : "centers";
+    const pb_texture_meta meta[] = {
+        {"bake_version", PB_TEXTURE_META_INT, NULL, PB_BAKE_MANIFEST_VERSION},
+        {"subdiv", PB_TEXTURE_META_STRING, bs->sd->name, 0},
+        {"variable", PB_TEXTURE_META_STRING, var->name, 0},
+        {"sample", PB_TEXTURE_META_STRING, sample, 0},
+        {"layout", PB_TEXTURE_META_STRING,
+         b->o.layout == PB_BAKE_LAYOUT_ATLAS ? "atlas" : "perquad", 0},
+        {"K", PB_TEXTURE_META_INT, NULL, (int32_t)f->k},
+        {"quad_levels", PB_TEXTURE_META_INT, NULL, (int32_t)f->k + 1},
+        {"quad_count", PB_TEXTURE_META_INT, NULL, (int32_t)f->quad_count},
+        {"cols", PB_TEXTURE_META_INT, NULL, (int32_t)f->cols},
+        {"rows", PB_TEXTURE_META_INT, NULL, (int32_t)f->rows},
+        {"quads", PB_TEXTURE_META_STRING, table, 0},
+    };
+    /* "layout" is a reserved key of the texture layer: store ours as bake_layout */
+    pb_texture_meta meta_fixed[sizeof meta / sizeof meta[0]];
+    memcpy(meta_fixed, meta, sizeof meta);
+    meta_fixed[4].key = "bake_layout";
+    pb_texture_desc desc;
+    memset(&desc, 0, sizeof desc);
+    desc.format = b->o.format;
+    desc.data = b->o.data;
+    desc.compression = b->o.compression;
+    desc.zip_level = b->o.zip_level;
+    desc.flags = PB_TEXTURE_WRITE_NO_SYNC; /* one syncfs() before the swap: see output_dir.c */
+    desc.channel_count = var->channels + 1;
+    desc.channel_names = (const char *const *)b->channel_names[f->variable];
+    desc.meta = meta_fixed;
+    desc.meta_count = sizeof meta_fixed / sizeof meta_fixed[0];
+    desc.level_count = f->level_count;
+    if (b->o.sample == PB_SAMPLE_CENTERS) {
+        desc.layout = PB_TEXTURE_LAYOUT_MIPMAP;
+        desc.width = f->level_sizes[0].width;
+        desc.height = f->level_sizes[0].height;
+    } else {
+        desc.layout = PB_TEXTURE_LAYOUT_SUBIMAGES;
+        desc.image_sizes = f->level_sizes;
+    }
+    char *path = pb_bake_format("%s/%s", tmp_dir, f->path);
+    if (!path) {
+        free(table);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
+    pb_result r = pb_texture_write(path, &desc, levels, err);
+    free(path);
+    free(table);
+    return r;
+}
+
+/* The manifest's row of quad q of subdiv bs: its slot and its files. */
+static void manifest_quad(const bake_plan *b, const bake_subdiv *bs, size_t q,
+                          pb_bake_manifest_quad *mq, size_t files[64])
+{
+    const bake_quad *bq = &bs->quads[q];
+    memset(mq, 0, sizeof *mq);
+    mq->ptex = (uint32_t)q;
+    mq->face = bq->face;
+    mq->quad = bq->quad;
+    mq->k = bq->k;
+    mq->hash = bq->hash;
+    mq->files = files;
+    mq->file_count = 0;
+    if (bq->k < 0)
+        return;
+    const bake_group *g = pb_bake_quad_group(bs, bq);
+    if (b->o.layout == PB_BAKE_LAYOUT_ATLAS) {
+        mq->col = bq->slot % g->cols;
+        mq->row = bq->slot / g->cols;
+    }
+    mq->file_count = b->var_count;
+    for (size_t v = 0; v < b->var_count && v < 64; v++)
+        files[v] = b->o.layout == PB_BAKE_LAYOUT_ATLAS ? g->file_index[v]
+                                                       : bs->quad_files[q * b->var_count + v];
+}
+
+pb_result pb_bake_write_manifest(const bake_plan *b, const char *tmp_dir, pb_bake_stats *stats,
+                                 pb_error *err)
+{
+    /* the plan's file list with the sizes the files have on disk */
+    pb_bake_file *files = pb_calloc_array(b->file_count ? b->file_count : 1, sizeof *files);
+    if (!files)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    uint64_t bytes = 0, texels = 0;
+    for (size_t i = 0; i < b->file_count; i++) {
+        pb_bake_file *f = &files[i];
+        *f = b->files[i];
+        char *full = pb_bake_format("%s/%s", tmp_dir, f->path);
+        struct stat st;
+        if (full && stat(full, &st) == 0)
+            f->bytes = (uint64_t)st.st_size;
+        free(full);
+        bytes += f->bytes;
+        for (size_t l = 0; l < f->level_count; l++)
+            texels += (uint64_t)f->level_sizes[l].width * f->level_sizes[l].height;
+    }
+    stats->file_count = b->file_count;
+    stats->texels = texels;
+
+    pb_bake_manifest_input in;
+    memset(&in, 0, sizeof in);
+    in.scene = b->scene;
+    in.options = &b->o;
+    in.settings_hash = b->settings_hash;
+    in.files = files;
+    in.file_count = b->file_count;
+    in.channel_names = (const char *const *const *)b->channel_names;
+    char *manifest = pb_bake_format("%s/manifest.json", tmp_dir);
+    if (!manifest) {
+        free(files);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
+    pb_bake_manifest_writer *mw = NULL;
+    pb_result r = pb_bake_manifest_begin(manifest, &in, &mw, err);
+    for (size_t s = 0; r == PB_OK && s < b->sub_count; s++) {
+        const bake_subdiv *bs = &b->subs[s];
+        r = pb_bake_manifest_subdiv_begin(mw, bs->sd, bs->quad_count, bs->mesh_hash,
+                                          bs->pair_hashes, bs->image_hashes, err);
+        for (size_t q = 0; r == PB_OK && q < bs->quad_count; q++) {
+            pb_bake_manifest_quad mq;
+            size_t quad_files[64];
+            manifest_quad(b, bs, q, &mq, quad_files);
+            r = pb_bake_manifest_quad_write(mw, &mq, err);
+        }
+        if (r == PB_OK)
+            r = pb_bake_manifest_subdiv_end(mw, err);
+    }
+    uint64_t manifest_bytes = 0;
+    if (r == PB_OK)
+        r = pb_bake_manifest_finish(mw, &manifest_bytes, err);
+    pb_bake_manifest_abort(mw);
+    free(manifest);
+    free(files);
+    if (r == PB_OK)
+        stats->bytes = bytes + manifest_bytes;
+    return r;
+}

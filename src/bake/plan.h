@@ -1,0 +1,105 @@
+/* Private to src/bake: the plan of a bake (plan.c).
+ *
+ * The plan is everything a bake decides before it shades: the resolved
+ * options, the channel names, the input hashes, every quad's K, hash and
+ * slot, the (subdiv, K) groups with their atlas grids, and the file list.
+ * pb_bake_plan_create(), pb_bake_plan_rates() and pb_bake_plan_layout()
+ * build it in that order; after that every stage reads it through a
+ * `const bake_plan *` and keeps what it changes in its own state. */
+#ifndef PB_BAKE_PLAN_H
+#define PB_BAKE_PLAN_H
+
+#include "bake/bake_internal.h"
+#include "bake/manifest.h"
+#include "core/levels.h"
+#include "core/parallel.h"
+
+typedef struct bake_quad {
+    uint32_t face, quad;
+    int32_t k;     /* -1: a hole (not baked) */
+    uint32_t slot; /* index in its group */
+    uint64_t hash;
+} bake_quad;
+
+typedef struct bake_group {
+    uint32_t k, cols, rows, count;
+    size_t *file_index; /* per variable (atlas layout) */
+} bake_group;
+
+typedef struct bake_subdiv {
+    const pb_scene_subdiv *sd;
+    size_t quad_count;
+    bake_quad *quads; /* indexed by ptex id */
+    int group_of_k[PB_MAX_K + 1];
+    size_t group_count;
+    bake_group groups[PB_MAX_K + 1];
+    uint64_t mesh_hash;
+    size_t pair_count;
+    uint64_t *pair_hashes;
+    uint64_t *image_hashes; /* [pair * V + v] */
+    size_t *quad_files;     /* perquad: [ptex * V + v], SIZE_MAX for holes */
+} bake_subdiv;
+
+/* A quad to bake. */
+typedef struct bake_work {
+    uint32_t subdiv, ptex;
+} bake_work;
+
+typedef struct bake_plan {
+    const pb_scene *scene;
+    pb_bake_options o; /* resolved */
+    const char *ext;   /* "tx" or "exr" */
+    size_t var_count;
+    char ***channel_names; /* per variable: C + 1 names */
+    bake_subdiv *subs;
+    size_t sub_count;
+    pb_bake_file *files;
+    size_t file_count, file_capacity;
+    uint64_t settings_hash;
+    /* every quad with surface; after pb_bake_plan_layout, largest K first */
+    bake_work *work;
+    size_t work_count;
+    size_t quad_count, hole_count;
+    uint32_t max_k; /* over all groups */
+} bake_plan;
+
+/* Side of a quad's block at rate 2^j: grid centres, or vertices. */
+static inline uint32_t pb_bake_block_size(uint32_t j, pb_sample_mode mode)
+{
+    return (1u << j) + (mode == PB_SAMPLE_VERTICES ? 1u : 0u);
+}
+
+static inline const bake_quad *pb_bake_plan_quad(const bake_plan *plan, bake_work w)
+{
+    return &plan->subs[w.subdiv].quads[w.ptex];
+}
+
+/* The group of a baked quad of subdiv `bs`. */
+static inline const bake_group *pb_bake_quad_group(const bake_subdiv *bs, const bake_quad *bq)
+{
+    return &bs->groups[bs->group_of_k[bq->k]];
+}
+
+/* `in` (NULL: defaults) with every default filled in and every value
+ * checked. */
+pb_result pb_bake_resolve_options(const pb_scene *scene, const pb_bake_options *in,
+                                  pb_bake_options *o, pb_error *err);
+
+/* The setup stage: channel names, input hashes, the quads and their
+ * faces.  *out is set, even on failure (then to destroy). */
+pb_result pb_bake_plan_create(const pb_scene *scene, const pb_bake_options *resolved,
+                              bake_plan **out, pb_error *err);
+
+/* The rates stage, on the plan's threads: every quad's K and input hash.
+ * `monitor` (with `monitor_ctx`) runs on the calling thread every `period`
+ * seconds at most, as in pb_parallel. */
+pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, void *monitor_ctx,
+                             double period, pb_error *err);
+
+/* Groups by (subdiv, K) with their atlas grids, the file list (names,
+ * level sizes) and the work list sorted largest K first. */
+pb_result pb_bake_plan_layout(bake_plan *plan, pb_error *err);
+
+void pb_bake_plan_destroy(bake_plan *plan);
+
+#endif

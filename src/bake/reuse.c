@@ -1,0 +1,133 @@
+/* Incremental reuse (run.h): quads whose input hash equals the previous
+ * bake's are read back from the old files instead of being shaded.
+ *
+ * Design.  It runs on the calling thread, before the shader is built (a
+ * bake whose every quad is reused never builds the live shader's depth
+ * maps).  Each reused quad is read into a scratch and stored exactly as a
+ * shaded one, so the rest of the bake does not know the difference.  One
+ * old file is kept open per variable, with the levels already decoded: the
+ * work list is sorted by K, so with an unchanged layout each old atlas is
+ * opened and decoded once.  Any failure to read a quad back (a missing or
+ * changed old file) is not an error: that quad is shaded instead. */
+#define _GNU_SOURCE
+#include "bake/run.h"
+
+#include "core/checked.h"
+
+#include <string.h>
+
+typedef struct old_file_cache {
+    size_t index; /* of the old file open, SIZE_MAX for none */
+    pb_texture *tex;
+    float *levels[PB_MAX_K + 1];
+    uint32_t widths[PB_MAX_K + 1], heights[PB_MAX_K + 1];
+} old_file_cache;
+
+static void cache_reset(old_file_cache *c)
+{
+    for (uint32_t l = 0; l <= PB_MAX_K; l++) {
+        free(c->levels[l]);
+        c->levels[l] = NULL;
+    }
+    pb_texture_close(c->tex);
+    c->tex = NULL;
+    c->index = SIZE_MAX;
+}
+
+/* Reads the block of rate 2^j of an old quad into dst; 0 on any failure
+ * (the quad is then shaded instead). */
+static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_bake_manifest *old,
+                          old_file_cache *c, size_t file_index, uint32_t k, uint32_t col,
+                          uint32_t row, uint32_t j, uint32_t stride, float *dst)
+{
+    if (file_index >= old->file_count)
+        return 0;
+    if (c->index != file_index) {
+        cache_reset(c);
+        char *path = pb_bake_format("%s/%s", out_dir, old->files[file_index].path);
+        if (!path)
+            return 0;
+        pb_result r = pb_texture_open(path, NULL, &c->tex, NULL);
+        free(path);
+        if (r != PB_OK)
+            return 0;
+        c->index = file_index;
+    }
+    const pb_texture_info *info = pb_texture_get_info(c->tex);
+    uint32_t l = k - j;
+    if (info->channel_count != stride || l >= info->supplied_level_count || l > PB_MAX_K)
+        return 0;
+    if (!c->levels[l]) {
+        size_t n;
+        if (!pb_mul_size((size_t)info->levels[l].width * info->levels[l].height, stride, &n))
+            return 0;
+        c->levels[l] = pb_calloc_array(n ? n : 1, sizeof(float));
+        if (!c->levels[l] || pb_texture_read_level(c->tex, l, c->levels[l], n, NULL) != PB_OK) {
+            free(c->levels[l]);
+            c->levels[l] = NULL;
+            return 0;
+        }
+        c->widths[l] = info->levels[l].width;
+        c->heights[l] = info->levels[l].height;
+    }
+    const size_t bsz = pb_bake_block_size(j, sample);
+    if ((size_t)(col + 1) * bsz > c->widths[l] || (size_t)(row + 1) * bsz > c->heights[l])
+        return 0;
+    for (size_t y = 0; y < bsz; y++)
+        memcpy(dst + y * bsz * stride,
+               c->levels[l] + ((row * bsz + y) * c->widths[l] + col * bsz) * stride,
+               bsz * stride * sizeof(float));
+    return 1;
+}
+
+pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manifest *old,
+                        bake_work *work, size_t *count, bake_progress *progress,
+                        double *write_seconds, pb_error *err)
+{
+    const bake_plan *b = st->plan;
+    quad_scratch qs;
+    pb_result r = pb_bake_scratch_init(b, &qs, err);
+    if (r != PB_OK)
+        return r;
+    old_file_cache *cache = pb_calloc_array(b->var_count, sizeof *cache);
+    if (!cache) {
+        pb_bake_scratch_free(&qs);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
+    for (size_t v = 0; v < b->var_count; v++)
+        cache[v].index = SIZE_MAX;
+    size_t kept = 0;
+    for (size_t i = 0; i < *count && r == PB_OK; i++) {
+        r = pb_bake_check_abort(progress, err);
+        if (r != PB_OK)
+            break;
+        const bake_work w = work[i];
+        const bake_subdiv *bs = &b->subs[w.subdiv];
+        const bake_quad *bq = &bs->quads[w.ptex];
+        const pb_bake_manifest_quad *oq = pb_bake_manifest_find(old, bs->sd->name, w.ptex);
+        int ok = oq && oq->hash == bq->hash && oq->k == bq->k && oq->file_count == b->var_count;
+        for (size_t v = 0; ok && v < b->var_count; v++) {
+            const uint32_t stride = b->scene->variables[v].channels + 1;
+            for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
+                ok = read_old_block(out_dir, b->o.sample, old, &cache[v], oq->files[v],
+                                    (uint32_t)bq->k, oq->col, oq->row, j, stride,
+                                    pb_bake_scratch_block(&qs, v, j));
+        }
+        if (ok) {
+            r = pb_bake_store_quad(st, w.subdiv, w.ptex, &qs, write_seconds, err);
+            if (r != PB_OK)
+                break;
+            progress->stats.quads_reused++;
+            atomic_fetch_add(&progress->quads_done, 1);
+        } else {
+            work[kept++] = w;
+        }
+    }
+    for (size_t v = 0; v < b->var_count; v++)
+        cache_reset(&cache[v]);
+    free(cache);
+    pb_bake_scratch_free(&qs);
+    if (r == PB_OK)
+        *count = kept;
+    return r;
+}

@@ -1,0 +1,157 @@
+/* Private to src/bake: the state of one bake while it runs, split by who
+ * owns it, and the stages pb_bake_run (bake.c) calls in order.
+ *
+ *   bake_progress  (progress.c) the clock, the counters every stage adds
+ *                  to, the progress callback and the abort flag;
+ *   bake_store     (shade.c)    the atlas levels being filled and which
+ *                  files are written; shading (shade.c) and reuse
+ *                  (reuse.c) store quads into it;
+ *   files.c        each texture file with its metadata, and the manifest.
+ * All of them read the plan (plan.h) and never change it. */
+#ifndef PB_BAKE_RUN_H
+#define PB_BAKE_RUN_H
+
+#include "bake/plan.h"
+
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+/* ---- small helpers -------------------------------------------------------- */
+
+double pb_bake_now(void);                    /* monotonic seconds */
+double pb_bake_cpu_seconds(clockid_t clock); /* 0 if the clock fails */
+
+/* A malloc'ed printf, or NULL. */
+static inline char *pb_bake_format(const char *format, ...) __attribute__((format(printf, 1, 2)));
+static inline char *pb_bake_format(const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    int n = vsnprintf(NULL, 0, format, ap);
+    va_end(ap);
+    if (n < 0)
+        return NULL;
+    char *s = malloc((size_t)n + 1);
+    if (!s)
+        return NULL;
+    va_start(ap, format);
+    vsnprintf(s, (size_t)n + 1, format, ap);
+    va_end(ap);
+    return s;
+}
+
+/* ---- progress (progress.c) ------------------------------------------------ */
+
+typedef struct bake_progress {
+    pb_bake_stats stats;
+    pb_bake_progress_fn fn;
+    void *user;
+    const volatile sig_atomic_t *abort_flag;
+    const char *out_dir; /* named by the cancel message */
+    double start, interval;
+    /* the parallel phase running, and when it last reported */
+    pb_bake_stage stage;
+    double last;
+    atomic_size_t quads_done;
+    atomic_uint_fast64_t micropolygons;
+} bake_progress;
+
+void pb_bake_progress_init(bake_progress *p, pb_bake_progress_fn fn, void *user);
+/* Fills the counters and the time into the stats and calls the callback. */
+void pb_bake_report(bake_progress *p, pb_bake_stage stage);
+/* PB_ERR_CANCELLED once the abort flag is set.  Only on pb_bake_run's
+ * thread: the flag may be a signal handler's sig_atomic_t. */
+pb_result pb_bake_check_abort(const bake_progress *p, pb_error *err);
+/* The pool's monitor of a parallel phase (ctx: the bake_progress): polls
+ * the abort flag and reports every progress interval. */
+pb_result pb_bake_monitor(void *ctx, pb_error *err);
+/* Starts a parallel phase of `stage` for pb_bake_monitor. */
+void pb_bake_phase_begin(bake_progress *p, pb_bake_stage stage);
+/* The pool's longest sleep between two monitor calls. */
+double pb_bake_monitor_period(const bake_progress *p);
+
+/* ---- per-quad scratch (shade.c) ------------------------------------------- */
+
+/* Holds all levels of all variables of one quad: [v][j] blocks of
+ * block_size(j)^2 * (C_v + 1) floats. */
+typedef struct quad_scratch {
+    float *data;
+    size_t *offset; /* [v * (maxk + 1) + j] */
+    uint32_t maxk;
+} quad_scratch;
+
+pb_result pb_bake_scratch_init(const bake_plan *plan, quad_scratch *qs, pb_error *err);
+void pb_bake_scratch_free(quad_scratch *qs);
+static inline float *pb_bake_scratch_block(const quad_scratch *qs, size_t v, uint32_t j)
+{
+    return qs->data + qs->offset[v * (qs->maxk + 1) + j];
+}
+
+/* ---- the store (shade.c) -------------------------------------------------- */
+
+typedef struct bake_atlas_group {
+    float **levels;        /* [v * (k + 1) + j], level j of variable v */
+    atomic_uint remaining; /* quads not stored yet */
+    atomic_int complete;   /* every quad stored: its files may be written */
+} bake_atlas_group;
+
+typedef struct bake_store {
+    const bake_plan *plan;
+    const char *tmp_dir;
+    bake_atlas_group (*groups)[PB_MAX_K + 1]; /* [subdiv][group], atlas layout */
+    atomic_int *file_claimed;                 /* atlas files: by the thread writing it */
+    atomic_size_t files_claimed, files_written;
+} bake_store;
+
+/* The atlas levels (filled with the default and coverage 0, for the empty
+ * slots) and the claims of the atlas files. */
+pb_result pb_bake_store_init(bake_store *st, const bake_plan *plan, const char *tmp_dir,
+                             pb_error *err);
+void pb_bake_store_free(bake_store *st);
+/* Copies quad (s, q)'s levels from the scratch into the atlas, or writes
+ * its per-quad files (adding the time to *write_seconds). */
+pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
+                             double *write_seconds, pb_error *err);
+/* Writes at most `max` atlas files whose groups are complete; *wrote says
+ * how many. */
+pb_result pb_bake_write_ready_files(bake_store *st, size_t max, double *write_seconds,
+                                    size_t *wrote, pb_error *err);
+
+/* ---- shading (shade.c) ---------------------------------------------------- */
+
+typedef struct bake_shade_times {
+    double grid_seconds, grid_cpu_seconds, write_seconds;
+} bake_shade_times;
+
+/* Shades the `count` quads of `work` (largest K first) on the plan's
+ * threads into the store, writing each atlas file once its group is
+ * complete.  The workers' times are added to *times. */
+pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work *work,
+                        size_t count, bake_progress *progress, bake_shade_times *times,
+                        pb_error *err);
+
+/* ---- incremental reuse (reuse.c) ------------------------------------------ */
+
+/* Stores every quad of work[0 .. *count) whose hash matches the old
+ * manifest `old` (of the bake in `out_dir`), read back from the old files,
+ * and removes it from the list, which keeps its order.  Quads that cannot
+ * be read back stay, to be shaded. */
+pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manifest *old,
+                        bake_work *work, size_t *count, bake_progress *progress,
+                        double *write_seconds, pb_error *err);
+
+/* ---- files (files.c) ------------------------------------------------------ */
+
+/* Writes file `f` into `tmp_dir` (levels[l] = file level or image l,
+ * finest first) with its description and self-describing metadata. */
+pb_result pb_bake_write_texture(const bake_plan *plan, const char *tmp_dir, const pb_bake_file *f,
+                                const float *const *levels, pb_error *err);
+/* The byte and texel counts of the written files into the stats, then the
+ * manifest, last, into `tmp_dir`. */
+pb_result pb_bake_write_manifest(const bake_plan *plan, const char *tmp_dir, pb_bake_stats *stats,
+                                 pb_error *err);
+
+#endif
