@@ -4,6 +4,7 @@
 #define PB_SAMPLER_INTERNAL_H
 
 #include "paintbake/sampler.h"
+#include "core/levels.h"
 #include "sampler/tile_cache.h"
 #include "texture/texture_budget.h"
 
@@ -12,7 +13,6 @@
 #include <stdatomic.h>
 
 enum {
-    PB_SAMPLER_MAX_K = 12,          /* 2^12 = PB_MAX_DICE_RATE */
     PB_SAMPLER_MANIFEST_VERSION = 1 /* the "paintbake_bake" version this build reads */
 };
 
@@ -23,7 +23,7 @@ typedef struct pb_sampler_file {
     int32_t k;
     uint32_t quad_count, cols, rows;
     uint64_t bytes;
-    pb_texture_size levels[PB_SAMPLER_MAX_K + 1]; /* k + 1 per-quad levels, finest first */
+    pb_texture_size levels[PB_MAX_K + 1]; /* k + 1 per-quad levels, finest first */
     /* Lazily opened: state 0 = not yet, 1 = open (tex, map valid), 2 =
      * failed (open_error).  Written once under the sampler's open_lock,
      * published with release, read with acquire. */

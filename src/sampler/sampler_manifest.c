@@ -298,7 +298,7 @@ static pb_result parse_files(parse_ctx *p, const cJSON *root)
             (r = member_int(p, it, "subdiv", where, 0, INT32_MAX, &subdiv)) != PB_OK ||
             (r = member_int(p, it, "variable", where, 0, (int64_t)s->variable_count - 1,
                             &variable)) != PB_OK ||
-            (r = member_int(p, it, "K", where, 0, PB_SAMPLER_MAX_K, &k)) != PB_OK ||
+            (r = member_int(p, it, "K", where, 0, PB_MAX_K, &k)) != PB_OK ||
             (r = member_int(p, it, "quad_count", where, 1, INT32_MAX, &quad_count)) != PB_OK ||
             (r = member_int(p, it, "cols", where, 1, 1 << 17, &cols)) != PB_OK ||
             (r = member_int(p, it, "rows", where, 1, 1 << 17, &rows)) != PB_OK ||
@@ -439,7 +439,7 @@ static pb_result parse_subdivs(parse_ctx *p, const cJSON *root)
             for (int c = 0; c < 6; c++) {
                 snprintf(wi, sizeof wi, "%s[%d]", w, c);
                 int64_t lo = c == 3 || c >= 4 ? -1 : 0;
-                int64_t hi = c == 3 ? PB_SAMPLER_MAX_K : INT32_MAX;
+                int64_t hi = c == 3 ? (int64_t)PB_MAX_K : INT32_MAX;
                 r = get_int(p, cJSON_GetArrayItem(row, c), wi, lo, hi, &v[c]);
                 if (r != PB_OK)
                     return r;
