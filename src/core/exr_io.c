@@ -9,6 +9,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+bool pb_exr_is_magic(const unsigned char m[4])
+{
+    return m[0] == 0x76 && m[1] == 0x2f && m[2] == 0x31 && m[3] == 0x01;
+}
+
 void pb_exr_stream_init(pb_exr_stream *s, int fd)
 {
     s->fd = fd;

@@ -7,6 +7,7 @@
 
 #include <openexr.h>
 #include <stdatomic.h>
+#include <stdbool.h>
 #include <stdint.h>
 
 typedef struct pb_exr_stream {
@@ -33,6 +34,9 @@ int64_t pb_exr_write_fn(exr_const_context_t ctxt, void *user, const void *buffer
  * reported as corrupt).  Returns 1 and the width and height (each up to
  * 2^32) when the header has a well-formed, non-empty dataWindow box2i. */
 int pb_exr_header_window(int fd, int64_t *width, int64_t *height);
+
+/* The first 4 bytes of an OpenEXR file. */
+bool pb_exr_is_magic(const unsigned char magic[4]);
 
 /* The recorded message, or Core's default one for rv. */
 const char *pb_exr_message(const pb_exr_stream *stream, exr_result_t rv);

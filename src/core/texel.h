@@ -1,21 +1,14 @@
-/* Stored texel values (the texture files' types) to and from float: one
- * definition for the texture reader and writer and for the sampler's tile
- * cache, which holds tiles in the file's type, so that every path turns a
- * stored value into the same float. */
+/* Stored sample values to and from float, format-neutral: IEEE binary16
+ * and the unsigned normalised integers.  One definition for every reader
+ * and writer (the texture files, the sampler's tile cache, which holds
+ * tiles as stored), so that every path turns a stored value into the same
+ * float.  The texture types' dispatch over these is texture/texture_texel.h. */
 #ifndef PB_CORE_TEXEL_H
 #define PB_CORE_TEXEL_H
-
-#include "paintbake/texture.h"
 
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
-
-/* Bytes per stored sample. */
-static inline size_t pb_texture_data_bytes(pb_texture_data data)
-{
-    return data == PB_TEXTURE_FLOAT ? 4 : data == PB_TEXTURE_UINT8 ? 1 : 2;
-}
 
 /* IEEE binary16 conversions, round to nearest even. */
 static inline uint16_t pb_float_to_half(float f)
@@ -79,51 +72,6 @@ static inline float pb_unorm8_to_float(uint8_t v)
 static inline float pb_unorm16_to_float(uint16_t v)
 {
     return (float)(v / 65535.0);
-}
-
-/* Value i of `data`, stored as `type`, as a float. */
-static inline float pb_texel_to_float(const void *data, pb_texture_data type, size_t i)
-{
-    const unsigned char *p = data;
-    uint16_t u16;
-    float f;
-    switch (type) {
-    case PB_TEXTURE_HALF:
-        memcpy(&u16, p + 2 * i, 2);
-        return pb_half_to_float(u16);
-    case PB_TEXTURE_UINT16:
-        memcpy(&u16, p + 2 * i, 2);
-        return pb_unorm16_to_float(u16);
-    case PB_TEXTURE_UINT8:
-        return pb_unorm8_to_float(p[i]);
-    case PB_TEXTURE_FLOAT:
-        break;
-    }
-    memcpy(&f, p + 4 * i, 4);
-    return f;
-}
-
-/* n values of `data` from value `first`, to out[0 .. n). */
-static inline void pb_texels_to_float(const void *data, pb_texture_data type, size_t first,
-                                      size_t n, float *out)
-{
-    switch (type) { /* one loop per type: the switch is not in the loop */
-    case PB_TEXTURE_HALF:
-        for (size_t i = 0; i < n; i++)
-            out[i] = pb_texel_to_float(data, PB_TEXTURE_HALF, first + i);
-        break;
-    case PB_TEXTURE_UINT16:
-        for (size_t i = 0; i < n; i++)
-            out[i] = pb_texel_to_float(data, PB_TEXTURE_UINT16, first + i);
-        break;
-    case PB_TEXTURE_UINT8:
-        for (size_t i = 0; i < n; i++)
-            out[i] = pb_texel_to_float(data, PB_TEXTURE_UINT8, first + i);
-        break;
-    case PB_TEXTURE_FLOAT:
-        memcpy(out, (const float *)data + first, n * sizeof(float));
-        break;
-    }
 }
 
 #endif

@@ -46,6 +46,23 @@ TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *st, size_t
     return tif;
 }
 
+TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *st,
+                     size_t max_alloc)
+{
+    TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
+    if (opts == NULL)
+        return NULL;
+    TIFF *tif = TIFFFdOpenExt(fd, name, mode, opts);
+    TIFFOpenOptionsFree(opts);
+    return tif;
+}
+
+bool pb_tiff_is_magic(const unsigned char m[4])
+{
+    return (m[0] == 'I' && m[1] == 'I' && (m[2] == 42 || m[2] == 43) && m[3] == 0) ||
+           (m[0] == 'M' && m[1] == 'M' && m[2] == 0 && (m[3] == 42 || m[3] == 43));
+}
+
 const char *pb_tiff_message(const pb_tiff_state *st)
 {
     return st->has_error ? st->message : "no detail from libtiff";

@@ -5,6 +5,7 @@
 #ifndef PB_CORE_TIFF_IO_H
 #define PB_CORE_TIFF_IO_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <tiffio.h>
 
@@ -21,6 +22,15 @@ TIFFOpenOptions *pb_tiff_options(pb_tiff_state *state, size_t max_alloc);
 /* TIFFOpenExt of `path` with those options (NULL when out of memory or when
  * libtiff refuses the file: the reason is in `state`). */
 TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *state, size_t max_alloc);
+
+/* TIFFFdOpenExt of a descriptor `fd` with those options: TIFFClose closes
+ * fd; after a failed open (NULL) it is still the caller's.  `name` is what
+ * libtiff's messages call the file. */
+TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *state,
+                     size_t max_alloc);
+
+/* The first 4 bytes of a classic or BigTIFF file, either byte order. */
+bool pb_tiff_is_magic(const unsigned char magic[4]);
 
 /* The recorded message, or a placeholder. */
 const char *pb_tiff_message(const pb_tiff_state *state);

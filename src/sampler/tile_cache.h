@@ -7,7 +7,7 @@
 #include "paintbake/sampler.h"
 #include "paintbake/texture.h"
 
-#include "core/texel.h"
+#include "texture/texture_texel.h"
 #include "sampler/epoch.h"
 #include "sampler/interp.h"
 

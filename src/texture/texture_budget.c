@@ -14,7 +14,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_budget.h"
 
-#include "texture/texture_internal.h"
+#include "texture/texture_backend.h"
 
 #include <stdint.h>
 #include <stdlib.h>
@@ -134,7 +134,7 @@ static void enforce(pb_texture_budget *b, const pb_texture *keep)
             skipped[skipped_count++] = victim; /* being read */
             continue;
         }
-        pb_texture_backend_release(victim);
+        victim->ops->release(victim);
         victim->handles_open = false;
         unlink_open(b, victim);
         pthread_rwlock_unlock(&victim->handles_lock);
@@ -177,7 +177,7 @@ pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile
         pthread_rwlock_unlock(&t->handles_lock);
         pthread_rwlock_wrlock(&t->handles_lock);
         if (!t->handles_open) {
-            pb_result r = pb_texture_backend_reopen(t, err);
+            pb_result r = t->ops->reopen(t, err);
             if (r != PB_OK) {
                 pthread_rwlock_unlock(&t->handles_lock);
                 pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
@@ -195,7 +195,7 @@ pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile
         pthread_rwlock_rdlock(&t->handles_lock);
     }
     touch(b, t);
-    pb_result r = pb_texture_backend_read_tile(t, level, tile_x, tile_y, out, native, err);
+    pb_result r = pb_texture_backend_read(t, level, tile_x, tile_y, out, native, err);
     pthread_rwlock_unlock(&t->handles_lock);
     if (reopened)
         enforce(b, t);

@@ -7,6 +7,10 @@
 
 #include "paintbake/texture.h"
 
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
 typedef struct pb_texture_budget pb_texture_budget;
 
 /* At most `max_open` (>= 1) textures of the budget keep their descriptors
@@ -30,5 +34,12 @@ pb_result pb_texture_join_budget(pb_texture *texture, pb_texture_budget *budget,
  * those being read when the cap was passed), and the cap. */
 size_t pb_texture_budget_open_count(pb_texture_budget *budget);
 size_t pb_texture_budget_cap(const pb_texture_budget *budget);
+
+/* For texture.c: a tile read through t's budget, reopening the descriptors
+ * if the budget closed them (as floats, or as stored when `native`); and
+ * taking t out of its budget, at pb_texture_close. */
+pb_result pb_texture_budget_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                      void *out, bool native, pb_error *err);
+void pb_texture_leave_budget(pb_texture *t);
 
 #endif

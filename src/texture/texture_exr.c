@@ -17,12 +17,11 @@
  *     compressed but read as raw: the compressor is wrapped and stores the
  *     raw bytes whenever compression does not make the chunk smaller.
  *
- * I/O goes through our own callbacks on the descriptor texture.c opened
- * (pread/pwrite), so Core never creates a "tmp.*" file of its own, and the
- * error callback fills per-file state while the header is written or
- * parsed.  After open, tile reads may run on many threads at once: the
- * callback then records nothing (a shared handle has no safe "last
- * error"), and each read reports its own result code, file, level and
+ * I/O goes through our own callbacks on the descriptor of the writer's
+ * temporary file or the reader's open (pread/pwrite), so Core never creates a "tmp.*" file of its
+ * own, and the error callback fills per-file state while the header is written or parsed.  After
+ * open, tile reads may run on many threads at once: the callback then records nothing (a shared
+ * handle has no safe "last error"), and each read reports its own result code, file, level and
  * tile.  Core's read context is safe for concurrent chunk reads; each read
  * uses its own decode pipeline.
  *
@@ -35,15 +34,17 @@
  * are (the header's layout does not change).  The reader checks a tile's
  * stored bytes, read with pread, before decoding them. */
 #define _POSIX_C_SOURCE 200809L
-#include "texture/texture_internal.h"
+#include "texture/texture_backend.h"
 
 #include "core/checked.h"
+#include "core/exr_io.h"
 #include "core/names.h"
+#include "texture/texture_integrity.h"
+#include "texture/texture_levels.h"
+#include "texture/texture_meta.h"
 
 #include <errno.h>
 #include <fcntl.h>
-#include "core/exr_io.h"
-
 #include <openexr.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -118,19 +119,43 @@ static exr_compression_t exr_compression(pb_texture_compression c)
     return EXR_COMPRESSION_ZIP;
 }
 
-pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta, size_t meta_count,
-                               pb_error *err)
+static pb_result writer_check_data(const char *path, pb_texture_data data, pb_error *err)
+{
+    if (data == PB_TEXTURE_UINT8 || data == PB_TEXTURE_UINT16)
+        return pb_error_set(err, PB_ERR_UNSUPPORTED, path, 0,
+                            "OpenEXR has no %s channels (only half, float and 32-bit uint): use "
+                            "half, float, or the TIFF format",
+                            pb_texture_data_name(data));
+    return PB_OK;
+}
+
+static pb_result writer_check_compression(const char *path, pb_texture_compression c, pb_error *err)
+{
+    (void)path, (void)c, (void)err;
+    return PB_OK; /* none, zip, zips, rle and piz all exist in OpenEXR */
+}
+
+/* A tiled OpenEXR mipmap holds every level down to 1x1 (texture.c filters
+ * those the caller does not supply). */
+static size_t writer_total_levels(size_t supplied, size_t full)
+{
+    (void)supplied;
+    return full;
+}
+
+static pb_result writer_begin(pb_texture_writer *w, const pb_texture_meta *meta, size_t meta_count,
+                              pb_error *err)
 {
     exr_writer *ew = calloc(1, sizeof *ew);
     if (ew == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
     w->backend = ew;
-    ew->s.fd = w->fd;
+    ew->s.fd = w->file.fd;
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = pb_exr_error_fn;
     init.user_data = &ew->s;
     init.write_fn = pb_exr_write_fn;
-    exr_result_t rv = exr_start_write(&ew->ctxt, w->temp, EXR_WRITE_FILE_DIRECTLY, &init);
+    exr_result_t rv = exr_start_write(&ew->ctxt, w->path, EXR_WRITE_FILE_DIRECTLY, &init);
     bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
     size_t parts = mip ? 1 : w->total_count;
     char channels[PB_TEXTURE_MAX_CHANNELS * (PB_TEXTURE_MAX_CHANNEL_NAME + 1) + 1] = "";
@@ -217,15 +242,15 @@ pb_result pb_texture_exr_begin(pb_texture_writer *w, const pb_texture_meta *meta
     if (rv != EXR_ERR_SUCCESS)
         return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the OpenEXR header: %s",
                             pb_exr_message(&ew->s, rv));
-    ew->crc_offset = find_placeholder(w->fd, ew->crc_total * 8);
+    ew->crc_offset = find_placeholder(w->file.fd, ew->crc_total * 8);
     if (ew->crc_offset == 0)
         return pb_error_set(err, PB_ERR_INTERNAL, w->path, 0,
                             "the tile checksum attribute is not where OpenEXR was asked to put it");
     return PB_OK;
 }
 
-pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *pixels,
-                               pb_error *err)
+static pb_result writer_write_level(pb_texture_writer *w, size_t level, const float *pixels,
+                                    pb_error *err)
 {
     exr_writer *ew = w->backend;
     bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
@@ -248,8 +273,8 @@ pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *
                 break;
             /* Work-around 1: clip against this level, not level 0. */
             uint32_t x0 = tx * tw, y0 = ty * th;
-            uint32_t cw = s.width - x0 < tw ? s.width - x0 : tw;
-            uint32_t ch = s.height - y0 < th ? s.height - y0 : th;
+            const pb_texture_size part_size = pb_texture_tile_extent(s, tw, th, x0, y0);
+            const uint32_t cw = part_size.width, ch = part_size.height;
             cinfo.width = (int32_t)cw;
             cinfo.height = (int32_t)ch;
             cinfo.unpacked_size = (uint64_t)cw * ch * texel_bytes;
@@ -303,7 +328,9 @@ pb_result pb_texture_exr_write(pb_texture_writer *w, size_t level, const float *
     return PB_OK;
 }
 
-pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err)
+/* Completes the file when `commit` (the atomic file syncs and closes it),
+ * and always frees the writer's state. */
+static pb_result writer_end(pb_texture_writer *w, bool commit, pb_error *err)
 {
     exr_writer *ew = w->backend;
     pb_result r = PB_OK;
@@ -323,25 +350,25 @@ pb_result pb_texture_exr_end(pb_texture_writer *w, bool commit, pb_error *err)
                              ew->crc_length / 8,
                              pb_plural(ew->crc_length / 8, "checksum", "checksums"), ew->crc_total,
                              pb_plural(ew->crc_total, "tile", "tiles"));
-        else if (pwrite(w->fd, ew->crc_text, ew->crc_length, (off_t)ew->crc_offset) !=
+        else if (pwrite(w->file.fd, ew->crc_text, ew->crc_length, (off_t)ew->crc_offset) !=
                  (ssize_t)ew->crc_length)
             r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the tile checksums: %s",
-                             strerror(errno));
-    }
-    if (commit && r == PB_OK) {
-        if (w->sync && fsync(w->fd) != 0)
-            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot sync the OpenEXR file: %s",
-                             strerror(errno));
-        int rc = close(w->fd);
-        w->fd = -1;
-        if (rc != 0 && r == PB_OK)
-            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the OpenEXR file: %s",
                              strerror(errno));
     }
     free(ew->crc_text);
     free(ew);
     w->backend = NULL;
     return r;
+}
+
+static pb_result writer_finish(pb_texture_writer *w, pb_error *err)
+{
+    return writer_end(w, true, err);
+}
+
+static void writer_abandon(pb_texture_writer *w)
+{
+    (void)writer_end(w, false, NULL);
 }
 
 /* ---- reading ---- */
@@ -485,7 +512,7 @@ static pb_result check_part(pb_texture *t, exr_reader *er, int part,
     return PB_OK;
 }
 
-pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err)
+static pb_result reader_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err)
 {
     exr_reader *er = calloc(1, sizeof *er);
     if (er == NULL)
@@ -639,8 +666,8 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
     return PB_OK;
 }
 
-pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                                   void *out, bool native, pb_error *err)
+static pb_result reader_read(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                             void *out, bool native, pb_error *err)
 {
     exr_reader *er = t->backend;
     bool mip = t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP;
@@ -648,8 +675,9 @@ pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
     const pb_texture_level_info *li = t->levels + level;
     uint32_t nc = t->info.channel_count, tw = t->info.tile_width, th = t->info.tile_height;
     uint32_t x0 = tile_x * tw, y0 = tile_y * th;
-    uint32_t cw = li->width - x0 < tw ? li->width - x0 : tw;
-    uint32_t ch = li->height - y0 < th ? li->height - y0 : th;
+    const pb_texture_size part_size =
+        pb_texture_tile_extent((pb_texture_size){li->width, li->height}, tw, th, x0, y0);
+    const uint32_t cw = part_size.width, ch = part_size.height;
     exr_chunk_info_t cinfo;
     exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
     bool dec_init = false;
@@ -742,9 +770,21 @@ pb_result pb_texture_exr_read_tile(pb_texture *t, size_t level, uint32_t tile_x,
     return r;
 }
 
+static pb_result reader_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                  float *out, pb_error *err)
+{
+    return reader_read(t, level, tile_x, tile_y, out, false, err);
+}
+
+static pb_result reader_read_tile_native(pb_texture *t, size_t level, uint32_t tile_x,
+                                         uint32_t tile_y, void *out, pb_error *err)
+{
+    return reader_read(t, level, tile_x, tile_y, out, true, err);
+}
+
 /* Core reads through our stream's descriptor only (pb_exr_read_fn), so the
  * context, its headers and chunk tables stay while the descriptor is closed. */
-void pb_texture_exr_release(pb_texture *t)
+static void reader_release(pb_texture *t)
 {
     exr_reader *er = t->backend;
     if (er->s.fd >= 0)
@@ -752,7 +792,7 @@ void pb_texture_exr_release(pb_texture *t)
     er->s.fd = -1;
 }
 
-pb_result pb_texture_exr_reopen(pb_texture *t, pb_error *err)
+static pb_result reader_reopen(pb_texture *t, pb_error *err)
 {
     exr_reader *er = t->backend;
     int fd = open(t->path, O_RDONLY | O_CLOEXEC);
@@ -768,7 +808,7 @@ pb_result pb_texture_exr_reopen(pb_texture *t, pb_error *err)
     return PB_OK;
 }
 
-void pb_texture_exr_close(pb_texture *t)
+static void reader_close(pb_texture *t)
 {
     exr_reader *er = t->backend;
     if (er == NULL)
@@ -780,3 +820,22 @@ void pb_texture_exr_close(pb_texture *t)
     free(er);
     t->backend = NULL;
 }
+
+const pb_texture_backend pb_texture_exr_backend = {
+    .format = PB_TEXTURE_EXR,
+    .kind = "OpenEXR file",
+    .is_magic = pb_exr_is_magic,
+    .check_data = writer_check_data,
+    .check_compression = writer_check_compression,
+    .total_levels = writer_total_levels,
+    .begin = writer_begin,
+    .write_level = writer_write_level,
+    .finish = writer_finish,
+    .abandon = writer_abandon,
+    .open = reader_open,
+    .read_tile = reader_read_tile,
+    .read_tile_native = reader_read_tile_native,
+    .release = reader_release,
+    .reopen = reader_reopen,
+    .close = reader_close,
+};

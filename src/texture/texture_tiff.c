@@ -17,7 +17,8 @@
  * 2 GiB are written as BigTIFF, which OpenImageIO reads.
  *
  * Errors go through per-handle libtiff handlers into the back end's state
- * (no global handler is installed).  Reading is in texture_tiff_read.c.
+ * (no global handler is installed).  Reading is in texture_tiff_read.c;
+ * this file holds the back end's table (texture_backend.h).
  *
  * Integrity: deflate has no checksum libtiff verifies (a tile with flipped
  * bytes was seen to decode without an error), so every directory's
@@ -28,16 +29,17 @@
  * directory are written (ImageDescription may change while writing) and
  * before the directory is. */
 #define _POSIX_C_SOURCE 200809L
-#include "texture/texture_internal.h"
+#include "texture/texture_tiff.h"
 
 #include "core/checked.h"
 #include "core/names.h"
+#include "core/tiff_io.h"
+#include "texture/texture_integrity.h"
+#include "texture/texture_levels.h"
+#include "texture/texture_meta.h"
 
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include "core/tiff_io.h"
-
 #include <tiffio.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -54,8 +56,30 @@ typedef struct tiff_writer {
     size_t crc_length, crc_capacity;
 } tiff_writer;
 
-pb_result pb_texture_tiff_begin(pb_texture_writer *w, const pb_texture_meta *meta,
-                                size_t meta_count, pb_error *err)
+static pb_result tiff_check_data(const char *path, pb_texture_data data, pb_error *err)
+{
+    (void)path, (void)data, (void)err;
+    return PB_OK; /* half, float, uint8 and uint16 all are TIFF sample formats */
+}
+
+static pb_result tiff_check_compression(const char *path, pb_texture_compression c, pb_error *err)
+{
+    if (c != PB_TEXTURE_COMPRESSION_NONE && c != PB_TEXTURE_COMPRESSION_ZIP)
+        return pb_error_set(err, PB_ERR_UNSUPPORTED, path, 0,
+                            "TIFF textures take compression none or zip (deflate with a "
+                            "predictor); zips, rle and piz exist only for OpenEXR");
+    return PB_OK;
+}
+
+/* A mipmap holds the levels the caller supplies, as maketx writes them. */
+static size_t tiff_total_levels(size_t supplied, size_t full)
+{
+    (void)full;
+    return supplied;
+}
+
+static pb_result tiff_begin(pb_texture_writer *w, const pb_texture_meta *meta, size_t meta_count,
+                            pb_error *err)
 {
     tiff_writer *tw = calloc(1, sizeof *tw);
     if (tw == NULL)
@@ -73,15 +97,16 @@ pb_result pb_texture_tiff_begin(pb_texture_writer *w, const pb_texture_meta *met
         raw += (uint64_t)w->sizes[j].width * w->sizes[j].height * w->channel_count * bytes;
     raw += strlen(tw->description);
     const char *mode = raw > ((uint64_t)2 << 30) ? "w8" : "w";
-    TIFFOpenOptions *opts = pb_tiff_options(&tw->st, 0);
-    if (opts == NULL)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
-    tw->tif = TIFFFdOpenExt(w->fd, w->temp, mode, opts);
-    TIFFOpenOptionsFree(opts);
-    if (tw->tif == NULL)
+    /* libtiff closes its descriptor: it gets a copy of the temporary's */
+    int fd = pb_atomic_file_dup(&w->file, err);
+    if (fd < 0)
+        return PB_ERR_IO;
+    tw->tif = pb_tiff_fdopen(fd, w->path, mode, &tw->st, 0);
+    if (tw->tif == NULL) {
+        close(fd);
         return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot start the TIFF file: %s",
                             pb_tiff_message(&tw->st));
-    w->fd = -1; /* TIFFClose closes it */
+    }
     return PB_OK;
 }
 
@@ -91,8 +116,8 @@ static void pack_tile(const pb_texture_writer *w, const float *pixels, pb_textur
     uint32_t nc = w->channel_count, tw = w->tile_width, th = w->tile_height;
     size_t bytes = pb_texture_data_bytes(w->data);
     memset(tile, 0, (size_t)tw * th * nc * bytes);
-    uint32_t cw = s.width - x0 < tw ? s.width - x0 : tw;
-    uint32_t ch = s.height - y0 < th ? s.height - y0 : th;
+    const pb_texture_size part = pb_texture_tile_extent(s, tw, th, x0, y0);
+    const uint32_t cw = part.width, ch = part.height;
     for (uint32_t y = 0; y < ch; y++) {
         const float *src = pixels + ((size_t)(y0 + y) * s.width + x0) * nc;
         size_t n = (size_t)cw * nc, row = (size_t)y * tw * nc;
@@ -122,8 +147,8 @@ static void pack_tile(const pb_texture_writer *w, const float *pixels, pb_textur
     }
 }
 
-pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float *pixels,
-                                pb_error *err)
+static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const float *pixels,
+                                  pb_error *err)
 {
     tiff_writer *tw = w->backend;
     TIFF *tif = tw->tif;
@@ -225,22 +250,19 @@ pb_result pb_texture_tiff_write(pb_texture_writer *w, size_t level, const float 
     return PB_OK;
 }
 
-pb_result pb_texture_tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
+/* Completes the file when `commit` (the atomic file syncs it), and always
+ * frees the writer's state; libtiff closes its copy of the descriptor. */
+static pb_result tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
 {
     tiff_writer *tw = w->backend;
     pb_result r = PB_OK;
     if (tw == NULL)
         return PB_OK;
     if (tw->tif) {
-        if (commit) {
-            tw->st.has_error = 0;
-            if (!TIFFFlush(tw->tif) || tw->st.has_error)
-                r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot complete the TIFF file: %s",
-                                 pb_tiff_message(&tw->st));
-            else if (w->sync && fsync(TIFFFileno(tw->tif)) != 0)
-                r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot sync the TIFF file: %s",
-                                 strerror(errno));
-        }
+        tw->st.has_error = 0;
+        if (commit && (!TIFFFlush(tw->tif) || tw->st.has_error))
+            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot complete the TIFF file: %s",
+                             pb_tiff_message(&tw->st));
         TIFFClose(tw->tif);
         if (commit && r == PB_OK && tw->st.has_error)
             r = pb_error_set(err, PB_ERR_IO, w->path, 0, "closing the TIFF file failed: %s",
@@ -253,3 +275,32 @@ pb_result pb_texture_tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
     w->backend = NULL;
     return r;
 }
+
+static pb_result tiff_finish(pb_texture_writer *w, pb_error *err)
+{
+    return tiff_end(w, true, err);
+}
+
+static void tiff_abandon(pb_texture_writer *w)
+{
+    (void)tiff_end(w, false, NULL);
+}
+
+const pb_texture_backend pb_texture_tiff_backend = {
+    .format = PB_TEXTURE_TIFF,
+    .kind = "TIFF file",
+    .is_magic = pb_tiff_is_magic,
+    .check_data = tiff_check_data,
+    .check_compression = tiff_check_compression,
+    .total_levels = tiff_total_levels,
+    .begin = tiff_begin,
+    .write_level = tiff_write_level,
+    .finish = tiff_finish,
+    .abandon = tiff_abandon,
+    .open = pb_texture_tiff_open,
+    .read_tile = pb_texture_tiff_read_tile,
+    .read_tile_native = pb_texture_tiff_read_tile_native,
+    .release = pb_texture_tiff_release,
+    .reopen = pb_texture_tiff_reopen,
+    .close = pb_texture_tiff_close,
+};

@@ -19,11 +19,14 @@
  * tiles (which would need no locks): the predictors and byte orders stay
  * libtiff's work, and a file costs descriptors only while it is contended. */
 #define _POSIX_C_SOURCE 200809L
-#include "texture/texture_internal.h"
+#include "texture/texture_tiff.h"
 
 #include "core/checked.h"
 #include "core/names.h"
 #include "core/tiff_io.h"
+#include "texture/texture_integrity.h"
+#include "texture/texture_levels.h"
+#include "texture/texture_meta.h"
 
 #include <cjson/cJSON.h>
 #include <pthread.h>
@@ -389,8 +392,9 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
     const pb_texture_level_info *li = t->levels + level;
     uint32_t tw = t->info.tile_width, th = t->info.tile_height;
     uint32_t x0 = tile_x * tw, y0 = tile_y * th;
-    uint32_t cw = li->width - x0 < tw ? li->width - x0 : tw;
-    uint32_t ch = li->height - y0 < th ? li->height - y0 : th;
+    const pb_texture_size part =
+        pb_texture_tile_extent((pb_texture_size){li->width, li->height}, tw, th, x0, y0);
+    const uint32_t cw = part.width, ch = part.height;
     h->st.has_error = 0;
     if (h->current_dir != level) {
         if (!TIFFSetDirectory(h->tif, (tdir_t)level)) {
@@ -421,8 +425,8 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
     return r;
 }
 
-pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
-                                    void *out, bool native, pb_error *err)
+static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y, void *out,
+                           bool native, pb_error *err)
 {
     tiff_handle *h = acquire(t, t->backend);
     if (h == NULL)
@@ -430,6 +434,18 @@ pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x
     pb_result r = read_locked(t, h, level, tile_x, tile_y, out, native, err);
     pthread_mutex_unlock(&h->lock);
     return r;
+}
+
+pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                    float *out, pb_error *err)
+{
+    return read_tile(t, level, tile_x, tile_y, out, false, err);
+}
+
+pb_result pb_texture_tiff_read_tile_native(pb_texture *t, size_t level, uint32_t tile_x,
+                                           uint32_t tile_y, void *out, pb_error *err)
+{
+    return read_tile(t, level, tile_x, tile_y, out, true, err);
 }
 
 pb_result pb_texture_tiff_read_tile_on(pb_texture *t, size_t handle, size_t level, uint32_t tile_x,

@@ -17,12 +17,13 @@ set_tests_properties(test_texture.oiio_iinfo_mip_levels test_texture.oiio_iinfo_
                      PROPERTIES SKIP_RETURN_CODE 77)
 
 # The TIFF reader's handle pool is private to the library: the texture stage
-# and its file helpers (core/*_io.c) are compiled into the test program (hidden visibility
+# and its file helpers (core/*_io.c, core/atomic_file.c) are compiled into the test program (hidden visibility
 # keeps the library's copies out of the way).
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(cJSON CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
-file(GLOB PB_TEXTURE_STAGE_SOURCES ${PROJECT_SOURCE_DIR}/src/texture/*.c ${PROJECT_SOURCE_DIR}/src/core/*_io.c)
+file(GLOB PB_TEXTURE_STAGE_SOURCES ${PROJECT_SOURCE_DIR}/src/texture/*.c ${PROJECT_SOURCE_DIR}/src/core/*_io.c
+     ${PROJECT_SOURCE_DIR}/src/core/atomic_file.c)
 pb_add_test_program(test_tiff_pool test_tiff_pool.c ${PB_TEXTURE_STAGE_SOURCES})
 target_include_directories(test_tiff_pool PRIVATE ${CJSON_INCLUDE_DIRS})
 target_link_libraries(test_tiff_pool PRIVATE TIFF::TIFF OpenEXR::OpenEXRCore ZLIB::ZLIB ${CJSON_LIBRARIES})

@@ -6,7 +6,7 @@
  * threads reading every tile through a pool that grows under them see the
  * written texels (run under ThreadSanitizer by the tsan gate). */
 #define _POSIX_C_SOURCE 200809L
-#include "texture/texture_internal.h"
+#include "texture/texture_tiff.h"
 #include "test_util.h"
 
 #include <pthread.h>

@@ -1,0 +1,159 @@
+/* The one temporary-file-and-rename protocol of the library (atomic_file.h):
+ * every writer of a user's file (texture files, paint images, the bake
+ * manifest) goes through it, so they all give the same guarantee.
+ *
+ * The order is what makes the new contents durable before they become
+ * visible: the data is fsynced before the rename (else a crash could leave
+ * the new name on an empty file), and the directory after it (else the
+ * rename itself could be lost).  Writers that want speed over durability
+ * (the texture writer's NO_SYNC flag) skip both syncs and keep the
+ * atomicity.
+ *
+ * The temporary's name carries the process id and 64 random bits: a name
+ * another process cannot guess, in a directory others may write, and
+ * O_EXCL makes a collision a retry, never a shared file.  The descriptor
+ * stays ours until the commit, so the fsync is always possible even when a
+ * library (libtiff, stdio) closes its own copy first. */
+#define _POSIX_C_SOURCE 200809L
+#include "core/atomic_file.h"
+
+#include "core/checked.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdatomic.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/random.h>
+#include <time.h>
+#include <unistd.h>
+
+/* 64 unpredictable bits; should the kernel's source fail, a mix of a
+ * counter and the clock still gives a name no earlier attempt had. */
+static uint64_t random_suffix(void)
+{
+    static atomic_uint_fast64_t counter;
+    uint64_t r = 0;
+    if (getrandom(&r, sizeof r, GRND_NONBLOCK) == (ssize_t)sizeof r)
+        return r;
+    struct timespec now;
+    clock_gettime(CLOCK_REALTIME, &now);
+    r = ((uint64_t)now.tv_sec << 30) ^ (uint64_t)now.tv_nsec;
+    r ^= (atomic_fetch_add(&counter, 1) + 1) * UINT64_C(0x9e3779b97f4a7c15);
+    return r;
+}
+
+pb_result pb_atomic_file_open(pb_atomic_file *f, const char *path, const char *kind, bool sync,
+                              pb_error *err)
+{
+    f->path = path;
+    f->kind = kind;
+    f->temp = NULL;
+    f->fd = -1;
+    f->sync = sync;
+    f->renamed = false;
+    const char *slash = strrchr(path, '/');
+    size_t dir_len = slash ? (size_t)(slash - path) + 1 : 0;
+    const char *base = path + dir_len;
+    if (base[0] == '\0')
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0, "the path names a directory");
+    size_t size;
+    if (!pb_add_size(strlen(path), 64, &size))
+        return pb_error_set(err, PB_ERR_LIMIT, path, 0, "path too long");
+    f->temp = malloc(size);
+    if (f->temp == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+    for (int attempt = 0; attempt < 100; attempt++) {
+        snprintf(f->temp, size, "%.*s.%s.pbtmp-%ld-%016llx", (int)dir_len, path, base,
+                 (long)getpid(), (unsigned long long)random_suffix());
+        f->fd = open(f->temp, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (f->fd >= 0)
+            return PB_OK;
+        if (errno != EEXIST)
+            break;
+    }
+    int e = errno;
+    free(f->temp);
+    f->temp = NULL;
+    return pb_error_set(err, PB_ERR_IO, path, 0,
+                        "cannot create a temporary file beside the target: %s", strerror(e));
+}
+
+int pb_atomic_file_dup(const pb_atomic_file *f, pb_error *err)
+{
+    int fd = fcntl(f->fd, F_DUPFD_CLOEXEC, 0);
+    if (fd < 0)
+        pb_error_set(err, PB_ERR_IO, f->path, 0, "cannot write the %s: %s", f->kind,
+                     strerror(errno));
+    return fd;
+}
+
+static int fsync_directory(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    char *dir = slash ? strndup(path, (size_t)(slash - path) + 1) : strdup(".");
+    if (dir == NULL) {
+        errno = ENOMEM;
+        return -1;
+    }
+    int fd = open(dir, O_RDONLY | O_CLOEXEC);
+    free(dir);
+    if (fd < 0)
+        return -1;
+    int rc = fsync(fd);
+    int e = errno;
+    close(fd);
+    errno = e;
+    return rc;
+}
+
+pb_result pb_atomic_file_commit(pb_atomic_file *f, pb_error *err)
+{
+    if (f->temp == NULL || f->fd < 0)
+        return pb_error_set(err, PB_ERR_INTERNAL, f->path, 0, "the %s is not open", f->kind);
+    pb_result r = PB_OK;
+    if (f->sync && fsync(f->fd) != 0)
+        r = pb_error_set(err, PB_ERR_IO, f->path, 0, "cannot sync the %s: %s", f->kind,
+                         strerror(errno));
+    int rc = close(f->fd);
+    f->fd = -1;
+    if (rc != 0 && r == PB_OK)
+        r = pb_error_set(err, PB_ERR_IO, f->path, 0, "cannot write the %s: %s", f->kind,
+                         strerror(errno));
+    if (r == PB_OK && rename(f->temp, f->path) != 0)
+        r = pb_error_set(err, PB_ERR_IO, f->path, 0,
+                         "cannot rename the temporary file into place: %s", strerror(errno));
+    if (r != PB_OK) {
+        pb_atomic_file_discard(f);
+        return r;
+    }
+    free(f->temp);
+    f->temp = NULL;
+    f->renamed = true;
+    if (f->sync && fsync_directory(f->path) != 0)
+        return pb_error_set(err, PB_ERR_IO, f->path, 0,
+                            "written, but the directory could not be synced: %s", strerror(errno));
+    return PB_OK;
+}
+
+void pb_atomic_file_discard(pb_atomic_file *f)
+{
+    if (f->fd >= 0)
+        close(f->fd);
+    f->fd = -1;
+    if (f->temp)
+        unlink(f->temp);
+    free(f->temp);
+    f->temp = NULL;
+}
+
+pb_result pb_atomic_file_end(pb_atomic_file *f, pb_result status, pb_error *err)
+{
+    if (status != PB_OK) {
+        pb_atomic_file_discard(f);
+        return status;
+    }
+    return pb_atomic_file_commit(f, err);
+}

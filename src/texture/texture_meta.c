@@ -1,0 +1,244 @@
+/* What a texture file says about itself (texture_meta.h): names, key and
+ * channel-name rules, the reader's metadata list, and the JSON description
+ * of TIFF files (docs/texture-files.md).  The writer's checks and both
+ * readers apply the same rules, so a file the writer accepts is one the
+ * reader opens.  Below the back ends: it calls nothing of the layer but
+ * the object definitions. */
+#define _POSIX_C_SOURCE 200809L
+#include "texture/texture_meta.h"
+
+#include "core/checked.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *pb_texture_data_name(pb_texture_data data)
+{
+    switch (data) {
+    case PB_TEXTURE_HALF:
+        return "half";
+    case PB_TEXTURE_FLOAT:
+        return "float";
+    case PB_TEXTURE_UINT8:
+        return "uint8";
+    case PB_TEXTURE_UINT16:
+        return "uint16";
+    }
+    return "unknown";
+}
+
+const char *pb_texture_layout_name(pb_texture_layout layout)
+{
+    return layout == PB_TEXTURE_LAYOUT_MIPMAP ? "mipmap" : "subimages";
+}
+
+bool pb_texture_meta_key_reserved(const char *key)
+{
+    return strcmp(key, "version") == 0 || strcmp(key, PB_TEXTURE_CRC_KEY) == 0 ||
+           strcmp(key, "layout") == 0 || strcmp(key, "channels") == 0 ||
+           strcmp(key, "supplied_levels") == 0 || strcmp(key, "format") == 0 ||
+           strcmp(key, "data") == 0;
+}
+
+bool pb_texture_valid_meta_key(const char *key)
+{
+    size_t n = strlen(key);
+    if (n == 0 || n > PB_TEXTURE_MAX_META_KEY)
+        return false;
+    if (!((key[0] >= 'A' && key[0] <= 'Z') || (key[0] >= 'a' && key[0] <= 'z')))
+        return false;
+    for (size_t i = 0; i < n; i++) {
+        char c = key[i];
+        if (!((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+              c == '_' || c == '.'))
+            return false;
+    }
+    return true;
+}
+
+bool pb_texture_valid_channel_name(const char *name)
+{
+    size_t n = strlen(name);
+    if (n == 0 || n > PB_TEXTURE_MAX_CHANNEL_NAME)
+        return false;
+    for (size_t i = 0; i < n; i++) {
+        char c = name[i];
+        if (!((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+              c == '_' || c == '.' || c == '-'))
+            return false;
+    }
+    return true;
+}
+
+char *pb_texture_describe_json(const pb_texture_writer *w, const pb_texture_meta *meta,
+                               size_t meta_count)
+{
+    cJSON *root = cJSON_CreateObject();
+    if (root == NULL)
+        return NULL;
+    bool ok = cJSON_AddStringToObject(root, "format", PB_TEXTURE_FORMAT_NAME) &&
+              cJSON_AddNumberToObject(root, "version", PB_TEXTURE_FORMAT_VERSION) &&
+              cJSON_AddStringToObject(root, "layout", pb_texture_layout_name(w->layout)) &&
+              cJSON_AddStringToObject(root, "data", pb_texture_data_name(w->data)) &&
+              cJSON_AddNumberToObject(root, "supplied_levels", (double)w->supplied_count);
+    cJSON *channels = ok ? cJSON_AddArrayToObject(root, "channels") : NULL;
+    ok = channels != NULL;
+    for (uint32_t c = 0; ok && c < w->channel_count; c++) {
+        cJSON *s = cJSON_CreateString(w->channel_names[c]);
+        ok = s && cJSON_AddItemToArray(channels, s);
+    }
+    cJSON *m = ok ? cJSON_AddObjectToObject(root, "metadata") : NULL;
+    ok = m != NULL;
+    for (size_t i = 0; ok && i < meta_count; i++)
+        ok = meta[i].type == PB_TEXTURE_META_STRING
+                 ? cJSON_AddStringToObject(m, meta[i].key, meta[i].string_value) != NULL
+                 : cJSON_AddNumberToObject(m, meta[i].key, meta[i].int_value) != NULL;
+    char *text = ok ? cJSON_PrintUnformatted(root) : NULL;
+    cJSON_Delete(root);
+    return text;
+}
+
+pb_result pb_texture_add_meta(pb_texture *t, const char *key, pb_texture_meta_type type,
+                              const char *string_value, int32_t int_value, pb_error *err)
+{
+    pb_texture_meta *grown = pb_realloc_array(t->meta, t->meta_count + 1, sizeof *grown);
+    if (grown == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    t->meta = grown;
+    pb_texture_meta *m = t->meta + t->meta_count;
+    memset(m, 0, sizeof *m);
+    m->type = type;
+    m->int_value = int_value;
+    m->key = strdup(key);
+    if (type == PB_TEXTURE_META_STRING)
+        m->string_value = strdup(string_value);
+    t->meta_count++;
+    if (m->key == NULL || (type == PB_TEXTURE_META_STRING && m->string_value == NULL))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    return PB_OK;
+}
+
+bool pb_texture_set_channels(pb_texture *t, const char *list)
+{
+    uint32_t n = 0;
+    const char *p = list;
+    while (*p) {
+        const char *end = strchr(p, ',');
+        size_t len = end ? (size_t)(end - p) : strlen(p);
+        if (n >= PB_TEXTURE_MAX_CHANNELS || len == 0 || len > PB_TEXTURE_MAX_CHANNEL_NAME)
+            return false;
+        memcpy(t->channel_names[n], p, len);
+        t->channel_names[n][len] = '\0';
+        if (!pb_texture_valid_channel_name(t->channel_names[n]))
+            return false;
+        for (uint32_t k = 0; k < n; k++)
+            if (strcmp(t->channel_names[k], t->channel_names[n]) == 0)
+                return false;
+        n++;
+        p += len;
+        if (*p == ',') {
+            p++;
+            if (*p == '\0')
+                return false;
+        }
+    }
+    if (n == 0)
+        return false;
+    t->info.channel_count = n;
+    return true;
+}
+
+pb_result pb_texture_parse_json(pb_texture *t, const char *text, pb_error *err)
+{
+    cJSON *root = cJSON_Parse(text);
+    pb_result r = PB_OK;
+#define FAIL(code, ...)                                                                            \
+    do {                                                                                           \
+        r = pb_error_set(err, code, t->path, 0, __VA_ARGS__);                                      \
+        goto done;                                                                                 \
+    } while (0)
+    if (root == NULL || !cJSON_IsObject(root))
+        FAIL(PB_ERR_INVALID_INPUT, "not a paintbake texture: its ImageDescription is not our JSON");
+    const cJSON *format = cJSON_GetObjectItemCaseSensitive(root, "format");
+    if (!cJSON_IsString(format) || strcmp(format->valuestring, PB_TEXTURE_FORMAT_NAME) != 0)
+        FAIL(PB_ERR_INVALID_INPUT, "not a paintbake texture: format is not \"%s\"",
+             PB_TEXTURE_FORMAT_NAME);
+    const cJSON *version = cJSON_GetObjectItemCaseSensitive(root, "version");
+    if (!cJSON_IsNumber(version) || version->valuedouble != floor(version->valuedouble))
+        FAIL(PB_ERR_PARSE, "texture description: version is not an integer");
+    if (version->valuedouble != PB_TEXTURE_FORMAT_VERSION)
+        FAIL(PB_ERR_VERSION, "texture format version %g: this build reads version %d",
+             version->valuedouble, PB_TEXTURE_FORMAT_VERSION);
+    t->info.version = PB_TEXTURE_FORMAT_VERSION;
+    const cJSON *layout = cJSON_GetObjectItemCaseSensitive(root, "layout");
+    if (cJSON_IsString(layout) && strcmp(layout->valuestring, "mipmap") == 0)
+        t->info.layout = PB_TEXTURE_LAYOUT_MIPMAP;
+    else if (cJSON_IsString(layout) && strcmp(layout->valuestring, "subimages") == 0)
+        t->info.layout = PB_TEXTURE_LAYOUT_SUBIMAGES;
+    else
+        FAIL(PB_ERR_PARSE, "texture description: layout is not \"mipmap\" or \"subimages\"");
+    const cJSON *data = cJSON_GetObjectItemCaseSensitive(root, "data");
+    bool known = false;
+    for (int d = PB_TEXTURE_HALF; d <= PB_TEXTURE_UINT16 && cJSON_IsString(data); d++)
+        if (strcmp(data->valuestring, pb_texture_data_name((pb_texture_data)d)) == 0) {
+            t->info.data = (pb_texture_data)d;
+            known = true;
+        }
+    if (!known)
+        FAIL(PB_ERR_PARSE, "texture description: unknown data type");
+    const cJSON *supplied = cJSON_GetObjectItemCaseSensitive(root, "supplied_levels");
+    if (!cJSON_IsNumber(supplied) || supplied->valuedouble < 1 || supplied->valuedouble > 64 ||
+        supplied->valuedouble != floor(supplied->valuedouble))
+        FAIL(PB_ERR_PARSE, "texture description: supplied_levels is not 1 to 64");
+    t->info.supplied_level_count = (size_t)supplied->valuedouble;
+    const cJSON *channels = cJSON_GetObjectItemCaseSensitive(root, "channels");
+    int nc = cJSON_IsArray(channels) ? cJSON_GetArraySize(channels) : 0;
+    if (nc < 1 || nc > PB_TEXTURE_MAX_CHANNELS)
+        FAIL(PB_ERR_PARSE, "texture description: channels is not a list of 1 to %d names",
+             PB_TEXTURE_MAX_CHANNELS);
+    for (int c = 0; c < nc; c++) {
+        const cJSON *s = cJSON_GetArrayItem(channels, c);
+        if (!cJSON_IsString(s) || !pb_texture_valid_channel_name(s->valuestring))
+            FAIL(PB_ERR_PARSE, "texture description: channel %d has no valid name", c);
+        snprintf(t->channel_names[c], sizeof t->channel_names[c], "%s", s->valuestring);
+        for (int k = 0; k < c; k++)
+            if (strcmp(t->channel_names[k], t->channel_names[c]) == 0)
+                FAIL(PB_ERR_PARSE, "texture description: channel %s appears twice", s->valuestring);
+    }
+    t->info.channel_count = (uint32_t)nc;
+    const cJSON *crc = cJSON_GetObjectItemCaseSensitive(root, PB_TEXTURE_CRC_KEY);
+    if (crc != NULL) {
+        if (!cJSON_IsString(crc))
+            FAIL(PB_ERR_PARSE, "texture description: %s is not a string", PB_TEXTURE_CRC_KEY);
+        t->tile_crc_text0 = strdup(crc->valuestring);
+        if (t->tile_crc_text0 == NULL)
+            FAIL(PB_ERR_NO_MEMORY, "out of memory");
+    }
+    const cJSON *meta = cJSON_GetObjectItemCaseSensitive(root, "metadata");
+    if (!cJSON_IsObject(meta))
+        FAIL(PB_ERR_PARSE, "texture description: metadata is not an object");
+    for (const cJSON *m = meta->child; m; m = m->next) {
+        if (m->string == NULL || !pb_texture_valid_meta_key(m->string))
+            FAIL(PB_ERR_PARSE, "texture description: invalid metadata key");
+        if (cJSON_IsString(m))
+            r = pb_texture_add_meta(t, m->string, PB_TEXTURE_META_STRING, m->valuestring, 0, err);
+        else if (cJSON_IsNumber(m) && m->valuedouble == floor(m->valuedouble) &&
+                 m->valuedouble >= INT32_MIN && m->valuedouble <= INT32_MAX)
+            r = pb_texture_add_meta(t, m->string, PB_TEXTURE_META_INT, NULL,
+                                    (int32_t)m->valuedouble, err);
+        else
+            FAIL(PB_ERR_PARSE,
+                 "texture description: metadata '%s' is not a string or a 32-bit "
+                 "integer",
+                 m->string);
+        if (r != PB_OK)
+            goto done;
+    }
+#undef FAIL
+done:
+    cJSON_Delete(root);
+    return r;
+}
