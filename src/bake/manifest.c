@@ -5,6 +5,7 @@
  * file list; anything else makes the incremental bake start from scratch. */
 #define _POSIX_C_SOURCE 200809L
 #include "bake/manifest.h"
+#include "core/atomic_file.h"
 #include "core/checked.h"
 
 #include <cjson/cJSON.h>
@@ -17,10 +18,11 @@
 #include <unistd.h>
 
 struct pb_bake_manifest_writer {
-    FILE *f;
-    char *path, *tmp;
+    FILE *f;             /* on a copy of file.fd */
+    pb_atomic_file file; /* the temporary beside path */
+    char *path;
     size_t var_count;
-    int first_subdiv, first_quad, finished;
+    int first_subdiv, first_quad;
 };
 
 static void put_string(FILE *f, const char *s)
@@ -65,20 +67,27 @@ pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input 
     pb_bake_manifest_writer *w = calloc(1, sizeof *w);
     if (!w)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    w->file.fd = -1;
     size_t n = strlen(path);
     w->path = malloc(n + 1);
-    w->tmp = malloc(n + 8);
-    if (!w->path || !w->tmp) {
+    if (!w->path) {
         pb_bake_manifest_abort(w);
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
     memcpy(w->path, path, n + 1);
-    snprintf(w->tmp, n + 8, "%s.pbtmp", path);
-    w->f = fopen(w->tmp, "w");
-    if (!w->f) {
-        int e = errno;
+    /* written into a temporary beside path, renamed at the finish */
+    pb_result r = pb_atomic_file_open(&w->file, w->path, "manifest", true, err);
+    int fd = r == PB_OK ? pb_atomic_file_dup(&w->file, err) : -1;
+    if (r == PB_OK && fd < 0)
+        r = PB_ERR_IO;
+    if (fd >= 0 && (w->f = fdopen(fd, "w")) == NULL) {
+        r = pb_error_set(err, PB_ERR_IO, path, 0, "cannot create the manifest: %s",
+                         strerror(errno));
+        close(fd);
+    }
+    if (r != PB_OK) {
         pb_bake_manifest_abort(w);
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create the manifest: %s", strerror(e));
+        return r;
     }
     w->var_count = in->scene->variable_count;
     w->first_subdiv = 1;
@@ -208,7 +217,7 @@ pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w, pb_error *err)
 pb_result pb_bake_manifest_finish(pb_bake_manifest_writer *w, uint64_t *out_bytes, pb_error *err)
 {
     fprintf(w->f, "\n]\n}\n");
-    int bad = fflush(w->f) != 0 || ferror(w->f) || fsync(fileno(w->f)) != 0;
+    int bad = fflush(w->f) != 0 || ferror(w->f);
     long size = ftell(w->f);
     int e = errno;
     bad |= fclose(w->f) != 0;
@@ -216,10 +225,10 @@ pb_result pb_bake_manifest_finish(pb_bake_manifest_writer *w, uint64_t *out_byte
     if (bad)
         return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the manifest: %s",
                             strerror(e));
-    if (rename(w->tmp, w->path) != 0)
-        return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot rename the manifest: %s",
-                            strerror(errno));
-    w->finished = 1;
+    /* synced, renamed into place, the directory synced (core/atomic_file.h) */
+    pb_result r = pb_atomic_file_commit(&w->file, err);
+    if (r != PB_OK)
+        return r;
     if (out_bytes)
         *out_bytes = size > 0 ? (uint64_t)size : 0;
     return PB_OK;
@@ -231,10 +240,8 @@ void pb_bake_manifest_abort(pb_bake_manifest_writer *w)
         return;
     if (w->f)
         fclose(w->f);
-    if (!w->finished && w->tmp)
-        remove(w->tmp);
+    pb_atomic_file_discard(&w->file);
     free(w->path);
-    free(w->tmp);
     free(w);
 }
 

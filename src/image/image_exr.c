@@ -22,14 +22,14 @@
  * whose packed size equals the raw size as raw (docs/texture-files.md); we
  * wrap the compressor and store raw bytes when compression does not help. */
 #define _POSIX_C_SOURCE 200809L
-#include "image/image_internal.h"
-
+#include "core/atomic_file.h"
 #include "core/checked.h"
+#include "core/exr_io.h"
+#include "image/image_backend.h"
+#include "image/image_common.h"
 
 #include <errno.h>
 #include <fcntl.h>
-#include "core/exr_io.h"
-
 #include <openexr.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -139,7 +139,74 @@ static exr_result_t decode_chunk(exr_context_t ctxt, const exr_chunk_info_t *cin
     return EXR_ERR_SUCCESS;
 }
 
-pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
+/* Decodes every chunk of part 0 (scanlines, or the tiles of level 0) into
+ * img. */
+static pb_result decode_image(exr_context_t ctxt, const pb_exr_stream *s, const char *path,
+                              exr_storage_t storage, exr_attr_box2i_t dw, pb_image *img,
+                              const char *mapped[4], pb_error *err)
+{
+    exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
+    int dec_init = 0;
+    float *scratch = NULL;
+    size_t scratch_size = 0;
+    pb_result r = PB_OK;
+    exr_result_t rv = EXR_ERR_SUCCESS;
+    const uint32_t w = img->width, h = img->height;
+    if (storage == EXR_STORAGE_SCANLINE) {
+        int32_t lines = 0;
+        if ((rv = exr_get_scanlines_per_chunk(ctxt, 0, &lines)) != EXR_ERR_SUCCESS || lines <= 0) {
+            r = pb_error_set(err, PB_ERR_PARSE, path, 0, "OpenEXR scanlines per chunk: %s",
+                             pb_exr_message(s, rv));
+            goto done;
+        }
+        for (int64_t y = dw.min.y; y <= dw.max.y; y += lines) {
+            exr_chunk_info_t cinfo;
+            rv = exr_read_scanline_chunk_info(ctxt, 0, (int)y, &cinfo);
+            if (rv == EXR_ERR_SUCCESS)
+                rv = decode_chunk(ctxt, &cinfo, &dec, &dec_init, img, mapped, 0,
+                                  (uint32_t)(cinfo.start_y - dw.min.y), &scratch, &scratch_size);
+            if (rv != EXR_ERR_SUCCESS) {
+                r = pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR: %s",
+                                 pb_exr_message(s, rv));
+                pb_error_set_where(err, "scanline chunk at y = %lld", (long long)y);
+                goto done;
+            }
+        }
+    } else {
+        uint32_t tw = 0, th = 0;
+        exr_tile_level_mode_t level_mode;
+        exr_tile_round_mode_t round_mode;
+        rv = exr_get_tile_descriptor(ctxt, 0, &tw, &th, &level_mode, &round_mode);
+        if (rv != EXR_ERR_SUCCESS || tw == 0 || th == 0) {
+            r = pb_error_set(err, PB_ERR_PARSE, path, 0, "OpenEXR tile description: %s",
+                             pb_exr_message(s, rv));
+            goto done;
+        }
+        uint32_t tiles_x = (uint32_t)(((uint64_t)w + tw - 1) / tw);
+        uint32_t tiles_y = (uint32_t)(((uint64_t)h + th - 1) / th);
+        for (uint32_t ty = 0; ty < tiles_y; ty++)
+            for (uint32_t tx = 0; tx < tiles_x; tx++) {
+                exr_chunk_info_t cinfo;
+                rv = exr_read_tile_chunk_info(ctxt, 0, (int)tx, (int)ty, 0, 0, &cinfo);
+                if (rv == EXR_ERR_SUCCESS)
+                    rv = decode_chunk(ctxt, &cinfo, &dec, &dec_init, img, mapped, tx * tw, ty * th,
+                                      &scratch, &scratch_size);
+                if (rv != EXR_ERR_SUCCESS) {
+                    r = pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR: %s",
+                                     pb_exr_message(s, rv));
+                    pb_error_set_where(err, "tile (%u, %u), level 0", tx, ty);
+                    goto done;
+                }
+            }
+    }
+done:
+    free(scratch);
+    if (dec_init)
+        exr_decoding_destroy(ctxt, &dec);
+    return r;
+}
+
+static pb_result read_exr(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
 {
     *out = NULL;
     pb_exr_stream s;
@@ -155,10 +222,6 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
     exr_context_t ctxt = NULL;
     pb_result status = PB_OK;
     pb_image *img = NULL;
-    exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
-    int dec_init = 0;
-    float *scratch = NULL;
-    size_t scratch_size = 0;
     exr_result_t rv = exr_start_read(&ctxt, path, &init);
     if (rv != EXR_ERR_SUCCESS) {
         int64_t hw = 0, hh = 0;
@@ -239,54 +302,9 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
     status = pb_image_alloc(path, w, h, nc, max_pixels, &img, err);
     if (status != PB_OK)
         goto done;
-    if (storage == EXR_STORAGE_SCANLINE) {
-        int32_t lines = 0;
-        if ((rv = exr_get_scanlines_per_chunk(ctxt, 0, &lines)) != EXR_ERR_SUCCESS || lines <= 0) {
-            status = pb_error_set(err, PB_ERR_PARSE, path, 0, "OpenEXR scanlines per chunk: %s",
-                                  pb_exr_message(&s, rv));
-            goto done;
-        }
-        for (int64_t y = dw.min.y; y <= dw.max.y; y += lines) {
-            exr_chunk_info_t cinfo;
-            rv = exr_read_scanline_chunk_info(ctxt, 0, (int)y, &cinfo);
-            if (rv == EXR_ERR_SUCCESS)
-                rv = decode_chunk(ctxt, &cinfo, &dec, &dec_init, img, mapped, 0,
-                                  (uint32_t)(cinfo.start_y - dw.min.y), &scratch, &scratch_size);
-            if (rv != EXR_ERR_SUCCESS) {
-                status = pb_error_set(err, PB_ERR_PARSE, path, 0,
-                                      "corrupt or truncated OpenEXR: %s", pb_exr_message(&s, rv));
-                pb_error_set_where(err, "scanline chunk at y = %lld", (long long)y);
-                goto done;
-            }
-        }
-    } else {
-        uint32_t tw = 0, th = 0;
-        exr_tile_level_mode_t level_mode;
-        exr_tile_round_mode_t round_mode;
-        rv = exr_get_tile_descriptor(ctxt, 0, &tw, &th, &level_mode, &round_mode);
-        if (rv != EXR_ERR_SUCCESS || tw == 0 || th == 0) {
-            status = pb_error_set(err, PB_ERR_PARSE, path, 0, "OpenEXR tile description: %s",
-                                  pb_exr_message(&s, rv));
-            goto done;
-        }
-        uint32_t tiles_x = (uint32_t)(((uint64_t)w + tw - 1) / tw);
-        uint32_t tiles_y = (uint32_t)(((uint64_t)h + th - 1) / th);
-        for (uint32_t ty = 0; ty < tiles_y; ty++)
-            for (uint32_t tx = 0; tx < tiles_x; tx++) {
-                exr_chunk_info_t cinfo;
-                rv = exr_read_tile_chunk_info(ctxt, 0, (int)tx, (int)ty, 0, 0, &cinfo);
-                if (rv == EXR_ERR_SUCCESS)
-                    rv = decode_chunk(ctxt, &cinfo, &dec, &dec_init, img, mapped, tx * tw, ty * th,
-                                      &scratch, &scratch_size);
-                if (rv != EXR_ERR_SUCCESS) {
-                    status =
-                        pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR: %s",
-                                     pb_exr_message(&s, rv));
-                    pb_error_set_where(err, "tile (%u, %u), level 0", tx, ty);
-                    goto done;
-                }
-            }
-    }
+    status = decode_image(ctxt, &s, path, storage, dw, img, mapped, err);
+    if (status != PB_OK)
+        goto done;
     for (uint32_t k = 0; k < nc; k++)
         if (is_uint[k])
             for (size_t i = 0; i < pixels; i++)
@@ -301,9 +319,6 @@ pb_result pb_image_read_exr(const char *path, size_t max_pixels, pb_image **out,
         }
     }
 done:
-    free(scratch);
-    if (dec_init)
-        exr_decoding_destroy(ctxt, &dec);
     if (ctxt)
         exr_finish(&ctxt);
     close(s.fd);
@@ -315,14 +330,14 @@ done:
     return PB_OK;
 }
 
-static pb_result write_exr_file(const char *temp, const char *path, const pb_image *image, int half,
+/* Writes through Core on the temporary's descriptor (our write callback;
+ * the atomic file closes it at the commit). */
+static pb_result write_exr_file(const pb_atomic_file *file, const pb_image *image, int half,
                                 pb_error *err)
 {
+    const char *path = file->path;
     pb_exr_stream s;
-    pb_exr_stream_init(&s, open(temp, O_WRONLY | O_CREAT | O_TRUNC, 0666));
-    if (s.fd < 0)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create '%s': %s", temp,
-                            strerror(errno));
+    pb_exr_stream_init(&s, file->fd);
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = pb_exr_error_fn;
     init.user_data = &s;
@@ -338,10 +353,8 @@ static pb_result write_exr_file(const char *temp, const char *path, const pb_ima
         /* OpenEXR stores colour premultiplied by alpha. */
         size_t count = (size_t)w * h;
         premultiplied = pb_calloc_array(count * nc, sizeof(float));
-        if (premultiplied == NULL) {
-            close(s.fd);
+        if (premultiplied == NULL)
             return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory writing OpenEXR");
-        }
         for (size_t i = 0; i < count; i++) {
             const float *src = image->pixels + i * nc;
             float *dst = premultiplied + i * nc;
@@ -354,7 +367,7 @@ static pb_result write_exr_file(const char *temp, const char *path, const pb_ima
     static const char *const names[5][4] = {
         {0}, {"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
     int part = 0;
-    exr_result_t rv = exr_start_write(&ctxt, temp, EXR_WRITE_FILE_DIRECTLY, &init);
+    exr_result_t rv = exr_start_write(&ctxt, path, EXR_WRITE_FILE_DIRECTLY, &init);
     if (rv == EXR_ERR_SUCCESS)
         rv = exr_add_part(ctxt, "", EXR_STORAGE_SCANLINE, &part);
     if (rv == EXR_ERR_SUCCESS)
@@ -417,9 +430,6 @@ static pb_result write_exr_file(const char *temp, const char *path, const pb_ima
                                   pb_exr_message(&s, rv));
     }
     free(premultiplied);
-    if (close(s.fd) != 0 && status == PB_OK)
-        status =
-            pb_error_set(err, PB_ERR_IO, path, 0, "cannot write '%s': %s", temp, strerror(errno));
     return status;
 }
 
@@ -429,11 +439,17 @@ pb_result pb_image_write_exr(const char *path, const pb_image *image, int half, 
         image->channels > 4 || image->width == 0 || image->height == 0 ||
         image->width > INT32_MAX || image->height > INT32_MAX)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0, "bad image or path");
-    char *temp = pb_image_temp_path(path);
-    if (temp == NULL)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
-    pb_result r = write_exr_file(temp, path, image, half, err);
-    r = pb_image_commit(temp, path, r, err);
-    free(temp);
-    return r;
+    pb_atomic_file file;
+    pb_result r = pb_atomic_file_open(&file, path, "OpenEXR file", true, err);
+    if (r != PB_OK)
+        return r;
+    r = write_exr_file(&file, image, half, err);
+    return pb_atomic_file_end(&file, r, err);
 }
+
+static bool is_exr(const unsigned char *m, size_t n)
+{
+    return n >= 4 && pb_exr_is_magic(m);
+}
+
+const pb_image_backend pb_image_exr_backend = {.is_magic = is_exr, .read = read_exr};

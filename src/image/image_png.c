@@ -10,11 +10,13 @@
  * Reading expands everything to 8 or 16 bits per sample (palette -> RGB(A),
  * low-bit gray -> 8-bit, tRNS -> alpha) and normalises by 2^bits - 1.  The
  * header's size is checked against the pixel limit before the row buffer
- * is allocated. */
-#include "image/image_internal.h"
-
+ * is allocated.  Writing goes through core/atomic_file.h. */
+#define _POSIX_C_SOURCE 200809L
+#include "core/atomic_file.h"
 #include "core/checked.h"
 #include "core/names.h"
+#include "image/image_backend.h"
+#include "image/image_common.h"
 
 #include <errno.h>
 #include <math.h>
@@ -23,6 +25,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 typedef struct png_state {
     char message[512];
@@ -47,7 +50,7 @@ static uint32_t be32(const unsigned char *p)
     return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
 }
 
-pb_result pb_image_read_png(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
+static pb_result read_png(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
 {
     *out = NULL;
     png_state st = {{0}};
@@ -175,14 +178,22 @@ static unsigned quantise(float v, unsigned max)
     return (unsigned)floor((double)v * max + 0.5);
 }
 
-static pb_result write_png_file(const char *temp, const char *path, const pb_image *image,
-                                int bit_depth, int encode_srgb, pb_error *err)
+/* Writes through a stream on a copy of the temporary's descriptor (fclose
+ * closes the copy; the atomic file keeps its own for the commit). */
+static pb_result write_png_file(const pb_atomic_file *file, const pb_image *image, int bit_depth,
+                                int encode_srgb, pb_error *err)
 {
+    const char *path = file->path;
     png_state st = {{0}};
-    FILE *volatile f = fopen(temp, "wb");
-    if (f == NULL)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create '%s': %s", temp,
-                            strerror(errno));
+    int fd = pb_atomic_file_dup(file, err);
+    if (fd < 0)
+        return PB_ERR_IO;
+    FILE *volatile f = fdopen(fd, "wb");
+    if (f == NULL) {
+        int e = errno;
+        close(fd);
+        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot write the PNG file: %s", strerror(e));
+    }
     png_structp volatile png =
         png_create_write_struct(PNG_LIBPNG_VER_STRING, &st, png_error_fn, png_warning_fn);
     png_infop volatile info = png ? png_create_info_struct(png) : NULL;
@@ -241,7 +252,7 @@ done : {
     free(row);
     if (fclose(f) != 0 && status == PB_OK)
         status =
-            pb_error_set(err, PB_ERR_IO, path, 0, "cannot write '%s': %s", temp, strerror(errno));
+            pb_error_set(err, PB_ERR_IO, path, 0, "cannot write the PNG file: %s", strerror(errno));
     return status;
 }
 
@@ -254,11 +265,18 @@ pb_result pb_image_write_png(const char *path, const pb_image *image, int bit_de
     if (bit_depth != 8 && bit_depth != 16)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0,
                             "PNG bit depth %d (8 or 16 expected)", bit_depth);
-    char *temp = pb_image_temp_path(path);
-    if (temp == NULL)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
-    pb_result r = write_png_file(temp, path, image, bit_depth, encode_srgb, err);
-    r = pb_image_commit(temp, path, r, err);
-    free(temp);
-    return r;
+    pb_atomic_file file;
+    pb_result r = pb_atomic_file_open(&file, path, "PNG file", true, err);
+    if (r != PB_OK)
+        return r;
+    r = write_png_file(&file, image, bit_depth, encode_srgb, err);
+    return pb_atomic_file_end(&file, r, err);
 }
+
+static bool is_png(const unsigned char *m, size_t n)
+{
+    static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    return n >= 8 && memcmp(m, signature, 8) == 0;
+}
+
+const pb_image_backend pb_image_png_backend = {.is_magic = is_png, .read = read_png};

@@ -14,19 +14,20 @@
  * (with its own overflow checks), after the image size has been checked
  * against the pixel limit, and copied into the float image clipped to the
  * image bounds. */
-#include "image/image_internal.h"
-
+#include "core/atomic_file.h"
 #include "core/checked.h"
 #include "core/names.h"
+#include "core/tiff_io.h"
+#include "image/image_backend.h"
+#include "image/image_common.h"
 
 #include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include "core/tiff_io.h"
-
 #include <tiffio.h>
+#include <unistd.h>
 
 /* Converts `count` samples, `src_step` bytes apart in the decoded buffer
  * (native byte order), to floats `step` floats apart at dst. */
@@ -190,7 +191,7 @@ done:
     return found == 3;
 }
 
-pb_result pb_image_read_tiff(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
+static pb_result read_tiff(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
 {
     *out = NULL;
     uint64_t pw = 0, ph = 0;
@@ -287,14 +288,22 @@ done:
     return PB_OK;
 }
 
-static pb_result write_tiff_file(const char *temp, const char *path, const pb_image *image,
-                                 int bits, int tiled, pb_error *err)
+/* Writes through libtiff on a copy of the temporary's descriptor (TIFFClose
+ * closes the copy; the atomic file keeps its own for the commit). */
+static pb_result write_tiff_file(const pb_atomic_file *file, const pb_image *image, int bits,
+                                 int tiled, pb_error *err)
 {
+    const char *path = file->path;
     pb_tiff_state st = {0, {0}};
-    TIFF *tif = pb_tiff_open(temp, "w", &st, 0);
-    if (tif == NULL)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create TIFF '%s': %s", temp,
+    int fd = pb_atomic_file_dup(file, err);
+    if (fd < 0)
+        return PB_ERR_IO;
+    TIFF *tif = pb_tiff_fdopen(fd, path, "w", &st, 0);
+    if (tif == NULL) {
+        close(fd);
+        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot start the TIFF file: %s",
                             pb_tiff_message(&st));
+    }
     uint32_t w = image->width, h = image->height, nc = image->channels;
     size_t bps = (size_t)bits / 8;
     pb_result status = PB_OK;
@@ -384,11 +393,17 @@ pb_result pb_image_write_tiff(const char *path, const pb_image *image, int bits,
     if (bits != 8 && bits != 16 && bits != 32)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0,
                             "TIFF bits %d (8, 16 or 32 expected)", bits);
-    char *temp = pb_image_temp_path(path);
-    if (temp == NULL)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
-    pb_result r = write_tiff_file(temp, path, image, bits, tiled, err);
-    r = pb_image_commit(temp, path, r, err);
-    free(temp);
-    return r;
+    pb_atomic_file file;
+    pb_result r = pb_atomic_file_open(&file, path, "TIFF file", true, err);
+    if (r != PB_OK)
+        return r;
+    r = write_tiff_file(&file, image, bits, tiled, err);
+    return pb_atomic_file_end(&file, r, err);
 }
+
+static bool is_tiff(const unsigned char *m, size_t n)
+{
+    return n >= 4 && pb_tiff_is_magic(m);
+}
+
+const pb_image_backend pb_image_tiff_backend = {.is_magic = is_tiff, .read = read_tiff};

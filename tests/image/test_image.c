@@ -1078,7 +1078,8 @@ PB_TEST(writers_are_atomic)
     check_reads_as(ok, other);
     int st = 0;
     char cmd[1200];
-    snprintf(cmd, sizeof cmd, "ls '%s' | grep -c 'atomic\\.png\\.tmp' || true", PB_IMAGE_TEST_DIR);
+    snprintf(cmd, sizeof cmd, "ls -a '%s' | grep -c 'atomic\\.png\\..*tmp' || true",
+             PB_IMAGE_TEST_DIR);
     char *out = run_capture(cmd, &st);
     PB_CHECK(out && atoi(out) == 0);
     free(out);
