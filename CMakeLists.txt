@@ -56,6 +56,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(src)
 add_subdirectory(tools/paintbake)
+add_subdirectory(python)
 
 if(PB_BUILD_TESTS)
   enable_testing()
