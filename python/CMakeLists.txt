@@ -43,10 +43,15 @@ target_link_libraries(paintbake_python PRIVATE paintbake::paintbake Python3::Num
 # CPython's own macros (PyObject_HEAD, PyVarObject_HEAD_INIT) trip
 # -Wpedantic's and -Wmissing-field-initializers' rules; the rest apply.
 target_compile_options(paintbake_python PRIVATE ${PB_WARNINGS} -Wno-missing-field-initializers)
-set(PB_PYTHON_FILES __init__.py __init__.pyi py.typed)
-foreach(f ${PB_PYTHON_FILES})
-  add_custom_command(TARGET paintbake_python POST_BUILD
+# The package's Python files beside the extension, copied whenever they change.
+set(PB_PYTHON_COPIES)
+foreach(f __init__.py __init__.pyi py.typed)
+  add_custom_command(OUTPUT ${PB_PYTHON_PACKAGE_DIR}/${f}
     COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/paintbake/${f}
-            ${PB_PYTHON_PACKAGE_DIR}/${f})
+            ${PB_PYTHON_PACKAGE_DIR}/${f}
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/paintbake/${f})
+  list(APPEND PB_PYTHON_COPIES ${PB_PYTHON_PACKAGE_DIR}/${f})
 endforeach()
+add_custom_target(paintbake_python_package ALL DEPENDS ${PB_PYTHON_COPIES})
+add_dependencies(paintbake_python paintbake_python_package)
 set(PB_PYTHON_PATH ${CMAKE_CURRENT_BINARY_DIR} CACHE INTERNAL "PYTHONPATH of the built module")

@@ -40,6 +40,7 @@ from ._paintbake import (  # noqa: F401
     Subdiv,
     UnsupportedError,
     VersionError,
+    _raise_error,
     bake,
     grid_uv,
     render,
