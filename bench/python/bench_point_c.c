@@ -8,8 +8,9 @@
  * face, int64 quad, float64 u, v, du, dv), the layout numpy writes for a
  * structured array; the program looks each up with pb_sampler_point in file
  * order, R times after one untimed pass that warms the tile cache (as the
- * Python side does), and prints `c_seconds=S lookups=N` with S the fastest
- * pass.  VALUES receives the float32 results of the last pass, N x
+ * Python side does), and prints `c_seconds=S c_cpu_seconds=T lookups=N`:
+ * the fastest pass in wall time and in this thread's CPU time (which a
+ * loaded machine distorts less).  VALUES receives the float32 results of the last pass, N x
  * (channels + 1), for a bitwise comparison.  The loop is the plainest one a
  * C caller writes, which is what the Python module's loop must match.
  */
@@ -26,10 +27,10 @@ typedef struct lookup {
     double u, v, du, dv;
 } lookup;
 
-static double now_seconds(void)
+static double clock_seconds(clockid_t clock)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(clock, &t);
     return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
 }
 
@@ -111,14 +112,18 @@ int main(int argc, char **argv)
     const size_t width = pb_sampler_variable_channels(sampler, variable) + 1;
     float *out = malloc((count ? count : 1) * width * sizeof *out);
     int status = out ? 0 : 1;
-    double best = -1;
+    double best = -1, best_cpu = -1;
     for (int pass = 0; pass <= repeat && status == 0; pass++) {
-        const double start = now_seconds();
+        const double start = clock_seconds(CLOCK_MONOTONIC);
+        const double start_cpu = clock_seconds(CLOCK_THREAD_CPUTIME_ID);
         if (run_pass(sampler, subdiv, variable, lookups, count, width, out) != 0)
             status = 1;
-        const double seconds = now_seconds() - start;
+        const double seconds = clock_seconds(CLOCK_MONOTONIC) - start;
+        const double cpu = clock_seconds(CLOCK_THREAD_CPUTIME_ID) - start_cpu;
         if (pass > 0 && (best < 0 || seconds < best))
             best = seconds;
+        if (pass > 0 && (best_cpu < 0 || cpu < best_cpu))
+            best_cpu = cpu;
     }
     if (status == 0 && out_path) {
         FILE *f = fopen(out_path, "wb");
@@ -130,7 +135,7 @@ int main(int argc, char **argv)
             status = 1;
     }
     if (status == 0)
-        printf("c_seconds=%.6f lookups=%zu\n", best, count);
+        printf("c_seconds=%.6f c_cpu_seconds=%.6f lookups=%zu\n", best, best_cpu, count);
     free(out);
     free(lookups);
     pb_sampler_close(sampler);
