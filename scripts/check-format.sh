@@ -11,9 +11,9 @@ CLANG_FORMAT="${CLANG_FORMAT:-clang-format}"
 if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
     mapfile -t files < <(git ls-files --cached --others --exclude-standard -- \
         'include/*.h' 'src/*.[ch]' 'tools/*.[ch]' 'tests/*.[ch]' 'tests/*.cpp' 'tests/*.hpp' \
-        'bench/*.[ch]' 'bench/*.cpp' 'fuzz/*.[ch]' | sort -u)
+        'bench/*.[ch]' 'bench/*.cpp' 'fuzz/*.[ch]' 'python/*.[ch]' | sort -u)
 else
-    mapfile -t files < <(find include src tools tests bench fuzz -type f \
+    mapfile -t files < <(find include src tools tests bench fuzz python -type f \
         \( -name '*.[ch]' -o -name '*.cpp' -o -name '*.hpp' \) | sort)
 fi
 [ ${#files[@]} -gt 0 ] || { echo "check-format: no files found" >&2; exit 1; }

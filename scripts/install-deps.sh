@@ -3,8 +3,10 @@
 # Usage: scripts/install-deps.sh [build|test]   (test also installs the reference tools)
 # As root it runs apt-get; otherwise it prints the exact line to run and fails.
 set -eu
-build_pkgs="cmake make gcc g++ pkg-config zlib1g-dev libpng-dev libtiff-dev libopenexr-dev libcjson-dev"
-test_pkgs="libosd-dev openimageio-tools libopenimageio-dev libtiff-tools openexr clang libclang-rt-14-dev cppcheck clang-tidy clang-format"
+# python3-dev and python3-numpy build the Python module (without them CMake turns
+# PB_PYTHON off and the rest builds); pytest runs its tests, pip installs it.
+build_pkgs="cmake make gcc g++ pkg-config zlib1g-dev libpng-dev libtiff-dev libopenexr-dev libcjson-dev python3-dev python3-numpy"
+test_pkgs="libosd-dev openimageio-tools libopenimageio-dev libtiff-tools openexr clang libclang-rt-14-dev cppcheck clang-tidy clang-format python3-pytest python3-pip python3-setuptools"
 want="$build_pkgs"
 [ "${1:-build}" = test ] && want="$want $test_pkgs"
 missing=""
