@@ -61,6 +61,27 @@ static PyObject *wrap_mesh(PyTypeObject *type, pb_mesh *mesh)
     return (PyObject *)self;
 }
 
+/* The reader options with the warnings collected into `warnings`. */
+static void collecting_options(pb_mesh_read_options *options, warning_list *warnings)
+{
+    memset(warnings, 0, sizeof *warnings);
+    options->diagnostics.warning = collect_warning;
+    options->diagnostics.user = warnings;
+}
+
+/* After a read: its warnings issued, then the Mesh or the exception. */
+static PyObject *finish_read(PyObject *cls, pb_result r, pb_mesh *mesh, warning_list *warnings,
+                             const pb_error *err)
+{
+    if (issue_warnings(warnings) < 0) {
+        pb_mesh_destroy(mesh);
+        return NULL;
+    }
+    if (r != PB_OK)
+        return pbpy_raise(err);
+    return wrap_mesh((PyTypeObject *)cls, mesh);
+}
+
 static int parse_limits(PyObject *kwargs_limits[4], pb_mesh_read_options *options)
 {
     size_t *fields[4] = {&options->limits.max_vertices, &options->limits.max_faces,
@@ -91,22 +112,14 @@ static PyObject *mesh_read(PyObject *cls, PyObject *args, PyObject *kwargs)
         return NULL;
     }
     warning_list warnings;
-    memset(&warnings, 0, sizeof warnings);
-    options.diagnostics.warning = collect_warning;
-    options.diagnostics.user = &warnings;
+    collecting_options(&options, &warnings);
     pb_mesh *mesh = NULL;
     pb_error err;
     pb_error_clear(&err);
     pb_result r;
     Py_BEGIN_ALLOW_THREADS r = pb_mesh_read_obj(PyBytes_AS_STRING(path), &options, &mesh, &err);
     Py_END_ALLOW_THREADS Py_DECREF(path);
-    if (issue_warnings(&warnings) < 0) {
-        pb_mesh_destroy(mesh);
-        return NULL;
-    }
-    if (r != PB_OK)
-        return pbpy_raise(&err);
-    return wrap_mesh((PyTypeObject *)cls, mesh);
+    return finish_read(cls, r, mesh, &warnings, &err);
 }
 
 static PyObject *mesh_parse(PyObject *cls, PyObject *args, PyObject *kwargs)
@@ -119,21 +132,13 @@ static PyObject *mesh_parse(PyObject *cls, PyObject *args, PyObject *kwargs)
     pb_mesh_read_options options;
     memset(&options, 0, sizeof options);
     warning_list warnings;
-    memset(&warnings, 0, sizeof warnings);
-    options.diagnostics.warning = collect_warning;
-    options.diagnostics.user = &warnings;
+    collecting_options(&options, &warnings);
     pb_mesh *mesh = NULL;
     pb_error err;
     pb_error_clear(&err);
     pb_result r = pb_mesh_parse_obj(text.buf, (size_t)text.len, name, &options, &mesh, &err);
     PyBuffer_Release(&text);
-    if (issue_warnings(&warnings) < 0) {
-        pb_mesh_destroy(mesh);
-        return NULL;
-    }
-    if (r != PB_OK)
-        return pbpy_raise(&err);
-    return wrap_mesh((PyTypeObject *)cls, mesh);
+    return finish_read(cls, r, mesh, &warnings, &err);
 }
 
 static void mesh_dealloc(pbpy_mesh *self)

@@ -48,7 +48,7 @@ int pbpy_choice_arg(PyObject *arg, const char *what, const char *const *names, i
     return -1;
 }
 
-int pbpy_rate_args(PyObject *level, PyObject *rate, uint32_t *out)
+static int rate_args(PyObject *level, PyObject *rate, uint32_t *out)
 {
     int have_level = level && level != Py_None, have_rate = rate && rate != Py_None;
     if (have_level == have_rate) {
@@ -73,6 +73,29 @@ int pbpy_rate_args(PyObject *level, PyObject *rate, uint32_t *out)
     }
     *out = (uint32_t)value;
     return 0;
+}
+
+int pbpy_grid_args(PyObject *level, PyObject *rate, PyObject *mode, uint32_t *out_rate,
+                   pb_sample_mode *out_mode)
+{
+    *out_mode = PB_SAMPLE_CENTERS;
+    if (rate_args(level, rate, out_rate) < 0)
+        return -1;
+    return mode ? pbpy_mode_arg(mode, out_mode) : 0;
+}
+
+PyObject *pbpy_list(size_t count, PyObject *(*item)(const void *user, size_t i), const void *user)
+{
+    PyObject *list = PyList_New((Py_ssize_t)count);
+    for (size_t i = 0; list && i < count; i++) {
+        PyObject *value = item(user, i);
+        if (!value) {
+            Py_CLEAR(list);
+            break;
+        }
+        PyList_SET_ITEM(list, (Py_ssize_t)i, value);
+    }
+    return list;
 }
 
 int pbpy_name_or_index(PyObject *arg, const void *owner, pbpy_find_fn find, size_t count,

@@ -110,8 +110,10 @@ PyObject *pbpy_render(PyObject *self, PyObject *args, PyObject *kwargs);
 /* "centers" / "vertices" (or a pb_sample_mode int) into *out. */
 int pbpy_mode_arg(PyObject *arg, pb_sample_mode *out);
 const char *pbpy_mode_name(pb_sample_mode mode);
-/* The grid rate from level= (2^level) or rate=, exactly one given. */
-int pbpy_rate_args(PyObject *level, PyObject *rate, uint32_t *out);
+/* A grid's rate from level= (2^level) or rate=, exactly one given, and its
+ * mode from mode= (NULL: centers). */
+int pbpy_grid_args(PyObject *level, PyObject *rate, PyObject *mode, uint32_t *out_rate,
+                   pb_sample_mode *out_mode);
 /* One of `names` (NULL-terminated) into its index, for enum-valued options;
  * `what` names the option in the error. */
 int pbpy_choice_arg(PyObject *arg, const char *what, const char *const *names, int *out);
@@ -120,6 +122,9 @@ typedef pb_result (*pbpy_find_fn)(const void *owner, const char *name, size_t *o
                                   pb_error *err);
 int pbpy_name_or_index(PyObject *arg, const void *owner, pbpy_find_fn find, size_t count,
                        const char *what, size_t *out);
+/* A new list of `count` items made by item(user, i) (new references); NULL
+ * (with the exception set) when any is NULL. */
+PyObject *pbpy_list(size_t count, PyObject *(*item)(const void *user, size_t i), const void *user);
 /* Builds a dict from alternating const char * keys and new references,
  * NULL-terminated; steals the values, returns NULL (values released) on
  * failure. */

@@ -54,6 +54,11 @@ static int projection_args(PyObject *fov, PyObject *ortho, pb_projection *projec
     return *param == -1.0 && PyErr_Occurred() ? -1 : 0;
 }
 
+static PyObject *camera_result(pb_result r, const pb_camera *camera, const pb_error *err)
+{
+    return r == PB_OK ? pbpy_camera_new(camera) : pbpy_raise(err);
+}
+
 static PyObject *camera_look_at(PyObject *cls, PyObject *args, PyObject *kwargs)
 {
     (void)cls;
@@ -72,9 +77,8 @@ static PyObject *camera_look_at(PyObject *cls, PyObject *args, PyObject *kwargs)
     memset(&camera, 0, sizeof camera);
     pb_error err;
     pb_error_clear(&err);
-    if (pb_camera_look_at(eye, at, up, projection, param, &camera, &err) != PB_OK)
-        return pbpy_raise(&err);
-    return pbpy_camera_new(&camera);
+    return camera_result(pb_camera_look_at(eye, at, up, projection, param, &camera, &err), &camera,
+                         &err);
 }
 
 static PyObject *camera_from_matrix(PyObject *cls, PyObject *args, PyObject *kwargs)
@@ -93,9 +97,8 @@ static PyObject *camera_from_matrix(PyObject *cls, PyObject *args, PyObject *kwa
     memset(&camera, 0, sizeof camera);
     pb_error err;
     pb_error_clear(&err);
-    if (pb_camera_from_matrix(matrix, projection, param, &camera, &err) != PB_OK)
-        return pbpy_raise(&err);
-    return pbpy_camera_new(&camera);
+    return camera_result(pb_camera_from_matrix(matrix, projection, param, &camera, &err), &camera,
+                         &err);
 }
 
 static PyObject *doubles_array(const double *values, int rank, npy_intp *dims)

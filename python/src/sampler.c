@@ -152,8 +152,7 @@ static PyObject *sampler_grid(pbpy_sampler *self, PyObject *args, PyObject *kwar
     pb_sample_mode mode = PB_SAMPLE_CENTERS;
     if (!s || pbpy_sampler_subdiv_arg(s, subdiv_arg, &subdiv) < 0 ||
         pbpy_sampler_variable_arg(s, var_arg, &variable) < 0 ||
-        pbpy_rate_args(level, rate_arg, &rate) < 0 ||
-        (mode_arg && pbpy_mode_arg(mode_arg, &mode) < 0))
+        pbpy_grid_args(level, rate_arg, mode_arg, &rate, &mode) < 0)
         return NULL;
     const size_t quads = pb_sampler_quad_count(s, subdiv);
     uint32_t first = 0;
@@ -325,19 +324,22 @@ static PyObject *sampler_stats(pbpy_sampler *self, void *unused)
         "max_open_files", (Py_ssize_t)st.max_open_files);
 }
 
+typedef struct name_source {
+    const pb_sampler *sampler;
+    const char *(*name)(const pb_sampler *, size_t);
+} name_source;
+
+static PyObject *name_item(const void *user, size_t i)
+{
+    const name_source *source = user;
+    return PyUnicode_FromString(source->name(source->sampler, i));
+}
+
 static PyObject *name_list(const pb_sampler *s, size_t count,
                            const char *(*name)(const pb_sampler *, size_t))
 {
-    PyObject *list = PyList_New((Py_ssize_t)count);
-    for (size_t i = 0; list && i < count; i++) {
-        PyObject *item = PyUnicode_FromString(name(s, i));
-        if (!item) {
-            Py_CLEAR(list);
-            break;
-        }
-        PyList_SET_ITEM(list, (Py_ssize_t)i, item);
-    }
-    return list;
+    name_source source = {s, name};
+    return pbpy_list(count, name_item, &source);
 }
 
 static PyObject *sampler_subdivs(pbpy_sampler *self, void *unused)
@@ -374,34 +376,25 @@ static PyObject *sampler_closed(pbpy_sampler *self, void *unused)
     return PyBool_FromLong(self->sampler == NULL);
 }
 
+static PyObject *file_item(const void *sampler, size_t i)
+{
+    pb_sampler_file_info info;
+    pb_error err;
+    pb_error_clear(&err);
+    if (pb_sampler_get_file(sampler, i, &info, &err) != PB_OK)
+        return pbpy_raise(&err);
+    return Py_BuildValue("{s:s,s:n,s:n,s:I,s:I,s:I,s:I,s:K}", "path", info.path, "subdiv",
+                         (Py_ssize_t)info.subdiv, "variable", (Py_ssize_t)info.variable, "k",
+                         (unsigned)info.k, "quad_count", (unsigned)info.quad_count, "cols",
+                         (unsigned)info.cols, "rows", (unsigned)info.rows, "bytes",
+                         (unsigned long long)info.bytes);
+}
+
 static PyObject *sampler_files(pbpy_sampler *self, void *unused)
 {
     (void)unused;
     pb_sampler *s = pbpy_sampler_handle(self);
-    if (!s)
-        return NULL;
-    const size_t count = pb_sampler_file_count(s);
-    PyObject *list = PyList_New((Py_ssize_t)count);
-    for (size_t i = 0; list && i < count; i++) {
-        pb_sampler_file_info info;
-        pb_error err;
-        pb_error_clear(&err);
-        if (pb_sampler_get_file(s, i, &info, &err) != PB_OK) {
-            Py_DECREF(list);
-            return pbpy_raise(&err);
-        }
-        PyObject *item = Py_BuildValue(
-            "{s:s,s:n,s:n,s:I,s:I,s:I,s:I,s:K}", "path", info.path, "subdiv",
-            (Py_ssize_t)info.subdiv, "variable", (Py_ssize_t)info.variable, "k", (unsigned)info.k,
-            "quad_count", (unsigned)info.quad_count, "cols", (unsigned)info.cols, "rows",
-            (unsigned)info.rows, "bytes", (unsigned long long)info.bytes);
-        if (!item) {
-            Py_CLEAR(list);
-            break;
-        }
-        PyList_SET_ITEM(list, (Py_ssize_t)i, item);
-    }
-    return list;
+    return s ? pbpy_list(pb_sampler_file_count(s), file_item, s) : NULL;
 }
 
 static PyObject *sampler_channels(pbpy_sampler *self, PyObject *arg)

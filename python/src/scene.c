@@ -106,44 +106,34 @@ static PyObject *scene_path(pbpy_scene *self, void *unused)
 
 static const char *const colorspace_names[] = {"linear", "srgb"};
 
+static PyObject *variable_item(const void *scene, size_t v)
+{
+    const pb_scene_variable *var = &((const pb_scene *)scene)->variables[v];
+    PyObject *defaults = PyTuple_New(var->channels);
+    for (uint32_t c = 0; defaults && c < var->channels; c++)
+        PyTuple_SET_ITEM(defaults, c, PyFloat_FromDouble(var->default_value[c]));
+    return pbpy_dict("name", PyUnicode_FromString(var->name), "channels",
+                     PyLong_FromUnsignedLong(var->channels), "default", defaults, "colorspace",
+                     PyUnicode_FromString(colorspace_names[var->colorspace]), NULL);
+}
+
 static PyObject *scene_variables(pbpy_scene *self, void *unused)
 {
     (void)unused;
-    const pb_scene *s = self->scene;
-    PyObject *list = PyList_New((Py_ssize_t)s->variable_count);
-    for (size_t v = 0; list && v < s->variable_count; v++) {
-        const pb_scene_variable *var = &s->variables[v];
-        PyObject *defaults = PyTuple_New(var->channels);
-        for (uint32_t c = 0; defaults && c < var->channels; c++)
-            PyTuple_SET_ITEM(defaults, c, PyFloat_FromDouble(var->default_value[c]));
-        PyObject *item =
-            pbpy_dict("name", PyUnicode_FromString(var->name), "channels",
-                      PyLong_FromUnsignedLong(var->channels), "default", defaults, "colorspace",
-                      PyUnicode_FromString(colorspace_names[var->colorspace]), NULL);
-        if (!item) {
-            Py_CLEAR(list);
-            break;
-        }
-        PyList_SET_ITEM(list, (Py_ssize_t)v, item);
-    }
-    return list;
+    return pbpy_list(self->scene->variable_count, variable_item, self->scene);
+}
+
+static PyObject *subdiv_item(const void *scene_object, size_t i)
+{
+    const pbpy_scene *self = scene_object;
+    return pbpy_subdiv_borrowed((PyObject *)self, self->scene->subdivs[i].subdiv, (Py_ssize_t)i,
+                                -1);
 }
 
 static PyObject *scene_subdivs(pbpy_scene *self, void *unused)
 {
     (void)unused;
-    const pb_scene *s = self->scene;
-    PyObject *list = PyList_New((Py_ssize_t)s->subdiv_count);
-    for (size_t i = 0; list && i < s->subdiv_count; i++) {
-        PyObject *item =
-            pbpy_subdiv_borrowed((PyObject *)self, s->subdivs[i].subdiv, (Py_ssize_t)i, -1);
-        if (!item) {
-            Py_CLEAR(list);
-            break;
-        }
-        PyList_SET_ITEM(list, (Py_ssize_t)i, item);
-    }
-    return list;
+    return pbpy_list(self->scene->subdiv_count, subdiv_item, self);
 }
 
 /* {variable name: path} of the variables a view paints. */
@@ -162,42 +152,43 @@ static PyObject *view_paint(const pb_scene *s, const pb_scene_view *view, int re
     return dict;
 }
 
-static PyObject *view_dict(const pb_scene *s, const pb_scene_view *view)
+typedef struct pose_source {
+    PyObject *scene_object;
+    const pb_scene *scene;
+    size_t subdiv_index;
+    const pb_scene_pose *pose; /* for view_item */
+} pose_source;
+
+static PyObject *view_item(const void *user, size_t v)
 {
+    const pose_source *source = user;
+    const pb_scene_view *view = &source->pose->views[v];
     return pbpy_dict(
         "name", PyUnicode_FromString(view->name), "width", PyLong_FromUnsignedLong(view->width),
         "height", PyLong_FromUnsignedLong(view->height), "camera", pbpy_camera_new(&view->camera),
-        "paint_files", view_paint(s, view, 0), "paint_paths", view_paint(s, view, 1), NULL);
+        "paint_files", view_paint(source->scene, view, 0), "paint_paths",
+        view_paint(source->scene, view, 1), NULL);
+}
+
+static PyObject *pose_item(const void *user, size_t p)
+{
+    const pose_source *source = user;
+    const pb_scene_pose *pose = &source->scene->subdivs[source->subdiv_index].poses[p];
+    pose_source views = *source;
+    views.pose = pose;
+    return pbpy_dict("name", PyUnicode_FromString(pose->name), "mesh_file",
+                     PyUnicode_DecodeFSDefault(pose->mesh_file), "mesh_path",
+                     PyUnicode_DecodeFSDefault(pose->mesh_path), "subdiv",
+                     pbpy_subdiv_borrowed(source->scene_object, pose->subdiv,
+                                          (Py_ssize_t)source->subdiv_index, (Py_ssize_t)p),
+                     "views", pbpy_list(pose->view_count, view_item, &views), NULL);
 }
 
 PyObject *pbpy_scene_poses(PyObject *scene_object, size_t subdiv_index)
 {
     const pb_scene *s = ((pbpy_scene *)scene_object)->scene;
-    const pb_scene_subdiv *sub = &s->subdivs[subdiv_index];
-    PyObject *list = PyList_New((Py_ssize_t)sub->pose_count);
-    for (size_t p = 0; list && p < sub->pose_count; p++) {
-        const pb_scene_pose *pose = &sub->poses[p];
-        PyObject *views = PyList_New((Py_ssize_t)pose->view_count);
-        for (size_t v = 0; views && v < pose->view_count; v++) {
-            PyObject *view = view_dict(s, &pose->views[v]);
-            if (!view)
-                Py_CLEAR(views);
-            else
-                PyList_SET_ITEM(views, (Py_ssize_t)v, view);
-        }
-        PyObject *item = pbpy_dict("name", PyUnicode_FromString(pose->name), "mesh_file",
-                                   PyUnicode_DecodeFSDefault(pose->mesh_file), "mesh_path",
-                                   PyUnicode_DecodeFSDefault(pose->mesh_path), "subdiv",
-                                   pbpy_subdiv_borrowed(scene_object, pose->subdiv,
-                                                        (Py_ssize_t)subdiv_index, (Py_ssize_t)p),
-                                   "views", views, NULL);
-        if (!item) {
-            Py_CLEAR(list);
-            break;
-        }
-        PyList_SET_ITEM(list, (Py_ssize_t)p, item);
-    }
-    return list;
+    pose_source source = {scene_object, s, subdiv_index, NULL};
+    return pbpy_list(s->subdivs[subdiv_index].pose_count, pose_item, &source);
 }
 
 static const char *const composite_names[] = {"blend", "over"};
@@ -258,8 +249,7 @@ static PyObject *scene_eval(pbpy_scene *self, PyObject *args, PyObject *kwargs)
     pb_sample_mode mode = PB_SAMPLE_CENTERS;
     if (pbpy_scene_subdiv_arg(self->scene, subdiv_arg, &subdiv) < 0 ||
         pbpy_scene_variable_arg(self->scene, var_arg, &variable) < 0 ||
-        pbpy_rate_args(level, rate_arg, &rate) < 0 ||
-        (mode_arg && pbpy_mode_arg(mode_arg, &mode) < 0))
+        pbpy_grid_args(level, rate_arg, mode_arg, &rate, &mode) < 0)
         return NULL;
     pb_shader *shader = pbpy_scene_live_shader(self);
     if (!shader)

@@ -282,8 +282,7 @@ static PyObject *subdiv_dice(pbpy_subdiv *self, PyObject *args, PyObject *kwargs
         return NULL;
     uint32_t rate = 0;
     pb_sample_mode mode = PB_SAMPLE_CENTERS;
-    if (pbpy_rate_args(level, rate_arg, &rate) < 0 ||
-        (mode_arg && pbpy_mode_arg(mode_arg, &mode) < 0))
+    if (pbpy_grid_args(level, rate_arg, mode_arg, &rate, &mode) < 0)
         return NULL;
     const size_t quads = pb_subdiv_quad_count(self->subdiv);
     uint32_t first = 0;
@@ -369,8 +368,7 @@ PyObject *pbpy_grid_uv(PyObject *self, PyObject *args, PyObject *kwargs)
         return NULL;
     uint32_t rate = 0;
     pb_sample_mode mode = PB_SAMPLE_CENTERS;
-    if (pbpy_rate_args(level, rate_arg, &rate) < 0 ||
-        (mode_arg && pbpy_mode_arg(mode_arg, &mode) < 0))
+    if (pbpy_grid_args(level, rate_arg, mode_arg, &rate, &mode) < 0)
         return NULL;
     npy_intp dims[2] = {(npy_intp)pb_grid_point_count(rate, mode), 2};
     PyObject *array = PyArray_SimpleNew(2, dims, NPY_FLOAT64);
