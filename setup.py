@@ -5,7 +5,9 @@ By default the extension is compiled together with the library's sources
 the system libraries the library uses (libpng, libtiff, OpenEXRCore, cJSON,
 zlib), found with pkg-config.  With PB_LIBRARY_DIR=<dir holding
 libpaintbake.so> (e.g. a CMake build's src/) the extension links that library
-instead, with an rpath to it.  Nothing is downloaded.
+instead, with an rpath to it.  Nothing is downloaded.  setuptools' own
+build files go to build-setuptools/ (PB_SETUPTOOLS_BUILD names another
+directory), away from CMake's build/.
 """
 
 import os
@@ -83,10 +85,12 @@ def extension():
     )
 
 
+BUILD_BASE = os.environ.get("PB_SETUPTOOLS_BUILD", "build-setuptools")
+os.makedirs(BUILD_BASE, exist_ok=True)
+
 setup(
     version=version(),
     ext_modules=[extension()],
-    # Out of the CMake build directory (build/), which pip would otherwise share.
-    options={"build": {"build_base": "build-setuptools"}, "build_ext": {"parallel": 2},
-             "egg_info": {"egg_base": "build-setuptools"}},
+    options={"build": {"build_base": BUILD_BASE}, "build_ext": {"parallel": 2},
+             "egg_info": {"egg_base": BUILD_BASE}},
 )

@@ -86,7 +86,7 @@ int main(int argc, char **argv)
     const char *out_path = NULL;
     for (int i = 5; i + 1 < argc; i += 2) {
         if (strcmp(argv[i], "--repeat") == 0)
-            repeat = atoi(argv[i + 1]);
+            repeat = (int)strtol(argv[i + 1], NULL, 10);
         else if (strcmp(argv[i], "--out") == 0)
             out_path = argv[i + 1];
     }

@@ -44,3 +44,11 @@ foreach(file ${PB_PY_TEST_FILES})
                          FIXTURES_REQUIRED pb_python_demo)
   endforeach()
 endforeach()
+
+# pip's path (pyproject.toml, setup.py) into a scratch directory, linking the
+# build's libpaintbake so that only the extension is compiled.
+add_test(NAME python.pip_install
+         COMMAND ${CMAKE_COMMAND} -E env PB_LIBRARY_DIR=$<TARGET_FILE_DIR:paintbake>
+                 ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/pip_install_check.py
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/pip_install)
+set_tests_properties(python.pip_install PROPERTIES SKIP_RETURN_CODE 77)
