@@ -158,3 +158,33 @@ def test_grid_errors(sampler):
         sampler.grid(0, 0, 0)
     with pytest.raises(TypeError, match="name"):
         sampler.grid(0.5, 0, 0, 4)
+
+
+def test_close_waits_for_running_lookups(demo):
+    """close() refuses while another thread's lookup runs in C, and works after."""
+    sampler = pb.Sampler(demo / "bake")
+    lookups = random_lookups(sampler, "character", 1_000_000, seed=5)
+    args = [lookups[f] for f in ("face", "quad", "u", "v", "du", "dv")]
+    started, results = threading.Event(), []
+
+    def work():
+        started.set()
+        results.append(sampler.point("character", "Cs", *args).shape)
+
+    thread = threading.Thread(target=work)
+    thread.start()
+    started.wait()
+    refused = 0
+    while thread.is_alive():
+        try:
+            sampler.close()
+            break
+        except RuntimeError as e:
+            assert "in use" in str(e)
+            refused += 1
+        thread.join(0.001)
+    thread.join()
+    assert results == [(len(lookups), 4)]
+    assert refused > 0
+    sampler.close()
+    assert sampler.closed
