@@ -29,6 +29,12 @@ else()
   list(APPEND PB_PY_ENV PB_POINT_REF=$<TARGET_FILE:python_point_ref>)
 endif()
 
+# The C API's dice, printed exactly, that Subdiv.dice is compared with.
+add_executable(python_dice_ref dice_ref.c)
+target_compile_options(python_dice_ref PRIVATE ${PB_WARNINGS})
+target_link_libraries(python_dice_ref PRIVATE paintbake::paintbake)
+list(APPEND PB_PY_ENV PB_DICE_REF=$<TARGET_FILE:python_dice_ref>)
+
 file(GLOB PB_PY_TEST_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
 foreach(file ${PB_PY_TEST_FILES})
   get_filename_component(stem ${file} NAME_WE)

@@ -2,8 +2,9 @@
 
 The ctests (tests/python/CMakeLists.txt) set PB_CLI (the built paintbake
 program), PB_PY_DEMO (a demo scene and bake made once by the fixture test
-python.demo_setup) and PB_POINT_REF (the C loop of bench/python, which looks
-points up through the C API).  Run by hand (PYTHONPATH=<build>/python
+python.demo_setup), PB_POINT_REF (the C loop of bench/python, which looks
+points up through the C API) and PB_DICE_REF (tests/python/dice_ref.c, the C
+API's dice printed exactly).  Run by hand (PYTHONPATH=<build>/python
 /usr/bin/python3 -m pytest tests/python) the demo is made in a temporary
 directory, once per session.
 """
@@ -35,6 +36,11 @@ def cli():
 @pytest.fixture(scope="session")
 def point_ref():
     return _required_program("PB_POINT_REF", "bench_point_c")
+
+
+@pytest.fixture(scope="session")
+def dice_ref():
+    return _required_program("PB_DICE_REF", "python_dice_ref")
 
 
 @pytest.fixture(scope="session")

@@ -1,6 +1,7 @@
 """paintbake.Subdiv: the ptex map and dice() against `paintbake dice`'s
 text output (the same %.9g), holes, poses and threads."""
 
+import subprocess
 import threading
 
 import numpy as np
@@ -40,6 +41,27 @@ def test_dice_equals_cli(cli, mesh_path, name, rate, mode):
         want = [f for row in fields for f in row]
         got = np.concatenate([uv, grid.P[ptex], grid.dPdu[ptex], grid.dPdv[ptex]], axis=1)
         assert g9(got) == want, f"ptex {ptex}"
+
+
+@pytest.mark.parametrize("name,rate,mode", [
+    ("dart_v5.obj", 4, "vertices"),
+    ("hole_ngon.obj", 3, "centers"),
+    ("crease_chain_chaikin.obj", 5, "centers"),
+])
+def test_dice_equals_c_api_bit_for_bit(dice_ref, mesh_path, name, rate, mode):
+    path = mesh_path(name)
+    grid = pb.Subdiv(pb.Mesh.read(path)).dice(rate=rate, mode=mode)
+    done = subprocess.run([dice_ref, path, str(rate), mode], check=True, stdout=subprocess.PIPE,
+                          text=True)
+    rows = [line.split() for line in done.stdout.splitlines()]
+    ptex = np.array([int(r[0]) for r in rows])
+    want = np.array([[float.fromhex(v) for v in r[1:]] for r in rows])
+    points = grid.P.shape[1]
+    got = np.concatenate([grid.P, grid.dPdu, grid.dPdv, grid.N], axis=2)
+    surface = np.flatnonzero(np.isfinite(grid.P[:, 0, 0]))
+    np.testing.assert_array_equal(ptex, np.repeat(surface, points))
+    np.testing.assert_array_equal(got[surface].reshape(-1, 12).view(np.uint64),
+                                  want.view(np.uint64))
 
 
 def test_normals_are_unit_cross_products(mesh_path):
