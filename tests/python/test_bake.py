@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import threading
+import time
 
 import pytest
 
@@ -122,14 +123,35 @@ def test_bad_options(scene, tmp_path):
 
 
 def test_keyboard_interrupt_without_callback(scene, tmp_path):
-    """No callback given: the bake still checks for signals while it runs."""
+    """No callback given: the bake still checks for signals while it runs.
+    Ctrl-C is sent once the bake's temporary directory shows it is running
+    (and again every few milliseconds, in case the first one lands between
+    two polls); the handler raises KeyboardInterrupt for the first only."""
     out = tmp_path / "out"
-    timer = threading.Timer(0.5, os.kill, args=(os.getpid(), signal.SIGINT))
-    timer.start()
+    stop, raised = threading.Event(), []
+
+    def handler(signum, frame):
+        if not raised:
+            raised.append(signum)
+            raise KeyboardInterrupt
+
+    def interrupt_when_running():
+        while not stop.is_set() and not leftovers(out):
+            time.sleep(0.0005)
+        while not stop.wait(0.005):
+            os.kill(os.getpid(), signal.SIGINT)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    thread = threading.Thread(target=interrupt_when_running)
+    thread.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            pb.bake(scene, out, max_resolution=256, threads=1)
+            # Per-quad files and a fine probe grid: long enough to be caught running.
+            pb.bake(scene, out, layout="perquad", probe_rate=64, threads=1)
     finally:
-        timer.cancel()
+        stop.set()
+        thread.join()
+        signal.signal(signal.SIGINT, previous)
+    assert raised
     assert not out.exists()
     assert leftovers(out) == []
