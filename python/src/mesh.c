@@ -227,17 +227,23 @@ static PyObject *mesh_holes(pbpy_mesh *self, void *unused)
 static const char *const boundary_names[] = {"none", "edge-and-corner", "edge-only", NULL};
 static const char *const crease_names[] = {"normal", "chaikin", NULL};
 static const char *const triangle_names[] = {"catmark", "smooth", NULL};
-static const char *const source_names[] = {"default", "tag", "command-line", NULL};
+/* Where a setting came from: the mesh file's tag, or the default. */
+static const char *stated(const pb_mesh *mesh, unsigned bit)
+{
+    return (mesh->settings_stated & bit) ? "tag" : "default";
+}
 
 static PyObject *mesh_settings(pbpy_mesh *self, void *unused)
 {
     (void)unused;
-    const pb_mesh_settings *s = &self->mesh->settings;
-    return Py_BuildValue(
-        "{s:s,s:s,s:s,s:s,s:s,s:s}", "boundary", boundary_names[s->boundary], "boundary_source",
-        source_names[s->boundary_source], "crease_method", crease_names[s->crease_method],
-        "crease_method_source", source_names[s->crease_method_source], "triangles",
-        triangle_names[s->triangles], "triangles_source", source_names[s->triangles_source]);
+    const pb_mesh *m = self->mesh;
+    const pb_mesh_settings *s = &m->settings;
+    return Py_BuildValue("{s:s,s:s,s:s,s:s,s:s,s:s}", "boundary", boundary_names[s->boundary],
+                         "boundary_source", stated(m, PB_MESH_STATED_BOUNDARY), "crease_method",
+                         crease_names[s->crease_method], "crease_method_source",
+                         stated(m, PB_MESH_STATED_CREASE_METHOD), "triangles",
+                         triangle_names[s->triangles], "triangles_source",
+                         stated(m, PB_MESH_STATED_TRIANGLES));
 }
 
 static PyObject *mesh_repr(pbpy_mesh *self)

@@ -16,13 +16,13 @@
 
 static pb_result find_scene_subdiv(const void *scene, const char *name, size_t *out, pb_error *err)
 {
-    return pb_scene_subdiv_index(scene, name, out, err);
+    return pb_scene_find_subdiv(scene, name, out, err);
 }
 
 static pb_result find_scene_variable(const void *scene, const char *name, size_t *out,
                                      pb_error *err)
 {
-    return pb_scene_variable_index(scene, name, out, err);
+    return pb_scene_find_variable(scene, name, out, err);
 }
 
 int pbpy_scene_subdiv_arg(const pb_scene *scene, PyObject *arg, size_t *out)
