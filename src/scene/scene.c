@@ -18,6 +18,7 @@
 #include "scene_internal.h"
 
 #include "core/checked.h"
+#include "core/json.h"
 #include "core/names.h"
 
 #include <errno.h>
@@ -44,7 +45,7 @@ lfail(const load_ctx *c, pb_result code, const char *where, const char *format, 
 {
     va_list args;
     va_start(args, format);
-    pb_scene_vfail(c->err, code, c->file, where, format, args);
+    pb_json_vfail(c->err, code, c->file, where, format, args);
     va_end(args);
     return code;
 }
@@ -81,58 +82,6 @@ static pb_result check_file(const load_ctx *c, const char *written, const char *
     char desc[2 * PB_ERROR_FILE_SIZE];
     describe_path(desc, sizeof desc, written, resolved);
     return lfail(c, PB_ERR_IO, where, "cannot open %s: %s", desc, strerror(e));
-}
-
-static pb_result read_text_file(const char *path, size_t max_bytes, char **out_text,
-                                size_t *out_size, pb_error *err)
-{
-    *out_text = NULL;
-    *out_size = 0;
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open the scene file: %s",
-                            strerror(errno));
-    size_t cap = 0, size = 0;
-    char *text = NULL;
-    pb_result r = PB_OK;
-    for (;;) {
-        if (size == cap) {
-            if (cap > max_bytes) {
-                r = pb_error_set(err, PB_ERR_LIMIT, path, 0,
-                                 "the scene file is larger than the limit of %zu bytes", max_bytes);
-                break;
-            }
-            size_t ncap = cap ? cap * 2 : 65536;
-            if (ncap > max_bytes + 1)
-                ncap = max_bytes + 1;
-            char *t = realloc(text, ncap + 1);
-            if (t == NULL) {
-                r = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
-                break;
-            }
-            text = t;
-            cap = ncap;
-        }
-        size_t got = fread(text + size, 1, cap - size, f);
-        size += got;
-        if (got == 0) {
-            if (ferror(f))
-                r = pb_error_set(err, PB_ERR_IO, path, 0, "cannot read the scene file");
-            break;
-        }
-    }
-    fclose(f);
-    if (r == PB_OK && size > max_bytes)
-        r = pb_error_set(err, PB_ERR_LIMIT, path, 0,
-                         "the scene file is larger than the limit of %zu bytes", max_bytes);
-    if (r != PB_OK) {
-        free(text);
-        return r;
-    }
-    text[size] = '\0';
-    *out_text = text;
-    *out_size = size;
-    return PB_OK;
 }
 
 static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_scene_pose *pose,
@@ -284,7 +233,7 @@ pb_result pb_scene_read(const char *path, const pb_scene_read_options *options,
         options->max_file_bytes ? options->max_file_bytes : PB_SCENE_DEFAULT_MAX_FILE_BYTES;
     char *text = NULL;
     size_t size = 0;
-    pb_result r = read_text_file(path, max_bytes, &text, &size, err);
+    pb_result r = pb_json_read_file(path, "the scene file", max_bytes, &text, &size, err);
     if (r != PB_OK)
         return r;
 

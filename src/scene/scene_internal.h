@@ -4,8 +4,6 @@
 
 #include "paintbake/scene.h"
 
-#include <stdarg.h>
-
 /* Parses `text` (text_size bytes followed by a NUL) and validates it
  * completely, filling `scene` (zeroed by the caller) with everything but the
  * loaded files: names, variables, options, cameras, the width/height a view
@@ -15,15 +13,6 @@
  * the scene holds what was filled so far, for pb_scene_destroy(). */
 pb_result pb_scene_parse_json(const char *file, const char *text, size_t text_size,
                               const char *base_dir, pb_scene *scene, pb_error *err);
-
-/* Fills `err` with `file`, JSON path `where` and the formatted message;
- * returns `code`.  The one error constructor of both passes. */
-pb_result pb_scene_vfail(pb_error *err, pb_result code, const char *file, const char *where,
-                         const char *format, va_list args)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 5, 0)))
-#endif
-    ;
 
 /* `base_dir` + `written` unless `written` is absolute; malloc'd, NULL on no memory. */
 char *pb_scene_resolve_path(const char *base_dir, const char *written);
