@@ -1109,9 +1109,9 @@ static void cache_reset(old_file_cache *c)
 
 /* Reads the block of rate 2^j of an old quad into dst; 0 on any failure
  * (the quad is then shaded instead). */
-static int read_old_block(bake *b, const pb_bake_manifest *old, old_file_cache *c,
-                          size_t file_index, uint32_t k, uint32_t col, uint32_t row, uint32_t j,
-                          uint32_t stride, float *dst)
+static int read_old_block(bake *b, const pb_manifest *old, old_file_cache *c, size_t file_index,
+                          uint32_t k, uint32_t col, uint32_t row, uint32_t j, uint32_t stride,
+                          float *dst)
 {
     if (file_index >= old->file_count)
         return 0;
@@ -1155,7 +1155,7 @@ static int read_old_block(bake *b, const pb_bake_manifest *old, old_file_cache *
 
 /* Copies every quad whose hash matches the old manifest; removes them from
  * the work list.  Quads that cannot be read back are shaded. */
-static pb_result reuse_quads(bake *b, const pb_bake_manifest *old, pb_error *err)
+static pb_result reuse_quads(bake *b, const pb_manifest *old, pb_error *err)
 {
     quad_scratch qs;
     pb_result r = scratch_init(b, &qs, max_k(b), err);
@@ -1178,12 +1178,15 @@ static pb_result reuse_quads(bake *b, const pb_bake_manifest *old, pb_error *err
         const bake_work w = b->work[i];
         bake_subdiv *bs = &b->subs[w.subdiv];
         bake_quad *bq = &bs->quads[w.ptex];
-        const pb_bake_manifest_quad *oq = pb_bake_manifest_find(old, bs->sd->name, w.ptex);
-        int ok = oq && oq->hash == bq->hash && oq->k == bq->k && oq->file_count == b->var_count;
+        const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
+        const pb_manifest_quad *oq = os && w.ptex < os->quad_count ? &os->quads[w.ptex] : NULL;
+        int ok = oq && os->quad_hashes[w.ptex] == bq->hash && oq->k == bq->k &&
+                 old->variable_count == b->var_count;
+        const uint32_t *old_files = ok ? &os->quad_files[(size_t)w.ptex * b->var_count] : NULL;
         for (size_t v = 0; ok && v < b->var_count; v++) {
             const uint32_t stride = b->scene->variables[v].channels + 1;
             for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
-                ok = read_old_block(b, old, &cache[v], oq->files[v], (uint32_t)bq->k, oq->col,
+                ok = read_old_block(b, old, &cache[v], old_files[v], (uint32_t)bq->k, oq->col,
                                     oq->row, j, stride, scratch_block(&qs, v, j));
         }
         if (ok) {
@@ -1227,7 +1230,7 @@ static pb_result check_output_dir(const char *dir, int *exists, pb_error *err)
     char *manifest = format_string("%s/manifest.json", dir);
     if (!manifest)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    int ok = pb_bake_manifest_is_bake(manifest);
+    int ok = pb_manifest_is_bake(manifest);
     free(manifest);
     if (ok)
         return PB_OK;
@@ -1493,10 +1496,10 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
         const double t_reuse = now_seconds();
         report(b, PB_BAKE_STAGE_REUSE);
         char *path = format_string("%s/manifest.json", b->out_dir);
-        pb_bake_manifest *old = NULL;
-        if (path && exists && pb_bake_manifest_read(path, &old, NULL) == PB_OK) {
+        pb_manifest *old = NULL;
+        if (path && exists && pb_manifest_read(path, PB_MANIFEST_LENIENT, &old, NULL) == PB_OK) {
             r = reuse_quads(b, old, err);
-            pb_bake_manifest_destroy(old);
+            pb_manifest_destroy(old);
         }
         free(path);
         if (r != PB_OK)

@@ -27,9 +27,8 @@ uint64_t pb_bake_hash_image(const pb_image *image);
  * hash of every variable's paint image (`image_hashes`, one per variable). */
 uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
                            size_t variable_count, const uint64_t *image_hashes);
-/* 16 lower-case hex digits + NUL, and back (0 on a malformed string). */
+/* 16 lower-case hex digits + NUL (read back by src/manifest). */
 void pb_bake_hash_hex(uint64_t hash, char out[17]);
-int pb_bake_hash_parse(const char *text, uint64_t *out);
 
 /* ---- resolution probe (rate.c) ------------------------------------------- */
 

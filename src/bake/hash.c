@@ -148,19 +148,3 @@ void pb_bake_hash_hex(uint64_t hash, char out[17])
 {
     snprintf(out, 17, "%016llx", (unsigned long long)hash);
 }
-
-int pb_bake_hash_parse(const char *text, uint64_t *out)
-{
-    if (!text || strlen(text) != 16)
-        return 0;
-    uint64_t v = 0;
-    for (int i = 0; i < 16; i++) {
-        char c = text[i];
-        int d = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
-        if (d < 0)
-            return 0;
-        v = v << 4 | (uint64_t)d;
-    }
-    *out = v;
-    return 1;
-}

@@ -1,10 +1,12 @@
-/* Private to src/bake: the bake manifest (OUT/manifest.json,
- * docs/bake-format.md), written as a stream (the quad table can be large)
- * and read back with cJSON for incremental bakes. */
+/* Private to src/bake: writing the bake manifest (OUT/manifest.json,
+ * docs/bake-format.md) as a stream (the quad table can be large).  It is
+ * read back, for incremental bakes, by the one manifest reader,
+ * manifest/manifest.h (leniently: PB_MANIFEST_LENIENT). */
 #ifndef PB_BAKE_MANIFEST_H
 #define PB_BAKE_MANIFEST_H
 
 #include "bake/bake_internal.h"
+#include "manifest/manifest.h"
 
 /* One texture file of a bake. */
 typedef struct pb_bake_file {
@@ -51,33 +53,5 @@ pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w, pb_error *err)
 pb_result pb_bake_manifest_finish(pb_bake_manifest_writer *w, uint64_t *out_bytes, pb_error *err);
 /* Frees the writer, removing the unfinished file.  Accepts NULL. */
 void pb_bake_manifest_abort(pb_bake_manifest_writer *w);
-
-/* ---- reading ---- */
-
-typedef struct pb_bake_manifest_file {
-    char *path;
-} pb_bake_manifest_file;
-
-typedef struct pb_bake_manifest_subdiv {
-    char *name;
-    size_t quad_count;
-    pb_bake_manifest_quad *quads; /* indexed by ptex */
-} pb_bake_manifest_subdiv;
-
-typedef struct pb_bake_manifest {
-    size_t file_count;
-    pb_bake_manifest_file *files;
-    size_t subdiv_count;
-    pb_bake_manifest_subdiv *subdivs;
-    size_t *file_indices; /* storage behind the quads' files */
-} pb_bake_manifest;
-
-pb_result pb_bake_manifest_read(const char *path, pb_bake_manifest **out, pb_error *err);
-void pb_bake_manifest_destroy(pb_bake_manifest *m);
-/* The quad of subdiv `name` with ptex id `ptex`, or NULL. */
-const pb_bake_manifest_quad *pb_bake_manifest_find(const pb_bake_manifest *m, const char *name,
-                                                   uint32_t ptex);
-/* 1 if `path` is a readable manifest of any version ("paintbake_bake" key). */
-int pb_bake_manifest_is_bake(const char *path);
 
 #endif

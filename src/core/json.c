@@ -198,7 +198,6 @@ pb_result pb_json_fail_at(pb_json *j, const char *key, pb_result code, const cha
     return code;
 }
 
-
 const char *pb_json_type_name(const cJSON *v)
 {
     if (cJSON_IsNumber(v))

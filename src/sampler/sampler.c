@@ -2,8 +2,8 @@
  * and its texture files.  The lookups are in sampler_point.c and
  * sampler_grid.c, what they share in sampler_lookup.h.
  *
- * pb_sampler_open reads and validates the manifest into immutable tables
- * (sampler_manifest.c); texture files are opened on first use, once, under
+ * pb_sampler_open reads the manifest strictly (src/manifest) and keeps its
+ * tables, immutable from then on; texture files are opened on first use, once, under
  * open_lock, and published through an atomic state flag, so a lookup on an
  * open file whose tiles are cached takes no lock at all.  Every lookup reads
  * texels through the tile cache (tile_cache.c) inside the quad's own block
@@ -32,7 +32,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
-enum { SAMPLER_DEFAULT_CACHE = 256u << 20, SAMPLER_MAX_MANIFEST = 1u << 30 };
+enum { SAMPLER_DEFAULT_CACHE = 256u << 20 };
 
 /* pb_sampler.serial: never 0 (0 marks an empty memo). */
 static _Atomic uint64_t sampler_serials = 1;
@@ -49,38 +49,43 @@ static char *join_path(const char *a, const char *b)
     return out;
 }
 
-static pb_result read_text(const char *path, char **out, pb_error *err)
+/* Takes over the strictly read manifest's tables: the variables and
+ * subdivs as they are, the files copied into records that also hold their
+ * lazily opened texture. */
+static pb_result adopt_manifest(pb_sampler *s, pb_manifest *m, pb_error *err)
 {
-    *out = NULL;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open the manifest: %s",
-                            strerror(errno));
-    pb_result r = PB_OK;
-    char *text = NULL;
-    long n = -1;
-    if (fseek(f, 0, SEEK_END) == 0)
-        n = ftell(f);
-    if (n < 0 || fseek(f, 0, SEEK_SET) != 0)
-        r = pb_error_set(err, PB_ERR_IO, path, 0, "cannot read the manifest: %s", strerror(errno));
-    else if ((unsigned long)n > SAMPLER_MAX_MANIFEST)
-        r = pb_error_set(err, PB_ERR_LIMIT, path, 0, "manifest of %ld bytes is over the limit %u",
-                         n, (unsigned)SAMPLER_MAX_MANIFEST);
-    else if (!(text = malloc((size_t)n + 1)))
-        r = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
-    else if (fread(text, 1, (size_t)n, f) != (size_t)n)
-        r = pb_error_set(err, PB_ERR_IO, path, 0, "cannot read the manifest (short read)");
-    fclose(f);
-    if (r != PB_OK || !text) {
-        free(text);
-        return r != PB_OK ? r : PB_ERR_INTERNAL;
+    s->manifest = m;
+    s->mode = m->vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+    s->perquad = m->perquad;
+    s->variable_count = m->variable_count;
+    s->variables = m->variables;
+    s->subdiv_count = m->subdiv_count;
+    s->subdivs = m->subdivs;
+    s->files = pb_calloc_array(m->file_count ? m->file_count : 1, sizeof *s->files);
+    if (!s->files)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
+    s->file_count = m->file_count;
+    for (size_t i = 0; i < m->file_count; i++) {
+        pb_manifest_file *mf = &m->files[i];
+        pb_sampler_file *f = &s->files[i];
+        atomic_init(&f->state, 0);
+        f->subdiv = mf->subdiv;
+        f->variable = mf->variable;
+        f->k = mf->k;
+        f->quad_count = mf->quad_count;
+        f->cols = mf->cols;
+        f->rows = mf->rows;
+        f->bytes = mf->bytes;
+        memcpy(f->levels, mf->levels, sizeof f->levels);
+        f->rel_path = mf->path;
+        mf->path = NULL;
+        if (!(f->path = join_path(s->dir, f->rel_path)))
+            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
     }
-    text[n] = '\0';
-    if (strlen(text) != (size_t)n) {
-        free(text);
-        return pb_error_set(err, PB_ERR_PARSE, path, 0, "the manifest contains a NUL byte");
-    }
-    *out = text;
+    /* the records above are the files' only copy */
+    free(m->files);
+    m->files = NULL;
+    m->file_count = 0;
     return PB_OK;
 }
 
@@ -138,14 +143,13 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
         pb_sampler_close(s);
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
     }
-    char *text = NULL;
+    pb_manifest *manifest = NULL;
     if (S_ISDIR(st.st_mode) && stat(s->manifest_path, &st) != 0 && errno == ENOENT)
         r = pb_error_set(err, PB_ERR_IO, path, 0, "not a bake directory: it has no manifest.json");
     else
-        r = read_text(s->manifest_path, &text, err);
+        r = pb_manifest_read(s->manifest_path, 0, &manifest, err);
     if (r == PB_OK)
-        r = pb_sampler_parse_manifest(s, text, err);
-    free(text);
+        r = adopt_manifest(s, manifest, err);
     if (r == PB_OK) {
         size_t cap =
             options && options->cache_bytes ? options->cache_bytes : (size_t)SAMPLER_DEFAULT_CACHE;
@@ -171,20 +175,7 @@ void pb_sampler_close(pb_sampler *s)
         free(s->files[i].rel_path);
     }
     free(s->files);
-    for (size_t v = 0; v < s->variable_count; v++) {
-        free(s->variables[v].name);
-        for (int c = 0; c < 5; c++)
-            free(s->variables[v].channel_names[c]);
-    }
-    free(s->variables);
-    for (size_t i = 0; i < s->subdiv_count; i++) {
-        free(s->subdivs[i].name);
-        free(s->subdivs[i].quads);
-        free(s->subdivs[i].quad_files);
-        free(s->subdivs[i].face_first);
-        free(s->subdivs[i].face_quads);
-    }
-    free(s->subdivs);
+    pb_manifest_destroy(s->manifest); /* the variables and subdivs */
     pb_tile_cache_destroy(s->cache);
     pb_texture_budget_destroy(s->budget); /* after the files' close */
     pthread_mutex_destroy(&s->open_lock);

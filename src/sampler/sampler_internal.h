@@ -1,8 +1,10 @@
-/* The sampler's tables (private): what pb_sampler_open builds from a
- * manifest (immutable afterwards) and the lazily opened texture files. */
+/* The sampler's tables (private): what pb_sampler_open takes over from the
+ * strictly read manifest (src/manifest; immutable afterwards) and the
+ * lazily opened texture files. */
 #ifndef PB_SAMPLER_INTERNAL_H
 #define PB_SAMPLER_INTERNAL_H
 
+#include "manifest/manifest.h"
 #include "paintbake/sampler.h"
 #include "sampler/tile_cache.h"
 #include "texture/texture_budget.h"
@@ -11,10 +13,7 @@
 #include <stdbool.h>
 #include <stdatomic.h>
 
-enum {
-    PB_SAMPLER_MAX_K = 12,          /* 2^12 = PB_MAX_DICE_RATE */
-    PB_SAMPLER_MANIFEST_VERSION = 1 /* the "paintbake_bake" version this build reads */
-};
+enum { PB_SAMPLER_MAX_K = PB_MANIFEST_MAX_K };
 
 typedef struct pb_sampler_file {
     char *rel_path; /* as in the manifest */
@@ -35,27 +34,10 @@ typedef struct pb_sampler_file {
     pb_error open_error;
 } pb_sampler_file;
 
-typedef struct pb_sampler_quad_rec {
-    uint32_t face, quad;
-    int32_t k; /* -1: hole */
-    uint32_t col, row;
-} pb_sampler_quad_rec;
-
-typedef struct pb_sampler_subdiv {
-    char *name;
-    size_t face_count, quad_count;
-    pb_sampler_quad_rec *quads; /* quad_count, by ptex id */
-    uint32_t *quad_files;       /* quad_count * variable_count file indices */
-    uint32_t *face_first;       /* face_count: ptex of quad 0 of each face */
-    uint32_t *face_quads;       /* face_count: quads of each face */
-} pb_sampler_subdiv;
-
-typedef struct pb_sampler_variable {
-    char *name;
-    uint32_t channels; /* C, 1..4; files hold C + 1 (coverage last) */
-    char *channel_names[5];
-    float default_value[4];
-} pb_sampler_variable;
+/* The manifest's tables, used as they are. */
+typedef pb_manifest_quad pb_sampler_quad_rec;
+typedef pb_manifest_subdiv pb_sampler_subdiv;
+typedef pb_manifest_variable pb_sampler_variable;
 
 struct pb_sampler {
     char *dir;           /* the bake directory */
@@ -66,6 +48,7 @@ struct pb_sampler {
     pb_sampler_variable *variables;
     pb_sampler_file *files;
     pb_sampler_subdiv *subdivs;
+    pb_manifest *manifest; /* owns variables and subdivs */
     pb_texture_open_options texture_options;
     pthread_mutex_t open_lock;
     _Atomic size_t files_open;
@@ -74,9 +57,5 @@ struct pb_sampler {
     bool compact_tiles;        /* options.compact_tiles */
     uint64_t serial;           /* unique per pb_sampler_open in the process (sampler.c's memo) */
 };
-
-/* Parses and validates dir/manifest.json into `s` (private to sampler.c
- * and manifest parsing). */
-pb_result pb_sampler_parse_manifest(pb_sampler *s, const char *text, pb_error *err);
 
 #endif

@@ -1,0 +1,98 @@
+/* Reading a bake's manifest.json (docs/bake-format.md, section 5), for
+ * every part that reads one (private): the sampler reads it strictly, the
+ * incremental bake leniently.  Below both: it uses only core and the
+ * public core.h / texture.h, so neither depends on the other.
+ *
+ * The result is plain data in the manner of cgltf: tables a caller reads
+ * directly, and may take over (a caller that moves an array out sets the
+ * pointer to NULL; pb_manifest_destroy frees what is left). */
+#ifndef PB_MANIFEST_MANIFEST_H
+#define PB_MANIFEST_MANIFEST_H
+
+#include "paintbake/core.h"
+#include "paintbake/texture.h"
+
+#include <stddef.h>
+#include <stdint.h>
+
+enum {
+    PB_MANIFEST_VERSION = 1, /* the "paintbake_bake" version this build reads */
+    PB_MANIFEST_MAX_K = 12,  /* 2^12 = PB_MAX_DICE_RATE */
+    PB_MANIFEST_MAX_VARIABLES = 1024,
+    PB_MANIFEST_MAX_SUBDIVS = 65536
+};
+
+/* Strict (0): every key the format defines is checked, unknown and
+ * duplicate keys are refused, and every relation between quads, files and
+ * variables holds, so a lookup may index the tables without checks.
+ *
+ * Lenient: what an incremental bake reuses and nothing else: the file
+ * paths, the subdiv names and their quad rows (with the quads' hashes,
+ * which the strict reading leaves unread), each quad's file indices
+ * checked against the file list.  Unknown keys, the variables' contents,
+ * the files' other fields and the relations between them are not looked
+ * at, so a manifest of another build of the same version still serves. */
+#define PB_MANIFEST_LENIENT 1u
+
+typedef struct pb_manifest_variable {
+    char *name;
+    uint32_t channels; /* C, 1..4; files hold C + 1 (coverage last) */
+    char *channel_names[5];
+    float default_value[4];
+} pb_manifest_variable;
+
+typedef struct pb_manifest_file {
+    char *path; /* relative to the bake directory, as written */
+    size_t subdiv, variable;
+    int32_t k;
+    uint32_t quad_count, cols, rows;
+    uint64_t bytes;
+    pb_texture_size levels[PB_MANIFEST_MAX_K + 1]; /* k + 1 per-quad levels, finest first */
+} pb_manifest_file;
+
+typedef struct pb_manifest_quad {
+    uint32_t face, quad;
+    int32_t k; /* -1: a hole */
+    uint32_t col, row;
+} pb_manifest_quad;
+
+typedef struct pb_manifest_subdiv {
+    char *name;
+    size_t face_count, quad_count;
+    pb_manifest_quad *quads; /* quad_count, by ptex id */
+    uint32_t *quad_files;    /* quad_count * variable_count file indices (a hole's are 0) */
+    uint32_t *face_first;    /* face_count: ptex of quad 0 of each face (strict only) */
+    uint32_t *face_quads;    /* face_count: quads of each face (strict only) */
+    uint64_t *quad_hashes;   /* quad_count (lenient only, else NULL) */
+} pb_manifest_subdiv;
+
+typedef struct pb_manifest {
+    int vertices; /* sample mode: 1 vertices, 0 centers (strict only) */
+    int perquad;  /* layout: 1 perquad, 0 atlas (strict only) */
+    size_t variable_count, file_count, subdiv_count;
+    pb_manifest_variable *variables; /* lenient: only counted, all zero */
+    pb_manifest_file *files;         /* lenient: only the paths */
+    pb_manifest_subdiv *subdivs;
+} pb_manifest;
+
+/* Parses and validates `text` (text_size bytes followed by a NUL), the
+ * manifest `file` (named in every error, with the JSON path in
+ * err->where).  flags: 0 or PB_MANIFEST_LENIENT. */
+pb_result pb_manifest_parse(const char *file, const char *text, size_t text_size, unsigned flags,
+                            pb_manifest **out, pb_error *err);
+/* Reads the file at `path` (at most 1 GiB) and parses it. */
+pb_result pb_manifest_read(const char *path, unsigned flags, pb_manifest **out, pb_error *err);
+/* Accepts NULL and partly filled manifests. */
+void pb_manifest_destroy(pb_manifest *m);
+
+/* The subdiv named `name`, or NULL. */
+const pb_manifest_subdiv *pb_manifest_find_subdiv(const pb_manifest *m, const char *name);
+/* 1 if `path` is a readable manifest of any version ("paintbake_bake" key
+ * holding a number). */
+int pb_manifest_is_bake(const char *path);
+
+/* The second pass (manifest_validate.c), run by pb_manifest_parse: the
+ * relations between the parsed tables; fills face_first and face_quads. */
+pb_result pb_manifest_validate(pb_manifest *m, const char *file, unsigned flags, pb_error *err);
+
+#endif
