@@ -171,6 +171,7 @@ void pb_sampler_close(pb_sampler *s)
         return;
     for (size_t i = 0; i < s->file_count; i++) {
         pb_texture_close(s->files[i].tex);
+        free(s->files[i].open_error);
         free(s->files[i].path);
         free(s->files[i].rel_path);
     }
@@ -403,29 +404,45 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
     return PB_OK;
 }
 
-/* file_ready's first use of a file, and its failures. */
+/* file_ready's first use of a file, and its failures.  A failure is kept
+ * (state 2) only once its error has a heap copy to replay; without memory
+ * for one the file stays unopened and the next lookup tries again. */
 pb_result pb_sampler_file_open_slow(pb_sampler *s, pb_sampler_file *f, int state,
                                     pb_sampler_file **out, pb_error *err)
 {
     if (state == 0) {
+        pb_error failure;
+        pb_error_clear(&failure);
+        pb_result r = PB_OK;
         pthread_mutex_lock(&s->open_lock);
         state = atomic_load_explicit(&f->state, memory_order_relaxed);
         if (state == 0) {
-            pb_error_clear(&f->open_error);
-            pb_result r = open_file_locked(s, f, &f->open_error);
-            if (r != PB_OK && f->open_error.file[0] == '\0')
-                snprintf(f->open_error.file, sizeof f->open_error.file, "%s", f->path);
-            state = r == PB_OK ? 1 : 2;
-            if (r == PB_OK)
+            r = open_file_locked(s, f, &failure);
+            if (r == PB_OK) {
+                state = 1;
                 atomic_fetch_add(&s->files_open, 1);
+            } else {
+                if (failure.file[0] == '\0')
+                    snprintf(failure.file, sizeof failure.file, "%s", f->path);
+                f->open_error = malloc(sizeof *f->open_error);
+                if (f->open_error) {
+                    *f->open_error = failure;
+                    state = 2;
+                }
+            }
             atomic_store_explicit(&f->state, state, memory_order_release);
         }
         pthread_mutex_unlock(&s->open_lock);
+        if (state == 0) {
+            if (err)
+                *err = failure;
+            return r;
+        }
     }
     if (state != 1) {
         if (err)
-            *err = f->open_error;
-        return f->open_error.code != PB_OK ? f->open_error.code : PB_ERR_IO;
+            *err = *f->open_error;
+        return f->open_error->code != PB_OK ? f->open_error->code : PB_ERR_IO;
     }
     *out = f;
     return PB_OK;

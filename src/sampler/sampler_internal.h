@@ -31,7 +31,9 @@ typedef struct pb_sampler_file {
     pb_tile_source source;                 /* tex as the tile cache reads it */
     uint32_t map[PB_TEXTURE_MAX_CHANNELS]; /* manifest channel c -> file channel */
     const uint32_t *point_map;             /* map, or NULL where it is the identity */
-    pb_error open_error;
+    /* The error of a failed open, allocated only then: a pb_error is
+     * ~1.8 KB, and a per-quad bake has a file per quad. */
+    pb_error *open_error;
 } pb_sampler_file;
 
 /* The manifest's tables, used as they are. */
