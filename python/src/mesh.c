@@ -238,12 +238,11 @@ static PyObject *mesh_settings(pbpy_mesh *self, void *unused)
     (void)unused;
     const pb_mesh *m = self->mesh;
     const pb_mesh_settings *s = &m->settings;
-    return Py_BuildValue("{s:s,s:s,s:s,s:s,s:s,s:s}", "boundary", boundary_names[s->boundary],
-                         "boundary_source", stated(m, PB_MESH_STATED_BOUNDARY), "crease_method",
-                         crease_names[s->crease_method], "crease_method_source",
-                         stated(m, PB_MESH_STATED_CREASE_METHOD), "triangles",
-                         triangle_names[s->triangles], "triangles_source",
-                         stated(m, PB_MESH_STATED_TRIANGLES));
+    return Py_BuildValue(
+        "{s:s,s:s,s:s,s:s,s:s,s:s}", "boundary", boundary_names[s->boundary], "boundary_source",
+        stated(m, PB_MESH_STATED_BOUNDARY), "crease_method", crease_names[s->crease_method],
+        "crease_method_source", stated(m, PB_MESH_STATED_CREASE_METHOD), "triangles",
+        triangle_names[s->triangles], "triangles_source", stated(m, PB_MESH_STATED_TRIANGLES));
 }
 
 static PyObject *mesh_repr(pbpy_mesh *self)

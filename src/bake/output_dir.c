@@ -13,6 +13,7 @@
 #include "bake/output_dir.h"
 
 #include "bake/run.h"
+#include "manifest/manifest.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -87,7 +88,7 @@ static pb_result check_output_dir(const char *dir, int *exists, pb_error *err)
     char *manifest = pb_bake_format("%s/manifest.json", dir);
     if (!manifest)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    int ok = pb_bake_manifest_is_bake(manifest);
+    int ok = pb_manifest_is_bake(manifest);
     free(manifest);
     if (ok)
         return PB_OK;

@@ -13,6 +13,7 @@
 #include "bake/run.h"
 
 #include "core/checked.h"
+#include "manifest/manifest.h"
 
 #include <string.h>
 
@@ -36,7 +37,7 @@ static void cache_reset(old_file_cache *c)
 
 /* Reads the block of rate 2^j of an old quad into dst; 0 on any failure
  * (the quad is then shaded instead). */
-static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_bake_manifest *old,
+static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_manifest *old,
                           old_file_cache *c, size_t file_index, uint32_t k, uint32_t col,
                           uint32_t row, uint32_t j, uint32_t stride, float *dst)
 {
@@ -80,7 +81,7 @@ static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_b
     return 1;
 }
 
-pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manifest *old,
+pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *old,
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err)
 {
@@ -104,12 +105,15 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manif
         const bake_work w = work[i];
         const bake_subdiv *bs = &b->subs[w.subdiv];
         const bake_quad *bq = &bs->quads[w.ptex];
-        const pb_bake_manifest_quad *oq = pb_bake_manifest_find(old, bs->sd->name, w.ptex);
-        int ok = oq && oq->hash == bq->hash && oq->k == bq->k && oq->file_count == b->var_count;
+        const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
+        const pb_manifest_quad *oq = os && w.ptex < os->quad_count ? &os->quads[w.ptex] : NULL;
+        int ok = oq && os->quad_hashes[w.ptex] == bq->hash && oq->k == bq->k &&
+                 old->variable_count == b->var_count;
+        const uint32_t *old_files = ok ? &os->quad_files[(size_t)w.ptex * b->var_count] : NULL;
         for (size_t v = 0; ok && v < b->var_count; v++) {
             const uint32_t stride = b->scene->variables[v].channels + 1;
             for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
-                ok = read_old_block(out_dir, b->o.sample, old, &cache[v], oq->files[v],
+                ok = read_old_block(out_dir, b->o.sample, old, &cache[v], old_files[v],
                                     (uint32_t)bq->k, oq->col, oq->row, j, stride,
                                     pb_bake_scratch_block(&qs, v, j));
         }

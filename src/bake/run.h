@@ -12,6 +12,7 @@
 #define PB_BAKE_RUN_H
 
 #include "bake/plan.h"
+#include "manifest/manifest.h"
 
 #include <stdarg.h>
 #include <stdatomic.h>
@@ -139,7 +140,7 @@ pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work
  * manifest `old` (of the bake in `out_dir`), read back from the old files,
  * and removes it from the list, which keeps its order.  Quads that cannot
  * be read back stay, to be shaded. */
-pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manifest *old,
+pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *old,
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err);
 
