@@ -14,5 +14,6 @@
 #include "paintbake/bake.h"
 #include "paintbake/sampler.h"
 #include "paintbake/render.h"
+#include "paintbake/export.h"
 
 #endif
