@@ -14,5 +14,6 @@ int pb_cmd_sample(int argc, char **argv);
 int pb_cmd_info(int argc, char **argv);
 int pb_cmd_render(int argc, char **argv);
 int pb_cmd_bench(int argc, char **argv);
+int pb_cmd_export(int argc, char **argv);
 
 #endif

@@ -21,6 +21,7 @@ static const command commands[] = {
     {"sample", pb_cmd_sample, "print baked paint of a subdiv in 'paintbake eval' format"},
     {"info", pb_cmd_info, "describe a bake or one of its texture files"},
     {"render", pb_cmd_render, "render a preview of live or baked paint (PNG or EXR)"},
+    {"export", pb_cmd_export, "write a bake as Ptex files (.ptx), one per subdiv and variable"},
     {"bench", pb_cmd_bench, "time live against baked shading of a scene, side by side"},
 };
 
