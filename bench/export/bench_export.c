@@ -7,7 +7,8 @@
  *     paintbake demo --fast demo && bench_export demo/bake --scene demo/scene.json
  *
  * One line at the end is machine-readable:
- *   export: seconds=S cpu_seconds=C faces=F texels=T ptex_bytes=P bake_bytes=B ratio=P/B
+ *   export: seconds=S scene_seconds=R cpu_seconds=C faces=F texels=T ptex_bytes=P bake_bytes=B
+ * ratio=P/B
  */
 #define _POSIX_C_SOURCE 200809L
 #include "bench_util.h"
@@ -90,13 +91,15 @@ int main(int argc, char **argv)
            (unsigned long long)best.bytes,
            best.texels ? (double)best.bytes / (double)best.texels : 0.0,
            bb ? (double)best.bytes / (double)bb : 0.0);
-    printf("time:   best of %ld: %.3f s wall, %.3f s CPU, %.0f faces/s, %.2f Mtexels/s (CPU)\n",
-           repeat, best_wall, best_cpu, (double)best.faces / best_wall,
+    printf("time:   best of %ld: %.3f s wall (%.3f s of it reading the scene), %.3f s CPU, %.0f "
+           "faces/s, %.2f Mtexels/s (CPU)\n",
+           repeat, best_wall, best.scene_seconds, best_cpu, (double)best.faces / best_wall,
            best_cpu > 0 ? (double)best.texels / best_cpu * 1e-6 : 0.0);
     printf("memory: peak RSS %.1f MB\n", (double)ru.ru_maxrss / 1024.0);
-    printf("export: seconds=%.4f cpu_seconds=%.4f faces=%zu texels=%llu ptex_bytes=%llu "
+    printf("export: seconds=%.4f scene_seconds=%.4f cpu_seconds=%.4f faces=%zu texels=%llu "
+           "ptex_bytes=%llu "
            "bake_bytes=%llu ratio=%.3f\n",
-           best_wall, best_cpu, best.faces, (unsigned long long)best.texels,
+           best_wall, best.scene_seconds, best_cpu, best.faces, (unsigned long long)best.texels,
            (unsigned long long)best.bytes, bb, bb ? (double)best.bytes / (double)bb : 0.0);
     pb_bench_remove_dir(dir);
     return 0;

@@ -81,6 +81,8 @@ typedef struct pb_export_ptex_stats {
     uint64_t texels;       /* stored, every level, every file */
     uint64_t bytes;        /* of the files written */
     double seconds;        /* wall time */
+    double scene_seconds;  /* of which reading the scene (with its paint images when its
+                            * views take their sizes from them) */
 } pb_export_ptex_stats;
 
 /* Exports the bake at `bake_path` (its directory or manifest.json) into

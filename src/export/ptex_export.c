@@ -432,7 +432,10 @@ static pb_result open_inputs(export_ctx *x, const char *bake_path, pb_error *err
         return pb_error_set(err, PB_ERR_INTERNAL, bake_path, 0,
                             "the manifest's variables or subdivs changed while reading");
     const char *given = x->options ? x->options->scene_path : NULL;
+    double t0 = now_seconds();
     r = read_scene(given ? given : x->id.scene, &x->scene, err);
+    if (x->stats)
+        x->stats->scene_seconds = now_seconds() - t0;
     if (r != PB_OK && !given && err) {
         static const char hint[] =
             " (the scene path the bake recorded; give the scene with --scene)";

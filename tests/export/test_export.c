@@ -413,6 +413,39 @@ PB_TEST(no_temporaries_left)
     PB_CHECK(count_entries(sub, &dots) == 1 && dots == 0);
 }
 
+/* An export that fails (cancelled at its first face) removes its
+ * temporary and leaves the earlier file byte for byte. */
+PB_TEST(failed_export_keeps_old_file)
+{
+    const char *dir;
+    ptx before;
+    if (!exported_holes(PB_TEXTURE_HALF, &dir, &before)) {
+        ptx_free(&before);
+        return;
+    }
+    char bake[512], out[512], sub[512], path[512];
+    snprintf(bake, sizeof bake, "%s/bake", dir);
+    snprintf(out, sizeof out, "%s/ptex", dir);
+    snprintf(sub, sizeof sub, "%s/ptex/m", dir);
+    snprintf(path, sizeof path, "%s/ptex/m/Cs.ptx", dir);
+    static volatile sig_atomic_t stop = 1;
+    pb_export_ptex_options o;
+    memset(&o, 0, sizeof o);
+    char scene[512];
+    snprintf(scene, sizeof scene, "%s/scene.json", dir);
+    o.scene_path = scene;
+    o.abort_flag = &stop;
+    pb_error err;
+    PB_CHECK(pb_export_ptex(bake, out, &o, NULL, &err) == PB_ERR_CANCELLED);
+    size_t size = 0;
+    char *after = pt_read_file(path, &size);
+    PB_CHECK(after && size == before.size && memcmp(after, before.bytes, size) == 0);
+    int dots;
+    PB_CHECK(count_entries(sub, &dots) == 1 && dots == 0);
+    free(after);
+    ptx_free(&before);
+}
+
 PB_TEST(vertices_bake_refused)
 {
     const char *dir = pt_temp_dir();
