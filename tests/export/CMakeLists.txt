@@ -16,7 +16,7 @@ target_compile_definitions(test_export PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintb
 add_dependencies(test_export paintbake_cli)
 pb_add_cases(test_export ${CMAKE_CURRENT_SOURCE_DIR}/test_export.c)
 
-set(PB_PTEX_VARIANTS holes_half holes_uint8 holes_uint16 grid_float grid_tiled demo)
+set(PB_PTEX_VARIANTS holes_half holes_uint8 holes_uint16 grid_float grid_uniform grid_tiled demo)
 set(PB_PTEX_PREFIX "" CACHE PATH
     "Prefix of a Ptex 2.4 install (libPtex, ptxinfo) for the ptex_ref.* tests")
 set(prefix "${PB_PTEX_PREFIX}")

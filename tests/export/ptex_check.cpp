@@ -362,8 +362,7 @@ int main(int argc, char **argv)
             size_t quads = pb_sampler_quad_count(sampler, s);
             if (raw->meshType() != Ptex::mt_quad || raw->dataType() != dt ||
                 raw->numChannels() != (int)c.channels ||
-                raw->alphaChannel() != (int)c.channels - 1 || raw->numFaces() != (int)quads ||
-                !raw->hasMipMaps())
+                raw->alphaChannel() != (int)c.channels - 1 || raw->numFaces() != (int)quads)
                 fail(c.file, fmt("header: mesh %d type %d channels %d alpha %d faces %d (bake: %zu "
                                  "quads, %u channels)",
                                  raw->meshType(), raw->dataType(), raw->numChannels(),

@@ -7,7 +7,7 @@
  *
  * `test_export make VARIANT DIR` builds a scene, its bake and the export
  * into DIR for ptex_ref.* (variants: holes_half, holes_uint8,
- * holes_uint16, grid_float, grid_tiled). */
+ * holes_uint16, grid_float, grid_uniform, grid_tiled). */
 #include "bake/bake_fixture.h"
 #include "test_util.h"
 
@@ -175,6 +175,28 @@ static int exported_holes(pb_texture_data data, const char **out_dir, ptx *p)
     memset(p, 0, sizeof *p);
     int ok = make_holes(dir, data) && ptx_read(path, p);
     PB_CHECK(ok);
+    return ok;
+}
+
+/* A 2 x 2 grid painted one flat colour by one view that sees all of it:
+ * faces of K > 0 whose every level holds one value. */
+static int make_uniform(const char *dir)
+{
+    const double zero[3] = {0, 0, 0};
+    static const float colour[3] = {0.25f, 0.5f, 0.75f};
+    pt_write_grid_obj(dir, "grid.obj", 2, 1.0, 0.0, zero);
+    pt_write_image(dir, "flat.png", 64, 64, 3, pt_const_fn, colour, 1);
+    pb_scene *scene = pt_read_scene_file(pt_write_scene_json(
+        dir, "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", \"channels\": 3}],"
+             " \"subdivs\": [{\"name\": \"grid\", \"mesh\": \"grid.obj\", \"poses\": [{\"name\": "
+             "\"ref\", \"views\": [{\"name\": \"f\", \"camera\": {\"eye\": [0,0,5], "
+             "\"look_at\": [0,0,0], \"fov_y_deg\": 30}, \"paint\": {\"Cs\": \"flat.png\"}}]}]}],"
+             " \"options\": {\"max_resolution\": 16}}"));
+    char bake[512], out[512];
+    snprintf(bake, sizeof bake, "%s/bake", dir);
+    snprintf(out, sizeof out, "%s/ptex", dir);
+    int ok = scene && bf_bake(scene, NULL, bake, NULL) && export_bake(bake, scene->path, out);
+    pb_scene_destroy(scene);
     return ok;
 }
 
@@ -386,6 +408,42 @@ PB_TEST(large_faces_tiled)
     ptx_free(&p);
 }
 
+/* A face whose levels all hold one value is a constant face: no blocks,
+ * its value (the bake's) in the constant data. */
+PB_TEST(uniform_faces_constant)
+{
+    const char *dir = pt_temp_dir();
+    PB_CHECK(make_uniform(dir));
+    char path[512];
+    snprintf(path, sizeof path, "%s/ptex/grid/Cs.ptx", dir);
+    ptx p;
+    pb_sampler *s = open_bake(dir);
+    if (!ptx_read(path, &p) || !s) {
+        PB_CHECK(0);
+        ptx_free(&p);
+        pb_sampler_close(s);
+        return;
+    }
+    int constant_k = 0;
+    for (uint32_t f = 0; f < p.nfaces; f++) {
+        pb_sampler_quad q;
+        pb_error err;
+        float px[4];
+        PB_CHECK(pb_sampler_get_quad(s, 0, f, &q, &err) == PB_OK);
+        PB_CHECK(pb_sampler_grid(s, 0, f, 1, PB_SAMPLE_CENTERS, 0, px, &err) == PB_OK);
+        uint16_t h[4];
+        memcpy(h, p.constdata + f * p.pixel, 8);
+        for (int c = 0; c < 4; c++) /* the half bits of the bake's 1x1 level */
+            PB_CHECK(fabsf(px[c] - (float)ldexp((h[c] & 0x3ff) | 0x400,
+                                                ((h[c] >> 10) & 31) - 25)) == 0.0f ||
+                     h[c] == 0);
+        constant_k += (p.faceinfo[20 * f + 3] & 1) && q.k > 0;
+    }
+    PB_CHECK(constant_k > 0);
+    pb_sampler_close(s);
+    ptx_free(&p);
+}
+
 static int count_entries(const char *dir, int *dot_files)
 {
     DIR *d = opendir(dir);
@@ -525,6 +583,8 @@ static int make_variant(const char *variant, const char *dir)
         return make_holes(dir, PB_TEXTURE_UINT16);
     if (strcmp(variant, "grid_float") == 0)
         return make_grid(dir, PB_TEXTURE_FLOAT, 3, 256, 32);
+    if (strcmp(variant, "grid_uniform") == 0)
+        return make_uniform(dir);
     if (strcmp(variant, "grid_tiled") == 0)
         return make_grid(dir, PB_TEXTURE_HALF, 2, 512, 128);
     fprintf(stderr, "unknown variant '%s'\n", variant);
