@@ -10,7 +10,9 @@
 //    renderers open Ptex files), every level equals PtexUtils::multalpha of
 //    the bake's level;
 //  - PtexFilter point lookups at texel centres and bilinear lookups inside
-//    the face equal pb_sampler_point at the face's rate 2^K;
+//    the face equal pb_sampler_point at the face's rate 2^K; bilinear
+//    lookups at texel centres of every level (rates 2^i) on the
+//    premultiplied handle equal the sampler's texel times its coverage;
 //  - the metadata (mesh, identity) read back;
 //  - ptxinfo -c -m -f -D prints the file and finds the adjacency consistent.
 // Exit 0 when everything holds, 1 otherwise (each failure printed).
@@ -169,6 +171,43 @@ void check_level(Ctx &c, Ptex::PtexTexture *raw, Ptex::PtexTexture *pre, uint32_
 
 // Point and bilinear PtexFilter lookups on the raw handle against
 // pb_sampler_point at the face's rate.
+// Bilinear lookups of width 2^-i at texel centres of every level i on the
+// premultiplied handle (the filter reads level i there, weights 1 and 0)
+// against pb_sampler_point at rate 2^i, premultiplied as Ptex does it.
+void check_levels_filtered(Ctx &c, Ptex::PtexTexture *pre, uint32_t p, int k)
+{
+    pb_sampler_quad q;
+    pb_error err;
+    pb_sampler_get_quad(c.sampler, c.subdiv, p, &q, &err);
+    Ptex::PtexFilter *bilin =
+        Ptex::PtexFilter::getFilter(pre, Ptex::PtexFilter::Options(Ptex::PtexFilter::f_bilinear));
+    std::vector<float> got(c.channels), want(c.channels), expect(c.channels);
+    std::vector<unsigned char> px;
+    for (int i = 1; i <= k; i++) {
+        uint32_t n = 1u << i;
+        double w = 1.0 / n;
+        for (uint32_t t = 0; t < n * n; t += (n * n > 64 ? 5 : 1)) {
+            if (t % n + 1 >= n || t / n + 1 >= n) // the +1 texel of the kernel inside the face
+                continue;
+            double u = (t % n + 0.5) * w, v = (t / n + 0.5) * w;
+            bilin->eval(got.data(), 0, (int)c.channels, (int)p, (float)u, (float)v, (float)w, 0, 0,
+                        (float)w);
+            pb_sampler_point(c.sampler, c.subdiv, q.face, q.quad, c.variable, u, v, w, w,
+                             want.data(), &err);
+            to_type(c.dt, want.data(), c.channels, px);
+            PtexUtils::multalpha(px.data(), 1, c.dt, (int)c.channels, (int)c.channels - 1);
+            Ptex::ConvertToFloat(expect.data(), px.data(), c.dt, (int)c.channels);
+            if (got != expect) {
+                fail(c.file, fmt("face %u: bilinear lookup of level %d at (%g, %g): %.9g, the "
+                                 "sampler's texel times coverage %.9g",
+                                 p, k - i, u, v, got[0], expect[0]));
+                break;
+            }
+        }
+    }
+    bilin->release();
+}
+
 void check_filters(Ctx &c, Ptex::PtexTexture *raw, uint32_t p, int k)
 {
     pb_sampler_quad q;
@@ -386,6 +425,7 @@ int main(int argc, char **argv)
                 for (int j = 0; j <= q.k; j++)
                     check_level(c, raw, pre, p, q.k, j);
                 check_filters(c, raw, p, q.k);
+                check_levels_filtered(c, pre, p, q.k);
                 faces_checked++;
             }
             check_meta(c, raw, sub, var, pb_subdiv_positions(sd));
