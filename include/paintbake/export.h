@@ -24,7 +24,7 @@
  * is not, and no Ptex reader would interpolate it right.
  *
  * Memory: one face's levels at a time (as floats and in the file's type),
- * the sampler's tile cache (options->cache_bytes) and about 20 bytes per
+ * the sampler's tile cache (options->cache_bytes) and about 100 bytes per
  * face plus 12 per stored level; the faces' compressed blocks go to a
  * spill file beside the output.  Each file is written to a temporary
  * beside it (OUT/<subdiv>/.<variable>.ptx.tmp-<pid>), fsynced and renamed
