@@ -180,6 +180,9 @@ static int grow(void *ptr, size_t *cap, size_t need)
 static pb_result write_quad(export_ctx *x, pb_ptex_writer *w, size_t s, size_t v, uint32_t ptex,
                             uint32_t k, const pb_ptex_face_links *links, pb_error *err)
 {
+    const void *level_ptrs[16];
+    if (k >= sizeof level_ptrs / sizeof level_ptrs[0])
+        return pb_error_set(err, PB_ERR_LIMIT, NULL, 0, "a 2^%u face is over Ptex's 2^15", k);
     uint32_t ch = pb_sampler_variable_channels(x->sampler, v) + 1;
     size_t vb = pb_ptex_value_bytes(pb_ptex_data_type(x->id.data)), total = 0;
     for (uint32_t j = 0; j <= k; j++)
@@ -188,7 +191,6 @@ static pb_result write_quad(export_ctx *x, pb_ptex_writer *w, size_t s, size_t v
     if (!grow(&x->grid, &x->grid_cap, finest * ch * sizeof(float)) ||
         !grow(&x->levels, &x->levels_cap, total * ch * vb))
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory for a 2^%u face", k);
-    const void *level_ptrs[16];
     size_t offset = 0;
     for (uint32_t j = 0; j <= k; j++) {
         uint32_t rate = 1u << (k - j);

@@ -16,7 +16,7 @@
  *    (what libPtex's own writer stores and its reader expects);
  *  - a face whose levels all hold one value is stored as a constant face;
  *    1x1 faces always are; a face's 1x1 level is its constant-data entry;
- *  - faces larger than 128 KiB per level are split into tiles (libPtex's
+ *  - face levels of 128 KiB or more are split into tiles (libPtex's
  *    rule: about 64 KiB of texels per tile), constant tiles stored as one
  *    pixel; uint8 and uint16 blocks are delta-encoded before zlib.
  * Reduction levels go down to 2x2 (libPtex's writer stops at 4x4 and its
