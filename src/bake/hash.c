@@ -135,6 +135,23 @@ uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
         h = pb_bake_hash_double(h, c->world_to_camera[i]);
     h = pb_bake_hash_double(h, c->projection == PB_PROJECTION_PERSPECTIVE ? c->fov_y_deg
                                                                           : c->ortho_height);
+    /* Production intrinsics join the hash only when given, so a
+     * field-of-view camera hashes as it always did. */
+    const pb_camera_lens *l = &c->lens;
+    if (l->model != PB_LENS_FIELD_OF_VIEW || l->near_clip != 0.0 || l->far_clip != 0.0) {
+        const double lens[9] = {l->focal_length_mm,
+                                l->horizontal_aperture_mm,
+                                l->vertical_aperture_mm,
+                                l->horizontal_aperture_offset_mm,
+                                l->vertical_aperture_offset_mm,
+                                l->ortho_width,
+                                l->ortho_height,
+                                l->near_clip,
+                                l->far_clip};
+        h = pb_bake_hash_u64(h, (uint64_t)l->model << 8 | (uint64_t)l->film_fit);
+        for (int i = 0; i < 9; i++)
+            h = pb_bake_hash_double(h, lens[i]);
+    }
     h = pb_bake_hash_u64(h, view->width);
     h = pb_bake_hash_u64(h, view->height);
     for (size_t v = 0; v < variable_count; v++) {

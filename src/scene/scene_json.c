@@ -181,10 +181,150 @@ static pb_result parse_variable(jctx *c, const cJSON *v, void *element, const vo
 
 /* ---- cameras ------------------------------------------------------------- */
 
+/* An optional positive length; 0 when absent. */
+static pb_result lens_length(jctx *c, const cJSON *v, const char *key, double *out)
+{
+    int present = 0;
+    *out = 0.0;
+    pb_result r = pb_json_finite(&c->j, v, key, 0, out, &present);
+    if (r == PB_OK && present && !(*out > 0.0))
+        r = pb_json_fail_at(&c->j, key, PB_ERR_INVALID_INPUT, "must be > 0, got %.17g", *out);
+    return r;
+}
+
+/* Keys of one intrinsics form that the other form must not give. */
+static pb_result refuse_keys(jctx *c, const cJSON *v, const char *const *keys, const char *who)
+{
+    for (const char *const *k = keys; *k; k++)
+        if (member(v, *k))
+            return pb_json_fail_at(&c->j, *k, PB_ERR_INVALID_INPUT, "only %s has %s", who, *k);
+    return PB_OK;
+}
+
+static const char *const film_back_keys[] = {"horizontal_aperture_mm", "vertical_aperture_mm",
+                                             "horizontal_aperture_offset_mm",
+                                             "vertical_aperture_offset_mm", NULL};
+
+/* The perspective intrinsics: fov_y_deg, or a film back (focal_length_mm
+ * and its apertures, docs/scene-format.md). */
+static pb_result parse_perspective(jctx *c, const cJSON *v, pb_camera_lens *lens, double *param)
+{
+    static const char *const ortho_keys[] = {"ortho_height", "ortho_width", NULL};
+    pb_result r = refuse_keys(c, v, ortho_keys, "an orthographic camera");
+    if (r != PB_OK)
+        return r;
+    if (!member(v, "focal_length_mm")) {
+        r = refuse_keys(c, v, film_back_keys, "a film-back camera (with focal_length_mm)");
+        if (r == PB_OK)
+            r = pb_json_finite(&c->j, v, "fov_y_deg", 1, param, NULL);
+        if (r == PB_OK && !(*param > 0.0 && *param < 180.0))
+            r = pb_json_fail_at(&c->j, "fov_y_deg", PB_ERR_INVALID_INPUT,
+                                "must be in (0,180), got %.17g", *param);
+        return r;
+    }
+    if (member(v, "fov_y_deg"))
+        return pb_json_fail_at(&c->j, "fov_y_deg", PB_ERR_INVALID_INPUT,
+                               "cannot be combined with focal_length_mm");
+    lens->model = PB_LENS_FILM_BACK;
+    *param = 60.0; /* the placement's; pb_camera_set_lens replaces it */
+    r = lens_length(c, v, "focal_length_mm", &lens->focal_length_mm);
+    if (r == PB_OK)
+        r = lens_length(c, v, "horizontal_aperture_mm", &lens->horizontal_aperture_mm);
+    if (r == PB_OK)
+        r = lens_length(c, v, "vertical_aperture_mm", &lens->vertical_aperture_mm);
+    if (r == PB_OK)
+        r = pb_json_finite(&c->j, v, "horizontal_aperture_offset_mm", 0,
+                           &lens->horizontal_aperture_offset_mm, NULL);
+    if (r == PB_OK)
+        r = pb_json_finite(&c->j, v, "vertical_aperture_offset_mm", 0,
+                           &lens->vertical_aperture_offset_mm, NULL);
+    return r;
+}
+
+/* The orthographic intrinsics: ortho_height and/or ortho_width. */
+static pb_result parse_orthographic(jctx *c, const cJSON *v, pb_camera_lens *lens, double *param)
+{
+    static const char *const perspective_keys[] = {"fov_y_deg", "focal_length_mm", NULL};
+    pb_result r = refuse_keys(c, v, perspective_keys, "a perspective camera");
+    if (r == PB_OK)
+        r = refuse_keys(c, v, film_back_keys, "a film-back camera (with focal_length_mm)");
+    if (r != PB_OK)
+        return r;
+    if (!member(v, "ortho_width")) {
+        r = pb_json_finite(&c->j, v, "ortho_height", 1, param, NULL);
+        if (r == PB_OK && !(*param > 0.0))
+            r = pb_json_fail_at(&c->j, "ortho_height", PB_ERR_INVALID_INPUT,
+                                "must be > 0, got %.17g", *param);
+        return r;
+    }
+    lens->model = PB_LENS_ORTHO_SIZE;
+    r = lens_length(c, v, "ortho_width", &lens->ortho_width);
+    if (r == PB_OK)
+        r = lens_length(c, v, "ortho_height", &lens->ortho_height);
+    *param = lens->ortho_height > 0.0 ? lens->ortho_height : 1.0;
+    return r;
+}
+
+/* film_fit, near_clip and far_clip, for either projection. */
+static pb_result parse_fit_and_clipping(jctx *c, const cJSON *v, pb_camera_lens *lens)
+{
+    static const char *const fits[] = {"fill", "horizontal", "vertical", "overscan"};
+    const char *fit;
+    pb_result r = pb_json_string(&c->j, v, "film_fit", 0, &fit);
+    if (r != PB_OK)
+        return r;
+    if (fit) {
+        if (lens->model == PB_LENS_FIELD_OF_VIEW)
+            return pb_json_fail_at(&c->j, "film_fit", PB_ERR_INVALID_INPUT,
+                                   "only a film back or an ortho_width camera has a film fit");
+        size_t i = 0;
+        while (i < 4 && strcmp(fit, fits[i]) != 0)
+            i++;
+        if (i == 4)
+            return pb_json_fail_at(&c->j, "film_fit", PB_ERR_INVALID_INPUT,
+                                   "must be \"fill\", \"horizontal\", \"vertical\" or "
+                                   "\"overscan\", got \"%s\"",
+                                   fit);
+        lens->film_fit = (pb_film_fit)i;
+    }
+    int has_near = 0, has_far = 0;
+    r = pb_json_finite(&c->j, v, "near_clip", 0, &lens->near_clip, &has_near);
+    if (r == PB_OK && has_near && !(lens->near_clip >= 0.0))
+        r = pb_json_fail_at(&c->j, "near_clip", PB_ERR_INVALID_INPUT, "must be >= 0, got %.17g",
+                            lens->near_clip);
+    if (r == PB_OK)
+        r = pb_json_finite(&c->j, v, "far_clip", 0, &lens->far_clip, &has_far);
+    if (r == PB_OK && has_far && !(lens->far_clip > lens->near_clip))
+        r = pb_json_fail_at(&c->j, "far_clip", PB_ERR_INVALID_INPUT,
+                            "must be greater than near_clip (%.17g), got %.17g", lens->near_clip,
+                            lens->far_clip);
+    return r;
+}
+
+/* Builds the placement (look-at or world_to_camera), then applies the
+ * intrinsics when they are not the field-of-view form. */
+static pb_result place_camera(jctx *c, const cJSON *v, pb_projection projection, double param,
+                              pb_camera *camera);
+
 static pb_result parse_camera(jctx *c, const cJSON *v, pb_camera *camera)
 {
-    static const char *const keys[] = {"projection", "eye",          "look_at",         "up",
-                                       "fov_y_deg",  "ortho_height", "world_to_camera", NULL};
+    static const char *const keys[] = {"projection",
+                                       "eye",
+                                       "look_at",
+                                       "up",
+                                       "fov_y_deg",
+                                       "ortho_height",
+                                       "world_to_camera",
+                                       "focal_length_mm",
+                                       "horizontal_aperture_mm",
+                                       "vertical_aperture_mm",
+                                       "horizontal_aperture_offset_mm",
+                                       "vertical_aperture_offset_mm",
+                                       "film_fit",
+                                       "ortho_width",
+                                       "near_clip",
+                                       "far_clip",
+                                       NULL};
     pb_result r = pb_json_check_object(&c->j, v, keys);
     if (r != PB_OK)
         return r;
@@ -203,26 +343,27 @@ static pb_result parse_camera(jctx *c, const cJSON *v, pb_camera *camera)
                                    "must be \"perspective\" or \"orthographic\", got \"%s\"", ps);
     }
     double param = 0.0;
-    if (projection == PB_PROJECTION_PERSPECTIVE) {
-        if (member(v, "ortho_height"))
-            return pb_json_fail_at(&c->j, "ortho_height", PB_ERR_INVALID_INPUT,
-                                   "only an orthographic camera has ortho_height");
-        r = pb_json_finite(&c->j, v, "fov_y_deg", 1, &param, NULL);
-        if (r == PB_OK && !(param > 0.0 && param < 180.0))
-            r = pb_json_fail_at(&c->j, "fov_y_deg", PB_ERR_INVALID_INPUT,
-                                "must be in (0,180), got %.17g", param);
-    } else {
-        if (member(v, "fov_y_deg"))
-            return pb_json_fail_at(&c->j, "fov_y_deg", PB_ERR_INVALID_INPUT,
-                                   "only a perspective camera has fov_y_deg");
-        r = pb_json_finite(&c->j, v, "ortho_height", 1, &param, NULL);
-        if (r == PB_OK && !(param > 0.0))
-            r = pb_json_fail_at(&c->j, "ortho_height", PB_ERR_INVALID_INPUT,
-                                "must be > 0, got %.17g", param);
-    }
+    pb_camera_lens lens;
+    memset(&lens, 0, sizeof lens);
+    r = projection == PB_PROJECTION_PERSPECTIVE ? parse_perspective(c, v, &lens, &param)
+                                                : parse_orthographic(c, v, &lens, &param);
+    if (r == PB_OK)
+        r = parse_fit_and_clipping(c, v, &lens);
+    if (r == PB_OK)
+        r = place_camera(c, v, projection, param, camera);
     if (r != PB_OK)
         return r;
+    pb_error inner;
+    pb_error_clear(&inner);
+    if (pb_camera_set_lens(camera, &lens, &inner) != PB_OK)
+        return pb_json_fail(&c->j, inner.code, "%s", inner.message);
+    return PB_OK;
+}
 
+static pb_result place_camera(jctx *c, const cJSON *v, pb_projection projection, double param,
+                              pb_camera *camera)
+{
+    pb_result r;
     pb_error inner;
     pb_error_clear(&inner);
     if (member(v, "world_to_camera")) {

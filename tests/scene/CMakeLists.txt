@@ -9,3 +9,6 @@ target_compile_definitions(scene_read PRIVATE PB_DOCS_DIR="${PROJECT_SOURCE_DIR}
 
 pb_add_test_program(scene_camera_lens test_camera_lens.c)
 pb_add_cases(scene_camera_lens ${CMAKE_CURRENT_SOURCE_DIR}/test_camera_lens.c)
+
+pb_add_test_program(scene_cameras test_scene_cameras.c)
+pb_add_cases(scene_cameras ${CMAKE_CURRENT_SOURCE_DIR}/test_scene_cameras.c)
