@@ -71,8 +71,17 @@ enum {
      * hash is unchanged: their levels are read back from the old files
      * instead of being shaded again.  Without a readable previous manifest
      * every quad is shaded (not an error). */
-    PB_BAKE_INCREMENTAL = 1u << 0
+    PB_BAKE_INCREMENTAL = 1u << 0,
+    /* With source_dirs: every quad must be found in a source (a merge of
+     * shards); a quad in none fails the bake instead of being shaded, and
+     * each source must be a shard of this scene (its shard.json's scene
+     * hash equals the bake's). */
+    PB_BAKE_SOURCES_ONLY = 1u << 1
 };
+
+/* The file a shard writes beside its manifest (docs/farm.md). */
+#define PB_BAKE_SHARD_FILE "shard.json"
+#define PB_BAKE_SHARD_VERSION 1
 
 /* Zero-initialised (or NULL) = defaults. */
 typedef struct pb_bake_options {
@@ -108,6 +117,20 @@ typedef struct pb_bake_options {
      * with PB_ERR_CANCELLED ("bake cancelled").  A signal handler may set
      * it: it is only read on the thread that called pb_bake_run. */
     const volatile sig_atomic_t *abort_flag;
+    /* Sharding (docs/farm.md): with shard_count > 1 the bake plans every
+     * quad as usual, splits them into shard_count sets of about equal
+     * estimated cost (texels times the pose-view pairs that see the quad)
+     * and bakes set shard_index only (0-based); the other quads are left
+     * out as holes are, and PB_BAKE_SHARD_FILE describes the shard.  Every
+     * shard computes the same split, so the sets are disjoint and cover
+     * every quad.  0 or 1 = the whole bake. */
+    uint32_t shard_index, shard_count;
+    /* Directories of earlier bakes or shards (docs/farm.md) whose quads are
+     * copied instead of shaded when their hash, K and variables match, like
+     * PB_BAKE_INCREMENTAL's reuse of OUT; with PB_BAKE_SOURCES_ONLY a merge
+     * of shards. */
+    const char *const *source_dirs;
+    size_t source_count;
 } pb_bake_options;
 
 typedef enum pb_bake_stage {
@@ -130,7 +153,8 @@ typedef struct pb_bake_stats {
     size_t hole_count;            /* quads without surface (not baked) */
     size_t quads_done;            /* quads shaded or reused so far */
     size_t quads_shaded;          /* quads evaluated with the live shader */
-    size_t quads_reused;          /* quads copied from the previous bake */
+    size_t quads_reused;          /* quads copied from the previous bake or the sources */
+    size_t quads_other_shards;    /* a shard: quads left to the other shards */
     size_t file_count;            /* texture files written (the manifest not counted) */
     uint64_t bytes;               /* bytes of the texture files and the manifest */
     uint64_t texels;              /* texels stored over all files and levels (per channel set) */
@@ -174,6 +198,29 @@ typedef void (*pb_bake_progress_fn)(void *user, const pb_bake_stats *stats);
 PB_API pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options,
                              const char *out_dir, pb_bake_progress_fn progress, void *user,
                              pb_bake_stats *stats, pb_error *err);
+
+/* A set of shards that merge into one bake (docs/farm.md). */
+typedef struct pb_bake_shard_set {
+    uint32_t shard_count;
+    char *scene_path;        /* the scene as the shards were given it */
+    uint64_t scene_hash;     /* of the inputs they were baked from */
+    pb_bake_options options; /* their output options (layout ... probe_rate, pattern) */
+    char *pattern;           /* storage of options.pattern */
+} pb_bake_shard_set;
+
+/* Reads PB_BAKE_SHARD_FILE of each directory and checks that they are the
+ * complete set of shards of one bake: each readable (a missing file means
+ * the shard was not baked or did not finish; all such directories are
+ * named), of the same scene, inputs, options and shard count, each index
+ * once, none missing (the missing indices are named).  On success *out
+ * holds the scene path and the options to run the merge with
+ * (pb_bake_run with source_dirs = dirs and PB_BAKE_SOURCES_ONLY); free it
+ * with pb_bake_shard_set_free.  Errors: PB_ERR_NOT_FOUND (a shard file or
+ * a shard missing), PB_ERR_INVALID_ARGUMENT (a mismatch), PB_ERR_PARSE,
+ * PB_ERR_IO, PB_ERR_NO_MEMORY. */
+PB_API pb_result pb_bake_shards_check(const char *const *dirs, size_t dir_count,
+                                      pb_bake_shard_set *out, pb_error *err);
+PB_API void pb_bake_shard_set_free(pb_bake_shard_set *set);
 
 /* The resolution estimate of one quad (ptex face `ptex` of subdiv
  * `subdiv_index`): the largest projected length, in paint pixels, of

@@ -24,6 +24,7 @@
 #define _GNU_SOURCE
 #include "bake/bake_internal.h"
 #include "bake/manifest.h"
+#include "bake/shard.h"
 #include "core/checked.h"
 #include "core/names.h"
 
@@ -143,6 +144,7 @@ typedef struct bake_quad {
     int32_t k;     /* -1: a hole (not baked) */
     uint32_t slot; /* index in its group */
     uint64_t hash;
+    uint32_t seen; /* pose-view pairs that see it */
     int reused;
 } bake_quad;
 
@@ -175,6 +177,8 @@ typedef struct bake_work {
 typedef struct bake {
     const pb_scene *scene;
     pb_bake_options o;
+    pb_texture_data store_data; /* of the files written: o.data, or float for some shards */
+    uint64_t shard_cost, total_cost;
     const char *ext;
     char *out_dir, *tmp_dir;
     size_t var_count;
@@ -378,6 +382,15 @@ static pb_result resolve_options(const pb_scene *scene, const pb_bake_options *i
     if (o->zip_level < 0 || o->zip_level > 9)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "bake: zip level %d is out of range 1..9 (0 = default)", o->zip_level);
+    if (o->shard_count <= 1)
+        o->shard_count = o->shard_index = 0;
+    else if (o->shard_index >= o->shard_count)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "bake: shard %u of %u: shards are numbered 0 to %u",
+                            (unsigned)o->shard_index, (unsigned)o->shard_count,
+                            (unsigned)o->shard_count - 1);
+    if (o->source_count && !o->source_dirs)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "bake: NULL source_dirs");
     return PB_OK;
 }
 
@@ -645,7 +658,7 @@ static pb_result write_file(bake *b, const pb_bake_file *f, const float *const *
     pb_texture_desc desc;
     memset(&desc, 0, sizeof desc);
     desc.format = b->o.format;
-    desc.data = b->o.data;
+    desc.data = b->store_data;
     desc.compression = b->o.compression;
     desc.zip_level = b->o.zip_level;
     desc.flags = PB_TEXTURE_WRITE_NO_SYNC; /* one syncfs() before the swap: see sync_tree() */
@@ -737,6 +750,7 @@ static void *rates_thread(void *arg)
         }
         uint32_t k = seen_count ? pb_bake_level_for_extent(extent, b->o.max_resolution) : 0;
         bq->k = (int32_t)k;
+        bq->seen = seen_count;
         uint64_t h = pb_bake_hash_u64(b->settings_hash, bs->mesh_hash);
         h = pb_bake_hash_u64(h, k);
         h = pb_bake_hash_u64(h, w->ptex);
@@ -823,6 +837,97 @@ static pb_result plan_groups(bake *b, pb_error *err)
         }
     }
     return PB_OK;
+}
+
+/* A shard keeps the quads of its own set (pb_bake_shard_split over every
+ * quad of the bake) and leaves the others out as holes are: they get no
+ * slot, no file and a hole's manifest row. */
+static pb_result select_shard(bake *b, pb_error *err)
+{
+    if (b->o.shard_count <= 1)
+        return PB_OK;
+    uint64_t *costs = pb_calloc_array(b->work_count ? b->work_count : 1, sizeof *costs);
+    uint32_t *shard = pb_calloc_array(b->work_count ? b->work_count : 1, sizeof *shard);
+    pb_result r = costs && shard ? PB_OK
+                                 : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
+                                                "bake: out of memory (shards)");
+    for (size_t i = 0; r == PB_OK && i < b->work_count; i++) {
+        const bake_quad *bq = &b->subs[b->work[i].subdiv].quads[b->work[i].ptex];
+        costs[i] = pb_bake_shard_cost((uint32_t)bq->k, b->o.sample, bq->seen);
+        b->total_cost += costs[i];
+    }
+    if (r == PB_OK)
+        r = pb_bake_shard_split(costs, b->work_count, b->o.shard_count, shard, err);
+    size_t kept = 0;
+    for (size_t i = 0; r == PB_OK && i < b->work_count; i++) {
+        bake_quad *bq = &b->subs[b->work[i].subdiv].quads[b->work[i].ptex];
+        if (shard[i] == b->o.shard_index) {
+            b->shard_cost += costs[i];
+            b->work[kept++] = b->work[i];
+        } else {
+            bq->k = -1;
+            b->stats.quads_other_shards++;
+        }
+    }
+    if (r == PB_OK)
+        b->work_count = kept;
+    free(costs);
+    free(shard);
+    return r;
+}
+
+/* The shard file: what a merge checks the shards against each other with. */
+static pb_result write_shard_file(bake *b, pb_error *err)
+{
+    const char **names = pb_calloc_array(b->sub_count + 1, sizeof *names);
+    uint32_t **ptex = pb_calloc_array(b->sub_count + 1, sizeof *ptex);
+    size_t *counts = pb_calloc_array(b->sub_count + 1, sizeof *counts);
+    char *path = format_string("%s/%s", b->tmp_dir, PB_BAKE_SHARD_FILE);
+    pb_result r = names && ptex && counts && path
+                      ? PB_OK
+                      : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    uint64_t scene_hash = b->settings_hash;
+    size_t quads = 0;
+    for (size_t s = 0; r == PB_OK && s < b->sub_count; s++) {
+        const bake_subdiv *bs = &b->subs[s];
+        names[s] = bs->sd->name;
+        scene_hash = pb_bake_hash_u64(scene_hash, bs->mesh_hash);
+        for (size_t p = 0; p < bs->pair_count; p++)
+            scene_hash = pb_bake_hash_u64(scene_hash, bs->pair_hashes[p]);
+        ptex[s] = pb_calloc_array(bs->quad_count ? bs->quad_count : 1, sizeof **ptex);
+        if (!ptex[s]) {
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+            break;
+        }
+        for (size_t q = 0; q < bs->quad_count; q++)
+            if (bs->quads[q].k >= 0)
+                ptex[s][counts[s]++] = (uint32_t)q;
+        quads += counts[s];
+    }
+    if (r == PB_OK) {
+        pb_bake_shard_desc d;
+        memset(&d, 0, sizeof d);
+        d.scene_path = b->scene->path;
+        d.scene_hash = scene_hash;
+        d.options = &b->o;
+        d.stored_data = b->store_data;
+        d.cost = b->shard_cost;
+        d.total_cost = b->total_cost;
+        d.quad_count = quads;
+        d.total_quads = quads + b->stats.quads_other_shards;
+        d.subdiv_count = b->sub_count;
+        d.subdiv_names = names;
+        d.ptex = (const uint32_t *const *)ptex;
+        d.ptex_counts = counts;
+        r = pb_bake_shard_write(path, &d, err);
+    }
+    for (size_t s = 0; ptex && s < b->sub_count; s++)
+        free(ptex[s]);
+    free(ptex);
+    free(names);
+    free(counts);
+    free(path);
+    return r;
 }
 
 /* Atlas level buffers, filled with the default and coverage 0 (empty slots). */
@@ -1075,6 +1180,26 @@ static void *shade_thread(void *arg)
     return NULL;
 }
 
+/* Writes ready atlas files only: when every quad was reused (a merge), the
+ * files are compressed in parallel as a shading bake's are. */
+static void *write_thread(void *arg)
+{
+    bake_thread *t = arg;
+    bake *b = t->b;
+    pb_error err;
+    pb_error_clear(&err);
+    size_t wrote = 1;
+    while (wrote && !atomic_load(&b->failed)) {
+        pb_result r = write_ready_files(b, 1, &t->write_seconds, &wrote, &err);
+        if (r != PB_OK) {
+            bake_fail(b, r, &err);
+            break;
+        }
+    }
+    worker_done(b);
+    return NULL;
+}
+
 static int compare_work(const void *pa, const void *pb_, void *ctx)
 {
     const bake *b = ctx;
@@ -1109,7 +1234,7 @@ static void cache_reset(old_file_cache *c)
 
 /* Reads the block of rate 2^j of an old quad into dst; 0 on any failure
  * (the quad is then shaded instead). */
-static int read_old_block(bake *b, const pb_bake_manifest *old, old_file_cache *c,
+static int read_old_block(bake *b, const char *dir, const pb_bake_manifest *old, old_file_cache *c,
                           size_t file_index, uint32_t k, uint32_t col, uint32_t row, uint32_t j,
                           uint32_t stride, float *dst)
 {
@@ -1117,7 +1242,7 @@ static int read_old_block(bake *b, const pb_bake_manifest *old, old_file_cache *
         return 0;
     if (c->index != file_index) {
         cache_reset(c);
-        char *path = format_string("%s/%s", b->out_dir, old->files[file_index].path);
+        char *path = format_string("%s/%s", dir, old->files[file_index].path);
         if (!path)
             return 0;
         pb_result r = pb_texture_open(path, NULL, &c->tex, NULL);
@@ -1155,7 +1280,7 @@ static int read_old_block(bake *b, const pb_bake_manifest *old, old_file_cache *
 
 /* Copies every quad whose hash matches the old manifest; removes them from
  * the work list.  Quads that cannot be read back are shaded. */
-static pb_result reuse_quads(bake *b, const pb_bake_manifest *old, pb_error *err)
+static pb_result reuse_quads(bake *b, const char *dir, const pb_bake_manifest *old, pb_error *err)
 {
     quad_scratch qs;
     pb_result r = scratch_init(b, &qs, max_k(b), err);
@@ -1183,7 +1308,7 @@ static pb_result reuse_quads(bake *b, const pb_bake_manifest *old, pb_error *err
         for (size_t v = 0; ok && v < b->var_count; v++) {
             const uint32_t stride = b->scene->variables[v].channels + 1;
             for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
-                ok = read_old_block(b, old, &cache[v], oq->files[v], (uint32_t)bq->k, oq->col,
+                ok = read_old_block(b, dir, old, &cache[v], oq->files[v], (uint32_t)bq->k, oq->col,
                                     oq->row, j, stride, scratch_block(&qs, v, j));
         }
         if (ok) {
@@ -1203,6 +1328,58 @@ static pb_result reuse_quads(bake *b, const pb_bake_manifest *old, pb_error *err
     scratch_free(&qs);
     if (r == PB_OK)
         b->work_count = kept;
+    return r;
+}
+
+/* Reuses quads of every source directory in turn (one manifest in memory at
+ * a time).  With PB_BAKE_SOURCES_ONLY (a merge) each source must be a shard
+ * of these inputs, and every quad must be found. */
+static pb_result reuse_sources(bake *b, pb_error *err)
+{
+    uint64_t scene_hash = b->settings_hash;
+    for (size_t s = 0; s < b->sub_count; s++) {
+        scene_hash = pb_bake_hash_u64(scene_hash, b->subs[s].mesh_hash);
+        for (size_t p = 0; p < b->subs[s].pair_count; p++)
+            scene_hash = pb_bake_hash_u64(scene_hash, b->subs[s].pair_hashes[p]);
+    }
+    const int only = (b->o.flags & PB_BAKE_SOURCES_ONLY) != 0;
+    pb_result r = PB_OK;
+    for (size_t i = 0; r == PB_OK && i < b->o.source_count && b->work_count; i++) {
+        const char *dir = b->o.source_dirs[i];
+        if (only) {
+            uint32_t index = 0, count = 0;
+            uint64_t hash = 0;
+            r = pb_bake_shard_read_hash(dir, &index, &count, &hash, err);
+            if (r == PB_OK && hash != scene_hash)
+                r = pb_error_set(err, PB_ERR_INVALID_ARGUMENT, dir, 0,
+                                 "shard %u of %u was baked from other inputs than the scene "
+                                 "'%s' has now (a mesh, camera, paint image or setting changed "
+                                 "since): bake the shards again",
+                                 (unsigned)index, (unsigned)count, b->scene->path);
+            if (r != PB_OK)
+                break;
+        }
+        char *path = format_string("%s/manifest.json", dir);
+        pb_bake_manifest *old = NULL;
+        pb_error e;
+        pb_error_clear(&e);
+        if (!path)
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+        else if (pb_bake_manifest_read(path, &old, &e) == PB_OK)
+            r = reuse_quads(b, dir, old, err);
+        else if (only)
+            r = pb_error_set(err, e.code, path, e.line, "%s", e.message);
+        pb_bake_manifest_destroy(old);
+        free(path);
+    }
+    if (r == PB_OK && only && b->work_count) {
+        const bake_work *w = &b->work[0];
+        r = pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
+                         "merge: %zu %s in no shard, or not readable from it (the first: "
+                         "subdiv '%s', ptex face %u)",
+                         b->work_count, pb_plural(b->work_count, "quad is", "quads are"),
+                         b->subs[w->subdiv].sd->name, (unsigned)w->ptex);
+    }
     return r;
 }
 
@@ -1458,6 +1635,8 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
         r = check_abort(b, err);
     const double t_plan = now_seconds();
     if (r == PB_OK)
+        r = select_shard(b, err);
+    if (r == PB_OK)
         r = plan_groups(b, err);
     if (r == PB_OK)
         r = plan_files(b, err);
@@ -1495,7 +1674,7 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
         char *path = format_string("%s/manifest.json", b->out_dir);
         pb_bake_manifest *old = NULL;
         if (path && exists && pb_bake_manifest_read(path, &old, NULL) == PB_OK) {
-            r = reuse_quads(b, old, err);
+            r = reuse_quads(b, b->out_dir, old, err);
             pb_bake_manifest_destroy(old);
         }
         free(path);
@@ -1504,6 +1683,14 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
         b->stats.reuse_seconds = now_seconds() - t_reuse;
     }
 
+    if (b->o.source_count) {
+        const double t_reuse = now_seconds();
+        report(b, PB_BAKE_STAGE_REUSE);
+        r = reuse_sources(b, err);
+        b->stats.reuse_seconds += now_seconds() - t_reuse;
+        if (r != PB_OK)
+            return r;
+    }
     r = check_abort(b, err);
     if (r != PB_OK)
         return r;
@@ -1534,11 +1721,9 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
         return r;
     const double t_shade = now_seconds();
     report(b, PB_BAKE_STAGE_SHADE);
-    if (b->work_count > 0) {
-        r = run_parallel(b, shade_thread, PB_BAKE_STAGE_SHADE, err);
-        if (r != PB_OK)
-            return r;
-    }
+    r = run_parallel(b, b->work_count > 0 ? shade_thread : write_thread, PB_BAKE_STAGE_SHADE, err);
+    if (r != PB_OK)
+        return r;
     for (;;) { /* files of groups completed by reuse alone, when nothing was shaded */
         size_t wrote = 0;
         r = write_ready_files(b, SIZE_MAX, &b->file_write_seconds, &wrote, err);
@@ -1578,11 +1763,18 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
     pb_bake_manifest_input in;
     memset(&in, 0, sizeof in);
     in.scene = b->scene;
-    in.options = &b->o;
+    pb_bake_options stored = b->o;
+    stored.data = b->store_data;
+    in.options = &stored;
     in.settings_hash = b->settings_hash;
     in.files = b->files;
     in.file_count = b->file_count;
     in.channel_names = (const char *const *const *)b->channel_names;
+    if (b->o.shard_count > 1) {
+        r = write_shard_file(b, err);
+        if (r != PB_OK)
+            return r;
+    }
     char *manifest = format_string("%s/manifest.json", b->tmp_dir);
     if (!manifest)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
@@ -1668,6 +1860,13 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
     pthread_mutex_init(&b->done_lock, NULL);
     pthread_cond_init(&b->done, NULL);
     pb_result r = resolve_options(scene, options, &b->o, err);
+    /* An OpenEXR atlas of centres box-filters its mip tail across quads from
+     * the values given: a shard stores them as float so that the merge
+     * filters exactly what a one-machine bake does. */
+    b->store_data = b->o.shard_count > 1 && b->o.format == PB_TEXTURE_EXR &&
+                            b->o.layout == PB_BAKE_LAYOUT_ATLAS && b->o.sample == PB_SAMPLE_CENTERS
+                        ? PB_TEXTURE_FLOAT
+                        : b->o.data;
     b->ext = b->o.format == PB_TEXTURE_EXR ? "exr" : "tx";
     b->stats.thread_count = b->o.thread_count;
     int exists = 0, tmp_made = 0;

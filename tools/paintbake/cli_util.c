@@ -180,6 +180,23 @@ pb_number_status pb_parse_u64(const char *text, uint64_t min, uint64_t max, uint
     return PB_NUMBER_OK;
 }
 
+int pb_parse_shard(const char *text, uint32_t *index, uint32_t *count)
+{
+    const char *slash = text ? strchr(text, '/') : NULL;
+    char first[24];
+    uint64_t i = 0, n = 0;
+    if (!slash || (size_t)(slash - text) >= sizeof first)
+        return -1;
+    memcpy(first, text, (size_t)(slash - text));
+    first[slash - text] = '\0';
+    if (pb_parse_u64(first, 0, PB_MAX_SHARDS - 1, &i) != PB_NUMBER_OK ||
+        pb_parse_u64(slash + 1, 1, PB_MAX_SHARDS, &n) != PB_NUMBER_OK || i >= n)
+        return -1;
+    *index = (uint32_t)i;
+    *count = (uint32_t)n;
+    return 0;
+}
+
 pb_number_status pb_parse_i64(const char *text, int64_t min, int64_t max, int64_t *out)
 {
     if (text == NULL)

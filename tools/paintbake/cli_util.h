@@ -95,6 +95,11 @@ pb_number_status pb_parse_i64(const char *text, int64_t min, int64_t max, int64_
  * [min, max]. */
 pb_number_status pb_parse_double(const char *text, double min, double max, double *out);
 
+/* A shard "I/N" (--shard): 0 <= I < N <= PB_MAX_SHARDS, strict decimals.
+ * 0 on success, -1 otherwise. */
+#define PB_MAX_SHARDS 100000u
+int pb_parse_shard(const char *text, uint32_t *index, uint32_t *count);
+
 /* The option forms: parse `text` given to option `name`; on failure print a
  * usage error ("--rate: '0' is out of range 1..4096") and set args->failed.
  * Return 1 on success, 0 on failure. */

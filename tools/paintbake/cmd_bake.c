@@ -32,7 +32,7 @@ static void print_help(FILE *out)
             "                      [--format tiff|exr] [--sample centers|vertices]\n"
             "                      [--data half|float|uint8|uint16] [--max-res N]\n"
             "                      [--compression C] [--pattern P] [--threads N]\n"
-            "                      [--incremental] [--quiet]\n"
+            "                      [--incremental] [--shard I/N] [--quiet]\n"
             "\n"
             "Bakes the live projection paint of every subdiv and variable of the scene into\n"
             "per-quad mipmaps (docs/bake-format.md): each quad gets the resolution 2^K at which\n"
@@ -62,6 +62,9 @@ static void print_help(FILE *out)
             "                     identical for every N\n"
             "  --incremental      reuse the quads of the previous bake in OUT whose inputs\n"
             "                     (hashed) did not change\n"
+            "  --shard I/N        bake shard I (0..N-1) of N only: a share of the quads of\n"
+            "                     about equal shading cost, into OUT with its shard.json;\n"
+            "                     'paintbake merge' joins the N shards (docs/farm.md)\n"
             "  -q, --quiet        no progress output\n"
             "  -h, --help         print this help and exit\n"
             "\n"
@@ -125,6 +128,13 @@ static int parse_options(int argc, char **argv, bake_cli *o)
             o->options.pattern = value;
         } else if (pb_args_threads(&args, &o->options.thread_count)) {
             /* set, or a usage error */
+        } else if (pb_args_value(&args, "--shard", &value)) {
+            if (value &&
+                pb_parse_shard(value, &o->options.shard_index, &o->options.shard_count) != 0)
+                pb_usage_error(&args,
+                               "--shard: '%s' is not I/N with 0 <= I < N (shards are numbered "
+                               "from 0)",
+                               value);
         } else if (pb_args_flag(&args, "--incremental")) {
             o->options.flags |= PB_BAKE_INCREMENTAL;
         } else if (pb_args_flag(&args, "--quiet") || pb_args_flag(&args, "-q")) {
@@ -226,7 +236,10 @@ int pb_cmd_bake(int argc, char **argv)
         }
         return status;
     }
-    const size_t baked = stats.quad_count - stats.hole_count;
+    const size_t baked = stats.quad_count - stats.hole_count - stats.quads_other_shards;
+    if (o.options.shard_count > 1)
+        printf("shard %u of %u: ", (unsigned)o.options.shard_index,
+               (unsigned)o.options.shard_count);
     printf("baked %zu %s (%zu shaded, %zu reused, %zu %s) into %zu %s, %llu bytes, "
            "%.2f s, %.3g Mmp/s\n",
            baked, pb_plural(baked, "quad", "quads"), stats.quads_shaded, stats.quads_reused,

@@ -1,0 +1,171 @@
+/* `paintbake merge SHARD_DIR... -o OUT`: join the shards of a farm bake
+ * (`paintbake bake --shard I/N`) into the bake `paintbake bake SCENE -o OUT`
+ * would have written, byte for byte (docs/farm.md).
+ *
+ * The shards are checked against each other first (pb_bake_shards_check:
+ * one scene, one set of options, all N present and complete), so a merge
+ * with a missing or foreign shard fails before the scene is read.  Then the
+ * scene is read and baked with every quad taken from the shards instead of
+ * shaded (pb_bake_run with source_dirs and PB_BAKE_SOURCES_ONLY): the plan,
+ * the files, the manifest and the atomic swap are the one-machine bake's
+ * own, which is what makes the result identical.  Signals cancel as in
+ * `paintbake bake`. */
+#define _POSIX_C_SOURCE 200809L
+#include "bake_progress.h"
+#include "cli_util.h"
+#include "commands.h"
+
+#include <paintbake/bake.h>
+#include <paintbake/paintbake.h>
+#include <paintbake/scene.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void print_help(FILE *out)
+{
+    fprintf(out,
+            "usage: paintbake merge SHARD_DIR... -o OUT [--threads N] [--quiet]\n"
+            "\n"
+            "Joins the N shards of a bake ('paintbake bake SCENE -o SHARD_DIR --shard I/N',\n"
+            "I = 0..N-1) into OUT, which then holds exactly the bytes 'paintbake bake SCENE\n"
+            "-o OUT' writes with the same options.  The shards must be complete (each has\n"
+            "its shard.json), of the same scene, inputs, options and N, and all N must be\n"
+            "given; otherwise nothing is written and the missing or mismatched shards are\n"
+            "named.  The scene (recorded in the shards) is read again, so its paint and\n"
+            "meshes must be where the shards found them.  OUT is replaced atomically, as by\n"
+            "a bake.  See docs/farm.md.\n"
+            "\n"
+            "options:\n"
+            "  -o, --output OUT   the output directory (required): new, empty, or a previous\n"
+            "                     bake\n"
+            "  --threads N        threads that compress the files (default: all %u cores)\n"
+            "  -q, --quiet        no progress output\n"
+            "  -h, --help         print this help and exit\n"
+            "\n"
+            "Prints one summary line on standard output.  Exit status: 0 on success, 1 when a\n"
+            "shard or the scene cannot be used or the merge fails, 2 on a usage error.\n",
+            pb_cpu_count());
+}
+
+typedef struct merge_cli {
+    const char **shards;
+    size_t shard_count;
+    const char *out_dir;
+    unsigned threads;
+    int quiet;
+} merge_cli;
+
+static int parse_options(int argc, char **argv, merge_cli *o)
+{
+    memset(o, 0, sizeof *o);
+    o->threads = pb_cpu_count();
+    o->shards = calloc((size_t)argc + 1, sizeof *o->shards);
+    if (!o->shards) {
+        fprintf(stderr, "paintbake merge: out of memory\n");
+        return PB_EXIT_FAILURE;
+    }
+    pb_args args;
+    pb_args_init(&args, "merge", argc, argv);
+    while (pb_args_next(&args)) {
+        const char *value = NULL;
+        if (pb_args_help(&args, print_help)) {
+            return args.failed ? PB_EXIT_USAGE : -1;
+        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
+            if (value && value[0] == '\0')
+                pb_usage_error(&args, "--output: empty directory name");
+            o->out_dir = value;
+        } else if (pb_args_threads(&args, &o->threads)) {
+            /* set, or a usage error */
+        } else if (pb_args_flag(&args, "--quiet") || pb_args_flag(&args, "-q")) {
+            o->quiet = 1;
+        } else if (pb_args_is_positional(&args)) {
+            const char *dir = NULL;
+            if (pb_args_positional(&args, "shard", &dir))
+                o->shards[o->shard_count++] = dir;
+        } else {
+            return pb_args_unknown(&args);
+        }
+        if (args.failed)
+            return PB_EXIT_USAGE;
+    }
+    if (!o->shard_count)
+        return pb_usage_error(&args, "no shard given (usage: paintbake merge SHARD_DIR... -o OUT)");
+    if (!o->out_dir)
+        return pb_usage_error(&args, "-o OUT is required");
+    return PB_EXIT_OK;
+}
+
+static volatile sig_atomic_t interrupted = 0;
+
+static void on_signal(int sig)
+{
+    interrupted = sig;
+}
+
+int pb_cmd_merge(int argc, char **argv)
+{
+    merge_cli o;
+    int status = parse_options(argc, argv, &o);
+    if (status != PB_EXIT_OK) {
+        free(o.shards);
+        return status < 0 ? PB_EXIT_OK : status;
+    }
+    pb_error err;
+    pb_error_clear(&err);
+    pb_bake_shard_set set;
+    if (pb_bake_shards_check(o.shards, o.shard_count, &set, &err) != PB_OK) {
+        free(o.shards);
+        return pb_report_error(&err);
+    }
+    pb_scene *scene = NULL;
+    if (pb_cli_read_scene(set.scene_path, 0, &scene, &err) != PB_OK) {
+        pb_bake_shard_set_free(&set);
+        free(o.shards);
+        return pb_report_error(&err);
+    }
+    pb_bake_options options = set.options;
+    options.thread_count = o.threads;
+    options.source_dirs = o.shards;
+    options.source_count = o.shard_count;
+    options.flags = PB_BAKE_SOURCES_ONLY;
+    options.abort_flag = &interrupted;
+
+    pb_bake_progress ps;
+    pb_bake_progress_init(&ps, "paintbake merge", o.quiet);
+    pb_bake_stats stats;
+    struct sigaction sa, old_int, old_term;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+    pb_result r =
+        pb_bake_run(scene, &options, o.out_dir, pb_bake_progress_report, &ps, &stats, &err);
+    sigaction(SIGINT, &old_int, NULL);
+    sigaction(SIGTERM, &old_term, NULL);
+    pb_bake_progress_finish(&ps);
+    pb_scene_destroy(scene);
+    const uint32_t shard_count = set.shard_count;
+    pb_bake_shard_set_free(&set);
+    free(o.shards);
+    if (r != PB_OK) {
+        status = pb_report_error(&err);
+        if (interrupted) {
+            signal(interrupted, SIG_DFL);
+            raise(interrupted);
+            if (r == PB_ERR_CANCELLED)
+                status = 128 + (int)interrupted;
+        }
+        return status;
+    }
+    printf("merged %u shards: %zu quads into %zu files, %llu bytes, %.2f s (reading %.2f s)\n",
+           (unsigned)shard_count, stats.quads_reused, stats.file_count,
+           (unsigned long long)stats.bytes, stats.seconds, stats.reuse_seconds);
+    if (fflush(stdout) != 0) {
+        fprintf(stderr, "paintbake merge: cannot write the summary\n");
+        return PB_EXIT_FAILURE;
+    }
+    return PB_EXIT_OK;
+}
