@@ -117,13 +117,13 @@ typedef struct pb_bake_options {
      * with PB_ERR_CANCELLED ("bake cancelled").  A signal handler may set
      * it: it is only read on the thread that called pb_bake_run. */
     const volatile sig_atomic_t *abort_flag;
-    /* Sharding (docs/farm.md): with shard_count > 1 the bake plans every
+    /* Sharding (docs/farm.md): with shard_count > 0 the bake plans every
      * quad as usual, splits them into shard_count sets of about equal
      * estimated cost (texels times the pose-view pairs that see the quad)
      * and bakes set shard_index only (0-based); the other quads are left
      * out as holes are, and PB_BAKE_SHARD_FILE describes the shard.  Every
      * shard computes the same split, so the sets are disjoint and cover
-     * every quad.  0 or 1 = the whole bake. */
+     * every quad.  0 = not a shard (no shard file). */
     uint32_t shard_index, shard_count;
     /* Directories of earlier bakes or shards (docs/farm.md) whose quads are
      * copied instead of shaded when their hash, K and variables match, like

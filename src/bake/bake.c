@@ -382,8 +382,8 @@ static pb_result resolve_options(const pb_scene *scene, const pb_bake_options *i
     if (o->zip_level < 0 || o->zip_level > 9)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "bake: zip level %d is out of range 1..9 (0 = default)", o->zip_level);
-    if (o->shard_count <= 1)
-        o->shard_count = o->shard_index = 0;
+    if (o->shard_count == 0)
+        o->shard_index = 0;
     else if (o->shard_index >= o->shard_count)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "bake: shard %u of %u: shards are numbered 0 to %u",
@@ -844,7 +844,7 @@ static pb_result plan_groups(bake *b, pb_error *err)
  * slot, no file and a hole's manifest row. */
 static pb_result select_shard(bake *b, pb_error *err)
 {
-    if (b->o.shard_count <= 1)
+    if (b->o.shard_count == 0)
         return PB_OK;
     uint64_t *costs = pb_calloc_array(b->work_count ? b->work_count : 1, sizeof *costs);
     uint32_t *shard = pb_calloc_array(b->work_count ? b->work_count : 1, sizeof *shard);
@@ -1770,7 +1770,7 @@ static pb_result bake_body(bake *b, int exists, pb_error *err)
     in.files = b->files;
     in.file_count = b->file_count;
     in.channel_names = (const char *const *const *)b->channel_names;
-    if (b->o.shard_count > 1) {
+    if (b->o.shard_count > 0) {
         r = write_shard_file(b, err);
         if (r != PB_OK)
             return r;
@@ -1863,7 +1863,7 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
     /* An OpenEXR atlas of centres box-filters its mip tail across quads from
      * the values given: a shard stores them as float so that the merge
      * filters exactly what a one-machine bake does. */
-    b->store_data = b->o.shard_count > 1 && b->o.format == PB_TEXTURE_EXR &&
+    b->store_data = b->o.shard_count > 0 && b->o.format == PB_TEXTURE_EXR &&
                             b->o.layout == PB_BAKE_LAYOUT_ATLAS && b->o.sample == PB_SAMPLE_CENTERS
                         ? PB_TEXTURE_FLOAT
                         : b->o.data;

@@ -23,7 +23,7 @@ struct pb_bake_manifest_writer {
     int first_subdiv, first_quad, finished;
 };
 
-static void put_string(FILE *f, const char *s)
+void pb_bake_json_string(FILE *f, const char *s)
 {
     fputc('"', f);
     for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
@@ -86,7 +86,7 @@ pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input 
     const pb_bake_options *o = in->options;
     fprintf(f, "{\n\"paintbake_bake\": %d,\n\"generator\": \"paintbake %s\",\n\"scene\": ",
             PB_BAKE_MANIFEST_VERSION, pb_version_string());
-    put_string(f, in->scene->path ? in->scene->path : "");
+    pb_bake_json_string(f, in->scene->path ? in->scene->path : "");
     fprintf(f,
             ",\n\"sample\": \"%s\",\n\"layout\": \"%s\",\n\"format\": \"%s\",\n\"data\": "
             "\"%s\",\n\"max_resolution\": %u,\n\"probe_rate\": %u,\n",
@@ -96,7 +96,7 @@ pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input 
             (unsigned)o->max_resolution, (unsigned)o->probe_rate);
     if (o->layout == PB_BAKE_LAYOUT_PERQUAD) {
         fprintf(f, "\"pattern\": ");
-        put_string(f, o->pattern);
+        pb_bake_json_string(f, o->pattern);
         fprintf(f, ",\n");
     }
     fprintf(f, "\"hash_algorithm\": \"fnv1a64\",\n\"settings_hash\": ");
@@ -105,11 +105,11 @@ pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input 
     for (size_t v = 0; v < in->scene->variable_count; v++) {
         const pb_scene_variable *var = &in->scene->variables[v];
         fprintf(f, "%s\n  {\"name\": ", v ? "," : "");
-        put_string(f, var->name);
+        pb_bake_json_string(f, var->name);
         fprintf(f, ", \"channels\": %u, \"channel_names\": [", (unsigned)var->channels);
         for (uint32_t c = 0; c <= var->channels; c++) {
             fprintf(f, "%s", c ? ", " : "");
-            put_string(f, in->channel_names[v][c]);
+            pb_bake_json_string(f, in->channel_names[v][c]);
         }
         fprintf(f, "], \"default\": [");
         for (uint32_t c = 0; c < var->channels; c++)
@@ -121,7 +121,7 @@ pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input 
     for (size_t i = 0; i < in->file_count; i++) {
         const pb_bake_file *bf = &in->files[i];
         fprintf(f, "%s\n  {\"path\": ", i ? "," : "");
-        put_string(f, bf->path);
+        pb_bake_json_string(f, bf->path);
         fprintf(f,
                 ", \"subdiv\": %zu, \"variable\": %zu, \"K\": %u, \"quad_count\": %u, \"cols\": "
                 "%u, \"rows\": %u, \"bytes\": %llu, \"levels\": [",
@@ -146,7 +146,7 @@ pb_result pb_bake_manifest_subdiv_begin(pb_bake_manifest_writer *w, const pb_sce
     FILE *f = w->f;
     fprintf(f, "%s\n {\"name\": ", w->first_subdiv ? "" : ",");
     w->first_subdiv = 0;
-    put_string(f, sd->name);
+    pb_bake_json_string(f, sd->name);
     fprintf(f, ", \"face_count\": %zu, \"quad_count\": %zu, \"mesh_hash\": ",
             pb_subdiv_face_count(sd->subdiv), quad_count);
     put_hash(f, mesh_hash);
@@ -155,9 +155,9 @@ pb_result pb_bake_manifest_subdiv_begin(pb_bake_manifest_writer *w, const pb_sce
     for (size_t p = 0; p < sd->pose_count; p++)
         for (size_t v = 0; v < sd->poses[p].view_count; v++, pair++) {
             fprintf(f, "%s\n   {\"pose\": ", pair ? "," : "");
-            put_string(f, sd->poses[p].name);
+            pb_bake_json_string(f, sd->poses[p].name);
             fprintf(f, ", \"view\": ");
-            put_string(f, sd->poses[p].views[v].name);
+            pb_bake_json_string(f, sd->poses[p].views[v].name);
             fprintf(f, ", \"hash\": ");
             put_hash(f, pair_hashes[pair]);
             fprintf(f, ", \"image_hashes\": [");

@@ -6,6 +6,8 @@
 
 #include "bake/bake_internal.h"
 
+#include <stdio.h>
+
 /* One texture file of a bake. */
 typedef struct pb_bake_file {
     char *path; /* relative to the output directory */
@@ -35,6 +37,9 @@ typedef struct pb_bake_manifest_quad {
     size_t *files; /* per variable */
     size_t file_count;
 } pb_bake_manifest_quad;
+
+/* Writes `s` as a JSON string (quoted, escaped). */
+void pb_bake_json_string(FILE *f, const char *s);
 
 typedef struct pb_bake_manifest_writer pb_bake_manifest_writer;
 

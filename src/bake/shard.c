@@ -12,6 +12,7 @@
  * temporary directory and appears only with the atomic swap. */
 #define _POSIX_C_SOURCE 200809L
 #include "bake/shard.h"
+#include "bake/manifest.h"
 #include "core/checked.h"
 
 #include <cjson/cJSON.h>
@@ -130,20 +131,6 @@ static int index_of(const char *const *names, const char *name)
 
 /* ---- writing -------------------------------------------------------------- */
 
-static void put_string(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
-        if (*p == '"' || *p == '\\')
-            fprintf(f, "\\%c", *p);
-        else if (*p < 0x20)
-            fprintf(f, "\\u%04x", *p);
-        else
-            fputc(*p, f);
-    }
-    fputc('"', f);
-}
-
 pb_result pb_bake_shard_write(const char *path, const pb_bake_shard_desc *d, pb_error *err)
 {
     FILE *f = fopen(path, "w");
@@ -157,7 +144,7 @@ pb_result pb_bake_shard_write(const char *path, const pb_bake_shard_desc *d, pb_
             PB_BAKE_SHARD_VERSION, pb_version_string());
     fprintf(f, "\"shard\": %u,\n\"shards\": %u,\n\"scene\": ", (unsigned)o->shard_index,
             (unsigned)o->shard_count);
-    put_string(f, d->scene_path ? d->scene_path : "");
+    pb_bake_json_string(f, d->scene_path ? d->scene_path : "");
     fprintf(f, ",\n\"scene_hash\": \"%s\",\n", hash);
     fprintf(f,
             "\"options\": {\"layout\": \"%s\", \"format\": \"%s\", \"sample\": \"%s\", "
@@ -168,7 +155,7 @@ pb_result pb_bake_shard_write(const char *path, const pb_bake_shard_desc *d, pb_
             name_of(compression_names, (int)o->compression), o->zip_level,
             (unsigned)o->max_resolution, (unsigned)o->probe_rate);
     if (o->layout == PB_BAKE_LAYOUT_PERQUAD)
-        put_string(f, o->pattern);
+        pb_bake_json_string(f, o->pattern);
     else
         fprintf(f, "null");
     fprintf(f, "},\n\"stored_data\": \"%s\",\n", name_of(data_names, (int)d->stored_data));
@@ -179,7 +166,7 @@ pb_result pb_bake_shard_write(const char *path, const pb_bake_shard_desc *d, pb_
             (unsigned long long)d->total_cost);
     for (size_t s = 0; s < d->subdiv_count; s++) {
         fprintf(f, "%s\n {\"subdiv\": ", s ? "," : "");
-        put_string(f, d->subdiv_names[s]);
+        pb_bake_json_string(f, d->subdiv_names[s]);
         fprintf(f, ", \"ptex\": [");
         for (size_t i = 0; i < d->ptex_counts[s]; i++)
             fprintf(f, "%s%s%u", i ? "," : "", i && i % 16 == 0 ? "\n  " : "",

@@ -3,8 +3,12 @@
 #define _POSIX_C_SOURCE 200809L
 #include "bake_progress.h"
 
+#include "cli_util.h"
+#include "commands.h"
+
 #include "../../src/core/names.h" /* header-only: the library's counted nouns ("1 quad") */
 
+#include <signal.h>
 #include <stdio.h>
 #include <string.h>
 #include <unistd.h>
@@ -80,4 +84,53 @@ void pb_bake_progress_finish(pb_bake_progress *p)
     if (p->line_open)
         fprintf(stderr, "\r%-79s\r", "");
     p->line_open = 0;
+}
+
+static volatile sig_atomic_t interrupted = 0;
+
+static void on_signal(int sig)
+{
+    interrupted = sig;
+}
+
+void pb_bake_raise(int sig)
+{
+    if (sig) {
+        signal(sig, SIG_DFL);
+        raise(sig);
+    }
+}
+
+int pb_bake_run_cancellable(const pb_scene *scene, pb_bake_options *options, const char *out_dir,
+                            const char *prefix, int quiet, pb_bake_stats *stats, int *late_signal)
+{
+    pb_error err;
+    pb_error_clear(&err);
+    pb_bake_progress ps;
+    pb_bake_progress_init(&ps, prefix, quiet);
+    struct sigaction sa, old_int, old_term;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+    options->abort_flag = &interrupted;
+    pb_result r = pb_bake_run(scene, options, out_dir, pb_bake_progress_report, &ps, stats, &err);
+    sigaction(SIGINT, &old_int, NULL);
+    sigaction(SIGTERM, &old_term, NULL);
+    pb_bake_progress_finish(&ps);
+    *late_signal = 0;
+    if (r == PB_OK) {
+        *late_signal = (int)interrupted;
+        return PB_EXIT_OK;
+    }
+    int status = pb_report_error(&err);
+    if (interrupted) { /* cleaned up: now end as the signal asked */
+        pb_bake_raise((int)interrupted);
+        /* still here only if the signal is blocked: exit as a shell reports
+         * a death by it, so a cancel is not read as bad input */
+        if (r == PB_ERR_CANCELLED)
+            status = 128 + (int)interrupted;
+    }
+    return status;
 }

@@ -22,4 +22,17 @@ void pb_bake_progress_report(void *user, const pb_bake_stats *stats);
 /* Clears the terminal line, if one is open. */
 void pb_bake_progress_finish(pb_bake_progress *progress);
 
+/* pb_bake_run as `paintbake bake` and `paintbake merge` run it: progress on
+ * standard error as above, and SIGINT / SIGTERM turned into a cancellation
+ * (options->abort_flag): the bake removes its temporary files, then the
+ * process ends by that signal.  Returns PB_EXIT_OK with *stats filled, or
+ * the exit status after printing the error.  On success *late_signal is a
+ * signal that came too late to cancel (0 if none): the caller prints its
+ * summary, then calls pb_bake_raise(*late_signal). */
+int pb_bake_run_cancellable(const pb_scene *scene, pb_bake_options *options, const char *out_dir,
+                            const char *prefix, int quiet, pb_bake_stats *stats, int *late_signal);
+
+/* Ends the process by `sig` (default action) when it is non-zero. */
+void pb_bake_raise(int sig);
+
 #endif

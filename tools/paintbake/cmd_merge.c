@@ -9,7 +9,7 @@
  * shaded (pb_bake_run with source_dirs and PB_BAKE_SOURCES_ONLY): the plan,
  * the files, the manifest and the atomic swap are the one-machine bake's
  * own, which is what makes the result identical.  Signals cancel as in
- * `paintbake bake`. */
+ * `paintbake bake` (pb_bake_run_cancellable). */
 #define _POSIX_C_SOURCE 200809L
 #include "bake_progress.h"
 #include "cli_util.h"
@@ -18,7 +18,6 @@
 #include <paintbake/bake.h>
 #include <paintbake/paintbake.h>
 #include <paintbake/scene.h>
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -97,13 +96,6 @@ static int parse_options(int argc, char **argv, merge_cli *o)
     return PB_EXIT_OK;
 }
 
-static volatile sig_atomic_t interrupted = 0;
-
-static void on_signal(int sig)
-{
-    interrupted = sig;
-}
-
 int pb_cmd_merge(int argc, char **argv)
 {
     merge_cli o;
@@ -130,36 +122,16 @@ int pb_cmd_merge(int argc, char **argv)
     options.source_dirs = o.shards;
     options.source_count = o.shard_count;
     options.flags = PB_BAKE_SOURCES_ONLY;
-    options.abort_flag = &interrupted;
-
-    pb_bake_progress ps;
-    pb_bake_progress_init(&ps, "paintbake merge", o.quiet);
     pb_bake_stats stats;
-    struct sigaction sa, old_int, old_term;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int);
-    sigaction(SIGTERM, &sa, &old_term);
-    pb_result r =
-        pb_bake_run(scene, &options, o.out_dir, pb_bake_progress_report, &ps, &stats, &err);
-    sigaction(SIGINT, &old_int, NULL);
-    sigaction(SIGTERM, &old_term, NULL);
-    pb_bake_progress_finish(&ps);
+    int late_signal = 0;
+    status = pb_bake_run_cancellable(scene, &options, o.out_dir, "paintbake merge", o.quiet, &stats,
+                                     &late_signal);
     pb_scene_destroy(scene);
     const uint32_t shard_count = set.shard_count;
     pb_bake_shard_set_free(&set);
     free(o.shards);
-    if (r != PB_OK) {
-        status = pb_report_error(&err);
-        if (interrupted) {
-            signal(interrupted, SIG_DFL);
-            raise(interrupted);
-            if (r == PB_ERR_CANCELLED)
-                status = 128 + (int)interrupted;
-        }
+    if (status != PB_EXIT_OK)
         return status;
-    }
     printf("merged %u shards: %zu quads into %zu files, %llu bytes, %.2f s (reading %.2f s)\n",
            (unsigned)shard_count, stats.quads_reused, stats.file_count,
            (unsigned long long)stats.bytes, stats.seconds, stats.reuse_seconds);
@@ -167,5 +139,6 @@ int pb_cmd_merge(int argc, char **argv)
         fprintf(stderr, "paintbake merge: cannot write the summary\n");
         return PB_EXIT_FAILURE;
     }
+    pb_bake_raise(late_signal);
     return PB_EXIT_OK;
 }
