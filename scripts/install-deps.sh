@@ -4,7 +4,7 @@
 # As root it runs apt-get; otherwise it prints the exact line to run and fails.
 set -eu
 build_pkgs="cmake make gcc g++ pkg-config zlib1g-dev libpng-dev libtiff-dev libopenexr-dev libcjson-dev"
-test_pkgs="libosd-dev openimageio-tools libopenimageio-dev libtiff-tools openexr clang libclang-rt-14-dev cppcheck clang-tidy clang-format"
+test_pkgs="libosd-dev openimageio-tools libopenimageio-dev libtiff-tools openexr clang libclang-rt-14-dev cppcheck clang-tidy clang-format slurm-wlm munge"
 want="$build_pkgs"
 [ "${1:-build}" = test ] && want="$want $test_pkgs"
 missing=""

@@ -11,6 +11,7 @@ int pb_cmd_eval(int argc, char **argv);
 int pb_cmd_views(int argc, char **argv);
 int pb_cmd_bake(int argc, char **argv);
 int pb_cmd_merge(int argc, char **argv);
+int pb_cmd_farm(int argc, char **argv);
 int pb_cmd_sample(int argc, char **argv);
 int pb_cmd_info(int argc, char **argv);
 int pb_cmd_render(int argc, char **argv);

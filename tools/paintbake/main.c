@@ -19,6 +19,7 @@ static const command commands[] = {
     {"views", pb_cmd_views, "render every view of a scene grey-shaded, to paint over"},
     {"bake", pb_cmd_bake, "bake a scene's projection paint into per-quad mipmapped texture files"},
     {"merge", pb_cmd_merge, "join the shards of a farm bake into the one-machine bake, exactly"},
+    {"farm", pb_cmd_farm, "bake a scene on a Slurm cluster: shard tasks, then a merge job"},
     {"sample", pb_cmd_sample, "print baked paint of a subdiv in 'paintbake eval' format"},
     {"info", pb_cmd_info, "describe a bake or one of its texture files"},
     {"render", pb_cmd_render, "render a preview of live or baked paint (PNG or EXR)"},
