@@ -65,7 +65,7 @@ diff -r "$TMP/plain" "$TMP/farm" >/dev/null && echo "# farm = plain, byte for by
 awk -v a="$t0" -v b="$t1" -v n="$N" 'BEGIN { printf "%-22s %8.2f        -\n", "farm --slurm " n " tasks", b - a }'
 # the timeline in slurmctld's log: submission, each start and end, ms resolution
 echo "# slurmctld timeline (s after the shard job's submission):"
-awk '/_slurm_rpc_submit_batch_job|sched: Allocate|backfill: Started|_job_complete: .* done/ {
+awk '/_slurm_rpc_submit_batch_job|Allocate JobId|Started JobId|_job_complete: .* done/ {
         t = substr($1, 2, 23); split(t, d, "T"); split(d[2], h, ":")
         s = h[1] * 3600 + h[2] * 60 + h[3]; if (t0 == "") t0 = s
         sub(/^\[[^]]*\] /, ""); printf "  %7.2f  %s\n", s - t0, $0 }' "$CLUSTER/slurmctld.log"

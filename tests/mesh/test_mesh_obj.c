@@ -84,10 +84,10 @@ static void expect_error(const char *text, pb_result code, long line, const char
     expect_error_sized(text, strlen(text), NULL, code, line, phrase, phrase2);
 }
 
-static pb_mesh *read_shared(const char *name, warnings *w)
+static pb_mesh *read_test_mesh(const char *name, warnings *w)
 {
     char path[1024];
-    snprintf(path, sizeof path, "%s/%s", PB_SHARED_MESHES, name);
+    snprintf(path, sizeof path, "%s/%s", PB_TEST_MESHES, name);
     pb_mesh_read_options options = {0};
     memset(w, 0, sizeof *w);
     options.diagnostics.warning = record_warning;
@@ -133,11 +133,11 @@ static bool default_settings_except(const pb_mesh *m, int boundary_tag, int meth
 {
     const pb_mesh_settings *s = &m->settings;
     return (boundary_tag || (s->boundary == PB_BOUNDARY_EDGE_AND_CORNER &&
-                             s->boundary_source == PB_SETTING_DEFAULT)) &&
+                             !(m->settings_stated & PB_MESH_STATED_BOUNDARY))) &&
            (method_tag || (s->crease_method == PB_CREASE_UNIFORM &&
-                           s->crease_method_source == PB_SETTING_DEFAULT)) &&
-           (triangles_tag ||
-            (s->triangles == PB_TRIANGLES_CATMARK && s->triangles_source == PB_SETTING_DEFAULT));
+                           !(m->settings_stated & PB_MESH_STATED_CREASE_METHOD))) &&
+           (triangles_tag || (s->triangles == PB_TRIANGLES_CATMARK &&
+                              !(m->settings_stated & PB_MESH_STATED_TRIANGLES)));
 }
 
 /* ---- the shared meshes ---- */
@@ -145,7 +145,7 @@ static bool default_settings_except(const pb_mesh *m, int boundary_tag, int meth
 PB_TEST(shared_cube)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_cube.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_cube.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 8 && m->face_count == 6);
@@ -191,7 +191,7 @@ static int count_edges_with_faces(const pb_mesh *m, int min_faces)
 PB_TEST(shared_fan_nonmanifold)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_fan.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_fan.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 22 && m->face_count == 13);
@@ -200,10 +200,10 @@ PB_TEST(shared_fan_nonmanifold)
     PB_CHECK(vertex_is(m, 21, 1.0, -0.5, -1.0));
     PB_CHECK(face_is(m, 0, (const uint32_t[]){0, 1, 9, 2}, 4));
     PB_CHECK(face_is(m, 12, (const uint32_t[]){11, 10, 20, 21}, 4));
-    /* Issue 2: catmark_fan has four non-manifold edges (three faces each). */
+    /* catmark_fan has four non-manifold edges (three faces each). */
     PB_CHECK(count_edges_with_faces(m, 3) == 4);
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_EDGE_AND_CORNER);
-    PB_CHECK(m->settings.boundary_source == PB_SETTING_TAG);
+    PB_CHECK((m->settings_stated & PB_MESH_STATED_BOUNDARY));
     PB_CHECK(default_settings_except(m, 1, 0, 0));
     PB_CHECK(m->crease_count == 0 && m->corner_count == 0 && m->hole_count == 0);
     PB_CHECK(w.count == 0);
@@ -213,7 +213,7 @@ PB_TEST(shared_fan_nonmanifold)
 PB_TEST(shared_pyramid_creases0)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_pyramid_creases0.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_pyramid_creases0.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 5 && m->face_count == 5);
@@ -231,7 +231,7 @@ PB_TEST(shared_pyramid_creases0)
     }
     PB_CHECK(m->corner_count == 0 && m->hole_count == 0);
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_EDGE_ONLY);
-    PB_CHECK(m->settings.boundary_source == PB_SETTING_TAG);
+    PB_CHECK((m->settings_stated & PB_MESH_STATED_BOUNDARY));
     PB_CHECK(default_settings_except(m, 1, 0, 0));
     pb_mesh_destroy(m);
 }
@@ -239,7 +239,7 @@ PB_TEST(shared_pyramid_creases0)
 PB_TEST(shared_smoothtris0)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_smoothtris0.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_smoothtris0.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 42 && m->face_count == 80);
@@ -249,7 +249,7 @@ PB_TEST(shared_smoothtris0)
     PB_CHECK(face_is(m, 0, (const uint32_t[]){0, 1, 20}, 3));
     PB_CHECK(face_is(m, 79, (const uint32_t[]){39, 20, 41}, 3));
     PB_CHECK(m->settings.triangles == PB_TRIANGLES_CATMARK);
-    PB_CHECK(m->settings.triangles_source == PB_SETTING_TAG);
+    PB_CHECK((m->settings_stated & PB_MESH_STATED_TRIANGLES));
     PB_CHECK(default_settings_except(m, 0, 0, 1));
     PB_CHECK(m->crease_count == 0 && m->corner_count == 0 && m->hole_count == 0);
     pb_mesh_destroy(m);
@@ -258,7 +258,7 @@ PB_TEST(shared_smoothtris0)
 PB_TEST(shared_tent)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_tent.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_tent.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 16 && m->face_count == 9);
@@ -268,7 +268,7 @@ PB_TEST(shared_tent)
     PB_CHECK(face_is(m, 0, (const uint32_t[]){0, 1, 5, 4}, 4));
     PB_CHECK(face_is(m, 8, (const uint32_t[]){10, 11, 15, 14}, 4));
     PB_CHECK(m->settings.boundary == PB_BOUNDARY_EDGE_ONLY);
-    PB_CHECK(m->settings.boundary_source == PB_SETTING_TAG);
+    PB_CHECK((m->settings_stated & PB_MESH_STATED_BOUNDARY));
     PB_CHECK(default_settings_except(m, 1, 0, 0));
     PB_CHECK(m->crease_count == 0 && m->corner_count == 0 && m->hole_count == 0);
     pb_mesh_destroy(m);
@@ -277,7 +277,7 @@ PB_TEST(shared_tent)
 PB_TEST(shared_torus)
 {
     warnings w;
-    pb_mesh *m = read_shared("catmark_torus.obj", &w);
+    pb_mesh *m = read_test_mesh("catmark_torus.obj", &w);
     if (!m)
         return;
     PB_CHECK(m->vertex_count == 32 && m->face_count == 32);
@@ -524,9 +524,9 @@ PB_TEST(tag_settings)
         int b = strstr(cases[i].tag, "interpolateboundary") != NULL;
         int c = strstr(cases[i].tag, "creasemethod") != NULL;
         int t = strstr(cases[i].tag, "smoothtriangles") != NULL;
-        PB_CHECK(m->settings.boundary_source == (b ? PB_SETTING_TAG : PB_SETTING_DEFAULT));
-        PB_CHECK(m->settings.crease_method_source == (c ? PB_SETTING_TAG : PB_SETTING_DEFAULT));
-        PB_CHECK(m->settings.triangles_source == (t ? PB_SETTING_TAG : PB_SETTING_DEFAULT));
+        PB_CHECK(!!(m->settings_stated & PB_MESH_STATED_BOUNDARY) == b);
+        PB_CHECK(!!(m->settings_stated & PB_MESH_STATED_CREASE_METHOD) == c);
+        PB_CHECK(!!(m->settings_stated & PB_MESH_STATED_TRIANGLES) == t);
         pb_mesh_destroy(m);
     }
 }
@@ -827,6 +827,36 @@ PB_TEST(err_line_numbers_after_continuation)
                  "unparsable number", "'x'");
 }
 
+/* Options carry their size: 0 and sizeof mean this version's struct; any
+ * other size is refused by both readers before anything is read, with the
+ * struct named, so a caller built against other headers fails clearly. */
+PB_TEST(read_options_struct_size)
+{
+    static const char text[] = "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n";
+    pb_mesh_read_options options = {0};
+    pb_mesh *m = NULL;
+    pb_error err;
+    PB_CHECK(pb_mesh_parse_obj(text, sizeof text - 1, "tri.obj", &options, &m, &err) == PB_OK);
+    PB_CHECK(m && m->face_count == 1);
+    pb_mesh_destroy(m);
+    options.struct_size = sizeof options;
+    PB_CHECK(pb_mesh_parse_obj(text, sizeof text - 1, "tri.obj", &options, &m, &err) == PB_OK);
+    pb_mesh_destroy(m);
+    const size_t bad[] = {1, sizeof options - 1, sizeof options + 8};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        options.struct_size = bad[i];
+        m = (pb_mesh *)1;
+        PB_CHECK(pb_mesh_parse_obj(text, sizeof text - 1, "tri.obj", &options, &m, &err) ==
+                 PB_ERR_INVALID_ARGUMENT);
+        PB_CHECK(m == NULL);
+        PB_CHECK_STR_CONTAINS(err.message, "pb_mesh_read_options.struct_size");
+        PB_CHECK(strcmp(err.where, "pb_mesh_read_options.struct_size") == 0);
+        /* the file reader checks before it opens the file */
+        PB_CHECK(pb_mesh_read_obj("/nonexistent/none.obj", &options, &m, &err) ==
+                 PB_ERR_INVALID_ARGUMENT);
+    }
+}
+
 PB_TEST(read_obj_errors)
 {
     pb_mesh *m = (pb_mesh *)1;
@@ -835,10 +865,10 @@ PB_TEST(read_obj_errors)
     PB_CHECK(m == NULL);
     PB_CHECK(strcmp(err.file, "/nonexistent/dir/none.obj") == 0 && err.line == 0);
     PB_CHECK_STR_CONTAINS(err.message, "No such file");
-    PB_CHECK(pb_mesh_read_obj(PB_SHARED_MESHES, NULL, &m, &err) == PB_ERR_IO); /* a directory */
+    PB_CHECK(pb_mesh_read_obj(PB_TEST_MESHES, NULL, &m, &err) == PB_ERR_IO); /* a directory */
 
     char path[1024];
-    snprintf(path, sizeof path, "%s/catmark_cube.obj", PB_SHARED_MESHES);
+    snprintf(path, sizeof path, "%s/catmark_cube.obj", PB_TEST_MESHES);
     pb_mesh_read_options options = {0};
     options.limits.max_file_bytes = 1000; /* the file has 1527 bytes */
     PB_CHECK(pb_mesh_read_obj(path, &options, &m, &err) == PB_ERR_LIMIT);

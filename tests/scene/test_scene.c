@@ -331,12 +331,17 @@ PB_TEST(valid_scene_values)
 
     /* Lookups. */
     size_t idx = 99;
-    PB_CHECK(pb_scene_variable_index(scene, "Ks", &idx, &err) == PB_OK && idx == 1);
-    PB_CHECK(pb_scene_variable_index(scene, "Cs", &idx, &err) == PB_OK && idx == 0);
-    PB_CHECK(pb_scene_subdiv_index(scene, "plane", &idx, &err) == PB_OK && idx == 0);
-    PB_CHECK(pb_scene_variable_index(scene, "Kd", &idx, &err) == PB_ERR_NOT_FOUND);
-    PB_CHECK_STR_CONTAINS(err.message, "no variable named 'Kd'");
-    PB_CHECK(pb_scene_subdiv_index(scene, "spot", &idx, NULL) == PB_ERR_NOT_FOUND);
+    PB_CHECK(pb_scene_find_variable(scene, "Ks", &idx, &err) == PB_OK && idx == 1);
+    PB_CHECK(pb_scene_find_variable(scene, "Cs", &idx, &err) == PB_OK && idx == 0);
+    PB_CHECK(pb_scene_find_subdiv(scene, "plane", &idx, &err) == PB_OK && idx == 0);
+    PB_CHECK(pb_scene_find_variable(scene, "Kd", &idx, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK(strcmp(err.message, "no variable named 'Kd' (the scene has: Cs, Ks)") == 0);
+    PB_CHECK(pb_scene_find_subdiv(scene, "spot", &idx, NULL) == PB_ERR_NOT_FOUND);
+    /* the shape every find-by-name call shares: NULL is the caller's fault */
+    PB_CHECK(pb_scene_find_subdiv(scene, NULL, &idx, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(strcmp(err.message, "pb_scene_find_subdiv: NULL argument") == 0);
+    PB_CHECK(pb_scene_find_variable(scene, "Cs", NULL, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(pb_scene_find_variable(NULL, "Cs", &idx, &err) == PB_ERR_INVALID_ARGUMENT);
     pb_scene_destroy(scene);
     pb_scene_destroy(NULL);
     remove_fixture();
@@ -445,7 +450,7 @@ PB_TEST(shared_mesh_scaled_pose)
 {
     make_fixture();
     char path[512];
-    snprintf(path, sizeof path, "%s/catmark_cube.obj", PB_SHARED_MESHES);
+    snprintf(path, sizeof path, "%s/catmark_cube.obj", PB_TEST_MESHES);
     pb_mesh *cube = NULL;
     pb_error err;
     PB_CHECK(pb_mesh_read_obj(path, NULL, &cube, &err) == PB_OK);
@@ -471,7 +476,7 @@ PB_TEST(shared_mesh_scaled_pose)
              " \"subdivs\": [{\"name\": \"cube\", \"mesh\": \"%s/catmark_cube.obj\",\n"
              "   \"poses\": [{\"name\": \"ref\", \"views\": []},\n"
              "             {\"name\": \"big\", \"mesh\": \"cube2.obj\", \"views\": []}]}]}\n",
-             PB_SHARED_MESHES);
+             PB_TEST_MESHES);
     pb_scene *scene = NULL;
     pb_result r = read_scene_text(text, NULL, &scene, &err);
     if (r != PB_OK) {
@@ -693,7 +698,7 @@ PB_TEST(error_topology_mismatch)
                  PB_ERR_INVALID_INPUT, "face 1 has 3 vertices, in the subdiv's mesh 4");
 }
 
-/* The brief's example message, exactly: pose 1 gets four views. */
+/* The documented example message, exactly: pose 1 gets four views. */
 PB_TEST(error_fov_out_of_range)
 {
     const char *views =

@@ -13,7 +13,7 @@
 #include <string.h>
 #include <unistd.h>
 
-void pb_bake_progress_init(pb_bake_progress *p, const char *prefix, int quiet)
+void cli_bake_progress_init(cli_bake_progress *p, const char *prefix, int quiet)
 {
     memset(p, 0, sizeof *p);
     p->prefix = prefix;
@@ -42,9 +42,9 @@ static const char *stage_name(pb_bake_stage s)
     }
 }
 
-void pb_bake_progress_report(void *user, const pb_bake_stats *s)
+void cli_bake_progress_report(void *user, const pb_bake_stats *s)
 {
-    pb_bake_progress *p = user;
+    cli_bake_progress *p = user;
     if (p->quiet || s->stage == PB_BAKE_STAGE_DONE)
         return;
     if (s->seconds - p->last_print < (p->tty ? 0.2 : 5.0))
@@ -79,7 +79,7 @@ void pb_bake_progress_report(void *user, const pb_bake_stats *s)
     fflush(stderr);
 }
 
-void pb_bake_progress_finish(pb_bake_progress *p)
+void cli_bake_progress_finish(cli_bake_progress *p)
 {
     if (p->line_open)
         fprintf(stderr, "\r%-79s\r", "");
@@ -93,7 +93,7 @@ static void on_signal(int sig)
     interrupted = sig;
 }
 
-void pb_bake_raise(int sig)
+void cli_bake_raise(int sig)
 {
     if (sig) {
         signal(sig, SIG_DFL);
@@ -101,13 +101,13 @@ void pb_bake_raise(int sig)
     }
 }
 
-int pb_bake_run_cancellable(const pb_scene *scene, pb_bake_options *options, const char *out_dir,
-                            const char *prefix, int quiet, pb_bake_stats *stats, int *late_signal)
+int cli_bake_run_cancellable(const pb_scene *scene, pb_bake_options *options, const char *out_dir,
+                             const char *prefix, int quiet, pb_bake_stats *stats, int *late_signal)
 {
     pb_error err;
     pb_error_clear(&err);
-    pb_bake_progress ps;
-    pb_bake_progress_init(&ps, prefix, quiet);
+    cli_bake_progress ps;
+    cli_bake_progress_init(&ps, prefix, quiet);
     struct sigaction sa, old_int, old_term;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
@@ -115,18 +115,18 @@ int pb_bake_run_cancellable(const pb_scene *scene, pb_bake_options *options, con
     sigaction(SIGINT, &sa, &old_int);
     sigaction(SIGTERM, &sa, &old_term);
     options->abort_flag = &interrupted;
-    pb_result r = pb_bake_run(scene, options, out_dir, pb_bake_progress_report, &ps, stats, &err);
+    pb_result r = pb_bake_run(scene, options, out_dir, cli_bake_progress_report, &ps, stats, &err);
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
-    pb_bake_progress_finish(&ps);
+    cli_bake_progress_finish(&ps);
     *late_signal = 0;
     if (r == PB_OK) {
         *late_signal = (int)interrupted;
-        return PB_EXIT_OK;
+        return CLI_EXIT_OK;
     }
-    int status = pb_report_error(&err);
+    int status = cli_report_error(&err);
     if (interrupted) { /* cleaned up: now end as the signal asked */
-        pb_bake_raise((int)interrupted);
+        cli_bake_raise((int)interrupted);
         /* still here only if the signal is blocked: exit as a shell reports
          * a death by it, so a cancel is not read as bad input */
         if (r == PB_ERR_CANCELLED)

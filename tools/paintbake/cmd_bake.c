@@ -9,7 +9,7 @@
  * SIGINT and SIGTERM only set a flag the library polls (options.abort_flag):
  * the bake then fails through its normal error path, which removes its
  * temporary directory, and the signal is raised again with its default
- * action so the caller sees how the process ended (pb_bake_run_cancellable,
+ * action so the caller sees how the process ended (cli_bake_run_cancellable,
  * bake_progress.c, which `paintbake merge` shares). */
 #define _POSIX_C_SOURCE 200809L
 #include "bake_args.h"
@@ -29,7 +29,7 @@
 static void print_help(FILE *out)
 {
     fprintf(out,
-            "usage: paintbake bake SCENE.json -o OUT " PB_BAKE_ARGS_USAGE "\n"
+            "usage: paintbake bake SCENE.json -o OUT " CLI_BAKE_ARGS_USAGE "\n"
             "        [--threads N] [--incremental] [--shard I/N] [--quiet]\n"
             "\n"
             "Bakes the live projection paint of every subdiv and variable of the scene into\n"
@@ -42,7 +42,7 @@ static void print_help(FILE *out)
             "options:\n"
             "  -o, --output OUT   the output directory (required): new, empty, or a previous\n"
             "                     bake\n");
-    pb_bake_args_help(out);
+    cli_bake_args_help(out);
     fprintf(out,
             "  --threads N        worker threads (default: all %u cores); the files are\n"
             "                     identical for every N\n"
@@ -58,7 +58,7 @@ static void print_help(FILE *out)
             "the scene cannot be read or the bake fails, 2 on a usage error.  SIGINT or\n"
             "SIGTERM cancels the bake: its temporary files are removed, then the process\n"
             "ends by that signal.\n",
-            pb_cpu_count());
+            cli_cpu_count());
 }
 
 typedef struct bake_cli {
@@ -70,67 +70,68 @@ typedef struct bake_cli {
 static int parse_options(int argc, char **argv, bake_cli *o)
 {
     memset(o, 0, sizeof *o);
-    o->options.thread_count = pb_cpu_count();
-    pb_bake_args bake;
-    pb_bake_args_init(&bake, &o->options);
-    pb_args args;
-    pb_args_init(&args, "bake", argc, argv);
-    while (pb_args_next(&args)) {
+    o->options.thread_count = cli_cpu_count();
+    cli_bake_args bake;
+    cli_bake_args_init(&bake, &o->options);
+    cli_args args;
+    cli_args_init(&args, "bake", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_value(&args, "--output", &value) ||
+                   cli_args_value(&args, "-o", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--output: empty directory name");
+                cli_usage_error(&args, "--output: empty directory name");
             o->out_dir = value;
-        } else if (pb_bake_args_match(&args, &bake)) {
+        } else if (cli_bake_args_match(&args, &bake)) {
             /* set, or a usage error */
-        } else if (pb_args_value(&args, "--shard", &value)) {
+        } else if (cli_args_value(&args, "--shard", &value)) {
             if (value &&
-                pb_parse_shard(value, &o->options.shard_index, &o->options.shard_count) != 0)
-                pb_usage_error(&args,
-                               "--shard: '%s' is not I/N with 0 <= I < N (shards are numbered "
-                               "from 0)",
-                               value);
-        } else if (pb_args_threads(&args, &o->options.thread_count)) {
+                cli_parse_shard(value, &o->options.shard_index, &o->options.shard_count) != 0)
+                cli_usage_error(&args,
+                                "--shard: '%s' is not I/N with 0 <= I < N (shards are numbered "
+                                "from 0)",
+                                value);
+        } else if (cli_args_threads(&args, &o->options.thread_count)) {
             /* set, or a usage error */
-        } else if (pb_args_flag(&args, "--incremental")) {
+        } else if (cli_args_flag(&args, "--incremental")) {
             o->options.flags |= PB_BAKE_INCREMENTAL;
-        } else if (pb_args_flag(&args, "--quiet") || pb_args_flag(&args, "-q")) {
+        } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
-        } else if (pb_args_positional(&args, "scene", &o->scene_path)) {
+        } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->scene_path)
-        return pb_usage_error(&args, "no scene given (usage: paintbake bake SCENE.json -o OUT)");
+        return cli_usage_error(&args, "no scene given (usage: paintbake bake SCENE.json -o OUT)");
     if (!o->out_dir)
-        return pb_usage_error(&args, "-o OUT is required");
-    return pb_bake_args_finish(&args, &bake);
+        return cli_usage_error(&args, "-o OUT is required");
+    return cli_bake_args_finish(&args, &bake);
 }
 
-int pb_cmd_bake(int argc, char **argv)
+int cmd_bake(int argc, char **argv)
 {
     bake_cli o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
 
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
-    if (pb_cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
-        return pb_report_error(&err);
+    if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
+        return cli_report_error(&err);
     pb_bake_stats stats;
     int late_signal = 0;
-    status = pb_bake_run_cancellable(scene, &o.options, o.out_dir, "paintbake bake", o.quiet,
-                                     &stats, &late_signal);
+    status = cli_bake_run_cancellable(scene, &o.options, o.out_dir, "paintbake bake", o.quiet,
+                                      &stats, &late_signal);
     pb_scene_destroy(scene);
-    if (status != PB_EXIT_OK)
+    if (status != CLI_EXIT_OK)
         return status;
     const size_t baked = stats.quad_count - stats.hole_count - stats.quads_other_shards;
     if (o.options.shard_count > 0)
@@ -146,8 +147,8 @@ int pb_cmd_bake(int argc, char **argv)
                                    : 0.0);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake bake: cannot write the summary\n");
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
-    pb_bake_raise(late_signal); /* too late to cancel: the bake is complete; still end as asked */
-    return PB_EXIT_OK;
+    cli_bake_raise(late_signal); /* too late to cancel: the bake is complete; still end as asked */
+    return CLI_EXIT_OK;
 }

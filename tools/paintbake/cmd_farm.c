@@ -35,7 +35,7 @@ static void print_help(FILE *out)
     fprintf(out,
             "usage: paintbake farm SCENE.json -o OUT --slurm [--tasks N] [--partition P]\n"
             "        [--time T] [--cpus-per-task C] [--work DIR] [--dry-run] [--retry-failed]\n"
-            "        [--paintbake PATH] " PB_BAKE_ARGS_USAGE "\n"
+            "        [--paintbake PATH] " CLI_BAKE_ARGS_USAGE "\n"
             "\n"
             "Bakes SCENE into OUT on a Slurm cluster: N array tasks each bake one shard\n"
             "('paintbake bake SCENE --shard I/N', a share of the quads of about equal shading\n"
@@ -58,7 +58,7 @@ static void print_help(FILE *out)
             "  --retry-failed       resubmit the shards of an earlier farm bake into OUT that\n"
             "                       failed (neither complete nor queued), and its merge\n"
             "  --paintbake PATH     the paintbake the nodes run (default: this one)\n");
-    pb_bake_args_help(out);
+    cli_bake_args_help(out);
     fprintf(out, "  -h, --help           print this help and exit\n"
                  "\n"
                  "Prints the job ids, how to follow them and how to retry; the last line reads\n"
@@ -72,7 +72,7 @@ typedef struct farm_cli {
     uint32_t tasks, cpus;
     int slurm, dry_run, retry;
     pb_bake_options options;
-    pb_bake_args bake;
+    cli_bake_args bake;
 } farm_cli;
 
 /* Slurm reads #SBATCH values up to white space, and %-sequences in file
@@ -87,60 +87,61 @@ static int parse_options(int argc, char **argv, farm_cli *o)
     memset(o, 0, sizeof *o);
     o->tasks = 8;
     o->cpus = 1;
-    pb_bake_args_init(&o->bake, &o->options);
-    pb_args args;
-    pb_args_init(&args, "farm", argc, argv);
-    while (pb_args_next(&args)) {
+    cli_bake_args_init(&o->bake, &o->options);
+    cli_args args;
+    cli_args_init(&args, "farm", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_value(&args, "--output", &value) ||
+                   cli_args_value(&args, "-o", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--output: empty directory name");
+                cli_usage_error(&args, "--output: empty directory name");
             o->out_arg = value;
-        } else if (pb_args_flag(&args, "--slurm")) {
+        } else if (cli_args_flag(&args, "--slurm")) {
             o->slurm = 1;
-        } else if (pb_args_value(&args, "--tasks", &value)) {
-            pb_args_u32(&args, "--tasks", value, 1, PB_MAX_SHARDS, &o->tasks);
-        } else if (pb_args_value(&args, "--cpus-per-task", &value)) {
-            pb_args_u32(&args, "--cpus-per-task", value, 1, 1024, &o->cpus);
-        } else if (pb_args_value(&args, "--partition", &value)) {
+        } else if (cli_args_value(&args, "--tasks", &value)) {
+            cli_args_u32(&args, "--tasks", value, 1, CLI_MAX_SHARDS, &o->tasks);
+        } else if (cli_args_value(&args, "--cpus-per-task", &value)) {
+            cli_args_u32(&args, "--cpus-per-task", value, 1, 1024, &o->cpus);
+        } else if (cli_args_value(&args, "--partition", &value)) {
             if (value && (!value[0] || !plain_path(value)))
-                pb_usage_error(&args, "--partition: '%s' is not a partition name", value);
+                cli_usage_error(&args, "--partition: '%s' is not a partition name", value);
             o->partition = value;
-        } else if (pb_args_value(&args, "--time", &value)) {
+        } else if (cli_args_value(&args, "--time", &value)) {
             if (value && (!value[0] || !plain_path(value)))
-                pb_usage_error(&args, "--time: '%s' is not a time limit", value);
+                cli_usage_error(&args, "--time: '%s' is not a time limit", value);
             o->time_limit = value;
-        } else if (pb_args_value(&args, "--work", &value)) {
+        } else if (cli_args_value(&args, "--work", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--work: empty directory name");
+                cli_usage_error(&args, "--work: empty directory name");
             o->work_arg = value;
-        } else if (pb_args_value(&args, "--paintbake", &value)) {
+        } else if (cli_args_value(&args, "--paintbake", &value)) {
             o->paintbake_arg = value;
-        } else if (pb_args_flag(&args, "--dry-run")) {
+        } else if (cli_args_flag(&args, "--dry-run")) {
             o->dry_run = 1;
-        } else if (pb_args_flag(&args, "--retry-failed")) {
+        } else if (cli_args_flag(&args, "--retry-failed")) {
             o->retry = 1;
-        } else if (pb_bake_args_match(&args, &o->bake)) {
+        } else if (cli_bake_args_match(&args, &o->bake)) {
             /* set, or a usage error */
-        } else if (pb_args_positional(&args, "scene", &o->scene_arg)) {
+        } else if (cli_args_positional(&args, "scene", &o->scene_arg)) {
             /* taken, or a second one refused */
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->scene_arg)
-        return pb_usage_error(&args,
-                              "no scene given (usage: paintbake farm SCENE.json -o OUT --slurm)");
+        return cli_usage_error(&args,
+                               "no scene given (usage: paintbake farm SCENE.json -o OUT --slurm)");
     if (!o->out_arg)
-        return pb_usage_error(&args, "-o OUT is required");
+        return cli_usage_error(&args, "-o OUT is required");
     if (!o->slurm)
-        return pb_usage_error(&args, "choose the farm: --slurm (for other farm managers, run "
-                                     "the shard command lines of docs/farm.md)");
-    return pb_bake_args_finish(&args, &o->bake);
+        return cli_usage_error(&args, "choose the farm: --slurm (for other farm managers, run "
+                                      "the shard command lines of docs/farm.md)");
+    return cli_bake_args_finish(&args, &o->bake);
 }
 
 /* ---- paths ------------------------------------------------------------- */
@@ -213,7 +214,7 @@ static int check_out(const char *out)
 
 /* ---- submitting -------------------------------------------------------- */
 
-static int write_script(const char *work, const char *name, const pb_text *text, char *path,
+static int write_script(const char *work, const char *name, const cli_text *text, char *path,
                         size_t cap)
 {
     snprintf(path, cap, "%s/%s", work, name);
@@ -228,7 +229,7 @@ static int write_script(const char *work, const char *name, const pb_text *text,
     return 0;
 }
 
-static void print_follow(const pb_farm_plan *plan, const char *scene_arg, unsigned long shards,
+static void print_follow(const cli_farm_plan *plan, const char *scene_arg, unsigned long shards,
                          const char *array, unsigned long merge, const char *dependency)
 {
     printf("  shards  job %lu, array %s: 'paintbake bake --shard I/%u' into %s/shards/\n"
@@ -247,12 +248,12 @@ static void print_follow(const pb_farm_plan *plan, const char *scene_arg, unsign
     printf("farm: shard_job=%lu merge_job=%lu\n", shards, merge);
 }
 
-static int submit(const farm_cli *o, const pb_farm_plan *plan)
+static int submit(const farm_cli *o, const cli_farm_plan *plan)
 {
-    pb_text shard = {0}, merge = {0};
-    pb_farm_shard_script(plan, &shard);
-    pb_farm_merge_script(plan, &merge);
-    int status = PB_EXIT_FAILURE;
+    cli_text shard = {0}, merge = {0};
+    cli_farm_shard_script(plan, &shard);
+    cli_farm_merge_script(plan, &merge);
+    int status = CLI_EXIT_FAILURE;
     if (shard.failed || merge.failed) {
         fprintf(stderr, "paintbake farm: out of memory\n");
     } else if (o->dry_run) {
@@ -261,7 +262,7 @@ static int submit(const farm_cli *o, const pb_farm_plan *plan)
         printf("==> would run <==\nsbatch --parsable %s/shard.sbatch\n"
                "sbatch --parsable --dependency=afterok:<shard job> %s/merge.sbatch\n",
                plan->work, plan->work);
-        status = PB_EXIT_OK;
+        status = CLI_EXIT_OK;
     } else {
         char path[PATH_MAX], merge_path[PATH_MAX], line[128], dependency[64];
         unsigned long shard_job = 0, merge_job = 0;
@@ -275,22 +276,22 @@ static int submit(const farm_cli *o, const pb_farm_plan *plan)
         snprintf(line, sizeof line, "tasks %u", (unsigned)plan->tasks);
         if (ok && write_script(plan->work, "shard.sbatch", &shard, path, sizeof path) == 0 &&
             write_script(plan->work, "merge.sbatch", &merge, merge_path, sizeof merge_path) == 0 &&
-            pb_farm_jobs_append(plan->work, line) == 0 &&
-            pb_farm_sbatch(path, NULL, 0, &shard_job) == 0) {
+            cli_farm_jobs_append(plan->work, line) == 0 &&
+            cli_farm_sbatch(path, NULL, 0, &shard_job) == 0) {
             snprintf(line, sizeof line, "shards %lu 0-%u", shard_job, (unsigned)plan->tasks - 1);
             snprintf(dependency, sizeof dependency, "afterok:%lu", shard_job);
             const char *extra[] = {"--dependency", dependency};
-            if (pb_farm_jobs_append(plan->work, line) == 0 &&
-                pb_farm_sbatch(merge_path, extra, 2, &merge_job) == 0) {
+            if (cli_farm_jobs_append(plan->work, line) == 0 &&
+                cli_farm_sbatch(merge_path, extra, 2, &merge_job) == 0) {
                 snprintf(line, sizeof line, "merge %lu", merge_job);
-                if (pb_farm_jobs_append(plan->work, line) == 0) {
+                if (cli_farm_jobs_append(plan->work, line) == 0) {
                     char array[32];
                     snprintf(array, sizeof array, "0-%u", (unsigned)plan->tasks - 1);
                     printf("paintbake farm: %s into %s as %u shard %s and a merge on Slurm\n",
                            o->scene_arg, plan->out, (unsigned)plan->tasks,
                            plan->tasks == 1 ? "task" : "tasks");
                     print_follow(plan, o->scene_arg, shard_job, array, merge_job, dependency);
-                    status = PB_EXIT_OK;
+                    status = CLI_EXIT_OK;
                 }
             } else {
                 fprintf(stderr,
@@ -300,15 +301,15 @@ static int submit(const farm_cli *o, const pb_farm_plan *plan)
             }
         }
     }
-    pb_text_free(&shard);
-    pb_text_free(&merge);
+    cli_text_free(&shard);
+    cli_text_free(&merge);
     return status;
 }
 
 /* ---- retrying ---------------------------------------------------------- */
 
 typedef struct queue_state {
-    const pb_farm_jobs *jobs;
+    const cli_farm_jobs *jobs;
     unsigned char *queued; /* per shard */
     int merge_queued;
 } queue_state;
@@ -323,19 +324,19 @@ static void on_queued(void *user, unsigned long job, long task, const char *stat
         q->queued[task] = 1;
 }
 
-static int retry(const farm_cli *o, const pb_farm_plan *plan)
+static int retry(const farm_cli *o, const cli_farm_plan *plan)
 {
-    pb_farm_jobs jobs;
-    if (pb_farm_jobs_read(plan->work, &jobs) != 0)
-        return PB_EXIT_FAILURE;
-    unsigned long ids[PB_FARM_MAX_RECORDED_JOBS + 1];
+    cli_farm_jobs jobs;
+    if (cli_farm_jobs_read(plan->work, &jobs) != 0)
+        return CLI_EXIT_FAILURE;
+    unsigned long ids[CLI_FARM_MAX_RECORDED_JOBS + 1];
     memcpy(ids, jobs.shard_jobs, jobs.shard_job_count * sizeof ids[0]);
     ids[jobs.shard_job_count] = jobs.merge_job;
     queue_state q = {&jobs, calloc(jobs.tasks, 1), 0};
-    pb_text failed = {0};
-    if (!q.queued || pb_farm_queue(ids, jobs.shard_job_count + 1, on_queued, &q) != 0) {
+    cli_text failed = {0};
+    if (!q.queued || cli_farm_queue(ids, jobs.shard_job_count + 1, on_queued, &q) != 0) {
         free(q.queued);
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
     size_t failed_count = 0, queued_count = 0;
     for (uint32_t i = 0; i < jobs.tasks; i++) {
@@ -344,19 +345,19 @@ static int retry(const farm_cli *o, const pb_farm_plan *plan)
         if (q.queued[i])
             queued_count++;
         else if (!is_file(dir, PB_BAKE_SHARD_FILE)) {
-            pb_text_printf(&failed, "%s%u", failed_count ? "," : "", (unsigned)i);
+            cli_text_printf(&failed, "%s%u", failed_count ? "," : "", (unsigned)i);
             failed_count++;
         }
     }
     free(q.queued);
     /* a C string from here on ("" when nothing failed) */
-    pb_text_append(&failed, "", 1);
+    cli_text_append(&failed, "", 1);
     if (failed.failed) {
-        pb_text_free(&failed);
+        cli_text_free(&failed);
         fprintf(stderr, "paintbake farm: out of memory\n");
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
-    int status = PB_EXIT_OK;
+    int status = CLI_EXIT_OK;
     if (failed_count == 0 && (queued_count || q.merge_queued)) {
         printf("paintbake farm: nothing failed: %zu shard %s and %s still queued or running\n",
                queued_count, queued_count == 1 ? "task" : "tasks",
@@ -376,7 +377,7 @@ static int retry(const farm_cli *o, const pb_farm_plan *plan)
         char script[PATH_MAX], line[PATH_MAX], dependency[256], array[64];
         unsigned long shard_job = 0, merge_job = 0;
         snprintf(script, sizeof script, "%s/shard.sbatch", plan->work);
-        status = PB_EXIT_FAILURE;
+        status = CLI_EXIT_FAILURE;
         int ok = 1;
         /* the merge waits for the new tasks to succeed, and for the old
          * ones still queued to end (the merge checks them itself) */
@@ -390,9 +391,9 @@ static int retry(const farm_cli *o, const pb_farm_plan *plan)
             char *spec = NULL, *record = NULL;
             ok = asprintf(&spec, "--array=%s", failed.data) >= 0;
             const char *extra[] = {spec};
-            ok = ok && pb_farm_sbatch(script, extra, 1, &shard_job) == 0;
+            ok = ok && cli_farm_sbatch(script, extra, 1, &shard_job) == 0;
             ok = ok && asprintf(&record, "shards %lu %s", shard_job, failed.data) >= 0;
-            ok = ok && pb_farm_jobs_append(plan->work, record) == 0;
+            ok = ok && cli_farm_jobs_append(plan->work, record) == 0;
             free(spec);
             free(record);
             size_t used = strlen(dependency);
@@ -404,14 +405,14 @@ static int retry(const farm_cli *o, const pb_farm_plan *plan)
             snprintf(id, sizeof id, "%lu", jobs.merge_job);
             const char *argv[] = {"scancel", id, NULL};
             char out[64];
-            (void)pb_farm_run(argv, out, sizeof out);
+            (void)cli_farm_run(argv, out, sizeof out);
         }
         if (ok) {
             snprintf(script, sizeof script, "%s/merge.sbatch", plan->work);
             const char *extra[] = {"--dependency", dependency};
-            ok = pb_farm_sbatch(script, extra, dependency[0] ? 2 : 0, &merge_job) == 0;
+            ok = cli_farm_sbatch(script, extra, dependency[0] ? 2 : 0, &merge_job) == 0;
             snprintf(line, sizeof line, "merge %lu", merge_job);
-            ok = ok && pb_farm_jobs_append(plan->work, line) == 0;
+            ok = ok && cli_farm_jobs_append(plan->work, line) == 0;
         }
         if (ok) {
             snprintf(array, sizeof array, "%.60s", failed_count ? failed.data : "(none)");
@@ -419,30 +420,30 @@ static int retry(const farm_cli *o, const pb_farm_plan *plan)
                    failed_count, failed_count == 1 ? "task" : "tasks", (unsigned)jobs.tasks);
             print_follow(plan, o->scene_arg, shard_job, array, merge_job,
                          dependency[0] ? dependency : "none");
-            status = PB_EXIT_OK;
+            status = CLI_EXIT_OK;
         }
     }
-    pb_text_free(&failed);
+    cli_text_free(&failed);
     return status;
 }
 
-int pb_cmd_farm(int argc, char **argv)
+int cmd_farm(int argc, char **argv)
 {
     farm_cli o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK)
-        return status < 0 ? PB_EXIT_OK : status;
+    if (status != CLI_EXIT_OK)
+        return status < 0 ? CLI_EXIT_OK : status;
     char scene[PATH_MAX], self[PATH_MAX];
     if (!realpath(o.scene_arg, scene)) {
         fprintf(stderr, "paintbake farm: %s: %s\n", o.scene_arg, strerror(errno));
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
     /* the scene, its meshes and paint must read before a node tries */
     pb_error err;
     pb_error_clear(&err);
     pb_scene *parsed = NULL;
-    if (pb_cli_read_scene(scene, 0, &parsed, &err) != PB_OK)
-        return pb_report_error(&err);
+    if (cli_read_scene(scene, 0, &parsed, &err) != PB_OK)
+        return cli_report_error(&err);
     pb_scene_destroy(parsed);
     ssize_t len = o.paintbake_arg ? 0 : readlink("/proc/self/exe", self, sizeof self - 1);
     if (o.paintbake_arg ? !realpath(o.paintbake_arg, self) : len <= 0) {
@@ -450,7 +451,7 @@ int pb_cmd_farm(int argc, char **argv)
                 "paintbake farm: cannot find the paintbake binary: %s (give "
                 "--paintbake PATH)\n",
                 strerror(errno));
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
     if (!o.paintbake_arg)
         self[len] = '\0';
@@ -460,7 +461,7 @@ int pb_cmd_farm(int argc, char **argv)
         work = absolute_path("work directory", o.work_arg);
     else if (out && asprintf(&work, "%s.farm", out) < 0)
         work = NULL;
-    status = PB_EXIT_FAILURE;
+    status = CLI_EXIT_FAILURE;
     if (!out || !work) {
         /* message printed */
     } else if (!plain_path(work)) {
@@ -476,7 +477,7 @@ int pb_cmd_farm(int argc, char **argv)
     } else if (!o.retry && check_out(out) != 0) {
         /* message printed */
     } else {
-        pb_farm_plan plan;
+        cli_farm_plan plan;
         memset(&plan, 0, sizeof plan);
         plan.paintbake = self;
         plan.scene = scene;
@@ -494,7 +495,7 @@ int pb_cmd_farm(int argc, char **argv)
     free(work);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake farm: cannot write to standard output\n");
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
     return status;
 }

@@ -9,7 +9,7 @@
  * shaded (pb_bake_run with source_dirs and PB_BAKE_SOURCES_ONLY): the plan,
  * the files, the manifest and the atomic swap are the one-machine bake's
  * own, which is what makes the result identical.  Signals cancel as in
- * `paintbake bake` (pb_bake_run_cancellable). */
+ * `paintbake bake` (cli_bake_run_cancellable). */
 #define _POSIX_C_SOURCE 200809L
 #include "bake_progress.h"
 #include "cli_util.h"
@@ -45,7 +45,7 @@ static void print_help(FILE *out)
             "\n"
             "Prints one summary line on standard output.  Exit status: 0 on success, 1 when a\n"
             "shard or the scene cannot be used or the merge fails, 2 on a usage error.\n",
-            pb_cpu_count());
+            cli_cpu_count());
 }
 
 typedef struct merge_cli {
@@ -59,63 +59,65 @@ typedef struct merge_cli {
 static int parse_options(int argc, char **argv, merge_cli *o)
 {
     memset(o, 0, sizeof *o);
-    o->threads = pb_cpu_count();
+    o->threads = cli_cpu_count();
     o->shards = calloc((size_t)argc + 1, sizeof *o->shards);
     if (!o->shards) {
         fprintf(stderr, "paintbake merge: out of memory\n");
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
-    pb_args args;
-    pb_args_init(&args, "merge", argc, argv);
-    while (pb_args_next(&args)) {
+    cli_args args;
+    cli_args_init(&args, "merge", argc, argv);
+    while (cli_args_next(&args)) {
         const char *value = NULL;
-        if (pb_args_help(&args, print_help)) {
-            return args.failed ? PB_EXIT_USAGE : -1;
-        } else if (pb_args_value(&args, "--output", &value) || pb_args_value(&args, "-o", &value)) {
+        if (cli_args_help(&args, print_help)) {
+            return args.failed ? CLI_EXIT_USAGE : -1;
+        } else if (cli_args_value(&args, "--output", &value) ||
+                   cli_args_value(&args, "-o", &value)) {
             if (value && value[0] == '\0')
-                pb_usage_error(&args, "--output: empty directory name");
+                cli_usage_error(&args, "--output: empty directory name");
             o->out_dir = value;
-        } else if (pb_args_threads(&args, &o->threads)) {
+        } else if (cli_args_threads(&args, &o->threads)) {
             /* set, or a usage error */
-        } else if (pb_args_flag(&args, "--quiet") || pb_args_flag(&args, "-q")) {
+        } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
-        } else if (pb_args_is_positional(&args)) {
+        } else if (cli_args_is_positional(&args)) {
             const char *dir = NULL;
-            if (pb_args_positional(&args, "shard", &dir))
+            if (cli_args_positional(&args, "shard", &dir))
                 o->shards[o->shard_count++] = dir;
         } else {
-            return pb_args_unknown(&args);
+            return cli_args_unknown(&args);
         }
         if (args.failed)
-            return PB_EXIT_USAGE;
+            return CLI_EXIT_USAGE;
     }
     if (!o->shard_count)
-        return pb_usage_error(&args, "no shard given (usage: paintbake merge SHARD_DIR... -o OUT)");
+        return cli_usage_error(&args,
+                               "no shard given (usage: paintbake merge SHARD_DIR... -o OUT)");
     if (!o->out_dir)
-        return pb_usage_error(&args, "-o OUT is required");
-    return PB_EXIT_OK;
+        return cli_usage_error(&args, "-o OUT is required");
+    return CLI_EXIT_OK;
 }
 
-int pb_cmd_merge(int argc, char **argv)
+int cmd_merge(int argc, char **argv)
 {
     merge_cli o;
     int status = parse_options(argc, argv, &o);
-    if (status != PB_EXIT_OK) {
+    if (status != CLI_EXIT_OK) {
         free(o.shards);
-        return status < 0 ? PB_EXIT_OK : status;
+        return status < 0 ? CLI_EXIT_OK : status;
     }
     pb_error err;
     pb_error_clear(&err);
     pb_bake_shard_set set;
     if (pb_bake_shards_check(o.shards, o.shard_count, &set, &err) != PB_OK) {
         free(o.shards);
-        return pb_report_error(&err);
+        return cli_report_error(&err);
     }
     pb_scene *scene = NULL;
-    if (pb_cli_read_scene(set.scene_path, 0, &scene, &err) != PB_OK) {
+    if (cli_read_scene(set.scene_path, 0, &scene, &err) != PB_OK) {
         pb_bake_shard_set_free(&set);
         free(o.shards);
-        return pb_report_error(&err);
+        return cli_report_error(&err);
     }
     pb_bake_options options = set.options;
     options.thread_count = o.threads;
@@ -124,21 +126,21 @@ int pb_cmd_merge(int argc, char **argv)
     options.flags = PB_BAKE_SOURCES_ONLY;
     pb_bake_stats stats;
     int late_signal = 0;
-    status = pb_bake_run_cancellable(scene, &options, o.out_dir, "paintbake merge", o.quiet, &stats,
-                                     &late_signal);
+    status = cli_bake_run_cancellable(scene, &options, o.out_dir, "paintbake merge", o.quiet,
+                                      &stats, &late_signal);
     pb_scene_destroy(scene);
     const uint32_t shard_count = set.shard_count;
     pb_bake_shard_set_free(&set);
     free(o.shards);
-    if (status != PB_EXIT_OK)
+    if (status != CLI_EXIT_OK)
         return status;
     printf("merged %u shards: %zu quads into %zu files, %llu bytes, %.2f s (reading %.2f s)\n",
            (unsigned)shard_count, stats.quads_reused, stats.file_count,
            (unsigned long long)stats.bytes, stats.seconds, stats.reuse_seconds);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake merge: cannot write the summary\n");
-        return PB_EXIT_FAILURE;
+        return CLI_EXIT_FAILURE;
     }
-    pb_bake_raise(late_signal);
-    return PB_EXIT_OK;
+    cli_bake_raise(late_signal);
+    return CLI_EXIT_OK;
 }

@@ -21,79 +21,79 @@
 
 extern char **environ;
 
-void pb_shell_quote(pb_text *text, const char *s)
+void cli_shell_quote(cli_text *text, const char *s)
 {
-    pb_text_append(text, "'", 1);
+    cli_text_append(text, "'", 1);
     for (const char *p = s; *p; p++) {
         if (*p == '\'')
-            pb_text_append(text, "'\\''", 4);
+            cli_text_append(text, "'\\''", 4);
         else
-            pb_text_append(text, p, 1);
+            cli_text_append(text, p, 1);
     }
-    pb_text_append(text, "'", 1);
+    cli_text_append(text, "'", 1);
 }
 
 /* The #SBATCH lines both scripts share. */
-static void common_directives(const pb_farm_plan *plan, pb_text *t)
+static void common_directives(const cli_farm_plan *plan, cli_text *t)
 {
-    pb_text_printf(t, "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=%u\n", (unsigned)plan->cpus);
-    pb_text_printf(t, "#SBATCH --chdir=%s\n", plan->work);
+    cli_text_printf(t, "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=%u\n", (unsigned)plan->cpus);
+    cli_text_printf(t, "#SBATCH --chdir=%s\n", plan->work);
     if (plan->partition)
-        pb_text_printf(t, "#SBATCH --partition=%s\n", plan->partition);
+        cli_text_printf(t, "#SBATCH --partition=%s\n", plan->partition);
     if (plan->time_limit)
-        pb_text_printf(t, "#SBATCH --time=%s\n", plan->time_limit);
+        cli_text_printf(t, "#SBATCH --time=%s\n", plan->time_limit);
 }
 
-void pb_farm_shard_script(const pb_farm_plan *plan, pb_text *t)
+void cli_farm_shard_script(const cli_farm_plan *plan, cli_text *t)
 {
-    pb_text_printf(t,
-                   "#!/bin/bash\n"
-                   "# The shard tasks of a farm bake (paintbake farm, docs/farm.md).\n"
-                   "# Task I bakes shard I of %u of the scene into shards/I (5 digits) of\n"
-                   "# this directory; the merge job (merge.sbatch) joins them into the output.\n"
-                   "# To run task I again alone:  sbatch --array=I %s/shard.sbatch\n"
-                   "#SBATCH --job-name=paintbake-shard\n"
-                   "#SBATCH --array=0-%u\n"
-                   "#SBATCH --output=logs/shard-%%a.log\n",
-                   (unsigned)plan->tasks, plan->work, (unsigned)plan->tasks - 1);
+    cli_text_printf(t,
+                    "#!/bin/bash\n"
+                    "# The shard tasks of a farm bake (paintbake farm, docs/farm.md).\n"
+                    "# Task I bakes shard I of %u of the scene into shards/I (5 digits) of\n"
+                    "# this directory; the merge job (merge.sbatch) joins them into the output.\n"
+                    "# To run task I again alone:  sbatch --array=I %s/shard.sbatch\n"
+                    "#SBATCH --job-name=paintbake-shard\n"
+                    "#SBATCH --array=0-%u\n"
+                    "#SBATCH --output=logs/shard-%%a.log\n",
+                    (unsigned)plan->tasks, plan->work, (unsigned)plan->tasks - 1);
     common_directives(plan, t);
-    pb_text_printf(t, "set -eu\n"
-                      "task=${SLURM_ARRAY_TASK_ID:?run this script with sbatch --array}\n"
-                      "mkdir -p shards\n"
-                      "exec ");
-    pb_shell_quote(t, plan->paintbake);
-    pb_text_printf(t, " bake ");
-    pb_shell_quote(t, plan->scene);
-    pb_text_printf(t,
-                   " -o \"shards/$(printf '%%05d' \"$task\")\" --shard \"$task/%u\" \\\n"
-                   "    --threads \"${SLURM_CPUS_PER_TASK:-1}\" --quiet",
-                   (unsigned)plan->tasks);
+    cli_text_printf(t, "set -eu\n"
+                       "task=${SLURM_ARRAY_TASK_ID:?run this script with sbatch --array}\n"
+                       "mkdir -p shards\n"
+                       "exec ");
+    cli_shell_quote(t, plan->paintbake);
+    cli_text_printf(t, " bake ");
+    cli_shell_quote(t, plan->scene);
+    cli_text_printf(t,
+                    " -o \"shards/$(printf '%%05d' \"$task\")\" --shard \"$task/%u\" \\\n"
+                    "    --threads \"${SLURM_CPUS_PER_TASK:-1}\" --quiet",
+                    (unsigned)plan->tasks);
     for (size_t i = 0; i < plan->bake_option_count; i++) {
-        pb_text_append(t, " ", 1);
-        pb_shell_quote(t, plan->bake_options[i]);
+        cli_text_append(t, " ", 1);
+        cli_shell_quote(t, plan->bake_options[i]);
     }
-    pb_text_printf(t, "\n");
+    cli_text_printf(t, "\n");
 }
 
-void pb_farm_merge_script(const pb_farm_plan *plan, pb_text *t)
+void cli_farm_merge_script(const cli_farm_plan *plan, cli_text *t)
 {
-    pb_text_printf(t,
-                   "#!/bin/bash\n"
-                   "# The merge of a farm bake (paintbake farm, docs/farm.md): joins the %u\n"
-                   "# shards in shards/ into the output, byte for byte the one-machine bake.\n"
-                   "# Submitted to run once every shard task succeeded.\n"
-                   "#SBATCH --job-name=paintbake-merge\n"
-                   "#SBATCH --output=logs/merge.log\n",
-                   (unsigned)plan->tasks);
+    cli_text_printf(t,
+                    "#!/bin/bash\n"
+                    "# The merge of a farm bake (paintbake farm, docs/farm.md): joins the %u\n"
+                    "# shards in shards/ into the output, byte for byte the one-machine bake.\n"
+                    "# Submitted to run once every shard task succeeded.\n"
+                    "#SBATCH --job-name=paintbake-merge\n"
+                    "#SBATCH --output=logs/merge.log\n",
+                    (unsigned)plan->tasks);
     common_directives(plan, t);
-    pb_text_printf(t, "set -eu\nexec ");
-    pb_shell_quote(t, plan->paintbake);
-    pb_text_printf(t, " merge shards/[0-9][0-9][0-9][0-9][0-9] -o ");
-    pb_shell_quote(t, plan->out);
-    pb_text_printf(t, " \\\n    --threads \"${SLURM_CPUS_PER_TASK:-1}\" --quiet\n");
+    cli_text_printf(t, "set -eu\nexec ");
+    cli_shell_quote(t, plan->paintbake);
+    cli_text_printf(t, " merge shards/[0-9][0-9][0-9][0-9][0-9] -o ");
+    cli_shell_quote(t, plan->out);
+    cli_text_printf(t, " \\\n    --threads \"${SLURM_CPUS_PER_TASK:-1}\" --quiet\n");
 }
 
-int pb_farm_run(const char *const *argv, char *out, size_t cap)
+int cli_farm_run(const char *const *argv, char *out, size_t cap)
 {
     int fds[2];
     if (pipe(fds) != 0) {
@@ -145,8 +145,8 @@ int pb_farm_run(const char *const *argv, char *out, size_t cap)
     return WEXITSTATUS(status);
 }
 
-int pb_farm_sbatch(const char *script, const char *const *extra, size_t extra_count,
-                   unsigned long *job)
+int cli_farm_sbatch(const char *script, const char *const *extra, size_t extra_count,
+                    unsigned long *job)
 {
     const char *argv[16];
     size_t n = 0;
@@ -158,7 +158,7 @@ int pb_farm_sbatch(const char *script, const char *const *extra, size_t extra_co
     argv[n] = NULL;
     char out[256];
     *job = 0;
-    int status = pb_farm_run(argv, out, sizeof out);
+    int status = cli_farm_run(argv, out, sizeof out);
     if (status != 0) {
         if (status > 0)
             fprintf(stderr, "paintbake farm: sbatch %s failed (exit status %d)\n", script, status);
@@ -176,7 +176,7 @@ int pb_farm_sbatch(const char *script, const char *const *extra, size_t extra_co
     return 0;
 }
 
-int pb_farm_queue(const unsigned long *jobs, size_t job_count, pb_farm_queue_fn fn, void *user)
+int cli_farm_queue(const unsigned long *jobs, size_t job_count, cli_farm_queue_fn fn, void *user)
 {
     /* every job of the queue, filtered here: squeue -j fails on an id it
      * has forgotten (a job that ended long ago) */
@@ -187,7 +187,7 @@ int pb_farm_queue(const unsigned long *jobs, size_t job_count, pb_farm_queue_fn 
         fprintf(stderr, "paintbake farm: out of memory\n");
         return -1;
     }
-    int status = pb_farm_run(argv, out, cap);
+    int status = cli_farm_run(argv, out, cap);
     if (status != 0) {
         if (status > 0)
             fprintf(stderr, "paintbake farm: squeue failed (exit status %d)\n", status);
@@ -225,7 +225,7 @@ static char *jobs_path(const char *work)
     return p;
 }
 
-int pb_farm_jobs_read(const char *work, pb_farm_jobs *jobs)
+int cli_farm_jobs_read(const char *work, cli_farm_jobs *jobs)
 {
     memset(jobs, 0, sizeof *jobs);
     char *path = jobs_path(work);
@@ -250,7 +250,7 @@ int pb_farm_jobs_read(const char *work, pb_farm_jobs *jobs)
         if (sscanf(line, "tasks %u", &tasks) == 1 && tasks > 0)
             jobs->tasks = tasks;
         else if (sscanf(line, "shards %lu", &id) == 1 &&
-                 jobs->shard_job_count < PB_FARM_MAX_RECORDED_JOBS)
+                 jobs->shard_job_count < CLI_FARM_MAX_RECORDED_JOBS)
             jobs->shard_jobs[jobs->shard_job_count++] = id;
         else if (sscanf(line, "merge %lu", &id) == 1)
             jobs->merge_job = id;
@@ -269,7 +269,7 @@ int pb_farm_jobs_read(const char *work, pb_farm_jobs *jobs)
     return 0;
 }
 
-int pb_farm_jobs_append(const char *work, const char *line)
+int cli_farm_jobs_append(const char *work, const char *line)
 {
     char *path = jobs_path(work);
     FILE *f = path ? fopen(path, "a") : NULL;
