@@ -1,6 +1,6 @@
-/* Shards of a bake (docs/farm.md): the cost-balanced split of the quads,
- * the shard file each shard writes beside its manifest, and the checks a
- * merge makes on a set of shards before it reads any texel.
+/* Shards of a bake (docs/farm.md): a shard's share of the plan (split by
+ * shard_split.c), the shard file each shard writes beside its manifest, and
+ * the checks a merge makes on a set of shards before it reads any texel.
  *
  * Design.  Every shard plans the whole bake (K and hash of every quad: the
  * cheap part) and then keeps the quads of its own set, so shards need no
@@ -21,85 +21,108 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* ---- the split ------------------------------------------------------------ */
-
-uint64_t pb_bake_shard_cost(uint32_t k, pb_sample_mode sample, uint32_t seen_pairs)
+pb_texture_data pb_bake_shard_store_data(const pb_bake_options *o)
 {
-    uint64_t texels = 0;
-    for (uint32_t j = 0; j <= k; j++) {
-        uint64_t side = (1ull << j) + (sample == PB_SAMPLE_VERTICES ? 1 : 0);
-        texels += side * side;
-    }
-    return texels * (seen_pairs ? seen_pairs : 1);
+    return o->shard_count > 0 && o->format == PB_TEXTURE_EXR && o->layout == PB_BAKE_LAYOUT_ATLAS &&
+                   o->sample == PB_SAMPLE_CENTERS
+               ? PB_TEXTURE_FLOAT
+               : o->data;
 }
 
-typedef struct split_item {
-    uint64_t cost;
-    size_t index;
-} split_item;
-
-static int compare_items(const void *pa, const void *pb_)
+pb_result pb_bake_plan_shard(bake_plan *b, pb_error *err)
 {
-    const split_item *a = pa, *b = pb_;
-    if (a->cost != b->cost)
-        return a->cost > b->cost ? -1 : 1;
-    return a->index < b->index ? -1 : a->index > b->index;
+    if (b->o.shard_count == 0)
+        return PB_OK;
+    const size_t n = b->work_count ? b->work_count : 1;
+    uint64_t *costs = pb_calloc_array(n, sizeof *costs);
+    uint32_t *shard = pb_calloc_array(n, sizeof *shard);
+    pb_result r = costs && shard ? PB_OK
+                                 : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
+                                                "bake: out of memory (shards)");
+    for (size_t i = 0; r == PB_OK && i < b->work_count; i++) {
+        const bake_quad *bq = pb_bake_plan_quad(b, b->work[i]);
+        costs[i] = pb_bake_shard_cost((uint32_t)bq->k, b->o.sample, bq->seen);
+        b->total_cost += costs[i];
+    }
+    if (r == PB_OK)
+        r = pb_bake_shard_split(costs, b->work_count, b->o.shard_count, shard, err);
+    size_t kept = 0;
+    for (size_t i = 0; r == PB_OK && i < b->work_count; i++) {
+        if (shard[i] == b->o.shard_index) {
+            b->shard_cost += costs[i];
+            b->work[kept++] = b->work[i];
+        } else {
+            b->subs[b->work[i].subdiv].quads[b->work[i].ptex].k = -1;
+            b->other_shard_count++;
+        }
+    }
+    if (r == PB_OK)
+        b->work_count = kept;
+    free(costs);
+    free(shard);
+    return r;
 }
 
-typedef struct shard_load {
-    uint64_t cost;
-    uint32_t shard;
-} shard_load;
-
-static int load_less(const shard_load *a, const shard_load *b)
+uint64_t pb_bake_plan_scene_hash(const bake_plan *b)
 {
-    return a->cost < b->cost || (a->cost == b->cost && a->shard < b->shard);
+    uint64_t h = b->settings_hash;
+    for (size_t s = 0; s < b->sub_count; s++) {
+        h = pb_bake_hash_u64(h, b->subs[s].mesh_hash);
+        for (size_t p = 0; p < b->subs[s].pair_count; p++)
+            h = pb_bake_hash_u64(h, b->subs[s].pair_hashes[p]);
+    }
+    return h;
 }
 
-/* Restores the min-heap property below slot i. */
-static void sift_down(shard_load *heap, size_t n, size_t i)
+pb_result pb_bake_write_shard_file(const bake_plan *b, const char *tmp_dir, pb_error *err)
 {
-    for (;;) {
-        size_t least = i, l = 2 * i + 1, r = l + 1;
-        if (l < n && load_less(&heap[l], &heap[least]))
-            least = l;
-        if (r < n && load_less(&heap[r], &heap[least]))
-            least = r;
-        if (least == i)
-            return;
-        shard_load t = heap[i];
-        heap[i] = heap[least];
-        heap[least] = t;
-        i = least;
+    const char **names = pb_calloc_array(b->sub_count + 1, sizeof *names);
+    uint32_t **ptex = pb_calloc_array(b->sub_count + 1, sizeof *ptex);
+    size_t *counts = pb_calloc_array(b->sub_count + 1, sizeof *counts);
+    size_t path_size = strlen(tmp_dir) + sizeof PB_BAKE_SHARD_FILE + 1;
+    char *path = malloc(path_size);
+    pb_result r = names && ptex && counts && path
+                      ? PB_OK
+                      : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    size_t quads = 0;
+    for (size_t s = 0; r == PB_OK && s < b->sub_count; s++) {
+        const bake_subdiv *bs = &b->subs[s];
+        names[s] = bs->sd->name;
+        ptex[s] = pb_calloc_array(bs->quad_count ? bs->quad_count : 1, sizeof **ptex);
+        if (!ptex[s]) {
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+            break;
+        }
+        for (size_t q = 0; q < bs->quad_count; q++)
+            if (bs->quads[q].k >= 0)
+                ptex[s][counts[s]++] = (uint32_t)q;
+        quads += counts[s];
     }
-}
-
-pb_result pb_bake_shard_split(const uint64_t *costs, size_t count, uint32_t shard_count,
-                              uint32_t *out_shard, pb_error *err)
-{
-    if (shard_count == 0)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "bake: 0 shards");
-    split_item *items = pb_calloc_array(count ? count : 1, sizeof *items);
-    shard_load *heap = pb_calloc_array(shard_count, sizeof *heap);
-    if (!items || !heap) {
-        free(items);
-        free(heap);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory (shards)");
+    if (r == PB_OK) {
+        snprintf(path, path_size, "%s/%s", tmp_dir, PB_BAKE_SHARD_FILE);
+        pb_bake_shard_desc d;
+        memset(&d, 0, sizeof d);
+        d.scene_path = b->scene->path;
+        d.scene_hash = pb_bake_plan_scene_hash(b);
+        d.options = &b->o;
+        d.stored_data = b->store_data;
+        d.cost = b->shard_cost;
+        d.total_cost = b->total_cost;
+        d.quad_count = quads;
+        d.total_quads = quads + b->other_shard_count;
+        d.subdiv_count = b->sub_count;
+        d.subdiv_names = names;
+        d.ptex = (const uint32_t *const *)ptex;
+        d.ptex_counts = counts;
+        r = pb_bake_shard_write(path, &d, err);
     }
-    for (size_t i = 0; i < count; i++)
-        items[i] = (split_item){costs[i], i};
-    qsort(items, count, sizeof *items, compare_items);
-    /* all loads 0, in shard order: already a heap */
-    for (uint32_t s = 0; s < shard_count; s++)
-        heap[s] = (shard_load){0, s};
-    for (size_t i = 0; i < count; i++) {
-        out_shard[items[i].index] = heap[0].shard;
-        heap[0].cost += items[i].cost;
-        sift_down(heap, shard_count, 0);
-    }
-    free(items);
-    free(heap);
-    return PB_OK;
+    for (size_t s = 0; ptex && s < b->sub_count; s++)
+        free(ptex[s]);
+    free(ptex);
+    free(names);
+    free(counts);
+    free(path);
+    return r;
 }
 
 /* ---- names of the options ------------------------------------------------- */

@@ -3,7 +3,7 @@
 #ifndef PB_BAKE_SHARD_H
 #define PB_BAKE_SHARD_H
 
-#include "bake/bake_internal.h"
+#include "bake/plan.h"
 
 /* The estimated shading cost of a quad: the texels of all its levels (each
  * is one shaded point per variable) times the pose-view pairs that see it
@@ -36,6 +36,26 @@ typedef struct pb_bake_shard_desc {
 /* Writes `path` (inside the bake's temporary directory: the swap makes it
  * durable and visible with the rest). */
 pb_result pb_bake_shard_write(const char *path, const pb_bake_shard_desc *desc, pb_error *err);
+
+/* The data type a bake's files are written in: options->data, except for
+ * the shards of an OpenEXR atlas of centres, whose mip tail below the
+ * per-quad levels the texture writer filters across quads from the values
+ * it is given: they store float, so that the merge filters exactly what a
+ * one-machine bake does. */
+pb_texture_data pb_bake_shard_store_data(const pb_bake_options *options);
+
+/* A shard (plan->o.shard_count > 0) keeps the quads of its own set and
+ * leaves the others out as holes are (K = -1: no slot, no file, a hole's
+ * manifest row), counting them in plan->other_shard_count.  Between the
+ * rates and the layout; nothing for a whole bake. */
+pb_result pb_bake_plan_shard(bake_plan *plan, pb_error *err);
+
+/* The hash of a bake's inputs: the settings hash, then every subdiv's mesh
+ * hash and pose-view pair hashes. */
+uint64_t pb_bake_plan_scene_hash(const bake_plan *plan);
+
+/* Writes the shard file of a shard's plan into `tmp_dir`. */
+pb_result pb_bake_write_shard_file(const bake_plan *plan, const char *tmp_dir, pb_error *err);
 
 /* Reads the scene hash of the shard in `dir`; errors name the file. */
 pb_result pb_bake_shard_read_hash(const char *dir, uint32_t *out_index, uint32_t *out_count,

@@ -41,12 +41,7 @@ foreach(case ${PB_FARM_SLURM_CASES})
                        SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm_cluster TIMEOUT 600)
 endforeach()
 
-# The cost-balanced split of the quads: the library's private shard.c (with
-# manifest.c and hash.c, which it calls) compiled in: they are not exported.
-find_package(cJSON CONFIG REQUIRED)
-pb_add_test_program(farm_split test_split.c ${PROJECT_SOURCE_DIR}/src/bake/shard.c
-                    ${PROJECT_SOURCE_DIR}/src/bake/manifest.c
-                    ${PROJECT_SOURCE_DIR}/src/bake/hash.c)
-target_include_directories(farm_split PRIVATE ${CJSON_INCLUDE_DIRS})
-target_link_libraries(farm_split PRIVATE ${CJSON_LIBRARIES})
+# The cost-balanced split of the quads: the library's private shard_split.c
+# compiled in (its functions are not exported).
+pb_add_test_program(farm_split test_split.c ${PROJECT_SOURCE_DIR}/src/bake/shard_split.c)
 pb_add_cases(farm_split ${CMAKE_CURRENT_SOURCE_DIR}/test_split.c)

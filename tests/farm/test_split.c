@@ -1,4 +1,4 @@
-/* The split of a bake's quads into shards (src/bake/shard.c): the cost of a
+/* The split of a bake's quads into shards (src/bake/shard_split.c): the cost of a
  * quad against counted texels, and the longest-processing-time-first split
  * against hand-worked assignments and its textbook bound (the largest shard
  * exceeds the mean by less than the largest item). */
