@@ -510,7 +510,7 @@ pb_result pb_bake_shards_check(const char *const *dirs, size_t dir_count, pb_bak
         if (!out->scene_path || (out->options.pattern && !out->pattern)) {
             r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "merge: out of memory");
         } else {
-            strcpy(out->scene_path, sf[0].scene);
+            memcpy(out->scene_path, sf[0].scene, strlen(sf[0].scene) + 1);
             if (out->pattern)
                 memcpy(out->pattern, out->options.pattern, plen + 1);
             out->options.pattern = out->pattern;

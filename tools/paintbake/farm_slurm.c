@@ -176,6 +176,32 @@ int cli_farm_sbatch(const char *script, const char *const *extra, size_t extra_c
     return 0;
 }
 
+/* The decimal number at `text` (digits only), ended by one of `ends` or the
+ * string's end; *rest after it.  0, or -1 when there is none. */
+static int leading_number(const char *text, const char *ends, unsigned long *out, const char **rest)
+{
+    if (*text < '0' || *text > '9')
+        return -1;
+    char *end = NULL;
+    errno = 0;
+    unsigned long value = strtoul(text, &end, 10);
+    if (errno != 0 || (*end && !strchr(ends, *end)))
+        return -1;
+    *out = value;
+    if (rest)
+        *rest = end;
+    return 0;
+}
+
+/* "KEY N..." : N after the word `key` and one space. */
+static int keyed_number(const char *line, const char *key, unsigned long *out)
+{
+    size_t n = strlen(key);
+    return strncmp(line, key, n) == 0 && line[n] == ' '
+               ? leading_number(line + n + 1, " \n", out, NULL)
+               : -1;
+}
+
 int cli_farm_queue(const unsigned long *jobs, size_t job_count, cli_farm_queue_fn fn, void *user)
 {
     /* every job of the queue, filtered here: squeue -j fails on an id it
@@ -198,15 +224,15 @@ int cli_farm_queue(const unsigned long *jobs, size_t job_count, cli_farm_queue_f
         char *next = strchr(line, '\n');
         if (next)
             *next++ = '\0';
-        char state[64] = "";
-        unsigned long job = 0;
-        char task[32] = "";
-        if (sscanf(line, "%lu|%31[^|]|%63s", &job, task, state) == 3) {
-            for (size_t i = 0; i < job_count; i++)
+        /* "JOB|TASK|STATE"; TASK is "N" or "N-M" / "N,M" (a pending range) or "N/A" */
+        unsigned long job = 0, task = 0;
+        const char *rest = NULL;
+        if (leading_number(line, "|", &job, &rest) == 0 && *rest == '|') {
+            const char *task_text = rest + 1, *bar = strchr(task_text, '|');
+            long t = leading_number(task_text, "|", &task, NULL) == 0 ? (long)task : -1;
+            for (size_t i = 0; bar && i < job_count; i++)
                 if (jobs[i] == job) {
-                    char *end = NULL;
-                    long t = strtol(task, &end, 10);
-                    fn(user, job, end != task && *end == '\0' ? t : -1, state);
+                    fn(user, job, t, bar + 1);
                     break;
                 }
         }
@@ -246,13 +272,12 @@ int cli_farm_jobs_read(const char *work, cli_farm_jobs *jobs)
     while (!bad && getline(&line, &cap, f) > 0) {
         number++;
         unsigned long id = 0;
-        unsigned tasks = 0;
-        if (sscanf(line, "tasks %u", &tasks) == 1 && tasks > 0)
-            jobs->tasks = tasks;
-        else if (sscanf(line, "shards %lu", &id) == 1 &&
+        if (keyed_number(line, "tasks", &id) == 0 && id > 0 && id <= CLI_MAX_SHARDS)
+            jobs->tasks = (uint32_t)id;
+        else if (keyed_number(line, "shards", &id) == 0 &&
                  jobs->shard_job_count < CLI_FARM_MAX_RECORDED_JOBS)
             jobs->shard_jobs[jobs->shard_job_count++] = id;
-        else if (sscanf(line, "merge %lu", &id) == 1)
+        else if (keyed_number(line, "merge", &id) == 0)
             jobs->merge_job = id;
         else
             bad = 1;
