@@ -10,7 +10,9 @@
  * opened and decoded once.  Any failure to read a quad back (a missing or
  * changed old file) is not an error: that quad is shaded instead, except in
  * a merge of shards (pb_bake_reuse_sources with PB_BAKE_SOURCES_ONLY),
- * where every quad must come from a shard. */
+ * where every quad must come from a shard.  Sources (the shards of a merge)
+ * are read in parallel, one source per job: each decodes only its own
+ * files, and the quads they store land in disjoint slots. */
 #define _GNU_SOURCE
 #include "bake/run.h"
 #include "bake/shard.h"
@@ -83,6 +85,40 @@ static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_b
     return 1;
 }
 
+/* Reads every level of every variable of quad `ptex` of `bs` from the old
+ * bake in `dir` into the scratch, if the old quad has the same hash, K and
+ * variables; 0 when it does not or cannot be read back. */
+static int read_old_quad(const bake_plan *b, const char *dir, const pb_bake_manifest *old,
+                         old_file_cache *cache, const bake_subdiv *bs, const bake_quad *bq,
+                         uint32_t ptex, quad_scratch *qs)
+{
+    const pb_bake_manifest_quad *oq = pb_bake_manifest_find(old, bs->sd->name, ptex);
+    int ok = oq && oq->hash == bq->hash && oq->k == bq->k && oq->file_count == b->var_count;
+    for (size_t v = 0; ok && v < b->var_count; v++) {
+        const uint32_t stride = b->scene->variables[v].channels + 1;
+        for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
+            ok = read_old_block(dir, b->o.sample, old, &cache[v], oq->files[v], (uint32_t)bq->k,
+                                oq->col, oq->row, j, stride, pb_bake_scratch_block(qs, v, j));
+    }
+    return ok;
+}
+
+/* One open old file per variable, none open yet; NULL when out of memory. */
+static old_file_cache *cache_create(size_t var_count)
+{
+    old_file_cache *cache = pb_calloc_array(var_count ? var_count : 1, sizeof *cache);
+    for (size_t v = 0; cache && v < var_count; v++)
+        cache[v].index = SIZE_MAX;
+    return cache;
+}
+
+static void cache_destroy(old_file_cache *cache, size_t var_count)
+{
+    for (size_t v = 0; cache && v < var_count; v++)
+        cache_reset(&cache[v]);
+    free(cache);
+}
+
 pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manifest *old,
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err)
@@ -92,13 +128,11 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manif
     pb_result r = pb_bake_scratch_init(b, &qs, err);
     if (r != PB_OK)
         return r;
-    old_file_cache *cache = pb_calloc_array(b->var_count, sizeof *cache);
+    old_file_cache *cache = cache_create(b->var_count);
     if (!cache) {
         pb_bake_scratch_free(&qs);
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
-    for (size_t v = 0; v < b->var_count; v++)
-        cache[v].index = SIZE_MAX;
     size_t kept = 0;
     for (size_t i = 0; i < *count && r == PB_OK; i++) {
         r = pb_bake_check_abort(progress, err);
@@ -107,16 +141,7 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manif
         const bake_work w = work[i];
         const bake_subdiv *bs = &b->subs[w.subdiv];
         const bake_quad *bq = &bs->quads[w.ptex];
-        const pb_bake_manifest_quad *oq = pb_bake_manifest_find(old, bs->sd->name, w.ptex);
-        int ok = oq && oq->hash == bq->hash && oq->k == bq->k && oq->file_count == b->var_count;
-        for (size_t v = 0; ok && v < b->var_count; v++) {
-            const uint32_t stride = b->scene->variables[v].channels + 1;
-            for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
-                ok = read_old_block(out_dir, b->o.sample, old, &cache[v], oq->files[v],
-                                    (uint32_t)bq->k, oq->col, oq->row, j, stride,
-                                    pb_bake_scratch_block(&qs, v, j));
-        }
-        if (ok) {
+        if (read_old_quad(b, out_dir, old, cache, bs, bq, w.ptex, &qs)) {
             r = pb_bake_store_quad(st, w.subdiv, w.ptex, &qs, write_seconds, err);
             if (r != PB_OK)
                 break;
@@ -126,12 +151,92 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manif
             work[kept++] = w;
         }
     }
-    for (size_t v = 0; v < b->var_count; v++)
-        cache_reset(&cache[v]);
-    free(cache);
+    cache_destroy(cache, b->var_count);
     pb_bake_scratch_free(&qs);
     if (r == PB_OK)
         *count = kept;
+    return r;
+}
+
+/* ---- sources, in parallel ------------------------------------------------ */
+
+typedef struct sources_job {
+    bake_store *st;
+    const bake_work *work; /* the quads still to bake, largest K first */
+    size_t count;
+    atomic_uchar *claimed; /* per work entry: stored from some source */
+    uint64_t scene_hash;
+    bake_progress *progress;
+    size_t *reused;        /* per worker */
+    double *write_seconds; /* per worker */
+    atomic_int stop;       /* a job failed or the bake was cancelled */
+} sources_job;
+
+/* Job i: every quad still unclaimed that source i holds.  Two sources may
+ * hold the same quad (earlier bakes, not shards): the first to store it
+ * claims it. */
+static pb_result reuse_one_source(void *ctx, unsigned worker, size_t i, pb_error *err)
+{
+    sources_job *job = ctx;
+    const bake_plan *b = job->st->plan;
+    const char *dir = b->o.source_dirs[i];
+    const int only = (b->o.flags & PB_BAKE_SOURCES_ONLY) != 0;
+    pb_result r = PB_OK;
+    if (only) {
+        uint32_t index = 0, shards = 0;
+        uint64_t hash = 0;
+        r = pb_bake_shard_read_hash(dir, &index, &shards, &hash, err);
+        if (r == PB_OK && hash != job->scene_hash)
+            r = pb_error_set(err, PB_ERR_INVALID_ARGUMENT, dir, 0,
+                             "shard %u of %u was baked from other inputs than the scene '%s' "
+                             "has now (a mesh, camera, paint image or setting changed since): "
+                             "bake the shards again",
+                             (unsigned)index, (unsigned)shards, b->scene->path);
+    }
+    char *path = r == PB_OK ? pb_bake_format("%s/manifest.json", dir) : NULL;
+    pb_bake_manifest *old = NULL;
+    pb_error e;
+    pb_error_clear(&e);
+    if (r == PB_OK && !path)
+        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    else if (r == PB_OK && pb_bake_manifest_read(path, &old, &e) != PB_OK && only)
+        r = pb_error_set(err, e.code, path, e.line, "%s", e.message);
+    free(path);
+    quad_scratch qs;
+    memset(&qs, 0, sizeof qs);
+    old_file_cache *cache = NULL;
+    if (r == PB_OK && old) {
+        r = pb_bake_scratch_init(b, &qs, err);
+        cache = r == PB_OK ? cache_create(b->var_count) : NULL;
+        if (r == PB_OK && !cache)
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
+    for (size_t q = 0; r == PB_OK && old && q < job->count && !atomic_load(&job->stop); q++) {
+        const bake_work w = job->work[q];
+        const bake_subdiv *bs = &b->subs[w.subdiv];
+        if (atomic_load(&job->claimed[q]) ||
+            !read_old_quad(b, dir, old, cache, bs, &bs->quads[w.ptex], w.ptex, &qs) ||
+            atomic_exchange(&job->claimed[q], 1))
+            continue;
+        r = pb_bake_store_quad(job->st, w.subdiv, w.ptex, &qs, &job->write_seconds[worker], err);
+        job->reused[worker]++;
+        atomic_fetch_add(&job->progress->quads_done, 1);
+    }
+    cache_destroy(cache, b->var_count);
+    pb_bake_scratch_free(&qs);
+    pb_bake_manifest_destroy(old);
+    if (r != PB_OK)
+        atomic_store(&job->stop, 1);
+    return r;
+}
+
+/* The bake's monitor; a cancel also stops the jobs running. */
+static pb_result sources_monitor(void *ctx, pb_error *err)
+{
+    sources_job *job = ctx;
+    pb_result r = pb_bake_monitor(job->progress, err);
+    if (r != PB_OK)
+        atomic_store(&job->stop, 1);
     return r;
 }
 
@@ -139,38 +244,51 @@ pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, size_t *count,
                                 bake_progress *progress, double *write_seconds, pb_error *err)
 {
     const bake_plan *b = st->plan;
-    const int only = (b->o.flags & PB_BAKE_SOURCES_ONLY) != 0;
-    const uint64_t scene_hash = pb_bake_plan_scene_hash(b);
-    pb_result r = PB_OK;
-    for (size_t i = 0; r == PB_OK && i < b->o.source_count && *count; i++) {
-        const char *dir = b->o.source_dirs[i];
-        if (only) {
-            uint32_t index = 0, shards = 0;
-            uint64_t hash = 0;
-            r = pb_bake_shard_read_hash(dir, &index, &shards, &hash, err);
-            if (r == PB_OK && hash != scene_hash)
-                r = pb_error_set(err, PB_ERR_INVALID_ARGUMENT, dir, 0,
-                                 "shard %u of %u was baked from other inputs than the scene "
-                                 "'%s' has now (a mesh, camera, paint image or setting changed "
-                                 "since): bake the shards again",
-                                 (unsigned)index, (unsigned)shards, b->scene->path);
-            if (r != PB_OK)
-                break;
-        }
-        char *path = pb_bake_format("%s/manifest.json", dir);
-        pb_bake_manifest *old = NULL;
-        pb_error e;
-        pb_error_clear(&e);
-        if (!path)
-            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-        else if (pb_bake_manifest_read(path, &old, &e) == PB_OK)
-            r = pb_bake_reuse(st, dir, old, work, count, progress, write_seconds, err);
-        else if (only)
-            r = pb_error_set(err, e.code, path, e.line, "%s", e.message);
-        pb_bake_manifest_destroy(old);
-        free(path);
+    const size_t sources = b->o.source_count;
+    const unsigned n = pb_parallel_worker_count(sources, b->o.thread_count);
+    sources_job job;
+    memset(&job, 0, sizeof job);
+    job.st = st;
+    job.work = work;
+    job.count = *count;
+    job.scene_hash = pb_bake_plan_scene_hash(b);
+    job.progress = progress;
+    atomic_init(&job.stop, 0);
+    job.claimed = pb_calloc_array(*count ? *count : 1, sizeof *job.claimed);
+    job.reused = pb_calloc_array(n ? n : 1, sizeof *job.reused);
+    job.write_seconds = pb_calloc_array(n ? n : 1, sizeof *job.write_seconds);
+    pb_result r = job.claimed && job.reused && job.write_seconds
+                      ? PB_OK
+                      : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    for (size_t q = 0; r == PB_OK && q < *count; q++)
+        atomic_init(&job.claimed[q], 0);
+    if (r == PB_OK && sources && *count) {
+        pb_bake_phase_begin(progress, PB_BAKE_STAGE_REUSE);
+        pb_parallel pool = {0};
+        pool.count = sources;
+        pool.thread_count = n;
+        pool.job = reuse_one_source;
+        pool.ctx = &job;
+        pool.monitor = sources_monitor;
+        pool.monitor_ctx = &job;
+        pool.period = pb_bake_monitor_period(progress);
+        pool.name = "bake";
+        r = pb_parallel_run(&pool, NULL, err);
     }
-    if (r == PB_OK && only && *count)
+    for (unsigned t = 0; job.reused && job.write_seconds && t < n; t++) {
+        progress->stats.quads_reused += job.reused[t];
+        *write_seconds += job.write_seconds[t];
+    }
+    size_t kept = 0; /* the list keeps its order */
+    for (size_t q = 0; r == PB_OK && q < *count; q++)
+        if (!atomic_load(&job.claimed[q]))
+            work[kept++] = work[q];
+    if (r == PB_OK)
+        *count = kept;
+    free(job.claimed);
+    free(job.reused);
+    free(job.write_seconds);
+    if (r == PB_OK && (b->o.flags & PB_BAKE_SOURCES_ONLY) && *count)
         r = pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
                          "merge: %zu %s in no shard, or not readable from it (the first: "
                          "subdiv '%s', ptex face %u)",

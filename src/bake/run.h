@@ -143,8 +143,9 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manif
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err);
 
-/* The same from every directory of plan->o.source_dirs in turn (one old
- * manifest in memory at a time).  With PB_BAKE_SOURCES_ONLY (a merge of
+/* The same from every directory of plan->o.source_dirs, on the plan's
+ * threads, one source per job (so as many old manifests in memory as
+ * threads).  With PB_BAKE_SOURCES_ONLY (a merge of
  * shards) each source must be a shard of these inputs (its shard file's
  * scene hash), and a quad found in none fails the bake. */
 pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, size_t *count,
