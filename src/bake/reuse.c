@@ -18,6 +18,7 @@
 #include "bake/shard.h"
 
 #include "core/checked.h"
+#include "manifest/manifest.h"
 
 #include <string.h>
 
@@ -41,7 +42,7 @@ static void cache_reset(old_file_cache *c)
 
 /* Reads the block of rate 2^j of an old quad into dst; 0 on any failure
  * (the quad is then shaded instead). */
-static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_bake_manifest *old,
+static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_manifest *old,
                           old_file_cache *c, size_t file_index, uint32_t k, uint32_t col,
                           uint32_t row, uint32_t j, uint32_t stride, float *dst)
 {
@@ -88,16 +89,19 @@ static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_b
 /* Reads every level of every variable of quad `ptex` of `bs` from the old
  * bake in `dir` into the scratch, if the old quad has the same hash, K and
  * variables; 0 when it does not or cannot be read back. */
-static int read_old_quad(const bake_plan *b, const char *dir, const pb_bake_manifest *old,
+static int read_old_quad(const bake_plan *b, const char *dir, const pb_manifest *old,
                          old_file_cache *cache, const bake_subdiv *bs, const bake_quad *bq,
                          uint32_t ptex, quad_scratch *qs)
 {
-    const pb_bake_manifest_quad *oq = pb_bake_manifest_find(old, bs->sd->name, ptex);
-    int ok = oq && oq->hash == bq->hash && oq->k == bq->k && oq->file_count == b->var_count;
+    const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
+    const pb_manifest_quad *oq = os && ptex < os->quad_count ? &os->quads[ptex] : NULL;
+    int ok = oq && os->quad_hashes && os->quad_hashes[ptex] == bq->hash && oq->k == bq->k &&
+             old->variable_count == b->var_count;
+    const uint32_t *old_files = ok ? &os->quad_files[(size_t)ptex * b->var_count] : NULL;
     for (size_t v = 0; ok && v < b->var_count; v++) {
         const uint32_t stride = b->scene->variables[v].channels + 1;
         for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
-            ok = read_old_block(dir, b->o.sample, old, &cache[v], oq->files[v], (uint32_t)bq->k,
+            ok = read_old_block(dir, b->o.sample, old, &cache[v], old_files[v], (uint32_t)bq->k,
                                 oq->col, oq->row, j, stride, pb_bake_scratch_block(qs, v, j));
     }
     return ok;
@@ -119,7 +123,7 @@ static void cache_destroy(old_file_cache *cache, size_t var_count)
     free(cache);
 }
 
-pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_bake_manifest *old,
+pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *old,
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err)
 {
@@ -194,12 +198,12 @@ static pb_result reuse_one_source(void *ctx, unsigned worker, size_t i, pb_error
                              (unsigned)index, (unsigned)shards, b->scene->path);
     }
     char *path = r == PB_OK ? pb_bake_format("%s/manifest.json", dir) : NULL;
-    pb_bake_manifest *old = NULL;
+    pb_manifest *old = NULL;
     pb_error e;
     pb_error_clear(&e);
     if (r == PB_OK && !path)
         r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    else if (r == PB_OK && pb_bake_manifest_read(path, &old, &e) != PB_OK && only)
+    else if (r == PB_OK && pb_manifest_read(path, PB_MANIFEST_LENIENT, &old, &e) != PB_OK && only)
         r = pb_error_set(err, e.code, path, e.line, "%s", e.message);
     free(path);
     quad_scratch qs;
@@ -224,7 +228,7 @@ static pb_result reuse_one_source(void *ctx, unsigned worker, size_t i, pb_error
     }
     cache_destroy(cache, b->var_count);
     pb_bake_scratch_free(&qs);
-    pb_bake_manifest_destroy(old);
+    pb_manifest_destroy(old);
     if (r != PB_OK)
         atomic_store(&job->stop, 1);
     return r;

@@ -14,6 +14,7 @@
 #include "bake/shard.h"
 #include "bake/manifest.h"
 #include "core/checked.h"
+#include "manifest/manifest.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -310,7 +311,7 @@ static pb_result shard_file_read(const char *dir, shard_file *sf, pb_error *err)
     sf->index = (uint32_t)index->valuedouble;
     sf->count = (uint32_t)count->valuedouble;
     sf->scene = scene->valuestring;
-    if (!pb_bake_hash_parse(hash->valuestring, &sf->scene_hash))
+    if (!pb_manifest_parse_hash(hash->valuestring, &sf->scene_hash))
         return pb_error_set(err, PB_ERR_PARSE, sf->path, 0, "scene_hash: not 16 hex digits");
     return PB_OK;
 }
