@@ -8,6 +8,7 @@
  *           (plan.c); from here on the plan is read-only;
  *   reuse   (--incremental) quads whose hash equals the previous bake's are
  *           read back from the old files, on the calling thread (reuse.c);
+ *           a merge takes every quad so from its shards (shard.c);
  *   shader  build the live shader (its depth maps), only if a quad is left;
  *   shade   in parallel: quads are shaded, largest K first, into disjoint
  *           slots of the atlas levels or their own per-quad files, and each
@@ -24,6 +25,7 @@
 #define _GNU_SOURCE
 #include "bake/output_dir.h"
 #include "bake/run.h"
+#include "bake/shard.h"
 #include "manifest/manifest.h"
 #include "core/struct_size.h"
 #include "core/checked.h"
@@ -69,6 +71,7 @@ static pb_result plan_stages(bake_run *run, const pb_scene *scene, const pb_bake
     const double t_plan = pb_bake_now();
     if (r == PB_OK)
         r = pb_bake_plan_layout(run->plan, err);
+    p->stats.quads_other_shards = run->plan->other_shard_count;
     if (r == PB_OK)
         r = pb_bake_store_init(&run->store, run->plan, run->out.tmp_dir, err);
     if (r == PB_OK)
@@ -108,6 +111,15 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
             return r;
         p->stats.reuse_seconds = pb_bake_now() - t_reuse;
     }
+    if (plan->o.source_count) { /* a merge of shards, or other earlier bakes */
+        const double t_reuse = pb_bake_now();
+        pb_bake_report(p, PB_BAKE_STAGE_REUSE);
+        r = pb_bake_reuse_sources(&run->store, run->todo, &run->todo_count, p,
+                                  &run->file_write_seconds, err);
+        p->stats.reuse_seconds += pb_bake_now() - t_reuse;
+        if (r != PB_OK)
+            return r;
+    }
     r = pb_bake_check_abort(p, err);
     if (r != PB_OK || run->todo_count == 0)
         return r;
@@ -143,7 +155,8 @@ static pb_result shade_stage(bake_run *run, pb_error *err)
     const double t_shade = pb_bake_now();
     pb_bake_report(p, PB_BAKE_STAGE_SHADE);
     bake_shade_times times = {0.0, 0.0, 0.0};
-    if (run->todo_count > 0) {
+    /* with nothing to shade (a merge), still the workers compress the atlas files */
+    if (run->todo_count > 0 || plan->o.layout == PB_BAKE_LAYOUT_ATLAS) {
         r = pb_bake_shade(&run->store, run->shader, run->todo, run->todo_count, p, &times, err);
         run->file_write_seconds += times.write_seconds;
         if (r != PB_OK)
@@ -176,7 +189,11 @@ static pb_result write_stage(bake_run *run, pb_error *err)
     const double t_write = pb_bake_now();
     pb_bake_report(p, PB_BAKE_STAGE_WRITE);
     p->stats.file_write_seconds = run->file_write_seconds;
-    pb_result r = pb_bake_write_manifest(run->plan, run->out.tmp_dir, &p->stats, err);
+    pb_result r = run->plan->o.shard_count
+                      ? pb_bake_write_shard_file(run->plan, run->out.tmp_dir, err)
+                      : PB_OK;
+    if (r == PB_OK)
+        r = pb_bake_write_manifest(run->plan, run->out.tmp_dir, &p->stats, err);
     if (r == PB_OK)
         r = pb_bake_check_abort(p, err);
     if (r == PB_OK)

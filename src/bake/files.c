@@ -65,7 +65,7 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
     pb_texture_desc desc;
     memset(&desc, 0, sizeof desc);
     desc.format = b->o.format;
-    desc.data = b->o.data;
+    desc.data = b->store_data;
     desc.compression = b->o.compression;
     desc.zip_level = b->o.zip_level;
     desc.flags = PB_TEXTURE_WRITE_NO_SYNC; /* one syncfs() before the swap: see output_dir.c */
@@ -145,7 +145,9 @@ pb_result pb_bake_write_manifest(const bake_plan *b, const char *tmp_dir, pb_bak
     pb_bake_manifest_input in;
     memset(&in, 0, sizeof in);
     in.scene = b->scene;
-    in.options = &b->o;
+    pb_bake_options stored = b->o; /* the manifest names the files' data type */
+    stored.data = b->store_data;
+    in.options = &stored;
     in.settings_hash = b->settings_hash;
     in.files = files;
     in.file_count = b->file_count;

@@ -14,6 +14,7 @@
 #include "bake/plan.h"
 
 #include "bake/run.h"
+#include "bake/shard.h"
 #include "core/checked.h"
 
 #include <stdlib.h>
@@ -69,6 +70,15 @@ pb_result pb_bake_resolve_options(const pb_scene *scene, const pb_bake_options *
     if (o->zip_level < 0 || o->zip_level > 9)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "bake: zip level %d is out of range 1..9 (0 = default)", o->zip_level);
+    if (o->shard_count == 0)
+        o->shard_index = 0;
+    else if (o->shard_index >= o->shard_count)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "bake: shard %u of %u: shards are numbered 0 to %u",
+                            (unsigned)o->shard_index, (unsigned)o->shard_count,
+                            (unsigned)o->shard_count - 1);
+    if (o->source_count && !o->source_dirs)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "bake: NULL source_dirs");
     return PB_OK;
 }
 
@@ -360,6 +370,7 @@ pb_result pb_bake_plan_create(const pb_scene *scene, const pb_bake_options *reso
     b->scene = scene;
     b->o = *resolved;
     b->ext = b->o.format == PB_TEXTURE_EXR ? "exr" : "tx";
+    b->store_data = pb_bake_shard_store_data(&b->o);
     b->var_count = scene->variable_count;
     b->sub_count = scene->subdiv_count;
     b->subs = pb_calloc_array(b->sub_count, sizeof *b->subs);
@@ -406,6 +417,7 @@ static pb_result rate_quad(void *ctx, unsigned worker, size_t i, pb_error *err)
     }
     uint32_t k = seen_count ? pb_bake_level_for_extent(extent, b->o.max_resolution) : 0;
     bq->k = (int32_t)k;
+    bq->seen = seen_count;
     uint64_t h = pb_bake_hash_u64(b->settings_hash, bs->mesh_hash);
     h = pb_bake_hash_u64(h, k);
     h = pb_bake_hash_u64(h, w->ptex);
@@ -503,7 +515,9 @@ static int compare_work(const void *pa, const void *pb_, void *ctx)
 
 pb_result pb_bake_plan_layout(bake_plan *plan, pb_error *err)
 {
-    pb_result r = plan_groups(plan, err);
+    pb_result r = pb_bake_plan_shard(plan, err);
+    if (r == PB_OK)
+        r = plan_groups(plan, err);
     if (r == PB_OK)
         r = plan_files(plan, err);
     if (r != PB_OK)

@@ -19,6 +19,7 @@ typedef struct bake_quad {
     int32_t k;     /* -1: a hole (not baked) */
     uint32_t slot; /* index in its group */
     uint64_t hash;
+    uint32_t seen; /* pose-view pairs that see it */
 } bake_quad;
 
 typedef struct bake_group {
@@ -61,6 +62,13 @@ typedef struct bake_plan {
     size_t work_count;
     size_t quad_count, hole_count;
     uint32_t max_k; /* over all groups */
+    /* the data type of the files written: o.data, but float for the shards
+     * of an OpenEXR atlas of centres (shard.c) */
+    pb_texture_data store_data;
+    /* a shard (o.shard_count > 0): its estimated cost, the whole bake's, and
+     * the quads left to the other shards (shard.c) */
+    uint64_t shard_cost, total_cost;
+    size_t other_shard_count;
 } bake_plan;
 
 /* Side of a quad's block at rate 2^j: grid centres, or vertices. */
@@ -96,8 +104,9 @@ pb_result pb_bake_plan_create(const pb_scene *scene, const pb_bake_options *reso
 pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, void *monitor_ctx,
                              double period, pb_error *err);
 
-/* Groups by (subdiv, K) with their atlas grids, the file list (names,
- * level sizes) and the work list sorted largest K first. */
+/* A shard's share of the quads (pb_bake_plan_shard, shard.c), then groups
+ * by (subdiv, K) with their atlas grids, the file list (names, level
+ * sizes) and the work list sorted largest K first. */
 pb_result pb_bake_plan_layout(bake_plan *plan, pb_error *err);
 
 void pb_bake_plan_destroy(bake_plan *plan);

@@ -144,6 +144,14 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err);
 
+/* The same from every directory of plan->o.source_dirs, on the plan's
+ * threads, one source per job (so as many old manifests in memory as
+ * threads).  With PB_BAKE_SOURCES_ONLY (a merge of
+ * shards) each source must be a shard of these inputs (its shard file's
+ * scene hash), and a quad found in none fails the bake. */
+pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, size_t *count,
+                                bake_progress *progress, double *write_seconds, pb_error *err);
+
 /* ---- files (files.c) ------------------------------------------------------ */
 
 /* Writes file `f` into `tmp_dir` (levels[l] = file level or image l,

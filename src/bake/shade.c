@@ -315,7 +315,8 @@ pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory (threads)");
     pb_result r = PB_OK;
     for (unsigned i = 0; i < n && r == PB_OK; i++) {
-        r = pb_shader_workspace_create(shader, &job.workers[i].ws, err);
+        if (shader) /* NULL: only files to write (every quad was reused) */
+            r = pb_shader_workspace_create(shader, &job.workers[i].ws, err);
         if (r == PB_OK)
             r = pb_bake_scratch_init(plan, &job.workers[i].qs, err);
     }

@@ -267,8 +267,7 @@ static pb_result check_pairs(parse_ctx *p, const cJSON *subdiv)
     return r;
 }
 
-/* 16 lower-case hex digits (the writer's pb_bake_hash_hex). */
-static int parse_hash(const char *text, uint64_t *out)
+int pb_manifest_parse_hash(const char *text, uint64_t *out)
 {
     if (!text || strlen(text) != 16)
         return 0;
@@ -330,8 +329,8 @@ static pb_result parse_quad(parse_ctx *p, const cJSON *row, pb_manifest_subdiv *
                             (int)rec->k);
     rec->col = (uint32_t)v[4];
     rec->row = (uint32_t)v[5];
-    if (sd->quad_hashes &&
-        (!cJSON_IsString(hash) || !parse_hash(hash->valuestring, &sd->quad_hashes[q]))) {
+    if (sd->quad_hashes && (!cJSON_IsString(hash) ||
+                            !pb_manifest_parse_hash(hash->valuestring, &sd->quad_hashes[q]))) {
         mark = pb_json_push_index(j, 6);
         r = pb_json_fail(j, PB_ERR_INVALID_INPUT, "expected a hash of 16 hex digits");
         pb_json_pop(j, mark);

@@ -86,6 +86,10 @@ pb_result pb_manifest_read(const char *path, unsigned flags, pb_manifest **out, 
 /* Accepts NULL and partly filled manifests. */
 void pb_manifest_destroy(pb_manifest *m);
 
+/* A hash as the bake writes it (16 lower-case hex digits, pb_bake_hash_hex)
+ * into *out: 1, or 0 when `text` is not one. */
+int pb_manifest_parse_hash(const char *text, uint64_t *out);
+
 /* The subdiv named `name`, or NULL. */
 const pb_manifest_subdiv *pb_manifest_find_subdiv(const pb_manifest *m, const char *name);
 /* 1 if `path` is a readable manifest of any version ("paintbake_bake" key

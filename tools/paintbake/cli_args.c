@@ -167,6 +167,23 @@ cli_number_status cli_parse_u64(const char *text, uint64_t min, uint64_t max, ui
     return CLI_NUMBER_OK;
 }
 
+int cli_parse_shard(const char *text, uint32_t *index, uint32_t *count)
+{
+    const char *slash = text ? strchr(text, '/') : NULL;
+    char first[24];
+    uint64_t i = 0, n = 0;
+    if (!slash || (size_t)(slash - text) >= sizeof first)
+        return -1;
+    memcpy(first, text, (size_t)(slash - text));
+    first[slash - text] = '\0';
+    if (cli_parse_u64(first, 0, CLI_MAX_SHARDS - 1, &i) != CLI_NUMBER_OK ||
+        cli_parse_u64(slash + 1, 1, CLI_MAX_SHARDS, &n) != CLI_NUMBER_OK || i >= n)
+        return -1;
+    *index = (uint32_t)i;
+    *count = (uint32_t)n;
+    return 0;
+}
+
 cli_number_status cli_parse_i64(const char *text, int64_t min, int64_t max, int64_t *out)
 {
     if (text == NULL)

@@ -86,6 +86,11 @@ typedef enum cli_number_status {
  * hex, no exponent), within [min, max]. */
 cli_number_status cli_parse_u64(const char *text, uint64_t min, uint64_t max, uint64_t *out);
 
+/* A shard "I/N" (--shard): 0 <= I < N <= CLI_MAX_SHARDS, strict decimals.
+ * 0 on success, -1 otherwise. */
+#define CLI_MAX_SHARDS 100000u
+int cli_parse_shard(const char *text, uint32_t *index, uint32_t *count);
+
 /* Strict signed decimal integer within [min, max]. */
 cli_number_status cli_parse_i64(const char *text, int64_t min, int64_t max, int64_t *out);
 

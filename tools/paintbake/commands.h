@@ -10,6 +10,8 @@ int cmd_demo(int argc, char **argv);
 int cmd_eval(int argc, char **argv);
 int cmd_views(int argc, char **argv);
 int cmd_bake(int argc, char **argv);
+int cmd_merge(int argc, char **argv);
+int cmd_farm(int argc, char **argv);
 int cmd_sample(int argc, char **argv);
 int cmd_info(int argc, char **argv);
 int cmd_render(int argc, char **argv);

@@ -18,6 +18,8 @@ static const command commands[] = {
     {"eval", cmd_eval, "evaluate live projection paint on every micropolygon of a subdiv"},
     {"views", cmd_views, "render every view of a scene grey-shaded, to paint over"},
     {"bake", cmd_bake, "bake a scene's projection paint into per-quad mipmapped texture files"},
+    {"merge", cmd_merge, "join the shards of a farm bake into the one-machine bake, exactly"},
+    {"farm", cmd_farm, "bake a scene on a Slurm cluster: shard tasks, then a merge job"},
     {"sample", cmd_sample, "print baked paint of a subdiv in 'paintbake eval' format"},
     {"info", cmd_info, "describe a bake or one of its texture files"},
     {"render", cmd_render, "render a preview of live or baked paint (PNG or EXR)"},
