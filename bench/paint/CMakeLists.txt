@@ -4,3 +4,9 @@
 add_executable(bench_paint bench_paint.c)
 target_compile_options(bench_paint PRIVATE ${PB_WARNINGS})
 target_link_libraries(bench_paint PRIVATE pb_bench_common paintbake::paintbake Threads::Threads m)
+
+# bench_depth: the live shader's depth maps against a plain triangle
+# z-buffer on the same triangles (built, never run as a test).
+add_executable(bench_depth bench_depth.c)
+target_compile_options(bench_depth PRIVATE ${PB_WARNINGS})
+target_link_libraries(bench_depth PRIVATE pb_bench_common paintbake::paintbake m)

@@ -7,6 +7,14 @@
  * attributes) are interpolated perspective-correctly from barycentric
  * coordinates, so the value at a pixel centre is that of the triangle's
  * plane, not a screen-space blend.
+ *
+ * Depth-only grids (the occlusion depth maps) take a path that does each
+ * vertex's validity test and 1/depth once rather than in each of the six
+ * triangles around it, and skips a micropolygon whose box holds no pixel
+ * centre; it draws through the same triangle routine, so the maps are the
+ * same bits as triangle by triangle.  A surface wholly outside the view
+ * (its control hull behind the camera or past an image edge) is skipped
+ * before any dicing.
  */
 #include "raster/raster.h"
 
@@ -51,13 +59,25 @@ static int vertex_ok(const double *v)
  * triangle with positive area).  It is evaluated from the lexicographically
  * smaller endpoint, so the two triangles sharing an edge get exactly
  * opposite values, and rounding can never leave a pixel centre on the edge
- * outside both (a crack) or inside both. */
-static inline double edge_function(const double *a, const double *b, double px, double py)
+ * outside both (a crack) or inside both.  The endpoint order is settled once
+ * per triangle; every pixel then does the same operations. */
+typedef struct edge_setup {
+    double px, py, dx, dy;
+    int negate;
+} edge_setup;
+
+static inline edge_setup edge_prepare(const double *a, const double *b)
 {
     int swap = a[0] > b[0] || (a[0] == b[0] && a[1] > b[1]);
     const double *p = swap ? b : a, *q = swap ? a : b;
-    double e = (q[0] - p[0]) * (py - p[1]) - (q[1] - p[1]) * (px - p[0]);
-    return swap ? -e : e;
+    edge_setup e = {p[0], p[1], q[0] - p[0], q[1] - p[1], swap};
+    return e;
+}
+
+static inline double edge_eval(const edge_setup *e, double px, double py)
+{
+    double v = e->dx * (py - e->py) - e->dy * (px - e->px);
+    return e->negate ? -v : v;
 }
 
 /* sqrt, not hypot: coordinates are pixel positions, far from overflow. */
@@ -76,14 +96,15 @@ static int edge_owns_ties(const double *a, const double *b)
     return dy > 0.0 || (dy == 0.0 && dx < 0.0);
 }
 
-/* pb_raster_triangle, also writing `id` into ids[pixel] (when ids is not
- * NULL) wherever it writes a depth. */
-static void raster_triangle(pb_raster_target *target, const double *v0, const double *v1,
-                            const double *v2, const float *a0, const float *a1, const float *a2,
-                            uint32_t *ids, uint32_t id)
+/* The one triangle rasteriser, for vertices already known valid, with
+ * r = 1/depth of each vertex (perspective) or 1.  Attributes (nattr > 0)
+ * and ids are optional; the depth-only grid path inlines it with none, so
+ * both paths write the same bits. */
+static inline void draw_triangle(pb_raster_target *target, const double *v0, const double *v1,
+                                 const double *v2, double r0, double r1, double r2, const float *a0,
+                                 const float *a1, const float *a2, uint32_t nattr, uint32_t *ids,
+                                 uint32_t id)
 {
-    if (!vertex_ok(v0) || !vertex_ok(v1) || !vertex_ok(v2))
-        return;
     double area = (v1[0] - v0[0]) * (v2[1] - v0[1]) - (v2[0] - v0[0]) * (v1[1] - v0[1]);
     if (!(area != 0.0))
         return;
@@ -94,6 +115,9 @@ static void raster_triangle(pb_raster_target *target, const double *v0, const do
         const float *ta = a1;
         a1 = a2;
         a2 = ta;
+        double tr = r1;
+        r1 = r2;
+        r2 = tr;
         area = -area;
     }
     const double grow = target->dilate > 0.0 ? target->dilate : 0.0;
@@ -109,27 +133,30 @@ static void raster_triangle(pb_raster_target *target, const double *v0, const do
     long i1 = fi1 > target->width - 1.0 ? (long)target->width - 1 : (long)fi1;
     long j1 = fj1 > target->height - 1.0 ? (long)target->height - 1 : (long)fj1;
 
-    int own0 = edge_owns_ties(v1, v2), own1 = edge_owns_ties(v2, v0), own2 = edge_owns_ties(v0, v1);
+    int own0 = 1, own1 = 1, own2 = 1;
     /* grown edges: accept a signed distance down to -grow (w / edge length) */
     double m0 = 0.0, m1 = 0.0, m2 = 0.0;
     if (grow > 0.0) {
         m0 = -grow * edge_length(v1, v2);
         m1 = -grow * edge_length(v2, v0);
         m2 = -grow * edge_length(v0, v1);
+    } else {
+        own0 = edge_owns_ties(v1, v2);
+        own1 = edge_owns_ties(v2, v0);
+        own2 = edge_owns_ties(v0, v1);
     }
-    double inv_area = 1.0 / area;
-    int persp = target->perspective;
-    double r0 = persp ? 1.0 / v0[2] : 1.0, r1 = persp ? 1.0 / v1[2] : 1.0,
-           r2 = persp ? 1.0 / v2[2] : 1.0;
-    uint32_t nattr = target->attrs && a0 && a1 && a2 ? target->attr_count : 0;
-
+    const double inv_area = 1.0 / area;
+    const int persp = target->perspective;
+    const edge_setup e0 = edge_prepare(v1, v2), e1 = edge_prepare(v2, v0),
+                     e2 = edge_prepare(v0, v1);
     for (long j = j0; j <= j1; j++) {
-        double py = (double)j + 0.5;
+        const double py = (double)j + 0.5;
+        float *row = target->depth + (size_t)j * target->width;
         for (long i = i0; i <= i1; i++) {
-            double px = (double)i + 0.5;
-            double w0 = edge_function(v1, v2, px, py);
-            double w1 = edge_function(v2, v0, px, py);
-            double w2 = edge_function(v0, v1, px, py);
+            const double px = (double)i + 0.5;
+            double w0 = edge_eval(&e0, px, py);
+            double w1 = edge_eval(&e1, px, py);
+            double w2 = edge_eval(&e2, px, py);
             if (grow > 0.0) {
                 if (w0 < m0 || w1 < m1 || w2 < m2)
                     continue;
@@ -150,10 +177,10 @@ static void raster_triangle(pb_raster_target *target, const double *v0, const do
             } else {
                 depth = l0 * v0[2] + l1 * v1[2] + l2 * v2[2];
             }
-            size_t pixel = (size_t)j * target->width + (size_t)i;
-            if (!((float)depth < target->depth[pixel]))
+            if (!((float)depth < row[i]))
                 continue;
-            target->depth[pixel] = (float)depth;
+            row[i] = (float)depth;
+            size_t pixel = (size_t)j * target->width + (size_t)i;
             if (ids)
                 ids[pixel] = id;
             if (nattr) {
@@ -163,6 +190,24 @@ static void raster_triangle(pb_raster_target *target, const double *v0, const do
             }
         }
     }
+}
+
+static inline double vertex_r(const pb_raster_target *target, const double *v)
+{
+    return target->perspective ? 1.0 / v[2] : 1.0;
+}
+
+/* pb_raster_triangle, also writing `id` into ids[pixel] (when ids is not
+ * NULL) wherever it writes a depth. */
+static void raster_triangle(pb_raster_target *target, const double *v0, const double *v1,
+                            const double *v2, const float *a0, const float *a1, const float *a2,
+                            uint32_t *ids, uint32_t id)
+{
+    if (!vertex_ok(v0) || !vertex_ok(v1) || !vertex_ok(v2))
+        return;
+    uint32_t nattr = target->attrs && a0 && a1 && a2 ? target->attr_count : 0;
+    draw_triangle(target, v0, v1, v2, vertex_r(target, v0), vertex_r(target, v1),
+                  vertex_r(target, v2), a0, a1, a2, nattr, ids, id);
 }
 
 void pb_raster_triangle(pb_raster_target *target, const double *v0, const double *v1,
@@ -176,9 +221,78 @@ void pb_raster_grid(pb_raster_target *target, uint32_t rate, const double *xyd, 
     pb_raster_grid_ids(target, rate, xyd, attrs, NULL, 0);
 }
 
+/* Whether a box [min, max] (grown by `grow`) holds no candidate pixel centre
+ * of the target: then no triangle inside it draws anything. */
+static inline int box_misses_pixels(const pb_raster_target *target, double min_x, double max_x,
+                                    double min_y, double max_y, double grow)
+{
+    double fi0 = ceil(min_x - grow - 0.5), fi1 = floor(max_x + grow - 0.5);
+    double fj0 = ceil(min_y - grow - 0.5), fj1 = floor(max_y + grow - 0.5);
+    return fi1 < 0.0 || fj1 < 0.0 || fi0 > (double)target->width - 1.0 ||
+           fj0 > (double)target->height - 1.0 || fi0 > fi1 || fj0 > fj1;
+}
+
+/* pb_raster_grid without attributes or ids (depth maps): the same
+ * triangles as raster_triangle draws, the same bits in every pixel, with
+ * the per-vertex work (validity, 1/depth) done once per vertex rather than
+ * once per triangle, and both triangles of a micropolygon skipped at once
+ * when the micropolygon's box holds no pixel centre, which is the common
+ * case for micropolygons two pixels long and a fraction of a pixel wide.
+ * Returns 0 (nothing drawn) when its row buffers cannot be allocated. */
+static int depth_grid(pb_raster_target *target, uint32_t rate, const double *xyd)
+{
+    const size_t row = (size_t)rate + 1;
+    double *r = malloc(2 * row * sizeof(double)); /* 1/depth (or 1) of two vertex rows */
+    unsigned char *ok = malloc(2 * row);
+    if (!r || !ok) {
+        free(r);
+        free(ok);
+        return 0;
+    }
+    const double grow = target->dilate > 0.0 ? target->dilate : 0.0;
+    for (size_t j = 0; j <= rate; j++) {
+        double *rj = r + (j & 1) * row;
+        unsigned char *okj = ok + (j & 1) * row;
+        for (size_t i = 0; i < row; i++) {
+            const double *v = xyd + 3 * (j * row + i);
+            okj[i] = (unsigned char)vertex_ok(v);
+            rj[i] = okj[i] ? vertex_r(target, v) : 1.0;
+        }
+        if (j == 0)
+            continue;
+        const double *r0 = r + ((j - 1) & 1) * row, *r1 = rj;
+        const unsigned char *ok0 = ok + ((j - 1) & 1) * row, *ok1 = okj;
+        for (size_t i = 0; i < rate; i++) {
+            const double *a = xyd + 3 * ((j - 1) * row + i), *b = a + 3; /* (i,j) (i+1,j) */
+            const double *d = xyd + 3 * (j * row + i), *c = d + 3;       /* (i,j+1) (i+1,j+1) */
+            if (!ok0[i] || !ok1[i + 1])
+                continue; /* both triangles have a and c */
+            double min_x = a[0] < c[0] ? a[0] : c[0], max_x = a[0] < c[0] ? c[0] : a[0];
+            double min_y = a[1] < c[1] ? a[1] : c[1], max_y = a[1] < c[1] ? c[1] : a[1];
+            min_x = min3(min_x, b[0], d[0]);
+            max_x = max3(max_x, b[0], d[0]);
+            min_y = min3(min_y, b[1], d[1]);
+            max_y = max3(max_y, b[1], d[1]);
+            if (box_misses_pixels(target, min_x, max_x, min_y, max_y, grow))
+                continue;
+            if (ok0[i + 1])
+                draw_triangle(target, a, b, c, r0[i], r0[i + 1], r1[i + 1], NULL, NULL, NULL, 0,
+                              NULL, 0);
+            if (ok1[i])
+                draw_triangle(target, a, c, d, r0[i], r1[i + 1], r1[i], NULL, NULL, NULL, 0, NULL,
+                              0);
+        }
+    }
+    free(r);
+    free(ok);
+    return 1;
+}
+
 void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *xyd,
                         const float *attrs, uint32_t *ids, uint32_t id)
 {
+    if (!ids && (!attrs || !target->attrs || !target->attr_count) && depth_grid(target, rate, xyd))
+        return;
     size_t row = (size_t)rate + 1;
     uint32_t na = target->attr_count;
     for (size_t j = 0; j < rate; j++) {
@@ -260,9 +374,34 @@ pb_result pb_raster_face_rate(const pb_subdiv *subdiv, uint32_t ptex, const pb_c
     return PB_OK;
 }
 
-pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
-                           pb_raster_target *target, const pb_raster_options *options,
-                           pb_error *err)
+pb_result pb_raster_scratch_create(pb_raster_scratch **out, pb_error *err)
+{
+    pb_raster_scratch *s = calloc(1, sizeof *s);
+    if (!s)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "raster: out of memory");
+    pb_result r = pb_dice_workspace_create(&s->dice, err);
+    if (r != PB_OK) {
+        free(s);
+        return r;
+    }
+    *out = s;
+    return PB_OK;
+}
+
+void pb_raster_scratch_destroy(pb_raster_scratch *s)
+{
+    if (!s)
+        return;
+    pb_dice_workspace_destroy(s->dice);
+    free(s->geom);
+    free(s->xyd);
+    free(s);
+}
+
+pb_result pb_raster_face_grid(const pb_subdiv *subdiv, uint32_t ptex, const pb_camera *camera,
+                              uint32_t width, uint32_t height, const pb_raster_options *options,
+                              int derivatives, pb_raster_scratch *s, uint32_t *out_rate,
+                              pb_grid *out_grid, pb_error *err)
 {
     pb_raster_options opt = options ? *options : (pb_raster_options){0};
     if (opt.mp_size <= 0.0)
@@ -271,61 +410,139 @@ pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
         opt.max_rate = 256;
     if (opt.max_rate > PB_MAX_DICE_RATE)
         opt.max_rate = PB_MAX_DICE_RATE;
-    if (!opt.shade && target->attrs && target->attr_count)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "raster: a target with attributes needs a shade function");
-    uint32_t na = opt.shade ? target->attr_count : 0;
-
-    pb_dice_workspace *ws = NULL;
-    pb_result r = pb_dice_workspace_create(&ws, err);
+    *out_rate = 0;
+    uint32_t rate;
+    pb_result r = pb_raster_face_rate(subdiv, ptex, camera, width, height, opt.mp_size,
+                                      opt.max_rate, s->dice, &rate, err);
+    if (r != PB_OK || rate == 0)
+        return r;
+    size_t count = pb_grid_point_count(rate, PB_SAMPLE_VERTICES);
+    if (count > s->capacity || s->xyd == NULL) { /* (the NULL test is for the analyzer) */
+        free(s->geom);
+        free(s->xyd);
+        s->capacity = 0;
+        s->geom = pb_calloc_array(count, 12 * sizeof(double));
+        s->xyd = pb_calloc_array(count, 3 * sizeof(double));
+        if (!s->geom || !s->xyd)
+            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "raster: out of memory");
+        s->capacity = count;
+    }
+    pb_grid grid = {s->geom, s->geom + 3 * count, s->geom + 6 * count, s->geom + 9 * count};
+    if (!derivatives)
+        grid.dPdu = grid.dPdv = grid.N = NULL;
+    r = pb_subdiv_dice(subdiv, ptex, rate, PB_SAMPLE_VERTICES, s->dice, &grid, err);
     if (r != PB_OK)
         return r;
-    double *geom = NULL, *xyd = NULL;
+    for (size_t k = 0; k < count; k++) {
+        double *v = s->xyd + 3 * k;
+        if (!pb_camera_project(camera, width, height, grid.P + 3 * k, &v[0], &v[1], &v[2]))
+            v[2] = -1.0;
+    }
+    if (out_grid)
+        *out_grid = grid;
+    *out_rate = rate;
+    return PB_OK;
+}
+
+/* Where a point is for a camera, as far as drawing goes. */
+enum {
+    SIDE_BEHIND = 1,
+    SIDE_BEYOND = 2,
+    SIDE_LEFT = 4,
+    SIDE_RIGHT = 8,
+    SIDE_TOP = 16,
+    SIDE_BOTTOM = 32
+};
+
+static unsigned point_sides(const pb_camera *unclipped, const pb_camera_lens *lens, uint32_t w,
+                            uint32_t h, const double *p)
+{
+    double x, y, d;
+    pb_camera_project(unclipped, w, h, p, &x, &y, &d);
+    const double tol = 1e-9 * (fabs(d) + 1.0), near = lens->near_clip > 0.0 ? lens->near_clip : 0.0;
+    unsigned sides = 0;
+    if (d < near - tol)
+        sides |= SIDE_BEHIND;
+    if (lens->far_clip > 0.0 && d > lens->far_clip + tol)
+        sides |= SIDE_BEYOND;
+    if (d > tol) {
+        sides |= x < -1e-6 ? SIDE_LEFT : 0;
+        sides |= x > (double)w + 1e-6 ? SIDE_RIGHT : 0;
+        sides |= y < -1e-6 ? SIDE_TOP : 0;
+        sides |= y > (double)h + 1e-6 ? SIDE_BOTTOM : 0;
+    }
+    return sides;
+}
+
+/* 1 when no point of the surface can reach a pixel of a width x height
+ * target.  The limit surface lies in the convex hull of its control
+ * points (the Catmull-Clark masks, and the crease and boundary rules, all
+ * weigh with non-negative weights summing to 1), and each of the regions
+ * "nearer than the near limit", "beyond the far clip" and "in front of the
+ * camera and left of the image" (likewise right, above, below) is convex:
+ * when every control point is in one of them, the whole surface is, and
+ * none of its triangles covers a pixel centre (the tolerances are far above
+ * rounding and far below the half pixel to the first centre).  A view
+ * looking away from the object then costs a pass over the control points
+ * instead of a coarse dicing of every quad. */
+static int surface_off_target(const pb_subdiv *subdiv, const pb_camera *camera, uint32_t w,
+                              uint32_t h)
+{
+    const pb_mesh *mesh = pb_subdiv_mesh(subdiv);
+    const double *positions = pb_subdiv_positions(subdiv);
+    if (!mesh || !positions || mesh->vertex_count == 0)
+        return 0;
+    pb_camera unclipped = *camera; /* x, y for any point in front */
+    unclipped.lens.near_clip = 0.0;
+    unclipped.lens.far_clip = 0.0;
+    unsigned all = ~0u;
+    for (size_t v = 0; v < mesh->vertex_count && all; v++)
+        all &= point_sides(&unclipped, &camera->lens, w, h, positions + 3 * v);
+    return all != 0;
+}
+
+pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
+                           pb_raster_target *target, const pb_raster_options *options,
+                           pb_error *err)
+{
+    const int shade = options && options->shade;
+    if (!shade && target->attrs && target->attr_count)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "raster: a target with attributes needs a shade function");
+    uint32_t na = shade ? target->attr_count : 0;
+    if (surface_off_target(subdiv, camera, target->width, target->height))
+        return PB_OK;
+    pb_raster_scratch *s = NULL;
+    pb_result r = pb_raster_scratch_create(&s, err);
+    if (r != PB_OK)
+        return r;
     float *attrs = NULL;
-    size_t capacity = 0;
+    size_t attr_capacity = 0;
     size_t quads = pb_subdiv_quad_count(subdiv);
     for (size_t q = 0; q < quads && r == PB_OK; q++) {
-        uint32_t ptex = (uint32_t)q;
+        uint32_t ptex = (uint32_t)q, rate;
         if (!pb_subdiv_ptex_has_surface(subdiv, ptex))
             continue;
-        uint32_t rate;
-        r = pb_raster_face_rate(subdiv, ptex, camera, target->width, target->height, opt.mp_size,
-                                opt.max_rate, ws, &rate, err);
+        pb_grid grid;
+        r = pb_raster_face_grid(subdiv, ptex, camera, target->width, target->height, options, shade,
+                                s, &rate, &grid, err);
         if (r != PB_OK || rate == 0)
             continue;
         size_t count = pb_grid_point_count(rate, PB_SAMPLE_VERTICES);
-        if (count > capacity || xyd == NULL) { /* (the NULL test is for the analyzer) */
-            free(geom);
-            free(xyd);
+        if (na && (count > attr_capacity || !attrs)) {
             free(attrs);
-            geom = pb_calloc_array(count, 12 * sizeof(double));
-            xyd = pb_calloc_array(count, 3 * sizeof(double));
-            attrs = na ? pb_calloc_array(count, na * sizeof(float)) : NULL;
-            capacity = count;
-            if (!geom || !xyd || (na && !attrs)) {
+            attrs = pb_calloc_array(count, na * sizeof(float));
+            attr_capacity = attrs ? count : 0;
+            if (!attrs) {
                 r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "raster: out of memory");
                 break;
             }
         }
-        pb_grid grid = {geom, geom + 3 * count, geom + 6 * count, geom + 9 * count};
-        if (!opt.shade)
-            grid.dPdu = grid.dPdv = grid.N = NULL;
-        r = pb_subdiv_dice(subdiv, ptex, rate, PB_SAMPLE_VERTICES, ws, &grid, err);
-        if (r != PB_OK)
-            break;
-        for (size_t k = 0; k < count; k++) {
-            double *v = xyd + 3 * k;
-            if (!pb_camera_project(camera, target->width, target->height, grid.P + 3 * k, &v[0],
-                                   &v[1], &v[2]))
-                v[2] = -1.0;
-        }
         if (na)
-            opt.shade(opt.shade_user, count, &grid, attrs);
-        pb_raster_grid(target, rate, xyd, na ? attrs : NULL);
+            options->shade(options->shade_user, count, &grid, attrs);
+        pb_raster_grid(target, rate, s->xyd, na ? attrs : NULL);
     }
-    free(geom);
-    free(xyd);
     free(attrs);
-    pb_dice_workspace_destroy(ws);
+    pb_raster_scratch_destroy(s);
     return r;
 }

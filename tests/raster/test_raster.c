@@ -7,6 +7,9 @@
 #include <paintbake/paintbake.h>
 #include <paintbake/camera.h>
 
+#include <dirent.h>
+#include <string.h>
+
 #define PI 3.14159265358979323846
 
 /* A flat 3x3 grid over [-h,h]^2 tilted by `tilt` degrees about y, centred
@@ -223,6 +226,179 @@ PB_TEST(shared_edge_pixels_drawn_once)
     for (int j = 0; j < 16; j++)
         for (int i = 0; i < 16; i++)
             PB_CHECK(!(first[j * 16 + i] == 1.0f && second[j * 16 + i] == 1.0f));
+}
+
+/* What the depth maps' whole-surface cull rests on: the limit surface lies
+ * in the convex hull of its control points.  For every mesh of the subdiv
+ * test data (creases, corners, boundaries, holes, n-gons, triangles under
+ * both rules, darts, non-manifold, valences 2 to 64), every quad is diced at
+ * rate 8 and each point is checked against the hull's support in 96 fixed
+ * directions: dot(d, P) <= max over control points of dot(d, V). */
+PB_TEST(limit_surface_inside_control_hull)
+{
+    DIR *dir = opendir(PB_TEST_DATA "/subdiv");
+    PB_CHECK(dir != NULL);
+    if (!dir)
+        return;
+    double dirs[96][3];
+    for (int k = 0; k < 96; k++) { /* a spiral over the sphere */
+        double z = 1.0 - (2.0 * k + 1.0) / 96.0, r = sqrt(1.0 - z * z), a = 2.39996323 * k;
+        dirs[k][0] = r * cos(a);
+        dirs[k][1] = r * sin(a);
+        dirs[k][2] = z;
+    }
+    pb_dice_workspace *ws = NULL;
+    PB_CHECK(pb_dice_workspace_create(&ws, NULL) == PB_OK);
+    size_t meshes = 0, points = 0, outside = 0;
+    double P[81 * 3];
+    struct dirent *e;
+    while ((e = readdir(dir)) != NULL) {
+        size_t len = strlen(e->d_name);
+        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0)
+            continue;
+        char path[1024];
+        snprintf(path, sizeof path, "%s/subdiv/%s", PB_TEST_DATA, e->d_name);
+        pb_mesh *mesh = NULL;
+        pb_subdiv *s = NULL;
+        if (pb_mesh_read_obj(path, NULL, &mesh, NULL) != PB_OK ||
+            pb_subdiv_create(mesh, &s, NULL) != PB_OK) {
+            pb_mesh_destroy(mesh);
+            continue; /* the data includes meshes that are errors on purpose */
+        }
+        double support[96], scale = 0.0;
+        for (int k = 0; k < 96; k++)
+            support[k] = -INFINITY;
+        for (size_t v = 0; v < mesh->vertex_count; v++) {
+            const double *q = mesh->positions + 3 * v;
+            scale = fmax(scale, fabs(q[0]) + fabs(q[1]) + fabs(q[2]));
+            for (int k = 0; k < 96; k++)
+                support[k] =
+                    fmax(support[k], dirs[k][0] * q[0] + dirs[k][1] * q[1] + dirs[k][2] * q[2]);
+        }
+        for (uint32_t ptex = 0; ptex < pb_subdiv_quad_count(s); ptex++) {
+            if (!pb_subdiv_ptex_has_surface(s, ptex))
+                continue;
+            pb_grid grid = {P, NULL, NULL, NULL};
+            PB_CHECK(pb_subdiv_dice(s, ptex, 8, PB_SAMPLE_VERTICES, ws, &grid, NULL) == PB_OK);
+            for (int i = 0; i < 81; i++, points++)
+                for (int k = 0; k < 96; k++) {
+                    double d = dirs[k][0] * P[3 * i] + dirs[k][1] * P[3 * i + 1] +
+                               dirs[k][2] * P[3 * i + 2];
+                    if (d > support[k] + 1e-12 * (scale + 1.0)) {
+                        outside++;
+                        break;
+                    }
+                }
+        }
+        meshes++;
+        pb_subdiv_destroy(s);
+        pb_mesh_destroy(mesh);
+    }
+    closedir(dir);
+    pb_dice_workspace_destroy(ws);
+    fprintf(stderr, "%zu meshes, %zu limit points, %zu outside the control hull\n", meshes, points,
+            outside);
+    PB_CHECK(meshes > 40);
+    PB_CHECK(outside == 0);
+}
+
+/* Renders `s` twice: pb_raster_subdiv (the grid path depth maps take) and
+ * the same grids (pb_raster_face_grid) drawn triangle by triangle through
+ * pb_raster_triangle; the two must be the same bits. */
+static void check_grid_path(const pb_subdiv *s, const pb_camera *cam, uint32_t w, uint32_t h,
+                            double dilate)
+{
+    float *a = calloc((size_t)w * h, sizeof(float)), *b = calloc((size_t)w * h, sizeof(float));
+    pb_raster_target ta = {w, h, a, NULL, 0, cam->projection == PB_PROJECTION_PERSPECTIVE, dilate};
+    pb_raster_target tb = ta;
+    tb.depth = b;
+    pb_raster_options opt = {0};
+    opt.mp_size = 2.0;
+    opt.max_rate = 512;
+    pb_raster_clear(&ta, NULL);
+    pb_raster_clear(&tb, NULL);
+    PB_CHECK(pb_raster_subdiv(s, cam, &ta, &opt, NULL) == PB_OK);
+    pb_raster_scratch *scratch = NULL;
+    PB_CHECK(pb_raster_scratch_create(&scratch, NULL) == PB_OK);
+    for (uint32_t q = 0; scratch && q < pb_subdiv_quad_count(s); q++) {
+        uint32_t rate = 0;
+        if (!pb_subdiv_ptex_has_surface(s, q))
+            continue;
+        PB_CHECK(pb_raster_face_grid(s, q, cam, w, h, &opt, 0, scratch, &rate, NULL, NULL) ==
+                 PB_OK);
+        const size_t row = (size_t)rate + 1;
+        const double *v = scratch->xyd;
+        for (size_t j = 0; j < rate; j++)
+            for (size_t i = 0; i < rate; i++) {
+                size_t k00 = j * row + i, k10 = k00 + 1, k01 = k00 + row, k11 = k01 + 1;
+                pb_raster_triangle(&tb, v + 3 * k00, v + 3 * k10, v + 3 * k11, NULL, NULL, NULL);
+                pb_raster_triangle(&tb, v + 3 * k00, v + 3 * k11, v + 3 * k01, NULL, NULL, NULL);
+            }
+    }
+    size_t covered = 0;
+    for (size_t k = 0; k < (size_t)w * h; k++)
+        covered += isfinite(a[k]);
+    fprintf(stderr, "dilate %g: %zu pixels covered\n", dilate, covered);
+    PB_CHECK(covered > (size_t)w * h / 20);
+    PB_CHECK(memcmp(a, b, (size_t)w * h * sizeof(float)) == 0);
+    pb_raster_scratch_destroy(scratch);
+    free(a);
+    free(b);
+}
+
+PB_TEST(grid_path_same_bits_as_triangles)
+{
+    pb_mesh *mesh = NULL;
+    pb_subdiv *s = NULL;
+    PB_CHECK(pb_mesh_read_obj(PB_TEST_DATA "/subdiv/character.obj", NULL, &mesh, NULL) == PB_OK);
+    PB_CHECK(mesh && pb_subdiv_create(mesh, &s, NULL) == PB_OK);
+    pb_mesh_destroy(mesh);
+    if (!s)
+        return;
+    pb_camera persp, ortho, inside;
+    const double eye[3] = {1.2, 1.4, 3.5}, at[3] = {0, 0.9, 0}, up[3] = {0, 1, 0};
+    const double eye2[3] = {0.1, 1.0, 0.3}; /* among the geometry: a near plane cuts it */
+    PB_CHECK(pb_camera_look_at(eye, at, up, PB_PROJECTION_PERSPECTIVE, 40, &persp, NULL) == PB_OK);
+    PB_CHECK(pb_camera_look_at(eye, at, up, PB_PROJECTION_ORTHOGRAPHIC, 2.5, &ortho, NULL) ==
+             PB_OK);
+    PB_CHECK(pb_camera_look_at(eye2, at, up, PB_PROJECTION_PERSPECTIVE, 90, &inside, NULL) ==
+             PB_OK);
+    check_grid_path(s, &persp, 400, 300, 0.1);
+    check_grid_path(s, &persp, 400, 300, 0.0);
+    check_grid_path(s, &ortho, 256, 256, 0.1);
+    check_grid_path(s, &inside, 256, 256, 0.1);
+    pb_subdiv_destroy(s);
+}
+
+/* A camera looking away from a surface draws nothing (the whole-surface
+ * cull), and one that has it just inside an image edge still draws it. */
+PB_TEST(surface_cull_only_when_off_target)
+{
+    pb_subdiv *s = tilted_plane(1.0, 0, 0);
+    PB_CHECK(s != NULL);
+    if (!s)
+        return;
+    float depth[64 * 64];
+    pb_raster_target target = {64, 64, depth, NULL, 0, 1, 0.1};
+    pb_camera away, edge;
+    const double eye[3] = {0, 0, 4}, out[3] = {0, 0, 8}, up[3] = {0, 1, 0};
+    const double at_edge[3] = {2.05, 0, 0}; /* the square's right edge a little inside */
+    PB_CHECK(pb_camera_look_at(eye, out, up, PB_PROJECTION_PERSPECTIVE, 40, &away, NULL) == PB_OK);
+    PB_CHECK(pb_camera_look_at(eye, at_edge, up, PB_PROJECTION_PERSPECTIVE, 40, &edge, NULL) ==
+             PB_OK);
+    pb_raster_clear(&target, NULL);
+    PB_CHECK(pb_raster_subdiv(s, &away, &target, NULL, NULL) == PB_OK);
+    size_t drawn = 0;
+    for (int k = 0; k < 64 * 64; k++)
+        drawn += isfinite(depth[k]);
+    PB_CHECK(drawn == 0);
+    pb_raster_clear(&target, NULL);
+    PB_CHECK(pb_raster_subdiv(s, &edge, &target, NULL, NULL) == PB_OK);
+    for (int k = 0; k < 64 * 64; k++)
+        drawn += isfinite(depth[k]);
+    fprintf(stderr, "edge view: %zu pixels drawn\n", drawn);
+    PB_CHECK(drawn > 20);
+    pb_subdiv_destroy(s);
 }
 
 int main(int argc, char **argv)
