@@ -2,8 +2,10 @@
  *
  * The scene (bench/common/bench_scene.h) is built in a temporary
  * directory: a lumpy UV sphere in 2 poses, each painted by 6 views (W x W
- * pixels) with two variables, Cs (3 channels) and Ks (1): the issue's
- * "6-view, 2-pose" case.
+ * pixels) with two variables, Cs (3 channels) and Ks (1): the
+ * "6-view, 2-pose" case.  --away-views N adds N views (split over the
+ * poses) that look away from the sphere: with per-quad culling they should
+ * cost the bake next to nothing.
  *
  * One run = pb_bake_run of the whole scene (atlas, TIFF, half by default).
  * Runs alternate 1 thread and T threads, repeat by repeat, so load from
@@ -80,7 +82,7 @@ static void print_run(unsigned threads, const run *r)
 int main(int argc, char **argv)
 {
     pb_bench_set_program("bench_bake");
-    int rows = 24, cols = 48, repeat = 3, poses = 2;
+    int rows = 24, cols = 48, repeat = 3, poses = 2, away = 0;
     uint32_t size = 512, max_res = 32;
     unsigned threads = 2;
     pb_bake_options base;
@@ -101,6 +103,8 @@ int main(int argc, char **argv)
             max_res = (uint32_t)pb_bench_option_long(a, argv[++i], 0, PB_MAX_DICE_RATE);
         else if (has_value && !strcmp(a, "--poses"))
             poses = (int)pb_bench_option_long(a, argv[++i], 1, 2);
+        else if (has_value && !strcmp(a, "--away-views"))
+            away = (int)pb_bench_option_long(a, argv[++i], 0, 120);
         else if (has_value && !strcmp(a, "--threads"))
             threads = (unsigned)pb_bench_option_long(a, argv[++i], 1, 1024);
         else if (has_value && !strcmp(a, "--repeat"))
@@ -121,7 +125,7 @@ int main(int argc, char **argv)
             int help = !strcmp(a, "--help");
             fprintf(help ? stdout : stderr,
                     "usage: bench_bake [--rows R] [--cols C] [--size W] [--max-res N] "
-                    "[--poses 1|2] [--threads T] [--repeat N]\n"
+                    "[--poses 1|2] [--away-views N] [--threads T] [--repeat N]\n"
                     "                  [--vertices] [--float] [--exr] [--perquad] "
                     "[--no-compression] [--zip-level 1..9]\n");
             return help ? 0 : 2;
@@ -133,7 +137,9 @@ int main(int argc, char **argv)
     if (!mkdtemp(dir))
         pb_bench_die("mkdtemp", NULL);
     char path[512], out[512];
-    pb_bench_write_sphere_scene(dir, rows, cols, size, poses, 0);
+    /* --away-views N: N more views in all, split over the poses */
+    int away_per_pose = (away + poses - 1) / poses;
+    pb_bench_write_sphere_scene_away(dir, rows, cols, size, poses, 0, away_per_pose);
     snprintf(path, sizeof path, "%s/scene.json", dir);
     pb_scene *scene = NULL;
     pb_error err;
@@ -141,10 +147,10 @@ int main(int argc, char **argv)
         pb_bench_die("scene", &err);
     snprintf(out, sizeof out, "%s/out", dir);
 
-    printf("# scene: UV sphere %dx%d, %zu quads, %d pose(s) x 6 views %ux%u, Cs(3)+Ks(1), max_res "
-           "%u, %s %s %s %s, zip level %d; best of %d\n",
-           rows, cols, pb_subdiv_quad_count(scene->subdivs[0].subdiv), poses, size, size, max_res,
-           base.layout == PB_BAKE_LAYOUT_PERQUAD ? "perquad" : "atlas",
+    printf("# scene: UV sphere %dx%d, %zu quads, %d pose(s) x (6 + %d away) views %ux%u, "
+           "Cs(3)+Ks(1), max_res %u, %s %s %s %s, zip level %d; best of %d\n",
+           rows, cols, pb_subdiv_quad_count(scene->subdivs[0].subdiv), poses, away_per_pose, size,
+           size, max_res, base.layout == PB_BAKE_LAYOUT_PERQUAD ? "perquad" : "atlas",
            base.format == PB_TEXTURE_EXR ? "exr" : "tiff",
            base.data == PB_TEXTURE_FLOAT ? "float" : "half",
            base.sample == PB_SAMPLE_VERTICES ? "vertices" : "centers",

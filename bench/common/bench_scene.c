@@ -58,10 +58,28 @@ void pb_bench_write_sphere_paint(const char *path, uint32_t size, uint32_t chann
     pb_image_destroy(img);
 }
 
+/* Away view k of n: on a ring of radius 4 around the sphere (tilted a
+ * little, so the rings of the two poses differ), looking straight out. */
+static void away_camera(int k, int n, int pose, double eye[3], double at[3])
+{
+    double a = 2 * PI * (k + 0.5 * pose) / n, e = 0.3 * sin(3.0 * a);
+    eye[0] = 4 * cos(a) * cos(e);
+    eye[1] = 4 * sin(e);
+    eye[2] = 4 * sin(a) * cos(e);
+    for (int i = 0; i < 3; i++)
+        at[i] = 2 * eye[i];
+}
+
 void pb_bench_write_sphere_scene(const char *dir, int rows, int cols, uint32_t size, int poses,
                                  uint32_t max_res)
 {
-    char path[1100], json[8192];
+    pb_bench_write_sphere_scene_away(dir, rows, cols, size, poses, max_res, 0);
+}
+
+void pb_bench_write_sphere_scene_away(const char *dir, int rows, int cols, uint32_t size, int poses,
+                                      uint32_t max_res, int away_per_pose)
+{
+    char path[1100], json[65536];
     snprintf(path, sizeof path, "%s/sphere.obj", dir);
     pb_bench_write_sphere(path, rows, cols, 0.0);
     snprintf(path, sizeof path, "%s/twisted.obj", dir);
@@ -92,6 +110,24 @@ void pb_bench_write_sphere_scene(const char *dir, int rows, int cols, uint32_t s
                                  "\"paint\": {\"Cs\": \"%s%d_Cs.png\", \"Ks\": \"%s%d_Ks.png\"}}\n",
                                  v ? "," : "", names[v], eyes[v][0], eyes[v][1], eyes[v][2],
                                  updown ? 0 : 1, updown ? 1 : 0, names[v], pose, names[v], pose);
+        }
+        for (int k = 0; k < away_per_pose; k++) {
+            char cs[1200], ks[1200];
+            snprintf(cs, sizeof cs, "%s/away%d_%d_Cs.png", dir, k, pose);
+            snprintf(ks, sizeof ks, "%s/away%d_%d_Ks.png", dir, k, pose);
+            pb_bench_write_sphere_paint(cs, size, 3, 40 + k + 50 * pose);
+            pb_bench_write_sphere_paint(ks, size, 1, 41 + k + 50 * pose);
+            double eye[3], at[3];
+            away_camera(k, away_per_pose, pose, eye, at);
+            n += (size_t)snprintf(
+                json + n, sizeof json - n,
+                "  ,{\"name\": \"away%d\", \"camera\": {\"eye\": [%.17g,%.17g,%.17g], "
+                "\"look_at\": [%.17g,%.17g,%.17g], \"up\": [0,1,0], \"fov_y_deg\": 35}, "
+                "\"paint\": {\"Cs\": \"away%d_%d_Cs.png\", \"Ks\": "
+                "\"away%d_%d_Ks.png\"}}\n",
+                k, eye[0], eye[1], eye[2], at[0], at[1], at[2], k, pose, k, pose);
+            if (n >= sizeof json)
+                pb_bench_die("too many views for scene.json", NULL);
         }
     }
     if (max_res)

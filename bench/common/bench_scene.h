@@ -24,4 +24,11 @@ void pb_bench_write_sphere_paint(const char *path, uint32_t size, uint32_t chann
 void pb_bench_write_sphere_scene(const char *dir, int rows, int cols, uint32_t size, int poses,
                                  uint32_t max_res);
 
+/* The same with AWAY_PER_POSE more views in each pose that look away from
+ * the sphere (eyes on a ring around it, looking outwards: the sphere is
+ * wholly behind them), each painting both variables: views a shader must
+ * not pay for. */
+void pb_bench_write_sphere_scene_away(const char *dir, int rows, int cols, uint32_t size, int poses,
+                                      uint32_t max_res, int away_per_pose);
+
 #endif

@@ -10,6 +10,12 @@
  * paint lookups and compositing.  Grids larger than one chunk are processed
  * in chunks of points (evaluated with pb_subdiv_eval), so a workspace stays
  * bounded for any rate; only single-chunk grids are cached across calls.
+ *
+ * Pairs that cannot paint a grid are dropped before any per-point work:
+ * right after a pose is diced, the bound of its points (live_cull.c)
+ * proves for each pair whether every point is behind the camera, outside
+ * its image or turned away past the feather's end.  Such a pair would add
+ * weight 0 everywhere, so the composite of the others is the same bits.
  */
 #include "paint/live_internal.h"
 #include "paint/shader_backend.h"
@@ -17,6 +23,7 @@
 #include "core/checked.h"
 
 #include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -30,14 +37,15 @@
 typedef struct live_ws {
     pb_dice_workspace *dice;
     size_t pose_slots, pair_slots;
-    size_t capacity;    /* points per chunk allocated */
-    double *geom;       /* pose_slots * capacity * 12: P, dPdu, dPdv, N */
-    double *uv;         /* capacity * 2 (chunked path) */
-    double *pair_xy;    /* pair_slots * capacity * 2: pixel position */
-    float *pair_f;      /* pair_slots * capacity * 5: axis_u, axis_v, geometric weight */
-    uint8_t *pose_done; /* pose_slots */
-    uint8_t *pair_done; /* pair_slots */
-    double *accum;      /* capacity * (PB_SCENE_MAX_CHANNELS + 2) */
+    size_t capacity;           /* points per chunk allocated */
+    double *geom;              /* pose_slots * capacity * 12: P, dPdu, dPdv, N */
+    double *uv;                /* capacity * 2 (chunked path) */
+    double *pair_xy;           /* pair_slots * capacity * 2: pixel position */
+    float *pair_f;             /* pair_slots * capacity * 5: axis_u, axis_v, geometric weight */
+    uint8_t *pose_done;        /* pose_slots */
+    uint8_t *pair_done;        /* pair_slots: PAIR_TODO, PAIR_DONE or PAIR_CULLED */
+    pb_live_bound *pose_bound; /* pose_slots: the bound of the pose's grid, once diced */
+    double *accum;             /* capacity * (PB_SCENE_MAX_CHANNELS + 2) */
     /* the single-chunk grid whose data is cached */
     int cached;
     size_t key_subdiv;
@@ -57,6 +65,7 @@ static void live_ws_destroy(void *p)
     free(ws->pair_f);
     free(ws->pose_done);
     free(ws->pair_done);
+    free(ws->pose_bound);
     free(ws->accum);
     free(ws);
 }
@@ -71,8 +80,9 @@ static pb_result live_ws_create(const void *impl, void **out, pb_error *err)
     ws->pair_slots = live->max_pairs ? live->max_pairs : 1;
     ws->pose_done = calloc(ws->pose_slots, 1);
     ws->pair_done = calloc(ws->pair_slots, 1);
+    ws->pose_bound = calloc(ws->pose_slots, sizeof *ws->pose_bound);
     pb_result r = pb_dice_workspace_create(&ws->dice, err);
-    if (r == PB_OK && (!ws->pose_done || !ws->pair_done))
+    if (r == PB_OK && (!ws->pose_done || !ws->pair_done || !ws->pose_bound))
         r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     if (r != PB_OK) {
         live_ws_destroy(ws);
@@ -240,6 +250,32 @@ static void compute_pair(const pb_live *live, const pb_live_subdiv *ls, const pb
     }
 }
 
+/* ---- culling ------------------------------------------------------------- */
+
+enum { PAIR_TODO = 0, PAIR_DONE = 1, PAIR_CULLED = 2 };
+
+/* The bound of the points compute_pair shades for one pose: the chunk's
+ * diced points and, in vertices mode, the corner keys' data that replaces
+ * the grid's own at ptex corners. */
+static void bound_pose_points(const pb_live_subdiv *ls, size_t pose, const double *geom,
+                              size_t count, size_t stride, uint32_t ptex, uint32_t rate,
+                              pb_sample_mode mode, size_t start, pb_live_bound *out)
+{
+    const double *extra[4];
+    size_t extra_count = 0;
+    const pb_live_corners *c = &ls->corners;
+    if (mode == PB_SAMPLE_VERTICES && c->corner_key) {
+        const size_t side = (size_t)rate + 1;
+        const size_t index[4] = {0, rate, side * side - 1, side * rate};
+        for (int k = 0; k < 4; k++) {
+            const uint32_t key = c->corner_key[(size_t)ptex * 4 + (size_t)k];
+            if (key != UINT32_MAX && index[k] >= start && index[k] < start + count)
+                extra[extra_count++] = c->key_geom + (pose * c->key_count + key) * 12;
+        }
+    }
+    pb_live_bound_points(geom, geom + 9 * stride, count, extra, extra_count, out);
+}
+
 /* ---- shading ------------------------------------------------------------- */
 
 static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex, uint32_t rate,
@@ -292,6 +328,8 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
         for (size_t q = 0; q < vp_count; q++) {
             size_t pi = vp[q];
             const pb_live_pair *pair = &ls->pairs[pi];
+            if (ws->pair_done[pi] == PAIR_CULLED)
+                continue;
             double *geom = ws->geom + pair->pose * cap * 12;
             if (!ws->pose_done[pair->pose]) {
                 pb_grid grid = {geom, geom + 3 * cap, geom + 6 * cap, geom + 9 * cap};
@@ -300,13 +338,23 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
                         : pb_subdiv_eval(pair->surface, ptex, count, ws->uv, ws->dice, &grid, err);
                 if (r != PB_OK)
                     return r;
+                bound_pose_points(ls, pair->pose, geom, count, cap, ptex, rate, mode, start,
+                                  &ws->pose_bound[pair->pose]);
                 ws->pose_done[pair->pose] = 1;
             }
             double *xy = ws->pair_xy + pi * cap * 2;
             float *f = ws->pair_f + pi * cap * 5;
-            if (!ws->pair_done[pi]) {
+            if (ws->pair_done[pi] == PAIR_TODO) {
+                if (!live->no_cull &&
+                    pb_live_pair_culled(live, pair, &ws->pose_bound[pair->pose])) {
+                    ws->pair_done[pi] = PAIR_CULLED; /* weight 0 at every point */
+                    if (live->count_culls)
+                        atomic_fetch_add_explicit(&((pb_live *)live)->culled, 1,
+                                                  memory_order_relaxed);
+                    continue;
+                }
                 compute_pair(live, ls, pair, geom, count, cap, ptex, rate, mode, start, xy, f);
-                ws->pair_done[pi] = 1;
+                ws->pair_done[pi] = PAIR_DONE;
             }
             const pb_mip_pyramid *mip = pair->view->paint_mips[variable];
             const int has_alpha = pair->view->paint_has_alpha[variable] != 0;
@@ -408,6 +456,7 @@ static pb_result build_subdiv(pb_live *live, const pb_scene_subdiv *sd, pb_live_
             pair->view_index = v;
             pair->view = &sd->poses[p].views[v];
             pair->surface = sd->poses[p].subdiv;
+            pb_live_pair_edge_planes(pair);
             for (size_t var = 0; var < V; var++)
                 if (pair->view->paint_mips && pair->view->paint_mips[var])
                     pair->paints = 1;
@@ -524,4 +573,19 @@ const float *pb_shader_live_depth_map(const pb_shader *shader, size_t subdiv, si
         }
     }
     return NULL;
+}
+
+void pb_shader_live_set_culling(const pb_shader *shader, int enabled)
+{
+    pb_live *live = (pb_live *)pb_shader_backend_impl(shader, &live_backend);
+    if (live) {
+        live->no_cull = !enabled;
+        live->count_culls = 1;
+    }
+}
+
+size_t pb_shader_live_culled_count(const pb_shader *shader)
+{
+    const pb_live *live = pb_shader_backend_impl(shader, &live_backend);
+    return live ? atomic_load(&((pb_live *)live)->culled) : 0;
 }

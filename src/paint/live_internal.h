@@ -19,7 +19,11 @@ typedef struct pb_live_pair {
     const pb_scene_view *view; /* borrowed from the scene */
     const pb_subdiv *surface;  /* the pose's surface, borrowed */
     int paints;                /* paints at least one variable: has a depth map */
-    float *depth;              /* depth_width * depth_height, row 0 at the top */
+    /* The world planes through the image's four edges (unit normal, offset;
+     * positive inside): a point in front of the camera on the negative side
+     * of one projects outside the image.  For culling (live_cull.c). */
+    double edge_planes[4][4];
+    float *depth; /* depth_width * depth_height, row 0 at the top */
     uint32_t depth_width, depth_height;
 } pb_live_pair;
 
@@ -64,12 +68,45 @@ typedef struct pb_live {
     pb_live_subdiv *subdivs;
     size_t max_poses; /* over subdivs */
     size_t max_pairs;
+    /* For the tests (pb_shader_live_set_culling): culling off, and a count
+     * of the pairs culled while counting is on. */
+    int no_cull, count_culls;
+    _Atomic size_t culled;
 } pb_live;
+
+/* Test hooks (exported for tests/paint, not public API): turn per-quad
+ * culling on or off (on by default; results must not change), and count
+ * the pairs culled from now on (returns the count so far). */
+PB_API void pb_shader_live_set_culling(const pb_shader *shader, int enabled);
+PB_API size_t pb_shader_live_culled_count(const pb_shader *shader);
 
 /* Builds ls->corners from the subdiv's topology and every pose's limit
  * surface; frees it. */
 pb_result pb_live_corners_build(pb_live_subdiv *ls, pb_error *err);
 void pb_live_corners_free(pb_live_corners *c);
+
+/* Per-quad culling (live_cull.c).  A grid's bound: a sphere holding every
+ * point shaded and a cone holding every normal. */
+typedef struct pb_live_bound {
+    double centre[3], radius;
+    double axis[3], half_angle; /* radians; >= PI: no bound on the normals */
+} pb_live_bound;
+
+/* Fills pair->edge_planes from its view's camera and image size. */
+void pb_live_pair_edge_planes(pb_live_pair *pair);
+
+/* The bound of `count` points (P and N blocks of `stride` * 3 doubles) and
+ * of `extra` more (P, N, 12-double records as pb_live_corners keeps them). */
+void pb_live_bound_points(const double *P, const double *N, size_t count,
+                          const double *const *extra, size_t extra_count, pb_live_bound *out);
+
+/* 1 when the pair provably gives weight 0 to every point inside `bound`:
+ * the sphere is wholly behind the camera (or outside its clipping range),
+ * wholly outside one edge of the image, or every normal of the cone turns
+ * away from the camera beyond the feather's end angle at every point of the
+ * sphere.  Margins cover rounding, so a culled pair is one whose weight
+ * compute_point would make exactly 0 at each point. */
+int pb_live_pair_culled(const pb_live *live, const pb_live_pair *pair, const pb_live_bound *bound);
 
 /* Renders pair->depth (allocating it) from pair->surface through the view's
  * camera at (width*s) x (height*s). */

@@ -6,6 +6,8 @@
 #include "paint_fixture.h"
 #include "test_util.h"
 
+#include "paint/live_internal.h" /* the culling test hooks */
+
 #include <pthread.h>
 
 static const double zero3[3] = {0, 0, 0};
@@ -830,6 +832,104 @@ PB_TEST(threads_equal_single_thread)
 }
 
 /* ---- errors -------------------------------------------------------------- */
+
+/* Per-quad culling of pose-view pairs: a torus painted by views all round
+ * it (so each quad faces some and turns away from others), one close up
+ * (most quads off its image), one looking away and one with a near clip
+ * beyond the torus.  Every quad, in both sample modes, both composite
+ * modes, must shade to the same bits with culling on and off, and culling
+ * must really drop pairs. */
+static void check_culling(const char *composite)
+{
+    const char *dir = pt_temp_dir();
+    pt_write_image(dir, "s.exr", 128, 128, 1, smooth_fn, NULL, 0);
+    char views[4096];
+    size_t n = 0;
+    static const double eyes[6][3] = {{4, 0.5, 0},  {-4, 0.3, 0.2}, {0, 4, 0.1},
+                                      {0.2, -4, 0}, {0.3, 0, 4},    {0, 0.4, -4}};
+    for (int v = 0; v < 6; v++)
+        n += (size_t)snprintf(views + n, sizeof views - n,
+                              "%s{\"name\": \"v%d\", \"camera\": {\"eye\": [%g,%g,%g], "
+                              "\"look_at\": [0,0,0], \"up\": [0,0.3,1], \"fov_y_deg\": 40}, "
+                              "\"paint\": {\"m\": \"s.exr\"}}\n",
+                              v ? "," : "", v, eyes[v][0], eyes[v][1], eyes[v][2]);
+    n += (size_t)snprintf(
+        views + n, sizeof views - n,
+        ",{\"name\": \"close\", \"camera\": {\"eye\": [1.6,0.3,1.6], "
+        "\"look_at\": [1,0,1], \"fov_y_deg\": 25}, \"paint\": {\"m\": \"s.exr\"}}\n"
+        ",{\"name\": \"away\", \"camera\": {\"eye\": [0,0,3], "
+        "\"look_at\": [0,0,6], \"fov_y_deg\": 40}, \"paint\": {\"m\": \"s.exr\"}}\n"
+        ",{\"name\": \"clipped\", \"camera\": {\"eye\": [0,1,5], "
+        "\"look_at\": [0,0,0], \"fov_y_deg\": 40}, "
+        "\"paint\": {\"m\": \"s.exr\"}}\n");
+    char json[8192];
+    snprintf(json, sizeof json,
+             "{\"paintbake\": 1, \"variables\": [{\"name\": \"m\", \"channels\": 1}],\n"
+             " \"subdivs\": [{\"name\": \"torus\", \"mesh\": \"%s/catmark_torus.obj\", "
+             "\"poses\": [{\"name\": \"ref\", \"views\": [\n%s]}]}],\n %s}\n",
+             PB_TEST_MESHES, views, pt_options(composite));
+    pb_scene *scene = pt_read_scene(dir, json);
+    PB_CHECK(scene && scene->subdivs[0].poses[0].view_count == 9);
+    if (scene) /* the scene format has no lens yet: clip beyond the torus by hand */
+        scene->subdivs[0].poses[0].views[8].camera.lens.near_clip = 9.0;
+    pb_shader *culled = pt_live(scene), *full = pt_live(scene);
+    PB_CHECK(culled && full);
+    if (!culled || !full) {
+        pb_shader_destroy(culled);
+        pb_shader_destroy(full);
+        pb_scene_destroy(scene);
+        return;
+    }
+    pb_shader_live_set_culling(culled, 1);
+    pb_shader_live_set_culling(full, 0);
+    pb_shader_workspace *wc = NULL, *wf = NULL;
+    PB_CHECK(pb_shader_workspace_create(culled, &wc, NULL) == PB_OK);
+    PB_CHECK(pb_shader_workspace_create(full, &wf, NULL) == PB_OK);
+    const pb_subdiv *surface = scene->subdivs[0].poses[0].subdiv;
+    size_t grids = 0, differ = 0, painted = 0;
+    for (int mode = 0; mode < 2; mode++) {
+        pb_sample_mode m = mode ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+        for (uint32_t ptex = 0; ptex < pb_subdiv_quad_count(surface); ptex++) {
+            uint32_t rate = 1u + ptex % 9;
+            size_t count = pb_shader_grid_output_count(culled, 0, rate, m);
+            float *a = pt_shade(culled, wc, ptex, rate, m, 0);
+            float *b = pt_shade(full, wf, ptex, rate, m, 0);
+            PB_CHECK(a && b);
+            if (a && b) {
+                differ += memcmp(a, b, count * sizeof(float)) != 0;
+                for (size_t k = 1; k < count; k += 2)
+                    painted += a[k] > 0.0f;
+            }
+            grids++;
+            free(a);
+            free(b);
+        }
+    }
+    size_t dropped = pb_shader_live_culled_count(culled);
+    fprintf(stderr, "%s: %zu grids, %zu differ, %zu points painted, %zu of %zu pairs culled\n",
+            composite, grids, differ, painted, dropped, grids * 9);
+    PB_CHECK(differ == 0);
+    PB_CHECK(painted > 1000);
+    /* the away and clipped views always, the close one mostly, and the
+     * views a quad turns away from */
+    PB_CHECK(dropped > grids * 3);
+    PB_CHECK(pb_shader_live_culled_count(full) == 0);
+    pb_shader_workspace_destroy(wc);
+    pb_shader_workspace_destroy(wf);
+    pb_shader_destroy(culled);
+    pb_shader_destroy(full);
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(culling_is_bit_identical_blend)
+{
+    check_culling("blend");
+}
+
+PB_TEST(culling_is_bit_identical_over)
+{
+    check_culling("over");
+}
 
 PB_TEST(shade_errors)
 {
