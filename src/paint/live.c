@@ -18,8 +18,9 @@
  * weight 0 everywhere, so the composite of the others is the same bits.
  */
 #include "paint/live_internal.h"
-#include "paint/shader_backend.h"
+#include "shader/shader_backend.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
 
 #include <math.h>
@@ -485,6 +486,8 @@ pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_options *op
     *out_shader = NULL;
     if (!scene)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "live shader: NULL scene");
+    if (PB_CHECK_OPTIONS(options, pb_live_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     pb_live_options opt = options ? *options : (pb_live_options){0};
     if (opt.depth_supersample == 0)
         opt.depth_supersample = 2;

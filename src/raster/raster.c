@@ -16,8 +16,9 @@
  * (its control hull behind the camera or past an image edge) is skipped
  * before any dicing.
  */
-#include "raster/raster.h"
+#include "paintbake/raster.h"
 
+#include "core/struct_size.h"
 #include "core/checked.h"
 
 #include <math.h>
@@ -403,6 +404,8 @@ pb_result pb_raster_face_grid(const pb_subdiv *subdiv, uint32_t ptex, const pb_c
                               int derivatives, pb_raster_scratch *s, uint32_t *out_rate,
                               pb_grid *out_grid, pb_error *err)
 {
+    if (PB_CHECK_OPTIONS(options, pb_raster_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
     pb_raster_options opt = options ? *options : (pb_raster_options){0};
     if (opt.mp_size <= 0.0)
         opt.mp_size = 1.0;
