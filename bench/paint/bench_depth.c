@@ -28,7 +28,7 @@
 #include "bench_scene.h"
 #include "bench_util.h"
 
-#include "../../src/raster/raster.h" /* private: the bench links the exported raster calls */
+#include "../../src/raster/raster_grid.h" /* private: the bench links the exported calls */
 
 #include <paintbake/paint.h>
 #include <paintbake/paintbake.h>
@@ -135,7 +135,11 @@ static void draw_grid_path(const tessellation *t, map *maps, size_t map_count)
     }
 }
 
-static void draw_general_path(const tessellation *t, map *maps, size_t map_count)
+typedef void (*triangle_fn)(pb_raster_target *t, const double *a, const double *b, const double *c);
+
+/* Draws every triangle of every map into its `check` buffer with `draw`,
+ * in the grids' order and split. */
+static void draw_triangles(const tessellation *t, map *maps, size_t map_count, triangle_fn draw)
 {
     for (size_t m = 0; m < map_count; m++) {
         pb_raster_target tg = target_of(&maps[m], maps[m].check);
@@ -146,19 +150,24 @@ static void draw_general_path(const tessellation *t, map *maps, size_t map_count
             for (size_t j = 0; j < rate; j++)
                 for (size_t i = 0; i < rate; i++) {
                     size_t k00 = j * row + i, k10 = k00 + 1, k01 = k00 + row, k11 = k01 + 1;
-                    pb_raster_triangle(&tg, xyd + 3 * k00, xyd + 3 * k10, xyd + 3 * k11, NULL, NULL,
-                                       NULL);
-                    pb_raster_triangle(&tg, xyd + 3 * k00, xyd + 3 * k11, xyd + 3 * k01, NULL, NULL,
-                                       NULL);
+                    draw(&tg, xyd + 3 * k00, xyd + 3 * k10, xyd + 3 * k11);
+                    draw(&tg, xyd + 3 * k00, xyd + 3 * k11, xyd + 3 * k01);
                 }
         }
     }
 }
 
-/* The floor: one triangle, the plainest correct loop. */
-static void floor_triangle(float *depth, uint32_t W, uint32_t H, int persp, const double *a,
-                           const double *b, const double *c)
+static void general_triangle(pb_raster_target *t, const double *a, const double *b, const double *c)
 {
+    pb_raster_triangle(t, a, b, c, NULL, NULL, NULL);
+}
+
+/* The floor: one triangle, the plainest correct loop. */
+static void floor_triangle(pb_raster_target *t, const double *a, const double *b, const double *c)
+{
+    float *depth = t->depth;
+    const uint32_t W = t->width, H = t->height;
+    const int persp = t->perspective;
     if (!(a[2] > 0.0 && b[2] > 0.0 && c[2] > 0.0))
         return;
     double area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
@@ -188,26 +197,6 @@ static void floor_triangle(float *depth, uint32_t W, uint32_t H, int persp, cons
             if (d < *px_depth)
                 *px_depth = d;
         }
-}
-
-static void draw_floor(const tessellation *t, map *maps, size_t map_count)
-{
-    for (size_t m = 0; m < map_count; m++) {
-        pb_raster_target tg = target_of(&maps[m], maps[m].check);
-        pb_raster_clear(&tg, NULL);
-        for (size_t g = maps[m].first_grid; g < maps[m].first_grid + maps[m].grid_count; g++) {
-            const size_t rate = t->rates[g], row = rate + 1;
-            const double *xyd = t->xyd + 3 * t->offsets[g];
-            for (size_t j = 0; j < rate; j++)
-                for (size_t i = 0; i < rate; i++) {
-                    size_t k00 = j * row + i, k10 = k00 + 1, k01 = k00 + row, k11 = k01 + 1;
-                    floor_triangle(tg.depth, tg.width, tg.height, tg.perspective, xyd + 3 * k00,
-                                   xyd + 3 * k10, xyd + 3 * k11);
-                    floor_triangle(tg.depth, tg.width, tg.height, tg.perspective, xyd + 3 * k00,
-                                   xyd + 3 * k11, xyd + 3 * k01);
-                }
-        }
-    }
 }
 
 /* Wall seconds of pb_shader_create_live; *cpu gets the process CPU seconds. */
@@ -312,7 +301,7 @@ int main(int argc, char **argv)
         double t0 = pb_bench_thread_cpu_seconds();
         tessellate(scene, ss, maps, map_count, &none, 0);
         double t1 = pb_bench_thread_cpu_seconds();
-        draw_general_path(&t, maps, map_count);
+        draw_triangles(&t, maps, map_count, general_triangle);
         double t2 = pb_bench_thread_cpu_seconds();
         draw_grid_path(&t, maps, map_count);
         double t3 = pb_bench_thread_cpu_seconds();
@@ -321,7 +310,7 @@ int main(int argc, char **argv)
             differ += memcmp(maps[m].depth, maps[m].check,
                              (size_t)maps[m].width * maps[m].height * sizeof(float)) != 0;
         double t4 = pb_bench_thread_cpu_seconds();
-        draw_floor(&t, maps, map_count);
+        draw_triangles(&t, maps, map_count, floor_triangle);
         double t5 = pb_bench_thread_cpu_seconds();
         keep_best(&best_tess, t1 - t0);
         keep_best(&best_general, t2 - t1);

@@ -16,7 +16,7 @@
  * (its control hull behind the camera or past an image edge) is skipped
  * before any dicing.
  */
-#include "paintbake/raster.h"
+#include "raster/raster_grid.h"
 
 #include "core/struct_size.h"
 #include "core/checked.h"

@@ -1,7 +1,7 @@
 /* The micropolygon rasteriser behind the occlusion depth maps: depths of
  * planes against analytic ray-plane intersections (perspective and
  * orthographic), nearest-wins, and the shared-edge rule. */
-#include "paintbake/raster.h"
+#include "raster/raster_grid.h"
 #include "test_util.h"
 
 #include <paintbake/paintbake.h>
