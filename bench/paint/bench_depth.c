@@ -8,9 +8,9 @@
  * the triangle lists are kept.  Then, repeat by repeat and side by side in
  * one run, on one thread:
  *   tessellate  pb_raster_face_grid over every quad of every map;
- *   general     the same triangles through pb_raster_triangle one by one
- *               (the rasteriser's general path: attributes, ids, any order);
- *   grid        pb_raster_grid on the grids (the depth-map path);
+ *   general     the same triangles through pb_raster_triangle one by one;
+ *   grid        pb_raster_grid on the grids (what the depth maps call; the
+ *               same triangle routine, so it must write the same bits);
  *   floor       the simplest z-buffer loop that is still correct for these
  *               triangles: per triangle its pixel box, three edge functions
  *               per pixel centre, 1/depth interpolated, a depth test;

@@ -8,13 +8,12 @@
  * coordinates, so the value at a pixel centre is that of the triangle's
  * plane, not a screen-space blend.
  *
- * Depth-only grids (the occlusion depth maps) take a path that does each
- * vertex's validity test and 1/depth once rather than in each of the six
- * triangles around it, and skips a micropolygon whose box holds no pixel
- * centre; it draws through the same triangle routine, so the maps are the
- * same bits as triangle by triangle.  A surface wholly outside the view
- * (its control hull behind the camera or past an image edge) is skipped
- * before any dicing.
+ * A surface wholly outside the view (its control hull behind the camera
+ * or past an image edge) is skipped before any dicing.  A depth-only grid
+ * path (per-vertex validity and 1/depth done once, micropolygons without a
+ * pixel centre skipped) was measured no faster than this per-triangle
+ * setup on depth-map grids, whose triangles are a fraction of a pixel: the
+ * work is in the triangle count, so there is one path.
  */
 #include "raster/raster_grid.h"
 
@@ -97,10 +96,9 @@ static int edge_owns_ties(const double *a, const double *b)
     return dy > 0.0 || (dy == 0.0 && dx < 0.0);
 }
 
-/* The one triangle rasteriser, for vertices already known valid, with
- * r = 1/depth of each vertex (perspective) or 1.  Attributes (nattr > 0)
- * and ids are optional; the depth-only grid path inlines it with none, so
- * both paths write the same bits. */
+/* The triangle rasteriser, for vertices already known valid, with r =
+ * 1/depth of each vertex (perspective) or 1.  Attributes (nattr > 0) and
+ * ids are optional. */
 static inline void draw_triangle(pb_raster_target *target, const double *v0, const double *v1,
                                  const double *v2, double r0, double r1, double r2, const float *a0,
                                  const float *a1, const float *a2, uint32_t nattr, uint32_t *ids,
@@ -222,78 +220,9 @@ void pb_raster_grid(pb_raster_target *target, uint32_t rate, const double *xyd, 
     pb_raster_grid_ids(target, rate, xyd, attrs, NULL, 0);
 }
 
-/* Whether a box [min, max] (grown by `grow`) holds no candidate pixel centre
- * of the target: then no triangle inside it draws anything. */
-static inline int box_misses_pixels(const pb_raster_target *target, double min_x, double max_x,
-                                    double min_y, double max_y, double grow)
-{
-    double fi0 = ceil(min_x - grow - 0.5), fi1 = floor(max_x + grow - 0.5);
-    double fj0 = ceil(min_y - grow - 0.5), fj1 = floor(max_y + grow - 0.5);
-    return fi1 < 0.0 || fj1 < 0.0 || fi0 > (double)target->width - 1.0 ||
-           fj0 > (double)target->height - 1.0 || fi0 > fi1 || fj0 > fj1;
-}
-
-/* pb_raster_grid without attributes or ids (depth maps): the same
- * triangles as raster_triangle draws, the same bits in every pixel, with
- * the per-vertex work (validity, 1/depth) done once per vertex rather than
- * once per triangle, and both triangles of a micropolygon skipped at once
- * when the micropolygon's box holds no pixel centre, which is the common
- * case for micropolygons two pixels long and a fraction of a pixel wide.
- * Returns 0 (nothing drawn) when its row buffers cannot be allocated. */
-static int depth_grid(pb_raster_target *target, uint32_t rate, const double *xyd)
-{
-    const size_t row = (size_t)rate + 1;
-    double *r = malloc(2 * row * sizeof(double)); /* 1/depth (or 1) of two vertex rows */
-    unsigned char *ok = malloc(2 * row);
-    if (!r || !ok) {
-        free(r);
-        free(ok);
-        return 0;
-    }
-    const double grow = target->dilate > 0.0 ? target->dilate : 0.0;
-    for (size_t j = 0; j <= rate; j++) {
-        double *rj = r + (j & 1) * row;
-        unsigned char *okj = ok + (j & 1) * row;
-        for (size_t i = 0; i < row; i++) {
-            const double *v = xyd + 3 * (j * row + i);
-            okj[i] = (unsigned char)vertex_ok(v);
-            rj[i] = okj[i] ? vertex_r(target, v) : 1.0;
-        }
-        if (j == 0)
-            continue;
-        const double *r0 = r + ((j - 1) & 1) * row, *r1 = rj;
-        const unsigned char *ok0 = ok + ((j - 1) & 1) * row, *ok1 = okj;
-        for (size_t i = 0; i < rate; i++) {
-            const double *a = xyd + 3 * ((j - 1) * row + i), *b = a + 3; /* (i,j) (i+1,j) */
-            const double *d = xyd + 3 * (j * row + i), *c = d + 3;       /* (i,j+1) (i+1,j+1) */
-            if (!ok0[i] || !ok1[i + 1])
-                continue; /* both triangles have a and c */
-            double min_x = a[0] < c[0] ? a[0] : c[0], max_x = a[0] < c[0] ? c[0] : a[0];
-            double min_y = a[1] < c[1] ? a[1] : c[1], max_y = a[1] < c[1] ? c[1] : a[1];
-            min_x = min3(min_x, b[0], d[0]);
-            max_x = max3(max_x, b[0], d[0]);
-            min_y = min3(min_y, b[1], d[1]);
-            max_y = max3(max_y, b[1], d[1]);
-            if (box_misses_pixels(target, min_x, max_x, min_y, max_y, grow))
-                continue;
-            if (ok0[i + 1])
-                draw_triangle(target, a, b, c, r0[i], r0[i + 1], r1[i + 1], NULL, NULL, NULL, 0,
-                              NULL, 0);
-            if (ok1[i])
-                draw_triangle(target, a, c, d, r0[i], r1[i + 1], r1[i], NULL, NULL, NULL, 0, NULL,
-                              0);
-        }
-    }
-    free(r);
-    free(ok);
-    return 1;
-}
-
 void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *xyd,
                         const float *attrs, uint32_t *ids, uint32_t id)
 {
-    if (!ids && (!attrs || !target->attrs || !target->attr_count) && depth_grid(target, rate, xyd))
-        return;
     size_t row = (size_t)rate + 1;
     uint32_t na = target->attr_count;
     for (size_t j = 0; j < rate; j++) {
