@@ -836,7 +836,8 @@ PB_TEST(threads_equal_single_thread)
 /* Per-quad culling of pose-view pairs: a torus painted by views all round
  * it (so each quad faces some and turns away from others), one close up
  * (most quads off its image), one looking away and one with a near clip
- * beyond the torus.  Every quad, in both sample modes, both composite
+ * beyond the torus, and two orthographic ones (one framing the torus, one
+ * seeing a part of it).  Every quad, in both sample modes, both composite
  * modes, must shade to the same bits with culling on and off, and culling
  * must really drop pairs. */
 static void check_culling(const char *composite)
@@ -861,6 +862,12 @@ static void check_culling(const char *composite)
         "\"look_at\": [0,0,6], \"fov_y_deg\": 40}, \"paint\": {\"m\": \"s.exr\"}}\n"
         ",{\"name\": \"clipped\", \"camera\": {\"eye\": [0,1,5], "
         "\"look_at\": [0,0,0], \"fov_y_deg\": 40}, "
+        "\"paint\": {\"m\": \"s.exr\"}}\n"
+        ",{\"name\": \"ortho\", \"camera\": {\"projection\": \"orthographic\", "
+        "\"eye\": [3,2,3], \"look_at\": [0,0,0], \"ortho_height\": 3}, "
+        "\"paint\": {\"m\": \"s.exr\"}}\n"
+        ",{\"name\": \"ortho_side\", \"camera\": {\"projection\": \"orthographic\", "
+        "\"eye\": [0.8,0,5], \"look_at\": [0.8,0,0], \"ortho_height\": 1}, "
         "\"paint\": {\"m\": \"s.exr\"}}\n");
     char json[8192];
     snprintf(json, sizeof json,
@@ -869,7 +876,7 @@ static void check_culling(const char *composite)
              "\"poses\": [{\"name\": \"ref\", \"views\": [\n%s]}]}],\n %s}\n",
              PB_TEST_MESHES, views, pt_options(composite));
     pb_scene *scene = pt_read_scene(dir, json);
-    PB_CHECK(scene && scene->subdivs[0].poses[0].view_count == 9);
+    PB_CHECK(scene && scene->subdivs[0].poses[0].view_count == 11);
     if (scene) /* the scene format has no lens yet: clip beyond the torus by hand */
         scene->subdivs[0].poses[0].views[8].camera.lens.near_clip = 9.0;
     pb_shader *culled = pt_live(scene), *full = pt_live(scene);
@@ -907,7 +914,7 @@ static void check_culling(const char *composite)
     }
     size_t dropped = pb_shader_live_culled_count(culled);
     fprintf(stderr, "%s: %zu grids, %zu differ, %zu points painted, %zu of %zu pairs culled\n",
-            composite, grids, differ, painted, dropped, grids * 9);
+            composite, grids, differ, painted, dropped, grids * 11);
     PB_CHECK(differ == 0);
     PB_CHECK(painted > 1000);
     /* the away and clipped views always, the close one mostly, and the
