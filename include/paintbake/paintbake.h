@@ -16,5 +16,6 @@
 #include "paintbake/sampler.h"
 #include "paintbake/raster.h"
 #include "paintbake/render.h"
+#include "paintbake/export.h"
 
 #endif

@@ -24,6 +24,7 @@
 #define _GNU_SOURCE
 #include "bake/output_dir.h"
 #include "bake/run.h"
+#include "manifest/manifest.h"
 #include "core/struct_size.h"
 #include "core/checked.h"
 #include "core/names.h"
@@ -95,11 +96,12 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
         const double t_reuse = pb_bake_now();
         pb_bake_report(p, PB_BAKE_STAGE_REUSE);
         char *path = pb_bake_format("%s/manifest.json", run->out.out_dir);
-        pb_bake_manifest *old = NULL;
-        if (path && run->out.exists && pb_bake_manifest_read(path, &old, NULL) == PB_OK) {
+        pb_manifest *old = NULL;
+        if (path && run->out.exists &&
+            pb_manifest_read(path, PB_MANIFEST_LENIENT, &old, NULL) == PB_OK) {
             r = pb_bake_reuse(&run->store, run->out.out_dir, old, run->todo, &run->todo_count, p,
                               &run->file_write_seconds, err);
-            pb_bake_manifest_destroy(old);
+            pb_manifest_destroy(old);
         }
         free(path);
         if (r != PB_OK)

@@ -21,6 +21,7 @@ static const command commands[] = {
     {"sample", cmd_sample, "print baked paint of a subdiv in 'paintbake eval' format"},
     {"info", cmd_info, "describe a bake or one of its texture files"},
     {"render", cmd_render, "render a preview of live or baked paint (PNG or EXR)"},
+    {"export", cmd_export, "write a bake as Ptex files (.ptx), one per subdiv and variable"},
     {"bench", cmd_bench, "time live against baked shading of a scene, side by side"},
 };
 
