@@ -26,6 +26,15 @@ uint64_t pb_bake_hash_image(const pb_image *image);
  * hash of every variable's paint image (`image_hashes`, one per variable). */
 uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
                            size_t variable_count, const uint64_t *image_hashes);
+/* What a pair's shading reads besides its paint pixels: the pose's
+ * positions, the camera, the image size, and per variable whether it has
+ * an image, of which size, channels and mask flag (pb_bake_hash_pair less
+ * the pixels). */
+uint64_t pb_bake_hash_pair_geometry(const pb_scene_pose *pose, const pb_scene_view *view,
+                                    size_t variable_count);
+/* One hash per tile x tile block of `image`, row-major, into `out`
+ * (ceil(width / tile) * ceil(height / tile) values). */
+void pb_bake_hash_tiles(const pb_image *image, uint32_t tile, uint64_t *out);
 /* 16 lower-case hex digits + NUL (read back by src/manifest). */
 void pb_bake_hash_hex(uint64_t hash, char out[17]);
 
@@ -37,6 +46,18 @@ typedef struct pb_bake_probe {
     double *P, *dPdu, *dPdv, *N;
 } pb_bake_probe;
 
+/* Where the probe grid of a quad lands in one pair's image, for the
+ * footprint of what its shading reads (footprint.c): the box of the
+ * projections of every probe point in front of the camera, whether some
+ * point is behind it, and the largest footprint there at rate 1: the
+ * major and (anisotropy-clamped) minor axes of the mip lookup's ellipse,
+ * and `tangent` = max(|J dP/du|, |J dP/dv|). */
+typedef struct pb_bake_landing {
+    float x0, y0, x1, y1;
+    float major, minor, tangent;
+    uint8_t in_front, behind, seen;
+} pb_bake_landing;
+
 pb_result pb_bake_probe_init(pb_bake_probe *probe, uint32_t rate, pb_error *err);
 void pb_bake_probe_free(pb_bake_probe *probe);
 
@@ -45,10 +66,12 @@ void pb_bake_probe_free(pb_bake_probe *probe);
  * points in front of the camera and not facing away by more than ~100
  * degrees overlaps the image).  `pair_hashes` (NULL to skip) holds one hash per
  * pair in pose-major order; *out_seen_hash combines the hashes of the pairs
- * that see the quad, *out_seen_count counts them. */
+ * that see the quad, *out_seen_count counts them.  `out_landings` (NULL to
+ * skip): one per pair, zeroed for the pairs that paint nothing. */
 pb_result pb_bake_probe_quad(const pb_scene *scene, size_t subdiv_index, uint32_t ptex,
                              pb_bake_probe *probe, pb_dice_workspace *workspace,
                              const uint64_t *pair_hashes, double *out_extent,
-                             uint64_t *out_seen_hash, uint32_t *out_seen_count, pb_error *err);
+                             uint64_t *out_seen_hash, uint32_t *out_seen_count,
+                             pb_bake_landing *out_landings, pb_error *err);
 
 #endif

@@ -159,8 +159,11 @@ pb_result pb_bake_write_manifest(const bake_plan *b, const char *tmp_dir, pb_bak
     pb_result r = pb_bake_manifest_begin(manifest, &in, &mw, err);
     for (size_t s = 0; r == PB_OK && s < b->sub_count; s++) {
         const bake_subdiv *bs = &b->subs[s];
-        r = pb_bake_manifest_subdiv_begin(mw, bs->sd, bs->quad_count, bs->mesh_hash,
-                                          bs->pair_hashes, bs->image_hashes, err);
+        const pb_bake_manifest_pairs pairs = {
+            bs->pair_hashes, bs->image_hashes, bs->pair_geometry,
+            bs->tile_cols,   bs->tile_rows,    (const uint64_t *const *)bs->tile_hashes,
+            PB_BAKE_TILE};
+        r = pb_bake_manifest_subdiv_begin(mw, bs->sd, bs->quad_count, bs->mesh_hash, &pairs, err);
         for (size_t q = 0; r == PB_OK && q < bs->quad_count; q++) {
             pb_bake_manifest_quad mq;
             size_t quad_files[64];

@@ -120,11 +120,9 @@ uint64_t pb_bake_hash_image(const pb_image *image)
         h, image->pixels, (size_t)image->width * image->height * image->channels * sizeof(float));
 }
 
-uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
-                           size_t variable_count, const uint64_t *image_hashes)
+/* The pose's positions, the camera and the image size of a pair. */
+static uint64_t hash_pose_camera(uint64_t h, const pb_scene_pose *pose, const pb_scene_view *view)
 {
-    uint64_t h = PB_BAKE_HASH_INIT;
-    h = pb_bake_hash_string(h, "pair");
     const pb_mesh *m = pb_subdiv_mesh(pose->subdiv);
     const double *pos = pb_subdiv_positions(pose->subdiv);
     for (size_t i = 0; i < m->vertex_count * 3; i++)
@@ -137,6 +135,15 @@ uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
                                                                           : c->ortho_height);
     h = pb_bake_hash_u64(h, view->width);
     h = pb_bake_hash_u64(h, view->height);
+    return h;
+}
+
+uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
+                           size_t variable_count, const uint64_t *image_hashes)
+{
+    uint64_t h = PB_BAKE_HASH_INIT;
+    h = pb_bake_hash_string(h, "pair");
+    h = hash_pose_camera(h, pose, view);
     for (size_t v = 0; v < variable_count; v++) {
         h = pb_bake_hash_u64(h, image_hashes[v]);
         h = pb_bake_hash_u64(h, view->paint_has_alpha ? view->paint_has_alpha[v] : 0);
@@ -147,4 +154,40 @@ uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
 void pb_bake_hash_hex(uint64_t hash, char out[17])
 {
     snprintf(out, 17, "%016llx", (unsigned long long)hash);
+}
+
+uint64_t pb_bake_hash_pair_geometry(const pb_scene_pose *pose, const pb_scene_view *view,
+                                    size_t variable_count)
+{
+    uint64_t h = PB_BAKE_HASH_INIT;
+    h = pb_bake_hash_string(h, "pair geometry");
+    h = hash_pose_camera(h, pose, view);
+    for (size_t v = 0; v < variable_count; v++) {
+        const pb_image *img = view->paint ? view->paint[v] : NULL;
+        h = pb_bake_hash_u64(h, img ? 1u : 0u);
+        h = pb_bake_hash_u64(h, img ? img->width : 0u);
+        h = pb_bake_hash_u64(h, img ? img->height : 0u);
+        h = pb_bake_hash_u64(h, img ? img->channels : 0u);
+        h = pb_bake_hash_u64(h, view->paint_has_alpha ? view->paint_has_alpha[v] : 0);
+    }
+    return h;
+}
+
+void pb_bake_hash_tiles(const pb_image *image, uint32_t tile, uint64_t *out)
+{
+    const uint32_t cols = (image->width + tile - 1) / tile,
+                   rows = (image->height + tile - 1) / tile;
+    const size_t px = (size_t)image->channels * sizeof(float);
+    for (uint32_t ty = 0; ty < rows; ty++)
+        for (uint32_t tx = 0; tx < cols; tx++) {
+            uint32_t x0 = tx * tile, y0 = ty * tile;
+            uint32_t w = image->width - x0 < tile ? image->width - x0 : tile;
+            uint32_t h = image->height - y0 < tile ? image->height - y0 : tile;
+            uint64_t hash = PB_BAKE_HASH_INIT;
+            for (uint32_t y = y0; y < y0 + h; y++)
+                hash = pb_bake_hash_bytes(
+                    hash, image->pixels + ((size_t)y * image->width + x0) * image->channels,
+                    w * px);
+            out[(size_t)ty * cols + tx] = hash;
+        }
 }

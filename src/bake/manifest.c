@@ -143,10 +143,37 @@ pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input 
     return PB_OK;
 }
 
+/* The dirty-region fields of a pair: its geometry hash and its images'
+ * tile hashes, one string of 16 hex digits per tile, row-major. */
+static void put_pair_tiles(FILE *f, const pb_bake_manifest_pairs *pairs, size_t pair, size_t V)
+{
+    fprintf(f, ", \"geometry_hash\": ");
+    put_hash(f, pairs->geometry[pair]);
+    const size_t n = (size_t)pairs->tile_cols[pair] * pairs->tile_rows[pair];
+    fprintf(f, ", \"tiles\": {\"size\": %u, \"columns\": %u, \"rows\": %u, \"hashes\": [",
+            (unsigned)pairs->tile_size, (unsigned)pairs->tile_cols[pair],
+            (unsigned)pairs->tile_rows[pair]);
+    for (size_t v = 0; v < V; v++) {
+        const uint64_t *t = pairs->tile_hashes[pair * V + v];
+        fprintf(f, "%s", v ? ", " : "");
+        if (!t) {
+            fprintf(f, "null");
+            continue;
+        }
+        fputc('"', f);
+        for (size_t i = 0; i < n; i++) {
+            char hex[17];
+            pb_bake_hash_hex(t[i], hex);
+            fputs(hex, f);
+        }
+        fputc('"', f);
+    }
+    fprintf(f, "]}");
+}
+
 pb_result pb_bake_manifest_subdiv_begin(pb_bake_manifest_writer *w, const pb_scene_subdiv *sd,
                                         size_t quad_count, uint64_t mesh_hash,
-                                        const uint64_t *pair_hashes, const uint64_t *image_hashes,
-                                        pb_error *err)
+                                        const pb_bake_manifest_pairs *pairs, pb_error *err)
 {
     (void)err;
     FILE *f = w->f;
@@ -165,17 +192,19 @@ pb_result pb_bake_manifest_subdiv_begin(pb_bake_manifest_writer *w, const pb_sce
             fprintf(f, ", \"view\": ");
             put_string(f, sd->poses[p].views[v].name);
             fprintf(f, ", \"hash\": ");
-            put_hash(f, pair_hashes[pair]);
+            put_hash(f, pairs->hashes[pair]);
             fprintf(f, ", \"image_hashes\": [");
             for (size_t i = 0; i < w->var_count; i++) {
-                uint64_t h = image_hashes[pair * w->var_count + i];
+                uint64_t h = pairs->image_hashes[pair * w->var_count + i];
                 fprintf(f, "%s", i ? ", " : "");
                 if (h)
                     put_hash(f, h);
                 else
                     fprintf(f, "null");
             }
-            fprintf(f, "]}");
+            fprintf(f, "]");
+            put_pair_tiles(f, pairs, pair, w->var_count);
+            fprintf(f, "}");
         }
     fprintf(f, "],\n  \"quad_columns\": [\"ptex\", \"face\", \"quad\", \"K\", \"col\", "
                "\"row\", \"hash\", \"files\"],\n  \"quads\": [");

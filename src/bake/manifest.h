@@ -38,14 +38,23 @@ typedef struct pb_bake_manifest_quad {
     size_t file_count;
 } pb_bake_manifest_quad;
 
+/* The pose-view pairs of a subdiv, as the manifest lists them. */
+typedef struct pb_bake_manifest_pairs {
+    const uint64_t *hashes;       /* [pair] */
+    const uint64_t *image_hashes; /* [pair * V + v], 0 for none */
+    const uint64_t *geometry;     /* [pair] */
+    const uint32_t *tile_cols, *tile_rows;
+    const uint64_t *const *tile_hashes; /* [pair * V + v], NULL for none */
+    uint32_t tile_size;
+} pb_bake_manifest_pairs;
+
 typedef struct pb_bake_manifest_writer pb_bake_manifest_writer;
 
 pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input *in,
                                  pb_bake_manifest_writer **out, pb_error *err);
 pb_result pb_bake_manifest_subdiv_begin(pb_bake_manifest_writer *w, const pb_scene_subdiv *sd,
                                         size_t quad_count, uint64_t mesh_hash,
-                                        const uint64_t *pair_hashes, const uint64_t *image_hashes,
-                                        pb_error *err);
+                                        const pb_bake_manifest_pairs *pairs, pb_error *err);
 pb_result pb_bake_manifest_quad_write(pb_bake_manifest_writer *w, const pb_bake_manifest_quad *q,
                                       pb_error *err);
 pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w, pb_error *err);

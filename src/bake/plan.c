@@ -287,6 +287,39 @@ static pb_result plan_files(bake_plan *b, pb_error *err)
 
 /* ---- setup: hashes -------------------------------------------------------- */
 
+/* The dirty-region hashes of one pair: its geometry, and its images by
+ * tiles (footprint.c reads them against each quad's footprint). */
+static pb_result hash_tiles(bake_plan *b, bake_subdiv *bs, size_t pair, const pb_scene_pose *pose,
+                            const pb_scene_view *view, pb_error *err)
+{
+    const size_t V = b->var_count;
+    if (!bs->pair_geometry) {
+        size_t n = bs->pair_count ? bs->pair_count : 1;
+        bs->pair_geometry = pb_calloc_array(n, sizeof(uint64_t));
+        bs->tile_cols = pb_calloc_array(n, sizeof(uint32_t));
+        bs->tile_rows = pb_calloc_array(n, sizeof(uint32_t));
+        bs->tile_hashes = pb_calloc_array(n * V + 1, sizeof(uint64_t *));
+        if (!bs->pair_geometry || !bs->tile_cols || !bs->tile_rows || !bs->tile_hashes)
+            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
+    bs->pair_geometry[pair] = pb_bake_hash_pair_geometry(pose, view, V);
+    const uint32_t cols = (view->width + PB_BAKE_TILE - 1) / PB_BAKE_TILE;
+    const uint32_t rows = (view->height + PB_BAKE_TILE - 1) / PB_BAKE_TILE;
+    bs->tile_cols[pair] = cols;
+    bs->tile_rows[pair] = rows;
+    for (size_t v = 0; v < V; v++) {
+        const pb_image *img = view->paint ? view->paint[v] : NULL;
+        if (!img)
+            continue;
+        uint64_t *t = pb_calloc_array((size_t)cols * rows + 1, sizeof(uint64_t));
+        if (!t)
+            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+        pb_bake_hash_tiles(img, PB_BAKE_TILE, t);
+        bs->tile_hashes[pair * V + v] = t;
+    }
+    return PB_OK;
+}
+
 static pb_result hash_inputs(bake_plan *b, pb_error *err)
 {
     const size_t V = b->var_count;
@@ -308,6 +341,9 @@ static pb_result hash_inputs(bake_plan *b, pb_error *err)
                 for (size_t v = 0; v < V; v++)
                     ih[v] = pb_bake_hash_image(view->paint ? view->paint[v] : NULL);
                 bs->pair_hashes[pair] = pb_bake_hash_pair(pose, view, V, ih);
+                pb_result r = hash_tiles(b, bs, pair, pose, view, err);
+                if (r != PB_OK)
+                    return r;
             }
         }
     }
@@ -399,7 +435,8 @@ static pb_result rate_quad(void *ctx, unsigned worker, size_t i, pb_error *err)
     uint64_t seen = 0;
     uint32_t seen_count = 0;
     pb_result r = pb_bake_probe_quad(b->scene, w->subdiv, w->ptex, &t->probe, t->ws,
-                                     bs->pair_hashes, &extent, &seen, &seen_count, err);
+                                     bs->pair_hashes, &extent, &seen, &seen_count,
+                                     bs->landings + (size_t)w->ptex * bs->pair_count, err);
     if (r != PB_OK) {
         pb_error_set_where(err, "subdiv '%s', ptex face %u", bs->sd->name, (unsigned)w->ptex);
         return r;
@@ -422,6 +459,12 @@ pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, vo
     if (!job.workers)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory (threads)");
     pb_result r = PB_OK;
+    for (size_t s = 0; s < plan->sub_count && r == PB_OK; s++) {
+        bake_subdiv *bs = &plan->subs[s];
+        bs->landings = pb_calloc_array(bs->quad_count * bs->pair_count + 1, sizeof *bs->landings);
+        if (!bs->landings)
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
     for (unsigned i = 0; i < n && r == PB_OK; i++) {
         r = pb_dice_workspace_create(&job.workers[i].ws, err);
         if (r == PB_OK)
@@ -444,6 +487,8 @@ pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, vo
         pb_dice_workspace_destroy(job.workers[i].ws);
     }
     free(job.workers);
+    if (r == PB_OK)
+        r = pb_bake_plan_footprints(plan, err);
     return r;
 }
 
@@ -530,6 +575,14 @@ void pb_bake_plan_destroy(bake_plan *b)
         free(bs->pair_hashes);
         free(bs->image_hashes);
         free(bs->quad_files);
+        for (size_t i = 0; bs->tile_hashes && i < bs->pair_count * b->var_count; i++)
+            free(bs->tile_hashes[i]);
+        free(bs->tile_hashes);
+        free(bs->pair_geometry);
+        free(bs->tile_cols);
+        free(bs->tile_rows);
+        free(bs->landings);
+        free(bs->reads);
     }
     free(b->subs);
     for (size_t i = 0; i < b->file_count; i++)

@@ -26,6 +26,18 @@ typedef struct bake_group {
     size_t *file_index; /* per variable (atlas layout) */
 } bake_group;
 
+/* The side, in pixels, of the paint tiles whose hashes tell an incremental
+ * bake where an image changed (docs/bake-format.md, section 6). */
+#define PB_BAKE_TILE 32u
+
+/* The tiles tx0..tx1 x ty0..ty1 of a pair's images that a quad's shading
+ * can read (tx0 > tx1: none), and whether the pair sees the quad (its
+ * hash is then part of the quad's, docs/bake-format.md, section 1). */
+typedef struct bake_reads {
+    uint16_t tx0, ty0, tx1, ty1;
+    uint8_t seen;
+} bake_reads;
+
 typedef struct bake_subdiv {
     const pb_scene_subdiv *sd;
     size_t quad_count;
@@ -38,6 +50,13 @@ typedef struct bake_subdiv {
     uint64_t *pair_hashes;
     uint64_t *image_hashes; /* [pair * V + v] */
     size_t *quad_files;     /* perquad: [ptex * V + v], SIZE_MAX for holes */
+    /* dirty regions (footprint.c) */
+    uint64_t *pair_geometry;   /* [pair]: pb_bake_hash_pair_geometry */
+    uint32_t *tile_cols;       /* [pair] */
+    uint32_t *tile_rows;       /* [pair] */
+    uint64_t **tile_hashes;    /* [pair * V + v], NULL where no image */
+    pb_bake_landing *landings; /* [ptex * pair_count + pair], from the rates */
+    bake_reads *reads;         /* [ptex * pair_count + pair] */
 } bake_subdiv;
 
 /* A quad to bake. */
@@ -95,6 +114,9 @@ pb_result pb_bake_plan_create(const pb_scene *scene, const pb_bake_options *reso
  * seconds at most, as in pb_parallel. */
 pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, void *monitor_ctx,
                              double period, pb_error *err);
+
+/* After the rates: every quad's bake_reads (footprint.c). */
+pb_result pb_bake_plan_footprints(bake_plan *plan, pb_error *err);
 
 /* Groups by (subdiv, K) with their atlas grids, the file list (names,
  * level sizes) and the work list sorted largest K first. */

@@ -48,10 +48,42 @@ static double dot3(const double *a, const double *b)
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
+/* Adds one projected probe point to its pair's landing: the axes of the
+ * ellipse of the rate-1 footprint (a, b) as the mip lookup computes them
+ * (src/image/mip.c: the second moments a a^T + b b^T), its minor axis
+ * clamped at a sixteenth of the major (the lookup's largest anisotropy). */
+static void land_point(const pb_scene_view *view, const double *P, const double *dPdu,
+                       const double *dPdv, double x, double y, pb_bake_landing *land)
+{
+    double a[2], b[2];
+    pb_camera_project_vector(&view->camera, view->width, view->height, P, dPdu, a);
+    pb_camera_project_vector(&view->camera, view->width, view->height, P, dPdv, b);
+    double A = a[0] * a[0] + b[0] * b[0], B = a[0] * a[1] + b[0] * b[1];
+    double C = a[1] * a[1] + b[1] * b[1];
+    double mean = 0.5 * (A + C), half = 0.5 * (A - C), d = sqrt(half * half + B * B);
+    double major = sqrt(mean + d), minor = mean - d > 0.0 ? sqrt(mean - d) : 0.0;
+    minor = minor > major / 16.0 ? minor : major / 16.0;
+    double la = hypot(a[0], a[1]), lb = hypot(b[0], b[1]);
+    double t = la > lb ? la : lb;
+    if (!isfinite(x) || !isfinite(y) || !isfinite(major) || !isfinite(t)) {
+        land->behind = 1; /* treated as reaching anywhere */
+        return;
+    }
+    land->in_front = 1;
+    land->x0 = fminf(land->x0, (float)x);
+    land->y0 = fminf(land->y0, (float)y);
+    land->x1 = fmaxf(land->x1, (float)x);
+    land->y1 = fmaxf(land->y1, (float)y);
+    land->major = fmaxf(land->major, (float)major);
+    land->minor = fmaxf(land->minor, (float)minor);
+    land->tangent = fmaxf(land->tangent, (float)t);
+}
+
 pb_result pb_bake_probe_quad(const pb_scene *scene, size_t subdiv_index, uint32_t ptex,
                              pb_bake_probe *probe, pb_dice_workspace *workspace,
                              const uint64_t *pair_hashes, double *out_extent,
-                             uint64_t *out_seen_hash, uint32_t *out_seen_count, pb_error *err)
+                             uint64_t *out_seen_hash, uint32_t *out_seen_count,
+                             pb_bake_landing *out_landings, pb_error *err)
 {
     const pb_scene_subdiv *sd = &scene->subdivs[subdiv_index];
     double extent = 0.0;
@@ -64,6 +96,10 @@ pb_result pb_bake_probe_quad(const pb_scene *scene, size_t subdiv_index, uint32_
         int diced = 0;
         for (size_t vi = 0; vi < pose->view_count; vi++, pair++) {
             const pb_scene_view *view = &pose->views[vi];
+            pb_bake_landing *land = out_landings ? &out_landings[pair] : NULL;
+            if (land)
+                *land =
+                    (pb_bake_landing){INFINITY, INFINITY, -INFINITY, -INFINITY, 0, 0, 0, 0, 0, 0};
             if (!view_paints(scene, view))
                 continue;
             if (!diced) {
@@ -81,8 +117,14 @@ pb_result pb_bake_probe_quad(const pb_scene *scene, size_t subdiv_index, uint32_
             for (size_t k = 0; k < probe->count; k++) {
                 const double *P = probe->P + 3 * k;
                 double x, y, depth;
-                if (!pb_camera_project(&view->camera, view->width, view->height, P, &x, &y, &depth))
+                if (!pb_camera_project(&view->camera, view->width, view->height, P, &x, &y,
+                                       &depth)) {
+                    if (land)
+                        land->behind = 1;
                     continue;
+                }
+                if (land)
+                    land_point(view, P, probe->dPdu + 3 * k, probe->dPdv + 3 * k, x, y, land);
                 double dir[3];
                 pb_camera_direction_to_eye(&view->camera, P, dir);
                 double c = dot3(probe->N + 3 * k, dir);
@@ -105,6 +147,8 @@ pb_result pb_bake_probe_quad(const pb_scene *scene, size_t subdiv_index, uint32_
                     extent = e;
             }
             int seen = x0 <= W && x1 >= 0.0 && y0 <= H && y1 >= 0.0;
+            if (land)
+                land->seen = (uint8_t)seen;
             if (seen) {
                 seen_count++;
                 seen_hash = pb_bake_hash_u64(seen_hash, pair);
@@ -146,7 +190,7 @@ pb_result pb_bake_quad_extent(const pb_scene *scene, size_t subdiv_index, uint32
     if (r != PB_OK)
         return r;
     r = pb_bake_probe_quad(scene, subdiv_index, ptex, &probe, workspace, NULL, out_extent, NULL,
-                           NULL, err);
+                           NULL, NULL, err);
     pb_bake_probe_free(&probe);
     return r;
 }

@@ -81,6 +81,57 @@ static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_m
     return 1;
 }
 
+/* Whether every tile of `reads` of the pair's images is unchanged from the
+ * old bake's. */
+static int tiles_unchanged(const bake_plan *b, const bake_subdiv *bs, size_t pair,
+                           const pb_manifest_pair *old, bake_reads reads)
+{
+    if (!old->has_tiles || old->geometry_hash != bs->pair_geometry[pair] ||
+        old->tile_size != PB_BAKE_TILE || old->tile_cols != bs->tile_cols[pair] ||
+        old->tile_rows != bs->tile_rows[pair])
+        return 0;
+    if (reads.tx0 > reads.tx1)
+        return 1;
+    for (size_t v = 0; v < b->var_count; v++) {
+        const uint64_t *now = bs->tile_hashes[pair * b->var_count + v], *was = old->tiles[v];
+        if (!now != !was)
+            return 0;
+        for (uint32_t ty = reads.ty0; now && ty <= reads.ty1; ty++)
+            for (uint32_t tx = reads.tx0; tx <= reads.tx1; tx++)
+                if (now[(size_t)ty * bs->tile_cols[pair] + tx] !=
+                    was[(size_t)ty * bs->tile_cols[pair] + tx])
+                    return 0;
+    }
+    return 1;
+}
+
+/* Whether quad `ptex` reads only what it read in the old bake: every pair
+ * that sees it has the old geometry and the old tiles under its footprint
+ * (footprint.c), and its hash, recomputed with the old hashes of those
+ * pairs (as if their images had not changed at all), is the old quad's.
+ * That hash also holds the settings, the mesh, K and the set of pairs
+ * that see the quad, so any other change still re-shades it. */
+static int reads_unchanged(const bake_plan *b, const bake_subdiv *bs, uint32_t ptex,
+                           const pb_manifest_subdiv *os, uint64_t old_hash)
+{
+    const bake_quad *bq = &bs->quads[ptex];
+    uint64_t seen = PB_BAKE_HASH_INIT;
+    for (size_t pair = 0; pair < bs->pair_count; pair++) {
+        const bake_reads rd = bs->reads[(size_t)ptex * bs->pair_count + pair];
+        if (!rd.seen)
+            continue;
+        if (pair >= os->pair_count || !tiles_unchanged(b, bs, pair, &os->pairs[pair], rd))
+            return 0;
+        seen = pb_bake_hash_u64(seen, pair);
+        seen = pb_bake_hash_u64(seen, os->pairs[pair].hash);
+    }
+    uint64_t h = pb_bake_hash_u64(b->settings_hash, bs->mesh_hash);
+    h = pb_bake_hash_u64(h, (uint64_t)bq->k);
+    h = pb_bake_hash_u64(h, ptex);
+    h = pb_bake_hash_u64(h, seen);
+    return h == old_hash;
+}
+
 pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *old,
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err)
@@ -107,8 +158,9 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *
         const bake_quad *bq = &bs->quads[w.ptex];
         const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
         const pb_manifest_quad *oq = os && w.ptex < os->quad_count ? &os->quads[w.ptex] : NULL;
-        int ok = oq && os->quad_hashes[w.ptex] == bq->hash && oq->k == bq->k &&
-                 old->variable_count == b->var_count;
+        int ok = oq && oq->k == bq->k && old->variable_count == b->var_count &&
+                 (os->quad_hashes[w.ptex] == bq->hash ||
+                  reads_unchanged(b, bs, w.ptex, os, os->quad_hashes[w.ptex]));
         const uint32_t *old_files = ok ? &os->quad_files[(size_t)w.ptex * b->var_count] : NULL;
         for (size_t v = 0; ok && v < b->var_count; v++) {
             const uint32_t stride = b->scene->variables[v].channels + 1;

@@ -42,7 +42,8 @@ static const char *const file_keys[] = {"path", "subdiv", "variable", "K",      
                                         "cols", "rows",   "bytes",    "levels", NULL};
 static const char *const subdiv_keys[] = {"name",  "face_count",   "quad_count", "mesh_hash",
                                           "pairs", "quad_columns", "quads",      NULL};
-static const char *const pair_keys[] = {"pose", "view", "hash", "image_hashes", NULL};
+static const char *const pair_keys[] = {"pose",          "view",  "hash", "image_hashes",
+                                        "geometry_hash", "tiles", NULL};
 
 static pb_result no_memory(parse_ctx *p)
 {
@@ -284,6 +285,73 @@ static int parse_hash(const char *text, uint64_t *out)
     return 1;
 }
 
+/* The dirty-region record of one pair (lenient): anything missing or
+ * malformed leaves has_tiles 0, which only means the incremental bake
+ * cannot use the tiles of that pair. */
+static pb_result read_pair_tiles(const cJSON *it, size_t nv, pb_manifest_pair *pr)
+{
+    const cJSON *hash = cJSON_GetObjectItemCaseSensitive(it, "hash");
+    const cJSON *geometry = cJSON_GetObjectItemCaseSensitive(it, "geometry_hash");
+    const cJSON *tiles = cJSON_GetObjectItemCaseSensitive(it, "tiles");
+    if (!cJSON_IsString(hash) || !parse_hash(hash->valuestring, &pr->hash) ||
+        !cJSON_IsString(geometry) || !parse_hash(geometry->valuestring, &pr->geometry_hash) ||
+        !cJSON_IsObject(tiles))
+        return PB_OK;
+    const cJSON *size = cJSON_GetObjectItemCaseSensitive(tiles, "size");
+    const cJSON *cols = cJSON_GetObjectItemCaseSensitive(tiles, "columns");
+    const cJSON *rows = cJSON_GetObjectItemCaseSensitive(tiles, "rows");
+    const cJSON *hashes = cJSON_GetObjectItemCaseSensitive(tiles, "hashes");
+    if (!cJSON_IsNumber(size) || !cJSON_IsNumber(cols) || !cJSON_IsNumber(rows) ||
+        !(size->valuedouble >= 1 && size->valuedouble <= 4096) ||
+        !(cols->valuedouble >= 0 && cols->valuedouble <= 65535) ||
+        !(rows->valuedouble >= 0 && rows->valuedouble <= 65535) || !cJSON_IsArray(hashes) ||
+        (size_t)cJSON_GetArraySize(hashes) != nv)
+        return PB_OK;
+    pr->tile_size = (uint32_t)size->valuedouble;
+    pr->tile_cols = (uint32_t)cols->valuedouble;
+    pr->tile_rows = (uint32_t)rows->valuedouble;
+    const size_t n = (size_t)pr->tile_cols * pr->tile_rows;
+    pr->tiles = pb_calloc_array(nv ? nv : 1, sizeof *pr->tiles);
+    if (!pr->tiles)
+        return PB_ERR_NO_MEMORY;
+    size_t v = 0;
+    for (const cJSON *h = hashes->child; h; h = h->next, v++) {
+        if (cJSON_IsNull(h))
+            continue;
+        if (!cJSON_IsString(h) || strlen(h->valuestring) != 16 * n)
+            return PB_OK;
+        if (!(pr->tiles[v] = pb_calloc_array(n ? n : 1, sizeof(uint64_t))))
+            return PB_ERR_NO_MEMORY;
+        for (size_t i = 0; i < n; i++) {
+            char hex[17];
+            memcpy(hex, h->valuestring + 16 * i, 16);
+            hex[16] = '\0';
+            if (!parse_hash(hex, &pr->tiles[v][i]))
+                return PB_OK;
+        }
+    }
+    pr->has_tiles = 1;
+    return PB_OK;
+}
+
+/* Lenient: the pairs' hashes and tiles, for the incremental bake. */
+static pb_result read_pairs(parse_ctx *p, const cJSON *subdiv, pb_manifest_subdiv *sd)
+{
+    const cJSON *pairs = cJSON_GetObjectItemCaseSensitive(subdiv, "pairs");
+    if (!cJSON_IsArray(pairs))
+        return PB_OK;
+    size_t n = (size_t)cJSON_GetArraySize(pairs);
+    sd->pairs = pb_calloc_array(n ? n : 1, sizeof *sd->pairs);
+    if (!sd->pairs)
+        return no_memory(p);
+    sd->pair_count = n;
+    size_t k = 0;
+    for (const cJSON *it = pairs->child; it; it = it->next, k++)
+        if (cJSON_IsObject(it) && read_pair_tiles(it, p->m->variable_count, &sd->pairs[k]) != PB_OK)
+            return no_memory(p);
+    return PB_OK;
+}
+
 /* One row [ptex, face, quad, K, col, row, hash, files] of subdiv sd at
  * position q; the path is at the row. */
 static pb_result parse_quad(parse_ctx *p, const cJSON *row, pb_manifest_subdiv *sd, size_t q)
@@ -360,6 +428,8 @@ static pb_result parse_subdiv(parse_ctx *p, const cJSON *it, void *record)
     pb_result r = element_object(p, it, subdiv_keys);
     if (r == PB_OK && p->strict)
         r = check_pairs(p, it);
+    if (r == PB_OK && !p->strict)
+        r = read_pairs(p, it, sd);
     const char *name = NULL;
     int64_t face_count = 0, quad_count = 0;
     const cJSON *quads = NULL;
@@ -532,6 +602,12 @@ void pb_manifest_destroy(pb_manifest *m)
         free(sd->face_first);
         free(sd->face_quads);
         free(sd->quad_hashes);
+        for (size_t k = 0; sd->pairs && k < sd->pair_count; k++) {
+            for (size_t v = 0; sd->pairs[k].tiles && v < m->variable_count; v++)
+                free(sd->pairs[k].tiles[v]);
+            free(sd->pairs[k].tiles);
+        }
+        free(sd->pairs);
     }
     free(m->subdivs);
     free(m);

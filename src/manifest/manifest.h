@@ -57,6 +57,16 @@ typedef struct pb_manifest_quad {
     uint32_t col, row;
 } pb_manifest_quad;
 
+/* A pose-view pair's dirty-region record (lenient only): its hash, and
+ * when the manifest has them (has_tiles), its geometry hash and one hash
+ * per tile x tile block of each variable's image (NULL for none). */
+typedef struct pb_manifest_pair {
+    uint64_t hash, geometry_hash;
+    int has_tiles;
+    uint32_t tile_size, tile_cols, tile_rows;
+    uint64_t **tiles; /* [variable] */
+} pb_manifest_pair;
+
 typedef struct pb_manifest_subdiv {
     char *name;
     size_t face_count, quad_count;
@@ -65,6 +75,8 @@ typedef struct pb_manifest_subdiv {
     uint32_t *face_first;    /* face_count: ptex of quad 0 of each face (strict only) */
     uint32_t *face_quads;    /* face_count: quads of each face (strict only) */
     uint64_t *quad_hashes;   /* quad_count (lenient only, else NULL) */
+    size_t pair_count;       /* lenient only, else 0 */
+    pb_manifest_pair *pairs;
 } pb_manifest_subdiv;
 
 typedef struct pb_manifest {

@@ -41,3 +41,9 @@ if(NOT PB_IINFO)
   set(PB_IINFO "")
 endif()
 target_compile_definitions(bake_core PRIVATE PB_IINFO="${PB_IINFO}" PB_OIIO_DUMP="${PB_OIIO_DUMP}")
+
+# Incremental bakes: each kind of input change against a full bake.
+pb_add_test_program(bake_incremental test_incremental.c)
+target_include_directories(bake_incremental PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_incremental PRIVATE ${CJSON_LIBRARIES})
+pb_add_cases(bake_incremental ${CMAKE_CURRENT_SOURCE_DIR}/test_incremental.c)

@@ -12,7 +12,7 @@
 #include <paintbake/bake.h>
 #include <paintbake/texture.h>
 
-static double bf_paint_r(double x, double y, int c, const void *user)
+static inline double bf_paint_r(double x, double y, int c, const void *user)
 {
     const double *phase = user;
     double p = phase ? *phase : 0.0;
@@ -26,7 +26,7 @@ static double bf_paint_r(double x, double y, int c, const void *user)
     }
 }
 
-static double bf_paint_m(double x, double y, int c, const void *user)
+static inline double bf_paint_m(double x, double y, int c, const void *user)
 {
     (void)c;
     (void)user;
@@ -36,8 +36,8 @@ static double bf_paint_m(double x, double y, int c, const void *user)
 /* Writes grid.obj (n x n quads over [-1,1]^2 at z = 0), the paint images
  * and scene.json into `dir`; returns the scene path (pt_write_scene_json).
  * `close_phase` changes the close-up view's paint. */
-static const char *bf_write_scene(const char *dir, int n, uint32_t size_front, uint32_t size_close,
-                                  double close_phase, int max_res)
+static inline const char *bf_write_scene(const char *dir, int n, uint32_t size_front,
+                                         uint32_t size_close, double close_phase, int max_res)
 {
     const double zero[3] = {0, 0, 0};
     pt_write_grid_obj(dir, "grid.obj", n, 1.0, 0.0, zero);
@@ -95,8 +95,8 @@ static inline pb_scene *bf_read_holes_scene(const char *dir)
              " \"options\": {\"max_resolution\": 8}}");
 }
 
-static int bf_bake(const pb_scene *scene, const pb_bake_options *o, const char *out,
-                   pb_bake_stats *stats)
+static inline int bf_bake(const pb_scene *scene, const pb_bake_options *o, const char *out,
+                          pb_bake_stats *stats)
 {
     pb_error err;
     pb_result r = pb_bake_run(scene, o, out, NULL, NULL, stats, &err);
@@ -107,7 +107,7 @@ static int bf_bake(const pb_scene *scene, const pb_bake_options *o, const char *
     return r == PB_OK;
 }
 
-static cJSON *bf_manifest(const char *out)
+static inline cJSON *bf_manifest(const char *out)
 {
     char path[1024];
     snprintf(path, sizeof path, "%s/manifest.json", out);
@@ -119,15 +119,15 @@ static cJSON *bf_manifest(const char *out)
     return root;
 }
 
-static int bf_int(const cJSON *array, int index)
+static inline int bf_int(const cJSON *array, int index)
 {
     const cJSON *it = cJSON_GetArrayItem(array, index);
     return it && cJSON_IsNumber(it) ? (int)it->valuedouble : -999;
 }
 
 /* Reads level `level` of `path` whole (caller frees); sets its size. */
-static float *bf_read_level(const char *path, size_t level, uint32_t *w, uint32_t *h,
-                            uint32_t *channels)
+static inline float *bf_read_level(const char *path, size_t level, uint32_t *w, uint32_t *h,
+                                   uint32_t *channels)
 {
     pb_texture *tex = NULL;
     pb_error err;
@@ -154,7 +154,7 @@ static float *bf_read_level(const char *path, size_t level, uint32_t *w, uint32_
 }
 
 /* Half rounding: relative 2^-11 (plus the subnormal step). */
-static int bf_close(float baked, float live, pb_texture_data data)
+static inline int bf_close(float baked, float live, pb_texture_data data)
 {
     double d = fabs((double)baked - (double)live);
     switch (data) {
@@ -171,8 +171,8 @@ static int bf_close(float baked, float live, pb_texture_data data)
 
 /* Checks every level j of every quad of a bake in `out` against the live
  * shader at rate 2^j; returns the number of blocks checked. */
-static size_t bf_check_values(const char *out, const pb_scene *scene, const pb_shader *shader,
-                              pb_texture_data data)
+static inline size_t bf_check_values(const char *out, const pb_scene *scene,
+                                     const pb_shader *shader, pb_texture_data data)
 {
     cJSON *root = bf_manifest(out);
     PB_CHECK(root != NULL);
@@ -240,6 +240,40 @@ static size_t bf_check_values(const char *out, const pb_scene *scene, const pb_s
     pb_shader_workspace_destroy(ws);
     cJSON_Delete(root);
     return checked;
+}
+
+static inline int files_equal(const char *a, const char *b)
+{
+    size_t na = 0, nb = 0;
+    char *x = pt_read_file(a, &na), *y = pt_read_file(b, &nb);
+    int same = x && y && na == nb && memcmp(x, y, na) == 0;
+    if (!same)
+        fprintf(stderr, "%s and %s differ\n", a, b);
+    free(x);
+    free(y);
+    return same;
+}
+
+/* Every file of bake `a` (manifest included) equals bake `b`'s byte for byte. */
+static inline int bakes_equal(const char *a, const char *b)
+{
+    char pa[1200], pb[1200];
+    snprintf(pa, sizeof pa, "%s/manifest.json", a);
+    snprintf(pb, sizeof pb, "%s/manifest.json", b);
+    int same = files_equal(pa, pb);
+    cJSON *root = bf_manifest(a);
+    const cJSON *f;
+    int n = 0;
+    cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
+    {
+        const char *rel = cJSON_GetObjectItem(f, "path")->valuestring;
+        snprintf(pa, sizeof pa, "%s/%s", a, rel);
+        snprintf(pb, sizeof pb, "%s/%s", b, rel);
+        same &= files_equal(pa, pb);
+        n++;
+    }
+    cJSON_Delete(root);
+    return same && n > 0;
 }
 
 #endif

@@ -179,40 +179,6 @@ PB_TEST(perquad_centers_exr_float)
     check_layout(PB_BAKE_LAYOUT_PERQUAD, PB_SAMPLE_CENTERS, PB_TEXTURE_EXR, PB_TEXTURE_FLOAT);
 }
 
-static int files_equal(const char *a, const char *b)
-{
-    size_t na = 0, nb = 0;
-    char *x = pt_read_file(a, &na), *y = pt_read_file(b, &nb);
-    int same = x && y && na == nb && memcmp(x, y, na) == 0;
-    if (!same)
-        fprintf(stderr, "%s and %s differ\n", a, b);
-    free(x);
-    free(y);
-    return same;
-}
-
-/* Every file of bake `a` (manifest included) equals bake `b`'s byte for byte. */
-static int bakes_equal(const char *a, const char *b)
-{
-    char pa[1200], pb[1200];
-    snprintf(pa, sizeof pa, "%s/manifest.json", a);
-    snprintf(pb, sizeof pb, "%s/manifest.json", b);
-    int same = files_equal(pa, pb);
-    cJSON *root = bf_manifest(a);
-    const cJSON *f;
-    int n = 0;
-    cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
-    {
-        const char *rel = cJSON_GetObjectItem(f, "path")->valuestring;
-        snprintf(pa, sizeof pa, "%s/%s", a, rel);
-        snprintf(pb, sizeof pb, "%s/%s", b, rel);
-        same &= files_equal(pa, pb);
-        n++;
-    }
-    cJSON_Delete(root);
-    return same && n > 0;
-}
-
 /* max_resolution 64: 12 quads at K=4 and 4 at K=6 give one atlas per K and
  * variable, each with its quads in a near-square grid. */
 PB_TEST(one_file_per_distinct_k)
