@@ -4,3 +4,10 @@
 add_executable(bench_bake bench_bake.c)
 target_compile_options(bench_bake PRIVATE ${PB_WARNINGS})
 target_link_libraries(bench_bake PRIVATE pb_bench_common paintbake::paintbake Threads::Threads m)
+
+# bench_incremental: a 16x16-pixel stroke on one view, re-baked with
+# --incremental: quads re-shaded and time against a full bake
+# (BENCHMARKS.md, "Incremental bakes").
+add_executable(bench_incremental bench_incremental.c)
+target_compile_options(bench_incremental PRIVATE ${PB_WARNINGS})
+target_link_libraries(bench_incremental PRIVATE pb_bench_common paintbake::paintbake m)
