@@ -86,17 +86,70 @@ static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_m
     return 1;
 }
 
+/* Whether every tile of `reads` of the pair's images is unchanged from the
+ * old bake's. */
+static int tiles_unchanged(const bake_plan *b, const bake_subdiv *bs, size_t pair,
+                           const pb_manifest_pair *old, bake_reads reads)
+{
+    if (!old->has_tiles || old->geometry_hash != bs->pair_geometry[pair] ||
+        old->tile_size != PB_BAKE_TILE || old->tile_cols != bs->tile_cols[pair] ||
+        old->tile_rows != bs->tile_rows[pair])
+        return 0;
+    if (reads.tx0 > reads.tx1)
+        return 1;
+    for (size_t v = 0; v < b->var_count; v++) {
+        const uint64_t *now = bs->tile_hashes[pair * b->var_count + v], *was = old->tiles[v];
+        if (!now != !was)
+            return 0;
+        for (uint32_t ty = reads.ty0; now && ty <= reads.ty1; ty++)
+            for (uint32_t tx = reads.tx0; tx <= reads.tx1; tx++)
+                if (now[(size_t)ty * bs->tile_cols[pair] + tx] !=
+                    was[(size_t)ty * bs->tile_cols[pair] + tx])
+                    return 0;
+    }
+    return 1;
+}
+
+/* Whether quad `ptex` reads only what it read in the old bake: every pair
+ * that sees it has the old geometry and the old tiles under its footprint
+ * (footprint.c), and its hash, recomputed with the old hashes of those
+ * pairs (as if their images had not changed at all), is the old quad's.
+ * That hash also holds the settings, the mesh, K and the set of pairs
+ * that see the quad, so any other change still re-shades it. */
+static int reads_unchanged(const bake_plan *b, const bake_subdiv *bs, uint32_t ptex,
+                           const pb_manifest_subdiv *os, uint64_t old_hash)
+{
+    const bake_quad *bq = &bs->quads[ptex];
+    uint64_t seen = PB_BAKE_HASH_INIT;
+    for (size_t pair = 0; pair < bs->pair_count; pair++) {
+        const bake_reads rd = bs->reads[(size_t)ptex * bs->pair_count + pair];
+        if (!rd.seen)
+            continue;
+        if (pair >= os->pair_count || !tiles_unchanged(b, bs, pair, &os->pairs[pair], rd))
+            return 0;
+        seen = pb_bake_hash_u64(seen, pair);
+        seen = pb_bake_hash_u64(seen, os->pairs[pair].hash);
+    }
+    uint64_t h = pb_bake_hash_u64(b->settings_hash, bs->mesh_hash);
+    h = pb_bake_hash_u64(h, (uint64_t)bq->k);
+    h = pb_bake_hash_u64(h, ptex);
+    h = pb_bake_hash_u64(h, seen);
+    return h == old_hash;
+}
+
 /* Reads every level of every variable of quad `ptex` of `bs` from the old
  * bake in `dir` into the scratch, if the old quad has the same hash, K and
- * variables; 0 when it does not or cannot be read back. */
+ * variables (or, by_regions, reads only what it read before:
+ * reads_unchanged); 0 when it does not or cannot be read back. */
 static int read_old_quad(const bake_plan *b, const char *dir, const pb_manifest *old,
                          old_file_cache *cache, const bake_subdiv *bs, const bake_quad *bq,
-                         uint32_t ptex, quad_scratch *qs)
+                         uint32_t ptex, quad_scratch *qs, int by_regions)
 {
     const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
     const pb_manifest_quad *oq = os && ptex < os->quad_count ? &os->quads[ptex] : NULL;
-    int ok = oq && os->quad_hashes && os->quad_hashes[ptex] == bq->hash && oq->k == bq->k &&
-             old->variable_count == b->var_count;
+    int ok = oq && os->quad_hashes && oq->k == bq->k && old->variable_count == b->var_count &&
+             (os->quad_hashes[ptex] == bq->hash ||
+              (by_regions && reads_unchanged(b, bs, ptex, os, os->quad_hashes[ptex])));
     const uint32_t *old_files = ok ? &os->quad_files[(size_t)ptex * b->var_count] : NULL;
     for (size_t v = 0; ok && v < b->var_count; v++) {
         const uint32_t stride = b->scene->variables[v].channels + 1;
@@ -145,7 +198,7 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *
         const bake_work w = work[i];
         const bake_subdiv *bs = &b->subs[w.subdiv];
         const bake_quad *bq = &bs->quads[w.ptex];
-        if (read_old_quad(b, out_dir, old, cache, bs, bq, w.ptex, &qs)) {
+        if (read_old_quad(b, out_dir, old, cache, bs, bq, w.ptex, &qs, 1)) {
             r = pb_bake_store_quad(st, w.subdiv, w.ptex, &qs, write_seconds, err);
             if (r != PB_OK)
                 break;
@@ -219,7 +272,7 @@ static pb_result reuse_one_source(void *ctx, unsigned worker, size_t i, pb_error
         const bake_work w = job->work[q];
         const bake_subdiv *bs = &b->subs[w.subdiv];
         if (atomic_load(&job->claimed[q]) ||
-            !read_old_quad(b, dir, old, cache, bs, &bs->quads[w.ptex], w.ptex, &qs) ||
+            !read_old_quad(b, dir, old, cache, bs, &bs->quads[w.ptex], w.ptex, &qs, 0) ||
             atomic_exchange(&job->claimed[q], 1))
             continue;
         r = pb_bake_store_quad(job->st, w.subdiv, w.ptex, &qs, &job->write_seconds[worker], err);
