@@ -75,7 +75,11 @@ enum {
      * hash is unchanged: their levels are read back from the old files
      * instead of being shaded again.  Without a readable previous manifest
      * every quad is shaded (not an error). */
-    PB_BAKE_INCREMENTAL = 1u << 0
+    PB_BAKE_INCREMENTAL = 1u << 0,
+    /* Commit with two renames through OUT.old-*, as on file systems without
+     * RENAME_EXCHANGE (NFS and others), even where the exchange works: for
+     * tests of that path (docs/bake-format.md, section 6). */
+    PB_BAKE_NO_EXCHANGE = 1u << 1
 };
 
 /* Zero-initialised (or NULL) = defaults. */
@@ -179,6 +183,28 @@ typedef void (*pb_bake_progress_fn)(void *user, const pb_bake_stats *stats);
 PB_API pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options,
                              const char *out_dir, pb_bake_progress_fn progress, void *user,
                              pb_bake_stats *stats, pb_error *err);
+
+/* What pb_bake_recover did. */
+typedef enum pb_bake_restored {
+    PB_BAKE_RESTORED_NOTHING = 0, /* OUT was there (or no complete bake was left) */
+    PB_BAKE_RESTORED_NEW,         /* OUT was missing: the interrupted bake, complete, became OUT */
+    PB_BAKE_RESTORED_PREVIOUS     /* OUT was missing: the previous bake went back into OUT */
+} pb_bake_restored;
+
+typedef struct pb_bake_recovery {
+    pb_bake_restored restored;
+    size_t removed_dirs; /* leftover temporary directories of killed bakes removed */
+    int broke_lock;      /* a killed bake's OUT.lock was removed */
+} pb_bake_recovery;
+
+/* Finishes or undoes what a killed bake left beside `out_dir`, under its
+ * lock, exactly as the next pb_bake_run into it would: a bake killed
+ * between the two renames of the fallback swap leaves OUT missing, and it
+ * is restored (the new bake if it was complete, else the previous one);
+ * then the killed bakes' temporary directories are removed.  Nothing else
+ * is touched.  `report` may be NULL.  Errors: PB_ERR_IO (the lock is held
+ * by a live bake, or a rename failed), PB_ERR_NO_MEMORY. */
+PB_API pb_result pb_bake_recover(const char *out_dir, pb_bake_recovery *report, pb_error *err);
 
 /* The resolution estimate of one quad (ptex face `ptex` of subdiv
  * `subdiv_index`): the largest projected length, in paint pixels, of

@@ -210,8 +210,8 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
     p->interval = o.progress_interval;
     p->abort_flag = o.abort_flag;
     if (r == PB_OK)
-        r = pb_bake_output_open(&run->out, out_dir, err);
-    p->out_dir = run->out.out_dir;
+        r = pb_bake_output_open(&run->out, out_dir, o.flags, err);
+    p->out_dir = run->out.shown;
     if (r == PB_OK)
         r = plan_stages(run, scene, &o, err);
     if (r == PB_OK)

@@ -32,7 +32,7 @@
 
 /* 64 unpredictable bits; should the kernel's source fail, a mix of a
  * counter and the clock still gives a name no earlier attempt had. */
-static uint64_t random_suffix(void)
+uint64_t pb_atomic_random_bits(void)
 {
     static atomic_uint_fast64_t counter;
     uint64_t r = 0;
@@ -67,7 +67,7 @@ pb_result pb_atomic_file_open(pb_atomic_file *f, const char *path, const char *k
         return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
     for (int attempt = 0; attempt < 100; attempt++) {
         snprintf(f->temp, size, "%.*s.%s.pbtmp-%ld-%016llx", (int)dir_len, path, base,
-                 (long)getpid(), (unsigned long long)random_suffix());
+                 (long)getpid(), (unsigned long long)pb_atomic_random_bits());
         f->fd = open(f->temp, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
         if (f->fd >= 0)
             return PB_OK;

@@ -15,6 +15,7 @@
 #include "paintbake/core.h"
 
 #include <stdbool.h>
+#include <stdint.h>
 
 typedef struct pb_atomic_file {
     const char *path; /* the target, the caller's string (kept alive by the caller) */
@@ -24,6 +25,10 @@ typedef struct pb_atomic_file {
     bool sync;        /* fsync the file before the rename and the directory after */
     bool renamed;     /* the commit put the file in place (even if the directory sync failed) */
 } pb_atomic_file;
+
+/* 64 unpredictable bits (getrandom, else the clock and a counter): the
+ * random part of every temporary name. */
+uint64_t pb_atomic_random_bits(void);
 
 /* Creates "<dir>/.<base>.pbtmp-<pid>-<random>" with O_EXCL beside `path`
  * (a rename across directories could cross file systems).  On failure

@@ -41,3 +41,12 @@ if(NOT PB_IINFO)
   set(PB_IINFO "")
 endif()
 target_compile_definitions(bake_core PRIVATE PB_IINFO="${PB_IINFO}" PB_OIIO_DUMP="${PB_OIIO_DUMP}")
+
+# The output directory as a transaction: refusals, the lock, leftovers of
+# killed bakes, the commit without RENAME_EXCHANGE and its recovery.
+pb_add_test_program(bake_output test_output_dir.c)
+target_include_directories(bake_output PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_output PRIVATE ${CJSON_LIBRARIES})
+target_compile_definitions(bake_output PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(bake_output paintbake_cli)
+pb_add_cases(bake_output ${CMAKE_CURRENT_SOURCE_DIR}/test_output_dir.c)

@@ -9,6 +9,7 @@
 #include "test_util.h"
 
 #include <cjson/cJSON.h>
+#include <dirent.h>
 #include <paintbake/bake.h>
 #include <paintbake/texture.h>
 
@@ -95,8 +96,33 @@ static inline pb_scene *bf_read_holes_scene(const char *dir)
              " \"options\": {\"max_resolution\": 8}}");
 }
 
-static int bf_bake(const pb_scene *scene, const pb_bake_options *o, const char *out,
-                   pb_bake_stats *stats)
+/* The temporary directory of process `pid`'s bake into `out`
+ * (OUT.tmp-<host>-<pid>-<random>) into `path`: 1 if there is one. */
+static inline int bf_tmp_dir_of(const char *out, long pid, char *path, size_t size)
+{
+    char parent[1024], tail[64];
+    const char *slash = strrchr(out, '/');
+    snprintf(parent, sizeof parent, "%.*s", slash ? (int)(slash - out) : 1, slash ? out : ".");
+    const char *base = slash ? slash + 1 : out;
+    snprintf(tail, sizeof tail, "-%ld-", pid);
+    DIR *d = opendir(parent);
+    const struct dirent *e;
+    int found = 0;
+    while (d && !found && (e = readdir(d)) != NULL) {
+        const size_t n = strlen(base);
+        const char *t = strstr(e->d_name, tail);
+        if (strncmp(e->d_name, base, n) == 0 && strncmp(e->d_name + n, ".tmp-", 5) == 0 && t &&
+            strlen(t) == strlen(tail) + 16) {
+            found = snprintf(path, size, "%s/%s", parent, e->d_name) < (int)size;
+        }
+    }
+    if (d)
+        closedir(d);
+    return found;
+}
+
+static inline int bf_bake(const pb_scene *scene, const pb_bake_options *o, const char *out,
+                          pb_bake_stats *stats)
 {
     pb_error err;
     pb_result r = pb_bake_run(scene, o, out, NULL, NULL, stats, &err);
@@ -171,8 +197,8 @@ static int bf_close(float baked, float live, pb_texture_data data)
 
 /* Checks every level j of every quad of a bake in `out` against the live
  * shader at rate 2^j; returns the number of blocks checked. */
-static size_t bf_check_values(const char *out, const pb_scene *scene, const pb_shader *shader,
-                              pb_texture_data data)
+static inline size_t bf_check_values(const char *out, const pb_scene *scene,
+                                     const pb_shader *shader, pb_texture_data data)
 {
     cJSON *root = bf_manifest(out);
     PB_CHECK(root != NULL);

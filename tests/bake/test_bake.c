@@ -483,12 +483,11 @@ PB_TEST(killed_bake_leaves_old_output)
               (char *)NULL);
         _exit(127);
     }
-    char tmp[700];
-    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)pid);
+    char tmp[1100];
     struct stat st;
     int appeared = 0;
     for (int i = 0; i < 2000 && !appeared; i++) {
-        appeared = stat(tmp, &st) == 0;
+        appeared = bf_tmp_dir_of(out, (long)pid, tmp, sizeof tmp);
         sleep_ms(5);
     }
     sleep_ms(300); /* well inside the shading stage */
@@ -574,7 +573,7 @@ PB_TEST(abort_flag_cancels)
 {
     const char *dir = pt_temp_dir();
     pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 2, 64, 128, 0.0, 4));
-    char out[600], copy[600], cmd[1400], tmp[700];
+    char out[600], copy[600], cmd[1400], tmp[1100];
     snprintf(out, sizeof out, "%s/out", dir);
     snprintf(copy, sizeof copy, "%s/copy", dir);
     PB_CHECK(scene && bf_bake(scene, NULL, out, NULL));
@@ -590,9 +589,7 @@ PB_TEST(abort_flag_cancels)
     PB_CHECK(err.code == PB_ERR_CANCELLED);
     PB_CHECK_STR_CONTAINS(err.message, "bake cancelled");
     PB_CHECK(strcmp(pb_result_string(PB_ERR_CANCELLED), "cancelled") == 0);
-    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)getpid());
-    struct stat st;
-    PB_CHECK(stat(tmp, &st) != 0 && errno == ENOENT);
+    PB_CHECK(!bf_tmp_dir_of(out, (long)getpid(), tmp, sizeof tmp));
     snprintf(cmd, sizeof cmd, "diff -r '%s' '%s'", out, copy);
     PB_CHECK(system(cmd) == 0);
     pb_scene_destroy(scene);
@@ -624,12 +621,11 @@ PB_TEST(sigterm_removes_tmp_dir)
               (char *)NULL);
         _exit(127);
     }
-    char tmp[700];
-    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)pid);
+    char tmp[1100];
     struct stat st;
     int appeared = 0;
     for (int i = 0; i < 2000 && !appeared; i++) {
-        appeared = stat(tmp, &st) == 0;
+        appeared = bf_tmp_dir_of(out, (long)pid, tmp, sizeof tmp);
         sleep_ms(5);
     }
     sleep_ms(300); /* well inside the shading stage */

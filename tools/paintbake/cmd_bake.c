@@ -210,6 +210,10 @@ int cmd_bake(int argc, char **argv)
     sigaction(SIGINT, &sa, &old_int);
     sigaction(SIGTERM, &sa, &old_term);
     o.options.abort_flag = &interrupted;
+    /* for tests of the commit without RENAME_EXCHANGE (NFS and others) */
+    const char *no_exchange = getenv("PAINTBAKE_NO_RENAME_EXCHANGE");
+    if (no_exchange && no_exchange[0] && no_exchange[0] != '0')
+        o.options.flags |= PB_BAKE_NO_EXCHANGE;
     pb_result r =
         pb_bake_run(scene, &o.options, o.out_dir, cli_bake_progress_report, &ps, &stats, &err);
     sigaction(SIGINT, &old_int, NULL);

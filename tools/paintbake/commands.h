@@ -15,5 +15,6 @@ int cmd_info(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_bench(int argc, char **argv);
 int cmd_export(int argc, char **argv);
+int cmd_recover(int argc, char **argv);
 
 #endif

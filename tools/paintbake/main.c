@@ -22,6 +22,8 @@ static const command commands[] = {
     {"info", cmd_info, "describe a bake or one of its texture files"},
     {"render", cmd_render, "render a preview of live or baked paint (PNG or EXR)"},
     {"export", cmd_export, "write a bake as Ptex files (.ptx), one per subdiv and variable"},
+    {"recover", cmd_recover,
+     "restore an output directory a killed bake left missing, and clean up"},
     {"bench", cmd_bench, "time live against baked shading of a scene, side by side"},
 };
 
