@@ -17,15 +17,15 @@
  *     (OUT/manifest.json) that lists every file and every quad's K, file and
  *     slot, with hashes of the inputs that produced it.
  *
- * Output is atomic: everything is written into a directory beside the
- * target (OUT.tmp-<pid>, whose first file is the marker
- * PB_BAKE_TMP_MARKER), the manifest last, and swapped into place at the
- * end; a failed or killed bake leaves a previous OUT untouched.  The files
- * are not fsynced one by one: one syncfs() of the file system at the end,
- * before the swap, makes them durable together.  A killed bake leaves its
- * OUT.tmp-<pid> behind; the next bake into OUT removes every such
- * directory whose process is gone (kill(pid, 0) fails with ESRCH) and that
- * holds the marker, and nothing else.
+ * Output is atomic (docs/bake-format.md, section 6): under a lock,
+ * OUT.lock beside OUT, everything is written into a directory beside the
+ * target (OUT.tmp-<host>-<pid>-<random>, whose first file is the marker
+ * PB_BAKE_TMP_MARKER), the manifest last, made durable by one syncfs(),
+ * and swapped into place at the end; a failed or killed bake leaves a
+ * previous OUT untouched.  Where the file system lacks RENAME_EXCHANGE a
+ * kill between the two renames of the commit leaves OUT missing, with
+ * both bakes complete beside it: the next bake into OUT, or
+ * pb_bake_recover, restores it first, then removes what killed bakes left.
  *
  * Threads: pb_bake_run uses options->thread_count worker threads that take
  * quads from a shared counter and write disjoint slots of preallocated
@@ -171,9 +171,12 @@ typedef struct pb_bake_stats {
 typedef void (*pb_bake_progress_fn)(void *user, const pb_bake_stats *stats);
 
 /* Bakes every subdiv and variable of `scene` into directory `out_dir`
- * (created, or replaced if it holds a previous bake: a directory with a
- * paintbake manifest, or an empty one; anything else is refused with
- * PB_ERR_INVALID_ARGUMENT so a typo cannot delete a user's directory).
+ * (created, its parent must exist; or replaced if it is empty or holds
+ * exactly a previous bake: its manifest, the files the manifest lists and
+ * their folders; anything else is refused with PB_ERR_INVALID_ARGUMENT,
+ * naming a file that would be lost, so a typo cannot delete a user's
+ * files).  A symbolic link is followed: the bake goes into its target.
+ * Another bake holding OUT.lock fails this one with PB_ERR_IO.
  * The scene must have been read with its paint images.  `options`,
  * `progress` and `stats` may be NULL.  Errors: PB_ERR_INVALID_ARGUMENT
  * (bad option, pattern, out_dir), PB_ERR_UNSUPPORTED (uint8/uint16 in
