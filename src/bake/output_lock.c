@@ -93,7 +93,8 @@ static void read_holder(int fd, lock_holder *h)
     memset(h, 0, sizeof *h);
     ssize_t n = pread(fd, text, sizeof text - 1, 0);
     text[n > 0 ? n : 0] = '\0';
-    for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
+    char *save = NULL;
+    for (char *line = strtok_r(text, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
         if (strncmp(line, "host ", 5) == 0)
             snprintf(h->host, sizeof h->host, "%s", line + 5);
         else if (strncmp(line, "boot ", 5) == 0)

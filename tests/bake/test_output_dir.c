@@ -289,9 +289,9 @@ PB_TEST(second_bake_fails_on_lock)
 }
 
 /* A lock written on another machine and held (its flock taken) keeps that
- * machine's temporary directory, however dead its pid looks here; once
- * its flock is free on a local file system, the holder is provably gone:
- * the lock is broken and the leftover removed. */
+ * machine's temporary directory, however dead its pid looks here; a lock
+ * of this kernel whose flock is free is provably dead: it is broken and
+ * the leftover removed. */
 PB_TEST(other_hosts_live_work_kept)
 {
     const char *dir = pt_temp_dir();
@@ -321,6 +321,15 @@ PB_TEST(other_hosts_live_work_kept)
     PB_CHECK(exists(theirs) && exists(lock) && !exists(out));
     PB_CHECK(write(go[1], &c, 1) == 1);
     waitpid(holder, NULL, 0);
+    /* the same lock from a container of this machine (same boot id), its
+     * flock now free: provably gone, whatever its pid means here */
+    char boot[64] = "", text[200];
+    char *id = pt_read_file("/proc/sys/kernel/random/boot_id", NULL);
+    if (id)
+        snprintf(boot, sizeof boot, "%.*s", (int)strcspn(id, "\n"), id);
+    free(id);
+    snprintf(text, sizeof text, "paintbake bake lock\nhost farm7\npid 1\nboot %s\n", boot);
+    pt_write_text(dir, "out.lock", text);
     pb_bake_recovery rec;
     PB_CHECK(pb_bake_recover(out, &rec, &err) == PB_OK);
     PB_CHECK(rec.broke_lock && rec.removed_dirs == 1);
