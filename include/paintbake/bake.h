@@ -17,15 +17,15 @@
  *     (OUT/manifest.json) that lists every file and every quad's K, file and
  *     slot, with hashes of the inputs that produced it.
  *
- * Output is atomic: everything is written into a directory beside the
- * target (OUT.tmp-<pid>, whose first file is the marker
- * PB_BAKE_TMP_MARKER), the manifest last, and swapped into place at the
- * end; a failed or killed bake leaves a previous OUT untouched.  The files
- * are not fsynced one by one: one syncfs() of the file system at the end,
- * before the swap, makes them durable together.  A killed bake leaves its
- * OUT.tmp-<pid> behind; the next bake into OUT removes every such
- * directory whose process is gone (kill(pid, 0) fails with ESRCH) and that
- * holds the marker, and nothing else.
+ * Output is atomic (docs/bake-format.md, section 6): under a lock,
+ * OUT.lock beside OUT, everything is written into a directory beside the
+ * target (OUT.tmp-<host>-<pid>-<random>, whose first file is the marker
+ * PB_BAKE_TMP_MARKER), the manifest last, made durable by one syncfs(),
+ * and swapped into place at the end; a failed or killed bake leaves a
+ * previous OUT untouched.  Where the file system lacks RENAME_EXCHANGE a
+ * kill between the two renames of the commit leaves OUT missing, with
+ * both bakes complete beside it: the next bake into OUT, or
+ * pb_bake_recover, restores it first, then removes what killed bakes left.
  *
  * Threads: pb_bake_run uses options->thread_count worker threads that take
  * quads from a shared counter and write disjoint slots of preallocated
@@ -80,7 +80,11 @@ enum {
      * shards); a quad in none fails the bake instead of being shaded, and
      * each source must be a shard of this scene (its shard.json's scene
      * hash equals the bake's). */
-    PB_BAKE_SOURCES_ONLY = 1u << 1
+    PB_BAKE_SOURCES_ONLY = 1u << 1,
+    /* Commit with two renames through OUT.old-*, as on file systems without
+     * RENAME_EXCHANGE (NFS and others), even where the exchange works: for
+     * tests of that path (docs/bake-format.md, section 6). */
+    PB_BAKE_NO_EXCHANGE = 1u << 2
 };
 
 /* The file a shard writes beside its manifest (docs/farm.md). */
@@ -191,9 +195,12 @@ typedef struct pb_bake_stats {
 typedef void (*pb_bake_progress_fn)(void *user, const pb_bake_stats *stats);
 
 /* Bakes every subdiv and variable of `scene` into directory `out_dir`
- * (created, or replaced if it holds a previous bake: a directory with a
- * paintbake manifest, or an empty one; anything else is refused with
- * PB_ERR_INVALID_ARGUMENT so a typo cannot delete a user's directory).
+ * (created, its parent must exist; or replaced if it is empty or holds
+ * exactly a previous bake: its manifest, the files the manifest lists and
+ * their folders; anything else is refused with PB_ERR_INVALID_ARGUMENT,
+ * naming a file that would be lost, so a typo cannot delete a user's
+ * files).  A symbolic link is followed: the bake goes into its target.
+ * Another bake holding OUT.lock fails this one with PB_ERR_IO.
  * The scene must have been read with its paint images.  `options`,
  * `progress` and `stats` may be NULL.  Errors: PB_ERR_INVALID_ARGUMENT
  * (bad option, pattern, out_dir), PB_ERR_UNSUPPORTED (uint8/uint16 in
@@ -226,6 +233,28 @@ typedef struct pb_bake_shard_set {
 PB_API pb_result pb_bake_shards_check(const char *const *dirs, size_t dir_count,
                                       pb_bake_shard_set *out, pb_error *err);
 PB_API void pb_bake_shard_set_free(pb_bake_shard_set *set);
+
+/* What pb_bake_recover did. */
+typedef enum pb_bake_restored {
+    PB_BAKE_RESTORED_NOTHING = 0, /* OUT was there (or no complete bake was left) */
+    PB_BAKE_RESTORED_NEW,         /* OUT was missing: the interrupted bake, complete, became OUT */
+    PB_BAKE_RESTORED_PREVIOUS     /* OUT was missing: the previous bake went back into OUT */
+} pb_bake_restored;
+
+typedef struct pb_bake_recovery {
+    pb_bake_restored restored;
+    size_t removed_dirs; /* leftover temporary directories of killed bakes removed */
+    int broke_lock;      /* a killed bake's OUT.lock was removed */
+} pb_bake_recovery;
+
+/* Finishes or undoes what a killed bake left beside `out_dir`, under its
+ * lock, exactly as the next pb_bake_run into it would: a bake killed
+ * between the two renames of the fallback swap leaves OUT missing, and it
+ * is restored (the new bake if it was complete, else the previous one);
+ * then the killed bakes' temporary directories are removed.  Nothing else
+ * is touched.  `report` may be NULL.  Errors: PB_ERR_IO (the lock is held
+ * by a live bake, or a rename failed), PB_ERR_NO_MEMORY. */
+PB_API pb_result pb_bake_recover(const char *out_dir, pb_bake_recovery *report, pb_error *err);
 
 /* The resolution estimate of one quad (ptex face `ptex` of subdiv
  * `subdiv_index`): the largest projected length, in paint pixels, of

@@ -47,3 +47,12 @@ pb_add_test_program(bake_incremental test_incremental.c)
 target_include_directories(bake_incremental PRIVATE ${CJSON_INCLUDE_DIRS})
 target_link_libraries(bake_incremental PRIVATE ${CJSON_LIBRARIES})
 pb_add_cases(bake_incremental ${CMAKE_CURRENT_SOURCE_DIR}/test_incremental.c)
+
+# The output directory as a transaction: refusals, the lock, leftovers of
+# killed bakes, the commit without RENAME_EXCHANGE and its recovery.
+pb_add_test_program(bake_output test_output_dir.c)
+target_include_directories(bake_output PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_output PRIVATE ${CJSON_LIBRARIES})
+target_compile_definitions(bake_output PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(bake_output paintbake_cli)
+pb_add_cases(bake_output ${CMAKE_CURRENT_SOURCE_DIR}/test_output_dir.c)

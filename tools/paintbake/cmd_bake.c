@@ -40,8 +40,11 @@ static void print_help(FILE *out)
             "failed or interrupted bake leaves a previous OUT as it was.\n"
             "\n"
             "options:\n"
-            "  -o, --output OUT   the output directory (required): new, empty, or a previous\n"
-            "                     bake\n");
+            "  -o, --output OUT   the output directory (required): new (its parent must\n"
+            "                     exist), empty, or exactly a previous bake (nothing else in\n"
+            "                     it); a symbolic link is followed.  OUT.lock beside it keeps\n"
+            "                     a second bake out; 'paintbake recover OUT' repairs what a\n"
+            "                     killed bake left\n");
     cli_bake_args_help(out);
     fprintf(out,
             "  --threads N        worker threads (default: all %u cores); the files are\n"
@@ -127,6 +130,10 @@ int cmd_bake(int argc, char **argv)
     if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
         return cli_report_error(&err);
     pb_bake_stats stats;
+    /* for tests of the commit without RENAME_EXCHANGE (NFS and others) */
+    const char *no_exchange = getenv("PAINTBAKE_NO_RENAME_EXCHANGE");
+    if (no_exchange && no_exchange[0] && no_exchange[0] != '0')
+        o.options.flags |= PB_BAKE_NO_EXCHANGE;
     int late_signal = 0;
     status = cli_bake_run_cancellable(scene, &o.options, o.out_dir, "paintbake bake", o.quiet,
                                       &stats, &late_signal);
