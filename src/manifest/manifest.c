@@ -9,8 +9,9 @@
  * err->file and the JSON path in err->where ("subdivs[0].quads[5][7][1]").
  *
  * Strictly read, every object is also checked for unknown and duplicate
- * keys, those whose values no reader uses (pairs) included; those values
- * (hashes, generator) are not checked further.  The lenient reading is the
+ * keys, those whose values no reader uses (pairs) included; the bake's
+ * identity strings (scene, generator, settings and mesh hashes, colour
+ * spaces) are copied as recorded, their contents not checked further.  The lenient reading is the
  * same walk with the strict-only parts skipped (manifest.h says which). */
 #include "manifest/manifest.h"
 
@@ -56,6 +57,16 @@ static pb_result element_object(parse_ctx *p, const cJSON *it, const char *const
     if (!cJSON_IsObject(it))
         return pb_json_fail(&p->j, PB_ERR_INVALID_INPUT, "expected an object");
     return p->strict ? pb_json_check_keys(&p->j, it, keys) : PB_OK;
+}
+
+/* A required string member, copied into *out. */
+static pb_result copy_string(parse_ctx *p, const cJSON *obj, const char *key, char **out)
+{
+    const char *text = NULL;
+    pb_result r = pb_json_string(&p->j, obj, key, 1, &text);
+    if (r != PB_OK)
+        return r;
+    return (*out = pb_json_strdup(text)) ? PB_OK : no_memory(p);
 }
 
 /* Parses a record of a table (the path is at the record). */
@@ -137,7 +148,7 @@ static pb_result parse_variable(parse_ctx *p, const cJSON *it, void *record)
             return r;
         var->default_value[c] = (float)d;
     }
-    return PB_OK;
+    return copy_string(p, it, "colorspace", &var->colorspace);
 }
 
 /* The top-level table `key` (variables, subdivs) of 1..max records (the
@@ -376,6 +387,8 @@ static pb_result parse_subdiv(parse_ctx *p, const cJSON *it, void *record)
         return r;
     if (!(sd->name = pb_json_strdup(name)))
         return no_memory(p);
+    if (p->strict && (r = copy_string(p, it, "mesh_hash", &sd->mesh_hash)) != PB_OK)
+        return r;
     if (!p->strict)
         quad_count = (int64_t)listed;
     else if (listed != (size_t)quad_count)
@@ -402,6 +415,33 @@ static pb_result parse_subdiv(parse_ctx *p, const cJSON *it, void *record)
     }
     pb_json_pop(j, mark);
     return r;
+}
+
+/* What the bake records of itself (strict only): a Ptex export copies it. */
+static pb_result parse_identity(parse_ctx *p, const cJSON *root)
+{
+    static const struct {
+        const char *name;
+        pb_texture_data data;
+    } types[] = {{"half", PB_TEXTURE_HALF},
+                 {"float", PB_TEXTURE_FLOAT},
+                 {"uint8", PB_TEXTURE_UINT8},
+                 {"uint16", PB_TEXTURE_UINT16}};
+    pb_manifest *m = p->m;
+    const char *data = NULL;
+    pb_result r;
+    if ((r = copy_string(p, root, "scene", &m->scene)) != PB_OK ||
+        (r = copy_string(p, root, "generator", &m->generator)) != PB_OK ||
+        (r = copy_string(p, root, "settings_hash", &m->settings_hash)) != PB_OK ||
+        (r = pb_json_string(&p->j, root, "data", 1, &data)) != PB_OK)
+        return r;
+    for (size_t i = 0; i < sizeof types / sizeof types[0]; i++)
+        if (strcmp(data, types[i].name) == 0) {
+            m->data = types[i].data;
+            return PB_OK;
+        }
+    return pb_json_fail_at(&p->j, "data", PB_ERR_INVALID_INPUT,
+                           "unknown data type '%s' (half, float, uint8, uint16)", data);
 }
 
 /* The version first: a newer manifest may use keys this build does not know. */
@@ -439,6 +479,8 @@ static pb_result parse_root(parse_ctx *p, const cJSON *root)
         else
             return pb_json_fail_at(j, "layout", PB_ERR_INVALID_INPUT, "unknown layout '%s'",
                                    layout);
+        if ((r = parse_identity(p, root)) != PB_OK)
+            return r;
     }
     pb_manifest *m = p->m;
     void *records = NULL;
@@ -519,6 +561,7 @@ void pb_manifest_destroy(pb_manifest *m)
         free(m->variables[v].name);
         for (int c = 0; c < 5; c++)
             free(m->variables[v].channel_names[c]);
+        free(m->variables[v].colorspace);
     }
     free(m->variables);
     for (size_t i = 0; m->files && i < m->file_count; i++)
@@ -532,8 +575,12 @@ void pb_manifest_destroy(pb_manifest *m)
         free(sd->face_first);
         free(sd->face_quads);
         free(sd->quad_hashes);
+        free(sd->mesh_hash);
     }
     free(m->subdivs);
+    free(m->scene);
+    free(m->generator);
+    free(m->settings_hash);
     free(m);
 }
 

@@ -40,6 +40,7 @@ typedef struct pb_manifest_variable {
     uint32_t channels; /* C, 1..4; files hold C + 1 (coverage last) */
     char *channel_names[5];
     float default_value[4];
+    char *colorspace; /* "linear", "srgb" (strict only) */
 } pb_manifest_variable;
 
 typedef struct pb_manifest_file {
@@ -65,11 +66,15 @@ typedef struct pb_manifest_subdiv {
     uint32_t *face_first;    /* face_count: ptex of quad 0 of each face (strict only) */
     uint32_t *face_quads;    /* face_count: quads of each face (strict only) */
     uint64_t *quad_hashes;   /* quad_count (lenient only, else NULL) */
+    char *mesh_hash;         /* as the bake recorded it (strict only) */
 } pb_manifest_subdiv;
 
 typedef struct pb_manifest {
     int vertices; /* sample mode: 1 vertices, 0 centers (strict only) */
     int perquad;  /* layout: 1 perquad, 0 atlas (strict only) */
+    /* The bake's identity, as recorded (strict only, else NULL / half). */
+    char *scene, *generator, *settings_hash;
+    pb_texture_data data;
     size_t variable_count, file_count, subdiv_count;
     pb_manifest_variable *variables; /* lenient: only counted, all zero */
     pb_manifest_file *files;         /* lenient: only the paths */

@@ -8,6 +8,7 @@
 #include "texture/texture_meta.h"
 
 #include "core/checked.h"
+#include "core/json.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -151,92 +152,109 @@ bool pb_texture_set_channels(pb_texture *t, const char *list)
     return true;
 }
 
+/* The description's metadata object: strings and 32-bit integers under
+ * valid keys. */
+static pb_result parse_metadata(pb_texture *t, pb_json *j, const cJSON *meta, pb_error *err)
+{
+    for (const cJSON *m = meta->child; m; m = m->next) {
+        const char *text = NULL;
+        int64_t value = 0;
+        pb_result r;
+        if (m->string == NULL || !pb_texture_valid_meta_key(m->string))
+            return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
+                                "texture description: invalid metadata key");
+        if (pb_json_value_string(j, m, &text) == PB_OK)
+            r = pb_texture_add_meta(t, m->string, PB_TEXTURE_META_STRING, text, 0, err);
+        else if (pb_json_value_int(j, m, INT32_MIN, INT32_MAX, &value) == PB_OK)
+            r = pb_texture_add_meta(t, m->string, PB_TEXTURE_META_INT, NULL, (int32_t)value, err);
+        else
+            return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
+                                "texture description: metadata '%s' is not a string or a 32-bit "
+                                "integer",
+                                m->string);
+        if (r != PB_OK)
+            return r;
+    }
+    return PB_OK;
+}
+
+/* The getters run with no pb_error (j.err NULL): they only return a code,
+ * and each field keeps its own message below. */
 pb_result pb_texture_parse_json(pb_texture *t, const char *text, pb_error *err)
 {
-    cJSON *root = cJSON_Parse(text);
+    pb_json j;
+    pb_json_init(&j, t->path, PB_JSON_EXPECTED, NULL);
+    cJSON *root = NULL;
     pb_result r = PB_OK;
 #define FAIL(code, ...)                                                                            \
     do {                                                                                           \
         r = pb_error_set(err, code, t->path, 0, __VA_ARGS__);                                      \
         goto done;                                                                                 \
     } while (0)
-    if (root == NULL || !cJSON_IsObject(root))
+    if (pb_json_parse(&j, text, strlen(text), 0, &root) != PB_OK ||
+        pb_json_value_object(&j, root) != PB_OK)
         FAIL(PB_ERR_INVALID_INPUT, "not a paintbake texture: its ImageDescription is not our JSON");
-    const cJSON *format = cJSON_GetObjectItemCaseSensitive(root, "format");
-    if (!cJSON_IsString(format) || strcmp(format->valuestring, PB_TEXTURE_FORMAT_NAME) != 0)
+    const char *format = NULL, *layout = NULL, *data = NULL, *crc = NULL;
+    if (pb_json_string(&j, root, "format", 1, &format) != PB_OK ||
+        strcmp(format, PB_TEXTURE_FORMAT_NAME) != 0)
         FAIL(PB_ERR_INVALID_INPUT, "not a paintbake texture: format is not \"%s\"",
              PB_TEXTURE_FORMAT_NAME);
-    const cJSON *version = cJSON_GetObjectItemCaseSensitive(root, "version");
-    if (!cJSON_IsNumber(version) || version->valuedouble != floor(version->valuedouble))
+    double version = 0.0;
+    size_t mark = pb_json_push_key(&j, "version");
+    pb_result vr =
+        pb_json_value_number(&j, cJSON_GetObjectItemCaseSensitive(root, "version"), &version);
+    pb_json_pop(&j, mark);
+    /* not pb_json_value_int: an infinite version is a VERSION error below */
+    if (vr != PB_OK || version != floor(version))
         FAIL(PB_ERR_PARSE, "texture description: version is not an integer");
-    if (version->valuedouble != PB_TEXTURE_FORMAT_VERSION)
-        FAIL(PB_ERR_VERSION, "texture format version %g: this build reads version %d",
-             version->valuedouble, PB_TEXTURE_FORMAT_VERSION);
+    if (version != PB_TEXTURE_FORMAT_VERSION)
+        FAIL(PB_ERR_VERSION, "texture format version %g: this build reads version %d", version,
+             PB_TEXTURE_FORMAT_VERSION);
     t->info.version = PB_TEXTURE_FORMAT_VERSION;
-    const cJSON *layout = cJSON_GetObjectItemCaseSensitive(root, "layout");
-    if (cJSON_IsString(layout) && strcmp(layout->valuestring, "mipmap") == 0)
+    if (pb_json_string(&j, root, "layout", 1, &layout) == PB_OK && strcmp(layout, "mipmap") == 0)
         t->info.layout = PB_TEXTURE_LAYOUT_MIPMAP;
-    else if (cJSON_IsString(layout) && strcmp(layout->valuestring, "subimages") == 0)
+    else if (layout && strcmp(layout, "subimages") == 0)
         t->info.layout = PB_TEXTURE_LAYOUT_SUBIMAGES;
     else
         FAIL(PB_ERR_PARSE, "texture description: layout is not \"mipmap\" or \"subimages\"");
-    const cJSON *data = cJSON_GetObjectItemCaseSensitive(root, "data");
     bool known = false;
-    for (int d = PB_TEXTURE_HALF; d <= PB_TEXTURE_UINT16 && cJSON_IsString(data); d++)
-        if (strcmp(data->valuestring, pb_texture_data_name((pb_texture_data)d)) == 0) {
-            t->info.data = (pb_texture_data)d;
-            known = true;
-        }
+    if (pb_json_string(&j, root, "data", 1, &data) == PB_OK)
+        for (int d = PB_TEXTURE_HALF; d <= PB_TEXTURE_UINT16; d++)
+            if (strcmp(data, pb_texture_data_name((pb_texture_data)d)) == 0) {
+                t->info.data = (pb_texture_data)d;
+                known = true;
+            }
     if (!known)
         FAIL(PB_ERR_PARSE, "texture description: unknown data type");
-    const cJSON *supplied = cJSON_GetObjectItemCaseSensitive(root, "supplied_levels");
-    if (!cJSON_IsNumber(supplied) || supplied->valuedouble < 1 || supplied->valuedouble > 64 ||
-        supplied->valuedouble != floor(supplied->valuedouble))
+    int64_t supplied = 0;
+    if (pb_json_int(&j, root, "supplied_levels", 1, 1, 64, &supplied, NULL) != PB_OK)
         FAIL(PB_ERR_PARSE, "texture description: supplied_levels is not 1 to 64");
-    t->info.supplied_level_count = (size_t)supplied->valuedouble;
-    const cJSON *channels = cJSON_GetObjectItemCaseSensitive(root, "channels");
-    int nc = cJSON_IsArray(channels) ? cJSON_GetArraySize(channels) : 0;
-    if (nc < 1 || nc > PB_TEXTURE_MAX_CHANNELS)
+    t->info.supplied_level_count = (size_t)supplied;
+    const cJSON *channels = NULL;
+    size_t nc = 0;
+    if (pb_json_array(&j, root, "channels", 1, &channels, &nc) != PB_OK || nc < 1 ||
+        nc > PB_TEXTURE_MAX_CHANNELS)
         FAIL(PB_ERR_PARSE, "texture description: channels is not a list of 1 to %d names",
              PB_TEXTURE_MAX_CHANNELS);
-    for (int c = 0; c < nc; c++) {
-        const cJSON *s = cJSON_GetArrayItem(channels, c);
-        if (!cJSON_IsString(s) || !pb_texture_valid_channel_name(s->valuestring))
-            FAIL(PB_ERR_PARSE, "texture description: channel %d has no valid name", c);
-        snprintf(t->channel_names[c], sizeof t->channel_names[c], "%s", s->valuestring);
-        for (int k = 0; k < c; k++)
+    size_t c = 0;
+    for (const cJSON *s = channels->child; s; s = s->next, c++) {
+        const char *name = NULL;
+        if (pb_json_value_string(&j, s, &name) != PB_OK || !pb_texture_valid_channel_name(name))
+            FAIL(PB_ERR_PARSE, "texture description: channel %d has no valid name", (int)c);
+        snprintf(t->channel_names[c], sizeof t->channel_names[c], "%s", name);
+        for (size_t k = 0; k < c; k++)
             if (strcmp(t->channel_names[k], t->channel_names[c]) == 0)
-                FAIL(PB_ERR_PARSE, "texture description: channel %s appears twice", s->valuestring);
+                FAIL(PB_ERR_PARSE, "texture description: channel %s appears twice", name);
     }
     t->info.channel_count = (uint32_t)nc;
-    const cJSON *crc = cJSON_GetObjectItemCaseSensitive(root, PB_TEXTURE_CRC_KEY);
-    if (crc != NULL) {
-        if (!cJSON_IsString(crc))
-            FAIL(PB_ERR_PARSE, "texture description: %s is not a string", PB_TEXTURE_CRC_KEY);
-        t->tile_crc_text0 = strdup(crc->valuestring);
-        if (t->tile_crc_text0 == NULL)
-            FAIL(PB_ERR_NO_MEMORY, "out of memory");
-    }
+    if (pb_json_string(&j, root, PB_TEXTURE_CRC_KEY, 0, &crc) != PB_OK)
+        FAIL(PB_ERR_PARSE, "texture description: %s is not a string", PB_TEXTURE_CRC_KEY);
+    if (crc != NULL && (t->tile_crc_text0 = strdup(crc)) == NULL)
+        FAIL(PB_ERR_NO_MEMORY, "out of memory");
     const cJSON *meta = cJSON_GetObjectItemCaseSensitive(root, "metadata");
-    if (!cJSON_IsObject(meta))
+    if (pb_json_value_object(&j, meta) != PB_OK)
         FAIL(PB_ERR_PARSE, "texture description: metadata is not an object");
-    for (const cJSON *m = meta->child; m; m = m->next) {
-        if (m->string == NULL || !pb_texture_valid_meta_key(m->string))
-            FAIL(PB_ERR_PARSE, "texture description: invalid metadata key");
-        if (cJSON_IsString(m))
-            r = pb_texture_add_meta(t, m->string, PB_TEXTURE_META_STRING, m->valuestring, 0, err);
-        else if (cJSON_IsNumber(m) && m->valuedouble == floor(m->valuedouble) &&
-                 m->valuedouble >= INT32_MIN && m->valuedouble <= INT32_MAX)
-            r = pb_texture_add_meta(t, m->string, PB_TEXTURE_META_INT, NULL,
-                                    (int32_t)m->valuedouble, err);
-        else
-            FAIL(PB_ERR_PARSE,
-                 "texture description: metadata '%s' is not a string or a 32-bit "
-                 "integer",
-                 m->string);
-        if (r != PB_OK)
-            goto done;
-    }
+    r = parse_metadata(t, &j, meta, err);
 #undef FAIL
 done:
     cJSON_Delete(root);
