@@ -3,7 +3,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "bake_progress.h"
 
-#include "../../src/core/names.h" /* header-only: the library's counted nouns ("1 quad") */
+#include "cli_text.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -57,14 +57,14 @@ void cli_bake_progress_report(void *user, const pb_bake_stats *s)
             snprintf(eta, sizeof eta, ", about %.0f s left",
                      (double)(s->micropolygons_total - s->micropolygons) / mps);
         snprintf(line, sizeof line, "%s: shading: %zu/%zu %s, %.3g Mmp/s%s", p->prefix,
-                 s->quads_done, total, pb_plural(total, "quad", "quads"), mps * 1e-6, eta);
+                 s->quads_done, total, cli_plural(total, "quad", "quads"), mps * 1e-6, eta);
     } else if (s->stage == PB_BAKE_STAGE_SETUP) {
         snprintf(line, sizeof line, "%s: hashing the inputs", p->prefix);
     } else if (s->stage == PB_BAKE_STAGE_SHADER) {
         snprintf(line, sizeof line, "%s: building the live shader's depth maps", p->prefix);
     } else {
         snprintf(line, sizeof line, "%s: %s: %zu %s", p->prefix, stage_name(s->stage), total,
-                 pb_plural(total, "quad", "quads"));
+                 cli_plural(total, "quad", "quads"));
     }
     if (p->tty) {
         fprintf(stderr, "\r%-79.79s", line);

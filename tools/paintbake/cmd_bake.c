@@ -15,8 +15,6 @@
 #include "cli_util.h"
 #include "commands.h"
 
-#include "../../src/core/names.h" /* header-only: the library's counted nouns ("1 quad") */
-
 #include <paintbake/bake.h>
 #include <paintbake/paintbake.h>
 #include <paintbake/scene.h>
@@ -231,9 +229,9 @@ int cmd_bake(int argc, char **argv)
     const size_t baked = stats.quad_count - stats.hole_count;
     printf("baked %zu %s (%zu shaded, %zu reused, %zu %s) into %zu %s, %llu bytes, "
            "%.2f s, %.3g Mmp/s\n",
-           baked, pb_plural(baked, "quad", "quads"), stats.quads_shaded, stats.quads_reused,
-           stats.hole_count, pb_plural(stats.hole_count, "hole", "holes"), stats.file_count,
-           pb_plural(stats.file_count, "file", "files"), (unsigned long long)stats.bytes,
+           baked, cli_plural(baked, "quad", "quads"), stats.quads_shaded, stats.quads_reused,
+           stats.hole_count, cli_plural(stats.hole_count, "hole", "holes"), stats.file_count,
+           cli_plural(stats.file_count, "file", "files"), (unsigned long long)stats.bytes,
            stats.seconds,
            stats.shade_seconds > 0 ? (double)stats.micropolygons / stats.shade_seconds * 1e-6
                                    : 0.0);

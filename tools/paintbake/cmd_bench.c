@@ -21,8 +21,6 @@
 #include "cli_util.h"
 #include "commands.h"
 
-#include "../../src/core/names.h" /* header-only: the library's counted nouns ("1 quad") */
-
 #include <paintbake/bake.h>
 #include <paintbake/paint.h>
 #include <paintbake/paintbake.h>
@@ -324,9 +322,9 @@ static pb_result bake_into(const pb_scene *scene, const bench_options *o, const 
     if (r == PB_OK)
         printf("# baked %zu %s into %zu %s (%llu bytes) in %.3f s, %u %s: %s%s\n",
                st.quad_count - st.hole_count,
-               pb_plural(st.quad_count - st.hole_count, "quad", "quads"), st.file_count,
-               pb_plural(st.file_count, "file", "files"), (unsigned long long)st.bytes, st.seconds,
-               o->grid.threads, pb_plural(o->grid.threads, "thread", "threads"), dir,
+               cli_plural(st.quad_count - st.hole_count, "quad", "quads"), st.file_count,
+               cli_plural(st.file_count, "file", "files"), (unsigned long long)st.bytes, st.seconds,
+               o->grid.threads, cli_plural(o->grid.threads, "thread", "threads"), dir,
                o->keep_dir ? "" : " (temporary, removed at the end)");
     return r;
 }
@@ -410,10 +408,10 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
             "the bake is not of this scene: subdiv '%s' has %zu %s and '%s' %u "
             "%s there, %zu and %u in the scene",
             o->subdiv_name, pb_sampler_quad_count(s->sampler, job.baked_subdiv),
-            pb_plural(pb_sampler_quad_count(s->sampler, job.baked_subdiv), "quad", "quads"),
+            cli_plural(pb_sampler_quad_count(s->sampler, job.baked_subdiv), "quad", "quads"),
             o->var_name, (unsigned)pb_sampler_variable_channels(s->sampler, job.baked_variable),
-            pb_plural(pb_sampler_variable_channels(s->sampler, job.baked_variable), "channel",
-                      "channels"),
+            cli_plural(pb_sampler_variable_channels(s->sampler, job.baked_variable), "channel",
+                       "channels"),
             quad_total, (unsigned)channels);
 
     /* The quads to shade, and how many are baked coarser than the level
@@ -474,14 +472,14 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     const size_t holes = quad_total - job.quad_count;
     printf("# scene %s: subdiv '%s' %zu %s (%zu %s left out), variable '%s' (%u "
            "%s), rate %u (%s, %s), %.0f micropolygons per pass\n",
-           o->scene_path, o->subdiv_name, quad_total, pb_plural(quad_total, "quad", "quads"), holes,
-           pb_plural(holes, "hole", "holes"), o->var_name, (unsigned)channels,
-           pb_plural(channels, "channel", "channels"), (unsigned)job.rate,
+           o->scene_path, o->subdiv_name, quad_total, cli_plural(quad_total, "quad", "quads"),
+           holes, cli_plural(holes, "hole", "holes"), o->var_name, (unsigned)channels,
+           cli_plural(channels, "channel", "channels"), (unsigned)job.rate,
            pow2 ? "a power of two" : "between two levels",
            o->grid.vertices ? "vertices" : "centers", mp);
     const size_t poses = s->scene->subdivs[job.live_subdiv].pose_count;
     printf("# live shader: %zu %s, depth maps built in %.3f s (not counted in the passes)\n", poses,
-           pb_plural(poses, "pose", "poses"), live_setup);
+           cli_plural(poses, "pose", "poses"), live_setup);
     if (o->baked_dir)
         printf("# baked: %s (given with --baked)\n", o->baked_dir);
 
@@ -507,12 +505,12 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     pb_sampler_get_stats(s->sampler, &before);
     printf("# warm-up: one untimed pass of both backends (opens %zu %s, fills the tile cache: "
            "%zu %s, %zu bytes)\n",
-           before.files_open, pb_plural(before.files_open, "file", "files"), before.tiles_cached,
-           pb_plural(before.tiles_cached, "tile", "tiles"), before.cache_bytes);
+           before.files_open, cli_plural(before.files_open, "file", "files"), before.tiles_cached,
+           cli_plural(before.tiles_cached, "tile", "tiles"), before.cache_bytes);
     printf("# max_abs_diff baked vs live: %.3g (channels), %.3g (coverage); %zu of %zu %s "
            "are baked coarser than rate %u (interpolated there, so larger differences are "
            "expected)%s\n",
-           max_diff, max_cov, coarser, job.quad_count, pb_plural(job.quad_count, "quad", "quads"),
+           max_diff, max_cov, coarser, job.quad_count, cli_plural(job.quad_count, "quad", "quads"),
            (unsigned)job.rate,
            pow2 && !o->baked_dir ? "; elsewhere the difference is the file's precision"
            : pow2 ? "; elsewhere it is the file's precision if the bake is of this scene"
@@ -539,12 +537,12 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     printf("# %u timed %s of each, interleaved, %u %s (a pass shades every quad %zu "
            "%s live, %zu %s baked, to last %.1f s at least); %s pass, per lap: live %.4f s, "
            "baked %.4f s; tile cache during them: %llu %s, %llu %s\n",
-           (unsigned)o->repeat, pb_plural(o->repeat, "pass", "passes"), s->thread_count,
-           pb_plural(s->thread_count, "thread", "threads"), live_laps,
-           pb_plural(live_laps, "time", "times"), baked_laps,
-           pb_plural(baked_laps, "time", "times"), PASS_SECONDS, o->median ? "median" : "fastest",
-           live_s, baked_s, hits, pb_plural(hits, "hit", "hits"), misses,
-           pb_plural(misses, "miss", "misses"));
+           (unsigned)o->repeat, cli_plural(o->repeat, "pass", "passes"), s->thread_count,
+           cli_plural(s->thread_count, "thread", "threads"), live_laps,
+           cli_plural(live_laps, "time", "times"), baked_laps,
+           cli_plural(baked_laps, "time", "times"), PASS_SECONDS, o->median ? "median" : "fastest",
+           live_s, baked_s, hits, cli_plural(hits, "hit", "hits"), misses,
+           cli_plural(misses, "miss", "misses"));
     /* CPU time is the per-work cost, which other jobs on the machine
      * distort less than the wall time of the summary line. */
     printf("# cpu: live %.4g ns per micropolygon, baked %.4g ns (all threads' CPU time of a "

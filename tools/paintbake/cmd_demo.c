@@ -31,8 +31,6 @@
 #include "demo_paint.h"
 #include "demo_report.h"
 
-#include "../../src/core/names.h" /* header-only: the library's counted nouns ("1 quad") */
-
 #include <paintbake/paintbake.h>
 #include <paintbake/bake.h>
 #include <paintbake/render.h>
@@ -671,11 +669,11 @@ static void print_report(demo_state *s)
            "(max-res %u)\n",
            s->bake.quad_count - s->bake.hole_count, s->bake.file_count,
            (unsigned long long)s->bake.bytes, s->bake.seconds, s->bake.thread_count,
-           pb_plural(s->bake.thread_count, "thread", "threads"), (unsigned)s->o.max_res);
+           cli_plural(s->bake.thread_count, "thread", "threads"), (unsigned)s->o.max_res);
     printf("  render:  frame.obj at %ux%u on %u %s, Cs, lit: %llu points shaded each, "
            "rates %u..%u\n",
            (unsigned)s->o.width, (unsigned)s->o.height, s->o.threads,
-           pb_plural(s->o.threads, "thread", "threads"), (unsigned long long)live->points_shaded,
+           cli_plural(s->o.threads, "thread", "threads"), (unsigned long long)live->points_shaded,
            (unsigned)live->min_rate, (unsigned)live->max_rate_used);
     printf("    live:  shading %.3f s (plus %.2f s of depth maps before), wall %.3f s -> "
            "render_live.png\n",

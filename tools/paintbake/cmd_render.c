@@ -12,8 +12,6 @@
 #include "cli_util.h"
 #include "commands.h"
 
-#include "../../src/core/names.h" /* header-only: the library's name lists and counted nouns */
-
 #include <paintbake/paintbake.h>
 #include <paintbake/render.h>
 #include <paintbake/sampler.h>
@@ -113,7 +111,7 @@ static int parse_numbers(cli_args *args, const char *name, const char *text, dou
     }
     if (got != count) {
         cli_usage_error(args, "%s: %zu %s in '%s', expected %zu", name, got,
-                        pb_plural(got, "number", "numbers"), text, count);
+                        cli_plural(got, "number", "numbers"), text, count);
         return 0;
     }
     return 1;
@@ -270,10 +268,11 @@ static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
             p++;
         char names[256];
         if (p == sd->pose_count)
-            return pb_error_set(
-                err, PB_ERR_NOT_FOUND, NULL, 0, "subdiv '%s' has no pose named '%s' (it has: %s)",
-                sd->name, o->pose_name,
-                pb_name_list(names, sizeof names, sd->poses, sd->pose_count, sizeof *sd->poses, 0));
+            return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
+                                "subdiv '%s' has no pose named '%s' (it has: %s)", sd->name,
+                                o->pose_name,
+                                cli_name_list(names, sizeof names, sd->poses, sd->pose_count,
+                                              sizeof *sd->poses, 0));
         *out_pose = &sd->poses[p];
     }
     if (!o->view_name)
@@ -294,8 +293,8 @@ static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
     return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
                         "pose '%s' of subdiv '%s' has no view named '%s' (it has: %s)",
                         (*out_pose)->name, sd->name, o->view_name,
-                        pb_name_list(names, sizeof names, (*out_pose)->views,
-                                     (*out_pose)->view_count, sizeof *(*out_pose)->views, 0));
+                        cli_name_list(names, sizeof names, (*out_pose)->views,
+                                      (*out_pose)->view_count, sizeof *(*out_pose)->views, 0));
 }
 
 static pb_scene *read_scene(const render_cli *o, pb_error *err)
@@ -331,14 +330,14 @@ static void print_summary(const render_cli *o, const pb_render_stats *s)
            "rates %u..%u (%.0f%% of grids not a power of two), dice %.3f s, shade %.3f s, raster "
            "%.3f s (thread-seconds), %.3f s on %u %s\n",
            (unsigned)o->options.width, (unsigned)o->options.height,
-           (unsigned long long)s->quads_drawn, pb_plural(s->quads_drawn, "quad", "quads"),
+           (unsigned long long)s->quads_drawn, cli_plural(s->quads_drawn, "quad", "quads"),
            (unsigned long long)s->quads_culled, (unsigned long long)s->quads_backfacing,
-           (unsigned long long)s->quads_holes, pb_plural(s->quads_holes, "hole", "holes"),
-           (unsigned long long)s->points_shaded, pb_plural(s->points_shaded, "point", "points"),
+           (unsigned long long)s->quads_holes, cli_plural(s->quads_holes, "hole", "holes"),
+           (unsigned long long)s->points_shaded, cli_plural(s->points_shaded, "point", "points"),
            (unsigned)s->min_rate, (unsigned)s->max_rate_used,
            s->quads_drawn ? 100.0 * (double)npot / (double)s->quads_drawn : 0.0, s->dice_seconds,
            s->shade_seconds, s->raster_seconds, s->wall_seconds, s->threads_used,
-           pb_plural(s->threads_used, "thread", "threads"));
+           cli_plural(s->threads_used, "thread", "threads"));
 }
 
 int cmd_render(int argc, char **argv)
@@ -417,7 +416,7 @@ int cmd_render(int argc, char **argv)
                              "subdiv '%s' of the bake has %zu %s, of the scene %zu: the bake "
                              "is not of this scene",
                              o.subdiv_name, pb_shader_quad_count(shader, subdiv),
-                             pb_plural(pb_shader_quad_count(shader, subdiv), "quad", "quads"),
+                             cli_plural(pb_shader_quad_count(shader, subdiv), "quad", "quads"),
                              pb_subdiv_quad_count(geometry));
         if (r != PB_OK && err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.baked_path);

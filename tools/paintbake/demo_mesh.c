@@ -9,10 +9,9 @@
  * every pose has the rest topology exactly. */
 #include "demo_mesh.h"
 
-#include "../../src/core/checked.h" /* header-only: overflow-checked growth */
-
 #include <errno.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -42,9 +41,24 @@ typedef struct builder {
     int failed;
 } builder;
 
+/* Grows *p to hold at least `need` elements, doubling from 64; 0 when out
+ * of memory or on overflow (the array is then left as it was). */
 static int grow(void **p, size_t *cap, size_t need, size_t elem)
 {
-    return pb_grow_array(p, cap, need, elem, 64);
+    if (need <= *cap)
+        return 1;
+    size_t n = *cap ? *cap : 64;
+    while (n < need) {
+        if (n > SIZE_MAX / 2 / elem)
+            return 0;
+        n *= 2;
+    }
+    void *q = realloc(*p, n * elem);
+    if (!q)
+        return 0;
+    *p = q;
+    *cap = n;
+    return 1;
 }
 
 static uint32_t add_vertex(builder *b, double x, double y, double z)
