@@ -11,6 +11,9 @@
 #   check-layers: the include graph of src/ against the room table of
 #             src/LAYERS (scripts/check-layers.sh); the includes listed in
 #             scripts/layers-pending.txt are reported, not failed.
+#   check-sizes: no file over 800 lines, no function over 150, unless the
+#             file says why (scripts/check-sizes.sh); the findings listed
+#             in scripts/sizes-pending.txt are reported, not failed.
 # docs/testing.md explains the choice of checks.
 #   scripts/check-lint.sh            (JOBS=n, BUILD_LINT=dir, LINT_PATHS="src tools ...")
 set -euo pipefail
@@ -51,4 +54,6 @@ else
 fi
 pb_step "check-layers (src/LAYERS)"
 scripts/check-layers.sh --pending scripts/layers-pending.txt || status=1
+pb_step "check-sizes (800 lines a file, 150 a function)"
+scripts/check-sizes.sh --pending scripts/sizes-pending.txt || status=1
 exit $status

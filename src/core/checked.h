@@ -1,5 +1,6 @@
 /* Overflow-checked size arithmetic and allocation.  Every size that comes
- * from a file goes through these before it reaches malloc (STYLE.md). */
+ * from a file goes through these before it reaches malloc, so a crafted
+ * size fails cleanly instead of wrapping. */
 #ifndef PB_CORE_CHECKED_H
 #define PB_CORE_CHECKED_H
 

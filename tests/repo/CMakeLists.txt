@@ -11,3 +11,9 @@ set_tests_properties(repo.standalone repo.standalone_selftest PROPERTIES SKIP_RE
 add_test(NAME repo.layers
          COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-layers.sh
                  --pending ${PROJECT_SOURCE_DIR}/scripts/layers-pending.txt)
+# The size rule (scripts/check-sizes.sh): no file over 800 lines, no
+# function over 150, unless the file says why; the findings listed in
+# scripts/sizes-pending.txt are reported as pending and do not fail.
+add_test(NAME repo.sizes
+         COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-sizes.sh
+                 --pending ${PROJECT_SOURCE_DIR}/scripts/sizes-pending.txt)

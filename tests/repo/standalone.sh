@@ -4,7 +4,10 @@
 # (a home, root's home, a work or data tree, a named file or folder under
 # /tmp).  Temporary-directory templates are fine: "/tmp/name_XXXXXX", and
 # the prefix "/tmp/name_" or "/tmp/name-" of such a name in a string a test
-# compares.  .ci/run is the CI machine's own entry point and is not checked.
+# compares.  Nor does any name a note kept outside the repository: an issue
+# by its number, the style guide's file name, a "brief" in parentheses or
+# a memo ($notes below).  .ci/run is the CI machine's
+# own entry point and is not checked.
 #
 #   tests/repo/standalone.sh [SOURCE_DIR]
 #
@@ -29,10 +32,11 @@ fi
 sibling='\.\./shared'
 absolute='(^|[^A-Za-z0-9_.~$}-])/(w[o]rk|h[o]me|r[o]ot|U[s]ers)/'
 scratch='(^|[^A-Za-z0-9_.~$}-])/t[m]p/[A-Za-z0-9_.+-]*.?'
+notes='(^|[^A-Za-z])[Ii][s]sue #?[0-9]|S[T]YLE\.md|\(b[r]ief\)|the m[e]mo'"'"'s'
 excluded=(':!.ci/run')
 
 hits=$(
-    git grep -n -I -E -e "$sibling" -e "$absolute" -- . "${excluded[@]}"
+    git grep -n -I -E -e "$sibling" -e "$absolute" -e "$notes" -- . "${excluded[@]}"
     # a /tmp name is a hit unless it is a template or a template's prefix
     git grep -n -I -o -E -e "$scratch" -- . "${excluded[@]}" |
         awk '{
@@ -48,8 +52,8 @@ hits=$(
 )
 if [ -n "$hits" ]; then
     printf '%s\n' "$hits" | sort -u
-    echo "FAIL: the tracked files above name a path outside the repository" \
-         "(keep test data in tests/data, refer to documents by title)" >&2
+    echo "FAIL: the tracked files above name a path or a note outside the repository" \
+         "(keep test data in tests/data, refer to documents by title, say what an issue was)" >&2
     exit 1
 fi
 echo "ok: $(git ls-files | wc -l) tracked files name no path outside the repository"

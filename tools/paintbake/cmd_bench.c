@@ -363,17 +363,16 @@ static void cleanup(bench_state *s)
         fprintf(stderr, "paintbake bench: warning: could not remove %s\n", s->temp_dir);
 }
 
-/* Everything between reading the scene and the last line; fills *err and
- * returns its code on failure. */
-static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
+/* Reads the scene, bakes it (or opens the bake given) and checks that the
+ * two describe the same subdiv and variable. */
+static pb_result open_inputs(const bench_options *o, bench_state *s, bench_job *job,
+                             size_t *out_quad_total, pb_error *err)
 {
     pb_result r = cli_read_scene(o->scene_path, 0, &s->scene, err);
     if (r != PB_OK)
         return r;
-    bench_job job;
-    memset(&job, 0, sizeof job);
-    if ((r = pb_scene_find_subdiv(s->scene, o->subdiv_name, &job.live_subdiv, err)) != PB_OK ||
-        (r = pb_scene_find_variable(s->scene, o->var_name, &job.live_variable, err)) != PB_OK) {
+    if ((r = pb_scene_find_subdiv(s->scene, o->subdiv_name, &job->live_subdiv, err)) != PB_OK ||
+        (r = pb_scene_find_variable(s->scene, o->var_name, &job->live_variable, err)) != PB_OK) {
         if (err->file[0] == '\0')
             snprintf(err->file, sizeof err->file, "%s", o->scene_path);
         return r;
@@ -394,26 +393,36 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
 
     if ((r = cli_open_baked_shader(bake_dir, o->cache_mb, o->compact_tiles, &s->sampler, &s->baked,
                                    err)) != PB_OK ||
-        (r = pb_sampler_find_subdiv(s->sampler, o->subdiv_name, &job.baked_subdiv, err)) != PB_OK ||
-        (r = pb_sampler_find_variable(s->sampler, o->var_name, &job.baked_variable, err)) != PB_OK)
+        (r = pb_sampler_find_subdiv(s->sampler, o->subdiv_name, &job->baked_subdiv, err)) !=
+            PB_OK ||
+        (r = pb_sampler_find_variable(s->sampler, o->var_name, &job->baked_variable, err)) != PB_OK)
         return r;
 
-    const pb_subdiv *surface = s->scene->subdivs[job.live_subdiv].subdiv;
+    const pb_subdiv *surface = s->scene->subdivs[job->live_subdiv].subdiv;
     const size_t quad_total = pb_subdiv_quad_count(surface);
-    const uint32_t channels = s->scene->variables[job.live_variable].channels;
-    if (pb_sampler_quad_count(s->sampler, job.baked_subdiv) != quad_total ||
-        pb_sampler_variable_channels(s->sampler, job.baked_variable) != channels)
+    const uint32_t channels = s->scene->variables[job->live_variable].channels;
+    *out_quad_total = quad_total;
+    if (pb_sampler_quad_count(s->sampler, job->baked_subdiv) != quad_total ||
+        pb_sampler_variable_channels(s->sampler, job->baked_variable) != channels)
         return pb_error_set(
             err, PB_ERR_INVALID_INPUT, bake_dir, 0,
             "the bake is not of this scene: subdiv '%s' has %zu %s and '%s' %u "
             "%s there, %zu and %u in the scene",
-            o->subdiv_name, pb_sampler_quad_count(s->sampler, job.baked_subdiv),
-            cli_plural(pb_sampler_quad_count(s->sampler, job.baked_subdiv), "quad", "quads"),
-            o->var_name, (unsigned)pb_sampler_variable_channels(s->sampler, job.baked_variable),
-            cli_plural(pb_sampler_variable_channels(s->sampler, job.baked_variable), "channel",
+            o->subdiv_name, pb_sampler_quad_count(s->sampler, job->baked_subdiv),
+            cli_plural(pb_sampler_quad_count(s->sampler, job->baked_subdiv), "quad", "quads"),
+            o->var_name, (unsigned)pb_sampler_variable_channels(s->sampler, job->baked_variable),
+            cli_plural(pb_sampler_variable_channels(s->sampler, job->baked_variable), "channel",
                        "channels"),
             quad_total, (unsigned)channels);
 
+    return PB_OK;
+}
+
+/* The quads to shade (the baked subdiv's quads that are not holes). */
+static pb_result list_quads(const bench_options *o, bench_state *s, bench_job *job,
+                            size_t quad_total, size_t *out_coarser, pb_error *err)
+{
+    pb_result r = PB_OK;
     /* The quads to shade, and how many are baked coarser than the level
      * (their baked values are interpolated, not stored texels). */
     s->quads = malloc((quad_total ? quad_total : 1) * sizeof *s->quads);
@@ -422,33 +431,44 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     size_t coarser = 0;
     for (size_t q = 0; q < quad_total; q++) {
         pb_sampler_quad rec;
-        if ((r = pb_sampler_get_quad(s->sampler, job.baked_subdiv, (uint32_t)q, &rec, err)) !=
+        if ((r = pb_sampler_get_quad(s->sampler, job->baked_subdiv, (uint32_t)q, &rec, err)) !=
             PB_OK)
             return r;
         if (rec.k < 0)
             continue;
         coarser += (1u << rec.k) < o->grid.rate;
-        s->quads[job.quad_count++] = (uint32_t)q;
+        s->quads[job->quad_count++] = (uint32_t)q;
     }
 
-    if (job.quad_count == 0)
+    *out_coarser = coarser;
+    return PB_OK;
+}
+
+/* The live shader, the job's grid and every thread's buffers and
+ * workspaces. */
+static pb_result prepare_threads(const bench_options *o, bench_state *s, bench_job *job,
+                                 double *out_live_setup, pb_error *err)
+{
+    pb_result r = PB_OK;
+    if (job->quad_count == 0)
         return pb_error_set(err, PB_ERR_INVALID_INPUT, o->scene_path, 0,
                             "subdiv '%s' has no quad to shade (all are holes)", o->subdiv_name);
     const double live_t0 = now_seconds();
     if ((r = cli_create_live_shader(s->scene, o->grid.threads, &s->live, err)) != PB_OK)
         return r;
-    const double live_setup = now_seconds() - live_t0;
+    *out_live_setup = now_seconds() - live_t0;
 
-    job.quads = s->quads;
-    job.live = s->live;
-    job.baked = s->baked;
-    job.rate = o->grid.rate;
-    job.mode = o->grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
-    job.stride = channels + 1;
-    job.points = pb_grid_point_count(job.rate, job.mode);
+    const uint32_t channels = s->scene->variables[job->live_variable].channels;
+    job->quads = s->quads;
+    job->live = s->live;
+    job->baked = s->baked;
+    job->rate = o->grid.rate;
+    job->mode = o->grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS;
+    job->stride = channels + 1;
+    job->points = pb_grid_point_count(job->rate, job->mode);
     s->thread_count = o->grid.threads;
-    if (s->thread_count > job.quad_count)
-        s->thread_count = job.quad_count ? (unsigned)job.quad_count : 1;
+    if (s->thread_count > job->quad_count)
+        s->thread_count = job->quad_count ? (unsigned)job->quad_count : 1;
     s->threads = calloc(s->thread_count, sizeof *s->threads);
     /* wall seconds of each timed pass, then its CPU seconds */
     s->live_times = calloc(2 * (size_t)o->repeat, sizeof(double));
@@ -457,9 +477,9 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     for (unsigned i = 0; i < s->thread_count; i++) {
         bench_thread *t = &s->threads[i];
-        t->job = &job;
-        t->live_out = malloc(job.points * job.stride * sizeof(float));
-        t->baked_out = malloc(job.points * job.stride * sizeof(float));
+        t->job = job;
+        t->live_out = malloc(job->points * job->stride * sizeof(float));
+        t->baked_out = malloc(job->points * job->stride * sizeof(float));
         if (!t->live_out || !t->baked_out)
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
         if ((r = pb_shader_workspace_create(s->live, &t->live_ws, err)) != PB_OK ||
@@ -467,24 +487,32 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
             return r;
     }
 
-    const double mp = (double)job.quad_count * (double)job.points;
-    const int pow2 = (job.rate & (job.rate - 1)) == 0;
-    const size_t holes = quad_total - job.quad_count;
+    return PB_OK;
+}
+
+/* The untimed pass, the timed ones and every line of the report. */
+static pb_result time_passes(const bench_options *o, bench_state *s, bench_job *job,
+                             size_t quad_total, size_t coarser, double live_setup, pb_error *err)
+{
+    const uint32_t channels = s->scene->variables[job->live_variable].channels;
+    const double mp = (double)job->quad_count * (double)job->points;
+    const int pow2 = (job->rate & (job->rate - 1)) == 0;
+    const size_t holes = quad_total - job->quad_count;
     printf("# scene %s: subdiv '%s' %zu %s (%zu %s left out), variable '%s' (%u "
            "%s), rate %u (%s, %s), %.0f micropolygons per pass\n",
            o->scene_path, o->subdiv_name, quad_total, cli_plural(quad_total, "quad", "quads"),
            holes, cli_plural(holes, "hole", "holes"), o->var_name, (unsigned)channels,
-           cli_plural(channels, "channel", "channels"), (unsigned)job.rate,
+           cli_plural(channels, "channel", "channels"), (unsigned)job->rate,
            pow2 ? "a power of two" : "between two levels",
            o->grid.vertices ? "vertices" : "centers", mp);
-    const size_t poses = s->scene->subdivs[job.live_subdiv].pose_count;
+    const size_t poses = s->scene->subdivs[job->live_subdiv].pose_count;
     printf("# live shader: %zu %s, depth maps built in %.3f s (not counted in the passes)\n", poses,
            cli_plural(poses, "pose", "poses"), live_setup);
     if (o->baked_dir)
         printf("# baked: %s (given with --baked)\n", o->baked_dir);
 
     /* The untimed pass: opens the files, fills the cache, compares. */
-    if (run_pass(&job, s->threads, s->thread_count, 2, 1, NULL, err) < 0)
+    if (run_pass(job, s->threads, s->thread_count, 2, 1, NULL, err) < 0)
         return err->code;
     double max_diff = 0, max_cov = 0, live_est = 0;
     for (unsigned i = 0; i < s->thread_count; i++) {
@@ -497,7 +525,7 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
      * quads several times over, to last PASS_SECONDS at least. */
     /* (the untimed pass's baked time includes opening the files and reading
      * the tiles: one more baked pass, on a warm cache, sets its laps) */
-    const double baked_warm = run_pass(&job, s->threads, s->thread_count, 1, 1, NULL, err);
+    const double baked_warm = run_pass(job, s->threads, s->thread_count, 1, 1, NULL, err);
     if (baked_warm < 0)
         return err->code;
     const size_t live_laps = laps_for(live_est), baked_laps = laps_for(baked_warm);
@@ -510,8 +538,8 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     printf("# max_abs_diff baked vs live: %.3g (channels), %.3g (coverage); %zu of %zu %s "
            "are baked coarser than rate %u (interpolated there, so larger differences are "
            "expected)%s\n",
-           max_diff, max_cov, coarser, job.quad_count, cli_plural(job.quad_count, "quad", "quads"),
-           (unsigned)job.rate,
+           max_diff, max_cov, coarser, job->quad_count,
+           cli_plural(job->quad_count, "quad", "quads"), (unsigned)job->rate,
            pow2 && !o->baked_dir ? "; elsewhere the difference is the file's precision"
            : pow2 ? "; elsewhere it is the file's precision if the bake is of this scene"
                   : "; a rate between two levels is interpolated everywhere");
@@ -519,8 +547,8 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     for (uint32_t i = 0; i < o->repeat; i++) {
         double *lt = &s->live_times[i], *bt = &s->baked_times[i];
         double *lc = &s->live_times[o->repeat + i], *bc = &s->baked_times[o->repeat + i];
-        if ((*lt = run_pass(&job, s->threads, s->thread_count, 0, live_laps, lc, err)) < 0 ||
-            (*bt = run_pass(&job, s->threads, s->thread_count, 1, baked_laps, bc, err)) < 0)
+        if ((*lt = run_pass(job, s->threads, s->thread_count, 0, live_laps, lc, err)) < 0 ||
+            (*bt = run_pass(job, s->threads, s->thread_count, 1, baked_laps, bc, err)) < 0)
             return err->code;
         *lt /= (double)live_laps;
         *bt /= (double)baked_laps;
@@ -553,6 +581,22 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
     printf("live_ns_per_mp=%.4g baked_ns_per_mp=%.4g ratio=%.4g\n", live_ns, baked_ns,
            baked_ns > 0 ? live_ns / baked_ns : 0.0);
     return PB_OK;
+}
+
+/* Everything between reading the scene and the last line; fills *err and
+ * returns its code on failure. */
+static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
+{
+    bench_job job;
+    memset(&job, 0, sizeof job);
+    size_t quad_total = 0, coarser = 0;
+    double live_setup = 0.0;
+    pb_result r;
+    if ((r = open_inputs(o, s, &job, &quad_total, err)) != PB_OK ||
+        (r = list_quads(o, s, &job, quad_total, &coarser, err)) != PB_OK ||
+        (r = prepare_threads(o, s, &job, &live_setup, err)) != PB_OK)
+        return r;
+    return time_passes(o, s, &job, quad_total, coarser, live_setup, err);
 }
 
 int cmd_bench(int argc, char **argv)
