@@ -8,12 +8,22 @@
 #     the ctest fuzz.<target>.corpus (in the sanitizer builds too).
 # A new reader adds its target name here, a <name>.c and corpus/<name>/
 # (and optionally <name>.dict, passed to libFuzzer by check-fuzz.sh).
+find_package(cJSON CONFIG REQUIRED) # fuzz_manifest builds the manifest reader in
 set(PB_FUZZ_TARGETS fuzz_obj fuzz_scene fuzz_image fuzz_texture fuzz_manifest)
 
 function(pb_fuzz_common target)
   target_compile_options(${target} PRIVATE ${PB_WARNINGS})
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${target} PRIVATE paintbake::paintbake Threads::Threads m)
+  if(target MATCHES "^fuzz_manifest")
+    # the lenient reading has no public entry point: the reader's own
+    # sources are built in (the library's copies are hidden)
+    target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src/manifest/manifest.c
+                                     ${PROJECT_SOURCE_DIR}/src/manifest/manifest_validate.c
+                                     ${PROJECT_SOURCE_DIR}/src/core/json.c)
+    target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CJSON_INCLUDE_DIRS})
+    target_link_libraries(${target} PRIVATE ${CJSON_LIBRARIES})
+  endif()
 endfunction()
 
 if(PB_FUZZ)

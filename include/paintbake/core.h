@@ -21,6 +21,7 @@
 #define PAINTBAKE_CORE_H
 
 #include <stddef.h>
+#include <stdio.h>
 #include <stdint.h>
 
 #if defined(_WIN32) && defined(PB_BUILDING_LIBRARY)
@@ -118,6 +119,21 @@ typedef struct pb_diagnostics {
     pb_warning_fn warning;
     void *user;
 } pb_diagnostics;
+
+/* A file written atomically, by the protocol of the library's own writers
+ * (texture files, images, the manifest): the stream writes a temporary
+ * beside `path`; closing with PB_OK renames it over `path`, closing with an
+ * error removes it, so a reader sees the old file or the new one and a
+ * failed write leaves `path` as it was.  For tools writing a user's file
+ * (paintbake dice -o, eval -o, sample -o).  No fsync: atomic, not durable.
+ * Messages name `path`: "cannot create: <reason>", "cannot write: <reason>". */
+typedef struct pb_output_file pb_output_file;
+
+PB_API pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out_stream,
+                                     pb_error *err);
+/* Flushes and closes the stream, then commits (status PB_OK) or discards
+ * (any other status, which is returned).  Frees f; accepts NULL. */
+PB_API pb_result pb_output_file_close(pb_output_file *f, pb_result status, pb_error *err);
 
 /* The library's version, "MAJOR.MINOR.PATCH". */
 PB_API const char *pb_version_string(void);

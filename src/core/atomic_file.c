@@ -77,8 +77,10 @@ pb_result pb_atomic_file_open(pb_atomic_file *f, const char *path, const char *k
     int e = errno;
     free(f->temp);
     f->temp = NULL;
-    return pb_error_set(err, PB_ERR_IO, path, 0,
-                        "cannot create a temporary file beside the target: %s", strerror(e));
+    pb_result r = pb_error_set(err, PB_ERR_IO, path, 0,
+                               "cannot create a temporary file beside the target: %s", strerror(e));
+    errno = e; /* for pb_output_file_open, which words the message itself */
+    return r;
 }
 
 int pb_atomic_file_dup(const pb_atomic_file *f, pb_error *err)

@@ -29,7 +29,7 @@ typedef struct pb_atomic_file {
  * (a rename across directories could cross file systems).  On failure
  * nothing is left and f needs no discard.  Errors: PB_ERR_INVALID_ARGUMENT
  * when the path names a directory, PB_ERR_IO when the file cannot be
- * created. */
+ * created (errno is then left as the cause). */
 pb_result pb_atomic_file_open(pb_atomic_file *f, const char *path, const char *kind, bool sync,
                               pb_error *err);
 

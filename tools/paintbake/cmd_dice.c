@@ -162,14 +162,10 @@ int cmd_dice(int argc, char **argv)
     }
 
     FILE *out = stdout;
-    if (o.grid.output_path) {
-        out = fopen(o.grid.output_path, "wb");
-        if (out == NULL) {
-            pb_error_set(&err, PB_ERR_IO, o.grid.output_path, 0, "cannot create: %s",
-                         strerror(errno));
-            pb_subdiv_destroy(subdiv);
-            return cli_report_error(&err);
-        }
+    pb_output_file *file = NULL;
+    if (o.grid.output_path && pb_output_file_open(o.grid.output_path, &file, &out, &err) != PB_OK) {
+        pb_subdiv_destroy(subdiv);
+        return cli_report_error(&err);
     }
     static char out_buffer[1 << 20];
     setvbuf(out, out_buffer, _IOFBF, sizeof out_buffer);
@@ -180,14 +176,11 @@ int cmd_dice(int argc, char **argv)
         r = cli_dice_write(out, subdiv, &sources, o.grid.rate,
                            o.grid.vertices ? PB_SAMPLE_VERTICES : PB_SAMPLE_CENTERS, o.grid.threads,
                            NULL, &err);
-    if (fflush(out) != 0 && r == PB_OK)
-        r = pb_error_set(&err, PB_ERR_IO, o.grid.output_path ? o.grid.output_path : "<stdout>", 0,
-                         "cannot write: %s", strerror(errno));
-    if (out != stdout && fclose(out) != 0 && r == PB_OK)
-        r = pb_error_set(&err, PB_ERR_IO, o.grid.output_path, 0, "cannot write: %s",
-                         strerror(errno));
-    if (r != PB_OK && o.grid.output_path)
-        remove(o.grid.output_path); /* a half-written file is worse than none */
+    /* a failed dice leaves no partial file, and an existing one as it was */
+    if (file)
+        r = pb_output_file_close(file, r, &err);
+    else if (fflush(out) != 0 && r == PB_OK)
+        r = pb_error_set(&err, PB_ERR_IO, "<stdout>", 0, "cannot write: %s", strerror(errno));
     pb_subdiv_destroy(subdiv);
     if (r != PB_OK) {
         if (err.file[0] == '\0')

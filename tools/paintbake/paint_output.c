@@ -12,7 +12,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 enum { UNIT_POINTS = 16384 };
 
@@ -104,7 +103,6 @@ pb_result cli_paint_listing_write(const cli_paint_listing *l, pb_error *err)
     pb_result r = PB_OK;
     listing_thread *threads = calloc(thread_count, sizeof(*threads));
     void **states = calloc(thread_count, sizeof(*states));
-    char *tmp_path = NULL;
     FILE *out = stdout;
     if (!threads || !states)
         r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
@@ -116,32 +114,15 @@ pb_result cli_paint_listing_write(const cli_paint_listing *l, pb_error *err)
             r = pb_shader_workspace_create(l->shader, &threads[t].workspace, err);
         states[t] = &threads[t];
     }
-    if (r == PB_OK && l->output_path) {
-        size_t n = strlen(l->output_path) + 32;
-        tmp_path = malloc(n);
-        if (!tmp_path) {
-            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-        } else {
-            snprintf(tmp_path, n, "%s.pbtmp-%ld", l->output_path, (long)getpid());
-            out = fopen(tmp_path, "wb");
-            if (!out) {
-                out = stdout;
-                r = pb_error_set(err, PB_ERR_IO, l->output_path, 0, "cannot create: %s",
-                                 strerror(errno));
-            }
-        }
-    }
+    pb_output_file *file = NULL;
+    if (r == PB_OK && l->output_path)
+        r = pb_output_file_open(l->output_path, &file, &out, err);
     if (r == PB_OK) {
-        const char *name = l->output_path ? l->output_path : "<stdout>";
         r = write_to(out, &job, unit_count, thread_count, states, err);
-        if (fflush(out) != 0 && r == PB_OK)
-            r = pb_error_set(err, PB_ERR_IO, name, 0, "cannot write: %s", strerror(errno));
-        if (out != stdout && fclose(out) != 0 && r == PB_OK)
-            r = pb_error_set(err, PB_ERR_IO, name, 0, "cannot write: %s", strerror(errno));
-        if (r == PB_OK && tmp_path && rename(tmp_path, l->output_path) != 0)
-            r = pb_error_set(err, PB_ERR_IO, name, 0, "cannot write: %s", strerror(errno));
-        if (r != PB_OK && tmp_path)
-            remove(tmp_path);
+        if (file)
+            r = pb_output_file_close(file, r, err);
+        else if (fflush(out) != 0 && r == PB_OK)
+            r = pb_error_set(err, PB_ERR_IO, "<stdout>", 0, "cannot write: %s", strerror(errno));
     }
     if (threads) {
         for (unsigned t = 0; t < thread_count; t++) {
@@ -151,6 +132,5 @@ pb_result cli_paint_listing_write(const cli_paint_listing *l, pb_error *err)
     }
     free(threads);
     free(states);
-    free(tmp_path);
     return r;
 }

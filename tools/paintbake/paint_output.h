@@ -25,9 +25,9 @@ typedef struct cli_paint_listing {
     unsigned thread_count; /* formatting threads, each with its own workspace */
     cli_paint_hole_fn hole;
     void *hole_user;
-    /* NULL: standard output.  Otherwise written to a temporary file beside
-     * it and renamed into place at the end, so a failure (a bake that
-     * turns out damaged half way) leaves an existing file untouched. */
+    /* NULL: standard output.  Otherwise written atomically
+     * (pb_output_file), so a failure (a bake that turns out damaged half
+     * way) leaves an existing file untouched. */
     const char *output_path;
 } cli_paint_listing;
 
