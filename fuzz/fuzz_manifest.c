@@ -1,4 +1,6 @@
-/* Fuzz target: the bake manifest reader (pb_sampler_open).
+/* Fuzz target: the bake manifest reader, both readings: the strict one
+ * through pb_sampler_open, the lenient one (the incremental bake's) through
+ * pb_manifest_parse directly, whose result must be a table a reuse can index.
  *
  * The bytes are written as manifest.json into the scratch directory and
  * opened as a bake.  pb_sampler_open() validates the whole manifest and
@@ -11,12 +13,50 @@
  * fuzz/corpus/fuzz_manifest/, manifests of real bakes and variants. */
 #include "fuzz_target.h"
 
+#include "manifest/manifest.h"
+
 #include <paintbake/sampler.h>
 
 #include <stdlib.h>
+#include <string.h>
+
+/* The lenient reading: every quad's file indices within the file list and
+ * every file's path set, as manifest.h promises. */
+static void fuzz_lenient(const uint8_t *data, size_t size)
+{
+    char *text = malloc(size + 1);
+    if (text == NULL)
+        return;
+    memcpy(text, data, size);
+    text[size] = '\0';
+    pb_manifest *m = NULL;
+    pb_error err;
+    pb_result r = pb_manifest_parse("manifest.json", text, size, PB_MANIFEST_LENIENT, &m, &err);
+    free(text);
+    pb_fuzz_note("manifest (lenient)", r, &err);
+    if (r != PB_OK) {
+        if (m)
+            abort(); /* the contract: *out is NULL on failure */
+        return;
+    }
+    for (size_t i = 0; i < m->file_count; i++)
+        if (m->files[i].path == NULL)
+            abort();
+    for (size_t s = 0; s < m->subdiv_count; s++) {
+        const pb_manifest_subdiv *sd = &m->subdivs[s];
+        if (sd->name == NULL || pb_manifest_find_subdiv(m, sd->name) == NULL)
+            abort();
+        for (size_t q = 0; q < sd->quad_count; q++)
+            for (size_t v = 0; sd->quads[q].k >= 0 && v < m->variable_count; v++)
+                if (sd->quad_files[q * m->variable_count + v] >= m->file_count)
+                    abort();
+    }
+    pb_manifest_destroy(m);
+}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
+    fuzz_lenient(data, size);
     pb_fuzz_write("manifest.json", data, size);
     pb_sampler_options options = {0};
     options.cache_bytes = 1u << 20;
