@@ -545,7 +545,10 @@ int pb_manifest_is_bake(const char *path)
     size_t size = 0;
     if (pb_json_read_file(path, "the manifest", MAX_MANIFEST_BYTES, &text, &size, NULL) != PB_OK)
         return 0;
-    cJSON *root = cJSON_Parse(text);
+    pb_json j;
+    pb_json_init(&j, path, PB_JSON_EXPECTED, NULL);
+    cJSON *root = NULL;
+    (void)pb_json_parse(&j, text, size, 0, &root);
     free(text);
     int ok = cJSON_IsObject(root) &&
              cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(root, "paintbake_bake"));
