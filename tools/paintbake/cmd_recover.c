@@ -6,7 +6,7 @@
 #include "cli_util.h"
 #include "commands.h"
 
-#include "../../src/core/names.h" /* header-only: the library's counted nouns */
+#include "cli_text.h"
 
 #include <paintbake/bake.h>
 #include <paintbake/paintbake.h>
@@ -59,7 +59,7 @@ int cmd_recover(int argc, char **argv)
                            ? "restored the previous bake (the interrupted one was incomplete)"
                            : "nothing to restore";
     printf("%s: %s; removed %zu leftover %s%s\n", out, what, rec.removed_dirs,
-           pb_plural(rec.removed_dirs, "directory", "directories"),
+           cli_plural(rec.removed_dirs, "directory", "directories"),
            rec.broke_lock ? " and the lock of a dead bake" : "");
     return CLI_EXIT_OK;
 }
