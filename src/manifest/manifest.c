@@ -467,7 +467,8 @@ pb_result pb_manifest_parse(const char *file, const char *text, size_t text_size
     if (memchr(text, '\0', text_size))
         return pb_error_set(err, PB_ERR_PARSE, file, 0, "the manifest contains a NUL byte");
     cJSON *root = NULL;
-    pb_result r = pb_json_parse(&p.j, text, text_size, 0, &root);
+    /* strict: nothing may follow the document (the scene reader's rule) */
+    pb_result r = pb_json_parse(&p.j, text, text_size, p.strict, &root);
     if (r != PB_OK)
         return r;
     if (!(p.m = calloc(1, sizeof *p.m)))

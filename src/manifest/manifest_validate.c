@@ -4,14 +4,15 @@
  * unique, each file's subdiv listed and its level sizes those of its K and
  * slot grid in the bake's sample mode, each subdiv's faces in order, and
  * each quad's files holding its subdiv, variable and K with its slot inside
- * their grid.  Errors name the JSON path of the value at fault, as the
- * first pass does.  The lenient reading needs none of it: the one relation
- * it relies on, quad -> file index, the first pass has already checked. */
+ * their grid, and no two quads in one slot.  Errors name the JSON path of the value at fault, as
+ * the first pass does.  The lenient reading needs none of it: the one relation it relies on, quad
+ * -> file index, the first pass has already checked. */
 #include "manifest/manifest.h"
 
 #include "core/checked.h"
 #include "core/json.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 static pb_result unique_names(pb_json *j, const char *key, const char *what, const void *base,
@@ -142,6 +143,71 @@ static pb_result check_subdiv(pb_json *j, const pb_manifest *m, size_t si)
     return r;
 }
 
+/* One quad's slot in one of its files, for the duplicate search. */
+typedef struct slot_use {
+    uint32_t file, slot, subdiv, ptex;
+} slot_use;
+
+static int compare_slot_use(const void *a, const void *b)
+{
+    const slot_use *x = a, *y = b;
+    if (x->file != y->file)
+        return x->file < y->file ? -1 : 1;
+    if (x->slot != y->slot)
+        return x->slot < y->slot ? -1 : 1;
+    if (x->subdiv != y->subdiv)
+        return x->subdiv < y->subdiv ? -1 : 1;
+    return x->ptex < y->ptex ? -1 : x->ptex > y->ptex;
+}
+
+/* No two quads in one slot (file, column, row): the second would read the
+ * first's texels.  Sorted rather than marked in a per-file table, so the
+ * memory is that of the quads listed, not of the grids a file claims. */
+static pb_result unique_slots(pb_json *j, const pb_manifest *m)
+{
+    size_t n = 0;
+    for (size_t si = 0; si < m->subdiv_count; si++)
+        n += m->subdivs[si].quad_count * m->variable_count;
+    slot_use *uses = pb_calloc_array(n ? n : 1, sizeof *uses);
+    if (!uses)
+        return pb_error_set(j->err, PB_ERR_NO_MEMORY, NULL, 0, "manifest: out of memory");
+    size_t used = 0;
+    for (size_t si = 0; si < m->subdiv_count; si++) {
+        const pb_manifest_subdiv *sd = &m->subdivs[si];
+        for (size_t q = 0; q < sd->quad_count; q++) {
+            if (sd->quads[q].k < 0)
+                continue;
+            for (size_t var = 0; var < m->variable_count; var++) {
+                uint32_t fi = sd->quad_files[q * m->variable_count + var];
+                uses[used++] =
+                    (slot_use){fi, sd->quads[q].row * m->files[fi].cols + sd->quads[q].col,
+                               (uint32_t)si, (uint32_t)q};
+            }
+        }
+    }
+    qsort(uses, used, sizeof *uses, compare_slot_use);
+    pb_result r = PB_OK;
+    for (size_t i = 1; i < used && r == PB_OK; i++) {
+        const slot_use *a = &uses[i - 1], *b = &uses[i];
+        if (a->file != b->file || a->slot != b->slot)
+            continue;
+        const pb_manifest_file *f = &m->files[b->file];
+        size_t mark = pb_json_push_key(j, "subdivs");
+        pb_json_push_index(j, b->subdiv);
+        pb_json_push_key(j, "quads");
+        pb_json_push_index(j, b->ptex);
+        r = pb_json_fail(j, PB_ERR_INVALID_INPUT,
+                         "quad %u has the slot (%u, %u) of file %u ('%s') that quad %u of subdiv "
+                         "'%s' has: two quads cannot share a slot",
+                         (unsigned)b->ptex, (unsigned)(b->slot % f->cols),
+                         (unsigned)(b->slot / f->cols), (unsigned)b->file, f->path,
+                         (unsigned)a->ptex, m->subdivs[a->subdiv].name);
+        pb_json_pop(j, mark);
+    }
+    free(uses);
+    return r;
+}
+
 pb_result pb_manifest_validate(pb_manifest *m, const char *file, unsigned flags, pb_error *err)
 {
     if (flags & PB_MANIFEST_LENIENT)
@@ -160,5 +226,7 @@ pb_result pb_manifest_validate(pb_manifest *m, const char *file, unsigned flags,
         r = check_subdiv(&j, m, si);
         pb_json_pop(&j, mark);
     }
+    if (r == PB_OK)
+        r = unique_slots(&j, m);
     return r;
 }

@@ -46,18 +46,23 @@
  * cache's one mutex, never held during file I/O (tile_cache.c); the lazy
  * open of a texture file takes open_lock.
  */
+#define _POSIX_C_SOURCE 200809L
 #include "sampler/sampler_lookup.h"
 
 #include "core/struct_size.h"
 #include "core/checked.h"
 #include "core/find_name.h"
 #include "core/names.h"
+#include "core/open_beneath.h"
+#include "texture/texture_at.h"
 
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 enum { SAMPLER_DEFAULT_CACHE = 256u << 20 };
 
@@ -116,6 +121,38 @@ static pb_result adopt_manifest(pb_sampler *s, pb_manifest *m, pb_error *err)
     return PB_OK;
 }
 
+/* The manifest, read from the directory as opened (s->dir_fd), never
+ * through a symbolic link or from a FIFO.  bake_dir: the path the caller
+ * gave when it names the directory (for the "no manifest" message). */
+static pb_result read_manifest(pb_sampler *s, const char *bake_dir, pb_manifest **out,
+                               pb_error *err)
+{
+    const char *slash = strrchr(s->manifest_path, '/');
+    const char *name = bake_dir ? "manifest.json" : slash ? slash + 1 : s->manifest_path;
+    int fd = -1;
+    pb_error why;
+    pb_error_clear(&why);
+    pb_result r = pb_open_beneath(s->dir_fd, s->dir, name, s->manifest_path, &fd, &why);
+    if (r != PB_OK) {
+        struct stat st;
+        if (bake_dir && fstatat(s->dir_fd, name, &st, AT_SYMLINK_NOFOLLOW) != 0 && errno == ENOENT)
+            return pb_error_set(err, PB_ERR_IO, bake_dir, 0,
+                                "not a bake directory: it has no manifest.json");
+        if (err)
+            *err = why;
+        return r;
+    }
+    char *text = NULL;
+    size_t size = 0;
+    /* the cap pb_manifest_read applies */
+    r = pb_read_fd_text(fd, s->manifest_path, "the manifest", (size_t)1 << 30, &text, &size, err);
+    close(fd);
+    if (r == PB_OK)
+        r = pb_manifest_parse(s->manifest_path, text, size, 0, out, err);
+    free(text);
+    return r;
+}
+
 pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
                           pb_sampler **out_sampler, pb_error *err)
 {
@@ -129,6 +166,7 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
     pb_sampler *s = calloc(1, sizeof *s);
     if (!s)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
+    s->dir_fd = -1;
     if (pthread_mutex_init(&s->open_lock, NULL) != 0) {
         free(s);
         return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "sampler: cannot create a mutex");
@@ -173,10 +211,9 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
     }
     pb_manifest *manifest = NULL;
-    if (S_ISDIR(st.st_mode) && stat(s->manifest_path, &st) != 0 && errno == ENOENT)
-        r = pb_error_set(err, PB_ERR_IO, path, 0, "not a bake directory: it has no manifest.json");
-    else
-        r = pb_manifest_read(s->manifest_path, 0, &manifest, err);
+    r = pb_open_dir(s->dir, &s->dir_fd, err);
+    if (r == PB_OK)
+        r = read_manifest(s, S_ISDIR(st.st_mode) ? path : NULL, &manifest, err);
     if (r == PB_OK)
         r = adopt_manifest(s, manifest, err);
     if (r == PB_OK) {
@@ -209,6 +246,8 @@ void pb_sampler_close(pb_sampler *s)
     pb_tile_cache_destroy(s->cache);
     pb_texture_budget_destroy(s->budget); /* after the files' close */
     pthread_mutex_destroy(&s->open_lock);
+    if (s->dir_fd >= 0) /* after the files': they open relative to it */
+        close(s->dir_fd);
     free(s->dir);
     free(s->manifest_path);
     free(s);
@@ -303,7 +342,8 @@ pb_result pb_sampler_ptex(const pb_sampler *s, size_t subdiv, uint32_t face, uin
 size_t pb_sampler_grid_output_count(const pb_sampler *s, size_t variable, uint32_t rate,
                                     pb_sample_mode mode)
 {
-    if (!s || variable >= s->variable_count || rate == 0 || rate > PB_MAX_DICE_RATE)
+    if (!s || variable >= s->variable_count || rate == 0 || rate > PB_MAX_DICE_RATE ||
+        (mode != PB_SAMPLE_CENTERS && mode != PB_SAMPLE_VERTICES))
         return 0;
     return pb_grid_point_count(rate, mode) * (s->variables[variable].channels + 1);
 }
@@ -360,7 +400,8 @@ pb_result pb_sampler_get_file(const pb_sampler *s, size_t index, pb_sampler_file
 static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *err)
 {
     pb_texture *tex = NULL;
-    pb_result r = pb_texture_open(f->path, &s->texture_options, &tex, err);
+    pb_result r =
+        pb_texture_open_at(s->dir_fd, s->dir, f->rel_path, f->path, &s->texture_options, &tex, err);
     if (r != PB_OK)
         return r;
     const pb_texture_info *info = pb_texture_get_info(tex);

@@ -41,7 +41,10 @@ typedef pb_manifest_subdiv pb_sampler_subdiv;
 typedef pb_manifest_variable pb_sampler_variable;
 
 struct pb_sampler {
-    char *dir;           /* the bake directory */
+    char *dir; /* the bake directory */
+    /* The directory as opened: the manifest and every texture file are
+     * opened relative to it, so a handle reads only the bake it opened. */
+    int dir_fd;
     char *manifest_path; /* dir/manifest.json */
     pb_sample_mode mode;
     int perquad;

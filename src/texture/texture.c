@@ -15,10 +15,14 @@
 #include "core/struct_size.h"
 #include "core/checked.h"
 #include "core/names.h"
+#include "core/open_beneath.h"
+#include "texture/texture_at.h"
 #include "texture/texture_levels.h"
 #include "texture/texture_meta.h"
 
 #include <errno.h>
+#include <fcntl.h>
+#include <unistd.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -419,10 +423,17 @@ pb_result pb_texture_write(const char *path, const pb_texture_desc *desc,
 pb_result pb_texture_open(const char *path, const pb_texture_open_options *options,
                           pb_texture **out, pb_error *err)
 {
+    return pb_texture_open_at(AT_FDCWD, NULL, path, path, options, out, err);
+}
+
+pb_result pb_texture_open_at(int dir_fd, const char *dir_path, const char *rel_path,
+                             const char *shown, const pb_texture_open_options *options,
+                             pb_texture **out, pb_error *err)
+{
     if (out == NULL)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0, "NULL output");
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, shown, 0, "NULL output");
     *out = NULL;
-    if (path == NULL)
+    if (rel_path == NULL || shown == NULL)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL path");
     if (PB_CHECK_OPTIONS(options, pb_texture_open_options, err) != PB_OK)
         return PB_ERR_INVALID_ARGUMENT;
@@ -435,31 +446,44 @@ pb_result pb_texture_open(const char *path, const pb_texture_open_options *optio
         if (options->max_metadata_bytes)
             limits.max_metadata_bytes = options->max_metadata_bytes;
     }
+    int fd = -1;
+    pb_result r = pb_open_beneath(dir_fd, dir_path, rel_path, shown, &fd, err);
+    if (r != PB_OK)
+        return r;
     unsigned char magic[4] = {0};
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-    size_t got = fread(magic, 1, 4, f);
-    fclose(f);
+    ssize_t got = pread(fd, magic, 4, 0);
+    if (got < 0) {
+        int e = errno;
+        close(fd);
+        return pb_error_set(err, PB_ERR_IO, shown, 0, "cannot read: %s", strerror(e));
+    }
     const pb_texture_backend *ops = NULL;
     for (size_t i = 0; got == 4 && ops == NULL && i < sizeof backends / sizeof backends[0]; i++)
         if (backends[i]->is_magic(magic))
             ops = backends[i];
-    if (ops == NULL)
-        return pb_error_set(err, PB_ERR_PARSE, path, 0,
+    if (ops == NULL) {
+        close(fd);
+        return pb_error_set(err, PB_ERR_PARSE, shown, 0,
                             got < 4 ? "truncated: too short for a TIFF or OpenEXR file"
                                     : "not a TIFF or OpenEXR file (bad magic number)");
+    }
     pb_texture *t = calloc(1, sizeof *t);
-    if (t == NULL)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
-    t->path = strdup(path);
-    if (t->path == NULL) {
-        free(t);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+    if (t == NULL) {
+        close(fd);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, shown, 0, "out of memory");
+    }
+    t->first_fd = fd;
+    t->dir_fd = dir_fd;
+    t->dir_path = dir_path;
+    t->path = strdup(shown);
+    t->rel_path = strdup(rel_path);
+    if (t->path == NULL || t->rel_path == NULL) {
+        pb_texture_close(t);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, shown, 0, "out of memory");
     }
     t->ops = ops;
     t->info.format = ops->format;
-    pb_result r = ops->open(t, &limits, err);
+    r = ops->open(t, &limits, err);
     if (r != PB_OK) {
         pb_texture_close(t);
         return r;
@@ -493,6 +517,9 @@ void pb_texture_close(pb_texture *t)
     free(t->tile_crc);
     free(t->tile_crc_text0);
     free(t->levels);
+    if (t->first_fd >= 0)
+        close(t->first_fd);
+    free(t->rel_path);
     free(t->path);
     free(t);
 }

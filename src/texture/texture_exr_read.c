@@ -251,9 +251,8 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
     if (er == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     t->backend = er;
-    er->s.fd = open(t->path, O_RDONLY | O_CLOEXEC);
-    if (er->s.fd < 0)
-        return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open: %s", strerror(errno));
+    er->s.fd = t->first_fd;
+    t->first_fd = -1;
     t->has_identity = fstat(er->s.fd, &t->identity) == 0;
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = pb_exr_error_fn;
@@ -470,15 +469,10 @@ void pb_texture_exr_release(pb_texture *t)
 pb_result pb_texture_exr_reopen(pb_texture *t, pb_error *err)
 {
     exr_reader *er = t->backend;
-    int fd = open(t->path, O_RDONLY | O_CLOEXEC);
-    if (fd < 0)
-        return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
-                            strerror(errno));
-    pb_result r = pb_texture_check_same_file(t, fd, err);
-    if (r != PB_OK) {
-        close(fd);
+    int fd = -1;
+    pb_result r = pb_texture_open_again(t, &fd, err);
+    if (r != PB_OK)
         return r;
-    }
     er->s.fd = fd;
     return PB_OK;
 }

@@ -10,12 +10,14 @@
 #include "texture/texture_integrity.h"
 
 #include "core/checked.h"
+#include "core/open_beneath.h"
 #include "core/names.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 bool pb_texture_crc_append(char **text, size_t *length, size_t *capacity, uint32_t crc)
 {
@@ -101,4 +103,16 @@ pb_result pb_texture_check_same_file(const pb_texture *t, int fd, pb_error *err)
         return PB_OK;
     return pb_error_set(err, PB_ERR_IO, t->path, 0,
                         "the file changed since it was opened (replaced or rewritten)");
+}
+
+pb_result pb_texture_open_again(const pb_texture *t, int *out_fd, pb_error *err)
+{
+    int fd = -1;
+    pb_result r = pb_open_beneath(t->dir_fd, t->dir_path, t->rel_path, t->path, &fd, err);
+    if (r == PB_OK)
+        r = pb_texture_check_same_file(t, fd, err);
+    if (r != PB_OK && fd >= 0)
+        close(fd);
+    *out_fd = r == PB_OK ? fd : -1;
+    return r;
 }

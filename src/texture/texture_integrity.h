@@ -30,4 +30,9 @@ pb_result pb_texture_crc_check(const pb_texture *t, size_t level, uint32_t tile_
  * when t has no identity or fstat fails). */
 pb_result pb_texture_check_same_file(const pb_texture *t, int fd, pb_error *err);
 
+/* A new descriptor on t's file, opened where the first was (under its
+ * bake's directory: core/open_beneath.h) and checked to be that same file;
+ * PB_ERR_IO when it is gone or changed. */
+pb_result pb_texture_open_again(const pb_texture *t, int *out_fd, pb_error *err);
+
 #endif

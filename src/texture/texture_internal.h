@@ -46,7 +46,16 @@ struct pb_texture_writer {
 };
 
 struct pb_texture {
-    char *path;
+    char *path; /* what messages call the file */
+    /* Where the file is opened, at the open and at every reopen
+     * (core/open_beneath.h): rel_path under dir_fd, the directory of the
+     * bake a sampler opened (borrowed: it outlives the texture), or
+     * AT_FDCWD and the path itself for pb_texture_open.  dir_path: the
+     * directory's own path (borrowed, or NULL), to tell a moved bake. */
+    int dir_fd;
+    const char *dir_path;
+    char *rel_path;
+    int first_fd; /* the descriptor of the open, until the back end takes it (else -1) */
     pb_texture_info info;
     char channel_names[PB_TEXTURE_MAX_CHANNELS][PB_TEXTURE_MAX_CHANNEL_NAME + 1];
     const char *channel_ptrs[PB_TEXTURE_MAX_CHANNELS];

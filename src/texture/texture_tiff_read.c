@@ -29,12 +29,14 @@
 #include "texture/texture_meta.h"
 
 #include <cjson/cJSON.h>
+#include <errno.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <tiffio.h>
+#include <unistd.h>
 #include <zlib.h>
 
 typedef struct tiff_handle {
@@ -197,10 +199,14 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     atomic_store_explicit(&tr->handle_count, 1, memory_order_release);
     if (!pb_add_size(limits->max_metadata_bytes, (size_t)1 << 28, &tr->max_alloc))
         tr->max_alloc = SIZE_MAX / 2;
-    h->tif = pb_tiff_open(t->path, "r", &h->st, tr->max_alloc);
+    errno = 0;
+    h->tif = pb_tiff_fdopen(t->first_fd, t->path, "r", &h->st, tr->max_alloc);
     if (h->tif == NULL)
-        return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "corrupt or truncated TIFF: %s",
+        return pb_error_set(err, errno == ENOMEM ? PB_ERR_NO_MEMORY : PB_ERR_PARSE, t->path, 0,
+                            "%s: %s",
+                            errno == ENOMEM ? "out of memory" : "corrupt or truncated TIFF",
                             pb_tiff_message(&h->st));
+    t->first_fd = -1; /* TIFFClose closes it */
     TIFF *tif = h->tif;
     t->has_identity = fstat(TIFFFileno(tif), &t->identity) == 0;
     if (!t->has_identity)
@@ -274,16 +280,16 @@ static pb_result open_another(pb_texture *t, tiff_reader *tr, tiff_handle **out,
     if (h == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     pb_result r = PB_OK;
+    int fd = -1;
+    r = pb_texture_open_again(t, &fd, err);
     /* "h": the header only, no directory 0: the first read sets its own */
-    h->tif = pb_tiff_open(t->path, "rh", &h->st, tr->max_alloc);
-    h->tile = malloc(tr->tile_bytes);
-    if (h->tif == NULL)
+    if (r == PB_OK && !(h->tif = pb_tiff_fdopen(fd, t->path, "rh", &h->st, tr->max_alloc))) {
+        close(fd);
         r = pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
                          pb_tiff_message(&h->st));
-    else if (h->tile == NULL)
+    }
+    if (r == PB_OK && !(h->tile = malloc(tr->tile_bytes)))
         r = pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
-    else
-        r = pb_texture_check_same_file(t, TIFFFileno(h->tif), err);
     if (r != PB_OK) {
         free_handle(h);
         return r;

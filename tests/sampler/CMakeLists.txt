@@ -16,3 +16,9 @@ pb_add_cases(sampler_core ${CMAKE_CURRENT_SOURCE_DIR}/test_sampler.c)
 pb_add_test_program(sampler_tile_cache test_tile_cache.c ${PROJECT_SOURCE_DIR}/src/sampler/tile_cache.c
                     ${PROJECT_SOURCE_DIR}/src/sampler/epoch.c)
 pb_add_cases(sampler_tile_cache ${CMAKE_CURRENT_SOURCE_DIR}/test_tile_cache.c)
+
+# A rebake under an open sampler, and the readers' small contracts.
+pb_add_test_program(sampler_readers test_sampler_readers.c)
+target_include_directories(sampler_readers PRIVATE ${CJSON_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(sampler_readers PRIVATE ${CJSON_LIBRARIES})
+pb_add_cases(sampler_readers ${CMAKE_CURRENT_SOURCE_DIR}/test_sampler_readers.c)

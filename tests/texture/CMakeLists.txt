@@ -23,7 +23,8 @@ find_package(OpenEXR CONFIG REQUIRED)
 find_package(cJSON CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
 file(GLOB PB_TEXTURE_STAGE_SOURCES ${PROJECT_SOURCE_DIR}/src/texture/*.c ${PROJECT_SOURCE_DIR}/src/core/*_io.c
-     ${PROJECT_SOURCE_DIR}/src/core/struct_size.c ${PROJECT_SOURCE_DIR}/src/core/atomic_file.c)
+     ${PROJECT_SOURCE_DIR}/src/core/struct_size.c ${PROJECT_SOURCE_DIR}/src/core/atomic_file.c
+     ${PROJECT_SOURCE_DIR}/src/core/open_beneath.c)
 pb_add_test_program(test_tiff_pool test_tiff_pool.c ${PB_TEXTURE_STAGE_SOURCES})
 target_include_directories(test_tiff_pool PRIVATE ${CJSON_INCLUDE_DIRS})
 target_link_libraries(test_tiff_pool PRIVATE TIFF::TIFF OpenEXR::OpenEXRCore ZLIB::ZLIB ${CJSON_LIBRARIES})
