@@ -19,6 +19,7 @@ void pb_exr_stream_init(pb_exr_stream *s, int fd)
     s->fd = fd;
     atomic_init(&s->quiet, 0);
     s->has_error = 0;
+    s->read_errno = 0;
     s->message[0] = '\0';
 }
 
@@ -46,6 +47,8 @@ int64_t pb_exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint6
         if (n < 0) {
             if (errno == EINTR)
                 continue;
+            if (!atomic_load(&s->quiet) && s->read_errno == 0)
+                s->read_errno = errno;
             if (error_cb)
                 error_cb(ctxt, EXR_ERR_READ_IO, "read failed: %s", strerror(errno));
             return -1;

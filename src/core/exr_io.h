@@ -14,6 +14,7 @@ typedef struct pb_exr_stream {
     int fd;
     atomic_int quiet; /* set once a shared file is open: concurrent reads record nothing */
     int has_error;
+    int read_errno; /* the OS's reason for the first failed read, else 0 */
     char message[512];
 } pb_exr_stream;
 

@@ -482,7 +482,8 @@ pb_result pb_sampler_file_open_slow(pb_sampler *s, pb_sampler_file *f, int state
             } else {
                 if (failure.file[0] == '\0')
                     snprintf(failure.file, sizeof failure.file, "%s", f->path);
-                f->open_error = malloc(sizeof *f->open_error);
+                /* out of memory passes: the next lookup tries again */
+                f->open_error = r == PB_ERR_NO_MEMORY ? NULL : malloc(sizeof *f->open_error);
                 if (f->open_error) {
                     *f->open_error = failure;
                     state = 2;

@@ -420,6 +420,18 @@ pb_result pb_texture_write(const char *path, const pb_texture_desc *desc,
 
 /* ---- reading ---- */
 
+/* libtiff and OpenEXRCore often turn a failed allocation into a missing tag
+ * or a "corrupt" directory without saying why; malloc's ENOMEM is the one
+ * trace left.  A failure with errno ENOMEM (cleared before the call) is
+ * said as out of memory, never as damage: a user would delete a good bake. */
+static pb_result unless_out_of_memory(pb_result r, const char *path, pb_error *err)
+{
+    if (r == PB_OK || r == PB_ERR_NO_MEMORY || errno != ENOMEM)
+        return r;
+    return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0,
+                        "out of memory while reading the file (the file itself may be intact)");
+}
+
 pb_result pb_texture_open(const char *path, const pb_texture_open_options *options,
                           pb_texture **out, pb_error *err)
 {
@@ -483,7 +495,8 @@ pb_result pb_texture_open_at(int dir_fd, const char *dir_path, const char *rel_p
     }
     t->ops = ops;
     t->info.format = ops->format;
-    r = ops->open(t, &limits, err);
+    errno = 0;
+    r = unless_out_of_memory(ops->open(t, &limits, err), shown, err);
     if (r != PB_OK) {
         pb_texture_close(t);
         return r;
@@ -559,8 +572,11 @@ static pb_result check_tile_request(const pb_texture *t, size_t level, uint32_t 
 static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y, void *out,
                            bool native, pb_error *err)
 {
-    return t->budget ? pb_texture_budget_read_tile(t, level, tile_x, tile_y, out, native, err)
-                     : pb_texture_backend_read(t, level, tile_x, tile_y, out, native, err);
+    errno = 0;
+    pb_result r = t->budget
+                      ? pb_texture_budget_read_tile(t, level, tile_x, tile_y, out, native, err)
+                      : pb_texture_backend_read(t, level, tile_x, tile_y, out, native, err);
+    return r == PB_OK ? r : unless_out_of_memory(r, t->path, err);
 }
 
 pb_result pb_texture_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,

@@ -271,6 +271,12 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
         return pb_error_set(err, PB_ERR_LIMIT, t->path, 0,
                             "image of %lldx%lld is over the limit of %ux%u", (long long)hw,
                             (long long)hh, limits->max_width, limits->max_height);
+    if (rv == EXR_ERR_OUT_OF_MEMORY)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
+                            "out of memory reading the OpenEXR header");
+    if (rv == EXR_ERR_READ_IO && er->s.read_errno != 0)
+        return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot read the OpenEXR header: %s",
+                            strerror(er->s.read_errno));
     if (rv != EXR_ERR_SUCCESS)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
                             "corrupt or truncated OpenEXR header: %s", pb_exr_message(&er->s, rv));
@@ -371,7 +377,8 @@ static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_
                                  ? malloc(cinfo.packed_size ? (size_t)cinfo.packed_size : 1)
                                  : NULL;
         if (raw == NULL) {
-            rv = EXR_ERR_CORRUPT_CHUNK;
+            rv = cinfo.packed_size <= ((uint64_t)1 << 31) ? EXR_ERR_OUT_OF_MEMORY
+                                                          : EXR_ERR_CORRUPT_CHUNK;
         } else if (pread(er->s.fd, raw, (size_t)cinfo.packed_size, (off_t)cinfo.data_offset) !=
                    (ssize_t)cinfo.packed_size) {
             rv = EXR_ERR_CORRUPT_CHUNK;
@@ -432,9 +439,11 @@ static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_
                 }
         }
     } else {
-        r = pb_error_set(err, rv == EXR_ERR_OUT_OF_MEMORY ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT,
-                         t->path, 0, "corrupt or truncated OpenEXR tile: %s",
-                         exr_get_default_error_message(rv));
+        r = rv == EXR_ERR_OUT_OF_MEMORY ? pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
+                                                       "out of memory reading an OpenEXR tile")
+                                        : pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                                                       "corrupt or truncated OpenEXR tile: %s",
+                                                       exr_get_default_error_message(rv));
         pb_error_set_where(err, "tile (%u, %u), %s %zu", tile_x, tile_y, mip ? "level" : "image",
                            level);
     }

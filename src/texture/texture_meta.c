@@ -10,6 +10,7 @@
 #include "core/checked.h"
 
 #include <cjson/cJSON.h>
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -153,13 +154,17 @@ bool pb_texture_set_channels(pb_texture *t, const char *list)
 
 pb_result pb_texture_parse_json(pb_texture *t, const char *text, pb_error *err)
 {
+    errno = 0; /* cJSON says only NULL; malloc's ENOMEM tells an allocation failure */
     cJSON *root = cJSON_Parse(text);
+    const bool no_memory = root == NULL && errno == ENOMEM;
     pb_result r = PB_OK;
 #define FAIL(code, ...)                                                                            \
     do {                                                                                           \
         r = pb_error_set(err, code, t->path, 0, __VA_ARGS__);                                      \
         goto done;                                                                                 \
     } while (0)
+    if (no_memory)
+        FAIL(PB_ERR_NO_MEMORY, "out of memory reading the ImageDescription");
     if (root == NULL || !cJSON_IsObject(root))
         FAIL(PB_ERR_INVALID_INPUT, "not a paintbake texture: its ImageDescription is not our JSON");
     const cJSON *format = cJSON_GetObjectItemCaseSensitive(root, "format");

@@ -56,6 +56,22 @@ typedef struct tiff_reader {
     size_t max_alloc, tile_bytes;
 } tiff_reader;
 
+/* True when libtiff's failure was an allocation's: malloc's ENOMEM, or
+ * one of libtiff 4.5's messages for a failed allocation (it goes on after
+ * some, and a later call may have reset errno).  Such a failure is said as
+ * out of memory, never as a damaged file. */
+static bool no_memory(const pb_tiff_state *st)
+{
+    if (errno == ENOMEM)
+        return true;
+    static const char *const said[] = {"Insertion in tif_map_dir", "Failed to allocate",
+                                       "Out of memory", "No space for", "Cannot allocate"};
+    for (size_t i = 0; st->has_error && i < sizeof said / sizeof said[0]; i++)
+        if (strstr(st->message, said[i]))
+            return true;
+    return false;
+}
+
 static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
                                  const pb_texture_limits *limits, pb_error *err)
 {
@@ -142,16 +158,33 @@ static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
             return pb_texture_crc_decode(t, 0, t->tile_crc_text0, tiles, err);
         return PB_OK;
     }
+    /* A file is written with checksums in every directory or in none (from
+     * before checksums): directory 0 says which, and a later directory
+     * whose checksums are missing or unreadable is damaged, never "a file
+     * without checksums" (its tiles would then read unchecked). */
+    const bool want_crc = t->tile_crc_text0 != NULL;
     const char *description = NULL;
-    if (!TIFFGetField(tif, TIFFTAG_IMAGEDESCRIPTION, &description) || description == NULL)
-        return PB_OK; /* a file from before checksums */
+    if (!TIFFGetField(tif, TIFFTAG_IMAGEDESCRIPTION, &description) || description == NULL) {
+        if (want_crc)
+            BAD(PB_ERR_CORRUPT, "no ImageDescription, so no tile checksums, where level 0 has "
+                                "them: the directory is damaged");
+        return PB_OK;
+    }
     if (strlen(description) > limits->max_metadata_bytes)
         BAD(PB_ERR_LIMIT, "description of %zu bytes is over the limit", strlen(description));
+    errno = 0;
     cJSON *root = cJSON_Parse(description);
+    if (root == NULL && errno == ENOMEM)
+        BAD(PB_ERR_NO_MEMORY, "out of memory reading the tile checksums");
     const cJSON *crc = root ? cJSON_GetObjectItemCaseSensitive(root, PB_TEXTURE_CRC_KEY) : NULL;
-    if (crc != NULL && !cJSON_IsString(crc)) {
+    if ((crc != NULL && !cJSON_IsString(crc)) || (crc == NULL) == want_crc) {
         cJSON_Delete(root);
-        BAD(PB_ERR_CORRUPT, "%s is not a string", PB_TEXTURE_CRC_KEY);
+        if (want_crc)
+            BAD(PB_ERR_CORRUPT,
+                "the tile checksums are missing or unreadable (ImageDescription %s), where level "
+                "0 has them: the directory is damaged",
+                root == NULL ? "is not JSON" : "has no string " PB_TEXTURE_CRC_KEY);
+        BAD(PB_ERR_CORRUPT, "tile checksums where level 0 has none: the file is damaged");
     }
     r = crc ? pb_texture_crc_decode(t, dir, crc->valuestring, tiles, err) : PB_OK;
     cJSON_Delete(root);
@@ -201,16 +234,19 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
         tr->max_alloc = SIZE_MAX / 2;
     errno = 0;
     h->tif = pb_tiff_fdopen(t->first_fd, t->path, "r", &h->st, tr->max_alloc);
+    if (h->tif == NULL && no_memory(&h->st))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory opening the TIFF");
     if (h->tif == NULL)
-        return pb_error_set(err, errno == ENOMEM ? PB_ERR_NO_MEMORY : PB_ERR_PARSE, t->path, 0,
-                            "%s: %s",
-                            errno == ENOMEM ? "out of memory" : "corrupt or truncated TIFF",
+        return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "corrupt or truncated TIFF: %s",
                             pb_tiff_message(&h->st));
     t->first_fd = -1; /* TIFFClose closes it */
     TIFF *tif = h->tif;
     t->has_identity = fstat(TIFFFileno(tif), &t->identity) == 0;
     if (!t->has_identity)
         atomic_store(&tr->no_more, true); /* one handle, then */
+    /* libtiff drops a tag it had no memory for and goes on: say so first */
+    if (no_memory(&h->st))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory opening the TIFF");
     const char *software = NULL, *description = NULL;
     if (!TIFFGetField(tif, TIFFTAG_SOFTWARE, &software) || software == NULL ||
         strncmp(software, "paintbake", 9) != 0)
@@ -228,7 +264,11 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     if (r != PB_OK)
         return r;
     h->st.has_error = 0;
+    errno = 0;
     tdir_t dirs = TIFFNumberOfDirectories(tif);
+    if (h->st.has_error && no_memory(&h->st))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
+                            "out of memory reading the TIFF directory chain");
     if (h->st.has_error)
         return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "corrupt TIFF directory chain: %s",
                             pb_tiff_message(&h->st));
@@ -249,11 +289,15 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     for (size_t d = 0; d < dirs; d++) {
         h->st.has_error = 0;
+        errno = 0;
         if (d > 0 && !TIFFSetDirectory(tif, (tdir_t)d)) {
-            pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "cannot read the TIFF directory: %s",
+            const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+            pb_error_set(err, code, t->path, 0, "%s: %s",
+                         code == PB_ERR_NO_MEMORY ? "out of memory reading the TIFF directory"
+                                                  : "cannot read the TIFF directory",
                          pb_tiff_message(&h->st));
             pb_error_set_where(err, "level %zu", d);
-            return PB_ERR_CORRUPT;
+            return code;
         }
         if (t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP && d > 0 &&
             pb_texture_full_level_count(t->levels[0].width, t->levels[0].height) <= d)
@@ -261,6 +305,9 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
                                 "more mip levels than a %ux%u image has", t->levels[0].width,
                                 t->levels[0].height);
         r = check_directory(t, tif, d, limits, err);
+        if (r != PB_OK && r != PB_ERR_NO_MEMORY && no_memory(&h->st))
+            return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
+                                "out of memory reading the TIFF directory of level %zu", d);
         if (r != PB_OK)
             return r;
     }
@@ -402,13 +449,17 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
         pb_texture_tile_extent((pb_texture_size){li->width, li->height}, tw, th, x0, y0);
     const uint32_t cw = part.width, ch = part.height;
     h->st.has_error = 0;
+    errno = 0; /* libtiff's failures say nothing of their cause but through errno */
     if (h->current_dir != level) {
         if (!TIFFSetDirectory(h->tif, (tdir_t)level)) {
             h->current_dir = (size_t)-1;
-            pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "cannot read the TIFF directory: %s",
+            const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+            pb_error_set(err, code, t->path, 0, "%s: %s",
+                         code == PB_ERR_NO_MEMORY ? "out of memory reading the TIFF directory"
+                                                  : "cannot read the TIFF directory",
                          pb_tiff_message(&h->st));
             pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
-            return PB_ERR_CORRUPT;
+            return code;
         }
         h->current_dir = level;
     }
@@ -417,10 +468,13 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
     tmsize_t n = TIFFReadEncodedTile(h->tif, TIFFComputeTile(h->tif, x0, y0, 0, 0), tile,
                                      (tmsize_t)tr->tile_bytes);
     if (n != (tmsize_t)tr->tile_bytes || h->st.has_error) {
-        pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "corrupt or truncated TIFF tile: %s",
+        const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+        pb_error_set(err, code, t->path, 0, "%s: %s",
+                     code == PB_ERR_NO_MEMORY ? "out of memory reading a TIFF tile"
+                                              : "corrupt or truncated TIFF tile",
                      pb_tiff_message(&h->st));
         pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
-        return PB_ERR_CORRUPT;
+        return code;
     }
     pb_result r = pb_texture_crc_check(t, level, tile_x, tile_y,
                                        (uint32_t)crc32(0L, tile, (uInt)tr->tile_bytes), err);

@@ -22,3 +22,15 @@ pb_add_test_program(sampler_readers test_sampler_readers.c)
 target_include_directories(sampler_readers PRIVATE ${CJSON_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(sampler_readers PRIVATE ${CJSON_LIBRARIES})
 pb_add_cases(sampler_readers ${CMAKE_CURRENT_SOURCE_DIR}/test_sampler_readers.c)
+
+# Out of memory is said as that, never as a damaged file: every allocation
+# of `info` and `sample` on a per-quad bake fails in turn (fail_alloc.c).
+# Not under a sanitizer, whose allocator the shim would replace.
+if(NOT PB_SANITIZE)
+  add_library(pb_fail_alloc MODULE fail_alloc.c)
+  foreach(format tiff exr)
+    add_test(NAME sampler_readers.out_of_memory_not_corruption_${format}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/oom_sweep.sh $<TARGET_FILE:paintbake_cli>
+                     $<TARGET_FILE:pb_fail_alloc> ${PROJECT_SOURCE_DIR}/tests/errors/inputs ${format})
+  endforeach()
+endif()

@@ -1476,6 +1476,50 @@ PB_TEST(oiio_iinfo_subimages)
     }
 }
 
+/* A TIFF written with checksums keeps each level's in that directory's
+ * ImageDescription: damage to a later directory's description must not
+ * turn the level into "a file from before checksums" (its tiles would read
+ * unchecked); the open fails naming the file and level. */
+static void damage_crc_description(const char *find, size_t at, char to, const char *says)
+{
+    char path[512];
+    test_path(path, sizeof path, "crc_desc.tx");
+    write_simple(path, PB_TEXTURE_TIFF, 3);
+    size_t n = 0;
+    unsigned char *p = slurp(path, &n);
+    PB_CHECK(p != NULL);
+    if (!p)
+        return;
+    /* the first directory's description holds more keys: this is level 1's */
+    unsigned char *hit = NULL;
+    for (size_t i = 0; i + strlen(find) <= n && !hit; i++)
+        if (memcmp(p + i, find, strlen(find)) == 0)
+            hit = p + i;
+    PB_CHECK(hit != NULL);
+    if (hit) {
+        hit[at] = (unsigned char)to;
+        spit(path, p, n);
+        pb_texture *t = NULL;
+        pb_error err;
+        PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_ERR_CORRUPT);
+        PB_CHECK_STR_CONTAINS(err.message, says);
+        PB_CHECK_STR_CONTAINS(err.where, "level 1");
+        PB_CHECK_STR_CONTAINS(err.file, "crc_desc.tx");
+        pb_texture_close(t);
+    }
+    free(p);
+}
+
+PB_TEST(tile_crc_damaged_description_unparsable_tiff)
+{
+    damage_crc_description("{\"tile_crc32\":\"", 0, '[', "is not JSON");
+}
+
+PB_TEST(tile_crc_damaged_description_no_key_tiff)
+{
+    damage_crc_description("{\"tile_crc32\":\"", 10, 'X', "has no string tile_crc32");
+}
+
 int main(int argc, char **argv)
 {
     mkdir(PB_TEXTURE_TEST_DIR, 0755);
