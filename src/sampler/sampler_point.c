@@ -282,10 +282,11 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "sampler_point: NULL argument");
     if (!(u >= 0.0 && u <= 1.0 && v >= 0.0 && v <= 1.0))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "sampler_point: (u, v) = (%g, %g) outside [0, 1]^2", u, v);
+                            "sampler_point: (u, v) = (%.17g, %.17g) outside [0, 1]^2", u, v);
     if (!(du > 0.0 && du <= DBL_MAX && dv > 0.0 && dv <= DBL_MAX)) /* NaN fails too */
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "sampler_point: du, dv = %g, %g must be positive and finite", du, dv);
+                            "sampler_point: du, dv = %.17g, %.17g must be positive and finite", du,
+                            dv);
     /* The one TLS address computation of the call.  Laundered through an
      * empty asm: with &memo a known constant, gcc recomputed it (a
      * __tls_get_addr call) at every use, 8 times per random lookup. */

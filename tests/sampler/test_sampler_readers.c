@@ -131,6 +131,25 @@ PB_TEST(grid_output_count_invalid_mode_is_zero)
     pb_sampler_close(s);
 }
 
+/* A range error shows (u, v) to the last bit: 1 + 1e-12 is not "1". */
+PB_TEST(point_range_error_prints_all_digits)
+{
+    char out[600];
+    snprintf(out, sizeof out, "%s/out", pt_temp_dir());
+    if (!bake_into(out, 0.0, PB_BAKE_LAYOUT_ATLAS, PB_TEXTURE_TIFF))
+        return;
+    pb_sampler *s = NULL;
+    pb_error err;
+    PB_CHECK(pb_sampler_open(out, NULL, &s, &err) == PB_OK);
+    if (!s)
+        return;
+    float values[4];
+    PB_CHECK(pb_sampler_point(s, 0, 0, 0, 0, 1.0 + 1e-12, 0.5, 0.1, 0.1, values, &err) ==
+             PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK_STR_CONTAINS(err.message, "(1.000000000001"); /* %g said "(1, 0.5)" */
+    pb_sampler_close(s);
+}
+
 int main(int argc, char **argv)
 {
     (void)bf_check_values; /* the fixture's baker check, not needed here */

@@ -26,7 +26,7 @@ static void print_help(FILE *out)
     fprintf(out,
             "usage: paintbake sample OUT --subdiv NAME --var VAR (--level K | --rate N)\n"
             "                        [--vertices] [--threads N] [--cache-mb M] [--compact-tiles]\n"
-            "                        [-o FILE]\n"
+            "                        [--force] [-o FILE]\n"
             "\n"
             "Reads the bake in directory OUT (or OUT/manifest.json; docs/bake-format.md) and\n"
             "prints variable VAR on every micropolygon of subdiv NAME diced at rate N (or\n"
@@ -51,6 +51,8 @@ static void print_help(FILE *out)
             "  --cache-mb M       tile cache cap in MiB (default 256)\n"
             "  --compact-tiles    cache tiles in the files' type, not as 32-bit floats\n"
             "                     (half the memory for half files, a conversion per read)\n"
+            "  --force            write a listing estimated over 1 GiB (refused without it:\n"
+            "                     --level 9 of a large bake is gigabytes of text)\n"
             "  -o, --output FILE  write to FILE instead of standard output (through a\n"
             "                     temporary file: on failure FILE is left as it was)\n"
             "  -h, --help         print this help and exit\n"
@@ -65,6 +67,7 @@ typedef struct sample_options {
     cli_grid_args grid;
     uint32_t cache_mb;
     int compact_tiles;
+    int force; /* --force: no size cap */
 } sample_options;
 
 static int parse_options(int argc, char **argv, sample_options *o)
@@ -87,6 +90,8 @@ static int parse_options(int argc, char **argv, sample_options *o)
             cli_args_u32(&args, "--cache-mb", value, 1, 1u << 20, &o->cache_mb);
         } else if (cli_args_flag(&args, "--compact-tiles")) {
             o->compact_tiles = 1;
+        } else if (cli_args_flag(&args, "--force")) {
+            o->force = 1;
         } else if (cli_args_positional(&args, "bake", &o->bake_path)) {
             /* taken, or a second one refused */
         } else {
@@ -103,6 +108,20 @@ static int parse_options(int argc, char **argv, sample_options *o)
     if (!o->var_name)
         return cli_usage_error(&args, "--var VAR is required");
     return cli_grid_args_finish(&args, &o->grid);
+}
+
+/* Listings past this need --force. */
+#define SAMPLE_MAX_BYTES ((double)(1u << 30))
+
+/* The listing's size, estimated from its lines: a ptex id, u, v and C + 1
+ * values of up to %.9g (about 11 bytes each with the separator). */
+static double listing_bytes(const pb_sampler *s, size_t subdiv, size_t variable,
+                            const cli_grid_args *grid)
+{
+    double points = (double)pb_grid_point_count(grid->rate, grid->vertices ? PB_SAMPLE_VERTICES
+                                                                           : PB_SAMPLE_CENTERS);
+    double per_line = 11.0 * (4.0 + pb_sampler_variable_channels(s, variable));
+    return (double)pb_sampler_quad_count(s, subdiv) * points * per_line;
 }
 
 typedef struct sample_context {
@@ -145,6 +164,19 @@ int cmd_sample(int argc, char **argv)
         r = pb_sampler_find_subdiv(sampler, o.subdiv_name, &context.subdiv, &err);
     if (r == PB_OK)
         r = pb_sampler_find_variable(sampler, o.var_name, &listing.variable, &err);
+    if (r == PB_OK && !o.force) {
+        double bytes = listing_bytes(sampler, context.subdiv, listing.variable, &o.grid);
+        if (bytes > SAMPLE_MAX_BYTES) {
+            fprintf(stderr,
+                    "paintbake sample: the listing would be about %.3g GB (%zu quads at rate "
+                    "%u); pass --force to write it anyway\n",
+                    bytes / 1e9, pb_sampler_quad_count(sampler, context.subdiv),
+                    (unsigned)o.grid.rate);
+            pb_shader_destroy(shader);
+            pb_sampler_close(sampler);
+            return CLI_EXIT_USAGE;
+        }
+    }
     if (r == PB_OK) {
         listing.shader = shader;
         listing.subdiv = context.subdiv;
