@@ -41,3 +41,9 @@ else()
   target_sources(bench_sampler PRIVATE oiio_none.c)
   message(STATUS "bench_sampler: OpenImageIO or a C++ compiler not found, ours and the floor only")
 endif()
+
+# bench_open: pb_sampler_open of synthetic per-quad bakes of 10k to 1M quads
+# (linear in the bake; built, never run as a test).
+add_executable(bench_open bench_open.c)
+target_compile_options(bench_open PRIVATE ${PB_WARNINGS})
+target_link_libraries(bench_open PRIVATE paintbake::paintbake)
