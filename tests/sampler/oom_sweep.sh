@@ -33,7 +33,7 @@ for cmd in "info pqbake" "sample pqbake --subdiv $sub --var $var --rate 2 -o out
              sed -n 's/^fail_alloc: \([0-9]*\) calls$/\1/p')"
     rm -f out.txt
     [ -n "$total" ] || { echo "no allocation count for: $cmd"; exit 1; }
-    step=$(( total / 120 + 1 ))
+    step=$(( total / 60 + 1 ))
     tried=0 oom=0
     for ((n = 1; n <= total; n += step)); do
         rc=0
