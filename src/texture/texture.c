@@ -15,10 +15,14 @@
 #include "core/struct_size.h"
 #include "core/checked.h"
 #include "core/names.h"
+#include "core/open_beneath.h"
+#include "texture/texture_at.h"
 #include "texture/texture_levels.h"
 #include "texture/texture_meta.h"
 
 #include <errno.h>
+#include <fcntl.h>
+#include <unistd.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -416,13 +420,32 @@ pb_result pb_texture_write(const char *path, const pb_texture_desc *desc,
 
 /* ---- reading ---- */
 
+/* libtiff and OpenEXRCore often turn a failed allocation into a missing tag
+ * or a "corrupt" directory without saying why; malloc's ENOMEM is the one
+ * trace left.  A failure with errno ENOMEM (cleared before the call) is
+ * said as out of memory, never as damage: a user would delete a good bake. */
+static pb_result unless_out_of_memory(pb_result r, const char *path, pb_error *err)
+{
+    if (r == PB_OK || r == PB_ERR_NO_MEMORY || errno != ENOMEM)
+        return r;
+    return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0,
+                        "out of memory while reading the file (the file itself may be intact)");
+}
+
 pb_result pb_texture_open(const char *path, const pb_texture_open_options *options,
                           pb_texture **out, pb_error *err)
 {
+    return pb_texture_open_at(AT_FDCWD, NULL, path, path, options, out, err);
+}
+
+pb_result pb_texture_open_at(int dir_fd, const char *dir_path, const char *rel_path,
+                             const char *shown, const pb_texture_open_options *options,
+                             pb_texture **out, pb_error *err)
+{
     if (out == NULL)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0, "NULL output");
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, shown, 0, "NULL output");
     *out = NULL;
-    if (path == NULL)
+    if (rel_path == NULL || shown == NULL)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL path");
     if (PB_CHECK_OPTIONS(options, pb_texture_open_options, err) != PB_OK)
         return PB_ERR_INVALID_ARGUMENT;
@@ -435,31 +458,45 @@ pb_result pb_texture_open(const char *path, const pb_texture_open_options *optio
         if (options->max_metadata_bytes)
             limits.max_metadata_bytes = options->max_metadata_bytes;
     }
+    int fd = -1;
+    pb_result r = pb_open_beneath(dir_fd, dir_path, rel_path, shown, &fd, err);
+    if (r != PB_OK)
+        return r;
     unsigned char magic[4] = {0};
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-    size_t got = fread(magic, 1, 4, f);
-    fclose(f);
+    ssize_t got = pread(fd, magic, 4, 0);
+    if (got < 0) {
+        int e = errno;
+        close(fd);
+        return pb_error_set(err, PB_ERR_IO, shown, 0, "cannot read: %s", strerror(e));
+    }
     const pb_texture_backend *ops = NULL;
     for (size_t i = 0; got == 4 && ops == NULL && i < sizeof backends / sizeof backends[0]; i++)
         if (backends[i]->is_magic(magic))
             ops = backends[i];
-    if (ops == NULL)
-        return pb_error_set(err, PB_ERR_PARSE, path, 0,
+    if (ops == NULL) {
+        close(fd);
+        return pb_error_set(err, PB_ERR_PARSE, shown, 0,
                             got < 4 ? "truncated: too short for a TIFF or OpenEXR file"
                                     : "not a TIFF or OpenEXR file (bad magic number)");
+    }
     pb_texture *t = calloc(1, sizeof *t);
-    if (t == NULL)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
-    t->path = strdup(path);
-    if (t->path == NULL) {
-        free(t);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+    if (t == NULL) {
+        close(fd);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, shown, 0, "out of memory");
+    }
+    t->first_fd = fd;
+    t->dir_fd = dir_fd;
+    t->dir_path = dir_path;
+    t->path = strdup(shown);
+    t->rel_path = strdup(rel_path);
+    if (t->path == NULL || t->rel_path == NULL) {
+        pb_texture_close(t);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, shown, 0, "out of memory");
     }
     t->ops = ops;
     t->info.format = ops->format;
-    pb_result r = ops->open(t, &limits, err);
+    errno = 0;
+    r = unless_out_of_memory(ops->open(t, &limits, err), shown, err);
     if (r != PB_OK) {
         pb_texture_close(t);
         return r;
@@ -493,6 +530,9 @@ void pb_texture_close(pb_texture *t)
     free(t->tile_crc);
     free(t->tile_crc_text0);
     free(t->levels);
+    if (t->first_fd >= 0)
+        close(t->first_fd);
+    free(t->rel_path);
     free(t->path);
     free(t);
 }
@@ -532,8 +572,11 @@ static pb_result check_tile_request(const pb_texture *t, size_t level, uint32_t 
 static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y, void *out,
                            bool native, pb_error *err)
 {
-    return t->budget ? pb_texture_budget_read_tile(t, level, tile_x, tile_y, out, native, err)
-                     : pb_texture_backend_read(t, level, tile_x, tile_y, out, native, err);
+    errno = 0;
+    pb_result r = t->budget
+                      ? pb_texture_budget_read_tile(t, level, tile_x, tile_y, out, native, err)
+                      : pb_texture_backend_read(t, level, tile_x, tile_y, out, native, err);
+    return r == PB_OK ? r : unless_out_of_memory(r, t->path, err);
 }
 
 pb_result pb_texture_read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,

@@ -11,6 +11,7 @@
 #include "core/json.h"
 
 #include <cjson/cJSON.h>
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -185,14 +186,18 @@ pb_result pb_texture_parse_json(pb_texture *t, const char *text, pb_error *err)
     pb_json j;
     pb_json_init(&j, t->path, PB_JSON_EXPECTED, NULL);
     cJSON *root = NULL;
+    errno = 0; /* cJSON says only NULL; malloc's ENOMEM tells an allocation failure */
+    const pb_result parsed = pb_json_parse(&j, text, strlen(text), 0, &root);
+    const bool no_memory = parsed != PB_OK && errno == ENOMEM;
     pb_result r = PB_OK;
 #define FAIL(code, ...)                                                                            \
     do {                                                                                           \
         r = pb_error_set(err, code, t->path, 0, __VA_ARGS__);                                      \
         goto done;                                                                                 \
     } while (0)
-    if (pb_json_parse(&j, text, strlen(text), 0, &root) != PB_OK ||
-        pb_json_value_object(&j, root) != PB_OK)
+    if (no_memory)
+        FAIL(PB_ERR_NO_MEMORY, "out of memory reading the ImageDescription");
+    if (parsed != PB_OK || pb_json_value_object(&j, root) != PB_OK)
         FAIL(PB_ERR_INVALID_INPUT, "not a paintbake texture: its ImageDescription is not our JSON");
     const char *format = NULL, *layout = NULL, *data = NULL, *crc = NULL;
     if (pb_json_string(&j, root, "format", 1, &format) != PB_OK ||
