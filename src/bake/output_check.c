@@ -1,7 +1,8 @@
 /* Whether an existing output directory may be replaced (output_dir.h).
  *
  * Design.  Replacing OUT deletes everything in it, so OUT must hold nothing
- * but what a bake wrote: its manifest.json, the files that manifest lists,
+ * but what a bake wrote: its manifest.json (and a shard's shard.json), the
+ * files that manifest lists,
  * the marker, and the directories those need.  A manifest alone proves
  * nothing (a project folder may hold a copied one, and users add notes to
  * bake directories), so the whole tree is walked and compared with the
@@ -105,7 +106,9 @@ static void walk(tree_check *c, const char *abs, const char *rel, int keep)
         } else {
             const int ours =
                 keep && S_ISREG(st.st_mode) &&
-                ((!rel[0] && c->have_manifest && strcmp(e->d_name, "manifest.json") == 0) ||
+                ((!rel[0] && c->have_manifest &&
+                  (strcmp(e->d_name, "manifest.json") == 0 ||
+                   strcmp(e->d_name, PB_BAKE_SHARD_FILE) == 0)) ||
                  (!rel[0] && strcmp(e->d_name, PB_BAKE_TMP_MARKER) == 0) || listed(c, sub_rel));
             if (!ours)
                 stray(c, sub_rel);

@@ -93,6 +93,12 @@ cancel_retry)
     done
     # the merge can never start: its dependency failed
     expect_eq "merge state" "$(job_field "$MERGE_JOB" JobState)" PENDING
+    # slurmctld re-evaluates dependencies on its own schedule: until it has,
+    # the reason still reads "Dependency"
+    for _ in $(seq 60); do
+        [ "$(job_field "$MERGE_JOB" Reason)" = DependencyNeverSatisfied ] && break
+        sleep 0.5
+    done
     expect_eq "merge reason" "$(job_field "$MERGE_JOB" Reason)" DependencyNeverSatisfied
     [ ! -e "$TMP/result" ] || fail "output written without shard 3"
     old_merge=$MERGE_JOB
