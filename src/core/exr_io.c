@@ -3,6 +3,7 @@
 #include "core/exr_io.h"
 
 #include <errno.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,12 +21,58 @@ void pb_exr_stream_init(pb_exr_stream *s, int fd)
     atomic_init(&s->quiet, 0);
     s->has_error = 0;
     s->message[0] = '\0';
+    s->bound_ctxt = NULL;
+    s->next_bound = NULL;
+}
+
+/* A write context reports its errors while it holds Core's context mutex
+ * (exr_write_header, the chunk writers), and exr_get_user_data takes that
+ * same mutex: asking Core for the stream from the callback deadlocks on
+ * the first write error.  So a writer binds its stream to the context, and
+ * the callback finds a bound stream here without calling into Core.  The
+ * list holds the write contexts open at once (a few per thread). */
+static pthread_mutex_t bound_lock = PTHREAD_MUTEX_INITIALIZER;
+static pb_exr_stream *bound_streams;
+
+void pb_exr_stream_bind(pb_exr_stream *s, exr_const_context_t ctxt)
+{
+    pthread_mutex_lock(&bound_lock);
+    s->bound_ctxt = ctxt;
+    s->next_bound = bound_streams;
+    bound_streams = s;
+    pthread_mutex_unlock(&bound_lock);
+}
+
+void pb_exr_stream_unbind(pb_exr_stream *s)
+{
+    pthread_mutex_lock(&bound_lock);
+    for (pb_exr_stream **at = &bound_streams; *at; at = &(*at)->next_bound) {
+        if (*at == s) {
+            *at = s->next_bound;
+            break;
+        }
+    }
+    s->bound_ctxt = NULL;
+    s->next_bound = NULL;
+    pthread_mutex_unlock(&bound_lock);
+}
+
+static pb_exr_stream *bound_stream(exr_const_context_t ctxt)
+{
+    pthread_mutex_lock(&bound_lock);
+    pb_exr_stream *s = bound_streams;
+    while (s && s->bound_ctxt != ctxt)
+        s = s->next_bound;
+    pthread_mutex_unlock(&bound_lock);
+    return s;
 }
 
 void pb_exr_error_fn(exr_const_context_t ctxt, exr_result_t code, const char *msg)
 {
-    void *user = NULL;
-    if (exr_get_user_data(ctxt, &user) != EXR_ERR_SUCCESS || user == NULL)
+    /* Unbound: a read context (Core locks only write contexts) or a write
+     * context still inside exr_start_write, which holds no lock. */
+    void *user = bound_stream(ctxt);
+    if (user == NULL && (exr_get_user_data(ctxt, &user) != EXR_ERR_SUCCESS || user == NULL))
         return;
     pb_exr_stream *s = user;
     if (atomic_load(&s->quiet) || s->has_error)

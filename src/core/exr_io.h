@@ -15,10 +15,19 @@ typedef struct pb_exr_stream {
     atomic_int quiet; /* set once a shared file is open: concurrent reads record nothing */
     int has_error;
     char message[512];
+    exr_const_context_t bound_ctxt; /* pb_exr_stream_bind's context, or NULL */
+    struct pb_exr_stream *next_bound;
 } pb_exr_stream;
 
 /* Starts a stream on `fd` with no error recorded. */
 void pb_exr_stream_init(pb_exr_stream *stream, int fd);
+
+/* A write context's stream must be bound to it right after exr_start_write
+ * succeeds and unbound after exr_finish: Core holds the context's mutex
+ * while it reports a write error, so the error callback cannot ask Core for
+ * user_data (exr_io.c).  Read contexts need no binding. */
+void pb_exr_stream_bind(pb_exr_stream *stream, exr_const_context_t ctxt);
+void pb_exr_stream_unbind(pb_exr_stream *stream);
 
 /* Callbacks for exr_context_initializer_t (user_data = the pb_exr_stream). */
 void pb_exr_error_fn(exr_const_context_t ctxt, exr_result_t code, const char *msg);

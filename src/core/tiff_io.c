@@ -1,8 +1,20 @@
-/* libtiff glue; see tiff_io.h. */
+/* libtiff glue; see tiff_io.h.
+ *
+ * Writing goes through our own client procedures on the descriptor, not
+ * TIFFFdOpen's: libtiff reports a failed write as "Write error at scanline
+ * 64" or "Error writing TIFF header" and drops errno, while the user needs
+ * the operating system's reason (a full disk, a quota).  Our write procedure
+ * keeps the errno of the first failure, and pb_tiff_message prefers it. */
+#define _POSIX_C_SOURCE 200809L
 #include "core/tiff_io.h"
 
+#include <errno.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 static int tiff_error_fn(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
 {
@@ -46,13 +58,86 @@ TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *st, size_t
     return tif;
 }
 
+static tmsize_t fd_read(thandle_t h, void *buf, tmsize_t size)
+{
+    pb_tiff_state *st = h;
+    size_t done = 0;
+    while (done < (size_t)size) {
+        ssize_t n = read(st->fd, (char *)buf + done, (size_t)size - done);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n < 0)
+            return -1;
+        if (n == 0)
+            break;
+        done += (size_t)n;
+    }
+    return (tmsize_t)done;
+}
+
+static tmsize_t fd_write(thandle_t h, void *buf, tmsize_t size)
+{
+    pb_tiff_state *st = h;
+    size_t done = 0;
+    while (done < (size_t)size) {
+        ssize_t n = write(st->fd, (const char *)buf + done, (size_t)size - done);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0) {
+            if (st->write_errno == 0)
+                st->write_errno = n < 0 ? errno : ENOSPC;
+            return -1;
+        }
+        done += (size_t)n;
+    }
+    return (tmsize_t)done;
+}
+
+static toff_t fd_seek(thandle_t h, toff_t offset, int whence)
+{
+    pb_tiff_state *st = h;
+    if (offset > (toff_t)INT64_MAX)
+        return (toff_t)-1;
+    off_t at = lseek(st->fd, (off_t)offset, whence);
+    return at < 0 ? (toff_t)-1 : (toff_t)at;
+}
+
+static int fd_close(thandle_t h)
+{
+    pb_tiff_state *st = h;
+    int rc = close(st->fd);
+    st->fd = -1;
+    return rc;
+}
+
+static toff_t fd_size(thandle_t h)
+{
+    pb_tiff_state *st = h;
+    struct stat sb;
+    return fstat(st->fd, &sb) == 0 ? (toff_t)sb.st_size : 0;
+}
+
+static int fd_map(thandle_t h, void **base, toff_t *size)
+{
+    (void)h, (void)base, (void)size;
+    return 0; /* no mapping: libtiff reads through fd_read */
+}
+
+static void fd_unmap(thandle_t h, void *base, toff_t size)
+{
+    (void)h, (void)base, (void)size;
+}
+
 TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *st,
                      size_t max_alloc)
 {
     TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
     if (opts == NULL)
         return NULL;
-    TIFF *tif = TIFFFdOpenExt(fd, name, mode, opts);
+    st->fd = fd;
+    st->write_errno = 0;
+    TIFF *tif = TIFFClientOpenExt(name, mode, st, fd_read, fd_write, fd_seek, fd_close, fd_size,
+                                  fd_map, fd_unmap, opts);
     TIFFOpenOptionsFree(opts);
     return tif;
 }
@@ -65,5 +150,7 @@ bool pb_tiff_is_magic(const unsigned char m[4])
 
 const char *pb_tiff_message(const pb_tiff_state *st)
 {
+    if (st->write_errno != 0)
+        return strerror(st->write_errno);
     return st->has_error ? st->message : "no detail from libtiff";
 }

@@ -369,6 +369,8 @@ static pb_result write_exr_file(const pb_atomic_file *file, const pb_image *imag
     int part = 0;
     exr_result_t rv = exr_start_write(&ctxt, path, EXR_WRITE_FILE_DIRECTLY, &init);
     if (rv == EXR_ERR_SUCCESS)
+        pb_exr_stream_bind(&s, ctxt);
+    if (rv == EXR_ERR_SUCCESS)
         rv = exr_add_part(ctxt, "", EXR_STORAGE_SCANLINE, &part);
     if (rv == EXR_ERR_SUCCESS)
         rv = exr_initialize_required_attr_simple(ctxt, part, (int32_t)w, (int32_t)h,
@@ -429,6 +431,7 @@ static pb_result write_exr_file(const pb_atomic_file *file, const pb_image *imag
             status = pb_error_set(err, PB_ERR_IO, path, 0, "finishing OpenEXR failed: %s",
                                   pb_exr_message(&s, rv));
     }
+    pb_exr_stream_unbind(&s);
     free(premultiplied);
     return status;
 }

@@ -45,6 +45,22 @@ static void png_warning_fn(png_structp png, png_const_charp msg)
     (void)msg;
 }
 
+/* libpng's own stdio writer says only "Write Error": ours gives the
+ * operating system's reason (a full disk, a quota). */
+static void png_write_data(png_structp png, png_bytep data, size_t length)
+{
+    FILE *f = png_get_io_ptr(png);
+    if (fwrite(data, 1, length, f) != length)
+        png_error(png, strerror(errno));
+}
+
+static void png_flush_data(png_structp png)
+{
+    FILE *f = png_get_io_ptr(png);
+    if (fflush(f) != 0)
+        png_error(png, strerror(errno));
+}
+
 static uint32_t be32(const unsigned char *p)
 {
     return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
@@ -219,7 +235,7 @@ static pb_result write_png_file(const pb_atomic_file *file, const pb_image *imag
         status = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory writing PNG");
         goto done;
     }
-    png_init_io(png, f);
+    png_set_write_fn(png, f, png_write_data, png_flush_data);
     png_set_IHDR(png, info, w, h, bit_depth, types[nc], PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     if (encode_srgb)

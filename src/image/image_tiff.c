@@ -200,7 +200,7 @@ static pb_result read_tiff(const char *path, size_t max_pixels, pb_image **out, 
         return pb_error_set(err, PB_ERR_LIMIT, path, 0,
                             "TIFF of %llux%llu pixels is over the limit of %zu pixels",
                             (unsigned long long)pw, (unsigned long long)ph, max_pixels);
-    pb_tiff_state st = {0, {0}};
+    pb_tiff_state st = {0};
     TIFF *tif = pb_tiff_open(path, "r", &st, (size_t)1 << 30);
     if (tif == NULL) /* pb_image_read() has opened the file already: this is its content */
         return pb_error_set(err, PB_ERR_PARSE, path, 0, "cannot read TIFF: %s",
@@ -294,7 +294,7 @@ static pb_result write_tiff_file(const pb_atomic_file *file, const pb_image *ima
                                  int tiled, pb_error *err)
 {
     const char *path = file->path;
-    pb_tiff_state st = {0, {0}};
+    pb_tiff_state st = {0};
     int fd = pb_atomic_file_dup(file, err);
     if (fd < 0)
         return PB_ERR_IO;

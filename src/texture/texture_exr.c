@@ -152,6 +152,8 @@ static pb_result writer_begin(pb_texture_writer *w, const pb_texture_meta *meta,
     init.user_data = &ew->s;
     init.write_fn = pb_exr_write_fn;
     exr_result_t rv = exr_start_write(&ew->ctxt, w->path, EXR_WRITE_FILE_DIRECTLY, &init);
+    if (rv == EXR_ERR_SUCCESS)
+        pb_exr_stream_bind(&ew->s, ew->ctxt);
     bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
     size_t parts = mip ? 1 : w->total_count;
     char channels[PB_TEXTURE_MAX_CHANNELS * (PB_TEXTURE_MAX_CHANNEL_NAME + 1) + 1] = "";
@@ -340,6 +342,7 @@ static pb_result writer_end(pb_texture_writer *w, bool commit, pb_error *err)
             r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot complete the OpenEXR file: %s",
                              pb_exr_message(&ew->s, rv));
     }
+    pb_exr_stream_unbind(&ew->s);
     if (commit && r == PB_OK) {
         if (ew->crc_length != ew->crc_total * 8)
             r = pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "%zu tile %s for %zu %s",

@@ -71,3 +71,8 @@ endif()
 # A new catalogue entry or limits case re-runs CMake, so its ctest exists.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PB_ERRORS_DIR}/catalogue.txt
              ${PB_ERRORS_DIR}/test_limits.c)
+
+# write_errors.<case>: every writer under a file-size limit (test_write_errors.c);
+# a writer that hangs on the error is killed by the case's own alarm.
+pb_add_test_program(test_write_errors test_write_errors.c)
+pb_add_cases(test_write_errors ${PB_ERRORS_DIR}/test_write_errors.c)
