@@ -9,11 +9,17 @@
  * (the texture writer's NO_SYNC flag) skip both syncs and keep the
  * atomicity.
  *
- * The temporary's name carries the process id and 64 random bits: a name
+ * The temporary's name carries the process id and 64 bits: a name
  * another process cannot guess, in a directory others may write, and
  * O_EXCL makes a collision a retry, never a shared file.  The descriptor
  * stays ours until the commit, so the fsync is always possible even when a
- * library (libtiff, stdio) closes its own copy first. */
+ * library (libtiff, stdio) closes its own copy first.
+ *
+ * A killed writer leaves its temporary behind.  The first 32 of the 64
+ * bits are a hash of the host name, so the next writer of the same target
+ * can tell its own host's temporaries, and it removes those whose process
+ * is gone (kill(pid, 0) says ESRCH): a temporary of another host (a shared
+ * file system) or of a live process is never touched. */
 #define _POSIX_C_SOURCE 200809L
 #include "core/atomic_file.h"
 
@@ -26,6 +32,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <dirent.h>
+#include <signal.h>
 #include <sys/random.h>
 #include <time.h>
 #include <unistd.h>
@@ -43,6 +51,47 @@ static uint64_t random_suffix(void)
     r = ((uint64_t)now.tv_sec << 30) ^ (uint64_t)now.tv_nsec;
     r ^= (atomic_fetch_add(&counter, 1) + 1) * UINT64_C(0x9e3779b97f4a7c15);
     return r;
+}
+
+static uint32_t host_tag(void)
+{
+    char host[256] = "";
+    if (gethostname(host, sizeof host - 1) != 0)
+        host[0] = '\0';
+    uint32_t h = 2166136261u; /* FNV-1a */
+    for (const char *c = host; *c; c++)
+        h = (h ^ (unsigned char)*c) * 16777619u;
+    return h;
+}
+
+/* Removes "<dir>/.<base>.pbtmp-<pid>-<tag><32 bits>" left by a dead
+ * process of this host.  Best effort: a failure leaves the file. */
+static void remove_stale_temporaries(const char *dir, const char *base, uint32_t tag)
+{
+    DIR *d = opendir(dir);
+    if (d == NULL)
+        return;
+    size_t base_len = strlen(base);
+    char tag_hex[9];
+    snprintf(tag_hex, sizeof tag_hex, "%08x", (unsigned)tag);
+    for (struct dirent *e; (e = readdir(d)) != NULL;) {
+        const char *name = e->d_name;
+        if (name[0] != '.' || strncmp(name + 1, base, base_len) != 0 ||
+            strncmp(name + 1 + base_len, ".pbtmp-", 7) != 0)
+            continue;
+        const char *at = name + 1 + base_len + 7;
+        char *end = NULL;
+        errno = 0;
+        long pid = strtol(at, &end, 10);
+        if (errno != 0 || end == at || *end != '-' || pid <= 0 || pid == (long)getpid() ||
+            strlen(end + 1) != 16 || strncmp(end + 1, tag_hex, 8) != 0 ||
+            strspn(end + 1, "0123456789abcdef") != 16)
+            continue;
+        if (kill((pid_t)pid, 0) == 0 || errno != ESRCH)
+            continue;
+        unlinkat(dirfd(d), name, 0);
+    }
+    closedir(d);
 }
 
 pb_result pb_atomic_file_open(pb_atomic_file *f, const char *path, const char *kind, bool sync,
@@ -65,9 +114,12 @@ pb_result pb_atomic_file_open(pb_atomic_file *f, const char *path, const char *k
     f->temp = malloc(size);
     if (f->temp == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+    uint32_t tag = host_tag();
+    snprintf(f->temp, size, "%.*s", dir_len ? (int)dir_len : 1, dir_len ? path : ".");
+    remove_stale_temporaries(f->temp, base, tag);
     for (int attempt = 0; attempt < 100; attempt++) {
-        snprintf(f->temp, size, "%.*s.%s.pbtmp-%ld-%016llx", (int)dir_len, path, base,
-                 (long)getpid(), (unsigned long long)random_suffix());
+        snprintf(f->temp, size, "%.*s.%s.pbtmp-%ld-%08x%08x", (int)dir_len, path, base,
+                 (long)getpid(), (unsigned)tag, (unsigned)(random_suffix() & 0xffffffffu));
         f->fd = open(f->temp, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
         if (f->fd >= 0)
             return PB_OK;

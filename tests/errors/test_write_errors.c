@@ -184,6 +184,85 @@ PB_TEST(png_image_pixels_fail)
     run_case(W_PNG, 4096);
 }
 
+/* The temporaries beside `target` (".out.png.pbtmp-..."). */
+static int count_temporaries(const char *dir)
+{
+    DIR *d = opendir(dir);
+    int n = 0;
+    for (struct dirent *e; d && (e = readdir(d)) != NULL;)
+        n += strstr(e->d_name, ".pbtmp-") != NULL;
+    if (d)
+        closedir(d);
+    return n;
+}
+
+/* A child that starts writing `path` and then either dies (its temporary
+ * stays, as after a kill) or waits until the parent kills it. */
+static pid_t start_writer(const char *path, int stay_alive, int ready_fd)
+{
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid != 0)
+        return pid;
+    pb_texture_desc d;
+    memset(&d, 0, sizeof d);
+    d.format = PB_TEXTURE_TIFF;
+    d.channel_count = 1;
+    d.width = d.height = 16;
+    d.level_count = 1;
+    pb_texture_writer *w = NULL;
+    pb_error err;
+    if (pb_texture_writer_open(path, &d, &w, &err) != PB_OK)
+        _exit(3);
+    if (write(ready_fd, "x", 1) != 1)
+        _exit(3);
+    while (stay_alive)
+        pause();
+    _exit(0); /* no close: the temporary is left, as after SIGKILL */
+}
+
+static void write_png_at(const char *path)
+{
+    pb_image *img = NULL;
+    pb_error err;
+    PB_CHECK(pb_image_create(4, 4, 1, &img, &err) == PB_OK);
+    PB_CHECK(pb_image_write_png(path, img, 8, 0, &err) == PB_OK);
+    pb_image_destroy(img);
+}
+
+PB_TEST(stale_temporary_of_dead_writer_removed)
+{
+    const char *tmp = getenv("TMPDIR");
+    char dir[512], path[600];
+    snprintf(dir, sizeof dir, "%s/pb-stale.XXXXXX", tmp && *tmp ? tmp : "/tmp");
+    PB_CHECK(mkdtemp(dir) != NULL);
+    snprintf(path, sizeof path, "%s/out.tx", dir);
+    int fds[2];
+    PB_CHECK(pipe(fds) == 0);
+    char c;
+    pid_t dead = start_writer(path, 0, fds[1]);
+    PB_CHECK(read(fds[0], &c, 1) == 1);
+    int status;
+    PB_CHECK(waitpid(dead, &status, 0) == dead);
+    PB_CHECK(count_temporaries(dir) == 1);
+    /* The next writer of the same target removes the dead writer's
+     * temporary; a live writer's is kept. */
+    pid_t alive = start_writer(path, 1, fds[1]);
+    PB_CHECK(read(fds[0], &c, 1) == 1);
+    PB_CHECK(count_temporaries(dir) == 1);
+    write_png_at(path);
+    PB_CHECK(count_temporaries(dir) == 1);
+    kill(alive, SIGKILL);
+    PB_CHECK(waitpid(alive, &status, 0) == alive);
+    write_png_at(path);
+    PB_CHECK(count_temporaries(dir) == 0);
+    close(fds[0]);
+    close(fds[1]);
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    PB_CHECK(system(cmd) == 0);
+}
+
 int main(int argc, char **argv)
 {
     return pb_test_main(argc, argv);
