@@ -400,6 +400,15 @@ pb_result pb_mesh_create_checked(const pb_mesh_desc *d, pb_mesh **out_mesh, pb_e
             pb_error_set_where(err, "vertex %zu", v);
             return fail(fault, PB_MESH_FAULT_VERTEX, v, PB_ERR_INVALID_INPUT);
         }
+        if (fabs(d->positions[i]) > PB_MESH_MAX_COORDINATE) {
+            size_t v = i / 3;
+            pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                         "vertex %zu has a coordinate too large for the limit surface (%c = %g; "
+                         "up to %g is accepted)",
+                         v, "xyz"[i % 3], d -> positions[i], PB_MESH_MAX_COORDINATE);
+            pb_error_set_where(err, "vertex %zu", v);
+            return fail(fault, PB_MESH_FAULT_VERTEX, v, PB_ERR_INVALID_INPUT);
+        }
     }
     pb_mesh_settings settings;
     const pb_mesh_settings defaults = pb_mesh_settings_default();

@@ -4,6 +4,12 @@
 #ifndef PB_MESH_INTERNAL_H
 #define PB_MESH_INTERNAL_H
 
+/* The largest |coordinate| of a control vertex.  Subdivision, normals and
+ * the camera's distances square and sum coordinates: at 1e150 a squared
+ * length is 1e300, still finite, while near 1e308 the limit surface
+ * overflows to infinity and NaN. */
+#define PB_MESH_MAX_COORDINATE 1e150
+
 #include "paintbake/mesh.h"
 
 typedef enum pb_mesh_fault_kind {

@@ -89,6 +89,13 @@ static pb_result parse_vertex(obj_parser *ps)
                                     "non-finite vertex coordinate '%s' (NaN or infinite)",
                                     pb_obj_show_token(token, shown));
             }
+            if (fabs(value) > PB_MESH_MAX_COORDINATE) {
+                char shown[TOKEN_SHOWN];
+                return pb_obj_error(ps, PB_ERR_INVALID_INPUT,
+                                    "vertex coordinate '%s' is too large: the limit surface "
+                                    "would overflow (coordinates up to %g are accepted)",
+                                    pb_obj_show_token(token, shown), PB_MESH_MAX_COORDINATE);
+            }
             xyz[n] = value;
         }
         n++;

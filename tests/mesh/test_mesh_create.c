@@ -197,6 +197,16 @@ PB_TEST(err_nonfinite_coordinate)
     expect_error(&d, PB_ERR_INVALID_INPUT, "vertex 2", "non-finite");
 }
 
+PB_TEST(err_coordinate_near_1e308)
+{
+    double positions[18];
+    memcpy(positions, strip_positions, sizeof positions);
+    positions[7] = -1e308;
+    pb_mesh_desc d = strip_desc();
+    d.positions = positions;
+    expect_error(&d, PB_ERR_INVALID_INPUT, "vertex 2", "too large");
+}
+
 PB_TEST(creases_merged_and_clamped)
 {
     /* Edge 1-4 is shared by both faces; 4-1 names the same edge. */

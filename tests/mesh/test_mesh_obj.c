@@ -361,14 +361,14 @@ PB_TEST(numbers_exact)
 {
     /* Fast-path and strtod-path numbers both match strtod exactly. */
     const char *text = "v 0.1 -123.456 1e-5\n"
-                       "v 3.141592653589793238462643 1e300 4.9e-324\n"
+                       "v 3.141592653589793238462643 1e150 4.9e-324\n"
                        "v 0.000000000000000000000000001 12345678901234567890 -0.0\n"
                        "f 1 2 3\n";
     pb_mesh *m = parse_ok(text);
     if (!m)
         return;
     PB_CHECK(vertex_is(m, 0, 0.1, -123.456, 1e-5));
-    PB_CHECK(vertex_is(m, 1, 3.141592653589793238462643, 1e300, 4.9e-324));
+    PB_CHECK(vertex_is(m, 1, 3.141592653589793238462643, 1e150, 4.9e-324));
     PB_CHECK(vertex_is(m, 2, 1e-27, 12345678901234567890.0, 0.0));
     PB_CHECK(m && signbit(m->positions[8]));
     pb_mesh_destroy(m);
@@ -620,6 +620,18 @@ PB_TEST(err_nonfinite_coordinate)
     expect_error("v 0 0 0\n\nv nan 0 0\n", PB_ERR_INVALID_INPUT, 3, "non-finite", "'nan'");
     expect_error("v 0 -inf 0\n", PB_ERR_INVALID_INPUT, 1, "non-finite", "'-inf'");
     expect_error("v 0 0 1e400\n", PB_ERR_INVALID_INPUT, 1, "non-finite", "'1e400'");
+}
+
+PB_TEST(err_coordinate_near_1e308)
+{
+    /* Accepted once, the limit surface overflowed and dice printed NaN. */
+    expect_error("v 0 0 0\nv 1e308 0 0\n", PB_ERR_INVALID_INPUT, 2, "too large", "'1e308'");
+    expect_error("v 0 -2e150 0\n", PB_ERR_INVALID_INPUT, 1, "too large", "'-2e150'");
+    pb_mesh *m = NULL;
+    pb_error err;
+    const char *ok = "v 1e150 0 0\nv 0 -1e150 0\nv 0 0 1e150\nf 1 2 3\n";
+    PB_CHECK(pb_mesh_parse_obj(ok, strlen(ok), "ok.obj", NULL, &m, &err) == PB_OK);
+    pb_mesh_destroy(m);
 }
 
 PB_TEST(err_index_zero)
