@@ -10,6 +10,7 @@
  * read.  Strictness is the point: a typo in a key is an error, not a silently
  * ignored setting.
  */
+#include "scene/name_set.h"
 #include "scene_internal.h"
 
 #include "core/checked.h"
@@ -132,21 +133,24 @@ static pb_result parse_named_array(jctx *c, const cJSON *obj, const char *key, s
     *out_elements = elements;
     if (elements == NULL)
         return no_memory(c);
+    pb_name_set seen;
+    if (!pb_name_set_init(&seen, n))
+        return no_memory(c);
     size_t old = pb_json_push_key(&c->j, key);
-    size_t i = 0;
+    size_t i = 0, j = 0;
     for (const cJSON *e = arr->child; e != NULL && r == PB_OK; e = e->next, i++) {
         size_t o2 = pb_json_push_index(&c->j, i);
         *out_count = i + 1;
         r = fn(c, e, elements + i * elem_size, user);
         const char *name = r == PB_OK ? *(char *const *)(elements + i * elem_size) : NULL;
-        for (size_t j = 0; j < i && r == PB_OK; j++)
-            if (strcmp(*(char *const *)(elements + j * elem_size), name) == 0)
-                r = pb_json_fail_at(&c->j, "name", PB_ERR_INVALID_INPUT,
-                                    "duplicate %s name '%s'%s (also %s[%zu])", what, name, scope,
-                                    key, j);
+        if (r == PB_OK && !pb_name_set_add(&seen, name, i, &j))
+            r = pb_json_fail_at(&c->j, "name", PB_ERR_INVALID_INPUT,
+                                "duplicate %s name '%s'%s (also %s[%zu])", what, name, scope, key,
+                                j);
         pb_json_pop(&c->j, o2);
     }
     pb_json_pop(&c->j, old);
+    pb_name_set_free(&seen);
     return r;
 }
 

@@ -76,3 +76,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PB_ERRORS_DIR}/
 # a writer that hangs on the error is killed by the case's own alarm.
 pb_add_test_program(test_write_errors test_write_errors.c)
 pb_add_cases(test_write_errors ${PB_ERRORS_DIR}/test_write_errors.c)
+
+# Cases that finish in well under a second but took minutes when a step was
+# quadratic in a count the file controls.
+set_tests_properties(limits.scene_300k_names_duplicate_check PROPERTIES TIMEOUT 20)

@@ -252,6 +252,31 @@ PB_TEST(scene_file_100mib)
     PB_CHECK(s == NULL);
 }
 
+PB_TEST(scene_300k_names_duplicate_check)
+{
+    /* Each name was compared with every earlier one: 300,000 views or
+     * variables took minutes.  Hashed, this case takes a fraction of a
+     * second; ctest's TIMEOUT (tests/errors/CMakeLists.txt) fails the
+     * quadratic check. */
+    enum { COUNT = 300000 };
+    const char *p = scratch("a.json");
+    FILE *f = fopen(p, "wb");
+    PB_CHECK(f != NULL);
+    if (!f)
+        return;
+    fputs("{\"paintbake\": 1, \"variables\": [", f);
+    for (int i = 0; i < COUNT; i++)
+        fprintf(f, "{\"name\": \"v%d\", \"channels\": 1},", i);
+    fputs("{\"name\": \"v7\", \"channels\": 1}], \"subdivs\": []}", f);
+    fclose(f);
+    pb_scene *s = NULL;
+    pb_error err;
+    PB_CHECK(pb_scene_read(p, NULL, &s, &err) == PB_ERR_INVALID_INPUT);
+    PB_CHECK_STR_CONTAINS(err.message, "duplicate variable name 'v7'");
+    PB_CHECK_STR_CONTAINS(err.message, "also variables[7]");
+    PB_CHECK(s == NULL);
+}
+
 PB_TEST(scene_deep_nesting)
 {
     /* 100000 nested arrays: cJSON's nesting limit, not the stack, stops it. */
