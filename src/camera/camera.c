@@ -88,6 +88,8 @@ static void build_matrices(pb_camera *c)
     }
 }
 
+#define PB_CAMERA_MAX_COORDINATE 1e150
+
 pb_result pb_camera_look_at(const double eye[3], const double look_at[3], const double up[3],
                             pb_projection projection, double param, pb_camera *out_camera,
                             pb_error *err)
@@ -99,6 +101,19 @@ pb_result pb_camera_look_at(const double eye[3], const double look_at[3], const 
     if (!finite3(eye) || !finite3(look_at) || !finite3(up))
         return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
                             "eye, look_at and up must be finite");
+    /* Their differences are squared and multiplied below: beyond 1e150 the
+     * products overflow and every later check would fail for a wrong
+     * reason ("up is parallel ..."). */
+    const double *const points[3] = {eye, look_at, up};
+    static const char *const point_names[3] = {"eye", "look_at", "up"};
+    for (int p = 0; p < 3; p++)
+        for (int i = 0; i < 3; i++)
+            if (fabs(points[p][i]) > PB_CAMERA_MAX_COORDINATE)
+                return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
+                                    "%s %c = %g is too large to compute with (coordinates up to "
+                                    "%g are accepted)",
+                                    point_names[p], "xyz"[i], points[p][i],
+                                    PB_CAMERA_MAX_COORDINATE);
     pb_result r = check_param(projection, param, &c, err);
     if (r != PB_OK)
         return r;
