@@ -11,7 +11,9 @@
 #define PB_JSON_FAIL_NO_MODEL /* the definitions below are the real ones */
 #include "core/json.h"
 
+#include <ctype.h>
 #include <errno.h>
+#include <stdbool.h>
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
@@ -93,6 +95,152 @@ pb_result pb_json_read_file(const char *path, const char *noun, size_t max_bytes
 
 /* ---- parsing ------------------------------------------------------------- */
 
+/* What is wrong at the first error of `text`: cJSON gives only a position,
+ * so the text is scanned again with the grammar's states (what may come
+ * next: a value, a key, a ':', a ',' or a closing bracket) and the first
+ * character that does not fit is described.  NULL when the scan finds
+ * nothing wrong (cJSON refused something it alone minds). */
+enum { JSON_NESTING_LIMIT = 1000 }; /* cJSON's CJSON_NESTING_LIMIT */
+
+typedef enum {
+    WANT_VALUE,
+    WANT_VALUE_OR_CLOSE, /* just after '[' */
+    WANT_KEY,
+    WANT_KEY_OR_CLOSE, /* just after '{' */
+    WANT_COLON,
+    WANT_COMMA_OR_CLOSE,
+    WANT_NOTHING /* the top-level value is complete */
+} json_want;
+
+static const char *scan_string(const char *text, size_t size, size_t *i)
+{
+    for ((*i)++; *i < size; (*i)++) {
+        unsigned char c = (unsigned char)text[*i];
+        if (c == '"')
+            return NULL;
+        if (c == '\\') {
+            if (*i + 1 >= size)
+                break;
+            char e = text[++*i];
+            if (e == 'u') {
+                for (int k = 0; k < 4; k++)
+                    if (*i + 1 >= size || !isxdigit((unsigned char)text[++*i]))
+                        return "a \\u escape needs four hexadecimal digits";
+            } else if (strchr("\"\\/bfnrt", e) == NULL || e == '\0') {
+                return "invalid escape in a string (\\\", \\\\, \\/, \\b, \\f, \\n, \\r, \\t or "
+                       "\\uXXXX)";
+            }
+        }
+    }
+    return "unterminated string (no closing '\"')";
+}
+
+static const char *expected_text(json_want want, char open)
+{
+    switch (want) {
+    case WANT_VALUE:
+        return "expected a value (a string, number, object, array, true, false or null)";
+    case WANT_VALUE_OR_CLOSE:
+        return "expected a value or ']'";
+    case WANT_KEY:
+        return "expected a key (a string in double quotes)";
+    case WANT_KEY_OR_CLOSE:
+        return "expected a key (a string in double quotes) or '}'";
+    case WANT_COLON:
+        return "expected ':' after the key";
+    case WANT_COMMA_OR_CLOSE:
+        return open == '{' ? "expected ',' or '}'" : "expected ',' or ']'";
+    default:
+        return "unexpected text after the JSON value";
+    }
+}
+
+static const char *describe_syntax_error(const char *text, size_t size)
+{
+    char stack[JSON_NESTING_LIMIT + 1];
+    size_t depth = 0, i = 0;
+    json_want want = WANT_VALUE;
+    if (size >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0)
+        i = 3;
+    for (; i < size; i++) {
+        char c = text[i];
+        if (c == ' ' || c == '\t' || c == '\n' || c == '\r')
+            continue;
+        if (c == '\0')
+            return "a NUL byte in the text";
+        char open = depth ? stack[depth - 1] : 0;
+        bool value_done = false;
+        if (want == WANT_VALUE || want == WANT_VALUE_OR_CLOSE) {
+            if (c == '{' || c == '[') {
+                if (depth == JSON_NESTING_LIMIT)
+                    return "nested more than 1000 levels deep";
+                stack[depth++] = c;
+                want = c == '{' ? WANT_KEY_OR_CLOSE : WANT_VALUE_OR_CLOSE;
+                continue;
+            }
+            if (c == ']' && want == WANT_VALUE_OR_CLOSE) {
+                depth--;
+                value_done = true;
+            } else if (c == '"') {
+                const char *e = scan_string(text, size, &i);
+                if (e)
+                    return e;
+                value_done = true;
+            } else if (c == '-' || isdigit((unsigned char)c)) {
+                while (i + 1 < size && strchr("0123456789+-.eE", text[i + 1]) && text[i + 1])
+                    i++;
+                value_done = true;
+            } else {
+                static const char *const words[3] = {"true", "false", "null"};
+                for (int w = 0; w < 3 && !value_done; w++) {
+                    size_t n = strlen(words[w]);
+                    if (size - i >= n && memcmp(text + i, words[w], n) == 0) {
+                        i += n - 1;
+                        value_done = true;
+                    }
+                }
+                if (!value_done)
+                    return expected_text(want, open);
+            }
+        } else if (want == WANT_KEY || want == WANT_KEY_OR_CLOSE) {
+            if (c == '}' && want == WANT_KEY_OR_CLOSE) {
+                depth--;
+                value_done = true;
+            } else if (c == '"') {
+                const char *e = scan_string(text, size, &i);
+                if (e)
+                    return e;
+                want = WANT_COLON;
+                continue;
+            } else {
+                return expected_text(want, open);
+            }
+        } else if (want == WANT_COLON) {
+            if (c != ':')
+                return expected_text(want, open);
+            want = WANT_VALUE;
+            continue;
+        } else if (want == WANT_COMMA_OR_CLOSE) {
+            if (c == ',') {
+                want = open == '{' ? WANT_KEY : WANT_VALUE;
+                continue;
+            }
+            if (c != (open == '{' ? '}' : ']'))
+                return expected_text(want, open);
+            depth--;
+            value_done = true;
+        } else {
+            return expected_text(want, open);
+        }
+        if (value_done)
+            want = depth ? WANT_COMMA_OR_CLOSE : WANT_NOTHING;
+    }
+    if (want == WANT_NOTHING)
+        return NULL;
+    return want == WANT_VALUE && depth == 0 ? "the text is empty: expected a JSON value"
+                                            : "unexpected end of the text";
+}
+
 static pb_result syntax_error(pb_json *j, const char *text, size_t text_size, const char *at)
 {
     size_t offset = at != NULL && at >= text && at <= text + text_size ? (size_t)(at - text) : 0;
@@ -105,9 +253,12 @@ static pb_result syntax_error(pb_json *j, const char *text, size_t text_size, co
             column++; /* columns count characters: UTF-8 continuation bytes are not one */
         }
     }
-    if (j->wording == PB_JSON_MUST_BE)
+    if (j->wording == PB_JSON_MUST_BE) {
+        const char *what = describe_syntax_error(text, text_size);
         return pb_error_set(j->err, PB_ERR_PARSE, j->file, line,
-                            "JSON syntax error at line %ld, column %ld", line, column);
+                            "JSON syntax error at line %ld, column %ld: %s", line, column,
+                            what ? what : "not valid JSON here");
+    }
     return pb_error_set(j->err, PB_ERR_PARSE, j->file, line, "not valid JSON");
 }
 
