@@ -121,6 +121,25 @@ static pb_bake_file *add_file(bake_plan *b, pb_error *err)
     return f;
 }
 
+/* The advice for a pattern that names two files alike: only the
+ * placeholders it lacks (a file needs {subdiv}, {var} and {face} with
+ * {quad}, or {ptex}). */
+static const char *missing_placeholders(const char *pattern, char *out, size_t size)
+{
+    bool var = strstr(pattern, "{var}"), subdiv = strstr(pattern, "{subdiv}");
+    bool face = strstr(pattern, "{face}"), quad = strstr(pattern, "{quad}");
+    bool quad_named = strstr(pattern, "{ptex}") || (face && quad);
+    if (var && subdiv && quad_named)
+        return "its placeholders expand to the same text here";
+    const char *per_quad = quad_named ? ""
+                           : face     ? "{quad} (or {ptex} for {face})"
+                           : quad     ? "{face} (or {ptex} for {quad})"
+                                      : "{face} and {quad}, or {ptex}";
+    snprintf(out, size, "add %s%s%s%s%s", var ? "" : "{var}", !var && !subdiv ? ", " : "",
+             subdiv ? "" : "{subdiv}", (!var || !subdiv) && !quad_named ? ", " : "", per_quad);
+    return out;
+}
+
 /* Expands the per-quad pattern. */
 static char *expand_pattern(const bake_plan *b, const char *subdiv, const char *var, uint32_t face,
                             uint32_t quad, uint32_t ptex, pb_error *err)
@@ -263,10 +282,11 @@ static pb_result plan_files(bake_plan *b, pb_error *err)
     pb_result r = PB_OK;
     for (size_t i = 1; i < b->file_count; i++)
         if (strcmp(sorted[i - 1], sorted[i]) == 0) {
+            char missing[128];
             r = pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                             "bake: pattern '%s' gives the same file '%s' twice (add {var}, "
-                             "{subdiv}, {face} and {quad} or {ptex})",
-                             b->o.pattern, sorted[i]);
+                             "bake: pattern '%s' gives the same file '%s' twice: %s", b->o.pattern,
+                             sorted[i],
+                             missing_placeholders(b->o.pattern, missing, sizeof missing));
             break;
         }
     free(sorted);
