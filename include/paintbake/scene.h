@@ -36,8 +36,9 @@
 extern "C" {
 #endif
 
-/* The scene format version this build reads ("paintbake": 1). */
-#define PB_SCENE_VERSION 1
+/* The newest scene format version this build reads ("paintbake": 2); it
+ * reads version 1 too (docs/scene-format.md says how one upgrades). */
+#define PB_SCENE_VERSION 2
 #define PB_SCENE_MAX_CHANNELS 4
 
 typedef enum pb_colorspace {
@@ -83,6 +84,11 @@ typedef struct pb_scene_view {
      * against the scene file's directory; NULL where the view paints nothing. */
     char **paint_files;
     char **paint_paths;
+    /* Version-2 scenes give a view once per pose for every subdiv: each
+     * painted subdiv's pose holds a copy, and the copies of the second and
+     * later subdivs share the arrays above with the first's, which
+     * `paint_owner` points at (NULL: the view owns its arrays). */
+    const struct pb_scene_view *paint_owner;
 } pb_scene_view;
 
 typedef struct pb_scene_pose {
@@ -104,7 +110,26 @@ typedef struct pb_scene_subdiv {
     pb_subdiv *subdiv; /* the base surface; pb_subdiv_mesh() gives its control mesh */
     size_t pose_count; /* >= 1 */
     pb_scene_pose *poses;
+    /* 1: the subdiv hides what is behind it in every view of its poses but
+     * receives no paint ("occluder_only": a proxy, a hand in front of the
+     * face); its views paint nothing. */
+    int occluder_only;
 } pb_scene_subdiv;
+
+/* One view of the whole asset: the views named `view_name` of the poses
+ * named `pose_name` of every subdiv (docs/scene-format.md, "Assets").  Its
+ * depth map holds every subdiv that has the pose, so any subdiv hides any
+ * other; its camera and size are those of each member view (the reader
+ * refuses members that differ). */
+typedef struct pb_scene_asset_view {
+    const char *pose_name, *view_name; /* borrowed from the first member */
+    const pb_scene_view *view;         /* the first member view: camera, width, height */
+    /* Per subdiv (scene->subdiv_count entries): the index of the pose named
+     * pose_name in that subdiv, or SIZE_MAX when it has none; and the index
+     * of the view named view_name in that pose, or SIZE_MAX. */
+    size_t *pose_of_subdiv;
+    size_t *view_of_subdiv;
+} pb_scene_asset_view;
 
 typedef struct pb_scene_options {
     double feather_start_deg; /* default 60; 0 <= start < end <= 90 */
@@ -121,11 +146,16 @@ typedef struct pb_scene_options {
 
 typedef struct pb_scene {
     char *path;            /* the scene file as given to pb_scene_read() */
+    int version;           /* the file's "paintbake": 1 or 2 */
     size_t variable_count; /* >= 1 */
     pb_scene_variable *variables;
     size_t subdiv_count; /* >= 1 */
     pb_scene_subdiv *subdivs;
     pb_scene_options options;
+    /* The views of the asset, in order of their first appearance (subdivs in
+     * order, poses in order, views in order). */
+    size_t asset_view_count;
+    pb_scene_asset_view *asset_views;
 } pb_scene;
 
 enum {
@@ -151,7 +181,7 @@ typedef struct pb_scene_read_options {
 /* Reads, validates and loads the scene at `path`.  `options` may be NULL.
  * On failure *out_scene is NULL and `err` says why and where:
  * PB_ERR_IO (a file cannot be read), PB_ERR_PARSE (JSON syntax: err->line),
- * PB_ERR_VERSION ("paintbake" is not 1), PB_ERR_INVALID_INPUT (unknown
+ * PB_ERR_VERSION ("paintbake" is not 1 or 2), PB_ERR_INVALID_INPUT (unknown
  * key, wrong type, missing key, out of range, duplicate name, unknown
  * variable, size or channel mismatch, pose topology differing from the
  * subdiv's), PB_ERR_LIMIT (scene file over max_file_bytes, a view or image too large),

@@ -369,14 +369,15 @@ static void live_destroy(void *impl)
         return;
     for (size_t s = 0; live->subdivs && s < live->subdiv_count; s++) {
         pb_live_subdiv *ls = &live->subdivs[s];
-        for (size_t p = 0; ls->pairs && p < ls->pair_count; p++)
-            free(ls->pairs[p].depth);
         pb_live_corners_free(&ls->corners);
         free(ls->pairs);
         free(ls->var_pair_offsets);
         free(ls->var_pairs);
     }
     free(live->subdivs);
+    for (size_t a = 0; live->depth_maps && a < live->depth_map_count; a++)
+        free(live->depth_maps[a].depth);
+    free(live->depth_maps);
     free(live);
 }
 
@@ -384,13 +385,24 @@ static const pb_shader_backend live_backend = {
     "live", live_destroy, live_ws_create, live_ws_destroy, live_shade_grid,
 };
 
-static pb_result build_subdiv(pb_live *live, const pb_scene_subdiv *sd, pb_live_subdiv *ls,
-                              pb_error *err)
+/* The asset view (depth map) of view v of pose p of subdiv s. */
+static size_t find_asset_view(const pb_scene *scene, size_t s, size_t p, size_t v)
 {
+    for (size_t a = 0; a < scene->asset_view_count; a++)
+        if (scene->asset_views[a].pose_of_subdiv[s] == p &&
+            scene->asset_views[a].view_of_subdiv[s] == v)
+            return a;
+    return SIZE_MAX; /* not reached: every view is a member of one asset view */
+}
+
+static pb_result build_subdiv(pb_live *live, size_t subdiv_index, pb_live_subdiv *ls, pb_error *err)
+{
+    const pb_scene_subdiv *sd = &live->scene->subdivs[subdiv_index];
     const size_t V = live->scene->variable_count;
     ls->scene = sd;
     size_t pairs = 0;
-    for (size_t p = 0; p < sd->pose_count; p++)
+    /* An occluder's poses go into the depth maps but it is shaded by no pair. */
+    for (size_t p = 0; p < sd->pose_count && !sd->occluder_only; p++)
         pairs += sd->poses[p].view_count;
     ls->pair_count = pairs;
     ls->pairs = pb_calloc_array(pairs ? pairs : 1, sizeof *ls->pairs);
@@ -402,9 +414,14 @@ static pb_result build_subdiv(pb_live *live, const pb_scene_subdiv *sd, pb_live_
     if (!ls->pairs || !ls->var_pair_offsets || !ls->var_pairs)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     size_t i = 0;
-    for (size_t p = 0; p < sd->pose_count; p++) {
+    for (size_t p = 0; p < sd->pose_count && !sd->occluder_only; p++) {
         for (size_t v = 0; v < sd->poses[p].view_count; v++, i++) {
             pb_live_pair *pair = &ls->pairs[i];
+            pair->asset = find_asset_view(live->scene, subdiv_index, p, v);
+            if (pair->asset == SIZE_MAX)
+                return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                                    "live shader: the scene has no asset view of view '%s'",
+                                    sd->poses[p].views[v].name);
             pair->pose = p;
             pair->view_index = v;
             pair->view = &sd->poses[p].views[v];
@@ -468,10 +485,16 @@ pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_options *op
     live->subdiv_count = scene->subdiv_count;
     live->subdivs =
         pb_calloc_array(scene->subdiv_count ? scene->subdiv_count : 1, sizeof *live->subdivs);
-    pb_result r =
-        live->subdivs ? PB_OK : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
+    live->depth_map_count = scene->asset_view_count;
+    live->depth_maps = pb_calloc_array(scene->asset_view_count ? scene->asset_view_count : 1,
+                                       sizeof *live->depth_maps);
+    for (size_t a = 0; live->depth_maps && a < scene->asset_view_count; a++)
+        live->depth_maps[a].asset = &scene->asset_views[a];
+    pb_result r = live->subdivs && live->depth_maps
+                      ? PB_OK
+                      : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     for (size_t s = 0; r == PB_OK && s < scene->subdiv_count; s++)
-        r = build_subdiv(live, &scene->subdivs[s], &live->subdivs[s], err);
+        r = build_subdiv(live, s, &live->subdivs[s], err);
     if (r == PB_OK)
         r = pb_live_render_depth_maps(live, opt.thread_count, err);
     if (r != PB_OK) {

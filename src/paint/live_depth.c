@@ -1,6 +1,9 @@
-/* Occlusion for live paint: a depth map per pose-view pair, rendered by the
- * micropolygon rasteriser from the pose's limit surface, and a
- * percentage-closer visibility test against it.
+/* Occlusion for live paint: a depth map per view of the asset, rendered by
+ * the micropolygon rasteriser from the limit surface of every subdiv in the
+ * pose, and a percentage-closer visibility test against it.  One map for all
+ * subdivs is what makes the teeth behind the lips receive none of the lips'
+ * paint; the pairs of every subdiv in the view share it, so the maps cost
+ * one rasterisation of the asset per view whatever the subdiv count.
  *
  * Why a receiver plane: with a plain PCF test, the taps around a point on a
  * tilted surface see the surface itself nearer or farther than the point's
@@ -29,24 +32,25 @@
 /* Texels a PCF box of the largest filter (31) touches along one axis. */
 #define PB_LIVE_MAX_TAPS 33
 
-pb_result pb_live_render_depth(pb_live_pair *pair, uint32_t supersample, pb_error *err)
+pb_result pb_live_render_depth(const pb_scene *scene, pb_live_depth_map *map, uint32_t supersample,
+                               pb_error *err)
 {
-    const pb_scene_view *view = pair->view;
+    const pb_scene_view *view = map->asset->view;
     uint64_t w = (uint64_t)view->width * supersample, h = (uint64_t)view->height * supersample;
     if (w > PB_LIVE_MAX_DEPTH_SIDE || h > PB_LIVE_MAX_DEPTH_SIDE)
         return pb_error_set(err, PB_ERR_LIMIT, NULL, 0,
                             "view '%s': a %llux%llu depth map is over the %u-pixel limit",
                             view->name, (unsigned long long)w, (unsigned long long)h,
                             PB_LIVE_MAX_DEPTH_SIDE);
-    pair->depth = pb_calloc_array((size_t)w * (size_t)h, sizeof(float));
-    if (!pair->depth)
+    map->depth = pb_calloc_array((size_t)w * (size_t)h, sizeof(float));
+    if (!map->depth)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory for a depth map");
-    pair->depth_width = (uint32_t)w;
-    pair->depth_height = (uint32_t)h;
+    map->depth_width = (uint32_t)w;
+    map->depth_height = (uint32_t)h;
     pb_raster_target target = {0};
-    target.width = pair->depth_width;
-    target.height = pair->depth_height;
-    target.depth = pair->depth;
+    target.width = map->depth_width;
+    target.height = map->depth_height;
+    target.depth = map->depth;
     target.perspective = view->camera.projection == PB_PROJECTION_PERSPECTIVE;
     /* Closes T-junction slivers (about h^2 / (8 R) wide, h = 2 px, R the
      * curvature radius in pixels) for R down to ~5 px; silhouettes grow by a
@@ -59,44 +63,63 @@ pb_result pb_live_render_depth(pb_live_pair *pair, uint32_t supersample, pb_erro
      * any useful bias, and it is four times fewer triangles than one pixel. */
     options.mp_size = 2.0;
     options.max_rate = 512;
-    return pb_raster_subdiv(pair->surface, &view->camera, &target, &options, err);
+    for (size_t s = 0; s < scene->subdiv_count; s++) {
+        size_t pose = map->asset->pose_of_subdiv[s];
+        if (pose == SIZE_MAX)
+            continue;
+        pb_result r = pb_raster_subdiv(scene->subdivs[s].poses[pose].subdiv, &view->camera, &target,
+                                       &options, err);
+        if (r != PB_OK)
+            return r;
+    }
+    return PB_OK;
 }
 
 typedef struct depth_job {
-    pb_live_pair **pairs;
+    const pb_scene *scene;
+    pb_live_depth_map **maps;
     uint32_t supersample;
 } depth_job;
 
-static pb_result render_pair(void *ctx, unsigned worker, size_t i, pb_error *err)
+static pb_result render_map(void *ctx, unsigned worker, size_t i, pb_error *err)
 {
     (void)worker;
     const depth_job *job = ctx;
-    return pb_live_render_depth(job->pairs[i], job->supersample, err);
+    return pb_live_render_depth(job->scene, job->maps[i], job->supersample, err);
 }
 
 pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err)
 {
-    size_t total = 0;
-    for (size_t s = 0; s < live->subdiv_count; s++)
-        total += live->subdivs[s].pair_count;
-    pb_live_pair **pairs = pb_calloc_array(total ? total : 1, sizeof(pb_live_pair *));
-    if (!pairs)
+    pb_live_depth_map **maps =
+        pb_calloc_array(live->depth_map_count ? live->depth_map_count : 1, sizeof *maps);
+    if (!maps)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-    size_t count = 0;
     for (size_t s = 0; s < live->subdiv_count; s++)
         for (size_t p = 0; p < live->subdivs[s].pair_count; p++)
             if (live->subdivs[s].pairs[p].paints)
-                pairs[count++] = &live->subdivs[s].pairs[p];
+                live->depth_maps[live->subdivs[s].pairs[p].asset].paints = 1;
+    size_t count = 0;
+    for (size_t a = 0; a < live->depth_map_count; a++)
+        if (live->depth_maps[a].paints)
+            maps[count++] = &live->depth_maps[a];
 
-    depth_job job = {pairs, live->supersample};
+    depth_job job = {live->scene, maps, live->supersample};
     pb_parallel pool = {0};
     pool.count = count;
     pool.thread_count = thread_count;
-    pool.job = render_pair;
+    pool.job = render_map;
     pool.ctx = &job;
     pool.name = "depth maps";
     pb_result r = pb_parallel_run(&pool, NULL, err);
-    free(pairs);
+    free(maps);
+    for (size_t s = 0; r == PB_OK && s < live->subdiv_count; s++)
+        for (size_t p = 0; p < live->subdivs[s].pair_count; p++) {
+            pb_live_pair *pair = &live->subdivs[s].pairs[p];
+            const pb_live_depth_map *map = &live->depth_maps[pair->asset];
+            pair->depth = map->depth;
+            pair->depth_width = map->depth_width;
+            pair->depth_height = map->depth_height;
+        }
     return r;
 }
 

@@ -19,7 +19,9 @@ typedef struct pb_live_pair {
     const pb_scene_view *view; /* borrowed from the scene */
     const pb_subdiv *surface;  /* the pose's surface, borrowed */
     int paints;                /* paints at least one variable: has a depth map */
-    float *depth;              /* depth_width * depth_height, row 0 at the top */
+    size_t asset;              /* index of its asset view (pb_live.depth_maps) */
+    const float *depth; /* borrowed from its asset view's map: depth_width * depth_height, row 0
+                         * at the top */
     uint32_t depth_width, depth_height;
 } pb_live_pair;
 
@@ -52,6 +54,16 @@ typedef struct pb_live_subdiv {
     size_t *var_pairs;
 } pb_live_subdiv;
 
+/* The depth map of one view of the asset: every subdiv that has the pose is
+ * rasterised into it, so any subdiv hides any other (scene.h,
+ * pb_scene_asset_view).  Pairs of every subdiv in that view share it. */
+typedef struct pb_live_depth_map {
+    const pb_scene_asset_view *asset; /* borrowed from the scene */
+    int paints;                       /* some member pair paints: the map is rendered */
+    float *depth;
+    uint32_t depth_width, depth_height;
+} pb_live_depth_map;
+
 typedef struct pb_live {
     const pb_scene *scene;
     uint32_t supersample;
@@ -62,6 +74,8 @@ typedef struct pb_live {
     pb_composite composite;
     size_t subdiv_count;
     pb_live_subdiv *subdivs;
+    size_t depth_map_count; /* scene->asset_view_count */
+    pb_live_depth_map *depth_maps;
     size_t max_poses; /* over subdivs */
     size_t max_pairs;
 } pb_live;
@@ -71,12 +85,15 @@ typedef struct pb_live {
 pb_result pb_live_corners_build(pb_live_subdiv *ls, pb_error *err);
 void pb_live_corners_free(pb_live_corners *c);
 
-/* Renders pair->depth (allocating it) from pair->surface through the view's
- * camera at (width*s) x (height*s). */
-pb_result pb_live_render_depth(pb_live_pair *pair, uint32_t supersample, pb_error *err);
+/* Renders map->depth (allocating it) from the pose's surface of every
+ * subdiv of the scene that has the pose, through the view's camera at
+ * (width*s) x (height*s). */
+pb_result pb_live_render_depth(const pb_scene *scene, pb_live_depth_map *map, uint32_t supersample,
+                               pb_error *err);
 
-/* Renders the depth maps of every pair that paints, on `thread_count`
- * threads (the maps do not depend on the count). */
+/* Renders the depth maps of every asset view some pair paints in, on
+ * `thread_count` threads (the maps do not depend on the count), and points
+ * each pair at its map. */
 pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err);
 
 /* Percentage-closer visibility (0..1) of a point projecting to view pixel

@@ -206,13 +206,25 @@ static pb_result load_scene(const load_ctx *c, pb_scene *scene)
             return lwrap(c, &inner, where);
         for (size_t p = 0; p < sub->pose_count; p++) {
             pb_scene_pose *pose = &sub->poses[p];
-            snprintf(where, sizeof where, "subdivs[%zu].poses[%zu].mesh", s, p);
+            if (scene->version == 1)
+                snprintf(where, sizeof where, "subdivs[%zu].poses[%zu].mesh", s, p);
+            else if (strcmp(pose->mesh_path, sub->mesh_path) != 0)
+                snprintf(where, sizeof where, "poses[%zu].meshes.%s", p, sub->name);
             r = load_pose(c, sub, pose, where);
             if (r != PB_OK)
                 return r;
             for (size_t v = 0; v < pose->view_count; v++) {
-                snprintf(where, sizeof where, "subdivs[%zu].poses[%zu].views[%zu]", s, p, v);
-                r = load_view(c, scene, &pose->views[v], where);
+                pb_scene_view *view = &pose->views[v];
+                if (view->paint_owner) { /* loaded with its owner, an earlier subdiv's */
+                    view->width = view->paint_owner->width;
+                    view->height = view->paint_owner->height;
+                    continue;
+                }
+                if (scene->version == 1)
+                    snprintf(where, sizeof where, "subdivs[%zu].poses[%zu].views[%zu]", s, p, v);
+                else
+                    snprintf(where, sizeof where, "poses[%zu].views[%zu]", p, v);
+                r = load_view(c, scene, view, where);
                 if (r != PB_OK)
                     return r;
             }
@@ -268,6 +280,8 @@ pb_result pb_scene_read(const char *path, const pb_scene_read_options *options,
             c.mesh_options.diagnostics = options->diagnostics;
         r = load_scene(&c, scene);
     }
+    if (r == PB_OK)
+        r = pb_scene_build_asset_views(scene, err);
     if (r != PB_OK) {
         pb_scene_destroy(scene);
         return r;
@@ -276,8 +290,12 @@ pb_result pb_scene_read(const char *path, const pb_scene_read_options *options,
     return PB_OK;
 }
 
-static void destroy_view(pb_scene_view *view, size_t variable_count)
+void pb_scene_destroy_view(pb_scene_view *view, size_t variable_count)
 {
+    if (view->paint_owner) {
+        free(view->name);
+        return;
+    }
     for (size_t i = 0; i < variable_count; i++) {
         if (view->paint)
             pb_image_destroy(view->paint[i]);
@@ -300,12 +318,13 @@ void pb_scene_destroy(pb_scene *scene)
 {
     if (scene == NULL)
         return;
+    pb_scene_free_asset_views(scene);
     for (size_t s = 0; s < scene->subdiv_count; s++) {
         pb_scene_subdiv *sub = &scene->subdivs[s];
         for (size_t p = 0; p < sub->pose_count; p++) {
             pb_scene_pose *pose = &sub->poses[p];
             for (size_t v = 0; v < pose->view_count; v++)
-                destroy_view(&pose->views[v], scene->variable_count);
+                pb_scene_destroy_view(&pose->views[v], scene->variable_count);
             free(pose->views);
             pb_subdiv_destroy(pose->subdiv);
             free(pose->name);

@@ -17,4 +17,14 @@ pb_result pb_scene_parse_json(const char *file, const char *text, size_t text_si
 /* `base_dir` + `written` unless `written` is absolute; malloc'd, NULL on no memory. */
 char *pb_scene_resolve_path(const char *base_dir, const char *written);
 
+/* Frees what a view holds (not the view itself); a view whose paint_owner
+ * is set frees only its name. */
+void pb_scene_destroy_view(pb_scene_view *view, size_t variable_count);
+
+/* Fills scene->asset_views from the loaded subdivs (scene_assets.c);
+ * errors name the scene file and the JSON path of a member view whose camera
+ * or size differs from its asset view's first member. */
+pb_result pb_scene_build_asset_views(pb_scene *scene, pb_error *err);
+void pb_scene_free_asset_views(pb_scene *scene);
+
 #endif

@@ -10,7 +10,7 @@
  * read.  Strictness is the point: a typo in a key is an error, not a silently
  * ignored setting.
  */
-#include "scene_internal.h"
+#include "scene_json_internal.h"
 
 #include "core/checked.h"
 #include "core/json.h"
@@ -22,12 +22,7 @@
 
 enum { PB_SCENE_MAX_NAME = 128, PB_SCENE_MAX_IMAGE_SIZE = 65536 };
 
-typedef struct jctx {
-    pb_json j; /* file, error, path */
-    const char *base_dir;
-} jctx;
-
-static pb_result no_memory(jctx *c)
+pb_result pb_scene_json_no_memory(jctx *c)
 {
     return pb_json_fail(&c->j, PB_ERR_NO_MEMORY, "out of memory");
 }
@@ -58,7 +53,7 @@ static pb_result get_uint(jctx *c, const cJSON *obj, const char *key, int requir
 
 /* Names are used on command lines and in file names of baked textures:
  * 1..128 characters from [A-Za-z0-9_.-], not starting with '.' or '-'. */
-static pb_result get_name(jctx *c, const cJSON *obj, char **out)
+pb_result pb_scene_json_name(jctx *c, const cJSON *obj, char **out)
 {
     const char *s;
     pb_result r = pb_json_string(&c->j, obj, "name", 1, &s);
@@ -78,12 +73,12 @@ static pb_result get_name(jctx *c, const cJSON *obj, char **out)
                 "'%s': names use only letters, digits, '_', '.' and '-' (not first)", s);
     }
     *out = pb_json_strdup(s);
-    return *out ? PB_OK : no_memory(c);
+    return *out ? PB_OK : pb_scene_json_no_memory(c);
 }
 
 /* A file path member: stored as written and resolved. */
-static pb_result get_path(jctx *c, const cJSON *obj, const char *key, int required,
-                          char **out_written, char **out_resolved)
+pb_result pb_scene_json_path(jctx *c, const cJSON *obj, const char *key, int required,
+                             char **out_written, char **out_resolved)
 {
     const char *s;
     pb_result r = pb_json_string(&c->j, obj, key, required, &s);
@@ -93,7 +88,7 @@ static pb_result get_path(jctx *c, const cJSON *obj, const char *key, int requir
         return pb_json_fail_at(&c->j, key, PB_ERR_INVALID_INPUT, "must not be empty");
     *out_written = pb_json_strdup(s);
     *out_resolved = pb_scene_resolve_path(c->base_dir, s);
-    return *out_written && *out_resolved ? PB_OK : no_memory(c);
+    return *out_written && *out_resolved ? PB_OK : pb_scene_json_no_memory(c);
 }
 
 char *pb_scene_resolve_path(const char *base_dir, const char *written)
@@ -114,12 +109,10 @@ char *pb_scene_resolve_path(const char *base_dir, const char *written)
  * Every element struct starts with its `char *name` (pb_scene_variable,
  * _subdiv, _pose, _view all do).  *out_count counts the elements begun, so a
  * failure leaves a destroyable prefix. */
-typedef pb_result (*element_fn)(jctx *c, const cJSON *v, void *element, const void *user);
-
-static pb_result parse_named_array(jctx *c, const cJSON *obj, const char *key, size_t min_count,
-                                   const char *what, const char *scope, size_t elem_size,
-                                   void **out_elements, size_t *out_count, element_fn fn,
-                                   const void *user)
+pb_result pb_scene_json_named_array(jctx *c, const cJSON *obj, const char *key, size_t min_count,
+                                    const char *what, const char *scope, size_t elem_size,
+                                    void **out_elements, size_t *out_count, element_fn fn,
+                                    const void *user)
 {
     const cJSON *arr;
     pb_result r = pb_json_array(&c->j, obj, key, 1, &arr, NULL);
@@ -131,7 +124,7 @@ static pb_result parse_named_array(jctx *c, const cJSON *obj, const char *key, s
     char *elements = pb_calloc_array(n, elem_size);
     *out_elements = elements;
     if (elements == NULL)
-        return no_memory(c);
+        return pb_scene_json_no_memory(c);
     size_t old = pb_json_push_key(&c->j, key);
     size_t i = 0;
     for (const cJSON *e = arr->child; e != NULL && r == PB_OK; e = e->next, i++) {
@@ -159,7 +152,7 @@ static pb_result parse_variable(jctx *c, const cJSON *v, void *element, const vo
     static const char *const keys[] = {"name", "channels", "default", "colorspace", NULL};
     pb_result r = pb_json_check_object(&c->j, v, keys);
     if (r == PB_OK)
-        r = get_name(c, v, &var->name);
+        r = pb_scene_json_name(c, v, &var->name);
     if (r == PB_OK)
         r = get_uint(c, v, "channels", 1, 1, PB_SCENE_MAX_CHANNELS, &var->channels, NULL);
     if (r == PB_OK)
@@ -400,14 +393,14 @@ static pb_result place_camera(jctx *c, const cJSON *v, pb_projection projection,
 
 /* ---- views, poses, subdivs ----------------------------------------------- */
 
-static pb_result parse_view(jctx *c, const cJSON *v, void *element, const void *user)
+pb_result pb_scene_json_view(jctx *c, const cJSON *v, void *element, const void *user)
 {
     const pb_scene *scene = user;
     pb_scene_view *view = element;
     static const char *const keys[] = {"name", "width", "height", "camera", "paint", NULL};
     pb_result r = pb_json_check_object(&c->j, v, keys);
     if (r == PB_OK)
-        r = get_name(c, v, &view->name);
+        r = pb_scene_json_name(c, v, &view->name);
     int has_w = 0, has_h = 0;
     if (r == PB_OK)
         r = get_uint(c, v, "width", 0, 1, PB_SCENE_MAX_IMAGE_SIZE, &view->width, &has_w);
@@ -436,7 +429,7 @@ static pb_result parse_view(jctx *c, const cJSON *v, void *element, const void *
     view->paint_paths = pb_calloc_array(nv, sizeof *view->paint_paths);
     if (!view->paint || !view->paint_mips || !view->paint_has_alpha || !view->paint_files ||
         !view->paint_paths)
-        return no_memory(c);
+        return pb_scene_json_no_memory(c);
 
     const cJSON *paint = member(v, "paint");
     size_t painted = 0;
@@ -469,7 +462,8 @@ static pb_result parse_view(jctx *c, const cJSON *v, void *element, const void *
                                     list);
                 break;
             }
-            r = get_path(c, paint, m->string, 1, &view->paint_files[vi], &view->paint_paths[vi]);
+            r = pb_scene_json_path(c, paint, m->string, 1, &view->paint_files[vi],
+                                   &view->paint_paths[vi]);
             painted++;
         }
         pb_json_pop(&c->j, old);
@@ -495,40 +489,81 @@ static pb_result parse_pose(jctx *c, const cJSON *v, void *element, const void *
     static const char *const keys[] = {"name", "mesh", "views", NULL};
     pb_result r = pb_json_check_object(&c->j, v, keys);
     if (r == PB_OK)
-        r = get_name(c, v, &pose->name);
+        r = pb_scene_json_name(c, v, &pose->name);
     if (r == PB_OK)
-        r = get_path(c, v, "mesh", 0, &pose->mesh_file, &pose->mesh_path);
+        r = pb_scene_json_path(c, v, "mesh", 0, &pose->mesh_file, &pose->mesh_path);
     if (r != PB_OK)
         return r;
     if (pose->mesh_file == NULL) {
         pose->mesh_file = pb_json_strdup(sub->mesh_file);
         pose->mesh_path = pb_json_strdup(sub->mesh_path);
         if (!pose->mesh_file || !pose->mesh_path)
-            return no_memory(c);
+            return pb_scene_json_no_memory(c);
     }
     void *views = NULL;
-    r = parse_named_array(c, v, "views", 0, "view", " in this pose", sizeof *pose->views, &views,
-                          &pose->view_count, parse_view, pu->scene);
+    r = pb_scene_json_named_array(c, v, "views", 0, "view", " in this pose", sizeof *pose->views,
+                                  &views, &pose->view_count, pb_scene_json_view, pu->scene);
     pose->views = views;
+    return r;
+}
+
+/* "occluder_only": an optional boolean, 0 when absent. */
+pb_result pb_scene_json_occluder_only(jctx *c, const cJSON *v, int *out)
+{
+    const cJSON *m = member(v, "occluder_only");
+    *out = 0;
+    if (m == NULL)
+        return PB_OK;
+    if (!cJSON_IsBool(m))
+        return pb_json_fail_at(&c->j, "occluder_only", PB_ERR_INVALID_INPUT,
+                               "must be true or false, got %s", pb_json_type_name(m));
+    *out = cJSON_IsTrue(m) ? 1 : 0;
+    return PB_OK;
+}
+
+/* An occluder receives no paint: a paint image in one of its views is a
+ * mistake (the paint would be thrown away), so it is refused. */
+static pb_result pb_scene_json_refuse_occluder_paint(jctx *c, const pb_scene_subdiv *sub)
+{
+    for (size_t p = 0; p < sub->pose_count; p++)
+        for (size_t w = 0; w < sub->poses[p].view_count; w++)
+            for (size_t i = 0; i < c->variable_count; i++)
+                if (sub->poses[p].views[w].paint_files[i]) {
+                    char key[96];
+                    snprintf(key, sizeof key, "poses[%zu].views[%zu].paint", p, w);
+                    return pb_json_fail_at(&c->j, key, PB_ERR_INVALID_INPUT,
+                                           "subdiv '%s' is occluder_only and receives no paint",
+                                           sub->name);
+                }
+    return PB_OK;
+}
+
+pb_result pb_scene_json_subdiv_surface(jctx *c, const cJSON *v, pb_scene_subdiv *sub)
+{
+    pb_result r = pb_scene_json_name(c, v, &sub->name);
+    if (r == PB_OK)
+        r = pb_scene_json_path(c, v, "mesh", 1, &sub->mesh_file, &sub->mesh_path);
+    if (r == PB_OK)
+        r = pb_scene_json_occluder_only(c, v, &sub->occluder_only);
     return r;
 }
 
 static pb_result parse_subdiv(jctx *c, const cJSON *v, void *element, const void *user)
 {
     pb_scene_subdiv *sub = element;
-    static const char *const keys[] = {"name", "mesh", "poses", NULL};
+    static const char *const keys[] = {"name", "mesh", "poses", "occluder_only", NULL};
     pb_result r = pb_json_check_object(&c->j, v, keys);
     if (r == PB_OK)
-        r = get_name(c, v, &sub->name);
-    if (r == PB_OK)
-        r = get_path(c, v, "mesh", 1, &sub->mesh_file, &sub->mesh_path);
+        r = pb_scene_json_subdiv_surface(c, v, sub);
     if (r != PB_OK)
         return r;
     pose_user pu = {user, sub};
     void *poses = NULL;
-    r = parse_named_array(c, v, "poses", 1, "pose", " in this subdiv", sizeof *sub->poses, &poses,
-                          &sub->pose_count, parse_pose, &pu);
+    r = pb_scene_json_named_array(c, v, "poses", 1, "pose", " in this subdiv", sizeof *sub->poses,
+                                  &poses, &sub->pose_count, parse_pose, &pu);
     sub->poses = poses;
+    if (r == PB_OK && sub->occluder_only)
+        r = pb_scene_json_refuse_occluder_paint(c, sub);
     return r;
 }
 
@@ -618,18 +653,22 @@ static pb_result parse_root(jctx *c, const cJSON *root, pb_scene *scene)
     if (!cJSON_IsNumber(ver))
         return pb_json_fail_at(&c->j, "paintbake", PB_ERR_INVALID_INPUT, "must be a number, got %s",
                                pb_json_type_name(ver));
-    if (ver->valuedouble != (double)PB_SCENE_VERSION)
-        return pb_json_fail_at(&c->j, "paintbake", PB_ERR_VERSION,
-                               "unsupported scene version %.17g (this build reads version %d)",
-                               ver->valuedouble, PB_SCENE_VERSION);
-    static const char *const keys[] = {"paintbake", "variables", "subdivs", "options", NULL};
-    pb_result r = pb_json_check_object(&c->j, root, keys);
+    if (ver->valuedouble != 1.0 && ver->valuedouble != 2.0)
+        return pb_json_fail_at(
+            &c->j, "paintbake", PB_ERR_VERSION,
+            "unsupported scene version %.17g (this build reads versions 1 and %d)",
+            ver->valuedouble, PB_SCENE_VERSION);
+    scene->version = ver->valuedouble == 2.0 ? 2 : 1;
+    static const char *const keys_v1[] = {"paintbake", "variables", "subdivs", "options", NULL};
+    static const char *const keys_v2[] = {"paintbake", "variables", "subdivs",
+                                          "poses",     "options",   NULL};
+    pb_result r = pb_json_check_object(&c->j, root, scene->version == 2 ? keys_v2 : keys_v1);
     if (r != PB_OK)
         return r;
 
     void *elements = NULL;
-    r = parse_named_array(c, root, "variables", 1, "variable", "", sizeof *scene->variables,
-                          &elements, &scene->variable_count, parse_variable, NULL);
+    r = pb_scene_json_named_array(c, root, "variables", 1, "variable", "", sizeof *scene->variables,
+                                  &elements, &scene->variable_count, parse_variable, NULL);
     scene->variables = elements;
     if (r != PB_OK)
         return r;
@@ -650,10 +689,14 @@ static pb_result parse_root(jctx *c, const cJSON *root, pb_scene *scene)
             return r;
     }
 
+    c->variable_count = scene->variable_count;
     elements = NULL;
-    r = parse_named_array(c, root, "subdivs", 1, "subdiv", "", sizeof *scene->subdivs, &elements,
-                          &scene->subdiv_count, parse_subdiv, scene);
+    r = pb_scene_json_named_array(
+        c, root, "subdivs", 1, "subdiv", "", sizeof *scene->subdivs, &elements,
+        &scene->subdiv_count, scene->version == 2 ? pb_scene_parse_subdiv_v2 : parse_subdiv, scene);
     scene->subdivs = elements;
+    if (r == PB_OK && scene->version == 2)
+        r = pb_scene_parse_poses_v2(c, root, scene);
     return r;
 }
 
@@ -663,6 +706,7 @@ pb_result pb_scene_parse_json(const char *file, const char *text, size_t text_si
     jctx c;
     pb_json_init(&c.j, file, PB_JSON_MUST_BE, err);
     c.base_dir = base_dir;
+    c.variable_count = 0;
     cJSON *root = NULL;
     pb_result r = pb_json_parse(&c.j, text, text_size, 1, &root);
     if (r != PB_OK)

@@ -8,3 +8,6 @@ pb_add_test_program(paint_cli test_eval_cli.c)
 target_compile_definitions(paint_cli PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
 add_dependencies(paint_cli paintbake_cli)
 pb_add_cases(paint_cli ${CMAKE_CURRENT_SOURCE_DIR}/test_eval_cli.c)
+
+pb_add_test_program(paint_occlusion_multi test_occlusion_multi.c)
+pb_add_cases(paint_occlusion_multi ${CMAKE_CURRENT_SOURCE_DIR}/test_occlusion_multi.c)

@@ -334,7 +334,7 @@ PB_TEST(errors_write_nothing)
         {"--subdiv grid --var Kd --live --view front", 1, "no variable named 'Kd'"},
         {"--subdiv grid --var Kd --baked bake --view front", 1, "no variable named 'Kd'"},
         {"--subdiv grid --var Cs --live --pose nope --view front", 1, "no pose named 'nope'"},
-        {"--subdiv grid --var Cs --live --view back", 1, "has no view named 'back'"},
+        {"--subdiv grid --var Cs --live --view back", 1, "has a view named 'back'"},
         {"--subdiv grid --var Cs --live --view front --mesh bad.obj", 1,
          "bad.obj: --mesh does not have the topology of subdiv 'grid'"},
         {"--subdiv grid --var Cs --live --view front --mesh missing.obj", 1, "missing.obj"},

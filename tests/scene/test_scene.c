@@ -556,9 +556,10 @@ PB_TEST(error_missing_key)
 
 PB_TEST(error_version)
 {
-    expect_error("\"paintbake\": 1,", "\"paintbake\": 2, \"newkey\": 0,", NULL, NULL,
+    expect_error("\"paintbake\": 1,", "\"paintbake\": 3, \"newkey\": 0,", NULL, NULL,
                  PB_ERR_VERSION,
-                 "scene.json: paintbake: unsupported scene version 2 (this build reads version 1)");
+                 "scene.json: paintbake: unsupported scene version 3 (this build reads versions 1 "
+                 "and 2)");
 }
 
 PB_TEST(error_missing_version)

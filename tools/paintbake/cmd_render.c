@@ -257,6 +257,70 @@ static pb_result load_geometry(const render_cli *o, const pb_scene_subdiv *sd,
     return r;
 }
 
+/* --view with --pose: the view of that pose. */
+static pb_result find_view_in_pose(const render_cli *o, const pb_scene_subdiv *sd,
+                                   const pb_scene_pose *pose, const pb_scene_view **out_view,
+                                   pb_error *err)
+{
+    for (size_t v = 0; v < pose->view_count; v++)
+        if (strcmp(pose->views[v].name, o->view_name) == 0) {
+            *out_view = &pose->views[v];
+            return PB_OK;
+        }
+    char names[256];
+    return pb_error_set(
+        err, PB_ERR_NOT_FOUND, NULL, 0,
+        "pose '%s' of subdiv '%s' has no view named '%s' (it has: %s)", pose->name, sd->name,
+        o->view_name,
+        pb_name_list(names, sizeof names, pose->views, pose->view_count, sizeof *pose->views, 0));
+}
+
+/* --view without --pose: the one pose that has the view (with --mesh the
+ * first, as the mesh replaces the pose's positions anyway); several poses
+ * having it is an error naming them, so a preview never silently shows
+ * another pose than the painter meant. */
+static pb_result find_view_in_any_pose(const render_cli *o, const pb_scene_subdiv *sd,
+                                       const pb_scene_pose **out_pose,
+                                       const pb_scene_view **out_view, pb_error *err)
+{
+    char having[512] = "";
+    size_t used = 0, found = 0;
+    for (size_t p = 0; p < sd->pose_count; p++)
+        for (size_t v = 0; v < sd->poses[p].view_count; v++) {
+            if (strcmp(sd->poses[p].views[v].name, o->view_name) != 0)
+                continue;
+            if (found++ == 0) {
+                *out_pose = &sd->poses[p];
+                *out_view = &sd->poses[p].views[v];
+            }
+            int n = snprintf(having + used, sizeof having - used, "%s'%s'", used ? ", " : "",
+                             sd->poses[p].name);
+            if (n > 0 && (size_t)n < sizeof having - used)
+                used += (size_t)n;
+        }
+    if (found == 1 || (found > 1 && o->mesh_path))
+        return PB_OK;
+    *out_view = NULL;
+    if (found > 1)
+        return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
+                            "view '%s' is in several poses of subdiv '%s' (%s): give --pose NAME",
+                            o->view_name, sd->name, having);
+    for (size_t p = 0; p < sd->pose_count; p++) {
+        char names[256];
+        int n = snprintf(having + used, sizeof having - used, "%spose '%s' has: %s",
+                         used ? "; " : "", sd->poses[p].name,
+                         sd->poses[p].view_count
+                             ? pb_name_list(names, sizeof names, sd->poses[p].views,
+                                            sd->poses[p].view_count, sizeof *sd->poses[p].views, 0)
+                             : "no views");
+        if (n > 0 && (size_t)n < sizeof having - used)
+            used += (size_t)n;
+    }
+    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
+                        "no pose of subdiv '%s' has a view named '%s' (%s)", sd->name, o->view_name,
+                        having);
+}
+
 /* Finds the pose to draw and the view to look through (NULL with --camera). */
 static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
                                 const pb_scene_pose **out_pose, const pb_scene_view **out_view,
@@ -278,24 +342,9 @@ static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
     }
     if (!o->view_name)
         return PB_OK;
-    /* With --mesh the view may be in any pose: the first that has it. */
-    size_t first = (size_t)(*out_pose - sd->poses),
-           last = o->mesh_path ? sd->pose_count : first + 1;
-    for (size_t p = first; p < last; p++)
-        for (size_t v = 0; v < sd->poses[p].view_count; v++)
-            if (strcmp(sd->poses[p].views[v].name, o->view_name) == 0) {
-                *out_view = &sd->poses[p].views[v];
-                return PB_OK;
-            }
-    if (o->mesh_path)
-        return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
-                            "no pose of subdiv '%s' has a view named '%s'", sd->name, o->view_name);
-    char names[256];
-    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
-                        "pose '%s' of subdiv '%s' has no view named '%s' (it has: %s)",
-                        (*out_pose)->name, sd->name, o->view_name,
-                        pb_name_list(names, sizeof names, (*out_pose)->views,
-                                     (*out_pose)->view_count, sizeof *(*out_pose)->views, 0));
+    if (o->pose_name)
+        return find_view_in_pose(o, sd, *out_pose, out_view, err);
+    return find_view_in_any_pose(o, sd, out_pose, out_view, err);
 }
 
 static pb_scene *read_scene(const render_cli *o, pb_error *err)
