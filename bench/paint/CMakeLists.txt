@@ -4,3 +4,9 @@
 add_executable(bench_paint bench_paint.c)
 target_compile_options(bench_paint PRIVATE ${PB_WARNINGS})
 target_link_libraries(bench_paint PRIVATE pb_bench_common paintbake::paintbake Threads::Threads m)
+
+# bench_paint_assets: depth maps and per-point shading cost of an asset cut
+# into 1, 4 and 16 subdivs (BENCHMARKS.md, "Assets: occlusion across subdivs").
+add_executable(bench_paint_assets bench_assets.c)
+target_compile_options(bench_paint_assets PRIVATE ${PB_WARNINGS})
+target_link_libraries(bench_paint_assets PRIVATE pb_bench_common paintbake::paintbake m)
