@@ -11,3 +11,8 @@ pb_add_cases(paint_cli ${CMAKE_CURRENT_SOURCE_DIR}/test_eval_cli.c)
 
 pb_add_test_program(paint_occlusion_multi test_occlusion_multi.c)
 pb_add_cases(paint_occlusion_multi ${CMAKE_CURRENT_SOURCE_DIR}/test_occlusion_multi.c)
+
+pb_add_test_program(paint_info_cli test_info_cli.c)
+target_compile_definitions(paint_info_cli PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(paint_info_cli paintbake_cli)
+pb_add_cases(paint_info_cli ${CMAKE_CURRENT_SOURCE_DIR}/test_info_cli.c)

@@ -5,6 +5,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "cli_util.h"
 #include "commands.h"
+#include "info_mesh.h"
 
 #include <paintbake/paintbake.h>
 #include <paintbake/sampler.h>
@@ -171,6 +172,9 @@ int cmd_info(int argc, char **argv)
     }
     if (!path)
         return cli_usage_error(&args, "no file given (usage: paintbake info FILE|OUT)");
+    int handled = 0, status = cli_info_asset(path, &handled); /* a mesh or a scene */
+    if (handled)
+        return status;
     struct stat st;
     size_t n = strlen(path);
     int is_bake = (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) ||

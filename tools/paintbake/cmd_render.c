@@ -21,6 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <time.h>
 
 static void print_help(FILE *out)
 {
@@ -67,7 +68,8 @@ static void print_help(FILE *out)
             "  -h, --help           print this help and exit\n"
             "\n"
             "Prints one summary line on standard output: quads drawn, points shaded, the\n"
-            "dicing rates and the time spent dicing, shading and rasterising.  Exit status:\n"
+            "dicing rates and the time spent dicing, shading and rasterising (with --live,\n"
+            "and building the depth maps).  Exit status:\n"
             "0 on success, 1 on bad input (scene, bake, names, mesh) or a failed write, 2 on\n"
             "a usage error.\n",
             PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
@@ -372,13 +374,21 @@ static pb_result make_shader(const render_cli *o, const pb_scene *scene, pb_samp
     return cli_open_baked_shader(o->baked_path, 0, 0, sampler, shader, err);
 }
 
-static void print_summary(const render_cli *o, const pb_render_stats *s)
+/* Wall-clock seconds, for the depth maps a live render builds first. */
+static double wall_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static void print_summary(const render_cli *o, const pb_render_stats *s, double depth_seconds)
 {
     uint64_t npot = s->quads_drawn - s->power_of_two_grids;
     printf("rendered %ux%u: %llu %s drawn (%llu culled, %llu back-facing, %llu %s), %llu "
            "%s shaded, "
            "rates %u..%u (%.0f%% of grids not a power of two), dice %.3f s, shade %.3f s, raster "
-           "%.3f s (thread-seconds), %.3f s on %u %s\n",
+           "%.3f s (thread-seconds), %.3f s on %u %s",
            (unsigned)o->options.width, (unsigned)o->options.height,
            (unsigned long long)s->quads_drawn, pb_plural(s->quads_drawn, "quad", "quads"),
            (unsigned long long)s->quads_culled, (unsigned long long)s->quads_backfacing,
@@ -388,6 +398,9 @@ static void print_summary(const render_cli *o, const pb_render_stats *s)
            s->quads_drawn ? 100.0 * (double)npot / (double)s->quads_drawn : 0.0, s->dice_seconds,
            s->shade_seconds, s->raster_seconds, s->wall_seconds, s->threads_used,
            pb_plural(s->threads_used, "thread", "threads"));
+    if (o->live) /* built before the render, on the same threads */
+        printf(", depth maps %.3f s", depth_seconds);
+    printf("\n");
 }
 
 int cmd_render(int argc, char **argv)
@@ -453,7 +466,9 @@ int cmd_render(int argc, char **argv)
         goto done;
     }
 
+    double depth_start = wall_seconds();
     r = make_shader(&o, scene, &sampler, &shader, &err);
+    double depth_seconds = wall_seconds() - depth_start;
     if (r == PB_OK && o.live) {
         subdiv = scene_subdiv;
         var = scene_var;
@@ -482,7 +497,7 @@ int cmd_render(int argc, char **argv)
         exit_code = cli_report_error(&err);
         goto done;
     }
-    print_summary(&o, &stats);
+    print_summary(&o, &stats, depth_seconds);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake render: cannot write the summary\n");
         exit_code = CLI_EXIT_FAILURE;

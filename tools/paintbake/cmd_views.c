@@ -16,6 +16,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "cli_util.h"
 #include "commands.h"
+#include "info_mesh.h"
 
 #include <paintbake/raster.h>
 
@@ -33,7 +34,7 @@
 
 static void print_help(FILE *out)
 {
-    fprintf(out, "usage: paintbake views SCENE.json -o DIR\n"
+    fprintf(out, "usage: paintbake views SCENE.json -o DIR [--strict]\n"
                  "\n"
                  "Renders every view of every pose of every subdiv in the scene, grey-shaded\n"
                  "(ambient + Lambert, lit from the camera) at the view's resolution, and writes\n"
@@ -42,6 +43,8 @@ static void print_help(FILE *out)
                  "\n"
                  "options:\n"
                  "  -o, --output DIR   the output directory (required)\n"
+                 "  --strict           a view that sees no quad of any subdiv is an error\n"
+                 "                     (exit 1, nothing written), not a warning\n"
                  "  -h, --help         print this help and exit\n"
                  "\n"
                  "Exit status: 0 on success, 1 when the scene cannot be read or an image cannot\n"
@@ -131,6 +134,7 @@ static pb_result render_view(const pb_scene_pose *pose, const pb_scene_view *vie
 int cmd_views(int argc, char **argv)
 {
     const char *scene_path = NULL, *dir = NULL;
+    int strict = 0;
     cli_args args;
     cli_args_init(&args, "views", argc, argv);
     while (cli_args_next(&args)) {
@@ -142,6 +146,8 @@ int cmd_views(int argc, char **argv)
             if (value && value[0] == '\0')
                 cli_usage_error(&args, "--output: empty directory name");
             dir = value;
+        } else if (cli_args_flag(&args, "--strict")) {
+            strict = 1;
         } else if (cli_args_positional(&args, "scene", &scene_path)) {
             /* taken, or a second one refused */
         } else {
@@ -164,6 +170,10 @@ int cmd_views(int argc, char **argv)
 
     int exit_code = CLI_EXIT_OK;
     char path[4096];
+    if (cli_warn_blind_views(scene_path, scene, strict) && strict) {
+        exit_code = CLI_EXIT_FAILURE; /* nothing written */
+        goto done;
+    }
     if (!make_dir(dir, &err)) {
         exit_code = cli_report_error(&err);
         goto done;
