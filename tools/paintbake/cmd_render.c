@@ -19,6 +19,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <time.h>
 
 static void print_help(FILE *out)
 {
@@ -65,7 +66,8 @@ static void print_help(FILE *out)
             "  -h, --help           print this help and exit\n"
             "\n"
             "Prints one summary line on standard output: quads drawn, points shaded, the\n"
-            "dicing rates and the time spent dicing, shading and rasterising.  Exit status:\n"
+            "dicing rates and the time spent dicing, shading and rasterising (with --live,\n"
+            "and building the depth maps).  Exit status:\n"
             "0 on success, 1 on bad input (scene, bake, names, mesh) or a failed write, 2 on\n"
             "a usage error.\n",
             PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
@@ -255,6 +257,70 @@ static pb_result load_geometry(const render_cli *o, const pb_scene_subdiv *sd,
     return r;
 }
 
+/* --view with --pose: the view of that pose. */
+static pb_result find_view_in_pose(const render_cli *o, const pb_scene_subdiv *sd,
+                                   const pb_scene_pose *pose, const pb_scene_view **out_view,
+                                   pb_error *err)
+{
+    for (size_t v = 0; v < pose->view_count; v++)
+        if (strcmp(pose->views[v].name, o->view_name) == 0) {
+            *out_view = &pose->views[v];
+            return PB_OK;
+        }
+    char names[256];
+    return pb_error_set(
+        err, PB_ERR_NOT_FOUND, NULL, 0,
+        "pose '%s' of subdiv '%s' has no view named '%s' (it has: %s)", pose->name, sd->name,
+        o->view_name,
+        cli_name_list(names, sizeof names, pose->views, pose->view_count, sizeof *pose->views, 0));
+}
+
+/* --view without --pose: the one pose that has the view (with --mesh the
+ * first, as the mesh replaces the pose's positions anyway); several poses
+ * having it is an error naming them, so a preview never silently shows
+ * another pose than the painter meant. */
+static pb_result find_view_in_any_pose(const render_cli *o, const pb_scene_subdiv *sd,
+                                       const pb_scene_pose **out_pose,
+                                       const pb_scene_view **out_view, pb_error *err)
+{
+    char having[512] = "";
+    size_t used = 0, found = 0;
+    for (size_t p = 0; p < sd->pose_count; p++)
+        for (size_t v = 0; v < sd->poses[p].view_count; v++) {
+            if (strcmp(sd->poses[p].views[v].name, o->view_name) != 0)
+                continue;
+            if (found++ == 0) {
+                *out_pose = &sd->poses[p];
+                *out_view = &sd->poses[p].views[v];
+            }
+            int n = snprintf(having + used, sizeof having - used, "%s'%s'", used ? ", " : "",
+                             sd->poses[p].name);
+            if (n > 0 && (size_t)n < sizeof having - used)
+                used += (size_t)n;
+        }
+    if (found == 1 || (found > 1 && o->mesh_path))
+        return PB_OK;
+    *out_view = NULL;
+    if (found > 1)
+        return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
+                            "view '%s' is in several poses of subdiv '%s' (%s): give --pose NAME",
+                            o->view_name, sd->name, having);
+    for (size_t p = 0; p < sd->pose_count; p++) {
+        char names[256];
+        int n = snprintf(having + used, sizeof having - used, "%spose '%s' has: %s",
+                         used ? "; " : "", sd->poses[p].name,
+                         sd->poses[p].view_count
+                             ? cli_name_list(names, sizeof names, sd->poses[p].views,
+                                             sd->poses[p].view_count, sizeof *sd->poses[p].views, 0)
+                             : "no views");
+        if (n > 0 && (size_t)n < sizeof having - used)
+            used += (size_t)n;
+    }
+    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
+                        "no pose of subdiv '%s' has a view named '%s' (%s)", sd->name, o->view_name,
+                        having);
+}
+
 /* Finds the pose to draw and the view to look through (NULL with --camera). */
 static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
                                 const pb_scene_pose **out_pose, const pb_scene_view **out_view,
@@ -277,24 +343,9 @@ static pb_result find_pose_view(const render_cli *o, const pb_scene_subdiv *sd,
     }
     if (!o->view_name)
         return PB_OK;
-    /* With --mesh the view may be in any pose: the first that has it. */
-    size_t first = (size_t)(*out_pose - sd->poses),
-           last = o->mesh_path ? sd->pose_count : first + 1;
-    for (size_t p = first; p < last; p++)
-        for (size_t v = 0; v < sd->poses[p].view_count; v++)
-            if (strcmp(sd->poses[p].views[v].name, o->view_name) == 0) {
-                *out_view = &sd->poses[p].views[v];
-                return PB_OK;
-            }
-    if (o->mesh_path)
-        return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
-                            "no pose of subdiv '%s' has a view named '%s'", sd->name, o->view_name);
-    char names[256];
-    return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
-                        "pose '%s' of subdiv '%s' has no view named '%s' (it has: %s)",
-                        (*out_pose)->name, sd->name, o->view_name,
-                        cli_name_list(names, sizeof names, (*out_pose)->views,
-                                      (*out_pose)->view_count, sizeof *(*out_pose)->views, 0));
+    if (o->pose_name)
+        return find_view_in_pose(o, sd, *out_pose, out_view, err);
+    return find_view_in_any_pose(o, sd, out_pose, out_view, err);
 }
 
 static pb_scene *read_scene(const render_cli *o, pb_error *err)
@@ -322,13 +373,21 @@ static pb_result make_shader(const render_cli *o, const pb_scene *scene, pb_samp
     return cli_open_baked_shader(o->baked_path, 0, 0, sampler, shader, err);
 }
 
-static void print_summary(const render_cli *o, const pb_render_stats *s)
+/* Wall-clock seconds, for the depth maps a live render builds first. */
+static double wall_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static void print_summary(const render_cli *o, const pb_render_stats *s, double depth_seconds)
 {
     uint64_t npot = s->quads_drawn - s->power_of_two_grids;
     printf("rendered %ux%u: %llu %s drawn (%llu culled, %llu back-facing, %llu %s), %llu "
            "%s shaded, "
            "rates %u..%u (%.0f%% of grids not a power of two), dice %.3f s, shade %.3f s, raster "
-           "%.3f s (thread-seconds), %.3f s on %u %s\n",
+           "%.3f s (thread-seconds), %.3f s on %u %s",
            (unsigned)o->options.width, (unsigned)o->options.height,
            (unsigned long long)s->quads_drawn, cli_plural(s->quads_drawn, "quad", "quads"),
            (unsigned long long)s->quads_culled, (unsigned long long)s->quads_backfacing,
@@ -338,6 +397,9 @@ static void print_summary(const render_cli *o, const pb_render_stats *s)
            s->quads_drawn ? 100.0 * (double)npot / (double)s->quads_drawn : 0.0, s->dice_seconds,
            s->shade_seconds, s->raster_seconds, s->wall_seconds, s->threads_used,
            cli_plural(s->threads_used, "thread", "threads"));
+    if (o->live) /* built before the render, on the same threads */
+        printf(", depth maps %.3f s", depth_seconds);
+    printf("\n");
 }
 
 int cmd_render(int argc, char **argv)
@@ -403,7 +465,9 @@ int cmd_render(int argc, char **argv)
         goto done;
     }
 
+    double depth_start = wall_seconds();
     r = make_shader(&o, scene, &sampler, &shader, &err);
+    double depth_seconds = wall_seconds() - depth_start;
     if (r == PB_OK && o.live) {
         subdiv = scene_subdiv;
         var = scene_var;
@@ -432,7 +496,7 @@ int cmd_render(int argc, char **argv)
         exit_code = cli_report_error(&err);
         goto done;
     }
-    print_summary(&o, &stats);
+    print_summary(&o, &stats, depth_seconds);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake render: cannot write the summary\n");
         exit_code = CLI_EXIT_FAILURE;
