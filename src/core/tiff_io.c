@@ -13,6 +13,7 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -117,15 +118,27 @@ static toff_t fd_size(thandle_t h)
     return fstat(st->fd, &sb) == 0 ? (toff_t)sb.st_size : 0;
 }
 
+/* Read handles map the file, as TIFFFdOpen's do: libtiff then reads
+ * directories and tiles from the mapping instead of allocating buffers the
+ * size a (possibly damaged) header claims. */
 static int fd_map(thandle_t h, void **base, toff_t *size)
 {
-    (void)h, (void)base, (void)size;
-    return 0; /* no mapping: libtiff reads through fd_read */
+    pb_tiff_state *st = h;
+    struct stat sb;
+    if (fstat(st->fd, &sb) != 0 || sb.st_size <= 0)
+        return 0;
+    void *p = mmap(NULL, (size_t)sb.st_size, PROT_READ, MAP_SHARED, st->fd, 0);
+    if (p == MAP_FAILED)
+        return 0;
+    *base = p;
+    *size = (toff_t)sb.st_size;
+    return 1;
 }
 
 static void fd_unmap(thandle_t h, void *base, toff_t size)
 {
-    (void)h, (void)base, (void)size;
+    (void)h;
+    munmap(base, (size_t)size);
 }
 
 TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *st,

@@ -241,7 +241,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
                             pb_tiff_message(&h->st));
     t->first_fd = -1; /* TIFFClose closes it */
     TIFF *tif = h->tif;
-    t->has_identity = fstat(TIFFFileno(tif), &t->identity) == 0;
+    t->has_identity = fstat(h->st.fd, &t->identity) == 0;
     if (!t->has_identity)
         atomic_store(&tr->no_more, true); /* one handle, then */
     /* libtiff drops a tag it had no memory for and goes on: say so first */
