@@ -10,8 +10,11 @@ source scripts/check-env.sh
 BUILD="${BUILD_ASAN:-build-asan}"
 
 pb_step "configure $BUILD (address,undefined)"
+# No Python module here: /usr/bin/python3 is not instrumented, so the ASan
+# runtime cannot come first in its process; the module's tests run in the
+# unit gate.
 cmake -S . -B "$BUILD" "${PB_CMAKE_COMMON[@]}" -DPB_WERROR=OFF -DPB_SANITIZE=address,undefined \
-      -DPB_BUILD_BENCH=OFF >/dev/null
+      -DPB_BUILD_BENCH=OFF -DPB_PYTHON=OFF >/dev/null
 pb_step "build $BUILD"
 cmake --build "$BUILD" -j "$JOBS"
 pb_step "ctest $BUILD"

@@ -18,7 +18,9 @@ TESTS="${PB_TSAN_TESTS:-.}"
 EXCLUDE="${PB_TSAN_EXCLUDE:-^(osd|oiio_[a-z_]*|errors|limits)\.}"
 
 pb_step "configure $BUILD (thread)"
-cmake -S . -B "$BUILD" "${PB_CMAKE_COMMON[@]}" -DPB_WERROR=OFF -DPB_SANITIZE=thread -DPB_BUILD_BENCH=OFF >/dev/null
+# No Python module (as in check-asan.sh: the interpreter is not instrumented).
+cmake -S . -B "$BUILD" "${PB_CMAKE_COMMON[@]}" -DPB_WERROR=OFF -DPB_SANITIZE=thread -DPB_BUILD_BENCH=OFF \
+      -DPB_PYTHON=OFF >/dev/null
 pb_step "build $BUILD"
 cmake --build "$BUILD" -j "$JOBS"
 pb_step "ctest $BUILD -R '$TESTS' -E '$EXCLUDE'"
