@@ -40,7 +40,7 @@ void pb_bake_host_name(char name[64])
     if (gethostname(raw, sizeof raw - 1) != 0 || raw[0] == '\0')
         snprintf(raw, sizeof raw, "host");
     size_t i = 0;
-    for (; raw[i] && i < 63; i++) {
+    for (; i < 63 && raw[i]; i++) {
         const char c = raw[i];
         const int ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
                        c == '.' || c == '_';
