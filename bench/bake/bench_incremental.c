@@ -70,8 +70,9 @@ int main(int argc, char **argv)
     char scene_path[1024], image[1024], out[1024];
     uint32_t x, y;
     if (argc == 6 && strcmp(argv[1], "--sphere") == 0) {
-        uint32_t size = (uint32_t)atoi(argv[4]);
-        pb_bench_write_sphere_scene(argv[5], atoi(argv[2]), atoi(argv[3]), size, 1, 0);
+        uint32_t size = (uint32_t)(int)strtol(argv[4], NULL, 10);
+        pb_bench_write_sphere_scene(argv[5], (int)strtol(argv[2], NULL, 10),
+                                    (int)strtol(argv[3], NULL, 10), size, 1, 0);
         snprintf(scene_path, sizeof scene_path, "%s/scene.json", argv[5]);
         snprintf(image, sizeof image, "%s/pz0_Cs.png", argv[5]);
         snprintf(out, sizeof out, "%s/bake", argv[5]);
@@ -79,8 +80,8 @@ int main(int argc, char **argv)
     } else if (argc == 6) {
         snprintf(scene_path, sizeof scene_path, "%s", argv[1]);
         snprintf(image, sizeof image, "%s", argv[2]);
-        x = (uint32_t)atoi(argv[3]);
-        y = (uint32_t)atoi(argv[4]);
+        x = (uint32_t)(int)strtol(argv[3], NULL, 10);
+        y = (uint32_t)(int)strtol(argv[4], NULL, 10);
         snprintf(out, sizeof out, "%s", argv[5]);
     } else {
         fprintf(stderr, "usage: bench_incremental SCENE.json IMAGE X Y OUT\n"

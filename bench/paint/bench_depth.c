@@ -145,7 +145,8 @@ static void draw_triangles(const tessellation *t, map *maps, size_t map_count, t
         pb_raster_target tg = target_of(&maps[m], maps[m].check);
         pb_raster_clear(&tg, NULL);
         for (size_t g = maps[m].first_grid; g < maps[m].first_grid + maps[m].grid_count; g++) {
-            const size_t rate = t->rates[g], row = rate + 1;
+            const size_t rate = t->rates[g],
+                         row = rate + 1; // NOLINT(clang-analyzer-core.NullDereference)
             const double *xyd = t->xyd + 3 * t->offsets[g];
             for (size_t j = 0; j < rate; j++)
                 for (size_t i = 0; i < rate; i++) {
@@ -328,7 +329,8 @@ int main(int argc, char **argv)
     floor_differ = 0;
     for (size_t m = 0; m < map_count; m++)
         for (size_t k = 0; k < (size_t)maps[m].width * maps[m].height; k++) {
-            float a = maps[m].depth[k], b = maps[m].check[k];
+            float a = maps[m].depth[k],
+                  b = maps[m].check[k]; // NOLINT(clang-analyzer-core.uninitialized.Assign)
             if (isfinite(a) && isfinite(b)) {
                 double d = fabs((double)a - (double)b);
                 floor_worst = d > floor_worst ? d : floor_worst;

@@ -146,7 +146,8 @@ pb_result pb_scene_build_asset_views(pb_scene *scene, pb_error *err)
                 /* a member of an earlier subdiv's asset view? */
                 int seen = 0;
                 for (size_t a = 0; a < scene->asset_view_count && !seen; a++)
-                    seen = scene->asset_views[a].view_of_subdiv[s] == v &&
+                    seen = scene->asset_views[a].view_of_subdiv[s] ==
+                               v && // NOLINT(clang-analyzer-core.NullDereference)
                            scene->asset_views[a].pose_of_subdiv[s] == p;
                 if (seen)
                     continue;

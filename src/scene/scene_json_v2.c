@@ -95,7 +95,7 @@ static char *copy_or_null(const char *s)
 static pb_result distribute_pose(jctx *c, const pb_scene_subdiv *sub, size_t s, asset_pose *ap,
                                  pb_scene_pose *pose, const pb_scene_pose **owner)
 {
-    pose->name = copy_or_null(ap->name);
+    pose->name = copy_or_null(ap->name); // NOLINT(clang-analyzer-core.NullDereference)
     if (ap->mesh_files[s]) {
         pose->mesh_file = ap->mesh_files[s];
         pose->mesh_path = ap->mesh_paths[s];

@@ -140,7 +140,7 @@ static void run_case(writer_kind kind, rlim_t limit)
     PB_CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    PB_CHECK(system(cmd) == 0);
+    PB_CHECK(system(cmd) == 0); // NOLINT(cert-env33-c)
 }
 
 PB_TEST(exr_image_first_write_fails)
@@ -216,7 +216,7 @@ static pid_t start_writer(const char *path, int stay_alive, int ready_fd)
         _exit(3);
     if (write(ready_fd, "x", 1) != 1)
         _exit(3);
-    while (stay_alive)
+    while (stay_alive) // NOLINT(bugprone-infinite-loop)
         pause();
     _exit(0); /* no close: the temporary is left, as after SIGKILL */
 }
@@ -260,7 +260,7 @@ PB_TEST(stale_temporary_of_dead_writer_removed)
     close(fds[1]);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    PB_CHECK(system(cmd) == 0);
+    PB_CHECK(system(cmd) == 0); // NOLINT(cert-env33-c)
 }
 
 int main(int argc, char **argv)
