@@ -144,11 +144,10 @@ static void draw_triangles(const tessellation *t, map *maps, size_t map_count, t
     for (size_t m = 0; m < map_count; m++) {
         pb_raster_target tg = target_of(&maps[m], maps[m].check);
         pb_raster_clear(&tg, NULL);
-    // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
+        // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
         for (size_t g = maps[m].first_grid; g < maps[m].first_grid + maps[m].grid_count; g++) {
-            const size_t rate = t->rates[g],
-                         row = rate + 1;
-    // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
+            const size_t rate = t->rates[g], row = rate + 1;
+            // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
             const double *xyd = t->xyd + 3 * t->offsets[g];
             for (size_t j = 0; j < rate; j++)
                 for (size_t i = 0; i < rate; i++) {
@@ -330,11 +329,10 @@ int main(int argc, char **argv)
     /* how far the floor's (undilated) maps are from the real ones */
     floor_differ = 0;
     for (size_t m = 0; m < map_count; m++)
-    // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
+        // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
         for (size_t k = 0; k < (size_t)maps[m].width * maps[m].height; k++) {
-            float a = maps[m].depth[k],
-                  b = maps[m].check[k];
-    // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
+            float a = maps[m].depth[k], b = maps[m].check[k];
+            // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
             if (isfinite(a) && isfinite(b)) {
                 double d = fabs((double)a - (double)b);
                 floor_worst = d > floor_worst ? d : floor_worst;

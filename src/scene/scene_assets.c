@@ -145,12 +145,12 @@ pb_result pb_scene_build_asset_views(pb_scene *scene, pb_error *err)
             for (size_t v = 0; v < sub->poses[p].view_count; v++) {
                 /* a member of an earlier subdiv's asset view? */
                 int seen = 0;
-    // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
+                // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
                 for (size_t a = 0; a < scene->asset_view_count && !seen; a++)
-                    seen = scene->asset_views[a].view_of_subdiv[s] ==
-                               v &&
-    // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
-                           scene->asset_views[a].pose_of_subdiv[s] == p;
+                    seen =
+                        scene->asset_views[a].view_of_subdiv[s] == v &&
+                        // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
+                        scene->asset_views[a].pose_of_subdiv[s] == p;
                 if (seen)
                     continue;
                 pb_scene_asset_view *av = &scene->asset_views[scene->asset_view_count++];
