@@ -61,6 +61,16 @@ PB_API const float *pb_shader_live_depth_map(const pb_shader *shader, size_t sub
                                              size_t view, uint32_t *out_width,
                                              uint32_t *out_height);
 
+/* Which views of the asset can paint anything: out_seen[a] (one entry per
+ * scene->asset_views[a]) is set to 1 when some quad of a subdiv that
+ * receives paint (not occluder_only) and has the view's pose is not proved
+ * by the per-quad culling of live paint to be behind the camera (or outside
+ * its clipping range), wholly outside its image, or turned away from it
+ * past the feather's end angle; 0 when every quad is, so that the view
+ * paints nothing whatever its images hold.  Occlusion is not considered.
+ * Errors: PB_ERR_NO_MEMORY. */
+PB_API pb_result pb_live_views_seen(const pb_scene *scene, uint8_t *out_seen, pb_error *err);
+
 #ifdef __cplusplus
 }
 #endif

@@ -72,15 +72,19 @@ static void edge_plane(const pb_camera *cam, uint32_t w, uint32_t h, double ax, 
     plane[3] = sign * o;
 }
 
-void pb_live_pair_edge_planes(pb_live_pair *pair)
+void pb_live_view_edge_planes(const pb_scene_view *v, double planes[4][4])
 {
-    const pb_scene_view *v = pair->view;
     const uint32_t w = v->width, h = v->height;
     const double W = (double)w, H = (double)h;
-    edge_plane(&v->camera, w, h, 0.0, 0.0, 0.0, H, pair->edge_planes[0]); /* x = 0 */
-    edge_plane(&v->camera, w, h, W, 0.0, W, H, pair->edge_planes[1]);     /* x = W */
-    edge_plane(&v->camera, w, h, 0.0, 0.0, W, 0.0, pair->edge_planes[2]); /* y = 0 */
-    edge_plane(&v->camera, w, h, 0.0, H, W, H, pair->edge_planes[3]);     /* y = H */
+    edge_plane(&v->camera, w, h, 0.0, 0.0, 0.0, H, planes[0]); /* x = 0 */
+    edge_plane(&v->camera, w, h, W, 0.0, W, H, planes[1]);     /* x = W */
+    edge_plane(&v->camera, w, h, 0.0, 0.0, W, 0.0, planes[2]); /* y = 0 */
+    edge_plane(&v->camera, w, h, 0.0, H, W, H, planes[3]);     /* y = H */
+}
+
+void pb_live_pair_edge_planes(pb_live_pair *pair)
+{
+    pb_live_view_edge_planes(pair->view, pair->edge_planes);
 }
 
 void pb_live_bound_points(const double *P, const double *N, size_t count,
@@ -130,7 +134,13 @@ void pb_live_bound_points(const double *P, const double *N, size_t count,
 
 int pb_live_pair_culled(const pb_live *live, const pb_live_pair *pair, const pb_live_bound *b)
 {
-    const pb_camera *cam = &pair->view->camera;
+    return pb_live_view_culled(pair->view, (const double(*)[4])pair->edge_planes, live->cos_end, b);
+}
+
+int pb_live_view_culled(const pb_scene_view *view, const double (*edge_planes)[4], double cos_end,
+                        const pb_live_bound *b)
+{
+    const pb_camera *cam = &view->camera;
     const double rho = b->radius;
     if (!(rho < INFINITY))
         return 0;
@@ -146,7 +156,7 @@ int pb_live_pair_culled(const pb_live *live, const pb_live_pair *pair, const pb_
         return 1;
     /* outside an edge of the image */
     for (int e = 0; e < 4; e++) {
-        const double *pl = pair->edge_planes[e];
+        const double *pl = edge_planes[e];
         if (dot3(pl, b->centre) + pl[3] < -rho - tol)
             return 1;
     }
@@ -174,6 +184,6 @@ int pb_live_pair_culled(const pb_live *live, const pb_live_pair *pair, const pb_
         return 0;
     if (least >= PB_PI)
         return 1;
-    double threshold = live->cos_end > 0.0 ? live->cos_end : 0.0;
+    double threshold = cos_end > 0.0 ? cos_end : 0.0;
     return cos(least) < threshold - 1e-9;
 }

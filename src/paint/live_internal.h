@@ -106,8 +106,10 @@ typedef struct pb_live_bound {
     double axis[3], half_angle; /* radians; >= PI: no bound on the normals */
 } pb_live_bound;
 
-/* Fills pair->edge_planes from its view's camera and image size. */
+/* Fills pair->edge_planes from its view's camera and image size
+ * (pb_live_view_edge_planes of its view). */
 void pb_live_pair_edge_planes(pb_live_pair *pair);
+void pb_live_view_edge_planes(const pb_scene_view *view, double planes[4][4]);
 
 /* The bound of `count` points (P and N blocks of `stride` * 3 doubles) and
  * of `extra` more (P, N, 12-double records as pb_live_corners keeps them). */
@@ -121,6 +123,11 @@ void pb_live_bound_points(const double *P, const double *N, size_t count,
  * sphere.  Margins cover rounding, so a culled pair is one whose weight
  * compute_point would make exactly 0 at each point. */
 int pb_live_pair_culled(const pb_live *live, const pb_live_pair *pair, const pb_live_bound *bound);
+/* The same probe for any view: its edge planes (pb_live_view_edge_planes)
+ * and the cosine of the feather's end angle.  pb_live_views_seen (view_reach.c)
+ * asks it of whole quads. */
+int pb_live_view_culled(const pb_scene_view *view, const double (*edge_planes)[4], double cos_end,
+                        const pb_live_bound *bound);
 
 /* Renders map->depth (allocating it) from the pose's surface of every
  * subdiv of the scene that has the pose, through the view's camera at

@@ -16,6 +16,7 @@
 #include "bake_progress.h"
 #include "cli_util.h"
 #include "commands.h"
+#include "view_check.h"
 
 #include <paintbake/bake.h>
 #include <paintbake/paintbake.h>
@@ -28,7 +29,7 @@ static void print_help(FILE *out)
 {
     fprintf(out,
             "usage: paintbake bake SCENE.json -o OUT " CLI_BAKE_ARGS_USAGE "\n"
-            "        [--threads N] [--incremental] [--shard I/N] [--quiet]\n"
+            "        [--threads N] [--incremental] [--shard I/N] [--strict] [--quiet]\n"
             "\n"
             "Bakes the live projection paint of every subdiv and variable of the scene into\n"
             "per-quad mipmaps (docs/bake-format.md): each quad gets the resolution 2^K at which\n"
@@ -52,6 +53,8 @@ static void print_help(FILE *out)
             "  --shard I/N        bake shard I (0..N-1) of N only: a share of the quads of\n"
             "                     about equal shading cost, into OUT with its shard.json;\n"
             "                     'paintbake merge' joins the N shards (docs/farm.md)\n"
+            "  --strict           a view that sees no quad of any subdiv is an error (exit 1,\n"
+            "                     nothing written), not a warning\n"
             "  -q, --quiet        no progress output\n"
             "  -h, --help         print this help and exit\n"
             "\n"
@@ -65,7 +68,7 @@ static void print_help(FILE *out)
 typedef struct bake_cli {
     const char *scene_path, *out_dir;
     pb_bake_options options;
-    int quiet;
+    int quiet, strict;
 } bake_cli;
 
 static int parse_options(int argc, char **argv, bake_cli *o)
@@ -98,6 +101,8 @@ static int parse_options(int argc, char **argv, bake_cli *o)
             /* set, or a usage error */
         } else if (cli_args_flag(&args, "--incremental")) {
             o->options.flags |= PB_BAKE_INCREMENTAL;
+        } else if (cli_args_flag(&args, "--strict")) {
+            o->strict = 1;
         } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
@@ -127,6 +132,10 @@ int cmd_bake(int argc, char **argv)
     pb_scene *scene = NULL;
     if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
         return cli_report_error(&err);
+    if (cli_warn_blind_views(o.scene_path, scene, o.strict) && o.strict) {
+        pb_scene_destroy(scene);
+        return CLI_EXIT_FAILURE; /* nothing written */
+    }
     pb_bake_stats stats;
     /* for tests of the commit without RENAME_EXCHANGE (NFS and others) */
     const char *no_exchange = getenv("PAINTBAKE_NO_RENAME_EXCHANGE");

@@ -10,6 +10,7 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "paint_output.h"
+#include "view_check.h"
 
 #include <paintbake/paint.h>
 #include <paintbake/paintbake.h>
@@ -24,7 +25,7 @@ static void print_help(FILE *out)
 {
     fprintf(out,
             "usage: paintbake eval SCENE.json --subdiv NAME --var VAR (--level K | --rate N)\n"
-            "                      [--vertices] [--threads N] [-o FILE]\n"
+            "                      [--vertices] [--threads N] [-o FILE] [--strict]\n"
             "\n"
             "Evaluates the live projection paint of variable VAR (docs/live-paint.md) on\n"
             "every micropolygon of subdiv NAME of the scene, diced at rate N (or 2^K), and\n"
@@ -46,16 +47,19 @@ static void print_help(FILE *out)
             "  --threads N        threads for depth maps and shading (default: all %u cores);\n"
             "                     the output is identical for every N\n"
             "  -o, --output FILE  write to FILE instead of standard output\n"
+            "  --strict           a view that sees no quad of any subdiv is an error (exit 1,\n"
+            "                     nothing written), not a warning\n"
             "  -h, --help         print this help and exit\n"
             "\n"
             "Exit status: 0 on success, 1 when the scene cannot be read or names an unknown\n"
-            "subdiv or variable, 2 on a usage error.\n",
+            "subdiv or variable (or with --strict has a blind view), 2 on a usage error.\n",
             EVAL_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
 typedef struct eval_options {
     const char *scene_path, *subdiv_name, *var_name;
     cli_grid_args grid;
+    int strict;
 } eval_options;
 
 static int parse_options(int argc, char **argv, eval_options *o)
@@ -72,6 +76,8 @@ static int parse_options(int argc, char **argv, eval_options *o)
             o->subdiv_name = value;
         } else if (cli_args_value(&args, "--var", &value)) {
             o->var_name = value;
+        } else if (cli_args_flag(&args, "--strict")) {
+            o->strict = 1;
         } else if (cli_args_grid(&args, &o->grid, EVAL_MAX_LEVEL)) {
             /* --level --rate --vertices --threads -o: cli_args.c */
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
@@ -121,12 +127,21 @@ int cmd_eval(int argc, char **argv)
     cli_paint_listing listing;
     memset(&listing, 0, sizeof listing);
     pb_result r = pb_scene_find_subdiv(scene, o.subdiv_name, &listing.subdiv, &err);
+    if (r == PB_OK && scene->subdivs[listing.subdiv].occluder_only)
+        r = pb_error_set(&err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                         "subdiv '%s' is occluder_only: it hides the other subdivs but receives "
+                         "no paint, so there is nothing to evaluate on it",
+                         o.subdiv_name);
     if (r == PB_OK)
         r = pb_scene_find_variable(scene, o.var_name, &listing.variable, &err);
     if (r != PB_OK) {
         if (err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.scene_path);
         exit_code = cli_report_error(&err);
+        goto done;
+    }
+    if (cli_warn_blind_views(o.scene_path, scene, o.strict) && o.strict) {
+        exit_code = CLI_EXIT_FAILURE; /* nothing written */
         goto done;
     }
     if (cli_create_live_shader(scene, o.grid.threads, &shader, &err) != PB_OK) {

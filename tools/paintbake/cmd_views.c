@@ -16,7 +16,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "cli_util.h"
 #include "commands.h"
-#include "info_mesh.h"
+#include "view_check.h"
 
 #include <paintbake/raster.h>
 

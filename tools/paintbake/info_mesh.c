@@ -159,31 +159,6 @@ static int info_scene(const char *path)
     return CLI_EXIT_OK;
 }
 
-int cli_warn_blind_views(const char *scene_path, const pb_scene *scene, int strict)
-{
-    pb_dice_workspace *ws = NULL;
-    if (pb_dice_workspace_create(&ws, NULL) != PB_OK)
-        return 0;
-    int blind = 0;
-    for (size_t a = 0; a < scene->asset_view_count; a++) {
-        const pb_scene_asset_view *av = &scene->asset_views[a];
-        size_t seen = 0;
-        for (size_t s = 0; s < scene->subdiv_count && seen == 0; s++)
-            if (av->pose_of_subdiv[s] != SIZE_MAX)
-                seen =
-                    quads_seen(scene->subdivs[s].poses[av->pose_of_subdiv[s]].subdiv, av->view, ws);
-        if (seen)
-            continue;
-        blind++;
-        fprintf(stderr,
-                "paintbake: %s%s: view '%s' of pose '%s' sees no quad of any subdiv "
-                "(check its camera: `paintbake info` prints the asset's bounds)\n",
-                strict ? "" : "warning: ", scene_path, av->view_name, av->pose_name);
-    }
-    pb_dice_workspace_destroy(ws);
-    return blind;
-}
-
 int cli_info_asset(const char *path, int *handled)
 {
     *handled = 0;
