@@ -127,9 +127,19 @@ pb_result pb_bake_write_manifest(const bake_plan *b, const char *tmp_dir, pb_bak
     if (!files)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     uint64_t bytes = 0, texels = 0;
+    /* occluders are left out of the manifest: the subdiv index of a file
+     * counts the subdivs that are baked */
+    size_t *manifest_subdiv = pb_calloc_array(b->sub_count + 1, sizeof *manifest_subdiv);
+    if (!manifest_subdiv) {
+        free(files);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
+    for (size_t s = 0, n = 0; s < b->sub_count; s++)
+        manifest_subdiv[s] = b->subs[s].sd->occluder_only ? SIZE_MAX : n++;
     for (size_t i = 0; i < b->file_count; i++) {
         pb_bake_file *f = &files[i];
         *f = b->files[i];
+        f->subdiv = manifest_subdiv[f->subdiv];
         char *full = pb_bake_format("%s/%s", tmp_dir, f->path);
         struct stat st;
         if (full && stat(full, &st) == 0)
@@ -155,12 +165,15 @@ pb_result pb_bake_write_manifest(const bake_plan *b, const char *tmp_dir, pb_bak
     char *manifest = pb_bake_format("%s/manifest.json", tmp_dir);
     if (!manifest) {
         free(files);
+        free(manifest_subdiv);
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
     pb_bake_manifest_writer *mw = NULL;
     pb_result r = pb_bake_manifest_begin(manifest, &in, &mw, err);
     for (size_t s = 0; r == PB_OK && s < b->sub_count; s++) {
         const bake_subdiv *bs = &b->subs[s];
+        if (bs->sd->occluder_only)
+            continue;
         const pb_bake_manifest_pairs pairs = {
             bs->pair_hashes, bs->image_hashes, bs->pair_geometry,
             bs->tile_cols,   bs->tile_rows,    (const uint64_t *const *)bs->tile_hashes,
@@ -181,6 +194,7 @@ pb_result pb_bake_write_manifest(const bake_plan *b, const char *tmp_dir, pb_bak
     pb_bake_manifest_abort(mw);
     free(manifest);
     free(files);
+    free(manifest_subdiv);
     if (r == PB_OK)
         stats->bytes = bytes + manifest_bytes;
     return r;

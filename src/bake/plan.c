@@ -388,7 +388,10 @@ static pb_result plan_quads(bake_plan *b, pb_error *err)
     for (size_t s = 0; s < b->sub_count; s++) {
         bake_subdiv *bs = &b->subs[s];
         const pb_subdiv *base = bs->sd->subdiv;
-        bs->quad_count = pb_subdiv_quad_count(base);
+        /* an occluder receives no paint: it hides the others (in the live
+         * shader's depth maps) but has no quads to bake, no files, and no
+         * entry in the manifest (files.c) */
+        bs->quad_count = bs->sd->occluder_only ? 0 : pb_subdiv_quad_count(base);
         bs->quads = pb_calloc_array(bs->quad_count ? bs->quad_count : 1, sizeof *bs->quads);
         if (!bs->quads)
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");

@@ -56,3 +56,9 @@ target_link_libraries(bake_output PRIVATE ${CJSON_LIBRARIES})
 target_compile_definitions(bake_output PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
 add_dependencies(bake_output paintbake_cli)
 pb_add_cases(bake_output ${CMAKE_CURRENT_SOURCE_DIR}/test_output_dir.c)
+
+# An occluder_only subdiv: not baked, still hiding the others.
+pb_add_test_program(bake_occluder test_occluder.c)
+target_include_directories(bake_occluder PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_occluder PRIVATE ${CJSON_LIBRARIES})
+pb_add_cases(bake_occluder ${CMAKE_CURRENT_SOURCE_DIR}/test_occluder.c)
