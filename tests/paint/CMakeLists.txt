@@ -21,3 +21,8 @@ pb_add_test_program(paint_view_reach test_view_reach.c)
 target_compile_definitions(paint_view_reach PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
 add_dependencies(paint_view_reach paintbake_cli)
 pb_add_cases(paint_view_reach ${CMAKE_CURRENT_SOURCE_DIR}/test_view_reach.c)
+
+pb_add_test_program(paint_views_cli test_views_cli.c)
+target_compile_definitions(paint_views_cli PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(paint_views_cli paintbake_cli)
+pb_add_cases(paint_views_cli ${CMAKE_CURRENT_SOURCE_DIR}/test_views_cli.c)

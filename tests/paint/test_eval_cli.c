@@ -219,7 +219,7 @@ PB_TEST(views_write_pngs)
     char args[1024], path[512];
     snprintf(args, sizeof args, "views '%s/scene.json' -o '%s/views'", dir, dir);
     PB_CHECK(run_cli(dir, args) == 0);
-    snprintf(path, sizeof path, "%s/views/grid/ref/front.png", dir);
+    snprintf(path, sizeof path, "%s/views/ref/front.png", dir);
     pb_image *img = NULL;
     PB_CHECK(pb_image_read(path, NULL, &img, NULL) == PB_OK);
     if (!img)

@@ -1,55 +1,70 @@
-/* `paintbake views`: render every view of every pose, grey-shaded, as the
- * PNG images painters paint over.
+/* `paintbake views`: render every view of the asset, grey-shaded, as the
+ * PNG images painters paint over (the rendering: views_render.c).
  *
- * Each view is rendered with the micropolygon rasteriser (paintbake/raster.h) at
- * twice the view's resolution in each direction and box-filtered down to
- * it, so silhouettes are antialiased.  Shading is a headlight: ambient plus
- * Lambert with the light at the camera, so what faces the camera is bright
- * and the shading itself shows which regions will feather off.  Back-facing
- * surface (seen through holes or on open meshes) is drawn darker.  Output is
- * gray + alpha (alpha = the surface's pixel coverage), 8-bit, sRGB-encoded.
+ * One image per view of the asset (pose and view name) shows every subdiv
+ * of the pose together, as the view's paint will land on them: what is in
+ * front hides what is behind, and an occluder is drawn flat grey.  With
+ * --object-id an id image beside it says which subdiv each pixel shows (a
+ * painter's mask per object), and a JSON legend maps the ids to the
+ * subdivs' names; the ids are the subdivs' scene order + 1, the same in
+ * every view, so a script can read them once.  --per-subdiv keeps the
+ * layout of earlier versions, one image per subdiv and view of that subdiv
+ * alone, for pipelines that read it.
  *
  * The scene is read without its paint images (they may not exist yet); if
  * that fails because a view takes its size from its images, it is read
- * again with them.
+ * again with them.  A view that sees nothing is reported before anything
+ * is written (view_check.c).
  */
 #define _POSIX_C_SOURCE 200809L
 #include "cli_util.h"
 #include "commands.h"
 #include "view_check.h"
-
-#include <paintbake/raster.h>
+#include "views_render.h"
 
 #include <paintbake/image.h>
 #include <paintbake/paintbake.h>
 #include <paintbake/scene.h>
 #include <errno.h>
-#include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
-#define VIEWS_SUPERSAMPLE 2u
-
 static void print_help(FILE *out)
 {
-    fprintf(out, "usage: paintbake views SCENE.json -o DIR [--strict]\n"
-                 "\n"
-                 "Renders every view of every pose of every subdiv in the scene, grey-shaded\n"
-                 "(ambient + Lambert, lit from the camera) at the view's resolution, and writes\n"
-                 "DIR/<subdiv>/<pose>/<view>.png (8-bit gray + alpha, sRGB): the images painters\n"
-                 "paint over.  DIR and the folders in it are created as needed (DIR's parent must\n"
-                 "exist, as for every command); existing files are replaced.\n"
-                 "\n"
-                 "options:\n"
-                 "  -o, --output DIR   the output directory (required)\n"
-                 "  --strict           a view that sees no quad of any subdiv is an error\n"
-                 "                     (exit 1, nothing written), not a warning\n"
-                 "  -h, --help         print this help and exit\n"
-                 "\n"
-                 "Exit status: 0 on success, 1 when the scene cannot be read or an image cannot\n"
-                 "be written, 2 on a usage error.\n");
+    fprintf(
+        out,
+        "usage: paintbake views SCENE.json -o DIR [--object-id] [--per-subdiv] [--strict]\n"
+        "\n"
+        "Renders every view of the asset (each view of each pose) with every subdiv of\n"
+        "the pose in it, grey-shaded (ambient + Lambert, lit from the camera; occluder_only\n"
+        "subdivs flat grey) at the view's resolution, and writes\n"
+        "  DIR/<pose>/<view>.png          8-bit gray + alpha, sRGB: the image painters\n"
+        "                                 paint over\n"
+        "With --object-id, beside it:\n"
+        "  DIR/<pose>/<view>.id.png       16-bit gray: per pixel the id of the subdiv it\n"
+        "                                 shows (the subdiv's index in the scene + 1), 0\n"
+        "                                 where no subdiv is\n"
+        "  DIR/<pose>/<view>.id.json      the legend: {\"image\", \"pose\", \"view\",\n"
+        "                                 \"background\": 0, \"objects\": [{\"id\", \"subdiv\",\n"
+        "                                 \"occluder_only\"}]}\n"
+        "DIR and the folders in it are created as needed (DIR's parent must exist, as\n"
+        "for every command); existing files are replaced.\n"
+        "\n"
+        "options:\n"
+        "  -o, --output DIR   the output directory (required)\n"
+        "  --object-id        also write the id image and its legend\n"
+        "  --per-subdiv       instead, one image per subdiv and view, of that subdiv alone:\n"
+        "                     DIR/<subdiv>/<pose>/<view>.png (the layout before version 2\n"
+        "                     scenes; not with --object-id)\n"
+        "  --strict           a view that sees no quad of any subdiv is an error\n"
+        "                     (exit 1, nothing written), not a warning\n"
+        "  -h, --help         print this help and exit\n"
+        "\n"
+        "Exit status: 0 on success, 1 when the scene cannot be read or an image cannot\n"
+        "be written, 2 on a usage error.\n");
 }
 
 static int make_dir(const char *path, pb_error *err)
@@ -65,77 +80,158 @@ static int make_dir(const char *path, pb_error *err)
     return 0;
 }
 
-typedef struct shade_ctx {
-    const pb_camera *camera;
-} shade_ctx;
-
-static void headlight(void *user, size_t count, const pb_grid *grid, float *out)
+/* printf into path; PB_ERR_LIMIT when it does not fit. */
+static pb_result format_path(char *path, size_t size, pb_error *err, const char *format, ...)
+    __attribute__((format(printf, 4, 5)));
+static pb_result format_path(char *path, size_t size, pb_error *err, const char *format, ...)
 {
-    const shade_ctx *ctx = user;
-    for (size_t k = 0; k < count; k++) {
-        double dir[3];
-        pb_camera_direction_to_eye(ctx->camera, grid->P + 3 * k, dir);
-        const double *n = grid->N + 3 * k;
-        double c = n[0] * dir[0] + n[1] * dir[1] + n[2] * dir[2];
-        out[k] = (float)(c >= 0.0 ? 0.12 + 0.88 * c : 0.05 + 0.25 * -c);
-    }
+    va_list ap;
+    va_start(ap, format);
+    int n = vsnprintf(path, size, format, ap);
+    va_end(ap);
+    if (n < 0 || (size_t)n >= size)
+        return pb_error_set(err, PB_ERR_LIMIT, NULL, 0, "output path too long");
+    return PB_OK;
 }
 
-static pb_result render_view(const pb_scene_pose *pose, const pb_scene_view *view, const char *path,
-                             pb_error *err)
+static void json_string(FILE *f, const char *s)
 {
-    const uint32_t s = VIEWS_SUPERSAMPLE;
-    const uint32_t W = view->width * s, H = view->height * s;
-    float *depth = malloc((size_t)W * H * sizeof(float));
-    float *shade = malloc((size_t)W * H * sizeof(float));
-    pb_image *image = NULL;
+    fputc('"', f);
+    for (const unsigned char *c = (const unsigned char *)s; *c; c++) {
+        if (*c == '"' || *c == '\\')
+            fprintf(f, "\\%c", *c);
+        else if (*c < 0x20)
+            fprintf(f, "\\u%04x", *c);
+        else
+            fputc(*c, f);
+    }
+    fputc('"', f);
+}
+
+/* The legend of one id image: every subdiv of the pose with its id. */
+static pb_result write_legend(const char *path, const char *image_name, const pb_scene *scene,
+                              const pb_scene_asset_view *av, pb_error *err)
+{
+    pb_output_file *file = NULL;
+    FILE *f = NULL;
+    pb_result r = pb_output_file_open(path, &file, &f, err);
+    if (r != PB_OK)
+        return r;
+    fprintf(f, "{\"image\": ");
+    json_string(f, image_name);
+    fprintf(f, ", \"pose\": ");
+    json_string(f, av->pose_name);
+    fprintf(f, ", \"view\": ");
+    json_string(f, av->view_name);
+    fprintf(f, ", \"background\": 0,\n \"objects\": [");
+    int first = 1;
+    for (size_t s = 0; s < scene->subdiv_count; s++) {
+        if (av->pose_of_subdiv[s] == SIZE_MAX)
+            continue;
+        fprintf(f, "%s\n  {\"id\": %zu, \"subdiv\": ", first ? "" : ",", s + 1);
+        json_string(f, scene->subdivs[s].name);
+        fprintf(f, ", \"occluder_only\": %s}", scene->subdivs[s].occluder_only ? "true" : "false");
+        first = 0;
+    }
+    fprintf(f, "]}\n");
+    return pb_output_file_close(file, PB_OK, err);
+}
+
+/* Writes `image` as an 8-bit sRGB PNG at path, naming the file in an error
+ * that has none. */
+static pb_result write_png(const char *path, const pb_image *image, int bits, int srgb,
+                           pb_error *err)
+{
+    pb_result r = pb_image_write_png(path, image, bits, srgb, err);
+    if (r != PB_OK && err->file[0] == '\0')
+        snprintf(err->file, sizeof err->file, "%.*s", (int)sizeof err->file - 1, path);
+    return r;
+}
+
+/* DIR/<pose>/<view>.png (and its id image and legend) for every view of
+ * the asset. */
+static pb_result write_asset_views(const pb_scene *scene, const char *dir, int object_id,
+                                   pb_error *err)
+{
+    char path[4096], name[1024];
+    cli_views_object *objects = calloc(scene->subdiv_count, sizeof *objects);
+    if (!objects)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     pb_result r = PB_OK;
-    if (!depth || !shade)
-        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-    if (r == PB_OK)
-        r = pb_image_create(view->width, view->height, 2, &image, err);
-    if (r == PB_OK) {
-        pb_raster_target target = {
-            W, H, depth, shade, 1, view->camera.projection == PB_PROJECTION_PERSPECTIVE, 0.0};
-        const float background = 0.0f;
-        pb_raster_clear(&target, &background);
-        shade_ctx ctx = {&view->camera};
-        pb_raster_options options;
-        memset(&options, 0, sizeof options);
-        options.mp_size = 1.0;
-        options.shade = headlight;
-        options.shade_user = &ctx;
-        r = pb_raster_subdiv(pose->subdiv, &view->camera, &target, &options, err);
+    for (size_t a = 0; r == PB_OK && a < scene->asset_view_count; a++) {
+        const pb_scene_asset_view *av = &scene->asset_views[a];
+        size_t count = 0;
+        for (size_t s = 0; s < scene->subdiv_count; s++)
+            if (av->pose_of_subdiv[s] != SIZE_MAX)
+                objects[count++] =
+                    (cli_views_object){scene->subdivs[s].poses[av->pose_of_subdiv[s]].subdiv,
+                                       (uint32_t)(s + 1), scene->subdivs[s].occluder_only};
+        pb_image *image = NULL, *ids = NULL;
+        r = format_path(path, sizeof path, err, "%s/%s", dir, av->pose_name);
+        if (r == PB_OK && !make_dir(path, err))
+            r = PB_ERR_IO;
+        if (r == PB_OK)
+            r = cli_views_render(av->view, objects, count, &image, object_id ? &ids : NULL, err);
+        if (r == PB_OK)
+            r = format_path(path, sizeof path, err, "%s/%s/%s.png", dir, av->pose_name,
+                            av->view_name);
+        if (r == PB_OK && (r = write_png(path, image, 8, 1, err)) == PB_OK)
+            printf("%s\n", path);
+        if (r == PB_OK && object_id) {
+            r = format_path(name, sizeof name, err, "%s.id.png", av->view_name);
+            if (r == PB_OK)
+                r = format_path(path, sizeof path, err, "%s/%s/%s", dir, av->pose_name, name);
+            if (r == PB_OK && (r = write_png(path, ids, 16, 0, err)) == PB_OK)
+                printf("%s\n", path);
+            if (r == PB_OK)
+                r = format_path(path, sizeof path, err, "%s/%s/%s.id.json", dir, av->pose_name,
+                                av->view_name);
+            if (r == PB_OK && (r = write_legend(path, name, scene, av, err)) == PB_OK)
+                printf("%s\n", path);
+        }
+        pb_image_destroy(image);
+        pb_image_destroy(ids);
     }
-    if (r == PB_OK) {
-        for (uint32_t j = 0; j < view->height; j++)
-            for (uint32_t i = 0; i < view->width; i++) {
-                double sum = 0.0;
-                unsigned covered = 0;
-                for (uint32_t b = 0; b < s; b++)
-                    for (uint32_t a = 0; a < s; a++) {
-                        size_t p = (size_t)(j * s + b) * W + (i * s + a);
-                        if (isfinite(depth[p])) {
-                            sum += shade[p];
-                            covered++;
-                        }
-                    }
-                float *px = image->pixels + ((size_t)j * view->width + i) * 2;
-                px[0] = covered ? (float)(sum / covered) : 0.0f;
-                px[1] = (float)covered / (float)(s * s);
+    free(objects);
+    return r;
+}
+
+/* DIR/<subdiv>/<pose>/<view>.png, each subdiv alone (--per-subdiv). */
+static pb_result write_subdiv_views(const pb_scene *scene, const char *dir, pb_error *err)
+{
+    char path[4096];
+    pb_result r = PB_OK;
+    for (size_t s = 0; r == PB_OK && s < scene->subdiv_count; s++) {
+        const pb_scene_subdiv *sd = &scene->subdivs[s];
+        r = format_path(path, sizeof path, err, "%s/%s", dir, sd->name);
+        if (r == PB_OK && !make_dir(path, err))
+            r = PB_ERR_IO;
+        for (size_t p = 0; r == PB_OK && p < sd->pose_count; p++) {
+            const pb_scene_pose *pose = &sd->poses[p];
+            r = format_path(path, sizeof path, err, "%s/%s/%s", dir, sd->name, pose->name);
+            if (r == PB_OK && !make_dir(path, err))
+                r = PB_ERR_IO;
+            const cli_views_object object = {pose->subdiv, (uint32_t)(s + 1), 0};
+            for (size_t v = 0; r == PB_OK && v < pose->view_count; v++) {
+                const pb_scene_view *view = &pose->views[v];
+                pb_image *image = NULL;
+                r = format_path(path, sizeof path, err, "%s/%s/%s/%s.png", dir, sd->name,
+                                pose->name, view->name);
+                if (r == PB_OK)
+                    r = cli_views_render(view, &object, 1, &image, NULL, err);
+                if (r == PB_OK && (r = write_png(path, image, 8, 1, err)) == PB_OK)
+                    printf("%s\n", path);
+                pb_image_destroy(image);
             }
-        r = pb_image_write_png(path, image, 8, 1, err);
+        }
     }
-    pb_image_destroy(image);
-    free(depth);
-    free(shade);
     return r;
 }
 
 int cmd_views(int argc, char **argv)
 {
     const char *scene_path = NULL, *dir = NULL;
-    int strict = 0;
+    int strict = 0, object_id = 0, per_subdiv = 0;
     cli_args args;
     cli_args_init(&args, "views", argc, argv);
     while (cli_args_next(&args)) {
@@ -149,6 +245,10 @@ int cmd_views(int argc, char **argv)
             dir = value;
         } else if (cli_args_flag(&args, "--strict")) {
             strict = 1;
+        } else if (cli_args_flag(&args, "--object-id")) {
+            object_id = 1;
+        } else if (cli_args_flag(&args, "--per-subdiv")) {
+            per_subdiv = 1;
         } else if (cli_args_positional(&args, "scene", &scene_path)) {
             /* taken, or a second one refused */
         } else {
@@ -161,6 +261,9 @@ int cmd_views(int argc, char **argv)
         return cli_usage_error(&args, "no scene given (usage: paintbake views SCENE.json -o DIR)");
     if (!dir)
         return cli_usage_error(&args, "-o DIR is required");
+    if (object_id && per_subdiv)
+        return cli_usage_error(&args, "--object-id is for the images of every subdiv together, "
+                                      "not --per-subdiv (each image of one subdiv has one id)");
 
     pb_error err, full_err;
     pb_error_clear(&err);
@@ -170,49 +273,13 @@ int cmd_views(int argc, char **argv)
         return cli_report_error(&err);
 
     int exit_code = CLI_EXIT_OK;
-    char path[4096];
     if (cli_warn_blind_views(scene_path, scene, strict) && strict) {
         exit_code = CLI_EXIT_FAILURE; /* nothing written */
-        goto done;
-    }
-    if (!make_dir(dir, &err)) {
+    } else if (!make_dir(dir, &err) ||
+               (per_subdiv ? write_subdiv_views(scene, dir, &err)
+                           : write_asset_views(scene, dir, object_id, &err)) != PB_OK) {
         exit_code = cli_report_error(&err);
-        goto done;
     }
-    for (size_t s = 0; s < scene->subdiv_count; s++) {
-        const pb_scene_subdiv *sd = &scene->subdivs[s];
-        snprintf(path, sizeof path, "%s/%s", dir, sd->name);
-        if (!make_dir(path, &err)) {
-            exit_code = cli_report_error(&err);
-            goto done;
-        }
-        for (size_t p = 0; p < sd->pose_count; p++) {
-            const pb_scene_pose *pose = &sd->poses[p];
-            snprintf(path, sizeof path, "%s/%s/%s", dir, sd->name, pose->name);
-            if (!make_dir(path, &err)) {
-                exit_code = cli_report_error(&err);
-                goto done;
-            }
-            for (size_t v = 0; v < pose->view_count; v++) {
-                const pb_scene_view *view = &pose->views[v];
-                int n = snprintf(path, sizeof path, "%s/%s/%s/%s.png", dir, sd->name, pose->name,
-                                 view->name);
-                if (n < 0 || (size_t)n >= sizeof path) {
-                    pb_error_set(&err, PB_ERR_LIMIT, NULL, 0, "output path too long");
-                    exit_code = cli_report_error(&err);
-                    goto done;
-                }
-                if (render_view(pose, view, path, &err) != PB_OK) {
-                    if (err.file[0] == '\0')
-                        snprintf(err.file, sizeof err.file, "%.*s", (int)sizeof err.file - 1, path);
-                    exit_code = cli_report_error(&err);
-                    goto done;
-                }
-                printf("%s\n", path);
-            }
-        }
-    }
-done:
     pb_scene_destroy(scene);
     return exit_code;
 }
