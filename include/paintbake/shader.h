@@ -54,7 +54,8 @@ PB_API uint32_t pb_shader_variable_channels(const pb_shader *shader, size_t vari
 /* The index of the subdiv / variable called `name` into *out_index.  The
  * same shape as pb_scene_find_* and pb_sampler_find_*.  Errors:
  * PB_ERR_INVALID_ARGUMENT (NULL shader, name or out_index),
- * PB_ERR_NOT_FOUND "no subdiv named 'x' (the shader has: a, b)". */
+ * PB_ERR_NOT_FOUND "no subdiv named 'x' (the bake has: a, b)" ("the scene has" for
+ * a live shader). */
 PB_API pb_result pb_shader_find_subdiv(const pb_shader *shader, const char *name, size_t *out_index,
                                        pb_error *err);
 PB_API pb_result pb_shader_find_variable(const pb_shader *shader, const char *name,

@@ -207,13 +207,14 @@ static pb_result check_options(const pb_subdiv *geometry, const pb_shader *shade
     if (!geometry || !shader || !in)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "render: NULL argument");
     *o = *in;
+    const char *owner = strcmp(pb_shader_backend_name(shader), "baked") == 0 ? "bake" : "scene";
     if (subdiv >= pb_shader_subdiv_count(shader))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "render: subdiv %zu out of range (the shader has %zu)", subdiv,
+                            "render: subdiv %zu out of range (the %s has %zu)", subdiv, owner,
                             pb_shader_subdiv_count(shader));
     if (variable >= pb_shader_variable_count(shader))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "render: variable %zu out of range (the shader has %zu)", variable,
+                            "render: variable %zu out of range (the %s has %zu)", variable, owner,
                             pb_shader_variable_count(shader));
     size_t quads = pb_subdiv_quad_count(geometry), want = pb_shader_quad_count(shader, subdiv);
     if (quads != want)

@@ -140,6 +140,13 @@ uint32_t pb_shader_variable_channels(const pb_shader *shader, size_t variable)
     return shader && variable < shader->variable_count ? shader->variable_channels[variable] : 0;
 }
 
+/* What a user calls the shader's names: a baked shader's are the bake's,
+ * a live one's the scene's. */
+static const char *names_owner(const pb_shader *shader)
+{
+    return strcmp(shader->backend->name, "baked") == 0 ? "bake" : "scene";
+}
+
 pb_result pb_shader_find_subdiv(const pb_shader *shader, const char *name, size_t *out_index,
                                 pb_error *err)
 {
@@ -147,8 +154,8 @@ pb_result pb_shader_find_subdiv(const pb_shader *shader, const char *name, size_
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "pb_shader_find_subdiv: NULL argument");
     return pb_find_name("pb_shader_find_subdiv", shader->subdiv_names, shader->subdiv_count,
-                        sizeof *shader->subdiv_names, 0, "subdiv", "shader", NULL, name, out_index,
-                        err);
+                        sizeof *shader->subdiv_names, 0, "subdiv", names_owner(shader), NULL, name,
+                        out_index, err);
 }
 
 pb_result pb_shader_find_variable(const pb_shader *shader, const char *name, size_t *out_index,
@@ -158,8 +165,8 @@ pb_result pb_shader_find_variable(const pb_shader *shader, const char *name, siz
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "pb_shader_find_variable: NULL argument");
     return pb_find_name("pb_shader_find_variable", shader->variable_names, shader->variable_count,
-                        sizeof *shader->variable_names, 0, "variable", "shader", NULL, name,
-                        out_index, err);
+                        sizeof *shader->variable_names, 0, "variable", names_owner(shader), NULL,
+                        name, out_index, err);
 }
 
 pb_result pb_shader_workspace_create(const pb_shader *shader, pb_shader_workspace **out_workspace,

@@ -6,7 +6,8 @@
  * the grid's files of the painted-hand bake, byte for byte (the depth map
  * holds every subdiv either way), none for the hand, and no manifest entry
  * for it; behind it the grid's coverage is 0, and elsewhere 1, as the live
- * shader gives. */
+ * shader gives.  Asked for the hand, the sampler and its shader say the
+ * bake has only the grid. */
 #include "bake_fixture.h"
 
 #include <paintbake/sampler.h>
@@ -114,6 +115,13 @@ PB_TEST(occluder_is_not_baked_and_still_hides)
     size_t index = 9;
     pb_error err;
     PB_CHECK(pb_sampler_find_subdiv(sampler, "hand", &index, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK_STR_CONTAINS(err.message, "no subdiv named 'hand' (the bake has: grid)");
+    /* the baked shader (`paintbake render --baked`) says the same */
+    pb_shader *shader = NULL;
+    PB_CHECK(pb_sampler_create_shader(sampler, &shader, NULL) == PB_OK);
+    PB_CHECK(pb_shader_find_subdiv(shader, "hand", &index, &err) == PB_ERR_NOT_FOUND);
+    PB_CHECK_STR_CONTAINS(err.message, "no subdiv named 'hand' (the bake has: grid)");
+    pb_shader_destroy(shader);
     for (uint32_t ptex = 0; ptex < 16; ptex++) {
         float out[2] = {-1, -1};
         PB_CHECK(pb_sampler_grid(sampler, 0, ptex, 1, pb_sampler_sample_mode(sampler), 0, out,

@@ -953,7 +953,7 @@ PB_TEST(shade_errors)
     pb_error err;
     PB_CHECK(pb_shader_find_variable(shader, "m", &idx, &err) == PB_OK && idx == 0);
     PB_CHECK(pb_shader_find_variable(shader, "Cs", &idx, &err) == PB_ERR_NOT_FOUND);
-    PB_CHECK_STR_CONTAINS(err.message, "no variable named 'Cs' (the shader has: m");
+    PB_CHECK_STR_CONTAINS(err.message, "no variable named 'Cs' (the scene has: m");
     PB_CHECK(pb_shader_find_subdiv(shader, NULL, &idx, &err) == PB_ERR_INVALID_ARGUMENT);
     PB_CHECK(strcmp(err.message, "pb_shader_find_subdiv: NULL argument") == 0);
     PB_CHECK(pb_shader_find_variable(NULL, "m", &idx, &err) == PB_ERR_INVALID_ARGUMENT);

@@ -15,3 +15,9 @@ target_compile_definitions(render_cli PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintba
                            PB_IINFO="${PB_RENDER_IINFO}")
 add_dependencies(render_cli paintbake_cli)
 pb_add_cases(render_cli ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.c)
+
+# --view without --pose: found in the one pose that has it, or the poses listed.
+pb_add_test_program(render_view_lookup test_render_view_lookup.c)
+target_compile_definitions(render_view_lookup PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(render_view_lookup paintbake_cli)
+pb_add_cases(render_view_lookup ${CMAKE_CURRENT_SOURCE_DIR}/test_render_view_lookup.c)
