@@ -188,6 +188,9 @@ typedef struct pb_bake_stats {
      * pb_shader_shade_grid. */
     double cpu_seconds, setup_cpu_seconds, shade_grid_cpu_seconds;
     unsigned thread_count;
+    /* Stage SHADER: the live shader's depth maps rendered so far, of how
+     * many (one per view of the asset that paints something). */
+    size_t depth_maps_done, depth_map_count;
 } pb_bake_stats;
 
 /* Called on pb_bake_run's thread about every progress_interval seconds and

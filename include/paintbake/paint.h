@@ -41,6 +41,16 @@ typedef struct pb_live_options {
      * pose-view pair per task; the maps are identical for any count).
      * 0 = 1. */
     unsigned thread_count;
+    /* Progress of the depth maps, for a caller whose users wait on them (a
+     * bake): when non-NULL, the calling thread renders no map but calls
+     * progress(progress_user, maps_done, map_count, err) about every
+     * progress_period seconds (0 = 0.1) while they render, and once with
+     * maps_done == map_count at the end; a result other than PB_OK stops the
+     * rendering (no further map starts) and is what pb_shader_create_live
+     * returns, so a caller can cancel.  The maps do not depend on it. */
+    pb_result (*progress)(void *progress_user, size_t maps_done, size_t map_count, pb_error *err);
+    void *progress_user;
+    double progress_period;
 } pb_live_options;
 
 /* Builds a live shader for every subdiv and variable of `scene` (borrowed;

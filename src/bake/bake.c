@@ -129,6 +129,10 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
     pb_live_options lo;
     memset(&lo, 0, sizeof lo);
     lo.thread_count = plan->o.thread_count;
+    lo.progress = pb_bake_depth_progress;
+    lo.progress_user = p;
+    lo.progress_period = pb_bake_monitor_period(p);
+    pb_bake_phase_begin(p, PB_BAKE_STAGE_SHADER);
     r = pb_shader_create_live(plan->scene, &lo, &run->shader, err);
     if (r != PB_OK)
         return r;

@@ -67,6 +67,19 @@ double pb_bake_monitor_period(const bake_progress *p)
     return p->interval < 0.02 ? p->interval : 0.02;
 }
 
+pb_result pb_bake_depth_progress(void *user, size_t maps_done, size_t map_count, pb_error *err)
+{
+    bake_progress *p = user;
+    p->stats.depth_maps_done = maps_done;
+    p->stats.depth_map_count = map_count;
+    if (maps_done < map_count)
+        return pb_bake_monitor(p, err);
+    /* the last call: always shown, so the phase is seen to end complete */
+    p->last = pb_bake_now();
+    pb_bake_report(p, p->stage);
+    return pb_bake_check_abort(p, err);
+}
+
 pb_result pb_bake_monitor(void *ctx, pb_error *err)
 {
     bake_progress *p = ctx;

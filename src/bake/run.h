@@ -73,6 +73,11 @@ pb_result pb_bake_monitor(void *ctx, pb_error *err);
 void pb_bake_phase_begin(bake_progress *p, pb_bake_stage stage);
 /* The pool's longest sleep between two monitor calls. */
 double pb_bake_monitor_period(const bake_progress *p);
+/* The live shader's depth-map progress (pb_live_options.progress; user: the
+ * bake_progress): counts the maps into the stats and runs the monitor, so
+ * the phase reports and can be cancelled like the others; the last call
+ * (every map done) is always reported. */
+pb_result pb_bake_depth_progress(void *user, size_t maps_done, size_t map_count, pb_error *err);
 
 /* ---- per-quad scratch (shade.c) ------------------------------------------- */
 

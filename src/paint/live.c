@@ -545,7 +545,7 @@ pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_options *op
     for (size_t s = 0; r == PB_OK && s < scene->subdiv_count; s++)
         r = build_subdiv(live, s, &live->subdivs[s], err);
     if (r == PB_OK)
-        r = pb_live_render_depth_maps(live, opt.thread_count, err);
+        r = pb_live_render_depth_maps(live, &opt, err);
     if (r != PB_OK) {
         live_destroy(live);
         return r;

@@ -25,6 +25,7 @@
 #include "paintbake/raster.h"
 
 #include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 
 /* Depth-map side limit: 16384 x 16384 floats = 1 GiB. */
@@ -78,17 +79,30 @@ pb_result pb_live_render_depth(const pb_scene *scene, pb_live_depth_map *map, ui
 typedef struct depth_job {
     const pb_scene *scene;
     pb_live_depth_map **maps;
+    size_t count;
     uint32_t supersample;
+    const pb_live_options *options;
+    atomic_size_t done; /* maps finished, for the progress callback */
 } depth_job;
 
 static pb_result render_map(void *ctx, unsigned worker, size_t i, pb_error *err)
 {
     (void)worker;
-    const depth_job *job = ctx;
-    return pb_live_render_depth(job->scene, job->maps[i], job->supersample, err);
+    depth_job *job = ctx;
+    pb_result r = pb_live_render_depth(job->scene, job->maps[i], job->supersample, err);
+    atomic_fetch_add(&job->done, 1);
+    return r;
 }
 
-pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err)
+/* The pool's monitor, on the calling thread: the caller's callback. */
+static pb_result report_maps(void *ctx, pb_error *err)
+{
+    depth_job *job = ctx;
+    return job->options->progress(job->options->progress_user, atomic_load(&job->done), job->count,
+                                  err);
+}
+
+pb_result pb_live_render_depth_maps(pb_live *live, const pb_live_options *options, pb_error *err)
 {
     pb_live_depth_map **maps = pb_calloc_array(live->depth_map_count ? live->depth_map_count : 1,
                                                sizeof *maps); // NOLINT(bugprone-sizeof-expression)
@@ -103,14 +117,22 @@ pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_err
         if (live->depth_maps[a].paints)
             maps[count++] = &live->depth_maps[a];
 
-    depth_job job = {live->scene, maps, live->supersample};
+    depth_job job = {live->scene, maps, count, live->supersample, options, 0};
+    atomic_init(&job.done, 0);
     pb_parallel pool = {0};
     pool.count = count;
-    pool.thread_count = thread_count;
+    pool.thread_count = options->thread_count;
     pool.job = render_map;
     pool.ctx = &job;
     pool.name = "depth maps";
+    if (options->progress) {
+        pool.monitor = report_maps;
+        pool.monitor_ctx = &job;
+        pool.period = options->progress_period > 0.0 ? options->progress_period : 0.1;
+    }
     pb_result r = pb_parallel_run(&pool, NULL, err);
+    if (r == PB_OK && options->progress)
+        r = options->progress(options->progress_user, count, count, err);
     free(maps);
     for (size_t s = 0; r == PB_OK && s < live->subdiv_count; s++)
         for (size_t p = 0; p < live->subdivs[s].pair_count; p++) {

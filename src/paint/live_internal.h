@@ -136,9 +136,9 @@ pb_result pb_live_render_depth(const pb_scene *scene, pb_live_depth_map *map, ui
                                pb_error *err);
 
 /* Renders the depth maps of every asset view some pair paints in, on
- * `thread_count` threads (the maps do not depend on the count), and points
- * each pair at its map. */
-pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err);
+ * options->thread_count threads (the maps do not depend on the count),
+ * reporting to options->progress, and points each pair at its map. */
+pb_result pb_live_render_depth_maps(pb_live *live, const pb_live_options *options, pb_error *err);
 
 /* Percentage-closer visibility (0..1) of a point projecting to view pixel
  * position (x, y) at view depth `depth`, whose tangent plane's depth changes

@@ -1,5 +1,12 @@
 /* Bake progress on standard error (bake_progress.h).  The library calls
- * back on the baking thread; only this file decides what is shown. */
+ * back on the baking thread; only this file decides what is shown.
+ *
+ * Every line names its phase first ("depth maps: 3/12 views", "shading:
+ * ..."), so a long phase that has no count of its own still says what it is
+ * doing.  On a terminal the line is rewritten about five times a second.  In
+ * a log (not a terminal) a bake shorter than five seconds prints nothing;
+ * after that, one line every five seconds and one as each phase starts, so
+ * the log shows where the time went without a line per callback. */
 #define _POSIX_C_SOURCE 200809L
 #include "bake_progress.h"
 
@@ -19,6 +26,7 @@ void cli_bake_progress_init(cli_bake_progress *p, const char *prefix, int quiet)
     p->tty = isatty(STDERR_FILENO);
     p->quiet = quiet;
     p->last_print = p->tty ? -1e9 : 0.0; /* plain lines: the first after 5 s */
+    p->last_stage = PB_BAKE_STAGE_DONE;
 }
 
 static const char *stage_name(pb_bake_stage s)
@@ -41,12 +49,23 @@ static const char *stage_name(pb_bake_stage s)
     }
 }
 
+/* Whether to print now: a terminal five times a second, a log every five
+ * seconds and at each new phase once five seconds have passed. */
+static int due(cli_bake_progress *p, const pb_bake_stats *s)
+{
+    const int new_stage = s->stage != p->last_stage;
+    p->last_stage = s->stage;
+    if (p->tty)
+        return s->seconds - p->last_print >= 0.2;
+    return s->seconds >= 5.0 && (new_stage || s->seconds - p->last_print >= 5.0);
+}
+
 void cli_bake_progress_report(void *user, const pb_bake_stats *s)
 {
     cli_bake_progress *p = user;
     if (p->quiet || s->stage == PB_BAKE_STAGE_DONE)
         return;
-    if (s->seconds - p->last_print < (p->tty ? 0.2 : 5.0))
+    if (!due(p, s))
         return;
     p->last_print = s->seconds;
     const size_t total = s->quad_count - s->hole_count;
@@ -62,9 +81,15 @@ void cli_bake_progress_report(void *user, const pb_bake_stats *s)
         snprintf(line, sizeof line, "%s: shading: %zu/%zu %s, %.3g Mmp/s%s", p->prefix,
                  s->quads_done, total, cli_plural(total, "quad", "quads"), mps * 1e-6, eta);
     } else if (s->stage == PB_BAKE_STAGE_SETUP) {
-        snprintf(line, sizeof line, "%s: hashing the inputs", p->prefix);
+        snprintf(line, sizeof line, "%s: setup: hashing the inputs", p->prefix);
+    } else if (s->stage == PB_BAKE_STAGE_SHADER && s->depth_map_count > 0) {
+        snprintf(line, sizeof line, "%s: depth maps: %zu/%zu %s", p->prefix, s->depth_maps_done,
+                 s->depth_map_count, cli_plural(s->depth_map_count, "view", "views"));
     } else if (s->stage == PB_BAKE_STAGE_SHADER) {
-        snprintf(line, sizeof line, "%s: building the live shader's depth maps", p->prefix);
+        snprintf(line, sizeof line, "%s: depth maps: starting", p->prefix);
+    } else if (s->stage == PB_BAKE_STAGE_WRITE) {
+        snprintf(line, sizeof line, "%s: writing: the manifest, then the swap into place",
+                 p->prefix);
     } else {
         snprintf(line, sizeof line, "%s: %s: %zu %s", p->prefix, stage_name(s->stage), total,
                  cli_plural(total, "quad", "quads"));

@@ -1,7 +1,8 @@
 /* Progress of pb_bake_run on standard error, as `paintbake bake` and
- * `paintbake demo` show it: on a terminal one line rewritten in place about
- * five times a second, otherwise a plain line every five seconds (the first
- * after five), nothing when quiet. */
+ * `paintbake demo` show it, each line naming its phase ("depth maps: 3/12
+ * views", "shading: ..."): on a terminal one line rewritten in place about
+ * five times a second, otherwise a plain line every five seconds and at
+ * each new phase (none in the first five seconds), nothing when quiet. */
 #ifndef CLI_BAKE_PROGRESS_H
 #define CLI_BAKE_PROGRESS_H
 
@@ -11,6 +12,7 @@ typedef struct cli_bake_progress {
     const char *prefix; /* "paintbake bake": lines read "paintbake bake: shading: ..." */
     int tty, quiet;
     double last_print;
+    pb_bake_stage last_stage; /* of the last report */
     int line_open;
 } cli_bake_progress;
 
