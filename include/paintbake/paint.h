@@ -41,6 +41,16 @@ typedef struct pb_live_options {
      * pose-view pair per task; the maps are identical for any count).
      * 0 = 1. */
     unsigned thread_count;
+    /* Progress of the depth maps, for a caller whose users wait on them (a
+     * bake): when non-NULL, the calling thread renders no map but calls
+     * progress(progress_user, maps_done, map_count, err) about every
+     * progress_period seconds (0 = 0.1) while they render, and once with
+     * maps_done == map_count at the end; a result other than PB_OK stops the
+     * rendering (no further map starts) and is what pb_shader_create_live
+     * returns, so a caller can cancel.  The maps do not depend on it. */
+    pb_result (*progress)(void *progress_user, size_t maps_done, size_t map_count, pb_error *err);
+    void *progress_user;
+    double progress_period;
 } pb_live_options;
 
 /* Builds a live shader for every subdiv and variable of `scene` (borrowed;
@@ -60,6 +70,16 @@ PB_API pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_opti
 PB_API const float *pb_shader_live_depth_map(const pb_shader *shader, size_t subdiv, size_t pose,
                                              size_t view, uint32_t *out_width,
                                              uint32_t *out_height);
+
+/* Which views of the asset can paint anything: out_seen[a] (one entry per
+ * scene->asset_views[a]) is set to 1 when some quad of a subdiv that
+ * receives paint (not occluder_only) and has the view's pose is not proved
+ * by the per-quad culling of live paint to be behind the camera (or outside
+ * its clipping range), wholly outside its image, or turned away from it
+ * past the feather's end angle; 0 when every quad is, so that the view
+ * paints nothing whatever its images hold.  Occlusion is not considered.
+ * Errors: PB_ERR_NO_MEMORY. */
+PB_API pb_result pb_live_views_seen(const pb_scene *scene, uint8_t *out_seen, pb_error *err);
 
 #ifdef __cplusplus
 }

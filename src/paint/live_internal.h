@@ -106,8 +106,10 @@ typedef struct pb_live_bound {
     double axis[3], half_angle; /* radians; >= PI: no bound on the normals */
 } pb_live_bound;
 
-/* Fills pair->edge_planes from its view's camera and image size. */
+/* Fills pair->edge_planes from its view's camera and image size
+ * (pb_live_view_edge_planes of its view). */
 void pb_live_pair_edge_planes(pb_live_pair *pair);
+void pb_live_view_edge_planes(const pb_scene_view *view, double planes[4][4]);
 
 /* The bound of `count` points (P and N blocks of `stride` * 3 doubles) and
  * of `extra` more (P, N, 12-double records as pb_live_corners keeps them). */
@@ -121,6 +123,11 @@ void pb_live_bound_points(const double *P, const double *N, size_t count,
  * sphere.  Margins cover rounding, so a culled pair is one whose weight
  * compute_point would make exactly 0 at each point. */
 int pb_live_pair_culled(const pb_live *live, const pb_live_pair *pair, const pb_live_bound *bound);
+/* The same probe for any view: its edge planes (pb_live_view_edge_planes)
+ * and the cosine of the feather's end angle.  pb_live_views_seen (view_reach.c)
+ * asks it of whole quads. */
+int pb_live_view_culled(const pb_scene_view *view, const double (*edge_planes)[4], double cos_end,
+                        const pb_live_bound *bound);
 
 /* Renders map->depth (allocating it) from the pose's surface of every
  * subdiv of the scene that has the pose, through the view's camera at
@@ -129,9 +136,9 @@ pb_result pb_live_render_depth(const pb_scene *scene, pb_live_depth_map *map, ui
                                pb_error *err);
 
 /* Renders the depth maps of every asset view some pair paints in, on
- * `thread_count` threads (the maps do not depend on the count), and points
- * each pair at its map. */
-pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err);
+ * options->thread_count threads (the maps do not depend on the count),
+ * reporting to options->progress, and points each pair at its map. */
+pb_result pb_live_render_depth_maps(pb_live *live, const pb_live_options *options, pb_error *err);
 
 /* Percentage-closer visibility (0..1) of a point projecting to view pixel
  * position (x, y) at view depth `depth`, whose tangent plane's depth changes
