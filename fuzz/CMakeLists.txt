@@ -20,6 +20,7 @@ function(pb_fuzz_common target)
     # sources are built in (the library's copies are hidden)
     target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src/manifest/manifest.c
                                      ${PROJECT_SOURCE_DIR}/src/manifest/manifest_validate.c
+                                     ${PROJECT_SOURCE_DIR}/src/manifest/manifest_coverage.c
                                      ${PROJECT_SOURCE_DIR}/src/core/json.c)
     target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CJSON_INCLUDE_DIRS})
     target_link_libraries(${target} PRIVATE ${CJSON_LIBRARIES})

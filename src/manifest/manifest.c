@@ -42,8 +42,9 @@ static const char *const variable_keys[] = {"name",    "channels",   "channel_na
                                             "default", "colorspace", NULL};
 static const char *const file_keys[] = {"path", "subdiv", "variable", "K",      "quad_count",
                                         "cols", "rows",   "bytes",    "levels", NULL};
-static const char *const subdiv_keys[] = {"name",  "face_count",   "quad_count", "mesh_hash",
-                                          "pairs", "quad_columns", "quads",      NULL};
+static const char *const subdiv_keys[] = {"name",      "face_count", "quad_count",
+                                          "mesh_hash", "pairs",      "quad_columns",
+                                          "quads",     "coverage",   NULL};
 static const char *const pair_keys[] = {"pose",          "view",  "hash", "image_hashes",
                                         "geometry_hash", "tiles", NULL};
 
@@ -485,6 +486,8 @@ static pb_result parse_subdiv(parse_ctx *p, const cJSON *it, void *record)
         pb_json_pop(j, old);
     }
     pb_json_pop(j, mark);
+    if (r == PB_OK)
+        r = pb_manifest_parse_coverage(j, it, p->m, sd, p->strict);
     return r;
 }
 
@@ -660,6 +663,9 @@ void pb_manifest_destroy(pb_manifest *m)
         }
         free(sd->pairs);
         free(sd->mesh_hash);
+        for (size_t v = 0; sd->coverage && v < m->variable_count; v++)
+            free(sd->coverage[v].unreached);
+        free(sd->coverage);
     }
     free(m->subdivs);
     free(m->scene);

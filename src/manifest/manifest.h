@@ -68,6 +68,15 @@ typedef struct pb_manifest_pair {
     uint64_t **tiles; /* [variable] */
 } pb_manifest_pair;
 
+/* A subdiv's coverage of one variable (docs/bake-format.md, section 5):
+ * the surface area of the quads baked, the area painted (coverage > 0.5)
+ * and the ptex ids, ascending, of the quads with no painted texel. */
+typedef struct pb_manifest_coverage {
+    double area, painted_area;
+    size_t unreached_count;
+    uint32_t *unreached;
+} pb_manifest_coverage;
+
 typedef struct pb_manifest_subdiv {
     char *name;
     size_t face_count, quad_count;
@@ -79,6 +88,9 @@ typedef struct pb_manifest_subdiv {
     size_t pair_count;       /* lenient only, else 0 */
     pb_manifest_pair *pairs;
     char *mesh_hash; /* as the bake recorded it (strict only) */
+    /* [variable], or NULL for a bake recorded without coverage (older
+     * builds): optional in both readings */
+    pb_manifest_coverage *coverage;
 } pb_manifest_subdiv;
 
 typedef struct pb_manifest {
@@ -112,6 +124,14 @@ const pb_manifest_subdiv *pb_manifest_find_subdiv(const pb_manifest *m, const ch
 /* 1 if `path` is a readable manifest of any version ("paintbake_bake" key
  * holding a number). */
 int pb_manifest_is_bake(const char *path);
+
+/* The optional "coverage" member of subdiv object `it` into sd->coverage
+ * (manifest_coverage.c); the path is at the subdiv.  Needs the variables
+ * and sd->quad_count. */
+struct pb_json;
+struct cJSON;
+pb_result pb_manifest_parse_coverage(struct pb_json *j, const struct cJSON *it,
+                                     const pb_manifest *m, pb_manifest_subdiv *sd, int strict);
 
 /* The second pass (manifest_validate.c), run by pb_manifest_parse: the
  * relations between the parsed tables; fills face_first and face_quads. */
