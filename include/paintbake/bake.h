@@ -211,6 +211,53 @@ PB_API pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *optio
                              const char *out_dir, pb_bake_progress_fn progress, void *user,
                              pb_bake_stats *stats, pb_error *err);
 
+/* ---- coverage report ----------------------------------------------------
+ * What share of each subdiv's surface the views paint, per variable, as a
+ * bake records it in its manifest (docs/bake-format.md, section 5).  A
+ * texel is painted when its stored coverage is over 0.5.  Areas are of the
+ * limit surface of the subdiv's control mesh (not a pose), each texel of a
+ * quad's finest level weighed by the area of its (u, v) box, so the texel
+ * areas of a quad sum to the quad's area whatever its K.  Only the quads
+ * in the bake count: not holes, and in a shard not the other shards'
+ * quads.  Quads reused by an incremental bake or a merge are measured from
+ * their stored texels like shaded ones, so the figures do not depend on
+ * how the bake was made, nor on the thread count. */
+
+/* A texel (or a rendered point) is painted when its coverage is over this. */
+#define PB_BAKE_PAINTED_COVERAGE 0.5f
+
+/* A quad by its ptex id and its control face and sub-quad. */
+typedef struct pb_bake_quad_id {
+    uint32_t ptex, face, quad;
+} pb_bake_quad_id;
+
+typedef struct pb_bake_coverage_entry {
+    const char *subdiv, *variable;
+    double area;         /* surface area of the quads in the bake */
+    double painted_area; /* ... of their painted texels, 0 <= painted_area <= area */
+    /* painted_area / area, or 0 for a subdiv without area; exactly 1 only
+     * when every texel is painted */
+    double painted_share;
+    size_t unreached_count;           /* quads with no painted texel */
+    const pb_bake_quad_id *unreached; /* ... by ascending ptex id */
+} pb_bake_coverage_entry;
+
+typedef struct pb_bake_coverage {
+    int recorded; /* 0: a bake of an older build, without the record */
+    size_t count; /* subdivs x variables, subdiv-major, in manifest order */
+    pb_bake_coverage_entry *entries;
+} pb_bake_coverage;
+
+/* Reads the coverage report of the bake in directory `bake` (or its
+ * manifest.json), validating the manifest as the sampler does.  A bake
+ * without the record is not an error: (*out)->recorded is 0 and count 0.
+ * *out is the caller's (pb_bake_coverage_free).  Errors: those of
+ * pb_sampler_open's manifest reading (PB_ERR_NOT_FOUND, PB_ERR_IO,
+ * PB_ERR_PARSE, PB_ERR_INVALID_INPUT, PB_ERR_VERSION), PB_ERR_NO_MEMORY. */
+PB_API pb_result pb_bake_coverage_read(const char *bake, pb_bake_coverage **out, pb_error *err);
+/* Accepts NULL. */
+PB_API void pb_bake_coverage_free(pb_bake_coverage *coverage);
+
 /* A set of shards that merge into one bake (docs/farm.md). */
 typedef struct pb_bake_shard_set {
     uint32_t shard_count;

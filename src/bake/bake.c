@@ -14,7 +14,8 @@
  *           slots of the atlas levels or their own per-quad files, and each
  *           atlas file is written once its K group is complete (shade.c,
  *           files.c);
- *   write   the manifest, last (files.c);
+ *   write   the manifest, last, with the coverage of every quad stored,
+ *           measured as it was stored (coverage.c; files.c);
  *   swap    the temporary directory replaces the output directory
  *           (output_dir.c).
  * Every value is a function of its quad only and every quad lands in its own
@@ -23,6 +24,7 @@
  * callback (progress.c), so the callback never runs on a worker.  This file
  * only sequences the stages, times them and owns the per-run state. */
 #define _GNU_SOURCE
+#include "bake/coverage.h"
 #include "bake/output_dir.h"
 #include "bake/run.h"
 #include "bake/shard.h"
@@ -38,7 +40,8 @@ typedef struct bake_run {
     bake_output out;
     bake_plan *plan;
     bake_store store;
-    bake_work *todo; /* the plan's work list less the reused quads */
+    bake_coverage coverage; /* of every quad stored, shaded or reused */
+    bake_work *todo;        /* the plan's work list less the reused quads */
     size_t todo_count;
     pb_shader *shader;
     double file_write_seconds; /* writes on the calling thread and the workers' */
@@ -74,6 +77,10 @@ static pb_result plan_stages(bake_run *run, const pb_scene *scene, const pb_bake
     p->stats.quads_other_shards = run->plan->other_shard_count;
     if (r == PB_OK)
         r = pb_bake_store_init(&run->store, run->plan, run->out.tmp_dir, err);
+    if (r == PB_OK)
+        r = pb_bake_cover_init(&run->coverage, run->plan, err);
+    if (r == PB_OK)
+        run->store.coverage = &run->coverage;
     if (r == PB_OK)
         r = pb_bake_output_make_dirs(&run->out, run->plan->files, run->plan->file_count, err);
     if (r == PB_OK) {
@@ -193,7 +200,7 @@ static pb_result write_stage(bake_run *run, pb_error *err)
                       ? pb_bake_write_shard_file(run->plan, run->out.tmp_dir, err)
                       : PB_OK;
     if (r == PB_OK)
-        r = pb_bake_write_manifest(run->plan, run->out.tmp_dir, &p->stats, err);
+        r = pb_bake_write_manifest(run->plan, &run->coverage, run->out.tmp_dir, &p->stats, err);
     if (r == PB_OK)
         r = pb_bake_check_abort(p, err);
     if (r == PB_OK)
@@ -251,6 +258,7 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
         *stats = p->stats;
     if (run->plan)
         pb_bake_store_free(&run->store);
+    pb_bake_cover_free(&run->coverage);
     pb_bake_plan_destroy(run->plan);
     pb_shader_destroy(run->shader);
     free(run->todo);

@@ -9,6 +9,7 @@
  * own fsync: the output directory is made durable at once before it is
  * swapped into place (output_dir.c). */
 #define _GNU_SOURCE
+#include "bake/coverage.h"
 #include "bake/run.h"
 
 #include "core/checked.h"
@@ -119,8 +120,27 @@ static void manifest_quad(const bake_plan *b, const bake_subdiv *bs, size_t q,
                                                        : bs->quad_files[q * b->var_count + v];
 }
 
-pb_result pb_bake_write_manifest(const bake_plan *b, const char *tmp_dir, pb_bake_stats *stats,
-                                 pb_error *err)
+/* The end of subdiv s with its coverage table (none without `coverage`). */
+static pb_result subdiv_end(const bake_plan *b, const bake_coverage *coverage, size_t s,
+                            pb_bake_manifest_writer *mw, pb_error *err)
+{
+    if (!coverage)
+        return pb_bake_manifest_subdiv_end(mw, NULL, err);
+    bake_coverage_total *totals = pb_calloc_array(b->var_count ? b->var_count : 1, sizeof *totals);
+    pb_result r =
+        totals ? PB_OK : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    for (size_t v = 0; r == PB_OK && v < b->var_count; v++)
+        r = pb_bake_cover_totals(coverage, b, s, v, &totals[v], err);
+    if (r == PB_OK)
+        r = pb_bake_manifest_subdiv_end(mw, totals, err);
+    for (size_t v = 0; totals && v < b->var_count; v++)
+        free(totals[v].unreached);
+    free(totals);
+    return r;
+}
+
+pb_result pb_bake_write_manifest(const bake_plan *b, const bake_coverage *coverage,
+                                 const char *tmp_dir, pb_bake_stats *stats, pb_error *err)
 {
     /* the plan's file list with the sizes the files have on disk */
     pb_bake_file *files = pb_calloc_array(b->file_count ? b->file_count : 1, sizeof *files);
@@ -173,7 +193,7 @@ pb_result pb_bake_write_manifest(const bake_plan *b, const char *tmp_dir, pb_bak
             r = pb_bake_manifest_quad_write(mw, &mq, err);
         }
         if (r == PB_OK)
-            r = pb_bake_manifest_subdiv_end(mw, err);
+            r = subdiv_end(b, coverage, s, mw, err);
     }
     uint64_t manifest_bytes = 0;
     if (r == PB_OK)

@@ -19,6 +19,7 @@ struct pb_bake_manifest_writer {
     pb_atomic_file file; /* the temporary beside path */
     char *path;
     size_t var_count;
+    const pb_scene *scene; /* borrowed: the variables' names */
     int first_subdiv, first_quad;
 };
 
@@ -87,6 +88,7 @@ pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input 
         return r;
     }
     w->var_count = in->scene->variable_count;
+    w->scene = in->scene;
     w->first_subdiv = 1;
     FILE *f = w->f;
     const pb_bake_options *o = in->options;
@@ -233,10 +235,27 @@ pb_result pb_bake_manifest_quad_write(pb_bake_manifest_writer *w, const pb_bake_
     return PB_OK;
 }
 
-pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w, pb_error *err)
+pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w,
+                                      const pb_bake_manifest_coverage *coverage, pb_error *err)
 {
     (void)err;
-    fprintf(w->f, "\n  ]}");
+    FILE *f = w->f;
+    fprintf(f, "\n  ]");
+    if (coverage) {
+        fprintf(f, ",\n  \"coverage\": [");
+        for (size_t v = 0; v < w->var_count; v++) {
+            const pb_bake_manifest_coverage *c = &coverage[v];
+            fprintf(f, "%s\n   {\"variable\": ", v ? "," : "");
+            pb_bake_json_string(f, w->scene->variables[v].name);
+            fprintf(f, ", \"area\": %.17g, \"painted_area\": %.17g, \"unreached\": [", c->area,
+                    c->painted_area);
+            for (size_t i = 0; i < c->unreached_count; i++)
+                fprintf(f, "%s%u", i ? ", " : "", (unsigned)c->unreached[i]);
+            fprintf(f, "]}");
+        }
+        fprintf(f, "]");
+    }
+    fprintf(f, "}");
     return PB_OK;
 }
 

@@ -53,6 +53,15 @@ typedef struct pb_bake_manifest_pairs {
     uint32_t tile_size;
 } pb_bake_manifest_pairs;
 
+/* A subdiv's coverage of one variable (bake/coverage.h): the surface area
+ * of the quads in the bake, the area of their painted texels, and the
+ * ptex ids of the quads without one, ascending. */
+typedef struct pb_bake_manifest_coverage {
+    double area, painted_area;
+    size_t unreached_count;
+    uint32_t *unreached;
+} pb_bake_manifest_coverage;
+
 typedef struct pb_bake_manifest_writer pb_bake_manifest_writer;
 
 pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input *in,
@@ -62,7 +71,10 @@ pb_result pb_bake_manifest_subdiv_begin(pb_bake_manifest_writer *w, const pb_sce
                                         const pb_bake_manifest_pairs *pairs, pb_error *err);
 pb_result pb_bake_manifest_quad_write(pb_bake_manifest_writer *w, const pb_bake_manifest_quad *q,
                                       pb_error *err);
-pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w, pb_error *err);
+/* Ends the subdiv's quads; `coverage` (one per variable, or NULL for
+ * none) is its "coverage" table. */
+pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w,
+                                      const pb_bake_manifest_coverage *coverage, pb_error *err);
 /* Completes, fsyncs and renames the file into place; *out_bytes its size. */
 pb_result pb_bake_manifest_finish(pb_bake_manifest_writer *w, uint64_t *out_bytes, pb_error *err);
 /* Frees the writer, removing the unfinished file.  Accepts NULL. */

@@ -99,8 +99,11 @@ typedef struct bake_atlas_group {
     atomic_int complete;   /* every quad stored: its files may be written */
 } bake_atlas_group;
 
+struct bake_coverage; /* coverage.h */
+
 typedef struct bake_store {
     const bake_plan *plan;
+    struct bake_coverage *coverage; /* every quad stored is measured into it */
     const char *tmp_dir;
     bake_atlas_group (*groups)[PB_MAX_K + 1]; /* [subdiv][group], atlas layout */
     atomic_int *file_claimed;                 /* atlas files: by the thread writing it */
@@ -113,7 +116,8 @@ pb_result pb_bake_store_init(bake_store *st, const bake_plan *plan, const char *
                              pb_error *err);
 void pb_bake_store_free(bake_store *st);
 /* Copies quad (s, q)'s levels from the scratch into the atlas, or writes
- * its per-quad files (adding the time to *write_seconds). */
+ * its per-quad files (adding the time to *write_seconds), and measures its
+ * coverage (coverage.h). */
 pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
                              double *write_seconds, pb_error *err);
 /* Writes at most `max` atlas files whose groups are complete; *wrote says
@@ -160,7 +164,7 @@ pb_result pb_bake_write_texture(const bake_plan *plan, const char *tmp_dir, cons
                                 const float *const *levels, pb_error *err);
 /* The byte and texel counts of the written files into the stats, then the
  * manifest, last, into `tmp_dir`. */
-pb_result pb_bake_write_manifest(const bake_plan *plan, const char *tmp_dir, pb_bake_stats *stats,
-                                 pb_error *err);
+pb_result pb_bake_write_manifest(const bake_plan *plan, const struct bake_coverage *coverage,
+                                 const char *tmp_dir, pb_bake_stats *stats, pb_error *err);
 
 #endif

@@ -15,6 +15,7 @@
  * the files of the last group are written in parallel too.  The pool hands
  * jobs out in order, so a file job waits only for quads already taken. */
 #define _GNU_SOURCE
+#include "bake/coverage.h"
 #include "bake/run.h"
 
 #include "core/checked.h"
@@ -183,6 +184,11 @@ pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scra
     const bake_subdiv *bs = &plan->subs[s];
     const bake_quad *bq = &bs->quads[q];
     const uint32_t k = (uint32_t)bq->k;
+    if (st->coverage) {
+        pb_result r = pb_bake_cover_quad(st->coverage, plan, s, (uint32_t)q, qs, err);
+        if (r != PB_OK)
+            return r;
+    }
     if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS) {
         const bake_group *g = pb_bake_quad_group(bs, bq);
         bake_atlas_group *ag = &st->groups[s][bs->group_of_k[k]];

@@ -56,3 +56,12 @@ target_link_libraries(bake_output PRIVATE ${CJSON_LIBRARIES})
 target_compile_definitions(bake_output PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
 add_dependencies(bake_output paintbake_cli)
 pb_add_cases(bake_output ${CMAKE_CURRENT_SOURCE_DIR}/test_output_dir.c)
+
+# The coverage report: analytic shares, incremental against full, older
+# bakes without it, bad records, and the lines of `bake` and `info`.
+pb_add_test_program(bake_coverage test_coverage.c)
+target_include_directories(bake_coverage PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_coverage PRIVATE ${CJSON_LIBRARIES})
+target_compile_definitions(bake_coverage PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(bake_coverage paintbake_cli)
+pb_add_cases(bake_coverage ${CMAKE_CURRENT_SOURCE_DIR}/test_coverage.c)

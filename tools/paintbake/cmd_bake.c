@@ -16,6 +16,7 @@
 #include "bake_progress.h"
 #include "cli_util.h"
 #include "commands.h"
+#include "coverage_report.h"
 
 #include <paintbake/bake.h>
 #include <paintbake/paintbake.h>
@@ -55,9 +56,11 @@ static void print_help(FILE *out)
             "  -q, --quiet        no progress output\n"
             "  -h, --help         print this help and exit\n"
             "\n"
-            "Prints one summary line on standard output.  Exit status: 0 on success, 1 when\n"
-            "the scene cannot be read or the bake fails, 2 on a usage error.  SIGINT or\n"
-            "SIGTERM cancels the bake: its temporary files are removed, then the process\n"
+            "Prints one summary line on standard output, then per subdiv and variable the\n"
+            "share of surface area some view paints (coverage over 0.5) and the first quads\n"
+            "no view reaches (docs/bake-format.md, section 5).  Exit status: 0 on success,\n"
+            "1 when the scene cannot be read or the bake fails, 2 on a usage error.  SIGINT\n"
+            "or SIGTERM cancels the bake: its temporary files are removed, then the process\n"
             "ends by that signal.\n",
             cli_cpu_count());
 }
@@ -150,6 +153,14 @@ int cmd_bake(int argc, char **argv)
            stats.seconds,
            stats.shade_seconds > 0 ? (double)stats.micropolygons / stats.shade_seconds * 1e-6
                                    : 0.0);
+    pb_bake_coverage *coverage = NULL;
+    if (pb_bake_coverage_read(o.out_dir, &coverage, &err) != PB_OK) {
+        status = cli_report_error(&err);
+        cli_bake_raise(late_signal);
+        return status;
+    }
+    cli_print_coverage(stdout, coverage);
+    pb_bake_coverage_free(coverage);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake bake: cannot write the summary\n");
         return CLI_EXIT_FAILURE;

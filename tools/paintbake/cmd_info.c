@@ -1,10 +1,11 @@
 /* `paintbake info FILE|OUT`: describes a bake (its manifest, read and
- * validated by the sampler) or one texture file (read by the texture
+ * validated by the sampler, and its coverage report) or one texture file (read by the texture
  * layer): layout, sample mode, variables, levels, quads per file, bytes.
  * Only headers are read, never pixel data. */
 #define _POSIX_C_SOURCE 200809L
 #include "cli_util.h"
 #include "commands.h"
+#include "coverage_report.h"
 #include "info_mesh.h"
 
 #include <paintbake/paintbake.h>
@@ -21,8 +22,10 @@ static void print_help(FILE *out)
                  "\n"
                  "Describes a bake (directory OUT or its manifest.json: sample mode, layout,\n"
                  "variables, subdivs with their quads and K, and every texture file with its K,\n"
-                 "quads, slot grid, level sizes and bytes) or one texture file written by\n"
-                 "paintbake (format, layout, data type, channels, tiles, levels, metadata).\n"
+                 "quads, slot grid, level sizes and bytes, then per subdiv and variable the\n"
+                 "share of surface area painted and the quads no view reaches, as `bake`\n"
+                 "prints them) or one texture file written by paintbake (format, layout, data\n"
+                 "type, channels, tiles, levels, metadata).\n"
                  "\n"
                  "options:\n"
                  "  -h, --help  print this help and exit\n"
@@ -151,6 +154,11 @@ static int info_bake(const char *path)
     }
     printf("total texture bytes: %llu\n", total);
     pb_sampler_close(s);
+    pb_bake_coverage *coverage = NULL;
+    if (pb_bake_coverage_read(path, &coverage, &err) != PB_OK)
+        return cli_report_error(&err);
+    cli_print_coverage(stdout, coverage);
+    pb_bake_coverage_free(coverage);
     return CLI_EXIT_OK;
 }
 
