@@ -18,7 +18,7 @@
  * before dicing; a quad straddling the camera plane is diced at rate >= 16
  * and its micropolygons with a vertex behind the eye are dropped.
  *
- * Colour: a 1-channel variable is drawn grey, 2 channels as grey (the first),
+ * Colour (show_coverage aside): a 1-channel variable is drawn grey, 2 channels as grey (the first),
  * 3 or 4 as RGB (the first three).  Values are linear; the output image is
  * linear float RGBA (alpha = 1 where the surface covers the pixel centre,
  * 0 on the background), to be written with pb_image_write_png(...,
@@ -78,6 +78,10 @@ typedef struct pb_render_options {
      * dropped after dicing, before it is shaded (right for closed surfaces,
      * where the front hides it anyway; it saves about half the shading). */
     int cull_backfaces;
+    /* 1: what is left to paint is drawn magenta: every point whose shaded
+     * coverage is 0.5 or less (no view paints it) is coloured (1, 0, 1)
+     * instead of its paint, lit as the paint is; the rest as usual. */
+    int show_coverage;
 } pb_render_options;
 
 /* What a render did.  The *_seconds of the stages are thread-seconds summed

@@ -27,6 +27,7 @@
 #include "core/checked.h"
 #include "core/names.h"
 #include "core/parallel.h"
+#include "paintbake/bake.h"
 #include "paintbake/raster.h"
 
 #include <math.h>
@@ -106,6 +107,10 @@ static void light_grid(const render_job *job, size_t count, const pb_grid *grid,
         const float *v = in + k * stride;
         float c0 = v[0], c1 = job->channels >= 3 ? v[1] : v[0],
               c2 = job->channels >= 3 ? v[2] : v[0];
+        if (job->o.show_coverage && !(v[job->channels] > PB_BAKE_PAINTED_COVERAGE)) {
+            c0 = c2 = 1.0f; /* unpainted: magenta */
+            c1 = 0.0f;
+        }
         float scale = 1.0f;
         if (lit) {
             double dir[3];

@@ -15,3 +15,9 @@ target_compile_definitions(render_cli PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintba
                            PB_IINFO="${PB_RENDER_IINFO}")
 add_dependencies(render_cli paintbake_cli)
 pb_add_cases(render_cli ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.c)
+
+# --coverage: unpainted surface in magenta, live, baked and by the command.
+pb_add_test_program(render_coverage test_render_coverage.c)
+target_compile_definitions(render_coverage PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(render_coverage paintbake_cli)
+pb_add_cases(render_coverage ${CMAKE_CURRENT_SOURCE_DIR}/test_render_coverage.c)

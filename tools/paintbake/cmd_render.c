@@ -28,7 +28,8 @@ static void print_help(FILE *out)
             "                        (--view NAME | --camera EYE,LOOKAT,UP,FOV --width W\n"
             "                        --height H) [--pose NAME | --mesh POSED.obj]\n"
             "                        [--mp-size S] [--max-rate N] [--unlit] [--ambient A]\n"
-            "                        [--cull-backfaces] [--threads N] -o IMAGE.png|IMAGE.exr\n"
+            "                        [--cull-backfaces] [--coverage] [--threads N]\n"
+            "                        -o IMAGE.png|IMAGE.exr\n"
             "\n"
             "Renders variable VAR on subdiv NAME with the preview micropolygon renderer:\n"
             "every quad is diced at a rate from its size on screen (about one micropolygon\n"
@@ -59,6 +60,9 @@ static void print_help(FILE *out)
             "  --unlit              the paint as it is, without lighting\n"
             "  --ambient A          the light's ambient share, 0..1 (default 0.2)\n"
             "  --cull-backfaces     skip grids facing away from the eye (closed surfaces)\n"
+            "  --coverage           what is left to paint in magenta: surface no view paints\n"
+            "                       (coverage 0.5 or less) is drawn (1, 0, 1), lit like the\n"
+            "                       paint; painted surface is drawn as usual\n"
             "  --threads N          threads (default: all %u cores); the image is identical\n"
             "                       for every N\n"
             "  -o, --output FILE    the image: .png (8-bit sRGB RGBA) or .exr (half RGBA,\n"
@@ -173,6 +177,8 @@ static int parse_options(int argc, char **argv, render_cli *o)
                 o->options.ambient = real > 0.0 ? real : PB_RENDER_AMBIENT_NONE;
         } else if (cli_args_flag(&args, "--cull-backfaces")) {
             o->options.cull_backfaces = 1;
+        } else if (cli_args_flag(&args, "--coverage")) {
+            o->options.show_coverage = 1;
         } else if (cli_args_threads(&args, &o->options.thread_count)) {
             /* set, or a usage error */
         } else if (cli_args_value(&args, "--output", &value) ||
