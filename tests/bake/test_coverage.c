@@ -78,15 +78,12 @@ static pb_scene *plane_scene(const char *dir, int n, int hidden, const double *e
 }
 
 /* Bakes `scene` into dir/name and reads its coverage (NULL on failure). */
-static pb_bake_coverage *bake_coverage(const pb_scene *scene, const char *dir, const char *name,
-                                       uint32_t flags, pb_bake_stats *stats)
+static pb_bake_coverage *bake_with(const pb_scene *scene, const char *dir, const char *name,
+                                   const pb_bake_options *options, pb_bake_stats *stats)
 {
     char out[512];
     pt_path(out, sizeof out, dir, name);
-    pb_bake_options o;
-    memset(&o, 0, sizeof o);
-    o.thread_count = 2;
-    o.flags = flags;
+    pb_bake_options o = *options;
     if (!scene || !bf_bake(scene, &o, out, stats))
         return NULL;
     pb_bake_coverage *c = NULL;
@@ -97,6 +94,16 @@ static pb_bake_coverage *bake_coverage(const pb_scene *scene, const char *dir, c
         return NULL;
     }
     return c;
+}
+
+static pb_bake_coverage *bake_coverage(const pb_scene *scene, const char *dir, const char *name,
+                                       uint32_t flags, pb_bake_stats *stats)
+{
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.thread_count = 2;
+    o.flags = flags;
+    return bake_with(scene, dir, name, &o, stats);
 }
 
 PB_TEST(plane_fully_seen_is_all_painted)
@@ -160,6 +167,32 @@ PB_TEST(quad_behind_the_plane_is_unreached)
                  e->unreached[0].face == 4 && e->unreached[0].quad == 0);
         PB_CHECK_NEAR(e->area, 4.25, 4.25e-3);
         PB_CHECK_NEAR(e->painted_share, 4.0 / 4.25, 1e-3);
+    }
+    pb_bake_coverage_free(c);
+    pb_scene_destroy(scene);
+}
+
+/* Vertices (texels on the quad's corners, half and quarter cells at its
+ * borders), the per-quad layout and uint8 data weigh the same area and find
+ * the same quad unreached; one thread gives what two do. */
+PB_TEST(vertices_perquad_uint8_weigh_the_same)
+{
+    const char *dir = pt_temp_dir();
+    const double eye = 0.0;
+    pb_scene *scene = plane_scene(dir, 2, 1, &eye, 1);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.sample = PB_SAMPLE_VERTICES;
+    o.layout = PB_BAKE_LAYOUT_PERQUAD;
+    o.data = PB_TEXTURE_UINT8;
+    o.thread_count = 1;
+    pb_bake_coverage *c = bake_with(scene, dir, "out", &o, NULL);
+    PB_CHECK(c != NULL && c->count == 1);
+    if (c && c->count == 1) {
+        const pb_bake_coverage_entry *e = &c->entries[0];
+        PB_CHECK_NEAR(e->area, 4.25, 4.25e-3);
+        PB_CHECK_NEAR(e->painted_share, 4.0 / 4.25, 1e-3);
+        PB_CHECK(e->unreached_count == 1 && e->unreached[0].ptex == 4);
     }
     pb_bake_coverage_free(c);
     pb_scene_destroy(scene);
@@ -343,13 +376,14 @@ PB_TEST(report_names_the_first_quads_then_counts)
 {
     const char *dir = pt_temp_dir();
     const double eye = HALF_VIEW;
-    pb_scene_destroy(plane_scene(dir, 4, 0, &eye, 1));
+    pb_scene_destroy(plane_scene(dir, 4, 1, &eye, 1));
     int status = -1;
     char *bake = run_cli(dir, "bake scene.json -o out --quiet", &status);
     PB_CHECK(status == 0 && bake != NULL);
+    /* 2 of 4.25 painted: 47.05...%, rounded down; 9 unreached, 8 named */
     if (bake)
-        PB_CHECK_STR_CONTAINS(bake, "quads unreached (face/quad 0/0, 1/0, 4/0, 5/0, 8/0, 9/0, "
-                                    "12/0, 13/0)\n");
+        PB_CHECK_STR_CONTAINS(bake, "coverage plane Cs: 47.0% of area painted; 9 quads unreached "
+                                    "(face/quad 0/0, 1/0, 4/0, 5/0, 8/0, 9/0, 12/0, 13/0, ...)\n");
     free(bake);
 }
 
