@@ -21,3 +21,8 @@ pb_add_test_program(render_view_lookup test_render_view_lookup.c)
 target_compile_definitions(render_view_lookup PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
 add_dependencies(render_view_lookup paintbake_cli)
 pb_add_cases(render_view_lookup ${CMAKE_CURRENT_SOURCE_DIR}/test_render_view_lookup.c)
+# --coverage: unpainted surface in magenta, live, baked and by the command.
+pb_add_test_program(render_coverage test_render_coverage.c)
+target_compile_definitions(render_coverage PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
+add_dependencies(render_coverage paintbake_cli)
+pb_add_cases(render_coverage ${CMAKE_CURRENT_SOURCE_DIR}/test_render_coverage.c)
