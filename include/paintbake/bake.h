@@ -256,6 +256,83 @@ typedef struct pb_bake_recovery {
  * by a live bake, or a rename failed), PB_ERR_NO_MEMORY. */
 PB_API pb_result pb_bake_recover(const char *out_dir, pb_bake_recovery *report, pb_error *err);
 
+/* ---- status: does a bake match its scene? --------------------------------- */
+
+/* What changed between a bake's inputs (its manifest's hashes) and a scene. */
+typedef enum pb_bake_change_kind {
+    PB_BAKE_CHANGE_SETTINGS = 0,     /* a scene option, or a variable's channels, default or
+                                      * colour space (every quad re-shades) */
+    PB_BAKE_CHANGE_VARIABLE_ADDED,   /* `variable` (every quad re-shades) */
+    PB_BAKE_CHANGE_VARIABLE_REMOVED, /* `variable` (every quad re-shades) */
+    PB_BAKE_CHANGE_SUBDIV_ADDED,     /* `subdiv` */
+    PB_BAKE_CHANGE_SUBDIV_REMOVED,   /* `subdiv` */
+    PB_BAKE_CHANGE_MESH,             /* the control mesh `file` of `subdiv` */
+    PB_BAKE_CHANGE_VIEW_ADDED,       /* view `view` of pose `pose` */
+    PB_BAKE_CHANGE_VIEW_REMOVED,     /* view `view` of pose `pose` */
+    PB_BAKE_CHANGE_VIEW_GEOMETRY,    /* the camera, image size, pose positions or the set of
+                                      * images of view `view` of pose `pose` */
+    PB_BAKE_CHANGE_PAINT             /* the paint of `variable` in view `view` of pose `pose`,
+                                      * in `tiles` of its `tile_count` 32x32 tiles */
+} pb_bake_change_kind;
+
+typedef struct pb_bake_change {
+    pb_bake_change_kind kind;
+    /* Names, owned by the status (NULL where the kind has none).  A change
+     * of a view shared by several subdivs (docs/scene-format.md, "Assets")
+     * is listed once, under the first subdiv. */
+    const char *subdiv, *pose, *view, *variable, *file;
+    size_t tiles, tile_count;
+} pb_bake_change;
+
+enum {
+    /* Compare the recorded input hashes only: no resolution probe and no
+     * footprints, so quads_counted is 0 (what a renderer's stale warning
+     * needs: milliseconds beyond hashing the paint images). */
+    PB_BAKE_STATUS_INPUTS_ONLY = 1u << 0
+};
+
+/* Zero-initialised (or NULL) = defaults. */
+typedef struct pb_bake_status_options {
+    size_t struct_size;    /* sizeof(pb_bake_status_options), or 0 for this version's (core.h) */
+    uint32_t flags;        /* PB_BAKE_STATUS_* */
+    unsigned thread_count; /* of the resolution probe; 0 = 1 */
+} pb_bake_status_options;
+
+typedef struct pb_bake_status {
+    int up_to_date;      /* no change, and (when counted) no quad to re-shade */
+    size_t change_count; /* in the order: settings and variables, subdivs, meshes, views */
+    pb_bake_change *changes;
+    int quads_counted;     /* 0 with PB_BAKE_STATUS_INPUTS_ONLY */
+    size_t quad_count;     /* quads with surface in the scene */
+    size_t quads_to_shade; /* of them, those `bake --incremental` would shade again */
+    struct pb_bake_status_storage *storage;
+} pb_bake_status;
+
+/* Compares the bake in directory `bake_dir` (its manifest.json) with
+ * `scene`, read with its paint images, without shading anything: the
+ * settings, variables, subdivs and meshes by their hashes, every pose-view
+ * pair by its geometry hash and its paint by 32x32 tiles; then, unless
+ * PB_BAKE_STATUS_INPUTS_ONLY, it plans the quads as a bake with the bake's
+ * recorded options would (sample mode, data type, max_resolution,
+ * probe_rate; resolution probe and footprints, no depth maps) and counts
+ * the quads an incremental bake would shade again, by the rule of the
+ * incremental reuse itself (docs/bake-format.md, section 6).  The count
+ * assumes the old texture files are readable.  *out is freed with
+ * pb_bake_status_free.  Errors: PB_ERR_INVALID_ARGUMENT (NULL arguments, a
+ * scene read without images), the manifest reader's (PB_ERR_IO,
+ * PB_ERR_PARSE, PB_ERR_INVALID_INPUT, PB_ERR_VERSION naming the manifest
+ * and its field), PB_ERR_NO_MEMORY, and the resolution probe's. */
+PB_API pb_result pb_bake_status_check(const pb_scene *scene, const char *bake_dir,
+                                      const pb_bake_status_options *options, pb_bake_status *out,
+                                      pb_error *err);
+/* The scene path the bake in `bake_dir` records (its manifest's "scene",
+ * as the bake was given it: relative to the directory it ran in) into
+ * *out_path, malloc'ed; NULL when it records none.  Errors: the manifest
+ * reader's, PB_ERR_NO_MEMORY. */
+PB_API pb_result pb_bake_recorded_scene(const char *bake_dir, char **out_path, pb_error *err);
+/* Frees what pb_bake_status_check filled in (accepts a zeroed status). */
+PB_API void pb_bake_status_free(pb_bake_status *status);
+
 /* The resolution estimate of one quad (ptex face `ptex` of subdiv
  * `subdiv_index`): the largest projected length, in paint pixels, of
  * dP/du and dP/dv over the (probe_rate+1)^2 grid vertices of the quad in

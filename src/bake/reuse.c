@@ -137,19 +137,27 @@ static int reads_unchanged(const bake_plan *b, const bake_subdiv *bs, uint32_t p
     return h == old_hash;
 }
 
+int pb_bake_quad_reusable(const bake_plan *b, const bake_subdiv *bs, uint32_t ptex,
+                          const pb_manifest *old, int by_regions)
+{
+    const bake_quad *bq = &bs->quads[ptex];
+    const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
+    const pb_manifest_quad *oq = os && ptex < os->quad_count ? &os->quads[ptex] : NULL;
+    return oq && os->quad_hashes && oq->k == bq->k && old->variable_count == b->var_count &&
+           (os->quad_hashes[ptex] == bq->hash ||
+            (by_regions && reads_unchanged(b, bs, ptex, os, os->quad_hashes[ptex])));
+}
+
 /* Reads every level of every variable of quad `ptex` of `bs` from the old
- * bake in `dir` into the scratch, if the old quad has the same hash, K and
- * variables (or, by_regions, reads only what it read before:
- * reads_unchanged); 0 when it does not or cannot be read back. */
+ * bake in `dir` into the scratch, if pb_bake_quad_reusable; 0 when it is
+ * not or cannot be read back. */
 static int read_old_quad(const bake_plan *b, const char *dir, const pb_manifest *old,
                          old_file_cache *cache, const bake_subdiv *bs, const bake_quad *bq,
                          uint32_t ptex, quad_scratch *qs, int by_regions)
 {
-    const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
-    const pb_manifest_quad *oq = os && ptex < os->quad_count ? &os->quads[ptex] : NULL;
-    int ok = oq && os->quad_hashes && oq->k == bq->k && old->variable_count == b->var_count &&
-             (os->quad_hashes[ptex] == bq->hash ||
-              (by_regions && reads_unchanged(b, bs, ptex, os, os->quad_hashes[ptex])));
+    int ok = pb_bake_quad_reusable(b, bs, ptex, old, by_regions);
+    const pb_manifest_subdiv *os = ok ? pb_manifest_find_subdiv(old, bs->sd->name) : NULL;
+    const pb_manifest_quad *oq = ok ? &os->quads[ptex] : NULL;
     const uint32_t *old_files = ok ? &os->quad_files[(size_t)ptex * b->var_count] : NULL;
     for (size_t v = 0; ok && v < b->var_count; v++) {
         const uint32_t stride = b->scene->variables[v].channels + 1;

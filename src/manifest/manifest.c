@@ -301,6 +301,12 @@ int pb_manifest_parse_hash(const char *text, uint64_t *out)
  * cannot use the tiles of that pair. */
 static pb_result read_pair_tiles(const cJSON *it, size_t nv, pb_manifest_pair *pr)
 {
+    const cJSON *pose = cJSON_GetObjectItemCaseSensitive(it, "pose");
+    const cJSON *view = cJSON_GetObjectItemCaseSensitive(it, "view");
+    if (cJSON_IsString(pose) && cJSON_IsString(view) &&
+        (!(pr->pose = pb_json_strdup(pose->valuestring)) ||
+         !(pr->view = pb_json_strdup(view->valuestring))))
+        return PB_ERR_NO_MEMORY;
     const cJSON *hash = cJSON_GetObjectItemCaseSensitive(it, "hash");
     const cJSON *geometry = cJSON_GetObjectItemCaseSensitive(it, "geometry_hash");
     const cJSON *tiles = cJSON_GetObjectItemCaseSensitive(it, "tiles");
@@ -500,7 +506,14 @@ static pb_result parse_identity(parse_ctx *p, const cJSON *root)
                  {"uint16", PB_TEXTURE_UINT16}};
     pb_manifest *m = p->m;
     const char *data = NULL;
+    int64_t max_res = 0, probe = 0;
     pb_result r;
+    if ((r = pb_json_int(&p->j, root, "max_resolution", 0, 1, 1 << PB_MAX_K, &max_res, NULL)) !=
+            PB_OK ||
+        (r = pb_json_int(&p->j, root, "probe_rate", 0, 1, 64, &probe, NULL)) != PB_OK)
+        return r;
+    m->max_resolution = (uint32_t)max_res;
+    m->probe_rate = (uint32_t)probe;
     if ((r = copy_string(p, root, "scene", &m->scene)) != PB_OK ||
         (r = copy_string(p, root, "generator", &m->generator)) != PB_OK ||
         (r = copy_string(p, root, "settings_hash", &m->settings_hash)) != PB_OK ||
@@ -654,6 +667,8 @@ void pb_manifest_destroy(pb_manifest *m)
         free(sd->face_quads);
         free(sd->quad_hashes);
         for (size_t k = 0; sd->pairs && k < sd->pair_count; k++) {
+            free(sd->pairs[k].pose);
+            free(sd->pairs[k].view);
             for (size_t v = 0; sd->pairs[k].tiles && v < m->variable_count; v++)
                 free(sd->pairs[k].tiles[v]);
             free(sd->pairs[k].tiles);

@@ -58,10 +58,12 @@ typedef struct pb_manifest_quad {
     uint32_t col, row;
 } pb_manifest_quad;
 
-/* A pose-view pair's dirty-region record (lenient only): its hash, and
+/* A pose-view pair's dirty-region record (lenient only): its pose and
+ * view names (NULL when not strings), its hash, and
  * when the manifest has them (has_tiles), its geometry hash and one hash
  * per tile x tile block of each variable's image (NULL for none). */
 typedef struct pb_manifest_pair {
+    char *pose, *view;
     uint64_t hash, geometry_hash;
     int has_tiles;
     uint32_t tile_size, tile_cols, tile_rows;
@@ -87,6 +89,7 @@ typedef struct pb_manifest {
     /* The bake's identity, as recorded (strict only, else NULL / half). */
     char *scene, *generator, *settings_hash;
     pb_texture_data data;
+    uint32_t max_resolution, probe_rate; /* as recorded (strict only; 0 when absent) */
     size_t variable_count, file_count, subdiv_count;
     pb_manifest_variable *variables; /* lenient: only counted, all zero */
     pb_manifest_file *files;         /* lenient: only the paths */

@@ -9,6 +9,7 @@
  * standard output, as `paintbake bake` does it.
  */
 #define _POSIX_C_SOURCE 200809L
+#include "bake_stale.h"
 #include "cli_util.h"
 #include "commands.h"
 
@@ -42,7 +43,9 @@ static void print_help(FILE *out)
             "  --var VAR            the paint variable (required)\n"
             "  --live               shade the scene's live projection paint\n"
             "  --baked OUT          shade the bake in directory OUT (the scene's paint images\n"
-            "                       are then not read)\n"
+            "                       are then not read, unless one is newer than the bake:\n"
+            "                       then a warning says when the bake is older than the\n"
+            "                       scene, as 'paintbake status' would)\n"
             "  --pose NAME          draw this pose of the subdiv (default: its first pose)\n"
             "  --mesh POSED.obj     draw this OBJ instead, which must have the subdiv's\n"
             "                       topology (same vertices, faces and face vertices); its\n"
@@ -484,6 +487,8 @@ int cmd_render(int argc, char **argv)
                              pb_subdiv_quad_count(geometry));
         if (r != PB_OK && err.file[0] == '\0')
             snprintf(err.file, sizeof err.file, "%s", o.baked_path);
+        if (r == PB_OK)
+            cli_warn_if_stale("render", o.baked_path, scene);
     }
     pb_render_stats stats;
     memset(&stats, 0, sizeof stats);

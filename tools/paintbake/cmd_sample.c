@@ -8,6 +8,7 @@
  * (paint_output.c), so the format cannot drift between the two.
  */
 #define _POSIX_C_SOURCE 200809L
+#include "bake_stale.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "paint_output.h"
@@ -26,7 +27,7 @@ static void print_help(FILE *out)
     fprintf(out,
             "usage: paintbake sample OUT --subdiv NAME --var VAR (--level K | --rate N)\n"
             "                        [--vertices] [--threads N] [--cache-mb M] [--compact-tiles]\n"
-            "                        [--force] [-o FILE]\n"
+            "                        [--force] [--scene SCENE.json] [-o FILE]\n"
             "\n"
             "Reads the bake in directory OUT (or OUT/manifest.json; docs/bake-format.md) and\n"
             "prints variable VAR on every micropolygon of subdiv NAME diced at rate N (or\n"
@@ -53,6 +54,8 @@ static void print_help(FILE *out)
             "                     (half the memory for half files, a conversion per read)\n"
             "  --force            write a listing estimated over 1 GiB (refused without it:\n"
             "                     --level 9 of a large bake is gigabytes of text)\n"
+            "  --scene SCENE.json warn (on standard error, once) when the bake is older than\n"
+            "                     this scene, as 'paintbake status' would say\n"
             "  -o, --output FILE  write to FILE instead of standard output (through a\n"
             "                     temporary file: on failure FILE is left as it was)\n"
             "  -h, --help         print this help and exit\n"
@@ -64,6 +67,7 @@ static void print_help(FILE *out)
 
 typedef struct sample_options {
     const char *bake_path, *subdiv_name, *var_name;
+    const char *scene_path; /* --scene: warn when the bake is older than it */
     cli_grid_args grid;
     uint32_t cache_mb;
     int compact_tiles;
@@ -92,6 +96,8 @@ static int parse_options(int argc, char **argv, sample_options *o)
             o->compact_tiles = 1;
         } else if (cli_args_flag(&args, "--force")) {
             o->force = 1;
+        } else if (cli_args_value(&args, "--scene", &value)) {
+            o->scene_path = value;
         } else if (cli_args_positional(&args, "bake", &o->bake_path)) {
             /* taken, or a second one refused */
         } else {
@@ -160,6 +166,8 @@ int cmd_sample(int argc, char **argv)
     sample_context context = {sampler, 0};
     cli_paint_listing listing;
     memset(&listing, 0, sizeof listing);
+    if (r == PB_OK && o.scene_path)
+        cli_warn_if_stale_path("sample", o.bake_path, o.scene_path);
     if (r == PB_OK)
         r = pb_sampler_find_subdiv(sampler, o.subdiv_name, &context.subdiv, &err);
     if (r == PB_OK)

@@ -1,9 +1,10 @@
 /* The subcommands of `paintbake`: one cmd_<name>.c each.  Each returns the
- * process exit code: 0 success, 1 bad input or failure, 2 bad usage. */
+ * process exit code: 0 success, 1 bad input or failure, 2 bad usage; and
+ * `paintbake status` 3 for a stale bake. */
 #ifndef CLI_COMMANDS_H
 #define CLI_COMMANDS_H
 
-enum { CLI_EXIT_OK = 0, CLI_EXIT_FAILURE = 1, CLI_EXIT_USAGE = 2 };
+enum { CLI_EXIT_OK = 0, CLI_EXIT_FAILURE = 1, CLI_EXIT_USAGE = 2, CLI_EXIT_STALE = 3 };
 
 int cmd_dice(int argc, char **argv);
 int cmd_demo(int argc, char **argv);
@@ -18,5 +19,6 @@ int cmd_render(int argc, char **argv);
 int cmd_bench(int argc, char **argv);
 int cmd_export(int argc, char **argv);
 int cmd_recover(int argc, char **argv);
+int cmd_status(int argc, char **argv);
 
 #endif

@@ -18,6 +18,7 @@ static const command commands[] = {
     {"eval", cmd_eval, "evaluate live projection paint on every micropolygon of a subdiv"},
     {"views", cmd_views, "render every view of a scene grey-shaded, to paint over"},
     {"bake", cmd_bake, "bake a scene's projection paint into per-quad mipmapped texture files"},
+    {"status", cmd_status, "whether a bake matches its scene, and what a re-bake would redo"},
     {"merge", cmd_merge, "join the shards of a farm bake into the one-machine bake, exactly"},
     {"farm", cmd_farm, "bake a scene on a Slurm cluster: shard tasks, then a merge job"},
     {"sample", cmd_sample, "print baked paint of a subdiv in 'paintbake eval' format"},
