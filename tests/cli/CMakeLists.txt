@@ -2,7 +2,7 @@
 # One ctest per script, named cli.<script>.
 set(PB_CLI_TEST_SCRIPTS
   help usage_errors input_errors map dice_counts settings_header holes
-  reference_values threads output_file demo status)
+  reference_values threads output_file demo status watch)
 foreach(case ${PB_CLI_TEST_SCRIPTS})
   add_test(NAME cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${case}.sh $<TARGET_FILE:paintbake_cli>

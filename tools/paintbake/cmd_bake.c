@@ -10,12 +10,14 @@
  * the bake then fails through its normal error path, which removes its
  * temporary directory, and the signal is raised again with its default
  * action so the caller sees how the process ended (cli_bake_run_cancellable,
- * bake_progress.c, which `paintbake merge` shares). */
+ * bake_progress.c, which `paintbake merge` shares).  --watch hands the
+ * whole run to watch.c: the bake, then a re-bake on each save. */
 #define _POSIX_C_SOURCE 200809L
 #include "bake_args.h"
 #include "bake_progress.h"
 #include "cli_util.h"
 #include "commands.h"
+#include "watch.h"
 
 #include <paintbake/bake.h>
 #include <paintbake/paintbake.h>
@@ -28,7 +30,7 @@ static void print_help(FILE *out)
 {
     fprintf(out,
             "usage: paintbake bake SCENE.json -o OUT " CLI_BAKE_ARGS_USAGE "\n"
-            "        [--threads N] [--incremental] [--shard I/N] [--quiet]\n"
+            "        [--threads N] [--incremental] [--shard I/N] [--watch] [--quiet]\n"
             "\n"
             "Bakes the live projection paint of every subdiv and variable of the scene into\n"
             "per-quad mipmaps (docs/bake-format.md): each quad gets the resolution 2^K at which\n"
@@ -52,6 +54,13 @@ static void print_help(FILE *out)
             "  --shard I/N        bake shard I (0..N-1) of N only: a share of the quads of\n"
             "                     about equal shading cost, into OUT with its shard.json;\n"
             "                     'paintbake merge' joins the N shards (docs/farm.md)\n"
+            "  --watch            after the bake, watch the scene file and every mesh and\n"
+            "                     paint image it names (their directories, with inotify)\n"
+            "                     and re-bake incrementally on each save, printing the\n"
+            "                     summary line after the time, [HH:MM:SS]; a failed\n"
+            "                     re-bake prints its error and keeps watching; Ctrl-C\n"
+            "                     stops (exit 0), or cancels a re-bake running, and OUT\n"
+            "                     keeps the last complete bake\n"
             "  -q, --quiet        no progress output\n"
             "  -h, --help         print this help and exit\n"
             "\n"
@@ -65,7 +74,7 @@ static void print_help(FILE *out)
 typedef struct bake_cli {
     const char *scene_path, *out_dir;
     pb_bake_options options;
-    int quiet;
+    int quiet, watch;
 } bake_cli;
 
 static int parse_options(int argc, char **argv, bake_cli *o)
@@ -98,6 +107,8 @@ static int parse_options(int argc, char **argv, bake_cli *o)
             /* set, or a usage error */
         } else if (cli_args_flag(&args, "--incremental")) {
             o->options.flags |= PB_BAKE_INCREMENTAL;
+        } else if (cli_args_flag(&args, "--watch")) {
+            o->watch = 1;
         } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
@@ -112,7 +123,25 @@ static int parse_options(int argc, char **argv, bake_cli *o)
         return cli_usage_error(&args, "no scene given (usage: paintbake bake SCENE.json -o OUT)");
     if (!o->out_dir)
         return cli_usage_error(&args, "-o OUT is required");
+    if (o->watch && o->options.shard_count)
+        return cli_usage_error(&args, "--watch re-bakes the whole scene: not with --shard");
     return cli_bake_args_finish(&args, &bake);
+}
+
+/* The one summary line on standard output. */
+static void print_summary(const pb_bake_options *options, const pb_bake_stats *stats)
+{
+    const size_t baked = stats->quad_count - stats->hole_count - stats->quads_other_shards;
+    if (options->shard_count > 0)
+        printf("shard %u of %u: ", (unsigned)options->shard_index, (unsigned)options->shard_count);
+    printf("baked %zu %s (%zu shaded, %zu reused, %zu %s) into %zu %s, %llu bytes, "
+           "%.2f s, %.3g Mmp/s\n",
+           baked, cli_plural(baked, "quad", "quads"), stats->quads_shaded, stats->quads_reused,
+           stats->hole_count, cli_plural(stats->hole_count, "hole", "holes"), stats->file_count,
+           cli_plural(stats->file_count, "file", "files"), (unsigned long long)stats->bytes,
+           stats->seconds,
+           stats->shade_seconds > 0 ? (double)stats->micropolygons / stats->shade_seconds * 1e-6
+                                    : 0.0);
 }
 
 int cmd_bake(int argc, char **argv)
@@ -122,34 +151,25 @@ int cmd_bake(int argc, char **argv)
     if (status != CLI_EXIT_OK)
         return status < 0 ? CLI_EXIT_OK : status;
 
+    /* for tests of the commit without RENAME_EXCHANGE (NFS and others) */
+    const char *no_exchange = getenv("PAINTBAKE_NO_RENAME_EXCHANGE");
+    if (no_exchange && no_exchange[0] && no_exchange[0] != '0')
+        o.options.flags |= PB_BAKE_NO_EXCHANGE;
+    if (o.watch)
+        return cli_bake_watch(o.scene_path, &o.options, o.out_dir, o.quiet, print_summary);
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
     if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
         return cli_report_error(&err);
     pb_bake_stats stats;
-    /* for tests of the commit without RENAME_EXCHANGE (NFS and others) */
-    const char *no_exchange = getenv("PAINTBAKE_NO_RENAME_EXCHANGE");
-    if (no_exchange && no_exchange[0] && no_exchange[0] != '0')
-        o.options.flags |= PB_BAKE_NO_EXCHANGE;
     int late_signal = 0;
     status = cli_bake_run_cancellable(scene, &o.options, o.out_dir, "paintbake bake", o.quiet,
                                       &stats, &late_signal);
     pb_scene_destroy(scene);
     if (status != CLI_EXIT_OK)
         return status;
-    const size_t baked = stats.quad_count - stats.hole_count - stats.quads_other_shards;
-    if (o.options.shard_count > 0)
-        printf("shard %u of %u: ", (unsigned)o.options.shard_index,
-               (unsigned)o.options.shard_count);
-    printf("baked %zu %s (%zu shaded, %zu reused, %zu %s) into %zu %s, %llu bytes, "
-           "%.2f s, %.3g Mmp/s\n",
-           baked, cli_plural(baked, "quad", "quads"), stats.quads_shaded, stats.quads_reused,
-           stats.hole_count, cli_plural(stats.hole_count, "hole", "holes"), stats.file_count,
-           cli_plural(stats.file_count, "file", "files"), (unsigned long long)stats.bytes,
-           stats.seconds,
-           stats.shade_seconds > 0 ? (double)stats.micropolygons / stats.shade_seconds * 1e-6
-                                   : 0.0);
+    print_summary(&o.options, &stats);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake bake: cannot write the summary\n");
         return CLI_EXIT_FAILURE;
