@@ -26,3 +26,14 @@ contains "$TMP/out" "usage: paintbake dice"
 
 run 0 "$PB" demo --help
 for opt in --fast --views --size --max-res --threads --help DIR; do contains "$TMP/out" "$opt"; done
+
+run 0 "$PB" status --help
+for opt in BAKE SCENE --threads "up to date" "stale:" "re-shade" "Exit status: 0" " 3 "; do
+    contains "$TMP/out" "$opt"
+done
+run 0 "$PB" bake --help
+contains "$TMP/out" "--watch"
+run 0 "$PB" sample --help
+contains "$TMP/out" "--scene"
+run 0 "$PB" --help
+contains "$TMP/out" "status"
