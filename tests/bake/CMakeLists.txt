@@ -56,3 +56,10 @@ target_link_libraries(bake_output PRIVATE ${CJSON_LIBRARIES})
 target_compile_definitions(bake_output PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
 add_dependencies(bake_output paintbake_cli)
 pb_add_cases(bake_output ${CMAKE_CURRENT_SOURCE_DIR}/test_output_dir.c)
+
+# The status of a bake against its scene: the changes named, and the quads
+# to re-shade against what an incremental bake shades.
+pb_add_test_program(bake_status test_status.c)
+target_include_directories(bake_status PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_status PRIVATE ${CJSON_LIBRARIES})
+pb_add_cases(bake_status ${CMAKE_CURRENT_SOURCE_DIR}/test_status.c)
