@@ -278,8 +278,8 @@ typedef enum pb_bake_change_kind {
 typedef struct pb_bake_change {
     pb_bake_change_kind kind;
     /* Names, owned by the status (NULL where the kind has none).  A change
-     * of a view shared by several subdivs (docs/scene-format.md, "Assets")
-     * is listed once, under the first subdiv. */
+     * of a view shared by several subdivs (a version-2 scene,
+     * docs/scene-format.md, "Assets") is listed once, under the first. */
     const char *subdiv, *pose, *view, *variable, *file;
     size_t tiles, tile_count;
 } pb_bake_change;

@@ -140,7 +140,7 @@ pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work
  * (lenient manifest): the old quad has the same hash, K and variable count,
  * or, by_regions, reads only what it read before (its footprint's tiles and
  * its pairs' geometry unchanged).  Reading the old files may still fail.
- * Also what pb_bake_status counts (status.c). */
+ * Also what pb_bake_status_check counts (status.c). */
 int pb_bake_quad_reusable(const bake_plan *plan, const bake_subdiv *bs, uint32_t ptex,
                           const pb_manifest *old, int by_regions);
 

@@ -12,8 +12,8 @@
  * leniently its pairs' hashes and tiles, and each is compared with the
  * plan's.  Pairs are matched by pose and view names, so a view added to a
  * pose is named as added instead of shifting every later pair.  A view
- * that the subdivs of an asset share is listed once: its paint is the
- * same image for all of them. */
+ * that the subdivs of an asset share (a version-2 scene) is listed once:
+ * its paint is the same image for all of them. */
 #define _GNU_SOURCE
 #include "bake/run.h"
 
@@ -25,6 +25,7 @@
 struct pb_bake_status_storage {
     char **strings;
     size_t string_count, string_capacity, change_capacity;
+    int shared_views; /* a version-2 scene: the subdivs share each view's paint */
 };
 
 /* A copy of `s` owned by the status; NULL for NULL, or when out of memory
@@ -61,7 +62,7 @@ static int same_name(const char *a, const char *b)
  * is listed already (an asset's view, seen from another subdiv). */
 static pb_result add_change(pb_bake_status *st, pb_bake_change c, pb_error *err)
 {
-    const int of_view = c.kind >= PB_BAKE_CHANGE_VIEW_ADDED;
+    const int of_view = c.kind >= PB_BAKE_CHANGE_VIEW_ADDED && st->storage->shared_views;
     for (size_t i = 0; of_view && i < st->change_count; i++) {
         pb_bake_change *o = &st->changes[i];
         if (o->kind == c.kind && same_name(o->pose, c.pose) && same_name(o->view, c.view) &&
@@ -326,6 +327,7 @@ pb_result pb_bake_status_check(const pb_scene *scene, const char *bake_dir,
                             "bake status: the scene was read without its paint images");
     if (!(out->storage = calloc(1, sizeof *out->storage)))
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake status: out of memory");
+    out->storage->shared_views = scene->version >= 2;
     char *path = pb_bake_format("%s/manifest.json", bake_dir);
     pb_manifest *ident = NULL, *old = NULL;
     bake_plan *plan = NULL;

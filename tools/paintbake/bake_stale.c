@@ -20,8 +20,18 @@
 #include <string.h>
 #include <sys/stat.h>
 
-const char *cli_bake_change_text(const pb_bake_change *c, char *buf, size_t size)
+const char *cli_bake_change_text(const pb_bake_change *c, const pb_scene *scene, char *buf,
+                                 size_t size)
 {
+    char *start = buf;
+    if (c->kind >= PB_BAKE_CHANGE_VIEW_ADDED && c->subdiv && scene && scene->version < 2 &&
+        scene->subdiv_count > 1) {
+        int n = snprintf(buf, size, "subdiv '%s': ", c->subdiv);
+        if (n > 0 && (size_t)n < size) {
+            buf += n;
+            size -= (size_t)n;
+        }
+    }
     switch (c->kind) {
     case PB_BAKE_CHANGE_SETTINGS:
         snprintf(buf, size,
@@ -55,7 +65,7 @@ const char *cli_bake_change_text(const pb_bake_change *c, char *buf, size_t size
                  c->view, c->pose, c->variable, c->tiles, cli_plural(c->tiles, "tile", "tiles"));
         break;
     }
-    return buf;
+    return start;
 }
 
 const char *cli_bake_status_summary(const pb_bake_status *st, char *buf, size_t size)
@@ -166,7 +176,7 @@ static void compare_hashes(const char *command, const char *bake_dir, const char
         cannot_tell(command, bake_dir, &err);
     } else if (!st.up_to_date) {
         char what[512];
-        cli_bake_change_text(&st.changes[0], what, sizeof what);
+        cli_bake_change_text(&st.changes[0], full, what, sizeof what);
         fprintf(stderr,
                 "paintbake %s: warning: the bake in %s is older than its scene: %s%s (run "
                 "paintbake bake --incremental)\n",

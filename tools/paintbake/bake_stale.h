@@ -10,8 +10,11 @@
 
 /* One change as a line of `paintbake status`:
  * "view 'front' of pose 'rest': paint of variable Cs changed in 3 tiles",
- * "variable 'spec' added", "mesh 'body.obj' changed", ...  Returns buf. */
-const char *cli_bake_change_text(const pb_bake_change *change, char *buf, size_t size);
+ * "variable 'spec' added", "mesh 'body.obj' changed", ...; a change of a
+ * view starts with "subdiv 'body': " when `scene` has subdivs with views of
+ * their own (version 1, more than one).  Returns buf. */
+const char *cli_bake_change_text(const pb_bake_change *change, const pb_scene *scene, char *buf,
+                                 size_t size);
 
 /* The first line of `paintbake status`: "up to date" or
  * "stale: 1 view, 1 mesh changed".  Returns buf. */

@@ -72,12 +72,12 @@ static int parse_options(int argc, char **argv, status_cli *o)
     return CLI_EXIT_OK;
 }
 
-static void print_status(const pb_bake_status *st)
+static void print_status(const pb_bake_status *st, const pb_scene *scene)
 {
     char line[1024];
     printf("%s\n", cli_bake_status_summary(st, line, sizeof line));
     for (size_t i = 0; i < st->change_count; i++)
-        printf("%s\n", cli_bake_change_text(&st->changes[i], line, sizeof line));
+        printf("%s\n", cli_bake_change_text(&st->changes[i], scene, line, sizeof line));
     printf("an incremental bake would re-shade %zu of %zu %s\n", st->quads_to_shade, st->quad_count,
            cli_plural(st->quad_count, "quad", "quads"));
 }
@@ -111,7 +111,7 @@ int cmd_status(int argc, char **argv)
     if (r == PB_OK)
         r = pb_bake_status_check(scene, dir, &so, &st, &err);
     if (r == PB_OK) {
-        print_status(&st);
+        print_status(&st, scene);
         status = st.up_to_date ? CLI_EXIT_OK : CLI_EXIT_STALE;
         if (fflush(stdout) != 0) {
             fprintf(stderr, "paintbake status: cannot write the status\n");
