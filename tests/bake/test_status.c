@@ -5,7 +5,7 @@
 #define _GNU_SOURCE
 #include "bake_fixture.h"
 
-enum { GRID = 16, FRONT = 256, CLOSE = 128, MAX_RES = 16 };
+enum { GRID = 16, FRONT = 256, CLOSE = 128, MAX_RES = 16, FRONT_TILES = 64 /* of 32x32 */ };
 
 /* bf_paint_r with an 8x8 patch at (40, 40): inside tile (1, 1) only. */
 static double patched_paint(double x, double y, int c, const void *user)
@@ -71,7 +71,7 @@ PB_TEST(up_to_date)
     status_case c;
     PB_CHECK(setup(&c));
     pb_scene *scene = read_again(&c);
-    pb_bake_status st;
+    pb_bake_status st = {0};
     PB_CHECK(scene && status_of(scene, c.out, 0, &st));
     PB_CHECK(st.up_to_date && st.change_count == 0 && st.quads_counted);
     PB_CHECK_NEAR(st.quad_count, (size_t)(GRID * GRID), 0);
@@ -88,7 +88,7 @@ PB_TEST(paint_patch)
     PB_CHECK(setup(&c));
     pt_write_image(c.dir, "front.png", FRONT, FRONT, 3, patched_paint, NULL, 1);
     pb_scene *scene = read_again(&c);
-    pb_bake_status st;
+    pb_bake_status st = {0};
     PB_CHECK(scene && status_of(scene, c.out, 0, &st));
     PB_CHECK(!st.up_to_date);
     PB_CHECK_NEAR(st.change_count, 1, 0);
@@ -100,7 +100,7 @@ PB_TEST(paint_patch)
     PB_CHECK_STR_CONTAINS(ch->variable, "Cs");
     PB_CHECK_STR_CONTAINS(ch->subdiv, "grid");
     PB_CHECK_NEAR(ch->tiles, 1, 0);
-    PB_CHECK_NEAR(ch->tile_count, (FRONT / 32) * (FRONT / 32), 0);
+    PB_CHECK_NEAR(ch->tile_count, FRONT_TILES, 0);
     PB_CHECK(st.quads_to_shade > 0 && st.quads_to_shade < GRID * GRID / 4);
     pb_bake_status inputs;
     PB_CHECK(status_of(scene, c.out, PB_BAKE_STATUS_INPUTS_ONLY, &inputs));
@@ -123,7 +123,7 @@ PB_TEST(mesh_moved)
     const double offset[3] = {0, 0, 0.01};
     pt_write_grid_obj(c.dir, "grid.obj", GRID, 1.0, 0.0, offset);
     pb_scene *scene = read_again(&c);
-    pb_bake_status st;
+    pb_bake_status st = {0};
     PB_CHECK(scene && status_of(scene, c.out, 0, &st));
     PB_CHECK(st.change_count >= 1 && st.changes[0].kind == PB_BAKE_CHANGE_MESH);
     PB_CHECK_STR_CONTAINS(st.change_count ? st.changes[0].file : NULL, "grid.obj");
