@@ -71,6 +71,7 @@ pb_add_test_program(bake_progress test_progress.c ${PB_CLI_DIR}/bake_progress.c
 target_include_directories(bake_progress PRIVATE ${CJSON_INCLUDE_DIRS} ${PB_CLI_DIR})
 target_link_libraries(bake_progress PRIVATE ${CJSON_LIBRARIES})
 pb_add_cases(bake_progress ${CMAKE_CURRENT_SOURCE_DIR}/test_progress.c)
+
 # The coverage report: analytic shares, incremental against full, older
 # bakes without it, bad records, and the lines of `bake` and `info`.
 pb_add_test_program(bake_coverage test_coverage.c)
@@ -79,3 +80,9 @@ target_link_libraries(bake_coverage PRIVATE ${CJSON_LIBRARIES})
 target_compile_definitions(bake_coverage PRIVATE PB_CLI_PATH="$<TARGET_FILE:paintbake_cli>")
 add_dependencies(bake_coverage paintbake_cli)
 pb_add_cases(bake_coverage ${CMAKE_CURRENT_SOURCE_DIR}/test_coverage.c)
+# The status of a bake against its scene: the changes named, and the quads
+# to re-shade against what an incremental bake shades.
+pb_add_test_program(bake_status test_status.c)
+target_include_directories(bake_status PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_status PRIVATE ${CJSON_LIBRARIES})
+pb_add_cases(bake_status ${CMAKE_CURRENT_SOURCE_DIR}/test_status.c)
