@@ -211,6 +211,20 @@ PB_API pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *optio
                              const char *out_dir, pb_bake_progress_fn progress, void *user,
                              pb_bake_stats *stats, pb_error *err);
 
+/* What an incremental bake (PB_BAKE_INCREMENTAL) of `scene` with
+ * `options` into `out_dir` would do, without shading, reading a texture or
+ * writing anything: *out_shaded gets the quads it would shade, *out_reused
+ * those it would read back from the previous bake in `out_dir` (its
+ * manifest.json; none without a readable one), by the same rules as the
+ * bake (docs/bake-format.md, section 6), assuming the old texture files
+ * are readable (a bake shades a quad whose old blocks cannot be read).
+ * Holes and a shard's other quads are in neither count.  It takes no lock:
+ * a bake running at the same time may change the answer.  Errors: those
+ * of pb_bake_run's planning (bad option, PB_ERR_NO_MEMORY, PB_ERR_LIMIT). */
+PB_API pb_result pb_bake_plan_reuse_count(const pb_scene *scene, const pb_bake_options *options,
+                                          const char *out_dir, size_t *out_shaded,
+                                          size_t *out_reused, pb_error *err);
+
 /* A set of shards that merge into one bake (docs/farm.md). */
 typedef struct pb_bake_shard_set {
     uint32_t shard_count;

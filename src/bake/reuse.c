@@ -18,6 +18,7 @@
 #include "bake/shard.h"
 
 #include "core/checked.h"
+#include "core/struct_size.h"
 #include "manifest/manifest.h"
 
 #include <string.h>
@@ -137,19 +138,34 @@ static int reads_unchanged(const bake_plan *b, const bake_subdiv *bs, uint32_t p
     return h == old_hash;
 }
 
-/* Reads every level of every variable of quad `ptex` of `bs` from the old
- * bake in `dir` into the scratch, if the old quad has the same hash, K and
- * variables (or, by_regions, reads only what it read before:
- * reads_unchanged); 0 when it does not or cannot be read back. */
-static int read_old_quad(const bake_plan *b, const char *dir, const pb_manifest *old,
-                         old_file_cache *cache, const bake_subdiv *bs, const bake_quad *bq,
-                         uint32_t ptex, quad_scratch *qs, int by_regions)
+/* The old bake's record of quad `ptex` of `bs` when its levels may be
+ * read back: the old quad has the same hash, K and variables (or,
+ * by_regions, reads only what it read before: reads_unchanged); NULL
+ * otherwise.  *os_out: its old subdiv. */
+static const pb_manifest_quad *reusable_quad(const bake_plan *b, const pb_manifest *old,
+                                             const bake_subdiv *bs, uint32_t ptex, int by_regions,
+                                             const pb_manifest_subdiv **os_out)
 {
+    const bake_quad *bq = &bs->quads[ptex];
     const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
     const pb_manifest_quad *oq = os && ptex < os->quad_count ? &os->quads[ptex] : NULL;
     int ok = oq && os->quad_hashes && oq->k == bq->k && old->variable_count == b->var_count &&
              (os->quad_hashes[ptex] == bq->hash ||
               (by_regions && reads_unchanged(b, bs, ptex, os, os->quad_hashes[ptex])));
+    *os_out = os;
+    return ok ? oq : NULL;
+}
+
+/* Reads every level of every variable of quad `ptex` of `bs` from the old
+ * bake in `dir` into the scratch, if reusable_quad allows it; 0 when it
+ * does not or the quad cannot be read back. */
+static int read_old_quad(const bake_plan *b, const char *dir, const pb_manifest *old,
+                         old_file_cache *cache, const bake_subdiv *bs, const bake_quad *bq,
+                         uint32_t ptex, quad_scratch *qs, int by_regions)
+{
+    const pb_manifest_subdiv *os = NULL;
+    const pb_manifest_quad *oq = reusable_quad(b, old, bs, ptex, by_regions, &os);
+    int ok = oq != NULL;
     const uint32_t *old_files = ok ? &os->quad_files[(size_t)ptex * b->var_count] : NULL;
     for (size_t v = 0; ok && v < b->var_count; v++) {
         const uint32_t stride = b->scene->variables[v].channels + 1;
@@ -212,6 +228,48 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *
     pb_bake_scratch_free(&qs);
     if (r == PB_OK)
         *count = kept;
+    return r;
+}
+
+/* ---- counting only -------------------------------------------------------- */
+
+pb_result pb_bake_plan_reuse_count(const pb_scene *scene, const pb_bake_options *options,
+                                   const char *out_dir, size_t *out_shaded, size_t *out_reused,
+                                   pb_error *err)
+{
+    pb_error_clear(err);
+    if (!scene || !out_dir || !out_dir[0] || !out_shaded || !out_reused)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_bake_plan_reuse_count: NULL argument or empty directory");
+    *out_shaded = *out_reused = 0;
+    if (PB_CHECK_OPTIONS(options, pb_bake_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
+    pb_bake_options o;
+    pb_result r = pb_bake_resolve_options(scene, options, &o, err);
+    bake_plan *b = NULL;
+    if (r == PB_OK)
+        r = pb_bake_plan_create(scene, &o, &b, err);
+    if (r == PB_OK)
+        r = pb_bake_plan_rates(b, NULL, NULL, 0.0, err);
+    if (r == PB_OK)
+        r = pb_bake_plan_layout(b, err);
+    char *path = r == PB_OK ? pb_bake_format("%s/manifest.json", out_dir) : NULL;
+    if (r == PB_OK && !path)
+        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    pb_manifest *old = NULL;
+    if (r == PB_OK && pb_manifest_read(path, PB_MANIFEST_LENIENT, &old, NULL) != PB_OK)
+        old = NULL; /* no previous bake: everything is shaded */
+    for (size_t i = 0; r == PB_OK && i < b->work_count; i++) {
+        const bake_subdiv *bs = &b->subs[b->work[i].subdiv];
+        const pb_manifest_subdiv *os = NULL;
+        if (old && reusable_quad(b, old, bs, b->work[i].ptex, 1, &os))
+            (*out_reused)++;
+        else
+            (*out_shaded)++;
+    }
+    pb_manifest_destroy(old);
+    free(path);
+    pb_bake_plan_destroy(b);
     return r;
 }
 

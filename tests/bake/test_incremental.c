@@ -113,7 +113,11 @@ static int same_as_full(const inc_scene *before, const inc_scene *after, pb_samp
     pb_bake_stats full_stats;
     ok = ok && scene && bf_bake(scene, &o, full, &full_stats);
     o.flags = PB_BAKE_INCREMENTAL;
+    size_t would_shade = 0, would_reuse = 0;
+    ok = ok && pb_bake_plan_reuse_count(scene, &o, out, &would_shade, &would_reuse, NULL) == PB_OK;
     ok = ok && bf_bake(scene, &o, out, stats);
+    /* the count without shading is what the bake then does */
+    PB_CHECK(!ok || (would_shade == stats->quads_shaded && would_reuse == stats->quads_reused));
     pb_scene_destroy(scene);
     if (!ok)
         return 0;
