@@ -22,16 +22,30 @@ uint64_t pb_bake_hash_settings(const pb_scene *scene, pb_sample_mode sample, pb_
 uint64_t pb_bake_hash_mesh(const pb_subdiv *subdiv);
 /* The pixels of one paint image (0 for NULL). */
 uint64_t pb_bake_hash_image(const pb_image *image);
-/* A pose-view pair: the pose's positions, the camera and image size and the
- * hash of every variable's paint image (`image_hashes`, one per variable). */
+/* Per view of the asset (scene->asset_views, docs/scene-format.md,
+ * "Assets"): the limit geometry its depth map holds, i.e. of every subdiv
+ * in its pose the index, the control mesh and the pose's positions, into
+ * (*out)[a], and how many subdivs those are into (*members)[a].  The
+ * caller frees both. */
+pb_result pb_bake_hash_asset_geometry(const pb_scene *scene, uint64_t **out, size_t **members,
+                                      pb_error *err);
+/* The index of the asset view that view `view` of pose `pose` of subdiv
+ * `subdiv` belongs to (SIZE_MAX: none). */
+size_t pb_bake_asset_view_of(const pb_scene *scene, size_t subdiv, size_t pose, size_t view);
+/* A pose-view pair: the pose's positions, the camera and image size, the
+ * hash of every variable's paint image (`image_hashes`, one per variable),
+ * and `occluders`: the geometry of the other subdivs its view's depth map
+ * holds, which can hide the subdiv (its asset view's
+ * pb_bake_hash_asset_geometry when the view holds more than this subdiv,
+ * else 0). */
 uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
-                           size_t variable_count, const uint64_t *image_hashes);
+                           size_t variable_count, const uint64_t *image_hashes, uint64_t occluders);
 /* What a pair's shading reads besides its paint pixels: the pose's
- * positions, the camera, the image size, and per variable whether it has
- * an image, of which size, channels and mask flag (pb_bake_hash_pair less
- * the pixels). */
+ * positions, the camera, the image size, the occluders (as above), and per
+ * variable whether it has an image, of which size, channels and mask flag
+ * (pb_bake_hash_pair less the pixels). */
 uint64_t pb_bake_hash_pair_geometry(const pb_scene_pose *pose, const pb_scene_view *view,
-                                    size_t variable_count);
+                                    size_t variable_count, uint64_t occluders);
 /* One hash per tile x tile block of `image`, row-major, into `out`
  * (ceil(width / tile) * ceil(height / tile) values). */
 void pb_bake_hash_tiles(const pb_image *image, uint32_t tile, uint64_t *out);

@@ -6,7 +6,11 @@
  * on struct padding. */
 #include "bake/bake_internal.h"
 
+#include "core/checked.h"
+
+#include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #define FNV_PRIME 0x100000001b3ull
@@ -120,13 +124,18 @@ uint64_t pb_bake_hash_image(const pb_image *image)
         h, image->pixels, (size_t)image->width * image->height * image->channels * sizeof(float));
 }
 
-/* The pose's positions, the camera and the image size of a pair. */
-static uint64_t hash_pose_camera(uint64_t h, const pb_scene_pose *pose, const pb_scene_view *view)
+static uint64_t hash_pose_positions(uint64_t h, const pb_scene_pose *pose)
 {
     const pb_mesh *m = pb_subdiv_mesh(pose->subdiv);
     const double *pos = pb_subdiv_positions(pose->subdiv);
     for (size_t i = 0; i < m->vertex_count * 3; i++)
         h = pb_bake_hash_double(h, pos[i]);
+    return h;
+}
+
+/* The camera and the image size of a view. */
+static uint64_t hash_camera(uint64_t h, const pb_scene_view *view)
+{
     const pb_camera *c = &view->camera;
     h = pb_bake_hash_u64(h, (uint64_t)c->projection);
     for (int i = 0; i < 16; i++)
@@ -155,12 +164,62 @@ static uint64_t hash_pose_camera(uint64_t h, const pb_scene_pose *pose, const pb
     return h;
 }
 
+/* The pose's positions, the camera and the image size of a pair, and the
+ * other subdivs its depth map holds (`occluders`, 0 for none: then the
+ * hash is the one of a single-subdiv scene). */
+static uint64_t hash_pose_camera(uint64_t h, const pb_scene_pose *pose, const pb_scene_view *view,
+                                 uint64_t occluders)
+{
+    h = hash_camera(hash_pose_positions(h, pose), view);
+    return occluders ? pb_bake_hash_u64(h, occluders) : h;
+}
+
+pb_result pb_bake_hash_asset_geometry(const pb_scene *scene, uint64_t **out, size_t **members,
+                                      pb_error *err)
+{
+    const size_t A = scene->asset_view_count, S = scene->subdiv_count;
+    uint64_t *mesh = pb_calloc_array(S ? S : 1, sizeof *mesh);
+    *out = pb_calloc_array(A ? A : 1, sizeof **out);
+    *members = pb_calloc_array(A ? A : 1, sizeof **members);
+    if (!mesh || !*out || !*members) {
+        free(mesh);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
+    for (size_t s = 0; s < S; s++)
+        mesh[s] = pb_bake_hash_mesh(scene->subdivs[s].subdiv);
+    for (size_t a = 0; a < A; a++) {
+        const pb_scene_asset_view *av = &scene->asset_views[a];
+        uint64_t h = pb_bake_hash_string(PB_BAKE_HASH_INIT, "asset geometry");
+        for (size_t s = 0; s < S; s++) {
+            const size_t p = av->pose_of_subdiv[s];
+            if (p == SIZE_MAX)
+                continue;
+            h = pb_bake_hash_u64(h, s);
+            h = pb_bake_hash_u64(h, mesh[s]);
+            h = hash_pose_positions(h, &scene->subdivs[s].poses[p]);
+            (*members)[a]++;
+        }
+        (*out)[a] = h;
+    }
+    free(mesh);
+    return PB_OK;
+}
+
+size_t pb_bake_asset_view_of(const pb_scene *scene, size_t subdiv, size_t pose, size_t view)
+{
+    for (size_t a = 0; a < scene->asset_view_count; a++)
+        if (scene->asset_views[a].pose_of_subdiv[subdiv] == pose &&
+            scene->asset_views[a].view_of_subdiv[subdiv] == view)
+            return a;
+    return SIZE_MAX;
+}
+
 uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
-                           size_t variable_count, const uint64_t *image_hashes)
+                           size_t variable_count, const uint64_t *image_hashes, uint64_t occluders)
 {
     uint64_t h = PB_BAKE_HASH_INIT;
     h = pb_bake_hash_string(h, "pair");
-    h = hash_pose_camera(h, pose, view);
+    h = hash_pose_camera(h, pose, view, occluders);
     for (size_t v = 0; v < variable_count; v++) {
         h = pb_bake_hash_u64(h, image_hashes[v]);
         h = pb_bake_hash_u64(h, view->paint_has_alpha ? view->paint_has_alpha[v] : 0);
@@ -174,11 +233,11 @@ void pb_bake_hash_hex(uint64_t hash, char out[17])
 }
 
 uint64_t pb_bake_hash_pair_geometry(const pb_scene_pose *pose, const pb_scene_view *view,
-                                    size_t variable_count)
+                                    size_t variable_count, uint64_t occluders)
 {
     uint64_t h = PB_BAKE_HASH_INIT;
     h = pb_bake_hash_string(h, "pair geometry");
-    h = hash_pose_camera(h, pose, view);
+    h = hash_pose_camera(h, pose, view, occluders);
     for (size_t v = 0; v < variable_count; v++) {
         const pb_image *img = view->paint ? view->paint[v] : NULL;
         h = pb_bake_hash_u64(h, img ? 1u : 0u);

@@ -320,7 +320,7 @@ static pb_result plan_files(bake_plan *b, pb_error *err)
 /* The dirty-region hashes of one pair: its geometry, and its images by
  * tiles (footprint.c reads them against each quad's footprint). */
 static pb_result hash_tiles(bake_plan *b, bake_subdiv *bs, size_t pair, const pb_scene_pose *pose,
-                            const pb_scene_view *view, pb_error *err)
+                            const pb_scene_view *view, uint64_t occluders, pb_error *err)
 {
     const size_t V = b->var_count;
     if (!bs->pair_geometry) {
@@ -332,7 +332,7 @@ static pb_result hash_tiles(bake_plan *b, bake_subdiv *bs, size_t pair, const pb
         if (!bs->pair_geometry || !bs->tile_cols || !bs->tile_rows || !bs->tile_hashes)
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
-    bs->pair_geometry[pair] = pb_bake_hash_pair_geometry(pose, view, V);
+    bs->pair_geometry[pair] = pb_bake_hash_pair_geometry(pose, view, V, occluders);
     const uint32_t cols = (view->width + PB_BAKE_TILE - 1) / PB_BAKE_TILE;
     const uint32_t rows = (view->height + PB_BAKE_TILE - 1) / PB_BAKE_TILE;
     bs->tile_cols[pair] = cols;
@@ -354,30 +354,38 @@ static pb_result hash_inputs(bake_plan *b, pb_error *err)
 {
     const size_t V = b->var_count;
     b->settings_hash = pb_bake_hash_settings(b->scene, b->o.sample, b->o.data);
-    for (size_t s = 0; s < b->sub_count; s++) {
+    /* a view's depth map holds every subdiv of the pose: moving one changes
+     * what the others' pairs see */
+    uint64_t *asset_geometry = NULL;
+    size_t *asset_members = NULL;
+    pb_result r = pb_bake_hash_asset_geometry(b->scene, &asset_geometry, &asset_members, err);
+    for (size_t s = 0; s < b->sub_count && r == PB_OK; s++) {
         bake_subdiv *bs = &b->subs[s];
         bs->mesh_hash = pb_bake_hash_mesh(bs->sd->subdiv);
         bs->pair_count = pb_scene_view_pair_count(b->scene, s);
         bs->pair_hashes = pb_calloc_array(bs->pair_count ? bs->pair_count : 1, sizeof(uint64_t));
         bs->image_hashes = pb_calloc_array((bs->pair_count * V) + 1, sizeof(uint64_t));
         if (!bs->pair_hashes || !bs->image_hashes)
-            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
         size_t pair = 0;
-        for (size_t p = 0; p < bs->sd->pose_count; p++) {
+        for (size_t p = 0; p < bs->sd->pose_count && r == PB_OK; p++) {
             const pb_scene_pose *pose = &bs->sd->poses[p];
-            for (size_t vi = 0; vi < pose->view_count; vi++, pair++) {
+            for (size_t vi = 0; vi < pose->view_count && r == PB_OK; vi++, pair++) {
                 const pb_scene_view *view = &pose->views[vi];
+                const size_t a = pb_bake_asset_view_of(b->scene, s, p, vi);
+                const uint64_t occluders =
+                    a != SIZE_MAX && asset_members[a] > 1 ? asset_geometry[a] : 0;
                 uint64_t *ih = bs->image_hashes + pair * V;
                 for (size_t v = 0; v < V; v++)
                     ih[v] = pb_bake_hash_image(view->paint ? view->paint[v] : NULL);
-                bs->pair_hashes[pair] = pb_bake_hash_pair(pose, view, V, ih);
-                pb_result r = hash_tiles(b, bs, pair, pose, view, err);
-                if (r != PB_OK)
-                    return r;
+                bs->pair_hashes[pair] = pb_bake_hash_pair(pose, view, V, ih, occluders);
+                r = hash_tiles(b, bs, pair, pose, view, occluders, err);
             }
         }
     }
-    return PB_OK;
+    free(asset_geometry);
+    free(asset_members);
+    return r;
 }
 
 /* ---- setup: the quads ----------------------------------------------------- */

@@ -17,6 +17,10 @@ typedef struct inc_scene {
     int patch;          /* a 16x16 patch at (200, 200) of front.png */
     int third_variable; /* a variable "n" painted by the front view */
     int max_res;
+    /* an occluder-only square of half side 0.2 at z = 1, x = blocker_x, in
+     * the grid's pose: it hides part of the grid from the front view */
+    int blocker;
+    double blocker_x;
 } inc_scene;
 
 static double patched_paint(double x, double y, int c, const void *user)
@@ -51,6 +55,8 @@ static void write_mesh(const char *dir, double bump)
 static pb_scene *write_scene(const char *dir, const inc_scene *s)
 {
     write_mesh(dir, s->bump);
+    const double at[3] = {s->blocker_x, 0.0, 1.0};
+    pt_write_grid_obj(dir, "blocker.obj", 2, 0.2, 0.0, at);
     pt_write_image(dir, "front.png", FRONT, FRONT, 3, s->patch ? patched_paint : bf_paint_r, NULL,
                    1);
     pt_write_image(dir, "front_m.exr", FRONT, FRONT, 1, bf_paint_m, NULL, 0);
@@ -66,12 +72,16 @@ static pb_scene *write_scene(const char *dir, const inc_scene *s)
              "\"front_m.exr\"%s}},\n"
              "  {\"name\": \"close\", \"camera\": {\"eye\": [%.17g,0,5], \"look_at\": "
              "[%.17g,0,0], \"up\": [0,1,0], \"fov_y_deg\": 10}, \"paint\": {\"Cs\": "
-             "\"close.png\"}}]}]}],\n"
+             "\"close.png\"}}]}]}%s],\n"
              " \"options\": {\"feather\": {\"start_deg\": 30, \"end_deg\": 70}, \"occlusion\": "
              "{\"bias\": 0.002, \"filter\": 3}, \"composite\": \"blend\", \"max_resolution\": "
              "%d}}\n",
              s->third_variable ? ", {\"name\": \"n\", \"channels\": 1}" : "",
              s->third_variable ? ", \"n\": \"front_m.exr\"" : "", s->close_eye_x, s->close_eye_x,
+             s->blocker ? ",\n  {\"name\": \"blocker\", \"mesh\": \"blocker.obj\", "
+                          "\"occluder_only\": true, \"poses\": [{\"name\": \"ref\", "
+                          "\"views\": []}]}"
+                        : "",
              s->max_res);
     return pt_read_scene_file(pt_write_scene_json(dir, json));
 }
@@ -127,7 +137,7 @@ static int same_as_full(const inc_scene *before, const inc_scene *after, pb_samp
            stats->quads_shaded + stats->quads_reused == full_stats.quads_shaded;
 }
 
-static const inc_scene base = {0.5, 0.0, 0, 0, 16};
+static const inc_scene base = {0.5, 0.0, 0, 0, 16, 0, 0.0};
 
 /* A 16x16 patch re-shades a small part of the 1024 quads. */
 static void check_patch(pb_sample_mode sample, pb_bake_layout layout)
@@ -204,6 +214,41 @@ PB_TEST(variable_added_and_removed)
     pb_bake_stats st;
     PB_CHECK(same_as_full(&base, &more, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, &st));
     PB_CHECK(same_as_full(&more, &base, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS, &st));
+}
+
+/* Another subdiv of the pose moves: the front view's depth map changes,
+ * so the grid's quads it hid or now hides are shaded again (the pair's
+ * hash holds the geometry of every subdiv its depth map holds), and the
+ * result is the full bake's. */
+static void check_occluder(pb_sample_mode sample, pb_bake_layout layout)
+{
+    inc_scene before = base, after = base;
+    before.blocker = after.blocker = 1;
+    before.blocker_x = -0.5;
+    after.blocker_x = -0.3;
+    pb_bake_stats st;
+    PB_CHECK(same_as_full(&before, &after, sample, layout, &st));
+    PB_CHECK(st.quads_shaded > 0);
+}
+
+PB_TEST(occluder_moved_centers_atlas)
+{
+    check_occluder(PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(occluder_moved_centers_perquad)
+{
+    check_occluder(PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(occluder_moved_vertices_atlas)
+{
+    check_occluder(PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(occluder_moved_vertices_perquad)
+{
+    check_occluder(PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
 }
 
 int main(int argc, char **argv)
