@@ -87,6 +87,11 @@ enum {
     PB_BAKE_NO_EXCHANGE = 1u << 2
 };
 
+/* The folder of an incremental bake's depth-map cache inside OUT: one
+ * compressed file per view of the asset, named by the hash of the map's
+ * inputs (docs/bake-format.md, section 6). */
+#define PB_BAKE_DEPTH_CACHE_FOLDER ".depth-cache"
+
 /* The file a shard writes beside its manifest (docs/farm.md). */
 #define PB_BAKE_SHARD_FILE "shard.json"
 #define PB_BAKE_SHARD_VERSION 1
@@ -140,6 +145,10 @@ typedef struct pb_bake_options {
      * of shards. */
     const char *const *source_dirs;
     size_t source_count;
+    /* Notes that are not errors, on pb_bake_run's thread: a depth-map cache
+     * file of an incremental bake that was not used, and why (it is
+     * rendered again).  Zero: none. */
+    pb_diagnostics diagnostics;
 } pb_bake_options;
 
 typedef enum pb_bake_stage {
@@ -188,6 +197,9 @@ typedef struct pb_bake_stats {
      * pb_shader_shade_grid. */
     double cpu_seconds, setup_cpu_seconds, shade_grid_cpu_seconds;
     unsigned thread_count;
+    /* Incremental bakes: depth maps taken from the previous bake's cache
+     * (OUT/.depth-cache, docs/bake-format.md, section 6) and rendered. */
+    size_t depth_maps_cached, depth_maps_rendered;
 } pb_bake_stats;
 
 /* Called on pb_bake_run's thread about every progress_interval seconds and

@@ -30,6 +30,25 @@
 extern "C" {
 #endif
 
+/* A store of finished depth maps (a cache kept between runs): before it
+ * renders the depth map of asset view `asset_view` (an index of
+ * scene->asset_views) at width x height pixels, pb_shader_create_live
+ * calls take(user, asset_view, width, height, depth); when it returns 1 it
+ * has filled depth (width * height floats, as the map would be rendered)
+ * and the map is not rendered.  Otherwise the map is rendered and
+ * give(user, asset_view, width, height, depth) is offered it (borrowed for
+ * the call).  Either may be NULL.  They are called on the threads that
+ * render the maps, at most once each per asset view, concurrently for
+ * different asset views.  A map taken must be exactly the one rendering
+ * would give: the store answers for that (its key must hold every input of
+ * the map, paintbake's bake holds them in its depth-map cache). */
+typedef struct pb_live_depth_store {
+    int (*take)(void *user, size_t asset_view, uint32_t width, uint32_t height, float *depth);
+    void (*give)(void *user, size_t asset_view, uint32_t width, uint32_t height,
+                 const float *depth);
+    void *user;
+} pb_live_depth_store;
+
 /* Options of the live backend; zero-initialised (or NULL) = defaults. */
 typedef struct pb_live_options {
     size_t struct_size; /* sizeof(pb_live_options), or 0 for this version's (core.h) */
@@ -41,6 +60,9 @@ typedef struct pb_live_options {
      * pose-view pair per task; the maps are identical for any count).
      * 0 = 1. */
     unsigned thread_count;
+    /* Finished depth maps to take instead of rendering them, and to give
+     * the rendered ones to; NULL: render every map. */
+    const pb_live_depth_store *depth_store;
 } pb_live_options;
 
 /* Builds a live shader for every subdiv and variable of `scene` (borrowed;

@@ -23,6 +23,7 @@
  * callback (progress.c), so the callback never runs on a worker.  This file
  * only sequences the stages, times them and owns the per-run state. */
 #define _GNU_SOURCE
+#include "bake/depth_cache.h"
 #include "bake/output_dir.h"
 #include "bake/run.h"
 #include "bake/shard.h"
@@ -121,15 +122,24 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
             return r;
     }
     r = pb_bake_check_abort(p, err);
-    if (r != PB_OK || run->todo_count == 0)
+    bake_depth_cache *depth_cache = NULL; /* an incremental bake keeps its depth maps */
+    if (r == PB_OK && (plan->o.flags & PB_BAKE_INCREMENTAL))
+        r = pb_bake_depth_cache_open(plan->scene, run->out.exists ? run->out.out_dir : NULL,
+                                     run->out.tmp_dir, &depth_cache, err);
+    if (r != PB_OK || run->todo_count == 0) {
+        pb_bake_depth_cache_close(depth_cache, 0, &p->stats, &plan->o.diagnostics);
         return r;
+    }
     const double t_shader = pb_bake_now();
     const double c_shader = pb_bake_cpu_seconds(CLOCK_PROCESS_CPUTIME_ID);
     pb_bake_report(p, PB_BAKE_STAGE_SHADER);
     pb_live_options lo;
     memset(&lo, 0, sizeof lo);
     lo.thread_count = plan->o.thread_count;
+    lo.depth_supersample = PB_BAKE_DEPTH_SUPERSAMPLE;
+    lo.depth_store = pb_bake_depth_cache_store(depth_cache);
     r = pb_shader_create_live(plan->scene, &lo, &run->shader, err);
+    pb_bake_depth_cache_close(depth_cache, 1, &p->stats, &plan->o.diagnostics);
     if (r != PB_OK)
         return r;
     p->stats.setup_seconds += pb_bake_now() - t_shader;

@@ -29,6 +29,9 @@ uint64_t pb_bake_hash_image(const pb_image *image);
  * caller frees both. */
 pb_result pb_bake_hash_asset_geometry(const pb_scene *scene, uint64_t **out, size_t **members,
                                       pb_error *err);
+/* What the depth map of asset view `asset` is rendered from: its camera
+ * and image size, and `asset_geometry` (its pb_bake_hash_asset_geometry). */
+uint64_t pb_bake_hash_depth_inputs(const pb_scene *scene, size_t asset, uint64_t asset_geometry);
 /* The index of the asset view that view `view` of pose `pose` of subdiv
  * `subdiv` belongs to (SIZE_MAX: none). */
 size_t pb_bake_asset_view_of(const pb_scene *scene, size_t subdiv, size_t pose, size_t view);
@@ -46,6 +49,10 @@ uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
  * (pb_bake_hash_pair less the pixels). */
 uint64_t pb_bake_hash_pair_geometry(const pb_scene_pose *pose, const pb_scene_view *view,
                                     size_t variable_count, uint64_t occluders);
+/* A quad's hash: the settings, the mesh, its K, its ptex id and the hash
+ * of the pairs that see it (pb_bake_probe_quad's out_seen_hash). */
+uint64_t pb_bake_hash_quad(uint64_t settings_hash, uint64_t mesh_hash, uint32_t k, uint32_t ptex,
+                           uint64_t seen_hash);
 /* One hash per tile x tile block of `image`, row-major, into `out`
  * (ceil(width / tile) * ceil(height / tile) values). */
 void pb_bake_hash_tiles(const pb_image *image, uint32_t tile, uint64_t *out);

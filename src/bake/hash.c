@@ -205,6 +205,13 @@ pb_result pb_bake_hash_asset_geometry(const pb_scene *scene, uint64_t **out, siz
     return PB_OK;
 }
 
+uint64_t pb_bake_hash_depth_inputs(const pb_scene *scene, size_t asset, uint64_t asset_geometry)
+{
+    uint64_t h = pb_bake_hash_string(PB_BAKE_HASH_INIT, "depth map");
+    h = hash_camera(h, scene->asset_views[asset].view);
+    return pb_bake_hash_u64(h, asset_geometry);
+}
+
 size_t pb_bake_asset_view_of(const pb_scene *scene, size_t subdiv, size_t pose, size_t view)
 {
     for (size_t a = 0; a < scene->asset_view_count; a++)
@@ -225,6 +232,15 @@ uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
         h = pb_bake_hash_u64(h, view->paint_has_alpha ? view->paint_has_alpha[v] : 0);
     }
     return h;
+}
+
+uint64_t pb_bake_hash_quad(uint64_t settings_hash, uint64_t mesh_hash, uint32_t k, uint32_t ptex,
+                           uint64_t seen_hash)
+{
+    uint64_t h = pb_bake_hash_u64(settings_hash, mesh_hash);
+    h = pb_bake_hash_u64(h, k);
+    h = pb_bake_hash_u64(h, ptex);
+    return pb_bake_hash_u64(h, seen_hash);
 }
 
 void pb_bake_hash_hex(uint64_t hash, char out[17])

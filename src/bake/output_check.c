@@ -2,8 +2,8 @@
  *
  * Design.  Replacing OUT deletes everything in it, so OUT must hold nothing
  * but what a bake wrote: its manifest.json (and a shard's shard.json), the
- * files that manifest lists,
- * the marker, and the directories those need.  A manifest alone proves
+ * files that manifest lists, the depth-map cache's files (named by their
+ * hash, in their own folder), the marker, and the directories those need.  A manifest alone proves
  * nothing (a project folder may hold a copied one, and users add notes to
  * bake directories), so the whole tree is walked and compared with the
  * manifest's file list; one stray entry refuses the bake, and the message
@@ -11,6 +11,8 @@
  * file system's directory order) and counts the others. */
 #define _GNU_SOURCE
 #include "bake/output_dir.h"
+
+#include "bake/depth_cache.h"
 
 #include "bake/run.h"
 #include "core/names.h"
@@ -74,6 +76,35 @@ static void stray(tree_check *c, const char *rel)
     }
 }
 
+/* The depth-map cache folder of an incremental bake (depth_cache.h):
+ * regular files with the cache's names are the bake's, anything else in it
+ * is a stray. */
+static void walk_depth_cache(tree_check *c, const char *abs, const char *rel)
+{
+    DIR *d = opendir(abs);
+    if (!d) {
+        c->failed = 1;
+        c->error = errno;
+        return;
+    }
+    const struct dirent *e;
+    while (!c->failed && (e = readdir(d)) != NULL) {
+        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
+            continue;
+        char *sub_abs = pb_bake_format("%s/%s", abs, e->d_name);
+        char *sub_rel = pb_bake_format("%s/%s", rel, e->d_name);
+        struct stat st;
+        if (!sub_abs || !sub_rel)
+            c->failed = 1;
+        else if (lstat(sub_abs, &st) != 0 || !S_ISREG(st.st_mode) ||
+                 !pb_bake_depth_cache_is_name(e->d_name))
+            stray(c, sub_rel);
+        free(sub_abs);
+        free(sub_rel);
+    }
+    closedir(d);
+}
+
 /* Walks `abs` (OUT-relative name `rel`, "" for OUT itself).  `keep`: the
  * directory is part of the bake, so its entries are judged one by one;
  * otherwise each is a stray (a stray directory counts its contents, or
@@ -101,6 +132,9 @@ static void walk(tree_check *c, const char *abs, const char *rel, int keep)
         } else if (lstat(sub_abs, &st) != 0) {
             c->failed = 1;
             c->error = errno;
+        } else if (S_ISDIR(st.st_mode) && keep && !rel[0] && c->have_manifest &&
+                   strcmp(e->d_name, PB_BAKE_DEPTH_CACHE_DIR) == 0) {
+            walk_depth_cache(c, sub_abs, sub_rel);
         } else if (S_ISDIR(st.st_mode)) {
             walk(c, sub_abs, sub_rel, keep && needed_dir(c, sub_rel));
         } else {

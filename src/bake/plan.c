@@ -483,11 +483,8 @@ static pb_result rate_quad(void *ctx, unsigned worker, size_t i, pb_error *err)
     uint32_t k = seen_count ? pb_bake_level_for_extent(extent, b->o.max_resolution) : 0;
     bq->k = (int32_t)k;
     bq->seen = seen_count;
-    uint64_t h = pb_bake_hash_u64(b->settings_hash, bs->mesh_hash);
-    h = pb_bake_hash_u64(h, k);
-    h = pb_bake_hash_u64(h, w->ptex);
-    h = pb_bake_hash_u64(h, seen);
-    bq->hash = h;
+    bq->seen_hash = seen;
+    bq->hash = pb_bake_hash_quad(b->settings_hash, bs->mesh_hash, k, w->ptex, seen);
     return PB_OK;
 }
 

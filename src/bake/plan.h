@@ -19,7 +19,8 @@ typedef struct bake_quad {
     int32_t k;     /* -1: a hole (not baked) */
     uint32_t slot; /* index in its group */
     uint64_t hash;
-    uint32_t seen; /* pose-view pairs that see it */
+    uint64_t seen_hash; /* of the pairs that see it (pb_bake_probe_quad) */
+    uint32_t seen;      /* pose-view pairs that see it */
 } bake_quad;
 
 typedef struct bake_group {

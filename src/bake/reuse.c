@@ -117,10 +117,9 @@ static int tiles_unchanged(const bake_plan *b, const bake_subdiv *bs, size_t pai
  * pairs (as if their images had not changed at all), is the old quad's.
  * That hash also holds the settings, the mesh, K and the set of pairs
  * that see the quad, so any other change still re-shades it. */
-static int reads_unchanged(const bake_plan *b, const bake_subdiv *bs, uint32_t ptex,
+static int reads_unchanged(const bake_plan *b, const bake_subdiv *bs, uint32_t ptex, uint32_t k,
                            const pb_manifest_subdiv *os, uint64_t old_hash)
 {
-    const bake_quad *bq = &bs->quads[ptex];
     uint64_t seen = PB_BAKE_HASH_INIT;
     for (size_t pair = 0; pair < bs->pair_count; pair++) {
         const bake_reads rd = bs->reads[(size_t)ptex * bs->pair_count + pair];
@@ -131,17 +130,16 @@ static int reads_unchanged(const bake_plan *b, const bake_subdiv *bs, uint32_t p
         seen = pb_bake_hash_u64(seen, pair);
         seen = pb_bake_hash_u64(seen, os->pairs[pair].hash);
     }
-    uint64_t h = pb_bake_hash_u64(b->settings_hash, bs->mesh_hash);
-    h = pb_bake_hash_u64(h, (uint64_t)bq->k);
-    h = pb_bake_hash_u64(h, ptex);
-    h = pb_bake_hash_u64(h, seen);
-    return h == old_hash;
+    return pb_bake_hash_quad(b->settings_hash, bs->mesh_hash, k, ptex, seen) == old_hash;
 }
 
 /* The old bake's record of quad `ptex` of `bs` when its levels may be
- * read back: the old quad has the same hash, K and variables (or,
- * by_regions, reads only what it read before: reads_unchanged); NULL
- * otherwise.  *os_out: its old subdiv. */
+ * read back: the old quad has the same variables, a K at least the new
+ * one, and the hash the quad would have at the old K (or, by_regions, it
+ * reads only what it read before: reads_unchanged); NULL otherwise.
+ * Level j is shaded the same whatever K (rate 2^j, its own footprint), so
+ * a lower --max-res takes the levels the old quad has.  *os_out: its old
+ * subdiv. */
 static const pb_manifest_quad *reusable_quad(const bake_plan *b, const pb_manifest *old,
                                              const bake_subdiv *bs, uint32_t ptex, int by_regions,
                                              const pb_manifest_subdiv **os_out)
@@ -149,11 +147,17 @@ static const pb_manifest_quad *reusable_quad(const bake_plan *b, const pb_manife
     const bake_quad *bq = &bs->quads[ptex];
     const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
     const pb_manifest_quad *oq = os && ptex < os->quad_count ? &os->quads[ptex] : NULL;
-    int ok = oq && os->quad_hashes && oq->k == bq->k && old->variable_count == b->var_count &&
-             (os->quad_hashes[ptex] == bq->hash ||
-              (by_regions && reads_unchanged(b, bs, ptex, os, os->quad_hashes[ptex])));
     *os_out = os;
-    return ok ? oq : NULL;
+    if (!oq || !os->quad_hashes || oq->k < bq->k || old->variable_count != b->var_count)
+        return NULL;
+    const uint32_t k = (uint32_t)oq->k;
+    const uint64_t want =
+        oq->k == bq->k ? bq->hash
+                       : pb_bake_hash_quad(b->settings_hash, bs->mesh_hash, k, ptex, bq->seen_hash);
+    return os->quad_hashes[ptex] == want ||
+                   (by_regions && reads_unchanged(b, bs, ptex, k, os, os->quad_hashes[ptex]))
+               ? oq
+               : NULL;
 }
 
 /* Reads every level of every variable of quad `ptex` of `bs` from the old
@@ -170,7 +174,7 @@ static int read_old_quad(const bake_plan *b, const char *dir, const pb_manifest 
     for (size_t v = 0; ok && v < b->var_count; v++) {
         const uint32_t stride = b->scene->variables[v].channels + 1;
         for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
-            ok = read_old_block(dir, b->o.sample, old, &cache[v], old_files[v], (uint32_t)bq->k,
+            ok = read_old_block(dir, b->o.sample, old, &cache[v], old_files[v], (uint32_t)oq->k,
                                 oq->col, oq->row, j, stride, pb_bake_scratch_block(qs, v, j));
     }
     return ok;

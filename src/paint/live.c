@@ -524,6 +524,7 @@ pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_options *op
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     live->scene = scene;
     live->supersample = opt.depth_supersample;
+    live->depth_store = opt.depth_store;
     live->feather_start_deg = so->feather_start_deg;
     live->feather_end_deg = so->feather_end_deg;
     live->cos_start = cos(so->feather_start_deg * (PB_PI / 180.0));

@@ -17,6 +17,9 @@
  * Maps are rendered one pair per job of the worker pool (core/parallel.h);
  * each map is written by one job, so the maps are the same for any thread
  * count, and a failure reports the first failing pair whatever the count.
+ * A caller's store of finished maps (pb_live_depth_store, a bake's
+ * depth-map cache) is asked for each map first and given each map
+ * rendered.
  */
 #include "paint/live_internal.h"
 
@@ -79,13 +82,34 @@ typedef struct depth_job {
     const pb_scene *scene;
     pb_live_depth_map **maps;
     uint32_t supersample;
+    const pb_live_depth_store *store; /* NULL: render every map */
 } depth_job;
 
+/* The hand-off to a store of finished maps (pb_live_depth_store): a map it
+ * has is taken instead of rendered, a rendered map is given to it. */
 static pb_result render_map(void *ctx, unsigned worker, size_t i, pb_error *err)
 {
     (void)worker;
     const depth_job *job = ctx;
-    return pb_live_render_depth(job->scene, job->maps[i], job->supersample, err);
+    pb_live_depth_map *map = job->maps[i];
+    const pb_live_depth_store *store = job->store;
+    const size_t asset = (size_t)(map->asset - job->scene->asset_views);
+    const uint64_t w = (uint64_t)map->asset->view->width * job->supersample,
+                   h = (uint64_t)map->asset->view->height * job->supersample;
+    if (store && store->take && w <= PB_LIVE_MAX_DEPTH_SIDE && h <= PB_LIVE_MAX_DEPTH_SIDE) {
+        float *depth = pb_calloc_array((size_t)w * (size_t)h, sizeof(float));
+        if (depth && store->take(store->user, asset, (uint32_t)w, (uint32_t)h, depth)) {
+            map->depth = depth;
+            map->depth_width = (uint32_t)w;
+            map->depth_height = (uint32_t)h;
+            return PB_OK;
+        }
+        free(depth);
+    }
+    pb_result r = pb_live_render_depth(job->scene, map, job->supersample, err);
+    if (r == PB_OK && store && store->give)
+        store->give(store->user, asset, map->depth_width, map->depth_height, map->depth);
+    return r;
 }
 
 pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err)
@@ -103,7 +127,7 @@ pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_err
         if (live->depth_maps[a].paints)
             maps[count++] = &live->depth_maps[a];
 
-    depth_job job = {live->scene, maps, live->supersample};
+    depth_job job = {live->scene, maps, live->supersample, live->depth_store};
     pb_parallel pool = {0};
     pool.count = count;
     pool.thread_count = thread_count;

@@ -78,7 +78,8 @@ typedef struct pb_live {
     pb_composite composite;
     size_t subdiv_count;
     pb_live_subdiv *subdivs;
-    size_t depth_map_count; /* scene->asset_view_count */
+    const pb_live_depth_store *depth_store; /* the caller's, or NULL */
+    size_t depth_map_count;                 /* scene->asset_view_count */
     pb_live_depth_map *depth_maps;
     size_t max_poses; /* over subdivs */
     size_t max_pairs;
@@ -121,6 +122,11 @@ void pb_live_bound_points(const double *P, const double *N, size_t count,
  * sphere.  Margins cover rounding, so a culled pair is one whose weight
  * compute_point would make exactly 0 at each point. */
 int pb_live_pair_culled(const pb_live *live, const pb_live_pair *pair, const pb_live_bound *bound);
+
+/* Bump when a change of the depth-map rasterisation changes the maps it
+ * renders: stores of finished maps (pb_live_depth_store) key their maps by
+ * it, so a map rendered by an earlier build is never taken. */
+#define PB_LIVE_DEPTH_VERSION 1u
 
 /* Renders map->depth (allocating it) from the pose's surface of every
  * subdiv of the scene that has the pose, through the view's camera at

@@ -1,12 +1,16 @@
 /* Incremental bakes against full ones: for each kind of change (a 16x16
- * patch of one paint image, a moved camera, a moved mesh, another
- * --max-res, a variable added or removed), an incremental bake over the
+ * patch of one paint image, a moved camera, a moved mesh, a moved
+ * occluder, a lower or higher --max-res, a variable added or removed), in
+ * both sample modes and both layouts, an incremental bake over the
  * previous output gives the same bytes, every file and the manifest, as a
- * full bake of the new inputs into another directory, and a paint patch
- * re-shades only the few quads whose footprint covers it. */
+ * full bake of the new inputs into another directory; a paint patch
+ * re-shades only the few quads whose footprint covers it; and the
+ * depth-map cache is taken where geometry and cameras are unchanged and
+ * never when a file of it is damaged or stale. */
 #define _GNU_SOURCE
 #include "bake_fixture.h"
 
+#include <dirent.h>
 #include <ftw.h>
 
 enum { GRID = 32, FRONT = 512, CLOSE = 256 };
@@ -21,6 +25,7 @@ typedef struct inc_scene {
      * the grid's pose: it hides part of the grid from the front view */
     int blocker;
     double blocker_x;
+    int grid; /* quads per side of the grid */
 } inc_scene;
 
 static double patched_paint(double x, double y, int c, const void *user)
@@ -31,30 +36,30 @@ static double patched_paint(double x, double y, int c, const void *user)
     return bf_paint_r(x, y, c, NULL);
 }
 
-static void write_mesh(const char *dir, double bump)
+static void write_mesh(const char *dir, int n, double bump)
 {
     char path[512];
     pt_path(path, sizeof path, dir, "grid.obj");
     FILE *f = fopen(path, "w");
     if (!f)
         exit(2);
-    for (int j = 0; j <= GRID; j++)
-        for (int i = 0; i <= GRID; i++)
-            fprintf(f, "v %.17g %.17g %.17g\n", -1.0 + 2.0 * i / GRID, -1.0 + 2.0 * j / GRID,
-                    i == GRID / 2 && j == GRID / 2 ? bump : 0.0);
-    for (int j = 0; j < GRID; j++)
-        for (int i = 0; i < GRID; i++) {
-            int v = j * (GRID + 1) + i + 1;
-            fprintf(f, "f %d %d %d %d\n", v, v + 1, v + GRID + 2, v + GRID + 1);
+    for (int j = 0; j <= n; j++)
+        for (int i = 0; i <= n; i++)
+            fprintf(f, "v %.17g %.17g %.17g\n", -1.0 + 2.0 * i / n, -1.0 + 2.0 * j / n,
+                    i == n / 2 && j == n / 2 ? bump : 0.0);
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++) {
+            int v = j * (n + 1) + i + 1;
+            fprintf(f, "f %d %d %d %d\n", v, v + 1, v + n + 2, v + n + 1);
         }
     fclose(f);
 }
 
-/* The fixture's two-view scene on a finer grid (quads about 12 pixels
- * across in the front view), with the changes of `s`. */
+/* The fixture's two-view scene on a finer grid (at 32 x 32 quads, about
+ * 12 pixels across in the front view), with the changes of `s`. */
 static pb_scene *write_scene(const char *dir, const inc_scene *s)
 {
-    write_mesh(dir, s->bump);
+    write_mesh(dir, s->grid, s->bump);
     const double at[3] = {s->blocker_x, 0.0, 1.0};
     pt_write_grid_obj(dir, "blocker.obj", 2, 0.2, 0.0, at);
     pt_write_image(dir, "front.png", FRONT, FRONT, 3, s->patch ? patched_paint : bf_paint_r, NULL,
@@ -89,8 +94,8 @@ static pb_scene *write_scene(const char *dir, const inc_scene *s)
 static size_t tree_files;
 static int count_file(const char *path, const struct stat *st, int type, struct FTW *ftw)
 {
-    (void)path, (void)st, (void)ftw;
-    tree_files += type == FTW_F;
+    (void)st, (void)ftw;
+    tree_files += type == FTW_F && !strstr(path, "/" PB_BAKE_DEPTH_CACHE_FOLDER "/");
     return 0;
 }
 
@@ -101,9 +106,11 @@ static size_t files_in(const char *dir)
     return tree_files;
 }
 
-/* Bakes `before` fully, then `after` incrementally over it and fully into
- * another directory; 1 if both give the same files.  *stats: the
- * incremental bake's. */
+/* Bakes `before` fully (as an incremental bake into an empty directory,
+ * which keeps its depth maps), then `after` incrementally over it and
+ * fully into another directory; 1 if both give the same files (the
+ * incremental one's depth-map cache aside).  *stats: the incremental
+ * bake's. */
 static int same_as_full(const inc_scene *before, const inc_scene *after, pb_sample_mode sample,
                         pb_bake_layout layout, pb_bake_stats *stats)
 {
@@ -116,8 +123,10 @@ static int same_as_full(const inc_scene *before, const inc_scene *after, pb_samp
     o.sample = sample;
     o.layout = layout;
     o.thread_count = 2;
+    o.flags = PB_BAKE_INCREMENTAL;
     pb_scene *scene = write_scene(dir, before);
     int ok = scene && bf_bake(scene, &o, out, stats);
+    o.flags = 0;
     pb_scene_destroy(scene);
     scene = write_scene(dir, after);
     pb_bake_stats full_stats;
@@ -131,13 +140,30 @@ static int same_as_full(const inc_scene *before, const inc_scene *after, pb_samp
     pb_scene_destroy(scene);
     if (!ok)
         return 0;
-    fprintf(stderr, "incremental: %zu shaded, %zu reused of %zu\n", (size_t)stats->quads_shaded,
-            (size_t)stats->quads_reused, (size_t)stats->quad_count);
+    fprintf(stderr,
+            "incremental: %zu shaded, %zu reused of %zu; depth maps: %zu cached, %zu "
+            "rendered\n",
+            (size_t)stats->quads_shaded, (size_t)stats->quads_reused, (size_t)stats->quad_count,
+            (size_t)stats->depth_maps_cached, (size_t)stats->depth_maps_rendered);
     return bakes_equal(out, full) && files_in(out) == files_in(full) &&
            stats->quads_shaded + stats->quads_reused == full_stats.quads_shaded;
 }
 
-static const inc_scene base = {0.5, 0.0, 0, 0, 16, 0, 0.0};
+static const inc_scene base = {0.5, 0.0, 0, 0, 16, 0, 0.0, GRID};
+
+/* The per-quad layout writes a file per quad and variable: its cases bake
+ * the grid at 16 x 16 quads, to keep the file count small. */
+static inc_scene base_for(pb_bake_layout layout)
+{
+    inc_scene s = base;
+    s.grid = layout == PB_BAKE_LAYOUT_PERQUAD ? 16 : GRID;
+    return s;
+}
+
+static size_t baked_quads(const pb_bake_stats *st)
+{
+    return st->quad_count - st->hole_count;
+}
 
 /* A 16x16 patch re-shades a small part of the 1024 quads. */
 static void check_patch(pb_sample_mode sample, pb_bake_layout layout)
@@ -146,7 +172,9 @@ static void check_patch(pb_sample_mode sample, pb_bake_layout layout)
     after.patch = 1;
     pb_bake_stats st;
     PB_CHECK(same_as_full(&base, &after, sample, layout, &st));
-    PB_CHECK(st.quads_shaded > 0 && st.quads_shaded <= GRID * GRID / 10);
+    PB_CHECK(st.quads_shaded > 0 && st.quads_shaded <= baked_quads(&st) / 10);
+    /* geometry and cameras unchanged: both depth maps come from the cache */
+    PB_CHECK(st.depth_maps_cached == 2 && st.depth_maps_rendered == 0);
 }
 
 PB_TEST(patch_centers_atlas)
@@ -169,86 +197,426 @@ PB_TEST(patch_vertices_perquad)
     check_patch(PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
 }
 
-/* The close-up camera moves: what it saw or sees is re-shaded, the rest of
- * the grid is reused. */
-PB_TEST(camera_moved)
-{
-    inc_scene after = base;
-    after.close_eye_x = 0.55;
-    pb_bake_stats st;
-    PB_CHECK(same_as_full(&base, &after, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, &st));
-    PB_CHECK(st.quads_shaded > 0 && st.quads_reused > GRID * GRID / 2);
-}
+/* The other kinds of change, and what each must redo. */
+typedef enum change_kind {
+    CAMERA_MOVED,     /* the close-up camera: what it saw or sees is re-shaded */
+    MESH_MOVED,       /* a vertex: the surface and both depth maps change */
+    OCCLUDER_MOVED,   /* another subdiv of the pose: what it hid or hides (the
+                       * pair's hash holds every subdiv its depth map holds) */
+    MAX_RES_LOWERED,  /* every quad keeps the levels it had (level j does not
+                       * depend on K): nothing is shaded, no depth map needed */
+    MAX_RES_RAISED,   /* the quads whose K grows are shaded again, every level */
+    VARIABLE_ADDED,   /* the variables are in every quad's hash: all shaded */
+    VARIABLE_REMOVED, /* its files are gone (same_as_full counts them) */
+    CHANGE_KINDS
+} change_kind;
 
-/* A moved vertex changes the surface and the depth maps (occlusion):
- * every quad is shaded again, in both sample modes. */
-PB_TEST(mesh_moved)
-{
-    inc_scene after = base;
-    after.bump = 0.05;
-    pb_bake_stats st;
-    PB_CHECK(same_as_full(&base, &after, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, &st));
-    PB_CHECK(st.quads_shaded == GRID * GRID && st.quads_reused == 0);
-    PB_CHECK(same_as_full(&base, &after, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS, &st));
-    PB_CHECK(st.quads_shaded == GRID * GRID);
-}
+enum { ALL_SHADED, NONE_SHADED, MOSTLY_REUSED, PARTLY_REUSED, SOME_SHADED };
 
-/* A lower --max-res: quads whose K did not change are reused. */
-PB_TEST(max_res_lowered)
-{
-    inc_scene before = base, after = base;
-    before.max_res = 32; /* the close view's quads at K = 5, 4 once lowered */
-    pb_bake_stats st;
-    PB_CHECK(same_as_full(&before, &after, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, &st));
-    PB_CHECK(st.quads_reused > GRID * GRID / 2 && st.quads_shaded > 0);
-    PB_CHECK(same_as_full(&after, &before, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS, &st));
-    PB_CHECK(st.quads_reused > GRID * GRID / 2 && st.quads_shaded > 0);
-}
+static const struct {
+    int shading;
+    size_t maps_cached, maps_rendered;
+} expected[CHANGE_KINDS] = {
+    {MOSTLY_REUSED, 1, 1}, /* the front view's map from the cache */
+    {ALL_SHADED, 0, 2},    /* the cached maps are stale */
+    {SOME_SHADED, 0, 2},   {NONE_SHADED, 0, 0}, {PARTLY_REUSED, 2, 0},
+    {ALL_SHADED, 2, 0},    {ALL_SHADED, 2, 0},
+};
 
-/* A variable added, then removed: the same files as a full bake, none
- * left over from the old one. */
-PB_TEST(variable_added_and_removed)
+static void check_change(change_kind kind, pb_sample_mode sample, pb_bake_layout layout)
 {
-    inc_scene more = base;
-    more.third_variable = 1;
-    pb_bake_stats st;
-    PB_CHECK(same_as_full(&base, &more, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, &st));
-    PB_CHECK(same_as_full(&more, &base, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS, &st));
-}
-
-/* Another subdiv of the pose moves: the front view's depth map changes,
- * so the grid's quads it hid or now hides are shaded again (the pair's
- * hash holds the geometry of every subdiv its depth map holds), and the
- * result is the full bake's. */
-static void check_occluder(pb_sample_mode sample, pb_bake_layout layout)
-{
-    inc_scene before = base, after = base;
-    before.blocker = after.blocker = 1;
-    before.blocker_x = -0.5;
-    after.blocker_x = -0.3;
+    inc_scene before = base_for(layout), after = before;
+    switch (kind) {
+    case CAMERA_MOVED:
+        after.close_eye_x = 0.55;
+        break;
+    case MESH_MOVED:
+        after.bump = 0.05;
+        break;
+    case OCCLUDER_MOVED:
+        before.blocker = after.blocker = 1;
+        before.blocker_x = -0.5;
+        after.blocker_x = -0.3;
+        break;
+    case MAX_RES_LOWERED:
+        before.max_res = 32; /* the close view's quads at K = 5, 4 once lowered */
+        break;
+    case MAX_RES_RAISED: /* the close view's quads grow, the front view's stay */
+        before.max_res = before.grid == GRID ? 16 : 32;
+        after.max_res = 2 * before.max_res;
+        break;
+    case VARIABLE_ADDED:
+        after.third_variable = 1;
+        break;
+    default:
+        before.third_variable = 1;
+        break;
+    }
     pb_bake_stats st;
     PB_CHECK(same_as_full(&before, &after, sample, layout, &st));
-    PB_CHECK(st.quads_shaded > 0);
+    const size_t all = baked_quads(&st);
+    switch (expected[kind].shading) {
+    case ALL_SHADED:
+        PB_CHECK(st.quads_shaded == all && st.quads_reused == 0);
+        break;
+    case NONE_SHADED:
+        PB_CHECK(st.quads_shaded == 0 && st.quads_reused == all);
+        break;
+    case MOSTLY_REUSED:
+        PB_CHECK(st.quads_shaded > 0 && st.quads_reused > all / 2);
+        break;
+    case PARTLY_REUSED:
+        PB_CHECK(st.quads_shaded > 0 && st.quads_reused > 0);
+        break;
+    default:
+        PB_CHECK(st.quads_shaded > 0);
+        break;
+    }
+    PB_CHECK(st.depth_maps_cached == expected[kind].maps_cached &&
+             st.depth_maps_rendered == expected[kind].maps_rendered);
+}
+
+PB_TEST(camera_moved_centers_atlas)
+{
+    check_change(CAMERA_MOVED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(camera_moved_centers_perquad)
+{
+    check_change(CAMERA_MOVED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(camera_moved_vertices_atlas)
+{
+    check_change(CAMERA_MOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(camera_moved_vertices_perquad)
+{
+    check_change(CAMERA_MOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(mesh_moved_centers_atlas)
+{
+    check_change(MESH_MOVED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(mesh_moved_centers_perquad)
+{
+    check_change(MESH_MOVED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(mesh_moved_vertices_atlas)
+{
+    check_change(MESH_MOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(mesh_moved_vertices_perquad)
+{
+    check_change(MESH_MOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
 }
 
 PB_TEST(occluder_moved_centers_atlas)
 {
-    check_occluder(PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+    check_change(OCCLUDER_MOVED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
 }
 
 PB_TEST(occluder_moved_centers_perquad)
 {
-    check_occluder(PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+    check_change(OCCLUDER_MOVED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
 }
 
 PB_TEST(occluder_moved_vertices_atlas)
 {
-    check_occluder(PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+    check_change(OCCLUDER_MOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
 }
 
 PB_TEST(occluder_moved_vertices_perquad)
 {
-    check_occluder(PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+    check_change(OCCLUDER_MOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(max_res_lowered_centers_atlas)
+{
+    check_change(MAX_RES_LOWERED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(max_res_lowered_centers_perquad)
+{
+    check_change(MAX_RES_LOWERED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(max_res_lowered_vertices_atlas)
+{
+    check_change(MAX_RES_LOWERED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(max_res_lowered_vertices_perquad)
+{
+    check_change(MAX_RES_LOWERED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(max_res_raised_centers_atlas)
+{
+    check_change(MAX_RES_RAISED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(max_res_raised_centers_perquad)
+{
+    check_change(MAX_RES_RAISED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(max_res_raised_vertices_atlas)
+{
+    check_change(MAX_RES_RAISED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(max_res_raised_vertices_perquad)
+{
+    check_change(MAX_RES_RAISED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(variable_added_centers_atlas)
+{
+    check_change(VARIABLE_ADDED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(variable_added_centers_perquad)
+{
+    check_change(VARIABLE_ADDED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(variable_added_vertices_atlas)
+{
+    check_change(VARIABLE_ADDED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(variable_added_vertices_perquad)
+{
+    check_change(VARIABLE_ADDED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(variable_removed_centers_atlas)
+{
+    check_change(VARIABLE_REMOVED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(variable_removed_centers_perquad)
+{
+    check_change(VARIABLE_REMOVED, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+PB_TEST(variable_removed_vertices_atlas)
+{
+    check_change(VARIABLE_REMOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(variable_removed_vertices_perquad)
+{
+    check_change(VARIABLE_REMOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+/* ---- the depth-map cache ------------------------------------------------- */
+
+/* The path of the first depth-map cache file of bake `out` (by name), and
+ * how many there are. */
+static size_t first_cache_file(const char *out, char *path, size_t size)
+{
+    char dir[700];
+    snprintf(dir, sizeof dir, "%s/%s", out, PB_BAKE_DEPTH_CACHE_FOLDER);
+    DIR *d = opendir(dir);
+    const struct dirent *e;
+    char best[256] = "";
+    size_t n = 0;
+    while (d && (e = readdir(d)) != NULL) {
+        if (e->d_name[0] == '.')
+            continue;
+        n++;
+        if (!best[0] || strcmp(e->d_name, best) < 0)
+            snprintf(best, sizeof best, "%s", e->d_name);
+    }
+    if (d)
+        closedir(d);
+    snprintf(path, size, "%s/%s", dir, best);
+    return n;
+}
+
+typedef struct notes {
+    int count;
+    char last[512];
+} notes;
+
+static void take_note(void *user, const char *file, long line, const char *message)
+{
+    (void)file, (void)line;
+    notes *n = user;
+    n->count++;
+    snprintf(n->last, sizeof n->last, "%s", message);
+    fprintf(stderr, "note: %s\n", message);
+}
+
+typedef enum damage { FLIP_BYTE, TRUNCATE, WRONG_HASH } damage;
+
+/* An incremental bake keeps its depth maps; one cache file is damaged;
+ * the next incremental bake (of a paint patch, so quads are shaded)
+ * renders that map again (with a note naming the reason), never takes it,
+ * and still equals a full bake; the file is then sound again. */
+static void check_damaged_cache(damage how, const char *reason)
+{
+    const char *dir = pt_temp_dir();
+    char out[600], full[600], full_patched[600], file[1400];
+    snprintf(out, sizeof out, "%s/out", dir);
+    snprintf(full, sizeof full, "%s/full", dir);
+    snprintf(full_patched, sizeof full_patched, "%s/full_patched", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.thread_count = 2;
+    inc_scene patched = base;
+    patched.patch = 1;
+    pb_scene *scene = write_scene(dir, &patched), *before = NULL;
+    pb_bake_stats st;
+    PB_CHECK(scene && bf_bake(scene, &o, full_patched, &st));
+    pb_scene_destroy(scene);
+    scene = write_scene(dir, &base);
+    PB_CHECK(scene && bf_bake(scene, &o, full, &st));
+    o.flags = PB_BAKE_INCREMENTAL;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    PB_CHECK(st.depth_maps_rendered == 2 && st.depth_maps_cached == 0);
+    PB_CHECK(first_cache_file(out, file, sizeof file) == 2);
+    size_t size = 0;
+    unsigned char *bytes = (unsigned char *)pt_read_file(file, &size);
+    PB_CHECK(bytes && size > 64);
+    if (!bytes || size <= 64) {
+        free(bytes);
+        pb_scene_destroy(scene);
+        return;
+    }
+    if (how == FLIP_BYTE)
+        bytes[size / 2] ^= 0x10;
+    else if (how == WRONG_HASH)
+        bytes[16] ^= 0x01; /* the key in the header, not the file's name */
+    else
+        size -= 100;
+    FILE *f = fopen(file, "wb");
+    PB_CHECK(f && fwrite(bytes, 1, size, f) == size);
+    if (f)
+        fclose(f);
+    free(bytes);
+    before = scene;
+    scene = write_scene(dir, &patched);
+    notes n = {0, ""};
+    o.diagnostics.warning = take_note;
+    o.diagnostics.user = &n;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    PB_CHECK(st.depth_maps_rendered == 1 && st.depth_maps_cached == 1);
+    PB_CHECK(n.count == 1 && strstr(n.last, reason) && strstr(n.last, "rendered again"));
+    PB_CHECK(bakes_equal(out, full_patched));
+    n.count = 0;
+    pb_scene_destroy(scene);
+    pb_scene_destroy(before);
+    scene = write_scene(dir, &base);
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st)); /* rewritten: taken now */
+    PB_CHECK(st.quads_shaded > 0 && st.depth_maps_cached == 2 && n.count == 0);
+    PB_CHECK(bakes_equal(out, full));
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(depth_cache_flipped_byte_rebuilt)
+{
+    check_damaged_cache(FLIP_BYTE, "CRC-32");
+}
+
+PB_TEST(depth_cache_truncated_rebuilt)
+{
+    check_damaged_cache(TRUNCATE, "truncated");
+}
+
+PB_TEST(depth_cache_wrong_hash_rebuilt)
+{
+    check_damaged_cache(WRONG_HASH, "other inputs");
+}
+
+/* A moved mesh makes every cached map stale: rendered again, and the new
+ * bake's cache holds only the new maps (as a fresh bake's would). */
+PB_TEST(depth_cache_stale_after_mesh_moved)
+{
+    const char *dir = pt_temp_dir();
+    char out[600], fresh[600], a[1400], b[1400];
+    snprintf(out, sizeof out, "%s/out", dir);
+    snprintf(fresh, sizeof fresh, "%s/fresh", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.thread_count = 2;
+    o.flags = PB_BAKE_INCREMENTAL;
+    pb_scene *scene = write_scene(dir, &base);
+    pb_bake_stats st;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    pb_scene_destroy(scene);
+    inc_scene moved = base;
+    moved.bump = 0.05;
+    scene = write_scene(dir, &moved);
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    PB_CHECK(st.depth_maps_rendered == 2 && st.depth_maps_cached == 0);
+    PB_CHECK(scene && bf_bake(scene, &o, fresh, &st));
+    PB_CHECK(first_cache_file(out, a, sizeof a) == 2 && first_cache_file(fresh, b, sizeof b) == 2);
+    PB_CHECK(strcmp(strrchr(a, '/'), strrchr(b, '/')) == 0);
+    PB_CHECK(files_equal(a, b));
+    pb_scene_destroy(scene);
+}
+
+/* Every quad reused: no depth map is rendered or read, and the cache is
+ * carried over into the new bake whole. */
+PB_TEST(depth_cache_kept_when_nothing_shaded)
+{
+    const char *dir = pt_temp_dir();
+    char out[600], a[1400];
+    snprintf(out, sizeof out, "%s/out", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.thread_count = 2;
+    o.flags = PB_BAKE_INCREMENTAL;
+    pb_scene *scene = write_scene(dir, &base);
+    pb_bake_stats st;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    PB_CHECK(st.quads_shaded == 0 && st.depth_maps_cached == 0 && st.depth_maps_rendered == 0);
+    PB_CHECK(first_cache_file(out, a, sizeof a) == 2);
+    inc_scene patched = base;
+    patched.patch = 1;
+    pb_scene_destroy(scene);
+    scene = write_scene(dir, &patched);
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    PB_CHECK(st.quads_shaded > 0 && st.depth_maps_cached == 2);
+    pb_scene_destroy(scene);
+}
+
+/* The cache folder is the bake's, yet a user's file put into it is not:
+ * the next bake refuses to replace OUT and names it. */
+PB_TEST(depth_cache_stray_file_refused)
+{
+    const char *dir = pt_temp_dir();
+    char out[600], path[1400];
+    snprintf(out, sizeof out, "%s/out", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.thread_count = 2;
+    o.flags = PB_BAKE_INCREMENTAL;
+    pb_scene *scene = write_scene(dir, &base);
+    pb_bake_stats st;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    o.flags = 0; /* a full bake replaces a bake with its cache */
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    o.flags = PB_BAKE_INCREMENTAL;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    snprintf(path, sizeof path, "%s/%s/notes.txt", out, PB_BAKE_DEPTH_CACHE_FOLDER);
+    FILE *f = fopen(path, "w");
+    PB_CHECK(f != NULL);
+    if (f)
+        fclose(f);
+    pb_error err;
+    PB_CHECK(pb_bake_run(scene, &o, out, NULL, NULL, &st, &err) == PB_ERR_INVALID_ARGUMENT);
+    PB_CHECK(strstr(err.message, ".depth-cache/notes.txt") != NULL);
+    pb_scene_destroy(scene);
 }
 
 int main(int argc, char **argv)

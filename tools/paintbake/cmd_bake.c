@@ -23,12 +23,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 static void print_help(FILE *out)
 {
     fprintf(out,
             "usage: paintbake bake SCENE.json -o OUT " CLI_BAKE_ARGS_USAGE "\n"
-            "        [--threads N] [--incremental] [--shard I/N] [--quiet]\n"
+            "        [--threads N] [--incremental] [--shard I/N] [--quiet] [--verbose]\n"
             "\n"
             "Bakes the live projection paint of every subdiv and variable of the scene into\n"
             "per-quad mipmaps (docs/bake-format.md): each quad gets the resolution 2^K at which\n"
@@ -48,14 +49,18 @@ static void print_help(FILE *out)
             "  --threads N        worker threads (default: all %u cores); the files are\n"
             "                     identical for every N\n"
             "  --incremental      reuse the quads of the previous bake in OUT whose inputs\n"
-            "                     (hashed) did not change\n"
+            "                     (hashed) did not change, and its depth maps where the\n"
+            "                     geometry and cameras did not (kept in OUT/.depth-cache)\n"
             "  --shard I/N        bake shard I (0..N-1) of N only: a share of the quads of\n"
             "                     about equal shading cost, into OUT with its shard.json;\n"
             "                     'paintbake merge' joins the N shards (docs/farm.md)\n"
             "  -q, --quiet        no progress output\n"
+            "  -v, --verbose      notes on standard error: a depth-map cache file not used,\n"
+            "                     and why; the depth maps taken from the cache and rendered\n"
             "  -h, --help         print this help and exit\n"
             "\n"
-            "Prints one summary line on standard output.  Exit status: 0 on success, 1 when\n"
+            "Prints one summary line on standard output, ending with the start-up time\n"
+            "(reading the scene and its images).  Exit status: 0 on success, 1 when\n"
             "the scene cannot be read or the bake fails, 2 on a usage error.  SIGINT or\n"
             "SIGTERM cancels the bake: its temporary files are removed, then the process\n"
             "ends by that signal.\n",
@@ -65,7 +70,7 @@ static void print_help(FILE *out)
 typedef struct bake_cli {
     const char *scene_path, *out_dir;
     pb_bake_options options;
-    int quiet;
+    int quiet, verbose;
 } bake_cli;
 
 static int parse_options(int argc, char **argv, bake_cli *o)
@@ -100,6 +105,8 @@ static int parse_options(int argc, char **argv, bake_cli *o)
             o->options.flags |= PB_BAKE_INCREMENTAL;
         } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
+        } else if (cli_args_flag(&args, "--verbose") || cli_args_flag(&args, "-v")) {
+            o->verbose = 1;
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
@@ -115,6 +122,19 @@ static int parse_options(int argc, char **argv, bake_cli *o)
     return cli_bake_args_finish(&args, &bake);
 }
 
+static void print_note(void *user, const char *file, long line, const char *message)
+{
+    (void)user, (void)file, (void)line;
+    fprintf(stderr, "paintbake bake: note: %s\n", message);
+}
+
+static double wall_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 int cmd_bake(int argc, char **argv)
 {
     bake_cli o;
@@ -125,8 +145,12 @@ int cmd_bake(int argc, char **argv)
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
+    const double t_read = wall_seconds();
     if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
         return cli_report_error(&err);
+    const double startup_seconds = wall_seconds() - t_read;
+    if (o.verbose)
+        o.options.diagnostics.warning = print_note;
     pb_bake_stats stats;
     /* for tests of the commit without RENAME_EXCHANGE (NFS and others) */
     const char *no_exchange = getenv("PAINTBAKE_NO_RENAME_EXCHANGE");
@@ -143,13 +167,16 @@ int cmd_bake(int argc, char **argv)
         printf("shard %u of %u: ", (unsigned)o.options.shard_index,
                (unsigned)o.options.shard_count);
     printf("baked %zu %s (%zu shaded, %zu reused, %zu %s) into %zu %s, %llu bytes, "
-           "%.2f s, %.3g Mmp/s\n",
+           "%.2f s, %.3g Mmp/s, start-up %.2f s\n",
            baked, cli_plural(baked, "quad", "quads"), stats.quads_shaded, stats.quads_reused,
            stats.hole_count, cli_plural(stats.hole_count, "hole", "holes"), stats.file_count,
            cli_plural(stats.file_count, "file", "files"), (unsigned long long)stats.bytes,
            stats.seconds,
-           stats.shade_seconds > 0 ? (double)stats.micropolygons / stats.shade_seconds * 1e-6
-                                   : 0.0);
+           stats.shade_seconds > 0 ? (double)stats.micropolygons / stats.shade_seconds * 1e-6 : 0.0,
+           startup_seconds);
+    if (o.verbose && (o.options.flags & PB_BAKE_INCREMENTAL))
+        fprintf(stderr, "paintbake bake: note: depth maps: %zu from the cache, %zu rendered\n",
+                stats.depth_maps_cached, stats.depth_maps_rendered);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake bake: cannot write the summary\n");
         return CLI_EXIT_FAILURE;
