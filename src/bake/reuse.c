@@ -3,8 +3,14 @@
  *
  * Design.  It runs on the calling thread, before the shader is built (a
  * bake whose every quad is reused never builds the live shader's depth
- * maps).  Each reused quad is read into a scratch and stored exactly as a
- * shaded one, so the rest of the bake does not know the difference.  One
+ * maps).  Where an atlas group of the new bake holds exactly the quads of
+ * the old atlas of that K in the same slots (a touch-up changes neither K
+ * nor the quad set), its old levels are decoded straight into the new
+ * atlas, once per file, and only the re-shaded quads are written over
+ * them (one group per job of the worker pool: each writes only its own
+ * levels).  Otherwise each reused quad is read into a scratch and stored
+ * exactly as a shaded one, so the rest of the bake does not know the
+ * difference.  One
  * old file is kept open per variable, with the levels already decoded: the
  * work list is sorted by K, so with an unchanged layout each old atlas is
  * opened and decoded once.  Any failure to read a quad back (a missing or
@@ -196,20 +202,187 @@ static void cache_destroy(old_file_cache *cache, size_t var_count)
     free(cache);
 }
 
+/* ---- whole atlas groups ---------------------------------------------------- */
+
+/* Decodes level l (of width x height texels, `stride` channels) of the old
+ * file `path` into a new buffer; NULL on any failure or other size. */
+static float *read_whole_level(const char *path, uint32_t l, size_t width, size_t height,
+                               uint32_t stride)
+{
+    pb_texture *tex = NULL;
+    if (pb_texture_open(path, NULL, &tex, NULL) != PB_OK)
+        return NULL;
+    const pb_texture_info *info = pb_texture_get_info(tex);
+    size_t n = 0;
+    float *level = NULL;
+    if (info->channel_count == stride && l < info->supplied_level_count &&
+        info->levels[l].width == width && info->levels[l].height == height &&
+        pb_mul_size(width * height, stride, &n))
+        level = pb_calloc_array(n ? n : 1, sizeof(float));
+    if (level && pb_texture_read_level(tex, l, level, n, NULL) != PB_OK) {
+        free(level);
+        level = NULL;
+    }
+    pb_texture_close(tex);
+    return level;
+}
+
+/* Atlas group g of subdiv s, when the old bake's atlas of that K held
+ * exactly the group's quads in the same slots (same K, same ptex set) and
+ * some of them are reusable: every level of every variable is decoded
+ * straight into the group's atlas levels, once per file, instead of quad by
+ * quad; the reusable quads are marked in `taken` (indexed by ptex) and
+ * counted as stored.  The others are shaded over their slots later.  Any
+ * mismatch or failure leaves the group to the quad-by-quad reuse. */
+static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manifest *old, size_t s,
+                             size_t g, uint8_t *taken)
+{
+    const bake_plan *b = st->plan;
+    const bake_subdiv *bs = &b->subs[s];
+    const bake_group *gr = &bs->groups[g];
+    const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
+    if (!os || os->quad_count != bs->quad_count || old->variable_count != b->var_count)
+        return 0;
+    size_t old_count = 0, reusable = 0, first = SIZE_MAX;
+    for (size_t q = 0; q < os->quad_count; q++)
+        old_count += os->quads[q].k == (int32_t)gr->k;
+    for (size_t q = 0; q < bs->quad_count && old_count == gr->count; q++) {
+        const bake_quad *bq = &bs->quads[q];
+        if (bq->k != (int32_t)gr->k)
+            continue;
+        const pb_manifest_quad *oq = &os->quads[q];
+        if (oq->k != bq->k || oq->col != bq->slot % gr->cols || oq->row != bq->slot / gr->cols)
+            return 0;
+        first = first == SIZE_MAX ? q : first;
+        for (size_t v = 0; v < b->var_count; v++)
+            if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v])
+                return 0;
+        const pb_manifest_subdiv *unused = NULL;
+        reusable += reusable_quad(b, old, bs, (uint32_t)q, 1, &unused) != NULL;
+    }
+    if (old_count != gr->count || first == SIZE_MAX || reusable == 0)
+        return 0;
+    const size_t levels = b->var_count * (gr->k + 1);
+    float **decoded = pb_calloc_array(levels, sizeof *decoded);
+    int ok = decoded != NULL;
+    for (size_t v = 0; ok && v < b->var_count; v++) {
+        const uint32_t file = os->quad_files[first * b->var_count + v];
+        char *path =
+            file < old->file_count ? pb_bake_format("%s/%s", out_dir, old->files[file].path) : NULL;
+        for (uint32_t j = 0; path && ok && j <= gr->k; j++) {
+            const size_t bsz = pb_bake_block_size(j, b->o.sample);
+            decoded[v * (gr->k + 1) + j] =
+                read_whole_level(path, gr->k - j, gr->cols * bsz, gr->rows * bsz,
+                                 b->scene->variables[v].channels + 1);
+            ok = decoded[v * (gr->k + 1) + j] != NULL;
+        }
+        ok = ok && path;
+        free(path);
+    }
+    bake_atlas_group *ag = &st->groups[s][g];
+    for (size_t i = 0; decoded && i < levels; i++) {
+        if (ok) { /* the decoded level replaces the default-filled one */
+            free(ag->levels[i]);
+            ag->levels[i] = decoded[i];
+        } else {
+            free(decoded[i]);
+        }
+    }
+    free(decoded);
+    if (!ok)
+        return 0;
+    for (size_t q = 0; q < bs->quad_count; q++) {
+        const pb_manifest_subdiv *unused = NULL;
+        if (bs->quads[q].k == (int32_t)gr->k &&
+            reusable_quad(b, old, bs, (uint32_t)q, 1, &unused)) {
+            taken[q] = 1;
+            if (atomic_fetch_sub(&ag->remaining, 1) == 1)
+                atomic_store(&ag->complete, 1);
+        }
+    }
+    return reusable;
+}
+
+typedef struct groups_job {
+    bake_store *st;
+    const char *out_dir;
+    const pb_manifest *old;
+    bake_work *groups; /* (subdiv, group) */
+    uint8_t **taken;   /* per subdiv, by ptex */
+    bake_progress *progress;
+    atomic_size_t reused;
+} groups_job;
+
+/* Job i: group groups[i]; each writes only its own atlas levels and its
+ * own quads' bytes of `taken`. */
+static pb_result take_one_group(void *ctx, unsigned worker, size_t i, pb_error *err)
+{
+    (void)worker, (void)err;
+    groups_job *job = ctx;
+    const bake_work sg = job->groups[i];
+    const size_t n =
+        take_old_group(job->st, job->out_dir, job->old, sg.subdiv, sg.ptex, job->taken[sg.subdiv]);
+    atomic_fetch_add(&job->reused, n);
+    atomic_fetch_add(&job->progress->quads_done, n);
+    return PB_OK;
+}
+
+/* take_old_group for every atlas group, on the plan's threads (decoding
+ * the old files is most of a touch-up's reuse); fills `taken`. */
+static pb_result take_old_groups(bake_store *st, const char *out_dir, const pb_manifest *old,
+                                 uint8_t **taken, bake_progress *progress, pb_error *err)
+{
+    const bake_plan *b = st->plan;
+    size_t total = 0;
+    for (size_t s = 0; s < b->sub_count; s++) {
+        taken[s] = pb_calloc_array(b->subs[s].quad_count + 1, 1);
+        if (!taken[s])
+            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+        total += b->subs[s].group_count;
+    }
+    groups_job job = {st,    out_dir,  old, pb_calloc_array(total + 1, sizeof(bake_work)),
+                      taken, progress, 0};
+    if (!job.groups)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    atomic_init(&job.reused, 0);
+    size_t n = 0;
+    for (size_t s = 0; s < b->sub_count; s++)
+        for (size_t g = 0; g < b->subs[s].group_count; g++)
+            job.groups[n++] = (bake_work){(uint32_t)s, (uint32_t)g};
+    pb_parallel pool = {0};
+    pool.count = n;
+    pool.thread_count = pb_parallel_worker_count(n, b->o.thread_count);
+    pool.job = take_one_group;
+    pool.ctx = &job;
+    pool.monitor = pb_bake_monitor;
+    pool.monitor_ctx = progress;
+    pool.period = pb_bake_monitor_period(progress);
+    pool.name = "bake";
+    pb_bake_phase_begin(progress, PB_BAKE_STAGE_REUSE);
+    pb_result r = pb_parallel_run(&pool, NULL, err);
+    progress->stats.quads_reused += atomic_load(&job.reused);
+    free(job.groups);
+    return r;
+}
+
 pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *old,
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err)
 {
     const bake_plan *b = st->plan;
+    /* per subdiv, by ptex: the quads taken with their whole atlas group */
+    uint8_t **taken = pb_calloc_array(b->sub_count ? b->sub_count : 1, sizeof *taken);
+    pb_result r =
+        taken ? PB_OK : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    if (r == PB_OK && b->o.layout == PB_BAKE_LAYOUT_ATLAS)
+        r = take_old_groups(st, out_dir, old, taken, progress, err);
     quad_scratch qs;
-    pb_result r = pb_bake_scratch_init(b, &qs, err);
-    if (r != PB_OK)
-        return r;
-    old_file_cache *cache = cache_create(b->var_count);
-    if (!cache) {
-        pb_bake_scratch_free(&qs);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    }
+    memset(&qs, 0, sizeof qs);
+    if (r == PB_OK)
+        r = pb_bake_scratch_init(b, &qs, err);
+    old_file_cache *cache = r == PB_OK ? cache_create(b->var_count) : NULL;
+    if (r == PB_OK && !cache)
+        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     size_t kept = 0;
     for (size_t i = 0; i < *count && r == PB_OK; i++) {
         r = pb_bake_check_abort(progress, err);
@@ -218,6 +391,8 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *
         const bake_work w = work[i];
         const bake_subdiv *bs = &b->subs[w.subdiv];
         const bake_quad *bq = &bs->quads[w.ptex];
+        if (taken[w.subdiv] && taken[w.subdiv][w.ptex])
+            continue; /* stored with its group */
         if (read_old_quad(b, out_dir, old, cache, bs, bq, w.ptex, &qs, 1)) {
             r = pb_bake_store_quad(st, w.subdiv, w.ptex, &qs, write_seconds, err);
             if (r != PB_OK)
@@ -230,6 +405,9 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *
     }
     cache_destroy(cache, b->var_count);
     pb_bake_scratch_free(&qs);
+    for (size_t s = 0; taken && s < b->sub_count; s++)
+        free(taken[s]);
+    free(taken);
     if (r == PB_OK)
         *count = kept;
     return r;
