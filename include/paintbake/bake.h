@@ -87,6 +87,11 @@ enum {
     PB_BAKE_NO_EXCHANGE = 1u << 2
 };
 
+/* The folder of an incremental bake's depth-map cache inside OUT: one
+ * compressed file per view of the asset, named by the hash of the map's
+ * inputs (docs/bake-format.md, section 6). */
+#define PB_BAKE_DEPTH_CACHE_FOLDER ".depth-cache"
+
 /* The file a shard writes beside its manifest (docs/farm.md). */
 #define PB_BAKE_SHARD_FILE "shard.json"
 #define PB_BAKE_SHARD_VERSION 1
@@ -140,6 +145,10 @@ typedef struct pb_bake_options {
      * of shards. */
     const char *const *source_dirs;
     size_t source_count;
+    /* Notes that are not errors, on pb_bake_run's thread: a depth-map cache
+     * file of an incremental bake that was not used, and why (it is
+     * rendered again).  Zero: none. */
+    pb_diagnostics diagnostics;
 } pb_bake_options;
 
 typedef enum pb_bake_stage {
@@ -191,6 +200,9 @@ typedef struct pb_bake_stats {
     /* Stage SHADER: the live shader's depth maps rendered so far, of how
      * many (one per view of the asset that paints something). */
     size_t depth_maps_done, depth_map_count;
+    /* Incremental bakes: depth maps taken from the previous bake's cache
+     * (OUT/.depth-cache, docs/bake-format.md, section 6) and rendered. */
+    size_t depth_maps_cached, depth_maps_rendered;
 } pb_bake_stats;
 
 /* Called on pb_bake_run's thread about every progress_interval seconds and
@@ -260,6 +272,19 @@ typedef struct pb_bake_coverage {
 PB_API pb_result pb_bake_coverage_read(const char *bake, pb_bake_coverage **out, pb_error *err);
 /* Accepts NULL. */
 PB_API void pb_bake_coverage_free(pb_bake_coverage *coverage);
+/* What an incremental bake (PB_BAKE_INCREMENTAL) of `scene` with
+ * `options` into `out_dir` would do, without shading, reading a texture or
+ * writing anything: *out_shaded gets the quads it would shade, *out_reused
+ * those it would read back from the previous bake in `out_dir` (its
+ * manifest.json; none without a readable one), by the same rules as the
+ * bake (docs/bake-format.md, section 6), assuming the old texture files
+ * are readable (a bake shades a quad whose old blocks cannot be read).
+ * Holes and a shard's other quads are in neither count.  It takes no lock:
+ * a bake running at the same time may change the answer.  Errors: those
+ * of pb_bake_run's planning (bad option, PB_ERR_NO_MEMORY, PB_ERR_LIMIT). */
+PB_API pb_result pb_bake_plan_reuse_count(const pb_scene *scene, const pb_bake_options *options,
+                                          const char *out_dir, size_t *out_shaded,
+                                          size_t *out_reused, pb_error *err);
 
 /* A set of shards that merge into one bake (docs/farm.md). */
 typedef struct pb_bake_shard_set {

@@ -25,6 +25,7 @@
  * only sequences the stages, times them and owns the per-run state. */
 #define _GNU_SOURCE
 #include "bake/coverage.h"
+#include "bake/depth_cache.h"
 #include "bake/output_dir.h"
 #include "bake/run.h"
 #include "bake/shard.h"
@@ -128,8 +129,14 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
             return r;
     }
     r = pb_bake_check_abort(p, err);
-    if (r != PB_OK || run->todo_count == 0)
+    bake_depth_cache *depth_cache = NULL; /* an incremental bake keeps its depth maps */
+    if (r == PB_OK && (plan->o.flags & PB_BAKE_INCREMENTAL))
+        r = pb_bake_depth_cache_open(plan->scene, run->out.exists ? run->out.out_dir : NULL,
+                                     run->out.tmp_dir, &depth_cache, err);
+    if (r != PB_OK || run->todo_count == 0) {
+        pb_bake_depth_cache_close(depth_cache, 0, &p->stats, &plan->o.diagnostics);
         return r;
+    }
     const double t_shader = pb_bake_now();
     const double c_shader = pb_bake_cpu_seconds(CLOCK_PROCESS_CPUTIME_ID);
     pb_bake_report(p, PB_BAKE_STAGE_SHADER);
@@ -140,7 +147,10 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
     lo.progress_user = p;
     lo.progress_period = pb_bake_monitor_period(p);
     pb_bake_phase_begin(p, PB_BAKE_STAGE_SHADER);
+    lo.depth_supersample = PB_BAKE_DEPTH_SUPERSAMPLE;
+    lo.depth_store = pb_bake_depth_cache_store(depth_cache);
     r = pb_shader_create_live(plan->scene, &lo, &run->shader, err);
+    pb_bake_depth_cache_close(depth_cache, 1, &p->stats, &plan->o.diagnostics);
     if (r != PB_OK)
         return r;
     p->stats.setup_seconds += pb_bake_now() - t_shader;

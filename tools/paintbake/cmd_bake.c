@@ -27,12 +27,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 static void print_help(FILE *out)
 {
     fprintf(out,
             "usage: paintbake bake SCENE.json -o OUT " CLI_BAKE_ARGS_USAGE "\n"
             "        [--threads N] [--incremental] [--shard I/N] [--strict] [--watch] [--quiet]\n"
+            "        [--verbose]\n"
             "\n"
             "Bakes the live projection paint of every subdiv and variable of the scene into\n"
             "per-quad mipmaps (docs/bake-format.md): each quad gets the resolution 2^K at which\n"
@@ -52,7 +54,8 @@ static void print_help(FILE *out)
             "  --threads N        worker threads (default: all %u cores); the files are\n"
             "                     identical for every N\n"
             "  --incremental      reuse the quads of the previous bake in OUT whose inputs\n"
-            "                     (hashed) did not change\n"
+            "                     (hashed) did not change, and its depth maps where the\n"
+            "                     geometry and cameras did not (kept in OUT/.depth-cache)\n"
             "  --shard I/N        bake shard I (0..N-1) of N only: a share of the quads of\n"
             "                     about equal shading cost, into OUT with its shard.json;\n"
             "                     'paintbake merge' joins the N shards (docs/farm.md)\n"
@@ -66,13 +69,16 @@ static void print_help(FILE *out)
             "                     stops (exit 0), or cancels a re-bake running, and OUT\n"
             "                     keeps the last complete bake\n"
             "  -q, --quiet        no progress output\n"
+            "  -v, --verbose      notes on standard error: a depth-map cache file not used,\n"
+            "                     and why; the depth maps taken from the cache and rendered\n"
             "  -h, --help         print this help and exit\n"
             "\n"
-            "Prints one summary line on standard output, then per subdiv and variable the\n"
-            "share of surface area some view paints (coverage over 0.5) and the first quads\n"
-            "no view reaches (docs/bake-format.md, section 5).  Exit status: 0 on success,\n"
-            "1 when the scene cannot be read or the bake fails, 2 on a usage error.  SIGINT\n"
-            "or SIGTERM cancels the bake: its temporary files are removed, then the process\n"
+            "Prints one summary line on standard output, ending with the start-up time\n"
+            "(reading the scene and its images), then per subdiv and variable the share of\n"
+            "surface area some view paints (coverage over 0.5) and the first quads no view\n"
+            "reaches (docs/bake-format.md, section 5).  Exit status: 0 on success, 1 when\n"
+            "the scene cannot be read or the bake fails, 2 on a usage error.  SIGINT or\n"
+            "SIGTERM cancels the bake: its temporary files are removed, then the process\n"
             "ends by that signal.\n",
             cli_cpu_count());
 }
@@ -80,7 +86,7 @@ static void print_help(FILE *out)
 typedef struct bake_cli {
     const char *scene_path, *out_dir;
     pb_bake_options options;
-    int quiet, strict, watch;
+    int quiet, strict, watch, verbose;
 } bake_cli;
 
 static int parse_options(int argc, char **argv, bake_cli *o)
@@ -119,6 +125,8 @@ static int parse_options(int argc, char **argv, bake_cli *o)
             o->watch = 1;
         } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
+        } else if (cli_args_flag(&args, "--verbose") || cli_args_flag(&args, "-v")) {
+            o->verbose = 1;
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
@@ -136,20 +144,35 @@ static int parse_options(int argc, char **argv, bake_cli *o)
     return cli_bake_args_finish(&args, &bake);
 }
 
+static void print_note(void *user, const char *file, long line, const char *message)
+{
+    (void)user, (void)file, (void)line;
+    fprintf(stderr, "paintbake bake: note: %s\n", message);
+}
+
+static double wall_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 /* The one summary line on standard output. */
-static void print_summary(const pb_bake_options *options, const pb_bake_stats *stats)
+static void print_summary(const pb_bake_options *options, const pb_bake_stats *stats,
+                          double startup_seconds)
 {
     const size_t baked = stats->quad_count - stats->hole_count - stats->quads_other_shards;
     if (options->shard_count > 0)
         printf("shard %u of %u: ", (unsigned)options->shard_index, (unsigned)options->shard_count);
     printf("baked %zu %s (%zu shaded, %zu reused, %zu %s) into %zu %s, %llu bytes, "
-           "%.2f s, %.3g Mmp/s\n",
+           "%.2f s, %.3g Mmp/s, start-up %.2f s\n",
            baked, cli_plural(baked, "quad", "quads"), stats->quads_shaded, stats->quads_reused,
            stats->hole_count, cli_plural(stats->hole_count, "hole", "holes"), stats->file_count,
            cli_plural(stats->file_count, "file", "files"), (unsigned long long)stats->bytes,
            stats->seconds,
            stats->shade_seconds > 0 ? (double)stats->micropolygons / stats->shade_seconds * 1e-6
-                                    : 0.0);
+                                    : 0.0,
+           startup_seconds);
 }
 
 int cmd_bake(int argc, char **argv)
@@ -163,13 +186,17 @@ int cmd_bake(int argc, char **argv)
     const char *no_exchange = getenv("PAINTBAKE_NO_RENAME_EXCHANGE");
     if (no_exchange && no_exchange[0] && no_exchange[0] != '0')
         o.options.flags |= PB_BAKE_NO_EXCHANGE;
+    if (o.verbose)
+        o.options.diagnostics.warning = print_note;
     if (o.watch)
         return cli_bake_watch(o.scene_path, &o.options, o.out_dir, o.quiet, print_summary);
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
+    const double t_read = wall_seconds();
     if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
         return cli_report_error(&err);
+    const double startup_seconds = wall_seconds() - t_read;
     if (cli_warn_blind_views(o.scene_path, scene, o.strict) && o.strict) {
         pb_scene_destroy(scene);
         return CLI_EXIT_FAILURE; /* nothing written */
@@ -181,7 +208,10 @@ int cmd_bake(int argc, char **argv)
     pb_scene_destroy(scene);
     if (status != CLI_EXIT_OK)
         return status;
-    print_summary(&o.options, &stats);
+    print_summary(&o.options, &stats, startup_seconds);
+    if (o.verbose && (o.options.flags & PB_BAKE_INCREMENTAL))
+        fprintf(stderr, "paintbake bake: note: depth maps: %zu from the cache, %zu rendered\n",
+                stats.depth_maps_cached, stats.depth_maps_rendered);
     pb_bake_coverage *coverage = NULL;
     if (pb_bake_coverage_read(o.out_dir, &coverage, &err) != PB_OK) {
         status = cli_report_error(&err);

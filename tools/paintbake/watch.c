@@ -217,7 +217,9 @@ static int bake_once(watch_run *w, int *stop)
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
+    const double t_read = now_seconds();
     pb_result r = cli_read_scene(w->scene_path, 0, &scene, &err);
+    const double startup_seconds = now_seconds() - t_read;
     /* a scene that cannot be read keeps the names watched before (the
      * painter's next save may mend it), or the scene file alone at first */
     if ((r == PB_OK || w->ws.count == 0) && watch_scene(&w->ws, w->scene_path, scene) != 0) {
@@ -240,7 +242,7 @@ static int bake_once(watch_run *w, int *stop)
     if (status == CLI_EXIT_OK) {
         char when[16];
         printf("[%s] ", clock_text(when, sizeof when));
-        w->summary(w->options, &stats);
+        w->summary(w->options, &stats, startup_seconds);
         fflush(stdout);
     }
     *stop = late_signal != 0;

@@ -6,8 +6,9 @@
 #include <paintbake/bake.h>
 
 /* Prints the one summary line of a bake (without its newline's flush), as
- * `paintbake bake` does. */
-typedef void (*cli_watch_summary_fn)(const pb_bake_options *options, const pb_bake_stats *stats);
+ * `paintbake bake` does; startup_seconds: the time reading the scene. */
+typedef void (*cli_watch_summary_fn)(const pb_bake_options *options, const pb_bake_stats *stats,
+                                     double startup_seconds);
 
 /* How long a file must be quiet before a re-bake starts, so that one save
  * (often a write, then a rename, then a chmod) gives one re-bake. */
