@@ -468,6 +468,182 @@ static void valence2_normal(const pb_level *l, uint32_t v, const fan *fn, double
     cross(a, b, N);
 }
 
+/* The smooth rule (and a dart's, whose fan goes across its one sharp edge)
+ * at a vertex with the closed fan `fn` of n >= 2 faces. */
+static void smooth_limit(const pb_level *l, uint32_t v, int rule, const fan *fn, double P[3],
+                         double d_lead[3], double d_trail[3], double N[3])
+{
+    const double *pv = pos(l, v);
+    uint32_t n = fn->face_count;
+    double fw = n == 4 ? 1.0 / 36.0 : 1.0 / ((double)n * (n + 5.0));
+    double ew = n == 4 ? 1.0 / 9.0 : 4.0 * fw;
+    double vw = n == 4 ? 4.0 / 9.0 : 1.0 - n * (ew + fw);
+    axpy(P, vw, pv);
+    for (uint32_t i = 0; i < n; i++) {
+        axpy(P, ew, pos(l, pb_level_edge_other(l, fn->edges[i], v)));
+        axpy(P, fw, pos(l, face_vert(l, fn->faces[i], fn->corners[i] + 2)));
+    }
+    if (n == 2) {
+        /* The smooth position mask is exact at valence 2 too (it is a
+         * left eigenvector of that ring's matrix); the tangent masks'
+         * scale 1/(4 lambda - 1) is not defined there. */
+        valence2_normal(l, v, fn, N);
+        if (rule == PB_RULE_DART)
+            dart_limit(l, v, fn, P, NULL);
+    } else {
+        smooth_tangent(l, v, fn, fn->face_index, d_lead);
+        smooth_tangent(l, v, fn, (fn->face_index + 1) % n, d_trail);
+        cross(d_lead, d_trail, N);
+        if (rule == PB_RULE_DART) {
+            double smooth_n[3] = {N[0], N[1], N[2]};
+            dart_limit(l, v, fn, P, N);
+            if (N[0] * smooth_n[0] + N[1] * smooth_n[1] + N[2] * smooth_n[2] < 0.0)
+                for (int c = 0; c < 3; c++)
+                    N[c] = -N[c];
+            /* Tangents: the smooth ones, into the dart's tangent plane. */
+            double nn = N[0] * N[0] + N[1] * N[1] + N[2] * N[2];
+            if (nn > 0.0) {
+                double a = (d_lead[0] * N[0] + d_lead[1] * N[1] + d_lead[2] * N[2]) / nn;
+                double b = (d_trail[0] * N[0] + d_trail[1] * N[1] + d_trail[2] * N[2]) / nn;
+                axpy(d_lead, -a, N);
+                axpy(d_trail, -b, N);
+            }
+        }
+    }
+}
+
+/* The crease rule at a vertex whose open fan `fn` (bounded by the crease's
+ * two sharp edges) holds the face. */
+static void crease_limit(const pb_level *l, uint32_t v, const fan *fn, double P[3],
+                         double d_lead[3], double d_trail[3], double N[3])
+{
+    const double *pv = pos(l, v);
+    /* The crease's two sharp edges: the ends of this fan, and the limit
+     * curve between them; tangents of the span holding the face. */
+    uint32_t k = fn->face_count;
+    const double *a = pos(l, pb_level_edge_other(l, fn->edges[0], v));
+    const double *b = pos(l, pb_level_edge_other(l, fn->edges[k], v));
+    double along[3], across[3] = {0, 0, 0};
+    for (int c = 0; c < 3; c++) {
+        P[c] = (2.0 / 3.0) * pv[c] + (1.0 / 6.0) * (a[c] + b[c]);
+        along[c] = 0.5 * (a[c] - b[c]);
+    }
+    if (k == 1) {
+        /* One face between the two sharp edges (a valence-1 boundary
+         * corner under edge-only, or one side of a crease): the sector's
+         * matrix has a Jordan block at 1/4, the curvature mode of the
+         * crease feeding the face's far point, so the face's normals turn
+         * toward the crease curve's osculating plane as 1/level (Bfr's at
+         * 2^-k inside: angle x k about constant).  That plane, spanned by
+         * the crease tangent and a + b - 2v (Sdc's mask), is the limit;
+         * its sign follows the curvature, so it is oriented by the face. */
+        for (int c = 0; c < 3; c++)
+            across[c] = 3.0 * (a[c] + b[c]) - 6.0 * pv[c];
+    } else if (k == 2) {
+        axpy(across, -4.0 / 6.0, pv);
+        axpy(across, -1.0 / 6.0, a);
+        axpy(across, -1.0 / 6.0, b);
+        axpy(across, 4.0 / 6.0, pos(l, pb_level_edge_other(l, fn->edges[1], v)));
+        axpy(across, 1.0 / 6.0, pos(l, face_vert(l, fn->faces[0], fn->corners[0] + 2)));
+        axpy(across, 1.0 / 6.0, pos(l, face_vert(l, fn->faces[1], fn->corners[1] + 2)));
+    } else {
+        double theta = M_PI / k, ct = cos(theta), st = sin(theta);
+        double denom = 1.0 / (k * (3.0 + ct));
+        double R = (ct + 1.0) / st;
+        axpy(across, 4.0 * R * (ct - 1.0) * denom, pv);
+        axpy(across, -R * (1.0 + 2.0 * ct) * denom, a);
+        axpy(across, -R * (1.0 + 2.0 * ct) * denom, b);
+        for (uint32_t i = 0; i < k; i++) {
+            double si = sin(i * theta), si1 = sin((i + 1) * theta);
+            if (i > 0)
+                axpy(across, 4.0 * si * denom, pos(l, pb_level_edge_other(l, fn->edges[i], v)));
+            axpy(across, (si + si1) * denom,
+                 pos(l, face_vert(l, fn->faces[i], fn->corners[i] + 2)));
+        }
+    }
+    cross(along, across, N);
+    if (k == 1) {
+        const double *d = pos(l, face_vert(l, fn->faces[0], fn->corners[0] + 2));
+        double inward[3], side[3];
+        for (int c = 0; c < 3; c++)
+            inward[c] = d[c] - pv[c];
+        cross(along, inward, side);
+        if (N[0] * side[0] + N[1] * side[1] + N[2] * side[2] < 0.0)
+            for (int c = 0; c < 3; c++)
+                N[c] = -N[c];
+    }
+    if (k > 2) {
+        /* Orient like the chord normal of the span's end edges. */
+        double chord[3], ea[3], eb[3];
+        for (int c = 0; c < 3; c++) {
+            ea[c] = a[c] - pv[c];
+            eb[c] = b[c] - pv[c];
+        }
+        cross(ea, eb, chord);
+        double fallback[3] = {N[0], N[1], N[2]};
+        crease_span_normal(l, fn, v, false, 0, along, N);
+        double dot = N[0] * fallback[0] + N[1] * fallback[1] + N[2] * fallback[2];
+        if (dot < 0.0)
+            for (int c = 0; c < 3; c++)
+                N[c] = -N[c];
+        (void)chord;
+    }
+    if (k == 2 && fn->face_index == 0) {
+        memcpy(d_lead, along, sizeof along);
+        memcpy(d_trail, across, sizeof across);
+    } else if (k == 2) {
+        for (int c = 0; c < 3; c++)
+            d_trail[c] = -along[c];
+        memcpy(d_lead, across, sizeof across);
+    }
+}
+
+/* The corner rule, and every vertex the other rules do not take: `fn` is
+ * the face's sector when have_fan. */
+static void corner_limit(const pb_level *l, uint32_t v, bool have_fan, const fan *fn,
+                         int level_index, double P[3], const double d_lead[3],
+                         const double d_trail[3], double N[3])
+{
+    const double *pv = pos(l, v);
+    /* A corner: the limit curves of the sharp edges bounding the face's
+     * sector leave the vertex along those edges.  With several faces in
+     * the sector each face's normal is that of its own two edges after
+     * PB_SHARP_CORNER_LEVEL levels, as OpenSubdiv evaluates it (Far's
+     * Gregory end cap at a sharp corner points its edge derivatives at
+     * the neighbouring patch corners, "approximating these for now",
+     * catmarkPatchBuilder.cpp, and Bfr refines to that level).  The
+     * exact limit differs: the sector's matrix has a Jordan block at 1/2
+     * (boundary edges and interior modes share the eigenvalue), so every
+     * face's edge directions turn toward the sum of the two boundary
+     * tangents as 1/level and all faces end in the plane of the boundary
+     * tangents, a plane reached only absurdly deep (2^-1000 of the face
+     * leaves 0.15 rad) and ill-conditioned where the boundary is straight.
+     * OpenSubdiv's value is the one its surface shows around the vertex. */
+    memcpy(P, pv, 3 * sizeof(double));
+    if (have_fan && !fn->closed) {
+        double ea[3], eb[3];
+        const double *a = pos(l, pb_level_edge_other(l, fn->edges[0], v));
+        const double *b = pos(l, pb_level_edge_other(l, fn->edges[fn->face_count], v));
+        for (int c = 0; c < 3; c++) {
+            ea[c] = a[c] - pv[c];
+            eb[c] = b[c] - pv[c];
+        }
+        cross(ea, eb, N);
+        if (fn->face_count > 1) {
+            int levels = PB_SHARP_CORNER_LEVEL - level_index;
+            crease_span_normal(l, fn, v, true, levels > 0 ? levels : 0, ea, N);
+            /* Same side as the face's own corner. */
+            double own[3];
+            cross(d_lead, d_trail, own);
+            if (N[0] * own[0] + N[1] * own[1] + N[2] * own[2] < 0.0)
+                for (int c = 0; c < 3; c++)
+                    N[c] = -N[c];
+        }
+    } else {
+        cross(d_lead, d_trail, N);
+    }
+}
+
 void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, int level_index, double P[3],
                    double d_lead[3], double d_trail[3], double N[3])
 {
@@ -487,160 +663,11 @@ void pb_limit_eval(const pb_level *l, uint32_t face, uint32_t corner, int level_
         d_trail[c] = prev[c] - pv[c];
     }
     if ((rule == PB_RULE_SMOOTH || rule == PB_RULE_DART) && have_fan && fn.closed &&
-        fn.face_count >= 2) {
-        uint32_t n = fn.face_count;
-        double fw = n == 4 ? 1.0 / 36.0 : 1.0 / ((double)n * (n + 5.0));
-        double ew = n == 4 ? 1.0 / 9.0 : 4.0 * fw;
-        double vw = n == 4 ? 4.0 / 9.0 : 1.0 - n * (ew + fw);
-        axpy(P, vw, pv);
-        for (uint32_t i = 0; i < n; i++) {
-            axpy(P, ew, pos(l, pb_level_edge_other(l, fn.edges[i], v)));
-            axpy(P, fw, pos(l, face_vert(l, fn.faces[i], fn.corners[i] + 2)));
-        }
-        if (n == 2) {
-            /* The smooth position mask is exact at valence 2 too (it is a
-             * left eigenvector of that ring's matrix); the tangent masks'
-             * scale 1/(4 lambda - 1) is not defined there. */
-            valence2_normal(l, v, &fn, N);
-            if (rule == PB_RULE_DART)
-                dart_limit(l, v, &fn, P, NULL);
-        } else {
-            smooth_tangent(l, v, &fn, fn.face_index, d_lead);
-            smooth_tangent(l, v, &fn, (fn.face_index + 1) % n, d_trail);
-            cross(d_lead, d_trail, N);
-            if (rule == PB_RULE_DART) {
-                double smooth_n[3] = {N[0], N[1], N[2]};
-                dart_limit(l, v, &fn, P, N);
-                if (N[0] * smooth_n[0] + N[1] * smooth_n[1] + N[2] * smooth_n[2] < 0.0)
-                    for (int c = 0; c < 3; c++)
-                        N[c] = -N[c];
-                /* Tangents: the smooth ones, into the dart's tangent plane. */
-                double nn = N[0] * N[0] + N[1] * N[1] + N[2] * N[2];
-                if (nn > 0.0) {
-                    double a = (d_lead[0] * N[0] + d_lead[1] * N[1] + d_lead[2] * N[2]) / nn;
-                    double b = (d_trail[0] * N[0] + d_trail[1] * N[1] + d_trail[2] * N[2]) / nn;
-                    axpy(d_lead, -a, N);
-                    axpy(d_trail, -b, N);
-                }
-            }
-        }
-    } else if (rule == PB_RULE_CREASE && have_fan && !fn.closed) {
-        /* The crease's two sharp edges: the ends of this fan, and the limit
-         * curve between them; tangents of the span holding the face. */
-        uint32_t k = fn.face_count;
-        const double *a = pos(l, pb_level_edge_other(l, fn.edges[0], v));
-        const double *b = pos(l, pb_level_edge_other(l, fn.edges[k], v));
-        double along[3], across[3] = {0, 0, 0};
-        for (int c = 0; c < 3; c++) {
-            P[c] = (2.0 / 3.0) * pv[c] + (1.0 / 6.0) * (a[c] + b[c]);
-            along[c] = 0.5 * (a[c] - b[c]);
-        }
-        if (k == 1) {
-            /* One face between the two sharp edges (a valence-1 boundary
-             * corner under edge-only, or one side of a crease): the sector's
-             * matrix has a Jordan block at 1/4, the curvature mode of the
-             * crease feeding the face's far point, so the face's normals turn
-             * toward the crease curve's osculating plane as 1/level (Bfr's at
-             * 2^-k inside: angle x k about constant).  That plane, spanned by
-             * the crease tangent and a + b - 2v (Sdc's mask), is the limit;
-             * its sign follows the curvature, so it is oriented by the face. */
-            for (int c = 0; c < 3; c++)
-                across[c] = 3.0 * (a[c] + b[c]) - 6.0 * pv[c];
-        } else if (k == 2) {
-            axpy(across, -4.0 / 6.0, pv);
-            axpy(across, -1.0 / 6.0, a);
-            axpy(across, -1.0 / 6.0, b);
-            axpy(across, 4.0 / 6.0, pos(l, pb_level_edge_other(l, fn.edges[1], v)));
-            axpy(across, 1.0 / 6.0, pos(l, face_vert(l, fn.faces[0], fn.corners[0] + 2)));
-            axpy(across, 1.0 / 6.0, pos(l, face_vert(l, fn.faces[1], fn.corners[1] + 2)));
-        } else {
-            double theta = M_PI / k, ct = cos(theta), st = sin(theta);
-            double denom = 1.0 / (k * (3.0 + ct));
-            double R = (ct + 1.0) / st;
-            axpy(across, 4.0 * R * (ct - 1.0) * denom, pv);
-            axpy(across, -R * (1.0 + 2.0 * ct) * denom, a);
-            axpy(across, -R * (1.0 + 2.0 * ct) * denom, b);
-            for (uint32_t i = 0; i < k; i++) {
-                double si = sin(i * theta), si1 = sin((i + 1) * theta);
-                if (i > 0)
-                    axpy(across, 4.0 * si * denom, pos(l, pb_level_edge_other(l, fn.edges[i], v)));
-                axpy(across, (si + si1) * denom,
-                     pos(l, face_vert(l, fn.faces[i], fn.corners[i] + 2)));
-            }
-        }
-        cross(along, across, N);
-        if (k == 1) {
-            const double *d = pos(l, face_vert(l, fn.faces[0], fn.corners[0] + 2));
-            double inward[3], side[3];
-            for (int c = 0; c < 3; c++)
-                inward[c] = d[c] - pv[c];
-            cross(along, inward, side);
-            if (N[0] * side[0] + N[1] * side[1] + N[2] * side[2] < 0.0)
-                for (int c = 0; c < 3; c++)
-                    N[c] = -N[c];
-        }
-        if (k > 2) {
-            /* Orient like the chord normal of the span's end edges. */
-            double chord[3], ea[3], eb[3];
-            for (int c = 0; c < 3; c++) {
-                ea[c] = a[c] - pv[c];
-                eb[c] = b[c] - pv[c];
-            }
-            cross(ea, eb, chord);
-            double fallback[3] = {N[0], N[1], N[2]};
-            crease_span_normal(l, &fn, v, false, 0, along, N);
-            double dot = N[0] * fallback[0] + N[1] * fallback[1] + N[2] * fallback[2];
-            if (dot < 0.0)
-                for (int c = 0; c < 3; c++)
-                    N[c] = -N[c];
-            (void)chord;
-        }
-        if (k == 2 && fn.face_index == 0) {
-            memcpy(d_lead, along, sizeof along);
-            memcpy(d_trail, across, sizeof across);
-        } else if (k == 2) {
-            for (int c = 0; c < 3; c++)
-                d_trail[c] = -along[c];
-            memcpy(d_lead, across, sizeof across);
-        }
-    } else {
-        /* A corner: the limit curves of the sharp edges bounding the face's
-         * sector leave the vertex along those edges.  With several faces in
-         * the sector each face's normal is that of its own two edges after
-         * PB_SHARP_CORNER_LEVEL levels, as OpenSubdiv evaluates it (Far's
-         * Gregory end cap at a sharp corner points its edge derivatives at
-         * the neighbouring patch corners, "approximating these for now",
-         * catmarkPatchBuilder.cpp, and Bfr refines to that level).  The
-         * exact limit differs: the sector's matrix has a Jordan block at 1/2
-         * (boundary edges and interior modes share the eigenvalue), so every
-         * face's edge directions turn toward the sum of the two boundary
-         * tangents as 1/level and all faces end in the plane of the boundary
-         * tangents, a plane reached only absurdly deep (2^-1000 of the face
-         * leaves 0.15 rad) and ill-conditioned where the boundary is straight.
-         * OpenSubdiv's value is the one its surface shows around the vertex. */
-        memcpy(P, pv, 3 * sizeof(double));
-        if (have_fan && !fn.closed) {
-            double ea[3], eb[3];
-            const double *a = pos(l, pb_level_edge_other(l, fn.edges[0], v));
-            const double *b = pos(l, pb_level_edge_other(l, fn.edges[fn.face_count], v));
-            for (int c = 0; c < 3; c++) {
-                ea[c] = a[c] - pv[c];
-                eb[c] = b[c] - pv[c];
-            }
-            cross(ea, eb, N);
-            if (fn.face_count > 1) {
-                int levels = PB_SHARP_CORNER_LEVEL - level_index;
-                crease_span_normal(l, &fn, v, true, levels > 0 ? levels : 0, ea, N);
-                /* Same side as the face's own corner. */
-                double own[3];
-                cross(d_lead, d_trail, own);
-                if (N[0] * own[0] + N[1] * own[1] + N[2] * own[2] < 0.0)
-                    for (int c = 0; c < 3; c++)
-                        N[c] = -N[c];
-            }
-        } else {
-            cross(d_lead, d_trail, N);
-        }
-    }
+        fn.face_count >= 2)
+        smooth_limit(l, v, rule, &fn, P, d_lead, d_trail, N);
+    else if (rule == PB_RULE_CREASE && have_fan && !fn.closed)
+        crease_limit(l, v, &fn, P, d_lead, d_trail, N);
+    else
+        corner_limit(l, v, have_fan, &fn, level_index, P, d_lead, d_trail, N);
     normalize(N);
 }

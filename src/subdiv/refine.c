@@ -133,7 +133,10 @@ static int count_sharp(const float *s, uint32_t n)
     return c;
 }
 
-bool pb_level_refine(const pb_level *pl, const pb_refine_options *o, pb_arena *arena, pb_level *cl)
+/* The child level's topology: each parent face of n corners becomes n quads
+ * (corner vertex, lead edge point, face point, trail edge point); child
+ * vertices are numbered face points, edge points, vertex points. */
+static bool child_topology(const pb_level *pl, pb_arena *arena, pb_level *cl)
 {
     uint32_t F = pl->face_count, E = pl->edge_count, V = pl->vert_count;
     uint32_t child_faces = pl->face_offsets[F];
@@ -153,19 +156,15 @@ bool pb_level_refine(const pb_level *pl, const pb_refine_options *o, pb_arena *a
         }
     }
     offsets[child_faces] = 4 * child_faces;
-    if (!pb_level_build(cl, arena, F + E + V, child_faces, offsets, verts))
-        return false;
+    return pb_level_build(cl, arena, F + E + V, child_faces, offsets, verts);
+}
 
-    /* Face points. */
-    double *pos = cl->positions;
-    for (uint32_t f = 0; f < F; f++)
-        face_centroid(pl, f, pos + 3 * (size_t)f);
-    const double *face_points = pos;
-
-    /* Child sharpness of each parent edge at each of its ends. */
-    float *child_sharp = ALLOC(arena, float, 2 * (size_t)E);
-    if (!child_sharp)
-        return false;
+/* The child sharpness of each sharp parent edge at each of its ends, into
+ * child_sharp (2 per edge) and onto the child edges. */
+static void child_edge_sharpness(const pb_level *pl, const pb_refine_options *o, float *child_sharp,
+                                 pb_level *cl)
+{
+    uint32_t F = pl->face_count, E = pl->edge_count;
     for (uint32_t e = 0; e < E; e++) {
         if (pl->edge_sharpness[e] <= 0.0f)
             continue;
@@ -178,8 +177,13 @@ bool pb_level_refine(const pb_level *pl, const pb_refine_options *o, pb_arena *a
                 cl->edge_sharpness[ce] = s;
         }
     }
+}
 
-    /* Edge points (Sdc::Scheme::ComputeEdgeVertexMask). */
+/* Edge points (Sdc::Scheme::ComputeEdgeVertexMask), into pos[F + e]. */
+static void edge_points(const pb_level *pl, const pb_refine_options *o, const float *child_sharp,
+                        const double *face_points, double *pos)
+{
+    uint32_t F = pl->face_count, E = pl->edge_count;
     for (uint32_t e = 0; e < E; e++) {
         double *out = pos + 3 * (size_t)(F + e);
         const double *a = pl->positions + 3 * (size_t)pl->edge_verts[2 * e];
@@ -228,8 +232,15 @@ bool pb_level_refine(const pb_level *pl, const pb_refine_options *o, pb_arena *a
             memcpy(out, smooth, sizeof smooth);
         }
     }
+}
 
-    /* Vertex points (Sdc::Scheme::ComputeVertexVertexMask). */
+/* Vertex points (Sdc::Scheme::ComputeVertexVertexMask), into pos[F + E + v],
+ * and the child vertex sharpness. */
+static bool vertex_points(const pb_level *pl, const pb_refine_options *o, pb_arena *arena,
+                          const float *child_sharp, const double *face_points, double *pos,
+                          pb_level *cl)
+{
+    uint32_t F = pl->face_count, E = pl->edge_count, V = pl->vert_count;
     uint32_t max_valence = 0;
     for (uint32_t v = 0; v < V; v++) {
         uint32_t n = pl->vert_edge_offsets[v + 1] - pl->vert_edge_offsets[v];
@@ -283,4 +294,21 @@ bool pb_level_refine(const pb_level *pl, const pb_refine_options *o, pb_arena *a
             out[c] = dpw * out[c] + dcw * cp[c];
     }
     return true;
+}
+
+bool pb_level_refine(const pb_level *pl, const pb_refine_options *o, pb_arena *arena, pb_level *cl)
+{
+    if (!child_topology(pl, arena, cl))
+        return false;
+    /* Face points first: edge and vertex points use them. */
+    double *pos = cl->positions;
+    for (uint32_t f = 0; f < pl->face_count; f++)
+        face_centroid(pl, f, pos + 3 * (size_t)f);
+    const double *face_points = pos;
+    float *child_sharp = ALLOC(arena, float, 2 * (size_t)pl->edge_count);
+    if (!child_sharp)
+        return false;
+    child_edge_sharpness(pl, o, child_sharp, cl);
+    edge_points(pl, o, child_sharp, face_points, pos);
+    return vertex_points(pl, o, arena, child_sharp, face_points, pos, cl);
 }
