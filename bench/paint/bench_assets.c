@@ -88,8 +88,8 @@ static void write_scene(const char *dir, int grid, int U, int V, uint32_t size)
     for (int k = 0; k < grid * grid; k++) {
         char mesh[1024];
         snprintf(mesh, sizeof mesh, "%s/piece%d.obj", dir, k);
-        double cx = -1.0 + scale * (1 + 2 * (k % grid)),
-               cy = -1.0 + scale * (1 + 2 * (k / grid)); // NOLINT(bugprone-integer-division)
+        int column = k % grid, row = k / grid; /* piece k's cell in the grid */
+        double cx = -1.0 + scale * (1 + 2 * column), cy = -1.0 + scale * (1 + 2 * row);
         write_torus(mesh, U / grid, V / grid, scale, cx, cy);
         fprintf(f, "  %s{\"name\": \"piece%d\", \"mesh\": \"piece%d.obj\"}\n", k ? "," : "", k, k);
     }

@@ -144,10 +144,10 @@ static void draw_triangles(const tessellation *t, map *maps, size_t map_count, t
     for (size_t m = 0; m < map_count; m++) {
         pb_raster_target tg = target_of(&maps[m], maps[m].check);
         pb_raster_clear(&tg, NULL);
-        // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
+        if (maps[m].first_grid + maps[m].grid_count > t->grids)
+            pb_bench_die("draw_triangles: a map's grids are not in the tessellation", NULL);
         for (size_t g = maps[m].first_grid; g < maps[m].first_grid + maps[m].grid_count; g++) {
             const size_t rate = t->rates[g], row = rate + 1;
-            // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
             const double *xyd = t->xyd + 3 * t->offsets[g];
             for (size_t j = 0; j < rate; j++)
                 for (size_t i = 0; i < rate; i++) {
@@ -285,8 +285,9 @@ int main(int argc, char **argv)
     for (size_t m = 0; m < map_count; m++) {
         size_t n = (size_t)maps[m].width * maps[m].height;
         pixels += n;
-        maps[m].depth = malloc(n * sizeof(float));
-        maps[m].check = malloc(n * sizeof(float));
+        /* zeroed: the comparison below reads them however often they were drawn */
+        maps[m].depth = calloc(n, sizeof(float));
+        maps[m].check = calloc(n, sizeof(float));
         if (!maps[m].depth || !maps[m].check)
             pb_bench_die("out of memory", NULL);
     }
@@ -329,10 +330,8 @@ int main(int argc, char **argv)
     /* how far the floor's (undilated) maps are from the real ones */
     floor_differ = 0;
     for (size_t m = 0; m < map_count; m++)
-        // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
         for (size_t k = 0; k < (size_t)maps[m].width * maps[m].height; k++) {
             float a = maps[m].depth[k], b = maps[m].check[k];
-            // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
             if (isfinite(a) && isfinite(b)) {
                 double d = fabs((double)a - (double)b);
                 floor_worst = d > floor_worst ? d : floor_worst;

@@ -91,7 +91,7 @@ static pb_result render_map(void *ctx, unsigned worker, size_t i, pb_error *err)
 pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err)
 {
     pb_live_depth_map **maps = pb_calloc_array(live->depth_map_count ? live->depth_map_count : 1,
-                                               sizeof *maps); // NOLINT(bugprone-sizeof-expression)
+                                               sizeof(pb_live_depth_map *));
     if (!maps)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     for (size_t s = 0; s < live->subdiv_count; s++)

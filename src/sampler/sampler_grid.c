@@ -179,10 +179,8 @@ static pb_result grid_interpolated(pb_sampler *s, const quad_ref *q, uint32_t ra
             const float *a = r0[e], *b = r1[e];
             const float f = y[e].f;
             float *vr = lv[e].vrow;
-            /* The analyzer cannot see copy_rects (tile_cache.c) fill the
-             * scratch these rows point into. */
             for (size_t x = 0; x < row_floats; x++)
-                vr[x] = pb_lerpf(a[x], b[x], f); /* NOLINT(clang-analyzer-core.CallAndMessage) */
+                vr[x] = pb_lerpf(a[x], b[x], f);
         }
         grid_row_any(lv, per_row, stride, level_count == 2, (float)t,
                      out + (size_t)row * per_row * stride);

@@ -139,18 +139,16 @@ pb_result pb_scene_build_asset_views(pb_scene *scene, pb_error *err)
     scene->asset_views = pb_calloc_array(total ? total : 1, sizeof *scene->asset_views);
     if (!scene->asset_views)
         return pb_error_set(err, PB_ERR_NO_MEMORY, scene->path, 0, "out of memory");
+    scene->asset_view_count = 0; /* the table is new: the views so far are those filled below */
     for (size_t s = 0; s < scene->subdiv_count; s++) {
         const pb_scene_subdiv *sub = &scene->subdivs[s];
         for (size_t p = 0; p < sub->pose_count; p++) {
             for (size_t v = 0; v < sub->poses[p].view_count; v++) {
                 /* a member of an earlier subdiv's asset view? */
                 int seen = 0;
-                // NOLINTBEGIN(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
                 for (size_t a = 0; a < scene->asset_view_count && !seen; a++)
-                    seen =
-                        scene->asset_views[a].view_of_subdiv[s] == v &&
-                        // NOLINTEND(clang-analyzer-core.NullDereference,clang-analyzer-core.uninitialized.Assign)
-                        scene->asset_views[a].pose_of_subdiv[s] == p;
+                    seen = scene->asset_views[a].view_of_subdiv[s] == v &&
+                           scene->asset_views[a].pose_of_subdiv[s] == p;
                 if (seen)
                     continue;
                 pb_scene_asset_view *av = &scene->asset_views[scene->asset_view_count++];

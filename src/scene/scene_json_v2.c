@@ -95,7 +95,7 @@ static char *copy_or_null(const char *s)
 static pb_result distribute_pose(jctx *c, const pb_scene_subdiv *sub, size_t s, asset_pose *ap,
                                  pb_scene_pose *pose, const pb_scene_pose **owner)
 {
-    pose->name = copy_or_null(ap->name); // NOLINT(clang-analyzer-core.NullDereference)
+    pose->name = copy_or_null(ap->name);
     if (ap->mesh_files[s]) {
         pose->mesh_file = ap->mesh_files[s];
         pose->mesh_path = ap->mesh_paths[s];
@@ -163,8 +163,10 @@ pb_result pb_scene_parse_poses_v2(jctx *c, const cJSON *root, pb_scene *scene)
     for (size_t s = 0; r == PB_OK && s < scene->subdiv_count; s++) {
         pb_scene_subdiv *sub = &scene->subdivs[s];
         sub->poses = pb_calloc_array(count, sizeof *sub->poses);
-        if (!sub->poses)
-            r = pb_scene_json_no_memory(c);
+        if (!sub->poses) {
+            free_asset_poses(poses, count, scene);
+            return pb_scene_json_no_memory(c);
+        }
     }
     for (size_t p = 0; r == PB_OK && p < count; p++) {
         const pb_scene_pose *owner = NULL;

@@ -11,6 +11,7 @@
  * once did, its error callback waiting on the context mutex the failing
  * call held) is killed and the case fails instead of hanging. */
 #define _POSIX_C_SOURCE 200809L
+#define _GNU_SOURCE /* nftw */
 #include "test_util.h"
 
 #include <paintbake/image.h>
@@ -18,6 +19,7 @@
 
 #include <dirent.h>
 #include <errno.h>
+#include <ftw.h>
 #include <signal.h>
 #include <string.h>
 #include <sys/resource.h>
@@ -121,6 +123,19 @@ static int child_case(writer_kind kind, rlim_t limit, const char *dir)
     return ok ? 0 : 1;
 }
 
+static int remove_entry(const char *path, const struct stat *st, int type, struct FTW *ftw)
+{
+    (void)st, (void)type, (void)ftw;
+    return remove(path);
+}
+
+/* Removes the directory `dir` and everything in it (children first,
+ * symbolic links as links); 0 on success. */
+static int remove_tree(const char *dir)
+{
+    return nftw(dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS);
+}
+
 static void run_case(writer_kind kind, rlim_t limit)
 {
     const char *tmp = getenv("TMPDIR");
@@ -138,9 +153,7 @@ static void run_case(writer_kind kind, rlim_t limit)
         fprintf(stderr, "the writer was killed by signal %d (SIGALRM %d: it hung)\n",
                 WTERMSIG(status), SIGALRM);
     PB_CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-    char cmd[600];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    PB_CHECK(system(cmd) == 0); // NOLINT(cert-env33-c)
+    PB_CHECK(remove_tree(dir) == 0);
 }
 
 PB_TEST(exr_image_first_write_fails)
@@ -216,8 +229,9 @@ static pid_t start_writer(const char *path, int stay_alive, int ready_fd)
         _exit(3);
     if (write(ready_fd, "x", 1) != 1)
         _exit(3);
-    while (stay_alive) // NOLINT(bugprone-infinite-loop)
-        pause();
+    if (stay_alive)
+        for (;;) /* until the parent's SIGKILL */
+            pause();
     _exit(0); /* no close: the temporary is left, as after SIGKILL */
 }
 
@@ -258,9 +272,7 @@ PB_TEST(stale_temporary_of_dead_writer_removed)
     PB_CHECK(count_temporaries(dir) == 0);
     close(fds[0]);
     close(fds[1]);
-    char cmd[600];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    PB_CHECK(system(cmd) == 0); // NOLINT(cert-env33-c)
+    PB_CHECK(remove_tree(dir) == 0);
 }
 
 int main(int argc, char **argv)
