@@ -111,6 +111,21 @@ PB_API void pb_error_set_where(pb_error *err, const char *format, ...)
  * into `buffer` and returns it. */
 PB_API const char *pb_error_format(const pb_error *err, char *buffer, size_t buffer_size);
 
+/* Words of messages, the library's and its tools' alike.  pb_name_list
+ * writes the names of the `count` elements of the array at `base` (element
+ * size `stride`, the `char *` name at byte `offset` of each; NULL names are
+ * skipped) into buf as "a, b, c", ending with "..." when they do not all
+ * fit, or "(none)", so that an unknown name's message says what would have
+ * been accepted.  Returns buf. */
+PB_API const char *pb_name_list(char *buf, size_t size, const void *base, size_t count,
+                                size_t stride, size_t offset);
+
+/* `one` when n is 1, else `many`: "%zu %s", n, pb_plural(n, "vertex", "vertices"). */
+static inline const char *pb_plural(size_t n, const char *one, const char *many)
+{
+    return n == 1 ? one : many;
+}
+
 /* A warning sink for non-fatal diagnostics (an unknown OBJ tag, say).  The
  * library calls it on the calling thread; NULL means warnings are dropped. */
 typedef void (*pb_warning_fn)(void *user, const char *file, long line, const char *message);

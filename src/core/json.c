@@ -444,42 +444,43 @@ static pb_result wrong_type(pb_json *j, const cJSON *v, const char *article_noun
     return pb_json_fail(j, PB_ERR_INVALID_INPUT, "expected %s", article_noun);
 }
 
-pb_result pb_json_value_object(pb_json *j, const cJSON *v)
+/* PB_OK when v is present and of its type (`is_type`), else the missing or
+ * wrong-type error. */
+static pb_result typed(pb_json *j, const cJSON *v, int is_type, const char *noun,
+                       const char *article_noun)
 {
     if (v == NULL)
-        return missing(j, "object");
-    return cJSON_IsObject(v) ? PB_OK : wrong_type(j, v, "an object");
+        return missing(j, noun);
+    return is_type ? PB_OK : wrong_type(j, v, article_noun);
+}
+
+pb_result pb_json_value_object(pb_json *j, const cJSON *v)
+{
+    return typed(j, v, cJSON_IsObject(v), "object", "an object");
 }
 
 pb_result pb_json_value_string(pb_json *j, const cJSON *v, const char **out)
 {
-    if (v == NULL)
-        return missing(j, "string");
-    if (!cJSON_IsString(v) || v->valuestring == NULL)
-        return wrong_type(j, v, "a string");
-    *out = v->valuestring;
-    return PB_OK;
+    pb_result r = typed(j, v, cJSON_IsString(v) && v->valuestring != NULL, "string", "a string");
+    if (r == PB_OK)
+        *out = v->valuestring;
+    return r;
 }
 
 pb_result pb_json_value_array(pb_json *j, const cJSON *v, size_t *out_count)
 {
-    if (v == NULL)
-        return missing(j, "array");
-    if (!cJSON_IsArray(v))
-        return wrong_type(j, v, "an array");
-    if (out_count)
+    pb_result r = typed(j, v, cJSON_IsArray(v), "array", "an array");
+    if (r == PB_OK && out_count)
         *out_count = (size_t)cJSON_GetArraySize(v);
-    return PB_OK;
+    return r;
 }
 
 pb_result pb_json_value_number(pb_json *j, const cJSON *v, double *out)
 {
-    if (v == NULL)
-        return missing(j, "number");
-    if (!cJSON_IsNumber(v))
-        return wrong_type(j, v, "a number");
-    *out = v->valuedouble;
-    return PB_OK;
+    pb_result r = typed(j, v, cJSON_IsNumber(v), "number", "a number");
+    if (r == PB_OK)
+        *out = v->valuedouble;
+    return r;
 }
 
 pb_result pb_json_value_finite(pb_json *j, const cJSON *v, double *out)
@@ -542,90 +543,111 @@ static const cJSON *member(pb_json *j, const cJSON *obj, const char *key, int re
     return v;
 }
 
-pb_result pb_json_string(pb_json *j, const cJSON *obj, const char *key, int required,
-                         const char **out)
+/* The checks of one member's value, behind one signature: `spec` is what
+ * the check needs besides the value (a range, a count), `out` its result. */
+typedef pb_result (*value_check)(pb_json *j, const cJSON *v, const void *spec, void *out);
+
+/* Member `key` of obj through `check`, with the key on the path: PB_OK when
+ * absent and optional, the "missing" error when absent and required. */
+static pb_result checked_member(pb_json *j, const cJSON *obj, const char *key, int required,
+                                const char *noun, int *present, value_check check, const void *spec,
+                                void *out)
 {
     pb_result r;
-    *out = NULL;
-    const cJSON *v = member(j, obj, key, required, "string", NULL, &r);
+    const cJSON *v = member(j, obj, key, required, noun, present, &r);
     if (v == NULL)
         return r;
     size_t old = pb_json_push_key(j, key);
-    r = pb_json_value_string(j, v, out);
+    r = check(j, v, spec, out);
     pb_json_pop(j, old);
     return r;
+}
+
+static pb_result check_string(pb_json *j, const cJSON *v, const void *spec, void *out)
+{
+    (void)spec;
+    return pb_json_value_string(j, v, out);
+}
+
+/* spec: the count's destination (or NULL); out: the array's item. */
+static pb_result check_array(pb_json *j, const cJSON *v, const void *spec, void *out)
+{
+    pb_result r = pb_json_value_array(j, v, (size_t *)spec);
+    if (r == PB_OK)
+        *(const cJSON **)out = v;
+    return r;
+}
+
+static pb_result check_finite(pb_json *j, const cJSON *v, const void *spec, void *out)
+{
+    (void)spec;
+    return pb_json_value_finite(j, v, out);
+}
+
+static pb_result check_int(pb_json *j, const cJSON *v, const void *spec, void *out)
+{
+    const int64_t *range = spec;
+    return pb_json_value_int(j, v, range[0], range[1], out);
+}
+
+pb_result pb_json_string(pb_json *j, const cJSON *obj, const char *key, int required,
+                         const char **out)
+{
+    *out = NULL;
+    return checked_member(j, obj, key, required, "string", NULL, check_string, NULL, out);
 }
 
 pb_result pb_json_array(pb_json *j, const cJSON *obj, const char *key, int required,
                         const cJSON **out, size_t *out_count)
 {
-    pb_result r;
     *out = NULL;
     if (out_count)
         *out_count = 0;
-    const cJSON *v = member(j, obj, key, required, "array", NULL, &r);
-    if (v == NULL)
-        return r;
-    size_t old = pb_json_push_key(j, key);
-    r = pb_json_value_array(j, v, out_count);
-    pb_json_pop(j, old);
-    if (r == PB_OK)
-        *out = v;
-    return r;
+    return checked_member(j, obj, key, required, "array", NULL, check_array, out_count, out);
 }
 
 pb_result pb_json_finite(pb_json *j, const cJSON *obj, const char *key, int required, double *out,
                          int *present)
 {
-    pb_result r;
-    const cJSON *v = member(j, obj, key, required, "number", present, &r);
-    if (v == NULL)
-        return r;
-    size_t old = pb_json_push_key(j, key);
-    r = pb_json_value_finite(j, v, out);
-    pb_json_pop(j, old);
-    return r;
+    return checked_member(j, obj, key, required, "number", present, check_finite, NULL, out);
 }
 
 pb_result pb_json_int(pb_json *j, const cJSON *obj, const char *key, int required, int64_t lo,
                       int64_t hi, int64_t *out, int *present)
 {
-    pb_result r;
-    const cJSON *v = member(j, obj, key, required, "integer", present, &r);
-    if (v == NULL)
-        return r;
-    size_t old = pb_json_push_key(j, key);
-    r = pb_json_value_int(j, v, lo, hi, out);
-    pb_json_pop(j, old);
+    const int64_t range[2] = {lo, hi};
+    return checked_member(j, obj, key, required, "integer", present, check_int, range, out);
+}
+
+/* spec: the count the array must have; out: its numbers. */
+static pb_result check_finites(pb_json *j, const cJSON *v, const void *spec, void *out)
+{
+    size_t count = *(const size_t *)spec;
+    double *numbers = out;
+    if (!cJSON_IsArray(v))
+        return j->wording == PB_JSON_MUST_BE
+                   ? pb_json_fail(j, PB_ERR_INVALID_INPUT,
+                                  "must be an array of %zu numbers, got %s", count,
+                                  pb_json_type_name(v))
+                   : pb_json_fail(j, PB_ERR_INVALID_INPUT, "expected an array of %zu numbers",
+                                  count);
+    if ((size_t)cJSON_GetArraySize(v) != count)
+        return pb_json_fail(j, PB_ERR_INVALID_INPUT, "must have %zu numbers, got %zu", count,
+                            (size_t)cJSON_GetArraySize(v));
+    pb_result r = PB_OK;
+    size_t i = 0;
+    for (const cJSON *e = v->child; e != NULL && r == PB_OK; e = e->next, i++) {
+        size_t old = pb_json_push_index(j, i);
+        r = pb_json_value_finite(j, e, &numbers[i]);
+        pb_json_pop(j, old);
+    }
     return r;
 }
 
 pb_result pb_json_finites(pb_json *j, const cJSON *obj, const char *key, int required, size_t count,
                           double *out, int *present)
 {
-    pb_result r;
-    const cJSON *v = member(j, obj, key, required, "array", present, &r);
-    if (v == NULL)
-        return r;
-    size_t old = pb_json_push_key(j, key);
-    if (!cJSON_IsArray(v)) {
-        r = j->wording == PB_JSON_MUST_BE
-                ? pb_json_fail(j, PB_ERR_INVALID_INPUT, "must be an array of %zu numbers, got %s",
-                               count, pb_json_type_name(v))
-                : pb_json_fail(j, PB_ERR_INVALID_INPUT, "expected an array of %zu numbers", count);
-    } else if ((size_t)cJSON_GetArraySize(v) != count) {
-        r = pb_json_fail(j, PB_ERR_INVALID_INPUT, "must have %zu numbers, got %zu", count,
-                         (size_t)cJSON_GetArraySize(v));
-    } else {
-        size_t i = 0;
-        for (const cJSON *e = v->child; e != NULL && r == PB_OK; e = e->next, i++) {
-            size_t o2 = pb_json_push_index(j, i);
-            r = pb_json_value_finite(j, e, &out[i]);
-            pb_json_pop(j, o2);
-        }
-    }
-    pb_json_pop(j, old);
-    return r;
+    return checked_member(j, obj, key, required, "array", present, check_finites, &count, out);
 }
 
 char *pb_json_strdup(const char *s)

@@ -138,3 +138,14 @@ void cli_bake_args_help(FILE *out)
             "                     placeholders {subdiv} {var} {face} {quad} {ptex} {ext}\n",
             PB_TEXTURE_DEFAULT_ZIP_LEVEL, (unsigned)PB_MAX_DICE_RATE, PB_BAKE_DEFAULT_PATTERN);
 }
+
+int cli_bake_args_output(cli_args *args, const char **out_dir)
+{
+    const char *value = NULL;
+    if (!cli_args_value(args, "--output", &value) && !cli_args_value(args, "-o", &value))
+        return 0;
+    if (value && value[0] == '\0')
+        cli_usage_error(args, "--output: empty directory name");
+    *out_dir = value;
+    return 1;
+}

@@ -31,6 +31,11 @@ int cli_bake_args_match(cli_args *args, cli_bake_args *bake);
  * CLI_EXIT_USAGE after printing why. */
 int cli_bake_args_finish(cli_args *args, cli_bake_args *bake);
 
+/* --output DIR or -o DIR, the output directory of `bake`, `farm` and
+ * `merge` (an empty name refused); 1 if it matched (then check
+ * args->failed), 0 otherwise. */
+int cli_bake_args_output(cli_args *args, const char **out_dir);
+
 /* The usage lines and help of these options, for the commands' --help. */
 #define CLI_BAKE_ARGS_USAGE                                                                        \
     "[--layout atlas|perquad]\n"                                                                   \

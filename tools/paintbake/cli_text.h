@@ -33,19 +33,18 @@ int cli_format_g9(char *p, double value);
 /* Appends `value` as printf's "%.9g". */
 void cli_text_g9(cli_text *text, double value);
 
-/* Words of messages.  `one` when n is 1, else `many`:
- * "%zu %s", n, cli_plural(n, "quad", "quads"). */
+/* Words of messages, the library's own (paintbake/core.h): "%zu %s", n,
+ * cli_plural(n, "quad", "quads"), and the names an unknown --pose or --view
+ * offers. */
 static inline const char *cli_plural(size_t n, const char *one, const char *many)
 {
-    return n == 1 ? one : many;
+    return pb_plural(n, one, many);
 }
-/* Writes the names of the `count` elements of the array at `base` (element
- * size `stride`, the `char *` name at byte `offset` of each; NULL names are
- * skipped) into buf as "a, b, c", ending with "..." when they do not all
- * fit, or "(none)", so that an unknown --pose or --view says what would
- * have been accepted.  Returns buf. */
-const char *cli_name_list(char *buf, size_t size, const void *base, size_t count, size_t stride,
-                          size_t offset);
+static inline const char *cli_name_list(char *buf, size_t size, const void *base, size_t count,
+                                        size_t stride, size_t offset)
+{
+    return pb_name_list(buf, size, base, count, stride, offset);
+}
 
 /* Formats work units 0..unit_count-1 on `thread_count` threads and writes
  * their text to `out` in unit order, so the output is identical for every

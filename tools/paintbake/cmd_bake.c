@@ -80,11 +80,8 @@ static int parse_options(int argc, char **argv, bake_cli *o)
         const char *value = NULL;
         if (cli_args_help(&args, print_help)) {
             return args.failed ? CLI_EXIT_USAGE : -1;
-        } else if (cli_args_value(&args, "--output", &value) ||
-                   cli_args_value(&args, "-o", &value)) {
-            if (value && value[0] == '\0')
-                cli_usage_error(&args, "--output: empty directory name");
-            o->out_dir = value;
+        } else if (cli_bake_args_output(&args, &o->out_dir)) {
+            /* set, or a usage error */
         } else if (cli_bake_args_match(&args, &bake)) {
             /* set, or a usage error */
         } else if (cli_args_value(&args, "--shard", &value)) {

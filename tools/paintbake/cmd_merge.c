@@ -11,6 +11,7 @@
  * own, which is what makes the result identical.  Signals cancel as in
  * `paintbake bake` (cli_bake_run_cancellable). */
 #define _POSIX_C_SOURCE 200809L
+#include "bake_args.h"
 #include "bake_progress.h"
 #include "cli_util.h"
 #include "commands.h"
@@ -68,14 +69,10 @@ static int parse_options(int argc, char **argv, merge_cli *o)
     cli_args args;
     cli_args_init(&args, "merge", argc, argv);
     while (cli_args_next(&args)) {
-        const char *value = NULL;
         if (cli_args_help(&args, print_help)) {
             return args.failed ? CLI_EXIT_USAGE : -1;
-        } else if (cli_args_value(&args, "--output", &value) ||
-                   cli_args_value(&args, "-o", &value)) {
-            if (value && value[0] == '\0')
-                cli_usage_error(&args, "--output: empty directory name");
-            o->out_dir = value;
+        } else if (cli_bake_args_output(&args, &o->out_dir)) {
+            /* set, or a usage error */
         } else if (cli_args_threads(&args, &o->threads)) {
             /* set, or a usage error */
         } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
