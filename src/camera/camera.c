@@ -249,7 +249,8 @@ typedef struct intrinsics {
     double s, ox, oy;
 } intrinsics;
 
-static intrinsics get_intrinsics(const pb_camera *camera, uint32_t width, uint32_t height)
+/* The forms set by pb_camera_set_lens (a film back, an ortho size). */
+static intrinsics lens_intrinsics(const pb_camera *camera, uint32_t width, uint32_t height)
 {
     const pb_camera_lens *l = &camera->lens;
     double W = (double)width, H = (double)height;
@@ -259,10 +260,24 @@ static intrinsics get_intrinsics(const pb_camera *camera, uint32_t width, uint32
         k.s = mm * l->focal_length_mm;
         k.ox = -mm * l->horizontal_aperture_offset_mm;
         k.oy = mm * l->vertical_aperture_offset_mm;
-    } else if (l->model == PB_LENS_ORTHO_SIZE) {
+    } else {
         k.s = fit_scale(l->film_fit, l->ortho_width > 0.0 ? W / l->ortho_width : 0.0,
                         l->ortho_height > 0.0 ? H / l->ortho_height : 0.0);
-    } else if (camera->projection == PB_PROJECTION_ORTHOGRAPHIC) {
+    }
+    return k;
+}
+
+/* Called for every projected point: the field-of-view form (every camera
+ * without a lens) stays small enough to be inlined into the projections,
+ * as its scale was before the lens forms came. */
+static inline intrinsics get_intrinsics(const pb_camera *camera, uint32_t width, uint32_t height)
+{
+    pb_lens_model model = camera->lens.model;
+    if (model == PB_LENS_FILM_BACK || model == PB_LENS_ORTHO_SIZE)
+        return lens_intrinsics(camera, width, height);
+    intrinsics k = {0.0, 0.0, 0.0};
+    double H = (double)height;
+    if (camera->projection == PB_PROJECTION_ORTHOGRAPHIC) {
         k.s = H / camera->ortho_height;
     } else {
         double t = camera->tan_half_fov_y;
