@@ -42,9 +42,9 @@ def pkg_config(option, *packages):
 
 
 def system_libraries():
-    """Include dirs and libraries of libpng, libtiff, OpenEXRCore, cJSON, zlib
+    """Include dirs and libraries of libpng, libtiff, OpenEXRCore, cJSON, zlib, libdeflate
     (the library uses OpenEXR's C core only, not its C++ libraries)."""
-    packages = ("libpng", "libtiff-4", "zlib", "libcjson", "OpenEXR")
+    packages = ("libpng", "libtiff-4", "zlib", "libdeflate", "libcjson", "OpenEXR")
     includes = [f[2:] for f in pkg_config("--cflags-only-I", *packages)]
     names = [f[2:] for f in pkg_config("--libs-only-l", *packages)]
     keep = [n for n in names if not n.startswith(("OpenEXR", "Iex", "IlmThread", "Imath"))]
@@ -52,7 +52,7 @@ def system_libraries():
     if not includes:
         includes = ["/usr/include/OpenEXR", "/usr/include/Imath", "/usr/include/libpng16",
                     "/usr/include/cjson"]
-        keep = ["png16", "tiff", "z", "cjson", "OpenEXRCore-3_1"]
+        keep = ["png16", "tiff", "z", "deflate", "cjson", "OpenEXRCore-3_1"]
     return includes, keep
 
 

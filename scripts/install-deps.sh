@@ -5,7 +5,7 @@
 set -eu
 # python3-dev and python3-numpy build the Python module (without them CMake turns
 # PB_PYTHON off and the rest builds); pytest runs its tests, pip installs it.
-build_pkgs="cmake make gcc g++ pkg-config zlib1g-dev libpng-dev libtiff-dev libopenexr-dev libcjson-dev python3-dev python3-numpy"
+build_pkgs="cmake make gcc g++ pkg-config zlib1g-dev libpng-dev libtiff-dev libdeflate-dev libopenexr-dev libcjson-dev python3-dev python3-numpy"
 test_pkgs="libosd-dev openimageio-tools libopenimageio-dev libtiff-tools openexr clang libclang-rt-14-dev cppcheck clang-tidy clang-format python3-pytest python3-pip python3-setuptools slurm-wlm munge"
 want="$build_pkgs"
 [ "${1:-build}" = test ] && want="$want $test_pkgs"

@@ -26,6 +26,10 @@ find_package(TIFF REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(cJSON CONFIG REQUIRED)
 find_package(ZLIB REQUIRED) # crc32 of the texture tiles (libpng and libtiff need it anyway)
+# libdeflate: TIFF tiles are inflated with it (src/texture/texture_tiff_inflate.c).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED libdeflate)
 target_link_libraries(paintbake PRIVATE Threads::Threads m PNG::PNG TIFF::TIFF OpenEXR::OpenEXRCore
-                      ZLIB::ZLIB ${CJSON_LIBRARIES})
+                      ZLIB::ZLIB ${CJSON_LIBRARIES} ${LIBDEFLATE_LINK_LIBRARIES})
 target_include_directories(paintbake PRIVATE ${CJSON_INCLUDE_DIRS})
+target_include_directories(paintbake SYSTEM PRIVATE ${LIBDEFLATE_INCLUDE_DIRS})

@@ -15,9 +15,11 @@
  * the same check.  A handle stays on the last directory it read, so
  * reads within a level do not reparse directories.
  *
- * Why a pool of libtiff handles and not our own pread-and-inflate of the raw
- * tiles (which would need no locks): the predictors and byte orders stay
- * libtiff's work, and a file costs descriptors only while it is contended. */
+ * Why a pool of libtiff handles and not our own pread of the raw tiles
+ * (which would need no locks): directories and byte orders stay libtiff's
+ * work, and a file costs descriptors only while it is contended.  The
+ * inflate of a deflate tile and its predictor are ours, though
+ * (texture_tiff_inflate.c: a cache miss is mostly that decode). */
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_tiff.h"
 
@@ -27,6 +29,7 @@
 #include "texture/texture_integrity.h"
 #include "texture/texture_levels.h"
 #include "texture/texture_meta.h"
+#include "texture/texture_tiff_inflate.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -37,7 +40,6 @@
 #include <sys/stat.h>
 #include <tiffio.h>
 #include <unistd.h>
-#include <zlib.h>
 
 typedef struct tiff_handle {
     pthread_mutex_t lock; /* guards everything below */
@@ -45,6 +47,7 @@ typedef struct tiff_handle {
     pb_tiff_state st;
     size_t current_dir;
     unsigned char *tile;
+    pb_tiff_inflater inflater; /* deflate tiles (texture_tiff_inflate.c) */
 } tiff_handle;
 
 typedef struct tiff_reader {
@@ -198,6 +201,7 @@ static void free_handle(tiff_handle *h)
         return;
     if (h->tif)
         TIFFClose(h->tif);
+    pb_tiff_inflater_free(&h->inflater);
     pthread_mutex_destroy(&h->lock);
     free(h->tile);
     free(h);
@@ -465,19 +469,27 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
     }
     /* a native read decodes straight into the caller's buffer */
     unsigned char *tile = native ? out : h->tile;
-    tmsize_t n = TIFFReadEncodedTile(h->tif, TIFFComputeTile(h->tif, x0, y0, 0, 0), tile,
-                                     (tmsize_t)tr->tile_bytes);
-    if (n != (tmsize_t)tr->tile_bytes || h->st.has_error) {
-        const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+    const uint32_t index = TIFFComputeTile(h->tif, x0, y0, 0, 0);
+    const char *why = NULL;
+    const pb_tiff_inflate_status fast =
+        pb_tiff_inflate_tile(h->tif, &h->inflater, index, tile, tr->tile_bytes, &why);
+    tmsize_t n = (tmsize_t)tr->tile_bytes;
+    if (fast == PB_TIFF_INFLATE_NOT_MINE)
+        n = TIFFReadEncodedTile(h->tif, index, tile, (tmsize_t)tr->tile_bytes);
+    if (fast == PB_TIFF_INFLATE_NO_MEMORY || fast == PB_TIFF_INFLATE_CORRUPT ||
+        n != (tmsize_t)tr->tile_bytes || h->st.has_error) {
+        const pb_result code = fast == PB_TIFF_INFLATE_NO_MEMORY || no_memory(&h->st)
+                                   ? PB_ERR_NO_MEMORY
+                                   : PB_ERR_CORRUPT;
         pb_error_set(err, code, t->path, 0, "%s: %s",
                      code == PB_ERR_NO_MEMORY ? "out of memory reading a TIFF tile"
                                               : "corrupt or truncated TIFF tile",
-                     pb_tiff_message(&h->st));
+                     why && !h->st.has_error ? why : pb_tiff_message(&h->st));
         pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
         return code;
     }
     pb_result r = pb_texture_crc_check(t, level, tile_x, tile_y,
-                                       (uint32_t)crc32(0L, tile, (uInt)tr->tile_bytes), err);
+                                       pb_tiff_tile_crc32(tile, tr->tile_bytes), err);
     if (r == PB_OK && native)
         zero_outside(t, cw, ch, tile);
     else if (r == PB_OK)

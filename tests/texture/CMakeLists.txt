@@ -22,14 +22,25 @@ set_tests_properties(test_texture.oiio_iinfo_mip_levels test_texture.oiio_iinfo_
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(cJSON CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED libdeflate)
 file(GLOB PB_TEXTURE_STAGE_SOURCES ${PROJECT_SOURCE_DIR}/src/texture/*.c ${PROJECT_SOURCE_DIR}/src/core/*_io.c
      ${PROJECT_SOURCE_DIR}/src/core/struct_size.c ${PROJECT_SOURCE_DIR}/src/core/atomic_file.c
      ${PROJECT_SOURCE_DIR}/src/core/json.c ${PROJECT_SOURCE_DIR}/src/core/open_beneath.c)
 pb_add_test_program(test_tiff_pool test_tiff_pool.c ${PB_TEXTURE_STAGE_SOURCES})
 target_include_directories(test_tiff_pool PRIVATE ${CJSON_INCLUDE_DIRS})
-target_link_libraries(test_tiff_pool PRIVATE TIFF::TIFF OpenEXR::OpenEXRCore ZLIB::ZLIB ${CJSON_LIBRARIES})
+target_link_libraries(test_tiff_pool PRIVATE TIFF::TIFF OpenEXR::OpenEXRCore ZLIB::ZLIB ${CJSON_LIBRARIES}
+                      ${LIBDEFLATE_LINK_LIBRARIES})
 target_compile_definitions(test_tiff_pool PRIVATE PB_TEXTURE_TEST_DIR="${PB_TEXTURE_TEST_DIR}")
 pb_add_cases(test_tiff_pool ${CMAKE_CURRENT_SOURCE_DIR}/test_tiff_pool.c)
+
+# The TIFF reader's deflate decoder against libtiff's (private, like the pool).
+pb_add_test_program(test_tiff_inflate test_tiff_inflate.c ${PB_TEXTURE_STAGE_SOURCES})
+target_include_directories(test_tiff_inflate PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(test_tiff_inflate PRIVATE TIFF::TIFF OpenEXR::OpenEXRCore ZLIB::ZLIB
+                      ${CJSON_LIBRARIES} ${LIBDEFLATE_LINK_LIBRARIES})
+target_compile_definitions(test_tiff_inflate PRIVATE PB_TEXTURE_TEST_DIR="${PB_TEXTURE_TEST_DIR}")
+pb_add_cases(test_tiff_inflate ${CMAKE_CURRENT_SOURCE_DIR}/test_tiff_inflate.c)
 
 # The OpenImageIO reader test (C++).  Debian's libopenimageio-dev ships a
 # CMake config, but it pulls in its dependencies' configs; the headers and

@@ -1,0 +1,37 @@
+/* A deflate-compressed TIFF tile decoded without libtiff's codec
+ * (texture_tiff_inflate.c explains why), private to the TIFF reader. */
+#ifndef PB_TEXTURE_TIFF_INFLATE_H
+#define PB_TEXTURE_TIFF_INFLATE_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <tiffio.h>
+
+/* One per libtiff handle, used under the handle's lock. */
+typedef struct pb_tiff_inflater {
+    struct libdeflate_decompressor *decompressor; /* NULL until the first tile */
+    unsigned char *raw, *row;                     /* the compressed tile, one row's scratch */
+    size_t raw_cap, row_cap;
+} pb_tiff_inflater;
+
+typedef enum pb_tiff_inflate_status {
+    PB_TIFF_INFLATE_OK,
+    PB_TIFF_INFLATE_NOT_MINE, /* not a layout this decoder knows: read it through libtiff */
+    PB_TIFF_INFLATE_CORRUPT,  /* the tile's bytes are damaged or truncated */
+    PB_TIFF_INFLATE_NO_MEMORY
+} pb_tiff_inflate_status;
+
+/* Tile `tile` of the current directory of `tif` into `out` (`tile_bytes`,
+ * the tile's decoded size), bytes equal to TIFFReadEncodedTile's.  *why
+ * says what was wrong for CORRUPT. */
+pb_tiff_inflate_status pb_tiff_inflate_tile(TIFF *tif, pb_tiff_inflater *inf, uint32_t tile,
+                                            unsigned char *out, size_t tile_bytes,
+                                            const char **why);
+
+void pb_tiff_inflater_free(pb_tiff_inflater *inf);
+
+/* The CRC-32 of the paintbake:tile_crc32 checksums (zlib's crc32), done
+ * with carry-less multiplication where the processor has it. */
+uint32_t pb_tiff_tile_crc32(const void *bytes, size_t n);
+
+#endif
