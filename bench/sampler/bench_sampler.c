@@ -68,6 +68,7 @@ typedef struct floor_bake {
     size_t quad_count;
     uint32_t *face_first; /* ptex of quad 0 of each face */
     uint32_t stride;
+    size_t finest_bytes; /* the Cs files' finest-level tiles, as the cache holds them (floats) */
 } floor_bake;
 
 static char *read_text(const char *path)
@@ -132,6 +133,9 @@ static void floor_load(const char *out, floor_bake *fb)
         const pb_texture_info *info = pb_texture_get_info(tex);
         if (info->channel_count != fb->stride)
             pb_bench_die("floor: Cs files should hold 4 channels", NULL);
+        fb->finest_bytes += (size_t)info->levels[0].tiles_x * info->levels[0].tiles_y *
+                            info->tile_width * info->tile_height * info->channel_count *
+                            sizeof(float);
         for (int l = 0; l <= ff->k; l++) {
             size_t n = (size_t)info->levels[l].width * info->levels[l].height * fb->stride;
             ff->levels[l] = malloc(n * sizeof(float));
@@ -348,18 +352,32 @@ static double time_parallel(pb_sampler *s, const floor_bake *fb, const lookup *l
     return pb_bench_wall_seconds() - t0;
 }
 
+/* A random quad that is not a hole. */
+static uint32_t random_quad(const floor_bake *fb)
+{
+    uint32_t p;
+    do
+        p = (uint32_t)(rnd() * (double)fb->quad_count);
+    while (fb->quads[p].k < 0);
+    return p;
+}
+
+/* A random quad and (u, v) uniform in it, into *l (all but d); the quad. */
+static uint32_t random_point(const floor_bake *fb, lookup *l)
+{
+    const uint32_t p = random_quad(fb);
+    l->ptex = p;
+    l->face = fb->quads[p].face;
+    l->quad = fb->quads[p].quad;
+    l->u = rnd();
+    l->v = rnd();
+    return p;
+}
+
 static void make_lookups(const floor_bake *fb, int kmax, int pow2, lookup *ls, size_t n)
 {
     for (size_t i = 0; i < n; i++) {
-        uint32_t p;
-        do
-            p = (uint32_t)(rnd() * (double)fb->quad_count);
-        while (fb->quads[p].k < 0);
-        ls[i].ptex = p;
-        ls[i].face = fb->quads[p].face;
-        ls[i].quad = fb->quads[p].quad;
-        ls[i].u = rnd();
-        ls[i].v = rnd();
+        random_point(fb, &ls[i]);
         double level = pow2 ? floor(rnd() * (kmax + 1)) : rnd() * kmax;
         if (!pow2 && level == floor(level))
             level += 0.5; /* a power of two by chance: not this set's case */
@@ -375,10 +393,7 @@ static void make_coherent(const floor_bake *fb, int kmax, lookup *ls, size_t n)
 {
     size_t i = 0;
     while (i < n) {
-        uint32_t p;
-        do
-            p = (uint32_t)(rnd() * (double)fb->quad_count);
-        while (fb->quads[p].k < 0);
+        const uint32_t p = random_quad(fb);
         const uint32_t rate = (uint32_t)lround(exp2(1.0 + rnd() * (kmax - 1)));
         for (uint32_t y = 0; y < rate && i < n; y++)
             for (uint32_t x = 0; x < rate && i < n; x++, i++) {
@@ -401,10 +416,7 @@ static void make_grid(const floor_bake *fb, lookup *ls, size_t n)
 {
     size_t i = 0;
     while (i < n) {
-        uint32_t p;
-        do
-            p = (uint32_t)(rnd() * (double)fb->quad_count);
-        while (fb->quads[p].k < 0);
+        const uint32_t p = random_quad(fb);
         const uint32_t rate = 16 + (uint32_t)(rnd() * 49.0);
         for (uint32_t y = 0; y <= rate && i < n; y++)
             for (uint32_t x = 0; x <= rate && i < n; x++, i++) {
@@ -497,12 +509,150 @@ static void run_set(const char *name, pb_sampler *s, pb_sampler *s_compact, cons
            threads, ours_t * threads * 1e9 / n, floor_t * threads * 1e9 / n, ours_t / floor_t);
 }
 
+/* ---- under a cache cap ---------------------------------------------------- */
+
+/* Random quads, (u, v) uniform; `finest`: at the quad's finest level (rate
+ * 2^K), else what a ray tracer asks: a filter width log-uniform over the
+ * quad's own levels (rate 2^x, x uniform in [0, K]). */
+static void make_random_levels(const floor_bake *fb, int finest, lookup *ls, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        const uint32_t p = random_point(fb, &ls[i]);
+        const double level = finest ? fb->quads[p].k : rnd() * fb->quads[p].k;
+        ls[i].d = 1.0 / exp2(level);
+    }
+}
+
+typedef struct capped_case {
+    /* the default cache (every tile held); the capped one with the default
+     * tile storage (automatic: the bake outgrows the cap, so the files'
+     * type) and with floats forced (compact_tiles = -1, the storage before
+     * the automatic choice) */
+    pb_sampler *warm, *capped, *floats;
+    pb_bench_oiio *oiio, *oiio_cap; /* NULL without OpenImageIO */
+    const floor_bake *fb;
+} capped_case;
+
+/* One set on the warm and the capped sampler (and OpenImageIO's two), the
+ * loops interleaved: the ratio capped / warm is of one run.  The capped
+ * sampler must give the warm one's values bit for bit. */
+static void run_capped(const char *name, const capped_case *cc, const lookup *ls, size_t n,
+                       int repeat)
+{
+    for (size_t i = 0; i < n; i++) {
+        float a[4], b[4], bc[4], c[4], st[4];
+        pb_error err;
+        if (pb_sampler_point(cc->warm, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d,
+                             ls[i].d, a, &err) != PB_OK ||
+            pb_sampler_point(cc->capped, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d,
+                             ls[i].d, b, &err) != PB_OK ||
+            pb_sampler_point(cc->floats, 0, ls[i].face, ls[i].quad, 0, ls[i].u, ls[i].v, ls[i].d,
+                             ls[i].d, bc, &err) != PB_OK)
+            pb_bench_die("pb_sampler_point", &err);
+        if (!same_bits(a, b, cc->fb->stride) || !same_bits(a, bc, cc->fb->stride))
+            pb_bench_die("the capped sampler and the warm one disagree", NULL);
+        if (cc->oiio) {
+            atlas_st(cc->fb, &ls[i], st);
+            pb_bench_oiio_lookup(cc->oiio, cc->fb->quads[ls[i].ptex].file, st[0], st[1], st[2],
+                                 st[3], c);
+            pb_bench_oiio_lookup(cc->oiio_cap, cc->fb->quads[ls[i].ptex].file, st[0], st[1], st[2],
+                                 st[3], c);
+        }
+    }
+    pb_sampler_stats before, after, before_c, after_c;
+    pb_sampler_get_stats(cc->capped, &before);
+    pb_sampler_get_stats(cc->floats, &before_c);
+    double warm = 1e30, capped = 1e30, floats = 1e30, oiio = 1e30, oiio_cap = 1e30;
+    for (int r = 0; r < repeat; r++) {
+        warm = fmin(warm, time_ours(cc->warm, ls, n));
+        capped = fmin(capped, time_ours(cc->capped, ls, n));
+        floats = fmin(floats, time_ours(cc->floats, ls, n));
+        if (cc->oiio) {
+            oiio = fmin(oiio, time_oiio(cc->oiio, cc->fb, ls, n));
+            oiio_cap = fmin(oiio_cap, time_oiio(cc->oiio_cap, cc->fb, ls, n));
+        }
+    }
+    pb_sampler_get_stats(cc->capped, &after);
+    pb_sampler_get_stats(cc->floats, &after_c);
+    const double per = 1e9 / (double)n, lookups = (double)n * repeat;
+    printf("capped %s: warm_ns=%.1f capped_ns=%.1f capped_over_warm=%.2f misses_per_lookup=%.4f "
+           "float_capped_ns=%.1f float_capped_over_warm=%.2f float_misses_per_lookup=%.4f",
+           name, warm * per, capped * per, capped / warm,
+           (double)(after.misses - before.misses) / lookups, floats * per, floats / warm,
+           (double)(after_c.misses - before_c.misses) / lookups);
+    if (cc->oiio)
+        printf(" oiio_warm_ns=%.1f oiio_capped_ns=%.1f oiio_capped_over_warm=%.2f "
+               "oiio_capped_over_ours_capped=%.2f",
+               oiio * per, oiio_cap * per, oiio_cap / oiio, oiio_cap / capped);
+    printf("\n");
+}
+
+/* The capped sets: a cache of 1 / divisor of the finest level's tiles. */
+static void run_capped_sets(pb_sampler *warm, const floor_bake *fb, pb_bench_oiio *oiio,
+                            const char *out, size_t n, size_t grid_n, int repeat, size_t divisor)
+{
+    const size_t cap = fb->finest_bytes / divisor;
+    pb_sampler_options o;
+    memset(&o, 0, sizeof o);
+    o.cache_bytes = cap;
+    capped_case cc = {warm, NULL, NULL, oiio, NULL, fb};
+    pb_error err;
+    if (pb_sampler_open(out, &o, &cc.capped, &err) != PB_OK)
+        pb_bench_die("sampler", &err);
+    o.compact_tiles = -1;
+    if (pb_sampler_open(out, &o, &cc.floats, &err) != PB_OK)
+        pb_bench_die("sampler", &err);
+    if (oiio) {
+        const char **paths = calloc(fb->file_count, sizeof *paths);
+        for (size_t i = 0; paths && i < fb->file_count; i++)
+            paths[i] = fb->files[i].path;
+        cc.oiio_cap = paths ? pb_bench_oiio_create(paths, fb->file_count, cap) : NULL;
+        free(paths);
+        if (!cc.oiio_cap)
+            pb_bench_die("OpenImageIO TextureSystem setup failed", NULL);
+    }
+    printf(
+        "# capped: cache_bytes = %zu = 1/%zu of the finest level's tiles of Cs (%zu bytes as "
+        "floats); %zu lookups per set (grid, coherent: %zu), best of %d interleaved runs after one "
+        "untimed one",
+        cap, divisor, fb->finest_bytes, n, grid_n, repeat);
+    if (oiio)
+        printf("; OpenImageIO's max_memory_MB set to the same bytes (it reports %.0f)",
+               pb_bench_oiio_cap_bytes(cc.oiio_cap));
+    printf("\n");
+    /* grid and coherent at grid_n: ~2,500 and ~60 lookups per quad, so
+     * that they visit hundreds (thousands) of quads, not a few that fit */
+    lookup *ls = malloc((grid_n > n ? grid_n : n) * sizeof *ls);
+    if (!ls)
+        pb_bench_die("out of memory", NULL);
+    make_grid(fb, ls, grid_n);
+    run_capped("grid", &cc, ls, grid_n, repeat);
+    int kmax = 0;
+    for (size_t q = 0; q < fb->quad_count; q++)
+        kmax = fb->quads[q].k > kmax ? fb->quads[q].k : kmax;
+    make_coherent(fb, kmax, ls, grid_n);
+    run_capped("coherent", &cc, ls, grid_n, repeat);
+    make_random_levels(fb, 0, ls, n);
+    run_capped("raytrace", &cc, ls, n, repeat);
+    make_random_levels(fb, 1, ls, n);
+    run_capped("finest", &cc, ls, n, repeat);
+    pb_sampler_stats st;
+    pb_sampler_get_stats(cc.capped, &st);
+    printf("# capped cache: %zu tiles, %zu bytes (cap %zu, peak %zu), %llu hits, %llu misses\n",
+           st.tiles_cached, st.cache_bytes, st.cache_cap, st.cache_peak,
+           (unsigned long long)st.hits, (unsigned long long)st.misses);
+    free(ls);
+    pb_bench_oiio_destroy(cc.oiio_cap);
+    pb_sampler_close(cc.capped);
+    pb_sampler_close(cc.floats);
+}
+
 int main(int argc, char **argv)
 {
     pb_bench_set_program("bench_sampler");
     int rows = 24, cols = 48, repeat = 5, use_oiio = 1, threads = 1;
     uint32_t size = 512, max_res = 32;
-    size_t n = 1000000;
+    size_t n = 1000000, capped_n = 100000, cap_divisor = 4;
     const char *scene_dir = NULL, *baked = NULL, *only = NULL; /* --set: one set (profiling) */
     for (int i = 1; i < argc; i++) {
         const char *opt = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
@@ -528,6 +678,10 @@ int main(int argc, char **argv)
             use_oiio = 0;
         else if (strcmp(opt, "--set") == 0 && val)
             only = argv[++i];
+        else if (strcmp(opt, "--capped-lookups") == 0 && val)
+            capped_n = (size_t)pb_bench_option_long(opt, argv[++i], 1, 1000000000);
+        else if (strcmp(opt, "--cap-divisor") == 0 && val)
+            cap_divisor = (size_t)pb_bench_option_long(opt, argv[++i], 1, 1000000);
         else {
             const int help = strcmp(opt, "--help") == 0;
             fprintf(help ? stdout : stderr,
@@ -535,15 +689,17 @@ int main(int argc, char **argv)
                     "                     [--lookups N] [--repeat R] [--scene-dir DIR | --baked "
                     "OUT]\n"
                     "                     [--threads T] [--no-oiio] [--set "
-                    "pow2|npot|coherent|grid]\n");
+                    "pow2|npot|coherent|grid|capped]\n"
+                    "                     [--capped-lookups N] [--cap-divisor D]\n");
             return help ? 0 : 2;
         }
     }
     if (max_res & (max_res - 1))
         pb_bench_usage_error("--max-res %u: a power of two", (unsigned)max_res);
     if (only && strcmp(only, "pow2") != 0 && strcmp(only, "npot") != 0 &&
-        strcmp(only, "coherent") != 0 && strcmp(only, "grid") != 0) {
-        fprintf(stderr, "bench_sampler: --set %s: expected pow2, npot, coherent or grid\n", only);
+        strcmp(only, "coherent") != 0 && strcmp(only, "grid") != 0 && strcmp(only, "capped") != 0) {
+        fprintf(stderr, "bench_sampler: --set %s: expected pow2, npot, coherent, grid or capped\n",
+                only);
         return 2;
     }
 
@@ -594,7 +750,7 @@ int main(int argc, char **argv)
         const char **paths = calloc(fb.file_count, sizeof *paths);
         for (size_t i = 0; i < fb.file_count; i++)
             paths[i] = fb.files[i].path;
-        oiio = pb_bench_oiio_create(paths, fb.file_count);
+        oiio = pb_bench_oiio_create(paths, fb.file_count, 0);
         free(paths);
         if (!oiio)
             pb_bench_die("OpenImageIO TextureSystem setup failed", NULL);
@@ -633,6 +789,9 @@ int main(int argc, char **argv)
         make_grid(&fb, ls, n);
         run_set("grid", s, s_compact, &fb, oiio, ls, n, repeat, threads);
     }
+    if (!only || !strcmp(only, "capped"))
+        run_capped_sets(s, &fb, oiio, out, capped_n < n ? capped_n : n, n, repeat < 3 ? repeat : 3,
+                        cap_divisor);
     pb_sampler_stats stats;
     pb_sampler_get_stats(s, &stats);
     printf("# tile cache: %zu tiles, %zu bytes, %llu hits, %llu misses\n", stats.tiles_cached,

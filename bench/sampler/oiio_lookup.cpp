@@ -23,12 +23,13 @@ extern "C" int pb_bench_oiio_available(void)
     return 1;
 }
 
-extern "C" pb_bench_oiio *pb_bench_oiio_create(const char *const *paths, size_t count)
+extern "C" pb_bench_oiio *pb_bench_oiio_create(const char *const *paths, size_t count,
+                                               size_t cap_bytes)
 {
     auto *o = new pb_bench_oiio;
     o->ts = TextureSystem::create(false);
-    // Room for every tile of the bake, as our cache has: hits only.
-    o->ts->attribute("max_memory_MB", 1024.0f);
+    // By default room for every tile of the bake, as our cache has: hits only.
+    o->ts->attribute("max_memory_MB", cap_bytes ? float((double)cap_bytes / 1048576.0) : 1024.0f);
     o->ts->attribute("autotile", 0);
     o->thread = o->ts->get_perthread_info();
     for (size_t i = 0; i < count; i++) {
@@ -45,6 +46,13 @@ extern "C" pb_bench_oiio *pb_bench_oiio_create(const char *const *paths, size_t 
     o->opt.swrap = TextureOpt::WrapClamp;
     o->opt.twrap = TextureOpt::WrapClamp;
     return o;
+}
+
+extern "C" double pb_bench_oiio_cap_bytes(pb_bench_oiio *o)
+{
+    float mb = 0.0f;
+    o->ts->getattribute("max_memory_MB", TypeFloat, &mb);
+    return (double)mb * 1048576.0;
 }
 
 extern "C" void pb_bench_oiio_lookup(pb_bench_oiio *o, int file, float s, float t, float ds,

@@ -16,8 +16,13 @@ typedef struct pb_bench_oiio pb_bench_oiio;
 int pb_bench_oiio_available(void);
 
 /* A private TextureSystem with a handle per file (paths[i] = file i of the
- * bake); NULL on failure (printed). */
-pb_bench_oiio *pb_bench_oiio_create(const char *const *paths, size_t count);
+ * bake) and a tile cache of `cap_bytes` (0: 1 GiB, room for every tile);
+ * NULL on failure (printed). */
+pb_bench_oiio *pb_bench_oiio_create(const char *const *paths, size_t count, size_t cap_bytes);
+
+/* The cache size the TextureSystem reports using, in bytes (it may raise a
+ * small request to its own minimum). */
+double pb_bench_oiio_cap_bytes(pb_bench_oiio *o);
 
 /* TextureSystem::texture of 4 channels of file `file` at (s, t) with the
  * footprint ds x dt (trilinear MIP, bilinear, clamp). */

@@ -6,11 +6,18 @@ int pb_bench_oiio_available(void)
     return 0;
 }
 
-pb_bench_oiio *pb_bench_oiio_create(const char *const *paths, size_t count)
+pb_bench_oiio *pb_bench_oiio_create(const char *const *paths, size_t count, size_t cap_bytes)
 {
     (void)paths;
     (void)count;
+    (void)cap_bytes;
     return NULL;
+}
+
+double pb_bench_oiio_cap_bytes(pb_bench_oiio *o)
+{
+    (void)o;
+    return 0.0;
 }
 
 void pb_bench_oiio_lookup(pb_bench_oiio *o, int file, float s, float t, float ds, float dt,

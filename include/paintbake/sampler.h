@@ -20,8 +20,9 @@
  * Memory: decoded tiles are kept in a cache bounded by options.cache_bytes,
  * the least recently used evicted first; the bound holds after every call,
  * even for a cap smaller than one tile (such a tile is read, used and
- * dropped).  Tiles are held as 32-bit floats, or in the file's type with
- * options.compact_tiles.  Outside the cap the sampler keeps a small,
+ * dropped).  Tiles are held as 32-bit floats, or in the file's type
+ * (options.compact_tiles: by default once the files' tiles outgrow the
+ * cap).  Outside the cap the sampler keeps a small,
  * fixed amount per open texture file, per file descriptor and per thread
  * that has looked up (src/sampler/sampler.c lists it).  A cache hit never
  * allocates; a miss allocates the tile it reads.
@@ -68,7 +69,14 @@ typedef struct pb_sampler pb_sampler;
 /* Zero-initialised (or NULL) = defaults. */
 typedef struct pb_sampler_options {
     size_t struct_size; /* sizeof(pb_sampler_options), or 0 for this version's (core.h) */
-    /* Bytes of decoded tiles kept in memory; 0 = 256 MiB. */
+    /* Bytes of decoded tiles kept in memory; 0 = 256 MiB.  The cap covers
+     * the decoded tiles (as floats, or in the file's type with
+     * compact_tiles) and nothing else: no compressed copy of a tile is
+     * kept, and what each open file holds to read a tile (one tile's
+     * compressed and decoded bytes per libtiff handle) is outside it, as
+     * "Memory" above says.  Below the working set of the lookups, every
+     * miss decodes a whole tile (BENCHMARKS.md, "Sampler": what that costs
+     * at a quarter of it). */
     size_t cache_bytes;
     /* Limits for every texture file (see pb_texture_open). */
     pb_texture_open_options texture;
@@ -77,11 +85,15 @@ typedef struct pb_sampler_options {
      * of the process's RLIMIT_NOFILE, between 16 and 512.  See "Files"
      * above for what happens beyond it. */
     size_t max_open_files;
-    /* Nonzero: hold tiles in the file's type (half, uint8, uint16), so the
-     * cache's bytes hold two (four) times as many tiles, at the price of a
-     * conversion on every read (grids are slower, BENCHMARKS.md "Sampler").
-     * 0, the default: 32-bit floats.  A value is turned into the same float
-     * either way. */
+    /* How tiles are held.  > 0: in the file's type (half, uint8, uint16),
+     * so the cache's bytes hold two (four) times as many tiles, at the
+     * price of a conversion on every read (grids are slower, BENCHMARKS.md
+     * "Sampler").  < 0: always as 32-bit floats.  0, the default:
+     * automatic, floats while every tile of the files opened so far fits
+     * cache_bytes as floats (the whole bake, under the default cap, for
+     * most bakes), the file's type for the files opened beyond that, where
+     * the cap binds and twice the tiles is worth the conversion.  A value
+     * is turned into the same float either way. */
     int compact_tiles;
 } pb_sampler_options;
 

@@ -23,15 +23,15 @@
  *
  * Memory outside the cache's cap (sampler.h promises it is small and
  * fixed): each open file's table of 16 bytes per tile; each TIFF
- * descriptor's buffers (a tile in the file's type, and libtiff's for a
- * compressed tile); 64 bytes per thread that has looked up (its epoch
+ * descriptor's buffers (a tile in the file's type, one compressed tile and
+ * one row for the deflate decode, and libtiff's); 64 bytes per thread that has looked up (its epoch
  * record); each thread that is reading a missing tile holds that one
  * tile's buffer for the duration of the read; a tile evicted while other
  * threads may still read it is freed once those reads have ended (at the
  * next miss after them); and each thread that makes point lookups keeps a
  * thread-local copy of the last quad's blocks.  Tiles in the cache cost
  * tile_width x tile_height x channels x 4 bytes, or the file's type's size
- * per value with compact_tiles (x 2 for a half file).
+ * per value when held compact (x 2 for a half file: tiles_as_float).
  *
  * Descriptors: beyond max_open_files the files read least recently close
  * their descriptors, keeping everything read at the open (info, tables),
@@ -175,7 +175,7 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
     s->serial = atomic_fetch_add(&sampler_serials, 1);
     if (options) {
         s->texture_options = options->texture;
-        s->compact_tiles = options->compact_tiles != 0;
+        s->compact_tiles = options->compact_tiles;
     }
 
     /* A directory, or the manifest inside one. */
@@ -219,6 +219,7 @@ pb_result pb_sampler_open(const char *path, const pb_sampler_options *options,
     if (r == PB_OK) {
         size_t cap =
             options && options->cache_bytes ? options->cache_bytes : (size_t)SAMPLER_DEFAULT_CACHE;
+        s->cache_cap = cap;
         r = pb_tile_cache_create(cap, &s->cache, err);
     }
     if (r == PB_OK)
@@ -395,6 +396,29 @@ pb_result pb_sampler_get_file(const pb_sampler *s, size_t index, pb_sampler_file
 
 /* ---- texture files ------------------------------------------------------ */
 
+/* Whether a newly opened file's tiles are held as floats (caller holds
+ * open_lock).  Automatic (compact_tiles 0): while every tile of the files
+ * opened so far, this one's included, fits the cap as floats; beyond that
+ * the file's own type, so that a cap below the bake holds two (four) times
+ * as many tiles: under a cap of a quarter of the finest level's tiles,
+ * half tiles took the misses of random lookups from 0.71 to 0.46 per
+ * lookup and their time by 1.7x (BENCHMARKS.md, "Sampler").  A value is
+ * the same float either way. */
+static bool tiles_as_float(pb_sampler *s, const pb_texture_info *info)
+{
+    if (s->compact_tiles != 0)
+        return s->compact_tiles < 0;
+    const size_t tile = (size_t)info->tile_width * info->tile_height * info->channel_count;
+    size_t tiles = 0;
+    for (size_t l = 0; l < info->level_count; l++)
+        tiles += (size_t)info->levels[l].tiles_x * info->levels[l].tiles_y;
+    size_t bytes = 0;
+    if (!pb_mul_size(tiles, tile * sizeof(float), &bytes) ||
+        !pb_add_size(s->float_bytes_opened, bytes, &s->float_bytes_opened))
+        s->float_bytes_opened = SIZE_MAX;
+    return s->float_bytes_opened <= s->cache_cap;
+}
+
 /* Opens file `index` and checks it against the manifest (caller holds
  * open_lock). */
 static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *err)
@@ -451,7 +475,7 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
     for (uint32_t c = 0; c < nc; c++)
         if (f->map[c] != c)
             f->point_map = f->map;
-    r = pb_tile_cache_add_source(s->cache, tex, !s->compact_tiles, &f->source, err);
+    r = pb_tile_cache_add_source(s->cache, tex, tiles_as_float(s, info), &f->source, err);
     if (r == PB_OK)
         r = pb_texture_join_budget(tex, s->budget, err);
     if (r != PB_OK) {

@@ -58,7 +58,9 @@ struct pb_sampler {
     _Atomic size_t files_open;
     pb_tile_cache *cache;
     pb_texture_budget *budget; /* the files holding descriptors */
-    bool compact_tiles;        /* options.compact_tiles */
+    int compact_tiles;         /* options.compact_tiles: < 0 floats, 0 automatic, > 0 compact */
+    size_t cache_cap;          /* the tile cache's cap in bytes */
+    size_t float_bytes_opened; /* every tile of the files opened so far, as floats (open_lock) */
     uint64_t serial;           /* unique per pb_sampler_open in the process (sampler.c's memo) */
 };
 

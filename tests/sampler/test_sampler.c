@@ -783,6 +783,77 @@ PB_TEST(cache_cap_smaller_than_bake)
     pb_scene_destroy(scene);
 }
 
+/* The default tile storage (compact_tiles 0) is automatic: floats while the
+ * bake's tiles fit the cap as floats (the same tiles and bytes as
+ * compact_tiles -1, floats always), the file's type (half: half the bytes
+ * a tile) once they do not (every file here has more than 5 tiles, 320 KB
+ * as floats, over the caps of 150 KB and 70 KB).  The grids, at a stored
+ * level and between levels, are the unbounded float sampler's bit for bit
+ * in every case, and the cap holds. */
+static size_t grids_differing(pb_sampler *s, pb_sampler *reference, float *a, float *b)
+{
+    size_t bad = 0;
+    for (int pass = 0; pass < 2; pass++)
+        for (uint32_t ptex = 0; ptex < 16; ptex++) {
+            const uint32_t rates[] = {64, 24, 16};
+            for (size_t ri = 0; ri < 3; ri++) {
+                const pb_result ra =
+                    pb_sampler_grid(s, 0, ptex, rates[ri], PB_SAMPLE_CENTERS, 0, a, NULL);
+                const pb_result rb =
+                    pb_sampler_grid(reference, 0, ptex, rates[ri], PB_SAMPLE_CENTERS, 0, b, NULL);
+                const size_t n = pb_sampler_grid_output_count(s, 0, rates[ri], PB_SAMPLE_CENTERS);
+                bad += ra != rb || (ra == PB_OK && memcmp(a, b, n * sizeof(float)) != 0);
+            }
+        }
+    return bad;
+}
+
+PB_TEST(compact_tiles_automatic_under_a_cap)
+{
+    const char *dir = pt_temp_dir();
+    char out[600];
+    pb_scene *scene = bake_grid(dir, PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                                PB_TEXTURE_HALF, out, sizeof out);
+    if (!scene)
+        return;
+    pb_sampler *reference = open_sampler_with(out, (size_t)1 << 30, 0, -1);
+    PB_CHECK(reference != NULL);
+    const size_t n = 65 * 65 * 4;
+    float *a = malloc(n * sizeof(float)), *b = malloc(n * sizeof(float));
+    const size_t caps[] = {(size_t)1 << 30, 150000, 70000};
+    for (size_t ci = 0; reference && a && b && ci < 3; ci++) {
+        pb_sampler *automatic = open_sampler_with(out, caps[ci], 0, 0);
+        pb_sampler *floats = open_sampler_with(out, caps[ci], 0, -1);
+        PB_CHECK(automatic && floats);
+        if (!automatic || !floats) {
+            pb_sampler_close(automatic);
+            pb_sampler_close(floats);
+            break;
+        }
+        PB_CHECK(grids_differing(automatic, reference, a, b) == 0);
+        PB_CHECK(grids_differing(floats, reference, a, b) == 0);
+        pb_sampler_stats sa, sf;
+        pb_sampler_get_stats(automatic, &sa);
+        pb_sampler_get_stats(floats, &sf);
+        fprintf(stderr, "cap %zu: automatic %zu tiles, %zu bytes; floats %zu tiles, %zu bytes\n",
+                caps[ci], sa.tiles_cached, sa.cache_bytes, sf.tiles_cached, sf.cache_bytes);
+        PB_CHECK(sa.cache_peak <= caps[ci] && sf.cache_peak <= caps[ci]);
+        PB_CHECK(sa.tiles_cached > 0 && sf.tiles_cached > 0);
+        if (ci == 0) {
+            PB_CHECK(sa.tiles_cached == sf.tiles_cached && sa.cache_bytes == sf.cache_bytes);
+        } else { /* bytes per tile: half those of floats */
+            PB_CHECK(sa.cache_bytes * sf.tiles_cached * 2 == sf.cache_bytes * sa.tiles_cached);
+            PB_CHECK(sa.tiles_cached > sf.tiles_cached);
+        }
+        pb_sampler_close(automatic);
+        pb_sampler_close(floats);
+    }
+    free(a);
+    free(b);
+    pb_sampler_close(reference);
+    pb_scene_destroy(scene);
+}
+
 /* A per-quad bake has a file per quad and variable (32 here): with 3 files
  * allowed descriptors and a cache of a few tiles, lookups close and reopen
  * files all the time and still give what an unbounded sampler gives, on 1
