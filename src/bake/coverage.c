@@ -133,8 +133,13 @@ static pb_result area_density(const pb_subdiv *subdiv, uint32_t ptex, uint32_t a
     return r;
 }
 
-pb_result pb_bake_cover_quad(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
-                             const quad_scratch *qs, pb_error *err)
+/* Variable v's finest-level block of the quad being measured, and the
+ * floats from one of its rows to the next: from a quad's scratch, or in
+ * place in an atlas level (an incremental bake's whole atlas groups). */
+typedef const float *(*cover_block_fn)(const void *ctx, size_t v, size_t *row_stride);
+
+static pb_result cover_blocks(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
+                              cover_block_fn block_of, const void *ctx, pb_error *err)
 {
     const bake_subdiv *bs = &plan->subs[s];
     const uint32_t k = (uint32_t)bs->quads[ptex].k, n = 1u << k;
@@ -167,15 +172,17 @@ pb_result pb_bake_cover_quad(bake_coverage *c, const bake_plan *plan, size_t s, 
     bake_coverage_subdiv *cs = &c->subs[s];
     for (size_t v = 0; r == PB_OK && v < plan->var_count; v++) {
         const uint32_t channels = plan->scene->variables[v].channels;
-        const float *block = pb_bake_scratch_block(qs, v, k);
+        size_t row_stride = 0;
+        const float *block = block_of(ctx, v, &row_stride);
         double painted = 0.0;
         uint8_t reached = 0;
-        for (size_t t = 0; t < (size_t)side * side; t++)
-            if (stored_value(block[t * (channels + 1) + channels], plan->store_data) >
-                PB_BAKE_PAINTED_COVERAGE) {
-                painted += texel_area[t];
-                reached = 1;
-            }
+        for (size_t j = 0; j < side; j++)
+            for (size_t i = 0; i < side; i++)
+                if (stored_value(block[j * row_stride + i * (channels + 1) + channels],
+                                 plan->store_data) > PB_BAKE_PAINTED_COVERAGE) {
+                    painted += texel_area[j * side + i];
+                    reached = 1;
+                }
         cs->painted[(size_t)ptex * plan->var_count + v] = painted;
         cs->reached[(size_t)ptex * plan->var_count + v] = reached;
     }
@@ -187,6 +194,51 @@ pb_result pb_bake_cover_quad(bake_coverage *c, const bake_plan *plan, size_t s, 
     free(texel_area);
     free(wy);
     return r;
+}
+
+typedef struct scratch_blocks {
+    const bake_plan *plan;
+    const quad_scratch *qs;
+    uint32_t k;
+} scratch_blocks;
+
+static const float *scratch_block(const void *ctx, size_t v, size_t *row_stride)
+{
+    const scratch_blocks *sb = ctx;
+    const uint32_t side = pb_bake_block_size(sb->k, sb->plan->o.sample);
+    *row_stride = (size_t)side * (sb->plan->scene->variables[v].channels + 1);
+    return pb_bake_scratch_block(sb->qs, v, sb->k);
+}
+
+pb_result pb_bake_cover_quad(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
+                             const quad_scratch *qs, pb_error *err)
+{
+    const scratch_blocks sb = {plan, qs, (uint32_t)plan->subs[s].quads[ptex].k};
+    return cover_blocks(c, plan, s, ptex, scratch_block, &sb, err);
+}
+
+typedef struct atlas_blocks {
+    const bake_plan *plan;
+    float *const *levels; /* the group's, [v * (k + 1) + j] */
+    uint32_t k, cols, col, row;
+} atlas_blocks;
+
+static const float *atlas_block(const void *ctx, size_t v, size_t *row_stride)
+{
+    const atlas_blocks *ab = ctx;
+    const size_t side = pb_bake_block_size(ab->k, ab->plan->o.sample);
+    const size_t stride = ab->plan->scene->variables[v].channels + 1;
+    *row_stride = (size_t)ab->cols * side * stride;
+    return ab->levels[v * (ab->k + 1) + ab->k] + (size_t)ab->row * side * *row_stride +
+           (size_t)ab->col * side * stride;
+}
+
+pb_result pb_bake_cover_atlas_quad(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
+                                   float *const *levels, uint32_t cols, pb_error *err)
+{
+    const bake_quad *bq = &plan->subs[s].quads[ptex];
+    const atlas_blocks ab = {plan, levels, (uint32_t)bq->k, cols, bq->slot % cols, bq->slot / cols};
+    return cover_blocks(c, plan, s, ptex, atlas_block, &ab, err);
 }
 
 pb_result pb_bake_cover_totals(const bake_coverage *c, const bake_plan *plan, size_t s, size_t v,

@@ -20,6 +20,7 @@
  * are read in parallel, one source per job: each decodes only its own
  * files, and the quads they store land in disjoint slots. */
 #define _GNU_SOURCE
+#include "bake/coverage.h"
 #include "bake/run.h"
 #include "bake/shard.h"
 
@@ -298,16 +299,24 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
     free(decoded);
     if (!ok)
         return 0;
+    size_t taken_count = 0;
     for (size_t q = 0; q < bs->quad_count; q++) {
         const pb_manifest_subdiv *unused = NULL;
         if (bs->quads[q].k == (int32_t)gr->k &&
             reusable_quad(b, old, bs, (uint32_t)q, 1, &unused)) {
+            /* measured in place, as pb_bake_store_quad measures a quad it
+             * stores; only out of memory fails, and the quad is then left
+             * to the quad-by-quad reuse, which reports it */
+            if (st->coverage && pb_bake_cover_atlas_quad(st->coverage, b, s, (uint32_t)q,
+                                                         ag->levels, gr->cols, NULL) != PB_OK)
+                continue;
             taken[q] = 1;
+            taken_count++;
             if (atomic_fetch_sub(&ag->remaining, 1) == 1)
                 atomic_store(&ag->complete, 1);
         }
     }
-    return reusable;
+    return taken_count;
 }
 
 typedef struct groups_job {

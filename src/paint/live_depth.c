@@ -85,7 +85,7 @@ typedef struct depth_job {
     size_t count;
     uint32_t supersample;
     const pb_live_options *options;
-    atomic_size_t done; /* maps finished, for the progress callback */
+    atomic_size_t done;               /* maps finished, for the progress callback */
     const pb_live_depth_store *store; /* NULL: render every map */
 } depth_job;
 

@@ -36,11 +36,12 @@ line() {
 shaded_of() {
     sed -n 's/.*(\([0-9]*\) shaded, .*/\1/p' <<<"$1"
 }
-# same_as_full: the bake equals a full bake of the scene as it is now.
+# same_as_full: the bake equals a full bake of the scene as it is now (but
+# for the depth-map cache, which only incremental bakes keep).
 same_as_full() {
     rm -rf "$TMP/full"
     "$PB" bake "$S" -o "$TMP/full" "${OPTS[@]}" --quiet >/dev/null
-    diff -r "$B" "$TMP/full" >/dev/null || fail "the watched bake differs from a full bake ($1)"
+    diff -r -x .depth-cache "$B" "$TMP/full" >/dev/null || fail "the watched bake differs from a full bake ($1)"
 }
 # complete: nothing of a bake left beside it.
 complete() {
@@ -73,7 +74,7 @@ save "$TMP/bad.png" "$D/paint/rest_left_Cs.png"
 wait_for "$TMP/werr" "re-bake failed" 1
 contains "$TMP/werr" "rest_left_Cs.png: not a PNG, TIFF or OpenEXR image"
 kill -0 "$PID" || fail "the watch ended after a failed re-bake"
-diff -r "$B" "$TMP/full" >/dev/null || fail "a failed re-bake changed the bake"
+diff -r -x .depth-cache "$B" "$TMP/full" >/dev/null || fail "a failed re-bake changed the bake"
 complete "after a failed re-bake"
 save "$TMP/left.png" "$D/paint/rest_left_Cs.png" # mended: the bake's own image again
 wait_for "$TMP/log" "] baked " 3
