@@ -76,6 +76,20 @@ typedef struct pb_image_read_options {
 PB_API pb_result pb_image_read(const char *path, const pb_image_read_options *options,
                                pb_image **out_image, pb_error *err);
 
+/* What pb_image_read would deliver, from the file's header alone. */
+typedef struct pb_image_info {
+    uint32_t width, height;
+    uint32_t channels; /* after the reader's expansion (palette, tRNS), 1..4 */
+} pb_image_info;
+
+/* Reads and checks the header of a file as pb_image_read does (the same
+ * errors for the same header: the pixel limit, an unsupported layout, a
+ * damaged header) and stops before it allocates or decodes a pixel, so a
+ * caller can budget the memory of many images before reading any.  A file
+ * whose header passes may still fail pb_image_read in its pixel data. */
+PB_API pb_result pb_image_read_info(const char *path, const pb_image_read_options *options,
+                                    pb_image_info *out_info, pb_error *err);
+
 /* A new zero-filled image into *out_image (the caller destroys it).
  * channels 1..4, width and height >= 1, else PB_ERR_INVALID_ARGUMENT;
  * PB_ERR_LIMIT when the size overflows, PB_ERR_NO_MEMORY. */

@@ -41,6 +41,12 @@ extern "C" {
 #define PB_SCENE_VERSION 2
 #define PB_SCENE_MAX_CHANNELS 4
 
+/* The side limit of a view's occlusion depth map (16384 x 16384 floats =
+ * 1 GiB), which is the view's size times the depth-map supersampling
+ * (pb_live_options.depth_supersample, default PB_SCENE_DEFAULT_DEPTH_SUPERSAMPLE). */
+#define PB_SCENE_MAX_DEPTH_SIDE 16384u
+#define PB_SCENE_DEFAULT_DEPTH_SUPERSAMPLE 2u
+
 typedef enum pb_colorspace {
     PB_COLORSPACE_LINEAR = 0, /* values used as stored (default: right for data like Ks) */
     PB_COLORSPACE_SRGB = 1    /* colour channels linearised at load, alpha never */
@@ -176,6 +182,18 @@ typedef struct pb_scene_read_options {
                                 * diagnostics are unset, `diagnostics` gets them */
     pb_diagnostics diagnostics; /* non-fatal warnings (e.g. a pose mesh's own
                                  * subdivision tags, which are ignored) */
+    /* The paint memory budget, in bytes: what the paint images, their mip
+     * pyramids and the depth maps of their views will take, summed from the
+     * images' headers before any pixel is decoded; a scene over it is
+     * PB_ERR_LIMIT.  0 = half the physical memory (sysconf; the library
+     * reads no environment); SIZE_MAX = no budget.  Not used with
+     * PB_SCENE_READ_NO_IMAGES. */
+    size_t paint_memory;
+    /* The depth-map supersampling the paint will be shaded with
+     * (pb_live_options.depth_supersample), for the budget and for the
+     * depth-map side limit, both checked from the headers.  0 =
+     * PB_SCENE_DEFAULT_DEPTH_SUPERSAMPLE; 1..8. */
+    uint32_t depth_supersample;
 } pb_scene_read_options;
 
 /* Reads, validates and loads the scene at `path`.  `options` may be NULL.
@@ -184,8 +202,10 @@ typedef struct pb_scene_read_options {
  * PB_ERR_VERSION ("paintbake" is not 1 or 2), PB_ERR_INVALID_INPUT (unknown
  * key, wrong type, missing key, out of range, duplicate name, unknown
  * variable, size or channel mismatch, pose topology differing from the
- * subdiv's), PB_ERR_LIMIT (scene file over max_file_bytes, a view or image too large),
- * PB_ERR_NO_MEMORY; errors from
+ * subdiv's), PB_ERR_LIMIT (scene file over max_file_bytes, a view or image
+ * too large, a view whose depth map would be over PB_SCENE_MAX_DEPTH_SIDE,
+ * paint over the paint memory budget: all checked from the images' headers
+ * before any pixel is decoded), PB_ERR_NO_MEMORY; errors from
  * the mesh and image readers are passed on with the JSON path of the key
  * that named the file. */
 PB_API pb_result pb_scene_read(const char *path, const pb_scene_read_options *options,

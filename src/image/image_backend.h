@@ -16,8 +16,11 @@
 typedef struct pb_image_backend {
     /* The first n (<= 8) bytes of a file are of this format. */
     bool (*is_magic)(const unsigned char *magic, size_t n);
-    /* `max_pixels` is already resolved (never 0). */
-    pb_result (*read)(const char *path, size_t max_pixels, pb_image **out, pb_error *err);
+    /* `max_pixels` is already resolved (never 0).  With `info_only` set the
+     * reader stops after the header's checks, before it allocates a pixel:
+     * it fills *info_only and leaves *out NULL (pb_image_read_info). */
+    pb_result (*read)(const char *path, size_t max_pixels, pb_image_info *info_only, pb_image **out,
+                      pb_error *err);
 } pb_image_backend;
 
 extern const pb_image_backend pb_image_png_backend;  /* image_png.c */

@@ -206,7 +206,8 @@ done:
     return r;
 }
 
-static pb_result read_exr(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
+static pb_result read_exr(const char *path, size_t max_pixels, pb_image_info *info_only,
+                          pb_image **out, pb_error *err)
 {
     *out = NULL;
     pb_exr_stream s;
@@ -298,6 +299,12 @@ static pb_result read_exr(const char *path, size_t max_pixels, pb_image **out, p
         const exr_attr_chlist_entry_t *e = list->entries + map[k];
         mapped[k] = e->name.str;
         is_uint[k] = e->pixel_type == EXR_PIXEL_UINT;
+    }
+    if (info_only) {
+        info_only->width = w;
+        info_only->height = h;
+        info_only->channels = nc;
+        goto done;
     }
     status = pb_image_alloc(path, w, h, nc, max_pixels, &img, err);
     if (status != PB_OK)

@@ -66,7 +66,8 @@ static uint32_t be32(const unsigned char *p)
     return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
 }
 
-static pb_result read_png(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
+static pb_result read_png(const char *path, size_t max_pixels, pb_image_info *info_only,
+                          pb_image **out, pb_error *err)
 {
     *out = NULL;
     png_state st = {{0}};
@@ -141,6 +142,13 @@ static pb_result read_png(const char *path, size_t max_pixels, pb_image **out, p
                               pb_plural(channels, "channel", "channels"), bits);
         goto done;
     }
+    if (info_only) {
+        info_only->width = w;
+        info_only->height = h;
+        info_only->channels = channels;
+        status = PB_OK;
+        goto done;
+    }
     pb_image *allocated = NULL;
     pb_result r = pb_image_alloc(path, w, h, channels, max_pixels, &allocated, err);
     img = allocated;
@@ -148,26 +156,35 @@ static pb_result read_png(const char *path, size_t max_pixels, pb_image **out, p
         status = r;
         goto done;
     }
-    if (!pb_mul_size(rowbytes, h, &total) || (data = malloc(total)) == NULL ||
-        (rows = pb_calloc_array(h, sizeof *rows)) == NULL) {
+    /* An interlaced file needs every row at once (its passes refine them all);
+     * any other is decoded one row at a time, so reading costs the float
+     * image and one row, not the whole file's samples besides. */
+    int whole = interlace != PNG_INTERLACE_NONE;
+    size_t held = whole ? h : 1;
+    if (!pb_mul_size(rowbytes, held, &total) || (data = malloc(total)) == NULL ||
+        (rows = pb_calloc_array(held, sizeof *rows)) == NULL) {
         status = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory reading PNG");
         goto done;
     }
-    for (size_t y = 0; y < h; y++)
+    for (size_t y = 0; y < held; y++)
         rows[y] = data + y * rowbytes;
-    png_read_image(png, rows);
-    png_read_end(png, NULL);
-    {
-        size_t samples = pixels * channels;
-        float *px = img->pixels;
+    if (whole)
+        png_read_image(png, rows);
+    size_t row_samples = (size_t)w * channels;
+    for (size_t y = 0; y < h; y++) {
+        const png_byte *row = whole ? rows[y] : data;
+        if (!whole)
+            png_read_row(png, data, NULL);
+        float *px = img->pixels + y * row_samples;
         if (bits == 8) {
-            for (size_t i = 0; i < samples; i++)
-                px[i] = (float)data[i] / 255.0f;
+            for (size_t i = 0; i < row_samples; i++)
+                px[i] = (float)row[i] / 255.0f;
         } else {
-            for (size_t i = 0; i < samples; i++)
-                px[i] = (float)((data[2 * i] << 8) | data[2 * i + 1]) / 65535.0f;
+            for (size_t i = 0; i < row_samples; i++)
+                px[i] = (float)((row[2 * i] << 8) | row[2 * i + 1]) / 65535.0f;
         }
     }
+    png_read_end(png, NULL);
     status = PB_OK;
 done : {
     png_structp p = png;

@@ -191,7 +191,8 @@ done:
     return found == 3;
 }
 
-static pb_result read_tiff(const char *path, size_t max_pixels, pb_image **out, pb_error *err)
+static pb_result read_tiff(const char *path, size_t max_pixels, pb_image_info *info_only,
+                           pb_image **out, pb_error *err)
 {
     *out = NULL;
     uint64_t pw = 0, ph = 0;
@@ -262,6 +263,12 @@ static pb_result read_tiff(const char *path, size_t max_pixels, pb_image **out, 
     if (TIFFGetField(tif, TIFFTAG_EXTRASAMPLES, &extra_count, &extra) && extra_count > 0 && extra &&
         (spp == 2 || spp == 4))
         associated = extra[extra_count - 1] == EXTRASAMPLE_ASSOCALPHA;
+    if (info_only) {
+        info_only->width = w;
+        info_only->height = h;
+        info_only->channels = spp;
+        goto done;
+    }
     status = pb_image_alloc(path, w, h, spp, max_pixels, &img, err);
     if (status != PB_OK)
         goto done;

@@ -507,7 +507,7 @@ pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_options *op
         return PB_ERR_INVALID_ARGUMENT;
     pb_live_options opt = options ? *options : (pb_live_options){0};
     if (opt.depth_supersample == 0)
-        opt.depth_supersample = 2;
+        opt.depth_supersample = PB_SCENE_DEFAULT_DEPTH_SUPERSAMPLE;
     if (opt.depth_supersample > 8)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "live shader: depth_supersample %u is out of range 1..8",

@@ -27,8 +27,9 @@
 #include <math.h>
 #include <stdlib.h>
 
-/* Depth-map side limit: 16384 x 16384 floats = 1 GiB. */
-#define PB_LIVE_MAX_DEPTH_SIDE 16384u
+/* The depth-map side limit is the scene's (the scene reader checks it from
+ * the paint images' headers). */
+#define PB_LIVE_MAX_DEPTH_SIDE PB_SCENE_MAX_DEPTH_SIDE
 /* Texels a PCF box of the largest filter (31) touches along one axis. */
 #define PB_LIVE_MAX_TAPS 33
 

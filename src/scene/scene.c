@@ -16,6 +16,7 @@
  * which therefore tolerates every field being NULL or zero.
  */
 #include "scene_internal.h"
+#include "scene/scene_budget.h"
 
 #include "core/struct_size.h"
 #include "core/checked.h"
@@ -127,6 +128,43 @@ static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_sce
     return r == PB_OK ? PB_OK : lwrap(c, &inner, where);
 }
 
+/* An image's channel count against its variable's, and its size against
+ * the view's so far (*vw x *vh: the view's own width and height, else the
+ * first image's; 0 while neither is known, then set).  `first` is the
+ * variable of the first image of the view, or SIZE_MAX for this one.  Both
+ * passes call it: the probe with the header's figures, the load with the
+ * decoded image's. */
+static pb_result check_shape(const load_ctx *c, const pb_scene *scene, const pb_scene_view *view,
+                             size_t vi, size_t first, const pb_image_info *shape, uint32_t *vw,
+                             uint32_t *vh, const char *where)
+{
+    const pb_scene_variable *var = &scene->variables[vi];
+    char desc[2 * PB_ERROR_FILE_SIZE];
+    describe_path(desc, sizeof desc, view->paint_files[vi], view->paint_paths[vi]);
+    uint32_t nc = shape->channels;
+    if (nc != var->channels && nc != var->channels + 1)
+        return lfail(c, PB_ERR_INVALID_INPUT, where,
+                     "image %s has %u channel%s; variable '%s' needs %u (or %u with an alpha "
+                     "mask)",
+                     desc, nc, nc == 1 ? "" : "s", var->name, var->channels, var->channels + 1);
+    if (first == SIZE_MAX) {
+        if ((*vw != 0 && shape->width != *vw) || (*vh != 0 && shape->height != *vh))
+            return lfail(c, PB_ERR_INVALID_INPUT, where,
+                         "image %s is %ux%u but the view's width x height is %ux%u", desc,
+                         shape->width, shape->height, *vw ? *vw : shape->width,
+                         *vh ? *vh : shape->height);
+        *vw = shape->width;
+        *vh = shape->height;
+    } else if (shape->width != *vw || shape->height != *vh) {
+        return lfail(c, PB_ERR_INVALID_INPUT, where,
+                     "image %s is %ux%u but paint.%s ('%s') is %ux%u: all images of a view "
+                     "must have the same size",
+                     desc, shape->width, shape->height, scene->variables[first].name,
+                     view->paint_files[first], *vw, *vh);
+    }
+    return PB_OK;
+}
+
 static pb_result load_view(const load_ctx *c, const pb_scene *scene, pb_scene_view *view,
                            const char *view_where)
 {
@@ -146,32 +184,13 @@ static pb_result load_view(const load_ctx *c, const pb_scene *scene, pb_scene_vi
         if (pb_image_read(view->paint_paths[vi], NULL, &view->paint[vi], &inner) != PB_OK)
             return lwrap(c, &inner, where);
         pb_image *img = view->paint[vi];
-        char desc[2 * PB_ERROR_FILE_SIZE];
-        describe_path(desc, sizeof desc, view->paint_files[vi], view->paint_paths[vi]);
-        if (img->channels != var->channels && img->channels != var->channels + 1)
-            return lfail(c, PB_ERR_INVALID_INPUT, where,
-                         "image %s has %u channel%s; variable '%s' needs %u (or %u with an alpha "
-                         "mask)",
-                         desc, img->channels, img->channels == 1 ? "" : "s", var->name,
-                         var->channels, var->channels + 1);
-        view->paint_has_alpha[vi] = img->channels == var->channels + 1;
-        if (first == SIZE_MAX) {
+        pb_image_info shape = {img->width, img->height, img->channels};
+        r = check_shape(c, scene, view, vi, first, &shape, &view->width, &view->height, where);
+        if (r != PB_OK)
+            return r;
+        if (first == SIZE_MAX)
             first = vi;
-            if ((view->width != 0 && img->width != view->width) ||
-                (view->height != 0 && img->height != view->height))
-                return lfail(c, PB_ERR_INVALID_INPUT, where,
-                             "image %s is %ux%u but the view's width x height is %ux%u", desc,
-                             img->width, img->height, view->width ? view->width : img->width,
-                             view->height ? view->height : img->height);
-            view->width = img->width;
-            view->height = img->height;
-        } else if (img->width != view->width || img->height != view->height) {
-            return lfail(c, PB_ERR_INVALID_INPUT, where,
-                         "image %s is %ux%u but paint.%s ('%s') is %ux%u: all images of a view "
-                         "must have the same size",
-                         desc, img->width, img->height, scene->variables[first].name,
-                         view->paint_files[first], view->width, view->height);
-        }
+        view->paint_has_alpha[vi] = img->channels == var->channels + 1;
         if (var->colorspace == PB_COLORSPACE_SRGB)
             pb_image_srgb_to_linear(img, var->channels);
         pb_mip_options mo;
@@ -184,6 +203,111 @@ static pb_result load_view(const load_ctx *c, const pb_scene *scene, pb_scene_vi
         return lfail(c, PB_ERR_INVALID_INPUT, view_where,
                      "width and height are required when paint images are not read");
     return PB_OK;
+}
+
+/* The JSON path of view v of pose p of subdiv s, as both passes name it. */
+static void view_where(char *buf, size_t size, const pb_scene *scene, size_t s, size_t p, size_t v)
+{
+    if (scene->version == 1)
+        snprintf(buf, size, "subdivs[%zu].poses[%zu].views[%zu]", s, p, v);
+    else
+        snprintf(buf, size, "poses[%zu].views[%zu]", p, v);
+}
+
+/* One view's part of the budget: its images' headers, read and checked as
+ * the load will check the decoded images (check_shape), the side of its
+ * depth map, and the bytes of both into *bytes (0 for a view that paints
+ * nothing). */
+static pb_result probe_view(const load_ctx *c, const pb_scene *scene, const pb_scene_view *view,
+                            const char *view_at, uint32_t supersample, size_t *bytes)
+{
+    char where[PB_ERROR_WHERE_SIZE + 160];
+    size_t first = SIZE_MAX;
+    uint32_t vw = view->width, vh = view->height;
+    *bytes = 0;
+    for (size_t vi = 0; vi < scene->variable_count; vi++) {
+        if (view->paint_paths[vi] == NULL)
+            continue;
+        snprintf(where, sizeof where, "%s.paint.%s", view_at, scene->variables[vi].name);
+        pb_result r = check_file(c, view->paint_files[vi], view->paint_paths[vi], where);
+        if (r != PB_OK)
+            return r;
+        pb_error inner;
+        pb_error_clear(&inner);
+        pb_image_info info;
+        if (pb_image_read_info(view->paint_paths[vi], NULL, &info, &inner) != PB_OK)
+            return lwrap(c, &inner, where);
+        r = check_shape(c, scene, view, vi, first, &info, &vw, &vh, where);
+        if (r != PB_OK)
+            return r;
+        *bytes += pb_scene_paint_image_bytes(info.width, info.height, info.channels);
+        if (first != SIZE_MAX)
+            continue;
+        first = vi;
+        uint64_t dw = (uint64_t)vw * supersample, dh = (uint64_t)vh * supersample;
+        if (dw > PB_SCENE_MAX_DEPTH_SIDE || dh > PB_SCENE_MAX_DEPTH_SIDE) {
+            char desc[2 * PB_ERROR_FILE_SIZE];
+            describe_path(desc, sizeof desc, view->paint_files[vi], view->paint_paths[vi]);
+            return lfail(c, PB_ERR_LIMIT, where,
+                         "image %s is %ux%u: the depth map of its view would be %llux%llu "
+                         "(supersampled %ux), over the side limit of %u",
+                         desc, vw, vh, (unsigned long long)dw, (unsigned long long)dh, supersample,
+                         PB_SCENE_MAX_DEPTH_SIDE);
+        }
+    }
+    if (first != SIZE_MAX)
+        *bytes += pb_scene_depth_map_bytes(vw, vh, supersample);
+    return PB_OK;
+}
+
+/* The first pass over the paint, before load_scene decodes a pixel: every
+ * image's header and the budget (scene_budget.c).  The view at which the
+ * sum passes the budget is the one named. */
+static pb_result probe_paint(const load_ctx *c, const pb_scene *scene)
+{
+    const pb_scene_read_options *o = c->options;
+    uint32_t supersample =
+        o->depth_supersample ? o->depth_supersample : PB_SCENE_DEFAULT_DEPTH_SUPERSAMPLE;
+    if (supersample > 8)
+        return pb_error_set(c->err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "pb_scene_read: depth_supersample %u is out of range 1..8",
+                            supersample);
+    size_t budget = o->paint_memory ? o->paint_memory : pb_scene_default_paint_memory();
+    size_t total = 0, views = 0, over_bytes = 0;
+    char over_at[PB_ERROR_WHERE_SIZE] = "";
+    char where[PB_ERROR_WHERE_SIZE];
+    for (size_t s = 0; s < scene->subdiv_count; s++)
+        for (size_t p = 0; p < scene->subdivs[s].pose_count; p++) {
+            const pb_scene_pose *pose = &scene->subdivs[s].poses[p];
+            for (size_t v = 0; v < pose->view_count; v++) {
+                if (pose->views[v].paint_owner)
+                    continue;
+                view_where(where, sizeof where, scene, s, p, v);
+                size_t bytes;
+                pb_result r = probe_view(c, scene, &pose->views[v], where, supersample, &bytes);
+                if (r != PB_OK)
+                    return r;
+                if (bytes == 0)
+                    continue;
+                views++;
+                total = total > SIZE_MAX - bytes ? SIZE_MAX : total + bytes;
+                if (total > budget && over_at[0] == '\0') {
+                    snprintf(over_at, sizeof over_at, "%s", where);
+                    over_bytes = bytes;
+                }
+            }
+        }
+    if (total <= budget)
+        return PB_OK;
+    char need[32], cap[32], one[48] = "", part[96] = "";
+    if (views > 1)
+        snprintf(part, sizeof part, " for %zu views (this one's %s takes it past the budget)",
+                 views, pb_scene_format_bytes(over_bytes, one, sizeof one));
+    return lfail(c, PB_ERR_LIMIT, over_at,
+                 "paint needs %s%s, over the paint memory budget of %s (--paint-memory%s)",
+                 pb_scene_format_bytes(total, need, sizeof need), part,
+                 pb_scene_format_bytes(budget, cap, sizeof cap),
+                 o->paint_memory ? "" : ", default half the physical memory");
 }
 
 static pb_result load_scene(const load_ctx *c, pb_scene *scene)
@@ -220,10 +344,7 @@ static pb_result load_scene(const load_ctx *c, pb_scene *scene)
                     view->height = view->paint_owner->height;
                     continue;
                 }
-                if (scene->version == 1)
-                    snprintf(where, sizeof where, "subdivs[%zu].poses[%zu].views[%zu]", s, p, v);
-                else
-                    snprintf(where, sizeof where, "poses[%zu].views[%zu]", p, v);
+                view_where(where, sizeof where, scene, s, p, v);
                 r = load_view(c, scene, view, where);
                 if (r != PB_OK)
                     return r;
@@ -278,7 +399,10 @@ pb_result pb_scene_read(const char *path, const pb_scene_read_options *options,
         load_ctx c = {path, options, options->mesh, err};
         if (c.mesh_options.diagnostics.warning == NULL)
             c.mesh_options.diagnostics = options->diagnostics;
-        r = load_scene(&c, scene);
+        if ((options->flags & PB_SCENE_READ_NO_IMAGES) == 0)
+            r = probe_paint(&c, scene);
+        if (r == PB_OK)
+            r = load_scene(&c, scene);
     }
     if (r == PB_OK)
         r = pb_scene_build_asset_views(scene, err);

@@ -7,6 +7,7 @@
 #include "hostile.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static uint32_t crc32_png(const uint8_t *p, size_t n)
@@ -170,4 +171,69 @@ int pb_hostile_exr(const char *path, int32_t xmin, int32_t ymin, int32_t xmax, i
     memset(b + n, 0, 64); /* the start of an offset table, all zero */
     n += 64;
     return write_all(path, b, n);
+}
+
+int pb_hostile_png_idat(const char *path, uint32_t width, uint32_t height, uint32_t channels)
+{
+    uint8_t b[8 + 25 + 16 + 12];
+    static const uint8_t sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    memcpy(b, sig, 8);
+    uint8_t *ihdr = b + 8;
+    be32(ihdr, 13);
+    memcpy(ihdr + 4, "IHDR", 4);
+    be32(ihdr + 8, width);
+    be32(ihdr + 12, height);
+    ihdr[16] = 8;                     /* bit depth */
+    ihdr[17] = channels == 4 ? 6 : 0; /* RGBA or gray */
+    ihdr[18] = ihdr[19] = ihdr[20] = 0;
+    be32(ihdr + 21, crc32_png(ihdr + 4, 17));
+    uint8_t *idat = ihdr + 25;
+    be32(idat, 4);
+    memcpy(idat + 4, "IDAT", 4);
+    memcpy(idat + 8, "\x78\x9c\x00\x00", 4); /* a zlib header and the start of a block */
+    be32(idat + 12, crc32_png(idat + 4, 8));
+    uint8_t *iend = idat + 16;
+    be32(iend, 0);
+    memcpy(iend + 4, "IEND", 4);
+    be32(iend + 8, crc32_png(iend + 4, 4));
+    return write_all(path, b, sizeof b);
+}
+
+int pb_hostile_tiff_aliased(const char *path, uint32_t width, uint32_t height, uint32_t tile)
+{
+    enum { ENTRIES = 11, IFD = 8, TABLES = IFD + 2 + ENTRIES * 12 + 4 };
+    uint32_t across = (width + tile - 1) / tile, down = (height + tile - 1) / tile;
+    size_t tiles = (size_t)across * down, tile_bytes = (size_t)tile * tile * 4;
+    size_t offsets = TABLES, counts = offsets + 4 * tiles, data = counts + 4 * tiles;
+    size_t size = data + tile_bytes;
+    uint8_t *b = calloc(1, size);
+    if (!b)
+        return -1;
+    memcpy(b, "II*\0", 4);
+    le32(b + 4, IFD);
+    le16(b + IFD, ENTRIES);
+    /* tag, type (3 SHORT, 4 LONG), count, value; in ascending tag order */
+    static const uint16_t tags[ENTRIES] = {256, 257, 258, 259, 262, 277, 322, 323, 324, 325, 338};
+    static const uint16_t types[ENTRIES] = {4, 4, 3, 3, 3, 3, 4, 4, 4, 4, 3};
+    uint32_t counts_of[ENTRIES] = {1, 1, 1, 1, 1, 1, 1, 1, (uint32_t)tiles, (uint32_t)tiles, 1};
+    uint32_t values[ENTRIES] = {
+        width, height, 8, 1, 2, 4, tile, tile, (uint32_t)offsets, (uint32_t)counts, 2};
+    for (int i = 0; i < ENTRIES; i++) {
+        uint8_t *e = b + IFD + 2 + i * 12;
+        le16(e, tags[i]);
+        le16(e + 2, types[i]);
+        le32(e + 4, counts_of[i]);
+        if (types[i] == 3 && counts_of[i] == 1)
+            le16(e + 8, (uint16_t)values[i]);
+        else
+            le32(e + 8, values[i]);
+    }
+    /* BitsPerSample has one value for 4 samples: libtiff takes it for all. */
+    for (size_t t = 0; t < tiles; t++) {
+        le32(b + offsets + 4 * t, (uint32_t)data);
+        le32(b + counts + 4 * t, (uint32_t)tile_bytes);
+    }
+    int r = write_all(path, b, size);
+    free(b);
+    return r;
 }

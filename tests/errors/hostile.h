@@ -24,4 +24,16 @@ int pb_hostile_tiff(const char *path, uint32_t width, uint32_t height);
  * data window (xmin, ymin)-(xmax, ymax), followed by a short offset table. */
 int pb_hostile_exr(const char *path, int32_t xmin, int32_t ymin, int32_t xmax, int32_t ymax);
 
+/* A PNG whose header (IHDR, 8-bit gray or RGBA by `channels` 1 or 4) is
+ * whole and valid up to its first IDAT chunk, whose few bytes are not the
+ * image: a reader that budgets from the header stops before them, one that
+ * decodes allocates the whole image first. */
+int pb_hostile_png_idat(const char *path, uint32_t width, uint32_t height, uint32_t channels);
+
+/* A little-endian tiled TIFF, 8-bit RGBA, uncompressed, width x height in
+ * tiles of `tile` x `tile` pixels, whose every tile entry points at the one
+ * tile of zeros the file holds: a decompression bomb of a few hundred
+ * kilobytes that decodes without error to width x height pixels. */
+int pb_hostile_tiff_aliased(const char *path, uint32_t width, uint32_t height, uint32_t tile);
+
 #endif

@@ -29,6 +29,13 @@ int main(int argc, char **argv)
     bad |= pb_hostile_exr(p, 0, 0, 0x7ffffffe, 0x7ffffffe);
     snprintf(p, sizeof p, "%s/scene/overflow.exr", argv[1]);
     bad |= pb_hostile_exr(p, INT32_MIN + 1, 0, INT32_MAX - 1, 0);
+    /* The decompression bombs of the paint budget (catalogue: hardening.*). */
+    snprintf(p, sizeof p, "%s/scene/bomb.tif", argv[1]);
+    bad |= pb_hostile_tiff_aliased(p, 8192, 8192, 128);
+    snprintf(p, sizeof p, "%s/scene/wide.png", argv[1]);
+    bad |= pb_hostile_png_idat(p, 4096, 4096, 4);
+    snprintf(p, sizeof p, "%s/scene/tall.png", argv[1]);
+    bad |= pb_hostile_png_idat(p, 1, 1u << 28, 4);
     if (bad)
         fprintf(stderr, "errors_make_inputs: cannot write into %s\n", argv[1]);
     return bad;

@@ -68,6 +68,9 @@ int cli_bake_args_match(cli_args *args, cli_bake_args *bake)
     } else if (cli_args_value(args, "--compression", &value)) {
         bake->compression = value;
         keep(bake, "--compression", value);
+    } else if (cli_args_paint_memory(args, &value)) {
+        if (value)
+            keep(bake, "--paint-memory", value);
     } else if (cli_args_value(args, "--pattern", &value)) {
         if (value && value[0] == '\0')
             cli_usage_error(args, "--pattern: empty pattern");
@@ -135,6 +138,7 @@ void cli_bake_args_help(FILE *out)
             "  --max-res N        highest per-quad resolution, a power of two 1..%u\n"
             "                     (default: the scene's options.max_resolution)\n"
             "  --pattern P        perquad file names (default %s);\n"
-            "                     placeholders {subdiv} {var} {face} {quad} {ptex} {ext}\n",
+            "                     placeholders {subdiv} {var} {face} {quad} {ptex} "
+            "{ext}\n" CLI_PAINT_MEMORY_HELP("                     "),
             PB_TEXTURE_DEFAULT_ZIP_LEVEL, (unsigned)PB_MAX_DICE_RATE, PB_BAKE_DEFAULT_PATTERN);
 }

@@ -1,5 +1,5 @@
 /* The output options of a bake (--layout --format --sample --data --max-res
- * --compression --pattern), parsed the same way by `paintbake bake` and
+ * --compression --pattern) and its --paint-memory, parsed the same way by `paintbake bake` and
  * `paintbake farm`, which also passes them on as given to every shard. */
 #ifndef CLI_BAKE_ARGS_H
 #define CLI_BAKE_ARGS_H
@@ -8,8 +8,8 @@
 
 #include <paintbake/bake.h>
 
-/* At most 7 options, a name and a value each. */
-#define CLI_BAKE_ARGS_MAX_FORWARD 14
+/* At most 8 options, a name and a value each. */
+#define CLI_BAKE_ARGS_MAX_FORWARD 16
 
 typedef struct cli_bake_args {
     pb_bake_options *options; /* filled in */
@@ -35,7 +35,8 @@ int cli_bake_args_finish(cli_args *args, cli_bake_args *bake);
 #define CLI_BAKE_ARGS_USAGE                                                                        \
     "[--layout atlas|perquad]\n"                                                                   \
     "        [--format tiff|exr] [--sample centers|vertices]\n"                                    \
-    "        [--data half|float|uint8|uint16] [--max-res N] [--compression C] [--pattern P]"
+    "        [--data half|float|uint8|uint16] [--max-res N] [--compression C] [--pattern P]\n"     \
+    "        [--paint-memory SIZE]"
 void cli_bake_args_help(FILE *out);
 
 #endif

@@ -21,6 +21,22 @@ struct pb_scene;
 pb_result cli_read_scene(const char *path, uint32_t flags, struct pb_scene **out_scene,
                          pb_error *err);
 
+/* --paint-memory SIZE, the budget of every scene read (paint images, their
+ * pyramids and depth maps; pb_scene_read_options.paint_memory): bytes with
+ * an optional unit, k M G T (decimal) or KiB MiB GiB TiB, or 'none'.
+ * Matches at the scanner's position: 1 if it matched (then check
+ * args->failed), 0 otherwise; *given (may be NULL) points at the value as
+ * typed, for a command that passes it on. */
+struct cli_args;
+int cli_args_paint_memory(struct cli_args *args, const char **given);
+
+/* The help of --paint-memory, for the commands that read paint (two lines
+ * after the option, indented like their other options). */
+#define CLI_PAINT_MEMORY_HELP(indent)                                                              \
+    "  --paint-memory SIZE\n" indent                                                               \
+    "most memory the paint may take (images, pyramids, depth\n" indent                             \
+    "maps): 8G, 512MiB, none... (default half the physical memory)\n"
+
 /* The live backend (pb_shader_create_live) with its depth maps built on
  * `thread_count` threads (0 = 1), the other pb_live_options defaults. */
 struct pb_shader;

@@ -45,11 +45,12 @@ static void print_help(FILE *out)
             "                     micropolygon centres\n"
             "  --threads N        threads for depth maps and shading (default: all %u cores);\n"
             "                     the output is identical for every N\n"
-            "  -o, --output FILE  write to FILE instead of standard output\n"
-            "  -h, --help         print this help and exit\n"
-            "\n"
-            "Exit status: 0 on success, 1 when the scene cannot be read or names an unknown\n"
-            "subdiv or variable, 2 on a usage error.\n",
+            "  -o, --output FILE  write to FILE instead of standard output\n" CLI_PAINT_MEMORY_HELP(
+                "                     ") "  -h, --help         print this help and exit\n"
+                                         "\n"
+                                         "Exit status: 0 on success, 1 when the scene cannot be "
+                                         "read or names an unknown\n"
+                                         "subdiv or variable, 2 on a usage error.\n",
             EVAL_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
@@ -74,6 +75,8 @@ static int parse_options(int argc, char **argv, eval_options *o)
             o->var_name = value;
         } else if (cli_args_grid(&args, &o->grid, EVAL_MAX_LEVEL)) {
             /* --level --rate --vertices --threads -o: cli_args.c */
+        } else if (cli_args_paint_memory(&args, NULL)) {
+            /* the budget of the scene read: cli_library.c */
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {

@@ -40,11 +40,13 @@ static void print_help(FILE *out)
             "  -o, --output OUT   the output directory (required): new, empty, or a previous\n"
             "                     bake\n"
             "  --threads N        threads that compress the files (default: all %u cores)\n"
-            "  -q, --quiet        no progress output\n"
-            "  -h, --help         print this help and exit\n"
-            "\n"
-            "Prints one summary line on standard output.  Exit status: 0 on success, 1 when a\n"
-            "shard or the scene cannot be used or the merge fails, 2 on a usage error.\n",
+            "  -q, --quiet        no progress output\n" CLI_PAINT_MEMORY_HELP(
+                "                     ") "  -h, --help         print this help and exit\n"
+                                         "\n"
+                                         "Prints one summary line on standard output.  Exit "
+                                         "status: 0 on success, 1 when a\n"
+                                         "shard or the scene cannot be used or the merge fails, 2 "
+                                         "on a usage error.\n",
             cli_cpu_count());
 }
 
@@ -80,6 +82,8 @@ static int parse_options(int argc, char **argv, merge_cli *o)
             /* set, or a usage error */
         } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
+        } else if (cli_args_paint_memory(&args, NULL)) {
+            /* the budget of the scene read: cli_library.c */
         } else if (cli_args_is_positional(&args)) {
             const char *dir = NULL;
             if (cli_args_positional(&args, "shard", &dir))

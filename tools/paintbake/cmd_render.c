@@ -62,14 +62,18 @@ static void print_help(FILE *out)
             "  --threads N          threads (default: all %u cores); the image is identical\n"
             "                       for every N\n"
             "  -o, --output FILE    the image: .png (8-bit sRGB RGBA) or .exr (half RGBA,\n"
-            "                       linear); alpha is 1 where the surface is (required)\n"
-            "  -h, --help           print this help and exit\n"
-            "\n"
-            "Prints one summary line on standard output: quads drawn, points shaded, the\n"
-            "dicing rates and the time spent dicing, shading and rasterising (with --live,\n"
-            "and building the depth maps).  Exit status:\n"
-            "0 on success, 1 on bad input (scene, bake, names, mesh) or a failed write, 2 on\n"
-            "a usage error.\n",
+            "                       linear); alpha is 1 where the surface is "
+            "(required)\n" CLI_PAINT_MEMORY_HELP(
+                "                       ") "  -h, --help           print this help and exit\n"
+                                           "\n"
+                                           "Prints one summary line on standard output: quads "
+                                           "drawn, points shaded, the\n"
+                                           "dicing rates and the time spent dicing, shading and "
+                                           "rasterising (with --live,\n"
+                                           "and building the depth maps).  Exit status:\n"
+                                           "0 on success, 1 on bad input (scene, bake, names, "
+                                           "mesh) or a failed write, 2 on\n"
+                                           "a usage error.\n",
             PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
 }
 
@@ -178,6 +182,8 @@ static int parse_options(int argc, char **argv, render_cli *o)
         } else if (cli_args_value(&args, "--output", &value) ||
                    cli_args_value(&args, "-o", &value)) {
             o->output_path = value;
+        } else if (cli_args_paint_memory(&args, NULL)) {
+            /* the budget of the scene read: cli_library.c */
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {

@@ -34,22 +34,24 @@
 
 static void print_help(FILE *out)
 {
-    fprintf(out, "usage: paintbake views SCENE.json -o DIR [--strict]\n"
-                 "\n"
-                 "Renders every view of every pose of every subdiv in the scene, grey-shaded\n"
-                 "(ambient + Lambert, lit from the camera) at the view's resolution, and writes\n"
-                 "DIR/<subdiv>/<pose>/<view>.png (8-bit gray + alpha, sRGB): the images painters\n"
-                 "paint over.  DIR and the folders in it are created as needed (DIR's parent must\n"
-                 "exist, as for every command); existing files are replaced.\n"
-                 "\n"
-                 "options:\n"
-                 "  -o, --output DIR   the output directory (required)\n"
-                 "  --strict           a view that sees no quad of any subdiv is an error\n"
-                 "                     (exit 1, nothing written), not a warning\n"
-                 "  -h, --help         print this help and exit\n"
-                 "\n"
-                 "Exit status: 0 on success, 1 when the scene cannot be read or an image cannot\n"
-                 "be written, 2 on a usage error.\n");
+    fprintf(out,
+            "usage: paintbake views SCENE.json -o DIR [--strict]\n"
+            "\n"
+            "Renders every view of every pose of every subdiv in the scene, grey-shaded\n"
+            "(ambient + Lambert, lit from the camera) at the view's resolution, and writes\n"
+            "DIR/<subdiv>/<pose>/<view>.png (8-bit gray + alpha, sRGB): the images painters\n"
+            "paint over.  DIR and the folders in it are created as needed (DIR's parent must\n"
+            "exist, as for every command); existing files are replaced.\n"
+            "\n"
+            "options:\n"
+            "  -o, --output DIR   the output directory (required)\n"
+            "  --strict           a view that sees no quad of any subdiv is an error\n"
+            "                     (exit 1, nothing written), not a warning\n" CLI_PAINT_MEMORY_HELP(
+                "                     ") "  -h, --help         print this help and exit\n"
+                                         "\n"
+                                         "Exit status: 0 on success, 1 when the scene cannot be "
+                                         "read or an image cannot\n"
+                                         "be written, 2 on a usage error.\n");
 }
 
 static int make_dir(const char *path, pb_error *err)
@@ -149,6 +151,8 @@ int cmd_views(int argc, char **argv)
             dir = value;
         } else if (cli_args_flag(&args, "--strict")) {
             strict = 1;
+        } else if (cli_args_paint_memory(&args, NULL)) {
+            /* the budget of the scene read: cli_library.c */
         } else if (cli_args_positional(&args, "scene", &scene_path)) {
             /* taken, or a second one refused */
         } else {
