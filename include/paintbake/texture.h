@@ -88,7 +88,14 @@ enum {
     PB_TEXTURE_MAX_META_KEY = 20,     /* bytes; OpenEXR attribute names are short */
     PB_TEXTURE_MAX_IMAGES = 64,       /* subimages of one file */
     PB_TEXTURE_DEFAULT_TILE = 64,
-    PB_TEXTURE_FORMAT_VERSION = 1 /* the version this build writes and reads */
+    /* The version this build writes; it reads every version from
+     * PB_TEXTURE_OLDEST_FORMAT_VERSION.  Version 2 is version 1 with tile
+     * checksums required: a version-1 file may have been written before
+     * checksums existed and reads without them, a version-2 file without
+     * them for every level is refused as damaged. */
+    PB_TEXTURE_FORMAT_VERSION = 2,
+    PB_TEXTURE_OLDEST_FORMAT_VERSION = 1,
+    PB_TEXTURE_CHECKSUMS_REQUIRED_VERSION = 2
 };
 
 /* Metadata: string or 32-bit integer values under short keys
@@ -225,7 +232,7 @@ typedef struct pb_texture_info {
     pb_texture_layout layout;
     pb_texture_data data;
     pb_texture_compression compression; /* of the first level / image */
-    uint32_t version;                   /* PB_TEXTURE_FORMAT_VERSION */
+    uint32_t version;                   /* the file's: OLDEST..PB_TEXTURE_FORMAT_VERSION */
     uint32_t channel_count;
     const char *const *channel_names; /* in the order the writer was given */
     uint32_t tile_width, tile_height;

@@ -172,12 +172,12 @@ static pb_result check_part(pb_texture *t, exr_reader *er, int part,
 }
 
 /* paintbake:tile_crc32 of part 0 into t->tile_crc, split per level or
- * image (absent in files from before checksums). */
+ * image (absent only in version-1 files, from before checksums). */
 static pb_result read_checksums(pb_texture *t, exr_context_t ctxt, pb_error *err)
 {
     const exr_attribute_t *crc = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX PB_TEXTURE_CRC_KEY);
     if (crc == NULL)
-        return PB_OK;
+        return pb_texture_crc_absent(t, SIZE_MAX, err);
     if (crc->type != EXR_ATTR_STRING || crc->string == NULL || crc->string->str == NULL)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
                             "paintbake:" PB_TEXTURE_CRC_KEY " is not a string");
@@ -287,11 +287,12 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
                             "not a paintbake texture: no paintbake:version attribute");
     if (version->type != EXR_ATTR_INT)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "paintbake:version is not an int");
-    if (version->i != PB_TEXTURE_FORMAT_VERSION)
+    if (version->i < PB_TEXTURE_OLDEST_FORMAT_VERSION || version->i > PB_TEXTURE_FORMAT_VERSION)
         return pb_error_set(err, PB_ERR_VERSION, t->path, 0,
-                            "texture format version %d: this build reads version %d", version->i,
+                            "texture format version %d: this build reads versions %d to %d",
+                            version->i, PB_TEXTURE_OLDEST_FORMAT_VERSION,
                             PB_TEXTURE_FORMAT_VERSION);
-    t->info.version = PB_TEXTURE_FORMAT_VERSION;
+    t->info.version = (uint32_t)version->i;
     const exr_attribute_t *layout = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX "layout");
     const exr_attribute_t *channels = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX "channels");
     const exr_attribute_t *supplied = find_attr(ctxt, PB_TEXTURE_EXR_PREFIX "supplied_levels");

@@ -77,6 +77,22 @@ pb_result pb_texture_crc_decode(pb_texture *t, size_t level, const char *text, s
     return PB_OK;
 }
 
+pb_result pb_texture_crc_absent(const pb_texture *t, size_t level, pb_error *err)
+{
+    if (t->info.version < PB_TEXTURE_CHECKSUMS_REQUIRED_VERSION)
+        return PB_OK;
+    if (level == SIZE_MAX)
+        return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                            "the file carries no tile checksums, which texture format version %u "
+                            "requires",
+                            (unsigned)t->info.version);
+    return pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                        "%s %zu carries no tile checksums, which texture format version %u "
+                        "requires",
+                        t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image", level,
+                        (unsigned)t->info.version);
+}
+
 pb_result pb_texture_crc_check(const pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
                                uint32_t crc, pb_error *err)
 {

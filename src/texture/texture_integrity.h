@@ -20,6 +20,12 @@ bool pb_texture_crc_append(char **text, size_t *length, size_t *capacity, uint32
 pb_result pb_texture_crc_decode(pb_texture *t, size_t level, const char *text, size_t count,
                                 pb_error *err);
 
+/* A file without tile checksums for `level` (none stored where they
+ * belong): PB_OK for a version-1 file (written before checksums existed),
+ * PB_ERR_CORRUPT naming the file and the level (SIZE_MAX: the whole file,
+ * OpenEXR's one list) for a later version, which always carries them. */
+pb_result pb_texture_crc_absent(const pb_texture *t, size_t level, pb_error *err);
+
 /* PB_ERR_CORRUPT naming the file, level and tile, if crc differs from the
  * stored checksum (none stored: PB_OK). */
 pb_result pb_texture_crc_check(const pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,

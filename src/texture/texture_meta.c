@@ -212,10 +212,10 @@ pb_result pb_texture_parse_json(pb_texture *t, const char *text, pb_error *err)
     /* not pb_json_value_int: an infinite version is a VERSION error below */
     if (vr != PB_OK || version != floor(version))
         FAIL(PB_ERR_PARSE, "texture description: version is not an integer");
-    if (version != PB_TEXTURE_FORMAT_VERSION)
-        FAIL(PB_ERR_VERSION, "texture format version %g: this build reads version %d", version,
-             PB_TEXTURE_FORMAT_VERSION);
-    t->info.version = PB_TEXTURE_FORMAT_VERSION;
+    if (version < PB_TEXTURE_OLDEST_FORMAT_VERSION || version > PB_TEXTURE_FORMAT_VERSION)
+        FAIL(PB_ERR_VERSION, "texture format version %g: this build reads versions %d to %d",
+             version, PB_TEXTURE_OLDEST_FORMAT_VERSION, PB_TEXTURE_FORMAT_VERSION);
+    t->info.version = (uint32_t)version;
     if (pb_json_string(&j, root, "layout", 1, &layout) == PB_OK && strcmp(layout, "mipmap") == 0)
         t->info.layout = PB_TEXTURE_LAYOUT_MIPMAP;
     else if (layout && strcmp(layout, "subimages") == 0)

@@ -156,7 +156,7 @@ static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
     if (dir == 0) {
         if (t->tile_crc_text0)
             return pb_texture_crc_decode(t, 0, t->tile_crc_text0, tiles, err);
-        return PB_OK;
+        return pb_texture_crc_absent(t, 0, err);
     }
     /* A file is written with checksums in every directory or in none (from
      * before checksums): directory 0 says which, and a later directory

@@ -1119,43 +1119,49 @@ PB_TEST(foreign_files)
 }
 
 /* A future version is refused, not misread. */
+/* Rewrites the format version a file's bytes record (TIFF: the JSON of the
+ * first ImageDescription; OpenEXR: the int attribute paintbake:version) to
+ * the one digit `to`, in place; returns how many places it rewrote. */
+static int set_format_version(unsigned char *p, size_t n, pb_texture_format format, int to)
+{
+    int patched = 0;
+    if (format == PB_TEXTURE_TIFF) {
+        static const char key[] = "\"version\":";
+        for (size_t i = 0; p && i + sizeof key < n; i++)
+            if (memcmp(p + i, key, sizeof key - 1) == 0 && p[i + sizeof key - 1] >= '0' &&
+                p[i + sizeof key - 1] <= '9') {
+                p[i + sizeof key - 1] = (unsigned char)('0' + to);
+                patched++;
+            }
+    } else {
+        static const char key[] = "paintbake:version\0int"; /* name, type, size, value */
+        for (size_t i = 0; p && i + sizeof key + 8 < n; i++)
+            if (memcmp(p + i, key, sizeof key) == 0) {
+                p[i + sizeof key + 4] = (unsigned char)to;
+                patched++;
+            }
+    }
+    return patched;
+}
+
 PB_TEST(unknown_version)
 {
     char path[512];
     pb_error err;
     pb_texture *t = NULL;
     size_t n = 0;
-    test_path(path, sizeof path, "version.tx");
-    write_simple(path, PB_TEXTURE_TIFF, 2);
-    unsigned char *p = slurp(path, &n);
-    int patched = 0;
-    for (size_t i = 0; p && i + 11 < n; i++)
-        if (memcmp(p + i, "\"version\":1", 11) == 0) {
-            p[i + 10] = '9';
-            patched++;
-        }
-    PB_CHECK(patched == 1);
-    spit(path, p, n);
-    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_ERR_VERSION);
-    PB_CHECK_STR_CONTAINS(err.message, "version 9");
-    free(p);
-
-    test_path(path, sizeof path, "version.exr");
-    write_simple(path, PB_TEXTURE_EXR, 2);
-    p = slurp(path, &n);
-    static const char key[] = "paintbake:version\0int"; /* name, type, size, value */
-    patched = 0;
-    for (size_t i = 0; p && i + sizeof key + 8 < n; i++)
-        if (memcmp(p + i, key, sizeof key) == 0) {
-            p[i + sizeof key + 4] = 9;
-            patched++;
-        }
-    PB_CHECK(patched == 1);
-    spit(path, p, n);
-    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_ERR_VERSION);
-    PB_CHECK_STR_CONTAINS(err.message, "version 9");
-    free(p);
-    PB_CHECK(t == NULL);
+    const pb_texture_format formats[2] = {PB_TEXTURE_TIFF, PB_TEXTURE_EXR};
+    for (int f = 0; f < 2; f++) {
+        test_path(path, sizeof path, f == 0 ? "version.tx" : "version.exr");
+        write_simple(path, formats[f], 2);
+        unsigned char *p = slurp(path, &n);
+        PB_CHECK(set_format_version(p, n, formats[f], 9) == 1);
+        spit(path, p, n);
+        PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_ERR_VERSION);
+        PB_CHECK_STR_CONTAINS(err.message, "version 9: this build reads versions 1 to 2");
+        free(p);
+        PB_CHECK(t == NULL);
+    }
 }
 
 PB_TEST(size_limits)
@@ -1533,6 +1539,19 @@ int main(int argc, char **argv)
 
 /* ---- per-tile checksums ---- */
 
+/* Renames every tile-checksum key in a file's bytes (same length), as if
+ * the file had been written without checksums; returns how many. */
+static size_t strip_checksums(unsigned char *bytes, size_t n)
+{
+    size_t renamed = 0;
+    for (size_t i = 0; i + 10 <= n; i++)
+        if (memcmp(bytes + i, "tile_crc32", 10) == 0) {
+            memcpy(bytes + i, "tile_xxx32", 10);
+            renamed++;
+        }
+    return renamed;
+}
+
 /* Uncompressed tiles decode whatever their bytes are, so only the tile
  * checksums can catch silent damage.  Tile (1, 0) of level 0 holds a
  * constant (0.375 = half 0x3600) found by its bytes; 64 bytes of it are
@@ -1606,14 +1625,10 @@ static void checksum_catches(pb_texture_format format)
         pb_texture_close(t);
         t = NULL;
     }
-    /* the same damaged file without checksums: reads, wrongly */
-    size_t renamed = 0;
-    for (size_t i = 0; i + 10 <= n; i++)
-        if (memcmp(bytes + i, "tile_crc32", 10) == 0) {
-            memcpy(bytes + i, "tile_xxx32", 10);
-            renamed++;
-        }
-    PB_CHECK(renamed == (format == PB_TEXTURE_TIFF ? full : 1));
+    /* the same damaged file without checksums, as a version-1 file from
+     * before checksums: reads, wrongly */
+    PB_CHECK(strip_checksums(bytes, n) == (format == PB_TEXTURE_TIFF ? full : 1));
+    PB_CHECK(set_format_version(bytes, n, format, 1) == 1);
     spit(path, bytes, n);
     PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
     if (t) {
@@ -1746,4 +1761,56 @@ PB_TEST(zip_levels_tiff)
 PB_TEST(zip_levels_exr)
 {
     zip_levels(PB_TEXTURE_EXR);
+}
+
+/* A file of the current format version never reads without its tile
+ * checksums: with every checksum key gone (a damaged or rewritten
+ * description), overlapping or damaged tiles would read back wrong values
+ * without an error.  The open fails naming the file and the level; the same
+ * bytes marked version 1 (from before checksums) still open. */
+static void refuses_without_checksums(pb_texture_format format, const char *says)
+{
+    char path[512];
+    test_path(path, sizeof path, format == PB_TEXTURE_TIFF ? "nocrc.tx" : "nocrc.exr");
+    write_simple(path, format, 3);
+    size_t n = 0;
+    unsigned char *bytes = slurp(path, &n);
+    PB_CHECK(bytes != NULL);
+    if (!bytes)
+        return;
+    PB_CHECK(strip_checksums(bytes, n) >= 1);
+    spit(path, bytes, n);
+    pb_texture *t = NULL;
+    pb_error err;
+    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_ERR_CORRUPT);
+    PB_CHECK(t == NULL);
+    PB_CHECK_STR_CONTAINS(err.file, format == PB_TEXTURE_TIFF ? "nocrc.tx" : "nocrc.exr");
+    PB_CHECK_STR_CONTAINS(err.message, says);
+    pb_texture_close(t);
+    t = NULL;
+    PB_CHECK(set_format_version(bytes, n, format, 1) == 1);
+    spit(path, bytes, n);
+    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    if (t) {
+        PB_CHECK(pb_texture_get_info(t)->version == 1);
+        float tile[16 * 16 * 3];
+        PB_CHECK(pb_texture_read_tile(t, 0, 0, 0, tile, sizeof tile / sizeof tile[0], &err) ==
+                 PB_OK);
+    }
+    pb_texture_close(t);
+    free(bytes);
+}
+
+PB_TEST(hardening_crc_stripped_tiff)
+{
+    refuses_without_checksums(
+        PB_TEXTURE_TIFF,
+        "level 0 carries no tile checksums, which texture format version 2 requires");
+}
+
+PB_TEST(hardening_crc_stripped_exr)
+{
+    refuses_without_checksums(
+        PB_TEXTURE_EXR,
+        "the file carries no tile checksums, which texture format version 2 requires");
 }
