@@ -120,6 +120,13 @@ typedef struct pb_mesh_read_options {
     size_t struct_size; /* sizeof(pb_mesh_read_options), or 0 for this version's (core.h) */
     pb_mesh_limits limits;
     pb_diagnostics diagnostics; /* unknown tags and ignored lines are reported here */
+    /* A pose of a known mesh: when not 0, the number of vertices the file
+     * must have.  Another count is PB_ERR_INVALID_INPUT "N vertices, but
+     * <expect_name> has M", said before the faces' indices are checked
+     * against the file's own vertices, so a pose short of vertices gets
+     * the same message as one with too many (not an index out of range). */
+    size_t expect_vertex_count;
+    const char *expect_name; /* NULL = "the mesh it poses" */
 } pb_mesh_read_options;
 
 /* Validates `desc` and copies it into a new mesh.  Errors name the face,

@@ -28,6 +28,8 @@ typedef struct obj_parser {
     pb_error *err;
     pb_mesh_limits limits;
     pb_diagnostics diagnostics;
+    size_t expect_vertex_count; /* pb_mesh_read_options' (0: any count) */
+    const char *expect_name;
 
     obj_array positions;    /* double, 3 per vertex */
     obj_array face_sizes;   /* uint32_t */

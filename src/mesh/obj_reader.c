@@ -318,6 +318,11 @@ static pb_result build_mesh(obj_parser *ps, pb_mesh **out_mesh)
         return pb_error_set(ps->err, PB_ERR_INVALID_INPUT, ps->name, 0,
                             "empty mesh: no faces (%zu %s)", ps->vertex_count,
                             pb_plural(ps->vertex_count, "vertex", "vertices"));
+    if (ps->expect_vertex_count != 0 && ps->vertex_count != ps->expect_vertex_count)
+        return pb_error_set(ps->err, PB_ERR_INVALID_INPUT, ps->name, 0, "%zu %s, but %s has %zu",
+                            ps->vertex_count, pb_plural(ps->vertex_count, "vertex", "vertices"),
+                            ps->expect_name ? ps->expect_name : "the mesh it poses",
+                            ps->expect_vertex_count);
     pb_result r = check_forward_references(ps);
     if (r != PB_OK)
         return r;
@@ -422,8 +427,11 @@ static pb_result parse_buffer(const char *text, size_t size, const char *name,
     ps.line = 1;
     ps.err = err;
     ps.limits = resolve_limits(options);
-    if (options != NULL)
+    if (options != NULL) {
         ps.diagnostics = options->diagnostics;
+        ps.expect_vertex_count = options->expect_vertex_count;
+        ps.expect_name = options->expect_name;
+    }
     pb_result r = parse_statements(&ps);
     if (r == PB_OK)
         r = build_mesh(&ps, out_mesh);

@@ -100,7 +100,14 @@ static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_sce
         pb_result r = check_file(c, pose->mesh_file, pose->mesh_path, where);
         if (r != PB_OK)
             return r;
-        if (pb_mesh_read_obj(pose->mesh_path, &c->mesh_options, &mesh, &inner) != PB_OK)
+        char base_desc[2 * PB_ERROR_FILE_SIZE + 32];
+        char subdiv_desc[2 * PB_ERROR_FILE_SIZE];
+        describe_path(subdiv_desc, sizeof subdiv_desc, sub->mesh_file, sub->mesh_path);
+        snprintf(base_desc, sizeof base_desc, "the subdiv's mesh %s", subdiv_desc);
+        pb_mesh_read_options pose_options = c->mesh_options;
+        pose_options.expect_vertex_count = base->vertex_count;
+        pose_options.expect_name = base_desc;
+        if (pb_mesh_read_obj(pose->mesh_path, &pose_options, &mesh, &inner) != PB_OK)
             return lwrap(c, &inner, where);
         char why[256];
         if (pb_mesh_topology_differs(base, mesh, "the subdiv's mesh", why, sizeof why)) {
