@@ -237,6 +237,8 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
         r = shade_stage(run, err);
     if (r == PB_OK)
         r = write_stage(run, err);
+    if (r != PB_OK)
+        pb_bake_output_show_error(&run->out, err);
     pb_bake_output_close(&run->out, r == PB_OK);
     if (r == PB_OK) {
         p->stats.seconds = pb_bake_now() - p->start;

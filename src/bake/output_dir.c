@@ -439,9 +439,22 @@ pb_result pb_bake_output_open(bake_output *o, const char *out_dir, unsigned flag
                             "cannot create the temporary directory "
                             "beside the output directory");
     if (write_marker(o->tmp_dir) != 0)
-        return pb_error_set(err, PB_ERR_IO, o->tmp_dir, 0, "cannot write %s: %s",
-                            PB_BAKE_TMP_MARKER, strerror(errno));
+        return pb_error_set(err, PB_ERR_IO, o->shown, 0,
+                            "cannot start the bake in a temporary directory beside it: %s",
+                            strerror(errno));
     return PB_OK;
+}
+
+void pb_bake_output_show_error(const bake_output *o, pb_error *err)
+{
+    if (err == NULL || o->tmp_dir == NULL || o->shown == NULL)
+        return;
+    size_t n = strlen(o->tmp_dir);
+    if (strncmp(err->file, o->tmp_dir, n) != 0 || (err->file[n] != '/' && err->file[n] != '\0'))
+        return;
+    char shown[sizeof err->file];
+    snprintf(shown, sizeof shown, "%s%s", o->shown, err->file + n);
+    memcpy(err->file, shown, sizeof shown);
 }
 
 pb_result pb_bake_output_make_dirs(const bake_output *o, const pb_bake_file *files, size_t count,

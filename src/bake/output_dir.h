@@ -42,6 +42,10 @@ pb_result pb_bake_output_make_dirs(const bake_output *o, const pb_bake_file *fil
 pb_result pb_bake_output_seal(const bake_output *o, pb_error *err);
 /* The commit: the temporary directory becomes OUT. */
 pb_result pb_bake_output_swap(const bake_output *o, pb_error *err);
+/* An error naming a file under the temporary directory names it under
+ * the user's OUT instead (the staging directory is the bake's business:
+ * "No space left on device" must name the output the user gave). */
+void pb_bake_output_show_error(const bake_output *o, pb_error *err);
 /* Removes the temporary directory unless `committed`, releases the lock,
  * and frees *o. */
 void pb_bake_output_close(bake_output *o, int committed);

@@ -80,3 +80,9 @@ pb_add_cases(test_write_errors ${PB_ERRORS_DIR}/test_write_errors.c)
 # Cases that finish in well under a second but took minutes when a step was
 # quadratic in a count the file controls.
 set_tests_properties(limits.scene_300k_names_duplicate_check PROPERTIES TIMEOUT 20)
+
+# hardening.disk_full_names_output: a full file system (a small tmpfs, so
+# root only; skipped elsewhere) names the user's OUT, never the staging path.
+add_test(NAME hardening.disk_full_names_output
+         COMMAND bash ${PB_ERRORS_DIR}/disk_full.sh $<TARGET_FILE:paintbake_cli> ${PB_ERRORS_DIR}/inputs)
+set_tests_properties(hardening.disk_full_names_output PROPERTIES SKIP_RETURN_CODE 77)
