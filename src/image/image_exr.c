@@ -139,6 +139,22 @@ static exr_result_t decode_chunk(exr_context_t ctxt, const exr_chunk_info_t *cin
     return EXR_ERR_SUCCESS;
 }
 
+/* An OpenEXRCore failure as a pb_error: a failed read is the operating
+ * system's reason (PB_ERR_IO), never "corrupt"; running out of memory is
+ * said as such; anything else is the file's content (PB_ERR_PARSE). */
+static pb_result exr_failure(pb_error *err, const char *path, const pb_exr_stream *s,
+                             exr_result_t rv, const char *what)
+{
+    if (rv == EXR_ERR_OUT_OF_MEMORY)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory reading the OpenEXR %s",
+                            what);
+    if (rv == EXR_ERR_READ_IO && s->read_errno != 0)
+        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot read the OpenEXR %s: %s", what,
+                            strerror(s->read_errno));
+    return pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR %s: %s", what,
+                        pb_exr_message(s, rv));
+}
+
 /* Decodes every chunk of part 0 (scanlines, or the tiles of level 0) into
  * img. */
 static pb_result decode_image(exr_context_t ctxt, const pb_exr_stream *s, const char *path,
@@ -166,8 +182,7 @@ static pb_result decode_image(exr_context_t ctxt, const pb_exr_stream *s, const 
                 rv = decode_chunk(ctxt, &cinfo, &dec, &dec_init, img, mapped, 0,
                                   (uint32_t)(cinfo.start_y - dw.min.y), &scratch, &scratch_size);
             if (rv != EXR_ERR_SUCCESS) {
-                r = pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR: %s",
-                                 pb_exr_message(s, rv));
+                r = exr_failure(err, path, s, rv, "image");
                 pb_error_set_where(err, "scanline chunk at y = %lld", (long long)y);
                 goto done;
             }
@@ -192,8 +207,7 @@ static pb_result decode_image(exr_context_t ctxt, const pb_exr_stream *s, const 
                     rv = decode_chunk(ctxt, &cinfo, &dec, &dec_init, img, mapped, tx * tw, ty * th,
                                       &scratch, &scratch_size);
                 if (rv != EXR_ERR_SUCCESS) {
-                    r = pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR: %s",
-                                     pb_exr_message(s, rv));
+                    r = exr_failure(err, path, s, rv, "image");
                     pb_error_set_where(err, "tile (%u, %u), level 0", tx, ty);
                     goto done;
                 }
@@ -231,9 +245,7 @@ static pb_result read_exr(const char *path, size_t max_pixels, pb_image_info *in
                                   "OpenEXR of %lldx%lld pixels is over the limit of %zu pixels",
                                   (long long)hw, (long long)hh, max_pixels);
         else
-            status =
-                pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR header: %s",
-                             pb_exr_message(&s, rv));
+            status = exr_failure(err, path, &s, rv, "header");
         goto done;
     }
     exr_storage_t storage;
