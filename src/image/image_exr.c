@@ -148,7 +148,7 @@ static pb_result exr_failure(pb_error *err, const char *path, const pb_exr_strea
     if (rv == EXR_ERR_OUT_OF_MEMORY)
         return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory reading the OpenEXR %s",
                             what);
-    if (rv == EXR_ERR_READ_IO && s->read_errno != 0)
+    if (s->read_errno != 0) /* whatever OpenEXRCore made of the short read */
         return pb_error_set(err, PB_ERR_IO, path, 0, "cannot read the OpenEXR %s: %s", what,
                             strerror(s->read_errno));
     return pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR %s: %s", what,

@@ -23,3 +23,8 @@ foreach(line ${pb_image_cases})
   string(REGEX REPLACE "^PB_TEST\\(([A-Za-z0-9_]+)\\).*" "\\1" case ${line})
   set_tests_properties(test_image.${case} PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
+
+# hardening.exr_read_error_*: an OpenEXR read failing with EIO is PB_ERR_IO
+# with the system's reason (the program replaces pread; test_read_errors.c).
+pb_add_test_program(hardening test_read_errors.c)
+pb_add_cases(hardening ${CMAKE_CURRENT_SOURCE_DIR}/test_read_errors.c)

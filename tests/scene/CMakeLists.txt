@@ -3,7 +3,7 @@
 pb_add_test_program(scene_camera test_camera.c)
 pb_add_cases(scene_camera ${CMAKE_CURRENT_SOURCE_DIR}/test_camera.c)
 
-pb_add_test_program(scene_read test_scene.c)
+pb_add_test_program(scene_read test_scene.c ${CMAKE_CURRENT_SOURCE_DIR}/../errors/hostile.c)
 pb_add_cases(scene_read ${CMAKE_CURRENT_SOURCE_DIR}/test_scene.c)
 target_compile_definitions(scene_read PRIVATE PB_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs")
 

@@ -7,11 +7,13 @@
  * pb_image_write_png from exactly representable 8/16-bit values, so the
  * expected loaded values (and their sRGB linearisation, by the IEC 61966-2-1
  * formula written out here) are known independently of the reader. */
+#define _DEFAULT_SOURCE /* sysconf(_SC_PHYS_PAGES) */
 #define _POSIX_C_SOURCE 200809L
 
 #include "paintbake/scene.h"
 
 #include "test_util.h"
+#include "../errors/hostile.h"
 
 #include <stdarg.h>
 #include <stdlib.h>
@@ -956,4 +958,69 @@ PB_TEST(every_prefix_fails_cleanly)
 int main(int argc, char **argv)
 {
     return pb_test_main(argc, argv);
+}
+
+/* The paint memory budget's default is half the physical memory: a scene of
+ * N views of an 8192x8192 RGBA header (never decoded), N just enough to pass
+ * half of this machine's memory, is refused from the headers with the
+ * figures computed here independently: per view the float image (2^26
+ * pixels x 16 bytes), its pyramid (16 bytes x sum of 4^k for k = 0..13) and
+ * a 16384x16384 float depth map (supersampled 2x). */
+PB_TEST(hardening_paint_budget_default)
+{
+    make_fixture();
+    char png[512];
+    snprintf(png, sizeof png, "%s/paint/big.png", g_dir);
+    PB_CHECK(pb_hostile_png_idat(png, 8192, 8192, 4) == 0);
+    const double per_view = 67108864.0 * 16 + 16.0 * (268435456.0 - 1) / 3 + 268435456.0 * 4;
+    const double half = (double)sysconf(_SC_PHYS_PAGES) * (double)sysconf(_SC_PAGESIZE) / 2;
+    size_t views = (size_t)(half / per_view) + 1;
+    PB_CHECK(views < 4096);
+    size_t size = 512 + views * 200;
+    char *text = malloc(size);
+    PB_CHECK(text != NULL);
+    if (!text)
+        return;
+    size_t n =
+        (size_t)snprintf(text, size,
+                         "{\"paintbake\": 1, \"variables\": [{\"name\": \"Cs\", \"channels\": "
+                         "3}],\n \"subdivs\": [{\"name\": \"plane\", \"mesh\": \"plane.obj\", "
+                         "\"poses\": [{\"name\": \"ref\", \"views\": [\n");
+    for (size_t v = 0; v < views && n < size; v++)
+        n += (size_t)snprintf(text + n, size - n,
+                              "%s{\"name\": \"v%zu\", \"camera\": {\"eye\": [0,0,5], \"look_at\": "
+                              "[0,0,0], \"up\": [0,1,0], \"fov_y_deg\": 30}, \"paint\": {\"Cs\": "
+                              "\"paint/big.png\"}}\n",
+                              v ? "," : "", v);
+    if (n < size)
+        snprintf(text + n, size - n, "]}]}]}\n");
+    pb_scene *scene = NULL;
+    pb_error err;
+    PB_CHECK(read_scene_text(text, NULL, &scene, &err) == PB_ERR_LIMIT);
+    PB_CHECK(scene == NULL);
+    char want[256], buf[2048];
+    pb_error_format(&err, buf, sizeof buf);
+    if (views > 1)
+        snprintf(want, sizeof want, "paint needs %.1f GB for %zu views", views * per_view / 1e9,
+                 views);
+    else
+        snprintf(want, sizeof want, "paint needs %.1f GB, over", per_view / 1e9);
+    PB_CHECK_STR_CONTAINS(buf, want);
+    snprintf(want, sizeof want,
+             "over the paint memory budget of %.1f GB (--paint-memory, default half the physical "
+             "memory)",
+             half / 1e9);
+    PB_CHECK_STR_CONTAINS(buf, want);
+    snprintf(want, sizeof want, "scene.json: subdivs[0].poses[0].views[%zu]", views - 1);
+    PB_CHECK_STR_CONTAINS(buf, want);
+    /* the same scene with the budget off reads its headers and fails only in the pixels */
+    pb_scene_read_options opt;
+    memset(&opt, 0, sizeof opt);
+    opt.paint_memory = SIZE_MAX;
+    opt.flags = 0;
+    PB_CHECK(read_scene_text(text, &opt, &scene, &err) != PB_ERR_LIMIT);
+    pb_scene_destroy(scene);
+    free(text);
+    remove(png);
+    remove_fixture();
 }

@@ -1,0 +1,113 @@
+/* hardening.*: a paint image whose read fails in the operating system (EIO
+ * from a failing disk or a vanished network file) is reported with the
+ * system's reason as PB_ERR_IO, never as a corrupt or truncated file.
+ *
+ * How: this program defines pread(), which the library's OpenEXR stream
+ * calls, so it takes the place of the C library's for every caller in the
+ * process; while `fail_suffix` is set it fails with EIO every read at or past
+ * `fail_from` of a descriptor whose file name ends in the suffix, and
+ * otherwise reads through the system call.  The header case fails the first
+ * read of the file, the pixel case only reads past the header. */
+#define _GNU_SOURCE /* syscall */
+#include "paintbake/image.h"
+
+#include "test_util.h"
+
+#include <errno.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/syscall.h>
+#include <sys/types.h>
+#include <unistd.h>
+
+static const char *fail_suffix;
+static off_t fail_from;
+
+static int failing(int fd, off_t offset)
+{
+    if (fail_suffix == NULL || offset < fail_from)
+        return 0;
+    char link[64], target[1024];
+    snprintf(link, sizeof link, "/proc/self/fd/%d", fd);
+    ssize_t n = readlink(link, target, sizeof target - 1);
+    if (n <= 0)
+        return 0;
+    target[n] = '\0';
+    size_t want = strlen(fail_suffix);
+    return (size_t)n >= want && strcmp(target + n - (ssize_t)want, fail_suffix) == 0;
+}
+
+ssize_t pread(int fd, void *buf, size_t count, off_t offset)
+{
+    if (failing(fd, offset)) {
+        errno = EIO;
+        return -1;
+    }
+    return (ssize_t)syscall(SYS_pread64, fd, buf, count, offset);
+}
+
+/* A 256x256 RGB float OpenEXR of noise (so zip keeps it large: the pixels
+ * are most of the file) beside this test's binary; its size in *size. */
+static const char *write_exr(long *size)
+{
+    static const char path[] = "read_errors_paint.exr";
+    pb_image *img = NULL;
+    pb_error err;
+    PB_CHECK(pb_image_create(256, 256, 3, &img, &err) == PB_OK);
+    if (img == NULL)
+        return path;
+    uint32_t state = 12345;
+    for (size_t i = 0; i < 256 * 256 * 3; i++) {
+        state = state * 1664525u + 1013904223u;
+        img->pixels[i] = (float)(state >> 8) / 16777216.0f;
+    }
+    PB_CHECK(pb_image_write_exr(path, img, 0, &err) == PB_OK);
+    pb_image_destroy(img);
+    FILE *f = fopen(path, "rb");
+    *size = 0;
+    if (f && fseek(f, 0, SEEK_END) == 0)
+        *size = ftell(f);
+    if (f)
+        fclose(f);
+    return path;
+}
+
+static void expect_io_error(off_t from, const char *says)
+{
+    long size = 0;
+    const char *path = write_exr(&size);
+    PB_CHECK(size > 65536);
+    pb_image *img = NULL;
+    pb_error err;
+    pb_error_clear(&err);
+    fail_suffix = "/read_errors_paint.exr";
+    fail_from = from >= 0 ? from : (off_t)size / 2;
+    pb_result r = pb_image_read(path, NULL, &img, &err);
+    fail_suffix = NULL;
+    PB_CHECK(r == PB_ERR_IO);
+    PB_CHECK(img == NULL);
+    PB_CHECK_STR_CONTAINS(err.file, "read_errors_paint.exr");
+    PB_CHECK_STR_CONTAINS(err.message, says);
+    PB_CHECK(strstr(err.message, "corrupt") == NULL);
+    fprintf(stderr, "  %s: %s%s%s\n", err.file, err.where, err.where[0] ? ": " : "", err.message);
+    /* the same file reads once the disk is back */
+    PB_CHECK(pb_image_read(path, NULL, &img, &err) == PB_OK);
+    pb_image_destroy(img);
+    remove(path);
+}
+
+PB_TEST(exr_read_error_header)
+{
+    expect_io_error(0, "cannot read the OpenEXR header: Input/output error");
+}
+
+PB_TEST(exr_read_error_pixels)
+{
+    expect_io_error(-1, "cannot read the OpenEXR image: Input/output error");
+}
+
+int main(int argc, char **argv)
+{
+    return pb_test_main(argc, argv);
+}
