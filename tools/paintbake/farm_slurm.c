@@ -90,6 +90,12 @@ void cli_farm_merge_script(const cli_farm_plan *plan, cli_text *t)
     cli_shell_quote(t, plan->paintbake);
     cli_text_printf(t, " merge shards/[0-9][0-9][0-9][0-9][0-9] -o ");
     cli_shell_quote(t, plan->out);
+    /* the merge reads the scene's paint too: the shards' budget */
+    for (size_t i = 0; i + 1 < plan->bake_option_count; i += 2)
+        if (strcmp(plan->bake_options[i], "--paint-memory") == 0) {
+            cli_text_printf(t, " --paint-memory ");
+            cli_shell_quote(t, plan->bake_options[i + 1]);
+        }
     cli_text_printf(t, " \\\n    --threads \"${SLURM_CPUS_PER_TASK:-1}\" --quiet\n");
 }
 
