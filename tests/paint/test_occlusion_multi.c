@@ -355,7 +355,7 @@ PB_TEST(version2_errors)
                     "poses[0].views[0].paint.m", "cannot open 'missing.exr'");
     expect_v2_error(dir, far,
                     "{\"name\": \"ref\", \"meshes\": {\"far\": \"near.obj\"}, \"views\": []}",
-                    "poses[0].meshes.far", "does not have the topology");
+                    "poses[0].meshes.far", "near.obj: 4 vertices, but the subdiv's mesh 'far.obj'");
 }
 
 int main(int argc, char **argv)
