@@ -213,7 +213,8 @@ static pb_result load_view(const load_ctx *c, const pb_scene *scene, pb_scene_vi
 }
 
 /* The JSON path of view v of pose p of subdiv s, as both passes name it. */
-static void view_where(char *buf, size_t size, const pb_scene *scene, size_t s, size_t p, size_t v)
+static void format_view_path(char *buf, size_t size, const pb_scene *scene, size_t s, size_t p,
+                             size_t v)
 {
     if (scene->version == 1)
         snprintf(buf, size, "subdivs[%zu].poses[%zu].views[%zu]", s, p, v);
@@ -289,7 +290,7 @@ static pb_result probe_paint(const load_ctx *c, const pb_scene *scene)
             for (size_t v = 0; v < pose->view_count; v++) {
                 if (pose->views[v].paint_owner)
                     continue;
-                view_where(where, sizeof where, scene, s, p, v);
+                format_view_path(where, sizeof where, scene, s, p, v);
                 size_t bytes;
                 pb_result r = probe_view(c, scene, &pose->views[v], where, supersample, &bytes);
                 if (r != PB_OK)
@@ -351,7 +352,7 @@ static pb_result load_scene(const load_ctx *c, pb_scene *scene)
                     view->height = view->paint_owner->height;
                     continue;
                 }
-                view_where(where, sizeof where, scene, s, p, v);
+                format_view_path(where, sizeof where, scene, s, p, v);
                 r = load_view(c, scene, view, where);
                 if (r != PB_OK)
                     return r;

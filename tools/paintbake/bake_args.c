@@ -138,7 +138,8 @@ void cli_bake_args_help(FILE *out)
             "  --max-res N        highest per-quad resolution, a power of two 1..%u\n"
             "                     (default: the scene's options.max_resolution)\n"
             "  --pattern P        perquad file names (default %s);\n"
-            "                     placeholders {subdiv} {var} {face} {quad} {ptex} "
-            "{ext}\n" CLI_PAINT_MEMORY_HELP("                     "),
-            PB_TEXTURE_DEFAULT_ZIP_LEVEL, (unsigned)PB_MAX_DICE_RATE, PB_BAKE_DEFAULT_PATTERN);
+            "                     placeholders {subdiv} {var} {face} {quad} {ptex} {ext}\n"
+            "%s",
+            PB_TEXTURE_DEFAULT_ZIP_LEVEL, (unsigned)PB_MAX_DICE_RATE, PB_BAKE_DEFAULT_PATTERN,
+            CLI_PAINT_MEMORY_HELP("                     "));
 }

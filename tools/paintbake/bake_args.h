@@ -1,5 +1,5 @@
 /* The output options of a bake (--layout --format --sample --data --max-res
- * --compression --pattern) and its --paint-memory, parsed the same way by `paintbake bake` and
+ * --compression --pattern, and --paint-memory), parsed the same way by `paintbake bake` and
  * `paintbake farm`, which also passes them on as given to every shard. */
 #ifndef CLI_BAKE_ARGS_H
 #define CLI_BAKE_ARGS_H

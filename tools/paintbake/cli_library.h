@@ -35,7 +35,7 @@ int cli_args_paint_memory(struct cli_args *args, const char **given);
 #define CLI_PAINT_MEMORY_HELP(indent)                                                              \
     "  --paint-memory SIZE\n" indent                                                               \
     "most memory the paint may take (images, pyramids, depth\n" indent                             \
-    "maps): 8G, 512MiB, none... (default half the physical memory)\n"
+    "maps): 8G, 512MiB, none; default half the physical memory\n"
 
 /* The live backend (pb_shader_create_live) with its depth maps built on
  * `thread_count` threads (0 = 1), the other pb_live_options defaults. */

@@ -45,13 +45,14 @@ static void print_help(FILE *out)
             "                     micropolygon centres\n"
             "  --threads N        threads for depth maps and shading (default: all %u cores);\n"
             "                     the output is identical for every N\n"
-            "  -o, --output FILE  write to FILE instead of standard output\n" CLI_PAINT_MEMORY_HELP(
-                "                     ") "  -h, --help         print this help and exit\n"
-                                         "\n"
-                                         "Exit status: 0 on success, 1 when the scene cannot be "
-                                         "read or names an unknown\n"
-                                         "subdiv or variable, 2 on a usage error.\n",
-            EVAL_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
+            "  -o, --output FILE  write to FILE instead of standard output\n"
+            "%s"
+            "  -h, --help         print this help and exit\n"
+            "\n"
+            "Exit status: 0 on success, 1 when the scene cannot be read or names an unknown\n"
+            "subdiv or variable, 2 on a usage error.\n",
+            EVAL_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count(),
+            CLI_PAINT_MEMORY_HELP("                     "));
 }
 
 typedef struct eval_options {

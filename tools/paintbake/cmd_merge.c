@@ -40,14 +40,13 @@ static void print_help(FILE *out)
             "  -o, --output OUT   the output directory (required): new, empty, or a previous\n"
             "                     bake\n"
             "  --threads N        threads that compress the files (default: all %u cores)\n"
-            "  -q, --quiet        no progress output\n" CLI_PAINT_MEMORY_HELP(
-                "                     ") "  -h, --help         print this help and exit\n"
-                                         "\n"
-                                         "Prints one summary line on standard output.  Exit "
-                                         "status: 0 on success, 1 when a\n"
-                                         "shard or the scene cannot be used or the merge fails, 2 "
-                                         "on a usage error.\n",
-            cli_cpu_count());
+            "  -q, --quiet        no progress output\n"
+            "%s"
+            "  -h, --help         print this help and exit\n"
+            "\n"
+            "Prints one summary line on standard output.  Exit status: 0 on success, 1 when a\n"
+            "shard or the scene cannot be used or the merge fails, 2 on a usage error.\n",
+            cli_cpu_count(), CLI_PAINT_MEMORY_HELP("                     "));
 }
 
 typedef struct merge_cli {

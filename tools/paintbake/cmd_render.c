@@ -62,19 +62,17 @@ static void print_help(FILE *out)
             "  --threads N          threads (default: all %u cores); the image is identical\n"
             "                       for every N\n"
             "  -o, --output FILE    the image: .png (8-bit sRGB RGBA) or .exr (half RGBA,\n"
-            "                       linear); alpha is 1 where the surface is "
-            "(required)\n" CLI_PAINT_MEMORY_HELP(
-                "                       ") "  -h, --help           print this help and exit\n"
-                                           "\n"
-                                           "Prints one summary line on standard output: quads "
-                                           "drawn, points shaded, the\n"
-                                           "dicing rates and the time spent dicing, shading and "
-                                           "rasterising (with --live,\n"
-                                           "and building the depth maps).  Exit status:\n"
-                                           "0 on success, 1 on bad input (scene, bake, names, "
-                                           "mesh) or a failed write, 2 on\n"
-                                           "a usage error.\n",
-            PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
+            "                       linear); alpha is 1 where the surface is (required)\n"
+            "%s"
+            "  -h, --help           print this help and exit\n"
+            "\n"
+            "Prints one summary line on standard output: quads drawn, points shaded, the\n"
+            "dicing rates and the time spent dicing, shading and rasterising (with --live,\n"
+            "and building the depth maps).  Exit status:\n"
+            "0 on success, 1 on bad input (scene, bake, names, mesh) or a failed write, 2 on\n"
+            "a usage error.\n",
+            PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count(),
+            CLI_PAINT_MEMORY_HELP("                       "));
 }
 
 typedef struct render_cli {

@@ -46,12 +46,13 @@ static void print_help(FILE *out)
             "options:\n"
             "  -o, --output DIR   the output directory (required)\n"
             "  --strict           a view that sees no quad of any subdiv is an error\n"
-            "                     (exit 1, nothing written), not a warning\n" CLI_PAINT_MEMORY_HELP(
-                "                     ") "  -h, --help         print this help and exit\n"
-                                         "\n"
-                                         "Exit status: 0 on success, 1 when the scene cannot be "
-                                         "read or an image cannot\n"
-                                         "be written, 2 on a usage error.\n");
+            "                     (exit 1, nothing written), not a warning\n"
+            "%s"
+            "  -h, --help         print this help and exit\n"
+            "\n"
+            "Exit status: 0 on success, 1 when the scene cannot be read or an image cannot\n"
+            "be written, 2 on a usage error.\n",
+            CLI_PAINT_MEMORY_HELP("                     "));
 }
 
 static int make_dir(const char *path, pb_error *err)
