@@ -49,11 +49,13 @@ static void print_help(FILE *out)
             "  -o, --output FILE  write to FILE instead of standard output\n"
             "  --strict           a view that sees no quad of any subdiv is an error (exit 1,\n"
             "                     nothing written), not a warning\n"
+            "%s"
             "  -h, --help         print this help and exit\n"
             "\n"
             "Exit status: 0 on success, 1 when the scene cannot be read or names an unknown\n"
             "subdiv or variable (or with --strict has a blind view), 2 on a usage error.\n",
-            EVAL_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
+            EVAL_MAX_LEVEL, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count(),
+            CLI_PAINT_MEMORY_HELP("                     "));
 }
 
 typedef struct eval_options {
@@ -80,6 +82,8 @@ static int parse_options(int argc, char **argv, eval_options *o)
             o->strict = 1;
         } else if (cli_args_grid(&args, &o->grid, EVAL_MAX_LEVEL)) {
             /* --level --rate --vertices --threads -o: cli_args.c */
+        } else if (cli_args_paint_memory(&args, NULL)) {
+            /* the budget of the scene read: cli_library.c */
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {

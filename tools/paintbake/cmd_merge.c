@@ -42,11 +42,12 @@ static void print_help(FILE *out)
             "                     bake\n"
             "  --threads N        threads that compress the files (default: all %u cores)\n"
             "  -q, --quiet        no progress output\n"
+            "%s"
             "  -h, --help         print this help and exit\n"
             "\n"
             "Prints one summary line on standard output.  Exit status: 0 on success, 1 when a\n"
             "shard or the scene cannot be used or the merge fails, 2 on a usage error.\n",
-            cli_cpu_count());
+            cli_cpu_count(), CLI_PAINT_MEMORY_HELP("                     "));
 }
 
 typedef struct merge_cli {
@@ -77,6 +78,8 @@ static int parse_options(int argc, char **argv, merge_cli *o)
             /* set, or a usage error */
         } else if (cli_args_flag(&args, "--quiet") || cli_args_flag(&args, "-q")) {
             o->quiet = 1;
+        } else if (cli_args_paint_memory(&args, NULL)) {
+            /* the budget of the scene read: cli_library.c */
         } else if (cli_args_is_positional(&args)) {
             const char *dir = NULL;
             if (cli_args_positional(&args, "shard", &dir))

@@ -70,6 +70,7 @@ static void print_help(FILE *out)
             "                       for every N\n"
             "  -o, --output FILE    the image: .png (8-bit sRGB RGBA) or .exr (half RGBA,\n"
             "                       linear); alpha is 1 where the surface is (required)\n"
+            "%s"
             "  -h, --help           print this help and exit\n"
             "\n"
             "Prints one summary line on standard output: quads drawn, points shaded, the\n"
@@ -77,7 +78,8 @@ static void print_help(FILE *out)
             "and building the depth maps).  Exit status:\n"
             "0 on success, 1 on bad input (scene, bake, names, mesh) or a failed write, 2 on\n"
             "a usage error.\n",
-            PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count());
+            PB_RENDER_MAX_SIZE, (unsigned)PB_MAX_DICE_RATE, cli_cpu_count(),
+            CLI_PAINT_MEMORY_HELP("                       "));
 }
 
 typedef struct render_cli {
@@ -187,6 +189,8 @@ static int parse_options(int argc, char **argv, render_cli *o)
         } else if (cli_args_value(&args, "--output", &value) ||
                    cli_args_value(&args, "-o", &value)) {
             o->output_path = value;
+        } else if (cli_args_paint_memory(&args, NULL)) {
+            /* the budget of the scene read: cli_library.c */
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {

@@ -61,10 +61,12 @@ static void print_help(FILE *out)
         "                     scenes; not with --object-id)\n"
         "  --strict           a view that sees no quad of any subdiv is an error\n"
         "                     (exit 1, nothing written), not a warning\n"
+        "%s"
         "  -h, --help         print this help and exit\n"
         "\n"
         "Exit status: 0 on success, 1 when the scene cannot be read or an image cannot\n"
-        "be written, 2 on a usage error.\n");
+        "be written, 2 on a usage error.\n",
+        CLI_PAINT_MEMORY_HELP("                     "));
 }
 
 static int make_dir(const char *path, pb_error *err)
@@ -249,6 +251,8 @@ int cmd_views(int argc, char **argv)
             object_id = 1;
         } else if (cli_args_flag(&args, "--per-subdiv")) {
             per_subdiv = 1;
+        } else if (cli_args_paint_memory(&args, NULL)) {
+            /* the budget of the scene read: cli_library.c */
         } else if (cli_args_positional(&args, "scene", &scene_path)) {
             /* taken, or a second one refused */
         } else {
