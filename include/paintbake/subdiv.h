@@ -91,6 +91,13 @@ PB_API uint32_t pb_subdiv_face_quad_count(const pb_subdiv *subdiv, uint32_t face
  * touch a boundary under PB_BOUNDARY_NONE, and for ids out of range). */
 PB_API int pb_subdiv_ptex_has_surface(const pb_subdiv *subdiv, uint32_t ptex);
 
+/* Whether pb_subdiv_dice evaluates ptex face `ptex` as one regular B-spline
+ * patch directly (a few multiply-adds per point, nothing per call) rather
+ * than by adaptive refinement, whose cost per call is the refinement of the
+ * face's neighbourhood; pb_subdiv_eval gives such a face's grid points the
+ * same bits as pb_subdiv_dice only when this is 0.  0 for ids out of range. */
+PB_API int pb_subdiv_ptex_is_regular(const pb_subdiv *subdiv, uint32_t ptex);
+
 /* Per-thread scratch for dicing; dicing never allocates once the workspace
  * has grown to the largest neighbourhood it met.  A workspace is not tied to
  * one surface.  Errors: PB_ERR_INVALID_ARGUMENT (NULL), PB_ERR_NO_MEMORY.

@@ -14,15 +14,19 @@
  * the bias only has to cover the tessellation of the depth map, i.e. how far
  * a micropolygon's flat triangles stray from the curved limit surface.
  *
- * Maps are rendered one pair per job of the worker pool (core/parallel.h);
- * each map is written by one job, so the maps are the same for any thread
- * count, and a failure reports the first failing pair whatever the count.
+ * The limit surface of a pose does not depend on the view, so the maps are
+ * rendered in runs of maps that show the same poses, one run per worker of
+ * the pool (core/parallel.h), each run tessellating every quad once for all
+ * its maps (pb_raster_subdiv_views: the coarse grid that picks the rates,
+ * and one fine grid per distinct rate).  Each map keeps its own rates and
+ * gets exactly the depths it would alone, and is written by one job, so the
+ * maps are the same for any thread count.
  */
 #include "paint/live_internal.h"
 
 #include "core/checked.h"
 #include "core/parallel.h"
-#include "paintbake/raster.h"
+#include "raster/raster_grid.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -32,8 +36,9 @@
 /* Texels a PCF box of the largest filter (31) touches along one axis. */
 #define PB_LIVE_MAX_TAPS 33
 
-pb_result pb_live_render_depth(const pb_scene *scene, pb_live_depth_map *map, uint32_t supersample,
-                               pb_error *err)
+/* Allocates and clears map->depth at the view's size times `supersample`. */
+static pb_result prepare_map(pb_live_depth_map *map, uint32_t supersample, pb_raster_target *target,
+                             pb_error *err)
 {
     const pb_scene_view *view = map->asset->view;
     uint64_t w = (uint64_t)view->width * supersample, h = (uint64_t)view->height * supersample;
@@ -47,45 +52,92 @@ pb_result pb_live_render_depth(const pb_scene *scene, pb_live_depth_map *map, ui
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory for a depth map");
     map->depth_width = (uint32_t)w;
     map->depth_height = (uint32_t)h;
-    pb_raster_target target = {0};
-    target.width = map->depth_width;
-    target.height = map->depth_height;
-    target.depth = map->depth;
-    target.perspective = view->camera.projection == PB_PROJECTION_PERSPECTIVE;
+    *target = (pb_raster_target){0};
+    target->width = map->depth_width;
+    target->height = map->depth_height;
+    target->depth = map->depth;
+    target->perspective = view->camera.projection == PB_PROJECTION_PERSPECTIVE;
     /* Closes T-junction slivers (about h^2 / (8 R) wide, h = 2 px, R the
      * curvature radius in pixels) for R down to ~5 px; silhouettes grow by a
      * tenth of a depth-map pixel, far below what the PCF box spreads. */
-    target.dilate = 0.1;
-    pb_raster_clear(&target, NULL);
+    target->dilate = 0.1;
+    pb_raster_clear(target, NULL);
+    return PB_OK;
+}
+
+/* Renders the maps maps[0..count) together: for every subdiv, the maps
+ * that see the same pose of it share that pose's tessellation
+ * (pb_raster_subdiv_views), and each map gets the depths it would get
+ * alone. */
+static pb_result render_group(const pb_scene *scene, pb_live_depth_map *const *maps, size_t count,
+                              uint32_t supersample, pb_error *err)
+{
+    pb_raster_target *targets = pb_calloc_array(count, sizeof *targets);
+    pb_raster_target *group = pb_calloc_array(count, sizeof *group);
+    pb_camera *cameras = pb_calloc_array(count, sizeof *cameras);
+    pb_result r = targets && group && cameras
+                      ? PB_OK
+                      : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
+    for (size_t k = 0; r == PB_OK && k < count; k++)
+        r = prepare_map(maps[k], supersample, &targets[k], err);
     pb_raster_options options = {0};
     /* Two depth-map pixels per micropolygon edge: a flat triangle that size
      * strays from the curved surface by about h^2 / (8 radius), far below
      * any useful bias, and it is four times fewer triangles than one pixel. */
     options.mp_size = 2.0;
     options.max_rate = 512;
-    for (size_t s = 0; s < scene->subdiv_count; s++) {
-        size_t pose = map->asset->pose_of_subdiv[s];
-        if (pose == SIZE_MAX)
-            continue;
-        pb_result r = pb_raster_subdiv(scene->subdivs[s].poses[pose].subdiv, &view->camera, &target,
+    for (size_t s = 0; r == PB_OK && s < scene->subdiv_count; s++)
+        for (size_t k = 0; r == PB_OK && k < count; k++) {
+            size_t pose = maps[k]->asset->pose_of_subdiv[s];
+            int first = pose != SIZE_MAX;
+            for (size_t e = 0; first && e < k; e++)
+                first = maps[e]->asset->pose_of_subdiv[s] != pose;
+            if (!first)
+                continue;
+            size_t n = 0; /* the maps showing this pose: copies of their targets */
+            for (size_t e = k; e < count; e++)
+                if (maps[e]->asset->pose_of_subdiv[s] == pose) {
+                    cameras[n] = maps[e]->asset->view->camera;
+                    group[n++] = targets[e];
+                }
+            r = pb_raster_subdiv_views(scene->subdivs[s].poses[pose].subdiv, n, cameras, group,
                                        &options, err);
-        if (r != PB_OK)
-            return r;
-    }
-    return PB_OK;
+        }
+    free(targets);
+    free(group);
+    free(cameras);
+    return r;
+}
+
+pb_result pb_live_render_depth(const pb_scene *scene, pb_live_depth_map *map, uint32_t supersample,
+                               pb_error *err)
+{
+    return render_group(scene, &map, 1, supersample, err);
 }
 
 typedef struct depth_job {
     const pb_scene *scene;
     pb_live_depth_map **maps;
+    size_t count, jobs;
     uint32_t supersample;
 } depth_job;
 
-static pb_result render_map(void *ctx, unsigned worker, size_t i, pb_error *err)
+static pb_result render_chunk(void *ctx, unsigned worker, size_t i, pb_error *err)
 {
     (void)worker;
     const depth_job *job = ctx;
-    return pb_live_render_depth(job->scene, job->maps[i], job->supersample, err);
+    size_t begin = job->count * i / job->jobs, end = job->count * (i + 1) / job->jobs;
+    return render_group(job->scene, job->maps + begin, end - begin, job->supersample, err);
+}
+
+/* Orders maps by the poses they show (subdiv by subdiv), so that a run of
+ * maps sharing tessellations is contiguous. */
+static int same_or_before(const pb_live_depth_map *a, const pb_live_depth_map *b, size_t subdivs)
+{
+    for (size_t s = 0; s < subdivs; s++)
+        if (a->asset->pose_of_subdiv[s] != b->asset->pose_of_subdiv[s])
+            return a->asset->pose_of_subdiv[s] < b->asset->pose_of_subdiv[s];
+    return 1;
 }
 
 pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_error *err)
@@ -99,15 +151,28 @@ pb_result pb_live_render_depth_maps(pb_live *live, unsigned thread_count, pb_err
             if (live->subdivs[s].pairs[p].paints)
                 live->depth_maps[live->subdivs[s].pairs[p].asset].paints = 1;
     size_t count = 0;
-    for (size_t a = 0; a < live->depth_map_count; a++)
-        if (live->depth_maps[a].paints)
-            maps[count++] = &live->depth_maps[a];
+    for (size_t a = 0; a < live->depth_map_count; a++) {
+        if (!live->depth_maps[a].paints)
+            continue;
+        size_t at = count++; /* insertion sort: a stable order by pose */
+        while (at > 0 && !same_or_before(maps[at - 1], &live->depth_maps[a], live->subdiv_count)) {
+            maps[at] = maps[at - 1];
+            at--;
+        }
+        maps[at] = &live->depth_maps[a];
+    }
 
-    depth_job job = {live->scene, maps, live->supersample};
+    /* One run of maps per thread: a map is written by one job, and its
+     * depths do not depend on which maps share its job, so the maps are the
+     * same for any thread count; more maps per job share more tessellation. */
+    depth_job job = {live->scene, maps, count, 1, live->supersample};
+    job.jobs = thread_count > 1 ? thread_count : 1;
+    if (job.jobs > count)
+        job.jobs = count ? count : 1;
     pb_parallel pool = {0};
-    pool.count = count;
+    pool.count = count ? job.jobs : 0;
     pool.thread_count = thread_count;
-    pool.job = render_map;
+    pool.job = render_chunk;
     pool.ctx = &job;
     pool.name = "depth maps";
     pb_result r = pb_parallel_run(&pool, NULL, err);

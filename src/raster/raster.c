@@ -240,25 +240,31 @@ void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *x
     }
 }
 
-enum { COARSE_RATE = 7 }; /* 8 x 8 vertices to measure a face's projected size */
-
 pb_result pb_raster_face_rate(const pb_subdiv *subdiv, uint32_t ptex, const pb_camera *camera,
                               uint32_t width, uint32_t height, double mp_size, uint32_t max_rate,
                               pb_dice_workspace *workspace, uint32_t *out_rate, pb_error *err)
 {
-    enum { N = COARSE_RATE + 1 };
-    double P[N * N * 3], xy[N * N * 2];
+    double P[PB_RASTER_COARSE_POINTS * 3];
+    *out_rate = 0;
+    pb_grid grid = {P, NULL, NULL, NULL};
+    pb_result r = pb_subdiv_dice(subdiv, ptex, PB_RASTER_COARSE_RATE, PB_SAMPLE_VERTICES, workspace,
+                                 &grid, err);
+    if (r != PB_OK)
+        return r;
+    *out_rate = pb_raster_rate_of_coarse(P, camera, width, height, mp_size, max_rate);
+    return PB_OK;
+}
+
+uint32_t pb_raster_rate_of_coarse(const double *P, const pb_camera *camera, uint32_t width,
+                                  uint32_t height, double mp_size, uint32_t max_rate)
+{
+    enum { N = PB_RASTER_COARSE_RATE + 1 };
+    double xy[N * N * 2];
     int ok[N * N];
     if (mp_size <= 0.0)
         mp_size = 1.0;
     if (max_rate == 0)
         max_rate = 256;
-    *out_rate = 0;
-    pb_grid grid = {P, NULL, NULL, NULL};
-    pb_result r =
-        pb_subdiv_dice(subdiv, ptex, COARSE_RATE, PB_SAMPLE_VERTICES, workspace, &grid, err);
-    if (r != PB_OK)
-        return r;
     int any_ok = 0, any_behind = 0;
     double min_x = INFINITY, min_y = INFINITY, max_x = -INFINITY, max_y = -INFINITY;
     for (int k = 0; k < N * N; k++) {
@@ -275,12 +281,12 @@ pb_result pb_raster_face_rate(const pb_subdiv *subdiv, uint32_t ptex, const pb_c
         }
     }
     if (!any_ok)
-        return PB_OK;
+        return 0;
     /* Between the coarse samples the surface may bulge out: pad the box. */
     double margin = 0.25 * fmax(max_x - min_x, max_y - min_y) + 2.0;
     if (!any_behind && (max_x + margin < 0.0 || max_y + margin < 0.0 ||
                         min_x - margin > (double)width || min_y - margin > (double)height))
-        return PB_OK;
+        return 0;
     double len_u = 0.0, len_v = 0.0;
     for (int a = 0; a < N; a++) {
         double su = 0.0, sv = 0.0;
@@ -300,8 +306,7 @@ pb_result pb_raster_face_rate(const pb_subdiv *subdiv, uint32_t ptex, const pb_c
         want = 16.0;
     if (!(want >= 1.0))
         want = 1.0;
-    *out_rate = want > (double)max_rate ? max_rate : (uint32_t)want;
-    return PB_OK;
+    return want > (double)max_rate ? max_rate : (uint32_t)want;
 }
 
 pb_result pb_raster_scratch_create(pb_raster_scratch **out, pb_error *err)
@@ -328,20 +333,29 @@ void pb_raster_scratch_destroy(pb_raster_scratch *s)
     free(s);
 }
 
+pb_result pb_raster_options_resolve(const pb_raster_options *options, pb_raster_options *out,
+                                    pb_error *err)
+{
+    if (PB_CHECK_OPTIONS(options, pb_raster_options, err) != PB_OK)
+        return PB_ERR_INVALID_ARGUMENT;
+    *out = options ? *options : (pb_raster_options){0};
+    if (out->mp_size <= 0.0)
+        out->mp_size = 1.0;
+    if (out->max_rate == 0)
+        out->max_rate = 256;
+    if (out->max_rate > PB_MAX_DICE_RATE)
+        out->max_rate = PB_MAX_DICE_RATE;
+    return PB_OK;
+}
+
 pb_result pb_raster_face_grid(const pb_subdiv *subdiv, uint32_t ptex, const pb_camera *camera,
                               uint32_t width, uint32_t height, const pb_raster_options *options,
                               int derivatives, pb_raster_scratch *s, uint32_t *out_rate,
                               pb_grid *out_grid, pb_error *err)
 {
-    if (PB_CHECK_OPTIONS(options, pb_raster_options, err) != PB_OK)
+    pb_raster_options opt;
+    if (pb_raster_options_resolve(options, &opt, err) != PB_OK)
         return PB_ERR_INVALID_ARGUMENT;
-    pb_raster_options opt = options ? *options : (pb_raster_options){0};
-    if (opt.mp_size <= 0.0)
-        opt.mp_size = 1.0;
-    if (opt.max_rate == 0)
-        opt.max_rate = 256;
-    if (opt.max_rate > PB_MAX_DICE_RATE)
-        opt.max_rate = PB_MAX_DICE_RATE;
     *out_rate = 0;
     uint32_t rate;
     pb_result r = pb_raster_face_rate(subdiv, ptex, camera, width, height, opt.mp_size,
@@ -417,8 +431,8 @@ static unsigned point_sides(const pb_camera *unclipped, const pb_camera_lens *le
  * rounding and far below the half pixel to the first centre).  A view
  * looking away from the object then costs a pass over the control points
  * instead of a coarse dicing of every quad. */
-static int surface_off_target(const pb_subdiv *subdiv, const pb_camera *camera, uint32_t w,
-                              uint32_t h)
+int pb_raster_surface_off_target(const pb_subdiv *subdiv, const pb_camera *camera, uint32_t w,
+                                 uint32_t h)
 {
     const pb_mesh *mesh = pb_subdiv_mesh(subdiv);
     const double *positions = pb_subdiv_positions(subdiv);
@@ -442,7 +456,7 @@ pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
                             "raster: a target with attributes needs a shade function");
     uint32_t na = shade ? target->attr_count : 0;
-    if (surface_off_target(subdiv, camera, target->width, target->height))
+    if (pb_raster_surface_off_target(subdiv, camera, target->width, target->height))
         return PB_OK;
     pb_raster_scratch *s = NULL;
     pb_result r = pb_raster_scratch_create(&s, err);

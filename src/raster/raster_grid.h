@@ -34,4 +34,40 @@ PB_API pb_result pb_raster_face_grid(const pb_subdiv *subdiv, uint32_t ptex,
                                      pb_raster_scratch *scratch, uint32_t *out_rate,
                                      pb_grid *out_grid, pb_error *err);
 
+/* The coarse dicing pb_raster_face_rate measures a face with: 8 x 8
+ * vertices (rate 7, vertices mode), P only. */
+#define PB_RASTER_COARSE_RATE 7u
+#define PB_RASTER_COARSE_POINTS 64u
+
+/* pb_raster_face_rate from the face's coarse grid P (PB_RASTER_COARSE_POINTS
+ * points, as pb_subdiv_dice gives them): the coarse grid depends on the
+ * surface only, so views of one surface can share it.  0 = culled. */
+PB_API uint32_t pb_raster_rate_of_coarse(const double *P, const pb_camera *camera, uint32_t width,
+                                         uint32_t height, double mp_size, uint32_t max_rate);
+
+/* options (NULL = defaults) checked (struct_size) and with every default
+ * filled in and max_rate clamped to PB_MAX_DICE_RATE, as every drawing call
+ * uses them.  Error: PB_ERR_INVALID_ARGUMENT. */
+PB_API pb_result pb_raster_options_resolve(const pb_raster_options *options, pb_raster_options *out,
+                                           pb_error *err);
+
+/* 1 when no point of the surface can reach a pixel of a width x height
+ * target seen by camera (a test on the control hull; raster.c says why). */
+PB_API int pb_raster_surface_off_target(const pb_subdiv *subdiv, const pb_camera *camera,
+                                        uint32_t width, uint32_t height);
+
+/* Renders `subdiv` into `count` depth-only targets (no attributes), target k
+ * (whose depth buffer it writes) through cameras[k]: each target gets exactly the depths that
+ * pb_raster_subdiv(subdiv, cameras[k], targets[k], options) gives it, bit for
+ * bit (the same triangles in the same order), but the tessellation is
+ * shared: each quad is diced coarsely once for all targets, and finely once
+ * per distinct rate the targets ask of it (a face evaluated by adaptive
+ * refinement is refined once for all those rates together).  The views of
+ * one pose of a surface thus cost one tessellation and `count` projections
+ * and rasterisations.  Errors as pb_raster_subdiv, and
+ * PB_ERR_INVALID_ARGUMENT for a target with attributes. */
+PB_API pb_result pb_raster_subdiv_views(const pb_subdiv *subdiv, size_t count,
+                                        const pb_camera *cameras, pb_raster_target *targets,
+                                        const pb_raster_options *options, pb_error *err);
+
 #endif

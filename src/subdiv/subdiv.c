@@ -296,6 +296,14 @@ int pb_subdiv_ptex_has_surface(const pb_subdiv *s, uint32_t ptex)
     return s->topo->face_surface[face];
 }
 
+int pb_subdiv_ptex_is_regular(const pb_subdiv *s, uint32_t ptex)
+{
+    uint32_t face = 0, quad = 0; /* as above */
+    if (pb_subdiv_ptex_quad(s, ptex, &face, &quad, NULL) != PB_OK)
+        return 0;
+    return s->topo->face_regular[face];
+}
+
 pb_result pb_dice_workspace_create(pb_dice_workspace **out, pb_error *err)
 {
     *out = calloc(1, sizeof **out);

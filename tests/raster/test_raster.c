@@ -1,6 +1,7 @@
 /* The micropolygon rasteriser behind the occlusion depth maps: depths of
  * planes against analytic ray-plane intersections (perspective and
- * orthographic), nearest-wins, and the shared-edge rule. */
+ * orthographic), nearest-wins, the shared-edge rule, and the views of one
+ * surface drawn together the same bits as one by one. */
 #include "raster/raster_grid.h"
 #include "test_util.h"
 
@@ -234,6 +235,29 @@ PB_TEST(shared_edge_pixels_drawn_once)
  * both rules, darts, non-manifold, valences 2 to 64), every quad is diced at
  * rate 8 and each point is checked against the hull's support in 96 fixed
  * directions: dot(d, P) <= max over control points of dot(d, V). */
+/* Reads data/subdiv/`name` when it is an .obj that makes a surface with
+ * vertices (the data includes meshes that are errors on purpose): 1 and
+ * both outputs set, else 0 and nothing to free. */
+static int read_test_mesh(const char *name, pb_mesh **out_mesh, pb_subdiv **out_subdiv)
+{
+    size_t len = strlen(name);
+    *out_mesh = NULL;
+    *out_subdiv = NULL;
+    if (len < 5 || strcmp(name + len - 4, ".obj") != 0)
+        return 0;
+    char path[1024];
+    snprintf(path, sizeof path, "%s/subdiv/%s", PB_TEST_DATA, name);
+    if (pb_mesh_read_obj(path, NULL, out_mesh, NULL) != PB_OK ||
+        pb_subdiv_create(*out_mesh, out_subdiv, NULL) != PB_OK || (*out_mesh)->vertex_count == 0) {
+        pb_subdiv_destroy(*out_subdiv);
+        pb_mesh_destroy(*out_mesh);
+        *out_mesh = NULL;
+        *out_subdiv = NULL;
+        return 0;
+    }
+    return 1;
+}
+
 PB_TEST(limit_surface_inside_control_hull)
 {
     DIR *dir = opendir(PB_TEST_DATA "/subdiv");
@@ -253,18 +277,10 @@ PB_TEST(limit_surface_inside_control_hull)
     double P[81 * 3];
     struct dirent *e;
     while ((e = readdir(dir)) != NULL) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0)
+        pb_mesh *mesh;
+        pb_subdiv *s;
+        if (!read_test_mesh(e->d_name, &mesh, &s))
             continue;
-        char path[1024];
-        snprintf(path, sizeof path, "%s/subdiv/%s", PB_TEST_DATA, e->d_name);
-        pb_mesh *mesh = NULL;
-        pb_subdiv *s = NULL;
-        if (pb_mesh_read_obj(path, NULL, &mesh, NULL) != PB_OK ||
-            pb_subdiv_create(mesh, &s, NULL) != PB_OK) {
-            pb_mesh_destroy(mesh);
-            continue; /* the data includes meshes that are errors on purpose */
-        }
         double support[96], scale = 0.0;
         for (int k = 0; k < 96; k++)
             support[k] = -INFINITY;
@@ -399,6 +415,93 @@ PB_TEST(surface_cull_only_when_off_target)
     fprintf(stderr, "edge view: %zu pixels drawn\n", drawn);
     PB_CHECK(drawn > 20);
     pb_subdiv_destroy(s);
+}
+
+/* pb_raster_subdiv_views (one tessellation shared by several views, as the
+ * live shader's depth maps are drawn) against pb_raster_subdiv view by view,
+ * over every subdiv test mesh (irregular vertices, creases, n-gons, holes,
+ * boundaries): each target must get the same bits.  The views: four around
+ * the mesh at two sizes (so the rates differ), a copy of the first (so a
+ * quad's rate repeats), an orthographic one, one inside the bound (the near
+ * plane cuts the surface) and one looking away (culled whole). */
+PB_TEST(views_same_bits_as_one_by_one)
+{
+    DIR *dir = opendir(PB_TEST_DATA "/subdiv");
+    PB_CHECK(dir != NULL);
+    if (!dir)
+        return;
+    enum { VIEWS = 8, SIDE = 96 };
+    float *one = calloc((size_t)VIEWS * SIDE * SIDE, sizeof(float));
+    float *shared = calloc((size_t)VIEWS * SIDE * SIDE, sizeof(float));
+    PB_CHECK(one && shared);
+    size_t meshes = 0, covered = 0, differ = 0;
+    struct dirent *e;
+    while (one && shared && (e = readdir(dir)) != NULL) {
+        pb_mesh *mesh;
+        pb_subdiv *s;
+        if (!read_test_mesh(e->d_name, &mesh, &s))
+            continue;
+        double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+        for (size_t v = 0; v < mesh->vertex_count; v++)
+            for (int c = 0; c < 3; c++) {
+                lo[c] = fmin(lo[c], mesh->positions[3 * v + c]);
+                hi[c] = fmax(hi[c], mesh->positions[3 * v + c]);
+            }
+        double at[3], r = 1e-3;
+        for (int c = 0; c < 3; c++) {
+            at[c] = 0.5 * (lo[c] + hi[c]);
+            r = fmax(r, hi[c] - lo[c]);
+        }
+        const double up[3] = {0.0, 1.0, 0.0};
+        pb_camera cams[VIEWS];
+        pb_raster_target targets[VIEWS];
+        for (int k = 0; k < VIEWS; k++) {
+            double a = 0.9 + 1.7 * k, dist = k == 6 ? 0.05 : 2.2;
+            double eye[3] = {at[0] + dist * r * cos(a), at[1] + 0.7 * r * (k % 3 - 1) + 0.01,
+                             at[2] + dist * r * sin(a)};
+            double look[3] = {at[0], at[1], at[2]};
+            if (k == 7) /* away from the mesh */
+                for (int c = 0; c < 3; c++)
+                    look[c] = eye[c] + (eye[c] - at[c]);
+            if (k == 4) /* the first view again */
+                cams[k] = cams[0];
+            else
+                PB_CHECK(pb_camera_look_at(eye, look, up,
+                                           k == 5 ? PB_PROJECTION_ORTHOGRAPHIC
+                                                  : PB_PROJECTION_PERSPECTIVE,
+                                           k == 5 ? 1.5 * r : 40.0, &cams[k], NULL) == PB_OK);
+            uint32_t side = k % 2 ? SIDE : SIDE / 2;
+            pb_raster_target t = {side, side, one + (size_t)k * SIDE * SIDE,
+                                  NULL, 0,    cams[k].projection == PB_PROJECTION_PERSPECTIVE,
+                                  0.1};
+            targets[k] = t;
+            targets[k].depth = shared + (size_t)k * SIDE * SIDE;
+            pb_raster_clear(&t, NULL);
+            pb_raster_clear(&targets[k], NULL);
+            pb_raster_options opt = {0};
+            opt.mp_size = 2.0;
+            opt.max_rate = 512;
+            PB_CHECK(pb_raster_subdiv(s, &cams[k], &t, &opt, NULL) == PB_OK);
+        }
+        pb_raster_options opt = {0};
+        opt.mp_size = 2.0;
+        opt.max_rate = 512;
+        PB_CHECK(pb_raster_subdiv_views(s, VIEWS, cams, targets, &opt, NULL) == PB_OK);
+        for (size_t k = 0; k < (size_t)VIEWS * SIDE * SIDE; k++) {
+            covered += isfinite(one[k]);
+            differ += memcmp(&one[k], &shared[k], sizeof(float)) != 0;
+        }
+        meshes++;
+        pb_subdiv_destroy(s);
+        pb_mesh_destroy(mesh);
+    }
+    closedir(dir);
+    fprintf(stderr, "%zu meshes, %zu pixels covered, %zu differ\n", meshes, covered, differ);
+    PB_CHECK(meshes > 40);
+    PB_CHECK(covered > 100000);
+    PB_CHECK(differ == 0);
+    free(one);
+    free(shared);
 }
 
 int main(int argc, char **argv)
