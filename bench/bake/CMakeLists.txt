@@ -11,3 +11,9 @@ target_link_libraries(bench_bake PRIVATE pb_bench_common paintbake::paintbake Th
 add_executable(bench_incremental bench_incremental.c)
 target_compile_options(bench_incremental PRIVATE ${PB_WARNINGS})
 target_link_libraries(bench_incremental PRIVATE pb_bench_common paintbake::paintbake m)
+
+# bench_scale_scene: writes the generated sphere scene of the bake floor's
+# scale run, for `paintbake bench bake` (BENCHMARKS.md, "A floor for the bake").
+add_executable(bench_scale_scene bench_scale_scene.c)
+target_compile_options(bench_scale_scene PRIVATE ${PB_WARNINGS})
+target_link_libraries(bench_scale_scene PRIVATE pb_bench_common paintbake::paintbake m)

@@ -365,6 +365,8 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
                     continue;
                 float texel[PB_SCENE_MAX_CHANNELS + 1];
                 double au[2] = {f[5 * k], f[5 * k + 1]}, av[2] = {f[5 * k + 2], f[5 * k + 3]};
+                if (live->lookup_hook)
+                    live->lookup_hook(live->lookup_user, mip, xy[2 * k], xy[2 * k + 1], au, av);
                 pb_mip_sample(mip, xy[2 * k], xy[2 * k + 1], au, av, texel);
                 double alpha = has_alpha ? (double)texel[C] : 1.0;
                 alpha = alpha < 0.0 ? 0.0 : (alpha > 1.0 ? 1.0 : alpha);
@@ -614,4 +616,13 @@ size_t pb_shader_live_culled_count(const pb_shader *shader)
 {
     const pb_live *live = pb_shader_backend_impl(shader, &live_backend);
     return live ? atomic_load(&((pb_live *)live)->culled) : 0;
+}
+
+void pb_shader_live_set_lookup_hook(const pb_shader *shader, pb_live_lookup_fn fn, void *user)
+{
+    pb_live *live = (pb_live *)pb_shader_backend_impl(shader, &live_backend);
+    if (live) {
+        live->lookup_hook = fn;
+        live->lookup_user = user;
+    }
 }

@@ -9,6 +9,7 @@
 #define PB_PAINT_LIVE_INTERNAL_H
 
 #include "paintbake/paint.h"
+#include "paint/live_hooks.h"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -86,6 +87,8 @@ typedef struct pb_live {
      * of the pairs culled while counting is on. */
     int no_cull, count_culls;
     _Atomic size_t culled;
+    pb_live_lookup_fn lookup_hook; /* live_hooks.h; NULL = none */
+    void *lookup_user;
 } pb_live;
 
 /* Test hooks (exported for tests/paint, not public API): turn per-quad

@@ -1,4 +1,4 @@
-/* `paintbake bench shade` on the bakers' two-view grid scene
+/* `paintbake bench shade` and `bench bake` on the bakers' two-view grid scene
  * (tests/bake/bake_fixture.h): the output's format, the sanity line's
  * agreement between the baked and the live shader, the temporary bake's
  * removal, --baked / --keep, and usage and input errors. */
@@ -300,6 +300,47 @@ PB_TEST(shade_help)
     char *out = run_cli(dir, "--help", &status, NULL);
     PB_CHECK(status == 0);
     PB_CHECK_STR_CONTAINS(out, "bench");
+    free(out);
+}
+
+/* `paintbake bench bake` on the grid scene (2 views): the summary line in
+ * its documented format, the floor's lookup count (at most one per texel
+ * per view: the grid has 2) and the temporary bake removed; no timing is
+ * asserted. */
+PB_TEST(bake_floor)
+{
+    const char *dir = pt_temp_dir();
+    char args[2048];
+    snprintf(args, sizeof args, "bench bake '%s' --threads 2", grid_scene(dir));
+    int status = -1;
+    char *out = run_cli(dir, args, &status, NULL);
+    PB_CHECK(status == 0);
+    PB_CHECK(out != NULL);
+    if (!out)
+        return;
+    char line[512];
+    PB_CHECK(last_line(out, line, sizeof line));
+    double bake = 0, bake_cpu = 0, floor_cpu = 0, ratio = 0, wall_ratio = 0, eff = 0, share = -1,
+           rss = 0;
+    int used = 0;
+    PB_CHECK(sscanf(line,
+                    "bake_s=%lf bake_cpu_s=%lf floor_cpu_s=%lf ratio=%lf wall_ratio=%lf "
+                    "parallel_efficiency=%lf depth_share=%lf peak_rss_mb=%lf%n",
+                    &bake, &bake_cpu, &floor_cpu, &ratio, &wall_ratio, &eff, &share, &rss,
+                    &used) == 8);
+    PB_CHECK(used == (int)strlen(line));
+    PB_CHECK(bake > 0 && bake_cpu > 0 && floor_cpu > 0 && eff > 0 && rss > 0);
+    PB_CHECK(share >= 0 && share < 1);
+    if (floor_cpu > 0)
+        PB_CHECK_NEAR(ratio / (bake_cpu / floor_cpu), 1.0, 2e-3);
+    unsigned long long lookups = 0, texels = 0;
+    const char *f = strstr(out, "# floor: ");
+    PB_CHECK(f && sscanf(f, "# floor: %llu paint lookups for %llu texels", &lookups, &texels) == 2);
+    PB_CHECK(lookups > 0 && lookups <= 2 * texels);
+    PB_CHECK_STR_CONTAINS(out, "# memory: peak RSS");
+    PB_CHECK_STR_CONTAINS(out, "# parallel efficiency (CPU time)");
+    const char *tmp = strstr(out, "/tmp/paintbake-bench-");
+    PB_CHECK(tmp == NULL); /* the temporary bake is not named, and removed */
     free(out);
 }
 

@@ -1,4 +1,5 @@
-/* `paintbake bench shade`: how much baking saves on the user's own scene.
+/* `paintbake bench shade`: how much baking saves on the user's own scene
+ * (`paintbake bench bake`, a bake against its floor, is cmd_bench_bake.c).
  *
  * Both backends are driven through the one shading interface
  * (pb_shader_shade_grid), on the same grids, in the same process: the live
@@ -45,6 +46,8 @@ static void print_help(FILE *out)
             "                             [--vertices]\n"
             "                             [--threads N] [--repeat R] [--median]\n"
             "                             [--cache-mb M] [--compact-tiles]\n"
+            "       paintbake bench bake SCENE.json ...  (a bake against its floor; see\n"
+            "                             'paintbake bench bake --help')\n"
             "\n"
             "Answers \"how much does baking save on my scene?\": shades every quad of subdiv\n"
             "NAME (holes skipped) at rate 2^K (or N) for variable VAR both live (projection\n"
@@ -106,7 +109,8 @@ static int parse_options(int argc, char **argv, bench_options *o)
         return -1;
     }
     if (strcmp(argv[1], "shade") != 0)
-        return cli_usage_error(&top, "unknown benchmark '%s' (there is one: shade)", argv[1]);
+        return cli_usage_error(&top, "unknown benchmark '%s' (there are two: shade, bake)",
+                               argv[1]);
     cli_args args;
     cli_args_init(&args, "bench shade", argc - 1, argv + 1);
     while (cli_args_next(&args)) {
@@ -308,6 +312,22 @@ static int remove_entry(const char *path, const struct stat *st, int flag, struc
     return remove(path);
 }
 
+pb_result cli_bench_make_temp_dir(char *dir, size_t size, pb_error *err)
+{
+    snprintf(dir, size, "/tmp/paintbake-bench-XXXXXX");
+    if (mkdtemp(dir))
+        return PB_OK;
+    dir[0] = '\0';
+    return pb_error_set(err, PB_ERR_IO, "/tmp", 0,
+                        "cannot create a temporary directory for the bake");
+}
+
+void cli_bench_remove_temp_dir(const char *dir)
+{
+    if (dir[0] && nftw(dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS) != 0)
+        fprintf(stderr, "paintbake bench: warning: could not remove %s\n", dir);
+}
+
 /* Bakes the scene into `dir` (default options but the sample mode and the
  * threads) and prints how long it took. */
 static pb_result bake_into(const pb_scene *scene, const bench_options *o, const char *dir,
@@ -359,8 +379,7 @@ static void cleanup(bench_state *s)
     pb_sampler_close(s->sampler);
     pb_shader_destroy(s->live);
     pb_scene_destroy(s->scene);
-    if (s->temp_dir[0] && nftw(s->temp_dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS) != 0)
-        fprintf(stderr, "paintbake bench: warning: could not remove %s\n", s->temp_dir);
+    cli_bench_remove_temp_dir(s->temp_dir);
 }
 
 /* Reads the scene, bakes it (or opens the bake given) and checks that the
@@ -380,12 +399,8 @@ static pb_result open_inputs(const bench_options *o, bench_state *s, bench_job *
 
     const char *bake_dir = o->baked_dir ? o->baked_dir : o->keep_dir;
     if (!bake_dir) {
-        snprintf(s->temp_dir, sizeof s->temp_dir, "/tmp/paintbake-bench-XXXXXX");
-        if (!mkdtemp(s->temp_dir)) {
-            s->temp_dir[0] = '\0';
-            return pb_error_set(err, PB_ERR_IO, "/tmp", 0,
-                                "cannot create a temporary directory for the bake");
-        }
+        if ((r = cli_bench_make_temp_dir(s->temp_dir, sizeof s->temp_dir, err)) != PB_OK)
+            return r;
         bake_dir = s->temp_dir;
     }
     if (!o->baked_dir && (r = bake_into(s->scene, o, bake_dir, err)) != PB_OK)
@@ -601,6 +616,8 @@ static pb_result bench(const bench_options *o, bench_state *s, pb_error *err)
 
 int cmd_bench(int argc, char **argv)
 {
+    if (argc >= 2 && strcmp(argv[1], "bake") == 0)
+        return cmd_bench_bake(argc - 1, argv + 1);
     bench_options o;
     int status = parse_options(argc, argv, &o);
     if (status != CLI_EXIT_OK)
