@@ -342,6 +342,31 @@ PB_TEST(bake_floor)
     const char *tmp = strstr(out, "/tmp/paintbake-bench-");
     PB_CHECK(tmp == NULL); /* the temporary bake is not named, and removed */
     free(out);
+
+    /* --keep, then --baked on that bake: the floor alone, the same lookups
+     * (the shading is deterministic) */
+    char keep[600];
+    snprintf(keep, sizeof keep, "%s/kept", dir);
+    snprintf(args, sizeof args, "bench bake '%s' --threads 2 --no-serial --keep '%s'",
+             grid_scene(dir), keep);
+    out = run_cli(dir, args, &status, NULL);
+    PB_CHECK(status == 0);
+    unsigned long long kept_lookups = 0, kept_texels = 0;
+    f = out ? strstr(out, "# floor: ") : NULL;
+    PB_CHECK(f && sscanf(f, "# floor: %llu paint lookups for %llu texels", &kept_lookups,
+                         &kept_texels) == 2);
+    PB_CHECK(kept_lookups == lookups && kept_texels == texels);
+    free(out);
+    snprintf(args, sizeof args, "bench bake '%s' --threads 1 --baked '%s'", grid_scene(dir), keep);
+    out = run_cli(dir, args, &status, NULL);
+    PB_CHECK(status == 0);
+    double floor_only = 0;
+    unsigned long long baked_lookups = 0, baked_texels = 0;
+    PB_CHECK(out && last_line(out, line, sizeof line));
+    PB_CHECK(sscanf(line, "floor_cpu_s=%lf lookups=%llu texels=%llu", &floor_only, &baked_lookups,
+                    &baked_texels) == 3);
+    PB_CHECK(floor_only > 0 && baked_lookups == lookups && baked_texels == texels);
+    free(out);
 }
 
 int main(int argc, char **argv)

@@ -11,13 +11,16 @@
  *   2. a second live shader shades every level of every baked quad as the
  *      bake does (the quads' levels are read back from the bake's
  *      manifest), with a lookup hook (paint/live_hooks.h) that counts every
- *      lookup and keeps an evenly spaced sample of their arguments (at most
- *      RECORD_CAP per thread: when full, every other record is dropped and
- *      the spacing doubles);
+ *      lookup and keeps an evenly spaced sample of their arguments, in
+ *      blocks of RECORD_BLOCK consecutive lookups (at most RECORD_CAP per
+ *      thread: when full, every other block is dropped and the spacing
+ *      doubles);
  *   3. the sample is replayed through pb_mip_sample on one thread, in the
- *      order it was shaded (so the paint images' caches see about the
- *      locality the bake gave them), and floor = (CPU seconds per replayed
- *      lookup) x (lookups counted).
+ *      order it was shaded, and floor = (CPU seconds per replayed lookup) x
+ *      (lookups counted).  Blocks, not single lookups: consecutive lookups
+ *      are neighbours in a paint image, and a sample of lone lookups far
+ *      apart would time cache misses the bake does not have (on 2048 x 2048
+ *      paint, 800 ns a lookup instead of ~130).
  * The floor is thread CPU time; on T threads its wall time is floor / T.
  *
  * Memory: the peak RSS of the process after the bakes (getrusage), beside
@@ -47,11 +50,13 @@
 #include <time.h>
 
 #define RECORD_CAP ((size_t)1 << 19) /* lookups kept per thread (28 MiB) */
+#define RECORD_BLOCK ((size_t)4096)  /* consecutive lookups kept together */
 
 static void print_help(FILE *out)
 {
     fprintf(out,
-            "usage: paintbake bench bake SCENE.json [--threads N] [--no-serial] [--keep DIR]\n"
+            "usage: paintbake bench bake SCENE.json [--threads N] [--no-serial]\n"
+            "        [--keep DIR | --baked OUT]\n"
             "        " CLI_BAKE_ARGS_USAGE "\n"
             "\n"
             "Bakes the scene (into a temporary directory, or DIR with --keep) on N threads\n"
@@ -68,7 +73,10 @@ static void print_help(FILE *out)
             "options:\n"
             "  --threads N     threads of the bake (default: all %u cores)\n"
             "  --no-serial     skip the 1-thread bake (no parallel efficiency)\n"
-            "  --keep DIR      bake into DIR and keep it\n",
+            "  --keep DIR      bake into DIR and keep it\n"
+            "  --baked OUT     no bake: measure the floor of the bake in OUT (made from\n"
+            "                  this scene with the same options); the last line is then\n"
+            "                  floor_cpu_s=F lookups=L texels=T\n",
             cli_cpu_count());
     cli_bake_args_help(out);
     fprintf(out, "  -h, --help      print this help and exit\n"
@@ -78,7 +86,7 @@ static void print_help(FILE *out)
 }
 
 typedef struct bake_bench_options {
-    const char *scene_path, *keep_dir;
+    const char *scene_path, *keep_dir, *baked_dir;
     pb_bake_options options;
     int serial;
 } bake_bench_options;
@@ -106,6 +114,10 @@ static int parse_options(int argc, char **argv, bake_bench_options *o)
             if (value && value[0] == '\0')
                 cli_usage_error(&args, "--keep: empty directory name");
             o->keep_dir = value;
+        } else if (cli_args_value(&args, "--baked", &value)) {
+            if (value && value[0] == '\0')
+                cli_usage_error(&args, "--baked: empty directory name");
+            o->baked_dir = value;
         } else if (cli_args_positional(&args, "scene", &o->scene_path)) {
             /* taken, or a second one refused */
         } else {
@@ -116,6 +128,8 @@ static int parse_options(int argc, char **argv, bake_bench_options *o)
     }
     if (!o->scene_path)
         return cli_usage_error(&args, "no scene given (usage: paintbake bench bake SCENE.json)");
+    if (o->baked_dir && o->keep_dir)
+        return cli_usage_error(&args, "give --baked OUT or --keep DIR, not both");
     return cli_bake_args_finish(&args, &bake);
 }
 
@@ -139,7 +153,8 @@ typedef struct floor_thread {
     pb_shader_workspace *ws;
     float *out;
     lookup_record *records;
-    size_t count, stride, since;
+    size_t count;
+    uint64_t stride;
     uint64_t lookups, texels;
     pb_result result;
     pb_error err;
@@ -169,15 +184,20 @@ static void on_lookup(void *user, const pb_mip_pyramid *mip, double x, double y,
 {
     (void)user;
     floor_thread *t = current_thread;
-    t->lookups++;
-    if (++t->since < t->stride)
+    /* lookup n is kept when its block n / RECORD_BLOCK is a multiple of
+     * the spacing */
+    const uint64_t block = t->lookups++ / RECORD_BLOCK;
+    if (block % t->stride != 0)
         return;
-    t->since = 0;
-    if (t->count == RECORD_CAP) { /* keep every other record, twice as far apart */
-        for (size_t i = 0; i < RECORD_CAP / 2; i++)
-            t->records[i] = t->records[2 * i];
-        t->count = RECORD_CAP / 2;
+    if (t->count == RECORD_CAP) { /* keep every other block, twice as far apart */
+        size_t kept = 0;
+        for (size_t b = 0; b < RECORD_CAP / RECORD_BLOCK; b += 2, kept += RECORD_BLOCK)
+            memmove(&t->records[kept], &t->records[b * RECORD_BLOCK],
+                    RECORD_BLOCK * sizeof *t->records);
+        t->count = kept;
         t->stride *= 2;
+        if (block % t->stride != 0)
+            return;
     }
     lookup_record *r = &t->records[t->count++];
     r->mip = mip;
@@ -217,10 +237,12 @@ static void *floor_worker(void *arg)
 
 /* The baked quads (not holes) and their finest levels, from the manifest. */
 static pb_result list_baked_quads(const pb_scene *scene, const char *dir, floor_quad **out,
-                                  size_t *out_count, pb_error *err)
+                                  size_t *out_count, pb_sample_mode *out_mode, pb_error *err)
 {
     pb_sampler *sampler = NULL;
     pb_result r = pb_sampler_open(dir, NULL, &sampler, err);
+    if (r == PB_OK)
+        *out_mode = pb_sampler_sample_mode(sampler);
     size_t total = 0, n = 0;
     for (size_t s = 0; r == PB_OK && s < scene->subdiv_count; s++)
         total += pb_subdiv_quad_count(scene->subdivs[s].subdiv);
@@ -291,9 +313,8 @@ static pb_result measure_floor(const pb_scene *scene, const pb_bake_options *bo,
     floor_job job;
     memset(&job, 0, sizeof job);
     job.scene = scene;
-    job.mode = bo->sample;
     floor_quad *quads = NULL;
-    pb_result r = list_baked_quads(scene, dir, &quads, &job.quad_count, err);
+    pb_result r = list_baked_quads(scene, dir, &quads, &job.quad_count, &job.mode, err);
     if (r != PB_OK)
         return r;
     job.quads = quads;
@@ -432,6 +453,31 @@ static pb_result bake_once(const pb_scene *scene, const pb_bake_options *base, u
     return r;
 }
 
+static void print_floor(const floor_result *fr, unsigned threads)
+{
+    printf("# floor: %llu paint lookups for %llu texels (x variables; %.2f per texel), a sample "
+           "of %llu replayed at %.1f ns each: %.3f s CPU, %.3f s on %u %s\n",
+           (unsigned long long)fr->lookups, (unsigned long long)fr->texels,
+           fr->texels ? (double)fr->lookups / (double)fr->texels : 0.0,
+           (unsigned long long)fr->replayed, fr->ns_per_lookup, fr->cpu_seconds,
+           fr->cpu_seconds / threads, threads, cli_plural(threads, "thread", "threads"));
+}
+
+/* The floor of an existing bake (--baked), without baking. */
+static pb_result floor_only(const bake_bench_options *o, pb_scene *scene, pb_error *err)
+{
+    pb_bake_options fo = o->options;
+    fo.thread_count = fo.thread_count ? fo.thread_count : 1;
+    floor_result fr;
+    pb_result r = measure_floor(scene, &fo, o->baked_dir, &fr, err);
+    if (r != PB_OK)
+        return r;
+    print_floor(&fr, fo.thread_count);
+    printf("floor_cpu_s=%.4g lookups=%llu texels=%llu\n", fr.cpu_seconds,
+           (unsigned long long)fr.lookups, (unsigned long long)fr.texels);
+    return PB_OK;
+}
+
 static pb_result bench(const bake_bench_options *o, pb_scene *scene, const char *dir, pb_error *err)
 {
     const unsigned threads = o->options.thread_count ? o->options.thread_count : 1;
@@ -449,6 +495,8 @@ static pb_result bench(const bake_bench_options *o, pb_scene *scene, const char 
            views, cli_plural(views, "pair", "pairs"), scene->asset_view_count,
            cli_plural(scene->asset_view_count, "map", "maps"), scene->variable_count,
            cli_plural(scene->variable_count, "variable", "variables"));
+    if (o->baked_dir)
+        return floor_only(o, scene, err);
     pb_bake_stats par, ser;
     memset(&ser, 0, sizeof ser);
     pb_result r = bake_once(scene, &o->options, threads, dir, &par, err);
@@ -462,25 +510,20 @@ static pb_result bench(const bake_bench_options *o, pb_scene *scene, const char 
     const memory_sizes m = memory_of(scene, &o->options);
     const double mb = 1.0 / (1024.0 * 1024.0);
     printf("# memory: peak RSS %.1f MiB; paint images and their mips %.1f MiB, depth maps %.1f "
-           "MiB, per-thread buffers %.1f MiB (%u x %.1f), the rest %.1f MiB (library, scene, "
-           "file buffers); none of it grows with the quad count\n",
+           "MiB, per-thread buffers %.1f MiB (%u x %.1f), the rest %.1f MiB (the library, the "
+           "meshes and their "
+           "subdivisions, the plan's per-quad records, file buffers: this part grows with the "
+           "quad count)\n",
            rss_mb, m.paint * mb, m.depth * mb, threads * m.per_thread * mb, threads,
            m.per_thread * mb, rss_mb - (m.paint + m.depth + threads * m.per_thread) * mb);
 
     floor_result fr;
     pb_bake_options fo = o->options;
     fo.thread_count = threads;
-    if (fo.sample == 0)
-        fo.sample = PB_SAMPLE_CENTERS;
     if ((r = measure_floor(scene, &fo, dir, &fr, err)) != PB_OK)
         return r;
     const double floor_wall = fr.cpu_seconds / threads;
-    printf("# floor: %llu paint lookups for %llu texels (x variables; %.2f per texel), a sample "
-           "of %llu replayed at %.1f ns each: %.3f s CPU, %.3f s on %u %s\n",
-           (unsigned long long)fr.lookups, (unsigned long long)fr.texels,
-           fr.texels ? (double)fr.lookups / (double)fr.texels : 0.0,
-           (unsigned long long)fr.replayed, fr.ns_per_lookup, fr.cpu_seconds, floor_wall, threads,
-           cli_plural(threads, "thread", "threads"));
+    print_floor(&fr, threads);
     const double eff = o->serial && par.cpu_seconds > 0 ? ser.cpu_seconds / par.cpu_seconds : 0.0;
     if (o->serial)
         printf("# parallel efficiency (CPU time): cpu(1) %.3f s / cpu(%u) %.3f s = %.3f; wall: "
@@ -506,7 +549,7 @@ int cmd_bench_bake(int argc, char **argv)
     pb_error_clear(&err);
     pb_scene *scene = NULL;
     char temp_dir[64] = "";
-    const char *dir = o.keep_dir;
+    const char *dir = o.keep_dir ? o.keep_dir : o.baked_dir;
     pb_result r = cli_read_scene(o.scene_path, 0, &scene, &err);
     if (r == PB_OK && !dir) {
         r = cli_bench_make_temp_dir(temp_dir, sizeof temp_dir, &err);
