@@ -12,6 +12,7 @@
 #include <paintbake/scene.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <time.h>
 #include <string.h>
 #include <unistd.h>
 
@@ -125,6 +126,13 @@ pb_result cli_open_baked_shader(const char *path, uint32_t cache_mb, int compact
     if (r == PB_OK)
         r = pb_sampler_create_shader(*out_sampler, out_shader, err);
     return r;
+}
+
+double cli_wall_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
 unsigned cli_cpu_count(void)

@@ -8,6 +8,9 @@
 #include <paintbake/core.h>
 #include <stdint.h>
 
+/* Seconds of the monotonic wall clock, for the timings commands print. */
+double cli_wall_seconds(void);
+
 /* "paintbake: file:line: message" on stderr; returns CLI_EXIT_FAILURE. */
 int cli_report_error(const pb_error *err);
 

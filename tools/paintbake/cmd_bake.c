@@ -147,13 +147,6 @@ static void print_note(void *user, const char *file, long line, const char *mess
     fprintf(stderr, "paintbake bake: note: %s\n", message);
 }
 
-static double wall_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* The one summary line on standard output. */
 static void print_summary(const pb_bake_options *options, const pb_bake_stats *stats,
                           double startup_seconds)
@@ -190,10 +183,10 @@ int cmd_bake(int argc, char **argv)
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
-    const double t_read = wall_seconds();
+    const double t_read = cli_wall_seconds();
     if (cli_read_scene(o.scene_path, 0, &scene, &err) != PB_OK)
         return cli_report_error(&err);
-    const double startup_seconds = wall_seconds() - t_read;
+    const double startup_seconds = cli_wall_seconds() - t_read;
     if (cli_warn_blind_views(o.scene_path, scene, o.strict) && o.strict) {
         pb_scene_destroy(scene);
         return CLI_EXIT_FAILURE; /* nothing written */

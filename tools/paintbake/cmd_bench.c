@@ -169,13 +169,6 @@ static double cpu_seconds(void) /* of the whole process, all threads */
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static double now_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* ---- passes ---------------------------------------------------------------- */
 
 typedef struct bench_job {
@@ -226,10 +219,10 @@ static void *pass_worker(void *arg)
                 break;
             continue;
         }
-        const double t0 = now_seconds();
+        const double t0 = cli_wall_seconds();
         if ((t->result = shade(job, 0, ptex, t)) != PB_OK)
             break;
-        t->live_seconds += now_seconds() - t0;
+        t->live_seconds += cli_wall_seconds() - t0;
         if ((t->result = shade(job, 1, ptex, t)) != PB_OK)
             break;
         const size_t n = job->points * job->stride;
@@ -267,7 +260,7 @@ static double run_pass(bench_job *job, bench_thread *threads, unsigned thread_co
     atomic_store(&job->next, 0);
     pthread_t ids[1024];
     unsigned started = 0;
-    const double t0 = now_seconds(), c0 = cpu_seconds();
+    const double t0 = cli_wall_seconds(), c0 = cpu_seconds();
     for (unsigned i = 1; i < thread_count; i++) {
         threads[i].result = PB_OK;
         if (pthread_create(&ids[i], NULL, pass_worker, &threads[i]) != 0)
@@ -278,7 +271,7 @@ static double run_pass(bench_job *job, bench_thread *threads, unsigned thread_co
     pass_worker(&threads[0]);
     for (unsigned i = 1; i <= started; i++)
         pthread_join(ids[i], NULL);
-    const double seconds = now_seconds() - t0;
+    const double seconds = cli_wall_seconds() - t0;
     if (cpu)
         *cpu = cpu_seconds() - c0;
     for (unsigned i = 0; i <= started; i++)
@@ -468,10 +461,10 @@ static pb_result prepare_threads(const bench_options *o, bench_state *s, bench_j
     if (job->quad_count == 0)
         return pb_error_set(err, PB_ERR_INVALID_INPUT, o->scene_path, 0,
                             "subdiv '%s' has no quad to shade (all are holes)", o->subdiv_name);
-    const double live_t0 = now_seconds();
+    const double live_t0 = cli_wall_seconds();
     if ((r = cli_create_live_shader(s->scene, o->grid.threads, &s->live, err)) != PB_OK)
         return r;
-    *out_live_setup = now_seconds() - live_t0;
+    *out_live_setup = cli_wall_seconds() - live_t0;
 
     const uint32_t channels = s->scene->variables[job->live_variable].channels;
     job->quads = s->quads;

@@ -215,13 +215,6 @@ static int parse_options(int argc, char **argv, demo_options *o)
     return CLI_EXIT_OK;
 }
 
-static double now_seconds(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
 /* ---- the output directory ---------------------------------------------- */
 
 static int is_own_name(const char *name)
@@ -504,7 +497,7 @@ static void *paint_worker(void *arg)
 
 static pb_result make_paint(demo_state *s, pb_error *err)
 {
-    const double start = now_seconds();
+    const double start = cli_wall_seconds();
     for (int p = 0; p < POSE_COUNT; p++) {
         double centre[3], radius;
         bounds(s->positions[p], s->character.mesh->vertex_count, centre, &radius);
@@ -538,7 +531,7 @@ static pb_result make_paint(demo_state *s, pb_error *err)
     s->sv.max_res = s->o.max_res;
     if (r == PB_OK)
         r = write_scene(in_dir(s, "scene.json"), &s->sv, err);
-    s->paint_seconds = now_seconds() - start;
+    s->paint_seconds = cli_wall_seconds() - start;
     return r;
 }
 
@@ -576,9 +569,9 @@ static pb_result render_both(demo_state *s, pb_error *err)
     pb_live_options lo;
     memset(&lo, 0, sizeof lo);
     lo.thread_count = s->o.threads;
-    double start = now_seconds();
+    double start = cli_wall_seconds();
     pb_result r = pb_shader_create_live(s->scene, &lo, &s->live, err);
-    s->live_setup_seconds = now_seconds() - start;
+    s->live_setup_seconds = cli_wall_seconds() - start;
     if (r == PB_OK)
         r = pb_sampler_open(in_dir(s, "bake"), NULL, &s->sampler, err);
     if (r == PB_OK)
@@ -692,7 +685,7 @@ static void print_report(demo_state *s)
     printf("           heatmap.png: |baked - live|, black 0 to white %.2f; sheet.png: live | "
            "baked | heat map\n",
            HEAT_SCALE);
-    printf("  total:   %.2f s\n", now_seconds() - s->start);
+    printf("  total:   %.2f s\n", cli_wall_seconds() - s->start);
     printf("demo: live_shade_s=%.4f baked_shade_s=%.4f ratio=%.2f psnr_db=%.2f bake_files=%zu "
            "bake_bytes=%llu baked_warm_shade_s=%.4f ratio_warm=%.2f\n",
            live->shade_seconds, baked->shade_seconds, ratio, s->cmp.psnr_db, s->bake.file_count,
@@ -726,7 +719,7 @@ int cmd_demo(int argc, char **argv)
     int status = parse_options(argc, argv, &s.o);
     if (status != CLI_EXIT_OK)
         return status < 0 ? CLI_EXIT_OK : status;
-    s.start = now_seconds();
+    s.start = cli_wall_seconds();
     pb_error err;
     pb_error_clear(&err);
     pb_result r = prepare_dir(s.o.dir, &err);

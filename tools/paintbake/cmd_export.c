@@ -45,17 +45,10 @@ typedef struct export_progress {
     double start, last;
 } export_progress;
 
-static double seconds_now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
 static void report(void *user, const pb_export_progress *p)
 {
     export_progress *e = user;
-    double now = seconds_now();
+    double now = cli_wall_seconds();
     if (e->quiet || now - e->last < (e->tty ? 0.2 : 5.0))
         return;
     e->last = now;
@@ -121,7 +114,7 @@ int cmd_export(int argc, char **argv)
     if (!out)
         return cli_usage_error(&args, "missing -o DIR");
 
-    export_progress progress = {isatty(STDERR_FILENO), quiet, 0, seconds_now(), 0};
+    export_progress progress = {isatty(STDERR_FILENO), quiet, 0, cli_wall_seconds(), 0};
     progress.last = progress.tty ? -1e9 : progress.start; /* plain lines: the first after 5 s */
     o.zip_level = (int)zip;
     o.progress = report;

@@ -386,14 +386,6 @@ static pb_result make_shader(const render_cli *o, const pb_scene *scene, pb_samp
     return cli_open_baked_shader(o->baked_path, 0, 0, sampler, shader, err);
 }
 
-/* Wall-clock seconds, for the depth maps a live render builds first. */
-static double wall_seconds(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
 static void print_summary(const render_cli *o, const pb_render_stats *s, double depth_seconds)
 {
     uint64_t npot = s->quads_drawn - s->power_of_two_grids;
@@ -478,9 +470,9 @@ int cmd_render(int argc, char **argv)
         goto done;
     }
 
-    double depth_start = wall_seconds();
+    double depth_start = cli_wall_seconds();
     r = make_shader(&o, scene, &sampler, &shader, &err);
-    double depth_seconds = wall_seconds() - depth_start;
+    double depth_seconds = cli_wall_seconds() - depth_start;
     if (r == PB_OK && o.live) {
         subdiv = scene_subdiv;
         var = scene_var;

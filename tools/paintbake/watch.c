@@ -54,13 +54,6 @@ static void on_stop(int sig)
     stop_signal = sig;
 }
 
-static double now_seconds(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
 static void clear_names(watch_set *ws)
 {
     for (size_t i = 0; i < ws->count; i++)
@@ -164,7 +157,7 @@ static int wait_for_save(const watch_set *ws)
             return 0;
         int timeout_ms = 100; /* the stop flag is polled, in case no EINTR comes */
         if (last >= 0.0) {
-            double left = last + CLI_WATCH_DEBOUNCE_SECONDS - now_seconds();
+            double left = last + CLI_WATCH_DEBOUNCE_SECONDS - cli_wall_seconds();
             if (left <= 0.0)
                 return 1;
             timeout_ms = (int)(left * 1000.0) + 1;
@@ -188,7 +181,7 @@ static int wait_for_save(const watch_set *ws)
             return -1;
         }
         if (events_name_watched(ws, buf, (size_t)len))
-            last = now_seconds();
+            last = cli_wall_seconds();
     }
 }
 
@@ -217,9 +210,9 @@ static int bake_once(watch_run *w, int *stop)
     pb_error err;
     pb_error_clear(&err);
     pb_scene *scene = NULL;
-    const double t_read = now_seconds();
+    const double t_read = cli_wall_seconds();
     pb_result r = cli_read_scene(w->scene_path, 0, &scene, &err);
-    const double startup_seconds = now_seconds() - t_read;
+    const double startup_seconds = cli_wall_seconds() - t_read;
     /* a scene that cannot be read keeps the names watched before (the
      * painter's next save may mend it), or the scene file alone at first */
     if ((r == PB_OK || w->ws.count == 0) && watch_scene(&w->ws, w->scene_path, scene) != 0) {
