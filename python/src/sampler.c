@@ -506,7 +506,9 @@ PyTypeObject pbpy_sampler_type = {
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_doc = "Sampler(path, *, cache_bytes=0, max_open_files=0, compact_tiles=False)\n\n"
               "Opens a bake (its directory or manifest.json) for lookups.  cache_bytes\n"
-              "caps the tile cache (0 = 256 MiB).  Thread-safe: threads may share one.\n"
+              "caps the tile cache (0 = 256 MiB).  compact_tiles=True holds tiles in the\n"
+              "files' type always; by default they are floats while they fit the cap.\n"
+              "Thread-safe: threads may share one.\n"
               "A context manager: `with Sampler(path) as s:` closes it at the end.",
     .tp_methods = sampler_methods,
     .tp_getset = sampler_getset,
