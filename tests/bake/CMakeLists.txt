@@ -67,7 +67,8 @@ pb_add_cases(bake_occluder ${CMAKE_CURRENT_SOURCE_DIR}/test_occluder.c)
 # the lines `paintbake bake` prints (its bake_progress.c, compiled in).
 set(PB_CLI_DIR ${PROJECT_SOURCE_DIR}/tools/paintbake)
 pb_add_test_program(bake_progress test_progress.c ${PB_CLI_DIR}/bake_progress.c
-                    ${PB_CLI_DIR}/cli_library.c ${PB_CLI_DIR}/cli_text.c)
+                    ${PB_CLI_DIR}/cli_args.c ${PB_CLI_DIR}/cli_library.c
+                    ${PB_CLI_DIR}/cli_text.c)
 target_include_directories(bake_progress PRIVATE ${CJSON_INCLUDE_DIRS} ${PB_CLI_DIR})
 target_link_libraries(bake_progress PRIVATE ${CJSON_LIBRARIES})
 pb_add_cases(bake_progress ${CMAKE_CURRENT_SOURCE_DIR}/test_progress.c)
