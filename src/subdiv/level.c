@@ -239,33 +239,36 @@ static void add_vertex_faces(const pb_level *src, uint32_t v, uint32_t *face_map
     }
 }
 
-bool pb_level_extract_ring(const pb_level *src, uint32_t face, int rings, pb_arena *arena,
-                           uint32_t *vert_map, uint32_t *face_map, pb_level *out,
+/* The faces around `seeds` and `layers - 1` further layers of faces around
+ * their vertices, copied into `out`; *out_face is the index in `out` of src
+ * face `face`.  Both maps are restored; *src_faces (if asked for) is the
+ * source face of each face of `out`, in the arena. */
+static bool extract_layers(const pb_level *src, const uint32_t *seeds, uint32_t seed_count,
+                           int layers, pb_arena *arena, uint32_t *vert_map, uint32_t *face_map,
+                           const uint32_t **src_faces, pb_level *out, uint32_t face,
                            uint32_t *out_face)
 {
-    /* Gather the ring's faces in a deterministic order. */
-    uint32_t n = pb_level_face_size(src, face);
+    /* Gather the faces in a deterministic order. */
     uint32_t face_cap = 0;
-    if (rings > 1) {
+    if (layers > 1) {
         face_cap = src->face_count;
     } else {
-        for (uint32_t k = 0; k < n; k++) {
-            uint32_t v = src->face_verts[src->face_offsets[face] + k];
-            face_cap += src->vert_face_offsets[v + 1] - src->vert_face_offsets[v];
-        }
+        for (uint32_t k = 0; k < seed_count; k++)
+            face_cap += src->vert_face_offsets[seeds[k] + 1] - src->vert_face_offsets[seeds[k]];
     }
     uint32_t *faces = ALLOC(arena, uint32_t, face_cap);
     if (!faces)
         return false;
     uint32_t ring_faces = 0, fv_total = 0;
-    for (uint32_t k = 0; k < n; k++)
-        add_vertex_faces(src, src->face_verts[src->face_offsets[face] + k], face_map, faces,
-                         &ring_faces, &fv_total);
-    if (rings > 1) {
-        uint32_t inner = ring_faces;
-        for (uint32_t i = 0; i < inner; i++)
+    for (uint32_t k = 0; k < seed_count; k++)
+        add_vertex_faces(src, seeds[k], face_map, faces, &ring_faces, &fv_total);
+    uint32_t from = 0;
+    for (int layer = 1; layer < layers; layer++) {
+        uint32_t to = ring_faces;
+        for (uint32_t i = from; i < to; i++)
             for (uint32_t j = src->face_offsets[faces[i]]; j < src->face_offsets[faces[i] + 1]; j++)
                 add_vertex_faces(src, src->face_verts[j], face_map, faces, &ring_faces, &fv_total);
+        from = to;
     }
     uint32_t *offsets = ALLOC(arena, uint32_t, ring_faces + 1);
     uint32_t *verts = ALLOC(arena, uint32_t, fv_total);
@@ -301,11 +304,38 @@ bool pb_level_extract_ring(const pb_level *src, uint32_t face, int rings, pb_are
                 out->edge_sharpness[out->face_edges[oo + k]] =
                     src->edge_sharpness[src->face_edges[so + k]];
         }
-        *out_face = face_map[face];
+        if (out_face)
+            *out_face = face_map[face];
     }
     for (uint32_t v = 0; v < vcount; v++)
         vert_map[old_verts[v]] = PB_INVALID_INDEX;
     for (uint32_t i = 0; i < ring_faces; i++)
         face_map[faces[i]] = PB_INVALID_INDEX;
+    if (src_faces)
+        *src_faces = faces;
     return ok;
+}
+
+bool pb_level_extract_ring(const pb_level *src, uint32_t face, int rings, pb_arena *arena,
+                           uint32_t *vert_map, uint32_t *face_map, pb_level *out,
+                           uint32_t *out_face)
+{
+    return extract_layers(src, src->face_verts + src->face_offsets[face],
+                          pb_level_face_size(src, face), rings, arena, vert_map, face_map, NULL,
+                          out, face, out_face);
+}
+
+bool pb_level_extract_hub(const pb_level *src, uint32_t hub, int rings, pb_arena *arena,
+                          uint32_t *vert_map, uint32_t *face_map, pb_level *out, uint32_t *out_hub,
+                          const uint32_t **src_faces)
+{
+    uint32_t hub_face = src->vert_faces[src->vert_face_offsets[hub]];
+    uint32_t local_face = PB_INVALID_INDEX;
+    if (!extract_layers(src, &hub, 1, rings + 1, arena, vert_map, face_map, src_faces, out,
+                        hub_face, &local_face))
+        return false;
+    /* The hub is a corner of the first face taken, at the same corner. */
+    uint32_t corner = pb_level_face_corner(src, hub_face, hub);
+    *out_hub = out->face_verts[out->face_offsets[local_face] + corner];
+    return true;
 }

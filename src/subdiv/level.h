@@ -98,4 +98,12 @@ bool pb_level_extract_ring(const pb_level *src, uint32_t face, int rings, pb_are
                            uint32_t *vert_map, uint32_t *face_map, pb_level *out,
                            uint32_t *out_face);
 
+/* The same for all the faces around vertex `hub` at once: the union of their
+ * rings, which holds the ring of every face around the hub.  `out_hub` is the
+ * hub's index in `out`, and (*src_faces)[i], in the arena, the source face of
+ * face i of `out`.  The hub must have a face. */
+bool pb_level_extract_hub(const pb_level *src, uint32_t hub, int rings, pb_arena *arena,
+                          uint32_t *vert_map, uint32_t *face_map, pb_level *out, uint32_t *out_hub,
+                          const uint32_t **src_faces);
+
 #endif

@@ -84,6 +84,17 @@ static bool walk(const pb_level *l, uint32_t v, uint32_t f, uint32_t e, uint32_t
     return walk_any(l, v, f, e, false, out_f, out_k, out_far_edge);
 }
 
+/* The Sdc rule at v, or 0 when a feature at v is semi-sharp.  It reads every
+ * edge at v, so pb_patch_gather asks it only once the walk around v has
+ * found the quads a regular corner needs: at a vertex of high valence the
+ * walk fails after a few steps. */
+static int corner_rule(const pb_level *l, uint32_t v)
+{
+    bool semi;
+    int sharp = vertex_sharp_edges(l, v, &semi);
+    return semi ? 0 : pb_vertex_rule(l->vert_sharpness[v], sharp);
+}
+
 /* Grid cell of each local corner and its lead/trail directions (row, col). */
 static const int corner_cell[4][2] = {{1, 1}, {1, 2}, {2, 2}, {2, 1}};
 static const int lead_dir[4][2] = {{0, 1}, {1, 0}, {0, -1}, {-1, 0}};
@@ -104,12 +115,7 @@ bool pb_patch_gather(const pb_level *l, uint32_t face, int rotation, double out[
         boundary[k] = edge_is_sharp(l, lead_edge(l, face, k));
     for (uint32_t k = 0; k < 4; k++) {
         uint32_t v = face_vert(l, face, k);
-        bool semi;
-        int sharp = vertex_sharp_edges(l, v, &semi);
-        if (semi)
-            return false;
         float vs = l->vert_sharpness[v];
-        int rule = pb_vertex_rule(vs, sharp);
         bool lead_sharp = boundary[k], trail_sharp = boundary[(k + 3) % 4];
         int r = corner_cell[k][0], c = corner_cell[k][1];
         set_point(g, r, c, pos(l, v));
@@ -117,33 +123,31 @@ bool pb_patch_gather(const pb_level *l, uint32_t face, int rotation, double out[
         int tr = r - trail_dir[k][0], tc = c - trail_dir[k][1];
         uint32_t f1, k1, e1, f2, k2, e2, f3, k3, e3;
         if (!lead_sharp && !trail_sharp) {
-            if (rule != PB_RULE_SMOOTH)
-                return false;
             /* Around v: across the trailing edge, then on, four quads in all. */
             if (!walk(l, v, face, trail_edge(l, face, k), &f1, &k1, &e1) ||
                 !walk(l, v, f1, e1, &f2, &k2, &e2) || !walk(l, v, f2, e2, &f3, &k3, &e3) ||
                 e3 != lead_edge(l, face, k) || f1 == face || f2 == face || f2 == f1 || f3 == face ||
                 f3 == f1 || f3 == f2 || pb_level_face_size(l, f1) != 4 ||
-                pb_level_face_size(l, f2) != 4 || pb_level_face_size(l, f3) != 4)
+                pb_level_face_size(l, f2) != 4 || pb_level_face_size(l, f3) != 4 ||
+                corner_rule(l, v) != PB_RULE_SMOOTH)
                 return false;
             set_point(g, lr, lc, pos(l, pb_level_edge_other(l, e1, v)));
             set_point(g, tr, tc, pos(l, pb_level_edge_other(l, e2, v)));
             set_point(g, lr - trail_dir[k][0], lc - trail_dir[k][1],
                       pos(l, face_vert(l, f2, k2 + 2)));
         } else if (lead_sharp != trail_sharp) {
-            if (rule != PB_RULE_CREASE || vs != 0.0f)
-                return false;
             /* Two quads on this side of the crease. */
             uint32_t start = lead_sharp ? trail_edge(l, face, k) : lead_edge(l, face, k);
-            if (!walk(l, v, face, start, &f1, &k1, &e1) || f1 == face ||
-                pb_level_face_size(l, f1) != 4 || !edge_is_sharp(l, e1))
+            if (vs != 0.0f || !walk(l, v, face, start, &f1, &k1, &e1) || f1 == face ||
+                pb_level_face_size(l, f1) != 4 || !edge_is_sharp(l, e1) ||
+                corner_rule(l, v) != PB_RULE_CREASE)
                 return false;
             if (lead_sharp)
                 set_point(g, lr, lc, pos(l, pb_level_edge_other(l, e1, v)));
             else
                 set_point(g, tr, tc, pos(l, pb_level_edge_other(l, e1, v)));
         } else {
-            if (rule != PB_RULE_CORNER || (vs != 0.0f && !pb_sharp_is_infinite(vs)))
+            if ((vs != 0.0f && !pb_sharp_is_infinite(vs)) || corner_rule(l, v) != PB_RULE_CORNER)
                 return false;
         }
     }
@@ -234,7 +238,6 @@ void pb_patch_eval(double g[4][4][3], double u, double v, double P[3], double dP
  * closed: edges[0..edge_count) and faces[0..face_count), counter-clockwise,
  * face i between edges i and i+1 (edges[face_count] == edges[0] when closed).
  * `face` is at index *face_index.  Returns false if the fan is too large. */
-enum { PB_MAX_FAN = 256 };
 _Static_assert((int)PB_MAX_FAN <= (int)PB_DART_MAX_VALENCE, "dart rings fit fans");
 typedef struct fan {
     uint32_t faces[PB_MAX_FAN], corners[PB_MAX_FAN], edges[PB_MAX_FAN + 1];

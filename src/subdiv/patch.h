@@ -15,6 +15,11 @@
 
 #include "subdiv/level.h"
 
+/* The largest fan of faces around a vertex that the limit masks take (a
+ * bound for their stack arrays); evaluation shares its work between the
+ * faces around a larger vertex or n-gon (subdiv/hub.h). */
+enum { PB_MAX_FAN = 256 };
+
 /* Gathers the 16 control points of face `face` of `level`, if it is a regular
  * patch, into grid[j][i] (j along v, i along u) in the orientation where local
  * corner `rotation` of the face is (0,0) and u runs toward corner rotation+1. */

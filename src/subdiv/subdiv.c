@@ -8,13 +8,18 @@
  * extracted, refined, and each quarter that holds sample points is either a
  * regular patch (evaluated exactly), or recursed into; samples that sit
  * exactly on an irregular vertex get the limit masks.  Every sample thus
- * lands on an exact limit patch, at any rate, with no fixed depth.  The
- * topology is shared between a surface and its poses, which differ only in
- * positions. */
+ * lands on an exact limit patch, at any rate, with no fixed depth.  Around a
+ * hub (a vertex of more than PB_MAX_FAN faces, or the face point of an n-gon
+ * of more sides) every such ring holds the hub's whole fan, so the faces
+ * there share one refined neighbourhood per level instead (subdiv/hub.h):
+ * dicing stays linear in the fan's size, and below that size the per-face
+ * path, and so every value, is unchanged.  The topology is shared between a
+ * surface and its poses, which differ only in positions. */
 #include "paintbake/subdiv.h"
 
 #include "core/checked.h"
 #include "core/names.h"
+#include "subdiv/hub.h"
 #include "subdiv/level.h"
 #include "subdiv/patch.h"
 #include "subdiv/refine.h"
@@ -37,6 +42,7 @@ typedef struct pb_topology {
 
 struct pb_subdiv {
     pb_topology *topo;
+    uint64_t id;       /* unique for the process's lifetime: keys the hub caches */
     double *positions; /* owned */
     pb_level level;    /* topo->level with these positions */
 };
@@ -50,7 +56,10 @@ struct pb_dice_workspace {
     size_t point_cap;
     double *basis; /* per grid column/row: 4 values + 4 derivatives */
     size_t basis_cap;
+    pb_hub_cache *hub; /* created at the first hub */
 };
+
+static atomic_uint_fast64_t next_surface_id = 1;
 
 static void topology_release(pb_topology *t)
 {
@@ -134,6 +143,7 @@ pb_result pb_subdiv_create(const pb_mesh *mesh, pb_subdiv **out_subdiv, pb_error
     }
     atomic_init(&t->refs, 1);
     s->topo = t;
+    s->id = atomic_fetch_add(&next_surface_id, 1);
     pb_result r = copy_mesh(mesh, &t->mesh, err);
     if (r != PB_OK) {
         pb_subdiv_destroy(s);
@@ -217,6 +227,7 @@ pb_result pb_subdiv_create_posed(const pb_subdiv *base, const double *positions,
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     }
     memcpy(s->positions, positions, sizeof(double) * 3 * vertex_count);
+    s->id = atomic_fetch_add(&next_surface_id, 1);
     s->topo = base->topo;
     atomic_fetch_add(&s->topo->refs, 1);
     s->level = s->topo->level;
@@ -312,6 +323,7 @@ void pb_dice_workspace_destroy(pb_dice_workspace *w)
     free(w->indices);
     free(w->uv);
     free(w->basis);
+    pb_hub_cache_free(w->hub);
     free(w);
 }
 
@@ -395,6 +407,7 @@ static void store(const pb_grid *out, size_t i, const double P[3], const double 
 typedef struct eval_context {
     const pb_refine_options *refine;
     pb_dice_workspace *ws;
+    pb_hub_cache *hub;
     int rings;      /* neighbourhood depth kept around each local face */
     int base_level; /* subdivision level of depth 0: 1 under an n-gon, else 0 */
     const double *uv;
@@ -423,9 +436,10 @@ enum { PB_MAX_DEPTH = 48 };
 
 /* Evaluates the points idx[0..count) that lie in the square [u0,u0+h]x[v0,v0+h]
  * of the ptex face, which is face `face` of local mesh `l`, its local corner
- * `rot` being the square's (0,0) corner. */
+ * `rot` being the square's (0,0) corner.  `l` is level `hub` of cx->hub when
+ * hub >= 0 (the face is on the hub), else the face's own ring. */
 static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int rot, double u0,
-                      double v0, double h, uint32_t *idx, size_t count, int depth)
+                      double v0, double h, uint32_t *idx, size_t count, int depth, int hub)
 {
     if (count == 0 || cx->result != PB_OK)
         return;
@@ -498,18 +512,25 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
     pb_arena *arena = &cx->ws->arena;
     pb_arena_mark mark = pb_arena_get_mark(arena);
     pb_level child;
-    if (!pb_level_refine(l, cx->refine, arena, &child)) {
+    uint32_t *vmap, *fmap;
+    const pb_hub_level *shared = hub >= 0 ? pb_hub_refined(cx->hub, hub, cx->refine) : NULL;
+    if (shared) {
+        child = shared->child;
+        vmap = shared->vmap;
+        fmap = shared->fmap;
+    } else if (hub >= 0 || !pb_level_refine(l, cx->refine, arena, &child)) {
         cx->result = PB_ERR_NO_MEMORY;
         return;
+    } else {
+        vmap = pb_arena_alloc(arena, sizeof(uint32_t) * child.vert_count);
+        fmap = pb_arena_alloc(arena, sizeof(uint32_t) * child.face_count);
+        if (!vmap || !fmap) {
+            cx->result = PB_ERR_NO_MEMORY;
+            return;
+        }
+        memset(vmap, 0xff, sizeof(uint32_t) * child.vert_count);
+        memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
     }
-    uint32_t *vmap = pb_arena_alloc(arena, sizeof(uint32_t) * child.vert_count);
-    uint32_t *fmap = pb_arena_alloc(arena, sizeof(uint32_t) * child.face_count);
-    if (!vmap || !fmap) {
-        cx->result = PB_ERR_NO_MEMORY;
-        return;
-    }
-    memset(vmap, 0xff, sizeof(uint32_t) * child.vert_count);
-    memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
     double half = 0.5 * h;
     /* Quadrants in domain order 00, 10, 11, 01. */
     size_t bottom = partition(idx, rest, cx->uv, 1, v0 + half);
@@ -530,6 +551,17 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
             continue;
         uint32_t corner = (uint32_t)((q + rot) & 3);
         uint32_t child_face = l->face_offsets[face] + corner;
+        if (shared && l->face_verts[child_face] == shared->hub) {
+            /* The quadrant at the hub goes on in the hub's next level. */
+            const pb_hub_level *next = pb_hub_next(cx->hub, hub, cx->rings, cx->refine);
+            if (!next) {
+                cx->result = PB_ERR_NO_MEMORY;
+                break;
+            }
+            eval_node(cx, &next->mesh, shared->next_face[child_face], (4 - q) & 3, quads[q].u,
+                      quads[q].v, half, quads[q].idx, quads[q].count, depth + 1, hub + 1);
+            continue;
+        }
         pb_arena_mark inner = pb_arena_get_mark(arena);
         pb_level ring;
         uint32_t ring_face;
@@ -539,10 +571,45 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
             break;
         }
         eval_node(cx, &ring, ring_face, (4 - q) & 3, quads[q].u, quads[q].v, half, quads[q].idx,
-                  quads[q].count, depth + 1);
+                  quads[q].count, depth + 1, -1);
         pb_arena_release(arena, inner);
     }
     pb_arena_release(arena, mark);
+}
+
+/* The hub a face is on (hub.h), as a pb_hub_cache key, or PB_INVALID_INDEX. */
+static uint32_t find_hub(const pb_level *l, uint32_t face)
+{
+    if (pb_level_face_size(l, face) > PB_MAX_FAN)
+        return face | PB_HUB_FACE;
+    for (uint32_t i = l->face_offsets[face]; i < l->face_offsets[face + 1]; i++) {
+        uint32_t v = l->face_verts[i];
+        if (l->vert_face_offsets[v + 1] - l->vert_face_offsets[v] > PB_MAX_FAN)
+            return v;
+    }
+    return PB_INVALID_INDEX;
+}
+
+/* Points idx[0..count) of sub-quad `quad` of face `face` of the hub's level
+ * 0, a face with a hub corner that is not a quad. */
+static void eval_hub_subquad(eval_context *cx, uint32_t face, uint32_t quad, uint32_t *idx,
+                             size_t count)
+{
+    const pb_hub_level *h = pb_hub_refined(cx->hub, 0, cx->refine);
+    const pb_hub_level *next = NULL;
+    pb_level sub;
+    uint32_t sub_face = 0, child_face = h ? h->mesh.face_offsets[face] + quad : 0;
+    if (h && h->mesh.face_verts[child_face] == h->hub) {
+        if ((next = pb_hub_next(cx->hub, 0, cx->rings, cx->refine)) != NULL)
+            eval_node(cx, &next->mesh, h->next_face[child_face], 0, 0.0, 0.0, 1.0, idx, count, 0,
+                      1);
+    } else if (h && pb_level_extract_ring(&h->child, child_face, cx->rings, &cx->ws->arena, h->vmap,
+                                          h->fmap, &sub, &sub_face)) {
+        eval_node(cx, &sub, sub_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
+        return;
+    }
+    if (!next)
+        cx->result = PB_ERR_NO_MEMORY;
 }
 
 /* Adaptive evaluation of points idx[0..count) of one ptex face. */
@@ -562,13 +629,25 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
                        .uv = uv,
                        .out = out,
                        .result = PB_OK};
+    uint32_t hub = find_hub(l, face);
     pb_level ring;
     uint32_t ring_face;
-    if (!pb_level_extract_ring(l, face, cx.rings, &w->arena, w->vert_map, w->face_map, &ring,
-                               &ring_face))
+    if (hub != PB_INVALID_INDEX) {
+        if (!w->hub && !(w->hub = calloc(1, sizeof *w->hub)))
+            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
+        cx.hub = w->hub;
+        if (!pb_hub_begin(w->hub, s->id, l, hub, cx.rings, cx.refine, w->vert_map, w->face_map))
+            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
+        uint32_t first = pb_hub_level0_face(w->hub, face, quad);
+        if ((hub & PB_HUB_FACE) || pb_level_face_size(l, face) == 4)
+            eval_node(&cx, &w->hub->levels[0].mesh, first, 0, 0.0, 0.0, 1.0, idx, count, 0, 0);
+        else
+            eval_hub_subquad(&cx, first, quad, idx, count);
+    } else if (!pb_level_extract_ring(l, face, cx.rings, &w->arena, w->vert_map, w->face_map, &ring,
+                                      &ring_face)) {
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-    if (pb_level_face_size(l, face) == 4) {
-        eval_node(&cx, &ring, ring_face, 0, 0.0, 0.0, 1.0, idx, count, 0);
+    } else if (pb_level_face_size(l, face) == 4) {
+        eval_node(&cx, &ring, ring_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
     } else {
         /* An n-gon: one step first; sub-quad `quad` is child `quad` of the face. */
         pb_level child, sub;
@@ -583,7 +662,7 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
         if (!pb_level_extract_ring(&child, ring.face_offsets[ring_face] + quad, cx.rings, &w->arena,
                                    vmap, fmap, &sub, &sub_face))
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-        eval_node(&cx, &sub, sub_face, 0, 0.0, 0.0, 1.0, idx, count, 0);
+        eval_node(&cx, &sub, sub_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
     }
     if (cx.result != PB_OK)
         return pb_error_set(err, cx.result, NULL, 0, "evaluation of face %u failed (%s)", face,

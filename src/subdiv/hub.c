@@ -1,0 +1,160 @@
+/* Shared neighbourhoods of hubs; see hub.h.
+ *
+ * Design: one cache per dice workspace, so threads share nothing, holding
+ * the last hub met (ptex faces around one hub come one after another in a
+ * dice loop).  It lives in its own arena, apart from the workspace's
+ * per-evaluation arena, and a level is built the first time a face needs it,
+ * so the cache costs what the deepest face needs: each level's mesh is a
+ * constant times the hub's fan. */
+#include "subdiv/hub.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+static uint32_t *alloc_invalid(pb_arena *arena, uint32_t count)
+{
+    uint32_t *m = pb_arena_alloc(arena, sizeof(uint32_t) * (count ? count : 1));
+    if (m)
+        memset(m, 0xff, sizeof(uint32_t) * count);
+    return m;
+}
+
+static int compare_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* Level 0 of an n-gon hub: the face's ring refined once, the face point's
+ * neighbourhood taken from it. */
+static bool begin_ngon(pb_hub_cache *c, const pb_level *control, uint32_t face, int rings,
+                       const pb_refine_options *refine, uint32_t *vert_map, uint32_t *face_map)
+{
+    pb_level ring, child;
+    uint32_t ring_face;
+    const uint32_t *src_faces;
+    pb_hub_level *h = &c->levels[0];
+    if (!pb_level_extract_ring(control, face, rings, &c->arena, vert_map, face_map, &ring,
+                               &ring_face) ||
+        !pb_level_refine(&ring, refine, &c->arena, &child))
+        return false;
+    uint32_t *vm = alloc_invalid(&c->arena, child.vert_count);
+    uint32_t *fm = alloc_invalid(&c->arena, child.face_count);
+    /* Child vertex ring_face is the face point (refine.h's numbering). */
+    if (!vm || !fm ||
+        !pb_level_extract_hub(&child, ring_face, rings, &c->arena, vm, fm, &h->mesh, &h->hub,
+                              &src_faces))
+        return false;
+    for (uint32_t i = 0; i < h->mesh.face_count; i++)
+        fm[src_faces[i]] = i;
+    uint32_t n = pb_level_face_size(&ring, ring_face);
+    c->quad_faces = pb_arena_alloc(&c->arena, sizeof(uint32_t) * n);
+    if (!c->quad_faces)
+        return false;
+    for (uint32_t q = 0; q < n; q++)
+        c->quad_faces[q] = fm[ring.face_offsets[ring_face] + q];
+    return true;
+}
+
+/* Level 0 of a vertex hub, from the control mesh. */
+static bool begin_vertex(pb_hub_cache *c, const pb_level *control, uint32_t vertex, int rings,
+                         uint32_t *vert_map, uint32_t *face_map)
+{
+    const uint32_t *src_faces;
+    pb_hub_level *h = &c->levels[0];
+    if (!pb_level_extract_hub(control, vertex, rings, &c->arena, vert_map, face_map, &h->mesh,
+                              &h->hub, &src_faces))
+        return false;
+    uint32_t m = h->mesh.face_count;
+    uint64_t *sorted = pb_arena_alloc(&c->arena, sizeof(uint64_t) * (m ? m : 1));
+    if (!sorted)
+        return false;
+    for (uint32_t i = 0; i < m; i++)
+        sorted[i] = ((uint64_t)src_faces[i] << 32) | i;
+    qsort(sorted, m, sizeof *sorted, compare_u64);
+    c->sorted_faces = sorted;
+    c->sorted_count = m;
+    return true;
+}
+
+bool pb_hub_begin(pb_hub_cache *c, uint64_t surface, const pb_level *control, uint32_t key,
+                  int rings, const pb_refine_options *refine, uint32_t *vert_map,
+                  uint32_t *face_map)
+{
+    if (c->surface == surface && c->key == key)
+        return true;
+    pb_arena_release(&c->arena, (pb_arena_mark){NULL, 0});
+    memset(&c->levels[0], 0, sizeof c->levels[0]);
+    c->surface = 0;
+    bool ok = key & PB_HUB_FACE
+                  ? begin_ngon(c, control, key & ~PB_HUB_FACE, rings, refine, vert_map, face_map)
+                  : begin_vertex(c, control, key, rings, vert_map, face_map);
+    if (ok) {
+        c->surface = surface;
+        c->key = key;
+    }
+    return ok;
+}
+
+uint32_t pb_hub_level0_face(const pb_hub_cache *c, uint32_t face, uint32_t quad)
+{
+    if (c->key & PB_HUB_FACE)
+        return c->quad_faces[quad];
+    const uint64_t *sorted = c->sorted_faces;
+    size_t lo = 0, hi = c->sorted_count;
+    while (hi - lo > 1) {
+        size_t mid = lo + (hi - lo) / 2;
+        if ((uint32_t)(sorted[mid] >> 32) <= face)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return (uint32_t)sorted[lo];
+}
+
+const pb_hub_level *pb_hub_refined(pb_hub_cache *c, int index, const pb_refine_options *refine)
+{
+    pb_hub_level *h = &c->levels[index];
+    if (h->refined)
+        return h;
+    if (pb_level_refine(&h->mesh, refine, &c->arena, &h->child)) {
+        h->vmap = alloc_invalid(&c->arena, h->child.vert_count);
+        h->fmap = alloc_invalid(&c->arena, h->child.face_count);
+        h->next_face = alloc_invalid(&c->arena, h->child.face_count);
+        h->refined = h->vmap && h->fmap && h->next_face;
+    }
+    if (!h->refined)
+        c->surface = 0; /* start afresh next time */
+    return h->refined ? h : NULL;
+}
+
+const pb_hub_level *pb_hub_next(pb_hub_cache *c, int index, int rings,
+                                const pb_refine_options *refine)
+{
+    if (index + 1 >= PB_HUB_MAX_LEVELS || !pb_hub_refined(c, index, refine))
+        return NULL;
+    pb_hub_level *h = &c->levels[index], *next = &c->levels[index + 1];
+    if (h->have_next)
+        return next;
+    memset(next, 0, sizeof *next);
+    /* The hub's vertex point (refine.h's numbering). */
+    uint32_t child_hub = h->mesh.face_count + h->mesh.edge_count + h->hub;
+    const uint32_t *src_faces;
+    if (!pb_level_extract_hub(&h->child, child_hub, rings, &c->arena, h->vmap, h->fmap, &next->mesh,
+                              &next->hub, &src_faces)) {
+        c->surface = 0;
+        return NULL;
+    }
+    for (uint32_t i = 0; i < next->mesh.face_count; i++)
+        h->next_face[src_faces[i]] = i;
+    h->have_next = true;
+    return next;
+}
+
+void pb_hub_cache_free(pb_hub_cache *c)
+{
+    if (!c)
+        return;
+    pb_arena_free(&c->arena);
+    free(c);
+}

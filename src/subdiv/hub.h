@@ -1,0 +1,69 @@
+/* The refined neighbourhood of a hub, shared by all the ptex faces around it.
+ *
+ * A hub is a vertex of more than PB_MAX_FAN faces, or the face point of an
+ * n-gon of more than PB_MAX_FAN sides.  Every local mesh that holds the hub
+ * holds its whole fan, so evaluating each face around it with its own local
+ * meshes (as subdiv.c does elsewhere) costs the fan's size per face, the
+ * square of it in all.  Instead a dice workspace keeps, for the last hub it
+ * met, one local mesh per subdivision level: the hub's faces and their rings
+ * (pb_level_extract_hub), refined once; the next level's mesh is taken from
+ * that refinement around the hub's vertex point.  A face near the hub then
+ * costs only its own small quadrants.  The sums at the hub run in the shared
+ * mesh's order, not in each face's, so values there may differ from the
+ * per-face path in the last bits; below the limit that path stays in use. */
+#ifndef PB_SUBDIV_HUB_H
+#define PB_SUBDIV_HUB_H
+
+#include "subdiv/level.h"
+#include "subdiv/refine.h"
+
+#include <stdbool.h>
+#include <stdint.h>
+
+enum { PB_HUB_MAX_LEVELS = 52 };
+
+typedef struct pb_hub_level {
+    pb_level mesh; /* the hub's faces and their rings */
+    uint32_t hub;  /* the hub's vertex in mesh */
+    bool refined, have_next;
+    pb_level child;        /* mesh refined, once asked for */
+    uint32_t *vmap, *fmap; /* scratch of child's size, all PB_INVALID_INDEX */
+    uint32_t *next_face;   /* child face -> face of the next level's mesh */
+} pb_hub_level;
+
+typedef struct pb_hub_cache {
+    uint64_t surface; /* pb_subdiv_id of the surface, 0 when empty */
+    uint32_t key;     /* control vertex, or n-gon face | PB_HUB_FACE */
+    pb_arena arena;
+    int level_count;
+    pb_hub_level levels[PB_HUB_MAX_LEVELS];
+    /* Level 0's faces: for a vertex hub (control face << 32 | face), sorted;
+     * for an n-gon, the face of each sub-quad. */
+    uint64_t *sorted_faces;
+    uint32_t *quad_faces, sorted_count;
+} pb_hub_cache;
+
+#define PB_HUB_FACE 0x80000000u
+
+/* Makes level 0 the hub `key` of `control` (a surface identified by
+ * `surface`), unless it is already; `vert_map`/`face_map` are the control
+ * mesh's scratch maps. */
+bool pb_hub_begin(pb_hub_cache *cache, uint64_t surface, const pb_level *control, uint32_t key,
+                  int rings, const pb_refine_options *refine, uint32_t *vert_map,
+                  uint32_t *face_map);
+
+/* The face of level 0 that is control face `face`, for a vertex hub, or that
+ * is sub-quad `quad` of the n-gon, for a face hub. */
+uint32_t pb_hub_level0_face(const pb_hub_cache *cache, uint32_t face, uint32_t quad);
+
+/* Level `index` with its refinement, or NULL when out of memory. */
+const pb_hub_level *pb_hub_refined(pb_hub_cache *cache, int index, const pb_refine_options *refine);
+
+/* Level `index + 1` (level `index` refined first), or NULL when out of memory
+ * or too deep. */
+const pb_hub_level *pb_hub_next(pb_hub_cache *cache, int index, int rings,
+                                const pb_refine_options *refine);
+
+void pb_hub_cache_free(pb_hub_cache *cache);
+
+#endif

@@ -1,0 +1,171 @@
+/* Dicing cost at hubs: one n-gon of many sides, a vertex of many faces.
+ *
+ * Every ptex face around such a hub used to rebuild and refine the hub's
+ * whole neighbourhood, so dicing took the square of its size: a face of
+ * 10,000 vertices 74 s at rate 1, a vertex of valence 3,000 13 s
+ * (RelWithDebInfo).  The hub's refined neighbourhood is now built once per
+ * level and shared (src/subdiv/hub.h): about 0.7 s and 0.2 s.  The ctest
+ * TIMEOUTs (30 s and 6 s, tests/subdiv/CMakeLists.txt) sit far below the old
+ * times and far above the new ones, so a return of the quadratic cost fails.
+ * The values are checked against the meshes' symmetry: each mesh is invariant
+ * under the rotation by one face about the z axis, so ptex face k's sample is
+ * that of face 0 rotated k times, and the planar n-gon's limit surface is
+ * the plane z = 0 with normal +z.  (OpenSubdiv agrees on the same meshes at
+ * 1,000 sides or faces within osd_compare's tolerances.) */
+#include "paintbake/mesh.h"
+#include "paintbake/subdiv.h"
+#include "test_util.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+typedef struct diced {
+    size_t count; /* ptex faces, one sample each */
+    double *P, *N;
+} diced;
+
+static void point_on_circle(double *p, double radius, double angle, double z)
+{
+    p[0] = radius * cos(angle);
+    p[1] = radius * sin(angle);
+    p[2] = z;
+}
+
+/* Dices every ptex face of the mesh at rate 1 (its centre). */
+static diced dice_mesh(const pb_mesh_desc *desc)
+{
+    diced d = {0, NULL, NULL};
+    pb_mesh *mesh = NULL;
+    pb_subdiv *s = NULL;
+    pb_dice_workspace *w = NULL;
+    pb_error err = {0};
+    PB_CHECK(pb_mesh_create(desc, &mesh, &err) == PB_OK);
+    PB_CHECK(mesh && pb_subdiv_create(mesh, &s, &err) == PB_OK);
+    PB_CHECK(s && pb_dice_workspace_create(&w, &err) == PB_OK);
+    if (!w) {
+        pb_subdiv_destroy(s);
+        pb_mesh_destroy(mesh);
+        return d;
+    }
+    d.count = pb_subdiv_quad_count(s);
+    d.P = calloc(3 * d.count, sizeof(double));
+    d.N = calloc(3 * d.count, sizeof(double));
+    for (size_t q = 0; q < d.count; q++) {
+        pb_grid grid = {.P = d.P + 3 * q, .N = d.N + 3 * q};
+        pb_result r = pb_subdiv_dice(s, (uint32_t)q, 1, PB_SAMPLE_CENTERS, w, &grid, &err);
+        if (r != PB_OK) {
+            fprintf(stderr, "ptex %zu: %s\n", q, err.message);
+            PB_CHECK(r == PB_OK);
+            break;
+        }
+    }
+    pb_dice_workspace_destroy(w);
+    pb_subdiv_destroy(s);
+    pb_mesh_destroy(mesh);
+    return d;
+}
+
+/* Sample `index` equals sample `index % period` turned by `index / period`
+ * steps of `step` radians about z; returns the largest deviation. */
+static double symmetry_error(const double *P, size_t count, size_t period, double step)
+{
+    double worst = 0.0;
+    for (size_t i = period; i < count; i++) {
+        const double *p0 = P + 3 * (i % period), *p = P + 3 * i;
+        size_t turns = i / period;
+        double a = step * (double)turns, c = cos(a), s = sin(a);
+        double x = c * p0[0] - s * p0[1], y = s * p0[0] + c * p0[1];
+        worst = fmax(worst, fmax(fabs(x - p[0]), fmax(fabs(y - p[1]), fabs(p0[2] - p[2]))));
+    }
+    return worst;
+}
+
+PB_TEST(ngon_10000_linear)
+{
+    enum { N = 10000 };
+    double *pos = malloc(sizeof(double) * 3 * N);
+    uint32_t *verts = malloc(sizeof(uint32_t) * N), size = N;
+    for (uint32_t i = 0; i < N; i++) {
+        point_on_circle(pos + 3 * i, 1.0, 2.0 * M_PI * i / N, 0.0);
+        verts[i] = i;
+    }
+    pb_mesh_desc desc = {.vertex_count = N,
+                         .positions = pos,
+                         .face_count = 1,
+                         .face_sizes = &size,
+                         .face_vertices = verts};
+    diced d = dice_mesh(&desc);
+    PB_CHECK(d.count == N);
+    if (d.count == N) {
+        PB_CHECK(symmetry_error(d.P, N, 1, 2.0 * M_PI / N) < 1e-9);
+        double worst_z = 0.0, worst_n = 0.0, r0 = hypot(d.P[0], d.P[1]);
+        for (size_t i = 0; i < N; i++) {
+            worst_z = fmax(worst_z, fabs(d.P[3 * i + 2]));
+            worst_n = fmax(worst_n, fabs(d.N[3 * i + 2] - 1.0));
+        }
+        PB_CHECK(worst_z < 1e-12);
+        PB_CHECK(worst_n < 1e-9);
+        /* The centre of a sub-quad lies inside the polygon, off its rim. */
+        PB_CHECK(r0 > 0.3 && r0 < 1.0);
+    }
+    free(d.P);
+    free(d.N);
+    free(pos);
+    free(verts);
+}
+
+/* A closed fan of `n` faces around the hub, vertex 0: quads (hub, a_i, b_i,
+ * a_i+1) or triangles (hub, a_i, a_i+1). */
+static void check_fan(uint32_t n, int quads)
+{
+    uint32_t vcount = 1 + (quads ? 2 : 1) * n, per = quads ? 4 : 3;
+    double *pos = malloc(sizeof(double) * 3 * vcount);
+    uint32_t *sizes = malloc(sizeof(uint32_t) * n), *verts = malloc(sizeof(uint32_t) * per * n);
+    point_on_circle(pos, 0.0, 0.0, 0.3);
+    for (uint32_t i = 0; i < n; i++) {
+        point_on_circle(pos + 3 * (1 + i), 1.0, 2.0 * M_PI * i / n, 0.0);
+        if (quads)
+            point_on_circle(pos + 3 * (1 + n + i), 1.5, 2.0 * M_PI * (i + 0.5) / n, 0.0);
+        uint32_t *f = verts + per * i;
+        sizes[i] = per;
+        f[0] = 0;
+        f[1] = 1 + i;
+        f[per - 1] = 1 + (i + 1) % n;
+        if (quads)
+            f[2] = 1 + n + i;
+    }
+    pb_mesh_desc desc = {.vertex_count = vcount,
+                         .positions = pos,
+                         .face_count = n,
+                         .face_sizes = sizes,
+                         .face_vertices = verts};
+    diced d = dice_mesh(&desc);
+    size_t period = quads ? 1 : 3;
+    PB_CHECK(d.count == period * n);
+    if (d.count == period * n) {
+        PB_CHECK(symmetry_error(d.P, d.count, period, 2.0 * M_PI / n) < 1e-9);
+        /* Below the raised hub, above the flat rim. */
+        PB_CHECK(d.P[2] > 0.0 && d.P[2] < 0.3);
+    }
+    free(d.P);
+    free(d.N);
+    free(pos);
+    free(sizes);
+    free(verts);
+}
+
+PB_TEST(valence_3000_linear)
+{
+    check_fan(3000, 1);
+    check_fan(3000, 0);
+}
+
+int main(int argc, char **argv)
+{
+    return pb_test_main(argc, argv);
+}
