@@ -167,11 +167,14 @@ static const pb_manifest_quad *reusable_quad(const bake_plan *b, const pb_manife
                : NULL;
 }
 
-int pb_bake_quad_reusable(const bake_plan *b, const bake_subdiv *bs, uint32_t ptex,
-                          const pb_manifest *old, int by_regions)
+size_t pb_bake_count_reusable(const bake_plan *b, const pb_manifest *old)
 {
-    const pb_manifest_subdiv *os = NULL;
-    return reusable_quad(b, old, bs, ptex, by_regions, &os) != NULL;
+    size_t n = 0;
+    for (size_t i = 0; old && i < b->work_count; i++) {
+        const pb_manifest_subdiv *os = NULL;
+        n += reusable_quad(b, old, &b->subs[b->work[i].subdiv], b->work[i].ptex, 1, &os) != NULL;
+    }
+    return n;
 }
 
 /* Reads every level of every variable of quad `ptex` of `bs` from the old
@@ -457,13 +460,9 @@ pb_result pb_bake_plan_reuse_count(const pb_scene *scene, const pb_bake_options 
     pb_manifest *old = NULL;
     if (r == PB_OK && pb_manifest_read(path, PB_MANIFEST_LENIENT, &old, NULL) != PB_OK)
         old = NULL; /* no previous bake: everything is shaded */
-    for (size_t i = 0; r == PB_OK && i < b->work_count; i++) {
-        const bake_subdiv *bs = &b->subs[b->work[i].subdiv];
-        const pb_manifest_subdiv *os = NULL;
-        if (old && reusable_quad(b, old, bs, b->work[i].ptex, 1, &os))
-            (*out_reused)++;
-        else
-            (*out_shaded)++;
+    if (r == PB_OK) {
+        *out_reused = pb_bake_count_reusable(b, old);
+        *out_shaded = b->work_count - *out_reused;
     }
     pb_manifest_destroy(old);
     free(path);

@@ -145,13 +145,13 @@ pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work
 
 /* ---- incremental reuse (reuse.c) ------------------------------------------ */
 
-/* Whether quad `ptex` of `bs` may be read back from the old bake `old`
- * (lenient manifest): the old quad has the same hash, K and variable count,
- * or, by_regions, reads only what it read before (its footprint's tiles and
- * its pairs' geometry unchanged).  Reading the old files may still fail.
- * Also what pb_bake_status_check counts (status.c). */
-int pb_bake_quad_reusable(const bake_plan *plan, const bake_subdiv *bs, uint32_t ptex,
-                          const pb_manifest *old, int by_regions);
+/* How many quads of the plan's work the reuse rule takes from the old bake
+ * (lenient manifest) without shading: the old quad has the same variable
+ * count, a K at least the new one and the hash the quad would have at that
+ * K, or it reads only what it read before (its footprint's tiles and its
+ * pairs' geometry unchanged).  Reading the old files may still fail.  What
+ * pb_bake_plan_reuse_count and pb_bake_status_check count. */
+size_t pb_bake_count_reusable(const bake_plan *plan, const pb_manifest *old);
 
 /* Stores every quad of work[0 .. *count) whose hash matches the old
  * manifest `old` (of the bake in `out_dir`), read back from the old files,

@@ -6,7 +6,7 @@
  * the resolution probe and the footprints, which need neither depth maps
  * nor shading), built with the options the bake recorded, so every quad's
  * K and hash are what `bake --incremental` would compute, and the same
- * per-quad rule (pb_bake_quad_reusable, reuse.c).  Only the description of
+ * per-quad rule (pb_bake_count_reusable, reuse.c).  Only the description of
  * what changed is this file's: the manifest read strictly gives the bake's
  * identity (settings hash, variable names, mesh hashes, options), read
  * leniently its pairs' hashes and tiles, and each is compared with the
@@ -297,17 +297,6 @@ static int images_loaded(const pb_scene *scene)
     return 1;
 }
 
-/* The quads with surface that the reuse rule would not take from `old`. */
-static size_t count_to_shade(const bake_plan *b, const pb_manifest *old)
-{
-    size_t n = 0;
-    for (size_t i = 0; i < b->work_count; i++) {
-        const bake_work w = b->work[i];
-        n += !pb_bake_quad_reusable(b, &b->subs[w.subdiv], w.ptex, old, 1);
-    }
-    return n;
-}
-
 pb_result pb_bake_status_check(const pb_scene *scene, const char *bake_dir,
                                const pb_bake_status_options *options, pb_bake_status *out,
                                pb_error *err)
@@ -350,7 +339,7 @@ pb_result pb_bake_status_check(const pb_scene *scene, const char *bake_dir,
     if (r == PB_OK) {
         out->quad_count = plan->work_count;
         out->quads_counted = count;
-        out->quads_to_shade = count ? count_to_shade(plan, old) : 0;
+        out->quads_to_shade = count ? plan->work_count - pb_bake_count_reusable(plan, old) : 0;
         out->up_to_date = out->change_count == 0 && out->quads_to_shade == 0;
     }
     pb_bake_plan_destroy(plan);
