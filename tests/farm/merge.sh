@@ -23,10 +23,17 @@ identical() {
     local n=$1 i list=()
     shift
     run 0 "$PB" bake "$SCENE" -o "$TMP/plain" --threads 2 --quiet "$@"
+    grep '^coverage ' "$TMP/out" >"$TMP/coverage.plain" || fail "the bake printed no coverage line"
     shards "$n" "$@"
     for ((i = n - 1; i >= 0; i--)); do list+=("$TMP/s$i"); done
     run 0 "$PB" merge "${list[@]}" -o "$TMP/merged" --threads 2 --quiet
-    contains "$TMP/out" "merged $n shards: 154 quads"
+    local word=shards
+    [ "$n" = 1 ] && word=shard
+    contains "$TMP/out" "merged $n $word: 154 quads into "
+    # the merge ends with the coverage lines the plain bake printed
+    grep '^coverage ' "$TMP/out" >"$TMP/coverage.merged" || true
+    cmp -s "$TMP/coverage.plain" "$TMP/coverage.merged" ||
+        fail "coverage lines of the merge differ from the bake's: $(head -2 "$TMP/coverage.merged")"
     same_bake "$TMP/plain" "$TMP/merged"
     # the shards split the 154 quads: disjoint and covering (their ptex
     # lists), each listing the same total

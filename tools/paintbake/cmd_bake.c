@@ -202,14 +202,11 @@ int cmd_bake(int argc, char **argv)
     if (o.verbose && (o.options.flags & PB_BAKE_INCREMENTAL))
         fprintf(stderr, "paintbake bake: note: depth maps: %zu from the cache, %zu rendered\n",
                 stats.depth_maps_cached, stats.depth_maps_rendered);
-    pb_bake_coverage *coverage = NULL;
-    if (pb_bake_coverage_read(o.out_dir, &coverage, &err) != PB_OK) {
-        status = cli_report_error(&err);
+    status = cli_print_bake_coverage(o.out_dir);
+    if (status != CLI_EXIT_OK) {
         cli_bake_raise(late_signal);
         return status;
     }
-    cli_print_coverage(stdout, coverage);
-    pb_bake_coverage_free(coverage);
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake bake: cannot write the summary\n");
         return CLI_EXIT_FAILURE;

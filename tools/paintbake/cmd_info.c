@@ -154,12 +154,7 @@ static int info_bake(const char *path)
     }
     printf("total texture bytes: %llu\n", total);
     pb_sampler_close(s);
-    pb_bake_coverage *coverage = NULL;
-    if (pb_bake_coverage_read(path, &coverage, &err) != PB_OK)
-        return cli_report_error(&err);
-    cli_print_coverage(stdout, coverage);
-    pb_bake_coverage_free(coverage);
-    return CLI_EXIT_OK;
+    return cli_print_bake_coverage(path);
 }
 
 int cmd_info(int argc, char **argv)

@@ -15,6 +15,7 @@
 #include "bake_progress.h"
 #include "cli_util.h"
 #include "commands.h"
+#include "coverage_report.h"
 
 #include <paintbake/bake.h>
 #include <paintbake/paintbake.h>
@@ -134,9 +135,16 @@ int cmd_merge(int argc, char **argv)
     free(o.shards);
     if (status != CLI_EXIT_OK)
         return status;
-    printf("merged %u shards: %zu quads into %zu files, %llu bytes, %.2f s (reading %.2f s)\n",
-           (unsigned)shard_count, stats.quads_reused, stats.file_count,
-           (unsigned long long)stats.bytes, stats.seconds, stats.reuse_seconds);
+    printf("merged %u %s: %zu %s into %zu %s, %llu bytes, %.2f s (reading %.2f s)\n",
+           (unsigned)shard_count, cli_plural(shard_count, "shard", "shards"), stats.quads_reused,
+           cli_plural(stats.quads_reused, "quad", "quads"), stats.file_count,
+           cli_plural(stats.file_count, "file", "files"), (unsigned long long)stats.bytes,
+           stats.seconds, stats.reuse_seconds);
+    status = cli_print_bake_coverage(o.out_dir);
+    if (status != CLI_EXIT_OK) {
+        cli_bake_raise(late_signal);
+        return status;
+    }
     if (fflush(stdout) != 0) {
         fprintf(stderr, "paintbake merge: cannot write the summary\n");
         return CLI_EXIT_FAILURE;

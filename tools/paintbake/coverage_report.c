@@ -5,6 +5,9 @@
  * is under 0.1%. */
 #include "coverage_report.h"
 
+#include "cli_library.h"
+#include "commands.h"
+
 #include <math.h>
 
 void cli_print_coverage(FILE *out, const pb_bake_coverage *coverage)
@@ -30,4 +33,15 @@ void cli_print_coverage(FILE *out, const pb_bake_coverage *coverage)
         }
         fprintf(out, "\n");
     }
+}
+
+int cli_print_bake_coverage(const char *out_dir)
+{
+    pb_error err;
+    pb_bake_coverage *coverage = NULL;
+    if (pb_bake_coverage_read(out_dir, &coverage, &err) != PB_OK)
+        return cli_report_error(&err);
+    cli_print_coverage(stdout, coverage);
+    pb_bake_coverage_free(coverage);
+    return CLI_EXIT_OK;
 }

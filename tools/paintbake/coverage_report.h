@@ -14,4 +14,9 @@
  * or, for a bake without the record, one line saying so. */
 void cli_print_coverage(FILE *out, const pb_bake_coverage *coverage);
 
+/* The same lines for the bake in OUT_DIR, read from its manifest, on
+ * standard output (after a bake or a merge, and in `info OUT`).  Returns a CLI exit status
+ * (the error reported when the manifest cannot be read). */
+int cli_print_bake_coverage(const char *out_dir);
+
 #endif
