@@ -198,11 +198,13 @@ def render(geometry: Subdiv, paint: Scene | Sampler, subdiv: _Name, variable: _N
            camera: Camera, width: int, height: int, *, mp_size: float = ...,
            max_rate: int = ..., lighting: Literal["lit", "unlit"] = ...,
            ambient: float | None = ..., background: Sequence[float] = ..., threads: int = ...,
-           cull_backfaces: bool = ..., stats: Literal[False] = ...) -> npt.NDArray[np.float32]: ...
+           cull_backfaces: bool = ..., show_coverage: bool = ...,
+           stats: Literal[False] = ...) -> npt.NDArray[np.float32]: ...
 @overload
 def render(geometry: Subdiv, paint: Scene | Sampler, subdiv: _Name, variable: _Name,
            camera: Camera, width: int, height: int, *, mp_size: float = ...,
            max_rate: int = ..., lighting: Literal["lit", "unlit"] = ...,
            ambient: float | None = ..., background: Sequence[float] = ..., threads: int = ...,
-           cull_backfaces: bool = ..., stats: Literal[True]) -> tuple[npt.NDArray[np.float32],
+           cull_backfaces: bool = ..., show_coverage: bool = ...,
+           stats: Literal[True]) -> tuple[npt.NDArray[np.float32],
                                                                      dict[str, Any]]: ...

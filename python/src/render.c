@@ -208,7 +208,7 @@ typedef struct render_args {
     PyObject *geometry, *paint, *subdiv, *variable, *camera, *lighting, *ambient, *background;
     unsigned int width, height, max_rate, threads;
     double mp_size;
-    int cull_backfaces, want_stats;
+    int cull_backfaces, show_coverage, want_stats;
 } render_args;
 
 static int render_options(const render_args *a, pb_render_options *o)
@@ -221,6 +221,7 @@ static int render_options(const render_args *a, pb_render_options *o)
     o->max_rate = a->max_rate;
     o->thread_count = a->threads;
     o->cull_backfaces = a->cull_backfaces;
+    o->show_coverage = a->show_coverage;
     int lighting = 0;
     if (a->lighting && pbpy_choice_arg(a->lighting, "lighting", lightings, &lighting) < 0)
         return -1;
@@ -245,17 +246,17 @@ static int render_options(const render_args *a, pb_render_options *o)
 PyObject *pbpy_render(PyObject *self, PyObject *args, PyObject *kwargs)
 {
     (void)self;
-    static char *keywords[] = {"geometry", "paint",          "subdiv",  "variable",
-                               "camera",   "width",          "height",  "mp_size",
-                               "max_rate", "lighting",       "ambient", "background",
-                               "threads",  "cull_backfaces", "stats",   NULL};
+    static char *keywords[] = {
+        "geometry", "paint",          "subdiv",        "variable", "camera",  "width",
+        "height",   "mp_size",        "max_rate",      "lighting", "ambient", "background",
+        "threads",  "cull_backfaces", "show_coverage", "stats",    NULL};
     render_args a;
     memset(&a, 0, sizeof a);
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "O!OOOO!II|$dIOOOIpp", keywords,
-                                     &pbpy_subdiv_type, &a.geometry, &a.paint, &a.subdiv,
-                                     &a.variable, &pbpy_camera_type, &a.camera, &a.width, &a.height,
-                                     &a.mp_size, &a.max_rate, &a.lighting, &a.ambient,
-                                     &a.background, &a.threads, &a.cull_backfaces, &a.want_stats))
+    if (!PyArg_ParseTupleAndKeywords(
+            args, kwargs, "O!OOOO!II|$dIOOOIppp", keywords, &pbpy_subdiv_type, &a.geometry,
+            &a.paint, &a.subdiv, &a.variable, &pbpy_camera_type, &a.camera, &a.width, &a.height,
+            &a.mp_size, &a.max_rate, &a.lighting, &a.ambient, &a.background, &a.threads,
+            &a.cull_backfaces, &a.show_coverage, &a.want_stats))
         return NULL;
     pb_render_options options;
     memset(&options, 0, sizeof options);

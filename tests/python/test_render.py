@@ -111,3 +111,31 @@ def test_render_errors(demo, scene):
         pb.render(pose["subdiv"], scene, 0, 0, camera, 20000, 8)
     with pytest.raises(ValueError, match="lighting"):
         pb.render(pose["subdiv"], scene, 0, 0, camera, 8, 8, lighting="flat")
+
+
+def test_show_coverage_equals_cli(cli, demo, scene, tmp_path):
+    """show_coverage=True is `render --coverage`: unpainted surface magenta."""
+    pose = scene.subdivs[0].poses[0]
+    view = pose["views"][3]
+    with pb.Sampler(demo / "bake") as sampler:
+        plain = pb.render(pose["subdiv"], sampler, "character", "Cs", view["camera"], 96, 80,
+                          threads=1)
+        image = pb.render(pose["subdiv"], sampler, "character", "Cs", view["camera"], 96, 80,
+                          threads=1, show_coverage=True)
+    run_cli(cli, "render", demo / "scene.json", "--subdiv", "character", "--var", "Cs",
+            "--baked", demo / "bake", "--pose", pose["name"], "--view", view["name"],
+            "--width", 96, "--height", 80, "--threads", 1, "--coverage",
+            "-o", tmp_path / "cli.png")
+    png = read_png_rgba8(tmp_path / "cli.png")
+    np.testing.assert_array_equal(png[..., 3], np.round(image[..., 3] * 255).astype(np.int32))
+    assert np.abs(png[..., :3] - srgb8(image[..., :3])).max() <= 1
+    # the option changes pixels towards magenta (lit, blended with painted
+    # surface at the edges of a hole), and some of them (the demo leaves
+    # surface no view paints); alpha is unchanged
+    changed = np.any(plain != image, axis=2)
+    assert changed.sum() > 0
+    np.testing.assert_array_equal(plain[..., 3], image[..., 3])
+    rgb = image[changed][:, :3]
+    assert (rgb[:, 1] <= np.minimum(rgb[:, 0], rgb[:, 2])).all()
+    pure = (rgb[:, 1] == 0) & (rgb[:, 0] == rgb[:, 2]) & (rgb[:, 0] > 0)
+    assert pure.sum() > 0
