@@ -175,6 +175,35 @@ PB_TEST(eval_on_an_occluder_is_refused)
     PB_CHECK(!exists(dir, "hand.txt"));
 }
 
+/* sample of an occluder through a bake, given the scene: the bake has no
+ * such subdiv because the scene marks it occluder_only, and the message
+ * says that rather than only that the name is missing. */
+PB_TEST(sample_on_an_occluder_says_so)
+{
+    const char *dir = pt_temp_dir();
+    write_scene(dir);
+    int status = -1;
+    free(run_cli(dir, "bake -q scene.json -o out --max-res 1", &status));
+    PB_CHECK(status == 0);
+    char *text = run_cli(dir,
+                         "sample out --subdiv hand --var m --level 0 --scene scene.json "
+                         "-o hand.txt",
+                         &status);
+    PB_CHECK(status == 1 && text != NULL);
+    if (text)
+        PB_CHECK_STR_CONTAINS(text, "paintbake: scene.json: subdiv 'hand' is occluder_only: it "
+                                    "hides the other subdivs but receives no paint, so no bake "
+                                    "has textures for it");
+    free(text);
+    PB_CHECK(!exists(dir, "hand.txt"));
+    /* without the scene the bake's own message stands */
+    text = run_cli(dir, "sample out --subdiv hand --var m --level 0 -o hand.txt", &status);
+    PB_CHECK(status == 1 && text != NULL);
+    if (text)
+        PB_CHECK_STR_CONTAINS(text, "no subdiv named 'hand'");
+    free(text);
+}
+
 int main(int argc, char **argv)
 {
     return pb_test_main(argc, argv);

@@ -16,6 +16,7 @@
 #include <paintbake/paint.h>
 #include <paintbake/paintbake.h>
 #include <paintbake/sampler.h>
+#include <paintbake/scene.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -56,7 +57,8 @@ static void print_help(FILE *out)
             "  --force            write a listing estimated over 1 GiB (refused without it:\n"
             "                     --level 9 of a large bake is gigabytes of text)\n"
             "  --scene SCENE.json warn (on standard error, once) when the bake is older than\n"
-            "                     this scene, as 'paintbake status' would say\n"
+            "                     this scene, as 'paintbake status' would say, and name a\n"
+            "                     subdiv the bake lacks because the scene marks it occluder_only\n"
             "  -o, --output FILE  write to FILE instead of standard output (through a\n"
             "                     temporary file: on failure FILE is left as it was)\n"
             "  -h, --help         print this help and exit\n"
@@ -151,6 +153,27 @@ static pb_result manifest_hole(void *user, uint32_t ptex, int *out_hole, uint32_
     return PB_OK;
 }
 
+/* A subdiv the bake lacks because the scene marks it occluder_only: say
+ * so, rather than only that the bake has no such subdiv.  Any other case
+ * (a scene that does not read, a name it lacks too) keeps the bake's error. */
+static pb_result explain_occluder(const char *scene_path, const char *name, pb_result r,
+                                  pb_error *err)
+{
+    pb_error scene_err;
+    pb_scene *scene = NULL;
+    size_t index = 0;
+    if (cli_read_scene(scene_path, 0, &scene, &scene_err) != PB_OK)
+        return r;
+    if (pb_scene_find_subdiv(scene, name, &index, &scene_err) == PB_OK &&
+        scene->subdivs[index].occluder_only)
+        r = pb_error_set(err, PB_ERR_INVALID_ARGUMENT, scene_path, 0,
+                         "subdiv '%s' is occluder_only: it hides the other subdivs but receives "
+                         "no paint, so no bake has textures for it",
+                         name);
+    pb_scene_destroy(scene);
+    return r;
+}
+
 int cmd_sample(int argc, char **argv)
 {
     sample_options o;
@@ -171,6 +194,8 @@ int cmd_sample(int argc, char **argv)
         cli_warn_if_stale_path("sample", o.bake_path, o.scene_path);
     if (r == PB_OK)
         r = pb_sampler_find_subdiv(sampler, o.subdiv_name, &context.subdiv, &err);
+    if (r == PB_ERR_NOT_FOUND && o.scene_path)
+        r = explain_occluder(o.scene_path, o.subdiv_name, r, &err);
     if (r == PB_OK)
         r = pb_sampler_find_variable(sampler, o.var_name, &listing.variable, &err);
     if (r == PB_OK && !o.force) {
