@@ -220,11 +220,12 @@ static void compute_point(const pb_live *live, const pb_live_pair *pair, const d
 /* Projection, footprint and geometric weight of `count` points of one pose
  * (geom: P, dPdu, dPdv, N blocks of `stride` * 3), grid points start ..
  * start + count - 1 of ptex face `ptex`, in one pair's view.  In vertices
- * mode the grid's corner points are shaded from their key's data instead
- * (pb_live_corners), so that every quad around a corner agrees. */
-static void compute_pair(const pb_live *live, const pb_live_subdiv *ls, const pb_live_pair *pair,
+ * mode (`c`: the subdiv's corners; NULL for centres) the grid's corner
+ * points are shaded from their key's data instead (pb_live_corners), so
+ * that every quad around a corner agrees. */
+static void compute_pair(const pb_live *live, const pb_live_corners *c, const pb_live_pair *pair,
                          const double *geom, size_t count, size_t stride, uint32_t ptex,
-                         uint32_t rate, pb_sample_mode mode, size_t start, double *xy, float *f)
+                         uint32_t rate, size_t start, double *xy, float *f)
 {
     const double *P = geom, *Du = geom + 3 * stride, *Dv = geom + 6 * stride,
                  *N = geom + 9 * stride;
@@ -232,8 +233,7 @@ static void compute_pair(const pb_live *live, const pb_live_subdiv *ls, const pb
     for (size_t k = 0; k < count; k++)
         compute_point(live, pair, P + 3 * k, N + 3 * k, Du + 3 * k, Dv + 3 * k, step, NULL,
                       xy + 2 * k, f + 5 * k);
-    const pb_live_corners *c = &ls->corners;
-    if (mode != PB_SAMPLE_VERTICES || !c->corner_key)
+    if (!c || !c->corner_key)
         return;
     /* grid indices of the corners (0,0) (1,0) (1,1) (0,1) */
     const size_t side = (size_t)rate + 1;
@@ -256,16 +256,15 @@ static void compute_pair(const pb_live *live, const pb_live_subdiv *ls, const pb
 enum { PAIR_TODO = 0, PAIR_DONE = 1, PAIR_CULLED = 2 };
 
 /* The bound of the points compute_pair shades for one pose: the chunk's
- * diced points and, in vertices mode, the corner keys' data that replaces
- * the grid's own at ptex corners. */
-static void bound_pose_points(const pb_live_subdiv *ls, size_t pose, const double *geom,
+ * diced points and, in vertices mode (`c`; NULL for centres), the corner
+ * keys' data that replaces the grid's own at ptex corners. */
+static void bound_pose_points(const pb_live_corners *c, size_t pose, const double *geom,
                               size_t count, size_t stride, uint32_t ptex, uint32_t rate,
-                              pb_sample_mode mode, size_t start, pb_live_bound *out)
+                              size_t start, pb_live_bound *out)
 {
     const double *extra[4];
     size_t extra_count = 0;
-    const pb_live_corners *c = &ls->corners;
-    if (mode == PB_SAMPLE_VERTICES && c->corner_key) {
+    if (c && c->corner_key) {
         const size_t side = (size_t)rate + 1;
         const size_t index[4] = {0, rate, side * side - 1, side * rate};
         for (int k = 0; k < 4; k++) {
@@ -296,6 +295,9 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
     const size_t chunk = total < LIVE_CHUNK_POINTS ? total : LIVE_CHUNK_POINTS;
     const int single = total <= LIVE_CHUNK_POINTS;
     pb_result r = live_ws_reserve(ws, chunk, err);
+    const pb_live_corners *corners = NULL;
+    if (r == PB_OK && mode == PB_SAMPLE_VERTICES)
+        r = pb_live_corners_get(ls, &corners, err);
     if (r != PB_OK)
         return r;
     const size_t *vp = ls->var_pairs + ls->var_pair_offsets[variable];
@@ -339,7 +341,7 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
                         : pb_subdiv_eval(pair->surface, ptex, count, ws->uv, ws->dice, &grid, err);
                 if (r != PB_OK)
                     return r;
-                bound_pose_points(ls, pair->pose, geom, count, cap, ptex, rate, mode, start,
+                bound_pose_points(corners, pair->pose, geom, count, cap, ptex, rate, start,
                                   &ws->pose_bound[pair->pose]);
                 ws->pose_done[pair->pose] = 1;
             }
@@ -354,7 +356,7 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
                                                   memory_order_relaxed);
                     continue;
                 }
-                compute_pair(live, ls, pair, geom, count, cap, ptex, rate, mode, start, xy, f);
+                compute_pair(live, corners, pair, geom, count, cap, ptex, rate, start, xy, f);
                 ws->pair_done[pi] = PAIR_DONE;
             }
             const pb_mip_pyramid *mip = pair->view->paint_mips[variable];
@@ -419,7 +421,7 @@ static void live_destroy(void *impl)
         return;
     for (size_t s = 0; live->subdivs && s < live->subdiv_count; s++) {
         pb_live_subdiv *ls = &live->subdivs[s];
-        pb_live_corners_free(&ls->corners);
+        pb_live_corners_destroy(ls);
         free(ls->pairs);
         free(ls->var_pair_offsets);
         free(ls->var_pairs);
@@ -494,7 +496,7 @@ static pb_result build_subdiv(pb_live *live, size_t subdiv_index, pb_live_subdiv
         live->max_poses = sd->pose_count;
     if (pairs > live->max_pairs)
         live->max_pairs = pairs;
-    return pb_live_corners_build(ls, err);
+    return pb_live_corners_init(ls, err);
 }
 
 pb_result pb_shader_create_live(const pb_scene *scene, const pb_live_options *options,

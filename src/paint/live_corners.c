@@ -17,7 +17,11 @@
  * edge (v_k-1, v_k).  Keys are numbered: control vertices, then edge
  * middles, then n-gon centres.  The mapping is checked against the
  * evaluated positions: a key whose quads disagree (a non-manifold or
- * otherwise surprising case) keeps the per-quad rule. */
+ * otherwise surprising case) keeps the per-quad rule.
+ *
+ * They are built by the first vertices-mode grid (pb_live_corners_get),
+ * not with the shader: a shader asked only for grid centres, the bake's
+ * default, never needs them, and they grow with quads x poses. */
 #include "paint/live_internal.h"
 
 #include "core/checked.h"
@@ -41,7 +45,7 @@ static int compare_edges(const void *x, const void *y)
     return p->corner < q->corner ? -1 : p->corner > q->corner;
 }
 
-void pb_live_corners_free(pb_live_corners *c)
+static void corners_free(pb_live_corners *c)
 {
     free(c->corner_key);
     free(c->key_geom);
@@ -111,16 +115,15 @@ static pb_result assign_keys(const pb_subdiv *sd, pb_live_corners *c, pb_error *
     return r;
 }
 
-pb_result pb_live_corners_build(pb_live_subdiv *ls, pb_error *err)
+static pb_result corners_build(const pb_live_subdiv *ls, pb_live_corners *c, pb_error *err)
 {
-    pb_live_corners *c = &ls->corners;
     memset(c, 0, sizeof *c);
     const pb_scene_subdiv *sd = ls->scene;
     const pb_subdiv *base = sd->subdiv;
     const size_t quads = pb_subdiv_quad_count(base);
     pb_result r = assign_keys(base, c, err);
     if (r != PB_OK) {
-        pb_live_corners_free(c);
+        corners_free(c);
         return r;
     }
     for (size_t q = 0; q < quads; q++)
@@ -132,7 +135,7 @@ pb_result pb_live_corners_build(pb_live_subdiv *ls, pb_error *err)
     size_t *fill = pb_calloc_array(c->key_count + 1, sizeof *fill);
     if (!c->tan_offsets || !fill) {
         free(fill);
-        pb_live_corners_free(c);
+        corners_free(c);
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory (corner rings)");
     }
     for (size_t i = 0; i < quads * 4; i++)
@@ -200,6 +203,47 @@ pb_result pb_live_corners_build(pb_live_subdiv *ls, pb_error *err)
     free(seen);
     free(bad);
     if (r != PB_OK)
-        pb_live_corners_free(c);
+        corners_free(c);
+    return r;
+}
+
+pb_result pb_live_corners_init(pb_live_subdiv *ls, pb_error *err)
+{
+    ls->corners = calloc(1, sizeof *ls->corners);
+    if (!ls->corners)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
+    if (pthread_mutex_init(&ls->corners->lock, NULL) != 0) {
+        free(ls->corners);
+        ls->corners = NULL;
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "live shader: cannot create a lock");
+    }
+    atomic_init(&ls->corners->built, 0);
+    return PB_OK;
+}
+
+void pb_live_corners_destroy(pb_live_subdiv *ls)
+{
+    if (!ls->corners)
+        return;
+    corners_free(&ls->corners->c);
+    pthread_mutex_destroy(&ls->corners->lock);
+    free(ls->corners);
+    ls->corners = NULL;
+}
+
+pb_result pb_live_corners_get(const pb_live_subdiv *ls, const pb_live_corners **out, pb_error *err)
+{
+    pb_live_corners_slot *slot = ls->corners;
+    *out = &slot->c;
+    if (atomic_load_explicit(&slot->built, memory_order_acquire))
+        return PB_OK;
+    pthread_mutex_lock(&slot->lock);
+    pb_result r = PB_OK;
+    if (!atomic_load_explicit(&slot->built, memory_order_relaxed)) {
+        r = corners_build(ls, &slot->c, err);
+        if (r == PB_OK)
+            atomic_store_explicit(&slot->built, 1, memory_order_release);
+    }
+    pthread_mutex_unlock(&slot->lock);
     return r;
 }

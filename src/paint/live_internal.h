@@ -3,7 +3,8 @@
  * A pb_live is built once from a scene: for each subdiv, the list of its
  * pose-view pairs in file order (poses in order, views in order), the depth
  * map of each pair that paints anything, and per variable the pairs that
- * paint it.  Immutable after pb_shader_create_live returns.
+ * paint it.  Immutable after pb_shader_create_live returns, but for the
+ * vertices-mode corners, built on first use (pb_live_corners_slot).
  */
 #ifndef PB_PAINT_LIVE_INTERNAL_H
 #define PB_PAINT_LIVE_INTERNAL_H
@@ -11,6 +12,8 @@
 #include "paintbake/paint.h"
 #include "paint/live_hooks.h"
 
+#include <pthread.h>
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -49,9 +52,19 @@ typedef struct pb_live_corners {
     double *tangents; /* [(pose * tan_total + i) * 3] */
 } pb_live_corners;
 
+/* A subdiv's corners, built by the first vertices-mode grid that needs
+ * them (pb_live_corners_get): per quad they are 16 bytes of keys and, per
+ * pose, about 290 bytes of tangents and key data, which a shader asked
+ * only for grid centres (the bake's default) never holds. */
+typedef struct pb_live_corners_slot {
+    pthread_mutex_t lock; /* held while building */
+    atomic_int built;     /* c is complete: read without the lock */
+    pb_live_corners c;
+} pb_live_corners_slot;
+
 typedef struct pb_live_subdiv {
     const pb_scene_subdiv *scene;
-    pb_live_corners corners;
+    pb_live_corners_slot *corners; /* mutable behind the immutable pb_live */
     size_t pair_count;
     pb_live_pair *pairs;
     /* pairs painting variable v: var_pairs[var_pair_offsets[v] .. var_pair_offsets[v+1]) */
@@ -98,10 +111,13 @@ typedef struct pb_live {
 PB_API void pb_shader_live_set_culling(const pb_shader *shader, int enabled);
 PB_API size_t pb_shader_live_culled_count(const pb_shader *shader);
 
-/* Builds ls->corners from the subdiv's topology and every pose's limit
- * surface; frees it. */
-pb_result pb_live_corners_build(pb_live_subdiv *ls, pb_error *err);
-void pb_live_corners_free(pb_live_corners *c);
+/* ls->corners (unbuilt), and its release with whatever was built. */
+pb_result pb_live_corners_init(pb_live_subdiv *ls, pb_error *err);
+void pb_live_corners_destroy(pb_live_subdiv *ls);
+/* The corners of ls, built from the subdiv's topology and every pose's
+ * limit surface on the first call (any thread; the others wait); a
+ * failure leaves them unbuilt, for the next call to try again. */
+pb_result pb_live_corners_get(const pb_live_subdiv *ls, const pb_live_corners **out, pb_error *err);
 
 /* Per-quad culling (live_cull.c).  A grid's bound: a sphere holding every
  * point shaded and a cone holding every normal. */
