@@ -86,3 +86,17 @@ set_tests_properties(limits.scene_300k_names_duplicate_check PROPERTIES TIMEOUT 
 add_test(NAME hardening.disk_full_names_output
          COMMAND bash ${PB_ERRORS_DIR}/disk_full.sh $<TARGET_FILE:paintbake_cli> ${PB_ERRORS_DIR}/inputs)
 set_tests_properties(hardening.disk_full_names_output PROPERTIES SKIP_RETURN_CODE 77)
+
+# hardening.killed_*_leaves_no_temporary: a run killed while it writes its
+# output leaves only the atomic file's temporary, and the next run removes it
+# (killed_writer.sh; kill_on_write.c kills at the first write to it).
+# Not under a sanitizer, whose runtime the shim's write would run inside.
+if(NOT PB_SANITIZE)
+  add_library(pb_kill_on_write MODULE ${PB_ERRORS_DIR}/kill_on_write.c)
+  target_link_libraries(pb_kill_on_write PRIVATE ${CMAKE_DL_LIBS})
+  foreach(case render_exr render_png sample)
+    add_test(NAME hardening.killed_${case}_leaves_no_temporary
+             COMMAND bash ${PB_ERRORS_DIR}/killed_writer.sh $<TARGET_FILE:paintbake_cli>
+                     $<TARGET_FILE:pb_kill_on_write> ${PB_ERRORS_DIR}/inputs ${case})
+  endforeach()
+endif()
