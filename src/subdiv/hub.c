@@ -19,6 +19,39 @@ static uint32_t *alloc_invalid(pb_arena *arena, uint32_t count)
     return m;
 }
 
+/* The rings pb_level_extract_hub takes around a hub: one more with two
+ * rings, so that the faces of `near` have their own two rings in the mesh
+ * (hub.h). */
+static int hub_rings(int rings)
+{
+    return rings > 1 ? rings + 1 : rings;
+}
+
+/* h->near for two rings (hub.h).  The hub's own corners are skipped, so
+ * this costs the faces around the hub's neighbours, not the fan squared. */
+static bool mark_near(pb_arena *arena, pb_hub_level *h, int rings)
+{
+    if (rings < 2)
+        return true;
+    const pb_level *m = &h->mesh;
+    h->near = pb_arena_alloc(arena, m->face_count ? m->face_count : 1);
+    if (!h->near)
+        return false;
+    for (uint32_t i = m->vert_face_offsets[h->hub]; i < m->vert_face_offsets[h->hub + 1]; i++) {
+        uint32_t f = m->vert_faces[i];
+        for (uint32_t k = m->face_offsets[f]; k < m->face_offsets[f + 1]; k++) {
+            uint32_t v = m->face_verts[k];
+            if (v == h->hub)
+                continue;
+            for (uint32_t j = m->vert_face_offsets[v]; j < m->vert_face_offsets[v + 1]; j++)
+                h->near[m->vert_faces[j]] = 1;
+        }
+    }
+    for (uint32_t i = m->vert_face_offsets[h->hub]; i < m->vert_face_offsets[h->hub + 1]; i++)
+        h->near[m->vert_faces[i]] = 0; /* on the hub: the next level's */
+    return true;
+}
+
 static int compare_u64(const void *a, const void *b)
 {
     uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
@@ -62,8 +95,9 @@ static bool begin_vertex(pb_hub_cache *c, const pb_level *control, uint32_t vert
 {
     const uint32_t *src_faces;
     pb_hub_level *h = &c->levels[0];
-    if (!pb_level_extract_hub(control, vertex, rings, &c->arena, vert_map, face_map, &h->mesh,
-                              &h->hub, &src_faces))
+    if (!pb_level_extract_hub(control, vertex, hub_rings(rings), &c->arena, vert_map, face_map,
+                              &h->mesh, &h->hub, &src_faces) ||
+        !mark_near(&c->arena, h, rings))
         return false;
     uint32_t m = h->mesh.face_count;
     uint64_t *sorted = pb_arena_alloc(&c->arena, sizeof(uint64_t) * (m ? m : 1));
@@ -140,8 +174,9 @@ const pb_hub_level *pb_hub_next(pb_hub_cache *c, int index, int rings,
     /* The hub's vertex point (refine.h's numbering). */
     uint32_t child_hub = h->mesh.face_count + h->mesh.edge_count + h->hub;
     const uint32_t *src_faces;
-    if (!pb_level_extract_hub(&h->child, child_hub, rings, &c->arena, h->vmap, h->fmap, &next->mesh,
-                              &next->hub, &src_faces)) {
+    if (!pb_level_extract_hub(&h->child, child_hub, hub_rings(rings), &c->arena, h->vmap, h->fmap,
+                              &next->mesh, &next->hub, &src_faces) ||
+        !mark_near(&c->arena, next, rings)) {
         c->surface = 0;
         return NULL;
     }

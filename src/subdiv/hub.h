@@ -29,6 +29,11 @@ typedef struct pb_hub_level {
     pb_level child;        /* mesh refined, once asked for */
     uint32_t *vmap, *fmap; /* scratch of child's size, all PB_INVALID_INDEX */
     uint32_t *next_face;   /* child face -> face of the next level's mesh */
+    /* With two rings (Chaikin creases): 1 for a face of mesh off the hub
+     * that shares a corner with a face around it, so that its own two rings
+     * would hold the hub's whole fan; such faces are evaluated in mesh,
+     * which then holds four layers of faces around the hub.  Else NULL. */
+    uint8_t *near;
 } pb_hub_level;
 
 typedef struct pb_hub_cache {

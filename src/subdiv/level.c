@@ -3,6 +3,7 @@
  * sort, so building is linear in the size of the mesh. */
 #include "subdiv/level.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 static uint64_t edge_key(uint32_t a, uint32_t b)
@@ -20,6 +21,21 @@ static uint32_t hash_key(uint64_t key, uint32_t mask)
 }
 
 #define ALLOC(arena, type, count) ((type *)pb_arena_alloc((arena), sizeof(type) * (size_t)(count)))
+
+/* pb_level_face_corner, from whichever is the shorter: the face's corners,
+ * or the vertex's faces (the same corner: a vertex's faces are listed in
+ * corner order).  A vertex of an n-gon looked up in the n-gon's corners
+ * would cost the n-gon's size per vertex, its square in all. */
+static uint32_t corner_of(const pb_level *l, uint32_t f, uint32_t v)
+{
+    uint32_t begin = l->vert_face_offsets[v], end = l->vert_face_offsets[v + 1];
+    if (pb_level_face_size(l, f) <= end - begin)
+        return pb_level_face_corner(l, f, v);
+    for (uint32_t i = begin; i < end; i++)
+        if (l->vert_faces[i] == f)
+            return l->vert_face_corners[i];
+    return PB_INVALID_INDEX;
+}
 
 /* Whether a vertex's faces form one fan joined by manifold edges. */
 static bool vertex_is_one_fan(const pb_level *l, uint32_t v)
@@ -43,11 +59,60 @@ static bool vertex_is_one_fan(const pb_level *l, uint32_t v)
             if (g == l->vert_faces[begin])
                 return reached == count;
             f = g;
-            corner = pb_level_face_corner(l, f, v);
+            corner = corner_of(l, f, v);
             reached++;
         }
     }
     return reached == count;
+}
+
+/* Whether face g runs along edge e from vertex a, as the face beside it
+ * does: the corners of a in g, read from whichever is the shorter, g's
+ * corners or a's faces (a quad beside an n-gon would otherwise read the
+ * n-gon's corners, n per quad, their square in all). */
+static bool same_direction(const pb_level *l, uint32_t g, uint32_t e, uint32_t a)
+{
+    uint32_t go = l->face_offsets[g], gn = l->face_offsets[g + 1] - go;
+    uint32_t begin = l->vert_face_offsets[a], end = l->vert_face_offsets[a + 1];
+    if (gn <= end - begin) {
+        for (uint32_t j = 0; j < gn; j++)
+            if (l->face_edges[go + j] == e && l->face_verts[go + j] == a)
+                return true;
+        return false;
+    }
+    for (uint32_t i = begin; i < end; i++)
+        if (l->vert_faces[i] == g && l->face_edges[go + l->vert_face_corners[i]] == e)
+            return true;
+    return false;
+}
+
+/* Edge tags: boundary, and non-manifold (OpenSubdiv's Vtr makes an edge
+ * non-manifold when it has more than two faces or its two faces run along
+ * it in the same direction).  Needs the vertices' face lists. */
+static void tag_edges(pb_level *l)
+{
+    for (uint32_t f = 0; f < l->face_count; f++) {
+        uint32_t o = l->face_offsets[f], n = l->face_offsets[f + 1] - o;
+        for (uint32_t k = 0; k < n; k++) {
+            uint32_t e = l->face_edges[o + k];
+            uint32_t nf = pb_level_edge_face_count(l, e);
+            if (nf == 1)
+                l->edge_flags[e] |= PB_EDGE_BOUNDARY;
+            else if (nf > 2)
+                l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
+            else {
+                uint32_t g = l->edge_faces[l->edge_face_offsets[e]] == f
+                                 ? l->edge_faces[l->edge_face_offsets[e] + 1]
+                                 : l->edge_faces[l->edge_face_offsets[e]];
+                if (g == f) {
+                    l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
+                    continue;
+                }
+                if (same_direction(l, g, e, l->face_verts[o + k]))
+                    l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
+            }
+        }
+    }
 }
 
 bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t face_count,
@@ -116,36 +181,6 @@ bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t 
         for (uint32_t i = face_offsets[f]; i < face_offsets[f + 1]; i++)
             l->edge_faces[fill[l->face_edges[i]]++] = f;
 
-    /* Edge tags: boundary, and non-manifold (OpenSubdiv's Vtr makes an edge
-     * non-manifold when it has more than two faces or its two faces run
-     * along it in the same direction). */
-    for (uint32_t f = 0; f < face_count; f++) {
-        uint32_t o = face_offsets[f], n = face_offsets[f + 1] - o;
-        for (uint32_t k = 0; k < n; k++) {
-            uint32_t e = l->face_edges[o + k];
-            uint32_t nf = pb_level_edge_face_count(l, e);
-            if (nf == 1)
-                l->edge_flags[e] |= PB_EDGE_BOUNDARY;
-            else if (nf > 2)
-                l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
-            else {
-                uint32_t g = l->edge_faces[l->edge_face_offsets[e]] == f
-                                 ? l->edge_faces[l->edge_face_offsets[e] + 1]
-                                 : l->edge_faces[l->edge_face_offsets[e]];
-                if (g == f) {
-                    l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
-                    continue;
-                }
-                /* The same direction in both faces? */
-                uint32_t a = face_verts[o + k];
-                uint32_t go = face_offsets[g], gn = face_offsets[g + 1] - go;
-                for (uint32_t j = 0; j < gn; j++)
-                    if (l->face_edges[go + j] == e && face_verts[go + j] == a)
-                        l->edge_flags[e] |= PB_EDGE_NONMANIFOLD;
-            }
-        }
-    }
-
     /* Vertex -> faces (with corner) and vertex -> edges. */
     l->vert_face_offsets = ALLOC(arena, uint32_t, vert_count + 1);
     l->vert_faces = ALLOC(arena, uint32_t, fv_count);
@@ -181,6 +216,7 @@ bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t 
         l->vert_edges[fill[l->edge_verts[2 * e + 1]]++] = e;
     }
 
+    tag_edges(l);
     for (uint32_t v = 0; v < vert_count; v++) {
         uint8_t flags = 0;
         for (uint32_t i = l->vert_edge_offsets[v]; i < l->vert_edge_offsets[v + 1]; i++) {
@@ -226,16 +262,37 @@ uint32_t pb_level_face_across(const pb_level *l, uint32_t f, uint32_t e)
 }
 
 /* Adds the faces around vertex v not yet in the ring. */
-static void add_vertex_faces(const pb_level *src, uint32_t v, uint32_t *face_map, uint32_t *faces,
-                             uint32_t *ring_faces, uint32_t *fv_total)
+/* The faces gathered so far, in the order taken.  One layer's count is
+ * known beforehand (the seeds' valences); further layers grow a heap buffer,
+ * whose size is the faces taken: a bound such as the source's face count
+ * would make every extraction cost the whole mesh. */
+typedef struct gathered {
+    uint32_t *faces;
+    uint32_t count, cap;
+    bool heap, failed;
+} gathered;
+
+static void add_vertex_faces(const pb_level *src, uint32_t v, uint32_t *face_map, gathered *g,
+                             uint32_t *fv_total)
 {
     for (uint32_t i = src->vert_face_offsets[v]; i < src->vert_face_offsets[v + 1]; i++) {
         uint32_t f = src->vert_faces[i];
-        if (face_map[f] == PB_INVALID_INDEX) {
-            face_map[f] = *ring_faces;
-            faces[(*ring_faces)++] = f;
-            *fv_total += pb_level_face_size(src, f);
+        if (face_map[f] != PB_INVALID_INDEX)
+            continue;
+        if (g->count == g->cap) {
+            uint32_t cap = g->cap > UINT32_MAX / 2 ? UINT32_MAX : 2 * g->cap + 16;
+            uint32_t *grown =
+                g->heap && cap > g->cap ? realloc(g->faces, sizeof(uint32_t) * cap) : NULL;
+            if (grown == NULL) {
+                g->failed = true;
+                return;
+            }
+            g->faces = grown;
+            g->cap = cap;
         }
+        face_map[f] = g->count;
+        g->faces[g->count++] = f;
+        *fv_total += pb_level_face_size(src, f);
     }
 }
 
@@ -249,32 +306,65 @@ static bool extract_layers(const pb_level *src, const uint32_t *seeds, uint32_t 
                            uint32_t *out_face)
 {
     /* Gather the faces in a deterministic order. */
-    uint32_t face_cap = 0;
-    if (layers > 1) {
-        face_cap = src->face_count;
-    } else {
-        for (uint32_t k = 0; k < seed_count; k++)
-            face_cap += src->vert_face_offsets[seeds[k] + 1] - src->vert_face_offsets[seeds[k]];
-    }
-    uint32_t *faces = ALLOC(arena, uint32_t, face_cap);
-    if (!faces)
-        return false;
-    uint32_t ring_faces = 0, fv_total = 0;
+    uint32_t seed_faces = 0;
     for (uint32_t k = 0; k < seed_count; k++)
-        add_vertex_faces(src, seeds[k], face_map, faces, &ring_faces, &fv_total);
+        seed_faces += src->vert_face_offsets[seeds[k] + 1] - src->vert_face_offsets[seeds[k]];
+    gathered g = {NULL, 0, seed_faces, layers > 1, false};
+    g.faces = g.heap ? malloc(sizeof(uint32_t) * (seed_faces ? seed_faces : 1))
+                     : ALLOC(arena, uint32_t, seed_faces);
+    if (!g.faces)
+        return false;
+    uint32_t fv_total = 0;
+    /* A vertex whose faces are taken is marked in vert_map (any valid
+     * index), so that it is not walked again for each face around it: a
+     * hub's fan walked once per face of it was the square of its size. */
+    for (uint32_t k = 0; k < seed_count; k++) {
+        add_vertex_faces(src, seeds[k], face_map, &g, &fv_total);
+        vert_map[seeds[k]] = 0;
+    }
     uint32_t from = 0;
-    for (int layer = 1; layer < layers; layer++) {
-        uint32_t to = ring_faces;
-        for (uint32_t i = from; i < to; i++)
-            for (uint32_t j = src->face_offsets[faces[i]]; j < src->face_offsets[faces[i] + 1]; j++)
-                add_vertex_faces(src, src->face_verts[j], face_map, faces, &ring_faces, &fv_total);
+    for (int layer = 1; layer < layers && !g.failed; layer++) {
+        uint32_t to = g.count;
+        for (uint32_t i = from; i < to && !g.failed; i++)
+            for (uint32_t j = src->face_offsets[g.faces[i]]; j < src->face_offsets[g.faces[i] + 1];
+                 j++) {
+                uint32_t v = src->face_verts[j];
+                if (vert_map[v] != PB_INVALID_INDEX)
+                    continue;
+                add_vertex_faces(src, v, face_map, &g, &fv_total);
+                vert_map[v] = 0;
+            }
         from = to;
     }
+    /* Every vertex marked is a seed or a corner of a face taken. */
+    for (uint32_t k = 0; k < seed_count; k++)
+        vert_map[seeds[k]] = PB_INVALID_INDEX;
+    for (uint32_t i = 0; i < g.count; i++)
+        for (uint32_t j = src->face_offsets[g.faces[i]]; j < src->face_offsets[g.faces[i] + 1]; j++)
+            vert_map[src->face_verts[j]] = PB_INVALID_INDEX;
+    uint32_t ring_faces = g.count, *faces = g.faces;
+    if (g.heap && !g.failed) {
+        faces = ALLOC(arena, uint32_t, ring_faces);
+        if (faces)
+            memcpy(faces, g.faces, sizeof(uint32_t) * ring_faces);
+    }
+    if (g.failed || !faces) {
+        for (uint32_t i = 0; i < ring_faces; i++)
+            face_map[g.faces[i]] = PB_INVALID_INDEX;
+        if (g.heap)
+            free(g.faces);
+        return false;
+    }
+    if (g.heap)
+        free(g.faces);
     uint32_t *offsets = ALLOC(arena, uint32_t, ring_faces + 1);
     uint32_t *verts = ALLOC(arena, uint32_t, fv_total);
     uint32_t *old_verts = ALLOC(arena, uint32_t, fv_total);
-    if (!offsets || !verts || !old_verts)
+    if (!offsets || !verts || !old_verts) {
+        for (uint32_t i = 0; i < ring_faces; i++)
+            face_map[faces[i]] = PB_INVALID_INDEX;
         return false;
+    }
     uint32_t vcount = 0, w = 0;
     for (uint32_t i = 0; i < ring_faces; i++) {
         uint32_t f = faces[i];

@@ -13,13 +13,17 @@
  * of more sides) every such ring holds the hub's whole fan, so the faces
  * there share one refined neighbourhood per level instead (subdiv/hub.h):
  * dicing stays linear in the fan's size, and below that size the per-face
- * path, and so every value, is unchanged.  The topology is shared between a
- * surface and its poses, which differ only in positions. */
+ * path, and so every value, is unchanged.  With Chaikin creases (two rings
+ * of neighbourhood) the faces beside a hub share it too, and a face beside
+ * a big face starts from the surface refined once (subdiv/big_face.h).  The
+ * surface itself, shared between a base mesh and its poses, is built in
+ * surface.c. */
 #include "paintbake/subdiv.h"
 
 #include "core/checked.h"
 #include "core/names.h"
 #include "subdiv/hub.h"
+#include "subdiv/surface.h"
 #include "subdiv/level.h"
 #include "subdiv/patch.h"
 #include "subdiv/refine.h"
@@ -28,24 +32,6 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
-
-typedef struct pb_topology {
-    atomic_int refs;
-    pb_mesh *mesh;
-    pb_arena arena;
-    pb_level level;        /* control mesh, sharpened; positions of the base mesh */
-    uint32_t *first_ptex;  /* face_count + 1 */
-    uint8_t *face_surface; /* 1 if the face has a limit surface */
-    uint8_t *face_regular; /* 1 if a quad face is one regular B-spline patch */
-    pb_refine_options refine;
-} pb_topology;
-
-struct pb_subdiv {
-    pb_topology *topo;
-    uint64_t id;       /* unique for the process's lifetime: keys the hub caches */
-    double *positions; /* owned */
-    pb_level level;    /* topo->level with these positions */
-};
 
 struct pb_dice_workspace {
     pb_arena arena;
@@ -58,262 +44,6 @@ struct pb_dice_workspace {
     size_t basis_cap;
     pb_hub_cache *hub; /* created at the first hub */
 };
-
-static atomic_uint_fast64_t next_surface_id = 1;
-
-static void topology_release(pb_topology *t)
-{
-    if (!t || atomic_fetch_sub(&t->refs, 1) != 1)
-        return;
-    pb_mesh_destroy(t->mesh);
-    pb_arena_free(&t->arena);
-    free(t->first_ptex);
-    free(t->face_surface);
-    free(t->face_regular);
-    free(t);
-}
-
-/* Copies a mesh through pb_mesh_create (which validates). */
-static pb_result copy_mesh(const pb_mesh *m, pb_mesh **out, pb_error *err)
-{
-    size_t fc = m->face_count;
-    uint32_t *sizes = pb_calloc_array(fc ? fc : 1, sizeof(uint32_t));
-    if (!sizes)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-    for (size_t f = 0; f < fc; f++)
-        sizes[f] = pb_mesh_face_size(m, f);
-    pb_mesh_desc d = {.vertex_count = m->vertex_count,
-                      .positions = m->positions,
-                      .face_count = fc,
-                      .face_sizes = sizes,
-                      .face_vertices = m->face_vertices,
-                      .crease_count = m->crease_count,
-                      .crease_vertices = m->crease_vertices,
-                      .crease_sharpness = m->crease_sharpness,
-                      .corner_count = m->corner_count,
-                      .corner_vertices = m->corner_vertices,
-                      .corner_sharpness = m->corner_sharpness,
-                      .hole_count = m->hole_count,
-                      .hole_faces = m->hole_faces,
-                      .settings = &m->settings};
-    pb_result r = pb_mesh_create(&d, out, err);
-    free(sizes);
-    return r;
-}
-
-/* Far::TopologyRefinerFactoryBase::prepareComponentTagsAndSharpness. */
-static void sharpen_control_mesh(pb_level *l, const pb_mesh *m)
-{
-    for (uint32_t e = 0; e < l->edge_count; e++)
-        if (l->edge_flags[e] & (PB_EDGE_BOUNDARY | PB_EDGE_NONMANIFOLD))
-            l->edge_sharpness[e] = PB_SHARPNESS_INF;
-    bool corners = m->settings.boundary == PB_BOUNDARY_EDGE_AND_CORNER;
-    for (uint32_t v = 0; v < l->vert_count; v++) {
-        uint32_t nf = l->vert_face_offsets[v + 1] - l->vert_face_offsets[v];
-        uint32_t ne = l->vert_edge_offsets[v + 1] - l->vert_edge_offsets[v];
-        int boundary_edges = 0, nonmanifold_edges = 0;
-        for (uint32_t i = l->vert_edge_offsets[v]; i < l->vert_edge_offsets[v + 1]; i++) {
-            boundary_edges += (l->edge_flags[l->vert_edges[i]] & PB_EDGE_BOUNDARY) != 0;
-            nonmanifold_edges += (l->edge_flags[l->vert_edges[i]] & PB_EDGE_NONMANIFOLD) != 0;
-        }
-        if (nf == 1 && ne == 2 && corners) {
-            l->vert_sharpness[v] = PB_SHARPNESS_INF;
-        } else if (l->vert_flags[v] & PB_VERT_NONMANIFOLD) {
-            /* Interior non-manifold creases (fins) stay creases. */
-            if (!(nonmanifold_edges == 2 && boundary_edges == 0 && nf > ne))
-                l->vert_sharpness[v] = PB_SHARPNESS_INF;
-        }
-    }
-}
-
-pb_result pb_subdiv_create(const pb_mesh *mesh, pb_subdiv **out_subdiv, pb_error *err)
-{
-    if (!mesh || !out_subdiv)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "pb_subdiv_create: NULL argument");
-    *out_subdiv = NULL;
-    if (mesh->face_count > UINT32_MAX / 8 || mesh->vertex_count > UINT32_MAX / 8)
-        return pb_error_set(err, PB_ERR_LIMIT, NULL, 0, "mesh too large to subdivide");
-    pb_topology *t = calloc(1, sizeof *t);
-    pb_subdiv *s = calloc(1, sizeof *s);
-    if (!t || !s) {
-        free(t);
-        free(s);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-    }
-    atomic_init(&t->refs, 1);
-    s->topo = t;
-    s->id = atomic_fetch_add(&next_surface_id, 1);
-    pb_result r = copy_mesh(mesh, &t->mesh, err);
-    if (r != PB_OK) {
-        pb_subdiv_destroy(s);
-        return r;
-    }
-    const pb_mesh *m = t->mesh;
-    uint32_t fc = (uint32_t)m->face_count;
-    t->refine.chaikin = m->settings.crease_method == PB_CREASE_CHAIKIN;
-    t->refine.smooth_triangles = m->settings.triangles == PB_TRIANGLES_SMOOTH;
-    t->first_ptex = pb_calloc_array((size_t)fc + 1, sizeof(uint32_t));
-    t->face_surface = pb_calloc_array(fc ? fc : 1, 1);
-    t->face_regular = pb_calloc_array(fc ? fc : 1, 1);
-    s->positions = pb_calloc_array(m->vertex_count * 3, sizeof(double));
-    if (!t->first_ptex || !t->face_surface || !t->face_regular || !s->positions ||
-        !pb_level_build(&t->level, &t->arena, (uint32_t)m->vertex_count, fc, m->face_offsets,
-                        m->face_vertices)) {
-        pb_subdiv_destroy(s);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory building the surface");
-    }
-    pb_level *l = &t->level;
-    memcpy(l->positions, m->positions, sizeof(double) * 3 * m->vertex_count);
-    memcpy(s->positions, m->positions, sizeof(double) * 3 * m->vertex_count);
-    for (size_t i = 0; i < m->crease_count; i++) {
-        uint32_t e =
-            pb_level_find_edge(l, m->crease_vertices[2 * i], m->crease_vertices[2 * i + 1]);
-        float sh = m->crease_sharpness[i];
-        if (e != PB_INVALID_INDEX)
-            l->edge_sharpness[e] = sh > 0.0f ? sh : 0.0f;
-    }
-    for (size_t i = 0; i < m->corner_count; i++) {
-        float sh = m->corner_sharpness[i];
-        l->vert_sharpness[m->corner_vertices[i]] = sh > 0.0f ? sh : 0.0f;
-    }
-    sharpen_control_mesh(l, m);
-
-    for (uint32_t f = 0; f < fc; f++) {
-        uint32_t n = pb_mesh_face_size(m, f);
-        t->first_ptex[f + 1] = t->first_ptex[f] + (n == 4 ? 1 : n);
-        t->face_surface[f] = 1;
-    }
-    for (size_t i = 0; i < m->hole_count; i++)
-        t->face_surface[m->hole_faces[i]] = 0;
-    if (m->settings.boundary == PB_BOUNDARY_NONE) {
-        /* Without boundary interpolation a face touching the boundary has no
-         * limit surface (Sdc VTX_BOUNDARY_NONE). */
-        for (uint32_t f = 0; f < fc; f++)
-            for (uint32_t i = l->face_offsets[f]; i < l->face_offsets[f + 1]; i++)
-                if (l->vert_flags[l->face_verts[i]] & PB_VERT_BOUNDARY)
-                    t->face_surface[f] = 0;
-    }
-    double grid[4][4][3];
-    for (uint32_t f = 0; f < fc; f++)
-        t->face_regular[f] = pb_patch_gather(l, f, 0, grid);
-    s->level = *l;
-    s->level.positions = s->positions;
-    *out_subdiv = s;
-    return PB_OK;
-}
-
-pb_result pb_subdiv_create_posed(const pb_subdiv *base, const double *positions,
-                                 size_t vertex_count, pb_subdiv **out_subdiv, pb_error *err)
-{
-    if (!base || !positions || !out_subdiv)
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "pb_subdiv_create_posed: NULL argument");
-    *out_subdiv = NULL;
-    if (vertex_count != base->topo->mesh->vertex_count)
-        return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
-                            "pose has %zu %s, the surface has %zu", vertex_count,
-                            pb_plural(vertex_count, "vertex", "vertices"),
-                            base->topo->mesh->vertex_count);
-    for (size_t i = 0; i < 3 * vertex_count; i++)
-        if (!isfinite(positions[i]))
-            return pb_error_set(err, PB_ERR_INVALID_INPUT, NULL, 0,
-                                "pose vertex %zu has a non-finite coordinate", i / 3);
-    pb_subdiv *s = calloc(1, sizeof *s);
-    if (s)
-        s->positions = pb_calloc_array(3 * vertex_count, sizeof(double));
-    if (!s || !s->positions) {
-        free(s);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-    }
-    memcpy(s->positions, positions, sizeof(double) * 3 * vertex_count);
-    s->id = atomic_fetch_add(&next_surface_id, 1);
-    s->topo = base->topo;
-    atomic_fetch_add(&s->topo->refs, 1);
-    s->level = s->topo->level;
-    s->level.positions = s->positions;
-    *out_subdiv = s;
-    return PB_OK;
-}
-
-void pb_subdiv_destroy(pb_subdiv *s)
-{
-    if (!s)
-        return;
-    topology_release(s->topo);
-    free(s->positions);
-    free(s);
-}
-
-const pb_mesh *pb_subdiv_mesh(const pb_subdiv *s)
-{
-    return s->topo->mesh;
-}
-const double *pb_subdiv_positions(const pb_subdiv *s)
-{
-    return s->positions;
-}
-size_t pb_subdiv_face_count(const pb_subdiv *s)
-{
-    return s->topo->mesh->face_count;
-}
-size_t pb_subdiv_quad_count(const pb_subdiv *s)
-{
-    return s->topo->first_ptex[s->topo->mesh->face_count];
-}
-
-uint32_t pb_subdiv_face_quad_count(const pb_subdiv *s, uint32_t face)
-{
-    if (face >= s->topo->mesh->face_count)
-        return 0;
-    return s->topo->first_ptex[face + 1] - s->topo->first_ptex[face];
-}
-
-pb_result pb_subdiv_ptex_face(const pb_subdiv *s, uint32_t face, uint32_t quad, uint32_t *out_ptex,
-                              pb_error *err)
-{
-    if (quad >= pb_subdiv_face_quad_count(s, face))
-        return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no quad %u of face %u", quad, face);
-    *out_ptex = s->topo->first_ptex[face] + quad;
-    return PB_OK;
-}
-
-pb_result pb_subdiv_ptex_quad(const pb_subdiv *s, uint32_t ptex, uint32_t *out_face,
-                              uint32_t *out_quad, pb_error *err)
-{
-    const uint32_t *first = s->topo->first_ptex;
-    size_t fc = s->topo->mesh->face_count;
-    if (ptex >= first[fc])
-        return pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0, "no ptex face %u (the surface has %u)",
-                            ptex, first[fc]);
-    size_t lo = 0, hi = fc;
-    while (hi - lo > 1) {
-        size_t mid = lo + (hi - lo) / 2;
-        if (first[mid] <= ptex)
-            lo = mid;
-        else
-            hi = mid;
-    }
-    *out_face = (uint32_t)lo;
-    *out_quad = ptex - first[lo];
-    return PB_OK;
-}
-
-int pb_subdiv_ptex_has_surface(const pb_subdiv *s, uint32_t ptex)
-{
-    uint32_t face = 0, quad = 0; /* set on PB_OK (gcc cannot see pb_error_set never returns it) */
-    if (pb_subdiv_ptex_quad(s, ptex, &face, &quad, NULL) != PB_OK)
-        return 0;
-    return s->topo->face_surface[face];
-}
-
-int pb_subdiv_ptex_is_regular(const pb_subdiv *s, uint32_t ptex)
-{
-    uint32_t face = 0, quad = 0; /* as above */
-    if (pb_subdiv_ptex_quad(s, ptex, &face, &quad, NULL) != PB_OK)
-        return 0;
-    return s->topo->face_regular[face];
-}
 
 pb_result pb_dice_workspace_create(pb_dice_workspace **out, pb_error *err)
 {
@@ -442,6 +172,26 @@ static size_t partition(uint32_t *idx, size_t count, const double *uv, int axis,
 
 enum { PB_MAX_DEPTH = 48 };
 
+typedef struct quadrant {
+    uint32_t *idx;
+    size_t count;
+    double u, v;
+} quadrant;
+
+/* The points idx[0..count) of the square at (u0, v0) split into its
+ * quadrants of side `half`, in domain order 00, 10, 11, 01. */
+static void split_quadrants(const double *uv, uint32_t *idx, size_t count, double u0, double v0,
+                            double half, quadrant quads[4])
+{
+    size_t bottom = partition(idx, count, uv, 1, v0 + half);
+    size_t bl = partition(idx, bottom, uv, 0, u0 + half);
+    size_t tl = partition(idx + bottom, count - bottom, uv, 0, u0 + half);
+    quads[0] = (quadrant){idx, bl, u0, v0};
+    quads[1] = (quadrant){idx + bl, bottom - bl, u0 + half, v0};
+    quads[2] = (quadrant){idx + bottom + tl, count - bottom - tl, u0 + half, v0 + half};
+    quads[3] = (quadrant){idx + bottom, tl, u0, v0 + half};
+}
+
 /* Evaluates the points idx[0..count) that lie in the square [u0,u0+h]x[v0,v0+h]
  * of the ptex face, which is face `face` of local mesh `l`, its local corner
  * `rot` being the square's (0,0) corner.  `l` is level `hub` of cx->hub when
@@ -540,20 +290,8 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
     }
     double half = 0.5 * h;
-    /* Quadrants in domain order 00, 10, 11, 01. */
-    size_t bottom = partition(idx, rest, cx->uv, 1, v0 + half);
-    size_t bl = partition(idx, bottom, cx->uv, 0, u0 + half);
-    size_t tl = partition(idx + bottom, rest - bottom, cx->uv, 0, u0 + half);
-    struct {
-        uint32_t *idx;
-        size_t count;
-        double u, v;
-    } quads[4] = {
-        {idx, bl, u0, v0},
-        {idx + bl, bottom - bl, u0 + half, v0},
-        {idx + bottom + tl, rest - bottom - tl, u0 + half, v0 + half},
-        {idx + bottom, tl, u0, v0 + half},
-    };
+    quadrant quads[4];
+    split_quadrants(cx->uv, idx, rest, u0, v0, half, quads);
     for (int q = 0; q < 4 && cx->result == PB_OK; q++) {
         if (quads[q].count == 0)
             continue;
@@ -570,6 +308,21 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
                       quads[q].v, half, quads[q].idx, quads[q].count, depth + 1, hub + 1);
             continue;
         }
+        if (shared && cx->rings > 1) {
+            /* Two rings of a quadrant beside the hub hold its fan: the next
+             * level holds them once for all (hub.h, `near`). */
+            const pb_hub_level *next = pb_hub_next(cx->hub, hub, cx->rings, cx->refine);
+            if (!next) {
+                cx->result = PB_ERR_NO_MEMORY;
+                break;
+            }
+            uint32_t near_face = shared->next_face[child_face];
+            if (near_face != PB_INVALID_INDEX && next->near[near_face]) {
+                eval_node(cx, &next->mesh, near_face, (4 - q) & 3, quads[q].u, quads[q].v, half,
+                          quads[q].idx, quads[q].count, depth + 1, hub + 1);
+                continue;
+            }
+        }
         pb_arena_mark inner = pb_arena_get_mark(arena);
         pb_level ring;
         uint32_t ring_face;
@@ -585,15 +338,33 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
     pb_arena_release(arena, mark);
 }
 
-/* The hub a face is on (hub.h), as a pb_hub_cache key, or PB_INVALID_INDEX. */
-static uint32_t find_hub(const pb_level *l, uint32_t face)
+static bool is_hub_vertex(const pb_level *l, uint32_t v)
+{
+    return l->vert_face_offsets[v + 1] - l->vert_face_offsets[v] > PB_MAX_FAN;
+}
+
+/* The hub a face is on (hub.h), as a pb_hub_cache key, or PB_INVALID_INDEX.
+ * With two rings, also a vertex hub at a corner of a face around one of the
+ * face's corners: the face's two rings would hold that hub's fan (hub.h,
+ * `near`).  Big faces met on the way are not read, which would cost their
+ * size per face beside them. */
+static uint32_t find_hub(const pb_level *l, uint32_t face, int rings)
 {
     if (pb_level_face_size(l, face) > PB_MAX_FAN)
         return face | PB_HUB_FACE;
-    for (uint32_t i = l->face_offsets[face]; i < l->face_offsets[face + 1]; i++) {
+    for (uint32_t i = l->face_offsets[face]; i < l->face_offsets[face + 1]; i++)
+        if (is_hub_vertex(l, l->face_verts[i]))
+            return l->face_verts[i];
+    for (uint32_t i = l->face_offsets[face]; rings > 1 && i < l->face_offsets[face + 1]; i++) {
         uint32_t v = l->face_verts[i];
-        if (l->vert_face_offsets[v + 1] - l->vert_face_offsets[v] > PB_MAX_FAN)
-            return v;
+        for (uint32_t j = l->vert_face_offsets[v]; j < l->vert_face_offsets[v + 1]; j++) {
+            uint32_t g = l->vert_faces[j];
+            if (pb_level_face_size(l, g) > PB_MAX_FAN)
+                continue;
+            for (uint32_t k = l->face_offsets[g]; k < l->face_offsets[g + 1]; k++)
+                if (is_hub_vertex(l, l->face_verts[k]))
+                    return l->face_verts[k];
+        }
     }
     return PB_INVALID_INDEX;
 }
@@ -604,20 +375,67 @@ static void eval_hub_subquad(eval_context *cx, uint32_t face, uint32_t quad, uin
                              size_t count)
 {
     const pb_hub_level *h = pb_hub_refined(cx->hub, 0, cx->refine);
-    const pb_hub_level *next = NULL;
-    pb_level sub;
-    uint32_t sub_face = 0, child_face = h ? h->mesh.face_offsets[face] + quad : 0;
-    if (h && h->mesh.face_verts[child_face] == h->hub) {
-        if ((next = pb_hub_next(cx->hub, 0, cx->rings, cx->refine)) != NULL)
-            eval_node(cx, &next->mesh, h->next_face[child_face], 0, 0.0, 0.0, 1.0, idx, count, 0,
-                      1);
-    } else if (h && pb_level_extract_ring(&h->child, child_face, cx->rings, &cx->ws->arena, h->vmap,
-                                          h->fmap, &sub, &sub_face)) {
-        eval_node(cx, &sub, sub_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
+    if (!h) {
+        cx->result = PB_ERR_NO_MEMORY;
         return;
     }
-    if (!next)
+    uint32_t child_face = h->mesh.face_offsets[face] + quad;
+    bool at_hub = h->mesh.face_verts[child_face] == h->hub;
+    const pb_hub_level *next = NULL;
+    if (at_hub || cx->rings > 1) {
+        if (!(next = pb_hub_next(cx->hub, 0, cx->rings, cx->refine))) {
+            cx->result = PB_ERR_NO_MEMORY;
+            return;
+        }
+    }
+    uint32_t next_face = h->next_face[child_face];
+    if (at_hub ||
+        (next && cx->rings > 1 && next_face != PB_INVALID_INDEX && next->near[next_face])) {
+        /* at the hub, or beside it with two rings (hub.h, `near`) */
+        eval_node(cx, &next->mesh, next_face, 0, 0.0, 0.0, 1.0, idx, count, 0, 1);
+        return;
+    }
+    pb_level sub;
+    uint32_t sub_face = 0;
+    if (!pb_level_extract_ring(&h->child, child_face, cx->rings, &cx->ws->arena, h->vmap, h->fmap,
+                               &sub, &sub_face)) {
         cx->result = PB_ERR_NO_MEMORY;
+        return;
+    }
+    eval_node(cx, &sub, sub_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
+}
+
+/* Points idx[0..count) of sub-quad `quad` of face `face`, beside a big face,
+ * from the surface's level 1 (big_face.h): the sub-quad of an n-gon, or
+ * each quadrant of a quad, as eval_node's first step would refine it. */
+static void eval_from_level1(eval_context *cx, const pb_subdiv *s, uint32_t face, uint32_t quad,
+                             uint32_t *idx, size_t count)
+{
+    pb_dice_workspace *w = cx->ws;
+    const pb_level *l1 = &s->level1;
+    uint32_t first = s->level.face_offsets[face];
+    bool is_quad = pb_level_face_size(&s->level, face) == 4;
+    quadrant quads[4] = {{idx, count, 0.0, 0.0}};
+    if (is_quad)
+        split_quadrants(cx->uv, idx, count, 0.0, 0.0, 0.5, quads);
+    for (int q = 0; q < (is_quad ? 4 : 1) && cx->result == PB_OK; q++) {
+        if (quads[q].count == 0)
+            continue;
+        pb_arena_mark mark = pb_arena_get_mark(&w->arena);
+        pb_level ring;
+        uint32_t ring_face;
+        if (!pb_level_extract_ring(l1, first + (is_quad ? (uint32_t)q : quad), cx->rings, &w->arena,
+                                   w->vert_map, w->face_map, &ring, &ring_face)) {
+            cx->result = PB_ERR_NO_MEMORY;
+            break;
+        }
+        if (is_quad)
+            eval_node(cx, &ring, ring_face, (4 - q) & 3, quads[q].u, quads[q].v, 0.5, quads[q].idx,
+                      quads[q].count, 1, -1);
+        else
+            eval_node(cx, &ring, ring_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
+        pb_arena_release(&w->arena, mark);
+    }
 }
 
 /* Adaptive evaluation of points idx[0..count) of one ptex face. */
@@ -626,8 +444,10 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
                                const pb_grid *out, pb_error *err)
 {
     const pb_level *l = &s->level;
-    if (!ensure_map(&w->vert_map, &w->vert_cap, l->vert_count) ||
-        !ensure_map(&w->face_map, &w->face_cap, l->face_count))
+    /* level 1, when there is one, is the larger */
+    const pb_level *largest = s->topo->face_near_big ? &s->level1 : l;
+    if (!ensure_map(&w->vert_map, &w->vert_cap, largest->vert_count) ||
+        !ensure_map(&w->face_map, &w->face_cap, largest->face_count))
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     pb_arena_release(&w->arena, (pb_arena_mark){NULL, 0});
     eval_context cx = {.refine = &s->topo->refine,
@@ -637,7 +457,7 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
                        .uv = uv,
                        .out = out,
                        .result = PB_OK};
-    uint32_t hub = find_hub(l, face);
+    uint32_t hub = find_hub(l, face, cx.rings);
     pb_level ring;
     uint32_t ring_face;
     if (hub != PB_INVALID_INDEX) {
@@ -651,6 +471,8 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
             eval_node(&cx, &w->hub->levels[0].mesh, first, 0, 0.0, 0.0, 1.0, idx, count, 0, 0);
         else
             eval_hub_subquad(&cx, first, quad, idx, count);
+    } else if (s->topo->face_near_big && s->topo->face_near_big[face]) {
+        eval_from_level1(&cx, s, face, quad, idx, count);
     } else if (!pb_level_extract_ring(l, face, cx.rings, &w->arena, w->vert_map, w->face_map, &ring,
                                       &ring_face)) {
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");

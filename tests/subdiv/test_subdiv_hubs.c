@@ -165,6 +165,116 @@ PB_TEST(valence_3000_linear)
     check_fan(3000, 0);
 }
 
+/* A closed cylinder of n side quads capped by two n-gons.  Each side quad
+ * touches both caps, whose rings it used to hold and refine whole: 40 s at
+ * n = 10,000.  The side quads start from the surface refined once now
+ * (src/subdiv/big_face.h). */
+PB_TEST(cylinder_10000_gon_caps_linear)
+{
+    enum { N = 10000 };
+    double *pos = malloc(sizeof(double) * 3 * 2 * N);
+    uint32_t *sizes = malloc(sizeof(uint32_t) * (N + 2));
+    uint32_t *verts = malloc(sizeof(uint32_t) * 6 * N);
+    for (uint32_t i = 0; i < N; i++) {
+        point_on_circle(pos + 3 * i, 1.0, 2.0 * M_PI * i / N, 0.0);
+        point_on_circle(pos + 3 * (N + i), 1.0, 2.0 * M_PI * i / N, 1.0);
+        uint32_t *f = verts + 4 * i, j = (i + 1) % N;
+        sizes[i] = 4;
+        f[0] = i;
+        f[1] = j;
+        f[2] = N + j;
+        f[3] = N + i;
+        verts[4 * N + i] = N + i;     /* top cap, counter-clockwise from above */
+        verts[5 * N + i] = N - 1 - i; /* bottom cap, from below */
+    }
+    sizes[N] = sizes[N + 1] = N;
+    pb_mesh_desc desc = {.vertex_count = 2 * N,
+                         .positions = pos,
+                         .face_count = N + 2,
+                         .face_sizes = sizes,
+                         .face_vertices = verts};
+    diced d = dice_mesh(&desc);
+    PB_CHECK(d.count == 3 * (size_t)N);
+    if (d.count == 3 * (size_t)N) {
+        /* the side quads: one turn by 2 pi / N per face, half-way up */
+        PB_CHECK(symmetry_error(d.P, N, 1, 2.0 * M_PI / N) < 1e-9);
+        PB_CHECK(fabs(d.P[2] - 0.5) < 1e-9);
+        /* the top cap's sub-quads, as the side's, and above the middle */
+        PB_CHECK(symmetry_error(d.P + 3 * (size_t)N, N, 1, 2.0 * M_PI / N) < 1e-9);
+        PB_CHECK(d.P[3 * (size_t)N + 2] > 0.5 && d.P[3 * (size_t)N + 2] < 1.0);
+        /* the limit surface is symmetric about z = 0.5 */
+        PB_CHECK(fabs(d.P[3 * (size_t)N + 2] + d.P[6 * (size_t)N + 2] - 1.0) < 1e-9);
+    }
+    free(d.P);
+    free(d.N);
+    free(pos);
+    free(sizes);
+    free(verts);
+}
+
+/* A fan of n triangles around a raised hub, its spokes semi-sharp creases,
+ * ringed by n quads, under Chaikin's crease rule: every face's two rings
+ * (which Chaikin's rule needs) hold the hub's whole fan, so each face used
+ * to copy and refine it: over 120 s at n = 4,000, about a minute at 3,000.
+ * Such faces share the hub's neighbourhood now (src/subdiv/hub.h, near). */
+PB_TEST(chaikin_fan_3000_linear)
+{
+    enum { N = 3000 };
+    uint32_t vcount = 1 + 2 * N;
+    double *pos = malloc(sizeof(double) * 3 * vcount);
+    uint32_t *sizes = malloc(sizeof(uint32_t) * 2 * N), *verts = malloc(sizeof(uint32_t) * 7 * N);
+    uint32_t *crease = malloc(sizeof(uint32_t) * 2 * N);
+    float *sharp = malloc(sizeof(float) * N);
+    point_on_circle(pos, 0.0, 0.0, 0.3);
+    for (uint32_t i = 0; i < N; i++) {
+        uint32_t j = (i + 1) % N;
+        point_on_circle(pos + 3 * (1 + i), 1.0, 2.0 * M_PI * i / N, 0.0);
+        point_on_circle(pos + 3 * (1 + N + i), 2.0, 2.0 * M_PI * i / N, -0.2);
+        uint32_t *t = verts + 3 * i, *q = verts + 3 * N + 4 * i;
+        sizes[i] = 3;
+        sizes[N + i] = 4;
+        t[0] = 0;
+        t[1] = 1 + i;
+        t[2] = 1 + j;
+        q[0] = 1 + i;
+        q[1] = 1 + N + i;
+        q[2] = 1 + N + j;
+        q[3] = 1 + j;
+        crease[2 * i] = 0;
+        crease[2 * i + 1] = 1 + i;
+        sharp[i] = 2.0f;
+    }
+    pb_mesh_settings settings = pb_mesh_settings_default();
+    settings.crease_method = PB_CREASE_CHAIKIN;
+    pb_mesh_desc desc = {.vertex_count = vcount,
+                         .positions = pos,
+                         .face_count = 2 * N,
+                         .face_sizes = sizes,
+                         .face_vertices = verts,
+                         .crease_count = N,
+                         .crease_vertices = crease,
+                         .crease_sharpness = sharp,
+                         .settings = &settings};
+    diced d = dice_mesh(&desc);
+    PB_CHECK(d.count == 4 * (size_t)N);
+    if (d.count == 4 * (size_t)N) {
+        /* three sub-quads per triangle, then one per quad, each set turning
+         * by 2 pi / N per face */
+        PB_CHECK(symmetry_error(d.P, 3 * (size_t)N, 3, 2.0 * M_PI / N) < 1e-9);
+        PB_CHECK(symmetry_error(d.P + 9 * (size_t)N, N, 1, 2.0 * M_PI / N) < 1e-9);
+        /* below the hub, above the outer rim */
+        PB_CHECK(d.P[2] > 0.0 && d.P[2] < 0.3);
+        PB_CHECK(d.P[9 * (size_t)N + 2] > -0.2 && d.P[9 * (size_t)N + 2] < 0.0);
+    }
+    free(d.P);
+    free(d.N);
+    free(pos);
+    free(sizes);
+    free(verts);
+    free(crease);
+    free(sharp);
+}
+
 int main(int argc, char **argv)
 {
     return pb_test_main(argc, argv);
