@@ -83,6 +83,53 @@ void pb_exr_error_fn(exr_const_context_t ctxt, exr_result_t code, const char *ms
     s->has_error = 1;
 }
 
+/* Per thread, since a shared file's tile reads run on many at once. */
+static _Thread_local int thread_read_errno;
+static _Thread_local bool thread_alloc_failed;
+
+static void *alloc_recorded(size_t bytes)
+{
+    void *p = malloc(bytes);
+    if (p == NULL)
+        thread_alloc_failed = true;
+    return p;
+}
+
+static void free_recorded(void *p)
+{
+    free(p);
+}
+
+void pb_exr_read_initializer(exr_context_initializer_t *init, pb_exr_stream *s)
+{
+    *init = (exr_context_initializer_t)EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init->error_handler_fn = pb_exr_error_fn;
+    init->user_data = s;
+    init->read_fn = pb_exr_read_fn;
+    init->size_fn = pb_exr_size_fn;
+    init->alloc_fn = alloc_recorded;
+    init->free_fn = free_recorded;
+    init->flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
+}
+
+pb_result pb_exr_read_failure(const pb_exr_stream *s, exr_result_t rv, int *os_errno)
+{
+    /* errno ENOMEM: a failed malloc of a library Core calls (zlib's inflate
+     * state), which Core reports as a chunk it cannot decompress. */
+    bool no_memory = thread_alloc_failed || rv == EXR_ERR_OUT_OF_MEMORY ||
+                     (rv != EXR_ERR_SUCCESS && errno == ENOMEM);
+    errno = 0;
+    int read_errno = thread_read_errno;
+    thread_alloc_failed = false;
+    thread_read_errno = 0;
+    if (read_errno == 0 && !atomic_load(&s->quiet))
+        read_errno = s->read_errno;
+    *os_errno = read_errno;
+    if (no_memory)
+        return PB_ERR_NO_MEMORY;
+    return read_errno != 0 ? PB_ERR_IO : PB_ERR_CORRUPT;
+}
+
 int64_t pb_exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint64_t size,
                        uint64_t offset, exr_stream_error_func_ptr_t error_cb)
 {
@@ -94,6 +141,7 @@ int64_t pb_exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint6
         if (n < 0) {
             if (errno == EINTR)
                 continue;
+            thread_read_errno = errno;
             if (!atomic_load(&s->quiet) && s->read_errno == 0)
                 s->read_errno = errno;
             if (error_cb)

@@ -5,6 +5,8 @@
 #ifndef PB_CORE_EXR_IO_H
 #define PB_CORE_EXR_IO_H
 
+#include "paintbake/core.h"
+
 #include <openexr.h>
 #include <stdatomic.h>
 #include <stdbool.h>
@@ -37,6 +39,31 @@ int64_t pb_exr_read_fn(exr_const_context_t ctxt, void *user, void *buffer, uint6
 int64_t pb_exr_size_fn(exr_const_context_t ctxt, void *user);
 int64_t pb_exr_write_fn(exr_const_context_t ctxt, void *user, const void *buffer, uint64_t size,
                         uint64_t offset, exr_stream_error_func_ptr_t error_cb);
+
+/* A read context's initializer: our read, size and error callbacks on
+ * `stream`, Core's allocations through pb_exr's allocator (below), no
+ * chunk-table reconstruction of damaged files. */
+void pb_exr_read_initializer(exr_context_initializer_t *init, pb_exr_stream *stream);
+
+/* Why a Core read call (or our own read of a chunk's bytes) failed on this
+ * thread:
+ *  - PB_ERR_NO_MEMORY when an allocation failed since the last call: Core's
+ *    own, through the initializer's allocator, whatever Core then called it
+ *    (3.1.5 reports some as "corrupt values in data block leader"); rv
+ *    EXR_ERR_OUT_OF_MEMORY; or errno ENOMEM after a failed call (zlib's
+ *    allocations, which Core reports as undecodable data);
+ *  - PB_ERR_IO, *os_errno the OS's reason, when a read failed (on this
+ *    thread, or recorded in `stream` before it was shared);
+ *  - else PB_ERR_CORRUPT: the file's content (after a call that succeeded:
+ *    nothing at all).
+ * Ask after a call that succeeded too: Core 3.1.5 goes on past some failed
+ * allocations of exr_start_read and later calls the chunks it could not
+ * index corrupt.  The thread's record is cleared (errno too), so call it
+ * before a call's reads (discarding the result) and right after its
+ * failure, before errno can change.  Core runs a chunk's reads and
+ * allocations on the thread that asked for it, so concurrent tile reads
+ * each see their own. */
+pb_result pb_exr_read_failure(const pb_exr_stream *stream, exr_result_t rv, int *os_errno);
 
 /* After exr_start_read failed: the data window of the file's first header,
  * read directly (Core refuses a window reaching 2^30 pixels a side as

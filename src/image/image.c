@@ -5,6 +5,7 @@
  * (core/atomic_file.h), so a failed write never leaves a partial file
  * under the final name. */
 #include "image/image_backend.h"
+#include "image/image_common.h"
 
 #include "core/struct_size.h"
 #include "core/checked.h"
@@ -32,7 +33,7 @@ static pb_result read_image(const char *path, const pb_image_read_options *optio
         options && options->max_pixels ? options->max_pixels : PB_IMAGE_DEFAULT_MAX_PIXELS;
     FILE *f = fopen(path, "rb");
     if (f == NULL)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
+        return pb_image_open_failed(path, err);
     unsigned char magic[8];
     size_t n = fread(magic, 1, sizeof magic, f);
     int read_error = ferror(f);

@@ -141,16 +141,22 @@ static exr_result_t decode_chunk(exr_context_t ctxt, const exr_chunk_info_t *cin
 
 /* An OpenEXRCore failure as a pb_error: a failed read is the operating
  * system's reason (PB_ERR_IO), never "corrupt"; running out of memory is
- * said as such; anything else is the file's content (PB_ERR_PARSE). */
+ * said as such; anything else is the file's content (PB_ERR_PARSE).  After
+ * a call that succeeded (rv EXR_ERR_SUCCESS), PB_OK unless an allocation
+ * or a read failed on the way (pb_exr_read_failure). */
 static pb_result exr_failure(pb_error *err, const char *path, const pb_exr_stream *s,
                              exr_result_t rv, const char *what)
 {
-    if (rv == EXR_ERR_OUT_OF_MEMORY)
+    int os_errno = 0;
+    pb_result cause = pb_exr_read_failure(s, rv, &os_errno);
+    if (cause == PB_ERR_NO_MEMORY)
         return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory reading the OpenEXR %s",
                             what);
-    if (s->read_errno != 0) /* whatever OpenEXRCore made of the short read */
+    if (cause == PB_ERR_IO) /* whatever OpenEXRCore made of the short read */
         return pb_error_set(err, PB_ERR_IO, path, 0, "cannot read the OpenEXR %s: %s", what,
-                            strerror(s->read_errno));
+                            strerror(os_errno));
+    if (rv == EXR_ERR_SUCCESS)
+        return PB_OK;
     return pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated OpenEXR %s: %s", what,
                         pb_exr_message(s, rv));
 }
@@ -227,27 +233,25 @@ static pb_result read_exr(const char *path, size_t max_pixels, pb_image_info *in
     pb_exr_stream s;
     pb_exr_stream_init(&s, open(path, O_RDONLY));
     if (s.fd < 0)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = pb_exr_error_fn;
-    init.user_data = &s;
-    init.read_fn = pb_exr_read_fn;
-    init.size_fn = pb_exr_size_fn;
-    init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
+        return pb_image_open_failed(path, err);
+    exr_context_initializer_t init;
+    pb_exr_read_initializer(&init, &s);
+    int os_errno = 0;
+    (void)pb_exr_read_failure(&s, EXR_ERR_SUCCESS, &os_errno); /* this file's record only */
     exr_context_t ctxt = NULL;
     pb_result status = PB_OK;
     pb_image *img = NULL;
     exr_result_t rv = exr_start_read(&ctxt, path, &init);
-    if (rv != EXR_ERR_SUCCESS) {
-        int64_t hw = 0, hh = 0;
-        if (pb_exr_header_window(s.fd, &hw, &hh) && (double)hw * (double)hh > (double)max_pixels)
-            status = pb_error_set(err, PB_ERR_LIMIT, path, 0,
-                                  "OpenEXR of %lldx%lld pixels is over the limit of %zu pixels",
-                                  (long long)hw, (long long)hh, max_pixels);
-        else
-            status = exr_failure(err, path, &s, rv, "header");
+    int64_t hw = 0, hh = 0;
+    if (rv != EXR_ERR_SUCCESS && pb_exr_header_window(s.fd, &hw, &hh) &&
+        (double)hw * (double)hh > (double)max_pixels)
+        status = pb_error_set(err, PB_ERR_LIMIT, path, 0,
+                              "OpenEXR of %lldx%lld pixels is over the limit of %zu pixels",
+                              (long long)hw, (long long)hh, max_pixels);
+    else /* Core 3.1.5 goes on past some failed allocations of the open */
+        status = exr_failure(err, path, &s, rv, "header");
+    if (status != PB_OK)
         goto done;
-    }
     exr_storage_t storage;
     exr_attr_box2i_t dw;
     const exr_attr_chlist_t *list = NULL;

@@ -73,7 +73,7 @@ static pb_result read_png(const char *path, size_t max_pixels, pb_image_info *in
     png_state st = {{0}};
     FILE *volatile f = fopen(path, "rb");
     if (f == NULL)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
+        return pb_image_open_failed(path, err);
     /* The size check comes before libpng parses anything: IHDR is the first
      * chunk (signature, length, "IHDR", width, height), and a hostile size
      * is PB_ERR_LIMIT whatever the rest of the file holds. */

@@ -254,16 +254,14 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
     er->s.fd = t->first_fd;
     t->first_fd = -1;
     t->has_identity = fstat(er->s.fd, &t->identity) == 0;
-    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = pb_exr_error_fn;
-    init.user_data = &er->s;
-    init.read_fn = pb_exr_read_fn;
-    init.size_fn = pb_exr_size_fn;
+    exr_context_initializer_t init;
+    pb_exr_read_initializer(&init, &er->s);
     init.max_image_width = (int)(limits->max_width > INT32_MAX ? INT32_MAX : limits->max_width);
     init.max_image_height = (int)(limits->max_height > INT32_MAX ? INT32_MAX : limits->max_height);
     init.max_tile_width = 4096;
     init.max_tile_height = 4096;
-    init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
+    int os_errno = 0;
+    (void)pb_exr_read_failure(&er->s, EXR_ERR_SUCCESS, &os_errno); /* this open's record only */
     exr_result_t rv = exr_start_read(&er->ctxt, t->path, &init);
     int64_t hw = 0, hh = 0;
     if (rv != EXR_ERR_SUCCESS && pb_exr_header_window(er->s.fd, &hw, &hh) &&
@@ -271,12 +269,15 @@ pb_result pb_texture_exr_open(pb_texture *t, const pb_texture_limits *limits, pb
         return pb_error_set(err, PB_ERR_LIMIT, t->path, 0,
                             "image of %lldx%lld is over the limit of %ux%u", (long long)hw,
                             (long long)hh, limits->max_width, limits->max_height);
-    if (rv == EXR_ERR_OUT_OF_MEMORY)
+    /* Core 3.1.5 goes on past some failed allocations of the open and then
+     * calls the file's chunks corrupt: any failure of the open counts. */
+    pb_result cause = pb_exr_read_failure(&er->s, rv, &os_errno);
+    if (cause == PB_ERR_NO_MEMORY)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
                             "out of memory reading the OpenEXR header");
-    if (rv == EXR_ERR_READ_IO && er->s.read_errno != 0)
+    if (cause == PB_ERR_IO)
         return pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot read the OpenEXR header: %s",
-                            strerror(er->s.read_errno));
+                            strerror(os_errno));
     if (rv != EXR_ERR_SUCCESS)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0,
                             "corrupt or truncated OpenEXR header: %s", pb_exr_message(&er->s, rv));
@@ -368,6 +369,8 @@ static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_
         native && t->info.data == PB_TEXTURE_HALF ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT;
     unsigned char *planes = NULL;
     pb_result r = PB_OK;
+    int os_errno = 0;
+    (void)pb_exr_read_failure(&er->s, EXR_ERR_SUCCESS, &os_errno); /* this tile's record only */
     exr_result_t rv =
         exr_read_tile_chunk_info(er->ctxt, part, (int)tile_x, (int)tile_y, lv, lv, &cinfo);
     if (rv == EXR_ERR_SUCCESS && (cinfo.width != (int32_t)cw || cinfo.height != (int32_t)ch))
@@ -380,9 +383,9 @@ static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_
         if (raw == NULL) {
             rv = cinfo.packed_size <= ((uint64_t)1 << 31) ? EXR_ERR_OUT_OF_MEMORY
                                                           : EXR_ERR_CORRUPT_CHUNK;
-        } else if (pread(er->s.fd, raw, (size_t)cinfo.packed_size, (off_t)cinfo.data_offset) !=
-                   (ssize_t)cinfo.packed_size) {
-            rv = EXR_ERR_CORRUPT_CHUNK;
+        } else if (pb_exr_read_fn(er->ctxt, &er->s, raw, cinfo.packed_size, cinfo.data_offset,
+                                  NULL) != (int64_t)cinfo.packed_size) {
+            rv = EXR_ERR_READ_IO; /* an OS error, or the file ends early */
         } else {
             r = pb_texture_crc_check(t, level, tile_x, tile_y,
                                      (uint32_t)crc32(0L, raw, (uInt)cinfo.packed_size), err);
@@ -440,11 +443,19 @@ static pb_result read_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_
                 }
         }
     } else {
-        r = rv == EXR_ERR_OUT_OF_MEMORY ? pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
-                                                       "out of memory reading an OpenEXR tile")
-                                        : pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
-                                                       "corrupt or truncated OpenEXR tile: %s",
-                                                       exr_get_default_error_message(rv));
+        /* Core's code is not the cause: an allocation or a read that failed
+         * on the way is said as that, whatever Core then made of it. */
+        pb_result cause = pb_exr_read_failure(&er->s, rv, &os_errno);
+        if (cause == PB_ERR_IO)
+            r = pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot read an OpenEXR tile: %s",
+                             strerror(os_errno));
+        else if (cause == PB_ERR_NO_MEMORY)
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
+                             "out of memory reading an OpenEXR tile");
+        else
+            r = pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                             "corrupt or truncated OpenEXR tile: %s",
+                             exr_get_default_error_message(rv));
         pb_error_set_where(err, "tile (%u, %u), %s %zu", tile_x, tile_y, mip ? "level" : "image",
                            level);
     }

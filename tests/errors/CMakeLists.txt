@@ -100,3 +100,16 @@ if(NOT PB_SANITIZE)
                      $<TARGET_FILE:pb_kill_on_write> ${PB_ERRORS_DIR}/inputs ${case})
   endforeach()
 endif()
+
+# hardening.exr_*_out_of_memory_not_corrupt: every allocation of an OpenEXR
+# texture or paint image read fails in turn, in-process (test_oom_exr.c
+# replaces malloc), and each says out of memory.  Not under a sanitizer,
+# whose allocator the program's own would replace.
+if(NOT PB_SANITIZE)
+  pb_add_test_program(hardening_oom test_oom_exr.c)
+  target_link_libraries(hardening_oom PRIVATE ${CMAKE_DL_LIBS})
+  foreach(case exr_texture_mipmap exr_texture_subimages exr_image)
+    add_test(NAME hardening.${case}_out_of_memory_not_corrupt
+             COMMAND hardening_oom ${case}_out_of_memory_not_corrupt)
+  endforeach()
+endif()

@@ -48,14 +48,11 @@ ssize_t pwrite(int fd, const void *buf, size_t count, off_t offset)
 typedef size_t (*fwrite_fn)(const void *, size_t, size_t, FILE *);
 typedef int (*stream_fn)(FILE *);
 
-/* glibc's own `name` (memcpy: ISO C has no cast from object to function
- * pointer). */
-#define NEXT(type, name, var)                                                                      \
-    type var;                                                                                      \
-    do {                                                                                           \
-        void *sym = dlsym(RTLD_NEXT, name);                                                        \
-        memcpy(&var, &sym, sizeof var);                                                            \
-    } while (0)
+/* glibc's own `name`. */
+static void *next_symbol(const char *name)
+{
+    return dlsym(RTLD_NEXT, name);
+}
 
 static void die_on_stream(FILE *f)
 {
@@ -66,20 +63,26 @@ static void die_on_stream(FILE *f)
 size_t fwrite(const void *p, size_t size, size_t count, FILE *f)
 {
     die_on_stream(f);
-    NEXT(fwrite_fn, "fwrite", next);
+    fwrite_fn next;
+    void *sym = next_symbol("fwrite");
+    memcpy(&next, &sym, sizeof next); /* ISO C has no object-to-function cast */
     return next(p, size, count, f);
 }
 
 int fflush(FILE *f)
 {
     die_on_stream(f);
-    NEXT(stream_fn, "fflush", next);
+    stream_fn next;
+    void *sym = next_symbol("fflush");
+    memcpy(&next, &sym, sizeof next);
     return next(f);
 }
 
 int fclose(FILE *f)
 {
     die_on_stream(f);
-    NEXT(stream_fn, "fclose", next);
+    stream_fn next;
+    void *sym = next_symbol("fclose");
+    memcpy(&next, &sym, sizeof next);
     return next(f);
 }

@@ -10,12 +10,14 @@
  * read of the file, the pixel case only reads past the header. */
 #define _GNU_SOURCE /* syscall */
 #include "paintbake/image.h"
+#include "paintbake/texture.h"
 
 #include "test_util.h"
 
 #include <errno.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/syscall.h>
 #include <sys/types.h>
@@ -105,6 +107,54 @@ PB_TEST(exr_read_error_header)
 PB_TEST(exr_read_error_pixels)
 {
     expect_io_error(-1, "cannot read the OpenEXR image: Input/output error");
+}
+
+/* A texture file's tile whose read fails once the file is open (the disk
+ * goes while a sampler holds it): the system's reason, not a corrupt tile. */
+PB_TEST(exr_texture_tile_read_error)
+{
+    enum { W = 128, C = 3 };
+    static const char path[] = "read_errors_texture.exr";
+    float *pixels = calloc((size_t)W * W * C, sizeof(float));
+    uint32_t state = 777;
+    for (size_t i = 0; pixels && i < (size_t)W * W * C; i++) {
+        state = state * 1664525u + 1013904223u;
+        pixels[i] = (float)(state >> 8) / 16777216.0f;
+    }
+    pb_texture_desc d;
+    memset(&d, 0, sizeof d);
+    d.format = PB_TEXTURE_EXR;
+    d.channel_count = C;
+    d.width = d.height = W;
+    d.level_count = 1;
+    pb_texture_writer *w = NULL;
+    pb_error err;
+    PB_CHECK(pixels && pb_texture_writer_open(path, &d, &w, &err) == PB_OK);
+    PB_CHECK(w && pb_texture_writer_write_level(w, pixels, (size_t)W * W * C, &err) == PB_OK);
+    PB_CHECK(w && pb_texture_writer_finish(w, &err) == PB_OK);
+    pb_texture_writer_close(w);
+    pb_texture *t = NULL;
+    PB_CHECK(pb_texture_open(path, NULL, &t, &err) == PB_OK);
+    if (t) {
+        const pb_texture_info *info = pb_texture_get_info(t);
+        size_t tile = (size_t)info->tile_width * info->tile_height * C;
+        float *out = calloc(tile, sizeof(float));
+        fail_suffix = "/read_errors_texture.exr";
+        fail_from = 0;
+        pb_error_clear(&err);
+        pb_result r = pb_texture_read_tile(t, 0, 0, 0, out, tile, &err);
+        fail_suffix = NULL;
+        PB_CHECK(r == PB_ERR_IO);
+        PB_CHECK_STR_CONTAINS(err.message, "cannot read an OpenEXR tile: Input/output error");
+        PB_CHECK(strstr(err.message, "corrupt") == NULL);
+        fprintf(stderr, "  %s: %s: %s\n", err.file, err.where, err.message);
+        /* the same tile reads once the disk is back */
+        PB_CHECK(pb_texture_read_tile(t, 0, 0, 0, out, tile, &err) == PB_OK);
+        free(out);
+    }
+    pb_texture_close(t);
+    free(pixels);
+    remove(path);
 }
 
 int main(int argc, char **argv)

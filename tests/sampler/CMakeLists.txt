@@ -32,5 +32,9 @@ if(NOT PB_SANITIZE)
     add_test(NAME sampler_readers.out_of_memory_not_corruption_${format}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/oom_sweep.sh $<TARGET_FILE:paintbake_cli>
                      $<TARGET_FILE:pb_fail_alloc> ${PROJECT_SOURCE_DIR}/tests/errors/inputs ${format})
+    add_test(NAME hardening.atlas_out_of_memory_not_corruption_${format}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/oom_sweep.sh $<TARGET_FILE:paintbake_cli>
+                     $<TARGET_FILE:pb_fail_alloc> ${PROJECT_SOURCE_DIR}/tests/errors/inputs ${format}
+                     atlas)
   endforeach()
 endif()

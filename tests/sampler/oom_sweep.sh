@@ -5,24 +5,27 @@
 # Each run must succeed with the clean run's output or fail saying "out of
 # memory"; a message calling a good file corrupt, truncated, not ours or
 # not JSON would tell a user to delete a good bake.
-#   oom_sweep.sh PAINTBAKE FAIL_ALLOC_SO INPUTS FORMAT
-# INPUTS: tests/errors/inputs (its scene/good.json is baked per quad).
+#   oom_sweep.sh PAINTBAKE FAIL_ALLOC_SO INPUTS FORMAT [LAYOUT]
+# INPUTS: tests/errors/inputs (its scene/good.json is baked per quad, or in
+# LAYOUT: perquad or atlas).  PB_OOM_EVERY=1 fails every allocation in turn
+# (a few minutes); the ctest fails about 60 spread over the run.
 set -euo pipefail
-PB="$1" SHIM="$2" INPUTS="$3" FORMAT="$4"
+PB="$1" SHIM="$2" INPUTS="$3" FORMAT="$4" LAYOUT="${5:-perquad}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 cp -r "$INPUTS"/. "$work"
 cd "$work"
-"$PB" bake scene/good.json -o pqbake --layout perquad --format "$FORMAT" --max-res 8 >/dev/null
+"$PB" bake scene/good.json -o pqbake --layout "$LAYOUT" --format "$FORMAT" --max-res 8 >/dev/null
 sub=plane var=Cs
 run() { # the command under the shim; $1: the allocation to fail
     PB_FAIL_ALLOC="$1" LD_PRELOAD="$SHIM" "$PB" "${@:2}"
 }
 # Failures of the libraries themselves, not ours to fix, counted apart:
 # libtiff 4.5 frees twice inside TIFFSetDirectory after this allocation
-# fails (the message comes first, then the abort), and OpenEXRCore 3.1.5
-# reports a chunk whose leader it had no memory for as corrupt.
-KNOWN='Failed to allocate space for list of custom values|corrupt values in data block leader'
+# fails (the message comes first, then the abort).  (OpenEXRCore 3.1.5's
+# "corrupt values in data block leader" after an allocation of its header
+# read failed is said as out of memory now: core/exr_io.h.)
+KNOWN='Failed to allocate space for list of custom values'
 bad=0 known=0 crashed=0
 for cmd in "info pqbake" "sample pqbake --subdiv $sub --var $var --rate 2 -o out.txt"; do
     # shellcheck disable=SC2086
@@ -33,7 +36,7 @@ for cmd in "info pqbake" "sample pqbake --subdiv $sub --var $var --rate 2 -o out
              sed -n 's/^fail_alloc: \([0-9]*\) calls$/\1/p')"
     rm -f out.txt
     [ -n "$total" ] || { echo "no allocation count for: $cmd"; exit 1; }
-    step=$(( total / 60 + 1 ))
+    step="${PB_OOM_EVERY:-$(( total / 60 + 1 ))}"
     tried=0 oom=0
     for ((n = 1; n <= total; n += step)); do
         rc=0

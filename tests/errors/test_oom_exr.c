@@ -1,0 +1,222 @@
+/* hardening.exr_*_out_of_memory_not_corrupt: an OpenEXR texture file or
+ * paint image read while memory runs out says "out of memory"
+ * (PB_ERR_NO_MEMORY), never that the file is corrupt or truncated, which
+ * would tell a user to delete a good bake.  OpenEXRCore 3.1.5 goes on past
+ * some failed allocations of its header read and later calls the chunks it
+ * could not index "corrupt values in data block leader"; the readers now
+ * ask Core's allocator (core/exr_io.h) whether an allocation failed.
+ *
+ * How: this program defines malloc, calloc and realloc (taking the place of
+ * the C library's for every caller in the process, Core's included, and
+ * passing on to them through dlsym); the
+ * N-th call after `armed` is set fails as an exhausted heap does.  Each case
+ * reads a good file once per allocation of a clean read, that one failing,
+ * in-process (so every allocation is tried, in well under a second): each
+ * read must give the clean read's values or fail with PB_ERR_NO_MEMORY. */
+#define _GNU_SOURCE
+#include "paintbake/image.h"
+#include "paintbake/texture.h"
+
+#include "test_util.h"
+
+#include <dlfcn.h>
+#include <errno.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void *malloc(size_t size);
+void *calloc(size_t count, size_t size);
+void *realloc(void *p, size_t size);
+
+static int armed;
+static long calls, fail_at;
+
+static int should_fail(void)
+{
+    if (!armed)
+        return 0;
+    if (++calls != fail_at)
+        return 0;
+    errno = ENOMEM;
+    return 1;
+}
+
+typedef void *(*malloc_fn)(size_t);
+typedef void *(*calloc_fn)(size_t, size_t);
+typedef void *(*realloc_fn)(void *, size_t);
+static malloc_fn next_malloc;
+static calloc_fn next_calloc;
+static realloc_fn next_realloc;
+
+/* The C library's allocator, looked up at the first call (dlsym: ISO C has
+ * no object-to-function cast, hence the copies).  A call made by dlsym
+ * itself meanwhile gets no memory, which glibc's lookup copes with. */
+static int finding;
+
+static void find_next(void)
+{
+    if (next_malloc || finding)
+        return;
+    finding = 1;
+    void *m = dlsym(RTLD_NEXT, "malloc"), *c = dlsym(RTLD_NEXT, "calloc"),
+         *r = dlsym(RTLD_NEXT, "realloc");
+    memcpy(&next_calloc, &c, sizeof c);
+    memcpy(&next_realloc, &r, sizeof r);
+    memcpy(&next_malloc, &m, sizeof m);
+    finding = 0;
+}
+
+void *malloc(size_t size)
+{
+    find_next();
+    return should_fail() || !next_malloc ? NULL : next_malloc(size);
+}
+
+void *calloc(size_t count, size_t size)
+{
+    find_next();
+    return should_fail() || !next_calloc ? NULL : next_calloc(count, size);
+}
+
+void *realloc(void *p, size_t size)
+{
+    find_next();
+    return should_fail() || !next_realloc ? NULL : next_realloc(p, size);
+}
+
+/* One read of the file: 0 and its values in `out` (of `count`), or its
+ * result and message. */
+typedef pb_result (*read_fn)(const char *path, float *out, size_t count, pb_error *err);
+
+static pb_result read_texture(const char *path, float *out, size_t count, pb_error *err)
+{
+    pb_texture *t = NULL;
+    pb_result r = pb_texture_open(path, NULL, &t, err);
+    size_t at = 0;
+    const pb_texture_info *info = r == PB_OK ? pb_texture_get_info(t) : NULL;
+    for (size_t l = 0; info && r == PB_OK && l < info->level_count; l++) {
+        const pb_texture_level_info *li = &info->levels[l];
+        size_t tile = (size_t)info->tile_width * info->tile_height * info->channel_count;
+        for (uint32_t y = 0; r == PB_OK && y < li->tiles_y; y++)
+            for (uint32_t x = 0; r == PB_OK && x < li->tiles_x && at + tile <= count; x++) {
+                r = pb_texture_read_tile(t, l, x, y, out + at, tile, err);
+                at += tile;
+            }
+    }
+    pb_texture_close(t);
+    return r;
+}
+
+static pb_result read_image(const char *path, float *out, size_t count, pb_error *err)
+{
+    pb_image *img = NULL;
+    pb_result r = pb_image_read(path, NULL, &img, err);
+    if (r == PB_OK) {
+        size_t n = (size_t)img->width * img->height * img->channels;
+        memcpy(out, img->pixels, sizeof(float) * (n < count ? n : count));
+    }
+    pb_image_destroy(img);
+    return r;
+}
+
+/* Fails each allocation of a clean read in turn. */
+static void sweep(const char *path, read_fn read, size_t count)
+{
+    float *clean = calloc(count, sizeof(float)), *got = calloc(count, sizeof(float));
+    pb_error err;
+    armed = 1;
+    calls = 0;
+    fail_at = -1;
+    PB_CHECK(read(path, clean, count, &err) == PB_OK);
+    armed = 0;
+    long total = calls, no_memory = 0;
+    PB_CHECK(total > 10);
+    for (long n = 1; n <= total; n++) {
+        pb_error_clear(&err);
+        memset(got, 0, sizeof(float) * count);
+        calls = 0;
+        fail_at = n;
+        armed = 1;
+        pb_result r = read(path, got, count, &err);
+        armed = 0;
+        if (r == PB_OK) {
+            PB_CHECK(memcmp(got, clean, sizeof(float) * count) == 0);
+            continue;
+        }
+        no_memory += r == PB_ERR_NO_MEMORY;
+        if (r != PB_ERR_NO_MEMORY || strstr(err.message, "out of memory") == NULL ||
+            strstr(err.message, "corrupt") != NULL) {
+            fprintf(stderr, "allocation %ld of %ld: %s: %s%s%s\n", n, total, pb_result_string(r),
+                    err.where, err.where[0] ? ": " : "", err.message);
+            PB_CHECK(r == PB_ERR_NO_MEMORY);
+            PB_CHECK_STR_CONTAINS(err.message, "out of memory");
+        }
+    }
+    fprintf(stderr, "  %s: %ld allocations, %ld said out of memory\n", path, total, no_memory);
+    PB_CHECK(no_memory > 0);
+    free(clean);
+    free(got);
+}
+
+static void write_texture(const char *path, pb_texture_layout layout)
+{
+    enum { W = 96, H = 80, C = 3 };
+    float *pixels = calloc((size_t)W * H * C, sizeof(float));
+    for (size_t i = 0; i < (size_t)W * H * C; i++)
+        pixels[i] = (float)(i % 251) / 251.0f;
+    pb_texture_size sizes[2] = {{W, H}, {W / 2, H / 2}};
+    pb_texture_desc d;
+    memset(&d, 0, sizeof d);
+    d.format = PB_TEXTURE_EXR;
+    d.layout = layout;
+    d.channel_count = C;
+    d.tile_width = d.tile_height = 32;
+    d.width = W;
+    d.height = H;
+    d.level_count = 2;
+    d.image_sizes = layout == PB_TEXTURE_LAYOUT_SUBIMAGES ? sizes : NULL;
+    pb_texture_writer *w = NULL;
+    pb_error err;
+    PB_CHECK(pb_texture_writer_open(path, &d, &w, &err) == PB_OK);
+    for (size_t l = 0; w && l < 2; l++)
+        PB_CHECK(pb_texture_writer_write_level(
+                     w, pixels, (size_t)sizes[l].width * sizes[l].height * C, &err) == PB_OK);
+    if (w)
+        PB_CHECK(pb_texture_writer_finish(w, &err) == PB_OK);
+    pb_texture_writer_close(w);
+    free(pixels);
+}
+
+PB_TEST(exr_texture_mipmap_out_of_memory_not_corrupt)
+{
+    write_texture("oom_mipmap.exr", PB_TEXTURE_LAYOUT_MIPMAP);
+    sweep("oom_mipmap.exr", read_texture, 20 * 32 * 32 * 3);
+    remove("oom_mipmap.exr");
+}
+
+PB_TEST(exr_texture_subimages_out_of_memory_not_corrupt)
+{
+    write_texture("oom_subimages.exr", PB_TEXTURE_LAYOUT_SUBIMAGES);
+    sweep("oom_subimages.exr", read_texture, 20 * 32 * 32 * 3);
+    remove("oom_subimages.exr");
+}
+
+PB_TEST(exr_image_out_of_memory_not_corrupt)
+{
+    pb_image *img = NULL;
+    pb_error err;
+    PB_CHECK(pb_image_create(64, 48, 3, &img, &err) == PB_OK);
+    for (size_t i = 0; img && i < 64 * 48 * 3; i++)
+        img->pixels[i] = (float)(i % 97) / 97.0f;
+    PB_CHECK(img && pb_image_write_exr("oom_paint.exr", img, 0, &err) == PB_OK);
+    pb_image_destroy(img);
+    sweep("oom_paint.exr", read_image, 64 * 48 * 3);
+    remove("oom_paint.exr");
+}
+
+int main(int argc, char **argv)
+{
+    return pb_test_main(argc, argv);
+}
