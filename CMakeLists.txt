@@ -53,6 +53,8 @@ if(PB_FUZZ)
 endif()
 
 find_package(Threads REQUIRED)
+# PB_PTEX_PREFIX: the optional Ptex reference (tests/export, bench/sampler).
+include(cmake/PbPtex.cmake)
 
 add_subdirectory(src)
 add_subdirectory(tools/paintbake)
