@@ -1,7 +1,7 @@
 # bench_sampler: one baked point lookup (pb_sampler_point) against the floor
 # (the same texels in plain arrays, the same arithmetic inline) and against
-# OpenImageIO's TextureSystem on the same atlas file (built, never run as a
-# test; see BENCHMARKS.md, "Sampler").
+# OpenImageIO's TextureSystem on the same atlas file, and Ptex on the same
+# texels (built, never run as a test; see BENCHMARKS.md, "Sampler").
 #
 # The OpenImageIO side (oiio_lookup.cpp) is C++.  It is compiled by a custom
 # command into an object file, so C++ need not be enabled as a CMake
@@ -10,7 +10,8 @@
 # in and the program prints ours and the floor only.
 find_package(cJSON CONFIG REQUIRED)
 add_executable(bench_sampler bench_sampler.c)
-target_compile_options(bench_sampler PRIVATE ${PB_WARNINGS})
+target_compile_options(bench_sampler PRIVATE $<$<COMPILE_LANGUAGE:C>:${PB_WARNINGS}>
+                       $<$<COMPILE_LANGUAGE:CXX>:${PB_CXX_WARNINGS}>)
 target_include_directories(bench_sampler PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CJSON_INCLUDE_DIRS})
 target_link_libraries(bench_sampler PRIVATE pb_bench_common paintbake::paintbake ${CJSON_LIBRARIES}
                       Threads::Threads m)
@@ -40,6 +41,22 @@ if(PB_BENCH_WITH_OIIO AND PB_BENCH_CXX AND PB_OIIO_INCLUDE_DIR AND PB_OIIO_LIBRA
 else()
   target_sources(bench_sampler PRIVATE oiio_none.c)
   message(STATUS "bench_sampler: OpenImageIO or a C++ compiler not found, ours and the floor only")
+endif()
+
+# The Ptex side (ptex_lookup.cpp, a plain C++ source: the top folder enables
+# C++ when a compiler exists) where PB_PTEX_PREFIX names a Ptex install
+# (cmake/PbPtex.cmake); ptex_none.c otherwise, and the program says Ptex is
+# not configured.  The exported .ptx comes from the library's own writer
+# (pb_export_ptex).
+if(NOT PB_PTEX_WHY)
+  find_package(ZLIB REQUIRED)
+  target_sources(bench_sampler PRIVATE ptex_lookup.cpp)
+  target_include_directories(bench_sampler SYSTEM PRIVATE ${PB_PTEX_INCLUDE_DIR})
+  target_link_libraries(bench_sampler PRIVATE ${PB_PTEX_LIBRARY} ZLIB::ZLIB)
+  message(STATUS "bench_sampler: comparing with Ptex (${PB_PTEX_LIBRARY})")
+else()
+  target_sources(bench_sampler PRIVATE ptex_none.c)
+  message(STATUS "bench_sampler: no Ptex column: ${PB_PTEX_WHY}")
 endif()
 
 # bench_open: pb_sampler_open of synthetic per-quad bakes of 10k to 1M quads

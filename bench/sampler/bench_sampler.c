@@ -26,16 +26,24 @@
  *   oiio   TextureSystem::texture on the same atlas file, s, t from the
  *          quad's slot, trilinear MIP, bilinear, clamp (when built with
  *          libopenimageio-dev; a different filter at quad borders and its
- *          own level choice, so its values only approximately agree).
+ *          own level choice, so its values only approximately agree);
+ *   ptex   PtexFilter (bilinear, no edge blending) on the same texels
+ *          exported to a .ptx by the library's own writer (pb_export_ptex),
+ *          face = ptex id, through a private PtexCache (when built with a
+ *          Ptex install, PB_PTEX_PREFIX; ptex_lookup.cpp says why that
+ *          filter).
  * Ours and the floor must agree bit for bit (checked, and a mismatch is an
- * error); the OIIO difference is printed. */
+ * error); the OIIO and Ptex differences are printed, and Ptex must equal
+ * ours at the finest level to float rounding (check_ptex). */
 #define _POSIX_C_SOURCE 200809L
 #include "bench_scene.h"
 #include "bench_util.h"
 #include "oiio_lookup.h"
+#include "ptex_lookup.h"
 
 #include <cjson/cJSON.h>
 #include <paintbake/bake.h>
+#include <paintbake/export.h>
 #include <paintbake/paintbake.h>
 #include <paintbake/sampler.h>
 
@@ -252,8 +260,15 @@ static double rnd(void) /* uniform in [0, 1) */
 }
 
 typedef struct side_times {
-    double ours, ours_compact, floor, oiio;
+    double ours, ours_compact, floor, oiio, ptex;
 } side_times;
+
+/* The other texture systems timed beside ours; NULL when not built in. */
+typedef struct references {
+    pb_bench_oiio *oiio;
+    pb_bench_ptex *ptex; /* the texture held: the warm sets */
+    const char *ptex_path;
+} references;
 
 static volatile double sink;
 
@@ -307,6 +322,20 @@ static double time_oiio(pb_bench_oiio *o, const floor_bake *fb, const lookup *ls
     for (size_t i = 0; i < n; i++) {
         atlas_st(fb, &ls[i], st);
         pb_bench_oiio_lookup(o, fb->quads[ls[i].ptex].file, st[0], st[1], st[2], st[3], out);
+        sum += out[0];
+    }
+    const double t = pb_bench_thread_cpu_seconds() - t0;
+    sink = sum;
+    return t;
+}
+
+static double time_ptex(pb_bench_ptex *p, const lookup *ls, size_t n)
+{
+    float out[4];
+    double sum = 0;
+    const double t0 = pb_bench_thread_cpu_seconds();
+    for (size_t i = 0; i < n; i++) {
+        pb_bench_ptex_lookup(p, ls[i].ptex, (float)ls[i].u, (float)ls[i].v, (float)ls[i].d, out);
         sum += out[0];
     }
     const double t = pb_bench_thread_cpu_seconds() - t0;
@@ -445,10 +474,12 @@ static int same_bits(const float *a, const float *b, uint32_t count)
 
 /* s holds tiles as floats (the default), s_compact in the files' type. */
 static void run_set(const char *name, pb_sampler *s, pb_sampler *s_compact, const floor_bake *fb,
-                    pb_bench_oiio *oiio, const lookup *ls, size_t n, int repeat, int threads)
+                    const references *ref, const lookup *ls, size_t n, int repeat, int threads)
 {
-    /* Agreement, and the warm-up of our cache. */
-    double max_oiio = 0, sum_oiio = 0;
+    pb_bench_oiio *oiio = ref->oiio;
+    pb_bench_ptex *ptex = ref->ptex;
+    /* Agreement, and the warm-up of our cache (and of Ptex's). */
+    double max_oiio = 0, sum_oiio = 0, max_ptex = 0, sum_ptex = 0;
     for (size_t i = 0; i < n; i++) {
         float a[4] = {0}, ac[4] = {0}, b[4] = {0}, c[4] = {0}, st[4];
         pb_error err;
@@ -475,14 +506,25 @@ static void run_set(const char *name, pb_sampler *s, pb_sampler *s_compact, cons
                 sum_oiio += d;
             }
         }
+        if (ptex) {
+            pb_bench_ptex_lookup(ptex, ls[i].ptex, (float)ls[i].u, (float)ls[i].v, (float)ls[i].d,
+                                 c);
+            for (int ch = 0; ch < 3; ch++) {
+                double d = fabs((double)c[ch] - a[ch]);
+                max_ptex = fmax(max_ptex, d);
+                sum_ptex += d;
+            }
+        }
     }
-    side_times best = {1e30, 1e30, 1e30, 1e30};
+    side_times best = {1e30, 1e30, 1e30, 1e30, 1e30};
     for (int r = 0; r < repeat; r++) {
         best.ours = fmin(best.ours, time_ours(s, ls, n));
         best.ours_compact = fmin(best.ours_compact, time_ours(s_compact, ls, n));
         best.floor = fmin(best.floor, time_floor(fb, ls, n));
         if (oiio)
             best.oiio = fmin(best.oiio, time_oiio(oiio, fb, ls, n));
+        if (ptex)
+            best.ptex = fmin(best.ptex, time_ptex(ptex, ls, n));
     }
     const double ours = best.ours * 1e9 / n, fl = best.floor * 1e9 / n;
     printf("%s: ours_ns=%.1f floor_ns=%.1f ours_over_floor=%.2f", name, ours, fl, ours / fl);
@@ -492,9 +534,15 @@ static void run_set(const char *name, pb_sampler *s, pb_sampler *s_compact, cons
         const double o = best.oiio * 1e9 / n;
         printf(" oiio_ns=%.1f oiio_over_ours=%.2f", o, o / ours);
     }
+    if (ptex) {
+        const double x = best.ptex * 1e9 / n;
+        printf(" ptex_ns=%.1f ptex_over_ours=%.2f", x, x / ours);
+    }
     printf("\n  agreement: ours (both tile types) == floor bit for bit on all %zu lookups", n);
     if (oiio)
         printf("; |oiio - ours| over Cs: max %.3g, mean %.3g", max_oiio, sum_oiio / (3.0 * n));
+    if (ptex)
+        printf("; |ptex - ours|: max %.3g, mean %.3g", max_ptex, sum_ptex / (3.0 * n));
     printf("\n");
     if (threads < 2)
         return;
@@ -530,12 +578,17 @@ typedef struct capped_case {
      * the automatic choice) */
     pb_sampler *warm, *capped, *floats;
     pb_bench_oiio *oiio, *oiio_cap; /* NULL without OpenImageIO */
+    /* Ptex's cache unlimited and capped, the texture taken and released on
+     * every lookup (Ptex prunes only textures nobody holds); NULL without
+     * Ptex */
+    pb_bench_ptex *ptex, *ptex_cap;
     const floor_bake *fb;
 } capped_case;
 
-/* One set on the warm and the capped sampler (and OpenImageIO's two), the
- * loops interleaved: the ratio capped / warm is of one run.  The capped
- * sampler must give the warm one's values bit for bit. */
+/* One set on the warm and the capped sampler (and OpenImageIO's two, and
+ * Ptex's), the loops interleaved: the ratio capped / warm is of one run.
+ * The capped sampler must give the warm one's values bit for bit, and
+ * capped Ptex warm Ptex's. */
 static void run_capped(const char *name, const capped_case *cc, const lookup *ls, size_t n,
                        int repeat)
 {
@@ -558,11 +611,23 @@ static void run_capped(const char *name, const capped_case *cc, const lookup *ls
             pb_bench_oiio_lookup(cc->oiio_cap, cc->fb->quads[ls[i].ptex].file, st[0], st[1], st[2],
                                  st[3], c);
         }
+        if (cc->ptex) {
+            pb_bench_ptex_lookup(cc->ptex, ls[i].ptex, (float)ls[i].u, (float)ls[i].v,
+                                 (float)ls[i].d, a);
+            pb_bench_ptex_lookup(cc->ptex_cap, ls[i].ptex, (float)ls[i].u, (float)ls[i].v,
+                                 (float)ls[i].d, b);
+            if (!same_bits(a, b, cc->fb->stride))
+                pb_bench_die("capped Ptex and warm Ptex disagree", NULL);
+        }
     }
     pb_sampler_stats before, after, before_c, after_c;
     pb_sampler_get_stats(cc->capped, &before);
     pb_sampler_get_stats(cc->floats, &before_c);
+    uint64_t ptex_reads0 = 0, ptex_reads1 = 0, mem, peak;
+    if (cc->ptex_cap)
+        pb_bench_ptex_stats(cc->ptex_cap, &mem, &peak, &ptex_reads0);
     double warm = 1e30, capped = 1e30, floats = 1e30, oiio = 1e30, oiio_cap = 1e30;
+    double ptex = 1e30, ptex_cap = 1e30;
     for (int r = 0; r < repeat; r++) {
         warm = fmin(warm, time_ours(cc->warm, ls, n));
         capped = fmin(capped, time_ours(cc->capped, ls, n));
@@ -570,6 +635,10 @@ static void run_capped(const char *name, const capped_case *cc, const lookup *ls
         if (cc->oiio) {
             oiio = fmin(oiio, time_oiio(cc->oiio, cc->fb, ls, n));
             oiio_cap = fmin(oiio_cap, time_oiio(cc->oiio_cap, cc->fb, ls, n));
+        }
+        if (cc->ptex) {
+            ptex = fmin(ptex, time_ptex(cc->ptex, ls, n));
+            ptex_cap = fmin(ptex_cap, time_ptex(cc->ptex_cap, ls, n));
         }
     }
     pb_sampler_get_stats(cc->capped, &after);
@@ -584,18 +653,26 @@ static void run_capped(const char *name, const capped_case *cc, const lookup *ls
         printf(" oiio_warm_ns=%.1f oiio_capped_ns=%.1f oiio_capped_over_warm=%.2f "
                "oiio_capped_over_ours_capped=%.2f",
                oiio * per, oiio_cap * per, oiio_cap / oiio, oiio_cap / capped);
+    if (cc->ptex) {
+        pb_bench_ptex_stats(cc->ptex_cap, &mem, &peak, &ptex_reads1);
+        printf(" ptex_warm_ns=%.1f ptex_capped_ns=%.1f ptex_capped_over_warm=%.2f "
+               "ptex_capped_over_ours_capped=%.2f ptex_block_reads_per_lookup=%.4f",
+               ptex * per, ptex_cap * per, ptex_cap / ptex, ptex_cap / capped,
+               (double)(ptex_reads1 - ptex_reads0) / lookups);
+    }
     printf("\n");
 }
 
 /* The capped sets: a cache of 1 / divisor of the finest level's tiles. */
-static void run_capped_sets(pb_sampler *warm, const floor_bake *fb, pb_bench_oiio *oiio,
+static void run_capped_sets(pb_sampler *warm, const floor_bake *fb, const references *ref,
                             const char *out, size_t n, size_t grid_n, int repeat, size_t divisor)
 {
     const size_t cap = fb->finest_bytes / divisor;
+    pb_bench_oiio *oiio = ref->oiio;
     pb_sampler_options o;
     memset(&o, 0, sizeof o);
     o.cache_bytes = cap;
-    capped_case cc = {warm, NULL, NULL, oiio, NULL, fb};
+    capped_case cc = {warm, NULL, NULL, oiio, NULL, NULL, NULL, fb};
     pb_error err;
     if (pb_sampler_open(out, &o, &cc.capped, &err) != PB_OK)
         pb_bench_die("sampler", &err);
@@ -611,6 +688,12 @@ static void run_capped_sets(pb_sampler *warm, const floor_bake *fb, pb_bench_oii
         if (!cc.oiio_cap)
             pb_bench_die("OpenImageIO TextureSystem setup failed", NULL);
     }
+    if (ref->ptex) {
+        cc.ptex = pb_bench_ptex_create(ref->ptex_path, 0, 1);
+        cc.ptex_cap = pb_bench_ptex_create(ref->ptex_path, cap, 1);
+        if (!cc.ptex || !cc.ptex_cap)
+            pb_bench_die("Ptex cache setup failed", NULL);
+    }
     printf(
         "# capped: cache_bytes = %zu = 1/%zu of the finest level's tiles of Cs (%zu bytes as "
         "floats); %zu lookups per set (grid, coherent: %zu), best of %d interleaved runs after one "
@@ -619,6 +702,9 @@ static void run_capped_sets(pb_sampler *warm, const floor_bake *fb, pb_bench_oii
     if (oiio)
         printf("; OpenImageIO's max_memory_MB set to the same bytes (it reports %.0f)",
                pb_bench_oiio_cap_bytes(cc.oiio_cap));
+    if (ref->ptex)
+        printf("; Ptex: PtexCache::create(0, the same bytes), the texture taken and released per "
+               "lookup (warm: maxMem 0, unlimited)");
     printf("\n");
     /* grid and coherent at grid_n: ~2,500 and ~60 lookups per quad, so
      * that they visit hundreds (thousands) of quads, not a few that fit */
@@ -641,16 +727,96 @@ static void run_capped_sets(pb_sampler *warm, const floor_bake *fb, pb_bench_oii
     printf("# capped cache: %zu tiles, %zu bytes (cap %zu, peak %zu), %llu hits, %llu misses\n",
            st.tiles_cached, st.cache_bytes, st.cache_cap, st.cache_peak,
            (unsigned long long)st.hits, (unsigned long long)st.misses);
+    if (cc.ptex_cap) {
+        uint64_t mem, peak, reads;
+        pb_bench_ptex_stats(cc.ptex_cap, &mem, &peak, &reads);
+        printf("# capped Ptex cache: %llu bytes (cap %zu, peak %llu), %llu block reads\n",
+               (unsigned long long)mem, cap, (unsigned long long)peak, (unsigned long long)reads);
+    }
     free(ls);
+    pb_bench_ptex_destroy(cc.ptex);
+    pb_bench_ptex_destroy(cc.ptex_cap);
     pb_bench_oiio_destroy(cc.oiio_cap);
     pb_sampler_close(cc.capped);
     pb_sampler_close(cc.floats);
 }
 
+/* ---- Ptex: the same texels through libPtex ------------------------------ */
+
+/* Subdiv 0's variable 0 (Cs) as DIR/<subdiv>/<variable>.ptx, written from
+ * the bake by the library's exporter (scene: `scene`, or NULL for the path
+ * the manifest records); its path into `path`. */
+static void ptex_export(pb_sampler *s, const char *out, const char *scene, const char *dir,
+                        char *path, size_t size)
+{
+    pb_export_ptex_options eo;
+    memset(&eo, 0, sizeof eo);
+    eo.scene_path = scene;
+    pb_export_ptex_stats st;
+    pb_error err;
+    if (pb_export_ptex(out, dir, &eo, &st, &err) != PB_OK)
+        pb_bench_die("pb_export_ptex", &err);
+    snprintf(path, size, "%s/%s/%s.ptx", dir, pb_sampler_subdiv_name(s, 0),
+             pb_sampler_variable_name(s, 0));
+    printf("# ptex: the bake exported by pb_export_ptex (%zu files, %zu faces, %llu bytes); "
+           "ptex = PtexFilter f_bilinear, noedgeblend, premultiply off, face = ptex id\n",
+           st.files, st.faces, (unsigned long long)st.bytes);
+}
+
+/* The largest |ptex - ours| allowed at the finest level, relative to
+ * max(1, |ours|).  Both read the same four stored texels (half floats
+ * decoded exactly) with the same weights from the same float (u, v) and
+ * differ only in float arithmetic: ours lerps (a + (b - a) w, rows then
+ * columns), Ptex sums the texels times the products of float weights and
+ * divides by the kernel's total weight (1 to a rounding).  That is a few
+ * roundings of 2^-24 each, so 2^-20 (16 float ulps at 1) is the bound; a
+ * wrong texel, level or weight is off by far more (half-float steps are
+ * 2^-11 at 1). */
+#define PTEX_TOLERANCE 0x1p-20
+
+/* Ptex against ours at each quad's finest level on n random points
+ * (random_point: a random quad, (u, v) uniform, so about one in 16 points
+ * per axis is within half a texel of an edge at K = 5 and clamps), u and v
+ * rounded to float for both, since Ptex takes floats; a difference beyond
+ * PTEX_TOLERANCE is an error.  The random state is restored after, so the
+ * sets that follow are the same with or without Ptex. */
+static void check_ptex(pb_sampler *s, pb_bench_ptex *p, const floor_bake *fb, size_t n)
+{
+    const uint64_t saved = rng_state;
+    double max_d = 0;
+    size_t same = 0;
+    for (size_t i = 0; i < n; i++) {
+        lookup l;
+        const uint32_t q = random_point(fb, &l);
+        const float u = (float)l.u, v = (float)l.v, w = ldexpf(1.0f, -fb->quads[q].k);
+        float a[4], b[4];
+        pb_error err;
+        if (pb_sampler_point(s, 0, l.face, l.quad, 0, u, v, w, w, a, &err) != PB_OK)
+            pb_bench_die("pb_sampler_point", &err);
+        pb_bench_ptex_lookup(p, q, u, v, w, b);
+        for (uint32_t c = 0; c < fb->stride; c++) {
+            const double d = fabs((double)a[c] - b[c]);
+            if (d > PTEX_TOLERANCE * fmax(1.0, fabs((double)a[c]))) {
+                fprintf(stderr,
+                        "bench_sampler: ptex %u at (%.9g, %.9g), K %d, channel %u: ours %.9g, "
+                        "Ptex %.9g\n",
+                        (unsigned)q, u, v, fb->quads[q].k, (unsigned)c, a[c], b[c]);
+                pb_bench_die("Ptex and ours disagree at the finest level", NULL);
+            }
+            max_d = fmax(max_d, d);
+        }
+        same += same_bits(a, b, fb->stride);
+    }
+    rng_state = saved;
+    printf("# ptex agreement at the finest level: %zu random points, %zu bit for bit, max "
+           "|ptex - ours| %.3g (allowed %.3g x max(1, |ours|))\n",
+           n, same, max_d, PTEX_TOLERANCE);
+}
+
 int main(int argc, char **argv)
 {
     pb_bench_set_program("bench_sampler");
-    int rows = 24, cols = 48, repeat = 5, use_oiio = 1, threads = 1;
+    int rows = 24, cols = 48, repeat = 5, use_oiio = 1, use_ptex = 1, threads = 1;
     uint32_t size = 512, max_res = 32;
     size_t n = 1000000, capped_n = 100000, cap_divisor = 4;
     const char *scene_dir = NULL, *baked = NULL, *only = NULL; /* --set: one set (profiling) */
@@ -676,6 +842,8 @@ int main(int argc, char **argv)
             baked = argv[++i];
         else if (strcmp(opt, "--no-oiio") == 0)
             use_oiio = 0;
+        else if (strcmp(opt, "--no-ptex") == 0)
+            use_ptex = 0;
         else if (strcmp(opt, "--set") == 0 && val)
             only = argv[++i];
         else if (strcmp(opt, "--capped-lookups") == 0 && val)
@@ -688,7 +856,7 @@ int main(int argc, char **argv)
                     "usage: bench_sampler [--rows R] [--cols C] [--size W] [--max-res N]\n"
                     "                     [--lookups N] [--repeat R] [--scene-dir DIR | --baked "
                     "OUT]\n"
-                    "                     [--threads T] [--no-oiio] [--set "
+                    "                     [--threads T] [--no-oiio] [--no-ptex] [--set "
                     "pow2|npot|coherent|grid|capped]\n"
                     "                     [--capped-lookups N] [--cap-divisor D]\n");
             return help ? 0 : 2;
@@ -704,6 +872,7 @@ int main(int argc, char **argv)
     }
 
     char temp[] = "/tmp/pb_bench_sampler_XXXXXX", out[1100], path[1100];
+    char ptex_dir[] = "/tmp/pb_bench_sampler_ptex_XXXXXX", ptex_path[1400];
     const char *dir = scene_dir;
     if (baked) {
         /* a bake of this scene made before (--scene-dir): no scene, no bake */
@@ -755,6 +924,19 @@ int main(int argc, char **argv)
         if (!oiio)
             pb_bench_die("OpenImageIO TextureSystem setup failed", NULL);
     }
+    references ref = {oiio, NULL, NULL};
+    if (use_ptex && pb_bench_ptex_available()) {
+        if (!mkdtemp(ptex_dir))
+            pb_bench_die("mkdtemp", NULL);
+        ptex_export(s, out, baked ? NULL : path, ptex_dir, ptex_path, sizeof ptex_path);
+        ref.ptex_path = ptex_path;
+        ref.ptex = pb_bench_ptex_create(ptex_path, 0, 0);
+        if (!ref.ptex)
+            pb_bench_die("Ptex cache setup failed", NULL);
+        check_ptex(s, ref.ptex, &fb, 100000);
+    } else if (use_ptex) {
+        printf("# ptex: not configured (cmake -DPB_PTEX_PREFIX=DIR names a Ptex install)\n");
+    }
     if (baked)
         printf("# bake %s (given with --baked): %zu quads, K up to %d, %zu files; Cs\n", out,
                fb.quad_count, kmax, fb.file_count);
@@ -775,22 +957,22 @@ int main(int argc, char **argv)
         pb_bench_die("out of memory", NULL);
     if (!only || !strcmp(only, "pow2")) {
         make_lookups(&fb, kmax, 1, ls, n);
-        run_set("pow2", s, s_compact, &fb, oiio, ls, n, repeat, threads);
+        run_set("pow2", s, s_compact, &fb, &ref, ls, n, repeat, threads);
     }
     if (!only || !strcmp(only, "npot")) {
         make_lookups(&fb, kmax, 0, ls, n);
-        run_set("npot", s, s_compact, &fb, oiio, ls, n, repeat, threads);
+        run_set("npot", s, s_compact, &fb, &ref, ls, n, repeat, threads);
     }
     if (!only || !strcmp(only, "coherent")) {
         make_coherent(&fb, kmax, ls, n);
-        run_set("coherent", s, s_compact, &fb, oiio, ls, n, repeat, threads);
+        run_set("coherent", s, s_compact, &fb, &ref, ls, n, repeat, threads);
     }
     if (!only || !strcmp(only, "grid")) {
         make_grid(&fb, ls, n);
-        run_set("grid", s, s_compact, &fb, oiio, ls, n, repeat, threads);
+        run_set("grid", s, s_compact, &fb, &ref, ls, n, repeat, threads);
     }
     if (!only || !strcmp(only, "capped"))
-        run_capped_sets(s, &fb, oiio, out, capped_n < n ? capped_n : n, n, repeat < 3 ? repeat : 3,
+        run_capped_sets(s, &fb, &ref, out, capped_n < n ? capped_n : n, n, repeat < 3 ? repeat : 3,
                         cap_divisor);
     pb_sampler_stats stats;
     pb_sampler_get_stats(s, &stats);
@@ -802,6 +984,9 @@ int main(int argc, char **argv)
 
     free(ls);
     pb_bench_oiio_destroy(oiio);
+    pb_bench_ptex_destroy(ref.ptex);
+    if (ref.ptex)
+        pb_bench_remove_dir(ptex_dir);
     pb_sampler_close(s);
     pb_sampler_close(s_compact);
     for (size_t i = 0; i < fb.file_count; i++)
