@@ -240,8 +240,13 @@ sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v
         m->reader_serial = s->serial;
     }
     const size_t n = t > 0.0 ? 2 : 1;
+    /* One level is written straight into `out` (unspecified on an error);
+     * two go to `a` and are blended into it.  A copy of `a` into `out`
+     * after, as before, was a loop over the stride that gcc -O3 turned
+     * into a memcpy call on every random lookup. */
     float a[2 * MAX_STRIDE];
-    if (!point_in_place(s, m->reader, q, u, v, j0, n, a)) {
+    float *values = n == 1 ? out : a;
+    if (!point_in_place(s, m->reader, q, u, v, j0, n, values)) {
         /* a tile not cached, or a footprint across a tile border */
         pb_tile_bilinear fp[2];
         for (size_t e = 0; e < n; e++) {
@@ -253,7 +258,7 @@ sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v
                 (size_t)(q->rec->k - j), bx + x.i0, bx + x.i1, by + y.i0, by + y.i1, x.f, y.f};
         }
         pb_result r = pb_tile_cache_bilinear(s->cache, m->reader, &q->file->source, fp, n,
-                                             q->file->point_map, q->stride, a, err);
+                                             q->file->point_map, q->stride, values, err);
         if (r != PB_OK) {
             if (err && err->file[0] == '\0')
                 snprintf(err->file, sizeof err->file, "%s", q->file->path);
@@ -261,9 +266,7 @@ sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v
         }
     }
     for (uint32_t c = 0; n == 2 && c < q->stride; c++)
-        a[c] = pb_lerpf(a[c], a[q->stride + c], (float)t);
-    for (uint32_t c = 0; c < q->stride; c++) /* not a memcpy call: 4-5 floats */
-        out[c] = a[c];
+        out[c] = pb_lerpf(a[c], a[q->stride + c], (float)t);
     return PB_OK;
 }
 
