@@ -14,7 +14,7 @@
  * renderer shading grids point by point asks (make_coherent); and a
  * fourth, "grid", of what the project's renderer asks: rates 16-64, every
  * grid vertex in order (make_grid).  Each
- * lookup is done three ways, the three loops interleaved repeat by repeat:
+ * lookup is done four ways, the loops interleaved repeat by repeat:
  *   ours   pb_sampler_point (through the tile cache, warmed by one untimed
  *          run: every lookup is a cache hit);
  *   floor  the same texels decoded once into plain float arrays (every
@@ -775,8 +775,8 @@ static void ptex_export(pb_sampler *s, const char *out, const char *scene, const
 #define PTEX_TOLERANCE 0x1p-20
 
 /* Ptex against ours at each quad's finest level on n random points
- * (random_point: a random quad, (u, v) uniform, so about one in 16 points
- * per axis is within half a texel of an edge at K = 5 and clamps), u and v
+ * (random_point: a random quad, (u, v) uniform, so at K = 5 one point in
+ * 32 per axis is within half a texel of an edge and clamps), u and v
  * rounded to float for both, since Ptex takes floats; a difference beyond
  * PTEX_TOLERANCE is an error.  The random state is restored after, so the
  * sets that follow are the same with or without Ptex. */
