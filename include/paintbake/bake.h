@@ -170,7 +170,7 @@ typedef struct pb_bake_stats {
     size_t quad_count;            /* all quads (ptex faces) of all subdivs */
     size_t hole_count;            /* quads without surface (not baked) */
     size_t quads_done;            /* quads shaded or reused so far */
-    size_t quads_shaded;          /* quads evaluated with the live shader */
+    size_t quads_shaded;          /* quads evaluated with the live shader, for some variable */
     size_t quads_reused;          /* quads copied from the previous bake or the sources */
     size_t quads_other_shards;    /* a shard: quads left to the other shards */
     size_t file_count;            /* texture files written (the manifest not counted) */
@@ -203,6 +203,11 @@ typedef struct pb_bake_stats {
     /* Incremental bakes: depth maps taken from the previous bake's cache
      * (OUT/.depth-cache, docs/bake-format.md, section 6) and rendered. */
     size_t depth_maps_cached, depth_maps_rendered;
+    /* (quad, variable) pairs shaded at some level: an incremental bake
+     * after a variable was added shades each quad for that variable only,
+     * so this equals quads_shaded there, where a full bake of V variables
+     * has V * quads_shaded. */
+    size_t quad_variables_shaded;
 } pb_bake_stats;
 
 /* Called on pb_bake_run's thread about every progress_interval seconds and

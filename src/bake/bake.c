@@ -6,8 +6,9 @@
  *           per-quad input hash; then quads are grouped by (subdiv, K),
  *           given slots in row-major order of ptex id, and named files
  *           (plan.c); from here on the plan is read-only;
- *   reuse   (--incremental) quads whose hash equals the previous bake's are
- *           read back from the old files, on the calling thread (reuse.c);
+ *   reuse   (--incremental) what the previous bake holds of each quad
+ *           (per variable and level) is read back from the old files, on
+ *           the calling thread (reuse.c);
  *           a merge takes every quad so from its shards (shard.c);
  *   shader  build the live shader (its depth maps), only if a quad is left;
  *   shade   in parallel: quads are shaded, largest K first, into disjoint
@@ -43,7 +44,10 @@ typedef struct bake_run {
     bake_store store;
     bake_coverage coverage; /* of every quad stored, shaded or reused */
     bake_work *todo;        /* the plan's work list less the reused quads */
+    bake_partial *partial;  /* per todo entry: what the previous bake gives of it */
     size_t todo_count;
+    pb_manifest *old_manifest; /* the previous bake, while the shader reads from it */
+    bake_old old;
     pb_shader *shader;
     double file_write_seconds; /* writes on the calling thread and the workers' */
 } bake_run;
@@ -87,7 +91,8 @@ static pb_result plan_stages(bake_run *run, const pb_scene *scene, const pb_bake
     if (r == PB_OK) {
         run->todo_count = run->plan->work_count;
         run->todo = pb_calloc_array(run->todo_count ? run->todo_count : 1, sizeof *run->todo);
-        if (!run->todo)
+        run->partial = pb_calloc_array(run->todo_count ? run->todo_count : 1, sizeof *run->partial);
+        if (!run->todo || !run->partial)
             r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
         else
             memcpy(run->todo, run->plan->work, run->todo_count * sizeof *run->todo);
@@ -107,14 +112,19 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
         const double t_reuse = pb_bake_now();
         pb_bake_report(p, PB_BAKE_STAGE_REUSE);
         char *path = pb_bake_format("%s/manifest.json", run->out.out_dir);
-        pb_manifest *old = NULL;
         if (path && run->out.exists &&
-            pb_manifest_read(path, PB_MANIFEST_LENIENT, &old, NULL) == PB_OK) {
-            r = pb_bake_reuse(&run->store, run->out.out_dir, old, run->todo, &run->todo_count, p,
-                              &run->file_write_seconds, err);
-            pb_manifest_destroy(old);
+            pb_manifest_read(path, PB_MANIFEST_LENIENT, &run->old_manifest, NULL) == PB_OK) {
+            r = pb_bake_old_init(&run->old, plan, run->out.out_dir, run->old_manifest, err);
+            if (r == PB_OK)
+                r = pb_bake_reuse(&run->store, &run->old, run->todo, run->partial, &run->todo_count,
+                                  p, &run->file_write_seconds, err);
         }
         free(path);
+        if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS) { /* what it gives is in the store */
+            pb_bake_old_free(&run->old);
+            pb_manifest_destroy(run->old_manifest);
+            run->old_manifest = NULL;
+        }
         if (r != PB_OK)
             return r;
         p->stats.reuse_seconds = pb_bake_now() - t_reuse;
@@ -122,7 +132,7 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
     if (plan->o.source_count) { /* a merge of shards, or other earlier bakes */
         const double t_reuse = pb_bake_now();
         pb_bake_report(p, PB_BAKE_STAGE_REUSE);
-        r = pb_bake_reuse_sources(&run->store, run->todo, &run->todo_count, p,
+        r = pb_bake_reuse_sources(&run->store, run->todo, run->partial, &run->todo_count, p,
                                   &run->file_write_seconds, err);
         p->stats.reuse_seconds += pb_bake_now() - t_reuse;
         if (r != PB_OK)
@@ -166,8 +176,10 @@ static pb_result shade_stage(bake_run *run, pb_error *err)
     uint64_t total = 0;
     for (size_t i = 0; i < run->todo_count; i++) {
         const bake_quad *bq = pb_bake_plan_quad(plan, run->todo[i]);
-        for (uint32_t j = 0; j <= (uint32_t)bq->k; j++)
-            total += pb_grid_point_count(1u << j, plan->o.sample) * plan->var_count;
+        const bake_partial *pt = &run->partial[i];
+        for (size_t v = 0; v < plan->var_count; v++)
+            for (uint32_t j = pt->reused >> v & 1u ? pt->old_levels : 0; j <= (uint32_t)bq->k; j++)
+                total += pb_grid_point_count(1u << j, plan->o.sample);
     }
     p->stats.micropolygons_total = total;
     pb_result r = pb_bake_check_abort(p, err);
@@ -178,7 +190,8 @@ static pb_result shade_stage(bake_run *run, pb_error *err)
     bake_shade_times times = {0.0, 0.0, 0.0};
     /* with nothing to shade (a merge), still the workers compress the atlas files */
     if (run->todo_count > 0 || plan->o.layout == PB_BAKE_LAYOUT_ATLAS) {
-        r = pb_bake_shade(&run->store, run->shader, run->todo, run->todo_count, p, &times, err);
+        r = pb_bake_shade(&run->store, run->shader, run->todo, run->partial,
+                          run->old_manifest ? &run->old : NULL, run->todo_count, p, &times, err);
         run->file_write_seconds += times.write_seconds;
         if (r != PB_OK)
             return r;
@@ -197,6 +210,7 @@ static pb_result shade_stage(bake_run *run, pb_error *err)
                             plan->file_count - written, plan->file_count,
                             pb_plural(plan->file_count, "file", "files"));
     p->stats.quads_shaded = run->todo_count;
+    p->stats.quad_variables_shaded = atomic_load(&p->variables_shaded);
     p->stats.shade_seconds = pb_bake_now() - t_shade;
     p->stats.shade_grid_seconds = times.grid_seconds;
     p->stats.shade_grid_cpu_seconds = times.grid_cpu_seconds;
@@ -241,6 +255,7 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     bake_progress *p = &run->progress;
     pb_bake_progress_init(p, progress, user);
+    atomic_init(&p->variables_shaded, 0);
     const double cpu_start = pb_bake_cpu_seconds(CLOCK_PROCESS_CPUTIME_ID);
     pb_bake_options o;
     pb_result r = pb_bake_resolve_options(scene, options, &o, err);
@@ -278,6 +293,9 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
     pb_bake_plan_destroy(run->plan);
     pb_shader_destroy(run->shader);
     free(run->todo);
+    free(run->partial);
+    pb_bake_old_free(&run->old);
+    pb_manifest_destroy(run->old_manifest);
     free(run);
     return r;
 }

@@ -18,6 +18,11 @@ uint64_t pb_bake_hash_string(uint64_t hash, const char *text);
 /* The scene-wide inputs of every quad's values: the evaluation options, the
  * variables, the live shader's options, the sample mode and data type. */
 uint64_t pb_bake_hash_settings(const pb_scene *scene, pb_sample_mode sample, pb_texture_data data);
+/* What a quad's hash holds of the settings (pb_bake_hash_settings less
+ * the variables, which each variable's reuse checks on its own,
+ * reuse.c). */
+uint64_t pb_bake_hash_quad_settings(const pb_scene *scene, pb_sample_mode sample,
+                                    pb_texture_data data);
 /* A subdiv's control mesh: topology, tags and positions of the base mesh. */
 uint64_t pb_bake_hash_mesh(const pb_subdiv *subdiv);
 /* The pixels of one paint image (0 for NULL). */
@@ -43,6 +48,11 @@ size_t pb_bake_asset_view_of(const pb_scene *scene, size_t subdiv, size_t pose, 
  * else 0). */
 uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
                            size_t variable_count, const uint64_t *image_hashes, uint64_t occluders);
+/* What every variable's shading of a pair reads besides its image: the
+ * pose's positions, the camera, the image size and the occluders (as
+ * above): the part of a pair that a quad's hash holds. */
+uint64_t pb_bake_hash_pair_view(const pb_scene_pose *pose, const pb_scene_view *view,
+                                uint64_t occluders);
 /* What a pair's shading reads besides its paint pixels: the pose's
  * positions, the camera, the image size, the occluders (as above), and per
  * variable whether it has an image, of which size, channels and mask flag
@@ -50,7 +60,10 @@ uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,
 uint64_t pb_bake_hash_pair_geometry(const pb_scene_pose *pose, const pb_scene_view *view,
                                     size_t variable_count, uint64_t occluders);
 /* A quad's hash: the settings, the mesh, its K, its ptex id and the hash
- * of the pairs that see it (pb_bake_probe_quad's out_seen_hash). */
+ * of the pairs that see it.  The bake records it with the quad settings
+ * and the pairs' view hashes (pb_bake_hash_quad_settings,
+ * pb_bake_hash_pair_view); earlier builds recorded it with the whole
+ * settings hash and pair hashes (pb_bake_probe_quad's out_seen_hash). */
 uint64_t pb_bake_hash_quad(uint64_t settings_hash, uint64_t mesh_hash, uint32_t k, uint32_t ptex,
                            uint64_t seen_hash);
 /* One hash per tile x tile block of `image`, row-major, into `out`

@@ -49,10 +49,11 @@ uint64_t pb_bake_hash_string(uint64_t hash, const char *text)
     return pb_bake_hash_bytes(hash, text ? text : "", n);
 }
 
-uint64_t pb_bake_hash_settings(const pb_scene *scene, pb_sample_mode sample, pb_texture_data data)
+/* The scene options, the live shader's options, the sample mode and the
+ * data type: what every variable's values depend on. */
+static uint64_t hash_options(uint64_t h, const pb_scene *scene, pb_sample_mode sample,
+                             pb_texture_data data)
 {
-    uint64_t h = PB_BAKE_HASH_INIT;
-    h = pb_bake_hash_string(h, "paintbake_bake settings 1");
     const pb_scene_options *o = &scene->options;
     h = pb_bake_hash_double(h, o->feather_start_deg);
     h = pb_bake_hash_double(h, o->feather_end_deg);
@@ -61,7 +62,13 @@ uint64_t pb_bake_hash_settings(const pb_scene *scene, pb_sample_mode sample, pb_
     h = pb_bake_hash_u64(h, (uint64_t)o->composite);
     h = pb_bake_hash_u64(h, 2u); /* the live shader's depth supersampling (its default) */
     h = pb_bake_hash_u64(h, (uint64_t)sample);
-    h = pb_bake_hash_u64(h, (uint64_t)data);
+    return pb_bake_hash_u64(h, (uint64_t)data);
+}
+
+uint64_t pb_bake_hash_settings(const pb_scene *scene, pb_sample_mode sample, pb_texture_data data)
+{
+    uint64_t h = pb_bake_hash_string(PB_BAKE_HASH_INIT, "paintbake_bake settings 1");
+    h = hash_options(h, scene, sample, data);
     h = pb_bake_hash_u64(h, scene->variable_count);
     for (size_t v = 0; v < scene->variable_count; v++) {
         const pb_scene_variable *var = &scene->variables[v];
@@ -72,6 +79,13 @@ uint64_t pb_bake_hash_settings(const pb_scene *scene, pb_sample_mode sample, pb_
         h = pb_bake_hash_u64(h, (uint64_t)var->colorspace);
     }
     return h;
+}
+
+uint64_t pb_bake_hash_quad_settings(const pb_scene *scene, pb_sample_mode sample,
+                                    pb_texture_data data)
+{
+    uint64_t h = pb_bake_hash_string(PB_BAKE_HASH_INIT, "paintbake_bake quad settings 2");
+    return hash_options(h, scene, sample, data);
 }
 
 static uint64_t hash_u32_array(uint64_t h, const uint32_t *a, size_t n)
@@ -219,6 +233,13 @@ size_t pb_bake_asset_view_of(const pb_scene *scene, size_t subdiv, size_t pose, 
             scene->asset_views[a].view_of_subdiv[subdiv] == view)
             return a;
     return SIZE_MAX;
+}
+
+uint64_t pb_bake_hash_pair_view(const pb_scene_pose *pose, const pb_scene_view *view,
+                                uint64_t occluders)
+{
+    uint64_t h = pb_bake_hash_string(PB_BAKE_HASH_INIT, "pair view");
+    return hash_pose_camera(h, pose, view, occluders);
 }
 
 uint64_t pb_bake_hash_pair(const pb_scene_pose *pose, const pb_scene_view *view,

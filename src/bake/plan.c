@@ -354,6 +354,7 @@ static pb_result hash_inputs(bake_plan *b, pb_error *err)
 {
     const size_t V = b->var_count;
     b->settings_hash = pb_bake_hash_settings(b->scene, b->o.sample, b->o.data);
+    b->quad_settings_hash = pb_bake_hash_quad_settings(b->scene, b->o.sample, b->o.data);
     /* a view's depth map holds every subdiv of the pose: moving one changes
      * what the others' pairs see */
     uint64_t *asset_geometry = NULL;
@@ -364,8 +365,9 @@ static pb_result hash_inputs(bake_plan *b, pb_error *err)
         bs->mesh_hash = pb_bake_hash_mesh(bs->sd->subdiv);
         bs->pair_count = pb_scene_view_pair_count(b->scene, s);
         bs->pair_hashes = pb_calloc_array(bs->pair_count ? bs->pair_count : 1, sizeof(uint64_t));
+        bs->pair_views = pb_calloc_array(bs->pair_count ? bs->pair_count : 1, sizeof(uint64_t));
         bs->image_hashes = pb_calloc_array((bs->pair_count * V) + 1, sizeof(uint64_t));
-        if (!bs->pair_hashes || !bs->image_hashes)
+        if (!bs->pair_hashes || !bs->pair_views || !bs->image_hashes)
             r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
         size_t pair = 0;
         for (size_t p = 0; p < bs->sd->pose_count && r == PB_OK; p++) {
@@ -379,6 +381,7 @@ static pb_result hash_inputs(bake_plan *b, pb_error *err)
                 for (size_t v = 0; v < V; v++)
                     ih[v] = pb_bake_hash_image(view->paint ? view->paint[v] : NULL);
                 bs->pair_hashes[pair] = pb_bake_hash_pair(pose, view, V, ih, occluders);
+                bs->pair_views[pair] = pb_bake_hash_pair_view(pose, view, occluders);
                 r = hash_tiles(b, bs, pair, pose, view, occluders, err);
             }
         }
@@ -487,7 +490,17 @@ static pb_result rate_quad(void *ctx, unsigned worker, size_t i, pb_error *err)
     bq->k = (int32_t)k;
     bq->seen = seen_count;
     bq->seen_hash = seen;
-    bq->hash = pb_bake_hash_quad(b->settings_hash, bs->mesh_hash, k, w->ptex, seen);
+    /* the recorded hash holds no variable: each variable's images are
+     * checked on their own (reuse.c), so adding one reuses the others */
+    const pb_bake_landing *land = bs->landings + (size_t)w->ptex * bs->pair_count;
+    uint64_t views = PB_BAKE_HASH_INIT;
+    for (size_t pair = 0; pair < bs->pair_count; pair++)
+        if (land[pair].seen) {
+            views = pb_bake_hash_u64(views, pair);
+            views = pb_bake_hash_u64(views, bs->pair_views[pair]);
+        }
+    bq->view_seen_hash = views;
+    bq->hash = pb_bake_hash_quad(b->quad_settings_hash, bs->mesh_hash, k, w->ptex, views);
     return PB_OK;
 }
 
@@ -615,6 +628,7 @@ void pb_bake_plan_destroy(bake_plan *b)
             free(bs->groups[g].file_index);
         free(bs->quads);
         free(bs->pair_hashes);
+        free(bs->pair_views);
         free(bs->image_hashes);
         free(bs->quad_files);
         for (size_t i = 0; bs->tile_hashes && i < bs->pair_count * b->var_count; i++)

@@ -16,11 +16,12 @@
 
 typedef struct bake_quad {
     uint32_t face, quad;
-    int32_t k;     /* -1: a hole (not baked) */
-    uint32_t slot; /* index in its group */
-    uint64_t hash;
-    uint64_t seen_hash; /* of the pairs that see it (pb_bake_probe_quad) */
-    uint32_t seen;      /* pose-view pairs that see it */
+    int32_t k;               /* -1: a hole (not baked) */
+    uint32_t slot;           /* index in its group */
+    uint64_t hash;           /* recorded in the manifest (pb_bake_hash_quad) */
+    uint64_t seen_hash;      /* of the pairs that see it (pb_bake_probe_quad) */
+    uint64_t view_seen_hash; /* of the same pairs' view hashes (pb_bake_hash_pair_view) */
+    uint32_t seen;           /* pose-view pairs that see it */
 } bake_quad;
 
 typedef struct bake_group {
@@ -50,6 +51,7 @@ typedef struct bake_subdiv {
     uint64_t mesh_hash;
     size_t pair_count;
     uint64_t *pair_hashes;
+    uint64_t *pair_views;   /* [pair]: pb_bake_hash_pair_view */
     uint64_t *image_hashes; /* [pair * V + v] */
     size_t *quad_files;     /* perquad: [ptex * V + v], SIZE_MAX for holes */
     /* dirty regions (footprint.c) */
@@ -77,6 +79,7 @@ typedef struct bake_plan {
     pb_bake_file *files;
     size_t file_count, file_capacity;
     uint64_t settings_hash;
+    uint64_t quad_settings_hash; /* pb_bake_hash_quad_settings */
     /* every quad with surface; after pb_bake_plan_layout, largest K first */
     bake_work *work;
     size_t work_count;

@@ -1,24 +1,32 @@
-/* Incremental reuse (run.h): quads whose input hash equals the previous
- * bake's are read back from the old files instead of being shaded.
+/* Incremental reuse (run.h): what the previous bake holds of a quad is
+ * read back from the old files instead of being shaded.
  *
- * Design.  It runs on the calling thread, before the shader is built (a
- * bake whose every quad is reused never builds the live shader's depth
- * maps).  Where an atlas group of the new bake holds exactly the quads of
- * the old atlas of that K in the same slots (a touch-up changes neither K
- * nor the quad set), its old levels are decoded straight into the new
- * atlas, once per file, and only the re-shaded quads are written over
- * them (one group per job of the worker pool: each writes only its own
- * levels).  Otherwise each reused quad is read into a scratch and stored
- * exactly as a shaded one, so the rest of the bake does not know the
- * difference.  One
- * old file is kept open per variable, with the levels already decoded: the
- * work list is sorted by K, so with an unchanged layout each old atlas is
+ * Design.  The decision is made per (quad, variable) and per level
+ * (reusable_parts states the rule): a variable added shades only that
+ * variable, a paint change only the variable painted, a higher --max-res
+ * only the new finer levels.  A quad the old bake gives whole is stored
+ * here; the others go on to the shade stage with what the old bake gives
+ * of them (bake_partial), so it shades only the rest.  It runs on the
+ * calling thread, before the shader is built (a bake whose every quad is
+ * reused never builds the live shader's depth maps).  Where an atlas
+ * group of the new bake holds exactly the quads of the old atlas of that
+ * K in the same slots (a touch-up changes neither K nor the quad set),
+ * its old levels are decoded straight into the new atlas, once per file,
+ * and only the re-shaded quads are written over them (one group per job
+ * of the worker pool: each writes only its own levels).  Otherwise each
+ * reused quad is read into a scratch and stored exactly as a shaded one,
+ * so the rest of the bake does not know the difference; a quad reused in
+ * part has its old levels put into its atlas slot, or, in the per-quad
+ * layout, read by the shader from the old quad's own files.  One old file
+ * is kept open per variable, with the levels already decoded: the work
+ * list is sorted by K, so with an unchanged layout each old atlas is
  * opened and decoded once.  Any failure to read a quad back (a missing or
- * changed old file) is not an error: that quad is shaded instead, except in
- * a merge of shards (pb_bake_reuse_sources with PB_BAKE_SOURCES_ONLY),
- * where every quad must come from a shard.  Sources (the shards of a merge)
- * are read in parallel, one source per job: each decodes only its own
- * files, and the quads they store land in disjoint slots. */
+ * changed old file) is not an error: that variable of the quad is shaded
+ * instead, except in a merge of shards (pb_bake_reuse_sources with
+ * PB_BAKE_SOURCES_ONLY), where every quad must come from a shard whole.
+ * Sources (the shards of a merge) are read in parallel, one source per
+ * job: each decodes only its own files, and the quads they store land in
+ * disjoint slots. */
 #define _GNU_SOURCE
 #include "bake/coverage.h"
 #include "bake/run.h"
@@ -30,14 +38,14 @@
 
 #include <string.h>
 
-typedef struct old_file_cache {
+struct bake_old_cache {
     size_t index; /* of the old file open, SIZE_MAX for none */
     pb_texture *tex;
     float *levels[PB_MAX_K + 1];
     uint32_t widths[PB_MAX_K + 1], heights[PB_MAX_K + 1];
-} old_file_cache;
+};
 
-static void cache_reset(old_file_cache *c)
+static void cache_reset(bake_old_cache *c)
 {
     for (uint32_t l = 0; l <= PB_MAX_K; l++) {
         free(c->levels[l]);
@@ -48,10 +56,25 @@ static void cache_reset(old_file_cache *c)
     c->index = SIZE_MAX;
 }
 
+bake_old_cache *pb_bake_old_cache_create(size_t var_count)
+{
+    bake_old_cache *cache = pb_calloc_array(var_count ? var_count : 1, sizeof *cache);
+    for (size_t v = 0; cache && v < var_count; v++)
+        cache[v].index = SIZE_MAX;
+    return cache;
+}
+
+void pb_bake_old_cache_destroy(bake_old_cache *cache, size_t var_count)
+{
+    for (size_t v = 0; cache && v < var_count; v++)
+        cache_reset(&cache[v]);
+    free(cache);
+}
+
 /* Reads the block of rate 2^j of an old quad into dst; 0 on any failure
  * (the quad is then shaded instead). */
 static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_manifest *old,
-                          old_file_cache *c, size_t file_index, uint32_t k, uint32_t col,
+                          bake_old_cache *c, size_t file_index, uint32_t k, uint32_t col,
                           uint32_t row, uint32_t j, uint32_t stride, float *dst)
 {
     if (file_index >= old->file_count)
@@ -94,10 +117,63 @@ static int read_old_block(const char *out_dir, pb_sample_mode sample, const pb_m
     return 1;
 }
 
-/* Whether every tile of `reads` of the pair's images is unchanged from the
- * old bake's. */
+uint64_t pb_bake_read_old_parts(const bake_plan *b, const bake_old *old, bake_old_cache *cache,
+                                const bake_partial *pt, quad_scratch *qs)
+{
+    uint64_t read = pt->reused;
+    for (size_t v = 0; v < b->var_count && v < 64; v++) {
+        if (!(read >> v & 1u))
+            continue;
+        const uint32_t stride = b->scene->variables[v].channels + 1;
+        const uint32_t file = pt->old_files[old->var_map[v]];
+        for (uint32_t j = 0; j < pt->old_levels && (read >> v & 1u); j++)
+            if (!read_old_block(old->dir, b->o.sample, old->manifest, &cache[v], file, pt->old_k,
+                                pt->col, pt->row, j, stride, pb_bake_scratch_block(qs, v, j)))
+                read &= ~(1ull << v);
+    }
+    return read;
+}
+
+/* ---- the rule --------------------------------------------------------------- */
+
+pb_result pb_bake_old_init(bake_old *old, const bake_plan *b, const char *dir,
+                           const pb_manifest *manifest, pb_error *err)
+{
+    old->dir = dir;
+    old->manifest = manifest;
+    old->var_map = pb_calloc_array(b->var_count ? b->var_count : 1, sizeof *old->var_map);
+    if (!old->var_map)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    for (size_t v = 0; v < b->var_count; v++) {
+        const pb_scene_variable *var = &b->scene->variables[v];
+        const char *space = var->colorspace == PB_COLORSPACE_SRGB ? "srgb" : "linear";
+        old->var_map[v] = SIZE_MAX;
+        for (size_t o = 0; o < manifest->variable_count && old->var_map[v] == SIZE_MAX; o++) {
+            const pb_manifest_variable *was = &manifest->variables[o];
+            int same = was->name && strcmp(was->name, var->name) == 0 &&
+                       was->channels == var->channels && was->colorspace &&
+                       strcmp(was->colorspace, space) == 0;
+            for (uint32_t c = 0; same && c < var->channels; c++)
+                same = was->default_value[c] == (float)var->default_value[c];
+            if (same)
+                old->var_map[v] = o;
+        }
+    }
+    return PB_OK;
+}
+
+void pb_bake_old_free(bake_old *old)
+{
+    free(old->var_map);
+    old->var_map = NULL;
+}
+
+/* Whether every tile of `reads` of the pair's image of variable v (old
+ * variable ov) is unchanged from the old bake's, and so is what the pair
+ * paints: its geometry hash, which holds every variable's image sizes,
+ * channels and masks. */
 static int tiles_unchanged(const bake_plan *b, const bake_subdiv *bs, size_t pair,
-                           const pb_manifest_pair *old, bake_reads reads)
+                           const pb_manifest_pair *old, bake_reads reads, size_t v, size_t ov)
 {
     if (!old->has_tiles || old->geometry_hash != bs->pair_geometry[pair] ||
         old->tile_size != PB_BAKE_TILE || old->tile_cols != bs->tile_cols[pair] ||
@@ -105,112 +181,108 @@ static int tiles_unchanged(const bake_plan *b, const bake_subdiv *bs, size_t pai
         return 0;
     if (reads.tx0 > reads.tx1)
         return 1;
-    for (size_t v = 0; v < b->var_count; v++) {
-        const uint64_t *now = bs->tile_hashes[pair * b->var_count + v], *was = old->tiles[v];
-        if (!now != !was)
-            return 0;
-        for (uint32_t ty = reads.ty0; now && ty <= reads.ty1; ty++)
-            for (uint32_t tx = reads.tx0; tx <= reads.tx1; tx++)
-                if (now[(size_t)ty * bs->tile_cols[pair] + tx] !=
-                    was[(size_t)ty * bs->tile_cols[pair] + tx])
-                    return 0;
-    }
+    const uint64_t *now = bs->tile_hashes[pair * b->var_count + v], *was = old->tiles[ov];
+    if (!now != !was)
+        return 0;
+    for (uint32_t ty = reads.ty0; now && ty <= reads.ty1; ty++)
+        for (uint32_t tx = reads.tx0; tx <= reads.tx1; tx++)
+            if (now[(size_t)ty * bs->tile_cols[pair] + tx] !=
+                was[(size_t)ty * bs->tile_cols[pair] + tx])
+                return 0;
     return 1;
 }
 
-/* Whether quad `ptex` reads only what it read in the old bake: every pair
- * that sees it has the old geometry and the old tiles under its footprint
- * (footprint.c), and its hash, recomputed with the old hashes of those
- * pairs (as if their images had not changed at all), is the old quad's.
- * That hash also holds the settings, the mesh, K and the set of pairs
- * that see the quad, so any other change still re-shades it. */
-static int reads_unchanged(const bake_plan *b, const bake_subdiv *bs, uint32_t ptex, uint32_t k,
-                           const pb_manifest_subdiv *os, uint64_t old_hash)
+/* Whether variable v of quad `ptex` reads only what it read in the old
+ * bake, given that the quad's hash is the old one (so the settings, the
+ * mesh, K and every pair that sees it, with its pose, camera and
+ * occluders, are unchanged): the old variable is the same (var_map), and
+ * for each pair that sees the quad its image is the old one or, by
+ * regions, the tiles under the quad's footprint (footprint.c) are. */
+static int variable_unchanged(const bake_plan *b, const bake_old *old, const bake_subdiv *bs,
+                              uint32_t ptex, const pb_manifest_subdiv *os, size_t v, int by_regions)
 {
-    uint64_t seen = PB_BAKE_HASH_INIT;
+    const size_t ov = old->var_map[v];
+    if (ov == SIZE_MAX)
+        return 0;
     for (size_t pair = 0; pair < bs->pair_count; pair++) {
         const bake_reads rd = bs->reads[(size_t)ptex * bs->pair_count + pair];
         if (!rd.seen)
             continue;
-        if (pair >= os->pair_count || !tiles_unchanged(b, bs, pair, &os->pairs[pair], rd))
+        const pb_manifest_pair *was = pair < os->pair_count ? &os->pairs[pair] : NULL;
+        if (!was)
             return 0;
-        seen = pb_bake_hash_u64(seen, pair);
-        seen = pb_bake_hash_u64(seen, os->pairs[pair].hash);
+        if (was->image_hashes && was->image_hashes[ov] == bs->image_hashes[pair * b->var_count + v])
+            continue;
+        if (!by_regions || !tiles_unchanged(b, bs, pair, was, rd, v, ov))
+            return 0;
     }
-    return pb_bake_hash_quad(b->settings_hash, bs->mesh_hash, k, ptex, seen) == old_hash;
+    return 1;
 }
 
-/* The old bake's record of quad `ptex` of `bs` when its levels may be
- * read back: the old quad has the same variables, a K at least the new
- * one, and the hash the quad would have at the old K (or, by_regions, it
- * reads only what it read before: reads_unchanged); NULL otherwise.
- * Level j is shaded the same whatever K (rate 2^j, its own footprint), so
- * a lower --max-res takes the levels the old quad has.  *os_out: its old
- * subdiv. */
-static const pb_manifest_quad *reusable_quad(const bake_plan *b, const pb_manifest *old,
-                                             const bake_subdiv *bs, uint32_t ptex, int by_regions,
-                                             const pb_manifest_subdiv **os_out)
+/* What the old bake gives of quad `ptex` of `bs` (returns pt->reused: 0
+ * for nothing).  The quad's hash, computed at the old K, must be the old
+ * one: it holds the settings but the variables, the mesh, K and the
+ * view hash of every pair that sees the quad.  Level j is shaded the same
+ * whatever K (rate 2^j, its own footprint), so the old quad gives levels
+ * 0 .. min(old K, K): all of them when --max-res is lower, the coarse
+ * ones when it is higher.  Then each variable is checked on its own
+ * (variable_unchanged; by_regions: allowing changed images away from the
+ * quad's footprint).  A manifest of an earlier build recorded the hash of
+ * everything, all variables included: when that matches, every variable
+ * is reused.  pt->old_files is the old quad's row of files. */
+static uint64_t reusable_parts(const bake_plan *b, const bake_old *old, const bake_subdiv *bs,
+                               uint32_t ptex, int by_regions, bake_partial *pt)
 {
+    memset(pt, 0, sizeof *pt);
     const bake_quad *bq = &bs->quads[ptex];
-    const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
+    const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old->manifest, bs->sd->name);
     const pb_manifest_quad *oq = os && ptex < os->quad_count ? &os->quads[ptex] : NULL;
-    *os_out = os;
-    if (!oq || !os->quad_hashes || oq->k < bq->k || old->variable_count != b->var_count)
-        return NULL;
+    if (!oq || !os->quad_hashes || oq->k < 0 || bq->k < 0 || b->var_count > 64)
+        return 0;
     const uint32_t k = (uint32_t)oq->k;
-    const uint64_t want =
-        oq->k == bq->k ? bq->hash
-                       : pb_bake_hash_quad(b->settings_hash, bs->mesh_hash, k, ptex, bq->seen_hash);
-    return os->quad_hashes[ptex] == want ||
-                   (by_regions && reads_unchanged(b, bs, ptex, k, os, os->quad_hashes[ptex]))
-               ? oq
-               : NULL;
+    const uint64_t was = os->quad_hashes[ptex];
+    uint64_t reused = 0;
+    if (was == (oq->k == bq->k ? bq->hash
+                               : pb_bake_hash_quad(b->quad_settings_hash, bs->mesh_hash, k, ptex,
+                                                   bq->view_seen_hash))) {
+        for (size_t v = 0; v < b->var_count; v++)
+            if (variable_unchanged(b, old, bs, ptex, os, v, by_regions))
+                reused |= 1ull << v;
+    } else if (old->manifest->variable_count == b->var_count &&
+               was == pb_bake_hash_quad(b->settings_hash, bs->mesh_hash, k, ptex, bq->seen_hash)) {
+        for (size_t v = 0; v < b->var_count; v++)
+            if (old->var_map[v] == v)
+                reused |= 1ull << v;
+    }
+    pt->reused = reused;
+    pt->old_k = k;
+    pt->old_levels = (oq->k < bq->k ? k : (uint32_t)bq->k) + 1;
+    pt->col = oq->col;
+    pt->row = oq->row;
+    pt->old_files = &os->quad_files[(size_t)ptex * old->manifest->variable_count];
+    return reused;
 }
 
-size_t pb_bake_count_reusable(const bake_plan *b, const pb_manifest *old)
+/* Whether the old bake gives all of the quad: every variable, every level. */
+static int whole(const bake_plan *b, const bake_quad *bq, const bake_partial *pt)
 {
+    return pt->reused == pb_bake_all_variables(b) && pt->old_levels == (uint32_t)bq->k + 1;
+}
+
+size_t pb_bake_count_reusable(const bake_plan *b, const pb_manifest *manifest)
+{
+    bake_old old;
+    if (!manifest || pb_bake_old_init(&old, b, NULL, manifest, NULL) != PB_OK)
+        return 0;
     size_t n = 0;
-    for (size_t i = 0; old && i < b->work_count; i++) {
-        const pb_manifest_subdiv *os = NULL;
-        n += reusable_quad(b, old, &b->subs[b->work[i].subdiv], b->work[i].ptex, 1, &os) != NULL;
+    for (size_t i = 0; i < b->work_count; i++) {
+        const bake_subdiv *bs = &b->subs[b->work[i].subdiv];
+        bake_partial pt;
+        reusable_parts(b, &old, bs, b->work[i].ptex, 1, &pt);
+        n += whole(b, &bs->quads[b->work[i].ptex], &pt);
     }
+    pb_bake_old_free(&old);
     return n;
-}
-
-/* Reads every level of every variable of quad `ptex` of `bs` from the old
- * bake in `dir` into the scratch, if reusable_quad allows it; 0 when it
- * does not or the quad cannot be read back. */
-static int read_old_quad(const bake_plan *b, const char *dir, const pb_manifest *old,
-                         old_file_cache *cache, const bake_subdiv *bs, const bake_quad *bq,
-                         uint32_t ptex, quad_scratch *qs, int by_regions)
-{
-    const pb_manifest_subdiv *os = NULL;
-    const pb_manifest_quad *oq = reusable_quad(b, old, bs, ptex, by_regions, &os);
-    int ok = oq != NULL;
-    const uint32_t *old_files = ok ? &os->quad_files[(size_t)ptex * b->var_count] : NULL;
-    for (size_t v = 0; ok && v < b->var_count; v++) {
-        const uint32_t stride = b->scene->variables[v].channels + 1;
-        for (uint32_t j = 0; ok && j <= (uint32_t)bq->k; j++)
-            ok = read_old_block(dir, b->o.sample, old, &cache[v], old_files[v], (uint32_t)oq->k,
-                                oq->col, oq->row, j, stride, pb_bake_scratch_block(qs, v, j));
-    }
-    return ok;
-}
-
-/* One open old file per variable, none open yet; NULL when out of memory. */
-static old_file_cache *cache_create(size_t var_count)
-{
-    old_file_cache *cache = pb_calloc_array(var_count ? var_count : 1, sizeof *cache);
-    for (size_t v = 0; cache && v < var_count; v++)
-        cache[v].index = SIZE_MAX;
-    return cache;
-}
-
-static void cache_destroy(old_file_cache *cache, size_t var_count)
-{
-    for (size_t v = 0; cache && v < var_count; v++)
-        cache_reset(&cache[v]);
-    free(cache);
 }
 
 /* ---- whole atlas groups ---------------------------------------------------- */
@@ -238,6 +310,18 @@ static float *read_whole_level(const char *path, uint32_t l, size_t width, size_
     return level;
 }
 
+/* Whether quad q of `bs` is the old one whole, each variable in the old
+ * bake's position (take_old_group decodes the old files by position). */
+static int group_takes(const bake_plan *b, const bake_old *from, const bake_subdiv *bs, size_t q)
+{
+    bake_partial pt;
+    reusable_parts(b, from, bs, (uint32_t)q, 1, &pt);
+    for (size_t v = 0; v < b->var_count; v++)
+        if (from->var_map[v] != v)
+            return 0;
+    return whole(b, &bs->quads[q], &pt);
+}
+
 /* Atlas group g of subdiv s, when the old bake's atlas of that K held
  * exactly the group's quads in the same slots (same K, same ptex set) and
  * some of them are reusable: every level of every variable is decoded
@@ -246,7 +330,7 @@ static float *read_whole_level(const char *path, uint32_t l, size_t width, size_
  * counted as stored.  The others are shaded over their slots later.  Any
  * mismatch or failure leaves the group to the quad-by-quad reuse. */
 static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manifest *old, size_t s,
-                             size_t g, uint8_t *taken)
+                             size_t g, uint8_t *taken, const bake_old *from)
 {
     const bake_plan *b = st->plan;
     const bake_subdiv *bs = &b->subs[s];
@@ -268,8 +352,7 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         for (size_t v = 0; v < b->var_count; v++)
             if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v])
                 return 0;
-        const pb_manifest_subdiv *unused = NULL;
-        reusable += reusable_quad(b, old, bs, (uint32_t)q, 1, &unused) != NULL;
+        reusable += group_takes(b, from, bs, q);
     }
     if (old_count != gr->count || first == SIZE_MAX || reusable == 0)
         return 0;
@@ -304,9 +387,7 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         return 0;
     size_t taken_count = 0;
     for (size_t q = 0; q < bs->quad_count; q++) {
-        const pb_manifest_subdiv *unused = NULL;
-        if (bs->quads[q].k == (int32_t)gr->k &&
-            reusable_quad(b, old, bs, (uint32_t)q, 1, &unused)) {
+        if (bs->quads[q].k == (int32_t)gr->k && group_takes(b, from, bs, q)) {
             /* measured in place, as pb_bake_store_quad measures a quad it
              * stores; only out of memory fails, and the quad is then left
              * to the quad-by-quad reuse, which reports it */
@@ -324,43 +405,46 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
 
 typedef struct groups_job {
     bake_store *st;
-    const char *out_dir;
-    const pb_manifest *old;
+    const bake_old *old;
     bake_work *groups; /* (subdiv, group) */
     uint8_t **taken;   /* per subdiv, by ptex */
+    uint8_t **decoded; /* per subdiv, by group: its old levels are in the store */
     bake_progress *progress;
     atomic_size_t reused;
 } groups_job;
 
 /* Job i: group groups[i]; each writes only its own atlas levels and its
- * own quads' bytes of `taken`. */
+ * own quads' bytes of `taken` and `decoded`. */
 static pb_result take_one_group(void *ctx, unsigned worker, size_t i, pb_error *err)
 {
     (void)worker, (void)err;
     groups_job *job = ctx;
     const bake_work sg = job->groups[i];
-    const size_t n =
-        take_old_group(job->st, job->out_dir, job->old, sg.subdiv, sg.ptex, job->taken[sg.subdiv]);
+    const size_t n = take_old_group(job->st, job->old->dir, job->old->manifest, sg.subdiv, sg.ptex,
+                                    job->taken[sg.subdiv], job->old);
+    job->decoded[sg.subdiv][sg.ptex] = n > 0;
     atomic_fetch_add(&job->reused, n);
     atomic_fetch_add(&job->progress->quads_done, n);
     return PB_OK;
 }
 
 /* take_old_group for every atlas group, on the plan's threads (decoding
- * the old files is most of a touch-up's reuse); fills `taken`. */
-static pb_result take_old_groups(bake_store *st, const char *out_dir, const pb_manifest *old,
-                                 uint8_t **taken, bake_progress *progress, pb_error *err)
+ * the old files is most of a touch-up's reuse); fills `taken` and
+ * `decoded`. */
+static pb_result take_old_groups(bake_store *st, const bake_old *old, uint8_t **taken,
+                                 uint8_t **decoded, bake_progress *progress, pb_error *err)
 {
     const bake_plan *b = st->plan;
     size_t total = 0;
     for (size_t s = 0; s < b->sub_count; s++) {
         taken[s] = pb_calloc_array(b->subs[s].quad_count + 1, 1);
-        if (!taken[s])
+        decoded[s] = pb_calloc_array(PB_MAX_K + 1, 1);
+        if (!taken[s] || !decoded[s])
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
         total += b->subs[s].group_count;
     }
-    groups_job job = {st,    out_dir,  old, pb_calloc_array(total + 1, sizeof(bake_work)),
-                      taken, progress, 0};
+    groups_job job = {st,       old, pb_calloc_array(total + 1, sizeof(bake_work)), taken, decoded,
+                      progress, 0};
     if (!job.groups)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     atomic_init(&job.reused, 0);
@@ -384,22 +468,34 @@ static pb_result take_old_groups(bake_store *st, const char *out_dir, const pb_m
     return r;
 }
 
-pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *old,
-                        bake_work *work, size_t *count, bake_progress *progress,
-                        double *write_seconds, pb_error *err)
+/* Per subdiv arrays of the atlas reuse (NULL entries allowed). */
+static void free_rows(uint8_t **rows, size_t n)
+{
+    for (size_t s = 0; rows && s < n; s++)
+        free(rows[s]);
+    free(rows);
+}
+
+pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, bake_partial *partial,
+                        size_t *count, bake_progress *progress, double *write_seconds,
+                        pb_error *err)
 {
     const bake_plan *b = st->plan;
-    /* per subdiv, by ptex: the quads taken with their whole atlas group */
+    const int atlas = b->o.layout == PB_BAKE_LAYOUT_ATLAS;
+    /* per subdiv, by ptex: the quads taken with their whole atlas group;
+     * by group: the groups whose old levels were decoded into the store */
     uint8_t **taken = pb_calloc_array(b->sub_count ? b->sub_count : 1, sizeof *taken);
-    pb_result r =
-        taken ? PB_OK : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    if (r == PB_OK && b->o.layout == PB_BAKE_LAYOUT_ATLAS)
-        r = take_old_groups(st, out_dir, old, taken, progress, err);
+    uint8_t **decoded = pb_calloc_array(b->sub_count ? b->sub_count : 1, sizeof *decoded);
+    pb_result r = taken && decoded
+                      ? PB_OK
+                      : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    if (r == PB_OK && atlas)
+        r = take_old_groups(st, old, taken, decoded, progress, err);
     quad_scratch qs;
     memset(&qs, 0, sizeof qs);
     if (r == PB_OK)
         r = pb_bake_scratch_init(b, &qs, err);
-    old_file_cache *cache = r == PB_OK ? cache_create(b->var_count) : NULL;
+    bake_old_cache *cache = r == PB_OK ? pb_bake_old_cache_create(b->var_count) : NULL;
     if (r == PB_OK && !cache)
         r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     size_t kept = 0;
@@ -410,23 +506,30 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *
         const bake_work w = work[i];
         const bake_subdiv *bs = &b->subs[w.subdiv];
         const bake_quad *bq = &bs->quads[w.ptex];
-        if (taken[w.subdiv] && taken[w.subdiv][w.ptex])
+        if (atlas && taken[w.subdiv][w.ptex])
             continue; /* stored with its group */
-        if (read_old_quad(b, out_dir, old, cache, bs, bq, w.ptex, &qs, 1)) {
+        bake_partial pt;
+        reusable_parts(b, old, bs, w.ptex, 1, &pt);
+        /* in a decoded group the old levels are in the store already; in
+         * the per-quad layout the shader reads a partial quad's */
+        const int in_store = atlas && decoded[w.subdiv][bs->group_of_k[bq->k]];
+        if (pt.reused && (whole(b, bq, &pt) || (atlas && !in_store)))
+            pt.reused = pb_bake_read_old_parts(b, old, cache, &pt, &qs);
+        if (pt.reused && whole(b, bq, &pt)) {
             r = pb_bake_store_quad(st, w.subdiv, w.ptex, &qs, write_seconds, err);
-            if (r != PB_OK)
-                break;
             progress->stats.quads_reused++;
             atomic_fetch_add(&progress->quads_done, 1);
-        } else {
-            work[kept++] = w;
+            continue;
         }
+        if (pt.reused && atlas && !in_store)
+            pb_bake_atlas_blocks(st, w.subdiv, w.ptex, &qs, pt.reused, pt.old_levels, 1);
+        partial[kept] = pt;
+        work[kept++] = w;
     }
-    cache_destroy(cache, b->var_count);
+    pb_bake_old_cache_destroy(cache, b->var_count);
     pb_bake_scratch_free(&qs);
-    for (size_t s = 0; taken && s < b->sub_count; s++)
-        free(taken[s]);
-    free(taken);
+    free_rows(taken, b->sub_count);
+    free_rows(decoded, b->sub_count);
     if (r == PB_OK)
         *count = kept;
     return r;
@@ -516,25 +619,32 @@ static pb_result reuse_one_source(void *ctx, unsigned worker, size_t i, pb_error
     free(path);
     quad_scratch qs;
     memset(&qs, 0, sizeof qs);
-    old_file_cache *cache = NULL;
+    bake_old_cache *cache = NULL;
+    bake_old from = {dir, old, NULL};
     if (r == PB_OK && old) {
         r = pb_bake_scratch_init(b, &qs, err);
-        cache = r == PB_OK ? cache_create(b->var_count) : NULL;
+        if (r == PB_OK)
+            r = pb_bake_old_init(&from, b, dir, old, err);
+        cache = r == PB_OK ? pb_bake_old_cache_create(b->var_count) : NULL;
         if (r == PB_OK && !cache)
             r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
     for (size_t q = 0; r == PB_OK && old && q < job->count && !atomic_load(&job->stop); q++) {
         const bake_work w = job->work[q];
         const bake_subdiv *bs = &b->subs[w.subdiv];
-        if (atomic_load(&job->claimed[q]) ||
-            !read_old_quad(b, dir, old, cache, bs, &bs->quads[w.ptex], w.ptex, &qs, 0) ||
+        const bake_quad *bq = &bs->quads[w.ptex];
+        bake_partial pt; /* a source gives quads whole, or not at all */
+        if (atomic_load(&job->claimed[q]) || !reusable_parts(b, &from, bs, w.ptex, 0, &pt) ||
+            !whole(b, bq, &pt) ||
+            (pt.reused = pb_bake_read_old_parts(b, &from, cache, &pt, &qs), !whole(b, bq, &pt)) ||
             atomic_exchange(&job->claimed[q], 1))
             continue;
         r = pb_bake_store_quad(job->st, w.subdiv, w.ptex, &qs, &job->write_seconds[worker], err);
         job->reused[worker]++;
         atomic_fetch_add(&job->progress->quads_done, 1);
     }
-    cache_destroy(cache, b->var_count);
+    pb_bake_old_cache_destroy(cache, b->var_count);
+    pb_bake_old_free(&from);
     pb_bake_scratch_free(&qs);
     pb_manifest_destroy(old);
     if (r != PB_OK)
@@ -552,8 +662,9 @@ static pb_result sources_monitor(void *ctx, pb_error *err)
     return r;
 }
 
-pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, size_t *count,
-                                bake_progress *progress, double *write_seconds, pb_error *err)
+pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, bake_partial *partial,
+                                size_t *count, bake_progress *progress, double *write_seconds,
+                                pb_error *err)
 {
     const bake_plan *b = st->plan;
     const size_t sources = b->o.source_count;
@@ -593,8 +704,11 @@ pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, size_t *count,
     }
     size_t kept = 0; /* the list keeps its order */
     for (size_t q = 0; r == PB_OK && q < *count; q++)
-        if (!atomic_load(&job.claimed[q]))
+        if (!atomic_load(&job.claimed[q])) {
+            if (partial)
+                partial[kept] = partial[q];
             work[kept++] = work[q];
+        }
     if (r == PB_OK)
         *count = kept;
     free(job.claimed);

@@ -57,6 +57,7 @@ typedef struct bake_progress {
     pb_bake_stage stage;
     double last;
     atomic_size_t quads_done;
+    atomic_size_t variables_shaded; /* (quad, variable) pairs shaded, at some level */
     atomic_uint_fast64_t micropolygons;
 } bake_progress;
 
@@ -125,6 +126,16 @@ void pb_bake_store_free(bake_store *st);
  * coverage (coverage.h). */
 pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
                              double *write_seconds, pb_error *err);
+/* Atlas layout: copies levels 0 .. levels - 1 of the variables of mask
+ * `vars` of quad (s, q) between the scratch and the quad's atlas slot
+ * (to_atlas: scratch to atlas, else back), without storing the quad. */
+void pb_bake_atlas_blocks(bake_store *st, size_t s, size_t q, const quad_scratch *qs, uint64_t vars,
+                          uint32_t levels, int to_atlas);
+/* The mask of every variable of the plan (at most 64, pb_bake_run). */
+static inline uint64_t pb_bake_all_variables(const bake_plan *plan)
+{
+    return plan->var_count >= 64 ? ~0ull : (1ull << plan->var_count) - 1;
+}
 /* Writes at most `max` atlas files whose groups are complete; *wrote says
  * how many. */
 pb_result pb_bake_write_ready_files(bake_store *st, size_t max, double *write_seconds,
@@ -138,36 +149,84 @@ typedef struct bake_shade_times {
 
 /* Shades the `count` quads of `work` (largest K first) on the plan's
  * threads into the store, writing each atlas file once its group is
- * complete.  The workers' times are added to *times. */
+ * complete.  `partial` (NULL: shade everything) says per quad which
+ * levels of which variables the old bake `old` gives (bake_partial, reuse
+ * stage): in the atlas layout they are in the store already, in the
+ * per-quad layout they are read from `old`.  The workers' times are added
+ * to *times. */
+struct bake_partial;
+struct bake_old; /* reuse, below */
 pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work *work,
+                        const struct bake_partial *partial, const struct bake_old *old,
                         size_t count, bake_progress *progress, bake_shade_times *times,
                         pb_error *err);
 
 /* ---- incremental reuse (reuse.c) ------------------------------------------ */
 
-/* How many quads of the plan's work the reuse rule takes from the old bake
- * (lenient manifest) without shading: the old quad has the same variable
- * count, a K at least the new one and the hash the quad would have at that
- * K, or it reads only what it read before (its footprint's tiles and its
- * pairs' geometry unchanged).  Reading the old files may still fail.  What
- * pb_bake_plan_reuse_count and pb_bake_status_check count. */
+/* A previous bake read back: its directory, its manifest (lenient) and,
+ * per variable of the plan, the old variable of the same name, channels,
+ * default and colour space (SIZE_MAX: none, so that variable is shaded). */
+typedef struct bake_old {
+    const char *dir;
+    const pb_manifest *manifest;
+    size_t *var_map;
+} bake_old;
+
+/* Fills old->var_map for the plan; PB_ERR_NO_MEMORY only. */
+pb_result pb_bake_old_init(bake_old *old, const bake_plan *plan, const char *dir,
+                           const pb_manifest *manifest, pb_error *err);
+void pb_bake_old_free(bake_old *old);
+
+/* What a quad to shade takes from the old bake: levels 0 .. old_levels - 1
+ * (rate 2^j, which do not depend on K) of the variables of bit mask
+ * `reused`, from the old quad of K old_k at (col, row) of the files
+ * old_files[old variable]; the other levels and variables are shaded.
+ * reused == 0: everything is shaded. */
+typedef struct bake_partial {
+    uint64_t reused;
+    uint32_t old_levels, old_k, col, row;
+    const uint32_t *old_files; /* into the old manifest's quad_files */
+} bake_partial;
+
+/* One open old file per variable, with its levels decoded (reuse.c). */
+typedef struct bake_old_cache bake_old_cache;
+bake_old_cache *pb_bake_old_cache_create(size_t var_count); /* NULL: out of memory */
+void pb_bake_old_cache_destroy(bake_old_cache *cache, size_t var_count);
+
+/* Reads the levels `pt` takes of quad (s, q) from the old bake into the
+ * scratch; returns the variables read whole (a subset of pt->reused: a
+ * variable whose old levels cannot be read is then shaded). */
+uint64_t pb_bake_read_old_parts(const bake_plan *plan, const bake_old *old, bake_old_cache *cache,
+                                const bake_partial *pt, quad_scratch *qs);
+
+/* How many quads of the plan's work the reuse rule takes whole from the
+ * old bake (lenient manifest) without shading: every variable of the old
+ * quad with the old images under its footprint, and all its levels (an
+ * old K at least the new one; reuse.c states the rule).  Reading the old
+ * files may still fail.  What pb_bake_plan_reuse_count and
+ * pb_bake_status_check count; the other quads are shaded, some only for
+ * some variables or levels. */
 size_t pb_bake_count_reusable(const bake_plan *plan, const pb_manifest *old);
 
-/* Stores every quad of work[0 .. *count) whose hash matches the old
- * manifest `old` (of the bake in `out_dir`), read back from the old files,
- * and removes it from the list, which keeps its order.  Quads that cannot
- * be read back stay, to be shaded. */
-pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *old,
-                        bake_work *work, size_t *count, bake_progress *progress,
-                        double *write_seconds, pb_error *err);
+/* Stores every quad of work[0 .. *count) that the old bake `old` holds
+ * whole, read back from the old files, and removes it from the list, which
+ * keeps its order; partial[i] (capacity *count) says what the old bake
+ * gives of the quad work[i] left.  In the atlas layout those levels are
+ * already in the store; in the per-quad layout the shader reads them
+ * (pb_bake_read_old_parts). */
+pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, bake_partial *partial,
+                        size_t *count, bake_progress *progress, double *write_seconds,
+                        pb_error *err);
 
-/* The same from every directory of plan->o.source_dirs, on the plan's
- * threads, one source per job (so as many old manifests in memory as
- * threads).  With PB_BAKE_SOURCES_ONLY (a merge of
+/* The same from every directory of plan->o.source_dirs (quads taken
+ * whole only), on the plan's threads, one source per job (so as many old
+ * manifests in memory as threads).  With PB_BAKE_SOURCES_ONLY (a merge of
  * shards) each source must be a shard of these inputs (its shard file's
- * scene hash), and a quad found in none fails the bake. */
-pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, size_t *count,
-                                bake_progress *progress, double *write_seconds, pb_error *err);
+ * scene hash), and a quad found in none fails the bake.  `partial` (NULL
+ * for none) keeps step with the work list. */
+pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, bake_partial *partial,
+                                size_t *count, bake_progress *progress, double *write_seconds,
+                                pb_error *err);
 
 /* ---- files (files.c) ------------------------------------------------------ */
 

@@ -2,7 +2,11 @@
  * store that it and the reuse stage fill.
  *
  * Design.  A quad is shaded, every level and variable, into its worker's
- * own scratch, then copied into its slot of the preallocated atlas levels
+ * own scratch (an incremental bake shades only the levels and variables
+ * the old bake does not give, and takes the others into the scratch
+ * first: from the atlas, where the reuse stage put them, or in the
+ * per-quad layout from the old quad's own files, each worker with its
+ * own open files), then copied into its slot of the preallocated atlas levels
  * (disjoint from every other quad's slot), or written straight to its own
  * files in the per-quad layout.  Every value is a function of its quad
  * only, so the output is bit-identical for any thread count.
@@ -177,6 +181,35 @@ pb_result pb_bake_write_ready_files(bake_store *st, size_t max, double *write_se
     return PB_OK;
 }
 
+void pb_bake_atlas_blocks(bake_store *st, size_t s, size_t q, const quad_scratch *qs, uint64_t vars,
+                          uint32_t levels, int to_atlas)
+{
+    const bake_plan *plan = st->plan;
+    const bake_subdiv *bs = &plan->subs[s];
+    const bake_quad *bq = &bs->quads[q];
+    const uint32_t k = (uint32_t)bq->k;
+    const bake_group *g = pb_bake_quad_group(bs, bq);
+    bake_atlas_group *ag = &st->groups[s][bs->group_of_k[k]];
+    const uint32_t col = bq->slot % g->cols, row = bq->slot / g->cols;
+    for (size_t v = 0; v < plan->var_count; v++) {
+        if (!(vars >> v & 1u))
+            continue;
+        const size_t stride = plan->scene->variables[v].channels + 1;
+        for (uint32_t j = 0; j < levels && j <= k; j++) {
+            const size_t bsz = pb_bake_block_size(j, plan->o.sample), width = g->cols * bsz;
+            const size_t row_bytes = bsz * stride * sizeof(float);
+            float *L = ag->levels[v * (k + 1) + j], *block = pb_bake_scratch_block(qs, v, j);
+            for (size_t y = 0; y < bsz; y++) {
+                float *slot = L + ((row * bsz + y) * width + col * bsz) * stride;
+                if (to_atlas)
+                    memcpy(slot, block + y * bsz * stride, row_bytes);
+                else
+                    memcpy(block + y * bsz * stride, slot, row_bytes);
+            }
+        }
+    }
+}
+
 pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
                              double *write_seconds, pb_error *err)
 {
@@ -190,20 +223,8 @@ pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scra
             return r;
     }
     if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS) {
-        const bake_group *g = pb_bake_quad_group(bs, bq);
         bake_atlas_group *ag = &st->groups[s][bs->group_of_k[k]];
-        uint32_t col = bq->slot % g->cols, row = bq->slot / g->cols;
-        for (size_t v = 0; v < plan->var_count; v++) {
-            const size_t stride = plan->scene->variables[v].channels + 1;
-            for (uint32_t j = 0; j <= k; j++) {
-                const size_t bsz = pb_bake_block_size(j, plan->o.sample), width = g->cols * bsz;
-                float *L = ag->levels[v * (k + 1) + j];
-                const float *src = pb_bake_scratch_block(qs, v, j);
-                for (size_t y = 0; y < bsz; y++)
-                    memcpy(L + ((row * bsz + y) * width + col * bsz) * stride,
-                           src + y * bsz * stride, bsz * stride * sizeof(float));
-            }
-        }
+        pb_bake_atlas_blocks(st, s, q, qs, pb_bake_all_variables(plan), k + 1, 1);
         if (atomic_fetch_sub(&ag->remaining, 1) == 1)
             atomic_store(&ag->complete, 1);
         return PB_OK;
@@ -226,6 +247,7 @@ pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scra
 typedef struct shade_worker {
     pb_shader_workspace *ws;
     quad_scratch qs;
+    bake_old_cache *old_cache; /* per-quad layout: the old files it reads */
     bake_shade_times times;
 } shade_worker;
 
@@ -233,20 +255,49 @@ typedef struct shade_job {
     bake_store *st;
     const pb_shader *shader;
     const bake_work *work;
+    const bake_partial *partial; /* per quad, or NULL */
+    const bake_old *old;
     size_t count; /* quads; the jobs after them write atlas files */
     bake_progress *progress;
     shade_worker *workers;
     atomic_int failed; /* a job failed or the bake was cancelled: file jobs stop waiting */
 } shade_job;
 
-static pb_result shade_quad(shade_job *job, shade_worker *t, bake_work w, pb_error *err)
+/* The levels of each variable that the old bake gives quad i (in the
+ * scratch once this returns): first[v] is the first level to shade. */
+static void take_old_levels(shade_job *job, shade_worker *t, size_t i, uint32_t k,
+                            uint32_t first[64])
 {
     const bake_plan *plan = job->st->plan;
+    const bake_partial *pt = job->partial ? &job->partial[i] : NULL;
+    uint64_t have = pt ? pt->reused : 0;
+    if (have && plan->o.layout == PB_BAKE_LAYOUT_ATLAS)
+        pb_bake_atlas_blocks(job->st, job->work[i].subdiv, job->work[i].ptex, &t->qs, have,
+                             pt->old_levels, 0); /* put there by the reuse stage */
+    else if (have)
+        have = pb_bake_read_old_parts(plan, job->old, t->old_cache, pt, &t->qs);
+    for (size_t v = 0; v < plan->var_count && v < 64; v++) {
+        const uint32_t levels = pt ? pt->old_levels : 0;
+        first[v] = have >> v & 1u ? (levels < k + 1 ? levels : k + 1) : 0;
+    }
+}
+
+static pb_result shade_quad(shade_job *job, shade_worker *t, size_t i, pb_error *err)
+{
+    const bake_plan *plan = job->st->plan;
+    const bake_work w = job->work[i];
     const bake_quad *bq = pb_bake_plan_quad(plan, w);
+    const uint32_t k = (uint32_t)bq->k;
+    uint32_t first[64];
+    take_old_levels(job, t, i, k, first);
     uint64_t points = 0;
     pb_result r = PB_OK;
-    for (uint32_t j = 0; j <= (uint32_t)bq->k && r == PB_OK; j++) {
+    /* level by level, every variable: the workspace keeps a level's
+     * geometry for the next variable */
+    for (uint32_t j = 0; j <= k && r == PB_OK; j++) {
         for (size_t v = 0; v < plan->var_count; v++) {
+            if (j < first[v])
+                continue;
             double t0 = pb_bake_now(), c0 = pb_bake_cpu_seconds(CLOCK_THREAD_CPUTIME_ID);
             r = pb_shader_shade_grid(job->shader, w.subdiv, w.ptex, 1u << j, plan->o.sample, v,
                                      t->ws, pb_bake_scratch_block(&t->qs, v, j), err);
@@ -264,6 +315,10 @@ static pb_result shade_quad(shade_job *job, shade_worker *t, bake_work w, pb_err
                            (unsigned)w.ptex);
         return r;
     }
+    size_t shaded = 0;
+    for (size_t v = 0; v < plan->var_count; v++)
+        shaded += first[v] <= k;
+    atomic_fetch_add(&job->progress->variables_shaded, shaded);
     atomic_fetch_add(&job->progress->micropolygons, points);
     atomic_fetch_add(&job->progress->quads_done, 1);
     size_t wrote = 0;
@@ -290,8 +345,7 @@ static pb_result shade_job_run(void *ctx, unsigned worker, size_t i, pb_error *e
 {
     shade_job *job = ctx;
     shade_worker *t = &job->workers[worker];
-    pb_result r =
-        i < job->count ? shade_quad(job, t, job->work[i], err) : write_one_file(job, t, err);
+    pb_result r = i < job->count ? shade_quad(job, t, i, err) : write_one_file(job, t, err);
     if (r != PB_OK)
         atomic_store(&job->failed, 1);
     return r;
@@ -308,12 +362,13 @@ static pb_result shade_monitor(void *ctx, pb_error *err)
 }
 
 pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work *work,
-                        size_t count, bake_progress *progress, bake_shade_times *times,
-                        pb_error *err)
+                        const bake_partial *partial, const bake_old *old, size_t count,
+                        bake_progress *progress, bake_shade_times *times, pb_error *err)
 {
     const bake_plan *plan = st->plan;
     const size_t file_jobs = plan->o.layout == PB_BAKE_LAYOUT_ATLAS ? plan->file_count : 0;
-    shade_job job = {st, shader, work, count, progress, NULL, 0};
+    const int read_old = partial && old && plan->o.layout != PB_BAKE_LAYOUT_ATLAS;
+    shade_job job = {st, shader, work, partial, old, count, progress, NULL, 0};
     atomic_init(&job.failed, 0);
     const unsigned n = pb_parallel_worker_count(count + file_jobs, plan->o.thread_count);
     job.workers = pb_calloc_array(n, sizeof *job.workers);
@@ -325,6 +380,9 @@ pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work
             r = pb_shader_workspace_create(shader, &job.workers[i].ws, err);
         if (r == PB_OK)
             r = pb_bake_scratch_init(plan, &job.workers[i].qs, err);
+        if (r == PB_OK && read_old &&
+            !(job.workers[i].old_cache = pb_bake_old_cache_create(plan->var_count)))
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
     if (r == PB_OK) {
         pb_bake_phase_begin(progress, PB_BAKE_STAGE_SHADE);
@@ -344,6 +402,7 @@ pb_result pb_bake_shade(bake_store *st, const pb_shader *shader, const bake_work
         times->grid_cpu_seconds += job.workers[i].times.grid_cpu_seconds;
         times->write_seconds += job.workers[i].times.write_seconds;
         pb_bake_scratch_free(&job.workers[i].qs);
+        pb_bake_old_cache_destroy(job.workers[i].old_cache, plan->var_count);
         pb_shader_workspace_destroy(job.workers[i].ws);
     }
     free(job.workers);

@@ -169,7 +169,8 @@ static pb_result compare_pair(pb_bake_status *st, const bake_plan *b, const bake
         return add_change(st, c, err);
     }
     if (!tiles_match)
-        return PB_OK; /* the variables changed: every quad re-shades anyway */
+        return PB_OK; /* the variables changed (listed): the geometry hash, which
+                       * holds every variable, cannot tell more */
     const size_t n = (size_t)bs->tile_cols[pair] * bs->tile_rows[pair];
     for (size_t v = 0; v < b->var_count; v++) {
         const size_t o = old_variable(ident, b->scene->variables[v].name);

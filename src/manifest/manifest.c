@@ -154,6 +154,34 @@ static pb_result parse_variable(parse_ctx *p, const cJSON *it, void *record)
     return copy_string(p, it, "colorspace", &var->colorspace);
 }
 
+/* Lenient: a variable's name, channels, default and colour space, or
+ * nothing when one of them is missing or malformed (the incremental bake
+ * then reuses nothing of that variable).  Only out of memory fails. */
+static pb_result read_variable(parse_ctx *p, const cJSON *it, void *record)
+{
+    pb_manifest_variable *var = record;
+    const cJSON *name = cJSON_GetObjectItemCaseSensitive(it, "name");
+    const cJSON *channels = cJSON_GetObjectItemCaseSensitive(it, "channels");
+    const cJSON *def = cJSON_GetObjectItemCaseSensitive(it, "default");
+    const cJSON *colorspace = cJSON_GetObjectItemCaseSensitive(it, "colorspace");
+    if (!cJSON_IsString(name) || !cJSON_IsNumber(channels) || !cJSON_IsString(colorspace) ||
+        !(channels->valuedouble >= 1 && channels->valuedouble <= 4) ||
+        channels->valuedouble != (double)(int)channels->valuedouble || !cJSON_IsArray(def) ||
+        cJSON_GetArraySize(def) != (int)channels->valuedouble)
+        return PB_OK;
+    uint32_t c = 0;
+    for (const cJSON *d = def->child; d; d = d->next, c++) {
+        if (!cJSON_IsNumber(d))
+            return PB_OK;
+        var->default_value[c] = (float)d->valuedouble;
+    }
+    var->channels = (uint32_t)channels->valuedouble;
+    if (!(var->name = pb_json_strdup(name->valuestring)) ||
+        !(var->colorspace = pb_json_strdup(colorspace->valuestring)))
+        return no_memory(p);
+    return PB_OK;
+}
+
 /* The top-level table `key` (variables, subdivs) of 1..max records (the
  * count checked only when strict). */
 static pb_result parse_table(parse_ctx *p, const cJSON *root, const char *key, size_t max,
@@ -297,6 +325,27 @@ int pb_manifest_parse_hash(const char *text, uint64_t *out)
     return 1;
 }
 
+/* A pair's "image_hashes", one per variable (null for no image): into
+ * pr->image_hashes, left NULL when malformed.  Only out of memory fails. */
+static pb_result read_image_hashes(const cJSON *it, size_t nv, pb_manifest_pair *pr)
+{
+    const cJSON *images = cJSON_GetObjectItemCaseSensitive(it, "image_hashes");
+    if (!cJSON_IsArray(images) || (size_t)cJSON_GetArraySize(images) != nv)
+        return PB_OK;
+    uint64_t *h = pb_calloc_array(nv ? nv : 1, sizeof *h);
+    if (!h)
+        return PB_ERR_NO_MEMORY;
+    size_t v = 0;
+    for (const cJSON *e = images->child; e; e = e->next, v++)
+        if (!cJSON_IsNull(e) &&
+            (!cJSON_IsString(e) || !pb_manifest_parse_hash(e->valuestring, &h[v]) || !h[v])) {
+            free(h);
+            return PB_OK;
+        }
+    pr->image_hashes = h;
+    return PB_OK;
+}
+
 /* The dirty-region record of one pair (lenient): anything missing or
  * malformed leaves has_tiles 0, which only means the incremental bake
  * cannot use the tiles of that pair. */
@@ -308,6 +357,9 @@ static pb_result read_pair_tiles(const cJSON *it, size_t nv, pb_manifest_pair *p
         (!(pr->pose = pb_json_strdup(pose->valuestring)) ||
          !(pr->view = pb_json_strdup(view->valuestring))))
         return PB_ERR_NO_MEMORY;
+    pb_result r = read_image_hashes(it, nv, pr);
+    if (r != PB_OK)
+        return r;
     const cJSON *hash = cJSON_GetObjectItemCaseSensitive(it, "hash");
     const cJSON *geometry = cJSON_GetObjectItemCaseSensitive(it, "geometry_hash");
     const cJSON *tiles = cJSON_GetObjectItemCaseSensitive(it, "tiles");
@@ -571,9 +623,10 @@ static pb_result parse_root(parse_ctx *p, const cJSON *root)
     }
     pb_manifest *m = p->m;
     void *records = NULL;
-    /* lenient: the variables' count sets the quads' file lists; the rest is not read */
+    /* lenient: the variables' count sets the quads' file lists, and what
+     * each is tells the incremental bake which it can reuse */
     r = parse_table(p, root, "variables", PB_MANIFEST_MAX_VARIABLES, sizeof *m->variables, &records,
-                    &m->variable_count, p->strict ? parse_variable : NULL);
+                    &m->variable_count, p->strict ? parse_variable : read_variable);
     m->variables = records;
     if (r == PB_OK)
         r = parse_files(p, root);
@@ -672,6 +725,7 @@ void pb_manifest_destroy(pb_manifest *m)
         for (size_t k = 0; sd->pairs && k < sd->pair_count; k++) {
             free(sd->pairs[k].pose);
             free(sd->pairs[k].view);
+            free(sd->pairs[k].image_hashes);
             for (size_t v = 0; sd->pairs[k].tiles && v < m->variable_count; v++)
                 free(sd->pairs[k].tiles[v]);
             free(sd->pairs[k].tiles);

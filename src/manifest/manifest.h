@@ -30,9 +30,11 @@ enum {
  * Lenient: what an incremental bake reuses and nothing else: the file
  * paths, the subdiv names and their quad rows (with the quads' hashes,
  * which the strict reading leaves unread), each quad's file indices
- * checked against the file list.  Unknown keys, the variables' contents,
- * the files' other fields and the relations between them are not looked
- * at, so a manifest of another build of the same version still serves. */
+ * checked against the file list, and what each variable is (its name,
+ * channels, default and colour space; all left zero, name NULL, when any
+ * of them is malformed).  Unknown keys, the variables' channel names, the
+ * files' other fields and the relations between them are not looked at,
+ * so a manifest of another build of the same version still serves. */
 #define PB_MANIFEST_LENIENT 1u
 
 typedef struct pb_manifest_variable {
@@ -40,7 +42,7 @@ typedef struct pb_manifest_variable {
     uint32_t channels; /* C, 1..4; files hold C + 1 (coverage last) */
     char *channel_names[5];
     float default_value[4];
-    char *colorspace; /* "linear", "srgb" (strict only) */
+    char *colorspace; /* "linear", "srgb" */
 } pb_manifest_variable;
 
 typedef struct pb_manifest_file {
@@ -59,12 +61,15 @@ typedef struct pb_manifest_quad {
 } pb_manifest_quad;
 
 /* A pose-view pair's dirty-region record (lenient only): its pose and
- * view names (NULL when not strings), its hash, and
- * when the manifest has them (has_tiles), its geometry hash and one hash
- * per tile x tile block of each variable's image (NULL for none). */
+ * view names (NULL when not strings), its hash, each variable's image
+ * hash (image_hashes, 0 for no image; NULL when the record is missing or
+ * malformed), and when the manifest has them (has_tiles), its geometry
+ * hash and one hash per tile x tile block of each variable's image (NULL
+ * for none). */
 typedef struct pb_manifest_pair {
     char *pose, *view;
     uint64_t hash, geometry_hash;
+    uint64_t *image_hashes; /* [variable] */
     int has_tiles;
     uint32_t tile_size, tile_cols, tile_rows;
     uint64_t **tiles; /* [variable] */
@@ -103,7 +108,7 @@ typedef struct pb_manifest {
     pb_texture_data data;
     uint32_t max_resolution, probe_rate; /* as recorded (strict only; 0 when absent) */
     size_t variable_count, file_count, subdiv_count;
-    pb_manifest_variable *variables; /* lenient: only counted, all zero */
+    pb_manifest_variable *variables; /* lenient: no channel names */
     pb_manifest_file *files;         /* lenient: only the paths */
     pb_manifest_subdiv *subdivs;
 } pb_manifest;

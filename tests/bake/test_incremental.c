@@ -4,7 +4,11 @@
  * both sample modes and both layouts, an incremental bake over the
  * previous output gives the same bytes, every file and the manifest, as a
  * full bake of the new inputs into another directory; a paint patch
- * re-shades only the few quads whose footprint covers it; and the
+ * re-shades only the few quads whose footprint covers it, for the one
+ * variable painted; a variable added is the only one shaded, a variable
+ * removed shades nothing, a higher --max-res shades only the new finer
+ * levels (the grid points shaded are counted against the two bakes' K
+ * per quad); and the
  * depth-map cache is taken where geometry and cameras are unchanged and
  * never when a file of it is damaged or stale. */
 #define _GNU_SOURCE
@@ -106,11 +110,46 @@ static size_t files_in(const char *dir)
     return tree_files;
 }
 
+/* The K of every quad of the first subdiv of bake `out` into k[], by
+ * ptex (at most n); how many. */
+static size_t quad_ks(const char *out, int *k, size_t n)
+{
+    cJSON *root = bf_manifest(out);
+    const cJSON *sd = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(root, "subdivs"), 0);
+    const cJSON *quads = cJSON_GetObjectItemCaseSensitive(sd, "quads");
+    size_t count = 0;
+    for (const cJSON *q = quads ? quads->child : NULL; q && count < n; q = q->next)
+        k[count++] = bf_int(q, 3);
+    cJSON_Delete(root);
+    return count;
+}
+
+enum { MAX_QUADS = GRID * GRID };
+
+/* The grid points a bake of `vars` variables shades when it shades, of
+ * each quad whose K grew from was[] to now[], only the levels it did not
+ * have. */
+static uint64_t points_of_new_levels(const int *was, const int *now, size_t n, size_t vars,
+                                     pb_sample_mode sample)
+{
+    uint64_t points = 0;
+    for (size_t q = 0; q < n; q++)
+        for (int j = was[q] + 1; j <= now[q]; j++)
+            points += vars * pb_grid_point_count(1u << j, sample);
+    return points;
+}
+
+/* The quads' K before and after the change of the last same_as_full. */
+static int ks_before[MAX_QUADS], ks_after[MAX_QUADS];
+static size_t ks_count;
+static pb_bake_stats full_stats;
+
 /* Bakes `before` fully (as an incremental bake into an empty directory,
  * which keeps its depth maps), then `after` incrementally over it and
  * fully into another directory; 1 if both give the same files (the
  * incremental one's depth-map cache aside).  *stats: the incremental
- * bake's. */
+ * bake's; full_stats the full one's, ks_before and ks_after the quads'
+ * K. */
 static int same_as_full(const inc_scene *before, const inc_scene *after, pb_sample_mode sample,
                         pb_bake_layout layout, pb_bake_stats *stats)
 {
@@ -128,9 +167,10 @@ static int same_as_full(const inc_scene *before, const inc_scene *after, pb_samp
     int ok = scene && bf_bake(scene, &o, out, stats);
     o.flags = 0;
     pb_scene_destroy(scene);
+    ks_count = ok ? quad_ks(out, ks_before, MAX_QUADS) : 0;
     scene = write_scene(dir, after);
-    pb_bake_stats full_stats;
     ok = ok && scene && bf_bake(scene, &o, full, &full_stats);
+    ok = ok && quad_ks(full, ks_after, MAX_QUADS) == ks_count;
     o.flags = PB_BAKE_INCREMENTAL;
     size_t would_shade = 0, would_reuse = 0;
     ok = ok && pb_bake_plan_reuse_count(scene, &o, out, &would_shade, &would_reuse, NULL) == PB_OK;
@@ -165,7 +205,8 @@ static size_t baked_quads(const pb_bake_stats *st)
     return st->quad_count - st->hole_count;
 }
 
-/* A 16x16 patch re-shades a small part of the 1024 quads. */
+/* A 16x16 patch of the front view's Cs re-shades a small part of the
+ * 1024 quads, for Cs only (its m is unchanged). */
 static void check_patch(pb_sample_mode sample, pb_bake_layout layout)
 {
     inc_scene after = base;
@@ -173,6 +214,7 @@ static void check_patch(pb_sample_mode sample, pb_bake_layout layout)
     pb_bake_stats st;
     PB_CHECK(same_as_full(&base, &after, sample, layout, &st));
     PB_CHECK(st.quads_shaded > 0 && st.quads_shaded <= baked_quads(&st) / 10);
+    PB_CHECK(st.quad_variables_shaded == st.quads_shaded);
     /* geometry and cameras unchanged: both depth maps come from the cache */
     PB_CHECK(st.depth_maps_cached == 2 && st.depth_maps_rendered == 0);
 }
@@ -205,9 +247,10 @@ typedef enum change_kind {
                        * pair's hash holds every subdiv its depth map holds) */
     MAX_RES_LOWERED,  /* every quad keeps the levels it had (level j does not
                        * depend on K): nothing is shaded, no depth map needed */
-    MAX_RES_RAISED,   /* the quads whose K grows are shaded again, every level */
-    VARIABLE_ADDED,   /* the variables are in every quad's hash: all shaded */
-    VARIABLE_REMOVED, /* its files are gone (same_as_full counts them) */
+    MAX_RES_RAISED,   /* the quads whose K grows shade only their new levels */
+    VARIABLE_ADDED,   /* every quad is shaded, for the new variable only */
+    VARIABLE_REMOVED, /* nothing is shaded; its files are gone (same_as_full
+                       * counts them) */
     CHANGE_KINDS
 } change_kind;
 
@@ -220,7 +263,7 @@ static const struct {
     {MOSTLY_REUSED, 1, 1}, /* the front view's map from the cache */
     {ALL_SHADED, 0, 2},    /* the cached maps are stale */
     {SOME_SHADED, 0, 2},   {NONE_SHADED, 0, 0}, {PARTLY_REUSED, 2, 0},
-    {ALL_SHADED, 2, 0},    {ALL_SHADED, 2, 0},
+    {ALL_SHADED, 2, 0},    {NONE_SHADED, 0, 0},
 };
 
 static void check_change(change_kind kind, pb_sample_mode sample, pb_bake_layout layout)
@@ -274,6 +317,18 @@ static void check_change(change_kind kind, pb_sample_mode sample, pb_bake_layout
     }
     PB_CHECK(st.depth_maps_cached == expected[kind].maps_cached &&
              st.depth_maps_rendered == expected[kind].maps_rendered);
+    const size_t vars = kind == VARIABLE_ADDED ? 3 : 2;
+    if (kind == VARIABLE_ADDED) { /* Cs and m reused: n alone, at every level */
+        PB_CHECK(st.quad_variables_shaded == all);
+        PB_CHECK(st.micropolygons * vars == full_stats.micropolygons);
+    } else if (kind == MAX_RES_RAISED) { /* the levels above the old K only */
+        PB_CHECK(st.quad_variables_shaded == vars * st.quads_shaded);
+        PB_CHECK(st.micropolygons ==
+                 points_of_new_levels(ks_before, ks_after, ks_count, vars, sample));
+        PB_CHECK(st.micropolygons > 0 && st.micropolygons < full_stats.micropolygons);
+    } else if (expected[kind].shading == NONE_SHADED) {
+        PB_CHECK(st.quad_variables_shaded == 0 && st.micropolygons == 0);
+    }
 }
 
 PB_TEST(camera_moved_centers_atlas)

@@ -199,9 +199,13 @@ int cmd_bake(int argc, char **argv)
     if (status != CLI_EXIT_OK)
         return status;
     print_summary(&o.options, &stats, startup_seconds);
-    if (o.verbose && (o.options.flags & PB_BAKE_INCREMENTAL))
+    if (o.verbose && (o.options.flags & PB_BAKE_INCREMENTAL)) {
         fprintf(stderr, "paintbake bake: note: depth maps: %zu from the cache, %zu rendered\n",
                 stats.depth_maps_cached, stats.depth_maps_rendered);
+        fprintf(stderr,
+                "paintbake bake: note: shaded: %zu (quad, variable) pairs, %llu grid points\n",
+                stats.quad_variables_shaded, (unsigned long long)stats.micropolygons);
+    }
     pb_bake_coverage *coverage = NULL;
     if (pb_bake_coverage_read(o.out_dir, &coverage, &err) != PB_OK) {
         status = cli_report_error(&err);
