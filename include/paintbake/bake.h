@@ -279,8 +279,9 @@ PB_API pb_result pb_bake_coverage_read(const char *bake, pb_bake_coverage **out,
 PB_API void pb_bake_coverage_free(pb_bake_coverage *coverage);
 /* What an incremental bake (PB_BAKE_INCREMENTAL) of `scene` with
  * `options` into `out_dir` would do, without shading, reading a texture or
- * writing anything: *out_shaded gets the quads it would shade, *out_reused
- * those it would read back from the previous bake in `out_dir` (its
+ * writing anything: *out_shaded gets the quads it would shade (for at
+ * least one variable or level), *out_reused those it would read back
+ * whole from the previous bake in `out_dir` (its
  * manifest.json; none without a readable one), by the same rules as the
  * bake (docs/bake-format.md, section 6), assuming the old texture files
  * are readable (a bake shades a quad whose old blocks cannot be read).

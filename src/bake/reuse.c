@@ -154,7 +154,7 @@ pb_result pb_bake_old_init(bake_old *old, const bake_plan *b, const char *dir,
                        was->channels == var->channels && was->colorspace &&
                        strcmp(was->colorspace, space) == 0;
             for (uint32_t c = 0; same && c < var->channels; c++)
-                same = was->default_value[c] == (float)var->default_value[c];
+                same = was->default_value[c] == var->default_value[c];
             if (same)
                 old->var_map[v] = o;
         }
@@ -221,7 +221,7 @@ static int variable_unchanged(const bake_plan *b, const bake_old *old, const bak
 
 /* What the old bake gives of quad `ptex` of `bs` (returns pt->reused: 0
  * for nothing).  The quad's hash, computed at the old K, must be the old
- * one: it holds the settings but the variables, the mesh, K and the
+ * one: it holds the settings other than the variables, the mesh, K and the
  * view hash of every pair that sees the quad.  Level j is shaded the same
  * whatever K (rate 2^j, its own footprint), so the old quad gives levels
  * 0 .. min(old K, K): all of them when --max-res is lower, the coarse

@@ -149,7 +149,7 @@ static pb_result parse_variable(parse_ctx *p, const cJSON *it, void *record)
         pb_json_pop(j, old);
         if (r != PB_OK)
             return r;
-        var->default_value[c] = (float)d;
+        var->default_value[c] = d;
     }
     return copy_string(p, it, "colorspace", &var->colorspace);
 }
@@ -173,7 +173,7 @@ static pb_result read_variable(parse_ctx *p, const cJSON *it, void *record)
     for (const cJSON *d = def->child; d; d = d->next, c++) {
         if (!cJSON_IsNumber(d))
             return PB_OK;
-        var->default_value[c] = (float)d->valuedouble;
+        var->default_value[c] = d->valuedouble;
     }
     var->channels = (uint32_t)channels->valuedouble;
     if (!(var->name = pb_json_strdup(name->valuestring)) ||

@@ -41,8 +41,8 @@ typedef struct pb_manifest_variable {
     char *name;
     uint32_t channels; /* C, 1..4; files hold C + 1 (coverage last) */
     char *channel_names[5];
-    float default_value[4];
-    char *colorspace; /* "linear", "srgb" */
+    double default_value[4]; /* as recorded (the scene's doubles) */
+    char *colorspace;        /* "linear", "srgb" */
 } pb_manifest_variable;
 
 typedef struct pb_manifest_file {

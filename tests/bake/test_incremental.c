@@ -471,6 +471,92 @@ PB_TEST(variable_removed_vertices_perquad)
     check_change(VARIABLE_REMOVED, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
 }
 
+/* ---- a manifest of another build ------------------------------------------ */
+
+/* Rewrites OUT's manifest with every quad hash replaced by `hash` (NULL:
+ * kept) and, with drop_images, the pairs' image hashes left out: what a bake by
+ * another build, whose hashes this one cannot compare, looks like. */
+static int rewrite_manifest(const char *out, const char *hash, int drop_images)
+{
+    cJSON *root = bf_manifest(out);
+    const cJSON *sd;
+    cJSON_ArrayForEach(sd, cJSON_GetObjectItemCaseSensitive(root, "subdivs"))
+    {
+        cJSON *q;
+        cJSON_ArrayForEach(q, cJSON_GetObjectItemCaseSensitive(sd, "quads"))
+        {
+            if (hash && cJSON_IsString(cJSON_GetArrayItem(q, 6)))
+                cJSON_ReplaceItemInArray(q, 6, cJSON_CreateString(hash));
+        }
+        cJSON *pair;
+        cJSON_ArrayForEach(pair, cJSON_GetObjectItemCaseSensitive(sd, "pairs"))
+        {
+            if (drop_images)
+                cJSON_DeleteItemFromObjectCaseSensitive(pair, "image_hashes");
+        }
+    }
+    char path[700];
+    snprintf(path, sizeof path, "%s/manifest.json", out);
+    char *text = root ? cJSON_Print(root) : NULL;
+    FILE *f = text ? fopen(path, "w") : NULL;
+    int ok = f && fputs(text, f) >= 0;
+    if (f)
+        ok &= fclose(f) == 0;
+    free(text);
+    cJSON_Delete(root);
+    return ok;
+}
+
+/* Quad hashes this build did not write: nothing is reused, everything is
+ * shaded, and the bake is still a full one byte for byte.  Without the
+ * pairs' image hashes (and with the quad hashes kept), a paint patch is
+ * still found by the tiles: the same quads are shaded as with them. */
+static void check_foreign_manifest(int drop_images)
+{
+    const char *dir = pt_temp_dir();
+    char out[600], full[600];
+    snprintf(out, sizeof out, "%s/out", dir);
+    snprintf(full, sizeof full, "%s/full", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.thread_count = 2;
+    o.flags = PB_BAKE_INCREMENTAL;
+    inc_scene after = base;
+    after.patch = drop_images;
+    pb_scene *scene = write_scene(dir, &base);
+    pb_bake_stats st, with_images;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    pb_scene_destroy(scene);
+    scene = write_scene(dir, &after);
+    if (drop_images) { /* the count with the image hashes, for comparison */
+        size_t reuse = 0;
+        PB_CHECK(pb_bake_plan_reuse_count(scene, &o, out, &with_images.quads_shaded, &reuse,
+                                          NULL) == PB_OK);
+    }
+    PB_CHECK(rewrite_manifest(out, drop_images ? NULL : "0123456789abcdef", drop_images));
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    const size_t all = baked_quads(&st);
+    if (drop_images)
+        PB_CHECK(st.quads_shaded > 0 && st.quads_shaded == with_images.quads_shaded);
+    else
+        PB_CHECK(st.quads_shaded == all && st.quads_reused == 0 &&
+                 st.quad_variables_shaded == 2 * all);
+    o.flags = 0;
+    PB_CHECK(scene && bf_bake(scene, &o, full, &st));
+    PB_CHECK(bakes_equal(out, full));
+    pb_scene_destroy(scene);
+}
+
+PB_TEST(foreign_quad_hashes_shade_everything)
+{
+    check_foreign_manifest(0);
+}
+
+PB_TEST(no_image_hashes_uses_tiles)
+{
+    check_foreign_manifest(1);
+}
+
 /* ---- the depth-map cache ------------------------------------------------- */
 
 /* The path of the first depth-map cache file of bake `out` (by name), and
