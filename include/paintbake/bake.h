@@ -170,7 +170,7 @@ typedef struct pb_bake_stats {
     size_t quad_count;            /* all quads (ptex faces) of all subdivs */
     size_t hole_count;            /* quads without surface (not baked) */
     size_t quads_done;            /* quads shaded or reused so far */
-    size_t quads_shaded;          /* quads evaluated with the live shader */
+    size_t quads_shaded;          /* quads evaluated with the live shader, for some variable */
     size_t quads_reused;          /* quads copied from the previous bake or the sources */
     size_t quads_other_shards;    /* a shard: quads left to the other shards */
     size_t file_count;            /* texture files written (the manifest not counted) */
@@ -203,6 +203,11 @@ typedef struct pb_bake_stats {
     /* Incremental bakes: depth maps taken from the previous bake's cache
      * (OUT/.depth-cache, docs/bake-format.md, section 6) and rendered. */
     size_t depth_maps_cached, depth_maps_rendered;
+    /* (quad, variable) pairs shaded at some level: an incremental bake
+     * after a variable was added shades each quad for that variable only,
+     * so this equals quads_shaded there, where a full bake of V variables
+     * has V * quads_shaded. */
+    size_t quad_variables_shaded;
 } pb_bake_stats;
 
 /* Called on pb_bake_run's thread about every progress_interval seconds and
@@ -274,8 +279,9 @@ PB_API pb_result pb_bake_coverage_read(const char *bake, pb_bake_coverage **out,
 PB_API void pb_bake_coverage_free(pb_bake_coverage *coverage);
 /* What an incremental bake (PB_BAKE_INCREMENTAL) of `scene` with
  * `options` into `out_dir` would do, without shading, reading a texture or
- * writing anything: *out_shaded gets the quads it would shade, *out_reused
- * those it would read back from the previous bake in `out_dir` (its
+ * writing anything: *out_shaded gets the quads it would shade (for at
+ * least one variable or level), *out_reused those it would read back
+ * whole from the previous bake in `out_dir` (its
  * manifest.json; none without a readable one), by the same rules as the
  * bake (docs/bake-format.md, section 6), assuming the old texture files
  * are readable (a bake shades a quad whose old blocks cannot be read).
