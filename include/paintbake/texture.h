@@ -295,6 +295,27 @@ PB_API pb_result pb_texture_read_tile_native(pb_texture *texture, size_t level, 
 PB_API pb_result pb_texture_read_level(pb_texture *texture, size_t level, float *out,
                                        size_t out_count, pb_error *err);
 
+/* pb_texture_writer_write_level, except that the tiles with copy_tiles[i] != 0 (the level's
+ * tiles row-major, tiles_x * tiles_y bytes) are not encoded: their stored
+ * bytes and checksums are copied from level `old_level` of `old`, an open
+ * file of this layer whose tile there holds exactly the texels `pixels`
+ * would give it (the caller knows; nothing is decoded to check).  The two
+ * files must store tiles alike: the same format, layout, data type,
+ * compression, channels, tile size and level size (checked:
+ * PB_ERR_INVALID_ARGUMENT says which differs) and the same zip level (not
+ * recorded in a file: the caller vouches for it).  The file is then byte
+ * for byte the one pb_texture_writer_write_level would write.  `pixels`
+ * is still checked whole, so a copied tile's pixels must be finite (any
+ * value); and the last supplied level of an OpenEXR mipmap, from which the
+ * writer filters the coarser levels, must hold its true texels everywhere.
+ * An old tile that cannot be read (or, OpenEXR, fails its checksum) fails
+ * the level with PB_ERR_CORRUPT naming the old file.  `old` may be read by
+ * other threads meanwhile; old == NULL writes every tile encoded. */
+PB_API pb_result pb_texture_writer_write_level_copying(pb_texture_writer *writer,
+                                                       const float *pixels, size_t value_count,
+                                                       pb_texture *old, size_t old_level,
+                                                       const uint8_t *copy_tiles, pb_error *err);
+
 #ifdef __cplusplus
 }
 #endif

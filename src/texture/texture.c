@@ -11,6 +11,7 @@
  * path goes through pb_texture_writer_close, which removes the temporary. */
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_backend.h"
+#include "texture/texture_copy.h"
 
 #include "core/struct_size.h"
 #include "core/checked.h"
@@ -300,8 +301,9 @@ static pb_result check_values(const pb_texture_writer *w, size_t level, const fl
     return PB_OK;
 }
 
-pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixels,
-                                        size_t value_count, pb_error *err)
+/* The next level, encoded, or with the tiles `copy` names copied. */
+static pb_result write_next_level(pb_texture_writer *w, const float *pixels, size_t value_count,
+                                  pb_texture_copy *copy, pb_error *err)
 {
     if (w == NULL)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL writer");
@@ -327,9 +329,11 @@ pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixel
         pb_error_set_where(err, "level %zu", level);
         return PB_ERR_INVALID_ARGUMENT;
     }
-    pb_result r = check_values(w, level, pixels, s, err);
+    pb_result r = copy ? pb_texture_copy_check(w, level, copy, err) : PB_OK;
     if (r == PB_OK)
-        r = w->ops->write_level(w, level, pixels, err);
+        r = check_values(w, level, pixels, s, err);
+    if (r == PB_OK)
+        r = w->ops->write_level(w, level, pixels, copy, err);
     if (r == PB_OK && w->total_count > w->supplied_count && level + 1 == w->supplied_count) {
         w->last_level = pb_calloc_array(need, sizeof(float));
         if (w->last_level == NULL)
@@ -343,6 +347,23 @@ pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixel
     }
     w->next++;
     return PB_OK;
+}
+
+pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixels,
+                                        size_t value_count, pb_error *err)
+{
+    return write_next_level(w, pixels, value_count, NULL, err);
+}
+
+pb_result pb_texture_writer_write_level_copying(pb_texture_writer *w, const float *pixels,
+                                                size_t value_count, pb_texture *old,
+                                                size_t old_level, const uint8_t *copy_tiles,
+                                                pb_error *err)
+{
+    if (old == NULL)
+        return write_next_level(w, pixels, value_count, NULL, err);
+    pb_texture_copy copy = {old, old_level, copy_tiles};
+    return write_next_level(w, pixels, value_count, &copy, err);
 }
 
 pb_result pb_texture_writer_finish(pb_texture_writer *w, pb_error *err)
@@ -372,7 +393,7 @@ pb_result pb_texture_writer_finish(pb_texture_writer *w, pb_error *err)
         pb_texture_box_filter(prev, s, next, d, w->channel_count);
         free(prev);
         prev = next;
-        r = w->ops->write_level(w, j, next, err);
+        r = w->ops->write_level(w, j, next, NULL, err);
     }
     free(prev);
     if (r == PB_OK)

@@ -14,6 +14,24 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* Tiles of a level to be copied from an older file of the same settings
+ * instead of encoded (texture_copy.c checks the two files agree):
+ * tiles[i] != 0 (row-major) says tile i of level `level` of `old` holds
+ * the texels the caller's pixels would have there; its stored bytes and
+ * its checksum are copied. */
+typedef struct pb_texture_copy {
+    pb_texture *old;
+    size_t level;
+    const uint8_t *tiles;
+} pb_texture_copy;
+
+/* One tile's bytes as the file stores them, in a buffer the caller keeps
+ * (grown with realloc) across reads. */
+typedef struct pb_texture_raw_tile {
+    unsigned char *bytes;
+    size_t size, capacity;
+} pb_texture_raw_tile;
+
 typedef struct pb_texture_backend {
     pb_texture_format format;
     const char *kind; /* what messages call a file of the format: "TIFF file" */
@@ -27,10 +45,10 @@ typedef struct pb_texture_backend {
      * holds when the caller supplies `supplied` of a `full` chain.
      * begin: the temporary w->out is open; write the header.  write_level:
      * level `level` (< w->total_count), tightly packed floats already
-     * validated.  finish: complete the file in w->out (not yet synced:
-     * texture.c commits it) and free the back end's state.  abandon: free
-     * that state on a failed or unfinished write.  finish and abandon
-     * leave w->backend NULL. */
+     * validated; with `copy` (NULL for none) the tiles it names are taken
+     * from the old file (their pixels are not read).  finish: complete the file in w->out (not yet
+     * synced: texture.c commits it) and free the back end's state.  abandon: free that state on a
+     * failed or unfinished write.  finish and abandon leave w->backend NULL. */
     pb_result (*check_data)(const char *path, pb_texture_data data, pb_error *err);
     pb_result (*check_compression)(const char *path, pb_texture_compression compression,
                                    pb_error *err);
@@ -38,7 +56,7 @@ typedef struct pb_texture_backend {
     pb_result (*begin)(pb_texture_writer *w, const pb_texture_meta *meta, size_t meta_count,
                        pb_error *err);
     pb_result (*write_level)(pb_texture_writer *w, size_t level, const float *pixels,
-                             pb_error *err);
+                             const pb_texture_copy *copy, pb_error *err);
     pb_result (*finish)(pb_texture_writer *w, pb_error *err);
     void (*abandon)(pb_texture_writer *w);
 
@@ -51,13 +69,18 @@ typedef struct pb_texture_backend {
      * release / reopen: close and reopen the back end's descriptors (a
      * budget's eviction), keeping everything read at the open; release runs
      * while no read does; reopen fails with PB_ERR_IO when the file cannot
-     * be opened or is no longer the one that was opened.  close: free it
+     * be opened or is no longer the one that was opened.  read_raw: tile
+     * (tile_x, tile_y) of `level` as stored (compressed), into `raw`;
+     * OpenEXR checks the stored bytes' checksum, TIFF cannot (its checksum
+     * is of the uncompressed bytes).  close: free it
      * all (t->backend may be NULL: an open that failed early). */
     pb_result (*open)(pb_texture *t, const pb_texture_limits *limits, pb_error *err);
     pb_result (*read_tile)(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
                            float *out, pb_error *err);
     pb_result (*read_tile_native)(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
                                   void *out, pb_error *err);
+    pb_result (*read_raw)(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                          pb_texture_raw_tile *raw, pb_error *err);
     void (*release)(pb_texture *t);
     pb_result (*reopen)(pb_texture *t, pb_error *err);
     void (*close)(pb_texture *t);

@@ -37,6 +37,7 @@
 #include "core/checked.h"
 #include "core/exr_io.h"
 #include "core/names.h"
+#include "texture/texture_copy.h"
 #include "texture/texture_integrity.h"
 #include "texture/texture_levels.h"
 #include "texture/texture_meta.h"
@@ -56,7 +57,8 @@ typedef struct exr_writer {
     exr_context_t ctxt;
     char *crc_text; /* the checksums so far */
     size_t crc_length, crc_capacity, crc_total;
-    uint64_t crc_offset; /* of the placeholder's characters in the file; 0 = none */
+    uint64_t crc_offset;     /* of the placeholder's characters in the file; 0 = none */
+    pb_texture_raw_tile raw; /* a chunk copied from an older file */
 } exr_writer;
 
 static size_t tile_total(const pb_texture_writer *w)
@@ -247,8 +249,26 @@ static pb_result writer_begin(pb_texture_writer *w, const pb_texture_meta *meta,
     return PB_OK;
 }
 
+/* Chunk (tx, ty) of the level copied, as stored, from the older file
+ * (whose reader checked the bytes against its checksum), and its checksum
+ * appended.  Core writes the chunk where an encoded one would go: chunks
+ * are written in the same order either way. */
+static exr_result_t copy_chunk(exr_writer *ew, const pb_texture_copy *copy, int part, int lv,
+                               uint32_t tx, uint32_t ty, pb_error *err)
+{
+    if (copy->old->ops->read_raw(copy->old, copy->level, tx, ty, &ew->raw, err) != PB_OK)
+        return EXR_ERR_CORRUPT_CHUNK;
+    exr_result_t rv = exr_write_tile_chunk(ew->ctxt, part, (int)tx, (int)ty, lv, lv, ew->raw.bytes,
+                                           (uint64_t)ew->raw.size);
+    if (rv == EXR_ERR_SUCCESS &&
+        !pb_texture_crc_append(&ew->crc_text, &ew->crc_length, &ew->crc_capacity,
+                               pb_texture_copy_crc(copy, tx, ty)))
+        rv = EXR_ERR_OUT_OF_MEMORY;
+    return rv;
+}
+
 static pb_result writer_write_level(pb_texture_writer *w, size_t level, const float *pixels,
-                                    pb_error *err)
+                                    const pb_texture_copy *copy, pb_error *err)
 {
     exr_writer *ew = w->backend;
     bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
@@ -260,12 +280,18 @@ static pb_result writer_write_level(pb_texture_writer *w, size_t level, const fl
     exr_result_t rv = EXR_ERR_SUCCESS;
     uint32_t tx = 0, ty = 0, at_x = 0, at_y = 0; /* at_*: the tile being written */
     pb_exr_compress_wrap wrap = {NULL};
+    bool copy_failed = false;
     size_t texel_bytes = (size_t)nc * (w->data == PB_TEXTURE_FLOAT ? 4 : 2);
     for (ty = 0; ty * th < s.height && rv == EXR_ERR_SUCCESS; ty++)
         for (tx = 0; tx * tw < s.width && rv == EXR_ERR_SUCCESS; tx++) {
             exr_chunk_info_t cinfo;
             at_x = tx;
             at_y = ty;
+            if (copy && copy->tiles[(size_t)ty * ((s.width + tw - 1) / tw) + tx]) {
+                rv = copy_chunk(ew, copy, part, lv, tx, ty, err);
+                copy_failed = rv == EXR_ERR_CORRUPT_CHUNK; /* the old file's read said why */
+                continue;
+            }
             rv = exr_write_tile_chunk_info(ew->ctxt, part, (int)tx, (int)ty, lv, lv, &cinfo);
             if (rv != EXR_ERR_SUCCESS)
                 break;
@@ -316,6 +342,8 @@ static pb_result writer_write_level(pb_texture_writer *w, size_t level, const fl
         }
     if (enc_init)
         exr_encoding_destroy(ew->ctxt, &enc);
+    if (copy_failed)
+        return PB_ERR_CORRUPT;
     if (rv != EXR_ERR_SUCCESS) {
         pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write an OpenEXR tile: %s",
                      pb_exr_message(&ew->s, rv));
@@ -355,6 +383,7 @@ static pb_result writer_end(pb_texture_writer *w, bool commit, pb_error *err)
                              strerror(errno));
     }
     free(ew->crc_text);
+    free(ew->raw.bytes);
     free(ew);
     w->backend = NULL;
     return r;
@@ -384,6 +413,7 @@ const pb_texture_backend pb_texture_exr_backend = {
     .open = pb_texture_exr_open,
     .read_tile = pb_texture_exr_read_tile,
     .read_tile_native = pb_texture_exr_read_tile_native,
+    .read_raw = pb_texture_exr_read_raw,
     .release = pb_texture_exr_release,
     .reopen = pb_texture_exr_reopen,
     .close = pb_texture_exr_close,

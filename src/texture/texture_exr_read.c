@@ -17,6 +17,7 @@
 #include "core/checked.h"
 #include "core/exr_io.h"
 #include "core/names.h"
+#include "texture/texture_copy.h"
 #include "texture/texture_integrity.h"
 #include "texture/texture_levels.h"
 #include "texture/texture_meta.h"
@@ -498,4 +499,29 @@ void pb_texture_exr_close(pb_texture *t)
         close(er->s.fd);
     free(er);
     t->backend = NULL;
+}
+
+pb_result pb_texture_exr_read_raw(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                  pb_texture_raw_tile *raw, pb_error *err)
+{
+    exr_reader *er = t->backend;
+    const bool mip = t->info.layout == PB_TEXTURE_LAYOUT_MIPMAP;
+    const int part = mip ? 0 : (int)level, lv = mip ? (int)level : 0;
+    exr_chunk_info_t cinfo;
+    bool ok = exr_read_tile_chunk_info(er->ctxt, part, (int)tile_x, (int)tile_y, lv, lv, &cinfo) ==
+                  EXR_ERR_SUCCESS &&
+              cinfo.packed_size > 0 && cinfo.packed_size <= ((uint64_t)1 << 31) &&
+              pb_texture_raw_reserve(raw, (size_t)cinfo.packed_size) &&
+              pread(er->s.fd, raw->bytes, (size_t)cinfo.packed_size, (off_t)cinfo.data_offset) ==
+                  (ssize_t)cinfo.packed_size;
+    raw->size = ok ? (size_t)cinfo.packed_size : 0;
+    if (!ok) {
+        pb_error_set(err, PB_ERR_CORRUPT, t->path, 0,
+                     "cannot read an OpenEXR tile's stored bytes (corrupt or truncated)");
+        pb_error_set_where(err, "tile (%u, %u), %s %zu", tile_x, tile_y, mip ? "level" : "image",
+                           level);
+        return PB_ERR_CORRUPT;
+    }
+    return pb_texture_crc_check(t, level, tile_x, tile_y,
+                                (uint32_t)crc32(0L, raw->bytes, (uInt)raw->size), err);
 }

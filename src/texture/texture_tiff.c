@@ -34,6 +34,7 @@
 #include "core/checked.h"
 #include "core/names.h"
 #include "core/tiff_io.h"
+#include "texture/texture_copy.h"
 #include "texture/texture_integrity.h"
 #include "texture/texture_levels.h"
 #include "texture/texture_meta.h"
@@ -54,6 +55,7 @@ typedef struct tiff_writer {
     size_t tile_bytes;
     char *crc_text; /* this directory's checksums, hex */
     size_t crc_length, crc_capacity;
+    pb_texture_raw_tile raw; /* a tile copied from an older file */
 } tiff_writer;
 
 static pb_result tiff_check_data(const char *path, pb_texture_data data, pb_error *err)
@@ -147,8 +149,43 @@ static void pack_tile(const pb_texture_writer *w, const float *pixels, pb_textur
     }
 }
 
+/* Tile i of the level, (tx, ty) at texel (x, y): packed and encoded by
+ * libtiff, or its stored bytes copied from the older file.  Either way
+ * its checksum (of the uncompressed bytes) is appended. */
+static pb_result write_tile(pb_texture_writer *w, size_t level, const float *pixels,
+                            const pb_texture_copy *copy, uint32_t tx, uint32_t ty, pb_error *err)
+{
+    tiff_writer *tw = w->backend;
+    const uint32_t x = tx * w->tile_width, y = ty * w->tile_height;
+    const uint32_t tiles_x = (w->sizes[level].width + w->tile_width - 1) / w->tile_width;
+    const uint32_t index = TIFFComputeTile(tw->tif, x, y, 0, 0);
+    uint32_t crc = 0;
+    tmsize_t wrote = 0;
+    if (copy && copy->tiles[(size_t)ty * tiles_x + tx]) {
+        pb_result r = copy->old->ops->read_raw(copy->old, copy->level, tx, ty, &tw->raw, err);
+        if (r != PB_OK)
+            return r;
+        crc = pb_texture_copy_crc(copy, tx, ty);
+        wrote = TIFFWriteRawTile(tw->tif, index, tw->raw.bytes, (tmsize_t)tw->raw.size);
+    } else {
+        pack_tile(w, pixels, w->sizes[level], x, y, tw->tile);
+        /* before the write: libtiff may encode in place */
+        crc = (uint32_t)crc32(0L, tw->tile, (uInt)tw->tile_bytes);
+        wrote = TIFFWriteEncodedTile(tw->tif, index, tw->tile, (tmsize_t)tw->tile_bytes);
+    }
+    if (!pb_texture_crc_append(&tw->crc_text, &tw->crc_length, &tw->crc_capacity, crc))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    if (wrote < 0) {
+        pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write a TIFF tile: %s",
+                     pb_tiff_message(&tw->st));
+        pb_error_set_where(err, "tile (%u, %u), level %zu", tx, ty, level);
+        return PB_ERR_IO;
+    }
+    return PB_OK;
+}
+
 static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const float *pixels,
-                                  pb_error *err)
+                                  const pb_texture_copy *copy, pb_error *err)
 {
     tiff_writer *tw = w->backend;
     TIFF *tif = tw->tif;
@@ -201,19 +238,9 @@ static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const floa
     tw->crc_length = 0;
     for (uint32_t ty = 0; ty < tiles_y; ty++)
         for (uint32_t tx = 0; tx < tiles_x; tx++) {
-            uint32_t x = tx * w->tile_width, y = ty * w->tile_height;
-            pack_tile(w, pixels, s, x, y, tw->tile);
-            /* before the write: libtiff may encode in place */
-            uint32_t crc = (uint32_t)crc32(0L, tw->tile, (uInt)tw->tile_bytes);
-            if (!pb_texture_crc_append(&tw->crc_text, &tw->crc_length, &tw->crc_capacity, crc))
-                return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
-            if (TIFFWriteEncodedTile(tif, TIFFComputeTile(tif, x, y, 0, 0), tw->tile,
-                                     (tmsize_t)tw->tile_bytes) < 0) {
-                pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write a TIFF tile: %s",
-                             pb_tiff_message(&tw->st));
-                pb_error_set_where(err, "tile (%u, %u), level %zu", tx, ty, level);
-                return PB_ERR_IO;
-            }
+            pb_result r = write_tile(w, level, pixels, copy, tx, ty, err);
+            if (r != PB_OK)
+                return r;
         }
     /* the description, now that the checksums are known */
     char *description = NULL;
@@ -271,6 +298,7 @@ static pb_result tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
     free(tw->tile);
     free(tw->description);
     free(tw->crc_text);
+    free(tw->raw.bytes);
     free(tw);
     w->backend = NULL;
     return r;
@@ -300,6 +328,7 @@ const pb_texture_backend pb_texture_tiff_backend = {
     .open = pb_texture_tiff_open,
     .read_tile = pb_texture_tiff_read_tile,
     .read_tile_native = pb_texture_tiff_read_tile_native,
+    .read_raw = pb_texture_tiff_read_raw,
     .release = pb_texture_tiff_release,
     .reopen = pb_texture_tiff_reopen,
     .close = pb_texture_tiff_close,

@@ -13,6 +13,8 @@ pb_result pb_texture_tiff_read_tile(pb_texture *t, size_t level, uint32_t tile_x
                                     float *out, pb_error *err);
 pb_result pb_texture_tiff_read_tile_native(pb_texture *t, size_t level, uint32_t tile_x,
                                            uint32_t tile_y, void *out, pb_error *err);
+pb_result pb_texture_tiff_read_raw(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                   pb_texture_raw_tile *raw, pb_error *err);
 void pb_texture_tiff_release(pb_texture *t);
 pb_result pb_texture_tiff_reopen(pb_texture *t, pb_error *err);
 void pb_texture_tiff_close(pb_texture *t);

@@ -26,6 +26,7 @@
 #include "core/checked.h"
 #include "core/names.h"
 #include "core/tiff_io.h"
+#include "texture/texture_copy.h"
 #include "texture/texture_integrity.h"
 #include "texture/texture_levels.h"
 #include "texture/texture_meta.h"
@@ -568,4 +569,31 @@ void pb_texture_tiff_close(pb_texture *t)
     pthread_mutex_destroy(&tr->grow_lock);
     free(tr);
     t->backend = NULL;
+}
+
+pb_result pb_texture_tiff_read_raw(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                   pb_texture_raw_tile *raw, pb_error *err)
+{
+    tiff_handle *h = acquire(t, t->backend);
+    if (h == NULL)
+        return pb_error_set(err, PB_ERR_INTERNAL, t->path, 0, "the file's handles are closed");
+    h->st.has_error = 0;
+    bool ok = h->current_dir == level || TIFFSetDirectory(h->tif, (tdir_t)level);
+    h->current_dir = ok ? level : (size_t)-1;
+    const uint32_t index = ok ? TIFFComputeTile(h->tif, tile_x * t->info.tile_width,
+                                                tile_y * t->info.tile_height, 0, 0)
+                              : 0;
+    const uint64_t stored = ok ? TIFFGetStrileByteCount(h->tif, index) : 0;
+    ok = ok && stored > 0 && stored <= ((uint64_t)1 << 31) &&
+         pb_texture_raw_reserve(raw, (size_t)stored) &&
+         TIFFReadRawTile(h->tif, index, raw->bytes, (tmsize_t)stored) == (tmsize_t)stored &&
+         !h->st.has_error;
+    raw->size = ok ? (size_t)stored : 0;
+    pthread_mutex_unlock(&h->lock);
+    if (ok)
+        return PB_OK;
+    pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "cannot read a TIFF tile's stored bytes: %s",
+                 pb_tiff_message(&h->st));
+    pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
+    return PB_ERR_CORRUPT;
 }

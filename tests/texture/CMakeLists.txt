@@ -16,6 +16,11 @@ pb_add_cases(test_texture ${CMAKE_CURRENT_SOURCE_DIR}/test_texture.c)
 set_tests_properties(test_texture.oiio_iinfo_mip_levels test_texture.oiio_iinfo_subimages
                      PROPERTIES SKIP_RETURN_CODE 77)
 
+# Tiles copied from an older file: byte-identical to the file encoded whole.
+pb_add_test_program(test_texture_copy test_texture_copy.c)
+target_compile_definitions(test_texture_copy PRIVATE PB_TEXTURE_TEST_DIR="${PB_TEXTURE_TEST_DIR}")
+pb_add_cases(test_texture_copy ${CMAKE_CURRENT_SOURCE_DIR}/test_texture_copy.c)
+
 # The TIFF reader's handle pool is private to the library: the texture stage
 # and its file helpers (core/*_io.c, core/atomic_file.c) are compiled into the test program (hidden visibility
 # keeps the library's copies out of the way).
