@@ -304,10 +304,11 @@ PB_API pb_result pb_texture_read_level(pb_texture *texture, size_t level, float 
  * compression, channels, tile size and level size (checked:
  * PB_ERR_INVALID_ARGUMENT says which differs) and the same zip level (not
  * recorded in a file: the caller vouches for it).  The file is then byte
- * for byte the one pb_texture_writer_write_level would write.  `pixels`
- * is still checked whole, so a copied tile's pixels must be finite (any
- * value); and the last supplied level of an OpenEXR mipmap, from which the
- * writer filters the coarser levels, must hold its true texels everywhere.
+ * for byte the one pb_texture_writer_write_level would write.  The
+ * pixels of copied tiles are neither read nor checked (they may be
+ * uninitialised), except on the last supplied level of an OpenEXR mipmap,
+ * from which the writer filters the coarser levels: it must hold its true
+ * texels everywhere.
  * An old tile that cannot be read (or, OpenEXR, fails its checksum) fails
  * the level with PB_ERR_CORRUPT naming the old file.  `old` may be read by
  * other threads meanwhile; old == NULL writes every tile encoded. */

@@ -9,6 +9,7 @@
  * own fsync: the output directory is made durable at once before it is
  * swapped into place (output_dir.c). */
 #define _GNU_SOURCE
+#include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
 
@@ -16,9 +17,52 @@
 
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
+
+/* Whether the old file's metadata is `meta`, entry for entry. */
+static int same_meta(const pb_texture *old, const pb_texture_meta *meta, size_t count)
+{
+    if (pb_texture_get_info(old)->meta_count != count)
+        return 0;
+    for (size_t i = 0; i < count; i++) {
+        const pb_texture_meta *m = pb_texture_find_meta(old, meta[i].key);
+        if (!m || m->type != meta[i].type ||
+            (m->type == PB_TEXTURE_META_INT ? m->int_value != meta[i].int_value
+                                            : strcmp(m->string_value, meta[i].string_value) != 0))
+            return 0;
+    }
+    return 1;
+}
+
+/* File `desc` at `path` with the tiles `copy` names copied from the old
+ * file.  When every tile is copied and the metadata is the same, the new
+ * file would be the old one byte for byte: it is hard-linked instead
+ * (nothing writes a bake's files in place: the texture writer and the
+ * manifest replace files by rename, and the old bake is removed once the
+ * new one is in place), or copied tile by tile where a link cannot be
+ * made (another file system). */
+static pb_result write_copying(const char *path, const pb_texture_desc *desc,
+                               const float *const *levels, const bake_copy_file *copy,
+                               pb_error *err)
+{
+    if (copy->unchanged && same_meta(copy->old, desc->meta, desc->meta_count) &&
+        link(copy->old_path, path) == 0)
+        return PB_OK;
+    pb_texture_writer *w = NULL;
+    pb_result r = pb_texture_writer_open(path, desc, &w, err);
+    const pb_texture_info *in = pb_texture_get_info(copy->old);
+    for (size_t l = 0; r == PB_OK && l < desc->level_count; l++)
+        r = pb_texture_writer_write_level_copying(
+            w, levels[l], (size_t)in->levels[l].width * in->levels[l].height * desc->channel_count,
+            copy->old, l, copy->tiles[l], err);
+    if (r == PB_OK)
+        r = pb_texture_writer_finish(w, err);
+    pb_texture_writer_close(w);
+    return r;
+}
 
 pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
-                                const float *const *levels, pb_error *err)
+                                const float *const *levels, bake_copy_file *copy, pb_error *err)
 {
     const bake_subdiv *bs = &b->subs[f->subdiv];
     const pb_scene_variable *var = &b->scene->variables[f->variable];
@@ -58,6 +102,10 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
         {"cols", PB_TEXTURE_META_INT, NULL, (int32_t)f->cols},
         {"rows", PB_TEXTURE_META_INT, NULL, (int32_t)f->rows},
         {"quads", PB_TEXTURE_META_STRING, table, 0},
+        /* not recorded by the texture layer, and what a copy of a
+         * compressed tile needs to know (copy.c) */
+        {"zip_level", PB_TEXTURE_META_INT, NULL,
+         b->o.zip_level ? b->o.zip_level : PB_TEXTURE_DEFAULT_ZIP_LEVEL},
     };
     /* "layout" is a reserved key of the texture layer: store ours as bake_layout */
     pb_texture_meta meta_fixed[sizeof meta / sizeof meta[0]];
@@ -88,7 +136,8 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
         free(table);
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
-    pb_result r = pb_texture_write(path, &desc, levels, err);
+    pb_result r = copy && copy->old ? write_copying(path, &desc, levels, copy, err)
+                                    : pb_texture_write(path, &desc, levels, err);
     free(path);
     free(table);
     return r;

@@ -20,6 +20,7 @@
  * are read in parallel, one source per job: each decodes only its own
  * files, and the quads they store land in disjoint slots. */
 #define _GNU_SOURCE
+#include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
 #include "bake/shard.h"
@@ -257,22 +258,35 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
     size_t old_count = 0, reusable = 0, first = SIZE_MAX;
     for (size_t q = 0; q < os->quad_count; q++)
         old_count += os->quads[q].k == (int32_t)gr->k;
+    /* the slots shaded anew: the old files' other tiles are copied (copy.h) */
+    uint8_t *fresh = pb_calloc_array((size_t)gr->cols * gr->rows + 1, 1);
+    if (!fresh)
+        return 0;
     for (size_t q = 0; q < bs->quad_count && old_count == gr->count; q++) {
         const bake_quad *bq = &bs->quads[q];
         if (bq->k != (int32_t)gr->k)
             continue;
         const pb_manifest_quad *oq = &os->quads[q];
-        if (oq->k != bq->k || oq->col != bq->slot % gr->cols || oq->row != bq->slot / gr->cols)
+        if (oq->k != bq->k || oq->col != bq->slot % gr->cols || oq->row != bq->slot / gr->cols) {
+            free(fresh);
             return 0;
+        }
         first = first == SIZE_MAX ? q : first;
         for (size_t v = 0; v < b->var_count; v++)
-            if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v])
+            if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v]) {
+                free(fresh);
                 return 0;
+            }
         const pb_manifest_subdiv *unused = NULL;
-        reusable += reusable_quad(b, old, bs, (uint32_t)q, 1, &unused) != NULL;
+        const int reused = reusable_quad(b, old, bs, (uint32_t)q, 1, &unused) != NULL;
+        reusable += reused;
+        fresh[bq->slot] = !reused;
     }
-    if (old_count != gr->count || first == SIZE_MAX || reusable == 0)
+    if (old_count != gr->count || first == SIZE_MAX || reusable == 0) {
+        free(fresh);
         return 0;
+    }
+    bake_atlas_group *ag = &st->groups[s][g];
     const size_t levels = b->var_count * (gr->k + 1);
     float **decoded = pb_calloc_array(levels, sizeof *decoded);
     int ok = decoded != NULL;
@@ -280,7 +294,11 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         const uint32_t file = os->quad_files[first * b->var_count + v];
         char *path =
             file < old->file_count ? pb_bake_format("%s/%s", out_dir, old->files[file].path) : NULL;
-        for (uint32_t j = 0; path && ok && j <= gr->k; j++) {
+        /* the copy decodes in place what it needs; else every level */
+        const int copied = path && pb_bake_copy_prepare(st->copies, b, &b->files[gr->file_index[v]],
+                                                        gr->file_index[v], path, gr, fresh, 1,
+                                                        ag->levels + v * (gr->k + 1));
+        for (uint32_t j = 0; path && ok && !copied && j <= gr->k; j++) {
             const size_t bsz = pb_bake_block_size(j, b->o.sample);
             decoded[v * (gr->k + 1) + j] =
                 read_whole_level(path, gr->k - j, gr->cols * bsz, gr->rows * bsz,
@@ -290,9 +308,11 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         ok = ok && path;
         free(path);
     }
-    bake_atlas_group *ag = &st->groups[s][g];
+    free(fresh);
+    for (size_t v = 0; !ok && v < b->var_count; v++)
+        pb_bake_copy_cancel(st->copies, gr->file_index[v]);
     for (size_t i = 0; decoded && i < levels; i++) {
-        if (ok) { /* the decoded level replaces the default-filled one */
+        if (ok && decoded[i]) { /* the decoded level replaces the default-filled one */
             free(ag->levels[i]);
             ag->levels[i] = decoded[i];
         } else {
@@ -359,6 +379,8 @@ static pb_result take_old_groups(bake_store *st, const char *out_dir, const pb_m
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
         total += b->subs[s].group_count;
     }
+    if (!st->copies && pb_bake_copies_create(b, &st->copies, err) != PB_OK)
+        return PB_ERR_NO_MEMORY;
     groups_job job = {st,    out_dir,  old, pb_calloc_array(total + 1, sizeof(bake_work)),
                       taken, progress, 0};
     if (!job.groups)

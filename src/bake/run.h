@@ -105,10 +105,13 @@ typedef struct bake_atlas_group {
 } bake_atlas_group;
 
 struct bake_coverage; /* coverage.h */
+struct bake_copies;   /* copy.h */
+struct bake_copy_file;
 
 typedef struct bake_store {
     const bake_plan *plan;
     struct bake_coverage *coverage; /* every quad stored is measured into it */
+    struct bake_copies *copies;     /* incremental: atlas tiles copied from the old files */
     const char *tmp_dir;
     bake_atlas_group (*groups)[PB_MAX_K + 1]; /* [subdiv][group], atlas layout */
     atomic_int *file_claimed;                 /* atlas files: by the thread writing it */
@@ -172,9 +175,12 @@ pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, size_t *count,
 /* ---- files (files.c) ------------------------------------------------------ */
 
 /* Writes file `f` into `tmp_dir` (levels[l] = file level or image l,
- * finest first) with its description and self-describing metadata. */
+ * finest first) with its description and self-describing metadata; with
+ * `copy` (NULL for none: copy.h) the tiles it names are copied from the
+ * old file. */
 pb_result pb_bake_write_texture(const bake_plan *plan, const char *tmp_dir, const pb_bake_file *f,
-                                const float *const *levels, pb_error *err);
+                                const float *const *levels, struct bake_copy_file *copy,
+                                pb_error *err);
 /* The byte and texel counts of the written files into the stats, then the
  * manifest, last, into `tmp_dir`. */
 pb_result pb_bake_write_manifest(const bake_plan *plan, const struct bake_coverage *coverage,

@@ -15,6 +15,7 @@
  * the files of the last group are written in parallel too.  The pool hands
  * jobs out in order, so a file job waits only for quads already taken. */
 #define _GNU_SOURCE
+#include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
 
@@ -138,6 +139,8 @@ void pb_bake_store_free(bake_store *st)
                     free(ag->levels[i]);
             free(ag->levels);
         }
+    pb_bake_copies_destroy(st->copies);
+    st->copies = NULL;
     free(st->groups);
     free(st->file_claimed);
     st->groups = NULL;
@@ -163,7 +166,9 @@ pb_result pb_bake_write_ready_files(bake_store *st, size_t max, double *write_se
         float **own = ag->levels + f->variable * (f->k + 1);
         for (uint32_t l = 0; l <= f->k; l++)
             levels[l] = own[f->k - l];
-        pb_result r = pb_bake_write_texture(plan, st->tmp_dir, f, levels, err);
+        pb_result r = pb_bake_write_texture(plan, st->tmp_dir, f, levels,
+                                            st->copies ? &st->copies->files[i] : NULL, err);
+        pb_bake_copy_cancel(st->copies, i); /* the old file is closed */
         for (uint32_t j = 0; j <= f->k; j++) {
             free(own[j]);
             own[j] = NULL;
@@ -214,8 +219,9 @@ pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scra
         const float *levels[PB_MAX_K + 1];
         for (uint32_t l = 0; l <= k; l++)
             levels[l] = pb_bake_scratch_block(qs, v, k - l);
-        r = pb_bake_write_texture(
-            plan, st->tmp_dir, &plan->files[bs->quad_files[q * plan->var_count + v]], levels, err);
+        r = pb_bake_write_texture(plan, st->tmp_dir,
+                                  &plan->files[bs->quad_files[q * plan->var_count + v]], levels,
+                                  NULL, err);
     }
     *write_seconds += pb_bake_now() - t0;
     return r;

@@ -281,14 +281,20 @@ pb_result pb_texture_writer_open(const char *path, const pb_texture_desc *desc,
 
 /* Checks every value before a level is written, so a bad level fails
  * before any of its tiles reach the file. */
+/* Every value the level's encoded tiles hold (those not in `copied`, when
+ * given) is finite and fits the data type. */
 static pb_result check_values(const pb_texture_writer *w, size_t level, const float *p,
-                              pb_texture_size s, pb_error *err)
+                              pb_texture_size s, const uint8_t *copied, pb_error *err)
 {
     size_t nc = w->channel_count, n = (size_t)s.width * s.height * nc;
+    const size_t tiles_x = (s.width + w->tile_width - 1) / w->tile_width;
     for (size_t i = 0; i < n; i++) {
         float v = p[i];
         if (isfinite(v) && !(w->data == PB_TEXTURE_HALF && fabsf(v) > 65504.0f))
             continue;
+        const size_t at = i / nc, x = at % s.width, y = at / s.width;
+        if (copied && copied[y / w->tile_height * tiles_x + x / w->tile_width])
+            continue; /* not encoded: its pixels are not the file's */
         size_t texel = i / nc;
         pb_error_set(err, PB_ERR_INVALID_INPUT, w->path, 0,
                      "value %g of channel %s at texel (%zu, %zu) %s", (double)v,
@@ -299,6 +305,21 @@ static pb_result check_values(const pb_texture_writer *w, size_t level, const fl
         return PB_ERR_INVALID_INPUT;
     }
     return PB_OK;
+}
+
+/* The last supplied level, which the coarser OpenEXR levels are filtered
+ * from, as the file stores it (half values rounded): the filtered levels
+ * are then a function of the stored texels alone, so a level read back
+ * from a file and written again (an incremental bake's reused quads) gives
+ * the same file as the values first written. */
+static void keep_as_stored(pb_texture_writer *w, const float *pixels, size_t count)
+{
+    if (w->data != PB_TEXTURE_HALF) {
+        memcpy(w->last_level, pixels, count * sizeof(float));
+        return;
+    }
+    for (size_t i = 0; i < count; i++)
+        w->last_level[i] = pb_half_to_float(pb_float_to_half(pixels[i]));
 }
 
 /* The next level, encoded, or with the tiles `copy` names copied. */
@@ -331,7 +352,7 @@ static pb_result write_next_level(pb_texture_writer *w, const float *pixels, siz
     }
     pb_result r = copy ? pb_texture_copy_check(w, level, copy, err) : PB_OK;
     if (r == PB_OK)
-        r = check_values(w, level, pixels, s, err);
+        r = check_values(w, level, pixels, s, copy ? copy->tiles : NULL, err);
     if (r == PB_OK)
         r = w->ops->write_level(w, level, pixels, copy, err);
     if (r == PB_OK && w->total_count > w->supplied_count && level + 1 == w->supplied_count) {
@@ -339,7 +360,7 @@ static pb_result write_next_level(pb_texture_writer *w, const float *pixels, siz
         if (w->last_level == NULL)
             r = pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
         else
-            memcpy(w->last_level, pixels, need * sizeof(float));
+            keep_as_stored(w, pixels, need);
     }
     if (r != PB_OK) {
         w->failed = true;

@@ -48,6 +48,12 @@ target_include_directories(bake_incremental PRIVATE ${CJSON_INCLUDE_DIRS})
 target_link_libraries(bake_incremental PRIVATE ${CJSON_LIBRARIES})
 pb_add_cases(bake_incremental ${CMAKE_CURRENT_SOURCE_DIR}/test_incremental.c)
 
+# Incremental bakes that copy the old files' unchanged tiles, against full bakes.
+pb_add_test_program(bake_incremental_copy test_incremental_copy.c)
+target_include_directories(bake_incremental_copy PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_incremental_copy PRIVATE ${CJSON_LIBRARIES})
+pb_add_cases(bake_incremental_copy ${CMAKE_CURRENT_SOURCE_DIR}/test_incremental_copy.c)
+
 # The output directory as a transaction: refusals, the lock, leftovers of
 # killed bakes, the commit without RENAME_EXCHANGE and its recovery.
 pb_add_test_program(bake_output test_output_dir.c)

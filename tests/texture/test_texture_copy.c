@@ -139,7 +139,8 @@ static pb_result write_plain(const char *path, const pb_texture_desc *d, const l
 }
 
 /* The new version written with every unchanged tile copied from `old`:
- * the copied tiles' pixels are zeros (the writer must not read them),
+ * the copied tiles' pixels are NaN (the writer must neither read nor
+ * check them),
  * except on the last level of an OpenEXR mipmap, whose true texels the
  * writer filters its coarser levels from. */
 static pb_result write_copying(const char *path, const pb_texture_desc *d, const layout_case *lc,
@@ -161,7 +162,8 @@ static pb_result write_copying(const char *path, const pb_texture_desc *d, const
         for (uint32_t y = 0; !keep && y < s.height; y++)
             for (uint32_t x = 0; x < s.width; x++)
                 if (copy[(size_t)(y / TILE) * tx_n + x / TILE])
-                    memset(p + ((size_t)y * s.width + x) * CHANNELS, 0, CHANNELS * sizeof(float));
+                    for (uint32_t c = 0; c < CHANNELS; c++)
+                        p[((size_t)y * s.width + x) * CHANNELS + c] = NAN;
         r = pb_texture_writer_write_level_copying(w, p, (size_t)s.width * s.height * CHANNELS, old,
                                                   j, copy, &err);
         free(p);

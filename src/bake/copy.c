@@ -1,0 +1,159 @@
+/* Copying the unchanged tiles of an incremental bake's atlas files
+ * (copy.h).
+ *
+ * Design.  A texture file is a function of its texels and settings
+ * (docs/texture-files.md), so when an atlas keeps its quads in the same
+ * slots and only some are shaded anew, a tile no fresh slot touches holds
+ * exactly the old file's texels and its stored bytes can be copied
+ * (pb_texture_writer_write_level_copying): neither decoded from the old
+ * file nor compressed again.  Only the tiles a fresh slot shares are
+ * decoded, because the fresh quads are written over their slots and the
+ * rest of such a tile must hold the old texels when it is encoded.  The
+ * old file must store tiles as this bake does: its format, data type,
+ * compression, channels and level sizes are in the file; the zip level is
+ * not (the texture layer does not record it), so the bake writes it into
+ * its files' metadata and copies only from a file that names the same
+ * one. */
+#define _GNU_SOURCE
+#include "bake/copy.h"
+
+#include "core/checked.h"
+
+#include <string.h>
+
+enum { TEXTURE_TILE = 64 }; /* the texture layer's default, which the bake writes */
+
+pb_result pb_bake_copies_create(const bake_plan *plan, bake_copies **out, pb_error *err)
+{
+    bake_copies *c = calloc(1, sizeof *c);
+    if (c)
+        c->files = pb_calloc_array(plan->file_count + 1, sizeof *c->files);
+    if (!c || !c->files) {
+        free(c);
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    }
+    c->count = plan->file_count;
+    *out = c;
+    return PB_OK;
+}
+
+void pb_bake_copy_cancel(bake_copies *c, size_t i)
+{
+    if (!c || i >= c->count)
+        return;
+    bake_copy_file *f = &c->files[i];
+    pb_texture_close(f->old);
+    free(f->old_path);
+    for (size_t l = 0; l <= PB_MAX_K; l++)
+        free(f->tiles[l]);
+    memset(f, 0, sizeof *f);
+}
+
+void pb_bake_copies_destroy(bake_copies *c)
+{
+    for (size_t i = 0; c && i < c->count; i++)
+        pb_bake_copy_cancel(c, i);
+    if (c)
+        free(c->files);
+    free(c);
+}
+
+/* Whether the old file stores tiles as this bake writes file f. */
+static int stored_alike(const bake_plan *b, const pb_bake_file *f, pb_texture *old)
+{
+    const pb_texture_info *in = pb_texture_get_info(old);
+    const pb_texture_compression want = b->o.compression == PB_TEXTURE_COMPRESSION_DEFAULT
+                                            ? PB_TEXTURE_COMPRESSION_ZIP
+                                            : b->o.compression;
+    const int zip = b->o.zip_level ? b->o.zip_level : PB_TEXTURE_DEFAULT_ZIP_LEVEL;
+    const pb_texture_meta *zip_meta = pb_texture_find_meta(old, "zip_level");
+    if (in->format != b->o.format || in->data != b->store_data || in->compression != want ||
+        in->version < PB_TEXTURE_CHECKSUMS_REQUIRED_VERSION ||
+        in->channel_count != b->scene->variables[f->variable].channels + 1 ||
+        in->tile_width != TEXTURE_TILE || in->tile_height != TEXTURE_TILE ||
+        in->supplied_level_count != f->level_count || !zip_meta ||
+        zip_meta->type != PB_TEXTURE_META_INT || zip_meta->int_value != zip)
+        return 0;
+    for (size_t l = 0; l < f->level_count; l++)
+        if (in->levels[l].width != f->level_sizes[l].width ||
+            in->levels[l].height != f->level_sizes[l].height)
+            return 0;
+    return 1;
+}
+
+/* Marks in `dirty` the tiles of a level of side-`bsz` blocks that a fresh
+ * slot meets. */
+static void mark_fresh(const bake_group *gr, const uint8_t *fresh, uint32_t bsz, uint32_t tiles_x,
+                       uint8_t *dirty)
+{
+    for (uint32_t slot = 0; slot < gr->cols * gr->rows; slot++) {
+        if (!fresh[slot])
+            continue;
+        const uint32_t x0 = slot % gr->cols * bsz, y0 = slot / gr->cols * bsz;
+        for (uint32_t ty = y0 / TEXTURE_TILE; ty <= (y0 + bsz - 1) / TEXTURE_TILE; ty++)
+            for (uint32_t tx = x0 / TEXTURE_TILE; tx <= (x0 + bsz - 1) / TEXTURE_TILE; tx++)
+                dirty[(size_t)ty * tiles_x + tx] = 1;
+    }
+}
+
+/* Decodes the tiles of old level l with dirty[i] != 0 into `level`. */
+static int decode_tiles(pb_texture *old, size_t l, const uint8_t *dirty, float *level, float *tile)
+{
+    const pb_texture_info *in = pb_texture_get_info(old);
+    const pb_texture_level_info *li = &in->levels[l];
+    const size_t nc = in->channel_count, tile_values = (size_t)TEXTURE_TILE * TEXTURE_TILE * nc;
+    for (uint32_t ty = 0; ty < li->tiles_y; ty++)
+        for (uint32_t tx = 0; tx < li->tiles_x; tx++) {
+            if (!dirty[(size_t)ty * li->tiles_x + tx])
+                continue;
+            if (pb_texture_read_tile(old, l, tx, ty, tile, tile_values, NULL) != PB_OK)
+                return 0;
+            const uint32_t x0 = tx * TEXTURE_TILE, y0 = ty * TEXTURE_TILE;
+            const uint32_t w = li->width - x0 < TEXTURE_TILE ? li->width - x0 : TEXTURE_TILE;
+            const uint32_t h = li->height - y0 < TEXTURE_TILE ? li->height - y0 : TEXTURE_TILE;
+            for (uint32_t y = 0; y < h; y++)
+                memcpy(level + (((size_t)y0 + y) * li->width + x0) * nc,
+                       tile + (size_t)y * TEXTURE_TILE * nc, (size_t)w * nc * sizeof(float));
+        }
+    return 1;
+}
+
+int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file *f,
+                         size_t file_index, const char *old_path, const bake_group *gr,
+                         const uint8_t *fresh, int decode_finest, float *const *levels)
+{
+    if (!c || file_index >= c->count || f->level_count != gr->k + 1)
+        return 0;
+    bake_copy_file *cf = &c->files[file_index];
+    pb_bake_copy_cancel(c, file_index);
+    if (pb_texture_open(old_path, NULL, &cf->old, NULL) != PB_OK)
+        return 0;
+    cf->old_path = strdup(old_path);
+    const size_t nc = b->scene->variables[f->variable].channels + 1;
+    float *tile = pb_calloc_array((size_t)TEXTURE_TILE * TEXTURE_TILE, nc * sizeof(float));
+    int ok = tile && cf->old_path && stored_alike(b, f, cf->old);
+    const int exr_mip = b->o.format == PB_TEXTURE_EXR && b->o.sample == PB_SAMPLE_CENTERS;
+    cf->unchanged = 1;
+    for (uint32_t j = 0; ok && j <= gr->k; j++) {
+        const size_t l = gr->k - j;
+        const pb_texture_level_info *li = &pb_texture_get_info(cf->old)->levels[l];
+        const size_t tiles = (size_t)li->tiles_x * li->tiles_y;
+        uint8_t *dirty = pb_calloc_array(tiles ? tiles : 1, 1);
+        cf->tiles[l] = pb_calloc_array(tiles ? tiles : 1, 1);
+        ok = dirty && cf->tiles[l];
+        if (ok)
+            mark_fresh(gr, fresh, pb_bake_block_size(j, b->o.sample), li->tiles_x, dirty);
+        for (size_t i = 0; ok && i < tiles; i++) {
+            cf->tiles[l][i] = !dirty[i];
+            cf->unchanged &= !dirty[i];
+        }
+        if (ok && ((decode_finest && j == gr->k) || (exr_mip && j == 0)))
+            memset(dirty, 1, tiles);
+        ok = ok && decode_tiles(cf->old, l, dirty, levels[j], tile);
+        free(dirty);
+    }
+    free(tile);
+    if (!ok)
+        pb_bake_copy_cancel(c, file_index);
+    return ok;
+}

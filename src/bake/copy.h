@@ -1,0 +1,44 @@
+/* Private to src/bake: the tiles of an incremental bake's atlas files that
+ * are copied from the old bake's files instead of encoded (copy.c). */
+#ifndef PB_BAKE_COPY_H
+#define PB_BAKE_COPY_H
+
+#include "bake/run.h"
+
+#include <stdint.h>
+
+typedef struct bake_copy_file {
+    pb_texture *old;              /* the old file, open until the new one is written */
+    char *old_path;               /* its path, for a hard link when nothing changed */
+    uint8_t *tiles[PB_MAX_K + 1]; /* per file level: 1 = copy tile i (row-major) */
+    int unchanged;                /* every tile of every level is copied */
+} bake_copy_file;
+
+/* Per file of the plan; files[i].old is NULL for one encoded whole. */
+typedef struct bake_copies {
+    size_t count;
+    bake_copy_file *files;
+} bake_copies;
+
+pb_result pb_bake_copies_create(const bake_plan *plan, bake_copies **out, pb_error *err);
+void pb_bake_copies_destroy(bake_copies *c);
+
+/* Atlas file `file` (of group `gr`) from the old bake's file at
+ * `old_path`, whose slots hold the same quads: fresh[slot] != 0 marks the
+ * slots whose quads are shaded anew (cols * rows bytes).  Decodes into
+ * `levels` (the group's levels of the file's variable, [j] at rate 2^j)
+ * only the old tiles that some fresh slot shares, and every tile of the
+ * finest level when `decode_finest` (what the coverage report reads), and
+ * the coarsest level whole for an OpenEXR mipmap (the writer filters its
+ * coarser levels from it); marks every other tile to be copied.  1 when
+ * done; 0 when the old file does not store tiles as this bake would (or
+ * cannot be read), leaving `levels` partly overwritten with old texels and
+ * nothing marked. */
+int pb_bake_copy_prepare(bake_copies *c, const bake_plan *plan, const pb_bake_file *file,
+                         size_t file_index, const char *old_path, const bake_group *gr,
+                         const uint8_t *fresh, int decode_finest, float *const *levels);
+
+/* Forgets file i's copies (its group is read another way after all). */
+void pb_bake_copy_cancel(bake_copies *c, size_t i);
+
+#endif

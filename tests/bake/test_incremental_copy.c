@@ -1,0 +1,208 @@
+/* Incremental bakes that copy the old files' unchanged tiles (src/bake/
+ * copy.c) against full bakes: after a 16x16 patch of one paint image, a
+ * touch-up over the previous output gives the same bytes, every file and
+ * the manifest, as a full bake of the new inputs into another directory,
+ * for both file formats, half and float data, both sample modes and both
+ * layouts; a touch-up at another zip level (which a file does not record
+ * but the baker's metadata does) still equals the full bake at that level;
+ * and an atlas none of whose quads is shaded again is the old file itself,
+ * hard-linked (the same inode). */
+#define _GNU_SOURCE
+#include "bake_fixture.h"
+
+#include <sys/stat.h>
+
+enum { FRONT = 512, CLOSE = 256 };
+
+/* The fixture's front paint with a 16x16 patch at (200, 200). */
+static double patched_paint(double x, double y, int c, const void *user)
+{
+    (void)user;
+    if (x >= 200 && x < 216 && y >= 200 && y < 216)
+        return c == 0 ? 0.9 : 0.05;
+    return bf_paint_r(x, y, c, NULL);
+}
+
+static pb_scene *write_scene(const char *dir, int grid, int patch)
+{
+    const char *path = bf_write_scene(dir, grid, FRONT, CLOSE, 0.0, 16);
+    if (patch)
+        pt_write_image(dir, "front.png", FRONT, FRONT, 3, patched_paint, NULL, 1);
+    return pt_read_scene_file(path);
+}
+
+typedef struct copy_case {
+    pb_texture_format format;
+    pb_texture_data data;
+    pb_sample_mode sample;
+    pb_bake_layout layout;
+    int zip_before, zip_after; /* zip levels of the first bake and the others */
+    int patch;                 /* the touch-up's paint has the patch */
+} copy_case;
+
+/* Bakes the scene (as an incremental bake into an empty directory), then
+ * the touched scene incrementally over it and fully into another
+ * directory; 1 if both give the same files.  *stats: the touch-up's. */
+static int same_as_full(const copy_case *cc, pb_bake_stats *stats, char *out, size_t out_size)
+{
+    const char *dir = pt_temp_dir();
+    char full[600];
+    snprintf(out, out_size, "%s/out", dir);
+    snprintf(full, sizeof full, "%s/full", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.sample = cc->sample;
+    o.layout = cc->layout;
+    o.format = cc->format;
+    o.data = cc->data;
+    o.zip_level = cc->zip_before;
+    o.thread_count = 2;
+    o.flags = PB_BAKE_INCREMENTAL;
+    const int grid = cc->layout == PB_BAKE_LAYOUT_PERQUAD ? 16 : 32;
+    pb_scene *scene = write_scene(dir, grid, 0);
+    int ok = scene && bf_bake(scene, &o, out, stats);
+    pb_scene_destroy(scene);
+    scene = write_scene(dir, grid, cc->patch);
+    o.zip_level = cc->zip_after;
+    o.flags = 0;
+    pb_bake_stats full_stats;
+    ok = ok && scene && bf_bake(scene, &o, full, &full_stats);
+    o.flags = PB_BAKE_INCREMENTAL;
+    ok = ok && bf_bake(scene, &o, out, stats);
+    pb_scene_destroy(scene);
+    if (!ok)
+        return 0;
+    fprintf(stderr, "touch-up: %zu shaded, %zu reused of %zu\n", (size_t)stats->quads_shaded,
+            (size_t)stats->quads_reused, (size_t)stats->quad_count);
+    return bakes_equal(out, full);
+}
+
+static void check_touch_up(pb_texture_format format, pb_texture_data data, pb_sample_mode sample,
+                           pb_bake_layout layout)
+{
+    const copy_case cc = {format, data, sample, layout, 0, 0, 1};
+    pb_bake_stats st;
+    char out[600];
+    PB_CHECK(same_as_full(&cc, &st, out, sizeof out));
+    /* the per-quad cases bake 16 x 16 quads, of which the patch covers more */
+    PB_CHECK(st.quads_shaded > 0 && st.quads_shaded <= st.quad_count / 4);
+}
+
+PB_TEST(tiff_half_centers_atlas)
+{
+    check_touch_up(PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(tiff_float_centers_atlas)
+{
+    check_touch_up(PB_TEXTURE_TIFF, PB_TEXTURE_FLOAT, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(tiff_half_vertices_atlas)
+{
+    check_touch_up(PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(tiff_float_vertices_atlas)
+{
+    check_touch_up(PB_TEXTURE_TIFF, PB_TEXTURE_FLOAT, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(exr_half_centers_atlas)
+{
+    check_touch_up(PB_TEXTURE_EXR, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(exr_float_centers_atlas)
+{
+    check_touch_up(PB_TEXTURE_EXR, PB_TEXTURE_FLOAT, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(exr_half_vertices_atlas)
+{
+    check_touch_up(PB_TEXTURE_EXR, PB_TEXTURE_HALF, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(exr_float_vertices_atlas)
+{
+    check_touch_up(PB_TEXTURE_EXR, PB_TEXTURE_FLOAT, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(tiff_uint8_centers_atlas)
+{
+    check_touch_up(PB_TEXTURE_TIFF, PB_TEXTURE_UINT8, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(tiff_uint16_vertices_atlas)
+{
+    check_touch_up(PB_TEXTURE_TIFF, PB_TEXTURE_UINT16, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_ATLAS);
+}
+PB_TEST(tiff_half_centers_perquad)
+{
+    check_touch_up(PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+PB_TEST(tiff_float_vertices_perquad)
+{
+    check_touch_up(PB_TEXTURE_TIFF, PB_TEXTURE_FLOAT, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+}
+PB_TEST(exr_half_vertices_perquad)
+{
+    check_touch_up(PB_TEXTURE_EXR, PB_TEXTURE_HALF, PB_SAMPLE_VERTICES, PB_BAKE_LAYOUT_PERQUAD);
+}
+PB_TEST(exr_float_centers_perquad)
+{
+    check_touch_up(PB_TEXTURE_EXR, PB_TEXTURE_FLOAT, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+/* A touch-up at another zip level than the bake it reads: no tile of the
+ * old files is stored as this bake stores it, and none is copied. */
+PB_TEST(zip_level_changed)
+{
+    const copy_case cc = {
+        PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, 1, 6, 1};
+    pb_bake_stats st;
+    char out[600];
+    PB_CHECK(same_as_full(&cc, &st, out, sizeof out));
+    PB_CHECK(st.quads_reused > 0);
+}
+
+/* The inode of every atlas file of the bake in `out`, in manifest order. */
+static size_t file_inodes(const char *out, ino_t *inodes, size_t max)
+{
+    cJSON *root = bf_manifest(out);
+    const cJSON *f;
+    size_t n = 0;
+    cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
+    {
+        char path[1200];
+        snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
+        struct stat st;
+        if (n < max && stat(path, &st) == 0)
+            inodes[n++] = st.st_ino;
+    }
+    cJSON_Delete(root);
+    return n;
+}
+
+/* Nothing changed: every quad is reused, and every file of the touch-up is
+ * the old bake's file, linked into the new bake. */
+PB_TEST(unchanged_atlas_linked)
+{
+    const copy_case cc = {
+        PB_TEXTURE_EXR, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, 0, 0, 0};
+    const char *dir = pt_temp_dir();
+    char out[600];
+    snprintf(out, sizeof out, "%s/out", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.format = cc.format;
+    o.thread_count = 2;
+    o.flags = PB_BAKE_INCREMENTAL;
+    pb_scene *scene = write_scene(dir, 32, 0);
+    pb_bake_stats st;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    ino_t before[64], after[64];
+    const size_t n = file_inodes(out, before, 64);
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    PB_CHECK(st.quads_shaded == 0 && st.quads_reused > 0);
+    PB_CHECK(file_inodes(out, after, 64) == n && n > 0);
+    for (size_t i = 0; i < n; i++)
+        PB_CHECK(before[i] == after[i]);
+    pb_scene_destroy(scene);
+}
+
+int main(int argc, char **argv)
+{
+    return pb_test_main(argc, argv);
+}
