@@ -247,13 +247,22 @@ pb_result pb_bake_cover_totals(const bake_coverage *c, const bake_plan *plan, si
     memset(out, 0, sizeof *out);
     const bake_coverage_subdiv *cs = &c->subs[s];
     const size_t quads = plan->subs[s].quad_count, V = plan->var_count;
+    out->quad_count = quads;
+    out->quad_area = pb_calloc_array(quads ? quads : 1, sizeof *out->quad_area);
+    out->quad_painted = pb_calloc_array(quads ? quads : 1, sizeof *out->quad_painted);
+    if (!out->quad_area || !out->quad_painted)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory (coverage)");
     size_t unreached = 0;
-    for (size_t q = 0; q < quads; q++)
-        if (cs->stored[q]) {
+    for (size_t q = 0; q < quads; q++) {
+        const int stored = cs->stored[q], reached = stored && cs->reached[q * V + v];
+        out->quad_area[q] = stored ? cs->area[q] : 0.0;
+        out->quad_painted[q] = reached ? cs->painted[q * V + v] : -1.0;
+        if (stored) {
             out->area += cs->area[q];
             out->painted_area += cs->painted[q * V + v];
             unreached += !cs->reached[q * V + v];
         }
+    }
     if (!unreached)
         return PB_OK;
     out->unreached = pb_calloc_array(unreached, sizeof *out->unreached);
@@ -263,4 +272,26 @@ pb_result pb_bake_cover_totals(const bake_coverage *c, const bake_plan *plan, si
         if (cs->stored[q] && !cs->reached[q * V + v])
             out->unreached[out->unreached_count++] = (uint32_t)q;
     return PB_OK;
+}
+
+int pb_bake_cover_old_available(const pb_manifest_subdiv *os, size_t var_count)
+{
+    for (size_t v = 0; os && os->coverage && v < var_count; v++)
+        if (!os->coverage[v].quad_area || !os->coverage[v].quad_painted)
+            return 0;
+    return os && os->coverage;
+}
+
+void pb_bake_cover_from_old(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
+                            const pb_manifest_subdiv *os)
+{
+    bake_coverage_subdiv *cs = &c->subs[s];
+    const size_t V = plan->var_count;
+    for (size_t v = 0; v < V; v++) {
+        const double painted = os->coverage[v].quad_painted[ptex];
+        cs->painted[(size_t)ptex * V + v] = painted >= 0.0 ? painted : 0.0;
+        cs->reached[(size_t)ptex * V + v] = painted >= 0.0;
+    }
+    cs->area[ptex] = os->coverage[0].quad_area[ptex];
+    cs->stored[ptex] = 1;
 }

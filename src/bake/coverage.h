@@ -46,8 +46,19 @@ pb_result pb_bake_cover_quad(bake_coverage *c, const bake_plan *plan, size_t s, 
 pb_result pb_bake_cover_atlas_quad(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
                                    float *const *levels, uint32_t cols, pb_error *err);
 
-/* The totals of subdiv s, variable v over the quads stored; free
- * out->unreached. */
+/* Whether the old bake's coverage records of subdiv `os` hold the per-quad
+ * figures (a bake of this build writes them), for every variable. */
+int pb_bake_cover_old_available(const pb_manifest_subdiv *os, size_t var_count);
+/* Quad (s, ptex), reused from the old bake with the same texels and
+ * geometry, takes its figures from the old records (which
+ * pb_bake_cover_old_available accepted): the same numbers its measure
+ * would give, without its texels. */
+void pb_bake_cover_from_old(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
+                            const pb_manifest_subdiv *os);
+
+/* The totals of subdiv s, variable v over the quads stored, and the
+ * per-quad figures (quad_painted -1: none painted); free out->unreached,
+ * out->quad_area and out->quad_painted. */
 pb_result pb_bake_cover_totals(const bake_coverage *c, const bake_plan *plan, size_t s, size_t v,
                                bake_coverage_total *out, pb_error *err);
 

@@ -182,8 +182,11 @@ static pb_result subdiv_end(const bake_plan *b, const bake_coverage *coverage, s
         r = pb_bake_cover_totals(coverage, b, s, v, &totals[v], err);
     if (r == PB_OK)
         r = pb_bake_manifest_subdiv_end(mw, totals, err);
-    for (size_t v = 0; totals && v < b->var_count; v++)
+    for (size_t v = 0; totals && v < b->var_count; v++) {
         free(totals[v].unreached);
+        free(totals[v].quad_area);
+        free(totals[v].quad_painted);
+    }
     free(totals);
     return r;
 }

@@ -251,7 +251,17 @@ pb_result pb_bake_manifest_subdiv_end(pb_bake_manifest_writer *w,
                     c->painted_area);
             for (size_t i = 0; i < c->unreached_count; i++)
                 fprintf(f, "%s%u", i ? ", " : "", (unsigned)c->unreached[i]);
-            fprintf(f, "]}");
+            fprintf(f, "]");
+            if (c->quad_area && c->quad_painted) {
+                fprintf(f, ",\n    \"quad_area\": [");
+                for (size_t q = 0; q < c->quad_count; q++)
+                    fprintf(f, "%s%.17g", q ? ", " : "", c->quad_area[q]);
+                fprintf(f, "],\n    \"quad_painted\": [");
+                for (size_t q = 0; q < c->quad_count; q++)
+                    fprintf(f, "%s%.17g", q ? ", " : "", c->quad_painted[q]);
+                fprintf(f, "]");
+            }
+            fprintf(f, "}");
         }
         fprintf(f, "]");
     }

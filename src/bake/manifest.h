@@ -60,6 +60,10 @@ typedef struct pb_bake_manifest_coverage {
     double area, painted_area;
     size_t unreached_count;
     uint32_t *unreached;
+    /* per quad (quad_count, by ptex), or NULL: its area and painted area
+     * (-1: no painted texel), for the next incremental bake */
+    size_t quad_count;
+    double *quad_area, *quad_painted;
 } pb_bake_manifest_coverage;
 
 typedef struct pb_bake_manifest_writer pb_bake_manifest_writer;

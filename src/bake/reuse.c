@@ -287,6 +287,9 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         return 0;
     }
     bake_atlas_group *ag = &st->groups[s][g];
+    /* the coverage of a reused quad from the old records, else measured
+     * from its finest level, which is then decoded whole */
+    const int old_cover = st->coverage && pb_bake_cover_old_available(os, b->var_count);
     const size_t levels = b->var_count * (gr->k + 1);
     float **decoded = pb_calloc_array(levels, sizeof *decoded);
     int ok = decoded != NULL;
@@ -295,9 +298,10 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         char *path =
             file < old->file_count ? pb_bake_format("%s/%s", out_dir, old->files[file].path) : NULL;
         /* the copy decodes in place what it needs; else every level */
-        const int copied = path && pb_bake_copy_prepare(st->copies, b, &b->files[gr->file_index[v]],
-                                                        gr->file_index[v], path, gr, fresh, 1,
-                                                        ag->levels + v * (gr->k + 1));
+        const int copied =
+            path && pb_bake_copy_prepare(st->copies, b, &b->files[gr->file_index[v]],
+                                         gr->file_index[v], path, gr, fresh,
+                                         st->coverage && !old_cover, ag->levels + v * (gr->k + 1));
         for (uint32_t j = 0; path && ok && !copied && j <= gr->k; j++) {
             const size_t bsz = pb_bake_block_size(j, b->o.sample);
             decoded[v * (gr->k + 1) + j] =
@@ -330,8 +334,10 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
             /* measured in place, as pb_bake_store_quad measures a quad it
              * stores; only out of memory fails, and the quad is then left
              * to the quad-by-quad reuse, which reports it */
-            if (st->coverage && pb_bake_cover_atlas_quad(st->coverage, b, s, (uint32_t)q,
-                                                         ag->levels, gr->cols, NULL) != PB_OK)
+            if (old_cover)
+                pb_bake_cover_from_old(st->coverage, b, s, (uint32_t)q, os);
+            else if (st->coverage && pb_bake_cover_atlas_quad(st->coverage, b, s, (uint32_t)q,
+                                                              ag->levels, gr->cols, NULL) != PB_OK)
                 continue;
             taken[q] = 1;
             taken_count++;

@@ -678,8 +678,11 @@ void pb_manifest_destroy(pb_manifest *m)
         }
         free(sd->pairs);
         free(sd->mesh_hash);
-        for (size_t v = 0; sd->coverage && v < m->variable_count; v++)
+        for (size_t v = 0; sd->coverage && v < m->variable_count; v++) {
             free(sd->coverage[v].unreached);
+            free(sd->coverage[v].quad_area);
+            free(sd->coverage[v].quad_painted);
+        }
         free(sd->coverage);
     }
     free(m->subdivs);

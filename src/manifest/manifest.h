@@ -77,6 +77,10 @@ typedef struct pb_manifest_coverage {
     double area, painted_area;
     size_t unreached_count;
     uint32_t *unreached;
+    /* Per quad, by ptex (NULL when the record has none: an older build's):
+     * its area and its painted area, -1 for a quad with no painted texel;
+     * what an incremental bake takes for a quad it reuses. */
+    double *quad_area, *quad_painted;
 } pb_manifest_coverage;
 
 typedef struct pb_manifest_subdiv {

@@ -16,7 +16,34 @@
 
 #include <string.h>
 
-static const char *const coverage_keys[] = {"variable", "area", "painted_area", "unreached", NULL};
+static const char *const coverage_keys[] = {
+    "variable", "area", "painted_area", "unreached", "quad_area", "quad_painted", NULL};
+
+/* The optional per-quad lists of record `c`: both, of quad_count numbers,
+ * or neither (an older build's record). */
+static pb_result parse_quads(pb_json *j, const cJSON *it, const pb_manifest_subdiv *sd,
+                             pb_manifest_coverage *c)
+{
+    const size_t n = sd->quad_count ? sd->quad_count : 1;
+    c->quad_area = pb_calloc_array(n, sizeof *c->quad_area);
+    c->quad_painted = pb_calloc_array(n, sizeof *c->quad_painted);
+    if (!c->quad_area || !c->quad_painted)
+        return pb_error_set(j->err, PB_ERR_NO_MEMORY, NULL, 0, "manifest: out of memory");
+    int has_area = 0, has_painted = 0;
+    pb_result r = pb_json_finites(j, it, "quad_area", 0, sd->quad_count, c->quad_area, &has_area);
+    if (r == PB_OK)
+        r = pb_json_finites(j, it, "quad_painted", 0, sd->quad_count, c->quad_painted,
+                            &has_painted);
+    if (r == PB_OK && has_area != has_painted)
+        r = pb_json_fail_at(j, has_area ? "quad_area" : "quad_painted", PB_ERR_INVALID_INPUT,
+                            "quad_area and quad_painted come together");
+    if (r != PB_OK || !has_area) {
+        free(c->quad_area);
+        free(c->quad_painted);
+        c->quad_area = c->quad_painted = NULL;
+    }
+    return r;
+}
 
 /* The ids of record `c`'s "unreached" array; the path is at the record. */
 static pb_result parse_unreached(pb_json *j, const cJSON *it, const pb_manifest_subdiv *sd,
@@ -73,6 +100,8 @@ static pb_result parse_record(pb_json *j, const cJSON *it, const pb_manifest *m,
                             c->area);
     if (r == PB_OK)
         r = parse_unreached(j, it, sd, c);
+    if (r == PB_OK)
+        r = parse_quads(j, it, sd, c);
     return r;
 }
 
