@@ -280,30 +280,35 @@ pb_result pb_texture_writer_open(const char *path, const pb_texture_desc *desc,
 }
 
 /* Checks every value before a level is written, so a bad level fails
- * before any of its tiles reach the file. */
-/* Every value the level's encoded tiles hold (those not in `copied`, when
- * given) is finite and fits the data type. */
+ * before any of its tiles reach the file: every value its encoded tiles
+ * hold (those not in `copied`, when given: their pixels are not read) is
+ * finite and fits the data type. */
 static pb_result check_values(const pb_texture_writer *w, size_t level, const float *p,
                               pb_texture_size s, const uint8_t *copied, pb_error *err)
 {
-    size_t nc = w->channel_count, n = (size_t)s.width * s.height * nc;
-    const size_t tiles_x = (s.width + w->tile_width - 1) / w->tile_width;
-    for (size_t i = 0; i < n; i++) {
-        float v = p[i];
-        if (isfinite(v) && !(w->data == PB_TEXTURE_HALF && fabsf(v) > 65504.0f))
-            continue;
-        const size_t at = i / nc, x = at % s.width, y = at / s.width;
-        if (copied && copied[y / w->tile_height * tiles_x + x / w->tile_width])
-            continue; /* not encoded: its pixels are not the file's */
-        size_t texel = i / nc;
-        pb_error_set(err, PB_ERR_INVALID_INPUT, w->path, 0,
-                     "value %g of channel %s at texel (%zu, %zu) %s", (double)v,
-                     w->channel_names[i % nc], texel % s.width, texel / s.width,
-                     isfinite(v) ? "does not fit a half float (|v| > 65504)" : "is not finite");
-        pb_error_set_where(err, "%s %zu", w->layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image",
-                           level);
-        return PB_ERR_INVALID_INPUT;
-    }
+    const size_t nc = w->channel_count, tw = w->tile_width, th = w->tile_height;
+    const size_t tiles_x = (s.width + tw - 1) / tw;
+    for (size_t y = 0; y < s.height; y++)
+        for (size_t x0 = 0; x0 < s.width; x0 += tw) {
+            if (copied && copied[y / th * tiles_x + x0 / tw])
+                continue;
+            const size_t x1 = x0 + tw < s.width ? x0 + tw : s.width;
+            for (size_t i = (y * s.width + x0) * nc; i < (y * s.width + x1) * nc; i++) {
+                const float v = p[i];
+                if (isfinite(v) && !(w->data == PB_TEXTURE_HALF && fabsf(v) > 65504.0f))
+                    continue;
+                const size_t texel = i / nc;
+                pb_error_set(err, PB_ERR_INVALID_INPUT, w->path, 0,
+                             "value %g of channel %s at texel (%zu, %zu) %s", (double)v,
+                             w->channel_names[i % nc], texel % s.width, texel / s.width,
+                             isfinite(v) ? "does not fit a half float (|v| > 65504)"
+                                         : "is not finite");
+                pb_error_set_where(err, "%s %zu",
+                                   w->layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image",
+                                   level);
+                return PB_ERR_INVALID_INPUT;
+            }
+        }
     return PB_OK;
 }
 

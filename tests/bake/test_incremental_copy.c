@@ -82,6 +82,7 @@ static void check_touch_up(pb_texture_format format, pb_texture_data data, pb_sa
 {
     const copy_case cc = {format, data, sample, layout, 0, 0, 1};
     pb_bake_stats st;
+    memset(&st, 0, sizeof st);
     char out[600];
     PB_CHECK(same_as_full(&cc, &st, out, sizeof out));
     /* the per-quad cases bake 16 x 16 quads, of which the patch covers more */
@@ -152,6 +153,7 @@ PB_TEST(zip_level_changed)
     const copy_case cc = {
         PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, 1, 6, 1};
     pb_bake_stats st;
+    memset(&st, 0, sizeof st);
     char out[600];
     PB_CHECK(same_as_full(&cc, &st, out, sizeof out));
     PB_CHECK(st.quads_reused > 0);
@@ -191,8 +193,9 @@ PB_TEST(unchanged_atlas_linked)
     o.flags = PB_BAKE_INCREMENTAL;
     pb_scene *scene = write_scene(dir, 32, 0);
     pb_bake_stats st;
+    memset(&st, 0, sizeof st);
     PB_CHECK(scene && bf_bake(scene, &o, out, &st));
-    ino_t before[64], after[64];
+    ino_t before[64] = {0}, after[64] = {0};
     const size_t n = file_inodes(out, before, 64);
     PB_CHECK(scene && bf_bake(scene, &o, out, &st));
     PB_CHECK(st.quads_shaded == 0 && st.quads_reused > 0);
