@@ -58,8 +58,7 @@ void pb_bake_copies_destroy(bake_copies *c)
     free(c);
 }
 
-/* Whether the old file stores tiles as this bake writes file f. */
-static int stored_alike(const bake_plan *b, const pb_bake_file *f, pb_texture *old)
+int pb_bake_copy_stored_alike(const bake_plan *b, const pb_bake_file *f, const pb_texture *old)
 {
     const pb_texture_info *in = pb_texture_get_info(old);
     const pb_texture_compression want = b->o.compression == PB_TEXTURE_COMPRESSION_DEFAULT
@@ -131,7 +130,7 @@ int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file 
     cf->old_path = strdup(old_path);
     const size_t nc = b->scene->variables[f->variable].channels + 1;
     float *tile = pb_calloc_array((size_t)TEXTURE_TILE * TEXTURE_TILE, nc * sizeof(float));
-    int ok = tile && cf->old_path && stored_alike(b, f, cf->old);
+    int ok = tile && cf->old_path && pb_bake_copy_stored_alike(b, f, cf->old);
     const int exr_mip = b->o.format == PB_TEXTURE_EXR && b->o.sample == PB_SAMPLE_CENTERS;
     cf->unchanged = 1;
     for (uint32_t j = 0; ok && j <= gr->k; j++) {

@@ -38,6 +38,20 @@ int pb_bake_copy_prepare(bake_copies *c, const bake_plan *plan, const pb_bake_fi
                          size_t file_index, const char *old_path, const bake_group *gr,
                          const uint8_t *fresh, int decode_finest, float *const *levels);
 
+/* Whether the old file stores tiles as this bake writes file f (format,
+ * data type, compression, zip level, channels, tile and level sizes). */
+int pb_bake_copy_stored_alike(const bake_plan *plan, const pb_bake_file *f, const pb_texture *old);
+
+/* Per-quad layout: quad (s, ptex), reused, has every variable's file
+ * linked from the old bake in `out_dir` into `tmp_dir` (files.c), when
+ * the old file is the one this bake would write (stored alike, the same
+ * metadata: so the same K, slot and quad).  1 when every file is linked;
+ * 0 leaves the quad to be read and written (a write replaces any link
+ * made). */
+int pb_bake_link_old_quad(const bake_plan *plan, const char *tmp_dir, const char *out_dir,
+                          const pb_manifest *old, const pb_manifest_subdiv *os, size_t s,
+                          uint32_t ptex);
+
 /* Forgets file i's copies (its group is read another way after all). */
 void pb_bake_copy_cancel(bake_copies *c, size_t i);
 

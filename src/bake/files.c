@@ -61,8 +61,11 @@ static pb_result write_copying(const char *path, const pb_texture_desc *desc,
     return r;
 }
 
-pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
-                                const float *const *levels, bake_copy_file *copy, pb_error *err)
+enum { FILE_META_COUNT = 12 };
+
+/* File f's metadata into meta (FILE_META_COUNT entries); returns its quad
+ * table, which meta points to (free it after), or NULL when out of memory. */
+static char *file_meta(const bake_plan *b, const pb_bake_file *f, pb_texture_meta *meta_fixed)
 {
     const bake_subdiv *bs = &b->subs[f->subdiv];
     const pb_scene_variable *var = &b->scene->variables[f->variable];
@@ -70,7 +73,7 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
     size_t cap = 64 + (size_t)f->quad_count * 64, n = 0;
     char *table = malloc(cap);
     if (!table)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+        return NULL;
     n += (size_t)snprintf(table + n, cap - n, "[");
     int first = 1;
     /* a per-quad file lists its own quad only (no scan of the subdiv) */
@@ -107,10 +110,21 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
         {"zip_level", PB_TEXTURE_META_INT, NULL,
          b->o.zip_level ? b->o.zip_level : PB_TEXTURE_DEFAULT_ZIP_LEVEL},
     };
+    _Static_assert(sizeof meta / sizeof meta[0] == FILE_META_COUNT, "the metadata's count");
     /* "layout" is a reserved key of the texture layer: store ours as bake_layout */
-    pb_texture_meta meta_fixed[sizeof meta / sizeof meta[0]];
     memcpy(meta_fixed, meta, sizeof meta);
     meta_fixed[4].key = "bake_layout";
+    return table;
+}
+
+pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
+                                const float *const *levels, bake_copy_file *copy, pb_error *err)
+{
+    const pb_scene_variable *var = &b->scene->variables[f->variable];
+    pb_texture_meta meta_fixed[FILE_META_COUNT];
+    char *table = file_meta(b, f, meta_fixed);
+    if (!table)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     pb_texture_desc desc;
     memset(&desc, 0, sizeof desc);
     desc.format = b->o.format;
@@ -121,7 +135,7 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
     desc.channel_count = var->channels + 1;
     desc.channel_names = (const char *const *)b->channel_names[f->variable];
     desc.meta = meta_fixed;
-    desc.meta_count = sizeof meta_fixed / sizeof meta_fixed[0];
+    desc.meta_count = FILE_META_COUNT;
     desc.level_count = f->level_count;
     if (b->o.sample == PB_SAMPLE_CENTERS) {
         desc.layout = PB_TEXTURE_LAYOUT_MIPMAP;
@@ -141,6 +155,32 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
     free(path);
     free(table);
     return r;
+}
+
+int pb_bake_link_old_quad(const bake_plan *b, const char *tmp_dir, const char *out_dir,
+                          const pb_manifest *old, const pb_manifest_subdiv *os, size_t s,
+                          uint32_t ptex)
+{
+    const bake_subdiv *bs = &b->subs[s];
+    int ok = ptex < os->quad_count;
+    for (size_t v = 0; ok && v < b->var_count; v++) {
+        const pb_bake_file *f = &b->files[bs->quad_files[(size_t)ptex * b->var_count + v]];
+        const uint32_t was = os->quad_files[(size_t)ptex * b->var_count + v];
+        char *from =
+            was < old->file_count ? pb_bake_format("%s/%s", out_dir, old->files[was].path) : NULL;
+        char *to = pb_bake_format("%s/%s", tmp_dir, f->path);
+        pb_texture_meta meta[FILE_META_COUNT];
+        char *table = file_meta(b, f, meta);
+        pb_texture *tex = NULL;
+        ok = from && to && table && pb_texture_open(from, NULL, &tex, NULL) == PB_OK &&
+             pb_bake_copy_stored_alike(b, f, tex) && same_meta(tex, meta, FILE_META_COUNT);
+        pb_texture_close(tex);
+        ok = ok && link(from, to) == 0;
+        free(from);
+        free(to);
+        free(table);
+    }
+    return ok;
 }
 
 /* The manifest's row of quad q of subdiv bs: its slot and its files. */

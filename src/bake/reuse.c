@@ -412,6 +412,23 @@ static pb_result take_old_groups(bake_store *st, const char *out_dir, const pb_m
     return r;
 }
 
+/* Per-quad layout: a reused quad whose old files are the ones this bake
+ * would write is linked from them, its coverage figures taken from the old
+ * manifest (copy.h). */
+static int link_old_quad(bake_store *st, const char *out_dir, const pb_manifest *old, bake_work w)
+{
+    const bake_plan *b = st->plan;
+    const bake_subdiv *bs = &b->subs[w.subdiv];
+    const pb_manifest_subdiv *os = NULL;
+    if (b->o.layout != PB_BAKE_LAYOUT_PERQUAD || !reusable_quad(b, old, bs, w.ptex, 1, &os) ||
+        (st->coverage && !pb_bake_cover_old_available(os, b->var_count)) ||
+        !pb_bake_link_old_quad(b, st->tmp_dir, out_dir, old, os, w.subdiv, w.ptex))
+        return 0;
+    if (st->coverage)
+        pb_bake_cover_from_old(st->coverage, b, w.subdiv, w.ptex, os);
+    return 1;
+}
+
 pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *old,
                         bake_work *work, size_t *count, bake_progress *progress,
                         double *write_seconds, pb_error *err)
@@ -440,6 +457,11 @@ pb_result pb_bake_reuse(bake_store *st, const char *out_dir, const pb_manifest *
         const bake_quad *bq = &bs->quads[w.ptex];
         if (taken[w.subdiv] && taken[w.subdiv][w.ptex])
             continue; /* stored with its group */
+        if (link_old_quad(st, out_dir, old, w)) {
+            progress->stats.quads_reused++;
+            atomic_fetch_add(&progress->quads_done, 1);
+            continue;
+        }
         if (read_old_quad(b, out_dir, old, cache, bs, bq, w.ptex, &qs, 1)) {
             r = pb_bake_store_quad(st, w.subdiv, w.ptex, &qs, write_seconds, err);
             if (r != PB_OK)

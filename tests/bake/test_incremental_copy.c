@@ -5,8 +5,8 @@
  * for both file formats, half and float data, both sample modes and both
  * layouts; a touch-up at another zip level (which a file does not record
  * but the baker's metadata does) still equals the full bake at that level;
- * and an atlas none of whose quads is shaded again is the old file itself,
- * hard-linked (the same inode). */
+ * and an atlas none of whose quads is shaded again, or a reused quad's own
+ * file, is the old file itself, hard-linked (the same inode). */
 #define _GNU_SOURCE
 #include "bake_fixture.h"
 
@@ -178,31 +178,44 @@ static size_t file_inodes(const char *out, ino_t *inodes, size_t max)
 }
 
 /* Nothing changed: every quad is reused, and every file of the touch-up is
- * the old bake's file, linked into the new bake. */
-PB_TEST(unchanged_atlas_linked)
+ * the old bake's file, linked into the new bake (a whole atlas, or a
+ * reused quad's own file). */
+static void check_linked(pb_texture_format format, pb_bake_layout layout)
 {
-    const copy_case cc = {
-        PB_TEXTURE_EXR, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, 0, 0, 0};
     const char *dir = pt_temp_dir();
     char out[600];
     snprintf(out, sizeof out, "%s/out", dir);
     pb_bake_options o;
     memset(&o, 0, sizeof o);
-    o.format = cc.format;
+    o.format = format;
+    o.layout = layout;
     o.thread_count = 2;
     o.flags = PB_BAKE_INCREMENTAL;
-    pb_scene *scene = write_scene(dir, 32, 0);
+    pb_scene *scene = write_scene(dir, layout == PB_BAKE_LAYOUT_PERQUAD ? 8 : 32, 0);
     pb_bake_stats st;
     memset(&st, 0, sizeof st);
     PB_CHECK(scene && bf_bake(scene, &o, out, &st));
-    ino_t before[64] = {0}, after[64] = {0};
-    const size_t n = file_inodes(out, before, 64);
+    enum { MAX_FILES = 256 };
+    ino_t before[MAX_FILES] = {0}, after[MAX_FILES] = {0};
+    const size_t n = file_inodes(out, before, MAX_FILES);
     PB_CHECK(scene && bf_bake(scene, &o, out, &st));
     PB_CHECK(st.quads_shaded == 0 && st.quads_reused > 0);
-    PB_CHECK(file_inodes(out, after, 64) == n && n > 0);
+    PB_CHECK(file_inodes(out, after, MAX_FILES) == n && n > 0);
+    size_t same = 0;
     for (size_t i = 0; i < n; i++)
-        PB_CHECK(before[i] == after[i]);
+        same += before[i] == after[i];
+    PB_CHECK(same == n);
     pb_scene_destroy(scene);
+}
+
+PB_TEST(unchanged_atlas_linked)
+{
+    check_linked(PB_TEXTURE_EXR, PB_BAKE_LAYOUT_ATLAS);
+}
+
+PB_TEST(unchanged_perquad_linked)
+{
+    check_linked(PB_TEXTURE_TIFF, PB_BAKE_LAYOUT_PERQUAD);
 }
 
 int main(int argc, char **argv)
