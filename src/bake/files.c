@@ -9,6 +9,7 @@
  * own fsync: the output directory is made durable at once before it is
  * swapped into place (output_dir.c). */
 #define _GNU_SOURCE
+#include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
 
@@ -16,9 +17,55 @@
 
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
-pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
-                                const float *const *levels, pb_error *err)
+/* Whether the old file's metadata is `meta`, entry for entry. */
+static int same_meta(const pb_texture *old, const pb_texture_meta *meta, size_t count)
+{
+    if (pb_texture_get_info(old)->meta_count != count)
+        return 0;
+    for (size_t i = 0; i < count; i++) {
+        const pb_texture_meta *m = pb_texture_find_meta(old, meta[i].key);
+        if (!m || m->type != meta[i].type ||
+            (m->type == PB_TEXTURE_META_INT ? m->int_value != meta[i].int_value
+                                            : strcmp(m->string_value, meta[i].string_value) != 0))
+            return 0;
+    }
+    return 1;
+}
+
+/* File `desc` at `path` with the tiles `copy` names copied from the old
+ * file.  When every tile is copied and the metadata is the same, the new
+ * file would be the old one byte for byte: it is hard-linked instead
+ * (nothing writes a bake's files in place: the texture writer and the
+ * manifest replace files by rename, and the old bake is removed once the
+ * new one is in place), or copied tile by tile where a link cannot be
+ * made (another file system). */
+static pb_result write_copying(const char *path, const pb_texture_desc *desc,
+                               const float *const *levels, const bake_copy_file *copy,
+                               pb_error *err)
+{
+    if (copy->unchanged && same_meta(copy->old, desc->meta, desc->meta_count) &&
+        link(copy->old_path, path) == 0)
+        return PB_OK;
+    pb_texture_writer *w = NULL;
+    pb_result r = pb_texture_writer_open(path, desc, &w, err);
+    const pb_texture_info *in = pb_texture_get_info(copy->old);
+    for (size_t l = 0; r == PB_OK && l < desc->level_count; l++)
+        r = pb_texture_writer_write_level_copying(
+            w, levels[l], (size_t)in->levels[l].width * in->levels[l].height * desc->channel_count,
+            copy->old, l, copy->tiles[l], err);
+    if (r == PB_OK)
+        r = pb_texture_writer_finish(w, err);
+    pb_texture_writer_close(w);
+    return r;
+}
+
+enum { FILE_META_COUNT = 12 };
+
+/* File f's metadata into meta (FILE_META_COUNT entries); returns its quad
+ * table, which meta points to (free it after), or NULL when out of memory. */
+static char *file_meta(const bake_plan *b, const pb_bake_file *f, pb_texture_meta *meta_fixed)
 {
     const bake_subdiv *bs = &b->subs[f->subdiv];
     const pb_scene_variable *var = &b->scene->variables[f->variable];
@@ -26,7 +73,7 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
     size_t cap = 64 + (size_t)f->quad_count * 64, n = 0;
     char *table = malloc(cap);
     if (!table)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+        return NULL;
     n += (size_t)snprintf(table + n, cap - n, "[");
     int first = 1;
     /* a per-quad file lists its own quad only (no scan of the subdiv) */
@@ -58,11 +105,26 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
         {"cols", PB_TEXTURE_META_INT, NULL, (int32_t)f->cols},
         {"rows", PB_TEXTURE_META_INT, NULL, (int32_t)f->rows},
         {"quads", PB_TEXTURE_META_STRING, table, 0},
+        /* not recorded by the texture layer, and what a copy of a
+         * compressed tile needs to know (copy.c) */
+        {"zip_level", PB_TEXTURE_META_INT, NULL,
+         b->o.zip_level ? b->o.zip_level : PB_TEXTURE_DEFAULT_ZIP_LEVEL},
     };
+    _Static_assert(sizeof meta / sizeof meta[0] == FILE_META_COUNT, "the metadata's count");
     /* "layout" is a reserved key of the texture layer: store ours as bake_layout */
-    pb_texture_meta meta_fixed[sizeof meta / sizeof meta[0]];
     memcpy(meta_fixed, meta, sizeof meta);
     meta_fixed[4].key = "bake_layout";
+    return table;
+}
+
+pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
+                                const float *const *levels, bake_copy_file *copy, pb_error *err)
+{
+    const pb_scene_variable *var = &b->scene->variables[f->variable];
+    pb_texture_meta meta_fixed[FILE_META_COUNT];
+    char *table = file_meta(b, f, meta_fixed);
+    if (!table)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     pb_texture_desc desc;
     memset(&desc, 0, sizeof desc);
     desc.format = b->o.format;
@@ -73,7 +135,7 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
     desc.channel_count = var->channels + 1;
     desc.channel_names = (const char *const *)b->channel_names[f->variable];
     desc.meta = meta_fixed;
-    desc.meta_count = sizeof meta_fixed / sizeof meta_fixed[0];
+    desc.meta_count = FILE_META_COUNT;
     desc.level_count = f->level_count;
     if (b->o.sample == PB_SAMPLE_CENTERS) {
         desc.layout = PB_TEXTURE_LAYOUT_MIPMAP;
@@ -88,10 +150,37 @@ pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const p
         free(table);
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
-    pb_result r = pb_texture_write(path, &desc, levels, err);
+    pb_result r = copy && copy->old ? write_copying(path, &desc, levels, copy, err)
+                                    : pb_texture_write(path, &desc, levels, err);
     free(path);
     free(table);
     return r;
+}
+
+int pb_bake_link_old_quad(const bake_plan *b, const char *tmp_dir, const char *out_dir,
+                          const pb_manifest *old, const pb_manifest_subdiv *os, size_t s,
+                          uint32_t ptex)
+{
+    const bake_subdiv *bs = &b->subs[s];
+    int ok = ptex < os->quad_count;
+    for (size_t v = 0; ok && v < b->var_count; v++) {
+        const pb_bake_file *f = &b->files[bs->quad_files[(size_t)ptex * b->var_count + v]];
+        const uint32_t was = os->quad_files[(size_t)ptex * b->var_count + v];
+        char *from =
+            was < old->file_count ? pb_bake_format("%s/%s", out_dir, old->files[was].path) : NULL;
+        char *to = pb_bake_format("%s/%s", tmp_dir, f->path);
+        pb_texture_meta meta[FILE_META_COUNT];
+        char *table = file_meta(b, f, meta);
+        pb_texture *tex = NULL;
+        ok = from && to && table && pb_texture_open(from, NULL, &tex, NULL) == PB_OK &&
+             pb_bake_copy_stored_alike(b, f, tex) && same_meta(tex, meta, FILE_META_COUNT);
+        pb_texture_close(tex);
+        ok = ok && link(from, to) == 0;
+        free(from);
+        free(to);
+        free(table);
+    }
+    return ok;
 }
 
 /* The manifest's row of quad q of subdiv bs: its slot and its files. */
@@ -133,8 +222,11 @@ static pb_result subdiv_end(const bake_plan *b, const bake_coverage *coverage, s
         r = pb_bake_cover_totals(coverage, b, s, v, &totals[v], err);
     if (r == PB_OK)
         r = pb_bake_manifest_subdiv_end(mw, totals, err);
-    for (size_t v = 0; totals && v < b->var_count; v++)
+    for (size_t v = 0; totals && v < b->var_count; v++) {
         free(totals[v].unreached);
+        free(totals[v].quad_area);
+        free(totals[v].quad_painted);
+    }
     free(totals);
     return r;
 }

@@ -28,6 +28,7 @@
  * job: each decodes only its own files, and the quads they store land in
  * disjoint slots. */
 #define _GNU_SOURCE
+#include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
 #include "bake/shard.h"
@@ -341,21 +342,38 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
     size_t old_count = 0, reusable = 0, first = SIZE_MAX;
     for (size_t q = 0; q < os->quad_count; q++)
         old_count += os->quads[q].k == (int32_t)gr->k;
+    /* the slots shaded anew, in whole or in part: the old files' other
+     * tiles are copied (copy.h) */
+    uint8_t *fresh = pb_calloc_array((size_t)gr->cols * gr->rows + 1, 1);
+    if (!fresh)
+        return 0;
     for (size_t q = 0; q < bs->quad_count && old_count == gr->count; q++) {
         const bake_quad *bq = &bs->quads[q];
         if (bq->k != (int32_t)gr->k)
             continue;
         const pb_manifest_quad *oq = &os->quads[q];
-        if (oq->k != bq->k || oq->col != bq->slot % gr->cols || oq->row != bq->slot / gr->cols)
+        if (oq->k != bq->k || oq->col != bq->slot % gr->cols || oq->row != bq->slot / gr->cols) {
+            free(fresh);
             return 0;
+        }
         first = first == SIZE_MAX ? q : first;
         for (size_t v = 0; v < b->var_count; v++)
-            if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v])
+            if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v]) {
+                free(fresh);
                 return 0;
-        reusable += group_takes(b, from, bs, q);
+            }
+        const int reused = group_takes(b, from, bs, q);
+        reusable += (size_t)reused;
+        fresh[bq->slot] = !reused;
     }
-    if (old_count != gr->count || first == SIZE_MAX || reusable == 0)
+    if (old_count != gr->count || first == SIZE_MAX || reusable == 0) {
+        free(fresh);
         return 0;
+    }
+    bake_atlas_group *ag = &st->groups[s][g];
+    /* the coverage of a reused quad from the old records, else measured
+     * from its finest level, which is then decoded whole */
+    const int old_cover = st->coverage && pb_bake_cover_old_available(os, b->var_count);
     const size_t levels = b->var_count * (gr->k + 1);
     float **decoded = pb_calloc_array(levels, sizeof *decoded);
     int ok = decoded != NULL;
@@ -363,7 +381,12 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         const uint32_t file = os->quad_files[first * b->var_count + v];
         char *path =
             file < old->file_count ? pb_bake_format("%s/%s", out_dir, old->files[file].path) : NULL;
-        for (uint32_t j = 0; path && ok && j <= gr->k; j++) {
+        /* the copy decodes in place what it needs; else every level */
+        const int copied =
+            path && pb_bake_copy_prepare(st->copies, b, &b->files[gr->file_index[v]],
+                                         gr->file_index[v], path, gr, fresh,
+                                         st->coverage && !old_cover, ag->levels + v * (gr->k + 1));
+        for (uint32_t j = 0; path && ok && !copied && j <= gr->k; j++) {
             const size_t bsz = pb_bake_block_size(j, b->o.sample);
             decoded[v * (gr->k + 1) + j] =
                 read_whole_level(path, gr->k - j, gr->cols * bsz, gr->rows * bsz,
@@ -373,9 +396,11 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         ok = ok && path;
         free(path);
     }
-    bake_atlas_group *ag = &st->groups[s][g];
+    free(fresh);
+    for (size_t v = 0; !ok && v < b->var_count; v++)
+        pb_bake_copy_cancel(st->copies, gr->file_index[v]);
     for (size_t i = 0; decoded && i < levels; i++) {
-        if (ok) { /* the decoded level replaces the default-filled one */
+        if (ok && decoded[i]) { /* the decoded level replaces the default-filled one */
             free(ag->levels[i]);
             ag->levels[i] = decoded[i];
         } else {
@@ -391,8 +416,10 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
             /* measured in place, as pb_bake_store_quad measures a quad it
              * stores; only out of memory fails, and the quad is then left
              * to the quad-by-quad reuse, which reports it */
-            if (st->coverage && pb_bake_cover_atlas_quad(st->coverage, b, s, (uint32_t)q,
-                                                         ag->levels, gr->cols, NULL) != PB_OK)
+            if (old_cover)
+                pb_bake_cover_from_old(st->coverage, b, s, (uint32_t)q, os);
+            else if (st->coverage && pb_bake_cover_atlas_quad(st->coverage, b, s, (uint32_t)q,
+                                                              ag->levels, gr->cols, NULL) != PB_OK)
                 continue;
             taken[q] = 1;
             taken_count++;
@@ -443,6 +470,8 @@ static pb_result take_old_groups(bake_store *st, const bake_old *old, uint8_t **
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
         total += b->subs[s].group_count;
     }
+    if (!st->copies && pb_bake_copies_create(b, &st->copies, err) != PB_OK)
+        return PB_ERR_NO_MEMORY;
     groups_job job = {st,       old, pb_calloc_array(total + 1, sizeof(bake_work)), taken, decoded,
                       progress, 0};
     if (!job.groups)
@@ -474,6 +503,24 @@ static void free_rows(uint8_t **rows, size_t n)
     for (size_t s = 0; rows && s < n; s++)
         free(rows[s]);
     free(rows);
+}
+
+/* Per-quad layout: a quad the old bake gives whole, whose old files are the
+ * ones this bake would write, is linked from them, its coverage figures
+ * taken from the old manifest (copy.h). */
+static int link_old_quad(bake_store *st, const bake_old *old, bake_work w)
+{
+    const bake_plan *b = st->plan;
+    const bake_subdiv *bs = &b->subs[w.subdiv];
+    const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old->manifest, bs->sd->name);
+    if (!os || os->quad_count != bs->quad_count || old->manifest->variable_count != b->var_count ||
+        !group_takes(b, old, bs, w.ptex) ||
+        (st->coverage && !pb_bake_cover_old_available(os, b->var_count)) ||
+        !pb_bake_link_old_quad(b, st->tmp_dir, old->dir, old->manifest, os, w.subdiv, w.ptex))
+        return 0;
+    if (st->coverage)
+        pb_bake_cover_from_old(st->coverage, b, w.subdiv, w.ptex, os);
+    return 1;
 }
 
 pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, bake_partial *partial,
@@ -508,6 +555,11 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
         const bake_quad *bq = &bs->quads[w.ptex];
         if (atlas && taken[w.subdiv][w.ptex])
             continue; /* stored with its group */
+        if (!atlas && link_old_quad(st, old, w)) {
+            progress->stats.quads_reused++;
+            atomic_fetch_add(&progress->quads_done, 1);
+            continue;
+        }
         bake_partial pt;
         reusable_parts(b, old, bs, w.ptex, 1, &pt);
         /* in a decoded group the old levels are in the store already; in

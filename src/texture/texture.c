@@ -11,6 +11,7 @@
  * path goes through pb_texture_writer_close, which removes the temporary. */
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_backend.h"
+#include "texture/texture_copy.h"
 
 #include "core/struct_size.h"
 #include "core/checked.h"
@@ -279,29 +280,56 @@ pb_result pb_texture_writer_open(const char *path, const pb_texture_desc *desc,
 }
 
 /* Checks every value before a level is written, so a bad level fails
- * before any of its tiles reach the file. */
+ * before any of its tiles reach the file: every value its encoded tiles
+ * hold (those not in `copied`, when given: their pixels are not read) is
+ * finite and fits the data type. */
 static pb_result check_values(const pb_texture_writer *w, size_t level, const float *p,
-                              pb_texture_size s, pb_error *err)
+                              pb_texture_size s, const uint8_t *copied, pb_error *err)
 {
-    size_t nc = w->channel_count, n = (size_t)s.width * s.height * nc;
-    for (size_t i = 0; i < n; i++) {
-        float v = p[i];
-        if (isfinite(v) && !(w->data == PB_TEXTURE_HALF && fabsf(v) > 65504.0f))
-            continue;
-        size_t texel = i / nc;
-        pb_error_set(err, PB_ERR_INVALID_INPUT, w->path, 0,
-                     "value %g of channel %s at texel (%zu, %zu) %s", (double)v,
-                     w->channel_names[i % nc], texel % s.width, texel / s.width,
-                     isfinite(v) ? "does not fit a half float (|v| > 65504)" : "is not finite");
-        pb_error_set_where(err, "%s %zu", w->layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image",
-                           level);
-        return PB_ERR_INVALID_INPUT;
-    }
+    const size_t nc = w->channel_count, tw = w->tile_width, th = w->tile_height;
+    const size_t tiles_x = (s.width + tw - 1) / tw;
+    for (size_t y = 0; y < s.height; y++)
+        for (size_t x0 = 0; x0 < s.width; x0 += tw) {
+            if (copied && copied[y / th * tiles_x + x0 / tw])
+                continue;
+            const size_t x1 = x0 + tw < s.width ? x0 + tw : s.width;
+            for (size_t i = (y * s.width + x0) * nc; i < (y * s.width + x1) * nc; i++) {
+                const float v = p[i];
+                if (isfinite(v) && !(w->data == PB_TEXTURE_HALF && fabsf(v) > 65504.0f))
+                    continue;
+                const size_t texel = i / nc;
+                pb_error_set(err, PB_ERR_INVALID_INPUT, w->path, 0,
+                             "value %g of channel %s at texel (%zu, %zu) %s", (double)v,
+                             w->channel_names[i % nc], texel % s.width, texel / s.width,
+                             isfinite(v) ? "does not fit a half float (|v| > 65504)"
+                                         : "is not finite");
+                pb_error_set_where(err, "%s %zu",
+                                   w->layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image",
+                                   level);
+                return PB_ERR_INVALID_INPUT;
+            }
+        }
     return PB_OK;
 }
 
-pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixels,
-                                        size_t value_count, pb_error *err)
+/* The last supplied level, which the coarser OpenEXR levels are filtered
+ * from, as the file stores it (half values rounded): the filtered levels
+ * are then a function of the stored texels alone, so a level read back
+ * from a file and written again (an incremental bake's reused quads) gives
+ * the same file as the values first written. */
+static void keep_as_stored(pb_texture_writer *w, const float *pixels, size_t count)
+{
+    if (w->data != PB_TEXTURE_HALF) {
+        memcpy(w->last_level, pixels, count * sizeof(float));
+        return;
+    }
+    for (size_t i = 0; i < count; i++)
+        w->last_level[i] = pb_half_to_float(pb_float_to_half(pixels[i]));
+}
+
+/* The next level, encoded, or with the tiles `copy` names copied. */
+static pb_result write_next_level(pb_texture_writer *w, const float *pixels, size_t value_count,
+                                  pb_texture_copy *copy, pb_error *err)
 {
     if (w == NULL)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL writer");
@@ -327,15 +355,17 @@ pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixel
         pb_error_set_where(err, "level %zu", level);
         return PB_ERR_INVALID_ARGUMENT;
     }
-    pb_result r = check_values(w, level, pixels, s, err);
+    pb_result r = copy ? pb_texture_copy_check(w, level, copy, err) : PB_OK;
     if (r == PB_OK)
-        r = w->ops->write_level(w, level, pixels, err);
+        r = check_values(w, level, pixels, s, copy ? copy->tiles : NULL, err);
+    if (r == PB_OK)
+        r = w->ops->write_level(w, level, pixels, copy, err);
     if (r == PB_OK && w->total_count > w->supplied_count && level + 1 == w->supplied_count) {
         w->last_level = pb_calloc_array(need, sizeof(float));
         if (w->last_level == NULL)
             r = pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
         else
-            memcpy(w->last_level, pixels, need * sizeof(float));
+            keep_as_stored(w, pixels, need);
     }
     if (r != PB_OK) {
         w->failed = true;
@@ -343,6 +373,23 @@ pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixel
     }
     w->next++;
     return PB_OK;
+}
+
+pb_result pb_texture_writer_write_level(pb_texture_writer *w, const float *pixels,
+                                        size_t value_count, pb_error *err)
+{
+    return write_next_level(w, pixels, value_count, NULL, err);
+}
+
+pb_result pb_texture_writer_write_level_copying(pb_texture_writer *w, const float *pixels,
+                                                size_t value_count, pb_texture *old,
+                                                size_t old_level, const uint8_t *copy_tiles,
+                                                pb_error *err)
+{
+    if (old == NULL)
+        return write_next_level(w, pixels, value_count, NULL, err);
+    pb_texture_copy copy = {old, old_level, copy_tiles};
+    return write_next_level(w, pixels, value_count, &copy, err);
 }
 
 pb_result pb_texture_writer_finish(pb_texture_writer *w, pb_error *err)
@@ -372,7 +419,7 @@ pb_result pb_texture_writer_finish(pb_texture_writer *w, pb_error *err)
         pb_texture_box_filter(prev, s, next, d, w->channel_count);
         free(prev);
         prev = next;
-        r = w->ops->write_level(w, j, next, err);
+        r = w->ops->write_level(w, j, next, NULL, err);
     }
     free(prev);
     if (r == PB_OK)
