@@ -475,7 +475,10 @@ PB_TEST(variable_removed_vertices_perquad)
 
 /* Rewrites OUT's manifest with every quad hash replaced by `hash` (NULL:
  * kept) and, with drop_images, the pairs' image hashes left out: what a bake by
- * another build, whose hashes this one cannot compare, looks like. */
+ * another build, whose hashes this one cannot compare, looks like.  The
+ * coverage records' per-quad figures are left out too, as an earlier build
+ * wrote none (and cJSON would print them rounded: it does not keep every
+ * digit of a double), so reused quads are measured from their texels. */
 static int rewrite_manifest(const char *out, const char *hash, int drop_images)
 {
     cJSON *root = bf_manifest(out);
@@ -493,6 +496,12 @@ static int rewrite_manifest(const char *out, const char *hash, int drop_images)
         {
             if (drop_images)
                 cJSON_DeleteItemFromObjectCaseSensitive(pair, "image_hashes");
+        }
+        cJSON *cover;
+        cJSON_ArrayForEach(cover, cJSON_GetObjectItemCaseSensitive(sd, "coverage"))
+        {
+            cJSON_DeleteItemFromObjectCaseSensitive(cover, "quad_area");
+            cJSON_DeleteItemFromObjectCaseSensitive(cover, "quad_painted");
         }
     }
     char path[700];
