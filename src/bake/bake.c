@@ -178,8 +178,10 @@ static pb_result shade_stage(bake_run *run, pb_error *err)
         const bake_quad *bq = pb_bake_plan_quad(plan, run->todo[i]);
         const bake_partial *pt = &run->partial[i];
         for (size_t v = 0; v < plan->var_count; v++)
-            for (uint32_t j = pt->reused >> v & 1u ? pt->old_levels : 0; j <= (uint32_t)bq->k; j++)
-                total += pb_grid_point_count(1u << j, plan->o.sample);
+            for (uint32_t j = 0; j <= (uint32_t)bq->k; j++)
+                total += pb_bake_partial_takes(pt, v, j)
+                             ? 0
+                             : pb_grid_point_count(1u << j, plan->o.sample);
     }
     p->stats.micropolygons_total = total;
     pb_result r = pb_bake_check_abort(p, err);

@@ -28,7 +28,21 @@
  * test's PCF box reads the depth map, not the paint; its support (filter
  * / 2 + 1 pixels) is added anyway, as a margin.  A quad partly behind the
  * camera can project anywhere: it reads the whole image.  A pair that does
- * not "see" the quad (docs/bake-format.md, section 1) reads nothing. */
+ * not "see" the quad (docs/bake-format.md, section 1) reads nothing.
+ *
+ * Per level.  Level j's lookups are those of micropolygons 2^j times
+ * smaller, so its box is the same construction with both axes (and the
+ * corner discs, which are ring edges at that step) divided by 2^j; the
+ * margins that do not shrink are kept whole (the 5% for interior points,
+ * the bulge, the 2 pixels, the occlusion filter's support).  The levels
+ * past the finest whose shading points are all probe points (2 centres, 3
+ * vertices, with a probe rate that is a multiple of 8; else level 0) have
+ * interior points whose axes the probes do not bound: they take that
+ * level's box, whose axes are at least twice theirs.  Stored: level 0's
+ * box and, for levels 1-3, 4-bit insets of each side from the level
+ * before (bake_reads, plan.h: 16 bytes per quad and pair instead of 10),
+ * so a paint change below only the wide lookups of the coarse levels
+ * leaves the finer levels to the old bake (reuse.c). */
 #include "bake/plan.h"
 
 #include "core/checked.h"
@@ -61,7 +75,7 @@ static double lookup_reach(uint32_t W, uint32_t H, double major, double minor)
 static bake_reads tiles_of(double x0, double y0, double x1, double y1, uint32_t W, uint32_t H,
                            uint32_t cols, uint32_t rows)
 {
-    bake_reads none = {1, 0, 0, 0, 0};
+    bake_reads none = {1, 0, 0, 0, {0}, 0};
     x0 = fmax(x0, 0.0), y0 = fmax(y0, 0.0);
     x1 = fmin(x1, (double)W), y1 = fmin(y1, (double)H);
     if (!(x0 <= x1 && y0 <= y1) || cols == 0 || rows == 0)
@@ -72,7 +86,23 @@ static bake_reads tiles_of(double x0, double y0, double x1, double y1, uint32_t 
     ty1 = ty1 >= rows ? rows - 1 : ty1;
     tx0 = tx0 > tx1 ? tx1 : tx0;
     ty0 = ty0 > ty1 ? ty1 : ty0;
-    return (bake_reads){(uint16_t)tx0, (uint16_t)ty0, (uint16_t)tx1, (uint16_t)ty1, 0};
+    return (bake_reads){(uint16_t)tx0, (uint16_t)ty0, (uint16_t)tx1, (uint16_t)ty1, {0}, 0};
+}
+
+/* How many tiles `inner` (a box inside `outer`) is inside `outer` on each
+ * side, 4 bits each (bake_reads.shrink); 0 where `inner` is empty or not
+ * inside, so that the stored box is never smaller than `inner`. */
+static uint16_t nested_shrink(bake_reads outer, bake_reads inner)
+{
+    if (outer.tx0 > outer.tx1 || inner.tx0 > inner.tx1 || inner.tx0 < outer.tx0 ||
+        inner.ty0 < outer.ty0 || inner.tx1 > outer.tx1 || inner.ty1 > outer.ty1)
+        return 0;
+    const unsigned d[4] = {(unsigned)(inner.tx0 - outer.tx0), (unsigned)(inner.ty0 - outer.ty0),
+                           (unsigned)(outer.tx1 - inner.tx1), (unsigned)(outer.ty1 - inner.ty1)};
+    unsigned s = 0;
+    for (unsigned i = 0; i < 4; i++)
+        s |= (d[i] < 15u ? d[i] : 15u) << (4 * i);
+    return (uint16_t)s;
 }
 
 /* Vertices mode: per face and pair, the largest tangent of any face that
@@ -129,6 +159,11 @@ static pb_result subdiv_footprints(const bake_plan *b, bake_subdiv *bs, pb_error
      * margin for interior derivatives; finer levels have footprints 8
      * times narrower than level 0's */
     const double sigma = b->o.probe_rate % 8 == 0 ? 1.05 : 1.5;
+    /* the finest level whose shading points are all probe points: its
+     * footprint bounds the finer levels', at least twice narrower */
+    const uint32_t finest_probed = b->o.probe_rate % 8 != 0            ? 0u
+                                   : b->o.sample == PB_SAMPLE_VERTICES ? 3u
+                                                                       : 2u;
     size_t pair = 0;
     for (size_t pose = 0; pose < bs->sd->pose_count; pose++)
         for (size_t vi = 0; vi < bs->sd->poses[pose].view_count; vi++, pair++) {
@@ -137,7 +172,7 @@ static pb_result subdiv_footprints(const bake_plan *b, bake_subdiv *bs, pb_error
             for (size_t q = 0; q < bs->quad_count; q++) {
                 const pb_bake_landing *land = &bs->landings[q * P + pair];
                 bake_reads *rd = &bs->reads[q * P + pair];
-                *rd = (bake_reads){1, 0, 0, 0, 0};
+                *rd = (bake_reads){1, 0, 0, 0, {0}, 0};
                 if (bs->quads[q].k < 0 || !land->seen)
                     continue;
                 if (land->behind || !land->in_front) {
@@ -151,9 +186,18 @@ static pb_result subdiv_footprints(const bake_plan *b, bake_subdiv *bs, pb_error
                     major = fmax(major, disc);
                     minor = fmax(minor, disc);
                 }
-                double R = lookup_reach(W, H, major, minor) + land->major / 8.0 + pcf + 2.0;
-                *rd = tiles_of(land->x0 - R, land->y0 - R, land->x1 + R, land->y1 + R, W, H,
-                               bs->tile_cols[pair], bs->tile_rows[pair]);
+                const double margin = land->major / 8.0 + pcf + 2.0;
+                for (uint32_t j = 0; j < PB_BAKE_READ_LEVELS; j++) {
+                    const double step = ldexp(1.0, -(int)(j < finest_probed ? j : finest_probed));
+                    const double R = lookup_reach(W, H, major * step, minor * step) + margin;
+                    bake_reads box =
+                        tiles_of(land->x0 - R, land->y0 - R, land->x1 + R, land->y1 + R, W, H,
+                                 bs->tile_cols[pair], bs->tile_rows[pair]);
+                    if (j == 0)
+                        *rd = box;
+                    else
+                        rd->shrink[j - 1] = nested_shrink(pb_bake_reads_level(*rd, j - 1), box);
+                }
                 rd->seen = 1;
             }
         }

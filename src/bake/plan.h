@@ -33,13 +33,36 @@ typedef struct bake_group {
  * bake where an image changed (docs/bake-format.md, section 6). */
 #define PB_BAKE_TILE 32u
 
+/* Level j's box is stored for the levels 0 .. PB_BAKE_READ_LEVELS - 1;
+ * the finer levels read within the last one (footprint.c). */
+#define PB_BAKE_READ_LEVELS 4u
+
 /* The tiles tx0..tx1 x ty0..ty1 of a pair's images that a quad's shading
- * can read (tx0 > tx1: none), and whether the pair sees the quad (its
- * hash is then part of the quad's, docs/bake-format.md, section 1). */
+ * can read at any level, i.e. level 0's (tx0 > tx1: none), and whether the
+ * pair sees the quad (its hash is then part of the quad's,
+ * docs/bake-format.md, section 1).  The boxes of the finer levels are
+ * nested in it: shrink[j - 1] holds, 4 bits per side (x0, y0, x1, y1 from
+ * the low bits), how many tiles level j's box is inside level j - 1's on
+ * that side (at most 15: a smaller inset is still a bound), so a level's
+ * box costs 2 bytes instead of 8 (pb_bake_reads_level). */
 typedef struct bake_reads {
     uint16_t tx0, ty0, tx1, ty1;
+    uint16_t shrink[PB_BAKE_READ_LEVELS - 1];
     uint8_t seen;
 } bake_reads;
+
+/* The box of `rd` that level j (rate 2^j) can read. */
+static inline bake_reads pb_bake_reads_level(bake_reads rd, uint32_t j)
+{
+    for (uint32_t l = 1; l <= j && l < PB_BAKE_READ_LEVELS && rd.tx0 <= rd.tx1; l++) {
+        const unsigned s = rd.shrink[l - 1];
+        rd.tx0 = (uint16_t)(rd.tx0 + (s & 15u));
+        rd.ty0 = (uint16_t)(rd.ty0 + (s >> 4 & 15u));
+        rd.tx1 = (uint16_t)(rd.tx1 - (s >> 8 & 15u));
+        rd.ty1 = (uint16_t)(rd.ty1 - (s >> 12 & 15u));
+    }
+    return rd;
+}
 
 typedef struct bake_subdiv {
     const pb_scene_subdiv *sd;

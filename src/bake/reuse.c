@@ -3,7 +3,8 @@
  *
  * Design.  The decision is made per (quad, variable) and per level
  * (reusable_parts states the rule): a variable added shades only that
- * variable, a paint change only the variable painted, a higher --max-res
+ * variable, a paint change only the variable painted, and of it only the
+ * coarse levels whose footprints reach the change, a higher --max-res
  * only the new finer levels.  A quad the old bake gives whole is stored
  * here; the others go on to the shade stage with what the old bake gives
  * of them (bake_partial), so it shades only the rest.  It runs on the
@@ -127,7 +128,7 @@ uint64_t pb_bake_read_old_parts(const bake_plan *b, const bake_old *old, bake_ol
             continue;
         const uint32_t stride = b->scene->variables[v].channels + 1;
         const uint32_t file = pt->old_files[old->var_map[v]];
-        for (uint32_t j = 0; j < pt->old_levels && (read >> v & 1u); j++)
+        for (uint32_t j = pb_bake_partial_from(pt, v); j < pt->old_levels && (read >> v & 1u); j++)
             if (!read_old_block(old->dir, b->o.sample, old->manifest, &cache[v], file, pt->old_k,
                                 pt->col, pt->row, j, stride, pb_bake_scratch_block(qs, v, j)))
                 read &= ~(1ull << v);
@@ -170,16 +171,10 @@ void pb_bake_old_free(bake_old *old)
 }
 
 /* Whether every tile of `reads` of the pair's image of variable v (old
- * variable ov) is unchanged from the old bake's, and so is what the pair
- * paints: its geometry hash, which holds every variable's image sizes,
- * channels and masks. */
+ * variable ov) is unchanged from the old bake's. */
 static int tiles_unchanged(const bake_plan *b, const bake_subdiv *bs, size_t pair,
                            const pb_manifest_pair *old, bake_reads reads, size_t v, size_t ov)
 {
-    if (!old->has_tiles || old->geometry_hash != bs->pair_geometry[pair] ||
-        old->tile_size != PB_BAKE_TILE || old->tile_cols != bs->tile_cols[pair] ||
-        old->tile_rows != bs->tile_rows[pair])
-        return 0;
     if (reads.tx0 > reads.tx1)
         return 1;
     const uint64_t *now = bs->tile_hashes[pair * b->var_count + v], *was = old->tiles[ov];
@@ -193,31 +188,53 @@ static int tiles_unchanged(const bake_plan *b, const bake_subdiv *bs, size_t pai
     return 1;
 }
 
-/* Whether variable v of quad `ptex` reads only what it read in the old
- * bake, given that the quad's hash is the old one (so the settings, the
- * mesh, K and every pair that sees it, with its pose, camera and
- * occluders, are unchanged): the old variable is the same (var_map), and
- * for each pair that sees the quad its image is the old one or, by
- * regions, the tiles under the quad's footprint (footprint.c) are. */
-static int variable_unchanged(const bake_plan *b, const bake_old *old, const bake_subdiv *bs,
-                              uint32_t ptex, const pb_manifest_subdiv *os, size_t v, int by_regions)
+/* The first level (rate 2^j) whose lookups in the pair's image of v read
+ * only old tiles (the boxes shrink with j); PB_MAX_K + 1 when the finest
+ * box reads a changed one or the tiles cannot be compared.  What the pair
+ * paints must be the old too: its geometry hash holds every variable's
+ * image sizes, channels and masks. */
+static uint32_t first_unchanged_level(const bake_plan *b, const bake_subdiv *bs, size_t pair,
+                                      const pb_manifest_pair *old, bake_reads reads, size_t v,
+                                      size_t ov)
+{
+    if (!old->has_tiles || old->geometry_hash != bs->pair_geometry[pair] ||
+        old->tile_size != PB_BAKE_TILE || old->tile_cols != bs->tile_cols[pair] ||
+        old->tile_rows != bs->tile_rows[pair])
+        return PB_MAX_K + 1;
+    for (uint32_t j = 0; j < PB_BAKE_READ_LEVELS; j++)
+        if (tiles_unchanged(b, bs, pair, old, pb_bake_reads_level(reads, j), v, ov))
+            return j;
+    return PB_MAX_K + 1;
+}
+
+/* The first level from which variable v of quad `ptex` reads only what it
+ * read in the old bake (PB_MAX_K + 1: none), given that the quad's hash is
+ * the old one (the settings, mesh, K and every pair that sees it, with its
+ * pose, camera and occluders): the old variable is the same (var_map) and
+ * each pair that sees the quad has the old image or, by regions, the old
+ * tiles under the level's footprint (footprint.c). */
+static uint32_t variable_unchanged_from(const bake_plan *b, const bake_old *old,
+                                        const bake_subdiv *bs, uint32_t ptex,
+                                        const pb_manifest_subdiv *os, size_t v, int by_regions)
 {
     const size_t ov = old->var_map[v];
     if (ov == SIZE_MAX)
-        return 0;
-    for (size_t pair = 0; pair < bs->pair_count; pair++) {
+        return PB_MAX_K + 1;
+    uint32_t from = 0;
+    for (size_t pair = 0; pair < bs->pair_count && from <= PB_MAX_K; pair++) {
         const bake_reads rd = bs->reads[(size_t)ptex * bs->pair_count + pair];
         if (!rd.seen)
             continue;
         const pb_manifest_pair *was = pair < os->pair_count ? &os->pairs[pair] : NULL;
         if (!was)
-            return 0;
+            return PB_MAX_K + 1;
         if (was->image_hashes && was->image_hashes[ov] == bs->image_hashes[pair * b->var_count + v])
             continue;
-        if (!by_regions || !tiles_unchanged(b, bs, pair, was, rd, v, ov))
-            return 0;
+        const uint32_t j =
+            by_regions ? first_unchanged_level(b, bs, pair, was, rd, v, ov) : PB_MAX_K + 1;
+        from = j > from ? j : from;
     }
-    return 1;
+    return from;
 }
 
 /* What the old bake gives of quad `ptex` of `bs` (returns pt->reused: 0
@@ -225,12 +242,13 @@ static int variable_unchanged(const bake_plan *b, const bake_old *old, const bak
  * one: it holds the settings other than the variables, the mesh, K and the
  * view hash of every pair that sees the quad.  Level j is shaded the same
  * whatever K (rate 2^j, its own footprint), so the old quad gives levels
- * 0 .. min(old K, K): all of them when --max-res is lower, the coarse
- * ones when it is higher.  Then each variable is checked on its own
- * (variable_unchanged; by_regions: allowing changed images away from the
- * quad's footprint).  A manifest of an earlier build recorded the hash of
- * everything, all variables included: when that matches, every variable
- * is reused.  pt->old_files is the old quad's row of files. */
+ * 0 .. min(old K, K).  Then each variable is checked on its own
+ * (variable_unchanged_from; by_regions: allowing changed images away from
+ * a level's footprint): a paint change that only the coarse levels' wide
+ * lookups reach leaves the finer levels to the old bake.  A manifest of an
+ * earlier build recorded the hash of everything, all variables included:
+ * when that matches, every variable is reused.  pt->old_files is the old
+ * quad's row of files. */
 static uint64_t reusable_parts(const bake_plan *b, const bake_old *old, const bake_subdiv *bs,
                                uint32_t ptex, int by_regions, bake_partial *pt)
 {
@@ -241,14 +259,19 @@ static uint64_t reusable_parts(const bake_plan *b, const bake_old *old, const ba
     if (!oq || !os->quad_hashes || oq->k < 0 || bq->k < 0 || b->var_count > 64)
         return 0;
     const uint32_t k = (uint32_t)oq->k;
+    const uint32_t levels = (oq->k < bq->k ? k : (uint32_t)bq->k) + 1;
     const uint64_t was = os->quad_hashes[ptex];
     uint64_t reused = 0;
     if (was == (oq->k == bq->k ? bq->hash
                                : pb_bake_hash_quad(b->quad_settings_hash, bs->mesh_hash, k, ptex,
                                                    bq->view_seen_hash))) {
-        for (size_t v = 0; v < b->var_count; v++)
-            if (variable_unchanged(b, old, bs, ptex, os, v, by_regions))
+        for (size_t v = 0; v < b->var_count; v++) {
+            const uint32_t from = variable_unchanged_from(b, old, bs, ptex, os, v, by_regions);
+            if (from < levels) {
                 reused |= 1ull << v;
+                pb_bake_partial_set_from(pt, v, from);
+            }
+        }
     } else if (old->manifest->variable_count == b->var_count &&
                was == pb_bake_hash_quad(b->settings_hash, bs->mesh_hash, k, ptex, bq->seen_hash)) {
         for (size_t v = 0; v < b->var_count; v++)
@@ -257,7 +280,7 @@ static uint64_t reusable_parts(const bake_plan *b, const bake_old *old, const ba
     }
     pt->reused = reused;
     pt->old_k = k;
-    pt->old_levels = (oq->k < bq->k ? k : (uint32_t)bq->k) + 1;
+    pt->old_levels = levels;
     pt->col = oq->col;
     pt->row = oq->row;
     pt->old_files = &os->quad_files[(size_t)ptex * old->manifest->variable_count];
@@ -267,7 +290,8 @@ static uint64_t reusable_parts(const bake_plan *b, const bake_old *old, const ba
 /* Whether the old bake gives all of the quad: every variable, every level. */
 static int whole(const bake_plan *b, const bake_quad *bq, const bake_partial *pt)
 {
-    return pt->reused == pb_bake_all_variables(b) && pt->old_levels == (uint32_t)bq->k + 1;
+    return pt->reused == pb_bake_all_variables(b) && pt->old_levels == (uint32_t)bq->k + 1 &&
+           !(pt->from[0] | pt->from[1] | pt->from[2] | pt->from[3]);
 }
 
 size_t pb_bake_count_reusable(const bake_plan *b, const pb_manifest *manifest)
@@ -574,7 +598,7 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
             continue;
         }
         if (pt.reused && atlas && !in_store)
-            pb_bake_atlas_blocks(st, w.subdiv, w.ptex, &qs, pt.reused, pt.old_levels, 1);
+            pb_bake_atlas_partial(st, w.subdiv, w.ptex, &qs, &pt, pt.reused, 1);
         partial[kept] = pt;
         work[kept++] = w;
     }

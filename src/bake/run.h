@@ -129,11 +129,16 @@ void pb_bake_store_free(bake_store *st);
  * coverage (coverage.h). */
 pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
                              double *write_seconds, pb_error *err);
-/* Atlas layout: copies levels 0 .. levels - 1 of the variables of mask
+/* Atlas layout: copies levels from .. levels - 1 of the variables of mask
  * `vars` of quad (s, q) between the scratch and the quad's atlas slot
  * (to_atlas: scratch to atlas, else back), without storing the quad. */
 void pb_bake_atlas_blocks(bake_store *st, size_t s, size_t q, const quad_scratch *qs, uint64_t vars,
-                          uint32_t levels, int to_atlas);
+                          uint32_t from, uint32_t levels, int to_atlas);
+struct bake_partial;
+/* The same for the levels the old bake gives each variable of `pt`
+ * (pb_bake_partial_takes), the variables of mask `vars`. */
+void pb_bake_atlas_partial(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
+                           const struct bake_partial *pt, uint64_t vars, int to_atlas);
 /* The mask of every variable of the plan (at most 64, pb_bake_run). */
 static inline uint64_t pb_bake_all_variables(const bake_plan *plan)
 {
@@ -180,16 +185,36 @@ pb_result pb_bake_old_init(bake_old *old, const bake_plan *plan, const char *dir
                            const pb_manifest *manifest, pb_error *err);
 void pb_bake_old_free(bake_old *old);
 
-/* What a quad to shade takes from the old bake: levels 0 .. old_levels - 1
- * (rate 2^j, which do not depend on K) of the variables of bit mask
- * `reused`, from the old quad of K old_k at (col, row) of the files
- * old_files[old variable]; the other levels and variables are shaded.
- * reused == 0: everything is shaded. */
+/* What a quad to shade takes from the old bake: levels from(v) ..
+ * old_levels - 1 (rate 2^j, which do not depend on K) of each variable v
+ * of bit mask `reused`, from the old quad of K old_k at (col, row) of the
+ * files old_files[old variable]; the other levels and variables are
+ * shaded.  from(v) is 0 unless a paint change reaches v's coarse levels
+ * 0 .. from(v) - 1 only (4 bits per variable in `from`).  reused == 0:
+ * everything is shaded. */
 typedef struct bake_partial {
     uint64_t reused;
+    uint64_t from[4];
     uint32_t old_levels, old_k, col, row;
     const uint32_t *old_files; /* into the old manifest's quad_files */
 } bake_partial;
+
+/* The first level the old bake gives of variable v (v < 64). */
+static inline uint32_t pb_bake_partial_from(const bake_partial *pt, size_t v)
+{
+    return (uint32_t)(pt->from[v / 16] >> (4 * (v % 16)) & 15u);
+}
+static inline void pb_bake_partial_set_from(bake_partial *pt, size_t v, uint32_t j)
+{
+    pt->from[v / 16] &= ~(15ull << (4 * (v % 16)));
+    pt->from[v / 16] |= (uint64_t)(j & 15u) << (4 * (v % 16));
+}
+/* Whether the old bake gives level j of variable v (else it is shaded). */
+static inline int pb_bake_partial_takes(const bake_partial *pt, size_t v, uint32_t j)
+{
+    return v < 64 && (pt->reused >> v & 1u) && j >= pb_bake_partial_from(pt, v) &&
+           j < pt->old_levels;
+}
 
 /* One open old file per variable, with its levels decoded (reuse.c). */
 typedef struct bake_old_cache bake_old_cache;

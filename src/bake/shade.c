@@ -187,7 +187,7 @@ pb_result pb_bake_write_ready_files(bake_store *st, size_t max, double *write_se
 }
 
 void pb_bake_atlas_blocks(bake_store *st, size_t s, size_t q, const quad_scratch *qs, uint64_t vars,
-                          uint32_t levels, int to_atlas)
+                          uint32_t from, uint32_t levels, int to_atlas)
 {
     const bake_plan *plan = st->plan;
     const bake_subdiv *bs = &plan->subs[s];
@@ -200,7 +200,7 @@ void pb_bake_atlas_blocks(bake_store *st, size_t s, size_t q, const quad_scratch
         if (!(vars >> v & 1u))
             continue;
         const size_t stride = plan->scene->variables[v].channels + 1;
-        for (uint32_t j = 0; j < levels && j <= k; j++) {
+        for (uint32_t j = from; j < levels && j <= k; j++) {
             const size_t bsz = pb_bake_block_size(j, plan->o.sample), width = g->cols * bsz;
             const size_t row_bytes = bsz * stride * sizeof(float);
             float *L = ag->levels[v * (k + 1) + j], *block = pb_bake_scratch_block(qs, v, j);
@@ -213,6 +213,16 @@ void pb_bake_atlas_blocks(bake_store *st, size_t s, size_t q, const quad_scratch
             }
         }
     }
+}
+
+void pb_bake_atlas_partial(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
+                           const bake_partial *pt, uint64_t vars, int to_atlas)
+{
+    vars &= pt->reused;
+    for (size_t v = 0; v < st->plan->var_count && v < 64; v++)
+        if (vars >> v & 1u)
+            pb_bake_atlas_blocks(st, s, q, qs, 1ull << v, pb_bake_partial_from(pt, v),
+                                 pt->old_levels, to_atlas);
 }
 
 pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
@@ -229,7 +239,7 @@ pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scra
     }
     if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS) {
         bake_atlas_group *ag = &st->groups[s][bs->group_of_k[k]];
-        pb_bake_atlas_blocks(st, s, q, qs, pb_bake_all_variables(plan), k + 1, 1);
+        pb_bake_atlas_blocks(st, s, q, qs, pb_bake_all_variables(plan), 0, k + 1, 1);
         if (atomic_fetch_sub(&ag->remaining, 1) == 1)
             atomic_store(&ag->complete, 1);
         return PB_OK;
@@ -270,22 +280,20 @@ typedef struct shade_job {
 } shade_job;
 
 /* The levels of each variable that the old bake gives quad i (in the
- * scratch once this returns): first[v] is the first level to shade. */
-static void take_old_levels(shade_job *job, shade_worker *t, size_t i, uint32_t k,
-                            uint32_t first[64])
+ * scratch once this returns): *taken says which (pb_bake_partial_takes),
+ * its `reused` narrowed to the variables read. */
+static void take_old_levels(shade_job *job, shade_worker *t, size_t i, bake_partial *taken)
 {
     const bake_plan *plan = job->st->plan;
-    const bake_partial *pt = job->partial ? &job->partial[i] : NULL;
-    uint64_t have = pt ? pt->reused : 0;
-    if (have && plan->o.layout == PB_BAKE_LAYOUT_ATLAS)
-        pb_bake_atlas_blocks(job->st, job->work[i].subdiv, job->work[i].ptex, &t->qs, have,
-                             pt->old_levels, 0); /* put there by the reuse stage */
-    else if (have)
-        have = pb_bake_read_old_parts(plan, job->old, t->old_cache, pt, &t->qs);
-    for (size_t v = 0; v < plan->var_count && v < 64; v++) {
-        const uint32_t levels = pt ? pt->old_levels : 0;
-        first[v] = have >> v & 1u ? (levels < k + 1 ? levels : k + 1) : 0;
-    }
+    memset(taken, 0, sizeof *taken);
+    if (!job->partial || !job->partial[i].reused)
+        return;
+    *taken = job->partial[i];
+    if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS)
+        pb_bake_atlas_partial(job->st, job->work[i].subdiv, job->work[i].ptex, &t->qs, taken,
+                              taken->reused, 0); /* put there by the reuse stage */
+    else
+        taken->reused = pb_bake_read_old_parts(plan, job->old, t->old_cache, taken, &t->qs);
 }
 
 static pb_result shade_quad(shade_job *job, shade_worker *t, size_t i, pb_error *err)
@@ -294,16 +302,17 @@ static pb_result shade_quad(shade_job *job, shade_worker *t, size_t i, pb_error 
     const bake_work w = job->work[i];
     const bake_quad *bq = pb_bake_plan_quad(plan, w);
     const uint32_t k = (uint32_t)bq->k;
-    uint32_t first[64];
-    take_old_levels(job, t, i, k, first);
-    uint64_t points = 0;
+    bake_partial taken;
+    take_old_levels(job, t, i, &taken);
+    uint64_t points = 0, shaded_vars = 0;
     pb_result r = PB_OK;
     /* level by level, every variable: the workspace keeps a level's
      * geometry for the next variable */
     for (uint32_t j = 0; j <= k && r == PB_OK; j++) {
         for (size_t v = 0; v < plan->var_count; v++) {
-            if (j < first[v])
+            if (pb_bake_partial_takes(&taken, v, j))
                 continue;
+            shaded_vars |= v < 64 ? 1ull << v : 0;
             double t0 = pb_bake_now(), c0 = pb_bake_cpu_seconds(CLOCK_THREAD_CPUTIME_ID);
             r = pb_shader_shade_grid(job->shader, w.subdiv, w.ptex, 1u << j, plan->o.sample, v,
                                      t->ws, pb_bake_scratch_block(&t->qs, v, j), err);
@@ -322,8 +331,8 @@ static pb_result shade_quad(shade_job *job, shade_worker *t, size_t i, pb_error 
         return r;
     }
     size_t shaded = 0;
-    for (size_t v = 0; v < plan->var_count; v++)
-        shaded += first[v] <= k;
+    for (; shaded_vars; shaded_vars &= shaded_vars - 1)
+        shaded++;
     atomic_fetch_add(&job->progress->variables_shaded, shaded);
     atomic_fetch_add(&job->progress->micropolygons, points);
     atomic_fetch_add(&job->progress->quads_done, 1);

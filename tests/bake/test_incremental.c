@@ -205,16 +205,37 @@ static size_t baked_quads(const pb_bake_stats *st)
     return st->quad_count - st->hole_count;
 }
 
+/* The grid points of every level of the quad of the fewest among the
+ * quads' K (ks_after) for one variable. */
+static uint64_t fewest_points_per_quad(pb_sample_mode sample)
+{
+    uint64_t fewest = UINT64_MAX;
+    for (size_t q = 0; q < ks_count; q++) {
+        uint64_t points = 0;
+        for (int j = 0; j <= ks_after[q]; j++)
+            points += pb_grid_point_count(1u << j, sample);
+        fewest = ks_after[q] >= 0 && points < fewest ? points : fewest;
+    }
+    return fewest;
+}
+
 /* A 16x16 patch of the front view's Cs re-shades a small part of the
- * 1024 quads, for Cs only (its m is unchanged). */
+ * 1024 quads, for Cs only (its m is unchanged), and of most of them only
+ * the coarse levels, whose wide lookups alone reach it: fewer grid points
+ * than the re-shaded quads' every level. */
 static void check_patch(pb_sample_mode sample, pb_bake_layout layout)
 {
     inc_scene after = base;
     after.patch = 1;
     pb_bake_stats st;
+    memset(&st, 0, sizeof st);
     PB_CHECK(same_as_full(&base, &after, sample, layout, &st));
     PB_CHECK(st.quads_shaded > 0 && st.quads_shaded <= baked_quads(&st) / 10);
     PB_CHECK(st.quad_variables_shaded == st.quads_shaded);
+    const uint64_t every_level = (uint64_t)st.quads_shaded * fewest_points_per_quad(sample);
+    fprintf(stderr, "patch: %llu grid points shaded, %llu for every level of the re-shaded quads\n",
+            (unsigned long long)st.micropolygons, (unsigned long long)every_level);
+    PB_CHECK(st.micropolygons < every_level);
     /* geometry and cameras unchanged: both depth maps come from the cache */
     PB_CHECK(st.depth_maps_cached == 2 && st.depth_maps_rendered == 0);
 }
