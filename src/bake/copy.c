@@ -3,12 +3,17 @@
  *
  * Design.  A texture file is a function of its texels and settings
  * (docs/texture-files.md), so when an atlas keeps its quads in the same
- * slots and only some are shaded anew, a tile no fresh slot touches holds
- * exactly the old file's texels and its stored bytes can be copied
+ * slots and only some are shaded anew, a tile of a level of a variable's
+ * file that no slot shaded anew at that level in that variable touches
+ * holds exactly the old file's texels and its stored bytes can be copied
  * (pb_texture_writer_write_level_copying): neither decoded from the old
- * file nor compressed again.  Only the tiles a fresh slot shares are
- * decoded, because the fresh quads are written over their slots and the
- * rest of such a tile must hold the old texels when it is encoded.  The
+ * file nor compressed again.  So a stroke on one variable leaves every
+ * other variable's files copied whole (hard-linked: files.c), and the
+ * finer levels a stroke's footprint misses copied too.  Only the tiles a
+ * fresh slot shares are decoded, because the fresh quads are written over
+ * their slots and the rest of such a tile must hold the old texels when it
+ * is encoded, and the finest level's tiles under a quad shaded in part,
+ * whose coverage is measured from its old texels read back there.  The
  * old file must store tiles as this bake does: its format, data type,
  * compression, channels and level sizes are in the file; the zip level is
  * not (the texture layer does not record it), so the bake writes it into
@@ -80,13 +85,13 @@ int pb_bake_copy_stored_alike(const bake_plan *b, const pb_bake_file *f, const p
     return 1;
 }
 
-/* Marks in `dirty` the tiles of a level of side-`bsz` blocks that a fresh
- * slot meets. */
-static void mark_fresh(const bake_group *gr, const uint8_t *fresh, uint32_t bsz, uint32_t tiles_x,
-                       uint8_t *dirty)
+/* Marks in `dirty` the tiles of a level of side-`bsz` blocks that the
+ * slots with any bit of `bits` meet. */
+static void mark_slots(const bake_group *gr, const uint16_t *slots, unsigned bits, uint32_t bsz,
+                       uint32_t tiles_x, uint8_t *dirty)
 {
     for (uint32_t slot = 0; slot < gr->cols * gr->rows; slot++) {
-        if (!fresh[slot])
+        if (!(slots[slot] & bits))
             continue;
         const uint32_t x0 = slot % gr->cols * bsz, y0 = slot / gr->cols * bsz;
         for (uint32_t ty = y0 / TEXTURE_TILE; ty <= (y0 + bsz - 1) / TEXTURE_TILE; ty++)
@@ -119,7 +124,7 @@ static int decode_tiles(pb_texture *old, size_t l, const uint8_t *dirty, float *
 
 int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file *f,
                          size_t file_index, const char *old_path, const bake_group *gr,
-                         const uint8_t *fresh, int decode_finest, float *const *levels)
+                         const uint16_t *slots, int decode_finest, float *const *levels)
 {
     if (!c || file_index >= c->count || f->level_count != gr->k + 1)
         return 0;
@@ -137,15 +142,18 @@ int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file 
         const size_t l = gr->k - j;
         const pb_texture_level_info *li = &pb_texture_get_info(cf->old)->levels[l];
         const size_t tiles = (size_t)li->tiles_x * li->tiles_y;
+        const uint32_t bsz = pb_bake_block_size(j, b->o.sample);
         uint8_t *dirty = pb_calloc_array(tiles ? tiles : 1, 1);
         cf->tiles[l] = pb_calloc_array(tiles ? tiles : 1, 1);
         ok = dirty && cf->tiles[l];
         if (ok)
-            mark_fresh(gr, fresh, pb_bake_block_size(j, b->o.sample), li->tiles_x, dirty);
+            mark_slots(gr, slots, 1u << j, bsz, li->tiles_x, dirty);
         for (size_t i = 0; ok && i < tiles; i++) {
             cf->tiles[l][i] = !dirty[i];
             cf->unchanged &= !dirty[i];
         }
+        if (ok && j == gr->k)
+            mark_slots(gr, slots, BAKE_SLOT_READ, bsz, li->tiles_x, dirty);
         if (ok && ((decode_finest && j == gr->k) || (exr_mip && j == 0)))
             memset(dirty, 1, tiles);
         ok = ok && decode_tiles(cf->old, l, dirty, levels[j], tile);

@@ -23,20 +23,31 @@ typedef struct bake_copies {
 pb_result pb_bake_copies_create(const bake_plan *plan, bake_copies **out, pb_error *err);
 void pb_bake_copies_destroy(bake_copies *c);
 
+/* What pb_bake_copy_prepare's slots[slot] says of a slot's quad in the
+ * file's variable: bit j (j <= PB_MAX_K) when it is shaded anew at level j
+ * (rate 2^j), BAKE_SLOT_READ when its finest level is read back from the
+ * store (a quad shaded in part, whose coverage is measured there); 0 for a
+ * quad the old bake gives whole. */
+enum { BAKE_SLOT_READ = 1u << 15 };
+_Static_assert(PB_MAX_K < 15, "a slot's level bits are below BAKE_SLOT_READ");
+
 /* Atlas file `file` (of group `gr`) from the old bake's file at
- * `old_path`, whose slots hold the same quads: fresh[slot] != 0 marks the
- * slots whose quads are shaded anew (cols * rows bytes).  Decodes into
- * `levels` (the group's levels of the file's variable, [j] at rate 2^j)
- * only the old tiles that some fresh slot shares, and every tile of the
- * finest level when `decode_finest` (what the coverage report reads), and
+ * `old_path`, whose slots hold the same quads: slots[slot] (cols * rows
+ * entries, BAKE_SLOT_READ above) says which are shaded anew at which
+ * levels of the file's variable.  Decodes into `levels` (the group's
+ * levels of the file's variable, [j] at rate 2^j) only the old tiles of
+ * level j that a slot shaded at j shares, those of the finest level that a
+ * BAKE_SLOT_READ slot meets, and every tile of the finest level when
+ * `decode_finest` (what the coverage report reads), and
  * the coarsest level whole for an OpenEXR mipmap (the writer filters its
- * coarser levels from it); marks every other tile to be copied.  1 when
+ * coarser levels from it); marks to be copied every tile that no slot
+ * shaded at its level meets.  1 when
  * done; 0 when the old file does not store tiles as this bake would (or
  * cannot be read), leaving `levels` partly overwritten with old texels and
  * nothing marked. */
 int pb_bake_copy_prepare(bake_copies *c, const bake_plan *plan, const pb_bake_file *file,
                          size_t file_index, const char *old_path, const bake_group *gr,
-                         const uint8_t *fresh, int decode_finest, float *const *levels);
+                         const uint16_t *slots, int decode_finest, float *const *levels);
 
 /* Whether the old file stores tiles as this bake writes file f (format,
  * data type, compression, zip level, channels, tile and level sizes). */

@@ -23,16 +23,15 @@
  * list is sorted by K, so with an unchanged layout each old atlas is
  * opened and decoded once.  Any failure to read a quad back (a missing or
  * changed old file) is not an error: that variable of the quad is shaded
- * instead, except in a merge of shards (pb_bake_reuse_sources with
- * PB_BAKE_SOURCES_ONLY), where every quad must come from a shard whole.
- * Sources (the shards of a merge) are read in parallel, one source per
- * job: each decodes only its own files, and the quads they store land in
- * disjoint slots. */
+ * instead.  What the old bake gives each quad is evaluated once, in
+ * parallel, before anything is read (reuse_parts_create): the whole
+ * groups, the links and the quad-by-quad reuse all read that one
+ * bake_partial.  Reuse from other directories (the shards of a merge) is
+ * in reuse_sources.c. */
 #define _GNU_SOURCE
 #include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
-#include "bake/shard.h"
 
 #include "core/checked.h"
 #include "core/struct_size.h"
@@ -237,8 +236,7 @@ static uint32_t variable_unchanged_from(const bake_plan *b, const bake_old *old,
     return from;
 }
 
-/* What the old bake gives of quad `ptex` of `bs` (returns pt->reused: 0
- * for nothing).  The quad's hash, computed at the old K, must be the old
+/* The rule.  The quad's hash, computed at the old K, must be the old
  * one: it holds the settings other than the variables, the mesh, K and the
  * view hash of every pair that sees the quad.  Level j is shaded the same
  * whatever K (rate 2^j, its own footprint), so the old quad gives levels
@@ -249,8 +247,8 @@ static uint32_t variable_unchanged_from(const bake_plan *b, const bake_old *old,
  * earlier build recorded the hash of everything, all variables included:
  * when that matches, every variable is reused.  pt->old_files is the old
  * quad's row of files. */
-static uint64_t reusable_parts(const bake_plan *b, const bake_old *old, const bake_subdiv *bs,
-                               uint32_t ptex, int by_regions, bake_partial *pt)
+uint64_t pb_bake_reusable_parts(const bake_plan *b, const bake_old *old, const bake_subdiv *bs,
+                                uint32_t ptex, int by_regions, bake_partial *pt)
 {
     memset(pt, 0, sizeof *pt);
     const bake_quad *bq = &bs->quads[ptex];
@@ -287,8 +285,7 @@ static uint64_t reusable_parts(const bake_plan *b, const bake_old *old, const ba
     return reused;
 }
 
-/* Whether the old bake gives all of the quad: every variable, every level. */
-static int whole(const bake_plan *b, const bake_quad *bq, const bake_partial *pt)
+int pb_bake_partial_whole(const bake_plan *b, const bake_quad *bq, const bake_partial *pt)
 {
     return pt->reused == pb_bake_all_variables(b) && pt->old_levels == (uint32_t)bq->k + 1 &&
            !(pt->from[0] | pt->from[1] | pt->from[2] | pt->from[3]);
@@ -303,8 +300,8 @@ size_t pb_bake_count_reusable(const bake_plan *b, const pb_manifest *manifest)
     for (size_t i = 0; i < b->work_count; i++) {
         const bake_subdiv *bs = &b->subs[b->work[i].subdiv];
         bake_partial pt;
-        reusable_parts(b, &old, bs, b->work[i].ptex, 1, &pt);
-        n += whole(b, &bs->quads[b->work[i].ptex], &pt);
+        pb_bake_reusable_parts(b, &old, bs, b->work[i].ptex, 1, &pt);
+        n += pb_bake_partial_whole(b, &bs->quads[b->work[i].ptex], &pt);
     }
     pb_bake_old_free(&old);
     return n;
@@ -335,29 +332,53 @@ static float *read_whole_level(const char *path, uint32_t l, size_t width, size_
     return level;
 }
 
-/* Whether quad q of `bs` is the old one whole, each variable in the old
- * bake's position (take_old_group decodes the old files by position). */
-static int group_takes(const bake_plan *b, const bake_old *from, const bake_subdiv *bs, size_t q)
+/* Whether the whole-group reuse takes quad q of `bs` (parts: the subdiv's,
+ * by ptex): the old bake gives all of it, each variable in the old bake's
+ * position (take_old_group decodes the old files by position). */
+static int group_takes(const bake_plan *b, const bake_old *from, const bake_subdiv *bs,
+                       const bake_partial *parts, size_t q)
 {
-    bake_partial pt;
-    reusable_parts(b, from, bs, (uint32_t)q, 1, &pt);
     for (size_t v = 0; v < b->var_count; v++)
         if (from->var_map[v] != v)
             return 0;
-    return whole(b, &bs->quads[q], &pt);
+    return pb_bake_partial_whole(b, &bs->quads[q], &parts[q]);
+}
+
+/* The slots of group gr for the tile copy of variable v's file
+ * (pb_bake_copy_prepare, copy.h): per slot, the levels at which its quad
+ * is shaded in v, and with `measured` (the coverage is measured from each
+ * stored quad) BAKE_SLOT_READ for a quad shaded in some variable, whose
+ * finest level is read back from the store. */
+static void shaded_slots(const bake_plan *b, const bake_old *from, const bake_subdiv *bs,
+                         const bake_partial *parts, const bake_group *gr, size_t v, int measured,
+                         uint16_t *slots)
+{
+    memset(slots, 0, (size_t)gr->cols * gr->rows * sizeof *slots);
+    for (size_t q = 0; q < bs->quad_count; q++) {
+        const bake_quad *bq = &bs->quads[q];
+        if (bq->k != (int32_t)gr->k || group_takes(b, from, bs, parts, q))
+            continue;
+        unsigned bits = measured ? BAKE_SLOT_READ : 0u;
+        for (uint32_t j = 0; j <= gr->k; j++)
+            if (!pb_bake_partial_takes(&parts[q], v, j))
+                bits |= 1u << j;
+        slots[bq->slot] = (uint16_t)bits;
+    }
 }
 
 /* Atlas group g of subdiv s, when the old bake's atlas of that K held
  * exactly the group's quads in the same slots (same K, same ptex set) and
  * some of them are reusable: every level of every variable is decoded
  * straight into the group's atlas levels, once per file, instead of quad by
- * quad; the reusable quads are marked in `taken` (indexed by ptex) and
- * counted as stored.  The others are shaded over their slots later.  Any
- * mismatch or failure leaves the group to the quad-by-quad reuse. */
-static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manifest *old, size_t s,
-                             size_t g, uint8_t *taken, const bake_old *from)
+ * quad (or only the tiles the copy needs, copy.h); the reusable quads are
+ * marked in `taken` (indexed by ptex) and counted as stored.  The others
+ * are shaded over their slots later.  Any mismatch or failure leaves the
+ * group to the quad-by-quad reuse. */
+static size_t take_old_group(bake_store *st, const bake_old *from, const bake_partial *parts,
+                             size_t s, size_t g, uint8_t *taken)
 {
     const bake_plan *b = st->plan;
+    const pb_manifest *old = from->manifest;
     const bake_subdiv *bs = &b->subs[s];
     const bake_group *gr = &bs->groups[g];
     const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
@@ -366,49 +387,41 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
     size_t old_count = 0, reusable = 0, first = SIZE_MAX;
     for (size_t q = 0; q < os->quad_count; q++)
         old_count += os->quads[q].k == (int32_t)gr->k;
-    /* the slots shaded anew, in whole or in part: the old files' other
-     * tiles are copied (copy.h) */
-    uint8_t *fresh = pb_calloc_array((size_t)gr->cols * gr->rows + 1, 1);
-    if (!fresh)
-        return 0;
     for (size_t q = 0; q < bs->quad_count && old_count == gr->count; q++) {
         const bake_quad *bq = &bs->quads[q];
         if (bq->k != (int32_t)gr->k)
             continue;
         const pb_manifest_quad *oq = &os->quads[q];
-        if (oq->k != bq->k || oq->col != bq->slot % gr->cols || oq->row != bq->slot / gr->cols) {
-            free(fresh);
+        if (oq->k != bq->k || oq->col != bq->slot % gr->cols || oq->row != bq->slot / gr->cols)
             return 0;
-        }
         first = first == SIZE_MAX ? q : first;
         for (size_t v = 0; v < b->var_count; v++)
-            if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v]) {
-                free(fresh);
+            if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v])
                 return 0;
-            }
-        const int reused = group_takes(b, from, bs, q);
-        reusable += (size_t)reused;
-        fresh[bq->slot] = !reused;
+        reusable += (size_t)group_takes(b, from, bs, parts, q);
     }
-    if (old_count != gr->count || first == SIZE_MAX || reusable == 0) {
-        free(fresh);
+    if (old_count != gr->count || first == SIZE_MAX || reusable == 0)
         return 0;
-    }
     bake_atlas_group *ag = &st->groups[s][g];
     /* the coverage of a reused quad from the old records, else measured
      * from its finest level, which is then decoded whole */
     const int old_cover = st->coverage && pb_bake_cover_old_available(os, b->var_count);
     const size_t levels = b->var_count * (gr->k + 1);
     float **decoded = pb_calloc_array(levels, sizeof *decoded);
-    int ok = decoded != NULL;
+    /* per variable, the slots shaded anew at some level: the old files'
+     * other tiles are copied (copy.h) */
+    uint16_t *slots = pb_calloc_array((size_t)gr->cols * gr->rows + 1, sizeof *slots);
+    int ok = decoded && slots;
     for (size_t v = 0; ok && v < b->var_count; v++) {
         const uint32_t file = os->quad_files[first * b->var_count + v];
-        char *path =
-            file < old->file_count ? pb_bake_format("%s/%s", out_dir, old->files[file].path) : NULL;
+        char *path = file < old->file_count
+                         ? pb_bake_format("%s/%s", from->dir, old->files[file].path)
+                         : NULL;
+        shaded_slots(b, from, bs, parts, gr, v, st->coverage != NULL, slots);
         /* the copy decodes in place what it needs; else every level */
         const int copied =
             path && pb_bake_copy_prepare(st->copies, b, &b->files[gr->file_index[v]],
-                                         gr->file_index[v], path, gr, fresh,
+                                         gr->file_index[v], path, gr, slots,
                                          st->coverage && !old_cover, ag->levels + v * (gr->k + 1));
         for (uint32_t j = 0; path && ok && !copied && j <= gr->k; j++) {
             const size_t bsz = pb_bake_block_size(j, b->o.sample);
@@ -420,7 +433,7 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         ok = ok && path;
         free(path);
     }
-    free(fresh);
+    free(slots);
     for (size_t v = 0; !ok && v < b->var_count; v++)
         pb_bake_copy_cancel(st->copies, gr->file_index[v]);
     for (size_t i = 0; decoded && i < levels; i++) {
@@ -436,7 +449,7 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
         return 0;
     size_t taken_count = 0;
     for (size_t q = 0; q < bs->quad_count; q++) {
-        if (bs->quads[q].k == (int32_t)gr->k && group_takes(b, from, bs, q)) {
+        if (bs->quads[q].k == (int32_t)gr->k && group_takes(b, from, bs, parts, q)) {
             /* measured in place, as pb_bake_store_quad measures a quad it
              * stores; only out of memory fails, and the quad is then left
              * to the quad-by-quad reuse, which reports it */
@@ -457,9 +470,10 @@ static size_t take_old_group(bake_store *st, const char *out_dir, const pb_manif
 typedef struct groups_job {
     bake_store *st;
     const bake_old *old;
-    bake_work *groups; /* (subdiv, group) */
-    uint8_t **taken;   /* per subdiv, by ptex */
-    uint8_t **decoded; /* per subdiv, by group: its old levels are in the store */
+    bake_partial *const *parts; /* per subdiv, by ptex */
+    bake_work *groups;          /* (subdiv, group) */
+    uint8_t **taken;            /* per subdiv, by ptex */
+    uint8_t **decoded;          /* per subdiv, by group: its old levels are in the store */
     bake_progress *progress;
     atomic_size_t reused;
 } groups_job;
@@ -471,19 +485,40 @@ static pb_result take_one_group(void *ctx, unsigned worker, size_t i, pb_error *
     (void)worker, (void)err;
     groups_job *job = ctx;
     const bake_work sg = job->groups[i];
-    const size_t n = take_old_group(job->st, job->old->dir, job->old->manifest, sg.subdiv, sg.ptex,
-                                    job->taken[sg.subdiv], job->old);
+    const size_t n = take_old_group(job->st, job->old, job->parts[sg.subdiv], sg.subdiv, sg.ptex,
+                                    job->taken[sg.subdiv]);
     job->decoded[sg.subdiv][sg.ptex] = n > 0;
     atomic_fetch_add(&job->reused, n);
     atomic_fetch_add(&job->progress->quads_done, n);
     return PB_OK;
 }
 
+/* The pool of the reuse stage's parallel phases: `count` jobs on the
+ * plan's threads, monitored by the bake's progress. */
+static pb_result run_reuse_jobs(const bake_plan *b, size_t count, pb_parallel_job_fn fn, void *ctx,
+                                bake_progress *progress, pb_error *err)
+{
+    if (!count)
+        return PB_OK;
+    pb_parallel pool = {0};
+    pool.count = count;
+    pool.thread_count = pb_parallel_worker_count(count, b->o.thread_count);
+    pool.job = fn;
+    pool.ctx = ctx;
+    pool.monitor = pb_bake_monitor;
+    pool.monitor_ctx = progress;
+    pool.period = pb_bake_monitor_period(progress);
+    pool.name = "bake";
+    pb_bake_phase_begin(progress, PB_BAKE_STAGE_REUSE);
+    return pb_parallel_run(&pool, NULL, err);
+}
+
 /* take_old_group for every atlas group, on the plan's threads (decoding
  * the old files is most of a touch-up's reuse); fills `taken` and
  * `decoded`. */
-static pb_result take_old_groups(bake_store *st, const bake_old *old, uint8_t **taken,
-                                 uint8_t **decoded, bake_progress *progress, pb_error *err)
+static pb_result take_old_groups(bake_store *st, const bake_old *old, bake_partial *const *parts,
+                                 uint8_t **taken, uint8_t **decoded, bake_progress *progress,
+                                 pb_error *err)
 {
     const bake_plan *b = st->plan;
     size_t total = 0;
@@ -496,8 +531,8 @@ static pb_result take_old_groups(bake_store *st, const bake_old *old, uint8_t **
     }
     if (!st->copies && pb_bake_copies_create(b, &st->copies, err) != PB_OK)
         return PB_ERR_NO_MEMORY;
-    groups_job job = {st,       old, pb_calloc_array(total + 1, sizeof(bake_work)), taken, decoded,
-                      progress, 0};
+    groups_job job = {st,    old,     parts,    pb_calloc_array(total + 1, sizeof(bake_work)),
+                      taken, decoded, progress, 0};
     if (!job.groups)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     atomic_init(&job.reused, 0);
@@ -505,17 +540,7 @@ static pb_result take_old_groups(bake_store *st, const bake_old *old, uint8_t **
     for (size_t s = 0; s < b->sub_count; s++)
         for (size_t g = 0; g < b->subs[s].group_count; g++)
             job.groups[n++] = (bake_work){(uint32_t)s, (uint32_t)g};
-    pb_parallel pool = {0};
-    pool.count = n;
-    pool.thread_count = pb_parallel_worker_count(n, b->o.thread_count);
-    pool.job = take_one_group;
-    pool.ctx = &job;
-    pool.monitor = pb_bake_monitor;
-    pool.monitor_ctx = progress;
-    pool.period = pb_bake_monitor_period(progress);
-    pool.name = "bake";
-    pb_bake_phase_begin(progress, PB_BAKE_STAGE_REUSE);
-    pb_result r = pb_parallel_run(&pool, NULL, err);
+    pb_result r = run_reuse_jobs(b, n, take_one_group, &job, progress, err);
     progress->stats.quads_reused += atomic_load(&job.reused);
     free(job.groups);
     return r;
@@ -529,16 +554,78 @@ static void free_rows(uint8_t **rows, size_t n)
     free(rows);
 }
 
+/* ---- what the old bake gives each quad, once ------------------------------ */
+
+enum { PARTS_PER_JOB = 64 }; /* quads */
+
+typedef struct parts_job {
+    const bake_plan *b;
+    const bake_old *old;
+    const bake_work *work;
+    size_t count;
+    bake_partial **parts;
+} parts_job;
+
+/* Job i: the quads i * PARTS_PER_JOB .. of the work list, each its own
+ * entry of `parts`. */
+static pb_result evaluate_parts(void *ctx, unsigned worker, size_t i, pb_error *err)
+{
+    (void)worker, (void)err;
+    const parts_job *job = ctx;
+    const size_t begin = i * PARTS_PER_JOB;
+    const size_t end = job->count - begin < PARTS_PER_JOB ? job->count : begin + PARTS_PER_JOB;
+    for (size_t n = begin; n < end; n++) {
+        const bake_work w = job->work[n];
+        pb_bake_reusable_parts(job->b, job->old, &job->b->subs[w.subdiv], w.ptex, 1,
+                               &job->parts[w.subdiv][w.ptex]);
+    }
+    return PB_OK;
+}
+
+/* What the old bake gives each quad of work[0 .. count) (the plan's whole
+ * list: every quad with surface), evaluated once, on the plan's threads,
+ * for the whole reuse stage: (*out)[subdiv][ptex], nothing for a hole.
+ * Freed with free_parts, even on failure. */
+static pb_result reuse_parts_create(const bake_plan *b, const bake_old *old, const bake_work *work,
+                                    size_t count, bake_progress *progress, bake_partial ***out,
+                                    pb_error *err)
+{
+    size_t total = 0;
+    for (size_t s = 0; s < b->sub_count; s++)
+        total += b->subs[s].quad_count;
+    bake_partial **parts = pb_calloc_array(b->sub_count + 1, sizeof(bake_partial *));
+    *out = parts;
+    if (parts)
+        parts[0] = pb_calloc_array(total + 1, sizeof **parts);
+    if (!parts || !parts[0])
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    for (size_t s = 1; s < b->sub_count; s++)
+        parts[s] = parts[s - 1] + b->subs[s - 1].quad_count;
+    parts_job job = {b, old, work, count, parts};
+    return run_reuse_jobs(b, (count + PARTS_PER_JOB - 1) / PARTS_PER_JOB, evaluate_parts, &job,
+                          progress, err);
+}
+
+static void free_parts(bake_partial **parts)
+{
+    if (parts)
+        free(parts[0]);
+    free(parts);
+}
+
+/* ---- the quads, one by one -------------------------------------------------- */
+
 /* Per-quad layout: a quad the old bake gives whole, whose old files are the
  * ones this bake would write, is linked from them, its coverage figures
  * taken from the old manifest (copy.h). */
-static int link_old_quad(bake_store *st, const bake_old *old, bake_work w)
+static int link_old_quad(bake_store *st, const bake_old *old, const bake_partial *parts,
+                         bake_work w)
 {
     const bake_plan *b = st->plan;
     const bake_subdiv *bs = &b->subs[w.subdiv];
     const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old->manifest, bs->sd->name);
     if (!os || os->quad_count != bs->quad_count || old->manifest->variable_count != b->var_count ||
-        !group_takes(b, old, bs, w.ptex) ||
+        !group_takes(b, old, bs, parts, w.ptex) ||
         (st->coverage && !pb_bake_cover_old_available(os, b->var_count)) ||
         !pb_bake_link_old_quad(b, st->tmp_dir, old->dir, old->manifest, os, w.subdiv, w.ptex))
         return 0;
@@ -557,11 +644,12 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
      * by group: the groups whose old levels were decoded into the store */
     uint8_t **taken = pb_calloc_array(b->sub_count ? b->sub_count : 1, sizeof *taken);
     uint8_t **decoded = pb_calloc_array(b->sub_count ? b->sub_count : 1, sizeof *decoded);
+    bake_partial **parts = NULL;
     pb_result r = taken && decoded
-                      ? PB_OK
+                      ? reuse_parts_create(b, old, work, *count, progress, &parts, err)
                       : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     if (r == PB_OK && atlas)
-        r = take_old_groups(st, old, taken, decoded, progress, err);
+        r = take_old_groups(st, old, parts, taken, decoded, progress, err);
     quad_scratch qs;
     memset(&qs, 0, sizeof qs);
     if (r == PB_OK)
@@ -579,19 +667,18 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
         const bake_quad *bq = &bs->quads[w.ptex];
         if (atlas && taken[w.subdiv][w.ptex])
             continue; /* stored with its group */
-        if (!atlas && link_old_quad(st, old, w)) {
+        if (!atlas && link_old_quad(st, old, parts[w.subdiv], w)) {
             progress->stats.quads_reused++;
             atomic_fetch_add(&progress->quads_done, 1);
             continue;
         }
-        bake_partial pt;
-        reusable_parts(b, old, bs, w.ptex, 1, &pt);
+        bake_partial pt = parts[w.subdiv][w.ptex];
         /* in a decoded group the old levels are in the store already; in
          * the per-quad layout the shader reads a partial quad's */
         const int in_store = atlas && decoded[w.subdiv][bs->group_of_k[bq->k]];
-        if (pt.reused && (whole(b, bq, &pt) || (atlas && !in_store)))
+        if (pt.reused && (pb_bake_partial_whole(b, bq, &pt) || (atlas && !in_store)))
             pt.reused = pb_bake_read_old_parts(b, old, cache, &pt, &qs);
-        if (pt.reused && whole(b, bq, &pt)) {
+        if (pt.reused && pb_bake_partial_whole(b, bq, &pt)) {
             r = pb_bake_store_quad(st, w.subdiv, w.ptex, &qs, write_seconds, err);
             progress->stats.quads_reused++;
             atomic_fetch_add(&progress->quads_done, 1);
@@ -604,6 +691,7 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
     }
     pb_bake_old_cache_destroy(cache, b->var_count);
     pb_bake_scratch_free(&qs);
+    free_parts(parts);
     free_rows(taken, b->sub_count);
     free_rows(decoded, b->sub_count);
     if (r == PB_OK)
@@ -646,155 +734,5 @@ pb_result pb_bake_plan_reuse_count(const pb_scene *scene, const pb_bake_options 
     pb_manifest_destroy(old);
     free(path);
     pb_bake_plan_destroy(b);
-    return r;
-}
-
-/* ---- sources, in parallel ------------------------------------------------ */
-
-typedef struct sources_job {
-    bake_store *st;
-    const bake_work *work; /* the quads still to bake, largest K first */
-    size_t count;
-    atomic_uchar *claimed; /* per work entry: stored from some source */
-    uint64_t scene_hash;
-    bake_progress *progress;
-    size_t *reused;        /* per worker */
-    double *write_seconds; /* per worker */
-    atomic_int stop;       /* a job failed or the bake was cancelled */
-} sources_job;
-
-/* Job i: every quad still unclaimed that source i holds.  Two sources may
- * hold the same quad (earlier bakes, not shards): the first to store it
- * claims it. */
-static pb_result reuse_one_source(void *ctx, unsigned worker, size_t i, pb_error *err)
-{
-    sources_job *job = ctx;
-    const bake_plan *b = job->st->plan;
-    const char *dir = b->o.source_dirs[i];
-    const int only = (b->o.flags & PB_BAKE_SOURCES_ONLY) != 0;
-    pb_result r = PB_OK;
-    if (only) {
-        uint32_t index = 0, shards = 0;
-        uint64_t hash = 0;
-        r = pb_bake_shard_read_hash(dir, &index, &shards, &hash, err);
-        if (r == PB_OK && hash != job->scene_hash)
-            r = pb_error_set(err, PB_ERR_INVALID_ARGUMENT, dir, 0,
-                             "shard %u of %u was baked from other inputs than the scene '%s' "
-                             "has now (a mesh, camera, paint image or setting changed since): "
-                             "bake the shards again",
-                             (unsigned)index, (unsigned)shards, b->scene->path);
-    }
-    char *path = r == PB_OK ? pb_bake_format("%s/manifest.json", dir) : NULL;
-    pb_manifest *old = NULL;
-    pb_error e;
-    pb_error_clear(&e);
-    if (r == PB_OK && !path)
-        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    else if (r == PB_OK && pb_manifest_read(path, PB_MANIFEST_LENIENT, &old, &e) != PB_OK && only)
-        r = pb_error_set(err, e.code, path, e.line, "%s", e.message);
-    free(path);
-    quad_scratch qs;
-    memset(&qs, 0, sizeof qs);
-    bake_old_cache *cache = NULL;
-    bake_old from = {dir, old, NULL};
-    if (r == PB_OK && old) {
-        r = pb_bake_scratch_init(b, &qs, err);
-        if (r == PB_OK)
-            r = pb_bake_old_init(&from, b, dir, old, err);
-        cache = r == PB_OK ? pb_bake_old_cache_create(b->var_count) : NULL;
-        if (r == PB_OK && !cache)
-            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    }
-    for (size_t q = 0; r == PB_OK && old && q < job->count && !atomic_load(&job->stop); q++) {
-        const bake_work w = job->work[q];
-        const bake_subdiv *bs = &b->subs[w.subdiv];
-        const bake_quad *bq = &bs->quads[w.ptex];
-        bake_partial pt; /* a source gives quads whole, or not at all */
-        if (atomic_load(&job->claimed[q]) || !reusable_parts(b, &from, bs, w.ptex, 0, &pt) ||
-            !whole(b, bq, &pt) ||
-            (pt.reused = pb_bake_read_old_parts(b, &from, cache, &pt, &qs), !whole(b, bq, &pt)) ||
-            atomic_exchange(&job->claimed[q], 1))
-            continue;
-        r = pb_bake_store_quad(job->st, w.subdiv, w.ptex, &qs, &job->write_seconds[worker], err);
-        job->reused[worker]++;
-        atomic_fetch_add(&job->progress->quads_done, 1);
-    }
-    pb_bake_old_cache_destroy(cache, b->var_count);
-    pb_bake_old_free(&from);
-    pb_bake_scratch_free(&qs);
-    pb_manifest_destroy(old);
-    if (r != PB_OK)
-        atomic_store(&job->stop, 1);
-    return r;
-}
-
-/* The bake's monitor; a cancel also stops the jobs running. */
-static pb_result sources_monitor(void *ctx, pb_error *err)
-{
-    sources_job *job = ctx;
-    pb_result r = pb_bake_monitor(job->progress, err);
-    if (r != PB_OK)
-        atomic_store(&job->stop, 1);
-    return r;
-}
-
-pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, bake_partial *partial,
-                                size_t *count, bake_progress *progress, double *write_seconds,
-                                pb_error *err)
-{
-    const bake_plan *b = st->plan;
-    const size_t sources = b->o.source_count;
-    const unsigned n = pb_parallel_worker_count(sources, b->o.thread_count);
-    sources_job job;
-    memset(&job, 0, sizeof job);
-    job.st = st;
-    job.work = work;
-    job.count = *count;
-    job.scene_hash = pb_bake_plan_scene_hash(b);
-    job.progress = progress;
-    atomic_init(&job.stop, 0);
-    job.claimed = pb_calloc_array(*count ? *count : 1, sizeof *job.claimed);
-    job.reused = pb_calloc_array(n ? n : 1, sizeof *job.reused);
-    job.write_seconds = pb_calloc_array(n ? n : 1, sizeof *job.write_seconds);
-    pb_result r = job.claimed && job.reused && job.write_seconds
-                      ? PB_OK
-                      : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    for (size_t q = 0; r == PB_OK && q < *count; q++)
-        atomic_init(&job.claimed[q], 0);
-    if (r == PB_OK && sources && *count) {
-        pb_bake_phase_begin(progress, PB_BAKE_STAGE_REUSE);
-        pb_parallel pool = {0};
-        pool.count = sources;
-        pool.thread_count = n;
-        pool.job = reuse_one_source;
-        pool.ctx = &job;
-        pool.monitor = sources_monitor;
-        pool.monitor_ctx = &job;
-        pool.period = pb_bake_monitor_period(progress);
-        pool.name = "bake";
-        r = pb_parallel_run(&pool, NULL, err);
-    }
-    for (unsigned t = 0; job.reused && job.write_seconds && t < n; t++) {
-        progress->stats.quads_reused += job.reused[t];
-        *write_seconds += job.write_seconds[t];
-    }
-    size_t kept = 0; /* the list keeps its order */
-    for (size_t q = 0; r == PB_OK && q < *count; q++)
-        if (!atomic_load(&job.claimed[q])) {
-            if (partial)
-                partial[kept] = partial[q];
-            work[kept++] = work[q];
-        }
-    if (r == PB_OK)
-        *count = kept;
-    free(job.claimed);
-    free(job.reused);
-    free(job.write_seconds);
-    if (r == PB_OK && (b->o.flags & PB_BAKE_SOURCES_ONLY) && *count)
-        r = pb_error_set(err, PB_ERR_NOT_FOUND, NULL, 0,
-                         "merge: %zu %s in no shard, or not readable from it (the first: "
-                         "subdiv '%s', ptex face %u)",
-                         *count, *count == 1 ? "quad is" : "quads are",
-                         b->subs[work[0].subdiv].sd->name, (unsigned)work[0].ptex);
     return r;
 }

@@ -227,6 +227,15 @@ void pb_bake_old_cache_destroy(bake_old_cache *cache, size_t var_count);
 uint64_t pb_bake_read_old_parts(const bake_plan *plan, const bake_old *old, bake_old_cache *cache,
                                 const bake_partial *pt, quad_scratch *qs);
 
+/* What the old bake gives of quad `ptex` of `bs` (returns pt->reused: 0
+ * for nothing; reuse.c states the rule).  by_regions: a variable whose
+ * paint changed may still give the levels whose footprints miss every
+ * changed tile (0 for a source that is not this bake's previous output). */
+uint64_t pb_bake_reusable_parts(const bake_plan *plan, const bake_old *old, const bake_subdiv *bs,
+                                uint32_t ptex, int by_regions, bake_partial *pt);
+/* Whether `pt` gives all of quad bq: every variable, every level. */
+int pb_bake_partial_whole(const bake_plan *plan, const bake_quad *bq, const bake_partial *pt);
+
 /* How many quads of the plan's work the reuse rule takes whole from the
  * old bake (lenient manifest) without shading: every variable of the old
  * quad with the old images under its footprint, and all its levels (an

@@ -5,8 +5,11 @@
  * for both file formats, half and float data, both sample modes and both
  * layouts; a touch-up at another zip level (which a file does not record
  * but the baker's metadata does) still equals the full bake at that level;
- * and an atlas none of whose quads is shaded again, or a reused quad's own
- * file, is the old file itself, hard-linked (the same inode). */
+ * an atlas none of whose quads is shaded again, or a reused quad's own
+ * file, is the old file itself, hard-linked (the same inode); and a stroke
+ * on one variable's paint leaves every atlas file of the other variable
+ * the old file, every tile copied, while the bake still equals the full
+ * one. */
 #define _GNU_SOURCE
 #include "bake_fixture.h"
 
@@ -159,14 +162,17 @@ PB_TEST(zip_level_changed)
     PB_CHECK(st.quads_reused > 0);
 }
 
-/* The inode of every atlas file of the bake in `out`, in manifest order. */
-static size_t file_inodes(const char *out, ino_t *inodes, size_t max)
+/* The inode of every file of the bake in `out` of variable `variable`
+ * (-1: of every variable), in manifest order. */
+static size_t file_inodes(const char *out, int variable, ino_t *inodes, size_t max)
 {
     cJSON *root = bf_manifest(out);
     const cJSON *f;
     size_t n = 0;
     cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
     {
+        if (variable >= 0 && cJSON_GetObjectItem(f, "variable")->valueint != variable)
+            continue;
         char path[1200];
         snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
         struct stat st;
@@ -175,6 +181,15 @@ static size_t file_inodes(const char *out, ino_t *inodes, size_t max)
     }
     cJSON_Delete(root);
     return n;
+}
+
+/* How many of the n files have the same inode before and after. */
+static size_t same_inodes(const ino_t *before, const ino_t *after, size_t n)
+{
+    size_t same = 0;
+    for (size_t i = 0; i < n; i++)
+        same += before[i] == after[i];
+    return same;
 }
 
 /* Nothing changed: every quad is reused, and every file of the touch-up is
@@ -197,14 +212,11 @@ static void check_linked(pb_texture_format format, pb_bake_layout layout)
     PB_CHECK(scene && bf_bake(scene, &o, out, &st));
     enum { MAX_FILES = 256 };
     ino_t before[MAX_FILES] = {0}, after[MAX_FILES] = {0};
-    const size_t n = file_inodes(out, before, MAX_FILES);
+    const size_t n = file_inodes(out, -1, before, MAX_FILES);
     PB_CHECK(scene && bf_bake(scene, &o, out, &st));
     PB_CHECK(st.quads_shaded == 0 && st.quads_reused > 0);
-    PB_CHECK(file_inodes(out, after, MAX_FILES) == n && n > 0);
-    size_t same = 0;
-    for (size_t i = 0; i < n; i++)
-        same += before[i] == after[i];
-    PB_CHECK(same == n);
+    PB_CHECK(file_inodes(out, -1, after, MAX_FILES) == n && n > 0);
+    PB_CHECK(same_inodes(before, after, n) == n);
     pb_scene_destroy(scene);
 }
 
@@ -216,6 +228,49 @@ PB_TEST(unchanged_atlas_linked)
 PB_TEST(unchanged_perquad_linked)
 {
     check_linked(PB_TEXTURE_TIFF, PB_BAKE_LAYOUT_PERQUAD);
+}
+
+/* A stroke on the front view's Cs paint: the mask variable m (painted
+ * from its own image, unchanged) is shaded in no quad, so every tile of
+ * each of its atlas files is copied from the old file, which is then
+ * linked whole (the same inode), though every atlas holds quads shaded
+ * anew in Cs; Cs's atlases under the stroke are written anew; and the
+ * touch-up is still the full bake, byte for byte. */
+PB_TEST(stroke_on_one_variable_copies_the_other)
+{
+    const char *dir = pt_temp_dir();
+    char out[600], full[600];
+    snprintf(out, sizeof out, "%s/out", dir);
+    snprintf(full, sizeof full, "%s/full", dir);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.format = PB_TEXTURE_TIFF;
+    o.data = PB_TEXTURE_HALF;
+    o.layout = PB_BAKE_LAYOUT_ATLAS;
+    o.thread_count = 2;
+    o.flags = PB_BAKE_INCREMENTAL;
+    pb_scene *scene = write_scene(dir, 32, 0);
+    pb_bake_stats st;
+    memset(&st, 0, sizeof st);
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    pb_scene_destroy(scene);
+    enum { MAX_FILES = 256, CS = 0, M = 1 };
+    ino_t cs_before[MAX_FILES] = {0}, cs_after[MAX_FILES] = {0};
+    ino_t m_before[MAX_FILES] = {0}, m_after[MAX_FILES] = {0};
+    const size_t cs_n = file_inodes(out, CS, cs_before, MAX_FILES);
+    const size_t m_n = file_inodes(out, M, m_before, MAX_FILES);
+    scene = write_scene(dir, 32, 1);
+    o.flags = 0;
+    PB_CHECK(scene && bf_bake(scene, &o, full, &st));
+    o.flags = PB_BAKE_INCREMENTAL;
+    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
+    pb_scene_destroy(scene);
+    PB_CHECK(st.quads_shaded > 0 && st.quads_reused > 0);
+    PB_CHECK(bakes_equal(out, full));
+    PB_CHECK(m_n > 0 && file_inodes(out, M, m_after, MAX_FILES) == m_n);
+    PB_CHECK(same_inodes(m_before, m_after, m_n) == m_n);
+    PB_CHECK(cs_n > 0 && file_inodes(out, CS, cs_after, MAX_FILES) == cs_n);
+    PB_CHECK(same_inodes(cs_before, cs_after, cs_n) < cs_n);
 }
 
 int main(int argc, char **argv)
