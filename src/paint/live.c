@@ -361,14 +361,20 @@ static pb_result live_shade_grid(const void *impl, size_t subdiv, uint32_t ptex,
             }
             const pb_mip_pyramid *mip = pair->view->paint_mips[variable];
             const int has_alpha = pair->view->paint_has_alpha[variable] != 0;
+            /* a test's hook sees the pair's lookups in the order they are
+             * made, before them: none reads the other's results */
+            for (size_t k = 0; live->lookup_hook && k < count; k++) {
+                if ((double)f[5 * k + 4] <= 0.0)
+                    continue;
+                double au[2] = {f[5 * k], f[5 * k + 1]}, av[2] = {f[5 * k + 2], f[5 * k + 3]};
+                live->lookup_hook(live->lookup_user, mip, xy[2 * k], xy[2 * k + 1], au, av);
+            }
             for (size_t k = 0; k < count; k++) {
                 double wg = (double)f[5 * k + 4];
                 if (wg <= 0.0)
                     continue;
                 float texel[PB_SCENE_MAX_CHANNELS + 1];
-                double au[2] = {f[5 * k], f[5 * k + 1]}, av[2] = {f[5 * k + 2], f[5 * k + 3]};
-                if (live->lookup_hook)
-                    live->lookup_hook(live->lookup_user, mip, xy[2 * k], xy[2 * k + 1], au, av);
+                const double au[2] = {f[5 * k], f[5 * k + 1]}, av[2] = {f[5 * k + 2], f[5 * k + 3]};
                 pb_mip_sample(mip, xy[2 * k], xy[2 * k + 1], au, av, texel);
                 double alpha = has_alpha ? (double)texel[C] : 1.0;
                 alpha = alpha < 0.0 ? 0.0 : (alpha > 1.0 ? 1.0 : alpha);

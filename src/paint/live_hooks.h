@@ -12,7 +12,8 @@
 /* Called once per filtered paint lookup the live shader makes (a grid
  * point's lookup in one pose-view pair that paints it: geometric weight
  * above 0), with exactly the arguments it passes pb_mip_sample, on the
- * shading thread, just before the lookup. */
+ * shading thread, before the lookup (the lookups of a pose-view pair in a
+ * grid are reported together, in order, before they are made). */
 typedef void (*pb_live_lookup_fn)(void *user, const pb_mip_pyramid *mip, double x, double y,
                                   const double axis_u[2], const double axis_v[2]);
 
