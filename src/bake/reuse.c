@@ -2,13 +2,13 @@
  * read back from the old files instead of being shaded.
  *
  * Design.  The decision is made per (quad, variable) and per level
- * (reusable_parts states the rule): a variable added shades only that
+ * (pb_bake_reusable_parts states the rule): a variable added shades only that
  * variable, a paint change only the variable painted, and of it only the
  * coarse levels whose footprints reach the change, a higher --max-res
  * only the new finer levels.  A quad the old bake gives whole is stored
  * here; the others go on to the shade stage with what the old bake gives
- * of them (bake_partial), so it shades only the rest.  It runs on the
- * calling thread, before the shader is built (a bake whose every quad is
+ * of them (bake_partial), so it shades only the rest.  It runs before the
+ * shader is built (a bake whose every quad is
  * reused never builds the live shader's depth maps).  Where an atlas
  * group of the new bake holds exactly the quads of the old atlas of that
  * K in the same slots (a touch-up changes neither K nor the quad set),
@@ -23,10 +23,10 @@
  * list is sorted by K, so with an unchanged layout each old atlas is
  * opened and decoded once.  Any failure to read a quad back (a missing or
  * changed old file) is not an error: that variable of the quad is shaded
- * instead.  What the old bake gives each quad is evaluated once, in
- * parallel, before anything is read (reuse_parts_create): the whole
- * groups, the links and the quad-by-quad reuse all read that one
- * bake_partial.  Reuse from other directories (the shards of a merge) is
+ * instead.  What the old bake gives each quad is evaluated once, on the
+ * worker pool, before anything is read (reuse_parts_create): the whole
+ * groups, the links and the quad-by-quad reuse (on the calling thread)
+ * all read that one bake_partial.  Reuse from other directories (the shards of a merge) is
  * in reuse_sources.c. */
 #define _GNU_SOURCE
 #include "bake/copy.h"

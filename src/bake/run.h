@@ -256,7 +256,7 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
                         pb_error *err);
 
 /* The same from every directory of plan->o.source_dirs (quads taken
- * whole only), on the plan's threads, one source per job (so as many old
+ * whole only; reuse_sources.c), on the plan's threads, one source per job (so as many old
  * manifests in memory as threads).  With PB_BAKE_SOURCES_ONLY (a merge of
  * shards) each source must be a shard of these inputs (its shard file's
  * scene hash), and a quad found in none fails the bake.  `partial` (NULL
