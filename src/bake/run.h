@@ -227,6 +227,15 @@ void pb_bake_old_cache_destroy(bake_old_cache *cache, size_t var_count);
 uint64_t pb_bake_read_old_parts(const bake_plan *plan, const bake_old *old, bake_old_cache *cache,
                                 const bake_partial *pt, quad_scratch *qs);
 
+/* What the old bake gives of quad `ptex` of `bs` (returns pt->reused: 0
+ * for nothing; reuse.c states the rule).  by_regions: a variable whose
+ * paint changed may still give the levels whose footprints miss every
+ * changed tile (0 for a source that is not this bake's previous output). */
+uint64_t pb_bake_reusable_parts(const bake_plan *plan, const bake_old *old, const bake_subdiv *bs,
+                                uint32_t ptex, int by_regions, bake_partial *pt);
+/* Whether `pt` gives all of quad bq: every variable, every level. */
+int pb_bake_partial_whole(const bake_plan *plan, const bake_quad *bq, const bake_partial *pt);
+
 /* How many quads of the plan's work the reuse rule takes whole from the
  * old bake (lenient manifest) without shading: every variable of the old
  * quad with the old images under its footprint, and all its levels (an
@@ -247,7 +256,7 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
                         pb_error *err);
 
 /* The same from every directory of plan->o.source_dirs (quads taken
- * whole only), on the plan's threads, one source per job (so as many old
+ * whole only; reuse_sources.c), on the plan's threads, one source per job (so as many old
  * manifests in memory as threads).  With PB_BAKE_SOURCES_ONLY (a merge of
  * shards) each source must be a shard of these inputs (its shard file's
  * scene hash), and a quad found in none fails the bake.  `partial` (NULL
