@@ -5,7 +5,10 @@
  * dice loop).  It lives in its own arena, apart from the workspace's
  * per-evaluation arena, and a level is built the first time a face needs it,
  * so the cache costs what the deepest face needs: each level's mesh is a
- * constant times the hub's fan. */
+ * constant times the hub's fan.  Every level is kept until the next hub, as
+ * each face around the hub goes down through all of them, so a level is
+ * built in a scratch arena and only its arrays are copied into the cache's
+ * (its building's hash tables and face lists took as much again). */
 #include "subdiv/hub.h"
 
 #include <stdlib.h>
@@ -63,20 +66,20 @@ static int compare_u64(const void *a, const void *b)
 static bool begin_ngon(pb_hub_cache *c, const pb_level *control, uint32_t face, int rings,
                        const pb_refine_options *refine, uint32_t *vert_map, uint32_t *face_map)
 {
-    pb_level ring, child;
+    pb_level ring, child, mesh;
     uint32_t ring_face;
     const uint32_t *src_faces;
     pb_hub_level *h = &c->levels[0];
-    if (!pb_level_extract_ring(control, face, rings, &c->arena, vert_map, face_map, &ring,
-                               &ring_face) ||
-        !pb_level_refine(&ring, refine, &c->arena, &child))
+    pb_arena *tmp = &c->scratch;
+    if (!pb_level_extract_ring(control, face, rings, tmp, vert_map, face_map, &ring, &ring_face) ||
+        !pb_level_refine(&ring, refine, tmp, &child))
         return false;
-    uint32_t *vm = alloc_invalid(&c->arena, child.vert_count);
-    uint32_t *fm = alloc_invalid(&c->arena, child.face_count);
+    uint32_t *vm = alloc_invalid(tmp, child.vert_count);
+    uint32_t *fm = alloc_invalid(tmp, child.face_count);
     /* Child vertex ring_face is the face point (refine.h's numbering). */
     if (!vm || !fm ||
-        !pb_level_extract_hub(&child, ring_face, rings, &c->arena, vm, fm, &h->mesh, &h->hub,
-                              &src_faces))
+        !pb_level_extract_hub(&child, ring_face, rings, tmp, vm, fm, &mesh, &h->hub, &src_faces) ||
+        !pb_level_copy(&mesh, false, &c->arena, &h->mesh))
         return false;
     for (uint32_t i = 0; i < h->mesh.face_count; i++)
         fm[src_faces[i]] = i;
@@ -86,6 +89,7 @@ static bool begin_ngon(pb_hub_cache *c, const pb_level *control, uint32_t face, 
         return false;
     for (uint32_t q = 0; q < n; q++)
         c->quad_faces[q] = fm[ring.face_offsets[ring_face] + q];
+    pb_arena_release(tmp, (pb_arena_mark){NULL, 0});
     return true;
 }
 
@@ -95,9 +99,10 @@ static bool begin_vertex(pb_hub_cache *c, const pb_level *control, uint32_t vert
 {
     const uint32_t *src_faces;
     pb_hub_level *h = &c->levels[0];
-    if (!pb_level_extract_hub(control, vertex, hub_rings(rings), &c->arena, vert_map, face_map,
-                              &h->mesh, &h->hub, &src_faces) ||
-        !mark_near(&c->arena, h, rings))
+    pb_level mesh;
+    if (!pb_level_extract_hub(control, vertex, hub_rings(rings), &c->scratch, vert_map, face_map,
+                              &mesh, &h->hub, &src_faces) ||
+        !pb_level_copy(&mesh, false, &c->arena, &h->mesh) || !mark_near(&c->arena, h, rings))
         return false;
     uint32_t m = h->mesh.face_count;
     uint64_t *sorted = pb_arena_alloc(&c->arena, sizeof(uint64_t) * (m ? m : 1));
@@ -108,6 +113,7 @@ static bool begin_vertex(pb_hub_cache *c, const pb_level *control, uint32_t vert
     qsort(sorted, m, sizeof *sorted, compare_u64);
     c->sorted_faces = sorted;
     c->sorted_count = m;
+    pb_arena_release(&c->scratch, (pb_arena_mark){NULL, 0});
     return true;
 }
 
@@ -118,6 +124,7 @@ bool pb_hub_begin(pb_hub_cache *c, uint64_t surface, const pb_level *control, ui
     if (c->surface == surface && c->key == key)
         return true;
     pb_arena_release(&c->arena, (pb_arena_mark){NULL, 0});
+    pb_arena_release(&c->scratch, (pb_arena_mark){NULL, 0});
     memset(&c->levels[0], 0, sizeof c->levels[0]);
     c->surface = 0;
     bool ok = key & PB_HUB_FACE
@@ -151,7 +158,10 @@ const pb_hub_level *pb_hub_refined(pb_hub_cache *c, int index, const pb_refine_o
     pb_hub_level *h = &c->levels[index];
     if (h->refined)
         return h;
-    if (pb_level_refine(&h->mesh, refine, &c->arena, &h->child)) {
+    pb_level child;
+    if (pb_level_refine(&h->mesh, refine, &c->scratch, &child) &&
+        pb_level_copy(&child, true, &c->arena, &h->child)) {
+        pb_arena_release(&c->scratch, (pb_arena_mark){NULL, 0});
         h->vmap = alloc_invalid(&c->arena, h->child.vert_count);
         h->fmap = alloc_invalid(&c->arena, h->child.face_count);
         h->next_face = alloc_invalid(&c->arena, h->child.face_count);
@@ -174,16 +184,27 @@ const pb_hub_level *pb_hub_next(pb_hub_cache *c, int index, int rings,
     /* The hub's vertex point (refine.h's numbering). */
     uint32_t child_hub = h->mesh.face_count + h->mesh.edge_count + h->hub;
     const uint32_t *src_faces;
-    if (!pb_level_extract_hub(&h->child, child_hub, hub_rings(rings), &c->arena, h->vmap, h->fmap,
-                              &next->mesh, &next->hub, &src_faces) ||
+    pb_level mesh;
+    if (!pb_level_extract_hub(&h->child, child_hub, hub_rings(rings), &c->scratch, h->vmap, h->fmap,
+                              &mesh, &next->hub, &src_faces) ||
+        !pb_level_copy(&mesh, false, &c->arena, &next->mesh) ||
         !mark_near(&c->arena, next, rings)) {
         c->surface = 0;
         return NULL;
     }
     for (uint32_t i = 0; i < next->mesh.face_count; i++)
         h->next_face[src_faces[i]] = i;
+    pb_arena_release(&c->scratch, (pb_arena_mark){NULL, 0});
     h->have_next = true;
     return next;
+}
+
+const pb_hub_limit *pb_hub_limit_at(pb_hub_cache *c, int index, int level_index)
+{
+    pb_hub_level *h = &c->levels[index];
+    if (!h->limit && !(h->limit = pb_hub_limit_create(&h->mesh, h->hub, level_index, &c->arena)))
+        c->surface = 0; /* start afresh next time */
+    return h->limit;
 }
 
 void pb_hub_cache_free(pb_hub_cache *c)
@@ -191,5 +212,6 @@ void pb_hub_cache_free(pb_hub_cache *c)
     if (!c)
         return;
     pb_arena_free(&c->arena);
+    pb_arena_free(&c->scratch);
     free(c);
 }

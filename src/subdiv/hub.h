@@ -15,6 +15,7 @@
 #define PB_SUBDIV_HUB_H
 
 #include "subdiv/level.h"
+#include "subdiv/limit.h"
 #include "subdiv/refine.h"
 
 #include <stdbool.h>
@@ -26,7 +27,7 @@ typedef struct pb_hub_level {
     pb_level mesh; /* the hub's faces and their rings */
     uint32_t hub;  /* the hub's vertex in mesh */
     bool refined, have_next;
-    pb_level child;        /* mesh refined, once asked for */
+    pb_level child;        /* mesh refined, once asked for; only what extraction reads */
     uint32_t *vmap, *fmap; /* scratch of child's size, all PB_INVALID_INDEX */
     uint32_t *next_face;   /* child face -> face of the next level's mesh */
     /* With two rings (Chaikin creases): 1 for a face of mesh off the hub
@@ -34,12 +35,14 @@ typedef struct pb_hub_level {
      * would hold the hub's whole fan; such faces are evaluated in mesh,
      * which then holds four layers of faces around the hub.  Else NULL. */
     uint8_t *near;
+    pb_hub_limit *limit; /* at the hub, once asked for */
 } pb_hub_level;
 
 typedef struct pb_hub_cache {
     uint64_t surface; /* pb_subdiv_id of the surface, 0 when empty */
     uint32_t key;     /* control vertex, or n-gon face | PB_HUB_FACE */
-    pb_arena arena;
+    pb_arena arena;   /* the levels */
+    pb_arena scratch; /* a level's building, released once it is copied */
     int level_count;
     pb_hub_level levels[PB_HUB_MAX_LEVELS];
     /* Level 0's faces: for a vertex hub (control face << 32 | face), sorted;
@@ -68,6 +71,11 @@ const pb_hub_level *pb_hub_refined(pb_hub_cache *cache, int index, const pb_refi
  * or too deep. */
 const pb_hub_level *pb_hub_next(pb_hub_cache *cache, int index, int rings,
                                 const pb_refine_options *refine);
+
+/* The limit masks at level `index`'s hub (limit.h), read once per level;
+ * `level_index` is the level's subdivision level (pb_limit_eval).  NULL
+ * when out of memory. */
+const pb_hub_limit *pb_hub_limit_at(pb_hub_cache *cache, int index, int level_index);
 
 void pb_hub_cache_free(pb_hub_cache *cache);
 

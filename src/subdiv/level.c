@@ -429,3 +429,41 @@ bool pb_level_extract_hub(const pb_level *src, uint32_t hub, int rings, pb_arena
     *out_hub = out->face_verts[out->face_offsets[local_face] + corner];
     return true;
 }
+
+static bool copy_array(pb_arena *arena, void *dst_field, const void *src, size_t bytes)
+{
+    void *p = pb_arena_alloc(arena, bytes ? bytes : 1);
+    if (p && bytes)
+        memcpy(p, src, bytes);
+    memcpy(dst_field, &p, sizeof p);
+    return p != NULL;
+}
+
+bool pb_level_copy(const pb_level *src, bool for_extraction, pb_arena *arena, pb_level *out)
+{
+    size_t u = sizeof(uint32_t), F = src->face_count, V = src->vert_count, E = src->edge_count;
+    size_t fv = src->face_offsets[F];
+    *out = *src;
+    bool ok = copy_array(arena, &out->face_offsets, src->face_offsets, u * (F + 1)) &&
+              copy_array(arena, &out->face_verts, src->face_verts, u * fv) &&
+              copy_array(arena, &out->face_edges, src->face_edges, u * fv) &&
+              copy_array(arena, &out->vert_face_offsets, src->vert_face_offsets, u * (V + 1)) &&
+              copy_array(arena, &out->vert_faces, src->vert_faces, u * fv) &&
+              copy_array(arena, &out->edge_sharpness, src->edge_sharpness, sizeof(float) * E) &&
+              copy_array(arena, &out->vert_sharpness, src->vert_sharpness, sizeof(float) * V) &&
+              copy_array(arena, &out->positions, src->positions, sizeof(double) * 3 * V);
+    if (for_extraction) {
+        out->edge_verts = out->edge_face_offsets = out->edge_faces = NULL;
+        out->vert_face_corners = out->vert_edge_offsets = out->vert_edges = NULL;
+        out->edge_flags = out->vert_flags = NULL;
+        return ok;
+    }
+    return ok && copy_array(arena, &out->edge_verts, src->edge_verts, u * 2 * E) &&
+           copy_array(arena, &out->edge_face_offsets, src->edge_face_offsets, u * (E + 1)) &&
+           copy_array(arena, &out->edge_faces, src->edge_faces, u * fv) &&
+           copy_array(arena, &out->vert_face_corners, src->vert_face_corners, u * fv) &&
+           copy_array(arena, &out->vert_edge_offsets, src->vert_edge_offsets, u * (V + 1)) &&
+           copy_array(arena, &out->vert_edges, src->vert_edges, u * 2 * E) &&
+           copy_array(arena, &out->edge_flags, src->edge_flags, E) &&
+           copy_array(arena, &out->vert_flags, src->vert_flags, V);
+}

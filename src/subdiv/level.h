@@ -52,9 +52,38 @@ typedef struct pb_level {
 bool pb_level_build(pb_level *level, pb_arena *arena, uint32_t vert_count, uint32_t face_count,
                     const uint32_t *face_offsets, const uint32_t *face_verts);
 
+/* A copy of `src` in `arena` holding only its arrays (no room left over, no
+ * temporaries of its building); with `for_extraction`, only those the
+ * extraction of rings and hubs from it reads (the rest NULL: edges' vertices
+ * and faces, vertices' edges and corners, flags).  False when out of memory. */
+bool pb_level_copy(const pb_level *src, bool for_extraction, pb_arena *arena, pb_level *out);
+
 static inline uint32_t pb_level_face_size(const pb_level *l, uint32_t f)
 {
     return l->face_offsets[f + 1] - l->face_offsets[f];
+}
+
+/* Position of vertex v, corner k of face f (k taken modulo the face's size),
+ * and the face's edges leaving corner k (toward k+1) and arriving at it. */
+static inline const double *pb_level_pos(const pb_level *l, uint32_t v)
+{
+    return l->positions + 3 * (size_t)v;
+}
+
+static inline uint32_t pb_level_face_vert(const pb_level *l, uint32_t f, uint32_t k)
+{
+    return l->face_verts[l->face_offsets[f] + k % pb_level_face_size(l, f)];
+}
+
+static inline uint32_t pb_level_lead_edge(const pb_level *l, uint32_t f, uint32_t k)
+{
+    return l->face_edges[l->face_offsets[f] + k];
+}
+
+static inline uint32_t pb_level_trail_edge(const pb_level *l, uint32_t f, uint32_t k)
+{
+    uint32_t n = pb_level_face_size(l, f);
+    return l->face_edges[l->face_offsets[f] + (k + n - 1) % n];
 }
 
 static inline uint32_t pb_level_edge_face_count(const pb_level *l, uint32_t e)

@@ -1,4 +1,4 @@
-/* Regular bicubic B-spline patches and limit masks.
+/* Regular bicubic B-spline patches.
  *
  * A quad of a level is a regular patch when each of its corners is a smooth
  * valence-4 vertex, a regular crease or boundary vertex (two faces on the
@@ -7,9 +7,7 @@
  * corner: then its limit surface is exactly the bicubic B-spline of its 16
  * control points, points across sharp edges being reflected ("phantom")
  * points.  Elsewhere the evaluator refines; at an irregular vertex itself it
- * uses the limit masks (Sdc::Scheme<CATMARK> limit and tangent masks), or,
- * where those are not the limit (darts, valence 2, sharp corners with several
- * faces), what docs/subdiv-conventions.md "Irregular corners" describes. */
+ * uses the limit masks (subdiv/limit.h). */
 #ifndef PB_SUBDIV_PATCH_H
 #define PB_SUBDIV_PATCH_H
 
@@ -32,22 +30,15 @@ void pb_bspline_basis(double t, double b[4], double d[4]);
 void pb_patch_eval(double grid[4][4][3], double u, double v, double P[3], double dPdu[3],
                    double dPdv[3]);
 
-/* Whether corner vertex `corner` of face `face` can be evaluated with limit
- * masks: no semi-sharp feature left at it, quads all around. */
-bool pb_limit_ready(const pb_level *level, uint32_t face, uint32_t corner);
+/* Sharp-edge count at vertex v (edges of any positive sharpness), and in
+ * *semi whether any feature at v is semi-sharp.  Reads every edge at v. */
+int pb_vertex_sharp_edges(const pb_level *level, uint32_t v, bool *semi);
 
-/* At an infinitely sharp corner whose sector holds several faces, OpenSubdiv
- * (Far's Gregory end caps, hence Bfr) takes the face's own edge directions at
- * its deepest level as the tangents; paintbake does the same at Bfr's highest
- * approximation level (docs/subdiv-conventions.md, "Irregular corners"). */
-enum { PB_SHARP_CORNER_LEVEL = 10 };
-
-/* Limit position, the derivatives along the face's leading edge (toward
- * corner+1) and trailing edge (toward corner-1) in the level's own parameter
- * scale, and the limit normal, at corner `corner` of `face`.  `level_index` is
- * the subdivision level of `level` counted from the control mesh (n-gon sub-quads
- * are level 1). */
-void pb_limit_eval(const pb_level *level, uint32_t face, uint32_t corner, int level_index,
-                   double P[3], double d_lead[3], double d_trail[3], double N[3]);
+/* A step of a walk around vertex v: from face f (v at one of its corners)
+ * across edge e (one of f's two edges at v) to the next face; gives that
+ * face, v's corner in it and its edge at v on the far side.  False at a
+ * boundary or non-manifold edge, and at a sharp one unless cross_sharp. */
+bool pb_walk_around(const pb_level *level, uint32_t v, uint32_t f, uint32_t e, bool cross_sharp,
+                    uint32_t *out_f, uint32_t *out_k, uint32_t *out_far_edge);
 
 #endif

@@ -25,6 +25,7 @@
 #include "subdiv/hub.h"
 #include "subdiv/surface.h"
 #include "subdiv/level.h"
+#include "subdiv/limit.h"
 #include "subdiv/patch.h"
 #include "subdiv/refine.h"
 
@@ -192,30 +193,12 @@ static void split_quadrants(const double *uv, uint32_t *idx, size_t count, doubl
     quads[3] = (quadrant){idx + bottom, tl, u0, v0 + half};
 }
 
-/* Evaluates the points idx[0..count) that lie in the square [u0,u0+h]x[v0,v0+h]
- * of the ptex face, which is face `face` of local mesh `l`, its local corner
- * `rot` being the square's (0,0) corner.  `l` is level `hub` of cx->hub when
- * hub >= 0 (the face is on the hub), else the face's own ring. */
-static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int rot, double u0,
-                      double v0, double h, uint32_t *idx, size_t count, int depth, int hub)
+/* The points of idx[0..count) exactly on a corner of the square whose
+ * vertex is ready for limit masks, evaluated and moved to the end; returns
+ * how many are left in front.  Arguments as for eval_node. */
+static size_t eval_corners(eval_context *cx, const pb_level *l, uint32_t face, int rot, double u0,
+                           double v0, double h, uint32_t *idx, size_t count, int depth, int hub)
 {
-    if (count == 0 || cx->result != PB_OK)
-        return;
-    double g[4][4][3];
-    if (pb_patch_gather(l, face, rot, g)) {
-        for (size_t i = 0; i < count; i++) {
-            uint32_t p = idx[i];
-            double P[3], du[3], dv[3];
-            pb_patch_eval(g, (cx->uv[2 * p] - u0) / h, (cx->uv[2 * p + 1] - v0) / h, P, du, dv);
-            for (int c = 0; c < 3; c++) {
-                du[c] /= h;
-                dv[c] /= h;
-            }
-            store(cx->out, p, P, du, dv, NULL);
-        }
-        return;
-    }
-    /* Samples exactly on a corner whose vertex is ready for limit masks. */
     size_t rest = count;
     for (size_t i = 0; i < rest;) {
         uint32_t p = idx[i];
@@ -230,12 +213,22 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         else if (u == u0 && v == v0 + h)
             q = 3;
         uint32_t corner = q < 0 ? 0 : (uint32_t)((q + rot) & 3);
-        if (q < 0 || !pb_limit_ready(l, face, corner)) {
+        /* At the hub the masks' reading of its fan is shared (limit.h). */
+        const pb_hub_limit *at_hub = NULL;
+        if (q >= 0 && hub >= 0 && pb_level_face_vert(l, face, corner) == cx->hub->levels[hub].hub &&
+            !(at_hub = pb_hub_limit_at(cx->hub, hub, cx->base_level + depth))) {
+            cx->result = PB_ERR_NO_MEMORY;
+            return rest;
+        }
+        if (q < 0 || !(at_hub ? pb_hub_limit_ready(at_hub) : pb_limit_ready(l, face, corner))) {
             i++;
             continue;
         }
         double P[3], dl[3], dt[3], N[3], du[3], dv[3];
-        pb_limit_eval(l, face, corner, cx->base_level + depth, P, dl, dt, N);
+        if (at_hub)
+            pb_hub_limit_eval(at_hub, l, face, corner, P, dl, dt, N);
+        else
+            pb_limit_eval(l, face, corner, cx->base_level + depth, P, dl, dt, N);
         for (int c = 0; c < 3; c++) {
             switch (q) {
             case 0:
@@ -261,7 +254,34 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         store(cx->out, p, P, du, dv, N);
         swap_idx(&idx[i], &idx[--rest]);
     }
-    if (rest == 0)
+    return rest;
+}
+
+/* Evaluates the points idx[0..count) that lie in the square [u0,u0+h]x[v0,v0+h]
+ * of the ptex face, which is face `face` of local mesh `l`, its local corner
+ * `rot` being the square's (0,0) corner.  `l` is level `hub` of cx->hub when
+ * hub >= 0 (the face is on the hub), else the face's own ring. */
+static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int rot, double u0,
+                      double v0, double h, uint32_t *idx, size_t count, int depth, int hub)
+{
+    if (count == 0 || cx->result != PB_OK)
+        return;
+    double g[4][4][3];
+    if (pb_patch_gather(l, face, rot, g)) {
+        for (size_t i = 0; i < count; i++) {
+            uint32_t p = idx[i];
+            double P[3], du[3], dv[3];
+            pb_patch_eval(g, (cx->uv[2 * p] - u0) / h, (cx->uv[2 * p + 1] - v0) / h, P, du, dv);
+            for (int c = 0; c < 3; c++) {
+                du[c] /= h;
+                dv[c] /= h;
+            }
+            store(cx->out, p, P, du, dv, NULL);
+        }
+        return;
+    }
+    size_t rest = eval_corners(cx, l, face, rot, u0, v0, h, idx, count, depth, hub);
+    if (cx->result != PB_OK || rest == 0)
         return;
     if (depth >= PB_MAX_DEPTH) {
         cx->result = PB_ERR_INTERNAL;

@@ -9,3 +9,22 @@ add_test(NAME hardening.cylinder_10000_gon_caps_linear
 set_tests_properties(hardening.cylinder_10000_gon_caps_linear PROPERTIES TIMEOUT 25)
 add_test(NAME hardening.chaikin_fan_3000_linear COMMAND test_subdiv_hubs chaikin_fan_3000_linear)
 set_tests_properties(hardening.chaikin_fan_3000_linear PROPERTIES TIMEOUT 10)
+add_test(NAME hardening.vertices_on_10000_valence_hub_linear
+         COMMAND test_subdiv_hubs vertices_on_10000_valence_hub_linear)
+set_tests_properties(hardening.vertices_on_10000_valence_hub_linear PROPERTIES TIMEOUT 20)
+# Resident memory is the allocator's under a sanitizer.
+if(NOT PB_SANITIZE)
+  add_test(NAME hardening.big_gon_rate_8_memory COMMAND test_subdiv_hubs big_gon_rate_8_memory)
+  set_tests_properties(hardening.big_gon_rate_8_memory PROPERTIES TIMEOUT 60)
+endif()
+
+# Limit masks at hubs (a vertex of 300 faces, a 300-gon's face point) against
+# OpenSubdiv, every ptex face having a grid vertex on the hub (tests/osd).
+if(TARGET osd_compare)
+  foreach(mesh hub_fan_300 hub_ngon_300)
+    foreach(rate 1 2 3)
+      add_test(NAME osd.${mesh}.${rate}.vertices
+               COMMAND osd_compare ${CMAKE_CURRENT_SOURCE_DIR}/${mesh}.obj --rate ${rate} --vertices)
+    endforeach()
+  endforeach()
+endif()

@@ -19,6 +19,7 @@
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <sys/resource.h>
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -36,20 +37,69 @@ static void point_on_circle(double *p, double radius, double angle, double z)
     p[2] = z;
 }
 
+/* A mesh, its surface and a dice workspace; w is NULL if any failed. */
+typedef struct opened {
+    pb_mesh *mesh;
+    pb_subdiv *s;
+    pb_dice_workspace *w;
+} opened;
+
+static opened open_surface(const pb_mesh_desc *desc)
+{
+    opened o = {NULL, NULL, NULL};
+    pb_error err = {0};
+    PB_CHECK(pb_mesh_create(desc, &o.mesh, &err) == PB_OK);
+    PB_CHECK(o.mesh && pb_subdiv_create(o.mesh, &o.s, &err) == PB_OK);
+    PB_CHECK(o.s && pb_dice_workspace_create(&o.w, &err) == PB_OK);
+    return o;
+}
+
+static void close_surface(opened *o)
+{
+    pb_dice_workspace_destroy(o->w);
+    pb_subdiv_destroy(o->s);
+    pb_mesh_destroy(o->mesh);
+}
+
+/* One n-gon on the unit circle in the plane z = 0. */
+typedef struct circle_gon {
+    double *pos;
+    uint32_t *verts, size;
+    pb_mesh_desc desc;
+} circle_gon;
+
+static void circle_gon_make(circle_gon *g, uint32_t n)
+{
+    g->pos = malloc(sizeof(double) * 3 * n);
+    g->verts = malloc(sizeof(uint32_t) * n);
+    g->size = n;
+    for (uint32_t i = 0; i < n; i++) {
+        point_on_circle(g->pos + 3 * i, 1.0, 2.0 * M_PI * i / n, 0.0);
+        g->verts[i] = i;
+    }
+    g->desc = (pb_mesh_desc){.vertex_count = n,
+                             .positions = g->pos,
+                             .face_count = 1,
+                             .face_sizes = &g->size,
+                             .face_vertices = g->verts};
+}
+
+static void circle_gon_free(circle_gon *g)
+{
+    free(g->pos);
+    free(g->verts);
+}
+
 /* Dices every ptex face of the mesh at rate 1 (its centre). */
 static diced dice_mesh(const pb_mesh_desc *desc)
 {
     diced d = {0, NULL, NULL};
-    pb_mesh *mesh = NULL;
-    pb_subdiv *s = NULL;
-    pb_dice_workspace *w = NULL;
+    opened o = open_surface(desc);
+    pb_subdiv *s = o.s;
+    pb_dice_workspace *w = o.w;
     pb_error err = {0};
-    PB_CHECK(pb_mesh_create(desc, &mesh, &err) == PB_OK);
-    PB_CHECK(mesh && pb_subdiv_create(mesh, &s, &err) == PB_OK);
-    PB_CHECK(s && pb_dice_workspace_create(&w, &err) == PB_OK);
     if (!w) {
-        pb_subdiv_destroy(s);
-        pb_mesh_destroy(mesh);
+        close_surface(&o);
         return d;
     }
     d.count = pb_subdiv_quad_count(s);
@@ -64,9 +114,7 @@ static diced dice_mesh(const pb_mesh_desc *desc)
             break;
         }
     }
-    pb_dice_workspace_destroy(w);
-    pb_subdiv_destroy(s);
-    pb_mesh_destroy(mesh);
+    close_surface(&o);
     return d;
 }
 
@@ -88,18 +136,9 @@ static double symmetry_error(const double *P, size_t count, size_t period, doubl
 PB_TEST(ngon_10000_linear)
 {
     enum { N = 10000 };
-    double *pos = malloc(sizeof(double) * 3 * N);
-    uint32_t *verts = malloc(sizeof(uint32_t) * N), size = N;
-    for (uint32_t i = 0; i < N; i++) {
-        point_on_circle(pos + 3 * i, 1.0, 2.0 * M_PI * i / N, 0.0);
-        verts[i] = i;
-    }
-    pb_mesh_desc desc = {.vertex_count = N,
-                         .positions = pos,
-                         .face_count = 1,
-                         .face_sizes = &size,
-                         .face_vertices = verts};
-    diced d = dice_mesh(&desc);
+    circle_gon g;
+    circle_gon_make(&g, N);
+    diced d = dice_mesh(&g.desc);
     PB_CHECK(d.count == N);
     if (d.count == N) {
         PB_CHECK(symmetry_error(d.P, N, 1, 2.0 * M_PI / N) < 1e-9);
@@ -115,17 +154,24 @@ PB_TEST(ngon_10000_linear)
     }
     free(d.P);
     free(d.N);
-    free(pos);
-    free(verts);
+    circle_gon_free(&g);
 }
 
 /* A closed fan of `n` faces around the hub, vertex 0: quads (hub, a_i, b_i,
- * a_i+1) or triangles (hub, a_i, a_i+1). */
-static void check_fan(uint32_t n, int quads)
+ * a_i+1) or triangles (hub, a_i, a_i+1), the hub at (0, 0, 0.3), a_i on the
+ * circle of radius 1 and b_i of 1.5 in the plane z = 0. */
+typedef struct fan_mesh {
+    double *pos;
+    uint32_t *sizes, *verts;
+    pb_mesh_desc desc;
+} fan_mesh;
+
+static void fan_mesh_make(fan_mesh *m, uint32_t n, int quads)
 {
     uint32_t vcount = 1 + (quads ? 2 : 1) * n, per = quads ? 4 : 3;
-    double *pos = malloc(sizeof(double) * 3 * vcount);
-    uint32_t *sizes = malloc(sizeof(uint32_t) * n), *verts = malloc(sizeof(uint32_t) * per * n);
+    double *pos = m->pos = malloc(sizeof(double) * 3 * vcount);
+    uint32_t *sizes = m->sizes = malloc(sizeof(uint32_t) * n);
+    uint32_t *verts = m->verts = malloc(sizeof(uint32_t) * per * n);
     point_on_circle(pos, 0.0, 0.0, 0.3);
     for (uint32_t i = 0; i < n; i++) {
         point_on_circle(pos + 3 * (1 + i), 1.0, 2.0 * M_PI * i / n, 0.0);
@@ -139,12 +185,25 @@ static void check_fan(uint32_t n, int quads)
         if (quads)
             f[2] = 1 + n + i;
     }
-    pb_mesh_desc desc = {.vertex_count = vcount,
-                         .positions = pos,
-                         .face_count = n,
-                         .face_sizes = sizes,
-                         .face_vertices = verts};
-    diced d = dice_mesh(&desc);
+    m->desc = (pb_mesh_desc){.vertex_count = vcount,
+                             .positions = pos,
+                             .face_count = n,
+                             .face_sizes = sizes,
+                             .face_vertices = verts};
+}
+
+static void fan_mesh_free(fan_mesh *m)
+{
+    free(m->pos);
+    free(m->sizes);
+    free(m->verts);
+}
+
+static void check_fan(uint32_t n, int quads)
+{
+    fan_mesh m;
+    fan_mesh_make(&m, n, quads);
+    diced d = dice_mesh(&m.desc);
     size_t period = quads ? 1 : 3;
     PB_CHECK(d.count == period * n);
     if (d.count == period * n) {
@@ -154,9 +213,7 @@ static void check_fan(uint32_t n, int quads)
     }
     free(d.P);
     free(d.N);
-    free(pos);
-    free(sizes);
-    free(verts);
+    fan_mesh_free(&m);
 }
 
 PB_TEST(valence_3000_linear)
@@ -273,6 +330,105 @@ PB_TEST(chaikin_fan_3000_linear)
     free(verts);
     free(crease);
     free(sharp);
+}
+
+/* --vertices puts one sample of every ptex face on the hub.  Its limit masks
+ * read the hub's whole fan, once per face around it (quadratic), and beyond
+ * PB_MAX_FAN faces they gave up: the hub's own position and the face's edge
+ * normal (here z = 0.3, a tangent along the spoke of length 1).  They are
+ * read once per level now (src/subdiv/limit.h, pb_hub_limit).  On
+ * fan_mesh's quads Sdc's masks give, at valence n, the limit z = 0.3 n / (n + 5),
+ * and along the spoke to a_0 the tangent (2n + 1.5 n cos(t/2) / (4 l - 1))
+ * / 12 x, t = 2 pi / n, l the subdominant eigenvalue (OpenSubdiv agrees on
+ * such fans of 300 faces, the smooth hubs tested in tests/subdiv). */
+PB_TEST(vertices_on_10000_valence_hub_linear)
+{
+    enum { N = 10000 };
+    fan_mesh m;
+    fan_mesh_make(&m, N, 1);
+    opened o = open_surface(&m.desc);
+    pb_error err = {0};
+    /* the hub's sample (u, v) = (0, 0) of each face, with its derivatives */
+    double *P = calloc(3 * (size_t)N, sizeof(double)), *du = calloc(3 * (size_t)N, sizeof(double));
+    double *dv = calloc(3 * (size_t)N, sizeof(double)),
+           *Nrm = calloc(3 * (size_t)N, sizeof(double));
+    for (uint32_t q = 0; o.w && q < N; q++) {
+        double gp[12], gu[12], gv[12], gn[12];
+        pb_grid grid = {.P = gp, .dPdu = gu, .dPdv = gv, .N = gn};
+        pb_result r = pb_subdiv_dice(o.s, q, 1, PB_SAMPLE_VERTICES, o.w, &grid, &err);
+        PB_CHECK(r == PB_OK);
+        if (r != PB_OK)
+            break;
+        memcpy(P + 3 * q, gp, sizeof(double) * 3);
+        memcpy(du + 3 * q, gu, sizeof(double) * 3);
+        memcpy(dv + 3 * q, gv, sizeof(double) * 3);
+        memcpy(Nrm + 3 * q, gn, sizeof(double) * 3);
+    }
+    double theta = 2.0 * M_PI / N;
+    double lambda =
+        5.0 / 16.0 + (cos(theta) + cos(0.5 * theta) * sqrt(2.0 * (9.0 + cos(theta)))) / 16.0;
+    double tangent = (2.0 * N + 1.5 * N * cos(0.5 * theta) / (4.0 * lambda - 1.0)) / 12.0;
+    double worst_p = 0.0, worst_n = 0.0;
+    for (size_t i = 0; i < N; i++) {
+        worst_p = fmax(
+            worst_p, fmax(hypot(P[3 * i], P[3 * i + 1]), fabs(P[3 * i + 2] - 0.3 * N / (N + 5.0))));
+        worst_n = fmax(worst_n, fabs(Nrm[3 * i + 2] - 1.0));
+    }
+    PB_CHECK(worst_p < 1e-12);
+    PB_CHECK(worst_n < 1e-12);
+    PB_CHECK(fabs(du[0] - tangent) < 1e-9 * tangent);
+    PB_CHECK(fabs(du[1]) < 1e-9 * tangent && fabs(du[2]) < 1e-9 * tangent);
+    /* every face's tangent pair is face 0's, turned with it */
+    PB_CHECK(symmetry_error(du, N, 1, theta) < 1e-9 * tangent);
+    PB_CHECK(symmetry_error(dv, N, 1, theta) < 1e-9 * tangent);
+    fprintf(stderr, "hub: |P - limit| %.3g, |N - z| %.3g, |dPdu - tangent| %.3g (of %.6g)\n",
+            worst_p, worst_n, fabs(du[0] - tangent), tangent);
+    free(P);
+    free(du);
+    free(dv);
+    free(Nrm);
+    close_surface(&o);
+    fan_mesh_free(&m);
+}
+
+static long peak_rss_kib(void)
+{
+    struct rusage u;
+    getrusage(RUSAGE_SELF, &u);
+    return u.ru_maxrss;
+}
+
+/* A 10,000-gon diced at rate 8: every ptex face goes down five levels of
+ * the hub's shared neighbourhood (hub.h), each a constant times the fan,
+ * kept until the last face.  The levels are built in a scratch arena now
+ * and keep only their arrays, the refined ones only what extraction reads:
+ * the peak resident memory added by dicing (one workspace) went from 276 MB
+ * to 185 MB; the bound, 230 MB, lies between (resident memory does not
+ * vary with the machine's load). */
+PB_TEST(big_gon_rate_8_memory)
+{
+    enum { N = 10000, RATE = 8 };
+    circle_gon g;
+    circle_gon_make(&g, N);
+    opened o = open_surface(&g.desc);
+    pb_error err = {0};
+    long before = peak_rss_kib();
+    double gp[3 * RATE * RATE], gn[3 * RATE * RATE], worst = 0.0;
+    for (uint32_t q = 0; o.w && q < N; q++) {
+        pb_grid grid = {.P = gp, .N = gn};
+        pb_result r = pb_subdiv_dice(o.s, q, RATE, PB_SAMPLE_CENTERS, o.w, &grid, &err);
+        PB_CHECK(r == PB_OK);
+        if (r != PB_OK)
+            break;
+        for (int i = 0; i < RATE * RATE; i++)
+            worst = fmax(worst, fmax(fabs(gp[3 * i + 2]), fabs(gn[3 * i + 2] - 1.0)));
+    }
+    long grown_mb = (peak_rss_kib() - before) / 1024;
+    fprintf(stderr, "dicing raised the peak resident memory by %ld MB\n", grown_mb);
+    PB_CHECK(worst < 1e-9); /* the plane z = 0, normal +z */
+    PB_CHECK(grown_mb < 230);
+    close_surface(&o);
+    circle_gon_free(&g);
 }
 
 int main(int argc, char **argv)
