@@ -37,6 +37,8 @@ pb_result pb_json_read_file(const char *path, const char *noun, size_t max_bytes
     *out_text = NULL;
     *out_size = 0;
     FILE *f = fopen(path, "rb");
+    if (f == NULL && errno == ENOMEM) /* fopen's own buffer */
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory opening %s", noun);
     if (f == NULL)
         return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open %s: %s", noun, strerror(errno));
     /* A regular file is read in one allocation of its size; anything else

@@ -24,6 +24,15 @@ struct pb_output_file {
     bool direct; /* not a regular file: written in place, no temporary */
 };
 
+/* A failed create, in fopen's words; a stream buffer that could not be
+ * allocated is out of memory, not a problem of the path. */
+static pb_result cannot_create(const char *path, int e, pb_error *err)
+{
+    if (e == ENOMEM)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory creating the file");
+    return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create: %s", strerror(e));
+}
+
 pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out_stream,
                               pb_error *err)
 {
@@ -40,7 +49,7 @@ pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out
         if (f->stream == NULL) {
             int e = S_ISDIR(st.st_mode) ? EISDIR : errno;
             free(f);
-            return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create: %s", strerror(e));
+            return cannot_create(path, e, err);
         }
         *out = f;
         *out_stream = f->stream;
@@ -51,7 +60,7 @@ pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out
         /* the cause, as fopen would have said it */
         int e = r == PB_ERR_INVALID_ARGUMENT ? EISDIR : errno;
         free(f);
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create: %s", strerror(e));
+        return cannot_create(path, e, err);
     }
     int fd = pb_atomic_file_dup(&f->file, NULL);
     f->stream = fd >= 0 ? fdopen(fd, "wb") : NULL;
@@ -61,7 +70,7 @@ pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out
             close(fd);
         pb_atomic_file_discard(&f->file);
         free(f);
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create: %s", strerror(e));
+        return cannot_create(path, e, err);
     }
     *out = f;
     *out_stream = f->stream;

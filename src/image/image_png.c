@@ -103,6 +103,11 @@ static pb_result read_png(const char *path, size_t max_pixels, pb_image_info *in
         return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory creating a PNG reader");
     }
     if (setjmp(png_jmpbuf(png))) {
+        /* libpng's and zlib's words for a failed allocation: not damage */
+        if (status == PB_ERR_PARSE &&
+            (strstr(st.message, "ut of memory") || strstr(st.message, "insufficient memory")))
+            status = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory reading PNG: %s",
+                                  st.message);
         if (status == PB_ERR_PARSE)
             pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated PNG: %s", st.message);
         goto done;

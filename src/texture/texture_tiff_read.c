@@ -13,7 +13,9 @@
  * the file that was opened.  A descriptor budget (texture_budget.c) may
  * close every handle (release) and open the first again (reopen), under
  * the same check.  A handle stays on the last directory it read, so
- * reads within a level do not reparse directories.
+ * reads within a level do not reparse directories.  A handle whose libtiff
+ * state broke on a failed allocation (core/tiff_io.h) says out of memory
+ * and is opened anew by its next read.
  *
  * Why a pool of libtiff handles and not our own pread of the raw tiles
  * (which would need no locks): directories and byte orders stay libtiff's
@@ -200,8 +202,7 @@ static void free_handle(tiff_handle *h)
 {
     if (h == NULL)
         return;
-    if (h->tif)
-        TIFFClose(h->tif);
+    pb_tiff_close(h->tif, &h->st);
     pb_tiff_inflater_free(&h->inflater);
     pthread_mutex_destroy(&h->lock);
     free(h->tile);
@@ -295,7 +296,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     for (size_t d = 0; d < dirs; d++) {
         h->st.has_error = 0;
         errno = 0;
-        if (d > 0 && !TIFFSetDirectory(tif, (tdir_t)d)) {
+        if (d > 0 && !pb_tiff_set_directory(tif, &h->st, (tdir_t)d)) {
             const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
             pb_error_set(err, code, t->path, 0, "%s: %s",
                          code == PB_ERR_NO_MEMORY ? "out of memory reading the TIFF directory"
@@ -325,28 +326,38 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     return PB_OK;
 }
 
+/* Opens h->tif on the validated file, on no directory yet. */
+static pb_result open_tif(pb_texture *t, const tiff_reader *tr, tiff_handle *h, pb_error *err)
+{
+    int fd = -1;
+    pb_result r = pb_texture_open_again(t, &fd, err);
+    h->st.has_error = 0;
+    errno = 0;
+    /* "h": the header only, no directory 0: the first read sets its own */
+    if (r == PB_OK && !(h->tif = pb_tiff_fdopen(fd, t->path, "rh", &h->st, tr->max_alloc))) {
+        close(fd);
+        r = no_memory(&h->st)
+                ? pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory opening the TIFF")
+                : pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
+                               pb_tiff_message(&h->st));
+    }
+    h->current_dir = (size_t)-1;
+    return r;
+}
+
 /* A new handle on the validated file, on no directory yet. */
 static pb_result open_another(pb_texture *t, tiff_reader *tr, tiff_handle **out, pb_error *err)
 {
     tiff_handle *h = new_handle();
     if (h == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
-    pb_result r = PB_OK;
-    int fd = -1;
-    r = pb_texture_open_again(t, &fd, err);
-    /* "h": the header only, no directory 0: the first read sets its own */
-    if (r == PB_OK && !(h->tif = pb_tiff_fdopen(fd, t->path, "rh", &h->st, tr->max_alloc))) {
-        close(fd);
-        r = pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
-                         pb_tiff_message(&h->st));
-    }
+    pb_result r = open_tif(t, tr, h, err);
     if (r == PB_OK && !(h->tile = malloc(tr->tile_bytes)))
         r = pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     if (r != PB_OK) {
         free_handle(h);
         return r;
     }
-    h->current_dir = (size_t)-1; /* no directory read yet */
     *out = h;
     return PB_OK;
 }
@@ -442,6 +453,17 @@ static void zero_outside(const pb_texture *t, uint32_t cw, uint32_t ch, unsigned
     memset(tile + ch * row, 0, (t->info.tile_height - ch) * row);
 }
 
+/* Drops a handle whose libtiff state broke (core/tiff_io.h) and opens it
+ * anew; a no-op for a sound one. */
+static pb_result renew_if_broken(pb_texture *t, tiff_handle *h, pb_error *err)
+{
+    if (h->tif && !h->st.broken)
+        return PB_OK;
+    pb_tiff_close(h->tif, &h->st);
+    h->tif = NULL;
+    return open_tif(t, t->backend, h, err);
+}
+
 /* Reads a tile through `h`, which the caller has locked. */
 static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32_t tile_x,
                              uint32_t tile_y, void *out, bool native, pb_error *err)
@@ -453,10 +475,13 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
     const pb_texture_size part =
         pb_texture_tile_extent((pb_texture_size){li->width, li->height}, tw, th, x0, y0);
     const uint32_t cw = part.width, ch = part.height;
+    pb_result r = renew_if_broken(t, h, err);
+    if (r != PB_OK)
+        return r;
     h->st.has_error = 0;
     errno = 0; /* libtiff's failures say nothing of their cause but through errno */
     if (h->current_dir != level) {
-        if (!TIFFSetDirectory(h->tif, (tdir_t)level)) {
+        if (!pb_tiff_set_directory(h->tif, &h->st, (tdir_t)level)) {
             h->current_dir = (size_t)-1;
             const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
             pb_error_set(err, code, t->path, 0, "%s: %s",
@@ -489,8 +514,8 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
         pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
         return code;
     }
-    pb_result r = pb_texture_crc_check(t, level, tile_x, tile_y,
-                                       pb_tiff_tile_crc32(tile, tr->tile_bytes), err);
+    r = pb_texture_crc_check(t, level, tile_x, tile_y, pb_tiff_tile_crc32(tile, tr->tile_bytes),
+                             err);
     if (r == PB_OK && native)
         zero_outside(t, cw, ch, tile);
     else if (r == PB_OK)
@@ -577,8 +602,14 @@ pb_result pb_texture_tiff_read_raw(pb_texture *t, size_t level, uint32_t tile_x,
     tiff_handle *h = acquire(t, t->backend);
     if (h == NULL)
         return pb_error_set(err, PB_ERR_INTERNAL, t->path, 0, "the file's handles are closed");
+    pb_result r = renew_if_broken(t, h, err);
+    if (r != PB_OK) {
+        pthread_mutex_unlock(&h->lock);
+        return r;
+    }
     h->st.has_error = 0;
-    bool ok = h->current_dir == level || TIFFSetDirectory(h->tif, (tdir_t)level);
+    errno = 0;
+    bool ok = h->current_dir == level || pb_tiff_set_directory(h->tif, &h->st, (tdir_t)level);
     h->current_dir = ok ? level : (size_t)-1;
     const uint32_t index = ok ? TIFFComputeTile(h->tif, tile_x * t->info.tile_width,
                                                 tile_y * t->info.tile_height, 0, 0)
@@ -589,11 +620,16 @@ pb_result pb_texture_tiff_read_raw(pb_texture *t, size_t level, uint32_t tile_x,
          TIFFReadRawTile(h->tif, index, raw->bytes, (tmsize_t)stored) == (tmsize_t)stored &&
          !h->st.has_error;
     raw->size = ok ? (size_t)stored : 0;
-    pthread_mutex_unlock(&h->lock);
-    if (ok)
+    if (ok) {
+        pthread_mutex_unlock(&h->lock);
         return PB_OK;
-    pb_error_set(err, PB_ERR_CORRUPT, t->path, 0, "cannot read a TIFF tile's stored bytes: %s",
+    }
+    const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+    pb_error_set(err, code, t->path, 0, "%s: %s",
+                 code == PB_ERR_NO_MEMORY ? "out of memory reading a TIFF tile's stored bytes"
+                                          : "cannot read a TIFF tile's stored bytes",
                  pb_tiff_message(&h->st));
+    pthread_mutex_unlock(&h->lock);
     pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
-    return PB_ERR_CORRUPT;
+    return code;
 }

@@ -101,14 +101,15 @@ if(NOT PB_SANITIZE)
   endforeach()
 endif()
 
-# hardening.exr_*_out_of_memory_not_corrupt: every allocation of an OpenEXR
-# texture or paint image read fails in turn, in-process (test_oom_exr.c
-# replaces malloc), and each says out of memory.  Not under a sanitizer,
-# whose allocator the program's own would replace.
+# hardening.{exr,tiff}_*_out_of_memory_not_corrupt: every allocation of a
+# texture or OpenEXR paint image read fails in turn, in-process
+# (test_oom_readers.c replaces malloc), and each says out of memory.  Not
+# under a sanitizer, whose allocator the program's own would replace.
 if(NOT PB_SANITIZE)
-  pb_add_test_program(hardening_oom test_oom_exr.c)
+  pb_add_test_program(hardening_oom test_oom_readers.c)
   target_link_libraries(hardening_oom PRIVATE ${CMAKE_DL_LIBS})
-  foreach(case exr_texture_mipmap exr_texture_subimages exr_image)
+  foreach(case exr_texture_mipmap exr_texture_subimages tiff_texture_mipmap
+               tiff_texture_subimages exr_image)
     add_test(NAME hardening.${case}_out_of_memory_not_corrupt
              COMMAND hardening_oom ${case}_out_of_memory_not_corrupt)
   endforeach()

@@ -20,13 +20,10 @@ sub=plane var=Cs
 run() { # the command under the shim; $1: the allocation to fail
     PB_FAIL_ALLOC="$1" LD_PRELOAD="$SHIM" "$PB" "${@:2}"
 }
-# Failures of the libraries themselves, not ours to fix, counted apart:
-# libtiff 4.5 frees twice inside TIFFSetDirectory after this allocation
-# fails (the message comes first, then the abort).  (OpenEXRCore 3.1.5's
-# "corrupt values in data block leader" after an allocation of its header
-# read failed is said as out of memory now: core/exr_io.h.)
-KNOWN='Failed to allocate space for list of custom values'
-bad=0 known=0 crashed=0
+# Every failing run must say out of memory: a crash (libtiff 4.5 used to
+# crash after two of its allocations failed: core/tiff_io.h), a message
+# calling the file damaged, or any other message fails the test.
+bad=0
 for cmd in "info pqbake" "sample pqbake --subdiv $sub --var $var --rate 2 -o out.txt"; do
     # shellcheck disable=SC2086
     "$PB" $cmd >clean.out
@@ -37,34 +34,33 @@ for cmd in "info pqbake" "sample pqbake --subdiv $sub --var $var --rate 2 -o out
     rm -f out.txt
     [ -n "$total" ] || { echo "no allocation count for: $cmd"; exit 1; }
     step="${PB_OOM_EVERY:-$(( total / 60 + 1 ))}"
-    tried=0 oom=0
+    tried=0 oom=0 ok=0 crashed=0 corrupt=0 other=0
     for ((n = 1; n <= total; n += step)); do
         rc=0
         # shellcheck disable=SC2086
         run "$n" $cmd >run.out 2>run.err || rc=$?
         tried=$((tried + 1))
         if [ "$rc" = 0 ]; then
+            ok=$((ok + 1))
             if ! cmp -s run.out clean.out || { [ -f clean.txt ] && ! cmp -s out.txt clean.txt; }; then
                 echo "allocation $n of '$cmd': exit 0 with output that differs from the clean run"
                 bad=1
             fi
-        elif grep -qE "$KNOWN" run.err; then
-            known=$((known + 1))
         elif [ "$rc" -ge 128 ]; then
-            # libtiff 4.5 crashes inside TIFFSetDirectory -> TIFFSetField after
-            # some allocation failures: counted and shown, not failed on
-            # here (no message called the file damaged)
-            echo "note: allocation $n of '$cmd': killed by signal $((rc - 128))"
-            crashed=$((crashed + 1))
+            echo "allocation $n of '$cmd': killed by signal $((rc - 128)): $(head -c 300 run.err)"
+            crashed=$((crashed + 1)) bad=1
         elif grep -qiE 'corrupt|truncated|not a paintbake|not valid JSON|not our JSON|damaged' run.err; then
             echo "allocation $n of '$cmd' failed, reported as damage: $(head -c 300 run.err)"
-            bad=1
+            corrupt=$((corrupt + 1)) bad=1
         elif grep -q 'out of memory' run.err; then
             oom=$((oom + 1))
+        else
+            echo "allocation $n of '$cmd' failed without saying out of memory: $(head -c 300 run.err)"
+            other=$((other + 1)) bad=1
         fi
         rm -f out.txt
     done
-    echo "'$cmd': $total allocations, $tried runs, $oom said out of memory, $known known library failures, $crashed crashes so far"
+    echo "'$cmd': $total allocations, $tried runs: $ok succeeded, $oom said out of memory, $crashed crashed, $corrupt said damaged, $other said something else"
     rm -f clean.txt
 done
 exit "$bad"

@@ -1,10 +1,15 @@
-/* hardening.exr_*_out_of_memory_not_corrupt: an OpenEXR texture file or
- * paint image read while memory runs out says "out of memory"
+/* hardening.{exr,tiff}_*_out_of_memory_not_corrupt: a texture file or an
+ * OpenEXR paint image read while memory runs out says "out of memory"
  * (PB_ERR_NO_MEMORY), never that the file is corrupt or truncated, which
- * would tell a user to delete a good bake.  OpenEXRCore 3.1.5 goes on past
- * some failed allocations of its header read and later calls the chunks it
- * could not index "corrupt values in data block leader"; the readers now
- * ask Core's allocator (core/exr_io.h) whether an allocation failed.
+ * would tell a user to delete a good bake, and never crashes.  OpenEXRCore
+ * 3.1.5 goes on past some failed allocations of its header read and later
+ * calls the chunks it could not index "corrupt values in data block
+ * leader"; the readers ask Core's allocator (core/exr_io.h) whether an
+ * allocation failed.  libtiff 4.5 crashes in a later directory read or
+ * TIFFClose after two of its allocations fail; the TIFF reader escapes
+ * from those (core/tiff_io.h), and a texture whose tile read ran out of
+ * memory reads that tile again once memory is back (a broken handle is
+ * opened anew).
  *
  * How: this program defines malloc, calloc and realloc (taking the place of
  * the C library's for every caller in the process, Core's included, and
@@ -87,7 +92,9 @@ void *realloc(void *p, size_t size)
 }
 
 /* One read of the file: 0 and its values in `out` (of `count`), or its
- * result and message. */
+ * result and message.  A texture tile whose read ran out of memory is
+ * read again with every allocation served: it must then succeed (the
+ * texture is still usable), and the first failure is what is returned. */
 typedef pb_result (*read_fn)(const char *path, float *out, size_t count, pb_error *err);
 
 static pb_result read_texture(const char *path, float *out, size_t count, pb_error *err)
@@ -102,6 +109,13 @@ static pb_result read_texture(const char *path, float *out, size_t count, pb_err
         for (uint32_t y = 0; r == PB_OK && y < li->tiles_y; y++)
             for (uint32_t x = 0; r == PB_OK && x < li->tiles_x && at + tile <= count; x++) {
                 r = pb_texture_read_tile(t, l, x, y, out + at, tile, err);
+                if (r == PB_ERR_NO_MEMORY) {
+                    const int was_armed = armed;
+                    pb_error again;
+                    armed = 0;
+                    PB_CHECK(pb_texture_read_tile(t, l, x, y, out + at, tile, &again) == PB_OK);
+                    armed = was_armed;
+                }
                 at += tile;
             }
     }
@@ -160,7 +174,7 @@ static void sweep(const char *path, read_fn read, size_t count)
     free(got);
 }
 
-static void write_texture(const char *path, pb_texture_layout layout)
+static void write_texture(const char *path, pb_texture_format format, pb_texture_layout layout)
 {
     enum { W = 96, H = 80, C = 3 };
     float *pixels = calloc((size_t)W * H * C, sizeof(float));
@@ -169,7 +183,7 @@ static void write_texture(const char *path, pb_texture_layout layout)
     pb_texture_size sizes[2] = {{W, H}, {W / 2, H / 2}};
     pb_texture_desc d;
     memset(&d, 0, sizeof d);
-    d.format = PB_TEXTURE_EXR;
+    d.format = format;
     d.layout = layout;
     d.channel_count = C;
     d.tile_width = d.tile_height = 32;
@@ -191,16 +205,30 @@ static void write_texture(const char *path, pb_texture_layout layout)
 
 PB_TEST(exr_texture_mipmap_out_of_memory_not_corrupt)
 {
-    write_texture("oom_mipmap.exr", PB_TEXTURE_LAYOUT_MIPMAP);
+    write_texture("oom_mipmap.exr", PB_TEXTURE_EXR, PB_TEXTURE_LAYOUT_MIPMAP);
     sweep("oom_mipmap.exr", read_texture, 20 * 32 * 32 * 3);
     remove("oom_mipmap.exr");
 }
 
 PB_TEST(exr_texture_subimages_out_of_memory_not_corrupt)
 {
-    write_texture("oom_subimages.exr", PB_TEXTURE_LAYOUT_SUBIMAGES);
+    write_texture("oom_subimages.exr", PB_TEXTURE_EXR, PB_TEXTURE_LAYOUT_SUBIMAGES);
     sweep("oom_subimages.exr", read_texture, 20 * 32 * 32 * 3);
     remove("oom_subimages.exr");
+}
+
+PB_TEST(tiff_texture_mipmap_out_of_memory_not_corrupt)
+{
+    write_texture("oom_mipmap.tx", PB_TEXTURE_TIFF, PB_TEXTURE_LAYOUT_MIPMAP);
+    sweep("oom_mipmap.tx", read_texture, 20 * 32 * 32 * 3);
+    remove("oom_mipmap.tx");
+}
+
+PB_TEST(tiff_texture_subimages_out_of_memory_not_corrupt)
+{
+    write_texture("oom_subimages.tx", PB_TEXTURE_TIFF, PB_TEXTURE_LAYOUT_SUBIMAGES);
+    sweep("oom_subimages.tx", read_texture, 20 * 32 * 32 * 3);
+    remove("oom_subimages.tx");
 }
 
 PB_TEST(exr_image_out_of_memory_not_corrupt)
