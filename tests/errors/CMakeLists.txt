@@ -19,12 +19,19 @@ endif()
 add_executable(errors_make_inputs make_inputs.c hostile.c)
 target_compile_options(errors_make_inputs PRIVATE ${PB_WARNINGS})
 
+# Entries that run out of memory preload tests/sampler's allocation-failure
+# shim (built there unless sanitized: the sanitizer's runtime owns malloc).
+if(NOT PB_SANITIZE)
+  set(pb_errors_shim $<TARGET_FILE:pb_fail_alloc>)
+else()
+  set(pb_errors_shim "")
+endif()
 file(STRINGS ${PB_ERRORS_DIR}/catalogue.txt pb_error_ids REGEX "^\\[[a-z0-9_.-]+\\]$")
 foreach(line ${pb_error_ids})
   string(REGEX REPLACE "^\\[(.*)\\]$" "\\1" id ${line})
   add_test(NAME errors.${id}
            COMMAND bash ${PB_ERRORS_DIR}/run_case.sh ${id} $<TARGET_FILE:paintbake_cli>
-                   $<TARGET_FILE:errors_make_inputs> ${PB_ERRORS_VMEM_KB})
+                   $<TARGET_FILE:errors_make_inputs> ${PB_ERRORS_VMEM_KB} "${pb_errors_shim}")
   set_tests_properties(errors.${id} PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
 add_test(NAME errors.doc_in_sync

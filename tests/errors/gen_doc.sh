@@ -32,7 +32,10 @@ an error inside a file that another file names keeps both places
 read \`paintbake CMD: message\` and then \`Try 'paintbake CMD --help'.\`.
 Inputs marked *generated* are made by
 [make_inputs.c](../tests/errors/make_inputs.c) (hostile headers), or by the
-entry's setup line (sparse files that use no disk).
+entry's setup line (sparse files that use no disk). The out-of-memory
+entries make every allocation over a size fail, so the same allocation
+fails on every build; each must say out of memory, never that a file is
+damaged.
 
 Baked texture files get a section when a command reads them (the sampler);
 until then their reader is covered by the \`fuzz_texture\` fuzzer and its
@@ -46,11 +49,12 @@ HEAD
             printf "\n### `%s`: %s\n\n", id, about
             if (setup != "") printf "Setup: `%s`\n\n", setup
             if (skip) printf "(Skipped when the tests run as root.)\n\n"
+            if (over != "") printf "Out of memory: every allocation of more than %s bytes fails ([fail_alloc.c](../tests/sampler/fail_alloc.c), preloaded; not in sanitized builds).\n\n", over
             printf "```\n$ %s\n", run
             printf "%s", err
             if (head) printf "...\n"
             printf "[exit %s]\n```\n", code
-            id = ""; about = ""; setup = ""; run = ""; err = ""; code = ""; head = 0; skip = 0
+            id = ""; about = ""; setup = ""; run = ""; err = ""; code = ""; head = 0; skip = 0; over = ""
         }
         /^#/ { next }
         /^== / { flush(); sub(/^== [a-z]+: /, ""); printf "\n## %s\n", $0; next }
@@ -58,6 +62,7 @@ HEAD
         /^about: / { sub(/^about: /, ""); about = $0; next }
         /^setup: / { sub(/^setup: /, ""); setup = (setup == "" ? $0 : setup "; " $0); next }
         /^skip-if-root: yes/ { skip = 1; next }
+        /^fail-alloc-over: / { sub(/^fail-alloc-over: /, ""); over = $0; next }
         /^run: / { sub(/^run: /, ""); run = $0; next }
         /^exit: / { sub(/^exit: /, ""); code = $0; next }
         /^stderr:/ { sub(/^stderr: ?/, ""); err = err $0 "\n"; next }

@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # Runs one entry of the bad-input catalogue (catalogue.txt; docs/errors.md).
 #
-#   run_case.sh [--show] ID PAINTBAKE MAKE_INPUTS [VMEM_KB]
+#   run_case.sh [--show] ID PAINTBAKE MAKE_INPUTS [VMEM_KB [FAIL_ALLOC_SO]]
 #
 # In a fresh scratch directory holding a copy of inputs/ plus the generated
 # hostile files (MAKE_INPUTS), two canaries (out.txt, an existing output
 # file, and out/keep.txt, an existing output directory) and whatever the
 # entry's `setup:` lines make, runs the entry's `run:` command with the real
-# PAINTBAKE binary (under `ulimit -v VMEM_KB` when that is not 0) and checks:
+# PAINTBAKE binary (under `ulimit -v VMEM_KB` when that is not 0; for an
+# entry with `fail-alloc-over: BYTES`, with FAIL_ALLOC_SO preloaded, so
+# that every allocation of more than BYTES fails: tests/sampler/fail_alloc.c,
+# skipped when the shim is not given, as in a sanitized build) and checks:
 #   - the exit status is the entry's `exit:`;
 #   - stderr is exactly the entry's `stderr:` lines (or begins with its
 #     `stderr-head:` lines), after the scratch path is replaced by @DIR;
@@ -28,6 +31,7 @@ ID="$1"
 PB="$2"
 GEN="$3"
 VMEM="${4:-0}"
+SHIM="${5:-}"
 case "$PB" in /*) ;; *) PB="$PWD/$PB" ;; esac
 case "$GEN" in /*) ;; *) GEN="$PWD/$GEN" ;; esac
 HERE="$(cd "$(dirname "$0")" && pwd)"
@@ -49,6 +53,11 @@ want_exit="$(field exit)"
 [ -n "$want_exit" ] || [ $show = 1 ] || fail "entry has no exit: line"
 if [ "$(field skip-if-root)" = yes ] && [ "$(id -u)" = 0 ]; then
     echo "skipped [$ID]: cannot be checked as root"
+    exit 77
+fi
+fail_over="$(field fail-alloc-over)"
+if [ -n "$fail_over" ] && [ ! -f "$SHIM" ]; then
+    echo "skipped [$ID]: no allocation-failure shim (a sanitized build has its own allocator)"
     exit 77
 fi
 
@@ -82,6 +91,9 @@ got_exit=0
 (
     cd "$S" || exit 99
     if [ "$VMEM" != 0 ]; then ulimit -v "$VMEM" || exit 99; fi
+    if [ -n "$fail_over" ]; then
+        export LD_PRELOAD="$SHIM" PB_FAIL_ALLOC_OVER="$fail_over"
+    fi
     exec "$PB" "$@"
 ) >"$WORK/stdout" 2>"$WORK/stderr.raw" || got_exit=$?
 sed "s|$S|@DIR|g" "$WORK/stderr.raw" >"$WORK/stderr"
