@@ -19,12 +19,19 @@ endif()
 add_executable(errors_make_inputs make_inputs.c hostile.c)
 target_compile_options(errors_make_inputs PRIVATE ${PB_WARNINGS})
 
+# Entries that run out of memory preload tests/sampler's allocation-failure
+# shim (built there unless sanitized: the sanitizer's runtime owns malloc).
+if(NOT PB_SANITIZE)
+  set(pb_errors_shim $<TARGET_FILE:pb_fail_alloc>)
+else()
+  set(pb_errors_shim "")
+endif()
 file(STRINGS ${PB_ERRORS_DIR}/catalogue.txt pb_error_ids REGEX "^\\[[a-z0-9_.-]+\\]$")
 foreach(line ${pb_error_ids})
   string(REGEX REPLACE "^\\[(.*)\\]$" "\\1" id ${line})
   add_test(NAME errors.${id}
            COMMAND bash ${PB_ERRORS_DIR}/run_case.sh ${id} $<TARGET_FILE:paintbake_cli>
-                   $<TARGET_FILE:errors_make_inputs> ${PB_ERRORS_VMEM_KB})
+                   $<TARGET_FILE:errors_make_inputs> ${PB_ERRORS_VMEM_KB} "${pb_errors_shim}")
   set_tests_properties(errors.${id} PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
 add_test(NAME errors.doc_in_sync
@@ -101,14 +108,15 @@ if(NOT PB_SANITIZE)
   endforeach()
 endif()
 
-# hardening.exr_*_out_of_memory_not_corrupt: every allocation of an OpenEXR
-# texture or paint image read fails in turn, in-process (test_oom_exr.c
-# replaces malloc), and each says out of memory.  Not under a sanitizer,
-# whose allocator the program's own would replace.
+# hardening.{exr,tiff}_*_out_of_memory_not_corrupt: every allocation of a
+# texture or OpenEXR paint image read fails in turn, in-process
+# (test_oom_readers.c replaces malloc), and each says out of memory.  Not
+# under a sanitizer, whose allocator the program's own would replace.
 if(NOT PB_SANITIZE)
-  pb_add_test_program(hardening_oom test_oom_exr.c)
+  pb_add_test_program(hardening_oom test_oom_readers.c)
   target_link_libraries(hardening_oom PRIVATE ${CMAKE_DL_LIBS})
-  foreach(case exr_texture_mipmap exr_texture_subimages exr_image)
+  foreach(case exr_texture_mipmap exr_texture_subimages tiff_texture_mipmap
+               tiff_texture_subimages exr_image)
     add_test(NAME hardening.${case}_out_of_memory_not_corrupt
              COMMAND hardening_oom ${case}_out_of_memory_not_corrupt)
   endforeach()
