@@ -11,6 +11,8 @@
  *   general     the same triangles through pb_raster_triangle one by one;
  *   grid        pb_raster_grid on the grids (what the depth maps call; the
  *               same triangle routine, so it must write the same bits);
+ *   grid_nocull the same with the skipping of hidden blocks off
+ *               (pb_raster_set_hidden_culling), for what that skipping saves;
  *   floor       the simplest z-buffer loop that is still correct for these
  *               triangles: per triangle its pixel box, three edge functions
  *               per pixel centre, 1/depth interpolated, a depth test;
@@ -295,8 +297,9 @@ int main(int argc, char **argv)
            "thread unless said\n",
            made ? "sphere scene" : scene_path, quads, map_count, (double)pixels / 1e6, t.triangles,
            repeat);
-    double best_tess = 0, best_general = 0, best_grid = 0, best_floor = 0, best_live1 = 0,
-           best_liveT = 0, best_live1_cpu = 0, best_liveT_cpu = 0;
+    double best_tess = 0, best_general = 0, best_grid = 0, best_nocull = 0, best_floor = 0,
+           best_live1 = 0, best_liveT = 0, best_live1_cpu = 0, best_liveT_cpu = 0,
+           best_live1_nocull_cpu = 0;
     size_t differ = 0, floor_differ = 0;
     double floor_worst = 0.0;
     for (int r = 0; r < repeat; r++) {
@@ -312,9 +315,18 @@ int main(int argc, char **argv)
         for (size_t m = 0; m < map_count; m++)
             differ += memcmp(maps[m].depth, maps[m].check,
                              (size_t)maps[m].width * maps[m].height * sizeof(float)) != 0;
+        pb_raster_set_hidden_culling(0);
+        double t30 = pb_bench_thread_cpu_seconds();
+        draw_grid_path(&t, maps, map_count);
+        double t31 = pb_bench_thread_cpu_seconds();
+        pb_raster_set_hidden_culling(1);
+        for (size_t m = 0; m < map_count; m++)
+            differ += memcmp(maps[m].depth, maps[m].check,
+                             (size_t)maps[m].width * maps[m].height * sizeof(float)) != 0;
         double t4 = pb_bench_thread_cpu_seconds();
         draw_triangles(&t, maps, map_count, floor_triangle);
         double t5 = pb_bench_thread_cpu_seconds();
+        keep_best(&best_nocull, t31 - t30);
         keep_best(&best_tess, t1 - t0);
         keep_best(&best_general, t2 - t1);
         keep_best(&best_grid, t3 - t2);
@@ -322,6 +334,10 @@ int main(int argc, char **argv)
         double cpu;
         keep_best(&best_live1, live_once(scene, ss, 1, &cpu));
         keep_best(&best_live1_cpu, cpu);
+        pb_raster_set_hidden_culling(0);
+        live_once(scene, ss, 1, &cpu);
+        keep_best(&best_live1_nocull_cpu, cpu);
+        pb_raster_set_hidden_culling(1);
         if (threads > 1) {
             keep_best(&best_liveT, live_once(scene, ss, threads, &cpu));
             keep_best(&best_liveT_cpu, cpu);
@@ -339,8 +355,8 @@ int main(int argc, char **argv)
                 floor_differ++;
             }
         }
-    printf("tessellate_s=%.4f general_s=%.4f grid_s=%.4f floor_s=%.4f\n", best_tess, best_general,
-           best_grid, best_floor);
+    printf("tessellate_s=%.4f general_s=%.4f grid_s=%.4f grid_nocull_s=%.4f floor_s=%.4f\n",
+           best_tess, best_general, best_grid, best_nocull, best_floor);
     printf("ratio_grid_floor=%.3f ratio_general_floor=%.3f ratio_general_grid=%.3f "
            "(raster only, the same triangles)\n",
            best_grid / best_floor, best_general / best_floor, best_general / best_grid);
@@ -348,7 +364,9 @@ int main(int argc, char **argv)
     printf("live_depth_maps threads=1: wall_s=%.4f cpu_s=%.4f", best_live1, best_live1_cpu);
     if (threads > 1)
         printf("; threads=%u: wall_s=%.4f cpu_s=%.4f", threads, best_liveT, best_liveT_cpu);
-    printf("\ngrid_vs_general: %zu of %zu maps differ (must be 0); floor vs grid: max |depth "
+    printf("; threads=1 culling off: cpu_s=%.4f", best_live1_nocull_cpu);
+    printf("\ngrid_vs_general: %zu of %zu maps differ, culling on or off (must be 0); floor vs "
+           "grid: max |depth "
            "difference| %.3g where both cover, %zu pixels covered by one only (dilation)\n",
            differ, map_count, floor_worst, floor_differ);
     for (size_t m = 0; m < map_count; m++) {

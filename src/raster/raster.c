@@ -13,7 +13,9 @@
  * path (per-vertex validity and 1/depth done once, micropolygons without a
  * pixel centre skipped) was measured no faster than this per-triangle
  * setup on depth-map grids, whose triangles are a fraction of a pixel: the
- * work is in the triangle count, so there is one path.
+ * work is in the triangle count, so there is one path, and what saves work
+ * is drawing fewer triangles: a grid skips its blocks that provably change
+ * nothing, being behind what is already drawn (below, "Hidden blocks").
  */
 #include "raster/raster_grid.h"
 
@@ -21,6 +23,7 @@
 #include "core/checked.h"
 
 #include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -96,6 +99,31 @@ static int edge_owns_ties(const double *a, const double *b)
     return dy > 0.0 || (dy == 0.0 && dx < 0.0);
 }
 
+/* The pixels whose centres may be covered by a triangle with vertices in
+ * [min_x, max_x] x [min_y, max_y], grown by the target's dilation and
+ * clamped to the target; 0 when there are none.  Monotonic in the box, so
+ * the box of a block of triangles holds each triangle's pixels. */
+static inline int pixel_box(const pb_raster_target *target, double min_x, double max_x,
+                            double min_y, double max_y, long *i0, long *i1, long *j0, long *j1)
+{
+    const double grow = target->dilate > 0.0 ? target->dilate : 0.0;
+    min_x -= grow;
+    max_x += grow;
+    min_y -= grow;
+    max_y += grow;
+    /* pixel i is a candidate when its centre i+0.5 lies in [min, max] */
+    double fi0 = ceil(min_x - 0.5), fi1 = floor(max_x - 0.5);
+    double fj0 = ceil(min_y - 0.5), fj1 = floor(max_y - 0.5);
+    if (fi1 < 0.0 || fj1 < 0.0 || fi0 > (double)target->width - 1.0 ||
+        fj0 > (double)target->height - 1.0 || fi0 > fi1 || fj0 > fj1)
+        return 0;
+    *i0 = fi0 < 0.0 ? 0 : (long)fi0;
+    *j0 = fj0 < 0.0 ? 0 : (long)fj0;
+    *i1 = fi1 > target->width - 1.0 ? (long)target->width - 1 : (long)fi1;
+    *j1 = fj1 > target->height - 1.0 ? (long)target->height - 1 : (long)fj1;
+    return 1;
+}
+
 /* The triangle rasteriser, for vertices already known valid, with r =
  * 1/depth of each vertex (perspective) or 1.  Attributes (nattr > 0) and
  * ids are optional. */
@@ -120,17 +148,10 @@ static inline void draw_triangle(pb_raster_target *target, const double *v0, con
         area = -area;
     }
     const double grow = target->dilate > 0.0 ? target->dilate : 0.0;
-    double min_x = min3(v0[0], v1[0], v2[0]) - grow, max_x = max3(v0[0], v1[0], v2[0]) + grow;
-    double min_y = min3(v0[1], v1[1], v2[1]) - grow, max_y = max3(v0[1], v1[1], v2[1]) + grow;
-    /* pixel i is a candidate when its centre i+0.5 lies in [min, max] */
-    double fi0 = ceil(min_x - 0.5), fi1 = floor(max_x - 0.5);
-    double fj0 = ceil(min_y - 0.5), fj1 = floor(max_y - 0.5);
-    if (fi1 < 0.0 || fj1 < 0.0 || fi0 > (double)target->width - 1.0 ||
-        fj0 > (double)target->height - 1.0 || fi0 > fi1 || fj0 > fj1)
+    long i0, i1, j0, j1;
+    if (!pixel_box(target, min3(v0[0], v1[0], v2[0]), max3(v0[0], v1[0], v2[0]),
+                   min3(v0[1], v1[1], v2[1]), max3(v0[1], v1[1], v2[1]), &i0, &i1, &j0, &j1))
         return;
-    long i0 = fi0 < 0.0 ? 0 : (long)fi0, j0 = fj0 < 0.0 ? 0 : (long)fj0;
-    long i1 = fi1 > target->width - 1.0 ? (long)target->width - 1 : (long)fi1;
-    long j1 = fj1 > target->height - 1.0 ? (long)target->height - 1 : (long)fj1;
 
     int own0 = 1, own1 = 1, own2 = 1;
     /* grown edges: accept a signed distance down to -grow (w / edge length) */
@@ -215,6 +236,155 @@ void pb_raster_triangle(pb_raster_target *target, const double *v0, const double
     raster_triangle(target, v0, v1, v2, a0, a1, a2, NULL, 0);
 }
 
+/* Hidden blocks.  A depth-only pixel is the minimum over the triangles
+ * covering it, so a triangle changes nothing where every pixel it may touch
+ * already holds a depth no greater than any it can write.  A grid is split
+ * into blocks of BLOCK x BLOCK micropolygons, and before any of it is drawn
+ * each block gets (a) the pixel box of its vertices, as draw_triangle
+ * computes a triangle's (pixel_box), and the largest depth stored there,
+ * and (b) a lower bound of every depth its triangles can write, rounding
+ * and the dilation's extrapolation included (triangle_floor).  A block
+ * whose bound is not below the box's largest depth writes nothing, now or
+ * after the rest of the grid is drawn (stored depths only decrease), and is
+ * skipped: the target is the same bits as when every block is drawn, and
+ * the order of the triangles drawn is unchanged, so ids and attributes are
+ * too.  What this skips is the surface behind what was drawn before it,
+ * mostly the half facing away from the camera. */
+enum { BLOCK = 8 };
+
+static atomic_int hidden_culling_off;
+static atomic_size_t hidden_blocks_skipped;
+
+void pb_raster_set_hidden_culling(int enabled)
+{
+    atomic_store(&hidden_culling_off, !enabled);
+}
+
+size_t pb_raster_hidden_blocks_skipped(void)
+{
+    return atomic_load(&hidden_blocks_skipped);
+}
+
+/* A lower bound of the depth draw_triangle writes at any pixel for the
+ * triangle v0 v1 v2 (all valid, computed area `area` != 0), or -INFINITY
+ * when there is none.  A pixel it writes has barycentrics l_k = w_k / area
+ * summing to 1 (up to rounding) with l_k >= -grow * |edge k| / |area|
+ * (the dilation): so sum l_k r_k lies within r_max + E (r_max - r_min) and
+ * r_max - (1 + E) (r_max - r_min), E the sum of those negative parts.  The
+ * margins (1e-9 relative, and Delta for the sum's rounding, both from edge
+ * lengths and the pixel offsets, which are at most the perimeter plus one)
+ * are far above the rounding of the few operations involved. */
+static double triangle_floor(const double *v0, const double *v1, const double *v2, double r0,
+                             double r1, double r2, double area, double grow, int perspective)
+{
+    const double len = fabs(v1[0] - v0[0]) + fabs(v1[1] - v0[1]) + fabs(v2[0] - v1[0]) +
+                       fabs(v2[1] - v1[1]) + fabs(v0[0] - v2[0]) + fabs(v0[1] - v2[1]);
+    const double inv_area = 1.0 / fabs(area), reach = len + 1.0;
+    const double delta = 1e-9 * len * (reach + len) * inv_area + 1e-12;
+    const double spread = (grow + 1e-9 * reach) * len * inv_area;
+    const double sum = 1.0 + delta + 2.0 * spread;
+    if (perspective) {
+        const double lo = min3(r0, r1, r2), hi = max3(r0, r1, r2), range = hi - lo;
+        double inv_hi = hi * (1.0 + delta) + spread * range + 1e-9 * sum * hi;
+        double inv_lo = hi * (1.0 - delta) - (1.0 + delta + spread) * range - 1e-9 * sum * hi;
+        if (!(inv_lo > 0.0) || !(inv_hi < INFINITY))
+            return -INFINITY; /* the interpolated 1/depth may reach 0 */
+        return (1.0 / inv_hi) * (1.0 - 1e-9);
+    }
+    const double lo = min3(v0[2], v1[2], v2[2]), hi = max3(v0[2], v1[2], v2[2]);
+    const double d = lo - delta * lo - spread * (hi - lo) - 1e-9 * sum * hi;
+    return d == d ? d : -INFINITY;
+}
+
+/* 1 when the micropolygons [ci0, ci1) x [cj0, cj1) of the grid cannot
+ * change the target (no triangle can write a depth below what is stored
+ * anywhere it may draw). */
+static int block_hidden(const pb_raster_target *target, size_t row, const double *xyd, size_t ci0,
+                        size_t ci1, size_t cj0, size_t cj1)
+{
+    double r[(BLOCK + 1) * (BLOCK + 1)];
+    unsigned char ok[(BLOCK + 1) * (BLOCK + 1)];
+    double min_x = INFINITY, max_x = -INFINITY, min_y = INFINITY, max_y = -INFINITY;
+    const size_t side = ci1 - ci0 + 1;
+    for (size_t j = cj0; j <= cj1; j++)
+        for (size_t i = ci0; i <= ci1; i++) {
+            const double *v = xyd + 3 * (j * row + i);
+            const size_t at = (j - cj0) * side + (i - ci0);
+            ok[at] = (unsigned char)vertex_ok(v);
+            if (!ok[at])
+                continue;
+            r[at] = vertex_r(target, v);
+            min_x = v[0] < min_x ? v[0] : min_x;
+            max_x = v[0] > max_x ? v[0] : max_x;
+            min_y = v[1] < min_y ? v[1] : min_y;
+            max_y = v[1] > max_y ? v[1] : max_y;
+        }
+    long i0, i1, j0, j1;
+    if (!(min_x <= max_x) || !pixel_box(target, min_x, max_x, min_y, max_y, &i0, &i1, &j0, &j1))
+        return 1; /* no triangle can reach a pixel centre */
+    float stored = -INFINITY;
+    for (long j = j0; j <= j1; j++) {
+        const float *line = target->depth + (size_t)j * target->width;
+        for (long i = i0; i <= i1; i++)
+            stored = line[i] > stored ? line[i] : stored;
+        if (stored == INFINITY)
+            return 0;
+    }
+    const double grow = target->dilate > 0.0 ? target->dilate : 0.0;
+    for (size_t j = 0; j + 1 < cj1 - cj0 + 1; j++)
+        for (size_t i = 0; i + 1 < side; i++) {
+            const size_t k00 = j * side + i, k10 = k00 + 1, k01 = k00 + side, k11 = k01 + 1;
+            const size_t g00 = (cj0 + j) * row + ci0 + i;
+            const double *p00 = xyd + 3 * g00, *p10 = p00 + 3, *p01 = p00 + 3 * row, *p11 = p01 + 3;
+            /* the two triangles of pb_raster_grid_ids, with draw_triangle's area */
+            const size_t tri[2][3] = {{k00, k10, k11}, {k00, k11, k01}};
+            const double *pts[2][3] = {{p00, p10, p11}, {p00, p11, p01}};
+            for (int t = 0; t < 2; t++) {
+                const size_t a = tri[t][0], b = tri[t][1], c = tri[t][2];
+                if (!ok[a] || !ok[b] || !ok[c])
+                    continue;
+                const double *v0 = pts[t][0], *v1 = pts[t][1], *v2 = pts[t][2];
+                double area = (v1[0] - v0[0]) * (v2[1] - v0[1]) - (v2[0] - v0[0]) * (v1[1] - v0[1]);
+                if (!(area != 0.0))
+                    continue;
+                double floor_depth =
+                    triangle_floor(v0, v1, v2, r[a], r[b], r[c], area, grow, target->perspective);
+                if (!((float)floor_depth >= stored))
+                    return 0;
+            }
+        }
+    return 1;
+}
+
+/* Which blocks of the grid are hidden (block_hidden), all decided before
+ * anything of it is drawn, row by row of blocks, into `small` when it is
+ * big enough, else into an allocation the caller frees; NULL when the
+ * skipping is off (or memory is short): draw every block. */
+static unsigned char *hidden_blocks(const pb_raster_target *target, uint32_t rate,
+                                    const double *xyd, unsigned char *small, size_t small_size)
+{
+    const size_t blocks = ((size_t)rate + BLOCK - 1) / BLOCK, row = (size_t)rate + 1;
+    if (atomic_load(&hidden_culling_off))
+        return NULL;
+    unsigned char *hidden = blocks * blocks <= small_size ? small : calloc(blocks * blocks, 1);
+    if (!hidden)
+        return NULL;
+    memset(hidden, 0, blocks * blocks);
+    size_t skipped = 0;
+    for (size_t bj = 0; bj < blocks; bj++)
+        for (size_t bi = 0; bi < blocks; bi++) {
+            const size_t ci0 = bi * BLOCK, cj0 = bj * BLOCK;
+            const size_t ci1 = ci0 + BLOCK < rate ? ci0 + BLOCK : rate;
+            const size_t cj1 = cj0 + BLOCK < rate ? cj0 + BLOCK : rate;
+            hidden[bj * blocks + bi] =
+                (unsigned char)block_hidden(target, row, xyd, ci0, ci1, cj0, cj1);
+            skipped += hidden[bj * blocks + bi];
+        }
+    if (skipped)
+        atomic_fetch_add_explicit(&hidden_blocks_skipped, skipped, memory_order_relaxed);
+    return hidden;
+}
+
 void pb_raster_grid(pb_raster_target *target, uint32_t rate, const double *xyd, const float *attrs)
 {
     pb_raster_grid_ids(target, rate, xyd, attrs, NULL, 0);
@@ -225,8 +395,14 @@ void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *x
 {
     size_t row = (size_t)rate + 1;
     uint32_t na = target->attr_count;
+    /* which blocks are hidden, all decided before anything is drawn */
+    unsigned char hidden_small[64 * 64];
+    const size_t blocks = ((size_t)rate + BLOCK - 1) / BLOCK;
+    unsigned char *hidden = hidden_blocks(target, rate, xyd, hidden_small, sizeof hidden_small);
     for (size_t j = 0; j < rate; j++) {
         for (size_t i = 0; i < rate; i++) {
+            if (hidden && hidden[(j / BLOCK) * blocks + i / BLOCK])
+                continue;
             size_t k00 = j * row + i, k10 = k00 + 1, k01 = k00 + row, k11 = k01 + 1;
             const float *a00 = attrs ? attrs + k00 * na : NULL;
             const float *a10 = attrs ? attrs + k10 * na : NULL;
@@ -238,6 +414,8 @@ void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *x
                             id);
         }
     }
+    if (hidden != hidden_small)
+        free(hidden); /* (free(NULL) when the skipping is off) */
 }
 
 pb_result pb_raster_face_rate(const pb_subdiv *subdiv, uint32_t ptex, const pb_camera *camera,

@@ -70,4 +70,11 @@ PB_API pb_result pb_raster_subdiv_views(const pb_subdiv *subdiv, size_t count,
                                         const pb_camera *cameras, pb_raster_target *targets,
                                         const pb_raster_options *options, pb_error *err);
 
+/* For the tests and benchmarks: pb_raster_grid's skipping of blocks of
+ * micropolygons hidden behind what is already drawn (raster.c) on or off,
+ * for the whole process (on by default; the results must not change). */
+PB_API void pb_raster_set_hidden_culling(int enabled);
+/* The blocks skipped so far in this process. */
+PB_API size_t pb_raster_hidden_blocks_skipped(void);
+
 #endif

@@ -1,7 +1,8 @@
 /* The micropolygon rasteriser behind the occlusion depth maps: depths of
  * planes against analytic ray-plane intersections (perspective and
  * orthographic), nearest-wins, the shared-edge rule, and the views of one
- * surface drawn together the same bits as one by one. */
+ * surface drawn together the same bits as one by one, with and without the
+ * skipping of hidden blocks. */
 #include "raster/raster_grid.h"
 #include "test_util.h"
 
@@ -417,6 +418,37 @@ PB_TEST(surface_cull_only_when_off_target)
     pb_subdiv_destroy(s);
 }
 
+/* The centre of the mesh's bounding box into `at`; returns the box's
+ * largest side (at least 1e-3). */
+static double mesh_box(const pb_mesh *mesh, double *at)
+{
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (size_t v = 0; v < mesh->vertex_count; v++)
+        for (int c = 0; c < 3; c++) {
+            lo[c] = fmin(lo[c], mesh->positions[3 * v + c]);
+            hi[c] = fmax(hi[c], mesh->positions[3 * v + c]);
+        }
+    double r = 1e-3;
+    for (int c = 0; c < 3; c++) {
+        at[c] = 0.5 * (lo[c] + hi[c]);
+        r = fmax(r, hi[c] - lo[c]);
+    }
+    return r;
+}
+
+/* 1 when a[0..n) and b[0..n) are the same bits (-0 and +0 differ). */
+static int same_bits(const float *a, const float *b, size_t n)
+{
+    for (size_t k = 0; k < n; k++) {
+        uint32_t x, y;
+        memcpy(&x, &a[k], sizeof x);
+        memcpy(&y, &b[k], sizeof y);
+        if (x != y)
+            return 0;
+    }
+    return 1;
+}
+
 /* pb_raster_subdiv_views (one tessellation shared by several views, as the
  * live shader's depth maps are drawn) against pb_raster_subdiv view by view,
  * over every subdiv test mesh (irregular vertices, creases, n-gons, holes,
@@ -441,17 +473,7 @@ PB_TEST(views_same_bits_as_one_by_one)
         pb_subdiv *s;
         if (!read_test_mesh(e->d_name, &mesh, &s))
             continue;
-        double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-        for (size_t v = 0; v < mesh->vertex_count; v++)
-            for (int c = 0; c < 3; c++) {
-                lo[c] = fmin(lo[c], mesh->positions[3 * v + c]);
-                hi[c] = fmax(hi[c], mesh->positions[3 * v + c]);
-            }
-        double at[3], r = 1e-3;
-        for (int c = 0; c < 3; c++) {
-            at[c] = 0.5 * (lo[c] + hi[c]);
-            r = fmax(r, hi[c] - lo[c]);
-        }
+        double at[3], r = mesh_box(mesh, at);
         const double up[3] = {0.0, 1.0, 0.0};
         pb_camera cams[VIEWS];
         pb_raster_target targets[VIEWS];
@@ -489,7 +511,7 @@ PB_TEST(views_same_bits_as_one_by_one)
         PB_CHECK(pb_raster_subdiv_views(s, VIEWS, cams, targets, &opt, NULL) == PB_OK);
         for (size_t k = 0; k < (size_t)VIEWS * SIDE * SIDE; k++) {
             covered += isfinite(one[k]);
-            differ += memcmp(&one[k], &shared[k], sizeof(float)) != 0;
+            differ += !same_bits(&one[k], &shared[k], 1);
         }
         meshes++;
         pb_subdiv_destroy(s);
@@ -502,6 +524,148 @@ PB_TEST(views_same_bits_as_one_by_one)
     PB_CHECK(differ == 0);
     free(one);
     free(shared);
+}
+
+/* The skipping of hidden blocks (raster.c) must not change a bit.  Every
+ * subdiv test mesh (open meshes, holes, non-manifold edges, creases,
+ * n-gons) is drawn by pb_raster_subdiv_views with the skipping on and off,
+ * after an occluder (a tilted plane through the mesh's middle, which cuts
+ * it) into the same targets, seen by views all round it at two sizes,
+ * an orthographic one, one close to the surface, one inside the mesh's
+ * bound (the near plane cuts it) and one just outside it; dilated (as the
+ * depth maps are) and with exact edges.  Every float is compared. */
+static void draw_with_occluder(const pb_subdiv *s, const pb_subdiv *occluder, size_t count,
+                               const pb_camera *cams, pb_raster_target *targets, int cull)
+{
+    pb_raster_options opt = {0};
+    opt.mp_size = 2.0;
+    opt.max_rate = 512;
+    pb_raster_set_hidden_culling(cull);
+    for (size_t k = 0; k < count; k++)
+        pb_raster_clear(&targets[k], NULL);
+    PB_CHECK(pb_raster_subdiv_views(occluder, count, cams, targets, &opt, NULL) == PB_OK);
+    PB_CHECK(pb_raster_subdiv_views(s, count, cams, targets, &opt, NULL) == PB_OK);
+    pb_raster_set_hidden_culling(1);
+}
+
+PB_TEST(hidden_culling_same_bits)
+{
+    DIR *dir = opendir(PB_TEST_DATA "/subdiv");
+    PB_CHECK(dir != NULL);
+    if (!dir)
+        return;
+    enum { VIEWS = 9, SIDE = 128 };
+    float *on = calloc((size_t)VIEWS * SIDE * SIDE, sizeof(float));
+    float *off = calloc((size_t)VIEWS * SIDE * SIDE, sizeof(float));
+    PB_CHECK(on && off);
+    size_t meshes = 0, covered = 0, differ = 0;
+    const size_t skipped_before = pb_raster_hidden_blocks_skipped();
+    struct dirent *e;
+    while (on && off && (e = readdir(dir)) != NULL) {
+        pb_mesh *mesh;
+        pb_subdiv *s;
+        if (!read_test_mesh(e->d_name, &mesh, &s))
+            continue;
+        double at[3], r = mesh_box(mesh, at);
+        pb_subdiv *occluder = tilted_plane(0.3 * r, 35.0, at[2]);
+        PB_CHECK(occluder != NULL);
+        const double up[3] = {0.0, 1.0, 0.0};
+        pb_camera cams[VIEWS];
+        pb_raster_target on_t[VIEWS], off_t[VIEWS];
+        for (int k = 0; k < VIEWS; k++) {
+            /* 0-3 all round, 4 orthographic, 5 close, 6 inside, 7 at the bound, 8 far */
+            const double dists[VIEWS] = {2.2, 2.2, 2.2, 2.2, 2.2, 0.8, 0.05, 0.55, 6.0};
+            double a = 0.9 + 1.7 * k, dist = dists[k];
+            double eye[3] = {at[0] + dist * r * cos(a), at[1] + 0.7 * r * (k % 3 - 1) + 0.01,
+                             at[2] + dist * r * sin(a)};
+            PB_CHECK(pb_camera_look_at(
+                         eye, at, up,
+                         k == 4 ? PB_PROJECTION_ORTHOGRAPHIC : PB_PROJECTION_PERSPECTIVE,
+                         k == 4 ? 1.5 * r : (k == 6 ? 100.0 : 40.0), &cams[k], NULL) == PB_OK);
+            uint32_t side = k % 2 ? SIDE : SIDE / 2;
+            pb_raster_target t = {side,
+                                  side,
+                                  on + (size_t)k * SIDE * SIDE,
+                                  NULL,
+                                  0,
+                                  cams[k].projection == PB_PROJECTION_PERSPECTIVE,
+                                  k == 3 ? 0.0 : 0.1};
+            on_t[k] = off_t[k] = t;
+            off_t[k].depth = off + (size_t)k * SIDE * SIDE;
+        }
+        draw_with_occluder(s, occluder ? occluder : s, VIEWS, cams, on_t, 1);
+        draw_with_occluder(s, occluder ? occluder : s, VIEWS, cams, off_t, 0);
+        for (size_t k = 0; k < (size_t)VIEWS * SIDE * SIDE; k++) {
+            covered += isfinite(on[k]);
+            differ += !same_bits(&on[k], &off[k], 1);
+        }
+        meshes++;
+        pb_subdiv_destroy(occluder);
+        pb_subdiv_destroy(s);
+        pb_mesh_destroy(mesh);
+    }
+    closedir(dir);
+    const size_t skipped = pb_raster_hidden_blocks_skipped() - skipped_before;
+    fprintf(stderr, "%zu meshes, %zu pixels covered, %zu blocks skipped, %zu differ\n", meshes,
+            covered, skipped, differ);
+    PB_CHECK(meshes > 40);
+    PB_CHECK(covered > 100000);
+    PB_CHECK(skipped > 1000); /* the skipping is exercised */
+    PB_CHECK(differ == 0);
+    free(on);
+    free(off);
+}
+
+/* Attributes for the shaded case below: the point's position. */
+static void shade_position(void *user, size_t count, const pb_grid *grid, float *out)
+{
+    (void)user;
+    for (size_t i = 0; i < 3 * count; i++)
+        out[i] = (float)grid->P[i];
+}
+
+/* With attributes the first triangle to reach a depth keeps the pixel, so
+ * the order of drawing matters: skipping hidden blocks keeps it, and the
+ * attributes are the same bits too. */
+PB_TEST(hidden_culling_same_attributes)
+{
+    pb_mesh *mesh = NULL;
+    pb_subdiv *s = NULL;
+    PB_CHECK(pb_mesh_read_obj(PB_TEST_DATA "/subdiv/character.obj", NULL, &mesh, NULL) == PB_OK);
+    PB_CHECK(mesh && pb_subdiv_create(mesh, &s, NULL) == PB_OK);
+    pb_mesh_destroy(mesh);
+    if (!s)
+        return;
+    enum { W = 200, H = 150 };
+    pb_camera cam;
+    const double eye[3] = {1.2, 1.4, 3.5}, at[3] = {0, 0.9, 0}, up[3] = {0, 1, 0};
+    PB_CHECK(pb_camera_look_at(eye, at, up, PB_PROJECTION_PERSPECTIVE, 40, &cam, NULL) == PB_OK);
+    float *depth[2] = {calloc((size_t)W * H, sizeof(float)), calloc((size_t)W * H, sizeof(float))};
+    float *attrs[2] = {calloc((size_t)W * H * 3, sizeof(float)),
+                       calloc((size_t)W * H * 3, sizeof(float))};
+    const size_t skipped_before = pb_raster_hidden_blocks_skipped();
+    PB_CHECK(depth[0] && depth[1] && attrs[0] && attrs[1]);
+    for (int cull = 0; cull < 2 && depth[0] && depth[1] && attrs[0] && attrs[1]; cull++) {
+        pb_raster_target t = {W, H, depth[cull], attrs[cull], 3, 1, 0.0};
+        pb_raster_options opt = {0};
+        opt.mp_size = 2.0;
+        opt.shade = shade_position;
+        pb_raster_clear(&t, NULL);
+        pb_raster_set_hidden_culling(cull);
+        PB_CHECK(pb_raster_subdiv(s, &cam, &t, &opt, NULL) == PB_OK);
+        pb_raster_set_hidden_culling(1);
+    }
+    fprintf(stderr, "%zu blocks skipped\n", pb_raster_hidden_blocks_skipped() - skipped_before);
+    PB_CHECK(pb_raster_hidden_blocks_skipped() - skipped_before > 10);
+    if (depth[0] && depth[1] && attrs[0] && attrs[1]) {
+        PB_CHECK(same_bits(depth[0], depth[1], (size_t)W * H));
+        PB_CHECK(same_bits(attrs[0], attrs[1], (size_t)W * H * 3));
+    }
+    for (int cull = 0; cull < 2; cull++) {
+        free(depth[cull]);
+        free(attrs[cull]);
+    }
+    pb_subdiv_destroy(s);
 }
 
 int main(int argc, char **argv)
