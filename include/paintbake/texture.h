@@ -317,6 +317,55 @@ PB_API pb_result pb_texture_writer_write_level_copying(pb_texture_writer *writer
                                                        pb_texture *old, size_t old_level,
                                                        const uint8_t *copy_tiles, pb_error *err);
 
+/* ---- Tiles encoded apart ----------------------------------------------- */
+
+/* A tile encoder makes the stored bytes of single tiles of the file
+ * pb_texture_writer_open would write with the same description, in any
+ * order, without a file: a caller that has a level only a band of tiles
+ * at a time encodes each band as it is complete, keeps the bytes, and
+ * writes the file later with pb_texture_writer_write_level_encoded, byte
+ * for byte the file pb_texture_writer_write_level would have written.
+ * An encoder is used by one thread at a time. */
+typedef struct pb_texture_tile_encoder pb_texture_tile_encoder;
+
+/* Checks `desc` as pb_texture_writer_open does (`path`: what messages
+ * call the file; nothing is created). */
+PB_API pb_result pb_texture_tile_encoder_open(const char *path, const pb_texture_desc *desc,
+                                              pb_texture_tile_encoder **out, pb_error *err);
+
+/* Encodes tile (tile_x, tile_y) of level (or image) `level` < the levels
+ * the caller supplies.  `pixels` is the tile's first texel, its rows
+ * `row_values` floats apart, the texels past the level's edge not read;
+ * every value is checked as the writer checks a level (PB_ERR_INVALID_INPUT
+ * naming the texel, in the level's coordinates).  *bytes (*size of them)
+ * stays valid until the next call; *crc is the tile's checksum as the
+ * file records it. */
+PB_API pb_result pb_texture_tile_encode(pb_texture_tile_encoder *encoder, size_t level,
+                                        uint32_t tile_x, uint32_t tile_y, const float *pixels,
+                                        size_t row_values, const unsigned char **bytes,
+                                        size_t *size, uint32_t *crc, pb_error *err);
+
+/* Accepts NULL. */
+PB_API void pb_texture_tile_encoder_close(pb_texture_tile_encoder *encoder);
+
+/* Gives the stored bytes and checksum of tile (tile_x, tile_y) of `level`
+ * (what pb_texture_tile_encode returned for it), in a buffer that stays
+ * valid until the next call. */
+typedef pb_result (*pb_texture_stored_tile_fn)(void *ctx, size_t level, uint32_t tile_x,
+                                               uint32_t tile_y, const unsigned char **bytes,
+                                               size_t *size, uint32_t *crc, pb_error *err);
+
+/* Writes the next level with every tile taken from `fetch` (the bytes a
+ * tile encoder of the same description made): the file is then byte for
+ * byte the one pb_texture_writer_write_level would write from the texels
+ * encoded.  Not for the last supplied level of an OpenEXR mipmap, from
+ * whose texels the writer filters the coarser levels
+ * (PB_ERR_INVALID_ARGUMENT): write that one with
+ * pb_texture_writer_write_level. */
+PB_API pb_result pb_texture_writer_write_level_encoded(pb_texture_writer *writer,
+                                                       pb_texture_stored_tile_fn fetch, void *ctx,
+                                                       pb_error *err);
+
 #ifdef __cplusplus
 }
 #endif

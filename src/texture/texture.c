@@ -279,6 +279,23 @@ pb_result pb_texture_writer_open(const char *path, const pb_texture_desc *desc,
     return PB_OK;
 }
 
+/* PB_ERR_INVALID_INPUT unless value i of the row of texels from (x, y)
+ * (nc channels each) of `level` is finite and fits the data type. */
+static pb_result check_value(const pb_texture_writer *w, size_t level, float v, size_t i, size_t x,
+                             size_t y, pb_error *err)
+{
+    if (isfinite(v) && !(w->data == PB_TEXTURE_HALF && fabsf(v) > 65504.0f))
+        return PB_OK;
+    const size_t nc = w->channel_count;
+    pb_error_set(err, PB_ERR_INVALID_INPUT, w->path, 0,
+                 "value %g of channel %s at texel (%zu, %zu) %s", (double)v,
+                 w->channel_names[i % nc], x + i / nc, y,
+                 isfinite(v) ? "does not fit a half float (|v| > 65504)" : "is not finite");
+    pb_error_set_where(err, "%s %zu", w->layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image",
+                       level);
+    return PB_ERR_INVALID_INPUT;
+}
+
 /* Checks every value before a level is written, so a bad level fails
  * before any of its tiles reach the file: every value its encoded tiles
  * hold (those not in `copied`, when given: their pixels are not read) is
@@ -293,21 +310,10 @@ static pb_result check_values(const pb_texture_writer *w, size_t level, const fl
             if (copied && copied[y / th * tiles_x + x0 / tw])
                 continue;
             const size_t x1 = x0 + tw < s.width ? x0 + tw : s.width;
-            for (size_t i = (y * s.width + x0) * nc; i < (y * s.width + x1) * nc; i++) {
-                const float v = p[i];
-                if (isfinite(v) && !(w->data == PB_TEXTURE_HALF && fabsf(v) > 65504.0f))
-                    continue;
-                const size_t texel = i / nc;
-                pb_error_set(err, PB_ERR_INVALID_INPUT, w->path, 0,
-                             "value %g of channel %s at texel (%zu, %zu) %s", (double)v,
-                             w->channel_names[i % nc], texel % s.width, texel / s.width,
-                             isfinite(v) ? "does not fit a half float (|v| > 65504)"
-                                         : "is not finite");
-                pb_error_set_where(err, "%s %zu",
-                                   w->layout == PB_TEXTURE_LAYOUT_MIPMAP ? "level" : "image",
-                                   level);
-                return PB_ERR_INVALID_INPUT;
-            }
+            const float *row = p + (y * s.width + x0) * nc;
+            for (size_t i = 0; i < (x1 - x0) * nc; i++)
+                if (check_value(w, level, row[i], i, x0, y, err) != PB_OK)
+                    return PB_ERR_INVALID_INPUT;
         }
     return PB_OK;
 }
@@ -345,7 +351,16 @@ static pb_result write_next_level(pb_texture_writer *w, const float *pixels, siz
     size_t level = w->next;
     pb_texture_size s = w->sizes[level];
     size_t need = (size_t)s.width * s.height * w->channel_count;
-    if (pixels == NULL || value_count != need) {
+    if (copy && copy->fetch && w->total_count > w->supplied_count &&
+        level + 1 == w->supplied_count) {
+        w->failed = true;
+        pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w->path, 0,
+                     "the last level of an OpenEXR mipmap is written from its texels, which the "
+                     "coarser levels are filtered from");
+        pb_error_set_where(err, "level %zu", level);
+        return PB_ERR_INVALID_ARGUMENT;
+    }
+    if (!(copy && copy->fetch) && (pixels == NULL || value_count != need)) {
         w->failed = true;
         pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w->path, 0,
                      "%zu %s given for a %ux%u level of %u %s (%zu %s)", value_count,
@@ -355,8 +370,8 @@ static pb_result write_next_level(pb_texture_writer *w, const float *pixels, siz
         pb_error_set_where(err, "level %zu", level);
         return PB_ERR_INVALID_ARGUMENT;
     }
-    pb_result r = copy ? pb_texture_copy_check(w, level, copy, err) : PB_OK;
-    if (r == PB_OK)
+    pb_result r = copy && copy->old ? pb_texture_copy_check(w, level, copy, err) : PB_OK;
+    if (r == PB_OK && !(copy && copy->fetch))
         r = check_values(w, level, pixels, s, copy ? copy->tiles : NULL, err);
     if (r == PB_OK)
         r = w->ops->write_level(w, level, pixels, copy, err);
@@ -388,8 +403,22 @@ pb_result pb_texture_writer_write_level_copying(pb_texture_writer *w, const floa
 {
     if (old == NULL)
         return write_next_level(w, pixels, value_count, NULL, err);
-    pb_texture_copy copy = {old, old_level, copy_tiles};
+    pb_texture_copy copy = {old, old_level, copy_tiles, NULL, NULL};
     return write_next_level(w, pixels, value_count, &copy, err);
+}
+
+pb_result pb_texture_writer_write_level_encoded(pb_texture_writer *w,
+                                                pb_texture_stored_tile_fn fetch, void *ctx,
+                                                pb_error *err)
+{
+    if (fetch == NULL) {
+        if (w)
+            w->failed = true;
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w ? w->path : NULL, 0,
+                            "NULL tile source");
+    }
+    pb_texture_copy copy = {NULL, w ? w->next : 0, NULL, fetch, ctx};
+    return write_next_level(w, NULL, 0, &copy, err);
 }
 
 pb_result pb_texture_writer_finish(pb_texture_writer *w, pb_error *err)
@@ -463,6 +492,85 @@ pb_result pb_texture_write(const char *path, const pb_texture_desc *desc,
         r = pb_texture_writer_finish(w, err);
     pb_texture_writer_close(w);
     return r;
+}
+
+/* ---- tiles encoded apart ---- */
+
+/* A writer that opens no file: its checked settings and the back end's
+ * encoder state (texture_backend.h). */
+struct pb_texture_tile_encoder {
+    pb_texture_writer w;
+    pb_texture_raw_tile out;
+};
+
+pb_result pb_texture_tile_encoder_open(const char *path, const pb_texture_desc *desc,
+                                       pb_texture_tile_encoder **out, pb_error *err)
+{
+    if (out == NULL || path == NULL || desc == NULL)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, path, 0,
+                            "NULL output, path or description");
+    *out = NULL;
+    pb_texture_tile_encoder *e = calloc(1, sizeof *e);
+    if (e == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+    e->w.file.fd = -1;
+    e->w.path = strdup(path);
+    pb_result r = e->w.path ? check_desc(path, desc, &e->w, err)
+                            : pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory");
+    if (r == PB_OK)
+        r = e->w.ops->encode_open(&e->w, err);
+    if (r != PB_OK) {
+        pb_texture_tile_encoder_close(e);
+        return r;
+    }
+    *out = e;
+    return PB_OK;
+}
+
+pb_result pb_texture_tile_encode(pb_texture_tile_encoder *e, size_t level, uint32_t tile_x,
+                                 uint32_t tile_y, const float *pixels, size_t row_values,
+                                 const unsigned char **bytes, size_t *size, uint32_t *crc,
+                                 pb_error *err)
+{
+    if (e == NULL || pixels == NULL || bytes == NULL || size == NULL || crc == NULL)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, e ? e->w.path : NULL, 0,
+                            "NULL encoder, pixels or output");
+    const pb_texture_writer *w = &e->w;
+    if (level >= w->supplied_count || (size_t)tile_x * w->tile_width >= w->sizes[level].width ||
+        (size_t)tile_y * w->tile_height >= w->sizes[level].height) {
+        pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w->path, 0, "no such tile: %zu %s supplied",
+                     w->supplied_count,
+                     w->layout == PB_TEXTURE_LAYOUT_MIPMAP ? "levels" : "images");
+        pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
+        return PB_ERR_INVALID_ARGUMENT;
+    }
+    const size_t x0 = (size_t)tile_x * w->tile_width, y0 = (size_t)tile_y * w->tile_height;
+    const pb_texture_size part = pb_texture_tile_extent(w->sizes[level], w->tile_width,
+                                                        w->tile_height, (uint32_t)x0, (uint32_t)y0);
+    if (row_values < (size_t)part.width * w->channel_count)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, w->path, 0,
+                            "rows of %zu values for a tile %u texels wide", row_values, part.width);
+    for (size_t y = 0; y < part.height; y++)
+        for (size_t i = 0; i < (size_t)part.width * w->channel_count; i++)
+            if (check_value(w, level, pixels[y * row_values + i], i, x0, y0 + y, err) != PB_OK)
+                return PB_ERR_INVALID_INPUT;
+    pb_result r =
+        w->ops->encode_tile(&e->w, level, tile_x, tile_y, pixels, row_values, &e->out, crc, err);
+    *bytes = e->out.bytes;
+    *size = e->out.size;
+    return r;
+}
+
+void pb_texture_tile_encoder_close(pb_texture_tile_encoder *e)
+{
+    if (e == NULL)
+        return;
+    if (e->w.ops)
+        e->w.ops->encode_close(&e->w);
+    free(e->w.path);
+    free(e->w.sizes);
+    free(e->out.bytes);
+    free(e);
 }
 
 /* ---- reading ---- */

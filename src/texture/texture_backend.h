@@ -14,23 +14,26 @@
 #include <stddef.h>
 #include <stdint.h>
 
-/* Tiles of a level to be copied from an older file of the same settings
- * instead of encoded (texture_copy.c checks the two files agree):
- * tiles[i] != 0 (row-major) says tile i of level `level` of `old` holds
- * the texels the caller's pixels would have there; its stored bytes and
- * its checksum are copied. */
-typedef struct pb_texture_copy {
-    pb_texture *old;
-    size_t level;
-    const uint8_t *tiles;
-} pb_texture_copy;
-
 /* One tile's bytes as the file stores them, in a buffer the caller keeps
  * (grown with realloc) across reads. */
 typedef struct pb_texture_raw_tile {
     unsigned char *bytes;
     size_t size, capacity;
 } pb_texture_raw_tile;
+
+/* Tiles of a level written as stored bytes instead of encoded
+ * (texture_copy.c): tiles[i] != 0 (row-major; tiles NULL: every tile)
+ * says tile i is taken, with its checksum, from level `level` of `old`,
+ * an older file of the same settings whose tile holds the texels the
+ * caller's pixels would have there, or (old NULL) from `fetch`, which
+ * gives the bytes a pb_texture_tile_encoder of the same description made. */
+typedef struct pb_texture_copy {
+    pb_texture *old;
+    size_t level;
+    const uint8_t *tiles;
+    pb_texture_stored_tile_fn fetch;
+    void *fetch_ctx;
+} pb_texture_copy;
 
 typedef struct pb_texture_backend {
     pb_texture_format format;
@@ -46,7 +49,7 @@ typedef struct pb_texture_backend {
      * begin: the temporary w->out is open; write the header.  write_level:
      * level `level` (< w->total_count), tightly packed floats already
      * validated; with `copy` (NULL for none) the tiles it names are taken
-     * from the old file (their pixels are not read).  finish: complete the file in w->out (not yet
+     * as stored (their pixels are not read).  finish: complete the file in w->out (not yet
      * synced: texture.c commits it) and free the back end's state.  abandon: free that state on a
      * failed or unfinished write.  finish and abandon leave w->backend NULL. */
     pb_result (*check_data)(const char *path, pb_texture_data data, pb_error *err);
@@ -59,6 +62,17 @@ typedef struct pb_texture_backend {
                              const pb_texture_copy *copy, pb_error *err);
     pb_result (*finish)(pb_texture_writer *w, pb_error *err);
     void (*abandon)(pb_texture_writer *w);
+    /* A tile encoder (texture.c, pb_texture_tile_encoder): w holds a checked description and
+     * no file.  encode_open: the back end's state in w->backend.
+     * encode_tile: tile (tile_x, tile_y) of `level` from `pixels` (its
+     * first texel, rows `row_values` floats apart; values checked), into
+     * `out` as write_level would store it, and its checksum as the file
+     * records it.  encode_close frees the state (w->backend may be NULL). */
+    pb_result (*encode_open)(pb_texture_writer *w, pb_error *err);
+    pb_result (*encode_tile)(pb_texture_writer *w, size_t level, uint32_t tile_x, uint32_t tile_y,
+                             const float *pixels, size_t row_values, pb_texture_raw_tile *out,
+                             uint32_t *crc, pb_error *err);
+    void (*encode_close)(pb_texture_writer *w);
 
     /* ---- reading ----
      * open: fill t->info (except the pointers texture.c sets), t->levels,

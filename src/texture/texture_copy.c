@@ -1,5 +1,6 @@
-/* Tiles copied from an older file (texture_copy.h and
- * pb_texture_writer_write_level_copying in paintbake/texture.h).
+/* Tiles copied from an older file, or encoded apart (texture_copy.h,
+ * pb_texture_writer_write_level_copying and
+ * pb_texture_writer_write_level_encoded in paintbake/texture.h).
  *
  * Design.  A file of this layer is a function of its texels and its
  * settings: no date, no writer id, tiles written in one order, and a
@@ -69,8 +70,24 @@ pb_result pb_texture_copy_check(const pb_texture_writer *w, size_t level,
     return PB_ERR_INVALID_ARGUMENT;
 }
 
-uint32_t pb_texture_copy_crc(const pb_texture_copy *copy, uint32_t tile_x, uint32_t tile_y)
+pb_result pb_texture_copy_fetch(const pb_texture_copy *copy, uint32_t tile_x, uint32_t tile_y,
+                                pb_texture_raw_tile *raw, uint32_t *crc, pb_error *err)
 {
     const pb_texture *old = copy->old;
-    return old->tile_crc[copy->level][(size_t)tile_y * old->levels[copy->level].tiles_x + tile_x];
+    if (old) {
+        *crc =
+            old->tile_crc[copy->level][(size_t)tile_y * old->levels[copy->level].tiles_x + tile_x];
+        return old->ops->read_raw(copy->old, copy->level, tile_x, tile_y, raw, err);
+    }
+    const unsigned char *bytes = NULL;
+    size_t size = 0;
+    pb_result r =
+        copy->fetch(copy->fetch_ctx, copy->level, tile_x, tile_y, &bytes, &size, crc, err);
+    if (r != PB_OK)
+        return r;
+    if (!pb_texture_raw_reserve(raw, size ? size : 1))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
+    memcpy(raw->bytes, bytes, size);
+    raw->size = size;
+    return PB_OK;
 }

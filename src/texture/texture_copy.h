@@ -1,6 +1,7 @@
-/* Copying stored tiles from an older file into a file being written
- * (texture_copy.c), private to src/texture: the check that the two files
- * store a tile the same way, and what the back ends' writers share for it. */
+/* Stored tiles written as they are into a file being written
+ * (texture_copy.c), private to src/texture: copied from an older file
+ * (with the check that the two files store a tile the same way) or made
+ * by a tile encoder, and what the back ends' writers share for it. */
 #ifndef PB_TEXTURE_COPY_H
 #define PB_TEXTURE_COPY_H
 
@@ -21,7 +22,15 @@ bool pb_texture_raw_reserve(pb_texture_raw_tile *raw, size_t n);
 pb_result pb_texture_copy_check(const pb_texture_writer *w, size_t level,
                                 const pb_texture_copy *copy, pb_error *err);
 
-/* The old file's checksum of tile (tile_x, tile_y) of the copied level. */
-uint32_t pb_texture_copy_crc(const pb_texture_copy *copy, uint32_t tile_x, uint32_t tile_y);
+/* Whether tile i (row-major) of the level is taken as stored bytes. */
+static inline bool pb_texture_copy_takes(const pb_texture_copy *copy, size_t i)
+{
+    return copy && (copy->tiles == NULL || copy->tiles[i]);
+}
+
+/* The stored bytes of tile (tile_x, tile_y), into `raw`, and their
+ * checksum: read from copy->old, or given by copy->fetch. */
+pb_result pb_texture_copy_fetch(const pb_texture_copy *copy, uint32_t tile_x, uint32_t tile_y,
+                                pb_texture_raw_tile *raw, uint32_t *crc, pb_error *err);
 
 #endif

@@ -141,6 +141,51 @@ static size_t writer_total_levels(size_t supplied, size_t full)
     return full;
 }
 
+/* Part p of w's file with the attributes that say how its tiles are
+ * stored (the writer adds its own to part 0 after them), in `order`. */
+static exr_result_t add_part(exr_context_t ctxt, const pb_texture_writer *w, size_t p,
+                             exr_lineorder_t order, int *part)
+{
+    bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
+    size_t parts = mip ? 1 : w->total_count;
+    uint32_t display_w = 0, display_h = 0;
+    for (size_t i = 0; i < parts; i++) {
+        display_w = w->sizes[i].width > display_w ? w->sizes[i].width : display_w;
+        display_h = w->sizes[i].height > display_h ? w->sizes[i].height : display_h;
+    }
+    char name[32];
+    snprintf(name, sizeof name, "image%zu", p);
+    exr_result_t rv = exr_add_part(ctxt, mip ? "" : name, EXR_STORAGE_TILED, part);
+    pb_texture_size s = w->sizes[p];
+    /* Multi-part files must share the display window (OpenEXR's
+     * "shared attributes"): every part gets the union of the images,
+     * and its own data window. */
+    exr_attr_box2i_t data_window, display;
+    memset(&data_window, 0, sizeof data_window);
+    memset(&display, 0, sizeof display);
+    data_window.max.x = (int32_t)s.width - 1;
+    data_window.max.y = (int32_t)s.height - 1;
+    display.max.x = (int32_t)display_w - 1;
+    display.max.y = (int32_t)display_h - 1;
+    exr_attr_v2f_t center;
+    memset(&center, 0, sizeof center);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_initialize_required_attr(ctxt, *part, &display, &data_window, 1.0f, &center, 1.0f,
+                                          order, exr_compression(w->compression));
+    if (rv == EXR_ERR_SUCCESS && (w->compression == PB_TEXTURE_COMPRESSION_ZIP ||
+                                  w->compression == PB_TEXTURE_COMPRESSION_ZIPS))
+        rv = exr_set_zip_compression_level(ctxt, *part, w->zip_level);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_set_tile_descriptor(ctxt, *part, w->tile_width, w->tile_height,
+                                     mip ? EXR_TILE_MIPMAP_LEVELS : EXR_TILE_ONE_LEVEL,
+                                     EXR_TILE_ROUND_DOWN);
+    for (uint32_t c = 0; c < w->channel_count && rv == EXR_ERR_SUCCESS; c++)
+        rv = exr_add_channel(ctxt, *part, w->channel_names[c],
+                             w->data == PB_TEXTURE_FLOAT ? EXR_PIXEL_FLOAT : EXR_PIXEL_HALF,
+                             EXR_PERCEPTUALLY_LINEAR, 1, 1);
+    return rv;
+}
+
 static pb_result writer_begin(pb_texture_writer *w, const pb_texture_meta *meta, size_t meta_count,
                               pb_error *err)
 {
@@ -163,44 +208,9 @@ static pb_result writer_begin(pb_texture_writer *w, const pb_texture_meta *meta,
         size_t len = strlen(channels);
         snprintf(channels + len, sizeof channels - len, "%s%s", c ? "," : "", w->channel_names[c]);
     }
-    uint32_t display_w = 0, display_h = 0;
-    for (size_t p = 0; p < parts; p++) {
-        display_w = w->sizes[p].width > display_w ? w->sizes[p].width : display_w;
-        display_h = w->sizes[p].height > display_h ? w->sizes[p].height : display_h;
-    }
     for (size_t p = 0; p < parts && rv == EXR_ERR_SUCCESS; p++) {
-        char name[32];
-        snprintf(name, sizeof name, "image%zu", p);
         int part = 0;
-        rv = exr_add_part(ew->ctxt, mip ? "" : name, EXR_STORAGE_TILED, &part);
-        pb_texture_size s = w->sizes[p];
-        /* Multi-part files must share the display window (OpenEXR's
-         * "shared attributes"): every part gets the union of the images,
-         * and its own data window. */
-        exr_attr_box2i_t data_window, display;
-        memset(&data_window, 0, sizeof data_window);
-        memset(&display, 0, sizeof display);
-        data_window.max.x = (int32_t)s.width - 1;
-        data_window.max.y = (int32_t)s.height - 1;
-        display.max.x = (int32_t)display_w - 1;
-        display.max.y = (int32_t)display_h - 1;
-        exr_attr_v2f_t center;
-        memset(&center, 0, sizeof center);
-        if (rv == EXR_ERR_SUCCESS)
-            rv = exr_initialize_required_attr(ew->ctxt, part, &display, &data_window, 1.0f, &center,
-                                              1.0f, EXR_LINEORDER_INCREASING_Y,
-                                              exr_compression(w->compression));
-        if (rv == EXR_ERR_SUCCESS && (w->compression == PB_TEXTURE_COMPRESSION_ZIP ||
-                                      w->compression == PB_TEXTURE_COMPRESSION_ZIPS))
-            rv = exr_set_zip_compression_level(ew->ctxt, part, w->zip_level);
-        if (rv == EXR_ERR_SUCCESS)
-            rv = exr_set_tile_descriptor(ew->ctxt, part, w->tile_width, w->tile_height,
-                                         mip ? EXR_TILE_MIPMAP_LEVELS : EXR_TILE_ONE_LEVEL,
-                                         EXR_TILE_ROUND_DOWN);
-        for (uint32_t c = 0; c < w->channel_count && rv == EXR_ERR_SUCCESS; c++)
-            rv = exr_add_channel(ew->ctxt, part, w->channel_names[c],
-                                 w->data == PB_TEXTURE_FLOAT ? EXR_PIXEL_FLOAT : EXR_PIXEL_HALF,
-                                 EXR_PERCEPTUALLY_LINEAR, 1, 1);
+        rv = add_part(ew->ctxt, w, p, EXR_LINEORDER_INCREASING_Y, &part);
         if (p != 0)
             continue;
         char software[64];
@@ -249,21 +259,97 @@ static pb_result writer_begin(pb_texture_writer *w, const pb_texture_meta *meta,
     return PB_OK;
 }
 
-/* Chunk (tx, ty) of the level copied, as stored, from the older file
- * (whose reader checked the bytes against its checksum), and its checksum
- * appended.  Core writes the chunk where an encoded one would go: chunks
- * are written in the same order either way. */
+/* Chunk (tx, ty) of the level taken as stored from `copy` (an older
+ * file, whose reader checked the bytes against its checksum, or a tile
+ * encoder's), and its checksum appended.  Core writes the chunk where an
+ * encoded one would go: chunks are written in the same order either way.
+ * *failed: the copy's own failure, which says why in err. */
 static exr_result_t copy_chunk(exr_writer *ew, const pb_texture_copy *copy, int part, int lv,
-                               uint32_t tx, uint32_t ty, pb_error *err)
+                               uint32_t tx, uint32_t ty, pb_result *failed, pb_error *err)
 {
-    if (copy->old->ops->read_raw(copy->old, copy->level, tx, ty, &ew->raw, err) != PB_OK)
+    uint32_t crc = 0;
+    *failed = pb_texture_copy_fetch(copy, tx, ty, &ew->raw, &crc, err);
+    if (*failed != PB_OK)
         return EXR_ERR_CORRUPT_CHUNK;
     exr_result_t rv = exr_write_tile_chunk(ew->ctxt, part, (int)tx, (int)ty, lv, lv, ew->raw.bytes,
                                            (uint64_t)ew->raw.size);
     if (rv == EXR_ERR_SUCCESS &&
-        !pb_texture_crc_append(&ew->crc_text, &ew->crc_length, &ew->crc_capacity,
-                               pb_texture_copy_crc(copy, tx, ty)))
+        !pb_texture_crc_append(&ew->crc_text, &ew->crc_length, &ew->crc_capacity, crc))
         rv = EXR_ERR_OUT_OF_MEMORY;
+    return rv;
+}
+
+/* Does not write: an encoder's pipeline keeps its chunk. */
+static exr_result_t keep_chunk(exr_encode_pipeline_t *enc)
+{
+    (void)enc;
+    return EXR_ERR_SUCCESS;
+}
+
+/* A pipeline (of one part) and its compressor's wrapper, which lives as
+ * long as it. */
+typedef struct exr_encoding {
+    exr_encode_pipeline_t enc;
+    pb_exr_compress_wrap wrap;
+    bool init;
+} exr_encoding;
+
+/* Encodes tile (tx, ty) of `level` from `pixels` (its first texel, rows
+ * `row_values` floats apart) through `e`, written by Core, or kept in the
+ * pipeline when `keep`; *crc: the checksum of the stored bytes, which the
+ * pipeline holds until its next use. */
+static exr_result_t encode_chunk(exr_context_t ctxt, int part, const pb_texture_writer *w,
+                                 size_t level, uint32_t tx, uint32_t ty, const float *pixels,
+                                 size_t row_values, exr_encoding *e, bool keep, uint32_t *crc)
+{
+    bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
+    int lv = mip ? (int)level : 0;
+    pb_texture_size s = w->sizes[level];
+    uint32_t nc = w->channel_count, tw = w->tile_width, th = w->tile_height;
+    size_t texel_bytes = (size_t)nc * (w->data == PB_TEXTURE_FLOAT ? 4 : 2);
+    exr_chunk_info_t cinfo;
+    exr_result_t rv = exr_write_tile_chunk_info(ctxt, part, (int)tx, (int)ty, lv, lv, &cinfo);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    /* Work-around 1: clip against this level, not level 0. */
+    const pb_texture_size part_size = pb_texture_tile_extent(s, tw, th, tx * tw, ty * th);
+    const uint32_t cw = part_size.width, ch = part_size.height;
+    cinfo.width = (int32_t)cw;
+    cinfo.height = (int32_t)ch;
+    cinfo.unpacked_size = (uint64_t)cw * ch * texel_bytes;
+    exr_encode_pipeline_t *enc = &e->enc;
+    rv = e->init ? exr_encoding_update(ctxt, part, &cinfo, enc)
+                 : exr_encoding_initialize(ctxt, part, &cinfo, enc);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    e->init = true;
+    for (int c = 0; c < enc->channel_count && rv == EXR_ERR_SUCCESS; c++) {
+        exr_coding_channel_info_t *chan = enc->channels + c;
+        uint32_t k = 0;
+        while (k < nc && strcmp(chan->channel_name, w->channel_names[k]) != 0)
+            k++;
+        if (k == nc)
+            return EXR_ERR_INVALID_ARGUMENT;
+        chan->encode_from_ptr = (const uint8_t *)(pixels + k);
+        chan->user_pixel_stride = (int32_t)(nc * sizeof(float));
+        chan->user_line_stride = (int32_t)(row_values * sizeof(float));
+        chan->user_bytes_per_element = 4;
+        chan->user_data_type = EXR_PIXEL_FLOAT;
+    }
+    rv = exr_encoding_choose_default_routines(ctxt, part, enc);
+    if (rv == EXR_ERR_SUCCESS) {
+        pb_exr_wrap_compressor(enc, &e->wrap);
+        if (keep)
+            enc->write_fn = keep_chunk;
+        rv = exr_encoding_run(ctxt, part, enc);
+    }
+    if (rv == EXR_ERR_SUCCESS) {
+        /* the bytes Core writes: the compressed buffer (the packed one
+         * itself when uncompressed) */
+        const void *bytes = enc->compressed_buffer ? enc->compressed_buffer : enc->packed_buffer;
+        size_t n = enc->compressed_buffer ? enc->compressed_bytes : (size_t)enc->packed_bytes;
+        *crc = (uint32_t)crc32(0L, bytes, (uInt)n);
+    }
     return rv;
 }
 
@@ -275,75 +361,30 @@ static pb_result writer_write_level(pb_texture_writer *w, size_t level, const fl
     int part = mip ? 0 : (int)level, lv = mip ? (int)level : 0;
     pb_texture_size s = w->sizes[level];
     uint32_t nc = w->channel_count, tw = w->tile_width, th = w->tile_height;
-    exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
-    bool enc_init = false;
+    exr_encoding e = {EXR_ENCODE_PIPELINE_INITIALIZER, {NULL}, false};
     exr_result_t rv = EXR_ERR_SUCCESS;
     uint32_t tx = 0, ty = 0, at_x = 0, at_y = 0; /* at_*: the tile being written */
-    pb_exr_compress_wrap wrap = {NULL};
-    bool copy_failed = false;
-    size_t texel_bytes = (size_t)nc * (w->data == PB_TEXTURE_FLOAT ? 4 : 2);
+    pb_result copy_failed = PB_OK;
     for (ty = 0; ty * th < s.height && rv == EXR_ERR_SUCCESS; ty++)
         for (tx = 0; tx * tw < s.width && rv == EXR_ERR_SUCCESS; tx++) {
-            exr_chunk_info_t cinfo;
             at_x = tx;
             at_y = ty;
-            if (copy && copy->tiles[(size_t)ty * ((s.width + tw - 1) / tw) + tx]) {
-                rv = copy_chunk(ew, copy, part, lv, tx, ty, err);
-                copy_failed = rv == EXR_ERR_CORRUPT_CHUNK; /* the old file's read said why */
+            if (pb_texture_copy_takes(copy, (size_t)ty * ((s.width + tw - 1) / tw) + tx)) {
+                rv = copy_chunk(ew, copy, part, lv, tx, ty, &copy_failed, err);
                 continue;
             }
-            rv = exr_write_tile_chunk_info(ew->ctxt, part, (int)tx, (int)ty, lv, lv, &cinfo);
-            if (rv != EXR_ERR_SUCCESS)
-                break;
-            /* Work-around 1: clip against this level, not level 0. */
-            uint32_t x0 = tx * tw, y0 = ty * th;
-            const pb_texture_size part_size = pb_texture_tile_extent(s, tw, th, x0, y0);
-            const uint32_t cw = part_size.width, ch = part_size.height;
-            cinfo.width = (int32_t)cw;
-            cinfo.height = (int32_t)ch;
-            cinfo.unpacked_size = (uint64_t)cw * ch * texel_bytes;
-            rv = enc_init ? exr_encoding_update(ew->ctxt, part, &cinfo, &enc)
-                          : exr_encoding_initialize(ew->ctxt, part, &cinfo, &enc);
-            if (rv != EXR_ERR_SUCCESS)
-                break;
-            enc_init = true;
-            for (int c = 0; c < enc.channel_count && rv == EXR_ERR_SUCCESS; c++) {
-                exr_coding_channel_info_t *chan = enc.channels + c;
-                uint32_t k = 0;
-                while (k < nc && strcmp(chan->channel_name, w->channel_names[k]) != 0)
-                    k++;
-                if (k == nc) {
-                    rv = EXR_ERR_INVALID_ARGUMENT;
-                    break;
-                }
-                chan->encode_from_ptr =
-                    (const uint8_t *)(pixels + ((size_t)y0 * s.width + x0) * nc + k);
-                chan->user_pixel_stride = (int32_t)(nc * sizeof(float));
-                chan->user_line_stride = (int32_t)((size_t)s.width * nc * sizeof(float));
-                chan->user_bytes_per_element = 4;
-                chan->user_data_type = EXR_PIXEL_FLOAT;
-            }
-            if (rv == EXR_ERR_SUCCESS)
-                rv = exr_encoding_choose_default_routines(ew->ctxt, part, &enc);
-            if (rv == EXR_ERR_SUCCESS)
-                pb_exr_wrap_compressor(&enc, &wrap);
-            if (rv == EXR_ERR_SUCCESS)
-                rv = exr_encoding_run(ew->ctxt, part, &enc);
-            if (rv == EXR_ERR_SUCCESS) {
-                /* the bytes Core wrote: the compressed buffer (the packed
-                 * one itself when uncompressed) */
-                const void *bytes =
-                    enc.compressed_buffer ? enc.compressed_buffer : enc.packed_buffer;
-                size_t n = enc.compressed_buffer ? enc.compressed_bytes : (size_t)enc.packed_bytes;
-                uint32_t crc = (uint32_t)crc32(0L, bytes, (uInt)n);
-                if (!pb_texture_crc_append(&ew->crc_text, &ew->crc_length, &ew->crc_capacity, crc))
-                    rv = EXR_ERR_OUT_OF_MEMORY;
-            }
+            uint32_t crc = 0;
+            rv = encode_chunk(ew->ctxt, part, w, level, tx, ty,
+                              pixels + ((size_t)ty * th * s.width + (size_t)tx * tw) * nc,
+                              (size_t)s.width * nc, &e, false, &crc);
+            if (rv == EXR_ERR_SUCCESS &&
+                !pb_texture_crc_append(&ew->crc_text, &ew->crc_length, &ew->crc_capacity, crc))
+                rv = EXR_ERR_OUT_OF_MEMORY;
         }
-    if (enc_init)
-        exr_encoding_destroy(ew->ctxt, &enc);
-    if (copy_failed)
-        return PB_ERR_CORRUPT;
+    if (e.init)
+        exr_encoding_destroy(ew->ctxt, &e.enc);
+    if (copy_failed != PB_OK)
+        return copy_failed;
     if (rv != EXR_ERR_SUCCESS) {
         pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write an OpenEXR tile: %s",
                      pb_exr_message(&ew->s, rv));
@@ -399,6 +440,106 @@ static void writer_abandon(pb_texture_writer *w)
     (void)writer_end(w, false, NULL);
 }
 
+/* ---- tiles encoded apart ---- */
+
+/* Per part of w's file, a context on no file (the header it writes is
+ * dropped) with that part alone, whose pipeline keeps each chunk it
+ * encodes: Core takes the parts of a file in order, and the tiles of one
+ * part only in the file's order unless the line order is random; neither
+ * the other parts nor the order of the chunks is any part of a chunk's
+ * bytes. */
+typedef struct exr_part_encoder {
+    pb_exr_stream s;
+    exr_context_t ctxt;
+    exr_encoding e;
+} exr_part_encoder;
+
+typedef struct exr_encoder {
+    exr_part_encoder *parts; /* made on their first tile */
+    size_t count;
+} exr_encoder;
+
+static int64_t drop_write(exr_const_context_t ctxt, void *user, const void *buffer, uint64_t size,
+                          uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    (void)ctxt, (void)user, (void)buffer, (void)offset, (void)error_cb;
+    return (int64_t)size;
+}
+
+static pb_result exr_encode_open(pb_texture_writer *w, pb_error *err)
+{
+    exr_encoder *ee = calloc(1, sizeof *ee);
+    if (ee == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    w->backend = ee;
+    ee->count = w->layout == PB_TEXTURE_LAYOUT_MIPMAP ? 1 : w->total_count;
+    ee->parts = pb_calloc_array(ee->count, sizeof *ee->parts);
+    if (ee->parts == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    return PB_OK;
+}
+
+static exr_result_t part_encoder_start(exr_part_encoder *pe, const pb_texture_writer *w, size_t p)
+{
+    pb_exr_stream_init(&pe->s, -1);
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = pb_exr_error_fn;
+    init.user_data = &pe->s;
+    init.write_fn = drop_write;
+    exr_result_t rv = exr_start_write(&pe->ctxt, w->path, EXR_WRITE_FILE_DIRECTLY, &init);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    pb_exr_stream_bind(&pe->s, pe->ctxt);
+    int part = 0;
+    rv = add_part(pe->ctxt, w, p, EXR_LINEORDER_RANDOM_Y, &part);
+    return rv == EXR_ERR_SUCCESS ? exr_write_header(pe->ctxt) : rv;
+}
+
+static pb_result exr_encode_tile(pb_texture_writer *w, size_t level, uint32_t tx, uint32_t ty,
+                                 const float *pixels, size_t row_values, pb_texture_raw_tile *out,
+                                 uint32_t *crc, pb_error *err)
+{
+    exr_encoder *ee = w->backend;
+    const bool mip = w->layout == PB_TEXTURE_LAYOUT_MIPMAP;
+    exr_part_encoder *pe = &ee->parts[mip ? 0 : level];
+    exr_result_t rv = pe->ctxt ? EXR_ERR_SUCCESS : part_encoder_start(pe, w, mip ? 0 : level);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = encode_chunk(pe->ctxt, 0, w, level, tx, ty, pixels, row_values, &pe->e, true, crc);
+    if (rv != EXR_ERR_SUCCESS) {
+        pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "cannot encode an OpenEXR tile: %s",
+                     pb_exr_message(&pe->s, rv));
+        pb_error_set_where(err, "tile (%u, %u), %s %zu", tx, ty, mip ? "level" : "image", level);
+        return PB_ERR_INTERNAL;
+    }
+    const exr_encode_pipeline_t *enc = &pe->e.enc;
+    const void *bytes = enc->compressed_buffer ? enc->compressed_buffer : enc->packed_buffer;
+    size_t n = enc->compressed_buffer ? enc->compressed_bytes : (size_t)enc->packed_bytes;
+    if (!pb_texture_raw_reserve(out, n))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    memcpy(out->bytes, bytes, n);
+    out->size = n;
+    return PB_OK;
+}
+
+static void exr_encode_close(pb_texture_writer *w)
+{
+    exr_encoder *ee = w->backend;
+    if (ee == NULL)
+        return;
+    for (size_t p = 0; ee->parts && p < ee->count; p++) {
+        exr_part_encoder *pe = &ee->parts[p];
+        if (pe->e.init)
+            exr_encoding_destroy(pe->ctxt, &pe->e.enc);
+        if (pe->ctxt) {
+            exr_finish(&pe->ctxt);
+            pb_exr_stream_unbind(&pe->s);
+        }
+    }
+    free(ee->parts);
+    free(ee);
+    w->backend = NULL;
+}
+
 const pb_texture_backend pb_texture_exr_backend = {
     .format = PB_TEXTURE_EXR,
     .kind = "OpenEXR file",
@@ -410,6 +551,9 @@ const pb_texture_backend pb_texture_exr_backend = {
     .write_level = writer_write_level,
     .finish = writer_finish,
     .abandon = writer_abandon,
+    .encode_open = exr_encode_open,
+    .encode_tile = exr_encode_tile,
+    .encode_close = exr_encode_close,
     .open = pb_texture_exr_open,
     .read_tile = pb_texture_exr_read_tile,
     .read_tile_native = pb_texture_exr_read_tile_native,

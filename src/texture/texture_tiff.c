@@ -112,16 +112,17 @@ static pb_result tiff_begin(pb_texture_writer *w, const pb_texture_meta *meta, s
     return PB_OK;
 }
 
-static void pack_tile(const pb_texture_writer *w, const float *pixels, pb_texture_size s,
-                      uint32_t x0, uint32_t y0, unsigned char *tile)
+/* The tile whose first texel is `pixels` (rows `row_values` floats
+ * apart), `part` of it inside the level, packed as stored, zero-padded. */
+static void pack_tile(const pb_texture_writer *w, const float *pixels, size_t row_values,
+                      pb_texture_size part, unsigned char *tile)
 {
     uint32_t nc = w->channel_count, tw = w->tile_width, th = w->tile_height;
     size_t bytes = pb_texture_data_bytes(w->data);
     memset(tile, 0, (size_t)tw * th * nc * bytes);
-    const pb_texture_size part = pb_texture_tile_extent(s, tw, th, x0, y0);
     const uint32_t cw = part.width, ch = part.height;
     for (uint32_t y = 0; y < ch; y++) {
-        const float *src = pixels + ((size_t)(y0 + y) * s.width + x0) * nc;
+        const float *src = pixels + (size_t)y * row_values;
         size_t n = (size_t)cw * nc, row = (size_t)y * tw * nc;
         switch (w->data) {
         case PB_TEXTURE_FLOAT:
@@ -150,8 +151,8 @@ static void pack_tile(const pb_texture_writer *w, const float *pixels, pb_textur
 }
 
 /* Tile i of the level, (tx, ty) at texel (x, y): packed and encoded by
- * libtiff, or its stored bytes copied from the older file.  Either way
- * its checksum (of the uncompressed bytes) is appended. */
+ * libtiff, or its stored bytes taken from `copy`.  Either way its
+ * checksum (of the uncompressed bytes) is appended. */
 static pb_result write_tile(pb_texture_writer *w, size_t level, const float *pixels,
                             const pb_texture_copy *copy, uint32_t tx, uint32_t ty, pb_error *err)
 {
@@ -161,14 +162,16 @@ static pb_result write_tile(pb_texture_writer *w, size_t level, const float *pix
     const uint32_t index = TIFFComputeTile(tw->tif, x, y, 0, 0);
     uint32_t crc = 0;
     tmsize_t wrote = 0;
-    if (copy && copy->tiles[(size_t)ty * tiles_x + tx]) {
-        pb_result r = copy->old->ops->read_raw(copy->old, copy->level, tx, ty, &tw->raw, err);
+    if (pb_texture_copy_takes(copy, (size_t)ty * tiles_x + tx)) {
+        pb_result r = pb_texture_copy_fetch(copy, tx, ty, &tw->raw, &crc, err);
         if (r != PB_OK)
             return r;
-        crc = pb_texture_copy_crc(copy, tx, ty);
         wrote = TIFFWriteRawTile(tw->tif, index, tw->raw.bytes, (tmsize_t)tw->raw.size);
     } else {
-        pack_tile(w, pixels, w->sizes[level], x, y, tw->tile);
+        const pb_texture_size s = w->sizes[level];
+        pack_tile(w, pixels + ((size_t)y * s.width + x) * w->channel_count,
+                  (size_t)s.width * w->channel_count,
+                  pb_texture_tile_extent(s, w->tile_width, w->tile_height, x, y), tw->tile);
         /* before the write: libtiff may encode in place */
         crc = (uint32_t)crc32(0L, tw->tile, (uInt)tw->tile_bytes);
         wrote = TIFFWriteEncodedTile(tw->tif, index, tw->tile, (tmsize_t)tw->tile_bytes);
@@ -184,11 +187,11 @@ static pb_result write_tile(pb_texture_writer *w, size_t level, const float *pix
     return PB_OK;
 }
 
-static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const float *pixels,
-                                  const pb_texture_copy *copy, pb_error *err)
+/* The tags of level `level`'s directory, on the file or an encoder's
+ * scratch handle alike (the encoding of a tile follows from them). */
+static pb_result set_level_tags(const pb_texture_writer *w, TIFF *tif, pb_tiff_state *st,
+                                size_t level, pb_error *err)
 {
-    tiff_writer *tw = w->backend;
-    TIFF *tif = tw->tif;
     pb_texture_size s = w->sizes[level];
     uint32_t nc = w->channel_count;
     bool fp = w->data == PB_TEXTURE_HALF || w->data == PB_TEXTURE_FLOAT;
@@ -199,7 +202,7 @@ static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const floa
         extra_types[i] = EXTRASAMPLE_UNSPECIFIED;
     char software[64];
     snprintf(software, sizeof software, "paintbake %s", pb_version_string());
-    tw->st.has_error = 0;
+    st->has_error = 0;
     int ok =
         TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, s.width) &&
         TIFFSetField(tif, TIFFTAG_IMAGELENGTH, s.height) &&
@@ -229,10 +232,22 @@ static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const floa
                           (float)w->sizes[0].width / (float)w->sizes[0].height);
     if (!ok) {
         pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "libtiff refused a tag: %s",
-                     pb_tiff_message(&tw->st));
+                     pb_tiff_message(st));
         pb_error_set_where(err, "level %zu", level);
         return PB_ERR_INTERNAL;
     }
+    return PB_OK;
+}
+
+static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const float *pixels,
+                                  const pb_texture_copy *copy, pb_error *err)
+{
+    tiff_writer *tw = w->backend;
+    TIFF *tif = tw->tif;
+    pb_texture_size s = w->sizes[level];
+    pb_result tags = set_level_tags(w, tif, &tw->st, level, err);
+    if (tags != PB_OK)
+        return tags;
     uint32_t tiles_x = (s.width + w->tile_width - 1) / w->tile_width;
     uint32_t tiles_y = (s.height + w->tile_height - 1) / w->tile_height;
     tw->crc_length = 0;
@@ -260,7 +275,7 @@ static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const floa
     }
     if (description == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
-    ok = TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, description);
+    int ok = TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, description);
     free(description);
     if (!ok) {
         pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "libtiff refused the description: %s",
@@ -314,6 +329,174 @@ static void tiff_abandon(pb_texture_writer *w)
     (void)tiff_end(w, false, NULL);
 }
 
+/* ---- tiles encoded apart ---- */
+
+/* What libtiff writes into an encoder's scratch handle: nothing is kept
+ * but the bytes written while `capture` is set (one tile's, written in one
+ * run from where libtiff puts it, at the end or over the handle's earlier
+ * tile of that index), and the offsets libtiff sees. */
+typedef struct tiff_sink {
+    pb_texture_raw_tile bytes;
+    uint64_t at, end;
+    bool capture, failed;
+} tiff_sink;
+
+/* One scratch handle per level, each with that level's tags, made on
+ * its first tile. */
+typedef struct tiff_encoder {
+    tiff_sink sink;
+    pb_tiff_state st;
+    TIFF **tifs; /* per level, or NULL */
+    unsigned char *tile;
+    size_t tile_bytes;
+} tiff_encoder;
+
+static tmsize_t sink_read(thandle_t h, void *buffer, tmsize_t size)
+{
+    (void)h, (void)buffer, (void)size;
+    return 0;
+}
+
+static tmsize_t sink_write(thandle_t h, void *buffer, tmsize_t size)
+{
+    tiff_sink *sink = h;
+    if (size < 0)
+        return -1;
+    if (sink->capture) {
+        if (!pb_texture_raw_reserve(&sink->bytes, sink->bytes.size + (size_t)size)) {
+            sink->failed = true;
+            return -1;
+        }
+        memcpy(sink->bytes.bytes + sink->bytes.size, buffer, (size_t)size);
+        sink->bytes.size += (size_t)size;
+    }
+    sink->at += (uint64_t)size;
+    sink->end = sink->at > sink->end ? sink->at : sink->end;
+    return size;
+}
+
+static toff_t sink_seek(thandle_t h, toff_t offset, int whence)
+{
+    tiff_sink *sink = h;
+    sink->at = whence == SEEK_END   ? sink->end + offset
+               : whence == SEEK_CUR ? sink->at + offset
+                                    : offset;
+    return sink->at;
+}
+
+static int sink_close(thandle_t h)
+{
+    (void)h;
+    return 0;
+}
+
+static toff_t sink_size(thandle_t h)
+{
+    return ((tiff_sink *)h)->end;
+}
+
+static int sink_map(thandle_t h, void **base, toff_t *size)
+{
+    (void)h, (void)base, (void)size;
+    return 0;
+}
+
+static void sink_unmap(thandle_t h, void *base, toff_t size)
+{
+    (void)h, (void)base, (void)size;
+}
+
+static pb_result tiff_encode_open(pb_texture_writer *w, pb_error *err)
+{
+    tiff_encoder *te = calloc(1, sizeof *te);
+    if (te == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    w->backend = te;
+    te->tile_bytes =
+        (size_t)w->tile_width * w->tile_height * w->channel_count * pb_texture_data_bytes(w->data);
+    te->tile = malloc(te->tile_bytes);
+    te->tifs = pb_calloc_array(w->total_count, sizeof(TIFF *));
+    if (te->tile == NULL || te->tifs == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    return PB_OK;
+}
+
+static TIFF *scratch_handle(pb_texture_writer *w, tiff_encoder *te, size_t level, pb_error *err)
+{
+    if (te->tifs[level])
+        return te->tifs[level];
+    TIFFOpenOptions *opts = pb_tiff_options(&te->st, 0);
+    if (opts == NULL) {
+        pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+        return NULL;
+    }
+    te->sink.capture = false;
+    TIFF *tif = TIFFClientOpenExt(w->path, "w", &te->sink, sink_read, sink_write, sink_seek,
+                                  sink_close, sink_size, sink_map, sink_unmap, opts);
+    TIFFOpenOptionsFree(opts);
+    if (tif == NULL) {
+        pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "cannot start a TIFF tile encoder: %s",
+                     pb_tiff_message(&te->st));
+        return NULL;
+    }
+    if (set_level_tags(w, tif, &te->st, level, err) != PB_OK) {
+        TIFFClose(tif);
+        return NULL;
+    }
+    te->tifs[level] = tif;
+    return tif;
+}
+
+static pb_result tiff_encode_tile(pb_texture_writer *w, size_t level, uint32_t tx, uint32_t ty,
+                                  const float *pixels, size_t row_values, pb_texture_raw_tile *out,
+                                  uint32_t *crc, pb_error *err)
+{
+    tiff_encoder *te = w->backend;
+    TIFF *tif = scratch_handle(w, te, level, err);
+    if (tif == NULL)
+        return PB_ERR_INTERNAL;
+    const uint32_t x = tx * w->tile_width, y = ty * w->tile_height;
+    pack_tile(w, pixels, row_values,
+              pb_texture_tile_extent(w->sizes[level], w->tile_width, w->tile_height, x, y),
+              te->tile);
+    *crc = (uint32_t)crc32(0L, te->tile, (uInt)te->tile_bytes);
+    const uint32_t index = TIFFComputeTile(tif, x, y, 0, 0);
+    te->sink.bytes.size = 0;
+    te->sink.capture = true;
+    te->st.has_error = 0;
+    tmsize_t wrote = TIFFWriteEncodedTile(tif, index, te->tile, (tmsize_t)te->tile_bytes);
+    te->sink.capture = false;
+    if (te->sink.failed)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    /* flushed whole: what the directory would record is what was caught */
+    if (wrote < 0 || TIFFGetStrileByteCount(tif, index) != te->sink.bytes.size) {
+        pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "cannot encode a TIFF tile: %s",
+                     pb_tiff_message(&te->st));
+        pb_error_set_where(err, "tile (%u, %u), level %zu", tx, ty, level);
+        return PB_ERR_INTERNAL;
+    }
+    if (!pb_texture_raw_reserve(out, te->sink.bytes.size))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    memcpy(out->bytes, te->sink.bytes.bytes, te->sink.bytes.size);
+    out->size = te->sink.bytes.size;
+    return PB_OK;
+}
+
+static void tiff_encode_close(pb_texture_writer *w)
+{
+    tiff_encoder *te = w->backend;
+    if (te == NULL)
+        return;
+    for (size_t j = 0; te->tifs && j < w->total_count; j++)
+        if (te->tifs[j])
+            TIFFClose(te->tifs[j]); /* its directory goes to the sink */
+    free(te->tifs);
+    free(te->tile);
+    free(te->sink.bytes.bytes);
+    free(te);
+    w->backend = NULL;
+}
+
 const pb_texture_backend pb_texture_tiff_backend = {
     .format = PB_TEXTURE_TIFF,
     .kind = "TIFF file",
@@ -325,6 +508,9 @@ const pb_texture_backend pb_texture_tiff_backend = {
     .write_level = tiff_write_level,
     .finish = tiff_finish,
     .abandon = tiff_abandon,
+    .encode_open = tiff_encode_open,
+    .encode_tile = tiff_encode_tile,
+    .encode_close = tiff_encode_close,
     .open = pb_texture_tiff_open,
     .read_tile = pb_texture_tiff_read_tile,
     .read_tile_native = pb_texture_tiff_read_tile_native,

@@ -21,6 +21,11 @@ pb_add_test_program(test_texture_copy test_texture_copy.c)
 target_compile_definitions(test_texture_copy PRIVATE PB_TEXTURE_TEST_DIR="${PB_TEXTURE_TEST_DIR}")
 pb_add_cases(test_texture_copy ${CMAKE_CURRENT_SOURCE_DIR}/test_texture_copy.c)
 
+# Tiles encoded apart: byte-identical to the file encoded whole.
+pb_add_test_program(test_texture_encode test_texture_encode.c)
+target_compile_definitions(test_texture_encode PRIVATE PB_TEXTURE_TEST_DIR="${PB_TEXTURE_TEST_DIR}")
+pb_add_cases(test_texture_encode ${CMAKE_CURRENT_SOURCE_DIR}/test_texture_encode.c)
+
 # The TIFF reader's handle pool is private to the library: the texture stage
 # and its file helpers (core/*_io.c, core/atomic_file.c) are compiled into the test program (hidden visibility
 # keeps the library's copies out of the way).

@@ -10,6 +10,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "paintbake/texture.h"
 #include "test_util.h"
+#include "texture_files.h"
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -32,48 +33,12 @@ static const layout_case MIPMAP = {
 static const layout_case SUBIMAGES = {
     PB_TEXTURE_LAYOUT_SUBIMAGES, 3, {{65, 65}, {33, 33}, {17, 17}}};
 
-/* Deterministic values in [0, 1) (every data type stores them), varied by
- * `seed` so that two versions of a level differ in every texel. */
-static float value(uint32_t seed, size_t i)
-{
-    uint32_t x = (uint32_t)i * 2654435761u + seed * 40503u + 12345u;
-    x ^= x >> 13;
-    x *= 1664525u;
-    return (float)((x >> 8) / 16777216.0);
-}
-
 static char *path_of(const char *name, pb_texture_format format)
 {
     char *p = malloc(512);
     snprintf(p, 512, "%s/copy_%s.%s", PB_TEXTURE_TEST_DIR, name,
              format == PB_TEXTURE_EXR ? "exr" : "tx");
     return p;
-}
-
-static unsigned char *slurp(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc(n > 0 ? (size_t)n : 1);
-    *size = fread(b, 1, (size_t)n, f);
-    fclose(f);
-    return b;
-}
-
-static bool same_bytes(const char *a, const char *b)
-{
-    size_t na = 0, nb = 0;
-    unsigned char *x = slurp(a, &na), *y = slurp(b, &nb);
-    bool same = x && y && na == nb && memcmp(x, y, na) == 0;
-    if (!same)
-        fprintf(stderr, "  %s (%zu bytes) and %s (%zu bytes) differ\n", a, na, b, nb);
-    free(x);
-    free(y);
-    return same;
 }
 
 static pb_texture_desc describe(const layout_case *lc, pb_texture_format format,
@@ -118,7 +83,7 @@ static float *level_texels(const layout_case *lc, size_t j, bool new_version)
             for (uint32_t c = 0; c < CHANNELS; c++) {
                 const size_t i = ((size_t)y * s.width + x) * CHANNELS + c;
                 const bool fresh = new_version && changed(x / TILE, y / TILE, j);
-                p[i] = value(fresh ? 2u : 1u, i + 977 * j);
+                p[i] = tf_value(fresh ? 2u : 1u, i + 977 * j);
             }
     return p;
 }
@@ -241,9 +206,9 @@ static void check_case(const char *name, const layout_case *lc, pb_texture_forma
     PB_CHECK(write_copying(copied_path, &d, lc, old, false) == PB_OK);
     PB_CHECK(write_copying(all_path, &d, lc, old, true) == PB_OK);
     pb_texture_close(old);
-    PB_CHECK(same_bytes(copied_path, whole_path));
+    PB_CHECK(tf_same_bytes(copied_path, whole_path));
     PB_CHECK(same_texels(copied_path, whole_path));
-    PB_CHECK(same_bytes(all_path, old_path));
+    PB_CHECK(tf_same_bytes(all_path, old_path));
     if (compression == PB_TEXTURE_COMPRESSION_ZIP) /* the tools start slowly */
         check_oiio(copied_path, whole_path);
     free(old_path);
