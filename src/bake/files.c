@@ -9,6 +9,7 @@
  * own fsync: the output directory is made durable at once before it is
  * swapped into place (output_dir.c). */
 #define _GNU_SOURCE
+#include "bake/bands.h"
 #include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
@@ -117,41 +118,110 @@ static char *file_meta(const bake_plan *b, const pb_bake_file *f, pb_texture_met
     return table;
 }
 
+/* File f's description into *desc, which points into meta_fixed
+ * (FILE_META_COUNT entries) and the returned quad table (free it after;
+ * NULL when out of memory). */
+static char *file_desc(const bake_plan *b, const pb_bake_file *f, pb_texture_desc *desc,
+                       pb_texture_meta *meta_fixed)
+{
+    const pb_scene_variable *var = &b->scene->variables[f->variable];
+    char *table = file_meta(b, f, meta_fixed);
+    memset(desc, 0, sizeof *desc);
+    desc->format = b->o.format;
+    desc->data = b->store_data;
+    desc->compression = b->o.compression;
+    desc->zip_level = b->o.zip_level;
+    desc->flags = PB_TEXTURE_WRITE_NO_SYNC; /* one syncfs() before the swap: see output_dir.c */
+    desc->channel_count = var->channels + 1;
+    desc->channel_names = (const char *const *)b->channel_names[f->variable];
+    desc->meta = meta_fixed;
+    desc->meta_count = FILE_META_COUNT;
+    desc->level_count = f->level_count;
+    if (b->o.sample == PB_SAMPLE_CENTERS) {
+        desc->layout = PB_TEXTURE_LAYOUT_MIPMAP;
+        desc->width = f->level_sizes[0].width;
+        desc->height = f->level_sizes[0].height;
+    } else {
+        desc->layout = PB_TEXTURE_LAYOUT_SUBIMAGES;
+        desc->image_sizes = f->level_sizes;
+    }
+    return table;
+}
+
+/* How a file is written: from its levels (with `copy`, when given, as
+ * copy.h says), or from tiles encoded apart and its last level. */
+typedef struct file_source {
+    const float *const *levels;
+    bake_copy_file *copy;
+    pb_texture_stored_tile_fn fetch;
+    void *fetch_ctx;
+} file_source;
+
+static pb_result write_encoded(const char *path, const pb_texture_desc *desc,
+                               const file_source *src, pb_error *err)
+{
+    pb_texture_writer *w = NULL;
+    pb_result r = pb_texture_writer_open(path, desc, &w, err);
+    for (size_t l = 0; r == PB_OK && l + 1 < desc->level_count; l++)
+        r = pb_texture_writer_write_level_encoded(w, src->fetch, src->fetch_ctx, err);
+    const pb_texture_size s =
+        desc->layout == PB_TEXTURE_LAYOUT_MIPMAP
+            ? pb_texture_level_size(desc->width, desc->height, desc->level_count - 1)
+            : desc->image_sizes[desc->level_count - 1];
+    if (r == PB_OK)
+        r = pb_texture_writer_write_level(w, src->levels[desc->level_count - 1],
+                                          (size_t)s.width * s.height * desc->channel_count, err);
+    if (r == PB_OK)
+        r = pb_texture_writer_finish(w, err);
+    pb_texture_writer_close(w);
+    return r;
+}
+
+static pb_result write_file(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
+                            const file_source *src, pb_error *err)
+{
+    pb_texture_desc desc;
+    pb_texture_meta meta_fixed[FILE_META_COUNT];
+    char *table = file_desc(b, f, &desc, meta_fixed);
+    char *path = table ? pb_bake_format("%s/%s", tmp_dir, f->path) : NULL;
+    pb_result r = PB_OK;
+    if (!path)
+        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    else if (src->fetch)
+        r = write_encoded(path, &desc, src, err);
+    else if (src->copy && src->copy->old)
+        r = write_copying(path, &desc, src->levels, src->copy, err);
+    else
+        r = pb_texture_write(path, &desc, src->levels, err);
+    free(path);
+    free(table);
+    return r;
+}
+
 pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
                                 const float *const *levels, bake_copy_file *copy, pb_error *err)
 {
-    const pb_scene_variable *var = &b->scene->variables[f->variable];
-    pb_texture_meta meta_fixed[FILE_META_COUNT];
-    char *table = file_meta(b, f, meta_fixed);
-    if (!table)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    const file_source src = {levels, copy, NULL, NULL};
+    return write_file(b, tmp_dir, f, &src, err);
+}
+
+pb_result pb_bake_write_texture_encoded(const bake_plan *b, const char *tmp_dir,
+                                        const pb_bake_file *f, pb_texture_stored_tile_fn fetch,
+                                        void *ctx, const float *const *levels, pb_error *err)
+{
+    const file_source src = {levels, NULL, fetch, ctx};
+    return write_file(b, tmp_dir, f, &src, err);
+}
+
+pb_result pb_bake_file_encoder(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
+                               pb_texture_tile_encoder **out, pb_error *err)
+{
     pb_texture_desc desc;
-    memset(&desc, 0, sizeof desc);
-    desc.format = b->o.format;
-    desc.data = b->store_data;
-    desc.compression = b->o.compression;
-    desc.zip_level = b->o.zip_level;
-    desc.flags = PB_TEXTURE_WRITE_NO_SYNC; /* one syncfs() before the swap: see output_dir.c */
-    desc.channel_count = var->channels + 1;
-    desc.channel_names = (const char *const *)b->channel_names[f->variable];
-    desc.meta = meta_fixed;
-    desc.meta_count = FILE_META_COUNT;
-    desc.level_count = f->level_count;
-    if (b->o.sample == PB_SAMPLE_CENTERS) {
-        desc.layout = PB_TEXTURE_LAYOUT_MIPMAP;
-        desc.width = f->level_sizes[0].width;
-        desc.height = f->level_sizes[0].height;
-    } else {
-        desc.layout = PB_TEXTURE_LAYOUT_SUBIMAGES;
-        desc.image_sizes = f->level_sizes;
-    }
-    char *path = pb_bake_format("%s/%s", tmp_dir, f->path);
-    if (!path) {
-        free(table);
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    }
-    pb_result r = copy && copy->old ? write_copying(path, &desc, levels, copy, err)
-                                    : pb_texture_write(path, &desc, levels, err);
+    pb_texture_meta meta_fixed[FILE_META_COUNT];
+    char *table = file_desc(b, f, &desc, meta_fixed);
+    char *path = table ? pb_bake_format("%s/%s", tmp_dir, f->path) : NULL;
+    pb_result r = path ? pb_texture_tile_encoder_open(path, &desc, out, err)
+                       : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     free(path);
     free(table);
     return r;

@@ -103,6 +103,8 @@ typedef struct bake_atlas_group {
     float **levels;        /* [v * (k + 1) + j], level j of variable v */
     atomic_uint remaining; /* quads not stored yet */
     atomic_int complete;   /* every quad stored: its files may be written */
+    /* or, levels NULL, the levels by bands (bands.h) */
+    struct bake_bands *bands;
 } bake_atlas_group;
 
 struct bake_coverage; /* coverage.h */

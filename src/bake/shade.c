@@ -6,19 +6,23 @@
  * the old bake does not give, and takes the others into the scratch
  * first: from the atlas, where the reuse stage put them, or in the
  * per-quad layout from the old quad's own files, each worker with its
- * own open files), then copied into its slot of the preallocated atlas levels
- * (disjoint from every other quad's slot), or written straight to its own
- * files in the per-quad layout.  Every value is a function of its quad
+ * own open files), then copied into its slot of the atlas (disjoint from
+ * every other quad's slot): of the bands of its group (bands.h), which are
+ * encoded as they complete, or in an incremental bake of the preallocated
+ * whole levels its reuse stage fills; or written straight to its own files
+ * in the per-quad layout.  Every value is a function of its quad
  * only, so the output is bit-identical for any thread count.
  *
  * Atlas files are jobs too: once a K group has all its quads stored, each
- * of its files (one per variable) can be written by any thread, which then
- * frees that variable's levels.  A worker writes one ready file after each
- * quad, and the pool's last jobs (one per atlas file, after the quads)
- * write the rest, so files are compressed while other threads shade and
- * the files of the last group are written in parallel too.  The pool hands
- * jobs out in order, so a file job waits only for quads already taken. */
+ * of its files (one per variable) can be written (from its encoded bands,
+ * or its whole levels) by any thread, which then frees what it held.  A
+ * worker writes one ready file after each quad, and the pool's last jobs
+ * (one per atlas file, after the quads) write the rest, so files are
+ * compressed while other threads shade and the files of the last group
+ * are written in parallel too.  The pool hands jobs out in order, so a
+ * file job waits only for quads already taken. */
 #define _GNU_SOURCE
+#include "bake/bands.h"
 #include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
@@ -117,6 +121,13 @@ pb_result pb_bake_store_init(bake_store *st, const bake_plan *plan, const char *
             atomic_init(&ag->complete, 0);
             if (plan->o.layout != PB_BAKE_LAYOUT_ATLAS)
                 continue;
+            /* an incremental bake's reuse stage fills and reads whole levels */
+            if (!(plan->o.flags & PB_BAKE_INCREMENTAL)) {
+                pb_result r = pb_bake_bands_create(plan, s, g, &ag->bands, err);
+                if (r != PB_OK)
+                    return r;
+                continue;
+            }
             ag->levels = pb_calloc_array(plan->var_count * (gr->k + 1), sizeof(float *));
             if (!ag->levels)
                 return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
@@ -138,6 +149,7 @@ void pb_bake_store_free(bake_store *st)
     for (size_t s = 0; st->groups && s < plan->sub_count; s++)
         for (size_t g = 0; g < plan->subs[s].group_count; g++) {
             bake_atlas_group *ag = &st->groups[s][g];
+            pb_bake_bands_destroy(ag->bands);
             if (ag->levels)
                 for (size_t i = 0; i < plan->var_count * (plan->subs[s].groups[g].k + 1); i++)
                     free(ag->levels[i]);
@@ -166,6 +178,15 @@ pb_result pb_bake_write_ready_files(bake_store *st, size_t max, double *write_se
             continue;
         atomic_fetch_add(&st->files_claimed, 1);
         const double t0 = pb_bake_now();
+        if (ag->bands) {
+            pb_result r = pb_bake_bands_write_file(ag->bands, st->tmp_dir, f, err);
+            *write_seconds += pb_bake_now() - t0;
+            if (r != PB_OK)
+                return r;
+            atomic_fetch_add(&st->files_written, 1);
+            (*wrote)++;
+            continue;
+        }
         const float *levels[PB_MAX_K + 1];
         float **own = ag->levels + f->variable * (f->k + 1);
         for (uint32_t l = 0; l <= f->k; l++)
@@ -239,7 +260,15 @@ pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scra
     }
     if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS) {
         bake_atlas_group *ag = &st->groups[s][bs->group_of_k[k]];
-        pb_bake_atlas_blocks(st, s, q, qs, pb_bake_all_variables(plan), 0, k + 1, 1);
+        if (ag->bands) { /* its bands are encoded before the group can complete */
+            const double t0 = pb_bake_now();
+            pb_result r = pb_bake_bands_store(ag->bands, st->tmp_dir, q, qs, err);
+            *write_seconds += pb_bake_now() - t0;
+            if (r != PB_OK)
+                return r;
+        } else {
+            pb_bake_atlas_blocks(st, s, q, qs, pb_bake_all_variables(plan), 0, k + 1, 1);
+        }
         if (atomic_fetch_sub(&ag->remaining, 1) == 1)
             atomic_store(&ag->complete, 1);
         return PB_OK;

@@ -54,6 +54,12 @@ target_include_directories(bake_incremental_copy PRIVATE ${CJSON_INCLUDE_DIRS})
 target_link_libraries(bake_incremental_copy PRIVATE ${CJSON_LIBRARIES})
 pb_add_cases(bake_incremental_copy ${CMAKE_CURRENT_SOURCE_DIR}/test_incremental_copy.c)
 
+# Atlas files written by bands, against the writer of whole levels.
+pb_add_test_program(bake_bands test_bands.c)
+target_include_directories(bake_bands PRIVATE ${CJSON_INCLUDE_DIRS})
+target_link_libraries(bake_bands PRIVATE ${CJSON_LIBRARIES})
+pb_add_cases(bake_bands ${CMAKE_CURRENT_SOURCE_DIR}/test_bands.c)
+
 # The output directory as a transaction: refusals, the lock, leftovers of
 # killed bakes, the commit without RENAME_EXCHANGE and its recovery.
 pb_add_test_program(bake_output test_output_dir.c)
