@@ -16,6 +16,7 @@
 #include "core/tiff_io.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -78,16 +79,6 @@ TIFFOpenOptions *pb_tiff_options(pb_tiff_state *st, size_t max_alloc)
     if (max_alloc)
         TIFFOpenOptionsSetMaxSingleMemAlloc(opts, (tmsize_t)max_alloc);
     return opts;
-}
-
-TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *st, size_t max_alloc)
-{
-    TIFFOpenOptions *opts = pb_tiff_options(st, max_alloc);
-    if (opts == NULL)
-        return NULL;
-    TIFF *tif = TIFFOpenExt(path, mode, opts);
-    TIFFOpenOptionsFree(opts);
-    return tif;
 }
 
 static tmsize_t fd_read(thandle_t h, void *buf, tmsize_t size)
@@ -183,20 +174,34 @@ static void drop_mapping(pb_tiff_state *st)
     st->map_base = NULL;
 }
 
-/* TIFFClientOpenExt on st->fd, guarded (tiff_io.h). */
-static TIFF *open_guarded(const char *name, const char *mode, pb_tiff_state *st,
-                          TIFFOpenOptions *opts)
+/* Runs call(ctx), one libtiff call, guarded (tiff_io.h): false when it
+ * failed or escaped, and for a handle already broken, without running it. */
+static bool guarded(pb_tiff_state *st, int (*call)(void *ctx), void *ctx)
 {
-    TIFF *volatile tif = NULL;
+    if (st->broken)
+        return false;
+    volatile int ok = 0;
     jmp_buf escape;
     st->escape = &escape;
     if (setjmp(escape) == 0)
-        tif = TIFFClientOpenExt(name, mode, st, fd_read, fd_write, fd_seek, fd_close, fd_size,
-                                fd_map, fd_unmap, opts);
-    else
-        drop_mapping(st); /* the half-open TIFF is lost; fd stays the caller's */
+        ok = call(ctx);
     st->escape = NULL;
-    return tif;
+    return ok != 0 && !st->broken;
+}
+
+typedef struct open_call {
+    const char *name, *mode;
+    pb_tiff_state *st;
+    TIFFOpenOptions *opts;
+    TIFF *tif;
+} open_call;
+
+static int run_open(void *ctx)
+{
+    open_call *c = ctx;
+    c->tif = TIFFClientOpenExt(c->name, c->mode, c->st, fd_read, fd_write, fd_seek, fd_close,
+                               fd_size, fd_map, fd_unmap, c->opts);
+    return c->tif != NULL;
 }
 
 TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *st,
@@ -209,36 +214,145 @@ TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *
     st->write_errno = 0;
     st->broken = false;
     st->map_base = NULL;
-    TIFF *tif = open_guarded(name, mode, st, opts);
+    open_call c = {name, mode, st, opts, NULL};
+    if (!guarded(st, run_open, &c)) {
+        drop_mapping(st); /* a half-open TIFF that escaped is lost; fd stays the caller's */
+        c.tif = NULL;
+    }
     TIFFOpenOptionsFree(opts);
+    return c.tif;
+}
+
+TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *st, size_t max_alloc)
+{
+    const int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
+        st->broken = false;
+        st->write_errno = 0;
+        snprintf(st->message, sizeof st->message, "%s", strerror(errno));
+        st->has_error = 1;
+        return NULL;
+    }
+    TIFF *tif = pb_tiff_fdopen(fd, path, mode, st, max_alloc);
+    if (tif == NULL)
+        close(fd);
     return tif;
+}
+
+typedef struct tif_call {
+    TIFF *tif;
+    tdir_t dir;
+    uint32_t tag;
+    va_list *values;
+} tif_call;
+
+static int run_set_directory(void *ctx)
+{
+    const tif_call *c = ctx;
+    return TIFFSetDirectory(c->tif, c->dir);
 }
 
 bool pb_tiff_set_directory(TIFF *tif, pb_tiff_state *st, tdir_t dir)
 {
-    if (st->broken)
-        return false;
-    volatile int ok = 0;
-    jmp_buf escape;
-    st->escape = &escape;
-    if (setjmp(escape) == 0)
-        ok = TIFFSetDirectory(tif, dir);
-    st->escape = NULL;
-    return ok != 0;
+    tif_call c = {.tif = tif, .dir = dir};
+    return guarded(st, run_set_directory, &c);
+}
+
+static int run_set_field(void *ctx)
+{
+    const tif_call *c = ctx;
+    return TIFFVSetField(c->tif, c->tag, *c->values);
+}
+
+bool pb_tiff_set_field(TIFF *tif, pb_tiff_state *st, uint32_t tag, ...)
+{
+    va_list values;
+    va_start(values, tag);
+    tif_call c = {.tif = tif, .tag = tag, .values = &values};
+    const bool ok = guarded(st, run_set_field, &c);
+    va_end(values);
+    return ok;
+}
+
+static int run_write_directory(void *ctx)
+{
+    const tif_call *c = ctx;
+    return TIFFWriteDirectory(c->tif);
+}
+
+bool pb_tiff_write_directory(TIFF *tif, pb_tiff_state *st)
+{
+    tif_call c = {.tif = tif};
+    return guarded(st, run_write_directory, &c);
+}
+
+static int run_flush(void *ctx)
+{
+    const tif_call *c = ctx;
+    return TIFFFlush(c->tif);
+}
+
+bool pb_tiff_flush(TIFF *tif, pb_tiff_state *st)
+{
+    tif_call c = {.tif = tif};
+    return guarded(st, run_flush, &c);
+}
+
+static int run_close(void *ctx)
+{
+    const tif_call *c = ctx;
+    TIFFClose(c->tif);
+    return 1;
 }
 
 void pb_tiff_close(TIFF *tif, pb_tiff_state *st)
 {
     if (tif == NULL)
         return;
-    if (!st->broken) {
-        TIFFClose(tif);
+    /* a write handle's close writes what is pending, which may break it */
+    tif_call c = {.tif = tif};
+    if (guarded(st, run_close, &c))
         return;
-    }
     drop_mapping(st);
     if (st->fd >= 0)
         close(st->fd);
     st->fd = -1;
+}
+
+bool pb_tiff_out_of_memory(const pb_tiff_state *st)
+{
+    if (st->broken)
+        return true;
+    /* a failed write is the disk's, not memory; but a bad address is
+     * libtiff writing from a buffer it could not allocate */
+    if (st->write_errno != 0 && st->write_errno != EFAULT)
+        return false;
+    if (st->write_errno == EFAULT)
+        return true;
+    if (errno == ENOMEM)
+        return true;
+    static const char *const said[] = {"Insertion in tif_map_dir",
+                                       "Failed to allocate",
+                                       "Out of memory",
+                                       "out of memory",
+                                       "No space for",
+                                       "Cannot allocate",
+                                       "insufficient memory"};
+    for (size_t i = 0; st->has_error && i < sizeof said / sizeof said[0]; i++)
+        if (strstr(st->message, said[i]))
+            return true;
+    return false;
+}
+
+pb_result pb_tiff_failure(pb_error *err, const char *path, const pb_tiff_state *st, pb_result code,
+                          const char *failed, const char *doing)
+{
+    if (!pb_tiff_out_of_memory(st))
+        return pb_error_set(err, code, path, 0, "%s: %s", failed, pb_tiff_message(st));
+    if (st->has_error)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory %s: %s", doing,
+                            pb_tiff_message(st));
+    return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory %s", doing);
 }
 
 bool pb_tiff_is_magic(const unsigned char m[4])

@@ -5,9 +5,12 @@
 #ifndef PB_CORE_TIFF_IO_H
 #define PB_CORE_TIFF_IO_H
 
+#include "paintbake/core.h"
+
 #include <setjmp.h>
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <tiffio.h>
 
 /* Two allocation failures leave a libtiff 4.5 handle unusable: a new
@@ -18,12 +21,14 @@
  * tag of the directory, a TIFFGetField, the next directory read or
  * TIFFClose then walk the list and crash.  libtiff's message for the
  * failure is the only warning, so the error handler escapes (longjmp)
- * from a libtiff call guarded here (pb_tiff_fdopen, pb_tiff_set_directory)
- * and marks the handle `broken`: it is never used again, and
- * pb_tiff_close gives back its descriptor and mapping but not libtiff's
- * memory of it, which libtiff cannot free without crashing (a few
- * kilobytes, once per such failure).  Other calls (writes, pb_tiff_open)
- * are not guarded: `broken` is then only set. */
+ * from a libtiff call guarded here (every call below that reads or writes
+ * a directory or sets a tag) and marks the handle `broken`: it is never
+ * used again (a guarded call on it fails at once), and pb_tiff_close gives
+ * back its descriptor and mapping but not libtiff's memory of it, which
+ * libtiff cannot free without crashing (a few kilobytes, once per such
+ * failure).  Calls made directly (tile reads and writes, TIFFGetField)
+ * neither read a directory nor add a tag; on a broken handle they must
+ * not be made. */
 typedef struct pb_tiff_state {
     int has_error;
     char message[512];
@@ -40,14 +45,16 @@ typedef struct pb_tiff_state {
  * memory.  Free with TIFFOpenOptionsFree. */
 TIFFOpenOptions *pb_tiff_options(pb_tiff_state *state, size_t max_alloc);
 
-/* TIFFOpenExt of `path` with those options (NULL when out of memory or when
- * libtiff refuses the file: the reason is in `state`). */
+/* pb_tiff_fdopen of `path`, opened here (NULL when it cannot be opened, is
+ * out of memory or libtiff refuses the file: the reason is in `state`).
+ * Close with pb_tiff_close. */
 TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *state, size_t max_alloc);
 
 /* libtiff on a descriptor `fd` with those options (client procedures that
  * keep the errno of a failed write in `state`, which must outlive the
  * TIFF): TIFFClose closes fd; after a failed open (NULL) it is still the
- * caller's.  `name` is what libtiff's messages call the file. */
+ * caller's.  `name` is what libtiff's messages call the file.  Guarded;
+ * close with pb_tiff_close. */
 TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *state,
                      size_t max_alloc);
 
@@ -55,9 +62,30 @@ TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *
  * `state`; state->broken when the handle must only be closed). */
 bool pb_tiff_set_directory(TIFF *tif, pb_tiff_state *state, tdir_t dir);
 
-/* TIFFClose of a handle of pb_tiff_fdopen (NULL: nothing), or for a broken
+/* TIFFSetField, guarded: false when libtiff refuses the tag or the handle
+ * broke (the reason in `state`). */
+bool pb_tiff_set_field(TIFF *tif, pb_tiff_state *state, uint32_t tag, ...);
+
+/* TIFFWriteDirectory and TIFFFlush, guarded: false when they fail. */
+bool pb_tiff_write_directory(TIFF *tif, pb_tiff_state *state);
+bool pb_tiff_flush(TIFF *tif, pb_tiff_state *state);
+
+/* TIFFClose of a handle of pb_tiff_open or pb_tiff_fdopen (NULL: nothing),
+ * guarded (closing a write handle writes what is pending); for a broken
  * one, the close of its descriptor and mapping only. */
 void pb_tiff_close(TIFF *tif, pb_tiff_state *state);
+
+/* Whether the failure just seen was a failed allocation: the handle broke,
+ * errno is ENOMEM (the caller zeroes it before the call) or libtiff's
+ * message says so.  Out of memory is never to be reported as a damaged
+ * file. */
+bool pb_tiff_out_of_memory(const pb_tiff_state *state);
+
+/* The error of a failed libtiff call on `path`: when out of memory (above),
+ * PB_ERR_NO_MEMORY, "out of memory DOING" and libtiff's reason if it gave
+ * one; else `code`, "FAILED: " and the reason (pb_tiff_message). */
+pb_result pb_tiff_failure(pb_error *err, const char *path, const pb_tiff_state *state,
+                          pb_result code, const char *failed, const char *doing);
 
 /* The first 4 bytes of a classic or BigTIFF file, either byte order. */
 bool pb_tiff_is_magic(const unsigned char magic[4]);

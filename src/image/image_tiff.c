@@ -21,6 +21,7 @@
 #include "image/image_backend.h"
 #include "image/image_common.h"
 
+#include <errno.h>
 #include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -96,8 +97,8 @@ static pb_result read_tiff_pixels(TIFF *tif, const char *path, pb_tiff_state *st
             for (uint32_t ty = 0; ty < h && status == PB_OK; ty += th)
                 for (uint32_t tx = 0; tx < w && status == PB_OK; tx += tw) {
                     if (TIFFReadTile(tif, buf, tx, ty, 0, (uint16_t)p) < 0) {
-                        status = pb_error_set(err, PB_ERR_PARSE, path, 0,
-                                              "corrupt or truncated TIFF: %s", pb_tiff_message(st));
+                        status = pb_tiff_failure(err, path, st, PB_ERR_PARSE,
+                                                 "corrupt or truncated TIFF", "reading TIFF");
                         pb_error_set_where(err, "tile at pixel (%u, %u), plane %u", tx, ty, p);
                         break;
                     }
@@ -125,10 +126,14 @@ static pb_result read_tiff_pixels(TIFF *tif, const char *path, pb_tiff_state *st
                 uint32_t strip = p * strips_per_plane + s, y0 = s * rps;
                 uint32_t rows = y0 + rps > h ? h - y0 : rps;
                 tmsize_t got = TIFFReadEncodedStrip(tif, strip, buf, ssize);
-                if (got < 0 || (size_t)got < (size_t)w * rows * spp * bps) {
-                    status =
-                        pb_error_set(err, PB_ERR_PARSE, path, 0, "corrupt or truncated TIFF: %s",
-                                     got < 0 ? pb_tiff_message(st) : "strip is short");
+                if (got < 0) {
+                    status = pb_tiff_failure(err, path, st, PB_ERR_PARSE,
+                                             "corrupt or truncated TIFF", "reading TIFF");
+                } else if ((size_t)got < (size_t)w * rows * spp * bps) {
+                    status = pb_error_set(err, PB_ERR_PARSE, path, 0,
+                                          "corrupt or truncated TIFF: strip is short");
+                }
+                if (status != PB_OK) {
                     pb_error_set_where(err, "strip %u (rows %u..%u), plane %u", strip, y0,
                                        y0 + rows - 1, p);
                     break;
@@ -202,7 +207,10 @@ static pb_result read_tiff(const char *path, size_t max_pixels, pb_image_info *i
                             "TIFF of %llux%llu pixels is over the limit of %zu pixels",
                             (unsigned long long)pw, (unsigned long long)ph, max_pixels);
     pb_tiff_state st = {0};
+    errno = 0; /* libtiff says some of its failed allocations only through errno */
     TIFF *tif = pb_tiff_open(path, "r", &st, (size_t)1 << 30);
+    if (tif == NULL && pb_tiff_out_of_memory(&st))
+        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory opening the TIFF");
     if (tif == NULL) /* pb_image_read() has opened the file already: this is its content */
         return pb_error_set(err, PB_ERR_PARSE, path, 0, "cannot read TIFF: %s",
                             pb_tiff_message(&st));
@@ -211,6 +219,11 @@ static pb_result read_tiff(const char *path, size_t max_pixels, pb_image_info *i
              photometric = PHOTOMETRIC_MINISBLACK;
     pb_result status = PB_OK;
     pb_image *img = NULL;
+    /* libtiff drops a tag it had no memory for and goes on: say so first */
+    if (pb_tiff_out_of_memory(&st)) {
+        status = pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory opening the TIFF");
+        goto done;
+    }
     if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &w) || !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &h)) {
         status = pb_error_set(err, PB_ERR_PARSE, path, 0, "TIFF has no image size: %s",
                               pb_tiff_message(&st));
@@ -286,7 +299,7 @@ static pb_result read_tiff(const char *path, size_t max_pixels, pb_image_info *i
         }
     }
 done:
-    TIFFClose(tif);
+    pb_tiff_close(tif, &st);
     if (status != PB_OK) {
         pb_image_destroy(img);
         return status;
@@ -305,45 +318,48 @@ static pb_result write_tiff_file(const pb_atomic_file *file, const pb_image *ima
     int fd = pb_atomic_file_dup(file, err);
     if (fd < 0)
         return PB_ERR_IO;
+    errno = 0;
     TIFF *tif = pb_tiff_fdopen(fd, path, "w", &st, 0);
     if (tif == NULL) {
         close(fd);
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot start the TIFF file: %s",
-                            pb_tiff_message(&st));
+        return pb_tiff_failure(err, path, &st, PB_ERR_IO, "cannot start the TIFF file",
+                               "writing TIFF");
     }
     uint32_t w = image->width, h = image->height, nc = image->channels;
     size_t bps = (size_t)bits / 8;
     pb_result status = PB_OK;
     unsigned char *buf = NULL;
-    int ok = TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, w) &&
-             TIFFSetField(tif, TIFFTAG_IMAGELENGTH, h) &&
-             TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, (uint16_t)nc) &&
-             TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, (uint16_t)bits) &&
-             TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT,
-                          (uint16_t)(bits == 32 ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT)) &&
-             TIFFSetField(tif, TIFFTAG_PLANARCONFIG, (uint16_t)PLANARCONFIG_CONTIG) &&
-             TIFFSetField(tif, TIFFTAG_PHOTOMETRIC,
-                          (uint16_t)(nc >= 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK)) &&
-             TIFFSetField(tif, TIFFTAG_ORIENTATION, (uint16_t)ORIENTATION_TOPLEFT) &&
-             TIFFSetField(tif, TIFFTAG_SOFTWARE, "paintbake");
+    int ok = pb_tiff_set_field(tif, &st, TIFFTAG_IMAGEWIDTH, w) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_IMAGELENGTH, h) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_SAMPLESPERPIXEL, (uint16_t)nc) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_BITSPERSAMPLE, (uint16_t)bits) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_SAMPLEFORMAT,
+                               (uint16_t)(bits == 32 ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT)) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_PLANARCONFIG, (uint16_t)PLANARCONFIG_CONTIG) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_PHOTOMETRIC,
+                               (uint16_t)(nc >= 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK)) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_ORIENTATION, (uint16_t)ORIENTATION_TOPLEFT) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_SOFTWARE, "paintbake");
     if (ok && (nc == 2 || nc == 4)) {
         uint16_t extra = EXTRASAMPLE_UNASSALPHA;
-        ok = TIFFSetField(tif, TIFFTAG_EXTRASAMPLES, (uint16_t)1, &extra);
+        ok = pb_tiff_set_field(tif, &st, TIFFTAG_EXTRASAMPLES, (uint16_t)1, &extra);
     }
     if (ok && TIFFIsCODECConfigured(COMPRESSION_ADOBE_DEFLATE))
-        ok = TIFFSetField(tif, TIFFTAG_COMPRESSION, (uint16_t)COMPRESSION_ADOBE_DEFLATE) &&
-             TIFFSetField(tif, TIFFTAG_PREDICTOR,
-                          (uint16_t)(bits == 32 ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL));
+        ok =
+            pb_tiff_set_field(tif, &st, TIFFTAG_COMPRESSION, (uint16_t)COMPRESSION_ADOBE_DEFLATE) &&
+            pb_tiff_set_field(
+                tif, &st, TIFFTAG_PREDICTOR,
+                (uint16_t)(bits == 32 ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL));
     uint32_t bw = w, bh = 1;
     if (ok && tiled) {
         bw = bh = 16;
-        ok = TIFFSetField(tif, TIFFTAG_TILEWIDTH, bw) && TIFFSetField(tif, TIFFTAG_TILELENGTH, bh);
+        ok = pb_tiff_set_field(tif, &st, TIFFTAG_TILEWIDTH, bw) &&
+             pb_tiff_set_field(tif, &st, TIFFTAG_TILELENGTH, bh);
     } else if (ok) {
-        ok = TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, TIFFDefaultStripSize(tif, 0));
+        ok = pb_tiff_set_field(tif, &st, TIFFTAG_ROWSPERSTRIP, TIFFDefaultStripSize(tif, 0));
     }
     if (!ok) {
-        status =
-            pb_error_set(err, PB_ERR_IO, path, 0, "cannot set TIFF tags: %s", pb_tiff_message(&st));
+        status = pb_tiff_failure(err, path, &st, PB_ERR_IO, "cannot set TIFF tags", "writing TIFF");
         goto done;
     }
     buf = pb_calloc_array((size_t)bw * bh * nc, bps);
@@ -372,22 +388,24 @@ static pb_result write_tiff_file(const pb_atomic_file *file, const pb_image *ima
                             }
                         }
                     }
-            int wrote = tiled ? TIFFWriteTile(tif, buf, x0, y0, 0, 0) >= 0
-                              : TIFFWriteScanline(tif, buf, y0, 0) >= 0;
+            errno = 0; /* a predictor that had no memory says so only here */
+            int wrote = (tiled ? TIFFWriteTile(tif, buf, x0, y0, 0, 0) >= 0
+                               : TIFFWriteScanline(tif, buf, y0, 0) >= 0) &&
+                        errno != ENOMEM;
             if (!wrote) {
-                status = pb_error_set(err, PB_ERR_IO, path, 0, "writing TIFF failed: %s",
-                                      pb_tiff_message(&st));
+                status = pb_tiff_failure(err, path, &st, PB_ERR_IO, "writing TIFF failed",
+                                         "writing TIFF");
                 break;
             }
         }
-    if (status == PB_OK && !TIFFWriteDirectory(tif))
-        status = pb_error_set(err, PB_ERR_IO, path, 0, "writing TIFF directory failed: %s",
-                              pb_tiff_message(&st));
+    if (status == PB_OK && !pb_tiff_write_directory(tif, &st))
+        status = pb_tiff_failure(err, path, &st, PB_ERR_IO, "writing TIFF directory failed",
+                                 "writing TIFF");
 done:
     free(buf);
-    TIFFClose(tif);
+    pb_tiff_close(tif, &st);
     if (status == PB_OK && st.has_error)
-        status = pb_error_set(err, PB_ERR_IO, path, 0, "writing TIFF failed: %s", st.message);
+        status = pb_tiff_failure(err, path, &st, PB_ERR_IO, "writing TIFF failed", "writing TIFF");
     return status;
 }
 

@@ -39,6 +39,7 @@
 #include "texture/texture_levels.h"
 #include "texture/texture_meta.h"
 
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <tiffio.h>
@@ -103,11 +104,12 @@ static pb_result tiff_begin(pb_texture_writer *w, const pb_texture_meta *meta, s
     int fd = pb_atomic_file_dup(&w->file, err);
     if (fd < 0)
         return PB_ERR_IO;
+    errno = 0;
     tw->tif = pb_tiff_fdopen(fd, w->path, mode, &tw->st, 0);
     if (tw->tif == NULL) {
         close(fd);
-        return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot start the TIFF file: %s",
-                            pb_tiff_message(&tw->st));
+        return pb_tiff_failure(err, w->path, &tw->st, PB_ERR_IO, "cannot start the TIFF file",
+                               "writing the TIFF");
     }
     return PB_OK;
 }
@@ -171,15 +173,21 @@ static pb_result write_tile(pb_texture_writer *w, size_t level, const float *pix
         pack_tile(w, pixels, w->sizes[level], x, y, tw->tile);
         /* before the write: libtiff may encode in place */
         crc = (uint32_t)crc32(0L, tw->tile, (uInt)tw->tile_bytes);
+        /* libtiff 4.5's predictor goes on, writing a tile that decodes
+         * to other values, when its buffer cannot be allocated: errno is
+         * the only sign */
+        errno = 0;
         wrote = TIFFWriteEncodedTile(tw->tif, index, tw->tile, (tmsize_t)tw->tile_bytes);
+        if (errno == ENOMEM)
+            wrote = -1;
     }
     if (!pb_texture_crc_append(&tw->crc_text, &tw->crc_length, &tw->crc_capacity, crc))
         return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
     if (wrote < 0) {
-        pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write a TIFF tile: %s",
-                     pb_tiff_message(&tw->st));
+        const pb_result r = pb_tiff_failure(err, w->path, &tw->st, PB_ERR_IO,
+                                            "cannot write a TIFF tile", "writing the TIFF");
         pb_error_set_where(err, "tile (%u, %u), level %zu", tx, ty, level);
-        return PB_ERR_IO;
+        return r;
     }
     return PB_OK;
 }
@@ -200,38 +208,40 @@ static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const floa
     char software[64];
     snprintf(software, sizeof software, "paintbake %s", pb_version_string());
     tw->st.has_error = 0;
-    int ok =
-        TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, s.width) &&
-        TIFFSetField(tif, TIFFTAG_IMAGELENGTH, s.height) &&
-        TIFFSetField(tif, TIFFTAG_TILEWIDTH, w->tile_width) &&
-        TIFFSetField(tif, TIFFTAG_TILELENGTH, w->tile_height) &&
-        TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, (uint16_t)nc) &&
-        TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, (uint16_t)(8 * pb_texture_data_bytes(w->data))) &&
-        TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, fp ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT) &&
-        TIFFSetField(tif, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG) &&
-        TIFFSetField(tif, TIFFTAG_PHOTOMETRIC,
-                     nc >= 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK) &&
-        TIFFSetField(tif, TIFFTAG_ORIENTATION, ORIENTATION_TOPLEFT) &&
-        TIFFSetField(tif, TIFFTAG_SOFTWARE, software);
+    errno = 0; /* some of libtiff's failed allocations say so only through errno */
+    int ok = pb_tiff_set_field(tif, &tw->st, TIFFTAG_IMAGEWIDTH, s.width) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_IMAGELENGTH, s.height) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_TILEWIDTH, w->tile_width) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_TILELENGTH, w->tile_height) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_SAMPLESPERPIXEL, (uint16_t)nc) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_BITSPERSAMPLE,
+                               (uint16_t)(8 * pb_texture_data_bytes(w->data))) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_SAMPLEFORMAT,
+                               fp ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_PHOTOMETRIC,
+                               nc >= 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_ORIENTATION, ORIENTATION_TOPLEFT) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_SOFTWARE, software);
     if (ok && extra)
-        ok = TIFFSetField(tif, TIFFTAG_EXTRASAMPLES, extra, extra_types);
+        ok = pb_tiff_set_field(tif, &tw->st, TIFFTAG_EXTRASAMPLES, extra, extra_types);
     if (ok && w->compression == PB_TEXTURE_COMPRESSION_ZIP)
-        ok = TIFFSetField(tif, TIFFTAG_COMPRESSION, COMPRESSION_ADOBE_DEFLATE) &&
-             TIFFSetField(tif, TIFFTAG_PREDICTOR,
-                          fp ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL) &&
-             TIFFSetField(tif, TIFFTAG_ZIPQUALITY, w->zip_level);
+        ok = pb_tiff_set_field(tif, &tw->st, TIFFTAG_COMPRESSION, COMPRESSION_ADOBE_DEFLATE) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_PREDICTOR,
+                               fp ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL) &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_ZIPQUALITY, w->zip_level);
     else if (ok)
-        ok = TIFFSetField(tif, TIFFTAG_COMPRESSION, COMPRESSION_NONE);
+        ok = pb_tiff_set_field(tif, &tw->st, TIFFTAG_COMPRESSION, COMPRESSION_NONE);
     if (ok && mip)
-        ok = TIFFSetField(tif, TIFFTAG_PIXAR_TEXTUREFORMAT, "Plain Texture") &&
-             TIFFSetField(tif, TIFFTAG_PIXAR_WRAPMODES, "black,black") &&
-             TIFFSetField(tif, TIFFTAG_PIXAR_FOVCOT,
-                          (float)w->sizes[0].width / (float)w->sizes[0].height);
+        ok = pb_tiff_set_field(tif, &tw->st, TIFFTAG_PIXAR_TEXTUREFORMAT, "Plain Texture") &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_PIXAR_WRAPMODES, "black,black") &&
+             pb_tiff_set_field(tif, &tw->st, TIFFTAG_PIXAR_FOVCOT,
+                               (float)w->sizes[0].width / (float)w->sizes[0].height);
     if (!ok) {
-        pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "libtiff refused a tag: %s",
-                     pb_tiff_message(&tw->st));
+        const pb_result r = pb_tiff_failure(err, w->path, &tw->st, PB_ERR_INTERNAL,
+                                            "libtiff refused a tag", "writing the TIFF");
         pb_error_set_where(err, "level %zu", level);
-        return PB_ERR_INTERNAL;
+        return r;
     }
     uint32_t tiles_x = (s.width + w->tile_width - 1) / w->tile_width;
     uint32_t tiles_y = (s.height + w->tile_height - 1) / w->tile_height;
@@ -260,19 +270,19 @@ static pb_result tiff_write_level(pb_texture_writer *w, size_t level, const floa
     }
     if (description == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
-    ok = TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, description);
+    ok = pb_tiff_set_field(tif, &tw->st, TIFFTAG_IMAGEDESCRIPTION, description);
     free(description);
     if (!ok) {
-        pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "libtiff refused the description: %s",
-                     pb_tiff_message(&tw->st));
+        const pb_result r = pb_tiff_failure(err, w->path, &tw->st, PB_ERR_INTERNAL,
+                                            "libtiff refused the description", "writing the TIFF");
         pb_error_set_where(err, "level %zu", level);
-        return PB_ERR_INTERNAL;
+        return r;
     }
-    if (!TIFFWriteDirectory(tif)) {
-        pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write a TIFF directory: %s",
-                     pb_tiff_message(&tw->st));
+    if (!pb_tiff_write_directory(tif, &tw->st)) {
+        const pb_result r = pb_tiff_failure(err, w->path, &tw->st, PB_ERR_IO,
+                                            "cannot write a TIFF directory", "writing the TIFF");
         pb_error_set_where(err, "level %zu", level);
-        return PB_ERR_IO;
+        return r;
     }
     return PB_OK;
 }
@@ -287,13 +297,14 @@ static pb_result tiff_end(pb_texture_writer *w, bool commit, pb_error *err)
         return PB_OK;
     if (tw->tif) {
         tw->st.has_error = 0;
-        if (commit && (!TIFFFlush(tw->tif) || tw->st.has_error))
-            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot complete the TIFF file: %s",
-                             pb_tiff_message(&tw->st));
-        TIFFClose(tw->tif);
+        errno = 0;
+        if (commit && (!pb_tiff_flush(tw->tif, &tw->st) || tw->st.has_error))
+            r = pb_tiff_failure(err, w->path, &tw->st, PB_ERR_IO, "cannot complete the TIFF file",
+                                "writing the TIFF");
+        pb_tiff_close(tw->tif, &tw->st);
         if (commit && r == PB_OK && tw->st.has_error)
-            r = pb_error_set(err, PB_ERR_IO, w->path, 0, "closing the TIFF file failed: %s",
-                             pb_tiff_message(&tw->st));
+            r = pb_tiff_failure(err, w->path, &tw->st, PB_ERR_IO, "closing the TIFF file failed",
+                                "writing the TIFF");
     }
     free(tw->tile);
     free(tw->description);

@@ -62,22 +62,6 @@ typedef struct tiff_reader {
     size_t max_alloc, tile_bytes;
 } tiff_reader;
 
-/* True when libtiff's failure was an allocation's: malloc's ENOMEM, or
- * one of libtiff 4.5's messages for a failed allocation (it goes on after
- * some, and a later call may have reset errno).  Such a failure is said as
- * out of memory, never as a damaged file. */
-static bool no_memory(const pb_tiff_state *st)
-{
-    if (errno == ENOMEM)
-        return true;
-    static const char *const said[] = {"Insertion in tif_map_dir", "Failed to allocate",
-                                       "Out of memory", "No space for", "Cannot allocate"};
-    for (size_t i = 0; st->has_error && i < sizeof said / sizeof said[0]; i++)
-        if (strstr(st->message, said[i]))
-            return true;
-    return false;
-}
-
 static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
                                  const pb_texture_limits *limits, pb_error *err)
 {
@@ -240,7 +224,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
         tr->max_alloc = SIZE_MAX / 2;
     errno = 0;
     h->tif = pb_tiff_fdopen(t->first_fd, t->path, "r", &h->st, tr->max_alloc);
-    if (h->tif == NULL && no_memory(&h->st))
+    if (h->tif == NULL && pb_tiff_out_of_memory(&h->st))
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory opening the TIFF");
     if (h->tif == NULL)
         return pb_error_set(err, PB_ERR_PARSE, t->path, 0, "corrupt or truncated TIFF: %s",
@@ -251,7 +235,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     if (!t->has_identity)
         atomic_store(&tr->no_more, true); /* one handle, then */
     /* libtiff drops a tag it had no memory for and goes on: say so first */
-    if (no_memory(&h->st))
+    if (pb_tiff_out_of_memory(&h->st))
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory opening the TIFF");
     const char *software = NULL, *description = NULL;
     if (!TIFFGetField(tif, TIFFTAG_SOFTWARE, &software) || software == NULL ||
@@ -272,7 +256,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
     h->st.has_error = 0;
     errno = 0;
     tdir_t dirs = TIFFNumberOfDirectories(tif);
-    if (h->st.has_error && no_memory(&h->st))
+    if (h->st.has_error && pb_tiff_out_of_memory(&h->st))
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
                             "out of memory reading the TIFF directory chain");
     if (h->st.has_error)
@@ -297,7 +281,8 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
         h->st.has_error = 0;
         errno = 0;
         if (d > 0 && !pb_tiff_set_directory(tif, &h->st, (tdir_t)d)) {
-            const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+            const pb_result code =
+                pb_tiff_out_of_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
             pb_error_set(err, code, t->path, 0, "%s: %s",
                          code == PB_ERR_NO_MEMORY ? "out of memory reading the TIFF directory"
                                                   : "cannot read the TIFF directory",
@@ -311,7 +296,7 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
                                 "more mip levels than a %ux%u image has", t->levels[0].width,
                                 t->levels[0].height);
         r = check_directory(t, tif, d, limits, err);
-        if (r != PB_OK && r != PB_ERR_NO_MEMORY && no_memory(&h->st))
+        if (r != PB_OK && r != PB_ERR_NO_MEMORY && pb_tiff_out_of_memory(&h->st))
             return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
                                 "out of memory reading the TIFF directory of level %zu", d);
         if (r != PB_OK)
@@ -336,7 +321,7 @@ static pb_result open_tif(pb_texture *t, const tiff_reader *tr, tiff_handle *h, 
     /* "h": the header only, no directory 0: the first read sets its own */
     if (r == PB_OK && !(h->tif = pb_tiff_fdopen(fd, t->path, "rh", &h->st, tr->max_alloc))) {
         close(fd);
-        r = no_memory(&h->st)
+        r = pb_tiff_out_of_memory(&h->st)
                 ? pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory opening the TIFF")
                 : pb_error_set(err, PB_ERR_IO, t->path, 0, "cannot open the file again: %s",
                                pb_tiff_message(&h->st));
@@ -483,7 +468,8 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
     if (h->current_dir != level) {
         if (!pb_tiff_set_directory(h->tif, &h->st, (tdir_t)level)) {
             h->current_dir = (size_t)-1;
-            const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+            const pb_result code =
+                pb_tiff_out_of_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
             pb_error_set(err, code, t->path, 0, "%s: %s",
                          code == PB_ERR_NO_MEMORY ? "out of memory reading the TIFF directory"
                                                   : "cannot read the TIFF directory",
@@ -504,7 +490,7 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
         n = TIFFReadEncodedTile(h->tif, index, tile, (tmsize_t)tr->tile_bytes);
     if (fast == PB_TIFF_INFLATE_NO_MEMORY || fast == PB_TIFF_INFLATE_CORRUPT ||
         n != (tmsize_t)tr->tile_bytes || h->st.has_error) {
-        const pb_result code = fast == PB_TIFF_INFLATE_NO_MEMORY || no_memory(&h->st)
+        const pb_result code = fast == PB_TIFF_INFLATE_NO_MEMORY || pb_tiff_out_of_memory(&h->st)
                                    ? PB_ERR_NO_MEMORY
                                    : PB_ERR_CORRUPT;
         pb_error_set(err, code, t->path, 0, "%s: %s",
@@ -624,7 +610,7 @@ pb_result pb_texture_tiff_read_raw(pb_texture *t, size_t level, uint32_t tile_x,
         pthread_mutex_unlock(&h->lock);
         return PB_OK;
     }
-    const pb_result code = no_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+    const pb_result code = pb_tiff_out_of_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
     pb_error_set(err, code, t->path, 0, "%s: %s",
                  code == PB_ERR_NO_MEMORY ? "out of memory reading a TIFF tile's stored bytes"
                                           : "cannot read a TIFF tile's stored bytes",
