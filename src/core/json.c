@@ -270,6 +270,7 @@ pb_result pb_json_parse(pb_json *j, const char *text, size_t text_size, int stri
     *out_root = NULL;
     const char *end = NULL;
     cJSON *root = NULL;
+    errno = 0; /* cJSON fails an allocation as it fails a syntax error: errno tells */
     if (strict) {
         const char *nul = memchr(text, '\0', text_size);
         if (nul != NULL)
@@ -282,6 +283,8 @@ pb_result pb_json_parse(pb_json *j, const char *text, size_t text_size, int stri
     } else {
         root = cJSON_ParseWithOpts(text, &end, 0);
     }
+    if (root == NULL && errno == ENOMEM)
+        return pb_error_set(j->err, PB_ERR_NO_MEMORY, j->file, 0, "out of memory parsing the JSON");
     if (root == NULL)
         return syntax_error(j, text, text_size, end);
     *out_root = root;

@@ -85,6 +85,8 @@ static pb_result check_file(const load_ctx *c, const char *written, const char *
     int e = errno;
     char desc[2 * PB_ERROR_FILE_SIZE];
     describe_path(desc, sizeof desc, written, resolved);
+    if (e == ENOMEM) /* fopen's buffer: the file is fine */
+        return lfail(c, PB_ERR_NO_MEMORY, where, "out of memory opening %s", desc);
     return lfail(c, PB_ERR_IO, where, "cannot open %s: %s", desc, strerror(e));
 }
 
