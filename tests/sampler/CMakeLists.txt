@@ -37,4 +37,10 @@ if(NOT PB_SANITIZE)
                      $<TARGET_FILE:pb_fail_alloc> ${PROJECT_SOURCE_DIR}/tests/errors/inputs ${format}
                      atlas)
   endforeach()
+  # The same for a bake whose paint images are TIFF files (one in strips,
+  # one in tiles) into TIFF textures: libtiff's reader and writer run out.
+  add_test(NAME hardening.tiff_paint_out_of_memory_not_corrupt
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/oom_sweep.sh $<TARGET_FILE:paintbake_cli>
+                   $<TARGET_FILE:pb_fail_alloc> ${PROJECT_SOURCE_DIR}/tests/errors/inputs tiff atlas
+                   ${CMAKE_CURRENT_SOURCE_DIR}/tiff_paint/tiff_paint.json)
 endif()
