@@ -16,6 +16,7 @@
 
 #include "core/checked.h"
 
+#include <errno.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -322,11 +323,23 @@ pb_result pb_bake_write_manifest(const bake_plan *b, const bake_coverage *covera
         pb_bake_file *f = &files[i];
         *f = b->files[i];
         f->subdiv = manifest_subdiv[f->subdiv];
+        /* a size the manifest cannot know fails the bake: never a 0 written */
         char *full = pb_bake_format("%s/%s", tmp_dir, f->path);
         struct stat st;
-        if (full && stat(full, &st) == 0)
+        pb_result failed = PB_OK;
+        if (full == NULL)
+            failed = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+        else if (stat(full, &st) != 0)
+            failed = pb_error_set(err, PB_ERR_IO, f->path, 0,
+                                  "cannot read the size of the written file: %s", strerror(errno));
+        else
             f->bytes = (uint64_t)st.st_size;
         free(full);
+        if (failed != PB_OK) {
+            free(manifest_subdiv);
+            free(files);
+            return failed;
+        }
         bytes += f->bytes;
         for (size_t l = 0; l < f->level_count; l++)
             texels += (uint64_t)f->level_sizes[l].width * f->level_sizes[l].height;
