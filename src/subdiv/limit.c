@@ -30,8 +30,8 @@ typedef struct fan {
     uint32_t *faces, *corners, *edges; /* room for `capacity` faces */
     uint32_t capacity, face_count, face_index;
     bool closed;
-    /* span_iterate's workspace, 2 capacity + 2 points each and capacity
-     * values, or NULL where no span is iterated */
+    /* corner_levels' workspace, 2 capacity + 2 points each and capacity
+     * values, or NULL where no corner's levels are taken */
     double (*ring)[3], (*next)[3], *fc;
 } fan;
 
@@ -158,23 +158,62 @@ static void smooth_tangent(const pb_level *l, uint32_t v, const fan *fn, uint32_
     t[2] /= 12.0;
 }
 
-/* The limit normal of a crease vertex with k >= 3 faces on the face's side.
- * Sdc's tangent masks for that case are those of Biermann et al.'s modified
- * boundary rules, not of plain Catmull-Clark, so the cross tangent is found
- * as the dominant non-crease eigenvector of the span's own subdivision
- * matrix, by power iteration on the span's points (v, e_0..e_k, d_0..d_k-1)
- * relative to their limit, renormalised each step.  The crease direction is
- * exact (the crease is a cubic B-spline); crossing with it removes that
- * component, and the rest converges as (mu2/mu1)^n, mu1 = (2 + cos(pi/k))/4.
- * A corner's sector (`corner`: the vertex stays fixed) is iterated
- * `corner_levels` times instead (see pb_limit_eval). */
-enum { PB_SPAN_ITERATIONS = 400 };
+/* The cross tangent of a crease span of k >= 3 faces, `fn` (v, its sharp
+ * edges' far ends e_0 and e_k, interior edges e_1..e_k-1, face far points
+ * d_0..d_k-1).  Sdc's tangent masks for that case are those of Biermann et
+ * al.'s modified boundary rules, not of plain Catmull-Clark, so the cross
+ * tangent is taken from the span's own subdivision matrix: its dominant
+ * eigenvalue below 1 is the smooth rule's at valence 2k,
+ * mu = (5 + c + sqrt((5 + c)^2 - 16)) / 16 with c = cos(pi/k), above the
+ * crease's own 1/2, and the limit surface leaves v along crease x (w . x),
+ * w the left eigenvector of mu.  On the interior points w is a sine wave
+ * that vanishes on the sharp edges: s_i = sin(i pi/k) on e_i and
+ * (s_i + s_i+1) / (4 (4 mu - 1)) on d_i; on e_0 and e_k it is what the
+ * crease rows of the matrix leave, and on v minus the sum of the rest (so
+ * the sum runs over the points' offsets from v).  The weights are closed
+ * forms of O(1) conditioning at every valence; iterating the matrix instead
+ * converges as the ratio of its two largest such eigenvalues, 1 - O(1/k^2),
+ * and 400 steps left a 100-face span 0.018 rad off. */
+static void crease_cross_tangent(const pb_level *l, const fan *fn, uint32_t v, double across[3])
+{
+    uint32_t k = fn->face_count;
+    double theta = M_PI / k, c = cos(theta);
+    double mu = (5.0 + c + sqrt((5.0 + c) * (5.0 + c) - 16.0)) / 16.0;
+    double face_weight = 1.0 / (4.0 * (4.0 * mu - 1.0));
+    /* w on e_0 and e_k (equal by symmetry) from the rows of e_0, e_k and
+     * v: (mu - 1/2) w_e = w_v / 8 + g_0 / 4 and (mu - 3/4) w_v = 2 w_e / 2
+     * + sum_i s_i / 4 + sum_j g_j / 4, with g_j = 4 mu w_d_j the weight
+     * the face point f_j passes on. */
+    double sine_sum = 0.0;
+    for (uint32_t i = 1; i < k; i++)
+        sine_sum += sin(i * theta);
+    double g0 = 4.0 * mu * face_weight * sin(theta);
+    double rest = 0.25 * sine_sum * (1.0 + 8.0 * mu * face_weight);
+    double half = mu - 0.5;
+    double w_v = (g0 / (4.0 * half) + rest) / ((mu - 0.75) - 1.0 / (8.0 * half));
+    double w_e = (w_v / 8.0 + g0 / 4.0) / half;
+    const double *pv = pb_level_pos(l, v);
+    across[0] = across[1] = across[2] = 0.0;
+    for (uint32_t i = 0; i <= k; i++) {
+        double w = (i == 0 || i == k) ? w_e : sin(i * theta);
+        const double *e = pb_level_pos(l, pb_level_edge_other(l, fn->edges[i], v));
+        for (int q = 0; q < 3; q++)
+            across[q] += w * (e[q] - pv[q]);
+    }
+    for (uint32_t i = 0; i < k; i++) {
+        double w = (sin(i * theta) + sin((i + 1) * theta)) * face_weight;
+        const double *d = pb_level_pos(l, pb_level_face_vert(l, fn->faces[i], fn->corners[i] + 2));
+        for (int q = 0; q < 3; q++)
+            across[q] += w * (d[q] - pv[q]);
+    }
+}
 
-/* The span's points after `iterations` steps, in fn->ring.  For a corner
- * (the vertex stays fixed) every edge of the sector moves by exactly 1/2
- * per level, so the points are scaled by 2 instead of renormalised, and the
- * face's normal is that of its own two edges after those levels. */
-static void span_iterate(const pb_level *l, const fan *fn, uint32_t v, bool corner, int iterations)
+/* The points of a corner's sector (v, e_0..e_k, d_0..d_k-1, in fn->ring)
+ * relative to v after `levels` levels with v fixed.  Every edge of the
+ * sector moves by exactly 1/2 per level, so the points are scaled by 2 each
+ * level, and the face's normal is that of its own two edges after those
+ * levels (see corner_limit). */
+static void corner_levels(const pb_level *l, const fan *fn, uint32_t v, int levels)
 {
     uint32_t k = fn->face_count;
     double(*ring)[3] = fn->ring, (*next)[3] = fn->next, *fc = fn->fc;
@@ -188,22 +227,14 @@ static void span_iterate(const pb_level *l, const fan *fn, uint32_t v, bool corn
                pb_level_pos(l, pb_level_face_vert(l, fn->faces[i], fn->corners[i] + 2)),
                sizeof ring[0]);
     uint32_t count = 2 * k + 2;
-    if (corner)
-        for (uint32_t i = count; i-- > 0;)
-            for (int c = 0; c < 3; c++)
-                ring[i][c] -= ring[0][c];
-    for (int it = 0; it < iterations; it++) {
-        for (int c = 0; c < 3; c++) {
-            double lim = corner ? ring[0][c]
-                                : (2.0 / 3.0) * ring[0][c] + (ring[1][c] + ring[k + 1][c]) / 6.0;
-            for (uint32_t i = 0; i < count; i++)
-                ring[i][c] -= lim;
-        }
+    for (uint32_t i = count; i-- > 0;)
+        for (int c = 0; c < 3; c++)
+            ring[i][c] -= ring[0][c];
+    for (int it = 0; it < levels; it++) {
         for (int c = 0; c < 3; c++) {
             for (uint32_t j = 0; j < k; j++)
                 fc[j] = 0.25 * (ring[0][c] + ring[1 + j][c] + ring[2 + j][c] + ring[k + 2 + j][c]);
-            next[0][c] =
-                corner ? ring[0][c] : 0.75 * ring[0][c] + 0.125 * (ring[1][c] + ring[k + 1][c]);
+            next[0][c] = ring[0][c];
             next[1][c] = 0.5 * (ring[0][c] + ring[1][c]);
             next[k + 1][c] = 0.5 * (ring[0][c] + ring[k + 1][c]);
             for (uint32_t i = 1; i < k; i++)
@@ -211,40 +242,9 @@ static void span_iterate(const pb_level *l, const fan *fn, uint32_t v, bool corn
             for (uint32_t j = 0; j < k; j++)
                 next[k + 2 + j][c] = fc[j];
         }
-        double scale = 0.0;
         for (uint32_t i = 0; i < count; i++)
             for (int c = 0; c < 3; c++)
-                scale = fmax(scale, fabs(next[i][c]));
-        if (!(scale > 0.0))
-            break;
-        if (corner)
-            scale = 0.5;
-        for (uint32_t i = 0; i < count; i++)
-            for (int c = 0; c < 3; c++)
-                ring[i][c] = next[i][c] / scale;
-    }
-}
-
-static void crease_span_normal(const pb_level *l, const fan *fn, uint32_t v, bool corner,
-                               int corner_levels, const double along[3], double N[3])
-{
-    span_iterate(l, fn, v, corner, corner ? corner_levels : PB_SPAN_ITERATIONS);
-    const double(*ring)[3] = (const double(*)[3])fn->ring;
-    if (corner) {
-        cross(ring[1 + fn->face_index], ring[2 + fn->face_index], N);
-        return;
-    }
-    uint32_t count = 2 * fn->face_count + 2;
-    double best = -1.0;
-    for (uint32_t i = 1; i < count; i++) {
-        double n[3];
-        cross(along, ring[i], n);
-        double len = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
-        /* Interior points lie inward of the crease: keep their orientation. */
-        if (len > best) {
-            best = len;
-            memcpy(N, n, sizeof n);
-        }
+                ring[i][c] = 2.0 * next[i][c];
     }
 }
 
@@ -400,20 +400,13 @@ static void crease_limit(const pb_level *l, uint32_t v, const fan *fn, double P[
                 N[c] = -N[c];
     }
     if (k > 2) {
-        /* Orient like the chord normal of the span's end edges. */
-        double chord[3], ea[3], eb[3];
-        for (int c = 0; c < 3; c++) {
-            ea[c] = a[c] - pv[c];
-            eb[c] = b[c] - pv[c];
-        }
-        cross(ea, eb, chord);
-        double fallback[3] = {N[0], N[1], N[2]};
-        crease_span_normal(l, fn, v, false, 0, along, N);
-        double dot = N[0] * fallback[0] + N[1] * fallback[1] + N[2] * fallback[2];
-        if (dot < 0.0)
+        /* Orient like the normal of Sdc's (Biermann et al.'s) masks. */
+        double sdc_normal[3] = {N[0], N[1], N[2]};
+        crease_cross_tangent(l, fn, v, across);
+        cross(along, across, N);
+        if (N[0] * sdc_normal[0] + N[1] * sdc_normal[1] + N[2] * sdc_normal[2] < 0.0)
             for (int c = 0; c < 3; c++)
                 N[c] = -N[c];
-        (void)chord;
     }
     if (k == 2 && fn->face_index == 0) {
         memcpy(d_lead, along, sizeof along);
@@ -458,7 +451,8 @@ static void corner_limit(const pb_level *l, uint32_t v, bool have_fan, const fan
         cross(ea, eb, N);
         if (fn->face_count > 1) {
             int levels = PB_SHARP_CORNER_LEVEL - level_index;
-            crease_span_normal(l, fn, v, true, levels > 0 ? levels : 0, ea, N);
+            corner_levels(l, fn, v, levels > 0 ? levels : 0);
+            cross(fn->ring[1 + fn->face_index], fn->ring[2 + fn->face_index], N);
             /* Same side as the face's own corner. */
             double own[3];
             cross(d_lead, d_trail, own);
@@ -600,11 +594,6 @@ static bool prepare_sector(const pb_level *l, const pb_hub_limit *h, const fan *
         s->kind = HUB_OWN;
         return true;
     }
-    s->fn.ring = pb_arena_alloc(arena, sizeof(double[3]) * (2 * (size_t)k + 2));
-    s->fn.next = pb_arena_alloc(arena, sizeof(double[3]) * (2 * (size_t)k + 2));
-    s->fn.fc = pb_arena_alloc(arena, sizeof(double) * k);
-    if (!s->fn.ring || !s->fn.next || !s->fn.fc)
-        return false;
     if (h->rule == PB_RULE_CREASE) {
         /* With more than two faces crease_limit leaves the derivatives to
          * the face's edges, and reads no face of its own. */
@@ -613,9 +602,14 @@ static bool prepare_sector(const pb_level *l, const pb_hub_limit *h, const fan *
         crease_limit(l, v, &s->fn, s->P, d_lead, d_trail, s->N);
         return true;
     }
+    s->fn.ring = pb_arena_alloc(arena, sizeof(double[3]) * (2 * (size_t)k + 2));
+    s->fn.next = pb_arena_alloc(arena, sizeof(double[3]) * (2 * (size_t)k + 2));
+    s->fn.fc = pb_arena_alloc(arena, sizeof(double) * k);
+    if (!s->fn.ring || !s->fn.next || !s->fn.fc)
+        return false;
     s->kind = HUB_CORNER;
     int levels = PB_SHARP_CORNER_LEVEL - h->level_index;
-    span_iterate(l, &s->fn, v, true, levels > 0 ? levels : 0);
+    corner_levels(l, &s->fn, v, levels > 0 ? levels : 0);
     return true;
 }
 

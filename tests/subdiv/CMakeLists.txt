@@ -18,10 +18,11 @@ if(NOT PB_SANITIZE)
   set_tests_properties(hardening.big_gon_rate_8_memory PROPERTIES TIMEOUT 60)
 endif()
 
-# Limit masks at hubs (a vertex of 300 faces, a 300-gon's face point) against
+# Limit masks at hubs (a vertex of 300 faces: smooth, creased or a corner; a
+# 300-gon's face point) against
 # OpenSubdiv, every ptex face having a grid vertex on the hub (tests/osd).
 if(TARGET osd_compare)
-  foreach(mesh hub_fan_300 hub_ngon_300)
+  foreach(mesh hub_fan_300 hub_ngon_300 hub_crease_300 hub_corner_300)
     foreach(rate 1 2 3)
       add_test(NAME osd.${mesh}.${rate}.vertices
                COMMAND osd_compare ${CMAKE_CURRENT_SOURCE_DIR}/${mesh}.obj --rate ${rate} --vertices)
