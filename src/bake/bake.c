@@ -9,7 +9,7 @@
  *   reuse   (--incremental) what the previous bake holds of each quad
  *           (per variable and level) is read back from the old files, on
  *           the calling thread (reuse.c);
- *           a merge takes every quad so from its shards (shard.c);
+ *           a merge takes every quad so from its shards (reuse_sources.c);
  *   shader  build the live shader (its depth maps), only if a quad is left;
  *   shade   in parallel: quads are shaded, largest K first, into disjoint
  *           slots of the atlas levels or their own per-quad files, and each

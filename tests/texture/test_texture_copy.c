@@ -20,18 +20,7 @@
 #define PB_TEXTURE_TEST_DIR "."
 #endif
 
-enum { TILE = 16, CHANNELS = 4, MAX_LEVELS = 8 };
-
-typedef struct layout_case {
-    pb_texture_layout layout;
-    size_t count;                      /* levels or images */
-    pb_texture_size sizes[MAX_LEVELS]; /* per level / image */
-} layout_case;
-
-static const layout_case MIPMAP = {
-    PB_TEXTURE_LAYOUT_MIPMAP, 4, {{100, 70}, {50, 35}, {25, 17}, {12, 8}}};
-static const layout_case SUBIMAGES = {
-    PB_TEXTURE_LAYOUT_SUBIMAGES, 3, {{65, 65}, {33, 33}, {17, 17}}};
+enum { TILE = 16, CHANNELS = 4 };
 
 static char *path_of(const char *name, pb_texture_format format)
 {
@@ -41,8 +30,8 @@ static char *path_of(const char *name, pb_texture_format format)
     return p;
 }
 
-static pb_texture_desc describe(const layout_case *lc, pb_texture_format format,
-                                pb_texture_data data, pb_texture_compression compression)
+static pb_texture_desc describe(const tf_layout *lc, pb_texture_format format, pb_texture_data data,
+                                pb_texture_compression compression)
 {
     static const char *const names[CHANNELS] = {"Cs.r", "Cs.g", "Cs.b", "coverage"};
     pb_texture_desc d;
@@ -74,7 +63,7 @@ static bool changed(uint32_t tx, uint32_t ty, size_t level)
 
 /* Level j's texels of the old version (seed 1) or the new one: the old
  * ones with the changed tiles replaced (seed 2). */
-static float *level_texels(const layout_case *lc, size_t j, bool new_version)
+static float *level_texels(const tf_layout *lc, size_t j, bool new_version)
 {
     const pb_texture_size s = lc->sizes[j];
     float *p = malloc((size_t)s.width * s.height * CHANNELS * sizeof(float));
@@ -88,10 +77,10 @@ static float *level_texels(const layout_case *lc, size_t j, bool new_version)
     return p;
 }
 
-static pb_result write_plain(const char *path, const pb_texture_desc *d, const layout_case *lc,
+static pb_result write_plain(const char *path, const pb_texture_desc *d, const tf_layout *lc,
                              bool new_version)
 {
-    const float *levels[MAX_LEVELS];
+    const float *levels[TF_MAX_LEVELS];
     for (size_t j = 0; j < lc->count; j++)
         levels[j] = level_texels(lc, j, new_version);
     pb_error err;
@@ -108,7 +97,7 @@ static pb_result write_plain(const char *path, const pb_texture_desc *d, const l
  * check them),
  * except on the last level of an OpenEXR mipmap, whose true texels the
  * writer filters its coarser levels from. */
-static pb_result write_copying(const char *path, const pb_texture_desc *d, const layout_case *lc,
+static pb_result write_copying(const char *path, const pb_texture_desc *d, const tf_layout *lc,
                                pb_texture *old, bool copy_all)
 {
     pb_texture_writer *w = NULL;
@@ -184,7 +173,7 @@ static void check_oiio(const char *copied, const char *reference)
         fprintf(stderr, "  %s\n", cmd);
 }
 
-static void check_case(const char *name, const layout_case *lc, pb_texture_format format,
+static void check_case(const char *name, const tf_layout *lc, pb_texture_format format,
                        pb_texture_data data, pb_texture_compression compression)
 {
     const pb_texture_desc d = describe(lc, format, data, compression);
@@ -219,42 +208,22 @@ static void check_case(const char *name, const layout_case *lc, pb_texture_forma
 
 PB_TEST(tiff_mipmap)
 {
-    static const pb_texture_data types[] = {PB_TEXTURE_HALF, PB_TEXTURE_FLOAT, PB_TEXTURE_UINT8,
-                                            PB_TEXTURE_UINT16};
-    for (size_t t = 0; t < 4; t++) {
-        check_case("tiff_mip", &MIPMAP, PB_TEXTURE_TIFF, types[t], PB_TEXTURE_COMPRESSION_ZIP);
-        check_case("tiff_mip", &MIPMAP, PB_TEXTURE_TIFF, types[t], PB_TEXTURE_COMPRESSION_NONE);
-    }
+    tf_each_tiff_case("tiff_mip", &TF_MIPMAP, check_case);
 }
 
 PB_TEST(tiff_subimages)
 {
-    static const pb_texture_data types[] = {PB_TEXTURE_HALF, PB_TEXTURE_FLOAT, PB_TEXTURE_UINT8,
-                                            PB_TEXTURE_UINT16};
-    for (size_t t = 0; t < 4; t++) {
-        check_case("tiff_sub", &SUBIMAGES, PB_TEXTURE_TIFF, types[t], PB_TEXTURE_COMPRESSION_ZIP);
-        check_case("tiff_sub", &SUBIMAGES, PB_TEXTURE_TIFF, types[t], PB_TEXTURE_COMPRESSION_NONE);
-    }
+    tf_each_tiff_case("tiff_sub", &TF_SUBIMAGES, check_case);
 }
-
-static const pb_texture_compression EXR_COMPRESSIONS[] = {
-    PB_TEXTURE_COMPRESSION_ZIP, PB_TEXTURE_COMPRESSION_NONE, PB_TEXTURE_COMPRESSION_ZIPS,
-    PB_TEXTURE_COMPRESSION_RLE, PB_TEXTURE_COMPRESSION_PIZ};
 
 PB_TEST(exr_mipmap)
 {
-    for (size_t c = 0; c < 5; c++) {
-        check_case("exr_mip", &MIPMAP, PB_TEXTURE_EXR, PB_TEXTURE_HALF, EXR_COMPRESSIONS[c]);
-        check_case("exr_mip", &MIPMAP, PB_TEXTURE_EXR, PB_TEXTURE_FLOAT, EXR_COMPRESSIONS[c]);
-    }
+    tf_each_exr_case("exr_mip", &TF_MIPMAP, check_case);
 }
 
 PB_TEST(exr_subimages)
 {
-    for (size_t c = 0; c < 5; c++) {
-        check_case("exr_sub", &SUBIMAGES, PB_TEXTURE_EXR, PB_TEXTURE_HALF, EXR_COMPRESSIONS[c]);
-        check_case("exr_sub", &SUBIMAGES, PB_TEXTURE_EXR, PB_TEXTURE_FLOAT, EXR_COMPRESSIONS[c]);
-    }
+    tf_each_exr_case("exr_sub", &TF_SUBIMAGES, check_case);
 }
 
 /* A copy between files that store tiles differently is refused, naming
@@ -262,19 +231,19 @@ PB_TEST(exr_subimages)
 PB_TEST(mismatch_refused)
 {
     const pb_texture_desc half =
-        describe(&MIPMAP, PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_TEXTURE_COMPRESSION_ZIP);
+        describe(&TF_MIPMAP, PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_TEXTURE_COMPRESSION_ZIP);
     const pb_texture_desc flt =
-        describe(&MIPMAP, PB_TEXTURE_TIFF, PB_TEXTURE_FLOAT, PB_TEXTURE_COMPRESSION_ZIP);
+        describe(&TF_MIPMAP, PB_TEXTURE_TIFF, PB_TEXTURE_FLOAT, PB_TEXTURE_COMPRESSION_ZIP);
     char *old_path = path_of("mismatch_old", PB_TEXTURE_TIFF);
     char *new_path = path_of("mismatch_new", PB_TEXTURE_TIFF);
     remove(new_path);
-    PB_CHECK(write_plain(old_path, &half, &MIPMAP, false) == PB_OK);
+    PB_CHECK(write_plain(old_path, &half, &TF_MIPMAP, false) == PB_OK);
     pb_texture *old = NULL;
     PB_CHECK(pb_texture_open(old_path, NULL, &old, NULL) == PB_OK);
     pb_texture_writer *w = NULL;
     pb_error err;
     PB_CHECK(pb_texture_writer_open(new_path, &flt, &w, &err) == PB_OK);
-    float *p = level_texels(&MIPMAP, 0, false);
+    float *p = level_texels(&TF_MIPMAP, 0, false);
     uint8_t copy[35];
     memset(copy, 1, sizeof copy);
     PB_CHECK(pb_texture_writer_write_level_copying(w, p, 100 * 70 * CHANNELS, old, 0, copy, &err) ==

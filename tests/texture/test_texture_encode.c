@@ -18,18 +18,7 @@
 #define PB_TEXTURE_TEST_DIR "."
 #endif
 
-enum { TILE = 16, CHANNELS = 3, MAX_LEVELS = 8, PAD = 5 };
-
-typedef struct layout_case {
-    pb_texture_layout layout;
-    size_t count;
-    pb_texture_size sizes[MAX_LEVELS];
-} layout_case;
-
-static const layout_case MIPMAP = {
-    PB_TEXTURE_LAYOUT_MIPMAP, 4, {{100, 70}, {50, 35}, {25, 17}, {12, 8}}};
-static const layout_case SUBIMAGES = {
-    PB_TEXTURE_LAYOUT_SUBIMAGES, 3, {{65, 65}, {33, 33}, {17, 17}}};
+enum { TILE = 16, CHANNELS = 3, PAD = 5 };
 
 static char *path_of(const char *name, pb_texture_format format)
 {
@@ -39,8 +28,8 @@ static char *path_of(const char *name, pb_texture_format format)
     return p;
 }
 
-static pb_texture_desc describe(const layout_case *lc, pb_texture_format format,
-                                pb_texture_data data, pb_texture_compression compression)
+static pb_texture_desc describe(const tf_layout *lc, pb_texture_format format, pb_texture_data data,
+                                pb_texture_compression compression)
 {
     static const char *const names[CHANNELS] = {"Ks.r", "Ks.g", "coverage"};
     pb_texture_desc d;
@@ -63,7 +52,7 @@ static pb_texture_desc describe(const layout_case *lc, pb_texture_format format,
     return d;
 }
 
-static float *level_texels(const layout_case *lc, size_t j)
+static float *level_texels(const tf_layout *lc, size_t j)
 {
     const pb_texture_size s = lc->sizes[j];
     const size_t n = (size_t)s.width * s.height * CHANNELS;
@@ -75,10 +64,10 @@ static float *level_texels(const layout_case *lc, size_t j)
 
 /* The stored tiles of every level, [level][tile row-major]. */
 typedef struct stored {
-    const layout_case *lc;
-    unsigned char *bytes[MAX_LEVELS][64];
-    size_t size[MAX_LEVELS][64];
-    uint32_t crc[MAX_LEVELS][64];
+    const tf_layout *lc;
+    unsigned char *bytes[TF_MAX_LEVELS][64];
+    size_t size[TF_MAX_LEVELS][64];
+    uint32_t crc[TF_MAX_LEVELS][64];
 } stored;
 
 static pb_result fetch(void *ctx, size_t level, uint32_t tx, uint32_t ty,
@@ -102,8 +91,7 @@ static bool last_exr_mip(const pb_texture_desc *d, size_t j)
 
 /* Encodes every tile, last one first, each copied alone into a buffer
  * with rows PAD texels longer than the tile's. */
-static bool encode_all(const char *path, const pb_texture_desc *d, const layout_case *lc,
-                       stored *st)
+static bool encode_all(const char *path, const pb_texture_desc *d, const tf_layout *lc, stored *st)
 {
     pb_texture_tile_encoder *e = NULL;
     pb_error err;
@@ -144,7 +132,7 @@ static bool encode_all(const char *path, const pb_texture_desc *d, const layout_
     return ok;
 }
 
-static bool write_encoded(const char *path, const pb_texture_desc *d, const layout_case *lc,
+static bool write_encoded(const char *path, const pb_texture_desc *d, const tf_layout *lc,
                           stored *st)
 {
     pb_texture_writer *w = NULL;
@@ -189,7 +177,7 @@ static bool reads_back(const char *encoded, const char *whole)
     return same;
 }
 
-static void check_case(const char *name, const layout_case *lc, pb_texture_format format,
+static void check_case(const char *name, const tf_layout *lc, pb_texture_format format,
                        pb_texture_data data, pb_texture_compression compression)
 {
     const pb_texture_desc d = describe(lc, format, data, compression);
@@ -198,7 +186,7 @@ static void check_case(const char *name, const layout_case *lc, pb_texture_forma
     char *whole = path_of(buf, format);
     snprintf(buf, sizeof buf, "%s_%d_%d_encoded", name, (int)data, (int)compression);
     char *encoded = path_of(buf, format);
-    const float *levels[MAX_LEVELS];
+    const float *levels[TF_MAX_LEVELS];
     for (size_t j = 0; j < lc->count; j++)
         levels[j] = level_texels(lc, j);
     PB_CHECK(pb_texture_write(whole, &d, levels, NULL) == PB_OK);
@@ -210,7 +198,7 @@ static void check_case(const char *name, const layout_case *lc, pb_texture_forma
     PB_CHECK(write_encoded(encoded, &d, lc, st));
     PB_CHECK(tf_same_bytes(encoded, whole));
     PB_CHECK(reads_back(encoded, whole));
-    for (size_t j = 0; j < MAX_LEVELS; j++)
+    for (size_t j = 0; j < TF_MAX_LEVELS; j++)
         for (size_t i = 0; i < 64; i++)
             free(st->bytes[j][i]);
     free(st);
@@ -218,46 +206,24 @@ static void check_case(const char *name, const layout_case *lc, pb_texture_forma
     free(encoded);
 }
 
-static const pb_texture_data TIFF_TYPES[] = {PB_TEXTURE_HALF, PB_TEXTURE_FLOAT, PB_TEXTURE_UINT8,
-                                             PB_TEXTURE_UINT16};
-
 PB_TEST(tiff_mipmap)
 {
-    for (size_t t = 0; t < 4; t++) {
-        check_case("tiff_mip", &MIPMAP, PB_TEXTURE_TIFF, TIFF_TYPES[t], PB_TEXTURE_COMPRESSION_ZIP);
-        check_case("tiff_mip", &MIPMAP, PB_TEXTURE_TIFF, TIFF_TYPES[t],
-                   PB_TEXTURE_COMPRESSION_NONE);
-    }
+    tf_each_tiff_case("tiff_mip", &TF_MIPMAP, check_case);
 }
 
 PB_TEST(tiff_subimages)
 {
-    for (size_t t = 0; t < 4; t++) {
-        check_case("tiff_sub", &SUBIMAGES, PB_TEXTURE_TIFF, TIFF_TYPES[t],
-                   PB_TEXTURE_COMPRESSION_ZIP);
-        check_case("tiff_sub", &SUBIMAGES, PB_TEXTURE_TIFF, TIFF_TYPES[t],
-                   PB_TEXTURE_COMPRESSION_NONE);
-    }
+    tf_each_tiff_case("tiff_sub", &TF_SUBIMAGES, check_case);
 }
-
-static const pb_texture_compression EXR_COMPRESSIONS[] = {
-    PB_TEXTURE_COMPRESSION_ZIP, PB_TEXTURE_COMPRESSION_NONE, PB_TEXTURE_COMPRESSION_ZIPS,
-    PB_TEXTURE_COMPRESSION_RLE, PB_TEXTURE_COMPRESSION_PIZ};
 
 PB_TEST(exr_mipmap)
 {
-    for (size_t c = 0; c < 5; c++) {
-        check_case("exr_mip", &MIPMAP, PB_TEXTURE_EXR, PB_TEXTURE_HALF, EXR_COMPRESSIONS[c]);
-        check_case("exr_mip", &MIPMAP, PB_TEXTURE_EXR, PB_TEXTURE_FLOAT, EXR_COMPRESSIONS[c]);
-    }
+    tf_each_exr_case("exr_mip", &TF_MIPMAP, check_case);
 }
 
 PB_TEST(exr_subimages)
 {
-    for (size_t c = 0; c < 5; c++) {
-        check_case("exr_sub", &SUBIMAGES, PB_TEXTURE_EXR, PB_TEXTURE_HALF, EXR_COMPRESSIONS[c]);
-        check_case("exr_sub", &SUBIMAGES, PB_TEXTURE_EXR, PB_TEXTURE_FLOAT, EXR_COMPRESSIONS[c]);
-    }
+    tf_each_exr_case("exr_sub", &TF_SUBIMAGES, check_case);
 }
 
 /* A value a half cannot hold is refused naming its texel in the level
@@ -265,7 +231,7 @@ PB_TEST(exr_subimages)
 PB_TEST(bad_value_named)
 {
     const pb_texture_desc d =
-        describe(&MIPMAP, PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_TEXTURE_COMPRESSION_ZIP);
+        describe(&TF_MIPMAP, PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_TEXTURE_COMPRESSION_ZIP);
     pb_texture_tile_encoder *e = NULL;
     pb_error err;
     PB_CHECK(pb_texture_tile_encoder_open("bad.tx", &d, &e, &err) == PB_OK);
@@ -290,20 +256,20 @@ PB_TEST(bad_value_named)
 PB_TEST(exr_last_level_refused)
 {
     const pb_texture_desc d =
-        describe(&MIPMAP, PB_TEXTURE_EXR, PB_TEXTURE_HALF, PB_TEXTURE_COMPRESSION_ZIP);
+        describe(&TF_MIPMAP, PB_TEXTURE_EXR, PB_TEXTURE_HALF, PB_TEXTURE_COMPRESSION_ZIP);
     char *path = path_of("refused", PB_TEXTURE_EXR);
     stored *st = calloc(1, sizeof *st);
-    st->lc = &MIPMAP;
-    PB_CHECK(encode_all(path, &d, &MIPMAP, st));
+    st->lc = &TF_MIPMAP;
+    PB_CHECK(encode_all(path, &d, &TF_MIPMAP, st));
     pb_texture_writer *w = NULL;
     pb_error err;
     PB_CHECK(pb_texture_writer_open(path, &d, &w, &err) == PB_OK);
-    for (size_t j = 0; j + 1 < MIPMAP.count; j++)
+    for (size_t j = 0; j + 1 < TF_MIPMAP.count; j++)
         PB_CHECK(pb_texture_writer_write_level_encoded(w, fetch, st, &err) == PB_OK);
     PB_CHECK(pb_texture_writer_write_level_encoded(w, fetch, st, &err) == PB_ERR_INVALID_ARGUMENT);
     PB_CHECK_STR_CONTAINS(err.message, "filtered");
     pb_texture_writer_close(w);
-    for (size_t j = 0; j < MAX_LEVELS; j++)
+    for (size_t j = 0; j < TF_MAX_LEVELS; j++)
         for (size_t i = 0; i < 64; i++)
             free(st->bytes[j][i]);
     free(st);
