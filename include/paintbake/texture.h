@@ -317,6 +317,22 @@ PB_API pb_result pb_texture_writer_write_level_copying(pb_texture_writer *writer
                                                        pb_texture *old, size_t old_level,
                                                        const uint8_t *copy_tiles, pb_error *err);
 
+/* The stored (compressed) bytes of tile (tile_x, tile_y) of `level` of
+ * `texture` and the checksum the file records for it: what
+ * pb_texture_writer_write_level_copying copies, for a caller that writes
+ * a level with pb_texture_writer_write_level_encoded, taking some tiles
+ * from an older file (which must store tiles as the new one does: the
+ * caller checks).  The bytes go into *buffer (*capacity bytes, grown with
+ * realloc; start with NULL and 0, free it after), *size of them.  Fails
+ * with PB_ERR_INVALID_ARGUMENT for a tile outside the level, a file
+ * without tile checksums or one under a descriptor budget, and
+ * PB_ERR_CORRUPT for a tile that cannot be read (OpenEXR: one that fails
+ * its checksum).  Thread-safe like read_tile. */
+PB_API pb_result pb_texture_read_stored_tile(pb_texture *texture, size_t level, uint32_t tile_x,
+                                             uint32_t tile_y, unsigned char **buffer,
+                                             size_t *capacity, size_t *size, uint32_t *crc,
+                                             pb_error *err);
+
 /* ---- Tiles encoded apart ----------------------------------------------- */
 
 /* A tile encoder makes the stored bytes of single tiles of the file

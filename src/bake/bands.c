@@ -19,11 +19,19 @@
  * file (its encoder and spool) lets the variables' files be encoded in
  * parallel while other threads go on shading.
  *
+ * An incremental bake goes through the bands too (copy.h): the quads the
+ * old file gives are counted as stored without texels, a band of tiles
+ * all copied is never allocated (its tiles are taken as the old file
+ * stores them when the file is assembled), and a band that a fresh quad
+ * meets has, when first used, the old tiles it needs decoded into it
+ * before the fresh quads are written over their slots.
+ *
  * Memory: per level, the bands of the slot rows in progress (a band is
  * the level's width, at most 2^17 texels, by one tile), the coarsest
  * level, and 16 bytes per spooled tile; the compressed tiles are on disk. */
 #define _GNU_SOURCE
 #include "bake/bands.h"
+#include "bake/copy.h"
 
 #include "core/checked.h"
 
@@ -38,6 +46,7 @@ enum { BAND = PB_TEXTURE_DEFAULT_TILE }; /* the tile side the bake writes */
 typedef struct spooled_tile {
     uint64_t offset;
     uint32_t size, crc;
+    int old; /* the old file's, as stored (copy.h) */
 } spooled_tile;
 
 /* One variable's file. */
@@ -51,6 +60,7 @@ typedef struct band_file {
     float **bands[PB_MAX_K + 1];       /* level j >= 1: per band, or NULL */
     spooled_tile *tiles[PB_MAX_K + 1]; /* level j >= 1: row-major */
     float *coarsest;                   /* level 0, whole */
+    const bake_copy_file *old;         /* incremental: the old file, or NULL */
     unsigned char *read;               /* the assembly's buffer */
     size_t read_capacity;
 } band_file;
@@ -166,6 +176,7 @@ static void file_free(bake_bands *b, band_file *f)
     free(f->read);
     f->read = NULL;
     f->read_capacity = 0;
+    f->old = NULL;
 }
 
 void pb_bake_bands_destroy(bake_bands *b)
@@ -183,18 +194,31 @@ void pb_bake_bands_destroy(bake_bands *b)
     free(b);
 }
 
-/* Band `band` of level j of variable v, allocated on its first use. */
-static float *band_texels(bake_bands *b, size_t v, uint32_t j, uint32_t band)
+/* Band `band` of level j of variable v into *out, allocated on its first
+ * use (with the old tiles it needs decoded into it). */
+static pb_result band_texels(bake_bands *b, size_t v, uint32_t j, uint32_t band, float **out,
+                             pb_error *err)
 {
     band_file *f = &b->files[v];
+    pb_result r = PB_OK;
     pthread_mutex_lock(&b->alloc);
     if (!f->bands[j][band]) {
         const uint32_t rows = b->height[j] - band * BAND < BAND ? b->height[j] - band * BAND : BAND;
-        f->bands[j][band] = default_texels(b, v, rows, b->width[j]);
+        float *p = default_texels(b, v, rows, b->width[j]);
+        const size_t level = b->group->k - j;
+        if (!p)
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory (an atlas band)");
+        else if (f->old)
+            r = pb_bake_copy_decode_rows(f->old->old, level, f->old->tiles[level], band * BAND,
+                                         rows, p, err);
+        if (r == PB_OK)
+            f->bands[j][band] = p;
+        else
+            free(p);
     }
-    float *p = f->bands[j][band];
+    *out = f->bands[j][band];
     pthread_mutex_unlock(&b->alloc);
-    return p;
+    return r;
 }
 
 /* The spool of file f, made on its first band: a file without a name in
@@ -239,75 +263,115 @@ static pb_result spool_write(band_file *f, const char *shown, const unsigned cha
     return PB_OK;
 }
 
+/* Whether tile i of file level `level` is the old file's, as stored. */
+static int copied(const band_file *f, size_t level, size_t i)
+{
+    return f->old && f->old->tiles[level] && (f->old->tiles[level][i] & BAKE_TILE_COPY);
+}
+
 /* Encodes band `band` of level j of variable v (complete) into its spool
- * and frees its texels. */
+ * and frees its texels; its tiles the old file gives are only noted. */
 static pb_result encode_band(bake_bands *b, const char *tmp_dir, size_t v, uint32_t j,
                              uint32_t band, pb_error *err)
 {
     band_file *f = &b->files[v];
     const bake_plan *plan = b->plan;
-    char *shown = pb_bake_format("%s/%s", tmp_dir, plan->files[f->file_index].path);
-    if (!shown)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    pthread_mutex_lock(&f->lock);
-    pb_result r = open_spool(tmp_dir, shown, f, err);
-    if (r == PB_OK && !f->encoder)
-        r = pb_bake_file_encoder(plan, tmp_dir, &plan->files[f->file_index], &f->encoder, err);
-    float *texels = f->bands[j][band];
     const uint32_t across = tiles_across(b->width[j]);
     const size_t level = b->group->k - j;
+    int encoded = 0;
+    for (uint32_t tx = 0; tx < across; tx++) {
+        const int old = copied(f, level, (size_t)band * across + tx);
+        f->tiles[j][(size_t)band * across + tx].old = old;
+        encoded |= !old;
+    }
+    if (!encoded) { /* never allocated, or only read from */
+        pthread_mutex_lock(&b->alloc);
+        free(f->bands[j][band]);
+        f->bands[j][band] = NULL;
+        pthread_mutex_unlock(&b->alloc);
+        return PB_OK;
+    }
+    float *texels = NULL;
+    pb_result r = band_texels(b, v, j, band, &texels, err);
+    char *shown = pb_bake_format("%s/%s", tmp_dir, plan->files[f->file_index].path);
+    if (r == PB_OK && !shown)
+        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    pthread_mutex_lock(&f->lock);
+    if (r == PB_OK)
+        r = open_spool(tmp_dir, shown, f, err);
+    if (r == PB_OK && !f->encoder)
+        r = pb_bake_file_encoder(plan, tmp_dir, &plan->files[f->file_index], &f->encoder, err);
     for (uint32_t tx = 0; r == PB_OK && tx < across; tx++) {
+        spooled_tile *t = &f->tiles[j][(size_t)band * across + tx];
+        if (t->old)
+            continue;
         const unsigned char *bytes = NULL;
         size_t size = 0;
         uint32_t crc = 0;
         r = pb_texture_tile_encode(f->encoder, level, tx, band,
                                    texels + (size_t)tx * BAND * f->stride,
                                    (size_t)b->width[j] * f->stride, &bytes, &size, &crc, err);
-        spooled_tile *t = &f->tiles[j][(size_t)band * across + tx];
         t->offset = f->end;
         t->size = (uint32_t)size;
         t->crc = crc;
         if (r == PB_OK)
             r = spool_write(f, shown, bytes, size, err);
     }
-    free(texels);
-    f->bands[j][band] = NULL;
     pthread_mutex_unlock(&f->lock);
+    pthread_mutex_lock(&b->alloc);
+    free(f->bands[j][band]);
+    f->bands[j][band] = NULL;
+    pthread_mutex_unlock(&b->alloc);
     free(shown);
     return r;
 }
 
-pb_result pb_bake_bands_store(bake_bands *b, const char *tmp_dir, size_t q, const quad_scratch *qs,
-                              pb_error *err)
+pb_result pb_bake_bands_blocks(bake_bands *b, size_t q, const quad_scratch *qs, size_t v,
+                               uint32_t from, uint32_t levels, int to_bands, pb_error *err)
 {
     const bake_plan *plan = b->plan;
     const bake_quad *bq = &plan->subs[b->subdiv].quads[q];
     const bake_group *g = b->group;
     const uint32_t col = bq->slot % g->cols, row = bq->slot / g->cols;
-    for (size_t v = 0; v < plan->var_count; v++) {
-        const size_t stride = b->files[v].stride;
-        for (uint32_t j = 0; j <= g->k; j++) {
-            const uint32_t bsz = pb_bake_block_size(j, plan->o.sample);
-            const float *block = pb_bake_scratch_block(qs, v, j);
-            float *texels = NULL;
-            uint32_t at = 0; /* the band `texels` is */
-            for (uint32_t y = 0; y < bsz; y++) {
-                const uint32_t Y = row * bsz + y, band = j ? Y / BAND : 0;
-                if (!texels || band != at) {
-                    texels = j ? band_texels(b, v, j, band) : b->files[v].coarsest;
-                    at = band;
-                    if (!texels)
-                        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
-                                            "bake: out of memory (an atlas band)");
-                }
-                const size_t y_in = j ? Y - band * BAND : Y;
-                memcpy(texels + (y_in * b->width[j] + (size_t)col * bsz) * stride,
-                       block + (size_t)y * bsz * stride, bsz * stride * sizeof(float));
+    const size_t stride = b->files[v].stride;
+    for (uint32_t j = from; j < levels && j <= g->k; j++) {
+        const uint32_t bsz = pb_bake_block_size(j, plan->o.sample);
+        const size_t row_bytes = bsz * stride * sizeof(float);
+        float *block = pb_bake_scratch_block(qs, v, j);
+        float *texels = NULL;
+        uint32_t at = 0; /* the band `texels` is */
+        for (uint32_t y = 0; y < bsz; y++) {
+            const uint32_t Y = row * bsz + y, band = j ? Y / BAND : 0;
+            if (!texels || band != at) {
+                pb_result r = PB_OK;
+                if (j == 0)
+                    texels = b->files[v].coarsest;
+                else
+                    r = band_texels(b, v, j, band, &texels, err);
+                if (r != PB_OK)
+                    return r;
+                at = band;
             }
+            float *slot =
+                texels +
+                ((size_t)(j ? Y - band * BAND : Y) * b->width[j] + (size_t)col * bsz) * stride;
+            if (to_bands)
+                memcpy(slot, block + (size_t)y * bsz * stride, row_bytes);
+            else
+                memcpy(block + (size_t)y * bsz * stride, slot, row_bytes);
         }
     }
+    return PB_OK;
+}
+
+/* Quad q is stored: the bands of its slot row that it completes are
+ * encoded, every variable's. */
+static pb_result quad_stored(bake_bands *b, const char *tmp_dir, size_t q, pb_error *err)
+{
+    const bake_plan *plan = b->plan;
+    const uint32_t row = plan->subs[b->subdiv].quads[q].slot / b->group->cols;
     pb_result r = PB_OK;
-    for (uint32_t j = 1; j <= g->k; j++) {
+    for (uint32_t j = 1; j <= b->group->k; j++) {
         const uint32_t bsz = pb_bake_block_size(j, plan->o.sample);
         for (uint32_t band = row * bsz / BAND; band <= ((row + 1) * bsz - 1) / BAND; band++)
             if (atomic_fetch_sub(&b->remaining[j][band], 1) == 1)
@@ -315,6 +379,40 @@ pb_result pb_bake_bands_store(bake_bands *b, const char *tmp_dir, size_t q, cons
                     if (r == PB_OK)
                         r = encode_band(b, tmp_dir, v, j, band, err);
     }
+    return r;
+}
+
+pb_result pb_bake_bands_store(bake_bands *b, const char *tmp_dir, size_t q, const quad_scratch *qs,
+                              pb_error *err)
+{
+    for (size_t v = 0; v < b->plan->var_count; v++) {
+        pb_result r = pb_bake_bands_blocks(b, q, qs, v, 0, b->group->k + 1, 1, err);
+        if (r != PB_OK)
+            return r;
+    }
+    return quad_stored(b, tmp_dir, q, err);
+}
+
+pb_result pb_bake_bands_store_old(bake_bands *b, const char *tmp_dir, size_t q, pb_error *err)
+{
+    return quad_stored(b, tmp_dir, q, err);
+}
+
+pb_result pb_bake_bands_take_old(bake_bands *b, size_t v, const bake_copy_file *copy, pb_error *err)
+{
+    band_file *f = &b->files[v];
+    f->old = copy;
+    float *coarsest = default_texels(b, v, b->height[0], b->width[0]);
+    if (!coarsest)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    free(f->coarsest);
+    f->coarsest = coarsest;
+    if (!copy)
+        return PB_OK;
+    pb_result r =
+        pb_bake_copy_decode_rows(copy->old, b->group->k, NULL, 0, b->height[0], coarsest, err);
+    if (r != PB_OK)
+        f->old = NULL;
     return r;
 }
 
@@ -333,6 +431,12 @@ static pb_result fetch_spooled(void *ctx, size_t level, uint32_t tile_x, uint32_
     const uint32_t j = src->bands->group->k - (uint32_t)level;
     const spooled_tile *t =
         &f->tiles[j][(size_t)tile_y * tiles_across(src->bands->width[j]) + tile_x];
+    if (t->old) {
+        pb_result r = pb_texture_read_stored_tile(f->old->old, level, tile_x, tile_y, &f->read,
+                                                  &f->read_capacity, size, crc, err);
+        *bytes = f->read;
+        return r;
+    }
     if (t->size > f->read_capacity) {
         unsigned char *grown = realloc(f->read, t->size);
         if (!grown)
@@ -358,9 +462,9 @@ pb_result pb_bake_bands_write_file(bake_bands *b, const char *tmp_dir, const pb_
     levels[b->group->k] = bf->coarsest;
     char *shown = pb_bake_format("%s/%s", tmp_dir, f->path);
     spool_source src = {b, bf, shown};
-    pb_result r =
-        shown ? pb_bake_write_texture_encoded(b->plan, tmp_dir, f, fetch_spooled, &src, levels, err)
-              : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    pb_result r = shown ? pb_bake_write_texture_encoded(b->plan, tmp_dir, f, fetch_spooled, &src,
+                                                        levels, bf->old, err)
+                        : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     free(shown);
     file_free(b, bf);
     return r;

@@ -1,24 +1,25 @@
-/* Copying the unchanged tiles of an incremental bake's atlas files
- * (copy.h).
+/* What an incremental bake's atlas files take of the old bake's files
+ * (copy.h): the tiles copied as stored, and the old texels decoded.
  *
  * Design.  A texture file is a function of its texels and settings
  * (docs/texture-files.md), so when an atlas keeps its quads in the same
  * slots and only some are shaded anew, a tile of a level of a variable's
  * file that no slot shaded anew at that level in that variable touches
  * holds exactly the old file's texels and its stored bytes can be copied
- * (pb_texture_writer_write_level_copying): neither decoded from the old
- * file nor compressed again.  So a stroke on one variable leaves every
- * other variable's files copied whole (hard-linked: files.c), and the
- * finer levels a stroke's footprint misses copied too.  Only the tiles a
- * fresh slot shares are decoded, because the fresh quads are written over
- * their slots and the rest of such a tile must hold the old texels when it
- * is encoded, and the finest level's tiles under a quad shaded in part,
- * whose coverage is measured from its old texels read back there.  The
- * old file must store tiles as this bake does: its format, data type,
- * compression, channels and level sizes are in the file; the zip level is
- * not (the texture layer does not record it), so the bake writes it into
- * its files' metadata and copies only from a file that names the same
- * one. */
+ * (pb_texture_read_stored_tile, into the file the bands assemble):
+ * neither decoded from the old file nor compressed again.  So a stroke on
+ * one variable leaves every other variable's files copied whole
+ * (hard-linked: files.c), and the finer levels a stroke's footprint
+ * misses copied too.  Only the tiles a fresh slot shares are decoded
+ * (when their band is first used, bands.c), because the fresh quads are
+ * written over their slots and the rest of such a tile must hold the old
+ * texels when it is encoded, and the finest level's tiles under a quad
+ * shaded in part, whose coverage is measured from its old texels read back
+ * there.  The old file must store tiles as this bake does: its format,
+ * data type, compression, channels and level sizes are in the file; the
+ * zip level is not (the texture layer does not record it), so the bake
+ * writes it into its files' metadata and copies only from a file that
+ * names the same one. */
 #define _GNU_SOURCE
 #include "bake/copy.h"
 
@@ -78,6 +79,9 @@ int pb_bake_copy_stored_alike(const bake_plan *b, const pb_bake_file *f, const p
         in->supplied_level_count != f->level_count || !zip_meta ||
         zip_meta->type != PB_TEXTURE_META_INT || zip_meta->int_value != zip)
         return 0;
+    for (uint32_t c = 0; c < in->channel_count; c++)
+        if (strcmp(in->channel_names[c], b->channel_names[f->variable][c]) != 0)
+            return 0;
     for (size_t l = 0; l < f->level_count; l++)
         if (in->levels[l].width != f->level_sizes[l].width ||
             in->levels[l].height != f->level_sizes[l].height)
@@ -85,10 +89,10 @@ int pb_bake_copy_stored_alike(const bake_plan *b, const pb_bake_file *f, const p
     return 1;
 }
 
-/* Marks in `dirty` the tiles of a level of side-`bsz` blocks that the
+/* Adds `mark` to the tiles of a level of side-`bsz` blocks that the
  * slots with any bit of `bits` meet. */
 static void mark_slots(const bake_group *gr, const uint16_t *slots, unsigned bits, uint32_t bsz,
-                       uint32_t tiles_x, uint8_t *dirty)
+                       uint32_t tiles_x, uint8_t mark, uint8_t *marks)
 {
     for (uint32_t slot = 0; slot < gr->cols * gr->rows; slot++) {
         if (!(slots[slot] & bits))
@@ -96,35 +100,56 @@ static void mark_slots(const bake_group *gr, const uint16_t *slots, unsigned bit
         const uint32_t x0 = slot % gr->cols * bsz, y0 = slot / gr->cols * bsz;
         for (uint32_t ty = y0 / TEXTURE_TILE; ty <= (y0 + bsz - 1) / TEXTURE_TILE; ty++)
             for (uint32_t tx = x0 / TEXTURE_TILE; tx <= (x0 + bsz - 1) / TEXTURE_TILE; tx++)
-                dirty[(size_t)ty * tiles_x + tx] = 1;
+                marks[(size_t)ty * tiles_x + tx] |= mark;
     }
 }
 
-/* Decodes the tiles of old level l with dirty[i] != 0 into `level`. */
-static int decode_tiles(pb_texture *old, size_t l, const uint8_t *dirty, float *level, float *tile)
+pb_result pb_bake_copy_decode_rows(pb_texture *old, size_t level, const uint8_t *tiles, uint32_t y0,
+                                   uint32_t count, float *rows, pb_error *err)
 {
     const pb_texture_info *in = pb_texture_get_info(old);
-    const pb_texture_level_info *li = &in->levels[l];
-    const size_t nc = in->channel_count, tile_values = (size_t)TEXTURE_TILE * TEXTURE_TILE * nc;
-    for (uint32_t ty = 0; ty < li->tiles_y; ty++)
-        for (uint32_t tx = 0; tx < li->tiles_x; tx++) {
-            if (!dirty[(size_t)ty * li->tiles_x + tx])
+    const pb_texture_level_info *li = &in->levels[level];
+    const uint32_t tw = in->tile_width, th = in->tile_height;
+    const size_t nc = in->channel_count, tile_values = (size_t)tw * th * nc;
+    if (!count)
+        return PB_OK;
+    float *tile = pb_calloc_array(tile_values, sizeof(float));
+    if (!tile)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    pb_result r = PB_OK;
+    for (uint32_t ty = y0 / th; r == PB_OK && ty <= (y0 + count - 1) / th; ty++)
+        for (uint32_t tx = 0; r == PB_OK && tx < li->tiles_x; tx++) {
+            if (tiles && !(tiles[(size_t)ty * li->tiles_x + tx] & BAKE_TILE_DECODE))
                 continue;
-            if (pb_texture_read_tile(old, l, tx, ty, tile, tile_values, NULL) != PB_OK)
-                return 0;
-            const uint32_t x0 = tx * TEXTURE_TILE, y0 = ty * TEXTURE_TILE;
-            const uint32_t w = li->width - x0 < TEXTURE_TILE ? li->width - x0 : TEXTURE_TILE;
-            const uint32_t h = li->height - y0 < TEXTURE_TILE ? li->height - y0 : TEXTURE_TILE;
-            for (uint32_t y = 0; y < h; y++)
-                memcpy(level + (((size_t)y0 + y) * li->width + x0) * nc,
-                       tile + (size_t)y * TEXTURE_TILE * nc, (size_t)w * nc * sizeof(float));
+            r = pb_texture_read_tile(old, level, tx, ty, tile, tile_values, err);
+            const uint32_t x0 = tx * tw, w = li->width - x0 < tw ? li->width - x0 : tw;
+            const uint32_t from = ty * th > y0 ? ty * th : y0;
+            const uint32_t to = (ty + 1) * th < y0 + count ? (ty + 1) * th : y0 + count;
+            for (uint32_t y = from; r == PB_OK && y < to; y++)
+                memcpy(rows + (((size_t)y - y0) * li->width + x0) * nc,
+                       tile + (size_t)(y - ty * th) * tw * nc, (size_t)w * nc * sizeof(float));
         }
+    free(tile);
+    return r;
+}
+
+/* Whether the old file has the channels and level sizes of file f. */
+static int sized_alike(const bake_plan *b, const pb_bake_file *f, const pb_texture *old)
+{
+    const pb_texture_info *in = pb_texture_get_info(old);
+    if (in->channel_count != b->scene->variables[f->variable].channels + 1 ||
+        in->supplied_level_count != f->level_count)
+        return 0;
+    for (size_t l = 0; l < f->level_count; l++)
+        if (in->levels[l].width != f->level_sizes[l].width ||
+            in->levels[l].height != f->level_sizes[l].height)
+            return 0;
     return 1;
 }
 
 int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file *f,
                          size_t file_index, const char *old_path, const bake_group *gr,
-                         const uint16_t *slots, int decode_finest, float *const *levels)
+                         const uint16_t *slots)
 {
     if (!c || file_index >= c->count || f->level_count != gr->k + 1)
         return 0;
@@ -133,33 +158,28 @@ int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file 
     if (pb_texture_open(old_path, NULL, &cf->old, NULL) != PB_OK)
         return 0;
     cf->old_path = strdup(old_path);
-    const size_t nc = b->scene->variables[f->variable].channels + 1;
-    float *tile = pb_calloc_array((size_t)TEXTURE_TILE * TEXTURE_TILE, nc * sizeof(float));
-    int ok = tile && cf->old_path && pb_bake_copy_stored_alike(b, f, cf->old);
-    const int exr_mip = b->o.format == PB_TEXTURE_EXR && b->o.sample == PB_SAMPLE_CENTERS;
+    int ok = cf->old_path && sized_alike(b, f, cf->old);
+    if (ok && !pb_bake_copy_stored_alike(b, f, cf->old))
+        return 1; /* decoded whole, copied nowhere */
     cf->unchanged = 1;
     for (uint32_t j = 0; ok && j <= gr->k; j++) {
         const size_t l = gr->k - j;
         const pb_texture_level_info *li = &pb_texture_get_info(cf->old)->levels[l];
         const size_t tiles = (size_t)li->tiles_x * li->tiles_y;
         const uint32_t bsz = pb_bake_block_size(j, b->o.sample);
-        uint8_t *dirty = pb_calloc_array(tiles ? tiles : 1, 1);
-        cf->tiles[l] = pb_calloc_array(tiles ? tiles : 1, 1);
-        ok = dirty && cf->tiles[l];
-        if (ok)
-            mark_slots(gr, slots, 1u << j, bsz, li->tiles_x, dirty);
-        for (size_t i = 0; ok && i < tiles; i++) {
-            cf->tiles[l][i] = !dirty[i];
-            cf->unchanged &= !dirty[i];
+        uint8_t *marks = pb_calloc_array(tiles ? tiles : 1, 1);
+        ok = marks != NULL;
+        if (ok) {
+            mark_slots(gr, slots, 1u << j, bsz, li->tiles_x, BAKE_TILE_DECODE, marks);
+            for (size_t i = 0; i < tiles; i++) {
+                cf->unchanged &= !marks[i];
+                marks[i] = marks[i] ? BAKE_TILE_DECODE : BAKE_TILE_COPY;
+            }
+            if (j == gr->k)
+                mark_slots(gr, slots, BAKE_SLOT_READ, bsz, li->tiles_x, BAKE_TILE_DECODE, marks);
         }
-        if (ok && j == gr->k)
-            mark_slots(gr, slots, BAKE_SLOT_READ, bsz, li->tiles_x, dirty);
-        if (ok && ((decode_finest && j == gr->k) || (exr_mip && j == 0)))
-            memset(dirty, 1, tiles);
-        ok = ok && decode_tiles(cf->old, l, dirty, levels[j], tile);
-        free(dirty);
+        cf->tiles[l] = marks;
     }
-    free(tile);
     if (!ok)
         pb_bake_copy_cancel(c, file_index);
     return ok;

@@ -134,8 +134,7 @@ static pb_result area_density(const pb_subdiv *subdiv, uint32_t ptex, uint32_t a
 }
 
 /* Variable v's finest-level block of the quad being measured, and the
- * floats from one of its rows to the next: from a quad's scratch, or in
- * place in an atlas level (an incremental bake's whole atlas groups). */
+ * floats from one of its rows to the next (from a quad's scratch). */
 typedef const float *(*cover_block_fn)(const void *ctx, size_t v, size_t *row_stride);
 
 static pb_result cover_blocks(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
@@ -215,30 +214,6 @@ pb_result pb_bake_cover_quad(bake_coverage *c, const bake_plan *plan, size_t s, 
 {
     const scratch_blocks sb = {plan, qs, (uint32_t)plan->subs[s].quads[ptex].k};
     return cover_blocks(c, plan, s, ptex, scratch_block, &sb, err);
-}
-
-typedef struct atlas_blocks {
-    const bake_plan *plan;
-    float *const *levels; /* the group's, [v * (k + 1) + j] */
-    uint32_t k, cols, col, row;
-} atlas_blocks;
-
-static const float *atlas_block(const void *ctx, size_t v, size_t *row_stride)
-{
-    const atlas_blocks *ab = ctx;
-    const size_t side = pb_bake_block_size(ab->k, ab->plan->o.sample);
-    const size_t stride = ab->plan->scene->variables[v].channels + 1;
-    *row_stride = (size_t)ab->cols * side * stride;
-    return ab->levels[v * (ab->k + 1) + ab->k] + (size_t)ab->row * side * *row_stride +
-           (size_t)ab->col * side * stride;
-}
-
-pb_result pb_bake_cover_atlas_quad(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
-                                   float *const *levels, uint32_t cols, pb_error *err)
-{
-    const bake_quad *bq = &plan->subs[s].quads[ptex];
-    const atlas_blocks ab = {plan, levels, (uint32_t)bq->k, cols, bq->slot % cols, bq->slot / cols};
-    return cover_blocks(c, plan, s, ptex, atlas_block, &ab, err);
 }
 
 pb_result pb_bake_cover_totals(const bake_coverage *c, const bake_plan *plan, size_t s, size_t v,

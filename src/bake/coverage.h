@@ -41,10 +41,6 @@ void pb_bake_cover_free(bake_coverage *c);
  * quads. */
 pb_result pb_bake_cover_quad(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
                              const quad_scratch *qs, pb_error *err);
-/* The same, for a quad whose levels are in place in its atlas group's
- * `levels` ([v * (K + 1) + j], `cols` slots a row), at its slot. */
-pb_result pb_bake_cover_atlas_quad(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
-                                   float *const *levels, uint32_t cols, pb_error *err);
 
 /* Whether the old bake's coverage records of subdiv `os` hold the per-quad
  * figures (a bake of this build writes them), for every variable. */

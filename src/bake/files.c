@@ -36,31 +36,17 @@ static int same_meta(const pb_texture *old, const pb_texture_meta *meta, size_t 
     return 1;
 }
 
-/* File `desc` at `path` with the tiles `copy` names copied from the old
- * file.  When every tile is copied and the metadata is the same, the new
- * file would be the old one byte for byte: it is hard-linked instead
- * (nothing writes a bake's files in place: the texture writer and the
- * manifest replace files by rename, and the old bake is removed once the
- * new one is in place), or copied tile by tile where a link cannot be
- * made (another file system). */
-static pb_result write_copying(const char *path, const pb_texture_desc *desc,
-                               const float *const *levels, const bake_copy_file *copy,
-                               pb_error *err)
+/* Whether file `desc` at `path` is hard-linked from the old file of
+ * `copy`: when every tile is copied and the metadata is the same, the new
+ * file would be the old one byte for byte (nothing writes a bake's files
+ * in place: the texture writer and the manifest replace files by rename,
+ * and the old bake is removed once the new one is in place).  Where a
+ * link cannot be made (another file system) the file is assembled tile by
+ * tile instead. */
+static int link_unchanged(const char *path, const pb_texture_desc *desc, const bake_copy_file *copy)
 {
-    if (copy->unchanged && same_meta(copy->old, desc->meta, desc->meta_count) &&
-        link(copy->old_path, path) == 0)
-        return PB_OK;
-    pb_texture_writer *w = NULL;
-    pb_result r = pb_texture_writer_open(path, desc, &w, err);
-    const pb_texture_info *in = pb_texture_get_info(copy->old);
-    for (size_t l = 0; r == PB_OK && l < desc->level_count; l++)
-        r = pb_texture_writer_write_level_copying(
-            w, levels[l], (size_t)in->levels[l].width * in->levels[l].height * desc->channel_count,
-            copy->old, l, copy->tiles[l], err);
-    if (r == PB_OK)
-        r = pb_texture_writer_finish(w, err);
-    pb_texture_writer_close(w);
-    return r;
+    return copy && copy->old && copy->unchanged &&
+           same_meta(copy->old, desc->meta, desc->meta_count) && link(copy->old_path, path) == 0;
 }
 
 enum { FILE_META_COUNT = 12 };
@@ -149,11 +135,11 @@ static char *file_desc(const bake_plan *b, const pb_bake_file *f, pb_texture_des
     return table;
 }
 
-/* How a file is written: from its levels (with `copy`, when given, as
- * copy.h says), or from tiles encoded apart and its last level. */
+/* How a file is written: from its levels, or from tiles encoded apart
+ * (or copied from the old file of `copy`) and its last level. */
 typedef struct file_source {
     const float *const *levels;
-    bake_copy_file *copy;
+    const bake_copy_file *copy;
     pb_texture_stored_tile_fn fetch;
     void *fetch_ctx;
 } file_source;
@@ -188,29 +174,28 @@ static pb_result write_file(const bake_plan *b, const char *tmp_dir, const pb_ba
     pb_result r = PB_OK;
     if (!path)
         r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    else if (src->fetch)
-        r = write_encoded(path, &desc, src, err);
-    else if (src->copy && src->copy->old)
-        r = write_copying(path, &desc, src->levels, src->copy, err);
-    else
+    else if (!src->fetch)
         r = pb_texture_write(path, &desc, src->levels, err);
+    else if (!link_unchanged(path, &desc, src->copy))
+        r = write_encoded(path, &desc, src, err);
     free(path);
     free(table);
     return r;
 }
 
 pb_result pb_bake_write_texture(const bake_plan *b, const char *tmp_dir, const pb_bake_file *f,
-                                const float *const *levels, bake_copy_file *copy, pb_error *err)
+                                const float *const *levels, pb_error *err)
 {
-    const file_source src = {levels, copy, NULL, NULL};
+    const file_source src = {levels, NULL, NULL, NULL};
     return write_file(b, tmp_dir, f, &src, err);
 }
 
 pb_result pb_bake_write_texture_encoded(const bake_plan *b, const char *tmp_dir,
                                         const pb_bake_file *f, pb_texture_stored_tile_fn fetch,
-                                        void *ctx, const float *const *levels, pb_error *err)
+                                        void *ctx, const float *const *levels,
+                                        const bake_copy_file *copy, pb_error *err)
 {
-    const file_source src = {levels, NULL, fetch, ctx};
+    const file_source src = {levels, copy, fetch, ctx};
     return write_file(b, tmp_dir, f, &src, err);
 }
 

@@ -12,9 +12,11 @@
  * reused never builds the live shader's depth maps).  Where an atlas
  * group of the new bake holds exactly the quads of the old atlas of that
  * K in the same slots (a touch-up changes neither K nor the quad set),
- * its old levels are decoded straight into the new atlas, once per file,
- * and only the re-shaded quads are written over them (one group per job
- * of the worker pool: each writes only its own levels).  Otherwise each
+ * its old files are taken into the new atlas's bands, once per file (the
+ * tiles no re-shaded quad meets copied as stored, the others decoded when
+ * their band is first used: copy.h, bands.h), and only the re-shaded
+ * quads are written over them (one group per job of the worker pool: each
+ * writes only its own bands).  Otherwise each
  * reused quad is read into a scratch and stored exactly as a shaded one,
  * so the rest of the bake does not know the difference; a quad reused in
  * part has its old levels put into its atlas slot, or, in the per-quad
@@ -29,6 +31,7 @@
  * all read that one bake_partial.  Reuse from other directories (the shards of a merge) is
  * in reuse_sources.c. */
 #define _GNU_SOURCE
+#include "bake/bands.h"
 #include "bake/copy.h"
 #include "bake/coverage.h"
 #include "bake/run.h"
@@ -309,29 +312,6 @@ size_t pb_bake_count_reusable(const bake_plan *b, const pb_manifest *manifest)
 
 /* ---- whole atlas groups ---------------------------------------------------- */
 
-/* Decodes level l (of width x height texels, `stride` channels) of the old
- * file `path` into a new buffer; NULL on any failure or other size. */
-static float *read_whole_level(const char *path, uint32_t l, size_t width, size_t height,
-                               uint32_t stride)
-{
-    pb_texture *tex = NULL;
-    if (pb_texture_open(path, NULL, &tex, NULL) != PB_OK)
-        return NULL;
-    const pb_texture_info *info = pb_texture_get_info(tex);
-    size_t n = 0;
-    float *level = NULL;
-    if (info->channel_count == stride && l < info->supplied_level_count &&
-        info->levels[l].width == width && info->levels[l].height == height &&
-        pb_mul_size(width * height, stride, &n))
-        level = pb_calloc_array(n ? n : 1, sizeof(float));
-    if (level && pb_texture_read_level(tex, l, level, n, NULL) != PB_OK) {
-        free(level);
-        level = NULL;
-    }
-    pb_texture_close(tex);
-    return level;
-}
-
 /* Whether the whole-group reuse takes quad q of `bs` (parts: the subdiv's,
  * by ptex): the old bake gives all of it, each variable in the old bake's
  * position (take_old_group decodes the old files by position). */
@@ -366,24 +346,116 @@ static void shaded_slots(const bake_plan *b, const bake_old *from, const bake_su
     }
 }
 
+/* The coverage of the quads of group gr that the whole-group reuse takes
+ * (takes[slot]: ptex + 1, 0 for none), measured from the old files'
+ * finest levels (copies[v]: variable v's) as pb_bake_store_quad measures
+ * a quad it stores: a slot row at a time, each variable's rows decoded
+ * (the level's width by one block) and each quad's blocks put into a
+ * scratch.  For an old bake without per-quad coverage records only; a
+ * finest block smaller than a tile decodes the tile once per slot row it
+ * holds. */
+static pb_result measure_taken(bake_store *st, size_t s, const bake_group *gr,
+                               const uint32_t *takes, const bake_copy_file *const *copies,
+                               pb_error *err)
+{
+    const bake_plan *b = st->plan;
+    const uint32_t bsz = pb_bake_block_size(gr->k, b->o.sample), width = gr->cols * bsz;
+    quad_scratch qs;
+    pb_result r = pb_bake_scratch_init(b, &qs, err);
+    float **rows = r == PB_OK ? pb_calloc_array(b->var_count + 1, sizeof *rows) : NULL;
+    if (r == PB_OK && !rows)
+        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    for (size_t v = 0; r == PB_OK && v < b->var_count; v++)
+        if (!(rows[v] = pb_calloc_array((size_t)width * bsz,
+                                        (b->scene->variables[v].channels + 1) * sizeof(float))))
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    for (uint32_t row = 0; r == PB_OK && row < gr->rows; row++) {
+        int any = 0;
+        for (uint32_t col = 0; col < gr->cols; col++)
+            any |= takes[row * gr->cols + col] != 0;
+        for (size_t v = 0; any && r == PB_OK && v < b->var_count; v++)
+            r = pb_bake_copy_decode_rows(copies[v]->old, 0, NULL, row * bsz, bsz, rows[v], err);
+        for (uint32_t col = 0; any && r == PB_OK && col < gr->cols; col++) {
+            const uint32_t q = takes[row * gr->cols + col];
+            for (size_t v = 0; q && v < b->var_count; v++) {
+                const size_t stride = b->scene->variables[v].channels + 1;
+                float *block = pb_bake_scratch_block(&qs, v, gr->k);
+                for (uint32_t y = 0; y < bsz; y++)
+                    memcpy(block + (size_t)y * bsz * stride,
+                           rows[v] + ((size_t)y * width + (size_t)col * bsz) * stride,
+                           bsz * stride * sizeof(float));
+            }
+            if (q)
+                r = pb_bake_cover_quad(st->coverage, b, s, q - 1, &qs, err);
+        }
+    }
+    for (size_t v = 0; rows && v < b->var_count; v++)
+        free(rows[v]);
+    free(rows);
+    pb_bake_scratch_free(&qs);
+    return r;
+}
+
+/* The old files of group gr's variables are taken into its bands
+ * (copy.h, bands.h), every variable's or none: 1 when done; 0 leaves the
+ * bands and copies as they were (an old file that cannot be read or does
+ * not fit); an error only when out of memory undoing it. */
+static pb_result take_old_files(bake_store *st, const bake_old *from, const bake_partial *parts,
+                                size_t s, const bake_group *gr, size_t first, int *took,
+                                pb_error *err)
+{
+    const bake_plan *b = st->plan;
+    const pb_manifest *old = from->manifest;
+    const bake_subdiv *bs = &b->subs[s];
+    const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
+    bake_bands *bands = st->groups[s][bs->group_of_k[gr->k]].bands;
+    /* per variable, the slots shaded anew at some level: the old files'
+     * other tiles are copied (copy.h) */
+    uint16_t *slots = pb_calloc_array((size_t)gr->cols * gr->rows + 1, sizeof *slots);
+    int ok = slots != NULL;
+    for (size_t v = 0; ok && v < b->var_count; v++) {
+        const uint32_t file = os->quad_files[first * b->var_count + v];
+        char *path = file < old->file_count
+                         ? pb_bake_format("%s/%s", from->dir, old->files[file].path)
+                         : NULL;
+        shaded_slots(b, from, bs, parts, gr, v, st->coverage != NULL, slots);
+        ok = path && pb_bake_copy_prepare(st->copies, b, &b->files[gr->file_index[v]],
+                                          gr->file_index[v], path, gr, slots);
+        free(path);
+    }
+    free(slots);
+    for (size_t v = 0; ok && v < b->var_count; v++)
+        ok = pb_bake_bands_take_old(bands, v, &st->copies->files[gr->file_index[v]], NULL) == PB_OK;
+    *took = ok;
+    pb_result r = PB_OK;
+    for (size_t v = 0; !ok && v < b->var_count; v++) {
+        pb_bake_copy_cancel(st->copies, gr->file_index[v]);
+        if (r == PB_OK)
+            r = pb_bake_bands_take_old(bands, v, NULL, err);
+    }
+    return r;
+}
+
 /* Atlas group g of subdiv s, when the old bake's atlas of that K held
  * exactly the group's quads in the same slots (same K, same ptex set) and
- * some of them are reusable: every level of every variable is decoded
- * straight into the group's atlas levels, once per file, instead of quad by
- * quad (or only the tiles the copy needs, copy.h); the reusable quads are
- * marked in `taken` (indexed by ptex) and counted as stored.  The others
- * are shaded over their slots later.  Any mismatch or failure leaves the
- * group to the quad-by-quad reuse. */
-static size_t take_old_group(bake_store *st, const bake_old *from, const bake_partial *parts,
-                             size_t s, size_t g, uint8_t *taken)
+ * some of them are reusable: the old files are taken into the group's
+ * bands (take_old_files: their tiles copied, or decoded where a fresh quad
+ * needs them), once per file, instead of quad by quad; the reusable quads
+ * are marked in `taken` (indexed by ptex) and stored, *count of them.  The
+ * others are shaded over their slots later.  A mismatch or an old file
+ * that cannot be read leaves the group to the quad-by-quad reuse; an error
+ * once a quad is stored fails the bake. */
+static pb_result take_old_group(bake_store *st, const bake_old *from, const bake_partial *parts,
+                                size_t s, size_t g, uint8_t *taken, size_t *count, pb_error *err)
 {
+    *count = 0;
     const bake_plan *b = st->plan;
     const pb_manifest *old = from->manifest;
     const bake_subdiv *bs = &b->subs[s];
     const bake_group *gr = &bs->groups[g];
     const pb_manifest_subdiv *os = pb_manifest_find_subdiv(old, bs->sd->name);
     if (!os || os->quad_count != bs->quad_count || old->variable_count != b->var_count)
-        return 0;
+        return PB_OK;
     size_t old_count = 0, reusable = 0, first = SIZE_MAX;
     for (size_t q = 0; q < os->quad_count; q++)
         old_count += os->quads[q].k == (int32_t)gr->k;
@@ -393,78 +465,48 @@ static size_t take_old_group(bake_store *st, const bake_old *from, const bake_pa
             continue;
         const pb_manifest_quad *oq = &os->quads[q];
         if (oq->k != bq->k || oq->col != bq->slot % gr->cols || oq->row != bq->slot / gr->cols)
-            return 0;
+            return PB_OK;
         first = first == SIZE_MAX ? q : first;
         for (size_t v = 0; v < b->var_count; v++)
             if (os->quad_files[q * b->var_count + v] != os->quad_files[first * b->var_count + v])
-                return 0;
+                return PB_OK;
         reusable += (size_t)group_takes(b, from, bs, parts, q);
     }
     if (old_count != gr->count || first == SIZE_MAX || reusable == 0)
-        return 0;
+        return PB_OK;
+    int took = 0;
+    pb_result r = take_old_files(st, from, parts, s, gr, first, &took, err);
+    if (r != PB_OK || !took)
+        return r;
     bake_atlas_group *ag = &st->groups[s][g];
     /* the coverage of a reused quad from the old records, else measured
-     * from its finest level, which is then decoded whole */
+     * from the old files' finest levels */
     const int old_cover = st->coverage && pb_bake_cover_old_available(os, b->var_count);
-    const size_t levels = b->var_count * (gr->k + 1);
-    float **decoded = pb_calloc_array(levels, sizeof *decoded);
-    /* per variable, the slots shaded anew at some level: the old files'
-     * other tiles are copied (copy.h) */
-    uint16_t *slots = pb_calloc_array((size_t)gr->cols * gr->rows + 1, sizeof *slots);
-    int ok = decoded && slots;
-    for (size_t v = 0; ok && v < b->var_count; v++) {
-        const uint32_t file = os->quad_files[first * b->var_count + v];
-        char *path = file < old->file_count
-                         ? pb_bake_format("%s/%s", from->dir, old->files[file].path)
-                         : NULL;
-        shaded_slots(b, from, bs, parts, gr, v, st->coverage != NULL, slots);
-        /* the copy decodes in place what it needs; else every level */
-        const int copied =
-            path && pb_bake_copy_prepare(st->copies, b, &b->files[gr->file_index[v]],
-                                         gr->file_index[v], path, gr, slots,
-                                         st->coverage && !old_cover, ag->levels + v * (gr->k + 1));
-        for (uint32_t j = 0; path && ok && !copied && j <= gr->k; j++) {
-            const size_t bsz = pb_bake_block_size(j, b->o.sample);
-            decoded[v * (gr->k + 1) + j] =
-                read_whole_level(path, gr->k - j, gr->cols * bsz, gr->rows * bsz,
-                                 b->scene->variables[v].channels + 1);
-            ok = decoded[v * (gr->k + 1) + j] != NULL;
-        }
-        ok = ok && path;
-        free(path);
+    uint32_t *takes = pb_calloc_array((size_t)gr->cols * gr->rows + 1, sizeof *takes);
+    const bake_copy_file **copies = pb_calloc_array(b->var_count + 1, sizeof(bake_copy_file *));
+    if (!takes || !copies)
+        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    for (size_t q = 0; r == PB_OK && q < bs->quad_count; q++)
+        if (bs->quads[q].k == (int32_t)gr->k && group_takes(b, from, bs, parts, q))
+            takes[bs->quads[q].slot] = (uint32_t)q + 1;
+    for (size_t v = 0; r == PB_OK && v < b->var_count; v++)
+        copies[v] = &st->copies->files[gr->file_index[v]];
+    if (r == PB_OK && st->coverage && !old_cover)
+        r = measure_taken(st, s, gr, takes, copies, err);
+    for (size_t q = 0; r == PB_OK && q < bs->quad_count; q++) {
+        if (bs->quads[q].k != (int32_t)gr->k || !takes[bs->quads[q].slot])
+            continue;
+        if (old_cover)
+            pb_bake_cover_from_old(st->coverage, b, s, (uint32_t)q, os);
+        taken[q] = 1;
+        ++*count;
+        r = pb_bake_bands_store_old(ag->bands, st->tmp_dir, q, err);
+        if (atomic_fetch_sub(&ag->remaining, 1) == 1)
+            atomic_store(&ag->complete, 1);
     }
-    free(slots);
-    for (size_t v = 0; !ok && v < b->var_count; v++)
-        pb_bake_copy_cancel(st->copies, gr->file_index[v]);
-    for (size_t i = 0; decoded && i < levels; i++) {
-        if (ok && decoded[i]) { /* the decoded level replaces the default-filled one */
-            free(ag->levels[i]);
-            ag->levels[i] = decoded[i];
-        } else {
-            free(decoded[i]);
-        }
-    }
-    free(decoded);
-    if (!ok)
-        return 0;
-    size_t taken_count = 0;
-    for (size_t q = 0; q < bs->quad_count; q++) {
-        if (bs->quads[q].k == (int32_t)gr->k && group_takes(b, from, bs, parts, q)) {
-            /* measured in place, as pb_bake_store_quad measures a quad it
-             * stores; only out of memory fails, and the quad is then left
-             * to the quad-by-quad reuse, which reports it */
-            if (old_cover)
-                pb_bake_cover_from_old(st->coverage, b, s, (uint32_t)q, os);
-            else if (st->coverage && pb_bake_cover_atlas_quad(st->coverage, b, s, (uint32_t)q,
-                                                              ag->levels, gr->cols, NULL) != PB_OK)
-                continue;
-            taken[q] = 1;
-            taken_count++;
-            if (atomic_fetch_sub(&ag->remaining, 1) == 1)
-                atomic_store(&ag->complete, 1);
-        }
-    }
-    return taken_count;
+    free(takes);
+    free(copies);
+    return r;
 }
 
 typedef struct groups_job {
@@ -478,19 +520,20 @@ typedef struct groups_job {
     atomic_size_t reused;
 } groups_job;
 
-/* Job i: group groups[i]; each writes only its own atlas levels and its
+/* Job i: group groups[i]; each writes only its own atlas bands and its
  * own quads' bytes of `taken` and `decoded`. */
 static pb_result take_one_group(void *ctx, unsigned worker, size_t i, pb_error *err)
 {
-    (void)worker, (void)err;
+    (void)worker;
     groups_job *job = ctx;
     const bake_work sg = job->groups[i];
-    const size_t n = take_old_group(job->st, job->old, job->parts[sg.subdiv], sg.subdiv, sg.ptex,
-                                    job->taken[sg.subdiv]);
+    size_t n = 0;
+    pb_result r = take_old_group(job->st, job->old, job->parts[sg.subdiv], sg.subdiv, sg.ptex,
+                                 job->taken[sg.subdiv], &n, err);
     job->decoded[sg.subdiv][sg.ptex] = n > 0;
     atomic_fetch_add(&job->reused, n);
     atomic_fetch_add(&job->progress->quads_done, n);
-    return PB_OK;
+    return r;
 }
 
 /* The pool of the reuse stage's parallel phases: `count` jobs on the
@@ -641,7 +684,7 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
     const bake_plan *b = st->plan;
     const int atlas = b->o.layout == PB_BAKE_LAYOUT_ATLAS;
     /* per subdiv, by ptex: the quads taken with their whole atlas group;
-     * by group: the groups whose old levels were decoded into the store */
+     * by group: the groups whose old files are in the store's bands */
     uint8_t **taken = pb_calloc_array(b->sub_count ? b->sub_count : 1, sizeof *taken);
     uint8_t **decoded = pb_calloc_array(b->sub_count ? b->sub_count : 1, sizeof *decoded);
     bake_partial **parts = NULL;
@@ -685,7 +728,7 @@ pb_result pb_bake_reuse(bake_store *st, const bake_old *old, bake_work *work, ba
             continue;
         }
         if (pt.reused && atlas && !in_store)
-            pb_bake_atlas_partial(st, w.subdiv, w.ptex, &qs, &pt, pt.reused, 1);
+            r = pb_bake_atlas_partial(st, w.subdiv, w.ptex, &qs, &pt, pt.reused, 1, err);
         partial[kept] = pt;
         work[kept++] = w;
     }

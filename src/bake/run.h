@@ -100,16 +100,13 @@ static inline float *pb_bake_scratch_block(const quad_scratch *qs, size_t v, uin
 /* ---- the store (shade.c) -------------------------------------------------- */
 
 typedef struct bake_atlas_group {
-    float **levels;        /* [v * (k + 1) + j], level j of variable v */
-    atomic_uint remaining; /* quads not stored yet */
-    atomic_int complete;   /* every quad stored: its files may be written */
-    /* or, levels NULL, the levels by bands (bands.h) */
-    struct bake_bands *bands;
+    atomic_uint remaining;    /* quads not stored yet */
+    atomic_int complete;      /* every quad stored: its files may be written */
+    struct bake_bands *bands; /* its levels, by bands (bands.h) */
 } bake_atlas_group;
 
 struct bake_coverage; /* coverage.h */
 struct bake_copies;   /* copy.h */
-struct bake_copy_file;
 
 typedef struct bake_store {
     const bake_plan *plan;
@@ -121,8 +118,7 @@ typedef struct bake_store {
     atomic_size_t files_claimed, files_written;
 } bake_store;
 
-/* The atlas levels (filled with the default and coverage 0, for the empty
- * slots) and the claims of the atlas files. */
+/* The atlas bands (bands.h) and the claims of the atlas files. */
 pb_result pb_bake_store_init(bake_store *st, const bake_plan *plan, const char *tmp_dir,
                              pb_error *err);
 void pb_bake_store_free(bake_store *st);
@@ -131,16 +127,14 @@ void pb_bake_store_free(bake_store *st);
  * coverage (coverage.h). */
 pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
                              double *write_seconds, pb_error *err);
-/* Atlas layout: copies levels from .. levels - 1 of the variables of mask
- * `vars` of quad (s, q) between the scratch and the quad's atlas slot
- * (to_atlas: scratch to atlas, else back), without storing the quad. */
-void pb_bake_atlas_blocks(bake_store *st, size_t s, size_t q, const quad_scratch *qs, uint64_t vars,
-                          uint32_t from, uint32_t levels, int to_atlas);
 struct bake_partial;
-/* The same for the levels the old bake gives each variable of `pt`
- * (pb_bake_partial_takes), the variables of mask `vars`. */
-void pb_bake_atlas_partial(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
-                           const struct bake_partial *pt, uint64_t vars, int to_atlas);
+/* Atlas layout: copies the levels the old bake gives each variable of
+ * `pt` (pb_bake_partial_takes), the variables of mask `vars`, of quad
+ * (s, q) between the scratch and the quad's atlas slot (to_atlas: scratch
+ * to atlas, else back), without storing the quad. */
+pb_result pb_bake_atlas_partial(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
+                                const struct bake_partial *pt, uint64_t vars, int to_atlas,
+                                pb_error *err);
 /* The mask of every variable of the plan (at most 64, pb_bake_run). */
 static inline uint64_t pb_bake_all_variables(const bake_plan *plan)
 {
@@ -270,12 +264,9 @@ pb_result pb_bake_reuse_sources(bake_store *st, bake_work *work, bake_partial *p
 /* ---- files (files.c) ------------------------------------------------------ */
 
 /* Writes file `f` into `tmp_dir` (levels[l] = file level or image l,
- * finest first) with its description and self-describing metadata; with
- * `copy` (NULL for none: copy.h) the tiles it names are copied from the
- * old file. */
+ * finest first) with its description and self-describing metadata. */
 pb_result pb_bake_write_texture(const bake_plan *plan, const char *tmp_dir, const pb_bake_file *f,
-                                const float *const *levels, struct bake_copy_file *copy,
-                                pb_error *err);
+                                const float *const *levels, pb_error *err);
 /* The byte and texel counts of the written files into the stats, then the
  * manifest, last, into `tmp_dir`. */
 pb_result pb_bake_write_manifest(const bake_plan *plan, const struct bake_coverage *coverage,

@@ -8,14 +8,14 @@
  * per-quad layout from the old quad's own files, each worker with its
  * own open files), then copied into its slot of the atlas (disjoint from
  * every other quad's slot): of the bands of its group (bands.h), which are
- * encoded as they complete, or in an incremental bake of the preallocated
- * whole levels its reuse stage fills; or written straight to its own files
- * in the per-quad layout.  Every value is a function of its quad
+ * encoded as they complete (in an incremental bake with the old file's
+ * tiles decoded into a band or copied, copy.h); or written straight to its
+ * own files in the per-quad layout.  Every value is a function of its quad
  * only, so the output is bit-identical for any thread count.
  *
  * Atlas files are jobs too: once a K group has all its quads stored, each
- * of its files (one per variable) can be written (from its encoded bands,
- * or its whole levels) by any thread, which then frees what it held.  A
+ * of its files (one per variable) can be written (from its encoded bands)
+ * by any thread, which then frees what it held.  A
  * worker writes one ready file after each quad, and the pool's last jobs
  * (one per atlas file, after the quads) write the rest, so files are
  * compressed while other threads shade and the files of the last group
@@ -67,37 +67,6 @@ void pb_bake_scratch_free(quad_scratch *qs)
 
 /* ---- the store ------------------------------------------------------------ */
 
-/* One atlas level of variable `var`, the empty slots (past the group's
- * quads) filled with the default and coverage 0; every quad slot is
- * overwritten when its quad is stored. */
-static pb_result alloc_level(const bake_plan *plan, const bake_subdiv *bs, const bake_group *gr,
-                             const pb_scene_variable *var, uint32_t j, float **out, pb_error *err)
-{
-    const uint32_t stride = var->channels + 1;
-    size_t bsz = pb_bake_block_size(j, plan->o.sample), texels, values;
-    if (!pb_mul_size((size_t)gr->cols * bsz, (size_t)gr->rows * bsz, &texels) ||
-        !pb_mul_size(texels, stride, &values))
-        return pb_error_set(err, PB_ERR_LIMIT, NULL, 0, "bake: atlas level too large");
-    float *L = pb_realloc_array(NULL, values, sizeof(float));
-    if (!L)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
-                            "bake: out of memory (atlas of subdiv '%s', K=%u, %zu values)",
-                            bs->sd->name, (unsigned)gr->k, values);
-    const size_t width = (size_t)gr->cols * bsz;
-    for (uint32_t slot = gr->count; slot < gr->cols * gr->rows; slot++) {
-        size_t x0 = (slot % gr->cols) * bsz, y0 = (slot / gr->cols) * bsz;
-        for (size_t y = y0; y < y0 + bsz; y++)
-            for (size_t x = x0; x < x0 + bsz; x++) {
-                float *t = L + (y * width + x) * stride;
-                for (uint32_t c = 0; c < var->channels; c++)
-                    t[c] = (float)var->default_value[c];
-                t[var->channels] = 0.0f;
-            }
-    }
-    *out = L;
-    return PB_OK;
-}
-
 pb_result pb_bake_store_init(bake_store *st, const bake_plan *plan, const char *tmp_dir,
                              pb_error *err)
 {
@@ -121,23 +90,9 @@ pb_result pb_bake_store_init(bake_store *st, const bake_plan *plan, const char *
             atomic_init(&ag->complete, 0);
             if (plan->o.layout != PB_BAKE_LAYOUT_ATLAS)
                 continue;
-            /* an incremental bake's reuse stage fills and reads whole levels */
-            if (!(plan->o.flags & PB_BAKE_INCREMENTAL)) {
-                pb_result r = pb_bake_bands_create(plan, s, g, &ag->bands, err);
-                if (r != PB_OK)
-                    return r;
-                continue;
-            }
-            ag->levels = pb_calloc_array(plan->var_count * (gr->k + 1), sizeof(float *));
-            if (!ag->levels)
-                return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-            for (size_t v = 0; v < plan->var_count; v++)
-                for (uint32_t j = 0; j <= gr->k; j++) {
-                    pb_result r = alloc_level(plan, bs, gr, &plan->scene->variables[v], j,
-                                              &ag->levels[v * (gr->k + 1) + j], err);
-                    if (r != PB_OK)
-                        return r;
-                }
+            pb_result r = pb_bake_bands_create(plan, s, g, &ag->bands, err);
+            if (r != PB_OK)
+                return r;
         }
     }
     return PB_OK;
@@ -147,14 +102,8 @@ void pb_bake_store_free(bake_store *st)
 {
     const bake_plan *plan = st->plan;
     for (size_t s = 0; st->groups && s < plan->sub_count; s++)
-        for (size_t g = 0; g < plan->subs[s].group_count; g++) {
-            bake_atlas_group *ag = &st->groups[s][g];
-            pb_bake_bands_destroy(ag->bands);
-            if (ag->levels)
-                for (size_t i = 0; i < plan->var_count * (plan->subs[s].groups[g].k + 1); i++)
-                    free(ag->levels[i]);
-            free(ag->levels);
-        }
+        for (size_t g = 0; g < plan->subs[s].group_count; g++)
+            pb_bake_bands_destroy(st->groups[s][g].bands);
     pb_bake_copies_destroy(st->copies);
     st->copies = NULL;
     free(st->groups);
@@ -178,26 +127,8 @@ pb_result pb_bake_write_ready_files(bake_store *st, size_t max, double *write_se
             continue;
         atomic_fetch_add(&st->files_claimed, 1);
         const double t0 = pb_bake_now();
-        if (ag->bands) {
-            pb_result r = pb_bake_bands_write_file(ag->bands, st->tmp_dir, f, err);
-            *write_seconds += pb_bake_now() - t0;
-            if (r != PB_OK)
-                return r;
-            atomic_fetch_add(&st->files_written, 1);
-            (*wrote)++;
-            continue;
-        }
-        const float *levels[PB_MAX_K + 1];
-        float **own = ag->levels + f->variable * (f->k + 1);
-        for (uint32_t l = 0; l <= f->k; l++)
-            levels[l] = own[f->k - l];
-        pb_result r = pb_bake_write_texture(plan, st->tmp_dir, f, levels,
-                                            st->copies ? &st->copies->files[i] : NULL, err);
+        pb_result r = pb_bake_bands_write_file(ag->bands, st->tmp_dir, f, err);
         pb_bake_copy_cancel(st->copies, i); /* the old file is closed */
-        for (uint32_t j = 0; j <= f->k; j++) {
-            free(own[j]);
-            own[j] = NULL;
-        }
         *write_seconds += pb_bake_now() - t0;
         if (r != PB_OK)
             return r;
@@ -207,43 +138,18 @@ pb_result pb_bake_write_ready_files(bake_store *st, size_t max, double *write_se
     return PB_OK;
 }
 
-void pb_bake_atlas_blocks(bake_store *st, size_t s, size_t q, const quad_scratch *qs, uint64_t vars,
-                          uint32_t from, uint32_t levels, int to_atlas)
+pb_result pb_bake_atlas_partial(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
+                                const bake_partial *pt, uint64_t vars, int to_atlas, pb_error *err)
 {
-    const bake_plan *plan = st->plan;
-    const bake_subdiv *bs = &plan->subs[s];
-    const bake_quad *bq = &bs->quads[q];
-    const uint32_t k = (uint32_t)bq->k;
-    const bake_group *g = pb_bake_quad_group(bs, bq);
-    bake_atlas_group *ag = &st->groups[s][bs->group_of_k[k]];
-    const uint32_t col = bq->slot % g->cols, row = bq->slot / g->cols;
-    for (size_t v = 0; v < plan->var_count; v++) {
-        if (!(vars >> v & 1u))
-            continue;
-        const size_t stride = plan->scene->variables[v].channels + 1;
-        for (uint32_t j = from; j < levels && j <= k; j++) {
-            const size_t bsz = pb_bake_block_size(j, plan->o.sample), width = g->cols * bsz;
-            const size_t row_bytes = bsz * stride * sizeof(float);
-            float *L = ag->levels[v * (k + 1) + j], *block = pb_bake_scratch_block(qs, v, j);
-            for (size_t y = 0; y < bsz; y++) {
-                float *slot = L + ((row * bsz + y) * width + col * bsz) * stride;
-                if (to_atlas)
-                    memcpy(slot, block + y * bsz * stride, row_bytes);
-                else
-                    memcpy(block + y * bsz * stride, slot, row_bytes);
-            }
-        }
-    }
-}
-
-void pb_bake_atlas_partial(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
-                           const bake_partial *pt, uint64_t vars, int to_atlas)
-{
+    const bake_subdiv *bs = &st->plan->subs[s];
+    bake_bands *bands = st->groups[s][bs->group_of_k[bs->quads[q].k]].bands;
     vars &= pt->reused;
-    for (size_t v = 0; v < st->plan->var_count && v < 64; v++)
+    pb_result r = PB_OK;
+    for (size_t v = 0; v < st->plan->var_count && v < 64 && r == PB_OK; v++)
         if (vars >> v & 1u)
-            pb_bake_atlas_blocks(st, s, q, qs, 1ull << v, pb_bake_partial_from(pt, v),
-                                 pt->old_levels, to_atlas);
+            r = pb_bake_bands_blocks(bands, q, qs, v, pb_bake_partial_from(pt, v), pt->old_levels,
+                                     to_atlas, err);
+    return r;
 }
 
 pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scratch *qs,
@@ -260,15 +166,12 @@ pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scra
     }
     if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS) {
         bake_atlas_group *ag = &st->groups[s][bs->group_of_k[k]];
-        if (ag->bands) { /* its bands are encoded before the group can complete */
-            const double t0 = pb_bake_now();
-            pb_result r = pb_bake_bands_store(ag->bands, st->tmp_dir, q, qs, err);
-            *write_seconds += pb_bake_now() - t0;
-            if (r != PB_OK)
-                return r;
-        } else {
-            pb_bake_atlas_blocks(st, s, q, qs, pb_bake_all_variables(plan), 0, k + 1, 1);
-        }
+        /* its bands are encoded before the group can complete */
+        const double t0 = pb_bake_now();
+        pb_result r = pb_bake_bands_store(ag->bands, st->tmp_dir, q, qs, err);
+        *write_seconds += pb_bake_now() - t0;
+        if (r != PB_OK)
+            return r;
         if (atomic_fetch_sub(&ag->remaining, 1) == 1)
             atomic_store(&ag->complete, 1);
         return PB_OK;
@@ -279,9 +182,8 @@ pb_result pb_bake_store_quad(bake_store *st, size_t s, size_t q, const quad_scra
         const float *levels[PB_MAX_K + 1];
         for (uint32_t l = 0; l <= k; l++)
             levels[l] = pb_bake_scratch_block(qs, v, k - l);
-        r = pb_bake_write_texture(plan, st->tmp_dir,
-                                  &plan->files[bs->quad_files[q * plan->var_count + v]], levels,
-                                  NULL, err);
+        r = pb_bake_write_texture(
+            plan, st->tmp_dir, &plan->files[bs->quad_files[q * plan->var_count + v]], levels, err);
     }
     *write_seconds += pb_bake_now() - t0;
     return r;
@@ -311,18 +213,19 @@ typedef struct shade_job {
 /* The levels of each variable that the old bake gives quad i (in the
  * scratch once this returns): *taken says which (pb_bake_partial_takes),
  * its `reused` narrowed to the variables read. */
-static void take_old_levels(shade_job *job, shade_worker *t, size_t i, bake_partial *taken)
+static pb_result take_old_levels(shade_job *job, shade_worker *t, size_t i, bake_partial *taken,
+                                 pb_error *err)
 {
     const bake_plan *plan = job->st->plan;
     memset(taken, 0, sizeof *taken);
     if (!job->partial || !job->partial[i].reused)
-        return;
+        return PB_OK;
     *taken = job->partial[i];
-    if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS)
-        pb_bake_atlas_partial(job->st, job->work[i].subdiv, job->work[i].ptex, &t->qs, taken,
-                              taken->reused, 0); /* put there by the reuse stage */
-    else
-        taken->reused = pb_bake_read_old_parts(plan, job->old, t->old_cache, taken, &t->qs);
+    if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS) /* put there by the reuse stage */
+        return pb_bake_atlas_partial(job->st, job->work[i].subdiv, job->work[i].ptex, &t->qs, taken,
+                                     taken->reused, 0, err);
+    taken->reused = pb_bake_read_old_parts(plan, job->old, t->old_cache, taken, &t->qs);
+    return PB_OK;
 }
 
 static pb_result shade_quad(shade_job *job, shade_worker *t, size_t i, pb_error *err)
@@ -332,9 +235,8 @@ static pb_result shade_quad(shade_job *job, shade_worker *t, size_t i, pb_error 
     const bake_quad *bq = pb_bake_plan_quad(plan, w);
     const uint32_t k = (uint32_t)bq->k;
     bake_partial taken;
-    take_old_levels(job, t, i, &taken);
+    pb_result r = take_old_levels(job, t, i, &taken, err);
     uint64_t points = 0, shaded_vars = 0;
-    pb_result r = PB_OK;
     /* level by level, every variable: the workspace keeps a level's
      * geometry for the next variable */
     for (uint32_t j = 0; j <= k && r == PB_OK; j++) {

@@ -11,7 +11,9 @@
  * The check below is of everything the file records; the zip level is
  * not recorded by the format, so the caller vouches for it.  The copy
  * itself is the back ends' (a raw TIFF tile, an OpenEXR chunk), here only
- * what both need. */
+ * what both need, and the stored bytes of one tile for a caller that
+ * assembles a level from tiles encoded apart and copied
+ * (pb_texture_read_stored_tile). */
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_copy.h"
 
@@ -90,4 +92,34 @@ pb_result pb_texture_copy_fetch(const pb_texture_copy *copy, uint32_t tile_x, ui
     memcpy(raw->bytes, bytes, size);
     raw->size = size;
     return PB_OK;
+}
+
+pb_result pb_texture_read_stored_tile(pb_texture *t, size_t level, uint32_t tile_x, uint32_t tile_y,
+                                      unsigned char **buffer, size_t *capacity, size_t *size,
+                                      uint32_t *crc, pb_error *err)
+{
+    if (t == NULL || buffer == NULL || capacity == NULL || size == NULL || crc == NULL)
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "NULL argument");
+    const char *refused = NULL;
+    if (level >= t->info.supplied_level_count)
+        refused = "no such level";
+    else if (tile_x >= t->levels[level].tiles_x || tile_y >= t->levels[level].tiles_y)
+        refused = "no such tile";
+    else if (t->budget != NULL)
+        refused = "the file is under a descriptor budget";
+    else if (t->tile_crc == NULL || t->tile_crc[level] == NULL)
+        refused = "the file carries no tile checksums";
+    if (refused != NULL) {
+        pb_error_set(err, PB_ERR_INVALID_ARGUMENT, t->path, 0,
+                     "cannot read a tile's stored bytes: %s", refused);
+        pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
+        return PB_ERR_INVALID_ARGUMENT;
+    }
+    pb_texture_raw_tile raw = {*buffer, 0, *capacity};
+    pb_result r = t->ops->read_raw(t, level, tile_x, tile_y, &raw, err);
+    *buffer = raw.bytes;
+    *capacity = raw.capacity;
+    *size = r == PB_OK ? raw.size : 0;
+    *crc = t->tile_crc[level][(size_t)tile_y * t->levels[level].tiles_x + tile_x];
+    return r;
 }

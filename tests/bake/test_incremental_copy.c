@@ -9,7 +9,8 @@
  * file, is the old file itself, hard-linked (the same inode); and a stroke
  * on one variable's paint leaves every atlas file of the other variable
  * the old file, every tile copied, while the bake still equals the full
- * one. */
+ * one; over a bake without coverage records the coverage of the quads
+ * reused is measured from the old files and is the full bake's. */
 #define _GNU_SOURCE
 #include "bake_fixture.h"
 
@@ -41,7 +42,26 @@ typedef struct copy_case {
     pb_bake_layout layout;
     int zip_before, zip_after; /* zip levels of the first bake and the others */
     int patch;                 /* the touch-up's paint has the patch */
+    int drop_coverage;         /* the first bake's manifest loses its coverage records */
 } copy_case;
+
+/* Rewrites out/manifest.json without the subdivs' coverage records, as an
+ * older build wrote it: the quads reused are then measured from the old
+ * files' texels. */
+static void drop_coverage_records(const char *out)
+{
+    cJSON *root = bf_manifest(out);
+    PB_CHECK(root != NULL);
+    if (!root)
+        return;
+    const cJSON *sd;
+    cJSON_ArrayForEach(sd, cJSON_GetObjectItem(root, "subdivs"))
+        cJSON_DeleteItemFromObject((cJSON *)sd, "coverage");
+    char *text = cJSON_Print(root);
+    pt_write_text(out, "manifest.json", text);
+    free(text);
+    cJSON_Delete(root);
+}
 
 /* Bakes the scene (as an incremental bake into an empty directory), then
  * the touched scene incrementally over it and fully into another
@@ -65,6 +85,8 @@ static int same_as_full(const copy_case *cc, pb_bake_stats *stats, char *out, si
     pb_scene *scene = write_scene(dir, grid, 0);
     int ok = scene && bf_bake(scene, &o, out, stats);
     pb_scene_destroy(scene);
+    if (ok && cc->drop_coverage)
+        drop_coverage_records(out);
     scene = write_scene(dir, grid, cc->patch);
     o.zip_level = cc->zip_after;
     o.flags = 0;
@@ -83,7 +105,7 @@ static int same_as_full(const copy_case *cc, pb_bake_stats *stats, char *out, si
 static void check_touch_up(pb_texture_format format, pb_texture_data data, pb_sample_mode sample,
                            pb_bake_layout layout)
 {
-    const copy_case cc = {format, data, sample, layout, 0, 0, 1};
+    const copy_case cc = {format, data, sample, layout, 0, 0, 1, 0};
     pb_bake_stats st;
     memset(&st, 0, sizeof st);
     char out[600];
@@ -149,17 +171,33 @@ PB_TEST(exr_float_centers_perquad)
     check_touch_up(PB_TEXTURE_EXR, PB_TEXTURE_FLOAT, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_PERQUAD);
 }
 
+/* Case cc equals the full bake, and its touch-up reuses some quads. */
+static void check_reused_like_full(const copy_case *cc)
+{
+    pb_bake_stats st;
+    memset(&st, 0, sizeof st);
+    char out[600];
+    PB_CHECK(same_as_full(cc, &st, out, sizeof out));
+    PB_CHECK(st.quads_reused > 0);
+}
+
 /* A touch-up at another zip level than the bake it reads: no tile of the
  * old files is stored as this bake stores it, and none is copied. */
 PB_TEST(zip_level_changed)
 {
     const copy_case cc = {
-        PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, 1, 6, 1};
-    pb_bake_stats st;
-    memset(&st, 0, sizeof st);
-    char out[600];
-    PB_CHECK(same_as_full(&cc, &st, out, sizeof out));
-    PB_CHECK(st.quads_reused > 0);
+        PB_TEXTURE_TIFF, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, 1, 6, 1, 0};
+    check_reused_like_full(&cc);
+}
+
+/* A touch-up over a bake whose manifest has no coverage records: the
+ * coverage of each quad taken with its atlas is measured from the old
+ * file's finest level, and the manifest is still the full bake's. */
+PB_TEST(old_manifest_without_coverage)
+{
+    const copy_case cc = {
+        PB_TEXTURE_EXR, PB_TEXTURE_HALF, PB_SAMPLE_CENTERS, PB_BAKE_LAYOUT_ATLAS, 0, 0, 1, 1};
+    check_reused_like_full(&cc);
 }
 
 /* The inode of every file of the bake in `out` of variable `variable`
