@@ -28,7 +28,7 @@
  *
  * Memory: per level, the bands of the slot rows in progress (a band is
  * the level's width, at most 2^17 texels, by one tile), the coarsest
- * level, and 16 bytes per spooled tile; the compressed tiles are on disk. */
+ * level, and 24 bytes per spooled tile; the compressed tiles are on disk. */
 #define _GNU_SOURCE
 #include "bake/bands.h"
 #include "bake/copy.h"
