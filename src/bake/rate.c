@@ -3,7 +3,7 @@
  * projected parametric derivative.  dP/du projected into the image is the
  * number of paint pixels the whole quad spans along u near that point, so
  * it is directly the dicing rate at which one micropolygon edge spans one
- * pixel.  Using the exact derivative (pb_camera_project_vector) instead of
+ * pixel.  Using the exact derivative (the camera's Jacobian) instead of
  * finite differences of the probe grid makes the estimate independent of
  * the probe rate for affine cases (a plane facing the camera) and exact in
  * the hand-computed test.  The probe grid only has to be fine enough to see
@@ -48,22 +48,35 @@ static double dot3(const double *a, const double *b)
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-/* Adds one projected probe point to its pair's landing: the axes of the
- * ellipse of the rate-1 footprint (a, b) as the mip lookup computes them
- * (src/image/mip.c: the second moments a a^T + b b^T), its minor axis
- * clamped at a sixteenth of the major (the lookup's largest anisotropy). */
-static void land_point(const pb_scene_view *view, const double *P, const double *dPdu,
-                       const double *dPdv, double x, double y, pb_bake_landing *land)
+/* The projections a and b of dP/du and dP/dv at P into the view, from one
+ * Jacobian (the products pb_camera_project_vector forms, in its order), and
+ * their lengths. */
+static void project_axes(const pb_scene_view *view, const double *P, const double *dPdu,
+                         const double *dPdv, double a[2], double b[2], double len[2])
 {
-    double a[2], b[2];
-    pb_camera_project_vector(&view->camera, view->width, view->height, P, dPdu, a);
-    pb_camera_project_vector(&view->camera, view->width, view->height, P, dPdv, b);
+    double J[9];
+    pb_camera_project_jacobian(&view->camera, view->width, view->height, P, J);
+    a[0] = J[0] * dPdu[0] + J[1] * dPdu[1] + J[2] * dPdu[2];
+    a[1] = J[3] * dPdu[0] + J[4] * dPdu[1] + J[5] * dPdu[2];
+    b[0] = J[0] * dPdv[0] + J[1] * dPdv[1] + J[2] * dPdv[2];
+    b[1] = J[3] * dPdv[0] + J[4] * dPdv[1] + J[5] * dPdv[2];
+    len[0] = hypot(a[0], a[1]);
+    len[1] = hypot(b[0], b[1]);
+}
+
+/* Adds one projected probe point to its pair's landing: the axes of the
+ * ellipse of the rate-1 footprint (a, b: the projected dP/du, dP/dv; la, lb
+ * their lengths) as the mip lookup computes them (src/image/mip.c: the
+ * second moments a a^T + b b^T), its minor axis clamped at a sixteenth of
+ * the major (the lookup's largest anisotropy). */
+static void land_point(const double a[2], const double b[2], double la, double lb, double x,
+                       double y, pb_bake_landing *land)
+{
     double A = a[0] * a[0] + b[0] * b[0], B = a[0] * a[1] + b[0] * b[1];
     double C = a[1] * a[1] + b[1] * b[1];
     double mean = 0.5 * (A + C), half = 0.5 * (A - C), d = sqrt(half * half + B * B);
     double major = sqrt(mean + d), minor = mean - d > 0.0 ? sqrt(mean - d) : 0.0;
     minor = minor > major / 16.0 ? minor : major / 16.0;
-    double la = hypot(a[0], a[1]), lb = hypot(b[0], b[1]);
     double t = la > lb ? la : lb;
     if (!isfinite(x) || !isfinite(y) || !isfinite(major) || !isfinite(t)) {
         land->behind = 1; /* treated as reaching anywhere */
@@ -123,8 +136,14 @@ pb_result pb_bake_probe_quad(const pb_scene *scene, size_t subdiv_index, uint32_
                         land->behind = 1;
                     continue;
                 }
-                if (land)
-                    land_point(view, P, probe->dPdu + 3 * k, probe->dPdv + 3 * k, x, y, land);
+                /* the projected derivatives and their lengths serve the
+                 * landing and the extent */
+                double a[2] = {0.0, 0.0}, b[2] = {0.0, 0.0}, len[2] = {0.0, 0.0};
+                const double *du = probe->dPdu + 3 * k, *dv = probe->dPdv + 3 * k;
+                if (land) {
+                    project_axes(view, P, du, dv, a, b, len);
+                    land_point(a, b, len[0], len[1], x, y, land);
+                }
                 double dir[3];
                 pb_camera_direction_to_eye(&view->camera, P, dir);
                 double c = dot3(probe->N + 3 * k, dir);
@@ -136,13 +155,9 @@ pb_result pb_bake_probe_quad(const pb_scene *scene, size_t subdiv_index, uint32_
                 }
                 if (!(c > 0.0 && x >= 0.0 && x <= W && y >= 0.0 && y <= H))
                     continue;
-                double a[2], b[2];
-                pb_camera_project_vector(&view->camera, view->width, view->height, P,
-                                         probe->dPdu + 3 * k, a);
-                pb_camera_project_vector(&view->camera, view->width, view->height, P,
-                                         probe->dPdv + 3 * k, b);
-                double lu = hypot(a[0], a[1]), lv = hypot(b[0], b[1]);
-                double e = lu > lv ? lu : lv;
+                if (!land)
+                    project_axes(view, P, du, dv, a, b, len);
+                double e = len[0] > len[1] ? len[0] : len[1];
                 if (isfinite(e) && e > extent)
                     extent = e;
             }
