@@ -286,21 +286,52 @@ uint64_t pb_bake_hash_pair_geometry(const pb_scene_pose *pose, const pb_scene_vi
     return h;
 }
 
+/* pb_bake_hash_bytes of four byte runs of `size` bytes, `stride` apart,
+ * each continuing its own hash: the same values as four calls, whose
+ * multiply chains, one byte after another, now overlap. */
+static void hash_bytes4(uint64_t *hash, const unsigned char *bytes, size_t stride, size_t size)
+{
+    uint64_t h0 = hash[0], h1 = hash[1], h2 = hash[2], h3 = hash[3];
+    const unsigned char *p0 = bytes, *p1 = bytes + stride, *p2 = bytes + 2 * stride,
+                        *p3 = bytes + 3 * stride;
+    for (size_t i = 0; i < size; i++) {
+        h0 = (h0 ^ p0[i]) * FNV_PRIME;
+        h1 = (h1 ^ p1[i]) * FNV_PRIME;
+        h2 = (h2 ^ p2[i]) * FNV_PRIME;
+        h3 = (h3 ^ p3[i]) * FNV_PRIME;
+    }
+    hash[0] = h0;
+    hash[1] = h1;
+    hash[2] = h2;
+    hash[3] = h3;
+}
+
+/* Each tile's hash runs over its rows in order, so a row of tiles is hashed
+ * row of pixels by row of pixels, four tiles side by side at a time. */
 void pb_bake_hash_tiles(const pb_image *image, uint32_t tile, uint64_t *out)
 {
     const uint32_t cols = (image->width + tile - 1) / tile,
                    rows = (image->height + tile - 1) / tile;
     const size_t px = (size_t)image->channels * sizeof(float);
-    for (uint32_t ty = 0; ty < rows; ty++)
-        for (uint32_t tx = 0; tx < cols; tx++) {
-            uint32_t x0 = tx * tile, y0 = ty * tile;
-            uint32_t w = image->width - x0 < tile ? image->width - x0 : tile;
-            uint32_t h = image->height - y0 < tile ? image->height - y0 : tile;
-            uint64_t hash = PB_BAKE_HASH_INIT;
-            for (uint32_t y = y0; y < y0 + h; y++)
-                hash = pb_bake_hash_bytes(
-                    hash, image->pixels + ((size_t)y * image->width + x0) * image->channels,
-                    w * px);
-            out[(size_t)ty * cols + tx] = hash;
+    const size_t run = tile * px; /* the bytes of a full tile's row */
+    const uint32_t full = image->width / tile;
+    for (uint32_t ty = 0; ty < rows; ty++) {
+        uint64_t *hash = out + (size_t)ty * cols;
+        for (uint32_t tx = 0; tx < cols; tx++)
+            hash[tx] = PB_BAKE_HASH_INIT;
+        const uint32_t y0 = ty * tile;
+        const uint32_t h = image->height - y0 < tile ? image->height - y0 : tile;
+        for (uint32_t y = y0; y < y0 + h; y++) {
+            const unsigned char *row =
+                (const unsigned char *)(image->pixels + (size_t)y * image->width * image->channels);
+            uint32_t tx = 0;
+            for (; tx + 4 <= full; tx += 4)
+                hash_bytes4(hash + tx, row + tx * run, run, run);
+            for (; tx < cols; tx++) {
+                const uint32_t x0 = tx * tile;
+                const uint32_t w = image->width - x0 < tile ? image->width - x0 : tile;
+                hash[tx] = pb_bake_hash_bytes(hash[tx], row + x0 * px, w * px);
+            }
         }
+    }
 }
