@@ -336,22 +336,23 @@ static pb_result shade_quad(shade_job *job, shade_worker *t, size_t i, pb_error 
     uint64_t points = 0, shaded_vars = 0;
     pb_result r = PB_OK;
     /* level by level, every variable: the workspace keeps a level's
-     * geometry for the next variable */
+     * geometry for the next variable.  Timed per quad, not per grid: the
+     * thread's CPU clock is a system call, as costly as a coarse grid. */
+    const double t0 = pb_bake_now(), c0 = pb_bake_cpu_seconds(CLOCK_THREAD_CPUTIME_ID);
     for (uint32_t j = 0; j <= k && r == PB_OK; j++) {
         for (size_t v = 0; v < plan->var_count; v++) {
             if (pb_bake_partial_takes(&taken, v, j))
                 continue;
             shaded_vars |= v < 64 ? 1ull << v : 0;
-            double t0 = pb_bake_now(), c0 = pb_bake_cpu_seconds(CLOCK_THREAD_CPUTIME_ID);
             r = pb_shader_shade_grid(job->shader, w.subdiv, w.ptex, 1u << j, plan->o.sample, v,
                                      t->ws, pb_bake_scratch_block(&t->qs, v, j), err);
-            t->times.grid_seconds += pb_bake_now() - t0;
-            t->times.grid_cpu_seconds += pb_bake_cpu_seconds(CLOCK_THREAD_CPUTIME_ID) - c0;
             if (r != PB_OK)
                 break;
             points += pb_grid_point_count(1u << j, plan->o.sample);
         }
     }
+    t->times.grid_seconds += pb_bake_now() - t0;
+    t->times.grid_cpu_seconds += pb_bake_cpu_seconds(CLOCK_THREAD_CPUTIME_ID) - c0;
     if (r == PB_OK)
         r = pb_bake_store_quad(job->st, w.subdiv, w.ptex, &t->qs, &t->times.write_seconds, err);
     if (r != PB_OK) {
