@@ -9,13 +9,17 @@
  * plane, not a screen-space blend.
  *
  * A surface wholly outside the view (its control hull behind the camera
- * or past an image edge) is skipped before any dicing.  A depth-only grid
- * path (per-vertex validity and 1/depth done once, micropolygons without a
- * pixel centre skipped) was measured no faster than this per-triangle
- * setup on depth-map grids, whose triangles are a fraction of a pixel: the
- * work is in the triangle count, so there is one path, and what saves work
- * is drawing fewer triangles: a grid skips its blocks that provably change
+ * or past an image edge) is skipped before any dicing.  Depth-map grids
+ * have triangles a fraction of a pixel across, so the work is in the
+ * triangle count: a triangle's pixel box comes first (most cover no pixel
+ * centre and stop there), a depth-only grid works out each vertex's
+ * validity and 1/depth once instead of per triangle (together 5% on the
+ * depth maps' grids), and a grid skips its blocks that provably change
  * nothing, being behind what is already drawn (below, "Hidden blocks").
+ * Measured and not kept, as no faster or slower on those grids: edge
+ * lengths worked out only where an edge function is negative, and a
+ * product tested before the division at pixels whose depth cannot pass (an
+ * extra branch per pixel each).
  */
 #include "raster/raster_grid.h"
 
@@ -112,10 +116,13 @@ static inline int pixel_box(const pb_raster_target *target, double min_x, double
     min_y -= grow;
     max_y += grow;
     /* pixel i is a candidate when its centre i+0.5 lies in [min, max] */
+    /* x first: most micropolygons that miss every centre miss along x or y
+     * alone, and y is then not worked out */
     double fi0 = ceil(min_x - 0.5), fi1 = floor(max_x - 0.5);
+    if (fi1 < 0.0 || fi0 > (double)target->width - 1.0 || fi0 > fi1)
+        return 0;
     double fj0 = ceil(min_y - 0.5), fj1 = floor(max_y - 0.5);
-    if (fi1 < 0.0 || fj1 < 0.0 || fi0 > (double)target->width - 1.0 ||
-        fj0 > (double)target->height - 1.0 || fi0 > fi1 || fj0 > fj1)
+    if (fj1 < 0.0 || fj0 > (double)target->height - 1.0 || fj0 > fj1)
         return 0;
     *i0 = fi0 < 0.0 ? 0 : (long)fi0;
     *j0 = fj0 < 0.0 ? 0 : (long)fj0;
@@ -132,6 +139,12 @@ static inline void draw_triangle(pb_raster_target *target, const double *v0, con
                                  const float *a1, const float *a2, uint32_t nattr, uint32_t *ids,
                                  uint32_t id)
 {
+    /* the pixel box first: it does not depend on the orientation, and a
+     * micropolygon that covers no pixel centre needs nothing else */
+    long i0, i1, j0, j1;
+    if (!pixel_box(target, min3(v0[0], v1[0], v2[0]), max3(v0[0], v1[0], v2[0]),
+                   min3(v0[1], v1[1], v2[1]), max3(v0[1], v1[1], v2[1]), &i0, &i1, &j0, &j1))
+        return;
     double area = (v1[0] - v0[0]) * (v2[1] - v0[1]) - (v2[0] - v0[0]) * (v1[1] - v0[1]);
     if (!(area != 0.0))
         return;
@@ -148,11 +161,6 @@ static inline void draw_triangle(pb_raster_target *target, const double *v0, con
         area = -area;
     }
     const double grow = target->dilate > 0.0 ? target->dilate : 0.0;
-    long i0, i1, j0, j1;
-    if (!pixel_box(target, min3(v0[0], v1[0], v2[0]), max3(v0[0], v1[0], v2[0]),
-                   min3(v0[1], v1[1], v2[1]), max3(v0[1], v1[1], v2[1]), &i0, &i1, &j0, &j1))
-        return;
-
     int own0 = 1, own1 = 1, own2 = 1;
     /* grown edges: accept a signed distance down to -grow (w / edge length) */
     double m0 = 0.0, m1 = 0.0, m2 = 0.0;
@@ -252,17 +260,34 @@ void pb_raster_triangle(pb_raster_target *target, const double *v0, const double
  * mostly the half facing away from the camera. */
 enum { BLOCK = 8 };
 
-static atomic_int hidden_culling_off;
+static atomic_int hidden_culling_off, depth_grid_off;
+/* The count of skipped blocks is a statistic: each thread keeps its own and
+ * adds it to the total once per surface drawn (pb_raster_flush_counts), not
+ * once per grid, so threads drawing maps side by side do not contend. */
 static atomic_size_t hidden_blocks_skipped;
+static _Thread_local size_t thread_blocks_skipped;
 
 void pb_raster_set_hidden_culling(int enabled)
 {
     atomic_store(&hidden_culling_off, !enabled);
 }
 
+void pb_raster_set_depth_grid(int enabled)
+{
+    atomic_store(&depth_grid_off, !enabled);
+}
+
+void pb_raster_flush_counts(void)
+{
+    if (thread_blocks_skipped)
+        atomic_fetch_add_explicit(&hidden_blocks_skipped, thread_blocks_skipped,
+                                  memory_order_relaxed);
+    thread_blocks_skipped = 0;
+}
+
 size_t pb_raster_hidden_blocks_skipped(void)
 {
-    return atomic_load(&hidden_blocks_skipped);
+    return atomic_load(&hidden_blocks_skipped) + thread_blocks_skipped;
 }
 
 /* A lower bound of the depth draw_triangle writes at any pixel for the
@@ -380,14 +405,64 @@ static unsigned char *hidden_blocks(const pb_raster_target *target, uint32_t rat
                 (unsigned char)block_hidden(target, row, xyd, ci0, ci1, cj0, cj1);
             skipped += hidden[bj * blocks + bi];
         }
-    if (skipped)
-        atomic_fetch_add_explicit(&hidden_blocks_skipped, skipped, memory_order_relaxed);
+    thread_blocks_skipped += skipped;
     return hidden;
 }
 
 void pb_raster_grid(pb_raster_target *target, uint32_t rate, const double *xyd, const float *attrs)
 {
     pb_raster_grid_ids(target, rate, xyd, attrs, NULL, 0);
+}
+
+/* The longest grid row depth_grid keeps two rows of on the stack: the
+ * depth maps' largest rate (live_depth.c) plus one; longer rows take the
+ * per-triangle path, the same bits. */
+enum { DEPTH_GRID_ROW = 513 };
+
+/* Vertex validity and 1/depth of grid row j, as raster_triangle works them
+ * out for each triangle (the same bits), once per vertex instead of once
+ * per triangle around it. */
+static void row_vertices(const pb_raster_target *target, const double *xyd, size_t row, size_t j,
+                         double *r, unsigned char *ok)
+{
+    for (size_t i = 0; i < row; i++) {
+        const double *v = xyd + 3 * (j * row + i);
+        ok[i] = (unsigned char)vertex_ok(v);
+        r[i] = ok[i] ? vertex_r(target, v) : 0.0;
+    }
+}
+
+/* pb_raster_grid_ids for a depth-only grid (no attributes, no ids, a row
+ * of at most DEPTH_GRID_ROW vertices): the same triangles in the same
+ * order through the same draw_triangle, with the per-vertex part done once
+ * per vertex and the attribute work compiled out (measured 3-4% faster on
+ * the depth maps' grids than the per-triangle loop below). */
+static void depth_grid(pb_raster_target *target, uint32_t rate, const double *xyd,
+                       const unsigned char *hidden)
+{
+    const size_t row = (size_t)rate + 1, blocks = ((size_t)rate + BLOCK - 1) / BLOCK;
+    double r[2][DEPTH_GRID_ROW];
+    unsigned char ok[2][DEPTH_GRID_ROW];
+    row_vertices(target, xyd, row, 0, r[0], ok[0]);
+    for (size_t j = 0; j < rate; j++) {
+        const double *r0 = r[j & 1], *r1 = r[(j + 1) & 1];
+        const unsigned char *ok0 = ok[j & 1], *ok1 = ok[(j + 1) & 1];
+        row_vertices(target, xyd, row, j + 1, r[(j + 1) & 1], ok[(j + 1) & 1]);
+        for (size_t i = 0; i < rate; i++) {
+            if (hidden && hidden[(j / BLOCK) * blocks + i / BLOCK])
+                continue;
+            const double *p00 = xyd + 3 * (j * row + i), *p10 = p00 + 3, *p01 = p00 + 3 * row,
+                         *p11 = p01 + 3;
+            if (!ok0[i] || !ok1[i + 1])
+                continue; /* both triangles have k00 and k11 */
+            if (ok0[i + 1])
+                draw_triangle(target, p00, p10, p11, r0[i], r0[i + 1], r1[i + 1], NULL, NULL, NULL,
+                              0, NULL, 0);
+            if (ok1[i])
+                draw_triangle(target, p00, p11, p01, r0[i], r1[i + 1], r1[i], NULL, NULL, NULL, 0,
+                              NULL, 0);
+        }
+    }
 }
 
 void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *xyd,
@@ -399,19 +474,24 @@ void pb_raster_grid_ids(pb_raster_target *target, uint32_t rate, const double *x
     unsigned char hidden_small[64 * 64];
     const size_t blocks = ((size_t)rate + BLOCK - 1) / BLOCK;
     unsigned char *hidden = hidden_blocks(target, rate, xyd, hidden_small, sizeof hidden_small);
-    for (size_t j = 0; j < rate; j++) {
-        for (size_t i = 0; i < rate; i++) {
-            if (hidden && hidden[(j / BLOCK) * blocks + i / BLOCK])
-                continue;
-            size_t k00 = j * row + i, k10 = k00 + 1, k01 = k00 + row, k11 = k01 + 1;
-            const float *a00 = attrs ? attrs + k00 * na : NULL;
-            const float *a10 = attrs ? attrs + k10 * na : NULL;
-            const float *a01 = attrs ? attrs + k01 * na : NULL;
-            const float *a11 = attrs ? attrs + k11 * na : NULL;
-            raster_triangle(target, xyd + 3 * k00, xyd + 3 * k10, xyd + 3 * k11, a00, a10, a11, ids,
-                            id);
-            raster_triangle(target, xyd + 3 * k00, xyd + 3 * k11, xyd + 3 * k01, a00, a11, a01, ids,
-                            id);
+    if (!atomic_load(&depth_grid_off) && !ids && !(attrs && target->attrs && na) &&
+        row <= DEPTH_GRID_ROW) {
+        depth_grid(target, rate, xyd, hidden);
+    } else {
+        for (size_t j = 0; j < rate; j++) {
+            for (size_t i = 0; i < rate; i++) {
+                if (hidden && hidden[(j / BLOCK) * blocks + i / BLOCK])
+                    continue;
+                size_t k00 = j * row + i, k10 = k00 + 1, k01 = k00 + row, k11 = k01 + 1;
+                const float *a00 = attrs ? attrs + k00 * na : NULL;
+                const float *a10 = attrs ? attrs + k10 * na : NULL;
+                const float *a01 = attrs ? attrs + k01 * na : NULL;
+                const float *a11 = attrs ? attrs + k11 * na : NULL;
+                raster_triangle(target, xyd + 3 * k00, xyd + 3 * k10, xyd + 3 * k11, a00, a10, a11,
+                                ids, id);
+                raster_triangle(target, xyd + 3 * k00, xyd + 3 * k11, xyd + 3 * k01, a00, a11, a01,
+                                ids, id);
+            }
         }
     }
     if (hidden != hidden_small)
@@ -668,5 +748,6 @@ pb_result pb_raster_subdiv(const pb_subdiv *subdiv, const pb_camera *camera,
     }
     free(attrs);
     pb_raster_scratch_destroy(s);
+    pb_raster_flush_counts();
     return r;
 }

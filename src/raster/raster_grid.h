@@ -74,7 +74,17 @@ PB_API pb_result pb_raster_subdiv_views(const pb_subdiv *subdiv, size_t count,
  * micropolygons hidden behind what is already drawn (raster.c) on or off,
  * for the whole process (on by default; the results must not change). */
 PB_API void pb_raster_set_hidden_culling(int enabled);
-/* The blocks skipped so far in this process. */
+/* The blocks skipped so far in this process: the total of the counts the
+ * threads have flushed, plus the calling thread's own not yet flushed. */
 PB_API size_t pb_raster_hidden_blocks_skipped(void);
+/* Adds the calling thread's count of skipped blocks to the process total
+ * (pb_raster_subdiv and pb_raster_subdiv_views do it as they return). */
+PB_API void pb_raster_flush_counts(void);
+/* For the tests and benchmarks: pb_raster_grid's depth-only path (a grid
+ * with no attributes and no ids: each vertex's validity and 1/depth worked
+ * out once, not in each of the six triangles around it; raster.c) on or
+ * off for the whole process (on by default; off draws the grid triangle by
+ * triangle; the results must not change). */
+PB_API void pb_raster_set_depth_grid(int enabled);
 
 #endif

@@ -192,5 +192,6 @@ pb_result pb_raster_subdiv_views(const pb_subdiv *subdiv, size_t count, const pb
     free(b.rates);
     free(b.distinct);
     free(active);
+    pb_raster_flush_counts();
     return r;
 }

@@ -10,6 +10,7 @@
 #include <paintbake/camera.h>
 
 #include <dirent.h>
+#include <pthread.h>
 #include <string.h>
 
 #define PI 3.14159265358979323846
@@ -363,13 +364,21 @@ static void check_grid_path(const pb_subdiv *s, const pb_camera *cam, uint32_t w
     free(b);
 }
 
-PB_TEST(grid_path_same_bits_as_triangles)
+/* The subdiv test character (creases, corners, triangles and a hole),
+ * or NULL after a failed check. */
+static pb_subdiv *read_character(void)
 {
     pb_mesh *mesh = NULL;
     pb_subdiv *s = NULL;
     PB_CHECK(pb_mesh_read_obj(PB_TEST_DATA "/subdiv/character.obj", NULL, &mesh, NULL) == PB_OK);
     PB_CHECK(mesh && pb_subdiv_create(mesh, &s, NULL) == PB_OK);
     pb_mesh_destroy(mesh);
+    return s;
+}
+
+PB_TEST(grid_path_same_bits_as_triangles)
+{
+    pb_subdiv *s = read_character();
     if (!s)
         return;
     pb_camera persp, ortho, inside;
@@ -526,40 +535,45 @@ PB_TEST(views_same_bits_as_one_by_one)
     free(shared);
 }
 
-/* The skipping of hidden blocks (raster.c) must not change a bit.  Every
- * subdiv test mesh (open meshes, holes, non-manifold edges, creases,
- * n-gons) is drawn by pb_raster_subdiv_views with the skipping on and off,
- * after an occluder (a tilted plane through the mesh's middle, which cuts
- * it) into the same targets, seen by views all round it at two sizes,
- * an orthographic one, one close to the surface, one inside the mesh's
- * bound (the near plane cuts it) and one just outside it; dilated (as the
- * depth maps are) and with exact edges.  Every float is compared. */
+/* The skipping of hidden blocks and the depth-only grid path (raster.c)
+ * must not change a bit.  Every subdiv test mesh (open meshes, holes,
+ * non-manifold edges, creases, n-gons) is drawn by pb_raster_subdiv_views
+ * with the switch under test on and off, after an occluder (a tilted plane
+ * through the mesh's middle, which cuts it) into the same targets, seen by
+ * views all round it at two sizes, an orthographic one, one close to the
+ * surface, one inside the mesh's bound (the near plane cuts it) and one
+ * just outside it; dilated (as the depth maps are) and with exact edges.
+ * Every float is compared. */
 static void draw_with_occluder(const pb_subdiv *s, const pb_subdiv *occluder, size_t count,
-                               const pb_camera *cams, pb_raster_target *targets, int cull)
+                               const pb_camera *cams, pb_raster_target *targets, void (*set)(int),
+                               int on)
 {
     pb_raster_options opt = {0};
     opt.mp_size = 2.0;
     opt.max_rate = 512;
-    pb_raster_set_hidden_culling(cull);
+    set(on);
     for (size_t k = 0; k < count; k++)
         pb_raster_clear(&targets[k], NULL);
     PB_CHECK(pb_raster_subdiv_views(occluder, count, cams, targets, &opt, NULL) == PB_OK);
     PB_CHECK(pb_raster_subdiv_views(s, count, cams, targets, &opt, NULL) == PB_OK);
-    pb_raster_set_hidden_culling(1);
+    set(1);
 }
 
-PB_TEST(hidden_culling_same_bits)
+/* Draws every subdiv test mesh as above with `set` on and off; the pixels
+ * covered and the blocks skipped (with `set` on) go to *covered and
+ * *skipped; returns how many floats differ. */
+static size_t differ_switched(void (*set)(int), size_t *covered, size_t *skipped)
 {
+    *covered = *skipped = 0;
     DIR *dir = opendir(PB_TEST_DATA "/subdiv");
     PB_CHECK(dir != NULL);
     if (!dir)
-        return;
+        return 1;
     enum { VIEWS = 9, SIDE = 128 };
     float *on = calloc((size_t)VIEWS * SIDE * SIDE, sizeof(float));
     float *off = calloc((size_t)VIEWS * SIDE * SIDE, sizeof(float));
     PB_CHECK(on && off);
-    size_t meshes = 0, covered = 0, differ = 0;
-    const size_t skipped_before = pb_raster_hidden_blocks_skipped();
+    size_t meshes = 0, differ = 0;
     struct dirent *e;
     while (on && off && (e = readdir(dir)) != NULL) {
         pb_mesh *mesh;
@@ -593,10 +607,12 @@ PB_TEST(hidden_culling_same_bits)
             on_t[k] = off_t[k] = t;
             off_t[k].depth = off + (size_t)k * SIDE * SIDE;
         }
-        draw_with_occluder(s, occluder ? occluder : s, VIEWS, cams, on_t, 1);
-        draw_with_occluder(s, occluder ? occluder : s, VIEWS, cams, off_t, 0);
+        const size_t skipped_before = pb_raster_hidden_blocks_skipped();
+        draw_with_occluder(s, occluder ? occluder : s, VIEWS, cams, on_t, set, 1);
+        *skipped += pb_raster_hidden_blocks_skipped() - skipped_before;
+        draw_with_occluder(s, occluder ? occluder : s, VIEWS, cams, off_t, set, 0);
         for (size_t k = 0; k < (size_t)VIEWS * SIDE * SIDE; k++) {
-            covered += isfinite(on[k]);
+            *covered += isfinite(on[k]);
             differ += !same_bits(&on[k], &off[k], 1);
         }
         meshes++;
@@ -605,15 +621,67 @@ PB_TEST(hidden_culling_same_bits)
         pb_mesh_destroy(mesh);
     }
     closedir(dir);
-    const size_t skipped = pb_raster_hidden_blocks_skipped() - skipped_before;
     fprintf(stderr, "%zu meshes, %zu pixels covered, %zu blocks skipped, %zu differ\n", meshes,
-            covered, skipped, differ);
+            *covered, *skipped, differ);
     PB_CHECK(meshes > 40);
-    PB_CHECK(covered > 100000);
-    PB_CHECK(skipped > 1000); /* the skipping is exercised */
-    PB_CHECK(differ == 0);
     free(on);
     free(off);
+    return differ;
+}
+
+PB_TEST(hidden_culling_same_bits)
+{
+    size_t covered, skipped;
+    PB_CHECK(differ_switched(pb_raster_set_hidden_culling, &covered, &skipped) == 0);
+    PB_CHECK(covered > 100000);
+    PB_CHECK(skipped > 1000); /* the skipping is exercised */
+}
+
+/* The depth-only grid path against the grid drawn triangle by triangle. */
+PB_TEST(depth_grid_same_bits)
+{
+    size_t covered, skipped;
+    PB_CHECK(differ_switched(pb_raster_set_depth_grid, &covered, &skipped) == 0);
+    PB_CHECK(covered > 100000);
+}
+
+/* The count of skipped blocks is kept per thread and added to the total
+ * when a surface is done: a count read on another thread sees it then. */
+typedef struct count_job {
+    const pb_subdiv *s;
+    pb_camera cam;
+    float *depth;
+} count_job;
+
+static void *draw_counted(void *user)
+{
+    count_job *job = user;
+    pb_raster_target t = {64, 64, job->depth, NULL, 0, 1, 0.1};
+    pb_raster_options opt = {0};
+    opt.mp_size = 2.0;
+    pb_raster_clear(&t, NULL);
+    for (int pass = 0; pass < 2; pass++) /* the second pass is wholly hidden by the first */
+        PB_CHECK(pb_raster_subdiv_views(job->s, 1, &job->cam, &t, &opt, NULL) == PB_OK);
+    return NULL;
+}
+
+PB_TEST(hidden_blocks_counted_across_threads)
+{
+    pb_subdiv *s = read_character();
+    if (!s)
+        return;
+    count_job job = {s, {0}, calloc(64 * 64, sizeof(float))};
+    const double eye[3] = {1.2, 1.4, 3.5}, at[3] = {0, 0.9, 0}, up[3] = {0, 1, 0};
+    PB_CHECK(pb_camera_look_at(eye, at, up, PB_PROJECTION_PERSPECTIVE, 40, &job.cam, NULL) ==
+             PB_OK);
+    const size_t before = pb_raster_hidden_blocks_skipped();
+    pthread_t thread;
+    PB_CHECK(job.depth && pthread_create(&thread, NULL, draw_counted, &job) == 0);
+    if (job.depth)
+        pthread_join(thread, NULL);
+    PB_CHECK(pb_raster_hidden_blocks_skipped() - before > 10);
+    free(job.depth);
+    pb_subdiv_destroy(s);
 }
 
 /* Attributes for the shaded case below: the point's position. */
@@ -629,11 +697,7 @@ static void shade_position(void *user, size_t count, const pb_grid *grid, float 
  * attributes are the same bits too. */
 PB_TEST(hidden_culling_same_attributes)
 {
-    pb_mesh *mesh = NULL;
-    pb_subdiv *s = NULL;
-    PB_CHECK(pb_mesh_read_obj(PB_TEST_DATA "/subdiv/character.obj", NULL, &mesh, NULL) == PB_OK);
-    PB_CHECK(mesh && pb_subdiv_create(mesh, &s, NULL) == PB_OK);
-    pb_mesh_destroy(mesh);
+    pb_subdiv *s = read_character();
     if (!s)
         return;
     enum { W = 200, H = 150 };
