@@ -11,8 +11,8 @@
  * A surface wholly outside the view (its control hull behind the camera
  * or past an image edge) is skipped before any dicing.  Depth-map grids
  * have triangles a fraction of a pixel across, so the work is in the
- * triangle count: a triangle's pixel box comes first (most cover no pixel
- * centre and stop there), a depth-only grid works out each vertex's
+ * triangle count: a triangle's pixel box comes first (a sliver that covers
+ * no pixel centre stops there), a depth-only grid works out each vertex's
  * validity and 1/depth once instead of per triangle (together 5% on the
  * depth maps' grids), and a grid skips its blocks that provably change
  * nothing, being behind what is already drawn (below, "Hidden blocks").
@@ -116,8 +116,8 @@ static inline int pixel_box(const pb_raster_target *target, double min_x, double
     min_y -= grow;
     max_y += grow;
     /* pixel i is a candidate when its centre i+0.5 lies in [min, max] */
-    /* x first: most micropolygons that miss every centre miss along x or y
-     * alone, and y is then not worked out */
+    /* a box with no pixel centre has none along x or none along y: x first,
+     * and y is not worked out when x already has none */
     double fi0 = ceil(min_x - 0.5), fi1 = floor(max_x - 0.5);
     if (fi1 < 0.0 || fi0 > (double)target->width - 1.0 || fi0 > fi1)
         return 0;
