@@ -156,17 +156,13 @@ static inline lattice_map lattice_of(const pb_sampler *s, int32_t j)
 
 static inline __attribute__((always_inline)) lattice_pos lattice_on(const lattice_map *m, double u)
 {
+    const double last = m->last;
     double x = u * m->scale - m->offset;
-    x = x < 0 ? 0 : x > m->last ? m->last : x;
-    uint32_t i = (uint32_t)x;
-    if (i > m->last)
-        i = m->last;
+    x = x > 0 ? (x < last ? x : last) : 0; /* -0 too becomes +0: f is never -0 */
+    const uint32_t i = (uint32_t)x;
+    /* f >= 0, and f > 0 only where i < x <= last: no branch, no clamp of i */
     const double f = x - i;
-    lattice_pos p = {i, i, 0.0f};
-    if (f > 0 && i < m->last) {
-        p.i1 = i + 1;
-        p.f = (float)f;
-    }
+    const lattice_pos p = {i, i + (f > 0), (float)f};
     return p;
 }
 

@@ -5,6 +5,8 @@
 #include "sampler/sampler_lookup.h"
 
 #include <float.h>
+#include <pthread.h>
+#include <stdlib.h>
 
 /* A per-thread memo of the last quad's blocks, for a renderer that shades
  * a grid point by point (bench_sampler's "coherent" set): on the third
@@ -25,43 +27,109 @@ typedef struct memo_key {
 } memo_key;
 
 /* A grid asks the same quad and rate point after point, so the memo also
- * keeps what the previous call derived from them: pb_sampler_point's
- * (face, quad, variable) -> quad_ref (the tables are immutable once open,
- * and a file once ready stays ready, so a quad_ref stays valid for the
- * sampler's life; ref_serial 0: none), and the level(s) and blend weight
- * of the previous rate (rate_serial 0: none). */
+ * keeps what the previous call derived from them.  pb_sampler_point's
+ * previous (subdiv, face, quad, variable) -> quad_ref (the tables are
+ * immutable once open, and a file once ready stays ready, so a quad_ref
+ * stays valid for the sampler's life; ref_serial 0: none), with that
+ * call's rate, its level(s) and blend weight, and how many calls in a row
+ * read those levels of that quad (run).  pb_sampler_point_at (grids too
+ * large for the separable path) keeps its own: the previous rate of a quad
+ * (rate_serial 0: none) and the key of the previous lookup (last). */
 typedef struct point_memo {
-    memo_key last;   /* the previous lookup's */
-    uint32_t run;    /* lookups in a row with that key */
-    memo_key filled; /* the blocks in texels (serial 0: none) */
-    uint32_t b[2];
-    size_t offset[2];
     uint64_t ref_serial;
+    uint64_t ref_face_quad; /* face << 32 | quad: one compare, first */
     size_t ref_subdiv, ref_variable;
-    uint32_t ref_face, ref_quad;
     quad_ref ref;
-    uint64_t reader_serial; /* the tile cache's record of this thread */
-    pb_tile_reader *reader;
-    uint64_t rate_serial;
-    const pb_sampler_quad_rec *rate_rec;
-    double rate, rate_t;
-    int32_t rate_j0;
-    /* pb_sampler_point's previous arguments but (u, v), when that call was
-     * served from the blocks: a call with the same ones is too, with what
-     * it needs at hand (hot_serial 0: none; memo_fill clears it). */
-    uint64_t hot_serial;
-    size_t hot_subdiv, hot_variable;
-    uint32_t hot_face, hot_quad, hot_stride;
+    double ref_rate, ref_t;
+    int32_t ref_j0;
+    uint32_t run;
+    /* The previous call with those arguments but (u, v) was served from
+     * the blocks: a call with the same du, dv is too, with what it needs at
+     * hand (hot 0: none; a new ref and memo_fill clear it). */
+    int hot;
+    uint32_t hot_stride;
     double hot_du, hot_dv;
     int32_t hot_levels;
     float hot_t;
     lattice_map hot_lattice[2];
     const float *hot_block[2];
-    size_t hot_row[2]; /* floats per block row */
+    size_t hot_row[2];      /* floats per block row */
+    uint64_t reader_serial; /* the tile cache's record of this thread */
+    pb_tile_reader *reader;
+    memo_key filled; /* the blocks in texels (serial 0: none) */
+    uint32_t b[2];
+    size_t offset[2];
+    memo_key last; /* pb_sampler_point_at's previous lookup */
+    uint32_t last_run;
+    uint64_t rate_serial;
+    const pb_sampler_quad_rec *rate_rec;
+    double rate, rate_t;
+    int32_t rate_j0;
     float texels[BLOCKS_FLOATS];
 } point_memo;
 
-static _Thread_local point_memo memo;
+/* Each thread's memo is on the heap, reached through an initial-exec TLS
+ * pointer: in a shared library a memo of its own in TLS (general dynamic,
+ * 27 KB) was reached through __tls_get_addr, a call on every lookup that
+ * clobbers the vector registers, so u, v, du, dv were spilled around it.
+ * An initial-exec variable is one load from the thread pointer, but it puts
+ * the library's whole TLS block in the static TLS that glibc sets aside for
+ * libraries loaded by dlopen (the Python module's case: 512 bytes by
+ * default), which is why the pointer is there and not the memo.  (TLS
+ * descriptors, -mtls-dialect=gnu2, also avoid the call, but under dlopen on
+ * glibc 2.36 they returned wrong values.)  A thread's memo is freed when it
+ * exits, by the key's destructor; it holds no pointer into a sampler that
+ * is not checked against the sampler's serial first, so samplers may be
+ * closed and opened under it. */
+static _Thread_local point_memo *thread_memo __attribute__((tls_model("initial-exec")));
+static pthread_key_t memo_key_of_thread;
+static pthread_once_t memo_key_once = PTHREAD_ONCE_INIT;
+static int memo_key_made;
+
+static void memo_free(void *m)
+{
+    free(m);
+    thread_memo = NULL;
+}
+
+static void memo_key_make(void)
+{
+    memo_key_made = pthread_key_create(&memo_key_of_thread, memo_free) == 0;
+}
+
+/* The library unloaded (dlclose) while threads with memos run: their
+ * memos leak rather than be freed at their exit by a function that is no
+ * longer mapped. */
+__attribute__((destructor)) static void memo_key_unmake(void)
+{
+    if (memo_key_made) {
+        pthread_key_delete(memo_key_of_thread);
+        memo_key_made = 0;
+        free(thread_memo);
+        thread_memo = NULL;
+    }
+}
+
+/* The calling thread's first lookup (NULL: out of memory). */
+static __attribute__((noinline, cold)) point_memo *memo_make(void)
+{
+    pthread_once(&memo_key_once, memo_key_make);
+    if (!memo_key_made)
+        return NULL;
+    point_memo *m = calloc(1, sizeof *m);
+    if (m && pthread_setspecific(memo_key_of_thread, m) != 0) {
+        free(m);
+        m = NULL;
+    }
+    thread_memo = m;
+    return m;
+}
+
+static inline point_memo *memo_of_thread(void)
+{
+    point_memo *m = thread_memo;
+    return m ? m : memo_make();
+}
 
 /* Field by field against values in registers: with a key built on the
  * stack and compared to the memo, gcc merged j0 and levels into one 64-bit
@@ -80,7 +148,7 @@ static pb_result memo_fill(pb_sampler *s, point_memo *m, const quad_ref *q, cons
                            pb_error *err)
 {
     m->filled.serial = 0;
-    m->hot_serial = 0;
+    m->hot = 0;
     pb_tile_rect rects[2];
     size_t at = 0;
     for (int32_t e = 0; e < key->levels; e++) {
@@ -137,6 +205,34 @@ static void hot_value(const point_memo *m, double u, double v, float *out)
         out[c] = pb_lerpf(a[c], b[c], m->hot_t);
 }
 
+/* Where a footprint's texels x0 | x1 by y0 | y1 of a level lie in its
+ * tiles: the tile (tx, ty), the offset of (x0, y0) in it, and whether x1
+ * or y1 is in another tile (`across`).  Shifts and masks on power-of-two
+ * tiles (every tiled TIFF and EXR the bake writes), divisions otherwise. */
+typedef struct tile_place {
+    uint32_t tx, ty, ox, oy, across;
+} tile_place;
+
+static inline __attribute__((always_inline)) tile_place
+place_in_tiles(const pb_tile_source *src, uint32_t x0, uint32_t x1, uint32_t y0, uint32_t y1)
+{
+    tile_place p;
+    if (src->pow2) {
+        p.tx = x0 >> src->shift_x;
+        p.ty = y0 >> src->shift_y;
+        p.ox = x0 & (src->tile_width - 1);
+        p.oy = y0 & (src->tile_height - 1);
+        p.across = ((x0 ^ x1) >> src->shift_x) | ((y0 ^ y1) >> src->shift_y);
+    } else {
+        p.tx = x0 / src->tile_width;
+        p.ty = y0 / src->tile_height;
+        p.ox = x0 - p.tx * src->tile_width;
+        p.oy = y0 - p.ty * src->tile_height;
+        p.across = (x1 / src->tile_width != p.tx) | (y1 / src->tile_height != p.ty);
+    }
+    return p;
+}
+
 /* The bilinear values of levels j0 .. j0 + n - 1 at (u, v) into
  * out[e * stride ...], read in place from cached tiles: pb_tile_cache_bilinear's
  * direct case, inline (a random lookup's instructions decide whether the
@@ -148,32 +244,29 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double 
 {
     pb_tile_cache_hot *hot = pb_tile_cache_hot_part(s->cache);
     const pb_tile_source *src = &q->file->source;
-    const uint32_t tw = src->tile_width, th = src->tile_height, nc = src->channel_count;
+    const size_t nc = src->channel_count, texel_bytes = nc * src->value_bytes;
+    const size_t row_bytes = src->tile_width * texel_bytes;
     const unsigned char *r0[2], *r1[2];
-    const size_t vb = src->value_bytes;
     size_t dx[2];
     float fx[2], fy[2];
     size_t e = 0;
     pb_epoch_enter(&hot->readers, reader);
     for (; e < n; e++) {
         const int32_t j = j0 + (int32_t)e;
+        const size_t level = (size_t)(q->rec->k - j);
         const lattice_pos x = lattice_at(s, j, u), y = lattice_at(s, j, v);
         const uint32_t b = block_side(s, j);
-        const uint32_t x0 = q->rec->col * b + x.i0, x1 = x0 + (x.i1 - x.i0);
-        const uint32_t y0 = q->rec->row * b + y.i0, y1 = y0 + (y.i1 - y.i0);
-        const uint32_t tx = src->pow2 ? x0 >> src->shift_x : x0 / tw;
-        const uint32_t ty = src->pow2 ? y0 >> src->shift_y : y0 / th;
-        if ((src->pow2 ? x1 >> src->shift_x : x1 / tw) != tx ||
-            (src->pow2 ? y1 >> src->shift_y : y1 / th) != ty)
+        const uint32_t bx = q->rec->col * b, by = q->rec->row * b;
+        const tile_place t = place_in_tiles(src, bx + x.i0, bx + x.i1, by + y.i0, by + y.i1);
+        if (t.across)
             goto not_in_place;
         const unsigned char *data =
-            pb_tile_hit(s->cache, reader, pb_tile_slot_of(src, (size_t)(q->rec->k - j), tx, ty));
+            pb_tile_hit(s->cache, reader, pb_tile_slot_of(src, level, t.tx, t.ty));
         if (!data)
             goto not_in_place;
-        const size_t row = (size_t)tw * nc;
-        r0[e] = data + ((y0 - ty * th) * row + (size_t)(x0 - tx * tw) * nc) * vb;
-        r1[e] = r0[e] + (y1 - y0) * row * vb;
-        dx[e] = (size_t)(x1 - x0) * nc;
+        r0[e] = data + t.oy * row_bytes + t.ox * texel_bytes;
+        r1[e] = r0[e] + (y.i1 - y.i0) * row_bytes;
+        dx[e] = (x.i1 - x.i0) * nc;
         fx[e] = x.f;
         fy[e] = y.f;
         __builtin_prefetch(r0[e]);
@@ -193,33 +286,17 @@ not_in_place:
     return 0;
 }
 
-/* The paint at (u, v) for a dicing rate `rate` (> 0). */
+/* The paint at (u, v) on level(s) j0 (and j0 + 1 with weight t > 0) of the
+ * quad, the run-th lookup in a row there: from the blocks in the memo from the
+ * third on (*from_blocks 1), read in place from the tile cache before. */
 static inline __attribute__((always_inline)) pb_result
-sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v, double rate,
-             float *out, int *from_blocks, pb_error *err)
+sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v, int32_t j0,
+             double t, uint32_t run, float *out, int *from_blocks, pb_error *err)
 {
-    double t;
-    int32_t j0;
-    if (m->rate_serial == s->serial && m->rate_rec == q->rec && m->rate == rate) {
-        j0 = m->rate_j0; /* log2 of the same rate for the same quad: the same result */
-        t = m->rate_t;
-    } else {
-        j0 = rate_levels(q->rec->k, rate, &t);
-        m->rate_serial = s->serial;
-        m->rate_rec = q->rec;
-        m->rate = rate;
-        m->rate_j0 = j0;
-        m->rate_t = t;
-    }
     const int32_t levels = t > 0.0 ? 2 : 1;
-    if (key_is(&m->last, s->serial, q->rec, q->file, j0, levels)) {
-        m->run++;
-    } else {
-        m->run = 1;
-        m->last = (memo_key){s->serial, q->rec, q->file, j0, levels};
-    }
-    if (m->run >= 3 && (key_is(&m->filled, s->serial, q->rec, q->file, j0, levels) ||
-                        memo_fill(s, m, q, &m->last, NULL) == PB_OK)) {
+    if (run >= 3 &&
+        (key_is(&m->filled, s->serial, q->rec, q->file, j0, levels) ||
+         memo_fill(s, m, q, &(memo_key){s->serial, q->rec, q->file, j0, levels}, NULL) == PB_OK)) {
         *from_blocks = 1;
         if (levels == 1) {
             memo_value(s, m, j0, 0, u, v, q->stride, out);
@@ -239,14 +316,17 @@ sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
         m->reader_serial = s->serial;
     }
-    const size_t n = t > 0.0 ? 2 : 1;
+    const size_t n = (size_t)levels;
     /* One level is written straight into `out` (unspecified on an error);
      * two go to `a` and are blended into it.  A copy of `a` into `out`
      * after, as before, was a loop over the stride that gcc -O3 turned
      * into a memcpy call on every random lookup. */
     float a[2 * MAX_STRIDE];
     float *values = n == 1 ? out : a;
-    if (!point_in_place(s, m->reader, q, u, v, j0, n, values)) {
+    /* n as a constant in each: the loops over the levels unroll, and their
+     * pointers and weights stay in registers */
+    if (!(n == 1 ? point_in_place(s, m->reader, q, u, v, j0, 1, values)
+                 : point_in_place(s, m->reader, q, u, v, j0, 2, values))) {
         /* a tile not cached, or a footprint across a tile border */
         pb_tile_bilinear fp[2];
         for (size_t e = 0; e < n; e++) {
@@ -265,16 +345,69 @@ sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v
             return r;
         }
     }
-    for (uint32_t c = 0; n == 2 && c < q->stride; c++)
-        out[c] = pb_lerpf(a[c], a[q->stride + c], (float)t);
+    if (n == 2) {
+        if (q->stride == 4) { /* one vector (interp.h): the same operations per lane */
+            const pb_float4 lo = pb_load4(a), hi = pb_load4(a + 4),
+                            blend = lo + (hi - lo) * (float)t;
+            __builtin_memcpy(out, &blend, sizeof blend);
+        } else {
+            for (uint32_t c = 0; c < q->stride; c++)
+                out[c] = pb_lerpf(a[c], a[q->stride + c], (float)t);
+        }
+    }
     return PB_OK;
 }
 
 pb_result pb_sampler_point_at(pb_sampler *s, const quad_ref *q, double u, double v, double rate,
                               float *out, pb_error *err)
 {
+    point_memo *m = memo_of_thread();
+    if (!m)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
+    double t;
+    int32_t j0;
+    if (m->rate_serial == s->serial && m->rate_rec == q->rec && m->rate == rate) {
+        j0 = m->rate_j0; /* log2 of the same rate for the same quad: the same result */
+        t = m->rate_t;
+    } else {
+        j0 = rate_levels(q->rec->k, rate, &t);
+        m->rate_serial = s->serial;
+        m->rate_rec = q->rec;
+        m->rate = rate;
+        m->rate_j0 = j0;
+        m->rate_t = t;
+    }
+    const int32_t levels = t > 0.0 ? 2 : 1;
+    if (key_is(&m->last, s->serial, q->rec, q->file, j0, levels)) {
+        m->last_run++;
+    } else {
+        m->last_run = 1;
+        m->last = (memo_key){s->serial, q->rec, q->file, j0, levels};
+    }
     int from_blocks;
-    return sample_point(s, &memo, q, u, v, rate, out, &from_blocks, err);
+    return sample_point(s, m, q, u, v, j0, t, m->last_run, out, &from_blocks, err);
+}
+
+/* The argument checks of pb_sampler_point, on a call the quick test in it
+ * did not pass: an error, or PB_OK for a -0.0 in u or v. */
+static __attribute__((noinline, cold)) pb_result point_arguments(double u, double v, double du,
+                                                                 double dv, pb_error *err)
+{
+    if (!(u >= 0.0 && u <= 1.0 && v >= 0.0 && v <= 1.0))
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "sampler_point: (u, v) = (%.17g, %.17g) outside [0, 1]^2", u, v);
+    if (!(du > 0.0 && du <= DBL_MAX && dv > 0.0 && dv <= DBL_MAX)) /* NaN fails too */
+        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
+                            "sampler_point: du, dv = %.17g, %.17g must be positive and finite", du,
+                            dv);
+    return PB_OK;
+}
+
+static inline uint64_t bits_of(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return b;
 }
 
 pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t quad,
@@ -283,28 +416,48 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
 {
     if (!s || !out)
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "sampler_point: NULL argument");
-    if (!(u >= 0.0 && u <= 1.0 && v >= 0.0 && v <= 1.0))
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "sampler_point: (u, v) = (%.17g, %.17g) outside [0, 1]^2", u, v);
-    if (!(du > 0.0 && du <= DBL_MAX && dv > 0.0 && dv <= DBL_MAX)) /* NaN fails too */
-        return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0,
-                            "sampler_point: du, dv = %.17g, %.17g must be positive and finite", du,
-                            dv);
-    /* The one TLS address computation of the call.  Laundered through an
-     * empty asm: with &memo a known constant, gcc recomputed it (a
-     * __tls_get_addr call) at every use, 8 times per random lookup. */
-    point_memo *m = &memo;
-    __asm__("" : "+r"(m));
-    if (m->hot_serial == s->serial && m->hot_face == face && m->hot_quad == quad &&
-        m->hot_du == du && m->hot_dv == dv && m->hot_subdiv == subdiv &&
-        m->hot_variable == variable) {
-        hot_value(m, u, v, out);
-        return PB_OK;
+    /* The checks on the bits, as unsigned integers: u, v in [+0, 1] are
+     * the patterns up to 1.0's (negative numbers and NaN are above it), du,
+     * dv positive and finite are 1 .. DBL_MAX's.  Half the instructions of
+     * the comparisons of doubles, which must also branch on unordered; -0.0
+     * and every error go to point_arguments. */
+    const uint64_t one = 0x3ff0000000000000u, finite = 0x7fefffffffffffffu;
+    if (bits_of(u) > one || bits_of(v) > one || bits_of(du) - 1 >= finite ||
+        bits_of(dv) - 1 >= finite) {
+        const pb_result r = point_arguments(u, v, du, dv, err);
+        if (r != PB_OK)
+            return r;
     }
+    point_memo *m = memo_of_thread();
+    if (!m)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
+    /* A random lookup's quad differs from the previous one's: (face, quad)
+     * first, so that it leaves after one compare. */
+    const uint64_t face_quad = (uint64_t)face << 32 | quad;
     quad_ref q;
-    if (m->ref_serial == s->serial && m->ref_face == face && m->ref_quad == quad &&
-        m->ref_subdiv == subdiv && m->ref_variable == variable) {
+    int32_t j0;
+    double t;
+    uint32_t run;
+    if (m->ref_face_quad == face_quad && m->ref_serial == s->serial && m->ref_subdiv == subdiv &&
+        m->ref_variable == variable) {
+        if (m->hot && m->hot_du == du && m->hot_dv == dv) {
+            hot_value(m, u, v, out);
+            return PB_OK;
+        }
         q = m->ref; /* the previous call's quad: already checked and resolved */
+        /* fmax without the libm call: both are finite and positive here */
+        const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv;
+        if (m->ref_rate == rate) {
+            j0 = m->ref_j0; /* log2 of the same rate for the same quad: the same result */
+            t = m->ref_t;
+            run = ++m->run;
+        } else {
+            j0 = rate_levels(q.rec->k, rate, &t);
+            run = m->run = j0 == m->ref_j0 && (t > 0.0) == (m->ref_t > 0.0) ? m->run + 1 : 1;
+            m->ref_rate = rate;
+            m->ref_j0 = j0;
+            m->ref_t = t;
+        }
     } else {
         uint32_t ptex = 0; /* set on PB_OK (gcc cannot see pb_error_set never returns it) */
         pb_result r = ptex_of(s, subdiv, face, quad, &ptex, err);
@@ -313,28 +466,29 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
         r = resolve(s, subdiv, ptex, variable, &q, err);
         if (r != PB_OK)
             return r;
+        const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv;
+        j0 = rate_levels(q.rec->k, rate, &t);
+        run = 1;
         m->ref_serial = s->serial;
+        m->ref_face_quad = face_quad;
         m->ref_subdiv = subdiv;
         m->ref_variable = variable;
-        m->ref_face = face;
-        m->ref_quad = quad;
         m->ref = q;
+        m->ref_rate = rate;
+        m->ref_j0 = j0;
+        m->ref_t = t;
+        m->run = 1;
+        m->hot = 0;
     }
-    /* fmax without the libm call: both are finite and positive here */
-    const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv;
     int from_blocks;
-    pb_result r = sample_point(s, m, &q, u, v, rate, out, &from_blocks, err);
+    pb_result r = sample_point(s, m, &q, u, v, j0, t, run, out, &from_blocks, err);
     if (r == PB_OK && from_blocks) {
-        m->hot_serial = s->serial;
-        m->hot_subdiv = subdiv;
-        m->hot_variable = variable;
-        m->hot_face = face;
-        m->hot_quad = quad;
+        m->hot = 1;
         m->hot_du = du;
         m->hot_dv = dv;
         m->hot_stride = q.stride;
         m->hot_levels = m->filled.levels;
-        m->hot_t = (float)m->rate_t;
+        m->hot_t = (float)t;
         for (int32_t e = 0; e < m->hot_levels; e++) {
             m->hot_lattice[e] = lattice_of(s, m->filled.j0 + e);
             m->hot_block[e] = m->texels + m->offset[e];

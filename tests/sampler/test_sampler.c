@@ -7,6 +7,7 @@
 #include "bake/bake_fixture.h"
 
 #include <paintbake/sampler.h>
+#include <float.h>
 #include <pthread.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -1532,6 +1533,177 @@ PB_TEST(point_memo_not_reused_across_samplers)
     cJSON_Delete(root_float);
     pb_scene_destroy(a);
     pb_scene_destroy(b);
+}
+
+/* The grid scene baked as a half TIFF atlas into a new directory, its
+ * manifest and a sampler on it (0, checked, when any fails). */
+typedef struct half_atlas {
+    char out[600];
+    pb_scene *scene;
+    cJSON *root;
+    pb_sampler *s;
+} half_atlas;
+
+static int half_atlas_open(half_atlas *h)
+{
+    h->scene = bake_grid(pt_temp_dir(), PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
+                         PB_TEXTURE_HALF, h->out, sizeof h->out);
+    h->root = h->scene ? bf_manifest(h->out) : NULL;
+    h->s = h->root ? open_sampler(h->out, 0) : NULL;
+    PB_CHECK(h->s != NULL);
+    return h->s != NULL;
+}
+
+static void half_atlas_close(half_atlas *h)
+{
+    pb_sampler_close(h->s);
+    cJSON_Delete(h->root);
+    pb_scene_destroy(h->scene);
+}
+
+/* pb_sampler_point checks its arguments on their bits (sampler_point.c):
+ * the edges of each range, against the documented rule (u, v in [0, 1],
+ * du, dv positive and finite, NaN refused), -0.0 included, and the values
+ * at the extreme widths against the stored texels of the coarsest and the
+ * finest level. */
+PB_TEST(point_arguments_at_their_bounds)
+{
+    half_atlas h;
+    if (!half_atlas_open(&h))
+        return;
+    pb_sampler *s = h.s;
+    pb_sampler_quad rec;
+    PB_CHECK(pb_sampler_get_quad(s, 0, 0, &rec, NULL) == PB_OK);
+    const double above_one = nextafter(1.0, 2.0), tiny = 4.9406564584124654e-324;
+    const double bad_uv[] = {above_one, -tiny, -1.0, 2.0, NAN, -NAN, INFINITY, -INFINITY};
+    const double bad_width[] = {0.0, -0.0, -tiny, -1.0, INFINITY, -INFINITY, NAN, -NAN};
+    float a[5], b[5];
+    pb_error err;
+    for (size_t i = 0; i < sizeof bad_uv / sizeof bad_uv[0]; i++)
+        for (int which = 0; which < 2; which++) {
+            const double u = which ? 0.5 : bad_uv[i], v = which ? bad_uv[i] : 0.5;
+            PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, u, v, 0.25, 0.25, a, &err) ==
+                     PB_ERR_INVALID_ARGUMENT);
+            PB_CHECK_STR_CONTAINS(err.message, "outside [0, 1]^2");
+        }
+    for (size_t i = 0; i < sizeof bad_width / sizeof bad_width[0]; i++)
+        for (int which = 0; which < 2; which++) {
+            const double du = which ? 0.25 : bad_width[i], dv = which ? bad_width[i] : 0.25;
+            PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, 0.5, 0.5, du, dv, a, &err) ==
+                     PB_ERR_INVALID_ARGUMENT);
+            PB_CHECK_STR_CONTAINS(err.message, "must be positive and finite");
+        }
+    /* -0.0 is in [0, 1]: the lookup at +0.0 */
+    PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, -0.0, -0.0, 0.3, 0.3, a, &err) == PB_OK);
+    PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, 0.0, 0.0, 0.3, 0.3, b, &err) == PB_OK);
+    PB_CHECK(memcmp(a, b, 4 * sizeof(float)) == 0);
+    PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, 1.0, 1.0, 0.3, 0.3, a, &err) == PB_OK);
+    /* the widest width reads level 0 (one texel), the smallest positive one
+     * the finest level: a texel centre there is the stored texel */
+    stored_block coarse, fine;
+    PB_CHECK(read_block(h.out, h.root, 0, 0, 0, &coarse));
+    PB_CHECK(read_block(h.out, h.root, 0, 0, rec.k, &fine));
+    PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, 0.7, 0.2, DBL_MAX, DBL_MAX, a, &err) ==
+             PB_OK);
+    PB_CHECK(memcmp(a, coarse.texels, coarse.stride * sizeof(float)) == 0);
+    const uint32_t n = 1u << rec.k;
+    const double u = (3 + 0.5) / n, v = (n - 2 + 0.5) / n;
+    PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, u, v, tiny, tiny, a, &err) == PB_OK);
+    PB_CHECK(memcmp(a, fine.texels + ((size_t)(n - 2) * fine.b + 3) * fine.stride,
+                    fine.stride * sizeof(float)) == 0);
+    free(coarse.texels);
+    free(fine.texels);
+    half_atlas_close(&h);
+}
+
+/* Each thread's memo is its own heap block, freed when the thread ends.
+ * Waves of short-lived threads look up texel centres at a power-of-two
+ * rate, quad by quad in grid order (the blocks in the memo from the third
+ * lookup in a quad on) and in a random order (read in place), each
+ * against the texel stored in the file; every other thread also opens a
+ * sampler of its own on the same bake, alternates between the two, and
+ * closes its own before it ends. */
+enum { MEMO_J = 2, MEMO_QUADS = 16, MEMO_THREADS = 32, MEMO_WAVE = 4 };
+
+typedef struct memo_job {
+    pb_sampler *shared;
+    const char *out;
+    const stored_block *blocks; /* MEMO_QUADS, level MEMO_J */
+    const pb_sampler_quad *recs;
+    unsigned index;
+    int failures;
+} memo_job;
+
+static int memo_lookup(pb_sampler *s, const memo_job *job, uint32_t ptex, uint32_t site)
+{
+    const uint32_t rate = 1u << MEMO_J;
+    double u, v;
+    pb_grid_point_uv(rate, PB_SAMPLE_CENTERS, site, &u, &v);
+    float got[5];
+    const stored_block *blk = &job->blocks[ptex];
+    return pb_sampler_point(s, 0, job->recs[ptex].face, job->recs[ptex].quad, 0, u, v, 1.0 / rate,
+                            1.0 / rate, got, NULL) == PB_OK &&
+           memcmp(got, blk->texels + (size_t)site * blk->stride, blk->stride * sizeof(float)) == 0;
+}
+
+static void *memo_thread(void *arg)
+{
+    memo_job *job = arg;
+    pb_sampler *own = job->index % 2 ? open_sampler_with(job->out, 0, 0, 0) : NULL;
+    if (job->index % 2 && !own)
+        job->failures++;
+    const uint32_t sites = 1u << (2 * MEMO_J);
+    uint64_t x = 977u + job->index;
+    for (uint32_t k = 0; k < MEMO_QUADS; k++) {
+        const uint32_t ptex = (k + job->index) % MEMO_QUADS;
+        pb_sampler *s = own && k % 2 ? own : job->shared;
+        for (uint32_t site = 0; site < sites; site++)
+            job->failures += !memo_lookup(s, job, ptex, site);
+        for (uint32_t i = 0; i < 8; i++) {
+            x = x * 6364136223846793005ull + 1442695040888963407ull;
+            job->failures +=
+                !memo_lookup(i % 2 && own ? own : job->shared, job,
+                             (uint32_t)(x >> 33) % MEMO_QUADS, (uint32_t)(x >> 20) % sites);
+        }
+    }
+    if (own)
+        pb_sampler_close(own);
+    return NULL;
+}
+
+PB_TEST(point_memo_per_thread_lifetime)
+{
+    half_atlas h;
+    if (!half_atlas_open(&h))
+        return;
+    pb_sampler *s = h.s;
+    stored_block blocks[MEMO_QUADS];
+    pb_sampler_quad recs[MEMO_QUADS];
+    for (uint32_t p = 0; p < MEMO_QUADS; p++) {
+        PB_CHECK(pb_sampler_get_quad(s, 0, p, &recs[p], NULL) == PB_OK);
+        PB_CHECK(read_block(h.out, h.root, p, 0, MEMO_J, &blocks[p]));
+    }
+    int failures = 0;
+    for (unsigned wave = 0; wave < MEMO_THREADS / MEMO_WAVE; wave++) {
+        pthread_t tid[MEMO_WAVE];
+        memo_job jobs[MEMO_WAVE];
+        for (unsigned t = 0; t < MEMO_WAVE; t++) {
+            jobs[t] = (memo_job){s, h.out, blocks, recs, wave * MEMO_WAVE + t, 0};
+            PB_CHECK(pthread_create(&tid[t], NULL, memo_thread, &jobs[t]) == 0);
+        }
+        for (unsigned t = 0; t < MEMO_WAVE; t++) {
+            pthread_join(tid[t], NULL);
+            failures += jobs[t].failures;
+        }
+    }
+    PB_CHECK(failures == 0);
+    /* and the calling thread, after them all */
+    memo_job here = {s, h.out, blocks, recs, 0, 0};
+    memo_thread(&here);
+    PB_CHECK(here.failures == 0);
+    for (uint32_t p = 0; p < MEMO_QUADS; p++)
+        free(blocks[p].texels);
+    half_atlas_close(&h);
 }
 
 /* With one file allowed descriptors, reading quad 1 closes quad 0's file;
