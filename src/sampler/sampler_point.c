@@ -31,7 +31,7 @@ typedef struct memo_key {
  * previous (subdiv, face, quad, variable) -> quad_ref (the tables are
  * immutable once open, and a file once ready stays ready, so a quad_ref
  * stays valid for the sampler's life; ref_serial 0: none), with that
- * call's rate, its level(s) and blend weight, and how many calls in a row
+ * call's widths, their level(s) and blend weight, and how many calls in a row
  * read those levels of that quad (run).  pb_sampler_point_at (grids too
  * large for the separable path) keeps its own: the previous rate of a quad
  * (rate_serial 0: none) and the key of the previous lookup (last). */
@@ -40,7 +40,7 @@ typedef struct point_memo {
     uint64_t ref_face_quad; /* face << 32 | quad: one compare, first */
     size_t ref_subdiv, ref_variable;
     quad_ref ref;
-    double ref_rate, ref_t;
+    double ref_du, ref_dv, ref_t;
     int32_t ref_j0;
     uint32_t run;
     /* The previous call with those arguments but (u, v) was served from
@@ -410,11 +410,29 @@ static inline uint64_t bits_of(double x)
     return b;
 }
 
+/* rate_levels of the rate of widths du, dv (positive, finite): max(1 / du,
+ * 1 / dv).  Equal widths 2^-e below 1 (a renderer's common case) give
+ * level e without the two divisions, which a random lookup otherwise waits
+ * for before it can find its texels: 1 / 2^-e is exactly 2^e, the power of
+ * two whose log2 rate_levels takes from the exponent, so the same levels. */
+static inline int32_t width_levels(int32_t k, double du, double dv, double *t)
+{
+    const uint64_t b = bits_of(du), normal = 0x0010000000000000u, one = 0x3ff0000000000000u;
+    if (b == bits_of(dv) && (b & (normal - 1)) == 0 && b - normal < one - normal) {
+        const int32_t e = 1023 - (int32_t)(b >> 52); /* >= 1 */
+        *t = 0.0;
+        return e < k ? e : k;
+    }
+    /* fmax without the libm call: both are finite and positive here */
+    const double ru = 1.0 / du, rv = 1.0 / dv;
+    return rate_levels(k, ru > rv ? ru : rv, t);
+}
+
 pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t quad,
                            size_t variable, double u, double v, double du, double dv, float *out,
                            pb_error *err)
 {
-    if (!s || !out)
+    if (__builtin_expect(!s || !out, 0))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "sampler_point: NULL argument");
     /* The checks on the bits, as unsigned integers: u, v in [+0, 1] are
      * the patterns up to 1.0's (negative numbers and NaN are above it), du,
@@ -445,16 +463,15 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
             return PB_OK;
         }
         q = m->ref; /* the previous call's quad: already checked and resolved */
-        /* fmax without the libm call: both are finite and positive here */
-        const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv;
-        if (m->ref_rate == rate) {
-            j0 = m->ref_j0; /* log2 of the same rate for the same quad: the same result */
+        if (m->ref_du == du && m->ref_dv == dv) {
+            j0 = m->ref_j0; /* the same widths for the same quad: the same levels */
             t = m->ref_t;
             run = ++m->run;
         } else {
-            j0 = rate_levels(q.rec->k, rate, &t);
+            j0 = width_levels(q.rec->k, du, dv, &t);
             run = m->run = j0 == m->ref_j0 && (t > 0.0) == (m->ref_t > 0.0) ? m->run + 1 : 1;
-            m->ref_rate = rate;
+            m->ref_du = du;
+            m->ref_dv = dv;
             m->ref_j0 = j0;
             m->ref_t = t;
         }
@@ -466,15 +483,15 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
         r = resolve(s, subdiv, ptex, variable, &q, err);
         if (r != PB_OK)
             return r;
-        const double ru = 1.0 / du, rv = 1.0 / dv, rate = ru > rv ? ru : rv;
-        j0 = rate_levels(q.rec->k, rate, &t);
+        j0 = width_levels(q.rec->k, du, dv, &t);
         run = 1;
         m->ref_serial = s->serial;
         m->ref_face_quad = face_quad;
         m->ref_subdiv = subdiv;
         m->ref_variable = variable;
         m->ref = q;
-        m->ref_rate = rate;
+        m->ref_du = du;
+        m->ref_dv = dv;
         m->ref_j0 = j0;
         m->ref_t = t;
         m->run = 1;

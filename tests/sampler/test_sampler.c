@@ -1616,6 +1616,38 @@ PB_TEST(point_arguments_at_their_bounds)
     half_atlas_close(&h);
 }
 
+/* A width 2^-j reads level j (beyond K: level K) whether the rate comes
+ * from the exponent of equal widths (sampler_point.c's width_levels) or
+ * from the divisions (unequal widths, the smaller one deciding): a texel
+ * centre of that level is its stored texel. */
+PB_TEST(point_power_of_two_widths_read_their_level)
+{
+    half_atlas h;
+    if (!half_atlas_open(&h))
+        return;
+    pb_sampler *s = h.s;
+    const uint32_t ptex = 5;
+    pb_sampler_quad rec;
+    PB_CHECK(pb_sampler_get_quad(s, 0, ptex, &rec, NULL) == PB_OK);
+    for (int j = 0; j <= rec.k + 2; j++) {
+        const int level = j < rec.k ? j : rec.k;
+        stored_block blk;
+        PB_CHECK(read_block(h.out, h.root, ptex, 0, level, &blk));
+        const uint32_t n = 1u << level, x = n / 3, y = n - 1 - n / 4;
+        const double u = (x + 0.5) / n, v = (y + 0.5) / n, w = ldexp(1.0, -j);
+        const double widths[3][2] = {{w, w}, {w, 2 * w}, {4 * w, w}};
+        for (int k = 0; k < 3; k++) {
+            float got[5];
+            PB_CHECK(pb_sampler_point(s, 0, rec.face, rec.quad, 0, u, v, widths[k][0], widths[k][1],
+                                      got, NULL) == PB_OK);
+            PB_CHECK(memcmp(got, blk.texels + ((size_t)y * blk.b + x) * blk.stride,
+                            blk.stride * sizeof(float)) == 0);
+        }
+        free(blk.texels);
+    }
+    half_atlas_close(&h);
+}
+
 /* Each thread's memo is its own heap block, freed when the thread ends.
  * Waves of short-lived threads look up texel centres at a power-of-two
  * rate, quad by quad in grid order (the blocks in the memo from the third
