@@ -29,7 +29,8 @@
  * tile's buffer for the duration of the read; a tile evicted while other
  * threads may still read it is freed once those reads have ended (at the
  * next miss after them); and each thread that makes point lookups keeps a
- * thread-local copy of the last quad's blocks.  Tiles in the cache cost
+ * copy of the last quad's blocks (about 28 KB on the heap, freed when the
+ * thread ends: sampler_point.c).  Tiles in the cache cost
  * tile_width x tile_height x channels x 4 bytes, or the file's type's size
  * per value when held compact (x 2 for a half file: tiles_as_float).
  *
