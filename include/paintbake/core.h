@@ -100,6 +100,31 @@ static inline pb_result pb_error_set_model_(pb_result code, pb_result ignored)
     pb_error_set_model_((code), pb_error_set((err), (code), __VA_ARGS__))
 #endif
 
+/* The error of a system call that failed with `errnum` (errno, or the
+ * code pthread_create returns) while doing what `format` says, as
+ * "cannot open the file": ENOMEM is PB_ERR_NO_MEMORY and "cannot open the
+ * file: out of memory" (the process ran out, the file is not at fault);
+ * any other errnum is PB_ERR_IO and "cannot open the file: " followed by
+ * the system's reason (strerror).  Fills `err` as pb_error_set does and
+ * returns the code; `file` (the user's path) may be NULL. */
+PB_API pb_result pb_error_set_errno(pb_error *err, int errnum, const char *file, long line,
+                                    const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 5, 6)))
+#endif
+    ;
+
+#if defined(__clang_analyzer__) && !defined(PB_ERROR_SET_NO_MODEL)
+/* The analyzer's model of pb_error_set_errno (as pb_error_set's above):
+ * the result is one of its two failure codes, never PB_OK. */
+static inline pb_result pb_error_set_errno_model_(pb_result code)
+{
+    return code == PB_ERR_NO_MEMORY ? PB_ERR_NO_MEMORY : PB_ERR_IO;
+}
+#define pb_error_set_errno(err, errnum, ...)                                                       \
+    pb_error_set_errno_model_(pb_error_set_errno((err), (errnum), __VA_ARGS__))
+#endif
+
 /* Sets the `where` field of an already-filled record (printf-formatted). */
 PB_API void pb_error_set_where(pb_error *err, const char *format, ...)
 #if defined(__GNUC__)

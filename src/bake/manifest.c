@@ -78,9 +78,8 @@ pb_result pb_bake_manifest_begin(const char *path, const pb_bake_manifest_input 
     int fd = r == PB_OK ? pb_atomic_file_dup(&w->file, err) : -1;
     if (r == PB_OK && fd < 0)
         r = PB_ERR_IO;
-    if (fd >= 0 && (w->f = fdopen(fd, "w")) == NULL) {
-        r = pb_error_set(err, PB_ERR_IO, path, 0, "cannot create the manifest: %s",
-                         strerror(errno));
+    if (fd >= 0 && (w->f = fdopen(fd, "w")) == NULL) { /* ENOMEM: the stream's own memory */
+        r = pb_error_set_errno(err, errno, path, 0, "cannot create the manifest");
         close(fd);
     }
     if (r != PB_OK) {
@@ -278,8 +277,7 @@ pb_result pb_bake_manifest_finish(pb_bake_manifest_writer *w, uint64_t *out_byte
     bad |= fclose(w->f) != 0;
     w->f = NULL;
     if (bad)
-        return pb_error_set(err, PB_ERR_IO, w->path, 0, "cannot write the manifest: %s",
-                            strerror(e));
+        return pb_error_set_errno(err, e, w->path, 0, "cannot write the manifest");
     /* synced, renamed into place, the directory synced (core/atomic_file.h) */
     pb_result r = pb_atomic_file_commit(&w->file, err);
     if (r != PB_OK)

@@ -52,20 +52,20 @@ int pb_bake_remove_tree(const char *path)
 }
 
 /* mkdir -p of the directory part of `path`, below the bake's own
- * temporary directory only. */
+ * temporary directory only: 0, or the errno of the failure. */
 static int make_parent_dirs(const char *path)
 {
     char buf[4096];
     size_t n = strlen(path);
     if (n >= sizeof buf)
-        return -1;
+        return ENAMETOOLONG;
     memcpy(buf, path, n + 1);
     for (size_t i = 1; i < n; i++) {
         if (buf[i] != '/')
             continue;
         buf[i] = '\0';
         if (mkdir(buf, 0777) != 0 && errno != EEXIST)
-            return -1;
+            return errno;
         buf[i] = '/';
     }
     return 0;
@@ -93,21 +93,26 @@ static void fsync_parent(const char *path)
 }
 
 /* The marker, the first file of a temporary directory and the last one
- * removed before the commit: a marked directory is never a complete bake. */
+ * removed before the commit: a marked directory is never a complete bake.
+ * 0, or the errno of the failure (ENOMEM when its path has no memory). */
 static int write_marker(const char *dir)
 {
     char *path = pb_bake_format("%s/%s", dir, PB_BAKE_TMP_MARKER);
     if (!path)
-        return -1;
+        return ENOMEM;
     int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    int e = errno;
     free(path);
     if (fd < 0)
-        return -1;
+        return e;
     static const char text[] = "paintbake bake: temporary directory of a bake in progress, or of "
                                "an old bake being removed; the next bake into the same output "
                                "removes it once nothing holds the output's lock\n";
     ssize_t n = write(fd, text, sizeof text - 1);
-    return close(fd) == 0 && n == (ssize_t)(sizeof text - 1) ? 0 : -1;
+    e = n < 0 ? errno : n != (ssize_t)(sizeof text - 1) ? ENOSPC : 0;
+    if (close(fd) != 0 && e == 0)
+        e = errno;
+    return e;
 }
 
 int pb_bake_has_marker(const char *dir)
@@ -286,7 +291,7 @@ static pb_result sync_tree(const char *dir, pb_error *err)
 {
     int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (fd < 0)
-        return pb_error_set(err, PB_ERR_IO, dir, 0, "cannot open to sync: %s", strerror(errno));
+        return pb_error_set_errno(err, errno, dir, 0, "cannot open to sync");
     int rc = syncfs(fd);
     int e = errno;
     if (rc == 0) {
@@ -295,8 +300,7 @@ static pb_result sync_tree(const char *dir, pb_error *err)
     }
     close(fd);
     if (rc != 0)
-        return pb_error_set(err, PB_ERR_IO, dir, 0, "cannot sync the new bake to disk: %s",
-                            strerror(e));
+        return pb_error_set_errno(err, e, dir, 0, "cannot sync the new bake to disk");
     return PB_OK;
 }
 
@@ -304,8 +308,8 @@ pb_result pb_bake_output_swap(const bake_output *o, pb_error *err)
 {
     if (!o->exists) {
         if (rename(o->tmp_dir, o->out_dir) != 0)
-            return pb_error_set(err, PB_ERR_IO, o->shown, 0,
-                                "cannot move the new bake into place: %s", strerror(errno));
+            return pb_error_set_errno(err, errno, o->shown, 0,
+                                      "cannot move the new bake into place");
         fsync_parent(o->out_dir);
         return PB_OK;
     }
@@ -320,13 +324,11 @@ pb_result pb_bake_output_swap(const bake_output *o, pb_error *err)
     /* the fallback: a crash between the renames leaves OUT missing and both
      * bakes complete beside it, which the next bake puts back */
     if (rename(o->out_dir, o->old_dir) != 0)
-        return pb_error_set(err, PB_ERR_IO, o->shown, 0, "cannot move the previous bake aside: %s",
-                            strerror(errno));
+        return pb_error_set_errno(err, errno, o->shown, 0, "cannot move the previous bake aside");
     if (rename(o->tmp_dir, o->out_dir) != 0) {
         int e = errno;
         (void)rename(o->old_dir, o->out_dir);
-        return pb_error_set(err, PB_ERR_IO, o->shown, 0, "cannot move the new bake into place: %s",
-                            strerror(e));
+        return pb_error_set_errno(err, e, o->shown, 0, "cannot move the new bake into place");
     }
     fsync_parent(o->out_dir);
     discard_dir(o->old_dir);
@@ -347,10 +349,9 @@ static pb_result resolve_output(bake_output *o, const char *out_dir, pb_error *e
     if (lstat(o->shown, &st) == 0 && S_ISLNK(st.st_mode)) {
         o->out_dir = realpath(o->shown, NULL);
         if (!o->out_dir)
-            return pb_error_set(err, PB_ERR_IO, o->shown, 0,
-                                "the output path is a symbolic link whose target cannot be "
-                                "used: %s",
-                                strerror(errno));
+            return pb_error_set_errno(err, errno, o->shown, 0,
+                                      "the output path is a symbolic link whose target cannot "
+                                      "be used");
     } else {
         o->out_dir = pb_bake_format("%s", o->shown);
     }
@@ -371,8 +372,7 @@ static pb_result check_path(bake_output *o, pb_error *err)
                                   "replace it");
     }
     if (errno != ENOENT)
-        return pb_error_set(err, PB_ERR_IO, o->shown, 0, "cannot use as the output directory: %s",
-                            strerror(errno));
+        return pb_error_set_errno(err, errno, o->shown, 0, "cannot use as the output directory");
     char *parent = parent_of(o->out_dir);
     if (!parent)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
@@ -429,19 +429,18 @@ pb_result pb_bake_output_open(bake_output *o, const char *out_dir, unsigned flag
         if (mkdir(o->tmp_dir, 0777) == 0)
             o->tmp_made = 1;
         else if (errno != EEXIST)
-            return pb_error_set(err, PB_ERR_IO, o->shown, 0,
-                                "cannot create the temporary directory beside the output "
-                                "directory: %s",
-                                strerror(errno));
+            return pb_error_set_errno(err, errno, o->shown, 0,
+                                      "cannot create the temporary directory beside the output "
+                                      "directory");
     }
     if (!o->tmp_made)
         return pb_error_set(err, PB_ERR_IO, o->shown, 0,
                             "cannot create the temporary directory "
                             "beside the output directory");
-    if (write_marker(o->tmp_dir) != 0)
-        return pb_error_set(err, PB_ERR_IO, o->shown, 0,
-                            "cannot start the bake in a temporary directory beside it: %s",
-                            strerror(errno));
+    const int marker_error = write_marker(o->tmp_dir);
+    if (marker_error != 0)
+        return pb_error_set_errno(err, marker_error, o->shown, 0,
+                                  "cannot start the bake in a temporary directory beside it");
     return PB_OK;
 }
 
@@ -468,12 +467,11 @@ pb_result pb_bake_output_make_dirs(const bake_output *o, const pb_bake_file *fil
                 continue;
         }
         char *full = pb_bake_format("%s/%s", o->tmp_dir, files[i].path);
-        int bad = !full || make_parent_dirs(full) != 0;
+        const int e = full ? make_parent_dirs(full) : ENOMEM;
         free(full);
-        if (bad)
-            return pb_error_set(err, PB_ERR_IO, o->tmp_dir, 0,
-                                "cannot create the directory of '%s': %s", files[i].path,
-                                strerror(errno));
+        if (e != 0)
+            return pb_error_set_errno(err, e, o->tmp_dir, 0, "cannot create the directory of '%s'",
+                                      files[i].path);
     }
     return PB_OK;
 }

@@ -129,8 +129,8 @@ pb_result pb_atomic_file_open(pb_atomic_file *f, const char *path, const char *k
     int e = errno;
     free(f->temp);
     f->temp = NULL;
-    pb_result r = pb_error_set(err, PB_ERR_IO, path, 0,
-                               "cannot create a temporary file beside the target: %s", strerror(e));
+    pb_result r =
+        pb_error_set_errno(err, e, path, 0, "cannot create a temporary file beside the target");
     errno = e; /* for pb_output_file_open, which words the message itself */
     return r;
 }
@@ -139,8 +139,7 @@ int pb_atomic_file_dup(const pb_atomic_file *f, pb_error *err)
 {
     int fd = fcntl(f->fd, F_DUPFD_CLOEXEC, 0);
     if (fd < 0)
-        pb_error_set(err, PB_ERR_IO, f->path, 0, "cannot write the %s: %s", f->kind,
-                     strerror(errno));
+        pb_error_set_errno(err, errno, f->path, 0, "cannot write the %s", f->kind);
     return fd;
 }
 
@@ -169,16 +168,14 @@ pb_result pb_atomic_file_commit(pb_atomic_file *f, pb_error *err)
         return pb_error_set(err, PB_ERR_INTERNAL, f->path, 0, "the %s is not open", f->kind);
     pb_result r = PB_OK;
     if (f->sync && fsync(f->fd) != 0)
-        r = pb_error_set(err, PB_ERR_IO, f->path, 0, "cannot sync the %s: %s", f->kind,
-                         strerror(errno));
+        r = pb_error_set_errno(err, errno, f->path, 0, "cannot sync the %s", f->kind);
     int rc = close(f->fd);
     f->fd = -1;
     if (rc != 0 && r == PB_OK)
-        r = pb_error_set(err, PB_ERR_IO, f->path, 0, "cannot write the %s: %s", f->kind,
-                         strerror(errno));
+        r = pb_error_set_errno(err, errno, f->path, 0, "cannot write the %s", f->kind);
     if (r == PB_OK && rename(f->temp, f->path) != 0)
-        r = pb_error_set(err, PB_ERR_IO, f->path, 0,
-                         "cannot rename the temporary file into place: %s", strerror(errno));
+        r = pb_error_set_errno(err, errno, f->path, 0,
+                               "cannot rename the temporary file into place");
     if (r != PB_OK) {
         pb_atomic_file_discard(f);
         return r;
@@ -187,8 +184,8 @@ pb_result pb_atomic_file_commit(pb_atomic_file *f, pb_error *err)
     f->temp = NULL;
     f->renamed = true;
     if (f->sync && fsync_directory(f->path) != 0)
-        return pb_error_set(err, PB_ERR_IO, f->path, 0,
-                            "written, but the directory could not be synced: %s", strerror(errno));
+        return pb_error_set_errno(err, errno, f->path, 0,
+                                  "written, but the directory could not be synced");
     return PB_OK;
 }
 

@@ -1,9 +1,17 @@
 /* Result codes and the caller-owned error record (see include/paintbake/core.h).
  * Messages are formatted once, at the failing call, into the caller's record,
- * so concurrent callers never share state. */
-#define PB_ERROR_SET_NO_MODEL /* the definition below is the real one */
+ * so concurrent callers never share state.
+ *
+ * A failed system call is worded in one place, pb_error_set_errno: ENOMEM
+ * from open, fopen, opendir, mkdir or a thread's start means the process ran
+ * out of memory, not that the file is at fault, and every caller that would
+ * otherwise print strerror's "Cannot allocate memory" under an I/O code
+ * says "out of memory" under PB_ERR_NO_MEMORY instead. */
+#define _POSIX_C_SOURCE 200809L /* the XSI strerror_r: reentrant, as core.h promises */
+#define PB_ERROR_SET_NO_MODEL   /* the definitions below are the real ones */
 #include "paintbake/core.h"
 
+#include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -66,6 +74,25 @@ pb_result pb_error_set(pb_error *err, pb_result code, const char *file, long lin
     vsnprintf(err->message, sizeof err->message, format, args);
     va_end(args);
     return code;
+}
+
+pb_result pb_error_set_errno(pb_error *err, int errnum, const char *file, long line,
+                             const char *format, ...)
+{
+    const pb_result code = errnum == ENOMEM ? PB_ERR_NO_MEMORY : PB_ERR_IO;
+    if (err == NULL)
+        return code;
+    char failed[PB_ERROR_MESSAGE_SIZE];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(failed, sizeof failed, format, args);
+    va_end(args);
+    char reason[128];
+    if (code == PB_ERR_NO_MEMORY)
+        snprintf(reason, sizeof reason, "out of memory");
+    else if (strerror_r(errnum, reason, sizeof reason) != 0)
+        snprintf(reason, sizeof reason, "error %d", errnum);
+    return pb_error_set(err, code, file, line, "%s: %s", failed, reason);
 }
 
 void pb_error_set_where(pb_error *err, const char *format, ...)

@@ -37,10 +37,8 @@ pb_result pb_json_read_file(const char *path, const char *noun, size_t max_bytes
     *out_text = NULL;
     *out_size = 0;
     FILE *f = fopen(path, "rb");
-    if (f == NULL && errno == ENOMEM) /* fopen's own buffer */
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory opening %s", noun);
-    if (f == NULL)
-        return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open %s: %s", noun, strerror(errno));
+    if (f == NULL) /* ENOMEM: fopen's own buffer, the file is fine */
+        return pb_error_set_errno(err, errno, path, 0, "cannot open %s", noun);
     /* A regular file is read in one allocation of its size; anything else
      * (a pipe) grows by doubling.  Either way the cap is checked on what
      * is actually read, so a file that grows meanwhile cannot pass it. */
@@ -79,8 +77,7 @@ pb_result pb_json_read_file(const char *path, const char *noun, size_t max_bytes
         size += got;
         if (got == 0) {
             if (ferror(f))
-                r = pb_error_set(err, PB_ERR_IO, path, 0, "cannot read %s: %s", noun,
-                                 strerror(errno));
+                r = pb_error_set_errno(err, errno, path, 0, "cannot read %s", noun);
             break;
         }
     }

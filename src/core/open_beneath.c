@@ -37,13 +37,6 @@ static int directory_moved(int dir_fd, const char *dir_path)
     return stat(dir_path, &now) != 0 || now.st_dev != was.st_dev || now.st_ino != was.st_ino;
 }
 
-static pb_result open_failed(const char *shown, int e, pb_error *err)
-{
-    if (e == ENOMEM)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, shown, 0, "cannot open: out of memory");
-    return pb_error_set(err, PB_ERR_IO, shown, 0, "cannot open: %s", strerror(e));
-}
-
 /* The component at dir_fd / name was refused with ELOOP or ENOTDIR: a
  * symbolic link, said plainly (else the OS's reason). */
 static pb_result refused_component(int dir_fd, const char *name, const char *shown, int e,
@@ -55,7 +48,7 @@ static pb_result refused_component(int dir_fd, const char *name, const char *sho
                             "'%s' is a symbolic link: the files of a bake are read only from "
                             "inside its directory, never through a link",
                             name);
-    return open_failed(shown, e, err);
+    return pb_error_set_errno(err, e, shown, 0, "cannot open");
 }
 
 /* The last component: opened without blocking, then required regular. */
@@ -65,12 +58,12 @@ static pb_result open_last(int dir_fd, const char *name, const char *shown, int 
     int fd = openat(dir_fd, name, O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY | nofollow);
     if (fd < 0)
         return nofollow && errno == ELOOP ? refused_component(dir_fd, name, shown, errno, err)
-                                          : open_failed(shown, errno, err);
+                                          : pb_error_set_errno(err, errno, shown, 0, "cannot open");
     struct stat st;
     if (fstat(fd, &st) != 0) {
         int e = errno;
         close(fd);
-        return pb_error_set(err, PB_ERR_IO, shown, 0, "cannot stat: %s", strerror(e));
+        return pb_error_set_errno(err, e, shown, 0, "cannot stat");
     }
     if (!S_ISREG(st.st_mode)) {
         close(fd);
@@ -104,7 +97,7 @@ pb_result pb_open_beneath(int dir_fd, const char *dir_path, const char *rel, con
         size_t n = slash ? (size_t)(slash - p) : strlen(p);
         char name[MAX_COMPONENT + 1];
         if (n > MAX_COMPONENT) {
-            r = pb_error_set(err, PB_ERR_IO, shown, 0, "cannot open: %s", strerror(ENAMETOOLONG));
+            r = pb_error_set_errno(err, ENAMETOOLONG, shown, 0, "cannot open");
             break;
         }
         memcpy(name, p, n);
@@ -118,8 +111,9 @@ pb_result pb_open_beneath(int dir_fd, const char *dir_path, const char *rel, con
             continue;
         int next = openat(cur, name, O_RDONLY | O_CLOEXEC | O_DIRECTORY | O_NOFOLLOW);
         if (next < 0) {
-            r = errno == ELOOP || errno == ENOTDIR ? refused_component(cur, name, shown, errno, err)
-                                                   : open_failed(shown, errno, err);
+            r = errno == ELOOP || errno == ENOTDIR
+                    ? refused_component(cur, name, shown, errno, err)
+                    : pb_error_set_errno(err, errno, shown, 0, "cannot open");
             break;
         }
         if (cur != dir_fd)
@@ -140,8 +134,7 @@ pb_result pb_open_dir(const char *path, int *out_fd, pb_error *err)
 {
     *out_fd = open(path, O_RDONLY | O_CLOEXEC | O_DIRECTORY);
     if (*out_fd < 0)
-        return pb_error_set(err, errno == ENOMEM ? PB_ERR_NO_MEMORY : PB_ERR_IO, path, 0,
-                            "cannot open the directory: %s", strerror(errno));
+        return pb_error_set_errno(err, errno, path, 0, "cannot open the directory");
     return PB_OK;
 }
 
@@ -152,7 +145,7 @@ pb_result pb_read_fd_text(int fd, const char *shown, const char *noun, size_t ma
     *out_size = 0;
     struct stat st;
     if (fstat(fd, &st) != 0)
-        return pb_error_set(err, PB_ERR_IO, shown, 0, "cannot stat %s: %s", noun, strerror(errno));
+        return pb_error_set_errno(err, errno, shown, 0, "cannot stat %s", noun);
     if (st.st_size < 0 || (uint64_t)st.st_size > max_bytes)
         return pb_error_set(err, PB_ERR_LIMIT, shown, 0, "%s is larger than the limit of %zu bytes",
                             noun, max_bytes);
@@ -168,7 +161,7 @@ pb_result pb_read_fd_text(int fd, const char *shown, const char *noun, size_t ma
         if (n < 0) {
             int e = errno;
             free(text);
-            return pb_error_set(err, PB_ERR_IO, shown, 0, "cannot read %s: %s", noun, strerror(e));
+            return pb_error_set_errno(err, e, shown, 0, "cannot read %s", noun);
         }
         if (n == 0)
             break; /* shrank meanwhile: what is there is parsed */

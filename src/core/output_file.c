@@ -7,14 +7,15 @@
  * Only a regular file (or a new one) is replaced: an existing device, pipe
  * or socket (/dev/stdout, /dev/null, a FIFO a reader waits on) is written
  * in place as fopen would, since renaming over it would replace the device
- * node itself; a directory is refused as fopen refuses it. */
+ * node itself; a directory is refused as fopen refuses it.  A stream
+ * whose buffer could not be allocated is out of memory, never a problem of
+ * the path (pb_error_set_errno). */
 #define _POSIX_C_SOURCE 200809L
 #include "core/atomic_file.h"
 
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -23,15 +24,6 @@ struct pb_output_file {
     FILE *stream;
     bool direct; /* not a regular file: written in place, no temporary */
 };
-
-/* A failed create, in fopen's words; a stream buffer that could not be
- * allocated is out of memory, not a problem of the path. */
-static pb_result cannot_create(const char *path, int e, pb_error *err)
-{
-    if (e == ENOMEM)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory creating the file");
-    return pb_error_set(err, PB_ERR_IO, path, 0, "cannot create: %s", strerror(e));
-}
 
 pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out_stream,
                               pb_error *err)
@@ -49,7 +41,7 @@ pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out
         if (f->stream == NULL) {
             int e = S_ISDIR(st.st_mode) ? EISDIR : errno;
             free(f);
-            return cannot_create(path, e, err);
+            return pb_error_set_errno(err, e, path, 0, "cannot create");
         }
         *out = f;
         *out_stream = f->stream;
@@ -58,9 +50,9 @@ pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out
     pb_result r = pb_atomic_file_open(&f->file, path, "output", false, NULL);
     if (r != PB_OK) {
         /* the cause, as fopen would have said it */
-        int e = r == PB_ERR_INVALID_ARGUMENT ? EISDIR : errno;
+        int e = r == PB_ERR_INVALID_ARGUMENT ? EISDIR : r == PB_ERR_NO_MEMORY ? ENOMEM : errno;
         free(f);
-        return cannot_create(path, e, err);
+        return pb_error_set_errno(err, e, path, 0, "cannot create");
     }
     int fd = pb_atomic_file_dup(&f->file, NULL);
     f->stream = fd >= 0 ? fdopen(fd, "wb") : NULL;
@@ -70,7 +62,7 @@ pb_result pb_output_file_open(const char *path, pb_output_file **out, FILE **out
             close(fd);
         pb_atomic_file_discard(&f->file);
         free(f);
-        return cannot_create(path, e, err);
+        return pb_error_set_errno(err, e, path, 0, "cannot create");
     }
     *out = f;
     *out_stream = f->stream;
@@ -82,9 +74,9 @@ pb_result pb_output_file_close(pb_output_file *f, pb_result status, pb_error *er
     if (f == NULL)
         return status;
     if (fflush(f->stream) != 0 && status == PB_OK)
-        status = pb_error_set(err, PB_ERR_IO, f->file.path, 0, "cannot write: %s", strerror(errno));
+        status = pb_error_set_errno(err, errno, f->file.path, 0, "cannot write");
     if (fclose(f->stream) != 0 && status == PB_OK)
-        status = pb_error_set(err, PB_ERR_IO, f->file.path, 0, "cannot write: %s", strerror(errno));
+        status = pb_error_set_errno(err, errno, f->file.path, 0, "cannot write");
     if (!f->direct)
         status = pb_atomic_file_end(&f->file, status, err);
     free(f);

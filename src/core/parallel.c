@@ -16,6 +16,7 @@
 
 #include "core/checked.h"
 
+#include <errno.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdint.h>
@@ -116,6 +117,20 @@ static pb_result monitor_workers(pool *pl, unsigned started, pb_error *err)
     return cancel;
 }
 
+/* pthread_create's EAGAIN is glibc's word for a stack or thread-local block
+ * it could not allocate as well as for the limit of threads (RLIMIT_NPROC,
+ * threads-max), so it is said as both; ENOMEM and anything else as
+ * pb_error_set_errno says them. */
+static pb_result cannot_start_thread(const char *name, int e, pb_error *err)
+{
+    if (e == EAGAIN)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
+                            "%s: cannot start a thread: out of memory or at the limit of "
+                            "threads (Resource temporarily unavailable)",
+                            name);
+    return pb_error_set_errno(err, e, NULL, 0, "%s: cannot start a thread", name);
+}
+
 pb_result pb_parallel_run(const pb_parallel *p, unsigned *out_workers, pb_error *err)
 {
     const char *name = p->name ? p->name : "parallel";
@@ -149,8 +164,10 @@ pb_result pb_parallel_run(const pb_parallel *p, unsigned *out_workers, pb_error 
      * cannot be started only leaves its jobs to the others. */
     const unsigned first = p->monitor ? 0 : 1;
     unsigned started = first;
+    int create_error = 0;
     for (; started < n; started++)
-        if (pthread_create(&threads[started], NULL, worker_main, &workers[started]) != 0)
+        if ((create_error =
+                 pthread_create(&threads[started], NULL, worker_main, &workers[started])) != 0)
             break;
     pb_result cancel = PB_OK;
     if (!p->monitor)
@@ -165,7 +182,7 @@ pb_result pb_parallel_run(const pb_parallel *p, unsigned *out_workers, pb_error 
     }
     pb_result r = cancel;
     if (p->monitor && started == 0)
-        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "%s: cannot start a thread", name);
+        r = cannot_start_thread(name, create_error, err);
     if (r == PB_OK) {
         const pool_worker *failed = NULL;
         for (unsigned i = 0; i < started; i++)

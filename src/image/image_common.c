@@ -9,7 +9,6 @@
 
 #include <errno.h>
 #include <stdlib.h>
-#include <string.h>
 
 pb_result pb_image_alloc(const char *path, uint32_t width, uint32_t height, uint32_t channels,
                          size_t max_pixels, pb_image **out, pb_error *err)
@@ -66,7 +65,5 @@ void pb_image_destroy(pb_image *image)
 
 pb_result pb_image_open_failed(const char *path, pb_error *err)
 {
-    if (errno == ENOMEM)
-        return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory opening the file");
-    return pb_error_set(err, PB_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
+    return pb_error_set_errno(err, errno, path, 0, "cannot open");
 }

@@ -19,7 +19,6 @@
 #include "core/json.h"
 #include "core/names.h"
 
-#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -650,9 +649,8 @@ pb_result pb_manifest_parse(const char *file, const char *text, size_t text_size
         return pb_error_set(err, PB_ERR_PARSE, file, 0, "the manifest contains a NUL byte");
     cJSON *root = NULL;
     /* strict: nothing may follow the document (the scene reader's rule) */
-    errno = 0;
     pb_result r = pb_json_parse(&p.j, text, text_size, p.strict, &root);
-    if (r != PB_OK && errno == ENOMEM) /* cJSON failed to allocate, the text may be fine */
+    if (r == PB_ERR_NO_MEMORY) /* cJSON failed to allocate, the text may be fine */
         return pb_error_set(err, PB_ERR_NO_MEMORY, file, 0, "out of memory reading the manifest");
     if (r != PB_OK)
         return r;

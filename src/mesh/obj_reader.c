@@ -468,14 +468,6 @@ pb_result pb_mesh_parse_obj(const char *text, size_t text_size, const char *name
     return r;
 }
 
-static pb_result io_error(pb_error *err, const char *path, const char *what, int error_number)
-{
-    char reason[256];
-    if (strerror_r(error_number, reason, sizeof reason) != 0)
-        snprintf(reason, sizeof reason, "error %d", error_number);
-    return pb_error_set(err, PB_ERR_IO, path, 0, "cannot %s the file: %s", what, reason);
-}
-
 pb_result pb_mesh_read_obj(const char *path, const pb_mesh_read_options *options,
                            pb_mesh **out_mesh, pb_error *err)
 {
@@ -488,7 +480,8 @@ pb_result pb_mesh_read_obj(const char *path, const pb_mesh_read_options *options
     pb_mesh_limits limits = resolve_limits(options);
     FILE *file = fopen(path, "rb");
     if (file == NULL)
-        return io_error(err, path, "open", errno);
+        return pb_error_set_errno(err, errno, path, 0,
+                                  "cannot open the file"); /* ENOMEM: fopen's */
 
     /* A regular file is read into a buffer of its size (one allocation);
      * anything else, or a file that grows, in doubling chunks.  Reading stops
@@ -532,7 +525,7 @@ pb_result pb_mesh_read_obj(const char *path, const pb_mesh_read_options *options
         }
         if (got < want) {
             if (ferror(file))
-                r = io_error(err, path, "read", errno);
+                r = pb_error_set_errno(err, errno, path, 0, "cannot read the file");
             break;
         }
     }

@@ -85,9 +85,10 @@ static pb_result check_file(const load_ctx *c, const char *written, const char *
     int e = errno;
     char desc[2 * PB_ERROR_FILE_SIZE];
     describe_path(desc, sizeof desc, written, resolved);
-    if (e == ENOMEM) /* fopen's buffer: the file is fine */
-        return lfail(c, PB_ERR_NO_MEMORY, where, "out of memory opening %s", desc);
-    return lfail(c, PB_ERR_IO, where, "cannot open %s: %s", desc, strerror(e));
+    /* ENOMEM: fopen's buffer, the file is fine */
+    pb_result r = pb_error_set_errno(c->err, e, c->file, 0, "cannot open %s", desc);
+    pb_error_set_where(c->err, "%s", where);
+    return r;
 }
 
 static pb_result load_pose(const load_ctx *c, const pb_scene_subdiv *sub, pb_scene_pose *pose,

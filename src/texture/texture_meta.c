@@ -11,7 +11,6 @@
 #include "core/json.h"
 
 #include <cjson/cJSON.h>
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -186,9 +185,9 @@ pb_result pb_texture_parse_json(pb_texture *t, const char *text, pb_error *err)
     pb_json j;
     pb_json_init(&j, t->path, PB_JSON_EXPECTED, NULL);
     cJSON *root = NULL;
-    errno = 0; /* cJSON says only NULL; malloc's ENOMEM tells an allocation failure */
+    /* pb_json_parse tells cJSON's failed allocation from a syntax error */
     const pb_result parsed = pb_json_parse(&j, text, strlen(text), 0, &root);
-    const bool no_memory = parsed != PB_OK && errno == ENOMEM;
+    const bool no_memory = parsed == PB_ERR_NO_MEMORY;
     pb_result r = PB_OK;
 #define FAIL(code, ...)                                                                            \
     do {                                                                                           \
