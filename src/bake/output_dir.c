@@ -482,11 +482,17 @@ pb_result pb_bake_output_seal(const bake_output *o, pb_error *err)
     if (r != PB_OK)
         return r;
     /* from here the directory is a complete bake, which recovery may move
-     * into a missing OUT */
+     * into a missing OUT; a marker left would be committed with it (a bake
+     * that says it is in progress), so a failure to remove it fails the
+     * bake */
     char *marker = pb_bake_format("%s/%s", o->tmp_dir, PB_BAKE_TMP_MARKER);
-    if (marker)
-        (void)unlink(marker);
+    if (!marker)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    const int e = unlink(marker) == 0 || errno == ENOENT ? 0 : errno;
     free(marker);
+    if (e != 0)
+        return pb_error_set_errno(err, e, o->shown, 0,
+                                  "cannot seal the new bake (remove its in-progress marker)");
     return PB_OK;
 }
 

@@ -218,7 +218,10 @@ static char *expand_pattern(const bake_plan *b, const char *subdiv, const char *
                      b->o.pattern, out);
         return NULL;
     }
-    return pb_bake_format("%s", out);
+    char *name = pb_bake_format("%s", out);
+    if (!name) /* the caller returns err's code: it must not be left PB_OK */
+        pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    return name;
 }
 
 static int compare_paths(const void *a, const void *b)
