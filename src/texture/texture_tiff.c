@@ -353,11 +353,13 @@ typedef struct tiff_sink {
 } tiff_sink;
 
 /* One scratch handle per level, each with that level's tags, made on
- * its first tile. */
+ * its first tile, and each with its own libtiff state: a handle that
+ * broke (core/tiff_io.h) is only dropped, and a state shared with the
+ * others would have their closes skipped too, leaking them. */
 typedef struct tiff_encoder {
     tiff_sink sink;
-    pb_tiff_state st;
-    TIFF **tifs; /* per level, or NULL */
+    pb_tiff_state *states; /* per level */
+    TIFF **tifs;           /* per level, or NULL */
     unsigned char *tile;
     size_t tile_bytes;
 } tiff_encoder;
@@ -423,40 +425,45 @@ static pb_result tiff_encode_open(pb_texture_writer *w, pb_error *err)
     if (te == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
     w->backend = te;
-    te->st.fd = -1; /* the scratch handles write to the sink, no descriptor */
     te->tile_bytes =
         (size_t)w->tile_width * w->tile_height * w->channel_count * pb_texture_data_bytes(w->data);
     te->tile = malloc(te->tile_bytes);
     te->tifs = pb_calloc_array(w->total_count, sizeof(TIFF *));
-    if (te->tile == NULL || te->tifs == NULL)
+    te->states = pb_calloc_array(w->total_count, sizeof *te->states);
+    if (te->tile == NULL || te->tifs == NULL || te->states == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
+    for (size_t j = 0; j < w->total_count; j++)
+        te->states[j].fd = -1; /* the scratch handles write to the sink, no descriptor */
     return PB_OK;
 }
 
-static TIFF *scratch_handle(pb_texture_writer *w, tiff_encoder *te, size_t level, pb_error *err)
+/* The level's scratch handle in *out, made on its first tile. */
+static pb_result scratch_handle(pb_texture_writer *w, tiff_encoder *te, size_t level, TIFF **out,
+                                pb_error *err)
 {
-    if (te->tifs[level])
-        return te->tifs[level];
-    TIFFOpenOptions *opts = pb_tiff_options(&te->st, 0);
-    if (opts == NULL) {
-        pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
-        return NULL;
-    }
+    *out = te->tifs[level];
+    if (*out)
+        return PB_OK;
+    pb_tiff_state *st = &te->states[level];
+    TIFFOpenOptions *opts = pb_tiff_options(st, 0);
+    if (opts == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, w->path, 0, "out of memory");
     te->sink.capture = false;
+    st->has_error = 0;
+    errno = 0; /* libtiff's "Out of memory (TIFF structure)" is an allocation failure */
     TIFF *tif = TIFFClientOpenExt(w->path, "w", &te->sink, sink_read, sink_write, sink_seek,
                                   sink_close, sink_size, sink_map, sink_unmap, opts);
     TIFFOpenOptionsFree(opts);
-    if (tif == NULL) {
-        pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "cannot start a TIFF tile encoder: %s",
-                     pb_tiff_message(&te->st));
-        return NULL;
+    if (tif == NULL)
+        return pb_tiff_failure(err, w->path, st, PB_ERR_INTERNAL,
+                               "cannot start a TIFF tile encoder", "starting a TIFF tile encoder");
+    const pb_result r = set_level_tags(w, tif, st, level, err);
+    if (r != PB_OK) {
+        pb_tiff_close(tif, st);
+        return r;
     }
-    if (set_level_tags(w, tif, &te->st, level, err) != PB_OK) {
-        pb_tiff_close(tif, &te->st);
-        return NULL;
-    }
-    te->tifs[level] = tif;
-    return tif;
+    te->tifs[level] = *out = tif;
+    return PB_OK;
 }
 
 static pb_result tiff_encode_tile(pb_texture_writer *w, size_t level, uint32_t tx, uint32_t ty,
@@ -464,9 +471,11 @@ static pb_result tiff_encode_tile(pb_texture_writer *w, size_t level, uint32_t t
                                   uint32_t *crc, pb_error *err)
 {
     tiff_encoder *te = w->backend;
-    TIFF *tif = scratch_handle(w, te, level, err);
-    if (tif == NULL)
-        return PB_ERR_INTERNAL;
+    TIFF *tif = NULL;
+    const pb_result made = scratch_handle(w, te, level, &tif, err);
+    if (made != PB_OK)
+        return made;
+    pb_tiff_state *st = &te->states[level];
     const uint32_t x = tx * w->tile_width, y = ty * w->tile_height;
     pack_tile(w, pixels, row_values,
               pb_texture_tile_extent(w->sizes[level], w->tile_width, w->tile_height, x, y),
@@ -475,7 +484,7 @@ static pb_result tiff_encode_tile(pb_texture_writer *w, size_t level, uint32_t t
     const uint32_t index = TIFFComputeTile(tif, x, y, 0, 0);
     te->sink.bytes.size = 0;
     te->sink.capture = true;
-    te->st.has_error = 0;
+    st->has_error = 0;
     errno = 0; /* the predictor's failed allocation shows only here (write_tile) */
     tmsize_t wrote = TIFFWriteEncodedTile(tif, index, te->tile, (tmsize_t)te->tile_bytes);
     te->sink.capture = false;
@@ -484,7 +493,7 @@ static pb_result tiff_encode_tile(pb_texture_writer *w, size_t level, uint32_t t
     /* flushed whole: what the directory would record is what was caught */
     if (wrote < 0 || TIFFGetStrileByteCount(tif, index) != te->sink.bytes.size) {
         pb_error_set(err, PB_ERR_INTERNAL, w->path, 0, "cannot encode a TIFF tile: %s",
-                     pb_tiff_message(&te->st));
+                     pb_tiff_message(st));
         pb_error_set_where(err, "tile (%u, %u), level %zu", tx, ty, level);
         return PB_ERR_INTERNAL;
     }
@@ -500,10 +509,11 @@ static void tiff_encode_close(pb_texture_writer *w)
     tiff_encoder *te = w->backend;
     if (te == NULL)
         return;
-    for (size_t j = 0; te->tifs && j < w->total_count; j++)
+    for (size_t j = 0; te->tifs && te->states && j < w->total_count; j++)
         if (te->tifs[j])
-            pb_tiff_close(te->tifs[j], &te->st); /* its directory goes to the sink */
+            pb_tiff_close(te->tifs[j], &te->states[j]); /* its directory goes to the sink */
     free(te->tifs);
+    free(te->states);
     free(te->tile);
     free(te->sink.bytes.bytes);
     free(te);
