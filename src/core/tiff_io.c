@@ -223,17 +223,19 @@ TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *
     return c.tif;
 }
 
-TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *st, size_t max_alloc)
+TIFF *pb_tiff_open(const char *path, pb_tiff_state *st, size_t max_alloc)
 {
     const int fd = open(path, O_RDONLY | O_CLOEXEC);
     if (fd < 0) {
+        const int e = errno;
         st->broken = false;
         st->write_errno = 0;
-        snprintf(st->message, sizeof st->message, "%s", strerror(errno));
+        snprintf(st->message, sizeof st->message, "%s", strerror(e));
         st->has_error = 1;
+        errno = e;
         return NULL;
     }
-    TIFF *tif = pb_tiff_fdopen(fd, path, mode, st, max_alloc);
+    TIFF *tif = pb_tiff_fdopen(fd, path, "r", st, max_alloc);
     if (tif == NULL)
         close(fd);
     return tif;

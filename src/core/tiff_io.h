@@ -45,10 +45,12 @@ typedef struct pb_tiff_state {
  * memory.  Free with TIFFOpenOptionsFree. */
 TIFFOpenOptions *pb_tiff_options(pb_tiff_state *state, size_t max_alloc);
 
-/* pb_tiff_fdopen of `path`, opened here (NULL when it cannot be opened, is
- * out of memory or libtiff refuses the file: the reason is in `state`).
- * Close with pb_tiff_close. */
-TIFF *pb_tiff_open(const char *path, const char *mode, pb_tiff_state *state, size_t max_alloc);
+/* pb_tiff_fdopen of `path` for reading, opened here (NULL when it cannot
+ * be opened, is out of memory or libtiff refuses the file: the reason is in
+ * `state`, and errno is open's when the file could not be opened).  Close
+ * with pb_tiff_close.  Writers open their file themselves (atomic_file.h)
+ * and hand its descriptor to pb_tiff_fdopen. */
+TIFF *pb_tiff_open(const char *path, pb_tiff_state *state, size_t max_alloc);
 
 /* libtiff on a descriptor `fd` with those options (client procedures that
  * keep the errno of a failed write in `state`, which must outlive the

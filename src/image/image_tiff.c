@@ -208,7 +208,7 @@ static pb_result read_tiff(const char *path, size_t max_pixels, pb_image_info *i
                             (unsigned long long)pw, (unsigned long long)ph, max_pixels);
     pb_tiff_state st = {0};
     errno = 0; /* libtiff says some of its failed allocations only through errno */
-    TIFF *tif = pb_tiff_open(path, "r", &st, (size_t)1 << 30);
+    TIFF *tif = pb_tiff_open(path, &st, (size_t)1 << 30);
     if (tif == NULL && pb_tiff_out_of_memory(&st))
         return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory opening the TIFF");
     if (tif == NULL) /* pb_image_read() has opened the file already: this is its content */
