@@ -77,7 +77,7 @@ endif()
 
 # A new catalogue entry or limits case re-runs CMake, so its ctest exists.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PB_ERRORS_DIR}/catalogue.txt
-             ${PB_ERRORS_DIR}/test_limits.c)
+             ${PB_ERRORS_DIR}/test_limits.c ${PB_ERRORS_DIR}/test_oom_errno.c)
 
 # write_errors.<case>: every writer under a file-size limit (test_write_errors.c);
 # a writer that hangs on the error is killed by the case's own alarm.
@@ -113,11 +113,29 @@ endif()
 # (test_oom_readers.c replaces malloc), and each says out of memory.  Not
 # under a sanitizer, whose allocator the program's own would replace.
 if(NOT PB_SANITIZE)
-  pb_add_test_program(hardening_oom test_oom_readers.c)
+  pb_add_test_program(hardening_oom test_oom_readers.c oom_alloc.c)
   target_link_libraries(hardening_oom PRIVATE ${CMAKE_DL_LIBS})
   foreach(case exr_texture_mipmap exr_texture_subimages tiff_texture_mipmap
                tiff_texture_subimages exr_image)
     add_test(NAME hardening.${case}_out_of_memory_not_corrupt
              COMMAND hardening_oom ${case}_out_of_memory_not_corrupt)
+  endforeach()
+endif()
+
+# hardening.*_out_of_memory_says_so: a failed open, fdopen, strndup or
+# thread start for want of memory says out of memory, never an I/O error,
+# and a bake that ran out leaves nothing behind (test_oom_errno.c: every
+# allocation fails in turn, in-process, as above; the library's private
+# atomic file and worker pool are compiled in).  Not under a sanitizer.
+if(NOT PB_SANITIZE)
+  pb_add_test_program(hardening_errno test_oom_errno.c oom_alloc.c
+                      ${PROJECT_SOURCE_DIR}/src/core/atomic_file.c
+                      ${PROJECT_SOURCE_DIR}/src/core/parallel.c)
+  target_link_libraries(hardening_errno PRIVATE ${CMAKE_DL_LIBS})
+  target_compile_definitions(hardening_errno PRIVATE PB_ERRORS_INPUTS="${PB_ERRORS_DIR}/inputs")
+  file(STRINGS ${PB_ERRORS_DIR}/test_oom_errno.c pb_errno_cases REGEX "^PB_TEST\\(")
+  foreach(line ${pb_errno_cases})
+    string(REGEX REPLACE "^PB_TEST\\(([A-Za-z0-9_]+)\\).*" "\\1" case ${line})
+    add_test(NAME hardening.${case} COMMAND hardening_errno ${case})
   endforeach()
 endif()

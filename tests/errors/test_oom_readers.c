@@ -3,7 +3,7 @@
  * (PB_ERR_NO_MEMORY), never that the file is corrupt or truncated, which
  * would tell a user to delete a good bake, and never crashes.  OpenEXRCore
  * 3.1.5 goes on past some failed allocations of its header read and later
- * calls the chunks it could not index "corrupt values in data block
+ * pb_oom_calls the chunks it could not index "corrupt values in data block
  * leader"; the readers ask Core's allocator (core/exr_io.h) whether an
  * allocation failed.  libtiff 4.5 crashes in a later directory read or
  * TIFFClose after two of its allocations fail; the TIFF reader escapes
@@ -11,85 +11,23 @@
  * memory reads that tile again once memory is back (a broken handle is
  * opened anew).
  *
- * How: this program defines malloc, calloc and realloc (taking the place of
- * the C library's for every caller in the process, Core's included, and
- * passing on to them through dlsym); the
- * N-th call after `armed` is set fails as an exhausted heap does.  Each case
+ * How: the program is linked with oom_alloc.c, whose malloc, calloc and
+ * realloc take the place of the C library's for every caller in the
+ * process, Core's included; the N-th call after `pb_oom_armed` is set
+ * fails as an exhausted heap does.  Each case
  * reads a good file once per allocation of a clean read, that one failing,
  * in-process (so every allocation is tried, in well under a second): each
  * read must give the clean read's values or fail with PB_ERR_NO_MEMORY. */
-#define _GNU_SOURCE
 #include "paintbake/image.h"
 #include "paintbake/texture.h"
 
+#include "oom_alloc.h"
 #include "test_util.h"
 
-#include <dlfcn.h>
-#include <errno.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-void *malloc(size_t size);
-void *calloc(size_t count, size_t size);
-void *realloc(void *p, size_t size);
-
-static int armed;
-static long calls, fail_at;
-
-static int should_fail(void)
-{
-    if (!armed)
-        return 0;
-    if (++calls != fail_at)
-        return 0;
-    errno = ENOMEM;
-    return 1;
-}
-
-typedef void *(*malloc_fn)(size_t);
-typedef void *(*calloc_fn)(size_t, size_t);
-typedef void *(*realloc_fn)(void *, size_t);
-static malloc_fn next_malloc;
-static calloc_fn next_calloc;
-static realloc_fn next_realloc;
-
-/* The C library's allocator, looked up at the first call (dlsym: ISO C has
- * no object-to-function cast, hence the copies).  A call made by dlsym
- * itself meanwhile gets no memory, which glibc's lookup copes with. */
-static int finding;
-
-static void find_next(void)
-{
-    if (next_malloc || finding)
-        return;
-    finding = 1;
-    void *m = dlsym(RTLD_NEXT, "malloc"), *c = dlsym(RTLD_NEXT, "calloc"),
-         *r = dlsym(RTLD_NEXT, "realloc");
-    memcpy(&next_calloc, &c, sizeof c);
-    memcpy(&next_realloc, &r, sizeof r);
-    memcpy(&next_malloc, &m, sizeof m);
-    finding = 0;
-}
-
-void *malloc(size_t size)
-{
-    find_next();
-    return should_fail() || !next_malloc ? NULL : next_malloc(size);
-}
-
-void *calloc(size_t count, size_t size)
-{
-    find_next();
-    return should_fail() || !next_calloc ? NULL : next_calloc(count, size);
-}
-
-void *realloc(void *p, size_t size)
-{
-    find_next();
-    return should_fail() || !next_realloc ? NULL : next_realloc(p, size);
-}
 
 /* One read of the file: 0 and its values in `out` (of `count`), or its
  * result and message.  A texture tile whose read ran out of memory is
@@ -110,11 +48,11 @@ static pb_result read_texture(const char *path, float *out, size_t count, pb_err
             for (uint32_t x = 0; r == PB_OK && x < li->tiles_x && at + tile <= count; x++) {
                 r = pb_texture_read_tile(t, l, x, y, out + at, tile, err);
                 if (r == PB_ERR_NO_MEMORY) {
-                    const int was_armed = armed;
+                    const int was_armed = pb_oom_armed;
                     pb_error again;
-                    armed = 0;
+                    pb_oom_armed = 0;
                     PB_CHECK(pb_texture_read_tile(t, l, x, y, out + at, tile, &again) == PB_OK);
-                    armed = was_armed;
+                    pb_oom_armed = was_armed;
                 }
                 at += tile;
             }
@@ -140,21 +78,21 @@ static void sweep(const char *path, read_fn read, size_t count)
 {
     float *clean = calloc(count, sizeof(float)), *got = calloc(count, sizeof(float));
     pb_error err;
-    armed = 1;
-    calls = 0;
-    fail_at = -1;
+    pb_oom_armed = 1;
+    pb_oom_calls = 0;
+    pb_oom_fail_at = -1;
     PB_CHECK(read(path, clean, count, &err) == PB_OK);
-    armed = 0;
-    long total = calls, no_memory = 0;
+    pb_oom_armed = 0;
+    long total = pb_oom_calls, no_memory = 0;
     PB_CHECK(total > 10);
     for (long n = 1; n <= total; n++) {
         pb_error_clear(&err);
         memset(got, 0, sizeof(float) * count);
-        calls = 0;
-        fail_at = n;
-        armed = 1;
+        pb_oom_calls = 0;
+        pb_oom_fail_at = n;
+        pb_oom_armed = 1;
         pb_result r = read(path, got, count, &err);
-        armed = 0;
+        pb_oom_armed = 0;
         if (r == PB_OK) {
             PB_CHECK(memcmp(got, clean, sizeof(float) * count) == 0);
             continue;
