@@ -35,6 +35,16 @@
 #include <tiffio.h>
 #include <unistd.h>
 
+/* Each case works in a directory of its own (ctest runs them side by
+ * side, and the checks look at every file beside the output). */
+static void enter_scratch(const char *name)
+{
+    char dir[256];
+    snprintf(dir, sizeof dir, "hardening_errno.%s", name);
+    PB_CHECK(mkdir(dir, 0777) == 0 || errno == EEXIST);
+    PB_CHECK(chdir(dir) == 0);
+}
+
 typedef pb_result (*operation_fn)(void *ctx, pb_error *err);
 /* After each run: 1 when what the run left on disk is right. */
 typedef int (*after_fn)(void *ctx, pb_result r);
@@ -99,6 +109,7 @@ static pb_result read_mesh(void *ctx, pb_error *err)
 
 PB_TEST(mesh_open_out_of_memory_says_so)
 {
+    enter_scratch("mesh_open");
     FILE *f = fopen("oom_mesh.obj", "w");
     PB_CHECK(f != NULL);
     if (!f)
@@ -140,6 +151,7 @@ static int only_target(void *ctx, pb_result r)
 
 PB_TEST(atomic_file_sync_out_of_memory_says_so)
 {
+    enter_scratch("atomic_file_sync");
     static const char *const said[] = {
         "written, but the directory could not be synced: out of memory", NULL};
     sweep(write_synced, only_target, "oom_synced.json", said);
@@ -274,6 +286,7 @@ static int bake_left(void *ctx, pb_result r)
 
 static void sweep_bake(pb_bake_layout layout, const char *const *expected)
 {
+    enter_scratch(layout == PB_BAKE_LAYOUT_ATLAS ? "bake_atlas" : "bake_perquad");
     bake_case c;
     memset(&c, 0, sizeof c);
     pb_error err;
