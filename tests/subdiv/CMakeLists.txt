@@ -26,6 +26,9 @@ if(TARGET osd_compare)
     foreach(rate 1 2 3)
       add_test(NAME osd.${mesh}.${rate}.vertices
                COMMAND osd_compare ${CMAKE_CURRENT_SOURCE_DIR}/${mesh}.obj --rate ${rate} --vertices)
+      # OpenSubdiv's reference for one of these peaks at 7-8 GB (the corner
+      # and crease hubs): one at a time, so that ctest -j cannot run out.
+      set_tests_properties(osd.${mesh}.${rate}.vertices PROPERTIES RESOURCE_LOCK osd_hub_300_memory)
     endforeach()
   endforeach()
 endif()
