@@ -663,11 +663,10 @@ static void run_capped(const char *name, const capped_case *cc, const lookup *ls
     printf("\n");
 }
 
-/* The capped sets: a cache of 1 / divisor of the finest level's tiles. */
+/* The capped sets: a cache of `cap` bytes. */
 static void run_capped_sets(pb_sampler *warm, const floor_bake *fb, const references *ref,
-                            const char *out, size_t n, size_t grid_n, int repeat, size_t divisor)
+                            const char *out, size_t n, size_t grid_n, int repeat, size_t cap)
 {
-    const size_t cap = fb->finest_bytes / divisor;
     pb_bench_oiio *oiio = ref->oiio;
     pb_sampler_options o;
     memset(&o, 0, sizeof o);
@@ -695,10 +694,10 @@ static void run_capped_sets(pb_sampler *warm, const floor_bake *fb, const refere
             pb_bench_die("Ptex cache setup failed", NULL);
     }
     printf(
-        "# capped: cache_bytes = %zu = 1/%zu of the finest level's tiles of Cs (%zu bytes as "
+        "# capped: cache_bytes = %zu = 1/%.2f of the finest level's tiles of Cs (%zu bytes as "
         "floats); %zu lookups per set (grid, coherent: %zu), best of %d interleaved runs after one "
         "untimed one",
-        cap, divisor, fb->finest_bytes, n, grid_n, repeat);
+        cap, (double)fb->finest_bytes / (double)cap, fb->finest_bytes, n, grid_n, repeat);
     if (oiio)
         printf("; OpenImageIO's max_memory_MB set to the same bytes (it reports %.0f)",
                pb_bench_oiio_cap_bytes(cc.oiio_cap));
@@ -818,7 +817,7 @@ int main(int argc, char **argv)
     pb_bench_set_program("bench_sampler");
     int rows = 24, cols = 48, repeat = 5, use_oiio = 1, use_ptex = 1, threads = 1;
     uint32_t size = 512, max_res = 32;
-    size_t n = 1000000, capped_n = 100000, cap_divisor = 4;
+    size_t n = 1000000, capped_n = 100000, cap_divisor = 4, cap_bytes = 0;
     const char *scene_dir = NULL, *baked = NULL, *only = NULL; /* --set: one set (profiling) */
     for (int i = 1; i < argc; i++) {
         const char *opt = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
@@ -850,6 +849,8 @@ int main(int argc, char **argv)
             capped_n = (size_t)pb_bench_option_long(opt, argv[++i], 1, 1000000000);
         else if (strcmp(opt, "--cap-divisor") == 0 && val)
             cap_divisor = (size_t)pb_bench_option_long(opt, argv[++i], 1, 1000000);
+        else if (strcmp(opt, "--cap-bytes") == 0 && val)
+            cap_bytes = (size_t)pb_bench_option_long(opt, argv[++i], 1, 1L << 40);
         else {
             const int help = strcmp(opt, "--help") == 0;
             fprintf(help ? stdout : stderr,
@@ -858,7 +859,8 @@ int main(int argc, char **argv)
                     "OUT]\n"
                     "                     [--threads T] [--no-oiio] [--no-ptex] [--set "
                     "pow2|npot|coherent|grid|capped]\n"
-                    "                     [--capped-lookups N] [--cap-divisor D]\n");
+                    "                     [--capped-lookups N] [--cap-divisor D | --cap-bytes "
+                    "B]\n");
             return help ? 0 : 2;
         }
     }
@@ -973,7 +975,7 @@ int main(int argc, char **argv)
     }
     if (!only || !strcmp(only, "capped"))
         run_capped_sets(s, &fb, &ref, out, capped_n < n ? capped_n : n, n, repeat < 3 ? repeat : 3,
-                        cap_divisor);
+                        cap_bytes ? cap_bytes : fb.finest_bytes / cap_divisor);
     pb_sampler_stats stats;
     pb_sampler_get_stats(s, &stats);
     printf("# tile cache: %zu tiles, %zu bytes, %llu hits, %llu misses\n", stats.tiles_cached,
