@@ -187,8 +187,12 @@ pb_result pb_atomic_file_commit(pb_atomic_file *f, pb_error *err)
     f->temp = NULL;
     f->renamed = true;
     if (f->sync && fsync_directory(f->path) != 0)
-        return pb_error_set(err, PB_ERR_IO, f->path, 0,
-                            "written, but the directory could not be synced: %s", strerror(errno));
+        return errno == ENOMEM /* the directory's name could not be copied */
+                   ? pb_error_set(err, PB_ERR_NO_MEMORY, f->path, 0,
+                                  "written, but out of memory to sync its directory")
+                   : pb_error_set(err, PB_ERR_IO, f->path, 0,
+                                  "written, but the directory could not be synced: %s",
+                                  strerror(errno));
     return PB_OK;
 }
 
