@@ -33,8 +33,6 @@
 #include <string.h>
 #include <unistd.h>
 
-enum { BAND = PB_TEXTURE_DEFAULT_TILE }; /* the tile side the bake writes */
-
 typedef struct spooled_tile {
     uint64_t offset;
     uint32_t size, crc;
@@ -59,15 +57,16 @@ struct bake_bands {
     const bake_plan *plan;
     size_t subdiv;
     const bake_group *group;
+    uint32_t band;         /* rows: the group's files' tile side (pb_bake_file_tile) */
     pthread_mutex_t alloc; /* allocating a band */
     uint32_t width[PB_MAX_K + 1], height[PB_MAX_K + 1], count[PB_MAX_K + 1];
     atomic_uint *remaining[PB_MAX_K + 1]; /* level j >= 1: per band, quads not stored */
     band_file *files;                     /* per variable */
 };
 
-static uint32_t tiles_across(uint32_t width)
+static uint32_t tiles_across(const bake_bands *b, uint32_t width)
 {
-    return (width + BAND - 1) / BAND;
+    return (width + b->band - 1) / b->band;
 }
 
 /* `rows` x width texels of variable v with its default and coverage 0. */
@@ -86,9 +85,10 @@ static float *default_texels(const bake_bands *b, size_t v, size_t rows, uint32_
 }
 
 /* The quads of the group whose slot rows meet band `band` of level j. */
-static uint32_t quads_meeting(const bake_group *g, uint32_t bsz, uint32_t band, uint32_t height)
+static uint32_t quads_meeting(const bake_group *g, uint32_t bsz, uint32_t rows, uint32_t band,
+                              uint32_t height)
 {
-    const uint32_t y0 = band * BAND, y1 = (band + 1) * BAND < height ? (band + 1) * BAND : height;
+    const uint32_t y0 = band * rows, y1 = (band + 1) * rows < height ? (band + 1) * rows : height;
     uint32_t n = 0;
     for (uint32_t r = y0 / bsz; r <= (y1 - 1) / bsz && r < g->rows; r++)
         n += g->count - r * g->cols < g->cols ? g->count - r * g->cols : g->cols;
@@ -106,6 +106,8 @@ pb_result pb_bake_bands_create(const bake_plan *plan, size_t s, size_t g, bake_b
     b->plan = plan;
     b->subdiv = s;
     b->group = gr;
+    b->band = plan->var_count ? pb_bake_file_tile(plan, &plan->files[gr->file_index[0]])
+                              : PB_TEXTURE_DEFAULT_TILE;
     pthread_mutex_init(&b->alloc, NULL);
     b->files = pb_calloc_array(plan->var_count ? plan->var_count : 1, sizeof *b->files);
     int ok = b->files != NULL;
@@ -120,17 +122,18 @@ pb_result pb_bake_bands_create(const bake_plan *plan, size_t s, size_t g, bake_b
         const uint32_t bsz = pb_bake_block_size(j, plan->o.sample);
         b->width[j] = gr->cols * bsz;
         b->height[j] = gr->rows * bsz;
-        b->count[j] = (b->height[j] + BAND - 1) / BAND;
+        b->count[j] = (b->height[j] + b->band - 1) / b->band;
         if (j == 0)
             continue;
         b->remaining[j] = pb_calloc_array(b->count[j], sizeof(atomic_uint));
         ok = b->remaining[j] != NULL;
         for (uint32_t band = 0; ok && band < b->count[j]; band++)
-            atomic_init(&b->remaining[j][band], quads_meeting(gr, bsz, band, b->height[j]));
+            atomic_init(&b->remaining[j][band],
+                        quads_meeting(gr, bsz, b->band, band, b->height[j]));
         for (size_t v = 0; ok && v < plan->var_count; v++) {
             band_file *f = &b->files[v];
             f->bands[j] = pb_calloc_array(b->count[j], sizeof(float *));
-            f->tiles[j] = pb_calloc_array((size_t)tiles_across(b->width[j]) * b->count[j],
+            f->tiles[j] = pb_calloc_array((size_t)tiles_across(b, b->width[j]) * b->count[j],
                                           sizeof(spooled_tile));
             ok = f->bands[j] && f->tiles[j];
         }
@@ -189,7 +192,7 @@ static float *band_texels(bake_bands *b, size_t v, uint32_t j, uint32_t band)
     band_file *f = &b->files[v];
     pthread_mutex_lock(&b->alloc);
     if (!f->bands[j][band]) {
-        const uint32_t rows = b->height[j] - band * BAND < BAND ? b->height[j] - band * BAND : BAND;
+        const uint32_t left = b->height[j] - band * b->band, rows = left < b->band ? left : b->band;
         f->bands[j][band] = default_texels(b, v, rows, b->width[j]);
     }
     float *p = f->bands[j][band];
@@ -254,14 +257,14 @@ static pb_result encode_band(bake_bands *b, const char *tmp_dir, size_t v, uint3
     if (r == PB_OK && !f->encoder)
         r = pb_bake_file_encoder(plan, tmp_dir, &plan->files[f->file_index], &f->encoder, err);
     float *texels = f->bands[j][band];
-    const uint32_t across = tiles_across(b->width[j]);
+    const uint32_t across = tiles_across(b, b->width[j]);
     const size_t level = b->group->k - j;
     for (uint32_t tx = 0; r == PB_OK && tx < across; tx++) {
         const unsigned char *bytes = NULL;
         size_t size = 0;
         uint32_t crc = 0;
         r = pb_texture_tile_encode(f->encoder, level, tx, band,
-                                   texels + (size_t)tx * BAND * f->stride,
+                                   texels + (size_t)tx * b->band * f->stride,
                                    (size_t)b->width[j] * f->stride, &bytes, &size, &crc, err);
         spooled_tile *t = &f->tiles[j][(size_t)band * across + tx];
         t->offset = f->end;
@@ -292,7 +295,7 @@ pb_result pb_bake_bands_store(bake_bands *b, const char *tmp_dir, size_t q, cons
             float *texels = NULL;
             uint32_t at = 0; /* the band `texels` is */
             for (uint32_t y = 0; y < bsz; y++) {
-                const uint32_t Y = row * bsz + y, band = j ? Y / BAND : 0;
+                const uint32_t Y = row * bsz + y, band = j ? Y / b->band : 0;
                 if (!texels || band != at) {
                     texels = j ? band_texels(b, v, j, band) : b->files[v].coarsest;
                     at = band;
@@ -300,7 +303,7 @@ pb_result pb_bake_bands_store(bake_bands *b, const char *tmp_dir, size_t q, cons
                         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
                                             "bake: out of memory (an atlas band)");
                 }
-                const size_t y_in = j ? Y - band * BAND : Y;
+                const size_t y_in = j ? Y - band * b->band : Y;
                 memcpy(texels + (y_in * b->width[j] + (size_t)col * bsz) * stride,
                        block + (size_t)y * bsz * stride, bsz * stride * sizeof(float));
             }
@@ -309,7 +312,7 @@ pb_result pb_bake_bands_store(bake_bands *b, const char *tmp_dir, size_t q, cons
     pb_result r = PB_OK;
     for (uint32_t j = 1; j <= g->k; j++) {
         const uint32_t bsz = pb_bake_block_size(j, plan->o.sample);
-        for (uint32_t band = row * bsz / BAND; band <= ((row + 1) * bsz - 1) / BAND; band++)
+        for (uint32_t band = row * bsz / b->band; band <= ((row + 1) * bsz - 1) / b->band; band++)
             if (atomic_fetch_sub(&b->remaining[j][band], 1) == 1)
                 for (size_t v = 0; v < plan->var_count; v++)
                     if (r == PB_OK)
@@ -332,7 +335,7 @@ static pb_result fetch_spooled(void *ctx, size_t level, uint32_t tile_x, uint32_
     band_file *f = src->file;
     const uint32_t j = src->bands->group->k - (uint32_t)level;
     const spooled_tile *t =
-        &f->tiles[j][(size_t)tile_y * tiles_across(src->bands->width[j]) + tile_x];
+        &f->tiles[j][(size_t)tile_y * tiles_across(src->bands, src->bands->width[j]) + tile_x];
     if (t->size > f->read_capacity) {
         unsigned char *grown = realloc(f->read, t->size);
         if (!grown)

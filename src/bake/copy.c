@@ -15,18 +15,18 @@
  * is encoded, and the finest level's tiles under a quad shaded in part,
  * whose coverage is measured from its old texels read back there.  The
  * old file must store tiles as this bake does: its format, data type,
- * compression, channels and level sizes are in the file; the zip level is
- * not (the texture layer does not record it), so the bake writes it into
- * its files' metadata and copies only from a file that names the same
- * one. */
+ * compression, channels, tile and level sizes are in the file (a bake of
+ * an earlier build, whose atlases have 64 x 64 tiles where this one writes
+ * the quads' block size, pb_bake_file_tile, is decoded, not copied); the
+ * zip level is not (the texture layer does not record it), so the bake
+ * writes it into its files' metadata and copies only from a file that
+ * names the same one. */
 #define _GNU_SOURCE
 #include "bake/copy.h"
 
 #include "core/checked.h"
 
 #include <string.h>
-
-enum { TEXTURE_TILE = 64 }; /* the texture layer's default, which the bake writes */
 
 pb_result pb_bake_copies_create(const bake_plan *plan, bake_copies **out, pb_error *err)
 {
@@ -74,7 +74,7 @@ int pb_bake_copy_stored_alike(const bake_plan *b, const pb_bake_file *f, const p
     if (in->format != b->o.format || in->data != b->store_data || in->compression != want ||
         in->version < PB_TEXTURE_CHECKSUMS_REQUIRED_VERSION ||
         in->channel_count != b->scene->variables[f->variable].channels + 1 ||
-        in->tile_width != TEXTURE_TILE || in->tile_height != TEXTURE_TILE ||
+        in->tile_width != pb_bake_file_tile(b, f) || in->tile_height != in->tile_width ||
         in->supplied_level_count != f->level_count || !zip_meta ||
         zip_meta->type != PB_TEXTURE_META_INT || zip_meta->int_value != zip)
         return 0;
@@ -85,17 +85,17 @@ int pb_bake_copy_stored_alike(const bake_plan *b, const pb_bake_file *f, const p
     return 1;
 }
 
-/* Marks in `dirty` the tiles of a level of side-`bsz` blocks that the
- * slots with any bit of `bits` meet. */
+/* Marks in `dirty` the tiles (side `tile`) of a level of side-`bsz`
+ * blocks that the slots with any bit of `bits` meet. */
 static void mark_slots(const bake_group *gr, const uint16_t *slots, unsigned bits, uint32_t bsz,
-                       uint32_t tiles_x, uint8_t *dirty)
+                       uint32_t tile, uint32_t tiles_x, uint8_t *dirty)
 {
     for (uint32_t slot = 0; slot < gr->cols * gr->rows; slot++) {
         if (!(slots[slot] & bits))
             continue;
         const uint32_t x0 = slot % gr->cols * bsz, y0 = slot / gr->cols * bsz;
-        for (uint32_t ty = y0 / TEXTURE_TILE; ty <= (y0 + bsz - 1) / TEXTURE_TILE; ty++)
-            for (uint32_t tx = x0 / TEXTURE_TILE; tx <= (x0 + bsz - 1) / TEXTURE_TILE; tx++)
+        for (uint32_t ty = y0 / tile; ty <= (y0 + bsz - 1) / tile; ty++)
+            for (uint32_t tx = x0 / tile; tx <= (x0 + bsz - 1) / tile; tx++)
                 dirty[(size_t)ty * tiles_x + tx] = 1;
     }
 }
@@ -105,19 +105,20 @@ static int decode_tiles(pb_texture *old, size_t l, const uint8_t *dirty, float *
 {
     const pb_texture_info *in = pb_texture_get_info(old);
     const pb_texture_level_info *li = &in->levels[l];
-    const size_t nc = in->channel_count, tile_values = (size_t)TEXTURE_TILE * TEXTURE_TILE * nc;
+    const uint32_t side = in->tile_width; /* square: pb_bake_copy_stored_alike */
+    const size_t nc = in->channel_count, tile_values = (size_t)side * side * nc;
     for (uint32_t ty = 0; ty < li->tiles_y; ty++)
         for (uint32_t tx = 0; tx < li->tiles_x; tx++) {
             if (!dirty[(size_t)ty * li->tiles_x + tx])
                 continue;
             if (pb_texture_read_tile(old, l, tx, ty, tile, tile_values, NULL) != PB_OK)
                 return 0;
-            const uint32_t x0 = tx * TEXTURE_TILE, y0 = ty * TEXTURE_TILE;
-            const uint32_t w = li->width - x0 < TEXTURE_TILE ? li->width - x0 : TEXTURE_TILE;
-            const uint32_t h = li->height - y0 < TEXTURE_TILE ? li->height - y0 : TEXTURE_TILE;
+            const uint32_t x0 = tx * side, y0 = ty * side;
+            const uint32_t w = li->width - x0 < side ? li->width - x0 : side;
+            const uint32_t h = li->height - y0 < side ? li->height - y0 : side;
             for (uint32_t y = 0; y < h; y++)
                 memcpy(level + (((size_t)y0 + y) * li->width + x0) * nc,
-                       tile + (size_t)y * TEXTURE_TILE * nc, (size_t)w * nc * sizeof(float));
+                       tile + (size_t)y * side * nc, (size_t)w * nc * sizeof(float));
         }
     return 1;
 }
@@ -134,7 +135,8 @@ int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file 
         return 0;
     cf->old_path = strdup(old_path);
     const size_t nc = b->scene->variables[f->variable].channels + 1;
-    float *tile = pb_calloc_array((size_t)TEXTURE_TILE * TEXTURE_TILE, nc * sizeof(float));
+    const uint32_t side = pb_bake_file_tile(b, f);
+    float *tile = pb_calloc_array((size_t)side * side, nc * sizeof(float));
     int ok = tile && cf->old_path && pb_bake_copy_stored_alike(b, f, cf->old);
     const int exr_mip = b->o.format == PB_TEXTURE_EXR && b->o.sample == PB_SAMPLE_CENTERS;
     cf->unchanged = 1;
@@ -147,13 +149,13 @@ int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file 
         cf->tiles[l] = pb_calloc_array(tiles ? tiles : 1, 1);
         ok = dirty && cf->tiles[l];
         if (ok)
-            mark_slots(gr, slots, 1u << j, bsz, li->tiles_x, dirty);
+            mark_slots(gr, slots, 1u << j, bsz, side, li->tiles_x, dirty);
         for (size_t i = 0; ok && i < tiles; i++) {
             cf->tiles[l][i] = !dirty[i];
             cf->unchanged &= !dirty[i];
         }
         if (ok && j == gr->k)
-            mark_slots(gr, slots, BAKE_SLOT_READ, bsz, li->tiles_x, dirty);
+            mark_slots(gr, slots, BAKE_SLOT_READ, bsz, side, li->tiles_x, dirty);
         if (ok && ((decode_finest && j == gr->k) || (exr_mip && j == 0)))
             memset(dirty, 1, tiles);
         ok = ok && decode_tiles(cf->old, l, dirty, levels[j], tile);

@@ -138,6 +138,7 @@ static char *file_desc(const bake_plan *b, const pb_bake_file *f, pb_texture_des
     desc->meta = meta_fixed;
     desc->meta_count = FILE_META_COUNT;
     desc->level_count = f->level_count;
+    desc->tile_width = desc->tile_height = pb_bake_file_tile(b, f);
     if (b->o.sample == PB_SAMPLE_CENTERS) {
         desc->layout = PB_TEXTURE_LAYOUT_MIPMAP;
         desc->width = f->level_sizes[0].width;

@@ -123,6 +123,24 @@ static inline uint32_t pb_bake_block_size(uint32_t j, pb_sample_mode mode)
     return (1u << j) + (mode == PB_SAMPLE_VERTICES ? 1u : 0u);
 }
 
+/* The tile side of file f: in an atlas of centres, a quad's
+ * finest block (2^k) clamped to 16..64, so that a reader's miss at the
+ * finest level inflates one quad's block and no neighbour's (TIFF wants
+ * tile sides that are multiples of 16; a 64 x 64 tile of K = 5 blocks
+ * held 4 quads, of K = 4 blocks 16).  One side per file, not per level:
+ * an OpenEXR mipmap has one tile description for all its levels, and the
+ * coarser levels, a quarter of the bytes each, matter little to a miss.
+ * Vertex blocks (2^k + 1) meet tiles of any size unaligned, and a
+ * per-quad file is one quad already: both keep the texture layer's
+ * default (docs/bake-format.md, section 4). */
+static inline uint32_t pb_bake_file_tile(const bake_plan *plan, const pb_bake_file *f)
+{
+    if (f->ptex != UINT32_MAX || plan->o.sample == PB_SAMPLE_VERTICES)
+        return PB_TEXTURE_DEFAULT_TILE;
+    const uint32_t block = 1u << f->k;
+    return block < 16u ? 16u : block > PB_TEXTURE_DEFAULT_TILE ? PB_TEXTURE_DEFAULT_TILE : block;
+}
+
 static inline const bake_quad *pb_bake_plan_quad(const bake_plan *plan, bake_work w)
 {
     return &plan->subs[w.subdiv].quads[w.ptex];

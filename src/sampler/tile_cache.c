@@ -362,8 +362,9 @@ pb_result pb_tile_cache_copy_rects(pb_tile_cache *cache, const pb_tile_source *s
     if (!reader)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
     const uint32_t tw = src->tile_width, th = src->tile_height;
-    /* Tiles are 64 x 64 by default: shifts instead of two divisions per
-     * rectangle edge, which a point lookup would otherwise feel. */
+    /* The baker's tiles are powers of two (16 to 64 on a side): shifts
+     * instead of two divisions per rectangle edge, which a point lookup
+     * would otherwise feel. */
     const int pow2 = src->pow2;
     const uint32_t sx = src->shift_x, sy = src->shift_y;
 #define TILE_X(x) (pow2 ? (x) >> sx : (x) / tw)

@@ -614,9 +614,9 @@ PB_TEST(sigterm_removes_tmp_dir)
 }
 
 /* OpenImageIO agrees: `iinfo -v` reports every centers atlas as MIP-mapped
- * with the right level sizes, and OpenImageIO's ImageInput returns the
- * values our reader returns (which the layout tests compare with the live
- * shader) at every level and subimage. */
+ * with the right level sizes, every file with our tile size, and OpenImageIO's ImageInput returns
+ * the values our reader returns (which the layout tests compare with the live shader) at every
+ * level and subimage. */
 static void check_oiio_file(const char *path, const pb_texture_info *info, pb_texture *tex,
                             int mipmapped)
 {
@@ -631,16 +631,23 @@ static void check_oiio_file(const char *path, const pb_texture_info *info, pb_te
             snprintf(expect + n, sizeof expect - n, " %ux%u", (unsigned)info->levels[l].width,
                      (unsigned)info->levels[l].height);
         }
-        int found = 0, subimages = 0;
+        char tiles[64];
+        snprintf(tiles, sizeof tiles, "tile size: %u x %u", (unsigned)info->tile_width,
+                 (unsigned)info->tile_height);
+        int found = 0, subimages = 0, tiles_found = 0;
         while (p && fgets(line, sizeof line, p)) {
             line[strcspn(line, "\n")] = '\0';
             const char *t = line + strspn(line, " ");
             if (mipmapped && strcmp(t, expect) == 0)
                 found = 1;
+            tiles_found |= strcmp(t, tiles) == 0;
             if (strstr(line, "subimages"))
                 subimages = 1;
         }
         PB_CHECK(p && pclose(p) == 0);
+        if (!tiles_found)
+            fprintf(stderr, "%s: iinfo -v did not print '%s'\n", path, tiles);
+        PB_CHECK(tiles_found);
         if (mipmapped) {
             if (!found)
                 fprintf(stderr, "%s: iinfo -v did not print '%s'\n", path, expect);

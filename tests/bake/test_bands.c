@@ -6,7 +6,8 @@
  * every quad is shaded: the same bytes, every file and the manifest, for
  * both formats, every data type, both sample modes and 1 to 3 threads
  * (the bands then complete in other orders), on a grid whose atlas levels
- * hold several bands each; and no spool file is left in the output. */
+ * hold several bands each; the files' tiles are the sides the bake gives
+ * each K; and no spool file is left in the output. */
 #define _GNU_SOURCE
 #include "bake_fixture.h"
 
@@ -46,6 +47,42 @@ static uint32_t tallest_level(const char *out)
     return tallest;
 }
 
+/* Whether every file of bake `out` has the tile side the bake gives its K
+ * (docs/bake-format.md, section 4): 2^K clamped to 16..64 for an atlas
+ * of centres, so that a tile of the finest level is one quad's block, and
+ * 64 for vertices.  Counts the sides seen in sides[0..2] = 16, 32, 64. */
+static int tile_sides_are_the_blocks(const char *out, pb_sample_mode sample, unsigned sides[3])
+{
+    cJSON *root = bf_manifest(out);
+    const cJSON *f;
+    int ok = root != NULL;
+    cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
+    {
+        char path[1200];
+        snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
+        const int k = (int)cJSON_GetObjectItem(f, "K")->valuedouble;
+        const uint32_t block = 1u << k;
+        const uint32_t want = sample == PB_SAMPLE_VERTICES ? 64u
+                              : block < 16u                ? 16u
+                              : block > 64u                ? 64u
+                                                           : block;
+        pb_texture *t = NULL;
+        ok &= pb_texture_open(path, NULL, &t, NULL) == PB_OK;
+        if (!t)
+            continue;
+        const pb_texture_info *info = pb_texture_get_info(t);
+        if (info->tile_width != want || info->tile_height != want) {
+            fprintf(stderr, "%s (K = %d): tiles %u x %u, want %u\n", path, k,
+                    (unsigned)info->tile_width, (unsigned)info->tile_height, (unsigned)want);
+            ok = 0;
+        }
+        sides[want == 16u ? 0 : want == 32u ? 1 : 2]++;
+        pb_texture_close(t);
+    }
+    cJSON_Delete(root);
+    return ok;
+}
+
 static void check_bands(pb_texture_format format, pb_texture_data data, pb_sample_mode sample,
                         unsigned threads)
 {
@@ -64,7 +101,14 @@ static void check_bands(pb_texture_format format, pb_texture_data data, pb_sampl
     o.thread_count = threads;
     pb_bake_stats st;
     PB_CHECK(bf_bake(scene, &o, bands, &st));
-    PB_CHECK(tallest_level(bands) > 2 * 64); /* bands are 64 texel rows */
+    PB_CHECK(tallest_level(bands) > 2 * 64); /* a band is one tile, 64 texel rows at most */
+    unsigned sides[3] = {0, 0, 0};
+    PB_CHECK(tile_sides_are_the_blocks(bands, sample, sides));
+    fprintf(stderr, "files with 16, 32, 64 texel tiles: %u, %u, %u\n", sides[0], sides[1],
+            sides[2]);
+    /* the grid's quads take K <= 5 (max_resolution 32): tiles below 64 */
+    PB_CHECK(sample == PB_SAMPLE_VERTICES ? sides[0] + sides[1] == 0 : sides[2] == 0);
+    PB_CHECK(sides[0] + sides[1] + sides[2] > 0);
     o.flags = PB_BAKE_INCREMENTAL;
     PB_CHECK(bf_bake(scene, &o, whole, &st));
     PB_CHECK(st.quads_reused == 0);

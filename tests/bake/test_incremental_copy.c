@@ -9,7 +9,9 @@
  * file, is the old file itself, hard-linked (the same inode); and a stroke
  * on one variable's paint leaves every atlas file of the other variable
  * the old file, every tile copied, while the bake still equals the full
- * one. */
+ * one; and a touch-up over a bake whose atlases have other tiles than
+ * this build writes (64 x 64, as before the tiles took the quads' block
+ * size) copies no tile of them and still equals the full bake. */
 #define _GNU_SOURCE
 #include "bake_fixture.h"
 
@@ -230,6 +232,47 @@ PB_TEST(unchanged_perquad_linked)
     check_linked(PB_TEXTURE_TIFF, PB_BAKE_LAYOUT_PERQUAD);
 }
 
+/* A TIFF half atlas bake of the 32 x 32 grid into `out` (an incremental
+ * bake into an empty directory: every quad shaded), then, by
+ * atlas_touch_up, the patched scene's full bake into `full` and its
+ * touch-up over `out`. */
+typedef struct atlas_case {
+    const char *dir;
+    char out[600], full[600];
+    pb_bake_options o;
+    pb_bake_stats st; /* of the last bake */
+} atlas_case;
+
+static int atlas_first_bake(atlas_case *c)
+{
+    memset(c, 0, sizeof *c);
+    c->dir = pt_temp_dir();
+    snprintf(c->out, sizeof c->out, "%s/out", c->dir);
+    snprintf(c->full, sizeof c->full, "%s/full", c->dir);
+    c->o.format = PB_TEXTURE_TIFF;
+    c->o.data = PB_TEXTURE_HALF;
+    c->o.layout = PB_BAKE_LAYOUT_ATLAS;
+    c->o.thread_count = 2;
+    c->o.flags = PB_BAKE_INCREMENTAL;
+    pb_scene *scene = write_scene(c->dir, 32, 0);
+    const int ok = scene && bf_bake(scene, &c->o, c->out, &c->st);
+    pb_scene_destroy(scene);
+    return ok;
+}
+
+/* 1 when both bakes ran, the touch-up shaded and reused quads, and it
+ * equals the full bake. */
+static int atlas_touch_up(atlas_case *c)
+{
+    pb_scene *scene = write_scene(c->dir, 32, 1);
+    c->o.flags = 0;
+    int ok = scene && bf_bake(scene, &c->o, c->full, &c->st);
+    c->o.flags = PB_BAKE_INCREMENTAL;
+    ok = ok && bf_bake(scene, &c->o, c->out, &c->st);
+    pb_scene_destroy(scene);
+    return ok && c->st.quads_shaded > 0 && c->st.quads_reused > 0 && bakes_equal(c->out, c->full);
+}
+
 /* A stroke on the front view's Cs paint: the mask variable m (painted
  * from its own image, unchanged) is shaded in no quad, so every tile of
  * each of its atlas files is copied from the old file, which is then
@@ -238,39 +281,86 @@ PB_TEST(unchanged_perquad_linked)
  * touch-up is still the full bake, byte for byte. */
 PB_TEST(stroke_on_one_variable_copies_the_other)
 {
-    const char *dir = pt_temp_dir();
-    char out[600], full[600];
-    snprintf(out, sizeof out, "%s/out", dir);
-    snprintf(full, sizeof full, "%s/full", dir);
-    pb_bake_options o;
-    memset(&o, 0, sizeof o);
-    o.format = PB_TEXTURE_TIFF;
-    o.data = PB_TEXTURE_HALF;
-    o.layout = PB_BAKE_LAYOUT_ATLAS;
-    o.thread_count = 2;
-    o.flags = PB_BAKE_INCREMENTAL;
-    pb_scene *scene = write_scene(dir, 32, 0);
-    pb_bake_stats st;
-    memset(&st, 0, sizeof st);
-    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
-    pb_scene_destroy(scene);
+    atlas_case c;
+    PB_CHECK(atlas_first_bake(&c));
+    const char *out = c.out;
     enum { MAX_FILES = 256, CS = 0, M = 1 };
     ino_t cs_before[MAX_FILES] = {0}, cs_after[MAX_FILES] = {0};
     ino_t m_before[MAX_FILES] = {0}, m_after[MAX_FILES] = {0};
     const size_t cs_n = file_inodes(out, CS, cs_before, MAX_FILES);
     const size_t m_n = file_inodes(out, M, m_before, MAX_FILES);
-    scene = write_scene(dir, 32, 1);
-    o.flags = 0;
-    PB_CHECK(scene && bf_bake(scene, &o, full, &st));
-    o.flags = PB_BAKE_INCREMENTAL;
-    PB_CHECK(scene && bf_bake(scene, &o, out, &st));
-    pb_scene_destroy(scene);
-    PB_CHECK(st.quads_shaded > 0 && st.quads_reused > 0);
-    PB_CHECK(bakes_equal(out, full));
+    PB_CHECK(atlas_touch_up(&c));
     PB_CHECK(m_n > 0 && file_inodes(out, M, m_after, MAX_FILES) == m_n);
     PB_CHECK(same_inodes(m_before, m_after, m_n) == m_n);
     PB_CHECK(cs_n > 0 && file_inodes(out, CS, cs_after, MAX_FILES) == cs_n);
     PB_CHECK(same_inodes(cs_before, cs_after, cs_n) < cs_n);
+}
+
+/* Writes the TIFF file at `path` again with tile x tile tiles: the same
+ * texels, channels, settings and metadata.  1 when done. */
+static int retile(const char *path, uint32_t tile)
+{
+    pb_texture *t = NULL;
+    if (pb_texture_open(path, NULL, &t, NULL) != PB_OK)
+        return 0;
+    const pb_texture_info *in = pb_texture_get_info(t);
+    const pb_texture_meta *zip = pb_texture_find_meta(t, "zip_level");
+    enum { MAX_LEVELS = 16 };
+    float *levels[MAX_LEVELS] = {NULL};
+    int ok = in->layout == PB_TEXTURE_LAYOUT_MIPMAP && in->supplied_level_count <= MAX_LEVELS;
+    for (size_t l = 0; ok && l < in->supplied_level_count; l++) {
+        const size_t n = (size_t)in->levels[l].width * in->levels[l].height * in->channel_count;
+        levels[l] = malloc(n * sizeof(float));
+        ok = levels[l] && pb_texture_read_level(t, l, levels[l], n, NULL) == PB_OK;
+    }
+    pb_texture_desc d;
+    memset(&d, 0, sizeof d);
+    d.format = in->format;
+    d.layout = in->layout;
+    d.data = in->data;
+    d.compression = in->compression;
+    d.channel_count = in->channel_count;
+    d.channel_names = in->channel_names;
+    d.tile_width = d.tile_height = tile;
+    d.width = in->levels[0].width;
+    d.height = in->levels[0].height;
+    d.level_count = in->supplied_level_count;
+    d.meta = in->meta;
+    d.meta_count = in->meta_count;
+    d.zip_level = zip && zip->type == PB_TEXTURE_META_INT ? (int)zip->int_value : 0;
+    char tmp[1300];
+    snprintf(tmp, sizeof tmp, "%s.retiled", path);
+    ok = ok && pb_texture_write(tmp, &d, (const float *const *)levels, NULL) == PB_OK;
+    for (size_t l = 0; l < MAX_LEVELS; l++)
+        free(levels[l]);
+    pb_texture_close(t);
+    return ok && rename(tmp, path) == 0;
+}
+
+PB_TEST(old_tile_size_re_encoded)
+{
+    atlas_case c;
+    PB_CHECK(atlas_first_bake(&c));
+    const char *out = c.out;
+    cJSON *root = bf_manifest(out);
+    const cJSON *f;
+    size_t retiled = 0;
+    cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
+    {
+        char path[1200];
+        snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
+        PB_CHECK(retile(path, 64));
+        retiled++;
+    }
+    cJSON_Delete(root);
+    PB_CHECK(retiled >= 2);
+    enum { MAX_FILES = 256, M = 1 };
+    ino_t m_before[MAX_FILES] = {0}, m_after[MAX_FILES] = {0};
+    const size_t m_n = file_inodes(out, M, m_before, MAX_FILES);
+    PB_CHECK(atlas_touch_up(&c));
+    /* the variable painted by no change is written anew, not linked */
+    PB_CHECK(m_n > 0 && file_inodes(out, M, m_after, MAX_FILES) == m_n);
+    PB_CHECK(same_inodes(m_before, m_after, m_n) == 0);
 }
 
 int main(int argc, char **argv)

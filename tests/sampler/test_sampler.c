@@ -841,8 +841,8 @@ PB_TEST(compact_tiles_automatic_under_a_cap)
         PB_CHECK(sa.tiles_cached > 0 && sf.tiles_cached > 0);
         if (ci == 0) {
             PB_CHECK(sa.tiles_cached == sf.tiles_cached && sa.cache_bytes == sf.cache_bytes);
-        } else { /* bytes per tile: half those of floats */
-            PB_CHECK(sa.cache_bytes * sf.tiles_cached * 2 == sf.cache_bytes * sa.tiles_cached);
+        } else { /* half tiles: more of them under the cap (the bake's files have
+                  * tiles of 16 and 64 texels, so bytes per tile is no measure) */
             PB_CHECK(sa.tiles_cached > sf.tiles_cached);
         }
         pb_sampler_close(automatic);
