@@ -16,8 +16,10 @@
  * texels when it is encoded, and the finest level's tiles under a quad
  * shaded in part, whose coverage is measured from its old texels read back
  * there.  The old file must store tiles as this bake does: its format,
- * data type, compression, channels and level sizes are in the file; the
- * zip level is not (the texture layer does not record it), so the bake
+ * data type, compression, channels, tile and level sizes are in the file
+ * (a bake of an earlier build, whose atlases have 64 x 64 tiles where this
+ * one writes the quads' block size, pb_bake_file_tile, is decoded, not
+ * copied); the zip level is not (the texture layer does not record it), so the bake
  * writes it into its files' metadata and copies only from a file that
  * names the same one. */
 #define _GNU_SOURCE
@@ -26,8 +28,6 @@
 #include "core/checked.h"
 
 #include <string.h>
-
-enum { TEXTURE_TILE = 64 }; /* the texture layer's default, which the bake writes */
 
 pb_result pb_bake_copies_create(const bake_plan *plan, bake_copies **out, pb_error *err)
 {
@@ -75,7 +75,7 @@ int pb_bake_copy_stored_alike(const bake_plan *b, const pb_bake_file *f, const p
     if (in->format != b->o.format || in->data != b->store_data || in->compression != want ||
         in->version < PB_TEXTURE_CHECKSUMS_REQUIRED_VERSION ||
         in->channel_count != b->scene->variables[f->variable].channels + 1 ||
-        in->tile_width != TEXTURE_TILE || in->tile_height != TEXTURE_TILE ||
+        in->tile_width != pb_bake_file_tile(b, f) || in->tile_height != in->tile_width ||
         in->supplied_level_count != f->level_count || !zip_meta ||
         zip_meta->type != PB_TEXTURE_META_INT || zip_meta->int_value != zip)
         return 0;
@@ -89,17 +89,17 @@ int pb_bake_copy_stored_alike(const bake_plan *b, const pb_bake_file *f, const p
     return 1;
 }
 
-/* Adds `mark` to the tiles of a level of side-`bsz` blocks that the
- * slots with any bit of `bits` meet. */
+/* Adds `mark` to the tiles (side `tile`) of a level of side-`bsz` blocks
+ * that the slots with any bit of `bits` meet. */
 static void mark_slots(const bake_group *gr, const uint16_t *slots, unsigned bits, uint32_t bsz,
-                       uint32_t tiles_x, uint8_t mark, uint8_t *marks)
+                       uint32_t tile, uint32_t tiles_x, uint8_t mark, uint8_t *marks)
 {
     for (uint32_t slot = 0; slot < gr->cols * gr->rows; slot++) {
         if (!(slots[slot] & bits))
             continue;
         const uint32_t x0 = slot % gr->cols * bsz, y0 = slot / gr->cols * bsz;
-        for (uint32_t ty = y0 / TEXTURE_TILE; ty <= (y0 + bsz - 1) / TEXTURE_TILE; ty++)
-            for (uint32_t tx = x0 / TEXTURE_TILE; tx <= (x0 + bsz - 1) / TEXTURE_TILE; tx++)
+        for (uint32_t ty = y0 / tile; ty <= (y0 + bsz - 1) / tile; ty++)
+            for (uint32_t tx = x0 / tile; tx <= (x0 + bsz - 1) / tile; tx++)
                 marks[(size_t)ty * tiles_x + tx] |= mark;
     }
 }
@@ -160,7 +160,8 @@ int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file 
     cf->old_path = strdup(old_path);
     int ok = cf->old_path && sized_alike(b, f, cf->old);
     if (ok && !pb_bake_copy_stored_alike(b, f, cf->old))
-        return 1; /* decoded whole, copied nowhere */
+        return 1;                                  /* decoded whole, copied nowhere */
+    const uint32_t side = pb_bake_file_tile(b, f); /* the old file's too: stored alike */
     cf->unchanged = 1;
     for (uint32_t j = 0; ok && j <= gr->k; j++) {
         const size_t l = gr->k - j;
@@ -170,13 +171,14 @@ int pb_bake_copy_prepare(bake_copies *c, const bake_plan *b, const pb_bake_file 
         uint8_t *marks = pb_calloc_array(tiles ? tiles : 1, 1);
         ok = marks != NULL;
         if (ok) {
-            mark_slots(gr, slots, 1u << j, bsz, li->tiles_x, BAKE_TILE_DECODE, marks);
+            mark_slots(gr, slots, 1u << j, bsz, side, li->tiles_x, BAKE_TILE_DECODE, marks);
             for (size_t i = 0; i < tiles; i++) {
                 cf->unchanged &= !marks[i];
                 marks[i] = marks[i] ? BAKE_TILE_DECODE : BAKE_TILE_COPY;
             }
             if (j == gr->k)
-                mark_slots(gr, slots, BAKE_SLOT_READ, bsz, li->tiles_x, BAKE_TILE_DECODE, marks);
+                mark_slots(gr, slots, BAKE_SLOT_READ, bsz, side, li->tiles_x, BAKE_TILE_DECODE,
+                           marks);
         }
         cf->tiles[l] = marks;
     }
