@@ -81,7 +81,7 @@ static void sweep(operation_fn op, after_fn after, void *ctx, const char *const 
         if (r == PB_OK)
             continue;
         no_memory++;
-        for (size_t i = 0; expected[i] && i < 8; i++)
+        for (size_t i = 0; i < 8 && expected[i]; i++)
             said[i] += strstr(err.message, expected[i]) != NULL;
         if (r != PB_ERR_NO_MEMORY || strstr(err.message, "out of memory") == NULL ||
             strstr(err.message, "Cannot allocate memory") != NULL) {
@@ -91,7 +91,7 @@ static void sweep(operation_fn op, after_fn after, void *ctx, const char *const 
         }
     }
     fprintf(stderr, "  %ld allocations, %ld failed runs\n", total, no_memory);
-    for (size_t i = 0; expected[i] && i < 8; i++) {
+    for (size_t i = 0; i < 8 && expected[i]; i++) {
         fprintf(stderr, "  %ld said \"%s\"\n", said[i], expected[i]);
         PB_CHECK(said[i] > 0);
     }
