@@ -61,6 +61,7 @@ typedef struct band_file {
     const bake_copy_file *old;         /* incremental: the old file, or NULL */
     unsigned char *read;               /* the assembly's buffer */
     size_t read_capacity;
+    char *shown; /* its path in tmp_dir, for messages: made once (file_shown) */
 } band_file;
 
 struct bake_bands {
@@ -179,6 +180,8 @@ static void file_free(bake_bands *b, band_file *f)
     free(f->read);
     f->read = NULL;
     f->read_capacity = 0;
+    free(f->shown);
+    f->shown = NULL;
     f->old = NULL;
 }
 
@@ -224,11 +227,20 @@ static pb_result band_texels(bake_bands *b, size_t v, uint32_t j, uint32_t band,
     return r;
 }
 
+/* The path file f's messages name (the atlas file in tmp_dir), formatted
+ * on the first call only: every band of the file reports under it. */
+static pb_result file_shown(const bake_bands *b, const char *tmp_dir, band_file *f, pb_error *err)
+{
+    if (!f->shown)
+        f->shown = pb_bake_format("%s/%s", tmp_dir, b->plan->files[f->file_index].path);
+    return f->shown ? PB_OK : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+}
+
 /* The spool of file f, made on its first band: a file without a name in
  * `tmp_dir` (O_TMPFILE), or where the file system has none, one unlinked
  * as soon as it is made; a killed bake leaves nothing behind either way.
- * Errors name the atlas file (`shown`, its path in tmp_dir). */
-static pb_result open_spool(const char *tmp_dir, const char *shown, band_file *f, pb_error *err)
+ * Errors name the atlas file (f->shown). */
+static pb_result open_spool(const char *tmp_dir, band_file *f, pb_error *err)
 {
     if (f->spool >= 0)
         return PB_OK;
@@ -245,19 +257,18 @@ static pb_result open_spool(const char *tmp_dir, const char *shown, band_file *f
     free(path);
     if (f->spool >= 0)
         return PB_OK;
-    return pb_error_set(err, PB_ERR_IO, shown, 0,
+    return pb_error_set(err, PB_ERR_IO, f->shown, 0,
                         "cannot make the temporary file of its encoded tiles: %s", strerror(e));
 }
 
-static pb_result spool_write(band_file *f, const char *shown, const unsigned char *bytes,
-                             size_t size, pb_error *err)
+static pb_result spool_write(band_file *f, const unsigned char *bytes, size_t size, pb_error *err)
 {
     for (size_t done = 0; done < size;) {
         const ssize_t n = pwrite(f->spool, bytes + done, size - done, (off_t)(f->end + done));
         if (n < 0 && errno == EINTR)
             continue;
         if (n <= 0)
-            return pb_error_set(err, PB_ERR_IO, shown, 0,
+            return pb_error_set(err, PB_ERR_IO, f->shown, 0,
                                 "cannot write its encoded tiles to a temporary file: %s",
                                 n < 0 ? strerror(errno) : "no space written");
         done += (size_t)n;
@@ -296,12 +307,11 @@ static pb_result encode_band(bake_bands *b, const char *tmp_dir, size_t v, uint3
     }
     float *texels = NULL;
     pb_result r = band_texels(b, v, j, band, &texels, err);
-    char *shown = pb_bake_format("%s/%s", tmp_dir, plan->files[f->file_index].path);
-    if (r == PB_OK && !shown)
-        r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     pthread_mutex_lock(&f->lock);
     if (r == PB_OK)
-        r = open_spool(tmp_dir, shown, f, err);
+        r = file_shown(b, tmp_dir, f, err);
+    if (r == PB_OK)
+        r = open_spool(tmp_dir, f, err);
     if (r == PB_OK && !f->encoder)
         r = pb_bake_file_encoder(plan, tmp_dir, &plan->files[f->file_index], &f->encoder, err);
     for (uint32_t tx = 0; r == PB_OK && tx < across; tx++) {
@@ -318,14 +328,13 @@ static pb_result encode_band(bake_bands *b, const char *tmp_dir, size_t v, uint3
         t->size = (uint32_t)size;
         t->crc = crc;
         if (r == PB_OK)
-            r = spool_write(f, shown, bytes, size, err);
+            r = spool_write(f, bytes, size, err);
     }
     pthread_mutex_unlock(&f->lock);
     pthread_mutex_lock(&b->alloc);
     free(f->bands[j][band]);
     f->bands[j][band] = NULL;
     pthread_mutex_unlock(&b->alloc);
-    free(shown);
     return r;
 }
 
@@ -422,7 +431,6 @@ pb_result pb_bake_bands_take_old(bake_bands *b, size_t v, const bake_copy_file *
 typedef struct spool_source {
     bake_bands *bands;
     band_file *file;
-    const char *shown; /* the atlas file, for messages */
 } spool_source;
 
 static pb_result fetch_spooled(void *ctx, size_t level, uint32_t tile_x, uint32_t tile_y,
@@ -448,7 +456,7 @@ static pb_result fetch_spooled(void *ctx, size_t level, uint32_t tile_x, uint32_
         f->read_capacity = t->size;
     }
     if (pread(f->spool, f->read, t->size, (off_t)t->offset) != (ssize_t)t->size)
-        return pb_error_set(err, PB_ERR_IO, src->shown, 0,
+        return pb_error_set(err, PB_ERR_IO, f->shown, 0,
                             "cannot read its encoded tiles back from a temporary file: %s",
                             strerror(errno));
     *bytes = f->read;
@@ -463,12 +471,11 @@ pb_result pb_bake_bands_write_file(bake_bands *b, const char *tmp_dir, const pb_
     band_file *bf = &b->files[f->variable];
     const float *levels[PB_MAX_K + 1] = {NULL};
     levels[b->group->k] = bf->coarsest;
-    char *shown = pb_bake_format("%s/%s", tmp_dir, f->path);
-    spool_source src = {b, bf, shown};
-    pb_result r = shown ? pb_bake_write_texture_encoded(b->plan, tmp_dir, f, fetch_spooled, &src,
-                                                        levels, bf->old, err)
-                        : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
-    free(shown);
+    spool_source src = {b, bf};
+    pb_result r = file_shown(b, tmp_dir, bf, err);
+    if (r == PB_OK)
+        r = pb_bake_write_texture_encoded(b->plan, tmp_dir, f, fetch_spooled, &src, levels, bf->old,
+                                          err);
     file_free(b, bf);
     return r;
 }
