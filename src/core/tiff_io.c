@@ -230,6 +230,7 @@ TIFF *pb_tiff_open(const char *path, pb_tiff_state *st, size_t max_alloc)
         const int e = errno;
         st->broken = false;
         st->write_errno = 0;
+        st->open_errno = e;
         snprintf(st->message, sizeof st->message, "%s", strerror(e));
         st->has_error = 1;
         errno = e;

@@ -38,6 +38,7 @@ typedef struct pb_tiff_state {
     jmp_buf *escape; /* set while a guarded libtiff call runs */
     void *map_base;  /* pb_tiff_fdopen's mapping of the file, or NULL */
     size_t map_size;
+    int open_errno; /* pb_tiff_open: errno of a failed open(), or 0 */
 } pb_tiff_state;
 
 /* Open options routing messages into `state`; `max_alloc` (0 = libtiff's

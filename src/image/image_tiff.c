@@ -209,9 +209,11 @@ static pb_result read_tiff(const char *path, size_t max_pixels, pb_image_info *i
     pb_tiff_state st = {0};
     errno = 0; /* libtiff says some of its failed allocations only through errno */
     TIFF *tif = pb_tiff_open(path, &st, (size_t)1 << 30);
+    if (tif == NULL && st.open_errno) /* opened before, but not now: moved, or out of files */
+        return pb_error_set_errno(err, st.open_errno, path, 0, "cannot open the TIFF");
     if (tif == NULL && pb_tiff_out_of_memory(&st))
         return pb_error_set(err, PB_ERR_NO_MEMORY, path, 0, "out of memory opening the TIFF");
-    if (tif == NULL) /* pb_image_read() has opened the file already: this is its content */
+    if (tif == NULL) /* the file opened: this is its content */
         return pb_error_set(err, PB_ERR_PARSE, path, 0, "cannot read TIFF: %s",
                             pb_tiff_message(&st));
     uint32_t w = 0, h = 0;

@@ -7,7 +7,11 @@
  * process; while `fail_suffix` is set it fails with EIO every read at or past
  * `fail_from` of a descriptor whose file name ends in the suffix, and
  * otherwise reads through the system call.  The header case fails the first
- * read of the file, the pixel case only reads past the header. */
+ * read of the file, the pixel case only reads past the header.  It defines
+ * open() the same way: while `fail_open_suffix` is set, opening a file whose
+ * name ends in it fails with EMFILE (a TIFF whose magic bytes were read but
+ * which cannot be opened again: the process is out of descriptors, or the
+ * file was moved in between). */
 #define _GNU_SOURCE /* syscall */
 #include "paintbake/image.h"
 #include "paintbake/texture.h"
@@ -15,6 +19,8 @@
 #include "test_util.h"
 
 #include <errno.h>
+#include <fcntl.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -47,6 +53,30 @@ ssize_t pread(int fd, void *buf, size_t count, off_t offset)
         return -1;
     }
     return (ssize_t)syscall(SYS_pread64, fd, buf, count, offset);
+}
+
+static const char *fail_open_suffix;
+
+static int ends_with(const char *s, const char *suffix)
+{
+    const size_t n = strlen(s), want = strlen(suffix);
+    return n >= want && strcmp(s + n - want, suffix) == 0;
+}
+
+int open(const char *path, int flags, ...)
+{
+    mode_t mode = 0;
+    if (flags & (O_CREAT | O_TMPFILE)) {
+        va_list args;
+        va_start(args, flags);
+        mode = (mode_t)va_arg(args, int);
+        va_end(args);
+    }
+    if (fail_open_suffix != NULL && ends_with(path, fail_open_suffix)) {
+        errno = EMFILE;
+        return -1;
+    }
+    return (int)syscall(SYS_openat, AT_FDCWD, path, flags, mode);
 }
 
 /* A 256x256 RGB float OpenEXR of noise (so zip keeps it large: the pixels
@@ -154,6 +184,31 @@ PB_TEST(exr_texture_tile_read_error)
     }
     pb_texture_close(t);
     free(pixels);
+    remove(path);
+}
+
+/* A paint TIFF read whose second open (after its magic bytes were read)
+ * fails: the system's reason as an I/O error, not "cannot read TIFF". */
+PB_TEST(tiff_reopen_error)
+{
+    static const char path[] = "read_errors_paint.tif";
+    pb_image *img = NULL;
+    pb_error err;
+    PB_CHECK(pb_image_create(16, 16, 3, &img, &err) == PB_OK);
+    PB_CHECK(img && pb_image_write_tiff(path, img, 8, 0, &err) == PB_OK);
+    pb_image_destroy(img);
+    img = NULL;
+    pb_error_clear(&err);
+    fail_open_suffix = "read_errors_paint.tif";
+    pb_result r = pb_image_read(path, NULL, &img, &err);
+    fail_open_suffix = NULL;
+    PB_CHECK(r == PB_ERR_IO);
+    PB_CHECK(img == NULL);
+    PB_CHECK_STR_CONTAINS(err.file, "read_errors_paint.tif");
+    PB_CHECK_STR_CONTAINS(err.message, "cannot open the TIFF: Too many open files");
+    fprintf(stderr, "  %s: %s\n", err.file, err.message);
+    PB_CHECK(pb_image_read(path, NULL, &img, &err) == PB_OK);
+    pb_image_destroy(img);
     remove(path);
 }
 
