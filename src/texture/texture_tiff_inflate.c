@@ -1,6 +1,9 @@
 /* Deflate-compressed TIFF tiles decoded here rather than by libtiff's
- * codec: the tile's raw bytes (TIFFReadRawTile), inflated by libdeflate in
- * one call, then the predictor undone row by row.
+ * codec: the tile's stored bytes (from the TIFF reader's mapping of the
+ * file, or TIFFReadRawTile), inflated by libdeflate in one call, then the
+ * predictor undone row by row.  The tags that say how a directory's tiles
+ * decode are read once per directory (pb_tiff_inflate_layout), not per
+ * tile: a tile read then asks libtiff nothing.
  *
  * Why: a tile-cache miss is a whole tile's decode, and a sampler whose
  * cache is smaller than its working set does little else (BENCHMARKS.md,
@@ -9,7 +12,8 @@
  * with a fresh allocation per row; here the byte accumulation runs 16
  * bytes at a time (SSE2 prefix sums for the strides of 1, 2 and 4
  * samples, the ones paintbake writes: channels + coverage) and the byte
- * planes are interleaved back into values in one pass.  The bytes are the
+ * planes, inflated into a scratch tile, are interleaved into the caller's
+ * buffer in the same pass over each row.  The bytes are the
  * same as TIFFReadEncodedTile's (the tile checksums are computed on them
  * and checked by the caller), so nothing about the files changes:
  * OpenImageIO, libtiff and older readers read them as before.
@@ -111,8 +115,18 @@ static int grow(unsigned char **buf, size_t *cap, size_t need)
     return 1;
 }
 
-pb_tiff_inflate_status pb_tiff_inflate_tile(TIFF *tif, pb_tiff_inflater *inf, uint32_t tile,
-                                            unsigned char *out, size_t tile_bytes, const char **why)
+/* zlib's compressBound, with room to spare: a larger tile is not one
+ * deflate wrote. */
+static int possible_stored_size(size_t tile_bytes, uint64_t stored, const char **why)
+{
+    if (stored > 0 && stored <= (uint64_t)tile_bytes + tile_bytes / 64 + 1024)
+        return 1;
+    *why = "the tile's byte count is impossible for its size";
+    return 0;
+}
+
+pb_tiff_inflate_status pb_tiff_inflate_layout(TIFF *tif, size_t tile_bytes,
+                                              pb_tiff_tile_layout *out)
 {
     uint16_t compression = COMPRESSION_NONE, predictor = PREDICTOR_NONE, bps = 0, spp = 0;
     uint16_t fill = FILLORDER_MSB2LSB, format = SAMPLEFORMAT_UINT;
@@ -127,8 +141,7 @@ pb_tiff_inflate_status pb_tiff_inflate_tile(TIFF *tif, pb_tiff_inflater *inf, ui
     TIFFGetFieldDefaulted(tif, TIFFTAG_PREDICTOR, &predictor);
     if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &th))
         return PB_TIFF_INFLATE_NOT_MINE;
-    const unsigned bytes = bps / 8u;
-    const size_t count = (size_t)tw * spp, row_bytes = count * bytes;
+    const size_t row_bytes = (size_t)tw * spp * (bps / 8u);
     const int fp = format == SAMPLEFORMAT_IEEEFP;
     const int known = predictor == PREDICTOR_NONE ||
                       (predictor == PREDICTOR_HORIZONTAL && !fp && (bps == 8 || bps == 16)) ||
@@ -136,35 +149,41 @@ pb_tiff_inflate_status pb_tiff_inflate_tile(TIFF *tif, pb_tiff_inflater *inf, ui
     if (!known || fill != FILLORDER_MSB2LSB || (bps > 8 && TIFFIsByteSwapped(tif)) || spp < 1 ||
         spp > 16 || bps % 8 != 0 || row_bytes * th != tile_bytes)
         return PB_TIFF_INFLATE_NOT_MINE;
-    const uint64_t stored = TIFFGetStrileByteCount(tif, tile);
-    /* zlib's compressBound, with room to spare: a larger tile is not one
-     * deflate wrote */
-    if (stored == 0 || stored > (uint64_t)tile_bytes + tile_bytes / 64 + 1024) {
-        *why = "the tile's byte count is impossible for its size";
+    *out = (pb_tiff_tile_layout){tile_bytes, row_bytes, th, spp, predictor, bps};
+    return PB_TIFF_INFLATE_OK;
+}
+
+pb_tiff_inflate_status pb_tiff_inflate_stored(const pb_tiff_tile_layout *layout,
+                                              pb_tiff_inflater *inf, const unsigned char *stored,
+                                              uint64_t stored_bytes, unsigned char *out,
+                                              const char **why)
+{
+    const size_t tile_bytes = layout->tile_bytes, row_bytes = layout->row_bytes;
+    const size_t spp = layout->samples_per_pixel;
+    if (!possible_stored_size(tile_bytes, stored_bytes, why))
         return PB_TIFF_INFLATE_CORRUPT;
-    }
     if (!inf->decompressor && !(inf->decompressor = libdeflate_alloc_decompressor()))
         return PB_TIFF_INFLATE_NO_MEMORY;
-    if (!grow(&inf->raw, &inf->raw_cap, (size_t)stored) ||
-        (predictor == PREDICTOR_FLOATINGPOINT && !grow(&inf->row, &inf->row_cap, row_bytes)))
+    /* The floating-point predictor's byte planes are inflated beside the
+     * tile and interleaved into it row by row as they are accumulated:
+     * one pass over the planes, no copy back. */
+    const int fp = layout->predictor == PREDICTOR_FLOATINGPOINT;
+    if (fp && !grow(&inf->planes, &inf->planes_cap, tile_bytes))
         return PB_TIFF_INFLATE_NO_MEMORY;
-    if (TIFFReadRawTile(tif, tile, inf->raw, (tmsize_t)stored) != (tmsize_t)stored) {
-        *why = "the tile's bytes are cut short";
-        return PB_TIFF_INFLATE_CORRUPT;
-    }
+    unsigned char *inflated = fp ? inf->planes : out;
     /* NULL for the size: the data must inflate to exactly the tile */
-    if (libdeflate_zlib_decompress(inf->decompressor, inf->raw, (size_t)stored, out, tile_bytes,
-                                   NULL) != LIBDEFLATE_SUCCESS) {
+    if (libdeflate_zlib_decompress(inf->decompressor, stored, (size_t)stored_bytes, inflated,
+                                   tile_bytes, NULL) != LIBDEFLATE_SUCCESS) {
         *why = "the tile's deflate data is damaged or does not fill the tile";
         return PB_TIFF_INFLATE_CORRUPT;
     }
-    for (uint32_t y = 0; predictor != PREDICTOR_NONE && y < th; y++) {
-        unsigned char *row = out + (size_t)y * row_bytes;
-        if (predictor == PREDICTOR_FLOATINGPOINT) {
+    const size_t count = row_bytes / (layout->bits_per_sample / 8u);
+    for (uint32_t y = 0; layout->predictor != PREDICTOR_NONE && y < layout->tile_height; y++) {
+        unsigned char *row = inflated + (size_t)y * row_bytes;
+        if (fp) {
             accumulate_bytes(row, row_bytes, spp);
-            memcpy(inf->row, row, row_bytes);
-            planes_to_values(inf->row, row, count, bytes);
-        } else if (bps == 8) {
+            planes_to_values(row, out + (size_t)y * row_bytes, count, layout->bits_per_sample / 8u);
+        } else if (layout->bits_per_sample == 8) {
             accumulate_bytes(row, row_bytes, spp);
         } else {
             accumulate_u16(row, count, spp);
@@ -173,12 +192,31 @@ pb_tiff_inflate_status pb_tiff_inflate_tile(TIFF *tif, pb_tiff_inflater *inf, ui
     return PB_TIFF_INFLATE_OK;
 }
 
+pb_tiff_inflate_status pb_tiff_inflate_tile(TIFF *tif, pb_tiff_inflater *inf, uint32_t tile,
+                                            unsigned char *out, size_t tile_bytes, const char **why)
+{
+    pb_tiff_tile_layout layout;
+    const pb_tiff_inflate_status known = pb_tiff_inflate_layout(tif, tile_bytes, &layout);
+    if (known != PB_TIFF_INFLATE_OK)
+        return known;
+    const uint64_t stored = TIFFGetStrileByteCount(tif, tile);
+    if (!possible_stored_size(tile_bytes, stored, why))
+        return PB_TIFF_INFLATE_CORRUPT;
+    if (!grow(&inf->raw, &inf->raw_cap, (size_t)stored))
+        return PB_TIFF_INFLATE_NO_MEMORY;
+    if (TIFFReadRawTile(tif, tile, inf->raw, (tmsize_t)stored) != (tmsize_t)stored) {
+        *why = "the tile's bytes are cut short";
+        return PB_TIFF_INFLATE_CORRUPT;
+    }
+    return pb_tiff_inflate_stored(&layout, inf, inf->raw, stored, out, why);
+}
+
 void pb_tiff_inflater_free(pb_tiff_inflater *inf)
 {
     if (inf->decompressor)
         libdeflate_free_decompressor(inf->decompressor);
     free(inf->raw);
-    free(inf->row);
+    free(inf->planes);
     memset(inf, 0, sizeof *inf);
 }
 

@@ -10,8 +10,8 @@
 /* One per libtiff handle, used under the handle's lock. */
 typedef struct pb_tiff_inflater {
     struct libdeflate_decompressor *decompressor; /* NULL until the first tile */
-    unsigned char *raw, *row;                     /* the compressed tile, one row's scratch */
-    size_t raw_cap, row_cap;
+    unsigned char *raw, *planes; /* the compressed tile; the byte planes of a predicted one */
+    size_t raw_cap, planes_cap;
 } pb_tiff_inflater;
 
 typedef enum pb_tiff_inflate_status {
@@ -20,6 +20,29 @@ typedef enum pb_tiff_inflate_status {
     PB_TIFF_INFLATE_CORRUPT,  /* the tile's bytes are damaged or truncated */
     PB_TIFF_INFLATE_NO_MEMORY
 } pb_tiff_inflate_status;
+
+/* How the tiles of one directory decode, read once from its tags, so
+ * that a tile read need not ask libtiff for them (or make the directory
+ * current) again. */
+typedef struct pb_tiff_tile_layout {
+    size_t tile_bytes, row_bytes; /* decoded */
+    uint32_t tile_height, samples_per_pixel;
+    uint16_t predictor, bits_per_sample;
+} pb_tiff_tile_layout;
+
+/* The layout of the current directory of `tif`, whose tiles decode to
+ * `tile_bytes`; NOT_MINE when this decoder does not know it. */
+pb_tiff_inflate_status pb_tiff_inflate_layout(TIFF *tif, size_t tile_bytes,
+                                              pb_tiff_tile_layout *out);
+
+/* One tile's `stored_bytes` stored (compressed) bytes into `out`
+ * (layout->tile_bytes), bytes equal to TIFFReadEncodedTile's.  CORRUPT
+ * (with *why) for a stored size no deflate of the tile has, or data that
+ * does not inflate to exactly the tile. */
+pb_tiff_inflate_status pb_tiff_inflate_stored(const pb_tiff_tile_layout *layout,
+                                              pb_tiff_inflater *inf, const unsigned char *stored,
+                                              uint64_t stored_bytes, unsigned char *out,
+                                              const char **why);
 
 /* Tile `tile` of the current directory of `tif` into `out` (`tile_bytes`,
  * the tile's decoded size), bytes equal to TIFFReadEncodedTile's.  *why

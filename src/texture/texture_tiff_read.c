@@ -21,7 +21,12 @@
  * (which would need no locks): directories and byte orders stay libtiff's
  * work, and a file costs descriptors only while it is contended.  The
  * inflate of a deflate tile and its predictor are ours, though
- * (texture_tiff_inflate.c: a cache miss is mostly that decode). */
+ * (texture_tiff_inflate.c: a cache miss is mostly that decode), and so is
+ * finding its bytes: the open, which reads every directory anyway, keeps
+ * each level's tile offsets and sizes (tiff_level_index), and a read
+ * inflates the tile from the handle's mapping of the file, whatever
+ * directory the handle is on.  libtiff reads the tiles this decoder does
+ * not know, and any tile when the handle has no mapping. */
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_tiff.h"
 
@@ -53,8 +58,22 @@ typedef struct tiff_handle {
     pb_tiff_inflater inflater; /* deflate tiles (texture_tiff_inflate.c) */
 } tiff_handle;
 
+/* Where a level's tiles are stored, read from its directory at the open:
+ * a deflate tile is then inflated straight from a handle's mapping of the
+ * file, with no directory switch (a miss on another level than the
+ * handle's last one used to reparse that directory: an eighth of a miss's
+ * time on random levels) and no libtiff call.  `fast` 0: through libtiff. */
+typedef struct tiff_level_index {
+    pb_tiff_tile_layout layout;
+    uint64_t *offset;
+    uint32_t *stored; /* 0: not indexed (impossible, or over 4 GiB): libtiff says why */
+    int fast;
+} tiff_level_index;
+
 typedef struct tiff_reader {
     tiff_handle *handles[PB_TIFF_MAX_HANDLES];
+    tiff_level_index *index; /* one per level */
+    size_t index_count;
     _Atomic size_t handle_count; /* handles[0 .. count) are published */
     _Atomic bool no_more;        /* the file changed or a handle failed to open */
     _Atomic size_t next_wait;    /* spreads waiters over the busy handles */
@@ -182,6 +201,16 @@ static pb_result check_directory(pb_texture *t, TIFF *tif, size_t dir,
     return r;
 }
 
+/* A failed pb_tiff_set_directory said as out of memory or as damage. */
+static pb_result directory_error(pb_texture *t, pb_tiff_state *st, pb_error *err)
+{
+    const pb_result code = pb_tiff_out_of_memory(st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
+    return pb_error_set(err, code, t->path, 0, "%s: %s",
+                        code == PB_ERR_NO_MEMORY ? "out of memory reading the TIFF directory"
+                                                 : "cannot read the TIFF directory",
+                        pb_tiff_message(st));
+}
+
 static void free_handle(tiff_handle *h)
 {
     if (h == NULL)
@@ -203,6 +232,33 @@ static tiff_handle *new_handle(void)
         return NULL;
     }
     return h;
+}
+
+/* The tiles past which a level is left to libtiff rather than indexed
+ * (12 bytes a tile; a bake's levels have a few thousand). */
+enum { MAX_INDEXED_TILES = 1 << 22 };
+
+/* Indexes level `dir`, the current directory of `tif` (checked). */
+static pb_result index_level(pb_texture *t, tiff_reader *tr, TIFF *tif, size_t dir, pb_error *err)
+{
+    tiff_level_index *ix = &tr->index[dir];
+    const size_t tiles = (size_t)t->levels[dir].tiles_x * t->levels[dir].tiles_y;
+    const size_t tile_bytes = (size_t)t->info.tile_width * t->info.tile_height *
+                              t->info.channel_count * pb_texture_data_bytes(t->info.data);
+    if (tiles > MAX_INDEXED_TILES ||
+        pb_tiff_inflate_layout(tif, tile_bytes, &ix->layout) != PB_TIFF_INFLATE_OK)
+        return PB_OK;
+    ix->offset = pb_calloc_array(tiles, sizeof *ix->offset);
+    ix->stored = pb_calloc_array(tiles, sizeof *ix->stored);
+    if (ix->offset == NULL || ix->stored == NULL)
+        return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    for (size_t i = 0; i < tiles; i++) {
+        const uint64_t bytes = TIFFGetStrileByteCount(tif, (uint32_t)i);
+        ix->offset[i] = TIFFGetStrileOffset(tif, (uint32_t)i);
+        ix->stored[i] = bytes <= UINT32_MAX ? (uint32_t)bytes : 0;
+    }
+    ix->fast = 1;
+    return PB_OK;
 }
 
 pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, pb_error *err)
@@ -275,18 +331,15 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
     t->info.level_count = dirs;
     t->tile_crc = pb_calloc_array(dirs, sizeof *t->tile_crc);
-    if (t->tile_crc == NULL)
+    tr->index = pb_calloc_array(dirs, sizeof *tr->index);
+    if (t->tile_crc == NULL || tr->index == NULL)
         return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0, "out of memory");
+    tr->index_count = dirs;
     for (size_t d = 0; d < dirs; d++) {
         h->st.has_error = 0;
         errno = 0;
         if (d > 0 && !pb_tiff_set_directory(tif, &h->st, (tdir_t)d)) {
-            const pb_result code =
-                pb_tiff_out_of_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
-            pb_error_set(err, code, t->path, 0, "%s: %s",
-                         code == PB_ERR_NO_MEMORY ? "out of memory reading the TIFF directory"
-                                                  : "cannot read the TIFF directory",
-                         pb_tiff_message(&h->st));
+            const pb_result code = directory_error(t, &h->st, err);
             pb_error_set_where(err, "level %zu", d);
             return code;
         }
@@ -296,6 +349,8 @@ pb_result pb_texture_tiff_open(pb_texture *t, const pb_texture_limits *limits, p
                                 "more mip levels than a %ux%u image has", t->levels[0].width,
                                 t->levels[0].height);
         r = check_directory(t, tif, d, limits, err);
+        if (r == PB_OK)
+            r = index_level(t, tr, tif, d, err);
         if (r != PB_OK && r != PB_ERR_NO_MEMORY && pb_tiff_out_of_memory(&h->st))
             return pb_error_set(err, PB_ERR_NO_MEMORY, t->path, 0,
                                 "out of memory reading the TIFF directory of level %zu", d);
@@ -449,6 +504,31 @@ static pb_result renew_if_broken(pb_texture *t, tiff_handle *h, pb_error *err)
     return open_tif(t, t->backend, h, err);
 }
 
+/* A tile through libtiff: the level's directory made current, then our
+ * inflate (*fast) or, for a layout it does not know, libtiff's decode (*n
+ * bytes).  An error here is the directory's. */
+static pb_result libtiff_read(pb_texture *t, tiff_handle *h, size_t level, uint32_t tile_x,
+                              uint32_t tile_y, unsigned char *tile, pb_tiff_inflate_status *fast,
+                              tmsize_t *n, const char **why, pb_error *err)
+{
+    const tiff_reader *tr = t->backend;
+    if (h->current_dir != level) {
+        if (!pb_tiff_set_directory(h->tif, &h->st, (tdir_t)level)) {
+            h->current_dir = (size_t)-1;
+            const pb_result code = directory_error(t, &h->st, err);
+            pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
+            return code;
+        }
+        h->current_dir = level;
+    }
+    const uint32_t index =
+        TIFFComputeTile(h->tif, tile_x * t->info.tile_width, tile_y * t->info.tile_height, 0, 0);
+    *fast = pb_tiff_inflate_tile(h->tif, &h->inflater, index, tile, tr->tile_bytes, why);
+    if (*fast == PB_TIFF_INFLATE_NOT_MINE)
+        *n = TIFFReadEncodedTile(h->tif, index, tile, (tmsize_t)tr->tile_bytes);
+    return PB_OK;
+}
+
 /* Reads a tile through `h`, which the caller has locked. */
 static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32_t tile_x,
                              uint32_t tile_y, void *out, bool native, pb_error *err)
@@ -465,29 +545,23 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
         return r;
     h->st.has_error = 0;
     errno = 0; /* libtiff's failures say nothing of their cause but through errno */
-    if (h->current_dir != level) {
-        if (!pb_tiff_set_directory(h->tif, &h->st, (tdir_t)level)) {
-            h->current_dir = (size_t)-1;
-            const pb_result code =
-                pb_tiff_out_of_memory(&h->st) ? PB_ERR_NO_MEMORY : PB_ERR_CORRUPT;
-            pb_error_set(err, code, t->path, 0, "%s: %s",
-                         code == PB_ERR_NO_MEMORY ? "out of memory reading the TIFF directory"
-                                                  : "cannot read the TIFF directory",
-                         pb_tiff_message(&h->st));
-            pb_error_set_where(err, "tile (%u, %u), level %zu", tile_x, tile_y, level);
-            return code;
-        }
-        h->current_dir = level;
-    }
     /* a native read decodes straight into the caller's buffer */
     unsigned char *tile = native ? out : h->tile;
-    const uint32_t index = TIFFComputeTile(h->tif, x0, y0, 0, 0);
     const char *why = NULL;
-    const pb_tiff_inflate_status fast =
-        pb_tiff_inflate_tile(h->tif, &h->inflater, index, tile, tr->tile_bytes, &why);
+    const tiff_level_index *ix = &tr->index[level];
+    const size_t at = (size_t)tile_y * li->tiles_x + tile_x;
+    pb_tiff_inflate_status fast = PB_TIFF_INFLATE_NOT_MINE;
+    if (ix->fast && ix->stored[at] && h->st.map_base && ix->offset[at] <= h->st.map_size &&
+        ix->stored[at] <= h->st.map_size - ix->offset[at])
+        fast = pb_tiff_inflate_stored(&ix->layout, &h->inflater,
+                                      (const unsigned char *)h->st.map_base + ix->offset[at],
+                                      ix->stored[at], tile, &why);
     tmsize_t n = (tmsize_t)tr->tile_bytes;
-    if (fast == PB_TIFF_INFLATE_NOT_MINE)
-        n = TIFFReadEncodedTile(h->tif, index, tile, (tmsize_t)tr->tile_bytes);
+    if (fast == PB_TIFF_INFLATE_NOT_MINE) {
+        r = libtiff_read(t, h, level, tile_x, tile_y, tile, &fast, &n, &why, err);
+        if (r != PB_OK)
+            return r;
+    }
     if (fast == PB_TIFF_INFLATE_NO_MEMORY || fast == PB_TIFF_INFLATE_CORRUPT ||
         n != (tmsize_t)tr->tile_bytes || h->st.has_error) {
         const pb_result code = fast == PB_TIFF_INFLATE_NO_MEMORY || pb_tiff_out_of_memory(&h->st)
@@ -577,6 +651,11 @@ void pb_texture_tiff_close(pb_texture *t)
     size_t n = atomic_load_explicit(&tr->handle_count, memory_order_acquire);
     for (size_t i = 0; i < n; i++)
         free_handle(tr->handles[i]);
+    for (size_t i = 0; i < tr->index_count; i++) {
+        free(tr->index[i].offset);
+        free(tr->index[i].stored);
+    }
+    free(tr->index);
     pthread_mutex_destroy(&tr->grow_lock);
     free(tr);
     t->backend = NULL;

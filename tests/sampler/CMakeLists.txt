@@ -17,6 +17,11 @@ pb_add_test_program(sampler_tile_cache test_tile_cache.c ${PROJECT_SOURCE_DIR}/s
                     ${PROJECT_SOURCE_DIR}/src/sampler/epoch.c)
 pb_add_cases(sampler_tile_cache ${CMAKE_CURRENT_SOURCE_DIR}/test_tile_cache.c)
 
+# A miss's tile reads against libtiff's, level after level.
+pb_add_test_program(sampler_tile_reads test_tile_reads.c)
+target_link_libraries(sampler_tile_reads PRIVATE TIFF::TIFF)
+pb_add_cases(sampler_tile_reads ${CMAKE_CURRENT_SOURCE_DIR}/test_tile_reads.c)
+
 # A rebake under an open sampler, and the readers' small contracts.
 pb_add_test_program(sampler_readers test_sampler_readers.c)
 target_include_directories(sampler_readers PRIVATE ${CJSON_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/tests)
