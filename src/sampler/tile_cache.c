@@ -11,8 +11,9 @@
  * (epoch.h: an announcement in the thread's own record) it loads the
  * pointer and copies.  Eviction, under the cache's mutex, swaps the pointer
  * to NULL and retires the texels; they are freed once no read that began
- * before the swap is still running, and their bytes leave the cache's total
- * at once.  So a tile is never freed while a copy reads it, and the cap on
+ * before the swap is still running (reclaims are batched: at most a
+ * sixteenth of the cap, or one tile, waits for one), and their bytes leave
+ * the cache's total at once.  So a tile is never freed while a copy reads it, and the cap on
  * the cache's bytes holds exactly after every call, even for a cap smaller
  * than one tile (such a tile is inserted and evicted at once: every request
  * a miss, but correct).  The lock is taken only by misses (to insert and
@@ -69,6 +70,7 @@ struct pb_tile_cache {
     pthread_mutex_t lock;  /* everything below but misses */
     _Atomic uint64_t misses;
     size_t cap, bytes, peak;
+    size_t retired_bytes; /* evicted since the last reclaim */
     uint64_t evictions;
     resident_tile *resident;
     victim *victims; /* [victim_next, victim_count): oldest first */
@@ -179,6 +181,7 @@ static void evict_slot_locked(pb_tile_cache *c, pb_tile_slot *slot)
 {
     const size_t at = slot->resident;
     c->bytes -= c->resident[at].bytes;
+    c->retired_bytes += c->resident[at].bytes;
     c->resident[at] = c->resident[--c->resident_count];
     c->resident[at].slot->resident = (uint32_t)at;
     c->evictions++;
@@ -191,6 +194,39 @@ static int older_first(const void *a, const void *b)
     return x < y ? 1 : x > y ? -1 : 0;
 }
 
+/* Reorders v[0, n) so that its k oldest come first, in any order:
+ * quickselect with a three-way partition around a median of three (ties
+ * are common: tiles hit between two insertions share a tick), O(n)
+ * expected, where sorting all n cost O(n log n) calls of older_first, a
+ * twentieth of a miss's time under a cap of a few hundred tiles. */
+static void select_oldest(victim *v, size_t n, size_t k)
+{
+    size_t lo = 0, hi = n; /* the boundary k lies inside [lo, hi) */
+    while (k > lo && k < hi) {
+        const uint32_t a = v[lo].age, b = v[lo + (hi - lo) / 2].age, c = v[hi - 1].age;
+        const uint32_t pivot = a < b ? (b < c ? b : a < c ? c : a) : (a < c ? a : b < c ? c : b);
+        size_t older = lo, i = lo, younger = hi;
+        while (i < younger) { /* [lo, older) older, [older, i) equal, [younger, hi) younger */
+            const victim t = v[i];
+            if (t.age > pivot) {
+                v[i++] = v[older];
+                v[older++] = t;
+            } else if (t.age < pivot) {
+                v[i] = v[--younger];
+                v[younger] = t;
+            } else {
+                i++;
+            }
+        }
+        if (k <= older)
+            hi = older;
+        else if (k >= younger)
+            lo = younger;
+        else
+            return; /* the boundary falls among equals */
+    }
+}
+
 /* The oldest sixteenth (at least 16) of the resident tiles, oldest first. */
 static void refill_victims_locked(pb_tile_cache *c)
 {
@@ -201,11 +237,11 @@ static void refill_victims_locked(pb_tile_cache *c)
         const uint32_t last = atomic_load_explicit(&s->last_use, memory_order_relaxed);
         c->victims[i] = (victim){s, last, now - last};
     }
-    /* A sort, not a selection: O(n log n) once per n / 16 evictions. */
-    qsort(c->victims, n, sizeof *c->victims, older_first);
     const size_t k = n / 16 > 16 ? n / 16 : 16;
     c->victim_next = 0;
     c->victim_count = k < n ? k : n;
+    select_oldest(c->victims, n, c->victim_count);
+    qsort(c->victims, c->victim_count, sizeof *c->victims, older_first);
 }
 
 static void evict_to_cap_locked(pb_tile_cache *c)
@@ -255,8 +291,15 @@ static void insert(pb_tile_cache *c, pb_tile_slot *slot, void *fresh, size_t byt
     evict_to_cap_locked(c);
     if (c->bytes > c->peak)
         c->peak = c->bytes;
+    /* A reclaim costs a system call (epoch.h), so evicted tiles wait for
+     * one until they come to a sixteenth of the cap (at a cap under 16
+     * tiles, every eviction reclaims, as before). */
+    const int reclaim = c->retired_bytes >= c->cap / 16;
+    if (reclaim)
+        c->retired_bytes = 0;
     pthread_mutex_unlock(&c->lock);
-    pb_epoch_reclaim(&c->hot.readers);
+    if (reclaim)
+        pb_epoch_reclaim(&c->hot.readers);
 }
 
 /* ---- copies ------------------------------------------------------------ */

@@ -145,6 +145,30 @@ PB_TEST(keeps_the_newest_in_a_stream)
     close_fixture(&fx);
 }
 
+/* Evicted tiles wait for a reclaim (a system call) in batches of a
+ * sixteenth of the cap: with 48 tiles, at most 3 wait after any call, and
+ * some do (no read is running, so a reclaim frees all of them). */
+PB_TEST(reclaims_in_batches)
+{
+    fixture fx;
+    if (!open_fixture(48 * TILE_BYTES, &fx))
+        return;
+    pb_epoch_domain *readers = &pb_tile_cache_hot_part(fx.cache)->readers;
+    size_t most = 0, waited = 0;
+    for (uint32_t t = 0; t < 64; t++) {
+        PB_CHECK(request_tile(&fx, t));
+        const size_t waiting = pb_epoch_retired_count(readers);
+        most = waiting > most ? waiting : most;
+        waited += waiting > 0;
+    }
+    PB_CHECK(most > 0 && most < 48 / 16);
+    PB_CHECK(waited >= 16 / 3);
+    pb_sampler_stats st;
+    pb_tile_cache_stats(fx.cache, &st);
+    PB_CHECK(st.evictions == 16 && st.cache_bytes == 48 * TILE_BYTES);
+    close_fixture(&fx);
+}
+
 PB_TEST(cap_below_one_tile)
 {
     fixture fx;
