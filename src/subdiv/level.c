@@ -1,6 +1,10 @@
 /* Topology of one subdivision level (see level.h).  Edges are found with an
  * open-addressing hash of vertex pairs; incidence lists are built by counting
- * sort, so building is linear in the size of the mesh. */
+ * sort, so building is linear in the size of the mesh.  What only the build
+ * reads (the hash, the edges' vertices before their count is known, the
+ * counting sort's cursors) is heap scratch freed at its end: the arena keeps
+ * what the level holds, and a control mesh's level is kept for the whole
+ * life of its surface (the hash alone would be ~120 bytes a quad). */
 #include "subdiv/level.h"
 
 #include <stdlib.h>
@@ -115,32 +119,27 @@ static void tag_edges(pb_level *l)
     }
 }
 
-bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t face_count,
-                    const uint32_t *face_offsets, const uint32_t *face_verts)
+/* The edges of the faces, numbered in the order first met: face_edges
+ * filled, the count in *edge_count; returns the edges' vertex pairs (heap,
+ * the caller frees), NULL when out of memory. */
+static uint32_t *find_edges(uint32_t face_count, const uint32_t *face_offsets,
+                            const uint32_t *face_verts, uint32_t *face_edges, uint32_t *edge_count)
 {
-    memset(l, 0, sizeof *l);
     uint32_t fv_count = face_offsets[face_count];
-    l->vert_count = vert_count;
-    l->face_count = face_count;
-    l->face_offsets = ALLOC(arena, uint32_t, face_count + 1);
-    l->face_verts = ALLOC(arena, uint32_t, fv_count);
-    l->face_edges = ALLOC(arena, uint32_t, fv_count);
-    if (!l->face_offsets || !l->face_verts || !l->face_edges)
-        return false;
-    memcpy(l->face_offsets, face_offsets, sizeof(uint32_t) * (face_count + 1));
-    memcpy(l->face_verts, face_verts, sizeof(uint32_t) * fv_count);
-
-    /* Edges: hash of unordered vertex pairs. */
     uint32_t cap = 16;
     while (cap < 2 * fv_count)
         cap *= 2;
-    uint64_t *keys = ALLOC(arena, uint64_t, cap);
-    uint32_t *ids = ALLOC(arena, uint32_t, cap);
-    l->edge_verts = ALLOC(arena, uint32_t, 2 * (size_t)fv_count);
-    if (!keys || !ids || !l->edge_verts)
-        return false;
+    uint64_t *keys = malloc(sizeof(uint64_t) * cap);
+    uint32_t *ids = malloc(sizeof(uint32_t) * cap);
+    uint32_t *edge_verts = malloc(sizeof(uint32_t) * 2 * ((size_t)fv_count + 1));
+    if (!keys || !ids || !edge_verts) {
+        free(keys);
+        free(ids);
+        free(edge_verts);
+        return NULL;
+    }
     memset(ids, 0xff, sizeof(uint32_t) * cap);
-    uint32_t edge_count = 0;
+    uint32_t count = 0;
     for (uint32_t f = 0; f < face_count; f++) {
         uint32_t o = face_offsets[f], n = face_offsets[f + 1] - o;
         for (uint32_t k = 0; k < n; k++) {
@@ -151,17 +150,27 @@ bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t 
                 slot = (slot + 1) & (cap - 1);
             if (ids[slot] == PB_INVALID_INDEX) {
                 keys[slot] = key;
-                ids[slot] = edge_count;
-                l->edge_verts[2 * edge_count] = a;
-                l->edge_verts[2 * edge_count + 1] = b;
-                edge_count++;
+                ids[slot] = count;
+                edge_verts[2 * count] = a;
+                edge_verts[2 * count + 1] = b;
+                count++;
             }
-            l->face_edges[o + k] = ids[slot];
+            face_edges[o + k] = ids[slot];
         }
     }
-    l->edge_count = edge_count;
+    free(keys);
+    free(ids);
+    *edge_count = count;
+    return edge_verts;
+}
 
-    /* Edge -> faces. */
+/* Edge -> faces, vertex -> faces (with corner) and vertex -> edges, by
+ * counting sort; `fill` is the sort's cursors (max(edges, vertices) + 1). */
+static bool build_incidence(pb_level *l, pb_arena *arena, uint32_t *fill)
+{
+    uint32_t face_count = l->face_count, vert_count = l->vert_count, edge_count = l->edge_count;
+    const uint32_t *face_offsets = l->face_offsets, *face_verts = l->face_verts;
+    uint32_t fv_count = face_offsets[face_count];
     l->edge_face_offsets = ALLOC(arena, uint32_t, edge_count + 1);
     l->edge_faces = ALLOC(arena, uint32_t, fv_count);
     l->edge_flags = ALLOC(arena, uint8_t, edge_count);
@@ -172,16 +181,11 @@ bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t 
         l->edge_face_offsets[l->face_edges[i] + 1]++;
     for (uint32_t e = 0; e < edge_count; e++)
         l->edge_face_offsets[e + 1] += l->edge_face_offsets[e];
-    uint32_t *fill =
-        ALLOC(arena, uint32_t, (edge_count > vert_count ? edge_count : vert_count) + 1);
-    if (!fill)
-        return false;
     memcpy(fill, l->edge_face_offsets, sizeof(uint32_t) * edge_count);
     for (uint32_t f = 0; f < face_count; f++)
         for (uint32_t i = face_offsets[f]; i < face_offsets[f + 1]; i++)
             l->edge_faces[fill[l->face_edges[i]]++] = f;
 
-    /* Vertex -> faces (with corner) and vertex -> edges. */
     l->vert_face_offsets = ALLOC(arena, uint32_t, vert_count + 1);
     l->vert_faces = ALLOC(arena, uint32_t, fv_count);
     l->vert_face_corners = ALLOC(arena, uint32_t, fv_count);
@@ -215,9 +219,14 @@ bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t 
         l->vert_edges[fill[l->edge_verts[2 * e]]++] = e;
         l->vert_edges[fill[l->edge_verts[2 * e + 1]]++] = e;
     }
+    return true;
+}
 
+/* The edges' boundary and non-manifold flags, then the vertices'. */
+static void tag_level(pb_level *l)
+{
     tag_edges(l);
-    for (uint32_t v = 0; v < vert_count; v++) {
+    for (uint32_t v = 0; v < l->vert_count; v++) {
         uint8_t flags = 0;
         for (uint32_t i = l->vert_edge_offsets[v]; i < l->vert_edge_offsets[v + 1]; i++) {
             uint8_t ef = l->edge_flags[l->vert_edges[i]];
@@ -230,7 +239,40 @@ bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t 
             flags |= PB_VERT_NONMANIFOLD;
         l->vert_flags[v] = flags;
     }
-    return true;
+}
+
+bool pb_level_build(pb_level *l, pb_arena *arena, uint32_t vert_count, uint32_t face_count,
+                    const uint32_t *face_offsets, const uint32_t *face_verts)
+{
+    memset(l, 0, sizeof *l);
+    uint32_t fv_count = face_offsets[face_count];
+    l->vert_count = vert_count;
+    l->face_count = face_count;
+    l->face_offsets = ALLOC(arena, uint32_t, face_count + 1);
+    l->face_verts = ALLOC(arena, uint32_t, fv_count);
+    l->face_edges = ALLOC(arena, uint32_t, fv_count);
+    if (!l->face_offsets || !l->face_verts || !l->face_edges)
+        return false;
+    memcpy(l->face_offsets, face_offsets, sizeof(uint32_t) * (face_count + 1));
+    memcpy(l->face_verts, face_verts, sizeof(uint32_t) * fv_count);
+
+    uint32_t edge_count = 0;
+    uint32_t *edge_verts =
+        find_edges(face_count, face_offsets, face_verts, l->face_edges, &edge_count);
+    if (!edge_verts)
+        return false;
+    l->edge_count = edge_count;
+    l->edge_verts = ALLOC(arena, uint32_t, 2 * (size_t)edge_count);
+    if (l->edge_verts)
+        memcpy(l->edge_verts, edge_verts, sizeof(uint32_t) * 2 * (size_t)edge_count);
+    free(edge_verts);
+    size_t fill_count = (size_t)(edge_count > vert_count ? edge_count : vert_count) + 1;
+    uint32_t *fill = l->edge_verts ? malloc(sizeof(uint32_t) * fill_count) : NULL;
+    bool ok = fill && build_incidence(l, arena, fill);
+    free(fill);
+    if (ok)
+        tag_level(l);
+    return ok;
 }
 
 uint32_t pb_level_find_edge(const pb_level *l, uint32_t a, uint32_t b)
