@@ -638,6 +638,41 @@ static pb_result parse_root(parse_ctx *p, const cJSON *root)
     return r;
 }
 
+/* The document's tree, parsed from `text` (which the tree does not point
+ * into: cJSON copies every string). */
+static pb_result parse_text(parse_ctx *p, const char *file, const char *text, size_t text_size,
+                            cJSON **root)
+{
+    if (memchr(text, '\0', text_size))
+        return pb_error_set(p->j.err, PB_ERR_PARSE, file, 0, "the manifest contains a NUL byte");
+    /* strict: nothing may follow the document (the scene reader's rule) */
+    pb_result r = pb_json_parse(&p->j, text, text_size, p->strict, root);
+    if (r == PB_ERR_NO_MEMORY) /* cJSON failed to allocate, the text may be fine */
+        return pb_error_set(p->j.err, PB_ERR_NO_MEMORY, file, 0,
+                            "out of memory reading the manifest");
+    return r;
+}
+
+/* The tables of the tree `root` (deleted here), validated. */
+static pb_result parse_tree(parse_ctx *p, const char *file, cJSON *root, unsigned flags,
+                            pb_manifest **out, pb_error *err)
+{
+    pb_result r = PB_OK;
+    if (!(p->m = calloc(1, sizeof *p->m)))
+        r = no_memory(p);
+    if (r == PB_OK)
+        r = parse_root(p, root);
+    cJSON_Delete(root);
+    if (r == PB_OK)
+        r = pb_manifest_validate(p->m, file, flags, err);
+    if (r != PB_OK) {
+        pb_manifest_destroy(p->m);
+        return r;
+    }
+    *out = p->m;
+    return PB_OK;
+}
+
 pb_result pb_manifest_parse(const char *file, const char *text, size_t text_size, unsigned flags,
                             pb_manifest **out, pb_error *err)
 {
@@ -645,40 +680,29 @@ pb_result pb_manifest_parse(const char *file, const char *text, size_t text_size
     parse_ctx p;
     pb_json_init(&p.j, file, PB_JSON_EXPECTED, err);
     p.strict = (flags & PB_MANIFEST_LENIENT) == 0;
-    if (memchr(text, '\0', text_size))
-        return pb_error_set(err, PB_ERR_PARSE, file, 0, "the manifest contains a NUL byte");
     cJSON *root = NULL;
-    /* strict: nothing may follow the document (the scene reader's rule) */
-    pb_result r = pb_json_parse(&p.j, text, text_size, p.strict, &root);
-    if (r == PB_ERR_NO_MEMORY) /* cJSON failed to allocate, the text may be fine */
-        return pb_error_set(err, PB_ERR_NO_MEMORY, file, 0, "out of memory reading the manifest");
-    if (r != PB_OK)
-        return r;
-    if (!(p.m = calloc(1, sizeof *p.m)))
-        r = no_memory(&p);
-    if (r == PB_OK)
-        r = parse_root(&p, root);
-    cJSON_Delete(root);
-    if (r == PB_OK)
-        r = pb_manifest_validate(p.m, file, flags, err);
-    if (r != PB_OK) {
-        pb_manifest_destroy(p.m);
-        return r;
-    }
-    *out = p.m;
-    return PB_OK;
+    pb_result r = parse_text(&p, file, text, text_size, &root);
+    return r == PB_OK ? parse_tree(&p, file, root, flags, out, err) : r;
 }
 
+/* The text is freed as soon as its tree is built: a manifest has a line
+ * per quad (~160 bytes), and its tree (~1 KB a quad) is the peak of the
+ * incremental bake that reads it. */
 pb_result pb_manifest_read(const char *path, unsigned flags, pb_manifest **out, pb_error *err)
 {
     *out = NULL;
     char *text = NULL;
     size_t size = 0;
     pb_result r = pb_json_read_file(path, "the manifest", MAX_MANIFEST_BYTES, &text, &size, err);
-    if (r == PB_OK)
-        r = pb_manifest_parse(path, text, size, flags, out, err);
+    if (r != PB_OK)
+        return r;
+    parse_ctx p;
+    pb_json_init(&p.j, path, PB_JSON_EXPECTED, err);
+    p.strict = (flags & PB_MANIFEST_LENIENT) == 0;
+    cJSON *root = NULL;
+    r = parse_text(&p, path, text, size, &root);
     free(text);
-    return r;
+    return r == PB_OK ? parse_tree(&p, path, root, flags, out, err) : r;
 }
 
 int pb_manifest_is_bake(const char *path)
