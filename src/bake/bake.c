@@ -60,10 +60,21 @@ static pb_result plan_stages(bake_run *run, const pb_scene *scene, const pb_bake
     bake_progress *p = &run->progress;
     const double t_setup = pb_bake_now();
     pb_bake_report(p, PB_BAKE_STAGE_SETUP);
+    /* The old manifest is read first: its JSON tree (~1 KB a quad) is the
+     * peak of a touch-up, and here it does not meet the plan's per-quad
+     * footprints (16 bytes per quad and pair). */
+    char *path = (o->flags & PB_BAKE_INCREMENTAL) && run->out.exists
+                     ? pb_bake_format("%s/manifest.json", run->out.out_dir)
+                     : NULL;
+    if (path && pb_manifest_read(path, PB_MANIFEST_LENIENT, &run->old_manifest, NULL) != PB_OK)
+        run->old_manifest = NULL; /* none, or not readable: everything is shaded */
+    free(path);
     pb_result r = pb_bake_plan_create(scene, o, &run->plan, err);
     if (run->plan) {
         p->stats.quad_count = run->plan->quad_count;
         p->stats.hole_count = run->plan->hole_count;
+        /* only the reuse stages read them */
+        run->plan->footprints_unread = !run->old_manifest && !o->source_count;
     }
     if (r != PB_OK)
         return r;
@@ -111,15 +122,12 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
     if (plan->o.flags & PB_BAKE_INCREMENTAL) {
         const double t_reuse = pb_bake_now();
         pb_bake_report(p, PB_BAKE_STAGE_REUSE);
-        char *path = pb_bake_format("%s/manifest.json", run->out.out_dir);
-        if (path && run->out.exists &&
-            pb_manifest_read(path, PB_MANIFEST_LENIENT, &run->old_manifest, NULL) == PB_OK) {
+        if (run->old_manifest) {
             r = pb_bake_old_init(&run->old, plan, run->out.out_dir, run->old_manifest, err);
             if (r == PB_OK)
                 r = pb_bake_reuse(&run->store, &run->old, run->todo, run->partial, &run->todo_count,
                                   p, &run->file_write_seconds, err);
         }
-        free(path);
         if (plan->o.layout == PB_BAKE_LAYOUT_ATLAS) { /* what it gives is in the store */
             pb_bake_old_free(&run->old);
             pb_manifest_destroy(run->old_manifest);
@@ -138,6 +146,7 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
         if (r != PB_OK)
             return r;
     }
+    pb_bake_plan_drop_reads(run->plan);
     r = pb_bake_check_abort(p, err);
     bake_depth_cache *depth_cache = NULL; /* an incremental bake keeps its depth maps */
     if (r == PB_OK && (plan->o.flags & PB_BAKE_INCREMENTAL))

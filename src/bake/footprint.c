@@ -216,3 +216,11 @@ pb_result pb_bake_plan_footprints(bake_plan *plan, pb_error *err)
     }
     return PB_OK;
 }
+
+void pb_bake_plan_drop_reads(bake_plan *plan)
+{
+    for (size_t s = 0; s < plan->sub_count; s++) {
+        free(plan->subs[s].reads);
+        plan->subs[s].reads = NULL;
+    }
+}

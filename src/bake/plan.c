@@ -464,6 +464,7 @@ pb_result pb_bake_plan_create(const pb_scene *scene, const pb_bake_options *reso
 typedef struct rates_worker {
     pb_dice_workspace *ws;
     pb_bake_probe probe;
+    pb_bake_landing *landings; /* one quad's, when the plan keeps none */
 } rates_worker;
 
 typedef struct rates_job {
@@ -482,9 +483,10 @@ static pb_result rate_quad(void *ctx, unsigned worker, size_t i, pb_error *err)
     double extent = 0.0;
     uint64_t seen = 0;
     uint32_t seen_count = 0;
+    pb_bake_landing *land =
+        bs->landings ? bs->landings + (size_t)w->ptex * bs->pair_count : t->landings;
     pb_result r = pb_bake_probe_quad(b->scene, w->subdiv, w->ptex, &t->probe, t->ws,
-                                     bs->pair_hashes, &extent, &seen, &seen_count,
-                                     bs->landings + (size_t)w->ptex * bs->pair_count, err);
+                                     bs->pair_hashes, &extent, &seen, &seen_count, land, err);
     if (r != PB_OK) {
         pb_error_set_where(err, "subdiv '%s', ptex face %u", bs->sd->name, (unsigned)w->ptex);
         return r;
@@ -495,7 +497,6 @@ static pb_result rate_quad(void *ctx, unsigned worker, size_t i, pb_error *err)
     bq->seen_hash = seen;
     /* the recorded hash holds no variable: each variable's images are
      * checked on their own (reuse.c), so adding one reuses the others */
-    const pb_bake_landing *land = bs->landings + (size_t)w->ptex * bs->pair_count;
     uint64_t views = PB_BAKE_HASH_INIT;
     for (size_t pair = 0; pair < bs->pair_count; pair++)
         if (land[pair].seen) {
@@ -515,8 +516,14 @@ pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, vo
     if (!job.workers)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory (threads)");
     pb_result r = PB_OK;
+    /* the landings are kept per quad for the footprints only (32 bytes per
+     * quad and pair); without them each worker lands one quad at a time */
+    size_t max_pairs = 0;
     for (size_t s = 0; s < plan->sub_count && r == PB_OK; s++) {
         bake_subdiv *bs = &plan->subs[s];
+        max_pairs = bs->pair_count > max_pairs ? bs->pair_count : max_pairs;
+        if (plan->footprints_unread)
+            continue;
         bs->landings = pb_calloc_array(bs->quad_count * bs->pair_count + 1, sizeof *bs->landings);
         if (!bs->landings)
             r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
@@ -525,6 +532,9 @@ pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, vo
         r = pb_dice_workspace_create(&job.workers[i].ws, err);
         if (r == PB_OK)
             r = pb_bake_probe_init(&job.workers[i].probe, plan->o.probe_rate, err);
+        if (r == PB_OK && plan->footprints_unread &&
+            !(job.workers[i].landings = pb_calloc_array(max_pairs + 1, sizeof(pb_bake_landing))))
+            r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     }
     if (r == PB_OK) {
         pb_parallel pool = {0};
@@ -541,9 +551,10 @@ pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, vo
     for (unsigned i = 0; i < n; i++) {
         pb_bake_probe_free(&job.workers[i].probe);
         pb_dice_workspace_destroy(job.workers[i].ws);
+        free(job.workers[i].landings);
     }
     free(job.workers);
-    if (r == PB_OK)
+    if (r == PB_OK && !plan->footprints_unread)
         r = pb_bake_plan_footprints(plan, err);
     return r;
 }

@@ -115,6 +115,9 @@ typedef struct bake_plan {
      * the quads left to the other shards (shard.c) */
     uint64_t shard_cost, total_cost;
     size_t other_shard_count;
+    /* set before the rates by a bake with no earlier bake to reuse: the
+     * footprints (bake_reads) have no reader and are not made */
+    int footprints_unread;
 } bake_plan;
 
 /* Side of a quad's block at rate 2^j: grid centres, or vertices. */
@@ -170,6 +173,10 @@ pb_result pb_bake_plan_rates(bake_plan *plan, pb_parallel_monitor_fn monitor, vo
 
 /* After the rates: every quad's bake_reads (footprint.c). */
 pb_result pb_bake_plan_footprints(bake_plan *plan, pb_error *err);
+/* Frees every quad's bake_reads once their only readers, the reuse stages
+ * (reuse.c, reuse_sources.c), are done: 16 bytes per quad and pair that the
+ * shading would otherwise hold to the end. */
+void pb_bake_plan_drop_reads(bake_plan *plan);
 
 /* A shard's share of the quads (pb_bake_plan_shard, shard.c), then groups
  * by (subdiv, K) with their atlas grids, the file list (names, level
