@@ -22,6 +22,8 @@
 
 #include "core/checked.h"
 #include "core/names.h"
+#include "subdiv/dice_cache.h"
+#include "subdiv/eval_points.h"
 #include "subdiv/hub.h"
 #include "subdiv/surface.h"
 #include "subdiv/level.h"
@@ -43,7 +45,8 @@ struct pb_dice_workspace {
     size_t point_cap;
     double *basis; /* per grid column/row: 4 values + 4 derivatives */
     size_t basis_cap;
-    pb_hub_cache *hub; /* created at the first hub */
+    pb_hub_cache *hub;    /* created at the first hub */
+    pb_dice_cache *faces; /* irregular faces' trees, created at the first */
 };
 
 pb_result pb_dice_workspace_create(pb_dice_workspace **out, pb_error *err)
@@ -63,6 +66,7 @@ void pb_dice_workspace_destroy(pb_dice_workspace *w)
     free(w->uv);
     free(w->basis);
     pb_hub_cache_free(w->hub);
+    pb_dice_cache_free(w->faces);
     free(w);
 }
 
@@ -114,35 +118,6 @@ void pb_grid_point_uv(uint32_t rate, pb_sample_mode mode, size_t index, double *
     *out_v = grid_coord((uint32_t)(index / row), rate, mode);
 }
 
-/* Writes one evaluated point into the caller's grid. */
-static void store(const pb_grid *out, size_t i, const double P[3], const double du[3],
-                  const double dv[3], const double *N_given)
-{
-    if (out->P)
-        memcpy(out->P + 3 * i, P, 3 * sizeof(double));
-    if (out->dPdu)
-        memcpy(out->dPdu + 3 * i, du, 3 * sizeof(double));
-    if (out->dPdv)
-        memcpy(out->dPdv + 3 * i, dv, 3 * sizeof(double));
-    if (out->N) {
-        double n[3];
-        if (N_given) {
-            memcpy(n, N_given, sizeof n);
-        } else {
-            n[0] = du[1] * dv[2] - du[2] * dv[1];
-            n[1] = du[2] * dv[0] - du[0] * dv[2];
-            n[2] = du[0] * dv[1] - du[1] * dv[0];
-        }
-        double len = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        if (len > 0.0) {
-            n[0] /= len;
-            n[1] /= len;
-            n[2] /= len;
-        }
-        memcpy(out->N + 3 * i, n, sizeof n);
-    }
-}
-
 typedef struct eval_context {
     const pb_refine_options *refine;
     pb_dice_workspace *ws;
@@ -154,45 +129,6 @@ typedef struct eval_context {
     pb_result result;
 } eval_context;
 
-static void swap_idx(uint32_t *a, uint32_t *b)
-{
-    uint32_t t = *a;
-    *a = *b;
-    *b = t;
-}
-
-/* Points of idx[0..count) for which `pred` holds moved to the front. */
-static size_t partition(uint32_t *idx, size_t count, const double *uv, int axis, double split)
-{
-    size_t lo = 0;
-    for (size_t i = 0; i < count; i++)
-        if (uv[2 * idx[i] + axis] < split)
-            swap_idx(&idx[lo++], &idx[i]);
-    return lo;
-}
-
-enum { PB_MAX_DEPTH = 48 };
-
-typedef struct quadrant {
-    uint32_t *idx;
-    size_t count;
-    double u, v;
-} quadrant;
-
-/* The points idx[0..count) of the square at (u0, v0) split into its
- * quadrants of side `half`, in domain order 00, 10, 11, 01. */
-static void split_quadrants(const double *uv, uint32_t *idx, size_t count, double u0, double v0,
-                            double half, quadrant quads[4])
-{
-    size_t bottom = partition(idx, count, uv, 1, v0 + half);
-    size_t bl = partition(idx, bottom, uv, 0, u0 + half);
-    size_t tl = partition(idx + bottom, count - bottom, uv, 0, u0 + half);
-    quads[0] = (quadrant){idx, bl, u0, v0};
-    quads[1] = (quadrant){idx + bl, bottom - bl, u0 + half, v0};
-    quads[2] = (quadrant){idx + bottom + tl, count - bottom - tl, u0 + half, v0 + half};
-    quads[3] = (quadrant){idx + bottom, tl, u0, v0 + half};
-}
-
 /* The points of idx[0..count) exactly on a corner of the square whose
  * vertex is ready for limit masks, evaluated and moved to the end; returns
  * how many are left in front.  Arguments as for eval_node. */
@@ -203,15 +139,7 @@ static size_t eval_corners(eval_context *cx, const pb_level *l, uint32_t face, i
     for (size_t i = 0; i < rest;) {
         uint32_t p = idx[i];
         double u = cx->uv[2 * p], v = cx->uv[2 * p + 1];
-        int q = -1;
-        if (u == u0 && v == v0)
-            q = 0;
-        else if (u == u0 + h && v == v0)
-            q = 1;
-        else if (u == u0 + h && v == v0 + h)
-            q = 2;
-        else if (u == u0 && v == v0 + h)
-            q = 3;
+        int q = pb_square_corner(u, v, u0, v0, h);
         uint32_t corner = q < 0 ? 0 : (uint32_t)((q + rot) & 3);
         /* At the hub the masks' reading of its fan is shared (limit.h). */
         const pb_hub_limit *at_hub = NULL;
@@ -229,30 +157,9 @@ static size_t eval_corners(eval_context *cx, const pb_level *l, uint32_t face, i
             pb_hub_limit_eval(at_hub, l, face, corner, P, dl, dt, N);
         else
             pb_limit_eval(l, face, corner, cx->base_level + depth, P, dl, dt, N);
-        for (int c = 0; c < 3; c++) {
-            switch (q) {
-            case 0:
-                du[c] = dl[c];
-                dv[c] = dt[c];
-                break;
-            case 1:
-                dv[c] = dl[c];
-                du[c] = -dt[c];
-                break;
-            case 2:
-                du[c] = -dl[c];
-                dv[c] = -dt[c];
-                break;
-            default:
-                dv[c] = -dl[c];
-                du[c] = dt[c];
-                break;
-            }
-            du[c] /= h;
-            dv[c] /= h;
-        }
-        store(cx->out, p, P, du, dv, N);
-        swap_idx(&idx[i], &idx[--rest]);
+        pb_corner_derivatives(q, h, dl, dt, du, dv);
+        pb_grid_store(cx->out, p, P, du, dv, N);
+        pb_swap_idx(&idx[i], &idx[--rest]);
     }
     return rest;
 }
@@ -276,14 +183,14 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
                 du[c] /= h;
                 dv[c] /= h;
             }
-            store(cx->out, p, P, du, dv, NULL);
+            pb_grid_store(cx->out, p, P, du, dv, NULL);
         }
         return;
     }
     size_t rest = eval_corners(cx, l, face, rot, u0, v0, h, idx, count, depth, hub);
     if (cx->result != PB_OK || rest == 0)
         return;
-    if (depth >= PB_MAX_DEPTH) {
+    if (depth >= PB_DICE_MAX_DEPTH) {
         cx->result = PB_ERR_INTERNAL;
         return;
     }
@@ -310,8 +217,8 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
     }
     double half = 0.5 * h;
-    quadrant quads[4];
-    split_quadrants(cx->uv, idx, rest, u0, v0, half, quads);
+    pb_quadrant quads[4];
+    pb_split_quadrants(cx->uv, idx, rest, u0, v0, half, quads);
     for (int q = 0; q < 4 && cx->result == PB_OK; q++) {
         if (quads[q].count == 0)
             continue;
@@ -435,9 +342,9 @@ static void eval_from_level1(eval_context *cx, const pb_subdiv *s, uint32_t face
     const pb_level *l1 = &s->level1;
     uint32_t first = s->level.face_offsets[face];
     bool is_quad = pb_level_face_size(&s->level, face) == 4;
-    quadrant quads[4] = {{idx, count, 0.0, 0.0}};
+    pb_quadrant quads[4] = {{idx, count, 0.0, 0.0}};
     if (is_quad)
-        split_quadrants(cx->uv, idx, count, 0.0, 0.0, 0.5, quads);
+        pb_split_quadrants(cx->uv, idx, count, 0.0, 0.0, 0.5, quads);
     for (int q = 0; q < (is_quad ? 4 : 1) && cx->result == PB_OK; q++) {
         if (quads[q].count == 0)
             continue;
@@ -458,7 +365,10 @@ static void eval_from_level1(eval_context *cx, const pb_subdiv *s, uint32_t face
     }
 }
 
-/* Adaptive evaluation of points idx[0..count) of one ptex face. */
+/* Adaptive evaluation of points idx[0..count) of one ptex face: at a hub
+ * from the hub's shared levels, beside a big face from level 1, else
+ * through the workspace's trees of irregular faces (dice_cache.h), or,
+ * for a face too big for them, by refining its rings for this call. */
 static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
                                pb_dice_workspace *w, const double *uv, uint32_t *idx, size_t count,
                                const pb_grid *out, pb_error *err)
@@ -493,26 +403,22 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
             eval_hub_subquad(&cx, first, quad, idx, count);
     } else if (s->topo->face_near_big && s->topo->face_near_big[face]) {
         eval_from_level1(&cx, s, face, quad, idx, count);
-    } else if (!pb_level_extract_ring(l, face, cx.rings, &w->arena, w->vert_map, w->face_map, &ring,
-                                      &ring_face)) {
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-    } else if (pb_level_face_size(l, face) == 4) {
-        eval_node(&cx, &ring, ring_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
     } else {
-        /* An n-gon: one step first; sub-quad `quad` is child `quad` of the face. */
-        pb_level child, sub;
-        uint32_t sub_face;
-        bool ok = pb_level_refine(&ring, cx.refine, &w->arena, &child);
-        uint32_t *vmap = ok ? pb_arena_alloc(&w->arena, sizeof(uint32_t) * child.vert_count) : NULL;
-        uint32_t *fmap = ok ? pb_arena_alloc(&w->arena, sizeof(uint32_t) * child.face_count) : NULL;
-        if (!vmap || !fmap)
+        pb_dice_face f = {.surface = s,
+                          .face = face,
+                          .quad = quad,
+                          .rings = cx.rings,
+                          .base_level = cx.base_level,
+                          .refine = cx.refine,
+                          .scratch = &w->arena,
+                          .vert_map = w->vert_map,
+                          .face_map = w->face_map};
+        bool cached = false;
+        cx.result = pb_dice_cache_eval(&w->faces, &f, uv, idx, count, out, &cached);
+        if (!cached && !pb_dice_root_ring(&f, &ring, &ring_face))
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-        memset(vmap, 0xff, sizeof(uint32_t) * child.vert_count);
-        memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
-        if (!pb_level_extract_ring(&child, ring.face_offsets[ring_face] + quad, cx.rings, &w->arena,
-                                   vmap, fmap, &sub, &sub_face))
-            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-        eval_node(&cx, &sub, sub_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
+        if (!cached)
+            eval_node(&cx, &ring, ring_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
     }
     if (cx.result != PB_OK)
         return pb_error_set(err, cx.result, NULL, 0, "evaluation of face %u failed (%s)", face,
@@ -578,7 +484,7 @@ static void dice_regular(double g[4][4][3], uint32_t rate, pb_sample_mode mode, 
                 Pu[c] = du[0] * q[0][c] + du[1] * q[1][c] + du[2] * q[2][c] + du[3] * q[3][c];
                 Pv[c] = bu[0] * dq[0][c] + bu[1] * dq[1][c] + bu[2] * dq[2][c] + bu[3] * dq[3][c];
             }
-            store(out, (size_t)j * n + i, P, Pu, Pv, NULL);
+            pb_grid_store(out, (size_t)j * n + i, P, Pu, Pv, NULL);
         }
     }
 }

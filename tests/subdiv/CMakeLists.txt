@@ -32,3 +32,8 @@ if(TARGET osd_compare)
     endforeach()
   endforeach()
 endif()
+
+# The trees of irregular faces kept by a dice workspace: the same bits as
+# without them (test_dice_cache.c).
+pb_add_test_program(subdiv_cache test_dice_cache.c)
+pb_add_cases(subdiv_cache ${CMAKE_CURRENT_SOURCE_DIR}/test_dice_cache.c)
