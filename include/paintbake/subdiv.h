@@ -98,9 +98,12 @@ PB_API int pb_subdiv_ptex_has_surface(const pb_subdiv *subdiv, uint32_t ptex);
  * same bits as pb_subdiv_dice only when this is 0.  0 for ids out of range. */
 PB_API int pb_subdiv_ptex_is_regular(const pb_subdiv *subdiv, uint32_t ptex);
 
-/* Per-thread scratch for dicing; dicing never allocates once the workspace
- * has grown to the largest neighbourhood it met.  A workspace is not tied to
- * one surface.  Errors: PB_ERR_INVALID_ARGUMENT (NULL), PB_ERR_NO_MEMORY.
+/* Per-thread scratch for dicing; it grows to the largest neighbourhood it
+ * met, and keeps the refined neighbourhoods of the last faces it evaluated
+ * that are not one regular patch (at most 8 MiB), so that dicing such a
+ * face again, at another rate or in another chunk of points, refines only
+ * what it did not reach before.  A workspace is not tied to one surface.
+ * Errors: PB_ERR_INVALID_ARGUMENT (NULL), PB_ERR_NO_MEMORY.
  * pb_dice_workspace_destroy accepts NULL. */
 PB_API pb_result pb_dice_workspace_create(pb_dice_workspace **out_workspace, pb_error *err);
 PB_API void pb_dice_workspace_destroy(pb_dice_workspace *workspace);

@@ -7,12 +7,16 @@
  * same way (the parent's mesh refined, the quadrant's rings extracted), and
  * keeps what eval_node computes from it: the gathered patch, or at an
  * irregular square the limit data of its corners, taken at the first point
- * that lands on one.  An irregular square keeps a copy of its mesh, which
- * later splits refine, and which the limit data are read from.  A point
- * takes the path eval_node's partition gives it (the same comparisons on
- * the same corner coordinates) and is evaluated there with the same calls,
- * so each output is the same bits; the order in which points are evaluated
- * does not matter, as each point's value depends on its (u,v) only. */
+ * that lands on one.  Only the quadrants that points reach are built, as
+ * eval_node extracts only those; an irregular square left with a quadrant
+ * not built keeps a copy of its mesh, which a later call refines to build
+ * it, and one whose four quadrants are built takes its four corners' limit
+ * data and drops the mesh (most squares of a grid's path: copies only at
+ * the path's ends).  A point takes the path eval_node's partition gives it
+ * (the same comparisons on the same corner coordinates) and is evaluated
+ * there with the same calls, so each output is the same bits; the order in
+ * which points are evaluated does not matter, as each point's value
+ * depends on its (u,v) only. */
 #include "subdiv/dice_cache.h"
 
 #include "core/checked.h"

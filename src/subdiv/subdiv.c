@@ -15,9 +15,11 @@
  * dicing stays linear in the fan's size, and below that size the per-face
  * path, and so every value, is unchanged.  With Chaikin creases (two rings
  * of neighbourhood) the faces beside a hub share it too, and a face beside
- * a big face starts from the surface refined once (subdiv/big_face.h).  The
- * surface itself, shared between a base mesh and its poses, is built in
- * surface.c. */
+ * a big face starts from the surface refined once (subdiv/big_face.h).
+ * Elsewhere a workspace keeps the squares it reached in its last irregular
+ * faces (subdiv/dice_cache.h), so that a face diced again refines only what
+ * it had not reached.  The surface itself, shared between a base mesh and
+ * its poses, is built in surface.c. */
 #include "paintbake/subdiv.h"
 
 #include "core/checked.h"
