@@ -109,14 +109,12 @@ static uint32_t span_cells(double t0, double t1, uint32_t a, uint32_t *x0, doubl
 }
 
 /* |dP/du x dP/dv| at the cell centres of the rate-`a` grid of the quad. */
-static pb_result area_density(const pb_subdiv *subdiv, uint32_t ptex, uint32_t a, double *density,
-                              pb_error *err)
+static pb_result area_density(const pb_subdiv *subdiv, uint32_t ptex, uint32_t a,
+                              pb_dice_workspace *ws, double *density, pb_error *err)
 {
     const size_t count = (size_t)a * a;
     double *d = pb_calloc_array(count, 6 * sizeof(double));
-    pb_dice_workspace *ws = NULL;
-    pb_result r = d ? pb_dice_workspace_create(&ws, err)
-                    : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    pb_result r = d ? PB_OK : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     if (r == PB_OK) {
         const pb_grid grid = {NULL, d, d + 3 * count, NULL};
         r = pb_subdiv_dice(subdiv, ptex, a, PB_SAMPLE_CENTERS, ws, &grid, err);
@@ -128,7 +126,6 @@ static pb_result area_density(const pb_subdiv *subdiv, uint32_t ptex, uint32_t a
         const double len = sqrt(x * x + y * y + z * z);
         density[k] = isfinite(len) ? len : 0.0;
     }
-    pb_dice_workspace_destroy(ws);
     free(d);
     return r;
 }
@@ -138,7 +135,8 @@ static pb_result area_density(const pb_subdiv *subdiv, uint32_t ptex, uint32_t a
 typedef const float *(*cover_block_fn)(const void *ctx, size_t v, size_t *row_stride);
 
 static pb_result cover_blocks(bake_coverage *c, const bake_plan *plan, size_t s, uint32_t ptex,
-                              cover_block_fn block_of, const void *ctx, pb_error *err)
+                              pb_dice_workspace *ws, cover_block_fn block_of, const void *ctx,
+                              pb_error *err)
 {
     const bake_subdiv *bs = &plan->subs[s];
     const uint32_t k = (uint32_t)bs->quads[ptex].k, n = 1u << k;
@@ -149,7 +147,7 @@ static pb_result cover_blocks(bake_coverage *c, const bake_plan *plan, size_t s,
     double *texel_area = pb_calloc_array((size_t)side * side, sizeof(double));
     double *wy = pb_calloc_array(2 * ((size_t)a + 2), sizeof(double)), *wx = wy + a + 2;
     pb_result r = density && texel_area && wy
-                      ? area_density(bs->sd->subdiv, ptex, a, density, err)
+                      ? area_density(bs->sd->subdiv, ptex, a, ws, density, err)
                       : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
     double quad_area = 0.0;
     for (uint32_t j = 0; r == PB_OK && j < side; j++) {
@@ -213,7 +211,7 @@ pb_result pb_bake_cover_quad(bake_coverage *c, const bake_plan *plan, size_t s, 
                              const quad_scratch *qs, pb_error *err)
 {
     const scratch_blocks sb = {plan, qs, (uint32_t)plan->subs[s].quads[ptex].k};
-    return cover_blocks(c, plan, s, ptex, scratch_block, &sb, err);
+    return cover_blocks(c, plan, s, ptex, qs->dice, scratch_block, &sb, err);
 }
 
 pb_result pb_bake_cover_totals(const bake_coverage *c, const bake_plan *plan, size_t s, size_t v,

@@ -88,6 +88,9 @@ typedef struct quad_scratch {
     float *data;
     size_t *offset; /* [v * (maxk + 1) + j] */
     uint32_t maxk;
+    /* the coverage's dicing: one per thread's scratch, so that the refined
+     * neighbourhoods a workspace keeps (subdiv.h) are not built per quad */
+    pb_dice_workspace *dice;
 } quad_scratch;
 
 pb_result pb_bake_scratch_init(const bake_plan *plan, quad_scratch *qs, pb_error *err);

@@ -38,6 +38,7 @@ pb_result pb_bake_scratch_init(const bake_plan *plan, quad_scratch *qs, pb_error
     const uint32_t maxk = plan->max_k;
     qs->maxk = maxk;
     qs->data = NULL;
+    qs->dice = NULL;
     qs->offset = pb_calloc_array(plan->var_count * (maxk + 1), sizeof(size_t));
     if (!qs->offset)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
@@ -49,20 +50,22 @@ pb_result pb_bake_scratch_init(const bake_plan *plan, quad_scratch *qs, pb_error
             total += bsz * bsz * (plan->scene->variables[v].channels + 1);
         }
     qs->data = pb_calloc_array(total ? total : 1, sizeof(float));
-    if (!qs->data) {
-        free(qs->offset);
-        qs->offset = NULL;
-        return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory (quad scratch)");
-    }
-    return PB_OK;
+    pb_result r = qs->data ? pb_dice_workspace_create(&qs->dice, err)
+                           : pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0,
+                                          "bake: out of memory (quad scratch)");
+    if (r != PB_OK)
+        pb_bake_scratch_free(qs);
+    return r;
 }
 
 void pb_bake_scratch_free(quad_scratch *qs)
 {
     free(qs->data);
     free(qs->offset);
+    pb_dice_workspace_destroy(qs->dice);
     qs->data = NULL;
     qs->offset = NULL;
+    qs->dice = NULL;
 }
 
 /* ---- the store ------------------------------------------------------------ */
