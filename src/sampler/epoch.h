@@ -65,7 +65,8 @@ pb_epoch_reader *pb_epoch_reader_of(pb_epoch_domain *d);
 
 /* The reads inside must be sequentially consistent loads (plain loads on
  * x86) for the store-load order to hold without the asymmetric fence. */
-static inline void pb_epoch_enter(pb_epoch_domain *d, pb_epoch_reader *r)
+static inline __attribute__((always_inline)) void pb_epoch_enter(pb_epoch_domain *d,
+                                                                 pb_epoch_reader *r)
 {
     if (r->depth++ > 0)
         return;
@@ -79,7 +80,7 @@ static inline void pb_epoch_enter(pb_epoch_domain *d, pb_epoch_reader *r)
 }
 
 /* Release: the reads inside happen before a reclaimer that sees 0 frees. */
-static inline void pb_epoch_leave(pb_epoch_reader *r)
+static inline __attribute__((always_inline)) void pb_epoch_leave(pb_epoch_reader *r)
 {
     if (--r->depth == 0)
         atomic_store_explicit(&r->epoch, 0, memory_order_release);

@@ -479,6 +479,14 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
     r = pb_tile_cache_add_source(s->cache, tex, tiles_as_float(s, info), &f->source, err);
     if (r == PB_OK)
         r = pb_texture_join_budget(tex, s->budget, err);
+    for (int32_t l = 0; r == PB_OK && l <= f->k; l++) { /* k < level_count: checked above */
+        f->level_slots[l] = f->source.slots + f->source.level_first[l];
+        f->level_tiles_x[l] = f->source.levels[l].tiles_x;
+    }
+    f->point_kind = PB_POINT_GENERAL;
+    if (r == PB_OK && s->mode == PB_SAMPLE_CENTERS && nc == 4 && !f->point_map && f->source.pow2 &&
+        (f->source.storage == PB_TEXTURE_FLOAT || f->source.storage == PB_TEXTURE_HALF))
+        f->point_kind = f->source.storage == PB_TEXTURE_FLOAT ? PB_POINT_FLOAT4 : PB_POINT_HALF4;
     if (r != PB_OK) {
         pb_texture_close(tex);
         return r;

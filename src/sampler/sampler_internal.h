@@ -14,6 +14,8 @@
 #include <stdbool.h>
 #include <stdatomic.h>
 
+enum { PB_POINT_GENERAL = 0, PB_POINT_FLOAT4 = 1, PB_POINT_HALF4 = 2 };
+
 typedef struct pb_sampler_file {
     char *rel_path; /* as in the manifest */
     char *path;     /* directory + rel_path */
@@ -30,6 +32,17 @@ typedef struct pb_sampler_file {
     pb_tile_source source;                 /* tex as the tile cache reads it */
     uint32_t map[PB_TEXTURE_MAX_CHANNELS]; /* manifest channel c -> file channel */
     const uint32_t *point_map;             /* map, or NULL where it is the identity */
+    /* Which specialised point lookup reads it (sampler_point.c), chosen
+     * once at the open: PB_POINT_FLOAT4 / PB_POINT_HALF4 for a centres
+     * file of 4 channels in manifest order on power-of-two tiles held as
+     * float / half, PB_POINT_GENERAL otherwise.  Set before state 1. */
+    int point_kind;
+    /* source's slots of each level l <= k, and that level's tiles per row,
+     * in the file's record: a point lookup's tile slot is then one
+     * dependent load nearer than through source's tables.  Set with
+     * source. */
+    pb_tile_slot *level_slots[PB_MAX_K + 1];
+    uint32_t level_tiles_x[PB_MAX_K + 1];
     /* The error of a failed open, allocated only then: a pb_error is
      * ~1.8 KB, and a per-quad bake has a file per quad. */
     pb_error *open_error;

@@ -158,7 +158,11 @@ static inline __attribute__((always_inline)) lattice_pos lattice_on(const lattic
 {
     const double last = m->last;
     double x = u * m->scale - m->offset;
-    x = x > 0 ? (x < last ? x : last) : 0; /* -0 too becomes +0: f is never -0 */
+    /* -0 too becomes +0: f is never -0.  Two selects in the order of
+     * maxsd and minsd (one instruction each, no branch): the same values as
+     * x > 0 ? (x < last ? x : last) : 0 for every x but NaN (u is not). */
+    x = x > 0 ? x : 0;
+    x = x < last ? x : last;
     const uint32_t i = (uint32_t)x;
     /* f >= 0, and f > 0 only where i < x <= last: no branch, no clamp of i */
     const double f = x - i;

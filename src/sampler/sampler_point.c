@@ -1,7 +1,9 @@
 /* Point lookups (pb_sampler_point): a per-thread memo for the renderer's
  * grids asked point by point, and an inline read of the 2 x 2 texels in
- * place in the tile cache for everything else.  What it shares with the
- * grid path is in sampler_lookup.h. */
+ * place in the tile cache for everything else; random lookups on the
+ * common files (4 channels, float or half tiles) take specialised copies
+ * of that read, with the file's form as constants (end of the file).
+ * What it shares with the grid path is in sampler_lookup.h. */
 #include "sampler/sampler_lookup.h"
 
 #include <float.h>
@@ -179,7 +181,8 @@ static void memo_value(const pb_sampler *s, const point_memo *m, int32_t j, int3
 
 /* memo_value and the blend of sample_point, with what they derive from the
  * quad and rate kept in the memo: the same arithmetic, so the same bits. */
-static inline void hot_level_value(const point_memo *m, int32_t e, double u, double v, float *out)
+static inline __attribute__((always_inline)) void hot_level_value(const point_memo *m, int32_t e,
+                                                                  double u, double v, float *out)
 {
     const lattice_pos x = lattice_on(&m->hot_lattice[e], u), y = lattice_on(&m->hot_lattice[e], v);
     const uint32_t stride = m->hot_stride;
@@ -192,7 +195,8 @@ static inline void hot_level_value(const point_memo *m, int32_t e, double u, dou
                   x.f, y.f, NULL, stride, out);
 }
 
-static void hot_value(const point_memo *m, double u, double v, float *out)
+static inline __attribute__((always_inline)) void hot_value(const point_memo *m, double u, double v,
+                                                            float *out)
 {
     if (m->hot_levels == 1) {
         hot_level_value(m, 0, u, v, out);
@@ -213,11 +217,13 @@ typedef struct tile_place {
     uint32_t tx, ty, ox, oy, across;
 } tile_place;
 
-static inline __attribute__((always_inline)) tile_place
-place_in_tiles(const pb_tile_source *src, uint32_t x0, uint32_t x1, uint32_t y0, uint32_t y1)
+static inline __attribute__((always_inline)) tile_place place_in_tiles(const pb_tile_source *src,
+                                                                       int kind, uint32_t x0,
+                                                                       uint32_t x1, uint32_t y0,
+                                                                       uint32_t y1)
 {
     tile_place p;
-    if (src->pow2) {
+    if (kind != PB_POINT_GENERAL || src->pow2) { /* a specialised kind's tiles are */
         p.tx = x0 >> src->shift_x;
         p.ty = y0 >> src->shift_y;
         p.ox = x0 & (src->tile_width - 1);
@@ -233,19 +239,44 @@ place_in_tiles(const pb_tile_source *src, uint32_t x0, uint32_t x1, uint32_t y0,
     return p;
 }
 
+/* The lattice of level j as a quad of this kind reads it: a constant
+ * kind's file is a centres file (the mode is not read). */
+static inline __attribute__((always_inline)) void kind_lattice(const pb_sampler *s, int kind,
+                                                               int32_t j, double u, double v,
+                                                               lattice_pos *x, lattice_pos *y)
+{
+    if (kind == PB_POINT_GENERAL) {
+        *x = lattice_at(s, j, u);
+        *y = lattice_at(s, j, v);
+        return;
+    }
+    const lattice_map m = {(double)(1u << j), 0.5, (1u << j) - 1}; /* lattice_of's centres */
+    *x = lattice_on(&m, u);
+    *y = lattice_on(&m, v);
+}
+
 /* The bilinear values of levels j0 .. j0 + n - 1 at (u, v) into
  * out[e * stride ...], read in place from cached tiles: pb_tile_cache_bilinear's
  * direct case, inline (a random lookup's instructions decide whether the
  * processor overlaps its texel fetch with the next lookup's).  0, with
- * nothing written, when a footprint is not in one cached tile. */
+ * nothing written, when a footprint is not in one cached tile.  `kind`, a
+ * constant at each call, is the file's point_kind, PB_POINT_GENERAL
+ * for any file: a specialised kind reads its geometry, type and stride as
+ * constants instead of branching on them. */
 static inline __attribute__((always_inline)) int
-point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double u, double v,
-               int32_t j0, size_t n, float *out)
+point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, int kind, double u,
+               double v, int32_t j0, size_t n, float *out)
 {
     pb_tile_cache_hot *hot = pb_tile_cache_hot_part(s->cache);
     const pb_tile_source *src = &q->file->source;
-    const size_t nc = src->channel_count, texel_bytes = nc * src->value_bytes;
+    const pb_texture_data type = kind == PB_POINT_FLOAT4  ? PB_TEXTURE_FLOAT
+                                 : kind == PB_POINT_HALF4 ? PB_TEXTURE_HALF
+                                                          : src->storage;
+    const size_t nc = kind ? 4 : src->channel_count;
+    const size_t texel_bytes = nc * (kind ? pb_texture_data_bytes(type) : src->value_bytes);
     const size_t row_bytes = src->tile_width * texel_bytes;
+    const uint32_t *map = kind ? NULL : q->file->point_map;
+    const uint32_t stride = kind ? 4 : q->stride;
     const unsigned char *r0[2], *r1[2];
     size_t dx[2];
     float fx[2], fy[2];
@@ -254,14 +285,17 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double 
     for (; e < n; e++) {
         const int32_t j = j0 + (int32_t)e;
         const size_t level = (size_t)(q->rec->k - j);
-        const lattice_pos x = lattice_at(s, j, u), y = lattice_at(s, j, v);
-        const uint32_t b = block_side(s, j);
+        lattice_pos x, y;
+        kind_lattice(s, kind, j, u, v, &x, &y);
+        const uint32_t b = kind ? 1u << j : block_side(s, j);
         const uint32_t bx = q->rec->col * b, by = q->rec->row * b;
-        const tile_place t = place_in_tiles(src, bx + x.i0, bx + x.i1, by + y.i0, by + y.i1);
+        const tile_place t = place_in_tiles(src, kind, bx + x.i0, bx + x.i1, by + y.i0, by + y.i1);
         if (t.across)
             goto not_in_place;
-        const unsigned char *data =
-            pb_tile_hit(s->cache, reader, pb_tile_slot_of(src, level, t.tx, t.ty));
+        pb_tile_slot *slot =
+            kind ? &q->file->level_slots[level][(size_t)t.ty * q->file->level_tiles_x[level] + t.tx]
+                 : pb_tile_slot_of(src, level, t.tx, t.ty);
+        const unsigned char *data = pb_tile_hit(s->cache, reader, slot);
         if (!data)
             goto not_in_place;
         r0[e] = data + t.oy * row_bytes + t.ox * texel_bytes;
@@ -269,12 +303,14 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, double 
         dx[e] = (x.i1 - x.i0) * nc;
         fx[e] = x.f;
         fy[e] = y.f;
-        __builtin_prefetch(r0[e]);
-        __builtin_prefetch(r1[e]);
+        if (n > 1) { /* one level's loads follow at once */
+            __builtin_prefetch(r0[e]);
+            __builtin_prefetch(r1[e]);
+        }
     }
     for (e = 0; e < n; e++)
-        pb_tile_bilerp_stored(r0[e], r1[e], dx[e], src->storage, fx[e], fy[e], q->file->point_map,
-                              q->stride, out + e * q->stride);
+        pb_tile_bilerp_stored(r0[e], r1[e], dx[e], type, fx[e], fy[e], map, stride,
+                              out + e * stride);
     pb_epoch_leave(reader);
     return 1;
 not_in_place:
@@ -284,6 +320,20 @@ not_in_place:
                           atomic_load_explicit(&reader->hits, memory_order_relaxed) - e,
                           memory_order_relaxed);
     return 0;
+}
+
+/* out = the two levels' values a[0 .. stride) and a[stride ..) blended at
+ * t, the weight of the second. */
+static inline __attribute__((always_inline)) void blend_levels(const float *a, double t,
+                                                               uint32_t stride, float *out)
+{
+    if (stride == 4) { /* one vector (interp.h): the same operations per lane */
+        const pb_float4 lo = pb_load4(a), hi = pb_load4(a + 4), blend = lo + (hi - lo) * (float)t;
+        __builtin_memcpy(out, &blend, sizeof blend);
+    } else {
+        for (uint32_t c = 0; c < stride; c++)
+            out[c] = pb_lerpf(a[c], a[stride + c], (float)t);
+    }
 }
 
 /* The paint at (u, v) on level(s) j0 (and j0 + 1 with weight t > 0) of the
@@ -325,8 +375,8 @@ sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v
     float *values = n == 1 ? out : a;
     /* n as a constant in each: the loops over the levels unroll, and their
      * pointers and weights stay in registers */
-    if (!(n == 1 ? point_in_place(s, m->reader, q, u, v, j0, 1, values)
-                 : point_in_place(s, m->reader, q, u, v, j0, 2, values))) {
+    if (!(n == 1 ? point_in_place(s, m->reader, q, PB_POINT_GENERAL, u, v, j0, 1, values)
+                 : point_in_place(s, m->reader, q, PB_POINT_GENERAL, u, v, j0, 2, values))) {
         /* a tile not cached, or a footprint across a tile border */
         pb_tile_bilinear fp[2];
         for (size_t e = 0; e < n; e++) {
@@ -345,16 +395,8 @@ sample_point(pb_sampler *s, point_memo *m, const quad_ref *q, double u, double v
             return r;
         }
     }
-    if (n == 2) {
-        if (q->stride == 4) { /* one vector (interp.h): the same operations per lane */
-            const pb_float4 lo = pb_load4(a), hi = pb_load4(a + 4),
-                            blend = lo + (hi - lo) * (float)t;
-            __builtin_memcpy(out, &blend, sizeof blend);
-        } else {
-            for (uint32_t c = 0; c < q->stride; c++)
-                out[c] = pb_lerpf(a[c], a[q->stride + c], (float)t);
-        }
-    }
+    if (n == 2)
+        blend_levels(a, t, q->stride, out);
     return PB_OK;
 }
 
@@ -410,16 +452,24 @@ static inline uint64_t bits_of(double x)
     return b;
 }
 
-/* rate_levels of the rate of widths du, dv (positive, finite): max(1 / du,
- * 1 / dv).  Equal widths 2^-e below 1 (a renderer's common case) give
- * level e without the two divisions, which a random lookup otherwise waits
- * for before it can find its texels: 1 / 2^-e is exactly 2^e, the power of
- * two whose log2 rate_levels takes from the exponent, so the same levels. */
-static inline int32_t width_levels(int32_t k, double du, double dv, double *t)
+/* Whether widths du, dv are one power of two 2^-e, e >= 0 (a renderer's
+ * common case, and 1.0): 1 / 2^-e is exactly 2^e, the power of two whose
+ * log2 rate_levels takes from the exponent, so level e is what
+ * rate_levels(max(1 / du, 1 / dv)) gives, without the two divisions that a
+ * random lookup otherwise waits for before it can find its texels. */
+static inline int pow2_widths(double du, double dv, int32_t *e)
 {
     const uint64_t b = bits_of(du), normal = 0x0010000000000000u, one = 0x3ff0000000000000u;
-    if (b == bits_of(dv) && (b & (normal - 1)) == 0 && b - normal < one - normal) {
-        const int32_t e = 1023 - (int32_t)(b >> 52); /* >= 1 */
+    *e = 1023 - (int32_t)(b >> 52);
+    return b == bits_of(dv) && (b & (normal - 1)) == 0 && b - normal <= one - normal;
+}
+
+/* rate_levels of the rate of widths du, dv (positive, finite): max(1 / du,
+ * 1 / dv). */
+static inline int32_t width_levels(int32_t k, double du, double dv, double *t)
+{
+    int32_t e;
+    if (pow2_widths(du, dv, &e)) {
         *t = 0.0;
         return e < k ? e : k;
     }
@@ -428,9 +478,30 @@ static inline int32_t width_levels(int32_t k, double du, double dv, double *t)
     return rate_levels(k, ru > rv ? ru : rv, t);
 }
 
-pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t quad,
-                           size_t variable, double u, double v, double du, double dv, float *out,
-                           pb_error *err)
+/* The previous call's quad, now this call's: the first of a run there. */
+static inline void memo_new_ref(point_memo *m, uint64_t serial, uint64_t face_quad, size_t subdiv,
+                                size_t variable, const quad_ref *q, double du, double dv,
+                                int32_t j0, double t)
+{
+    m->ref_serial = serial;
+    m->ref_face_quad = face_quad;
+    m->ref_subdiv = subdiv;
+    m->ref_variable = variable;
+    m->ref = *q;
+    m->ref_du = du;
+    m->ref_dv = dv;
+    m->ref_j0 = j0;
+    m->ref_t = t;
+    m->run = 1;
+    m->hot = 0;
+}
+
+/* Every lookup pb_sampler_point's specialised paths (below) do not take:
+ * the checks and their errors, the memo: its runs and blocks, any file. */
+static __attribute__((noinline)) pb_result point_general(pb_sampler *s, size_t subdiv,
+                                                         uint64_t face_quad, size_t variable,
+                                                         double u, double v, double du, double dv,
+                                                         float *out, pb_error *err)
 {
     if (__builtin_expect(!s || !out, 0))
         return pb_error_set(err, PB_ERR_INVALID_ARGUMENT, NULL, 0, "sampler_point: NULL argument");
@@ -451,17 +522,13 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "sampler: out of memory");
     /* A random lookup's quad differs from the previous one's: (face, quad)
      * first, so that it leaves after one compare. */
-    const uint64_t face_quad = (uint64_t)face << 32 | quad;
+    const uint32_t face = (uint32_t)(face_quad >> 32), quad = (uint32_t)face_quad;
     quad_ref q;
     int32_t j0;
     double t;
     uint32_t run;
     if (m->ref_face_quad == face_quad && m->ref_serial == s->serial && m->ref_subdiv == subdiv &&
         m->ref_variable == variable) {
-        if (m->hot && m->hot_du == du && m->hot_dv == dv) {
-            hot_value(m, u, v, out);
-            return PB_OK;
-        }
         q = m->ref; /* the previous call's quad: already checked and resolved */
         if (m->ref_du == du && m->ref_dv == dv) {
             j0 = m->ref_j0; /* the same widths for the same quad: the same levels */
@@ -485,17 +552,7 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
             return r;
         j0 = width_levels(q.rec->k, du, dv, &t);
         run = 1;
-        m->ref_serial = s->serial;
-        m->ref_face_quad = face_quad;
-        m->ref_subdiv = subdiv;
-        m->ref_variable = variable;
-        m->ref = q;
-        m->ref_du = du;
-        m->ref_dv = dv;
-        m->ref_j0 = j0;
-        m->ref_t = t;
-        m->run = 1;
-        m->hot = 0;
+        memo_new_ref(m, s->serial, face_quad, subdiv, variable, &q, du, dv, j0, t);
     }
     int from_blocks;
     pb_result r = sample_point(s, m, &q, u, v, j0, t, run, out, &from_blocks, err);
@@ -513,4 +570,159 @@ pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t
         }
     }
     return r;
+}
+
+/* A random lookup's case, whole: a quad the memo does not hold (so the
+ * first of its run: no blocks; pb_sampler_point found m and that), of a
+ * file of a specialised kind (pb_sampler_file.point_kind), every check
+ * passed; 0, with nothing changed, for anything else, which the general
+ * path then serves or refuses. */
+static inline __attribute__((always_inline)) int fast_quad(pb_sampler *s, const point_memo *m,
+                                                           size_t subdiv, uint64_t face_quad,
+                                                           size_t variable, double u, double v,
+                                                           const float *out, quad_ref *q)
+{
+    const uint64_t one = 0x3ff0000000000000u; /* as in point_general */
+    const uint32_t face = (uint32_t)(face_quad >> 32), quad = (uint32_t)face_quad;
+    if (__builtin_expect(!s, 0) || __builtin_expect(!out, 0))
+        return 0;
+    if (bits_of(u) > one || bits_of(v) > one || m->reader_serial != s->serial ||
+        subdiv >= s->subdiv_count || variable >= s->variable_count)
+        return 0;
+    const pb_sampler_subdiv *sd = &s->subdivs[subdiv];
+    if (face >= sd->face_count || quad >= sd->face_quads[face])
+        return 0;
+    const uint32_t ptex = sd->face_first[face] + quad;
+    if (ptex >= sd->quad_count || sd->quads[ptex].k < 0)
+        return 0;
+    pb_sampler_file *f = &s->files[sd->quad_files[(size_t)ptex * s->variable_count + variable]];
+    if (atomic_load_explicit(&f->state, memory_order_acquire) != 1 ||
+        f->point_kind == PB_POINT_GENERAL)
+        return 0;
+    *q = (quad_ref){f, &sd->quads[ptex], 4};
+    return 1;
+}
+
+/* The call that pb_sampler_point's specialised paths could not serve (a
+ * footprint across tiles or not cached), which they recorded in the memo
+ * as its new quad: the record undone (the general path, seeing another
+ * quad, does it again) and the call made by the general path, with its
+ * arguments from the record, so that the specialised paths need not hold
+ * them in registers. */
+static __attribute__((noinline)) pb_result
+point_not_in_place(pb_sampler *s, point_memo *m, double u, double v, float *out, pb_error *err)
+{
+    m->ref_serial = 0;
+    return point_general(s, m->ref_subdiv, m->ref_face_quad, m->ref_variable, u, v, m->ref_du,
+                         m->ref_dv, out, err);
+}
+
+/* The texels of a specialised kind's lookup on level j0 (t == 0) or j0 and
+ * j0 + 1 blended at t: 0 where a footprint is not in one cached tile. */
+static inline __attribute__((always_inline)) int kind_read(pb_sampler *s, const point_memo *m,
+                                                           const quad_ref *q, int kind, double u,
+                                                           double v, int32_t j0, double t,
+                                                           float *out)
+{
+    if (t > 0.0) {
+        float a[8];
+        if (!point_in_place(s, m->reader, q, kind, u, v, j0, 2, a))
+            return 0;
+        blend_levels(a, t, 4, out);
+        return 1;
+    }
+    return point_in_place(s, m->reader, q, kind, u, v, j0, 1, out);
+}
+
+/* pb_sampler_point's widths other than one power of two: their levels
+ * (divisions, log2) on the specialised path, else the general one. */
+static __attribute__((noinline)) pb_result point_rate(pb_sampler *s, size_t subdiv,
+                                                      uint64_t face_quad, size_t variable, double u,
+                                                      double v, double du, double dv, float *out,
+                                                      pb_error *err)
+{
+    point_memo *m = thread_memo;
+    quad_ref q;
+    const uint64_t finite = 0x7fefffffffffffffu; /* as in point_general */
+    if (bits_of(du) - 1 >= finite || bits_of(dv) - 1 >= finite ||
+        !fast_quad(s, m, subdiv, face_quad, variable, u, v, out, &q))
+        return point_general(s, subdiv, face_quad, variable, u, v, du, dv, out, err);
+    double t;
+    const int32_t j0 = width_levels(q.rec->k, du, dv, &t);
+    memo_new_ref(m, s->serial, face_quad, subdiv, variable, &q, du, dv, j0, t);
+    if (!(q.file->point_kind == PB_POINT_FLOAT4
+              ? kind_read(s, m, &q, PB_POINT_FLOAT4, u, v, j0, t, out)
+              : kind_read(s, m, &q, PB_POINT_HALF4, u, v, j0, t, out)))
+        return point_not_in_place(s, m, u, v, out, err);
+    return PB_OK;
+}
+
+/* pb_sampler_point's widths one power of two: one level, e or the quad's
+ * K, without a division. */
+static __attribute__((noinline)) pb_result point_pow2(pb_sampler *s, size_t subdiv,
+                                                      uint64_t face_quad, size_t variable, double u,
+                                                      double v, double du, double dv, float *out,
+                                                      pb_error *err)
+{
+    const int32_t e = 1023 - (int32_t)(bits_of(du) >> 52); /* pow2_widths' */
+    point_memo *m = thread_memo;
+    quad_ref q;
+    if (!fast_quad(s, m, subdiv, face_quad, variable, u, v, out, &q))
+        return point_general(s, subdiv, face_quad, variable, u, v, du, dv, out, err);
+    const int32_t j0 = e < q.rec->k ? e : q.rec->k; /* width_levels' */
+    memo_new_ref(m, s->serial, face_quad, subdiv, variable, &q, du, dv, j0, 0.0);
+    if (!(q.file->point_kind == PB_POINT_FLOAT4
+              ? point_in_place(s, m->reader, &q, PB_POINT_FLOAT4, u, v, j0, 1, out)
+              : point_in_place(s, m->reader, &q, PB_POINT_HALF4, u, v, j0, 1, out)))
+        return point_not_in_place(s, m, u, v, out, err);
+    return PB_OK;
+}
+
+/* pb_sampler_point's call on the quad in the memo (a grid asked point by
+ * point), or a thread's first: the value from the blocks where the
+ * previous call with these arguments but (u, v) was served from them (hot:
+ * the same du, dv, already checked then), else the general path. */
+static __attribute__((noinline)) pb_result point_memo_quad(pb_sampler *s, size_t subdiv,
+                                                           uint64_t face_quad, size_t variable,
+                                                           double u, double v, double du, double dv,
+                                                           float *out, pb_error *err)
+{
+    const uint64_t one = 0x3ff0000000000000u; /* as in point_general */
+    const point_memo *m = thread_memo;
+    if (m && s && out && bits_of(u) <= one && bits_of(v) <= one && m->ref_face_quad == face_quad &&
+        m->ref_serial == s->serial && m->ref_subdiv == subdiv && m->ref_variable == variable &&
+        m->hot && m->hot_du == du && m->hot_dv == dv) {
+        hot_value(m, u, v, out);
+        return PB_OK;
+    }
+    return point_general(s, subdiv, face_quad, variable, u, v, du, dv, out, err);
+}
+
+/* pb_sampler_point's paths below take (face, quad) as one argument, so
+ * that every argument is in a register (a seventh integer one is on the
+ * stack, which gcc copied on every tail call). */
+
+/* A call on the quad in the memo goes to point_memo_quad; random lookups take
+ * one of two specialised paths, chosen by the widths and by the file's
+ * point_kind (its channels, tile type and layout, fixed at its open,
+ * instead of branches on them per lookup); everything else, and whatever
+ * they cannot serve, goes on to the general path as a tail call.  They
+ * compute what the general path would, with the same operations, and leave
+ * the memo as it would: 388 -> 295 instructions per random lookup on
+ * power-of-two widths, 698 -> 582 between levels, and 316 -> 264 and 216
+ * -> 170 on grids asked point by point (BENCHMARKS.md, "Sampler").  Each
+ * is a function of its own: in one body with the tests that choose between
+ * them, gcc saved and restored six registers before those tests. */
+pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t quad,
+                           size_t variable, double u, double v, double du, double dv, float *out,
+                           pb_error *err)
+{
+    const uint64_t face_quad = (uint64_t)face << 32 | quad;
+    const point_memo *m = thread_memo;
+    if (!m || m->ref_face_quad == face_quad)
+        return point_memo_quad(s, subdiv, face_quad, variable, u, v, du, dv, out, err);
+    int32_t e;
+    if (pow2_widths(du, dv, &e))
+        return point_pow2(s, subdiv, face_quad, variable, u, v, du, dv, out, err);
+    return point_rate(s, subdiv, face_quad, variable, u, v, du, dv, out, err);
 }

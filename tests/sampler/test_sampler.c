@@ -1648,6 +1648,96 @@ PB_TEST(point_power_of_two_widths_read_their_level)
     half_atlas_close(&h);
 }
 
+/* Random point lookups take specialised paths for the common files (4
+ * channels in manifest order, centres, power-of-two tiles held as float or
+ * half) and fall back to the general one where a tile is not cached or a
+ * footprint crosses tiles (sampler_point.c).  Through each tile type and a
+ * cache too small to hold a tile (every in-place read fails), in a random
+ * order of quads with runs of the same quad between: a texel centre at
+ * width 2^-j is the stored texel; halfway between two centres of a row it
+ * is their float lerp at 0.5; at widths 2^-j and 2^-(j+1) (unequal: the
+ * divisions, the finer deciding) it is level j + 1's centre; at rate
+ * 1.5 * 2^j, level j's centre blended at log2(1 / width) - j with level j + 1's
+ * four texels around it, each pair at 0.5 (interp.h's order). */
+static float lerp_half(float a, float b)
+{
+    return a + (b - a) * 0.5f;
+}
+
+static int specialised_point_ok(pb_sampler *s, const pb_sampler_quad *rec, const stored_block *lo,
+                                const stored_block *hi, int j, uint32_t x, uint32_t y)
+{
+    const uint32_t n = 1u << j, c = lo->stride;
+    const float *t = lo->texels + ((size_t)y * lo->b + x) * c;
+    const double u = (x + 0.5) / n, v = (y + 0.5) / n, w = ldexp(1.0, -j);
+    float got[5], want[5];
+    int ok = pb_sampler_point(s, 0, rec->face, rec->quad, 0, u, v, w, w, got, NULL) == PB_OK &&
+             memcmp(got, t, c * sizeof(float)) == 0;
+    if (x + 1 < n) {
+        ok &= pb_sampler_point(s, 0, rec->face, rec->quad, 0, (x + 1.0) / n, v, w, w, got, NULL) ==
+              PB_OK;
+        for (uint32_t k = 0; k < c; k++)
+            want[k] = lerp_half(t[k], t[c + k]);
+        ok &= memcmp(got, want, c * sizeof(float)) == 0;
+    }
+    if (!hi)
+        return ok;
+    const float *f00 = hi->texels + ((size_t)(2 * y) * hi->b + 2 * x) * c;
+    const float *f01 = f00 + (size_t)hi->b * c;
+    ok &= pb_sampler_point(s, 0, rec->face, rec->quad, 0, (2 * x + 1.5) / (2 * n),
+                           (2 * y + 1.5) / (2 * n), w, w / 2, got, NULL) == PB_OK &&
+          memcmp(got, f01 + c, c * sizeof(float)) == 0;
+    const double rate = 1.5 * n;
+    const float blend = (float)(log2(1.0 / (1.0 / rate)) - j); /* the rate of width 1 / rate */
+    ok &= pb_sampler_point(s, 0, rec->face, rec->quad, 0, u, v, 1.0 / rate, 1.0 / rate, got,
+                           NULL) == PB_OK;
+    for (uint32_t k = 0; k < c; k++) {
+        const float fine = lerp_half(lerp_half(f00[k], f01[k]), lerp_half(f00[c + k], f01[c + k]));
+        want[k] = t[k] + (fine - t[k]) * blend;
+    }
+    return ok && memcmp(got, want, c * sizeof(float)) == 0;
+}
+
+PB_TEST(point_specialised_paths_read_stored_texels)
+{
+    half_atlas h;
+    if (!half_atlas_open(&h))
+        return;
+    pb_sampler *samplers[3] = {h.s, open_sampler_with(h.out, 0, 0, 1), open_sampler(h.out, 1)};
+    PB_CHECK(samplers[1] && samplers[2]);
+    const size_t quads = pb_sampler_quad_count(h.s, 0);
+    uint64_t x = 4711;
+    for (int which = 0; which < 3 && samplers[1] && samplers[2]; which++) {
+        int failures = 0;
+        for (int i = 0; i < 96; i++) {
+            x = x * 6364136223846793005ull + 1442695040888963407ull;
+            const uint32_t ptex = (uint32_t)((x >> 33) % quads);
+            pb_sampler_quad rec;
+            PB_CHECK(pb_sampler_get_quad(h.s, 0, ptex, &rec, NULL) == PB_OK);
+            if (rec.k < 0)
+                continue;
+            const int j = (int)((x >> 20) % (uint64_t)(rec.k + 1));
+            stored_block lo, hi;
+            const int has_hi = j < rec.k;
+            PB_CHECK(read_block(h.out, h.root, ptex, 0, j, &lo));
+            PB_CHECK(!has_hi || read_block(h.out, h.root, ptex, 0, j + 1, &hi));
+            const uint32_t n = 1u << j;
+            const int runs = i % 4 == 0 ? 4 : 1; /* runs of the memo and its blocks between */
+            for (int r = 0; r < runs; r++)
+                failures +=
+                    !specialised_point_ok(samplers[which], &rec, &lo, has_hi ? &hi : NULL, j,
+                                          (uint32_t)(x >> 8) % n, (uint32_t)(x >> 14) % n);
+            free(lo.texels);
+            if (has_hi)
+                free(hi.texels);
+        }
+        PB_CHECK(failures == 0);
+    }
+    pb_sampler_close(samplers[1]);
+    pb_sampler_close(samplers[2]);
+    half_atlas_close(&h);
+}
+
 /* Each thread's memo is its own heap block, freed when the thread ends.
  * Waves of short-lived threads look up texel centres at a power-of-two
  * rate, quad by quad in grid order (the blocks in the memo from the third
