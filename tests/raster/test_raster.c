@@ -4,6 +4,7 @@
  * surface drawn together the same bits as one by one, with and without the
  * skipping of hidden blocks. */
 #include "raster/raster_grid.h"
+#include "subdiv_meshes.h"
 #include "test_util.h"
 
 #include <paintbake/paintbake.h>
@@ -237,29 +238,6 @@ PB_TEST(shared_edge_pixels_drawn_once)
  * both rules, darts, non-manifold, valences 2 to 64), every quad is diced at
  * rate 8 and each point is checked against the hull's support in 96 fixed
  * directions: dot(d, P) <= max over control points of dot(d, V). */
-/* Reads data/subdiv/`name` when it is an .obj that makes a surface with
- * vertices (the data includes meshes that are errors on purpose): 1 and
- * both outputs set, else 0 and nothing to free. */
-static int read_test_mesh(const char *name, pb_mesh **out_mesh, pb_subdiv **out_subdiv)
-{
-    size_t len = strlen(name);
-    *out_mesh = NULL;
-    *out_subdiv = NULL;
-    if (len < 5 || strcmp(name + len - 4, ".obj") != 0)
-        return 0;
-    char path[1024];
-    snprintf(path, sizeof path, "%s/subdiv/%s", PB_TEST_DATA, name);
-    if (pb_mesh_read_obj(path, NULL, out_mesh, NULL) != PB_OK ||
-        pb_subdiv_create(*out_mesh, out_subdiv, NULL) != PB_OK || (*out_mesh)->vertex_count == 0) {
-        pb_subdiv_destroy(*out_subdiv);
-        pb_mesh_destroy(*out_mesh);
-        *out_mesh = NULL;
-        *out_subdiv = NULL;
-        return 0;
-    }
-    return 1;
-}
-
 PB_TEST(limit_surface_inside_control_hull)
 {
     DIR *dir = opendir(PB_TEST_DATA "/subdiv");
@@ -281,7 +259,7 @@ PB_TEST(limit_surface_inside_control_hull)
     while ((e = readdir(dir)) != NULL) {
         pb_mesh *mesh;
         pb_subdiv *s;
-        if (!read_test_mesh(e->d_name, &mesh, &s))
+        if (!pb_test_read_subdiv_mesh(e->d_name, &mesh, &s))
             continue;
         double support[96], scale = 0.0;
         for (int k = 0; k < 96; k++)
@@ -480,7 +458,7 @@ PB_TEST(views_same_bits_as_one_by_one)
     while (one && shared && (e = readdir(dir)) != NULL) {
         pb_mesh *mesh;
         pb_subdiv *s;
-        if (!read_test_mesh(e->d_name, &mesh, &s))
+        if (!pb_test_read_subdiv_mesh(e->d_name, &mesh, &s))
             continue;
         double at[3], r = mesh_box(mesh, at);
         const double up[3] = {0.0, 1.0, 0.0};
@@ -578,7 +556,7 @@ static size_t differ_switched(void (*set)(int), size_t *covered, size_t *skipped
     while (on && off && (e = readdir(dir)) != NULL) {
         pb_mesh *mesh;
         pb_subdiv *s;
-        if (!read_test_mesh(e->d_name, &mesh, &s))
+        if (!pb_test_read_subdiv_mesh(e->d_name, &mesh, &s))
             continue;
         double at[3], r = mesh_box(mesh, at);
         pb_subdiv *occluder = tilted_plane(0.3 * r, 35.0, at[2]);

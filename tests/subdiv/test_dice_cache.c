@@ -16,6 +16,7 @@
 #include "paintbake/mesh.h"
 #include "paintbake/subdiv.h"
 #include "subdiv/dice_cache.h"
+#include "subdiv_meshes.h"
 #include "test_util.h"
 
 #include <dirent.h>
@@ -125,24 +126,6 @@ static void compare_mesh(state *st, const pb_subdiv *s, size_t budget, double *u
     pb_dice_set_face_cache_bytes(PB_DICE_CACHE_BYTES);
 }
 
-static int read_mesh(const char *name, pb_mesh **mesh, pb_subdiv **s)
-{
-    size_t len = strlen(name);
-    *mesh = NULL;
-    *s = NULL;
-    if (len < 5 || strcmp(name + len - 4, ".obj") != 0)
-        return 0;
-    char path[1024];
-    snprintf(path, sizeof path, "%s/subdiv/%s", PB_TEST_DATA, name);
-    if (pb_mesh_read_obj(path, NULL, mesh, NULL) != PB_OK ||
-        pb_subdiv_create(*mesh, s, NULL) != PB_OK) {
-        pb_mesh_destroy(*mesh);
-        *mesh = NULL;
-        return 0;
-    }
-    return 1;
-}
-
 static void compare_all(size_t budget, size_t min_points)
 {
     state st = {0};
@@ -158,7 +141,7 @@ static void compare_all(size_t budget, size_t min_points)
     while (dir && (e = readdir(dir)) != NULL) {
         pb_mesh *mesh;
         pb_subdiv *s;
-        if (!read_mesh(e->d_name, &mesh, &s))
+        if (!pb_test_read_subdiv_mesh(e->d_name, &mesh, &s))
             continue;
         compare_mesh(&st, s, budget, uv);
         meshes++;
