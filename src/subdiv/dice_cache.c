@@ -88,13 +88,9 @@ bool pb_dice_root_ring(const pb_dice_face *f, pb_level *ring, uint32_t *ring_fac
                                &whole_face))
         return false;
     pb_level child;
-    bool ok = pb_level_refine(&whole, f->refine, f->scratch, &child);
-    uint32_t *vmap = ok ? pb_arena_alloc(f->scratch, sizeof(uint32_t) * child.vert_count) : NULL;
-    uint32_t *fmap = ok ? pb_arena_alloc(f->scratch, sizeof(uint32_t) * child.face_count) : NULL;
-    if (!vmap || !fmap)
+    uint32_t *vmap, *fmap;
+    if (!pb_level_refine_for_rings(&whole, f->refine, f->scratch, &child, &vmap, &fmap))
         return false;
-    memset(vmap, 0xff, sizeof(uint32_t) * child.vert_count);
-    memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
     return pb_level_extract_ring(&child, whole.face_offsets[whole_face] + f->quad, f->rings,
                                  f->scratch, vmap, fmap, ring, ring_face);
 }
@@ -134,17 +130,6 @@ static bool charge(walk *w, size_t bytes)
 static void *tree_alloc(walk *w, size_t bytes)
 {
     return charge(w, bytes) ? pb_arena_alloc(&w->tree->arena, bytes) : NULL;
-}
-
-/* What pb_level_copy allocates for `l`, each array rounded up as the arena
- * rounds it. */
-static size_t mesh_bytes(const pb_level *l)
-{
-    size_t F = l->face_count, V = l->vert_count, E = l->edge_count, fv = l->face_offsets[F];
-    size_t u = sizeof(uint32_t);
-    size_t arrays = u * (F + 1 + 5 * fv + 2 * (V + 1) + 5 * E + 1) + sizeof(float) * (E + V) +
-                    sizeof(double) * 3 * V + E + V;
-    return arrays + 17 * 16;
 }
 
 /* Square `at` of the tree: face `face` of local mesh `l`, its corner `rot`
@@ -225,7 +210,7 @@ static bool square_finish(walk *w, uint32_t at, const pb_level *mesh)
             corner_data(w, s, mesh, q);
         return true;
     }
-    if (!charge(w, mesh_bytes(mesh)))
+    if (!charge(w, pb_level_copy_bytes(mesh, false)))
         return false;
     s = &w->tree->squares[at];
     return s->kept = pb_level_copy(mesh, false, &w->tree->arena, &s->mesh);
@@ -269,17 +254,7 @@ static pb_result eval_square(walk *w, uint32_t at, const pb_level *mesh, uint32_
     if (count == 0)
         return PB_OK;
     if (s->patch) {
-        for (size_t i = 0; i < count; i++) {
-            uint32_t p = idx[i];
-            double P[3], du[3], dv[3];
-            pb_patch_eval(s->patch, (w->uv[2 * p] - s->u0) / s->h,
-                          (w->uv[2 * p + 1] - s->v0) / s->h, P, du, dv);
-            for (int c = 0; c < 3; c++) {
-                du[c] /= s->h;
-                dv[c] /= s->h;
-            }
-            pb_grid_store(w->out, p, P, du, dv, NULL);
-        }
+        pb_patch_points(s->patch, w->uv, idx, count, s->u0, s->v0, s->h, w->out);
         return PB_OK;
     }
     size_t rest = eval_corners(w, s, mesh, idx, count);
@@ -307,14 +282,8 @@ static pb_result eval_square(walk *w, uint32_t at, const pb_level *mesh, uint32_
                 r = PB_ERR_INTERNAL;
                 break;
             }
-            if (!vmap && pb_level_refine(mesh, f->refine, f->scratch, &child)) {
-                vmap = pb_arena_alloc(f->scratch, sizeof(uint32_t) * child.vert_count);
-                fmap = pb_arena_alloc(f->scratch, sizeof(uint32_t) * child.face_count);
-                if (vmap && fmap) {
-                    memset(vmap, 0xff, sizeof(uint32_t) * child.vert_count);
-                    memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
-                }
-            }
+            if (!vmap) /* on failure the maps stay NULL: this quadrant is out of memory */
+                pb_level_refine_for_rings(mesh, f->refine, f->scratch, &child, &vmap, &fmap);
             uint32_t child_face = mesh->face_offsets[mesh_face] + (uint32_t)((q + sq.rot) & 3);
             pb_arena_mark inner = pb_arena_get_mark(f->scratch);
             pb_level ring;

@@ -1,11 +1,13 @@
 /* What the adaptive evaluation does with its points, shared by subdiv.c
  * and the cached trees of dice_cache.c, which must give the same bits: the
  * split of a square's points into its quadrants, the corner a point is on,
- * and writing evaluated points into a caller's pb_grid. */
+ * evaluating the points of a regular square, and writing evaluated points
+ * into a caller's pb_grid. */
 #ifndef PB_SUBDIV_EVAL_POINTS_H
 #define PB_SUBDIV_EVAL_POINTS_H
 
 #include "paintbake/subdiv.h"
+#include "subdiv/patch.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -92,6 +94,24 @@ static inline void pb_grid_store(const pb_grid *out, size_t i, const double P[3]
             n[2] /= len;
         }
         memcpy(out->N + 3 * i, n, sizeof n);
+    }
+}
+
+/* Evaluates the points idx[0..count) of the regular square [u0,u0+h] x
+ * [v0,v0+h] whose gathered patch is g, and stores them: the patch's
+ * derivatives are along the square's unit domain, so both are divided by h. */
+static inline void pb_patch_points(double g[4][4][3], const double *uv, const uint32_t *idx,
+                                   size_t count, double u0, double v0, double h, const pb_grid *out)
+{
+    for (size_t i = 0; i < count; i++) {
+        uint32_t p = idx[i];
+        double P[3], du[3], dv[3];
+        pb_patch_eval(g, (uv[2 * p] - u0) / h, (uv[2 * p + 1] - v0) / h, P, du, dv);
+        for (int c = 0; c < 3; c++) {
+            du[c] /= h;
+            dv[c] /= h;
+        }
+        pb_grid_store(out, p, P, du, dv, NULL);
     }
 }
 

@@ -7,6 +7,7 @@
  * life of its surface (the hash alone would be ~120 bytes a quad). */
 #include "subdiv/level.h"
 
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -472,40 +473,69 @@ bool pb_level_extract_hub(const pb_level *src, uint32_t hub, int rings, pb_arena
     return true;
 }
 
-static bool copy_array(pb_arena *arena, void *dst_field, const void *src, size_t bytes)
+/* The arrays of a pb_level: where each is in the struct, and its bytes.
+ * The first LEVEL_EXTRACTION_ARRAYS are those the extraction of rings and
+ * hubs reads.  One table, so that pb_level_copy and pb_level_copy_bytes
+ * cannot disagree. */
+typedef struct level_array {
+    size_t field; /* offsetof the pointer in pb_level */
+    size_t bytes;
+} level_array;
+enum { LEVEL_ARRAYS = 16, LEVEL_EXTRACTION_ARRAYS = 8 };
+
+static void level_arrays(const pb_level *l, level_array a[LEVEL_ARRAYS])
 {
-    void *p = pb_arena_alloc(arena, bytes ? bytes : 1);
-    if (p && bytes)
-        memcpy(p, src, bytes);
-    memcpy(dst_field, &p, sizeof p);
-    return p != NULL;
+    size_t u = sizeof(uint32_t), F = l->face_count, V = l->vert_count, E = l->edge_count;
+    size_t fv = l->face_offsets[F];
+    const level_array list[LEVEL_ARRAYS] = {
+        {offsetof(pb_level, face_offsets), u * (F + 1)},
+        {offsetof(pb_level, face_verts), u * fv},
+        {offsetof(pb_level, face_edges), u * fv},
+        {offsetof(pb_level, vert_face_offsets), u * (V + 1)},
+        {offsetof(pb_level, vert_faces), u * fv},
+        {offsetof(pb_level, edge_sharpness), sizeof(float) * E},
+        {offsetof(pb_level, vert_sharpness), sizeof(float) * V},
+        {offsetof(pb_level, positions), sizeof(double) * 3 * V},
+        {offsetof(pb_level, edge_verts), u * 2 * E},
+        {offsetof(pb_level, edge_face_offsets), u * (E + 1)},
+        {offsetof(pb_level, edge_faces), u * fv},
+        {offsetof(pb_level, vert_face_corners), u * fv},
+        {offsetof(pb_level, vert_edge_offsets), u * (V + 1)},
+        {offsetof(pb_level, vert_edges), u * 2 * E},
+        {offsetof(pb_level, edge_flags), E},
+        {offsetof(pb_level, vert_flags), V},
+    };
+    memcpy(a, list, sizeof list);
+}
+
+size_t pb_level_copy_bytes(const pb_level *l, bool for_extraction)
+{
+    level_array a[LEVEL_ARRAYS];
+    level_arrays(l, a);
+    size_t n = for_extraction ? LEVEL_EXTRACTION_ARRAYS : LEVEL_ARRAYS, total = 0;
+    for (size_t i = 0; i < n; i++) /* as pb_arena_alloc rounds: 16 bytes, at least one */
+        total += ((a[i].bytes ? a[i].bytes : 1) + 15) & ~(size_t)15;
+    return total;
 }
 
 bool pb_level_copy(const pb_level *src, bool for_extraction, pb_arena *arena, pb_level *out)
 {
-    size_t u = sizeof(uint32_t), F = src->face_count, V = src->vert_count, E = src->edge_count;
-    size_t fv = src->face_offsets[F];
+    level_array a[LEVEL_ARRAYS];
+    level_arrays(src, a);
     *out = *src;
-    bool ok = copy_array(arena, &out->face_offsets, src->face_offsets, u * (F + 1)) &&
-              copy_array(arena, &out->face_verts, src->face_verts, u * fv) &&
-              copy_array(arena, &out->face_edges, src->face_edges, u * fv) &&
-              copy_array(arena, &out->vert_face_offsets, src->vert_face_offsets, u * (V + 1)) &&
-              copy_array(arena, &out->vert_faces, src->vert_faces, u * fv) &&
-              copy_array(arena, &out->edge_sharpness, src->edge_sharpness, sizeof(float) * E) &&
-              copy_array(arena, &out->vert_sharpness, src->vert_sharpness, sizeof(float) * V) &&
-              copy_array(arena, &out->positions, src->positions, sizeof(double) * 3 * V);
-    if (for_extraction) {
-        out->edge_verts = out->edge_face_offsets = out->edge_faces = NULL;
-        out->vert_face_corners = out->vert_edge_offsets = out->vert_edges = NULL;
-        out->edge_flags = out->vert_flags = NULL;
-        return ok;
+    bool ok = true;
+    for (size_t i = 0; i < LEVEL_ARRAYS; i++) {
+        /* each field is a pointer to its array: read and written as bytes */
+        void *p = NULL;
+        if (ok && i < (for_extraction ? LEVEL_EXTRACTION_ARRAYS : LEVEL_ARRAYS)) {
+            const void *from;
+            memcpy(&from, (const char *)src + a[i].field, sizeof from);
+            p = pb_arena_alloc(arena, a[i].bytes ? a[i].bytes : 1);
+            if (p && a[i].bytes)
+                memcpy(p, from, a[i].bytes);
+            ok = p != NULL;
+        }
+        memcpy((char *)out + a[i].field, &p, sizeof p);
     }
-    return ok && copy_array(arena, &out->edge_verts, src->edge_verts, u * 2 * E) &&
-           copy_array(arena, &out->edge_face_offsets, src->edge_face_offsets, u * (E + 1)) &&
-           copy_array(arena, &out->edge_faces, src->edge_faces, u * fv) &&
-           copy_array(arena, &out->vert_face_corners, src->vert_face_corners, u * fv) &&
-           copy_array(arena, &out->vert_edge_offsets, src->vert_edge_offsets, u * (V + 1)) &&
-           copy_array(arena, &out->vert_edges, src->vert_edges, u * 2 * E) &&
-           copy_array(arena, &out->edge_flags, src->edge_flags, E) &&
-           copy_array(arena, &out->vert_flags, src->vert_flags, V);
+    return ok;
 }

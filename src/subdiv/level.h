@@ -58,6 +58,10 @@ bool pb_level_build(pb_level *level, pb_arena *arena, uint32_t vert_count, uint3
  * and faces, vertices' edges and corners, flags).  False when out of memory. */
 bool pb_level_copy(const pb_level *src, bool for_extraction, pb_arena *arena, pb_level *out);
 
+/* The bytes pb_level_copy takes from its arena for `src`, rounded as the
+ * arena rounds each array. */
+size_t pb_level_copy_bytes(const pb_level *src, bool for_extraction);
+
 static inline uint32_t pb_level_face_size(const pb_level *l, uint32_t f)
 {
     return l->face_offsets[f + 1] - l->face_offsets[f];

@@ -312,3 +312,20 @@ bool pb_level_refine(const pb_level *pl, const pb_refine_options *o, pb_arena *a
     edge_points(pl, o, child_sharp, face_points, pos);
     return vertex_points(pl, o, arena, child_sharp, face_points, pos, cl);
 }
+
+bool pb_level_refine_for_rings(const pb_level *pl, const pb_refine_options *o, pb_arena *arena,
+                               pb_level *cl, uint32_t **vert_map, uint32_t **face_map)
+{
+    *vert_map = *face_map = NULL;
+    if (!pb_level_refine(pl, o, arena, cl))
+        return false;
+    uint32_t *vmap = ALLOC(arena, uint32_t, cl->vert_count);
+    uint32_t *fmap = ALLOC(arena, uint32_t, cl->face_count);
+    if (!vmap || !fmap)
+        return false;
+    memset(vmap, 0xff, sizeof(uint32_t) * cl->vert_count); /* PB_INVALID_INDEX */
+    memset(fmap, 0xff, sizeof(uint32_t) * cl->face_count);
+    *vert_map = vmap;
+    *face_map = fmap;
+    return true;
+}

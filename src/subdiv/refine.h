@@ -19,6 +19,14 @@ typedef struct pb_refine_options {
 bool pb_level_refine(const pb_level *parent, const pb_refine_options *options, pb_arena *arena,
                      pb_level *child);
 
+/* pb_level_refine, and the two scratch maps pb_level_extract_ring takes for
+ * the child, of its vertex and face counts and filled with PB_INVALID_INDEX,
+ * from the same arena: the step each level of an adaptive evaluation takes
+ * before extracting a quadrant's ring.  On failure both maps are NULL. */
+bool pb_level_refine_for_rings(const pb_level *parent, const pb_refine_options *options,
+                               pb_arena *arena, pb_level *child, uint32_t **vert_map,
+                               uint32_t **face_map);
+
 /* Sdc rules, shared with the limit masks. */
 enum { PB_RULE_SMOOTH = 1, PB_RULE_DART = 2, PB_RULE_CREASE = 4, PB_RULE_CORNER = 8 };
 int pb_vertex_rule(float vertex_sharpness, int sharp_edge_count);

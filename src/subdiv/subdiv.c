@@ -177,16 +177,7 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         return;
     double g[4][4][3];
     if (pb_patch_gather(l, face, rot, g)) {
-        for (size_t i = 0; i < count; i++) {
-            uint32_t p = idx[i];
-            double P[3], du[3], dv[3];
-            pb_patch_eval(g, (cx->uv[2 * p] - u0) / h, (cx->uv[2 * p + 1] - v0) / h, P, du, dv);
-            for (int c = 0; c < 3; c++) {
-                du[c] /= h;
-                dv[c] /= h;
-            }
-            pb_grid_store(cx->out, p, P, du, dv, NULL);
-        }
+        pb_patch_points(g, cx->uv, idx, count, u0, v0, h, cx->out);
         return;
     }
     size_t rest = eval_corners(cx, l, face, rot, u0, v0, h, idx, count, depth, hub);
@@ -205,18 +196,10 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         child = shared->child;
         vmap = shared->vmap;
         fmap = shared->fmap;
-    } else if (hub >= 0 || !pb_level_refine(l, cx->refine, arena, &child)) {
+    } else if (hub >= 0 ||
+               !pb_level_refine_for_rings(l, cx->refine, arena, &child, &vmap, &fmap)) {
         cx->result = PB_ERR_NO_MEMORY;
         return;
-    } else {
-        vmap = pb_arena_alloc(arena, sizeof(uint32_t) * child.vert_count);
-        fmap = pb_arena_alloc(arena, sizeof(uint32_t) * child.face_count);
-        if (!vmap || !fmap) {
-            cx->result = PB_ERR_NO_MEMORY;
-            return;
-        }
-        memset(vmap, 0xff, sizeof(uint32_t) * child.vert_count);
-        memset(fmap, 0xff, sizeof(uint32_t) * child.face_count);
     }
     double half = 0.5 * h;
     pb_quadrant quads[4];
