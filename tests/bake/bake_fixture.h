@@ -145,6 +145,14 @@ static inline cJSON *bf_manifest(const char *out)
     return root;
 }
 
+/* The path of a manifest's file entry `file` in bake `out`, into path. */
+static inline const char *bf_file_path(char *path, size_t size, const char *out,
+                                       const cJSON *file)
+{
+    snprintf(path, size, "%s/%s", out, cJSON_GetStringValue(cJSON_GetObjectItem(file, "path")));
+    return path;
+}
+
 static inline int bf_int(const cJSON *array, int index)
 {
     const cJSON *it = cJSON_GetArrayItem(array, index);
@@ -223,8 +231,7 @@ static inline size_t bf_check_values(const char *out, const pb_scene *scene,
         for (size_t v = 0; v < scene->variable_count; v++) {
             const cJSON *file = cJSON_GetArrayItem(files, bf_int(fl, (int)v));
             char path[1024];
-            snprintf(path, sizeof path, "%s/%s", out,
-                     cJSON_GetObjectItem(file, "path")->valuestring);
+            bf_file_path(path, sizeof path, out, file);
             const uint32_t stride = scene->variables[v].channels + 1;
             for (int j = 0; j <= k; j++) {
                 uint32_t w = 0, h = 0, ch = 0;

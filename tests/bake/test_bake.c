@@ -199,7 +199,6 @@ PB_TEST(one_file_per_distinct_k)
         int count = (int)cJSON_GetObjectItem(f, "quad_count")->valuedouble;
         int cols = (int)cJSON_GetObjectItem(f, "cols")->valuedouble;
         int rows = (int)cJSON_GetObjectItem(f, "rows")->valuedouble;
-        const char *rel = cJSON_GetObjectItem(f, "path")->valuestring;
         if (k == 4) {
             seen4++;
             PB_CHECK(count == 12 && cols == 4 && rows == 3);
@@ -211,7 +210,7 @@ PB_TEST(one_file_per_distinct_k)
         }
         /* the file describes itself: K and its quad table */
         char path[1200];
-        snprintf(path, sizeof path, "%s/%s", out, rel);
+        bf_file_path(path, sizeof path, out, f);
         pb_texture *tex = NULL;
         PB_CHECK(pb_texture_open(path, NULL, &tex, NULL) == PB_OK);
         if (tex) {
@@ -757,7 +756,7 @@ PB_TEST(oiio_agrees)
             if (cJSON_GetObjectItem(f, "variable")->valuedouble != 0)
                 continue;
             char path[1200];
-            snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
+            bf_file_path(path, sizeof path, out, f);
             pb_texture *tex = NULL;
             PB_CHECK(pb_texture_open(path, NULL, &tex, NULL) == PB_OK);
             if (!tex)

@@ -36,7 +36,7 @@ static uint32_t tallest_level(const char *out)
     cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
     {
         char path[1200];
-        snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
+        bf_file_path(path, sizeof path, out, f);
         pb_texture *t = NULL;
         if (pb_texture_open(path, NULL, &t, NULL) == PB_OK &&
             pb_texture_get_info(t)->levels[0].height > tallest)
@@ -59,7 +59,7 @@ static int tile_sides_are_the_blocks(const char *out, pb_sample_mode sample, uns
     cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
     {
         char path[1200];
-        snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
+        bf_file_path(path, sizeof path, out, f);
         const int k = (int)cJSON_GetObjectItem(f, "K")->valuedouble;
         const uint32_t block = 1u << k;
         const uint32_t want = sample == PB_SAMPLE_VERTICES ? 64u

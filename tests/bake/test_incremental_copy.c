@@ -215,7 +215,7 @@ static size_t file_inodes(const char *out, int variable, ino_t *inodes, size_t m
         if (variable >= 0 && cJSON_GetObjectItem(f, "variable")->valueint != variable)
             continue;
         char path[1200];
-        snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
+        bf_file_path(path, sizeof path, out, f);
         struct stat st;
         if (n < max && stat(path, &st) == 0)
             inodes[n++] = st.st_ino;
@@ -387,7 +387,7 @@ PB_TEST(old_tile_size_re_encoded)
     cJSON_ArrayForEach(f, cJSON_GetObjectItem(root, "files"))
     {
         char path[1200];
-        snprintf(path, sizeof path, "%s/%s", out, cJSON_GetObjectItem(f, "path")->valuestring);
+        bf_file_path(path, sizeof path, out, f);
         PB_CHECK(retile(path, 64));
         retiled++;
     }
