@@ -196,8 +196,7 @@ static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int ro
         child = shared->child;
         vmap = shared->vmap;
         fmap = shared->fmap;
-    } else if (hub >= 0 ||
-               !pb_level_refine_for_rings(l, cx->refine, arena, &child, &vmap, &fmap)) {
+    } else if (hub >= 0 || !pb_level_refine_for_rings(l, cx->refine, arena, &child, &vmap, &fmap)) {
         cx->result = PB_ERR_NO_MEMORY;
         return;
     }

@@ -146,8 +146,7 @@ static inline cJSON *bf_manifest(const char *out)
 }
 
 /* The path of a manifest's file entry `file` in bake `out`, into path. */
-static inline const char *bf_file_path(char *path, size_t size, const char *out,
-                                       const cJSON *file)
+static inline const char *bf_file_path(char *path, size_t size, const char *out, const cJSON *file)
 {
     snprintf(path, size, "%s/%s", out, cJSON_GetStringValue(cJSON_GetObjectItem(file, "path")));
     return path;
