@@ -264,6 +264,7 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
     bake_run *run = calloc(1, sizeof *run);
     if (!run)
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
+    pb_bake_output_init(&run->out); /* closed below even when the options fail */
     bake_progress *p = &run->progress;
     pb_bake_progress_init(p, progress, user);
     atomic_init(&p->variables_shaded, 0);

@@ -386,11 +386,16 @@ static pb_result check_path(bake_output *o, pb_error *err)
     return r;
 }
 
-static pb_result open_locked(bake_output *o, const char *out_dir, pb_bake_recovery *report,
-                             pb_error *err)
+void pb_bake_output_init(bake_output *o)
 {
     memset(o, 0, sizeof *o);
     o->lock.fd = -1;
+}
+
+static pb_result open_locked(bake_output *o, const char *out_dir, pb_bake_recovery *report,
+                             pb_error *err)
+{
+    pb_bake_output_init(o);
     pb_result r = resolve_output(o, out_dir, err);
     if (r == PB_OK)
         r = check_path(o, err);
@@ -505,8 +510,7 @@ void pb_bake_output_close(bake_output *o, int committed)
     free(o->shown);
     free(o->tmp_dir);
     free(o->old_dir);
-    memset(o, 0, sizeof *o);
-    o->lock.fd = -1;
+    pb_bake_output_init(o);
 }
 
 pb_result pb_bake_recover(const char *out_dir, pb_bake_recovery *report, pb_error *err)

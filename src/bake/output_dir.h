@@ -28,6 +28,10 @@ typedef struct bake_output {
     bake_lock lock;
 } bake_output;
 
+/* The state of an output not opened: nothing to remove, no lock held (its
+ * descriptor -1, not 0: a zeroed bake_output would close the process's
+ * standard input).  pb_bake_output_close is a no-op on it. */
+void pb_bake_output_init(bake_output *o);
 /* Locks `out_dir`, recovers a bake interrupted between the two renames of
  * the fallback swap, removes leftovers of killed bakes, checks that the
  * directory may become the bake (absent, empty, or exactly a previous

@@ -424,6 +424,37 @@ PB_TEST(parent_missing_refused)
     pb_scene_destroy(scene);
 }
 
+/* A bake whose options are refused, before its output is opened, closes
+ * none of the caller's descriptors: its output's lock starts at -1 (a
+ * zeroed one once closed descriptor 0, the caller's standard input or the
+ * file that had reused it: in Python, a later refused bake then closed an
+ * open sampler's texture).  Nothing is written either. */
+PB_TEST(refused_options_close_no_descriptor)
+{
+    const char *dir = pt_temp_dir();
+    pb_scene *scene = small_scene(dir);
+    char out[600];
+    pt_path(out, sizeof out, dir, "never");
+    const int saved = dup(0), devnull = open("/dev/null", O_RDONLY);
+    PB_CHECK(scene && saved >= 0 && devnull >= 0 && dup2(devnull, 0) == 0);
+    pb_bake_options o;
+    memset(&o, 0, sizeof o);
+    o.max_resolution = 3; /* not a power of two */
+    pb_error err;
+    PB_CHECK(pb_bake_run(scene, &o, out, NULL, NULL, NULL, &err) == PB_ERR_INVALID_ARGUMENT);
+    memset(&o, 0, sizeof o);
+    o.format = PB_TEXTURE_EXR;
+    o.data = PB_TEXTURE_UINT8; /* OpenEXR holds no 8-bit data */
+    PB_CHECK(pb_bake_run(scene, &o, out, NULL, NULL, NULL, &err) == PB_ERR_UNSUPPORTED);
+    PB_CHECK(fcntl(0, F_GETFD) != -1);
+    PB_CHECK(fcntl(devnull, F_GETFD) != -1);
+    PB_CHECK(!exists(out) && count_beside(out) == 0);
+    PB_CHECK(saved < 0 || (dup2(saved, 0) == 0 && close(saved) == 0));
+    if (devnull >= 0)
+        close(devnull);
+    pb_scene_destroy(scene);
+}
+
 int main(int argc, char **argv)
 {
     return pb_test_main(argc, argv);
