@@ -10,11 +10,10 @@ source scripts/check-env.sh
 BUILD="${BUILD_ASAN:-build-asan}"
 
 pb_step "configure $BUILD (address,undefined)"
-# No Python module here: /usr/bin/python3 is not instrumented, so the ASan
-# runtime cannot come first in its process; the module's tests run in the
-# unit gate.
+# The Python module's tests run here too: /usr/bin/python3 is not
+# instrumented, so tests/python/CMakeLists.txt preloads the runtimes into it.
 cmake -S . -B "$BUILD" "${PB_CMAKE_COMMON[@]}" -DPB_WERROR=OFF -DPB_SANITIZE=address,undefined \
-      -DPB_BUILD_BENCH=OFF -DPB_PYTHON=OFF >/dev/null
+      -DPB_BUILD_BENCH=OFF >/dev/null
 pb_step "build $BUILD"
 cmake --build "$BUILD" -j "$JOBS"
 pb_step "ctest $BUILD"

@@ -18,7 +18,9 @@ TESTS="${PB_TSAN_TESTS:-.}"
 EXCLUDE="${PB_TSAN_EXCLUDE:-^(osd|oiio_[a-z_]*|errors|limits)\.}"
 
 pb_step "configure $BUILD (thread)"
-# No Python module (as in check-asan.sh: the interpreter is not instrumented).
+# No Python module: the interpreter is not instrumented (check-asan.sh
+# preloads ASan's runtime into it; TSan's is not tried), and the threads the
+# module starts are the library's, which the C tests run here.
 cmake -S . -B "$BUILD" "${PB_CMAKE_COMMON[@]}" -DPB_WERROR=OFF -DPB_SANITIZE=thread -DPB_BUILD_BENCH=OFF \
       -DPB_PYTHON=OFF >/dev/null
 pb_step "build $BUILD"

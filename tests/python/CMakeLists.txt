@@ -18,6 +18,25 @@ set_tests_properties(python.demo_setup PROPERTIES FIXTURES_SETUP pb_python_demo)
 
 set(PB_PY_ENV PYTHONPATH=${PB_PYTHON_PATH} PB_CLI=${PB_CLI} PB_PY_DEMO=${PB_PY_DEMO}
     PYTHONDONTWRITEBYTECODE=1)
+# Under AddressSanitizer (gcc's runtimes) the interpreter is not
+# instrumented, so the runtimes are preloaded into it, ahead of everything:
+# the library's paths that only the module takes are checked too.  Leaks are
+# not reported (CPython keeps its own objects at exit) and nothing is held
+# in quarantine (the leak tests measure the resident size).
+if(PB_SANITIZE MATCHES "address" AND CMAKE_C_COMPILER_ID STREQUAL "GNU")
+  set(preload "")
+  foreach(runtime asan ubsan)
+    if(runtime STREQUAL "asan" OR PB_SANITIZE MATCHES "undefined")
+      execute_process(COMMAND ${CMAKE_C_COMPILER} -print-file-name=lib${runtime}.so
+                      OUTPUT_VARIABLE path OUTPUT_STRIP_TRAILING_WHITESPACE)
+      string(APPEND preload "${path}:")
+    endif()
+  endforeach()
+  set(PB_PY_SANITIZER_ENV "LD_PRELOAD=${preload}"
+      "ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:exitcode=86:quarantine_size_mb=0")
+  list(APPEND PB_PY_ENV ${PB_PY_SANITIZER_ENV})
+endif()
+
 # The C API's point lookups that point() is compared with: the benchmark's C
 # loop (bench/python), or the same program built here without benchmarks.
 if(PB_BUILD_BENCH)
@@ -57,4 +76,5 @@ add_test(NAME python.pip_install
          COMMAND ${CMAKE_COMMAND} -E env PB_LIBRARY_DIR=$<TARGET_FILE_DIR:paintbake>
                  ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/pip_install_check.py
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/pip_install)
-set_tests_properties(python.pip_install PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(python.pip_install PROPERTIES SKIP_RETURN_CODE 77
+                     ENVIRONMENT "${PB_PY_SANITIZER_ENV}")
