@@ -35,20 +35,34 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+/* Everything but the tree's top directory and its marker, which
+ * pb_bake_remove_tree removes last. */
 static int remove_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw)
 {
     (void)st;
     (void)flag;
-    (void)ftw;
+    if (ftw->level == 0 || (ftw->level == 1 && strcmp(path + ftw->base, PB_BAKE_TMP_MARKER) == 0))
+        return 0;
     return remove(path);
 }
 
+/* The marker goes last: a removal killed half-way leaves a marked
+ * directory, which the next bake removes, and never the unmarked rest of a
+ * bake without its manifest, which it would have to leave alone (not
+ * provably a bake's). */
 int pb_bake_remove_tree(const char *path)
 {
     struct stat st;
     if (lstat(path, &st) != 0)
         return errno == ENOENT ? 0 : -1;
-    return nftw(path, remove_entry, 16, FTW_DEPTH | FTW_PHYS);
+    if (!S_ISDIR(st.st_mode))
+        return remove(path);
+    if (nftw(path, remove_entry, 16, FTW_DEPTH | FTW_PHYS) != 0)
+        return -1;
+    char *marker = pb_bake_format("%s/%s", path, PB_BAKE_TMP_MARKER);
+    const int gone = marker && (unlink(marker) == 0 || errno == ENOENT);
+    free(marker);
+    return gone ? rmdir(path) : -1;
 }
 
 /* mkdir -p of the directory part of `path`, below the bake's own

@@ -15,6 +15,24 @@
 #include <time.h>
 #include <unistd.h>
 
+/* remove(), as the C library's, but for the test below: while
+ * `removes_left` is >= 0 it counts down, and at 0 it fails with EIO (a
+ * removal stopped half-way, as by a kill). */
+static int removes_left = -1;
+
+int remove(const char *path)
+{
+    if (removes_left == 0) {
+        errno = EIO;
+        return -1;
+    }
+    if (removes_left > 0)
+        removes_left--;
+    if (unlink(path) == 0)
+        return 0;
+    return errno == EISDIR ? rmdir(path) : -1;
+}
+
 static int exists(const char *path)
 {
     struct stat st;
@@ -421,6 +439,40 @@ PB_TEST(parent_missing_refused)
     PB_CHECK_STR_CONTAINS(err.message, "does not exist");
     snprintf(parent, sizeof parent, "%s/a", dir);
     PB_CHECK(!exists(parent));
+    pb_scene_destroy(scene);
+}
+
+/* A previous bake being removed, stopped after any number of its entries:
+ * what is left still carries its marker (removed last), so the next
+ * recovery removes the rest, never leaving an unmarked half of a bake
+ * beside OUT that it would have to leave alone. */
+PB_TEST(removal_stopped_half_way_stays_marked)
+{
+    const char *dir = pt_temp_dir();
+    pb_scene *scene = small_scene(dir);
+    char out[256], old[400], marker[500];
+    snprintf(out, sizeof out, "%s/out", dir);
+    snprintf(old, sizeof old, "%s.old-farm7-4242-0123456789abcdef", out);
+    snprintf(marker, sizeof marker, "%s/%s", old, PB_BAKE_TMP_MARKER);
+    pb_error err;
+    PB_CHECK(scene && bake(scene, 0, out, &err) == PB_OK);
+    int stopped = 0;
+    for (int k = 0; k < 40; k++) {
+        PB_CHECK(shell("cp -a '%s' '%s'", out, old) == 0);
+        pt_write_text(old, PB_BAKE_TMP_MARKER, "");
+        pb_bake_recovery rec;
+        removes_left = k;
+        PB_CHECK(pb_bake_recover(out, &rec, &err) == PB_OK);
+        stopped += removes_left == 0;
+        removes_left = -1;
+        if (exists(old) && !exists(marker)) {
+            fprintf(stderr, "stopped after %d removals: %s left without its marker\n", k, old);
+            PB_CHECK(!"an unmarked leftover");
+        }
+        PB_CHECK(pb_bake_recover(out, &rec, &err) == PB_OK);
+        PB_CHECK(count_beside(out) == 0);
+    }
+    PB_CHECK(stopped > 4); /* the removal was stopped at several points */
     pb_scene_destroy(scene);
 }
 
