@@ -485,6 +485,7 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
     }
     f->point_kind = PB_POINT_GENERAL;
     if (r == PB_OK && s->mode == PB_SAMPLE_CENTERS && nc == 4 && !f->point_map && f->source.pow2 &&
+        (uint32_t)f->k <= f->source.shift_x && (uint32_t)f->k <= f->source.shift_y &&
         (f->source.storage == PB_TEXTURE_FLOAT || f->source.storage == PB_TEXTURE_HALF))
         f->point_kind = f->source.storage == PB_TEXTURE_FLOAT ? PB_POINT_FLOAT4 : PB_POINT_HALF4;
     if (r != PB_OK) {

@@ -34,8 +34,9 @@ typedef struct pb_sampler_file {
     const uint32_t *point_map;             /* map, or NULL where it is the identity */
     /* Which specialised point lookup reads it (sampler_point.c), chosen
      * once at the open: PB_POINT_FLOAT4 / PB_POINT_HALF4 for a centres
-     * file of 4 channels in manifest order on power-of-two tiles held as
-     * float / half, PB_POINT_GENERAL otherwise.  Set before state 1. */
+     * file of 4 channels in manifest order on power-of-two tiles at
+     * least its finest block (2^k) on a side, held as float / half;
+     * PB_POINT_GENERAL otherwise.  Set before state 1. */
     int point_kind;
     /* source's slots of each level l <= k, and that level's tiles per row,
      * in the file's record: a point lookup's tile slot is then one

@@ -14,6 +14,9 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 /* A file's first use (it is opened under the sampler's open_lock), and the
  * error of one that failed to open (sampler.c). */
@@ -159,10 +162,16 @@ static inline __attribute__((always_inline)) lattice_pos lattice_on(const lattic
     const double last = m->last;
     double x = u * m->scale - m->offset;
     /* -0 too becomes +0: f is never -0.  Two selects in the order of
-     * maxsd and minsd (one instruction each, no branch): the same values as
-     * x > 0 ? (x < last ? x : last) : 0 for every x but NaN (u is not). */
+     * maxsd and minsd (one instruction each, no branch), written as those
+     * instructions where SSE2 has them (gcc made compares and branches of the
+     * selects): the same values as x > 0 ? (x < last ? x : last) : 0 for
+     * every x but NaN (u is not). */
+#if defined(__SSE2__)
+    x = _mm_cvtsd_f64(_mm_min_sd(_mm_max_sd(_mm_set_sd(x), _mm_setzero_pd()), _mm_set_sd(last)));
+#else
     x = x > 0 ? x : 0;
     x = x < last ? x : last;
+#endif
     const uint32_t i = (uint32_t)x;
     /* f >= 0, and f > 0 only where i < x <= last: no branch, no clamp of i */
     const double f = x - i;

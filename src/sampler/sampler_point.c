@@ -289,9 +289,21 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, int kin
         kind_lattice(s, kind, j, u, v, &x, &y);
         const uint32_t b = kind ? 1u << j : block_side(s, j);
         const uint32_t bx = q->rec->col * b, by = q->rec->row * b;
-        const tile_place t = place_in_tiles(src, kind, bx + x.i0, bx + x.i1, by + y.i0, by + y.i1);
-        if (t.across)
-            goto not_in_place;
+        tile_place t;
+        if (kind) {
+            /* The block, 2^j texels from a multiple of 2^j, lies in one
+             * power-of-two tile no smaller than it (a specialised kind's
+             * tiles are: pb_sampler_file.point_kind): its tile comes from
+             * the quad's record alone, so the slot's load need not wait
+             * for the lattice's arithmetic. */
+            t = place_in_tiles(src, kind, bx, bx, by, by);
+            t.ox += x.i0;
+            t.oy += y.i0;
+        } else {
+            t = place_in_tiles(src, kind, bx + x.i0, bx + x.i1, by + y.i0, by + y.i1);
+            if (t.across)
+                goto not_in_place;
+        }
         pb_tile_slot *slot =
             kind ? &q->file->level_slots[level][(size_t)t.ty * q->file->level_tiles_x[level] + t.tx]
                  : pb_tile_slot_of(src, level, t.tx, t.ty);
@@ -592,8 +604,9 @@ static inline __attribute__((always_inline)) int fast_quad(pb_sampler *s, const 
     const pb_sampler_subdiv *sd = &s->subdivs[subdiv];
     if (face >= sd->face_count || quad >= sd->face_quads[face])
         return 0;
+    /* below quad_count: the manifest's face tables count its quads */
     const uint32_t ptex = sd->face_first[face] + quad;
-    if (ptex >= sd->quad_count || sd->quads[ptex].k < 0)
+    if (sd->quads[ptex].k < 0)
         return 0;
     pb_sampler_file *f = &s->files[sd->quad_files[(size_t)ptex * s->variable_count + variable]];
     if (atomic_load_explicit(&f->state, memory_order_acquire) != 1 ||
