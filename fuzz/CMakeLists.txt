@@ -19,6 +19,8 @@ function(pb_fuzz_common target)
     # the lenient reading has no public entry point: the reader's own
     # sources are built in (the library's copies are hidden)
     target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src/manifest/manifest.c
+                                     ${PROJECT_SOURCE_DIR}/src/manifest/manifest_read.c
+                                     ${PROJECT_SOURCE_DIR}/src/manifest/manifest_rows.c
                                      ${PROJECT_SOURCE_DIR}/src/manifest/manifest_validate.c
                                      ${PROJECT_SOURCE_DIR}/src/manifest/manifest_coverage.c
                                      ${PROJECT_SOURCE_DIR}/src/core/json.c)

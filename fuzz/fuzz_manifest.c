@@ -10,7 +10,10 @@
  * file-opening error path (the scratch directory holds no texture files:
  * the texture reader has its own target, fuzz_texture).  Texture limits are
  * small (1024 x 1024, 1 MiB metadata) and the tile cache is 1 MiB.  Seeds:
- * fuzz/corpus/fuzz_manifest/, manifests of real bakes and variants. */
+ * fuzz/corpus/fuzz_manifest/, manifests of real bakes and variants.
+ * Both readings of the reader, row by row and as one tree
+ * (PB_MANIFEST_WHOLE_TREE), must agree on every input: the same error, or
+ * the same quad tables. */
 #include "fuzz_target.h"
 
 #include "manifest/manifest.h"
@@ -19,6 +22,46 @@
 
 #include <stdlib.h>
 #include <string.h>
+
+static int same_error(const pb_error *a, const pb_error *b)
+{
+    return a->code == b->code && a->line == b->line && strcmp(a->file, b->file) == 0 &&
+           strcmp(a->where, b->where) == 0 && strcmp(a->message, b->message) == 0;
+}
+
+static int same_quads(const pb_manifest *a, const pb_manifest *b)
+{
+    if (a->subdiv_count != b->subdiv_count || a->variable_count != b->variable_count ||
+        a->file_count != b->file_count)
+        return 0;
+    for (size_t s = 0; s < a->subdiv_count; s++) {
+        const pb_manifest_subdiv *x = &a->subdivs[s], *y = &b->subdivs[s];
+        size_t n = x->quad_count;
+        if (n != y->quad_count || memcmp(x->quads, y->quads, n * sizeof *x->quads) != 0 ||
+            memcmp(x->quad_files, y->quad_files, n * a->variable_count * sizeof *x->quad_files) !=
+                0 ||
+            !x->quad_hashes != !y->quad_hashes ||
+            (x->quad_hashes && memcmp(x->quad_hashes, y->quad_hashes, n * sizeof(uint64_t)) != 0))
+            return 0;
+    }
+    return 1;
+}
+
+/* The two readings of text, with `flags`, agree. */
+static void fuzz_both_readings(const char *text, size_t size, unsigned flags)
+{
+    pb_manifest *a = NULL, *b = NULL;
+    pb_error ea, eb;
+    pb_error_clear(&ea);
+    pb_error_clear(&eb);
+    pb_result ra = pb_manifest_parse("manifest.json", text, size, flags, &a, &ea);
+    pb_result rb =
+        pb_manifest_parse("manifest.json", text, size, flags | PB_MANIFEST_WHOLE_TREE, &b, &eb);
+    if (ra != rb || (ra != PB_OK && !same_error(&ea, &eb)) || (ra == PB_OK && !same_quads(a, b)))
+        abort();
+    pb_manifest_destroy(a);
+    pb_manifest_destroy(b);
+}
 
 /* The lenient reading: every quad's file indices within the file list and
  * every file's path set, as manifest.h promises. */
@@ -29,6 +72,8 @@ static void fuzz_lenient(const uint8_t *data, size_t size)
         return;
     memcpy(text, data, size);
     text[size] = '\0';
+    fuzz_both_readings(text, size, 0);
+    fuzz_both_readings(text, size, PB_MANIFEST_LENIENT);
     pb_manifest *m = NULL;
     pb_error err;
     pb_result r = pb_manifest_parse("manifest.json", text, size, PB_MANIFEST_LENIENT, &m, &err);

@@ -7,6 +7,8 @@
  * stored indices in range.  The relations between records are the second
  * pass, manifest_validate.c.  Every failure names the manifest in
  * err->file and the JSON path in err->where ("subdivs[0].quads[5][7][1]").
+ * The quad rows come from the tree, or, read row by row (manifest_read.c),
+ * each from its own small tree, made and freed here one row at a time.
  *
  * Strictly read, every object is also checked for unknown and duplicate
  * keys, those whose values no reader uses (pairs) included; the bake's
@@ -16,18 +18,21 @@
 #include "manifest/manifest.h"
 
 #include "core/checked.h"
+#include "manifest/manifest_rows.h"
 #include "core/json.h"
 #include "core/names.h"
 
 #include <stdlib.h>
 #include <string.h>
 
-enum { MAX_MANIFEST_BYTES = 1 << 30, MAX_LEVEL_SIZE = 1 << 17 };
+enum { MAX_LEVEL_SIZE = 1 << 17 };
 
 typedef struct parse_ctx {
     pb_json j;
     pb_manifest *m;
     int strict;
+    const pb_manifest_rows *rows; /* NULL: the rows are in the tree */
+    size_t subdiv_index;          /* of the subdiv being read */
 } parse_ctx;
 
 /* Keys of docs/bake-format.md, section 5.  A key the format does not have
@@ -491,10 +496,46 @@ static pb_result parse_quad(parse_ctx *p, const cJSON *row, pb_manifest_subdiv *
     return r;
 }
 
+/* The members named `key` of object obj. */
+static size_t member_count(const cJSON *obj, const char *key)
+{
+    size_t n = 0;
+    for (const cJSON *m = obj->child; m; m = m->next)
+        n += m->string && strcmp(m->string, key) == 0;
+    return n;
+}
+
+/* The rows of block b, each parsed on its own (the path is at "quads").
+ * A row that is not one complete JSON value fails without a message of
+ * its own: the caller reads the whole tree again for that. */
+static pb_result parse_row_block(parse_ctx *p, const pb_manifest_row_block *b,
+                                 pb_manifest_subdiv *sd)
+{
+    size_t pos = b->begin;
+    pb_result r = PB_OK;
+    for (size_t q = 0; q < b->count && r == PB_OK; q++) {
+        const char *text = NULL, *end = NULL;
+        size_t size = 0;
+        pb_manifest_rows_next(p->rows, b, &pos, &text, &size);
+        cJSON *row = cJSON_ParseWithLengthOpts(text, size, &end, 0);
+        size_t old = pb_json_push_index(&p->j, q);
+        if (!row || end != text + size)
+            r = pb_json_fail(&p->j, PB_ERR_PARSE, "not valid JSON");
+        else
+            r = parse_quad(p, row, sd, q);
+        pb_json_pop(&p->j, old);
+        cJSON_Delete(row);
+    }
+    return r;
+}
+
 static pb_result parse_subdiv(parse_ctx *p, const cJSON *it, void *record)
 {
     pb_manifest_subdiv *sd = record;
     pb_json *j = &p->j;
+    const pb_manifest_row_block *block =
+        p->rows ? pb_manifest_rows_block(p->rows, p->subdiv_index) : NULL;
+    p->subdiv_index++;
     pb_result r = element_object(p, it, subdiv_keys);
     if (r == PB_OK && p->strict)
         r = check_pairs(p, it);
@@ -512,6 +553,11 @@ static pb_result parse_subdiv(parse_ctx *p, const cJSON *it, void *record)
         r = pb_json_int(j, it, "quad_count", 1, 0, INT32_MAX, &quad_count, NULL);
     if (r == PB_OK)
         r = pb_json_array(j, it, "quads", 1, &quads, &listed);
+    if (r == PB_OK && block) { /* the split left that array empty, and it is the only one */
+        if (listed != 0 || member_count(it, "quads") != 1)
+            r = pb_json_fail_at(j, "quads", PB_ERR_PARSE, "not the array the rows came from");
+        listed = block->count;
+    }
     if (r != PB_OK)
         return r;
     if (!(sd->name = pb_json_strdup(name)))
@@ -537,7 +583,9 @@ static pb_result parse_subdiv(parse_ctx *p, const cJSON *it, void *record)
     if (!sd->quads || !sd->quad_files || (!p->strict && !sd->quad_hashes))
         return no_memory(p);
     size_t q = 0, mark = pb_json_push_key(j, "quads");
-    for (const cJSON *row = quads->child; row && r == PB_OK; row = row->next, q++) {
+    if (block)
+        r = parse_row_block(p, block, sd);
+    for (const cJSON *row = block ? NULL : quads->child; row && r == PB_OK; row = row->next, q++) {
         size_t old = pb_json_push_index(j, q);
         r = parse_quad(p, row, sd, q);
         pb_json_pop(j, old);
@@ -600,6 +648,8 @@ static pb_result parse_root(parse_ctx *p, const cJSON *root)
         return pb_json_fail_at(j, "paintbake_bake", PB_ERR_VERSION,
                                "manifest version %.17g; this build reads version %d",
                                version->valuedouble, PB_MANIFEST_VERSION);
+    if (p->rows && member_count(root, "subdivs") != 1) /* the split took the rows of the first */
+        return pb_json_fail_at(j, "subdivs", PB_ERR_PARSE, "not the array the rows came from");
     pb_result r = PB_OK;
     if (p->strict) {
         const char *sample = "", *layout = "";
@@ -638,88 +688,24 @@ static pb_result parse_root(parse_ctx *p, const cJSON *root)
     return r;
 }
 
-/* The document's tree, parsed from `text` (which the tree does not point
- * into: cJSON copies every string). */
-static pb_result parse_text(parse_ctx *p, const char *file, const char *text, size_t text_size,
-                            cJSON **root)
+/* The tree is deleted as soon as the tables are filled, before the
+ * validation, which needs only the tables. */
+pb_result pb_manifest_tables(const char *file, cJSON *root, const pb_manifest_rows *rows,
+                             unsigned flags, pb_manifest **out, pb_error *err)
 {
-    if (memchr(text, '\0', text_size))
-        return pb_error_set(p->j.err, PB_ERR_PARSE, file, 0, "the manifest contains a NUL byte");
-    /* strict: nothing may follow the document (the scene reader's rule) */
-    pb_result r = pb_json_parse(&p->j, text, text_size, p->strict, root);
-    if (r == PB_ERR_NO_MEMORY) /* cJSON failed to allocate, the text may be fine */
-        return pb_error_set(p->j.err, PB_ERR_NO_MEMORY, file, 0,
-                            "out of memory reading the manifest");
-    return r;
-}
-
-/* The tables of the tree `root` (deleted here), validated. */
-static pb_result parse_tree(parse_ctx *p, const char *file, cJSON *root, unsigned flags,
-                            pb_manifest **out, pb_error *err)
-{
-    pb_result r = PB_OK;
-    if (!(p->m = calloc(1, sizeof *p->m)))
-        r = no_memory(p);
-    if (r == PB_OK)
-        r = parse_root(p, root);
+    *out = NULL;
+    parse_ctx p = {.strict = (flags & PB_MANIFEST_LENIENT) == 0, .rows = rows};
+    pb_json_init(&p.j, file, PB_JSON_EXPECTED, err);
+    pb_result r = (p.m = calloc(1, sizeof *p.m)) ? parse_root(&p, root) : no_memory(&p);
     cJSON_Delete(root);
     if (r == PB_OK)
-        r = pb_manifest_validate(p->m, file, flags, err);
+        r = pb_manifest_validate(p.m, file, flags, err);
     if (r != PB_OK) {
-        pb_manifest_destroy(p->m);
+        pb_manifest_destroy(p.m);
         return r;
     }
-    *out = p->m;
+    *out = p.m;
     return PB_OK;
-}
-
-pb_result pb_manifest_parse(const char *file, const char *text, size_t text_size, unsigned flags,
-                            pb_manifest **out, pb_error *err)
-{
-    *out = NULL;
-    parse_ctx p;
-    pb_json_init(&p.j, file, PB_JSON_EXPECTED, err);
-    p.strict = (flags & PB_MANIFEST_LENIENT) == 0;
-    cJSON *root = NULL;
-    pb_result r = parse_text(&p, file, text, text_size, &root);
-    return r == PB_OK ? parse_tree(&p, file, root, flags, out, err) : r;
-}
-
-/* The text is freed as soon as its tree is built: a manifest has a line
- * per quad (~160 bytes), and its tree (~1 KB a quad) is the peak of the
- * incremental bake that reads it. */
-pb_result pb_manifest_read(const char *path, unsigned flags, pb_manifest **out, pb_error *err)
-{
-    *out = NULL;
-    char *text = NULL;
-    size_t size = 0;
-    pb_result r = pb_json_read_file(path, "the manifest", MAX_MANIFEST_BYTES, &text, &size, err);
-    if (r != PB_OK)
-        return r;
-    parse_ctx p;
-    pb_json_init(&p.j, path, PB_JSON_EXPECTED, err);
-    p.strict = (flags & PB_MANIFEST_LENIENT) == 0;
-    cJSON *root = NULL;
-    r = parse_text(&p, path, text, size, &root);
-    free(text);
-    return r == PB_OK ? parse_tree(&p, path, root, flags, out, err) : r;
-}
-
-int pb_manifest_is_bake(const char *path)
-{
-    char *text = NULL;
-    size_t size = 0;
-    if (pb_json_read_file(path, "the manifest", MAX_MANIFEST_BYTES, &text, &size, NULL) != PB_OK)
-        return 0;
-    pb_json j;
-    pb_json_init(&j, path, PB_JSON_EXPECTED, NULL);
-    cJSON *root = NULL;
-    (void)pb_json_parse(&j, text, size, 0, &root);
-    free(text);
-    int ok = cJSON_IsObject(root) &&
-             cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(root, "paintbake_bake"));
-    cJSON_Delete(root);
-    return ok;
 }
 
 void pb_manifest_destroy(pb_manifest *m)

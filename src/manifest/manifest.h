@@ -36,6 +36,12 @@ enum {
  * files' other fields and the relations between them are not looked at,
  * so a manifest of another build of the same version still serves. */
 #define PB_MANIFEST_LENIENT 1u
+/* The quad rows are read one at a time from the text, each its own small
+ * cJSON tree, and the rest of the document as one tree; a text whose rows
+ * cannot be taken apart that way (or any failure of that reading) is read
+ * as one tree, which gives every error's message.  This flag reads it as
+ * one tree from the start: the tests compare the two readings with it. */
+#define PB_MANIFEST_WHOLE_TREE 2u
 
 typedef struct pb_manifest_variable {
     char *name;
@@ -119,7 +125,7 @@ typedef struct pb_manifest {
 
 /* Parses and validates `text` (text_size bytes followed by a NUL), the
  * manifest `file` (named in every error, with the JSON path in
- * err->where).  flags: 0 or PB_MANIFEST_LENIENT. */
+ * err->where).  flags: 0 or PB_MANIFEST_LENIENT, and PB_MANIFEST_WHOLE_TREE. */
 pb_result pb_manifest_parse(const char *file, const char *text, size_t text_size, unsigned flags,
                             pb_manifest **out, pb_error *err);
 /* Reads the file at `path` (at most 1 GiB) and parses it. */
