@@ -49,6 +49,8 @@ static pb_result parse_by_rows(const char *file, const char *text, size_t text_s
     pb_error scratch;
     cJSON *root = NULL;
     pb_result r = parse_text(file, rows.skeleton, rows.skeleton_size, flags, &root, &scratch);
+    free(rows.skeleton); /* the tree holds copies of its strings; the rows are in text */
+    rows.skeleton = NULL;
     if (r == PB_OK)
         r = pb_manifest_tables(file, root, &rows, flags, out, &scratch);
     pb_manifest_rows_free(&rows);

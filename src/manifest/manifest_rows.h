@@ -18,7 +18,8 @@ typedef struct pb_manifest_row_block {
 
 typedef struct pb_manifest_rows {
     const char *text; /* borrowed: the rows are read from it */
-    char *skeleton;   /* the text without the rows (their arrays left empty) */
+    char *skeleton; /* the text without the rows (their arrays left empty); may be freed once parsed
+                     */
     size_t skeleton_size;
     pb_manifest_row_block *blocks; /* in document order, one subdiv each */
     size_t block_count;
