@@ -35,6 +35,7 @@ typedef struct grid_col {
 typedef struct grid_level {
     int32_t j;
     uint32_t b;
+    size_t row_floats; /* b * stride, never 0 */
     grid_col cols[GRID_SIDE];
     float vrow[GRID_SIDE * MAX_STRIDE];
 } grid_level;
@@ -116,7 +117,10 @@ static pb_result grid_interpolated(pb_sampler *s, const quad_ref *q, uint32_t ra
     for (int e = 0; e < level_count; e++) {
         lv[e].j = j0 + e;
         lv[e].b = block_side(s, lv[e].j);
-        need += (size_t)lv[e].b * lv[e].b * stride;
+        lv[e].row_floats = (size_t)lv[e].b * stride;
+        if (lv[e].row_floats == 0) /* said for the division of a band by it */
+            return pb_error_set(err, PB_ERR_INTERNAL, NULL, 0, "sampler: an empty block row");
+        need += lv[e].row_floats * lv[e].b;
         for (uint32_t col = 0; col < per_row; col++) {
             double u, v;
             pb_grid_point_uv(rate, mode, col, &u, &v);
@@ -150,7 +154,7 @@ static pb_result grid_interpolated(pb_sampler *s, const quad_ref *q, uint32_t ra
         size_t rect_count = 0;
         for (int e = 0; e < level_count; e++) {
             y[e] = lattice_at(s, lv[e].j, v);
-            const size_t row_floats = (size_t)lv[e].b * stride;
+            const size_t row_floats = lv[e].row_floats;
             if (whole) {
                 r0[e] = blocks[e] + y[e].i0 * row_floats;
                 r1[e] = blocks[e] + y[e].i1 * row_floats;
@@ -175,7 +179,7 @@ static pb_result grid_interpolated(pb_sampler *s, const quad_ref *q, uint32_t ra
                 return r;
         }
         for (int e = 0; e < level_count; e++) {
-            const size_t row_floats = (size_t)lv[e].b * stride;
+            const size_t row_floats = lv[e].row_floats;
             const float *a = r0[e], *b = r1[e];
             const float f = y[e].f;
             float *vr = lv[e].vrow;
