@@ -721,9 +721,9 @@ static __attribute__((noinline)) pb_result point_memo_quad(pb_sampler *s, size_t
  * instead of branches on them per lookup); everything else, and whatever
  * they cannot serve, goes on to the general path as a tail call.  They
  * compute what the general path would, with the same operations, and leave
- * the memo as it would: 388 -> 295 instructions per random lookup on
- * power-of-two widths, 698 -> 582 between levels, and 316 -> 264 and 216
- * -> 170 on grids asked point by point (BENCHMARKS.md, "Sampler").  Each
+ * the memo as it would: 388 -> 274 instructions per random lookup on
+ * power-of-two widths, 698 -> 537 between levels, and 316 -> 264 and 216
+ * -> 171 on grids asked point by point (BENCHMARKS.md, "Sampler").  Each
  * is a function of its own: in one body with the tests that choose between
  * them, gcc saved and restored six registers before those tests. */
 pb_result pb_sampler_point(pb_sampler *s, size_t subdiv, uint32_t face, uint32_t quad,
