@@ -57,35 +57,39 @@ static pb_result parse_by_rows(const char *file, const char *text, size_t text_s
     return r;
 }
 
+/* The row-by-row reading, else the whole tree.  `owned`, when not NULL, is
+ * `text` and is the caller's to give up: it is freed as soon as the whole
+ * tree is built, before the tables are filled from it. */
+static pb_result parse_either(const char *file, char *owned, const char *text, size_t text_size,
+                              unsigned flags, pb_manifest **out, pb_error *err)
+{
+    *out = NULL;
+    pb_result r = parse_by_rows(file, text, text_size, flags, out);
+    if (r != PB_OK) {
+        cJSON *root = NULL;
+        r = parse_text(file, text, text_size, flags, &root, err);
+        free(owned);
+        owned = NULL;
+        if (r == PB_OK)
+            r = pb_manifest_tables(file, root, NULL, flags, out, err);
+    }
+    free(owned);
+    return r;
+}
+
 pb_result pb_manifest_parse(const char *file, const char *text, size_t text_size, unsigned flags,
                             pb_manifest **out, pb_error *err)
 {
-    *out = NULL;
-    if (parse_by_rows(file, text, text_size, flags, out) == PB_OK)
-        return PB_OK;
-    cJSON *root = NULL;
-    pb_result r = parse_text(file, text, text_size, flags, &root, err);
-    return r == PB_OK ? pb_manifest_tables(file, root, NULL, flags, out, err) : r;
+    return parse_either(file, NULL, text, text_size, flags, out, err);
 }
 
-/* Read as the whole tree, the text is freed as soon as its tree is built,
- * before the tables are filled. */
 pb_result pb_manifest_read(const char *path, unsigned flags, pb_manifest **out, pb_error *err)
 {
     *out = NULL;
     char *text = NULL;
     size_t size = 0;
     pb_result r = pb_json_read_file(path, "the manifest", MAX_MANIFEST_BYTES, &text, &size, err);
-    if (r != PB_OK)
-        return r;
-    if (parse_by_rows(path, text, size, flags, out) == PB_OK) {
-        free(text);
-        return PB_OK;
-    }
-    cJSON *root = NULL;
-    r = parse_text(path, text, size, flags, &root, err);
-    free(text);
-    return r == PB_OK ? pb_manifest_tables(path, root, NULL, flags, out, err) : r;
+    return r == PB_OK ? parse_either(path, text, text, size, flags, out, err) : r;
 }
 
 /* Every row of the split is one complete JSON value (the whole text's
