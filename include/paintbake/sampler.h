@@ -76,7 +76,8 @@ typedef struct pb_sampler_options {
      * compressed and decoded bytes per libtiff handle) is outside it, as
      * "Memory" above says.  Below the working set of the lookups, every
      * miss decodes a whole tile (BENCHMARKS.md, "Sampler": what that costs
-     * at a quarter of it). */
+     * at a quarter of it).  Evicted tiles leave the cap at once but are
+     * freed in batches: pb_sampler_stats.cache_retired. */
     size_t cache_bytes;
     /* Limits for every texture file (see pb_texture_open). */
     pb_texture_open_options texture;
@@ -108,6 +109,14 @@ typedef struct pb_sampler_stats {
     size_t files_open;             /* texture files opened so far */
     size_t files_with_descriptors; /* of those, holding descriptors now */
     size_t max_open_files;         /* the cap on those (options.max_open_files) */
+    /* Bytes of the tiles evicted since the last batch of them was freed,
+     * outside cache_bytes.  Evicted tiles are freed in batches, once a
+     * sixteenth of the cap is waiting (freeing costs a system call, and a
+     * tile is freed only when no lookup that began before its eviction
+     * still runs): so tiles held come to at most about cache_cap * 17 / 16,
+     * and a sampler that goes idle after evicting keeps these bytes until
+     * its next miss or its close. */
+    size_t cache_retired;
 } pb_sampler_stats;
 
 /* Opens a bake: `path` is its directory or its manifest.json.  Parses and

@@ -316,12 +316,13 @@ static PyObject *sampler_stats(pbpy_sampler *self, void *unused)
     memset(&st, 0, sizeof st);
     pb_sampler_get_stats(s, &st);
     return Py_BuildValue(
-        "{s:n,s:n,s:n,s:n,s:K,s:K,s:K,s:n,s:n,s:n}", "cache_bytes", (Py_ssize_t)st.cache_bytes,
+        "{s:n,s:n,s:n,s:n,s:K,s:K,s:K,s:n,s:n,s:n,s:n}", "cache_bytes", (Py_ssize_t)st.cache_bytes,
         "cache_cap", (Py_ssize_t)st.cache_cap, "cache_peak", (Py_ssize_t)st.cache_peak,
         "tiles_cached", (Py_ssize_t)st.tiles_cached, "hits", (unsigned long long)st.hits, "misses",
         (unsigned long long)st.misses, "evictions", (unsigned long long)st.evictions, "files_open",
         (Py_ssize_t)st.files_open, "files_with_descriptors", (Py_ssize_t)st.files_with_descriptors,
-        "max_open_files", (Py_ssize_t)st.max_open_files);
+        "max_open_files", (Py_ssize_t)st.max_open_files, "cache_retired",
+        (Py_ssize_t)st.cache_retired);
 }
 
 typedef struct name_source {

@@ -552,6 +552,7 @@ void pb_tile_cache_stats(pb_tile_cache *cache, pb_sampler_stats *out)
     out->tiles_cached = cache->resident_count;
     out->misses = atomic_load_explicit(&cache->misses, memory_order_relaxed);
     out->evictions = cache->evictions;
+    out->cache_retired = cache->retired_bytes;
     pthread_mutex_unlock(&cache->lock);
     out->hits = pb_epoch_sum_hits(&cache->hot.readers);
 }

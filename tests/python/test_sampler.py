@@ -129,6 +129,8 @@ def test_threads_share_one_sampler(demo):
     assert stats["cache_cap"] == 1024 * 1024
     assert stats["cache_peak"] <= stats["cache_cap"]
     assert stats["evictions"] > 0
+    # Evicted tiles wait to be freed in batches of a sixteenth of the cap.
+    assert 0 <= stats["cache_retired"] < stats["cache_cap"] // 16
 
 
 def test_stats_and_close(demo):

@@ -166,6 +166,9 @@ PB_TEST(reclaims_in_batches)
     pb_sampler_stats st;
     pb_tile_cache_stats(fx.cache, &st);
     PB_CHECK(st.evictions == 16 && st.cache_bytes == 48 * TILE_BYTES);
+    /* Batches of 3 tiles (48 / 16) freed after evictions 3, 6, ..., 15:
+     * the 16th still waits, and is reported. */
+    PB_CHECK(st.cache_retired == TILE_BYTES);
     close_fixture(&fx);
 }
 
