@@ -485,9 +485,12 @@ static pb_result open_file_locked(pb_sampler *s, pb_sampler_file *f, pb_error *e
     }
     f->point_kind = PB_POINT_GENERAL;
     if (r == PB_OK && s->mode == PB_SAMPLE_CENTERS && nc == 4 && !f->point_map && f->source.pow2 &&
-        (uint32_t)f->k <= f->source.shift_x && (uint32_t)f->k <= f->source.shift_y &&
         (f->source.storage == PB_TEXTURE_FLOAT || f->source.storage == PB_TEXTURE_HALF))
         f->point_kind = f->source.storage == PB_TEXTURE_FLOAT ? PB_POINT_FLOAT4 : PB_POINT_HALF4;
+    f->whole_block_j =
+        f->source.shift_x < f->source.shift_y ? f->source.shift_x : f->source.shift_y;
+    if (f->point_kind && (uint32_t)f->k > f->whole_block_j)
+        f->point_kind |= PB_POINT_WIDE;
     if (r != PB_OK) {
         pb_texture_close(tex);
         return r;

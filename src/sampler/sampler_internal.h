@@ -14,7 +14,9 @@
 #include <stdbool.h>
 #include <stdatomic.h>
 
-enum { PB_POINT_GENERAL = 0, PB_POINT_FLOAT4 = 1, PB_POINT_HALF4 = 2 };
+/* pb_sampler_file.point_kind: FLOAT4 or HALF4, or'd with WIDE where the
+ * file's finest blocks are larger than its tiles. */
+enum { PB_POINT_GENERAL = 0, PB_POINT_FLOAT4 = 1, PB_POINT_HALF4 = 2, PB_POINT_WIDE = 4 };
 
 typedef struct pb_sampler_file {
     char *rel_path; /* as in the manifest */
@@ -34,10 +36,13 @@ typedef struct pb_sampler_file {
     const uint32_t *point_map;             /* map, or NULL where it is the identity */
     /* Which specialised point lookup reads it (sampler_point.c), chosen
      * once at the open: PB_POINT_FLOAT4 / PB_POINT_HALF4 for a centres
-     * file of 4 channels in manifest order on power-of-two tiles at
-     * least its finest block (2^k) on a side, held as float / half;
+     * file of 4 channels in manifest order on power-of-two tiles, held as
+     * float / half, with PB_POINT_WIDE where k > whole_block_j;
      * PB_POINT_GENERAL otherwise.  Set before state 1. */
     int point_kind;
+    /* A quad's block of level j <= this (2^j texels from a multiple of
+     * 2^j) lies in one tile: the log2 of the tiles' smaller side. */
+    uint32_t whole_block_j;
     /* source's slots of each level l <= k, and that level's tiles per row,
      * in the file's record: a point lookup's tile slot is then one
      * dependent load nearer than through source's tables.  Set with

@@ -269,8 +269,9 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, int kin
 {
     pb_tile_cache_hot *hot = pb_tile_cache_hot_part(s->cache);
     const pb_tile_source *src = &q->file->source;
-    const pb_texture_data type = kind == PB_POINT_FLOAT4  ? PB_TEXTURE_FLOAT
-                                 : kind == PB_POINT_HALF4 ? PB_TEXTURE_HALF
+    const int held = kind & ~PB_POINT_WIDE;
+    const pb_texture_data type = held == PB_POINT_FLOAT4  ? PB_TEXTURE_FLOAT
+                                 : held == PB_POINT_HALF4 ? PB_TEXTURE_HALF
                                                           : src->storage;
     const size_t nc = kind ? 4 : src->channel_count;
     const size_t texel_bytes = nc * (kind ? pb_texture_data_bytes(type) : src->value_bytes);
@@ -290,12 +291,13 @@ point_in_place(pb_sampler *s, pb_tile_reader *reader, const quad_ref *q, int kin
         const uint32_t b = kind ? 1u << j : block_side(s, j);
         const uint32_t bx = q->rec->col * b, by = q->rec->row * b;
         tile_place t;
-        if (kind) {
+        if (kind && (!(kind & PB_POINT_WIDE) || (uint32_t)j <= q->file->whole_block_j)) {
             /* The block, 2^j texels from a multiple of 2^j, lies in one
              * power-of-two tile no smaller than it (a specialised kind's
-             * tiles are: pb_sampler_file.point_kind): its tile comes from
-             * the quad's record alone, so the slot's load need not wait
-             * for the lattice's arithmetic. */
+             * tiles are powers of two, and a WIDE kind's finer blocks are
+             * placed from the lattice below): its tile comes from the
+             * quad's record alone, so the slot's load need not wait for
+             * the lattice's arithmetic. */
             t = place_in_tiles(src, kind, bx, bx, by, by);
             t.ox += x.i0;
             t.oy += y.i0;
@@ -647,6 +649,24 @@ static inline __attribute__((always_inline)) int kind_read(pb_sampler *s, const 
     return point_in_place(s, m->reader, q, kind, u, v, j0, 1, out);
 }
 
+/* kind_read with the file's kind as a constant: a WIDE file's blocks
+ * finer than its tiles cost their own test only in its own copy. */
+static inline __attribute__((always_inline)) int read_by_kind(pb_sampler *s, const point_memo *m,
+                                                              const quad_ref *q, double u, double v,
+                                                              int32_t j0, double t, float *out)
+{
+    switch (q->file->point_kind) {
+    case PB_POINT_FLOAT4:
+        return kind_read(s, m, q, PB_POINT_FLOAT4, u, v, j0, t, out);
+    case PB_POINT_HALF4:
+        return kind_read(s, m, q, PB_POINT_HALF4, u, v, j0, t, out);
+    case PB_POINT_FLOAT4 | PB_POINT_WIDE:
+        return kind_read(s, m, q, PB_POINT_FLOAT4 | PB_POINT_WIDE, u, v, j0, t, out);
+    default: /* fast_quad let no PB_POINT_GENERAL file through */
+        return kind_read(s, m, q, PB_POINT_HALF4 | PB_POINT_WIDE, u, v, j0, t, out);
+    }
+}
+
 /* pb_sampler_point's widths other than one power of two: their levels
  * (divisions, log2) on the specialised path, else the general one. */
 static __attribute__((noinline)) pb_result point_rate(pb_sampler *s, size_t subdiv,
@@ -663,9 +683,7 @@ static __attribute__((noinline)) pb_result point_rate(pb_sampler *s, size_t subd
     double t;
     const int32_t j0 = width_levels(q.rec->k, du, dv, &t);
     memo_new_ref(m, s->serial, face_quad, subdiv, variable, &q, du, dv, j0, t);
-    if (!(q.file->point_kind == PB_POINT_FLOAT4
-              ? kind_read(s, m, &q, PB_POINT_FLOAT4, u, v, j0, t, out)
-              : kind_read(s, m, &q, PB_POINT_HALF4, u, v, j0, t, out)))
+    if (!read_by_kind(s, m, &q, u, v, j0, t, out))
         return point_not_in_place(s, m, u, v, out, err);
     return PB_OK;
 }
@@ -684,9 +702,7 @@ static __attribute__((noinline)) pb_result point_pow2(pb_sampler *s, size_t subd
         return point_general(s, subdiv, face_quad, variable, u, v, du, dv, out, err);
     const int32_t j0 = e < q.rec->k ? e : q.rec->k; /* width_levels' */
     memo_new_ref(m, s->serial, face_quad, subdiv, variable, &q, du, dv, j0, 0.0);
-    if (!(q.file->point_kind == PB_POINT_FLOAT4
-              ? point_in_place(s, m->reader, &q, PB_POINT_FLOAT4, u, v, j0, 1, out)
-              : point_in_place(s, m->reader, &q, PB_POINT_HALF4, u, v, j0, 1, out)))
+    if (!read_by_kind(s, m, &q, u, v, j0, 0.0, out))
         return point_not_in_place(s, m, u, v, out, err);
     return PB_OK;
 }

@@ -40,13 +40,15 @@ static pb_sampler *open_sampler(const char *out, size_t cap)
     return open_sampler_with(out, cap, 0, 0);
 }
 
-/* Bakes the two-view grid scene (4 x 4 quads; max_res 64 gives K = 4 and 6)
- * into dir/out; returns the scene (caller destroys). */
-static pb_scene *bake_grid(const char *dir, pb_bake_layout layout, pb_sample_mode mode,
-                           pb_texture_format format, pb_texture_data data, char *out,
-                           size_t out_size)
+/* Bakes the two-view grid scene (4 x 4 quads) with paint of `front` and
+ * 2 * front pixels a side and max_res front (64: K = 4 and 6; 256: K = 6
+ * and 8, blocks larger than the 64 x 64 tiles) into dir/out; returns the
+ * scene (caller destroys). */
+static pb_scene *bake_grid_sized(const char *dir, pb_bake_layout layout, pb_sample_mode mode,
+                                 pb_texture_format format, pb_texture_data data, uint32_t front,
+                                 char *out, size_t out_size)
 {
-    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, 64, 128, 0.0, 64));
+    pb_scene *scene = pt_read_scene_file(bf_write_scene(dir, 4, front, 2 * front, 0.0, (int)front));
     PB_CHECK(scene != NULL);
     if (!scene)
         return NULL;
@@ -66,6 +68,13 @@ static pb_scene *bake_grid(const char *dir, pb_bake_layout layout, pb_sample_mod
         return NULL;
     }
     return scene;
+}
+
+static pb_scene *bake_grid(const char *dir, pb_bake_layout layout, pb_sample_mode mode,
+                           pb_texture_format format, pb_texture_data data, char *out,
+                           size_t out_size)
+{
+    return bake_grid_sized(dir, layout, mode, format, data, 64, out, out_size);
 }
 
 /* The manifest's path (relative to the bake) of the file holding variable
@@ -1544,14 +1553,19 @@ typedef struct half_atlas {
     pb_sampler *s;
 } half_atlas;
 
-static int half_atlas_open(half_atlas *h)
+static int half_atlas_open_sized(half_atlas *h, uint32_t front)
 {
-    h->scene = bake_grid(pt_temp_dir(), PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS, PB_TEXTURE_TIFF,
-                         PB_TEXTURE_HALF, h->out, sizeof h->out);
+    h->scene = bake_grid_sized(pt_temp_dir(), PB_BAKE_LAYOUT_ATLAS, PB_SAMPLE_CENTERS,
+                               PB_TEXTURE_TIFF, PB_TEXTURE_HALF, front, h->out, sizeof h->out);
     h->root = h->scene ? bf_manifest(h->out) : NULL;
     h->s = h->root ? open_sampler(h->out, 0) : NULL;
     PB_CHECK(h->s != NULL);
     return h->s != NULL;
+}
+
+static int half_atlas_open(half_atlas *h)
+{
+    return half_atlas_open_sized(h, 64);
 }
 
 static void half_atlas_close(half_atlas *h)
@@ -1698,11 +1712,22 @@ static int specialised_point_ok(pb_sampler *s, const pb_sampler_quad *rec, const
     return ok && memcmp(got, want, c * sizeof(float)) == 0;
 }
 
-PB_TEST(point_specialised_paths_read_stored_texels)
+/* On blocks within one tile (K = 4 and 6, every level), and with blocks
+ * larger than the tiles (K = 8, the three finest levels: the kinds' WIDE
+ * copies, whose levels 7 and 8 are placed from the lattice, across tile
+ * borders too, and level 6 from the quad's record). */
+static void check_specialised_paths(uint32_t front, int want_k, int finest_levels)
 {
     half_atlas h;
-    if (!half_atlas_open(&h))
+    if (!half_atlas_open_sized(&h, front))
         return;
+    int most_k = 0;
+    for (size_t p = 0; p < pb_sampler_quad_count(h.s, 0); p++) {
+        pb_sampler_quad rec;
+        PB_CHECK(pb_sampler_get_quad(h.s, 0, p, &rec, NULL) == PB_OK);
+        most_k = rec.k > most_k ? rec.k : most_k;
+    }
+    PB_CHECK(most_k == want_k);
     pb_sampler *samplers[3] = {h.s, open_sampler_with(h.out, 0, 0, 1), open_sampler(h.out, 1)};
     PB_CHECK(samplers[1] && samplers[2]);
     const size_t quads = pb_sampler_quad_count(h.s, 0);
@@ -1716,7 +1741,9 @@ PB_TEST(point_specialised_paths_read_stored_texels)
             PB_CHECK(pb_sampler_get_quad(h.s, 0, ptex, &rec, NULL) == PB_OK);
             if (rec.k < 0)
                 continue;
-            const int j = (int)((x >> 20) % (uint64_t)(rec.k + 1));
+            const int j = finest_levels && rec.k >= finest_levels
+                              ? rec.k - (int)((x >> 20) % (uint64_t)finest_levels)
+                              : (int)((x >> 20) % (uint64_t)(rec.k + 1));
             stored_block lo, hi;
             const int has_hi = j < rec.k;
             PB_CHECK(read_block(h.out, h.root, ptex, 0, j, &lo));
@@ -1736,6 +1763,16 @@ PB_TEST(point_specialised_paths_read_stored_texels)
     pb_sampler_close(samplers[1]);
     pb_sampler_close(samplers[2]);
     half_atlas_close(&h);
+}
+
+PB_TEST(point_specialised_paths_read_stored_texels)
+{
+    check_specialised_paths(64, 6, 0);
+}
+
+PB_TEST(point_specialised_paths_blocks_wider_than_tiles)
+{
+    check_specialised_paths(256, 8, 3);
 }
 
 /* Each thread's memo is its own heap block, freed when the thread ends.
