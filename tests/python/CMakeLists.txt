@@ -22,7 +22,9 @@ set(PB_PY_ENV PYTHONPATH=${PB_PYTHON_PATH} PB_CLI=${PB_CLI} PB_PY_DEMO=${PB_PY_D
 # instrumented, so the runtimes are preloaded into it, ahead of everything:
 # the library's paths that only the module takes are checked too.  Leaks are
 # not reported (CPython keeps its own objects at exit) and nothing is held
-# in quarantine (the leak tests measure the resident size).
+# in quarantine (the leak tests measure the resident size).  The programs
+# the tests run (the CLI, the C references) are the project's own and get
+# their leaks checked: conftest.py gives them PB_CHILD_ASAN_OPTIONS.
 if(PB_SANITIZE MATCHES "address" AND CMAKE_C_COMPILER_ID STREQUAL "GNU")
   set(preload "")
   foreach(runtime asan ubsan)
@@ -34,7 +36,7 @@ if(PB_SANITIZE MATCHES "address" AND CMAKE_C_COMPILER_ID STREQUAL "GNU")
   endforeach()
   set(PB_PY_SANITIZER_ENV "LD_PRELOAD=${preload}"
       "ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:exitcode=86:quarantine_size_mb=0")
-  list(APPEND PB_PY_ENV ${PB_PY_SANITIZER_ENV})
+  list(APPEND PB_PY_ENV ${PB_PY_SANITIZER_ENV} "PB_CHILD_ASAN_OPTIONS=halt_on_error=1:exitcode=86")
 endif()
 
 # The C API's point lookups that point() is compared with: the benchmark's C

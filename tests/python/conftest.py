@@ -18,6 +18,13 @@ import pytest
 
 TEST_DATA = Path(__file__).resolve().parent.parent / "data"
 
+# Under ASan the interpreter runs with leak reports off (CPython's own
+# objects at exit), which the programs it starts would inherit: they are
+# ours, so their leaks are reported.  The interpreter read its options at
+# start-up; this changes only what its children get.
+if "PB_CHILD_ASAN_OPTIONS" in os.environ:
+    os.environ["ASAN_OPTIONS"] = os.environ["PB_CHILD_ASAN_OPTIONS"]
+
 
 def _required_program(variable, name):
     path = os.environ.get(variable)
