@@ -16,10 +16,12 @@
  * path, and so every value, is unchanged.  With Chaikin creases (two rings
  * of neighbourhood) the faces beside a hub share it too, and a face beside
  * a big face starts from the surface refined once (subdiv/big_face.h).
- * Elsewhere a workspace keeps the squares it reached in its last irregular
- * faces (subdiv/dice_cache.h), so that a face diced again refines only what
- * it had not reached.  The surface itself, shared between a base mesh and
- * its poses, is built in surface.c. */
+ * The recursion itself, over a tree of the squares it reaches, is
+ * subdiv/dice_cache.c's: a workspace keeps the trees of its last irregular
+ * faces, so that a face diced again refines only what it had not reached;
+ * the faces at a hub or beside a big face, which start from shared meshes,
+ * go through a transient tree with the same code.  The surface itself,
+ * shared between a base mesh and its poses, is built in surface.c. */
 #include "paintbake/subdiv.h"
 
 #include "core/checked.h"
@@ -29,7 +31,6 @@
 #include "subdiv/hub.h"
 #include "subdiv/surface.h"
 #include "subdiv/level.h"
-#include "subdiv/limit.h"
 #include "subdiv/patch.h"
 #include "subdiv/refine.h"
 
@@ -120,135 +121,6 @@ void pb_grid_point_uv(uint32_t rate, pb_sample_mode mode, size_t index, double *
     *out_v = grid_coord((uint32_t)(index / row), rate, mode);
 }
 
-typedef struct eval_context {
-    const pb_refine_options *refine;
-    pb_dice_workspace *ws;
-    pb_hub_cache *hub;
-    int rings;      /* neighbourhood depth kept around each local face */
-    int base_level; /* subdivision level of depth 0: 1 under an n-gon, else 0 */
-    const double *uv;
-    const pb_grid *out;
-    pb_result result;
-} eval_context;
-
-/* The points of idx[0..count) exactly on a corner of the square whose
- * vertex is ready for limit masks, evaluated and moved to the end; returns
- * how many are left in front.  Arguments as for eval_node. */
-static size_t eval_corners(eval_context *cx, const pb_level *l, uint32_t face, int rot, double u0,
-                           double v0, double h, uint32_t *idx, size_t count, int depth, int hub)
-{
-    size_t rest = count;
-    for (size_t i = 0; i < rest;) {
-        uint32_t p = idx[i];
-        double u = cx->uv[2 * p], v = cx->uv[2 * p + 1];
-        int q = pb_square_corner(u, v, u0, v0, h);
-        uint32_t corner = q < 0 ? 0 : (uint32_t)((q + rot) & 3);
-        /* At the hub the masks' reading of its fan is shared (limit.h). */
-        const pb_hub_limit *at_hub = NULL;
-        if (q >= 0 && hub >= 0 && pb_level_face_vert(l, face, corner) == cx->hub->levels[hub].hub &&
-            !(at_hub = pb_hub_limit_at(cx->hub, hub, cx->base_level + depth))) {
-            cx->result = PB_ERR_NO_MEMORY;
-            return rest;
-        }
-        if (q < 0 || !(at_hub ? pb_hub_limit_ready(at_hub) : pb_limit_ready(l, face, corner))) {
-            i++;
-            continue;
-        }
-        double P[3], dl[3], dt[3], N[3], du[3], dv[3];
-        if (at_hub)
-            pb_hub_limit_eval(at_hub, l, face, corner, P, dl, dt, N);
-        else
-            pb_limit_eval(l, face, corner, cx->base_level + depth, P, dl, dt, N);
-        pb_corner_derivatives(q, h, dl, dt, du, dv);
-        pb_grid_store(cx->out, p, P, du, dv, N);
-        pb_swap_idx(&idx[i], &idx[--rest]);
-    }
-    return rest;
-}
-
-/* Evaluates the points idx[0..count) that lie in the square [u0,u0+h]x[v0,v0+h]
- * of the ptex face, which is face `face` of local mesh `l`, its local corner
- * `rot` being the square's (0,0) corner.  `l` is level `hub` of cx->hub when
- * hub >= 0 (the face is on the hub), else the face's own ring. */
-static void eval_node(eval_context *cx, const pb_level *l, uint32_t face, int rot, double u0,
-                      double v0, double h, uint32_t *idx, size_t count, int depth, int hub)
-{
-    if (count == 0 || cx->result != PB_OK)
-        return;
-    double g[4][4][3];
-    if (pb_patch_gather(l, face, rot, g)) {
-        pb_patch_points(g, cx->uv, idx, count, u0, v0, h, cx->out);
-        return;
-    }
-    size_t rest = eval_corners(cx, l, face, rot, u0, v0, h, idx, count, depth, hub);
-    if (cx->result != PB_OK || rest == 0)
-        return;
-    if (depth >= PB_DICE_MAX_DEPTH) {
-        cx->result = PB_ERR_INTERNAL;
-        return;
-    }
-    pb_arena *arena = &cx->ws->arena;
-    pb_arena_mark mark = pb_arena_get_mark(arena);
-    pb_level child;
-    uint32_t *vmap, *fmap;
-    const pb_hub_level *shared = hub >= 0 ? pb_hub_refined(cx->hub, hub, cx->refine) : NULL;
-    if (shared) {
-        child = shared->child;
-        vmap = shared->vmap;
-        fmap = shared->fmap;
-    } else if (hub >= 0 || !pb_level_refine_for_rings(l, cx->refine, arena, &child, &vmap, &fmap)) {
-        cx->result = PB_ERR_NO_MEMORY;
-        return;
-    }
-    double half = 0.5 * h;
-    pb_quadrant quads[4];
-    pb_split_quadrants(cx->uv, idx, rest, u0, v0, half, quads);
-    for (int q = 0; q < 4 && cx->result == PB_OK; q++) {
-        if (quads[q].count == 0)
-            continue;
-        uint32_t corner = (uint32_t)((q + rot) & 3);
-        uint32_t child_face = l->face_offsets[face] + corner;
-        if (shared && l->face_verts[child_face] == shared->hub) {
-            /* The quadrant at the hub goes on in the hub's next level. */
-            const pb_hub_level *next = pb_hub_next(cx->hub, hub, cx->rings, cx->refine);
-            if (!next) {
-                cx->result = PB_ERR_NO_MEMORY;
-                break;
-            }
-            eval_node(cx, &next->mesh, shared->next_face[child_face], (4 - q) & 3, quads[q].u,
-                      quads[q].v, half, quads[q].idx, quads[q].count, depth + 1, hub + 1);
-            continue;
-        }
-        if (shared && cx->rings > 1) {
-            /* Two rings of a quadrant beside the hub hold its fan: the next
-             * level holds them once for all (hub.h, `near`). */
-            const pb_hub_level *next = pb_hub_next(cx->hub, hub, cx->rings, cx->refine);
-            if (!next) {
-                cx->result = PB_ERR_NO_MEMORY;
-                break;
-            }
-            uint32_t near_face = shared->next_face[child_face];
-            if (near_face != PB_INVALID_INDEX && next->near[near_face]) {
-                eval_node(cx, &next->mesh, near_face, (4 - q) & 3, quads[q].u, quads[q].v, half,
-                          quads[q].idx, quads[q].count, depth + 1, hub + 1);
-                continue;
-            }
-        }
-        pb_arena_mark inner = pb_arena_get_mark(arena);
-        pb_level ring;
-        uint32_t ring_face;
-        if (!pb_level_extract_ring(&child, child_face, cx->rings, arena, vmap, fmap, &ring,
-                                   &ring_face)) {
-            cx->result = PB_ERR_NO_MEMORY;
-            break;
-        }
-        eval_node(cx, &ring, ring_face, (4 - q) & 3, quads[q].u, quads[q].v, half, quads[q].idx,
-                  quads[q].count, depth + 1, -1);
-        pb_arena_release(arena, inner);
-    }
-    pb_arena_release(arena, mark);
-}
-
 static bool is_hub_vertex(const pb_level *l, uint32_t v)
 {
     return l->vert_face_offsets[v + 1] - l->vert_face_offsets[v] > PB_MAX_FAN;
@@ -282,77 +154,75 @@ static uint32_t find_hub(const pb_level *l, uint32_t face, int rings)
 
 /* Points idx[0..count) of sub-quad `quad` of face `face` of the hub's level
  * 0, a face with a hub corner that is not a quad. */
-static void eval_hub_subquad(eval_context *cx, uint32_t face, uint32_t quad, uint32_t *idx,
-                             size_t count)
+static pb_result eval_hub_subquad(pb_dice_workspace *w, const pb_dice_face *f, uint32_t face,
+                                  const double *uv, uint32_t *idx, size_t count, const pb_grid *out)
 {
-    const pb_hub_level *h = pb_hub_refined(cx->hub, 0, cx->refine);
-    if (!h) {
-        cx->result = PB_ERR_NO_MEMORY;
-        return;
-    }
-    uint32_t child_face = h->mesh.face_offsets[face] + quad;
+    const pb_hub_level *h = pb_hub_refined(f->hub, 0, f->refine);
+    if (!h)
+        return PB_ERR_NO_MEMORY;
+    uint32_t child_face = h->mesh.face_offsets[face] + f->quad;
     bool at_hub = h->mesh.face_verts[child_face] == h->hub;
     const pb_hub_level *next = NULL;
-    if (at_hub || cx->rings > 1) {
-        if (!(next = pb_hub_next(cx->hub, 0, cx->rings, cx->refine))) {
-            cx->result = PB_ERR_NO_MEMORY;
-            return;
-        }
-    }
+    if ((at_hub || f->rings > 1) && !(next = pb_hub_next(f->hub, 0, f->rings, f->refine)))
+        return PB_ERR_NO_MEMORY;
     uint32_t next_face = h->next_face[child_face];
-    if (at_hub ||
-        (next && cx->rings > 1 && next_face != PB_INVALID_INDEX && next->near[next_face])) {
-        /* at the hub, or beside it with two rings (hub.h, `near`) */
-        eval_node(cx, &next->mesh, next_face, 0, 0.0, 0.0, 1.0, idx, count, 0, 1);
-        return;
-    }
+    pb_dice_root root = {.h = 1.0, .hub = 1};
     pb_level sub;
-    uint32_t sub_face = 0;
-    if (!pb_level_extract_ring(&h->child, child_face, cx->rings, &cx->ws->arena, h->vmap, h->fmap,
-                               &sub, &sub_face)) {
-        cx->result = PB_ERR_NO_MEMORY;
-        return;
+    if (at_hub ||
+        (next && f->rings > 1 && next_face != PB_INVALID_INDEX && next->near[next_face])) {
+        /* at the hub, or beside it with two rings (hub.h, `near`) */
+        root.mesh = &next->mesh;
+        root.face = next_face;
+    } else if (pb_level_extract_ring(&h->child, child_face, f->rings, f->scratch, h->vmap, h->fmap,
+                                     &sub, &root.face)) {
+        root.mesh = &sub;
+        root.hub = -1;
+    } else {
+        return PB_ERR_NO_MEMORY;
     }
-    eval_node(cx, &sub, sub_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
+    return pb_dice_eval_at(&w->faces, f, &root, uv, idx, count, out);
 }
 
-/* Points idx[0..count) of sub-quad `quad` of face `face`, beside a big face,
- * from the surface's level 1 (big_face.h): the sub-quad of an n-gon, or
- * each quadrant of a quad, as eval_node's first step would refine it. */
-static void eval_from_level1(eval_context *cx, const pb_subdiv *s, uint32_t face, uint32_t quad,
-                             uint32_t *idx, size_t count)
+/* Points idx[0..count) of ptex face f, beside a big face, from the
+ * surface's level 1 (big_face.h): the sub-quad of an n-gon, or each
+ * quadrant of a quad, as the evaluation's first step would refine it. */
+static pb_result eval_from_level1(pb_dice_workspace *w, const pb_dice_face *f, const double *uv,
+                                  uint32_t *idx, size_t count, const pb_grid *out)
 {
-    pb_dice_workspace *w = cx->ws;
-    const pb_level *l1 = &s->level1;
-    uint32_t first = s->level.face_offsets[face];
-    bool is_quad = pb_level_face_size(&s->level, face) == 4;
+    const pb_subdiv *s = f->surface;
+    uint32_t first = s->level.face_offsets[f->face];
+    bool is_quad = pb_level_face_size(&s->level, f->face) == 4;
     pb_quadrant quads[4] = {{idx, count, 0.0, 0.0}};
     if (is_quad)
-        pb_split_quadrants(cx->uv, idx, count, 0.0, 0.0, 0.5, quads);
-    for (int q = 0; q < (is_quad ? 4 : 1) && cx->result == PB_OK; q++) {
+        pb_split_quadrants(uv, idx, count, 0.0, 0.0, 0.5, quads);
+    pb_result r = PB_OK;
+    for (int q = 0; q < (is_quad ? 4 : 1) && r == PB_OK; q++) {
         if (quads[q].count == 0)
             continue;
         pb_arena_mark mark = pb_arena_get_mark(&w->arena);
         pb_level ring;
-        uint32_t ring_face;
-        if (!pb_level_extract_ring(l1, first + (is_quad ? (uint32_t)q : quad), cx->rings, &w->arena,
-                                   w->vert_map, w->face_map, &ring, &ring_face)) {
-            cx->result = PB_ERR_NO_MEMORY;
-            break;
-        }
+        pb_dice_root root = {.mesh = &ring, .h = 1.0, .hub = -1};
         if (is_quad)
-            eval_node(cx, &ring, ring_face, (4 - q) & 3, quads[q].u, quads[q].v, 0.5, quads[q].idx,
-                      quads[q].count, 1, -1);
-        else
-            eval_node(cx, &ring, ring_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
+            root = (pb_dice_root){.mesh = &ring,
+                                  .rot = (4 - q) & 3,
+                                  .u0 = quads[q].u,
+                                  .v0 = quads[q].v,
+                                  .h = 0.5,
+                                  .depth = 1,
+                                  .hub = -1};
+        r = pb_level_extract_ring(&s->level1, first + (is_quad ? (uint32_t)q : f->quad), f->rings,
+                                  &w->arena, w->vert_map, w->face_map, &ring, &root.face)
+                ? pb_dice_eval_at(&w->faces, f, &root, uv, quads[q].idx, quads[q].count, out)
+                : PB_ERR_NO_MEMORY;
         pb_arena_release(&w->arena, mark);
     }
+    return r;
 }
 
-/* Adaptive evaluation of points idx[0..count) of one ptex face: at a hub
- * from the hub's shared levels, beside a big face from level 1, else
- * through the workspace's trees of irregular faces (dice_cache.h), or,
- * for a face too big for them, by refining its rings for this call. */
+/* Adaptive evaluation of points idx[0..count) of one ptex face
+ * (dice_cache.h): at a hub from the hub's shared levels, beside a big face
+ * from level 1, else from the face's rings, through the workspace's trees
+ * of irregular faces. */
 static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
                                pb_dice_workspace *w, const double *uv, uint32_t *idx, size_t count,
                                const pb_grid *out, pb_error *err)
@@ -364,49 +234,39 @@ static pb_result eval_adaptive(const pb_subdiv *s, uint32_t face, uint32_t quad,
         !ensure_map(&w->face_map, &w->face_cap, largest->face_count))
         return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
     pb_arena_release(&w->arena, (pb_arena_mark){NULL, 0});
-    eval_context cx = {.refine = &s->topo->refine,
-                       .ws = w,
-                       .rings = s->topo->refine.chaikin ? 2 : 1,
-                       .base_level = pb_level_face_size(l, face) == 4 ? 0 : 1,
-                       .uv = uv,
-                       .out = out,
-                       .result = PB_OK};
-    uint32_t hub = find_hub(l, face, cx.rings);
-    pb_level ring;
-    uint32_t ring_face;
+    pb_dice_face f = {.surface = s,
+                      .face = face,
+                      .quad = quad,
+                      .rings = s->topo->refine.chaikin ? 2 : 1,
+                      .base_level = pb_level_face_size(l, face) == 4 ? 0 : 1,
+                      .refine = &s->topo->refine,
+                      .scratch = &w->arena,
+                      .vert_map = w->vert_map,
+                      .face_map = w->face_map};
+    uint32_t hub = find_hub(l, face, f.rings);
+    pb_result r;
     if (hub != PB_INVALID_INDEX) {
         if (!w->hub && !(w->hub = calloc(1, sizeof *w->hub)))
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-        cx.hub = w->hub;
-        if (!pb_hub_begin(w->hub, s->id, l, hub, cx.rings, cx.refine, w->vert_map, w->face_map))
+        f.hub = w->hub;
+        if (!pb_hub_begin(w->hub, s->id, l, hub, f.rings, f.refine, w->vert_map, w->face_map))
             return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
         uint32_t first = pb_hub_level0_face(w->hub, face, quad);
         if ((hub & PB_HUB_FACE) || pb_level_face_size(l, face) == 4)
-            eval_node(&cx, &w->hub->levels[0].mesh, first, 0, 0.0, 0.0, 1.0, idx, count, 0, 0);
+            r = pb_dice_eval_at(
+                &w->faces, &f,
+                &(pb_dice_root){.mesh = &w->hub->levels[0].mesh, .face = first, .h = 1.0, .hub = 0},
+                uv, idx, count, out);
         else
-            eval_hub_subquad(&cx, first, quad, idx, count);
+            r = eval_hub_subquad(w, &f, first, uv, idx, count, out);
     } else if (s->topo->face_near_big && s->topo->face_near_big[face]) {
-        eval_from_level1(&cx, s, face, quad, idx, count);
+        r = eval_from_level1(w, &f, uv, idx, count, out);
     } else {
-        pb_dice_face f = {.surface = s,
-                          .face = face,
-                          .quad = quad,
-                          .rings = cx.rings,
-                          .base_level = cx.base_level,
-                          .refine = cx.refine,
-                          .scratch = &w->arena,
-                          .vert_map = w->vert_map,
-                          .face_map = w->face_map};
-        bool cached = false;
-        cx.result = pb_dice_cache_eval(&w->faces, &f, uv, idx, count, out, &cached);
-        if (!cached && !pb_dice_root_ring(&f, &ring, &ring_face))
-            return pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "out of memory");
-        if (!cached)
-            eval_node(&cx, &ring, ring_face, 0, 0.0, 0.0, 1.0, idx, count, 0, -1);
+        r = pb_dice_cache_eval(&w->faces, &f, uv, idx, count, out);
     }
-    if (cx.result != PB_OK)
-        return pb_error_set(err, cx.result, NULL, 0, "evaluation of face %u failed (%s)", face,
-                            pb_result_string(cx.result));
+    if (r != PB_OK)
+        return pb_error_set(err, r, NULL, 0, "evaluation of face %u failed (%s)", face,
+                            pb_result_string(r));
     return PB_OK;
 }
 

@@ -33,7 +33,11 @@ if(TARGET osd_compare)
   endforeach()
 endif()
 
-# The trees of irregular faces kept by a dice workspace: the same bits as
-# without them (test_dice_cache.c).
-pb_add_test_program(subdiv_cache test_dice_cache.c)
+# The adaptive evaluation, through kept and transient trees: the same bits
+# as a plain evaluation (test_dice_cache.c), which calls the library's
+# refinement, patches and limit masks, compiled in as they are not exported.
+set(pb_subdiv_src ${PROJECT_SOURCE_DIR}/src/subdiv)
+pb_add_test_program(subdiv_cache test_dice_cache.c ${pb_subdiv_src}/arena.c ${pb_subdiv_src}/dart.c
+                    ${pb_subdiv_src}/level.c ${pb_subdiv_src}/limit.c ${pb_subdiv_src}/patch.c
+                    ${pb_subdiv_src}/refine.c)
 pb_add_cases(subdiv_cache ${CMAKE_CURRENT_SOURCE_DIR}/test_dice_cache.c)
