@@ -35,6 +35,7 @@
 #include "core/checked.h"
 #include "core/names.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 typedef struct bake_run {
@@ -102,8 +103,12 @@ static pb_result plan_stages(bake_run *run, const pb_scene *scene, const pb_bake
     if (r == PB_OK) {
         run->todo_count = run->plan->work_count;
         run->todo = pb_calloc_array(run->todo_count ? run->todo_count : 1, sizeof *run->todo);
-        run->partial = pb_calloc_array(run->todo_count ? run->todo_count : 1, sizeof *run->partial);
-        if (!run->todo || !run->partial)
+        /* Only the old bake's reuse stage fills it (64 bytes a quad); with
+         * none, everything is shaded and the shade stage reads NULL so. */
+        if (run->old_manifest)
+            run->partial =
+                pb_calloc_array(run->todo_count ? run->todo_count : 1, sizeof *run->partial);
+        if (!run->todo || (run->old_manifest && !run->partial))
             r = pb_error_set(err, PB_ERR_NO_MEMORY, NULL, 0, "bake: out of memory");
         else
             memcpy(run->todo, run->plan->work, run->todo_count * sizeof *run->todo);
@@ -111,6 +116,30 @@ static pb_result plan_stages(bake_run *run, const pb_scene *scene, const pb_bake
     if (r == PB_OK)
         p->stats.plan_seconds = pb_bake_now() - t_plan;
     return r;
+}
+
+/* The work list, and what the old bake gives of it, cut to the quads the
+ * reuse stages left to shade (a touch-up's few); the record of what the old
+ * bake gives is dropped when it gives nothing of any of them. */
+static void shrink_todo(bake_run *run)
+{
+    const size_t n = run->todo_count ? run->todo_count : 1;
+    bake_work *todo = realloc(run->todo, n * sizeof *run->todo);
+    if (todo) /* else the longer list serves */
+        run->todo = todo;
+    if (!run->partial)
+        return;
+    size_t i = 0;
+    while (i < run->todo_count && !run->partial[i].reused)
+        i++;
+    if (i == run->todo_count) {
+        free(run->partial);
+        run->partial = NULL;
+        return;
+    }
+    bake_partial *partial = realloc(run->partial, n * sizeof *run->partial);
+    if (partial)
+        run->partial = partial;
 }
 
 /* reuse (with PB_BAKE_INCREMENTAL), then the live shader if a quad is left. */
@@ -147,6 +176,7 @@ static pb_result reuse_stage(bake_run *run, pb_error *err)
             return r;
     }
     pb_bake_plan_drop_reads(run->plan);
+    shrink_todo(run);
     r = pb_bake_check_abort(p, err);
     bake_depth_cache *depth_cache = NULL; /* an incremental bake keeps its depth maps */
     if (r == PB_OK && (plan->o.flags & PB_BAKE_INCREMENTAL))
@@ -185,10 +215,10 @@ static pb_result shade_stage(bake_run *run, pb_error *err)
     uint64_t total = 0;
     for (size_t i = 0; i < run->todo_count; i++) {
         const bake_quad *bq = pb_bake_plan_quad(plan, run->todo[i]);
-        const bake_partial *pt = &run->partial[i];
+        const bake_partial *pt = run->partial ? &run->partial[i] : NULL;
         for (size_t v = 0; v < plan->var_count; v++)
             for (uint32_t j = 0; j <= (uint32_t)bq->k; j++)
-                total += pb_bake_partial_takes(pt, v, j)
+                total += pt && pb_bake_partial_takes(pt, v, j)
                              ? 0
                              : pb_grid_point_count(1u << j, plan->o.sample);
     }
