@@ -10,7 +10,9 @@
  * that refinement around the hub's vertex point.  A face near the hub then
  * costs only its own small quadrants.  The sums at the hub run in the shared
  * mesh's order, not in each face's, so values there may differ from the
- * per-face path in the last bits; below the limit that path stays in use. */
+ * per-face path in the last bits; below the limit that path stays in use.
+ * The levels are shared by the workspaces on the same hub (threads among
+ * them): each is built once, by the first to ask for it, under a lock. */
 #ifndef PB_SUBDIV_HUB_H
 #define PB_SUBDIV_HUB_H
 
@@ -27,9 +29,11 @@ typedef struct pb_hub_level {
     pb_level mesh; /* the hub's faces and their rings */
     uint32_t hub;  /* the hub's vertex in mesh */
     bool refined, have_next;
-    pb_level child;        /* mesh refined, once asked for; only what extraction reads */
-    uint32_t *vmap, *fmap; /* scratch of child's size, all PB_INVALID_INDEX */
-    uint32_t *next_face;   /* child face -> face of the next level's mesh */
+    pb_level child; /* mesh refined, once asked for; only what extraction reads */
+    /* Scratch of child's size, all PB_INVALID_INDEX: the workspace's own,
+     * as extraction writes to them (NULL in the shared levels). */
+    uint32_t *vmap, *fmap;
+    uint32_t *next_face; /* child face -> face of the next level's mesh */
     /* With two rings (Chaikin creases): 1 for a face of mesh off the hub
      * that shares a corner with a face around it, so that its own two rings
      * would hold the hub's whole fan; such faces are evaluated in mesh,
@@ -38,17 +42,24 @@ typedef struct pb_hub_level {
     pb_hub_limit *limit; /* at the hub, once asked for */
 } pb_hub_level;
 
+/* The levels of one hub, built once and shared read-only by every dice
+ * workspace on that hub (hub.c). */
+typedef struct pb_hub_shared pb_hub_shared;
+
+/* A dice workspace's view of the last hub it met: copies of the shared
+ * levels' records as it first asks for each, with its own maps, so that
+ * once it has a level it reads it without a lock. */
 typedef struct pb_hub_cache {
     uint64_t surface; /* pb_subdiv_id of the surface, 0 when empty */
     uint32_t key;     /* control vertex, or n-gon face | PB_HUB_FACE */
-    pb_arena arena;   /* the levels */
-    pb_arena scratch; /* a level's building, released once it is copied */
-    int level_count;
+    pb_hub_shared *shared;
+    pb_arena arena; /* the levels' vmap and fmap */
     pb_hub_level levels[PB_HUB_MAX_LEVELS];
     /* Level 0's faces: for a vertex hub (control face << 32 | face), sorted;
      * for an n-gon, the face of each sub-quad. */
-    uint64_t *sorted_faces;
-    uint32_t *quad_faces, sorted_count;
+    const uint64_t *sorted_faces;
+    const uint32_t *quad_faces;
+    uint32_t sorted_count;
 } pb_hub_cache;
 
 #define PB_HUB_FACE 0x80000000u

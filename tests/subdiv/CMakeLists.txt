@@ -12,6 +12,11 @@ set_tests_properties(hardening.chaikin_fan_3000_linear PROPERTIES TIMEOUT 10)
 add_test(NAME hardening.vertices_on_10000_valence_hub_linear
          COMMAND test_subdiv_hubs vertices_on_10000_valence_hub_linear)
 set_tests_properties(hardening.vertices_on_10000_valence_hub_linear PROPERTIES TIMEOUT 20)
+# The hub's levels shared by workspaces, threads among them: the same bits
+# as one workspace alone.
+add_test(NAME subdiv_hubs.shared_vertex_hub_same_bits
+         COMMAND test_subdiv_hubs shared_vertex_hub_same_bits)
+add_test(NAME subdiv_hubs.shared_ngon_hub_same_bits COMMAND test_subdiv_hubs shared_ngon_hub_same_bits)
 # Resident memory is the allocator's under a sanitizer.
 if(NOT PB_SANITIZE)
   add_test(NAME hardening.big_gon_rate_8_memory COMMAND test_subdiv_hubs big_gon_rate_8_memory)

@@ -17,8 +17,10 @@
 #include "test_util.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
 #include <sys/resource.h>
 
 #ifndef M_PI
@@ -428,6 +430,122 @@ PB_TEST(big_gon_rate_8_memory)
     PB_CHECK(worst < 1e-9); /* the plane z = 0, normal +z */
     PB_CHECK(grown_mb < 230);
     close_surface(&o);
+    circle_gon_free(&g);
+}
+
+/* The hub's levels are shared by the workspaces on it (src/subdiv/hub.c):
+ * each workspace dices every ptex face of the surface at rate 8, two
+ * threads at once, one going forwards and one backwards so that each builds
+ * some of the levels the other reads, and a third workspace interleaved with
+ * a fourth on one thread (a bake's shader and coverage).  Every grid must be
+ * the same bits as one workspace's alone. */
+enum { SHARED_RATE = 8, SHARED_POINTS = 3 * SHARED_RATE * SHARED_RATE };
+
+typedef struct dice_pass {
+    const pb_subdiv *s;
+    size_t count;
+    int backwards;
+    double *P, *N; /* SHARED_POINTS per ptex face */
+    int failed;
+} dice_pass;
+
+static void dice_one(dice_pass *d, pb_dice_workspace *w, size_t i)
+{
+    size_t q = d->backwards ? d->count - 1 - i : i;
+    pb_grid grid = {.P = d->P + SHARED_POINTS * q, .N = d->N + SHARED_POINTS * q};
+    pb_error err = {0};
+    if (pb_subdiv_dice(d->s, (uint32_t)q, SHARED_RATE, PB_SAMPLE_CENTERS, w, &grid, &err) != PB_OK)
+        d->failed = 1;
+}
+
+static void *dice_pass_run(void *arg)
+{
+    dice_pass *d = arg;
+    pb_dice_workspace *w = NULL;
+    pb_error err = {0};
+    if (pb_dice_workspace_create(&w, &err) != PB_OK) {
+        d->failed = 1;
+        return NULL;
+    }
+    for (size_t i = 0; i < d->count; i++)
+        dice_one(d, w, i);
+    pb_dice_workspace_destroy(w);
+    return NULL;
+}
+
+static void dice_pass_init(dice_pass *d, const pb_subdiv *s, int backwards)
+{
+    d->s = s;
+    d->count = pb_subdiv_quad_count(s);
+    d->backwards = backwards;
+    d->P = calloc(SHARED_POINTS * d->count, sizeof(double));
+    d->N = calloc(SHARED_POINTS * d->count, sizeof(double));
+    d->failed = !d->P || !d->N;
+}
+
+static int same_bits(const dice_pass *a, const dice_pass *b)
+{
+    size_t n = SHARED_POINTS * a->count * sizeof(double);
+    return !a->failed && !b->failed && memcmp(a->P, b->P, n) == 0 && memcmp(a->N, b->N, n) == 0;
+}
+
+static void check_shared_hub(const pb_mesh_desc *desc)
+{
+    opened o = open_surface(desc);
+    if (!o.w) {
+        close_surface(&o);
+        return;
+    }
+    dice_pass alone, fwd, back, one, two;
+    dice_pass_init(&alone, o.s, 0);
+    dice_pass_run(&alone);
+    dice_pass_init(&fwd, o.s, 0);
+    dice_pass_init(&back, o.s, 1);
+    pthread_t t;
+    int started = pthread_create(&t, NULL, dice_pass_run, &back) == 0;
+    PB_CHECK(started);
+    dice_pass_run(&fwd);
+    if (started)
+        pthread_join(t, NULL);
+    dice_pass_init(&one, o.s, 0);
+    dice_pass_init(&two, o.s, 1);
+    pb_dice_workspace *w2 = NULL;
+    pb_error err = {0};
+    PB_CHECK(pb_dice_workspace_create(&w2, &err) == PB_OK);
+    for (size_t i = 0; w2 && i < one.count; i++) {
+        dice_one(&one, o.w, i);
+        dice_one(&two, w2, i);
+    }
+    pb_dice_workspace_destroy(w2);
+    PB_CHECK(alone.count > 0 && !alone.failed);
+    PB_CHECK(same_bits(&alone, &fwd));
+    PB_CHECK(same_bits(&alone, &back));
+    PB_CHECK(same_bits(&alone, &one));
+    PB_CHECK(same_bits(&alone, &two));
+    dice_pass *all[] = {&alone, &fwd, &back, &one, &two};
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) {
+        free(all[i]->P);
+        free(all[i]->N);
+    }
+    close_surface(&o);
+}
+
+PB_TEST(shared_vertex_hub_same_bits)
+{
+    fan_mesh m;
+    fan_mesh_make(&m, 300, 1);
+    check_shared_hub(&m.desc);
+    fan_mesh_free(&m);
+    fan_mesh_make(&m, 300, 0); /* triangles: sub-quads on the hub */
+    check_shared_hub(&m.desc);
+    fan_mesh_free(&m);
+}
+
+PB_TEST(shared_ngon_hub_same_bits)
+{
+    circle_gon g;
+    circle_gon_make(&g, 300);
+    check_shared_hub(&g.desc);
     circle_gon_free(&g);
 }
 
