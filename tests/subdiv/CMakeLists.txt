@@ -17,6 +17,8 @@ set_tests_properties(hardening.vertices_on_10000_valence_hub_linear PROPERTIES T
 add_test(NAME subdiv_hubs.shared_vertex_hub_same_bits
          COMMAND test_subdiv_hubs shared_vertex_hub_same_bits)
 add_test(NAME subdiv_hubs.shared_ngon_hub_same_bits COMMAND test_subdiv_hubs shared_ngon_hub_same_bits)
+add_test(NAME subdiv_hubs.shared_chaikin_hub_same_bits
+         COMMAND test_subdiv_hubs shared_chaikin_hub_same_bits)
 # Resident memory is the allocator's under a sanitizer.
 if(NOT PB_SANITIZE)
   add_test(NAME hardening.big_gon_rate_8_memory COMMAND test_subdiv_hubs big_gon_rate_8_memory)

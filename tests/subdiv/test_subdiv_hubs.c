@@ -276,45 +276,71 @@ PB_TEST(cylinder_10000_gon_caps_linear)
  * (which Chaikin's rule needs) hold the hub's whole fan, so each face used
  * to copy and refine it: over 120 s at n = 4,000, about a minute at 3,000.
  * Such faces share the hub's neighbourhood now (src/subdiv/hub.h, near). */
-PB_TEST(chaikin_fan_3000_linear)
+/* A fan of n triangles around the hub (0, 0, 0.3), spokes creased at
+ * sharpness 2 with Chaikin's rule, in a ring of n quads out to radius 2. */
+typedef struct chaikin_fan {
+    double *pos;
+    uint32_t *sizes, *verts, *crease;
+    float *sharp;
+    pb_mesh_settings settings;
+    pb_mesh_desc desc;
+} chaikin_fan;
+
+static void chaikin_fan_make(chaikin_fan *m, uint32_t n)
 {
-    enum { N = 3000 };
-    uint32_t vcount = 1 + 2 * N;
-    double *pos = malloc(sizeof(double) * 3 * vcount);
-    uint32_t *sizes = malloc(sizeof(uint32_t) * 2 * N), *verts = malloc(sizeof(uint32_t) * 7 * N);
-    uint32_t *crease = malloc(sizeof(uint32_t) * 2 * N);
-    float *sharp = malloc(sizeof(float) * N);
+    uint32_t vcount = 1 + 2 * n;
+    double *pos = m->pos = malloc(sizeof(double) * 3 * vcount);
+    uint32_t *sizes = m->sizes = malloc(sizeof(uint32_t) * 2 * n);
+    uint32_t *verts = m->verts = malloc(sizeof(uint32_t) * 7 * n);
+    uint32_t *crease = m->crease = malloc(sizeof(uint32_t) * 2 * n);
+    float *sharp = m->sharp = malloc(sizeof(float) * n);
     point_on_circle(pos, 0.0, 0.0, 0.3);
-    for (uint32_t i = 0; i < N; i++) {
-        uint32_t j = (i + 1) % N;
-        point_on_circle(pos + 3 * (1 + i), 1.0, 2.0 * M_PI * i / N, 0.0);
-        point_on_circle(pos + 3 * (1 + N + i), 2.0, 2.0 * M_PI * i / N, -0.2);
-        uint32_t *t = verts + 3 * i, *q = verts + 3 * N + 4 * i;
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t j = (i + 1) % n;
+        point_on_circle(pos + 3 * (1 + i), 1.0, 2.0 * M_PI * i / n, 0.0);
+        point_on_circle(pos + 3 * (1 + n + i), 2.0, 2.0 * M_PI * i / n, -0.2);
+        uint32_t *t = verts + 3 * i, *q = verts + 3 * n + 4 * i;
         sizes[i] = 3;
-        sizes[N + i] = 4;
+        sizes[n + i] = 4;
         t[0] = 0;
         t[1] = 1 + i;
         t[2] = 1 + j;
         q[0] = 1 + i;
-        q[1] = 1 + N + i;
-        q[2] = 1 + N + j;
+        q[1] = 1 + n + i;
+        q[2] = 1 + n + j;
         q[3] = 1 + j;
         crease[2 * i] = 0;
         crease[2 * i + 1] = 1 + i;
         sharp[i] = 2.0f;
     }
-    pb_mesh_settings settings = pb_mesh_settings_default();
-    settings.crease_method = PB_CREASE_CHAIKIN;
-    pb_mesh_desc desc = {.vertex_count = vcount,
-                         .positions = pos,
-                         .face_count = 2 * N,
-                         .face_sizes = sizes,
-                         .face_vertices = verts,
-                         .crease_count = N,
-                         .crease_vertices = crease,
-                         .crease_sharpness = sharp,
-                         .settings = &settings};
-    diced d = dice_mesh(&desc);
+    m->settings = pb_mesh_settings_default();
+    m->settings.crease_method = PB_CREASE_CHAIKIN;
+    m->desc = (pb_mesh_desc){.vertex_count = vcount,
+                             .positions = pos,
+                             .face_count = 2 * n,
+                             .face_sizes = sizes,
+                             .face_vertices = verts,
+                             .crease_count = n,
+                             .crease_vertices = crease,
+                             .crease_sharpness = sharp,
+                             .settings = &m->settings};
+}
+
+static void chaikin_fan_free(chaikin_fan *m)
+{
+    free(m->pos);
+    free(m->sizes);
+    free(m->verts);
+    free(m->crease);
+    free(m->sharp);
+}
+
+PB_TEST(chaikin_fan_3000_linear)
+{
+    enum { N = 3000 };
+    chaikin_fan m;
+    chaikin_fan_make(&m, N);
+    diced d = dice_mesh(&m.desc);
     PB_CHECK(d.count == 4 * (size_t)N);
     if (d.count == 4 * (size_t)N) {
         /* three sub-quads per triangle, then one per quad, each set turning
@@ -327,11 +353,7 @@ PB_TEST(chaikin_fan_3000_linear)
     }
     free(d.P);
     free(d.N);
-    free(pos);
-    free(sizes);
-    free(verts);
-    free(crease);
-    free(sharp);
+    chaikin_fan_free(&m);
 }
 
 /* --vertices puts one sample of every ptex face on the hub.  Its limit masks
@@ -539,6 +561,16 @@ PB_TEST(shared_vertex_hub_same_bits)
     fan_mesh_make(&m, 300, 0); /* triangles: sub-quads on the hub */
     check_shared_hub(&m.desc);
     fan_mesh_free(&m);
+}
+
+/* Two rings (Chaikin creases): the faces beside the hub are evaluated in
+ * the next level too (hub.h, `near`). */
+PB_TEST(shared_chaikin_hub_same_bits)
+{
+    chaikin_fan m;
+    chaikin_fan_make(&m, 300);
+    check_shared_hub(&m.desc);
+    chaikin_fan_free(&m);
 }
 
 PB_TEST(shared_ngon_hub_same_bits)
