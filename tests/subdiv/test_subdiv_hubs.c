@@ -17,8 +17,10 @@
 #include "test_util.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
 #include <sys/resource.h>
 
 #ifndef M_PI
@@ -274,45 +276,71 @@ PB_TEST(cylinder_10000_gon_caps_linear)
  * (which Chaikin's rule needs) hold the hub's whole fan, so each face used
  * to copy and refine it: over 120 s at n = 4,000, about a minute at 3,000.
  * Such faces share the hub's neighbourhood now (src/subdiv/hub.h, near). */
-PB_TEST(chaikin_fan_3000_linear)
+/* A fan of n triangles around the hub (0, 0, 0.3), spokes creased at
+ * sharpness 2 with Chaikin's rule, in a ring of n quads out to radius 2. */
+typedef struct chaikin_fan {
+    double *pos;
+    uint32_t *sizes, *verts, *crease;
+    float *sharp;
+    pb_mesh_settings settings;
+    pb_mesh_desc desc;
+} chaikin_fan;
+
+static void chaikin_fan_make(chaikin_fan *m, uint32_t n)
 {
-    enum { N = 3000 };
-    uint32_t vcount = 1 + 2 * N;
-    double *pos = malloc(sizeof(double) * 3 * vcount);
-    uint32_t *sizes = malloc(sizeof(uint32_t) * 2 * N), *verts = malloc(sizeof(uint32_t) * 7 * N);
-    uint32_t *crease = malloc(sizeof(uint32_t) * 2 * N);
-    float *sharp = malloc(sizeof(float) * N);
+    uint32_t vcount = 1 + 2 * n;
+    double *pos = m->pos = malloc(sizeof(double) * 3 * vcount);
+    uint32_t *sizes = m->sizes = malloc(sizeof(uint32_t) * 2 * n);
+    uint32_t *verts = m->verts = malloc(sizeof(uint32_t) * 7 * n);
+    uint32_t *crease = m->crease = malloc(sizeof(uint32_t) * 2 * n);
+    float *sharp = m->sharp = malloc(sizeof(float) * n);
     point_on_circle(pos, 0.0, 0.0, 0.3);
-    for (uint32_t i = 0; i < N; i++) {
-        uint32_t j = (i + 1) % N;
-        point_on_circle(pos + 3 * (1 + i), 1.0, 2.0 * M_PI * i / N, 0.0);
-        point_on_circle(pos + 3 * (1 + N + i), 2.0, 2.0 * M_PI * i / N, -0.2);
-        uint32_t *t = verts + 3 * i, *q = verts + 3 * N + 4 * i;
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t j = (i + 1) % n;
+        point_on_circle(pos + 3 * (1 + i), 1.0, 2.0 * M_PI * i / n, 0.0);
+        point_on_circle(pos + 3 * (1 + n + i), 2.0, 2.0 * M_PI * i / n, -0.2);
+        uint32_t *t = verts + 3 * i, *q = verts + 3 * n + 4 * i;
         sizes[i] = 3;
-        sizes[N + i] = 4;
+        sizes[n + i] = 4;
         t[0] = 0;
         t[1] = 1 + i;
         t[2] = 1 + j;
         q[0] = 1 + i;
-        q[1] = 1 + N + i;
-        q[2] = 1 + N + j;
+        q[1] = 1 + n + i;
+        q[2] = 1 + n + j;
         q[3] = 1 + j;
         crease[2 * i] = 0;
         crease[2 * i + 1] = 1 + i;
         sharp[i] = 2.0f;
     }
-    pb_mesh_settings settings = pb_mesh_settings_default();
-    settings.crease_method = PB_CREASE_CHAIKIN;
-    pb_mesh_desc desc = {.vertex_count = vcount,
-                         .positions = pos,
-                         .face_count = 2 * N,
-                         .face_sizes = sizes,
-                         .face_vertices = verts,
-                         .crease_count = N,
-                         .crease_vertices = crease,
-                         .crease_sharpness = sharp,
-                         .settings = &settings};
-    diced d = dice_mesh(&desc);
+    m->settings = pb_mesh_settings_default();
+    m->settings.crease_method = PB_CREASE_CHAIKIN;
+    m->desc = (pb_mesh_desc){.vertex_count = vcount,
+                             .positions = pos,
+                             .face_count = 2 * n,
+                             .face_sizes = sizes,
+                             .face_vertices = verts,
+                             .crease_count = n,
+                             .crease_vertices = crease,
+                             .crease_sharpness = sharp,
+                             .settings = &m->settings};
+}
+
+static void chaikin_fan_free(chaikin_fan *m)
+{
+    free(m->pos);
+    free(m->sizes);
+    free(m->verts);
+    free(m->crease);
+    free(m->sharp);
+}
+
+PB_TEST(chaikin_fan_3000_linear)
+{
+    enum { N = 3000 };
+    chaikin_fan m;
+    chaikin_fan_make(&m, N);
+    diced d = dice_mesh(&m.desc);
     PB_CHECK(d.count == 4 * (size_t)N);
     if (d.count == 4 * (size_t)N) {
         /* three sub-quads per triangle, then one per quad, each set turning
@@ -325,11 +353,7 @@ PB_TEST(chaikin_fan_3000_linear)
     }
     free(d.P);
     free(d.N);
-    free(pos);
-    free(sizes);
-    free(verts);
-    free(crease);
-    free(sharp);
+    chaikin_fan_free(&m);
 }
 
 /* --vertices puts one sample of every ptex face on the hub.  Its limit masks
@@ -428,6 +452,132 @@ PB_TEST(big_gon_rate_8_memory)
     PB_CHECK(worst < 1e-9); /* the plane z = 0, normal +z */
     PB_CHECK(grown_mb < 230);
     close_surface(&o);
+    circle_gon_free(&g);
+}
+
+/* The hub's levels are shared by the workspaces on it (src/subdiv/hub.c):
+ * each workspace dices every ptex face of the surface at rate 8, two
+ * threads at once, one going forwards and one backwards so that each builds
+ * some of the levels the other reads, and a third workspace interleaved with
+ * a fourth on one thread (a bake's shader and coverage).  Every grid must be
+ * the same bits as one workspace's alone. */
+enum { SHARED_RATE = 8, SHARED_POINTS = 3 * SHARED_RATE * SHARED_RATE };
+
+typedef struct dice_pass {
+    const pb_subdiv *s;
+    size_t count;
+    int backwards;
+    double *P, *N; /* SHARED_POINTS per ptex face */
+    int failed;
+} dice_pass;
+
+static void dice_one(dice_pass *d, pb_dice_workspace *w, size_t i)
+{
+    size_t q = d->backwards ? d->count - 1 - i : i;
+    pb_grid grid = {.P = d->P + SHARED_POINTS * q, .N = d->N + SHARED_POINTS * q};
+    pb_error err = {0};
+    if (pb_subdiv_dice(d->s, (uint32_t)q, SHARED_RATE, PB_SAMPLE_CENTERS, w, &grid, &err) != PB_OK)
+        d->failed = 1;
+}
+
+static void *dice_pass_run(void *arg)
+{
+    dice_pass *d = arg;
+    pb_dice_workspace *w = NULL;
+    pb_error err = {0};
+    if (pb_dice_workspace_create(&w, &err) != PB_OK) {
+        d->failed = 1;
+        return NULL;
+    }
+    for (size_t i = 0; i < d->count; i++)
+        dice_one(d, w, i);
+    pb_dice_workspace_destroy(w);
+    return NULL;
+}
+
+static void dice_pass_init(dice_pass *d, const pb_subdiv *s, int backwards)
+{
+    d->s = s;
+    d->count = pb_subdiv_quad_count(s);
+    d->backwards = backwards;
+    d->P = calloc(SHARED_POINTS * d->count, sizeof(double));
+    d->N = calloc(SHARED_POINTS * d->count, sizeof(double));
+    d->failed = !d->P || !d->N;
+}
+
+static int same_bits(const dice_pass *a, const dice_pass *b)
+{
+    size_t n = SHARED_POINTS * a->count * sizeof(double);
+    return !a->failed && !b->failed && memcmp(a->P, b->P, n) == 0 && memcmp(a->N, b->N, n) == 0;
+}
+
+static void check_shared_hub(const pb_mesh_desc *desc)
+{
+    opened o = open_surface(desc);
+    if (!o.w) {
+        close_surface(&o);
+        return;
+    }
+    dice_pass alone, fwd, back, one, two;
+    dice_pass_init(&alone, o.s, 0);
+    dice_pass_run(&alone);
+    dice_pass_init(&fwd, o.s, 0);
+    dice_pass_init(&back, o.s, 1);
+    pthread_t t;
+    int started = pthread_create(&t, NULL, dice_pass_run, &back) == 0;
+    PB_CHECK(started);
+    dice_pass_run(&fwd);
+    if (started)
+        pthread_join(t, NULL);
+    dice_pass_init(&one, o.s, 0);
+    dice_pass_init(&two, o.s, 1);
+    pb_dice_workspace *w2 = NULL;
+    pb_error err = {0};
+    PB_CHECK(pb_dice_workspace_create(&w2, &err) == PB_OK);
+    for (size_t i = 0; w2 && i < one.count; i++) {
+        dice_one(&one, o.w, i);
+        dice_one(&two, w2, i);
+    }
+    pb_dice_workspace_destroy(w2);
+    PB_CHECK(alone.count > 0 && !alone.failed);
+    PB_CHECK(same_bits(&alone, &fwd));
+    PB_CHECK(same_bits(&alone, &back));
+    PB_CHECK(same_bits(&alone, &one));
+    PB_CHECK(same_bits(&alone, &two));
+    dice_pass *all[] = {&alone, &fwd, &back, &one, &two};
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) {
+        free(all[i]->P);
+        free(all[i]->N);
+    }
+    close_surface(&o);
+}
+
+PB_TEST(shared_vertex_hub_same_bits)
+{
+    fan_mesh m;
+    fan_mesh_make(&m, 300, 1);
+    check_shared_hub(&m.desc);
+    fan_mesh_free(&m);
+    fan_mesh_make(&m, 300, 0); /* triangles: sub-quads on the hub */
+    check_shared_hub(&m.desc);
+    fan_mesh_free(&m);
+}
+
+/* Two rings (Chaikin creases): the faces beside the hub are evaluated in
+ * the next level too (hub.h, `near`). */
+PB_TEST(shared_chaikin_hub_same_bits)
+{
+    chaikin_fan m;
+    chaikin_fan_make(&m, 300);
+    check_shared_hub(&m.desc);
+    chaikin_fan_free(&m);
+}
+
+PB_TEST(shared_ngon_hub_same_bits)
+{
+    circle_gon g;
+    circle_gon_make(&g, 300);
+    check_shared_hub(&g.desc);
     circle_gon_free(&g);
 }
 
