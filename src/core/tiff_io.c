@@ -22,7 +22,6 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -40,15 +39,29 @@ static const char *breaking_failure(const char *fmt)
     return NULL;
 }
 
+/* `text` without the file's name and ": " in front: the caller names the
+ * file (libtiff's messages of a read through its procedures start with
+ * it or give it as the module, those of a read from a mapping did not). */
+static const char *without_name(TIFF *tif, const char *text)
+{
+    const char *name = tif ? TIFFFileName(tif) : NULL;
+    const size_t n = name ? strlen(name) : 0;
+    if (n > 0 && strncmp(text, name, n) == 0 && text[n] == ':' && text[n + 1] == ' ')
+        return text + n + 2;
+    return text;
+}
+
 static int tiff_error_fn(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
 {
-    (void)tif;
     pb_tiff_state *st = user;
     if (st && !st->has_error) {
         char text[448];
         vsnprintf(text, sizeof text, fmt, ap);
+        const char *name = tif ? TIFFFileName(tif) : NULL;
+        if (module && name && strcmp(module, name) == 0)
+            module = NULL; /* the caller names the file */
         snprintf(st->message, sizeof st->message, "%s%s%s", module ? module : "",
-                 module ? ": " : "", text);
+                 module ? ": " : "", without_name(tif, text));
         st->has_error = 1;
     }
     const char *breaks = st ? breaking_failure(fmt) : NULL;
@@ -81,7 +94,39 @@ TIFFOpenOptions *pb_tiff_options(pb_tiff_state *st, size_t max_alloc)
     return opts;
 }
 
+size_t pb_tiff_pread(int fd, void *buf, size_t size, uint64_t offset)
+{
+    size_t done = 0;
+    while (done < size && offset + done <= (uint64_t)INT64_MAX) {
+        ssize_t n = pread(fd, (char *)buf + done, size - done, (off_t)(offset + done));
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            break;
+        done += (size_t)n;
+    }
+    return done;
+}
+
+/* Read handles keep their own position (read_at) and read with pread, so
+ * no two handles, nor a handle and anyone else holding the descriptor,
+ * share a file position. */
 static tmsize_t fd_read(thandle_t h, void *buf, tmsize_t size)
+{
+    pb_tiff_state *st = h;
+    const int before = errno; /* may be an earlier ENOMEM, which must stay said */
+    errno = 0;
+    const size_t done = pb_tiff_pread(st->fd, buf, (size_t)size, st->read_at);
+    st->read_at += done;
+    if (done < (size_t)size && errno != 0)
+        return -1;
+    errno = before;
+    return (tmsize_t)done;
+}
+
+/* Write handles read (libtiff rarely does) and write at the descriptor's
+ * own position, which their file's other descriptors share. */
+static tmsize_t stream_read(thandle_t h, void *buf, tmsize_t size)
 {
     pb_tiff_state *st = h;
     size_t done = 0;
@@ -125,6 +170,28 @@ static toff_t fd_seek(thandle_t h, toff_t offset, int whence)
     return at < 0 ? (toff_t)-1 : (toff_t)at;
 }
 
+static toff_t fd_size(thandle_t h);
+
+static toff_t read_seek(thandle_t h, toff_t offset, int whence)
+{
+    pb_tiff_state *st = h;
+    uint64_t base = whence == SEEK_SET ? 0 : whence == SEEK_CUR ? st->read_at : fd_size(h);
+    /* libtiff passes a negative SEEK_CUR or SEEK_END offset as its two's
+     * complement: the sum wraps back into range */
+    const uint64_t at = base + (uint64_t)offset;
+    if (at > (uint64_t)INT64_MAX)
+        return (toff_t)-1;
+    st->read_at = at;
+    return (toff_t)at;
+}
+
+static tmsize_t no_write(thandle_t h, void *buf, tmsize_t size)
+{
+    (void)h, (void)buf, (void)size;
+    errno = EBADF;
+    return -1;
+}
+
 static int fd_close(thandle_t h)
 {
     pb_tiff_state *st = h;
@@ -140,38 +207,21 @@ static toff_t fd_size(thandle_t h)
     return fstat(st->fd, &sb) == 0 ? (toff_t)sb.st_size : 0;
 }
 
-/* Read handles map the file, as TIFFFdOpen's do: libtiff then reads
- * directories and tiles from the mapping instead of allocating buffers the
- * size a (possibly damaged) header claims. */
-static int fd_map(thandle_t h, void **base, toff_t *size)
+/* No handle maps its file: a file truncated in place (a `cp` over it, an
+ * rsync --inplace) while it is open would turn the next read of a page
+ * past its new end into SIGBUS, where a read returns short and the tile
+ * is said to be truncated.  libtiff then reads directories and tiles into
+ * buffers it allocates, reading a size a damaged header claims bit by bit
+ * past its first megabytes (libtiff 4.5), and max_alloc caps them. */
+static int no_map(thandle_t h, void **base, toff_t *size)
 {
-    pb_tiff_state *st = h;
-    struct stat sb;
-    if (fstat(st->fd, &sb) != 0 || sb.st_size <= 0)
-        return 0;
-    void *p = mmap(NULL, (size_t)sb.st_size, PROT_READ, MAP_SHARED, st->fd, 0);
-    if (p == MAP_FAILED)
-        return 0;
-    st->map_base = p;
-    st->map_size = (size_t)sb.st_size;
-    *base = p;
-    *size = (toff_t)sb.st_size;
-    return 1;
+    (void)h, (void)base, (void)size;
+    return 0;
 }
 
-static void fd_unmap(thandle_t h, void *base, toff_t size)
+static void no_unmap(thandle_t h, void *base, toff_t size)
 {
-    pb_tiff_state *st = h;
-    if (base == st->map_base)
-        st->map_base = NULL;
-    munmap(base, (size_t)size);
-}
-
-static void drop_mapping(pb_tiff_state *st)
-{
-    if (st->map_base)
-        munmap(st->map_base, st->map_size);
-    st->map_base = NULL;
+    (void)h, (void)base, (void)size;
 }
 
 /* Runs call(ctx), one libtiff call, guarded (tiff_io.h): false when it
@@ -199,8 +249,10 @@ typedef struct open_call {
 static int run_open(void *ctx)
 {
     open_call *c = ctx;
-    c->tif = TIFFClientOpenExt(c->name, c->mode, c->st, fd_read, fd_write, fd_seek, fd_close,
-                               fd_size, fd_map, fd_unmap, c->opts);
+    const bool reading = c->mode[0] == 'r';
+    c->tif = TIFFClientOpenExt(c->name, c->mode, c->st, reading ? fd_read : stream_read,
+                               reading ? no_write : fd_write, reading ? read_seek : fd_seek,
+                               fd_close, fd_size, no_map, no_unmap, c->opts);
     return c->tif != NULL;
 }
 
@@ -213,12 +265,10 @@ TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *
     st->fd = fd;
     st->write_errno = 0;
     st->broken = false;
-    st->map_base = NULL;
+    st->read_at = 0;
     open_call c = {name, mode, st, opts, NULL};
-    if (!guarded(st, run_open, &c)) {
-        drop_mapping(st); /* a half-open TIFF that escaped is lost; fd stays the caller's */
-        c.tif = NULL;
-    }
+    if (!guarded(st, run_open, &c))
+        c.tif = NULL; /* a half-open TIFF that escaped is lost; fd stays the caller's */
     TIFFOpenOptionsFree(opts);
     return c.tif;
 }
@@ -316,7 +366,6 @@ void pb_tiff_close(TIFF *tif, pb_tiff_state *st)
     tif_call c = {.tif = tif};
     if (guarded(st, run_close, &c))
         return;
-    drop_mapping(st);
     if (st->fd >= 0)
         close(st->fd);
     st->fd = -1;
@@ -334,6 +383,11 @@ bool pb_tiff_out_of_memory(const pb_tiff_state *st)
         return true;
     if (errno == ENOMEM)
         return true;
+    /* libtiff's checked allocation of no elements (a directory of no
+     * entries, read through the procedures) fails with its allocation
+     * message: the file is damaged, memory is not short */
+    if (st->has_error && strstr(st->message, "(0 elements of"))
+        return false;
     static const char *const said[] = {"Insertion in tif_map_dir",
                                        "Failed to allocate",
                                        "Out of memory",

@@ -24,7 +24,7 @@
  * from a libtiff call guarded here (every call below that reads or writes
  * a directory or sets a tag) and marks the handle `broken`: it is never
  * used again (a guarded call on it fails at once), and pb_tiff_close gives
- * back its descriptor and mapping but not libtiff's memory of it, which
+ * back its descriptor but not libtiff's memory of it, which
  * libtiff cannot free without crashing (a few kilobytes, once per such
  * failure).  Calls made directly (tile reads and writes, TIFFGetField)
  * neither read a directory nor add a tag; on a broken handle they must
@@ -32,13 +32,12 @@
 typedef struct pb_tiff_state {
     int has_error;
     char message[512];
-    int fd;          /* pb_tiff_fdopen's descriptor */
-    int write_errno; /* errno of the first failed write, or 0 */
-    bool broken;     /* libtiff's state of the handle is unusable (above) */
-    jmp_buf *escape; /* set while a guarded libtiff call runs */
-    void *map_base;  /* pb_tiff_fdopen's mapping of the file, or NULL */
-    size_t map_size;
-    int open_errno; /* pb_tiff_open: errno of a failed open(), or 0 */
+    int fd;           /* pb_tiff_fdopen's descriptor */
+    int write_errno;  /* errno of the first failed write, or 0 */
+    bool broken;      /* libtiff's state of the handle is unusable (above) */
+    jmp_buf *escape;  /* set while a guarded libtiff call runs */
+    uint64_t read_at; /* a read handle's position in the file (pread) */
+    int open_errno;   /* pb_tiff_open: errno of a failed open(), or 0 */
 } pb_tiff_state;
 
 /* Open options routing messages into `state`; `max_alloc` (0 = libtiff's
@@ -55,9 +54,11 @@ TIFF *pb_tiff_open(const char *path, pb_tiff_state *state, size_t max_alloc);
 
 /* libtiff on a descriptor `fd` with those options (client procedures that
  * keep the errno of a failed write in `state`, which must outlive the
- * TIFF): TIFFClose closes fd; after a failed open (NULL) it is still the
- * caller's.  `name` is what libtiff's messages call the file.  Guarded;
- * close with pb_tiff_close. */
+ * TIFF).  A read handle ("r" modes) never maps the file and reads with
+ * pread from a position of its own (tiff_io.c says why); a write handle
+ * writes at the descriptor's position.  TIFFClose closes fd; after a failed open (NULL) it is still
+ * the caller's.  `name` is what libtiff's messages call the file.  Guarded; close with
+ * pb_tiff_close. */
 TIFF *pb_tiff_fdopen(int fd, const char *name, const char *mode, pb_tiff_state *state,
                      size_t max_alloc);
 
@@ -75,7 +76,7 @@ bool pb_tiff_flush(TIFF *tif, pb_tiff_state *state);
 
 /* TIFFClose of a handle of pb_tiff_open or pb_tiff_fdopen (NULL: nothing),
  * guarded (closing a write handle writes what is pending); for a broken
- * one, the close of its descriptor and mapping only. */
+ * one, the close of its descriptor only. */
 void pb_tiff_close(TIFF *tif, pb_tiff_state *state);
 
 /* Whether the failure just seen was a failed allocation: the handle broke,
@@ -89,6 +90,11 @@ bool pb_tiff_out_of_memory(const pb_tiff_state *state);
  * one; else `code`, "FAILED: " and the reason (pb_tiff_message). */
 pb_result pb_tiff_failure(pb_error *err, const char *path, const pb_tiff_state *state,
                           pb_result code, const char *failed, const char *doing);
+
+/* Up to `size` bytes of `fd` at `offset` into buf (pread, again after a
+ * signal): fewer when the file ends first or a read fails (errno then
+ * says why; the caller zeroes it before). */
+size_t pb_tiff_pread(int fd, void *buf, size_t size, uint64_t offset);
 
 /* The first 4 bytes of a classic or BigTIFF file, either byte order. */
 bool pb_tiff_is_magic(const unsigned char magic[4]);

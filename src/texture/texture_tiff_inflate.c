@@ -1,6 +1,6 @@
 /* Deflate-compressed TIFF tiles decoded here rather than by libtiff's
- * codec: the tile's stored bytes (from the TIFF reader's mapping of the
- * file, or TIFFReadRawTile), inflated by libdeflate in one call, then the
+ * codec: the tile's stored bytes (read with one pread at the offset the
+ * TIFF reader's index keeps, or TIFFReadRawTile), inflated by libdeflate in one call, then the
  * predictor undone row by row.  The tags that say how a directory's tiles
  * decode are read once per directory (pb_tiff_inflate_layout), not per
  * tile: a tile read then asks libtiff nothing.
@@ -25,6 +25,9 @@
  * as before. */
 #include "texture/texture_tiff_inflate.h"
 
+#include "core/tiff_io.h"
+
+#include <errno.h>
 #include <libdeflate.h>
 #include <stdlib.h>
 #include <string.h>
@@ -192,6 +195,35 @@ pb_tiff_inflate_status pb_tiff_inflate_stored(const pb_tiff_tile_layout *layout,
     return PB_TIFF_INFLATE_OK;
 }
 
+/* Room in inf->raw for a tile's `stored` bytes, a size deflate can give. */
+static pb_tiff_inflate_status reserve_stored(const pb_tiff_tile_layout *layout,
+                                             pb_tiff_inflater *inf, uint64_t stored,
+                                             const char **why)
+{
+    if (!possible_stored_size(layout->tile_bytes, stored, why))
+        return PB_TIFF_INFLATE_CORRUPT;
+    if (!grow(&inf->raw, &inf->raw_cap, (size_t)stored))
+        return PB_TIFF_INFLATE_NO_MEMORY;
+    return PB_TIFF_INFLATE_OK;
+}
+
+pb_tiff_inflate_status pb_tiff_inflate_at(const pb_tiff_tile_layout *layout, pb_tiff_inflater *inf,
+                                          int fd, uint64_t offset, uint64_t stored_bytes,
+                                          unsigned char *out, const char **why)
+{
+    const pb_tiff_inflate_status room = reserve_stored(layout, inf, stored_bytes, why);
+    if (room != PB_TIFF_INFLATE_OK)
+        return room;
+    errno = 0;
+    if (pb_tiff_pread(fd, inf->raw, (size_t)stored_bytes, offset) != stored_bytes) {
+        *why = errno != 0
+                   ? "the tile's bytes cannot be read"
+                   : "the file ends before the tile's bytes (cut short since it was opened?)";
+        return PB_TIFF_INFLATE_CORRUPT;
+    }
+    return pb_tiff_inflate_stored(layout, inf, inf->raw, stored_bytes, out, why);
+}
+
 pb_tiff_inflate_status pb_tiff_inflate_tile(TIFF *tif, pb_tiff_inflater *inf, uint32_t tile,
                                             unsigned char *out, size_t tile_bytes, const char **why)
 {
@@ -200,10 +232,9 @@ pb_tiff_inflate_status pb_tiff_inflate_tile(TIFF *tif, pb_tiff_inflater *inf, ui
     if (known != PB_TIFF_INFLATE_OK)
         return known;
     const uint64_t stored = TIFFGetStrileByteCount(tif, tile);
-    if (!possible_stored_size(tile_bytes, stored, why))
-        return PB_TIFF_INFLATE_CORRUPT;
-    if (!grow(&inf->raw, &inf->raw_cap, (size_t)stored))
-        return PB_TIFF_INFLATE_NO_MEMORY;
+    const pb_tiff_inflate_status room = reserve_stored(&layout, inf, stored, why);
+    if (room != PB_TIFF_INFLATE_OK)
+        return room;
     if (TIFFReadRawTile(tif, tile, inf->raw, (tmsize_t)stored) != (tmsize_t)stored) {
         *why = "the tile's bytes are cut short";
         return PB_TIFF_INFLATE_CORRUPT;

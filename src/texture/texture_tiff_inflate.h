@@ -10,7 +10,8 @@
 /* One per libtiff handle, used under the handle's lock. */
 typedef struct pb_tiff_inflater {
     struct libdeflate_decompressor *decompressor; /* NULL until the first tile */
-    unsigned char *raw, *planes; /* the compressed tile; the byte planes of a predicted one */
+    unsigned char *raw,
+        *planes; /* the stored (compressed) tile; the byte planes of a predicted one */
     size_t raw_cap, planes_cap;
 } pb_tiff_inflater;
 
@@ -43,6 +44,14 @@ pb_tiff_inflate_status pb_tiff_inflate_stored(const pb_tiff_tile_layout *layout,
                                               pb_tiff_inflater *inf, const unsigned char *stored,
                                               uint64_t stored_bytes, unsigned char *out,
                                               const char **why);
+
+/* One tile's `stored_bytes` stored bytes read from `fd` at `offset` (one
+ * pread into the inflater's buffer, grown as needed), then inflated as
+ * above.  CORRUPT also when the file ends before them: a file cut short
+ * in place since it was opened. */
+pb_tiff_inflate_status pb_tiff_inflate_at(const pb_tiff_tile_layout *layout, pb_tiff_inflater *inf,
+                                          int fd, uint64_t offset, uint64_t stored_bytes,
+                                          unsigned char *out, const char **why);
 
 /* Tile `tile` of the current directory of `tif` into `out` (`tile_bytes`,
  * the tile's decoded size), bytes equal to TIFFReadEncodedTile's.  *why

@@ -24,9 +24,15 @@
  * (texture_tiff_inflate.c: a cache miss is mostly that decode), and so is
  * finding its bytes: the open, which reads every directory anyway, keeps
  * each level's tile offsets and sizes (tiff_level_index), and a read
- * inflates the tile from the handle's mapping of the file, whatever
- * directory the handle is on.  libtiff reads the tiles this decoder does
- * not know, and any tile when the handle has no mapping. */
+ * takes the tile's stored bytes with one pread into the handle's buffer,
+ * whatever directory the handle is on.  libtiff reads the tiles this
+ * decoder does not know.
+ *
+ * Nothing is read from a mapping of the file (core/tiff_io.c): a file cut
+ * short in place under an open reader (`cp` onto it, rsync --inplace)
+ * makes a read come back short, said as a truncated tile naming the file,
+ * tile and level, where a mapping's page past the new end is SIGBUS; a
+ * tile rewritten in place fails its checksum. */
 #define _POSIX_C_SOURCE 200809L
 #include "texture/texture_tiff.h"
 
@@ -59,8 +65,8 @@ typedef struct tiff_handle {
 } tiff_handle;
 
 /* Where a level's tiles are stored, read from its directory at the open:
- * a deflate tile is then inflated straight from a handle's mapping of the
- * file, with no directory switch (a miss on another level than the
+ * a deflate tile's stored bytes are then read at their offset and
+ * inflated, with no directory switch (a miss on another level than the
  * handle's last one used to reparse that directory: an eighth of a miss's
  * time on random levels) and no libtiff call.  `fast` 0: through libtiff. */
 typedef struct tiff_level_index {
@@ -551,11 +557,9 @@ static pb_result read_locked(pb_texture *t, tiff_handle *h, size_t level, uint32
     const tiff_level_index *ix = &tr->index[level];
     const size_t at = (size_t)tile_y * li->tiles_x + tile_x;
     pb_tiff_inflate_status fast = PB_TIFF_INFLATE_NOT_MINE;
-    if (ix->fast && ix->stored[at] && h->st.map_base && ix->offset[at] <= h->st.map_size &&
-        ix->stored[at] <= h->st.map_size - ix->offset[at])
-        fast = pb_tiff_inflate_stored(&ix->layout, &h->inflater,
-                                      (const unsigned char *)h->st.map_base + ix->offset[at],
-                                      ix->stored[at], tile, &why);
+    if (ix->fast && ix->stored[at])
+        fast = pb_tiff_inflate_at(&ix->layout, &h->inflater, h->st.fd, ix->offset[at],
+                                  ix->stored[at], tile, &why);
     tmsize_t n = (tmsize_t)tr->tile_bytes;
     if (fast == PB_TIFF_INFLATE_NOT_MINE) {
         r = libtiff_read(t, h, level, tile_x, tile_y, tile, &fast, &n, &why, err);
