@@ -22,10 +22,11 @@ pb_add_test_program(sampler_tile_reads test_tile_reads.c)
 target_link_libraries(sampler_tile_reads PRIVATE TIFF::TIFF)
 pb_add_cases(sampler_tile_reads ${CMAKE_CURRENT_SOURCE_DIR}/test_tile_reads.c)
 
-# A rebake under an open sampler, and the readers' small contracts.
+# A rebake and files changed in place under an open sampler, and the
+# readers' small contracts.
 pb_add_test_program(sampler_readers test_sampler_readers.c)
 target_include_directories(sampler_readers PRIVATE ${CJSON_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(sampler_readers PRIVATE ${CJSON_LIBRARIES})
+target_link_libraries(sampler_readers PRIVATE ${CJSON_LIBRARIES} TIFF::TIFF)
 pb_add_cases(sampler_readers ${CMAKE_CURRENT_SOURCE_DIR}/test_sampler_readers.c)
 
 # Out of memory is said as that, never as a damaged file: every allocation
