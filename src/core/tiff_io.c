@@ -211,8 +211,9 @@ static toff_t fd_size(thandle_t h)
  * rsync --inplace) while it is open would turn the next read of a page
  * past its new end into SIGBUS, where a read returns short and the tile
  * is said to be truncated.  libtiff then reads directories and tiles into
- * buffers it allocates, reading a size a damaged header claims bit by bit
- * past its first megabytes (libtiff 4.5), and max_alloc caps them. */
+ * buffers it allocates; a large tile's buffer grows as its bytes arrive
+ * (libtiff 4.5's TIFFReadAndRealloc), so a size a damaged header claims
+ * costs no more than the file holds, and max_alloc caps each allocation. */
 static int no_map(thandle_t h, void **base, toff_t *size)
 {
     (void)h, (void)base, (void)size;

@@ -1,5 +1,5 @@
 /* The tile reads a cache miss makes (src/texture/texture_tiff_read.c: a
- * deflate tile inflated from the handle's mapping of the file, found in a
+ * deflate tile's stored bytes read with one pread at the offset found in a
  * table of every level's tile offsets made at the open, with no directory
  * switch), against libtiff's TIFFReadEncodedTile on the same file, the
  * reference: tiles asked for in an order that changes level on every read,
