@@ -17,6 +17,7 @@
 #include "core/checked.h"
 
 #include <errno.h>
+#include <stdarg.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -51,18 +52,31 @@ static int link_unchanged(const char *path, const pb_texture_desc *desc, const b
 
 enum { FILE_META_COUNT = 12 };
 
-/* File f's metadata into meta (FILE_META_COUNT entries); returns its quad
- * table, which meta points to (free it after), or NULL when out of memory. */
-static char *file_meta(const bake_plan *b, const pb_bake_file *f, pb_texture_meta *meta_fixed)
+/* Appends to out at *n (only measures when out is NULL). */
+static void table_print(char *out, size_t cap, size_t *n, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+static void table_print(char *out, size_t cap, size_t *n, const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    int wrote = vsnprintf(out ? out + *n : NULL, out ? cap - *n : 0, format, ap);
+    va_end(ap);
+    *n += wrote > 0 ? (size_t)wrote : 0;
+}
+
+/* File f's own quad table, [[ptex, face, quad, col, row], ...], into out
+ * (cap bytes, NULL to measure); returns its length without the NUL.  It is
+ * measured first and allocated to the byte: it is held while the file is
+ * written, beside the texture layer's copies of it, and a file can hold
+ * most of a subdiv's quads. */
+static size_t quad_table(const bake_plan *b, const pb_bake_file *f, char *out, size_t cap)
 {
     const bake_subdiv *bs = &b->subs[f->subdiv];
-    const pb_scene_variable *var = &b->scene->variables[f->variable];
-    /* the file's own quad table: [[ptex, face, quad, col, row], ...] */
-    size_t cap = 64 + (size_t)f->quad_count * 64, n = 0;
-    char *table = malloc(cap);
-    if (!table)
-        return NULL;
-    n += (size_t)snprintf(table + n, cap - n, "[");
+    size_t n = 0;
+    table_print(out, cap, &n, "[");
     int first = 1;
     /* a per-quad file lists its own quad only (no scan of the subdiv) */
     const size_t q_begin = f->ptex != UINT32_MAX ? f->ptex : 0;
@@ -73,12 +87,25 @@ static char *file_meta(const bake_plan *b, const pb_bake_file *f, pb_texture_met
             continue;
         uint32_t col = f->ptex != UINT32_MAX ? 0 : bq->slot % f->cols;
         uint32_t row = f->ptex != UINT32_MAX ? 0 : bq->slot / f->cols;
-        n += (size_t)snprintf(table + n, cap - n, "%s[%u,%u,%u,%u,%u]", first ? "" : ",",
-                              (unsigned)q, (unsigned)bq->face, (unsigned)bq->quad, (unsigned)col,
-                              (unsigned)row);
+        table_print(out, cap, &n, "%s[%u,%u,%u,%u,%u]", first ? "" : ",", (unsigned)q,
+                    (unsigned)bq->face, (unsigned)bq->quad, (unsigned)col, (unsigned)row);
         first = 0;
     }
-    snprintf(table + n, cap - n, "]");
+    table_print(out, cap, &n, "]");
+    return n;
+}
+
+/* File f's metadata into meta (FILE_META_COUNT entries); returns its quad
+ * table, which meta points to (free it after), or NULL when out of memory. */
+static char *file_meta(const bake_plan *b, const pb_bake_file *f, pb_texture_meta *meta_fixed)
+{
+    const bake_subdiv *bs = &b->subs[f->subdiv];
+    const pb_scene_variable *var = &b->scene->variables[f->variable];
+    const size_t size = quad_table(b, f, NULL, 0) + 1;
+    char *table = malloc(size);
+    if (!table)
+        return NULL;
+    quad_table(b, f, table, size);
     const char *sample = b->o.sample == PB_SAMPLE_VERTICES ? "vertices" : "centers";
     const pb_texture_meta meta[] = {
         {"bake_version", PB_TEXTURE_META_INT, NULL, PB_BAKE_MANIFEST_VERSION},
