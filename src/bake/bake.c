@@ -37,6 +37,9 @@
 
 #include <stdlib.h>
 #include <string.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 typedef struct bake_run {
     bake_progress progress;
@@ -52,6 +55,22 @@ typedef struct bake_run {
     pb_shader *shader;
     double file_write_seconds; /* writes on the calling thread and the workers' */
 } bake_run;
+
+/* Gives the pages of the memory freed so far back to the system (glibc's
+ * malloc_trim, which walks every arena; elsewhere nothing).  A stage ends by
+ * freeing many blocks, or large ones, among blocks that live on: the old
+ * manifest's parse (millions of small trees) and the rates' workspaces and
+ * landings.  The allocator keeps those pages, resident, for reuse, and the
+ * next stage's blocks, of other sizes or made on other threads' arenas, do
+ * not reuse most of them: a touch-up's peak RSS held ~80 MiB more than its
+ * heap at 102,144 quads.  Nothing is changed in how the allocator works
+ * afterwards (no mallopt: that would be the whole process's setting). */
+static void release_freed(void)
+{
+#if defined(__GLIBC__)
+    malloc_trim(0);
+#endif
+}
 
 /* setup and rates: the plan, complete and read-only from here on; then the
  * store that will hold the quads' levels and the files' directories. */
@@ -69,6 +88,8 @@ static pb_result plan_stages(bake_run *run, const pb_scene *scene, const pb_bake
                      : NULL;
     if (path && pb_manifest_read(path, PB_MANIFEST_LENIENT, &run->old_manifest, NULL) != PB_OK)
         run->old_manifest = NULL; /* none, or not readable: everything is shaded */
+    if (path)
+        release_freed(); /* the parse's trees, freed */
     free(path);
     pb_result r = pb_bake_plan_create(scene, o, &run->plan, err);
     if (run->plan) {
@@ -309,8 +330,10 @@ pb_result pb_bake_run(const pb_scene *scene, const pb_bake_options *options, con
     p->out_dir = run->out.shown;
     if (r == PB_OK)
         r = plan_stages(run, scene, &o, err);
+    release_freed(); /* the rates' workspaces and the landings */
     if (r == PB_OK)
         r = reuse_stage(run, err);
+    release_freed(); /* the footprints, the old files' tables */
     if (r == PB_OK)
         r = shade_stage(run, err);
     if (r == PB_OK)
