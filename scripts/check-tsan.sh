@@ -7,15 +7,17 @@
 # out: the reference helpers (osd.*: single-threaded C++ against an
 # uninstrumented OpenSubdiv, run plain and under ASan; oiio_*: OpenImageIO's
 # own uninstrumented thread pool, which TSan cannot see into and reports
-# falsely), and the error catalogue and limits (they fail before any thread
-# starts, and run under ASan).
+# falsely), the error catalogue and limits (they fail before any thread
+# starts, and run under ASan), and subdiv_cache.* (single-threaded bit
+# comparisons of 20 M points each against a plain evaluation, ~8 minutes
+# apiece under TSan; run plain and under ASan).
 #   scripts/check-tsan.sh [extra ctest arguments]     (BUILD_TSAN=dir, JOBS=n)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/check-env.sh
 BUILD="${BUILD_TSAN:-build-tsan}"
 TESTS="${PB_TSAN_TESTS:-.}"
-EXCLUDE="${PB_TSAN_EXCLUDE:-^(osd|oiio_[a-z_]*|errors|limits)\.}"
+EXCLUDE="${PB_TSAN_EXCLUDE:-^(osd|oiio_[a-z_]*|errors|limits|subdiv_cache)\.}"
 
 pb_step "configure $BUILD (thread)"
 # No Python module: the interpreter is not instrumented (check-asan.sh
